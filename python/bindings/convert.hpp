@@ -1,0 +1,31 @@
+#pragma once
+//! Array conversions between numpy and the core's value types, in one place.
+#include <closerange/core/types.hpp>
+#include <nanobind/eigen/dense.h>
+#include <nanobind/nanobind.h>
+#include <nanobind/ndarray.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/vector.h>
+
+#include <stdexcept>
+#include <string>
+
+namespace closerange::python {
+namespace nb = nanobind;
+
+//! (4, 4) float64 ndarray <-> isometry.
+using Matrix4 = Eigen::Matrix<double, 4, 4, Eigen::RowMajor>;
+inline Matrix4 to_matrix(const Isometry3& T) { return T.matrix(); }
+inline Isometry3 to_isometry(const Eigen::Matrix4d& M, const char* name) {
+  if (!M.allFinite() || (M.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-9) {
+    throw std::invalid_argument(std::string(name) + ": must be a finite (4, 4) rigid transform");
+  }
+  Isometry3 T = Isometry3::Identity();
+  T.matrix() = M;
+  return T;
+}
+
+//! (N, 3) points: checked shape, any float dtype converted to float64.
+inline Points3 to_points(const Eigen::Ref<const Points3>& array) { return array; }
+
+}  // namespace closerange::python

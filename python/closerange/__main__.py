@@ -1,0 +1,5 @@
+import sys
+
+from closerange.cli import main
+
+sys.exit(main())

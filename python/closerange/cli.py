@@ -1,0 +1,76 @@
+"""The `closerange` command: a thin layer over the public Python API.
+
+Heavy imports happen inside the command that needs them, so `closerange --help` is fast.
+Every user-facing error is one line on stderr and a non-zero exit, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+NOT_BUILT = 2  # exit status of a subcommand that does not exist yet
+
+
+def _not_built(name: str) -> int:
+    print(f"closerange {name}: not built yet", file=sys.stderr)
+    return NOT_BUILT
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    return _not_built("run")
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    return _not_built("demo")
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    return _not_built("simulate")
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    return _not_built("bench")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="closerange",
+        description="Occlusion-aware obstacle octree of a robot's reachable space, and the minimum distance to it.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    run = sub.add_parser("run", help="run the pipeline on a ROS bag")
+    run.add_argument("setup", metavar="SETUP.yaml")
+    run.add_argument("input", metavar="INPUT", help="ROS 2 bag folder or ROS 1 .bag")
+    run.add_argument("--out", required=True, metavar="DIR")
+    run.add_argument("--save", action="append", default=[], choices=["reach"], help="also write reach octrees")
+    run.set_defaults(func=_cmd_run)
+
+    demo = sub.add_parser("demo", help="simulate the paper's scenario, run it, print timings, draw figures")
+    demo.add_argument("--out", default="out/demo", metavar="DIR")
+    demo.set_defaults(func=_cmd_demo)
+
+    sim = sub.add_parser("simulate", help="write a scene's sensor data as a ROS 2 bag")
+    sim.add_argument("scene", nargs="?", metavar="SCENE.yaml", help="default: the built-in scene")
+    sim.add_argument("--out", required=True, metavar="BAG")
+    sim.set_defaults(func=_cmd_simulate)
+
+    bench = sub.add_parser("bench", help="the performance table of SPEC §4 on this machine")
+    bench.add_argument("--json", metavar="FILE")
+    bench.set_defaults(func=_cmd_bench)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    from closerange.errors import CloserangeError
+
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except CloserangeError as err:
+        print(f"closerange {args.command}: error: {err}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"closerange {args.command}: interrupted", file=sys.stderr)
+        return 130
