@@ -1,3 +1,5 @@
+import numpy as np
+
 import closerange
 
 
@@ -11,4 +13,4 @@ def test_help_lists_commands(run_cli):
 def test_lattice_binding_matches_spec():
     lattice = closerange.Lattice(0.1, [-2.5, -2.5, 0.0], [2.5, 2.5, 2.2])
     assert list(lattice.dims) == [50, 50, 22]
-    assert list(lattice.cell_of([-0.01, 0.0, 0.19])) == [-1, 0, 1]
+    assert list(lattice.cell_of(np.array([-0.01, 0.0, 0.19]))) == [-1, 0, 1]
