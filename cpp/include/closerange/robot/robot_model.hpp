@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -101,7 +102,13 @@ class RobotModel {
   std::vector<std::string> joint_names_;
   std::vector<TriangleMesh> collision_mesh_link_;
   int base_link_ = -1;
-  // Implementation detail fields may be added by the robot stage.
+  // Robot-stage details. links_ and joints_ are in depth-first order from the URDF root
+  // (a parent before its children), so one pass over joints_ is forward kinematics.
+  std::vector<int> link_parent_joint_;  // per link: index into joints_, -1 at the root
+  std::vector<int> joint_q_index_;      // per joint: index into q (the master's for a mimic), -1 if fixed
+  Isometry3 T_base_root_ = Isometry3::Identity();
+  struct SampleCache;                   // sample points per spacing, shared by copies (the model is immutable)
+  std::shared_ptr<SampleCache> sample_cache_;
 };
 
 }  // namespace closerange::robot
