@@ -52,6 +52,24 @@ robot::RobotModelConfig make_config(const std::filesystem::path& urdf,
   return config;
 }
 
+std::vector<Matrix4> poses_of(const RobotState& state) {
+  std::vector<Matrix4> poses;
+  for (const auto& T : state.T_base_link) poses.push_back(to_matrix(T));
+  return poses;
+}
+
+std::vector<MeshArrays> mesh_arrays(std::vector<TriangleMesh> meshes) {
+  std::vector<MeshArrays> out;
+  for (auto& mesh : meshes) out.emplace_back(std::move(mesh.vertices), std::move(mesh.faces));
+  return out;
+}
+
+std::pair<Points3, Indices> sample_points_base(const RobotModel& model, const RobotState& state, double spacing) {
+  std::vector<int> link_of_point;
+  Points3 points = model.sample_points_base(state, spacing, &link_of_point);
+  return {std::move(points), Eigen::Map<const Eigen::VectorXi>(link_of_point.data(), static_cast<Eigen::Index>(link_of_point.size()))};
+}
+
 int link_of(const RobotModel& model, const std::string& name) {
   const int link = model.link_index(name);
   if (link < 0) throw std::invalid_argument("unknown link '" + name + "'");
@@ -95,11 +113,7 @@ void bind_robot(nb::module_& m) {
       .def("__repr__", [](const JointMotion& j) { return "<JointMotion " + j.name + ">"; });
 
   nb::class_<RobotState>(m, "RobotStateData", "The robot at one joint state, in B (poses, motions).")
-      .def_prop_ro("T_base_link", [](const RobotState& s) {
-        std::vector<Matrix4> poses;
-        for (const auto& T : s.T_base_link) poses.push_back(to_matrix(T));
-        return poses;
-      }, "list of (4, 4) float64: pose of every link in B (RobotModel.link_names order)")
+      .def_prop_ro("T_base_link", &poses_of, "list of (4, 4) float64: pose of every link in B (RobotModel.link_names order)")
       .def_ro("motions", &RobotState::motions, "moving joints, leaves to root; the platform's yaw, y, x last")
       .def_ro("link_motion", &RobotState::link_motion, "per link: index of the nearest moving joint above it, or -1");
   nb::class_<NamedRobotState, RobotState>(m, "RobotState", "The robot at one joint state, in B.")
@@ -132,19 +146,12 @@ void bind_robot(nb::module_& m) {
              const auto& mesh = r.collision_mesh(link_of(r, link));
              return MeshArrays{mesh.vertices, mesh.faces};
            }, nb::arg("link"), "(V, 3) float64 [m] vertices in the link frame, (F, 3) int32 faces")
-      .def("collision_meshes_base", [](const RobotModel& r, const RobotState& state) {
-             std::vector<MeshArrays> out;
-             for (auto& mesh : r.collision_meshes_base(state)) out.emplace_back(std::move(mesh.vertices), std::move(mesh.faces));
-             return out;
-           }, nb::arg("state"), "per link (RobotModel.link_names order): (V, 3) float64 vertices in B, (F, 3) int32 faces")
+      .def("collision_meshes_base", [](const RobotModel& r, const RobotState& state) { return mesh_arrays(r.collision_meshes_base(state)); },
+           nb::arg("state"), "per link (RobotModel.link_names order): (V, 3) float64 vertices in B, (F, 3) int32 faces")
       .def("sample_points_link", [](const RobotModel& r, const std::string& link, double spacing) {
              return r.sample_points_link(link_of(r, link), spacing);
            }, nb::arg("link"), nb::arg("spacing") = 0.05, "(N, 3) float64 [m] surface points in the link frame")
-      .def("sample_points_base", [](const RobotModel& r, const RobotState& state, double spacing) {
-             std::vector<int> link_of_point;
-             Points3 points = r.sample_points_base(state, spacing, &link_of_point);
-             return std::pair{std::move(points), Indices(Eigen::Map<const Eigen::VectorXi>(link_of_point.data(), static_cast<Eigen::Index>(link_of_point.size())))};
-           }, nb::arg("state"), nb::arg("spacing") = 0.05,
+      .def("sample_points_base", &sample_points_base, nb::arg("state"), nb::arg("spacing") = 0.05,
            "surface points about `spacing` [m] apart: (N, 3) float64 in B, (N,) int32 link index");
 }
 

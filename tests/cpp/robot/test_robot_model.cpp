@@ -337,7 +337,6 @@ TEST(RobotModel, BaseFrameAndPlatform) {
 
 void expect_one_line_error(const RobotModelConfig& config, const std::string& must_contain) {
   const std::string message = message_of([&] { RobotModel model(config); });
-  std::cout << "  error: " << message << "\n";
   EXPECT_NE(message.find(config.urdf.string()), std::string::npos) << message;
   EXPECT_NE(message.find(must_contain), std::string::npos) << message;
   EXPECT_EQ(message.find('\n'), std::string::npos) << message;
@@ -464,6 +463,29 @@ TEST(BuiltInRobot, LoadsWithLwrKinematicsAndAFewHundredSamplePoints) {
   const Points3 points = model.sample_points_base(state, 0.05);
   std::cout << "built-in robot: " << points.rows() << " sample points at 0.05 m\n";
   EXPECT_GT(points.rows(), 200);
+}
+
+}  // namespace
+}  // namespace closerange::robot
+
+namespace closerange::robot {
+namespace {
+
+TEST(RobotModel, ZeroVelocityLimitSweepsTheWholeRangeWithAWarning) {
+  std::string text = kTinyUrdf;
+  text.replace(text.find("velocity=\"2\""), 12, "velocity=\"0\"");
+  const TinyRobot tiny("zero_velocity", text);
+  testing::internal::CaptureStderr();
+  const RobotModel model(tiny.config());
+  const std::string warnings = testing::internal::GetCapturedStderr();
+  EXPECT_NE(warnings.find("joint 'rev' has no velocity limit: it sweeps its whole range"), std::string::npos) << warnings;
+  const RobotState state = model.state(Eigen::Vector3d(0.5, 0, 0));
+  for (const JointMotion& motion : state.motions) {
+    if (motion.name != "rev") continue;
+    EXPECT_TRUE(std::isinf(motion.max_velocity));
+    EXPECT_NEAR(motion.lower_delta, -1.5, 1e-15);  // its limits still hold
+    EXPECT_NEAR(motion.upper_delta, 0.5, 1e-15);
+  }
 }
 
 }  // namespace
