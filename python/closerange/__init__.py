@@ -2,6 +2,7 @@
 next fraction of a second, and the minimum distance between the robot and that space."""
 
 from closerange._core import Lattice
+from closerange.setup import Setup, load_default_setup, load_setup, parse_setup
 
-__all__ = ["Lattice"]
+__all__ = ["Lattice", "Setup", "load_default_setup", "load_setup", "parse_setup"]
 __version__ = "0.1.0"
