@@ -3,6 +3,7 @@ setup gives one line naming the file, the key and the rule; the default setup of
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import re
@@ -532,3 +533,35 @@ def test_default_lasers_see_all_round(default_copy: Path) -> None:
             if in_fan and not blocked:
                 seen_by.append(laser.name)
         assert seen_by, f"direction {math.degrees(phi):.0f}° is seen by no laser scanner"
+
+
+def test_close_range_agrees_with_lattice(example_dir: Path) -> None:
+    """The setup accepts exactly the boxes the C++ Lattice accepts, with the same cells
+    (seeded random boxes and resolutions, plus the edges of OctoMap's key range)."""
+    from closerange import Lattice
+
+    rng = np.random.default_rng(7)
+    cases = [(0.1, [-3276.8, 0.0, 0.0], [3276.8, 1.0, 1.0]), (0.1, [-3276.81, 0.0, 0.0], [1.0, 1.0, 1.0]),
+             (0.1, [0.0, 0.0, 0.0], [1.0, 1.0, 3276.81]), (0.01, [-327.68, -1.0, 0.0], [327.67, 1.0, 0.3]),
+             (0.05, [0.0, 0.0, 0.0], [0.05, 0.1, 0.15])]
+    for _ in range(200):
+        r = float(rng.choice([0.01, 0.02, 0.05, 0.1, 0.25]))
+        lo = rng.uniform(-3.0, 3.0, 3).round(int(rng.integers(1, 4)))
+        cases.append((r, lo.tolist(), (lo + rng.uniform(0.001, 3.0, 3)).round(3).tolist()))
+    example = yaml.safe_load(SPEC_EXAMPLE)
+    rejected = 0
+    for r, lo, hi in cases:
+        if not all(a < b for a, b in zip(lo, hi)):
+            continue
+        m = copy.deepcopy(example)
+        m["close_range"].update(resolution=r, bounds={"min": lo, "max": hi})
+        try:
+            lattice = Lattice(r, lo, hi)
+        except ValueError:
+            with pytest.raises(CloserangeError, match="outside OctoMap's key range"):
+                parse_setup(m, example_dir)
+            rejected += 1
+            continue
+        c = parse_setup(m, example_dir).close_range
+        assert c.min_cell == tuple(lattice.min_cell) and c.dims == tuple(lattice.dims), (r, lo, hi)
+    assert rejected == 2
