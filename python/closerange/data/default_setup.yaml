@@ -55,9 +55,10 @@ sensors:
     rate: 15.0
     timeout: 0.2
   # Two SICK S300-class safety laser scanners at diagonally opposite corners of the platform,
-  # 0.15 m above the floor, each facing 45° outward from its corner: the front-left one covers
-  # the front and the left side, the rear-right one the rear and the right side; together they
-  # see all round. Laser frame: x forward, z up.
+  # 0.15 m above the floor, each in its corner's chamfer cut-out (origin on the footprint's corner,
+  # ~6 cm outside the chamfer face) and facing 45° outward: its 270° runs from along one face to
+  # along the other, so the front-left one covers the front and the left side, the rear-right one
+  # the rear and the right side; together they see all round. Laser frame: x forward, z up.
   - name: laser_front_left
     type: laser_scanner
     frame: base_link
