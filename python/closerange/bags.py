@@ -741,9 +741,12 @@ class BagReader:
         if topic not in self.topics:
             return []
         result: dict[str, tuple[str, str, np.ndarray]] = {}
-        for msg in self.messages([topic], on_error=lambda e: None):
-            for parent, child, T in msg.data.transforms:
-                result[child] = (parent, child, T)
+        try:
+            for msg in self.messages([topic], on_error=lambda e: None):
+                for parent, child, T in msg.data.transforms:
+                    result[child] = (parent, child, T)
+        except CloserangeError:
+            pass  # a damaged bag: the transforms before the damage; `messages` reports the damage
         return list(result.values())
 
 
@@ -783,7 +786,8 @@ def check_topics(reader: BagReader, required: dict[str, str]) -> None:
     missing = [f"{topic} ({name})" for name, topic in required.items() if topic not in reader.topics]
     if missing:
         have = ", ".join(f"{t} [{m}]" for t, m in sorted(reader.topics.items())) or "none"
-        raise CloserangeError(f"bag {reader.path} has no topic {', '.join(missing)}; its topics: {have}")
+        damaged = f" (damaged: {reader.damage})" if reader.damage else ""
+        raise CloserangeError(f"bag {reader.path}{damaged} has no topic {', '.join(missing)}; its topics: {have}")
 
 
 def group_frames(messages: Iterable[BagMessage],

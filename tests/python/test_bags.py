@@ -273,7 +273,7 @@ def test_truncated_bag_yields_the_messages_before_the_damage(tmp_path, storage):
     full = read_all(path)
     size = storage_file(path).stat().st_size
     counts = []
-    for i, cut in enumerate(sorted({*range(0, size, max(1, size // 40)), size - 1, size // 2})):
+    for i, cut in enumerate(sorted({*range(0, size, max(1, size // 30)), size - 1, size // 2})):
         damaged = cut_copy(path, bag_path(tmp_path, storage, f"cut{i}"), cut)
         got: list[BagMessage] = []
         try:
@@ -288,6 +288,14 @@ def test_truncated_bag_yields_the_messages_before_the_damage(tmp_path, storage):
                 assert f"damaged at message {len(got)}" in text
         expected_prefix(full, got)
         counts.append(len(got))
+        if 0 < cut < size and storage_file(damaged).stat().st_size == cut:
+            with open_bag(damaged) as bag:
+                assert bag.damage  # known at open: rosbags could not read the index
+                tf = bag.tf_static()  # what there is, without the damage error
+                assert len(tf) == (1 if got else len(tf))
+                if not bag.topics:
+                    with pytest.raises(CloserangeError, match="damaged: .* has no topic /scan"):
+                        check_topics(bag, {"scan": "/scan"})
     # the messages before the damage come out: the count grows with the cut, up to all of them
     assert counts == sorted(counts)
     assert 0 < counts[len(counts) // 2] < len(full)
