@@ -844,16 +844,20 @@ def _stamp_to_ns(stamp: float) -> int:
 
 class BagWriter:
     """Writes a bag: ``storage`` "mcap" (ROS 2, the default), "sqlite3" (ROS 2) or "ros1"
-    (a ROS 1 .bag file). The path must not exist. Log time = header stamp for every message.
+    (a ROS 1 .bag file); ``compression`` of the chunks "none" (default), "zstd" (mcap), "lz4" or
+    "bz2" (ros1). The path must not exist. Log time = header stamp for every message.
     ``types`` are the rosbags message classes of the bag's ROS version (for `write`)."""
 
-    def __init__(self, path: str | Path, storage: str = "mcap") -> None:
+    def __init__(self, path: str | Path, storage: str = "mcap", compression: str = "none") -> None:
         from rosbags.rosbag1 import Writer as Writer1
-        from rosbags.rosbag2 import StoragePlugin, Writer as Writer2
+        from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer as Writer2
 
         self.path = Path(path)
         if storage not in ("mcap", "sqlite3", "ros1"):
             raise CloserangeError(f"bag storage {storage!r}: expected mcap, sqlite3 or ros1")
+        allowed = {"mcap": ("none", "zstd"), "sqlite3": ("none",), "ros1": ("none", "lz4", "bz2")}[storage]
+        if compression not in allowed:
+            raise CloserangeError(f"bag compression {compression!r} for {storage}: expected {' or '.join(allowed)}")
         if self.path.exists():
             raise CloserangeError(f"cannot write bag {self.path}: it exists already")
         self.is_ros2 = storage != "ros1"
@@ -863,8 +867,12 @@ class BagWriter:
             if self.is_ros2:
                 plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
                 self._writer = Writer2(self.path, version=8, storage_plugin=plugin)
+                if compression == "zstd":  # chunk compression inside the MCAP file
+                    self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
             else:
                 self._writer = Writer1(self.path)
+                if compression != "none":
+                    self._writer.set_compression(Writer1.CompressionFormat[compression.upper()])
             self._writer.open()
         except Exception as err:
             raise CloserangeError(f"cannot write bag {self.path}: {_one_line(err)}") from None
@@ -879,7 +887,10 @@ class BagWriter:
     def close(self) -> None:
         if self._writer is not None:
             writer, self._writer = self._writer, None
-            writer.close()
+            try:
+                writer.close()
+            except Exception as err:
+                raise CloserangeError(f"cannot finish bag {self.path}: {_one_line(err)}") from None
 
     # -- generic --------------------------------------------------------------------------------
     def header(self, stamp: float, frame_id: str) -> Any:
@@ -904,9 +915,14 @@ class BagWriter:
         have, connection = self._connections[topic]
         if have != msgtype:
             raise CloserangeError(f"bag {self.path}: topic {topic} holds {have}, not {msgtype}")
-        raw = (self.typestore.serialize_cdr(msg, msgtype) if self.is_ros2
-               else self.typestore.serialize_ros1(msg, msgtype))
-        self._writer.write(connection, _stamp_to_ns(stamp), raw)
+        try:
+            raw = (self.typestore.serialize_cdr(msg, msgtype) if self.is_ros2
+                   else self.typestore.serialize_ros1(msg, msgtype))
+            self._writer.write(connection, _stamp_to_ns(stamp), raw)
+        except CloserangeError:
+            raise
+        except Exception as err:
+            raise CloserangeError(f"cannot write {msgtype} on {topic} to bag {self.path}: {_one_line(err)}") from None
 
     # -- sensor data ----------------------------------------------------------------------------
     def _image(self, topic: str, stamp: float, pixels: np.ndarray, encoding: str, frame_id: str) -> None:

@@ -302,6 +302,28 @@ def test_truncated_bag_yields_the_messages_before_the_damage(tmp_path, storage):
     assert counts[-1] == len(full)
 
 
+@pytest.mark.parametrize(("storage", "compression"), [("mcap", "zstd"), ("ros1", "lz4"), ("ros1", "bz2")])
+def test_truncated_compressed_bag(tmp_path, storage, compression):
+    """Whole compressed chunks before the cut are read; the cut chunk is lost."""
+    path = bag_path(tmp_path, storage, "whole")
+    rng = np.random.default_rng(3)
+    with BagWriter(path, storage, compression) as bag:
+        for k in range(3):  # 1.2 MB each: rosbags starts a new chunk after 1 MiB
+            depth = rng.integers(0, 4, (480, 640)).astype(np.float32)
+            depth[0, 0] = k
+            bag.write_depth_image("/d", 1.0 + k, depth, "cam")
+    assert len(read_all(path)) == 3
+    size = storage_file(path).stat().st_size
+    assert size < 3 * 480 * 640 * 4 / 2  # compressed
+    damaged = cut_copy(path, bag_path(tmp_path, storage, "cut"), size - size // 6)
+    got = []
+    with pytest.raises(CloserangeError, match="damaged at message 2"):
+        with open_bag(damaged) as reader:
+            for m in reader.messages():
+                got.append(m.data.array()[0, 0])
+    assert got == [0.0, 1.0]
+
+
 def test_truncated_sqlite_bag_is_an_error(tmp_path):
     path = bag_path(tmp_path, "sqlite3", "whole")
     write_sensor_bag(path, "sqlite3", frames=3)
