@@ -1,0 +1,67 @@
+#pragma once
+//! Fusion of the per-sensor sets into the obstacle set O(t) (SPEC §1.6, paper eq. 3–4).
+//!
+//!   Õ_i  = O_i \ ∪_{j≠i} F_j
+//!   O(t) = C(t) ∩ ∪_i ( P_i ∪ Õ_i )          obstacle: measured or occluded, reachable
+//!   M(t) = C(t) ∩ ∪_i P_i                    measured part of O(t) (M ⊆ O)
+//!   F(t) = C(t) ∩ ∪_i F_i \ O(t)             monitored free space
+//!   unknown = C(t) \ (O(t) ∪ F(t))
+//!
+//! R_i and U_i are not inputs: eq. 2 already removed them from F_i, and space occluded only
+//! by the robot (R_i) is not an obstacle (paper Fig. 5). Space occluded by the robot *and* by an
+//! obstacle lies in O_i, so it is an obstacle unless another sensor sees it free (paper Fig. 6).
+#include <closerange/core/lattice.hpp>
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+namespace closerange::fuse {
+
+//! What a stale sensor (SPEC §1.9: newest frame older than its timeout) contributes.
+enum class StalePolicy {
+  unknown,         //!< SPEC §1.9: no free space, and its old P_i / O_i are dropped too — its space becomes unknown
+  keep_obstacles,  //!< no free space, but its old P_i / O_i still count (more obstacles, never fewer)
+};
+
+struct FusionConfig {
+  StalePolicy stale = StalePolicy::unknown;  //!< SPEC §1.9 reads "its space becomes unknown"
+};
+
+//! One sensor's sets on the lattice, by reference (the classify stage owns them).
+//! Every mask has lattice.size() bytes, nonzero = member. A null P/O/F is the empty set.
+struct SensorSetsView {
+  std::string name;                //!< the sensor's name, for `stale_sensors` and error messages
+  const VoxelMask* P = nullptr;    //!< voxels holding an obstacle point
+  const VoxelMask* O = nullptr;    //!< voxels occupied or occluded by obstacle points (P ⊆ O)
+  const VoxelMask* F = nullptr;    //!< voxels certified free: V_i \ (O_i ∪ R_i ∪ U_i)
+  bool stale = false;              //!< newest frame older than the sensor's timeout
+};
+
+//! The fused sets of one frame. Masks hold 0 or 1 per cell, lattice.size() bytes.
+struct FusionResult {
+  VoxelMask obstacle;   //!< O(t)
+  VoxelMask measured;   //!< M(t) = C ∩ ∪ P_i (a subset of O(t))
+  VoxelMask free;       //!< F(t)
+  std::size_t reachable_voxels = 0;  //!< |C(t)|
+  std::size_t obstacle_voxels = 0;   //!< |O(t)|
+  std::size_t measured_voxels = 0;   //!< |M(t)|
+  std::size_t occluded_voxels = 0;   //!< |O(t) \ M(t)|
+  std::size_t free_voxels = 0;       //!< |F(t)|
+  std::size_t unknown_voxels = 0;    //!< |C(t)| − |O(t)| − |F(t)|
+  std::vector<std::string> stale_sensors;  //!< names of the sensors treated as stale, input order
+};
+
+//! Fuses per-sensor sets (eq. 3–4). `reachable` is C(t). Cost: one pass over the cells of
+//! C(t) in blocks; blocks with no reachable cell are skipped without reading the sensor masks.
+//! Throws std::invalid_argument naming the sensor and set when a mask has the wrong size,
+//! or when more than 255 sensors are given.
+//! Thread safety: a pure function of its inputs.
+FusionResult fuse(const Lattice& lattice, const VoxelMask& reachable, const std::vector<SensorSetsView>& sensors,
+                  const FusionConfig& config = {});
+
+//! The same by direct evaluation of the set formulas, cell by cell: the test oracle.
+FusionResult fuse_reference(const Lattice& lattice, const VoxelMask& reachable,
+                            const std::vector<SensorSetsView>& sensors, const FusionConfig& config = {});
+
+}  // namespace closerange::fuse

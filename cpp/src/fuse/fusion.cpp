@@ -1,0 +1,170 @@
+#include <closerange/fuse/fusion.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cstdint>
+#include <stdexcept>
+
+namespace closerange::fuse {
+namespace {
+
+void check_sizes(const Lattice& lattice, const VoxelMask& reachable, const std::vector<SensorSetsView>& sensors) {
+  if (reachable.size() != lattice.size()) {
+    throw std::invalid_argument("fuse: reachable set C(t) has " + std::to_string(reachable.size()) +
+                                " cells, the lattice " + std::to_string(lattice.size()));
+  }
+  if (sensors.size() > 255) throw std::invalid_argument("fuse: at most 255 sensors (got " + std::to_string(sensors.size()) + ")");
+  for (const SensorSetsView& s : sensors) {
+    const std::pair<const char*, const VoxelMask*> sets[] = {{"P", s.P}, {"O", s.O}, {"F", s.F}};
+    for (const auto& [set_name, mask] : sets) {
+      if (mask != nullptr && mask->size() != lattice.size()) {
+        throw std::invalid_argument("fuse: sensor '" + s.name + "' set " + set_name + " has " +
+                                    std::to_string(mask->size()) + " cells, the lattice " + std::to_string(lattice.size()));
+      }
+    }
+  }
+}
+
+struct Inputs {
+  std::vector<const uint8_t*> free;                            // F_j of every sensor that certifies free space
+  std::vector<std::array<const uint8_t*, 3>> obstacle;         // {P_i, O_i, F_i} of every sensor whose obstacles count
+};
+
+Inputs select_inputs(const std::vector<SensorSetsView>& sensors, const FusionConfig& config, FusionResult& result) {
+  Inputs in;
+  for (const SensorSetsView& s : sensors) {
+    if (s.stale) result.stale_sensors.push_back(s.name);
+    const bool keep_obstacles = !s.stale || config.stale == StalePolicy::keep_obstacles;
+    const uint8_t* F = (!s.stale && s.F != nullptr) ? s.F->data() : nullptr;  // stale: no free space
+    if (F != nullptr) in.free.push_back(F);
+    if (keep_obstacles && (s.P != nullptr || s.O != nullptr)) {
+      in.obstacle.push_back({s.P ? s.P->data() : nullptr, s.O ? s.O->data() : nullptr, F});
+    }
+  }
+  return in;
+}
+
+}  // namespace
+
+FusionResult fuse(const Lattice& lattice, const VoxelMask& reachable, const std::vector<SensorSetsView>& sensors,
+                  const FusionConfig& config) {
+  check_sizes(lattice, reachable, sensors);
+  const std::size_t n = lattice.size();
+  FusionResult result;
+  result.obstacle.assign(n, 0);
+  result.measured.assign(n, 0);
+  result.free.assign(n, 0);
+  const Inputs in = select_inputs(sensors, config, result);
+
+  // Blocks small enough that the per-block accumulators stay in L1; every inner loop is a
+  // branch-free byte loop the compiler vectorises.
+  constexpr std::size_t kBlock = 4096;
+  alignas(64) std::array<uint8_t, kBlock> free_count, obstacle, measured;
+  const uint8_t* C = reachable.data();
+  uint8_t* out_obstacle = result.obstacle.data();
+  uint8_t* out_measured = result.measured.data();
+  uint8_t* out_free = result.free.data();
+  std::size_t n_reach = 0, n_obstacle = 0, n_measured = 0, n_free = 0;
+
+  for (std::size_t begin = 0; begin < n; begin += kBlock) {
+    const std::size_t len = std::min(kBlock, n - begin);
+    const uint8_t* c = C + begin;
+    uint8_t any = 0;
+    for (std::size_t k = 0; k < len; ++k) any |= c[k];
+    if (any == 0) continue;  // nothing reachable here: outputs stay empty
+
+    std::fill_n(free_count.data(), len, uint8_t{0});
+    std::fill_n(obstacle.data(), len, uint8_t{0});
+    std::fill_n(measured.data(), len, uint8_t{0});
+    for (const uint8_t* F : in.free) {
+      const uint8_t* f = F + begin;
+      for (std::size_t k = 0; k < len; ++k) free_count[k] = static_cast<uint8_t>(free_count[k] + (f[k] != 0));
+    }
+    for (const auto& [P, O, F] : in.obstacle) {
+      if (O != nullptr) {
+        const uint8_t* o = O + begin;
+        if (F != nullptr) {
+          // Õ_i = O_i minus what some *other* sensor certifies free: count of F_j over j ≠ i is zero.
+          const uint8_t* f = F + begin;
+          for (std::size_t k = 0; k < len; ++k) {
+            const uint8_t others_free = static_cast<uint8_t>(free_count[k] - (f[k] != 0));
+            obstacle[k] |= static_cast<uint8_t>((o[k] != 0) & (others_free == 0));
+          }
+        } else {
+          for (std::size_t k = 0; k < len; ++k) obstacle[k] |= static_cast<uint8_t>((o[k] != 0) & (free_count[k] == 0));
+        }
+      }
+      if (P != nullptr) {
+        const uint8_t* p = P + begin;
+        for (std::size_t k = 0; k < len; ++k) measured[k] |= static_cast<uint8_t>(p[k] != 0);
+      }
+    }
+    uint32_t s_reach = 0, s_obstacle = 0, s_measured = 0, s_free = 0;
+    for (std::size_t k = 0; k < len; ++k) {
+      const uint8_t in_c = c[k] != 0;
+      const uint8_t o = static_cast<uint8_t>(in_c & (obstacle[k] | measured[k]));
+      const uint8_t m = static_cast<uint8_t>(in_c & measured[k]);
+      const uint8_t f = static_cast<uint8_t>(in_c & (free_count[k] != 0) & (o ^ 1));
+      out_obstacle[begin + k] = o;
+      out_measured[begin + k] = m;
+      out_free[begin + k] = f;
+      s_reach += in_c;
+      s_obstacle += o;
+      s_measured += m;
+      s_free += f;
+    }
+    n_reach += s_reach;
+    n_obstacle += s_obstacle;
+    n_measured += s_measured;
+    n_free += s_free;
+  }
+  result.reachable_voxels = n_reach;
+  result.obstacle_voxels = n_obstacle;
+  result.measured_voxels = n_measured;
+  result.occluded_voxels = n_obstacle - n_measured;
+  result.free_voxels = n_free;
+  result.unknown_voxels = n_reach - n_obstacle - n_free;
+  return result;
+}
+
+FusionResult fuse_reference(const Lattice& lattice, const VoxelMask& reachable, const std::vector<SensorSetsView>& sensors,
+                            const FusionConfig& config) {
+  check_sizes(lattice, reachable, sensors);
+  const std::size_t n = lattice.size();
+  FusionResult result;
+  result.obstacle.assign(n, 0);
+  result.measured.assign(n, 0);
+  result.free.assign(n, 0);
+  auto member = [](const VoxelMask* mask, std::size_t v) { return mask != nullptr && (*mask)[v] != 0; };
+  for (const SensorSetsView& s : sensors) {
+    if (s.stale) result.stale_sensors.push_back(s.name);
+  }
+  for (std::size_t v = 0; v < n; ++v) {
+    if (reachable[v] == 0) continue;
+    ++result.reachable_voxels;
+    bool in_o = false, in_m = false, in_f = false;
+    for (std::size_t i = 0; i < sensors.size(); ++i) {
+      const SensorSetsView& s = sensors[i];
+      if (!s.stale) in_f = in_f || member(s.F, v);
+      if (s.stale && config.stale == StalePolicy::unknown) continue;
+      bool freed_by_other = false;
+      for (std::size_t j = 0; j < sensors.size(); ++j) {
+        if (j != i && !sensors[j].stale && member(sensors[j].F, v)) freed_by_other = true;
+      }
+      const bool o_tilde = member(s.O, v) && !freed_by_other;
+      in_o = in_o || member(s.P, v) || o_tilde;
+      in_m = in_m || member(s.P, v);
+    }
+    result.obstacle[v] = in_o;
+    result.measured[v] = in_m;
+    result.free[v] = in_f && !in_o;
+    result.obstacle_voxels += in_o;
+    result.measured_voxels += in_m;
+    result.free_voxels += in_f && !in_o;
+  }
+  result.occluded_voxels = result.obstacle_voxels - result.measured_voxels;
+  result.unknown_voxels = result.reachable_voxels - result.obstacle_voxels - result.free_voxels;
+  return result;
+}
+
+}  // namespace closerange::fuse

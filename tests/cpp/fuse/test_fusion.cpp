@@ -1,0 +1,150 @@
+#include <closerange/fuse/fusion.hpp>
+#include <gtest/gtest.h>
+
+#include <random>
+#include <string>
+
+namespace closerange::fuse {
+namespace {
+
+// A row of cells along x: masks written as strings, one character per cell ('1' = member).
+VoxelMask row(const std::string& s) {
+  VoxelMask m(s.size());
+  for (std::size_t k = 0; k < s.size(); ++k) m[k] = s[k] == '1';
+  return m;
+}
+std::string str(const VoxelMask& m) {
+  std::string s;
+  for (uint8_t v : m) s += v ? '1' : '0';
+  return s;
+}
+
+Lattice row_lattice(int n) { return Lattice(0.1, Box{Vec3(0, 0, 0), Vec3(0.1 * n, 0.1, 0.1)}); }
+
+// Paper Fig. 5: sensor 1 at the left looks right, sensor 2 at the right looks left.
+// Cells 0..9. Obstacle at cell 3, robot at cell 6.
+// Sensor 1: free 0-2, obstacle at 3 (P), occluded 3..9 by the obstacle (O), its rays never reach the robot.
+// Sensor 2: free 9-7, robot at 6: R 6..0 — the obstacle lies in its robot shadow.
+TEST(Fusion, PaperFig5RobotShadowIsNotObstacleButObstacleShadowIs) {
+  const Lattice lattice = row_lattice(10);
+  const VoxelMask C = row("1111111111");
+  const VoxelMask P1 = row("0001000000"), O1 = row("0001111111"), F1 = row("1110000000");
+  const VoxelMask P2 = row("0000000000"), O2 = row("0000000000"), F2 = row("0000000111");
+  const FusionResult r = fuse(lattice, C, {{"s1", &P1, &O1, &F1, false}, {"s2", &P2, &O2, &F2, false}});
+  // Õ_1 = O_1 \ F_2 = 3..6; the robot shadow of sensor 2 (0..6) alone is never obstacle.
+  EXPECT_EQ(str(r.obstacle), "0001111000");
+  EXPECT_EQ(str(r.measured), "0001000000");
+  EXPECT_EQ(str(r.free), "1110000111");
+  EXPECT_EQ(r.obstacle_voxels, 4u);
+  EXPECT_EQ(r.measured_voxels, 1u);
+  EXPECT_EQ(r.occluded_voxels, 3u);
+  EXPECT_EQ(r.free_voxels, 6u);
+  EXPECT_EQ(r.unknown_voxels, 0u);
+  EXPECT_EQ(r.reachable_voxels, 10u);
+}
+
+// Paper Fig. 6: cells 5..6 are occluded for sensor 1 by an obstacle (cell 2) and lie in the robot's
+// shadow for sensor 2 (robot at cell 7): no sensor sees them free, so they are obstacle. Cells 8-9 lie
+// behind the robot for sensor 1 too but sensor 2 sees them free.
+TEST(Fusion, PaperFig6OccludedByRobotAndObstacleIsObstacle) {
+  const Lattice lattice = row_lattice(10);
+  const VoxelMask C = row("0111111111");  // cell 0 not reachable
+  const VoxelMask P1 = row("0010000000"), O1 = row("0011111111"), F1 = row("1100000000");
+  const VoxelMask P2 = row("0000000000"), O2 = row("0000000000"), F2 = row("0000000011");
+  const FusionResult r = fuse(lattice, C, {{"s1", &P1, &O1, &F1, false}, {"s2", &P2, &O2, &F2, false}});
+  EXPECT_EQ(str(r.obstacle), "0011111100");
+  EXPECT_EQ(str(r.free), "0100000011");  // cell 0 is free for s1 but not reachable
+  EXPECT_EQ(r.unknown_voxels, 0u);
+}
+
+TEST(Fusion, MeasuredCellStaysObstacleEvenWhereAnotherSensorSeesFree) {
+  const Lattice lattice = row_lattice(3);
+  const VoxelMask C = row("111");
+  const VoxelMask P1 = row("010"), O1 = row("011"), F1 = row("100");
+  const VoxelMask F2 = row("111");
+  const FusionResult r = fuse(lattice, C, {{"s1", &P1, &O1, &F1, false}, {"s2", nullptr, nullptr, &F2, false}});
+  EXPECT_EQ(str(r.obstacle), "010");
+  EXPECT_EQ(str(r.free), "101");
+}
+
+TEST(Fusion, StaleSensorContributesNoFreeSpaceAndIsReported) {
+  const Lattice lattice = row_lattice(10);
+  const VoxelMask C = row("1111111111");
+  const VoxelMask P1 = row("0001000000"), O1 = row("0001111111"), F1 = row("1110000000");
+  const VoxelMask F2 = row("0000000111");
+  {
+    // s2 stale: its free space no longer removes s1's shadow.
+    const FusionResult r = fuse(lattice, C, {{"s1", &P1, &O1, &F1, false}, {"s2", nullptr, nullptr, &F2, true}});
+    EXPECT_EQ(str(r.obstacle), "0001111111");
+    EXPECT_EQ(str(r.free), "1110000000");
+    ASSERT_EQ(r.stale_sensors.size(), 1u);
+    EXPECT_EQ(r.stale_sensors[0], "s2");
+  }
+  {
+    // s1 stale under the default policy: its space becomes unknown — no P, O or F from it.
+    const FusionResult r = fuse(lattice, C, {{"s1", &P1, &O1, &F1, true}, {"s2", nullptr, nullptr, &F2, false}});
+    EXPECT_EQ(str(r.obstacle), "0000000000");
+    EXPECT_EQ(str(r.free), "0000000111");
+    EXPECT_EQ(r.unknown_voxels, 7u);
+  }
+  {
+    const FusionResult r = fuse(lattice, C, {{"s1", &P1, &O1, &F1, true}, {"s2", nullptr, nullptr, &F2, false}},
+                                FusionConfig{StalePolicy::keep_obstacles});
+    EXPECT_EQ(str(r.obstacle), "0001111000");
+    EXPECT_EQ(str(r.measured), "0001000000");
+  }
+}
+
+TEST(Fusion, WrongMaskSizeNamesSensorAndSet) {
+  const Lattice lattice = row_lattice(4);
+  const VoxelMask C = row("1111"), bad = row("11");
+  try {
+    fuse(lattice, C, {{"kinect_left", nullptr, &bad, nullptr, false}});
+    FAIL() << "no exception";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("kinect_left"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(" O "), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(fuse(lattice, bad, {}), std::invalid_argument);
+}
+
+TEST(Fusion, MatchesCellByCellOracleOnRandomMasks) {
+  // Several block sizes' worth of cells, sparse reachability so that skipped blocks occur.
+  const Lattice lattice(0.1, Box{Vec3(-1.5, -1.5, 0), Vec3(1.5, 1.5, 1.2)});
+  std::mt19937 rng(7);
+  for (int trial = 0; trial < 4; ++trial) {
+    const std::size_t n = lattice.size();
+    auto random_mask = [&](double p) {
+      std::bernoulli_distribution d(p);
+      VoxelMask m(n);
+      for (auto& v : m) v = d(rng) ? static_cast<uint8_t>(1 + rng() % 200) : 0;  // any nonzero is a member
+      return m;
+    };
+    VoxelMask C = random_mask(0.6);
+    for (std::size_t k = 0; k < n; ++k) if ((k / 4096) % 2 == 1) C[k] = 0;
+    const int sensors = 1 + trial;
+    std::vector<VoxelMask> P, O, F;
+    for (int i = 0; i < sensors; ++i) {
+      P.push_back(random_mask(0.05));
+      O.push_back(random_mask(0.3));
+      F.push_back(random_mask(0.4));
+    }
+    std::vector<SensorSetsView> views;
+    for (int i = 0; i < sensors; ++i) views.push_back({"s" + std::to_string(i), &P[i], &O[i], &F[i], i == 2});
+    for (StalePolicy policy : {StalePolicy::unknown, StalePolicy::keep_obstacles}) {
+      const FusionResult fast = fuse(lattice, C, views, {policy});
+      const FusionResult slow = fuse_reference(lattice, C, views, {policy});
+      EXPECT_EQ(fast.obstacle, slow.obstacle);
+      EXPECT_EQ(fast.measured, slow.measured);
+      EXPECT_EQ(fast.free, slow.free);
+      EXPECT_EQ(fast.obstacle_voxels, slow.obstacle_voxels);
+      EXPECT_EQ(fast.free_voxels, slow.free_voxels);
+      EXPECT_EQ(fast.unknown_voxels, slow.unknown_voxels);
+      EXPECT_EQ(fast.stale_sensors, slow.stale_sensors);
+      EXPECT_EQ(fast.obstacle_voxels, count(fast.obstacle));
+    }
+  }
+}
+
+}  // namespace
+}  // namespace closerange::fuse
