@@ -1,0 +1,164 @@
+#include <closerange/map/obstacle_octree.hpp>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+namespace closerange::map {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path temp_dir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("closerange_map_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+// Random sets with solid clusters (so that pruning happens) and scattered cells.
+struct RandomSets {
+  VoxelMask occupied, free;
+};
+RandomSets random_sets(const Lattice& lattice, uint32_t seed) {
+  std::mt19937 rng(seed);
+  RandomSets s{VoxelMask(lattice.size(), 0), VoxelMask(lattice.size(), 0)};
+  std::uniform_int_distribution<int> pick(0, static_cast<int>(lattice.size()) - 1);
+  for (int k = 0; k < 60; ++k) s.occupied[pick(rng)] = 1;
+  for (int k = 0; k < 200; ++k) s.free[pick(rng)] = 1;  // some overlap occupied: occupied wins
+  const Vec3i d = lattice.dims();
+  for (int z = 0; z < d.z(); ++z)
+    for (int y = 0; y < d.y(); ++y)
+      for (int x = 0; x < d.x(); ++x) {
+        const std::size_t i = lattice.index(lattice.min_cell() + Vec3i(x, y, z));
+        if (x >= 2 && x < 10 && y >= 3 && y < 11 && z < 8) s.free[i] = 1;        // a free slab
+        if (x >= 12 && x < 16 && y >= 4 && y < 8 && z >= 2 && z < 6) s.occupied[i] = 1;  // a solid box
+      }
+  return s;
+}
+
+TEST(ObstacleOctree, BottomUpTreeIsBitIdenticalToOctomapInsertPrune) {
+  // An unaligned box with negative cells, so that partial top-level nodes occur.
+  const Lattice lattice(0.1, Box{Vec3(-0.73, -1.21, -0.05), Vec3(1.12, 0.64, 0.97)});
+  for (uint32_t seed : {1u, 2u, 3u}) {
+    const RandomSets s = random_sets(lattice, seed);
+    const ObstacleOctree ours(lattice, {&s.occupied, &s.free});
+    const auto reference = build_octree_reference(lattice, {&s.occupied, &s.free});
+    std::ostringstream ref_bytes(std::ios::binary);
+    ASSERT_TRUE(reference->writeBinaryConst(ref_bytes));
+    EXPECT_EQ(ours.num_nodes(), reference->size());
+    EXPECT_EQ(ours.num_leaf_nodes(), reference->getNumLeafNodes());
+    EXPECT_EQ(ours.to_bt_bytes(), ref_bytes.str()) << "seed " << seed;
+  }
+}
+
+TEST(ObstacleOctree, BtFileReadByOctomapHoldsTheSamePrunedSets) {
+  const Lattice lattice(0.05, Box{Vec3(-0.4, -0.4, 0.0), Vec3(0.5, 0.3, 0.6)});
+  const RandomSets s = random_sets(lattice, 11);
+  const fs::path dir = temp_dir("read");
+  const fs::path path = dir / "000000.bt";
+  ObstacleOctree(lattice, {&s.occupied, &s.free}).write_bt(path);
+
+  octomap::OcTree tree(path.string());  // OctoMap's own .bt reader
+  ASSERT_GT(tree.size(), 0u);
+  EXPECT_DOUBLE_EQ(tree.getResolution(), 0.05);
+  std::size_t occupied_cells = 0, free_cells = 0;
+  for (std::size_t k = 0; k < lattice.size(); ++k) {
+    const auto key = lattice.octomap_key(lattice.cell(k));
+    const octomap::OcTreeNode* node = tree.search(octomap::OcTreeKey(key.x(), key.y(), key.z()));
+    if (s.occupied[k]) {
+      ASSERT_NE(node, nullptr) << "cell " << k;
+      EXPECT_TRUE(tree.isNodeOccupied(node));
+      ++occupied_cells;
+    } else if (s.free[k]) {
+      ASSERT_NE(node, nullptr);
+      EXPECT_FALSE(tree.isNodeOccupied(node));
+      ++free_cells;
+    } else {
+      EXPECT_EQ(node, nullptr) << "unknown cell " << k << " stored";
+    }
+  }
+  EXPECT_GT(occupied_cells, 0u);
+  EXPECT_GT(free_cells, 0u);
+  // Pruned: fewer leaves than member cells, and no prunable node left (OctoMap's prune is a no-op).
+  EXPECT_LT(tree.getNumLeafNodes(), occupied_cells + free_cells);
+  const std::size_t before = tree.size();
+  tree.prune();
+  EXPECT_EQ(tree.size(), before);
+
+  // Our reader gives back the same sets.
+  const OctreeMasks back = read_bt(path, lattice);
+  for (std::size_t k = 0; k < lattice.size(); ++k) {
+    ASSERT_EQ(back.occupied[k], s.occupied[k] ? 1 : 0) << k;
+    ASSERT_EQ(back.free[k], (!s.occupied[k] && s.free[k]) ? 1 : 0) << k;
+  }
+  EXPECT_EQ(back.outside_cells, 0u);
+  fs::remove_all(dir);
+}
+
+TEST(ObstacleOctree, EmptyAndFullSets) {
+  const Lattice lattice(0.1, Box{Vec3(0, 0, 0), Vec3(0.8, 0.8, 0.8)});  // exactly one depth-13 node
+  const VoxelMask none(lattice.size(), 0), all(lattice.size(), 1);
+  const ObstacleOctree empty(lattice, {&none, &none});
+  EXPECT_EQ(empty.num_nodes(), 0u);
+  const fs::path dir = temp_dir("empty");
+  empty.write_bt(dir / "e.bt");
+  const OctreeMasks e = read_bt(dir / "e.bt", lattice);
+  EXPECT_EQ(count(e.occupied) + count(e.free), 0u);
+  const ObstacleOctree full(lattice, {&all, nullptr});
+  EXPECT_EQ(full.num_leaf_nodes(), 1u);  // the 8×8×8 aligned block pruned to a single leaf
+  EXPECT_EQ(full.num_nodes(), 14u);      // root .. depth 13
+  full.write_bt(dir / "f.bt");
+  EXPECT_EQ(count(read_bt(dir / "f.bt", lattice).occupied), lattice.size());
+  fs::remove_all(dir);
+}
+
+TEST(ObstacleOctree, FrameFilesSeparateMeasuredFromOccluded) {
+  const Lattice lattice(0.1, Box{Vec3(-0.5, -0.5, 0), Vec3(0.5, 0.5, 0.5)});
+  const RandomSets s = random_sets(lattice, 5);
+  VoxelMask measured(lattice.size(), 0), reach(lattice.size(), 1), free(lattice.size(), 0);
+  for (std::size_t k = 0; k < lattice.size(); ++k) {
+    measured[k] = s.occupied[k] && (k % 3 == 0);
+    free[k] = s.free[k] && !s.occupied[k];
+  }
+  const fs::path dir = temp_dir("frame");
+  const FrameOctreePaths paths = write_frame_octrees(dir, 42, lattice, {&s.occupied, &measured, &free, &reach});
+  EXPECT_EQ(paths.obstacle.filename(), "000042.bt");
+  EXPECT_EQ(paths.measured.filename(), "000042.measured.bt");
+  EXPECT_EQ(paths.reach.filename(), "000042.reach.bt");
+  const OctreeMasks o = read_bt(paths.obstacle, lattice), m = read_bt(paths.measured, lattice),
+                    c = read_bt(paths.reach, lattice);
+  EXPECT_EQ(o.occupied, s.occupied);
+  EXPECT_EQ(o.free, free);
+  EXPECT_EQ(m.occupied, measured);
+  EXPECT_EQ(count(m.free), 0u);
+  EXPECT_EQ(count(c.occupied), lattice.size());
+  for (const fs::path& p : {paths.obstacle, paths.measured, paths.reach}) EXPECT_TRUE(fs::exists(p));
+  EXPECT_FALSE(fs::exists(paths.obstacle.string() + ".part"));
+  fs::remove_all(dir);
+}
+
+TEST(ObstacleOctree, ReadErrorsNameTheFile) {
+  const Lattice lattice(0.1, Box{Vec3(0, 0, 0), Vec3(1, 1, 1)});
+  const fs::path dir = temp_dir("errors");
+  auto expect_error = [&](const fs::path& path, const std::string& part) {
+    try {
+      read_bt(path, lattice);
+      FAIL() << "no error for " << path;
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(path.string()), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
+    }
+  };
+  expect_error(dir / "missing.bt", "cannot open");
+  std::ofstream(dir / "junk.bt") << "hello\n";
+  expect_error(dir / "junk.bt", "not an OctoMap");
+  const VoxelMask one(Lattice(0.2, Box{Vec3(0, 0, 0), Vec3(1, 1, 1)}).size(), 1);
+  ObstacleOctree(Lattice(0.2, Box{Vec3(0, 0, 0), Vec3(1, 1, 1)}), {&one, nullptr}).write_bt(dir / "coarse.bt");
+  expect_error(dir / "coarse.bt", "resolution");
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace closerange::map
