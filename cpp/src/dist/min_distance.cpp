@@ -1,0 +1,283 @@
+#include <closerange/dist/min_distance.hpp>
+
+#include "dist/geometry.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace closerange::dist {
+namespace {
+
+constexpr int kBlockShift = 3;  // blocks of 8³ cells
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+struct Nearest {
+  double d2 = kInf;
+  Vec3 robot_point = Vec3::Zero(), obstacle_point = Vec3::Zero();
+};
+
+}  // namespace
+
+ObstacleIndex::ObstacleIndex(const Lattice& lattice, const VoxelMask& obstacle) : lattice_(lattice) {
+  if (obstacle.size() != lattice.size()) {
+    throw std::invalid_argument("min_distance: obstacle set has " + std::to_string(obstacle.size()) +
+                                " cells, the lattice " + std::to_string(lattice.size()));
+  }
+  const std::size_t n = lattice.size();
+  obstacle_.resize(n);
+  std::size_t members = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    obstacle_[k] = obstacle[k] != 0;
+    members += obstacle_[k];
+  }
+  obstacle_voxels_ = members;
+  if (members == 0) return;
+
+  const Vec3i d = lattice.dims();
+  const std::size_t nx = d.x(), sy = nx, sz = nx * static_cast<std::size_t>(d.y());
+  const Vec3i bd((d.x() + 7) >> kBlockShift, (d.y() + 7) >> kBlockShift, (d.z() + 7) >> kBlockShift);
+  std::vector<uint32_t> block_count(static_cast<std::size_t>(bd.prod()) + 1, 0);
+  std::vector<std::pair<uint32_t, uint32_t>> boundary;  // (block, cell index)
+  const uint8_t* m = obstacle_.data();
+  for (int z = 0; z < d.z(); ++z) {
+    for (int y = 0; y < d.y(); ++y) {
+      const std::size_t row = z * sz + y * sy;
+      for (int x = 0; x < d.x(); ++x) {
+        const std::size_t k = row + x;
+        if (!m[k]) continue;
+        const bool is_boundary = x == 0 || x == d.x() - 1 || y == 0 || y == d.y() - 1 || z == 0 || z == d.z() - 1 ||
+                                 !m[k - 1] || !m[k + 1] || !m[k - sy] || !m[k + sy] || !m[k - sz] || !m[k + sz];
+        if (!is_boundary) continue;
+        const uint32_t b = static_cast<uint32_t>(((z >> kBlockShift) * bd.y() + (y >> kBlockShift)) * bd.x() + (x >> kBlockShift));
+        boundary.emplace_back(b, static_cast<uint32_t>(k));
+        ++block_count[b + 1];
+      }
+    }
+  }
+  for (std::size_t b = 1; b < block_count.size(); ++b) block_count[b] += block_count[b - 1];
+  centres_.resize(boundary.size());
+  std::vector<uint32_t> fill(block_count.begin(), block_count.end() - 1);
+  for (const auto& [b, k] : boundary) centres_[fill[b]++] = lattice.centre(lattice.cell(k));
+  for (std::size_t b = 0; b + 1 < block_count.size(); ++b) {
+    if (block_count[b] == block_count[b + 1]) continue;
+    Block block;
+    block.begin = block_count[b];
+    block.end = block_count[b + 1];
+    block.centre_lo = Vec3::Constant(kInf);
+    block.centre_hi = Vec3::Constant(-kInf);
+    for (std::size_t i = block.begin; i < block.end; ++i) {
+      block.centre_lo = block.centre_lo.cwiseMin(centres_[i]);
+      block.centre_hi = block.centre_hi.cwiseMax(centres_[i]);
+    }
+    blocks_.push_back(block);
+  }
+}
+
+bool ObstacleIndex::in_obstacle(const Vec3& p) const {
+  const Vec3i cell = lattice_.cell_of(p);
+  return lattice_.contains(cell) && obstacle_[lattice_.index(cell)] != 0;
+}
+
+namespace {
+
+//! Nearest boundary centre (or box, when `half` > 0: boxes centre ± half) to p, improving `best`
+//! only where nearer than best.d2. Blocks are visited nearest first.
+void search_point(const ObstacleIndex& index, const Vec3& p, double half, Nearest& best, std::vector<std::pair<double, uint32_t>>& order) {
+  const auto& blocks = index.blocks();
+  const auto& centres = index.centres();
+  const Vec3 h = Vec3::Constant(half);
+  order.clear();
+  for (uint32_t b = 0; b < blocks.size(); ++b) {
+    const double lb = geometry::squared_distance_point_box(p, blocks[b].centre_lo - h, blocks[b].centre_hi + h);
+    if (lb < best.d2) order.emplace_back(lb, b);
+  }
+  std::sort(order.begin(), order.end());
+  for (const auto& [lb, b] : order) {
+    if (lb >= best.d2) break;
+    for (std::size_t i = blocks[b].begin; i < blocks[b].end; ++i) {
+      const Vec3& c = centres[i];
+      const double d2 = half > 0.0 ? geometry::squared_distance_point_box(p, c - h, c + h) : (p - c).squaredNorm();
+      if (d2 < best.d2) {
+        best.d2 = d2;
+        best.robot_point = p;
+        best.obstacle_point = half > 0.0 ? geometry::closest_point_box(p, c - h, c + h) : c;
+      }
+    }
+  }
+}
+
+void check_robot(const RobotGeometry& robot) {
+  const auto n = static_cast<std::size_t>(robot.sample_points_base.rows());
+  if (robot.link_of_point.size() != n) {
+    throw std::invalid_argument("min_distance: link_of_point has " + std::to_string(robot.link_of_point.size()) +
+                                " entries, sample_points_base " + std::to_string(n) + " rows");
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    if (robot.link_of_point[i] < 0) throw std::invalid_argument("min_distance: link_of_point[" + std::to_string(i) + "] is negative");
+    if (!robot.sample_points_base.row(static_cast<Eigen::Index>(i)).allFinite()) {
+      throw std::invalid_argument("min_distance: sample_points_base row " + std::to_string(i) + " is not finite");
+    }
+  }
+  for (std::size_t l = 0; l < robot.link_meshes_base.size(); ++l) {
+    const TriangleMesh& mesh = robot.link_meshes_base[l];
+    if (!mesh.vertices.allFinite()) throw std::invalid_argument("min_distance: link_meshes_base[" + std::to_string(l) + "] has a non-finite vertex");
+    if (mesh.faces.size() > 0 && (mesh.faces.minCoeff() < 0 || mesh.faces.maxCoeff() >= mesh.vertices.rows())) {
+      throw std::invalid_argument("min_distance: link_meshes_base[" + std::to_string(l) + "] has a face index out of range");
+    }
+  }
+}
+
+std::size_t link_count(const RobotGeometry& robot) {
+  std::size_t links = std::max(robot.link_meshes_base.size(), robot.link_names.size());
+  for (int l : robot.link_of_point) links = std::max(links, static_cast<std::size_t>(l) + 1);
+  return links;
+}
+
+//! Exact mesh-to-boxes distance of one link, improving `best` (initialised by the caller).
+void search_mesh(const ObstacleIndex& index, const TriangleMesh& mesh, Nearest& best) {
+  if (mesh.faces.rows() == 0) return;
+  const double half = 0.5 * index.lattice().resolution();
+  const Vec3 h = Vec3::Constant(half);
+  for (Eigen::Index v = 0; v < mesh.vertices.rows(); ++v) {
+    const Vec3 p = mesh.vertices.row(v).transpose();
+    if (index.in_obstacle(p)) {
+      best.d2 = 0.0;
+      best.robot_point = best.obstacle_point = p;
+      return;
+    }
+  }
+  const Vec3 mesh_lo = mesh.vertices.colwise().minCoeff().transpose();
+  const Vec3 mesh_hi = mesh.vertices.colwise().maxCoeff().transpose();
+  std::vector<uint32_t> candidates;
+  const auto& blocks = index.blocks();
+  const auto& centres = index.centres();
+  for (uint32_t b = 0; b < blocks.size(); ++b) {
+    if (geometry::squared_distance_box_box(mesh_lo, mesh_hi, blocks[b].centre_lo - h, blocks[b].centre_hi + h) < best.d2) {
+      candidates.push_back(b);
+    }
+  }
+  for (Eigen::Index f = 0; f < mesh.faces.rows() && best.d2 > 0.0; ++f) {
+    const Vec3 a = mesh.vertices.row(mesh.faces(f, 0)).transpose();
+    const Vec3 b = mesh.vertices.row(mesh.faces(f, 1)).transpose();
+    const Vec3 c = mesh.vertices.row(mesh.faces(f, 2)).transpose();
+    const Vec3 lo = a.cwiseMin(b).cwiseMin(c), hi = a.cwiseMax(b).cwiseMax(c);
+    for (uint32_t bi : candidates) {
+      const ObstacleIndex::Block& block = blocks[bi];
+      if (geometry::squared_distance_box_box(lo, hi, block.centre_lo - h, block.centre_hi + h) >= best.d2) continue;
+      for (std::size_t i = block.begin; i < block.end; ++i) {
+        const Vec3 box_lo = centres[i] - h, box_hi = centres[i] + h;
+        if (geometry::squared_distance_box_box(lo, hi, box_lo, box_hi) >= best.d2) continue;
+        Vec3 on_tri, on_box;
+        const double d = geometry::distance_triangle_box(a, b, c, box_lo, box_hi, on_tri, on_box);
+        if (d * d < best.d2) {
+          best.d2 = d * d;
+          best.robot_point = on_tri;
+          best.obstacle_point = on_box;
+        }
+      }
+    }
+  }
+}
+
+}  // namespace
+
+DistanceResult min_distance(const RobotGeometry& robot, const ObstacleIndex& obstacles, const DistanceRequest& request) {
+  check_robot(robot);
+  DistanceResult result;
+  const std::size_t links = link_count(robot);
+  result.links.resize(links);
+  result.obstacle_voxels = obstacles.obstacle_voxels();
+  result.boundary_voxels = obstacles.boundary_voxels();
+  if (obstacles.empty()) return result;
+
+  const Lattice& lattice = obstacles.lattice();
+  const double half = 0.5 * lattice.resolution();
+  std::vector<Nearest> centre(links), bound(links);
+  std::vector<bool> has_samples(links, false);
+  std::vector<std::pair<double, uint32_t>> order;
+  for (Eigen::Index i = 0; i < robot.sample_points_base.rows(); ++i) {
+    const int l = robot.link_of_point[static_cast<std::size_t>(i)];
+    has_samples[l] = true;
+    const Vec3 p = robot.sample_points_base.row(i).transpose();
+    if (obstacles.in_obstacle(p)) {
+      // Its own cell holds the nearest centre of the whole lattice; its box distance is 0.
+      const Vec3 c = lattice.centre(lattice.cell_of(p));
+      if ((p - c).squaredNorm() < centre[l].d2) centre[l] = {(p - c).squaredNorm(), p, c};
+      bound[l] = {0.0, p, p};
+      continue;
+    }
+    search_point(obstacles, p, 0.0, centre[l], order);
+    search_point(obstacles, p, half, bound[l], order);
+  }
+  if (request.compute_bound) {
+    for (std::size_t l = 0; l < robot.link_meshes_base.size(); ++l) search_mesh(obstacles, robot.link_meshes_base[l], bound[l]);
+  }
+
+  Nearest best_centre, best_bound;
+  for (std::size_t l = 0; l < links; ++l) {
+    if (centre[l].d2 < kInf) {
+      result.links[l].min_distance = std::sqrt(centre[l].d2);
+      if (centre[l].d2 < best_centre.d2) {
+        best_centre = centre[l];
+        result.link = static_cast<int>(l);
+      }
+    }
+    if (bound[l].d2 < kInf) {
+      result.links[l].min_distance_bound = std::sqrt(bound[l].d2);
+      if (bound[l].d2 < best_bound.d2) {
+        best_bound = bound[l];
+        result.bound_link = static_cast<int>(l);
+      }
+    }
+  }
+  if (result.link) {
+    result.min_distance = std::sqrt(best_centre.d2);
+    result.robot_point = best_centre.robot_point;
+    result.obstacle_point = best_centre.obstacle_point;
+    if (static_cast<std::size_t>(*result.link) < robot.link_names.size()) result.link_name = robot.link_names[*result.link];
+  }
+  if (result.bound_link) {
+    result.min_distance_bound = std::sqrt(best_bound.d2);
+    result.bound_robot_point = best_bound.robot_point;
+    result.bound_obstacle_point = best_bound.obstacle_point;
+  }
+  return result;
+}
+
+DistanceResult min_distance_brute_force(const RobotGeometry& robot, const Lattice& lattice, const VoxelMask& obstacle) {
+  check_robot(robot);
+  DistanceResult result;
+  const std::size_t links = link_count(robot);
+  result.links.resize(links);
+  std::vector<Vec3> centres;
+  for (std::size_t k = 0; k < obstacle.size(); ++k)
+    if (obstacle[k]) centres.push_back(lattice.centre(lattice.cell(k)));
+  result.obstacle_voxels = centres.size();
+  if (centres.empty()) return result;
+  std::vector<Nearest> best(links);
+  for (Eigen::Index i = 0; i < robot.sample_points_base.rows(); ++i) {
+    const int l = robot.link_of_point[static_cast<std::size_t>(i)];
+    const Vec3 p = robot.sample_points_base.row(i).transpose();
+    for (const Vec3& c : centres) {
+      const double d2 = (p - c).squaredNorm();
+      if (d2 < best[l].d2) best[l] = {d2, p, c};
+    }
+  }
+  double global = kInf;
+  for (std::size_t l = 0; l < links; ++l) {
+    if (best[l].d2 == kInf) continue;
+    result.links[l].min_distance = std::sqrt(best[l].d2);
+    if (best[l].d2 < global) {
+      global = best[l].d2;
+      result.link = static_cast<int>(l);
+      result.min_distance = std::sqrt(best[l].d2);
+      result.robot_point = best[l].robot_point;
+      result.obstacle_point = best[l].obstacle_point;
+    }
+  }
+  return result;
+}
+
+}  // namespace closerange::dist

@@ -1,0 +1,242 @@
+#include <closerange/dist/min_distance.hpp>
+#include <gtest/gtest.h>
+
+#include "dist/geometry.hpp"
+
+#include <cmath>
+#include <random>
+
+namespace closerange::dist {
+namespace {
+
+// A sphere as a subdivided octahedron, vertices on the sphere (a triangle soup).
+TriangleMesh sphere_mesh(const Vec3& centre, double radius, int subdivisions) {
+  std::vector<std::array<Vec3, 3>> tris;
+  const Vec3 X = Vec3::UnitX(), Y = Vec3::UnitY(), Z = Vec3::UnitZ();
+  for (int sx : {-1, 1})
+    for (int sy : {-1, 1})
+      for (int sz : {-1, 1}) tris.push_back({sx * X, sy * Y, sz * Z});
+  for (int s = 0; s < subdivisions; ++s) {
+    std::vector<std::array<Vec3, 3>> next;
+    for (const auto& t : tris) {
+      const Vec3 a = (t[0] + t[1]).normalized(), b = (t[1] + t[2]).normalized(), c = (t[2] + t[0]).normalized();
+      next.push_back({t[0], a, c});
+      next.push_back({a, t[1], b});
+      next.push_back({c, b, t[2]});
+      next.push_back({a, b, c});
+    }
+    tris = next;
+  }
+  TriangleMesh mesh;
+  mesh.vertices.resize(static_cast<Eigen::Index>(3 * tris.size()), 3);
+  mesh.faces.resize(static_cast<Eigen::Index>(tris.size()), 3);
+  for (std::size_t f = 0; f < tris.size(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      mesh.vertices.row(static_cast<Eigen::Index>(3 * f + k)) = (centre + radius * tris[f][k]).transpose();
+      mesh.faces(static_cast<Eigen::Index>(f), k) = static_cast<int32_t>(3 * f + k);
+    }
+  }
+  return mesh;
+}
+
+// Dense samples of a triangle on a barycentric grid of n steps: every point of the triangle is
+// within (longest edge) / n of a sample.
+std::vector<Vec3> dense_samples(const Vec3& a, const Vec3& b, const Vec3& c, int n) {
+  std::vector<Vec3> out;
+  for (int i = 0; i <= n; ++i)
+    for (int j = 0; i + j <= n; ++j) out.push_back(a + (b - a) * (double(i) / n) + (c - a) * (double(j) / n));
+  return out;
+}
+
+Points3 to_points(const std::vector<Vec3>& v) {
+  Points3 p(static_cast<Eigen::Index>(v.size()), 3);
+  for (std::size_t i = 0; i < v.size(); ++i) p.row(static_cast<Eigen::Index>(i)) = v[i].transpose();
+  return p;
+}
+
+TEST(DistanceGeometry, TriangleBoxDistanceAgainstDenseSampling) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int overlapping = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    const Vec3 lo(u(rng), u(rng), u(rng));
+    const Vec3 hi = lo + Vec3(0.1 + 0.5 * std::abs(u(rng)), 0.1 + 0.5 * std::abs(u(rng)), 0.1 + 0.5 * std::abs(u(rng)));
+    const Vec3 a(u(rng), u(rng), u(rng)), b(u(rng), u(rng), u(rng));
+    const Vec3 c = trial % 10 == 0 ? a + 0.5 * (b - a) : Vec3(u(rng), u(rng), u(rng));  // some degenerate
+    Vec3 on_tri, on_box;
+    const double exact = geometry::distance_triangle_box(a, b, c, lo, hi, on_tri, on_box);
+    const int n = 80;
+    double sampled = 1e300;
+    for (const Vec3& p : dense_samples(a, b, c, n)) sampled = std::min(sampled, std::sqrt(geometry::squared_distance_point_box(p, lo, hi)));
+    const double longest = std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
+    EXPECT_LE(exact, sampled + 1e-12) << trial;                 // never above any real pair
+    EXPECT_GE(exact, sampled - longest / n - 1e-12) << trial;   // and within the sampling error
+    EXPECT_NEAR((on_tri - on_box).norm(), exact, exact == 0.0 ? 10.0 : 1e-9);
+    overlapping += exact == 0.0;
+  }
+  EXPECT_GT(overlapping, 10);
+}
+
+struct RandomFrame {
+  Lattice lattice;
+  VoxelMask obstacle;
+  RobotGeometry robot;
+};
+
+RandomFrame random_frame(uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  RandomFrame f{Lattice(0.1, Box{Vec3(-1.0, -1.0, 0.0), Vec3(1.0, 1.0, 1.5)}), {}, {}};
+  f.obstacle.assign(f.lattice.size(), 0);
+  // Blobs (solid, with interior cells) and scattered cells.
+  for (int blob = 0; blob < 3; ++blob) {
+    const Vec3 c(-1.0 + 2.0 * u(rng), -1.0 + 2.0 * u(rng), 1.5 * u(rng));
+    const double radius = 0.1 + 0.3 * u(rng);
+    for (std::size_t k = 0; k < f.lattice.size(); ++k)
+      if ((f.lattice.centre(f.lattice.cell(k)) - c).norm() < radius) f.obstacle[k] = 1;
+  }
+  for (int k = 0; k < 30; ++k) f.obstacle[rng() % f.lattice.size()] = 1;
+  // Three links, each a small sphere; samples = mesh vertices (on the mesh) plus points outside the box.
+  for (int l = 0; l < 3; ++l) {
+    const Vec3 c(-1.2 + 2.4 * u(rng), -1.2 + 2.4 * u(rng), -0.2 + 1.9 * u(rng));
+    f.robot.link_meshes_base.push_back(sphere_mesh(c, 0.05 + 0.1 * u(rng), 1));
+    f.robot.link_names.push_back("link" + std::to_string(l));
+  }
+  std::vector<Vec3> samples;
+  for (int l = 0; l < 3; ++l) {
+    const TriangleMesh& m = f.robot.link_meshes_base[l];
+    for (Eigen::Index v = 0; v < m.vertices.rows(); v += 2) {
+      samples.push_back(m.vertices.row(v).transpose());
+      f.robot.link_of_point.push_back(l);
+    }
+  }
+  f.robot.sample_points_base = to_points(samples);
+  return f;
+}
+
+TEST(MinDistance, CentreDistanceEqualsAllPairsBruteForce) {
+  for (uint32_t seed = 1; seed <= 12; ++seed) {
+    const RandomFrame f = random_frame(seed);
+    const ObstacleIndex index(f.lattice, f.obstacle);
+    const DistanceResult fast = min_distance(f.robot, index, {});
+    const DistanceResult slow = min_distance_brute_force(f.robot, f.lattice, f.obstacle);
+    ASSERT_TRUE(fast.min_distance && slow.min_distance);
+    EXPECT_NEAR(*fast.min_distance, *slow.min_distance, 1e-12) << "seed " << seed;
+    EXPECT_LT(index.boundary_voxels(), index.obstacle_voxels());  // interior cells were pruned
+    ASSERT_EQ(fast.links.size(), 3u);
+    for (int l = 0; l < 3; ++l) EXPECT_NEAR(*fast.links[l].min_distance, *slow.links[l].min_distance, 1e-12);
+    EXPECT_NEAR((*fast.robot_point - *fast.obstacle_point).norm(), *fast.min_distance, 1e-12);
+    EXPECT_EQ(*fast.link_name, "link" + std::to_string(*fast.link));
+  }
+}
+
+TEST(MinDistance, BoundNeverExceedsDenseOracleAndIsTight) {
+  for (uint32_t seed = 1; seed <= 6; ++seed) {
+    const RandomFrame f = random_frame(seed);
+    const ObstacleIndex index(f.lattice, f.obstacle);
+    const DistanceResult fast = min_distance(f.robot, index, {});
+    const double h = 0.05;
+    std::vector<std::pair<Vec3, Vec3>> boxes;
+    for (std::size_t k = 0; k < f.lattice.size(); ++k)
+      if (f.obstacle[k]) {
+        const Vec3 c = f.lattice.centre(f.lattice.cell(k));
+        boxes.emplace_back(c - Vec3::Constant(h), c + Vec3::Constant(h));
+      }
+    double global = 1e300;
+    for (int l = 0; l < 3; ++l) {
+      const TriangleMesh& m = f.robot.link_meshes_base[l];
+      double oracle = 1e300, longest = 0.0;
+      for (Eigen::Index t = 0; t < m.faces.rows(); ++t) {
+        const Vec3 a = m.vertices.row(m.faces(t, 0)).transpose(), b = m.vertices.row(m.faces(t, 1)).transpose(),
+                   c = m.vertices.row(m.faces(t, 2)).transpose();
+        longest = std::max({longest, (b - a).norm(), (c - b).norm(), (a - c).norm()});
+        for (const Vec3& p : dense_samples(a, b, c, 12))
+          for (const auto& [lo, hi] : boxes) oracle = std::min(oracle, geometry::squared_distance_point_box(p, lo, hi));
+      }
+      oracle = std::sqrt(oracle);
+      global = std::min(global, oracle);
+      const double bound = *fast.links[l].min_distance_bound;
+      EXPECT_LE(bound, oracle + 1e-12) << "seed " << seed << " link " << l;
+      EXPECT_GE(bound, oracle - longest / 12 - 1e-12) << "seed " << seed << " link " << l;
+      // The bound is below the centre distance of the same link (boxes contain their centres).
+      EXPECT_LE(bound, *fast.links[l].min_distance + 1e-12);
+    }
+    EXPECT_LE(*fast.min_distance_bound, global + 1e-12);
+    EXPECT_NEAR((*fast.bound_robot_point - *fast.bound_obstacle_point).norm(), *fast.min_distance_bound, 1e-9);
+  }
+}
+
+TEST(MinDistance, SphereBeforeAWall) {
+  const double r = 0.1;
+  const Lattice lattice(r, Box{Vec3(-1.0, -1.0, 0.0), Vec3(1.0, 1.0, 1.0)});
+  VoxelMask wall(lattice.size(), 0);
+  for (std::size_t k = 0; k < lattice.size(); ++k)
+    if (lattice.cell(k).x() == 5) wall[k] = 1;  // the wall's face is the plane x = 0.5
+  const ObstacleIndex index(lattice, wall);
+  for (const double D : {0.31, 0.5, 0.777}) {
+    const double R = 0.2;
+    const Vec3 centre(0.5 - D, 0.03, 0.52);
+    RobotGeometry robot;
+    robot.link_meshes_base.push_back(sphere_mesh(centre, R, 4));
+    // Samples on the sphere, about 2 cm apart (a Fibonacci sphere).
+    const int n = 1200;
+    std::vector<Vec3> s;
+    for (int i = 0; i < n; ++i) {
+      const double z = 1.0 - 2.0 * (i + 0.5) / n, phi = i * M_PI * (3.0 - std::sqrt(5.0));
+      s.push_back(centre + R * Vec3(std::sqrt(1 - z * z) * std::cos(phi), std::sqrt(1 - z * z) * std::sin(phi), z));
+      robot.link_of_point.push_back(0);
+    }
+    robot.sample_points_base = to_points(s);
+    const DistanceResult res = min_distance(robot, index, {});
+    // The inscribed tessellation lies inside the sphere: its distance is at least D − R, and at most
+    // D − R plus the sagitta of its largest face.
+    const double sagitta = R * (1.0 - std::cos(M_PI / 2 / 16) );
+    EXPECT_GE(*res.min_distance_bound, D - R - 1e-12);
+    EXPECT_LE(*res.min_distance_bound, D - R + 2 * sagitta + 1e-12);
+    // The paper's centre distance is within (√3/2)·r (+ the 2 cm sample spacing) of the true distance.
+    EXPECT_LE(std::abs(*res.min_distance - (D - R)), std::sqrt(3.0) / 2 * r + 0.02);
+    EXPECT_NEAR(*res.min_distance, D - R + r / 2, 0.01);  // here: centre plane at 0.55
+    EXPECT_EQ(*res.link, 0);
+  }
+}
+
+TEST(MinDistance, EmptyObstaclesGiveNone) {
+  const RandomFrame f = random_frame(1);
+  const ObstacleIndex index(f.lattice, VoxelMask(f.lattice.size(), 0));
+  const DistanceResult res = min_distance(f.robot, index, {});
+  EXPECT_FALSE(res.min_distance || res.min_distance_bound || res.robot_point || res.obstacle_point || res.link);
+  for (const auto& l : res.links) EXPECT_FALSE(l.min_distance || l.min_distance_bound);
+  EXPECT_EQ(res.obstacle_voxels, 0u);
+}
+
+TEST(MinDistance, RobotInsideObstacleGivesZeroBound) {
+  const Lattice lattice(0.1, Box{Vec3(-1, -1, 0), Vec3(1, 1, 1)});
+  const VoxelMask all(lattice.size(), 1);
+  const ObstacleIndex index(lattice, all);
+  EXPECT_EQ(index.boundary_voxels(), lattice.size() - 18u * 18u * 8u);
+  RobotGeometry robot;
+  robot.link_meshes_base.push_back(sphere_mesh(Vec3(0.01, 0.02, 0.53), 0.1, 1));
+  robot.sample_points_base = to_points({Vec3(0.01, 0.02, 0.53)});
+  robot.link_of_point = {0};
+  const DistanceResult res = min_distance(robot, index, {});
+  EXPECT_EQ(*res.min_distance_bound, 0.0);
+  EXPECT_NEAR(*res.min_distance, (Vec3(0.01, 0.02, 0.53) - Vec3(0.05, 0.05, 0.55)).norm(), 1e-12);
+}
+
+TEST(MinDistance, BadInputNamesTheField) {
+  RandomFrame f = random_frame(2);
+  const ObstacleIndex index(f.lattice, f.obstacle);
+  f.robot.link_of_point.pop_back();
+  EXPECT_THROW(min_distance(f.robot, index, {}), std::invalid_argument);
+  f.robot.link_of_point.push_back(-1);
+  try {
+    min_distance(f.robot, index, {});
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("link_of_point"), std::string::npos);
+  }
+  EXPECT_THROW(ObstacleIndex(f.lattice, VoxelMask(3, 0)), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace closerange::dist
