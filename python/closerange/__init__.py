@@ -2,6 +2,15 @@
 next fraction of a second, and the minimum distance between the robot and that space."""
 
 from closerange._core import Lattice, RobotModel, RobotState
+from closerange.setup import Setup, load_default_setup, load_setup, parse_setup
 
-__all__ = ["Lattice", "RobotModel", "RobotState"]
+__all__ = [
+    "Lattice",
+    "RobotModel",
+    "RobotState",
+    "Setup",
+    "load_default_setup",
+    "load_setup",
+    "parse_setup",
+]
 __version__ = "0.1.0"
