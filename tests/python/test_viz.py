@@ -322,3 +322,21 @@ def test_recording_relogs_a_mesh_that_deforms_and_caps_points(tmp_path):
     assert sizes == [100, 100, 100]
     with pytest.raises(CloserangeError, match="no frames"):
         write_recording([], tmp_path / "none.rrd")
+
+
+def test_recording_stamp_timeline_is_a_timestamp_for_wall_clock_stamps(tmp_path):
+    import dataclasses
+
+    import pyarrow as pa
+
+    from closerange.viz.recording import write_recording
+
+    frames = [dataclasses.replace(make_frame(i, 2, sensors=False), stamp=1.7e9 + 0.1 * i) for i in range(2)]
+    entities = chunks_by_entity(write_recording(frames, tmp_path / "wall.rrd"))
+    batch = [b for b in entities["/world/voxels/measured"] if "stamp" in b.schema.names][0]
+    assert pa.types.is_timestamp(batch.schema.field("stamp").type)
+    seconds = [v.timestamp() for v in batch.column("stamp").to_pylist()]
+    assert np.allclose(seconds, [1.7e9, 1.7e9 + 0.1], atol=1e-3)
+    relative = chunks_by_entity(write_recording([make_frame(0, 2, sensors=False)], tmp_path / "rel.rrd"))
+    batch = [b for b in relative["/world/voxels/measured"] if "stamp" in b.schema.names][0]
+    assert pa.types.is_duration(batch.schema.field("stamp").type)
