@@ -1,0 +1,304 @@
+"""The pipeline as a Python object: setup in, sensor data and joint states in, one fused frame
+out per `update(stamp)` (SPEC §1, §1.9). `closerange run` and `closerange demo` use it.
+
+    monitor = Monitor(load_setup("setup.yaml"))
+    monitor.add_joint_state(stamp, names, positions)
+    monitor.add_sensor_data("kinect_left", stamp, depth_image)
+    result = monitor.update(stamp)      # FrameResult: record(), write_octree(), masks, timings
+
+Sensor data are converted when they arrive (a bad single message raises MessageRejected at
+once) and handed to the C++ pipeline at the next `update`, with the joint state interpolated
+at their capture time.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from closerange import _core
+from closerange.errors import CloserangeError, MessageRejected
+from closerange.joint_history import JointHistory
+from closerange.setup import DepthCameraSetup, LaserScannerSetup, LidarSetup, Setup
+
+#: Over how long a stretch of joint states the joint velocities are estimated [s].
+VELOCITY_WINDOW = 0.05
+#: CameraInfo intrinsics that differ from the setup by more than this are warned about [px].
+INTRINSICS_TOLERANCE = 1e-3
+#: LaserScan geometry that differs from the setup by more than this is rejected [rad].
+ANGLE_TOLERANCE = 1e-5
+
+
+def sensor_model(sensor) -> object:
+    """The C++ projection model of a sensor of the setup."""
+    if isinstance(sensor, DepthCameraSetup):
+        return _core.DepthCamera(sensor.width, sensor.height, sensor.fx, sensor.fy, sensor.cx, sensor.cy,
+                                 sensor.range_min, sensor.range_max)
+    if isinstance(sensor, LaserScannerSetup):
+        return _core.LaserScanner(sensor.angle_min_rad, sensor.angle_increment_rad, sensor.count,
+                                  sensor.range_min, sensor.range_max)
+    if isinstance(sensor, LidarSetup):
+        return _core.Lidar(sensor.azimuth_min_rad, sensor.azimuth_increment_rad, sensor.azimuth_count,
+                           sensor.elevation_min_rad, sensor.elevation_increment_rad, sensor.elevation_count,
+                           sensor.range_min, sensor.range_max)
+    raise TypeError(f"unknown sensor setup {type(sensor).__name__}")
+
+
+def pipeline_config(setup: Setup, *, threads: int = 1, method: str = "projection") -> "_core.PipelineConfig":
+    """The C++ pipeline configuration of a setup."""
+    config = _core.PipelineConfig()
+    robot = setup.robot
+    config.urdf = str(robot.urdf)
+    for name, folder in robot.package_paths.items():
+        config.add_package_path(name, str(folder))
+    config.base_frame = robot.base_frame
+    if robot.platform is not None:
+        p = robot.platform
+        config.set_platform(p.max_velocity_x, p.max_velocity_y, p.max_velocity_yaw)
+    for joint, velocity in robot.joint_velocity.items():
+        config.set_joint_velocity(joint, velocity)
+    config.padding = robot.padding
+    config.sample_spacing = robot.sample_spacing
+    config.horizon = setup.close_range.horizon
+    config.resolution = setup.close_range.resolution
+    config.set_bounds(np.asarray(setup.close_range.bounds_min, float), np.asarray(setup.close_range.bounds_max, float))
+    if setup.floor is not None:
+        config.set_floor(setup.floor.z, setup.floor.margin)
+    config.set_free_space(setup.fusion.free_space)
+    config.set_method(method)
+    config.threads = threads
+    for sensor in setup.sensors:
+        n = sensor.noise
+        config.add_sensor(sensor.name, sensor_model(sensor), sensor.frame, np.asarray(sensor.T_frame_sensor, float),
+                          sensor.invalid, (n.s0, n.s1, n.s2, n.k), sensor.timeout)
+    return config
+
+
+class FrameResult:
+    """One fused frame: what results.jsonl records, the octrees, and the sets as arrays."""
+
+    def __init__(self, pipeline: "_core.Pipeline", raw: "_core.FrameResult"):
+        self._pipeline = pipeline
+        self.raw = raw
+
+    @property
+    def stamp(self) -> float:
+        return self.raw.stamp
+
+    @property
+    def timings_ms(self) -> dict[str, float]:
+        return self.raw.timings_ms
+
+    def record(self) -> dict:
+        """The results.jsonl object of SPEC §3.2 (without `frame`), plain JSON types."""
+        r = self.raw
+        names = self._pipeline.link_names
+        per_link = {names[i]: (None if d is None else round(d, 6)) for i, d, _ in r.link_distances if d is not None}
+        separation = r.separation
+        return {
+            "stamp": r.stamp,
+            "min_distance": _num(r.min_distance),
+            "min_distance_bound": _num(r.min_distance_bound),
+            "robot_point": _vec(r.robot_point),
+            "obstacle_point": _vec(r.obstacle_point),
+            "link": r.link,
+            "link_distances": per_link,
+            "obstacle_voxels": r.obstacle_voxels,
+            "measured_voxels": r.measured_voxels,
+            "free_voxels": r.free_voxels,
+            "reachable_voxels": r.reachable_voxels,
+            "unknown_voxels": r.unknown_voxels,
+            "stale_sensors": list(r.stale_sensors),
+            "robot_speed": round(r.robot_speed, 6),
+            "protective_distance": round(separation["protective_distance"], 6),
+            "speed_factor": round(separation["speed_factor"], 6),
+            "timings_ms": {k: round(v, 4) for k, v in r.timings_ms.items()},
+        }
+
+    def write_octree(self, path: str | Path) -> None:
+        """The obstacle octree (occupied = O(t), free = F(t)) as `path`, and its measured part
+        M(t) = C(t) ∩ ∪ P_i as `<stem>.measured.bt` beside it."""
+        path = Path(path)
+        self.raw.write_octree(str(path))
+        self._pipeline.write_measured(self.raw, str(path.with_name(path.stem + ".measured.bt")))
+
+    def write_reach(self, path: str | Path) -> None:
+        """C(t) as occupied cells of a .bt."""
+        self._pipeline.write_reach(self.raw, str(path))
+
+    def obstacle_mask(self) -> np.ndarray:
+        """O(t), (nz, ny, nx) bool on the lattice."""
+        return self._pipeline.mask(self.raw, "obstacle")
+
+    def measured_mask(self) -> np.ndarray:
+        return self._pipeline.mask(self.raw, "measured")
+
+    def free_mask(self) -> np.ndarray:
+        return self._pipeline.mask(self.raw, "free")
+
+    def reachable_mask(self) -> np.ndarray:
+        return self._pipeline.mask(self.raw, "reachable")
+
+    def min_time(self) -> np.ndarray:
+        return self._pipeline.min_time(self.raw)
+
+    def obstacle_centres(self) -> tuple[np.ndarray, np.ndarray]:
+        """((M, 3) measured, (K, 3) occluded) obstacle voxel centres in B [m]."""
+        return self._pipeline.obstacle_centres(self.raw)
+
+    def free_centres(self) -> np.ndarray:
+        return self._pipeline.free_centres(self.raw)
+
+    def reachable_centres(self) -> np.ndarray:
+        return self._pipeline.reachable_centres(self.raw)
+
+    def robot_meshes(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        return self._pipeline.robot_meshes(self.raw)
+
+    def sensor_points(self, sensor: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """((N, 3) points in B, (N,) uint8 labels 0 none 1 obstacle 2 robot 3 floor, (4, 4) T_base_sensor)."""
+        return self._pipeline.sensor_points(self.raw, sensor)
+
+
+@dataclass
+class _Pending:
+    stamp: float
+    kind: str
+    payload: tuple
+
+
+class Monitor:
+    """The pipeline of SPEC §1 over a stream of joint states and sensor messages."""
+
+    def __init__(self, setup: Setup, *, threads: int = 1, method: str = "projection"):
+        self.setup = setup
+        try:
+            self.pipeline = _core.Pipeline(pipeline_config(setup, threads=threads, method=method))
+        except (ValueError, RuntimeError) as err:
+            raise CloserangeError(f"{setup.path or 'setup'}: {err}") from None
+        self.lattice = self.pipeline.lattice
+        self.joint_names = list(self.pipeline.joint_names)
+        self._history = JointHistory(self.joint_names)
+        self._sensor = {s.name: (i, s) for i, s in enumerate(setup.sensors)}
+        self._pending: dict[int, _Pending] = {}
+        self._camera_info: dict[int, tuple] = {}
+        self.warnings: list[str] = []
+
+    def take_warnings(self) -> list[str]:
+        out, self.warnings = self.warnings, []
+        return out
+
+    def add_joint_state(self, stamp: float, names: list[str], positions: np.ndarray) -> None:
+        try:
+            self._history.add(stamp, list(names), np.asarray(positions, float))
+        except ValueError as err:
+            raise MessageRejected(f"joint state: {err}") from None
+
+    def add_sensor_data(self, sensor: str, stamp: float, data) -> None:
+        """Takes one message of a configured sensor; raises MessageRejected for a bad one."""
+        from closerange import bags
+
+        if sensor not in self._sensor:
+            raise CloserangeError(f"unknown sensor {sensor!r}")
+        index, setup = self._sensor[sensor]
+        if isinstance(data, bags.CameraInfoMsg):
+            self._camera_info_message(index, setup, data)
+            return
+        if isinstance(data, bags.DepthImage):
+            if not isinstance(setup, DepthCameraSetup):
+                raise MessageRejected(f"{sensor}: an Image on a {setup.kind}")
+            if data.width != setup.width or data.height != setup.height:
+                raise MessageRejected(f"{sensor}: image is {data.width}x{data.height}, the setup says "
+                                      f"{setup.width}x{setup.height}")
+            payload = (data.width, data.height, data.encoding, bool(data.is_bigendian), int(data.step), bytes(data.data))
+            self._check_conversion(index, "depth", payload)
+            self._pending[index] = _Pending(stamp, "depth", payload)
+        elif isinstance(data, bags.LaserScanMsg):
+            if not isinstance(setup, LaserScannerSetup):
+                raise MessageRejected(f"{sensor}: a LaserScan on a {setup.kind}")
+            ranges = np.ascontiguousarray(data.ranges, dtype=np.float32)
+            if len(ranges) != setup.count:
+                raise MessageRejected(f"{sensor}: scan has {len(ranges)} beams, the setup says {setup.count}")
+            if (abs(data.angle_min - setup.angle_min_rad) > ANGLE_TOLERANCE
+                    or abs(data.angle_increment - setup.angle_increment_rad) > ANGLE_TOLERANCE):
+                raise MessageRejected(f"{sensor}: scan angles (min {data.angle_min:.6f}, increment "
+                                      f"{data.angle_increment:.6f} rad) differ from the setup "
+                                      f"({setup.angle_min_rad:.6f}, {setup.angle_increment_rad:.6f})")
+            self._pending[index] = _Pending(stamp, "scan", (ranges,))
+        elif isinstance(data, bags.PointCloudMsg):
+            if not isinstance(setup, LidarSetup):
+                raise MessageRejected(f"{sensor}: a PointCloud2 on a {setup.kind}")
+            points = np.ascontiguousarray(data.points, dtype=np.float64).reshape(-1, 3)
+            self._pending[index] = _Pending(stamp, "cloud", (points,))
+        else:
+            raise MessageRejected(f"{sensor}: unsupported message {type(data).__name__}")
+
+    def _check_conversion(self, index: int, kind: str, payload: tuple) -> None:
+        """Converts once now so that a bad message is rejected when it arrives, not at update."""
+        model = sensor_model(self.setup.sensors[index])
+        try:
+            _core.depth_image_to_range(model, *payload)
+        except ValueError as err:
+            raise MessageRejected(f"{self.setup.sensors[index].name}: {err}") from None
+
+    def _camera_info_message(self, index: int, setup, info) -> None:
+        if not isinstance(setup, DepthCameraSetup):
+            raise MessageRejected(f"{setup.name}: a CameraInfo on a {setup.kind}")
+        K = np.asarray(info.K, float).reshape(3, 3)
+        fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
+        if not all(math.isfinite(v) for v in (fx, fy, cx, cy)) or fx <= 0 or fy <= 0:
+            raise MessageRejected(f"{setup.name}: camera info has no usable intrinsics (K = {K.ravel().tolist()})")
+        if (info.width, info.height) != (setup.width, setup.height):
+            raise MessageRejected(f"{setup.name}: camera info is {info.width}x{info.height}, the setup says "
+                                  f"{setup.width}x{setup.height}")
+        values = (fx, fy, cx, cy)
+        if self._camera_info.get(index) == values:
+            return
+        self._camera_info[index] = values
+        ours = (setup.fx, setup.fy, setup.cx, setup.cy)
+        if max(abs(a - b) for a, b in zip(values, ours)) > INTRINSICS_TOLERANCE:
+            self.warnings.append(
+                f"{setup.name}: camera info (fx, fy, cx, cy) = ({fx:.3f}, {fy:.3f}, {cx:.3f}, {cy:.3f}) differs from the "
+                f"setup ({ours[0]:.3f}, {ours[1]:.3f}, {ours[2]:.3f}, {ours[3]:.3f}); using the camera info")
+        camera = _core.DepthCamera(setup.width, setup.height, fx, fy, cx, cy, setup.range_min, setup.range_max)
+        self.pipeline.set_camera_model(index, camera)
+
+    def _joint_velocity(self, stamp: float) -> np.ndarray:
+        q1 = self._history.at(stamp)
+        q0 = self._history.at(stamp - VELOCITY_WINDOW)
+        q_dot = (q1 - q0) / VELOCITY_WINDOW
+        return np.where(np.isfinite(q_dot), q_dot, 0.0)
+
+    def update(self, stamp: float) -> FrameResult:
+        """Fuses one frame at `stamp`; raises CloserangeError before any joint state."""
+        if not len(self._history):
+            raise CloserangeError("no joint state received yet")
+        for index, pending in sorted(self._pending.items()):
+            q_capture = self._history.at(pending.stamp)
+            try:
+                if pending.kind == "depth":
+                    self.pipeline.set_depth_image(index, pending.stamp, *pending.payload, q_capture)
+                elif pending.kind == "scan":
+                    self.pipeline.set_laser_scan(index, pending.stamp, *pending.payload, q_capture)
+                else:
+                    self.pipeline.set_point_cloud(index, pending.stamp, *pending.payload, q_capture)
+            except ValueError as err:
+                self.warnings.append(f"{self.setup.sensors[index].name}: frame at {pending.stamp:.6f} skipped: {err}")
+        self._pending.clear()
+        q = self._history.at(stamp)
+        try:
+            raw = self.pipeline.update(stamp, q, self._joint_velocity(stamp))
+        except ValueError as err:
+            raise CloserangeError(f"frame at {stamp:.6f}: {err}") from None
+        return FrameResult(self.pipeline, raw)
+
+
+def _num(value: float | None) -> float | None:
+    return None if value is None else round(float(value), 6)
+
+
+def _vec(value) -> list[float] | None:
+    return None if value is None else [round(float(v), 6) for v in value]
