@@ -16,28 +16,65 @@ struct Rendering {
   std::vector<int32_t> mesh_id;  //!< index into the meshes rendered, row-major like range.value
 };
 
-//! Renders meshes given in the sensor frame with the sensor's own projection.
-//! Depth cameras: z-buffer rasterisation of pixel centres; scanners: ray casting.
-Rendering render(const sensor::SensorModel& model, const std::vector<TriangleMesh>& meshes_sensor);
+//! Nearest geometry to a point (RayCaster::closest).
+struct Closest {
+  double distance = 0.0;  //!< Euclidean distance from the query point [m]
+  Vec3 point = Vec3::Zero();  //!< closest point on the triangle, in the meshes' frame [m]
+  int32_t mesh = -1;
+  int32_t face = -1;
+};
 
-//! A bounding-volume hierarchy over triangles of several meshes, for ray casting.
-//! Immutable after construction; cast() is thread-safe.
+//! A bounding-volume hierarchy over triangles of several meshes, for ray casting and
+//! closest-point queries. Binned-SAH build (12 bins, leaves of at most 4 triangles), in double
+//! precision. Immutable after construction; cast() and closest() are thread-safe.
+//! Throws std::invalid_argument naming the mesh and face for a face index out of range.
 class RayCaster {
  public:
   explicit RayCaster(const std::vector<TriangleMesh>& meshes);
+
   struct Hit {
     double distance = 0.0;  //!< along the unit direction [m]
     int32_t mesh = -1;
     int32_t face = -1;
   };
   //! First hit along origin + t·direction (direction unit), t in (0, max_distance].
+  //! Both faces of a triangle are hit (no culling).
   std::optional<Hit> cast(const Vec3& origin, const Vec3& direction, double max_distance) const;
+  //! The closest point of all triangles to `point`, if one is within max_distance [m].
+  std::optional<Closest> closest(const Vec3& point, double max_distance) const;
+
+  //! One node: a box over its triangles; a leaf (count > 0) holds triangles [first, first + count)
+  //! of the internal order, an inner node (count == 0) has children first and first + 1.
+  struct Node {
+    Vec3 lo = Vec3::Zero(), hi = Vec3::Zero();
+    int32_t first = 0;
+    int32_t count = 0;
+  };
+  //! The hierarchy, root first; empty when there are no triangles.
+  const std::vector<Node>& nodes() const { return nodes_; }
+  std::size_t triangle_count() const { return v0_.size(); }
 
  private:
-  struct Node;
   std::vector<Node> nodes_;
-  std::vector<Eigen::Vector3f> v0_, e1_, e2_;  // triangles, Möller–Trumbore form
+  std::vector<Vec3> v0_, e1_, e2_;  // triangles, Möller–Trumbore form, in BVH leaf order
   std::vector<int32_t> mesh_of_, face_of_;
 };
+
+//! Renders meshes given in the sensor frame with the sensor's own projection.
+//! Depth camera: z-buffer rasterisation that samples pixel centres exactly (a pixel is covered
+//! iff the ray through its centre hits a triangle at z > 1e-6 m; its value is the exact z of that
+//! intersection); laser scanner and lidar: one BVH ray cast per beam (distance along the unit ray).
+//! No range limits are applied: every hit is reported, also beyond range_max or below range_min.
+//! Throws std::invalid_argument for a bad face index or a model with no rays.
+Rendering render(const sensor::SensorModel& model, const std::vector<TriangleMesh>& meshes_sensor);
+
+//! The same rendering by casting every ray of the model through `caster` (built over meshes in
+//! the sensor frame). For cameras it is the slow reference of the rasteriser.
+Rendering render(const sensor::SensorModel& model, const RayCaster& caster_sensor);
+
+//! Squared distance from p to the triangle (a, b, c), exact (Ericson, Real-Time Collision
+//! Detection §5.1.5); `closest` receives the closest point when given.
+double point_triangle_distance_squared(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c,
+                                       Vec3* closest = nullptr);
 
 }  // namespace closerange::render

@@ -1,0 +1,222 @@
+#include <closerange/render/render.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+namespace closerange::render {
+namespace {
+
+constexpr double kNearClip = 1e-6;  // m: triangles are clipped to z >= this before projection
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+void check_rays(int width, int height) {
+  if (width <= 0 || height <= 0) {
+    throw std::invalid_argument("render: the sensor model has no rays (" + std::to_string(width) + " x " +
+                                std::to_string(height) + ")");
+  }
+}
+
+void check_faces(const std::vector<TriangleMesh>& meshes) {
+  for (std::size_t m = 0; m < meshes.size(); ++m) {
+    const auto nv = meshes[m].vertices.rows();
+    const auto& faces = meshes[m].faces;
+    if (faces.size() == 0) continue;
+    if (faces.minCoeff() < 0 || faces.maxCoeff() >= nv) {
+      throw std::invalid_argument("mesh " + std::to_string(m) + ": a face index is outside [0, " +
+                                  std::to_string(nv) + ")");
+    }
+    if (!meshes[m].vertices.allFinite()) {
+      throw std::invalid_argument("mesh " + std::to_string(m) + ": a vertex is not finite");
+    }
+  }
+}
+
+//! Rasterises one convex polygon (projected vertices, counter- or clockwise) into the z-buffer.
+//! Inverse depth is affine in (u, v): 1/z = wu·u + wv·v + w0 (the triangle's plane).
+struct Rasteriser {
+  const sensor::DepthCamera& camera;
+  std::vector<float>& depth;
+  std::vector<int32_t>& mesh_id;
+
+  void polygon(const std::array<Eigen::Vector2d, 4>& q, int n, double wu, double wv, double w0, int32_t id) {
+    double umin = q[0].x(), umax = umin, vmin = q[0].y(), vmax = vmin;
+    for (int i = 1; i < n; ++i) {
+      umin = std::min(umin, q[i].x());
+      umax = std::max(umax, q[i].x());
+      vmin = std::min(vmin, q[i].y());
+      vmax = std::max(vmax, q[i].y());
+    }
+    if (!(umax >= 0.0 && vmax >= 0.0 && umin <= camera.width - 1 && vmin <= camera.height - 1)) return;
+    // Clamped in double first: near-plane vertices project far outside the image.
+    const int v0 = static_cast<int>(std::ceil(std::max(0.0, vmin)));
+    const int v1 = static_cast<int>(std::floor(std::min(camera.height - 1.0, vmax)));
+    const int u_first = static_cast<int>(std::ceil(std::max(0.0, umin)));
+    const int u_last = static_cast<int>(std::floor(std::min(camera.width - 1.0, umax)));
+    if (v0 > v1 || u_first > u_last) return;
+    // Signed area gives the orientation; edge functions are made non-negative inside.
+    double area = 0.0;
+    for (int i = 0; i < n; ++i) {
+      const auto& a = q[i];
+      const auto& b = q[(i + 1) % n];
+      area += a.x() * b.y() - b.x() * a.y();
+    }
+    if (area == 0.0) return;
+    const double sign = area > 0.0 ? 1.0 : -1.0;
+    // Edge i: E(u, v) = A·u + B·v + C >= 0 inside.
+    std::array<double, 4> A, B, C;
+    for (int i = 0; i < n; ++i) {
+      const auto& a = q[i];
+      const auto& b = q[(i + 1) % n];
+      A[i] = -sign * (b.y() - a.y());
+      B[i] = sign * (b.x() - a.x());
+      C[i] = -(A[i] * a.x() + B[i] * a.y());
+    }
+    const int width = camera.width;
+    for (int v = v0; v <= v1; ++v) {
+      double lo = u_first, hi = u_last;
+      bool empty = false;
+      for (int i = 0; i < n; ++i) {
+        const double r = B[i] * v + C[i];  // A·u + r >= 0
+        if (A[i] > 0.0) {
+          lo = std::max(lo, -r / A[i]);
+        } else if (A[i] < 0.0) {
+          hi = std::min(hi, -r / A[i]);
+        } else if (r < 0.0) {
+          empty = true;
+        }
+      }
+      if (empty || lo > hi) continue;
+      int ua = static_cast<int>(std::ceil(lo));
+      int ub = static_cast<int>(std::floor(hi));
+      // The span from divisions may be off by an ulp at its ends: confirm them with the edge functions.
+      auto inside = [&](int u) {
+        for (int i = 0; i < n; ++i)
+          if (A[i] * u + B[i] * v + C[i] < 0.0) return false;
+        return true;
+      };
+      if (ua - 1 >= u_first && inside(ua - 1)) --ua;
+      if (ub + 1 <= u_last && inside(ub + 1)) ++ub;
+      while (ua <= ub && !inside(ua)) ++ua;
+      while (ub >= ua && !inside(ub)) --ub;
+      const double row_w = wv * v + w0;
+      float* d = depth.data() + static_cast<std::size_t>(v) * width;
+      int32_t* id_row = mesh_id.data() + static_cast<std::size_t>(v) * width;
+      for (int u = ua; u <= ub; ++u) {
+        const double w = wu * u + row_w;
+        if (!(w > 0.0)) continue;
+        const auto z = static_cast<float>(1.0 / w);
+        if (z < d[u]) {
+          d[u] = z;
+          id_row[u] = id;
+        }
+      }
+    }
+  }
+};
+
+Rendering render_camera(const sensor::DepthCamera& camera, const std::vector<TriangleMesh>& meshes) {
+  check_rays(camera.width, camera.height);
+  check_faces(meshes);
+  if (!(camera.fx > 0.0 && camera.fy > 0.0)) throw std::invalid_argument("render: camera fx and fy must be > 0");
+  Rendering out;
+  const auto n = static_cast<std::size_t>(camera.width) * camera.height;
+  out.range.width = camera.width;
+  out.range.height = camera.height;
+  out.range.value.assign(n, std::numeric_limits<float>::infinity());
+  out.mesh_id.assign(n, -1);
+  Rasteriser raster{camera, out.range.value, out.mesh_id};
+  const double fx = camera.fx, fy = camera.fy, cx = camera.cx, cy = camera.cy;
+  std::vector<Eigen::Vector2d> uv;
+  for (std::size_t m = 0; m < meshes.size(); ++m) {
+    const auto& mesh = meshes[m];
+    const auto nv = mesh.vertices.rows();
+    uv.resize(nv);
+    for (Eigen::Index i = 0; i < nv; ++i) {
+      const double z = mesh.vertices(i, 2);
+      if (z >= kNearClip) uv[i] = {fx * mesh.vertices(i, 0) / z + cx, fy * mesh.vertices(i, 1) / z + cy};
+    }
+    for (Eigen::Index f = 0; f < mesh.faces.rows(); ++f) {
+      const int32_t i0 = mesh.faces(f, 0), i1 = mesh.faces(f, 1), i2 = mesh.faces(f, 2);
+      const Vec3 p0 = mesh.vertices.row(i0).transpose();
+      const Vec3 p1 = mesh.vertices.row(i1).transpose();
+      const Vec3 p2 = mesh.vertices.row(i2).transpose();
+      const bool in0 = p0.z() >= kNearClip, in1 = p1.z() >= kNearClip, in2 = p2.z() >= kNearClip;
+      if (!in0 && !in1 && !in2) continue;
+      // Plane n·p = h; along pixel ray z·((u − cx)/fx, (v − cy)/fy, 1): 1/z = (n·ray)/h.
+      const Vec3 normal = (p1 - p0).cross(p2 - p0);
+      const double h = normal.dot(p0);
+      if (!(std::abs(h) > 1e-14 * normal.norm())) continue;  // seen edge-on (or degenerate)
+      const double wu = normal.x() / (fx * h);
+      const double wv = normal.y() / (fy * h);
+      const double w0 = (normal.z() - normal.x() * cx / fx - normal.y() * cy / fy) / h;
+      std::array<Eigen::Vector2d, 4> q;
+      int count = 0;
+      if (in0 && in1 && in2) {
+        q[0] = uv[i0];
+        q[1] = uv[i1];
+        q[2] = uv[i2];
+        count = 3;
+      } else {
+        // Sutherland–Hodgman against z >= kNearClip: a triangle gives at most a quadrilateral.
+        const std::array<Vec3, 3> p{p0, p1, p2};
+        const std::array<bool, 3> in{in0, in1, in2};
+        for (int k = 0; k < 3; ++k) {
+          const Vec3& a = p[k];
+          const Vec3& b = p[(k + 1) % 3];
+          if (in[k]) q[count++] = {fx * a.x() / a.z() + cx, fy * a.y() / a.z() + cy};
+          if (in[k] != in[(k + 1) % 3]) {
+            const double t = (kNearClip - a.z()) / (b.z() - a.z());
+            const Vec3 c = a + t * (b - a);
+            q[count++] = {fx * c.x() / kNearClip + cx, fy * c.y() / kNearClip + cy};
+          }
+        }
+      }
+      raster.polygon(q, count, wu, wv, w0, static_cast<int32_t>(m));
+    }
+  }
+  for (auto& z : out.range.value)
+    if (z == std::numeric_limits<float>::infinity()) z = kNaN;
+  return out;
+}
+
+template <class Model>
+Rendering cast_all(const Model& model, const RayCaster& caster) {
+  const int width = model.width_rays(), height = model.height_rays();
+  check_rays(width, height);
+  Rendering out;
+  out.range.width = width;
+  out.range.height = height;
+  out.range.value.assign(static_cast<std::size_t>(width) * height, kNaN);
+  out.mesh_id.assign(out.range.value.size(), -1);
+  constexpr bool kCamera = std::is_same_v<Model, sensor::DepthCamera>;
+  for (int v = 0; v < height; ++v)
+    for (int u = 0; u < width; ++u) {
+      const Vec3 ray = model.ray(u, v);
+      const double norm = ray.norm();
+      const auto hit = caster.cast(Vec3::Zero(), ray / norm, std::numeric_limits<double>::infinity());
+      if (!hit) continue;
+      const std::size_t i = static_cast<std::size_t>(v) * width + u;
+      // A camera stores z-depth: the ray has z = 1, so z = distance / |ray|.
+      out.range.value[i] = static_cast<float>(kCamera ? hit->distance / norm : hit->distance);
+      out.mesh_id[i] = hit->mesh;
+    }
+  return out;
+}
+
+}  // namespace
+
+Rendering render(const sensor::SensorModel& model, const std::vector<TriangleMesh>& meshes_sensor) {
+  if (const auto* camera = std::get_if<sensor::DepthCamera>(&model)) return render_camera(*camera, meshes_sensor);
+  const RayCaster caster(meshes_sensor);
+  return render(model, caster);
+}
+
+Rendering render(const sensor::SensorModel& model, const RayCaster& caster_sensor) {
+  return std::visit([&](const auto& m) { return cast_all(m, caster_sensor); }, model);
+}
+
+}  // namespace closerange::render

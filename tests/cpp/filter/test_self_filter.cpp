@@ -1,0 +1,227 @@
+#include <closerange/filter/self_filter.hpp>
+#include <closerange/render/render.hpp>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <random>
+
+#include "render/test_meshes.hpp"
+
+namespace closerange::filter {
+namespace {
+
+using sensor::DepthCamera;
+using sensor::LaserScanner;
+using sensor::Lidar;
+using sensor::RangeImage;
+constexpr double kDeg = std::numbers::pi / 180.0;
+constexpr float kNaNf = std::numeric_limits<float>::quiet_NaN();
+
+//! Oracle: distance from p to the nearest triangle of all meshes, by brute force.
+double distance_to_meshes(const Vec3& p, const std::vector<TriangleMesh>& meshes) {
+  double best = std::numeric_limits<double>::infinity();
+  for (const auto& mesh : meshes)
+    for (Eigen::Index f = 0; f < mesh.faces.rows(); ++f)
+      best = std::min(best, render::point_triangle_distance_squared(p, mesh.vertices.row(mesh.faces(f, 0)),
+                                                                    mesh.vertices.row(mesh.faces(f, 1)),
+                                                                    mesh.vertices.row(mesh.faces(f, 2))));
+  return std::sqrt(best);
+}
+
+template <class Model>
+Vec3 ray_point(const Model& model, int u, int v, double value) {
+  const Vec3 ray = model.ray(u, v);
+  return value * (std::is_same_v<Model, DepthCamera> ? ray : ray.normalized());
+}
+
+//! Checks every valid ray against the brute-force oracle; returns how many rays are robot.
+template <class Model>
+int check_against_oracle(const Model& model, const std::vector<TriangleMesh>& meshes_base, const Isometry3& T_base_sensor,
+                         const RangeImage& frame, double padding) {
+  const SelfFilter filter(SelfFilter::Config{padding});
+  const auto out = filter.apply(meshes_base, model, T_base_sensor, frame);
+  int robot = 0;
+  for (int v = 0; v < frame.height; ++v)
+    for (int u = 0; u < frame.width; ++u) {
+      const std::size_t i = static_cast<std::size_t>(v) * frame.width + u;
+      const float m = frame.value[i];
+      if (std::isnan(m)) {
+        EXPECT_EQ(out.label[i], RayLabel::none);
+        continue;
+      }
+      const double d = distance_to_meshes(T_base_sensor * ray_point(model, u, v, m), meshes_base);
+      if (std::abs(d - padding) < 1e-6) continue;  // on the boundary: either label is right
+      const RayLabel expected = d <= padding ? RayLabel::robot : RayLabel::obstacle;
+      EXPECT_EQ(out.label[i], expected) << "ray " << u << "," << v << " distance " << d;
+      robot += expected == RayLabel::robot;
+    }
+  return robot;
+}
+
+TEST(SelfFilter, BoxRobotPointsAtKnownDistances) {
+  // A box robot [-0.2, 0.2]² × [1.8, 2.2] before a camera at the origin of B.
+  const std::vector<TriangleMesh> robot{test::box_mesh(Vec3(-0.2, -0.2, 1.8), Vec3(0.2, 0.2, 2.2))};
+  const auto camera = DepthCamera::from_fov(65, 49, 60.0 * kDeg, 45.0 * kDeg, 0.5, 7.0);  // pixel (32, 24) on the axis
+  const SelfFilter filter(SelfFilter::Config{0.03});
+  RangeImage frame{65, 49, std::vector<float>(65 * 49, 4.0f)};  // a wall at z = 4 behind
+  const std::size_t centre = 24 * 65 + 32;
+  auto label_at = [&](float value) {
+    frame.value[centre] = value;
+    return filter.apply(robot, camera, Isometry3::Identity(), frame).label[centre];
+  };
+  EXPECT_EQ(label_at(1.8f), RayLabel::robot);    // on the surface
+  EXPECT_EQ(label_at(1.78f), RayLabel::robot);   // 2 cm in front: within the padding
+  EXPECT_EQ(label_at(1.76f), RayLabel::obstacle);  // 4 cm in front: just outside
+  // 0.2 m inside the solid: farther than the padding from its surface -> obstacle (the safe side;
+  // a sensor cannot see into the robot).
+  EXPECT_EQ(label_at(2.0f), RayLabel::obstacle);
+  EXPECT_EQ(label_at(1.825f), RayLabel::robot);  // 2.5 cm inside
+  EXPECT_EQ(label_at(2.225f), RayLabel::robot);  // 2.5 cm behind the back face
+  EXPECT_EQ(label_at(2.24f), RayLabel::obstacle);
+  EXPECT_EQ(label_at(kNaNf), RayLabel::none);
+}
+
+TEST(SelfFilter, GrazingRayHittingAWallBehindIsObstacle) {
+  const std::vector<TriangleMesh> robot{test::box_mesh(Vec3(-0.2, -0.2, 1.8), Vec3(0.2, 0.2, 2.2))};
+  const auto camera = DepthCamera::from_fov(321, 241, 60.0 * kDeg, 45.0 * kDeg, 0.5, 7.0);
+  // The first column whose centre ray passes beside the box's front edge x = 0.2, z = 1.8.
+  const int u = static_cast<int>(std::floor(camera.project(Vec3(0.2, 0.0, 1.8))->u)) + 1, v = 120;
+  const Vec3 ray = camera.ray(u, v);
+  ASSERT_GT(ray.x() * 1.8, 0.2);   // the ray misses the box...
+  ASSERT_LT(ray.x() * 1.8, 0.21);  // ...but passes within the padding of its front edge
+  RangeImage frame{321, 241, std::vector<float>(321 * 241, 4.0f)};
+  const SelfFilter filter(SelfFilter::Config{0.03});
+  const std::size_t i = static_cast<std::size_t>(v) * 321 + u;
+  EXPECT_EQ(filter.apply(robot, camera, Isometry3::Identity(), frame).label[i], RayLabel::obstacle);
+  frame.value[i] = 1.9f;  // a point beside the box's side, within the padding: robot
+  ASSERT_LT(1.9 * ray.x() - 0.2, 0.03);
+  EXPECT_EQ(filter.apply(robot, camera, Isometry3::Identity(), frame).label[i], RayLabel::robot);
+  frame.value[i] = 2.5f;  // behind the box, beside its back edge by more than the padding
+  ASSERT_GT(std::hypot(2.5 * ray.x() - 0.2, 2.5 - 2.2), 0.03);
+  EXPECT_EQ(filter.apply(robot, camera, Isometry3::Identity(), frame).label[i], RayLabel::obstacle);
+}
+
+TEST(SelfFilter, CandidatesNeverMissARobotPointVersusOracle) {
+  // A robot of boxes, spheres and cylinders; a camera looking at it from a pose in B; measurements
+  // are the robot's depth offset by up to ±3 padding, holes, and a wall behind.
+  std::mt19937 rng(42);
+  const double padding = 0.04;
+  std::vector<TriangleMesh> robot{test::box_mesh(Vec3(-0.3, -0.2, 0.0), Vec3(0.3, 0.2, 0.6)),
+                                  test::sphere_mesh(Vec3(0.0, 0.0, 0.9), 0.15, 10, 20),
+                                  test::cylinder_mesh(Vec3(0.25, 0.1, 0.0), 0.05, 0.6, 1.2, 16)};
+  Isometry3 T_base_cam = Isometry3::Identity();
+  // Optical frame looking along -x of B from (2, 0.3, 0.8): z_cam = -x_B, x_cam = y_B... as a rotation.
+  Eigen::Matrix3d R;
+  R.col(2) = Vec3(-1, -0.1, -0.05).normalized();
+  R.col(0) = Vec3(0, 0, 1).cross(R.col(2)).normalized() * -1.0;
+  R.col(1) = R.col(2).cross(R.col(0));
+  T_base_cam.linear() = R;
+  T_base_cam.translation() = Vec3(2.0, 0.3, 0.8);
+  const auto camera = DepthCamera::from_fov(160, 120, 57.0 * kDeg, 43.0 * kDeg, 0.6, 7.0);
+  std::vector<TriangleMesh> robot_cam;
+  for (const auto& m : robot) robot_cam.push_back(transformed(m, T_base_cam.inverse()));
+  const auto rendered = render::render(camera, robot_cam);
+  std::uniform_real_distribution<double> offset(-3.0 * padding, 3.0 * padding), unit(0.0, 1.0);
+  RangeImage frame{160, 120, std::vector<float>(160 * 120)};
+  for (std::size_t i = 0; i < frame.value.size(); ++i) {
+    const float r = rendered.range.value[i];
+    frame.value[i] = unit(rng) < 0.05 ? kNaNf : std::isnan(r) ? 3.5f : static_cast<float>(r + offset(rng));
+  }
+  // Also points in the air around the robot's silhouette.
+  for (std::size_t i = 0; i < frame.value.size(); i += 3)
+    if (std::isnan(rendered.range.value[i]) && unit(rng) < 0.5) frame.value[i] = static_cast<float>(1.2 + 1.2 * unit(rng));
+  const int robot_rays = check_against_oracle(camera, robot, T_base_cam, frame, padding);
+  EXPECT_GT(robot_rays, 1000);
+}
+
+TEST(SelfFilter, LaserTooCloseReturns) {
+  // A scanner at the origin; a robot box just in front of beam 0° (x in [0.02, 0.3]).
+  const LaserScanner scanner{-90.0 * kDeg, 1.0 * kDeg, 181, 0.05, 8.0};
+  const std::vector<TriangleMesh> robot{test::box_mesh(Vec3(0.02, -0.05, -0.1), Vec3(0.3, 0.05, 0.1))};
+  RangeImage frame{181, 1, std::vector<float>(181, 5.0f)};
+  frame.value[90] = 0.03f;   // too close, 1 cm inside the robot box: robot, moved to range min
+  frame.value[0] = 0.01f;    // too close at -90°: (0, -0.01, 0), 0.02 from the box, beyond the padding
+  frame.value[180] = 0.0f;   // a zero return: too close, at the origin
+  frame.value[10] = kNaNf;
+  const SelfFilter filter(SelfFilter::Config{0.015});
+  const auto out = filter.apply(robot, scanner, Isometry3::Identity(), frame);
+  EXPECT_EQ(out.label[90], RayLabel::robot);
+  EXPECT_FLOAT_EQ(out.range.value[90], 0.05f);
+  EXPECT_EQ(out.label[0], RayLabel::obstacle);
+  EXPECT_FLOAT_EQ(out.range.value[0], 0.05f);
+  EXPECT_EQ(out.label[180], RayLabel::obstacle);
+  EXPECT_FLOAT_EQ(out.range.value[180], 0.05f);
+  EXPECT_EQ(out.label[10], RayLabel::none);
+  EXPECT_TRUE(std::isnan(out.range.value[10]));
+  EXPECT_EQ(out.label[45], RayLabel::obstacle);
+  EXPECT_FLOAT_EQ(out.range.value[45], 5.0f);
+}
+
+TEST(SelfFilter, LaserAndLidarAgainstOracle) {
+  std::mt19937 rng(9);
+  const double padding = 0.03;
+  const std::vector<TriangleMesh> robot{test::cylinder_mesh(Vec3(0.6, 0.0, -0.5), 0.2, -0.5, 0.5, 24),
+                                        test::box_mesh(Vec3(-0.5, -0.8, -0.2), Vec3(-0.2, 0.9, 0.3)),
+                                        test::sphere_mesh(Vec3(-0.1, 0.5, 0.1), 0.1, 8, 16)};
+  std::uniform_real_distribution<double> offset(-3.0 * padding, 3.0 * padding), unit(0.0, 1.0);
+  Isometry3 T_base_sensor = Isometry3::Identity();
+  T_base_sensor.linear() = Eigen::AngleAxisd(0.3, Vec3::UnitZ()).toRotationMatrix();
+  T_base_sensor.translation() = Vec3(0.05, 0.02, 0.01);
+  std::vector<TriangleMesh> robot_sensor;
+  for (const auto& m : robot) robot_sensor.push_back(transformed(m, T_base_sensor.inverse()));
+  auto frame_of = [&](const sensor::SensorModel& model) {
+    const auto rendered = render::render(model, robot_sensor);
+    RangeImage frame = rendered.range;
+    for (auto& value : frame.value)
+      value = std::isnan(value) ? static_cast<float>(0.3 + 2.0 * unit(rng)) : static_cast<float>(value + offset(rng));
+    return frame;
+  };
+  const LaserScanner scanner{-135.0 * kDeg, 0.5 * kDeg, 541, 0.05, 8.0};
+  EXPECT_GT(check_against_oracle(scanner, robot, T_base_sensor, frame_of(scanner), padding), 50);
+  const Lidar lidar{-180.0 * kDeg, 1.0 * kDeg, 360, -15.0 * kDeg, 2.0 * kDeg, 16, 0.2, 10.0};
+  EXPECT_GT(check_against_oracle(lidar, robot, T_base_sensor, frame_of(lidar), padding), 500);
+}
+
+TEST(SelfFilter, FloorLabelling) {
+  // A camera 1 m above the floor looking straight down; a robot box standing on the floor.
+  Isometry3 T_base_cam = Isometry3::Identity();
+  T_base_cam.linear() = Eigen::AngleAxisd(std::numbers::pi, Vec3::UnitX()).toRotationMatrix();  // z_cam = -z_B
+  T_base_cam.translation() = Vec3(0, 0, 1.0);
+  const auto camera = DepthCamera::from_fov(41, 41, 60.0 * kDeg, 60.0 * kDeg, 0.3, 7.0);  // centre pixel (20, 20)
+  const std::vector<TriangleMesh> robot{test::box_mesh(Vec3(0.1, -0.1, 0.0), Vec3(0.3, 0.1, 0.5))};
+  RangeImage frame{41, 41, std::vector<float>(41 * 41, 1.0f)};  // the floor everywhere
+  const std::size_t centre = 20 * 41 + 20;
+  frame.value[centre] = 0.97f;  // 3 cm above the floor, on the optical axis
+  const std::size_t on_robot = 20 * 41 + 20 + static_cast<std::size_t>(std::lround(0.2 / 0.5 * camera.fx));
+  frame.value[on_robot] = 0.5f;  // the box's top face
+  frame.value[0] = 0.9f;         // 10 cm above the floor: obstacle
+  const SelfFilter filter(SelfFilter::Config{0.03});
+  const auto out = filter.apply(robot, camera, T_base_cam, frame, Floor{0.0, 0.05});
+  EXPECT_EQ(out.label[centre], RayLabel::floor);
+  EXPECT_EQ(out.label[5 * 41 + 3], RayLabel::floor);
+  EXPECT_EQ(out.label[on_robot], RayLabel::robot);
+  EXPECT_EQ(out.label[0], RayLabel::obstacle);
+  // Without a floor, the floor is an obstacle.
+  EXPECT_EQ(filter.apply(robot, camera, T_base_cam, frame).label[centre], RayLabel::obstacle);
+  // Floor next to the robot (within the padding of its base) is robot: robot wins.
+  const std::size_t beside = 20 * 41 + 20 + static_cast<std::size_t>(std::lround(0.09 / 1.0 * camera.fx));
+  const double x_beside = camera.ray(static_cast<int>(beside - 20 * 41), 20).x();
+  if (x_beside > 0.07 && x_beside < 0.1) EXPECT_EQ(out.label[beside], RayLabel::robot);
+}
+
+TEST(SelfFilter, BadInputThrows) {
+  EXPECT_THROW(SelfFilter(SelfFilter::Config{-0.01}), std::invalid_argument);
+  EXPECT_THROW(SelfFilter(SelfFilter::Config{std::nan("")}), std::invalid_argument);
+  const SelfFilter filter(SelfFilter::Config{0.03});
+  const auto camera = DepthCamera::from_fov(8, 6, 1.0, 1.0, 0.5, 5.0);
+  EXPECT_THROW(filter.apply({}, camera, Isometry3::Identity(), RangeImage{8, 5, std::vector<float>(40, 1.0f)}),
+               std::invalid_argument);
+  // No robot geometry: every valid ray is obstacle.
+  const auto out = filter.apply({TriangleMesh{}}, camera, Isometry3::Identity(), RangeImage{8, 6, std::vector<float>(48, 1.0f)});
+  for (auto label : out.label) EXPECT_EQ(label, RayLabel::obstacle);
+}
+
+}  // namespace
+}  // namespace closerange::filter

@@ -1,0 +1,256 @@
+#include <closerange/render/render.hpp>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include "render/test_meshes.hpp"
+
+namespace closerange::render {
+namespace {
+
+using sensor::DepthCamera;
+using sensor::LaserScanner;
+using sensor::Lidar;
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+DepthCamera kinect() { return DepthCamera::from_fov(640, 480, 57.0 * kDeg, 43.0 * kDeg, 0.6, 7.0); }
+
+TEST(Render, NoMeshesGivesNothing) {
+  const auto r = render(kinect(), std::vector<TriangleMesh>{});
+  ASSERT_EQ(r.range.value.size(), 640u * 480u);
+  for (std::size_t i = 0; i < r.range.value.size(); ++i) {
+    EXPECT_TRUE(std::isnan(r.range.value[i]));
+    EXPECT_EQ(r.mesh_id[i], -1);
+  }
+}
+
+TEST(Render, PlaneAtKnownDistanceGivesExactDepth) {
+  const auto r = render(kinect(), {test::plane_mesh(2.5, 10.0)});
+  for (std::size_t i = 0; i < r.range.value.size(); ++i) {
+    ASSERT_FLOAT_EQ(r.range.value[i], 2.5f) << i;
+    ASSERT_EQ(r.mesh_id[i], 0);
+  }
+}
+
+TEST(Render, TiltedPlaneDepthIsExactAlongEveryPixelRay) {
+  // Plane through (0, 0, 2) with normal n: z(u, v) = (n·p0) / (n·ray(u, v)).
+  TriangleMesh mesh = test::plane_mesh(0.0, 20.0);
+  const Eigen::AngleAxisd tilt(0.4, Vec3(1, 0.5, 0).normalized());
+  Isometry3 T = Isometry3::Identity();
+  T.linear() = tilt.toRotationMatrix();
+  T.translation() = Vec3(0, 0, 2);
+  mesh = transformed(mesh, T);
+  const Vec3 n = T.linear() * Vec3::UnitZ();
+  const auto camera = kinect();
+  const auto r = render(camera, {mesh});
+  for (int v = 0; v < camera.height; v += 7)
+    for (int u = 0; u < camera.width; u += 5) {
+      const double expected = n.dot(Vec3(0, 0, 2)) / n.dot(camera.ray(u, v));
+      EXPECT_NEAR(r.range.value[v * camera.width + u], expected, 1e-6 * expected) << u << "," << v;
+    }
+}
+
+TEST(Render, BoxGivesItsSilhouette) {
+  // Box [-a, a] x [-b, b] x [z0, z1] on the optical axis: pixel covered iff its ray meets the front face.
+  const double a = 0.31, b = 0.17, z0 = 1.5, z1 = 2.2;
+  const auto camera = kinect();
+  const auto r = render(camera, {test::box_mesh(Vec3(-a, -b, z0), Vec3(a, b, z1))});
+  int covered = 0;
+  for (int v = 0; v < camera.height; ++v)
+    for (int u = 0; u < camera.width; ++u) {
+      const Vec3 ray = camera.ray(u, v);
+      const bool inside = std::abs(ray.x()) * z0 <= a && std::abs(ray.y()) * z0 <= b;
+      const float value = r.range.value[v * camera.width + u];
+      if (inside) {
+        ++covered;
+        EXPECT_NEAR(value, z0, 1e-6) << u << "," << v;
+      } else {
+        EXPECT_TRUE(std::isnan(value)) << u << "," << v;
+      }
+    }
+  EXPECT_GT(covered, 1000);
+}
+
+TEST(Render, TriangleCrossingTheNearPlaneIsClipped) {
+  // A large triangle reaching behind the camera: the part in front renders, with exact depths.
+  TriangleMesh mesh;
+  mesh.vertices.resize(3, 3);
+  mesh.vertices << -3.0, -2.0, -1.0, 3.0, -2.0, -1.0, 0.0, 2.5, 4.0;
+  mesh.faces.resize(1, 3);
+  mesh.faces << 0, 1, 2;
+  const auto camera = kinect();
+  const auto r = render(camera, {mesh});
+  const RayCaster caster({mesh});
+  const auto reference = render(camera, caster);
+  int covered = 0;
+  for (std::size_t i = 0; i < r.range.value.size(); ++i) {
+    ASSERT_EQ(std::isnan(r.range.value[i]), std::isnan(reference.range.value[i])) << i;
+    if (std::isnan(r.range.value[i])) continue;
+    ++covered;
+    EXPECT_NEAR(r.range.value[i], reference.range.value[i], 1e-4);
+  }
+  EXPECT_GT(covered, 10000);
+}
+
+TEST(Render, RasteriserEqualsRayCasterOnRandomScene) {
+  std::mt19937 rng(7);
+  std::vector<TriangleMesh> meshes;
+  for (int m = 0; m < 5; ++m) meshes.push_back(test::random_triangles(200, Vec3(-2, -1.5, -0.5), Vec3(2, 1.5, 6), 0.4, rng));
+  const auto camera = DepthCamera::from_fov(200, 150, 60.0 * kDeg, 45.0 * kDeg, 0.3, 8.0);
+  const auto r = render(camera, meshes);
+  const auto reference = render(camera, RayCaster(meshes));
+  int covered = 0, disagree = 0;
+  for (std::size_t i = 0; i < r.range.value.size(); ++i) {
+    const bool hit = !std::isnan(r.range.value[i]), hit_ref = !std::isnan(reference.range.value[i]);
+    if (hit != hit_ref) ++disagree;
+    if (!hit || !hit_ref) continue;
+    ++covered;
+    ASSERT_NEAR(r.range.value[i], reference.range.value[i], 1e-4) << i;
+    EXPECT_EQ(r.mesh_id[i], reference.mesh_id[i]) << i;
+  }
+  EXPECT_GT(covered, 5000);
+  EXPECT_EQ(disagree, 0);
+}
+
+TEST(Render, LaserAgainstCylinderGivesChordDistances) {
+  // Cylinder of radius R at distance d on x: beam at angle φ hits at d·cos φ − sqrt(R² − d² sin² φ).
+  const double R = 0.5, d = 2.0;
+  const int segments = 4096;
+  const LaserScanner scanner{-30.0 * kDeg, 0.25 * kDeg, 241, 0.05, 8.0};
+  const auto r = render(scanner, {test::cylinder_mesh(Vec3(d, 0, 0), R, -1.0, 1.0, segments)});
+  int hits = 0;
+  for (int k = 0; k < scanner.count; ++k) {
+    const double phi = scanner.angle_min + k * scanner.angle_increment;
+    const double disc = R * R - d * d * std::sin(phi) * std::sin(phi);
+    const float value = r.range.value[k];
+    if (disc > 0.01 * R * R) {
+      ++hits;
+      const double expected = d * std::cos(phi) - std::sqrt(disc);
+      // The polygon is inscribed: its hit is never nearer, and at most the sagitta / cos(incidence) farther.
+      const double sagitta = R * (1.0 - std::cos(std::numbers::pi / segments));
+      EXPECT_GE(value, expected - 1e-6) << k;
+      EXPECT_LE(value, expected + 10.0 * sagitta + 1e-6) << k;
+      EXPECT_EQ(r.mesh_id[k], 0);
+    } else if (disc < -0.01 * R * R) {
+      EXPECT_TRUE(std::isnan(value)) << k;
+    }
+  }
+  EXPECT_GT(hits, 40);
+}
+
+TEST(Render, LidarAgainstBoxAroundIt) {
+  // A lidar inside a cube of half size h: every beam's distance is h / max |component of its direction|.
+  const Lidar lidar{-180.0 * kDeg, 2.0 * kDeg, 180, -15.0 * kDeg, 2.0 * kDeg, 16, 0.2, 10.0};
+  const double h = 3.0;
+  const auto r = render(lidar, {test::box_mesh(Vec3::Constant(-h), Vec3::Constant(h))});
+  for (int v = 0; v < lidar.elevation_count; ++v)
+    for (int u = 0; u < lidar.azimuth_count; ++u) {
+      const Vec3 ray = lidar.ray(u, v);
+      EXPECT_NEAR(r.range.value[v * lidar.azimuth_count + u], h / ray.cwiseAbs().maxCoeff(), 1e-5);
+    }
+}
+
+TEST(Render, BadFaceIndexThrows) {
+  TriangleMesh mesh = test::plane_mesh(1.0, 1.0);
+  mesh.faces(1, 2) = 9;
+  EXPECT_THROW(render(kinect(), {mesh}), std::invalid_argument);
+  EXPECT_THROW(RayCaster({mesh}), std::invalid_argument);
+  EXPECT_THROW(render(DepthCamera{}, {test::plane_mesh(1.0, 1.0)}), std::invalid_argument);  // no intrinsics
+}
+
+TEST(RayCaster, CastEqualsBruteForceOnRandomRays) {
+  std::mt19937 rng(11);
+  const auto mesh = test::random_triangles(500, Vec3(-1, -1, -1), Vec3(1, 1, 1), 0.3, rng);
+  const RayCaster caster({mesh});
+  std::normal_distribution<double> normal;
+  for (int trial = 0; trial < 300; ++trial) {
+    const Vec3 origin(2 * normal(rng), 2 * normal(rng), 2 * normal(rng));
+    const Vec3 direction = Vec3(normal(rng), normal(rng), normal(rng)).normalized();
+    double best = std::numeric_limits<double>::infinity();
+    for (Eigen::Index f = 0; f < mesh.faces.rows(); ++f) {
+      // Brute force: plane intersection + barycentric inside test.
+      const Vec3 a = mesh.vertices.row(mesh.faces(f, 0)), b = mesh.vertices.row(mesh.faces(f, 1)),
+                 c = mesh.vertices.row(mesh.faces(f, 2));
+      const Vec3 n = (b - a).cross(c - a);
+      const double denom = n.dot(direction);
+      if (denom == 0.0) continue;
+      const double t = n.dot(a - origin) / denom;
+      if (!(t > 0.0)) continue;
+      const Vec3 p = origin + t * direction;
+      if (n.dot((b - a).cross(p - a)) >= 0 && n.dot((c - b).cross(p - b)) >= 0 && n.dot((a - c).cross(p - c)) >= 0)
+        best = std::min(best, t);
+    }
+    const auto hit = caster.cast(origin, direction, 100.0);
+    if (std::isinf(best)) {
+      EXPECT_FALSE(hit) << trial;
+    } else {
+      ASSERT_TRUE(hit) << trial;
+      EXPECT_NEAR(hit->distance, best, 1e-9);
+    }
+  }
+}
+
+TEST(RayCaster, MaxDistanceAndAxisAlignedRays) {
+  const RayCaster caster({test::box_mesh(Vec3(-1, -1, -1), Vec3(1, 1, 1))});
+  const auto hit = caster.cast(Vec3(0, 0, -5), Vec3::UnitZ(), 10.0);
+  ASSERT_TRUE(hit);
+  EXPECT_DOUBLE_EQ(hit->distance, 4.0);
+  EXPECT_FALSE(caster.cast(Vec3(0, 0, -5), Vec3::UnitZ(), 3.9));
+  EXPECT_FALSE(caster.cast(Vec3(0, 0, -5), -Vec3::UnitZ(), 10.0));
+  EXPECT_FALSE(RayCaster({}).cast(Vec3::Zero(), Vec3::UnitX(), 1.0));
+}
+
+TEST(RayCaster, PointTriangleDistanceEqualsDenseSampling) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  for (int trial = 0; trial < 200; ++trial) {
+    const Vec3 a(uni(rng), uni(rng), uni(rng)), b(uni(rng), uni(rng), uni(rng)), c(uni(rng), uni(rng), uni(rng));
+    const Vec3 p = 2.0 * Vec3(uni(rng), uni(rng), uni(rng));
+    Vec3 q;
+    const double d = std::sqrt(point_triangle_distance_squared(p, a, b, c, &q));
+    EXPECT_NEAR((p - q).norm(), d, 1e-12);
+    double sampled = std::numeric_limits<double>::infinity();
+    const int n = 300;
+    for (int i = 0; i <= n; ++i)
+      for (int j = 0; i + j <= n; ++j)
+        sampled = std::min(sampled, (p - (a + (b - a) * i / n + (c - a) * j / n)).norm());
+    EXPECT_LE(d, sampled + 1e-12);                                      // never above any triangle point
+    EXPECT_GE(d, sampled - 2.0 * ((b - a).norm() + (c - a).norm()) / n);  // within the sampling step
+  }
+}
+
+TEST(RayCaster, ClosestEqualsBruteForce) {
+  std::mt19937 rng(5);
+  const auto mesh_a = test::random_triangles(300, Vec3(-1, -1, -1), Vec3(1, 1, 1), 0.2, rng);
+  const auto mesh_b = test::sphere_mesh(Vec3(0.5, 0, 0), 0.4, 12, 24);
+  const std::vector<TriangleMesh> meshes{mesh_a, mesh_b};
+  const RayCaster caster(meshes);
+  std::uniform_real_distribution<double> uni(-1.5, 1.5);
+  for (int trial = 0; trial < 300; ++trial) {
+    const Vec3 p(uni(rng), uni(rng), uni(rng));
+    double best = std::numeric_limits<double>::infinity();
+    int best_mesh = -1;
+    for (int m = 0; m < 2; ++m)
+      for (Eigen::Index f = 0; f < meshes[m].faces.rows(); ++f) {
+        const auto& mesh = meshes[m];
+        const double d = std::sqrt(point_triangle_distance_squared(p, mesh.vertices.row(mesh.faces(f, 0)),
+                                                                   mesh.vertices.row(mesh.faces(f, 1)),
+                                                                   mesh.vertices.row(mesh.faces(f, 2))));
+        if (d < best) {
+          best = d;
+          best_mesh = m;
+        }
+      }
+    const auto c = caster.closest(p, 10.0);
+    ASSERT_TRUE(c);
+    EXPECT_NEAR(c->distance, best, 1e-12);
+    EXPECT_EQ(c->mesh, best_mesh);
+    EXPECT_EQ(caster.closest(p, best * 0.999).has_value(), false);
+    EXPECT_TRUE(caster.closest(p, best * 1.001 + 1e-12));
+  }
+}
+
+}  // namespace
+}  // namespace closerange::render
