@@ -1,0 +1,36 @@
+#pragma once
+//! Array conversions of the render, sensor and filter bindings: meshes in, numpy arrays out.
+#include <closerange/core/types.hpp>
+#include <nanobind/nanobind.h>
+#include <nanobind/ndarray.h>
+
+#include <cstddef>
+#include <stdexcept>
+#include <string>
+#include <tuple>
+#include <utility>
+#include <vector>
+
+#include "convert.hpp"
+
+namespace closerange::python {
+
+//! One mesh as Python passes it: ((V, 3) float64 vertices [m], (F, 3) int32 faces).
+using MeshArrays = std::tuple<Points3, Faces>;
+
+inline std::vector<TriangleMesh> to_meshes(const std::vector<MeshArrays>& arrays) {
+  std::vector<TriangleMesh> meshes;
+  meshes.reserve(arrays.size());
+  for (const auto& [vertices, faces] : arrays) meshes.push_back(TriangleMesh{vertices, faces});
+  return meshes;
+}
+
+//! A numpy array that owns `values` (moved), of the given shape.
+template <class T>
+nb::ndarray<nb::numpy, T> to_numpy(std::vector<T>&& values, std::initializer_list<std::size_t> shape) {
+  auto* owned = new std::vector<T>(std::move(values));
+  nb::capsule owner(owned, [](void* p) noexcept { delete static_cast<std::vector<T>*>(p); });
+  return nb::ndarray<nb::numpy, T>(owned->data(), shape.size(), shape.begin(), owner);
+}
+
+}  // namespace closerange::python
