@@ -1,0 +1,96 @@
+#pragma once
+#include <closerange/core/lattice.hpp>
+#include <closerange/core/types.hpp>
+#include <closerange/robot/robot_model.hpp>
+
+#include <cstddef>
+#include <vector>
+
+namespace closerange::reach {
+
+//! The reachable set C(t) on a lattice (SPEC §1.2): per cell the minimum time [s] in which some
+//! point of the robot can be there, and the binary set.
+struct ReachableSet {
+  std::vector<float> min_time;  //!< Lattice::index order (x fastest) [s]; +inf = not reachable within the horizon
+  VoxelMask reachable;          //!< nonzero where min_time is finite
+  double sweep_cell = 0.0;      //!< edge of the internal sweep cell that was used [m]
+  std::size_t count() const;    //!< members of `reachable`
+};
+
+//! Computes the reachability grid C(t) of SPEC §1.2 (paper §4.1, after Anderson-Sprecher &
+//! Simmons, ICRA 2012): from the leaves to the root, each joint sweeps the accumulated set of its
+//! subtree about (or along) its axis through its reachable interval
+//! [max(lower_delta, −v·T), min(upper_delta, v·T)], keeping per cell the least time to reach,
+//! time = max(time already needed, |δ|/v); the set is collapsed into cells after every joint; the
+//! platform's joints come last.
+//!
+//! Why it is exact to sweep in B about the axes at the current state, leaf joint first: with the
+//! current state as reference, a point p of a link moves to exp(ξ_1 δ_1)···exp(ξ_n δ_n) p, ξ_k the
+//! twist of joint k at the current state (1 = root); the innermost factor is the leaf joint.
+//!
+//! Conservative by construction — every cell that a point of the collision geometry can touch under
+//! any admissible motion is in C(t), and min_time never exceeds the true least time:
+//!  (a) geometry: the input points must cover the geometry with `point_radius` (every geometry
+//!      point lies within that distance of an input point; a surface sampled on a grid of spacing s
+//!      is covered with radius s/√2 ≤ s). Each point is swept as a ball of that radius.
+//!  (b) sweep sampling: the interval is cut into n pieces of width Δ; a piece is represented by its
+//!      midpoint δ_k. A point at distance ρ from a revolute axis moves at most ρ·Δ/2 from its position
+//!      at δ_k while δ ranges over the piece (chord ≤ arc), a prismatic one Δ/2; a cube's other points
+//!      additionally turn by at most (√3/2)·h·Δ/2 about its centre. The marked region of a piece is
+//!      the ball about the moved centre of radius (radius + ρ·Δ/2) intersected with the moved
+//!      shape's axis-aligned bounding box grown per axis by the displacement bound — both contain
+//!      everything the piece sweeps. Δ is chosen per point so that the displacement is ≤
+//!      `step_fraction`·h.
+//!  (c) collapse: after a joint the set is a set of closed cubes of edge h (the internal sweep cell,
+//!      aligned with the lattice); the next joint sweeps each whole cube (its centre with the radius
+//!      (√3/2)·h of its circumscribed ball and its rotated bounding box), so no point inside is lost.
+//!      Only cubes on the boundary of some sublevel set {time ≤ τ} are swept (a cube with a face
+//!      neighbour of larger time); the others are copied unmoved: a path from a swept point back to
+//!      its source, δ → 0, is admissible at no greater time and must cross that boundary or start
+//!      inside the set. Rotations about a lattice-aligned axis keep the cube's coordinate along the
+//!      axis exactly (and translations along one the other two), so no neighbour layer is marked.
+//!  (d) time: a piece assigns each cell it marks the lower end min |δ| over the piece (0 when the
+//!      piece contains 0) divided by v, so times are lower bounds; float rounding is downward.
+//!  The current position is always admissible (the interval is widened to contain 0). A joint
+//!  whose reachable interval is a full turn or more sweeps [−π, π]. Points covered only by the
+//!  interior of a solid link at the current state are not claimed (the input is surface points);
+//!  every other voxel inside a swept solid is crossed by its surface on the way.
+//! Over-approximation: a cube swept as its ball and the marking of every cell that touches a piece
+//! add up to about one sweep cell per joint at the boundary; see bench_reach for measured ratios.
+//!
+//! Hard limits: the internal working grid covers a conservative bounding box of every
+//! intermediate set and holds at most `max_cells` cells (std::runtime_error otherwise); a prismatic
+//! joint with an unbounded reachable interval (no velocity and no limit) is rejected.
+//! Thread safety: compute() is const and keeps no state; concurrent calls are safe.
+class ReachabilityGrid {
+ public:
+  struct Config {
+    double horizon = 0.5;         //!< time horizon T [s]; the paper's 0.5 s
+    double point_radius = 0.05;   //!< [m] every point of the collision geometry is within this of an input
+                                  //!< point; 0.05 covers RobotModel's default sample spacing (0.05 m)
+    double sweep_cell = 0.05;     //!< [m] target edge h of the internal sweep grid; the actual h is the lattice
+                                  //!< resolution times or divided by the nearest whole number (aligned cells).
+                                  //!< Finer = less over-approximation, cost ~ h^-3
+    double step_fraction = 0.5;   //!< largest motion of a swept point between sweep samples, in h
+    std::size_t max_cells = 40'000'000;  //!< cap on the internal working grid (4 bytes each, two copies)
+  };
+
+  //! Throws std::invalid_argument naming the field when a value is impossible.
+  explicit ReachabilityGrid(const Config& config);
+  ReachabilityGrid() : ReachabilityGrid(Config{}) {}
+
+  const Config& config() const { return config_; }
+
+  //! C(t) on `lattice` for the robot at `state` (motions leaves to root, see robot::RobotState).
+  //! points_base : (N, 3) float64 [m] collision-geometry sample points in B.
+  //! link_of_point : (N,) link index of each point (RobotModel::link_names() order), indexing
+  //!                 state.link_motion; a link with link_motion −1 does not move.
+  //! Throws std::invalid_argument naming the argument or the joint for bad input.
+  ReachableSet compute(const Lattice& lattice, const robot::RobotState& state, const Points3& points_base,
+                       const std::vector<int>& link_of_point) const;
+
+ private:
+  Config config_;
+};
+
+}  // namespace closerange::reach

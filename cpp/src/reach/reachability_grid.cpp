@@ -1,0 +1,529 @@
+#include <closerange/reach/reachability_grid.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+namespace closerange::reach {
+namespace {
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kEps = 1e-9;           // [m] slack on every geometric test, for rounding in the sweep
+constexpr double kAlignedTol = 1e-12;   // an axis whose other components are below this is lattice-aligned
+
+//! A double time rounded down to float, so that stored times stay lower bounds.
+float time_down(double t) {
+  float f = static_cast<float>(t);
+  if (static_cast<double>(f) > t) f = std::nextafter(f, 0.0f);
+  return f;
+}
+
+struct Bounds {
+  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity());
+  Vec3 hi = Vec3::Constant(-std::numeric_limits<double>::infinity());
+  bool empty() const { return !(lo.x() <= hi.x()); }
+  void add(const Vec3& p) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  void add(const Bounds& b) {
+    if (b.empty()) return;
+    lo = lo.cwiseMin(b.lo);
+    hi = hi.cwiseMax(b.hi);
+  }
+  void grow(double m) {
+    if (empty()) return;
+    lo.array() -= m;
+    hi.array() += m;
+  }
+};
+
+//! A joint motion prepared for sweeping.
+struct Sweep {
+  bool prismatic = false;
+  Vec3 axis = Vec3::UnitZ();
+  Vec3 origin = Vec3::Zero();
+  double lower = 0.0, upper = 0.0;  // reachable interval, lower <= 0 <= upper
+  double inv_velocity = 0.0;        // 1 / v, 0 for an infinite velocity
+  int aligned = -1;                 // lattice axis the joint axis is parallel to, or -1
+};
+
+//! A cell of an intermediate set: global internal cell index (cell K covers [K·h, (K+1)·h)) and time.
+struct Entry {
+  Vec3i cell;
+  float time;
+};
+
+//! Scratch grids and lists, reused per thread; every grid cell is +inf between stages.
+struct Scratch {
+  std::vector<float> in, out;
+  std::vector<uint32_t> in_list, out_list;
+  bool dirty = false;
+};
+thread_local Scratch t_scratch;
+
+//! The internal working grid at edge h, aligned with the lattice (cell K covers [K·h, (K+1)·h)).
+class WorkGrid {
+ public:
+  //! A grid over cells [lo, lo + dims) on the scratch buffers (which must be all +inf).
+  WorkGrid(double h, const Vec3i& lo, const Vec3i& dims, Scratch& scratch)
+      : h_(h), inv_h_(1.0 / h), lo_(lo), dims_(dims), in_(scratch.in), out_(scratch.out),
+        in_list_(scratch.in_list), out_list_(scratch.out_list) {
+    const std::size_t n = static_cast<std::size_t>(dims.x()) * dims.y() * dims.z();
+    if (in_.size() < n) {
+      in_.resize(n, kInf);
+      out_.resize(n, kInf);
+    }
+    sx_ = dims.x();
+    sxy_ = static_cast<std::size_t>(dims.x()) * dims.y();
+    half_ = 0.5 * h;
+    half_diag_ = 0.5 * std::sqrt(3.0) * h;
+  }
+
+  double h() const { return h_; }
+  const Vec3i& lo() const { return lo_; }
+  const Vec3i& dims() const { return dims_; }
+  Vec3i cell(uint32_t index) const {
+    return Vec3i(static_cast<int>(index % sx_), static_cast<int>((index / sx_) % dims_.y()),
+                 static_cast<int>(index / sxy_));
+  }
+  uint32_t index(int x, int y, int z) const { return static_cast<uint32_t>((z * sxy_) + y * sx_ + x); }
+  Vec3 centre(const Vec3i& rel) const { return ((lo_ + rel).cast<double>().array() + 0.5).matrix() * h_; }
+
+  //! Adds an entry to the input set (minimum time per cell); the cell must lie in the grid.
+  void add_input(const Entry& e) {
+    const Vec3i rel = e.cell - lo_;
+    const uint32_t index = this->index(rel.x(), rel.y(), rel.z());
+    const float time = e.time;
+    float& c = in_[index];
+    if (time < c) {
+      if (c == kInf) in_list_.push_back(index);
+      c = time;
+    }
+  }
+  const std::vector<uint32_t>& input_list() const { return in_list_; }
+  float input_time(uint32_t index) const { return in_[index]; }
+
+  //! True when the input cell has a neighbour (on the axes flagged in `axes`) of larger time.
+  bool on_boundary(const Vec3i& c, float time, const bool axes[3]) const {
+    for (int a = 0; a < 3; ++a) {
+      if (!axes[a]) continue;
+      if (c[a] == 0 || c[a] == dims_[a] - 1) return true;
+      const std::size_t stride = a == 0 ? 1 : (a == 1 ? sx_ : sxy_);
+      const std::size_t i = index(c.x(), c.y(), c.z());
+      if (in_[i - stride] > time || in_[i + stride] > time) return true;
+    }
+    return false;
+  }
+
+  void clear_input() {
+    for (uint32_t i : in_list_) in_[i] = kInf;
+    in_list_.clear();
+  }
+
+  void mark_output(uint32_t index, float time) {
+    float& c = out_[index];
+    if (time < c) {
+      if (c == kInf) out_list_.push_back(index);
+      c = time;
+    }
+  }
+
+  //! Marks every cell whose closed box meets both the box [s − e, s + e] and the ball (s, radius);
+  //! on an axis a with fixed[a] ≥ 0 only that cell index (the motion keeps the coordinate).
+  void mark(const Vec3& s, const Vec3& e, double radius, const Vec3i& fixed, float time) {
+    int first[3], last[3];
+    for (int a = 0; a < 3; ++a) {
+      if (fixed[a] >= 0) {
+        first[a] = last[a] = fixed[a];
+        continue;
+      }
+      const double ext = std::min(e[a], radius) + kEps;
+      first[a] = static_cast<int>(std::floor((s[a] - ext) * inv_h_)) - lo_[a];
+      last[a] = static_cast<int>(std::floor((s[a] + ext) * inv_h_)) - lo_[a];
+      if (first[a] < 0 || last[a] >= dims_[a]) {
+        clipped_ = true;
+        first[a] = std::max(first[a], 0);
+        last[a] = std::min(last[a], dims_[a] - 1);
+      }
+    }
+    const double r2 = (radius + kEps) * (radius + kEps);
+    auto axis_gap = [&](int a, int k) {
+      if (fixed[a] >= 0) return 0.0;
+      const double box_lo = (lo_[a] + k) * h_;
+      const double g = std::max({0.0, box_lo - s[a], s[a] - (box_lo + h_)});
+      return g * g;
+    };
+    for (int z = first[2]; z <= last[2]; ++z) {
+      const double dz2 = axis_gap(2, z);
+      if (dz2 > r2) continue;
+      for (int y = first[1]; y <= last[1]; ++y) {
+        const double dyz2 = dz2 + axis_gap(1, y);
+        if (dyz2 > r2) continue;
+        const std::size_t row = z * sxy_ + y * sx_;
+        for (int x = first[0]; x <= last[0]; ++x) {
+          if (dyz2 + axis_gap(0, x) <= r2) mark_output(static_cast<uint32_t>(row + x), time);
+        }
+      }
+    }
+  }
+
+  //! Moves the output set out (entries), leaving the output grid all +inf.
+  void take_output(std::vector<Entry>& into) {
+    for (uint32_t i : out_list_) {
+      into.push_back(Entry{lo_ + cell(i), out_[i]});
+      out_[i] = kInf;
+    }
+    out_list_.clear();
+  }
+  bool clipped() const { return clipped_; }
+  double half() const { return half_; }
+  double half_diag() const { return half_diag_; }
+
+ private:
+  double h_, inv_h_;
+  Vec3i lo_, dims_;
+  std::vector<float>& in_;
+  std::vector<float>& out_;
+  std::vector<uint32_t>& in_list_;
+  std::vector<uint32_t>& out_list_;
+  std::size_t sx_ = 0, sxy_ = 0;
+  double half_ = 0.0, half_diag_ = 0.0;
+  bool clipped_ = false;
+};
+
+//! What is swept: a closed cube (edge h, centre) or a ball (radius) about a point.
+struct Shape {
+  Vec3 centre;
+  bool cube = false;
+  double radius = 0.0;  // ball radius; for a cube (√3/2)·h
+  Vec3i cell;           // grid cell of a cube
+};
+
+//! The lower bound of |δ| / v over the piece [lo, hi].
+double piece_time(double lo, double hi, double inv_velocity) {
+  const double d = (lo <= 0.0 && hi >= 0.0) ? 0.0 : std::min(std::abs(lo), std::abs(hi));
+  return d * inv_velocity;
+}
+
+//! Sweeps a shape through the joint's interval into the output grid (SPEC §1.2; see class comment (b)).
+void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time, double step) {
+  const double len = j.upper - j.lower;
+  const double half = grid.half();
+  Vec3i fixed(-1, -1, -1);
+  if (j.prismatic) {
+    if (shape.cube && j.aligned >= 0) {
+      for (int a = 0; a < 3; ++a) {
+        if (a != j.aligned) fixed[a] = shape.cell[a];
+      }
+    }
+    const int n = std::max(1, static_cast<int>(std::ceil(len / step)));
+    const double piece = len / n;
+    const Vec3 abs_axis = j.axis.cwiseAbs();
+    const Vec3 e = (shape.cube ? Vec3::Constant(half) : Vec3::Constant(shape.radius)) + abs_axis * (0.5 * piece);
+    const double radius = shape.radius + 0.5 * piece;
+    for (int k = 0; k < n; ++k) {
+      const double lo = j.lower + k * piece, hi = lo + piece;
+      const double t = std::max(static_cast<double>(time), piece_time(lo, hi, j.inv_velocity));
+      grid.mark(shape.centre + (0.5 * (lo + hi)) * j.axis, e, radius, fixed, time_down(t));
+    }
+    return;
+  }
+  // Revolute.
+  if (shape.cube && j.aligned >= 0) fixed[j.aligned] = shape.cell[j.aligned];
+  const Vec3 w = shape.centre - j.origin;
+  const double along = w.dot(j.axis);
+  const Vec3 radial = w - along * j.axis;
+  const Vec3 perp = j.axis.cross(radial);
+  const Vec3 foot = j.origin + along * j.axis;
+  const double rho = radial.norm();
+  // A point of the shape is at most this far from the axis.
+  const double rho_shape = rho + (shape.cube ? shape.radius : 0.0);
+  const int n = std::max(1, static_cast<int>(std::ceil(len * rho_shape / step)));
+  const double piece = len / n;
+  const double disp = 0.5 * piece * rho_shape;  // largest displacement of a shape point within a piece
+  const Vec3 disp_axis = (Vec3::Ones() - j.axis.cwiseAbs2()).cwiseMax(0.0).cwiseSqrt() * disp;
+  const double radius = shape.radius + 0.5 * piece * rho;
+  const double cp = std::cos(piece), sp = std::sin(piece);
+  double c = std::cos(j.lower + 0.5 * piece), s = std::sin(j.lower + 0.5 * piece);
+  const Vec3& u = j.axis;
+  for (int k = 0; k < n; ++k) {
+    const double lo = j.lower + k * piece, hi = lo + piece;
+    const double t = std::max(static_cast<double>(time), piece_time(lo, hi, j.inv_velocity));
+    const Vec3 centre = foot + c * radial + s * perp;
+    Vec3 e;
+    if (shape.cube) {
+      // Bounding box of the cube turned by the piece's midpoint angle: R = c·I + s·[u]× + (1 − c)·u·uᵀ.
+      const double oc = 1.0 - c;
+      Eigen::Matrix3d R;
+      R << c + oc * u.x() * u.x(), oc * u.x() * u.y() - s * u.z(), oc * u.x() * u.z() + s * u.y(),
+          oc * u.y() * u.x() + s * u.z(), c + oc * u.y() * u.y(), oc * u.y() * u.z() - s * u.x(),
+          oc * u.z() * u.x() - s * u.y(), oc * u.z() * u.y() + s * u.x(), c + oc * u.z() * u.z();
+      e = R.cwiseAbs().rowwise().sum() * half + disp_axis;
+    } else {
+      e = Vec3::Constant(shape.radius) + disp_axis;
+    }
+    grid.mark(centre, e, radius, fixed, time_down(t));
+    const double c2 = c * cp - s * sp;
+    s = s * cp + c * sp;
+    c = c2;
+  }
+}
+
+//! Conservative bounds of the set `b` swept by joint j (a full turn for a revolute joint).
+Bounds swept_bounds(const Bounds& b, const Sweep& j) {
+  Bounds out = b;
+  if (b.empty()) return out;
+  if (j.prismatic) {
+    Bounds moved = b;
+    moved.lo += (j.lower * j.axis).cwiseMin(j.upper * j.axis);
+    moved.hi += (j.lower * j.axis).cwiseMax(j.upper * j.axis);
+    out.add(moved);
+    return out;
+  }
+  double rho_max = 0.0;
+  Bounds foot;
+  for (int corner = 0; corner < 8; ++corner) {
+    const Vec3 p((corner & 1) ? b.hi.x() : b.lo.x(), (corner & 2) ? b.hi.y() : b.lo.y(),
+                 (corner & 4) ? b.hi.z() : b.lo.z());
+    const Vec3 w = p - j.origin;
+    const double along = w.dot(j.axis);
+    rho_max = std::max(rho_max, (w - along * j.axis).norm());
+    foot.add(j.origin + along * j.axis);
+  }
+  const Vec3 ext = (Vec3::Ones() - j.axis.cwiseAbs2()).cwiseMax(0.0).cwiseSqrt() * rho_max;
+  foot.lo -= ext;
+  foot.hi += ext;
+  out.add(foot);
+  return out;
+}
+
+std::string joint_label(const robot::JointMotion& m, std::size_t j) {
+  return "motion " + std::to_string(j) + (m.name.empty() ? std::string() : " (" + m.name + ")");
+}
+
+Sweep prepare(const robot::JointMotion& m, std::size_t j, double horizon) {
+  const std::string label = joint_label(m, j);
+  if (!m.axis_base.allFinite() || m.axis_base.norm() < 1e-9) {
+    throw std::invalid_argument("state.motions: " + label + ": axis_base must be a finite non-zero vector");
+  }
+  if (!m.origin_base.allFinite()) throw std::invalid_argument("state.motions: " + label + ": origin_base must be finite");
+  if (!(m.max_velocity > 0.0)) {
+    throw std::invalid_argument("state.motions: " + label + ": max_velocity must be positive");
+  }
+  if (std::isnan(m.lower_delta) || std::isnan(m.upper_delta)) {
+    throw std::invalid_argument("state.motions: " + label + ": lower_delta / upper_delta must not be NaN");
+  }
+  Sweep s;
+  s.prismatic = m.prismatic;
+  s.axis = m.axis_base.normalized();
+  for (int a = 0; a < 3; ++a) {
+    if (std::abs(s.axis[(a + 1) % 3]) < kAlignedTol && std::abs(s.axis[(a + 2) % 3]) < kAlignedTol) {
+      s.aligned = a;
+      const double sign = s.axis[a] < 0 ? -1.0 : 1.0;
+      s.axis = Vec3::Zero();
+      s.axis[a] = sign;
+    }
+  }
+  s.origin = m.origin_base;
+  const double reach = m.max_velocity * horizon;  // +inf for an infinite velocity
+  s.lower = std::min(0.0, std::max(m.lower_delta, -reach));
+  s.upper = std::max(0.0, std::min(m.upper_delta, reach));
+  s.inv_velocity = std::isinf(m.max_velocity) ? 0.0 : 1.0 / m.max_velocity;
+  if (!s.prismatic && s.lower <= -kPi && s.upper >= kPi) {
+    // A full turn: every angle θ in [−π, π] is reached first with |δ| = |θ|.
+    s.lower = -kPi;
+    s.upper = kPi;
+  }
+  if (!std::isfinite(s.lower) || !std::isfinite(s.upper)) {
+    throw std::invalid_argument("state.motions: " + label +
+                                ": unbounded reachable interval (no finite velocity and no limit)");
+  }
+  return s;
+}
+
+}  // namespace
+
+std::size_t ReachableSet::count() const { return closerange::count(reachable); }
+
+ReachabilityGrid::ReachabilityGrid(const Config& config) : config_(config) {
+  auto bad = [](const char* field, const char* what) {
+    throw std::invalid_argument(std::string("ReachabilityGrid.Config.") + field + ": " + what);
+  };
+  if (!(config.horizon > 0.0) || !std::isfinite(config.horizon)) bad("horizon", "must be positive and finite (s)");
+  if (!(config.point_radius >= 0.0) || !std::isfinite(config.point_radius)) {
+    bad("point_radius", "must be non-negative and finite (m)");
+  }
+  if (!(config.sweep_cell > 0.0) || !std::isfinite(config.sweep_cell)) bad("sweep_cell", "must be positive (m)");
+  if (!(config.step_fraction > 0.0) || !(config.step_fraction <= 4.0)) bad("step_fraction", "must be in (0, 4]");
+  if (config.max_cells == 0 || config.max_cells > (std::size_t{1} << 32)) bad("max_cells", "must be in [1, 2^32]");
+}
+
+ReachableSet ReachabilityGrid::compute(const Lattice& lattice, const robot::RobotState& state,
+                                       const Points3& points_base, const std::vector<int>& link_of_point) const {
+  const std::size_t n_points = static_cast<std::size_t>(points_base.rows());
+  if (link_of_point.size() != n_points) {
+    throw std::invalid_argument("link_of_point: length " + std::to_string(link_of_point.size()) +
+                                " differs from the number of points " + std::to_string(n_points));
+  }
+  if (!points_base.allFinite()) throw std::invalid_argument("points_base: must be finite");
+  const std::size_t n_motions = state.motions.size();
+  // Which motion moves each point (-1: none).
+  std::vector<std::vector<int>> points_of(n_motions);
+  std::vector<int> fixed_points;
+  for (std::size_t i = 0; i < n_points; ++i) {
+    const int link = link_of_point[i];
+    if (link < 0 || static_cast<std::size_t>(link) >= state.link_motion.size()) {
+      throw std::invalid_argument("link_of_point: link " + std::to_string(link) + " of point " + std::to_string(i) +
+                                  " outside state.link_motion (" + std::to_string(state.link_motion.size()) +
+                                  " links)");
+    }
+    const int motion = state.link_motion[link];
+    if (motion < -1 || motion >= static_cast<int>(n_motions)) {
+      throw std::invalid_argument("state.link_motion: link " + std::to_string(link) + " names motion " +
+                                  std::to_string(motion) + " of " + std::to_string(n_motions));
+    }
+    (motion < 0 ? fixed_points : points_of[motion]).push_back(static_cast<int>(i));
+  }
+  std::vector<Sweep> sweeps;
+  sweeps.reserve(n_motions);
+  for (std::size_t j = 0; j < n_motions; ++j) {
+    const int parent = state.motions[j].parent_joint;
+    if (parent != -1 && (parent <= static_cast<int>(j) || parent >= static_cast<int>(n_motions))) {
+      throw std::invalid_argument("state.motions: " + joint_label(state.motions[j], j) + ": parent_joint " +
+                                  std::to_string(parent) + " must come later (leaves to root) or be -1");
+    }
+    sweeps.push_back(prepare(state.motions[j], j, config_.horizon));
+  }
+
+  // Internal cell edge h, aligned with the lattice.
+  const double r = lattice.resolution();
+  double h = r;
+  // The whole factor nearest to the target, ties towards the finer cell.
+  if (config_.sweep_cell < r) {
+    h = r / std::max(1.0, std::ceil(r / config_.sweep_cell - 0.5));
+  } else {
+    h = r * std::max(1.0, std::floor(config_.sweep_cell / r + 0.5 - 1e-9));
+  }
+  const double step = config_.step_fraction * h;
+  const double pr = config_.point_radius;
+
+  ReachableSet result;
+  result.sweep_cell = h;
+  result.min_time.assign(lattice.size(), kInf);
+  result.reachable.assign(lattice.size(), 0);
+
+  // Each stage gets its own working grid: conservative bounds of its input and of that input swept
+  // through a full turn (or the whole travel), plus a margin for the marking's dilation.
+  const double margin = 2.0 * h + step + kEps;
+  auto stage_grid = [&](const std::vector<Entry>& cells, const std::vector<int>& ids, const Sweep* sweep) {
+    Bounds input;
+    for (const Entry& e : cells) {
+      input.add(e.cell.cast<double>() * h);
+      input.add((e.cell + Vec3i::Ones()).cast<double>() * h);
+    }
+    for (int i : ids) {
+      Bounds b;
+      b.add(points_base.row(i).transpose());
+      b.grow(pr);
+      input.add(b);
+    }
+    Bounds swept = sweep ? swept_bounds(input, *sweep) : input;
+    swept.grow(margin);
+    Vec3i lo, dims;
+    double cells_total = 1.0;
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = static_cast<int>(std::floor(swept.lo[a] / h)) - 1;
+      const int hi = static_cast<int>(std::floor(swept.hi[a] / h)) + 1;
+      dims[a] = hi - lo[a] + 1;
+      cells_total *= dims[a];
+    }
+    if (cells_total > static_cast<double>(config_.max_cells)) {
+      std::ostringstream msg;
+      msg << "reach: working grid of " << cells_total << " cells of " << h << " m exceeds max_cells "
+          << config_.max_cells << " (a set and its sweep span " << (swept.hi - swept.lo).transpose() << " m)";
+      throw std::runtime_error(msg.str());
+    }
+    return WorkGrid(h, lo, dims, t_scratch);
+  };
+
+  std::vector<std::vector<Entry>> pending(n_motions);
+  std::vector<Entry> roots;
+  if (t_scratch.dirty) {  // an earlier call ended in an exception part-way
+    std::fill(t_scratch.in.begin(), t_scratch.in.end(), kInf);
+    std::fill(t_scratch.out.begin(), t_scratch.out.end(), kInf);
+    t_scratch.in_list.clear();
+    t_scratch.out_list.clear();
+  }
+  t_scratch.dirty = true;  // until the stages below leave every grid cell +inf again
+  for (std::size_t j = 0; j < n_motions; ++j) {
+    const Sweep& sw = sweeps[j];
+    if (pending[j].empty() && points_of[j].empty()) continue;
+    WorkGrid grid = stage_grid(pending[j], points_of[j], &sw);
+    for (const Entry& e : pending[j]) grid.add_input(e);
+    std::vector<Entry>().swap(pending[j]);
+    bool axes[3] = {true, true, true};
+    if (sw.aligned >= 0) {
+      for (int a = 0; a < 3; ++a) axes[a] = sw.prismatic ? (a == sw.aligned) : (a != sw.aligned);
+    }
+    for (uint32_t index : grid.input_list()) {
+      const float t = grid.input_time(index);
+      grid.mark_output(index, t);  // δ = 0: the cell itself
+      const Vec3i c = grid.cell(index);
+      if (!grid.on_boundary(c, t, axes)) continue;
+      sweep_shape(grid, sw, Shape{grid.centre(c), true, grid.half_diag(), c}, t, step);
+    }
+    grid.clear_input();
+    for (int i : points_of[j]) {
+      sweep_shape(grid, sw, Shape{points_base.row(i).transpose(), false, pr, Vec3i::Zero()}, 0.0f, step);
+    }
+    if (grid.clipped()) throw std::runtime_error("reach: a sweep left its working grid (internal bounds error)");
+    const int parent = state.motions[j].parent_joint;
+    grid.take_output(parent >= 0 ? pending[parent] : roots);
+  }
+  if (!fixed_points.empty()) {
+    WorkGrid grid = stage_grid({}, fixed_points, nullptr);
+    for (int i : fixed_points) {
+      grid.mark(points_base.row(i).transpose(), Vec3::Constant(pr), pr, Vec3i(-1, -1, -1), 0.0f);
+    }
+    if (grid.clipped()) throw std::runtime_error("reach: a point left its working grid (internal bounds error)");
+    grid.take_output(roots);
+  }
+  t_scratch.dirty = false;
+
+  // Collapse into the lattice: a lattice cell takes the least time of the internal cells meeting it.
+  const int sub = static_cast<int>(std::lround(r / h));    // internal cells per lattice cell (h <= r)
+  const int super = static_cast<int>(std::lround(h / r));  // lattice cells per internal cell (h >= r)
+  for (const Entry& e : roots) {
+    if (h <= r) {
+      Vec3i cell;
+      for (int a = 0; a < 3; ++a) {
+        cell[a] = e.cell[a] >= 0 ? e.cell[a] / sub : -((-e.cell[a] + sub - 1) / sub);
+      }
+      if (!lattice.contains(cell)) continue;
+      float& m = result.min_time[lattice.index(cell)];
+      m = std::min(m, e.time);
+    } else {
+      const Vec3i first = e.cell * super;
+      for (int z = 0; z < super; ++z) {
+        for (int y = 0; y < super; ++y) {
+          for (int x = 0; x < super; ++x) {
+            const Vec3i cell = first + Vec3i(x, y, z);
+            if (!lattice.contains(cell)) continue;
+            float& m = result.min_time[lattice.index(cell)];
+            m = std::min(m, e.time);
+          }
+        }
+      }
+    }
+  }
+  for (std::size_t i = 0; i < result.min_time.size(); ++i) result.reachable[i] = result.min_time[i] < kInf;
+  return result;
+}
+
+}  // namespace closerange::reach

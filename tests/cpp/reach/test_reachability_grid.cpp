@@ -1,0 +1,327 @@
+#include "reach/reach_fixtures.hpp"
+
+#include <closerange/reach/reachability_grid.hpp>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <set>
+
+namespace closerange::reach {
+namespace {
+
+using testing::Chain;
+using testing::ChainJoint;
+using testing::kInfinity;
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kTimeSlack = 1e-6;  // s, float rounding of stored times
+
+const Lattice& box_lattice(double r) {
+  static std::map<double, Lattice> cache;
+  auto it = cache.find(r);
+  if (it == cache.end()) it = cache.emplace(r, Lattice(r, Box{Vec3(-2.5, -2.5, -0.5), Vec3(2.5, 2.5, 2.2)})).first;
+  return it->second;
+}
+
+//! Checks that the cell of p is in C with a time not above `time`; returns false (once reported) if not.
+::testing::AssertionResult covers(const Lattice& lattice, const ReachableSet& set, const Vec3& p, double time) {
+  const Vec3i cell = lattice.cell_of(p);
+  if (!lattice.contains(cell)) return ::testing::AssertionSuccess();
+  const std::size_t i = lattice.index(cell);
+  if (!set.reachable[i]) return ::testing::AssertionFailure() << "point " << p.transpose() << " not in C(t)";
+  if (set.min_time[i] > time + kTimeSlack) {
+    return ::testing::AssertionFailure() << "point " << p.transpose() << " reached at " << time
+                                         << " s but min_time is " << set.min_time[i];
+  }
+  return ::testing::AssertionSuccess();
+}
+
+//! One point on a single joint.
+robot::RobotState single_joint(const ChainJoint& j, double q = 0.0) {
+  Chain c;
+  c.joints = {j};
+  c.link_points = {{}, {}};
+  Eigen::VectorXd qv(1);
+  qv[0] = q;
+  return c.state(qv);
+}
+
+Vec3 rotate(const Vec3& p, const Vec3& axis, const Vec3& origin, double angle) {
+  return origin + Eigen::AngleAxisd(angle, axis.normalized()) * (p - origin);
+}
+
+ReachabilityGrid exact_points_grid(double sweep_cell = 0.05) {
+  ReachabilityGrid::Config config;
+  config.point_radius = 0.0;  // analytic tests: the geometry is the point itself
+  config.sweep_cell = sweep_cell;
+  return ReachabilityGrid(config);
+}
+
+TEST(ReachabilityGrid, RevoluteArcIsCoveredAndTight) {
+  const double r = 0.1;
+  const Lattice& lattice = box_lattice(r);
+  for (const Vec3 axis : {Vec3(0, 0, 1), Vec3(0.3, -0.5, 0.8).normalized()}) {
+    ChainJoint j{false, axis, Vec3(0.1, -0.2, 0.3), -kInfinity, kInfinity, 1.2, "j"};
+    const Vec3 p(1.1, 0.4, 0.73);
+    Points3 points(1, 3);
+    points.row(0) = p.transpose();
+    const ReachableSet set = exact_points_grid().compute(lattice, single_joint(j), points, {1});
+    const double reach = 1.2 * 0.5;
+    std::set<std::size_t> arc;
+    for (int k = -20000; k <= 20000; ++k) {
+      const double delta = reach * k / 20000.0;
+      const Vec3 q = rotate(p, axis, j.origin, delta);
+      ASSERT_TRUE(covers(lattice, set, q, std::abs(delta) / 1.2));
+      arc.insert(lattice.index(lattice.cell_of(q)));
+    }
+    // Nothing spurious: every member is within the sweep's dilation of the arc (a point is swept
+    // as a ball of radius ρ·Δ/2 ≤ step_fraction·h / 2 = 0.0125 m).
+    for (std::size_t i = 0; i < lattice.size(); ++i) {
+      if (!set.reachable[i]) continue;
+      const Box b = lattice.cell_box(lattice.cell(i));
+      double best = 1e9;
+      for (int k = -2000; k <= 2000; ++k) {
+        const Vec3 q = rotate(p, axis, j.origin, reach * k / 2000.0);
+        best = std::min(best, (q.cwiseMax(b.min).cwiseMin(b.max) - q).norm());
+      }
+      EXPECT_LE(best, 0.0125 + 0.0006) << "spurious cell " << lattice.cell(i).transpose();
+    }
+    EXPECT_GE(set.count(), arc.size());
+    EXPECT_LE(set.count(), 2 * arc.size());
+  }
+}
+
+TEST(ReachabilityGrid, PrismaticSegmentClippedByLimits) {
+  const Lattice& lattice = box_lattice(0.05);
+  const Vec3 axis = Vec3(1, 1, 0.5).normalized();
+  // Position 0.2 within limits [0.1, 0.5]: reachable deltas [-0.1, 0.3] (v·T = 0.5).
+  ChainJoint j{true, axis, Vec3::Zero(), 0.1, 0.5, 1.0, "slide"};
+  const Vec3 p(0.2, -0.3, 0.4);
+  Points3 points(1, 3);
+  points.row(0) = p.transpose();
+  const ReachableSet set = exact_points_grid().compute(lattice, single_joint(j, 0.2), points, {1});
+  for (int k = 0; k <= 4000; ++k) {
+    const double delta = -0.1 + 0.4 * k / 4000.0;
+    ASSERT_TRUE(covers(lattice, set, p + delta * axis, std::abs(delta)));
+  }
+  for (double delta : {-0.2, 0.4, 0.45}) {
+    EXPECT_FALSE(set.reachable[lattice.index(lattice.cell_of(p + delta * axis))]) << "delta " << delta;
+  }
+}
+
+TEST(ReachabilityGrid, RevoluteLimitsClipTheArc) {
+  const Lattice& lattice = box_lattice(0.05);
+  // At 0.3 with limits [0.1, 0.4] and v·T = 1: deltas [-0.2, 0.1].
+  ChainJoint j{false, Vec3::UnitZ(), Vec3::Zero(), 0.1, 0.4, 2.0, "j"};
+  const Vec3 p(1.0, 0.0, 0.52);
+  Points3 points(1, 3);
+  points.row(0) = p.transpose();
+  const ReachableSet set = exact_points_grid().compute(lattice, single_joint(j, 0.3), points, {1});
+  for (int k = 0; k <= 3000; ++k) {
+    const double delta = -0.2 + 0.3 * k / 3000.0;
+    ASSERT_TRUE(covers(lattice, set, rotate(p, Vec3::UnitZ(), Vec3::Zero(), delta), std::abs(delta) / 2.0));
+  }
+  for (double delta : {-0.35, 0.25, 0.8}) {
+    EXPECT_FALSE(set.reachable[lattice.index(lattice.cell_of(rotate(p, Vec3::UnitZ(), Vec3::Zero(), delta)))])
+        << "delta " << delta;
+  }
+  // A rotation about a lattice-aligned axis keeps the point's z layer.
+  for (std::size_t i = 0; i < lattice.size(); ++i) {
+    if (set.reachable[i]) EXPECT_EQ(lattice.cell(i).z(), lattice.cell_of(p).z());
+  }
+}
+
+TEST(ReachabilityGrid, ContinuousJointFastEnoughCoversFullCircle) {
+  const Lattice& lattice = box_lattice(0.1);
+  const Vec3 axis = Vec3(1, 0, 1).normalized();
+  ChainJoint j{false, axis, Vec3(0, 0, 1), -kInfinity, kInfinity, 10.0, "wheel"};  // v·T = 5 rad > π
+  const Vec3 p(0.8, 0.5, 0.2);
+  Points3 points(1, 3);
+  points.row(0) = p.transpose();
+  const ReachableSet set = exact_points_grid().compute(lattice, single_joint(j), points, {1});
+  for (int k = -10000; k <= 10000; ++k) {
+    const double theta = kPi * k / 10000.0;
+    ASSERT_TRUE(covers(lattice, set, rotate(p, axis, j.origin, theta), std::abs(theta) / 10.0));
+  }
+}
+
+TEST(ReachabilityGrid, TwoJointChainTimesAreTheMaximum) {
+  const Lattice& lattice = box_lattice(0.05);
+  Chain c;
+  c.joints = {ChainJoint{false, Vec3::UnitZ(), Vec3(0, 0, 0.5), -kInfinity, kInfinity, 1.0, "shoulder"},
+              ChainJoint{false, Vec3(0, 1, 0.2).normalized(), Vec3(0.5, 0, 0.5), -0.6, 0.6, 2.0, "elbow"}};
+  c.link_points = {{}, {Vec3(0.25, 0, 0.5)}, {Vec3(0.9, 0.1, 0.6)}};
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(2);
+  q[1] = 0.3;  // the elbow's limit leaves [-0.9, 0.3]; its v·T = 1 -> [-0.9, 0.3]
+  std::vector<int> links;
+  const Points3 points = c.points(q, &links);
+  const ReachableSet set = exact_points_grid().compute(lattice, c.state(q), points, links);
+  for (int a = -100; a <= 100; ++a) {
+    for (int b = -100; b <= 100; ++b) {
+      Eigen::VectorXd d(2);
+      d << 0.5 * a / 100.0, -0.9 + 1.2 * (b + 100) / 200.0;
+      const double time = std::max(std::abs(d[0]) / 1.0, std::abs(d[1]) / 2.0);
+      std::vector<int> l2;
+      const Points3 moved = c.points(q + d, &l2);
+      for (Eigen::Index i = 0; i < moved.rows(); ++i) {
+        ASSERT_TRUE(covers(lattice, set, moved.row(i).transpose(), time)) << "delta " << d.transpose();
+      }
+    }
+  }
+}
+
+TEST(ReachabilityGrid, PlatformTranslationAndYaw) {
+  const Lattice& lattice = box_lattice(0.1);
+  Chain c = testing::mobile_lwr(0.05);
+  // Only the platform's motion: one point on the platform body.
+  for (auto& l : c.link_points) l.clear();
+  c.link_points[3] = {Vec3(1.0, 0.2, 0.33)};
+  const Eigen::VectorXd q = testing::mobile_lwr_q();
+  std::vector<int> links;
+  const Points3 points = c.points(q, &links);
+  const ReachableSet set = exact_points_grid().compute(lattice, c.state(q), points, links);
+  std::mt19937 rng(7);
+  for (int k = 0; k < 20000; ++k) {
+    double time = 0.0;
+    Eigen::VectorXd d = c.sample_delta(q, 0.5, rng, &time);
+    d.tail(7).setZero();
+    time = std::max({std::abs(d[0]), std::abs(d[1]), std::abs(d[2]) / 1.5});
+    std::vector<int> l2;
+    const Points3 moved = c.points(q + d, &l2);
+    ASSERT_TRUE(covers(lattice, set, moved.row(0).transpose(), time)) << "delta " << d.head(3).transpose();
+  }
+  // Every platform motion keeps the point's height: one z layer.
+  const Vec3i centre = lattice.cell_of(Vec3(1.0, 0.2, 0.33));
+  for (std::size_t i = 0; i < lattice.size(); ++i) {
+    if (!set.reachable[i]) continue;
+    const Vec3i cell = lattice.cell(i);
+    EXPECT_EQ(cell.z(), centre.z());
+  }
+}
+
+TEST(ReachabilityGrid, FixedLinksAreReachableAtTimeZero) {
+  const Lattice& lattice = box_lattice(0.1);
+  Chain c;
+  c.joints = {ChainJoint{false, Vec3::UnitZ(), Vec3::Zero(), -kInfinity, kInfinity, 1.0, "j"}};
+  c.link_points = {{Vec3(0.55, 0.55, 0.55)}, {}};
+  std::vector<int> links;
+  const Eigen::VectorXd q = Eigen::VectorXd::Zero(1);
+  const Points3 points = c.points(q, &links);
+  const ReachableSet set = exact_points_grid().compute(lattice, c.state(q), points, links);
+  EXPECT_EQ(set.count(), 1u);
+  EXPECT_EQ(set.min_time[lattice.index(lattice.cell_of(Vec3(0.55, 0.55, 0.55)))], 0.0f);
+}
+
+TEST(ReachabilityGrid, EmptyRobotGivesEmptySet) {
+  const Lattice& lattice = box_lattice(0.1);
+  const ReachableSet set = ReachabilityGrid().compute(lattice, robot::RobotState{}, Points3(0, 3), {});
+  EXPECT_EQ(set.count(), 0u);
+  EXPECT_EQ(set.min_time.size(), lattice.size());
+}
+
+//! Sampled admissible motions of the mobile LWR: every cell their geometry touches is in C(t) at no
+//! greater time. Geometry: segments sampled 5x and box faces 2x denser than the input points.
+void expect_safe_for_sampled_motions(double resolution, double sweep_cell, const Eigen::VectorXd& q, int motions,
+                                     unsigned seed) {
+  const Lattice& lattice = box_lattice(resolution);
+  const double spacing = 0.05;
+  const Chain input = testing::mobile_lwr(spacing);
+  const Chain geometry = testing::mobile_lwr(spacing / 5.0, true, spacing / 2.0);
+  ReachabilityGrid::Config config;
+  config.point_radius = spacing;  // covering radius of the grid sampling is spacing / √2
+  config.sweep_cell = sweep_cell;
+  std::vector<int> links;
+  const Points3 points = input.points(q, &links);
+  const ReachableSet set = ReachabilityGrid(config).compute(lattice, input.state(q), points, links);
+  std::mt19937 rng(seed);
+  std::vector<uint8_t> sampled(lattice.size(), 0);
+  for (int k = 0; k < motions; ++k) {
+    double time = 0.0;
+    const Eigen::VectorXd d = geometry.sample_delta(q, 0.5, rng, &time);
+    const auto T = geometry.link_transforms(q + d);
+    for (std::size_t l = 0; l < geometry.links(); ++l) {
+      for (const Vec3& p0 : geometry.link_points[l]) {
+        const Vec3 p = T[l] * p0;
+        ASSERT_TRUE(covers(lattice, set, p, time)) << "motion " << k << " link " << l << " delta " << d.transpose();
+        const Vec3i cell = lattice.cell_of(p);
+        if (lattice.contains(cell)) sampled[lattice.index(cell)] = 1;
+      }
+    }
+  }
+  const std::size_t n_sampled = count(sampled);
+  std::cout << "[reach] r=" << resolution << " h=" << set.sweep_cell << ": |C| = " << set.count()
+            << ", sampled-motion set = " << n_sampled << ", ratio " << double(set.count()) / n_sampled << "\n";
+  EXPECT_LT(set.count(), 4 * n_sampled);  // over-approximation stays modest
+}
+
+TEST(ReachabilityGrid, SafeForSampledMotionsMobileArm) {
+  expect_safe_for_sampled_motions(0.10, 0.05, testing::mobile_lwr_q(), 10000, 1);
+}
+
+TEST(ReachabilityGrid, SafeForSampledMotionsOtherStatesAndCells) {
+  Eigen::VectorXd q = testing::mobile_lwr_q();
+  q.tail(7) << -1.0, 1.9, 2.5, 1.8, -2.0, -1.5, 3.0;  // near limits: A2, A4, A6 clip
+  expect_safe_for_sampled_motions(0.05, 0.05, q, 2000, 2);
+  q.tail(7).setZero();  // straight up: joint axes lattice-aligned
+  expect_safe_for_sampled_motions(0.02, 0.05, q, 2000, 3);  // sweep cell 0.04 coarser than the lattice
+  expect_safe_for_sampled_motions(0.10, 0.10, testing::mobile_lwr_q(), 2000, 4);
+}
+
+TEST(ReachabilityGrid, RejectsBadInput) {
+  const Lattice& lattice = box_lattice(0.1);
+  const Chain c = testing::mobile_lwr(0.1);
+  const Eigen::VectorXd q = testing::mobile_lwr_q();
+  std::vector<int> links;
+  const Points3 points = c.points(q, &links);
+  const ReachabilityGrid grid;
+  auto message = [&](const robot::RobotState& s, const Points3& p, const std::vector<int>& l) {
+    try {
+      grid.compute(lattice, s, p, l);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  std::vector<int> short_links(links.begin(), links.end() - 1);
+  EXPECT_NE(message(c.state(q), points, short_links).find("link_of_point"), std::string::npos);
+  std::vector<int> bad_links = links;
+  bad_links[0] = 99;
+  EXPECT_NE(message(c.state(q), points, bad_links).find("link_of_point"), std::string::npos);
+  robot::RobotState s = c.state(q);
+  s.motions[2].axis_base = Vec3::Zero();
+  EXPECT_NE(message(s, points, links).find("axis_base"), std::string::npos);
+  s = c.state(q);
+  s.motions[0].parent_joint = 0;
+  EXPECT_NE(message(s, points, links).find("parent_joint"), std::string::npos);
+  s = c.state(q);
+  s.motions.back().max_velocity = kInfinity;  // platform x: no velocity, no limit
+  EXPECT_NE(message(s, points, links).find("platform_x"), std::string::npos);
+  s = c.state(q);
+  s.motions[1].max_velocity = 0.0;
+  EXPECT_NE(message(s, points, links).find("max_velocity"), std::string::npos);
+  Points3 nan_points = points;
+  nan_points(3, 1) = std::nan("");
+  EXPECT_NE(message(c.state(q), nan_points, links).find("points_base"), std::string::npos);
+
+  ReachabilityGrid::Config config;
+  config.horizon = -1.0;
+  EXPECT_THROW(ReachabilityGrid{config}, std::invalid_argument);
+  config = {};
+  config.sweep_cell = 0.0;
+  EXPECT_THROW(ReachabilityGrid{config}, std::invalid_argument);
+}
+
+TEST(ReachabilityGrid, InfiniteRevoluteVelocitySweepsWholeTurn) {
+  const Lattice& lattice = box_lattice(0.1);
+  ChainJoint j{false, Vec3::UnitZ(), Vec3::Zero(), -kInfinity, kInfinity, kInfinity, "free"};
+  Points3 points(1, 3);
+  points.row(0) = Vec3(1.0, 0.0, 0.35).transpose();
+  const ReachableSet set = exact_points_grid().compute(lattice, single_joint(j), points, {1});
+  for (int k = 0; k < 1000; ++k) {
+    ASSERT_TRUE(covers(lattice, set, rotate(Vec3(1.0, 0.0, 0.35), Vec3::UnitZ(), Vec3::Zero(), 2 * kPi * k / 1000), 0.0));
+  }
+}
+
+}  // namespace
+}  // namespace closerange::reach
