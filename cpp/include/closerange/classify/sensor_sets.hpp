@@ -1,0 +1,70 @@
+#pragma once
+//! Per-sensor sets P_i, O_i, R_i, U_i, F_i, V_i on the lattice (SPEC §1.5; paper §4.2.2–4.2.3, eq. 1–2).
+//!
+//! Semantics shared by both methods, ray by ray. A ray of the sensor's grid is the half-line
+//! {t · d : t ≥ 0} in the sensor frame with t the RangeImage's quantity (z-depth for a camera, whose d has
+//! z = 1; distance along the beam for a scanner, whose d is a unit vector). Each ray has a free extent
+//! [range_min, f) and then a hidden part [f, e] of one kind:
+//!   obstacle ray, value m:     f = m − k·σ(m), hidden = obstacle (→ O), e = ∞ (up to the box)
+//!   robot ray, value m:        f = m − k·σ(m), hidden = robot (→ R),    e = ∞
+//!   floor ray, value m:        f = m − k·σ(m), hidden = unknown (→ U),  e = ∞  (no P, no O: SPEC §1.5)
+//!   no return, `unknown`:      f = range_min,  hidden = unknown (→ U),  e = range_max
+//!   no return, `free`:         f = range_max − k·σ(range_max), hidden = unknown (→ U), e = range_max
+//!   no return, `obstacle`:     f = range_min,  hidden = obstacle (→ O), e = ∞
+//! The noise margin k·σ before a measured point is thus hidden, never free (O over-, F under-approximated).
+//! A labelled ray whose value is not finite or exceeds range_max counts as a no return; a value below
+//! range_min is taken as range_min (SPEC §3.1; the self filter already does this).
+//!
+//! Voxel sets: P = voxels holding an obstacle point (exact: the points binned with Lattice::cell_of);
+//! O / R / U = voxels some ray's hidden part of that kind reaches; V = voxels of the field of view
+//! within [range_min, range_max]; F = voxels every ray through which passes beyond them (see FreeSpace).
+//! Any method may compute these if it over-approximates O, R, U, keeps P exact and under-approximates F.
+#include <closerange/core/lattice.hpp>
+#include <closerange/filter/ray_labels.hpp>
+#include <closerange/sensor/sensor.hpp>
+
+#include <cstdint>
+#include <span>
+
+namespace closerange::classify {
+
+//! What it takes for a sensor to certify a voxel free (SPEC §1.5 `free_space`).
+enum class FreeSpace {
+  strict,  //!< the rays cover the whole voxel: its footprint lies inside the ray grid, bracketed by rays that
+           //!< all pass beyond it, and the voxel lies inside [range_min, range_max]; a planar laser never frees
+  paper,   //!< some ray crosses the voxel, and no ray's hidden part reaches it (the paper's choice)
+};
+
+//! How the sets are computed.
+enum class Method {
+  projection,  //!< fast path: each voxel from min-tables over its footprint in the range image (projection.hpp)
+  traversal,   //!< reference: per-ray voxel traversal with OctoMap's computeRayKeys (ray_traversal.hpp)
+};
+
+//! Options of the per-sensor sets.
+struct Config {
+  FreeSpace free_space = FreeSpace::strict;  //!< strict by default: a voxel is free only where rays cover it
+  Method method = Method::projection;        //!< projection: ≥ 20× faster than traversal, and conservative
+  //! Optional (lattice.size(),) mask, e.g. the reachability grid C(t): when not empty, only its members are
+  //! classified and every set is intersected with it (only C(t) matters downstream). Not owned.
+  std::span<const uint8_t> restrict_to = {};
+};
+
+//! The per-sensor sets, dense masks on the lattice (Lattice::index), one byte per cell, nonzero = member.
+struct SensorSets {
+  VoxelMask P;  //!< voxels holding at least one obstacle point (exact)
+  VoxelMask O;  //!< occupied or occluded by obstacle rays (over-approximated)
+  VoxelMask R;  //!< occupied or occluded by robot rays (over-approximated)
+  VoxelMask U;  //!< crossed by invalid rays per the `invalid` policy, or hidden by floor points (over-approximated)
+  VoxelMask F;  //!< certified free (under-approximated); F ⊆ V \ (O ∪ R ∪ U)
+  VoxelMask V;  //!< in the field of view within [range_min, range_max] (the projection's is a superset)
+};
+
+//! Computes the sets of one sensor frame with `config.method`.
+//! `T_base_sensor` maps the sensor frame (optical frame for cameras) into B; `sensor.T_frame_sensor` is not used.
+//! `rays`: the self filter's output for this frame, of the model's width × height.
+//! Throws std::invalid_argument naming the field when sizes disagree or the model is unusable.
+SensorSets classify(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
+                    const filter::LabelledRays& rays, const Config& config = {});
+
+}  // namespace closerange::classify

@@ -1,0 +1,74 @@
+#pragma once
+//! Private: the per-ray semantics both methods share (see closerange/classify/sensor_sets.hpp).
+#include <closerange/classify/sensor_sets.hpp>
+
+#include <cmath>
+#include <limits>
+
+namespace closerange::classify::detail {
+
+enum class Hidden : uint8_t { obstacle = 0, robot = 1, unknown = 2 };
+
+//! A ray's free extent [range_min, free_end) and hidden part [free_end, hidden_end] of kind `hidden`.
+struct RaySpan {
+  double free_end = 0.0;
+  double hidden_end = std::numeric_limits<double>::infinity();
+  Hidden hidden = Hidden::unknown;
+  bool obstacle_point = false;  //!< the ray measured an obstacle point at `value` (goes into P)
+  double value = 0.0;           //!< the measured value used (after clamping to range_min)
+};
+
+inline RaySpan ray_span(filter::RayLabel label, float raw, double range_min, double range_max,
+                        sensor::InvalidPolicy policy, const sensor::NoiseModel& noise) {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  RaySpan span;
+  const bool measured = label != filter::RayLabel::none && std::isfinite(raw) && raw <= range_max;
+  if (measured) {
+    const double m = std::max<double>(raw, range_min);
+    span.value = m;
+    span.free_end = m - noise.margin(m);
+    span.hidden_end = kInf;
+    switch (label) {
+      case filter::RayLabel::obstacle: span.hidden = Hidden::obstacle; span.obstacle_point = true; break;
+      case filter::RayLabel::robot: span.hidden = Hidden::robot; break;
+      default: span.hidden = Hidden::unknown; break;  // floor: hides, proves nothing free behind
+    }
+    return span;
+  }
+  switch (policy) {
+    case sensor::InvalidPolicy::unknown:
+      span.free_end = range_min, span.hidden = Hidden::unknown, span.hidden_end = range_max;
+      break;
+    case sensor::InvalidPolicy::free:
+      span.free_end = range_max - noise.margin(range_max), span.hidden = Hidden::unknown, span.hidden_end = range_max;
+      break;
+    case sensor::InvalidPolicy::obstacle:
+      span.free_end = range_min, span.hidden = Hidden::obstacle, span.hidden_end = kInf;
+      break;
+  }
+  return span;
+}
+
+//! Ray of grid cell (u, v) in the sensor frame such that the point of value t is t · ray.
+inline Vec3 ray_direction(const sensor::SensorModel& model, int u, int v) {
+  return std::visit([&](const auto& m) { return m.ray(u, v); }, model);
+}
+
+//! Validates sizes; throws std::invalid_argument naming the field.
+void validate(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
+              const filter::LabelledRays& rays, const Config& config);
+
+//! The parameter interval [t0, t1] where origin + t·dir lies inside `box`; false when it misses.
+bool clip_to_box(const Vec3& origin, const Vec3& dir, const Box& box, double& t0, double& t1);
+
+//! The largest distance from `p` to a corner of `box` (the early range cut of SPEC §1.5).
+double max_corner_distance(const Vec3& p, const Box& box);
+
+//! P: bins the obstacle points of `rays` (exact), dropping points beyond the box by range first, then by cell.
+void bin_obstacle_points(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
+                         const filter::LabelledRays& rays, VoxelMask& P);
+
+//! Intersects every set with config.restrict_to when it is given.
+void apply_restriction(const Config& config, SensorSets& sets);
+
+}  // namespace closerange::classify::detail

@@ -1,0 +1,76 @@
+#include <closerange/classify/ray_traversal.hpp>
+
+#include "ray_span.hpp"
+
+#include <octomap/OcTree.h>
+
+#include <algorithm>
+
+namespace closerange::classify {
+namespace {
+
+//! Marks the keys of segment [t0, t1] of ray origin + t·dir: computeRayKeys (end excluded), plus the end key
+//! when `with_end`.
+void mark_segment(const octomap::OcTree& tree, const Lattice& lattice, const Vec3& origin, const Vec3& dir,
+                  double t0, double t1, bool with_end, octomap::KeyRay& keys, VoxelMask& mask) {
+  if (!(t1 >= t0)) return;
+  const Vec3 a = origin + t0 * dir, b = origin + t1 * dir;
+  const octomap::point3d pa(float(a.x()), float(a.y()), float(a.z())), pb(float(b.x()), float(b.y()), float(b.z()));
+  auto mark_key = [&](const octomap::OcTreeKey& key) {
+    const Vec3i cell(int(key[0]) - Lattice::kKeyOffset, int(key[1]) - Lattice::kKeyOffset,
+                     int(key[2]) - Lattice::kKeyOffset);
+    if (lattice.contains(cell)) mask[lattice.index(cell)] = 1;
+  };
+  if (tree.computeRayKeys(pa, pb, keys)) {
+    for (const auto& key : keys) mark_key(key);
+  }
+  if (with_end) {
+    octomap::OcTreeKey key;
+    if (tree.coordToKeyChecked(pb, key)) mark_key(key);
+  }
+}
+
+}  // namespace
+
+SensorSets classify_traversal(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
+                              const filter::LabelledRays& rays, const Config& config) {
+  detail::validate(lattice, sensor, T_base_sensor, rays, config);
+  const std::size_t n = lattice.size();
+  SensorSets sets{VoxelMask(n, 0), VoxelMask(n, 0), VoxelMask(n, 0), VoxelMask(n, 0), VoxelMask(n, 0),
+                  VoxelMask(n, 0)};
+  detail::bin_obstacle_points(lattice, sensor, T_base_sensor, rays, sets.P);
+
+  const octomap::OcTree tree(lattice.resolution());
+  octomap::KeyRay keys;
+  VoxelMask free_candidates(n, 0);
+  const double rmin = sensor::range_min(sensor.model), rmax = sensor::range_max(sensor.model);
+  const Box box = lattice.bounds();
+  const Vec3 origin = T_base_sensor.translation();
+  const int width = rays.range.width;
+  for (std::size_t i = 0; i < rays.label.size(); ++i) {
+    const int u = static_cast<int>(i % width), v = static_cast<int>(i / width);
+    const Vec3 dir = T_base_sensor.linear() * detail::ray_direction(sensor.model, u, v);
+    double t_in = 0.0, t_out = 0.0;
+    if (!detail::clip_to_box(origin, dir, box, t_in, t_out)) continue;
+    const detail::RaySpan span =
+        detail::ray_span(rays.label[i], rays.range.value[i], rmin, rmax, sensor.invalid, sensor.noise);
+    // V: [range_min, range_max]; free candidates: [range_min, f) (end excluded); hidden: [f, e] (end included).
+    mark_segment(tree, lattice, origin, dir, std::max(rmin, t_in), std::min(rmax, t_out), true, keys, sets.V);
+    const double free_end = std::min(span.free_end, t_out);
+    if (free_end > std::max(rmin, t_in)) {
+      mark_segment(tree, lattice, origin, dir, std::max(rmin, t_in), free_end, false, keys, free_candidates);
+    }
+    VoxelMask& hidden = span.hidden == detail::Hidden::obstacle ? sets.O
+                        : span.hidden == detail::Hidden::robot  ? sets.R
+                                                                : sets.U;
+    mark_segment(tree, lattice, origin, dir, std::max(span.free_end, t_in), std::min(span.hidden_end, t_out), true,
+                 keys, hidden);
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    sets.F[i] = free_candidates[i] && !sets.O[i] && !sets.R[i] && !sets.U[i];
+  }
+  detail::apply_restriction(config, sets);
+  return sets;
+}
+
+}  // namespace closerange::classify
