@@ -44,7 +44,10 @@ SensorSets classify_traversal(const Lattice& lattice, const sensor::Sensor& sens
   octomap::KeyRay keys;
   VoxelMask free_candidates(n, 0);
   const double rmin = sensor::range_min(sensor.model), rmax = sensor::range_max(sensor.model);
-  const Box box = lattice.bounds();
+  // Rays are clipped to the box grown by a hair: computeRayKeys drops the last cell before an end point that
+  // lies exactly on a cell face (it stops once the next face is not nearer than the end), as a box exit does.
+  Box box = lattice.bounds();
+  box.min.array() -= 1e-4 * lattice.resolution(), box.max.array() += 1e-4 * lattice.resolution();
   const Vec3 origin = T_base_sensor.translation();
   const int width = rays.range.width;
   for (std::size_t i = 0; i < rays.label.size(); ++i) {

@@ -93,8 +93,8 @@ void apply_restriction(const Config& config, SensorSets& sets) {
 
 }  // namespace detail
 
-SensorSets classify(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
-                    const filter::LabelledRays& rays, const Config& config) {
+SensorSets compute_sensor_sets(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
+                               const filter::LabelledRays& rays, const Config& config) {
   return config.method == Method::traversal ? classify_traversal(lattice, sensor, T_base_sensor, rays, config)
                                             : classify_projection(lattice, sensor, T_base_sensor, rays, config);
 }

@@ -64,7 +64,7 @@ struct SensorSets {
 //! `T_base_sensor` maps the sensor frame (optical frame for cameras) into B; `sensor.T_frame_sensor` is not used.
 //! `rays`: the self filter's output for this frame, of the model's width × height.
 //! Throws std::invalid_argument naming the field when sizes disagree or the model is unusable.
-SensorSets classify(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
-                    const filter::LabelledRays& rays, const Config& config = {});
+SensorSets compute_sensor_sets(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
+                               const filter::LabelledRays& rays, const Config& config = {});
 
 }  // namespace closerange::classify

@@ -1,0 +1,136 @@
+//! Projection vs traversal on seeded random scenes, and a brute-force oracle for strict free space.
+#include <closerange/classify/projection.hpp>
+#include <closerange/classify/ray_traversal.hpp>
+#include <gtest/gtest.h>
+
+#include "classify/scene.hpp"
+
+namespace closerange::classify {
+namespace {
+
+using testing::Primitive;
+
+std::vector<Primitive> random_scene(std::mt19937& rng) {
+  std::uniform_real_distribution<double> pos(-1.5, 1.5), size(0.1, 0.6), unit(0.0, 1.0);
+  std::vector<Primitive> scene;
+  const int n = 3 + static_cast<int>(rng() % 5);
+  for (int i = 0; i < n; ++i) {
+    Primitive p;
+    const double l = unit(rng);
+    p.label = l < 0.6 ? filter::RayLabel::obstacle : l < 0.85 ? filter::RayLabel::robot : filter::RayLabel::floor;
+    if (unit(rng) < 0.5) {
+      p.shape = Primitive::Shape::sphere, p.centre = Vec3(pos(rng), pos(rng), pos(rng)), p.radius = size(rng);
+    } else {
+      const Vec3 lo(pos(rng), pos(rng), pos(rng));
+      p.box = Box{lo, lo + Vec3(size(rng), size(rng), size(rng))};
+    }
+    scene.push_back(p);
+  }
+  return scene;
+}
+
+Isometry3 random_pose(std::mt19937& rng, bool outside) {
+  std::uniform_real_distribution<double> pos(-1.0, 1.0), angle(-M_PI, M_PI);
+  Isometry3 T = Isometry3::Identity();
+  T.linear() = (Eigen::AngleAxisd(angle(rng), Vec3::UnitZ()) * Eigen::AngleAxisd(angle(rng), Vec3::UnitY()) *
+                Eigen::AngleAxisd(angle(rng), Vec3::UnitX()))
+                   .toRotationMatrix();
+  T.translation() = Vec3(pos(rng), pos(rng), pos(rng)) * (outside ? 3.0 : 1.0);
+  return T;
+}
+
+//! Knocks out some rays (no return) to exercise the invalid policies.
+void drop_rays(std::mt19937& rng, filter::LabelledRays& rays) {
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (std::size_t i = 0; i < rays.label.size(); ++i)
+    if (unit(rng) < 0.05) rays.label[i] = filter::RayLabel::none, rays.range.value[i] = NAN;
+}
+
+void expect_contained(const SensorSets& proj, const SensorSets& trav) {
+  EXPECT_EQ(proj.P, trav.P);
+  EXPECT_EQ(testing::count_not_in(trav.O, proj.O), 0u);
+  EXPECT_EQ(testing::count_not_in(trav.R, proj.R), 0u);
+  EXPECT_EQ(testing::count_not_in(trav.U, proj.U), 0u);
+  EXPECT_EQ(testing::count_not_in(trav.V, proj.V), 0u);
+  EXPECT_EQ(testing::count_not_in(proj.F, trav.F), 0u);
+  EXPECT_EQ(testing::count_not_in(proj.P, proj.O), 0u);
+  for (std::size_t i = 0; i < proj.F.size(); ++i) {
+    ASSERT_FALSE(proj.F[i] && (proj.O[i] || proj.R[i] || proj.U[i] || !proj.V[i]));
+  }
+}
+
+TEST(SensorSetsRandom, ProjectionContainsTraversal) {
+  std::mt19937 rng(20140601);
+  const Lattice lattice(0.1, Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)});
+  const sensor::InvalidPolicy policies[] = {sensor::InvalidPolicy::unknown, sensor::InvalidPolicy::free,
+                                            sensor::InvalidPolicy::obstacle};
+  std::size_t total_o = 0, total_f = 0, total_trav_f = 0;
+  for (int trial = 0; trial < 12; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    sensor::Sensor s = trial % 3 == 0   ? testing::make_camera(80, 60)
+                       : trial % 3 == 1 ? testing::make_laser()
+                                        : testing::make_lidar();
+    s.invalid = policies[trial % 3 == 0 ? (trial / 3) % 3 : (trial / 2) % 3];
+    if (trial % 4 == 0) s.noise = sensor::NoiseModel{0.0, 0.0, 0.0, 3.0};
+    const Isometry3 T = random_pose(rng, trial == 9);
+    auto rays = testing::render(s, T, random_scene(rng));
+    drop_rays(rng, rays);
+    for (FreeSpace mode : {FreeSpace::strict, FreeSpace::paper}) {
+      const SensorSets proj = classify_projection(lattice, s, T, rays, Config{mode});
+      const SensorSets trav = classify_traversal(lattice, s, T, rays, Config{mode});
+      expect_contained(proj, trav);
+      total_o += closerange::count(proj.O), total_f += closerange::count(proj.F);
+      total_trav_f += closerange::count(trav.F);
+    }
+  }
+  EXPECT_GT(total_o, 1000u);
+  EXPECT_GT(total_f, total_trav_f / 10);  // the projection frees a fair share of what traversal frees
+}
+
+//! Strict free space, checked by brute force: rays sampled densely through each free voxel, each with its
+//! bracketing grid rays, which must all pass beyond the sample; and no scene object may lie in a free voxel.
+TEST(SensorSetsRandom, StrictFreeOracle) {
+  std::mt19937 rng(7);
+  const Lattice lattice(0.1, Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)});
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::size_t checked = 0;
+  for (int trial = 0; trial < 4; ++trial) {
+    const sensor::Sensor s = trial % 2 ? testing::make_camera(80, 60) : testing::make_lidar();
+    const Isometry3 T = random_pose(rng, false);
+    const auto scene = random_scene(rng);
+    const auto rays = testing::render(s, T, scene);
+    const SensorSets proj = classify_projection(lattice, s, T, rays, Config{FreeSpace::strict});
+    const Isometry3 T_sensor_base = T.inverse();
+    const int w = rays.range.width, h = rays.range.height;
+    for (std::size_t i = 0; i < proj.F.size(); ++i) {
+      if (!proj.F[i] || unit(rng) > 0.2) continue;
+      const Box c = lattice.cell_box(lattice.cell(i));
+      for (int k = 0; k < 50; ++k) {
+        const Vec3 q_base = c.min + (c.max - c.min).cwiseProduct(Vec3(unit(rng), unit(rng), unit(rng)));
+        for (const Primitive& p : scene) {  // no object point in a free voxel
+          ASSERT_GT(testing::hit(p, q_base, Vec3::UnitX() * 1e-9), 0.5) << "free voxel holds an object";
+        }
+        const auto pr = std::visit([&](const auto& m) { return m.project(T_sensor_base * q_base); }, s.model);
+        ASSERT_TRUE(pr);
+        for (int du = 0; du <= 1; ++du)
+          for (int dv = 0; dv <= 1; ++dv) {
+            const int u = (static_cast<int>(std::floor(pr->u)) + du + w) % w;
+            const int v = std::clamp(static_cast<int>(std::floor(pr->v)) + dv, 0, h - 1);
+            const std::size_t r = std::size_t(v) * w + u;
+            const double rmax = sensor::range_max(s.model);
+            if (rays.label[r] == filter::RayLabel::none) {  // a no return frees only under `free`, to range max
+              ASSERT_EQ(s.invalid, sensor::InvalidPolicy::free);
+              ASSERT_GT(rmax - s.noise.margin(rmax), pr->value);
+            } else {
+              ASSERT_GT(rays.range.value[r] - s.noise.margin(rays.range.value[r]), pr->value);
+            }
+          }
+        ++checked;
+      }
+    }
+  }
+  EXPECT_GT(checked, 1000u);
+}
+
+}  // namespace
+}  // namespace closerange::classify
