@@ -1,0 +1,56 @@
+"""Sensor noise on rendered range images, vectorised (no per-pixel Python loops)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from closerange.sim.scene import DepthNoise
+
+
+def incidence_cosine(value: np.ndarray, rays: np.ndarray) -> np.ndarray:
+    """|cos| of the angle between each ray and the surface normal estimated from the range
+    image by central differences, (H, W) float64; NaN where a neighbour is missing.
+    value (H, W) [m] (z-depth for cameras with rays of z = 1, distance for unit rays),
+    rays (H, W, 3). Depth discontinuities read as grazing surfaces (edge dropouts)."""
+    points = value[..., None].astype(np.float64) * rays
+    if value.shape[0] < 2 or value.shape[1] < 2:
+        return np.ones(value.shape)
+    du = np.gradient(points, axis=1)
+    dv = np.gradient(points, axis=0)
+    normal = np.cross(du, dv)
+    norm = np.linalg.norm(normal, axis=-1) * np.linalg.norm(rays, axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.abs(np.einsum("hwk,hwk->hw", normal, rays)) / norm
+
+
+def depth_camera_noise(z: np.ndarray, rays: np.ndarray, model: DepthNoise, rng: np.random.Generator) -> np.ndarray:
+    """Kinect-class noise on a z-depth image (H, W) float [m], NaN = nothing: drops pixels seen
+    at incidence steeper than model.grazing_angle, perturbs the disparity f·b/z with Gaussian
+    noise and quantises it in steps of model.disparity_step. Returns float64 with NaN = no return."""
+    z = np.asarray(z, np.float64)
+    out = z.copy()
+    cos = incidence_cosine(z, rays)
+    with np.errstate(invalid="ignore"):
+        grazing = cos < math.cos(math.radians(model.grazing_angle))
+    out[grazing] = np.nan
+    valid = np.isfinite(out)
+    fb = model.focal * model.baseline
+    disparity = fb / out[valid] + rng.normal(0.0, model.disparity_sigma, int(valid.sum()))
+    if model.disparity_step > 0:
+        disparity = np.round(disparity / model.disparity_step) * model.disparity_step
+    with np.errstate(divide="ignore"):
+        noisy = np.where(disparity > 0, fb / np.maximum(disparity, 1e-12), np.nan)
+    out[valid] = noisy
+    return out
+
+
+def range_noise(r: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:
+    """Gaussian noise of std sigma [m] on ranges (any shape), NaN kept."""
+    r = np.asarray(r, np.float64)
+    if sigma <= 0:
+        return r.copy()
+    out = r + rng.normal(0.0, sigma, r.shape)
+    out[~np.isfinite(r)] = np.nan
+    return np.maximum(out, 0.0, where=np.isfinite(out), out=out)
