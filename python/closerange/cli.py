@@ -26,7 +26,13 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    return _not_built("simulate")
+    from closerange.sim import simulate
+
+    summary = simulate(args.scene, args.out, progress=True)
+    total = sum(summary.messages.values())
+    print(f"closerange simulate: wrote {summary.out} ({summary.duration:g} s simulated, {total} messages "
+          f"on {len(summary.messages)} topics, {summary.seconds:.1f} s)")
+    return 0
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
