@@ -1,0 +1,120 @@
+#pragma once
+//! The pipeline of SPEC.md §1, one fused frame at a time:
+//!
+//!   joint state q(t) ──► robot model (FK) ──► reachability grid C(t)
+//!   sensor i data ──► range image ──► self filter ──► per-sensor sets P_i O_i R_i U_i F_i
+//!                     fusion O(t) = C(t) ∩ ∪_i (P_i ∪ Õ_i) ──► obstacle octree ──► minimum distance
+//!
+//! Sensors run at their own rates: `set_sensor_frame` stores a sensor's newest frame with the
+//! joint state at its capture time; `update` fuses one frame at a stamp from every sensor's
+//! newest frame. A sensor whose newest frame is older than its timeout contributes nothing
+//! (its space becomes unknown) and is reported stale (SPEC §1.9).
+//!
+//! State: the newest frame per sensor and its self-filtered rays (the self filter runs once per
+//! new sensor frame). Not thread-safe: one caller at a time; `threads` > 1 processes the
+//! sensors of one update in parallel.
+#include <closerange/classify/sensor_sets.hpp>
+#include <closerange/core/lattice.hpp>
+#include <closerange/dist/min_distance.hpp>
+#include <closerange/dist/separation.hpp>
+#include <closerange/filter/self_filter.hpp>
+#include <closerange/fuse/fusion.hpp>
+#include <closerange/map/obstacle_octree.hpp>
+#include <closerange/reach/reachability_grid.hpp>
+#include <closerange/robot/robot_model.hpp>
+#include <closerange/sensor/sensor.hpp>
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace closerange {
+
+struct PipelineConfig {
+  robot::RobotModelConfig robot;                 //!< URDF, base frame, platform, velocity overrides
+  double padding = 0.03;                         //!< [m] self-filter inflation (robot.padding)
+  double sample_spacing = 0.05;                  //!< [m] robot surface sample points for the distance
+  double horizon = 0.5;                          //!< [s] close-range time horizon T
+  double resolution = 0.10;                      //!< [m] leaf size r
+  Box bounds;                                    //!< the map box in B; widened to whole cells
+  std::vector<sensor::Sensor> sensors;           //!< mounted sensors
+  std::optional<filter::Floor> floor;            //!< the floor plane, not an obstacle
+  classify::FreeSpace free_space = classify::FreeSpace::strict;  //!< strict: rays must cover a voxel
+  classify::Method method = classify::Method::projection;        //!< projection: the fast path
+  dist::SeparationConfig separation;             //!< ISO/TS 15066 speed and separation monitoring
+  int threads = 1;                               //!< sensors processed in parallel when > 1
+};
+
+//! Wall-clock time per stage of one fused frame [ms] (SPEC §3.2 timings_ms).
+struct FrameTimings {
+  double reachability = 0, self_filter = 0, sensor_sets = 0, fusion = 0, octree = 0, distance = 0, total = 0;
+};
+
+//! One sensor's part of a fused frame, for pictures and recordings.
+struct SensorView {
+  std::string name;
+  Isometry3 T_base_sensor = Isometry3::Identity();
+  std::optional<double> stamp;  //!< capture time of the frame used; none when the sensor has no frame
+  bool stale = false;
+  std::shared_ptr<const filter::LabelledRays> rays;  //!< null when the sensor has no frame
+};
+
+//! Everything one fused frame produced. Masks are on `Pipeline::lattice()`.
+struct FrameResult {
+  double stamp = 0.0;
+  reach::ReachableSet reach;           //!< C(t) and min time to reach
+  fuse::FusionResult fusion;           //!< O(t), M(t), F(t), counts, stale sensors
+  dist::DistanceResult distance;       //!< to O(t); empty when O(t) is
+  dist::SeparationResult separation;   //!< protective distance and speed factor
+  double robot_speed = 0.0;            //!< [m/s] fastest robot surface point at the current joint velocities
+  std::shared_ptr<const map::ObstacleOctree> octree;  //!< occupied = O(t), free = F(t)
+  std::vector<SensorView> sensors;
+  robot::RobotState robot_state;       //!< at the frame's joint state
+  FrameTimings timings;
+};
+
+class Pipeline {
+ public:
+  //! Loads the robot and validates the sensors' frames; throws std::invalid_argument /
+  //! std::runtime_error with one line naming what is wrong.
+  explicit Pipeline(PipelineConfig config);
+
+  const PipelineConfig& config() const { return config_; }
+  const robot::RobotModel& robot() const { return robot_; }
+  const Lattice& lattice() const { return lattice_; }
+  int sensor_index(const std::string& name) const;  //!< −1 when absent
+
+  //! Stores sensor `sensor`'s newest frame, captured at `stamp` with joint state `q_capture`
+  //! (RobotModel::joint_names() order). Throws std::invalid_argument when the range image's
+  //! size differs from the sensor model.
+  void set_sensor_frame(int sensor, double stamp, sensor::RangeImage range, const Eigen::VectorXd& q_capture);
+
+  //! Replaces a depth camera's intrinsics with a CameraInfo's (the calibration that counts, SPEC §1.3).
+  //! Throws std::invalid_argument when sensor `sensor` is not a depth camera or the size differs.
+  void set_camera_model(int sensor, const sensor::DepthCamera& camera);
+
+  //! Fuses one frame at `stamp` with the current joint state `q` and joint velocities `q_dot`
+  //! (zero when unknown; used for the robot speed of the separation monitoring).
+  FrameResult update(double stamp, const Eigen::VectorXd& q, const Eigen::VectorXd& q_dot);
+
+ private:
+  struct SensorSlot {
+    std::optional<double> stamp;
+    sensor::RangeImage range;
+    Eigen::VectorXd q_capture;
+    Isometry3 T_base_sensor = Isometry3::Identity();
+    std::shared_ptr<const filter::LabelledRays> rays;  //!< self filter output, computed once per frame
+  };
+  double robot_speed(const robot::RobotState& state, const Eigen::VectorXd& q, const Eigen::VectorXd& q_dot) const;
+
+  PipelineConfig config_;
+  robot::RobotModel robot_;
+  Lattice lattice_;
+  reach::ReachabilityGrid reach_;
+  filter::SelfFilter self_filter_;
+  std::vector<int> sensor_link_;
+  std::vector<SensorSlot> slots_;
+};
+
+}  // namespace closerange

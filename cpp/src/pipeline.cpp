@@ -1,0 +1,194 @@
+#include <closerange/pipeline.hpp>
+
+#include <chrono>
+#include <future>
+#include <sstream>
+#include <stdexcept>
+
+namespace closerange {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+//! Points of the robot geometry for the reachability sweep: a spacing no coarser than half a
+//! voxel, so the sweep's point radius stays small against the lattice.
+double reach_spacing(const PipelineConfig& config) { return std::min(config.sample_spacing, config.resolution / 2.0); }
+
+reach::ReachabilityGrid::Config reach_config(const PipelineConfig& config) {
+  reach::ReachabilityGrid::Config out;
+  out.horizon = config.horizon;
+  out.point_radius = reach_spacing(config);
+  out.sweep_cell = std::min(out.sweep_cell, config.resolution);
+  return out;
+}
+
+std::pair<int, int> model_size(const sensor::SensorModel& model) {
+  return std::visit([](const auto& m) { return std::pair<int, int>(m.width_rays(), m.height_rays()); }, model);
+}
+
+}  // namespace
+
+Pipeline::Pipeline(PipelineConfig config)
+    : config_(std::move(config)),
+      robot_(config_.robot),
+      lattice_(config_.resolution, config_.bounds),
+      reach_(reach_config(config_)),
+      self_filter_(filter::SelfFilter::Config{config_.padding}) {
+  if (!(config_.horizon > 0.0)) throw std::invalid_argument("close_range.horizon: must be positive");
+  if (!(config_.sample_spacing > 0.0)) throw std::invalid_argument("robot.sample_spacing: must be positive");
+  for (const auto& s : config_.sensors) {
+    const int link = robot_.link_index(s.frame);
+    if (link < 0) {
+      throw std::invalid_argument("sensors[" + s.name + "].frame: unknown link '" + s.frame + "' in the robot model");
+    }
+    sensor_link_.push_back(link);
+  }
+  slots_.resize(config_.sensors.size());
+}
+
+int Pipeline::sensor_index(const std::string& name) const {
+  for (std::size_t i = 0; i < config_.sensors.size(); ++i) {
+    if (config_.sensors[i].name == name) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+void Pipeline::set_sensor_frame(int sensor, double stamp, sensor::RangeImage range, const Eigen::VectorXd& q_capture) {
+  if (sensor < 0 || sensor >= static_cast<int>(slots_.size())) throw std::invalid_argument("sensor index out of range");
+  const auto [width, height] = model_size(config_.sensors[sensor].model);
+  if (range.width != width || range.height != height ||
+      range.value.size() != static_cast<std::size_t>(width) * height) {
+    std::ostringstream msg;
+    msg << config_.sensors[sensor].name << ": range image is " << range.width << "x" << range.height
+        << ", the sensor model is " << width << "x" << height;
+    throw std::invalid_argument(msg.str());
+  }
+  robot_.state(q_capture);  // validates the joint state now, naming a bad joint
+  SensorSlot& slot = slots_[sensor];
+  slot.stamp = stamp;
+  slot.range = std::move(range);
+  slot.q_capture = q_capture;
+  slot.rays.reset();
+}
+
+void Pipeline::set_camera_model(int sensor, const sensor::DepthCamera& camera) {
+  if (sensor < 0 || sensor >= static_cast<int>(slots_.size())) throw std::invalid_argument("sensor index out of range");
+  auto* current = std::get_if<sensor::DepthCamera>(&config_.sensors[sensor].model);
+  if (!current) throw std::invalid_argument(config_.sensors[sensor].name + ": not a depth camera");
+  if (camera.width != current->width || camera.height != current->height) {
+    throw std::invalid_argument(config_.sensors[sensor].name + ": camera info size differs from the setup");
+  }
+  if (!(camera.fx > 0) || !(camera.fy > 0)) throw std::invalid_argument(config_.sensors[sensor].name + ": camera info fx, fy must be positive");
+  const double range_min = current->range_min, range_max = current->range_max;
+  *current = camera;
+  current->range_min = range_min;
+  current->range_max = range_max;
+}
+
+double Pipeline::robot_speed(const robot::RobotState& state, const Eigen::VectorXd& q,
+                             const Eigen::VectorXd& q_dot) const {
+  if (q_dot.size() != q.size() || !q_dot.allFinite() || q_dot.isZero()) return 0.0;
+  // The fastest sample point under a small step along q_dot (a finite-difference Jacobian).
+  constexpr double kDt = 1e-3;
+  const Points3 now = robot_.sample_points_base(state, config_.sample_spacing);
+  const Points3 next = robot_.sample_points_base(robot_.state(q + kDt * q_dot), config_.sample_spacing);
+  return (next - now).rowwise().norm().maxCoeff() / kDt;
+}
+
+FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen::VectorXd& q_dot) {
+  const auto start = Clock::now();
+  FrameResult result;
+  result.stamp = stamp;
+
+  // C(t): the robot's reachable space within the horizon at the current joint state.
+  auto t = Clock::now();
+  result.robot_state = robot_.state(q);
+  std::vector<int> link_of_reach_point;
+  const Points3 reach_points = robot_.sample_points_base(result.robot_state, reach_spacing(config_), &link_of_reach_point);
+  result.reach = reach_.compute(lattice_, result.robot_state, reach_points, link_of_reach_point);
+  result.timings.reachability = ms_since(t);
+
+  // Per sensor: self filter (once per new frame, at its capture time), then its sets within C(t).
+  const std::size_t n = config_.sensors.size();
+  std::vector<classify::SensorSets> sets(n);
+  std::vector<double> filter_ms(n, 0.0), sets_ms(n, 0.0);
+  std::vector<bool> stale(n, true);
+  classify::Config classify_config;
+  classify_config.free_space = config_.free_space;
+  classify_config.method = config_.method;
+  classify_config.restrict_to = result.reach.reachable;
+  auto process = [&](std::size_t i) {
+    SensorSlot& slot = slots_[i];
+    const sensor::Sensor& s = config_.sensors[i];
+    stale[i] = !slot.stamp || stamp - *slot.stamp > s.timeout;
+    if (!slot.stamp) return;
+    if (!slot.rays) {
+      const auto t0 = Clock::now();
+      const robot::RobotState capture_state = robot_.state(slot.q_capture);
+      slot.T_base_sensor = capture_state.T_base_link[sensor_link_[i]] * s.T_frame_sensor;
+      slot.rays = std::make_shared<const filter::LabelledRays>(self_filter_.apply(
+          robot_.collision_meshes_base(capture_state), s.model, slot.T_base_sensor, slot.range, config_.floor));
+      filter_ms[i] = ms_since(t0);
+    }
+    if (stale[i]) return;
+    const auto t1 = Clock::now();
+    sets[i] = classify::compute_sensor_sets(lattice_, s, slot.T_base_sensor, *slot.rays, classify_config);
+    sets_ms[i] = ms_since(t1);
+  };
+  if (config_.threads > 1 && n > 1) {
+    std::vector<std::future<void>> jobs;
+    for (std::size_t i = 0; i < n; ++i) jobs.push_back(std::async(std::launch::async, process, i));
+    for (auto& job : jobs) job.get();
+  } else {
+    for (std::size_t i = 0; i < n; ++i) process(i);
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    result.timings.self_filter += filter_ms[i];
+    result.timings.sensor_sets += sets_ms[i];
+  }
+
+  // Fusion (eq. 3–4).
+  t = Clock::now();
+  std::vector<fuse::SensorSetsView> views;
+  const VoxelMask empty(lattice_.size(), 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    const bool has = !stale[i] && !sets[i].P.empty();
+    views.push_back(fuse::SensorSetsView{config_.sensors[i].name, has ? &sets[i].P : &empty,
+                                         has ? &sets[i].O : &empty, has ? &sets[i].F : &empty, stale[i]});
+  }
+  result.fusion = fuse::fuse(lattice_, result.reach.reachable, views);
+  result.timings.fusion = ms_since(t);
+
+  // Obstacle octree: occupied = O(t), free = F(t).
+  t = Clock::now();
+  result.octree = std::make_shared<const map::ObstacleOctree>(
+      lattice_, map::OctreeCells{&result.fusion.obstacle, &result.fusion.free});
+  result.timings.octree = ms_since(t);
+
+  // Minimum distance and speed and separation monitoring.
+  t = Clock::now();
+  dist::RobotGeometry geometry;
+  geometry.sample_points_base = robot_.sample_points_base(result.robot_state, config_.sample_spacing, &geometry.link_of_point);
+  geometry.link_meshes_base = robot_.collision_meshes_base(result.robot_state);
+  geometry.link_names = robot_.link_names();
+  const dist::ObstacleIndex obstacles(lattice_, result.fusion.obstacle);
+  result.distance = dist::min_distance(geometry, obstacles);
+  result.robot_speed = robot_speed(result.robot_state, q, q_dot);
+  result.separation = dist::separation(
+      config_.separation, dist::SeparationInput{result.distance.min_distance_bound, dist::DistanceKind::bound,
+                                                config_.resolution, result.robot_speed});
+  result.timings.distance = ms_since(t);
+
+  for (std::size_t i = 0; i < n; ++i) {
+    result.sensors.push_back(SensorView{config_.sensors[i].name, slots_[i].T_base_sensor, slots_[i].stamp,
+                                        static_cast<bool>(stale[i]), slots_[i].rays});
+  }
+  result.timings.total = ms_since(start);
+  return result;
+}
+
+}  // namespace closerange
