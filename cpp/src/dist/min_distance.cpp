@@ -3,6 +3,7 @@
 #include "dist/geometry.hpp"
 
 #include <algorithm>
+#include <cstring>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -25,28 +26,31 @@ ObstacleIndex::ObstacleIndex(const Lattice& lattice, const VoxelMask& obstacle) 
     throw std::invalid_argument("min_distance: obstacle set has " + std::to_string(obstacle.size()) +
                                 " cells, the lattice " + std::to_string(lattice.size()));
   }
-  const std::size_t n = lattice.size();
-  obstacle_.resize(n);
-  std::size_t members = 0;
-  for (std::size_t k = 0; k < n; ++k) {
-    obstacle_[k] = obstacle[k] != 0;
-    members += obstacle_[k];
-  }
-  obstacle_voxels_ = members;
-  if (members == 0) return;
+  obstacle_bits_.assign((lattice.size() + 63) / 64, 0);
 
   const Vec3i d = lattice.dims();
   const std::size_t nx = d.x(), sy = nx, sz = nx * static_cast<std::size_t>(d.y());
   const Vec3i bd((d.x() + 7) >> kBlockShift, (d.y() + 7) >> kBlockShift, (d.z() + 7) >> kBlockShift);
   std::vector<uint32_t> block_count(static_cast<std::size_t>(bd.prod()) + 1, 0);
   std::vector<std::pair<uint32_t, uint32_t>> boundary;  // (block, cell index)
-  const uint8_t* m = obstacle_.data();
+  const uint8_t* m = obstacle.data();
+  std::size_t members = 0;
   for (int z = 0; z < d.z(); ++z) {
     for (int y = 0; y < d.y(); ++y) {
       const std::size_t row = z * sz + y * sy;
       for (int x = 0; x < d.x(); ++x) {
         const std::size_t k = row + x;
+        if (x + 8 <= d.x()) {  // skip eight empty cells at once
+          uint64_t word;
+          std::memcpy(&word, m + k, 8);
+          if (word == 0) {
+            x += 7;
+            continue;
+          }
+        }
         if (!m[k]) continue;
+        ++members;
+        obstacle_bits_[k >> 6] |= uint64_t{1} << (k & 63);
         const bool is_boundary = x == 0 || x == d.x() - 1 || y == 0 || y == d.y() - 1 || z == 0 || z == d.z() - 1 ||
                                  !m[k - 1] || !m[k + 1] || !m[k - sy] || !m[k + sy] || !m[k - sz] || !m[k + sz];
         if (!is_boundary) continue;
@@ -56,6 +60,7 @@ ObstacleIndex::ObstacleIndex(const Lattice& lattice, const VoxelMask& obstacle) 
       }
     }
   }
+  obstacle_voxels_ = members;
   for (std::size_t b = 1; b < block_count.size(); ++b) block_count[b] += block_count[b - 1];
   centres_.resize(boundary.size());
   std::vector<uint32_t> fill(block_count.begin(), block_count.end() - 1);
@@ -77,7 +82,9 @@ ObstacleIndex::ObstacleIndex(const Lattice& lattice, const VoxelMask& obstacle) 
 
 bool ObstacleIndex::in_obstacle(const Vec3& p) const {
   const Vec3i cell = lattice_.cell_of(p);
-  return lattice_.contains(cell) && obstacle_[lattice_.index(cell)] != 0;
+  if (!lattice_.contains(cell)) return false;
+  const std::size_t k = lattice_.index(cell);
+  return (obstacle_bits_[k >> 6] >> (k & 63)) & 1;
 }
 
 namespace {

@@ -48,17 +48,30 @@ Inputs select_inputs(const std::vector<SensorSetsView>& sensors, const FusionCon
 
 FusionResult fuse(const Lattice& lattice, const VoxelMask& reachable, const std::vector<SensorSetsView>& sensors,
                   const FusionConfig& config) {
+  FusionResult result;
+  fuse_into(lattice, reachable, sensors, config, result);
+  return result;
+}
+
+void fuse_into(const Lattice& lattice, const VoxelMask& reachable, const std::vector<SensorSetsView>& sensors,
+               const FusionConfig& config, FusionResult& result) {
   check_sizes(lattice, reachable, sensors);
   const std::size_t n = lattice.size();
-  FusionResult result;
-  result.obstacle.assign(n, 0);
-  result.measured.assign(n, 0);
-  result.free.assign(n, 0);
-  const Inputs in = select_inputs(sensors, config, result);
-
+  result.stale_sensors.clear();
   // Blocks small enough that the per-block accumulators stay in L1; every inner loop is a
   // branch-free byte loop the compiler vectorises.
-  constexpr std::size_t kBlock = 4096;
+  constexpr std::size_t kBlock = 1024;
+  const std::size_t blocks = (n + kBlock - 1) / kBlock;
+  const bool reuse = result.obstacle.size() == n && result.measured.size() == n && result.free.size() == n &&
+                     result.written_blocks.size() == blocks;
+  if (!reuse) {
+    result.obstacle.assign(n, 0);
+    result.measured.assign(n, 0);
+    result.free.assign(n, 0);
+    result.written_blocks.assign(blocks, 0);
+  }
+  const Inputs in = select_inputs(sensors, config, result);
+
   alignas(64) std::array<uint8_t, kBlock> free_count, obstacle, measured;
   const uint8_t* C = reachable.data();
   uint8_t* out_obstacle = result.obstacle.data();
@@ -71,7 +84,17 @@ FusionResult fuse(const Lattice& lattice, const VoxelMask& reachable, const std:
     const uint8_t* c = C + begin;
     uint8_t any = 0;
     for (std::size_t k = 0; k < len; ++k) any |= c[k];
-    if (any == 0) continue;  // nothing reachable here: outputs stay empty
+    uint8_t& written = result.written_blocks[begin / kBlock];
+    if (any == 0) {  // nothing reachable here: the outputs are empty
+      if (written) {
+        std::fill_n(out_obstacle + begin, len, uint8_t{0});
+        std::fill_n(out_measured + begin, len, uint8_t{0});
+        std::fill_n(out_free + begin, len, uint8_t{0});
+        written = 0;
+      }
+      continue;
+    }
+    written = 1;
 
     std::fill_n(free_count.data(), len, uint8_t{0});
     std::fill_n(obstacle.data(), len, uint8_t{0});
@@ -124,7 +147,6 @@ FusionResult fuse(const Lattice& lattice, const VoxelMask& reachable, const std:
   result.occluded_voxels = n_obstacle - n_measured;
   result.free_voxels = n_free;
   result.unknown_voxels = n_reach - n_obstacle - n_free;
-  return result;
 }
 
 FusionResult fuse_reference(const Lattice& lattice, const VoxelMask& reachable, const std::vector<SensorSetsView>& sensors,

@@ -45,7 +45,6 @@ struct Level {
 std::vector<Level> build_pyramid(const Lattice& lattice, const OctreeCells& cells) {
   std::vector<Level> levels(kTreeDepth + 1);
   const Vec3i key_lo = lattice.min_cell().array() + Lattice::kKeyOffset;
-  const Vec3i key_hi = key_lo + lattice.dims() - Vec3i::Ones();
   Level& base = levels[0];
   base.lo = key_lo;
   base.dims = lattice.dims();
@@ -60,25 +59,53 @@ std::vector<Level> build_pyramid(const Lattice& lattice, const OctreeCells& cell
   } else {
     for (std::size_t k = 0; k < n; ++k) base.code[k] = occ[k] != 0 ? kOccupied : kUnknown;
   }
+  // Each level from the one below: a parent is its children's common code when all eight agree
+  // (all unknown, all free, all occupied), else mixed. Children outside the level below are
+  // unknown (a zero row stands in for a missing row). Branch-free over the interior of each row.
   for (int l = 1; l <= kTreeDepth; ++l) {
     const Level& child = levels[l - 1];
     Level& level = levels[l];
-    level.lo = Vec3i(key_lo.x() >> l, key_lo.y() >> l, key_lo.z() >> l);
-    const Vec3i hi(key_hi.x() >> l, key_hi.y() >> l, key_hi.z() >> l);
+    level.lo = Vec3i(child.lo.x() >> 1, child.lo.y() >> 1, child.lo.z() >> 1);
+    const Vec3i child_hi = child.lo + child.dims - Vec3i::Ones();
+    const Vec3i hi(child_hi.x() >> 1, child_hi.y() >> 1, child_hi.z() >> 1);
     level.dims = hi - level.lo + Vec3i::Ones();
-    level.code.assign(static_cast<std::size_t>(level.dims.prod()), kUnknown);
-    std::size_t out = 0;
-    for (int z = level.lo.z(); z <= hi.z(); ++z) {
-      for (int y = level.lo.y(); y <= hi.y(); ++y) {
-        for (int x = level.lo.x(); x <= hi.x(); ++x, ++out) {
-          uint8_t first = 0, all_same = 1;
-          for (int c = 0; c < 8; ++c) {
-            const Vec3i cb(2 * x + (c & 1), 2 * y + ((c >> 1) & 1), 2 * z + ((c >> 2) & 1));
-            const uint8_t code = child.contains(cb) ? child.code[child.index(cb)] : kUnknown;
-            if (c == 0) first = code;
-            all_same &= static_cast<uint8_t>(code == first);
-          }
-          level.code[out] = (all_same && first != kMixed) ? first : kMixed;
+    level.code.resize(static_cast<std::size_t>(level.dims.prod()));
+    const int cnx = child.dims.x();
+    const std::vector<uint8_t> zero_row(static_cast<std::size_t>(cnx), kUnknown);
+    auto child_row = [&](int y, int z) -> const uint8_t* {
+      if (y < child.lo.y() || y > child_hi.y() || z < child.lo.z() || z > child_hi.z()) return zero_row.data();
+      return child.code.data() + child.index(Vec3i(child.lo.x(), y, z));
+    };
+    // Parents whose two x children both exist: px in [x_begin, x_end].
+    const int x_begin = (child.lo.x() + 1) >> 1, x_end = ((child_hi.x() + 1) >> 1) - 1;
+    uint8_t* out = level.code.data();
+    for (int pz = level.lo.z(); pz <= hi.z(); ++pz) {
+      for (int py = level.lo.y(); py <= hi.y(); ++py) {
+        const uint8_t* rows[4] = {child_row(2 * py, 2 * pz), child_row(2 * py + 1, 2 * pz), child_row(2 * py, 2 * pz + 1),
+                                  child_row(2 * py + 1, 2 * pz + 1)};
+        auto at = [&](int r, int cx) -> uint8_t {
+          return (cx < child.lo.x() || cx > child_hi.x()) ? kUnknown : rows[r][cx - child.lo.x()];
+        };
+        auto fold_edge = [&](int px) {
+          const uint8_t c0 = at(0, 2 * px);
+          bool same = true;
+          for (int r = 0; r < 4; ++r) same = same && at(r, 2 * px) == c0 && at(r, 2 * px + 1) == c0;
+          return same ? c0 : kMixed;
+        };
+        uint8_t* prow = out + level.index(Vec3i(level.lo.x(), py, pz)) - level.lo.x();
+        const uint8_t* r0 = rows[0] - child.lo.x();
+        const uint8_t* r1 = rows[1] - child.lo.x();
+        const uint8_t* r2 = rows[2] - child.lo.x();
+        const uint8_t* r3 = rows[3] - child.lo.x();
+        for (int px = x_begin; px <= x_end; ++px) {
+          const int cx = 2 * px;
+          const uint8_t c0 = r0[cx];
+          const bool same = (r0[cx + 1] == c0) & (r1[cx] == c0) & (r1[cx + 1] == c0) & (r2[cx] == c0) &
+                            (r2[cx + 1] == c0) & (r3[cx] == c0) & (r3[cx + 1] == c0);
+          prow[px] = same ? c0 : kMixed;
+        }
+        for (const int px : {level.lo.x(), hi.x()}) {
+          if (px < x_begin || px > x_end) prow[px] = fold_edge(px);  // at most the two end parents
         }
       }
     }

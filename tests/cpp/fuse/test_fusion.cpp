@@ -146,5 +146,30 @@ TEST(Fusion, MatchesCellByCellOracleOnRandomMasks) {
   }
 }
 
+TEST(Fusion, ReusedResultEqualsFreshResult) {
+  const Lattice lattice(0.1, Box{Vec3(-1.5, -1.5, 0), Vec3(1.5, 1.5, 1.2)});
+  std::mt19937 rng(9);
+  const std::size_t n = lattice.size();
+  FusionResult reused;
+  for (int frame = 0; frame < 5; ++frame) {
+    std::bernoulli_distribution d(0.5);
+    VoxelMask C(n, 0), O(n, 0), P(n, 0), F(n, 0);
+    for (std::size_t k = 0; k < n; ++k) {
+      // Reachable blocks change from frame to frame, so previously written blocks must be cleared.
+      C[k] = ((k / 4096 + frame) % 3 == 0) && d(rng);
+      O[k] = d(rng);
+      P[k] = O[k] && d(rng);
+      F[k] = !O[k] && d(rng);
+    }
+    const std::vector<SensorSetsView> views = {{"s", &P, &O, &F, false}};
+    fuse_into(lattice, C, views, {}, reused);
+    const FusionResult fresh = fuse_reference(lattice, C, views);
+    ASSERT_EQ(reused.obstacle, fresh.obstacle) << frame;
+    ASSERT_EQ(reused.measured, fresh.measured) << frame;
+    ASSERT_EQ(reused.free, fresh.free) << frame;
+    EXPECT_EQ(reused.free_voxels, fresh.free_voxels);
+  }
+}
+
 }  // namespace
 }  // namespace closerange::fuse

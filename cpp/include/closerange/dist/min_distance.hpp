@@ -22,6 +22,7 @@
 #include <closerange/core/types.hpp>
 
 #include <cstddef>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -59,7 +60,7 @@ class ObstacleIndex {
 
  private:
   Lattice lattice_;
-  VoxelMask obstacle_;
+  std::vector<uint64_t> obstacle_bits_;  // bit k of word k/64: cell k is an obstacle
   std::size_t obstacle_voxels_ = 0;
   std::vector<Block> blocks_;
   std::vector<Vec3> centres_;

@@ -50,6 +50,9 @@ struct FusionResult {
   std::size_t free_voxels = 0;       //!< |F(t)|
   std::size_t unknown_voxels = 0;    //!< |C(t)| − |O(t)| − |F(t)|
   std::vector<std::string> stale_sensors;  //!< names of the sensors treated as stale, input order
+  //! Per block of 1024 cells: whether fuse_into wrote nonzero cells there (lets a reused result
+  //! clear only those blocks next frame). Bookkeeping, not part of the sets.
+  std::vector<uint8_t> written_blocks;
 };
 
 //! Fuses per-sensor sets (eq. 3–4). `reachable` is C(t). Cost: one pass over the cells of
@@ -59,6 +62,11 @@ struct FusionResult {
 //! Thread safety: a pure function of its inputs.
 FusionResult fuse(const Lattice& lattice, const VoxelMask& reachable, const std::vector<SensorSetsView>& sensors,
                   const FusionConfig& config = {});
+
+//! The same into `result`, reusing its buffers: what a pipeline calls per frame (a fresh 3 × 6.9 MB
+//! at 0.02 m costs more in page faults than the fusion itself).
+void fuse_into(const Lattice& lattice, const VoxelMask& reachable, const std::vector<SensorSetsView>& sensors,
+               const FusionConfig& config, FusionResult& result);
 
 //! The same by direct evaluation of the set formulas, cell by cell: the test oracle.
 FusionResult fuse_reference(const Lattice& lattice, const VoxelMask& reachable,

@@ -1,0 +1,149 @@
+//! Benchmarks of the fuse, map and dist stages on a synthetic frame of the default setup's size
+//! (box 5 × 5 × 2.2 m): four sensors, a reachable ball, a person-sized obstacle with its shadow.
+#include <closerange/dist/min_distance.hpp>
+#include <closerange/dist/separation.hpp>
+#include <closerange/fuse/fusion.hpp>
+#include <closerange/map/obstacle_octree.hpp>
+
+#include <algorithm>
+#include <ctime>
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <random>
+#include <vector>
+
+namespace {
+
+using namespace closerange;
+
+// Thread CPU time: the machine is shared, so wall time would measure the neighbours.
+double cpu_ms() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+double median_ms(int repeats, const std::function<void()>& run) {
+  std::vector<double> t;
+  for (int k = 0; k < repeats; ++k) {
+    const double a = cpu_ms();
+    run();
+    t.push_back(cpu_ms() - a);
+  }
+  std::sort(t.begin(), t.end());
+  return t[t.size() / 2];
+}
+
+struct Frame {
+  Lattice lattice;
+  VoxelMask C;
+  std::vector<VoxelMask> P, O, F;
+};
+
+Frame make_frame(double r) {
+  Frame f{Lattice(r, Box{Vec3(-2.5, -2.5, 0.0), Vec3(2.5, 2.5, 2.2)}), {}, {}, {}, {}};
+  const std::size_t n = f.lattice.size();
+  f.C.assign(n, 0);
+  const Vec3 person(0.9, 0.6, 0.9);
+  const std::array<Vec3, 4> sensors = {Vec3(0.3, 0.3, 1.3), Vec3(0.3, -0.3, 1.3), Vec3(0.6, 0.35, 0.15), Vec3(-0.6, -0.35, 0.15)};
+  for (int s = 0; s < 4; ++s) {
+    f.P.emplace_back(n, 0);
+    f.O.emplace_back(n, 0);
+    f.F.emplace_back(n, 0);
+  }
+  for (std::size_t k = 0; k < n; ++k) {
+    const Vec3 c = f.lattice.centre(f.lattice.cell(k));
+    if ((c - Vec3(0, 0, 0.8)).norm() < 1.4) f.C[k] = 1;
+    for (int s = 0; s < 4; ++s) {
+      const Vec3 ray = c - sensors[s];
+      const Vec3 to_person = person - sensors[s];
+      const double along = ray.dot(to_person.normalized());
+      const double off = (ray - along * to_person.normalized()).norm();
+      const bool in_view = along > 0.2 && off < 0.8 * along;
+      if (!in_view) continue;
+      const bool behind = along >= to_person.norm() - 0.15 && off < 0.25 * along / to_person.norm();
+      if (behind) {
+        f.O[s][k] = 1;
+        if (along < to_person.norm() + 0.1) f.P[s][k] = 1;
+      } else {
+        f.F[s][k] = 1;
+      }
+    }
+  }
+  return f;
+}
+
+// A robot of 8 links: spheres of about 300 triangles, 462 sample points in all.
+dist::RobotGeometry make_robot() {
+  dist::RobotGeometry robot;
+  std::mt19937 rng(1);
+  std::vector<Vec3> samples;
+  for (int l = 0; l < 8; ++l) {
+    const Vec3 centre(0.1 * l - 0.3, 0.05 * l, 0.4 + 0.12 * l);
+    const double radius = 0.08;
+    const int rings = 12, segments = 14;
+    TriangleMesh mesh;
+    mesh.vertices.resize((rings + 1) * segments, 3);
+    for (int i = 0; i <= rings; ++i)
+      for (int j = 0; j < segments; ++j) {
+        const double th = M_PI * i / rings, ph = 2 * M_PI * j / segments;
+        mesh.vertices.row(i * segments + j) =
+            (centre + radius * Vec3(std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th))).transpose();
+      }
+    mesh.faces.resize(2 * rings * segments, 3);
+    int f = 0;
+    for (int i = 0; i < rings; ++i)
+      for (int j = 0; j < segments; ++j) {
+        const int a = i * segments + j, b = i * segments + (j + 1) % segments, c = a + segments, d = b + segments;
+        mesh.faces.row(f++) << a, b, d;
+        mesh.faces.row(f++) << a, d, c;
+      }
+    for (int k = 0; k < (l < 6 ? 58 : 57); ++k) {
+      samples.push_back(mesh.vertices.row(static_cast<Eigen::Index>(rng() % mesh.vertices.rows())).transpose());
+      robot.link_of_point.push_back(l);
+    }
+    robot.link_meshes_base.push_back(mesh);
+    robot.link_names.push_back("link" + std::to_string(l));
+  }
+  robot.sample_points_base.resize(static_cast<Eigen::Index>(samples.size()), 3);
+  for (std::size_t i = 0; i < samples.size(); ++i) robot.sample_points_base.row(static_cast<Eigen::Index>(i)) = samples[i].transpose();
+  return robot;
+}
+
+}  // namespace
+
+void bench_dist() {
+  std::printf("fuse / map / dist (medians of thread CPU time)\n");
+  const dist::RobotGeometry robot = make_robot();
+  for (double r : {0.10, 0.05, 0.02}) {
+    const Frame f = make_frame(r);
+    std::vector<fuse::SensorSetsView> views;
+    for (int s = 0; s < 4; ++s) views.push_back({"s" + std::to_string(s), &f.P[s], &f.O[s], &f.F[s], false});
+    fuse::FusionResult fused;
+    const int reps = r < 0.03 ? 5 : 21;
+    const double t_fuse = median_ms(reps, [&] { fuse::fuse_into(f.lattice, f.C, views, {}, fused); });
+    const double t_octree = median_ms(reps, [&] { map::ObstacleOctree tree(f.lattice, {&fused.obstacle, &fused.free}); });
+    const map::ObstacleOctree tree(f.lattice, {&fused.obstacle, &fused.free});
+    const double t_octree_ref = median_ms(r < 0.03 ? 1 : 3, [&] { map::build_octree_reference(f.lattice, {&fused.obstacle, &fused.free}); });
+    std::unique_ptr<dist::ObstacleIndex> index;
+    const double t_index = median_ms(reps, [&] { index = std::make_unique<dist::ObstacleIndex>(f.lattice, fused.obstacle); });
+    dist::DistanceResult res;
+    const double t_centres = median_ms(reps, [&] { res = dist::min_distance(robot, *index, {false}); });
+    const double t_bound = median_ms(reps, [&] { res = dist::min_distance(robot, *index, {true}); });
+    std::printf(
+        "  r=%.2f m: %zu cells, C %zu, O %zu (measured %zu), F %zu | fuse %.3f ms | octree %.3f ms (%zu nodes; "
+        "OctoMap setNodeValue+prune %.1f ms) | index %.3f ms (%zu boundary) | distance %zu pts: centres %.3f ms, "
+        "+bound %.3f ms (d=%.3f, bound=%.3f)\n",
+        r, f.lattice.size(), fused.reachable_voxels, fused.obstacle_voxels, fused.measured_voxels, fused.free_voxels,
+        t_fuse, t_octree, tree.num_nodes(), t_octree_ref, t_index, index->boundary_voxels(),
+        static_cast<std::size_t>(robot.sample_points_base.rows()), t_centres, t_bound, res.min_distance.value_or(-1),
+        res.min_distance_bound.value_or(-1));
+  }
+}
+
+// The integrator's bench main (calling every bench_<stage>) replaces this weak one.
+__attribute__((weak)) int main() {
+  bench_dist();
+  return 0;
+}
