@@ -29,7 +29,7 @@ fuse::FusionResult fuse_owned(const Lattice& lattice, const MaskArray& reachable
 }  // namespace
 
 void bind_fuse(nb::module_& m) {
-  nb::class_<SensorSets>(m, "SensorSets", "One sensor's sets P, O, F on a lattice (copied), and whether it is stale.")
+  nb::class_<SensorSets>(m, "FusionInput", "One sensor's sets P, O, F on a lattice (copied), and whether it is stale.")
       .def(
           "__init__",
           [](SensorSets* self, const std::string& name, const Lattice& lattice, const MaskArray& P, const MaskArray& O,
@@ -60,7 +60,7 @@ void bind_fuse(nb::module_& m) {
       },
       nb::arg("lattice"), nb::arg("reachable"), nb::arg("sensors"), nb::arg("stale_policy") = "unknown",
       "Fusion, paper eq. 3–4: O = C ∩ ∪(P_i ∪ Õ_i), Õ_i = O_i \\ ∪_{j≠i} F_j; F = C ∩ ∪F_i \\ O.\n"
-      "reachable: C(t), bool/uint8 of lattice.size cells. sensors: list of SensorSets.\n"
+      "reachable: C(t), bool/uint8 of lattice.size cells. sensors: list of FusionInput.\n"
       "stale_policy: 'unknown' (a stale sensor contributes nothing) or 'keep_obstacles' (only no free space).\n"
       "Returns (result: FusionResult, obstacle, measured, free) with the masks as (nz, ny, nx) bool arrays.");
 }

@@ -2,7 +2,7 @@
 next fraction of a second, and the minimum distance between the robot and that space."""
 
 from closerange._core import Lattice
-from closerange._core import FusionResult, SensorSets, fuse
+from closerange._core import FusionInput, FusionResult, fuse
 from closerange._core import ObstacleOctree, read_bt, write_bt, write_frame_octrees
 from closerange._core import (
     DistanceResult, LinkDistance, ObstacleIndex, SeparationConfig, SeparationResult, min_distance, separation,
@@ -10,7 +10,7 @@ from closerange._core import (
 
 __all__ = [
     "Lattice",
-    "FusionResult", "SensorSets", "fuse",
+    "FusionInput", "FusionResult", "fuse",
     "ObstacleOctree", "read_bt", "write_bt", "write_frame_octrees",
     "DistanceResult", "LinkDistance", "ObstacleIndex", "SeparationConfig", "SeparationResult", "min_distance",
     "separation",

@@ -18,8 +18,8 @@ def text(mask):
 
 def test_paper_fig5_robot_shadow_is_not_obstacle():
     lat = row_lattice(10)
-    s1 = cr.SensorSets("s1", lat, row("0001000000"), row("0001111111"), row("1110000000"))
-    s2 = cr.SensorSets("s2", lat, row("0000000000"), row("0000000000"), row("0000000111"))
+    s1 = cr.FusionInput("s1", lat, row("0001000000"), row("0001111111"), row("1110000000"))
+    s2 = cr.FusionInput("s2", lat, row("0000000000"), row("0000000000"), row("0000000111"))
     result, obstacle, measured, free = cr.fuse(lat, row("1111111111"), [s1, s2])
     assert obstacle.shape == (1, 1, 10) and obstacle.dtype == np.bool_
     assert text(obstacle) == "0001111000"
@@ -30,8 +30,8 @@ def test_paper_fig5_robot_shadow_is_not_obstacle():
 
 def test_stale_sensor_is_reported_and_contributes_no_free_space():
     lat = row_lattice(10)
-    s1 = cr.SensorSets("s1", lat, row("0001000000"), row("0001111111"), row("1110000000"))
-    s2 = cr.SensorSets("s2", lat, row("0000000000"), row("0000000000"), row("0000000111"), stale=True)
+    s1 = cr.FusionInput("s1", lat, row("0001000000"), row("0001111111"), row("1110000000"))
+    s2 = cr.FusionInput("s2", lat, row("0000000000"), row("0000000000"), row("0000000111"), stale=True)
     result, obstacle, _, free = cr.fuse(lat, np.ones(10, np.uint8), [s1, s2])
     assert result.stale_sensors == ["s2"]
     assert text(obstacle) == "0001111111"
@@ -46,7 +46,7 @@ def test_random_masks_match_numpy_formula():
     P = [rng.random(shape) < 0.05 for _ in range(3)]
     O = [(rng.random(shape) < 0.3) | p for p in P]
     F = [(rng.random(shape) < 0.5) & ~o for o in O]
-    sensors = [cr.SensorSets(f"s{i}", lat, P[i], O[i], F[i]) for i in range(3)]
+    sensors = [cr.FusionInput(f"s{i}", lat, P[i], O[i], F[i]) for i in range(3)]
     _, obstacle, measured, free = cr.fuse(lat, C, sensors)
     expected = np.zeros(shape, bool)
     for i in range(3):
@@ -64,7 +64,7 @@ def test_random_masks_match_numpy_formula():
 def test_bad_masks_raise_clear_errors():
     lat = row_lattice(4)
     with pytest.raises(ValueError, match="P: dtype must be bool or uint8"):
-        cr.SensorSets("s", lat, np.zeros(4, np.float64), row("0000"), row("0000"))
+        cr.FusionInput("s", lat, np.zeros(4, np.float64), row("0000"), row("0000"))
     with pytest.raises(ValueError, match="reachable: has 3 elements"):
         cr.fuse(lat, row("111"), [])
     with pytest.raises(ValueError, match="stale_policy"):

@@ -42,23 +42,38 @@ struct Level {
   }
 };
 
-std::vector<Level> build_pyramid(const Lattice& lattice, const OctreeCells& cells) {
+//! Level-0 codes straight from the masks (never materialised as a whole level).
+struct CellCodes {
+  const Lattice* lattice;
+  const uint8_t* occupied;
+  const uint8_t* free;  // may be null
+  uint8_t at(std::size_t k) const {
+    return occupied[k] != 0 ? kOccupied : ((free != nullptr && free[k] != 0) ? kFree : kUnknown);
+  }
+  //! Codes of the lattice row (y, z) (cell indices) into out[0, nx).
+  void row(int y, int z, uint8_t* out) const {
+    const std::size_t begin = lattice->index(Vec3i(lattice->min_cell().x(), y, z));
+    const int nx = lattice->dims().x();
+    const uint8_t* o = occupied + begin;
+    if (free != nullptr) {
+      const uint8_t* f = free + begin;
+      // Branch-free (vectorised): occupied 2, else free 1, else unknown 0.
+      for (int x = 0; x < nx; ++x) {
+        const uint8_t oc = o[x] != 0, fr = f[x] != 0;
+        out[x] = static_cast<uint8_t>(2 * oc + (fr & (oc ^ 1)));
+      }
+    } else {
+      for (int x = 0; x < nx; ++x) out[x] = static_cast<uint8_t>(2 * (o[x] != 0));
+    }
+  }
+};
+
+std::vector<Level> build_pyramid(const Lattice& lattice, const CellCodes& cells) {
   std::vector<Level> levels(kTreeDepth + 1);
   const Vec3i key_lo = lattice.min_cell().array() + Lattice::kKeyOffset;
-  Level& base = levels[0];
+  Level& base = levels[0];  // extent only: its codes come from `cells`
   base.lo = key_lo;
   base.dims = lattice.dims();
-  const std::size_t n = lattice.size();
-  base.code.resize(n);
-  const uint8_t* occ = cells.occupied->data();
-  if (cells.free != nullptr) {
-    const uint8_t* fr = cells.free->data();
-    for (std::size_t k = 0; k < n; ++k) {
-      base.code[k] = occ[k] != 0 ? kOccupied : (fr[k] != 0 ? kFree : kUnknown);
-    }
-  } else {
-    for (std::size_t k = 0; k < n; ++k) base.code[k] = occ[k] != 0 ? kOccupied : kUnknown;
-  }
   // Each level from the one below: a parent is its children's common code when all eight agree
   // (all unknown, all free, all occupied), else mixed. Children outside the level below are
   // unknown (a zero row stands in for a missing row). Branch-free over the interior of each row.
@@ -72,17 +87,21 @@ std::vector<Level> build_pyramid(const Lattice& lattice, const OctreeCells& cell
     level.code.resize(static_cast<std::size_t>(level.dims.prod()));
     const int cnx = child.dims.x();
     const std::vector<uint8_t> zero_row(static_cast<std::size_t>(cnx), kUnknown);
-    auto child_row = [&](int y, int z) -> const uint8_t* {
+    std::vector<uint8_t> scratch(l == 1 ? 4 * static_cast<std::size_t>(cnx) : 0);
+    auto child_row = [&](int y, int z, int slot) -> const uint8_t* {
       if (y < child.lo.y() || y > child_hi.y() || z < child.lo.z() || z > child_hi.z()) return zero_row.data();
-      return child.code.data() + child.index(Vec3i(child.lo.x(), y, z));
+      if (l > 1) return child.code.data() + child.index(Vec3i(child.lo.x(), y, z));
+      uint8_t* out = scratch.data() + static_cast<std::size_t>(slot) * cnx;
+      cells.row(y - Lattice::kKeyOffset, z - Lattice::kKeyOffset, out);
+      return out;
     };
     // Parents whose two x children both exist: px in [x_begin, x_end].
     const int x_begin = (child.lo.x() + 1) >> 1, x_end = ((child_hi.x() + 1) >> 1) - 1;
     uint8_t* out = level.code.data();
     for (int pz = level.lo.z(); pz <= hi.z(); ++pz) {
       for (int py = level.lo.y(); py <= hi.y(); ++py) {
-        const uint8_t* rows[4] = {child_row(2 * py, 2 * pz), child_row(2 * py + 1, 2 * pz), child_row(2 * py, 2 * pz + 1),
-                                  child_row(2 * py + 1, 2 * pz + 1)};
+        const uint8_t* rows[4] = {child_row(2 * py, 2 * pz, 0), child_row(2 * py + 1, 2 * pz, 1),
+                                  child_row(2 * py, 2 * pz + 1, 2), child_row(2 * py + 1, 2 * pz + 1, 3)};
         auto at = [&](int r, int cx) -> uint8_t {
           return (cx < child.lo.x() || cx > child_hi.x()) ? kUnknown : rows[r][cx - child.lo.x()];
         };
@@ -118,7 +137,8 @@ class AssembledOcTree : public octomap::OcTree {
  public:
   explicit AssembledOcTree(double resolution) : octomap::OcTree(resolution) {}
 
-  void assemble(const std::vector<Level>& levels) {
+  void assemble(const std::vector<Level>& levels, const CellCodes& cells) {
+    cells_ = &cells;
     clear();
     const Level& top = levels[kTreeDepth];
     const uint8_t code = top.code.at(0);
@@ -134,6 +154,7 @@ class AssembledOcTree : public octomap::OcTree {
   }
 
  private:
+  const CellCodes* cells_ = nullptr;
   float log_odds(uint8_t code) const { return code == kOccupied ? clamping_thres_max : clamping_thres_min; }
 
   void assemble_node(octomap::OcTreeNode* node, const std::vector<Level>& levels, int level, const Vec3i& block) {
@@ -142,7 +163,8 @@ class AssembledOcTree : public octomap::OcTree {
     for (unsigned c = 0; c < 8; ++c) {
       const Vec3i cb(2 * block.x() + (c & 1), 2 * block.y() + ((c >> 1) & 1), 2 * block.z() + ((c >> 2) & 1));
       if (!below.contains(cb)) continue;
-      const uint8_t code = below.code[below.index(cb)];
+      const uint8_t code =
+          level == 1 ? cells_->at(cells_->lattice->index(cb.array() - Lattice::kKeyOffset)) : below.code[below.index(cb)];
       if (code == kUnknown) continue;
       octomap::OcTreeNode* child = createNodeChild(node, c);
       if (code == kMixed) {
@@ -161,7 +183,8 @@ class AssembledOcTree : public octomap::OcTree {
 ObstacleOctree::ObstacleOctree(const Lattice& lattice, const OctreeCells& cells) {
   check_cells(lattice, cells);
   auto tree = std::make_unique<AssembledOcTree>(lattice.resolution());
-  tree->assemble(build_pyramid(lattice, cells));
+  const CellCodes codes{&lattice, cells.occupied->data(), cells.free != nullptr ? cells.free->data() : nullptr};
+  tree->assemble(build_pyramid(lattice, codes), codes);
   tree_ = std::move(tree);
 }
 
