@@ -44,6 +44,12 @@ Inputs select_inputs(const std::vector<SensorSetsView>& sensors, const FusionCon
   return in;
 }
 
+//! acc[k] += (mask[k] != 0). Kept out of line: inlined, GCC fuses it across sensors into a
+//! scalar loop (measured 2× slower at 0.02 m).
+__attribute__((noinline)) void count_members(uint8_t* __restrict acc, const uint8_t* __restrict mask, std::size_t len) {
+  for (std::size_t k = 0; k < len; ++k) acc[k] = static_cast<uint8_t>(acc[k] + (mask[k] != 0));
+}
+
 }  // namespace
 
 FusionResult fuse(const Lattice& lattice, const VoxelMask& reachable, const std::vector<SensorSetsView>& sensors,
@@ -99,10 +105,7 @@ void fuse_into(const Lattice& lattice, const VoxelMask& reachable, const std::ve
     std::fill_n(free_count.data(), len, uint8_t{0});
     std::fill_n(obstacle.data(), len, uint8_t{0});
     std::fill_n(measured.data(), len, uint8_t{0});
-    for (const uint8_t* F : in.free) {
-      const uint8_t* f = F + begin;
-      for (std::size_t k = 0; k < len; ++k) free_count[k] = static_cast<uint8_t>(free_count[k] + (f[k] != 0));
-    }
+    for (const uint8_t* F : in.free) count_members(free_count.data(), F + begin, len);
     for (const auto& [P, O, F] : in.obstacle) {
       if (O != nullptr) {
         const uint8_t* o = O + begin;
