@@ -35,6 +35,12 @@ void check_faces(const std::vector<TriangleMesh>& meshes) {
   }
 }
 
+//! ceil(x) for 0 <= x < 2^31 without a library call.
+inline int ceil_nonnegative(double x) {
+  const int i = static_cast<int>(x);
+  return i + (i < x);
+}
+
 //! Rasterises one convex polygon (projected vertices, counter- or clockwise) into the z-buffer.
 //! Inverse depth is affine in (u, v): 1/z = wu·u + wv·v + w0 (the triangle's plane).
 struct Rasteriser {
@@ -42,7 +48,9 @@ struct Rasteriser {
   std::vector<float>& depth;
   std::vector<int32_t>& mesh_id;
 
-  void polygon(const std::array<Eigen::Vector2d, 4>& q, int n, double wu, double wv, double w0, int32_t id) {
+  //! `plane(wu, wv, w0)` gives the inverse-depth plane; called only when some pixel centre may be covered.
+  template <class Plane>
+  void polygon(const std::array<Eigen::Vector2d, 4>& q, int n, Plane&& plane, int32_t id) {
     double umin = q[0].x(), umax = umin, vmin = q[0].y(), vmax = vmin;
     for (int i = 1; i < n; ++i) {
       umin = std::min(umin, q[i].x());
@@ -52,10 +60,10 @@ struct Rasteriser {
     }
     if (!(umax >= 0.0 && vmax >= 0.0 && umin <= camera.width - 1 && vmin <= camera.height - 1)) return;
     // Clamped in double first: near-plane vertices project far outside the image.
-    const int v0 = static_cast<int>(std::ceil(std::max(0.0, vmin)));
-    const int v1 = static_cast<int>(std::floor(std::min(camera.height - 1.0, vmax)));
-    const int u_first = static_cast<int>(std::ceil(std::max(0.0, umin)));
-    const int u_last = static_cast<int>(std::floor(std::min(camera.width - 1.0, umax)));
+    const int v0 = ceil_nonnegative(std::max(0.0, vmin));
+    const int v1 = static_cast<int>(std::min(camera.height - 1.0, vmax));  // floor: the value is >= 0
+    const int u_first = ceil_nonnegative(std::max(0.0, umin));
+    const int u_last = static_cast<int>(std::min(camera.width - 1.0, umax));
     if (v0 > v1 || u_first > u_last) return;
     // Signed area gives the orientation; edge functions are made non-negative inside.
     double area = 0.0;
@@ -66,6 +74,8 @@ struct Rasteriser {
     }
     if (area == 0.0) return;
     const double sign = area > 0.0 ? 1.0 : -1.0;
+    double wu = 0.0, wv = 0.0, w0 = 0.0;
+    if (!plane(wu, wv, w0)) return;
     // Edge i: E(u, v) = A·u + B·v + C >= 0 inside.
     std::array<double, 4> A, B, C;
     for (int i = 0; i < n; ++i) {
@@ -76,6 +86,28 @@ struct Rasteriser {
       C[i] = -(A[i] * a.x() + B[i] * a.y());
     }
     const int width = camera.width;
+    auto write = [&](int u, int v, float* d, int32_t* id_row) {
+      const double w = wu * u + wv * v + w0;
+      if (!(w > 0.0)) return;
+      const auto z = static_cast<float>(1.0 / w);
+      if (!(d[u] <= z)) {  // NaN (empty) or farther
+        d[u] = z;
+        id_row[u] = id;
+      }
+    };
+    if (u_last - u_first < 8) {
+      // Few pixel centres in the box: test each with the edge functions.
+      for (int v = v0; v <= v1; ++v) {
+        float* d = depth.data() + static_cast<std::size_t>(v) * width;
+        int32_t* id_row = mesh_id.data() + static_cast<std::size_t>(v) * width;
+        for (int u = u_first; u <= u_last; ++u) {
+          bool in = true;
+          for (int i = 0; i < n; ++i) in &= A[i] * u + B[i] * v + C[i] >= 0.0;
+          if (in) write(u, v, d, id_row);
+        }
+      }
+      return;
+    }
     for (int v = v0; v <= v1; ++v) {
       double lo = u_first, hi = u_last;
       bool empty = false;
@@ -102,18 +134,9 @@ struct Rasteriser {
       if (ub + 1 <= u_last && inside(ub + 1)) ++ub;
       while (ua <= ub && !inside(ua)) ++ua;
       while (ub >= ua && !inside(ub)) --ub;
-      const double row_w = wv * v + w0;
       float* d = depth.data() + static_cast<std::size_t>(v) * width;
       int32_t* id_row = mesh_id.data() + static_cast<std::size_t>(v) * width;
-      for (int u = ua; u <= ub; ++u) {
-        const double w = wu * u + row_w;
-        if (!(w > 0.0)) continue;
-        const auto z = static_cast<float>(1.0 / w);
-        if (z < d[u]) {
-          d[u] = z;
-          id_row[u] = id;
-        }
-      }
+      for (int u = ua; u <= ub; ++u) write(u, v, d, id_row);
     }
   }
 };
@@ -126,33 +149,50 @@ Rendering render_camera(const sensor::DepthCamera& camera, const std::vector<Tri
   const auto n = static_cast<std::size_t>(camera.width) * camera.height;
   out.range.width = camera.width;
   out.range.height = camera.height;
-  out.range.value.assign(n, std::numeric_limits<float>::infinity());
+  out.range.value.assign(n, kNaN);
   out.mesh_id.assign(n, -1);
   Rasteriser raster{camera, out.range.value, out.mesh_id};
   const double fx = camera.fx, fy = camera.fy, cx = camera.cx, cy = camera.cy;
   std::vector<Eigen::Vector2d> uv;
+  std::vector<uint8_t> in_front;
   for (std::size_t m = 0; m < meshes.size(); ++m) {
     const auto& mesh = meshes[m];
     const auto nv = mesh.vertices.rows();
     uv.resize(nv);
+    in_front.resize(nv);
     for (Eigen::Index i = 0; i < nv; ++i) {
       const double z = mesh.vertices(i, 2);
-      if (z >= kNearClip) uv[i] = {fx * mesh.vertices(i, 0) / z + cx, fy * mesh.vertices(i, 1) / z + cy};
+      in_front[i] = z >= kNearClip;
+      if (in_front[i]) uv[i] = {fx * mesh.vertices(i, 0) / z + cx, fy * mesh.vertices(i, 1) / z + cy};
     }
     for (Eigen::Index f = 0; f < mesh.faces.rows(); ++f) {
       const int32_t i0 = mesh.faces(f, 0), i1 = mesh.faces(f, 1), i2 = mesh.faces(f, 2);
+      if (in_front[i0] && in_front[i1] && in_front[i2]) {
+        // No pixel centre inside the bounding box: nothing to do (most sub-pixel triangles).
+        const double umin = std::min({uv[i0].x(), uv[i1].x(), uv[i2].x()});
+        const double umax = std::max({uv[i0].x(), uv[i1].x(), uv[i2].x()});
+        const double vmin = std::min({uv[i0].y(), uv[i1].y(), uv[i2].y()});
+        const double vmax = std::max({uv[i0].y(), uv[i1].y(), uv[i2].y()});
+        if (umax < 0.0 || vmax < 0.0 || umin > camera.width - 1 || vmin > camera.height - 1) continue;
+        if (ceil_nonnegative(std::max(0.0, umin)) > static_cast<int>(std::min(camera.width - 1.0, umax)) ||
+            ceil_nonnegative(std::max(0.0, vmin)) > static_cast<int>(std::min(camera.height - 1.0, vmax)))
+          continue;
+      }
       const Vec3 p0 = mesh.vertices.row(i0).transpose();
       const Vec3 p1 = mesh.vertices.row(i1).transpose();
       const Vec3 p2 = mesh.vertices.row(i2).transpose();
       const bool in0 = p0.z() >= kNearClip, in1 = p1.z() >= kNearClip, in2 = p2.z() >= kNearClip;
       if (!in0 && !in1 && !in2) continue;
       // Plane n·p = h; along pixel ray z·((u − cx)/fx, (v − cy)/fy, 1): 1/z = (n·ray)/h.
-      const Vec3 normal = (p1 - p0).cross(p2 - p0);
-      const double h = normal.dot(p0);
-      if (!(std::abs(h) > 1e-14 * normal.norm())) continue;  // seen edge-on (or degenerate)
-      const double wu = normal.x() / (fx * h);
-      const double wv = normal.y() / (fy * h);
-      const double w0 = (normal.z() - normal.x() * cx / fx - normal.y() * cy / fy) / h;
+      auto plane = [&](double& wu, double& wv, double& w0) {
+        const Vec3 normal = (p1 - p0).cross(p2 - p0);
+        const double h = normal.dot(p0);
+        if (!(std::abs(h) > 1e-14 * normal.norm())) return false;  // seen edge-on (or degenerate)
+        wu = normal.x() / (fx * h);
+        wv = normal.y() / (fy * h);
+        w0 = (normal.z() - normal.x() * cx / fx - normal.y() * cy / fy) / h;
+        return true;
+      };
       std::array<Eigen::Vector2d, 4> q;
       int count = 0;
       if (in0 && in1 && in2) {
@@ -175,11 +215,9 @@ Rendering render_camera(const sensor::DepthCamera& camera, const std::vector<Tri
           }
         }
       }
-      raster.polygon(q, count, wu, wv, w0, static_cast<int32_t>(m));
+      raster.polygon(q, count, plane, static_cast<int32_t>(m));
     }
   }
-  for (auto& z : out.range.value)
-    if (z == std::numeric_limits<float>::infinity()) z = kNaN;
   return out;
 }
 
