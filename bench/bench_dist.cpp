@@ -141,9 +141,3 @@ void bench_dist() {
         res.min_distance_bound.value_or(-1));
   }
 }
-
-// The integrator's bench main (calling every bench_<stage>) replaces this weak one.
-__attribute__((weak)) int main() {
-  bench_dist();
-  return 0;
-}

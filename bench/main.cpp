@@ -1,0 +1,23 @@
+// closerange_bench: the C++ micro-benchmarks of each stage, one after another.
+// `closerange bench` (Python) measures the whole fused frame; these isolate the stages.
+// Usage: closerange_bench [stage ...]   (no argument: all)
+#include <cstring>
+#include <iostream>
+#include <string>
+#include <utility>
+#include <vector>
+
+void bench_render();
+void bench_dist();
+
+int main(int argc, char** argv) {
+  const std::vector<std::pair<std::string, void (*)()>> stages = {{"render", bench_render}, {"dist", bench_dist}};
+  for (const auto& [name, run] : stages) {
+    bool wanted = argc < 2;
+    for (int i = 1; i < argc; ++i) wanted = wanted || name == argv[i];
+    if (!wanted) continue;
+    std::cout << "== " << name << "\n";
+    run();
+  }
+  return 0;
+}
