@@ -1,6 +1,7 @@
 #include <closerange/reach/reachability_grid.hpp>
 
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -212,7 +213,9 @@ double piece_time(double lo, double hi, double inv_velocity) {
 }
 
 //! Sweeps a shape through the joint's interval into the output grid (SPEC §1.2; see class comment (b)).
-void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time, double step) {
+void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time, double step, double time_step) {
+  // Times are floored to whole time steps (still lower bounds): equal neighbours need no sweep.
+  auto level = [time_step](double t) { return time_step > 0.0 ? std::floor(t / time_step) * time_step : t; };
   const double len = j.upper - j.lower;
   const double half = grid.half();
   Vec3i fixed(-1, -1, -1);
@@ -230,7 +233,7 @@ void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time,
     for (int k = 0; k < n; ++k) {
       const double lo = j.lower + k * piece, hi = lo + piece;
       const double t = std::max(static_cast<double>(time), piece_time(lo, hi, j.inv_velocity));
-      grid.mark(shape.centre + (0.5 * (lo + hi)) * j.axis, e, radius, fixed, time_down(t));
+      grid.mark(shape.centre + (0.5 * (lo + hi)) * j.axis, e, radius, fixed, time_down(level(t)));
     }
     return;
   }
@@ -268,7 +271,7 @@ void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time,
     } else {
       e = Vec3::Constant(shape.radius) + disp_axis;
     }
-    grid.mark(centre, e, radius, fixed, time_down(t));
+    grid.mark(centre, e, radius, fixed, time_down(level(t)));
     const double c2 = c * cp - s * sp;
     s = s * cp + c * sp;
     c = c2;
@@ -361,6 +364,7 @@ ReachabilityGrid::ReachabilityGrid(const Config& config) : config_(config) {
   }
   if (!(config.sweep_cell > 0.0) || !std::isfinite(config.sweep_cell)) bad("sweep_cell", "must be positive (m)");
   if (!(config.step_fraction > 0.0) || !(config.step_fraction <= 4.0)) bad("step_fraction", "must be in (0, 4]");
+  if (!(config.time_step >= 0.0) || !std::isfinite(config.time_step)) bad("time_step", "must be non-negative (s)");
   if (config.max_cells == 0 || config.max_cells > (std::size_t{1} << 32)) bad("max_cells", "must be in [1, 2^32]");
 }
 
@@ -415,6 +419,7 @@ ReachableSet ReachabilityGrid::compute(const Lattice& lattice, const robot::Robo
 
   ReachableSet result;
   result.sweep_cell = h;
+  result.dims = lattice.dims();
   result.min_time.assign(lattice.size(), kInf);
   result.reachable.assign(lattice.size(), 0);
 
@@ -476,11 +481,21 @@ ReachableSet ReachabilityGrid::compute(const Lattice& lattice, const robot::Robo
       grid.mark_output(index, t);  // δ = 0: the cell itself
       const Vec3i c = grid.cell(index);
       if (!grid.on_boundary(c, t, axes)) continue;
-      sweep_shape(grid, sw, Shape{grid.centre(c), true, grid.half_diag(), c}, t, step);
+      sweep_shape(grid, sw, Shape{grid.centre(c), true, grid.half_diag(), c}, t, step,
+                  config_.time_step);
     }
+#ifdef CLOSERANGE_REACH_PROFILE
+    {
+      std::size_t nb = 0;
+      for (uint32_t index : grid.input_list()) nb += grid.on_boundary(grid.cell(index), grid.input_time(index), axes);
+      std::fprintf(stderr, "stage %zu %s: input %zu boundary %zu points %zu grid %dx%dx%d\n", j, state.motions[j].name.c_str(),
+                   grid.input_list().size(), nb, points_of[j].size(), grid.dims().x(), grid.dims().y(), grid.dims().z());
+    }
+#endif
     grid.clear_input();
     for (int i : points_of[j]) {
-      sweep_shape(grid, sw, Shape{points_base.row(i).transpose(), false, pr, Vec3i::Zero()}, 0.0f, step);
+      sweep_shape(grid, sw, Shape{points_base.row(i).transpose(), false, pr, Vec3i::Zero()}, 0.0f, step,
+                  config_.time_step);
     }
     if (grid.clipped()) throw std::runtime_error("reach: a sweep left its working grid (internal bounds error)");
     const int parent = state.motions[j].parent_joint;

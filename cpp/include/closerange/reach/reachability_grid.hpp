@@ -13,6 +13,7 @@ namespace closerange::reach {
 struct ReachableSet {
   std::vector<float> min_time;  //!< Lattice::index order (x fastest) [s]; +inf = not reachable within the horizon
   VoxelMask reachable;          //!< nonzero where min_time is finite
+  Vec3i dims = Vec3i::Zero();   //!< the lattice's cells per axis (x, y, z)
   double sweep_cell = 0.0;      //!< edge of the internal sweep cell that was used [m]
   std::size_t count() const;    //!< members of `reachable`
 };
@@ -72,6 +73,8 @@ class ReachabilityGrid {
                                   //!< resolution times or divided by the nearest whole number (aligned cells).
                                   //!< Finer = less over-approximation, cost ~ h^-3
     double step_fraction = 0.5;   //!< largest motion of a swept point between sweep samples, in h
+    double time_step = 0.05;      //!< [s] times are floored to multiples of this (0 = exact); coarser steps
+                                  //!< leave more cells with equal-time neighbours, which need no sweep
     std::size_t max_cells = 40'000'000;  //!< cap on the internal working grid (4 bytes each, two copies)
   };
 
