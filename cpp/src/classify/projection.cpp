@@ -6,6 +6,7 @@
 #include <array>
 #include <bit>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 namespace closerange::classify {
@@ -27,39 +28,42 @@ uint16_t quantize(double f) {
 }
 
 //! Square min sparse table: level k holds the min over the 2^k × 2^k window starting at each ray.
+//! Its levels live in `storage` (a per-thread scratch buffer, so that frames do not page-fault it anew).
 class MinTable {
  public:
-  MinTable(int width, int height, std::vector<uint16_t> base) : width_(width) {
-    levels_.push_back(std::move(base));
-    const int max_level = 6;  // windows up to 64 × 64; larger rectangles take a few more lookups
-    for (int k = 1; k <= max_level && (1 << k) <= std::min(width, height); ++k) {
+  MinTable(int width, int height, std::vector<uint16_t>& storage) : width_(width) {
+    const std::size_t n = std::size_t(width) * height;
+    levels_ = 1;
+    while (levels_ <= 6 && (1 << levels_) <= std::min(width, height)) ++levels_;  // windows up to 64 × 64
+    storage.resize(n * levels_);  // level 0 is filled by the caller
+    data_ = storage.data();
+    level_size_ = n;
+    std::vector<uint16_t> row(width);
+    for (int k = 1; k < levels_; ++k) {
       const int s = 1 << (k - 1);
-      const std::vector<uint16_t>& prev = levels_.back();
-      std::vector<uint16_t> next(prev.size(), kNoRay);
-      std::vector<uint16_t> row(width);
+      const uint16_t* prev = data_ + (k - 1) * n;
+      uint16_t* next = storage.data() + k * n;
+      std::fill(next, next + n, kNoRay);
       const int valid_w = width - (1 << k) + 1, valid_h = height - (1 << k) + 1;
       for (int v = 0; v < valid_h; ++v) {
-        const uint16_t* a = &prev[std::size_t(v) * width];
-        const uint16_t* b = &prev[std::size_t(v + s) * width];
+        const uint16_t* a = prev + std::size_t(v) * width;
+        const uint16_t* b = prev + std::size_t(v + s) * width;
         for (int u = 0; u < width; ++u) row[u] = std::min(a[u], b[u]);
-        uint16_t* out = &next[std::size_t(v) * width];
+        uint16_t* out = next + std::size_t(v) * width;
         for (int u = 0; u < valid_w; ++u) out[u] = std::min(row[u], row[u + s]);
       }
-      levels_.push_back(std::move(next));
     }
   }
 
   //! Min over rays [u0, u1] × [v0, v1] (inclusive, non-empty, inside the grid).
   uint16_t query(int u0, int u1, int v0, int v1) const {
     const int extent = std::min(u1 - u0 + 1, v1 - v0 + 1);
-    int k = std::bit_width(static_cast<unsigned>(extent)) - 1;
-    k = std::min(k, static_cast<int>(levels_.size()) - 1);
+    const int k = std::min(static_cast<int>(std::bit_width(static_cast<unsigned>(extent))) - 1, levels_ - 1);
     const int s = 1 << k;
-    const std::vector<uint16_t>& level = levels_[k];
+    const uint16_t* level = data_ + k * level_size_;
     uint16_t best = kNoRay;
     for (int v = v0;; v += s) {
-      const int vv = std::min(v, v1 - s + 1);
-      const uint16_t* row = &level[std::size_t(vv) * width_];
+      const uint16_t* row = level + std::size_t(std::min(v, v1 - s + 1)) * width_;
       for (int u = u0;; u += s) {
         best = std::min(best, row[std::min(u, u1 - s + 1)]);
         if (u + s > u1) break;
@@ -71,7 +75,9 @@ class MinTable {
 
  private:
   int width_;
-  std::vector<std::vector<uint16_t>> levels_;
+  int levels_ = 1;
+  std::size_t level_size_ = 0;
+  const uint16_t* data_ = nullptr;
 };
 
 //! A rectangle of rays, inclusive.
@@ -91,15 +97,20 @@ struct Frame {
   std::vector<float> free_end;  //!< per ray [m]
   std::array<MinTable, 3> tables;  //!< per Hidden kind
   Vec3 origin_base;
+  Isometry3 T_sensor_base;
 };
 
 std::array<MinTable, 3> build_tables(int width, int height, const std::vector<float>& free_end,
                                      const std::vector<Hidden>& hidden) {
-  std::array<std::vector<uint16_t>, 3> base;
-  for (auto& b : base) b.assign(free_end.size(), kNoRay);
-  for (std::size_t i = 0; i < free_end.size(); ++i) base[static_cast<int>(hidden[i])][i] = quantize(free_end[i]);
-  return {MinTable(width, height, std::move(base[0])), MinTable(width, height, std::move(base[1])),
-          MinTable(width, height, std::move(base[2]))};
+  thread_local std::array<std::vector<uint16_t>, 3> storage;
+  const std::size_t n = free_end.size();
+  for (auto& st : storage) {
+    if (st.size() < n) st.resize(n);
+    std::fill(st.begin(), st.begin() + n, kNoRay);
+  }
+  for (std::size_t i = 0; i < n; ++i) storage[static_cast<int>(hidden[i])][i] = quantize(free_end[i]);
+  return {MinTable(width, height, storage[0]), MinTable(width, height, storage[1]),
+          MinTable(width, height, storage[2])};
 }
 
 //! The verdict on one voxel from its rectangles of rays.
@@ -107,7 +118,6 @@ struct Footprint {
   std::array<Rect, 2> rects{Rect{0, -1, 0, -1}, Rect{0, -1, 0, -1}};  //!< the second for azimuth wrap-around
   bool inside_grid = false;  //!< bracketed by rays of the grid on every side (strict free space)
   double near = 0.0, far = 0.0;  //!< the voxel's interval of ray parameter (z or distance) [m]
-  Vec3 centre_sensor;
 };
 
 //! True when ray (u, v) crosses the cell (shrunk) past range_min; the ray's free end is beyond the cell.
@@ -121,7 +131,8 @@ bool ray_crosses(const Frame& frame, const Box& cell_box, int u, int v) {
 
 //! Finds one ray of the footprint that crosses the cell: first the ray nearest the projected centre.
 bool some_ray_crosses(const Frame& frame, const Footprint& fp, const Box& cell_box) {
-  if (const auto proj = std::visit([&](const auto& m) { return m.project(fp.centre_sensor); }, frame.sensor.model)) {
+  const Vec3 centre_sensor = frame.T_sensor_base * (0.5 * (cell_box.min + cell_box.max));
+  if (const auto proj = std::visit([&](const auto& m) { return m.project(centre_sensor); }, frame.sensor.model)) {
     int u = static_cast<int>(std::lround(proj->u)), v = static_cast<int>(std::lround(proj->v));
     if (std::holds_alternative<sensor::Lidar>(frame.sensor.model)) u = ((u % frame.width) + frame.width) % frame.width;
     if (u >= 0 && u < frame.width && v >= 0 && v < frame.height && ray_crosses(frame, cell_box, u, v)) return true;
@@ -169,7 +180,9 @@ std::pair<int, int> bracket(double lo, double hi, int n, bool& inside) {
 
 // ---- per model: the footprint of a voxel from its 8 corners in the sensor frame ----
 
-Footprint camera_footprint(const Frame& frame, const sensor::DepthCamera& camera, const std::array<Vec3, 8>& c) {
+//! `c`: the corners as (u, v, z) — pixel coordinates and z-depth — precomputed per lattice vertex (u, v are
+//! NaN for a corner at z ≤ 0).
+Footprint camera_footprint(const Frame& frame, const std::array<Vec3, 8>& c) {
   Footprint fp;
   double zmin = c[0].z(), zmax = c[0].z();
   for (const Vec3& p : c) zmin = std::min(zmin, p.z()), zmax = std::max(zmax, p.z());
@@ -179,10 +192,9 @@ Footprint camera_footprint(const Frame& frame, const sensor::DepthCamera& camera
     fp.rects[0] = Rect{0, frame.width - 1, 0, frame.height - 1};
     return fp;
   }
-  double umin = 1e300, umax = -1e300, vmin = 1e300, vmax = -1e300;
+  double umin = c[0].x(), umax = c[0].x(), vmin = c[0].y(), vmax = c[0].y();
   for (const Vec3& p : c) {
-    const double u = camera.fx * p.x() / p.z() + camera.cx, v = camera.fy * p.y() / p.z() + camera.cy;
-    umin = std::min(umin, u), umax = std::max(umax, u), vmin = std::min(vmin, v), vmax = std::max(vmax, v);
+    umin = std::min(umin, p.x()), umax = std::max(umax, p.x()), vmin = std::min(vmin, p.y()), vmax = std::max(vmax, p.y());
   }
   fp.inside_grid = true;
   const auto [u0, u1] = bracket(umin, umax, frame.width, fp.inside_grid);
@@ -234,20 +246,23 @@ double distance_to_box(const Vec3& p, const Box& box) {
 Footprint scanner_footprint(const Frame& frame, const sensor::SensorModel& model, const std::array<Vec3, 8>& c,
                             const Box& cell_box) {
   Footprint fp;
-  double zmin = c[0].z(), zmax = c[0].z(), dfar = 0.0, rho_max = 0.0;
+  double zmin = c[0].z(), zmax = c[0].z();
+  for (const Vec3& p : c) zmin = std::min(zmin, p.z()), zmax = std::max(zmax, p.z());
+  const auto* laser = std::get_if<sensor::LaserScanner>(&model);
+  if (laser && (zmin > 1e-9 || zmax < -1e-9)) return fp;  // off the scan plane
+  double dfar = 0.0, rho_max = 0.0;
   Vec3 centre = Vec3::Zero();
   for (const Vec3& p : c) {
-    zmin = std::min(zmin, p.z()), zmax = std::max(zmax, p.z());
     dfar = std::max(dfar, p.squaredNorm());
-    rho_max = std::max(rho_max, std::hypot(p.x(), p.y()));
+    rho_max = std::max(rho_max, p.x() * p.x() + p.y() * p.y());
     centre += p;
   }
+  rho_max = std::sqrt(rho_max);
   centre /= 8.0;
   fp.far = std::sqrt(dfar);
   fp.near = distance_to_box(frame.origin_base, cell_box);
   const double half_diagonal = 0.5 * std::sqrt(3.0) * frame.lattice.resolution();
-  if (const auto* laser = std::get_if<sensor::LaserScanner>(&model)) {
-    if (zmin > 1e-9 || zmax < -1e-9) return fp;  // off the scan plane
+  if (laser) {
     fp.inside_grid = false;                      // a plane of rays never covers a voxel
     azimuth_rects(c, centre, half_diagonal, laser->angle_min, laser->angle_increment, laser->count, 0, 0, fp);
     return fp;
@@ -316,7 +331,7 @@ SensorSets classify_projection(const Lattice& lattice, const sensor::Sensor& sen
   }
   std::array<MinTable, 3> tables = build_tables(width, height, free_end, hidden);
   Frame frame{lattice, sensor, T_base_sensor, config, width, height, rmin, rmax, std::move(free_end),
-              std::move(tables), T_base_sensor.translation()};
+              std::move(tables), T_base_sensor.translation(), T_base_sensor.inverse()};
 
   const Box box = lattice.bounds();
   const double reach = detail::max_corner_distance(frame.origin_base, box);
@@ -332,16 +347,26 @@ SensorSets classify_projection(const Lattice& lattice, const sensor::Sensor& sen
   const double res = lattice.resolution();
   const int vx = hi.x() - lo.x() + 2, vy = hi.y() - lo.y() + 2;
   std::array<std::vector<Vec3>, 2> layer{std::vector<Vec3>(std::size_t(vx) * vy), std::vector<Vec3>(std::size_t(vx) * vy)};
+  const auto* camera = std::get_if<sensor::DepthCamera>(&sensor.model);
   auto fill_layer = [&](int k, std::vector<Vec3>& out) {
     const Vec3 step_x = T_sensor_base.linear().col(0) * res, step_y = T_sensor_base.linear().col(1) * res;
     const Vec3 start = T_sensor_base * Vec3(lo.x() * res, lo.y() * res, k * res);
     for (int j = 0; j < vy; ++j) {
       Vec3 p = start + j * step_y;
-      for (int i = 0; i < vx; ++i, p += step_x) out[std::size_t(j) * vx + i] = p;
+      for (int i = 0; i < vx; ++i, p += step_x) {
+        Vec3& o = out[std::size_t(j) * vx + i];
+        if (!camera) {
+          o = p;
+        } else if (p.z() > 1e-9) {
+          const double inv_z = 1.0 / p.z();
+          o = Vec3(camera->fx * p.x() * inv_z + camera->cx, camera->fy * p.y() * inv_z + camera->cy, p.z());
+        } else {
+          o = Vec3(std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN(), p.z());
+        }
+      }
     }
   };
   fill_layer(lo.z(), layer[0]);
-  const auto* camera = std::get_if<sensor::DepthCamera>(&sensor.model);
   std::array<Vec3, 8> corners;
   for (int z = lo.z(); z <= hi.z(); ++z) {
     const std::vector<Vec3>& bottom = layer[(z - lo.z()) % 2];
@@ -356,9 +381,7 @@ SensorSets classify_projection(const Lattice& lattice, const sensor::Sensor& sen
         const std::size_t idx[4] = {i00, i00 + 1, i00 + vx, i00 + vx + 1};
         for (int c = 0; c < 4; ++c) corners[c] = bottom[idx[c]], corners[c + 4] = top[idx[c]];
         const Box cell_box = lattice.cell_box(cell);
-        Footprint fp = camera ? camera_footprint(frame, *camera, corners)
-                              : scanner_footprint(frame, sensor.model, corners, cell_box);
-        fp.centre_sensor = 0.5 * (corners[0] + corners[7]);
+        const Footprint fp = camera ? camera_footprint(frame, corners) : scanner_footprint(frame, sensor.model, corners, cell_box);
         classify_voxel(frame, fp, cell_box, index, sets);
       }
     }

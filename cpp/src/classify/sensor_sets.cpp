@@ -74,12 +74,14 @@ void bin_obstacle_points(const Lattice& lattice, const sensor::Sensor& sensor, c
   const Box box = lattice.bounds();
   const double cut = max_corner_distance(T_base_sensor.translation(), box);
   const int width = rays.range.width;
+  const double inv_resolution = 1.0 / lattice.resolution();
   for (std::size_t i = 0; i < rays.label.size(); ++i) {
+    if (rays.label[i] != filter::RayLabel::obstacle) continue;
     const RaySpan span = ray_span(rays.label[i], rays.range.value[i], rmin, rmax, sensor.invalid, sensor.noise);
     if (!span.obstacle_point || span.value > cut) continue;  // a value above the cut is surely outside the box
     const int u = static_cast<int>(i % width), v = static_cast<int>(i / width);
     const Vec3 p_base = T_base_sensor * (span.value * ray_direction(sensor.model, u, v));
-    const Vec3i cell = lattice.cell_of(p_base);
+    const Vec3i cell((p_base * inv_resolution).array().floor().cast<int>());  // Lattice::cell_of, inlined
     if (lattice.contains(cell)) P[lattice.index(cell)] = 1;
   }
 }

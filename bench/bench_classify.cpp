@@ -1,0 +1,127 @@
+//! Per-sensor sets: projection vs per-ray traversal (computeRayKeys), side by side on the same frames.
+//! Scene: the default box of SPEC §3.1, a Kinect-class camera 640×480 and a 541-beam laser scanner looking
+//! at a person-sized box, a pillar and a wall; medians of repeated runs on one core.
+#include <closerange/classify/projection.hpp>
+#include <closerange/classify/ray_traversal.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <functional>
+#include <limits>
+#include <vector>
+
+namespace {
+
+using namespace closerange;
+
+struct Shape {
+  Box box;
+  filter::RayLabel label;
+};
+
+filter::LabelledRays cast(const sensor::Sensor& s, const Isometry3& T, const std::vector<Shape>& scene) {
+  const int w = std::visit([](const auto& m) { return m.width_rays(); }, s.model);
+  const int h = std::visit([](const auto& m) { return m.height_rays(); }, s.model);
+  filter::LabelledRays rays;
+  rays.range = {w, h, std::vector<float>(std::size_t(w) * h, std::numeric_limits<float>::quiet_NaN())};
+  rays.label.assign(std::size_t(w) * h, filter::RayLabel::none);
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u) {
+      const Vec3 d = T.linear() * std::visit([&](const auto& m) { return m.ray(u, v); }, s.model);
+      const Vec3 o = T.translation();
+      double best = std::numeric_limits<double>::infinity();
+      filter::RayLabel label = filter::RayLabel::none;
+      for (const Shape& sh : scene) {
+        double t0 = 0, t1 = best;
+        bool ok = true;
+        for (int a = 0; a < 3 && ok; ++a) {
+          if (d[a] == 0) { ok = o[a] >= sh.box.min[a] && o[a] <= sh.box.max[a]; continue; }
+          double ta = (sh.box.min[a] - o[a]) / d[a], tb = (sh.box.max[a] - o[a]) / d[a];
+          if (ta > tb) std::swap(ta, tb);
+          t0 = std::max(t0, ta), t1 = std::min(t1, tb), ok = t0 <= t1;
+        }
+        if (ok && t0 < best) best = t0, label = sh.label;
+      }
+      if (best <= sensor::range_max(s.model)) {
+        rays.range.value[std::size_t(v) * w + u] = float(best);
+        rays.label[std::size_t(v) * w + u] = label;
+      }
+    }
+  return rays;
+}
+
+//! CPU time of this thread [ms]: the machine is shared, so wall time would count other processes' turns.
+double thread_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+double median_ms(const std::function<void()>& f, int runs) {
+  std::vector<double> t;
+  for (int i = 0; i < runs; ++i) {
+    const double a = thread_ms();
+    f();
+    t.push_back(thread_ms() - a);
+  }
+  std::sort(t.begin(), t.end());
+  return t[t.size() / 2];
+}
+
+}  // namespace
+
+void bench_classify() {
+  using namespace closerange;
+  const Box bounds{Vec3(-2.5, -2.5, 0.0), Vec3(2.5, 2.5, 2.2)};
+  const std::vector<Shape> scene = {
+      {Box{Vec3(1.2, 0.4, 0.0), Vec3(1.6, 0.9, 1.8)}, filter::RayLabel::obstacle},   // a person
+      {Box{Vec3(-1.8, -1.5, 0.0), Vec3(-1.5, -1.2, 2.0)}, filter::RayLabel::obstacle},  // a pillar
+      {Box{Vec3(0.2, -0.3, 0.6), Vec3(0.6, 0.1, 1.2)}, filter::RayLabel::robot},       // the arm
+      {Box{Vec3(3.0, -10, -1), Vec3(3.5, 10, 5)}, filter::RayLabel::obstacle},         // a wall
+      {Box{Vec3(-10, -10, -1), Vec3(10, 10, 0.0)}, filter::RayLabel::floor},           // the floor
+  };
+  sensor::Sensor camera;
+  camera.name = "kinect";
+  camera.model = sensor::DepthCamera::from_fov(640, 480, 57.0 * M_PI / 180, 43.0 * M_PI / 180, 0.6, 7.0);
+  camera.noise = {0.0, 0.0, 0.0029, 3.0};
+  // The setup example's kinect_left: xyz (0.3, 0.3, 1.3), rpy (0, 0.6, 0.5), optical frame in base_link.
+  Isometry3 T_cam = Isometry3::Identity();
+  T_cam.translation() = Vec3(0.3, 0.3, 1.3);
+  Eigen::Matrix3d optical;  // optical z forward = link x, optical x right = −link y, optical y down = −link z
+  optical.col(0) = Vec3(0, -1, 0), optical.col(1) = Vec3(0, 0, -1), optical.col(2) = Vec3(1, 0, 0);
+  T_cam.linear() = (Eigen::AngleAxisd(0.5, Vec3::UnitZ()) * Eigen::AngleAxisd(0.6, Vec3::UnitY())).toRotationMatrix() *
+                   optical;
+  sensor::Sensor laser;
+  laser.name = "laser";
+  laser.model = sensor::LaserScanner{-135.0 * M_PI / 180, 0.5 * M_PI / 180, 541, 0.05, 8.0};
+  laser.invalid = sensor::InvalidPolicy::free;
+  laser.noise = {0.01, 0.0, 0.0, 3.0};
+  Isometry3 T_laser = Isometry3::Identity();
+  T_laser.translation() = Vec3(0.6, 0.35, 0.15);
+  T_laser.linear() = Eigen::AngleAxisd(0.785, Vec3::UnitZ()).toRotationMatrix();
+
+  std::printf("classify: per-sensor sets, projection vs traversal (computeRayKeys), medians of thread CPU time [ms]\n");
+  std::printf("%-8s %6s %12s %12s %8s %10s %10s\n", "sensor", "r [m]", "projection", "traversal", "ratio",
+              "|O| proj", "|O| trav");
+  for (const auto& [s, T] : {std::pair{camera, T_cam}, std::pair{laser, T_laser}}) {
+    const auto rays = cast(s, T, scene);
+    for (double r : {0.10, 0.05, 0.02}) {
+      const Lattice lattice(r, bounds);
+      classify::SensorSets proj, trav;
+      const double tp = median_ms([&] { proj = classify::classify_projection(lattice, s, T, rays); }, 7);
+      const int runs = std::holds_alternative<sensor::LaserScanner>(s.model) ? 7 : 3;
+      const double tt = median_ms([&] { trav = classify::classify_traversal(lattice, s, T, rays); }, runs);
+      std::size_t missing = 0;
+      for (std::size_t i = 0; i < proj.O.size(); ++i) missing += trav.O[i] && !proj.O[i];
+      std::printf("%-8s %6.2f %12.3f %12.3f %7.1fx %10zu %10zu%s\n", s.name.c_str(), r, tp, tt, tt / tp,
+                  count(proj.O), count(trav.O), missing ? "  TRAVERSAL O NOT CONTAINED" : "");
+    }
+  }
+}
+
+#ifdef CLOSERANGE_BENCH_CLASSIFY_MAIN
+int main() { bench_classify(); }
+#endif
