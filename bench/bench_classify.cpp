@@ -122,6 +122,9 @@ void bench_classify() {
   }
 }
 
-#ifdef CLOSERANGE_BENCH_CLASSIFY_MAIN
-int main() { bench_classify(); }
-#endif
+// Until the integrator's bench main (which calls every bench_<stage>) exists, closerange_bench links with this
+// weak one; a strong main elsewhere replaces it.
+__attribute__((weak)) int main() {
+  bench_classify();
+  return 0;
+}
