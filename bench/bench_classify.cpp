@@ -121,10 +121,3 @@ void bench_classify() {
     }
   }
 }
-
-// Until the integrator's bench main (which calls every bench_<stage>) exists, closerange_bench links with this
-// weak one; a strong main elsewhere replaces it.
-__attribute__((weak)) int main() {
-  bench_classify();
-  return 0;
-}
