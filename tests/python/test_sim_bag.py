@@ -315,7 +315,7 @@ def test_wall_noise_free_laser_and_lidar_exact(tmp_path):
 
 
 def test_dark_clothing_gives_invalid_pixels_on_the_person(tmp_path):
-    extra = "people:\n      - {waypoints: [[0, 2.2, 0.0, 3.14159]], dark_clothing: true}"
+    extra = "people:\n      - {waypoints: [[0, 2.4, 0.0, 3.14159]], dark_clothing: true, height: 1.4}"
     simulate(wall_scene(tmp_path, False, extra), tmp_path / "bag", progress=False)
     _, msgs = read_bag(tmp_path / "bag")
     (_, img), (_, lab) = msgs["/cam/depth/image_raw"][0], msgs["/cam/depth/image_raw/labels"][0]

@@ -150,7 +150,7 @@ class Simulator:
             if joint is None:
                 continue
             vmax = overrides.get(name, joint.max_velocity)
-            peak = float(np.max(motion.peak_speeds())) if hasattr(motion, "peak_speeds") else motion.peak_speed
+            peak = float(np.max(motion.peak_speeds(), initial=0.0)) if hasattr(motion, "peak_speeds") else motion.peak_speed
             if math.isfinite(vmax) and peak > vmax * (1 + 1e-9):
                 raise CloserangeError(f"{scene.path}: {key}: joint {name} moves at up to {peak:.3g}, "
                                       f"above its velocity limit {vmax:.3g}")
