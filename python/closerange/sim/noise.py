@@ -14,15 +14,18 @@ def incidence_cosine(value: np.ndarray, rays: np.ndarray) -> np.ndarray:
     image by central differences, (H, W) float64; NaN where a neighbour is missing.
     value (H, W) [m] (z-depth for cameras with rays of z = 1, distance for unit rays),
     rays (H, W, 3). Depth discontinuities read as grazing surfaces (edge dropouts)."""
-    points = value[..., None].astype(np.float64) * rays
     if value.shape[0] < 2 or value.shape[1] < 2:
         return np.ones(value.shape)
-    du = np.gradient(points, axis=1)
-    dv = np.gradient(points, axis=0)
-    normal = np.cross(du, dv)
-    norm = np.linalg.norm(normal, axis=-1) * np.linalg.norm(rays, axis=-1)
+    z = np.asarray(value, np.float32)
+    r = [np.ascontiguousarray(rays[..., k], np.float32) for k in range(3)]
+    p = [z * rk for rk in r]
+    du = [np.gradient(pk, axis=1) for pk in p]
+    dv = [np.gradient(pk, axis=0) for pk in p]
+    n = [du[1] * dv[2] - du[2] * dv[1], du[2] * dv[0] - du[0] * dv[2], du[0] * dv[1] - du[1] * dv[0]]
+    dot = n[0] * r[0] + n[1] * r[1] + n[2] * r[2]
+    norm = np.sqrt((n[0] * n[0] + n[1] * n[1] + n[2] * n[2]) * (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]))
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.abs(np.einsum("hwk,hwk->hw", normal, rays)) / norm
+        return (np.abs(dot) / norm).astype(np.float64)
 
 
 def depth_camera_noise(z: np.ndarray, rays: np.ndarray, model: DepthNoise, rng: np.random.Generator) -> np.ndarray:
