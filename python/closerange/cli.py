@@ -22,7 +22,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    return _not_built("demo")
+    from closerange.demo import demo
+
+    demo(args.out, progress=not args.no_progress, duration=args.duration)
+    return 0
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
@@ -55,6 +58,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     demo = sub.add_parser("demo", help="simulate the paper's scenario, run it, print timings, draw figures")
     demo.add_argument("--out", default="out/demo", metavar="DIR")
+    demo.add_argument("--duration", type=float, default=None, metavar="S", help="shorten the scene (default: 10 s)")
+    demo.add_argument("--no-progress", action="store_true", help="no progress bars")
     demo.set_defaults(func=_cmd_demo)
 
     sim = sub.add_parser("simulate", help="write a scene's sensor data as a ROS 2 bag")

@@ -89,6 +89,10 @@ class FrameResult:
         return self.raw.stamp
 
     @property
+    def link_names(self) -> list[str]:
+        return list(self._pipeline.link_names)
+
+    @property
     def timings_ms(self) -> dict[str, float]:
         return self.raw.timings_ms
 

@@ -1,0 +1,181 @@
+"""`closerange demo`: the main job on the built-in default (SPEC §2, §3.3).
+
+Simulates the paper's scenario (a person walks to the robot's left and reaches for it while
+the arm works; static obstacles behind the robot), runs the pipeline on it exactly as
+`closerange run` does, prints the per-stage median times beside the paper's, and writes
+Figure 7-like pictures, a distance plot and a Rerun recording:
+
+    DIR/scene_bag/            the simulated ROS 2 bag (reused while the scene is unchanged)
+    DIR/run/                  results.jsonl, octrees/, summary.json  (SPEC §3.2)
+    DIR/figures/              figure7_NNNNNN.png, figure7_grid.png, distance.png
+    DIR/closerange.rrd        open with `rerun DIR/closerange.rrd`
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import platform
+import shutil
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+
+from closerange.errors import CloserangeError
+
+#: The paper's stage times on a 2.8 GHz Core i7 quad-core at 10 cm (SPEC §2), per fused frame
+#: with two Kinects and two laser scanners.
+PAPER_MS = {
+    "reachability": (10.0, "10"),
+    "self_filter": (80.0, "40 per Kinect"),
+    "sensor_sets": (178.0, "80 per Kinect + 8 robot occlusion per Kinect + 1 per laser"),
+    "fusion": (2.0, "2"),
+    "octree": (None, "(part of fusion)"),
+    "distance": (13.0, "13 (462 points)"),
+    "total": (283.0, "about 280 of stage time, on four cores"),
+}
+#: Fused frames drawn into the recording: one per this many seconds of scene time.
+RECORDING_PERIOD = 1.0 / 15.0
+#: Points kept per sensor and frame in the pictures and the recording (every n-th point).
+POINT_STRIDE = 16
+
+
+def scene_fingerprint(scene_path: Path, setup_path: Path) -> str:
+    """A hash of what the simulated bag depends on, so a cached bag is reused only while valid."""
+    from closerange import __version__
+
+    digest = hashlib.sha256(__version__.encode())
+    for path in (scene_path, setup_path):
+        digest.update(path.read_bytes())
+    robot_dir = setup_path.parent / "robots"
+    for path in sorted(robot_dir.rglob("*")) if robot_dir.is_dir() else []:
+        if path.is_file():
+            digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def machine_description() -> str:
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{model}, {os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}"
+
+
+def frame_view(result, setup, link_names: list[str], frame: int):
+    """The viz package's FrameView of one fused frame (plain arrays in B)."""
+    from closerange.viz import FrameView, SensorView
+
+    measured, occluded = result.obstacle_centres()
+    record = result.record()
+    sensors = []
+    for index, sensor in enumerate(setup.sensors):
+        points, labels, T_base_sensor = result.sensor_points(index)
+        common = dict(name=sensor.name, kind=sensor.kind, T_base_sensor=T_base_sensor,
+                      points_base=points[::POINT_STRIDE], labels=labels[::POINT_STRIDE], range_max=sensor.range_max)
+        if sensor.kind == "depth_camera":
+            sensors.append(SensorView(**common, width=sensor.width, height=sensor.height, fx=sensor.fx, fy=sensor.fy,
+                                      cx=sensor.cx, cy=sensor.cy))
+        elif sensor.kind == "laser_scanner":
+            sensors.append(SensorView(**common, angle_min=sensor.angle_min_rad,
+                                      angle_increment=sensor.angle_increment_rad, count=sensor.count))
+        else:
+            sensors.append(SensorView(**common, angle_min=sensor.azimuth_min_rad,
+                                      angle_increment=sensor.azimuth_increment_rad, count=sensor.azimuth_count,
+                                      elevation_min=sensor.elevation_min_rad, elevation_max=sensor.elevation_max_rad))
+    return FrameView(
+        frame=frame, stamp=result.stamp, robot_meshes=result.robot_meshes(), link_names=link_names,
+        resolution=setup.close_range.resolution, measured_centres=measured, occluded_centres=occluded,
+        free_centres=np.zeros((0, 3)), reachable_centres=result.reachable_centres(),
+        min_distance=record["min_distance"], min_distance_bound=record["min_distance_bound"],
+        robot_point=record["robot_point"], obstacle_point=record["obstacle_point"],
+        speed_factor=record["speed_factor"], protective_distance=record["protective_distance"], sensors=sensors)
+
+
+def stage_table(records: list[dict], machine: str) -> str:
+    """Per-stage median times of the run beside the paper's. A stage's median is taken over the
+    frames in which it ran (the self filter runs only on frames with new sensor data)."""
+    lines = [f"per-stage times, median over fused frames [ms] — this machine: {machine}",
+             f"{'stage':<14}{'closerange':>12}{'frames':>8}   paper (2.8 GHz Core i7, 4 cores, 10 cm)"]
+    for stage, (_, paper) in PAPER_MS.items():
+        values = [r["timings_ms"][stage] for r in records if r["timings_ms"].get(stage, 0.0) > 0.0]
+        median = f"{statistics.median(values):.2f}" if values else "-"
+        lines.append(f"{stage:<14}{median:>12}{len(values):>8}   {paper}")
+    camera_frames = [r for r in records if r["timings_ms"]["self_filter"] > 0.0]
+    if camera_frames:
+        lines.append(f"{'new-data frame':<14}{statistics.median(r['timings_ms']['total'] for r in camera_frames):>12.2f}"
+                     f"{len(camera_frames):>8}   (frames with at least one new sensor frame: total)")
+    return "\n".join(lines)
+
+
+def demo(out_dir: str | os.PathLike[str] = "out/demo", *, progress: bool = True, duration: float | None = None,
+         figures: int = 6) -> dict:
+    """Runs the demo into `out_dir` and returns a summary dict (paths, table, counts).
+    `duration` shortens the scene [s] (tests); None is the built-in scene's 10 s."""
+    from closerange import run as run_module
+    from closerange.setup import default_setup_path, load_setup
+    from closerange.sim import default_scene_path, simulate
+    from closerange.viz import distance_plot, figure7_sequence, write_recording
+
+    started = time.perf_counter()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    setup_path = Path(default_setup_path())
+    scene_path = Path(default_scene_path())
+    setup = load_setup(setup_path)
+
+    # 1. The scene, simulated once and cached while scene, setup and version are unchanged.
+    bag = out / "scene_bag"
+    stamp_file = out / "scene_bag.fingerprint"
+    fingerprint = scene_fingerprint(scene_path, setup_path) + f"/{duration}"
+    if not (bag.is_dir() and stamp_file.is_file() and stamp_file.read_text() == fingerprint):
+        shutil.rmtree(bag, ignore_errors=True)
+        stamp_file.unlink(missing_ok=True)
+        print(f"closerange demo: simulating the default scene into {bag}")
+        simulate(scene_path, bag, progress=progress, duration=duration)
+        stamp_file.write_text(fingerprint)
+    simulated = time.perf_counter()
+
+    # 2. The pipeline, exactly as `closerange run`; views of the frames the pictures need.
+    link_names: list[str] = []
+    views = []
+    next_view = [0.0]
+
+    def on_frame(frame: int, result) -> None:
+        if not link_names:
+            link_names.extend(result.link_names)
+        if result.stamp + 1e-9 >= next_view[0]:
+            views.append(frame_view(result, setup, link_names, frame))
+            next_view[0] = result.stamp + RECORDING_PERIOD
+
+    print("closerange demo: running the pipeline")
+    summary = run_module.run(setup_path, bag, out / "run", progress=progress, on_frame=on_frame)
+    ran = time.perf_counter()
+    records = [json.loads(line) for line in (out / "run" / "results.jsonl").read_text().splitlines()]
+    if not records:
+        raise CloserangeError("demo: the run produced no frame")
+
+    # 3. Pictures and the recording.
+    figure_dir = out / "figures"
+    figure_dir.mkdir(exist_ok=True)
+    with_obstacles = [v for v in views if v.min_distance is not None] or views
+    pictures = figure7_sequence(with_obstacles, figure_dir, count=figures)
+    plot = distance_plot(records, figure_dir / "distance.png")
+    recording = write_recording(views, out / "closerange.rrd")
+    table = stage_table(records, machine_description())
+    print(table)
+    distances = [r["min_distance_bound"] for r in records if r["min_distance_bound"] is not None]
+    print(f"closerange demo: {len(records)} fused frames; minimum distance bound over the run "
+          f"{min(distances):.3f} m" if distances else f"closerange demo: {len(records)} fused frames; no obstacle")
+    print(f"closerange demo: pictures in {figure_dir}; recording: rerun {recording}")
+    print(f"closerange demo: simulate {simulated - started:.1f} s, pipeline {ran - simulated:.1f} s, "
+          f"pictures {time.perf_counter() - ran:.1f} s")
+    return {"frames": len(records), "pictures": [str(p) for p in pictures], "plot": str(plot),
+            "recording": str(recording), "table": table, "run_summary": summary}
