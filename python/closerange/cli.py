@@ -18,7 +18,15 @@ def _not_built(name: str) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    return _not_built("run")
+    from closerange.run import run
+
+    def warn(message: str) -> None:
+        print(f"closerange run: warning: {message}", file=sys.stderr)
+
+    summary = run(args.setup, args.input, args.out, save=tuple(dict.fromkeys(args.save)), warn=warn)
+    print(f"closerange run: {summary['frames']} frames, {summary['warnings']} warnings, "
+          f"{summary['skipped_messages']} messages skipped; results in {args.out}")
+    return 0
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
