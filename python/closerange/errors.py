@@ -1,4 +1,4 @@
-"""The one exception type the command line turns into a one-line message."""
+"""User-facing exceptions: the command line turns each into a one-line message."""
 
 
 class CloserangeError(Exception):
@@ -6,4 +6,5 @@ class CloserangeError(Exception):
 
 
 class MessageRejected(CloserangeError):
-    """A single bad input message: the run warns, skips it and goes on."""
+    """One input message the pipeline cannot use (wrong image size, unknown encoding, data cut
+    short, beam count mismatch): its message is the one-line reason; the caller warns and skips it."""
