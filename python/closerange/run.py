@@ -94,10 +94,11 @@ def camera_info_topic(image_topic: str) -> str:
 
 def run(setup_path: str | os.PathLike[str], input_path: str | os.PathLike[str], out_dir: str | os.PathLike[str],
         *, save: Sequence[str] = (), progress: bool = True, warn: Callable[[str], None] = _print_warning,
-        threads: int = 1) -> dict:
+        threads: int = 1, on_frame: Callable[[int, Any], None] | None = None) -> dict:
     """Runs the pipeline on a bag and writes DIR (see the module docstring); returns the
     summary (as written to summary.json). ``warn`` gets each warning as one line; ``progress``
-    shows a bar over the messages on stderr when it is a terminal. Raises CloserangeError."""
+    shows a bar over the messages on stderr when it is a terminal; ``on_frame(frame, result)``, when
+    given, sees every fused frame's `FrameResult` after its line is written. Raises CloserangeError."""
     from closerange.setup import load_setup
 
     for item in save:
@@ -112,6 +113,7 @@ def run(setup_path: str | os.PathLike[str], input_path: str | os.PathLike[str], 
 
         monitor = Monitor(setup, threads=threads)
         state = _RunState(setup_path, input_path, bag, roles, save, warn)
+        state.on_frame = on_frame
         try:
             with _ProgressBar(progress) as bar:
                 state.wrap_warn(bar)
@@ -321,6 +323,7 @@ class _RunState:
         self.roles = roles
         self.save = tuple(save)
         self._warn = warn
+        self.on_frame: Callable[[int, Any], None] | None = None
         self.warnings = 0
         self.frames = 0
         self.skipped_frames = 0
@@ -443,6 +446,8 @@ class _RunState:
                                       f"{getattr(err, 'strerror', None) or err}") from None
             results.write_line(record)
             self.count_frame(frame.stamp, record, result.timings_ms)  # before a held-back Ctrl-C is raised
+        if self.on_frame is not None:
+            self.on_frame(record["frame"], result)
 
     def count_frame(self, stamp: float, record: dict, timings_ms: dict) -> None:
         self.frames += 1
