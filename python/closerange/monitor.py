@@ -119,7 +119,7 @@ class FrameResult:
             "robot_speed": round(r.robot_speed, 6),
             "protective_distance": round(separation["protective_distance"], 6),
             "speed_factor": round(separation["speed_factor"], 6),
-            "timings_ms": {k: round(v, 4) for k, v in r.timings_ms.items()},
+            "timings_ms": dict(r.timings_ms),
         }
 
     def write_octree(self, path: str | Path) -> None:

@@ -247,7 +247,10 @@ def render_snapshot(frame: FrameView, path: str | Path, box: np.ndarray | None =
     fig.text(0.99, 0.015, f"voxels {frame.resolution * 100:.0f} cm, grid {step:g} m",
              color=(0.8, 0.8, 0.8), fontsize=8, ha="right")
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, facecolor=fig.get_facecolor())
+    # mplot3d's projection of far-off clipped geometry can overflow float64 in a dot product
+    # (a harmless RuntimeWarning inside matplotlib; the pixels are checked by the tests).
+    with np.errstate(over="ignore", invalid="ignore"):
+        fig.savefig(path, facecolor=fig.get_facecolor())
     return path
 
 
@@ -296,7 +299,10 @@ def _grid(images: Sequence[Path], path: Path, config: FigureConfig) -> Path:
         ax = fig.add_axes((column / columns, 1 - (row + 1) / rows, 1 / columns, 1 / rows))
         ax.imshow(imread(image_path), interpolation="antialiased")
         ax.set_axis_off()
-    fig.savefig(path, facecolor=fig.get_facecolor())
+    # mplot3d's projection of far-off clipped geometry can overflow float64 in a dot product
+    # (a harmless RuntimeWarning inside matplotlib; the pixels are checked by the tests).
+    with np.errstate(over="ignore", invalid="ignore"):
+        fig.savefig(path, facecolor=fig.get_facecolor())
     return path
 
 
