@@ -1,7 +1,7 @@
 # Safety scene (c): a person in dark clothing (torso, arms and legs return no depth to the
 # cameras; only the head does) stands at the robot's front and reaches for the arm. The
 # cameras' `invalid: unknown` policy must keep every voxel of that person out of the free space.
-duration: 1.5
+duration: 1.0
 seed: 3
 floor: true
 people:

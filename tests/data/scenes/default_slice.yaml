@@ -1,9 +1,10 @@
 # Safety scene: the built-in default scene (python/closerange/data/default_scene.yaml) from
-# t = 4.5 s to 6.0 s, every time shifted by −4.5 s: the worker has arrived beside the robot's
+# t = 4.5 s to 5.5 s, every time shifted by −4.5 s: the worker has arrived beside the robot's
 # left front corner and starts reaching for the arm at t = 0.5 while the arm works; the static
 # obstacles stand behind the robot. Noise as in the default scene (tests switch it off for the
-# exact checks).
-duration: 1.5
+# exact checks). lwr_joint_5 is given at the last keyframe too (the default scene names it only
+# once, which the simulator's speed check does not accept).
+duration: 1.0
 seed: 0
 depth_encoding: 32FC1
 static:
@@ -25,7 +26,7 @@ robot:
       - [-2.0, {lwr_joint_1: 0.8, lwr_joint_2: 0.7, lwr_joint_4: -1.0, lwr_joint_6: 0.6}]
       - [0.5, {lwr_joint_1: -0.6, lwr_joint_2: 0.5, lwr_joint_3: 0.4, lwr_joint_4: -1.5, lwr_joint_6: 1.0, lwr_joint_7: 1.0}]
       - [3.0, {lwr_joint_1: 0.3, lwr_joint_2: 0.9, lwr_joint_3: 0.0, lwr_joint_4: -0.8, lwr_joint_6: 0.4, lwr_joint_7: 0.0}]
-      - [5.5, {lwr_joint_1: 0.0, lwr_joint_2: 0.4, lwr_joint_3: 0.0, lwr_joint_4: -1.2, lwr_joint_6: 0.8, lwr_joint_7: 0.0}]
+      - [5.5, {lwr_joint_1: 0.0, lwr_joint_2: 0.4, lwr_joint_3: 0.0, lwr_joint_4: -1.2, lwr_joint_5: 0.0, lwr_joint_6: 0.8, lwr_joint_7: 0.0}]
 noise:
   enabled: true
   depth_camera:

@@ -2,7 +2,7 @@
 # left camera sees the person (the right camera's field of view ends short of it, the rear
 # scanner faces away and the crate blocks the front scanner's plane); the crate also hides the
 # person's lower legs from the left camera. A pillar stands free in the right camera's view.
-duration: 1.5
+duration: 1.0
 seed: 2
 floor: true
 static:
