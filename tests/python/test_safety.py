@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 import ground_truth as gt
-from safety_replay import SCENES, T_base_sensor, replay, robot_geometry
+from ground_truth import SCENES, T_base_sensor, replay, robot_geometry
 
 #: Rendered meshes lie inside the exact solids by at most the chord error of their tessellation
 #: (capsule r = 7.5 cm, 16 segments: 1.4 mm; sphere 11 cm, 12 rings: 3.7 mm): the solids are
@@ -70,6 +70,7 @@ def test_no_obstacle_voxel_is_free(replays, scene):
                                f"free, e.g. centre {run.grid.centres(run.grid.indices(bad))[0].round(3).tolist()}")
         checked += int(obstacle.sum())
         assert f.free.any(), "no free space at all: the check would be empty"
+    print(f"(i) {scene}: {checked} obstacle voxels of C(t) over the exact frames, none free")
     assert checked > 0, f"{scene}: no obstacle in C(t) in any frame"
 
 
@@ -80,7 +81,7 @@ def test_seen_obstacle_surfaces_are_obstacles(replays, scene):
     run = replays(scene)
     padding = run.setup.robot.padding
     floor = run.setup.floor
-    seen_total = 0
+    seen_total = excused = 0
     for f in _exact_frames(run):
         for cap in f.captures:
             sensor = run.setup.sensors[cap.sensor]
@@ -102,9 +103,11 @@ def test_seen_obstacle_surfaces_are_obstacles(replays, scene):
             if near.any():
                 d[near] = robot_geometry(run.simulator, cap.stamp).point_distances(points[missing][near])
             far = d > limit
+            excused += int((~far).sum())
             assert not far.any(), (f"{scene} t={f.stamp:.3f} {sensor.name}: {int(far.sum())} seen obstacle points "
-                                   f"in C(t) but not in O(t), e.g. {points[missing][far][0].round(3).tolist()} at "
-                                   f"{d[far][0]:.3f} m from the robot")
+                                   f"in C(t) but not in O(t), e.g. {points[missing][far][0].round(3).tolist()}, farther "
+                                   f"than {limit:.3f} m from the robot")
+    print(f"(ii) {scene}: {seen_total} seen obstacle points in C(t), {excused} outside O(t) all within the padding")
     assert seen_total > 0, f"{scene}: no sensor saw an obstacle inside C(t)"
 
 
@@ -142,7 +145,7 @@ def test_distance_bound_never_exceeds_the_true_distance(replays, scene):
     the cameras cannot see, only the latter."""
     run = replays(scene)
     padding = run.setup.robot.padding
-    compared = 0
+    compared, slack = 0, math.inf
     for f in _exact_frames(run):
         bound = f.record["min_distance_bound"]
         bound = math.inf if bound is None else bound
@@ -157,8 +160,11 @@ def test_distance_bound_never_exceeds_the_true_distance(replays, scene):
             assert bound <= true_lb + 1e-6, (f"{scene} t={f.stamp:.3f}: bound {bound:.4f} m > true distance "
                                              f"≥ {true_lb:.4f} m to obstacles in {name} (voxel {where})")
             compared += math.isfinite(true_lb)
+            if math.isfinite(true_lb):
+                slack = min(slack, true_lb - bound)
         if f.record["min_distance"] is not None:
             assert f.record["min_distance_bound"] <= f.record["min_distance"] + 1e-9
+    print(f"(iv) {scene}: {compared} comparisons, smallest margin true − bound {slack:.4f} m")
     assert compared > 0, f"{scene}: no obstacle within reach to compare with"
 
 
