@@ -36,7 +36,30 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    return _not_built("bench")
+    import json
+    from pathlib import Path
+
+    from closerange import bench
+    from closerange.errors import CloserangeError
+
+    resolutions = tuple(args.only) if args.only else ((bench.RESOLUTIONS[0],) if args.quick else bench.RESOLUTIONS)
+    for r in resolutions:
+        if not r > 0:
+            raise CloserangeError(f"--only: resolution must be > 0 m (got {r:g})")
+    budget = args.budget if args.budget is not None else bench.DEFAULT_BUDGET
+    if args.internal_run:  # one resolution in a fresh process, for run_bench
+        print(json.dumps(bench.internal_run(Path(args.internal_run), resolutions[0], not args.no_traversal, budget)))
+        return 0
+    frames = args.frames if args.frames is not None else (bench.QUICK_FRAMES if args.quick else bench.DEFAULT_FRAMES)
+    report = bench.run_bench(resolutions, frames=frames, traversal=not args.no_traversal, budget=budget,
+                             progress=sys.stderr.isatty() or args.progress)
+    print(bench.format_report(report))
+    if args.json:
+        try:
+            Path(args.json).write_text(json.dumps(report, indent=2) + "\n")
+        except OSError as err:
+            raise CloserangeError(f"--json {args.json}: {err.strerror}") from None
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -63,7 +86,15 @@ def build_parser() -> argparse.ArgumentParser:
     sim.set_defaults(func=_cmd_simulate)
 
     bench = sub.add_parser("bench", help="the performance table of SPEC §4 on this machine")
-    bench.add_argument("--json", metavar="FILE")
+    bench.add_argument("--json", metavar="FILE", help="also write all figures as JSON")
+    bench.add_argument("--frames", type=int, metavar="N", help="fused frames per resolution (default 10; --quick 2)")
+    bench.add_argument("--quick", action="store_true", help="2 frames at 0.10 m only (for tests)")
+    bench.add_argument("--only", type=float, action="append", metavar="R", help="only resolution R [m] (repeatable)")
+    bench.add_argument("--no-traversal", action="store_true", help="skip the per-ray traversal comparison")
+    bench.add_argument("--budget", type=float, metavar="S",
+                       help="wall time per resolution after which no further frame is started (default 40 s)")
+    bench.add_argument("--progress", action="store_true", help="progress bar even when stderr is not a terminal")
+    bench.add_argument("--internal-run", metavar="FRAMES.npz", help=argparse.SUPPRESS)
     bench.set_defaults(func=_cmd_bench)
     return parser
 

@@ -1,0 +1,463 @@
+"""`closerange bench`: the performance table of SPEC §4 on this machine.
+
+Frames: a slice of the built-in default scene (SPEC §2: a person near the robot while the arm
+works), rendered in memory by the simulator, every one of the four sensors (2 depth cameras
+640 × 480 + 2 laser scanners) new at every frame stamp. Joint states at 100 Hz before each stamp.
+
+Per resolution (0.10, 0.05, 0.02 m): a `Monitor` on the default setup with that resolution,
+one thread, the process pinned to one core; `update` at each frame stamp; the median per stage
+over the frames, the first frame discarded (warm-up). Stage times are the pipeline's own
+(C++ steady_clock, FrameResult.timings_ms); message conversion in Python is not counted.
+
+Beside it, on the same frames and in the same run, a `Monitor(method="traversal")` (per-ray
+traversal with OctoMap's computeRayKeys); the two monitors take turns frame by frame, each going
+first every other frame. Reported: the ratio of the sensor_sets medians (SPEC §4: ≥ 20×) and
+whether the traversal's obstacle voxels are contained in ours. The per-sensor check (O_i of
+each sensor) needs the per-sensor classify binding; until it is there the check runs on the
+fused O(t) of both monitors (same C(t) in both, so O_i ⊆ O_i' implies it; not the converse),
+and the table says which check ran.
+
+Each resolution runs in a fresh subprocess pinned to one core (the frames handed over in a
+temporary .npz, read one frame at a time), so its ru_maxrss after the projection monitor's first
+frame is the peak memory of that pipeline (SPEC §4: under 300 MB at 0.02 m). Frames are fused
+while a wall-time budget per resolution lasts (at least one), so a slow stage shortens the run
+instead of stretching it; the table says how many frames each median is over.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from closerange.errors import CloserangeError
+
+STAGES = ("reachability", "self_filter", "sensor_sets", "fusion", "octree", "distance", "total")
+RESOLUTIONS = (0.10, 0.05, 0.02)
+#: SPEC §4: median whole fused frame on one core [ms].
+TARGET_MS = {0.10: 5.0, 0.05: 10.0, 0.02: 33.0}
+#: SPEC §4: per-sensor sets at least this many times faster than per-ray traversal.
+TARGET_RATIO = 20.0
+#: SPEC §4: peak memory at 0.02 m [MB].
+TARGET_MEMORY_MB = 300.0
+MEMORY_RESOLUTION = 0.02
+#: SPEC §2, the paper's timings at 10 cm on a 2.8 GHz Core i7 quad-core [ms], per stage of ours:
+#: self filter = URDF filter 40 per Kinect; sensor sets = occupied/occluded 80 per Kinect + 1 per
+#: laser + robot occlusion 8 per Kinect; the paper has no separate octree stage.
+PAPER_MS = {
+    "reachability": 10.0,
+    "self_filter": 2 * 40.0,
+    "sensor_sets": 2 * 80.0 + 2 * 1.0 + 2 * 8.0,
+    "fusion": 2.0,
+    "octree": None,
+    "distance": 13.0,
+}
+PAPER_MS["total"] = sum(v for v in PAPER_MS.values() if v is not None)
+PAPER_NOTES = {
+    "self_filter": "URDF filter 40 per Kinect",
+    "sensor_sets": "occupied/occluded 80 per Kinect + 1 per laser, robot occlusion 8 per Kinect",
+    "distance": "462 sample points",
+    "total": "sum of the above; the paper: about 280 ms of stage time on four cores",
+}
+#: Frames are taken from this stretch of the default scene (the person is beside the robot
+#: from 4 s and reaches for the arm from 5 s to 9 s) [s].
+FRAME_START, FRAME_STEP = 4.5, 0.25
+JOINT_RATE = 100.0  # Hz
+JOINT_LEAD = 0.1  # s of joint states before each frame
+DEFAULT_FRAMES, QUICK_FRAMES = 10, 2
+#: Wall time per resolution after which no further frame is started [s] (at least one frame runs).
+DEFAULT_BUDGET = 40.0
+
+
+@dataclass
+class Frame:
+    """One fused frame's input: all sensors captured at `stamp`."""
+
+    stamp: float
+    joint_stamps: np.ndarray  #: (K,) float64 [s], increasing, ≤ stamp
+    joint_positions: np.ndarray  #: (K, J) float64 [rad or m], the simulator's joint order
+    ranges: dict[str, np.ndarray] = field(default_factory=dict)  #: sensor -> (H, W) float32 depth or (K,) float32 ranges [m]
+
+
+@dataclass
+class FrameSet:
+    frames: list[Frame]
+    joint_names: list[str]
+    sample_points: int  #: robot surface sample points at the setup's spacing (first frame)
+    simulate_seconds: float
+
+
+# ---------------------------------------------------------------- frames
+
+def frame_stamps(count: int) -> list[float]:
+    return [round(FRAME_START + k * FRAME_STEP, 9) for k in range(count)]
+
+
+def simulate_frames(count: int, progress=None) -> FrameSet:
+    """Renders `count` frames of the default scene with all sensors at each stamp."""
+    from closerange.sim import Simulator, default_scene_path, load_scene
+
+    started = time.perf_counter()
+    sim = Simulator(load_scene(default_scene_path()))
+    names = sim.joint_names
+    frames = []
+    previous = -1.0
+    for stamp in frame_stamps(count):
+        t0 = max(previous + 1.0 / JOINT_RATE, stamp - JOINT_LEAD)
+        joint_stamps = np.round(np.arange(t0, stamp + 1e-9, 1.0 / JOINT_RATE), 9)
+        if joint_stamps[-1] < stamp:
+            joint_stamps = np.append(joint_stamps, stamp)
+        positions = np.array([sim.scene.joints.positions(names, float(t)) for t in joint_stamps], float)
+        frame = Frame(stamp, joint_stamps, positions)
+        state, world = sim.robot_state(stamp), sim.world_meshes(stamp)
+        for sensor in sim.sensors:
+            value, _, _ = sim.render_sensor(sensor, stamp, state, world)
+            if sensor.kind == "depth_camera":
+                frame.ranges[sensor.name] = value.astype(np.float32)
+            elif sensor.kind == "laser_scanner":
+                frame.ranges[sensor.name] = np.where(np.isfinite(value), value, np.inf).reshape(-1).astype(np.float32)
+            else:
+                raise CloserangeError(f"bench: sensor {sensor.name}: only depth cameras and laser scanners are benchmarked")
+        frames.append(frame)
+        previous = stamp
+        if progress is not None:
+            progress.update(1)
+    points, _ = sim.robot.sample_points_base(sim.robot_state(frames[0].stamp), sim.setup.robot.sample_spacing)
+    return FrameSet(frames, list(names), int(len(points)), time.perf_counter() - started)
+
+
+def save_frames(frame_set: FrameSet, path: Path) -> None:
+    arrays = {"joint_names": np.array(frame_set.joint_names), "count": np.array(len(frame_set.frames)),
+              "sample_points": np.array(frame_set.sample_points)}
+    for k, frame in enumerate(frame_set.frames):
+        arrays[f"{k}/stamp"] = np.array(frame.stamp)
+        arrays[f"{k}/joint_stamps"] = frame.joint_stamps
+        arrays[f"{k}/joint_positions"] = frame.joint_positions
+        for name, value in frame.ranges.items():
+            arrays[f"{k}/ranges/{name}"] = value
+    np.savez(path, **arrays)
+
+
+def load_frame(npz, k: int) -> Frame:
+    prefix = f"{k}/ranges/"
+    ranges = {key[len(prefix):]: npz[key] for key in npz.files if key.startswith(prefix)}
+    return Frame(float(npz[f"{k}/stamp"]), npz[f"{k}/joint_stamps"], npz[f"{k}/joint_positions"], ranges)
+
+
+def messages(setup, frame: Frame) -> dict:
+    """The frame's sensor data as closerange.bags messages, by sensor name."""
+    from closerange.bags import DepthImage, LaserScanMsg
+
+    out = {}
+    for sensor in setup.sensors:
+        value = frame.ranges[sensor.name]
+        if sensor.kind == "depth_camera":
+            data = np.ascontiguousarray(value, dtype="<f4")
+            out[sensor.name] = DepthImage(sensor.width, sensor.height, "32FC1", False, 4 * sensor.width,
+                                          data.tobytes(), sensor.name)
+        else:
+            out[sensor.name] = LaserScanMsg(sensor.angle_min_rad, sensor.angle_max_rad, sensor.angle_increment_rad,
+                                            sensor.range_min, sensor.range_max, value, sensor.name)
+    return out
+
+
+def feed(monitor, joint_names: list[str], frame: Frame, data: dict):
+    """Hands one frame to a monitor and fuses it; returns the FrameResult."""
+    for t, q in zip(frame.joint_stamps, frame.joint_positions):
+        monitor.add_joint_state(float(t), joint_names, q)
+    for name, message in data.items():
+        monitor.add_sensor_data(name, frame.stamp, message)
+    result = monitor.update(frame.stamp)
+    stale = list(result.raw.stale_sensors)
+    if stale:
+        raise CloserangeError(f"bench: frame at {frame.stamp:.3f} s: sensors {', '.join(stale)} are stale")
+    return result
+
+
+# ---------------------------------------------------------------- measuring
+
+def setup_at(resolution: float):
+    from closerange.setup import load_default_setup
+
+    setup = load_default_setup()
+    return replace(setup, close_range=replace(setup.close_range, resolution=resolution))
+
+
+def pin_to_one_core() -> tuple[set[int], int]:
+    """Pins this process to its first allowed core; returns (previous affinity, the core)."""
+    allowed = os.sched_getaffinity(0)
+    core = min(allowed)
+    os.sched_setaffinity(0, {core})
+    return allowed, core
+
+
+def medians(timings: list[dict]) -> dict[str, float]:
+    """Median per stage [ms], the first frame (warm-up) discarded when there are two or more."""
+    used = timings[1:] if len(timings) > 1 else timings
+    return {stage: statistics.median(t[stage] for t in used) for stage in STAGES}
+
+
+def run_resolution(frames_file: Path, resolution: float, traversal: bool = True, budget: float = math.inf,
+                   progress=None) -> dict:
+    """In this process (pinned to one core by the caller): the projection monitor, and the
+    traversal monitor beside it, on the frames of `frames_file`, taking turns; medians, ratio,
+    containment, peak memory.
+
+    Frame 0 goes first through the projection monitor alone (the traversal monitor does not
+    exist yet), so the peak RSS after it is the projection pipeline's own. Later frames are
+    fused while `budget` [s] of wall time lasts (at least one frame).
+    """
+    from closerange.monitor import Monitor
+
+    npz = np.load(frames_file)
+    joint_names = [str(n) for n in npz["joint_names"]]
+    count = int(npz["count"])
+    setup = setup_at(resolution)
+    memory = {"before_pipeline_mb": _maxrss_mb()}
+    methods = ["projection"] + (["traversal"] if traversal else [])
+    monitors = {"projection": Monitor(setup, threads=1)}
+    timings: dict[str, list[dict]] = {m: [] for m in methods}
+    cpu_ms: dict[str, list[float]] = {m: [] for m in methods}
+    containment = {"frames": 0, "traversal_voxels": 0, "projection_voxels": 0, "missing_voxels": 0,
+                   "worst_frame_missing": 0}
+    started = time.perf_counter()
+    used = 0
+    for k in range(count):
+        elapsed = time.perf_counter() - started
+        if k > 0 and elapsed + elapsed / k > budget:
+            break
+        frame = load_frame(npz, k)
+        data = messages(setup, frame)
+        order = methods if k % 2 == 0 else methods[::-1]
+        results = {}
+        for method in order:
+            if method not in monitors:
+                monitors[method] = Monitor(setup, threads=1, method=method)
+            cpu = time.process_time()
+            results[method] = feed(monitors[method], joint_names, frame, data)
+            cpu_ms[method].append((time.process_time() - cpu) * 1e3)
+            timings[method].append(dict(results[method].timings_ms))
+            if k == 0 and method == "projection":
+                memory["projection_peak_mb"] = _maxrss_mb()
+            if progress is not None:
+                progress(1)
+        if traversal:
+            ours, theirs = results["projection"].obstacle_mask(), results["traversal"].obstacle_mask()
+            missing = int(np.count_nonzero(theirs & ~ours))
+            containment["frames"] += 1
+            containment["traversal_voxels"] += int(np.count_nonzero(theirs))
+            containment["projection_voxels"] += int(np.count_nonzero(ours))
+            containment["missing_voxels"] += missing
+            containment["worst_frame_missing"] = max(containment["worst_frame_missing"], missing)
+        used += 1
+    memory["peak_mb"] = _maxrss_mb()
+    out = {"resolution": resolution, "lattice_dims": list(setup.close_range.dims), "frames": used,
+           "medians_over": max(used - 1, 1), "projection_ms": medians(timings["projection"]),
+           "projection_cpu_ms": statistics.median(cpu_ms["projection"][1:] or cpu_ms["projection"]),
+           "frames_total_ms": {m: [t["total"] for t in timings[m]] for m in methods},
+           "target_ms": TARGET_MS.get(resolution), "memory": memory}
+    out["meets_target"] = None if out["target_ms"] is None else out["projection_ms"]["total"] <= out["target_ms"]
+    if traversal:
+        out["traversal_ms"] = medians(timings["traversal"])
+        ours, theirs = out["projection_ms"]["sensor_sets"], out["traversal_ms"]["sensor_sets"]
+        out["ratio"] = theirs / ours if ours > 0 else None
+        containment["check"] = "fused"
+        containment["contained"] = containment["missing_voxels"] == 0
+        out["containment"] = containment
+    return out
+
+
+def run_subprocess(frames_file: Path, resolution: float, traversal: bool, budget: float, progress=None) -> dict:
+    """`run_resolution` in a fresh process (`python -m closerange bench --internal-run`), pinned
+    to one core; its progress lines on stderr advance `progress`."""
+    env = dict(os.environ)
+    package_root = str(Path(__file__).resolve().parents[1])
+    env["PYTHONPATH"] = package_root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    cmd = [sys.executable, "-m", "closerange", "bench", "--internal-run", str(frames_file),
+           "--only", repr(resolution), "--budget", repr(budget)] + ([] if traversal else ["--no-traversal"])
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    errors = []
+    for line in proc.stderr:
+        if line.startswith(PROGRESS_LINE):
+            if progress is not None:
+                progress(1)
+        else:
+            errors.append(line.rstrip())
+    stdout = proc.stdout.read()
+    if proc.wait() != 0:
+        last = ([e for e in errors if e] or ["no output"])[-1]
+        raise CloserangeError(f"bench: the run at {resolution:g} m failed: {last}")
+    return json.loads(stdout.strip().splitlines()[-1])
+
+
+PROGRESS_LINE = "closerange-bench-progress"
+
+
+def internal_run(frames_file: Path, resolution: float, traversal: bool, budget: float) -> dict:
+    """The body of the subprocess: pin, run, report progress on stderr."""
+    _, core = pin_to_one_core()
+
+    def tick(n: int) -> None:
+        print(PROGRESS_LINE, file=sys.stderr, flush=True)
+
+    out = run_resolution(frames_file, resolution, traversal, budget, tick)
+    out["pinned_core"] = core
+    return out
+
+
+def _maxrss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: KiB
+
+
+def machine() -> dict:
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": model, "cores": os.cpu_count(), "allowed_cores": len(os.sched_getaffinity(0)),
+            "load_average": [round(x, 2) for x in os.getloadavg()],
+            "date": time.strftime("%Y-%m-%d %H:%M:%S %z"), "python": platform.python_version(),
+            "platform": platform.platform()}
+
+
+# ---------------------------------------------------------------- the whole bench
+
+def run_bench(resolutions=RESOLUTIONS, frames: int = DEFAULT_FRAMES, traversal: bool = True,
+              budget: float = DEFAULT_BUDGET, progress: bool = True) -> dict:
+    """Everything `closerange bench` reports, as plain JSON types."""
+    if frames < 1:
+        raise CloserangeError("bench: --frames must be at least 1")
+    if not budget > 0:
+        raise CloserangeError("bench: --budget must be > 0 s")
+    info = machine()  # the load average before the bench adds its own
+    per_frame = 2 if traversal else 1
+    bar = _progress(frames + frames * per_frame * len(resolutions), progress)
+    runs = []
+    try:
+        bar.set_description("simulate")
+        frame_set = simulate_frames(frames, bar)
+        with tempfile.TemporaryDirectory(prefix="closerange-bench-") as tmp:
+            path = Path(tmp) / "frames.npz"
+            save_frames(frame_set, path)
+            for r in resolutions:
+                bar.set_description(f"{r:g} m")
+                done_before = bar.n
+                runs.append(run_subprocess(path, r, traversal, budget, bar.update))
+                bar.update(frames * per_frame - (bar.n - done_before))  # the frames the budget left out
+    finally:
+        bar.close()
+    info["pinned_core"] = runs[0]["pinned_core"] if runs else None
+    finest = min(runs, key=lambda r: r["resolution"])
+    memory = {"resolution": finest["resolution"], **finest["memory"], "target_mb": TARGET_MEMORY_MB,
+              "meets_target": (finest["memory"]["projection_peak_mb"] < TARGET_MEMORY_MB
+                               if abs(finest["resolution"] - MEMORY_RESOLUTION) < 1e-12 else None)}
+    return {
+        "machine": info,
+        "scenario": {"scene": "default", "frames": frames, "stamps": [f.stamp for f in frame_set.frames],
+                     "sensors": sorted(frame_set.frames[0].ranges), "sample_points": frame_set.sample_points,
+                     "simulate_seconds": round(frame_set.simulate_seconds, 2)},
+        "threads": 1,
+        "budget_s": budget,
+        "stages": list(STAGES),
+        "resolutions": {f"{r['resolution']:.2f}": r for r in runs},
+        "paper_ms": PAPER_MS,
+        "containment_check": "fused" if traversal else None,
+        "target_ratio": TARGET_RATIO,
+        "memory": memory,
+    }
+
+
+def format_report(report: dict) -> str:
+    m, s = report["machine"], report["scenario"]
+    runs = list(report["resolutions"].values())
+    lines = [
+        f"closerange bench — {m['date']}",
+        f"machine: {m['cpu']}, {m['cores']} cores ({m['allowed_cores']} allowed), each run in a fresh process "
+        f"pinned to core {m.get('pinned_core')}, one thread; load average at start "
+        f"{' '.join(f'{x:.2f}' for x in m['load_average'])}",
+        f"frames: default scene, {s['frames']} at t = {s['stamps'][0]:.2f} … {s['stamps'][-1]:.2f} s, all of "
+        f"{', '.join(s['sensors'])} new in each; {s['sample_points']} robot sample points",
+        f"medians over the frames after the first (warm-up); frames fused while a {report['budget_s']:g} s budget "
+        f"per resolution lasts (at least one)",
+        "",
+    ]
+    head = f"{'stage [ms]':<16}" + "".join(f"{r['resolution']:>9.2f} m" for r in runs) + "   paper (10 cm, 4 cores)"
+    lines += [head, "-" * len(head)]
+    for stage in STAGES:
+        name = "whole frame" if stage == "total" else stage
+        row = f"{name:<16}" + "".join(f"{r['projection_ms'][stage]:>11.2f}" for r in runs)
+        paper = report["paper_ms"].get(stage)
+        note = PAPER_NOTES.get(stage)
+        row += f"   {'—' if paper is None else f'{paper:g}'}" + (f" ({note})" if note else "")
+        lines.append(row)
+    lines.append(f"{'  process CPU':<16}" + "".join(f"{r['projection_cpu_ms']:>11.2f}" for r in runs)
+                 + "   (CPU time of the frame incl. Python; wall ≫ CPU: other load)")
+    lines.append(f"{'target':<16}" + "".join(
+        f"{'≤ ' + format(r['target_ms'], 'g'):>11}" if r["target_ms"] else f"{'—':>11}" for r in runs) + "   (SPEC §4)")
+    lines.append(f"{'meets target':<16}" + "".join(
+        f"{'—' if r['meets_target'] is None else ('yes' if r['meets_target'] else 'no'):>11}" for r in runs))
+    lines.append(f"{'frames (median)':<16}" + "".join(f"{str(r['frames']) + ' (' + str(r['medians_over']) + ')':>11}"
+                                                      for r in runs))
+    lines.append(f"{'peak RSS [MB]':<16}" + "".join(f"{r['memory']['projection_peak_mb']:>11.0f}" for r in runs)
+                 + "   (fresh process, projection monitor alone)")
+    if any("ratio" in r for r in runs):
+        lines += ["", f"per-sensor sets vs per-ray traversal (sensor_sets medians, same frames, the two monitors taking "
+                      f"turns; target ≥ {report['target_ratio']:g}×):"]
+        for r in runs:
+            if "ratio" not in r:
+                continue
+            c = r["containment"]
+            ratio = "—" if r["ratio"] is None else f"{r['ratio']:.1f}×"
+            meets = r["ratio"] is not None and r["ratio"] >= report["target_ratio"]
+            verdict = "yes" if c["contained"] else f"NO, {c['missing_voxels']} voxels missing"
+            lines.append(
+                f"  {r['resolution']:.2f} m: projection {r['projection_ms']['sensor_sets']:.2f} ms, traversal "
+                f"{r['traversal_ms']['sensor_sets']:.2f} ms, ratio {ratio} ({'meets' if meets else 'below'} target); "
+                f"traversal's O ⊆ ours: {verdict} ({c['frames']} frames, {c['traversal_voxels']} traversal / "
+                f"{c['projection_voxels']} projection obstacle voxels)")
+        if report["containment_check"] == "fused":
+            lines.append("  containment checked on the fused O(t) of both monitors (same C(t)), not per sensor O_i: "
+                         "the per-sensor classify binding is not available")
+    mem = report["memory"]
+    verdict = "—" if mem["meets_target"] is None else ("yes" if mem["meets_target"] else "no")
+    lines += ["", f"peak memory at {mem['resolution']:.2f} m: {mem['projection_peak_mb']:.0f} MB (ru_maxrss of a fresh "
+                  f"process after the projection monitor's first frame; {mem['before_pipeline_mb']:.0f} MB of it before "
+                  f"the pipeline was built; {mem['peak_mb']:.0f} MB by the end with the traversal monitor alongside); "
+                  f"target < {mem['target_mb']:g} MB at {MEMORY_RESOLUTION:g} m: {verdict}"]
+    return "\n".join(lines)
+
+
+class _NoBar:
+    def update(self, n: int = 1) -> None:
+        self.n += n
+
+    def set_description(self, text: str) -> None:
+        pass
+
+    n = 0
+
+    def close(self) -> None:
+        pass
+
+
+def _progress(total: int, enabled: bool):
+    if not enabled:
+        return _NoBar()
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="step", desc="bench", file=sys.stderr, leave=False)

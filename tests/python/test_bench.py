@@ -1,0 +1,122 @@
+"""`closerange bench`: the quick run end to end through `python -m closerange` (speed is
+reported, not tested), and the pieces it is made of."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from closerange import bench
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def run_cli(*args, timeout=300):
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "python"))
+    return subprocess.run([sys.executable, "-m", "closerange", *args], capture_output=True, text=True, env=env,
+                          timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench") / "out.json"
+    proc = run_cli("bench", "--quick", "--json", str(out))
+    return proc, out
+
+
+def test_quick_bench_runs_and_prints_the_table(quick):
+    proc, _ = quick
+    assert proc.returncode == 0, proc.stderr
+    text = proc.stdout
+    for stage in ("reachability", "self_filter", "sensor_sets", "fusion", "octree", "distance", "whole frame"):
+        assert stage in text
+    assert "0.10 m" in text and "≤ 5" in text            # the resolution and its SPEC §4 target
+    assert "paper" in text and "283" in text              # the paper's figures beside ours
+    assert "load average" in text and "cores" in text
+    assert "ratio" in text and "traversal's O ⊆ ours" in text
+    assert "peak memory" in text
+    assert "Traceback" not in proc.stderr
+
+
+def test_quick_bench_json_has_all_figures(quick):
+    proc, out = quick
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(out.read_text())
+    for key in ("machine", "scenario", "resolutions", "paper_ms", "containment_check", "memory", "stages"):
+        assert key in report
+    assert report["machine"]["cores"] >= 1 and report["machine"]["cpu"]
+    assert len(report["machine"]["load_average"]) == 3
+    assert report["scenario"]["sample_points"] >= 462
+    assert report["scenario"]["sensors"] == ["kinect_left", "kinect_right", "laser_front_left", "laser_rear_right"]
+    assert list(report["resolutions"]) == ["0.10"]
+    run = report["resolutions"]["0.10"]
+    assert run["frames"] >= 1
+    for method in ("projection_ms", "traversal_ms"):
+        assert set(run[method]) == set(bench.STAGES)
+        for stage in ("reachability", "self_filter", "sensor_sets", "total"):
+            assert run[method][stage] > 0, (method, stage)
+        assert run[method]["total"] >= run[method]["sensor_sets"]
+    assert run["ratio"] > 0
+    # the containment check ran on every frame, and the fused obstacles are not empty
+    assert report["containment_check"] == "fused"
+    c = run["containment"]
+    assert c["frames"] == run["frames"] and c["traversal_voxels"] > 0 and c["projection_voxels"] > 0
+    assert c["contained"] is True and c["missing_voxels"] == 0
+    mem = report["memory"]
+    assert mem["resolution"] == 0.10 and mem["projection_peak_mb"] > 0 and mem["meets_target"] is None
+    assert mem["projection_peak_mb"] >= mem["before_pipeline_mb"] and mem["peak_mb"] >= mem["projection_peak_mb"]
+
+
+def test_frames_are_the_default_scene_with_every_sensor_new():
+    frame_set = bench.simulate_frames(1)
+    (frame,) = frame_set.frames
+    assert frame.stamp == bench.FRAME_START
+    assert frame.joint_stamps[-1] == frame.stamp and np.all(np.diff(frame.joint_stamps) > 0)
+    assert frame.joint_positions.shape == (len(frame.joint_stamps), len(frame_set.joint_names))
+    assert frame.ranges["kinect_left"].shape == (480, 640) and frame.ranges["kinect_left"].dtype == np.float32
+    assert frame.ranges["laser_front_left"].shape == (541,)
+    # the person is in view: a good part of the image has depth
+    assert np.isfinite(frame.ranges["kinect_left"]).mean() > 0.3
+    setup = bench.setup_at(0.05)
+    assert setup.close_range.resolution == 0.05 and bench.setup_at(0.10).close_range.resolution == 0.10
+    data = bench.messages(setup, frame)
+    image = data["kinect_right"]
+    assert (image.width, image.height, image.encoding, image.step) == (640, 480, "32FC1", 2560)
+    assert np.array_equal(image.array(), frame.ranges["kinect_right"], equal_nan=True)
+
+
+def test_frames_survive_the_file_handed_to_the_subprocess(tmp_path):
+    frames = [bench.Frame(4.5 + k, np.array([4.4 + k, 4.5 + k]), np.full((2, 3), float(k)),
+                          {"a": np.arange(6, dtype=np.float32).reshape(2, 3) + k, "b": np.array([np.inf, 1.0], np.float32)})
+              for k in range(2)]
+    path = tmp_path / "frames.npz"
+    bench.save_frames(bench.FrameSet(frames, ["j1", "j2", "j3"], 500, 0.0), path)
+    npz = np.load(path)
+    assert int(npz["count"]) == 2 and [str(n) for n in npz["joint_names"]] == ["j1", "j2", "j3"]
+    for k, frame in enumerate(frames):
+        back = bench.load_frame(npz, k)
+        assert back.stamp == frame.stamp and np.array_equal(back.joint_stamps, frame.joint_stamps)
+        assert np.array_equal(back.joint_positions, frame.joint_positions)
+        assert sorted(back.ranges) == ["a", "b"]
+        assert np.array_equal(back.ranges["a"], frame.ranges["a"]) and np.array_equal(back.ranges["b"], frame.ranges["b"])
+
+
+def test_medians_discard_the_warm_up_frame():
+    timings = [{s: 100.0 for s in bench.STAGES}] + [{s: float(v) for s in bench.STAGES} for v in (1, 3, 2)]
+    assert bench.medians(timings) == {s: 2.0 for s in bench.STAGES}
+    assert bench.medians(timings[:1]) == {s: 100.0 for s in bench.STAGES}  # one frame: nothing to discard
+
+
+def test_paper_figures_add_up_to_about_280_ms():
+    assert bench.PAPER_MS["total"] == pytest.approx(283.0)
+
+
+def test_bad_arguments_are_one_line_errors():
+    proc = run_cli("bench", "--frames", "0", "--no-traversal")
+    assert proc.returncode != 0 and "--frames" in proc.stderr and "Traceback" not in proc.stderr
+    proc = run_cli("bench", "--only", "-0.1")
+    assert proc.returncode != 0 and "--only" in proc.stderr and "Traceback" not in proc.stderr
