@@ -18,7 +18,7 @@ fused O(t) of both monitors (same C(t) in both, so O_i ⊆ O_i' implies it; not 
 and the table says which check ran.
 
 Each resolution runs in a fresh subprocess pinned to one core (the frames handed over in a
-temporary .npz, read one frame at a time), so its ru_maxrss after the projection monitor's first
+temporary .npz, read one frame at a time), so its peak RSS after the projection monitor's first
 frame is the peak memory of that pipeline (SPEC §4: under 300 MB at 0.02 m). Frames are fused
 while a wall-time budget per resolution lasts (at least one), so a slow stage shortens the run
 instead of stretching it; the table says how many frames each median is over.
@@ -227,6 +227,7 @@ def run_resolution(frames_file: Path, resolution: float, traversal: bool = True,
     memory = {"before_pipeline_mb": _maxrss_mb()}
     methods = ["projection"] + (["traversal"] if traversal else [])
     monitors = {"projection": Monitor(setup, threads=1)}
+    memory["after_build_mb"] = _maxrss_mb()
     timings: dict[str, list[dict]] = {m: [] for m in methods}
     cpu_ms: dict[str, list[float]] = {m: [] for m in methods}
     containment = {"frames": 0, "traversal_voxels": 0, "projection_voxels": 0, "missing_voxels": 0,
@@ -317,6 +318,15 @@ def internal_run(frames_file: Path, resolution: float, traversal: bool, budget: 
 
 
 def _maxrss_mb() -> float:
+    """Peak resident memory of this process [MB]: VmHWM of /proc/self/status (the high-water
+    mark of this process image only; ru_maxrss would carry over the parent's from before exec),
+    ru_maxrss where /proc is not there."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024.0  # kB
+    except (OSError, ValueError, IndexError):
+        pass
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: KiB
 
 
@@ -428,16 +438,18 @@ def format_report(report: dict) -> str:
             lines.append(
                 f"  {r['resolution']:.2f} m: projection {r['projection_ms']['sensor_sets']:.2f} ms, traversal "
                 f"{r['traversal_ms']['sensor_sets']:.2f} ms, ratio {ratio} ({'meets' if meets else 'below'} target); "
-                f"traversal's O ⊆ ours: {verdict} ({c['frames']} frames, {c['traversal_voxels']} traversal / "
+                f"traversal's O ⊆ ours: {verdict} ({c['frames']} frame{'s' if c['frames'] != 1 else ''}, "
+                f"{c['traversal_voxels']} traversal / "
                 f"{c['projection_voxels']} projection obstacle voxels)")
         if report["containment_check"] == "fused":
             lines.append("  containment checked on the fused O(t) of both monitors (same C(t)), not per sensor O_i: "
                          "the per-sensor classify binding is not available")
     mem = report["memory"]
     verdict = "—" if mem["meets_target"] is None else ("yes" if mem["meets_target"] else "no")
-    lines += ["", f"peak memory at {mem['resolution']:.2f} m: {mem['projection_peak_mb']:.0f} MB (ru_maxrss of a fresh "
-                  f"process after the projection monitor's first frame; {mem['before_pipeline_mb']:.0f} MB of it before "
-                  f"the pipeline was built; {mem['peak_mb']:.0f} MB by the end with the traversal monitor alongside); "
+    lines += ["", f"peak memory at {mem['resolution']:.2f} m: {mem['projection_peak_mb']:.0f} MB (peak RSS of a fresh "
+                  f"process after the projection monitor's first frame; {mem['before_pipeline_mb']:.0f} MB before the "
+                  f"pipeline was built (Python, numpy, the module), {mem['after_build_mb']:.0f} MB once built; "
+                  f"{mem['peak_mb']:.0f} MB by the end with the traversal monitor alongside); "
                   f"target < {mem['target_mb']:g} MB at {MEMORY_RESOLUTION:g} m: {verdict}"]
     return "\n".join(lines)
 

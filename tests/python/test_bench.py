@@ -68,7 +68,7 @@ def test_quick_bench_json_has_all_figures(quick):
     assert c["contained"] is True and c["missing_voxels"] == 0
     mem = report["memory"]
     assert mem["resolution"] == 0.10 and mem["projection_peak_mb"] > 0 and mem["meets_target"] is None
-    assert mem["projection_peak_mb"] >= mem["before_pipeline_mb"] and mem["peak_mb"] >= mem["projection_peak_mb"]
+    assert 0 < mem["before_pipeline_mb"] <= mem["after_build_mb"] <= mem["projection_peak_mb"] <= mem["peak_mb"]
 
 
 def test_frames_are_the_default_scene_with_every_sensor_new():
@@ -103,6 +103,15 @@ def test_frames_survive_the_file_handed_to_the_subprocess(tmp_path):
         assert np.array_equal(back.joint_positions, frame.joint_positions)
         assert sorted(back.ranges) == ["a", "b"]
         assert np.array_equal(back.ranges["a"], frame.ranges["a"]) and np.array_equal(back.ranges["b"], frame.ranges["b"])
+
+
+def test_peak_memory_is_the_childs_own_not_the_parents():
+    ballast = np.ones(200 * 2**20 // 8)  # 200 MB resident in this (parent) process
+    code = "from closerange.bench import _maxrss_mb; print(_maxrss_mb())"
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "python"))
+    child = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                                 check=True).stdout)
+    assert ballast.sum() > 0 and 0 < child < 150
 
 
 def test_medians_discard_the_warm_up_frame():
