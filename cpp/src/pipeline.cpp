@@ -137,6 +137,9 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
     if (stale[i]) return;
     const auto t1 = Clock::now();
     sets[i] = classify::compute_sensor_sets(lattice_, s, slot.T_base_sensor, *slot.rays, classify_config);
+    // Fusion reads P, O and F only (eq. 2 already took R and U out of F): release the rest now,
+    // which keeps peak memory at fine resolutions down (6.9 MB per set and sensor at 0.02 m).
+    for (VoxelMask* unused : {&sets[i].R, &sets[i].U, &sets[i].V}) VoxelMask().swap(*unused);
     sets_ms[i] = ms_since(t1);
   };
   if (config_.threads > 1 && n > 1) {
