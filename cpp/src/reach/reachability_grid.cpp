@@ -326,16 +326,16 @@ void sweep_prismatic_exact(WorkGrid& grid, const Sweep& j) {
   const Vec3i& dims = grid.dims();
   const int n = dims[a];
   const std::size_t stride = grid.stride(a);
-  // The lines holding input cells, by their first cell's index.
+  // The lines holding input cells, by their first cell's index (marked once each).
   std::vector<uint32_t> lines;
-  lines.reserve(grid.input_list().size());
+  std::vector<uint8_t> seen(static_cast<std::size_t>(dims.x()) * dims.y() * dims.z() / n, 0);
+  const std::size_t outer = stride * n;  // lines with the same index modulo `stride` within one block of n·stride
   for (uint32_t index : grid.input_list()) {
-    const Vec3i c = grid.cell(index);
-    lines.push_back(static_cast<uint32_t>(index - c[a] * stride));
+    const std::size_t first = index - ((index / stride) % n) * stride;
+    const std::size_t line = (first / outer) * stride + first % stride;
+    if (!seen[line]) seen[line] = 1, lines.push_back(static_cast<uint32_t>(first));
   }
-  std::sort(lines.begin(), lines.end());
-  lines.erase(std::unique(lines.begin(), lines.end()), lines.end());
-  std::vector<float> in(n), out(n);
+  std::vector<float> in(n), out(n), tmp(n);
   for (uint32_t first : lines) {
     int lo = n, hi = -1;
     for (int i = 0; i < n; ++i) {
@@ -348,7 +348,7 @@ void sweep_prismatic_exact(WorkGrid& grid, const Sweep& j) {
     std::fill(out.begin() + b, out.begin() + e + 1, kInf);
     // Only the output window [b, e] is needed; sweep the sub-line with margins.
     const int s_lo = std::max(0, b - k_pos), s_hi = std::min(n - 1, e + k_neg);
-    std::vector<float> tmp(static_cast<std::size_t>(s_hi - s_lo + 1), kInf);
+    std::fill(tmp.begin(), tmp.begin() + (s_hi - s_lo + 1), kInf);
     line_sweep(in.data() + s_lo, s_hi - s_lo + 1, k_pos, k_neg, tau, false, tmp.data());
     for (int i = b; i <= e; ++i) {
       const float t = tmp[i - s_lo];
