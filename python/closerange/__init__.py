@@ -1,7 +1,6 @@
 """closerange: an occlusion-aware 3D obstacle octree of the space a robot can reach in the
 next fraction of a second, and the minimum distance between the robot and that space.
 
-<<<<<<< HEAD
 The public names, stage by stage (SPEC §1); `closerange._core` is private.
 """
 
@@ -16,30 +15,11 @@ from closerange._core import FusionInput, FusionResult, fuse
 from closerange._core import ObstacleOctree, read_bt, write_bt, write_frame_octrees
 from closerange._core import (
     DistanceResult, LinkDistance, ObstacleIndex, SeparationConfig, SeparationResult, min_distance, separation,
-=======
-from closerange._core import (
-    DepthCamera,
-    Lattice,
-    LaserScanner,
-    Lidar,
-    RayCaster,
-    RayLabel,
-    ReachabilityGrid,
-    ReachableSet,
-    RobotModel,
-    RobotState,
-    SelfFilter,
-    depth_image_to_range,
-    laser_scan_to_range,
-    point_cloud_to_range,
-    render,
->>>>>>> reach
 )
 from closerange.setup import Setup, load_default_setup, load_setup, parse_setup
 
 __all__ = [
     "Lattice",
-<<<<<<< HEAD
     "RobotModel", "RobotState",
     "DepthCamera", "LaserScanner", "Lidar",
     "depth_image_to_range", "laser_scan_to_range", "point_cloud_to_range",
@@ -51,24 +31,5 @@ __all__ = [
     "DistanceResult", "LinkDistance", "ObstacleIndex", "SeparationConfig", "SeparationResult", "min_distance",
     "separation",
     "Setup", "load_default_setup", "load_setup", "parse_setup",
-=======
-    "LaserScanner",
-    "Lidar",
-    "RayCaster",
-    "RayLabel",
-    "ReachabilityGrid",
-    "ReachableSet",
-    "RobotModel",
-    "RobotState",
-    "SelfFilter",
-    "Setup",
-    "depth_image_to_range",
-    "laser_scan_to_range",
-    "load_default_setup",
-    "load_setup",
-    "parse_setup",
-    "point_cloud_to_range",
-    "render",
->>>>>>> reach
 ]
 __version__ = "0.1.0"
