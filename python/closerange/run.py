@@ -442,7 +442,8 @@ class _RunState:
                 raise CloserangeError(f"cannot write the octrees of frame {number} in {octrees}: "
                                       f"{getattr(err, 'strerror', None) or err}") from None
             results.write_line(record)
-            self.count_frame(frame.stamp, record, result.timings_ms)  # before a held-back Ctrl-C is raised
+            # counted before a held-back Ctrl-C is raised; the statistics are of the timings as written
+            self.count_frame(frame.stamp, record, record.get("timings_ms") or result.timings_ms)
 
     def count_frame(self, stamp: float, record: dict, timings_ms: dict) -> None:
         self.frames += 1
