@@ -424,7 +424,10 @@ class _RunState:
         return next(t for t, r in self.roles.items() if r.kind == "joint_states")
 
     def fuse(self, monitor: Any, frame: bags.Frame, out: Path, results: _ResultsFile) -> None:
-        result = monitor.update(frame.stamp)
+        try:
+            result = monitor.update(frame.stamp)
+        except CloserangeError as err:  # the frame cannot be fused (e.g. a joint never given)
+            raise CloserangeError(f"bag {self.bag.path}: {err}") from None
         record: dict[str, Any] = {"frame": self.frames}
         record.update((key, value) for key, value in result.record().items() if key != "frame")
         number = f"{self.frames:06d}"

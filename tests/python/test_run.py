@@ -1,6 +1,7 @@
 """`closerange run` end to end (SPEC §3.2), through `python -m closerange run` on small bags made
 here: a small setup with the built-in robot, a 64×48 depth camera seeing a flat wall at 2 m and a
-laser scanner seeing a constant 2 m, and joint states; then bad inputs one by one."""
+laser scanner seeing a constant 2 m, and joint states; then bad inputs one by one. The horizon
+is 0.2 s (not the default 0.5 s) only to keep the reachability sweep, and so the tests, short."""
 
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bagtools import bag_path, cut_copy, storage_file
+from bagtools import bag_path, cut_copy, raw_point_cloud, storage_file
 from closerange import bags
 from closerange.bags import BagWriter
 from closerange.errors import CloserangeError
@@ -31,6 +32,7 @@ POSE = np.array([0.3, 0.5, -0.2, -1.2, 0.1, 0.6, 0.0])  # rad: arm bent forward 
 CAMERA = "/cam/depth/image_raw"
 CAMERA_INFO = "/cam/depth/camera_info"
 LASER = "/laser/scan"
+LIDAR = "/lidar/points"
 JOINT_TOPIC = "/joint_states"
 WIDTH, HEIGHT = 64, 48
 BEAMS = 271  # -135°..135° in 1° steps
@@ -43,7 +45,7 @@ robot:
   platform: {{max_velocity: {{x: 1.0, y: 1.0, yaw: 1.5}}}}
   padding: 0.05
 close_range:
-  horizon: 0.5
+  horizon: 0.2
   resolution: 0.1
   bounds: {{min: [-2.5, -2.5, 0.0], max: [2.5, 2.5, 2.2]}}
 sensors:
@@ -67,6 +69,16 @@ sensors:
     topic: {laser}
     invalid: free
     timeout: 0.25
+  - name: lidar
+    type: lidar
+    frame: base_link
+    pose: {{xyz: [-0.5, 0.0, 0.8], rpy: [0.0, 0.0, 0.0]}}
+    angle: {{min: -180.0, max: 170.0, increment: 10.0}}
+    elevation: {{min: -10.0, max: 10.0, increment: 10.0}}
+    range: {{min: 0.2, max: 10.0}}
+    topic: {lidar}
+    invalid: free
+    timeout: 0.25
 floor: {{z: 0.0, margin: 0.05}}
 topics:
   joint_states: {joints}
@@ -82,7 +94,7 @@ def setup_file(tmp_path) -> Path:
     path = tmp_path / "setup.yaml"
     urdf = default_setup_path().parent / "robots" / "omni_lwr.urdf"
     path.write_text(SETUP.format(urdf=urdf, width=WIDTH, height=HEIGHT, camera=CAMERA, laser=LASER,
-                                 joints=JOINT_TOPIC))
+                                 lidar=LIDAR, joints=JOINT_TOPIC))
     return path
 
 
@@ -108,10 +120,18 @@ def laser_message(bag: BagWriter, stamp: float, ranges: np.ndarray):
         intensities=np.zeros(0, np.float32))
 
 
+def lidar_points(range_m: float = 2.0) -> np.ndarray:
+    """(36·3, 3) float64 [m]: one point at ``range_m`` on every beam of the setup's lidar."""
+    azimuth, elevation = np.meshgrid(np.radians(np.arange(-180.0, 171.0, 10.0)), np.radians([-10.0, 0.0, 10.0]))
+    directions = np.stack([np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth),
+                           np.sin(elevation)], axis=-1)
+    return range_m * directions.reshape(-1, 3)
+
+
 def write_run_bag(path: Path, storage: str = "mcap", frames: int = 4, *, first_joint_frame: int = 0,
                   camera_info: bool = True, skip_topics: tuple[str, ...] = (), special=None) -> Path:
     """Per frame k (stamp 1 + 0.1·k): joint states (from ``first_joint_frame``), a CameraInfo,
-    a flat 32FC1 depth image at 2 m, a laser scan of 2 m everywhere. ``special(bag, k, stamp)``
+    a flat 32FC1 depth image at 2 m, a laser scan of 2 m everywhere, a lidar cloud at 2 m. ``special(bag, k, stamp)``
     may write a message in place of frame k's depth image (returning True) or besides it."""
     setup_fx = (WIDTH / 2) / math.tan(math.radians(57.0) / 2)
     setup_fy = (HEIGHT / 2) / math.tan(math.radians(43.0) / 2)
@@ -128,6 +148,8 @@ def write_run_bag(path: Path, storage: str = "mcap", frames: int = 4, *, first_j
                 bag.write_depth_image(CAMERA, t, np.full((HEIGHT, WIDTH), 2.0, np.float32), "cam")
             if LASER not in skip_topics:
                 bag.write(LASER, bags.LASER_SCAN, t, laser_message(bag, t, np.full(BEAMS, 2.0)))
+            if LIDAR not in skip_topics:
+                bag.write_point_cloud(LIDAR, t, lidar_points(), "lidar")
     return path
 
 
@@ -227,7 +249,8 @@ def test_run_writes_one_line_and_one_octree_per_frame(tmp_path, setup_file, stor
     assert inputs["setup"] == str(setup_file.resolve()) and inputs["bag"] == str(bag.resolve())
     assert inputs["storage"] == storage
     topics = inputs["topics"]
-    assert {t: v["messages"] for t, v in topics.items()} == {JOINT_TOPIC: 4, CAMERA: 4, LASER: 4, CAMERA_INFO: 4}
+    assert {t: v["messages"] for t, v in topics.items()} == {JOINT_TOPIC: 4, CAMERA: 4, LASER: 4, LIDAR: 4,
+                                                                 CAMERA_INFO: 4}
     assert topics[CAMERA_INFO]["use"] == "camera_info cam"
     assert "4 frames" in result.stdout
 
@@ -282,11 +305,11 @@ def test_unreadable_bag_is_one_line_error(tmp_path, setup_file):
     assert_one_line_error(closerange_run(setup_file, folder, tmp_path / "out"), "empty_folder")
 
 
-@pytest.mark.parametrize("missing", [LASER, JOINT_TOPIC])
+@pytest.mark.parametrize("missing", [LASER, LIDAR, JOINT_TOPIC])
 def test_missing_topic_is_an_error_listing_the_bag_topics(tmp_path, setup_file, missing):
     bag = write_run_bag(bag_path(tmp_path, "mcap"), frames=2, skip_topics=(missing,))
     line = assert_one_line_error(closerange_run(setup_file, bag, tmp_path / "out"), missing)
-    present = [t for t in (CAMERA, CAMERA_INFO, LASER, JOINT_TOPIC) if t != missing]
+    present = [t for t in (CAMERA, CAMERA_INFO, LASER, LIDAR, JOINT_TOPIC) if t != missing]
     for topic in present:
         assert topic in line.split("its topics:")[1]
 
@@ -297,6 +320,7 @@ def test_topic_of_the_wrong_type_is_an_error(tmp_path, setup_file):
         bag.write_joint_state(JOINT_TOPIC, 1.0, JOINTS, POSE)
         bag.write_depth_image(CAMERA, 1.0, np.full((HEIGHT, WIDTH), 2.0, np.float32), "cam")
         bag.write_depth_image(LASER, 1.0, np.full((HEIGHT, WIDTH), 2.0, np.float32), "laser")
+        bag.write_point_cloud(LIDAR, 1.0, lidar_points(), "lidar")
     assert_one_line_error(closerange_run(setup_file, path, tmp_path / "out"), LASER, "LaserScan", "Image")
 
 
@@ -341,6 +365,14 @@ def beam_count(bag, k, t):
     return False
 
 
+def cloud_without_z(bag, k, t):
+    if k == 2:  # besides the good cloud of frame 2, one without a z field: it cannot be decoded
+        bag.write(LIDAR, bags.POINT_CLOUD, t, raw_point_cloud(
+            bag, t, width=2, height=1, fields=[("x", 0, 7), ("y", 4, 7)], point_step=8, row_step=16,
+            data=np.ones(4, np.float32).tobytes()))
+    return False
+
+
 def backwards(bag, k, t):
     if k == 2:  # recorded during frame 2, stamped between frames 0 and 1
         bag.write(LASER, bags.LASER_SCAN, t, laser_message(bag, stamp_of(0) + 0.05, np.full(BEAMS, 2.0)))
@@ -352,12 +384,14 @@ def backwards(bag, k, t):
     (unknown_encoding, CAMERA, ("rgb8",)),
     (cut_short, CAMERA, ()),
     (beam_count, LASER, ()),
+    (cloud_without_z, LIDAR, ("no field z",)),
     (backwards, LASER, ("earlier",)),
-], ids=["wrong_size", "unknown_encoding", "cut_short", "beam_count", "backwards"])
+], ids=["wrong_size", "unknown_encoding", "cut_short", "beam_count", "cloud_without_z", "backwards"])
 def test_bad_message_is_a_warning_and_skipped(tmp_path, setup_file, special, topic, words):
     frames = 4
     bag = write_run_bag(bag_path(tmp_path, "mcap"), frames=frames, special=special)
-    index = [m.index for m in _messages(bag) if m.topic == topic and _is_bad(m)]
+    index = bad_indices(bag, topic)
+    assert len(index) == 1
     out = tmp_path / "out"
     result = closerange_run(setup_file, bag, out)
     assert result.returncode == 0, result.stderr
@@ -376,9 +410,13 @@ def test_bad_message_is_a_warning_and_skipped(tmp_path, setup_file, special, top
     assert summary["inputs"]["topics"][topic]["skipped"] == 1
 
 
-def _messages(bag: Path) -> list[bags.BagMessage]:
+def bad_indices(bag: Path, topic: str) -> list[int]:
+    """Indices of the messages on ``topic`` that cannot be decoded or are not what the setup says."""
+    errors: list[bags.MessageError] = []
     with bags.open_bag(bag) as reader:
-        return list(reader.messages())
+        messages = list(reader.messages(on_error=errors.append))
+    return sorted([e.index for e in errors if e.topic == topic] +
+                  [m.index for m in messages if m.topic == topic and _is_bad(m)])
 
 
 def _is_bad(m: bags.BagMessage) -> bool:
@@ -388,6 +426,16 @@ def _is_bad(m: bags.BagMessage) -> bool:
     if isinstance(m.data, bags.LaserScanMsg):
         return len(m.data.ranges) != BEAMS or abs(m.stamp_ns - m.log_time_ns) > 1000
     return False
+
+
+def test_joint_state_without_every_joint_is_an_error(tmp_path, setup_file):
+    path = bag_path(tmp_path, "mcap")
+    with BagWriter(path) as bag:
+        bag.write_joint_state(JOINT_TOPIC, 1.0, JOINTS[:3], POSE[:3])
+        bag.write_depth_image(CAMERA, 1.0, np.full((HEIGHT, WIDTH), 2.0, np.float32), "cam")
+        bag.write(LASER, bags.LASER_SCAN, 1.0, laser_message(bag, 1.0, np.full(BEAMS, 2.0)))
+        bag.write_point_cloud(LIDAR, 1.0, lidar_points(), "lidar")
+    assert_one_line_error(closerange_run(setup_file, path, tmp_path / "out"), str(path), JOINTS[3])
 
 
 def test_frames_before_the_first_joint_state_are_skipped(tmp_path, setup_file):
@@ -417,7 +465,7 @@ def test_stale_sensor_is_reported(tmp_path, setup_file):
     records = read_results(out)
     stale = [("cam" in r["stale_sensors"]) for r in records]
     assert stale == [stamp_of(k) - stamp_of(0) > 0.25 + 1e-9 for k in range(5)]
-    assert all("laser" not in r["stale_sensors"] for r in records)
+    assert all(r["stale_sensors"] in ([], ["cam"]) for r in records)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["stale_frames"] == {"cam": sum(stale)}
 
@@ -451,7 +499,7 @@ def test_truncated_bag_writes_the_frames_before_the_damage(tmp_path, setup_file,
 
 
 def test_interrupted_run_leaves_whole_lines(tmp_path, setup_file):
-    frames = 60
+    frames = 200  # far more than the run can fuse between its first line and the signal
     bag = write_run_bag(bag_path(tmp_path, "mcap"), frames=frames)
     out = tmp_path / "out"
     process = subprocess.Popen([sys.executable, "-m", "closerange", "run", str(setup_file), str(bag),
@@ -467,13 +515,11 @@ def test_interrupted_run_leaves_whole_lines(tmp_path, setup_file):
     stdout, stderr = process.communicate(timeout=300)
     assert "Traceback" not in stderr, stderr
     records = read_results(out)
-    if process.returncode != 0:
-        assert process.returncode == 130 and "closerange run: interrupted" in stderr, stderr
-        assert 0 < len(records) < frames
-        summary = json.loads((out / "summary.json").read_text())
-        assert summary["frames"] == len(records) and summary["error"] == "interrupted"
-    else:  # the run was faster than the signal
-        assert len(records) == frames
+    assert process.returncode == 130 and "closerange run: interrupted" in stderr, stderr
+    assert 0 < len(records) < frames
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["frames"] == len(records) and summary["error"] == "interrupted"
+    assert not summary["complete"]
     assert_octrees(out, len(records))
     assert not (out / "octrees" / ".partial").exists()
 
@@ -491,3 +537,35 @@ def test_run_as_a_library_function(tmp_path, setup_file):
         run(setup_file, bag, tmp_path / "out2", save=("everything",))
     assert os.path.exists(tmp_path / "out" / "octrees" / "000002.reach.bt")
     assert load_setup(setup_file).sensor("cam").width == WIDTH
+
+
+def test_progress_bar_only_on_a_terminal(tmp_path, setup_file):
+    import fcntl
+    import pty
+    import struct
+    import termios
+
+    bag = write_run_bag(bag_path(tmp_path, "mcap"), frames=2)
+    master, slave = pty.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))  # a 100-column terminal
+    process = subprocess.Popen([sys.executable, "-m", "closerange", "run", str(setup_file), str(bag),
+                                "--out", str(tmp_path / "out")], stdout=subprocess.PIPE, stderr=slave,
+                               stdin=subprocess.DEVNULL, text=True)
+    os.close(slave)
+    chunks = []
+    while True:
+        try:
+            chunk = os.read(master, 4096)
+        except OSError:  # EIO: the child closed the terminal
+            break
+        if not chunk:
+            break
+        chunks.append(chunk)
+    os.close(master)
+    assert process.wait(timeout=300) == 0
+    process.stdout.close()
+    terminal = b"".join(chunks).decode(errors="replace")
+    assert "msg/s" in terminal and "Traceback" not in terminal, terminal
+    # on a pipe: no bar
+    result = closerange_run(setup_file, bag, tmp_path / "out2")
+    assert result.returncode == 0 and "msg/s" not in result.stderr and "msg]" not in result.stderr, result.stderr
