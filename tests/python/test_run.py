@@ -232,8 +232,10 @@ def test_run_writes_one_line_and_one_octree_per_frame(tmp_path, setup_file, stor
         assert record["stale_sensors"] == []
         assert record["reachable_voxels"] > 0
     assert_octrees(out, 4)
-    with (out / "octrees" / "000000.bt").open("rb") as f:
-        assert f.readline().startswith(b"# Octomap OcTree binary file")
+    for number in range(4):  # OctoMap .bt files, and the measured part beside each
+        for name in (f"{number:06d}.bt", f"{number:06d}.measured.bt"):
+            with (out / "octrees" / name).open("rb") as f:
+                assert f.readline().startswith(b"# Octomap OcTree binary file"), name
     summary = json.loads((out / "summary.json").read_text())
     assert summary["frames"] == 4 and summary["complete"] and summary["error"] is None
     assert summary["warnings"] == 0 and summary["skipped_messages"] == 0
