@@ -427,7 +427,10 @@ class _RunState:
         return next(t for t, r in self.roles.items() if r.kind == "joint_states")
 
     def fuse(self, monitor: Any, frame: bags.Frame, out: Path, results: _ResultsFile) -> None:
-        result = monitor.update(frame.stamp)
+        try:
+            result = monitor.update(frame.stamp)
+        except CloserangeError as err:  # the frame cannot be fused (e.g. a joint never given)
+            raise CloserangeError(f"bag {self.bag.path}: {err}") from None
         record: dict[str, Any] = {"frame": self.frames}
         record.update((key, value) for key, value in result.record().items() if key != "frame")
         number = f"{self.frames:06d}"
@@ -445,7 +448,8 @@ class _RunState:
                 raise CloserangeError(f"cannot write the octrees of frame {number} in {octrees}: "
                                       f"{getattr(err, 'strerror', None) or err}") from None
             results.write_line(record)
-            self.count_frame(frame.stamp, record, result.timings_ms)  # before a held-back Ctrl-C is raised
+            # counted before a held-back Ctrl-C is raised; the statistics are of the timings as written
+            self.count_frame(frame.stamp, record, record.get("timings_ms") or result.timings_ms)
         if self.on_frame is not None:
             self.on_frame(record["frame"], result)
 
