@@ -115,9 +115,9 @@ void bench_classify() {
       const int runs = std::holds_alternative<sensor::LaserScanner>(s.model) ? 7 : 3;
       const double tt = median_ms([&] { trav = classify::classify_traversal(lattice, s, T, rays); }, runs);
       std::size_t missing = 0;
-      for (std::size_t i = 0; i < proj.O.size(); ++i) missing += trav.O[i] && !proj.O[i];
+      for (std::size_t i = 0; i < proj.O.size(); ++i) missing += (trav.O[i] && !proj.O[i]) || (proj.F[i] && !trav.F[i]);
       std::printf("%-8s %6.2f %12.3f %12.3f %7.1fx %10zu %10zu%s\n", s.name.c_str(), r, tp, tt, tt / tp,
-                  count(proj.O), count(trav.O), missing ? "  TRAVERSAL O NOT CONTAINED" : "");
+                  count(proj.O), count(trav.O), missing ? "  CONTAINMENT VIOLATED (O or F)" : "");
     }
   }
 }

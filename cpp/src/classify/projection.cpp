@@ -14,70 +14,97 @@ namespace {
 
 using detail::Hidden;
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
-constexpr uint16_t kNoRay = 65535;      //!< table value of a pixel without a ray of that kind
+constexpr uint16_t kNoRay = 65535;      //!< table value of a pixel without a ray of that kind (neutral for min)
 constexpr double kFarPad = 1e-4;        //!< [m] added to a voxel's far value: OctoMap traces rays in float
 constexpr double kCrossShrink = 1e-5;   //!< [m] a ray certifying a voxel must cross it shrunk by this much
 constexpr double kUvPad = 1e-6;         //!< [rays] before rounding a footprint outward
+constexpr double kPlanePad = 1e-9;      //!< [m] a planar scanner's plane counts as touching a cell this close
 constexpr int kMaxCrossingChecks = 256; //!< rays tried when looking for one that crosses a voxel
+constexpr int kMaxLevels = 7;           //!< table windows up to 64 rays wide
+constexpr int kLeafExtent = 2;          //!< nodes of at most this many cells per axis are classified voxel by voxel
 
 //! f in whole millimetres, rounded down (conservative for O, R, U and for F), clamped to [0, 65534].
 uint16_t quantize(double f) {
   if (!(f > 0.0)) return 0;
-  const double mm = std::floor(f * 1000.0);
-  return mm >= 65534.0 ? uint16_t(65534) : static_cast<uint16_t>(mm);
+  const double mm = f * 1000.0;
+  return mm >= 65534.0 ? uint16_t(65534) : static_cast<uint16_t>(mm);  // truncation = floor for mm > 0
 }
 
-//! Square min sparse table: level k holds the min over the 2^k × 2^k window starting at each ray.
-//! Its levels live in `storage` (a per-thread scratch buffer, so that frames do not page-fault it anew).
-class MinTable {
+//! What a rectangle of rays tells: lanes 0..2 the min f [mm] of its rays of each Hidden kind (kNoRay: none),
+//! lane 3 is 65535 − the max f [mm] over all its rays (so that every lane combines by min).
+struct Lanes {
+  std::array<uint16_t, 4> v{kNoRay, kNoRay, kNoRay, kNoRay};
+  void take_min(const int16_t* p) {
+    for (int c = 0; c < 4; ++c) v[c] = std::min<uint16_t>(v[c], static_cast<uint16_t>(p[c] + 32768));
+  }
+  bool any_ray() const { return v[3] != kNoRay; }
+  uint16_t min_all() const { return std::min({v[0], v[1], v[2]}); }
+  uint16_t max_all() const { return static_cast<uint16_t>(65535 - v[3]); }
+};
+
+//! Table entries are stored as int16 = value − 32768 (order-preserving), so that the min vectorizes with SSE2.
+int16_t to_entry(uint16_t value) { return static_cast<int16_t>(static_cast<int>(value) - 32768); }
+constexpr int16_t kNoRayEntry = 32767;
+
+//! Min sparse table of the four lanes per ray, interleaved (one cache line access yields all four).
+//! Level k holds the min over the window of 2^k × 2^min(k, kv) rays starting at each ray, kv = floor(log2 height),
+//! so a one-row laser scan gets wide windows too. Its levels live in `storage` (a per-thread scratch buffer).
+class RayTable {
  public:
-  MinTable(int width, int height, std::vector<uint16_t>& storage) : width_(width) {
+  //! `storage[0, 4·width·height)` holds level 0, filled by the caller.
+  RayTable(int width, int height, std::vector<int16_t>& storage) : width_(width) {
     const std::size_t n = std::size_t(width) * height;
+    kv_ = static_cast<int>(std::bit_width(static_cast<unsigned>(height))) - 1;
     levels_ = 1;
-    while (levels_ <= 6 && (1 << levels_) <= std::min(width, height)) ++levels_;  // windows up to 64 × 64
-    storage.resize(n * levels_);  // level 0 is filled by the caller
+    while (levels_ < kMaxLevels && (1 << levels_) <= width) ++levels_;
+    level_size_ = 4 * n;
+    storage.resize(level_size_ * levels_);
     data_ = storage.data();
-    level_size_ = n;
-    std::vector<uint16_t> row(width);
     for (int k = 1; k < levels_; ++k) {
-      const int s = 1 << (k - 1);
-      const uint16_t* prev = data_ + (k - 1) * n;
-      uint16_t* next = storage.data() + k * n;
-      std::fill(next, next + n, kNoRay);
-      const int valid_w = width - (1 << k) + 1, valid_h = height - (1 << k) + 1;
-      for (int v = 0; v < valid_h; ++v) {
-        const uint16_t* a = prev + std::size_t(v) * width;
-        const uint16_t* b = prev + std::size_t(v + s) * width;
-        for (int u = 0; u < width; ++u) row[u] = std::min(a[u], b[u]);
-        uint16_t* out = next + std::size_t(v) * width;
-        for (int u = 0; u < valid_w; ++u) out[u] = std::min(row[u], row[u + s]);
+      const int su = 1 << (k - 1), sv = k <= kv_ ? 1 << (k - 1) : 0;
+      const int16_t* prev = data_ + (k - 1) * level_size_;
+      int16_t* next = storage.data() + k * level_size_;
+      const int valid_w = width - (1 << k) + 1, valid_h = height - window_height(k) + 1;
+      for (int v = 0; v < height; ++v) {
+        int16_t* out = next + std::size_t(v) * width * 4;
+        if (v >= valid_h) {
+          std::fill(out, out + std::size_t(width) * 4, kNoRayEntry);
+          continue;
+        }
+        const int16_t* a = prev + std::size_t(v) * width * 4;
+        const int16_t* b = prev + std::size_t(v + sv) * width * 4;
+        for (int i = 0; i < valid_w * 4; ++i) {
+          out[i] = std::min(std::min(a[i], b[i]), std::min(a[i + 4 * su], b[i + 4 * su]));
+        }
+        std::fill(out + std::size_t(valid_w) * 4, out + std::size_t(width) * 4, kNoRayEntry);
       }
     }
   }
 
-  //! Min over rays [u0, u1] × [v0, v1] (inclusive, non-empty, inside the grid).
-  uint16_t query(int u0, int u1, int v0, int v1) const {
-    const int extent = std::min(u1 - u0 + 1, v1 - v0 + 1);
-    const int k = std::min(static_cast<int>(std::bit_width(static_cast<unsigned>(extent))) - 1, levels_ - 1);
-    const int s = 1 << k;
-    const uint16_t* level = data_ + k * level_size_;
-    uint16_t best = kNoRay;
-    for (int v = v0;; v += s) {
-      const uint16_t* row = level + std::size_t(std::min(v, v1 - s + 1)) * width_;
-      for (int u = u0;; u += s) {
-        best = std::min(best, row[std::min(u, u1 - s + 1)]);
-        if (u + s > u1) break;
+  //! Combines rays [u0, u1] × [v0, v1] (inclusive, non-empty, inside the grid) into `lanes`.
+  void query(int u0, int u1, int v0, int v1, Lanes& lanes) const {
+    int k = std::min(static_cast<int>(std::bit_width(static_cast<unsigned>(u1 - u0 + 1))) - 1, levels_ - 1);
+    const int kev = static_cast<int>(std::bit_width(static_cast<unsigned>(v1 - v0 + 1))) - 1;
+    if (kev < kv_) k = std::min(k, kev);
+    const int su = 1 << k, sv = window_height(k);
+    const int16_t* level = data_ + k * level_size_;
+    for (int v = v0;; v += sv) {
+      const int16_t* row = level + std::size_t(std::min(v, v1 - sv + 1)) * width_ * 4;
+      for (int u = u0;; u += su) {
+        lanes.take_min(row + std::size_t(std::min(u, u1 - su + 1)) * 4);
+        if (u + su > u1) break;
       }
-      if (v + s > v1) break;
+      if (v + sv > v1) break;
     }
-    return best;
   }
 
  private:
+  int window_height(int k) const { return 1 << std::min(k, kv_); }
   int width_;
+  int kv_ = 0;
   int levels_ = 1;
   std::size_t level_size_ = 0;
-  const uint16_t* data_ = nullptr;
+  const int16_t* data_ = nullptr;
 };
 
 //! A rectangle of rays, inclusive.
@@ -94,30 +121,22 @@ struct Frame {
   const Config& config;
   int width, height;
   double range_min, range_max;
-  std::vector<float> free_end;  //!< per ray [m]
-  std::array<MinTable, 3> tables;  //!< per Hidden kind
+  RayTable table;
   Vec3 origin_base;
   Isometry3 T_sensor_base;
+  const sensor::DepthCamera* camera;  //!< null for scanners
+  bool planar;                        //!< a LaserScanner: rays only in the sensor's z = 0 plane
+  //! [m] a voxel inside the grid whose corners all lie nearer than this to the origin is crossed by the ray
+  //! nearest its centre's projection (the voxel's inscribed ball is wider than the ray spacing there); 0: never.
+  double cross_distance;
 };
 
-std::array<MinTable, 3> build_tables(int width, int height, const std::vector<float>& free_end,
-                                     const std::vector<Hidden>& hidden) {
-  thread_local std::array<std::vector<uint16_t>, 3> storage;
-  const std::size_t n = free_end.size();
-  for (auto& st : storage) {
-    if (st.size() < n) st.resize(n);
-    std::fill(st.begin(), st.begin() + n, kNoRay);
-  }
-  for (std::size_t i = 0; i < n; ++i) storage[static_cast<int>(hidden[i])][i] = quantize(free_end[i]);
-  return {MinTable(width, height, storage[0]), MinTable(width, height, storage[1]),
-          MinTable(width, height, storage[2])};
-}
-
-//! The verdict on one voxel from its rectangles of rays.
+//! The rays that a box may meet, and its interval of ray parameter.
 struct Footprint {
   std::array<Rect, 2> rects{Rect{0, -1, 0, -1}, Rect{0, -1, 0, -1}};  //!< the second for azimuth wrap-around
+  bool unclamped = false;    //!< its footprint needed no clamping to the grid: every part of the box has rays
   bool inside_grid = false;  //!< bracketed by rays of the grid on every side (strict free space)
-  double near = 0.0, far = 0.0;  //!< the voxel's interval of ray parameter (z or distance) [m]
+  double near = 0.0, far = 0.0;  //!< the box's interval of ray parameter (z or distance) [m]
 };
 
 //! True when ray (u, v) crosses the cell (shrunk) past range_min; the ray's free end is beyond the cell.
@@ -129,8 +148,16 @@ bool ray_crosses(const Frame& frame, const Box& cell_box, int u, int v) {
   return t1 > t0 && t1 > frame.range_min + kCrossShrink;
 }
 
+//! True when the cell, inside the grid and past range_min, is surely crossed (past range_min) by the ray nearest
+//! its projected centre.
+bool surely_crossed(const Frame& frame, const Footprint& fp, const Box& box) {
+  return fp.inside_grid && frame.cross_distance > 0.0 && fp.near >= frame.range_min &&
+         detail::max_corner_distance(frame.origin_base, box) < frame.cross_distance;
+}
+
 //! Finds one ray of the footprint that crosses the cell: first the ray nearest the projected centre.
 bool some_ray_crosses(const Frame& frame, const Footprint& fp, const Box& cell_box) {
+  if (surely_crossed(frame, fp, cell_box)) return true;
   const Vec3 centre_sensor = frame.T_sensor_base * (0.5 * (cell_box.min + cell_box.max));
   if (const auto proj = std::visit([&](const auto& m) { return m.project(centre_sensor); }, frame.sensor.model)) {
     int u = static_cast<int>(std::lround(proj->u)), v = static_cast<int>(std::lround(proj->v));
@@ -148,19 +175,22 @@ bool some_ray_crosses(const Frame& frame, const Footprint& fp, const Box& cell_b
   return false;
 }
 
+//! The lanes of the footprint's rectangles; any_ray() is false when it has none.
+Lanes query_footprint(const Frame& frame, const Footprint& fp) {
+  Lanes lanes;
+  for (const Rect& r : fp.rects) {
+    if (!r.empty()) frame.table.query(r.u0, r.u1, r.v0, r.v1, lanes);
+  }
+  return lanes;
+}
+
 //! Classifies one voxel given its footprint; writes its sets.
 void classify_voxel(const Frame& frame, const Footprint& fp, const Box& cell_box, std::size_t index,
                     SensorSets& sets) {
-  bool any_rays = false;
-  std::array<uint16_t, 3> q{kNoRay, kNoRay, kNoRay};
-  for (const Rect& r : fp.rects) {
-    if (r.empty()) continue;
-    any_rays = true;
-    for (int h = 0; h < 3; ++h) q[h] = std::min(q[h], frame.tables[h].query(r.u0, r.u1, r.v0, r.v1));
-  }
-  if (!any_rays) return;
+  const Lanes q = query_footprint(frame, fp);
+  if (!q.any_ray()) return;
   const double far_mm = (fp.far + kFarPad) * 1000.0;
-  const bool o = q[0] <= far_mm, r = q[1] <= far_mm, u = q[2] <= far_mm;
+  const bool o = q.v[0] <= far_mm, r = q.v[1] <= far_mm, u = q.v[2] <= far_mm;
   const bool in_view = fp.far >= frame.range_min - kFarPad && fp.near <= frame.range_max + kFarPad;
   sets.O[index] = o, sets.R[index] = r, sets.U[index] = u, sets.V[index] = in_view;
   if (o || r || u || !in_view) return;
@@ -178,28 +208,48 @@ std::pair<int, int> bracket(double lo, double hi, int n, bool& inside) {
   return {std::max(a, 0), std::min(b, n - 1)};
 }
 
-// ---- per model: the footprint of a voxel from its 8 corners in the sensor frame ----
+// ---- per model: the footprint of a box from its 8 corners in the sensor frame ----
 
-//! `c`: the corners as (u, v, z) — pixel coordinates and z-depth — precomputed per lattice vertex (u, v are
-//! NaN for a corner at z ≤ 0).
-Footprint camera_footprint(const Frame& frame, const std::array<Vec3, 8>& c) {
+//! A corner in the sensor frame, with what the footprints need of it.
+struct Corner {
+  Vec3 p;              //!< position in the sensor frame [m]
+  double u = 0, v = 0;  //!< camera: pixel coordinates (NaN at z ≤ 0); scanners: u = azimuth atan2(y, x) [rad]
+};
+
+Corner make_corner(const Frame& frame, const Vec3& p_sensor) {
+  Corner c{p_sensor};
+  if (const auto* camera = frame.camera) {
+    if (p_sensor.z() > 1e-9) {
+      const double inv_z = 1.0 / p_sensor.z();
+      c.u = camera->fx * p_sensor.x() * inv_z + camera->cx, c.v = camera->fy * p_sensor.y() * inv_z + camera->cy;
+    } else {
+      c.u = c.v = std::numeric_limits<double>::quiet_NaN();
+    }
+  } else {
+    c.u = std::atan2(p_sensor.y(), p_sensor.x());
+  }
+  return c;
+}
+
+Footprint camera_footprint(const Frame& frame, const std::array<Corner, 8>& c) {
   Footprint fp;
-  double zmin = c[0].z(), zmax = c[0].z();
-  for (const Vec3& p : c) zmin = std::min(zmin, p.z()), zmax = std::max(zmax, p.z());
+  double zmin = c[0].p.z(), zmax = c[0].p.z();
+  for (const Corner& k : c) zmin = std::min(zmin, k.p.z()), zmax = std::max(zmax, k.p.z());
   fp.near = std::max(zmin, 0.0), fp.far = zmax;
   if (zmax <= 0.0) return fp;  // behind the camera: no ray reaches it
   if (zmin <= 1e-9) {          // crosses the camera plane: any ray might cross it, never free
     fp.rects[0] = Rect{0, frame.width - 1, 0, frame.height - 1};
     return fp;
   }
-  double umin = c[0].x(), umax = c[0].x(), vmin = c[0].y(), vmax = c[0].y();
-  for (const Vec3& p : c) {
-    umin = std::min(umin, p.x()), umax = std::max(umax, p.x()), vmin = std::min(vmin, p.y()), vmax = std::max(vmax, p.y());
+  double umin = c[0].u, umax = c[0].u, vmin = c[0].v, vmax = c[0].v;
+  for (const Corner& k : c) {
+    umin = std::min(umin, k.u), umax = std::max(umax, k.u), vmin = std::min(vmin, k.v), vmax = std::max(vmax, k.v);
   }
   fp.inside_grid = true;
   const auto [u0, u1] = bracket(umin, umax, frame.width, fp.inside_grid);
   const auto [v0, v1] = bracket(vmin, vmax, frame.height, fp.inside_grid);
   fp.rects[0] = Rect{u0, u1, v0, v1};
+  fp.unclamped = fp.inside_grid;
   return fp;
 }
 
@@ -210,26 +260,31 @@ double wrap_pi(double a) {  // into [-π, π)
 }
 
 //! Azimuth columns of the footprint (with wrap-around), for grids of `count` columns from `a_min` by `inc`.
-void azimuth_rects(const std::array<Vec3, 8>& c, const Vec3& centre, double half_diagonal, double a_min, double inc,
-                   int count, int v0, int v1, Footprint& fp) {
+//! Sets fp.unclamped when the columns needed no clamping.
+void azimuth_rects(const std::array<Corner, 8>& c, const Vec3& centre, double half_diagonal, double a_min,
+                   double inc, int count, int v0, int v1, Footprint& fp) {
   const double rho_c = std::hypot(centre.x(), centre.y());
-  if (rho_c <= half_diagonal + 1e-9) {  // the z axis may pass through the voxel: all azimuths
+  fp.unclamped = false;
+  if (rho_c <= half_diagonal + 1e-9) {  // the z axis may pass through the box: all azimuths
     fp.inside_grid = false;
     fp.rects[0] = Rect{0, count - 1, v0, v1};
     return;
   }
-  const double a_c = std::atan2(centre.y(), centre.x());
+  // The box does not meet the z axis, so it spans less than π of azimuth: relative to corner 0, every corner's
+  // azimuth lies in (−π, π) and their min and max bound the box's azimuths.
+  const double a_ref = c[0].u;
   double dlo = 0.0, dhi = 0.0;
-  for (const Vec3& p : c) {
-    const double d = wrap_pi(std::atan2(p.y(), p.x()) - a_c);
+  for (const Corner& k : c) {
+    const double d = wrap_pi(k.u - a_ref);
     dlo = std::min(dlo, d), dhi = std::max(dhi, d);
   }
-  double start = std::fmod(a_c + dlo - a_min, kTwoPi);
+  double start = std::fmod(a_ref + dlo - a_min, kTwoPi);
   if (start < 0) start += kTwoPi;
   const double u_lo = start / inc, u_hi = (start + dhi - dlo) / inc;
   const double period = kTwoPi / inc;
   const int a = static_cast<int>(std::floor(u_lo - kUvPad)), b = static_cast<int>(std::ceil(u_hi + kUvPad));
-  fp.inside_grid = fp.inside_grid && a >= 0 && b <= count - 1;
+  const bool columns_inside = a >= 0 && b <= count - 1;
+  fp.inside_grid = fp.inside_grid && columns_inside;
   fp.rects[0] = Rect{std::max(a, 0), std::min(b, count - 1), v0, v1};
   if (b > period - 1.0) {  // reaches past a full turn: the grid's first columns
     fp.rects[1] = Rect{std::max(0, static_cast<int>(std::floor(u_lo - period - kUvPad))),
@@ -237,49 +292,211 @@ void azimuth_rects(const std::array<Vec3, 8>& c, const Vec3& centre, double half
   } else if (a < 0) {  // starts before the first column: the last columns, one turn on
     fp.rects[1] = Rect{std::max(0, static_cast<int>(std::floor(u_lo + period - kUvPad))), count - 1, v0, v1};
   }
+  fp.unclamped = columns_inside && fp.rects[1].empty();
 }
 
 double distance_to_box(const Vec3& p, const Box& box) {
   return (p.cwiseMax(box.min).cwiseMin(box.max) - p).norm();
 }
 
-Footprint scanner_footprint(const Frame& frame, const sensor::SensorModel& model, const std::array<Vec3, 8>& c,
-                            const Box& cell_box) {
+//! `half_diagonal`: half the box's diagonal [m].
+Footprint scanner_footprint(const Frame& frame, const std::array<Corner, 8>& c, const Box& box,
+                            double half_diagonal) {
   Footprint fp;
-  double zmin = c[0].z(), zmax = c[0].z();
-  for (const Vec3& p : c) zmin = std::min(zmin, p.z()), zmax = std::max(zmax, p.z());
-  const auto* laser = std::get_if<sensor::LaserScanner>(&model);
-  if (laser && (zmin > 1e-9 || zmax < -1e-9)) return fp;  // off the scan plane
+  double zmin = c[0].p.z(), zmax = c[0].p.z();
+  for (const Corner& k : c) zmin = std::min(zmin, k.p.z()), zmax = std::max(zmax, k.p.z());
+  if (frame.planar && (zmin > kPlanePad || zmax < -kPlanePad)) return fp;  // off the scan plane
   double dfar = 0.0, rho_max = 0.0;
   Vec3 centre = Vec3::Zero();
-  for (const Vec3& p : c) {
-    dfar = std::max(dfar, p.squaredNorm());
-    rho_max = std::max(rho_max, p.x() * p.x() + p.y() * p.y());
-    centre += p;
+  for (const Corner& k : c) {
+    dfar = std::max(dfar, k.p.squaredNorm());
+    rho_max = std::max(rho_max, k.p.x() * k.p.x() + k.p.y() * k.p.y());
+    centre += k.p;
   }
   rho_max = std::sqrt(rho_max);
   centre /= 8.0;
   fp.far = std::sqrt(dfar);
-  fp.near = distance_to_box(frame.origin_base, cell_box);
-  const double half_diagonal = 0.5 * std::sqrt(3.0) * frame.lattice.resolution();
-  if (laser) {
-    fp.inside_grid = false;                      // a plane of rays never covers a voxel
-    azimuth_rects(c, centre, half_diagonal, laser->angle_min, laser->angle_increment, laser->count, 0, 0, fp);
+  fp.near = distance_to_box(frame.origin_base, box);
+  if (frame.planar) {
+    const auto& laser = std::get<sensor::LaserScanner>(frame.sensor.model);
+    azimuth_rects(c, centre, half_diagonal, laser.angle_min, laser.angle_increment, laser.count, 0, 0, fp);
+    fp.inside_grid = false;  // a plane of rays never covers a voxel
     return fp;
   }
-  const auto& lidar = std::get<sensor::Lidar>(model);
+  const auto& lidar = std::get<sensor::Lidar>(frame.sensor.model);
   // Elevation bounds: z is exact at the corners; the distance from the z axis is bounded below via the centre.
   const double rho_lo = std::max(0.0, std::hypot(centre.x(), centre.y()) - half_diagonal);
   const double e_hi = zmax >= 0.0 ? std::atan2(zmax, rho_lo) : std::atan2(zmax, rho_max);
   const double e_lo = zmin <= 0.0 ? std::atan2(zmin, rho_lo) : std::atan2(zmin, rho_max);
-  fp.inside_grid = true;
+  bool rows_inside = true;
   const auto [v0, v1] = bracket((e_lo - lidar.elevation_min) / lidar.elevation_increment,
                                 (e_hi - lidar.elevation_min) / lidar.elevation_increment, lidar.elevation_count,
-                                fp.inside_grid);
+                                rows_inside);
   if (v0 > v1) return fp;
+  fp.inside_grid = rows_inside;
   azimuth_rects(c, centre, half_diagonal, lidar.azimuth_min, lidar.azimuth_increment, lidar.azimuth_count, v0, v1,
                 fp);
+  fp.unclamped = fp.unclamped && rows_inside;
   return fp;
+}
+
+Footprint footprint(const Frame& frame, const std::array<Corner, 8>& c, const Box& box) {
+  if (frame.camera) return camera_footprint(frame, c);
+  return scanner_footprint(frame, c, box, 0.5 * (box.max - box.min).norm());
+}
+
+// ---- the hierarchy: nodes of cells [a, b] settled whole when their footprint decides every voxel alike ----
+
+Box cells_box(const Lattice& lattice, const Vec3i& a, const Vec3i& b) {
+  const double r = lattice.resolution();
+  return Box{a.cast<double>() * r, (b + Vec3i::Ones()).cast<double>() * r};
+}
+
+//! True when the node's cells hold a member of config.restrict_to (always when it is empty).
+bool has_member(const Frame& frame, const Vec3i& a, const Vec3i& b) {
+  const auto& restrict_to = frame.config.restrict_to;
+  if (restrict_to.empty()) return true;
+  for (int z = a.z(); z <= b.z(); ++z)
+    for (int y = a.y(); y <= b.y(); ++y) {
+      const std::size_t i0 = frame.lattice.index(Vec3i(a.x(), y, z));
+      for (int x = 0; x <= b.x() - a.x(); ++x)
+        if (restrict_to[i0 + x]) return true;
+    }
+  return false;
+}
+
+//! Classifies the cells [a, b] (at most kLeafExtent per axis) one by one, sharing their corners.
+void classify_leaf(const Frame& frame, const Vec3i& a, const Vec3i& b, SensorSets& sets) {
+  const Lattice& lattice = frame.lattice;
+  const double res = lattice.resolution();
+  const Vec3i e = b - a + Vec3i::Ones();
+  constexpr int kV = kLeafExtent + 1;
+  std::array<Corner, kV * kV * kV> vertex;
+  const Vec3 start = frame.T_sensor_base * (a.cast<double>() * res);
+  const Vec3 sx = frame.T_sensor_base.linear().col(0) * res, sy = frame.T_sensor_base.linear().col(1) * res,
+             sz = frame.T_sensor_base.linear().col(2) * res;
+  for (int k = 0; k <= e.z(); ++k)
+    for (int j = 0; j <= e.y(); ++j)
+      for (int i = 0; i <= e.x(); ++i) vertex[(k * kV + j) * kV + i] = make_corner(frame, start + i * sx + j * sy + k * sz);
+  const auto& restrict_to = frame.config.restrict_to;
+  std::array<Corner, 8> corners;
+  for (int k = 0; k < e.z(); ++k)
+    for (int j = 0; j < e.y(); ++j)
+      for (int i = 0; i < e.x(); ++i) {
+        const Vec3i cell = a + Vec3i(i, j, k);
+        const std::size_t index = lattice.index(cell);
+        if (!restrict_to.empty() && !restrict_to[index]) continue;
+        for (int c = 0; c < 8; ++c) corners[c] = vertex[((k + (c >> 2)) * kV + j + ((c >> 1) & 1)) * kV + i + (c & 1)];
+        const Box cell_box = lattice.cell_box(cell);
+        classify_voxel(frame, footprint(frame, corners, cell_box), cell_box, index, sets);
+      }
+}
+
+//! Writes one verdict for every cell of [a, b] (members of restrict_to; for a planar scanner those its plane meets).
+void settle_all(const Frame& frame, const Vec3i& a, const Vec3i& b, VoxelMask* hidden, bool in_view, bool free,
+                SensorSets& sets) {
+  const Lattice& lattice = frame.lattice;
+  const auto& restrict_to = frame.config.restrict_to;
+  const double res = lattice.resolution();
+  // Planar scanner: the cell of centre c meets the plane z = 0 (sensor frame) when |z(c)| ≤ (r/2)·|n|₁.
+  const Vec3 n = frame.T_sensor_base.linear().row(2).transpose();
+  const double reach = 0.5 * res * n.cwiseAbs().sum() + kPlanePad;
+  const double z0 = frame.T_sensor_base.translation().z();
+  for (int z = a.z(); z <= b.z(); ++z)
+    for (int y = a.y(); y <= b.y(); ++y) {
+      const std::size_t i0 = lattice.index(Vec3i(a.x(), y, z));
+      for (int x = 0; x <= b.x() - a.x(); ++x) {
+        const std::size_t i = i0 + x;
+        if (!restrict_to.empty() && !restrict_to[i]) continue;
+        if (frame.planar) {
+          const Vec3 c = Vec3(a.x() + x + 0.5, y + 0.5, z + 0.5) * res;
+          if (std::abs(n.dot(c) + z0) > reach) continue;
+        }
+        if (hidden) (*hidden)[i] = 1;
+        if (in_view) sets.V[i] = 1;
+        if (free) sets.F[i] = 1;
+      }
+    }
+}
+
+//! Settles the node [a, b] whole when its footprint decides every one of its voxels as classify_voxel would
+//! (up to that voxel's own, narrower footprint, which can only be more decided). Returns false otherwise.
+bool settle_node(const Frame& frame, const Footprint& fp, const Lanes& q, const Vec3i& a, const Vec3i& b,
+                 const Box& box, SensorSets& sets) {
+  if (!fp.unclamped) return false;  // some voxels may have no rays at all
+  // V: alike when the node lies wholly inside or wholly outside [range_min, range_max].
+  bool in_view;
+  if (fp.near >= frame.range_min - kFarPad && fp.far <= frame.range_max + kFarPad) {
+    in_view = true;
+  } else if (fp.far < frame.range_min - kFarPad || fp.near > frame.range_max + kFarPad) {
+    in_view = false;
+  } else {
+    return false;
+  }
+  // Hidden: every ray of the footprint is of one kind and ends its free part before the node's nearest point,
+  // so that every voxel's rays (some, all of that kind) reach it.
+  int kinds = 0, kind = 0;
+  for (int h = 0; h < 3; ++h)
+    if (q.v[h] != kNoRay) ++kinds, kind = h;
+  if (kinds == 1 && q.max_all() <= fp.near * 1000.0) {
+    VoxelMask* hidden = kind == 0 ? &sets.O : kind == 1 ? &sets.R : &sets.U;
+    settle_all(frame, a, b, hidden, in_view, false, sets);
+    return true;
+  }
+  // Free: every ray of the footprint passes beyond the node's farthest point.
+  if (q.min_all() > (fp.far + kFarPad) * 1000.0) {
+    bool free = false;
+    if (in_view) {
+      const bool strict = frame.config.free_space == FreeSpace::strict;
+      const bool may_free = !frame.planar || !strict;
+      if (may_free) {
+        // Every voxel is then free exactly when a ray crosses it: settle only when that is sure for all.
+        const bool ranged = !strict || (fp.near >= frame.range_min && fp.far <= frame.range_max);
+        if (!ranged || !surely_crossed(frame, fp, box)) return false;
+        free = true;
+      }
+    }
+    settle_all(frame, a, b, nullptr, in_view, free, sets);
+    return true;
+  }
+  return false;
+}
+
+void classify_node(const Frame& frame, const Vec3i& a, const Vec3i& b, SensorSets& sets) {
+  if (!has_member(frame, a, b)) return;
+  const Vec3i e = b - a + Vec3i::Ones();
+  if (e.maxCoeff() <= kLeafExtent) {
+    classify_leaf(frame, a, b, sets);
+    return;
+  }
+  const Box box = cells_box(frame.lattice, a, b);
+  std::array<Corner, 8> corners;
+  for (int c = 0; c < 8; ++c) {
+    const Vec3 p((c & 1 ? box.max : box.min).x(), ((c >> 1) & 1 ? box.max : box.min).y(),
+                 (c >> 2 ? box.max : box.min).z());
+    corners[c] = make_corner(frame, frame.T_sensor_base * p);
+  }
+  const Footprint fp = footprint(frame, corners, box);
+  const Lanes q = query_footprint(frame, fp);
+  if (!q.any_ray()) return;  // no ray meets the node (behind, outside the view, off the plane)
+  if (settle_node(frame, fp, q, a, b, box, sets)) return;
+  // Split every axis longer than one cell in halves.
+  const Vec3i half = (e.array() / 2).matrix();
+  for (int c = 0; c < 8; ++c) {
+    Vec3i lo = a, hi = b;
+    bool skip = false;
+    for (int axis = 0; axis < 3; ++axis) {
+      const bool upper = (c >> axis) & 1;
+      if (e[axis] == 1) {
+        skip = skip || upper;
+      } else if (upper) {
+        lo[axis] = a[axis] + half[axis];
+      } else {
+        hi[axis] = a[axis] + half[axis] - 1;
+      }
+    }
+    if (!skip) classify_node(frame, lo, hi, sets);
+  }
 }
 
 //! Cells that the sensor's rays can reach inside the box: [lo, hi] per axis (empty when hi < lo).
@@ -287,14 +504,14 @@ void reachable_cells(const Frame& frame, double reach, Vec3i& lo, Vec3i& hi) {
   const Lattice& lattice = frame.lattice;
   const Box box = lattice.bounds();
   Box aabb{frame.origin_base, frame.origin_base};
-  if (const auto* camera = std::get_if<sensor::DepthCamera>(&frame.sensor.model)) {
+  if (const auto* camera = frame.camera) {
     for (double u : {-0.5, camera->width - 0.5})
       for (double v : {-0.5, camera->height - 0.5}) {
         const Vec3 ray((u - camera->cx) / camera->fx, (v - camera->cy) / camera->fy, 1.0);
         const Vec3 p = frame.T_base_sensor * (reach * ray);  // z ≤ distance ≤ reach covers the box
         aabb.min = aabb.min.cwiseMin(p), aabb.max = aabb.max.cwiseMax(p);
       }
-  } else if (std::holds_alternative<sensor::LaserScanner>(frame.sensor.model)) {
+  } else if (frame.planar) {
     const Vec3 n = frame.T_base_sensor.linear().col(2);  // the scan plane's disk of radius `reach`
     for (int a = 0; a < 3; ++a) {
       const double e = reach * std::sqrt(std::max(0.0, 1.0 - n[a] * n[a]));
@@ -310,6 +527,21 @@ void reachable_cells(const Frame& frame, double reach, Vec3i& lo, Vec3i& hi) {
   hi = lattice.cell_of(aabb.max.cwiseMin(box.max)).cwiseMin(last);
 }
 
+//! See Frame::cross_distance.
+double cross_distance(const sensor::SensorModel& model, double resolution) {
+  const double ball = 0.5 * resolution - 2.0 * kCrossShrink;  // the voxel's inscribed ball, shrunk
+  if (const auto* camera = std::get_if<sensor::DepthCamera>(&model)) {
+    // Image plane z = 1: the nearest ray lies within half a pixel diagonal of the centre's projection; points of
+    // that plane within ρ/|c| of it see directions within asin(ρ/|c|) of the centre's, inside the ball's cone.
+    return ball / (0.5 * std::hypot(1.0 / camera->fx, 1.0 / camera->fy));
+  }
+  if (const auto* lidar = std::get_if<sensor::Lidar>(&model)) {
+    // The nearest ray is within half a step in azimuth and in elevation: an angle ≤ (Δa + Δe) / 2 ≤ asin(ρ/|c|).
+    return ball / (0.5 * (lidar->azimuth_increment + lidar->elevation_increment));
+  }
+  return 0.0;  // a planar scanner's rays never cover a voxel
+}
+
 }  // namespace
 
 SensorSets classify_projection(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
@@ -318,75 +550,42 @@ SensorSets classify_projection(const Lattice& lattice, const sensor::Sensor& sen
   const std::size_t n = lattice.size();
   SensorSets sets{VoxelMask(n, 0), VoxelMask(n, 0), VoxelMask(n, 0), VoxelMask(n, 0), VoxelMask(n, 0),
                   VoxelMask(n, 0)};
-  detail::bin_obstacle_points(lattice, sensor, T_base_sensor, rays, sets.P);
+  detail::bin_obstacle_points(lattice, sensor, T_base_sensor, rays, config.restrict_to, sets.P);
 
   const int width = rays.range.width, height = rays.range.height;
   const double rmin = sensor::range_min(sensor.model), rmax = sensor::range_max(sensor.model);
-  std::vector<float> free_end(rays.label.size());
-  std::vector<Hidden> hidden(rays.label.size());
-  for (std::size_t i = 0; i < rays.label.size(); ++i) {
+  thread_local std::vector<int16_t> storage;
+  const std::size_t rays_count = rays.label.size();
+  storage.resize(std::max(storage.size(), 4 * rays_count));
+  for (std::size_t i = 0; i < rays_count; ++i) {
     const detail::RaySpan span =
         detail::ray_span(rays.label[i], rays.range.value[i], rmin, rmax, sensor.invalid, sensor.noise);
-    free_end[i] = static_cast<float>(span.free_end), hidden[i] = span.hidden;
+    const uint16_t f = quantize(span.free_end);
+    int16_t* lanes = storage.data() + 4 * i;
+    lanes[0] = lanes[1] = lanes[2] = kNoRayEntry;
+    lanes[static_cast<int>(span.hidden)] = to_entry(f);
+    lanes[3] = to_entry(static_cast<uint16_t>(65535 - f));
   }
-  std::array<MinTable, 3> tables = build_tables(width, height, free_end, hidden);
-  Frame frame{lattice, sensor, T_base_sensor, config, width, height, rmin, rmax, std::move(free_end),
-              std::move(tables), T_base_sensor.translation(), T_base_sensor.inverse()};
+  const Isometry3 T_sensor_base = T_base_sensor.inverse();
+  Frame frame{lattice,
+              sensor,
+              T_base_sensor,
+              config,
+              width,
+              height,
+              rmin,
+              rmax,
+              RayTable(width, height, storage),
+              T_base_sensor.translation(),
+              T_sensor_base,
+              std::get_if<sensor::DepthCamera>(&sensor.model),
+              std::holds_alternative<sensor::LaserScanner>(sensor.model),
+              cross_distance(sensor.model, lattice.resolution())};
 
-  const Box box = lattice.bounds();
-  const double reach = detail::max_corner_distance(frame.origin_base, box);
+  const double reach = detail::max_corner_distance(frame.origin_base, lattice.bounds());
   Vec3i lo, hi;
   reachable_cells(frame, reach, lo, hi);
-  if ((hi.array() < lo.array()).any()) {
-    detail::apply_restriction(config, sets);
-    return sets;
-  }
-
-  // Corner positions in the sensor frame, two layers of lattice vertices at a time.
-  const Isometry3 T_sensor_base = T_base_sensor.inverse();
-  const double res = lattice.resolution();
-  const int vx = hi.x() - lo.x() + 2, vy = hi.y() - lo.y() + 2;
-  std::array<std::vector<Vec3>, 2> layer{std::vector<Vec3>(std::size_t(vx) * vy), std::vector<Vec3>(std::size_t(vx) * vy)};
-  const auto* camera = std::get_if<sensor::DepthCamera>(&sensor.model);
-  auto fill_layer = [&](int k, std::vector<Vec3>& out) {
-    const Vec3 step_x = T_sensor_base.linear().col(0) * res, step_y = T_sensor_base.linear().col(1) * res;
-    const Vec3 start = T_sensor_base * Vec3(lo.x() * res, lo.y() * res, k * res);
-    for (int j = 0; j < vy; ++j) {
-      Vec3 p = start + j * step_y;
-      for (int i = 0; i < vx; ++i, p += step_x) {
-        Vec3& o = out[std::size_t(j) * vx + i];
-        if (!camera) {
-          o = p;
-        } else if (p.z() > 1e-9) {
-          const double inv_z = 1.0 / p.z();
-          o = Vec3(camera->fx * p.x() * inv_z + camera->cx, camera->fy * p.y() * inv_z + camera->cy, p.z());
-        } else {
-          o = Vec3(std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN(), p.z());
-        }
-      }
-    }
-  };
-  fill_layer(lo.z(), layer[0]);
-  std::array<Vec3, 8> corners;
-  for (int z = lo.z(); z <= hi.z(); ++z) {
-    const std::vector<Vec3>& bottom = layer[(z - lo.z()) % 2];
-    std::vector<Vec3>& top = layer[(z - lo.z() + 1) % 2];
-    fill_layer(z + 1, top);
-    for (int y = lo.y(); y <= hi.y(); ++y) {
-      for (int x = lo.x(); x <= hi.x(); ++x) {
-        const Vec3i cell(x, y, z);
-        const std::size_t index = lattice.index(cell);
-        if (!config.restrict_to.empty() && !config.restrict_to[index]) continue;
-        const std::size_t i00 = std::size_t(y - lo.y()) * vx + (x - lo.x());
-        const std::size_t idx[4] = {i00, i00 + 1, i00 + vx, i00 + vx + 1};
-        for (int c = 0; c < 4; ++c) corners[c] = bottom[idx[c]], corners[c + 4] = top[idx[c]];
-        const Box cell_box = lattice.cell_box(cell);
-        const Footprint fp = camera ? camera_footprint(frame, corners) : scanner_footprint(frame, sensor.model, corners, cell_box);
-        classify_voxel(frame, fp, cell_box, index, sets);
-      }
-    }
-  }
-  detail::apply_restriction(config, sets);
+  if ((hi.array() >= lo.array()).all()) classify_node(frame, lo, hi, sets);
   return sets;
 }
 

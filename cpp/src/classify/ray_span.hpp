@@ -64,9 +64,10 @@ bool clip_to_box(const Vec3& origin, const Vec3& dir, const Box& box, double& t0
 //! The largest distance from `p` to a corner of `box` (the early range cut of SPEC §1.5).
 double max_corner_distance(const Vec3& p, const Box& box);
 
-//! P: bins the obstacle points of `rays` (exact), dropping points beyond the box by range first, then by cell.
+//! P: bins the obstacle points of `rays` (exact), dropping points beyond the box by range first, then by cell,
+//! and cells outside `restrict_to` when it is not empty.
 void bin_obstacle_points(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
-                         const filter::LabelledRays& rays, VoxelMask& P);
+                         const filter::LabelledRays& rays, std::span<const uint8_t> restrict_to, VoxelMask& P);
 
 //! Intersects every set with config.restrict_to when it is given.
 void apply_restriction(const Config& config, SensorSets& sets);

@@ -38,7 +38,7 @@ SensorSets classify_traversal(const Lattice& lattice, const sensor::Sensor& sens
   const std::size_t n = lattice.size();
   SensorSets sets{VoxelMask(n, 0), VoxelMask(n, 0), VoxelMask(n, 0), VoxelMask(n, 0), VoxelMask(n, 0),
                   VoxelMask(n, 0)};
-  detail::bin_obstacle_points(lattice, sensor, T_base_sensor, rays, sets.P);
+  detail::bin_obstacle_points(lattice, sensor, T_base_sensor, rays, {}, sets.P);
 
   const octomap::OcTree tree(lattice.resolution());
   octomap::KeyRay keys;
