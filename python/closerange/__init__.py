@@ -11,6 +11,7 @@ from closerange._core import depth_image_to_range, laser_scan_to_range, point_cl
 from closerange._core import RayCaster, render
 from closerange._core import ReachabilityGrid, ReachableSet
 from closerange._core import RayLabel, SelfFilter
+from closerange._core import SensorSets, classify
 from closerange._core import FusionInput, FusionResult, fuse
 from closerange._core import ObstacleOctree, read_bt, write_bt, write_frame_octrees
 from closerange._core import (
@@ -26,6 +27,7 @@ __all__ = [
     "RayCaster", "render",
     "ReachabilityGrid", "ReachableSet",
     "RayLabel", "SelfFilter",
+    "SensorSets", "classify",
     "FusionInput", "FusionResult", "fuse",
     "ObstacleOctree", "read_bt", "write_bt", "write_frame_octrees",
     "DistanceResult", "LinkDistance", "ObstacleIndex", "SeparationConfig", "SeparationResult", "min_distance",
