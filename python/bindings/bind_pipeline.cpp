@@ -303,6 +303,26 @@ void bind_pipeline(nb::module_& m) {
           },
           nb::arg("result"), "the robot's collision meshes in B, one ((V, 3), (F, 3)) per link")
       .def(
+          "sensor_rays",
+          [](const Pipeline&, const FrameResult& r, int sensor) -> nb::object {
+            const SensorView& view = r.sensors.at(sensor);
+            if (!view.rays) return nb::none();
+            const auto& rays = *view.rays;
+            const std::size_t h = rays.range.height, w = rays.range.width;
+            auto* range = new float[h * w];
+            auto* labels = new uint8_t[h * w];
+            std::copy(rays.range.value.begin(), rays.range.value.end(), range);
+            for (std::size_t i = 0; i < h * w; ++i) labels[i] = static_cast<uint8_t>(rays.label[i]);
+            nb::capsule range_owner(range, [](void* d) noexcept { delete[] static_cast<float*>(d); });
+            nb::capsule labels_owner(labels, [](void* d) noexcept { delete[] static_cast<uint8_t*>(d); });
+            return nb::make_tuple(nb::ndarray<nb::numpy, float, nb::ndim<2>>(range, {h, w}, range_owner),
+                                  nb::ndarray<nb::numpy, uint8_t, nb::ndim<2>>(labels, {h, w}, labels_owner),
+                                  to_matrix(view.T_base_sensor));
+          },
+          nb::arg("result"), nb::arg("sensor"),
+          "((H, W) float32 range, (H, W) uint8 labels, (4, 4) T_base_sensor) of the self-filtered frame a sensor "
+          "contributed, or None")
+      .def(
           "sensor_points",
           [](const Pipeline& p, const FrameResult& r, int sensor) {
             const auto [points, labels] = sensor_points(p.config().sensors.at(sensor).model, r.sensors.at(sensor));

@@ -208,6 +208,28 @@ def medians(timings: list[dict]) -> dict[str, float]:
     return {stage: statistics.median(t[stage] for t in used) for stage in STAGES}
 
 
+def sensor_containment(setup, monitor, result) -> dict[str, int]:
+    """Per sensor: voxels of the traversal's O_i missing from the projection's O_i, both computed
+    from the rays the pipeline used (same self filter output, same C(t) restriction)."""
+    from closerange import _core
+    from closerange.monitor import sensor_model
+
+    reachable = result.reachable_mask()
+    missing = {}
+    for index, sensor in enumerate(setup.sensors):
+        rays = result.sensor_rays(index)
+        if rays is None:
+            continue
+        range_image, labels, T_base_sensor = rays
+        n = sensor.noise
+        sets = {method: _core.classify(monitor.lattice, sensor_model(sensor), T_base_sensor, range_image, labels,
+                                       invalid=sensor.invalid, noise=(n.s0, n.s1, n.s2, n.k),
+                                       free_space=setup.fusion.free_space, method=method, restrict_to=reachable)
+                for method in ("projection", "traversal")}
+        missing[sensor.name] = int(np.count_nonzero(sets["traversal"].O & ~sets["projection"].O))
+    return missing
+
+
 def run_resolution(frames_file: Path, resolution: float, traversal: bool = True, budget: float = math.inf,
                    progress=None) -> dict:
     """In this process (pinned to one core by the caller): the projection monitor, and the
@@ -231,7 +253,7 @@ def run_resolution(frames_file: Path, resolution: float, traversal: bool = True,
     timings: dict[str, list[dict]] = {m: [] for m in methods}
     cpu_ms: dict[str, list[float]] = {m: [] for m in methods}
     containment = {"frames": 0, "traversal_voxels": 0, "projection_voxels": 0, "missing_voxels": 0,
-                   "worst_frame_missing": 0}
+                   "worst_frame_missing": 0, "per_sensor_missing": {}}
     started = time.perf_counter()
     used = 0
     for k in range(count):
@@ -254,6 +276,9 @@ def run_resolution(frames_file: Path, resolution: float, traversal: bool = True,
             if progress is not None:
                 progress(1)
         if traversal:
+            per_sensor = sensor_containment(setup, monitors["projection"], results["projection"])
+            for name, missing_i in per_sensor.items():
+                containment["per_sensor_missing"][name] = containment["per_sensor_missing"].get(name, 0) + missing_i
             ours, theirs = results["projection"].obstacle_mask(), results["traversal"].obstacle_mask()
             missing = int(np.count_nonzero(theirs & ~ours))
             containment["frames"] += 1
@@ -273,8 +298,9 @@ def run_resolution(frames_file: Path, resolution: float, traversal: bool = True,
         out["traversal_ms"] = medians(timings["traversal"])
         ours, theirs = out["projection_ms"]["sensor_sets"], out["traversal_ms"]["sensor_sets"]
         out["ratio"] = theirs / ours if ours > 0 else None
-        containment["check"] = "fused"
-        containment["contained"] = containment["missing_voxels"] == 0
+        containment["check"] = "per sensor and fused"
+        containment["contained"] = (containment["missing_voxels"] == 0
+                                    and not any(containment["per_sensor_missing"].values()))
         out["containment"] = containment
     return out
 
@@ -386,7 +412,7 @@ def run_bench(resolutions=RESOLUTIONS, frames: int = DEFAULT_FRAMES, traversal: 
         "stages": list(STAGES),
         "resolutions": {f"{r['resolution']:.2f}": r for r in runs},
         "paper_ms": PAPER_MS,
-        "containment_check": "fused" if traversal else None,
+        "containment_check": "per sensor and fused" if traversal else None,
         "target_ratio": TARGET_RATIO,
         "memory": memory,
     }
@@ -434,16 +460,18 @@ def format_report(report: dict) -> str:
             c = r["containment"]
             ratio = "—" if r["ratio"] is None else f"{r['ratio']:.1f}×"
             meets = r["ratio"] is not None and r["ratio"] >= report["target_ratio"]
-            verdict = "yes" if c["contained"] else f"NO, {c['missing_voxels']} voxels missing"
+            missing_i = sum(c.get("per_sensor_missing", {}).values())
+            verdict = ("yes" if c["contained"] else
+                       f"NO, {c['missing_voxels']} fused / {missing_i} per-sensor voxels missing")
             lines.append(
                 f"  {r['resolution']:.2f} m: projection {r['projection_ms']['sensor_sets']:.2f} ms, traversal "
                 f"{r['traversal_ms']['sensor_sets']:.2f} ms, ratio {ratio} ({'meets' if meets else 'below'} target); "
                 f"traversal's O ⊆ ours: {verdict} ({c['frames']} frame{'s' if c['frames'] != 1 else ''}, "
                 f"{c['traversal_voxels']} traversal / "
                 f"{c['projection_voxels']} projection obstacle voxels)")
-        if report["containment_check"] == "fused":
-            lines.append("  containment checked on the fused O(t) of both monitors (same C(t)), not per sensor O_i: "
-                         "the per-sensor classify binding is not available")
+        if report["containment_check"]:
+            lines.append("  containment checked per sensor (each traversal O_i ⊆ our O_i, from the same self-filtered "
+                         "rays within C(t)) and on the fused O(t) of both monitors")
     mem = report["memory"]
     verdict = "—" if mem["meets_target"] is None else ("yes" if mem["meets_target"] else "no")
     lines += ["", f"peak memory at {mem['resolution']:.2f} m: {mem['projection_peak_mb']:.0f} MB (peak RSS of a fresh "

@@ -162,6 +162,11 @@ class FrameResult:
     def robot_meshes(self) -> list[tuple[np.ndarray, np.ndarray]]:
         return self._pipeline.robot_meshes(self.raw)
 
+    def sensor_rays(self, sensor: int):
+        """((H, W) float32 range [m], (H, W) uint8 labels, (4, 4) T_base_sensor) of the self-filtered
+        frame sensor `sensor` contributed (what its sets were computed from), or None."""
+        return self._pipeline.sensor_rays(self.raw, sensor)
+
     def sensor_points(self, sensor: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """((N, 3) points in B, (N,) uint8 labels 0 none 1 obstacle 2 robot 3 floor, (4, 4) T_base_sensor)."""
         return self._pipeline.sensor_points(self.raw, sensor)

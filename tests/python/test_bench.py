@@ -62,10 +62,12 @@ def test_quick_bench_json_has_all_figures(quick):
         assert run[method]["total"] >= run[method]["sensor_sets"]
     assert run["ratio"] > 0
     # the containment check ran on every frame, and the fused obstacles are not empty
-    assert report["containment_check"] == "fused"
+    assert report["containment_check"] == "per sensor and fused"
     c = run["containment"]
     assert c["frames"] == run["frames"] and c["traversal_voxels"] > 0 and c["projection_voxels"] > 0
     assert c["contained"] is True and c["missing_voxels"] == 0
+    assert set(c["per_sensor_missing"]) == {"kinect_left", "kinect_right", "laser_front_left", "laser_rear_right"}
+    assert not any(c["per_sensor_missing"].values())
     mem = report["memory"]
     assert mem["resolution"] == 0.10 and mem["projection_peak_mb"] > 0 and mem["meets_target"] is None
     assert 0 < mem["before_pipeline_mb"] <= mem["after_build_mb"] <= mem["projection_peak_mb"] <= mem["peak_mb"]
