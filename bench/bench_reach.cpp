@@ -1,7 +1,8 @@
 //! Reachability grid C(t) on the built-in robot (omni_lwr.urdf, default platform 1.0 / 1.0 m/s,
 //! 1.5 rad/s; the default scene's first arm keyframe) configured as the pipeline does: median
-//! compute time (one thread) at 0.10, 0.05 and 0.02 m with the lattice-aligned joints swept exactly
-//! and, side by side, by the general sampled sweep (the earlier method); over-approximation
+//! compute time (one thread; wall and thread CPU, the machine is shared) at 0.10, 0.05 and 0.02 m:
+//! the platform exact, the arm joints by the sampled sweep and, side by side, on polar tables; at
+//! the default sweep cell (the lattice resolution) and, at 0.10 m, the earlier 0.05 m; over-approximation
 //! against the cells touched by dense surface samples under sampled admissible motions.
 #include "../tests/cpp/reach/robot_motions.hpp"
 
@@ -12,6 +13,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <random>
+#include <time.h>
 #include <vector>
 
 void bench_reach() {
@@ -40,26 +42,37 @@ void bench_reach() {
       });
     }
     const std::size_t n_sampled = count(sampled);
-    for (reach::AlignedSweep method : {reach::AlignedSweep::exact, reach::AlignedSweep::sampled}) {
+    struct Variant {
+      reach::RevoluteSweep arm;
+      double sweep_cell;  // 0: the lattice resolution (the default)
+    };
+    std::vector<Variant> variants = {{reach::RevoluteSweep::sampled, 0.0}, {reach::RevoluteSweep::polar, 0.0}};
+    if (r > 0.05) variants.insert(variants.begin(), Variant{reach::RevoluteSweep::sampled, 0.05});  // the earlier default
+    for (const Variant& v : variants) {
       reach::ReachabilityGrid::Config config;
       config.point_radius = 1.25 * spacing;  // what the sample points cover (test_reach_robot_model)
-      config.sweep_cell = std::min(0.05, r);
-      config.aligned_sweep = method;
+      config.sweep_cell = v.sweep_cell;
+      config.revolute_sweep = v.arm;
       const reach::ReachabilityGrid grid(config);
-      std::vector<double> ms;
+      std::vector<double> wall, cpu;
       reach::ReachableSet set;
-      const int reps = method == reach::AlignedSweep::sampled ? (r < 0.03 ? 1 : 3) : 9;
+      const int reps = r < 0.03 ? 3 : 11;
       for (int rep = 0; rep < reps; ++rep) {
+        timespec c0, c1;
+        clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c0);
         const auto t0 = std::chrono::steady_clock::now();
         set = grid.compute(lattice, state, points, links);
-        ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+        wall.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+        clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c1);
+        cpu.push_back((c1.tv_sec - c0.tv_sec) * 1e3 + (c1.tv_nsec - c0.tv_nsec) * 1e-6);
       }
-      std::nth_element(ms.begin(), ms.begin() + ms.size() / 2, ms.end());
-      std::printf("reach: r = %.2f m, %lld points, sweep cell %.3f m, aligned joints %s: median %.1f ms (%d runs), "
-                  "|C| = %zu cells, sampled motions %zu, ratio %.2f\n",
+      std::nth_element(wall.begin(), wall.begin() + reps / 2, wall.end());
+      std::nth_element(cpu.begin(), cpu.begin() + reps / 2, cpu.end());
+      std::printf("reach: r = %.2f m, %lld points, sweep cell %.3f m, arm joints %s: median %.1f ms wall, %.1f ms "
+                  "thread CPU (%d runs), |C| = %zu cells, sampled motions %zu, ratio %.2f\n",
                   r, static_cast<long long>(points.rows()), set.sweep_cell,
-                  method == reach::AlignedSweep::exact ? "exact  " : "sampled", ms[ms.size() / 2], reps, set.count(),
-                  n_sampled, static_cast<double>(set.count()) / static_cast<double>(n_sampled));
+                  v.arm == reach::RevoluteSweep::sampled ? "sampled" : "polar  ", wall[reps / 2], cpu[reps / 2], reps,
+                  set.count(), n_sampled, static_cast<double>(set.count()) / static_cast<double>(n_sampled));
     }
   }
 }

@@ -66,10 +66,10 @@ void bind_reach(nb::module_& m) {
             new (self) reach::ReachabilityGrid(
                 reach::ReachabilityGrid::Config{horizon, point_radius, sweep_cell, step_fraction, time_step});
           },
-          nb::arg("horizon") = 0.5, nb::arg("point_radius") = 0.05, nb::arg("sweep_cell") = 0.05,
+          nb::arg("horizon") = 0.5, nb::arg("point_radius") = 0.05, nb::arg("sweep_cell") = 0.0,
           nb::arg("step_fraction") = 0.5, nb::arg("time_step") = 0.05,
           "horizon [s]; point_radius [m]: every geometry point lies within it of an input point; "
-          "sweep_cell [m]: internal cell target; step_fraction: sweep step in cells; time_step [s]: time flooring")
+          "sweep_cell [m]: internal cell target (0 = the lattice resolution); step_fraction: sweep step in cells; time_step [s]: time flooring")
       .def(
           "compute",
           [](const reach::ReachabilityGrid& self, const Lattice& lattice, const robot::RobotState& state,

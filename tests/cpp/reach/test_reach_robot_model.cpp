@@ -88,6 +88,8 @@ struct SafetyCase {
   AlignedSweep aligned;
   int motions;
   unsigned seed;
+  RevoluteSweep arm = RevoluteSweep::sampled;
+  double sweep_cell = 0.0;  //!< 0: the lattice resolution (the default)
 };
 
 //! Every lattice cell a dense sample of the moved robot touches is in C(t) at no greater time.
@@ -100,8 +102,9 @@ void expect_safe(const SafetyCase& c) {
   const double spacing = std::min(0.05, c.resolution / 2.0);
   ReachabilityGrid::Config config;
   config.point_radius = kCoverFactor * spacing;
-  config.sweep_cell = std::min(0.05, c.resolution);
+  config.sweep_cell = c.sweep_cell;
   config.aligned_sweep = c.aligned;
+  config.revolute_sweep = c.arm;
   const Eigen::VectorXd q = working_q();
   const robot::RobotState state = model.state(q);
   std::vector<int> links;
@@ -127,7 +130,8 @@ void expect_safe(const SafetyCase& c) {
   }
   const std::size_t n_sampled = count(sampled);
   std::cout << "[reach] built-in robot r=" << c.resolution << " h=" << set.sweep_cell
-            << (c.aligned == AlignedSweep::exact ? " exact" : " sampled") << ": |C| = " << set.count()
+            << (c.aligned == AlignedSweep::exact ? " exact" : " sampled")
+            << (c.arm == RevoluteSweep::polar ? " polar arm" : " sampled arm") << ": |C| = " << set.count()
             << ", sampled-motion set = " << n_sampled << ", ratio " << double(set.count()) / n_sampled << "\n";
   EXPECT_LT(set.count(), 10 * n_sampled);
 }
@@ -139,6 +143,12 @@ TEST(ReachRobotModel, BuiltInRobotSampledMotionsStayInside) {
 TEST(ReachRobotModel, BuiltInRobotSampledMotionsFinerLatticeAndSampledPlatform) {
   expect_safe({0.05, AlignedSweep::exact, 1500, 2});
   expect_safe({0.10, AlignedSweep::sampled, 1500, 3});
+  expect_safe({0.10, AlignedSweep::exact, 1500, 4, RevoluteSweep::sampled, 0.05});  // the earlier default cell
+}
+
+TEST(ReachRobotModel, BuiltInRobotSampledMotionsPolarArm) {
+  expect_safe({0.10, AlignedSweep::exact, 10000, 5, RevoluteSweep::polar});
+  expect_safe({0.05, AlignedSweep::exact, 1500, 6, RevoluteSweep::polar});
 }
 
 }  // namespace

@@ -92,6 +92,40 @@ TEST(ReachabilityGrid, RevoluteArcIsCoveredAndTight) {
   }
 }
 
+TEST(ReachabilityGrid, PolarRevoluteArcIsCoveredWithinTwoCells) {
+  const double r = 0.1;
+  const Lattice& lattice = box_lattice(r);
+  for (const Vec3 axis : {Vec3(0.3, -0.5, 0.8).normalized(), Vec3(1, 0, 0)}) {
+    for (double q0 : {0.0, 1.7}) {
+      ChainJoint j{false, axis, Vec3(0.1, -0.2, 0.3), -2.0, 2.0, 1.2, "j"};  // limits clip at q0 = 1.7
+      const Vec3 p(1.1, 0.4, 0.73);
+      Points3 points(1, 3);
+      points.row(0) = p.transpose();
+      ReachabilityGrid::Config config;
+      config.point_radius = 0.0;
+      config.sweep_cell = 0.05;
+      config.revolute_sweep = RevoluteSweep::polar;
+      const ReachableSet set = ReachabilityGrid(config).compute(lattice, single_joint(j, q0), points, {1});
+      const double lo = std::max(-0.6, -2.0 - q0), hi = std::min(0.6, 2.0 - q0);
+      for (int k = 0; k <= 20000; ++k) {
+        const double delta = lo + (hi - lo) * k / 20000.0;
+        ASSERT_TRUE(covers(lattice, set, rotate(p, axis, j.origin, delta), std::abs(delta) / 1.2));
+      }
+      // Dilation: a polar cell (≤ √3·h across) and the ball it marks (≤ 0.9·h): under 2.7·h of the arc.
+      for (std::size_t i = 0; i < lattice.size(); ++i) {
+        if (!set.reachable[i]) continue;
+        const Box b = lattice.cell_box(lattice.cell(i));
+        double best = 1e9;
+        for (int k = 0; k <= 2000; ++k) {
+          const Vec3 q = rotate(p, axis, j.origin, lo + (hi - lo) * k / 2000.0);
+          best = std::min(best, (q.cwiseMax(b.min).cwiseMin(b.max) - q).norm());
+        }
+        EXPECT_LE(best, 2.7 * 0.05) << "spurious cell " << lattice.cell(i).transpose();
+      }
+    }
+  }
+}
+
 TEST(ReachabilityGrid, PrismaticSegmentClippedByLimits) {
   const Lattice& lattice = box_lattice(0.05);
   const Vec3 axis = Vec3(1, 1, 0.5).normalized();
@@ -223,7 +257,7 @@ TEST(ReachabilityGrid, EmptyRobotGivesEmptySet) {
 //! Sampled admissible motions of the mobile LWR: every cell their geometry touches is in C(t) at no
 //! greater time. Geometry: segments sampled 5x and box faces 2x denser than the input points.
 void expect_safe_for_sampled_motions(double resolution, double sweep_cell, const Eigen::VectorXd& q, int motions,
-                                     unsigned seed) {
+                                     unsigned seed, RevoluteSweep arm = RevoluteSweep::sampled) {
   const Lattice& lattice = box_lattice(resolution);
   const double spacing = 0.05;
   const Chain input = testing::mobile_lwr(spacing);
@@ -231,6 +265,7 @@ void expect_safe_for_sampled_motions(double resolution, double sweep_cell, const
   ReachabilityGrid::Config config;
   config.point_radius = spacing;  // covering radius of the grid sampling is spacing / √2
   config.sweep_cell = sweep_cell;
+  config.revolute_sweep = arm;
   std::vector<int> links;
   const Points3 points = input.points(q, &links);
   const ReachableSet set = ReachabilityGrid(config).compute(lattice, input.state(q), points, links);
@@ -250,10 +285,11 @@ void expect_safe_for_sampled_motions(double resolution, double sweep_cell, const
     }
   }
   const std::size_t n_sampled = count(sampled);
-  std::cout << "[reach] r=" << resolution << " h=" << set.sweep_cell << ": |C| = " << set.count()
+  std::cout << "[reach] r=" << resolution << " h=" << set.sweep_cell
+            << (arm == RevoluteSweep::polar ? " polar" : " sampled") << ": |C| = " << set.count()
             << ", sampled-motion set = " << n_sampled << ", ratio " << double(set.count()) / n_sampled << "\n";
-  // Measured 3.4–8.6 (see the report); a regression guard, not a target.
-  EXPECT_LT(set.count(), 10 * n_sampled);
+  // Measured 3.4–8.6 (sampled arm), 5.2–11.1 (polar arm, the looser); a regression guard, not a target.
+  EXPECT_LT(set.count(), (arm == RevoluteSweep::polar ? 14 : 10) * n_sampled);
 }
 
 TEST(ReachabilityGrid, SafeForSampledMotionsMobileArm) {
@@ -267,6 +303,15 @@ TEST(ReachabilityGrid, SafeForSampledMotionsOtherStatesAndCells) {
   q.tail(7).setZero();  // straight up: joint axes lattice-aligned
   expect_safe_for_sampled_motions(0.02, 0.05, q, 1000, 3);  // sweep cell 0.04 coarser than the lattice
   expect_safe_for_sampled_motions(0.10, 0.10, testing::mobile_lwr_q(), 2000, 4);
+}
+
+TEST(ReachabilityGrid, SafeForSampledMotionsPolarArm) {
+  expect_safe_for_sampled_motions(0.10, 0.0, testing::mobile_lwr_q(), 5000, 5, RevoluteSweep::polar);
+  Eigen::VectorXd q = testing::mobile_lwr_q();
+  q.tail(7) << -1.0, 1.9, 2.5, 1.8, -2.0, -1.5, 3.0;
+  expect_safe_for_sampled_motions(0.05, 0.05, q, 1500, 6, RevoluteSweep::polar);
+  q.tail(7).setZero();
+  expect_safe_for_sampled_motions(0.10, 0.05, q, 1500, 7, RevoluteSweep::polar);
 }
 
 TEST(ReachabilityGrid, RejectsBadInput) {
@@ -309,7 +354,7 @@ TEST(ReachabilityGrid, RejectsBadInput) {
   config.horizon = -1.0;
   EXPECT_THROW(ReachabilityGrid{config}, std::invalid_argument);
   config = {};
-  config.sweep_cell = 0.0;
+  config.sweep_cell = -0.1;  // 0 is the lattice resolution
   EXPECT_THROW(ReachabilityGrid{config}, std::invalid_argument);
 }
 

@@ -64,17 +64,29 @@ struct ReachableSet {
 //!      polar cell its square can overlap (its exact radius and angle intervals, widened), the same
 //!      1D sweep runs along the angle of each (ring, z), and every column takes the least time of
 //!      the polar cells it can overlap — conservative both ways, with no sampling.
+//!  (f) any other revolute joint (RevoluteSweep::polar), in its cylindrical coordinates (ρ, φ, z')
+//!      about the axis through origin_base: every input cube (its z' extent ± (h/2)·Σ|u_i| and the
+//!      disc of radius its projected half-diagonal about its centre's foot, hence a ρ interval and a
+//!      φ interval) and every own point (ball of point_radius) is entered at every polar cell it can
+//!      meet (rings of width h, ≥ 8 bins per ring ≤ h long at its outer radius, z' bins of h); the
+//!      1D sweep of (e) runs along φ per (ring, z') row; every occupied polar cell marks every grid
+//!      cell meeting its circumscribed ball. Both mappings are conservative; no sampling.
 //! Over-approximation: a cube swept as its ball and the marking of every cell that touches a piece
 //! add up to about one sweep cell per joint at the boundary; see bench_reach for measured ratios.
 //!
 //! Hard limits: the internal working grid covers a conservative bounding box of every
 //! intermediate set and holds at most `max_cells` cells (std::runtime_error otherwise); a prismatic
 //! joint with an unbounded reachable interval (no velocity and no limit) is rejected.
-//! Thread safety: compute() is const and keeps no state; concurrent calls are safe.
+//! Thread safety: compute() is const; its scratch buffers are thread_local (reused across calls on
+//! one thread), so concurrent calls from different threads are safe.
 //! How a joint whose axis is lattice-aligned is swept (prismatic along x, y or z; revolute about z):
 //! `exact` by grid operations (a 1D min–max sweep per grid line, or per ring of a polar table),
 //! `sampled` by the general sampled sweep (the slower reference).
 enum class AlignedSweep { exact, sampled };
+//! How a revolute joint not swept by AlignedSweep::exact (the arm) is swept: `polar` by grid
+//! operations on a polar table built for the joint (class comment (f)), `sampled` by the general
+//! sampled sweep (the slower, for single points tighter, reference).
+enum class RevoluteSweep { polar, sampled };
 
 class ReachabilityGrid {
  public:
@@ -82,13 +94,15 @@ class ReachabilityGrid {
     double horizon = 0.5;         //!< time horizon T [s]; the paper's 0.5 s
     double point_radius = 0.05;   //!< [m] every point of the collision geometry is within this of an input
                                   //!< point; 0.05 covers RobotModel's default sample spacing (0.05 m)
-    double sweep_cell = 0.05;     //!< [m] target edge h of the internal sweep grid; the actual h is the lattice
-                                  //!< resolution times or divided by the nearest whole number (aligned cells).
-                                  //!< Finer = less over-approximation, cost ~ h^-3
+    double sweep_cell = 0.0;      //!< [m] target edge h of the internal sweep grid, 0 = the lattice resolution (measured
+                                  //!< by bench_reach at 0.10 m: 4× faster than 0.05 for 1.8× the over-approximation);
+                                  //!< the actual h is the lattice resolution times or divided by the nearest whole
+                                  //!< number (aligned cells). Finer = less over-approximation, cost ~ h^-3
     double step_fraction = 0.5;   //!< largest motion of a swept point between sweep samples, in h
     double time_step = 0.05;      //!< [s] times are floored to multiples of this (0 = exact); coarser steps
                                   //!< leave more cells with equal-time neighbours, which need no sweep
     AlignedSweep aligned_sweep = AlignedSweep::exact;  //!< lattice-aligned joints (the platform): exact grid operations
+    RevoluteSweep revolute_sweep = RevoluteSweep::sampled;  //!< the other revolute joints (the arm); polar: see (f)
     std::size_t max_cells = 40'000'000;  //!< cap on the internal working grid (4 bytes each, two copies)
   };
 
