@@ -188,10 +188,45 @@ ObstacleOctree::ObstacleOctree(const Lattice& lattice, const OctreeCells& cells)
   tree_ = std::move(tree);
 }
 
+namespace {
+
+//! OctoMap's binary node data (OccupancyOcTreeBase::writeBinaryNode): per inner node two bytes,
+//! children 0–3 then 4–7, two bits per child at bits 2i (low) and 2i + 1 (high): 00 unknown,
+//! 10 free leaf (low bit), 01 occupied leaf (high bit), 11 has children; then, depth first in
+//! child order, the nodes of the children that have children.
+void append_node_bits(const octomap::OcTree& tree, const octomap::OcTreeNode* node, std::string& out) {
+  uint8_t bytes[2] = {0, 0};
+  for (unsigned c = 0; c < 8; ++c) {
+    if (!tree.nodeChildExists(node, c)) continue;
+    const octomap::OcTreeNode* child = tree.getNodeChild(node, c);
+    const unsigned bits = tree.nodeHasChildren(child) ? 3u : (tree.isNodeOccupied(child) ? 2u : 1u);
+    bytes[c / 4] = static_cast<uint8_t>(bytes[c / 4] | (bits << (2 * (c % 4))));
+  }
+  out.push_back(static_cast<char>(bytes[0]));
+  out.push_back(static_cast<char>(bytes[1]));
+  for (unsigned c = 0; c < 8; ++c) {
+    if (!tree.nodeChildExists(node, c)) continue;
+    const octomap::OcTreeNode* child = tree.getNodeChild(node, c);
+    if (tree.nodeHasChildren(child)) append_node_bits(tree, child, out);
+  }
+}
+
+}  // namespace
+
 std::string ObstacleOctree::to_bt_bytes() const {
-  std::ostringstream out(std::ios::binary);
-  if (!tree_->writeBinaryConst(out)) throw std::runtime_error("octree: OctoMap could not serialise the tree");
-  return out.str();
+  // OctoMap's AbstractOccupancyOcTree::writeBinaryConst byte for byte, without its " done."
+  // print per file (one per .bt written, flooding the CLI output).
+  std::ostringstream header;
+  header << "# Octomap OcTree binary file\n"
+         << "# (feel free to add / change comments, but leave the first line as it is!)\n#\n"
+         << "id " << tree_->getTreeType() << '\n'
+         << "size " << tree_->size() << '\n'
+         << "res " << tree_->getResolution() << '\n'  // default stream format, as OctoMap's
+         << "data\n";
+  std::string bytes = header.str();
+  bytes.reserve(bytes.size() + 2 * tree_->size());  // at most two bytes per node (inner ones)
+  if (tree_->getRoot() != nullptr) append_node_bits(*tree_, tree_->getRoot(), bytes);
+  return bytes;
 }
 
 void ObstacleOctree::write_bt(const std::filesystem::path& path) const {

@@ -4,6 +4,9 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <sstream>
+#include <tuple>
+#include <vector>
 
 namespace closerange::map {
 namespace {
@@ -136,6 +139,102 @@ TEST(ObstacleOctree, FrameFilesSeparateMeasuredFromOccluded) {
   EXPECT_EQ(count(c.occupied), lattice.size());
   for (const fs::path& p : {paths.obstacle, paths.measured, paths.reach}) EXPECT_TRUE(fs::exists(p));
   EXPECT_FALSE(fs::exists(paths.obstacle.string() + ".part"));
+  fs::remove_all(dir);
+}
+
+// Sets of a given density with aligned solid cubes of random size (so that every depth prunes).
+RandomSets dense_random_sets(const Lattice& lattice, uint32_t seed, double p_occupied, double p_free) {
+  std::mt19937 rng(seed);
+  std::bernoulli_distribution occ(p_occupied), fr(p_free);
+  RandomSets s{VoxelMask(lattice.size(), 0), VoxelMask(lattice.size(), 0)};
+  for (std::size_t k = 0; k < lattice.size(); ++k) {
+    s.occupied[k] = occ(rng);
+    s.free[k] = fr(rng);
+  }
+  const Vec3i d = lattice.dims();
+  std::uniform_int_distribution<int> side_log(0, 3), pick_x(0, d.x() - 1), pick_y(0, d.y() - 1), pick_z(0, d.z() - 1);
+  for (int cube = 0; cube < 6; ++cube) {
+    const int side = 1 << side_log(rng);
+    const Vec3i corner(pick_x(rng) & ~(side - 1), pick_y(rng) & ~(side - 1), pick_z(rng) & ~(side - 1));
+    VoxelMask& target = cube % 2 == 0 ? s.occupied : s.free;
+    for (int z = corner.z(); z < std::min(corner.z() + side, d.z()); ++z)
+      for (int y = corner.y(); y < std::min(corner.y() + side, d.y()); ++y)
+        for (int x = corner.x(); x < std::min(corner.x() + side, d.x()); ++x) {
+          const std::size_t i = lattice.index(lattice.min_cell() + Vec3i(x, y, z));
+          target[i] = 1;
+          if (cube % 2 == 1) s.occupied[i] = 0;  // a free cube stays free
+        }
+  }
+  return s;
+}
+
+// Every leaf of a tree: (key, depth, occupied), in iteration order.
+std::vector<std::tuple<unsigned, unsigned, unsigned, unsigned, bool>> leaves_of(const octomap::OcTree& tree) {
+  std::vector<std::tuple<unsigned, unsigned, unsigned, unsigned, bool>> leaves;
+  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
+    const octomap::OcTreeKey k = it.getKey();
+    leaves.emplace_back(k[0], k[1], k[2], it.getDepth(), tree.isNodeOccupied(*it));
+  }
+  return leaves;
+}
+
+TEST(ObstacleOctree, OurBtBytesAreOctomapsWriteBinaryAndReadBackTheSameLeaves) {
+  struct Case {
+    double resolution;
+    Box box;
+    double p_occupied, p_free;
+  };
+  const Case cases[] = {
+      {0.1, Box{Vec3(-0.73, -1.21, -0.05), Vec3(1.12, 0.64, 0.97)}, 0.02, 0.3},
+      {0.05, Box{Vec3(-0.4, -0.4, 0.0), Vec3(0.5, 0.3, 0.6)}, 0.3, 0.3},
+      {0.02, Box{Vec3(-0.31, 0.1, -0.2), Vec3(0.2, 0.45, 0.13)}, 0.001, 0.01},
+      {0.07, Box{Vec3(-1.0, -1.0, -1.0), Vec3(0.4, 0.9, 0.3)}, 0.6, 0.6},
+      {0.125, Box{Vec3(0, 0, 0), Vec3(1, 1, 1)}, 0.0, 0.0},  // cubes only
+  };
+  uint32_t seed = 100;
+  for (const Case& c : cases) {
+    const Lattice lattice(c.resolution, c.box);
+    for (int rep = 0; rep < 2; ++rep, ++seed) {
+      const RandomSets s = dense_random_sets(lattice, seed, c.p_occupied, c.p_free);
+      for (const VoxelMask* free : {&s.free, static_cast<const VoxelMask*>(nullptr)}) {
+        const ObstacleOctree ours(lattice, {&s.occupied, free});
+        std::ostringstream octomap_bytes(std::ios::binary);
+        ASSERT_TRUE(ours.tree().writeBinaryConst(octomap_bytes));
+        const std::string bytes = ours.to_bt_bytes();
+        ASSERT_EQ(bytes, octomap_bytes.str()) << "seed " << seed << " resolution " << c.resolution;
+
+        octomap::OcTree back(0.5);  // readBinary takes the resolution from the file
+        std::istringstream in(bytes, std::ios::binary);
+        ASSERT_TRUE(back.readBinary(in)) << "seed " << seed;
+        EXPECT_DOUBLE_EQ(back.getResolution(), c.resolution);
+        EXPECT_EQ(back.size(), ours.num_nodes());
+        EXPECT_EQ(leaves_of(back), leaves_of(ours.tree())) << "seed " << seed;
+      }
+    }
+  }
+  // The empty tree (no root: header only) and a tree with nodes.
+  const Lattice lattice(0.1, Box{Vec3(0, 0, 0), Vec3(0.8, 0.8, 0.8)});
+  const VoxelMask none(lattice.size(), 0);
+  const ObstacleOctree empty(lattice, {&none, &none});
+  std::ostringstream octomap_empty(std::ios::binary);
+  ASSERT_TRUE(empty.tree().writeBinaryConst(octomap_empty));
+  EXPECT_EQ(empty.to_bt_bytes(), octomap_empty.str());
+  EXPECT_EQ(empty.to_bt_bytes().substr(0, 29), "# Octomap OcTree binary file\n");
+}
+
+TEST(ObstacleOctree, WritingBtFilesPrintsNothing) {
+  const Lattice lattice(0.1, Box{Vec3(-0.5, -0.5, 0), Vec3(0.5, 0.5, 0.5)});
+  const RandomSets s = random_sets(lattice, 8);
+  const fs::path dir = temp_dir("quiet");
+  testing::internal::CaptureStdout();
+  testing::internal::CaptureStderr();
+  ObstacleOctree(lattice, {&s.occupied, &s.free}).write_bt(dir / "a.bt");
+  write_frame_octrees(dir, 1, lattice, {&s.occupied, &s.occupied, &s.free, &s.free});
+  const std::string out = testing::internal::GetCapturedStdout();
+  const std::string err = testing::internal::GetCapturedStderr();
+  EXPECT_EQ(out, "");
+  EXPECT_EQ(err, "");
+  EXPECT_TRUE(fs::exists(dir / "000001.reach.bt"));
   fs::remove_all(dir);
 }
 

@@ -51,7 +51,8 @@ class ObstacleOctree {
 
   //! Writes a standard `.bt` file. Throws std::runtime_error naming the file when it cannot.
   void write_bt(const std::filesystem::path& path) const;
-  //! The `.bt` bytes (what write_bt writes).
+  //! The `.bt` bytes (what write_bt writes): OctoMap's writeBinaryConst output byte for byte,
+  //! serialised here so that no library message is printed per file.
   std::string to_bt_bytes() const;
 
  private:
