@@ -118,7 +118,7 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   const std::size_t n = config_.sensors.size();
   std::vector<classify::SensorSets> sets(n);
   std::vector<double> filter_ms(n, 0.0), sets_ms(n, 0.0);
-  std::vector<bool> stale(n, true);
+  std::vector<uint8_t> stale(n, 1);  // not vector<bool>: written from the sensor threads
   classify::Config classify_config;
   classify_config.free_space = config_.free_space;
   classify_config.method = config_.method;
@@ -126,7 +126,7 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   auto process = [&](std::size_t i) {
     SensorSlot& slot = slots_[i];
     const sensor::Sensor& s = config_.sensors[i];
-    stale[i] = !slot.stamp || stamp - *slot.stamp > s.timeout;
+    stale[i] = !slot.stamp || stamp - *slot.stamp > s.timeout ? 1 : 0;
     if (!slot.stamp) return;
     if (!slot.rays) {
       const auto t0 = Clock::now();

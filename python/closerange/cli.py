@@ -7,6 +7,7 @@ Every user-facing error is one line on stderr and a non-zero exit, never a trace
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 NOT_BUILT = 2  # exit status of a subcommand that does not exist yet
@@ -23,7 +24,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     def warn(message: str) -> None:
         print(f"closerange run: warning: {message}", file=sys.stderr)
 
-    summary = run(args.setup, args.input, args.out, save=tuple(dict.fromkeys(args.save)), warn=warn)
+    summary = run(args.setup, args.input, args.out, save=tuple(dict.fromkeys(args.save)), warn=warn,
+                  threads=args.threads)
     print(f"closerange run: {summary['frames']} frames, {summary['warnings']} warnings, "
           f"{summary['skipped_messages']} messages skipped; results in {args.out}")
     return 0
@@ -85,6 +87,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("input", metavar="INPUT", help="ROS 2 bag folder or ROS 1 .bag")
     run.add_argument("--out", required=True, metavar="DIR")
     run.add_argument("--save", action="append", default=[], choices=["reach"], help="also write reach octrees")
+    run.add_argument("--threads", type=int, default=min(4, os.cpu_count() or 1), metavar="N",
+                     help="sensors processed in parallel (default: the cores, at most 4)")
     run.set_defaults(func=_cmd_run)
 
     demo = sub.add_parser("demo", help="simulate the paper's scenario, run it, print timings, draw figures")

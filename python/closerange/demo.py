@@ -156,7 +156,8 @@ def demo(out_dir: str | os.PathLike[str] = "out/demo", *, progress: bool = True,
             next_view[0] = result.stamp + RECORDING_PERIOD
 
     print("closerange demo: running the pipeline")
-    summary = run_module.run(setup_path, bag, out / "run", progress=progress, on_frame=on_frame)
+    summary = run_module.run(setup_path, bag, out / "run", progress=progress, on_frame=on_frame,
+                             threads=min(4, os.cpu_count() or 1))
     ran = time.perf_counter()
     records = [json.loads(line) for line in (out / "run" / "results.jsonl").read_text().splitlines()]
     if not records:

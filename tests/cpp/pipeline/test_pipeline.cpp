@@ -99,3 +99,31 @@ TEST(Pipeline, RejectsBadInputNamingIt) {
 
 }  // namespace
 }  // namespace closerange
+
+namespace closerange {
+namespace {
+
+TEST(Pipeline, ParallelSensorsGiveTheSameFrame) {
+  PipelineConfig config = camera_config();
+  sensor::Sensor second = config.sensors[0];
+  second.name = "cam2";
+  second.T_frame_sensor.translation() = Vec3(-2.0, 0.5, 1.2);
+  config.sensors.push_back(second);
+  PipelineConfig parallel_config = config;
+  parallel_config.threads = 2;
+  Pipeline serial(config), parallel(parallel_config);
+  const Eigen::VectorXd q = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(serial.robot().joint_names().size()));
+  for (Pipeline* p : {&serial, &parallel}) {
+    p->set_sensor_frame(0, 0.0, flat_image(config.sensors[0].model, 3.5f), q);
+    p->set_sensor_frame(1, 0.0, flat_image(config.sensors[1].model, 2.5f), q);
+  }
+  const FrameResult a = serial.update(0.0, q, Eigen::VectorXd::Zero(q.size()));
+  const FrameResult b = parallel.update(0.0, q, Eigen::VectorXd::Zero(q.size()));
+  EXPECT_EQ(a.fusion.obstacle, b.fusion.obstacle);
+  EXPECT_EQ(a.fusion.free, b.fusion.free);
+  EXPECT_EQ(a.fusion.measured, b.fusion.measured);
+  EXPECT_EQ(a.distance.min_distance, b.distance.min_distance);
+}
+
+}  // namespace
+}  // namespace closerange
