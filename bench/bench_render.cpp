@@ -106,20 +106,57 @@ void bench_render() {
   std::printf("render: RayCaster build, %zu triangles: median %.3f ms wall, %.3f ms CPU (50 runs)\n", triangles,
               bvh_ms.wall_ms, bvh_ms.cpu_ms);
 
-  // Self filter: the measured frame is the robot seen with noise, in front of a wall at 3 m.
+  // Self filter: each link mesh is held in its own frame (a frame at its first joint, turned);
+  // the measured frame is the robot seen with noise, in front of a wall at 3 m.
+  std::vector<Isometry3> T_base_link;  // B = the camera frame here
+  std::vector<TriangleMesh> meshes_link;
+  for (std::size_t l = 0; l < meshes.size(); ++l) {
+    Isometry3 T = Isometry3::Identity();
+    T.linear() = Eigen::AngleAxisd(0.3 * static_cast<double>(l), Vec3(1.0, 2.0, 3.0).normalized()).toRotationMatrix();
+    T.translation() = meshes[l].vertices.colwise().mean().transpose();
+    T_base_link.push_back(T);
+    meshes_link.push_back(transformed(meshes[l], T.inverse()));
+  }
   const auto robot = render::render(camera, meshes);
   std::mt19937 rng(1);
   std::normal_distribution<float> noise(0.0f, 0.005f);
   sensor::RangeImage frame{camera.width, camera.height, std::vector<float>(robot.range.value.size(), 3.0f)};
   for (std::size_t i = 0; i < frame.value.size(); ++i)
     if (!std::isnan(robot.range.value[i])) frame.value[i] = robot.range.value[i] + noise(rng);
-  const filter::SelfFilter self_filter(filter::SelfFilter::Config{0.03});
+  const Timing setup_ms = median_ms(5, [&] {
+    const filter::SelfFilter f(filter::SelfFilter::Config{0.03}, meshes_link);
+    (void)f;
+  });
+  std::printf("render: self filter construction (per-link BVHs), %zu links: median %.3f ms wall, %.3f ms CPU (5 runs)\n",
+              meshes.size(), setup_ms.wall_ms, setup_ms.cpu_ms);
+  const filter::SelfFilter self_filter(filter::SelfFilter::Config{0.03}, meshes_link);
   const Isometry3 T_base_cam = Isometry3::Identity();
   std::size_t robot_rays = 0;
   const Timing filter_ms = median_ms(50, [&] {
-    const auto labelled = self_filter.apply(meshes, camera, T_base_cam, frame);
+    const auto labelled = self_filter.apply(T_base_link, camera, T_base_cam, frame);
     robot_rays = std::count(labelled.label.begin(), labelled.label.end(), filter::RayLabel::robot);
   });
   std::printf("render: self filter 640x480, %zu triangles, %zu robot rays: median %.3f ms wall, %.3f ms CPU (50 runs)\n",
               triangles, robot_rays, filter_ms.wall_ms, filter_ms.cpu_ms);
+
+  // A laser scanner (270°, 0.25°, 1081 beams) whose plane cuts the arm, 1 m to its side.
+  const sensor::LaserScanner scanner{-135.0 * std::numbers::pi / 180.0, 0.25 * std::numbers::pi / 180.0, 1081, 0.05, 10.0};
+  Isometry3 T_base_laser = Isometry3::Identity();
+  T_base_laser.linear().col(0) = Vec3::UnitX();
+  T_base_laser.linear().col(1) = Vec3::UnitZ();
+  T_base_laser.linear().col(2) = -Vec3::UnitY();
+  T_base_laser.translation() = Vec3(-1.0, 0.3, 1.6);
+  std::vector<TriangleMesh> meshes_laser;
+  for (const auto& m : meshes) meshes_laser.push_back(transformed(m, T_base_laser.inverse()));
+  const auto scan_robot = render::render(scanner, meshes_laser);
+  sensor::RangeImage scan{scanner.count, 1, std::vector<float>(scanner.count, 4.0f)};
+  for (int i = 0; i < scanner.count; ++i)
+    if (!std::isnan(scan_robot.range.value[i])) scan.value[i] = scan_robot.range.value[i] + noise(rng);
+  std::size_t laser_robot_rays = 0;
+  const Timing laser_ms = median_ms(50, [&] {
+    const auto labelled = self_filter.apply(T_base_link, scanner, T_base_laser, scan);
+    laser_robot_rays = std::count(labelled.label.begin(), labelled.label.end(), filter::RayLabel::robot);
+  });
+  std::printf("render: self filter laser 1081 beams, %zu robot rays: median %.3f ms wall, %.3f ms CPU (50 runs)\n",
+              laser_robot_rays, laser_ms.wall_ms, laser_ms.cpu_ms);
 }

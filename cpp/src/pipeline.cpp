@@ -26,6 +26,12 @@ reach::ReachabilityGrid::Config reach_config(const PipelineConfig& config) {
   return out;
 }
 
+std::vector<TriangleMesh> link_meshes_link(const robot::RobotModel& robot) {
+  std::vector<TriangleMesh> meshes;
+  for (std::size_t link = 0; link < robot.link_names().size(); ++link) meshes.push_back(robot.collision_mesh(static_cast<int>(link)));
+  return meshes;
+}
+
 std::pair<int, int> model_size(const sensor::SensorModel& model) {
   return std::visit([](const auto& m) { return std::pair<int, int>(m.width_rays(), m.height_rays()); }, model);
 }
@@ -37,7 +43,7 @@ Pipeline::Pipeline(PipelineConfig config)
       robot_(config_.robot),
       lattice_(config_.resolution, config_.bounds),
       reach_(reach_config(config_)),
-      self_filter_(filter::SelfFilter::Config{config_.padding}) {
+      self_filter_(filter::SelfFilter::Config{config_.padding}, link_meshes_link(robot_)) {
   if (!(config_.horizon > 0.0)) throw std::invalid_argument("close_range.horizon: must be positive");
   if (!(config_.sample_spacing > 0.0)) throw std::invalid_argument("robot.sample_spacing: must be positive");
   for (const auto& s : config_.sensors) {
@@ -131,7 +137,7 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
       const robot::RobotState capture_state = robot_.state(slot.q_capture);
       slot.T_base_sensor = capture_state.T_base_link[sensor_link_[i]] * s.T_frame_sensor;
       slot.rays = std::make_shared<const filter::LabelledRays>(self_filter_.apply(
-          robot_.collision_meshes_base(capture_state), s.model, slot.T_base_sensor, slot.range, config_.floor));
+          capture_state.T_base_link, s.model, slot.T_base_sensor, slot.range, config_.floor));
       filter_ms[i] = ms_since(t0);
     }
     if (stale[i]) return;

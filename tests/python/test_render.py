@@ -82,8 +82,10 @@ def test_self_filter_labels_and_contract():
     frame[24, 33] = 1.76   # 4 cm in front
     frame[0, 0] = np.nan
     frame[0, 1] = 0.3      # too close: moved to range_min
-    sf = cr.SelfFilter(0.03)
-    rng, labels = sf.apply(robot, cam, np.eye(4), frame)
+    sf = cr.SelfFilter(robot, 0.03)
+    assert sf.link_count == 1
+    poses = [np.eye(4)]
+    rng, labels = sf.apply(poses, cam, np.eye(4), frame)
     assert labels.dtype == np.uint8 and labels.shape == (49, 65)
     assert labels[24, 32] == int(cr.RayLabel.robot)
     assert labels[24, 33] == int(cr.RayLabel.obstacle)
@@ -91,17 +93,27 @@ def test_self_filter_labels_and_contract():
     assert labels[0, 1] == int(cr.RayLabel.obstacle) and rng[0, 1] == np.float32(0.5)
     assert labels[10, 10] == int(cr.RayLabel.obstacle)
     # Floor: the camera looking along B's z; a floor plane at z = 3.98 in B makes the wall floor.
-    _, labels_floor = sf.apply(robot, cam, np.eye(4), frame, floor=(3.98, 0.05))
+    _, labels_floor = sf.apply(poses, cam, np.eye(4), frame, floor=(3.98, 0.05))
     assert labels_floor[10, 10] == int(cr.RayLabel.floor)
     assert labels_floor[24, 32] == int(cr.RayLabel.robot)
     with pytest.raises(ValueError, match="differs"):
-        sf.apply(robot, cam, np.eye(4), frame[:, :10])
+        sf.apply(poses, cam, np.eye(4), frame[:, :10])
     with pytest.raises(ValueError, match="T_base_sensor"):
-        sf.apply(robot, cam, np.zeros((4, 4)), frame)
+        sf.apply(poses, cam, np.zeros((4, 4)), frame)
+    with pytest.raises(ValueError, match=r"T_base_link\[0\]"):
+        sf.apply([np.zeros((4, 4))], cam, np.eye(4), frame)
+    with pytest.raises(ValueError, match="T_base_link has 2"):
+        sf.apply(poses * 2, cam, np.eye(4), frame)
     with pytest.raises(TypeError):
-        sf.apply(robot, cam, np.eye(3), frame)
+        sf.apply(poses, cam, np.eye(3), frame)
     with pytest.raises(ValueError, match="padding"):
-        cr.SelfFilter(-1.0)
+        cr.SelfFilter(robot, -1.0)
+    # The link mesh held in its own frame: moving the link moves what is robot.
+    T = np.eye(4)
+    T[0, 3] = 1.0
+    moved = [(v - T[:3, 3], f) for v, f in robot]
+    _, labels_moved = cr.SelfFilter(moved, 0.03).apply([T], cam, np.eye(4), frame)
+    assert (labels_moved == labels).all()
 
 
 def test_self_filter_laser_and_lidar_models():
@@ -109,11 +121,11 @@ def test_self_filter_laser_and_lidar_models():
     scanner = cr.LaserScanner(-math.pi / 2, math.radians(1.0), 181, 0.05, 8.0)
     scan = np.full((1, 181), 3.0, np.float32)
     scan[0, 90] = 0.52
-    _, labels = cr.SelfFilter(0.03).apply(robot, scanner, np.eye(4), scan)
+    _, labels = cr.SelfFilter(robot, 0.03).apply([np.eye(4)], scanner, np.eye(4), scan)
     assert labels[0, 90] == int(cr.RayLabel.robot) and labels[0, 0] == int(cr.RayLabel.obstacle)
     lidar = cr.Lidar(-math.pi, math.radians(2), 180, math.radians(-15), math.radians(2), 16, 0.2, 10.0)
     frame, _ = cr.render(lidar, robot)
     frame = np.where(np.isnan(frame), np.float32(5.0), frame)
-    _, labels = cr.SelfFilter(0.03).apply(robot, lidar, np.eye(4), frame)
+    _, labels = cr.SelfFilter(robot, 0.03).apply([np.eye(4)], lidar, np.eye(4), frame)
     assert (labels == int(cr.RayLabel.robot)).sum() > 5
     assert (labels == int(cr.RayLabel.obstacle)).sum() > 2000

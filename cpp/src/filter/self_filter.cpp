@@ -2,6 +2,7 @@
 #include <closerange/render/render.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -16,7 +17,23 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
 constexpr double kGridTolerance = 1e-6;  // px or beams: slack when mapping a footprint to ray indices
 constexpr double kBoxSlack = 1e-9;        // m: added to the inflated boxes against rounding
-constexpr double kShortcutSlack = 1e-5;   // m: the rendered-hit shortcut (float depth) keeps this margin
+constexpr double kAnchorSlack = 1e-9;     // m: kept from the padding when a point is accepted by its anchor
+
+//! Where a box (sensor frame) may be seen: up to three ray rectangles (columns wrap around for
+//! scanners) and the interval of values there.
+struct Footprint {
+  struct Rect {
+    int u0, u1, v0, v1;  // inclusive
+  };
+  std::array<Rect, 3> rects{};
+  int count = 0;
+  double lo = 0.0, hi = 0.0;
+  double area = 0.0;  // rays covered; 0 when nothing to stamp
+  void add(int u0, int u1, int v0, int v1) {
+    rects[count++] = Rect{u0, u1, v0, v1};
+    area += static_cast<double>(u1 - u0 + 1) * (v1 - v0 + 1);
+  }
+};
 
 //! Conservative virtual range image of the padded robot: per tile, [near, far] of every value a
 //! measurement within the padding can take there. Tiles are tile × tile rays.
@@ -39,40 +56,37 @@ struct CandidateGrid {
         far[i] = std::max(far[i], hi);
       }
   }
-  bool contains(int u, int v, double value) const {
-    const std::size_t i = static_cast<std::size_t>(v / tile) * tiles_u + u / tile;
-    return value >= near[i] && value <= far[i];
+  void stamp(const Footprint& f) {
+    for (int k = 0; k < f.count; ++k) stamp(f.rects[k].u0, f.rects[k].u1, f.rects[k].v0, f.rects[k].v1, f.lo, f.hi);
   }
 };
 
 int floor_index(double x) { return static_cast<int>(std::floor(std::clamp(x, -1e9, 1e9))); }
 int ceil_index(double x) { return static_cast<int>(std::ceil(std::clamp(x, -1e9, 1e9))); }
 
-//! Footprint of a box (sensor frame) on a camera: pixel rectangle and z-depth interval, for points
-//! of the box with z >= z_clip (every valid measurement has z >= z_clip). Returns the pixel area
-//! (0 when nothing to stamp) and stamps when `stamp` is set.
-double camera_footprint(const sensor::DepthCamera& camera, const Vec3& lo, const Vec3& hi, double z_clip,
-                        CandidateGrid* grid) {
-  if (hi.z() < z_clip) return 0.0;
+//! Footprint of a box on a camera: pixel rectangle and z-depth interval, for points of the box
+//! with z >= z_clip (every valid measurement has z >= z_clip).
+Footprint camera_footprint(const sensor::DepthCamera& camera, const Vec3& lo, const Vec3& hi, double z_clip) {
+  Footprint out;
+  if (hi.z() < z_clip) return out;
   const double z0 = std::max(lo.z(), z_clip), z1 = hi.z();
-  double umin = kInf, umax = -kInf, vmin = kInf, vmax = -kInf;
-  for (double z : {z0, z1})
-    for (double x : {lo.x(), hi.x()})
-      for (double y : {lo.y(), hi.y()}) {
-        // u is linear-fractional in the point: its extremes over the box are at corners.
-        const double u = camera.fx * x / z + camera.cx, v = camera.fy * y / z + camera.cy;
-        umin = std::min(umin, u);
-        umax = std::max(umax, u);
-        vmin = std::min(vmin, v);
-        vmax = std::max(vmax, v);
-      }
+  // u is linear-fractional in the point: its extremes over the box are at corners.
+  const double iz0 = 1.0 / z0, iz1 = 1.0 / z1;
+  const double xa = lo.x() * iz0, xb = lo.x() * iz1, xc = hi.x() * iz0, xd = hi.x() * iz1;
+  const double ya = lo.y() * iz0, yb = lo.y() * iz1, yc = hi.y() * iz0, yd = hi.y() * iz1;
+  const double umin = camera.fx * std::min(std::min(xa, xb), std::min(xc, xd)) + camera.cx;
+  const double umax = camera.fx * std::max(std::max(xa, xb), std::max(xc, xd)) + camera.cx;
+  const double vmin = camera.fy * std::min(std::min(ya, yb), std::min(yc, yd)) + camera.cy;
+  const double vmax = camera.fy * std::max(std::max(ya, yb), std::max(yc, yd)) + camera.cy;
   const int u0 = std::max(0, ceil_index(umin - kGridTolerance));
   const int u1 = std::min(camera.width - 1, floor_index(umax + kGridTolerance));
   const int v0 = std::max(0, ceil_index(vmin - kGridTolerance));
   const int v1 = std::min(camera.height - 1, floor_index(vmax + kGridTolerance));
-  if (u0 > u1 || v0 > v1) return 0.0;
-  if (grid) grid->stamp(u0, u1, v0, v1, z0, z1);
-  return static_cast<double>(u1 - u0 + 1) * (v1 - v0 + 1);
+  if (u0 > u1 || v0 > v1) return out;
+  out.add(u0, u1, v0, v1);
+  out.lo = z0;
+  out.hi = z1;
+  return out;
 }
 
 //! Azimuth interval [a_lo, a_hi] of a box about the z axis; false when it spans the full turn.
@@ -113,23 +127,22 @@ void distance_interval(const Vec3& lo, const Vec3& hi, double& d_lo, double& d_h
   d_hi = lo.cwiseAbs().cwiseMax(hi.cwiseAbs()).norm();
 }
 
-double laser_footprint(const sensor::LaserScanner& scanner, const Vec3& lo, const Vec3& hi, CandidateGrid* grid) {
-  if (lo.z() > 0.0 || hi.z() < 0.0) return 0.0;  // laser points lie in the plane z = 0
-  double a_lo = 0.0, a_hi = 0.0, d_lo = 0.0, d_hi = 0.0;
+Footprint laser_footprint(const sensor::LaserScanner& scanner, const Vec3& lo, const Vec3& hi) {
+  Footprint out;
+  if (lo.z() > 0.0 || hi.z() < 0.0) return out;  // laser points lie in the plane z = 0
+  double a_lo = 0.0, a_hi = 0.0;
   const bool full = !azimuth_interval(lo, hi, a_lo, a_hi);
-  distance_interval(lo, hi, d_lo, d_hi);
-  double area = 0.0;
-  for_columns(scanner.angle_min, scanner.angle_increment, scanner.count, full, a_lo, a_hi, [&](int c0, int c1) {
-    area += c1 - c0 + 1;
-    if (grid) grid->stamp(c0, c1, 0, 0, d_lo, d_hi);
-  });
-  return area;
+  distance_interval(lo, hi, out.lo, out.hi);
+  for_columns(scanner.angle_min, scanner.angle_increment, scanner.count, full, a_lo, a_hi,
+              [&](int c0, int c1) { out.add(c0, c1, 0, 0); });
+  return out;
 }
 
-double lidar_footprint(const sensor::Lidar& lidar, const Vec3& lo, const Vec3& hi, CandidateGrid* grid) {
-  double a_lo = 0.0, a_hi = 0.0, d_lo = 0.0, d_hi = 0.0;
+Footprint lidar_footprint(const sensor::Lidar& lidar, const Vec3& lo, const Vec3& hi) {
+  Footprint out;
+  double a_lo = 0.0, a_hi = 0.0;
   const bool full = !azimuth_interval(lo, hi, a_lo, a_hi);
-  distance_interval(lo, hi, d_lo, d_hi);
+  distance_interval(lo, hi, out.lo, out.hi);
   // Elevation atan2(z, ρ) is monotone in z and, for fixed z, in ρ: extremes at ρ_min or ρ_max.
   const double rho_min = Eigen::Vector2d(std::max({lo.x(), -hi.x(), 0.0}), std::max({lo.y(), -hi.y(), 0.0})).norm();
   const double rho_max = Eigen::Vector2d(std::max(std::abs(lo.x()), std::abs(hi.x())),
@@ -140,19 +153,66 @@ double lidar_footprint(const sensor::Lidar& lidar, const Vec3& lo, const Vec3& h
   const int r0 = std::max(0, ceil_index((e_lo - lidar.elevation_min) / lidar.elevation_increment - kGridTolerance));
   const int r1 = std::min(lidar.elevation_count - 1,
                           floor_index((e_hi - lidar.elevation_min) / lidar.elevation_increment + kGridTolerance));
-  if (r0 > r1) return 0.0;
-  double area = 0.0;
-  for_columns(lidar.azimuth_min, lidar.azimuth_increment, lidar.azimuth_count, full, a_lo, a_hi, [&](int c0, int c1) {
-    area += static_cast<double>(c1 - c0 + 1) * (r1 - r0 + 1);
-    if (grid) grid->stamp(c0, c1, r0, r1, d_lo, d_hi);
-  });
-  return area;
+  if (r0 > r1) return out;
+  for_columns(lidar.azimuth_min, lidar.azimuth_increment, lidar.azimuth_count, full, a_lo, a_hi,
+              [&](int c0, int c1) { out.add(c0, c1, r0, r1); });
+  return out;
 }
 
+//! The rays of a model from per-column and per-row tables: the same values as model.ray(u, v).
+struct RayTable {
+  std::vector<double> col_x, col_y, row_x, row_z;  // camera: col_x, row_x(=y); scanners: cos/sin
+  int kind = 0;                                    // 0 camera, 1 laser, 2 lidar
+  explicit RayTable(const sensor::DepthCamera& c) : kind(0) {
+    col_x.resize(c.width);
+    row_x.resize(c.height);
+    for (int u = 0; u < c.width; ++u) col_x[u] = (u - c.cx) / c.fx;
+    for (int v = 0; v < c.height; ++v) row_x[v] = (v - c.cy) / c.fy;
+  }
+  explicit RayTable(const sensor::LaserScanner& l) : kind(1) {
+    col_x.resize(l.count);
+    col_y.resize(l.count);
+    for (int u = 0; u < l.count; ++u) {
+      const double a = l.angle_min + u * l.angle_increment;
+      col_x[u] = std::cos(a);
+      col_y[u] = std::sin(a);
+    }
+  }
+  explicit RayTable(const sensor::Lidar& l) : kind(2) {
+    col_x.resize(l.azimuth_count);
+    col_y.resize(l.azimuth_count);
+    row_x.resize(l.elevation_count);
+    row_z.resize(l.elevation_count);
+    for (int u = 0; u < l.azimuth_count; ++u) {
+      const double a = l.azimuth_min + u * l.azimuth_increment;
+      col_x[u] = std::cos(a);
+      col_y[u] = std::sin(a);
+    }
+    for (int v = 0; v < l.elevation_count; ++v) {
+      const double e = l.elevation_min + v * l.elevation_increment;
+      row_x[v] = std::cos(e);
+      row_z[v] = std::sin(e);
+    }
+  }
+  Vec3 ray(int u, int v) const {
+    if (kind == 0) return Vec3(col_x[u], row_x[v], 1.0);
+    if (kind == 1) return Vec3(col_x[u], col_y[u], 0.0);
+    return Vec3(row_x[v] * col_x[u], row_x[v] * col_y[u], row_z[v]);
+  }
+};
+
+//! A link placed in the sensor frame for one frame.
+struct PlacedLink {
+  const SelfFilter::Link* link;
+  Isometry3 T_link_sensor;
+  Vec3 centre_sensor;
+  double reach_squared;  // (radius + padding)²
+};
+
 template <class Model>
-LabelledRays apply_model(const Model& model, double padding, const std::vector<TriangleMesh>& meshes_base,
-                         const Isometry3& T_base_sensor, const sensor::RangeImage& range,
-                         const std::optional<Floor>& floor) {
+LabelledRays apply_model(const Model& model, double padding, const std::vector<SelfFilter::Link>& links,
+                         const std::vector<Isometry3>& T_base_link, const Isometry3& T_base_sensor,
+                         const sensor::RangeImage& range, const std::optional<Floor>& floor) {
   constexpr bool kCamera = std::is_same_v<Model, sensor::DepthCamera>;
   const int width = model.width_rays(), height = model.height_rays();
   if (range.width != width || range.height != height ||
@@ -166,95 +226,165 @@ LabelledRays apply_model(const Model& model, double padding, const std::vector<T
   LabelledRays out;
   out.range = range;
   out.label.assign(n, RayLabel::none);
+  const RayTable rays(model);
 
-  // Valid measurements: finite, within range max; cameras > 0, scanners >= 0.
-  double value_min = kInf;
-  std::vector<uint8_t> valid(n, 0);
+  // Pass 1, every ray: valid measurements (finite, within range max; cameras > 0, scanners >= 0)
+  // are obstacle; too-close values move to range_min.
+  const double value_max = model.range_max, range_min = model.range_min;
+  const float range_min_f = static_cast<float>(range_min), nan_f = std::numeric_limits<float>::quiet_NaN();
+  const float* in = range.value.data();
+  float* value_out = out.range.value.data();
+  RayLabel* label_out = out.label.data();
+  float value_min_f = std::numeric_limits<float>::infinity();
   for (std::size_t i = 0; i < n; ++i) {
-    const double m = range.value[i];
-    const bool ok = std::isfinite(m) && m <= model.range_max && (kCamera ? m > 0.0 : m >= 0.0);
-    valid[i] = ok;
-    if (ok) value_min = std::min(value_min, m);
-    else out.range.value[i] = std::numeric_limits<float>::quiet_NaN();
+    const float m = in[i];
+    const bool ok = (kCamera ? m > 0.0f : m >= 0.0f) && m < std::numeric_limits<float>::infinity() &&
+                    static_cast<double>(m) <= value_max;
+    label_out[i] = ok ? RayLabel::obstacle : RayLabel::none;
+    value_out[i] = ok ? (static_cast<double>(m) < range_min ? range_min_f : m) : nan_f;
+    value_min_f = ok && m < value_min_f ? m : value_min_f;
   }
+  const double value_min = value_min_f == std::numeric_limits<float>::infinity() ? kInf : value_min_f;
+  // Floor: a valid measured point less than `margin` above the plane (tested before the move to range_min).
+  if (floor && value_min < kInf) {
+    const Eigen::RowVector3d base_z = T_base_sensor.linear().row(2);
+    const double below = floor->z + floor->margin - T_base_sensor.translation().z();
+    for (int v = 0; v < height; ++v)
+      for (int u = 0; u < width; ++u) {
+        const std::size_t i = static_cast<std::size_t>(v) * width + u;
+        if (label_out[i] == RayLabel::none) continue;
+        if (base_z.dot(static_cast<double>(in[i]) * rays.ray(u, v)) < below) label_out[i] = RayLabel::floor;
+      }
+  }
+  if (value_min == kInf) return out;
 
-  std::vector<TriangleMesh> meshes_sensor;
-  meshes_sensor.reserve(meshes_base.size());
+  // Links in the sensor frame; the virtual range image of the padded robot: per link a cut through
+  // its BVH, boxes inflated by the padding, as sensor-frame boxes (exact bounds of the moved box).
   const Isometry3 T_sensor_base = T_base_sensor.inverse();
-  for (const auto& mesh : meshes_base) meshes_sensor.push_back(transformed(mesh, T_sensor_base));
-
-  const render::RayCaster caster(meshes_sensor);
-  std::optional<CandidateGrid> grid;
-  std::optional<render::Rendering> rendering;
-  if (caster.triangle_count() > 0 && value_min < kInf) {
-    grid.emplace(width, height, kCamera ? 8 : 1);
-    // Virtual range image of the padded robot: a cut through the BVH, boxes inflated by the padding.
-    const auto& nodes = caster.nodes();
-    const double inflate = padding + kBoxSlack;
-    const double max_area = kCamera ? 1024.0 : 16.0;
-    std::vector<int32_t> stack{0};
+  const double inflate = padding + kBoxSlack;
+  const double max_area = kCamera ? 1024.0 : 16.0;
+  CandidateGrid grid(width, height, kCamera ? 8 : 1);
+  std::vector<PlacedLink> placed;
+  std::vector<int32_t> stack;
+  for (std::size_t l = 0; l < links.size(); ++l) {
+    const SelfFilter::Link& link = links[l];
+    if (link.radius < 0.0) continue;
+    const Isometry3 T_sensor_link = T_sensor_base * T_base_link[l];
+    const Eigen::Matrix3d R = T_sensor_link.linear(), R_abs = R.cwiseAbs();
+    const auto& nodes = link.bvh.nodes();
+    bool seen = false;
+    stack.assign(1, 0);
     while (!stack.empty()) {
       const auto& node = nodes[stack.back()];
       stack.pop_back();
-      const Vec3 lo = node.lo.array() - inflate, hi = node.hi.array() + inflate;
-      auto footprint = [&](CandidateGrid* g) {
-        if constexpr (kCamera) return camera_footprint(model, lo, hi, value_min, g);
-        else if constexpr (std::is_same_v<Model, sensor::LaserScanner>) return laser_footprint(model, lo, hi, g);
-        else return lidar_footprint(model, lo, hi, g);
-      };
-      const double area = footprint(nullptr);
-      if (area == 0.0) continue;
-      if (node.count == 0 && area > max_area) {
+      const Vec3 centre = T_sensor_link * (0.5 * (node.lo + node.hi));
+      const Vec3 half = R_abs * (0.5 * (node.hi - node.lo)) + Vec3::Constant(inflate);
+      const Vec3 lo = centre - half, hi = centre + half;
+      Footprint f;
+      if constexpr (kCamera) f = camera_footprint(model, lo, hi, value_min);
+      else if constexpr (std::is_same_v<Model, sensor::LaserScanner>) f = laser_footprint(model, lo, hi);
+      else f = lidar_footprint(model, lo, hi);
+      if (f.area == 0.0) continue;
+      seen = true;
+      if (node.count == 0 && f.area > max_area) {
         stack.push_back(node.first);
         stack.push_back(node.first + 1);
       } else {
-        footprint(&*grid);
+        grid.stamp(f);
       }
     }
-    if constexpr (kCamera) rendering = render::render(model, meshes_sensor);
-    else rendering = render::render(model, caster);
+    if (!seen) continue;  // no ray can hold a point within the padding of this link
+    const double reach = link.radius + padding + kBoxSlack;
+    placed.push_back(PlacedLink{&link, T_sensor_link.inverse(), T_sensor_link * link.centre, reach * reach});
   }
+  if (placed.empty()) return out;
 
-  const double range_min = model.range_min;
-  for (int v = 0; v < height; ++v)
-    for (int u = 0; u < width; ++u) {
-      const std::size_t i = static_cast<std::size_t>(v) * width + u;
-      if (!valid[i]) continue;
-      const double m = range.value[i];
-      const Vec3 ray = model.ray(u, v);
-      const Vec3 p_sensor = m * ray;
-      RayLabel label = RayLabel::obstacle;
-      if (grid && grid->contains(u, v, m)) {
-        const double rendered = rendering->range.value[i];
-        // The rendered hit is a robot point on the same ray: within the padding -> robot at once.
-        if (std::isfinite(rendered) && std::abs(m - rendered) * ray.norm() <= padding - kShortcutSlack) {
-          label = RayLabel::robot;
-        } else if (caster.closest(p_sensor, padding)) {
-          label = RayLabel::robot;
+  // Pass 2, candidate rays only (tile by tile): robot iff some triangle lies within the padding.
+  // Neighbouring rays are tested first against the last robot point found (the anchor, at a known
+  // distance d from a triangle: a point within padding − d of it is within the padding of that
+  // triangle), then against the anchor's triangle, then by a search of the links' BVHs.
+  const int np = static_cast<int>(placed.size());
+  int hint_link = 0;
+  int32_t hint_triangle = -1;
+  Vec3 anchor = Vec3::Constant(kInf);
+  double anchor_slack_squared = -1.0;
+  auto is_robot = [&](const Vec3& p_sensor) {
+    if ((p_sensor - anchor).squaredNorm() <= anchor_slack_squared) return true;
+    for (int k = 0; k < np; ++k) {
+      const int l = (hint_link + k) % np;
+      const PlacedLink& link = placed[l];
+      if ((p_sensor - link.centre_sensor).squaredNorm() > link.reach_squared) continue;
+      double d2 = 0.0;
+      const int32_t t = link.link->bvh.find_within(link.T_link_sensor * p_sensor, padding,
+                                                   l == hint_link ? hint_triangle : -1, &d2);
+      if (t >= 0) {
+        hint_link = l;
+        hint_triangle = t;
+        anchor = p_sensor;
+        const double slack = padding - std::sqrt(d2) - kAnchorSlack;
+        anchor_slack_squared = slack > 0.0 ? slack * slack : -1.0;
+        return true;
+      }
+    }
+    return false;
+  };
+  for (int tv = 0; tv < grid.tiles_v; ++tv)
+    for (int tu = 0; tu < grid.tiles_u; ++tu) {
+      const std::size_t tile = static_cast<std::size_t>(tv) * grid.tiles_u + tu;
+      const double near = grid.near[tile], far = grid.far[tile];
+      if (!(near <= far)) continue;
+      const int v_end = std::min(height, (tv + 1) * grid.tile), u_end = std::min(width, (tu + 1) * grid.tile);
+      for (int v = tv * grid.tile; v < v_end; ++v)
+        for (int u = tu * grid.tile; u < u_end; ++u) {
+          const std::size_t i = static_cast<std::size_t>(v) * width + u;
+          if (label_out[i] == RayLabel::none) continue;
+          const double m = in[i];
+          if (m < near || m > far) continue;
+          if (is_robot(m * rays.ray(u, v))) label_out[i] = RayLabel::robot;
         }
-      }
-      if (label != RayLabel::robot && floor && (T_base_sensor * p_sensor).z() < floor->z + floor->margin) {
-        label = RayLabel::floor;
-      }
-      out.label[i] = label;
-      if (m < range_min) out.range.value[i] = static_cast<float>(range_min);
     }
   return out;
 }
 
 }  // namespace
 
-SelfFilter::SelfFilter(const Config& config) : config_(config) {
+SelfFilter::SelfFilter(const Config& config, std::vector<TriangleMesh> link_meshes_link) : config_(config) {
   if (!(std::isfinite(config.padding) && config.padding >= 0.0)) {
     throw std::invalid_argument("self filter: padding must be finite and >= 0, got " + std::to_string(config.padding));
   }
+  links_.reserve(link_meshes_link.size());
+  for (std::size_t l = 0; l < link_meshes_link.size(); ++l) {
+    const TriangleMesh& mesh = link_meshes_link[l];
+    std::optional<render::RayCaster> bvh;
+    try {
+      bvh.emplace(std::vector<TriangleMesh>{mesh});
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument("self filter: link " + std::to_string(l) + ": " + e.what());
+    }
+    Link link{std::move(*bvh), Vec3::Zero(), -1.0};
+    if (!link.bvh.nodes().empty()) {
+      const auto& root = link.bvh.nodes()[0];
+      link.centre = 0.5 * (root.lo + root.hi);
+      double r2 = 0.0;
+      for (Eigen::Index f = 0; f < mesh.faces.rows(); ++f)
+        for (int k = 0; k < 3; ++k)
+          r2 = std::max(r2, (mesh.vertices.row(mesh.faces(f, k)).transpose() - link.centre).squaredNorm());
+      link.radius = std::sqrt(r2);
+    }
+    links_.push_back(std::move(link));
+  }
 }
 
-LabelledRays SelfFilter::apply(const std::vector<TriangleMesh>& meshes_base, const sensor::SensorModel& model,
+LabelledRays SelfFilter::apply(const std::vector<Isometry3>& T_base_link, const sensor::SensorModel& model,
                                const Isometry3& T_base_sensor, const sensor::RangeImage& range,
                                const std::optional<Floor>& floor) const {
+  if (T_base_link.size() != links_.size()) {
+    throw std::invalid_argument("self filter: T_base_link has " + std::to_string(T_base_link.size()) +
+                                " poses, the filter has " + std::to_string(links_.size()) + " links");
+  }
   return std::visit(
-      [&](const auto& m) { return apply_model(m, config_.padding, meshes_base, T_base_sensor, range, floor); }, model);
+      [&](const auto& m) { return apply_model(m, config_.padding, links_, T_base_link, T_base_sensor, range, floor); },
+      model);
 }
 
 }  // namespace closerange::filter

@@ -277,6 +277,41 @@ std::optional<Closest> RayCaster::closest(const Vec3& point, double max_distance
   return Closest{std::sqrt(best), best_point, mesh_of_[best_index], face_of_[best_index]};
 }
 
+int32_t RayCaster::find_within(const Vec3& point, double max_distance, int32_t hint, double* distance_squared) const {
+  if (nodes_.empty() || !(max_distance >= 0.0)) return -1;
+  const double r2 = max_distance * max_distance;
+  auto within = [&](int32_t i) {
+    const double d2 = point_triangle_distance_squared(point, v0_[i], v0_[i] + e1_[i], v0_[i] + e2_[i]);
+    if (d2 > r2) return false;
+    if (distance_squared) *distance_squared = d2;
+    return true;
+  };
+  if (hint >= 0 && hint < static_cast<int32_t>(v0_.size()) && within(hint)) return hint;
+  if (box_distance_squared(nodes_[0], point) > r2) return -1;
+  std::array<int32_t, kStackSize> stack;
+  int top = 0;
+  stack[top++] = 0;
+  while (top > 0) {
+    const Node& node = nodes_[stack[--top]];
+    if (node.count > 0) {
+      for (int32_t i = node.first; i < node.first + node.count; ++i)
+        if (i != hint && within(i)) return i;
+      continue;
+    }
+    const int32_t a = node.first, b = node.first + 1;
+    const double da = box_distance_squared(nodes_[a], point);
+    const double db = box_distance_squared(nodes_[b], point);
+    if (da <= db) {
+      if (db <= r2) stack[top++] = b;
+      if (da <= r2) stack[top++] = a;
+    } else {
+      if (da <= r2) stack[top++] = a;
+      if (db <= r2) stack[top++] = b;
+    }
+  }
+  return -1;
+}
+
 double point_triangle_distance_squared(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c, Vec3* closest) {
   // Ericson, Real-Time Collision Detection, ClosestPtPointTriangle: Voronoi regions of the triangle.
   const Vec3 ab = b - a, ac = c - a, ap = p - a;

@@ -36,12 +36,26 @@ Vec3 ray_point(const Model& model, int u, int v, double value) {
   return value * (std::is_same_v<Model, DepthCamera> ? ray : ray.normalized());
 }
 
+std::vector<Isometry3> identity_poses(std::size_t n) { return std::vector<Isometry3>(n, Isometry3::Identity()); }
+
 //! Checks every valid ray against the brute-force oracle; returns how many rays are robot.
+//! The filter holds each mesh in a link frame at a random pose (seeded), T_base_link of the frame.
 template <class Model>
 int check_against_oracle(const Model& model, const std::vector<TriangleMesh>& meshes_base, const Isometry3& T_base_sensor,
                          const RangeImage& frame, double padding) {
-  const SelfFilter filter(SelfFilter::Config{padding});
-  const auto out = filter.apply(meshes_base, model, T_base_sensor, frame);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  std::vector<Isometry3> T_base_link;
+  std::vector<TriangleMesh> meshes_link;
+  for (const auto& mesh : meshes_base) {
+    Isometry3 T = Isometry3::Identity();
+    T.linear() = Eigen::Quaterniond(unit(rng), unit(rng), unit(rng), unit(rng)).normalized().toRotationMatrix();
+    T.translation() = Vec3(unit(rng), unit(rng), unit(rng));
+    T_base_link.push_back(T);
+    meshes_link.push_back(transformed(mesh, T.inverse()));
+  }
+  const SelfFilter filter(SelfFilter::Config{padding}, meshes_link);
+  const auto out = filter.apply(T_base_link, model, T_base_sensor, frame);
   int robot = 0;
   for (int v = 0; v < frame.height; ++v)
     for (int u = 0; u < frame.width; ++u) {
@@ -64,12 +78,12 @@ TEST(SelfFilter, BoxRobotPointsAtKnownDistances) {
   // A box robot [-0.2, 0.2]² × [1.8, 2.2] before a camera at the origin of B.
   const std::vector<TriangleMesh> robot{test::box_mesh(Vec3(-0.2, -0.2, 1.8), Vec3(0.2, 0.2, 2.2))};
   const auto camera = DepthCamera::from_fov(65, 49, 60.0 * kDeg, 45.0 * kDeg, 0.5, 7.0);  // pixel (32, 24) on the axis
-  const SelfFilter filter(SelfFilter::Config{0.03});
+  const SelfFilter filter(SelfFilter::Config{0.03}, robot);
   RangeImage frame{65, 49, std::vector<float>(65 * 49, 4.0f)};  // a wall at z = 4 behind
   const std::size_t centre = 24 * 65 + 32;
   auto label_at = [&](float value) {
     frame.value[centre] = value;
-    return filter.apply(robot, camera, Isometry3::Identity(), frame).label[centre];
+    return filter.apply(identity_poses(robot.size()), camera, Isometry3::Identity(), frame).label[centre];
   };
   EXPECT_EQ(label_at(1.8f), RayLabel::robot);    // on the surface
   EXPECT_EQ(label_at(1.78f), RayLabel::robot);   // 2 cm in front: within the padding
@@ -92,15 +106,15 @@ TEST(SelfFilter, GrazingRayHittingAWallBehindIsObstacle) {
   ASSERT_GT(ray.x() * 1.8, 0.2);   // the ray misses the box...
   ASSERT_LT(ray.x() * 1.8, 0.21);  // ...but passes within the padding of its front edge
   RangeImage frame{321, 241, std::vector<float>(321 * 241, 4.0f)};
-  const SelfFilter filter(SelfFilter::Config{0.03});
+  const SelfFilter filter(SelfFilter::Config{0.03}, robot);
   const std::size_t i = static_cast<std::size_t>(v) * 321 + u;
-  EXPECT_EQ(filter.apply(robot, camera, Isometry3::Identity(), frame).label[i], RayLabel::obstacle);
+  EXPECT_EQ(filter.apply(identity_poses(robot.size()), camera, Isometry3::Identity(), frame).label[i], RayLabel::obstacle);
   frame.value[i] = 1.9f;  // a point beside the box's side, within the padding: robot
   ASSERT_LT(1.9 * ray.x() - 0.2, 0.03);
-  EXPECT_EQ(filter.apply(robot, camera, Isometry3::Identity(), frame).label[i], RayLabel::robot);
+  EXPECT_EQ(filter.apply(identity_poses(robot.size()), camera, Isometry3::Identity(), frame).label[i], RayLabel::robot);
   frame.value[i] = 2.5f;  // behind the box, beside its back edge by more than the padding
   ASSERT_GT(std::hypot(2.5 * ray.x() - 0.2, 2.5 - 2.2), 0.03);
-  EXPECT_EQ(filter.apply(robot, camera, Isometry3::Identity(), frame).label[i], RayLabel::obstacle);
+  EXPECT_EQ(filter.apply(identity_poses(robot.size()), camera, Isometry3::Identity(), frame).label[i], RayLabel::obstacle);
 }
 
 TEST(SelfFilter, CandidatesNeverMissARobotPointVersusOracle) {
@@ -145,8 +159,8 @@ TEST(SelfFilter, LaserTooCloseReturns) {
   frame.value[0] = 0.01f;    // too close at -90°: (0, -0.01, 0), 0.02 from the box, beyond the padding
   frame.value[180] = 0.0f;   // a zero return: too close, at the origin
   frame.value[10] = kNaNf;
-  const SelfFilter filter(SelfFilter::Config{0.015});
-  const auto out = filter.apply(robot, scanner, Isometry3::Identity(), frame);
+  const SelfFilter filter(SelfFilter::Config{0.015}, robot);
+  const auto out = filter.apply(identity_poses(robot.size()), scanner, Isometry3::Identity(), frame);
   EXPECT_EQ(out.label[90], RayLabel::robot);
   EXPECT_FLOAT_EQ(out.range.value[90], 0.05f);
   EXPECT_EQ(out.label[0], RayLabel::obstacle);
@@ -197,14 +211,14 @@ TEST(SelfFilter, FloorLabelling) {
   const std::size_t on_robot = 20 * 41 + 20 + static_cast<std::size_t>(std::lround(0.2 / 0.5 * camera.fx));
   frame.value[on_robot] = 0.5f;  // the box's top face
   frame.value[0] = 0.9f;         // 10 cm above the floor: obstacle
-  const SelfFilter filter(SelfFilter::Config{0.03});
-  const auto out = filter.apply(robot, camera, T_base_cam, frame, Floor{0.0, 0.05});
+  const SelfFilter filter(SelfFilter::Config{0.03}, robot);
+  const auto out = filter.apply(identity_poses(robot.size()), camera, T_base_cam, frame, Floor{0.0, 0.05});
   EXPECT_EQ(out.label[centre], RayLabel::floor);
   EXPECT_EQ(out.label[5 * 41 + 3], RayLabel::floor);
   EXPECT_EQ(out.label[on_robot], RayLabel::robot);
   EXPECT_EQ(out.label[0], RayLabel::obstacle);
   // Without a floor, the floor is an obstacle.
-  EXPECT_EQ(filter.apply(robot, camera, T_base_cam, frame).label[centre], RayLabel::obstacle);
+  EXPECT_EQ(filter.apply(identity_poses(robot.size()), camera, T_base_cam, frame).label[centre], RayLabel::obstacle);
   // Floor next to the robot (within the padding of its base) is robot: robot wins.
   const std::size_t beside = 20 * 41 + 20 + static_cast<std::size_t>(std::lround(0.09 / 1.0 * camera.fx));
   const double x_beside = camera.ray(static_cast<int>(beside - 20 * 41), 20).x();
@@ -212,14 +226,25 @@ TEST(SelfFilter, FloorLabelling) {
 }
 
 TEST(SelfFilter, BadInputThrows) {
-  EXPECT_THROW(SelfFilter(SelfFilter::Config{-0.01}), std::invalid_argument);
-  EXPECT_THROW(SelfFilter(SelfFilter::Config{std::nan("")}), std::invalid_argument);
-  const SelfFilter filter(SelfFilter::Config{0.03});
+  EXPECT_THROW(SelfFilter(SelfFilter::Config{-0.01}, {}), std::invalid_argument);
+  EXPECT_THROW(SelfFilter(SelfFilter::Config{std::nan("")}, {}), std::invalid_argument);
+  TriangleMesh bad = test::box_mesh(Vec3::Zero(), Vec3::Ones());
+  bad.faces(3, 1) = 100;
+  try {
+    SelfFilter(SelfFilter::Config{0.03}, {TriangleMesh{}, bad});
+    ADD_FAILURE() << "no throw";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("link 1"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("face 3"), std::string::npos) << e.what();
+  }
+  const SelfFilter filter(SelfFilter::Config{0.03}, {TriangleMesh{}});
   const auto camera = DepthCamera::from_fov(8, 6, 1.0, 1.0, 0.5, 5.0);
-  EXPECT_THROW(filter.apply({}, camera, Isometry3::Identity(), RangeImage{8, 5, std::vector<float>(40, 1.0f)}),
+  EXPECT_THROW(filter.apply(identity_poses(1), camera, Isometry3::Identity(), RangeImage{8, 5, std::vector<float>(40, 1.0f)}),
+               std::invalid_argument);
+  EXPECT_THROW(filter.apply(identity_poses(2), camera, Isometry3::Identity(), RangeImage{8, 6, std::vector<float>(48, 1.0f)}),
                std::invalid_argument);
   // No robot geometry: every valid ray is obstacle.
-  const auto out = filter.apply({TriangleMesh{}}, camera, Isometry3::Identity(), RangeImage{8, 6, std::vector<float>(48, 1.0f)});
+  const auto out = filter.apply(identity_poses(1), camera, Isometry3::Identity(), RangeImage{8, 6, std::vector<float>(48, 1.0f)});
   for (auto label : out.label) EXPECT_EQ(label, RayLabel::obstacle);
 }
 

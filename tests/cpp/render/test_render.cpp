@@ -252,5 +252,50 @@ TEST(RayCaster, ClosestEqualsBruteForce) {
   }
 }
 
+TEST(RayCaster, FindWithinAgreesWithBruteForce) {
+  std::mt19937 rng(11);
+  const auto mesh_a = test::random_triangles(300, Vec3(-1, -1, -1), Vec3(1, 1, 1), 0.2, rng);
+  const auto mesh_b = test::sphere_mesh(Vec3(0.5, 0, 0), 0.4, 12, 24);
+  const std::vector<TriangleMesh> meshes{mesh_a, mesh_b};
+  const RayCaster caster(meshes);
+  std::uniform_real_distribution<double> uni(-1.5, 1.5), radius(0.0, 0.2);
+  int found = 0;
+  int32_t hint = -1;
+  for (int trial = 0; trial < 500; ++trial) {
+    const Vec3 p(uni(rng), uni(rng), uni(rng));
+    const double r = radius(rng);
+    double best = std::numeric_limits<double>::infinity();
+    for (int m = 0; m < 2; ++m)
+      for (Eigen::Index f = 0; f < meshes[m].faces.rows(); ++f)
+        best = std::min(best, std::sqrt(point_triangle_distance_squared(p, meshes[m].vertices.row(meshes[m].faces(f, 0)),
+                                                                        meshes[m].vertices.row(meshes[m].faces(f, 1)),
+                                                                        meshes[m].vertices.row(meshes[m].faces(f, 2)))));
+    if (std::abs(best - r) < 1e-9) continue;
+    double d2 = -1.0;
+    const int32_t t = caster.find_within(p, r, hint, &d2);
+    EXPECT_EQ(t >= 0, best <= r) << "trial " << trial;
+    if (t < 0) continue;
+    ++found;
+    // The triangle returned is really within r, at the distance reported.
+    const auto [m, f] = caster.triangle(t);
+    const auto& mesh = meshes[m];
+    const double d2_check = point_triangle_distance_squared(p, mesh.vertices.row(mesh.faces(f, 0)),
+                                                            mesh.vertices.row(mesh.faces(f, 1)),
+                                                            mesh.vertices.row(mesh.faces(f, 2)));
+    EXPECT_NEAR(d2, d2_check, 1e-12);
+    EXPECT_LE(d2_check, r * r + 1e-12);
+    hint = t;
+  }
+  EXPECT_GT(found, 50);
+  // A hint within range is returned as it is; an out-of-range hint is ignored.
+  ASSERT_GE(hint, 0);
+  const auto [m, f] = caster.triangle(hint);
+  const Vec3 on = meshes[m].vertices.row(meshes[m].faces(f, 0)).transpose();
+  EXPECT_EQ(caster.find_within(on, 0.5, hint), hint);
+  EXPECT_GE(caster.find_within(on, 0.5, 1 << 30), 0);
+  EXPECT_EQ(caster.find_within(Vec3(10, 10, 10), 0.5), -1);
+  EXPECT_EQ(RayCaster({}).find_within(on, 1.0), -1);
+}
+
 }  // namespace
 }  // namespace closerange::render

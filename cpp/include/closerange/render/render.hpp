@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <utility>
 #include <vector>
 
 namespace closerange::render {
@@ -42,6 +43,15 @@ class RayCaster {
   std::optional<Hit> cast(const Vec3& origin, const Vec3& direction, double max_distance) const;
   //! The closest point of all triangles to `point`, if one is within max_distance [m].
   std::optional<Closest> closest(const Vec3& point, double max_distance) const;
+  //! Some triangle within max_distance [m] of `point` (distance <= max_distance), or −1: the
+  //! search stops at the first one found (nearest boxes first). `hint`: a triangle index returned
+  //! before, tested first (neighbouring queries are often near the same triangle); −1 for none.
+  //! Indices are in the internal order (see triangle()). `distance_squared` receives the found
+  //! triangle's squared distance [m²] when given.
+  int32_t find_within(const Vec3& point, double max_distance, int32_t hint = -1,
+                      double* distance_squared = nullptr) const;
+  //! Mesh and face of a triangle in the internal order (an index of find_within()).
+  std::pair<int32_t, int32_t> triangle(int32_t index) const { return {mesh_of_[index], face_of_[index]}; }
 
   //! One node: a box over its triangles; a leaf (count > 0) holds triangles [first, first + count)
   //! of the internal order, an inner node (count == 0) has children first and first + 1.
