@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -17,7 +18,8 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
 constexpr double kGridTolerance = 1e-6;  // px or beams: slack when mapping a footprint to ray indices
 constexpr double kBoxSlack = 1e-9;        // m: added to the inflated boxes against rounding
-constexpr double kAnchorSlack = 1e-9;     // m: kept from the padding when a point is accepted by its anchor
+constexpr double kSplitExtent = 2.0;      // a BVH box is split for the candidate grid while wider than this × padding
+constexpr double kAnchorSlack = 1e-9;     // m: kept from the padding when a point is accepted by the anchor
 
 //! Where a box (sensor frame) may be seen: up to three ray rectangles (columns wrap around for
 //! scanners) and the interval of values there.
@@ -204,7 +206,7 @@ struct RayTable {
 //! A link placed in the sensor frame for one frame.
 struct PlacedLink {
   const SelfFilter::Link* link;
-  Isometry3 T_link_sensor;
+  Isometry3 T_link_sensor, T_sensor_link;
   Vec3 centre_sensor;
   double reach_squared;  // (radius + padding)²
 };
@@ -224,8 +226,10 @@ LabelledRays apply_model(const Model& model, double padding, const std::vector<S
   }
   const std::size_t n = range.value.size();
   LabelledRays out;
-  out.range = range;
-  out.label.assign(n, RayLabel::none);
+  out.range.width = width;
+  out.range.height = height;
+  out.range.value.resize(n);  // every element is written by pass 1
+  out.label.resize(n);
   const RayTable rays(model);
 
   // Pass 1, every ray: valid measurements (finite, within range max; cameras > 0, scanners >= 0)
@@ -235,14 +239,25 @@ LabelledRays apply_model(const Model& model, double padding, const std::vector<S
   const float* in = range.value.data();
   float* value_out = out.range.value.data();
   RayLabel* label_out = out.label.data();
-  float value_min_f = std::numeric_limits<float>::infinity();
-  for (std::size_t i = 0; i < n; ++i) {
+  // The same tests in float: m <= value_max iff m <= the largest float <= value_max (which also
+  // rejects +inf), m < range_min iff m < the smallest float >= range_min.
+  float value_max_f = static_cast<float>(std::min(value_max, static_cast<double>(std::numeric_limits<float>::max())));
+  if (static_cast<double>(value_max_f) > value_max) value_max_f = std::nextafter(value_max_f, -std::numeric_limits<float>::infinity());
+  float range_min_up = static_cast<float>(range_min);
+  if (static_cast<double>(range_min_up) < range_min) range_min_up = std::nextafter(range_min_up, std::numeric_limits<float>::infinity());
+  const float zero_f = 0.0f;
+  const int32_t inf_bits = std::bit_cast<int32_t>(std::numeric_limits<float>::infinity());
+  int32_t value_min_bits = inf_bits;
+  for (std::size_t i = 0; i < n; ++i) {  // branch-free: vectorised
     const float m = in[i];
-    const bool ok = (kCamera ? m > 0.0f : m >= 0.0f) && m < std::numeric_limits<float>::infinity() &&
-                    static_cast<double>(m) <= value_max;
-    label_out[i] = ok ? RayLabel::obstacle : RayLabel::none;
-    value_out[i] = ok ? (static_cast<double>(m) < range_min ? range_min_f : m) : nan_f;
-    value_min_f = ok && m < value_min_f ? m : value_min_f;
+    const bool ok = (kCamera ? m > zero_f : m >= zero_f) & (m <= value_max_f);
+    value_out[i] = ok ? (m < range_min_up ? range_min_f : m) : nan_f;
+    // Valid values are >= 0: their bit patterns order as integers (an integer minimum vectorises).
+    value_min_bits = std::min(value_min_bits, ok ? std::bit_cast<int32_t>(m) : inf_bits);
+  }
+  const float value_min_f = std::bit_cast<float>(value_min_bits);
+  for (std::size_t i = 0; i < n; ++i) {  // valid values are never NaN
+    label_out[i] = static_cast<RayLabel>(static_cast<uint8_t>(value_out[i] == value_out[i]));  // obstacle or none
   }
   const double value_min = value_min_f == std::numeric_limits<float>::infinity() ? kInf : value_min_f;
   // Floor: a valid measured point less than `margin` above the plane (tested before the move to range_min).
@@ -286,7 +301,8 @@ LabelledRays apply_model(const Model& model, double padding, const std::vector<S
       else f = lidar_footprint(model, lo, hi);
       if (f.area == 0.0) continue;
       seen = true;
-      if (node.count == 0 && f.area > max_area) {
+      // Children help only while the box is large against the padding it is inflated by.
+      if (node.count == 0 && f.area > max_area && (node.hi - node.lo).maxCoeff() > kSplitExtent * padding) {
         stack.push_back(node.first);
         stack.push_back(node.first + 1);
       } else {
@@ -295,34 +311,33 @@ LabelledRays apply_model(const Model& model, double padding, const std::vector<S
     }
     if (!seen) continue;  // no ray can hold a point within the padding of this link
     const double reach = link.radius + padding + kBoxSlack;
-    placed.push_back(PlacedLink{&link, T_sensor_link.inverse(), T_sensor_link * link.centre, reach * reach});
+    placed.push_back(PlacedLink{&link, T_sensor_link.inverse(), T_sensor_link, T_sensor_link * link.centre, reach * reach});
   }
   if (placed.empty()) return out;
 
   // Pass 2, candidate rays only (tile by tile): robot iff some triangle lies within the padding.
-  // Neighbouring rays are tested first against the last robot point found (the anchor, at a known
-  // distance d from a triangle: a point within padding − d of it is within the padding of that
-  // triangle), then against the anchor's triangle, then by a search of the links' BVHs.
+  // Neighbouring rays are tested first against the anchor, the point of the robot's surface nearest
+  // to the last robot point on the triangle found for it (a point within the padding of it is
+  // robot), then against that triangle, then by a search of the links' BVHs.
   const int np = static_cast<int>(placed.size());
   int hint_link = 0;
   int32_t hint_triangle = -1;
   Vec3 anchor = Vec3::Constant(kInf);
-  double anchor_slack_squared = -1.0;
+  const double anchor_reach = padding - kAnchorSlack;
+  const double anchor_reach_squared = anchor_reach > 0.0 ? anchor_reach * anchor_reach : -1.0;
   auto is_robot = [&](const Vec3& p_sensor) {
-    if ((p_sensor - anchor).squaredNorm() <= anchor_slack_squared) return true;
+    if ((p_sensor - anchor).squaredNorm() <= anchor_reach_squared) return true;
     for (int k = 0; k < np; ++k) {
       const int l = (hint_link + k) % np;
       const PlacedLink& link = placed[l];
       if ((p_sensor - link.centre_sensor).squaredNorm() > link.reach_squared) continue;
-      double d2 = 0.0;
+      Vec3 q_link;
       const int32_t t = link.link->bvh.find_within(link.T_link_sensor * p_sensor, padding,
-                                                   l == hint_link ? hint_triangle : -1, &d2);
+                                                   l == hint_link ? hint_triangle : -1, &q_link);
       if (t >= 0) {
         hint_link = l;
         hint_triangle = t;
-        anchor = p_sensor;
-        const double slack = padding - std::sqrt(d2) - kAnchorSlack;
-        anchor_slack_squared = slack > 0.0 ? slack * slack : -1.0;
+        anchor = link.T_sensor_link * q_link;  // a point of the robot's surface
         return true;
       }
     }

@@ -277,14 +277,11 @@ std::optional<Closest> RayCaster::closest(const Vec3& point, double max_distance
   return Closest{std::sqrt(best), best_point, mesh_of_[best_index], face_of_[best_index]};
 }
 
-int32_t RayCaster::find_within(const Vec3& point, double max_distance, int32_t hint, double* distance_squared) const {
+int32_t RayCaster::find_within(const Vec3& point, double max_distance, int32_t hint, Vec3* closest) const {
   if (nodes_.empty() || !(max_distance >= 0.0)) return -1;
   const double r2 = max_distance * max_distance;
   auto within = [&](int32_t i) {
-    const double d2 = point_triangle_distance_squared(point, v0_[i], v0_[i] + e1_[i], v0_[i] + e2_[i]);
-    if (d2 > r2) return false;
-    if (distance_squared) *distance_squared = d2;
-    return true;
+    return point_triangle_distance_squared(point, v0_[i], v0_[i] + e1_[i], v0_[i] + e2_[i], closest) <= r2;
   };
   if (hint >= 0 && hint < static_cast<int32_t>(v0_.size()) && within(hint)) return hint;
   if (box_distance_squared(nodes_[0], point) > r2) return -1;

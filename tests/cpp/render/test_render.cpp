@@ -271,18 +271,18 @@ TEST(RayCaster, FindWithinAgreesWithBruteForce) {
                                                                         meshes[m].vertices.row(meshes[m].faces(f, 1)),
                                                                         meshes[m].vertices.row(meshes[m].faces(f, 2)))));
     if (std::abs(best - r) < 1e-9) continue;
-    double d2 = -1.0;
-    const int32_t t = caster.find_within(p, r, hint, &d2);
+    Vec3 q = Vec3::Constant(1e9);
+    const int32_t t = caster.find_within(p, r, hint, &q);
     EXPECT_EQ(t >= 0, best <= r) << "trial " << trial;
     if (t < 0) continue;
     ++found;
-    // The triangle returned is really within r, at the distance reported.
+    // The triangle returned is really within r, with its nearest point reported.
     const auto [m, f] = caster.triangle(t);
     const auto& mesh = meshes[m];
     const double d2_check = point_triangle_distance_squared(p, mesh.vertices.row(mesh.faces(f, 0)),
                                                             mesh.vertices.row(mesh.faces(f, 1)),
                                                             mesh.vertices.row(mesh.faces(f, 2)));
-    EXPECT_NEAR(d2, d2_check, 1e-12);
+    EXPECT_NEAR((p - q).squaredNorm(), d2_check, 1e-12);  // q: the triangle's point nearest to p
     EXPECT_LE(d2_check, r * r + 1e-12);
     hint = t;
   }

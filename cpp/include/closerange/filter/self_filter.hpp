@@ -27,8 +27,9 @@ struct Floor {
 //! model into a tile grid of [near, far] ranges (8 × 8 pixel tiles for cameras, single beams for
 //! scanners) — a measurement outside its tile's interval cannot be within the padding. A candidate
 //! is tested against the links whose bounding spheres, inflated by the padding, contain it: moved
-//! into the link's frame, it asks the link's BVH for a triangle within the padding (the triangle
-//! found for the previous robot ray is tried first). "Within padding" is measured to the surface:
+//! into the link's frame, it asks the link's BVH for a triangle within the padding. Most robot rays
+//! skip that search: a point within the padding of the surface point found for an earlier robot
+//! ray (the anchor) is robot, and that ray's triangle is tried first. "Within padding" is measured to the surface:
 //! a point deeper than the padding inside a link's solid (which no sensor sees) counts as obstacle
 //! — the safe side. Too-close returns (finite, below range_min) are tested at their measured point
 //! and their value is moved to range_min. Robot wins over floor.

@@ -46,10 +46,9 @@ class RayCaster {
   //! Some triangle within max_distance [m] of `point` (distance <= max_distance), or −1: the
   //! search stops at the first one found (nearest boxes first). `hint`: a triangle index returned
   //! before, tested first (neighbouring queries are often near the same triangle); −1 for none.
-  //! Indices are in the internal order (see triangle()). `distance_squared` receives the found
-  //! triangle's squared distance [m²] when given.
-  int32_t find_within(const Vec3& point, double max_distance, int32_t hint = -1,
-                      double* distance_squared = nullptr) const;
+  //! Indices are in the internal order (see triangle()). `closest` receives the point of the found
+  //! triangle nearest to `point` when given.
+  int32_t find_within(const Vec3& point, double max_distance, int32_t hint = -1, Vec3* closest = nullptr) const;
   //! Mesh and face of a triangle in the internal order (an index of find_within()).
   std::pair<int32_t, int32_t> triangle(int32_t index) const { return {mesh_of_[index], face_of_[index]}; }
 
