@@ -1,35 +1,42 @@
-"""Binding contract of ReachabilityGrid: shapes, dtypes, a revolute arc, bad input."""
+"""ReachabilityGrid through Python: the binding contract (shapes, dtypes, a revolute arc, bad input)
+and the safety of C(t) for a public URDF (example-robot-data's UR5): sampled admissible motions,
+applied with RobotModel.state(q + δ), keep every cell touched by dense surface samples in C(t)
+at no greater time."""
 
 import math
+import sysconfig
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import closerange
-from closerange import _core
+
+ERD = Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix" / "share" / "example-robot-data"
+UR5 = ERD / "robots" / "ur_description" / "urdf" / "ur5_robot.urdf"
+
+ONE_JOINT_URDF = """<robot name="one">
+  <link name="base_link"/>
+  <link name="arm"><collision><origin xyz="1 0 0.55"/><geometry><box size="0.01 0.01 0.01"/></geometry></collision></link>
+  <joint name="j" type="continuous"><parent link="base_link"/><child link="arm"/><axis xyz="0 0 1"/>
+    <limit effort="1" velocity="1"/></joint>
+</robot>"""
 
 
-def single_joint_state(axis=(0.0, 0.0, 1.0), velocity=1.0):
-    motion = _core.JointMotion()
-    motion.name = "j"
-    motion.axis_base = np.array(axis)
-    motion.origin_base = np.zeros(3)
-    motion.lower_delta = -math.inf
-    motion.upper_delta = math.inf
-    motion.max_velocity = velocity
-    motion.child_link = 1
-    motion.parent_joint = -1
-    state = _core.RobotState()
-    state.motions = [motion]
-    state.link_motion = [-1, 0]
-    return state
+@pytest.fixture(scope="module")
+def one_joint(tmp_path_factory):
+    path = tmp_path_factory.mktemp("reach") / "one.urdf"
+    path.write_text(ONE_JOINT_URDF)
+    model = closerange.RobotModel(str(path))
+    return model, model.state(np.zeros(1))
 
 
-def test_arc_is_reachable_with_times_in_lattice_shape():
+def test_arc_is_reachable_with_times_in_lattice_shape(one_joint):
+    model, state = one_joint
     lattice = closerange.Lattice(0.1, [-2.0, -2.0, 0.0], [2.0, 2.0, 1.0])
     grid = closerange.ReachabilityGrid(horizon=0.5, point_radius=0.0)
     points = np.array([[1.0, 0.0, 0.55]])
-    result = grid.compute(lattice, single_joint_state(), points, np.array([1]))
+    result = grid.compute(lattice, state, points, np.array([model.link_index("arm")]))
     nx, ny, nz = lattice.dims
     assert result.min_time.shape == (nz, ny, nx)
     assert result.min_time.dtype == np.float32
@@ -43,12 +50,69 @@ def test_arc_is_reachable_with_times_in_lattice_shape():
     assert np.isinf(result.min_time[result.reachable == 0]).all()
 
 
-def test_bad_input_raises():
+def test_bad_input_raises(one_joint):
+    model, state = one_joint
     lattice = closerange.Lattice(0.1, [-1.0, -1.0, 0.0], [1.0, 1.0, 1.0])
     grid = closerange.ReachabilityGrid()
     with pytest.raises(ValueError, match="link_of_point"):
-        grid.compute(lattice, single_joint_state(), np.zeros((2, 3)), np.array([1]))
-    with pytest.raises(ValueError, match="axis_base"):
-        grid.compute(lattice, single_joint_state(axis=(0.0, 0.0, 0.0)), np.zeros((1, 3)), np.array([1]))
+        grid.compute(lattice, state, np.zeros((2, 3)), np.array([1]))
+    with pytest.raises(ValueError, match="link_of_point"):
+        grid.compute(lattice, state, np.zeros((1, 3)), np.array([7]))
     with pytest.raises(ValueError, match="horizon"):
         closerange.ReachabilityGrid(horizon=0.0)
+
+
+def dense_surface(vertices, faces, spacing, rng):
+    """Area-weighted random surface samples, about one per spacing², and the vertices: (N, 3)."""
+    a, b, c = (vertices[faces[:, k]] for k in range(3))
+    area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    n = rng.poisson(area / spacing**2)
+    tri = np.repeat(np.arange(len(faces)), n)
+    u, v = rng.random(len(tri)), rng.random(len(tri))
+    flip = u + v > 1.0
+    u[flip], v[flip] = 1.0 - u[flip], 1.0 - v[flip]
+    samples = a[tri] + u[:, None] * (b - a)[tri] + v[:, None] * (c - a)[tri]
+    return np.vstack([vertices, samples])
+
+
+@pytest.mark.skipif(not UR5.exists(), reason="example-robot-data is not installed")
+def test_ur5_sampled_motions_stay_in_the_reachable_set():
+    model = closerange.RobotModel(str(UR5), package_paths={"example-robot-data": str(ERD)}, base_frame="base_link")
+    horizon, resolution, spacing = 0.5, 0.05, 0.025
+    lattice = closerange.Lattice(resolution, [-1.5, -1.5, -1.0], [1.5, 1.5, 1.5])
+    joints = {j.name: j for j in model.joints}
+    names = model.joint_names
+    lower = np.array([joints[n].lower for n in names])
+    upper = np.array([joints[n].upper for n in names])
+    velocity = np.array([joints[n].max_velocity for n in names])
+    q0 = np.array([0.3, -1.2, 1.5, -0.8, 1.2, 0.4])[: len(names)]
+    state = model.state(q0)
+    points, links = model.sample_points_base(state, spacing)
+    grid = closerange.ReachabilityGrid(horizon=horizon, point_radius=1.25 * spacing, sweep_cell=resolution)
+    result = grid.compute(lattice, state, points, links)
+    rng = np.random.default_rng(3)
+    link_names = model.link_names
+    dense = []
+    for name in link_names:
+        vertices, faces = model.collision_mesh(name)
+        dense.append(dense_surface(np.asarray(vertices), np.asarray(faces), 0.03, rng) if len(faces) else None)
+    lo = np.minimum(0.0, np.maximum(lower - q0, -velocity * horizon))
+    hi = np.maximum(0.0, np.minimum(upper - q0, velocity * horizon))
+    min_cell = np.array(lattice.min_cell)
+    nx, ny, nz = lattice.dims
+    touched = np.zeros((nz, ny, nx), dtype=bool)
+    for k in range(10000):
+        u = rng.random(len(names))
+        delta = np.where(u < 0.05, lo, np.where(u < 0.1, hi, lo + rng.random(len(names)) * (hi - lo)))
+        time = float(np.max(np.abs(delta) / velocity))
+        poses = model.state(q0 + delta).T_base_link
+        moved = np.vstack([d @ T[:3, :3].T + T[:3, 3] for d, T in zip(dense, poses) if d is not None])
+        cells = np.floor(moved / resolution).astype(np.int64) - min_cell
+        inside = np.all((cells >= 0) & (cells < [nx, ny, nz]), axis=1)
+        x, y, z = cells[inside].T
+        assert result.reachable[z, y, x].all(), f"motion {k}: a surface point left C(t)"
+        assert (result.min_time[z, y, x] <= time).all(), f"motion {k}: min_time above the motion's {time} s"
+        touched[z, y, x] = True
+    ratio = result.count / touched.sum()
+    print(f"[reach] UR5 r={resolution}: |C| = {result.count}, sampled-motion set = {touched.sum()}, ratio {ratio:.2f}")
+    assert ratio < 10.0

@@ -56,6 +56,14 @@ struct ReachableSet {
 //!  whose reachable interval is a full turn or more sweeps [−π, π]. Points covered only by the
 //!  interior of a solid link at the current state are not claimed (the input is surface points);
 //!  every other voxel inside a swept solid is crossed by its surface on the way.
+//!  (e) lattice-aligned joints (AlignedSweep::exact): a prismatic joint along a lattice axis moves
+//!      a cube by a shift d; the cube then meets the cell k lines further only if |d| > (|k| − 1)·h, so
+//!      along every grid line T'(i) = min over reachable k of max(T(i − k), (|k| − 1)⁺·h / v), k up
+//!      to ⌊d_max / h⌋ + 1. A revolute joint about z (any origin) keeps z and the radius: every cell
+//!      column is entered in a polar table (rings of width h, ~h-long angle bins per ring) at every
+//!      polar cell its square can overlap (its exact radius and angle intervals, widened), the same
+//!      1D sweep runs along the angle of each (ring, z), and every column takes the least time of
+//!      the polar cells it can overlap — conservative both ways, with no sampling.
 //! Over-approximation: a cube swept as its ball and the marking of every cell that touches a piece
 //! add up to about one sweep cell per joint at the boundary; see bench_reach for measured ratios.
 //!
@@ -63,6 +71,11 @@ struct ReachableSet {
 //! intermediate set and holds at most `max_cells` cells (std::runtime_error otherwise); a prismatic
 //! joint with an unbounded reachable interval (no velocity and no limit) is rejected.
 //! Thread safety: compute() is const and keeps no state; concurrent calls are safe.
+//! How a joint whose axis is lattice-aligned is swept (prismatic along x, y or z; revolute about z):
+//! `exact` by grid operations (a 1D min–max sweep per grid line, or per ring of a polar table),
+//! `sampled` by the general sampled sweep (the slower reference).
+enum class AlignedSweep { exact, sampled };
+
 class ReachabilityGrid {
  public:
   struct Config {
@@ -75,6 +88,7 @@ class ReachabilityGrid {
     double step_fraction = 0.5;   //!< largest motion of a swept point between sweep samples, in h
     double time_step = 0.05;      //!< [s] times are floored to multiples of this (0 = exact); coarser steps
                                   //!< leave more cells with equal-time neighbours, which need no sweep
+    AlignedSweep aligned_sweep = AlignedSweep::exact;  //!< lattice-aligned joints (the platform): exact grid operations
     std::size_t max_cells = 40'000'000;  //!< cap on the internal working grid (4 bytes each, two copies)
   };
 
