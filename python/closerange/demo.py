@@ -16,7 +16,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import platform
 import shutil
 import statistics
 import time
@@ -58,15 +57,10 @@ def scene_fingerprint(scene_path: Path, setup_path: Path) -> str:
 
 
 def machine_description() -> str:
-    model = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{model}, {os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}"
+    from closerange.bench import machine
+
+    info = machine()
+    return f"{info['cpu']}, {info['cores']} cores, load {info['load_average'][0]:.1f}"
 
 
 def frame_view(result, setup, link_names: list[str], frame: int):
