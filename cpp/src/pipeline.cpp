@@ -169,7 +169,7 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   for (std::size_t i = 0; i < n; ++i) {
     const bool has = !stale[i] && !sets[i].P.empty();
     views.push_back(fuse::SensorSetsView{config_.sensors[i].name, has ? &sets[i].P : &empty,
-                                         has ? &sets[i].O : &empty, has ? &sets[i].F : &empty, stale[i]});
+                                         has ? &sets[i].O : &empty, has ? &sets[i].F : &empty, stale[i] != 0});
   }
   result.fusion = fuse::fuse(lattice_, result.reach.reachable, views);
   result.timings.fusion = ms_since(t);
