@@ -1,8 +1,8 @@
 //! Reachability grid C(t) on the built-in robot (omni_lwr.urdf, default platform 1.0 / 1.0 m/s,
-//! 1.5 rad/s; the default scene's first arm keyframe) configured as the pipeline does: median
+//! 1.5 rad/s; a mid-motion arm state) configured as the pipeline does: median
 //! compute time (one thread; wall and thread CPU, the machine is shared) at 0.10, 0.05 and 0.02 m:
 //! the platform exact, the arm joints by the sampled sweep and, side by side, on polar tables; at
-//! the default sweep cell (the lattice resolution) and, at 0.10 m, the earlier 0.05 m; over-approximation
+//! the default sweep cell (the lattice resolution); over-approximation
 //! against the cells touched by dense surface samples under sampled admissible motions.
 #include "../tests/cpp/reach/robot_motions.hpp"
 
@@ -25,7 +25,7 @@ void bench_reach() {
   const robot::RobotModel model(model_config);
   const reach::testing::MovingRobot moving(model, model_config.platform, 0.02);
   Eigen::VectorXd q(7);
-  q << 0.0, 0.4, 0.0, -1.2, 0.0, 0.8, 0.0;
+  q << 0.3, 0.5, 0.0, -1.0, 0.0, 0.8, 0.0;  // mid-motion
   const robot::RobotState state = model.state(q);
   for (double r : {0.10, 0.05, 0.02}) {
     const Lattice lattice(r, Box{Vec3(-2.5, -2.5, 0.0), Vec3(2.5, 2.5, 2.2)});
@@ -47,7 +47,6 @@ void bench_reach() {
       double sweep_cell;  // 0: the lattice resolution (the default)
     };
     std::vector<Variant> variants = {{reach::RevoluteSweep::sampled, 0.0}, {reach::RevoluteSweep::polar, 0.0}};
-    if (r > 0.05) variants.insert(variants.begin(), Variant{reach::RevoluteSweep::sampled, 0.05});  // the earlier default
     for (const Variant& v : variants) {
       reach::ReachabilityGrid::Config config;
       config.point_radius = 1.25 * spacing;  // what the sample points cover (test_reach_robot_model)

@@ -17,6 +17,12 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr double kEps = 1e-9;           // [m] slack on every geometric test, for rounding in the sweep
 constexpr double kAlignedTol = 1e-12;   // an axis whose other components are below this is lattice-aligned
 
+//! ⌊v⌋ for |v| < 2^31, without the libm call.
+inline int floor_int(double v) {
+  const int i = static_cast<int>(v);
+  return i - (v < static_cast<double>(i));
+}
+
 //! A double time rounded down to float, so that stored times stay lower bounds.
 float time_down(double t) {
   float f = static_cast<float>(t);
@@ -147,8 +153,8 @@ class WorkGrid {
         continue;
       }
       const double ext = std::min(e[a], radius) + kEps;
-      first[a] = static_cast<int>(std::floor((s[a] - ext) * inv_h_)) - lo_[a];
-      last[a] = static_cast<int>(std::floor((s[a] + ext) * inv_h_)) - lo_[a];
+      first[a] = floor_int((s[a] - ext) * inv_h_) - lo_[a];
+      last[a] = floor_int((s[a] + ext) * inv_h_) - lo_[a];
       if (first[a] < 0 || last[a] >= dims_[a]) {
         clipped_ = true;
         first[a] = std::max(first[a], 0);
@@ -156,21 +162,38 @@ class WorkGrid {
       }
     }
     const double r2 = (radius + kEps) * (radius + kEps);
+    // Squared distance from s to the slab of cell k on axis a (0 on a fixed axis).
     auto axis_gap = [&](int a, int k) {
       if (fixed[a] >= 0) return 0.0;
       const double box_lo = (lo_[a] + k) * h_;
-      const double g = std::max({0.0, box_lo - s[a], s[a] - (box_lo + h_)});
+      const double g = std::max(std::max(0.0, box_lo - s[a]), s[a] - (box_lo + h_));
       return g * g;
     };
+    // Per row the cells within the ball form one run: those whose x interval meets
+    // [s.x − d, s.x + d], d = √(r2 − gap²) (plus a slack, so the run holds every cell the
+    // per-cell test would take). When both ends of the box's run pass the test, no root is needed.
+    const bool fixed_x = fixed[0] >= 0;
+    const double gx_first = axis_gap(0, first[0]), gx_last = axis_gap(0, last[0]);
     for (int z = first[2]; z <= last[2]; ++z) {
       const double dz2 = axis_gap(2, z);
       if (dz2 > r2) continue;
       for (int y = first[1]; y <= last[1]; ++y) {
         const double dyz2 = dz2 + axis_gap(1, y);
         if (dyz2 > r2) continue;
-        const std::size_t row = z * sxy_ + y * sx_;
-        for (int x = first[0]; x <= last[0]; ++x) {
-          if (dyz2 + axis_gap(0, x) <= r2) mark_output(static_cast<uint32_t>(row + x), time);
+        int x0 = first[0], x1 = last[0];
+        if (!fixed_x && (dyz2 + gx_first > r2 || dyz2 + gx_last > r2)) {
+          const double d = std::sqrt(r2 - dyz2) + kEps;
+          x0 = std::max(x0, floor_int((s[0] - d) * inv_h_) - lo_[0]);
+          x1 = std::min(x1, floor_int((s[0] + d) * inv_h_) - lo_[0]);
+        }
+        const std::size_t row_index = z * sxy_ + y * sx_;
+        float* row = out_.data() + row_index;
+        for (int x = x0; x <= x1; ++x) {
+          float& c = row[x];
+          if (time < c) {
+            if (c == kInf) out_list_.push_back(static_cast<uint32_t>(row_index + x));
+            c = time;
+          }
         }
       }
     }
