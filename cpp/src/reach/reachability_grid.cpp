@@ -287,12 +287,13 @@ void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time,
     Vec3 e;
     if (shape.cube) {
       // Bounding box of the cube turned by the piece's midpoint angle: R = c·I + s·[u]× + (1 − c)·u·uᵀ.
+      // Row sums of |R| in scalars (the same sums in the same order as R.cwiseAbs().rowwise().sum()).
       const double oc = 1.0 - c;
-      Eigen::Matrix3d R;
-      R << c + oc * u.x() * u.x(), oc * u.x() * u.y() - s * u.z(), oc * u.x() * u.z() + s * u.y(),
-          oc * u.y() * u.x() + s * u.z(), c + oc * u.y() * u.y(), oc * u.y() * u.z() - s * u.x(),
-          oc * u.z() * u.x() - s * u.y(), oc * u.z() * u.y() + s * u.x(), c + oc * u.z() * u.z();
-      e = R.cwiseAbs().rowwise().sum() * half + disp_axis;
+      const double ux = u.x(), uy = u.y(), uz = u.z();
+      e.x() = (std::abs(c + oc * ux * ux) + std::abs(oc * ux * uy - s * uz) + std::abs(oc * ux * uz + s * uy)) * half;
+      e.y() = (std::abs(oc * uy * ux + s * uz) + std::abs(c + oc * uy * uy) + std::abs(oc * uy * uz - s * ux)) * half;
+      e.z() = (std::abs(oc * uz * ux - s * uy) + std::abs(oc * uz * uy + s * ux) + std::abs(c + oc * uz * uz)) * half;
+      e += disp_axis;
     } else {
       e = Vec3::Constant(shape.radius) + disp_axis;
     }
@@ -323,13 +324,13 @@ void line_sweep(const float* in, int n, int k_pos, int k_neg, const std::vector<
       const float t = tau[m];
       if (t >= best) break;
       if (m <= k_pos) {
-        int src = i - m;
-        if (cyclic) src = ((src % n) + n) % n;
+        int src = i - m;  // m <= n (the callers clamp k_pos, k_neg to n on a cyclic line)
+        if (cyclic && src < 0) src += n;
         if (src >= 0) best = std::min(best, std::max(in[src], t));
       }
       if (m <= k_neg) {
         int src = i + m;
-        if (cyclic) src %= n;
+        if (cyclic && src >= n) src -= n;
         if (src < n) best = std::min(best, std::max(in[src], t));
       }
     }
