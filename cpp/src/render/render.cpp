@@ -49,8 +49,9 @@ struct Rasteriser {
   std::vector<int32_t>& mesh_id;
 
   //! `plane(wu, wv, w0)` gives the inverse-depth plane; called only when some pixel centre may be covered.
-  template <class Plane>
-  void polygon(const std::array<Eigen::Vector2d, 4>& q, int n, Plane&& plane, int32_t id) {
+  //! `n` (3 or 4) is a template argument: the edge loops unroll and `(i + 1) % n` is a constant.
+  template <int n, class Plane>
+  void polygon(const std::array<Eigen::Vector2d, 4>& q, Plane&& plane, int32_t id) {
     double umin = q[0].x(), umax = umin, vmin = q[0].y(), vmax = vmin;
     for (int i = 1; i < n; ++i) {
       umin = std::min(umin, q[i].x());
@@ -97,12 +98,15 @@ struct Rasteriser {
     };
     if (u_last - u_first < 8) {
       // Few pixel centres in the box: test each with the edge functions.
+      // B·v is hoisted per row: A·u + Bv + C rounds exactly like A·u + B·v + C.
+      std::array<double, 4> Bv;
       for (int v = v0; v <= v1; ++v) {
         float* d = depth.data() + static_cast<std::size_t>(v) * width;
         int32_t* id_row = mesh_id.data() + static_cast<std::size_t>(v) * width;
+        for (int i = 0; i < n; ++i) Bv[i] = B[i] * v;
         for (int u = u_first; u <= u_last; ++u) {
           bool in = true;
-          for (int i = 0; i < n; ++i) in &= A[i] * u + B[i] * v + C[i] >= 0.0;
+          for (int i = 0; i < n; ++i) in &= A[i] * u + Bv[i] + C[i] >= 0.0;
           if (in) write(u, v, d, id_row);
         }
       }
@@ -141,11 +145,10 @@ struct Rasteriser {
   }
 };
 
-Rendering render_camera(const sensor::DepthCamera& camera, const std::vector<TriangleMesh>& meshes) {
+void render_camera(const sensor::DepthCamera& camera, const std::vector<TriangleMesh>& meshes, Rendering& out) {
   check_rays(camera.width, camera.height);
   check_faces(meshes);
   if (!(camera.fx > 0.0 && camera.fy > 0.0)) throw std::invalid_argument("render: camera fx and fy must be > 0");
-  Rendering out;
   const auto n = static_cast<std::size_t>(camera.width) * camera.height;
   out.range.width = camera.width;
   out.range.height = camera.height;
@@ -215,10 +218,13 @@ Rendering render_camera(const sensor::DepthCamera& camera, const std::vector<Tri
           }
         }
       }
-      raster.polygon(q, count, plane, static_cast<int32_t>(m));
+      if (count == 3) {
+        raster.polygon<3>(q, plane, static_cast<int32_t>(m));
+      } else {
+        raster.polygon<4>(q, plane, static_cast<int32_t>(m));
+      }
     }
   }
-  return out;
 }
 
 template <class Model>
@@ -248,9 +254,18 @@ Rendering cast_all(const Model& model, const RayCaster& caster) {
 }  // namespace
 
 Rendering render(const sensor::SensorModel& model, const std::vector<TriangleMesh>& meshes_sensor) {
-  if (const auto* camera = std::get_if<sensor::DepthCamera>(&model)) return render_camera(*camera, meshes_sensor);
+  Rendering out;
+  render(model, meshes_sensor, out);
+  return out;
+}
+
+void render(const sensor::SensorModel& model, const std::vector<TriangleMesh>& meshes_sensor, Rendering& out) {
+  if (const auto* camera = std::get_if<sensor::DepthCamera>(&model)) {
+    render_camera(*camera, meshes_sensor, out);
+    return;
+  }
   const RayCaster caster(meshes_sensor);
-  return render(model, caster);
+  out = render(model, caster);
 }
 
 Rendering render(const sensor::SensorModel& model, const RayCaster& caster_sensor) {

@@ -114,6 +114,29 @@ TEST(Render, RasteriserEqualsRayCasterOnRandomScene) {
   EXPECT_EQ(disagree, 0);
 }
 
+TEST(Render, IntoAReusedRenderingEqualsAFreshOne) {
+  std::mt19937 rng(11);
+  std::vector<TriangleMesh> meshes;
+  for (int m = 0; m < 3; ++m) meshes.push_back(test::random_triangles(100, Vec3(-2, -1.5, 0.5), Vec3(2, 1.5, 6), 0.4, rng));
+  const auto camera = DepthCamera::from_fov(160, 120, 60.0 * kDeg, 45.0 * kDeg, 0.3, 8.0);
+  const auto fresh = render(camera, meshes);
+  // A dirty buffer: another size, another scene drawn in it before.
+  Rendering reused = render(DepthCamera::from_fov(200, 150, 60.0 * kDeg, 45.0 * kDeg, 0.3, 8.0), {test::plane_mesh(1.0, 1.0)});
+  render(camera, meshes, reused);
+  ASSERT_EQ(reused.range.width, 160);
+  ASSERT_EQ(reused.range.height, 120);
+  ASSERT_EQ(reused.range.value.size(), fresh.range.value.size());
+  int covered = 0;
+  for (std::size_t i = 0; i < fresh.range.value.size(); ++i) {
+    ASSERT_EQ(std::isnan(reused.range.value[i]), std::isnan(fresh.range.value[i])) << i;
+    ASSERT_EQ(reused.mesh_id[i], fresh.mesh_id[i]) << i;
+    if (std::isnan(fresh.range.value[i])) continue;
+    ++covered;
+    ASSERT_EQ(reused.range.value[i], fresh.range.value[i]) << i;
+  }
+  EXPECT_GT(covered, 1000);
+}
+
 TEST(Render, LaserAgainstCylinderGivesChordDistances) {
   // Cylinder of radius R at distance d on x: beam at angle φ hits at d·cos φ − sqrt(R² − d² sin² φ).
   const double R = 0.5, d = 2.0;

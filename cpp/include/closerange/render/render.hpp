@@ -77,6 +77,11 @@ class RayCaster {
 //! Throws std::invalid_argument for a bad face index or a model with no rays.
 Rendering render(const sensor::SensorModel& model, const std::vector<TriangleMesh>& meshes_sensor);
 
+//! The same, into `out`, whose buffers are reused: a caller rendering every frame keeps one
+//! Rendering and avoids a fresh 2 × (width · height) allocation (and its page faults) per frame.
+//! All of `out` is overwritten; on a throw its contents are unspecified.
+void render(const sensor::SensorModel& model, const std::vector<TriangleMesh>& meshes_sensor, Rendering& out);
+
 //! The same rendering by casting every ray of the model through `caster` (built over meshes in
 //! the sensor frame). For cameras it is the slow reference of the rasteriser.
 Rendering render(const sensor::SensorModel& model, const RayCaster& caster_sensor);
