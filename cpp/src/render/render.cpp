@@ -156,6 +156,7 @@ void render_camera(const sensor::DepthCamera& camera, const std::vector<Triangle
   out.mesh_id.assign(n, -1);
   Rasteriser raster{camera, out.range.value, out.mesh_id};
   const double fx = camera.fx, fy = camera.fy, cx = camera.cx, cy = camera.cy;
+  const double inv_fx = 1.0 / fx, inv_fy = 1.0 / fy, cx_fx = cx / fx, cy_fy = cy / fy;
   std::vector<Eigen::Vector2d> uv;
   std::vector<uint8_t> in_front;
   for (std::size_t m = 0; m < meshes.size(); ++m) {
@@ -190,10 +191,11 @@ void render_camera(const sensor::DepthCamera& camera, const std::vector<Triangle
       auto plane = [&](double& wu, double& wv, double& w0) {
         const Vec3 normal = (p1 - p0).cross(p2 - p0);
         const double h = normal.dot(p0);
-        if (!(std::abs(h) > 1e-14 * normal.norm())) return false;  // seen edge-on (or degenerate)
-        wu = normal.x() / (fx * h);
-        wv = normal.y() / (fy * h);
-        w0 = (normal.z() - normal.x() * cx / fx - normal.y() * cy / fy) / h;
+        if (!(h * h > 1e-28 * normal.squaredNorm())) return false;  // |h| <= 1e-14·|n|: seen edge-on (or degenerate)
+        const double inv_h = 1.0 / h;  // one division per triangle; the rest are products
+        wu = normal.x() * inv_fx * inv_h;
+        wv = normal.y() * inv_fy * inv_h;
+        w0 = (normal.z() - normal.x() * cx_fx - normal.y() * cy_fy) * inv_h;
         return true;
       };
       std::array<Eigen::Vector2d, 4> q;
