@@ -84,6 +84,7 @@ void Pipeline::set_sensor_frame(int sensor, double stamp, sensor::RangeImage ran
   slot.range = std::move(range);
   slot.q_capture = q_capture;
   slot.rays.reset();
+  slot.prepared.reset();
 }
 
 void Pipeline::set_camera_model(int sensor, const sensor::DepthCamera& camera) {
@@ -147,7 +148,16 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
     }
     if (stale[i]) return;
     const auto t1 = Clock::now();
-    sets[i] = classify::compute_sensor_sets(lattice_, s, slot.T_base_sensor, *slot.rays, classify_config);
+    if (config_.method == classify::Method::projection) {
+      // The rays' part (min tables, obstacle cells) once per sensor frame; the classification within C(t) per fused frame.
+      if (!slot.prepared) {
+        slot.prepared = std::make_shared<const classify::PreparedRays>(
+            classify::prepare_rays(lattice_, s, slot.T_base_sensor, *slot.rays, classify_config));
+      }
+      sets[i] = classify::compute_sensor_sets(*slot.prepared, classify_config);
+    } else {
+      sets[i] = classify::compute_sensor_sets(lattice_, s, slot.T_base_sensor, *slot.rays, classify_config);
+    }
     // Fusion reads P, O and F only (eq. 2 already took R and U out of F): release the rest now,
     // which keeps peak memory at fine resolutions down (6.9 MB per set and sensor at 0.02 m).
     for (VoxelMask* unused : {&sets[i].R, &sets[i].U, &sets[i].V}) VoxelMask().swap(*unused);

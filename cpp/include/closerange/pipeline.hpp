@@ -105,6 +105,8 @@ class Pipeline {
     Eigen::VectorXd q_capture;
     Isometry3 T_base_sensor = Isometry3::Identity();
     std::shared_ptr<const filter::LabelledRays> rays;  //!< self filter output, computed once per frame
+    //! projection method: the rays' min tables and obstacle cells, prepared once per frame (null until then)
+    std::shared_ptr<const classify::PreparedRays> prepared;
   };
   double robot_speed(const robot::RobotState& state, const Eigen::VectorXd& q, const Eigen::VectorXd& q_dot) const;
 

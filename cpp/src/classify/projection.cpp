@@ -8,6 +8,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <stdexcept>
 
 namespace closerange::classify {
 namespace {
@@ -51,20 +52,15 @@ constexpr int16_t kNoRayEntry = 32767;
 //! so a one-row laser scan gets wide windows too. Its levels live in `storage` (a per-thread scratch buffer).
 class RayTable {
  public:
-  //! `storage[0, 4·width·height)` holds level 0, filled by the caller.
-  RayTable(int width, int height, std::vector<int16_t>& storage) : width_(width) {
-    const std::size_t n = std::size_t(width) * height;
-    kv_ = static_cast<int>(std::bit_width(static_cast<unsigned>(height))) - 1;
-    levels_ = 1;
-    while (levels_ < kMaxLevels && (1 << levels_) <= width) ++levels_;
-    level_size_ = 4 * n;
-    storage.resize(level_size_ * levels_);
-    data_ = storage.data();
-    for (int k = 1; k < levels_; ++k) {
-      const int su = 1 << (k - 1), sv = k <= kv_ ? 1 << (k - 1) : 0;
-      const int16_t* prev = data_ + (k - 1) * level_size_;
-      int16_t* next = storage.data() + k * level_size_;
-      const int valid_w = width - (1 << k) + 1, valid_h = height - window_height(k) + 1;
+  //! Fills levels 1.. of `storage`, whose [0, 4·width·height) holds level 0 (filled by the caller).
+  static void build(int width, int height, std::vector<int16_t>& storage) {
+    const RayTable shape(width, height, nullptr);
+    storage.resize(shape.level_size_ * shape.levels_);
+    for (int k = 1; k < shape.levels_; ++k) {
+      const int su = 1 << (k - 1), sv = k <= shape.kv_ ? 1 << (k - 1) : 0;
+      const int16_t* prev = storage.data() + (k - 1) * shape.level_size_;
+      int16_t* next = storage.data() + k * shape.level_size_;
+      const int valid_w = width - (1 << k) + 1, valid_h = height - shape.window_height(k) + 1;
       for (int v = 0; v < height; ++v) {
         int16_t* out = next + std::size_t(v) * width * 4;
         if (v >= valid_h) {
@@ -79,6 +75,14 @@ class RayTable {
         std::fill(out + std::size_t(valid_w) * 4, out + std::size_t(width) * 4, kNoRayEntry);
       }
     }
+  }
+
+  //! A view of levels built by build(width, height, ·) at `data`.
+  RayTable(int width, int height, const int16_t* data) : width_(width), data_(data) {
+    kv_ = static_cast<int>(std::bit_width(static_cast<unsigned>(height))) - 1;
+    levels_ = 1;
+    while (levels_ < kMaxLevels && (1 << levels_) <= width) ++levels_;
+    level_size_ = 4 * std::size_t(width) * height;
   }
 
   //! Combines rays [u0, u1] × [v0, v1] (inclusive, non-empty, inside the grid) into `lanes`.
@@ -544,38 +548,62 @@ double cross_distance(const sensor::SensorModel& model, double resolution) {
 
 }  // namespace
 
-SensorSets classify_projection(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
-                               const filter::LabelledRays& rays, const Config& config) {
-  detail::validate(lattice, sensor, T_base_sensor, rays, config);
-  const std::size_t n = lattice.size();
-  SensorSets sets{VoxelMask(n, 0), VoxelMask(n, 0), VoxelMask(n, 0), VoxelMask(n, 0), VoxelMask(n, 0),
-                  VoxelMask(n, 0)};
-  detail::bin_obstacle_points(lattice, sensor, T_base_sensor, rays, config.restrict_to, sets.P);
-
+PreparedRays prepare_rays(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
+                          const filter::LabelledRays& rays, const Config& config) {
+  Config unrestricted = config;
+  unrestricted.restrict_to = {};
+  detail::validate(lattice, sensor, T_base_sensor, rays, unrestricted);
   const int width = rays.range.width, height = rays.range.height;
   const double rmin = sensor::range_min(sensor.model), rmax = sensor::range_max(sensor.model);
-  thread_local std::vector<int16_t> storage;
+  std::vector<int16_t> table;
   const std::size_t rays_count = rays.label.size();
-  storage.resize(std::max(storage.size(), 4 * rays_count));
+  table.resize(4 * rays_count);
   for (std::size_t i = 0; i < rays_count; ++i) {
     const detail::RaySpan span =
         detail::ray_span(rays.label[i], rays.range.value[i], rmin, rmax, sensor.invalid, sensor.noise);
     const uint16_t f = quantize(span.free_end);
-    int16_t* lanes = storage.data() + 4 * i;
+    int16_t* lanes = table.data() + 4 * i;
     lanes[0] = lanes[1] = lanes[2] = kNoRayEntry;
     lanes[static_cast<int>(span.hidden)] = to_entry(f);
     lanes[3] = to_entry(static_cast<uint16_t>(65535 - f));
   }
+  RayTable::build(width, height, table);
+  return PreparedRays{lattice,
+                      sensor,
+                      T_base_sensor,
+                      config.free_space,
+                      width,
+                      height,
+                      detail::obstacle_cells(lattice, sensor, T_base_sensor, rays),
+                      std::move(table)};
+}
+
+SensorSets compute_sensor_sets(const PreparedRays& prepared, const Config& config) {
+  const Lattice& lattice = prepared.lattice;
+  const sensor::Sensor& sensor = prepared.sensor;
+  if (config.method != Method::projection) {
+    throw std::invalid_argument("sensor '" + sensor.name + "': method: prepared rays serve the projection only");
+  }
+  if (!config.restrict_to.empty() && config.restrict_to.size() != lattice.size()) {
+    throw std::invalid_argument("sensor '" + sensor.name + "': restrict_to: size differs from the lattice");
+  }
+  const std::size_t n = lattice.size();
+  SensorSets sets{VoxelMask(n, 0), VoxelMask(n, 0), VoxelMask(n, 0), VoxelMask(n, 0), VoxelMask(n, 0),
+                  VoxelMask(n, 0)};
+  for (const std::size_t index : prepared.obstacle_cells) {
+    if (config.restrict_to.empty() || config.restrict_to[index]) sets.P[index] = 1;
+  }
+  const Isometry3& T_base_sensor = prepared.T_base_sensor;
   const Isometry3 T_sensor_base = T_base_sensor.inverse();
   Frame frame{lattice,
               sensor,
               T_base_sensor,
               config,
-              width,
-              height,
-              rmin,
-              rmax,
-              RayTable(width, height, storage),
+              prepared.width,
+              prepared.height,
+              sensor::range_min(sensor.model),
+              sensor::range_max(sensor.model),
+              RayTable(prepared.width, prepared.height, prepared.table.data()),
               T_base_sensor.translation(),
               T_sensor_base,
               std::get_if<sensor::DepthCamera>(&sensor.model),
@@ -587,6 +615,14 @@ SensorSets classify_projection(const Lattice& lattice, const sensor::Sensor& sen
   reachable_cells(frame, reach, lo, hi);
   if ((hi.array() >= lo.array()).all()) classify_node(frame, lo, hi, sets);
   return sets;
+}
+
+SensorSets classify_projection(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
+                               const filter::LabelledRays& rays, const Config& config) {
+  detail::validate(lattice, sensor, T_base_sensor, rays, config);
+  Config projection = config;
+  projection.method = Method::projection;
+  return compute_sensor_sets(prepare_rays(lattice, sensor, T_base_sensor, rays, config), projection);
 }
 
 }  // namespace closerange::classify

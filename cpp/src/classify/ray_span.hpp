@@ -1,4 +1,5 @@
 #pragma once
+#include <vector>
 //! Private: the per-ray semantics both methods share (see closerange/classify/sensor_sets.hpp).
 #include <closerange/classify/sensor_sets.hpp>
 
@@ -63,6 +64,11 @@ bool clip_to_box(const Vec3& origin, const Vec3& dir, const Box& box, double& t0
 
 //! The largest distance from `p` to a corner of `box` (the early range cut of SPEC §1.5).
 double max_corner_distance(const Vec3& p, const Box& box);
+
+//! The Lattice::index of every obstacle point of `rays` inside the box (exact; repeats allowed), dropping points
+//! beyond the box by range first, then by cell.
+std::vector<std::size_t> obstacle_cells(const Lattice& lattice, const sensor::Sensor& sensor,
+                                        const Isometry3& T_base_sensor, const filter::LabelledRays& rays);
 
 //! P: bins the obstacle points of `rays` (exact), dropping points beyond the box by range first, then by cell,
 //! and cells outside `restrict_to` when it is not empty.

@@ -68,14 +68,15 @@ double max_corner_distance(const Vec3& p, const Box& box) {
   return far.norm();
 }
 
-void bin_obstacle_points(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
-                         const filter::LabelledRays& rays, std::span<const uint8_t> restrict_to, VoxelMask& P) {
+std::vector<std::size_t> obstacle_cells(const Lattice& lattice, const sensor::Sensor& sensor,
+                                        const Isometry3& T_base_sensor, const filter::LabelledRays& rays) {
   const double rmin = sensor::range_min(sensor.model), rmax = sensor::range_max(sensor.model);
   const Box box = lattice.bounds();
   const double cut = max_corner_distance(T_base_sensor.translation(), box);
   const int width = rays.range.width;
   const double inv_resolution = 1.0 / lattice.resolution();
   const auto* camera = std::get_if<sensor::DepthCamera>(&sensor.model);
+  std::vector<std::size_t> cells;
   for (std::size_t i = 0; i < rays.label.size(); ++i) {
     if (rays.label[i] != filter::RayLabel::obstacle) continue;
     const RaySpan span = ray_span(rays.label[i], rays.range.value[i], rmin, rmax, sensor.invalid, sensor.noise);
@@ -84,7 +85,14 @@ void bin_obstacle_points(const Lattice& lattice, const sensor::Sensor& sensor, c
     const Vec3 p_base = T_base_sensor * (span.value * (camera ? camera->ray(u, v) : ray_direction(sensor.model, u, v)));
     const Vec3i cell((p_base * inv_resolution).array().floor().cast<int>());  // Lattice::cell_of, inlined
     if (!lattice.contains(cell)) continue;
-    const std::size_t index = lattice.index(cell);
+    cells.push_back(lattice.index(cell));
+  }
+  return cells;
+}
+
+void bin_obstacle_points(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
+                         const filter::LabelledRays& rays, std::span<const uint8_t> restrict_to, VoxelMask& P) {
+  for (const std::size_t index : obstacle_cells(lattice, sensor, T_base_sensor, rays)) {
     if (restrict_to.empty() || restrict_to[index]) P[index] = 1;
   }
 }

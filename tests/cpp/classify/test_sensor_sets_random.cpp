@@ -87,6 +87,85 @@ TEST(SensorSetsRandom, ProjectionContainsTraversal) {
   EXPECT_GT(total_f, total_trav_f / 10);  // the projection frees a fair share of what traversal frees
 }
 
+void expect_equal(const SensorSets& a, const SensorSets& b) {
+  EXPECT_EQ(a.P, b.P);
+  EXPECT_EQ(a.O, b.O);
+  EXPECT_EQ(a.R, b.R);
+  EXPECT_EQ(a.U, b.U);
+  EXPECT_EQ(a.F, b.F);
+  EXPECT_EQ(a.V, b.V);
+}
+
+SensorSets intersected(SensorSets sets, const VoxelMask& mask) {
+  for (VoxelMask* m : {&sets.P, &sets.O, &sets.R, &sets.U, &sets.F, &sets.V})
+    for (std::size_t i = 0; i < m->size(); ++i) (*m)[i] = (*m)[i] && mask[i];
+  return sets;
+}
+
+//! One preparation classified against several restrictions in turn equals the one-shot path bit for bit, and
+//! a restricted result equals the unrestricted one intersected with the restriction (restrict_to only prunes).
+TEST(SensorSetsRandom, PreparedEqualsOneShot) {
+  std::mt19937 rng(20140601);  // the scenes of ProjectionContainsTraversal
+  const Lattice lattice(0.1, Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)});
+  const sensor::InvalidPolicy policies[] = {sensor::InvalidPolicy::unknown, sensor::InvalidPolicy::free,
+                                            sensor::InvalidPolicy::obstacle};
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::size_t total_restricted = 0;
+  for (int trial = 0; trial < 12; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    sensor::Sensor s = trial % 3 == 0   ? testing::make_camera(80, 60)
+                       : trial % 3 == 1 ? testing::make_laser()
+                                        : testing::make_lidar();
+    s.invalid = policies[trial % 3 == 0 ? (trial / 3) % 3 : (trial / 2) % 3];
+    if (trial % 4 == 0) s.noise = sensor::NoiseModel{0.0, 0.0, 0.0, 3.0};
+    const Isometry3 T = random_pose(rng, trial == 9);
+    auto rays = testing::render(s, T, random_scene(rng));
+    drop_rays(rng, rays);
+    // Restrictions: a ball (like C(t)), scattered cells, and none.
+    const Vec3 centre(unit(rng) - 0.5, unit(rng) - 0.5, unit(rng) - 0.5);
+    VoxelMask ball(lattice.size(), 0), scattered(lattice.size(), 0);
+    for (std::size_t i = 0; i < lattice.size(); ++i) scattered[i] = unit(rng) < 0.3;
+    const Vec3i first = lattice.min_cell();
+    for (int z = 0; z < lattice.dims().z(); ++z)
+      for (int y = 0; y < lattice.dims().y(); ++y)
+        for (int x = 0; x < lattice.dims().x(); ++x) {
+          const Vec3i cell = first + Vec3i(x, y, z);
+          ball[lattice.index(cell)] = (lattice.centre(cell) - centre).norm() < 1.2;
+        }
+    for (FreeSpace mode : {FreeSpace::strict, FreeSpace::paper}) {
+      const PreparedRays prepared = prepare_rays(lattice, s, T, rays, Config{mode});
+      const SensorSets whole = compute_sensor_sets(lattice, s, T, rays, Config{mode});
+      expect_equal(compute_sensor_sets(prepared, Config{mode}), whole);
+      for (const VoxelMask* mask : {&ball, &scattered, &ball}) {
+        Config config{mode};
+        config.restrict_to = *mask;
+        const SensorSets split = compute_sensor_sets(prepared, config);
+        expect_equal(split, compute_sensor_sets(lattice, s, T, rays, config));
+        expect_equal(split, intersected(whole, *mask));
+        total_restricted += closerange::count(split.O) + closerange::count(split.F);
+      }
+    }
+  }
+  EXPECT_GT(total_restricted, 1000u);
+}
+
+TEST(SensorSetsRandom, PreparedRejectsBadConfig) {
+  const Lattice lattice(0.1, Box{Vec3(-1.0, -1.0, -1.0), Vec3(1.0, 1.0, 1.0)});
+  const sensor::Sensor s = testing::make_camera(16, 12);
+  const auto rays = testing::render(s, Isometry3::Identity(), {});
+  const PreparedRays prepared = prepare_rays(lattice, s, Isometry3::Identity(), rays);
+  Config traversal;
+  traversal.method = Method::traversal;
+  EXPECT_THROW(compute_sensor_sets(prepared, traversal), std::invalid_argument);
+  const VoxelMask short_mask(3, 1);
+  Config bad;
+  bad.restrict_to = short_mask;
+  EXPECT_THROW(compute_sensor_sets(prepared, bad), std::invalid_argument);
+  filter::LabelledRays wrong = rays;
+  wrong.label.pop_back();
+  EXPECT_THROW(prepare_rays(lattice, s, Isometry3::Identity(), wrong), std::invalid_argument);
+}
+
 //! Strict free space, checked by brute force: rays sampled densely through each free voxel, each with its
 //! bracketing grid rays, which must all pass beyond the sample; and no scene object may lie in a free voxel.
 TEST(SensorSetsRandom, StrictFreeOracle) {

@@ -25,6 +25,7 @@
 
 #include <cstdint>
 #include <span>
+#include <vector>
 
 namespace closerange::classify {
 
@@ -66,5 +67,29 @@ struct SensorSets {
 //! Throws std::invalid_argument naming the field when sizes disagree or the model is unusable.
 SensorSets compute_sensor_sets(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
                                const filter::LabelledRays& rays, const Config& config = {});
+
+//! What the projection method needs of one sensor frame and that does not depend on `Config::restrict_to`:
+//! the lattice, sensor and pose, the cells of the obstacle points (P before restriction) and the min tables of
+//! the rays' free ends. Built once per sensor frame by prepare_rays, then classified against any restriction
+//! (e.g. C(t) of every fused frame until the sensor's next frame). Immutable; shareable between threads.
+struct PreparedRays {
+  Lattice lattice;                         //!< the lattice the sets live on (a copy)
+  sensor::Sensor sensor;                   //!< the sensor (a copy)
+  Isometry3 T_base_sensor;                 //!< sensor (optical) frame → B
+  FreeSpace free_space;                    //!< as prepared; compute_sensor_sets uses the config's
+  int width = 0, height = 0;               //!< the ray grid
+  std::vector<std::size_t> obstacle_cells; //!< Lattice::index of every obstacle point inside the box (repeats allowed)
+  std::vector<int16_t> table;              //!< the min sparse table's levels, 4 interleaved lanes per ray (projection.cpp)
+};
+
+//! Validates the frame as compute_sensor_sets does (all but restrict_to) and prepares it for the projection
+//! method (`config.method` and `config.restrict_to` are not used). Throws std::invalid_argument naming the field.
+PreparedRays prepare_rays(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
+                          const filter::LabelledRays& rays, const Config& config = {});
+
+//! The sets of a prepared frame by projection, restricted to `config.restrict_to`; bit for bit equal to
+//! compute_sensor_sets(lattice, sensor, T_base_sensor, rays, config) with Method::projection.
+//! Throws std::invalid_argument when `config.method` is traversal (it needs the rays) or restrict_to's size is wrong.
+SensorSets compute_sensor_sets(const PreparedRays& prepared, const Config& config = {});
 
 }  // namespace closerange::classify
