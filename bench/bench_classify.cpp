@@ -11,6 +11,7 @@
 #include <ctime>
 #include <functional>
 #include <limits>
+#include <optional>
 #include <vector>
 
 namespace {
@@ -118,6 +119,36 @@ void bench_classify() {
       for (std::size_t i = 0; i < proj.O.size(); ++i) missing += (trav.O[i] && !proj.O[i]) || (proj.F[i] && !trav.F[i]);
       std::printf("%-8s %6.2f %12.3f %12.3f %7.1fx %10zu %10zu%s\n", s.name.c_str(), r, tp, tt, tt / tp,
                   count(proj.O), count(trav.O), missing ? "  CONTAINMENT VIOLATED (O or F)" : "");
+    }
+  }
+
+  // Per fused frame without new sensor data only the classification within C(t) is redone (the pipeline caches
+  // prepare_rays per sensor frame). C(t) stand-in: the ball of radius 1.2 m around (0, 0, 0.8).
+  std::printf("classify: split path, one-shot vs prepare_rays + compute_sensor_sets(prepared), within a 1.2 m ball, "
+              "medians of thread CPU time [ms]\n");
+  std::printf("%-8s %6s %12s %12s %12s %10s\n", "sensor", "r [m]", "one-shot", "prepare", "classify", "equal");
+  for (const auto& [s, T] : {std::pair{camera, T_cam}, std::pair{laser, T_laser}}) {
+    const auto rays = cast(s, T, scene);
+    for (double r : {0.10, 0.05}) {
+      const Lattice lattice(r, bounds);
+      VoxelMask ball(lattice.size(), 0);
+      for (int z = 0; z < lattice.dims().z(); ++z)
+        for (int y = 0; y < lattice.dims().y(); ++y)
+          for (int x = 0; x < lattice.dims().x(); ++x) {
+            const Vec3i cell = lattice.min_cell() + Vec3i(x, y, z);
+            ball[lattice.index(cell)] = (lattice.centre(cell) - Vec3(0.0, 0.0, 0.8)).norm() < 1.2;
+          }
+      classify::Config config;
+      config.restrict_to = ball;
+      classify::SensorSets one, split;
+      const double t_one = median_ms([&] { one = classify::compute_sensor_sets(lattice, s, T, rays, config); }, 7);
+      std::optional<classify::PreparedRays> prepared;
+      const double t_prep = median_ms([&] { prepared = classify::prepare_rays(lattice, s, T, rays, config); }, 7);
+      const double t_cls = median_ms([&] { split = classify::compute_sensor_sets(*prepared, config); }, 7);
+      const bool equal = one.P == split.P && one.O == split.O && one.R == split.R && one.U == split.U &&
+                         one.F == split.F && one.V == split.V;
+      std::printf("%-8s %6.2f %12.3f %12.3f %12.3f %10s\n", s.name.c_str(), r, t_one, t_prep, t_cls,
+                  equal ? "yes" : "NO");
     }
   }
 }
