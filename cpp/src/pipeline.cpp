@@ -150,6 +150,14 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
     const auto t1 = Clock::now();
     if (config_.method == classify::Method::projection) {
       // The rays' part (min tables, obstacle cells) once per sensor frame; the classification within C(t) per fused frame.
+      // set_camera_model may have changed the intrinsics since: prepare again then, as the one-shot path would.
+      const auto* camera = std::get_if<sensor::DepthCamera>(&s.model);
+      const auto* prepared_camera = slot.prepared ? std::get_if<sensor::DepthCamera>(&slot.prepared->sensor.model) : nullptr;
+      if (camera && prepared_camera &&
+          (camera->fx != prepared_camera->fx || camera->fy != prepared_camera->fy || camera->cx != prepared_camera->cx ||
+           camera->cy != prepared_camera->cy)) {
+        slot.prepared.reset();
+      }
       if (!slot.prepared) {
         slot.prepared = std::make_shared<const classify::PreparedRays>(
             classify::prepare_rays(lattice_, s, slot.T_base_sensor, *slot.rays, classify_config));
