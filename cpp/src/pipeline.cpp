@@ -84,6 +84,7 @@ void Pipeline::set_sensor_frame(int sensor, double stamp, sensor::RangeImage ran
   slot.range = std::move(range);
   slot.q_capture = q_capture;
   slot.rays.reset();
+  slot.prepared.reset();
 }
 
 void Pipeline::set_camera_model(int sensor, const sensor::DepthCamera& camera) {
@@ -147,7 +148,24 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
     }
     if (stale[i]) return;
     const auto t1 = Clock::now();
-    sets[i] = classify::compute_sensor_sets(lattice_, s, slot.T_base_sensor, *slot.rays, classify_config);
+    if (config_.method == classify::Method::projection) {
+      // The rays' part (min tables, obstacle cells) once per sensor frame; the classification within C(t) per fused frame.
+      // set_camera_model may have changed the intrinsics since: prepare again then, as the one-shot path would.
+      const auto* camera = std::get_if<sensor::DepthCamera>(&s.model);
+      const auto* prepared_camera = slot.prepared ? std::get_if<sensor::DepthCamera>(&slot.prepared->sensor.model) : nullptr;
+      if (camera && prepared_camera &&
+          (camera->fx != prepared_camera->fx || camera->fy != prepared_camera->fy || camera->cx != prepared_camera->cx ||
+           camera->cy != prepared_camera->cy)) {
+        slot.prepared.reset();
+      }
+      if (!slot.prepared) {
+        slot.prepared = std::make_shared<const classify::PreparedRays>(
+            classify::prepare_rays(lattice_, s, slot.T_base_sensor, *slot.rays, classify_config));
+      }
+      sets[i] = classify::compute_sensor_sets(*slot.prepared, classify_config);
+    } else {
+      sets[i] = classify::compute_sensor_sets(lattice_, s, slot.T_base_sensor, *slot.rays, classify_config);
+    }
     // Fusion reads P, O and F only (eq. 2 already took R and U out of F): release the rest now,
     // which keeps peak memory at fine resolutions down (6.9 MB per set and sensor at 0.02 m).
     for (VoxelMask* unused : {&sets[i].R, &sets[i].U, &sets[i].V}) VoxelMask().swap(*unused);
