@@ -1,5 +1,6 @@
 #include "bindings.hpp"
 #include "convert.hpp"
+#include "voxel_mask.hpp"
 
 #include <closerange/pipeline.hpp>
 #include <nanobind/stl/optional.h>
@@ -254,13 +255,7 @@ void bind_pipeline(nb::module_& m) {
                                     : which == "reachable" ? &r.reach.reachable
                                                            : nullptr;
             if (!mask) throw std::invalid_argument("mask: one of obstacle, measured, free, reachable (got " + which + ")");
-            const Vec3i dims = p.lattice().dims();
-            auto* data = new bool[mask->size()];
-            for (std::size_t i = 0; i < mask->size(); ++i) data[i] = (*mask)[i] != 0;
-            nb::capsule owner(data, [](void* d) noexcept { delete[] static_cast<bool*>(d); });
-            return nb::ndarray<nb::numpy, bool, nb::ndim<3>>(
-                data, {static_cast<size_t>(dims.z()), static_cast<size_t>(dims.y()), static_cast<size_t>(dims.x())},
-                owner);
+            return to_numpy(*mask, p.lattice());
           },
           nb::arg("result"), nb::arg("which"), "a set as a (nz, ny, nx) bool array on the lattice")
       .def(
