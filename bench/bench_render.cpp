@@ -1,5 +1,7 @@
 //! Renderer benchmark: a 640 × 480 depth image of a robot-sized mesh set (~20 k triangles),
 //! and the self filter on a frame of that scene. Prints medians of 50 runs (one core).
+#include "../tests/cpp/render/test_meshes.hpp"
+
 #include <closerange/filter/self_filter.hpp>
 #include <closerange/render/render.hpp>
 
@@ -20,26 +22,6 @@ namespace {
 
 using namespace closerange;
 
-TriangleMesh bench_sphere(const Vec3& centre, double radius, int rings, int segments) {
-  TriangleMesh mesh;
-  mesh.vertices.resize((rings + 1) * segments, 3);
-  for (int r = 0; r <= rings; ++r)
-    for (int s = 0; s < segments; ++s) {
-      const double th = std::numbers::pi * r / rings, ph = 2.0 * std::numbers::pi * s / segments;
-      mesh.vertices.row(r * segments + s) =
-          (centre + radius * Vec3(std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th))).transpose();
-    }
-  mesh.faces.resize(2 * rings * segments, 3);
-  int f = 0;
-  for (int r = 0; r < rings; ++r)
-    for (int s = 0; s < segments; ++s) {
-      const int a = r * segments + s, b = r * segments + (s + 1) % segments;
-      mesh.faces.row(f++) << a, b, a + segments;
-      mesh.faces.row(f++) << b, b + segments, a + segments;
-    }
-  return mesh;
-}
-
 //! A 7-link arm of capsule-like links (stretched spheres), ~20 k triangles, in the optical frame
 //! of a camera 1.5 m in front of it.
 std::vector<TriangleMesh> arm_meshes_cam() {
@@ -48,7 +30,7 @@ std::vector<TriangleMesh> arm_meshes_cam() {
   const Vec3 steps[7] = {{0.0, -0.2, 0.05}, {0.05, -0.15, 0.0},  {0.1, -0.1, -0.05}, {0.12, 0.0, -0.1},
                          {0.08, 0.05, -0.1}, {0.05, 0.05, -0.05}, {0.03, 0.03, 0.0}};
   for (const Vec3& step : steps) {
-    TriangleMesh link = bench_sphere(Vec3::Zero(), 1.0, 24, 60);  // 2880 triangles
+    TriangleMesh link = test::sphere_mesh(Vec3::Zero(), 1.0, 24, 60);  // 2880 triangles
     const double length = step.norm();
     // Scale to an ellipsoid along `step`, radius 0.07, centred between the joints.
     const Vec3 axis = step / length;
