@@ -4,6 +4,7 @@
 
 #include <closerange/filter/self_filter.hpp>
 #include <closerange/render/render.hpp>
+#include <closerange/robot/robot_model.hpp>
 
 #include <algorithm>
 #include <array>
@@ -14,6 +15,7 @@
 #include <cmath>
 #include <cstdio>
 #include <ctime>
+#include <filesystem>
 #include <numbers>
 #include <random>
 #include <vector>
@@ -289,11 +291,60 @@ Timing median_ms(int runs, F&& f) {
   return {wall[runs / 2], cpu[runs / 2]};
 }
 
+//! The built-in robot (omni_lwr.urdf, collision meshes) in the optical frame of a 640 × 480
+//! Kinect-class camera 2.4 m in front of the platform at 0.9 m height, looking back at it: the
+//! whole robot, platform and arm, fills the image's height. One set of meshes per arm configuration
+//! of a slow sweep of every joint (the arm at work).
+std::vector<std::vector<TriangleMesh>> builtin_robot_views_cam(std::size_t& triangles) {
+  robot::RobotModelConfig config;
+  // (the path of this source file: CMake compiles it by its absolute path)
+  config.urdf = std::filesystem::path(__FILE__).parent_path().parent_path() / "python" / "closerange" / "data" /
+                "robots" / "omni_lwr.urdf";
+  const robot::RobotModel model(config);
+  Isometry3 T_base_cam = Isometry3::Identity();
+  T_base_cam.linear().col(0) = Vec3::UnitY();   // x right
+  T_base_cam.linear().col(1) = -Vec3::UnitZ();  // y down
+  T_base_cam.linear().col(2) = -Vec3::UnitX();  // z along the view
+  T_base_cam.translation() = Vec3(3.0, 0.0, 0.9);
+  const Isometry3 T_cam_base = T_base_cam.inverse();
+  std::vector<std::vector<TriangleMesh>> views;
+  const auto n = static_cast<Eigen::Index>(model.joint_names().size());
+  for (int k = 0; k < 20; ++k) {
+    Eigen::VectorXd q(n);
+    for (Eigen::Index j = 0; j < n; ++j) q[j] = 0.8 * std::sin(0.3 * k + 0.7 * static_cast<double>(j));
+    std::vector<TriangleMesh> meshes;
+    triangles = 0;
+    for (const auto& m : model.collision_meshes_base(model.state(q))) {
+      meshes.push_back(transformed(m, T_cam_base));
+      triangles += m.faces.rows();
+    }
+    views.push_back(std::move(meshes));
+  }
+  return views;
+}
+
 }  // namespace
 
 void bench_render() {
   const auto camera = sensor::DepthCamera::from_fov(640, 480, 57.0 * std::numbers::pi / 180.0,
                                                     43.0 * std::numbers::pi / 180.0, 0.6, 7.0);
+  {
+    std::size_t robot_triangles = 0;
+    const auto views = builtin_robot_views_cam(robot_triangles);
+    std::size_t view = 0, robot_covered = 0;
+    render::Rendering reused;
+    const Timing robot_ms = median_ms(100, [&] {
+      render::render(camera, views[view++ % views.size()], reused);
+      robot_covered += std::count_if(reused.range.value.begin(), reused.range.value.end(), [](float z) { return !std::isnan(z); });
+    });
+    std::printf("render: built-in robot (omni_lwr, %zu triangles) 640x480 from 2.4 m in front, 20 arm configurations, "
+                "%zu pixels covered on average: median %.3f ms wall, %.3f ms CPU (100 runs, reused Rendering)\n",
+                robot_triangles, robot_covered / 100, robot_ms.wall_ms, robot_ms.cpu_ms);
+    view = 0;
+    const Timing robot_fresh_ms = median_ms(100, [&] { const auto r = render::render(camera, views[view++ % views.size()]); (void)r; });
+    std::printf("render: built-in robot as above, a fresh Rendering each time: median %.3f ms wall, %.3f ms CPU (100 runs)\n",
+                robot_fresh_ms.wall_ms, robot_fresh_ms.cpu_ms);
+  }
   const auto meshes = arm_meshes_cam();
   std::size_t triangles = 0;
   for (const auto& m : meshes) triangles += m.faces.rows();
