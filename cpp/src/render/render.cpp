@@ -41,8 +41,17 @@ inline int ceil_nonnegative(double x) {
   return i + (i < x);
 }
 
+//! One edge of a convex polygon as the line u = u0 + (v − v0)·slope, computed from its end points
+//! in a canonical order (the one with the smaller v first), so that the two triangles sharing an
+//! edge compute the bit-identical boundary: a pixel centre on it is covered by at least one of them.
+struct EdgeLine {
+  double u0 = 0.0, v0 = 0.0, slope = 0.0;
+  double at(int v) const { return u0 + (v - v0) * slope; }
+};
+
 //! Rasterises one convex polygon (projected vertices, counter- or clockwise) into the z-buffer.
-//! Inverse depth is affine in (u, v): 1/z = wu·u + wv·v + w0 (the triangle's plane).
+//! Per row, the covered pixel centres are the span between the polygon's left and right edges;
+//! inverse depth is affine in (u, v): 1/z = wu·u + wv·v + w0 (the triangle's plane).
 struct Rasteriser {
   const sensor::DepthCamera& camera;
   std::vector<float>& depth;
@@ -61,86 +70,53 @@ struct Rasteriser {
     }
     if (!(umax >= 0.0 && vmax >= 0.0 && umin <= camera.width - 1 && vmin <= camera.height - 1)) return;
     // Clamped in double first: near-plane vertices project far outside the image.
-    const int v0 = ceil_nonnegative(std::max(0.0, vmin));
-    const int v1 = static_cast<int>(std::min(camera.height - 1.0, vmax));  // floor: the value is >= 0
-    const int u_first = ceil_nonnegative(std::max(0.0, umin));
-    const int u_last = static_cast<int>(std::min(camera.width - 1.0, umax));
-    if (v0 > v1 || u_first > u_last) return;
-    // Signed area gives the orientation; edge functions are made non-negative inside.
+    const int v_first = ceil_nonnegative(std::max(0.0, vmin));
+    const int v_last = static_cast<int>(std::min(camera.height - 1.0, vmax));  // floor: the value is >= 0
+    const double u_first = ceil_nonnegative(std::max(0.0, umin));
+    const double u_last = static_cast<int>(std::min(camera.width - 1.0, umax));
+    if (v_first > v_last || u_first > u_last) return;
+    // Signed area gives the orientation: with it, each edge bounds the span from the left or the right.
     double area = 0.0;
-    for (int i = 0; i < n; ++i) {
-      const auto& a = q[i];
-      const auto& b = q[(i + 1) % n];
-      area += a.x() * b.y() - b.x() * a.y();
-    }
+    for (int i = 0; i < n; ++i) area += q[i].x() * q[(i + 1) % n].y() - q[(i + 1) % n].x() * q[i].y();
     if (area == 0.0) return;
-    const double sign = area > 0.0 ? 1.0 : -1.0;
     double wu = 0.0, wv = 0.0, w0 = 0.0;
     if (!plane(wu, wv, w0)) return;
-    // Edge i: E(u, v) = A·u + B·v + C >= 0 inside.
-    std::array<double, 4> A, B, C;
+    // A horizontal edge of a convex polygon lies on its top or bottom row: the row range bounds it.
+    std::array<EdgeLine, n> left, right;
+    int n_left = 0, n_right = 0;
     for (int i = 0; i < n; ++i) {
       const auto& a = q[i];
       const auto& b = q[(i + 1) % n];
-      A[i] = -sign * (b.y() - a.y());
-      B[i] = sign * (b.x() - a.x());
-      C[i] = -(A[i] * a.x() + B[i] * a.y());
+      if (a.y() == b.y()) continue;
+      const auto& [p, r] = a.y() < b.y() ? std::pair{a, b} : std::pair{b, a};
+      const EdgeLine line{p.x(), p.y(), (r.x() - p.x()) / (r.y() - p.y())};
+      if (!std::isfinite(line.slope)) continue;  // horizontal to within a denormal: as horizontal
+      // Interior on the left of a → b when the polygon turns counter-clockwise (area > 0).
+      if ((b.y() > a.y()) == (area > 0.0)) {
+        right[n_right++] = line;
+      } else {
+        left[n_left++] = line;
+      }
     }
     const int width = camera.width;
-    auto write = [&](int u, int v, float* d, int32_t* id_row) {
-      const double w = wu * u + wv * v + w0;
-      if (!(w > 0.0)) return;
-      const auto z = static_cast<float>(1.0 / w);
-      if (!(d[u] <= z)) {  // NaN (empty) or farther
-        d[u] = z;
-        id_row[u] = id;
-      }
-    };
-    if (u_last - u_first < 8) {
-      // Few pixel centres in the box: test each with the edge functions.
-      // B·v is hoisted per row: A·u + Bv + C rounds exactly like A·u + B·v + C.
-      std::array<double, 4> Bv;
-      for (int v = v0; v <= v1; ++v) {
-        float* d = depth.data() + static_cast<std::size_t>(v) * width;
-        int32_t* id_row = mesh_id.data() + static_cast<std::size_t>(v) * width;
-        for (int i = 0; i < n; ++i) Bv[i] = B[i] * v;
-        for (int u = u_first; u <= u_last; ++u) {
-          bool in = true;
-          for (int i = 0; i < n; ++i) in &= A[i] * u + Bv[i] + C[i] >= 0.0;
-          if (in) write(u, v, d, id_row);
-        }
-      }
-      return;
-    }
-    for (int v = v0; v <= v1; ++v) {
+    for (int v = v_first; v <= v_last; ++v) {
       double lo = u_first, hi = u_last;
-      bool empty = false;
-      for (int i = 0; i < n; ++i) {
-        const double r = B[i] * v + C[i];  // A·u + r >= 0
-        if (A[i] > 0.0) {
-          lo = std::max(lo, -r / A[i]);
-        } else if (A[i] < 0.0) {
-          hi = std::min(hi, -r / A[i]);
-        } else if (r < 0.0) {
-          empty = true;
-        }
-      }
-      if (empty || lo > hi) continue;
-      int ua = static_cast<int>(std::ceil(lo));
-      int ub = static_cast<int>(std::floor(hi));
-      // The span from divisions may be off by an ulp at its ends: confirm them with the edge functions.
-      auto inside = [&](int u) {
-        for (int i = 0; i < n; ++i)
-          if (A[i] * u + B[i] * v + C[i] < 0.0) return false;
-        return true;
-      };
-      if (ua - 1 >= u_first && inside(ua - 1)) --ua;
-      if (ub + 1 <= u_last && inside(ub + 1)) ++ub;
-      while (ua <= ub && !inside(ua)) ++ua;
-      while (ub >= ua && !inside(ub)) --ub;
+      for (int i = 0; i < n_left; ++i) lo = std::max(lo, left[i].at(v));
+      for (int i = 0; i < n_right; ++i) hi = std::min(hi, right[i].at(v));
+      if (!(lo <= hi)) continue;
+      const int ua = ceil_nonnegative(lo), ub = static_cast<int>(hi);  // 0 <= lo <= hi < width
       float* d = depth.data() + static_cast<std::size_t>(v) * width;
       int32_t* id_row = mesh_id.data() + static_cast<std::size_t>(v) * width;
-      for (int u = ua; u <= ub; ++u) write(u, v, d, id_row);
+      const double w_row = wv * v + w0;
+      for (int u = ua; u <= ub; ++u) {
+        const double w = wu * u + w_row;
+        if (!(w > 0.0)) continue;
+        const auto z = static_cast<float>(1.0 / w);
+        if (!(d[u] <= z)) {  // NaN (empty) or farther
+          d[u] = z;
+          id_row[u] = id;
+        }
+      }
     }
   }
 };
@@ -214,8 +190,12 @@ void render_camera(const sensor::DepthCamera& camera, const std::vector<Triangle
           const Vec3& b = p[(k + 1) % 3];
           if (in[k]) q[count++] = {fx * a.x() / a.z() + cx, fy * a.y() / a.z() + cy};
           if (in[k] != in[(k + 1) % 3]) {
-            const double t = (kNearClip - a.z()) / (b.z() - a.z());
-            const Vec3 c = a + t * (b - a);
+            // From the vertex in front, whichever way round this triangle has the edge: the
+            // triangle on its other side clips it at the bit-identical point (watertight).
+            const Vec3& front = in[k] ? a : b;
+            const Vec3& behind = in[k] ? b : a;
+            const double t = (kNearClip - front.z()) / (behind.z() - front.z());
+            const Vec3 c = front + t * (behind - front);
             q[count++] = {fx * c.x() / kNearClip + cx, fy * c.y() / kNearClip + cy};
           }
         }

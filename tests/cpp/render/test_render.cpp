@@ -114,6 +114,74 @@ TEST(Render, RasteriserEqualsRayCasterOnRandomScene) {
   EXPECT_EQ(disagree, 0);
 }
 
+//! A triangle of the image plane (pixel coordinates) at depth z, in the optical frame.
+Vec3 unproject(const DepthCamera& camera, const Eigen::Vector2d& uv, double z) {
+  return z * Vec3((uv.x() - camera.cx) / camera.fx, (uv.y() - camera.cy) / camera.fy, 1.0);
+}
+
+TEST(Render, SharedEdgeThroughAPixelCentreLeavesNoHole) {
+  // Pairs of triangles on either side of a shared edge that passes (to rounding) through a pixel
+  // centre: the centre is covered by at least one of them, whatever the rounding (watertight).
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> angle(0.0, 2.0 * std::numbers::pi), length(0.7, 40.0), depth(0.8, 5.0);
+  std::uniform_int_distribution<int> pixel_u(60, 139), pixel_v(45, 104);
+  const auto camera = DepthCamera::from_fov(200, 150, 60.0 * kDeg, 45.0 * kDeg, 0.3, 8.0);
+  int holes = 0;
+  for (int pair = 0; pair < 3000; ++pair) {
+    const Eigen::Vector2d c(pixel_u(rng), pixel_v(rng));
+    const double a = angle(rng);
+    const Eigen::Vector2d d(std::cos(a) / 3.0, std::sin(a) / 7.0);  // not exactly representable
+    const Eigen::Vector2d n(-d.y(), d.x());
+    const Eigen::Vector2d e0 = c - length(rng) * d, e1 = c + length(rng) * d;
+    const Eigen::Vector2d left = c + length(rng) * n + 0.3 * length(rng) * d, right = c - length(rng) * n;
+    // One mesh, shared vertices (as a closed mesh has them), each vertex at its own depth.
+    TriangleMesh mesh;
+    mesh.vertices.resize(4, 3);
+    mesh.vertices.row(0) = unproject(camera, e0, depth(rng)).transpose();
+    mesh.vertices.row(1) = unproject(camera, e1, depth(rng)).transpose();
+    mesh.vertices.row(2) = unproject(camera, left, depth(rng)).transpose();
+    mesh.vertices.row(3) = unproject(camera, right, depth(rng)).transpose();
+    mesh.faces.resize(2, 3);
+    mesh.faces << 0, 1, 2, 1, 0, 3;
+    const auto r = render(camera, {mesh});
+    holes += std::isnan(r.range.value[static_cast<std::size_t>(c.y()) * camera.width + static_cast<std::size_t>(c.x())]);
+  }
+  EXPECT_EQ(holes, 0);
+}
+
+TEST(Render, SliversEqualRayCasting) {
+  // Long triangles narrower than a pixel at every orientation: the same pixel centres as ray casting.
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> unit(0.0, 1.0), angle(0.0, 2.0 * std::numbers::pi);
+  const auto camera = DepthCamera::from_fov(200, 150, 60.0 * kDeg, 45.0 * kDeg, 0.3, 8.0);
+  TriangleMesh mesh;
+  const int count = 400;
+  mesh.vertices.resize(3 * count, 3);
+  mesh.faces.resize(count, 3);
+  for (int t = 0; t < count; ++t) {
+    const Eigen::Vector2d c(10.0 + 180.0 * unit(rng), 10.0 + 130.0 * unit(rng));
+    const double a = angle(rng), half = 5.0 + 60.0 * unit(rng), width = 0.05 + 0.9 * unit(rng);
+    const Eigen::Vector2d d(std::cos(a), std::sin(a)), n(-d.y(), d.x());
+    const double z = 1.0 + 4.0 * unit(rng);
+    mesh.vertices.row(3 * t) = unproject(camera, c - half * d, z).transpose();
+    mesh.vertices.row(3 * t + 1) = unproject(camera, c + half * d, z + 0.5 * unit(rng)).transpose();
+    mesh.vertices.row(3 * t + 2) = unproject(camera, c + width * n + (unit(rng) - 0.5) * half * d, z).transpose();
+    mesh.faces.row(t) << 3 * t, 3 * t + 1, 3 * t + 2;
+  }
+  const auto r = render(camera, {mesh});
+  const auto reference = render(camera, RayCaster({mesh}));
+  int covered = 0, disagree = 0;
+  for (std::size_t i = 0; i < r.range.value.size(); ++i) {
+    const bool hit = !std::isnan(r.range.value[i]), hit_ref = !std::isnan(reference.range.value[i]);
+    disagree += hit != hit_ref;
+    if (!hit || !hit_ref) continue;
+    ++covered;
+    ASSERT_NEAR(r.range.value[i], reference.range.value[i], 1e-4) << i;
+  }
+  EXPECT_GT(covered, 2000);
+  EXPECT_EQ(disagree, 0);
+}
+
 TEST(Render, IntoAReusedRenderingEqualsAFreshOne) {
   std::mt19937 rng(11);
   std::vector<TriangleMesh> meshes;
