@@ -10,7 +10,7 @@ APT_PACKAGES := build-essential cmake ninja-build pkg-config libeigen3-dev liboc
   liburdfdom-dev libassimp-dev libgtest-dev python3 python3-venv python3-dev
 VENV_STAMP := $(VENV)/.closerange-requirements
 
-.PHONY: demo test test-cpp test-python build bench setup clean
+.PHONY: demo test test-cpp test-python build bench bench-stages setup clean
 
 demo: build
 	$(PY) -m closerange demo --out $(CURDIR)/out/demo
@@ -27,6 +27,11 @@ test-python: build
 
 bench: build
 	$(PY) -m closerange bench
+
+# The C++ micro-benchmarks of single stages (render, reach, classify, dist), pinned to one core;
+# `make bench-stages STAGES=render` runs one.
+bench-stages: build
+	$$(command -v taskset >/dev/null && echo taskset -c 0) $(BUILD)/closerange_bench $(STAGES)
 
 setup: $(VENV_STAMP)
 
