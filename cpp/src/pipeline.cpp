@@ -1,6 +1,8 @@
 #include <closerange/pipeline.hpp>
 
 #include <chrono>
+#include <cmath>
+#include <limits>
 #include <future>
 #include <sstream>
 #include <stdexcept>
@@ -20,7 +22,7 @@ double reach_spacing(const PipelineConfig& config) { return std::min(config.samp
 
 reach::ReachabilityGrid::Config reach_config(const PipelineConfig& config) {
   reach::ReachabilityGrid::Config out;
-  out.horizon = config.horizon;
+  out.horizon = config.horizon + config.reach_slack;
   // Dense surface samples lie up to 1.16× the spacing from the nearest sample point (measured
   // by the reach tests on the built-in robot): 1.25× covers the whole collision surface.
   out.point_radius = 1.25 * reach_spacing(config);
@@ -50,6 +52,8 @@ Pipeline::Pipeline(PipelineConfig config)
       reach_(reach_config(config_)),
       self_filter_(filter::SelfFilter::Config{config_.padding}, link_meshes_link(robot_)) {
   if (!(config_.horizon > 0.0)) throw std::invalid_argument("close_range.horizon: must be positive");
+  if (!(config_.reach_slack >= 0.0 && std::isfinite(config_.reach_slack)))
+    throw std::invalid_argument("reach_slack: must be finite and >= 0");
   if (!(config_.sample_spacing > 0.0)) throw std::invalid_argument("robot.sample_spacing: must be positive");
   for (const auto& s : config_.sensors) {
     const int link = robot_.link_index(s.frame);
@@ -118,10 +122,19 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
 
   // C(t): the robot's reachable space within the horizon at the current joint state.
   auto t = Clock::now();
+  // Swept anew only when the robot cannot get here from the last swept state within the slack.
   result.robot_state = robot_.state(q);
-  std::vector<int> link_of_reach_point;
-  const Points3 reach_points = robot_.sample_points_base(result.robot_state, reach_spacing(config_), &link_of_reach_point);
-  result.reach = reach_.compute(lattice_, result.robot_state, reach_points, link_of_reach_point);
+  double tau = swept_ ? robot_.transfer_time(swept_q_, q) : std::numeric_limits<double>::infinity();
+  if (!(tau <= config_.reach_slack)) {
+    std::vector<int> link_of_reach_point;
+    const Points3 reach_points = robot_.sample_points_base(result.robot_state, reach_spacing(config_), &link_of_reach_point);
+    swept_ = reach_.compute(lattice_, result.robot_state, reach_points, link_of_reach_point);
+    swept_->reachable = {};  // advanced() reads min_time only
+    swept_q_ = q;
+    tau = 0.0;
+    result.reach_swept = true;
+  }
+  result.reach = reach::advanced(*swept_, tau, config_.horizon);
   result.timings.reachability = ms_since(t);
 
   // Per sensor: self filter (once per new frame, at its capture time), then its sets within C(t).

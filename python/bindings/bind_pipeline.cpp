@@ -116,6 +116,7 @@ void bind_pipeline(nb::module_& m) {
           },
           nb::arg("method"))
       .def_rw("threads", &PipelineConfig::threads)
+      .def_rw("reach_slack", &PipelineConfig::reach_slack)
       .def(
           "add_sensor",
           [](PipelineConfig& c, const std::string& name, const sensor::SensorModel& model, const std::string& frame,
@@ -153,6 +154,7 @@ void bind_pipeline(nb::module_& m) {
                    },
                    "per link index: (link, min_distance, min_distance_bound)")
       .def_ro("robot_speed", &FrameResult::robot_speed)
+      .def_ro("reach_swept", &FrameResult::reach_swept)
       .def_prop_ro("separation",
                    [](const FrameResult& r) {
                      const auto& s = r.separation;

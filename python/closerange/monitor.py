@@ -47,8 +47,12 @@ def sensor_model(sensor) -> object:
     raise TypeError(f"unknown sensor setup {type(sensor).__name__}")
 
 
-def pipeline_config(setup: Setup, *, threads: int = 1, method: str = "projection") -> "_core.PipelineConfig":
-    """The C++ pipeline configuration of a setup."""
+def pipeline_config(setup: Setup, *, threads: int = 1, method: str = "projection",
+                    reach_slack: float = 0.05) -> "_core.PipelineConfig":
+    """The C++ pipeline configuration of a setup.
+
+    reach_slack [s]: C(t) is swept with the horizon T + reach_slack and reused for the joint states
+    the robot can move to within that time (conservative; 0 = a fresh sweep at every frame)."""
     config = _core.PipelineConfig()
     robot = setup.robot
     config.urdf = str(robot.urdf)
@@ -70,6 +74,7 @@ def pipeline_config(setup: Setup, *, threads: int = 1, method: str = "projection
     config.set_free_space(setup.fusion.free_space)
     config.set_method(method)
     config.threads = threads
+    config.reach_slack = reach_slack
     for sensor in setup.sensors:
         n = sensor.noise
         config.add_sensor(sensor.name, sensor_model(sensor), sensor.frame, np.asarray(sensor.T_frame_sensor, float),
@@ -182,10 +187,11 @@ class _Pending:
 class Monitor:
     """The pipeline of SPEC §1 over a stream of joint states and sensor messages."""
 
-    def __init__(self, setup: Setup, *, threads: int = 1, method: str = "projection"):
+    def __init__(self, setup: Setup, *, threads: int = 1, method: str = "projection", reach_slack: float = 0.05):
         self.setup = setup
         try:
-            self.pipeline = _core.Pipeline(pipeline_config(setup, threads=threads, method=method))
+            self.pipeline = _core.Pipeline(pipeline_config(setup, threads=threads, method=method,
+                                                           reach_slack=reach_slack))
         except (ValueError, RuntimeError) as err:
             raise CloserangeError(f"{setup.path or 'setup'}: {err}") from None
         self.lattice = self.pipeline.lattice

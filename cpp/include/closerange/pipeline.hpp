@@ -44,6 +44,11 @@ struct PipelineConfig {
   classify::Method method = classify::Method::projection;        //!< projection: the fast path
   dist::SeparationConfig separation;             //!< ISO/TS 15066 speed and separation monitoring
   int threads = 1;                               //!< sensors processed in parallel when > 1
+  //! [s] C(t) is swept with the horizon T + reach_slack and reused, advanced by the transfer time
+  //! τ (reach::advanced), for every later joint state the robot can move to from the swept one
+  //! within τ ≤ reach_slack; a state farther away is swept anew. Conservative by construction;
+  //! C(t) grows by about reach_slack of motion. 0 = sweep at every frame with the horizon T.
+  double reach_slack = 0.05;
 };
 
 //! Wall-clock time per stage of one fused frame [ms] (SPEC §3.2 timings_ms).
@@ -64,6 +69,7 @@ struct SensorView {
 struct FrameResult {
   double stamp = 0.0;
   reach::ReachableSet reach;           //!< C(t) and min time to reach
+  bool reach_swept = false;            //!< C(t) swept anew at this frame (else advanced from the last sweep)
   fuse::FusionResult fusion;           //!< O(t), M(t), F(t), counts, stale sensors
   dist::DistanceResult distance;       //!< to O(t); empty when O(t) is
   dist::SeparationResult separation;   //!< protective distance and speed factor
@@ -113,7 +119,10 @@ class Pipeline {
   PipelineConfig config_;
   robot::RobotModel robot_;
   Lattice lattice_;
-  reach::ReachabilityGrid reach_;
+  reach::ReachabilityGrid reach_;  //!< horizon T + reach_slack
+  //! The last sweep (its min_time only) and the joint state it was swept at.
+  std::optional<reach::ReachableSet> swept_;
+  Eigen::VectorXd swept_q_;
   filter::SelfFilter self_filter_;
   std::vector<int> sensor_link_;
   std::vector<SensorSlot> slots_;

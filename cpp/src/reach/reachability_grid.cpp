@@ -774,6 +774,26 @@ Sweep prepare(const robot::JointMotion& m, std::size_t j, double horizon) {
 
 std::size_t ReachableSet::count() const { return closerange::count(reachable); }
 
+ReachableSet advanced(const ReachableSet& wider, double tau, double horizon) {
+  if (!(tau >= 0.0 && std::isfinite(tau))) throw std::invalid_argument("advanced: tau must be finite and >= 0");
+  if (!(horizon > 0.0)) throw std::invalid_argument("advanced: horizon must be positive");
+  ReachableSet out;
+  out.dims = wider.dims;
+  out.sweep_cell = wider.sweep_cell;
+  out.min_time.resize(wider.min_time.size());
+  out.reachable.resize(wider.min_time.size());
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+  for (std::size_t i = 0; i < wider.min_time.size(); ++i) {
+    const double t = std::max(0.0, static_cast<double>(wider.min_time[i]) - tau);  // +inf stays +inf
+    auto f = static_cast<float>(t);
+    if (f > t) f = std::nextafter(f, 0.0f);  // a lower bound after rounding too
+    const bool in = t <= horizon;
+    out.min_time[i] = in ? f : kInf;
+    out.reachable[i] = in;
+  }
+  return out;
+}
+
 ReachabilityGrid::ReachabilityGrid(const Config& config) : config_(config) {
   auto bad = [](const char* field, const char* what) {
     throw std::invalid_argument(std::string("ReachabilityGrid.Config.") + field + ": " + what);

@@ -283,6 +283,29 @@ Points3 RobotModel::sample_points_link(int link, double spacing) const {
   return it->second;
 }
 
+double RobotModel::transfer_time(const Eigen::VectorXd& q_from, const Eigen::VectorXd& q_to) const {
+  const auto n = static_cast<Eigen::Index>(joint_names_.size());
+  if (q_from.size() != n || q_to.size() != n) {
+    throw std::invalid_argument("transfer_time: joint states have " + std::to_string(q_from.size()) + " and " +
+                                std::to_string(q_to.size()) + " values, the robot has " + std::to_string(n) +
+                                " actuated joints");
+  }
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  double time = 0.0;
+  for (std::size_t j = 0; j < joints_.size(); ++j) {
+    const Joint& joint = joints_[j];
+    if (joint_q_index_[j] < 0) continue;
+    auto position = [&](const Eigen::VectorXd& q) {
+      const double qm = q[joint_q_index_[j]];
+      return joint.mimic_of ? joint.mimic_multiplier * qm + joint.mimic_offset : qm;
+    };
+    const double a = position(q_from), b = position(q_to);
+    if (!(a >= joint.lower && a <= joint.upper && b >= joint.lower && b <= joint.upper)) return kInf;  // also NaN
+    time = std::max(time, std::abs(b - a) / joint.max_velocity);
+  }
+  return time;
+}
+
 RobotState RobotModel::state(const Eigen::VectorXd& q) const {
   if (q.size() != static_cast<Eigen::Index>(joint_names_.size())) {
     throw std::invalid_argument("joint state has " + std::to_string(q.size()) + " values, the robot has " +

@@ -1,8 +1,11 @@
 // End-to-end checks of Pipeline::update on the built-in robot with analytic sensor data.
+#include "reach/robot_motions.hpp"
+
 #include <closerange/pipeline.hpp>
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
 #include <limits>
 #include <numbers>
 
@@ -39,6 +42,54 @@ sensor::RangeImage flat_image(const sensor::SensorModel& model, float depth) {
   sensor::RangeImage image{camera.width, camera.height, {}};
   image.value.assign(static_cast<std::size_t>(camera.width) * camera.height, depth);
   return image;
+}
+
+TEST(Pipeline, ReusedReachableSetMissesNoSampledMotionOnAFastArmMotion) {
+  // The arm swinging at its velocity limits, joint states every 10 ms: the C(t) advanced from an
+  // earlier sweep (within the slack) holds every cell that sampled admissible motions from the
+  // current state reach, no later than they reach it.
+  PipelineConfig reused_config = camera_config();
+  reused_config.sensors.clear();
+  PipelineConfig fresh_config = reused_config;
+  fresh_config.reach_slack = 0.0;
+  Pipeline reused(reused_config), fresh(fresh_config);
+  const reach::testing::MovingRobot moving(reused.robot(), reused_config.robot.platform, 0.03);
+  const Lattice& lattice = reused.lattice();
+  const auto n = static_cast<Eigen::Index>(reused.robot().joint_names().size());
+  std::mt19937 rng(4);
+  int swept = 0, advanced = 0;
+  double largest_growth = 0.0;
+  for (int k = 0; k < 30; ++k) {
+    const double t = 0.01 * k;
+    Eigen::VectorXd q(n);
+    for (Eigen::Index j = 0; j < n; ++j) {
+      const double v = moving.velocity[static_cast<std::size_t>(j)];
+      ASSERT_TRUE(v > 0.0 && std::isfinite(v));
+      const double a = 0.5, w = v / a;  // peak speed a·w = the joint's limit
+      q[j] = a * std::sin(w * t + static_cast<double>(j));
+    }
+    const FrameResult r = reused.update(t, q, Eigen::VectorXd::Zero(n));
+    (r.reach_swept ? swept : advanced) += 1;
+    for (int s = 0; s < 200; ++s) {
+      const auto motion = moving.sample(q, reused_config.horizon, rng);
+      moving.for_each_point(motion, [&](const Vec3& p) {
+        const Vec3i c = lattice.cell_of(p);
+        if (!lattice.contains(c)) return;
+        const std::size_t i = lattice.index(c);
+        ASSERT_TRUE(r.reach.reachable[i]) << "frame " << k << " " << p.transpose();
+        ASSERT_LE(r.reach.min_time[i], motion.time + 1e-9) << "frame " << k << " " << p.transpose();
+      });
+    }
+    const FrameResult f = fresh.update(t, q, Eigen::VectorXd::Zero(n));
+    ASSERT_TRUE(f.reach_swept);
+    largest_growth = std::max(largest_growth, static_cast<double>(r.reach.count()) / static_cast<double>(f.reach.count()));
+  }
+  std::cout << "reused C(t): " << swept << " sweeps, " << advanced << " advanced; at most " << largest_growth
+            << "x the cells of a fresh sweep\n";
+  // At full speed the slack (0.05 s) lasts a few frames of 10 ms; the set grows by its motion only.
+  EXPECT_GT(swept, 3);
+  EXPECT_GT(advanced, 10);
+  EXPECT_LT(largest_growth, 1.5);
 }
 
 TEST(Pipeline, WallBeyondTheRobotIsObstacleOnlyWhereReachable) {

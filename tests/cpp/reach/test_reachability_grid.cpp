@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 #include <set>
 
@@ -367,6 +368,32 @@ TEST(ReachabilityGrid, InfiniteRevoluteVelocitySweepsWholeTurn) {
   for (int k = 0; k < 1000; ++k) {
     ASSERT_TRUE(covers(lattice, set, rotate(Vec3(1.0, 0.0, 0.35), Vec3::UnitZ(), Vec3::Zero(), 2 * kPi * k / 1000), 0.0));
   }
+}
+
+TEST(Advanced, ShiftsLeastTimesDownAndDropsWhatFallsBeyondTheHorizon) {
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+  ReachableSet wider;
+  wider.dims = Vec3i(6, 1, 1);
+  wider.sweep_cell = 0.1;
+  wider.min_time = {0.0f, 0.03f, 0.1f, 0.3f, 0.56f, kInf};
+  wider.reachable = {1, 1, 1, 1, 1, 0};
+  const ReachableSet out = advanced(wider, 0.05, 0.5);
+  EXPECT_EQ(out.dims, wider.dims);
+  EXPECT_EQ(out.sweep_cell, 0.1);
+  const std::vector<uint8_t> reachable = {1, 1, 1, 1, 0, 0};
+  EXPECT_EQ(out.reachable, reachable);
+  EXPECT_EQ(out.min_time[0], 0.0f);
+  EXPECT_EQ(out.min_time[1], 0.0f);
+  for (int i : {2, 3}) {
+    EXPECT_NEAR(out.min_time[i], wider.min_time[i] - 0.05, 1e-7);
+    EXPECT_LE(static_cast<double>(out.min_time[i]), static_cast<double>(wider.min_time[i]) - 0.05);  // rounded down
+  }
+  EXPECT_EQ(out.min_time[4], kInf);
+  EXPECT_EQ(out.min_time[5], kInf);
+  EXPECT_EQ(advanced(wider, 0.0, 0.6).reachable, wider.reachable);
+  EXPECT_THROW(advanced(wider, -0.01, 0.5), std::invalid_argument);
+  EXPECT_THROW(advanced(wider, std::nan(""), 0.5), std::invalid_argument);
+  EXPECT_THROW(advanced(wider, 0.01, 0.0), std::invalid_argument);
 }
 
 }  // namespace

@@ -265,6 +265,27 @@ TEST(RobotModel, TinyUrdfForwardKinematics) {
   EXPECT_THROW(model.state(Eigen::Vector2d(a, d)), std::invalid_argument);
 }
 
+TEST(RobotModel, TransferTimeIsTheSlowestJointMimicsIncluded) {
+  const TinyRobot tiny("transfer");
+  testing::internal::CaptureStderr();
+  const RobotModel model(tiny.config());
+  RobotModelConfig slow_finger = tiny.config();
+  slow_finger.joint_velocity["finger"] = 0.1;
+  const RobotModel slow(slow_finger);
+  testing::internal::GetCapturedStderr();
+  const Eigen::Vector3d q0(0.0, 0.0, 0.0), q1(0.5, 0.1, 3.0);
+  // rev 0.5 / 2, slide 0.1 / 0.25, spin (no velocity limit) 0, finger |−2·0.1| / (2·0.25).
+  EXPECT_DOUBLE_EQ(model.transfer_time(q0, q1), 0.4);
+  EXPECT_DOUBLE_EQ(model.transfer_time(q1, q0), 0.4);
+  EXPECT_DOUBLE_EQ(model.transfer_time(q1, q1), 0.0);
+  EXPECT_DOUBLE_EQ(slow.transfer_time(q0, q1), 2.0);  // the finger's own limit: 0.2 / 0.1
+  // Outside a limit (rev beyond 1, slide beyond 0.5) the straight path is not admissible.
+  EXPECT_EQ(model.transfer_time(q0, Eigen::Vector3d(1.5, 0.0, 0.0)), std::numeric_limits<double>::infinity());
+  EXPECT_EQ(model.transfer_time(Eigen::Vector3d(0.0, 0.6, 0.0), q0), std::numeric_limits<double>::infinity());
+  EXPECT_EQ(model.transfer_time(q0, Eigen::Vector3d(0.0, std::nan(""), 0.0)), std::numeric_limits<double>::infinity());
+  EXPECT_THROW(model.transfer_time(q0, Eigen::Vector2d(0.0, 0.0)), std::invalid_argument);
+}
+
 TEST(RobotModel, CollisionMeshesFromPackageAndRelativeUris) {
   const TinyRobot tiny("meshes");
   testing::internal::CaptureStderr();

@@ -124,4 +124,13 @@ class ReachabilityGrid {
   Config config_;
 };
 
+//! C(t) of a state that the robot can reach within `tau` [s] from the state `wider` was computed
+//! for, when `wider` was computed with a horizon of at least `horizon` + `tau`: any motion from the
+//! new state within `horizon`, preceded by the move to it, is an admissible motion from the old
+//! state within `horizon` + `tau`, so the new set lies inside the old one and the old least times
+//! less `tau` are lower bounds on the new ones (an over-approximation, as SPEC §1.2 allows).
+//! Returns min_time = max(0, min_time − tau) (rounded down) where that is ≤ horizon, else +inf.
+//! Throws std::invalid_argument for a negative or non-finite tau or a non-positive horizon.
+ReachableSet advanced(const ReachableSet& wider, double tau, double horizon);
+
 }  // namespace closerange::reach

@@ -90,6 +90,13 @@ class RobotModel {
   //! The same from a name -> position map; a missing actuated joint is an error naming it.
   RobotState state(const std::map<std::string, double>& q) const;
 
+  //! Time in which the robot can move from q_from to q_to (joint_names() order) along the straight
+  //! line in joint space, every joint at most at its velocity limit: the largest |Δposition| / v over
+  //! the moving joints, mimic joints included [s]. +inf when a position of either state lies outside
+  //! its joint's limits (that path would not be admissible) or a value is not finite.
+  //! Throws std::invalid_argument for a wrong length.
+  double transfer_time(const Eigen::VectorXd& q_from, const Eigen::VectorXd& q_to) const;
+
   //! All collision geometry in B at a state, one mesh per link (empty meshes for links without any).
   std::vector<TriangleMesh> collision_meshes_base(const RobotState& state) const;
   //! Surface sample points in B at a state, and the link of each point.
