@@ -89,6 +89,7 @@ void Pipeline::set_sensor_frame(int sensor, double stamp, sensor::RangeImage ran
   slot.q_capture = q_capture;
   slot.rays.reset();
   slot.prepared.reset();
+  slot.sets.reset();
 }
 
 void Pipeline::set_camera_model(int sensor, const sensor::DepthCamera& camera) {
@@ -129,7 +130,7 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
     std::vector<int> link_of_reach_point;
     const Points3 reach_points = robot_.sample_points_base(result.robot_state, reach_spacing(config_), &link_of_reach_point);
     swept_ = reach_.compute(lattice_, result.robot_state, reach_points, link_of_reach_point);
-    swept_->reachable = {};  // advanced() reads min_time only
+    ++sweeps_;
     swept_q_ = q;
     tau = 0.0;
     result.reach_swept = true;
@@ -137,15 +138,17 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   result.reach = reach::advanced(*swept_, tau, config_.horizon);
   result.timings.reachability = ms_since(t);
 
-  // Per sensor: self filter (once per new frame, at its capture time), then its sets within C(t).
+  // Per sensor: self filter (once per new frame, at its capture time), then its sets within the
+  // swept set (once per frame and sweep: each cell is classified on its own, so restricting to a
+  // superset of C(t) changes nothing inside C(t), and fusion reads only C(t)).
   const std::size_t n = config_.sensors.size();
-  std::vector<classify::SensorSets> sets(n);
+  std::vector<std::shared_ptr<const classify::SensorSets>> sets(n);
   std::vector<double> filter_ms(n, 0.0), sets_ms(n, 0.0);
   std::vector<uint8_t> stale(n, 1);  // not vector<bool>: written from the sensor threads
   classify::Config classify_config;
   classify_config.free_space = config_.free_space;
   classify_config.method = config_.method;
-  classify_config.restrict_to = result.reach.reachable;
+  classify_config.restrict_to = swept_->reachable;
   auto process = [&](std::size_t i) {
     SensorSlot& slot = slots_[i];
     const sensor::Sensor& s = config_.sensors[i];
@@ -161,27 +164,37 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
     }
     if (stale[i]) return;
     const auto t1 = Clock::now();
+    const auto* camera = std::get_if<sensor::DepthCamera>(&s.model);
+    const auto* prepared_camera = slot.prepared ? std::get_if<sensor::DepthCamera>(&slot.prepared->sensor.model) : nullptr;
+    if (camera && prepared_camera &&
+        (camera->fx != prepared_camera->fx || camera->fy != prepared_camera->fy || camera->cx != prepared_camera->cx ||
+         camera->cy != prepared_camera->cy)) {
+      // set_camera_model changed the intrinsics since: prepare and classify again, as the one-shot path would.
+      slot.prepared.reset();
+      slot.sets.reset();
+    }
+    if (slot.sets && slot.sets_sweep == sweeps_) {
+      sets[i] = slot.sets;
+      sets_ms[i] = ms_since(t1);
+      return;
+    }
+    classify::SensorSets computed;
     if (config_.method == classify::Method::projection) {
-      // The rays' part (min tables, obstacle cells) once per sensor frame; the classification within C(t) per fused frame.
-      // set_camera_model may have changed the intrinsics since: prepare again then, as the one-shot path would.
-      const auto* camera = std::get_if<sensor::DepthCamera>(&s.model);
-      const auto* prepared_camera = slot.prepared ? std::get_if<sensor::DepthCamera>(&slot.prepared->sensor.model) : nullptr;
-      if (camera && prepared_camera &&
-          (camera->fx != prepared_camera->fx || camera->fy != prepared_camera->fy || camera->cx != prepared_camera->cx ||
-           camera->cy != prepared_camera->cy)) {
-        slot.prepared.reset();
-      }
+      // The rays' part (min tables, obstacle cells) once per sensor frame; the classification once per sweep.
       if (!slot.prepared) {
         slot.prepared = std::make_shared<const classify::PreparedRays>(
             classify::prepare_rays(lattice_, s, slot.T_base_sensor, *slot.rays, classify_config));
       }
-      sets[i] = classify::compute_sensor_sets(*slot.prepared, classify_config);
+      computed = classify::compute_sensor_sets(*slot.prepared, classify_config);
     } else {
-      sets[i] = classify::compute_sensor_sets(lattice_, s, slot.T_base_sensor, *slot.rays, classify_config);
+      computed = classify::compute_sensor_sets(lattice_, s, slot.T_base_sensor, *slot.rays, classify_config);
     }
     // Fusion reads P, O and F only (eq. 2 already took R and U out of F): release the rest now,
     // which keeps peak memory at fine resolutions down (6.9 MB per set and sensor at 0.02 m).
-    for (VoxelMask* unused : {&sets[i].R, &sets[i].U, &sets[i].V}) VoxelMask().swap(*unused);
+    for (VoxelMask* unused : {&computed.R, &computed.U, &computed.V}) VoxelMask().swap(*unused);
+    slot.sets = std::make_shared<const classify::SensorSets>(std::move(computed));
+    slot.sets_sweep = sweeps_;
+    sets[i] = slot.sets;
     sets_ms[i] = ms_since(t1);
   };
   if (config_.threads > 1 && n > 1) {
@@ -201,9 +214,9 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   std::vector<fuse::SensorSetsView> views;
   const VoxelMask empty(lattice_.size(), 0);
   for (std::size_t i = 0; i < n; ++i) {
-    const bool has = !stale[i] && !sets[i].P.empty();
-    views.push_back(fuse::SensorSetsView{config_.sensors[i].name, has ? &sets[i].P : &empty,
-                                         has ? &sets[i].O : &empty, has ? &sets[i].F : &empty, stale[i] != 0});
+    const bool has = !stale[i] && sets[i] && !sets[i]->P.empty();
+    views.push_back(fuse::SensorSetsView{config_.sensors[i].name, has ? &sets[i]->P : &empty,
+                                         has ? &sets[i]->O : &empty, has ? &sets[i]->F : &empty, stale[i] != 0});
   }
   result.fusion = fuse::fuse(lattice_, result.reach.reachable, views);
   result.timings.fusion = ms_since(t);

@@ -76,6 +76,10 @@ FRAME_START, FRAME_STEP = 4.5, 0.25
 JOINT_RATE = 100.0  # Hz
 JOINT_LEAD = 0.1  # s of joint states before each frame
 DEFAULT_FRAMES, QUICK_FRAMES = 10, 2
+#: The stream: the default scene's messages at their own rates from this time, for this long [s]
+#: (joint states from JOINT_LEAD earlier), every distinct stamp a fused frame (SPEC §3.2).
+STREAM_START = 4.5
+DEFAULT_STREAM_SECONDS, QUICK_STREAM_SECONDS = 1.0, 0.2
 #: Wall time per resolution after which no further frame is started [s] (at least one frame runs).
 DEFAULT_BUDGET = 40.0
 
@@ -91,11 +95,21 @@ class Frame:
 
 
 @dataclass
+class StreamStep:
+    """One distinct stamp of the stream: the joint state and the sensor frames stamped with it."""
+
+    stamp: float
+    q: np.ndarray | None = None  #: (J,) float64, the simulator's joint order; None: no joint state at this stamp
+    ranges: dict[str, np.ndarray] = field(default_factory=dict)  #: as Frame.ranges
+
+
+@dataclass
 class FrameSet:
     frames: list[Frame]
     joint_names: list[str]
     sample_points: int  #: robot surface sample points at the setup's spacing (first frame)
     simulate_seconds: float
+    stream: list[StreamStep] = field(default_factory=list)
 
 
 # ---------------------------------------------------------------- frames
@@ -122,19 +136,47 @@ def simulate_frames(count: int, progress=None) -> FrameSet:
         frame = Frame(stamp, joint_stamps, positions)
         state, world = sim.robot_state(stamp), sim.world_meshes(stamp)
         for sensor in sim.sensors:
-            value, _, _ = sim.render_sensor(sensor, stamp, state, world)
-            if sensor.kind == "depth_camera":
-                frame.ranges[sensor.name] = value.astype(np.float32)
-            elif sensor.kind == "laser_scanner":
-                frame.ranges[sensor.name] = np.where(np.isfinite(value), value, np.inf).reshape(-1).astype(np.float32)
-            else:
-                raise CloserangeError(f"bench: sensor {sensor.name}: only depth cameras and laser scanners are benchmarked")
+            frame.ranges[sensor.name] = _range_value(sensor, sim.render_sensor(sensor, stamp, state, world)[0])
         frames.append(frame)
         previous = stamp
         if progress is not None:
             progress.update(1)
     points, _ = sim.robot.sample_points_base(sim.robot_state(frames[0].stamp), sim.setup.robot.sample_spacing)
     return FrameSet(frames, list(names), int(len(points)), time.perf_counter() - started)
+
+
+def _range_value(sensor, value: np.ndarray) -> np.ndarray:
+    if sensor.kind == "depth_camera":
+        return value.astype(np.float32)
+    if sensor.kind == "laser_scanner":
+        return np.where(np.isfinite(value), value, np.inf).reshape(-1).astype(np.float32)
+    raise CloserangeError(f"bench: sensor {sensor.name}: only depth cameras and laser scanners are benchmarked")
+
+
+def _stamps(rate: float, start: float, end: float) -> list[float]:
+    """k / rate for the whole k with start <= k / rate < end, rounded to the nanosecond."""
+    first, last = math.ceil(start * rate - 1e-9), math.ceil(end * rate - 1e-9)
+    return [round(k / rate, 9) for k in range(first, last)]
+
+
+def simulate_stream(seconds: float, progress=None) -> list[StreamStep]:
+    """The default scene's messages from STREAM_START for `seconds` at the scene's rates (joint
+    states from JOINT_LEAD before), merged by stamp."""
+    from closerange.sim import Simulator, default_scene_path, load_scene
+
+    sim = Simulator(load_scene(default_scene_path()))
+    names = sim.joint_names
+    end = STREAM_START + seconds
+    steps: dict[float, StreamStep] = {}
+    for t in _stamps(sim.scene.joint_rate, STREAM_START - JOINT_LEAD, end):
+        steps.setdefault(t, StreamStep(t)).q = np.asarray(sim.scene.joints.positions(names, t), float)
+    for sensor in sim.sensors:
+        for t in _stamps(sensor.rate, STREAM_START, end):
+            value = sim.render_sensor(sensor, t, sim.robot_state(t), sim.world_meshes(t))[0]
+            steps.setdefault(t, StreamStep(t)).ranges[sensor.name] = _range_value(sensor, value)
+            if progress is not None:
+                progress.update(0)
+    return [steps[t] for t in sorted(steps)]
 
 
 def save_frames(frame_set: FrameSet, path: Path) -> None:
@@ -146,7 +188,24 @@ def save_frames(frame_set: FrameSet, path: Path) -> None:
         arrays[f"{k}/joint_positions"] = frame.joint_positions
         for name, value in frame.ranges.items():
             arrays[f"{k}/ranges/{name}"] = value
+    arrays["stream/count"] = np.array(len(frame_set.stream))
+    for k, step in enumerate(frame_set.stream):
+        arrays[f"stream/{k}/stamp"] = np.array(step.stamp)
+        if step.q is not None:
+            arrays[f"stream/{k}/q"] = step.q
+        for name, value in step.ranges.items():
+            arrays[f"stream/{k}/ranges/{name}"] = value
     np.savez(path, **arrays)
+
+
+def load_stream(npz) -> list[StreamStep]:
+    steps = []
+    for k in range(int(npz["stream/count"])):
+        prefix = f"stream/{k}/ranges/"
+        q = npz[f"stream/{k}/q"] if f"stream/{k}/q" in npz.files else None
+        steps.append(StreamStep(float(npz[f"stream/{k}/stamp"]), q,
+                                {key[len(prefix):]: npz[key] for key in npz.files if key.startswith(prefix)}))
+    return steps
 
 
 def load_frame(npz, k: int) -> Frame:
@@ -155,13 +214,15 @@ def load_frame(npz, k: int) -> Frame:
     return Frame(float(npz[f"{k}/stamp"]), npz[f"{k}/joint_stamps"], npz[f"{k}/joint_positions"], ranges)
 
 
-def messages(setup, frame: Frame) -> dict:
-    """The frame's sensor data as closerange.bags messages, by sensor name."""
+def messages(setup, ranges: dict[str, np.ndarray]) -> dict:
+    """Sensor data (Frame.ranges) as closerange.bags messages, by sensor name."""
     from closerange.bags import DepthImage, LaserScanMsg
 
     out = {}
     for sensor in setup.sensors:
-        value = frame.ranges[sensor.name]
+        if sensor.name not in ranges:
+            continue
+        value = ranges[sensor.name]
         if sensor.kind == "depth_camera":
             data = np.ascontiguousarray(value, dtype="<f4")
             out[sensor.name] = DepthImage(sensor.width, sensor.height, "32FC1", False, 4 * sensor.width,
@@ -261,7 +322,7 @@ def run_resolution(frames_file: Path, resolution: float, traversal: bool = True,
         if k > 0 and elapsed + elapsed / k > budget:
             break
         frame = load_frame(npz, k)
-        data = messages(setup, frame)
+        data = messages(setup, frame.ranges)
         order = methods if k % 2 == 0 else methods[::-1]
         results = {}
         for method in order:
@@ -305,6 +366,41 @@ def run_resolution(frames_file: Path, resolution: float, traversal: bool = True,
     return out
 
 
+def run_stream(npz, resolution: float, budget: float = math.inf) -> dict | None:
+    """The stream through a fresh projection monitor (one thread): every distinct stamp fused in
+    order, while `budget` [s] lasts; the frames from STREAM_START on are reported (the lead-in of
+    joint states warms the monitor up). None when the file holds no stream."""
+    from closerange.monitor import Monitor
+
+    steps = load_stream(npz)
+    if not steps:
+        return None
+    joint_names = [str(n) for n in npz["joint_names"]]
+    setup = setup_at(resolution)
+    monitor = Monitor(setup, threads=1)
+    per_stage, swept = [], 0
+    started = time.perf_counter()
+    for step in steps:
+        if per_stage and time.perf_counter() - started > budget:
+            break
+        if step.q is not None:
+            monitor.add_joint_state(step.stamp, joint_names, step.q)
+        for name, message in messages(setup, step.ranges).items():
+            monitor.add_sensor_data(name, step.stamp, message)
+        result = monitor.update(step.stamp)
+        if step.stamp < STREAM_START - 1e-9:
+            continue
+        per_stage.append(dict(result.timings_ms))
+        swept += bool(result.raw.reach_swept)
+    ordered = sorted(t["total"] for t in per_stage)
+    median = {stage: statistics.median(t[stage] for t in per_stage) for stage in STAGES}
+    return {"frames": len(per_stage), "of": sum(1 for s in steps if s.stamp >= STREAM_START - 1e-9),
+            "median_ms": median, "total_p95_ms": ordered[int(0.95 * (len(ordered) - 1))],
+            "total_max_ms": ordered[-1], "swept_frames": swept, "target_ms": TARGET_MS.get(resolution),
+            "meets_target": (None if TARGET_MS.get(resolution) is None
+                             else median["total"] <= TARGET_MS[resolution])}
+
+
 def run_subprocess(frames_file: Path, resolution: float, traversal: bool, budget: float, progress=None) -> dict:
     """`run_resolution` in a fresh process (`python -m closerange bench --internal-run`), pinned
     to one core; its progress lines on stderr advance `progress`."""
@@ -339,6 +435,7 @@ def internal_run(frames_file: Path, resolution: float, traversal: bool, budget: 
         print(PROGRESS_LINE, file=sys.stderr, flush=True)
 
     out = run_resolution(frames_file, resolution, traversal, budget, tick)
+    out["stream"] = run_stream(np.load(frames_file), resolution, budget)
     out["pinned_core"] = core
     return out
 
@@ -374,10 +471,13 @@ def machine() -> dict:
 # ---------------------------------------------------------------- the whole bench
 
 def run_bench(resolutions=RESOLUTIONS, frames: int = DEFAULT_FRAMES, traversal: bool = True,
-              budget: float = DEFAULT_BUDGET, progress: bool = True) -> dict:
+              budget: float = DEFAULT_BUDGET, progress: bool = True,
+              stream_seconds: float = DEFAULT_STREAM_SECONDS) -> dict:
     """Everything `closerange bench` reports, as plain JSON types."""
     if frames < 1:
         raise CloserangeError("bench: --frames must be at least 1")
+    if not stream_seconds > 0:
+        raise CloserangeError("bench: the stream must last > 0 s")
     if not budget > 0:
         raise CloserangeError("bench: --budget must be > 0 s")
     info = machine()  # the load average before the bench adds its own
@@ -387,6 +487,7 @@ def run_bench(resolutions=RESOLUTIONS, frames: int = DEFAULT_FRAMES, traversal: 
     try:
         bar.set_description("simulate")
         frame_set = simulate_frames(frames, bar)
+        frame_set.stream = simulate_stream(stream_seconds, bar)
         with tempfile.TemporaryDirectory(prefix="closerange-bench-") as tmp:
             path = Path(tmp) / "frames.npz"
             save_frames(frame_set, path)
@@ -406,7 +507,8 @@ def run_bench(resolutions=RESOLUTIONS, frames: int = DEFAULT_FRAMES, traversal: 
         "machine": info,
         "scenario": {"scene": "default", "frames": frames, "stamps": [f.stamp for f in frame_set.frames],
                      "sensors": sorted(frame_set.frames[0].ranges), "sample_points": frame_set.sample_points,
-                     "simulate_seconds": round(frame_set.simulate_seconds, 2)},
+                     "simulate_seconds": round(frame_set.simulate_seconds, 2),
+                     "stream": {"start": STREAM_START, "seconds": stream_seconds, "stamps": len(frame_set.stream)}},
         "threads": 1,
         "budget_s": budget,
         "stages": list(STAGES),
@@ -472,6 +574,22 @@ def format_report(report: dict) -> str:
         if report["containment_check"]:
             lines.append("  containment checked per sensor (each traversal O_i ⊆ our O_i, from the same self-filtered "
                          "rays within C(t)) and on the fused O(t) of both monitors")
+    streams = [r for r in runs if r.get("stream")]
+    if streams:
+        st = s["stream"]
+        lines += ["", f"the stream: the default scene's messages at their own rates (joint states 100 Hz, cameras 15 Hz, "
+                      f"lasers 12.5 Hz) for {st['seconds']:g} s from t = {st['start']:.2f} s, every distinct stamp a "
+                      f"fused frame (SPEC §3.2), one thread; C(t) swept anew only when the arm has moved beyond the "
+                      f"reuse slack:"]
+        for r in streams:
+            x = r["stream"]
+            verdict = "—" if x["meets_target"] is None else ("yes" if x["meets_target"] else "no")
+            target = "" if x["target_ms"] is None else f"; median target ≤ {x['target_ms']:g} ms: {verdict}"
+            m = x["median_ms"]
+            lines.append(f"  {r['resolution']:.2f} m: {x['frames']} of {x['of']} frames, whole frame median "
+                         f"{m['total']:.2f} ms, p95 {x['total_p95_ms']:.2f} ms, max {x['total_max_ms']:.2f} ms "
+                         f"(C(t) swept in {x['swept_frames']}){target}")
+            lines.append("          medians: " + ", ".join(f"{stage} {m[stage]:.2f}" for stage in STAGES[:-1]))
     mem = report["memory"]
     verdict = "—" if mem["meets_target"] is None else ("yes" if mem["meets_target"] else "no")
     lines += ["", f"peak memory at {mem['resolution']:.2f} m: {mem['projection_peak_mb']:.0f} MB (peak RSS of a fresh "

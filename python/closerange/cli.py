@@ -64,8 +64,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         print(json.dumps(bench.internal_run(Path(args.internal_run), resolutions[0], not args.no_traversal, budget)))
         return 0
     frames = args.frames if args.frames is not None else (bench.QUICK_FRAMES if args.quick else bench.DEFAULT_FRAMES)
+    stream_seconds = bench.QUICK_STREAM_SECONDS if args.quick else bench.DEFAULT_STREAM_SECONDS
     report = bench.run_bench(resolutions, frames=frames, traversal=not args.no_traversal, budget=budget,
-                             progress=sys.stderr.isatty() or args.progress)
+                             progress=sys.stderr.isatty() or args.progress, stream_seconds=stream_seconds)
     print(bench.format_report(report))
     if args.json:
         try:
@@ -105,7 +106,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="the performance table of SPEC §4 on this machine")
     bench.add_argument("--json", metavar="FILE", help="also write all figures as JSON")
     bench.add_argument("--frames", type=int, metavar="N", help="fused frames per resolution (default 10; --quick 2)")
-    bench.add_argument("--quick", action="store_true", help="2 frames at 0.10 m only (for tests)")
+    bench.add_argument("--quick", action="store_true", help="2 frames and a 0.2 s stream at 0.10 m only (for tests)")
     bench.add_argument("--only", type=float, action="append", metavar="R", help="only resolution R [m] (repeatable)")
     bench.add_argument("--no-traversal", action="store_true", help="skip the per-ray traversal comparison")
     bench.add_argument("--budget", type=float, metavar="S",

@@ -24,6 +24,7 @@
 #include <closerange/robot/robot_model.hpp>
 #include <closerange/sensor/sensor.hpp>
 
+#include <cstdint>
 #include <memory>
 #include <optional>
 #include <string>
@@ -113,6 +114,10 @@ class Pipeline {
     std::shared_ptr<const filter::LabelledRays> rays;  //!< self filter output, computed once per frame
     //! projection method: the rays' min tables and obstacle cells, prepared once per frame (null until then)
     std::shared_ptr<const classify::PreparedRays> prepared;
+    //! P, O and F of this frame within the swept set (a superset of every C(t) advanced from it;
+    //! fusion intersects with C(t)): valid while the frame and the sweep `sets_sweep` are current.
+    std::shared_ptr<const classify::SensorSets> sets;
+    std::uint64_t sets_sweep = 0;
   };
   double robot_speed(const robot::RobotState& state, const Eigen::VectorXd& q, const Eigen::VectorXd& q_dot) const;
 
@@ -120,9 +125,10 @@ class Pipeline {
   robot::RobotModel robot_;
   Lattice lattice_;
   reach::ReachabilityGrid reach_;  //!< horizon T + reach_slack
-  //! The last sweep (its min_time only) and the joint state it was swept at.
+  //! The last sweep (horizon T + reach_slack), the joint state it was swept at, and how many sweeps ran.
   std::optional<reach::ReachableSet> swept_;
   Eigen::VectorXd swept_q_;
+  std::uint64_t sweeps_ = 0;
   filter::SelfFilter self_filter_;
   std::vector<int> sensor_link_;
   std::vector<SensorSlot> slots_;

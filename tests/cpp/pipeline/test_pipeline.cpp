@@ -117,6 +117,38 @@ TEST(Pipeline, WallBeyondTheRobotIsObstacleOnlyWhereReachable) {
   EXPECT_GE(result.timings.total, result.timings.reachability);
 }
 
+TEST(Pipeline, SetsKeptAcrossFramesFuseAsSetsWithinEachFramesReachableSet) {
+  // One camera frame, then joint states every 10 ms with the arm moving: the fused O(t), M(t) and
+  // F(t) of every frame equal fusing that sensor's sets classified within that frame's C(t) alone.
+  Pipeline pipeline(camera_config());
+  const auto n = static_cast<Eigen::Index>(pipeline.robot().joint_names().size());
+  const sensor::Sensor& camera = pipeline.config().sensors[0];
+  // A wall at 3.5 m with a box-shaped bump nearer the camera (an occluding obstacle).
+  sensor::RangeImage image = flat_image(camera.model, 3.5f);
+  for (int v = 40; v < 80; ++v)
+    for (int u = 60; u < 100; ++u) image.value[static_cast<std::size_t>(v) * image.width + u] = 2.4f;
+  pipeline.set_sensor_frame(0, 0.0, image, Eigen::VectorXd::Zero(n));
+  int reused = 0;
+  for (int k = 0; k < 12; ++k) {
+    Eigen::VectorXd q = Eigen::VectorXd::Constant(n, 0.1 * std::sin(0.3 * k));
+    const FrameResult r = pipeline.update(0.01 * k, q, Eigen::VectorXd::Zero(n));
+    reused += !r.reach_swept;
+    classify::Config config;
+    config.free_space = pipeline.config().free_space;
+    config.restrict_to = r.reach.reachable;
+    const classify::SensorSets own =
+        classify::compute_sensor_sets(pipeline.lattice(), camera, r.sensors[0].T_base_sensor, *r.sensors[0].rays, config);
+    const fuse::FusionResult expected =
+        fuse::fuse(pipeline.lattice(), r.reach.reachable, {fuse::SensorSetsView{"cam", &own.P, &own.O, &own.F, false}});
+    EXPECT_EQ(r.fusion.obstacle, expected.obstacle) << "frame " << k;
+    EXPECT_EQ(r.fusion.measured, expected.measured) << "frame " << k;
+    EXPECT_EQ(r.fusion.free, expected.free) << "frame " << k;
+    EXPECT_GT(r.fusion.obstacle_voxels, 0u);
+    EXPECT_GT(r.fusion.free_voxels, 0u);
+  }
+  EXPECT_GT(reused, 5);
+}
+
 TEST(Pipeline, StaleSensorContributesNothing) {
   Pipeline pipeline(camera_config());
   const Eigen::VectorXd q = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(pipeline.robot().joint_names().size()));
