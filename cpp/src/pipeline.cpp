@@ -129,7 +129,8 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   if (!(tau <= config_.reach_slack)) {
     std::vector<int> link_of_reach_point;
     const Points3 reach_points = robot_.sample_points_base(result.robot_state, reach_spacing(config_), &link_of_reach_point);
-    swept_ = reach_.compute(lattice_, result.robot_state, reach_points, link_of_reach_point);
+    swept_ = reach::compact(reach_.compute(lattice_, result.robot_state, reach_points, link_of_reach_point),
+                            reach_.config().horizon);
     ++sweeps_;
     swept_q_ = q;
     tau = 0.0;
@@ -148,7 +149,21 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   classify::Config classify_config;
   classify_config.free_space = config_.free_space;
   classify_config.method = config_.method;
-  classify_config.restrict_to = swept_->reachable;
+  VoxelMask swept_members;  // the swept set as a mask, built only when some sensor classifies anew
+  for (std::size_t i = 0; i < n; ++i) {
+    SensorSlot& slot = slots_[i];
+    const auto* camera = std::get_if<sensor::DepthCamera>(&config_.sensors[i].model);
+    const auto* prepared_camera = slot.prepared ? std::get_if<sensor::DepthCamera>(&slot.prepared->sensor.model) : nullptr;
+    if (camera && prepared_camera &&
+        (camera->fx != prepared_camera->fx || camera->fy != prepared_camera->fy || camera->cx != prepared_camera->cx ||
+         camera->cy != prepared_camera->cy)) {
+      // set_camera_model changed the intrinsics since: prepare and classify again, as the one-shot path would.
+      slot.prepared.reset();
+      slot.sets.reset();
+    }
+    if (slot.stamp && !(slot.sets && slot.sets_sweep == sweeps_) && swept_members.empty()) swept_members = swept_->members();
+  }
+  classify_config.restrict_to = swept_members;
   auto process = [&](std::size_t i) {
     SensorSlot& slot = slots_[i];
     const sensor::Sensor& s = config_.sensors[i];
@@ -164,15 +179,6 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
     }
     if (stale[i]) return;
     const auto t1 = Clock::now();
-    const auto* camera = std::get_if<sensor::DepthCamera>(&s.model);
-    const auto* prepared_camera = slot.prepared ? std::get_if<sensor::DepthCamera>(&slot.prepared->sensor.model) : nullptr;
-    if (camera && prepared_camera &&
-        (camera->fx != prepared_camera->fx || camera->fy != prepared_camera->fy || camera->cx != prepared_camera->cx ||
-         camera->cy != prepared_camera->cy)) {
-      // set_camera_model changed the intrinsics since: prepare and classify again, as the one-shot path would.
-      slot.prepared.reset();
-      slot.sets.reset();
-    }
     if (slot.sets && slot.sets_sweep == sweeps_) {
       sets[i] = slot.sets;
       sets_ms[i] = ms_since(t1);

@@ -78,8 +78,8 @@ JOINT_LEAD = 0.1  # s of joint states before each frame
 DEFAULT_FRAMES, QUICK_FRAMES = 10, 2
 #: The stream: the default scene's messages at their own rates from this time, for this long [s]
 #: (joint states from JOINT_LEAD earlier), every distinct stamp a fused frame (SPEC §3.2).
-STREAM_START = 4.5
-DEFAULT_STREAM_SECONDS, QUICK_STREAM_SECONDS = 1.0, 0.2
+STREAM_START = 4.0
+DEFAULT_STREAM_SECONDS, QUICK_STREAM_SECONDS = 2.5, 0.2
 #: Wall time per resolution after which no further frame is started [s] (at least one frame runs).
 DEFAULT_BUDGET = 40.0
 

@@ -39,6 +39,7 @@ def test_quick_bench_runs_and_prints_the_table(quick):
     assert "load average" in text and "cores" in text
     assert "ratio" in text and "traversal's O ⊆ ours" in text
     assert "peak memory" in text
+    assert "the stream" in text and "p95" in text
     assert "Traceback" not in proc.stderr
 
 
@@ -68,6 +69,12 @@ def test_quick_bench_json_has_all_figures(quick):
     assert c["contained"] is True and c["missing_voxels"] == 0
     assert set(c["per_sensor_missing"]) == {"kinect_left", "kinect_right", "laser_front_left", "laser_rear_right"}
     assert not any(c["per_sensor_missing"].values())
+    stream = run["stream"]
+    assert report["scenario"]["stream"]["seconds"] == bench.QUICK_STREAM_SECONDS
+    assert stream["frames"] == stream["of"] == report["scenario"]["stream"]["stamps"] - 10  # less the 0.1 s lead-in
+    assert set(stream["median_ms"]) == set(bench.STAGES) and stream["median_ms"]["total"] > 0
+    assert stream["median_ms"]["total"] <= stream["total_p95_ms"] <= stream["total_max_ms"]
+    assert 1 <= stream["swept_frames"] <= stream["frames"] and stream["meets_target"] in (True, False)
     mem = report["memory"]
     assert mem["resolution"] == 0.10 and mem["projection_peak_mb"] > 0 and mem["meets_target"] is None
     assert 0 < mem["before_pipeline_mb"] <= mem["after_build_mb"] <= mem["projection_peak_mb"] <= mem["peak_mb"]
@@ -85,10 +92,38 @@ def test_frames_are_the_default_scene_with_every_sensor_new():
     assert np.isfinite(frame.ranges["kinect_left"]).mean() > 0.3
     setup = bench.setup_at(0.05)
     assert setup.close_range.resolution == 0.05 and bench.setup_at(0.10).close_range.resolution == 0.10
-    data = bench.messages(setup, frame)
+    data = bench.messages(setup, frame.ranges)
     image = data["kinect_right"]
     assert (image.width, image.height, image.encoding, image.step) == (640, 480, "32FC1", 2560)
     assert np.array_equal(image.array(), frame.ranges["kinect_right"], equal_nan=True)
+
+
+def test_stream_is_the_default_scene_at_its_own_rates():
+    steps = bench.simulate_stream(0.2)
+    stamps = [s.stamp for s in steps]
+    assert stamps == sorted(set(stamps)) and stamps[0] == pytest.approx(bench.STREAM_START - bench.JOINT_LEAD)
+    joints = [s for s in steps if s.q is not None]
+    assert len(joints) == 30 and all(s.q.shape == (7,) for s in joints)  # 100 Hz over 0.3 s
+    seen = {}
+    for s in steps:
+        for name in s.ranges:
+            seen.setdefault(name, []).append(s.stamp)
+    assert sorted(seen) == ["kinect_left", "kinect_right", "laser_front_left", "laser_rear_right"]
+    assert len(seen["kinect_left"]) == 3 and len(seen["laser_front_left"]) == 2  # 15 Hz and 12.5 Hz over 0.2 s
+    assert all(t >= bench.STREAM_START for ts in seen.values() for t in ts)
+    # cameras at 15 Hz fall between joint states at 100 Hz: those stamps have sensor data only
+    assert any(s.q is None and s.ranges for s in steps)
+
+
+def test_stream_survives_the_file_handed_to_the_subprocess(tmp_path):
+    stream = [bench.StreamStep(4.4, np.zeros(2)), bench.StreamStep(4.5, None, {"a": np.ones(3, np.float32)}),
+              bench.StreamStep(4.51, np.ones(2), {"b": np.zeros((2, 2), np.float32)})]
+    path = tmp_path / "frames.npz"
+    bench.save_frames(bench.FrameSet([], ["j1", "j2"], 500, 0.0, stream), path)
+    back = bench.load_stream(np.load(path))
+    assert [s.stamp for s in back] == [4.4, 4.5, 4.51]
+    assert back[1].q is None and np.array_equal(back[2].q, np.ones(2)) and np.array_equal(back[0].q, np.zeros(2))
+    assert sorted(back[1].ranges) == ["a"] and np.array_equal(back[2].ranges["b"], np.zeros((2, 2)))
 
 
 def test_frames_survive_the_file_handed_to_the_subprocess(tmp_path):

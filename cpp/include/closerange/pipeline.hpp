@@ -126,7 +126,7 @@ class Pipeline {
   Lattice lattice_;
   reach::ReachabilityGrid reach_;  //!< horizon T + reach_slack
   //! The last sweep (horizon T + reach_slack), the joint state it was swept at, and how many sweeps ran.
-  std::optional<reach::ReachableSet> swept_;
+  std::optional<reach::CompactReachableSet> swept_;
   Eigen::VectorXd swept_q_;
   std::uint64_t sweeps_ = 0;
   filter::SelfFilter self_filter_;

@@ -1,9 +1,11 @@
 #include <closerange/reach/reachability_grid.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cstdio>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -774,22 +776,69 @@ Sweep prepare(const robot::JointMotion& m, std::size_t j, double horizon) {
 
 std::size_t ReachableSet::count() const { return closerange::count(reachable); }
 
-ReachableSet advanced(const ReachableSet& wider, double tau, double horizon) {
+VoxelMask CompactReachableSet::members() const {
+  VoxelMask out(ticks.size());
+  for (std::size_t i = 0; i < ticks.size(); ++i) out[i] = ticks[i] != kUnreachable;
+  return out;
+}
+
+CompactReachableSet compact(const ReachableSet& set, double horizon) {
+  if (!(horizon > 0.0)) throw std::invalid_argument("compact: horizon must be positive");
+  CompactReachableSet out;
+  out.tick = horizon / (CompactReachableSet::kUnreachable - 1);
+  out.dims = set.dims;
+  out.sweep_cell = set.sweep_cell;
+  out.ticks.resize(set.min_time.size());
+  for (std::size_t i = 0; i < set.min_time.size(); ++i) {
+    const double t = set.min_time[i];
+    // Rounded down (a lower bound); a time above the horizon (none should be) keeps the last tick.
+    out.ticks[i] = std::isfinite(t) ? static_cast<uint8_t>(std::min(std::floor(std::max(0.0, t) / out.tick),
+                                                                     CompactReachableSet::kUnreachable - 1.0))
+                                    : CompactReachableSet::kUnreachable;
+  }
+  return out;
+}
+
+ReachableSet advanced(const CompactReachableSet& wider, double tau, double horizon) {
   if (!(tau >= 0.0 && std::isfinite(tau))) throw std::invalid_argument("advanced: tau must be finite and >= 0");
   if (!(horizon > 0.0)) throw std::invalid_argument("advanced: horizon must be positive");
   ReachableSet out;
   out.dims = wider.dims;
   out.sweep_cell = wider.sweep_cell;
-  out.min_time.resize(wider.min_time.size());
-  out.reachable.resize(wider.min_time.size());
+  out.min_time.resize(wider.ticks.size());
+  out.reachable.resize(wider.ticks.size());
+  // One value per tick: the table is exact for every cell with that tick.
   constexpr float kInf = std::numeric_limits<float>::infinity();
-  for (std::size_t i = 0; i < wider.min_time.size(); ++i) {
-    const double t = std::max(0.0, static_cast<double>(wider.min_time[i]) - tau);  // +inf stays +inf
+  std::array<float, 256> time_of;
+  std::array<uint8_t, 256> in_of;
+  for (int k = 0; k < 256; ++k) {
+    const double t = k == CompactReachableSet::kUnreachable ? kInf : std::max(0.0, k * wider.tick - tau);
     auto f = static_cast<float>(t);
     if (f > t) f = std::nextafter(f, 0.0f);  // a lower bound after rounding too
-    const bool in = t <= horizon;
-    out.min_time[i] = in ? f : kInf;
-    out.reachable[i] = in;
+    in_of[k] = t <= horizon;
+    time_of[k] = in_of[k] ? f : kInf;
+  }
+  // Most of the box is out of reach: blocks of 64 unreachable cells are filled without the table.
+  constexpr std::size_t kBlock = 64;
+  const std::size_t size = wider.ticks.size();
+  const uint8_t* ticks = wider.ticks.data();
+  for (std::size_t start = 0; start < size; start += kBlock) {
+    const std::size_t end = std::min(size, start + kBlock);
+    bool none = end - start == kBlock;
+    for (std::size_t w = start; none && w < end; w += 8) {
+      uint64_t word;
+      std::memcpy(&word, ticks + w, 8);
+      none = word == ~uint64_t{0};
+    }
+    if (none) {
+      std::fill(out.min_time.begin() + start, out.min_time.begin() + end, kInf);
+      std::fill(out.reachable.begin() + start, out.reachable.begin() + end, 0);
+      continue;
+    }
+    for (std::size_t i = start; i < end; ++i) {
+      out.min_time[i] = time_of[ticks[i]];
+      out.reachable[i] = in_of[ticks[i]];
+    }
   }
   return out;
 }

@@ -372,28 +372,63 @@ TEST(ReachabilityGrid, InfiniteRevoluteVelocitySweepsWholeTurn) {
 
 TEST(Advanced, ShiftsLeastTimesDownAndDropsWhatFallsBeyondTheHorizon) {
   constexpr float kInf = std::numeric_limits<float>::infinity();
-  ReachableSet wider;
-  wider.dims = Vec3i(6, 1, 1);
-  wider.sweep_cell = 0.1;
-  wider.min_time = {0.0f, 0.03f, 0.1f, 0.3f, 0.56f, kInf};
-  wider.reachable = {1, 1, 1, 1, 1, 0};
+  ReachableSet swept;
+  swept.dims = Vec3i(6, 1, 1);
+  swept.sweep_cell = 0.1;
+  swept.min_time = {0.0f, 0.03f, 0.1f, 0.3f, 0.54f, kInf};
+  swept.reachable = {1, 1, 1, 1, 1, 0};
+  const CompactReachableSet wider = compact(swept, 0.55);
+  EXPECT_EQ(wider.members(), swept.reachable);
+  EXPECT_NEAR(wider.tick, 0.55 / 254, 1e-15);
+  for (std::size_t i = 0; i < 5; ++i) {  // rounded down, by less than a tick
+    EXPECT_LE(wider.ticks[i] * wider.tick, swept.min_time[i] + 1e-12);
+    EXPECT_GT((wider.ticks[i] + 1) * wider.tick, swept.min_time[i]);
+  }
   const ReachableSet out = advanced(wider, 0.05, 0.5);
-  EXPECT_EQ(out.dims, wider.dims);
+  EXPECT_EQ(out.dims, swept.dims);
   EXPECT_EQ(out.sweep_cell, 0.1);
-  const std::vector<uint8_t> reachable = {1, 1, 1, 1, 0, 0};
+  const std::vector<uint8_t> reachable = {1, 1, 1, 1, 1, 0};  // 0.54 − 0.05 ≤ 0.5
   EXPECT_EQ(out.reachable, reachable);
   EXPECT_EQ(out.min_time[0], 0.0f);
   EXPECT_EQ(out.min_time[1], 0.0f);
-  for (int i : {2, 3}) {
-    EXPECT_NEAR(out.min_time[i], wider.min_time[i] - 0.05, 1e-7);
-    EXPECT_LE(static_cast<double>(out.min_time[i]), static_cast<double>(wider.min_time[i]) - 0.05);  // rounded down
+  for (int i : {2, 3, 4}) {  // the old time less tau, rounded down by less than a tick
+    EXPECT_LE(static_cast<double>(out.min_time[i]), static_cast<double>(swept.min_time[i]) - 0.05);
+    EXPECT_GT(static_cast<double>(out.min_time[i]), static_cast<double>(swept.min_time[i]) - 0.05 - wider.tick);
   }
-  EXPECT_EQ(out.min_time[4], kInf);
   EXPECT_EQ(out.min_time[5], kInf);
-  EXPECT_EQ(advanced(wider, 0.0, 0.6).reachable, wider.reachable);
+  const ReachableSet later = advanced(wider, 0.03, 0.5);  // 0.54 − 0.03 > 0.5: out
+  EXPECT_FALSE(later.reachable[4]);
+  EXPECT_EQ(later.min_time[4], kInf);
   EXPECT_THROW(advanced(wider, -0.01, 0.5), std::invalid_argument);
   EXPECT_THROW(advanced(wider, std::nan(""), 0.5), std::invalid_argument);
   EXPECT_THROW(advanced(wider, 0.01, 0.0), std::invalid_argument);
+  EXPECT_THROW(compact(swept, 0.0), std::invalid_argument);
+}
+
+TEST(Advanced, LongRunsOfUnreachableCellsEqualCellByCell) {
+  // Unreachable stretches longer and shorter than the blocks the implementation skips.
+  std::mt19937 rng(2);
+  std::uniform_real_distribution<double> time(0.0, 0.55);
+  ReachableSet swept;
+  const int n = 1000;
+  swept.dims = Vec3i(n, 1, 1);
+  for (int i = 0; i < n; ++i) {
+    const bool in = (i > 200 && i < 230) || (i > 500 && i % 7 == 0) || i == 999;
+    swept.min_time.push_back(in ? static_cast<float>(time(rng)) : std::numeric_limits<float>::infinity());
+    swept.reachable.push_back(in);
+  }
+  const CompactReachableSet wider = compact(swept, 0.55);
+  const ReachableSet out = advanced(wider, 0.02, 0.5);
+  for (int i = 0; i < n; ++i) {
+    const double t = std::max(0.0, wider.ticks[i] * wider.tick - 0.02);
+    const bool in = swept.reachable[i] && t <= 0.5;
+    ASSERT_EQ(out.reachable[i], in) << i;
+    if (in) {
+      ASSERT_NEAR(out.min_time[i], t, 1e-6) << i;
+    } else {
+      ASSERT_EQ(out.min_time[i], std::numeric_limits<float>::infinity()) << i;
+    }
+  }
 }
 
 }  // namespace

@@ -124,13 +124,28 @@ class ReachabilityGrid {
   Config config_;
 };
 
+//! A ReachableSet kept to be advanced later (reach::advanced): least times rounded down to whole
+//! ticks, one byte per cell — a quarter of min_time's memory (6.9 MB at 0.02 m on the default box).
+struct CompactReachableSet {
+  static constexpr uint8_t kUnreachable = 255;
+  std::vector<uint8_t> ticks;  //!< Lattice::index order; floor(min_time / tick), kUnreachable = not in C
+  double tick = 0.0;           //!< [s] horizon / 254: every finite time up to the horizon has a tick
+  Vec3i dims = Vec3i::Zero();
+  double sweep_cell = 0.0;
+  VoxelMask members() const;   //!< nonzero where reachable
+};
+
+//! The compact form of `set`, whose finite least times are at most `horizon` [s] (the horizon it
+//! was computed with). Throws std::invalid_argument for a non-positive horizon.
+CompactReachableSet compact(const ReachableSet& set, double horizon);
+
 //! C(t) of a state that the robot can reach within `tau` [s] from the state `wider` was computed
 //! for, when `wider` was computed with a horizon of at least `horizon` + `tau`: any motion from the
 //! new state within `horizon`, preceded by the move to it, is an admissible motion from the old
 //! state within `horizon` + `tau`, so the new set lies inside the old one and the old least times
 //! less `tau` are lower bounds on the new ones (an over-approximation, as SPEC §1.2 allows).
-//! Returns min_time = max(0, min_time − tau) (rounded down) where that is ≤ horizon, else +inf.
+//! Returns min_time = max(0, tick·ticks − tau) (rounded down) where that is ≤ horizon, else +inf.
 //! Throws std::invalid_argument for a negative or non-finite tau or a non-positive horizon.
-ReachableSet advanced(const ReachableSet& wider, double tau, double horizon);
+ReachableSet advanced(const CompactReachableSet& wider, double tau, double horizon);
 
 }  // namespace closerange::reach
