@@ -109,7 +109,10 @@ def test_stream_is_the_default_scene_at_its_own_rates():
         for name in s.ranges:
             seen.setdefault(name, []).append(s.stamp)
     assert sorted(seen) == ["kinect_left", "kinect_right", "laser_front_left", "laser_rear_right"]
-    assert len(seen["kinect_left"]) == 3 and len(seen["laser_front_left"]) == 2  # 15 Hz and 12.5 Hz over 0.2 s
+    def expected(rate):  # stamps k / rate in [start, start + 0.2)
+        return sum(1 for k in range(2000) if bench.STREAM_START - 1e-9 <= k / rate < bench.STREAM_START + 0.2 - 1e-9)
+
+    assert len(seen["kinect_left"]) == expected(15.0) and len(seen["laser_front_left"]) == expected(12.5)
     assert all(t >= bench.STREAM_START for ts in seen.values() for t in ts)
     # cameras at 15 Hz fall between joint states at 100 Hz: those stamps have sensor data only
     assert any(s.q is None and s.ranges for s in steps)
