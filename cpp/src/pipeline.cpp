@@ -45,6 +45,11 @@ std::pair<int, int> model_size(const sensor::SensorModel& model) {
 
 }  // namespace
 
+std::vector<float> FrameResult::min_time() const {
+  if (!reach_source) return {};
+  return reach::advanced(*reach_source, reach_tau, reach_horizon).min_time;
+}
+
 Pipeline::Pipeline(PipelineConfig config)
     : config_(std::move(config)),
       robot_(config_.robot),
@@ -129,14 +134,19 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   if (!(tau <= config_.reach_slack)) {
     std::vector<int> link_of_reach_point;
     const Points3 reach_points = robot_.sample_points_base(result.robot_state, reach_spacing(config_), &link_of_reach_point);
-    swept_ = reach::compact(reach_.compute(lattice_, result.robot_state, reach_points, link_of_reach_point),
-                            reach_.config().horizon);
+    swept_ = std::make_shared<const reach::CompactReachableSet>(reach::compact(
+        reach_.compute(lattice_, result.robot_state, reach_points, link_of_reach_point), reach_.config().horizon));
     ++sweeps_;
     swept_q_ = q;
     tau = 0.0;
     result.reach_swept = true;
   }
-  result.reach = reach::advanced(*swept_, tau, config_.horizon);
+  result.reach.reachable = reach::advanced_members(*swept_, tau, config_.horizon);
+  result.reach.dims = swept_->dims;
+  result.reach.sweep_cell = swept_->sweep_cell;
+  result.reach_source = swept_;
+  result.reach_tau = tau;
+  result.reach_horizon = config_.horizon;
   result.timings.reachability = ms_since(t);
 
   // Per sensor: self filter (once per new frame, at its capture time), then its sets within the

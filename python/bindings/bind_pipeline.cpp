@@ -264,8 +264,9 @@ void bind_pipeline(nb::module_& m) {
           "min_time",
           [](const Pipeline& p, const FrameResult& r) {
             const Vec3i dims = p.lattice().dims();
-            auto* data = new float[r.reach.min_time.size()];
-            std::copy(r.reach.min_time.begin(), r.reach.min_time.end(), data);
+            const std::vector<float> min_time = r.min_time();
+            auto* data = new float[min_time.size()];
+            std::copy(min_time.begin(), min_time.end(), data);
             nb::capsule owner(data, [](void* d) noexcept { delete[] static_cast<float*>(d); });
             return nb::ndarray<nb::numpy, float, nb::ndim<3>>(
                 data, {static_cast<size_t>(dims.z()), static_cast<size_t>(dims.y()), static_cast<size_t>(dims.x())},

@@ -69,8 +69,15 @@ struct SensorView {
 //! Everything one fused frame produced. Masks are on `Pipeline::lattice()`.
 struct FrameResult {
   double stamp = 0.0;
-  reach::ReachableSet reach;           //!< C(t) and min time to reach
+  //! C(t): reachable, dims, sweep_cell. Its min_time is left empty (a float per cell, 27.6 MB at
+  //! 0.02 m, that no later stage reads): min_time() builds it on request.
+  reach::ReachableSet reach;
   bool reach_swept = false;            //!< C(t) swept anew at this frame (else advanced from the last sweep)
+  //! The sweep C(t) was advanced from, by reach_tau [s], to the horizon reach_horizon [s].
+  std::shared_ptr<const reach::CompactReachableSet> reach_source;
+  double reach_tau = 0.0, reach_horizon = 0.0;
+  //! Least time to reach per cell (Lattice::index order) [s], +inf outside C(t): reach::advanced.
+  std::vector<float> min_time() const;
   fuse::FusionResult fusion;           //!< O(t), M(t), F(t), counts, stale sensors
   dist::DistanceResult distance;       //!< to O(t); empty when O(t) is
   dist::SeparationResult separation;   //!< protective distance and speed factor
@@ -126,7 +133,7 @@ class Pipeline {
   Lattice lattice_;
   reach::ReachabilityGrid reach_;  //!< horizon T + reach_slack
   //! The last sweep (horizon T + reach_slack), the joint state it was swept at, and how many sweeps ran.
-  std::optional<reach::CompactReachableSet> swept_;
+  std::shared_ptr<const reach::CompactReachableSet> swept_;
   Eigen::VectorXd swept_q_;
   std::uint64_t sweeps_ = 0;
   filter::SelfFilter self_filter_;

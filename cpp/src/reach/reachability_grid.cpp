@@ -799,9 +799,32 @@ CompactReachableSet compact(const ReachableSet& set, double horizon) {
   return out;
 }
 
-ReachableSet advanced(const CompactReachableSet& wider, double tau, double horizon) {
+namespace {
+
+void check_advance(double tau, double horizon) {
   if (!(tau >= 0.0 && std::isfinite(tau))) throw std::invalid_argument("advanced: tau must be finite and >= 0");
   if (!(horizon > 0.0)) throw std::invalid_argument("advanced: horizon must be positive");
+}
+
+//! Whether a cell of tick k of `wider` is in the advanced set: max(0, k·tick − tau) ≤ horizon.
+bool in_advanced(const CompactReachableSet& wider, int k, double tau, double horizon) {
+  return k != CompactReachableSet::kUnreachable && std::max(0.0, k * wider.tick - tau) <= horizon;
+}
+
+}  // namespace
+
+VoxelMask advanced_members(const CompactReachableSet& wider, double tau, double horizon) {
+  check_advance(tau, horizon);
+  // The members are the cells whose tick is at most the last tick still in (ticks only grow with time).
+  int last = -1;
+  while (last + 1 < CompactReachableSet::kUnreachable && in_advanced(wider, last + 1, tau, horizon)) ++last;
+  VoxelMask out(wider.ticks.size());
+  for (std::size_t i = 0; i < wider.ticks.size(); ++i) out[i] = wider.ticks[i] <= last;
+  return out;
+}
+
+ReachableSet advanced(const CompactReachableSet& wider, double tau, double horizon) {
+  check_advance(tau, horizon);
   ReachableSet out;
   out.dims = wider.dims;
   out.sweep_cell = wider.sweep_cell;
@@ -815,7 +838,7 @@ ReachableSet advanced(const CompactReachableSet& wider, double tau, double horiz
     const double t = k == CompactReachableSet::kUnreachable ? kInf : std::max(0.0, k * wider.tick - tau);
     auto f = static_cast<float>(t);
     if (f > t) f = std::nextafter(f, 0.0f);  // a lower bound after rounding too
-    in_of[k] = t <= horizon;
+    in_of[k] = in_advanced(wider, k, tau, horizon);
     time_of[k] = in_of[k] ? f : kInf;
   }
   // Most of the box is out of reach: blocks of 64 unreachable cells are filled without the table.

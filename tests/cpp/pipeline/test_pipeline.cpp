@@ -70,6 +70,9 @@ TEST(Pipeline, ReusedReachableSetMissesNoSampledMotionOnAFastArmMotion) {
     }
     const FrameResult r = reused.update(t, q, Eigen::VectorXd::Zero(n));
     (r.reach_swept ? swept : advanced) += 1;
+    const std::vector<float> min_time = r.min_time();
+    ASSERT_EQ(min_time.size(), r.reach.reachable.size());
+    for (std::size_t i = 0; i < min_time.size(); ++i) ASSERT_EQ(std::isfinite(min_time[i]), r.reach.reachable[i] != 0) << i;
     for (int s = 0; s < 200; ++s) {
       const auto motion = moving.sample(q, reused_config.horizon, rng);
       moving.for_each_point(motion, [&](const Vec3& p) {
@@ -77,7 +80,7 @@ TEST(Pipeline, ReusedReachableSetMissesNoSampledMotionOnAFastArmMotion) {
         if (!lattice.contains(c)) return;
         const std::size_t i = lattice.index(c);
         ASSERT_TRUE(r.reach.reachable[i]) << "frame " << k << " " << p.transpose();
-        ASSERT_LE(r.reach.min_time[i], motion.time + 1e-9) << "frame " << k << " " << p.transpose();
+        ASSERT_LE(min_time[i], motion.time + 1e-9) << "frame " << k << " " << p.transpose();
       });
     }
     const FrameResult f = fresh.update(t, q, Eigen::VectorXd::Zero(n));

@@ -419,6 +419,8 @@ TEST(Advanced, LongRunsOfUnreachableCellsEqualCellByCell) {
   }
   const CompactReachableSet wider = compact(swept, 0.55);
   const ReachableSet out = advanced(wider, 0.02, 0.5);
+  EXPECT_EQ(advanced_members(wider, 0.02, 0.5), out.reachable);
+  EXPECT_EQ(advanced_members(wider, 0.0, 0.2), advanced(wider, 0.0, 0.2).reachable);
   for (int i = 0; i < n; ++i) {
     const double t = std::max(0.0, wider.ticks[i] * wider.tick - 0.02);
     const bool in = swept.reachable[i] && t <= 0.5;

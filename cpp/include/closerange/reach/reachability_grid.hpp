@@ -148,4 +148,7 @@ CompactReachableSet compact(const ReachableSet& set, double horizon);
 //! Throws std::invalid_argument for a negative or non-finite tau or a non-positive horizon.
 ReachableSet advanced(const CompactReachableSet& wider, double tau, double horizon);
 
+//! advanced(wider, tau, horizon).reachable alone (a quarter of the memory traffic).
+VoxelMask advanced_members(const CompactReachableSet& wider, double tau, double horizon);
+
 }  // namespace closerange::reach
