@@ -21,6 +21,9 @@ double ms_since(Clock::time_point start) {
 double reach_spacing(const PipelineConfig& config) { return std::min(config.sample_spacing, config.resolution / 2.0); }
 
 reach::ReachabilityGrid::Config reach_config(const PipelineConfig& config) {
+  // Checked here, before the grid's own checks of the sum run (the member initialiser).
+  if (!(config.reach_slack >= 0.0 && std::isfinite(config.reach_slack)))
+    throw std::invalid_argument("reach_slack: must be finite and >= 0");
   reach::ReachabilityGrid::Config out;
   out.horizon = config.horizon + config.reach_slack;
   // Dense surface samples lie up to 1.16× the spacing from the nearest sample point (measured
@@ -57,8 +60,6 @@ Pipeline::Pipeline(PipelineConfig config)
       reach_(reach_config(config_)),
       self_filter_(filter::SelfFilter::Config{config_.padding}, link_meshes_link(robot_)) {
   if (!(config_.horizon > 0.0)) throw std::invalid_argument("close_range.horizon: must be positive");
-  if (!(config_.reach_slack >= 0.0 && std::isfinite(config_.reach_slack)))
-    throw std::invalid_argument("reach_slack: must be finite and >= 0");
   if (!(config_.sample_spacing > 0.0)) throw std::invalid_argument("robot.sample_spacing: must be positive");
   for (const auto& s : config_.sensors) {
     const int link = robot_.link_index(s.frame);

@@ -116,3 +116,32 @@ def test_ur5_sampled_motions_stay_in_the_reachable_set():
     ratio = result.count / touched.sum()
     print(f"[reach] UR5 r={resolution}: |C| = {result.count}, sampled-motion set = {touched.sum()}, ratio {ratio:.2f}")
     assert ratio < 10.0
+
+
+def test_monitor_reuses_the_sweep_within_the_slack_and_not_beyond():
+    """C(t) is swept anew only when the arm has moved farther than `reach_slack` of motion. Both
+    sets over-approximate the true one (tests/cpp/pipeline checks the reused one against sampled
+    motions); they differ by the sweep's discretisation, a few per cent of the cells either way."""
+    from closerange.errors import CloserangeError
+    from closerange.monitor import Monitor
+    from closerange.setup import load_default_setup
+
+    setup = load_default_setup()
+    reused, fresh = Monitor(setup), Monitor(setup, reach_slack=0.0)
+    q0 = np.array([0.0, 0.4, 0.0, -1.2, 0.0, 0.8, 0.0])
+    q1 = q0 + 0.003  # far below 0.05 s at the LWR's joint speeds
+    q2 = q0 + 0.5    # far beyond
+    swept = []
+    for stamp, q in ((0.0, q0), (0.01, q1), (0.02, q2)):
+        for monitor in (reused, fresh):
+            monitor.add_joint_state(stamp, monitor.joint_names, q)
+        r, f = reused.update(stamp), fresh.update(stamp)
+        swept.append(r.raw.reach_swept)
+        assert f.raw.reach_swept
+        ours, theirs = r.reachable_mask(), f.reachable_mask()
+        assert ours.shape == theirs.shape == r.min_time().shape
+        assert np.array_equal(np.isfinite(r.min_time()), ours)
+        assert 0.9 < np.count_nonzero(ours) / np.count_nonzero(theirs) < 1.2
+    assert swept == [True, False, True]
+    with pytest.raises(CloserangeError, match="reach_slack"):
+        Monitor(setup, reach_slack=-1.0)
