@@ -226,16 +226,29 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
     result.timings.sensor_sets += sets_ms[i];
   }
 
-  // Fusion (eq. 3–4).
+  // Fusion (eq. 3–4) within the swept set, again only when a sensor's sets or staleness changed or
+  // C(t) was swept anew; per frame its intersection with C(t) (each formula is C ∩ something).
   t = Clock::now();
-  std::vector<fuse::SensorSetsView> views;
-  const VoxelMask empty(lattice_.size(), 0);
+  std::vector<std::shared_ptr<const classify::SensorSets>> used(n);
   for (std::size_t i = 0; i < n; ++i) {
-    const bool has = !stale[i] && sets[i] && !sets[i]->P.empty();
-    views.push_back(fuse::SensorSetsView{config_.sensors[i].name, has ? &sets[i]->P : &empty,
-                                         has ? &sets[i]->O : &empty, has ? &sets[i]->F : &empty, stale[i] != 0});
+    if (!stale[i] && sets[i] && !sets[i]->P.empty()) used[i] = sets[i];
   }
-  result.fusion = fuse::fuse(lattice_, result.reach.reachable, views);
+  if (!fused_wide_ || fused_sweep_ != sweeps_ || fused_sets_ != used || fused_stale_ != stale) {
+    std::vector<fuse::SensorSetsView> views;
+    const VoxelMask empty(lattice_.size(), 0);
+    for (std::size_t i = 0; i < n; ++i) {
+      const classify::SensorSets* s = used[i].get();
+      views.push_back(fuse::SensorSetsView{config_.sensors[i].name, s ? &s->P : &empty, s ? &s->O : &empty,
+                                           s ? &s->F : &empty, stale[i] != 0});
+    }
+    if (swept_members.empty()) swept_members = swept_->members();
+    fused_wide_.reset();  // its memory back before the new one is built
+    fused_wide_ = std::make_shared<const fuse::FusionResult>(fuse::fuse(lattice_, swept_members, views));
+    fused_sweep_ = sweeps_;
+    fused_sets_ = std::move(used);
+    fused_stale_ = stale;
+  }
+  result.fusion = fuse::restricted(*fused_wide_, result.reach.reachable);
   result.timings.fusion = ms_since(t);
 
   // Obstacle octree: occupied = O(t), free = F(t).

@@ -136,6 +136,12 @@ class Pipeline {
   std::shared_ptr<const reach::CompactReachableSet> swept_;
   Eigen::VectorXd swept_q_;
   std::uint64_t sweeps_ = 0;
+  //! The sensors' sets fused within the last swept set, and what they were fused from (the sweep,
+  //! each sensor's sets — held, so a new set is never mistaken for a freed one — and staleness).
+  std::shared_ptr<const fuse::FusionResult> fused_wide_;
+  std::uint64_t fused_sweep_ = 0;
+  std::vector<std::shared_ptr<const classify::SensorSets>> fused_sets_;
+  std::vector<uint8_t> fused_stale_;
   filter::SelfFilter self_filter_;
   std::vector<int> sensor_link_;
   std::vector<SensorSlot> slots_;

@@ -152,6 +152,49 @@ void fuse_into(const Lattice& lattice, const VoxelMask& reachable, const std::ve
   result.unknown_voxels = n_reach - n_obstacle - n_free;
 }
 
+FusionResult restricted(const FusionResult& wide, const VoxelMask& reachable) {
+  const std::size_t n = reachable.size();
+  if (wide.obstacle.size() != n || wide.measured.size() != n || wide.free.size() != n) {
+    throw std::invalid_argument("fuse: restricted: the fused sets have " + std::to_string(wide.obstacle.size()) +
+                                " cells, C(t) has " + std::to_string(n));
+  }
+  FusionResult result;
+  result.stale_sensors = wide.stale_sensors;
+  result.obstacle.resize(n);
+  result.measured.resize(n);
+  result.free.resize(n);
+  std::size_t n_reach = 0, n_obstacle = 0, n_measured = 0, n_free = 0;
+  constexpr std::size_t kBlock = 1024;  // byte loops the compiler vectorises; counts per block fit 32 bits
+  for (std::size_t begin = 0; begin < n; begin += kBlock) {
+    const std::size_t end = std::min(n, begin + kBlock);
+    uint32_t s_reach = 0, s_obstacle = 0, s_measured = 0, s_free = 0;
+    for (std::size_t k = begin; k < end; ++k) {
+      const uint8_t c = reachable[k] != 0;
+      const uint8_t o = static_cast<uint8_t>(c & (wide.obstacle[k] != 0));
+      const uint8_t m = static_cast<uint8_t>(c & (wide.measured[k] != 0));
+      const uint8_t f = static_cast<uint8_t>(c & (wide.free[k] != 0));
+      result.obstacle[k] = o;
+      result.measured[k] = m;
+      result.free[k] = f;
+      s_reach += c;
+      s_obstacle += o;
+      s_measured += m;
+      s_free += f;
+    }
+    n_reach += s_reach;
+    n_obstacle += s_obstacle;
+    n_measured += s_measured;
+    n_free += s_free;
+  }
+  result.reachable_voxels = n_reach;
+  result.obstacle_voxels = n_obstacle;
+  result.measured_voxels = n_measured;
+  result.occluded_voxels = n_obstacle - n_measured;
+  result.free_voxels = n_free;
+  result.unknown_voxels = n_reach - n_obstacle - n_free;
+  return result;
+}
+
 FusionResult fuse_reference(const Lattice& lattice, const VoxelMask& reachable, const std::vector<SensorSetsView>& sensors,
                             const FusionConfig& config) {
   check_sizes(lattice, reachable, sensors);

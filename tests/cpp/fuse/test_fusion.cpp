@@ -146,6 +146,40 @@ TEST(Fusion, MatchesCellByCellOracleOnRandomMasks) {
   }
 }
 
+TEST(Fusion, RestrictedToASubsetEqualsFusingWithTheSubset) {
+  const Lattice lattice(0.1, Box{Vec3(-1.5, -1.5, 0), Vec3(1.5, 1.5, 1.2)});
+  std::mt19937 rng(12);
+  const std::size_t n = lattice.size();
+  std::bernoulli_distribution d(0.5);
+  std::vector<VoxelMask> P(3, VoxelMask(n)), O(3, VoxelMask(n)), F(3, VoxelMask(n));
+  VoxelMask wide_C(n), C(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    wide_C[k] = d(rng) || d(rng);
+    C[k] = wide_C[k] && d(rng);  // C ⊆ wide_C
+    for (int i = 0; i < 3; ++i) {
+      O[i][k] = d(rng);
+      P[i][k] = O[i][k] && d(rng);
+      F[i][k] = !O[i][k] && d(rng);
+    }
+  }
+  std::vector<SensorSetsView> views;
+  for (int i = 0; i < 3; ++i) views.push_back({"s" + std::to_string(i), &P[i], &O[i], &F[i], i == 1});
+  const FusionResult wide = fuse(lattice, wide_C, views);
+  const FusionResult direct = fuse(lattice, C, views);
+  const FusionResult narrowed = restricted(wide, C);
+  EXPECT_EQ(narrowed.obstacle, direct.obstacle);
+  EXPECT_EQ(narrowed.measured, direct.measured);
+  EXPECT_EQ(narrowed.free, direct.free);
+  EXPECT_GT(direct.free_voxels, 0u);
+  EXPECT_LT(direct.obstacle_voxels, wide.obstacle_voxels);
+  for (auto count_of : {&FusionResult::reachable_voxels, &FusionResult::obstacle_voxels, &FusionResult::measured_voxels,
+                        &FusionResult::occluded_voxels, &FusionResult::free_voxels, &FusionResult::unknown_voxels}) {
+    EXPECT_EQ(narrowed.*count_of, direct.*count_of);
+  }
+  EXPECT_EQ(narrowed.stale_sensors, direct.stale_sensors);
+  EXPECT_THROW(restricted(wide, VoxelMask(n - 1)), std::invalid_argument);
+}
+
 TEST(Fusion, ReusedResultEqualsFreshResult) {
   const Lattice lattice(0.1, Box{Vec3(-1.5, -1.5, 0), Vec3(1.5, 1.5, 1.2)});
   std::mt19937 rng(9);

@@ -150,6 +150,13 @@ TEST(Pipeline, SetsKeptAcrossFramesFuseAsSetsWithinEachFramesReachableSet) {
     EXPECT_GT(r.fusion.free_voxels, 0u);
   }
   EXPECT_GT(reused, 5);
+  // The camera goes stale (timeout 0.2 s) with the arm still: its sets leave the fusion at once.
+  const Eigen::VectorXd q_last = Eigen::VectorXd::Constant(n, 0.1 * std::sin(0.3 * 11));
+  const FrameResult stale = pipeline.update(0.5, q_last, Eigen::VectorXd::Zero(n));
+  EXPECT_FALSE(stale.reach_swept);
+  ASSERT_EQ(stale.fusion.stale_sensors, std::vector<std::string>{"cam"});
+  EXPECT_EQ(stale.fusion.obstacle_voxels, 0u);
+  EXPECT_EQ(stale.fusion.free_voxels, 0u);
 }
 
 TEST(Pipeline, StaleSensorContributesNothing) {

@@ -68,6 +68,12 @@ FusionResult fuse(const Lattice& lattice, const VoxelMask& reachable, const std:
 void fuse_into(const Lattice& lattice, const VoxelMask& reachable, const std::vector<SensorSetsView>& sensors,
                const FusionConfig& config, FusionResult& result);
 
+//! The fused sets within a smaller C(t): `wide` fused with a superset of `reachable` (the same
+//! sensor sets), intersected with it. Every formula of eq. 3–4 is C ∩ (something without C), so
+//! this equals fusing the sensors with `reachable` itself — at a third of the memory reads.
+//! Throws std::invalid_argument when the sizes differ.
+FusionResult restricted(const FusionResult& wide, const VoxelMask& reachable);
+
 //! The same by direct evaluation of the set formulas, cell by cell: the test oracle.
 FusionResult fuse_reference(const Lattice& lattice, const VoxelMask& reachable,
                             const std::vector<SensorSetsView>& sensors, const FusionConfig& config = {});
