@@ -164,27 +164,30 @@ FusionResult restricted(const FusionResult& wide, const VoxelMask& reachable) {
   result.measured.resize(n);
   result.free.resize(n);
   std::size_t n_reach = 0, n_obstacle = 0, n_measured = 0, n_free = 0;
-  constexpr std::size_t kBlock = 1024;  // byte loops the compiler vectorises; counts per block fit 32 bits
+  // Masks hold 0 or 1 (FusionResult; `reachable` is normalised first): a set within C is a byte AND.
+  // One simple loop per mask, each of which the compiler vectorises; counts per block fit 32 bits.
+  constexpr std::size_t kBlock = 1024;
+  alignas(64) std::array<uint8_t, kBlock> c;
+  auto narrow = [&](const uint8_t* __restrict in, uint8_t* __restrict out, std::size_t len) {
+    uint32_t sum = 0;
+    for (std::size_t k = 0; k < len; ++k) {
+      out[k] = static_cast<uint8_t>(c[k] & in[k]);
+      sum += out[k];
+    }
+    return sum;
+  };
   for (std::size_t begin = 0; begin < n; begin += kBlock) {
-    const std::size_t end = std::min(n, begin + kBlock);
-    uint32_t s_reach = 0, s_obstacle = 0, s_measured = 0, s_free = 0;
-    for (std::size_t k = begin; k < end; ++k) {
-      const uint8_t c = reachable[k] != 0;
-      const uint8_t o = static_cast<uint8_t>(c & (wide.obstacle[k] != 0));
-      const uint8_t m = static_cast<uint8_t>(c & (wide.measured[k] != 0));
-      const uint8_t f = static_cast<uint8_t>(c & (wide.free[k] != 0));
-      result.obstacle[k] = o;
-      result.measured[k] = m;
-      result.free[k] = f;
-      s_reach += c;
-      s_obstacle += o;
-      s_measured += m;
-      s_free += f;
+    const std::size_t len = std::min(kBlock, n - begin);
+    const uint8_t* __restrict C = reachable.data() + begin;
+    uint32_t s_reach = 0;
+    for (std::size_t k = 0; k < len; ++k) {
+      c[k] = C[k] != 0;
+      s_reach += c[k];
     }
     n_reach += s_reach;
-    n_obstacle += s_obstacle;
-    n_measured += s_measured;
-    n_free += s_free;
+    n_obstacle += narrow(wide.obstacle.data() + begin, result.obstacle.data() + begin, len);
+    n_measured += narrow(wide.measured.data() + begin, result.measured.data() + begin, len);
+    n_free += narrow(wide.free.data() + begin, result.free.data() + begin, len);
   }
   result.reachable_voxels = n_reach;
   result.obstacle_voxels = n_obstacle;
