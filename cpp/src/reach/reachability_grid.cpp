@@ -778,7 +778,9 @@ std::size_t ReachableSet::count() const { return closerange::count(reachable); }
 
 VoxelMask CompactReachableSet::members() const {
   VoxelMask out(ticks.size());
-  for (std::size_t i = 0; i < ticks.size(); ++i) out[i] = ticks[i] != kUnreachable;
+  const uint8_t* __restrict t = ticks.data();
+  uint8_t* __restrict in = out.data();
+  for (std::size_t i = 0; i < ticks.size(); ++i) in[i] = t[i] != kUnreachable;
   return out;
 }
 
@@ -819,7 +821,11 @@ VoxelMask advanced_members(const CompactReachableSet& wider, double tau, double 
   int last = -1;
   while (last + 1 < CompactReachableSet::kUnreachable && in_advanced(wider, last + 1, tau, horizon)) ++last;
   VoxelMask out(wider.ticks.size());
-  for (std::size_t i = 0; i < wider.ticks.size(); ++i) out[i] = wider.ticks[i] <= last;
+  const std::size_t size = wider.ticks.size();
+  const uint8_t* __restrict ticks = wider.ticks.data();
+  uint8_t* __restrict in = out.data();
+  const auto threshold = static_cast<uint8_t>(last + 1);  // last < kUnreachable: at most 255
+  for (std::size_t i = 0; i < size; ++i) in[i] = ticks[i] < threshold;  // a loop the compiler vectorises
   return out;
 }
 
