@@ -50,6 +50,16 @@ __attribute__((noinline)) void count_members(uint8_t* __restrict acc, const uint
   for (std::size_t k = 0; k < len; ++k) acc[k] = static_cast<uint8_t>(acc[k] + (mask[k] != 0));
 }
 
+//! The counts of a result from its set sizes (|C|, |O|, |M|, |F|).
+void set_counts(FusionResult& result, std::size_t reach, std::size_t obstacle, std::size_t measured, std::size_t free) {
+  result.reachable_voxels = reach;
+  result.obstacle_voxels = obstacle;
+  result.measured_voxels = measured;
+  result.occluded_voxels = obstacle - measured;
+  result.free_voxels = free;
+  result.unknown_voxels = reach - obstacle - free;
+}
+
 }  // namespace
 
 FusionResult fuse(const Lattice& lattice, const VoxelMask& reachable, const std::vector<SensorSetsView>& sensors,
@@ -144,12 +154,7 @@ void fuse_into(const Lattice& lattice, const VoxelMask& reachable, const std::ve
     n_measured += s_measured;
     n_free += s_free;
   }
-  result.reachable_voxels = n_reach;
-  result.obstacle_voxels = n_obstacle;
-  result.measured_voxels = n_measured;
-  result.occluded_voxels = n_obstacle - n_measured;
-  result.free_voxels = n_free;
-  result.unknown_voxels = n_reach - n_obstacle - n_free;
+  set_counts(result, n_reach, n_obstacle, n_measured, n_free);
 }
 
 FusionResult restricted(const FusionResult& wide, const VoxelMask& reachable) {
@@ -189,12 +194,7 @@ FusionResult restricted(const FusionResult& wide, const VoxelMask& reachable) {
     n_measured += narrow(wide.measured.data() + begin, result.measured.data() + begin, len);
     n_free += narrow(wide.free.data() + begin, result.free.data() + begin, len);
   }
-  result.reachable_voxels = n_reach;
-  result.obstacle_voxels = n_obstacle;
-  result.measured_voxels = n_measured;
-  result.occluded_voxels = n_obstacle - n_measured;
-  result.free_voxels = n_free;
-  result.unknown_voxels = n_reach - n_obstacle - n_free;
+  set_counts(result, n_reach, n_obstacle, n_measured, n_free);
   return result;
 }
 
