@@ -11,8 +11,11 @@
 //! (its space becomes unknown) and is reported stale (SPEC §1.9).
 //!
 //! State: the newest frame per sensor and its self-filtered rays (the self filter runs once per
-//! new sensor frame). Not thread-safe: one caller at a time; `threads` > 1 processes the
-//! sensors of one update in parallel.
+//! new sensor frame); the last sweep of C(t) (horizon T + reach_slack), reused while the robot
+//! can move from its joint state to the current one within the slack; per sensor its sets within
+//! that sweep, and their fusion, until a sensor's frame or staleness changes or C(t) is swept
+//! anew. Every frame's output equals classifying and fusing within that frame's own C(t). Not
+//! thread-safe: one caller at a time; `threads` > 1 processes the sensors of one update in parallel.
 #include <closerange/classify/sensor_sets.hpp>
 #include <closerange/core/lattice.hpp>
 #include <closerange/dist/min_distance.hpp>
