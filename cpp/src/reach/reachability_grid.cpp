@@ -317,27 +317,43 @@ std::vector<float> shift_times(int k_max, double step, double inv_velocity) {
 int max_shift(double d, double step) { return d > 0.0 ? static_cast<int>(std::floor(d / step)) + 1 : 0; }
 
 //! out[i] = min over k in [−k_neg, k_pos] of max(in[i − k], τ(|k|)) on a line of n values (cyclic
-//! when `cyclic`); min-assigned into out. Stops at the first |k| whose τ reaches the best so far.
+//! when `cyclic`; k_pos, k_neg ≤ n then); min-assigned into out. τ is nondecreasing, so one pass per
+//! direction with a queue of candidate sources gives the exact minimum in O(n): a source after
+//! another with no greater value is never worse (nearer, so no later), and once τ from the front
+//! source reaches the next one's value the front never wins again; the front is then the best.
 void line_sweep(const float* in, int n, int k_pos, int k_neg, const std::vector<float>& tau, bool cyclic, float* out) {
-  const int k_all = std::max(k_pos, k_neg);
-  for (int i = 0; i < n; ++i) {
-    float best = in[i];
-    for (int m = 1; m <= k_all; ++m) {
-      const float t = tau[m];
-      if (t >= best) break;
-      if (m <= k_pos) {
-        int src = i - m;  // m <= n (the callers clamp k_pos, k_neg to n on a cyclic line)
-        if (cyclic && src < 0) src += n;
-        if (src >= 0) best = std::min(best, std::max(in[src], t));
+  thread_local std::vector<int> queue;
+  thread_local std::vector<float> best;
+  best.assign(in, in + n);
+  // Sources before the cell (dir = +1, up to k_pos away) or after it (dir = −1, up to k_neg), in
+  // steps t along the direction of travel; cell(t) is the cell of step t (wrapping on a cyclic line,
+  // whose steps start k before the line).
+  auto pass = [&](int k, int dir) {
+    if (k <= 0) return;
+    auto cell = [&](int t) {
+      const int c = dir > 0 ? t : n - 1 - t;
+      return c < 0 ? c + n : (c >= n ? c - n : c);  // |t| ≤ n + k ≤ 2n: one wrap at most
+    };
+    queue.resize(static_cast<std::size_t>(n) + k + 1);
+    int head = 0, tail = 0;  // queue[head, tail): steps whose values strictly increase
+    for (int t = cyclic ? -k : 0; t < n; ++t) {
+      if (t >= 0) {
+        while (head < tail && t - queue[head] > k) ++head;
+        while (tail - head >= 2 && tau[t - queue[head]] >= in[cell(queue[head + 1])]) ++head;
+        if (head < tail) {
+          const int j = queue[head];
+          float& b = best[cell(t)];
+          b = std::min(b, std::max(in[cell(j)], tau[t - j]));
+        }
       }
-      if (m <= k_neg) {
-        int src = i + m;
-        if (cyclic && src >= n) src -= n;
-        if (src < n) best = std::min(best, std::max(in[src], t));
-      }
+      const float a = in[cell(t)];
+      while (head < tail && in[cell(queue[tail - 1])] >= a) --tail;
+      queue[tail++] = t;
     }
-    out[i] = std::min(out[i], best);
-  }
+  };
+  pass(k_pos, +1);
+  pass(k_neg, -1);
+  for (int i = 0; i < n; ++i) out[i] = std::min(out[i], best[i]);
 }
 
 //! Exact sweep of the input set along a lattice-aligned prismatic joint (class comment (e)).
