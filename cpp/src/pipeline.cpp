@@ -106,10 +106,20 @@ void Pipeline::set_camera_model(int sensor, const sensor::DepthCamera& camera) {
     throw std::invalid_argument(config_.sensors[sensor].name + ": camera info size differs from the setup");
   }
   if (!(camera.fx > 0) || !(camera.fy > 0)) throw std::invalid_argument(config_.sensors[sensor].name + ": camera info fx, fy must be positive");
+  const bool changed = camera.fx != current->fx || camera.fy != current->fy || camera.cx != current->cx ||
+                       camera.cy != current->cy;
   const double range_min = current->range_min, range_max = current->range_max;
   *current = camera;
   current->range_min = range_min;
   current->range_max = range_max;
+  if (changed) {
+    // The kept frame's rays, their preparation and its sets came from the old intrinsics: all of
+    // them are made again at the next update, as a pipeline built with the new ones makes them.
+    SensorSlot& slot = slots_[sensor];
+    slot.rays.reset();
+    slot.prepared.reset();
+    slot.sets.reset();
+  }
 }
 
 double Pipeline::robot_speed(const robot::RobotState& state, const Eigen::VectorXd& q,
@@ -162,16 +172,7 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   classify_config.method = config_.method;
   VoxelMask swept_members;  // the swept set as a mask, built only when some sensor classifies anew
   for (std::size_t i = 0; i < n; ++i) {
-    SensorSlot& slot = slots_[i];
-    const auto* camera = std::get_if<sensor::DepthCamera>(&config_.sensors[i].model);
-    const auto* prepared_camera = slot.prepared ? std::get_if<sensor::DepthCamera>(&slot.prepared->sensor.model) : nullptr;
-    if (camera && prepared_camera &&
-        (camera->fx != prepared_camera->fx || camera->fy != prepared_camera->fy || camera->cx != prepared_camera->cx ||
-         camera->cy != prepared_camera->cy)) {
-      // set_camera_model changed the intrinsics since: prepare and classify again, as the one-shot path would.
-      slot.prepared.reset();
-      slot.sets.reset();
-    }
+    const SensorSlot& slot = slots_[i];
     if (slot.stamp && !(slot.sets && slot.sets_sweep == sweeps_) && swept_members.empty()) swept_members = swept_->members();
   }
   classify_config.restrict_to = swept_members;

@@ -108,7 +108,9 @@ class Pipeline {
   void set_sensor_frame(int sensor, double stamp, sensor::RangeImage range, const Eigen::VectorXd& q_capture);
 
   //! Replaces a depth camera's intrinsics with a CameraInfo's (the calibration that counts, SPEC §1.3).
-  //! Throws std::invalid_argument when sensor `sensor` is not a depth camera or the size differs.
+  //! When they differ from the current ones, the sensor's kept frame is self-filtered, prepared and
+  //! classified again at the next update. Throws std::invalid_argument when sensor `sensor` is not a
+  //! depth camera or the size differs.
   void set_camera_model(int sensor, const sensor::DepthCamera& camera);
 
   //! Fuses one frame at `stamp` with the current joint state `q` and joint velocities `q_dot`

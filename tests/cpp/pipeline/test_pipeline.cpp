@@ -218,5 +218,34 @@ TEST(Pipeline, ParallelSensorsGiveTheSameFrame) {
   EXPECT_EQ(a.distance.min_distance, b.distance.min_distance);
 }
 
+TEST(Pipeline, NewIntrinsicsBetweenFramesClassifyAsAFreshPipelineWithThem) {
+  // A CameraInfo with another focal length and centre arrives after the frame was used: the next
+  // update classifies the kept frame with the new intrinsics, as a pipeline built with them does.
+  Pipeline changed(camera_config());
+  auto camera = std::get<sensor::DepthCamera>(changed.config().sensors[0].model);
+  camera.fx *= 1.3;
+  camera.fy *= 1.3;
+  camera.cx += 7.0;
+  PipelineConfig with_new = camera_config();
+  std::get<sensor::DepthCamera>(with_new.sensors[0].model) = camera;
+  Pipeline fresh(with_new);
+  const auto n = static_cast<Eigen::Index>(changed.robot().joint_names().size());
+  const Eigen::VectorXd q = Eigen::VectorXd::Zero(n);
+  sensor::RangeImage image = flat_image(changed.config().sensors[0].model, 3.5f);
+  for (int v = 30; v < 90; ++v)
+    for (int u = 20; u < 70; ++u) image.value[static_cast<std::size_t>(v) * image.width + u] = 2.2f;
+  changed.set_sensor_frame(0, 0.0, image, q);
+  fresh.set_sensor_frame(0, 0.0, image, q);
+  const FrameResult before = changed.update(0.0, q, Eigen::VectorXd::Zero(n));
+  changed.set_camera_model(0, camera);
+  const FrameResult after = changed.update(0.01, q, Eigen::VectorXd::Zero(n));
+  const FrameResult expected = fresh.update(0.01, q, Eigen::VectorXd::Zero(n));
+  EXPECT_FALSE(after.reach_swept);  // the same sweep: only the sensor's part was redone
+  EXPECT_EQ(after.fusion.obstacle, expected.fusion.obstacle);
+  EXPECT_EQ(after.fusion.free, expected.fusion.free);
+  EXPECT_EQ(after.fusion.measured, expected.fusion.measured);
+  EXPECT_NE(after.fusion.obstacle, before.fusion.obstacle);  // the intrinsics did matter
+}
+
 }  // namespace
 }  // namespace closerange
