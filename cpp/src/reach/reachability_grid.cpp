@@ -5,7 +5,6 @@
 #include <cstdio>
 #include <cmath>
 #include <cstdint>
-#include <cstring>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -863,27 +862,9 @@ ReachableSet advanced(const CompactReachableSet& wider, double tau, double horiz
     in_of[k] = in_advanced(wider, k, tau, horizon);
     time_of[k] = in_of[k] ? f : kInf;
   }
-  // Most of the box is out of reach: blocks of 64 unreachable cells are filled without the table.
-  constexpr std::size_t kBlock = 64;
-  const std::size_t size = wider.ticks.size();
-  const uint8_t* ticks = wider.ticks.data();
-  for (std::size_t start = 0; start < size; start += kBlock) {
-    const std::size_t end = std::min(size, start + kBlock);
-    bool none = end - start == kBlock;
-    for (std::size_t w = start; none && w < end; w += 8) {
-      uint64_t word;
-      std::memcpy(&word, ticks + w, 8);
-      none = word == ~uint64_t{0};
-    }
-    if (none) {
-      std::fill(out.min_time.begin() + start, out.min_time.begin() + end, kInf);
-      std::fill(out.reachable.begin() + start, out.reachable.begin() + end, 0);
-      continue;
-    }
-    for (std::size_t i = start; i < end; ++i) {
-      out.min_time[i] = time_of[ticks[i]];
-      out.reachable[i] = in_of[ticks[i]];
-    }
+  for (std::size_t i = 0; i < wider.ticks.size(); ++i) {
+    out.min_time[i] = time_of[wider.ticks[i]];
+    out.reachable[i] = in_of[wider.ticks[i]];
   }
   return out;
 }

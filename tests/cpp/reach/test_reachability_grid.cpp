@@ -406,7 +406,7 @@ TEST(Advanced, ShiftsLeastTimesDownAndDropsWhatFallsBeyondTheHorizon) {
 }
 
 TEST(Advanced, LongRunsOfUnreachableCellsEqualCellByCell) {
-  // Unreachable stretches longer and shorter than the blocks the implementation skips.
+  // Long unreachable stretches between reachable runs: both advanced forms equal the per-cell rule.
   std::mt19937 rng(2);
   std::uniform_real_distribution<double> time(0.0, 0.55);
   ReachableSet swept;
