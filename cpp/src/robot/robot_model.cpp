@@ -283,6 +283,12 @@ Points3 RobotModel::sample_points_link(int link, double spacing) const {
   return it->second;
 }
 
+double RobotModel::joint_position(std::size_t j, const Eigen::VectorXd& q) const {
+  const Joint& joint = joints_[j];
+  const double qm = q[joint_q_index_[j]];
+  return joint.mimic_of ? joint.mimic_multiplier * qm + joint.mimic_offset : qm;
+}
+
 double RobotModel::transfer_time(const Eigen::VectorXd& q_from, const Eigen::VectorXd& q_to) const {
   const auto n = static_cast<Eigen::Index>(joint_names_.size());
   if (q_from.size() != n || q_to.size() != n) {
@@ -295,11 +301,7 @@ double RobotModel::transfer_time(const Eigen::VectorXd& q_from, const Eigen::Vec
   for (std::size_t j = 0; j < joints_.size(); ++j) {
     const Joint& joint = joints_[j];
     if (joint_q_index_[j] < 0) continue;
-    auto position = [&](const Eigen::VectorXd& q) {
-      const double qm = q[joint_q_index_[j]];
-      return joint.mimic_of ? joint.mimic_multiplier * qm + joint.mimic_offset : qm;
-    };
-    const double a = position(q_from), b = position(q_to);
+    const double a = joint_position(j, q_from), b = joint_position(j, q_to);
     if (!(a >= joint.lower && a <= joint.upper && b >= joint.lower && b <= joint.upper)) return kInf;  // also NaN
     time = std::max(time, std::abs(b - a) / joint.max_velocity);
   }
@@ -325,8 +327,7 @@ RobotState RobotModel::state(const Eigen::VectorXd& q) const {
     const Joint& joint = joints_[j];
     Isometry3 T_joint_child = Isometry3::Identity();
     if (joint_q_index_[j] >= 0) {
-      const double qm = q[joint_q_index_[j]];
-      position[j] = joint.mimic_of ? joint.mimic_multiplier * qm + joint.mimic_offset : qm;
+      position[j] = joint_position(j, q);
       if (joint.type == JointType::prismatic) {
         T_joint_child.translation() = position[j] * joint.axis_joint;
       } else {

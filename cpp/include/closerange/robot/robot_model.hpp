@@ -113,6 +113,7 @@ class RobotModel {
   // (a parent before its children), so one pass over joints_ is forward kinematics.
   std::vector<int> link_parent_joint_;  // per link: index into joints_, -1 at the root
   std::vector<int> joint_q_index_;      // per joint: index into q (the master's for a mimic), -1 if fixed
+  double joint_position(std::size_t j, const Eigen::VectorXd& q) const;  // of moving joint j (mimics follow)
   Isometry3 T_base_root_ = Isometry3::Identity();
   struct SampleCache;                   // sample points per spacing, shared by copies (the model is immutable)
   std::shared_ptr<SampleCache> sample_cache_;
