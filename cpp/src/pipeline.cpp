@@ -170,10 +170,11 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   classify::Config classify_config;
   classify_config.free_space = config_.free_space;
   classify_config.method = config_.method;
+  // A slot's kept sets hold for this frame while they come from the current sweep.
+  auto sets_current = [&](const SensorSlot& slot) { return slot.sets && slot.sets_sweep == sweeps_; };
   VoxelMask swept_members;  // the swept set as a mask, built only when some sensor classifies anew
-  for (std::size_t i = 0; i < n; ++i) {
-    const SensorSlot& slot = slots_[i];
-    if (slot.stamp && !(slot.sets && slot.sets_sweep == sweeps_) && swept_members.empty()) swept_members = swept_->members();
+  for (const SensorSlot& slot : slots_) {
+    if (slot.stamp && !sets_current(slot) && swept_members.empty()) swept_members = swept_->members();
   }
   classify_config.restrict_to = swept_members;
   auto process = [&](std::size_t i) {
@@ -191,7 +192,7 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
     }
     if (stale[i]) return;
     const auto t1 = Clock::now();
-    if (slot.sets && slot.sets_sweep == sweeps_) {
+    if (sets_current(slot)) {
       sets[i] = slot.sets;
       sets_ms[i] = ms_since(t1);
       return;
