@@ -159,7 +159,7 @@ def _stamps(rate: float, start: float, end: float) -> list[float]:
     return [round(k / rate, 9) for k in range(first, last)]
 
 
-def simulate_stream(seconds: float, progress=None) -> list[StreamStep]:
+def simulate_stream(seconds: float) -> list[StreamStep]:
     """The default scene's messages from STREAM_START for `seconds` at the scene's rates (joint
     states from JOINT_LEAD before), merged by stamp."""
     from closerange.sim import Simulator, default_scene_path, load_scene
@@ -174,8 +174,6 @@ def simulate_stream(seconds: float, progress=None) -> list[StreamStep]:
         for t in _stamps(sensor.rate, STREAM_START, end):
             value = sim.render_sensor(sensor, t, sim.robot_state(t), sim.world_meshes(t))[0]
             steps.setdefault(t, StreamStep(t)).ranges[sensor.name] = _range_value(sensor, value)
-            if progress is not None:
-                progress.update(0)
     return [steps[t] for t in sorted(steps)]
 
 
@@ -487,7 +485,8 @@ def run_bench(resolutions=RESOLUTIONS, frames: int = DEFAULT_FRAMES, traversal: 
     try:
         bar.set_description("simulate")
         frame_set = simulate_frames(frames, bar)
-        frame_set.stream = simulate_stream(stream_seconds, bar)
+        bar.set_description("simulate stream")
+        frame_set.stream = simulate_stream(stream_seconds)
         with tempfile.TemporaryDirectory(prefix="closerange-bench-") as tmp:
             path = Path(tmp) / "frames.npz"
             save_frames(frame_set, path)

@@ -48,11 +48,12 @@ def sensor_model(sensor) -> object:
 
 
 def pipeline_config(setup: Setup, *, threads: int = 1, method: str = "projection",
-                    reach_slack: float = 0.05) -> "_core.PipelineConfig":
+                    reach_slack: float | None = None) -> "_core.PipelineConfig":
     """The C++ pipeline configuration of a setup.
 
     reach_slack [s]: C(t) is swept with the horizon T + reach_slack and reused for the joint states
-    the robot can move to within that time (conservative; 0 = a fresh sweep at every frame)."""
+    the robot can move to within that time (conservative; 0 = a fresh sweep at every frame; None =
+    the pipeline's default, PipelineConfig.reach_slack)."""
     config = _core.PipelineConfig()
     robot = setup.robot
     config.urdf = str(robot.urdf)
@@ -74,7 +75,8 @@ def pipeline_config(setup: Setup, *, threads: int = 1, method: str = "projection
     config.set_free_space(setup.fusion.free_space)
     config.set_method(method)
     config.threads = threads
-    config.reach_slack = reach_slack
+    if reach_slack is not None:
+        config.reach_slack = reach_slack
     for sensor in setup.sensors:
         n = sensor.noise
         config.add_sensor(sensor.name, sensor_model(sensor), sensor.frame, np.asarray(sensor.T_frame_sensor, float),
@@ -187,7 +189,8 @@ class _Pending:
 class Monitor:
     """The pipeline of SPEC §1 over a stream of joint states and sensor messages."""
 
-    def __init__(self, setup: Setup, *, threads: int = 1, method: str = "projection", reach_slack: float = 0.05):
+    def __init__(self, setup: Setup, *, threads: int = 1, method: str = "projection",
+                 reach_slack: float | None = None):
         self.setup = setup
         try:
             self.pipeline = _core.Pipeline(pipeline_config(setup, threads=threads, method=method,
