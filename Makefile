@@ -6,7 +6,7 @@ VENV ?= $(CURDIR)/.venv
 PY := $(VENV)/bin/python
 BUILD ?= $(CURDIR)/build
 JOBS ?= 2
-APT_PACKAGES := build-essential cmake ninja-build pkg-config libeigen3-dev liboctomap-dev \
+APT_PACKAGES := build-essential cmake ninja-build pkg-config ccache libeigen3-dev liboctomap-dev \
   liburdfdom-dev libassimp-dev libgtest-dev python3 python3-venv python3-dev
 VENV_STAMP := $(VENV)/.closerange-requirements
 
