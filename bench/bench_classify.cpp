@@ -8,6 +8,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <string>
 #include <ctime>
 #include <functional>
 #include <limits>
@@ -61,7 +63,11 @@ double thread_ms() {
   return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
 }
 
-double median_ms(const std::function<void()>& f, int runs) {
+struct Stats {
+  double median = 0, p95 = 0, max = 0;
+};
+
+Stats time_ms(const std::function<void()>& f, int runs) {
   std::vector<double> t;
   for (int i = 0; i < runs; ++i) {
     const double a = thread_ms();
@@ -69,21 +75,26 @@ double median_ms(const std::function<void()>& f, int runs) {
     t.push_back(thread_ms() - a);
   }
   std::sort(t.begin(), t.end());
-  return t[t.size() / 2];
+  const std::size_t p95 = std::min(t.size() - 1, static_cast<std::size_t>(std::ceil(0.95 * t.size())) - 1);
+  return {t[t.size() / 2], t[p95], t.back()};
 }
 
-}  // namespace
+double median_ms(const std::function<void()>& f, int runs) { return time_ms(f, runs).median; }
 
-void bench_classify() {
-  using namespace closerange;
-  const Box bounds{Vec3(-2.5, -2.5, 0.0), Vec3(2.5, 2.5, 2.2)};
-  const std::vector<Shape> scene = {
-      {Box{Vec3(1.2, 0.4, 0.0), Vec3(1.6, 0.9, 1.8)}, filter::RayLabel::obstacle},   // a person
+struct Scene {
+  Box bounds{Vec3(-2.5, -2.5, 0.0), Vec3(2.5, 2.5, 2.2)};
+  std::vector<Shape> shapes = {
+      {Box{Vec3(1.2, 0.4, 0.0), Vec3(1.6, 0.9, 1.8)}, filter::RayLabel::obstacle},     // a person
       {Box{Vec3(-1.8, -1.5, 0.0), Vec3(-1.5, -1.2, 2.0)}, filter::RayLabel::obstacle},  // a pillar
       {Box{Vec3(0.2, -0.3, 0.6), Vec3(0.6, 0.1, 1.2)}, filter::RayLabel::robot},       // the arm
       {Box{Vec3(3.0, -10, -1), Vec3(3.5, 10, 5)}, filter::RayLabel::obstacle},         // a wall
       {Box{Vec3(-10, -10, -1), Vec3(10, 10, 0.0)}, filter::RayLabel::floor},           // the floor
   };
+  std::vector<std::pair<sensor::Sensor, Isometry3>> sensors;
+};
+
+Scene make_scene() {
+  Scene scene;
   sensor::Sensor camera;
   camera.name = "kinect";
   camera.model = sensor::DepthCamera::from_fov(640, 480, 57.0 * M_PI / 180, 43.0 * M_PI / 180, 0.6, 7.0);
@@ -103,22 +114,47 @@ void bench_classify() {
   Isometry3 T_laser = Isometry3::Identity();
   T_laser.translation() = Vec3(0.6, 0.35, 0.15);
   T_laser.linear() = Eigen::AngleAxisd(0.785, Vec3::UnitZ()).toRotationMatrix();
+  // A 16-beam 3D lidar (VLP-16 class: 360 azimuth columns of 1°, elevations −15° … 15° by 2°) on the mast.
+  sensor::Sensor lidar;
+  lidar.name = "lidar";
+  lidar.model = sensor::Lidar{-M_PI, M_PI / 180, 360, -15.0 * M_PI / 180, 2.0 * M_PI / 180, 16, 0.2, 10.0};
+  lidar.noise = {0.03, 0.0, 0.0, 3.0};
+  Isometry3 T_lidar = Isometry3::Identity();
+  T_lidar.translation() = Vec3(0.0, 0.0, 1.6);
+  scene.sensors = {{camera, T_cam}, {laser, T_laser}, {lidar, T_lidar}};
+  return scene;
+}
 
-  std::printf("classify: per-sensor sets, projection vs traversal (computeRayKeys), medians of thread CPU time [ms]\n");
-  std::printf("%-8s %6s %12s %12s %8s %10s %10s\n", "sensor", "r [m]", "projection", "traversal", "ratio",
-              "|O| proj", "|O| trav");
-  for (const auto& [s, T] : {std::pair{camera, T_cam}, std::pair{laser, T_laser}}) {
-    const auto rays = cast(s, T, scene);
+}  // namespace
+
+void bench_classify() {
+  using namespace closerange;
+  const Scene scene = make_scene();
+  std::printf("classify: per-sensor sets (projection) vs OctoMap's insertPointCloud of the same frame's points in the "
+              "box (fresh tree) vs per-ray traversal (computeRayKeys); thread CPU time [ms], one core\n");
+  std::printf("%-7s %5s | %8s %8s %8s | %9s %9s | %9s %7s | %9s %7s %s\n", "sensor", "r [m]", "proj med", "p95",
+              "max", "prepare", "classify", "octomap", "ratio", "traversal", "ratio", "containment");
+  for (const auto& [s, T] : scene.sensors) {
+    const auto rays = cast(s, T, scene.shapes);
+    const bool laser = std::holds_alternative<sensor::LaserScanner>(s.model);
     for (double r : {0.10, 0.05, 0.02}) {
-      const Lattice lattice(r, bounds);
+      const Lattice lattice(r, scene.bounds);
       classify::SensorSets proj, trav;
-      const double tp = median_ms([&] { proj = classify::classify_projection(lattice, s, T, rays); }, 7);
-      const int runs = std::holds_alternative<sensor::LaserScanner>(s.model) ? 7 : 3;
-      const double tt = median_ms([&] { trav = classify::classify_traversal(lattice, s, T, rays); }, runs);
+      const Stats tp = time_ms([&] { proj = classify::classify_projection(lattice, s, T, rays); }, 15);
+      std::optional<classify::PreparedRays> prepared;
+      const double t_prep = median_ms([&] { prepared = classify::prepare_rays(lattice, s, T, rays); }, 15);
+      const double t_cls = median_ms([&] { proj = classify::compute_sensor_sets(*prepared); }, 15);
+      classify::OctomapInsertion octo;
+      const double to = median_ms([&] { octo = classify::octomap_insert_point_cloud(lattice, s, T, rays); },
+                                  laser ? 15 : (r < 0.03 ? 3 : 5));
+      const double tt = median_ms([&] { trav = classify::classify_traversal(lattice, s, T, rays); },
+                                  laser ? 15 : (r < 0.03 ? 1 : 3));
       std::size_t missing = 0;
       for (std::size_t i = 0; i < proj.O.size(); ++i) missing += (trav.O[i] && !proj.O[i]) || (proj.F[i] && !trav.F[i]);
-      std::printf("%-8s %6.2f %12.3f %12.3f %7.1fx %10zu %10zu%s\n", s.name.c_str(), r, tp, tt, tt / tp,
-                  count(proj.O), count(trav.O), missing ? "  CONTAINMENT VIOLATED (O or F)" : "");
+      std::printf("%-7s %5.2f | %8.3f %8.3f %8.3f | %9.3f %9.3f | %9.3f %6.1fx | %9.3f %6.1fx %s (|O| %zu ours, %zu "
+                  "traversal; %zu points)\n",
+                  s.name.c_str(), r, tp.median, tp.p95, tp.max, t_prep, t_cls, to, to / tp.median, tt, tt / tp.median,
+                  missing ? "VIOLATED" : "ok", count(proj.O), count(trav.O), octo.points);
     }
   }
 
@@ -127,10 +163,10 @@ void bench_classify() {
   std::printf("classify: split path, one-shot vs prepare_rays + compute_sensor_sets(prepared), within a 1.2 m ball, "
               "medians of thread CPU time [ms]\n");
   std::printf("%-8s %6s %12s %12s %12s %10s\n", "sensor", "r [m]", "one-shot", "prepare", "classify", "equal");
-  for (const auto& [s, T] : {std::pair{camera, T_cam}, std::pair{laser, T_laser}}) {
-    const auto rays = cast(s, T, scene);
-    for (double r : {0.10, 0.05}) {
-      const Lattice lattice(r, bounds);
+  for (const auto& [s, T] : scene.sensors) {
+    const auto rays = cast(s, T, scene.shapes);
+    for (double r : {0.10, 0.05, 0.02}) {
+      const Lattice lattice(r, scene.bounds);
       VoxelMask ball(lattice.size(), 0);
       for (int z = 0; z < lattice.dims().z(); ++z)
         for (int y = 0; y < lattice.dims().y(); ++y)
@@ -149,6 +185,27 @@ void bench_classify() {
                          one.F == split.F && one.V == split.V;
       std::printf("%-8s %6.2f %12.3f %12.3f %12.3f %10s\n", s.name.c_str(), r, t_one, t_prep, t_cls,
                   equal ? "yes" : "NO");
+    }
+  }
+}
+
+//! The projection alone, at every resolution, on the same frames (for profilers: no traversal).
+//! CLOSERANGE_BENCH_ONLY=name@r (e.g. kinect@0.02) runs one sensor at one resolution.
+void bench_sets() {
+  using namespace closerange;
+  const Scene scene = make_scene();
+  const char* only = std::getenv("CLOSERANGE_BENCH_ONLY");
+  for (const auto& [s, T] : scene.sensors) {
+    const auto rays = cast(s, T, scene.shapes);
+    for (double r : {0.10, 0.05, 0.02}) {
+      char tag[64];
+      std::snprintf(tag, sizeof tag, "%s@%.2f", s.name.c_str(), r);
+      if (only != nullptr && std::string(only) != tag) continue;
+      const Lattice lattice(r, scene.bounds);
+      classify::SensorSets proj;
+      const Stats tp = time_ms([&] { proj = classify::classify_projection(lattice, s, T, rays); }, 5);
+      std::printf("sets: %-7s %5.2f m: projection median %.3f ms, max %.3f ms, |O| %zu, |F| %zu\n", s.name.c_str(), r,
+                  tp.median, tp.max, count(proj.O), count(proj.F));
     }
   }
 }

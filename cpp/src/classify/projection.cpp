@@ -6,6 +6,7 @@
 #include <array>
 #include <bit>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <numbers>
 #include <stdexcept>
@@ -117,6 +118,65 @@ struct Rect {
   bool empty() const { return u0 > u1 || v0 > v1; }
 };
 
+//! The output masks (null: not computed, Config::outputs).
+struct Out {
+  uint8_t *P, *O, *R, *U, *F, *V;
+};
+
+//! Where Config::restrict_to has members: per block of 8³ cells whether it holds one (conservative for nodes), and
+//! the cells' bounding box. Empty mask: everything.
+struct Restriction {
+  static constexpr int kShift = 3;
+  std::span<const uint8_t> mask;
+  Vec3i block_dims = Vec3i::Zero();
+  std::vector<uint8_t> block;
+  Vec3i lo = Vec3i::Zero(), hi = -Vec3i::Ones();  //!< bounding box of the members, relative cells (inclusive)
+
+  Restriction(const Lattice& lattice, std::span<const uint8_t> restrict_to) : mask(restrict_to) {
+    if (mask.empty()) return;
+    const Vec3i d = lattice.dims();
+    block_dims = (d.array() + 7).matrix() / 8;
+    block.assign(static_cast<std::size_t>(block_dims.prod()), 0);
+    lo = d;
+    for (int z = 0; z < d.z(); ++z)
+      for (int y = 0; y < d.y(); ++y) {
+        const uint8_t* row = mask.data() + (static_cast<std::size_t>(z) * d.y() + y) * d.x();
+        uint8_t* brow = block.data() + (static_cast<std::size_t>(z >> kShift) * block_dims.y() + (y >> kShift)) * block_dims.x();
+        for (int x = 0; x < d.x(); x += 8) {
+          const int len = std::min(8, d.x() - x);
+          uint64_t word = 0;
+          std::memcpy(&word, row + x, static_cast<std::size_t>(len));
+          if (word == 0) continue;
+          brow[x >> kShift] = 1;
+          lo = lo.cwiseMin(Vec3i(x, y, z)), hi = hi.cwiseMax(Vec3i(x + len - 1, y, z));
+        }
+      }
+  }
+  bool empty_region() const { return !mask.empty() && (hi.array() < lo.array()).any(); }
+  //! Whether relative cells [a, b] may hold a member: exactly for small nodes, by blocks for large ones.
+  bool may_hold(const Lattice& lattice, const Vec3i& a, const Vec3i& b) const {
+    if (mask.empty()) return true;
+    const Vec3i e = b - a + Vec3i::Ones();
+    if (e.prod() <= 64) {
+      for (int z = a.z(); z <= b.z(); ++z)
+        for (int y = a.y(); y <= b.y(); ++y) {
+          const uint8_t* row = mask.data() + (static_cast<std::size_t>(z) * lattice.dims().y() + y) * lattice.dims().x();
+          for (int x = a.x(); x <= b.x(); ++x)
+            if (row[x]) return true;
+        }
+      return false;
+    }
+    const Vec3i ba(a.x() >> kShift, a.y() >> kShift, a.z() >> kShift), bb(b.x() >> kShift, b.y() >> kShift, b.z() >> kShift);
+    for (int z = ba.z(); z <= bb.z(); ++z)
+      for (int y = ba.y(); y <= bb.y(); ++y) {
+        const uint8_t* brow = block.data() + (static_cast<std::size_t>(z) * block_dims.y() + y) * block_dims.x();
+        for (int x = ba.x(); x <= bb.x(); ++x)
+          if (brow[x]) return true;
+      }
+    return false;
+  }
+};
+
 //! Everything a voxel classifier needs of the frame.
 struct Frame {
   const Lattice& lattice;
@@ -133,7 +193,13 @@ struct Frame {
   //! [m] a voxel inside the grid whose corners all lie nearer than this to the origin is crossed by the ray
   //! nearest its centre's projection (the voxel's inscribed ball is wider than the ray spacing there); 0: never.
   double cross_distance;
+  const Restriction& restriction;
+  //! Scanners that may certify free space: bit Lattice::index of every cell some ray crosses (ray_crosses) before
+  //! its free end; null for cameras (their voxels are crossed surely, see cross_distance, or searched).
+  const uint64_t* crossed;
 };
+
+bool crossed_bit(const uint64_t* bits, std::size_t index) { return (bits[index >> 6] >> (index & 63)) & 1; }
 
 //! The rays that a box may meet, and its interval of ray parameter.
 struct Footprint {
@@ -190,19 +256,20 @@ Lanes query_footprint(const Frame& frame, const Footprint& fp) {
 
 //! Classifies one voxel given its footprint; writes its sets.
 void classify_voxel(const Frame& frame, const Footprint& fp, const Box& cell_box, std::size_t index,
-                    SensorSets& sets) {
+                    const Out& out) {
   const Lanes q = query_footprint(frame, fp);
   if (!q.any_ray()) return;
   const double far_mm = (fp.far + kFarPad) * 1000.0;
   const bool o = q.v[0] <= far_mm, r = q.v[1] <= far_mm, u = q.v[2] <= far_mm;
   const bool in_view = fp.far >= frame.range_min - kFarPad && fp.near <= frame.range_max + kFarPad;
-  sets.O[index] = o, sets.R[index] = r, sets.U[index] = u, sets.V[index] = in_view;
+  out.O[index] = o;
+  if (out.R) out.R[index] = r, out.U[index] = u, out.V[index] = in_view;
   if (o || r || u || !in_view) return;
   if (frame.config.free_space == FreeSpace::strict) {
     if (!fp.inside_grid || fp.near < frame.range_min || fp.far > frame.range_max) return;
   }
   // Every ray of the rectangles passes beyond the voxel: it is free if one of them crosses it.
-  if (some_ray_crosses(frame, fp, cell_box)) sets.F[index] = 1;
+  if (frame.crossed ? crossed_bit(frame.crossed, index) : some_ray_crosses(frame, fp, cell_box)) out.F[index] = 1;
 }
 
 //! Inclusive ray range [floor(lo), ceil(hi)] clamped to [0, n − 1]; `inside` tells whether it needed no clamping.
@@ -287,7 +354,9 @@ void azimuth_rects(const std::array<Corner, 8>& c, const Vec3& centre, double ha
   const double u_lo = start / inc, u_hi = (start + dhi - dlo) / inc;
   const double period = kTwoPi / inc;
   const int a = static_cast<int>(std::floor(u_lo - kUvPad)), b = static_cast<int>(std::ceil(u_hi + kUvPad));
-  const bool columns_inside = a >= 0 && b <= count - 1;
+  // Columns all round (a 360° lidar): a footprint across the seam is bracketed by the columns on both sides of it.
+  const bool full_turn = count * inc >= kTwoPi - 1e-9;
+  const bool columns_inside = full_turn || (a >= 0 && b <= count - 1);
   fp.inside_grid = fp.inside_grid && columns_inside;
   fp.rects[0] = Rect{std::max(a, 0), std::min(b, count - 1), v0, v1};
   if (b > period - 1.0) {  // reaches past a full turn: the grid's first columns
@@ -296,7 +365,7 @@ void azimuth_rects(const std::array<Corner, 8>& c, const Vec3& centre, double ha
   } else if (a < 0) {  // starts before the first column: the last columns, one turn on
     fp.rects[1] = Rect{std::max(0, static_cast<int>(std::floor(u_lo + period - kUvPad))), count - 1, v0, v1};
   }
-  fp.unclamped = columns_inside && fp.rects[1].empty();
+  fp.unclamped = columns_inside && (full_turn || fp.rects[1].empty());
 }
 
 double distance_to_box(const Vec3& p, const Box& box) {
@@ -356,21 +425,13 @@ Box cells_box(const Lattice& lattice, const Vec3i& a, const Vec3i& b) {
   return Box{a.cast<double>() * r, (b + Vec3i::Ones()).cast<double>() * r};
 }
 
-//! True when the node's cells hold a member of config.restrict_to (always when it is empty).
+//! False when the node's cells surely hold no member of config.restrict_to (never when it is empty).
 bool has_member(const Frame& frame, const Vec3i& a, const Vec3i& b) {
-  const auto& restrict_to = frame.config.restrict_to;
-  if (restrict_to.empty()) return true;
-  for (int z = a.z(); z <= b.z(); ++z)
-    for (int y = a.y(); y <= b.y(); ++y) {
-      const std::size_t i0 = frame.lattice.index(Vec3i(a.x(), y, z));
-      for (int x = 0; x <= b.x() - a.x(); ++x)
-        if (restrict_to[i0 + x]) return true;
-    }
-  return false;
+  return frame.restriction.may_hold(frame.lattice, a - frame.lattice.min_cell(), b - frame.lattice.min_cell());
 }
 
 //! Classifies the cells [a, b] (at most kLeafExtent per axis) one by one, sharing their corners.
-void classify_leaf(const Frame& frame, const Vec3i& a, const Vec3i& b, SensorSets& sets) {
+void classify_leaf(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out& out) {
   const Lattice& lattice = frame.lattice;
   const double res = lattice.resolution();
   const Vec3i e = b - a + Vec3i::Ones();
@@ -392,41 +453,66 @@ void classify_leaf(const Frame& frame, const Vec3i& a, const Vec3i& b, SensorSet
         if (!restrict_to.empty() && !restrict_to[index]) continue;
         for (int c = 0; c < 8; ++c) corners[c] = vertex[((k + (c >> 2)) * kV + j + ((c >> 1) & 1)) * kV + i + (c & 1)];
         const Box cell_box = lattice.cell_box(cell);
-        classify_voxel(frame, footprint(frame, corners, cell_box), cell_box, index, sets);
+        classify_voxel(frame, footprint(frame, corners, cell_box), cell_box, index, out);
       }
 }
 
-//! Writes one verdict for every cell of [a, b] (members of restrict_to; for a planar scanner those its plane meets).
-void settle_all(const Frame& frame, const Vec3i& a, const Vec3i& b, VoxelMask* hidden, bool in_view, bool free,
-                SensorSets& sets) {
+//! How settle_all writes F.
+enum class SettleFree { none, all, crossed };
+
+//! Writes one verdict for every cell of [a, b] (members of restrict_to; for a planar scanner those its plane meets):
+//! `hidden` (may be null), V when `in_view`, F per `free` (crossed: where Frame::crossed has the cell's bit).
+void settle_all(const Frame& frame, const Vec3i& a, const Vec3i& b, uint8_t* hidden, bool in_view, SettleFree free,
+                const Out& out) {
   const Lattice& lattice = frame.lattice;
   const auto& restrict_to = frame.config.restrict_to;
   const double res = lattice.resolution();
+  uint8_t* V = in_view ? out.V : nullptr;
+  uint8_t* F = free == SettleFree::all ? out.F : nullptr;
+  const int len = b.x() - a.x() + 1;
   // Planar scanner: the cell of centre c meets the plane z = 0 (sensor frame) when |z(c)| ≤ (r/2)·|n|₁.
   const Vec3 n = frame.T_sensor_base.linear().row(2).transpose();
   const double reach = 0.5 * res * n.cwiseAbs().sum() + kPlanePad;
   const double z0 = frame.T_sensor_base.translation().z();
+  // One branch-free loop per output (each vectorises): out[x] |= member[x].
+  auto mark = [len](uint8_t* __restrict target, const uint8_t* __restrict member) {
+    if (target == nullptr) return;
+    if (member == nullptr) {
+      std::memset(target, 1, static_cast<std::size_t>(len));
+    } else {
+      for (int x = 0; x < len; ++x) target[x] = static_cast<uint8_t>(target[x] | (member[x] != 0));
+    }
+  };
+  std::array<uint8_t, 1024> plane_member;
   for (int z = a.z(); z <= b.z(); ++z)
     for (int y = a.y(); y <= b.y(); ++y) {
       const std::size_t i0 = lattice.index(Vec3i(a.x(), y, z));
-      for (int x = 0; x <= b.x() - a.x(); ++x) {
-        const std::size_t i = i0 + x;
-        if (!restrict_to.empty() && !restrict_to[i]) continue;
-        if (frame.planar) {
-          const Vec3 c = Vec3(a.x() + x + 0.5, y + 0.5, z + 0.5) * res;
-          if (std::abs(n.dot(c) + z0) > reach) continue;
+      const uint8_t* member = restrict_to.empty() ? nullptr : restrict_to.data() + i0;
+      if (frame.planar || free == SettleFree::crossed || len > static_cast<int>(plane_member.size())) {
+        for (int x = 0; x < len; ++x) {
+          const std::size_t i = i0 + x;
+          if (member && !member[x]) continue;
+          if (frame.planar) {
+            const Vec3 c = Vec3(a.x() + x + 0.5, y + 0.5, z + 0.5) * res;
+            if (std::abs(n.dot(c) + z0) > reach) continue;
+          }
+          if (hidden) hidden[i] = 1;
+          if (V) V[i] = 1;
+          if (F) F[i] = 1;
+          if (free == SettleFree::crossed && crossed_bit(frame.crossed, i)) out.F[i] = 1;
         }
-        if (hidden) (*hidden)[i] = 1;
-        if (in_view) sets.V[i] = 1;
-        if (free) sets.F[i] = 1;
+        continue;
       }
+      mark(hidden ? hidden + i0 : nullptr, member);
+      mark(V ? V + i0 : nullptr, member);
+      mark(F ? F + i0 : nullptr, member);
     }
 }
 
 //! Settles the node [a, b] whole when its footprint decides every one of its voxels as classify_voxel would
 //! (up to that voxel's own, narrower footprint, which can only be more decided). Returns false otherwise.
 bool settle_node(const Frame& frame, const Footprint& fp, const Lanes& q, const Vec3i& a, const Vec3i& b,
-                 const Box& box, SensorSets& sets) {
+                 const Box& box, const Out& out) {
   if (!fp.unclamped) return false;  // some voxels may have no rays at all
   // V: alike when the node lies wholly inside or wholly outside [range_min, range_max].
   bool in_view;
@@ -443,34 +529,41 @@ bool settle_node(const Frame& frame, const Footprint& fp, const Lanes& q, const 
   for (int h = 0; h < 3; ++h)
     if (q.v[h] != kNoRay) ++kinds, kind = h;
   if (kinds == 1 && q.max_all() <= fp.near * 1000.0) {
-    VoxelMask* hidden = kind == 0 ? &sets.O : kind == 1 ? &sets.R : &sets.U;
-    settle_all(frame, a, b, hidden, in_view, false, sets);
+    uint8_t* hidden = kind == 0 ? out.O : kind == 1 ? out.R : out.U;
+    settle_all(frame, a, b, hidden, in_view, SettleFree::none, out);
     return true;
   }
   // Free: every ray of the footprint passes beyond the node's farthest point.
   if (q.min_all() > (fp.far + kFarPad) * 1000.0) {
-    bool free = false;
+    SettleFree free = SettleFree::none;
     if (in_view) {
       const bool strict = frame.config.free_space == FreeSpace::strict;
       const bool may_free = !frame.planar || !strict;
       if (may_free) {
-        // Every voxel is then free exactly when a ray crosses it: settle only when that is sure for all.
+        // Every voxel is then free exactly when a ray crosses it: settle when that is sure for all, or (scanners)
+        // known cell by cell. The node inside the grid and the range: so is each of its voxels.
         const bool ranged = !strict || (fp.near >= frame.range_min && fp.far <= frame.range_max);
-        if (!ranged || !surely_crossed(frame, fp, box)) return false;
-        free = true;
+        if (!ranged) return false;
+        if (frame.crossed != nullptr) {
+          if (strict && !fp.inside_grid) return false;
+          free = SettleFree::crossed;
+        } else {
+          if (!surely_crossed(frame, fp, box)) return false;
+          free = SettleFree::all;
+        }
       }
     }
-    settle_all(frame, a, b, nullptr, in_view, free, sets);
+    settle_all(frame, a, b, nullptr, in_view, free, out);
     return true;
   }
   return false;
 }
 
-void classify_node(const Frame& frame, const Vec3i& a, const Vec3i& b, SensorSets& sets) {
+void classify_node(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out& out) {
   if (!has_member(frame, a, b)) return;
   const Vec3i e = b - a + Vec3i::Ones();
   if (e.maxCoeff() <= kLeafExtent) {
-    classify_leaf(frame, a, b, sets);
+    classify_leaf(frame, a, b, out);
     return;
   }
   const Box box = cells_box(frame.lattice, a, b);
@@ -483,7 +576,7 @@ void classify_node(const Frame& frame, const Vec3i& a, const Vec3i& b, SensorSet
   const Footprint fp = footprint(frame, corners, box);
   const Lanes q = query_footprint(frame, fp);
   if (!q.any_ray()) return;  // no ray meets the node (behind, outside the view, off the plane)
-  if (settle_node(frame, fp, q, a, b, box, sets)) return;
+  if (settle_node(frame, fp, q, a, b, box, out)) return;
   // Split every axis longer than one cell in halves.
   const Vec3i half = (e.array() / 2).matrix();
   for (int c = 0; c < 8; ++c) {
@@ -499,7 +592,7 @@ void classify_node(const Frame& frame, const Vec3i& a, const Vec3i& b, SensorSet
         hi[axis] = a[axis] + half[axis] - 1;
       }
     }
-    if (!skip) classify_node(frame, lo, hi, sets);
+    if (!skip) classify_node(frame, lo, hi, out);
   }
 }
 
@@ -546,6 +639,73 @@ double cross_distance(const sensor::SensorModel& model, double resolution) {
   return 0.0;  // a planar scanner's rays never cover a voxel
 }
 
+//! Bits (Lattice::index) of the cells in [lo, hi] that some ray crosses as ray_crosses tells, before its free end
+//! (from the table's level 0, rounded up to the next millimetre: a longer walk only adds cells that the ray's own
+//! hidden part keeps from being free). Each ray walks its cells (Amanatides–Woo), each cell then checked exactly.
+std::vector<uint64_t> crossed_cells(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
+                                    const PreparedRays& prepared, const Vec3i& lo, const Vec3i& hi) {
+  std::vector<uint64_t> bits((lattice.size() + 63) / 64, 0);
+  const double r = lattice.resolution(), rmin = sensor::range_min(sensor.model);
+  const Box region{lo.cast<double>() * r, (hi + Vec3i::Ones()).cast<double>() * r};
+  const Vec3 origin = T_base_sensor.translation();
+  const Vec3i first = lattice.min_cell();
+  const Vec3i& dims = lattice.dims();
+  for (int v = 0; v < prepared.height; ++v)
+    for (int u = 0; u < prepared.width; ++u) {
+      const int16_t* lanes = prepared.table.data() + 4 * (std::size_t(v) * prepared.width + u);
+      const double f = (65535 - static_cast<int>(static_cast<uint16_t>(lanes[3] + 32768)) + 1) * 1e-3;
+      if (!(f > rmin)) continue;
+      const Vec3 dir = T_base_sensor.linear() * detail::ray_direction(sensor.model, u, v);
+      double t0 = 0.0, t1 = 0.0;
+      if (!detail::clip_to_box(origin, dir, region, t0, t1)) continue;
+      t0 = std::max(t0, rmin), t1 = std::min(t1, f);
+      if (!(t1 > t0)) continue;
+      const Vec3 start = origin + t0 * dir;
+      Vec3i cell((start / r).array().floor().cast<int>());
+      cell = cell.cwiseMax(lo).cwiseMin(hi);
+      Vec3i step;
+      Vec3 t_max, t_delta;
+      for (int a = 0; a < 3; ++a) {
+        if (dir[a] > 0.0) {
+          step[a] = 1, t_max[a] = ((cell[a] + 1) * r - origin[a]) / dir[a], t_delta[a] = r / dir[a];
+        } else if (dir[a] < 0.0) {
+          step[a] = -1, t_max[a] = (cell[a] * r - origin[a]) / dir[a], t_delta[a] = -r / dir[a];
+        } else {
+          step[a] = 0, t_max[a] = std::numeric_limits<double>::infinity(), t_delta[a] = t_max[a];
+        }
+      }
+      for (int guard = 0; guard < 4 * (dims.sum() + 3); ++guard) {
+        // The cell shrunk by kCrossShrink, as ray_crosses clips it.
+        double c0 = 0.0, c1 = std::numeric_limits<double>::infinity();
+        bool hit = true;
+        for (int a = 0; a < 3 && hit; ++a) {
+          const double lo_a = cell[a] * r + kCrossShrink, hi_a = (cell[a] + 1) * r - kCrossShrink;
+          if (dir[a] == 0.0) {
+            hit = origin[a] >= lo_a && origin[a] <= hi_a;
+            continue;
+          }
+          double ta = (lo_a - origin[a]) / dir[a], tb = (hi_a - origin[a]) / dir[a];
+          if (ta > tb) std::swap(ta, tb);
+          c0 = std::max(c0, ta), c1 = std::min(c1, tb);
+          hit = c0 <= c1;
+        }
+        if (hit && c1 > c0 && c1 > rmin + kCrossShrink) {
+          const std::size_t k = (static_cast<std::size_t>(cell.z() - first.z()) * dims.y() + (cell.y() - first.y())) *
+                                    dims.x() + (cell.x() - first.x());
+          bits[k >> 6] |= uint64_t{1} << (k & 63);
+        }
+        int a = 0;
+        if (t_max[1] < t_max[a]) a = 1;
+        if (t_max[2] < t_max[a]) a = 2;
+        if (t_max[a] > t1) break;
+        cell[a] += step[a];
+        if (cell[a] < lo[a] || cell[a] > hi[a]) break;
+        t_max[a] += t_delta[a];
+      }
+    }
+  return bits;
+}
+
 }  // namespace
 
 PreparedRays prepare_rays(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
@@ -588,32 +748,57 @@ SensorSets compute_sensor_sets(const PreparedRays& prepared, const Config& confi
     throw std::invalid_argument("sensor '" + sensor.name + "': restrict_to: size differs from the lattice");
   }
   const std::size_t n = lattice.size();
-  SensorSets sets{VoxelMask(n, 0), VoxelMask(n, 0), VoxelMask(n, 0), VoxelMask(n, 0), VoxelMask(n, 0),
-                  VoxelMask(n, 0)};
+  const bool all = config.outputs == Outputs::all;
+  SensorSets sets;
+  for (VoxelMask* mask : {&sets.P, &sets.O, &sets.F}) mask->assign(n, 0);
+  if (all) {
+    for (VoxelMask* mask : {&sets.R, &sets.U, &sets.V}) mask->assign(n, 0);
+  }
   for (const std::size_t index : prepared.obstacle_cells) {
     if (config.restrict_to.empty() || config.restrict_to[index]) sets.P[index] = 1;
   }
+  const Restriction restriction(lattice, config.restrict_to);
+  if (restriction.empty_region()) return sets;
   const Isometry3& T_base_sensor = prepared.T_base_sensor;
   const Isometry3 T_sensor_base = T_base_sensor.inverse();
-  Frame frame{lattice,
-              sensor,
-              T_base_sensor,
-              config,
-              prepared.width,
-              prepared.height,
-              sensor::range_min(sensor.model),
-              sensor::range_max(sensor.model),
-              RayTable(prepared.width, prepared.height, prepared.table.data()),
-              T_base_sensor.translation(),
-              T_sensor_base,
-              std::get_if<sensor::DepthCamera>(&sensor.model),
-              std::holds_alternative<sensor::LaserScanner>(sensor.model),
-              cross_distance(sensor.model, lattice.resolution())};
-
-  const double reach = detail::max_corner_distance(frame.origin_base, lattice.bounds());
+  const bool planar = std::holds_alternative<sensor::LaserScanner>(sensor.model);
+  const auto* camera = std::get_if<sensor::DepthCamera>(&sensor.model);
+  const RayTable table(prepared.width, prepared.height, prepared.table.data());
   Vec3i lo, hi;
-  reachable_cells(frame, reach, lo, hi);
-  if ((hi.array() >= lo.array()).all()) classify_node(frame, lo, hi, sets);
+  {
+    const Frame bounds_frame{lattice, sensor, T_base_sensor, config, prepared.width, prepared.height,
+                             sensor::range_min(sensor.model), sensor::range_max(sensor.model), table,
+                             T_base_sensor.translation(), T_sensor_base, camera, planar, 0.0, restriction, nullptr};
+    reachable_cells(bounds_frame, detail::max_corner_distance(T_base_sensor.translation(), lattice.bounds()), lo, hi);
+  }
+  if (!config.restrict_to.empty()) {  // only the restriction's bounding box
+    lo = lo.cwiseMax(restriction.lo + lattice.min_cell()), hi = hi.cwiseMin(restriction.hi + lattice.min_cell());
+  }
+  if ((hi.array() < lo.array()).any()) return sets;
+  // Scanners that may free space: the cells their rays cross, once, instead of a search per voxel.
+  std::vector<uint64_t> crossed;
+  if (camera == nullptr && (!planar || config.free_space == FreeSpace::paper)) {
+    crossed = crossed_cells(lattice, sensor, T_base_sensor, prepared, lo, hi);
+  }
+  const Frame frame{lattice,
+                    sensor,
+                    T_base_sensor,
+                    config,
+                    prepared.width,
+                    prepared.height,
+                    sensor::range_min(sensor.model),
+                    sensor::range_max(sensor.model),
+                    table,
+                    T_base_sensor.translation(),
+                    T_sensor_base,
+                    camera,
+                    planar,
+                    cross_distance(sensor.model, lattice.resolution()),
+                    restriction,
+                    crossed.empty() ? nullptr : crossed.data()};
+  const Out out{sets.P.data(), sets.O.data(),        all ? sets.R.data() : nullptr,
+                all ? sets.U.data() : nullptr,        sets.F.data(),     all ? sets.V.data() : nullptr};
+  classify_node(frame, lo, hi, out);
   return sets;
 }
 

@@ -5,6 +5,7 @@
 #include <octomap/OcTree.h>
 
 #include <algorithm>
+#include <cmath>
 
 namespace closerange::classify {
 namespace {
@@ -73,7 +74,38 @@ SensorSets classify_traversal(const Lattice& lattice, const sensor::Sensor& sens
     sets.F[i] = free_candidates[i] && !sets.O[i] && !sets.R[i] && !sets.U[i];
   }
   detail::apply_restriction(config, sets);
+  if (config.outputs == Outputs::fusion_only) {
+    for (VoxelMask* unused : {&sets.R, &sets.U, &sets.V}) VoxelMask().swap(*unused);
+  }
   return sets;
+}
+
+OctomapInsertion octomap_insert_point_cloud(const Lattice& lattice, const sensor::Sensor& sensor,
+                                            const Isometry3& T_base_sensor, const filter::LabelledRays& rays) {
+  detail::validate(lattice, sensor, T_base_sensor, rays, Config{});
+  const double rmin = sensor::range_min(sensor.model), rmax = sensor::range_max(sensor.model);
+  const Box box = lattice.bounds();
+  const int width = rays.range.width;
+  octomap::Pointcloud cloud;
+  cloud.reserve(rays.label.size());
+  for (std::size_t i = 0; i < rays.label.size(); ++i) {
+    const filter::RayLabel label = rays.label[i];
+    if (label != filter::RayLabel::obstacle && label != filter::RayLabel::floor) continue;
+    const float raw = rays.range.value[i];
+    if (!(std::isfinite(raw) && raw <= rmax)) continue;  // no return (sensor_sets.hpp)
+    const int u = static_cast<int>(i % width), v = static_cast<int>(i / width);
+    const Vec3 p = T_base_sensor * (std::max<double>(raw, rmin) * detail::ray_direction(sensor.model, u, v));
+    if ((p.array() < box.min.array()).any() || (p.array() >= box.max.array()).any()) continue;
+    cloud.push_back(float(p.x()), float(p.y()), float(p.z()));
+  }
+  octomap::OcTree tree(lattice.resolution());
+  const Vec3 o = T_base_sensor.translation();
+  tree.insertPointCloud(cloud, octomap::point3d(float(o.x()), float(o.y()), float(o.z())));
+  OctomapInsertion out;
+  out.points = cloud.size();
+  out.nodes = tree.size();
+  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) out.occupied_leaves += tree.isNodeOccupied(*it);
+  return out;
 }
 
 }  // namespace closerange::classify

@@ -17,4 +17,19 @@ namespace closerange::classify {
 SensorSets classify_traversal(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
                               const filter::LabelledRays& rays, const Config& config = {});
 
+//! What OctoMap's own insertPointCloud made of one frame (the benchmark's baseline).
+struct OctomapInsertion {
+  std::size_t points = 0;          //!< points inserted (the frame's obstacle and floor points inside the box)
+  std::size_t nodes = 0;           //!< nodes of the resulting tree
+  std::size_t occupied_leaves = 0; //!< leaves OctoMap calls occupied
+};
+
+//! What a user would run instead of this stage: a fresh octomap::OcTree at the lattice's resolution and
+//! OcTree::insertPointCloud (per-ray traversal with log-odds updates, as MoveIt's occupancy monitor does) of
+//! the self-filtered frame's measured points — obstacle and floor rays, robot rays dropped — in B, limited to
+//! the box, from the sensor origin. No sets come out of it: it exists so that the benchmark can time OctoMap
+//! on the same frames, side by side. Throws std::invalid_argument as compute_sensor_sets does.
+OctomapInsertion octomap_insert_point_cloud(const Lattice& lattice, const sensor::Sensor& sensor,
+                                            const Isometry3& T_base_sensor, const filter::LabelledRays& rays);
+
 }  // namespace closerange::classify

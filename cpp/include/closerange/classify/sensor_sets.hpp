@@ -42,6 +42,13 @@ enum class Method {
   traversal,   //!< reference: per-ray voxel traversal with OctoMap's computeRayKeys (ray_traversal.hpp)
 };
 
+//! Which sets a call computes.
+enum class Outputs {
+  all,          //!< P, O, R, U, F, V
+  fusion_only,  //!< P, O and F, what fusion reads (R and U are already out of F); R, U, V are left empty:
+                //!< half the memory and writes of a frame (6.9 MB per set at 0.02 m)
+};
+
 //! Options of the per-sensor sets.
 struct Config {
   FreeSpace free_space = FreeSpace::strict;  //!< strict by default: a voxel is free only where rays cover it
@@ -49,6 +56,7 @@ struct Config {
   //! Optional (lattice.size(),) mask, e.g. the reachability grid C(t): when not empty, only its members are
   //! classified and every set is intersected with it (only C(t) matters downstream). Not owned.
   std::span<const uint8_t> restrict_to = {};
+  Outputs outputs = Outputs::all;  //!< all by default: every set of SPEC §1.5
 };
 
 //! The per-sensor sets, dense masks on the lattice (Lattice::index), one byte per cell, nonzero = member.
