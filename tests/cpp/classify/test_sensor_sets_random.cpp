@@ -149,6 +149,62 @@ TEST(SensorSetsRandom, PreparedEqualsOneShot) {
   EXPECT_GT(total_restricted, 1000u);
 }
 
+//! Outputs::fusion_only computes P, O and F exactly as Outputs::all does and leaves R, U, V empty, by both methods
+//! and with a restriction.
+TEST(SensorSetsRandom, FusionOnlyOutputsEqualAll) {
+  std::mt19937 rng(20140602);
+  const Lattice lattice(0.1, Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)});
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::size_t total = 0;
+  for (int trial = 0; trial < 6; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    const sensor::Sensor s = trial % 3 == 0   ? testing::make_camera(80, 60)
+                             : trial % 3 == 1 ? testing::make_laser()
+                                              : testing::make_lidar();
+    const Isometry3 T = random_pose(rng, false);
+    auto rays = testing::render(s, T, random_scene(rng));
+    drop_rays(rng, rays);
+    VoxelMask half(lattice.size(), 0);
+    for (std::size_t i = 0; i < lattice.size(); ++i) half[i] = unit(rng) < 0.5;
+    for (Method method : {Method::projection, Method::traversal})
+      for (FreeSpace mode : {FreeSpace::strict, FreeSpace::paper})
+        for (bool restricted : {false, true}) {
+          Config config{mode, method};
+          if (restricted) config.restrict_to = half;
+          const SensorSets all = compute_sensor_sets(lattice, s, T, rays, config);
+          config.outputs = Outputs::fusion_only;
+          const SensorSets few = compute_sensor_sets(lattice, s, T, rays, config);
+          EXPECT_EQ(few.P, all.P);
+          EXPECT_EQ(few.O, all.O);
+          EXPECT_EQ(few.F, all.F);
+          EXPECT_TRUE(few.R.empty() && few.U.empty() && few.V.empty());
+          total += closerange::count(few.O) + closerange::count(few.F);
+        }
+  }
+  EXPECT_GT(total, 1000u);
+}
+
+//! Scanners at a finer lattice (their crossing cells are walked ray by ray): still contain the traversal's sets.
+TEST(SensorSetsRandom, ScannersAtFiveCentimetresContainTraversal) {
+  std::mt19937 rng(20140603);
+  const Lattice lattice(0.05, Box{Vec3(-1.5, -1.5, -1.0), Vec3(1.5, 1.5, 1.0)});
+  std::size_t total_f = 0;
+  for (int trial = 0; trial < 6; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    sensor::Sensor s = trial % 2 == 0 ? testing::make_lidar() : testing::make_laser();
+    s.invalid = trial % 3 == 0 ? sensor::InvalidPolicy::free : sensor::InvalidPolicy::unknown;
+    const Isometry3 T = random_pose(rng, false);
+    auto rays = testing::render(s, T, random_scene(rng));
+    drop_rays(rng, rays);
+    for (FreeSpace mode : {FreeSpace::strict, FreeSpace::paper}) {
+      const SensorSets proj = classify_projection(lattice, s, T, rays, Config{mode});
+      expect_contained(proj, classify_traversal(lattice, s, T, rays, Config{mode}));
+      total_f += closerange::count(proj.F);
+    }
+  }
+  EXPECT_GT(total_f, 100u);
+}
+
 TEST(SensorSetsRandom, PreparedRejectsBadConfig) {
   const Lattice lattice(0.1, Box{Vec3(-1.0, -1.0, -1.0), Vec3(1.0, 1.0, 1.0)});
   const sensor::Sensor s = testing::make_camera(16, 12);
