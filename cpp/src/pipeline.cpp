@@ -93,9 +93,7 @@ void Pipeline::set_sensor_frame(int sensor, double stamp, sensor::RangeImage ran
   slot.stamp = stamp;
   slot.range = std::move(range);
   slot.q_capture = q_capture;
-  slot.rays.reset();
-  slot.prepared.reset();
-  slot.sets.reset();
+  slot.invalidate();
 }
 
 void Pipeline::set_camera_model(int sensor, const sensor::DepthCamera& camera) {
@@ -115,10 +113,7 @@ void Pipeline::set_camera_model(int sensor, const sensor::DepthCamera& camera) {
   if (changed) {
     // The kept frame's rays, their preparation and its sets came from the old intrinsics: all of
     // them are made again at the next update, as a pipeline built with the new ones makes them.
-    SensorSlot& slot = slots_[sensor];
-    slot.rays.reset();
-    slot.prepared.reset();
-    slot.sets.reset();
+    slots_[sensor].invalidate();
   }
 }
 
@@ -132,71 +127,52 @@ double Pipeline::robot_speed(const robot::RobotState& state, const Eigen::Vector
   return (next - now).rowwise().norm().maxCoeff() / kDt;
 }
 
-FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen::VectorXd& q_dot) {
-  const auto start = Clock::now();
-  FrameResult result;
-  result.stamp = stamp;
+void Pipeline::SensorSlot::invalidate() {
+  rays.reset();
+  prepared.reset();
+  sets.reset();
+}
 
-  // C(t): the robot's reachable space within the horizon at the current joint state.
-  auto t = Clock::now();
-  // Swept anew only when the robot cannot get here from the last swept state within the slack.
-  result.robot_state = robot_.state(q);
-  double tau = swept_ ? robot_.transfer_time(swept_q_, q) : std::numeric_limits<double>::infinity();
-  if (!(tau <= config_.reach_slack)) {
+void Pipeline::KeptSweep::reach_at(const Pipeline& pipeline, const robot::RobotState& state, const Eigen::VectorXd& q,
+                                   FrameResult& out) {
+  const PipelineConfig& config = pipeline.config_;
+  double tau = swept_ ? pipeline.robot_.transfer_time(swept_q_, q) : std::numeric_limits<double>::infinity();
+  out.reach_swept = !(tau <= config.reach_slack);
+  if (out.reach_swept) {
     std::vector<int> link_of_reach_point;
-    const Points3 reach_points = robot_.sample_points_base(result.robot_state, reach_spacing(config_), &link_of_reach_point);
-    swept_ = std::make_shared<const reach::CompactReachableSet>(reach::compact(
-        reach_.compute(lattice_, result.robot_state, reach_points, link_of_reach_point), reach_.config().horizon));
+    const Points3 reach_points = pipeline.robot_.sample_points_base(state, reach_spacing(config), &link_of_reach_point);
+    swept_ = std::make_shared<const reach::CompactReachableSet>(
+        reach::compact(pipeline.reach_.compute(pipeline.lattice_, state, reach_points, link_of_reach_point),
+                       pipeline.reach_.config().horizon));
     ++sweeps_;
     swept_q_ = q;
     tau = 0.0;
-    result.reach_swept = true;
   }
-  result.reach.reachable = reach::advanced_members(*swept_, tau, config_.horizon);
-  result.reach.dims = swept_->dims;
-  result.reach.sweep_cell = swept_->sweep_cell;
-  result.reach_source = swept_;
-  result.reach_tau = tau;
-  result.reach_horizon = config_.horizon;
-  result.timings.reachability = ms_since(t);
+  out.reach.reachable = reach::advanced_members(*swept_, tau, config.horizon);
+  out.reach.dims = swept_->dims;
+  out.reach.sweep_cell = swept_->sweep_cell;
+  out.reach_source = swept_;
+  out.reach_tau = tau;
+  out.reach_horizon = config.horizon;
+}
 
-  // Per sensor: self filter (once per new frame, at its capture time), then its sets within the
-  // swept set (once per frame and sweep: each cell is classified on its own, so restricting to a
-  // superset of C(t) changes nothing inside C(t), and fusion reads only C(t)).
-  const std::size_t n = config_.sensors.size();
-  std::vector<std::shared_ptr<const classify::SensorSets>> sets(n);
-  std::vector<double> filter_ms(n, 0.0), sets_ms(n, 0.0);
-  std::vector<uint8_t> stale(n, 1);  // not vector<bool>: written from the sensor threads
-  classify::Config classify_config;
-  classify_config.free_space = config_.free_space;
-  classify_config.method = config_.method;
-  // A slot's kept sets hold for this frame while they come from the current sweep.
-  auto sets_current = [&](const SensorSlot& slot) { return slot.sets && slot.sets_sweep == sweeps_; };
-  VoxelMask swept_members;  // the swept set as a mask, built only when some sensor classifies anew
-  for (const SensorSlot& slot : slots_) {
-    if (slot.stamp && !sets_current(slot) && swept_members.empty()) swept_members = swept_->members();
+Pipeline::SensorStep Pipeline::refresh_sensor(std::size_t i, double stamp, const classify::Config& classify_config) {
+  SensorSlot& slot = slots_[i];
+  const sensor::Sensor& s = config_.sensors[i];
+  SensorStep step;
+  step.stale = !slot.stamp || stamp - *slot.stamp > s.timeout;
+  if (!slot.stamp) return step;
+  if (!slot.rays) {
+    const auto t0 = Clock::now();
+    const robot::RobotState capture_state = robot_.state(slot.q_capture);
+    slot.T_base_sensor = capture_state.T_base_link[sensor_link_[i]] * s.T_frame_sensor;
+    slot.rays = std::make_shared<const filter::LabelledRays>(
+        self_filter_.apply(capture_state.T_base_link, s.model, slot.T_base_sensor, slot.range, config_.floor));
+    step.filter_ms = ms_since(t0);
   }
-  classify_config.restrict_to = swept_members;
-  auto process = [&](std::size_t i) {
-    SensorSlot& slot = slots_[i];
-    const sensor::Sensor& s = config_.sensors[i];
-    stale[i] = !slot.stamp || stamp - *slot.stamp > s.timeout ? 1 : 0;
-    if (!slot.stamp) return;
-    if (!slot.rays) {
-      const auto t0 = Clock::now();
-      const robot::RobotState capture_state = robot_.state(slot.q_capture);
-      slot.T_base_sensor = capture_state.T_base_link[sensor_link_[i]] * s.T_frame_sensor;
-      slot.rays = std::make_shared<const filter::LabelledRays>(self_filter_.apply(
-          capture_state.T_base_link, s.model, slot.T_base_sensor, slot.range, config_.floor));
-      filter_ms[i] = ms_since(t0);
-    }
-    if (stale[i]) return;
-    const auto t1 = Clock::now();
-    if (sets_current(slot)) {
-      sets[i] = slot.sets;
-      sets_ms[i] = ms_since(t1);
-      return;
-    }
+  if (step.stale) return step;
+  const auto t1 = Clock::now();
+  if (!slot.sets_current(sweep_.id())) {
     classify::SensorSets computed;
     if (config_.method == classify::Method::projection) {
       // The rays' part (min tables, obstacle cells) once per sensor frame; the classification once per sweep.
@@ -212,45 +188,88 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
     // which keeps peak memory at fine resolutions down (6.9 MB per set and sensor at 0.02 m).
     for (VoxelMask* unused : {&computed.R, &computed.U, &computed.V}) VoxelMask().swap(*unused);
     slot.sets = std::make_shared<const classify::SensorSets>(std::move(computed));
-    slot.sets_sweep = sweeps_;
-    sets[i] = slot.sets;
-    sets_ms[i] = ms_since(t1);
-  };
-  if (config_.threads > 1 && n > 1) {
-    std::vector<std::future<void>> jobs;
-    for (std::size_t i = 0; i < n; ++i) jobs.push_back(std::async(std::launch::async, process, i));
-    for (auto& job : jobs) job.get();
-  } else {
-    for (std::size_t i = 0; i < n; ++i) process(i);
+    slot.sets_sweep = sweep_.id();
   }
+  step.sets = slot.sets;
+  step.sets_ms = ms_since(t1);
+  return step;
+}
+
+const fuse::FusionResult& Pipeline::KeptFusion::fused(const Pipeline& pipeline, std::uint64_t sweep_id,
+                                                      const std::function<const VoxelMask&()>& sweep_members,
+                                                      const std::vector<SensorStep>& steps) {
+  const std::size_t n = steps.size();
+  std::vector<std::shared_ptr<const classify::SensorSets>> used(n);
+  std::vector<uint8_t> stale(n);
   for (std::size_t i = 0; i < n; ++i) {
-    result.timings.self_filter += filter_ms[i];
-    result.timings.sensor_sets += sets_ms[i];
+    stale[i] = steps[i].stale ? 1 : 0;
+    if (!steps[i].stale && steps[i].sets && !steps[i].sets->P.empty()) used[i] = steps[i].sets;
+  }
+  if (fused_ && sweep_ == sweep_id && sets_ == used && stale_ == stale) return *fused_;
+  std::vector<fuse::SensorSetsView> views;
+  const VoxelMask empty(pipeline.lattice_.size(), 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    const classify::SensorSets* s = used[i].get();
+    views.push_back(fuse::SensorSetsView{pipeline.config_.sensors[i].name, s ? &s->P : &empty, s ? &s->O : &empty,
+                                         s ? &s->F : &empty, stale[i] != 0});
+  }
+  fused_.reset();  // its memory back before the new one is built
+  fused_ = std::make_shared<const fuse::FusionResult>(fuse::fuse(pipeline.lattice_, sweep_members(), views));
+  sweep_ = sweep_id;
+  sets_ = std::move(used);
+  stale_ = std::move(stale);
+  return *fused_;
+}
+
+FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen::VectorXd& q_dot) {
+  const auto start = Clock::now();
+  FrameResult result;
+  result.stamp = stamp;
+
+  // C(t): the robot's reachable space within the horizon at the current joint state.
+  auto t = Clock::now();
+  result.robot_state = robot_.state(q);
+  sweep_.reach_at(*this, result.robot_state, q, result);
+  result.timings.reachability = ms_since(t);
+  // The swept set as a mask, built only when a sensor classifies or the fusion runs anew.
+  VoxelMask swept_members;
+  auto sweep_members = [&]() -> const VoxelMask& {
+    if (swept_members.empty()) swept_members = sweep_.sweep().members();
+    return swept_members;
+  };
+
+  // Per sensor: self filter (once per new frame, at its capture time), then its sets within the
+  // swept set (once per frame and sweep: each cell is classified on its own, so restricting to a
+  // superset of C(t) changes nothing inside C(t), and fusion reads only C(t)).
+  const std::size_t n = config_.sensors.size();
+  classify::Config classify_config;
+  classify_config.free_space = config_.free_space;
+  classify_config.method = config_.method;
+  for (const SensorSlot& slot : slots_) {
+    if (slot.stamp && !slot.sets_current(sweep_.id())) {
+      classify_config.restrict_to = sweep_members();
+      break;
+    }
+  }
+  std::vector<SensorStep> steps(n);
+  if (config_.threads > 1 && n > 1) {
+    std::vector<std::future<SensorStep>> jobs;
+    for (std::size_t i = 0; i < n; ++i) {
+      jobs.push_back(std::async(std::launch::async, [&, i] { return refresh_sensor(i, stamp, classify_config); }));
+    }
+    for (std::size_t i = 0; i < n; ++i) steps[i] = jobs[i].get();
+  } else {
+    for (std::size_t i = 0; i < n; ++i) steps[i] = refresh_sensor(i, stamp, classify_config);
+  }
+  for (const SensorStep& step : steps) {
+    result.timings.self_filter += step.filter_ms;
+    result.timings.sensor_sets += step.sets_ms;
   }
 
   // Fusion (eq. 3–4) within the swept set, again only when a sensor's sets or staleness changed or
   // C(t) was swept anew; per frame its intersection with C(t) (each formula is C ∩ something).
   t = Clock::now();
-  std::vector<std::shared_ptr<const classify::SensorSets>> used(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!stale[i] && sets[i] && !sets[i]->P.empty()) used[i] = sets[i];
-  }
-  if (!fused_wide_ || fused_sweep_ != sweeps_ || fused_sets_ != used || fused_stale_ != stale) {
-    std::vector<fuse::SensorSetsView> views;
-    const VoxelMask empty(lattice_.size(), 0);
-    for (std::size_t i = 0; i < n; ++i) {
-      const classify::SensorSets* s = used[i].get();
-      views.push_back(fuse::SensorSetsView{config_.sensors[i].name, s ? &s->P : &empty, s ? &s->O : &empty,
-                                           s ? &s->F : &empty, stale[i] != 0});
-    }
-    if (swept_members.empty()) swept_members = swept_->members();
-    fused_wide_.reset();  // its memory back before the new one is built
-    fused_wide_ = std::make_shared<const fuse::FusionResult>(fuse::fuse(lattice_, swept_members, views));
-    fused_sweep_ = sweeps_;
-    fused_sets_ = std::move(used);
-    fused_stale_ = stale;
-  }
-  result.fusion = fuse::restricted(*fused_wide_, result.reach.reachable);
+  result.fusion = fuse::restricted(fusion_.fused(*this, sweep_.id(), sweep_members, steps), result.reach.reachable);
   result.timings.fusion = ms_since(t);
 
   // Obstacle octree: occupied = O(t), free = F(t).
@@ -275,7 +294,7 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
 
   for (std::size_t i = 0; i < n; ++i) {
     result.sensors.push_back(SensorView{config_.sensors[i].name, slots_[i].T_base_sensor, slots_[i].stamp,
-                                        static_cast<bool>(stale[i]), slots_[i].rays});
+                                        steps[i].stale, slots_[i].rays});
   }
   result.timings.total = ms_since(start);
   return result;

@@ -28,6 +28,7 @@
 #include <closerange/sensor/sensor.hpp>
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -118,6 +119,26 @@ class Pipeline {
   FrameResult update(double stamp, const Eigen::VectorXd& q, const Eigen::VectorXd& q_dot);
 
  private:
+  //! The last sweep of C(t), with the horizon T + reach_slack, and the joint state it was swept at.
+  //! C(t) at a later state is that sweep advanced by the transfer time τ while τ ≤ reach_slack
+  //! (conservative by construction, see PipelineConfig::reach_slack); farther away it is swept anew.
+  class KeptSweep {
+   public:
+    //! C(t) at `state` (joint positions `q`) into `out` (reach, reach_source, reach_tau,
+    //! reach_horizon, reach_swept), sweeping anew only when the kept sweep cannot serve.
+    void reach_at(const Pipeline& pipeline, const robot::RobotState& state, const Eigen::VectorXd& q, FrameResult& out);
+    const reach::CompactReachableSet& sweep() const { return *swept_; }
+    std::uint64_t id() const { return sweeps_; }  //!< sweeps so far: names the current one
+
+   private:
+    std::shared_ptr<const reach::CompactReachableSet> swept_;
+    Eigen::VectorXd swept_q_;
+    std::uint64_t sweeps_ = 0;
+  };
+
+  //! One sensor's newest frame and what is derived from it, each made once: its self-filtered rays
+  //! (per frame), the projection's prepared rays (per frame) and its sets within a sweep (per frame
+  //! and sweep). A new frame or new intrinsics invalidate all three.
   struct SensorSlot {
     std::optional<double> stamp;
     sensor::RangeImage range;
@@ -130,23 +151,45 @@ class Pipeline {
     //! fusion intersects with C(t)): valid while the frame and the sweep `sets_sweep` are current.
     std::shared_ptr<const classify::SensorSets> sets;
     std::uint64_t sets_sweep = 0;
+
+    void invalidate();  //!< drops the rays, their preparation and the sets
+    bool sets_current(std::uint64_t sweep) const { return sets && sets_sweep == sweep; }
   };
+
+  //! What one sensor contributed to an update.
+  struct SensorStep {
+    std::shared_ptr<const classify::SensorSets> sets;  //!< null when stale or without a frame
+    bool stale = true;
+    double filter_ms = 0.0, sets_ms = 0.0;
+  };
+
+  //! The sensors' sets fused within the last swept set, and what they were fused from (the sweep,
+  //! each sensor's sets — held, so a new set is never mistaken for a freed one — and staleness).
+  class KeptFusion {
+   public:
+    //! The fusion of `steps` within the sweep `sweep_id` (members: `sweep_members()`), fused again
+    //! only when the sweep, a sensor's sets or a staleness changed since the last call.
+    const fuse::FusionResult& fused(const Pipeline& pipeline, std::uint64_t sweep_id,
+                                    const std::function<const VoxelMask&()>& sweep_members,
+                                    const std::vector<SensorStep>& steps);
+
+   private:
+    std::shared_ptr<const fuse::FusionResult> fused_;
+    std::uint64_t sweep_ = 0;
+    std::vector<std::shared_ptr<const classify::SensorSets>> sets_;
+    std::vector<uint8_t> stale_;
+  };
+
+  //! Sensor `i` at an update at `stamp`: staleness, self filter, sets within the kept sweep.
+  SensorStep refresh_sensor(std::size_t i, double stamp, const classify::Config& classify_config);
   double robot_speed(const robot::RobotState& state, const Eigen::VectorXd& q, const Eigen::VectorXd& q_dot) const;
 
   PipelineConfig config_;
   robot::RobotModel robot_;
   Lattice lattice_;
   reach::ReachabilityGrid reach_;  //!< horizon T + reach_slack
-  //! The last sweep (horizon T + reach_slack), the joint state it was swept at, and how many sweeps ran.
-  std::shared_ptr<const reach::CompactReachableSet> swept_;
-  Eigen::VectorXd swept_q_;
-  std::uint64_t sweeps_ = 0;
-  //! The sensors' sets fused within the last swept set, and what they were fused from (the sweep,
-  //! each sensor's sets — held, so a new set is never mistaken for a freed one — and staleness).
-  std::shared_ptr<const fuse::FusionResult> fused_wide_;
-  std::uint64_t fused_sweep_ = 0;
-  std::vector<std::shared_ptr<const classify::SensorSets>> fused_sets_;
-  std::vector<uint8_t> fused_stale_;
+  KeptSweep sweep_;
+  KeptFusion fusion_;
   filter::SelfFilter self_filter_;
   std::vector<int> sensor_link_;
   std::vector<SensorSlot> slots_;
