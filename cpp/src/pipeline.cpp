@@ -184,9 +184,6 @@ Pipeline::SensorStep Pipeline::refresh_sensor(std::size_t i, double stamp, const
     } else {
       computed = classify::compute_sensor_sets(lattice_, s, slot.T_base_sensor, *slot.rays, classify_config);
     }
-    // Fusion reads P, O and F only (eq. 2 already took R and U out of F): release the rest now,
-    // which keeps peak memory at fine resolutions down (6.9 MB per set and sensor at 0.02 m).
-    for (VoxelMask* unused : {&computed.R, &computed.U, &computed.V}) VoxelMask().swap(*unused);
     slot.sets = std::make_shared<const classify::SensorSets>(std::move(computed));
     slot.sets_sweep = sweep_.id();
   }
@@ -245,6 +242,7 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   classify::Config classify_config;
   classify_config.free_space = config_.free_space;
   classify_config.method = config_.method;
+  classify_config.outputs = classify::Outputs::fusion_only;  // fusion reads P, O, F (eq. 2 took R, U out of F)
   for (const SensorSlot& slot : slots_) {
     if (slot.stamp && !slot.sets_current(sweep_.id())) {
       classify_config.restrict_to = sweep_members();

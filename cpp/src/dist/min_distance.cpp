@@ -40,6 +40,15 @@ ObstacleIndex::ObstacleIndex(const Lattice& lattice, const VoxelMask& obstacle) 
       const std::size_t row = z * sz + y * sy;
       for (int x = 0; x < d.x(); ++x) {
         const std::size_t k = row + x;
+        if (x + 64 <= d.x()) {  // skip 64 empty cells at once (O(t) is a small part of the box)
+          uint64_t words[8], any = 0;
+          std::memcpy(words, m + k, 64);
+          for (const uint64_t w : words) any |= w;
+          if (any == 0) {
+            x += 63;
+            continue;
+          }
+        }
         if (x + 8 <= d.x()) {  // skip eight empty cells at once
           uint64_t word;
           std::memcpy(&word, m + k, 8);

@@ -190,6 +190,7 @@ FusionResult restricted(const FusionResult& wide, const VoxelMask& reachable) {
       s_reach += c[k];
     }
     n_reach += s_reach;
+    if (s_reach == 0) continue;  // nothing reachable: the outputs stay zero (C(t) is a fifth of the box or less)
     n_obstacle += narrow(wide.obstacle.data() + begin, result.obstacle.data() + begin, len);
     n_measured += narrow(wide.measured.data() + begin, result.measured.data() + begin, len);
     n_free += narrow(wide.free.data() + begin, result.free.data() + begin, len);

@@ -50,6 +50,24 @@ struct CellCodes {
   uint8_t at(std::size_t k) const {
     return occupied[k] != 0 ? kOccupied : ((free != nullptr && free[k] != 0) ? kFree : kUnknown);
   }
+  //! True when the key rows y, y + 1 of layers z, z + 1 hold no occupied or free cell (rows outside the
+  //! lattice count as empty). An OR over the bytes: faster than the codes, and most rows are empty.
+  bool rows_empty(int key_y, int key_z) const {
+    const int nx = lattice->dims().x();
+    for (int dz = 0; dz < 2; ++dz)
+      for (int dy = 0; dy < 2; ++dy) {
+        const Vec3i cell(lattice->min_cell().x(), key_y + dy - Lattice::kKeyOffset, key_z + dz - Lattice::kKeyOffset);
+        if (!lattice->contains(cell)) continue;
+        const std::size_t begin = lattice->index(cell);
+        for (const uint8_t* mask : {occupied, free}) {
+          if (mask == nullptr) continue;
+          uint8_t any = 0;
+          for (int x = 0; x < nx; ++x) any |= mask[begin + x];
+          if (any != 0) return false;
+        }
+      }
+    return true;
+  }
   //! Codes of the lattice row (y, z) (cell indices) into out[0, nx).
   void row(int y, int z, uint8_t* out) const {
     const std::size_t begin = lattice->index(Vec3i(lattice->min_cell().x(), y, z));
@@ -100,6 +118,7 @@ std::vector<Level> build_pyramid(const Lattice& lattice, const CellCodes& cells)
     uint8_t* out = level.code.data();
     for (int pz = level.lo.z(); pz <= hi.z(); ++pz) {
       for (int py = level.lo.y(); py <= hi.y(); ++py) {
+        if (l == 1 && cells.rows_empty(2 * py, 2 * pz)) continue;  // four empty cell rows: unknown parents (0)
         const uint8_t* rows[4] = {child_row(2 * py, 2 * pz, 0), child_row(2 * py + 1, 2 * pz, 1),
                                   child_row(2 * py, 2 * pz + 1, 2), child_row(2 * py + 1, 2 * pz + 1, 3)};
         auto at = [&](int r, int cx) -> uint8_t {
@@ -132,86 +151,93 @@ std::vector<Level> build_pyramid(const Lattice& lattice, const CellCodes& cells)
   return levels;
 }
 
-//! An OcTree that can be assembled node by node (OctoMap keeps `root` protected).
-class AssembledOcTree : public octomap::OcTree {
+//! The pruned tree's nodes written straight from the pyramid in OctoMap's binary node format
+//! (OccupancyOcTreeBase::writeBinaryNode): per inner node two bytes, children 0–3 then 4–7, two
+//! bits per child at bits 2i (low) and 2i + 1 (high): 00 unknown, 10 free leaf (low bit), 01
+//! occupied leaf (high bit), 11 has children; then, depth first in child order, the nodes of the
+//! children that have children. No tree node is allocated.
+class NodeWriter {
  public:
-  explicit AssembledOcTree(double resolution) : octomap::OcTree(resolution) {}
+  NodeWriter(const std::vector<Level>& levels, const CellCodes& cells, std::string& out)
+      : levels_(levels), cells_(cells), out_(out) {}
+  std::size_t nodes = 0, leaves = 0;
 
-  void assemble(const std::vector<Level>& levels, const CellCodes& cells) {
-    cells_ = &cells;
-    clear();
-    const Level& top = levels[kTreeDepth];
-    const uint8_t code = top.code.at(0);
+  void write_root() {
+    const uint8_t code = levels_[kTreeDepth].code.at(0);
     if (code == kUnknown) return;
-    root = new octomap::OcTreeNode();
-    tree_size = 1;
-    size_changed = true;
-    if (code == kMixed) {
-      assemble_node(root, levels, kTreeDepth, Vec3i::Zero());
-    } else {
-      root->setLogOdds(log_odds(code));
+    ++nodes;
+    if (code != kMixed) {
+      ++leaves;
+      out_.append(2, '\0');  // a root leaf: no children (a lattice of the whole key space)
+      return;
     }
+    write_node(kTreeDepth, Vec3i::Zero());
   }
 
  private:
-  const CellCodes* cells_ = nullptr;
-  float log_odds(uint8_t code) const { return code == kOccupied ? clamping_thres_max : clamping_thres_min; }
-
-  void assemble_node(octomap::OcTreeNode* node, const std::vector<Level>& levels, int level, const Vec3i& block) {
-    const Level& below = levels[level - 1];
-    float max_child = -std::numeric_limits<float>::infinity();
+  void write_node(int level, const Vec3i& block) {
+    const Level& below = levels_[level - 1];
+    std::array<uint8_t, 8> codes{};
+    std::array<Vec3i, 8> child_blocks;
+    uint8_t bytes[2] = {0, 0};
     for (unsigned c = 0; c < 8; ++c) {
       const Vec3i cb(2 * block.x() + (c & 1), 2 * block.y() + ((c >> 1) & 1), 2 * block.z() + ((c >> 2) & 1));
+      child_blocks[c] = cb;
       if (!below.contains(cb)) continue;
       const uint8_t code =
-          level == 1 ? cells_->at(cells_->lattice->index(cb.array() - Lattice::kKeyOffset)) : below.code[below.index(cb)];
+          level == 1 ? cells_.at(cells_.lattice->index(cb.array() - Lattice::kKeyOffset)) : below.code[below.index(cb)];
+      codes[c] = code;
       if (code == kUnknown) continue;
-      octomap::OcTreeNode* child = createNodeChild(node, c);
-      if (code == kMixed) {
-        assemble_node(child, levels, level - 1, cb);
-      } else {
-        child->setLogOdds(log_odds(code));
-      }
-      max_child = std::max(max_child, child->getLogOdds());
+      ++nodes;
+      leaves += code != kMixed;
+      const unsigned bits = code == kMixed ? 3u : code == kOccupied ? 2u : 1u;
+      bytes[c / 4] = static_cast<uint8_t>(bytes[c / 4] | (bits << (2 * (c % 4))));
     }
-    node->setLogOdds(max_child);
+    out_.push_back(static_cast<char>(bytes[0]));
+    out_.push_back(static_cast<char>(bytes[1]));
+    for (unsigned c = 0; c < 8; ++c) {
+      if (codes[c] == kMixed) write_node(level - 1, child_blocks[c]);
+    }
+  }
+
+  const std::vector<Level>& levels_;
+  const CellCodes& cells_;
+  std::string& out_;
+};
+
+//! An OcTree read from node data (OctoMap's own reader), with the root's value set as OctoMap's
+//! updateInnerOccupancy sets it (the reader leaves the root at the occupied clamp).
+class ReadOcTree : public octomap::OcTree {
+ public:
+  ReadOcTree(double resolution, const std::string& node_data, bool root_occupied) : octomap::OcTree(resolution) {
+    if (node_data.empty()) return;
+    std::istringstream in(node_data, std::ios::binary);
+    readBinaryData(in);
+    if (nodeHasChildren(root)) {
+      root->setLogOdds(root->getMaxChildLogOdds());
+    } else {
+      root->setLogOdds(root_occupied ? clamping_thres_max : clamping_thres_min);
+    }
   }
 };
 
 }  // namespace
 
-ObstacleOctree::ObstacleOctree(const Lattice& lattice, const OctreeCells& cells) {
+ObstacleOctree::ObstacleOctree(const Lattice& lattice, const OctreeCells& cells) : resolution_(lattice.resolution()) {
   check_cells(lattice, cells);
-  auto tree = std::make_unique<AssembledOcTree>(lattice.resolution());
   const CellCodes codes{&lattice, cells.occupied->data(), cells.free != nullptr ? cells.free->data() : nullptr};
-  tree->assemble(build_pyramid(lattice, codes), codes);
-  tree_ = std::move(tree);
+  const std::vector<Level> levels = build_pyramid(lattice, codes);
+  root_occupied_ = levels[kTreeDepth].code.at(0) == kOccupied;
+  NodeWriter writer(levels, codes, node_data_);
+  writer.write_root();
+  num_nodes_ = writer.nodes;
+  num_leaf_nodes_ = writer.leaves;
 }
 
-namespace {
-
-//! OctoMap's binary node data (OccupancyOcTreeBase::writeBinaryNode): per inner node two bytes,
-//! children 0–3 then 4–7, two bits per child at bits 2i (low) and 2i + 1 (high): 00 unknown,
-//! 10 free leaf (low bit), 01 occupied leaf (high bit), 11 has children; then, depth first in
-//! child order, the nodes of the children that have children.
-void append_node_bits(const octomap::OcTree& tree, const octomap::OcTreeNode* node, std::string& out) {
-  uint8_t bytes[2] = {0, 0};
-  for (unsigned c = 0; c < 8; ++c) {
-    if (!tree.nodeChildExists(node, c)) continue;
-    const octomap::OcTreeNode* child = tree.getNodeChild(node, c);
-    const unsigned bits = tree.nodeHasChildren(child) ? 3u : (tree.isNodeOccupied(child) ? 2u : 1u);
-    bytes[c / 4] = static_cast<uint8_t>(bytes[c / 4] | (bits << (2 * (c % 4))));
-  }
-  out.push_back(static_cast<char>(bytes[0]));
-  out.push_back(static_cast<char>(bytes[1]));
-  for (unsigned c = 0; c < 8; ++c) {
-    if (!tree.nodeChildExists(node, c)) continue;
-    const octomap::OcTreeNode* child = tree.getNodeChild(node, c);
-    if (tree.nodeHasChildren(child)) append_node_bits(tree, child, out);
-  }
+const octomap::OcTree& ObstacleOctree::tree() const {
+  std::call_once(tree_once_, [this] { tree_ = std::make_unique<ReadOcTree>(resolution_, node_data_, root_occupied_); });
+  return *tree_;
 }
-
-}  // namespace
 
 std::string ObstacleOctree::to_bt_bytes() const {
   // OctoMap's AbstractOccupancyOcTree::writeBinaryConst byte for byte, without its " done."
@@ -219,14 +245,11 @@ std::string ObstacleOctree::to_bt_bytes() const {
   std::ostringstream header;
   header << "# Octomap OcTree binary file\n"
          << "# (feel free to add / change comments, but leave the first line as it is!)\n#\n"
-         << "id " << tree_->getTreeType() << '\n'
-         << "size " << tree_->size() << '\n'
-         << "res " << tree_->getResolution() << '\n'  // default stream format, as OctoMap's
+         << "id OcTree\n"
+         << "size " << num_nodes_ << '\n'
+         << "res " << resolution_ << '\n'  // default stream format, as OctoMap's
          << "data\n";
-  std::string bytes = header.str();
-  bytes.reserve(bytes.size() + 2 * tree_->size());  // at most two bytes per node (inner ones)
-  if (tree_->getRoot() != nullptr) append_node_bits(*tree_, tree_->getRoot(), bytes);
-  return bytes;
+  return header.str() + node_data_;
 }
 
 void ObstacleOctree::write_bt(const std::filesystem::path& path) const {

@@ -23,6 +23,7 @@
 #include <cstddef>
 #include <filesystem>
 #include <memory>
+#include <mutex>
 #include <string>
 
 namespace closerange::map {
@@ -34,20 +35,23 @@ struct OctreeCells {
   const VoxelMask* free = nullptr;      //!< optional
 };
 
-//! A pruned OctoMap OcTree built bottom-up from dense masks: a pyramid of per-node codes
-//! (unknown / free / occupied / mixed) over the lattice, then one top-down pass creating only
-//! the nodes a pruned tree has. Cost: one pass over the lattice plus the pyramid (≈ 1/7 more)
-//! plus the output nodes; no per-leaf key descents.
-//! Thread safety: const methods only read the tree.
+//! A pruned OctoMap tree built bottom-up from dense masks: a pyramid of per-node codes
+//! (unknown / free / occupied / mixed) over the lattice, then one top-down pass writing the
+//! nodes a pruned tree has in OctoMap's binary node format (the `.bt` data) — no tree node is
+//! allocated until tree() is asked for. Cost: one pass over the lattice (empty rows by a byte OR)
+//! plus the pyramid (≈ 1/7 more) plus two bytes per inner node; no per-leaf key descents.
+//! Thread safety: const methods may be called from several threads (tree() is built once).
 class ObstacleOctree {
  public:
   //! Throws std::invalid_argument when a mask's size differs from the lattice.
   ObstacleOctree(const Lattice& lattice, const OctreeCells& cells);
 
-  const octomap::OcTree& tree() const { return *tree_; }
-  double resolution() const { return tree_->getResolution(); }
-  std::size_t num_nodes() const { return tree_->size(); }
-  std::size_t num_leaf_nodes() const { return tree_->getNumLeafNodes(); }
+  //! The tree as an OctoMap OcTree, read from the node data with OctoMap's reader on first call
+  //! (then kept): frames that only write `.bt` files allocate no tree node.
+  const octomap::OcTree& tree() const;
+  double resolution() const { return resolution_; }
+  std::size_t num_nodes() const { return num_nodes_; }
+  std::size_t num_leaf_nodes() const { return num_leaf_nodes_; }
 
   //! Writes a standard `.bt` file. Throws std::runtime_error naming the file when it cannot.
   void write_bt(const std::filesystem::path& path) const;
@@ -56,7 +60,12 @@ class ObstacleOctree {
   std::string to_bt_bytes() const;
 
  private:
-  std::unique_ptr<octomap::OcTree> tree_;
+  double resolution_;
+  std::string node_data_;  //!< the pruned tree in OctoMap's binary node format (what follows "data" in a .bt)
+  std::size_t num_nodes_ = 0, num_leaf_nodes_ = 0;
+  bool root_occupied_ = false;
+  mutable std::once_flag tree_once_;
+  mutable std::unique_ptr<octomap::OcTree> tree_;
 };
 
 //! The reference construction: OcTree::setNodeValue per member cell (lazy), then
