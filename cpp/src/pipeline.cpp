@@ -1,6 +1,8 @@
 #include <closerange/pipeline.hpp>
 
+#include <algorithm>
 #include <chrono>
+#include <cstring>
 #include <cmath>
 #include <limits>
 #include <future>
@@ -218,6 +220,33 @@ const fuse::FusionResult& Pipeline::KeptFusion::fused(const Pipeline& pipeline, 
   return *fused_;
 }
 
+std::shared_ptr<const dist::ObstacleIndex> Pipeline::KeptObstacleIndex::index(const Lattice& lattice,
+                                                                             const fuse::FusionResult& fusion,
+                                                                             bool& reused) {
+  const VoxelMask& obstacle = fusion.obstacle;
+  // The same set: as many members, and every kept cell still one (O(t) holds 0 or 1 per cell).
+  reused = index_ && cells_.size() == fusion.obstacle_voxels &&
+           std::all_of(cells_.begin(), cells_.end(), [&](uint32_t k) { return obstacle[k] != 0; });
+  if (reused) return index_;
+  index_.reset();  // its memory back first
+  index_ = std::make_shared<const dist::ObstacleIndex>(lattice, obstacle);
+  cells_.clear();
+  const std::size_t n = obstacle.size();
+  for (std::size_t k = 0; k < n; ++k) {
+    if (k + 64 <= n) {  // 64 empty cells at once: O(t) is a small part of the box
+      uint64_t words[8], any = 0;
+      std::memcpy(words, obstacle.data() + k, 64);
+      for (const uint64_t w : words) any |= w;
+      if (any == 0) {
+        k += 63;
+        continue;
+      }
+    }
+    if (obstacle[k]) cells_.push_back(static_cast<uint32_t>(k));
+  }
+  return index_;
+}
+
 FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen::VectorXd& q_dot) {
   const auto start = Clock::now();
   FrameResult result;
@@ -282,8 +311,8 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   geometry.sample_points_base = robot_.sample_points_base(result.robot_state, config_.sample_spacing, &geometry.link_of_point);
   geometry.link_meshes_base = robot_.collision_meshes_base(result.robot_state);
   geometry.link_names = robot_.link_names();
-  const dist::ObstacleIndex obstacles(lattice_, result.fusion.obstacle);
-  result.distance = dist::min_distance(geometry, obstacles);
+  const auto obstacles = obstacles_.index(lattice_, result.fusion, result.obstacles_reused);
+  result.distance = dist::min_distance(geometry, *obstacles);
   result.robot_speed = robot_speed(result.robot_state, q, q_dot);
   result.separation = dist::separation(
       config_.separation, dist::SeparationInput{result.distance.min_distance_bound, dist::DistanceKind::bound,

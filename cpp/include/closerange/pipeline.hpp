@@ -87,6 +87,7 @@ struct FrameResult {
   dist::SeparationResult separation;   //!< protective distance and speed factor
   double robot_speed = 0.0;            //!< [m/s] fastest robot surface point at the current joint velocities
   std::shared_ptr<const map::ObstacleOctree> octree;  //!< occupied = O(t), free = F(t)
+  bool obstacles_reused = false;       //!< O(t) equal to the last frame's: its distance index was reused
   std::vector<SensorView> sensors;
   robot::RobotState robot_state;       //!< at the frame's joint state
   FrameTimings timings;
@@ -180,6 +181,20 @@ class Pipeline {
     std::vector<uint8_t> stale_;
   };
 
+  //! The distance's obstacle index of the last frame and the cells of O(t) it indexes: reused while
+  //! O(t) stays the same set (a frame that moves the robot within unchanged obstacles), built anew
+  //! when it changed. Same distances either way (the index is a function of O(t) alone).
+  class KeptObstacleIndex {
+   public:
+    //! The index of `fusion.obstacle`; `reused` tells whether it was the kept one.
+    std::shared_ptr<const dist::ObstacleIndex> index(const Lattice& lattice, const fuse::FusionResult& fusion,
+                                                     bool& reused);
+
+   private:
+    std::shared_ptr<const dist::ObstacleIndex> index_;
+    std::vector<uint32_t> cells_;  //!< Lattice::index of every member of the indexed O(t), increasing
+  };
+
   //! Sensor `i` at an update at `stamp`: staleness, self filter, sets within the kept sweep.
   SensorStep refresh_sensor(std::size_t i, double stamp, const classify::Config& classify_config);
   double robot_speed(const robot::RobotState& state, const Eigen::VectorXd& q, const Eigen::VectorXd& q_dot) const;
@@ -190,6 +205,7 @@ class Pipeline {
   reach::ReachabilityGrid reach_;  //!< horizon T + reach_slack
   KeptSweep sweep_;
   KeptFusion fusion_;
+  KeptObstacleIndex obstacles_;
   filter::SelfFilter self_filter_;
   std::vector<int> sensor_link_;
   std::vector<SensorSlot> slots_;

@@ -159,6 +159,44 @@ TEST(Pipeline, SetsKeptAcrossFramesFuseAsSetsWithinEachFramesReachableSet) {
   EXPECT_EQ(stale.fusion.free_voxels, 0u);
 }
 
+//! The distance's obstacle index is kept while O(t) stays the same set: every frame's distances equal those
+//! from an index built from that frame's O(t), whether the index was reused (robot still or moving within
+//! unchanged obstacles) or built anew (a new camera frame moves the obstacle).
+TEST(Pipeline, KeptObstacleIndexGivesTheDistancesOfAFreshOne) {
+  Pipeline pipeline(camera_config());
+  const auto n = static_cast<Eigen::Index>(pipeline.robot().joint_names().size());
+  const sensor::Sensor& camera = pipeline.config().sensors[0];
+  auto bump_image = [&](int u0) {
+    sensor::RangeImage image = flat_image(camera.model, 3.5f);
+    for (int v = 40; v < 80; ++v)
+      for (int u = u0; u < u0 + 40; ++u) image.value[static_cast<std::size_t>(v) * image.width + u] = 2.4f;
+    return image;
+  };
+  pipeline.set_sensor_frame(0, 0.0, bump_image(60), Eigen::VectorXd::Zero(n));
+  int reused = 0, rebuilt = 0;
+  for (int k = 0; k < 10; ++k) {
+    if (k == 6) pipeline.set_sensor_frame(0, 0.06, bump_image(20), Eigen::VectorXd::Zero(n));
+    const Eigen::VectorXd q = Eigen::VectorXd::Constant(n, k < 3 ? 0.0 : 0.002 * k);
+    const FrameResult r = pipeline.update(0.01 * k, q, Eigen::VectorXd::Zero(n));
+    ASSERT_GT(r.fusion.obstacle_voxels, 0u);
+    (r.obstacles_reused ? reused : rebuilt) += 1;
+    if (k == 6) EXPECT_FALSE(r.obstacles_reused);  // the obstacle moved
+    dist::RobotGeometry geometry;
+    geometry.sample_points_base =
+        pipeline.robot().sample_points_base(r.robot_state, pipeline.config().sample_spacing, &geometry.link_of_point);
+    geometry.link_meshes_base = pipeline.robot().collision_meshes_base(r.robot_state);
+    geometry.link_names = pipeline.robot().link_names();
+    const dist::DistanceResult fresh =
+        dist::min_distance(geometry, dist::ObstacleIndex(pipeline.lattice(), r.fusion.obstacle));
+    EXPECT_EQ(r.distance.min_distance, fresh.min_distance) << "frame " << k;
+    EXPECT_EQ(r.distance.min_distance_bound, fresh.min_distance_bound) << "frame " << k;
+    EXPECT_EQ(r.distance.boundary_voxels, fresh.boundary_voxels) << "frame " << k;
+    EXPECT_EQ(r.distance.link, fresh.link) << "frame " << k;
+  }
+  EXPECT_GE(reused, 2);
+  EXPECT_GE(rebuilt, 2);  // the first frame and the new camera frame
+}
+
 TEST(Pipeline, StaleSensorContributesNothing) {
   Pipeline pipeline(camera_config());
   const Eigen::VectorXd q = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(pipeline.robot().joint_names().size()));
