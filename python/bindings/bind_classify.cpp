@@ -2,6 +2,7 @@
 #include "convert.hpp"
 #include "voxel_mask.hpp"
 
+#include <closerange/classify/ray_traversal.hpp>
 #include <closerange/classify/sensor_sets.hpp>
 #include <nanobind/stl/array.h>
 #include <nanobind/stl/optional.h>
@@ -41,6 +42,25 @@ sensor::InvalidPolicy to_invalid(const std::string& name) {
   throw std::invalid_argument("invalid: must be unknown, free or obstacle (got " + name + ")");
 }
 
+//! Rays from a checked (H, W) float32 range and uint8 label array.
+filter::LabelledRays to_rays(const AnyArray& range, const AnyArray& labels, int width, int height) {
+  const std::size_t n = static_cast<std::size_t>(width) * height;
+  filter::LabelledRays rays;
+  rays.range = sensor::RangeImage{width, height, std::vector<float>(n)};
+  rays.label.resize(n);
+  const auto* r = static_cast<const float*>(range.data());
+  const auto* l = static_cast<const uint8_t*>(labels.data());
+  for (std::size_t i = 0; i < n; ++i) {
+    if (l[i] > static_cast<uint8_t>(filter::RayLabel::floor)) {
+      throw std::invalid_argument("labels: value " + std::to_string(l[i]) + " is not a RayLabel (0 none, 1 obstacle, "
+                                  "2 robot, 3 floor)");
+    }
+    rays.range.value[i] = r[i];
+    rays.label[i] = static_cast<filter::RayLabel>(l[i]);
+  }
+  return rays;
+}
+
 SetsResult classify_frame(const Lattice& lattice, const sensor::SensorModel& model, const Eigen::Matrix4d& T,
                           const AnyArray& range, const AnyArray& labels, const std::string& invalid,
                           const std::array<double, 4>& noise, const std::string& free_space, const std::string& method,
@@ -62,23 +82,31 @@ SetsResult classify_frame(const Lattice& lattice, const sensor::SensorModel& mod
   if (restrict_to) mask = to_mask(*restrict_to, lattice, "restrict_to");
   config.restrict_to = mask;
 
-  const std::size_t n = static_cast<std::size_t>(width) * height;
-  filter::LabelledRays rays;
-  rays.range = sensor::RangeImage{width, height, std::vector<float>(n)};
-  rays.label.resize(n);
-  const auto* r = static_cast<const float*>(range.data());
-  const auto* l = static_cast<const uint8_t*>(labels.data());
-  for (std::size_t i = 0; i < n; ++i) {
-    if (l[i] > static_cast<uint8_t>(filter::RayLabel::floor)) {
-      throw std::invalid_argument("labels: value " + std::to_string(l[i]) + " is not a RayLabel (0 none, 1 obstacle, "
-                                  "2 robot, 3 floor)");
-    }
-    rays.range.value[i] = r[i];
-    rays.label[i] = static_cast<filter::RayLabel>(l[i]);
-  }
+  const filter::LabelledRays rays = to_rays(range, labels, width, height);
   const Isometry3 T_base_sensor = to_isometry(T, "T_base_sensor");
   nb::gil_scoped_release release;
   return SetsResult{lattice, classify::compute_sensor_sets(lattice, sensor, T_base_sensor, rays, config)};
+}
+
+nb::dict octomap_insertion(const Lattice& lattice, const sensor::SensorModel& model, const Eigen::Matrix4d& T,
+                           const AnyArray& range, const AnyArray& labels) {
+  const int width = std::visit([](const auto& m) { return m.width_rays(); }, model);
+  const int height = std::visit([](const auto& m) { return m.height_rays(); }, model);
+  check_grid(range, nb::dtype<float>(), "float32", width, height, "range");
+  check_grid(labels, nb::dtype<uint8_t>(), "uint8", width, height, "labels");
+  const filter::LabelledRays rays = to_rays(range, labels, width, height);
+  const sensor::Sensor sensor{"sensor", model, "", Isometry3::Identity(), sensor::InvalidPolicy::unknown, {}};
+  const Isometry3 T_base_sensor = to_isometry(T, "T_base_sensor");
+  classify::OctomapInsertion out;
+  {
+    nb::gil_scoped_release release;
+    out = classify::octomap_insert_point_cloud(lattice, sensor, T_base_sensor, rays);
+  }
+  nb::dict d;
+  d["points"] = out.points;
+  d["nodes"] = out.nodes;
+  d["occupied_leaves"] = out.occupied_leaves;
+  return d;
 }
 
 }  // namespace
@@ -105,6 +133,11 @@ void bind_classify(nb::module_& m) {
         "noise (s0, s1, s2, k): σ = s0 + s1·z + s2·z² [m], free space ends k·σ before a return; free_space: strict | "
         "paper; method: projection | traversal; restrict_to: optional bool/uint8 mask of lattice.size() cells. "
         "ValueError naming the argument on a wrong dtype, shape or value.");
+  m.def("octomap_insert_point_cloud", &octomap_insertion, nb::arg("lattice"), nb::arg("model"),
+        nb::arg("T_base_sensor"), nb::arg("range"), nb::arg("labels"),
+        "The benchmark's baseline: OctoMap's own OcTree::insertPointCloud of the frame's obstacle and floor points "
+        "in the box, into a fresh tree at the lattice's resolution (classify::octomap_insert_point_cloud). Arguments "
+        "as classify's; returns {points, nodes, occupied_leaves}.");
 }
 
 }  // namespace closerange::python

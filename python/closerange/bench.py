@@ -17,6 +17,11 @@ each sensor) needs the per-sensor classify binding; until it is there the check 
 fused O(t) of both monitors (same C(t) in both, so O_i ⊆ O_i' implies it; not the converse),
 and the table says which check ran.
 
+Beside both, on the same frames: OctoMap's own `insertPointCloud` (C++, through a thin binding)
+of each sensor's self-filtered obstacle and floor points inside the box, into a fresh tree per
+sensor — what a user would pick instead (MoveIt's occupancy monitor) — and the ratios of its
+median frame to our per-sensor sets and whole frame (median and worst).
+
 Each resolution runs in a fresh subprocess pinned to one core (the frames handed over in a
 temporary .npz, read one frame at a time), so its peak RSS after the projection monitor's first
 frame is the peak memory of that pipeline (SPEC §4: under 300 MB at 0.02 m). Frames are fused
@@ -49,6 +54,8 @@ RESOLUTIONS = (0.10, 0.05, 0.02)
 TARGET_MS = {0.10: 5.0, 0.05: 10.0, 0.02: 33.0}
 #: SPEC §4: per-sensor sets at least this many times faster than per-ray traversal.
 TARGET_RATIO = 20.0
+#: Issue 10: OctoMap's insertPointCloud on the same frames against our per-sensor sets / whole frame.
+TARGET_OCTOMAP_SETS, TARGET_OCTOMAP_FRAME = 50.0, 10.0
 #: SPEC §4: peak memory at 0.02 m [MB].
 TARGET_MEMORY_MB = 300.0
 MEMORY_RESOLUTION = 0.02
@@ -289,6 +296,27 @@ def sensor_containment(setup, monitor, result) -> dict[str, int]:
     return missing
 
 
+def octomap_frame_ms(setup, monitor, result) -> tuple[float, int]:
+    """OctoMap's own insertPointCloud (C++, a fresh OcTree at the lattice's resolution) of every sensor's
+    self-filtered obstacle and floor points in the box, as the pipeline used them: thread CPU time [ms]
+    summed over the sensors, and the points inserted."""
+    from closerange import _core
+    from closerange.monitor import sensor_model
+
+    total, points = 0.0, 0
+    for index, sensor in enumerate(setup.sensors):
+        rays = result.sensor_rays(index)
+        if rays is None:
+            continue
+        range_image, labels, T_base_sensor = rays
+        model = sensor_model(sensor)
+        start = time.thread_time()
+        out = _core.octomap_insert_point_cloud(monitor.lattice, model, T_base_sensor, range_image, labels)
+        total += (time.thread_time() - start) * 1e3
+        points += out["points"]
+    return total, points
+
+
 def run_resolution(frames_file: Path, resolution: float, traversal: bool = True, budget: float = math.inf,
                    progress=None) -> dict:
     """In this process (pinned to one core by the caller): the projection monitor, and the
@@ -311,6 +339,8 @@ def run_resolution(frames_file: Path, resolution: float, traversal: bool = True,
     memory["after_build_mb"] = _maxrss_mb()
     timings: dict[str, list[dict]] = {m: [] for m in methods}
     cpu_ms: dict[str, list[float]] = {m: [] for m in methods}
+    octomap_ms: list[float] = []
+    octomap_points = 0
     containment = {"frames": 0, "traversal_voxels": 0, "projection_voxels": 0, "missing_voxels": 0,
                    "worst_frame_missing": 0, "per_sensor_missing": {}}
     started = time.perf_counter()
@@ -334,6 +364,10 @@ def run_resolution(frames_file: Path, resolution: float, traversal: bool = True,
                 memory["projection_peak_mb"] = _maxrss_mb()
             if progress is not None:
                 progress(1)
+        if k > 0 or count == 1:
+            ms, points = octomap_frame_ms(setup, monitors["projection"], results["projection"])
+            octomap_ms.append(ms)
+            octomap_points += points
         if traversal:
             per_sensor = sensor_containment(setup, monitors["projection"], results["projection"])
             for name, missing_i in per_sensor.items():
@@ -353,6 +387,16 @@ def run_resolution(frames_file: Path, resolution: float, traversal: bool = True,
            "frames_total_ms": {m: [t["total"] for t in timings[m]] for m in methods},
            "target_ms": TARGET_MS.get(resolution), "memory": memory}
     out["meets_target"] = None if out["target_ms"] is None else out["projection_ms"]["total"] <= out["target_ms"]
+    ours_sets = [t["sensor_sets"] for t in timings["projection"][1:] or timings["projection"]]
+    ours_total = [t["total"] for t in timings["projection"][1:] or timings["projection"]]
+    octomap_median = statistics.median(octomap_ms)
+    out["octomap"] = {"median_ms": octomap_median, "max_ms": max(octomap_ms), "frames": len(octomap_ms),
+                      "points_per_frame": octomap_points / len(octomap_ms),
+                      "sets_max_ms": max(ours_sets), "total_max_ms": max(ours_total),
+                      "sets_ratio": octomap_median / out["projection_ms"]["sensor_sets"]
+                      if out["projection_ms"]["sensor_sets"] > 0 else None,
+                      "frame_ratio": octomap_median / out["projection_ms"]["total"],
+                      "worst_frame_ratio": octomap_median / max(ours_total)}
     if traversal:
         out["traversal_ms"] = medians(timings["traversal"])
         ours, theirs = out["projection_ms"]["sensor_sets"], out["traversal_ms"]["sensor_sets"]
@@ -573,6 +617,21 @@ def format_report(report: dict) -> str:
         if report["containment_check"]:
             lines.append("  containment checked per sensor (each traversal O_i ⊆ our O_i, from the same self-filtered "
                          "rays within C(t)) and on the fused O(t) of both monitors")
+    if any("octomap" in r for r in runs):
+        lines += ["", f"against OctoMap's own insertPointCloud (C++, same frames' self-filtered obstacle and floor points "
+                      f"in the box, a fresh tree per sensor, thread CPU time summed over the sensors; targets ≥ "
+                      f"{TARGET_OCTOMAP_SETS:g}× for the sets, ≥ {TARGET_OCTOMAP_FRAME:g}× for the whole frame incl. the "
+                      f"worst):"]
+        for r in runs:
+            if "octomap" not in r:
+                continue
+            o = r["octomap"]
+            lines.append(
+                f"  {r['resolution']:.2f} m: OctoMap median {o['median_ms']:.2f} ms (max {o['max_ms']:.2f}, "
+                f"{o['points_per_frame']:.0f} points per frame); ours: sets median {r['projection_ms']['sensor_sets']:.2f} "
+                f"max {o['sets_max_ms']:.2f} ms, whole frame median {r['projection_ms']['total']:.2f} max "
+                f"{o['total_max_ms']:.2f} ms; ratios: sets {o['sets_ratio'] or 0:.1f}×, whole frame "
+                f"{o['frame_ratio']:.1f}×, worst frame {o['worst_frame_ratio']:.1f}×")
     streams = [r for r in runs if r.get("stream")]
     if streams:
         st = s["stream"]

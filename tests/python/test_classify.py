@@ -88,3 +88,19 @@ def test_bad_arguments(lattice, change, message):
     args.update(change)
     with pytest.raises(ValueError, match=message):
         classify(**args)
+
+
+def test_octomap_insert_point_cloud_baseline(lattice):
+    """The benchmark's OctoMap baseline inserts the obstacle points in the box (robot and no-return rays dropped)
+    and reports OctoMap's own tree; bad arrays are refused by name."""
+    from closerange._core import octomap_insert_point_cloud
+
+    cam, T, depth, labels = camera_frame()
+    out = octomap_insert_point_cloud(lattice, cam, T, depth, labels)
+    inserted = int(np.count_nonzero(labels == int(cr.RayLabel.obstacle)))
+    assert out["points"] == inserted  # every obstacle point lies in the box here
+    assert out["nodes"] > 0 and 0 < out["occupied_leaves"] <= out["nodes"]
+    with pytest.raises(ValueError, match="range"):
+        octomap_insert_point_cloud(lattice, cam, T, depth.astype(np.float64), labels)
+    with pytest.raises(ValueError, match="labels"):
+        octomap_insert_point_cloud(lattice, cam, T, depth, labels[:, :10].copy())
