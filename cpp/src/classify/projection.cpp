@@ -718,9 +718,15 @@ PreparedRays prepare_rays(const Lattice& lattice, const sensor::Sensor& sensor, 
   std::vector<int16_t> table;
   const std::size_t rays_count = rays.label.size();
   table.resize(4 * rays_count);
+  // A no return's span depends on the policy alone: made once.
+  const detail::RaySpan no_return = detail::ray_span(filter::RayLabel::none, std::numeric_limits<float>::quiet_NaN(),
+                                                     rmin, rmax, sensor.invalid, sensor.noise);
   for (std::size_t i = 0; i < rays_count; ++i) {
-    const detail::RaySpan span =
-        detail::ray_span(rays.label[i], rays.range.value[i], rmin, rmax, sensor.invalid, sensor.noise);
+    const filter::RayLabel label = rays.label[i];
+    const float raw = rays.range.value[i];
+    const detail::RaySpan span = label == filter::RayLabel::none || !(std::isfinite(raw) && raw <= rmax)
+                                     ? no_return
+                                     : detail::ray_span(label, raw, rmin, rmax, sensor.invalid, sensor.noise);
     const uint16_t f = quantize(span.free_end);
     int16_t* lanes = table.data() + 4 * i;
     lanes[0] = lanes[1] = lanes[2] = kNoRayEntry;

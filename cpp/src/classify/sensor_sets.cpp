@@ -77,12 +77,23 @@ std::vector<std::size_t> obstacle_cells(const Lattice& lattice, const sensor::Se
   const double inv_resolution = 1.0 / lattice.resolution();
   const auto* camera = std::get_if<sensor::DepthCamera>(&sensor.model);
   std::vector<std::size_t> cells;
-  for (std::size_t i = 0; i < rays.label.size(); ++i) {
+  // A camera's ray components per column and row, as DepthCamera::ray computes them (same values).
+  std::vector<double> ray_x, ray_y;
+  if (camera) {
+    for (int u = 0; u < camera->width; ++u) ray_x.push_back((u - camera->cx) / camera->fx);
+    for (int v = 0; v < camera->height; ++v) ray_y.push_back((v - camera->cy) / camera->fy);
+  }
+  const std::size_t count = rays.label.size();
+  for (std::size_t i = 0; i < count; ++i) {
     if (rays.label[i] != filter::RayLabel::obstacle) continue;
-    const RaySpan span = ray_span(rays.label[i], rays.range.value[i], rmin, rmax, sensor.invalid, sensor.noise);
-    if (!span.obstacle_point || span.value > cut) continue;  // a value above the cut is surely outside the box
+    // ray_span's obstacle point, inlined: a finite return within range_max, moved up to range_min.
+    const float raw = rays.range.value[i];
+    if (!(std::isfinite(raw) && raw <= rmax)) continue;
+    const double value = std::max<double>(raw, rmin);
+    if (value > cut) continue;  // a value above the cut is surely outside the box
     const int u = static_cast<int>(i % width), v = static_cast<int>(i / width);
-    const Vec3 p_base = T_base_sensor * (span.value * (camera ? camera->ray(u, v) : ray_direction(sensor.model, u, v)));
+    const Vec3 ray = camera ? Vec3(ray_x[u], ray_y[v], 1.0) : ray_direction(sensor.model, u, v);
+    const Vec3 p_base = T_base_sensor * (value * ray);
     const Vec3i cell((p_base * inv_resolution).array().floor().cast<int>());  // Lattice::cell_of, inlined
     if (!lattice.contains(cell)) continue;
     cells.push_back(lattice.index(cell));
