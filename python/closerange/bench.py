@@ -364,10 +364,9 @@ def run_resolution(frames_file: Path, resolution: float, traversal: bool = True,
                 memory["projection_peak_mb"] = _maxrss_mb()
             if progress is not None:
                 progress(1)
-        if k > 0 or count == 1:
-            ms, points = octomap_frame_ms(setup, monitors["projection"], results["projection"])
-            octomap_ms.append(ms)
-            octomap_points += points
+        ms, points = octomap_frame_ms(setup, monitors["projection"], results["projection"])  # every frame
+        octomap_ms.append(ms)
+        octomap_points += points
         if traversal:
             per_sensor = sensor_containment(setup, monitors["projection"], results["projection"])
             for name, missing_i in per_sensor.items():
