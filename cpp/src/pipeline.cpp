@@ -68,7 +68,15 @@ Pipeline::Pipeline(PipelineConfig config)
     }
     sensor_link_.push_back(link);
   }
+  if (!(config_.joint_state_timeout > 0.0)) throw std::invalid_argument("robot.joint_state_timeout: must be positive");
   slots_.resize(config_.sensors.size());
+  const Box box = lattice_.bounds();
+  for (int corner = 0; corner < 8; ++corner) {
+    const Vec3 p((corner & 1) ? box.max.x() : box.min.x(), (corner & 2) ? box.max.y() : box.min.y(),
+                 (corner & 4) ? box.max.z() : box.min.z());
+    box_radius_xy_ = std::max(box_radius_xy_, std::hypot(p.x(), p.y()));
+    box_radius_ = std::max(box_radius_, p.norm());
+  }
 }
 
 int Pipeline::sensor_index(const std::string& name) const {
@@ -129,6 +137,10 @@ double Pipeline::robot_speed(const robot::RobotState& state, const Eigen::Vector
 
 void Pipeline::SensorSlot::invalidate() {
   rays.reset();
+  moved();
+}
+
+void Pipeline::SensorSlot::moved() {
   prepared.reset();
   sets.reset();
 }
@@ -156,6 +168,24 @@ void Pipeline::KeptSweep::reach_at(const Pipeline& pipeline, const robot::RobotS
   out.reach_horizon = config.horizon;
 }
 
+double Pipeline::place_sensor(std::size_t i, const Isometry3& T_now_capture) {
+  SensorSlot& slot = slots_[i];
+  if (!slot.stamp) return 0.0;
+  if (!slot.rays) {  // a new frame: placed when its rays are made
+    slot.T_now_capture = T_now_capture;
+    return 0.0;
+  }
+  // The kept preparation and sets hold for the transform they were made with. Any point of the box
+  // moves by at most |Δt| + angle(ΔR)·(its distance from B's origin) between the two.
+  const Isometry3 delta = slot.T_now_capture.inverse() * T_now_capture;
+  const double deviation = delta.translation().norm() + Eigen::AngleAxisd(delta.rotation()).angle() * box_radius_;
+  if (deviation <= kMotionTolerance) return deviation;
+  slot.T_now_capture = T_now_capture;
+  slot.T_base_sensor = T_now_capture * slot.T_capture_sensor;
+  slot.moved();
+  return 0.0;
+}
+
 Pipeline::SensorStep Pipeline::refresh_sensor(std::size_t i, double stamp, const classify::Config& classify_config) {
   SensorSlot& slot = slots_[i];
   const sensor::Sensor& s = config_.sensors[i];
@@ -163,11 +193,13 @@ Pipeline::SensorStep Pipeline::refresh_sensor(std::size_t i, double stamp, const
   step.stale = !slot.stamp || stamp - *slot.stamp > s.timeout;
   if (!slot.stamp) return step;
   if (!slot.rays) {
+    // The self filter runs in B(t_i) at the capture joint state: the robot's geometry moves with B.
     const auto t0 = Clock::now();
     const robot::RobotState capture_state = robot_.state(slot.q_capture);
-    slot.T_base_sensor = capture_state.T_base_link[sensor_link_[i]] * s.T_frame_sensor;
+    slot.T_capture_sensor = capture_state.T_base_link[sensor_link_[i]] * s.T_frame_sensor;
     slot.rays = std::make_shared<const filter::LabelledRays>(
-        self_filter_.apply(capture_state.T_base_link, s.model, slot.T_base_sensor, slot.range, config_.floor));
+        self_filter_.apply(capture_state.T_base_link, s.model, slot.T_capture_sensor, slot.range, config_.floor));
+    slot.T_base_sensor = slot.T_now_capture * slot.T_capture_sensor;
     step.filter_ms = ms_since(t0);
   }
   if (step.stale) return step;
@@ -221,8 +253,40 @@ const fuse::FusionResult& Pipeline::KeptFusion::fused(const Pipeline& pipeline, 
   return *fused_;
 }
 
+double Pipeline::age_margin(std::size_t i, double stamp, const FrameMotion& motion, double motion_deviation) const {
+  if (!slots_[i].stamp) return 0.0;
+  const double age = std::max(0.0, stamp - *slots_[i].stamp);
+  double margin = config_.separation.human_speed * age + motion_deviation;
+  if (!motion.sensors.empty()) {
+    margin += motion.sensors[i].platform_margin;
+  } else if (const auto& platform = config_.robot.platform) {
+    margin += std::hypot(platform->max_velocity_x, platform->max_velocity_y) * age +
+              platform->max_velocity_yaw * age * box_radius_xy_;
+  }
+  return margin;
+}
+
 FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen::VectorXd& q_dot) {
+  return update(stamp, q, q_dot, FrameMotion{});
+}
+
+FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen::VectorXd& q_dot,
+                             const FrameMotion& motion) {
   const auto start = Clock::now();
+  if (!motion.sensors.empty() && motion.sensors.size() != config_.sensors.size()) {
+    throw std::invalid_argument("motion: " + std::to_string(motion.sensors.size()) + " sensor motions for " +
+                                std::to_string(config_.sensors.size()) + " sensors");
+  }
+  for (std::size_t i = 0; i < motion.sensors.size(); ++i) {
+    const SensorMotion& m = motion.sensors[i];
+    if (!m.T_now_capture.matrix().allFinite() || !(m.platform_margin >= 0.0) || !std::isfinite(m.platform_margin)) {
+      throw std::invalid_argument("motion of " + config_.sensors[i].name +
+                                  ": the transform must be finite and the margin finite and >= 0");
+    }
+  }
+  if (!(motion.joint_state_age >= 0.0)) {
+    throw std::invalid_argument("joint_state_age: must be >= 0");
+  }
   FrameResult result;
   result.stamp = stamp;
 
@@ -245,6 +309,11 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   classify::Config classify_config;
   classify_config.free_space = config_.free_space;
   classify_config.method = config_.method;
+  // Each sensor's frame placed in B(t) (SPEC §1.10): a frame that moved is prepared and classified anew.
+  std::vector<double> deviation(n, 0.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    deviation[i] = place_sensor(i, motion.sensors.empty() ? Isometry3::Identity() : motion.sensors[i].T_now_capture);
+  }
   for (const SensorSlot& slot : slots_) {
     if (slot.stamp && !slot.sets_current(sweep_.id())) {
       classify_config.restrict_to = sweep_members();
@@ -286,15 +355,49 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   geometry.link_names = robot_.link_names();
   const dist::ObstacleIndex obstacles(lattice_, result.fusion.obstacle);
   result.distance = dist::min_distance(geometry, obstacles);
+  // Unseen space (SPEC §1.8): O(t) ∪ unknown(t) = C(t) \ F(t), since O(t) ⊆ C(t) and F(t) ∩ O(t) = ∅.
+  {
+    VoxelMask unseen(result.reach.reachable.size(), 0);
+    bool any = false;
+    for (std::size_t c = 0; c < unseen.size(); ++c) {
+      unseen[c] = result.reach.reachable[c] && !result.fusion.free[c];
+      any = any || unseen[c];
+    }
+    if (any) {
+      result.min_distance_unseen_bound =
+          dist::min_distance(geometry, dist::ObstacleIndex(lattice_, unseen)).min_distance_bound;
+    }
+  }
+  // Data age (SPEC §1.10): what O(t) stands for may have moved m_i since sensor i saw it.
+  std::vector<double> margins(n, 0.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    margins[i] = age_margin(i, stamp, motion, deviation[i]);
+    if (!steps[i].stale) result.age_margin = std::max(result.age_margin, margins[i]);
+  }
+  auto now = [&](const std::optional<double>& bound) -> std::optional<double> {
+    if (!bound) return std::nullopt;
+    return std::min(*bound, std::max(0.0, *bound - result.age_margin));
+  };
+  result.min_distance_now = now(result.distance.min_distance_bound);
+  result.joint_state_age = motion.joint_state_age;
+  result.joint_state_stale = !(motion.joint_state_age <= config_.joint_state_timeout);
   result.robot_speed = robot_speed(result.robot_state, q, q_dot);
+  const std::optional<double> monitored =
+      config_.unseen == PipelineConfig::Unseen::obstacle ? now(result.min_distance_unseen_bound) : result.min_distance_now;
   result.separation = dist::separation(
-      config_.separation, dist::SeparationInput{result.distance.min_distance_bound, dist::DistanceKind::bound,
-                                                config_.resolution, result.robot_speed});
+      config_.separation, dist::SeparationInput{monitored, dist::DistanceKind::bound, config_.resolution, result.robot_speed});
+  if (result.joint_state_stale) {
+    // The robot's pose is not known now: stop (SPEC §3.1 robot.joint_state_timeout).
+    result.separation.speed_factor = 0.0;
+    result.separation.allowed_speed = 0.0;
+  }
   result.timings.distance = ms_since(t);
 
   for (std::size_t i = 0; i < n; ++i) {
-    result.sensors.push_back(SensorView{config_.sensors[i].name, slots_[i].T_base_sensor, slots_[i].stamp,
-                                        steps[i].stale, slots_[i].rays});
+    std::optional<double> age;
+    if (slots_[i].stamp) age = stamp - *slots_[i].stamp;
+    result.sensors.push_back(SensorView{config_.sensors[i].name, slots_[i].T_base_sensor, slots_[i].stamp, age,
+                                        margins[i], steps[i].stale, slots_[i].rays});
   }
   result.timings.total = ms_since(start);
   return result;

@@ -117,6 +117,16 @@ void bind_pipeline(nb::module_& m) {
           nb::arg("method"))
       .def_rw("threads", &PipelineConfig::threads)
       .def_rw("reach_slack", &PipelineConfig::reach_slack)
+      .def_rw("joint_state_timeout", &PipelineConfig::joint_state_timeout)
+      .def_rw("separation", &PipelineConfig::separation)
+      .def(
+          "set_unseen",
+          [](PipelineConfig& c, const std::string& policy) {
+            if (policy == "ignore") c.unseen = PipelineConfig::Unseen::ignore;
+            else if (policy == "obstacle") c.unseen = PipelineConfig::Unseen::obstacle;
+            else throw std::invalid_argument("separation.unseen: must be ignore or obstacle (got " + policy + ")");
+          },
+          nb::arg("policy"))
       .def(
           "add_sensor",
           [](PipelineConfig& c, const std::string& name, const sensor::SensorModel& model, const std::string& frame,
@@ -155,6 +165,29 @@ void bind_pipeline(nb::module_& m) {
                    "per link index: (link, min_distance, min_distance_bound)")
       .def_ro("robot_speed", &FrameResult::robot_speed)
       .def_ro("reach_swept", &FrameResult::reach_swept)
+      .def_ro("min_distance_now", &FrameResult::min_distance_now)
+      .def_ro("min_distance_unseen_bound", &FrameResult::min_distance_unseen_bound)
+      .def_ro("age_margin", &FrameResult::age_margin)
+      .def_ro("joint_state_age", &FrameResult::joint_state_age)
+      .def_ro("joint_state_stale", &FrameResult::joint_state_stale)
+      .def_prop_ro("data_age",
+                   [](const FrameResult& r) {
+                     nb::dict d;
+                     for (const auto& s : r.sensors) {
+                       if (s.age) d[nb::str(s.name.c_str())] = *s.age;
+                     }
+                     return d;
+                   },
+                   "{sensor: a_i [s]} for the sensors that have a frame")
+      .def_prop_ro("sensor_margins",
+                   [](const FrameResult& r) {
+                     nb::dict d;
+                     for (const auto& s : r.sensors) {
+                       if (s.age) d[nb::str(s.name.c_str())] = s.margin;
+                     }
+                     return d;
+                   },
+                   "{sensor: m_i [m]} for the sensors that have a frame")
       .def_prop_ro("separation",
                    [](const FrameResult& r) {
                      const auto& s = r.separation;
@@ -239,8 +272,27 @@ void bind_pipeline(nb::module_& m) {
           nb::arg("sensor"), nb::arg("stamp"), nb::arg("points"), nb::arg("q"),
           "Stores a PointCloud2's points (N, 3) float64 [m] in the sensor frame.")
       .def("set_camera_model", &Pipeline::set_camera_model, nb::arg("sensor"), nb::arg("camera"))
-      .def("update", &Pipeline::update, nb::arg("stamp"), nb::arg("q"), nb::arg("q_dot"),
-           nb::call_guard<nb::gil_scoped_release>(), "Fuses one frame at `stamp`.")
+      .def("update", nb::overload_cast<double, const Eigen::VectorXd&, const Eigen::VectorXd&>(&Pipeline::update),
+           nb::arg("stamp"), nb::arg("q"), nb::arg("q_dot"), nb::call_guard<nb::gil_scoped_release>(),
+           "Fuses one frame at `stamp`.")
+      .def(
+          "update_moved",
+          [](Pipeline& p, double stamp, const Eigen::VectorXd& q, const Eigen::VectorXd& q_dot, double joint_state_age,
+             const std::vector<Eigen::Matrix4d>& T_now_capture, const std::vector<double>& platform_margin) {
+            if (T_now_capture.size() != platform_margin.size())
+              throw std::invalid_argument("T_now_capture and platform_margin differ in length");
+            FrameMotion motion;
+            motion.joint_state_age = joint_state_age;
+            for (std::size_t i = 0; i < T_now_capture.size(); ++i) {
+              motion.sensors.push_back(SensorMotion{to_isometry(T_now_capture[i], "T_now_capture"), platform_margin[i]});
+            }
+            nb::gil_scoped_release release;
+            return p.update(stamp, q, q_dot, motion);
+          },
+          nb::arg("stamp"), nb::arg("q"), nb::arg("q_dot"), nb::arg("joint_state_age"), nb::arg("T_now_capture"),
+          nb::arg("platform_margin"),
+          "Fuses one frame at `stamp` knowing the joint state's age [s] and, with odometry, per sensor (4, 4) "
+          "T_B(t)<-B(t_i) and the platform margin [m] of the odometry gaps (both empty: no odometry).")
       .def(
           "obstacle_centres",
           [](const Pipeline& p, const FrameResult& r) {

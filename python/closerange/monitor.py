@@ -22,6 +22,7 @@ import numpy as np
 from closerange import _core
 from closerange.errors import CloserangeError, MessageRejected
 from closerange.joint_history import JointHistory
+from closerange.odometry import OdometryHistory
 from closerange.setup import DepthCameraSetup, LaserScannerSetup, LidarSetup, Setup
 
 #: Over how long a stretch of joint states the joint velocities are estimated [s].
@@ -77,6 +78,13 @@ def pipeline_config(setup: Setup, *, threads: int = 1, method: str = "projection
     config.threads = threads
     if reach_slack is not None:
         config.reach_slack = reach_slack
+    config.joint_state_timeout = robot.joint_state_timeout
+    separation = config.separation
+    separation.human_speed = setup.separation.human_speed
+    separation.reaction_time = setup.separation.reaction_time
+    separation.stopping_time = setup.separation.stopping_time
+    config.separation = separation
+    config.set_unseen(setup.separation.unseen)
     for sensor in setup.sensors:
         n = sensor.noise
         config.add_sensor(sensor.name, sensor_model(sensor), sensor.frame, np.asarray(sensor.T_frame_sensor, float),
@@ -109,6 +117,7 @@ class FrameResult:
         names = self._pipeline.link_names
         per_link = {names[i]: (None if d is None else round(d, 6)) for i, d, _ in r.link_distances if d is not None}
         separation = r.separation
+        data_age = {name: round(age, 6) for name, age in r.data_age.items()}
         return {
             "stamp": r.stamp,
             "min_distance": _num(r.min_distance),
@@ -123,6 +132,12 @@ class FrameResult:
             "reachable_voxels": r.reachable_voxels,
             "unknown_voxels": r.unknown_voxels,
             "stale_sensors": list(r.stale_sensors),
+            "data_age": data_age,
+            "joint_state_age": round(r.joint_state_age, 6),
+            "joint_state_stale": bool(r.joint_state_stale),
+            "min_distance_now": _num(r.min_distance_now),
+            "age_margin": round(r.age_margin, 6),
+            "min_distance_unseen_bound": _num(r.min_distance_unseen_bound),
             "robot_speed": round(r.robot_speed, 6),
             "protective_distance": round(separation["protective_distance"], 6),
             "speed_factor": round(separation["speed_factor"], 6),
@@ -202,6 +217,12 @@ class Monitor:
         self._history = JointHistory(self.joint_names)
         self._sensor = {s.name: (i, s) for i, s in enumerate(setup.sensors)}
         self._pending: dict[int, _Pending] = {}
+        self._frame_stamp: dict[int, float] = {}  # sensor index -> capture stamp of its newest frame
+        self.odometry: OdometryHistory | None = None
+        if setup.topics.odometry is not None and setup.robot.platform is not None:
+            self.odometry = OdometryHistory(setup.robot.platform, box_radius_xy(setup),
+                                            max_gap=setup.robot.joint_state_timeout)
+        self._odometry_missing = False
         self._camera_info: dict[int, tuple] = {}
         self.warnings: list[str] = []
 
@@ -214,6 +235,21 @@ class Monitor:
             self._history.add(stamp, list(names), np.asarray(positions, float))
         except ValueError as err:
             raise MessageRejected(f"joint state: {err}") from None
+
+    def add_odometry(self, stamp: float, odometry) -> None:
+        """Takes one nav_msgs/Odometry (`bags.OdometryMsg`); raises MessageRejected for a bad one."""
+        if self.odometry is None:
+            raise CloserangeError("odometry: the setup has no topics.odometry")
+        base = self.setup.robot.base_frame
+        if odometry.child_frame_id and odometry.child_frame_id != base:
+            raise MessageRejected(f"odometry: pose of {odometry.child_frame_id!r}, the setup's base_frame is {base!r}")
+        try:
+            warning = self.odometry.add(stamp, odometry.T_odom_base)
+        except ValueError as err:
+            raise MessageRejected(f"odometry: {err}") from None
+        if warning:
+            self.warnings.append(warning)
+        self._odometry_missing = False
 
     def add_sensor_data(self, sensor: str, stamp: float, data) -> None:
         """Takes one message of a configured sensor; raises MessageRejected for a bad one."""
@@ -305,13 +341,45 @@ class Monitor:
                     self.pipeline.set_point_cloud(index, pending.stamp, *pending.payload, q_capture)
             except ValueError as err:
                 self.warnings.append(f"{self.setup.sensors[index].name}: frame at {pending.stamp:.6f} skipped: {err}")
+                continue
+            self._frame_stamp[index] = pending.stamp
         self._pending.clear()
         q = self._history.at(stamp)
+        joint_state_age = max(0.0, stamp - self._history.latest_stamp())
+        transforms: list[np.ndarray] = []
+        margins: list[float] = []
+        if self.odometry is not None:
+            self._check_odometry_gap(stamp)
+            for index in range(len(self.setup.sensors)):
+                captured = self._frame_stamp.get(index)
+                T, margin = (np.eye(4), 0.0) if captured is None else self.odometry.motion(stamp, captured)
+                transforms.append(T)
+                margins.append(margin)
         try:
-            raw = self.pipeline.update(stamp, q, self._joint_velocity(stamp))
+            raw = self.pipeline.update_moved(stamp, q, self._joint_velocity(stamp), joint_state_age,
+                                             transforms, margins)
         except ValueError as err:
             raise CloserangeError(f"frame at {stamp:.6f}: {err}") from None
         return FrameResult(self.pipeline, raw)
+
+
+    def _check_odometry_gap(self, stamp: float) -> None:
+        latest = self.odometry.latest_stamp()
+        gap = math.inf if latest is None else stamp - latest
+        if gap > self.setup.robot.joint_state_timeout and not self._odometry_missing:
+            self._odometry_missing = True
+            since = "no odometry message yet" if latest is None else f"the newest odometry message is {gap:.3f} s old"
+            self.warnings.append(f"frame at {stamp:.6f}: {since} (more than robot.joint_state_timeout "
+                                 f"{self.setup.robot.joint_state_timeout:g} s); the platform's possible motion is "
+                                 f"added to the margin")
+
+
+def box_radius_xy(setup: Setup) -> float:
+    """ρ [m]: the farthest point of the (widened) map box from B's z axis (SPEC §1.10)."""
+    c = setup.close_range
+    lo = np.asarray(c.min_cell, float) * c.resolution
+    hi = lo + np.asarray(c.dims, float) * c.resolution
+    return float(max(math.hypot(x, y) for x in (lo[0], hi[0]) for y in (lo[1], hi[1])))
 
 
 def _num(value: float | None) -> float | None:

@@ -16,9 +16,14 @@ Input
   The monitor compares it with the setup and warns where they differ (SPEC §1.3).
 - Messages are read in the bag's order and grouped by header stamp (`bags.group_frames`: a
   message stamped earlier than the open frame is skipped with a warning). A frame's messages
-  are applied in three passes — joint states, then camera infos, then sensor data, each in
-  bag order — so a sensor message can use the joint state that shares its stamp; then the
-  frame is fused (`Monitor.update(frame stamp)`).
+  are applied in passes — odometry (``topics.odometry``, nav_msgs/Odometry, when configured),
+  joint states, then camera infos, then sensor data, each in bag order — so a sensor message can
+  use the joint state and odometry that share its stamp; then the frame is fused
+  (`Monitor.update(frame stamp)`).
+- Odometry (SPEC §1.10): a pose with NaN, a stamp going backwards or a pose of another frame than
+  ``robot.base_frame`` is a bad message (warned, skipped); a jump restarts the odometry history
+  with a warning; odometry older than ``robot.joint_state_timeout`` at a fused frame is warned
+  about once per outage (the platform's possible motion in the gap is added to the margin).
 - A frame before the first joint state is skipped with a warning and its messages are not
   applied (the robot's pose at their capture time is unknown, so the self filter cannot run).
 - A single bad message (cannot be decoded; `MessageRejected` by the monitor: wrong image
@@ -150,9 +155,13 @@ def _topic_roles(setup: Any, bag: bags.BagReader) -> dict[str, _Role]:
     absent (listing the bag's topics) or holds the wrong message type."""
     joint_topic = setup.topics.joint_states
     required = {"joint states": joint_topic}
+    if setup.topics.odometry is not None:
+        required["odometry"] = setup.topics.odometry
     required.update({f"sensor {s.name}": s.topic for s in setup.sensors})
     bags.check_topics(bag, required)
     roles = {joint_topic: _Role("joint_states", None, bags.JOINT_STATE)}
+    if setup.topics.odometry is not None:
+        roles[setup.topics.odometry] = _Role("odometry", None, bags.ODOMETRY)
     for sensor in setup.sensors:
         roles[sensor.topic] = _Role("sensor", sensor.name, _TOPIC_TYPES[sensor.kind])
     for topic, role in roles.items():
@@ -399,9 +408,15 @@ class _RunState:
 
     def apply(self, monitor: Any, frame: bags.Frame) -> bool:
         """Applies a frame's messages to the monitor; False when the frame is to be skipped."""
-        by_kind: dict[str, list[bags.BagMessage]] = {"joint_states": [], "camera_info": [], "sensor": []}
+        by_kind: dict[str, list[bags.BagMessage]] = {"joint_states": [], "odometry": [], "camera_info": [],
+                                                     "sensor": []}
         for msg in frame.messages:
             by_kind[self.roles[msg.topic].kind].append(msg)
+        for msg in by_kind["odometry"]:  # kept also before the first joint state: a later frame may use it
+            try:
+                monitor.add_odometry(msg.stamp, msg.data)
+            except MessageRejected as err:
+                self.rejected(msg, str(err))
         for msg in by_kind["joint_states"]:
             try:
                 monitor.add_joint_state(msg.stamp, msg.data.names, msg.data.positions)

@@ -18,6 +18,9 @@ Keys beyond the SPEC's example (all optional):
 - `sensors[i].noise.sigma` may also be one number s0 (a constant σ).
 - `pose.xyz` and `pose.rpy` each default to zeros (as a URDF `<origin>`); `pose` itself is required.
 - `sensors[i].frame` defaults to `robot.base_frame`.
+
+`topics.odometry` needs `robot.platform`: an error otherwise (a base that moves but is not
+modelled has no motion in C(t), and nothing bounds how far it moves between odometry messages).
 """
 
 from __future__ import annotations
@@ -47,6 +50,7 @@ __all__ = [
     "PlatformSetup",
     "RobotSetup",
     "SensorSetup",
+    "Separation",
     "Setup",
     "Topics",
     "default_setup_path",
@@ -63,6 +67,8 @@ FREE_SPACE_MODES = ("strict", "paper")
 
 InvalidPolicy = Literal["unknown", "free", "obstacle"]
 FreeSpaceMode = Literal["strict", "paper"]
+UNSEEN_POLICIES = ("ignore", "obstacle")
+UnseenPolicy = Literal["ignore", "obstacle"]
 
 
 # ---------------------------------------------------------------------------------------
@@ -90,6 +96,7 @@ class RobotSetup:
     """Per-joint overrides of the URDF velocity limits [rad/s or m/s], >= 0 (0: locked)."""
     padding: float = 0.03  #: [m] self-filter inflation of the collision geometry, >= 0
     sample_spacing: float = 0.05  #: [m] spacing of robot surface sample points, > 0
+    joint_state_timeout: float = 0.1  #: [s] an older joint state makes the frame report it, speed factor 0; > 0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -216,8 +223,19 @@ class Fusion:
 
 
 @dataclass(frozen=True, kw_only=True)
+class Separation:
+    """ISO/TS 15066 speed and separation monitoring (SPEC §1.8) and the data-age margin (§1.10)."""
+
+    human_speed: float = 1.6  #: [m/s] ISO 13855's K; also how far anything moves per second of data age, >= 0
+    reaction_time: float = 0.1  #: [s] T_r, >= 0
+    stopping_time: float = 0.3  #: [s] T_s, >= 0
+    unseen: UnseenPolicy = "ignore"  #: `ignore`: the speed factor's distance is to O(t); `obstacle`: O(t) ∪ unknown
+
+
+@dataclass(frozen=True, kw_only=True)
 class Topics:
     joint_states: str = "/joint_states"  #: sensor_msgs/JointState
+    odometry: str | None = None  #: nav_msgs/Odometry of base_frame (SPEC §1.10); needs robot.platform
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -227,6 +245,7 @@ class Setup:
     sensors: tuple[AnySensorSetup, ...]  #: in file order; names and topics unique
     floor: Floor | None = None
     fusion: Fusion = field(default_factory=Fusion)
+    separation: Separation = field(default_factory=Separation)
     topics: Topics = field(default_factory=Topics)
     path: Path | None = None  #: the setup file, when loaded from one
 
@@ -493,7 +512,7 @@ class _Parser:
         if value is None:
             self.fail("", "empty setup: expected a mapping with robot, close_range and sensors")
         top = self.mapping(
-            value, "", ("robot", "close_range", "sensors", "floor", "fusion", "topics"),
+            value, "", ("robot", "close_range", "sensors", "floor", "fusion", "separation", "topics"),
             ("robot", "close_range", "sensors"),
         )
         robot = self.robot(top["robot"])
@@ -502,18 +521,40 @@ class _Parser:
         floor = None if top.get("floor") is None else self.floor(top["floor"])
         f = self.mapping(top.get("fusion"), "fusion", ("free_space",))
         fusion = Fusion(free_space=self.choice(self.get(f, "free_space", "strict"), "fusion.free_space", FREE_SPACE_MODES))  # type: ignore[arg-type]
-        t = self.mapping(top.get("topics"), "topics", ("joint_states",))
-        topics = Topics(joint_states=self.string(self.get(t, "joint_states", "/joint_states"), "topics.joint_states"))
+        separation = self.separation(top.get("separation"))
+        t = self.mapping(top.get("topics"), "topics", ("joint_states", "odometry"))
+        topics = Topics(joint_states=self.string(self.get(t, "joint_states", "/joint_states"), "topics.joint_states"),
+                        odometry=None if t.get("odometry") is None else self.string(t["odometry"], "topics.odometry"))
+        if topics.odometry is not None:
+            if robot.platform is None:
+                # Without a platform C(t) holds no base motion and nothing bounds the motion between
+                # odometry messages: a moving base is not modelled, so the setup contradicts itself.
+                self.fail("topics.odometry", "needs robot.platform (the base's motion must be in C(t), and its "
+                                             "maximum velocities bound the motion between odometry messages)")
+            if topics.odometry == topics.joint_states:
+                self.fail("topics.odometry", f"{topics.odometry!r} is also topics.joint_states")
         for i, sensor in enumerate(sensors):
             if sensor.topic == topics.joint_states:
                 self.fail(f"sensors[{i}].topic", f"{sensor.topic!r} is also topics.joint_states")
+            if sensor.topic == topics.odometry:
+                self.fail(f"sensors[{i}].topic", f"{sensor.topic!r} is also topics.odometry")
         return Setup(robot=robot, close_range=close_range, sensors=sensors, floor=floor, fusion=fusion,
-                     topics=topics, path=path)
+                     separation=separation, topics=topics, path=path)
+
+    def separation(self, value: Any) -> Separation:
+        s = self.mapping(value, "separation", ("human_speed", "reaction_time", "stopping_time", "unseen"))
+        return Separation(
+            human_speed=self.non_negative(self.get(s, "human_speed", 1.6), "separation.human_speed"),
+            reaction_time=self.non_negative(self.get(s, "reaction_time", 0.1), "separation.reaction_time"),
+            stopping_time=self.non_negative(self.get(s, "stopping_time", 0.3), "separation.stopping_time"),
+            unseen=self.choice(self.get(s, "unseen", "ignore"), "separation.unseen", UNSEEN_POLICIES),  # type: ignore[arg-type]
+        )
 
     def robot(self, value: Any) -> RobotSetup:
         r = self.mapping(
             value, "robot",
-            ("urdf", "package_paths", "base_frame", "platform", "joint_velocity", "padding", "sample_spacing"),
+            ("urdf", "package_paths", "base_frame", "platform", "joint_velocity", "padding", "sample_spacing",
+             "joint_state_timeout"),
             ("urdf",),
         )
         urdf = self.file_path(r["urdf"], "robot.urdf")
@@ -555,6 +596,7 @@ class _Parser:
             joint_velocity=MappingProxyType(joint_velocity),
             padding=self.non_negative(self.get(r, "padding", 0.03), "robot.padding"),
             sample_spacing=self.positive(self.get(r, "sample_spacing", 0.05), "robot.sample_spacing"),
+            joint_state_timeout=self.positive(self.get(r, "joint_state_timeout", 0.1), "robot.joint_state_timeout"),
         )
 
     def close_range(self, value: Any) -> CloseRange:

@@ -37,6 +37,7 @@ robot:
   joint_velocity: {}             # optional per-joint overrides of URDF velocity limits
   padding: 0.03                  # m, self-filter inflation
   sample_spacing: 0.05           # m, robot surface sample points
+  joint_state_timeout: 0.1       # s: an older joint state makes the frame report it, speed factor 0
 close_range:
   horizon: 0.5                   # s
   resolution: 0.10               # m
@@ -74,8 +75,14 @@ sensors:
 floor: {z: 0.0, margin: 0.05}    # optional: the floor plane in base_frame, m
 fusion:
   free_space: strict             # strict | paper
+separation:                      # optional: ISO/TS 15066 speed and separation monitoring
+  human_speed: 1.6               # m/s, also the data-age margin of §1.10
+  reaction_time: 0.1             # s
+  stopping_time: 0.3             # s
+  unseen: ignore                 # ignore | obstacle: what the speed factor's distance counts
 topics:
   joint_states: /joint_states
+  odometry: /odom                # optional: nav_msgs/Odometry of base_frame (§1.10)
 """
 
 
@@ -116,7 +123,10 @@ def test_spec_example_values(example_dir: Path) -> None:
     assert dict(r.package_paths) == {} and dict(r.joint_velocity) == {}
     assert r.base_frame == "base_link"
     assert (r.platform.max_velocity_x, r.platform.max_velocity_y, r.platform.max_velocity_yaw) == (1.0, 1.0, 1.5)
-    assert (r.padding, r.sample_spacing) == (0.03, 0.05)
+    assert (r.padding, r.sample_spacing, r.joint_state_timeout) == (0.03, 0.05, 0.1)
+    sep = setup.separation
+    assert (sep.human_speed, sep.reaction_time, sep.stopping_time, sep.unseen) == (1.6, 0.1, 0.3, "ignore")
+    assert setup.topics.odometry == "/odom"
     c = setup.close_range
     assert (c.horizon, c.resolution) == (0.5, 0.10)
     assert c.bounds_min == (-2.5, -2.5, 0.0) and c.bounds_max == (2.5, 2.5, 2.2)
@@ -213,7 +223,10 @@ sensors:
     assert (r.base_frame, r.platform, r.padding, r.sample_spacing) == ("base_link", None, 0.03, 0.05)
     assert (setup.close_range.horizon, setup.close_range.resolution) == (0.5, 0.10)
     assert setup.floor is None and setup.fusion.free_space == "strict"
-    assert setup.topics.joint_states == "/joint_states"
+    assert setup.topics.joint_states == "/joint_states" and setup.topics.odometry is None
+    assert setup.robot.joint_state_timeout == 0.1
+    sep = setup.separation
+    assert (sep.human_speed, sep.reaction_time, sep.stopping_time, sep.unseen) == (1.6, 0.1, 0.3, "ignore")
     cam, scan, lid = setup.sensors
     assert (cam.fx, cam.fy, cam.cx, cam.cy, cam.frame) == (2.0, 2.5, 1.5, 1.0, "base_link")
     assert (cam.invalid, scan.invalid, lid.invalid) == ("unknown", "free", "free")
@@ -287,7 +300,21 @@ def _bad(mapping: dict, tmp: Path) -> str:
 
 BAD_SETUPS = [
     # (id, change, key named, rule text)
-    ("unknown_top_key", set_("sensor", []), "sensor", "unknown key (allowed: robot, close_range, sensors, floor, fusion, topics)"),
+    ("unknown_top_key", set_("sensor", []), "sensor", "unknown key (allowed: robot, close_range, sensors, floor, fusion, separation, topics)"),
+    ("unknown_separation_key", set_("separation.walking_speed", 1.6), "separation.walking_speed",
+     "unknown key (allowed: human_speed, reaction_time, stopping_time, unseen)"),
+    ("unknown_topics_key", set_("topics.odom", "/odom"), "topics.odom", "unknown key (allowed: joint_states, odometry)"),
+    ("negative_human_speed", set_("separation.human_speed", -1.6), "separation.human_speed", "must not be negative (got -1.6)"),
+    ("string_reaction_time", set_("separation.reaction_time", "0.1 s"), "separation.reaction_time", "must be a number"),
+    ("nan_stopping_time", set_("separation.stopping_time", math.nan), "separation.stopping_time", "must be a finite number"),
+    ("bad_unseen", set_("separation.unseen", "unsafe"), "separation.unseen", "must be one of ignore | obstacle (got string 'unsafe')"),
+    ("separation_not_mapping", set_("separation", [1.6]), "separation", "must be a mapping"),
+    ("zero_joint_state_timeout", set_("robot.joint_state_timeout", 0), "robot.joint_state_timeout", "must be positive (got 0.0)"),
+    ("bool_joint_state_timeout", set_("robot.joint_state_timeout", True), "robot.joint_state_timeout", "must be a number (got bool true)"),
+    ("odometry_not_string", set_("topics.odometry", 5), "topics.odometry", "must be a string (got number 5)"),
+    ("odometry_without_platform", del_("robot.platform"), "topics.odometry", "needs robot.platform"),
+    ("odometry_is_joint_states", set_("topics.odometry", "/joint_states"), "topics.odometry", "is also topics.joint_states"),
+    ("sensor_topic_is_odometry", set_("sensors[1].topic", "/odom"), "sensors[1].topic", "is also topics.odometry"),
     ("unknown_robot_key", set_("robot.paddin", 0.1), "robot.paddin", "unknown key (allowed: urdf, package_paths,"),
     ("unknown_fov_key", set_("sensors[0].fov.horizonal", 50), "sensors[0].fov.horizonal", "unknown key (allowed: horizontal, vertical)"),
     ("unknown_platform_key", set_("robot.platform.max_velocity.z", 1.0), "robot.platform.max_velocity.z", "allowed: x, y, yaw"),

@@ -16,6 +16,14 @@
 //! that sweep, and their fusion, until a sensor's frame or staleness changes or C(t) is swept
 //! anew. Every frame's output equals classifying and fusing within that frame's own C(t). Not
 //! thread-safe: one caller at a time; `threads` > 1 processes the sensors of one update in parallel.
+//!
+//! Motion since capture (SPEC §1.10): with odometry (`FrameMotion::sensors`), sensor i's frame is
+//! self-filtered in B(t_i) and classified at T_B(t)←B(t_i) · T_B(t_i)←sensor; its sets are kept only
+//! for the transform they were classified with (a transform that differs by more than
+//! kMotionTolerance is classified anew; one within it is kept and its deviation added to the
+//! margin). `min_distance_now` = max(0, min_distance_bound − max_i m_i) over the sensors that are
+//! not stale, m_i = human_speed·a_i + the platform margin (without odometry and with a platform:
+//! v_xy·a_i + ψ̇·a_i·ρ; with odometry: what FrameMotion gives for the odometry gaps).
 #include <closerange/classify/sensor_sets.hpp>
 #include <closerange/core/lattice.hpp>
 #include <closerange/dist/min_distance.hpp>
@@ -54,6 +62,28 @@ struct PipelineConfig {
   //! within τ ≤ reach_slack; a state farther away is swept anew. Conservative by construction;
   //! C(t) grows by about reach_slack of motion. 0 = sweep at every frame with the horizon T.
   double reach_slack = 0.05;
+  //! [s] a joint state older than this at a fused frame makes the frame report it and sets the
+  //! speed factor to 0 (SPEC §3.1 robot.joint_state_timeout)
+  double joint_state_timeout = 0.1;
+  //! Which distance drives the speed factor (SPEC §1.8 separation.unseen): `ignore` (the paper's):
+  //! min_distance_now, to O(t); `obstacle`: the unseen bound, to O(t) ∪ unknown, corrected the same way.
+  enum class Unseen { ignore, obstacle } unseen = Unseen::ignore;
+};
+
+//! Where one sensor's newest frame lies at an update (SPEC §1.10), from odometry.
+struct SensorMotion {
+  Isometry3 T_now_capture = Isometry3::Identity();  //!< T_B(t)←B(t_i) = T_odom←B(t)⁻¹ · T_odom←B(t_i)
+  //! [m] the platform's possible motion in the odometry gaps of t and t_i (a stamp beyond the newest or
+  //! before the oldest odometry message): v_xy·g + ψ̇·g·ρ summed over both stamps; ≥ 0
+  double platform_margin = 0.0;
+};
+
+//! What one update knows of the inputs' age besides the sensor frames' stamps.
+struct FrameMotion {
+  double joint_state_age = 0.0;  //!< [s] the frame's stamp − the newest joint state's; > timeout: speed factor 0
+  //! With odometry: one per sensor (config order). Empty: no odometry, so a platform's possible motion
+  //! in a_i (v_xy·a_i + ψ̇·a_i·ρ) is added to each margin and frames are used in B(t_i) as captured.
+  std::vector<SensorMotion> sensors;
 };
 
 //! Wall-clock time per stage of one fused frame [ms] (SPEC §3.2 timings_ms).
@@ -66,6 +96,8 @@ struct SensorView {
   std::string name;
   Isometry3 T_base_sensor = Isometry3::Identity();
   std::optional<double> stamp;  //!< capture time of the frame used; none when the sensor has no frame
+  std::optional<double> age;    //!< a_i = t − t_i [s]; none when the sensor has no frame
+  double margin = 0.0;          //!< m_i [m]: how far anything its frame saw may have moved relative to the robot
   bool stale = false;
   std::shared_ptr<const filter::LabelledRays> rays;  //!< null when the sensor has no frame
 };
@@ -84,7 +116,17 @@ struct FrameResult {
   std::vector<float> min_time() const;
   fuse::FusionResult fusion;           //!< O(t), M(t), F(t), counts, stale sensors
   dist::DistanceResult distance;       //!< to O(t); empty when O(t) is
-  dist::SeparationResult separation;   //!< protective distance and speed factor
+  //! max(0, min_distance_bound − max_i m_i) over the sensors that are not stale (SPEC §1.10) [m];
+  //! none exactly when min_distance_bound is none, never above it
+  std::optional<double> min_distance_now;
+  double age_margin = 0.0;             //!< max_i m_i over the sensors that are not stale [m]
+  //! The guaranteed lower bound from the robot's collision geometry to the boxes of O(t) ∪ unknown(t)
+  //! = C(t) \ F(t) (SPEC §1.8) [m]; none when that set is empty
+  std::optional<double> min_distance_unseen_bound;
+  double joint_state_age = 0.0;        //!< [s] as given in FrameMotion
+  bool joint_state_stale = false;      //!< joint_state_age > joint_state_timeout: speed factor 0
+  dist::SeparationResult separation;   //!< protective distance and speed factor (from min_distance_now,
+                                       //!< or with unseen = obstacle the corrected unseen bound)
   double robot_speed = 0.0;            //!< [m/s] fastest robot surface point at the current joint velocities
   std::shared_ptr<const map::ObstacleOctree> octree;  //!< occupied = O(t), free = F(t)
   std::vector<SensorView> sensors;
@@ -117,6 +159,14 @@ class Pipeline {
   //! Fuses one frame at `stamp` with the current joint state `q` and joint velocities `q_dot`
   //! (zero when unknown; used for the robot speed of the separation monitoring).
   FrameResult update(double stamp, const Eigen::VectorXd& q, const Eigen::VectorXd& q_dot);
+  //! The same, with the joint state's age and, with odometry, each sensor frame's motion since capture.
+  //! Throws std::invalid_argument when `motion.sensors` is neither empty nor one per sensor, or holds a
+  //! non-finite transform or a negative margin.
+  FrameResult update(double stamp, const Eigen::VectorXd& q, const Eigen::VectorXd& q_dot, const FrameMotion& motion);
+
+  //! Transforms closer than this to the one a sensor's sets were classified with keep the sets: a
+  //! translation and a rotation angle times the box's farthest point from B's origin [m].
+  static constexpr double kMotionTolerance = 1e-6;
 
  private:
   //! The last sweep of C(t), with the horizon T + reach_slack, and the joint state it was swept at.
@@ -143,6 +193,9 @@ class Pipeline {
     std::optional<double> stamp;
     sensor::RangeImage range;
     Eigen::VectorXd q_capture;
+    Isometry3 T_capture_sensor = Isometry3::Identity();  //!< the sensor in B(t_i), at its capture joint state
+    //! T_B(t)←B(t_i) the preparation and sets were made with; T_base_sensor = T_now_capture · T_capture_sensor
+    Isometry3 T_now_capture = Isometry3::Identity();
     Isometry3 T_base_sensor = Isometry3::Identity();
     std::shared_ptr<const filter::LabelledRays> rays;  //!< self filter output, computed once per frame
     //! projection method: the rays' min tables and obstacle cells, prepared once per frame (null until then)
@@ -153,6 +206,7 @@ class Pipeline {
     std::uint64_t sets_sweep = 0;
 
     void invalidate();  //!< drops the rays, their preparation and the sets
+    void moved();       //!< drops the preparation and the sets (the rays stay: they are in B(t_i))
     bool sets_current(std::uint64_t sweep) const { return sets && sets_sweep == sweep; }
   };
 
@@ -182,6 +236,11 @@ class Pipeline {
 
   //! Sensor `i` at an update at `stamp`: staleness, self filter, sets within the kept sweep.
   SensorStep refresh_sensor(std::size_t i, double stamp, const classify::Config& classify_config);
+  //! Places sensor `i`'s frame at T_B(t)←B(t_i): keeps its preparation and sets when the transform is
+  //! within kMotionTolerance of theirs (returns the deviation [m], added to the margin), else drops them.
+  double place_sensor(std::size_t i, const Isometry3& T_now_capture);
+  //! m_i of sensor `i` at `stamp` (SPEC §1.10) [m]; 0 without a frame.
+  double age_margin(std::size_t i, double stamp, const FrameMotion& motion, double motion_deviation) const;
   double robot_speed(const robot::RobotState& state, const Eigen::VectorXd& q, const Eigen::VectorXd& q_dot) const;
 
   PipelineConfig config_;
@@ -193,6 +252,8 @@ class Pipeline {
   filter::SelfFilter self_filter_;
   std::vector<int> sensor_link_;
   std::vector<SensorSlot> slots_;
+  double box_radius_xy_ = 0.0;  //!< ρ: the box's farthest point from B's z axis [m]
+  double box_radius_ = 0.0;     //!< the box's farthest point from B's origin [m]
 };
 
 }  // namespace closerange

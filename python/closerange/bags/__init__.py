@@ -17,7 +17,7 @@ message of the bag from 0 in that order (whatever the topic filter), ``stamp`` i
 stamp in seconds (``stamp_ns`` the same in integer nanoseconds; a message without a header —
 ``tf2_msgs/TFMessage``, ``std_msgs/String`` — takes its log time), and ``data`` a plain
 dataclass independent of rosbags: `DepthImage` (any ``sensor_msgs/Image``), `CameraInfoMsg`,
-`LaserScanMsg`, `PointCloudMsg`, `JointStateMsg`, `TransformsMsg`, `StringMsg`; a message of
+`LaserScanMsg`, `PointCloudMsg`, `JointStateMsg`, `OdometryMsg`, `TransformsMsg`, `StringMsg`; a message of
 any other type carries the rosbags-decoded object.
 
 Errors: a bag that cannot be opened is a `CloserangeError` naming the file; a message that
@@ -42,9 +42,9 @@ of rosbags has it and any tool can read it.
 
 from __future__ import annotations
 
-from .messages import (CAMERA_INFO, IMAGE, JOINT_STATE, LASER_SCAN, POINT_CLOUD, STAMP_TOLERANCE_NS, STRING,
-                       TF_MESSAGE, BagMessage, CameraInfoMsg, DepthImage, Frame, JointStateMsg, LaserScanMsg,
-                       MessageError, PointCloudMsg, StringMsg, TransformsMsg)
+from .messages import (CAMERA_INFO, IMAGE, JOINT_STATE, LASER_SCAN, ODOMETRY, POINT_CLOUD, STAMP_TOLERANCE_NS,
+                       STRING, TF_MESSAGE, BagMessage, CameraInfoMsg, DepthImage, Frame, JointStateMsg, LaserScanMsg,
+                       MessageError, OdometryMsg, PointCloudMsg, StringMsg, TransformsMsg)
 from .reading import BagReader, check_topics, group_frames, open_bag
 from .writing import BagWriter
 
@@ -53,6 +53,7 @@ __all__ = [
     "IMAGE",
     "JOINT_STATE",
     "LASER_SCAN",
+    "ODOMETRY",
     "POINT_CLOUD",
     "STAMP_TOLERANCE_NS",
     "STRING",
@@ -66,6 +67,7 @@ __all__ = [
     "JointStateMsg",
     "LaserScanMsg",
     "MessageError",
+    "OdometryMsg",
     "PointCloudMsg",
     "StringMsg",
     "TransformsMsg",

@@ -19,6 +19,7 @@ CAMERA_INFO = "sensor_msgs/msg/CameraInfo"
 LASER_SCAN = "sensor_msgs/msg/LaserScan"
 POINT_CLOUD = "sensor_msgs/msg/PointCloud2"
 JOINT_STATE = "sensor_msgs/msg/JointState"
+ODOMETRY = "nav_msgs/msg/Odometry"
 TF_MESSAGE = "tf2_msgs/msg/TFMessage"
 STRING = "std_msgs/msg/String"
 
@@ -112,6 +113,18 @@ class JointStateMsg:
     names: list[str]
     positions: np.ndarray  #: (J,) float64 [rad or m]
     velocities: np.ndarray  #: (J,) float64 [rad/s or m/s], or (0,) when absent
+
+
+@dataclass
+class OdometryMsg:
+    """A ``nav_msgs/Odometry`` reduced to its pose: the pose of ``child_frame_id`` in ``frame_id``
+    (the odometry frame). Twist and covariances are not used. Values as in the message (NaN kept)."""
+
+    T_odom_base: np.ndarray  #: (4, 4) float64, rotation from the normalised quaternion
+    position: tuple[float, float, float]  #: [m]
+    orientation: tuple[float, float, float, float]  #: (x, y, z, w) as in the message
+    frame_id: str = ""
+    child_frame_id: str = ""
 
 
 @dataclass
@@ -258,6 +271,16 @@ def _decode(msgtype: str, msg: Any) -> Any:
         if len(velocities) not in (0, len(names)):
             raise ValueError(f"joint state has {len(names)} names but {len(velocities)} velocities")
         return JointStateMsg(names, positions, velocities)
+    if msgtype == ODOMETRY:
+        p, r = msg.pose.pose.position, msg.pose.pose.orientation
+        position = (float(p.x), float(p.y), float(p.z))
+        orientation = (float(r.x), float(r.y), float(r.z), float(r.w))
+        T = np.full((4, 4), np.nan)
+        T[3] = (0.0, 0.0, 0.0, 1.0)
+        if all(math.isfinite(v) for v in orientation) and any(orientation):
+            T[:3, :3] = _quaternion_to_matrix(*orientation)
+        T[:3, 3] = position
+        return OdometryMsg(T, position, orientation, str(msg.header.frame_id), str(msg.child_frame_id))
     if msgtype == TF_MESSAGE:
         transforms = []
         for t in msg.transforms:

@@ -12,7 +12,8 @@ import numpy as np
 
 from closerange.errors import CloserangeError
 
-from .messages import CAMERA_INFO, IMAGE, JOINT_STATE, LASER_SCAN, POINT_CLOUD, STRING, TF_MESSAGE, _default_typestore, _matrix_to_quaternion
+from .messages import (CAMERA_INFO, IMAGE, JOINT_STATE, LASER_SCAN, ODOMETRY, POINT_CLOUD, STRING, TF_MESSAGE,
+                       _default_typestore, _matrix_to_quaternion)
 from .reading import _one_line
 
 
@@ -203,6 +204,26 @@ class BagWriter:
         msg = self.types[JOINT_STATE](header=self.header(stamp, ""), name=list(names), position=positions,
                                       velocity=vel, effort=np.zeros(0))
         self.write(topic, JOINT_STATE, stamp, msg)
+
+    def write_odometry(self, topic: str, stamp: float, T_odom_base: np.ndarray, frame_id: str = "odom",
+                       child_frame_id: str = "base_link", velocity: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
+        """A nav_msgs/Odometry: the pose T_odom_base (4, 4) of ``child_frame_id`` in ``frame_id``;
+        ``velocity`` (vx, vy, yaw rate) in the child frame [m/s, rad/s]; covariances zero."""
+        t = self.types
+        T = np.asarray(T_odom_base, np.float64)
+        if T.shape != (4, 4):
+            raise CloserangeError(f"odometry for {topic}: expected a (4, 4) pose, got {T.shape}")
+        x, y, z, w = _matrix_to_quaternion(T[:3, :3])
+        pose = t["geometry_msgs/msg/Pose"](
+            position=t["geometry_msgs/msg/Point"](x=T[0, 3], y=T[1, 3], z=T[2, 3]),
+            orientation=t["geometry_msgs/msg/Quaternion"](x=x, y=y, z=z, w=w))
+        vx, vy, wz = (float(v) for v in velocity)
+        twist = t["geometry_msgs/msg/Twist"](linear=t["geometry_msgs/msg/Vector3"](x=vx, y=vy, z=0.0),
+                                            angular=t["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=wz))
+        msg = t[ODOMETRY](header=self.header(stamp, frame_id), child_frame_id=child_frame_id,
+                          pose=t["geometry_msgs/msg/PoseWithCovariance"](pose=pose, covariance=np.zeros(36)),
+                          twist=t["geometry_msgs/msg/TwistWithCovariance"](twist=twist, covariance=np.zeros(36)))
+        self.write(topic, ODOMETRY, stamp, msg)
 
     def write_tf_static(self, transforms: Sequence[tuple[str, str, np.ndarray]], stamp: float = 0.0,
                         topic: str = "/tf_static") -> None:
