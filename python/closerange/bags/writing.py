@@ -206,9 +206,11 @@ class BagWriter:
         self.write(topic, JOINT_STATE, stamp, msg)
 
     def write_odometry(self, topic: str, stamp: float, T_odom_base: np.ndarray, frame_id: str = "odom",
-                       child_frame_id: str = "base_link", velocity: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
+                       child_frame_id: str = "base_link", velocity: Sequence[float] = (0.0, 0.0, 0.0),
+                       log_time: float | None = None) -> None:
         """A nav_msgs/Odometry: the pose T_odom_base (4, 4) of ``child_frame_id`` in ``frame_id``;
-        ``velocity`` (vx, vy, yaw rate) in the child frame [m/s, rad/s]; covariances zero."""
+        ``velocity`` (vx, vy, yaw rate) in the child frame [m/s, rad/s]; covariances zero. The log
+        time is ``stamp`` unless ``log_time`` is given (a late or out-of-order message)."""
         t = self.types
         T = np.asarray(T_odom_base, np.float64)
         if T.shape != (4, 4):
@@ -223,7 +225,7 @@ class BagWriter:
         msg = t[ODOMETRY](header=self.header(stamp, frame_id), child_frame_id=child_frame_id,
                           pose=t["geometry_msgs/msg/PoseWithCovariance"](pose=pose, covariance=np.zeros(36)),
                           twist=t["geometry_msgs/msg/TwistWithCovariance"](twist=twist, covariance=np.zeros(36)))
-        self.write(topic, ODOMETRY, stamp, msg)
+        self.write(topic, ODOMETRY, stamp if log_time is None else log_time, msg)
 
     def write_tf_static(self, transforms: Sequence[tuple[str, str, np.ndarray]], stamp: float = 0.0,
                         topic: str = "/tf_static") -> None:

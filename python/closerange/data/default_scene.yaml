@@ -1,5 +1,7 @@
-# The built-in scene (SPEC §2, paper §5): while the arm works, a person walks up on the
-# robot's left and reaches out for it; several static obstacles stand behind the robot.
+# The built-in scene (SPEC §2, paper §5): the platform drives 1 m toward a human coworker
+# (t = 0–2.5 s) while a second person crosses in front of it; then, while the arm works, the
+# coworker walks up on the robot's left and reaches out for it. Several static obstacles stand
+# behind the robot's start: they stay in the world, so in B they recede as it drives.
 #
 # Scene file format (units: m, s, rad; poses {xyz, rpy} as in URDF, R = Rz·Ry·Rx):
 #   setup: FILE             setup file, relative to this file (default: the built-in setup)
@@ -25,23 +27,36 @@ seed: 0
 depth_encoding: 32FC1
 
 static:
-  # Behind the robot (x < 0): a cabinet, a pallet of boxes, a pillar and a shelf.
-  - {type: box, name: cabinet, size: [0.6, 0.8, 1.0], pose: {xyz: [-2.0, 0.7, 0.5]}}
-  - {type: box, name: pallet, size: [1.0, 0.6, 0.8], pose: {xyz: [-1.9, -1.2, 0.4], rpy: [0.0, 0.0, 0.3]}}
-  - {type: cylinder, name: pillar, radius: 0.2, length: 2.0, pose: {xyz: [-2.4, -0.2, 1.0]}}
-  - {type: box, name: shelf, size: [0.4, 1.2, 1.8], pose: {xyz: [-2.8, 1.8, 0.9]}}
+  # Behind the robot's start (x < 0 in W): a cabinet, a pallet of boxes, a pillar and a shelf.
+  # The paper's layout moved 0.3 m toward the robot's start: 0.8 m behind the platform at t = 0,
+  # 1.8 m after the drive (B = W shifted 1 m along x), partly leaving the map box.
+  - {type: box, name: cabinet, size: [0.6, 0.8, 1.0], pose: {xyz: [-1.7, 0.7, 0.5]}}
+  - {type: box, name: pallet, size: [1.0, 0.6, 0.8], pose: {xyz: [-1.6, -1.2, 0.4], rpy: [0.0, 0.0, 0.3]}}
+  - {type: cylinder, name: pillar, radius: 0.2, length: 2.0, pose: {xyz: [-2.1, -0.2, 1.0]}}
+  - {type: box, name: shelf, size: [0.4, 1.2, 1.8], pose: {xyz: [-2.5, 1.8, 0.9]}}
 
 people:
   - name: worker
-    # Comes from the front left, walks up beside the robot's left front corner, turns
-    # towards it and reaches for the arm.
+    # The coworker the robot drives to: comes from the front left, walks up beside the robot's
+    # left front corner (where it stops after its drive), turns towards it and reaches for the arm.
     waypoints:
-      - [0.0, 3.5, 2.6, -2.5]
-      - [4.0, 1.0, 1.1, -1.5708]
-      - [10.0, 1.0, 1.1, -1.5708]
-    reach: {t_start: 5.0, t_end: 9.0, target: [0.75, 0.45, 1.05]}
+      - [0.0, 4.5, 2.6, -2.5]
+      - [4.0, 2.0, 1.1, -1.5708]
+      - [10.0, 2.0, 1.1, -1.5708]
+    reach: {t_start: 5.0, t_end: 9.0, target: [1.75, 0.45, 1.05]}
+  - name: passer_by
+    # Crosses the platform's path from right to left, 1.5–2 m ahead of it, during the drive.
+    waypoints:
+      - [0.0, 3.0, -3.0, 1.5708]
+      - [4.0, 3.0, 3.0, 1.5708]
+      - [10.0, 3.0, 3.0, 1.5708]
 
 robot:
+  # The drive toward the coworker: 1 m along x in 2.5 s (peak (π/2)·1/2.5 = 0.63 m/s, limit 1 m/s).
+  platform:
+    - [0.0, 0.0, 0.0, 0.0]
+    - [2.5, 1.0, 0.0, 0.0]
+    - [10.0, 1.0, 0.0, 0.0]
   joints:
     # A pick-and-place-like motion of the LWR arm, well within its joint velocity limits
     # (peak 0.88 rad/s on joint 1, limit 1.92 rad/s).

@@ -15,6 +15,9 @@ Bag contents (all stamps in seconds from 0, log time = header stamp):
   the label is what the ray hits even where the sensor returns nothing (dark surfaces, noise);
 - the setup's joint-state topic: sensor_msgs/JointState (the robot model's joint names,
   positions, velocities) at ``joint_rate`` (default 100 Hz);
+- with a platform in the setup: nav_msgs/Odometry on ``topics.odometry`` (``/odom`` when the
+  setup names none) at the joint-state stamps: the exact pose T_world_base(t) of ``base_frame``
+  in the frame ``odom`` (= W) and the platform's velocity in B (SPEC §1.10);
 - ``/tf_static``: each sensor's mount, parent = its link, child = the sensor name (= frame_id);
 - ``/ground_truth/people`` and ``/ground_truth/static``: std_msgs/String JSON at every sensor
   stamp, ``{"stamp", "T_world_base", "people": [{"name", "dark_clothing", "parts": [...]}]}``
@@ -42,6 +45,7 @@ LABEL_NONE, LABEL_ROBOT, LABEL_PERSON, LABEL_STATIC, LABEL_FLOOR = 0, 1, 2, 3, 4
 DEFAULT_RATES = {"depth_camera": 15.0, "laser_scanner": 12.5, "lidar": 10.0}  # Hz (paper §5)
 GT_PEOPLE_TOPIC = "/ground_truth/people"
 GT_STATIC_TOPIC = "/ground_truth/static"
+DEFAULT_ODOMETRY_TOPIC = "/odom"
 
 
 @dataclass
@@ -253,6 +257,9 @@ class Simulator:
             events += [(float(t), 1 + i, "sensor", i) for t in sample_times(sensor.rate, scene.duration)]
         events.sort()
         joint_topic = self.setup.topics.joint_states
+        odometry_topic = None
+        if self.setup.robot.platform is not None:
+            odometry_topic = self.setup.topics.odometry or DEFAULT_ODOMETRY_TOPIC
         summary = SimulationSummary(Path(out), scene.duration)
         counts = summary.messages
 
@@ -270,6 +277,10 @@ class Simulator:
                     v = scene.joints.velocities(self.joint_names, t)
                     bag.write_joint_state(joint_topic, t, self.joint_names, q, v)
                     count(joint_topic)
+                    if odometry_topic is not None:
+                        bag.write_odometry(odometry_topic, t, scene.platform.T_world_base(t), "odom",
+                                           self.setup.robot.base_frame, scene.platform.velocity_base(t))
+                        count(odometry_topic)
                     bar.update(1)
                     continue
                 if cache_t != t:
