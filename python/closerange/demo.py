@@ -90,7 +90,9 @@ def frame_view(result, setup, link_names: list[str], frame: int):
         free_centres=np.zeros((0, 3)), reachable_centres=result.reachable_centres(),
         min_distance=record["min_distance"], min_distance_bound=record["min_distance_bound"],
         robot_point=record["robot_point"], obstacle_point=record["obstacle_point"],
-        speed_factor=record["speed_factor"], protective_distance=record["protective_distance"], sensors=sensors)
+        speed_factor=record["speed_factor"], protective_distance=record["protective_distance"], sensors=sensors,
+        min_distance_now=record["min_distance_now"], min_distance_unseen_bound=record["min_distance_unseen_bound"],
+        data_age=record["data_age"], T_world_base=result.T_odom_base)
 
 
 def stage_table(records: list[dict], machine: str) -> str:

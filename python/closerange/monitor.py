@@ -95,9 +95,12 @@ def pipeline_config(setup: Setup, *, threads: int = 1, method: str = "projection
 class FrameResult:
     """One fused frame: what results.jsonl records, the octrees, and the sets as arrays."""
 
-    def __init__(self, pipeline: "_core.Pipeline", raw: "_core.FrameResult"):
+    def __init__(self, pipeline: "_core.Pipeline", raw: "_core.FrameResult", T_odom_base: np.ndarray | None = None):
         self._pipeline = pipeline
         self.raw = raw
+        #: (4, 4) the platform's pose in the odometry frame at the stamp (nearest message outside
+        #: them), or None without odometry
+        self.T_odom_base = T_odom_base
 
     @property
     def stamp(self) -> float:
@@ -360,7 +363,10 @@ class Monitor:
                                              transforms, margins)
         except ValueError as err:
             raise CloserangeError(f"frame at {stamp:.6f}: {err}") from None
-        return FrameResult(self.pipeline, raw)
+        T_odom_base = None
+        if self.odometry is not None and len(self.odometry):
+            T_odom_base = self.odometry.pose(stamp)[0]
+        return FrameResult(self.pipeline, raw, T_odom_base)
 
 
     def _check_odometry_gap(self, stamp: float) -> None:

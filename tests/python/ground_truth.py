@@ -542,12 +542,15 @@ def replay(scene_file: str | Path, out: Path, *, noise: bool = False, setup=None
     for m in messages:
         if m.topic == setup.topics.joint_states:
             monitor.add_joint_state(m.stamp, m.data.names, m.data.positions)
+        elif setup.topics.odometry is not None and m.topic == setup.topics.odometry:
+            monitor.add_odometry(m.stamp, m.data)
     people_gt: dict[float, dict] = {}
     static_gt: dict[float, dict] = {}
     newest: dict[int, Capture] = {}
     frames: list[FusedFrame] = []
     skipped: list[str] = []
-    groups = bags.group_frames((m for m in messages if m.topic != setup.topics.joint_states), skipped.append)
+    groups = bags.group_frames((m for m in messages if m.topic not in (setup.topics.joint_states, setup.topics.odometry)),
+                               skipped.append)
     n_sensor_stamps = 0
     for group in groups:
         has_sensor = False

@@ -183,7 +183,8 @@ def test_bag_topics_types_rates_sizes_stamps(label_bag):
     cams = ["/kinect_left/depth/image_raw", "/kinect_right/depth/image_raw"]
     lasers = ["/laser_front_left/scan", "/laser_rear_right/scan"]
     expected = {"/joint_states": "sensor_msgs/msg/JointState", "/tf_static": "tf2_msgs/msg/TFMessage",
-                "/ground_truth/people": "std_msgs/msg/String", "/ground_truth/static": "std_msgs/msg/String"}
+                "/ground_truth/people": "std_msgs/msg/String", "/ground_truth/static": "std_msgs/msg/String",
+                "/odom": "nav_msgs/msg/Odometry"}
     for c in cams:
         expected[c] = expected[c + "/labels"] = "sensor_msgs/msg/Image"
         expected[c.rsplit("/", 1)[0] + "/camera_info"] = "sensor_msgs/msg/CameraInfo"
@@ -191,7 +192,7 @@ def test_bag_topics_types_rates_sizes_stamps(label_bag):
         expected[s] = "sensor_msgs/msg/LaserScan"
         expected[s + "/labels"] = "sensor_msgs/msg/Image"
     assert types == expected
-    rates = {**{c: 15.0 for c in cams}, **{s: 12.5 for s in lasers}, "/joint_states": 100.0}
+    rates = {**{c: 15.0 for c in cams}, **{s: 12.5 for s in lasers}, "/joint_states": 100.0, "/odom": 100.0}
     for topic, rate in rates.items():
         n = count_for(rate, 0.5)
         assert len(msgs[topic]) == n, topic

@@ -22,9 +22,13 @@ def write(tmp_path, text, name="scene.yaml"):
 def test_default_scene_parses():
     scene = load_scene(default_scene_path())
     assert scene.duration == 10.0
-    assert len(scene.people) == 1 and scene.people[0].reaches
+    assert len(scene.people) == 2 and scene.people[0].reaches  # the coworker reaches; a passer-by crosses
     assert {o.shape for o in scene.static} >= {"box", "cylinder"}
     assert all(o.T_world_object[0, 3] < 0 for o in scene.static)  # behind the robot
+    # the driving phase: 1 m toward the coworker in the first 2.5 s, then standing
+    assert scene.platform.T_world_base(0.0)[0, 3] == 0.0
+    assert scene.platform.T_world_base(2.5)[0, 3] == pytest.approx(1.0)
+    assert scene.platform.T_world_base(10.0)[0, 3] == pytest.approx(1.0)
     assert set(scene.joints.motions) == {f"lwr_joint_{i}" for i in range(1, 8)}
 
 

@@ -340,3 +340,29 @@ def test_recording_stamp_timeline_is_a_timestamp_for_wall_clock_stamps(tmp_path)
     relative = chunks_by_entity(write_recording([make_frame(0, 2, sensors=False)], tmp_path / "rel.rrd"))
     batch = [b for b in relative["/world/voxels/measured"] if "stamp" in b.schema.names][0]
     assert pa.types.is_duration(batch.schema.field("stamp").type)
+
+
+def test_recording_drives_the_platform_through_the_world(tmp_path):
+    """With the platform's odometry pose every B entity moves with T_world_base, the platform's path
+    grows, and min_distance_now, the unseen bound and the data ages are plotted."""
+    from dataclasses import replace
+
+    from closerange.viz.recording import BASE_ENTITIES, write_recording
+
+    count = 5
+    frames = []
+    for i in range(count):
+        T = np.eye(4)
+        T[0, 3] = 0.2 * i
+        frames.append(replace(make_frame(i, count), T_world_base=T, min_distance_now=0.3, min_distance_unseen_bound=0.0,
+                              data_age={"kinect_left": 0.01 * i}))
+    path = write_recording(frames, tmp_path / "drive.rrd")
+    entities = chunks_by_entity(path)
+    for entity in BASE_ENTITIES:
+        assert frames_with(entities[f"/{entity}"], "Transform3D:translation") == list(range(count)), entity
+    assert frames_with(entities["/world/platform_path"], "LineStrips3D:strips") == list(range(1, count))
+    assert frames_with(entities["/scalars/distance/min_distance_now"], "Scalars:scalars") == list(range(count))
+    assert frames_with(entities["/scalars/distance/min_distance_unseen_bound"], "Scalars:scalars") == list(range(count))
+    assert frames_with(entities["/scalars/data_age/kinect_left"], "Scalars:scalars") == list(range(count))
+    with pytest.raises(CloserangeError, match="T_world_base"):
+        replace(make_frame(0, count), T_world_base=np.full((4, 4), np.nan))

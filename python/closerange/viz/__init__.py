@@ -148,6 +148,9 @@ class FrameView:
     min_distance, min_distance_bound [m], robot_point, obstacle_point (3,): None when O(t) is
         empty; the minimum-distance line goes robot_point → obstacle_point.
     speed_factor [0, 1], protective_distance [m]: speed and separation monitoring, or None.
+    min_distance_now, min_distance_unseen_bound [m]: the data-age-corrected bound and the bound to
+        O(t) ∪ unknown (SPEC §1.8, §1.10), or None; data_age {sensor: s}.
+    T_world_base : (4, 4) the platform's pose in the odometry (world) frame at the stamp, or None.
     """
 
     frame: int
@@ -166,6 +169,10 @@ class FrameView:
     speed_factor: float | None = None
     protective_distance: float | None = None
     sensors: list = field(default_factory=list)
+    min_distance_now: float | None = None
+    min_distance_unseen_bound: float | None = None
+    data_age: dict = field(default_factory=dict)
+    T_world_base: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         owner = f"FrameView {self.frame}"
@@ -203,8 +210,16 @@ class FrameView:
             object.__setattr__(self, key, _points(owner, key, getattr(self, key)))
         for key in ("robot_point", "obstacle_point"):
             object.__setattr__(self, key, _point(owner, key, getattr(self, key)))
-        for key in ("min_distance", "min_distance_bound", "speed_factor", "protective_distance"):
+        for key in ("min_distance", "min_distance_bound", "speed_factor", "protective_distance", "min_distance_now",
+                    "min_distance_unseen_bound"):
             object.__setattr__(self, key, _number(owner, key, getattr(self, key)))
+        object.__setattr__(self, "data_age", {str(k): _number(owner, f"data_age[{k!r}]", v)
+                                              for k, v in dict(self.data_age).items()})
+        if self.T_world_base is not None:
+            T = np.asarray(self.T_world_base, np.float64)
+            if T.shape != (4, 4) or not np.isfinite(T).all():
+                raise CloserangeError(f"{owner}.T_world_base: expected a finite (4, 4) array or None")
+            object.__setattr__(self, "T_world_base", T)
         for sensor in self.sensors:
             if not isinstance(sensor, SensorView):
                 raise CloserangeError(f"{owner}.sensors: expected SensorView items, got {type(sensor).__name__}")

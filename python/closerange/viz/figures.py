@@ -328,8 +328,10 @@ def distance_plot(records: Sequence[Mapping], out_path: str | Path,
     """Minimum distance, its lower bound and the speed factor over time, as a PNG.
 
     records : dicts with keys stamp [s], min_distance [m], min_distance_bound [m],
-        speed_factor [0..1] (results.jsonl lines serve); None values become gaps; an optional
-        protective_distance [m] is drawn too. Time is shown from the first record's stamp.
+        speed_factor [0..1] (results.jsonl lines serve); None values become gaps; optional
+        protective_distance, min_distance_now and min_distance_unseen_bound [m] are drawn too, and
+        with data_age ({sensor: s}) a panel below shows each sensor's data age. Time is shown from
+        the first record's stamp.
     """
     from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
@@ -344,9 +346,15 @@ def distance_plot(records: Sequence[Mapping], out_path: str | Path,
     bound = _series(records, "min_distance_bound")
     speed = _series(records, "speed_factor")
     protective = _series(records, "protective_distance", required=False)
+    now = _series(records, "min_distance_now", required=False)
+    unseen = _series(records, "min_distance_unseen_bound", required=False)
+    ages: dict[str, np.ndarray] = {}
+    for index, record in enumerate(records):
+        for name, age in (record.get("data_age") or {}).items():
+            ages.setdefault(name, np.full(len(records), np.nan))[index] = np.nan if age is None else float(age)
 
     fig = Figure(figsize=(config.width_px / config.dpi, config.width_px / 2 / config.dpi), dpi=config.dpi)
-    ax = fig.add_axes((0.09, 0.14, 0.80, 0.76))
+    ax = fig.add_axes((0.09, 0.40, 0.80, 0.52) if ages else (0.09, 0.14, 0.80, 0.76))
     ax.plot(time, distance, color="#d98c00", linewidth=2.0, marker="o" if len(time) < 40 else None,
             markersize=3, label="minimum distance")
     ax.plot(time, bound, color="#7a4b00", linewidth=1.4, linestyle="--", label="lower bound")
@@ -356,7 +364,15 @@ def distance_plot(records: Sequence[Mapping], out_path: str | Path,
         ax.plot(time, protective, color="#b03030", linewidth=1.2, linestyle=":")
         handles.append(Line2D([], [], color="#b03030", linewidth=1.2, linestyle=":",
                               label="protective separation distance"))
-    ax.set_xlabel("time since first frame [s]")
+    if not np.isnan(now).all():
+        ax.plot(time, now, color="#2e8b3e", linewidth=1.4)
+        handles.append(Line2D([], [], color="#2e8b3e", linewidth=1.4, label="now: bound − data-age margin"))
+    if not np.isnan(unseen).all():
+        ax.plot(time, unseen, color="#8a4fbf", linewidth=1.2, linestyle="-.")
+        handles.append(Line2D([], [], color="#8a4fbf", linewidth=1.2, linestyle="-.",
+                              label="to unseen space (O ∪ unknown)"))
+    if not ages:
+        ax.set_xlabel("time since first frame [s]")
     ax.set_ylabel("distance [m]")
     finite = np.concatenate([distance[np.isfinite(distance)], bound[np.isfinite(bound)],
                              protective[np.isfinite(protective)]])
@@ -372,6 +388,16 @@ def distance_plot(records: Sequence[Mapping], out_path: str | Path,
     if len(time) > 1:
         ax.set_xlim(time[0], time[-1])
     ax.set_title("Minimum distance between robot and obstacle octree", fontsize=11)
+    if ages:
+        age_ax = fig.add_axes((0.09, 0.10, 0.80, 0.22), sharex=ax)
+        for k, (name, values) in enumerate(sorted(ages.items())):
+            age_ax.plot(time, 1000.0 * values, linewidth=1.0, color=f"C{k}", label=name)
+        age_ax.set_ylabel("data age [ms]", fontsize=8)
+        age_ax.set_xlabel("time since first frame [s]")
+        age_ax.tick_params(labelsize=7)
+        age_ax.grid(True, alpha=0.3)
+        age_ax.legend(loc="upper right", fontsize=6, ncol=min(4, len(ages)), framealpha=0.85)
+        ax.tick_params(labelbottom=False)
     out_path = Path(out_path)
     out_path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out_path)

@@ -11,7 +11,12 @@ Layout of the entity tree (all in the robot base frame B, z up):
   world/voxels/free             Boxes3D, translucent green, hidden in the default blueprint
   world/voxels/reachable        Boxes3D, translucent blue, hidden in the default blueprint
   world/min_distance            LineStrips3D, yellow (cleared while O(t) is empty)
-  scalars/distance/{min_distance, min_distance_bound, protective_distance}, scalars/speed_factor
+  scalars/distance/{min_distance, min_distance_bound, protective_distance, min_distance_now,
+                   min_distance_unseen_bound}, scalars/speed_factor, scalars/data_age/<sensor> [s]
+With the platform's odometry pose (FrameView.T_world_base), `world` is the odometry frame: each
+B entity (world/robot, world/sensors, world/points, world/voxels, world/min_distance) gets the
+Transform3D T_world_base per frame, so the platform drives through the world, and
+world/platform_path is the path of B's origin so far.
 Every frame is on the `frame` sequence and the `stamp` timeline (a timestamp when the stamps
 are wall-clock times after 1973, else a duration from 0). Log time is not recorded, so the
 same frames give the same file contents. The file carries a default blueprint: the 3D view
@@ -55,6 +60,10 @@ VOXEL_STYLE = {  # entity: (colour, fill mode)
     "reachable": ((70, 120, 255, 30), "transparentfillmajorwireframe"),
 }
 HIDDEN_BY_DEFAULT = ("world/voxels/free", "world/voxels/reachable")
+DISTANCE_SERIES = (("min_distance", (230, 160, 0)), ("min_distance_bound", (120, 75, 0)),
+                   ("protective_distance", (190, 50, 50)), ("min_distance_now", (46, 139, 62)),
+                   ("min_distance_unseen_bound", (138, 79, 191)))
+BASE_ENTITIES = ("world/robot", "world/sensors", "world/points", "world/voxels", "world/min_distance")
 
 
 def _entity(name: str) -> str:
@@ -126,12 +135,13 @@ def _blueprint():
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Spatial3DView(
-                name="close range (B)", origin="world",
+                name="close range (B, in the odometry frame when known)", origin="world",
                 overrides={path: rrb.EntityBehavior(visible=False) for path in HIDDEN_BY_DEFAULT},
             ),
             rrb.Vertical(
                 rrb.TimeSeriesView(name="distance [m]", origin="scalars/distance"),
                 rrb.TimeSeriesView(name="speed factor", origin="scalars/speed_factor"),
+                rrb.TimeSeriesView(name="data age [s]", origin="scalars/data_age"),
             ),
             column_shares=[3, 1],
         ),
@@ -166,8 +176,7 @@ def write_recording(frames: Sequence[FrameView], path: str | Path,
             for label, name in ((LABEL_NONE, "unlabelled"), (LABEL_OBSTACLE, "obstacle"),
                                 (LABEL_ROBOT, "robot"), (LABEL_FLOOR, "floor"))
         ]), static=True)
-        for name, colour in (("min_distance", (230, 160, 0)), ("min_distance_bound", (120, 75, 0)),
-                             ("protective_distance", (190, 50, 50))):
+        for name, colour in DISTANCE_SERIES:
             rec.log(f"scalars/distance/{name}", rr.SeriesLines(colors=[colour], names=[name.replace("_", " ")]),
                     static=True)
         rec.log("scalars/speed_factor", rr.SeriesLines(colors=[(40, 120, 180)], names=["speed factor"]), static=True)
@@ -176,12 +185,22 @@ def write_recording(frames: Sequence[FrameView], path: str | Path,
         sensor_poses: dict[str, np.ndarray] = {}
         sensor_shapes: dict[str, tuple] = {}
         line_shown = False
+        platform_path: list[np.ndarray] = []
         for frame in frames:
             rec.set_time("frame", sequence=frame.frame)
             if absolute:
                 rec.set_time("stamp", timestamp=frame.stamp)
             else:
                 rec.set_time("stamp", duration=frame.stamp)
+            if frame.T_world_base is not None:
+                T = frame.T_world_base
+                for entity in BASE_ENTITIES:
+                    rec.log(entity, rr.Transform3D(translation=T[:3, 3], mat3x3=T[:3, :3]))
+                if not platform_path or np.linalg.norm(platform_path[-1] - T[:3, 3]) > 1e-4:
+                    platform_path.append(T[:3, 3].copy())
+                    if len(platform_path) > 1:
+                        rec.log("world/platform_path", rr.LineStrips3D([np.array(platform_path)],
+                                                                      colors=[(90, 90, 90)], radii=[0.01]))
             _log_robot(rec, frame, references, config)
             _log_sensors(rec, frame, sensor_poses, sensor_shapes, config)
             half = frame.resolution / 2
@@ -199,10 +218,13 @@ def write_recording(frames: Sequence[FrameView], path: str | Path,
             elif line_shown:
                 rec.log("world/min_distance", rr.Clear(recursive=False))
                 line_shown = False
-            for name in ("min_distance", "min_distance_bound", "protective_distance"):
+            for name, _ in DISTANCE_SERIES:
                 value = getattr(frame, name)
                 if value is not None:
                     rec.log(f"scalars/distance/{name}", rr.Scalars(value))
+            for name, age in frame.data_age.items():
+                if age is not None:
+                    rec.log(f"scalars/data_age/{_entity(name)}", rr.Scalars(age))
             if frame.speed_factor is not None:
                 rec.log("scalars/speed_factor", rr.Scalars(frame.speed_factor))
         rec.flush()
