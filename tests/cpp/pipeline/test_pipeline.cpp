@@ -249,3 +249,94 @@ TEST(Pipeline, NewIntrinsicsBetweenFramesClassifyAsAFreshPipelineWithThem) {
 
 }  // namespace
 }  // namespace closerange
+
+namespace closerange {
+namespace {
+
+//! The camera_config camera moved to the front of the platform, looking along +x away from the robot.
+PipelineConfig front_camera_config(const Isometry3& T_moved = Isometry3::Identity()) {
+  PipelineConfig config = camera_config();
+  Isometry3 T = config.sensors[0].T_frame_sensor;
+  T.translation() = Vec3(0.7, 0.0, 1.0);
+  config.sensors[0].T_frame_sensor = T_moved * T;
+  config.sensors[0].timeout = 1.0;
+  return config;
+}
+
+sensor::RangeImage wall_with_bump(const sensor::SensorModel& model) {
+  sensor::RangeImage image = flat_image(model, 1.5f);
+  for (int v = 40; v < 80; ++v)
+    for (int u = 60; u < 100; ++u) image.value[static_cast<std::size_t>(v) * image.width + u] = 1.0f;
+  return image;
+}
+
+TEST(Pipeline, FrameMovedByOdometryEqualsTheSensorMountedWhereItIsNow) {
+  // SPEC §1.10: the frame captured in B(t_i), placed in B(t) by T_B(t)←B(t_i), gives the sets of a
+  // camera mounted at T_B(t)←B(t_i)·mount that took the same image; kept sets are reused only for
+  // the transform they were classified with.
+  Pipeline moving(front_camera_config());
+  const auto n = static_cast<Eigen::Index>(moving.robot().joint_names().size());
+  const Eigen::VectorXd q = Eigen::VectorXd::Zero(n);
+  const sensor::RangeImage image = wall_with_bump(moving.config().sensors[0].model);
+  moving.set_sensor_frame(0, 0.0, image, q);
+  std::vector<Isometry3> transforms(4, Isometry3::Identity());
+  transforms[1] = Eigen::Translation3d(-0.12, 0.05, 0.0) * Eigen::AngleAxisd(0.1, Vec3::UnitZ());
+  transforms[2] = transforms[1];
+  transforms[3] = Eigen::Translation3d(-0.3, -0.1, 0.0) * Eigen::AngleAxisd(-0.25, Vec3::UnitZ());
+  for (std::size_t k = 0; k < transforms.size(); ++k) {
+    FrameMotion motion;
+    motion.sensors = {SensorMotion{transforms[k], 0.0}};
+    const double stamp = 0.01 * static_cast<double>(k + 1);
+    const FrameResult got = moving.update(stamp, q, Eigen::VectorXd::Zero(n), motion);
+    Pipeline reference(front_camera_config(transforms[k]));
+    reference.set_sensor_frame(0, 0.0, image, q);
+    const FrameResult want = reference.update(stamp, q, Eigen::VectorXd::Zero(n));
+    EXPECT_EQ(got.fusion.obstacle, want.fusion.obstacle) << "transform " << k;
+    EXPECT_EQ(got.fusion.measured, want.fusion.measured) << "transform " << k;
+    EXPECT_EQ(got.fusion.free, want.fusion.free) << "transform " << k;
+    EXPECT_GT(got.fusion.measured_voxels, 0u);
+    EXPECT_TRUE(got.sensors[0].T_base_sensor.isApprox(want.sensors[0].T_base_sensor, 1e-12));
+    ASSERT_TRUE(got.distance.min_distance_bound && want.distance.min_distance_bound);
+    EXPECT_NEAR(*got.distance.min_distance_bound, *want.distance.min_distance_bound, 1e-12);
+    // with odometry: m = human_speed · a (no platform term), the unseen bound ≤ the bound
+    EXPECT_NEAR(got.age_margin, 1.6 * stamp, 1e-12);
+    EXPECT_NEAR(*got.min_distance_now, std::max(0.0, *got.distance.min_distance_bound - 1.6 * stamp), 1e-12);
+    ASSERT_TRUE(got.min_distance_unseen_bound);
+    EXPECT_LE(*got.min_distance_unseen_bound, *got.distance.min_distance_bound);
+  }
+}
+
+TEST(Pipeline, DataAgeMarginsAndJointStateAge) {
+  Pipeline pipeline(front_camera_config());
+  const auto n = static_cast<Eigen::Index>(pipeline.robot().joint_names().size());
+  const Eigen::VectorXd q = Eigen::VectorXd::Zero(n);
+  pipeline.set_sensor_frame(0, 0.0, wall_with_bump(pipeline.config().sensors[0].model), q);
+  // Without odometry, with a platform: (human_speed + hypot(vx, vy) + ψ̇·ρ) · a, ρ = hypot(2.5, 2.5).
+  const FrameResult r = pipeline.update(0.05, q, Eigen::VectorXd::Zero(n));
+  const double margin = (1.6 + std::hypot(1.0, 1.0) + 1.5 * std::hypot(2.5, 2.5)) * 0.05;
+  EXPECT_NEAR(r.age_margin, margin, 1e-12);
+  ASSERT_TRUE(r.sensors[0].age);
+  EXPECT_NEAR(*r.sensors[0].age, 0.05, 1e-12);
+  ASSERT_TRUE(r.distance.min_distance_bound && r.min_distance_now);
+  EXPECT_NEAR(*r.min_distance_now, std::max(0.0, *r.distance.min_distance_bound - margin), 1e-12);
+  EXPECT_FALSE(r.joint_state_stale);
+  // A joint state older than the timeout stops the robot, whatever the distance.
+  FrameMotion old;
+  old.joint_state_age = 0.11;
+  const FrameResult stale = pipeline.update(0.06, q, Eigen::VectorXd::Zero(n), old);
+  EXPECT_TRUE(stale.joint_state_stale);
+  EXPECT_EQ(stale.separation.speed_factor, 0.0);
+  // Bad motion input names what is wrong.
+  FrameMotion two;
+  two.sensors.resize(2);
+  EXPECT_THROW(pipeline.update(0.07, q, Eigen::VectorXd::Zero(n), two), std::invalid_argument);
+  FrameMotion negative;
+  negative.sensors = {SensorMotion{Isometry3::Identity(), -1.0}};
+  EXPECT_THROW(pipeline.update(0.07, q, Eigen::VectorXd::Zero(n), negative), std::invalid_argument);
+  FrameMotion nan_age;
+  nan_age.joint_state_age = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(pipeline.update(0.07, q, Eigen::VectorXd::Zero(n), nan_age), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace closerange
