@@ -618,3 +618,96 @@ def _progress(total: int, enabled: bool):
     from tqdm import tqdm
 
     return tqdm(total=total, unit="step", desc="bench", file=sys.stderr, leave=False)
+
+
+# ---------------------------------------------------------------- soak
+
+#: The soak's stream: this many seconds of the default scene from STREAM_START, looped [s].
+SOAK_STREAM_SECONDS = 2.0
+#: Frames (after the first minute) over which the soak's RSS growth is stated.
+SOAK_GROWTH_FRAMES = 10_000
+
+
+def _rss_mb() -> float:
+    """Resident memory of this process now [MB] (VmRSS of /proc/self/status)."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024.0
+    raise CloserangeError("bench --soak: /proc/self/status has no VmRSS")
+
+
+def _soak_minute(minute: int, frames_ms: list[float], rss_mb: float, frames_total: int) -> dict:
+    ordered = np.sort(np.asarray(frames_ms, float))
+    return {"minute": minute, "frames": len(ordered), "frames_total": frames_total, "rss_mb": round(rss_mb, 2),
+            "p50_ms": round(float(np.percentile(ordered, 50)), 3),
+            "p99_ms": round(float(np.percentile(ordered, 99)), 3), "max_ms": round(float(ordered[-1]), 3)}
+
+
+def run_soak(minutes: float, resolution: float = RESOLUTIONS[0], stream_seconds: float = SOAK_STREAM_SECONDS,
+             print_line=print, minute_s: float = 60.0) -> dict:
+    """`closerange bench --soak MINUTES`: the default scene's stream (`simulate_stream`, rendered
+    once) fused over and over for `minutes` of wall time at the fastest rate — each pass shifted
+    in time by the stream's length so stamps keep increasing — through one `Monitor` (one
+    thread). Every `minute_s` of wall time: RSS and the p50 / p99 / max of the per-frame wall
+    time (messages handed over + `update`) of that minute, printed as a line. Returns the minutes
+    and the RSS growth per SOAK_GROWTH_FRAMES frames after the first minute (the warm-up)."""
+    from closerange.monitor import Monitor
+
+    if not minutes > 0:
+        raise CloserangeError("bench --soak: MINUTES must be > 0")
+    steps = simulate_stream(stream_seconds)
+    from closerange.sim import Simulator, default_scene_path, load_scene
+
+    joint_names = list(Simulator(load_scene(default_scene_path())).joint_names)
+    setup = setup_at(resolution)
+    data = [(step, messages(setup, step.ranges)) for step in steps]
+    period = round(steps[-1].stamp - steps[0].stamp + 1.0 / JOINT_RATE, 9)
+    monitor = Monitor(setup, threads=1)
+    print_line(f"soak: default scene, {len(steps)} stamps ({stream_seconds:g} s) looped, {resolution:g} m, "
+               f"one thread, {minutes:g} min; RSS at start {_rss_mb():.1f} MB")
+    rows: list[dict] = []
+    frame_ms: list[float] = []
+    frames = stale = 0
+    started = time.perf_counter()
+    minute_end = started + minute_s
+    end = started + minutes * minute_s
+    loop = 0
+    while True:
+        shift = loop * period
+        for step, message in data:
+            t = round(step.stamp + shift, 9)
+            t0 = time.perf_counter()
+            if step.q is not None:
+                monitor.add_joint_state(t, joint_names, step.q)
+            for name, msg in message.items():
+                monitor.add_sensor_data(name, t, msg)
+            result = monitor.update(t)
+            now = time.perf_counter()
+            frame_ms.append((now - t0) * 1e3)
+            frames += 1
+            stale += bool(result.raw.stale_sensors)
+            if now >= minute_end:
+                row = _soak_minute(len(rows) + 1, frame_ms, _rss_mb(), frames)
+                row["stale_frames"], stale = stale, 0
+                rows.append(row)
+                print_line(f"minute {row['minute']:3d}: {row['frames']:6d} frames ({frames} in all), RSS "
+                           f"{row['rss_mb']:.1f} MB, frame p50 {row['p50_ms']:.2f} / p99 {row['p99_ms']:.2f} / "
+                           f"max {row['max_ms']:.2f} ms, {row['stale_frames']} with a stale sensor")
+                frame_ms = []
+                minute_end += minute_s
+                if now >= end - 1e-9:
+                    return _soak_report(rows, resolution, len(steps), print_line)
+        loop += 1
+
+
+def _soak_report(rows: list[dict], resolution: float, stamps: int, print_line) -> dict:
+    """RSS growth per SOAK_GROWTH_FRAMES frames from the end of minute 1 to the end (None with one minute)."""
+    growth = None
+    if len(rows) > 1 and rows[-1]["frames_total"] > rows[0]["frames_total"]:
+        growth = ((rows[-1]["rss_mb"] - rows[0]["rss_mb"]) * SOAK_GROWTH_FRAMES
+                  / (rows[-1]["frames_total"] - rows[0]["frames_total"]))
+        print_line(f"soak: RSS {rows[0]['rss_mb']:.1f} MB after minute 1, {rows[-1]['rss_mb']:.1f} MB at the end: "
+                   f"{growth:+.3f} MB per {SOAK_GROWTH_FRAMES} frames; frame p50 {rows[1]['p50_ms']:.2f} ms in "
+                   f"minute 2, {rows[-1]['p50_ms']:.2f} ms in the last")
+    return {"machine": machine(), "resolution": resolution, "stream_stamps": stamps, "minutes": rows,
+            "rss_growth_mb_per_10k_frames": None if growth is None else round(growth, 4)}

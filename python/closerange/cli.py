@@ -60,6 +60,14 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         if not r > 0:
             raise CloserangeError(f"--only: resolution must be > 0 m (got {r:g})")
     budget = args.budget if args.budget is not None else bench.DEFAULT_BUDGET
+    if args.soak is not None:
+        report = bench.run_soak(args.soak, resolution=resolutions[0], print_line=lambda line: print(line, flush=True))
+        if args.json:
+            try:
+                Path(args.json).write_text(json.dumps(report, indent=2) + "\n")
+            except OSError as err:
+                raise CloserangeError(f"--json {args.json}: {err.strerror}") from None
+        return 0
     if args.internal_run:  # one resolution in a fresh process, for run_bench
         print(json.dumps(bench.internal_run(Path(args.internal_run), resolutions[0], not args.no_traversal, budget)))
         return 0
@@ -112,6 +120,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--budget", type=float, metavar="S",
                        help="wall time per resolution after which no further frame is started (default 40 s)")
     bench.add_argument("--progress", action="store_true", help="progress bar even when stderr is not a terminal")
+    bench.add_argument("--soak", type=float, metavar="MINUTES",
+                       help="fuse the default stream looped for MINUTES; RSS and frame p50/p99/max every minute")
     bench.add_argument("--internal-run", metavar="FRAMES.npz", help=argparse.SUPPRESS)
     bench.set_defaults(func=_cmd_bench)
     return parser
