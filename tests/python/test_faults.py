@@ -1,0 +1,258 @@
+"""Faults planted in small simulated bags, run through `closerange run` (the CLI and its library
+function `closerange.run.run`, which drives `closerange.monitor.Monitor`), each with its safe
+outcome asserted on the frames' contents — the masks of every fused frame, results.jsonl and the
+octrees on disk — not only on the exit status.
+
+The scene is test_run's: the built-in robot, a 64×48 depth camera seeing a flat wall at 2 m, a
+laser scanner and a lidar seeing 2 m everywhere, joint states at every frame (period 0.1 s,
+sensor timeouts 0.25 s). A "reference" run is the same bag without the fault; where the fault
+should make a sensor count for nothing, the reference is the bag in which that sensor sent only
+one frame at the start (stale for the rest)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bagtools import bag_path, cut_copy, raw_point_cloud, storage_file
+from closerange import _core, bags
+from closerange.bags import BagWriter
+from closerange.errors import CloserangeError
+from closerange.setup import default_setup_path, load_setup
+from test_run import (BEAMS, CAMERA, CAMERA_INFO, HEIGHT, JOINT_TOPIC, JOINTS, LASER, LIDAR, POSE, SETUP, WIDTH,
+                      assert_one_line_error, closerange_run, laser_message, lidar_points, raw_image, read_results,
+                      stamp_of, warnings_of)
+
+TIMEOUT = 0.25  # s, every sensor's in test_run's setup
+FX = (WIDTH / 2) / math.tan(math.radians(57.0) / 2)
+FY = (HEIGHT / 2) / math.tan(math.radians(43.0) / 2)
+
+
+# ---------------------------------------------------------------------------------------------
+# Bags with a fault planted
+
+
+def normal_joints(bag, k, t):
+    bag.write_joint_state(JOINT_TOPIC, t, JOINTS, POSE + 0.02 * k)
+
+
+def normal_info(bag, k, t):
+    bag.write_camera_info(CAMERA_INFO, t, WIDTH, HEIGHT, FX, FY, (WIDTH - 1) / 2, (HEIGHT - 1) / 2, "cam")
+
+
+def normal_camera(bag, k, t):
+    bag.write_depth_image(CAMERA, t, np.full((HEIGHT, WIDTH), 2.0, np.float32), "cam")
+
+
+def normal_laser(bag, k, t):
+    bag.write(LASER, bags.LASER_SCAN, t, laser_message(bag, t, np.full(BEAMS, 2.0)))
+
+
+def normal_lidar(bag, k, t):
+    bag.write_point_cloud(LIDAR, t, lidar_points(), "lidar")
+
+
+def only_first(write):
+    """The message of frame 0 only (the sensor is stale from TIMEOUT on)."""
+    def plan(bag, k, t):
+        if k == 0:
+            write(bag, k, t)
+    return plan
+
+
+def write_bag(path: Path, frames: int, *, joints=normal_joints, info=normal_info, camera=normal_camera,
+              laser=normal_laser, lidar=normal_lidar, storage: str = "mcap") -> Path:
+    """Per frame k at stamp 1 + 0.1·k, in this order: joint state, camera info, depth image, scan,
+    cloud — each written by its plan ``(bag, k, stamp)``, which may write nothing, something else or more."""
+    with BagWriter(path, storage) as bag:
+        for k in range(frames):
+            t = stamp_of(k)
+            for plan in (joints, info, camera, laser, lidar):
+                plan(bag, k, t)
+    return path
+
+
+class Frames:
+    """Every fused frame of a run of `closerange.run.run`: its record and its masks."""
+
+    def __init__(self, setup: Path, bag: Path, out: Path):
+        self.records: list[dict] = []
+        self.masks: list[dict[str, np.ndarray]] = []
+        self.warnings: list[str] = []
+        self.lattice = None
+
+        def on_frame(number, result):
+            self.lattice = result._pipeline.lattice
+            self.records.append(result.record())
+            self.masks.append({"obstacle": result.obstacle_mask(), "free": result.free_mask(),
+                               "reachable": result.reachable_mask(), "measured": result.measured_mask()})
+
+        from closerange.run import run
+
+        self.summary = run(setup, bag, out, progress=False, warn=self.warnings.append, threads=1,
+                           on_frame=on_frame)
+        self.out = out
+
+    def stamps(self) -> list[float]:
+        return [r["stamp"] for r in self.records]
+
+    def stale(self, k: int) -> list[str]:
+        return self.records[k]["stale_sensors"]
+
+    def free(self, k: int) -> np.ndarray:
+        return self.masks[k]["free"]
+
+
+def run_frames(tmp_path: Path, setup: Path, name: str, frames: int, **plans) -> Frames:
+    bag = write_bag(bag_path(tmp_path, "mcap", name), frames, **plans)
+    return Frames(setup, bag, tmp_path / f"out_{name}")
+
+
+def assert_same_frame(a: Frames, i: int, b: Frames, j: int) -> None:
+    for key in ("obstacle", "free", "reachable", "measured"):
+        np.testing.assert_array_equal(a.masks[i][key], b.masks[j][key], err_msg=key)
+
+
+def assert_on_disk(frames: Frames) -> None:
+    """results.jsonl and the octrees hold what the run's frames held."""
+    records = read_results(frames.out)
+    assert len(records) == len(frames.masks)
+    for k, (record, masks) in enumerate(zip(records, frames.masks)):
+        assert record["free_voxels"] == int(masks["free"].sum())
+        assert record["obstacle_voxels"] == int(masks["obstacle"].sum())
+        assert record["stale_sensors"] == frames.records[k]["stale_sensors"]
+        occupied, free = _core.read_bt(frames.out / "octrees" / f"{k:06d}.bt", frames.lattice)
+        np.testing.assert_array_equal(occupied, masks["obstacle"])
+        np.testing.assert_array_equal(free, masks["free"])
+
+
+def write_setup(path: Path, **replace: str) -> Path:
+    """test_run's setup (every ``old=new`` of ``replace`` applied to its text) at ``path``."""
+    urdf = default_setup_path().parent / "robots" / "omni_lwr.urdf"
+    text = SETUP.format(urdf=urdf, width=WIDTH, height=HEIGHT, camera=CAMERA, laser=LASER, lidar=LIDAR,
+                        joints=JOINT_TOPIC)
+    for old, new in replace.values():
+        assert old in text, old
+        text = text.replace(old, new)
+    path.write_text(text)
+    return path
+
+
+@pytest.fixture(scope="module")
+def setup_file(tmp_path_factory) -> Path:
+    return write_setup(tmp_path_factory.mktemp("setup") / "setup.yaml")
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory, setup_file):
+    """The clean run of 14 frames, and the one whose camera sent only frame 0."""
+    tmp_path = tmp_path_factory.mktemp("reference")
+    clean = run_frames(tmp_path, setup_file, "clean", 14)
+    no_camera = run_frames(tmp_path, setup_file, "no_camera", 14, camera=only_first(normal_camera))
+    assert clean.warnings == [] and no_camera.warnings == []
+    for k in range(14):
+        assert clean.stale(k) == []
+        assert no_camera.stale(k) == (["cam"] if stamp_of(k) - stamp_of(0) > TIMEOUT + 1e-9 else [])
+    # the camera certifies free space the other sensors do not: its loss is visible
+    for k in range(3, 14):
+        assert (clean.free(k) & ~no_camera.free(k)).any()
+        assert not (no_camera.free(k) & ~clean.free(k)).any()
+    return clean, no_camera
+
+
+# ---------------------------------------------------------------------------------------------
+# A sensor stops and resumes
+
+
+def test_sensor_that_stops_loses_its_free_space_and_counts_again_when_it_resumes(tmp_path, setup_file, reference):
+    clean, no_camera = reference
+
+    def camera(bag, k, t):  # frames 0..3, silent 4..9, again from 10
+        if k <= 3 or k >= 10:
+            normal_camera(bag, k, t)
+
+    faulty = run_frames(tmp_path, setup_file, "gap", 14, camera=camera)
+    assert faulty.warnings == []
+    for k in range(14):
+        age = stamp_of(k) - stamp_of(3) if 4 <= k <= 9 else 0.0
+        stale = age > TIMEOUT + 1e-9
+        assert faulty.stale(k) == (["cam"] if stale else [])
+        if stale:  # its free space is gone: exactly what the other sensors certify, never more
+            np.testing.assert_array_equal(faulty.free(k), no_camera.free(k))
+            assert not (faulty.free(k) & ~clean.free(k)).any()
+        elif k >= 10:  # it counts again, exactly as if it had never stopped
+            assert_same_frame(faulty, k, clean, k)
+    assert faulty.summary["stale_frames"] == {"cam": sum(1 for k in range(4, 10) if stamp_of(k) - stamp_of(3) > TIMEOUT + 1e-9)}
+    assert_on_disk(faulty)
+
+
+def test_laser_that_stops_loses_its_free_space(tmp_path, setup_file, reference):
+    clean, _ = reference
+    faulty = run_frames(tmp_path, setup_file, "laser_gap", 8, laser=lambda bag, k, t: k <= 1 and normal_laser(bag, k, t))
+    no_laser = run_frames(tmp_path, setup_file, "no_laser", 8, laser=only_first(normal_laser))
+    for k in range(5, 8):
+        assert faulty.stale(k) == ["laser"]
+        np.testing.assert_array_equal(faulty.free(k), no_laser.free(k))
+        assert not (faulty.free(k) & ~clean.free(k)).any()
+    assert_on_disk(faulty)
+
+
+# ---------------------------------------------------------------------------------------------
+# NaN and inf floods, all-zero images: no return
+
+
+def test_invalid_depth_images_certify_nothing(tmp_path, setup_file, reference):
+    """All-NaN, all-inf, all-zero and all-negative depth images are no returns: under the camera's
+    `invalid: unknown` they add no obstacle and no free space: the frame is the one in which the
+    camera is stale (a stale sensor contributes no sets at all)."""
+    clean, no_camera = reference
+    fills = {4: np.nan, 5: np.inf, 6: 0.0, 7: -np.inf, 8: -1.0, 9: np.nan, 10: np.nan}
+
+    def camera(bag, k, t):
+        if k in fills:
+            bag.write_depth_image(CAMERA, t, np.full((HEIGHT, WIDTH), fills[k], np.float32), "cam")
+        elif k == 11:
+            bag.write_depth_image(CAMERA, t, np.zeros((HEIGHT, WIDTH), np.uint16), "cam")  # 16UC1 zeros
+        else:
+            normal_camera(bag, k, t)
+
+    faulty = run_frames(tmp_path, setup_file, "nan", 14, camera=camera)
+    assert faulty.warnings == []
+    for k in range(4, 12):
+        assert faulty.stale(k) == []
+        np.testing.assert_array_equal(faulty.free(k), no_camera.free(k))
+        np.testing.assert_array_equal(faulty.masks[k]["obstacle"], no_camera.masks[k]["obstacle"])
+    assert_same_frame(faulty, 12, clean, 12)
+    assert_on_disk(faulty)
+
+
+def test_nan_and_inf_scans_and_clouds_follow_the_invalid_policy(tmp_path, setup_file, reference):
+    """A laser scan and a lidar cloud full of NaN / inf: no return, `invalid: free` — never an
+    obstacle, and the frame fuses."""
+    clean, _ = reference
+
+    def laser(bag, k, t):
+        value = {3: np.nan, 4: np.inf, 5: -np.inf}.get(k)
+        if value is None:
+            normal_laser(bag, k, t)
+        else:
+            bag.write(LASER, bags.LASER_SCAN, t, laser_message(bag, t, np.full(BEAMS, value)))
+
+    def lidar(bag, k, t):
+        if k in (3, 4):
+            points = lidar_points()
+            points[:] = np.nan if k == 3 else np.inf
+            bag.write_point_cloud(LIDAR, t, points, "lidar")
+        else:
+            normal_lidar(bag, k, t)
+
+    faulty = run_frames(tmp_path, setup_file, "nan_scan", 7, laser=laser, lidar=lidar)
+    assert faulty.warnings == []
+    for k in range(7):
+        assert faulty.stale(k) == []
+        assert faulty.records[k]["reachable_voxels"] > 0
+    assert_same_frame(faulty, 6, clean, 6)
