@@ -256,3 +256,138 @@ def test_nan_and_inf_scans_and_clouds_follow_the_invalid_policy(tmp_path, setup_
         assert faulty.stale(k) == []
         assert faulty.records[k]["reachable_voxels"] > 0
     assert_same_frame(faulty, 6, clean, 6)
+
+
+# ---------------------------------------------------------------------------------------------
+# Images of another size or encoding, a CameraInfo that changes mid-run
+
+
+def test_images_of_another_size_from_mid_run_are_skipped_and_the_camera_goes_stale(tmp_path, setup_file, reference):
+    """From frame 4 on every image is half the size: each is a warning and skipped; the camera's
+    last good frame counts until its timeout, then the camera is stale and certifies nothing."""
+    clean, no_camera = reference
+
+    def camera(bag, k, t):
+        if k < 4:
+            normal_camera(bag, k, t)
+        else:
+            bag.write_depth_image(CAMERA, t, np.full((HEIGHT // 2, WIDTH // 2), 2.0, np.float32), "cam")
+
+    faulty = run_frames(tmp_path, setup_file, "size", 8, camera=camera)
+    assert len(faulty.warnings) == 4 and all(CAMERA in w and "32x24" in w for w in faulty.warnings)
+    assert faulty.summary["skipped_messages"] == 4
+    for k in range(8):
+        stale = stamp_of(k) - stamp_of(3) > TIMEOUT + 1e-9
+        assert faulty.stale(k) == (["cam"] if stale else [])
+        if stale:
+            np.testing.assert_array_equal(faulty.free(k), no_camera.free(k))
+        if k < 4:
+            assert_same_frame(faulty, k, clean, k)
+
+
+def test_encoding_that_changes_mid_run_to_16UC1_means_the_same(tmp_path, setup_file, reference):
+    clean, _ = reference
+
+    def camera(bag, k, t):
+        if k < 3:
+            normal_camera(bag, k, t)
+        else:  # REP 118: millimetres
+            bag.write_depth_image(CAMERA, t, np.full((HEIGHT, WIDTH), 2000, np.uint16), "cam")
+
+    faulty = run_frames(tmp_path, setup_file, "encoding", 6, camera=camera)
+    assert faulty.warnings == []
+    for k in range(6):
+        assert_same_frame(faulty, k, clean, k)
+
+
+def test_camera_info_that_changes_mid_run_is_used_from_then_on(tmp_path, setup_file, reference):
+    """From frame 3 the CameraInfo gives other intrinsics: one warning naming the camera and the
+    values; the frames before are the clean run's, the frames after those of a setup that has
+    those intrinsics."""
+    clean, _ = reference
+    intrinsics = (40.0, 41.0, 30.0, 22.0)
+
+    def info(bag, k, t):
+        if k < 3:
+            normal_info(bag, k, t)
+        else:
+            bag.write_camera_info(CAMERA_INFO, t, WIDTH, HEIGHT, *intrinsics, "cam")
+
+    faulty = run_frames(tmp_path, setup_file, "info", 6, info=info)
+    assert len(faulty.warnings) == 1 and "cam" in faulty.warnings[0] and "40.000" in faulty.warnings[0]
+    other = write_setup(tmp_path / "intrinsics.yaml", fov=(
+        "fov: {horizontal: 57.0, vertical: 43.0}",
+        "intrinsics: {fx: %r, fy: %r, cx: %r, cy: %r}" % intrinsics))
+    calibrated = run_frames(tmp_path, other, "calibrated", 6, info=lambda bag, k, t: None)
+    for k in range(3):
+        assert_same_frame(faulty, k, clean, k)
+    for k in range(3, 6):
+        assert_same_frame(faulty, k, calibrated, k)
+    assert (faulty.free(5) != clean.free(5)).any()  # the change is visible
+
+
+# ---------------------------------------------------------------------------------------------
+# Lidar clouds with missing or permuted fields
+
+
+def cloud_bytes(points: np.ndarray, layout: list[tuple[str, int, int]], point_step: int) -> bytes:
+    """``points`` (N, 3) packed as fields (name, offset, datatype 7 float32 / 8 float64) of point_step bytes."""
+    data = np.zeros((len(points), point_step), np.uint8)
+    for name, offset, datatype in layout:
+        dtype = "<f4" if datatype == 7 else "<f8"
+        column = points[:, "xyz".index(name)] if name in "xyz" else np.full(len(points), 7.0)
+        size = np.dtype(dtype).itemsize
+        data[:, offset:offset + size] = np.ascontiguousarray(column.astype(dtype)).view(np.uint8).reshape(-1, size)
+    return data.tobytes()
+
+
+def test_cloud_fields_in_another_order_or_type_mean_the_same(tmp_path, setup_file, reference):
+    """Fields permuted (z, intensity, x, y), float64, with padding, organised as 3 rows: the same
+    points, the same frames."""
+    clean, _ = reference
+    points = lidar_points()
+    layouts = {
+        1: ([("z", 0, 7), ("intensity", 4, 7), ("x", 8, 7), ("y", 12, 7)], 16, 1),
+        2: ([("y", 0, 8), ("x", 8, 8), ("z", 16, 8)], 32, 1),
+        3: ([("x", 4, 7), ("y", 12, 7), ("z", 20, 7)], 24, 3),
+    }
+
+    def lidar(bag, k, t):
+        if k not in layouts:
+            return normal_lidar(bag, k, t)
+        layout, step, rows = layouts[k]
+        width = len(points) // rows
+        bag.write(LIDAR, bags.POINT_CLOUD, t, raw_point_cloud(
+            bag, t, width=width, height=rows, fields=layout, point_step=step, row_step=step * width,
+            data=cloud_bytes(points, layout, step)))
+
+    faulty = run_frames(tmp_path, setup_file, "fields", 5, lidar=lidar)
+    assert faulty.warnings == []
+    for k in range(5):
+        assert_same_frame(faulty, k, clean, k)
+
+
+@pytest.mark.parametrize("fields", [[("x", 0, 7), ("y", 4, 7)], [("y", 0, 7), ("z", 4, 7)],
+                                    [("x", 0, 7), ("y", 4, 7), ("z", 8, 2)], [("x", 0, 7), ("y", 4, 7), ("z", 12, 7)]],
+                         ids=["no_z", "no_x", "z_uint8", "z_outside_the_point"])
+def test_cloud_with_missing_or_unusable_fields_is_skipped(tmp_path, setup_file, reference, fields):
+    """From frame 2 on every cloud lacks a field or has one it cannot read: a warning each, the
+    lidar goes stale after its timeout — never points made up from other bytes."""
+    clean, _ = reference
+
+    def lidar(bag, k, t):
+        if k < 2:
+            return normal_lidar(bag, k, t)
+        bag.write(LIDAR, bags.POINT_CLOUD, t, raw_point_cloud(
+            bag, t, width=len(lidar_points()), height=1, fields=fields, point_step=12, row_step=12 * len(lidar_points()),
+            data=bytes(12 * len(lidar_points()))))
+
+    faulty = run_frames(tmp_path, setup_file, "bad_fields", 6, lidar=lidar)
+    assert len(faulty.warnings) == 4 and all(LIDAR in w and "skipped" in w for w in faulty.warnings)
+    for k in range(6):
+        stale = stamp_of(k) - stamp_of(1) > TIMEOUT + 1e-9
+        assert faulty.stale(k) == (["lidar"] if stale else [])
+        if k < 2:
+            assert_same_frame(faulty, k, clean, k)
+        if stale:
+            assert not (faulty.free(k) & ~clean.free(k)).any()
