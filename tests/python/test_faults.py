@@ -25,9 +25,15 @@ from closerange.errors import CloserangeError
 from closerange.setup import default_setup_path, load_setup
 from test_run import (BEAMS, CAMERA, CAMERA_INFO, HEIGHT, JOINT_TOPIC, JOINTS, LASER, LIDAR, POSE, SETUP, WIDTH,
                       assert_one_line_error, closerange_run, laser_message, lidar_points, raw_image, read_results,
-                      stamp_of, warnings_of)
+                      warnings_of)
 
 TIMEOUT = 0.25  # s, every sensor's in test_run's setup
+HOUR = 3600.0
+START = 3 * HOUR  # s, the first frame's stamp (so that a stamp can go back by hours)
+
+
+def stamp_of(k: int) -> float:
+    return START + 0.1 * k
 FX = (WIDTH / 2) / math.tan(math.radians(57.0) / 2)
 FY = (HEIGHT / 2) / math.tan(math.radians(43.0) / 2)
 
@@ -66,7 +72,7 @@ def only_first(write):
 
 def write_bag(path: Path, frames: int, *, joints=normal_joints, info=normal_info, camera=normal_camera,
               laser=normal_laser, lidar=normal_lidar, storage: str = "mcap") -> Path:
-    """Per frame k at stamp 1 + 0.1·k, in this order: joint state, camera info, depth image, scan,
+    """Per frame k at stamp START + 0.1·k, in this order: joint state, camera info, depth image, scan,
     cloud — each written by its plan ``(bag, k, stamp)``, which may write nothing, something else or more."""
     with BagWriter(path, storage) as bag:
         for k in range(frames):
@@ -391,3 +397,106 @@ def test_cloud_with_missing_or_unusable_fields_is_skipped(tmp_path, setup_file, 
             assert_same_frame(faulty, k, clean, k)
         if stale:
             assert not (faulty.free(k) & ~clean.free(k)).any()
+
+
+# ---------------------------------------------------------------------------------------------
+# Stamps: backwards or forwards by hours, shared, out of order
+
+
+def logged_at(bag, log_time: float, write) -> None:
+    """Runs ``write(bag)`` with every message's log time (the bag's order) set to ``log_time``,
+    whatever its header stamp."""
+    original = bag.write
+    bag.write = lambda topic, msgtype, stamp, msg: original(topic, msgtype, log_time, msg)
+    try:
+        write(bag)
+    finally:
+        del bag.write
+
+
+def test_messages_stamped_hours_back_are_skipped(tmp_path, setup_file, reference):
+    clean, _ = reference
+
+    def laser(bag, k, t):
+        normal_laser(bag, k, t)
+        if k == 2:  # a scan recorded now but stamped an hour ago
+            logged_at(bag, t, lambda b: b.write(LASER, bags.LASER_SCAN, t, laser_message(b, t - HOUR, np.full(BEAMS, 0.3))))
+
+    def joints(bag, k, t):
+        normal_joints(bag, k, t)
+        if k == 3:  # a joint state an hour old, far from the pose
+            logged_at(bag, t, lambda b: b.write_joint_state(JOINT_TOPIC, t - HOUR, JOINTS, POSE + 1.0))
+
+    faulty = run_frames(tmp_path, setup_file, "back", 6, laser=laser, joints=joints)
+    assert len(faulty.warnings) == 2 and all("earlier" in w for w in faulty.warnings), faulty.warnings
+    assert faulty.summary["skipped_messages"] == 2
+    assert faulty.stamps() == pytest.approx([stamp_of(k) for k in range(6)])
+    for k in range(6):
+        assert_same_frame(faulty, k, clean, k)
+
+
+def test_a_stamp_hours_ahead_fuses_one_frame_in_the_future_then_skips_what_is_earlier(tmp_path, setup_file, reference):
+    """A scan stamped an hour ahead (in frame 3): SPEC §3.2 fuses a frame at that stamp — in it
+    every other sensor is stale (no free space from them: only the scan's own) — and skips every
+    later message as earlier than a fused frame, each with a warning. No frame goes back."""
+    clean, _ = reference
+
+    def laser(bag, k, t):
+        if k == 3:
+            logged_at(bag, t, lambda b: b.write(LASER, bags.LASER_SCAN, t, laser_message(b, t + HOUR, np.full(BEAMS, 2.0))))
+        else:
+            normal_laser(bag, k, t)
+
+    faulty = run_frames(tmp_path, setup_file, "ahead", 6, laser=laser)
+    stamps = faulty.stamps()
+    assert stamps[:3] == pytest.approx([stamp_of(k) for k in range(3)])
+    # frame 3's joint state, info, image (stamp t3) make a frame; the scan an hour ahead the next
+    assert stamps[3:] == pytest.approx([stamp_of(3), stamp_of(3) + HOUR])
+    future = len(stamps) - 1
+    assert faulty.stale(future) == ["cam", "lidar"]
+    assert not (faulty.free(future) & ~clean.free(3)).any()
+    later = 1 + 5 * 2  # frame 3's cloud, then frames 4 and 5
+    assert faulty.summary["skipped_messages"] == later
+    assert len(faulty.warnings) == later and all("earlier" in w for w in faulty.warnings)
+    for k in range(3):
+        assert_same_frame(faulty, k, clean, k)
+
+
+def test_two_images_sharing_a_stamp_are_one_frame_and_the_later_counts(tmp_path, setup_file):
+    def near(bag, k, t):
+        normal_camera(bag, k, t)
+        if k == 2:  # a second image with the same stamp: a wall at 1.2 m
+            bag.write_depth_image(CAMERA, t, np.full((HEIGHT, WIDTH), 1.2, np.float32), "cam")
+
+    def near_only(bag, k, t):
+        bag.write_depth_image(CAMERA, t, np.full((HEIGHT, WIDTH), 1.2 if k == 2 else 2.0, np.float32), "cam")
+
+    twice = run_frames(tmp_path, setup_file, "twice", 4, camera=near)
+    once = run_frames(tmp_path, setup_file, "once", 4, camera=near_only)
+    assert twice.warnings == [] and twice.stamps() == pytest.approx([stamp_of(k) for k in range(4)])
+    for k in range(4):
+        assert_same_frame(twice, k, once, k)
+
+
+def test_messages_out_of_order_in_the_bag_are_skipped_not_fused_backwards(tmp_path, setup_file, reference):
+    """Frame 2's messages recorded after frame 3's: each is earlier than the frame already fused
+    at stamp 3 — a warning, skipped; the frames' stamps only increase; frame 3 on is the clean run's."""
+    clean, _ = reference
+    t2 = stamp_of(2)
+    plans = [normal_joints, normal_info, normal_camera, normal_laser, normal_lidar]
+    path = bag_path(tmp_path, "mcap", "order")
+    with BagWriter(path) as bag:
+        for k in (0, 1, 3, 2, 4, 5):
+            t = stamp_of(k)
+            if k == 2:
+                logged_at(bag, stamp_of(3) + 0.05, lambda b: [plan(b, 2, t2) for plan in plans])
+            else:
+                for plan in plans:
+                    plan(bag, k, t)
+    faulty = Frames(setup_file, path, tmp_path / "out_order")
+    assert faulty.stamps() == pytest.approx([stamp_of(k) for k in (0, 1, 3, 4, 5)])
+    assert len(faulty.warnings) == 5 and all("earlier" in w for w in faulty.warnings)
+    assert faulty.summary["skipped_messages"] == 5
+    for i, k in enumerate((0, 1, 3, 4, 5)):
+        np.testing.assert_array_equal(faulty.free(i), clean.free(k))
+        np.testing.assert_array_equal(faulty.masks[i]["obstacle"], clean.masks[k]["obstacle"])
