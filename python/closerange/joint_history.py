@@ -14,8 +14,9 @@ class JointHistory:
 
     `at(stamp)` interpolates linearly between the two nearest samples and holds the first or
     last sample outside them. A joint missing from a message keeps its previous value; a joint
-    never seen is NaN (the robot model then reports it by name). Only the last `keep` seconds
-    are kept.
+    never seen is NaN (the robot model then reports it by name). A message with a NaN or ±inf
+    position of one of `joint_names` is refused whole (its other values may be as wrong). Only
+    the last `keep` seconds are kept.
     """
 
     def __init__(self, joint_names: list[str], keep: float = 5.0):
@@ -35,8 +36,11 @@ class JointHistory:
         row = self._positions[-1].copy() if self._positions else np.full(len(self.joint_names), np.nan)
         for name, value in zip(names, positions):
             column = self._column.get(name)
-            if column is not None and math.isfinite(float(value)):
-                row[column] = float(value)
+            if column is None:
+                continue
+            if not math.isfinite(float(value)):
+                raise ValueError(f"joint {name} position {float(value)} is not finite")
+            row[column] = float(value)
         if self._stamps and stamp == self._stamps[-1]:
             self._positions[-1] = row
         else:

@@ -500,3 +500,85 @@ def test_messages_out_of_order_in_the_bag_are_skipped_not_fused_backwards(tmp_pa
     for i, k in enumerate((0, 1, 3, 4, 5)):
         np.testing.assert_array_equal(faulty.free(i), clean.free(k))
         np.testing.assert_array_equal(faulty.masks[i]["obstacle"], clean.masks[k]["obstacle"])
+
+
+# ---------------------------------------------------------------------------------------------
+# Joint states: NaN, missing joints, outside the limits
+
+
+@pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf])
+def test_joint_state_with_a_non_finite_position_is_skipped(tmp_path, setup_file, value):
+    """A joint state whose lwr_joint_3 is NaN / ±inf (frame 2) is a warning naming the joint, and
+    skipped: the frames are those of the bag without that message (the joint state before it holds)."""
+    def bad(bag, k, t):
+        q = POSE + 0.02 * k
+        if k == 2:
+            q = q.copy()
+            q[2] = value
+        bag.write_joint_state(JOINT_TOPIC, t, JOINTS, q)
+
+    faulty = run_frames(tmp_path, setup_file, "joint_nan", 4, joints=bad)
+    absent = run_frames(tmp_path, setup_file, "joint_absent", 4, joints=lambda bag, k, t: k != 2 and normal_joints(bag, k, t))
+    assert len(faulty.warnings) == 1 and JOINT_TOPIC in faulty.warnings[0] and "lwr_joint_3" in faulty.warnings[0]
+    assert faulty.summary["skipped_messages"] == 1
+    for k in range(4):
+        assert_same_frame(faulty, k, absent, k)
+        assert faulty.records[k]["speed_factor"] == absent.records[k]["speed_factor"]
+
+
+def test_joint_state_without_some_joints_keeps_their_last_values(tmp_path, setup_file, reference):
+    """ROS drivers often publish the joints in several messages: a message with joints 1-3 only
+    (frame 2) moves those and keeps the others' last positions."""
+    clean, _ = reference
+
+    def partial(bag, k, t):
+        if k == 2:
+            bag.write_joint_state(JOINT_TOPIC, t, JOINTS[:3], (POSE + 0.02 * k)[:3])
+        else:
+            normal_joints(bag, k, t)
+
+    faulty = run_frames(tmp_path, setup_file, "partial", 4, joints=partial)
+    assert faulty.warnings == []
+    q = POSE + 0.02 * 1
+    q[:3] = (POSE + 0.02 * 2)[:3]
+
+    def mixed(bag, k, t):
+        bag.write_joint_state(JOINT_TOPIC, t, JOINTS, q if k == 2 else POSE + 0.02 * k)
+
+    expected = run_frames(tmp_path, setup_file, "mixed", 4, joints=mixed)
+    for k in range(4):
+        assert_same_frame(faulty, k, expected, k)
+    assert_same_frame(faulty, 3, clean, 3)
+
+
+def test_joint_state_outside_the_limits_is_used_as_measured(tmp_path, setup_file):
+    """lwr_joint_2 0.3 rad beyond its upper limit (the robot is where it is): the frame fuses, C(t)
+    holds the robot's geometry at that pose, and the robot's own points are not obstacles."""
+    from closerange.monitor import Monitor
+
+    setup = load_setup(setup_file)
+    monitor = Monitor(setup)
+    import xml.etree.ElementTree as ET
+
+    urdf = ET.parse(setup.robot.urdf).getroot()
+    joint = next(j for j in urdf.iter("joint") if j.get("name") == "lwr_joint_2")
+    limit = float(joint.find("limit").get("upper"))
+    q = POSE.copy()
+    q[1] = limit + 0.3
+
+    def beyond(bag, k, t):
+        bag.write_joint_state(JOINT_TOPIC, t, JOINTS, q)
+
+    frames = run_frames(tmp_path, setup_file, "beyond", 3, joints=beyond)
+    lattice = frames.lattice
+    for k in range(3):
+        reach = frames.masks[k]["reachable"]
+        assert frames.records[k]["reachable_voxels"] > 0
+        # every vertex of the robot's collision meshes inside the box lies in a cell of C(t)
+        monitor.add_joint_state(stamp_of(k), JOINTS, q)
+        result = monitor.update(stamp_of(k))
+        for vertices, _ in result.robot_meshes():
+            cells = np.floor(np.asarray(vertices) / lattice.resolution).astype(int) - np.asarray(lattice.min_cell)
+            inside = np.all((cells >= 0) & (cells < np.asarray(lattice.dims)), axis=1)
+            cells = cells[inside]
+            assert reach[cells[:, 2], cells[:, 1], cells[:, 0]].all()

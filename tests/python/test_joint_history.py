@@ -36,3 +36,13 @@ def test_forgets_old_samples():
         history.add(0.1 * k, ["a"], np.array([float(k)]))
     assert len(history) <= 12
     np.testing.assert_allclose(history.at(9.85), [98.5])
+
+
+def test_refuses_a_message_with_a_non_finite_position_whole():
+    history = JointHistory(["a", "b"])
+    history.add(1.0, ["a", "b"], np.array([0.5, 1.0]))
+    with pytest.raises(ValueError, match="joint b position nan is not finite"):
+        history.add(2.0, ["a", "b"], np.array([3.0, np.nan]))
+    history.add(2.0, ["a", "gripper"], np.array([0.7, np.nan]))  # a joint the robot does not have
+    np.testing.assert_allclose(history.at(2.0), [0.7, 1.0])
+    assert len(history) == 2
