@@ -582,3 +582,70 @@ def test_joint_state_outside_the_limits_is_used_as_measured(tmp_path, setup_file
             inside = np.all((cells >= 0) & (cells < np.asarray(lattice.dims)), axis=1)
             cells = cells[inside]
             assert reach[cells[:, 2], cells[:, 1], cells[:, 0]].all()
+
+
+# ---------------------------------------------------------------------------------------------
+# The bag ends part-way through a message (through the CLI)
+
+
+def assert_frame_on_disk(out: Path, k: int, record: dict, expected: Frames, j: int) -> None:
+    for key in ("stamp", "obstacle_voxels", "free_voxels", "reachable_voxels", "measured_voxels",
+                "stale_sensors", "min_distance", "min_distance_bound"):
+        assert record[key] == expected.records[j][key], (k, key)
+    occupied, free = _core.read_bt(out / "octrees" / f"{k:06d}.bt", expected.lattice)
+    np.testing.assert_array_equal(occupied, expected.masks[j]["obstacle"])
+    np.testing.assert_array_equal(free, expected.masks[j]["free"])
+
+
+@pytest.mark.parametrize("storage", ["mcap", "sqlite3", "ros1"])
+def test_bag_that_ends_inside_a_message_keeps_the_frames_before_it(tmp_path, setup_file, storage):
+    """The storage file cut in the middle of frame 4's depth image (found by its bytes) and at two
+    other places, through `closerange run`: whole lines only; every frame but the last equal
+    (counts, octrees) to the same frame of the whole bag; the last one, at the stamp the damage
+    cut, fused from the messages read before the damage (SPEC §3.2: "the frames before the damage
+    are written") — for the cut inside the image exactly the frame of a bag whose frame 4 ends
+    before its image; then one error line and exit ≠ 0 (or exit 0 when the storage's reader
+    reads on to a clean end). A cut sqlite3 file that SQLite cannot open is refused whole: one
+    error line, no output."""
+    marker = np.full((HEIGHT, WIDTH), 2.5, np.float32)
+
+    def camera(bag, k, t):
+        bag.write_depth_image(CAMERA, t, marker if k == 4 else np.full((HEIGHT, WIDTH), 2.0, np.float32), "cam")
+
+    whole = write_bag(bag_path(tmp_path, storage, "whole"), 7, camera=camera, storage=storage)
+    reference = Frames(setup_file, whole, tmp_path / "out_whole")
+    assert len(reference.records) == 7
+
+    def until_4(plan):
+        return lambda bag, k, t: k < 4 and plan(bag, k, t)
+
+    ends = write_bag(bag_path(tmp_path, storage, "ends"), 5, camera=until_4(camera), laser=until_4(normal_laser),
+                     lidar=until_4(normal_lidar), storage=storage)
+    ends_in_4 = Frames(setup_file, ends, tmp_path / "out_ends")
+    data = storage_file(whole).read_bytes()
+    inside = data.find(marker.tobytes()[:1024])
+    assert inside > 0
+    for n, size in enumerate([inside + 512, len(data) // 3, len(data) - 7]):
+        cut = cut_copy(whole, bag_path(tmp_path, storage, f"cut{n}"), size)
+        out = tmp_path / f"out_cut{n}"
+        result = closerange_run(setup_file, cut, out, "--threads", "1")
+        assert "Traceback" not in result.stderr, result.stderr
+        if result.returncode != 0:
+            assert_one_line_error(result, str(cut))
+        if storage == "sqlite3" and not (out / "results.jsonl").exists():
+            assert result.returncode != 0 and "cut short" in result.stderr  # refused whole at open
+            continue
+        records = read_results(out)
+        summary = json.loads((out / "summary.json").read_text())
+        assert summary["frames"] == len(records) and summary["complete"] == (result.returncode == 0)
+        if n == 0:  # nothing of frame 4's image on is used
+            assert 4 <= len(records) <= 5, (storage, len(records))
+            for k, record in enumerate(records):
+                assert_frame_on_disk(out, k, record, ends_in_4, k)
+            continue
+        assert 0 < len(records) <= 7
+        for k, record in enumerate(records[:-1]):
+            assert_frame_on_disk(out, k, record, reference, k)
+        assert records[-1]["stamp"] == reference.records[len(records) - 1]["stamp"]
+        if result.returncode == 0:
+            assert_frame_on_disk(out, len(records) - 1, records[-1], reference, len(records) - 1)
