@@ -23,56 +23,16 @@ struct ReachableSet {
 //! subtree about (or along) its axis through its reachable interval
 //! [max(lower_delta, −v·T), min(upper_delta, v·T)], keeping per cell the least time to reach,
 //! time = max(time already needed, |δ|/v); the set is collapsed into cells after every joint; the
-//! platform's joints come last.
+//! platform's joints come last. Leaf subtrees whose points move at most `leaf_collapse` under
+//! their own joints (a hand's fingers) are not swept joint by joint: their points, as balls grown by
+//! that bound, are swept by the joint above them, so the cost does not grow with small leaf joints.
 //!
-//! Why it is exact to sweep in B about the axes at the current state, leaf joint first: with the
-//! current state as reference, a point p of a link moves to exp(ξ_1 δ_1)···exp(ξ_n δ_n) p, ξ_k the
-//! twist of joint k at the current state (1 = root); the innermost factor is the leaf joint.
-//!
-//! Conservative by construction — every cell that a point of the collision geometry can touch under
-//! any admissible motion is in C(t), and min_time never exceeds the true least time:
-//!  (a) geometry: the input points must cover the geometry with `point_radius` (every geometry
-//!      point lies within that distance of an input point; a surface sampled on a grid of spacing s
-//!      is covered with radius s/√2 ≤ s). Each point is swept as a ball of that radius.
-//!  (b) sweep sampling: the interval is cut into n pieces of width Δ; a piece is represented by its
-//!      midpoint δ_k. A point at distance ρ from a revolute axis moves at most ρ·Δ/2 from its position
-//!      at δ_k while δ ranges over the piece (chord ≤ arc), a prismatic one Δ/2; a cube's other points
-//!      additionally turn by at most (√3/2)·h·Δ/2 about its centre. The marked region of a piece is
-//!      the ball about the moved centre of radius (radius + ρ·Δ/2) intersected with the moved
-//!      shape's axis-aligned bounding box grown per axis by the displacement bound — both contain
-//!      everything the piece sweeps. Δ is chosen per point so that the displacement is ≤
-//!      `step_fraction`·h.
-//!  (c) collapse: after a joint the set is a set of closed cubes of edge h (the internal sweep cell,
-//!      aligned with the lattice); the next joint sweeps each whole cube (its centre with the radius
-//!      (√3/2)·h of its circumscribed ball and its rotated bounding box), so no point inside is lost.
-//!      Only cubes on the boundary of some sublevel set {time ≤ τ} are swept (a cube with a face
-//!      neighbour of larger time); the others are copied unmoved: a path from a swept point back to
-//!      its source, δ → 0, is admissible at no greater time and must cross that boundary or start
-//!      inside the set. Rotations about a lattice-aligned axis keep the cube's coordinate along the
-//!      axis exactly (and translations along one the other two), so no neighbour layer is marked.
-//!  (d) time: a piece assigns each cell it marks the lower end min |δ| over the piece (0 when the
-//!      piece contains 0) divided by v, so times are lower bounds; float rounding is downward.
-//!  The current position is always admissible (the interval is widened to contain 0). A joint
-//!  whose reachable interval is a full turn or more sweeps [−π, π]. Points covered only by the
-//!  interior of a solid link at the current state are not claimed (the input is surface points);
-//!  every other voxel inside a swept solid is crossed by its surface on the way.
-//!  (e) lattice-aligned joints (AlignedSweep::exact): a prismatic joint along a lattice axis moves
-//!      a cube by a shift d; the cube then meets the cell k lines further only if |d| > (|k| − 1)·h, so
-//!      along every grid line T'(i) = min over reachable k of max(T(i − k), (|k| − 1)⁺·h / v), k up
-//!      to ⌊d_max / h⌋ + 1. A revolute joint about z (any origin) keeps z and the radius: every cell
-//!      column is entered in a polar table (rings of width h, ~h-long angle bins per ring) at every
-//!      polar cell its square can overlap (its exact radius and angle intervals, widened), the same
-//!      1D sweep runs along the angle of each (ring, z), and every column takes the least time of
-//!      the polar cells it can overlap — conservative both ways, with no sampling.
-//!  (f) any other revolute joint (RevoluteSweep::polar), in its cylindrical coordinates (ρ, φ, z')
-//!      about the axis through origin_base: every input cube (its z' extent ± (h/2)·Σ|u_i| and the
-//!      disc of radius its projected half-diagonal about its centre's foot, hence a ρ interval and a
-//!      φ interval) and every own point (ball of point_radius) is entered at every polar cell it can
-//!      meet (rings of width h, ≥ 8 bins per ring ≤ h long at its outer radius, z' bins of h); the
-//!      1D sweep of (e) runs along φ per (ring, z') row; every occupied polar cell marks every grid
-//!      cell meeting its circumscribed ball. Both mappings are conservative; no sampling.
-//! Over-approximation: a cube swept as its ball and the marking of every cell that touches a piece
-//! add up to about one sweep cell per joint at the boundary; see bench_reach for measured ratios.
+//! Invariant (conservative by construction; the argument for every kind of sweep is in
+//! docs/reachability.md): every cell that a point of the collision geometry can touch under an
+//! admissible motion within the horizon is in C(t), and min_time never exceeds the true least time,
+//! provided the input points cover the geometry within `point_radius`. It over-approximates by
+//! about one sweep cell per swept joint at the boundary; bench_reach reports |C| over the cells of
+//! sampled motions per resolution and robot.
 //!
 //! Hard limits: the internal working grid covers a conservative bounding box of every
 //! intermediate set and holds at most `max_cells` cells (std::runtime_error otherwise); a prismatic
@@ -84,7 +44,7 @@ struct ReachableSet {
 //! `sampled` by the general sampled sweep (the slower reference).
 enum class AlignedSweep { exact, sampled };
 //! How a revolute joint not swept by AlignedSweep::exact (the arm) is swept: `polar` by grid
-//! operations on a polar table built for the joint (class comment (f)), `sampled` by the general
+//! operations on a polar table built for the joint (docs/reachability.md (f)), `sampled` by the general
 //! sampled sweep (the slower, for single points tighter, reference).
 enum class RevoluteSweep { polar, sampled };
 
@@ -102,8 +62,11 @@ class ReachabilityGrid {
     double time_step = 0.05;      //!< [s] times are floored to multiples of this (0 = exact); coarser steps
                                   //!< leave more cells with equal-time neighbours, which need no sweep
     AlignedSweep aligned_sweep = AlignedSweep::exact;  //!< lattice-aligned joints (the platform): exact grid operations
-    RevoluteSweep revolute_sweep = RevoluteSweep::sampled;  //!< the other revolute joints (the arm); polar: see (f)
+    RevoluteSweep revolute_sweep = RevoluteSweep::sampled;  //!< the other revolute joints (the arm); polar: docs/reachability.md (f)
     std::size_t max_cells = 40'000'000;  //!< cap on the internal working grid (4 bytes each, two copies)
+    double leaf_collapse = 0.1;   //!< [m] a leaf subtree whose every point (with point_radius) moves at most this far
+                                  //!< under the subtree's own joints is swept as grown balls by the joint above it
+                                  //!< (docs/reachability.md (g)); 0.1 takes TIAGo's fingers, not the LWR's wrist; 0 = off
   };
 
   //! Throws std::invalid_argument naming the field when a value is impossible.

@@ -1,0 +1,275 @@
+#pragma once
+//! Internals of the reachability sweep shared by its algorithms (one file per kind of sweep):
+//! the working grid, a joint prepared for sweeping, and the sweep entry points. Private to
+//! cpp/src/reach. The correctness argument of each sweep is in docs/reachability.md.
+#include <closerange/core/types.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+namespace closerange::reach::detail {
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kEps = 1e-9;           // [m] slack on every geometric test, for rounding in the sweep
+
+//! ⌊v⌋ for |v| < 2^31, without the libm call.
+inline int floor_int(double v) {
+  const int i = static_cast<int>(v);
+  return i - (v < static_cast<double>(i));
+}
+
+//! A double time rounded down to float, so that stored times stay lower bounds.
+inline float time_down(double t) {
+  float f = static_cast<float>(t);
+  if (static_cast<double>(f) > t) f = std::nextafter(f, 0.0f);
+  return f;
+}
+
+struct Bounds {
+  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity());
+  Vec3 hi = Vec3::Constant(-std::numeric_limits<double>::infinity());
+  bool empty() const { return !(lo.x() <= hi.x()); }
+  void add(const Vec3& p) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  void add(const Bounds& b) {
+    if (b.empty()) return;
+    lo = lo.cwiseMin(b.lo);
+    hi = hi.cwiseMax(b.hi);
+  }
+  void grow(double m) {
+    if (empty()) return;
+    lo.array() -= m;
+    hi.array() += m;
+  }
+};
+
+//! A joint motion prepared for sweeping.
+struct Sweep {
+  bool prismatic = false;
+  Vec3 axis = Vec3::UnitZ();
+  Vec3 origin = Vec3::Zero();
+  double lower = 0.0, upper = 0.0;  // reachable interval, lower <= 0 <= upper
+  double inv_velocity = 0.0;        // 1 / v, 0 for an infinite velocity
+  int aligned = -1;                 // lattice axis the joint axis is parallel to, or -1
+};
+
+//! A cell of an intermediate set: global internal cell index (cell K covers [K·h, (K+1)·h)) and time.
+struct Entry {
+  Vec3i cell;
+  float time;
+};
+
+//! Scratch grids and lists, reused per thread; every grid cell is +inf between stages.
+struct Scratch {
+  std::vector<float> in, out;
+  std::vector<uint32_t> in_list, out_list;
+  bool dirty = false;
+};
+//! The internal working grid at edge h, aligned with the lattice (cell K covers [K·h, (K+1)·h)).
+class WorkGrid {
+ public:
+  //! A grid over cells [lo, lo + dims) on the scratch buffers (which must be all +inf).
+  WorkGrid(double h, const Vec3i& lo, const Vec3i& dims, Scratch& scratch)
+      : h_(h), inv_h_(1.0 / h), lo_(lo), dims_(dims), in_(scratch.in), out_(scratch.out),
+        in_list_(scratch.in_list), out_list_(scratch.out_list) {
+    const std::size_t n = static_cast<std::size_t>(dims.x()) * dims.y() * dims.z();
+    if (in_.size() < n) {
+      in_.resize(n, kInf);
+      out_.resize(n, kInf);
+    }
+    sx_ = dims.x();
+    sxy_ = static_cast<std::size_t>(dims.x()) * dims.y();
+    half_ = 0.5 * h;
+    half_diag_ = 0.5 * std::sqrt(3.0) * h;
+  }
+
+  double h() const { return h_; }
+  const Vec3i& lo() const { return lo_; }
+  const Vec3i& dims() const { return dims_; }
+  Vec3i cell(uint32_t index) const {
+    return Vec3i(static_cast<int>(index % sx_), static_cast<int>((index / sx_) % dims_.y()),
+                 static_cast<int>(index / sxy_));
+  }
+  uint32_t index(int x, int y, int z) const { return static_cast<uint32_t>((z * sxy_) + y * sx_ + x); }
+  Vec3 centre(const Vec3i& rel) const { return ((lo_ + rel).cast<double>().array() + 0.5).matrix() * h_; }
+
+  //! Adds an entry to the input set (minimum time per cell); the cell must lie in the grid.
+  void add_input(const Entry& e) {
+    const Vec3i rel = e.cell - lo_;
+    const uint32_t index = this->index(rel.x(), rel.y(), rel.z());
+    const float time = e.time;
+    float& c = in_[index];
+    if (time < c) {
+      if (c == kInf) in_list_.push_back(index);
+      c = time;
+    }
+  }
+  const std::vector<uint32_t>& input_list() const { return in_list_; }
+  float input_time(uint32_t index) const { return in_[index]; }
+  std::size_t stride(int axis) const { return axis == 0 ? 1 : (axis == 1 ? sx_ : sxy_); }
+  void set_clipped() { clipped_ = true; }
+
+  //! True when the input cell has a neighbour (on the axes flagged in `axes`) of larger time.
+  bool on_boundary(const Vec3i& c, float time, const bool axes[3]) const {
+    for (int a = 0; a < 3; ++a) {
+      if (!axes[a]) continue;
+      if (c[a] == 0 || c[a] == dims_[a] - 1) return true;
+      const std::size_t stride = a == 0 ? 1 : (a == 1 ? sx_ : sxy_);
+      const std::size_t i = index(c.x(), c.y(), c.z());
+      if (in_[i - stride] > time || in_[i + stride] > time) return true;
+    }
+    return false;
+  }
+
+  void clear_input() {
+    for (uint32_t i : in_list_) in_[i] = kInf;
+    in_list_.clear();
+  }
+
+  void mark_output(uint32_t index, float time) {
+    float& c = out_[index];
+    if (time < c) {
+      if (c == kInf) out_list_.push_back(index);
+      c = time;
+    }
+  }
+
+  //! Marks every cell whose closed box meets both the box [s − e, s + e] and the ball (s, radius);
+  //! on an axis a with fixed[a] ≥ 0 only that cell index (the motion keeps the coordinate).
+  void mark(const Vec3& s, const Vec3& e, double radius, const Vec3i& fixed, float time) {
+    int first[3], last[3];
+    for (int a = 0; a < 3; ++a) {
+      if (fixed[a] >= 0) {
+        first[a] = last[a] = fixed[a];
+        continue;
+      }
+      const double ext = std::min(e[a], radius) + kEps;
+      first[a] = floor_int((s[a] - ext) * inv_h_) - lo_[a];
+      last[a] = floor_int((s[a] + ext) * inv_h_) - lo_[a];
+      if (first[a] < 0 || last[a] >= dims_[a]) {
+        clipped_ = true;
+        first[a] = std::max(first[a], 0);
+        last[a] = std::min(last[a], dims_[a] - 1);
+      }
+    }
+    const double r2 = (radius + kEps) * (radius + kEps);
+    // Squared distance from s to the slab of cell k on axis a (0 on a fixed axis).
+    auto axis_gap = [&](int a, int k) {
+      if (fixed[a] >= 0) return 0.0;
+      const double box_lo = (lo_[a] + k) * h_;
+      const double g = std::max(std::max(0.0, box_lo - s[a]), s[a] - (box_lo + h_));
+      return g * g;
+    };
+    // Per row the cells within the ball form one run: those whose x interval meets
+    // [s.x − d, s.x + d], d = √(r2 − gap²) (plus a slack, so the run holds every cell the
+    // per-cell test would take). When both ends of the box's run pass the test, no root is needed.
+    const bool fixed_x = fixed[0] >= 0;
+    const double gx_first = axis_gap(0, first[0]), gx_last = axis_gap(0, last[0]);
+    for (int z = first[2]; z <= last[2]; ++z) {
+      const double dz2 = axis_gap(2, z);
+      if (dz2 > r2) continue;
+      for (int y = first[1]; y <= last[1]; ++y) {
+        const double dyz2 = dz2 + axis_gap(1, y);
+        if (dyz2 > r2) continue;
+        int x0 = first[0], x1 = last[0];
+        if (!fixed_x && (dyz2 + gx_first > r2 || dyz2 + gx_last > r2)) {
+          const double d = std::sqrt(r2 - dyz2) + kEps;
+          x0 = std::max(x0, floor_int((s[0] - d) * inv_h_) - lo_[0]);
+          x1 = std::min(x1, floor_int((s[0] + d) * inv_h_) - lo_[0]);
+        }
+        const std::size_t row_index = z * sxy_ + y * sx_;
+        float* row = out_.data() + row_index;
+        for (int x = x0; x <= x1; ++x) {
+          float& c = row[x];
+          if (time < c) {
+            if (c == kInf) out_list_.push_back(static_cast<uint32_t>(row_index + x));
+            c = time;
+          }
+        }
+      }
+    }
+  }
+
+  //! Moves the output set out (entries), leaving the output grid all +inf.
+  void take_output(std::vector<Entry>& into) {
+    for (uint32_t i : out_list_) {
+      into.push_back(Entry{lo_ + cell(i), out_[i]});
+      out_[i] = kInf;
+    }
+    out_list_.clear();
+  }
+  bool clipped() const { return clipped_; }
+  double half() const { return half_; }
+  double half_diag() const { return half_diag_; }
+
+ private:
+  double h_, inv_h_;
+  Vec3i lo_, dims_;
+  std::vector<float>& in_;
+  std::vector<float>& out_;
+  std::vector<uint32_t>& in_list_;
+  std::vector<uint32_t>& out_list_;
+  std::size_t sx_ = 0, sxy_ = 0;
+  double half_ = 0.0, half_diag_ = 0.0;
+  bool clipped_ = false;
+};
+
+//! What is swept: a closed cube (edge h, centre) or a ball (radius) about a point.
+struct Shape {
+  Vec3 centre;
+  bool cube = false;
+  double radius = 0.0;  // ball radius; for a cube (√3/2)·h
+  Vec3i cell;           // grid cell of a cube
+};
+
+//! The lower bound of |δ| / v over the piece [lo, hi].
+inline double piece_time(double lo, double hi, double inv_velocity) {
+  const double d = (lo <= 0.0 && hi >= 0.0) ? 0.0 : std::min(std::abs(lo), std::abs(hi));
+  return d * inv_velocity;
+}
+
+//! Sweeps a shape through the joint's interval into the output grid (sampled; docs/reachability.md (b)).
+void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time, double step, double time_step);
+
+//! Lower bounds of the time to move a cell k steps along a line: τ(k) = (k − 1)⁺ · step / v, k = 0..k_max.
+std::vector<float> shift_times(int k_max, double step, double inv_velocity);
+//! The largest shift (in cells of `step`) that a displacement in [0, d] can reach: (k − 1)·step < d.
+inline int max_shift(double d, double step) { return d > 0.0 ? static_cast<int>(std::floor(d / step)) + 1 : 0; }
+//! The exact 1D min–max sweep along a line (docs/reachability.md (e)); see sweep_aligned.cpp.
+void line_sweep(const float* in, int n, int k_pos, int k_neg, const std::vector<float>& tau, bool cyclic, float* out);
+
+//! Exact sweep of the input set along a lattice-aligned prismatic joint (docs/reachability.md (e)).
+void sweep_prismatic_exact(WorkGrid& grid, const Sweep& j);
+//! Exact sweep of the input set about a z-aligned revolute joint via a polar table (docs (e)).
+void sweep_revolute_z_exact(WorkGrid& grid, const Sweep& j);
+//! Sweep about an arbitrary revolute axis via a polar table (docs/reachability.md (f)); the stage's
+//! own points `ids` are balls of radius `radius_of_point[i]`.
+void sweep_revolute_polar(WorkGrid& grid, const Sweep& j, const Points3& points, const std::vector<int>& ids,
+                          const std::vector<double>& radius_of_point, double time_step);
+
+//! What the sweeps take: balls (centre, radius) each moved by a motion (−1: none), after
+//! collapse_leaf_subtrees.
+struct SweptShapes {
+  Points3 points;               //!< (N, 3) ball centres in B [m]
+  std::vector<int> motion;      //!< (N,) the motion that sweeps each (its nearest uncollapsed joint), −1 none
+  std::vector<double> radius;   //!< (N,) [m]
+  std::size_t collapsed_motions = 0;
+};
+
+//! The input points (balls of `point_radius`, motion_of_point[i] their nearest moving joint) with
+//! leaf subtrees collapsed (docs/reachability.md (g)): a subtree whose points move at most `limit`
+//! [m] under its joints is handed to the motion above it, as its points grown by their chord bound
+//! or as one ball about a point of its root's axis, whichever bound is smaller. parent_of_motion[m]:
+//! the next motion towards the root, −1 at the root; children have lower indices. limit ≤ 0: none.
+SweptShapes collapse_leaf_subtrees(const std::vector<int>& parent_of_motion, const std::vector<Sweep>& sweeps,
+                                   const Points3& points, const std::vector<int>& motion_of_point, double point_radius,
+                                   double limit);
+
+}  // namespace closerange::reach::detail
