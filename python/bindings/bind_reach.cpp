@@ -62,14 +62,16 @@ void bind_reach(nb::module_& m) {
       .def(
           "__init__",
           [](reach::ReachabilityGrid* self, double horizon, double point_radius, double sweep_cell,
-             double step_fraction, double time_step) {
-            new (self) reach::ReachabilityGrid(
-                reach::ReachabilityGrid::Config{horizon, point_radius, sweep_cell, step_fraction, time_step});
+             double step_fraction, double time_step, double leaf_collapse) {
+            reach::ReachabilityGrid::Config config{horizon, point_radius, sweep_cell, step_fraction, time_step};
+            config.leaf_collapse = leaf_collapse;
+            new (self) reach::ReachabilityGrid(config);
           },
           nb::arg("horizon") = 0.5, nb::arg("point_radius") = 0.05, nb::arg("sweep_cell") = 0.0,
-          nb::arg("step_fraction") = 0.5, nb::arg("time_step") = 0.05,
+          nb::arg("step_fraction") = 0.5, nb::arg("time_step") = 0.05, nb::arg("leaf_collapse") = 0.1,
           "horizon [s]; point_radius [m]: every geometry point lies within it of an input point; "
-          "sweep_cell [m]: internal cell target (0 = the lattice resolution); step_fraction: sweep step in cells; time_step [s]: time flooring")
+          "sweep_cell [m]: internal cell target (0 = the lattice resolution); step_fraction: sweep step in cells; time_step [s]: time flooring; "
+          "leaf_collapse [m]: leaf subtrees moving at most this far are swept as grown balls (0 = every joint)")
       .def(
           "compute",
           [](const reach::ReachabilityGrid& self, const Lattice& lattice, const robot::RobotState& state,

@@ -145,3 +145,69 @@ def test_monitor_reuses_the_sweep_within_the_slack_and_not_beyond():
     assert swept == [True, False, True]
     with pytest.raises(CloserangeError, match="reach_slack"):
         Monitor(setup, reach_slack=-1.0)
+
+
+TIAGO = ERD / "robots" / "tiago_description" / "robots" / "tiago.urdf"
+
+
+@pytest.mark.skipif(not TIAGO.exists(), reason="example-robot-data is not installed")
+@pytest.mark.parametrize("leaf_collapse", [0.1, 0.0])
+def test_tiago_with_hand_and_platform_sampled_motions_stay_in_the_reachable_set(leaf_collapse):
+    """TIAGo (arm, torso, head, a hand of 25 finger joints) on an omnidirectional platform: every cell
+    that dense surface samples touch under sampled admissible motions, a third of them corners with
+    every joint and the platform at an end of its interval (its velocity or position limit), is in
+    C(t) at no greater time; with the hand collapsed into grown balls (the default) and swept joint
+    by joint."""
+    platform = {"x": 1.0, "y": 1.0, "yaw": 1.5}
+    model = closerange.RobotModel(str(TIAGO), package_paths={"example-robot-data": str(ERD)},
+                                  base_frame="base_link", platform=platform)
+    horizon, resolution, spacing = 0.5, 0.1, 0.05
+    lattice = closerange.Lattice(resolution, [-2.5, -2.5, 0.0], [2.5, 2.5, 2.2])
+    joints = {j.name: j for j in model.joints}
+    names = model.joint_names
+    lower = np.array([joints[n].lower for n in names])
+    upper = np.array([joints[n].upper for n in names])
+    velocity = np.array([joints[n].max_velocity for n in names])
+    q0 = np.zeros(len(names))
+    for name, value in {"torso_lift_joint": 0.15, "arm_1_joint": 0.2, "arm_2_joint": -0.3, "arm_4_joint": 1.5,
+                        "arm_6_joint": 0.3, "hand_index_flex_1_joint": 0.4, "head_1_joint": 0.5}.items():
+        q0[names.index(name)] = value
+    state = model.state(q0)
+    points, links = model.sample_points_base(state, spacing)
+    grid = closerange.ReachabilityGrid(horizon=horizon, point_radius=1.25 * spacing, time_step=horizon / 5,
+                                       leaf_collapse=leaf_collapse)
+    result = grid.compute(lattice, state, points, links)
+    rng = np.random.default_rng(9)
+    dense = []
+    for name in model.link_names:
+        vertices, faces = model.collision_mesh(name)
+        dense.append(dense_surface(np.asarray(vertices), np.asarray(faces), 0.03, rng) if len(faces) else None)
+    lo = np.minimum(0.0, np.maximum(lower - q0, -velocity * horizon))
+    hi = np.maximum(0.0, np.minimum(upper - q0, velocity * horizon))
+    v_platform = np.array([platform["x"], platform["y"], platform["yaw"]])
+    min_cell = np.array(lattice.min_cell)
+    nx, ny, nz = lattice.dims
+    touched = np.zeros((nz, ny, nx), dtype=bool)
+    for k in range(1500):
+        u = rng.random(len(names) + 3)
+        if k % 3 == 0:  # a corner: every joint and the platform at an end of its interval
+            u = np.where(u < 0.5, 0.0, 0.07)
+        ends_lo = np.concatenate([lo, -v_platform * horizon])
+        ends_hi = np.concatenate([hi, v_platform * horizon])
+        delta = np.where(u < 0.05, ends_lo, np.where(u < 0.1, ends_hi, ends_lo + rng.random(len(u)) * (ends_hi - ends_lo)))
+        time = float(np.max(np.abs(delta) / np.concatenate([velocity, v_platform])))
+        dx, dy, psi = delta[-3:]
+        rz = np.array([[math.cos(psi), -math.sin(psi), 0.0], [math.sin(psi), math.cos(psi), 0.0], [0.0, 0.0, 1.0]])
+        poses = model.state(q0 + delta[:-3]).T_base_link
+        moved = np.vstack([d @ T[:3, :3].T + T[:3, 3] for d, T in zip(dense, poses) if d is not None])
+        moved = moved @ rz.T + [dx, dy, 0.0]
+        cells = np.floor(moved / resolution).astype(np.int64) - min_cell
+        inside = np.all((cells >= 0) & (cells < [nx, ny, nz]), axis=1)
+        x, y, z = cells[inside].T
+        assert result.reachable[z, y, x].all(), f"motion {k}: a surface point left C(t)"
+        assert (result.min_time[z, y, x] <= time + 1e-6).all(), f"motion {k}: min_time above the motion's {time} s"
+        touched[z, y, x] = True
+    ratio = result.count / touched.sum()
+    print(f"[reach] TIAGo r={resolution} leaf_collapse={leaf_collapse}: |C| = {result.count}, "
+          f"sampled-motion set = {touched.sum()}, ratio {ratio:.2f}")
+    assert ratio < 10.0
