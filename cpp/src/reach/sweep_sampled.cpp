@@ -3,12 +3,27 @@
 
 namespace closerange::reach::detail {
 
-//! Sweeps a shape through the joint's interval into the output grid (SPEC §1.2; see docs/reachability.md (b)).
+namespace {
+
+//! The lower bound of |δ| / v over the samples' window [δ_{k−1}, δ_{k+1}] within [lower, upper].
+double window_time(const Sweep& j, int k, int n, double piece, double time) {
+  const double lo = j.lower + std::max(0, k - 1) * piece, hi = j.lower + std::min(n, k + 1) * piece;
+  return std::max(time, piece_time(lo, hi, j.inv_velocity));
+}
+
+}  // namespace
+
+//! Sweeps a shape through the joint's interval into the output grid (docs/reachability.md (b)): the
+//! shape's centre at the samples δ_k = lower + k·Δ, k = 0..n, each marked as a ball of radius
+//! √((radius + sag)² + (d/2)²) (d the chord between neighbouring samples, sag the arc's distance from
+//! it) within the shape's bounding box at δ_k grown by its motion over one piece, timed by the
+//! least |δ| over [δ_{k−1}, δ_{k+1}].
 void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time, double step, double time_step) {
   // Times are floored to whole time steps (still lower bounds): equal neighbours need no sweep.
   auto level = [time_step](double t) { return time_step > 0.0 ? std::floor(t / time_step) * time_step : t; };
   const double len = j.upper - j.lower;
   const double half = grid.half();
+  const double t0 = static_cast<double>(time);
   Vec3i fixed(-1, -1, -1);
   if (j.prismatic) {
     if (shape.cube && j.aligned >= 0) {
@@ -19,12 +34,11 @@ void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time,
     const int n = std::max(1, static_cast<int>(std::ceil(len / step)));
     const double piece = len / n;
     const Vec3 abs_axis = j.axis.cwiseAbs();
-    const Vec3 e = (shape.cube ? Vec3::Constant(half) : Vec3::Constant(shape.radius)) + abs_axis * (0.5 * piece);
-    const double radius = shape.radius + 0.5 * piece;
-    for (int k = 0; k < n; ++k) {
-      const double lo = j.lower + k * piece, hi = lo + piece;
-      const double t = std::max(static_cast<double>(time), piece_time(lo, hi, j.inv_velocity));
-      grid.mark(shape.centre + (0.5 * (lo + hi)) * j.axis, e, radius, fixed, time_down(level(t)));
+    const Vec3 e = (shape.cube ? Vec3::Constant(half) : Vec3::Constant(shape.radius)) + abs_axis * piece;
+    const double radius = std::sqrt(shape.radius * shape.radius + 0.25 * piece * piece);
+    for (int k = 0; k <= n; ++k) {
+      grid.mark(shape.centre + (j.lower + k * piece) * j.axis, e, radius, fixed,
+                time_down(level(window_time(j, k, n, piece, t0))));
     }
     return;
   }
@@ -38,22 +52,21 @@ void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time,
   const double rho = radial.norm();
   // A point of the shape is at most this far from the axis.
   const double rho_shape = rho + (shape.cube ? shape.radius : 0.0);
-  const int n = std::max(1, static_cast<int>(std::ceil(len * rho_shape / step)));
+  // Chords of at most `step`, and pieces of at most a quarter turn (the sag bound needs Δ ≤ π).
+  const int n = std::max({1, static_cast<int>(std::ceil(len * rho / step)), static_cast<int>(std::ceil(len / (0.5 * kPi)))});
   const double piece = len / n;
-  const double disp = 0.5 * piece * rho_shape;  // largest displacement of a shape point within a piece
+  const double disp = piece * rho_shape;  // largest displacement of a shape point over one piece
   const Vec3 disp_axis = (Vec3::Ones() - j.axis.cwiseAbs2()).cwiseMax(0.0).cwiseSqrt() * disp;
-  const double radius = shape.radius + 0.5 * piece * rho;
+  const double chord = 2.0 * rho * std::sin(0.5 * piece), sag = rho * (1.0 - std::cos(0.5 * piece));
+  const double radius = std::sqrt((shape.radius + sag) * (shape.radius + sag) + 0.25 * chord * chord);
   const double cp = std::cos(piece), sp = std::sin(piece);
-  double c = std::cos(j.lower + 0.5 * piece), s = std::sin(j.lower + 0.5 * piece);
+  double c = std::cos(j.lower), s = std::sin(j.lower);
   const Vec3& u = j.axis;
-  for (int k = 0; k < n; ++k) {
-    const double lo = j.lower + k * piece, hi = lo + piece;
-    const double t = std::max(static_cast<double>(time), piece_time(lo, hi, j.inv_velocity));
+  for (int k = 0; k <= n; ++k) {
     const Vec3 centre = foot + c * radial + s * perp;
     Vec3 e;
     if (shape.cube) {
-      // Bounding box of the cube turned by the piece's midpoint angle: R = c·I + s·[u]× + (1 − c)·u·uᵀ.
-      // Row sums of |R| in scalars (the same sums in the same order as R.cwiseAbs().rowwise().sum()).
+      // Bounding box of the cube turned by δ_k: R = c·I + s·[u]× + (1 − c)·u·uᵀ, row sums of |R|.
       const double oc = 1.0 - c;
       const double ux = u.x(), uy = u.y(), uz = u.z();
       e.x() = (std::abs(c + oc * ux * ux) + std::abs(oc * ux * uy - s * uz) + std::abs(oc * ux * uz + s * uy)) * half;
@@ -63,7 +76,7 @@ void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time,
     } else {
       e = Vec3::Constant(shape.radius) + disp_axis;
     }
-    grid.mark(centre, e, radius, fixed, time_down(level(t)));
+    grid.mark(centre, e, radius, fixed, time_down(level(window_time(j, k, n, piece, t0))));
     const double c2 = c * cp - s * sp;
     s = s * cp + c * sp;
     c = c2;

@@ -77,7 +77,8 @@ TEST(ReachabilityGrid, RevoluteArcIsCoveredAndTight) {
       arc.insert(lattice.index(lattice.cell_of(q)));
     }
     // Nothing spurious: every member is within the sweep's dilation of the arc (a point is swept
-    // as a ball of radius ρ·Δ/2 ≤ step_fraction·h / 2 = 0.0125 m).
+    // as balls of radius √(sag² + (d/2)²) at chords d ≤ step_fraction·h apart, sag ≤ d²/(8ρ)).
+    const double dilation = 0.5 * ReachabilityGrid::Config{}.step_fraction * 0.05;
     for (std::size_t i = 0; i < lattice.size(); ++i) {
       if (!set.reachable[i]) continue;
       const Box b = lattice.cell_box(lattice.cell(i));
@@ -86,7 +87,7 @@ TEST(ReachabilityGrid, RevoluteArcIsCoveredAndTight) {
         const Vec3 q = rotate(p, axis, j.origin, reach * k / 2000.0);
         best = std::min(best, (q.cwiseMax(b.min).cwiseMin(b.max) - q).norm());
       }
-      EXPECT_LE(best, 0.0125 + 0.0006) << "spurious cell " << lattice.cell(i).transpose();
+      EXPECT_LE(best, dilation + 0.0006) << "spurious cell " << lattice.cell(i).transpose();
     }
     EXPECT_GE(set.count(), arc.size());
     EXPECT_LE(set.count(), 2 * arc.size());

@@ -58,7 +58,8 @@ class ReachabilityGrid {
                                   //!< by bench_reach at 0.10 m: 4× faster than 0.05 for 1.8× the over-approximation);
                                   //!< the actual h is the lattice resolution times or divided by the nearest whole
                                   //!< number (aligned cells). Finer = less over-approximation, cost ~ h^-3
-    double step_fraction = 0.5;   //!< largest motion of a swept point between sweep samples, in h
+    double step_fraction = 1.0;   //!< largest chord of a swept centre between sweep samples, in h (1.0: measured by
+                                  //!< bench_reach, 1.3× faster than 0.5 for 2–4 % more cells)
     double time_step = 0.05;      //!< [s] times are floored to multiples of this (0 = exact); coarser steps
                                   //!< leave more cells with equal-time neighbours, which need no sweep
     AlignedSweep aligned_sweep = AlignedSweep::exact;  //!< lattice-aligned joints (the platform): exact grid operations
