@@ -103,6 +103,8 @@ def test_ur5_sampled_motions_stay_in_the_reachable_set():
     touched = np.zeros((nz, ny, nx), dtype=bool)
     for k in range(10000):
         u = rng.random(len(names))
+        if k % 3 == 0:  # a corner: every joint at an end of its interval (its velocity or position limit)
+            u = np.where(u < 0.5, 0.0, 0.07)
         delta = np.where(u < 0.05, lo, np.where(u < 0.1, hi, lo + rng.random(len(names)) * (hi - lo)))
         time = float(np.max(np.abs(delta) / velocity))
         poses = model.state(q0 + delta).T_base_link

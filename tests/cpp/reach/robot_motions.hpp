@@ -54,19 +54,22 @@ struct MovingRobot {
     }
   }
 
-  //! A motion within `horizon`: q + δ and the platform pose; *time = the least time it needs.
+  //! A motion within `horizon`: q + δ and the platform pose; *time = the least time it needs. A
+  //! `corner` puts every joint and the platform at an end of its interval (its velocity or position
+  //! limit), where the set is widest.
   struct Motion {
     Eigen::VectorXd q;
     Isometry3 T_platform = Isometry3::Identity();  //!< Trans(dx, dy, 0)·Rz(ψ)
     double time = 0.0;
   };
-  Motion sample(const Eigen::VectorXd& q, double horizon, std::mt19937& rng) const {
+  Motion sample(const Eigen::VectorXd& q, double horizon, std::mt19937& rng, bool corner = false) const {
     std::uniform_real_distribution<double> unit(0.0, 1.0);
     Motion m;
     m.q = q;
     // 10 % of the displacements at an end of their interval, where the set is widest.
     auto pick = [&](double lo, double hi) {
       const double u = unit(rng);
+      if (corner) return u < 0.5 ? lo : hi;
       return u < 0.05 ? lo : (u < 0.1 ? hi : lo + unit(rng) * (hi - lo));
     };
     for (Eigen::Index i = 0; i < q.size(); ++i) {

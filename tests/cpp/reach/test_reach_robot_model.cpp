@@ -92,7 +92,8 @@ struct SafetyCase {
   double sweep_cell = 0.0;  //!< 0: the lattice resolution (the default)
 };
 
-//! Every lattice cell a dense sample of the moved robot touches is in C(t) at no greater time.
+//! Every lattice cell a dense sample of the moved robot touches is in C(t) at no greater time; a
+//! third of the motions are corners (every joint and the platform at its velocity or position limit).
 void expect_safe(const SafetyCase& c) {
   const robot::RobotModel& model = built_in();
   const testing::MovingRobot robot(model, robot::PlatformConfig{1.0, 1.0, 1.5}, 0.03);
@@ -114,7 +115,7 @@ void expect_safe(const SafetyCase& c) {
   std::vector<uint8_t> sampled(lattice.size(), 0);
   std::size_t failures = 0;
   for (int k = 0; k < c.motions && failures < 5; ++k) {
-    const auto m = robot.sample(q, config.horizon, rng);
+    const auto m = robot.sample(q, config.horizon, rng, k % 3 == 0);  // a third are corners
     robot.for_each_point(m, [&](const Vec3& p) {
       const Vec3i cell = lattice.cell_of(p);
       if (!lattice.contains(cell)) return;
