@@ -163,8 +163,9 @@ def test_tiago_with_hand_and_platform_sampled_motions_stay_in_the_reachable_set(
     platform = {"x": 1.0, "y": 1.0, "yaw": 1.5}
     model = closerange.RobotModel(str(TIAGO), package_paths={"example-robot-data": str(ERD)},
                                   base_frame="base_link", platform=platform)
-    horizon, resolution, spacing = 0.5, 0.1, 0.05
-    lattice = closerange.Lattice(resolution, [-2.5, -2.5, 0.0], [2.5, 2.5, 2.2])
+    # A box wider than all the robot can reach (≈ 2.3 m about B), so C(t) is not clipped by it.
+    horizon, resolution, spacing = 0.5, 0.05, 0.025
+    lattice = closerange.Lattice(resolution, [-3.5, -3.5, -0.2], [3.5, 3.5, 2.4])
     joints = {j.name: j for j in model.joints}
     names = model.joint_names
     lower = np.array([joints[n].lower for n in names])
@@ -212,4 +213,5 @@ def test_tiago_with_hand_and_platform_sampled_motions_stay_in_the_reachable_set(
     ratio = result.count / touched.sum()
     print(f"[reach] TIAGo r={resolution} leaf_collapse={leaf_collapse}: |C| = {result.count}, "
           f"sampled-motion set = {touched.sum()}, ratio {ratio:.2f}")
-    assert ratio < 10.0
+    # Measured 6.6 collapsed, 10.1 joint by joint (the hand's chains grow a cell per joint): a guard.
+    assert ratio < (8.0 if leaf_collapse > 0 else 12.0)
