@@ -48,6 +48,35 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_coverage(args: argparse.Namespace) -> int:
+    from closerange.coverage import coverage
+
+    scenes, bag = list(args.scene), args.bag
+    if bag is not None and scenes:
+        from closerange.errors import CloserangeError
+
+        raise CloserangeError("give scene files or --bag, not both")
+    report = coverage(args.setup, scenes or [None], bag=bag, candidates=args.candidates, k=args.k, out=args.out,
+                      scheduler=args.scheduler, workers=args.workers, duration=args.duration,
+                      progress=not args.no_progress)
+    for entry in report["sets"]:
+        w = entry["weighted"]["observed"]
+        print(f"closerange coverage: {entry['name']}: observed {_percent(entry['observed'])} "
+              f"(weighted {_percent(w)}), by 2+ {_percent(entry['observed_2plus'])}, robot-hidden "
+              f"{_percent(entry['robot_hidden'])} over {entry['frames']} frames, {entry['seconds']:.1f} s")
+    if "ranking" in report:
+        print(f"closerange coverage: ranking: {', '.join(report['ranking'])}")
+    for i, pick in enumerate(report.get("choice", [])):
+        print(f"closerange coverage: choice {i + 1}: {pick['sensor']} (+{100 * pick['marginal_gain']:.2f} % weighted, "
+              f"{_percent(pick['weighted_observed'])})")
+    print(f"closerange coverage: results in {args.out}/coverage.json")
+    return 0
+
+
+def _percent(value: float | None) -> str:
+    return "n/a" if value is None else f"{100 * value:.1f} %"
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     import json
     from pathlib import Path
@@ -102,6 +131,21 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("scene", nargs="?", metavar="SCENE.yaml", help="default: the built-in scene")
     sim.add_argument("--out", required=True, metavar="BAG")
     sim.set_defaults(func=_cmd_simulate)
+
+    cov = sub.add_parser("coverage", help="sensor placement: how much of the close range a sensor set observes")
+    cov.add_argument("setup", metavar="SETUP.yaml")
+    cov.add_argument("scene", nargs="*", metavar="SCENE.yaml",
+                     help="scenes to simulate, each a variation (default: the built-in scene)")
+    cov.add_argument("--bag", metavar="INPUT", help="a recorded bag instead, read as `closerange run` reads it")
+    cov.add_argument("--candidates", metavar="FILE", help="candidate sensors and sets (docs/coverage.md)")
+    cov.add_argument("-k", type=int, metavar="K", help="choose K sensors greedily from the candidates")
+    cov.add_argument("--scheduler", metavar="ADDRESS|local",
+                     help="run on Dask distributed: a scheduler address, or `local` for a LocalCluster")
+    cov.add_argument("--workers", type=int, metavar="N", help="parallel processes (default: the cores)")
+    cov.add_argument("--duration", type=float, metavar="S", help="simulate only the first S seconds of each scene")
+    cov.add_argument("--no-progress", action="store_true", help="no progress bar")
+    cov.add_argument("--out", required=True, metavar="DIR")
+    cov.set_defaults(func=_cmd_coverage)
 
     bench = sub.add_parser("bench", help="the performance table of SPEC §4 on this machine")
     bench.add_argument("--json", metavar="FILE", help="also write all figures as JSON")

@@ -87,9 +87,24 @@ def pipeline_config(setup: Setup, *, threads: int = 1, method: str = "projection
 class FrameResult:
     """One fused frame: what results.jsonl records, the octrees, and the sets as arrays."""
 
-    def __init__(self, pipeline: "_core.Pipeline", raw: "_core.FrameResult"):
+    def __init__(self, pipeline: "_core.Pipeline", raw: "_core.FrameResult", monitor: "Monitor | None" = None):
         self._pipeline = pipeline
         self.raw = raw
+        self._monitor = monitor
+        # which frame each sensor contributed, for sensor_sets' cache (see Monitor(keep_sensor_sets=))
+        self._generations = tuple(monitor._generation) if monitor is not None else ()
+        self._models = tuple(monitor._models) if monitor is not None else ()
+
+    def sensor_sets(self, sensor: int) -> dict[str, np.ndarray] | None:
+        """Sensor `sensor`'s sets of the frame it contributed — {"P", "O", "R", "U", "F", "V"}, each a
+        (nz, ny, nx) bool array over the whole box, classified from the same self-filtered rays, pose,
+        model and options as the pipeline's (each cell is classified on its own: inside C(t) they are
+        the pipeline's sets) — or None when the sensor has no frame yet. Stale or not: the caller
+        decides (`raw.stale_sensors`; fusion leaves stale sensors out). Needs
+        Monitor(keep_sensor_sets=True); computed once per sensor frame, read-only arrays."""
+        if self._monitor is None or not self._monitor.keep_sensor_sets:
+            raise CloserangeError("sensor_sets: the monitor was built without keep_sensor_sets=True")
+        return self._monitor._sensor_sets(self, sensor)
 
     @property
     def stamp(self) -> float:
@@ -190,8 +205,12 @@ class Monitor:
     """The pipeline of SPEC §1 over a stream of joint states and sensor messages."""
 
     def __init__(self, setup: Setup, *, threads: int = 1, method: str = "projection",
-                 reach_slack: float | None = None):
+                 reach_slack: float | None = None, keep_sensor_sets: bool = False):
+        """keep_sensor_sets: FrameResult.sensor_sets(i) gives each sensor's P, O, R, U, F, V (the
+        pipeline itself keeps only P, O, F, within C(t)); off, a run costs nothing extra."""
         self.setup = setup
+        self.method = method
+        self.keep_sensor_sets = keep_sensor_sets
         try:
             self.pipeline = _core.Pipeline(pipeline_config(setup, threads=threads, method=method,
                                                            reach_slack=reach_slack))
@@ -204,6 +223,31 @@ class Monitor:
         self._pending: dict[int, _Pending] = {}
         self._camera_info: dict[int, tuple] = {}
         self.warnings: list[str] = []
+        # per sensor: how many frames (or calibrations) it was given, and its current model
+        self._generation = [0] * len(setup.sensors)
+        self._models = [sensor_model(s) for s in setup.sensors]
+        self._sets_cache: dict[int, tuple[int, dict | None]] = {}
+
+    def _sensor_sets(self, result: FrameResult, index: int) -> dict[str, np.ndarray] | None:
+        generation = result._generations[index]
+        cached = self._sets_cache.get(index)
+        if cached is not None and cached[0] == generation:
+            return cached[1]
+        rays = result.sensor_rays(index)
+        sets = None
+        if rays is not None:
+            range_image, labels, T_base_sensor = rays
+            s = self.setup.sensors[index]
+            n = s.noise
+            computed = _core.classify(self.lattice, result._models[index], T_base_sensor, range_image, labels,
+                                      s.invalid, (n.s0, n.s1, n.s2, n.k), self.setup.fusion.free_space, self.method)
+            sets = {}
+            for key in ("P", "O", "R", "U", "F", "V"):
+                mask = np.asarray(getattr(computed, key), bool)
+                mask.flags.writeable = False
+                sets[key] = mask
+        self._sets_cache[index] = (generation, sets)
+        return sets
 
     def take_warnings(self) -> list[str]:
         out, self.warnings = self.warnings, []
@@ -283,6 +327,8 @@ class Monitor:
                 f"setup ({ours[0]:.3f}, {ours[1]:.3f}, {ours[2]:.3f}, {ours[3]:.3f}); using the camera info")
         camera = _core.DepthCamera(setup.width, setup.height, fx, fy, cx, cy, setup.range_min, setup.range_max)
         self.pipeline.set_camera_model(index, camera)
+        self._models[index] = camera
+        self._generation[index] += 1
 
     def _joint_velocity(self, stamp: float) -> np.ndarray:
         q1 = self._history.at(stamp)
@@ -305,13 +351,15 @@ class Monitor:
                     self.pipeline.set_point_cloud(index, pending.stamp, *pending.payload, q_capture)
             except ValueError as err:
                 self.warnings.append(f"{self.setup.sensors[index].name}: frame at {pending.stamp:.6f} skipped: {err}")
+                continue
+            self._generation[index] += 1
         self._pending.clear()
         q = self._history.at(stamp)
         try:
             raw = self.pipeline.update(stamp, q, self._joint_velocity(stamp))
         except ValueError as err:
             raise CloserangeError(f"frame at {stamp:.6f}: {err}") from None
-        return FrameResult(self.pipeline, raw)
+        return FrameResult(self.pipeline, raw, self)
 
 
 def _num(value: float | None) -> float | None:

@@ -71,7 +71,7 @@ import numpy as np
 from closerange import bags
 from closerange.errors import CloserangeError, MessageRejected
 
-__all__ = ["SAVE_CHOICES", "TIMING_STATISTICS", "camera_info_topic", "run"]
+__all__ = ["SAVE_CHOICES", "TIMING_STATISTICS", "camera_info_topic", "replay", "replay_messages", "run"]
 
 SAVE_CHOICES = ("reach",)  #: extra outputs `run(save=...)` can write
 TIMING_STATISTICS = ("median", "mean", "p95", "max")  #: per stage in summary.json
@@ -131,6 +131,37 @@ def run(setup_path: str | os.PathLike[str], input_path: str | os.PathLike[str], 
     return summary
 
 
+def replay(setup: Any, input_path: str | os.PathLike[str], monitor: Any, on_frame: Callable[[int, Any], None],
+           *, progress: bool = True, warn: Callable[[str], None] = _print_warning) -> dict:
+    """Reads a bag exactly as `run` does — the same topic checks, grouping by stamp, three-pass
+    application and skips — and fuses every frame on `monitor` (a `Monitor` of `setup`), handing each
+    fused frame's `FrameResult` to ``on_frame(frame, result)``; writes nothing. Returns the summary
+    `run` would write (without its outputs). `closerange coverage --bag` uses it."""
+    started = time.perf_counter()
+    with bags.open_bag(input_path) as bag:
+        roles = _topic_roles(setup, bag)
+        state = _RunState(setup.path or "<setup>", input_path, bag, roles, (), warn)
+        state.on_frame = on_frame
+        with _ProgressBar(progress) as bar:
+            state.wrap_warn(bar)
+            state.process(monitor, None, bar)
+    return state.summary(started)
+
+
+def replay_messages(setup: Any, messages: Iterable[bags.BagMessage], monitor: Any,
+                    on_frame: Callable[[int, Any], None], *, source: str = "<messages>",
+                    warn: Callable[[str], None] = _print_warning) -> int:
+    """The same as `replay` for decoded messages in a bag's order (e.g. a simulation's, never
+    written to disk): grouped, applied and fused by the very code `run` uses. Returns the number of
+    fused frames."""
+    roles = _roles_of(setup)
+    state = _RunState(setup.path or "<setup>", source, None, roles, (), warn)
+    state.on_frame = on_frame
+    with _ProgressBar(False) as bar:
+        state.feed(monitor, messages, bar, None)
+    return state.frames
+
+
 # ---------------------------------------------------------------------------------------------
 # Inputs
 
@@ -152,9 +183,7 @@ def _topic_roles(setup: Any, bag: bags.BagReader) -> dict[str, _Role]:
     required = {"joint states": joint_topic}
     required.update({f"sensor {s.name}": s.topic for s in setup.sensors})
     bags.check_topics(bag, required)
-    roles = {joint_topic: _Role("joint_states", None, bags.JOINT_STATE)}
-    for sensor in setup.sensors:
-        roles[sensor.topic] = _Role("sensor", sensor.name, _TOPIC_TYPES[sensor.kind])
+    roles = _roles_of(setup)
     for topic, role in roles.items():
         have = bag.topics[topic]
         if have != role.msgtype:
@@ -164,6 +193,14 @@ def _topic_roles(setup: Any, bag: bags.BagReader) -> dict[str, _Role]:
         info = camera_info_topic(sensor.topic)
         if sensor.kind == "depth_camera" and info not in roles and bag.topics.get(info) == bags.CAMERA_INFO:
             roles[info] = _Role("camera_info", sensor.name, bags.CAMERA_INFO)
+    return roles
+
+
+def _roles_of(setup: Any) -> dict[str, _Role]:
+    """{topic: role} of the joint-state topic and the sensors' topics (no CameraInfo)."""
+    roles = {setup.topics.joint_states: _Role("joint_states", None, bags.JOINT_STATE)}
+    for sensor in setup.sensors:
+        roles[sensor.topic] = _Role("sensor", sensor.name, _TOPIC_TYPES[sensor.kind])
     return roles
 
 
@@ -320,6 +357,7 @@ class _RunState:
         self.setup_path = Path(setup_path).resolve()
         self.bag_path = Path(input_path).resolve()
         self.bag = bag
+        self.source = str(bag.path) if bag is not None else str(input_path)
         self.roles = roles
         self.save = tuple(save)
         self._warn = warn
@@ -379,23 +417,31 @@ class _RunState:
     # -- reading ---------------------------------------------------------------------------------
     def counted(self, messages: Iterable[bags.BagMessage], bar: _ProgressBar) -> Iterator[bags.BagMessage]:
         for msg in messages:
-            self.read[msg.topic] += 1
+            self.read[msg.topic] = self.read.get(msg.topic, 0) + 1
             self._last_message = msg
             bar.step()
             yield msg
 
-    def process(self, monitor: Any, out: Path, bar: _ProgressBar) -> None:
+    def process(self, monitor: Any, out: Path | None, bar: _ProgressBar) -> None:
+        """Reads the bag and fuses its frames; out None: nothing is written."""
+        messages = self.bag.messages(list(self.roles), on_error=self.on_decode_error)
+        if out is None:
+            self.feed(monitor, messages, bar, None)
+            return
         results = _ResultsFile(out / "results.jsonl")
         try:
-            messages = self.bag.messages(list(self.roles), on_error=self.on_decode_error)
-            for frame in bags.group_frames(self.counted(messages, bar), on_warning=self.on_out_of_order):
-                if self.apply(monitor, frame):
-                    self.fuse(monitor, frame, out, results)
-                    bar.frames(self.frames)
-                self.drain(monitor)
+            self.feed(monitor, messages, bar, (out, results))
         finally:
             results.close()
             shutil.rmtree(out / "octrees" / ".partial", ignore_errors=True)
+
+    def feed(self, monitor: Any, messages: Iterable[bags.BagMessage], bar: _ProgressBar,
+             outputs: tuple[Path, _ResultsFile] | None) -> None:
+        for frame in bags.group_frames(self.counted(messages, bar), on_warning=self.on_out_of_order):
+            if self.apply(monitor, frame):
+                self.fuse(monitor, frame, outputs)
+                bar.frames(self.frames)
+            self.drain(monitor)
 
     def apply(self, monitor: Any, frame: bags.Frame) -> bool:
         """Applies a frame's messages to the monitor; False when the frame is to be skipped."""
@@ -426,11 +472,17 @@ class _RunState:
     def joint_topic(self) -> str:
         return next(t for t, r in self.roles.items() if r.kind == "joint_states")
 
-    def fuse(self, monitor: Any, frame: bags.Frame, out: Path, results: _ResultsFile) -> None:
+    def fuse(self, monitor: Any, frame: bags.Frame, outputs: tuple[Path, _ResultsFile] | None) -> None:
         try:
             result = monitor.update(frame.stamp)
         except CloserangeError as err:  # the frame cannot be fused (e.g. a joint never given)
-            raise CloserangeError(f"bag {self.bag.path}: {err}") from None
+            raise CloserangeError(f"bag {self.source}: {err}") from None
+        if outputs is None:
+            self.count_frame(frame.stamp, {"stale_sensors": result.raw.stale_sensors}, result.timings_ms)
+            if self.on_frame is not None:
+                self.on_frame(self.frames - 1, result)
+            return
+        out, results = outputs
         record: dict[str, Any] = {"frame": self.frames}
         record.update((key, value) for key, value in result.record().items() if key != "frame")
         number = f"{self.frames:06d}"

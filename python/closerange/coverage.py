@@ -1,0 +1,1082 @@
+"""Sensor placement evaluation (SPEC §3.3 `closerange coverage`, paper §3): how much of the close
+range C(t) a set of sensors observes over a run, per set and per sensor, where its largest blind
+spots are, and — from a file of candidate mounts — a ranking of sets and a greedy choice of k sensors.
+
+    report = coverage("setup.yaml", scenes=["cell.yaml"], candidates="mounts.yaml", k=2, out="out/cov")
+
+Definitions (the contract of coverage.json; docs/coverage.md documents every field)
+----------------------------------------------------------------------------------
+Per fused frame t (the frames `closerange run` fuses: one per distinct stamp), with C(t) the
+reachable voxels, and for each sensor i that has a frame and is not stale its sets P_i, O_i, R_i, F_i
+(SPEC §1.5, the pipeline's own, from the same self-filtered rays):
+- observed by i: C(t) ∩ (P_i ∪ O_i ∪ F_i); observed: by at least one sensor; observed_2plus: by two
+  or more; robot_hidden: in some R_i ∩ C(t) and observed by none; unknown: C(t) not observed.
+  (observed = O(t) ∪ F(t) of the fusion, so |observed| = obstacle_voxels + free_voxels of results.jsonl.)
+- Fractions over the run: Σ_t |class ∩ C(t)| / Σ_t |C(t)|; `weighted` the same with each voxel
+  weighted by w = 1 / (1 + d / 0.5 m), d the distance from its centre to the robot's collision
+  surface at that frame (from surface samples, `_RobotDistance`: w within 1.2 % of the exact value
+  near the robot, 3 % beyond 0.5 m).
+- per sensor: `observed` (by it) and `unique` (by it and no other), over Σ|C(t)|.
+- blind spots: 6-connected components of the unknown voxels of a frame, the largest first, one per
+  place (a component whose centroid lies within `BLIND_SPOT_MERGE` of a larger one's is the same spot);
+  near_blind_spots the same for the unknown voxels within BLIND_SPOT_NEAR of the robot's surface.
+
+Work: jobs are (sensor set × scene) — or the one bag — run in parallel processes
+(concurrent.futures, `workers`), or on Dask `distributed` (`scheduler`: an address, or "local" for a
+LocalCluster). A scene is simulated once per sensor (the geometry once per stamp, each sensor of the
+union of all sets rendered once; renders are shared through files in DIR, and a worker that cannot
+see them renders its own, identically). Results are combined in job order: they do not depend on the
+number of workers or on the order in which jobs finish.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import shutil
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from closerange.errors import CloserangeError
+
+__all__ = ["BLIND_SPOTS", "WEIGHT_LENGTH", "Candidates", "coverage", "evaluate_bag", "evaluate_scene",
+           "load_candidates", "surface_points"]
+
+WEIGHT_LENGTH = 0.5        #: [m] w = 1 / (1 + d / WEIGHT_LENGTH) (SPEC §3.3)
+SURFACE_SPACING = 0.02     #: [m] robot surface samples for d (d is ≤ 0.58 · this above the exact distance)
+BLIND_SPOTS = 10           #: blind spots reported per set
+BLIND_SPOTS_PER_FRAME = 3  #: components of a frame considered
+BLIND_SPOT_MERGE = 0.5     #: [m] centroids this close are one place
+BLIND_SPOT_NEAR = 0.5      #: [m] near_blind_spots: unknown voxels at most this far from the robot
+SETUP_SET = "setup"        #: name of the set of the setup's own sensors
+CLASSES = ("observed", "observed_2plus", "robot_hidden")
+
+
+# ---------------------------------------------------------------------------------------------
+# Candidate file
+
+
+@dataclasses.dataclass(frozen=True)
+class Candidates:
+    """A parsed candidate file (docs/coverage.md): candidate sensors (full sensor setups), whole sets
+    of sensor names, and the greedy choice's options."""
+
+    path: Path
+    sensors: tuple            #: candidate mounts, closerange.setup sensor setups
+    sets: tuple               #: ((name, (sensor names…)), …) in file order
+    k: int | None             #: sensors to choose greedily (None: no choice unless -k)
+    base: tuple               #: sensor names always present in the choice
+    pool: tuple               #: sensor names the choice picks from (default: every candidate sensor)
+
+
+def load_candidates(path: str | os.PathLike[str], setup: Any, link_names: Sequence[str] | None = None) -> Candidates:
+    """Reads and checks a candidate file against `setup`; CloserangeError (one line naming the file
+    and key) on any problem. `link_names`: the robot's links, to check each mount's `frame`."""
+    import yaml
+
+    from closerange import setup as setup_io
+
+    source = os.fspath(path)
+    file_path = Path(source)
+    try:
+        text = file_path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise CloserangeError(f"{source}: candidate file not found") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise CloserangeError(f"{source}: cannot read candidate file ({getattr(err, 'strerror', None) or err})") from None
+    try:
+        data = yaml.load(text, Loader=setup_io._StrictLoader)  # duplicate keys are errors, as in setups
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f" (line {mark.line + 1})" if mark is not None else ""
+        raise CloserangeError(f"{source}: not valid YAML{where}: {getattr(err, 'problem', None) or err}") from None
+    except CloserangeError as err:
+        raise CloserangeError(f"{source}: {err}") from None
+
+    def fail(key: str, rule: str) -> None:
+        raise CloserangeError(f"{source}: {key}: {rule}" if key else f"{source}: {rule}")
+
+    if not isinstance(data, dict):
+        fail("", "expected a mapping with sensors, sets and/or choose")
+    for key in data:
+        if key not in ("sensors", "sets", "choose"):
+            fail(str(key), "unknown key (allowed: sensors, sets, choose)")
+    parser = setup_io._Parser(source, file_path.parent)
+    known = {s.name: s for s in setup.sensors}
+    topics = {s.topic: s.name for s in setup.sensors}
+    sensors = []
+    raw_sensors = data.get("sensors") or []
+    if not isinstance(raw_sensors, list):
+        fail("sensors", "must be a list of sensors")
+    for i, item in enumerate(raw_sensors):
+        key = f"sensors[{i}]"
+        if not isinstance(item, dict):
+            fail(key, "must be a mapping (a sensor as in the setup's sensors, or {like: NAME, ...})")
+        item = dict(item)
+        if "like" in item:
+            like = item.pop("like")
+            base = known.get(like) if isinstance(like, str) else None
+            if base is None:
+                fail(f"{key}.like", f"no sensor {like!r} in the setup or earlier in the file "
+                                    f"(sensors: {', '.join(known)})")
+            inherited = {k: v for k, v in _sensor_mapping(base).items() if k not in ("name", "topic")}
+            item = {**inherited, **item}
+        if "name" in item and isinstance(item["name"], str) and "topic" not in item:
+            item["topic"] = f"/coverage/{item['name']}"
+        sensor = parser.sensor(item, key, setup.robot.base_frame)
+        if sensor.name in known:
+            fail(f"{key}.name", f"sensor {sensor.name!r} exists already (in the setup or earlier in the file)")
+        if sensor.topic in topics or sensor.topic == setup.topics.joint_states:
+            fail(f"{key}.topic", f"topic {sensor.topic!r} is used already")
+        if link_names is not None and sensor.frame not in link_names:
+            fail(f"{key}.frame", f"{sensor.frame!r} is not a link of the robot (links: {', '.join(link_names)})")
+        known[sensor.name] = sensor
+        topics[sensor.topic] = sensor.name
+        sensors.append(sensor)
+
+    def names(value: Any, key: str, *, allow_empty: bool = False) -> tuple[str, ...]:
+        if not isinstance(value, list) or (not value and not allow_empty):
+            fail(key, "must be a list of sensor names" + ("" if allow_empty else " (at least one)"))
+        out = []
+        for j, name in enumerate(value):
+            if not isinstance(name, str) or name not in known:
+                fail(f"{key}[{j}]", f"no sensor {name!r} (sensors: {', '.join(known)})")
+            if name in out:
+                fail(f"{key}[{j}]", f"sensor {name!r} listed twice")
+            out.append(name)
+        return tuple(out)
+
+    sets = []
+    raw_sets = data.get("sets") or []
+    if not isinstance(raw_sets, list):
+        fail("sets", "must be a list of {name, sensors}")
+    seen = {SETUP_SET}
+    for i, item in enumerate(raw_sets):
+        key = f"sets[{i}]"
+        if not isinstance(item, dict):
+            fail(key, "must be a mapping {name, sensors}")
+        for k in item:
+            if k not in ("name", "sensors"):
+                fail(f"{key}.{k}", "unknown key (allowed: name, sensors)")
+        for k in ("name", "sensors"):
+            if k not in item:
+                fail(f"{key}.{k}", "required key is missing")
+        name = item["name"]
+        if not isinstance(name, str) or not name:
+            fail(f"{key}.name", "must be a non-empty string")
+        if name in seen:
+            fail(f"{key}.name", f"set name {name!r} is used already" + (" (the setup's own set)" if name == SETUP_SET else ""))
+        seen.add(name)
+        sets.append((name, names(item["sensors"], f"{key}.sensors")))
+
+    k, base, pool = None, (), tuple(s.name for s in sensors)
+    choose = data.get("choose")
+    if choose is not None:
+        if not isinstance(choose, dict):
+            fail("choose", "must be a mapping {k, base, from}")
+        for key in choose:
+            if key not in ("k", "base", "from"):
+                fail(f"choose.{key}", "unknown key (allowed: k, base, from)")
+        if "k" in choose:
+            k = choose["k"]
+            if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+                fail("choose.k", f"must be an integer ≥ 1 (got {k!r})")
+        if "base" in choose:
+            base = names(choose["base"], "choose.base", allow_empty=True)
+        if "from" in choose:
+            pool = names(choose["from"], "choose.from")
+        overlap = [n for n in pool if n in base]
+        if overlap:
+            fail("choose.from", f"{overlap[0]!r} is also in choose.base")
+    return Candidates(file_path.resolve(), tuple(sensors), tuple(sets), k, base, pool)
+
+
+def _sensor_mapping(sensor: Any) -> dict:
+    """A sensor setup back as the mapping of a setup file (for `like:`)."""
+    out: dict[str, Any] = {
+        "name": sensor.name, "type": sensor.kind, "frame": sensor.frame,
+        "pose": {"xyz": list(sensor.xyz), "rpy": list(sensor.rpy_rad)},
+        "range": {"min": sensor.range_min, "max": sensor.range_max}, "topic": sensor.topic,
+        "invalid": sensor.invalid, "timeout": sensor.timeout,
+        "noise": {"sigma": [sensor.noise.s0, sensor.noise.s1, sensor.noise.s2], "k": sensor.noise.k},
+    }
+    if sensor.rate is not None:
+        out["rate"] = sensor.rate
+    if sensor.kind == "depth_camera":
+        out.update(width=sensor.width, height=sensor.height,
+                   intrinsics={"fx": sensor.fx, "fy": sensor.fy, "cx": sensor.cx, "cy": sensor.cy})
+    else:
+        deg = math.degrees
+        if sensor.kind == "laser_scanner":
+            out["angle"] = {"min": deg(sensor.angle_min_rad), "max": deg(sensor.angle_max_rad),
+                            "increment": deg(sensor.angle_increment_rad)}
+        else:
+            out["angle"] = {"min": deg(sensor.azimuth_min_rad), "max": deg(sensor.azimuth_max_rad),
+                            "increment": deg(sensor.azimuth_increment_rad)}
+            out["elevation"] = {"min": deg(sensor.elevation_min_rad), "max": deg(sensor.elevation_max_rad),
+                                "increment": deg(sensor.elevation_increment_rad)}
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# Robot surface distance
+
+
+def surface_points(vertices: np.ndarray, faces: np.ndarray, spacing: float) -> np.ndarray:
+    """Points on a triangle mesh, every triangle split into n² similar ones (n = ceil(longest edge /
+    spacing)) and their vertices taken: every surface point lies within spacing / √3 of one.
+    vertices (V, 3) float64 [m], faces (F, 3) int → (N, 3) float64 [m]."""
+    vertices = np.asarray(vertices, np.float64)
+    faces = np.asarray(faces, np.int64).reshape(-1, 3)
+    if not len(faces):
+        return vertices.copy()
+    a, b, c = vertices[faces[:, 0]], vertices[faces[:, 1]], vertices[faces[:, 2]]
+    longest = np.max(np.stack([np.linalg.norm(b - a, axis=1), np.linalg.norm(c - b, axis=1),
+                               np.linalg.norm(a - c, axis=1)]), axis=0)
+    splits = np.maximum(1, np.ceil(longest / spacing).astype(np.int64))
+    out = [vertices]
+    for n in np.unique(splits):
+        sel = splits == n
+        i, j = np.meshgrid(np.arange(n + 1), np.arange(n + 1), indexing="ij")
+        keep = (i + j) <= n
+        u, v = (i[keep] / n)[:, None], (j[keep] / n)[:, None]   # (P, 1)
+        A, B, C = a[sel], b[sel], c[sel]                          # (T, 3)
+        pts = A[:, None, :] + u[None] * (B - A)[:, None, :] + v[None] * (C - A)[:, None, :]
+        out.append(pts.reshape(-1, 3))
+    return np.concatenate(out)
+
+
+class _RobotDistance:
+    """d(voxel centre, robot collision surface) per frame, from surface samples taken once in each
+    link's frame (`surface_points`, SURFACE_SPACING) and moved by the frame's link poses.
+
+    Links that have not moved in B since the start (the platform's: B is the platform frame) keep
+    their distances for the whole run. For the moving links (the arm) a cell's distance is searched
+    again at every new pose where it may be below NEAR (exactly, among the samples); farther cells keep
+    the distance found at a reference pose, searched anew once any moving sample has moved more than
+    FAR_TOLERANCE from there (KD-tree in approximate mode, ≤ (1 + FAR_EPS) · the nearest). d is thus
+    too large by at most 0.58 · SURFACE_SPACING near the robot, and off by at most FAR_TOLERANCE +
+    FAR_EPS · d beyond NEAR: a weight w = 1 / (1 + d / 0.5 m) off by at most 1.2 % near and 3 %
+    beyond NEAR (where dw/dd ≤ 0.5 /m)."""
+
+    NEAR = 0.5            #: [m]
+    FAR_TOLERANCE = 0.03  #: [m]
+    FAR_EPS = 0.05
+
+    def __init__(self, lattice: Any) -> None:
+        self.resolution = float(lattice.resolution)
+        self.min_cell = np.asarray(lattice.min_cell, np.int64)
+        self.dims = np.asarray(lattice.dims, np.int64)  # (nx, ny, nz)
+        size = int(np.prod(self.dims))
+        self._link_points: list[np.ndarray] | None = None
+        self._static_poses: list[np.ndarray | None] | None = None  # None once a link has moved
+        self._static_tree: Any = None
+        self._static_d = np.full(size, np.nan)
+        self._ref_poses: list[np.ndarray] | None = None  # moving links' poses of _ref_d
+        self._ref_tree: Any = None
+        self._ref_d = np.full(size, np.nan)
+        self._key: bytes | None = None
+        self._tree: Any = None
+        self._d = np.full(size, np.nan)
+        self._shift = 0.0
+
+    def centres(self, flat: np.ndarray) -> np.ndarray:
+        """(N, 3) centres [m] in B of flat (nz, ny, nx) indices."""
+        nx, ny = int(self.dims[0]), int(self.dims[1])
+        x = flat % nx
+        y = (flat // nx) % ny
+        z = flat // (nx * ny)
+        cells = np.stack([x, y, z], axis=1) + self.min_cell
+        return (cells + 0.5) * self.resolution
+
+    def _points(self, poses: Sequence[np.ndarray], links: Sequence[int]) -> np.ndarray:
+        parts = [self._link_points[i] @ poses[i][:3, :3].T + poses[i][:3, 3] for i in links]
+        return np.concatenate(parts) if parts else np.zeros((0, 3))
+
+    @staticmethod
+    def _tree_of(points: np.ndarray) -> Any:
+        from scipy.spatial import cKDTree
+
+        return cKDTree(points) if len(points) else None
+
+    @staticmethod
+    def _query(tree: Any, centres: np.ndarray, eps: float = 0.0) -> np.ndarray:
+        if tree is None:
+            return np.full(len(centres), np.inf)
+        return tree.query(centres, k=1, eps=eps)[0]
+
+    def distances(self, result: Any, flat: np.ndarray) -> np.ndarray:
+        """(N,) d [m] of the cells `flat` (flat lattice indices) at the frame of `result`."""
+        poses = [np.asarray(T, np.float64) for T in result.raw.T_base_link]
+        if self._link_points is None:
+            self._link_points = []
+            for T, (vertices, faces) in zip(poses, result.robot_meshes()):
+                pts = surface_points(vertices, faces, SURFACE_SPACING) if len(vertices) else np.zeros((0, 3))
+                T_link_base = np.linalg.inv(T)
+                self._link_points.append(pts @ T_link_base[:3, :3].T + T_link_base[:3, 3])
+            self._static_poses = list(poses)
+        moved = [i for i, T in enumerate(poses)
+                 if self._static_poses[i] is not None and not np.array_equal(self._static_poses[i], T)]
+        if moved or self._static_tree is None:
+            for i in moved:
+                self._static_poses[i] = None
+            static = [i for i, T in enumerate(self._static_poses) if T is not None]
+            self._static_tree = self._tree_of(self._points(poses, static)) or False
+            self._static_d.fill(np.nan)
+            self._ref_poses = None
+        moving = [i for i, T in enumerate(self._static_poses) if T is None]
+        key = np.stack([poses[i] for i in moving]).tobytes() if moving else b""
+        if key != self._key:
+            self._key = key
+            self._d.fill(np.nan)
+            current = self._points(poses, moving)
+            self._tree = self._tree_of(current)
+            if self._ref_poses is not None:
+                reference = self._points(self._ref_poses, moving)
+                self._shift = float(np.sqrt(((current - reference) ** 2).sum(axis=1).max())) if len(current) else 0.0
+            if self._ref_poses is None or self._shift > self.FAR_TOLERANCE:
+                self._ref_poses = [poses[i] if i in moving else None for i in range(len(poses))]
+                self._ref_tree = self._tree
+                self._ref_d.fill(np.nan)
+                self._shift = 0.0
+        missing = flat[np.isnan(self._d[flat])]
+        if len(missing):
+            todo = missing[np.isnan(self._static_d[missing])]
+            if len(todo):
+                self._static_d[todo] = self._query(self._static_tree or None, self.centres(todo))
+            todo = missing[np.isnan(self._ref_d[missing])]
+            if len(todo):
+                self._ref_d[todo] = self._query(self._ref_tree, self.centres(todo), self.FAR_EPS)
+            moving_d = self._ref_d[missing].copy()
+            near = moving_d - self._shift < self.NEAR
+            if near.any():
+                moving_d[near] = self._query(self._tree, self.centres(missing[near]))
+            self._d[missing] = np.minimum(self._static_d[missing], moving_d)
+        return self._d[flat]
+
+
+# ---------------------------------------------------------------------------------------------
+# Per-frame accounting
+
+
+class _BlindSpots:
+    """The `limit` largest blind spots, one per place (centroids within BLIND_SPOT_MERGE)."""
+
+    def __init__(self, limit: int = BLIND_SPOTS) -> None:
+        self.limit = limit
+        self.spots: list[dict] = []
+
+    def would_keep(self, voxels: int, centroid: np.ndarray) -> bool:
+        for spot in self.spots:
+            if np.linalg.norm(spot["centroid"] - centroid) < BLIND_SPOT_MERGE:
+                return voxels > spot["voxels"]
+        return len(self.spots) < self.limit or voxels > self.spots[-1]["voxels"]
+
+    def offer(self, spot: dict) -> None:
+        """Adds a spot (a dict with voxels, centroid, …), replacing a smaller one at its place."""
+        frames_seen = spot.get("frames_seen", 1)
+        for i, kept in enumerate(self.spots):
+            if np.linalg.norm(kept["centroid"] - spot["centroid"]) < BLIND_SPOT_MERGE:
+                if spot["voxels"] > kept["voxels"]:
+                    spot = dict(spot, frames_seen=kept["frames_seen"] + frames_seen)
+                    self.spots[i] = spot
+                else:
+                    kept["frames_seen"] += frames_seen
+                self._sort()
+                return
+        self.spots.append(dict(spot, frames_seen=frames_seen))
+        self._sort()
+        del self.spots[self.limit:]
+
+    def _sort(self) -> None:
+        self.spots.sort(key=lambda s: (-s["voxels"], s["scene"], s["frame"]))
+
+
+class _Accumulator:
+    """Counts one set's classes frame by frame (the `on_frame` of run.replay)."""
+
+    def __init__(self, monitor: Any, scene: int, detail: bool) -> None:
+        self.monitor = monitor
+        self.names = [s.name for s in monitor.setup.sensors]
+        self.scene = scene
+        self.detail = detail  # blind spots with pictures' data
+        self.distance = _RobotDistance(monitor.lattice)
+        self.size = int(monitor.lattice.size)
+        self.sums = dict.fromkeys(("reachable",) + CLASSES, 0)
+        self.wsums = dict.fromkeys(("reachable",) + CLASSES, 0.0)
+        self.per_sensor = {n: [0, 0, 0.0, 0.0] for n in self.names}  # observed, unique, weighted both
+        self.per_frame: dict[str, list] = {k: [] for k in ("stamp", "reachable_voxels", "observed", "observed_2plus",
+                                                           "robot_hidden", "weighted_observed")}
+        self.blind_spots = _BlindSpots()
+        self.near_spots = _BlindSpots()
+        self.frames = 0
+        self._full: dict[int, tuple] = {}
+        self.timings: list[float] = []
+
+    def _sensor_masks(self, result: Any, i: int) -> tuple[np.ndarray, np.ndarray] | None:
+        generation = result._generations[i]
+        cached = self._full.get(i)
+        if cached is not None and cached[0] == generation:
+            return cached[1]
+        sets = result.sensor_sets(i)
+        masks = None
+        if sets is not None:
+            masks = ((sets["P"] | sets["O"] | sets["F"]).ravel(), sets["R"].ravel())
+        self._full[i] = (generation, masks)
+        return masks
+
+    def __call__(self, frame: int, result: Any) -> None:
+        self.timings.append(float(result.timings_ms["total"]))
+        reachable = result.reachable_mask().ravel()
+        flat = np.flatnonzero(reachable)
+        n = len(flat)
+        stale = set(result.raw.stale_sensors)
+        count = np.zeros(n, np.uint8)
+        robot = np.zeros(n, bool)
+        observed_by: list[np.ndarray | None] = []
+        for i, name in enumerate(self.names):
+            masks = None if name in stale else self._sensor_masks(result, i)
+            if masks is None:
+                observed_by.append(None)
+                continue
+            seen = masks[0][flat]
+            count += seen
+            robot |= masks[1][flat]
+            observed_by.append(seen)
+        d = self.distance.distances(result, flat) if n else np.zeros(0)
+        w = 1.0 / (1.0 + d / WEIGHT_LENGTH)
+        observed = count >= 1
+        classes = {"observed": observed, "observed_2plus": count >= 2, "robot_hidden": robot & ~observed}
+        self.sums["reachable"] += n
+        self.wsums["reachable"] += float(w.sum())
+        for key, mask in classes.items():
+            self.sums[key] += int(mask.sum())
+            self.wsums[key] += float(w[mask].sum())
+        single = count == 1
+        for name, seen in zip(self.names, observed_by):
+            if seen is None:
+                continue
+            acc = self.per_sensor[name]
+            acc[0] += int(seen.sum())
+            acc[1] += int((seen & single).sum())
+            acc[2] += float(w[seen].sum())
+            acc[3] += float(w[seen & single].sum())
+        pf = self.per_frame
+        pf["stamp"].append(float(result.stamp))
+        pf["reachable_voxels"].append(n)
+        for key, mask in classes.items():
+            pf[key].append(int(mask.sum()))
+        pf["weighted_observed"].append(_ratio(float(w[observed].sum()), float(w.sum())))
+        if n and not observed.all():
+            self._blind_spots(frame, result, flat[~observed], self.blind_spots, self.detail)
+            near = ~observed & (d <= BLIND_SPOT_NEAR)
+            if near.any():
+                self._blind_spots(frame, result, flat[near], self.near_spots, False)
+        self.frames += 1
+
+    def _blind_spots(self, frame: int, result: Any, unknown_flat: np.ndarray, tracker: "_BlindSpots",
+                     detail: bool) -> None:
+        from scipy import ndimage
+
+        nx, ny, nz = (int(v) for v in self.distance.dims)
+        grid = np.zeros(self.size, bool)
+        grid[unknown_flat] = True
+        labels, count = ndimage.label(grid.reshape(nz, ny, nx))
+        if count == 0:
+            return
+        labels = labels.ravel()
+        sizes = np.bincount(labels[unknown_flat], minlength=count + 1)
+        sizes[0] = 0
+        order = np.argsort(-sizes[1:], kind="stable")[:BLIND_SPOTS_PER_FRAME] + 1
+        members = labels[unknown_flat]
+        for label in order:
+            voxels = int(sizes[label])
+            if voxels == 0:
+                break
+            flat = unknown_flat[members == label]
+            centres = self.distance.centres(flat)
+            centroid = centres.mean(axis=0)
+            if not tracker.would_keep(voxels, centroid):
+                continue
+            spot = {"scene": self.scene, "frame": frame, "stamp": float(result.stamp), "voxels": voxels,
+                    "centroid": centroid, "nearest_distance": float(self.distance.distances(result, flat).min())}
+            if detail:
+                spot["centres"] = centres
+                spot["robot_meshes"] = [(np.asarray(v), np.asarray(f)) for v, f in result.robot_meshes()]
+                spot["link_names"] = list(result.link_names)
+                spot["sensor_poses"] = {}
+                for i, name in enumerate(self.names):
+                    rays = result.sensor_rays(i)
+                    if rays is not None:
+                        spot["sensor_poses"][name] = np.asarray(rays[2])
+            tracker.offer(spot)
+
+    def summary(self) -> dict:
+        return {"frames": self.frames, "sums": self.sums, "wsums": self.wsums, "per_sensor": self.per_sensor,
+                "per_frame": self.per_frame, "blind_spots": self.blind_spots.spots,
+                "near_blind_spots": self.near_spots.spots, "frame_ms": self.timings}
+
+
+def _ratio(a: float, b: float) -> float | None:
+    return a / b if b > 0 else None
+
+
+# ---------------------------------------------------------------------------------------------
+# Simulated scenes: renders shared through files, messages as `closerange simulate` writes them
+
+
+def _load_scene(scene_path: str | None, duration: float | None) -> Any:
+    from closerange.sim.scene import default_scene_path, load_scene
+
+    scene = load_scene(scene_path if scene_path is not None else default_scene_path())
+    if duration is not None:
+        scene.duration = float(duration)
+    return scene
+
+
+def _stream_files(cache: str, scene: int, name: str) -> dict[str, str]:
+    stem = Path(cache) / f"scene{scene:03d}_{name}"
+    return {"value": f"{stem}.value.npy", "offsets": f"{stem}.offsets.npy"}
+
+
+def _render_streams(job: dict) -> list[str]:
+    """Renders sensors `job["sensors"]` of the render setup over a scene (the geometry once per
+    stamp) into files in `job["cache"]`; returns the sensors written."""
+    from closerange.sim.simulator import Simulator, sample_times
+
+    scene = _load_scene(job["scene_path"], job["duration"])
+    sim = Simulator(scene, _resolve(job["render_setup"]))
+    wanted = [s for s in sim.sensors if s.name in job["sensors"]]
+    times = {s.name: sample_times(s.rate, scene.duration) for s in wanted}
+    frames: dict[str, list] = {s.name: [] for s in wanted}
+    stamps = sorted({float(t) for ts in times.values() for t in ts})
+    index = {name: {float(t) for t in ts} for name, ts in times.items()}
+    for t in stamps:
+        state, world = sim.robot_state(t), sim.world_meshes(t)
+        for sensor in wanted:
+            if t in index[sensor.name]:
+                value, _, _ = sim.render_sensor(sensor, t, state, world)
+                frames[sensor.name].append(_encode(sim, sensor, value))
+    for sensor in wanted:
+        files = _stream_files(job["cache"], job["scene"], sensor.name)
+        _write_stream(files, sensor.kind, frames[sensor.name])
+    return [s.name for s in wanted]
+
+
+def _encode(sim: Any, sensor: Any, value: np.ndarray) -> np.ndarray:
+    """The data of one message exactly as the simulator writes it (Simulator._write_sensor)."""
+    if sensor.kind == "depth_camera":
+        if sim.scene.depth_encoding == "16UC1":
+            mm = np.where(np.isfinite(value), np.round(value * 1000.0), 0.0)
+            return np.clip(mm, 0, 65535).astype(np.uint16)
+        return value.astype(np.float32)
+    if sensor.kind == "laser_scanner":
+        return np.where(np.isfinite(value), value, np.inf).reshape(-1).astype(np.float32)
+    points = (value[..., None] * sensor.rays).reshape(-1, 3)
+    return points[np.isfinite(value).reshape(-1)].astype(np.float32)
+
+
+def _write_stream(files: dict[str, str], kind: str, frames: list[np.ndarray]) -> None:
+    if kind == "lidar":
+        offsets = np.cumsum([0] + [len(f) for f in frames])
+        value = np.concatenate(frames) if frames else np.zeros((0, 3), np.float32)
+        np.save(files["offsets"] + ".tmp.npy", offsets)
+        os.replace(files["offsets"] + ".tmp.npy", files["offsets"])
+    else:
+        value = np.stack(frames) if frames else np.zeros((0,), np.float32)
+    np.save(files["value"] + ".tmp.npy", value)
+    os.replace(files["value"] + ".tmp.npy", files["value"])
+
+
+def _read_stream(files: dict[str, str], kind: str) -> list[np.ndarray] | None:
+    try:
+        value = np.load(files["value"], mmap_mode="r")
+        if kind != "lidar":
+            return [value[i] for i in range(len(value))]
+        offsets = np.load(files["offsets"])
+    except (OSError, ValueError):
+        return None
+    return [value[offsets[i]:offsets[i + 1]] for i in range(len(offsets) - 1)]
+
+
+def _simulated_messages(job: dict, setup: Any, joint_names: Sequence[str]) -> Iterator[Any]:
+    """The messages `closerange simulate` writes for `setup`'s sensors and the joint states, decoded
+    as `closerange run` reads them, in the bag's order (ground truth and labels left out)."""
+    from closerange import bags
+    from closerange.sim.simulator import Simulator, sample_times
+
+    scene = _load_scene(job["scene_path"], job["duration"])
+    sim = None
+    streams: dict[str, list[np.ndarray]] = {}
+    render_setup = _resolve(job["render_setup"])
+    render_names = [s.name for s in render_setup.sensors]
+    sensors = sorted(setup.sensors, key=lambda s: render_names.index(s.name))
+    rates = {}
+    for sensor in sensors:
+        rate = sensor.rate if sensor.rate else _default_rate(sensor.kind)
+        rates[sensor.name] = rate
+        frames = None
+        if job.get("cache"):
+            frames = _read_stream(_stream_files(job["cache"], job["scene"], sensor.name), sensor.kind)
+        if frames is None or len(frames) != len(sample_times(rate, scene.duration)):
+            if sim is None:  # no shared render here (another machine): the same rendering, locally
+                sim = Simulator(scene, render_setup)
+            simulated = next(s for s in sim.sensors if s.name == sensor.name)
+            frames = [_encode(sim, simulated, sim.render_sensor(simulated, float(t))[0])
+                      for t in sample_times(rate, scene.duration)]
+        streams[sensor.name] = frames
+    events = [(float(t), 0, -1, k) for k, t in enumerate(sample_times(scene.joint_rate, scene.duration))]
+    for i, sensor in enumerate(sensors):
+        events += [(float(t), 1 + render_names.index(sensor.name), i, k)
+                   for k, t in enumerate(sample_times(rates[sensor.name], scene.duration))]
+    events.sort()
+    joint_topic = setup.topics.joint_states
+    for index, (t, _, i, k) in enumerate(events):
+        ns = bags._stamp_to_ns(t)
+        if i < 0:
+            data = bags.JointStateMsg(joint_names, np.asarray(scene.joints.positions(joint_names, t), np.float64),
+                                      np.asarray(scene.joints.velocities(joint_names, t), np.float64))
+            yield bags.BagMessage(index, joint_topic, bags.JOINT_STATE, ns * 1e-9, ns, ns, data)
+            continue
+        sensor = sensors[i]
+        value = np.asarray(streams[sensor.name][k])
+        if sensor.kind == "depth_camera":
+            encoding = "16UC1" if value.dtype == np.uint16 else "32FC1"
+            data = bags.DepthImage(sensor.width, sensor.height, encoding, False, sensor.width * value.itemsize,
+                                   value.tobytes(), sensor.name)
+            msgtype = bags.IMAGE
+        elif sensor.kind == "laser_scanner":
+            a0, inc = sensor.angle_min_rad, sensor.angle_increment_rad
+            data = bags.LaserScanMsg(float(a0), float(a0 + (len(value) - 1) * inc), float(inc), float(sensor.range_min),
+                                     float(sensor.range_max), np.array(value, np.float32), sensor.name)
+            msgtype = bags.LASER_SCAN
+        else:
+            data = bags.PointCloudMsg(np.asarray(value, np.float64).reshape(-1, 3), sensor.name, len(value), 1)
+            msgtype = bags.POINT_CLOUD
+        yield bags.BagMessage(index, sensor.topic, msgtype, ns * 1e-9, ns, ns, data)
+
+
+def _default_rate(kind: str) -> float:
+    from closerange.sim.simulator import DEFAULT_RATES
+
+    return DEFAULT_RATES[kind]
+
+
+# ---------------------------------------------------------------------------------------------
+# Jobs
+
+
+_SETUPS: dict[tuple, Any] = {}
+
+
+def _resolve(render_setup: Any) -> Any:
+    """A job's render setup: a Setup (in this process) or, for other processes (a Setup does not
+    pickle), ("files", setup path, candidate path or None), loaded once per process."""
+    if not isinstance(render_setup, tuple):
+        return render_setup
+    if render_setup not in _SETUPS:
+        from closerange.setup import load_setup
+
+        _, setup_path, candidates_path = render_setup
+        setup = load_setup(setup_path)
+        if candidates_path is not None:
+            cand = load_candidates(candidates_path, setup)
+            setup = dataclasses.replace(setup, sensors=setup.sensors + cand.sensors)
+        _SETUPS[render_setup] = setup
+    return _SETUPS[render_setup]
+
+
+def _subset(setup: Any, names: Sequence[str]) -> Any:
+    """The setup with only sensors `names` (setup order first, then candidates, as in the render setup)."""
+    by_name = {s.name: s for s in setup.sensors}
+    return dataclasses.replace(setup, sensors=tuple(by_name[n] for n in names))
+
+
+def _evaluate_job(job: dict) -> dict:
+    """One (set × scene) or the bag: runs the pipeline and counts; returns the accumulator's summary."""
+    from closerange import run as run_io
+    from closerange.monitor import Monitor
+
+    started = time.perf_counter()
+    setup = _subset(_resolve(job["render_setup"]), job["sensors"])
+    warnings: list[str] = []
+    monitor = Monitor(setup, keep_sensor_sets=True)
+    acc = _Accumulator(monitor, job["scene"], job.get("detail", True))
+    if job.get("bag") is not None:
+        run_io.replay(setup, job["bag"], monitor, acc, progress=False, warn=warnings.append)
+    else:
+        messages = _simulated_messages(job, setup, monitor.joint_names)
+        run_io.replay_messages(setup, messages, monitor, acc, source=job["label"], warn=warnings.append)
+    out = acc.summary()
+    out["warnings"] = warnings
+    out["seconds"] = time.perf_counter() - started
+    return out
+
+
+def evaluate_scene(setup: Any, sensors: Sequence[str] | None = None, scene_path: str | None = None,
+                   duration: float | None = None) -> dict:
+    """One set on one simulated scene, in this process, no shared renders: the combined entry of
+    coverage.json's `sets` (without pictures' data). `setup` is a Setup; sensors default to all."""
+    names = tuple(sensors) if sensors is not None else tuple(s.name for s in setup.sensors)
+    job = {"render_setup": setup, "sensors": names, "scene": 0, "scene_path": scene_path, "duration": duration,
+           "cache": None, "label": str(scene_path or "default scene"), "detail": False}
+    return _combine("set", names, [_evaluate_job(job)], [job["label"]])
+
+
+def evaluate_bag(setup: Any, bag: str | os.PathLike[str]) -> dict:
+    """The setup's sensors on a recorded bag, read as `closerange run` reads it."""
+    names = tuple(s.name for s in setup.sensors)
+    job = {"render_setup": setup, "sensors": names, "scene": 0, "bag": os.fspath(bag), "label": os.fspath(bag),
+           "detail": False}
+    return _combine(SETUP_SET, names, [_evaluate_job(job)], [job["label"]])
+
+
+def _combine(name: str, sensors: Sequence[str], parts: Sequence[dict], labels: Sequence[str]) -> dict:
+    """A set's entry of coverage.json from its jobs (one per scene, in scene order)."""
+    sums = dict.fromkeys(("reachable",) + CLASSES, 0)
+    wsums = dict.fromkeys(("reachable",) + CLASSES, 0.0)
+    per_sensor = {n: [0, 0, 0.0, 0.0] for n in sensors}
+    spots, near = _BlindSpots(), _BlindSpots()
+    frames = 0
+    seconds = 0.0
+    frame_ms: list[float] = []
+    for part in parts:
+        frames += part["frames"]
+        seconds += part["seconds"]
+        frame_ms += part["frame_ms"]
+        for key in sums:
+            sums[key] += part["sums"][key]
+            wsums[key] += part["wsums"][key]
+        for n, acc in part["per_sensor"].items():
+            per_sensor[n] = [a + b for a, b in zip(per_sensor[n], acc)]
+        for spot in part["blind_spots"]:
+            spots.offer(dict(spot))
+        for spot in part["near_blind_spots"]:
+            near.offer(dict(spot))
+    total, wtotal = sums["reachable"], wsums["reachable"]
+    fractions = {key: _ratio(sums[key], total) for key in CLASSES}
+    fractions["unknown"] = None if fractions["observed"] is None else 1.0 - fractions["observed"]
+    weighted = {key: _ratio(wsums[key], wtotal) for key in CLASSES}
+    weighted["unknown"] = None if weighted["observed"] is None else 1.0 - weighted["observed"]
+    entry = {
+        "name": name, "sensors": list(sensors), "frames": frames, "reachable_voxels": total,
+        **fractions, "weighted": weighted,
+        "per_sensor": {n: {"observed": _ratio(a[0], total), "unique": _ratio(a[1], total),
+                           "weighted_observed": _ratio(a[2], wtotal), "weighted_unique": _ratio(a[3], wtotal)}
+                       for n, a in per_sensor.items()},
+        "blind_spots": [_spot_record(s, labels) for s in spots.spots],
+        "near_blind_spots": [_spot_record(s, labels) for s in near.spots],
+        "per_frame": [dict(scene=label, **part["per_frame"]) for label, part in zip(labels, parts)],
+        "seconds": seconds,
+        "frame_ms": _stats(frame_ms),
+        "warnings": [w for part in parts for w in part["warnings"]][:20],
+    }
+    entry["_spots"] = spots.spots  # pictures' data, removed before writing
+    return entry
+
+
+def _spot_record(spot: dict, labels: Sequence[str]) -> dict:
+    return {"scene": labels[spot["scene"]], "frame": spot["frame"], "stamp": spot["stamp"], "voxels": spot["voxels"],
+            "centroid": [round(float(v), 6) for v in spot["centroid"]],
+            "nearest_distance": round(spot["nearest_distance"], 6), "frames_seen": spot["frames_seen"]}
+
+
+def _stats(values: Sequence[float]) -> dict | None:
+    if not values:
+        return None
+    a = np.asarray(values, np.float64)
+    return {"median": float(np.median(a)), "p95": float(np.percentile(a, 95)), "max": float(a.max())}
+
+
+# ---------------------------------------------------------------------------------------------
+# Engines: local processes or Dask distributed
+
+
+class _Engine:
+    """Runs job functions: in this process (workers = 1), in a process pool, or on Dask."""
+
+    def __init__(self, scheduler: str | None, workers: int | None) -> None:
+        self.scheduler = scheduler
+        self.workers = workers if workers is not None else (os.cpu_count() or 1)
+        if self.workers < 1:
+            raise CloserangeError(f"--workers: must be ≥ 1 (got {self.workers})")
+        self._pool = None
+        self._client = None
+        self._cluster = None
+        self.shared_files = True
+        if scheduler is not None:
+            try:
+                from distributed import Client, LocalCluster
+            except ImportError:
+                raise CloserangeError("--scheduler: Dask distributed is not installed (pip install distributed)") from None
+            try:
+                if scheduler == "local":
+                    self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
+                                                 dashboard_address=None)
+                    self._client = Client(self._cluster)
+                else:
+                    self._client = Client(scheduler, timeout=30)
+                    self.shared_files = False  # workers elsewhere may not see DIR: they render what they miss
+            except (OSError, TimeoutError, ValueError) as err:
+                raise CloserangeError(f"--scheduler {scheduler}: cannot connect ({err})") from None
+        elif self.workers > 1:
+            import concurrent.futures
+            import multiprocessing
+
+            self._pool = concurrent.futures.ProcessPoolExecutor(
+                max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"))
+
+    def describe(self) -> str:
+        if self._client is not None:
+            return f"dask {'LocalCluster' if self._cluster is not None else self.scheduler}"
+        return "processes" if self._pool is not None else "this process"
+
+    def map(self, fn: Callable[[dict], Any], jobs: Sequence[dict], bar: Any = None) -> list[Any]:
+        """fn over jobs; results in job order. A job's CloserangeError is raised here."""
+        results: list[Any] = [None] * len(jobs)
+        if self._client is not None:
+            from distributed import as_completed
+
+            futures = [self._client.submit(fn, job, pure=False) for job in jobs]
+            index = {f.key: i for i, f in enumerate(futures)}
+            for future in as_completed(futures):
+                results[index[future.key]] = future.result()
+                _step(bar)
+        elif self._pool is not None:
+            import concurrent.futures
+
+            futures = {self._pool.submit(fn, job): i for i, job in enumerate(jobs)}
+            for future in concurrent.futures.as_completed(futures):
+                results[futures[future]] = future.result()
+                _step(bar)
+        else:
+            for i, job in enumerate(jobs):
+                results[i] = fn(job)
+                _step(bar)
+        return results
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(cancel_futures=True)
+        if self._client is not None:
+            self._client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+
+
+def _step(bar: Any) -> None:
+    if bar is not None:
+        bar.update(1)
+
+
+# ---------------------------------------------------------------------------------------------
+# The command
+
+
+def coverage(setup_path: str | os.PathLike[str], scenes: Sequence[str | None] = (None,), *,
+             bag: str | os.PathLike[str] | None = None, candidates: str | os.PathLike[str] | None = None,
+             k: int | None = None, out: str | os.PathLike[str] = "coverage", scheduler: str | None = None,
+             workers: int | None = None, duration: float | None = None, progress: bool = True,
+             pictures: bool = True) -> dict:
+    """Evaluates sensor sets (docs/coverage.md) and writes DIR/coverage.json, plots, blind-spot
+    pictures and DIR/coverage.rrd; returns the coverage.json object. `scenes`: scene files (None =
+    the built-in scene), each a variation the sets run on; `bag`: a recorded bag instead (the setup's
+    sensors only). `duration` [s] shortens every scene. Raises CloserangeError (one line)."""
+    from closerange import _core
+    from closerange.setup import load_setup
+
+    started = time.perf_counter()
+    setup = load_setup(setup_path)
+    if bag is not None and candidates is not None:
+        raise CloserangeError("--candidates: needs a scene to simulate (a bag holds only the setup's sensors)")
+    if k is not None and k < 1:
+        raise CloserangeError(f"-k: must be ≥ 1 (got {k})")
+    if duration is not None and not duration > 0:
+        raise CloserangeError(f"--duration: must be > 0 s (got {duration})")
+    scenes = list(scenes) or [None]
+    cand = None
+    if candidates is not None:
+        r = setup.robot
+        platform = None if r.platform is None else {"x": r.platform.max_velocity_x, "y": r.platform.max_velocity_y,
+                                                    "yaw": r.platform.max_velocity_yaw}
+        try:
+            robot = _core.RobotModel(str(r.urdf), package_paths={n: str(v) for n, v in r.package_paths.items()},
+                                     base_frame=r.base_frame, platform=platform, joint_velocity=dict(r.joint_velocity))
+        except (RuntimeError, ValueError) as err:
+            raise CloserangeError(f"robot {r.urdf}: {err}") from None
+        cand = load_candidates(candidates, setup, list(robot.link_names))
+    k = k if k is not None else (cand.k if cand is not None else None)
+    if k is not None and cand is None:
+        raise CloserangeError("-k: needs --candidates (the mounts to choose from)")
+    render_setup = setup if cand is None else dataclasses.replace(setup, sensors=setup.sensors + cand.sensors)
+    spec = ("files", str(Path(setup_path).resolve()), str(cand.path) if cand is not None else None)
+    if bag is None:
+        for scene in scenes:  # scene errors now, one line each, before any work starts
+            _load_scene(scene, duration)
+    out_dir = Path(out)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise CloserangeError(f"--out {out_dir}: cannot create ({err.strerror})") from None
+    labels = [os.fspath(bag)] if bag is not None else [os.fspath(s) if s is not None else "default scene" for s in scenes]
+
+    sets: list[tuple[str, tuple[str, ...]]] = [(SETUP_SET, tuple(s.name for s in setup.sensors))]
+    if cand is not None:
+        sets += list(cand.sets)
+    order = [s.name for s in render_setup.sensors]
+
+    def canonical(names: Iterable[str]) -> tuple[str, ...]:
+        names = set(names)
+        return tuple(n for n in order if n in names)
+
+    engine = _Engine(scheduler, workers)
+    cache = None
+    results: dict[tuple[str, ...], dict] = {}
+    bar = _Bar(progress)
+    try:
+        if bag is None:
+            cache = tempfile.mkdtemp(prefix=".renders-", dir=out_dir)
+            needed = sorted({n for _, names in sets for n in names} | (set(cand.pool) | set(cand.base) if k else set()),
+                            key=order.index)
+            groups = [needed[i::engine.workers] for i in range(min(engine.workers, len(needed)))]
+            render_jobs = [{"scene": j, "scene_path": scene, "duration": duration, "render_setup": spec,
+                            "sensors": group, "cache": cache} for j, scene in enumerate(scenes) for group in groups]
+            bar.start("render", len(render_jobs))
+            engine.map(_render_streams, render_jobs, bar)
+
+        def evaluate(many: Sequence[tuple[str, ...]], what: str) -> None:
+            todo = [names for names in dict.fromkeys(many) if names not in results]
+            jobs = []
+            for names in todo:
+                for j, scene in enumerate(scenes):
+                    job = {"render_setup": spec, "sensors": names, "scene": j, "label": labels[j],
+                           "detail": True}
+                    if bag is not None:
+                        job["bag"] = os.fspath(bag)
+                    else:
+                        job.update(scene_path=scene, duration=duration, cache=cache if engine.shared_files else None)
+                    jobs.append(job)
+            if not jobs:
+                return
+            bar.start(what, len(jobs))
+            parts = engine.map(_evaluate_job, jobs, bar)
+            per = len(scenes)
+            for i, names in enumerate(todo):
+                results[names] = _combine("", names, parts[i * per:(i + 1) * per], labels)
+
+        evaluate([canonical(names) for _, names in sets], "sets")
+        choice = None
+        if k is not None:
+            choice = _greedy(cand, k, canonical, evaluate, results)
+    finally:
+        bar.close()
+        engine.close()
+        if cache is not None:
+            shutil.rmtree(cache, ignore_errors=True)
+
+    entries = []
+    for name, names in sets:
+        entry = dict(results[canonical(names)])
+        entry["name"] = name
+        entries.append(entry)
+    if choice is not None and choice["picks"]:
+        entry = dict(results[canonical(choice["set"])])
+        entry["name"] = "choice"
+        entries.append(entry)
+    report: dict[str, Any] = {
+        "version": 1,
+        "setup": str(Path(setup_path).resolve()),
+        "source": {"bag": labels[0]} if bag is not None else {"scenes": labels, "duration": duration},
+        "candidates": str(cand.path) if cand is not None else None,
+        "resolution": setup.close_range.resolution,
+        "weight_length": WEIGHT_LENGTH,
+        "engine": engine.describe(),
+        "workers": engine.workers,
+        "sets": entries,
+    }
+    if cand is not None:
+        ranked = sorted(entries, key=lambda e: (-(e["weighted"]["observed"] or 0.0), -(e["observed"] or 0.0), e["name"]))
+        report["ranking"] = [e["name"] for e in ranked]
+    if choice is not None:
+        report["choice"] = choice["picks"]
+        report["choice_options"] = {"k": k, "base": list(cand.base), "pool": list(cand.pool)}
+    report["wall_time_s"] = time.perf_counter() - started
+    spots = {e["name"]: e.pop("_spots") for e in entries}
+    _write_json(out_dir / "coverage.json", report)
+    if pictures:
+        from closerange import coverage_plots
+
+        coverage_plots.write_all(report, spots, render_setup, out_dir)
+    return report
+
+
+def _greedy(cand: Candidates, k: int, canonical: Callable, evaluate: Callable, results: dict) -> dict:
+    """Greedy choice of k sensors from cand.pool added to cand.base, each round the one that raises the
+    weighted observed fraction most (ties: the earlier in the pool)."""
+    chosen: list[str] = []
+    picks = []
+
+    def value(names: tuple[str, ...]) -> float:
+        return (results[names]["weighted"]["observed"] or 0.0) if names else 0.0
+
+    current = canonical(cand.base)
+    if current:
+        evaluate([current], "choice base")
+    for _ in range(k):
+        remaining = [n for n in cand.pool if n not in chosen]
+        if not remaining:
+            break
+        trials = [canonical(cand.base + tuple(chosen) + (n,)) for n in remaining]
+        evaluate(trials, f"choice {len(chosen) + 1}/{k}")
+        scores = [value(t) for t in trials]
+        best = int(np.argmax(scores))  # the first of equals
+        gain = scores[best] - value(current)
+        chosen.append(remaining[best])
+        current = trials[best]
+        entry = results[current]
+        picks.append({"sensor": remaining[best], "marginal_gain": gain, "weighted_observed": scores[best],
+                      "observed": entry["observed"], "candidates": dict(zip(remaining, scores))})
+    return {"picks": picks, "set": current}
+
+
+def _write_json(path: Path, report: dict) -> None:
+    from closerange.run import _plain
+
+    partial = path.with_name(path.name + ".partial")
+    try:
+        partial.write_text(json.dumps(_plain(report), indent=1, allow_nan=False) + "\n")
+        os.replace(partial, path)
+    except OSError as err:
+        raise CloserangeError(f"cannot write {path}: {err.strerror}") from None
+
+
+class _Bar:
+    """A tqdm bar per phase on stderr (a terminal only, unless progress is False)."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled = enabled and sys.stderr.isatty()
+        self._bar = None
+
+    def start(self, what: str, total: int) -> None:
+        self.close()
+        if self.enabled:
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=total, desc=f"coverage {what}", unit="job", file=sys.stderr, dynamic_ncols=True)
+
+    def update(self, n: int) -> None:
+        if self._bar is not None:
+            self._bar.update(n)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
