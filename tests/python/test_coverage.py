@@ -1,0 +1,398 @@
+"""closerange coverage (SPEC §3.3): the definitions on scenes whose answer is known, the bag path
+against `closerange run`, candidates, greedy choice, engines (processes, a real Dask LocalCluster)
+and one-line errors. Small sensors, short scenes, 0.1 m voxels in a small box: seconds per test."""
+
+import json
+import math
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from closerange import coverage as cv
+from closerange.errors import CloserangeError
+from closerange.monitor import Monitor
+from closerange.setup import load_setup
+
+DATA = Path(__file__).resolve().parents[2] / "python" / "closerange" / "data"
+FORWARD = [-math.pi / 2, 0.0, -math.pi / 2]  # optical z along B's x
+DOWN = [math.pi, 0.0, 0.0]                    # optical z along −z
+
+
+def camera(name, xyz, rpy, *, width=64, height=48, fov=(60.0, 45.0), invalid="free", rng=(0.1, 7.0), rate=20.0):
+    return {"name": name, "type": "depth_camera", "frame": "base_link", "pose": {"xyz": list(xyz), "rpy": list(rpy)},
+            "width": width, "height": height, "fov": {"horizontal": fov[0], "vertical": fov[1]},
+            "range": {"min": rng[0], "max": rng[1]}, "topic": f"/{name}/depth/image_raw", "invalid": invalid,
+            "noise": {"sigma": [0.0, 0.0, 0.0], "k": 0.0}, "rate": rate}
+
+
+def laser(name, xyz, yaw, rate=20.0):
+    return {"name": name, "type": "laser_scanner", "frame": "base_link",
+            "pose": {"xyz": list(xyz), "rpy": [0.0, 0.0, yaw]},
+            "angle": {"min": -135.0, "max": 135.0, "increment": 2.0}, "range": {"min": 0.05, "max": 8.0},
+            "topic": f"/{name}/scan", "invalid": "free", "noise": {"sigma": [0.0, 0.0, 0.0], "k": 0.0}, "rate": rate}
+
+
+def write_setup(tmp_path, sensors, name="setup.yaml", bounds=((-1.6, -1.6, 0.0), (1.6, 1.6, 2.2))):
+    text = {
+        "robot": {"urdf": str(DATA / "robots" / "omni_lwr.urdf"), "base_frame": "base_link",
+                  "platform": {"max_velocity": {"x": 1.0, "y": 1.0, "yaw": 1.5}}},
+        "close_range": {"resolution": 0.1, "bounds": {"min": list(bounds[0]), "max": list(bounds[1])}},
+        "sensors": sensors,
+    }
+    path = tmp_path / name
+    path.write_text(json.dumps(text))  # JSON is YAML
+    return path
+
+
+def write_scene(tmp_path, body, name="scene.yaml"):
+    path = tmp_path / name
+    path.write_text(textwrap.dedent(body))
+    return path
+
+
+EMPTY = """\
+duration: 0.15
+floor: false
+noise: {enabled: false}
+"""
+
+
+# ---------------------------------------------------------------------------------------------
+# Closed form: one camera, an empty room, a fixed arm
+
+
+def _pyramid_counts(setup, reachable):
+    """Counts of C voxels (a) whose whole cube lies inside the camera's field of view (one pixel in
+    from its edge rays), (b) that a cube within r√3/2 of it could touch: the projection's free space
+    must lie between the two."""
+    s = setup.sensors[0]
+    lattice = Monitor(setup).lattice
+    r = lattice.resolution
+    nx, ny, nz = lattice.dims
+    z, y, x = np.nonzero(reachable)
+    centres = (np.stack([x, y, z], 1) + np.asarray(lattice.min_cell) + 0.5) * r
+    T = np.linalg.inv(np.asarray(s.T_frame_sensor))
+    tan_h, tan_v = ((s.width - 1) / 2) / s.fx, ((s.height - 1) / 2) / s.fy
+
+    def halfspaces(p, shrink_h=0.0, shrink_v=0.0):
+        q = p @ T[:3, :3].T + T[:3, 3]
+        th, tv = tan_h - shrink_h, tan_v - shrink_v
+        nh, nv = math.hypot(1, th), math.hypot(1, tv)
+        return np.stack([(q[:, 0] - th * q[:, 2]) / nh, (-q[:, 0] - th * q[:, 2]) / nh,
+                         (q[:, 1] - tv * q[:, 2]) / nv, (-q[:, 1] - tv * q[:, 2]) / nv,
+                         s.range_min - q[:, 2], q[:, 2] - s.range_max], 1)
+
+    corners = np.array([[i, j, k] for i in (-0.5, 0.5) for j in (-0.5, 0.5) for k in (-0.5, 0.5)]) * r
+    inside = np.ones(len(centres), bool)
+    for c in corners:
+        inside &= (halfspaces(centres + c, 1.0 / s.fx, 1.0 / s.fy) <= 0).all(axis=1)
+    near = (halfspaces(centres) <= r * math.sqrt(3) / 2).all(axis=1)
+    return int(inside.sum()), int(near.sum())
+
+
+def test_closed_form_one_camera_empty_room_fixed_arm(tmp_path):
+    setup = load_setup(write_setup(tmp_path, [camera("cam", (0.65, 0.0, 0.3), FORWARD, fov=(100.0, 80.0))]))
+    entry = cv.evaluate_scene(setup, scene_path=str(write_scene(tmp_path, EMPTY)))
+    monitor = Monitor(setup)
+    monitor.add_joint_state(0.0, monitor.joint_names, np.zeros(len(monitor.joint_names)))
+    reachable = monitor.update(0.0).reachable_mask()
+    inner, outer = _pyramid_counts(setup, reachable)
+    assert inner > 100 and outer < 0.8 * reachable.sum()  # a real part of C(t) in view, and a real part not
+    frames = entry["per_frame"][0]
+    assert entry["frames"] == len(frames["stamp"]) == 15
+    for n, observed, two, hidden in zip(frames["reachable_voxels"], frames["observed"], frames["observed_2plus"],
+                                        frames["robot_hidden"]):
+        assert n == int(reachable.sum())  # the arm is fixed: C(t) is the same in every frame
+        assert inner <= observed <= outer
+        assert two == 0 and hidden == 0  # one sensor; the robot is behind it
+    assert inner / reachable.sum() <= entry["observed"] <= outer / reachable.sum()
+    assert entry["unknown"] == pytest.approx(1 - entry["observed"])
+    assert entry["per_sensor"]["cam"]["observed"] == pytest.approx(entry["observed"])
+    assert entry["per_sensor"]["cam"]["unique"] == pytest.approx(entry["observed"])
+    # the weights are 1 / (1 + d / 0.5 m): every weighted fraction lies in (0, 1), and the far half of
+    # the field of view pulls the weighted observed fraction below the plain one here
+    assert 0 < entry["weighted"]["observed"] < entry["observed"]
+
+
+def test_sensor_looking_away_contributes_nothing_and_removing_sensors_never_increases(tmp_path):
+    sensors = [camera("front", (0.65, 0.0, 0.3), FORWARD), laser("scan", (0.62, 0.0, 0.2), 0.0),
+               camera("away", (1.55, 0.0, 1.0), FORWARD)]  # at the box's edge, looking out of it
+    setup = load_setup(write_setup(tmp_path, sensors))
+    scene = write_scene(tmp_path, """\
+    duration: 0.15
+    floor: true
+    noise: {enabled: false}
+    static:
+      - {type: box, name: crate, size: [0.3, 0.3, 0.6], pose: {xyz: [1.1, 0.2, 0.3]}}
+    robot:
+      joints:
+        sinusoids: {lwr_joint_1: {amplitude: 0.2, period: 1.0}}
+    """)
+    full = cv.evaluate_scene(setup, scene_path=str(scene))
+    assert full["per_sensor"]["away"] == {"observed": 0.0, "unique": 0.0, "weighted_observed": 0.0,
+                                          "weighted_unique": 0.0}
+    without = cv.evaluate_scene(setup, ["front", "scan"], scene_path=str(scene))
+    for key in ("observed", "observed_2plus", "robot_hidden"):
+        assert without[key] == full[key]
+        assert without["weighted"][key] == full["weighted"][key]
+    assert full["observed_2plus"] > 0  # the camera and the scanner overlap
+    for subset in (["front"], ["scan"]):
+        part = cv.evaluate_scene(setup, subset, scene_path=str(scene))
+        a, b = part["per_frame"][0], without["per_frame"][0]
+        assert a["stamp"] == b["stamp"]  # every sensor at 20 Hz: the same fused frames
+        assert all(x <= y for x, y in zip(a["observed"], b["observed"]))
+        assert all(x <= y + 1e-12 for x, y in zip(a["weighted_observed"], b["weighted_observed"]))
+        assert part["observed"] <= without["observed"]
+        assert part["observed_2plus"] == 0
+        assert part["per_sensor"][subset[0]]["observed"] == pytest.approx(part["observed"])
+        # unique: what the other one does not see; own + other's unique ≤ observed of both
+        other = "scan" if subset == ["front"] else "front"
+        assert without["per_sensor"][subset[0]]["unique"] == pytest.approx(
+            without["observed"] - without["per_sensor"][other]["observed"])
+
+
+def test_blind_spot_found_where_planted(tmp_path):
+    # A wide camera high above the robot looking down sees everything down to a backdrop below the
+    # box; a dark crate (no depth) beside the robot leaves the column of its rays unknown.
+    eye, crate = np.array([0.0, 0.0, 2.8]), np.array([0.05, 1.1, 0.15])
+    sensors = [camera("top", eye, DOWN, width=96, height=96, fov=(120.0, 120.0), invalid="unknown", rng=(0.1, 5.0))]
+    setup = load_setup(write_setup(tmp_path, sensors))
+    backdrop = """\
+    duration: 0.05
+    floor: false
+    noise: {enabled: false}
+    static:
+      - {type: box, name: backdrop, size: [40.0, 40.0, 0.2], pose: {xyz: [0.0, 0.0, -0.2]}}
+    """
+    plain = cv.evaluate_scene(setup, scene_path=str(write_scene(tmp_path, backdrop, "plain.yaml")))
+    planted = cv.evaluate_scene(setup, scene_path=str(write_scene(tmp_path, backdrop + (
+        f"  - {{type: box, name: dark_crate, dark: true, size: [0.2, 0.2, 0.3], pose: {{xyz: {crate.tolist()}}}}}\n"),
+        "planted.yaml")))
+
+    def near_crate(entry):
+        """Spots whose centroid lies within 0.2 m of the crate's line of sight."""
+        axis = (crate - eye) / np.linalg.norm(crate - eye)
+        out = []
+        for spot in entry["blind_spots"]:
+            offset = np.asarray(spot["centroid"]) - eye
+            if np.linalg.norm(offset - offset.dot(axis) * axis) < 0.2:
+                out.append(spot)
+        return out
+
+    assert not near_crate(plain)
+    found = near_crate(planted)
+    assert found, planted["blind_spots"]
+    spot = found[0]
+    assert spot["voxels"] >= 4 and spot["frames_seen"] >= 1
+    assert spot["nearest_distance"] < 0.8  # beside the robot
+    assert planted["observed"] < plain["observed"]
+
+
+# ---------------------------------------------------------------------------------------------
+# A recording: the same fractions as `closerange run` implies, frame by frame
+
+
+MOVING = """\
+duration: 0.3
+seed: 3
+people:
+  - name: visitor
+    waypoints: [[0.0, 1.3, 0.9, 3.14], [0.3, 1.1, 0.8, 3.0]]
+robot:
+  joints:
+    sinusoids: {lwr_joint_1: {amplitude: 0.3, period: 1.0}, lwr_joint_2: {amplitude: 0.2, period: 0.8}}
+"""
+
+
+def test_bag_fractions_equal_what_run_implies_and_equal_the_simulation(tmp_path):
+    from closerange.run import run
+    from closerange.sim import simulate
+
+    sensors = [camera("front", (0.65, 0.0, 0.5), FORWARD, invalid="unknown", rate=15.0),
+               laser("scan", (0.62, 0.3, 0.2), 0.7, rate=12.5)]
+    setup_path = write_setup(tmp_path, sensors)
+    setup = load_setup(setup_path)
+    scene = write_scene(tmp_path, MOVING)
+    simulate(scene, tmp_path / "bag", progress=False, setup=setup)
+    run(setup_path, tmp_path / "bag", tmp_path / "run", progress=False)
+    records = [json.loads(line) for line in (tmp_path / "run" / "results.jsonl").read_text().splitlines()]
+
+    from_bag = cv.evaluate_bag(setup, tmp_path / "bag")
+    frames = from_bag["per_frame"][0]
+    assert from_bag["frames"] == len(records) == len(frames["stamp"]) > 30  # 100 Hz joints + 15 Hz camera
+    for record, stamp, reach, observed in zip(records, frames["stamp"], frames["reachable_voxels"], frames["observed"]):
+        assert stamp == record["stamp"]
+        assert reach == record["reachable_voxels"]
+        # observed = ∪ (P_i ∪ O_i ∪ F_i) ∩ C(t) = O(t) ∪ F(t) of the fusion
+        assert observed == record["obstacle_voxels"] + record["free_voxels"]
+    assert any(o > 0 for o in frames["observed"])
+
+    simulated = cv.evaluate_scene(setup, scene_path=str(scene))
+    assert simulated["per_frame"][0] == dict(frames, scene=simulated["per_frame"][0]["scene"])
+    for key in ("observed", "observed_2plus", "robot_hidden", "unknown", "weighted", "per_sensor"):
+        assert simulated[key] == from_bag[key]
+
+
+# ---------------------------------------------------------------------------------------------
+# Candidates, ranking, greedy choice, engines
+
+
+CANDIDATES = """\
+sensors:
+  - {like: front, name: left_cam, pose: {xyz: [0.0, 0.4, 0.5], rpy: [-1.5708, 0.0, 0.0]}}
+  - {like: front, name: sky_cam, pose: {xyz: [0.0, 0.0, 2.1], rpy: [0.0, 0.0, 0.0]}}
+  - {like: scan, name: rear_scan, pose: {xyz: [-0.62, 0.0, 0.2], rpy: [0.0, 0.0, 3.14159]}}
+sets:
+  - {name: front_only, sensors: [front]}
+  - {name: both_cams, sensors: [front, left_cam]}
+choose: {k: 2, base: [scan]}
+"""
+
+
+@pytest.fixture(scope="module")
+def candidate_inputs(tmp_path_factory):
+    d = tmp_path_factory.mktemp("candidates")
+    setup = write_setup(d, [camera("front", (0.65, 0.0, 0.5), FORWARD), laser("scan", (0.62, 0.3, 0.2), 0.7)])
+    scene_a = write_scene(d, "duration: 0.1\nfloor: true\nnoise: {enabled: false}\n", "a.yaml")
+    scene_b = write_scene(d, """\
+    duration: 0.1
+    noise: {enabled: false}
+    people:
+      - {name: p, waypoints: [[0.0, 0.2, 1.2, 0.0], [0.1, 0.25, 1.2, 0.0]]}
+    """, "b.yaml")
+    cand = d / "candidates.yaml"
+    cand.write_text(CANDIDATES)
+    return setup, [str(scene_a), str(scene_b)], cand
+
+
+def _numbers(report):
+    keep = ("name", "sensors", "frames", "observed", "observed_2plus", "robot_hidden", "unknown", "weighted",
+            "per_sensor", "blind_spots", "per_frame")
+    return [{k: s[k] for k in keep} for s in report["sets"]], report.get("ranking"), report.get("choice")
+
+
+@pytest.fixture(scope="module")
+def one_worker(candidate_inputs, tmp_path_factory):
+    setup, scenes, cand = candidate_inputs
+    return cv.coverage(setup, scenes, candidates=cand, out=tmp_path_factory.mktemp("w1"), workers=1,
+                       progress=False, pictures=False)
+
+
+def test_candidates_ranking_and_greedy_choice(one_worker):
+    report = one_worker
+    names = [s["name"] for s in report["sets"]]
+    assert names == ["setup", "front_only", "both_cams", "choice"]
+    by_name = {s["name"]: s for s in report["sets"]}
+    assert report["ranking"][0] in names and sorted(report["ranking"]) == sorted(names)
+    weighted = [by_name[n]["weighted"]["observed"] for n in report["ranking"]]
+    assert weighted == sorted(weighted, reverse=True)
+    picks = report["choice"]
+    assert len(picks) == 2 and picks[0]["sensor"] != picks[1]["sensor"]
+    assert all(p["marginal_gain"] >= 0 for p in picks)
+    assert picks[-1]["weighted_observed"] == by_name["choice"]["weighted"]["observed"]
+    assert by_name["choice"]["sensors"][0] == "scan"  # the base comes first, then the picks
+    assert picks[0]["weighted_observed"] == max(picks[0]["candidates"].values())
+    # a camera looking up out of the box adds nothing: it is never the best pick while another adds something
+    assert picks[0]["sensor"] != "sky_cam"
+    assert picks[0]["candidates"]["sky_cam"] == min(picks[0]["candidates"].values())
+    assert by_name["setup"]["frames"] == 20  # two scenes of 0.1 s at 100 Hz
+    assert [p["scene"] for p in by_name["setup"]["per_frame"]] == report["source"]["scenes"]
+
+
+def test_results_do_not_depend_on_the_number_of_workers_or_the_engine(candidate_inputs, one_worker, tmp_path):
+    setup, scenes, cand = candidate_inputs
+    pooled = cv.coverage(setup, scenes, candidates=cand, out=tmp_path / "w2", workers=2, progress=False,
+                         pictures=False)
+    assert pooled["engine"] == "processes"
+    assert _numbers(pooled) == _numbers(one_worker)
+    dask = cv.coverage(setup, scenes, candidates=cand, out=tmp_path / "dask", workers=2, scheduler="local",
+                       progress=False, pictures=False)
+    assert dask["engine"] == "dask LocalCluster"
+    assert _numbers(dask) == _numbers(one_worker)
+
+
+def test_cli_writes_json_plots_pictures_and_recording(run_cli, tmp_path):
+    setup = write_setup(tmp_path, [camera("front", (0.65, 0.0, 0.5), FORWARD), laser("scan", (0.62, 0.3, 0.2), 0.7)])
+    scene = write_scene(tmp_path, "duration: 0.1\nnoise: {enabled: false}\n")
+    cand = tmp_path / "c.yaml"
+    cand.write_text("sensors:\n  - {like: front, name: left_cam, pose: {xyz: [0.0, 0.4, 0.5], rpy: [-1.5708, 0, 0]}}\n")
+    out = tmp_path / "out"
+    result = run_cli("coverage", setup, scene, "--candidates", cand, "-k", "1", "--workers", "1", "--out", out)
+    assert result.returncode == 0, result.stderr
+    assert "choice 1: left_cam" in result.stdout
+    report = json.loads((out / "coverage.json").read_text())
+    assert report["choice"][0]["sensor"] == "left_cam"
+    for name in ("coverage_time.png", "per_sensor.png", "choice.png", "coverage.rrd"):
+        assert (out / name).stat().st_size > 1000, name
+    assert list((out / "blind_spots").glob("setup_1.png"))
+    assert not list(out.glob(".renders-*"))  # the shared renders are removed
+
+
+@pytest.mark.parametrize("text, key", [
+    ("sensors: [{like: nope, name: a}]\n", "sensors[0].like"),
+    ("sensors: [{like: front, name: a, frame: no_link}]\n", "sensors[0].frame"),
+    ("sensors: [{like: front, name: a, colour: red}]\n", "sensors[0].colour"),
+    ("sensors: [{like: front, name: front}]\n", "sensors[0].name"),
+    ("sets: [{name: s, sensors: [front, ghost]}]\n", "sets[0].sensors[1]"),
+    ("sets: [{name: setup, sensors: [front]}]\n", "sets[0].name"),
+    ("choose: {k: 0}\n", "choose.k"),
+    ("choose: {k: 1, from: [front], base: [front]}\n", "choose.from"),
+    ("pick: 2\n", "pick"),
+])
+def test_bad_candidate_file_is_one_line_naming_the_key(run_cli, tmp_path, text, key):
+    setup = write_setup(tmp_path, [camera("front", (0.65, 0.0, 0.5), FORWARD)])
+    cand = tmp_path / "c.yaml"
+    cand.write_text(text)
+    result = run_cli("coverage", setup, "--candidates", cand, "--out", tmp_path / "out")
+    assert result.returncode == 1
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and f"{cand}: {key}:" in lines[0], result.stderr
+
+
+@pytest.mark.parametrize("text, key", [
+    ("duration: 1\ncolour: red\n", "colour"),
+    ("duration: 1\nstatic: [{type: cone}]\n", "static[0].type"),
+    ("duration: 1\nstatic: [{type: box, size: [1, 1]}]\n", "static[0].size"),
+    ("duration: 1\npeople: [{waypoints: [[0, 1]]}]\n", "people[0].waypoints[0]"),
+    ("duration: 1\npeople: [{waypoints: [[0, 1, 1, 0]], reach: [{t_start: 1, t_end: 0, target: [0, 0, 1]}]}]\n",
+     "people[0].reach[0].t_end"),
+    ("duration: 1\nrobot: {joints: {sinusoids: {lwr_joint_1: {amplitude: 0.1}}}}\n",
+     "robot.joints.sinusoids.lwr_joint_1.period"),
+    ("duration: 1\nnoise: {laser: {sigma: -1}}\n", "noise.laser.sigma"),
+    ("duration: -1\n", "duration"),
+])
+def test_bad_scene_key_is_one_line_naming_the_key(run_cli, tmp_path, text, key):
+    setup = write_setup(tmp_path, [camera("front", (0.65, 0.0, 0.5), FORWARD)])
+    scene = tmp_path / "s.yaml"
+    scene.write_text(text)
+    result = run_cli("coverage", setup, scene, "--out", tmp_path / "out")
+    assert result.returncode == 1
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and f": {key}:" in lines[0] and "s.yaml" in lines[0], result.stderr
+
+
+def test_bag_and_candidates_are_exclusive(tmp_path):
+    setup = write_setup(tmp_path, [camera("front", (0.65, 0.0, 0.5), FORWARD)])
+    with pytest.raises(CloserangeError, match="--candidates"):
+        cv.coverage(setup, bag=tmp_path, candidates=tmp_path / "c.yaml", out=tmp_path / "o")
+
+
+def test_surface_points_cover_every_triangle_within_spacing():
+    rng = np.random.default_rng(0)
+    vertices = rng.uniform(-1, 1, (30, 3))
+    faces = rng.integers(0, 30, (40, 3))
+    faces = faces[(faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])]
+    spacing = 0.1
+    points = cv.surface_points(vertices, faces, spacing)
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(points)
+    u, v = rng.uniform(size=(2, 2000))
+    flip = u + v > 1
+    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
+    tri = faces[rng.integers(0, len(faces), 2000)]
+    a, b, c = vertices[tri[:, 0]], vertices[tri[:, 1]], vertices[tri[:, 2]]
+    samples = a + u[:, None] * (b - a) + v[:, None] * (c - a)
+    assert tree.query(samples)[0].max() <= spacing / math.sqrt(3) + 1e-12
