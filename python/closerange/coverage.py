@@ -251,7 +251,8 @@ def surface_points(vertices: np.ndarray, faces: np.ndarray, spacing: float) -> n
         A, B, C = a[sel], b[sel], c[sel]                          # (T, 3)
         pts = A[:, None, :] + u[None] * (B - A)[:, None, :] + v[None] * (C - A)[:, None, :]
         out.append(pts.reshape(-1, 3))
-    return np.concatenate(out)
+    # shared vertices and edges give exact duplicates, which make KD-tree leaves that cannot split
+    return np.unique(np.concatenate(out), axis=0)
 
 
 class _RobotDistance:
@@ -262,7 +263,8 @@ class _RobotDistance:
     their distances for the whole run. For the moving links (the arm) a cell's distance is searched
     again at every new pose where it may be below NEAR (exactly, among the samples); farther cells keep
     the distance found at a reference pose, searched anew once any moving sample has moved more than
-    FAR_TOLERANCE from there (KD-tree in approximate mode, ≤ (1 + FAR_EPS) · the nearest). d is thus
+    FAR_TOLERANCE from there. Beyond NEAR the KD-tree runs in approximate mode (≤ (1 + FAR_EPS) · the
+    nearest), below it exactly. d is thus
     too large by at most 0.58 · SURFACE_SPACING near the robot, and off by at most FAR_TOLERANCE +
     FAR_EPS · d beyond NEAR: a weight w = 1 / (1 + d / 0.5 m) off by at most 1.2 % near and 3 %
     beyond NEAR (where dw/dd ≤ 0.5 /m)."""
@@ -305,13 +307,20 @@ class _RobotDistance:
     def _tree_of(points: np.ndarray) -> Any:
         from scipy.spatial import cKDTree
 
-        return cKDTree(points) if len(points) else None
+        # sliding-midpoint splits: the median splits of the default are 10–20× slower on surface samples
+        return cKDTree(points, balanced_tree=False, compact_nodes=False) if len(points) else None
 
-    @staticmethod
-    def _query(tree: Any, centres: np.ndarray, eps: float = 0.0) -> np.ndarray:
+    def _query(self, tree: Any, centres: np.ndarray, exact: bool = False) -> np.ndarray:
+        """Nearest-sample distances: exact where below NEAR, within (1 + FAR_EPS) beyond."""
         if tree is None:
             return np.full(len(centres), np.inf)
-        return tree.query(centres, k=1, eps=eps)[0]
+        if exact:
+            return tree.query(centres, k=1)[0]
+        d = tree.query(centres, k=1, eps=self.FAR_EPS)[0]
+        near = d < self.NEAR * (1 + self.FAR_EPS)
+        if near.any():
+            d[near] = tree.query(centres[near], k=1)[0]
+        return d
 
     def distances(self, result: Any, flat: np.ndarray) -> np.ndarray:
         """(N,) d [m] of the cells `flat` (flat lattice indices) at the frame of `result`."""
@@ -354,11 +363,11 @@ class _RobotDistance:
                 self._static_d[todo] = self._query(self._static_tree or None, self.centres(todo))
             todo = missing[np.isnan(self._ref_d[missing])]
             if len(todo):
-                self._ref_d[todo] = self._query(self._ref_tree, self.centres(todo), self.FAR_EPS)
+                self._ref_d[todo] = self._query(self._ref_tree, self.centres(todo))
             moving_d = self._ref_d[missing].copy()
             near = moving_d - self._shift < self.NEAR
             if near.any():
-                moving_d[near] = self._query(self._tree, self.centres(missing[near]))
+                moving_d[near] = self._query(self._tree, self.centres(missing[near]), exact=True)
             self._d[missing] = np.minimum(self._static_d[missing], moving_d)
         return self._d[flat]
 

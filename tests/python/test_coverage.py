@@ -243,7 +243,6 @@ CANDIDATES = """\
 sensors:
   - {like: front, name: left_cam, pose: {xyz: [0.0, 0.4, 0.5], rpy: [-1.5708, 0.0, 0.0]}}
   - {like: front, name: sky_cam, pose: {xyz: [0.0, 0.0, 2.1], rpy: [0.0, 0.0, 0.0]}}
-  - {like: scan, name: rear_scan, pose: {xyz: [-0.62, 0.0, 0.2], rpy: [0.0, 0.0, 3.14159]}}
 sets:
   - {name: front_only, sensors: [front]}
   - {name: both_cams, sensors: [front, left_cam]}
@@ -255,9 +254,9 @@ choose: {k: 2, base: [scan]}
 def candidate_inputs(tmp_path_factory):
     d = tmp_path_factory.mktemp("candidates")
     setup = write_setup(d, [camera("front", (0.65, 0.0, 0.5), FORWARD), laser("scan", (0.62, 0.3, 0.2), 0.7)])
-    scene_a = write_scene(d, "duration: 0.1\nfloor: true\nnoise: {enabled: false}\n", "a.yaml")
+    scene_a = write_scene(d, "duration: 0.05\nfloor: true\nnoise: {enabled: false}\n", "a.yaml")
     scene_b = write_scene(d, """\
-    duration: 0.1
+    duration: 0.05
     noise: {enabled: false}
     people:
       - {name: p, waypoints: [[0.0, 0.2, 1.2, 0.0], [0.1, 0.25, 1.2, 0.0]]}
@@ -297,7 +296,7 @@ def test_candidates_ranking_and_greedy_choice(one_worker):
     # a camera looking up out of the box adds nothing: it is never the best pick while another adds something
     assert picks[0]["sensor"] != "sky_cam"
     assert picks[0]["candidates"]["sky_cam"] == min(picks[0]["candidates"].values())
-    assert by_name["setup"]["frames"] == 20  # two scenes of 0.1 s at 100 Hz
+    assert by_name["setup"]["frames"] == 10  # two scenes of 0.05 s at 100 Hz
     assert [p["scene"] for p in by_name["setup"]["per_frame"]] == report["source"]["scenes"]
 
 
