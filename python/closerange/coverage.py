@@ -488,7 +488,7 @@ class _Accumulator:
             self._blind_spots(frame, result, flat[~observed], self.blind_spots, self.detail)
             near = ~observed & (d <= BLIND_SPOT_NEAR)
             if near.any():
-                self._blind_spots(frame, result, flat[near], self.near_spots, False)
+                self._blind_spots(frame, result, flat[near], self.near_spots, self.detail)
         self.frames += 1
 
     def _blind_spots(self, frame: int, result: Any, unknown_flat: np.ndarray, tracker: "_BlindSpots",
@@ -788,7 +788,7 @@ def _combine(name: str, sensors: Sequence[str], parts: Sequence[dict], labels: S
         "frame_ms": _stats(frame_ms),
         "warnings": [w for part in parts for w in part["warnings"]][:20],
     }
-    entry["_spots"] = spots.spots  # pictures' data, removed before writing
+    entry["_spots"] = {"": spots.spots, "near": near.spots}  # pictures' data, removed before writing
     return entry
 
 

@@ -5,8 +5,9 @@
 - DIR/per_sensor.png — per set, each sensor's observed and unique fractions (bars);
 - DIR/choice.png — with a greedy choice: the weighted observed fraction after each pick, with the
   marginal gains;
-- DIR/blind_spots/<set>_<n>.png — the set's largest blind spots (up to SPOTS_DRAWN): the robot at
-  that frame, the set's sensors' frusta, the blind-spot voxels;
+- DIR/blind_spots/<set>_<n>.png and <set>_near_<n>.png — the set's largest blind spots and near
+  blind spots (up to SPOTS_DRAWN each): the robot at that frame, the set's sensors' frusta, the
+  blind-spot voxels;
 - DIR/coverage.rrd — the same blind spots in a Rerun recording (`rerun DIR/coverage.rrd`), one step
   of the `blind_spot` sequence each, under sets/<set>/.
 """
@@ -50,15 +51,18 @@ def write_all(report: dict, spots: dict[str, list[dict]], setup: Any, out: Path)
         written.append(choice_plot(report, out / "choice.png"))
     sensors = {s.name: s for s in setup.sensors}
     resolution = report["resolution"]
-    drawn: list[tuple[str, int, dict]] = []
+    drawn: list[tuple[str, str, dict]] = []
     for entry in _shown(report):
-        for n, spot in enumerate(spots.get(entry["name"], [])[:SPOTS_DRAWN]):
-            if "centres" not in spot:
-                continue
-            path = out / "blind_spots" / f"{_safe(entry['name'])}_{n + 1}.png"
-            written.append(blind_spot_picture(entry["name"], n + 1, spot, [sensors[s] for s in entry["sensors"]],
-                                              resolution, path))
-            drawn.append((entry["name"], n + 1, spot))
+        kinds = spots.get(entry["name"], {})
+        for kind, label in (("", ""), ("near", "near_")):
+            for n, spot in enumerate(kinds.get(kind, [])[:SPOTS_DRAWN]):
+                if "centres" not in spot:
+                    continue
+                title = f"{label.replace('_', ' ')}blind spot {n + 1}"
+                path = out / "blind_spots" / f"{_safe(entry['name'])}_{label}{n + 1}.png"
+                written.append(blind_spot_picture(entry["name"], title, spot, [sensors[s] for s in entry["sensors"]],
+                                                  resolution, path))
+                drawn.append((entry["name"], title, spot))
     if drawn:
         written.append(blind_spot_recording(drawn, sensors, resolution, out / "coverage.rrd"))
     return written
@@ -182,7 +186,7 @@ def frustum_lines(sensor: Any, T_base_sensor: np.ndarray) -> list[np.ndarray]:
     return strips
 
 
-def blind_spot_picture(set_name: str, number: int, spot: dict, sensors: Sequence[Any], resolution: float,
+def blind_spot_picture(set_name: str, title: str, spot: dict, sensors: Sequence[Any], resolution: float,
                        path: Path) -> Path:
     """The robot at the spot's frame, the set's frusta (grey lines) and the spot's voxels (red)."""
     from matplotlib.figure import Figure
@@ -200,8 +204,8 @@ def blind_spot_picture(set_name: str, number: int, spot: dict, sensors: Sequence
     tris, colours = _robot_polygons(frame)
     quads, _ = voxel_faces(spot["centres"], resolution)
     polygons = list(tris) + list(quads)
-    faces = np.concatenate([colours, np.tile((0.86, 0.1, 0.1, 0.55), (len(quads), 1))])
-    ax.add_collection3d(Poly3DCollection(polygons, facecolors=faces, edgecolors=faces, linewidths=0.2))
+    faces = np.concatenate([colours, np.tile((0.86, 0.1, 0.1, 0.3), (len(quads), 1))])
+    ax.add_collection3d(Poly3DCollection(polygons, facecolors=faces, edgecolors=faces, linewidths=0.2), autolim=False)
     lines = []
     for sensor in sensors:
         T = spot["sensor_poses"].get(sensor.name)
@@ -209,7 +213,7 @@ def blind_spot_picture(set_name: str, number: int, spot: dict, sensors: Sequence
             for strip in frustum_lines(sensor, T):
                 lines += [strip[i:i + 2] for i in range(len(strip) - 1)]
     if lines:
-        ax.add_collection3d(Line3DCollection(lines, colors=[(0.3, 0.3, 0.3, 0.8)], linewidths=0.7))
+        ax.add_collection3d(Line3DCollection(lines, colors=[(0.3, 0.3, 0.3, 0.8)], linewidths=0.7), autolim=False)
     pts = [spot["centres"]] + [v for v, _ in spot["robot_meshes"] if len(v)]
     allp = np.concatenate(pts)
     lo, hi = allp.min(axis=0) - 0.2, allp.max(axis=0) + 0.2
@@ -221,7 +225,7 @@ def blind_spot_picture(set_name: str, number: int, spot: dict, sensors: Sequence
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
     c = spot["centroid"]
-    fig.suptitle(f"{set_name}: blind spot {number} — {spot['voxels']} voxels at ({c[0]:.2f}, {c[1]:.2f}, {c[2]:.2f}) m, "
+    fig.suptitle(f"{set_name}: {title} — {spot['voxels']} voxels at ({c[0]:.2f}, {c[1]:.2f}, {c[2]:.2f}) m, "
                  f"{spot['nearest_distance']:.2f} m from the robot\nframe {spot['frame']}, t = {spot['stamp']:.2f} s",
                  fontsize=9)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -230,7 +234,7 @@ def blind_spot_picture(set_name: str, number: int, spot: dict, sensors: Sequence
     return path
 
 
-def blind_spot_recording(drawn: Sequence[tuple[str, int, dict]], sensors: dict, resolution: float, path: Path) -> Path:
+def blind_spot_recording(drawn: Sequence[tuple[str, str, dict]], sensors: dict, resolution: float, path: Path) -> Path:
     """The drawn blind spots in a Rerun recording: per spot a step of the `blind_spot` sequence with
     sets/<set>/robot/<link> meshes, sets/<set>/frusta/<sensor> lines, sets/<set>/blind_spot voxels."""
     import rerun as rr
@@ -241,7 +245,7 @@ def blind_spot_recording(drawn: Sequence[tuple[str, int, dict]], sensors: dict, 
     try:
         rec.log("sets", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         half = resolution / 2
-        for step, (set_name, number, spot) in enumerate(drawn):
+        for step, (set_name, title, spot) in enumerate(drawn):
             rec.set_time("blind_spot", sequence=step)
             root = f"sets/{_safe(set_name)}"
             for name, (vertices, faces) in zip(spot["link_names"], spot["robot_meshes"]):
@@ -256,7 +260,7 @@ def blind_spot_recording(drawn: Sequence[tuple[str, int, dict]], sensors: dict, 
             rec.log(f"{root}/blind_spot", rr.Boxes3D(
                 centers=np.asarray(spot["centres"], np.float32), half_sizes=[(half, half, half)],
                 colors=[(220, 30, 30, 140)], fill_mode="solid"))
-            rec.log(f"{root}/label", rr.TextLog(f"{set_name}: blind spot {number}, {spot['voxels']} voxels, "
+            rec.log(f"{root}/label", rr.TextLog(f"{set_name}: {title}, {spot['voxels']} voxels, "
                                                 f"frame {spot['frame']} (t = {spot['stamp']:.2f} s)"))
         rec.flush()
     finally:
