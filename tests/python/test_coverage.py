@@ -206,7 +206,7 @@ robot:
 """
 
 
-def test_bag_fractions_equal_what_run_implies_and_equal_the_simulation(tmp_path):
+def test_bag_fractions_equal_what_run_implies_and_equal_the_simulation(tmp_path, run_cli):
     from closerange.run import run
     from closerange.sim import simulate
 
@@ -228,6 +228,12 @@ def test_bag_fractions_equal_what_run_implies_and_equal_the_simulation(tmp_path)
         # observed = ∪ (P_i ∪ O_i ∪ F_i) ∩ C(t) = O(t) ∪ F(t) of the fusion
         assert observed == record["obstacle_voxels"] + record["free_voxels"]
     assert any(o > 0 for o in frames["observed"])
+
+    result = run_cli("coverage", setup_path, "--bag", tmp_path / "bag", "--workers", "1", "--out", tmp_path / "cov")
+    assert result.returncode == 0, result.stderr
+    entry = json.loads((tmp_path / "cov" / "coverage.json").read_text())["sets"][0]
+    assert entry["name"] == "setup" and entry["per_frame"][0]["observed"] == frames["observed"]
+    assert entry["weighted"] == from_bag["weighted"]
 
     simulated = cv.evaluate_scene(setup, scene_path=str(scene))
     assert simulated["per_frame"][0] == dict(frames, scene=simulated["per_frame"][0]["scene"])
