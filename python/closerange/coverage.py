@@ -384,9 +384,13 @@ class _BlindSpots:
         self.spots: list[dict] = []
 
     def would_keep(self, voxels: int, centroid: np.ndarray) -> bool:
+        """Whether a spot would be listed; when not but its place is, that place counts one more frame."""
         for spot in self.spots:
             if np.linalg.norm(spot["centroid"] - centroid) < BLIND_SPOT_MERGE:
-                return voxels > spot["voxels"]
+                if voxels > spot["voxels"]:
+                    return True
+                spot["frames_seen"] += 1
+                return False
         return len(self.spots) < self.limit or voxels > self.spots[-1]["voxels"]
 
     def offer(self, spot: dict) -> None:

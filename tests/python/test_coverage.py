@@ -185,7 +185,7 @@ def test_blind_spot_found_where_planted(tmp_path):
     found = near_crate(planted)
     assert found, planted["blind_spots"]
     spot = found[0]
-    assert spot["voxels"] >= 4 and spot["frames_seen"] >= 1
+    assert spot["voxels"] >= 4 and spot["frames_seen"] == planted["frames"]  # there in every frame
     assert spot["nearest_distance"] < 0.8  # beside the robot
     assert planted["observed"] < plain["observed"]
 
