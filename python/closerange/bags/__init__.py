@@ -46,7 +46,7 @@ from .messages import (CAMERA_INFO, IMAGE, JOINT_STATE, LASER_SCAN, ODOMETRY, PO
                        STRING, TF_MESSAGE, BagMessage, CameraInfoMsg, DepthImage, Frame, JointStateMsg, LaserScanMsg,
                        MessageError, OdometryMsg, PointCloudMsg, StringMsg, TransformsMsg)
 from .reading import BagReader, check_topics, group_frames, open_bag
-from .writing import BagWriter
+from .writing import BagWriter, _stamp_to_ns  # noqa: F401  (the stamp rule of every writer, also for simulated messages)
 
 __all__ = [
     "CAMERA_INFO",
