@@ -624,6 +624,7 @@ def _simulated_messages(job: dict, setup: Any, joint_names: Sequence[str]) -> It
     """The messages `closerange simulate` writes for `setup`'s sensors and the joint states, decoded
     as `closerange run` reads them, in the bag's order (ground truth and labels left out)."""
     from closerange import bags
+    from closerange.bags.messages import _matrix_to_quaternion
     from closerange.sim.simulator import Simulator, sample_times
 
     scene = _load_scene(job["scene_path"], job["duration"])
@@ -652,12 +653,23 @@ def _simulated_messages(job: dict, setup: Any, joint_names: Sequence[str]) -> It
                    for k, t in enumerate(sample_times(rates[sensor.name], scene.duration))]
     events.sort()
     joint_topic = setup.topics.joint_states
-    for index, (t, _, i, k) in enumerate(events):
+    # odometry beside every joint state, as `closerange simulate` writes it, when the setup reads it
+    odometry_topic = setup.topics.odometry if setup.robot.platform is not None else None
+    index = -1
+    for t, _, i, k in events:
+        index += 1
         ns = bags._stamp_to_ns(t)
         if i < 0:
             data = bags.JointStateMsg(joint_names, np.asarray(scene.joints.positions(joint_names, t), np.float64),
                                       np.asarray(scene.joints.velocities(joint_names, t), np.float64))
             yield bags.BagMessage(index, joint_topic, bags.JOINT_STATE, ns * 1e-9, ns, ns, data)
+            if odometry_topic is not None:
+                index += 1
+                T = np.asarray(scene.platform.T_world_base(t), np.float64)
+                x, y, z, w = _matrix_to_quaternion(T[:3, :3])
+                odometry = bags.OdometryMsg(T, (float(T[0, 3]), float(T[1, 3]), float(T[2, 3])), (x, y, z, w),
+                                            "odom", setup.robot.base_frame)
+                yield bags.BagMessage(index, odometry_topic, bags.ODOMETRY, ns * 1e-9, ns, ns, odometry)
             continue
         sensor = sensors[i]
         value = np.asarray(streams[sensor.name][k])
