@@ -9,6 +9,12 @@ out per `update(stamp)` (SPEC §1, §1.9). `closerange run` and `closerange demo
 Sensor data are converted when they arrive (a bad single message raises MessageRejected at
 once) and handed to the C++ pipeline at the next `update`, with the joint state interpolated
 at their capture time.
+
+With `topics.odometry`, `add_odometry(stamp, bags.OdometryMsg)` feeds an `OdometryHistory`;
+each `update` places every sensor's newest frame in the current B by T_B(t)←B(t_i) and adds the
+platform's possible motion in the odometry gaps to that sensor's margin (SPEC §1.10). Every
+`update` also passes the joint state's age (t − the newest joint state's stamp): above
+`robot.joint_state_timeout` the frame reports it and its speed factor is 0.
 """
 
 from __future__ import annotations
