@@ -356,16 +356,28 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   const dist::ObstacleIndex obstacles(lattice_, result.fusion.obstacle);
   result.distance = dist::min_distance(geometry, obstacles);
   // Unseen space (SPEC §1.8): O(t) ∪ unknown(t) = C(t) \ F(t), since O(t) ⊆ C(t) and F(t) ∩ O(t) = ∅.
+  // A robot surface sample point inside such a cell makes the bound 0 exactly (the geometry touches
+  // the cell's box), and 0 is a lower bound in any case: then the index over the set is not built.
   {
-    VoxelMask unseen(result.reach.reachable.size(), 0);
-    bool any = false;
-    for (std::size_t c = 0; c < unseen.size(); ++c) {
-      unseen[c] = result.reach.reachable[c] && !result.fusion.free[c];
-      any = any || unseen[c];
+    auto unseen_cell = [&](std::size_t c) { return result.reach.reachable[c] && !result.fusion.free[c]; };
+    bool touched = false;
+    for (Eigen::Index k = 0; k < geometry.sample_points_base.rows() && !touched; ++k) {
+      const Vec3i cell = lattice_.cell_of(geometry.sample_points_base.row(k).transpose());
+      touched = lattice_.contains(cell) && unseen_cell(lattice_.index(cell));
     }
-    if (any) {
-      result.min_distance_unseen_bound =
-          dist::min_distance(geometry, dist::ObstacleIndex(lattice_, unseen)).min_distance_bound;
+    if (touched) {
+      result.min_distance_unseen_bound = 0.0;
+    } else {
+      VoxelMask unseen(result.reach.reachable.size(), 0);
+      bool any = false;
+      for (std::size_t c = 0; c < unseen.size(); ++c) {
+        unseen[c] = unseen_cell(c);
+        any = any || unseen[c];
+      }
+      if (any) {
+        result.min_distance_unseen_bound =
+            dist::min_distance(geometry, dist::ObstacleIndex(lattice_, unseen)).min_distance_bound;
+      }
     }
   }
   // Data age (SPEC §1.10): what O(t) stands for may have moved m_i since sensor i saw it.

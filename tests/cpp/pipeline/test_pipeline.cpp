@@ -340,3 +340,39 @@ TEST(Pipeline, DataAgeMarginsAndJointStateAge) {
 
 }  // namespace
 }  // namespace closerange
+
+namespace closerange {
+namespace {
+
+TEST(Pipeline, UnseenBoundIsTheBoundToReachableMinusFree) {
+  // min_distance_unseen_bound = the guaranteed bound to C(t) \ F(t), against dist::min_distance on
+  // that mask: with the robot outside the box (no sample point in an unseen cell: the full index)
+  // and inside it (a sample point in an unknown cell: exactly 0).
+  for (const bool robot_in_box : {false, true}) {
+    PipelineConfig config = front_camera_config();
+    if (!robot_in_box) config.bounds = Box{Vec3(1.2, -1.0, 0.0), Vec3(2.5, 1.0, 2.2)};
+    Pipeline pipeline(config);
+    const auto n = static_cast<Eigen::Index>(pipeline.robot().joint_names().size());
+    const Eigen::VectorXd q = Eigen::VectorXd::Zero(n);
+    pipeline.set_sensor_frame(0, 0.0, wall_with_bump(pipeline.config().sensors[0].model), q);
+    const FrameResult r = pipeline.update(0.0, q, Eigen::VectorXd::Zero(n));
+    VoxelMask unseen(r.reach.reachable.size(), 0);
+    for (std::size_t c = 0; c < unseen.size(); ++c) unseen[c] = r.reach.reachable[c] && !r.fusion.free[c];
+    dist::RobotGeometry geometry;
+    geometry.sample_points_base =
+        pipeline.robot().sample_points_base(r.robot_state, config.sample_spacing, &geometry.link_of_point);
+    geometry.link_meshes_base = pipeline.robot().collision_meshes_base(r.robot_state);
+    geometry.link_names = pipeline.robot().link_names();
+    const auto want = dist::min_distance(geometry, dist::ObstacleIndex(pipeline.lattice(), unseen)).min_distance_bound;
+    ASSERT_TRUE(want.has_value()) << "robot in box " << robot_in_box;
+    ASSERT_TRUE(r.min_distance_unseen_bound.has_value());
+    EXPECT_NEAR(*r.min_distance_unseen_bound, *want, 1e-12) << "robot in box " << robot_in_box;
+    if (robot_in_box) EXPECT_EQ(*r.min_distance_unseen_bound, 0.0);
+    if (!robot_in_box) EXPECT_GT(*r.min_distance_unseen_bound, 0.3);
+    ASSERT_TRUE(r.distance.min_distance_bound.has_value());
+    EXPECT_LE(*r.min_distance_unseen_bound, *r.distance.min_distance_bound);
+  }
+}
+
+}  // namespace
+}  // namespace closerange
