@@ -291,6 +291,19 @@ def test_odometry_bad_input_is_a_warning(tmp_path: Path) -> None:
     assert late and all(r["age_margin"] > 1.6 * r["data_age"]["laser"] + 0.1 for r in late)
 
 
+@pytest.mark.parametrize("storage", ["mcap", "sqlite3", "ros1"])
+def test_odometry_round_trip(tmp_path: Path, storage: str) -> None:
+    T = pose_matrix((1.0, -2.0, 0.1), (0.0, 0.0, 2.5))
+    path = tmp_path / ("b.bag" if storage == "ros1" else "b")
+    with BagWriter(path, storage) as w:
+        w.write_odometry("/odom", 1.25, T, "odom", "base_link", (0.3, 0.0, 0.1))
+    with bags.open_bag(path) as reader:
+        assert reader.topics == {"/odom": bags.ODOMETRY}
+        (msg,) = list(reader.messages(["/odom"]))
+    assert msg.stamp == 1.25 and (msg.data.frame_id, msg.data.child_frame_id) == ("odom", "base_link")
+    np.testing.assert_allclose(msg.data.T_odom_base, T, atol=1e-12)
+
+
 def test_odometry_topic_must_be_in_the_bag(tmp_path: Path) -> None:
     setup = write_setup(tmp_path / "s.yaml", laser(rate=20.0))
     bag = tmp_path / "bag"
@@ -385,21 +398,19 @@ floor: true
 noise: {{enabled: false}}
 people:
   - name: walker
+    dark_clothing: {dark}
     waypoints: [[0.0, 3.0, 0.2, 3.1416], [1.5, 0.6, 0.2, 3.1416]]
 robot:
   joints: {{keyframes: [[0.0, {joints}]]}}
 """
 
 
-def test_person_walking_at_human_speed_is_never_closer_than_min_distance_now(tmp_path: Path) -> None:
-    """A person walks at 1.6 m/s toward the standing robot; the camera sees them at 2 Hz. At every
-    fused frame (100 Hz) min_distance_now ≤ the true distance from the robot to the person at that
-    instant; min_distance_bound alone exceeds it at some frames; the unseen bound never exceeds the
-    bound."""
+def _walk(tmp_path: Path, dark: bool):
+    """The walking scene's records and its true robot–person distance at a time."""
     from closerange.sim import Simulator, load_scene
 
     write_setup(tmp_path / "setup.yaml", CAMERA, "floor: {z: 0.0, margin: 0.05}")
-    (tmp_path / "scene.yaml").write_text(WALK_SCENE.format(joints=joint_keyframes(FOLDED)))
+    (tmp_path / "scene.yaml").write_text(WALK_SCENE.format(joints=joint_keyframes(FOLDED), dark=str(dark).lower()))
     sim = Simulator(load_scene(tmp_path / "scene.yaml"))
     sim.run(tmp_path / "bag", progress=False)
     records: list[dict] = []
@@ -407,15 +418,41 @@ def test_person_walking_at_human_speed_is_never_closer_than_min_distance_now(tmp
         on_frame=lambda k, result: records.append(result.record()))
     robot = gt.robot_geometry(sim, 0.0)  # the robot stands still
     person = sim.scene.people[0]
+
+    def true_distance(t: float) -> float:
+        parts = [part.ground_truth(np.eye(4)) for part in person.parts(t)]
+        shapes = gt.shapes_from_ground_truth({"people": [{"name": "walker", "dark_clothing": dark, "parts": parts}]},
+                                             None)
+        return min(robot.shape_distance(s) for s in shapes)
+
+    return records, true_distance
+
+
+def test_dark_clothed_person_is_never_closer_than_the_unseen_bound(tmp_path: Path) -> None:
+    """The same walk in dark clothing (no depth, `invalid: unknown`): the person is not in O(t), so
+    min_distance_now says nothing of them; the unseen bound never exceeds the true distance."""
+    records, true_distance = _walk(tmp_path, dark=True)
+    blind = 0
+    for r in records:
+        true = true_distance(r["stamp"])
+        assert r["min_distance_unseen_bound"] is not None and r["min_distance_unseen_bound"] <= true + 1e-6
+        blind += r["min_distance_now"] is None or r["min_distance_now"] > true + 1e-6
+    assert len(records) > 100 and blind > 50, f"the person was visible in {len(records) - blind} frames"
+
+
+def test_person_walking_at_human_speed_is_never_closer_than_min_distance_now(tmp_path: Path) -> None:
+    """A person walks at 1.6 m/s toward the standing robot; the camera sees them at 2 Hz. At every
+    fused frame (100 Hz) min_distance_now ≤ the true distance from the robot to the person at that
+    instant; min_distance_bound alone exceeds it at some frames; the unseen bound never exceeds the
+    bound nor the true distance."""
+    records, true_distance = _walk(tmp_path, dark=False)
     compared, broken = 0, 0
     for r in records:
         if r["min_distance_bound"] is None:
             continue
         t = r["stamp"]
-        parts = [part.ground_truth(np.eye(4)) for part in person.parts(t)]
-        shapes = gt.shapes_from_ground_truth({"people": [{"name": "walker", "dark_clothing": False, "parts": parts}]},
-                                             None)
-        true = min(robot.shape_distance(s) for s in shapes)
+        true = true_distance(t)
+        assert r["min_distance_unseen_bound"] <= true + 1e-6
         assert r["min_distance_now"] <= true + 1e-6, (
             f"t={t:.2f}: min_distance_now {r['min_distance_now']:.3f} m > true {true:.3f} m (age {r['data_age']})")
         assert r["min_distance_unseen_bound"] <= r["min_distance_bound"]
