@@ -9,6 +9,12 @@ out per `update(stamp)` (SPEC §1, §1.9). `closerange run` and `closerange demo
 Sensor data are converted when they arrive (a bad single message raises MessageRejected at
 once) and handed to the C++ pipeline at the next `update`, with the joint state interpolated
 at their capture time.
+
+With `topics.odometry`, `add_odometry(stamp, bags.OdometryMsg)` feeds an `OdometryHistory`;
+each `update` places every sensor's newest frame in the current B by T_B(t)←B(t_i) and adds the
+platform's possible motion in the odometry gaps to that sensor's margin (SPEC §1.10). Every
+`update` also passes the joint state's age (t − the newest joint state's stamp): above
+`robot.joint_state_timeout` the frame reports it and its speed factor is 0.
 """
 
 from __future__ import annotations
@@ -22,6 +28,7 @@ import numpy as np
 from closerange import _core
 from closerange.errors import CloserangeError, MessageRejected
 from closerange.joint_history import JointHistory
+from closerange.odometry import OdometryHistory
 from closerange.setup import DepthCameraSetup, LaserScannerSetup, LidarSetup, Setup
 
 #: Over how long a stretch of joint states the joint velocities are estimated [s].
@@ -77,6 +84,13 @@ def pipeline_config(setup: Setup, *, threads: int = 1, method: str = "projection
     config.threads = threads
     if reach_slack is not None:
         config.reach_slack = reach_slack
+    config.joint_state_timeout = robot.joint_state_timeout
+    separation = config.separation
+    separation.human_speed = setup.separation.human_speed
+    separation.reaction_time = setup.separation.reaction_time
+    separation.stopping_time = setup.separation.stopping_time
+    config.separation = separation
+    config.set_unseen(setup.separation.unseen)
     for sensor in setup.sensors:
         n = sensor.noise
         config.add_sensor(sensor.name, sensor_model(sensor), sensor.frame, np.asarray(sensor.T_frame_sensor, float),
@@ -87,9 +101,28 @@ def pipeline_config(setup: Setup, *, threads: int = 1, method: str = "projection
 class FrameResult:
     """One fused frame: what results.jsonl records, the octrees, and the sets as arrays."""
 
-    def __init__(self, pipeline: "_core.Pipeline", raw: "_core.FrameResult"):
+    def __init__(self, pipeline: "_core.Pipeline", raw: "_core.FrameResult", T_odom_base: np.ndarray | None = None,
+                 monitor: "Monitor | None" = None):
         self._pipeline = pipeline
         self.raw = raw
+        #: (4, 4) the platform's pose in the odometry frame at the stamp (nearest message outside
+        #: them), or None without odometry
+        self.T_odom_base = T_odom_base
+        self._monitor = monitor
+        # which frame each sensor contributed, for sensor_sets' cache (see Monitor(keep_sensor_sets=))
+        self._generations = tuple(monitor._generation) if monitor is not None else ()
+        self._models = tuple(monitor._models) if monitor is not None else ()
+
+    def sensor_sets(self, sensor: int) -> dict[str, np.ndarray] | None:
+        """Sensor `sensor`'s sets of the frame it contributed — {"P", "O", "R", "U", "F", "V"}, each a
+        (nz, ny, nx) bool array over the whole box, classified from the same self-filtered rays, pose,
+        model and options as the pipeline's (each cell is classified on its own: inside C(t) they are
+        the pipeline's sets) — or None when the sensor has no frame yet. Stale or not: the caller
+        decides (`raw.stale_sensors`; fusion leaves stale sensors out). Needs
+        Monitor(keep_sensor_sets=True); computed once per sensor frame, read-only arrays."""
+        if self._monitor is None or not self._monitor.keep_sensor_sets:
+            raise CloserangeError("sensor_sets: the monitor was built without keep_sensor_sets=True")
+        return self._monitor._sensor_sets(self, sensor)
 
     @property
     def stamp(self) -> float:
@@ -109,6 +142,7 @@ class FrameResult:
         names = self._pipeline.link_names
         per_link = {names[i]: (None if d is None else round(d, 6)) for i, d, _ in r.link_distances if d is not None}
         separation = r.separation
+        data_age = {name: round(age, 6) for name, age in r.data_age.items()}
         return {
             "stamp": r.stamp,
             "min_distance": _num(r.min_distance),
@@ -123,6 +157,12 @@ class FrameResult:
             "reachable_voxels": r.reachable_voxels,
             "unknown_voxels": r.unknown_voxels,
             "stale_sensors": list(r.stale_sensors),
+            "data_age": data_age,
+            "joint_state_age": round(r.joint_state_age, 6),
+            "joint_state_stale": bool(r.joint_state_stale),
+            "min_distance_now": _num(r.min_distance_now),
+            "age_margin": round(r.age_margin, 6),
+            "min_distance_unseen_bound": _num(r.min_distance_unseen_bound),
             "robot_speed": round(r.robot_speed, 6),
             "protective_distance": round(separation["protective_distance"], 6),
             "speed_factor": round(separation["speed_factor"], 6),
@@ -190,8 +230,12 @@ class Monitor:
     """The pipeline of SPEC §1 over a stream of joint states and sensor messages."""
 
     def __init__(self, setup: Setup, *, threads: int = 1, method: str = "projection",
-                 reach_slack: float | None = None):
+                 reach_slack: float | None = None, keep_sensor_sets: bool = False):
+        """keep_sensor_sets: FrameResult.sensor_sets(i) gives each sensor's P, O, R, U, F, V (the
+        pipeline itself keeps only P, O, F, within C(t)); off, a run costs nothing extra."""
         self.setup = setup
+        self.method = method
+        self.keep_sensor_sets = keep_sensor_sets
         try:
             self.pipeline = _core.Pipeline(pipeline_config(setup, threads=threads, method=method,
                                                            reach_slack=reach_slack))
@@ -202,8 +246,40 @@ class Monitor:
         self._history = JointHistory(self.joint_names)
         self._sensor = {s.name: (i, s) for i, s in enumerate(setup.sensors)}
         self._pending: dict[int, _Pending] = {}
+        self._frame_stamp: dict[int, float] = {}  # sensor index -> capture stamp of its newest frame
+        self.odometry: OdometryHistory | None = None
+        if setup.topics.odometry is not None and setup.robot.platform is not None:
+            self.odometry = OdometryHistory(setup.robot.platform, box_radius_xy(setup),
+                                            max_gap=setup.robot.joint_state_timeout)
+        self._odometry_missing = False
         self._camera_info: dict[int, tuple] = {}
         self.warnings: list[str] = []
+        # per sensor: how many frames (or calibrations) it was given, and its current model
+        self._generation = [0] * len(setup.sensors)
+        self._models = [sensor_model(s) for s in setup.sensors]
+        self._sets_cache: dict[int, tuple[tuple, dict | None]] = {}
+
+    def _sensor_sets(self, result: FrameResult, index: int) -> dict[str, np.ndarray] | None:
+        rays = result.sensor_rays(index)
+        # the frame, and where odometry placed it in this frame's B (it moves with the platform)
+        key = (result._generations[index], None if rays is None else rays[2].tobytes())
+        cached = self._sets_cache.get(index)
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        sets = None
+        if rays is not None:
+            range_image, labels, T_base_sensor = rays
+            s = self.setup.sensors[index]
+            n = s.noise
+            computed = _core.classify(self.lattice, result._models[index], T_base_sensor, range_image, labels,
+                                      s.invalid, (n.s0, n.s1, n.s2, n.k), self.setup.fusion.free_space, self.method)
+            sets = {}
+            for key in ("P", "O", "R", "U", "F", "V"):
+                mask = np.asarray(getattr(computed, key), bool)
+                mask.flags.writeable = False
+                sets[key] = mask
+        self._sets_cache[index] = (key, sets)
+        return sets
 
     def take_warnings(self) -> list[str]:
         out, self.warnings = self.warnings, []
@@ -214,6 +290,21 @@ class Monitor:
             self._history.add(stamp, list(names), np.asarray(positions, float))
         except ValueError as err:
             raise MessageRejected(f"joint state: {err}") from None
+
+    def add_odometry(self, stamp: float, odometry) -> None:
+        """Takes one nav_msgs/Odometry (`bags.OdometryMsg`); raises MessageRejected for a bad one."""
+        if self.odometry is None:
+            raise CloserangeError("odometry: the setup has no topics.odometry")
+        base = self.setup.robot.base_frame
+        if odometry.child_frame_id and odometry.child_frame_id != base:
+            raise MessageRejected(f"odometry: pose of {odometry.child_frame_id!r}, the setup's base_frame is {base!r}")
+        try:
+            warning = self.odometry.add(stamp, odometry.T_odom_base)
+        except ValueError as err:
+            raise MessageRejected(f"odometry: {err}") from None
+        if warning:
+            self.warnings.append(warning)
+        self._odometry_missing = False
 
     def add_sensor_data(self, sensor: str, stamp: float, data) -> None:
         """Takes one message of a configured sensor; raises MessageRejected for a bad one."""
@@ -283,6 +374,8 @@ class Monitor:
                 f"setup ({ours[0]:.3f}, {ours[1]:.3f}, {ours[2]:.3f}, {ours[3]:.3f}); using the camera info")
         camera = _core.DepthCamera(setup.width, setup.height, fx, fy, cx, cy, setup.range_min, setup.range_max)
         self.pipeline.set_camera_model(index, camera)
+        self._models[index] = camera
+        self._generation[index] += 1
 
     def _joint_velocity(self, stamp: float) -> np.ndarray:
         q1 = self._history.at(stamp)
@@ -305,13 +398,49 @@ class Monitor:
                     self.pipeline.set_point_cloud(index, pending.stamp, *pending.payload, q_capture)
             except ValueError as err:
                 self.warnings.append(f"{self.setup.sensors[index].name}: frame at {pending.stamp:.6f} skipped: {err}")
+                continue
+            self._frame_stamp[index] = pending.stamp
+            self._generation[index] += 1
         self._pending.clear()
         q = self._history.at(stamp)
+        joint_state_age = max(0.0, stamp - self._history.latest_stamp())
+        transforms: list[np.ndarray] = []
+        margins: list[float] = []
+        if self.odometry is not None:
+            self._check_odometry_gap(stamp)
+            for index in range(len(self.setup.sensors)):
+                captured = self._frame_stamp.get(index)
+                T, margin = (np.eye(4), 0.0) if captured is None else self.odometry.motion(stamp, captured)
+                transforms.append(T)
+                margins.append(margin)
         try:
-            raw = self.pipeline.update(stamp, q, self._joint_velocity(stamp))
+            raw = self.pipeline.update_moved(stamp, q, self._joint_velocity(stamp), joint_state_age,
+                                             transforms, margins)
         except ValueError as err:
             raise CloserangeError(f"frame at {stamp:.6f}: {err}") from None
-        return FrameResult(self.pipeline, raw)
+        T_odom_base = None
+        if self.odometry is not None and len(self.odometry):
+            T_odom_base = self.odometry.pose(stamp)[0]
+        return FrameResult(self.pipeline, raw, T_odom_base, self)
+
+
+    def _check_odometry_gap(self, stamp: float) -> None:
+        latest = self.odometry.latest_stamp()
+        gap = math.inf if latest is None else stamp - latest
+        if gap > self.setup.robot.joint_state_timeout and not self._odometry_missing:
+            self._odometry_missing = True
+            since = "no odometry message yet" if latest is None else f"the newest odometry message is {gap:.3f} s old"
+            self.warnings.append(f"frame at {stamp:.6f}: {since} (more than robot.joint_state_timeout "
+                                 f"{self.setup.robot.joint_state_timeout:g} s); the platform's possible motion is "
+                                 f"added to the margin")
+
+
+def box_radius_xy(setup: Setup) -> float:
+    """ρ [m]: the farthest point of the (widened) map box from B's z axis (SPEC §1.10)."""
+    c = setup.close_range
+    lo = np.asarray(c.min_cell, float) * c.resolution
+    hi = lo + np.asarray(c.dims, float) * c.resolution
+    return float(max(math.hypot(x, y) for x in (lo[0], hi[0]) for y in (lo[1], hi[1])))
 
 
 def _num(value: float | None) -> float | None:
