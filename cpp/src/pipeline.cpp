@@ -279,9 +279,10 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   }
   for (std::size_t i = 0; i < motion.sensors.size(); ++i) {
     const SensorMotion& m = motion.sensors[i];
-    if (!m.T_now_capture.matrix().allFinite() || !(m.platform_margin >= 0.0) || !std::isfinite(m.platform_margin)) {
+    // An infinite margin is allowed: a base whose motion nothing bounds (min_distance_now 0).
+    if (!m.T_now_capture.matrix().allFinite() || !(m.platform_margin >= 0.0)) {
       throw std::invalid_argument("motion of " + config_.sensors[i].name +
-                                  ": the transform must be finite and the margin finite and >= 0");
+                                  ": the transform must be finite and the margin >= 0 (not NaN)");
     }
   }
   if (!(motion.joint_state_age >= 0.0)) {

@@ -161,7 +161,7 @@ class FrameResult:
             "joint_state_age": round(r.joint_state_age, 6),
             "joint_state_stale": bool(r.joint_state_stale),
             "min_distance_now": _num(r.min_distance_now),
-            "age_margin": round(r.age_margin, 6),
+            "age_margin": round(r.age_margin, 6) if math.isfinite(r.age_margin) else None,
             "min_distance_unseen_bound": _num(r.min_distance_unseen_bound),
             "robot_speed": round(r.robot_speed, 6),
             "protective_distance": round(separation["protective_distance"], 6),
@@ -248,12 +248,17 @@ class Monitor:
         self._pending: dict[int, _Pending] = {}
         self._frame_stamp: dict[int, float] = {}  # sensor index -> capture stamp of its newest frame
         self.odometry: OdometryHistory | None = None
-        if setup.topics.odometry is not None and setup.robot.platform is not None:
+        if setup.topics.odometry is not None:
             self.odometry = OdometryHistory(setup.robot.platform, box_radius_xy(setup),
                                             max_gap=setup.robot.joint_state_timeout)
         self._odometry_missing = False
         self._camera_info: dict[int, tuple] = {}
         self.warnings: list[str] = []
+        if self.odometry is not None and setup.robot.platform is None:
+            self.warnings.append(
+                f"topics.odometry {setup.topics.odometry} without robot.platform: sensor frames are placed by "
+                "odometry, but C(t) holds no motion of the base, and nothing bounds it where no two odometry "
+                "messages bracket a stamp (min_distance_now is 0 there)")
         # per sensor: how many frames (or calibrations) it was given, and its current model
         self._generation = [0] * len(setup.sensors)
         self._models = [sensor_model(s) for s in setup.sensors]

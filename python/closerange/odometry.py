@@ -55,11 +55,15 @@ def _slerp_matrix(R0: np.ndarray, R1: np.ndarray, w: float) -> np.ndarray:
 
 
 class OdometryHistory:
-    """Time-ordered poses T_odom←B of the platform (a `PlatformSetup` bounds its motion)."""
+    """Time-ordered poses T_odom←B of the platform (a `PlatformSetup` bounds its motion; None: a
+    base whose motion nothing bounds)."""
 
     def __init__(self, platform, box_radius_xy: float, *, max_gap: float = 0.1, keep: float = 5.0) -> None:
-        self.v_xy = math.hypot(platform.max_velocity_x, platform.max_velocity_y)  #: [m/s]
-        self.yaw_rate = platform.max_velocity_yaw  #: [rad/s]
+        # Without a platform (None) nothing bounds the base's motion: unbounded velocities, so a
+        # stamp that no two messages bracket gets an infinite margin and no step is a jump.
+        unbounded = platform is None
+        self.v_xy = math.inf if unbounded else math.hypot(platform.max_velocity_x, platform.max_velocity_y)  #: [m/s]
+        self.yaw_rate = math.inf if unbounded else platform.max_velocity_yaw  #: [rad/s]
         self.rho = box_radius_xy  #: [m] the box's farthest point from B's z axis
         self.max_gap = max_gap  #: [s] messages farther apart than this are not interpolated between
         self.keep = keep
@@ -75,6 +79,8 @@ class OdometryHistory:
     def possible_motion(self, duration: float) -> float:
         """[m] how far any point of the box can move with the platform in `duration` [s]."""
         duration = abs(duration)
+        if duration == 0.0:
+            return 0.0  # also with unbounded velocities (inf · 0 is NaN)
         return self.v_xy * duration + self.yaw_rate * duration * self.rho
 
     def add(self, stamp: float, T_odom_base: np.ndarray) -> str | None:

@@ -19,8 +19,10 @@ Keys beyond the SPEC's example (all optional):
 - `pose.xyz` and `pose.rpy` each default to zeros (as a URDF `<origin>`); `pose` itself is required.
 - `sensors[i].frame` defaults to `robot.base_frame`.
 
-`topics.odometry` needs `robot.platform`: an error otherwise (a base that moves but is not
-modelled has no motion in C(t), and nothing bounds how far it moves between odometry messages).
+`topics.odometry` without `robot.platform` is accepted (a base that drives but whose motion C(t)
+does not model, e.g. a differential drive): frames are placed by odometry, and since nothing bounds
+the base's motion, a stamp that no two odometry messages bracket makes `min_distance_now` 0 (the
+Monitor warns once at start).
 """
 
 from __future__ import annotations
@@ -235,7 +237,7 @@ class Separation:
 @dataclass(frozen=True, kw_only=True)
 class Topics:
     joint_states: str = "/joint_states"  #: sensor_msgs/JointState
-    odometry: str | None = None  #: nav_msgs/Odometry of base_frame (SPEC §1.10); needs robot.platform
+    odometry: str | None = None  #: nav_msgs/Odometry of base_frame (SPEC §1.10)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -526,11 +528,6 @@ class _Parser:
         topics = Topics(joint_states=self.string(self.get(t, "joint_states", "/joint_states"), "topics.joint_states"),
                         odometry=None if t.get("odometry") is None else self.string(t["odometry"], "topics.odometry"))
         if topics.odometry is not None:
-            if robot.platform is None:
-                # Without a platform C(t) holds no base motion and nothing bounds the motion between
-                # odometry messages: a moving base is not modelled, so the setup contradicts itself.
-                self.fail("topics.odometry", "needs robot.platform (the base's motion must be in C(t), and its "
-                                             "maximum velocities bound the motion between odometry messages)")
             if topics.odometry == topics.joint_states:
                 self.fail("topics.odometry", f"{topics.odometry!r} is also topics.joint_states")
         for i, sensor in enumerate(sensors):

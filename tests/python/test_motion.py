@@ -246,6 +246,37 @@ def test_odometry_history_interpolates_and_bounds_gaps() -> None:
     assert margin == pytest.approx(h.possible_motion(0.06))
 
 
+def test_odometry_without_a_platform_places_frames_and_stops_where_unbounded(tmp_path: Path) -> None:
+    """A base that drives but is not modelled (no robot.platform): odometry places the frames, and
+    where no two messages bracket a stamp nothing bounds the base's motion, so min_distance_now is 0."""
+    h = OdometryHistory(None, box_radius_xy=3.0, max_gap=0.1)
+    assert h.possible_motion(0.0) == 0.0 and h.possible_motion(0.01) == math.inf
+    h.add(0.0, np.eye(4))
+    assert h.add(0.05, pose_matrix((5.0, 0.0, 0.0), (0.0, 0.0, 0.0))) is None  # no bound: never a jump
+    T, margin = h.motion(0.05, 0.0)
+    np.testing.assert_allclose(T[:3, 3], (-5.0, 0.0, 0.0))
+    assert margin == 0.0
+    assert h.motion(0.2, 0.0)[1] == math.inf
+
+    path = write_setup(tmp_path / "s.yaml", laser(), platform=False)
+    setup = load_setup(path)
+    assert setup.robot.platform is None and setup.topics.odometry == "/odom"
+    monitor = Monitor(setup)
+    assert any("without robot.platform" in w for w in monitor.take_warnings())
+    ranges = np.full(setup.sensors[0].count, 1.5, np.float32)
+    monitor.add_joint_state(0.0, JOINTS, np.zeros(7))
+    monitor.add_odometry(0.0, bags.OdometryMsg(np.eye(4), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)))
+    monitor.add_sensor_data("laser", 0.0, scan(setup, ranges))
+    monitor.add_joint_state(0.02, JOINTS, np.zeros(7))
+    monitor.add_odometry(0.02, bags.OdometryMsg(np.eye(4), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)))
+    r = monitor.update(0.02).record()
+    assert r["min_distance_bound"] is not None and r["min_distance_now"] > 0.0  # bracketed: human margin only
+    assert r["min_distance_now"] == pytest.approx(max(0.0, r["min_distance_bound"] - 1.6 * 0.02), abs=2e-6)
+    monitor.add_joint_state(0.3, JOINTS, np.zeros(7))  # odometry stopped at 0.02: the base may be anywhere
+    r = monitor.update(0.3).record()
+    assert r["min_distance_now"] == 0.0 and r["age_margin"] is None and r["speed_factor"] == 0.0
+
+
 def _odometry_bag(path: Path, defects: dict[int, str]) -> None:
     """Joint states, odometry (0.2 m/s along x) and a laser scan every 0.05 s for 1 s; frame k's
     odometry per `defects`: nan, backwards, jump, missing."""

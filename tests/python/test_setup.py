@@ -312,7 +312,6 @@ BAD_SETUPS = [
     ("zero_joint_state_timeout", set_("robot.joint_state_timeout", 0), "robot.joint_state_timeout", "must be positive (got 0.0)"),
     ("bool_joint_state_timeout", set_("robot.joint_state_timeout", True), "robot.joint_state_timeout", "must be a number (got bool true)"),
     ("odometry_not_string", set_("topics.odometry", 5), "topics.odometry", "must be a string (got number 5)"),
-    ("odometry_without_platform", del_("robot.platform"), "topics.odometry", "needs robot.platform"),
     ("odometry_is_joint_states", set_("topics.odometry", "/joint_states"), "topics.odometry", "is also topics.joint_states"),
     ("sensor_topic_is_odometry", set_("sensors[1].topic", "/odom"), "sensors[1].topic", "is also topics.odometry"),
     ("unknown_robot_key", set_("robot.paddin", 0.1), "robot.paddin", "unknown key (allowed: urdf, package_paths,"),

@@ -74,7 +74,8 @@ struct PipelineConfig {
 struct SensorMotion {
   Isometry3 T_now_capture = Isometry3::Identity();  //!< T_B(t)←B(t_i) = T_odom←B(t)⁻¹ · T_odom←B(t_i)
   //! [m] the platform's possible motion in the odometry gaps of t and t_i (a stamp beyond the newest or
-  //! before the oldest odometry message): v_xy·g + ψ̇·g·ρ summed over both stamps; ≥ 0
+  //! before the oldest odometry message): v_xy·g + ψ̇·g·ρ summed over both stamps; ≥ 0, +inf where
+  //! nothing bounds the base's motion (odometry without a platform)
   double platform_margin = 0.0;
 };
 
