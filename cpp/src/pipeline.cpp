@@ -62,6 +62,11 @@ Pipeline::Pipeline(PipelineConfig config)
   if (!(config_.horizon > 0.0)) throw std::invalid_argument("close_range.horizon: must be positive");
   if (!(config_.sample_spacing > 0.0)) throw std::invalid_argument("robot.sample_spacing: must be positive");
   for (const auto& s : config_.sensors) {
+    const auto [width, height] = model_size(s.model);
+    if (width <= 0 || height <= 0 || static_cast<long>(width) * height > sensor::kMaxRays) {
+      throw std::invalid_argument("sensors[" + s.name + "]: " + std::to_string(width) + " x " + std::to_string(height) +
+                                  " rays: each must be > 0 and at most " + std::to_string(sensor::kMaxRays) + " in all");
+    }
     const int link = robot_.link_index(s.frame);
     if (link < 0) {
       throw std::invalid_argument("sensors[" + s.name + "].frame: unknown link '" + s.frame + "' in the robot model");

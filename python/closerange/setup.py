@@ -57,6 +57,8 @@ __all__ = [
 ]
 
 KEY_OFFSET = 32768  #: OctoMap keys are 16 bit: cell indices lie in [-32768, 32767]
+MAX_CELLS = 1 << 27  #: most cells of the close-range box (C++ Lattice::kMaxCells): refused above, not left to the OOM killer
+MAX_RAYS = 1 << 24  #: most rays of one sensor, width × height (C++ sensor::kMaxRays)
 SENSOR_TYPES = ("depth_camera", "laser_scanner", "lidar")
 INVALID_POLICIES = ("unknown", "free", "obstacle")
 FREE_SPACE_MODES = ("strict", "paper")
@@ -579,6 +581,11 @@ class _Parser:
                 self.fail(f"close_range.bounds.max[{a}]",
                           f"outside OctoMap's key range of +-{KEY_OFFSET} cells of {_fmt(resolution)} m on axis {axis} "
                           f"(got {_fmt(hi[a])} > {_fmt(limit)})")
+        dims = [last[a] - first[a] + 1 for a in range(3)]
+        if math.prod(dims) > MAX_CELLS:
+            self.fail("close_range.bounds", f"{dims[0]} x {dims[1]} x {dims[2]} = {math.prod(dims)} cells of "
+                                            f"{_fmt(resolution)} m: more than the {MAX_CELLS} a box may have "
+                                            f"(a coarser close_range.resolution or a smaller box)")
         return CloseRange(horizon=horizon, resolution=resolution, bounds_min=lo, bounds_max=hi)
 
     def floor(self, value: Any) -> Floor:
@@ -657,6 +664,9 @@ class _Parser:
             return LaserScannerSetup(**common, angle_min_rad=azimuth[0], angle_max_rad=azimuth[1],
                                      angle_increment_rad=azimuth[2], count=azimuth[3])
         elevation = self.angle_grid(s["elevation"], f"{path}.elevation", elevation=True)
+        if azimuth[3] * elevation[3] > MAX_RAYS:
+            self.fail(f"{path}.angle", f"{azimuth[3]} x {elevation[3]} = {azimuth[3] * elevation[3]} beams: more than "
+                                       f"the {MAX_RAYS} a sensor may have")
         return LidarSetup(**common, azimuth_min_rad=azimuth[0], azimuth_max_rad=azimuth[1],
                           azimuth_increment_rad=azimuth[2], azimuth_count=azimuth[3],
                           elevation_min_rad=elevation[0], elevation_max_rad=elevation[1],
@@ -680,6 +690,8 @@ class _Parser:
         for key, v in (("width", width), ("height", height)):
             if v <= 0:
                 self.fail(f"{path}.{key}", f"must be positive (got {v})")
+        if width * height > MAX_RAYS:
+            self.fail(f"{path}.width", f"{width} x {height} = {width * height} pixels: more than the {MAX_RAYS} a sensor may have")
         has_fov, has_intrinsics = s.get("fov") is not None, s.get("intrinsics") is not None
         if has_fov == has_intrinsics:
             self.fail(f"{path}.fov", "give exactly one of fov and intrinsics" + (" (got both)" if has_fov else ""))

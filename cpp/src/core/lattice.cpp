@@ -36,6 +36,13 @@ Lattice::Lattice(double resolution, const Box& bounds) : resolution_(resolution)
   }
   min_cell_ = lo;
   dims_ = hi - lo + Vec3i::Ones();
+  const std::size_t cells = size();  // each axis <= 65536 cells: the product fits in 64 bits
+  if (cells > kMaxCells) {
+    std::ostringstream msg;
+    msg << "bounds: " << dims_.x() << " x " << dims_.y() << " x " << dims_.z() << " = " << cells << " cells of "
+        << resolution << " m, more than the " << kMaxCells << " a lattice may have";
+    throw std::invalid_argument(msg.str());
+  }
 }
 
 Box Lattice::bounds() const {

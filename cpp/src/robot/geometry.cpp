@@ -5,8 +5,12 @@
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
+#include <algorithm>
 #include <array>
+#include <cctype>
 #include <cmath>
+#include <cstring>
+#include <fstream>
 #include <map>
 #include <numbers>
 #include <stdexcept>
@@ -112,10 +116,69 @@ TriangleMesh sphere_mesh(double radius, int subdivisions) {
   return from_lists(v, f);
 }
 
+namespace {
+
+std::string lower_extension(const std::filesystem::path& file) {
+  std::string ext = file.extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext;
+}
+
+}  // namespace
+
+void check_mesh_claims(const std::filesystem::path& file) {
+  std::error_code error;
+  const std::uintmax_t size = std::filesystem::file_size(file, error);
+  if (error) throw std::runtime_error(file.string() + ": cannot read mesh: " + error.message());
+  if (size > kMaxMeshBytes) {
+    throw std::runtime_error(file.string() + ": mesh file of " + std::to_string(size) + " bytes, more than the " +
+                             std::to_string(kMaxMeshBytes) + " a collision mesh may have");
+  }
+  const std::string ext = lower_extension(file);
+  std::ifstream in(file, std::ios::binary);
+  if (ext == ".stl" && size >= 84) {
+    // Binary STL: an 80-byte header, a uint32 triangle count, 50 bytes per triangle. A file that
+    // begins with "solid" and whose size does not match its count is ASCII STL (text, as assimp reads it).
+    char head[84];
+    in.read(head, 84);
+    uint32_t count = 0;
+    std::memcpy(&count, head + 80, 4);  // little-endian, as the format says (and as x86/ARM are)
+    const bool ascii = std::strncmp(head, "solid", 5) == 0 && 84 + 50 * static_cast<std::uintmax_t>(count) != size;
+    if (!ascii && 84 + 50 * static_cast<std::uintmax_t>(count) > size) {
+      throw std::runtime_error(file.string() + ": binary STL claims " + std::to_string(count) + " triangles, but its " +
+                               std::to_string(size) + " bytes hold at most " + std::to_string((size - 84) / 50));
+    }
+    if (!ascii && count > kMaxMeshFaces) {
+      throw std::runtime_error(file.string() + ": binary STL has " + std::to_string(count) + " triangles, more than the " +
+                               std::to_string(kMaxMeshFaces) + " a collision mesh may have");
+    }
+  } else if (ext == ".dae") {
+    // COLLADA arrays and primitives state their sizes (count="N"), and readers reserve that much
+    // before reading: a count larger than the file's bytes (each value takes at least one) is a lie.
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    for (std::size_t at = text.find("count="); at != std::string::npos; at = text.find("count=", at + 6)) {
+      std::size_t p = at + 6;
+      if (p < text.size() && (text[p] == '"' || text[p] == '\'')) ++p;
+      std::uintmax_t value = 0;
+      bool digits = false;
+      while (p < text.size() && std::isdigit(static_cast<unsigned char>(text[p])) && value <= size) {
+        value = value * 10 + static_cast<std::uintmax_t>(text[p++] - '0');
+        digits = true;
+      }
+      if (digits && value > size) {
+        throw std::runtime_error(file.string() + ": COLLADA element at byte " + std::to_string(at) +
+                                 " claims a count of more than " + std::to_string(size) +
+                                 " values, more than the file's bytes can hold");
+      }
+    }
+  }
+}
+
 TriangleMesh load_mesh_file(const std::filesystem::path& file, const Vec3& scale) {
   if (!std::filesystem::is_regular_file(file)) {
     throw std::runtime_error(file.string() + ": mesh file not found");
   }
+  check_mesh_claims(file);
   Assimp::Importer importer;
   // As ROS geometric_shapes: a COLLADA file's up_axis is not applied.
   importer.SetPropertyBool(AI_CONFIG_IMPORT_COLLADA_IGNORE_UP_DIRECTION, true);
@@ -145,6 +208,16 @@ TriangleMesh load_mesh_file(const std::filesystem::path& file, const Vec3& scale
     }
     for (unsigned c = 0; c < node->mNumChildren; ++c) self(self, node->mChildren[c], T_file_node);
   };
+  std::size_t claimed = 0;  // the triangles the file gives, before walking (and copying) any of them
+  auto count_faces = [&](auto&& self, const aiNode* node) -> void {
+    for (unsigned m = 0; m < node->mNumMeshes; ++m) claimed += scene->mMeshes[node->mMeshes[m]]->mNumFaces;
+    for (unsigned c = 0; c < node->mNumChildren; ++c) self(self, node->mChildren[c]);
+  };
+  count_faces(count_faces, scene->mRootNode);
+  if (claimed > kMaxMeshFaces) {
+    throw std::runtime_error(file.string() + ": mesh has " + std::to_string(claimed) + " faces (instanced), more than the " +
+                             std::to_string(kMaxMeshFaces) + " a collision mesh may have");
+  }
   walk(walk, scene->mRootNode, aiMatrix4x4());
   if (faces.empty()) throw std::runtime_error(file.string() + ": mesh has no triangles");
   TriangleMesh mesh = from_lists(pool.vertices_, faces);

@@ -2,6 +2,7 @@
 //! Robot-stage internals: primitive tessellation, mesh files, surface sampling.
 #include <closerange/core/types.hpp>
 
+#include <cstdint>
 #include <filesystem>
 
 namespace closerange::robot {
@@ -23,6 +24,16 @@ TriangleMesh sphere_mesh(double radius, int subdivisions = 2);
 //! a DAE up_axis ignored, vertices at identical positions merged, each vertex scaled by `scale`.
 //! Throws std::runtime_error naming the file when it is missing or unreadable.
 TriangleMesh load_mesh_file(const std::filesystem::path& file, const Vec3& scale);
+
+//! Hard limits of a collision mesh file, checked before any of it is read into memory: 512 MB
+//! of file, 10 M triangles (a collision mesh has thousands; millions are unprocessed CAD).
+inline constexpr std::uintmax_t kMaxMeshBytes = std::uintmax_t{512} << 20;
+inline constexpr std::size_t kMaxMeshFaces = 10'000'000;
+
+//! Throws std::runtime_error naming `file` when its size or what it claims to hold exceeds the
+//! limits above or the bytes it has: a binary STL's triangle count (50 bytes each), a COLLADA
+//! file's count="N" attributes (its readers reserve N values up front).
+void check_mesh_claims(const std::filesystem::path& file);
 
 //! Surface sample points about `spacing` apart: dense area-weighted low-discrepancy candidates
 //! (the mesh's vertices first), thinned greedily so that no two kept points are closer than

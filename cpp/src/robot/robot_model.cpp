@@ -75,6 +75,19 @@ Isometry3 to_isometry(const urdf::Pose& pose) {
   return T;
 }
 
+//! `folder / relative`, which must stay inside `folder` (compared lexically, after resolving
+//! "." and ".."; a symbolic link inside the folder may point anywhere, as ROS workspaces need).
+std::filesystem::path inside(const std::filesystem::path& folder, const std::filesystem::path& relative,
+                             const std::string& uri, const std::string& what, const RobotModelConfig& config) {
+  const std::filesystem::path base = std::filesystem::absolute(folder).lexically_normal();
+  const std::filesystem::path path = (base / relative).lexically_normal();
+  const std::filesystem::path rest = path.lexically_relative(base);
+  if (relative.is_absolute() || relative.has_root_name() || rest.empty() || *rest.begin() == "..") {
+    throw std::runtime_error(config.urdf.string() + ": mesh '" + uri + "' lies outside " + what + " " + base.string());
+  }
+  return path;
+}
+
 std::filesystem::path resolve_uri(const std::string& uri, const RobotModelConfig& config) {
   const std::string package_prefix = "package://", file_prefix = "file://";
   if (uri.rfind(package_prefix, 0) == 0) {
@@ -86,10 +99,13 @@ std::filesystem::path resolve_uri(const std::string& uri, const RobotModelConfig
       throw std::runtime_error(config.urdf.string() + ": mesh '" + uri + "': package '" + package +
                                "' is not in package_paths");
     }
-    return slash == std::string::npos ? it->second : it->second / rest.substr(slash + 1);
+    if (slash == std::string::npos) return it->second;
+    return inside(it->second, std::filesystem::path(rest.substr(slash + 1)), uri, "package '" + package + "' at", config);
   }
-  const std::filesystem::path path = uri.rfind(file_prefix, 0) == 0 ? uri.substr(file_prefix.size()) : uri;
-  return path.is_absolute() ? path : config.urdf.parent_path() / path;
+  if (uri.rfind(file_prefix, 0) == 0) return std::filesystem::path(uri.substr(file_prefix.size()));  // says where it is
+  const std::filesystem::path path(uri);
+  if (path.is_absolute()) return path;
+  return inside(config.urdf.parent_path(), path, uri, "the URDF's folder", config);
 }
 
 TriangleMesh geometry_mesh(const urdf::Geometry& geometry, const RobotModelConfig& config) {

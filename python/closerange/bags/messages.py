@@ -171,6 +171,8 @@ _POINT_FIELD_TYPES = {7: "f4", 8: "f8"}  # sensor_msgs/PointField FLOAT32, FLOAT
 
 
 def _decode_point_cloud(msg: Any) -> PointCloudMsg:
+    """Checks every claim (fields, point_step, row_step, height × row_step against the data) before
+    it allocates anything: a cloud then takes at most (N, 3) float64 for N ≤ len(data) / 4."""
     height, width = int(msg.height), int(msg.width)
     point_step, row_step = int(msg.point_step), int(msg.row_step)
     data = np.asarray(msg.data, np.uint8).reshape(-1)
@@ -178,25 +180,30 @@ def _decode_point_cloud(msg: Any) -> PointCloudMsg:
     missing = [name for name in "xyz" if name not in fields]
     if missing:
         raise ValueError(f"point cloud has no field {', '.join(missing)} (fields: {', '.join(fields) or 'none'})")
-    n = width * height
-    if n and point_step * width > row_step:
-        raise ValueError(f"point cloud row_step {row_step} < point_step {point_step} × width {width}")
-    if len(data) < row_step * height:
-        raise ValueError(f"point cloud data {len(data)} bytes, expected row_step {row_step} × height {height}")
     order = ">" if msg.is_bigendian else "<"
-    points = np.empty((n, 3), np.float64)
-    if n == 0:
-        return PointCloudMsg(points, msg.header.frame_id, width, height)
-    rows = data[: row_step * height].reshape(height, row_step)[:, : point_step * width]
-    cells = rows.reshape(height, width, point_step)
-    for axis, name in enumerate("xyz"):
+    layout = []
+    for name in "xyz":
         f = fields[name]
         if int(f.datatype) not in _POINT_FIELD_TYPES:
             raise ValueError(f"point cloud field {name} has datatype {int(f.datatype)}, expected FLOAT32 (7) or FLOAT64 (8)")
         dtype = np.dtype(order + _POINT_FIELD_TYPES[int(f.datatype)])
         offset = int(f.offset)
-        if offset + dtype.itemsize > point_step:
+        if offset < 0 or offset + dtype.itemsize > point_step:
             raise ValueError(f"point cloud field {name} at offset {offset} lies outside point_step {point_step}")
+        layout.append((offset, dtype))
+    if height < 0 or width < 0:
+        raise ValueError(f"point cloud size {width} x {height} is negative")
+    n = width * height
+    if n and point_step * width > row_step:
+        raise ValueError(f"point cloud row_step {row_step} < point_step {point_step} × width {width}")
+    if len(data) < row_step * height:
+        raise ValueError(f"point cloud data {len(data)} bytes, expected row_step {row_step} × height {height}")
+    points = np.empty((n, 3), np.float64)
+    if n == 0:
+        return PointCloudMsg(points, msg.header.frame_id, width, height)
+    rows = data[: row_step * height].reshape(height, row_step)[:, : point_step * width]
+    cells = rows.reshape(height, width, point_step)
+    for axis, (offset, dtype) in enumerate(layout):
         raw = np.ascontiguousarray(cells[:, :, offset: offset + dtype.itemsize])
         points[:, axis] = raw.view(dtype).reshape(n)
     return PointCloudMsg(points, msg.header.frame_id, width, height)

@@ -1,4 +1,7 @@
 #include <closerange/core/lattice.hpp>
+
+#include <cmath>
+#include <string>
 #include <gtest/gtest.h>
 #include <octomap/OcTree.h>
 
@@ -36,6 +39,18 @@ TEST(Lattice, RejectsImpossibleBoxes) {
   EXPECT_THROW(Lattice(0.0, Box{Vec3::Zero(), Vec3::Ones()}), std::invalid_argument);
   EXPECT_THROW(Lattice(0.1, Box{Vec3::Ones(), Vec3::Zero()}), std::invalid_argument);
   EXPECT_THROW(Lattice(0.01, Box{Vec3(-400, 0, 0), Vec3(1, 1, 1)}), std::invalid_argument);
+}
+
+TEST(Lattice, RefusesMoreCellsThanItMayHave) {
+  // 10^12 cells (10 000 per axis at 1 mm, inside the key range): refused before any set is allocated.
+  try {
+    Lattice(0.001, Box{Vec3(-5, -5, -5), Vec3(5, 5, 5)});
+    FAIL() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("1000000000000 cells"), std::string::npos) << e.what();
+  }
+  const double side = std::cbrt(static_cast<double>(Lattice::kMaxCells)) * 0.1 - 0.15;  // just below the limit
+  EXPECT_LE(Lattice(0.1, Box{Vec3::Zero(), Vec3::Constant(side)}).size(), Lattice::kMaxCells);
 }
 
 }  // namespace

@@ -467,6 +467,62 @@ TEST(MeshFiles, ColladaUpAxisIsIgnored) {
   EXPECT_TRUE(obj.vertices.colwise().maxCoeff().isApprox(Eigen::RowVector3d(2, 2, 3), 1e-6));
 }
 
+// --- hostile mesh files and URIs --------------------------------------------------------------
+
+TEST(MeshFiles, ClaimsBeyondTheFileAreRefusedBeforeReading) {
+  const fs::path dir = temp_dir("hostile");
+  // A binary STL whose header claims a billion triangles and holds one.
+  std::string stl(80, ' ');
+  const uint32_t billion = 1'000'000'000;
+  stl.append(reinterpret_cast<const char*>(&billion), 4);
+  stl.append(50, '\0');
+  write(dir / "billion.stl", stl);
+  std::string what = message_of([&] { load_mesh_file(dir / "billion.stl", Vec3(1, 1, 1)); });
+  EXPECT_NE(what.find("claims 1000000000 triangles"), std::string::npos) << what;
+  EXPECT_NE(what.find("billion.stl"), std::string::npos) << what;
+  // The same behind "solid" (an ASCII STL's keyword) is read as ASCII text, and refused as such.
+  write(dir / "solid.stl", "solid" + stl.substr(5));
+  what = message_of([&] { load_mesh_file(dir / "solid.stl", Vec3(1, 1, 1)); });
+  EXPECT_NE(what.find("solid.stl: cannot read mesh"), std::string::npos) << what;
+  // COLLADA arrays and primitives claiming a billion values.
+  for (const std::string& claim : {R"(count="9">0 0 0)", R"(<triangles count="1">)"}) {
+    const std::string lie = claim[0] == 'c' ? R"(count="1000000000">0 0 0)" : R"(<triangles count="1000000000">)";
+    write(dir / "lie.dae", replaced(triangle_dae("Z_UP"), claim, lie));
+    what = message_of([&] { load_mesh_file(dir / "lie.dae", Vec3(1, 1, 1)); });
+    EXPECT_NE(what.find("claims a count of more than"), std::string::npos) << what;
+    EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+  }
+  // An honest binary STL of one triangle still loads.
+  std::string one(80, ' ');
+  const uint32_t count = 1;
+  one.append(reinterpret_cast<const char*>(&count), 4);
+  const float tri[12] = {0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1, 0};
+  one.append(reinterpret_cast<const char*>(tri), sizeof(tri));
+  one.append(2, '\0');
+  write(dir / "one.stl", one);
+  EXPECT_EQ(load_mesh_file(dir / "one.stl", Vec3(1, 1, 1)).faces.rows(), 1);
+}
+
+TEST(RobotModelErrors, UrisThatLeaveTheirFolderAreRefused) {
+  testing::internal::CaptureStderr();
+  const TinyRobot tiny("escape");
+  write(tiny.dir / "outside.stl", cube_stl());  // a real file, outside both folders
+  for (const std::string& uri : {"package://tiny_pkg/../outside.stl", "package://tiny_pkg/meshes/../../outside.stl",
+                                 "package://tiny_pkg//etc/passwd", "../outside.stl", "meshes/../../outside.stl"}) {
+    const TinyRobot bad("escape", replaced(kTinyUrdf, "package://tiny_pkg/meshes/cube.stl", uri));
+    write(bad.dir / "outside.stl", cube_stl());
+    RobotModelConfig config = bad.config();
+    const std::string what = message_of([&] { RobotModel model(config); });
+    EXPECT_NE(what.find("lies outside"), std::string::npos) << uri << ": " << what;
+    EXPECT_NE(what.find(uri), std::string::npos) << what;
+  }
+  // Going up and back down inside the folder is fine.
+  const TinyRobot fine("escape", replaced(kTinyUrdf, "package://tiny_pkg/meshes/cube.stl",
+                                          "package://tiny_pkg/meshes/../meshes/./cube.stl"));
+  EXPECT_NO_THROW(RobotModel{fine.config()});
+  testing::internal::GetCapturedStderr();
+}
+
 TEST(BuiltInRobot, LoadsWithLwrKinematicsAndAFewHundredSamplePoints) {
   RobotModelConfig config;
   config.urdf = fs::path(CLOSERANGE_DATA_DIR) / "robots" / "omni_lwr.urdf";

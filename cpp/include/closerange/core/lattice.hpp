@@ -18,6 +18,10 @@ namespace closerange {
 class Lattice {
  public:
   static constexpr int kKeyOffset = 32768;  //!< OctoMap's tree_max_val at depth 16
+  //! Most cells a lattice may have: 2^27 (134 M; a 5 × 5 × 2.2 m box at 1 cm is 55 M). Every set
+  //! is a byte per cell and the pipeline keeps tens of them, so a larger box is refused rather
+  //! than left to the out-of-memory killer.
+  static constexpr std::size_t kMaxCells = std::size_t{1} << 27;
 
   //! Throws std::invalid_argument naming `resolution` or `bounds` when impossible.
   Lattice(double resolution, const Box& bounds);

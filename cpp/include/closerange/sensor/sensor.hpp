@@ -73,6 +73,9 @@ struct Lidar {
 
 using SensorModel = std::variant<DepthCamera, LaserScanner, Lidar>;
 
+//! Most rays a sensor model may have (width × height): 2^24 (16.8 M; a 4K depth camera has 8.3 M).
+inline constexpr long kMaxRays = 1L << 24;
+
 //! What a sensor's ray grid measured: one value per ray, row-major (index = v·width + u).
 //! value: z-depth (camera) or distance along the beam (scanners) [m]; NaN = no return.
 //! A finite value below the model's range_min is a too-close return (SPEC §3.1).
