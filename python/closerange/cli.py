@@ -24,8 +24,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     def warn(message: str) -> None:
         print(f"closerange run: warning: {message}", file=sys.stderr)
 
+    from closerange.memory import parse_size
+
+    max_memory = None if args.max_memory is None else parse_size(args.max_memory)
     summary = run(args.setup, args.input, args.out, save=tuple(dict.fromkeys(args.save)), warn=warn,
-                  threads=args.threads)
+                  threads=args.threads, max_memory=max_memory)
     print(f"closerange run: {summary['frames']} frames, {summary['warnings']} warnings, "
           f"{summary['skipped_messages']} messages skipped; results in {args.out}")
     return 0
@@ -98,6 +101,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--save", action="append", default=[], choices=["reach"], help="also write reach octrees")
     run.add_argument("--threads", type=int, default=min(4, os.cpu_count() or 1), metavar="N",
                      help="sensors processed in parallel (default: the cores, at most 4)")
+    run.add_argument("--max-memory", metavar="SIZE",
+                     help="cap on the address space, e.g. 2G: a setup estimated above it is refused up front; "
+                          "reached mid-run, the run stops with an error after the frames before (see README)")
     run.set_defaults(func=_cmd_run)
 
     demo = sub.add_parser("demo", help="simulate the paper's scenario, run it, print timings, draw figures")

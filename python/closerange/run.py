@@ -94,11 +94,15 @@ def camera_info_topic(image_topic: str) -> str:
 
 def run(setup_path: str | os.PathLike[str], input_path: str | os.PathLike[str], out_dir: str | os.PathLike[str],
         *, save: Sequence[str] = (), progress: bool = True, warn: Callable[[str], None] = _print_warning,
-        threads: int = 1, on_frame: Callable[[int, Any], None] | None = None) -> dict:
+        threads: int = 1, on_frame: Callable[[int, Any], None] | None = None,
+        max_memory: int | None = None) -> dict:
     """Runs the pipeline on a bag and writes DIR (see the module docstring); returns the
     summary (as written to summary.json). ``warn`` gets each warning as one line; ``progress``
     shows a bar over the messages on stderr when it is a terminal; ``on_frame(frame, result)``, when
-    given, sees every fused frame's `FrameResult` after its line is written. Raises CloserangeError."""
+    given, sees every fused frame's `FrameResult` after its line is written. ``max_memory`` [bytes]:
+    the memory cap of `closerange.memory` (refused up front when the setup's estimate exceeds it;
+    reached mid-run: the frames before are written, summary.json records it, CloserangeError).
+    Raises CloserangeError."""
     from closerange.setup import load_setup
 
     for item in save:
@@ -109,23 +113,29 @@ def run(setup_path: str | os.PathLike[str], input_path: str | os.PathLike[str], 
     with bags.open_bag(input_path) as bag:
         roles = _topic_roles(setup, bag)
         out = _prepare_out_dir(Path(out_dir))
+        from closerange.memory import cap_reached, memory_cap
         from closerange.monitor import Monitor
 
-        monitor = Monitor(setup, threads=threads)
-        state = _RunState(setup_path, input_path, bag, roles, save, warn)
-        state.on_frame = on_frame
-        try:
-            with _ProgressBar(progress) as bar:
-                state.wrap_warn(bar)
-                state.process(monitor, out, bar)
-        except CloserangeError as err:
-            state.error = str(err)
-            _write_summary(out, state.summary(started))
-            raise
-        except KeyboardInterrupt:
-            state.error = "interrupted"
-            _write_summary(out, state.summary(started))
-            raise
+        with memory_cap(max_memory, setup, threads):
+            monitor = Monitor(setup, threads=threads)
+            state = _RunState(setup_path, input_path, bag, roles, save, warn)
+            state.on_frame = on_frame
+            try:
+                with _ProgressBar(progress) as bar:
+                    state.wrap_warn(bar)
+                    state.process(monitor, out, bar)
+            except CloserangeError as err:
+                state.error = str(err)
+                _write_summary(out, state.summary(started))
+                raise
+            except MemoryError:
+                state.error = cap_reached(max_memory, state.frames)
+                _write_summary(out, state.summary(started))
+                raise CloserangeError(state.error) from None
+            except KeyboardInterrupt:
+                state.error = "interrupted"
+                _write_summary(out, state.summary(started))
+                raise
     summary = state.summary(started)
     _write_summary(out, summary)
     return summary
