@@ -4,6 +4,7 @@ project(closerange VERSION 0.1.0 LANGUAGES CXX)
 option(CLOSERANGE_BUILD_TESTS "GoogleTest suite (ctest)" ON)
 option(CLOSERANGE_BUILD_PYTHON "nanobind extension closerange._core" ON)
 option(CLOSERANGE_BUILD_BENCH "C++ micro-benchmarks" ON)
+option(CLOSERANGE_BUILD_FUZZ "libFuzzer harnesses of tests/fuzz (clang; own build dir: make fuzz)" OFF)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -74,4 +75,8 @@ if(CLOSERANGE_BUILD_PYTHON)
     # Development build: the extension lands beside the Python sources.
     set_target_properties(_core PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${PROJECT_SOURCE_DIR}/python/closerange)
   endif()
+endif()
+
+if(CLOSERANGE_BUILD_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

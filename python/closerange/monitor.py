@@ -30,6 +30,8 @@ VELOCITY_WINDOW = 0.05
 INTRINSICS_TOLERANCE = 1e-3
 #: LaserScan geometry that differs from the setup by more than this is rejected [rad].
 ANGLE_TOLERANCE = 1e-5
+#: Largest image row (step) the C++ conversion takes [bytes]: its int.
+MAX_STEP = 2**31 - 1
 
 
 def sensor_model(sensor) -> object:
@@ -231,6 +233,8 @@ class Monitor:
             if data.width != setup.width or data.height != setup.height:
                 raise MessageRejected(f"{sensor}: image is {data.width}x{data.height}, the setup says "
                                       f"{setup.width}x{setup.height}")
+            if not 0 <= int(data.step) <= MAX_STEP:  # ROS's uint32 can say more than a row can hold here
+                raise MessageRejected(f"{sensor}: image step {int(data.step)} bytes is out of range (0 to {MAX_STEP})")
             payload = (data.width, data.height, data.encoding, bool(data.is_bigendian), int(data.step), bytes(data.data))
             self._check_conversion(index, "depth", payload)
             self._pending[index] = _Pending(stamp, "depth", payload)

@@ -81,6 +81,25 @@ def test_an_image_claiming_100000_by_100000_pixels_is_refused_before_allocation(
     assert len(read_results(tmp_path / "out")) == 3
 
 
+def test_an_image_whose_step_exceeds_what_a_row_can_be_is_refused(tmp_path, setup_file):
+    """Regression (the messages fuzzer, 2026-12-18): a right-sized Image with a uint32 step beyond
+    C++'s int reached the conversion as a TypeError and ended the run with a traceback."""
+    def camera(bag, k, t):
+        if k == 1:
+            msg = bag.types[bags.IMAGE](header=bag.header(t, "cam"), height=48, width=64, encoding="32FC1",
+                                        is_bigendian=0, step=3_000_000_000, data=np.zeros(64 * 48 * 4, np.uint8))
+            bag.write(CAMERA, bags.IMAGE, t, msg)
+        else:
+            normal_camera(bag, k, t)
+
+    bag = write_bag(bag_path(tmp_path, "mcap"), 3, camera=camera)
+    result = closerange_run(setup_file, bag, tmp_path / "out", "--threads", "1")
+    assert result.returncode == 0 and "Traceback" not in result.stderr, result.stderr
+    warnings = warnings_of(result)
+    assert len(warnings) == 1 and "step 3000000000" in warnings[0], result.stderr
+    assert len(read_results(tmp_path / "out")) == 3
+
+
 @pytest.mark.parametrize("claim", [
     dict(width=1, height=1 << 20, point_step=12, row_step=(1 << 32) - 1),  # rows of 4 GB: 4.5 PB
     dict(width=1 << 28, height=1 << 12, point_step=12, row_step=12 << 28),  # 10^12 points

@@ -159,7 +159,8 @@ RobotModel::RobotModel(const RobotModelConfig& config)
     if (order.size() > model->links_.size()) throw std::runtime_error(file + ": joint loop in the kinematic tree");
   }
   if (order.size() != model->links_.size()) {
-    for (const auto& [name, link] : model->links_) {
+    for (const auto& entry : model->links_) {
+      const std::string& name = entry.first;  // not a structured binding: clang 14 (the fuzz build) cannot capture one
       if (std::none_of(order.begin(), order.end(), [&](const auto& l) { return l->name == name; })) {
         throw std::runtime_error(file + ": link '" + name + "' is not connected to the root link '" + root->name +
                                  "' (joint loop?)");

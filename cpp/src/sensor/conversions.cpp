@@ -103,6 +103,10 @@ RangeImage from_point_cloud(const Lidar& lidar, const Points3& points_sensor) {
       !(lidar.elevation_increment > 0.0)) {
     throw std::invalid_argument("point cloud: the lidar model has no beams (counts and increments must be > 0)");
   }
+  if (!std::isfinite(lidar.azimuth_min) || !std::isfinite(lidar.elevation_min) ||
+      !std::isfinite(lidar.azimuth_increment) || !std::isfinite(lidar.elevation_increment)) {
+    throw std::invalid_argument("point cloud: the lidar model's angles must be finite");
+  }
   RangeImage image;
   image.width = lidar.azimuth_count;
   image.height = lidar.elevation_count;
@@ -116,7 +120,8 @@ RangeImage from_point_cloud(const Lidar& lidar, const Points3& points_sensor) {
     const auto projection = lidar.project(p);  // u in [0, turn): azimuth from azimuth_min, wrapped
     if (!projection) continue;
     const double row = std::round(projection->v);
-    if (row < 0.0 || row >= lidar.elevation_count) continue;
+    // NaN-safe: a projection that is not a number (a tiny increment overflowing) is no beam.
+    if (!(row >= 0.0 && row < lidar.elevation_count) || !std::isfinite(projection->u)) continue;
     // Nearest beam in azimuth: column round(u), or across the wrap the first column.
     double column = std::round(projection->u);
     if (projection->u > last + 0.5 || column > last) {

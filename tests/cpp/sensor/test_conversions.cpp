@@ -151,5 +151,18 @@ TEST(FromPointCloud, PartialAzimuthGridDropsPointsOutsideIt) {
   EXPECT_EQ(finite, 2);  // the point behind (180°) lies outside the grid
 }
 
+// Regression (fuzz_conversions, 2026-12-18, UBSan): a NaN elevation_min, or an increment so small that
+// the projection overflows, gave a NaN row that passed the range check and was cast to an index.
+TEST(FromPointCloud, NonFiniteModelAnglesAreRefusedAndOverflowingProjectionsAreNoBeam) {
+  Points3 points(2, 3);
+  points << 1.0, 0.0, 0.0, 0.0, 2.0, 0.1;
+  const Lidar nan_elevation{-180.0 * kDeg, 10.0 * kDeg, 36, std::nan(""), 3.76e-37, 3, 0.2, 10.0};
+  EXPECT_THROW(from_point_cloud(nan_elevation, points), std::invalid_argument);
+  const Lidar tiny{-180.0 * kDeg, 1e-300, 36, -10.0 * kDeg, 1e-300, 3, 0.2, 10.0};
+  const auto image = from_point_cloud(tiny, points);
+  ASSERT_EQ(image.value.size(), 36u * 3u);
+  for (float v : image.value) EXPECT_TRUE(std::isnan(v));  // no point maps to a beam of this grid
+}
+
 }  // namespace
 }  // namespace closerange::sensor
