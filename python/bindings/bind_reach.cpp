@@ -68,7 +68,7 @@ void bind_reach(nb::module_& m) {
             new (self) reach::ReachabilityGrid(config);
           },
           nb::arg("horizon") = 0.5, nb::arg("point_radius") = 0.05, nb::arg("sweep_cell") = 0.0,
-          nb::arg("step_fraction") = 1.0, nb::arg("time_step") = 0.05, nb::arg("leaf_collapse") = 0.1,
+          nb::arg("step_fraction") = 1.0, nb::arg("time_step") = 0.05, nb::arg("leaf_collapse") = 0.3,
           "horizon [s]; point_radius [m]: every geometry point lies within it of an input point; "
           "sweep_cell [m]: internal cell target (0 = the lattice resolution); step_fraction: sweep step in cells; time_step [s]: time flooring; "
           "leaf_collapse [m]: leaf subtrees moving at most this far are swept as grown balls (0 = every joint)")

@@ -153,7 +153,7 @@ TIAGO = ERD / "robots" / "tiago_description" / "robots" / "tiago.urdf"
 
 
 @pytest.mark.skipif(not TIAGO.exists(), reason="example-robot-data is not installed")
-@pytest.mark.parametrize("leaf_collapse", [0.1, 0.0])
+@pytest.mark.parametrize("leaf_collapse", [0.3, 0.0])
 def test_tiago_with_hand_and_platform_sampled_motions_stay_in_the_reachable_set(leaf_collapse):
     """TIAGo (arm, torso, head, a hand of 25 finger joints) on an omnidirectional platform: every cell
     that dense surface samples touch under sampled admissible motions, a third of them corners with
@@ -213,5 +213,5 @@ def test_tiago_with_hand_and_platform_sampled_motions_stay_in_the_reachable_set(
     ratio = result.count / touched.sum()
     print(f"[reach] TIAGo r={resolution} leaf_collapse={leaf_collapse}: |C| = {result.count}, "
           f"sampled-motion set = {touched.sum()}, ratio {ratio:.2f}")
-    # Measured 6.6 collapsed, 10.1 joint by joint (the hand's chains grow a cell per joint): a guard.
+    # Measured 5.3 collapsed, 10.1 joint by joint (the hand's chains grow a cell per joint): a guard.
     assert ratio < (8.0 if leaf_collapse > 0 else 12.0)

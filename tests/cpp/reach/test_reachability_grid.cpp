@@ -55,6 +55,7 @@ Vec3 rotate(const Vec3& p, const Vec3& axis, const Vec3& origin, double angle) {
 ReachabilityGrid exact_points_grid(double sweep_cell = 0.05) {
   ReachabilityGrid::Config config;
   config.point_radius = 0.0;  // analytic tests: the geometry is the point itself
+  config.leaf_collapse = 0.0;  // these test the joint sweeps (test_leaf_collapse.cpp the collapse)
   config.sweep_cell = sweep_cell;
   return ReachabilityGrid(config);
 }

@@ -65,9 +65,10 @@ class ReachabilityGrid {
     AlignedSweep aligned_sweep = AlignedSweep::exact;  //!< lattice-aligned joints (the platform): exact grid operations
     RevoluteSweep revolute_sweep = RevoluteSweep::sampled;  //!< the other revolute joints (the arm); polar: docs/reachability.md (f)
     std::size_t max_cells = 40'000'000;  //!< cap on the internal working grid (4 bytes each, two copies)
-    double leaf_collapse = 0.1;   //!< [m] a leaf subtree whose every point (with point_radius) moves at most this far
+    double leaf_collapse = 0.3;   //!< [m] a leaf subtree whose every point (with point_radius) moves at most this far
                                   //!< under the subtree's own joints is swept as grown balls by the joint above it
-                                  //!< (docs/reachability.md (g)); 0.1 takes TIAGo's fingers, not the LWR's wrist; 0 = off
+                                  //!< (docs/reachability.md (g)); 0 = off. 0.3 takes the LWR's wrist and TIAGo's hand:
+                                  //!< measured (bench_reach) faster and tighter than sweeping them joint by joint
   };
 
   //! Throws std::invalid_argument naming the field when a value is impossible.
