@@ -30,8 +30,11 @@ bench: build
 
 # The C++ micro-benchmarks of single stages (render, reach, classify, dist), pinned to one core;
 # `make bench-stages STAGES=render` runs one.
+# (run in the build dir: Ninja compiles by relative path, which the benches' data paths follow;
+# the reach bench finds TIAGo through EXAMPLE_ROBOT_DATA_DIR)
 bench-stages: build
-	$$(command -v taskset >/dev/null && echo taskset -c 0) $(BUILD)/closerange_bench $(STAGES)
+	cd $(BUILD) && EXAMPLE_ROBOT_DATA_DIR=$$($(PY) -c "import sysconfig; print(sysconfig.get_paths()['purelib'] + '/cmeel.prefix/share/example-robot-data')") \
+	  $$(command -v taskset >/dev/null && echo taskset -c 0) $(BUILD)/closerange_bench $(STAGES)
 
 setup: $(VENV_STAMP)
 

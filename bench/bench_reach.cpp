@@ -25,13 +25,13 @@ namespace {
 using namespace closerange;
 
 void bench_robot(const char* label, const robot::RobotModelConfig& model_config, const Eigen::VectorXd& q,
-                 const std::vector<double>& resolutions) {
+                 const Box& box, const std::vector<double>& resolutions) {
   const robot::RobotModel model(model_config);
   const reach::testing::MovingRobot moving(model, model_config.platform, 0.02);
   const robot::RobotState state = model.state(q);
   constexpr double kHorizon = 0.5;
   for (double r : resolutions) {
-    const Lattice lattice(r, Box{Vec3(-2.5, -2.5, 0.0), Vec3(2.5, 2.5, 2.2)});
+    const Lattice lattice(r, box);
     const double spacing = std::min(0.05, r / 2.0);  // as the pipeline's reach_spacing
     std::vector<int> links;
     const Points3 points = model.sample_points_base(state, spacing, &links);
@@ -84,7 +84,7 @@ void bench_reach() {
   builtin.platform = robot::PlatformConfig{1.0, 1.0, 1.5};
   Eigen::VectorXd q(7);
   q << 0.3, 0.5, 0.0, -1.0, 0.0, 0.8, 0.0;  // mid-motion
-  bench_robot("built-in", builtin, q, {0.10, 0.05, 0.02});
+  bench_robot("built-in", builtin, q, Box{Vec3(-2.5, -2.5, 0.0), Vec3(2.5, 2.5, 2.2)}, {0.10, 0.05, 0.02});
 
   const char* erd = std::getenv("EXAMPLE_ROBOT_DATA_DIR");
   const std::filesystem::path tiago = erd ? std::filesystem::path(erd) / "robots" / "tiago_description" / "robots" / "tiago.urdf" : "";
@@ -106,5 +106,6 @@ void bench_reach() {
     if (n == "arm_4_joint") qt[i] = 1.5;
     if (n == "arm_6_joint") qt[i] = 0.3;
   }
-  bench_robot("TIAGo", config, qt, {0.10, 0.05});
+  // A box wider than all TIAGo can reach in 0.5 s (≈ 2.3 m about B), so C(t) is not clipped.
+  bench_robot("TIAGo", config, qt, Box{Vec3(-3.5, -3.5, -0.2), Vec3(3.5, 3.5, 2.4)}, {0.10, 0.05});
 }
