@@ -14,8 +14,8 @@ reachable voxels, and for each sensor i that has a frame and is not stale its se
   (observed = O(t) ∪ F(t) of the fusion, so |observed| = obstacle_voxels + free_voxels of results.jsonl.)
 - Fractions over the run: Σ_t |class ∩ C(t)| / Σ_t |C(t)|; `weighted` the same with each voxel
   weighted by w = 1 / (1 + d / 0.5 m), d the distance from its centre to the robot's collision
-  surface at that frame (from surface samples, `_RobotDistance`: w within 1.2 % of the exact value
-  near the robot, 3 % beyond 0.5 m).
+  surface at that frame (from surface samples, `_RobotDistance`: w within 2.2 % of the exact value
+  near the robot, 3.5 % beyond 0.5 m).
 - per sensor: `observed` (by it) and `unique` (by it and no other), over Σ|C(t)|.
 - blind spots: 6-connected components of the unknown voxels of a frame, the largest first, one per
   place (a component whose centroid lies within `BLIND_SPOT_MERGE` of a larger one's is the same spot);
@@ -261,16 +261,18 @@ class _RobotDistance:
 
     Links that have not moved in B since the start (the platform's: B is the platform frame) keep
     their distances for the whole run. For the moving links (the arm) a cell's distance is searched
-    again at every new pose where it may be below NEAR (exactly, among the samples); farther cells keep
-    the distance found at a reference pose, searched anew once any moving sample has moved more than
+    again, where it may be below NEAR, at every pose that moved some moving sample more than
+    NEAR_TOLERANCE from the last searched pose (exactly, among the samples); farther cells keep the
+    distance found at a reference pose, searched anew once any moving sample has moved more than
     FAR_TOLERANCE from there. Beyond NEAR the KD-tree runs in approximate mode (≤ (1 + FAR_EPS) · the
-    nearest), below it exactly. d is thus
-    too large by at most 0.58 · SURFACE_SPACING near the robot, and off by at most FAR_TOLERANCE +
-    FAR_EPS · d beyond NEAR: a weight w = 1 / (1 + d / 0.5 m) off by at most 1.2 % near and 3 %
-    beyond NEAR (where dw/dd ≤ 0.5 /m)."""
+    nearest), below it exactly. d is thus too large by at most 0.58 · SURFACE_SPACING and off by at
+    most NEAR_TOLERANCE near the robot, and off by at most FAR_TOLERANCE + NEAR_TOLERANCE + FAR_EPS · d
+    beyond NEAR: a weight w = 1 / (1 + d / 0.5 m) off by at most 2.2 % near and 3.5 % beyond NEAR
+    (where dw/dd ≤ 0.5 /m)."""
 
-    NEAR = 0.5            #: [m]
-    FAR_TOLERANCE = 0.03  #: [m]
+    NEAR = 0.5             #: [m]
+    NEAR_TOLERANCE = 0.005  #: [m] a pose whose moving samples all lie this close to the last searched one reuses its distances
+    FAR_TOLERANCE = 0.03   #: [m]
     FAR_EPS = 0.05
 
     def __init__(self, lattice: Any) -> None:
@@ -287,6 +289,7 @@ class _RobotDistance:
         self._ref_d = np.full(size, np.nan)
         self._key: bytes | None = None
         self._tree: Any = None
+        self._tree_points: np.ndarray | None = None  # the moving samples the distances in _d were searched at
         self._d = np.full(size, np.nan)
         self._shift = 0.0
 
@@ -341,13 +344,19 @@ class _RobotDistance:
             self._static_tree = self._tree_of(self._points(poses, static)) or False
             self._static_d.fill(np.nan)
             self._ref_poses = None
+            self._tree_points = None
+            self._key = None
         moving = [i for i, T in enumerate(self._static_poses) if T is None]
         key = np.stack([poses[i] for i in moving]).tobytes() if moving else b""
-        if key != self._key:
+        current = self._points(poses, moving) if key != self._key else None
+        if current is not None and self._tree_points is not None and len(current) == len(self._tree_points) \
+                and (not len(current) or np.sqrt(((current - self._tree_points) ** 2).sum(axis=1).max()) <= self.NEAR_TOLERANCE):
+            current = None  # every moving sample within NEAR_TOLERANCE of the searched pose: its distances stand
+        if current is not None:
             self._key = key
             self._d.fill(np.nan)
-            current = self._points(poses, moving)
             self._tree = self._tree_of(current)
+            self._tree_points = current
             if self._ref_poses is not None:
                 reference = self._points(self._ref_poses, moving)
                 self._shift = float(np.sqrt(((current - reference) ** 2).sum(axis=1).max())) if len(current) else 0.0
