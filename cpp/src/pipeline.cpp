@@ -64,6 +64,11 @@ Pipeline::Pipeline(PipelineConfig config)
   if (!(config_.horizon > 0.0)) throw std::invalid_argument("close_range.horizon: must be positive");
   if (!(config_.sample_spacing > 0.0)) throw std::invalid_argument("robot.sample_spacing: must be positive");
   for (const auto& s : config_.sensors) {
+    const auto [width, height] = model_size(s.model);
+    if (width <= 0 || height <= 0 || static_cast<long>(width) * height > sensor::kMaxRays) {
+      throw std::invalid_argument("sensors[" + s.name + "]: " + std::to_string(width) + " x " + std::to_string(height) +
+                                  " rays: each must be > 0 and at most " + std::to_string(sensor::kMaxRays) + " in all");
+    }
     const int link = robot_.link_index(s.frame);
     if (link < 0) {
       throw std::invalid_argument("sensors[" + s.name + "].frame: unknown link '" + s.frame + "' in the robot model");
@@ -305,9 +310,10 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   }
   for (std::size_t i = 0; i < motion.sensors.size(); ++i) {
     const SensorMotion& m = motion.sensors[i];
-    if (!m.T_now_capture.matrix().allFinite() || !(m.platform_margin >= 0.0) || !std::isfinite(m.platform_margin)) {
+    // An infinite margin is allowed: a base whose motion nothing bounds (min_distance_now 0).
+    if (!m.T_now_capture.matrix().allFinite() || !(m.platform_margin >= 0.0)) {
       throw std::invalid_argument("motion of " + config_.sensors[i].name +
-                                  ": the transform must be finite and the margin finite and >= 0");
+                                  ": the transform must be finite and the margin >= 0 (not NaN)");
     }
   }
   if (!(motion.joint_state_age >= 0.0)) {

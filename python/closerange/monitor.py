@@ -37,6 +37,8 @@ VELOCITY_WINDOW = 0.05
 INTRINSICS_TOLERANCE = 1e-3
 #: LaserScan geometry that differs from the setup by more than this is rejected [rad].
 ANGLE_TOLERANCE = 1e-5
+#: Largest image row (step) the C++ conversion takes [bytes]: its int.
+MAX_STEP = 2**31 - 1
 
 
 def sensor_model(sensor) -> object:
@@ -161,7 +163,7 @@ class FrameResult:
             "joint_state_age": round(r.joint_state_age, 6),
             "joint_state_stale": bool(r.joint_state_stale),
             "min_distance_now": _num(r.min_distance_now),
-            "age_margin": round(r.age_margin, 6),
+            "age_margin": round(r.age_margin, 6) if math.isfinite(r.age_margin) else None,
             "min_distance_unseen_bound": _num(r.min_distance_unseen_bound),
             "robot_speed": round(r.robot_speed, 6),
             "protective_distance": round(separation["protective_distance"], 6),
@@ -248,12 +250,17 @@ class Monitor:
         self._pending: dict[int, _Pending] = {}
         self._frame_stamp: dict[int, float] = {}  # sensor index -> capture stamp of its newest frame
         self.odometry: OdometryHistory | None = None
-        if setup.topics.odometry is not None and setup.robot.platform is not None:
+        if setup.topics.odometry is not None:
             self.odometry = OdometryHistory(setup.robot.platform, box_radius_xy(setup),
                                             max_gap=setup.robot.joint_state_timeout)
         self._odometry_missing = False
         self._camera_info: dict[int, tuple] = {}
         self.warnings: list[str] = []
+        if self.odometry is not None and setup.robot.platform is None:
+            self.warnings.append(
+                f"topics.odometry {setup.topics.odometry} without robot.platform: sensor frames are placed by "
+                "odometry, but C(t) holds no motion of the base, and nothing bounds it where no two odometry "
+                "messages bracket a stamp (min_distance_now is 0 there)")
         # per sensor: how many frames (or calibrations) it was given, and its current model
         self._generation = [0] * len(setup.sensors)
         self._models = [sensor_model(s) for s in setup.sensors]
@@ -322,6 +329,8 @@ class Monitor:
             if data.width != setup.width or data.height != setup.height:
                 raise MessageRejected(f"{sensor}: image is {data.width}x{data.height}, the setup says "
                                       f"{setup.width}x{setup.height}")
+            if not 0 <= int(data.step) <= MAX_STEP:  # ROS's uint32 can say more than a row can hold here
+                raise MessageRejected(f"{sensor}: image step {int(data.step)} bytes is out of range (0 to {MAX_STEP})")
             payload = (data.width, data.height, data.encoding, bool(data.is_bigendian), int(data.step), bytes(data.data))
             self._check_conversion(index, "depth", payload)
             self._pending[index] = _Pending(stamp, "depth", payload)
