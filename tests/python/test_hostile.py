@@ -15,7 +15,7 @@ import pytest
 from bagtools import bag_path, raw_point_cloud
 from closerange import _core, bags
 from closerange.errors import CloserangeError
-from closerange.memory import estimate, parse_size
+from closerange.memory import address_space_in_use, estimate, parse_size
 from closerange.setup import default_setup_path, load_setup
 from test_faults import CAMERA, LIDAR, normal_camera, normal_lidar, write_bag, write_setup
 from test_run import assert_one_line_error, closerange_run, read_results, warnings_of
@@ -207,7 +207,9 @@ def test_reaching_the_cap_mid_run_stops_with_one_line_and_keeps_the_frames_befor
     whole, summary.json recording it; afterwards the limit is lifted again."""
     from closerange.run import run
 
-    cap = parse_size(CAP)
+    # 1500 MB above what this process holds already (other tests in it — a Dask cluster, Rerun —
+    # may have mapped gigabytes of address space), in whole MB as the message prints it
+    cap = (address_space_in_use() + parse_size(CAP)) >> 20 << 20
     before = resource.getrlimit(resource.RLIMIT_AS)
 
     def on_frame(number, result):
@@ -215,7 +217,7 @@ def test_reaching_the_cap_mid_run_stops_with_one_line_and_keeps_the_frames_befor
             bytearray(cap)  # more than the whole cap: must fail under it
 
     bag = write_bag(bag_path(tmp_path, "mcap"), 4)
-    with pytest.raises(CloserangeError, match=r"memory cap --max-memory 1500 MB reached.*after 2 frames") as err:
+    with pytest.raises(CloserangeError, match=rf"memory cap --max-memory {cap >> 20} MB reached.*after 2 frames") as err:
         run(setup_file, bag, tmp_path / "out", progress=False, warn=lambda m: None, threads=1, on_frame=on_frame,
             max_memory=cap)
     assert "\n" not in str(err.value)

@@ -568,7 +568,7 @@ def test_close_range_agrees_with_lattice(example_dir: Path) -> None:
 
     rng = np.random.default_rng(7)
     cases = [(0.1, [-3276.8, 0.0, 0.0], [3276.8, 1.0, 1.0]), (0.1, [-3276.81, 0.0, 0.0], [1.0, 1.0, 1.0]),
-             (0.1, [0.0, 0.0, 0.0], [1.0, 1.0, 3276.81]), (0.01, [-327.68, -1.0, 0.0], [327.67, 1.0, 0.3]),
+             (0.1, [0.0, 0.0, 0.0], [1.0, 1.0, 3276.81]), (0.01, [-327.68, -0.01, 0.0], [327.67, 0.01, 0.03]),
              (0.05, [0.0, 0.0, 0.0], [0.05, 0.1, 0.15])]
     for _ in range(200):
         r = float(rng.choice([0.01, 0.02, 0.05, 0.1, 0.25]))
@@ -584,7 +584,8 @@ def test_close_range_agrees_with_lattice(example_dir: Path) -> None:
         try:
             lattice = Lattice(r, lo, hi)
         except ValueError:
-            with pytest.raises(CloserangeError, match="outside OctoMap's key range"):
+            # the Lattice's two limits: OctoMap's 16-bit keys, and at most Lattice.kMaxCells cells
+            with pytest.raises(CloserangeError, match="outside OctoMap's key range|a box may have"):
                 parse_setup(m, example_dir)
             rejected += 1
             continue
