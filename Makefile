@@ -7,26 +7,29 @@ PY := $(VENV)/bin/python
 BUILD ?= $(CURDIR)/build
 JOBS ?= 2
 APT_PACKAGES := build-essential cmake ninja-build pkg-config ccache libeigen3-dev liboctomap-dev \
-  liburdfdom-dev libassimp-dev libgtest-dev python3 python3-venv python3-dev
+  liburdfdom-dev libassimp-dev libgtest-dev python3 python3-venv python3-dev clang-format
 VENV_STAMP := $(VENV)/.closerange-requirements
 
-.PHONY: demo test test-cpp test-python build bench bench-stages setup clean
+.PHONY: demo test test-cpp test-python build develop wheel format lint bench bench-stages setup clean \
+  build-asan test-asan test-asan-cpp test-asan-python build-tsan test-tsan
+
+RUN_PY := PYTHONPATH=$(CURDIR)/python $(PY)
 
 demo: build
-	$(PY) -m closerange demo --out $(CURDIR)/out/demo
+	$(RUN_PY) -m closerange demo --out $(CURDIR)/out/demo
 
 test: build
 	cd $(BUILD) && ctest --output-on-failure -j$(JOBS) --timeout 600
-	cd $(CURDIR) && PYTHONPATH=$(CURDIR)/python $(PY) -m pytest -q -p no:cacheprovider tests/python
+	cd $(CURDIR) && $(RUN_PY) -m pytest -q -p no:cacheprovider tests/python
 
 test-cpp: build
 	cd $(BUILD) && ctest --output-on-failure -j$(JOBS) --timeout 600
 
 test-python: build
-	cd $(CURDIR) && PYTHONPATH=$(CURDIR)/python $(PY) -m pytest -q -p no:cacheprovider tests/python
+	cd $(CURDIR) && $(RUN_PY) -m pytest -q -p no:cacheprovider tests/python
 
 bench: build
-	$(PY) -m closerange bench
+	$(RUN_PY) -m closerange bench
 
 # The C++ micro-benchmarks of single stages (render, reach, classify, dist), pinned to one core;
 # `make bench-stages STAGES=render` runs one.
@@ -50,14 +53,95 @@ $(VENV_STAMP): requirements.txt .apt-checked
 	$(PY) -m pip install -q --disable-pip-version-check -r requirements.txt
 	@touch $@
 
+# The development build: CMake in $(BUILD) (tests, benchmarks), the extension beside the Python
+# sources, so that `make demo` / `make test` run the package from python/ (PYTHONPATH).
+# Into the checkout's own venv (.venv) it also makes an editable install — scikit-build-core's
+# editable mode, build folder build-editable — so that `.venv/bin/closerange` and
+# `import closerange` work anywhere. A venv passed in from outside (VENV=...) is not given one
+# (EDITABLE=1 forces it): the editable finder comes before PYTHONPATH, so a venv shared by
+# several checkouts would run the last-installed checkout's code in all of them.
+EDITABLE ?= $(if $(filter $(CURDIR)/.venv,$(VENV)),1,0)
+
 build: $(VENV_STAMP)
 	@test -f $(BUILD)/CMakeCache.txt || cmake -S $(CURDIR) -B $(BUILD) -G Ninja \
-	  -DCMAKE_BUILD_TYPE=Release -DPython_EXECUTABLE=$(PY)
+	  -DCMAKE_BUILD_TYPE=Release -DPython_EXECUTABLE=$(PY) $(CMAKE_ARGS)
 	cmake --build $(BUILD) -j$(JOBS)
-	@site=$$($(PY) -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])'); \
-	  echo "$(CURDIR)/python" > $$site/closerange-dev.pth; \
-	  printf '#!%s\nimport sys\nfrom closerange.cli import main\nsys.exit(main())\n' $(PY) > $(VENV)/bin/closerange; \
-	  chmod +x $(VENV)/bin/closerange
+	@if [ "$(EDITABLE)" = 1 ]; then $(MAKE) --no-print-directory develop; fi
+
+develop: $(VENV_STAMP)
+	CMAKE_BUILD_PARALLEL_LEVEL=$(JOBS) $(PY) -m pip install -q --disable-pip-version-check --no-build-isolation \
+	  --no-deps -e $(CURDIR) -Cbuild-dir=$(CURDIR)/build-editable
+
+# The wheel, as `pip wheel .` builds it (dist/).
+wheel: $(VENV_STAMP)
+	$(PY) -m pip wheel -q --no-deps -w $(CURDIR)/dist $(CURDIR)
+
+# Sanitizer builds, each in its own folder (gcc's ASan, UBSan and TSan; asserts on, -O2 -g1).
+# `make test-asan`: the C++ tests and the Python tests against an ASan+UBSan build;
+# `make test-asan-cpp` the C++ tests only (CI); `make test-tsan`: the pipeline's tests, which
+# run sensors on two threads, under ThreadSanitizer.
+ASAN_BUILD ?= $(CURDIR)/build-asan
+TSAN_BUILD ?= $(CURDIR)/build-tsan
+SANITIZER_CMAKE := -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1" \
+  -DCLOSERANGE_BUILD_BENCH=OFF -DPython_EXECUTABLE=$(PY)
+ASAN_CHECKS := strict_string_checks=1:detect_stack_use_after_return=1:check_initialization_order=1
+SANITIZER_ENV := UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ASAN_OPTIONS=detect_leaks=1:$(ASAN_CHECKS) \
+  TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1
+
+$(ASAN_BUILD)/CMakeCache.txt: | $(VENV_STAMP)
+	cmake -S $(CURDIR) -B $(ASAN_BUILD) $(SANITIZER_CMAKE) -DCLOSERANGE_SANITIZE=address,undefined \
+	  -DCLOSERANGE_PYTHON_DIR=$(ASAN_BUILD)/python/closerange
+
+$(TSAN_BUILD)/CMakeCache.txt: | $(VENV_STAMP)
+	cmake -S $(CURDIR) -B $(TSAN_BUILD) $(SANITIZER_CMAKE) -DCLOSERANGE_SANITIZE=thread -DCLOSERANGE_BUILD_PYTHON=OFF
+
+test-asan-cpp: $(ASAN_BUILD)/CMakeCache.txt
+	cmake --build $(ASAN_BUILD) -j$(JOBS) --target closerange_tests
+	cd $(ASAN_BUILD) && $(SANITIZER_ENV) ctest --output-on-failure -j$(JOBS) --timeout 1200
+
+# The Python package is mirrored (symbolic links) beside the sanitized extension. The interpreter
+# is not built with ASan: the runtime is preloaded, and its leak check is off (CPython keeps
+# objects alive until exit by design).
+test-asan-python: $(ASAN_BUILD)/CMakeCache.txt
+	cmake --build $(ASAN_BUILD) -j$(JOBS) --target _core
+	@mkdir -p $(ASAN_BUILD)/python/closerange
+	@for f in $(CURDIR)/python/closerange/*; do \
+	  case $$(basename $$f) in _core*|__pycache__) ;; *) ln -sfn $$f $(ASAN_BUILD)/python/closerange/ ;; esac; \
+	done
+	@libasan=$$(ldd $(ASAN_BUILD)/python/closerange/_core*.so | awk '/libasan/ {print $$3}'); \
+	  test -n "$$libasan" || { echo "test-asan: the extension does not link libasan"; exit 1; }; \
+	  cd $(CURDIR) && $(SANITIZER_ENV) ASAN_OPTIONS=detect_leaks=0:$(ASAN_CHECKS) LD_PRELOAD=$$libasan \
+	  PYTHONPATH=$(ASAN_BUILD)/python $(PY) -m pytest -q -p no:cacheprovider tests/python
+
+test-asan: test-asan-cpp test-asan-python
+
+test-tsan: $(TSAN_BUILD)/CMakeCache.txt
+	cmake --build $(TSAN_BUILD) -j$(JOBS) --target closerange_tests
+	$(SANITIZER_ENV) $(TSAN_BUILD)/closerange_tests --gtest_filter='Pipeline*'
+
+# `make format` rewrites the tree in the house style (ruff format and ruff's safe fixes for Python,
+# clang-format for C++); `make lint` checks the same without writing, runs mypy --strict on the
+# package (stubs of `make build`), and builds everything with the warnings as errors in
+# build-lint (LINT_BUILD=build reuses a build configured with CMAKE_ARGS=-DCLOSERANGE_WERROR=ON,
+# as CI does).
+LINT_BUILD ?= $(CURDIR)/build-lint
+CXX_SOURCES = $$(git -C $(CURDIR) ls-files '*.cpp' '*.hpp')
+RUFF := $(VENV)/bin/ruff
+
+format: $(VENV_STAMP)
+	cd $(CURDIR) && $(RUFF) format . && $(RUFF) check --fix --quiet .
+	cd $(CURDIR) && clang-format -i $(CXX_SOURCES)
+
+lint: build
+	cd $(CURDIR) && $(RUFF) format --check --quiet . && $(RUFF) check --quiet .
+	cd $(CURDIR) && clang-format --dry-run -Werror $(CXX_SOURCES)
+	@test -f $(LINT_BUILD)/CMakeCache.txt || cmake -S $(CURDIR) -B $(LINT_BUILD) -G Ninja \
+	  -DCMAKE_BUILD_TYPE=Release -DCLOSERANGE_WERROR=ON -DPython_EXECUTABLE=$(PY) \
+	  -DCLOSERANGE_PYTHON_DIR=$(LINT_BUILD)/python/closerange
+	@grep -q '^CLOSERANGE_WERROR:BOOL=ON' $(LINT_BUILD)/CMakeCache.txt || \
+	  { echo "lint: $(LINT_BUILD) is not configured with -DCLOSERANGE_WERROR=ON"; exit 1; }
+	cmake --build $(LINT_BUILD) -j$(JOBS)
+	cd $(CURDIR) && $(VENV)/bin/mypy
 
 clean:
-	rm -rf $(BUILD) python/closerange/_core*.so
+	rm -rf $(LINT_BUILD) $(BUILD) $(ASAN_BUILD) $(TSAN_BUILD) python/closerange/_core*.so
