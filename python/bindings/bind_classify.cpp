@@ -34,30 +34,19 @@ void check_grid(const AnyArray& array, nb::dlpack::dtype dtype, const char* dtyp
   }
 }
 
-sensor::InvalidPolicy to_invalid(const std::string& name) {
-  if (name == "unknown") return sensor::InvalidPolicy::unknown;
-  if (name == "free") return sensor::InvalidPolicy::free;
-  if (name == "obstacle") return sensor::InvalidPolicy::obstacle;
-  throw std::invalid_argument("invalid: must be unknown, free or obstacle (got " + name + ")");
-}
-
 SetsResult classify_frame(const Lattice& lattice, const sensor::SensorModel& model, const Eigen::Matrix4d& T,
-                          const AnyArray& range, const AnyArray& labels, const std::string& invalid,
-                          const std::array<double, 4>& noise, const std::string& free_space, const std::string& method,
+                          const AnyArray& range, const AnyArray& labels, sensor::InvalidPolicy invalid,
+                          const std::array<double, 4>& noise, classify::FreeSpace free_space, classify::Method method,
                           const std::optional<MaskArray>& restrict_to) {
   const int width = std::visit([](const auto& m) { return m.width_rays(); }, model);
   const int height = std::visit([](const auto& m) { return m.height_rays(); }, model);
   check_grid(range, nb::dtype<float>(), "float32", width, height, "range");
   check_grid(labels, nb::dtype<uint8_t>(), "uint8", width, height, "labels");
-  sensor::Sensor sensor{"sensor", model, "", Isometry3::Identity(), to_invalid(invalid),
+  sensor::Sensor sensor{"sensor", model, "", Isometry3::Identity(), invalid,
                         sensor::NoiseModel{noise[0], noise[1], noise[2], noise[3]}};
   classify::Config config;
-  if (free_space == "strict") config.free_space = classify::FreeSpace::strict;
-  else if (free_space == "paper") config.free_space = classify::FreeSpace::paper;
-  else throw std::invalid_argument("free_space: must be strict or paper (got " + free_space + ")");
-  if (method == "projection") config.method = classify::Method::projection;
-  else if (method == "traversal") config.method = classify::Method::traversal;
-  else throw std::invalid_argument("method: must be projection or traversal (got " + method + ")");
+  config.free_space = free_space;
+  config.method = method;
   VoxelMask mask;
   if (restrict_to) mask = to_mask(*restrict_to, lattice, "restrict_to");
   config.restrict_to = mask;
@@ -84,6 +73,12 @@ SetsResult classify_frame(const Lattice& lattice, const sensor::SensorModel& mod
 }  // namespace
 
 void bind_classify(nb::module_& m) {
+  nb::enum_<classify::FreeSpace>(m, "FreeSpace", "Which voxels a sensor proves free (SPEC §3.1 fusion.free_space).")
+      .value("strict", classify::FreeSpace::strict, "the rays cover the whole voxel")
+      .value("paper", classify::FreeSpace::paper, "some ray crosses the voxel (the paper's choice)");
+  nb::enum_<classify::Method>(m, "Method", "How the per-sensor sets are computed.")
+      .value("projection", classify::Method::projection, "the fast path: min tables over each voxel's footprint")
+      .value("traversal", classify::Method::traversal, "the reference: per-ray traversal (OctoMap computeRayKeys)");
   static_assert(static_cast<int>(filter::RayLabel::none) == 0 && static_cast<int>(filter::RayLabel::floor) == 3);
   auto mask_prop = [](VoxelMask classify::SensorSets::*member) {
     return [member](const SetsResult& s) { return to_numpy(s.sets.*member, s.lattice); };
@@ -97,13 +92,13 @@ void bind_classify(nb::module_& m) {
       .def_prop_ro("F", mask_prop(&classify::SensorSets::F), nb::rv_policy::move, "certified free (under-approximated)")
       .def_prop_ro("V", mask_prop(&classify::SensorSets::V), nb::rv_policy::move, "in the field of view within [range_min, range_max]");
   m.def("classify", &classify_frame, nb::arg("lattice"), nb::arg("model"), nb::arg("T_base_sensor"), nb::arg("range"),
-        nb::arg("labels"), nb::arg("invalid") = "unknown", nb::arg("noise") = std::array<double, 4>{0, 0, 0, 0},
-        nb::arg("free_space") = "strict", nb::arg("method") = "projection", nb::arg("restrict_to") = nb::none(),
+        nb::arg("labels"), nb::arg("invalid") = sensor::InvalidPolicy::unknown, nb::arg("noise") = std::array<double, 4>{0, 0, 0, 0},
+        nb::arg("free_space") = classify::FreeSpace::strict, nb::arg("method") = classify::Method::projection, nb::arg("restrict_to") = nb::none(),
         "Per-sensor sets of one frame. model: DepthCamera | LaserScanner | Lidar; T_base_sensor (4, 4) float64 maps "
         "the sensor frame (optical frame for cameras) into B; range (H, W) float32 [m] (z-depth for cameras, distance "
-        "for scanners; NaN = no return); labels (H, W) uint8 RayLabel values; invalid: unknown | free | obstacle; "
-        "noise (s0, s1, s2, k): σ = s0 + s1·z + s2·z² [m], free space ends k·σ before a return; free_space: strict | "
-        "paper; method: projection | traversal; restrict_to: optional bool/uint8 mask of lattice.size() cells. "
+        "for scanners; NaN = no return); labels (H, W) uint8 RayLabel values; invalid: InvalidPolicy; "
+        "noise (s0, s1, s2, k): σ = s0 + s1·z + s2·z² [m], free space ends k·σ before a return; free_space: FreeSpace; "
+        "method: Method; restrict_to: optional bool/uint8 mask of lattice.size() cells. "
         "ValueError naming the argument on a wrong dtype, shape or value.");
 }
 

@@ -25,14 +25,12 @@ dist::RobotGeometry robot_geometry(const Eigen::Ref<const Points3>& sample_point
   return robot;
 }
 
-dist::DistanceKind distance_kind(const std::string& kind) {
-  if (kind == "bound") return dist::DistanceKind::bound;
-  if (kind == "centres") return dist::DistanceKind::centres;
-  throw std::invalid_argument("kind: must be 'bound' or 'centres' (got '" + kind + "')");
-}
 }  // namespace
 
 void bind_dist(nb::module_& m) {
+  nb::enum_<dist::DistanceKind>(m, "DistanceKind", "Which distance the separation monitoring is given.")
+      .value("bound", dist::DistanceKind::bound, "min_distance_bound: to the obstacle voxels' boxes")
+      .value("centres", dist::DistanceKind::centres, "min_distance: to the voxel centres");
   nb::class_<dist::ObstacleIndex>(m, "ObstacleIndex", "Spatial index of the obstacle voxels O(t) of one frame.")
       .def(
           "__init__",
@@ -107,13 +105,13 @@ void bind_dist(nb::module_& m) {
   m.def(
       "separation",
       [](const dist::SeparationConfig& config, std::optional<double> distance, double robot_speed, double resolution,
-         const std::string& kind) {
-        return dist::separation(config, {distance, distance_kind(kind), resolution, robot_speed});
+         dist::DistanceKind kind) {
+        return dist::separation(config, {distance, kind, resolution, robot_speed});
       },
       nb::arg("config"), nb::arg("distance"), nb::arg("robot_speed"), nb::arg("resolution") = 0.10,
-      nb::arg("kind") = "bound",
-      "distance [m] (None: no obstacle); robot_speed v_r [m/s]; resolution r [m]; kind: 'bound' (min_distance_bound)\n"
-      "or 'centres' (min_distance: Z_d gains (√3/2)·r).");
+      nb::arg("kind") = dist::DistanceKind::bound,
+      "distance [m] (None: no obstacle); robot_speed v_r [m/s]; resolution r [m]; kind: DistanceKind.bound (min_distance_bound)\n"
+      "or DistanceKind.centres (min_distance: Z_d gains (√3/2)·r).");
 }
 
 }  // namespace closerange::python

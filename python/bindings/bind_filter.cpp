@@ -41,6 +41,10 @@ void bind_filter(nb::module_& m) {
       .value("obstacle", filter::RayLabel::obstacle)
       .value("robot", filter::RayLabel::robot)
       .value("floor", filter::RayLabel::floor);
+  nb::class_<filter::Floor>(m, "Floor", "The floor plane z = `z` in B; points less than `margin` above it are floor.")
+      .def(nb::init<double, double>(), nb::arg("z") = 0.0, nb::arg("margin") = 0.05)
+      .def_rw("z", &filter::Floor::z, "[m]")
+      .def_rw("margin", &filter::Floor::margin, "[m]");
   nb::class_<filter::SelfFilter>(m, "SelfFilter",
                                  "Labels measured points within `padding` of the robot's collision geometry (exact 3D test); "
                                  "one BVH per link, built once, in the link's frame.")

@@ -2,6 +2,8 @@
 #include "convert.hpp"
 #include "voxel_mask.hpp"
 
+#include <closerange/core/voxel_sets.hpp>
+#include <closerange/filter/labelled_points.hpp>
 #include <closerange/pipeline.hpp>
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/pair.h>
@@ -20,115 +22,44 @@ namespace {
 
 using Array1f = nb::ndarray<nb::numpy, const float, nb::ndim<1>, nb::c_contig>;
 
-sensor::InvalidPolicy invalid_policy(const std::string& name) {
-  if (name == "unknown") return sensor::InvalidPolicy::unknown;
-  if (name == "free") return sensor::InvalidPolicy::free;
-  if (name == "obstacle") return sensor::InvalidPolicy::obstacle;
-  throw std::invalid_argument("invalid: must be unknown, free or obstacle (got " + name + ")");
-}
-
-//! Centres (N, 3) [m] of the members of a mask.
-Points3 centres(const Lattice& lattice, const VoxelMask& mask) {
-  Points3 out(static_cast<Eigen::Index>(count(mask)), 3);
-  Eigen::Index row = 0;
-  for (std::size_t i = 0; i < mask.size(); ++i) {
-    if (mask[i]) out.row(row++) = lattice.centre(lattice.cell(i)).transpose();
-  }
+//! Labels as their uint8 values (RayLabel).
+std::vector<uint8_t> labels_u8(const std::vector<filter::RayLabel>& labels) {
+  std::vector<uint8_t> out(labels.size());
+  for (std::size_t i = 0; i < labels.size(); ++i) out[i] = static_cast<uint8_t>(labels[i]);
   return out;
 }
 
-//! Members of `a` that are not in `b`.
-VoxelMask minus(const VoxelMask& a, const VoxelMask& b) {
-  VoxelMask out(a.size());
-  for (std::size_t i = 0; i < a.size(); ++i) out[i] = a[i] && !b[i];
-  return out;
-}
-
-//! A sensor's measured points in B with their labels: (N, 3) and (N,) uint8.
-std::pair<Points3, std::vector<uint8_t>> sensor_points(const sensor::SensorModel& model, const SensorView& view) {
-  if (!view.rays) return {Points3(0, 3), {}};
-  const auto& rays = *view.rays;
-  std::vector<Vec3> points;
-  std::vector<uint8_t> labels;
-  for (int v = 0; v < rays.range.height; ++v) {
-    for (int u = 0; u < rays.range.width; ++u) {
-      const std::size_t i = static_cast<std::size_t>(v) * rays.range.width + u;
-      const float value = rays.range.value[i];
-      if (!std::isfinite(value)) continue;
-      const Vec3 ray = std::visit([&](const auto& m) { return m.ray(u, v); }, model);
-      points.push_back(view.T_base_sensor * (value * ray));
-      labels.push_back(static_cast<uint8_t>(rays.label[i]));
-    }
-  }
-  Points3 out(static_cast<Eigen::Index>(points.size()), 3);
-  for (std::size_t i = 0; i < points.size(); ++i) out.row(static_cast<Eigen::Index>(i)) = points[i].transpose();
-  return {out, labels};
+//! A lattice-sized set as a (nz, ny, nx) bool array.
+MaskOut mask_array(const Pipeline& p, const FrameResult& r, const std::string& which) {
+  const VoxelMask* mask = which == "obstacle"    ? &r.fusion.obstacle
+                          : which == "measured"  ? &r.fusion.measured
+                          : which == "free"      ? &r.fusion.free
+                          : which == "reachable" ? &r.reach.reachable
+                                                 : nullptr;
+  if (!mask) throw std::invalid_argument("mask: one of obstacle, measured, free, reachable (got " + which + ")");
+  return to_numpy(VoxelMask(*mask), p.lattice());
 }
 
 }  // namespace
 
 void bind_pipeline(nb::module_& m) {
-  nb::class_<PipelineConfig>(m, "PipelineConfig", "Configuration of the whole pipeline (SPEC §3.1, typed).")
+  nb::class_<PipelineConfig>(m, "PipelineConfig",
+                             "Configuration of the whole pipeline (SPEC §3.1, typed). Nested configs are edited in "
+                             "place (config.robot.base_frame = ...); lists and dicts are assigned whole.")
       .def(nb::init<>())
-      .def_prop_rw(
-          "urdf", [](const PipelineConfig& c) { return c.robot.urdf.string(); },
-          [](PipelineConfig& c, const std::string& path) { c.robot.urdf = path; })
-      .def(
-          "add_package_path",
-          [](PipelineConfig& c, const std::string& name, const std::string& path) { c.robot.package_paths[name] = path; },
-          nb::arg("name"), nb::arg("path"))
-      .def_prop_rw(
-          "base_frame", [](const PipelineConfig& c) { return c.robot.base_frame; },
-          [](PipelineConfig& c, const std::string& name) { c.robot.base_frame = name; })
-      .def(
-          "set_platform",
-          [](PipelineConfig& c, double x, double y, double yaw) { c.robot.platform = robot::PlatformConfig{x, y, yaw}; },
-          nb::arg("x"), nb::arg("y"), nb::arg("yaw"), "platform max velocities [m/s, m/s, rad/s]")
-      .def(
-          "set_joint_velocity",
-          [](PipelineConfig& c, const std::string& joint, double velocity) { c.robot.joint_velocity[joint] = velocity; },
-          nb::arg("joint"), nb::arg("velocity"))
-      .def_rw("padding", &PipelineConfig::padding)
-      .def_rw("sample_spacing", &PipelineConfig::sample_spacing)
-      .def_rw("horizon", &PipelineConfig::horizon)
-      .def_rw("resolution", &PipelineConfig::resolution)
-      .def(
-          "set_bounds",
-          [](PipelineConfig& c, const Vec3& lo, const Vec3& hi) { c.bounds = Box{lo, hi}; }, nb::arg("min"),
-          nb::arg("max"))
-      .def(
-          "set_floor", [](PipelineConfig& c, double z, double margin) { c.floor = filter::Floor{z, margin}; },
-          nb::arg("z"), nb::arg("margin"))
-      .def(
-          "set_free_space",
-          [](PipelineConfig& c, const std::string& mode) {
-            if (mode == "strict") c.free_space = classify::FreeSpace::strict;
-            else if (mode == "paper") c.free_space = classify::FreeSpace::paper;
-            else throw std::invalid_argument("fusion.free_space: must be strict or paper (got " + mode + ")");
-          },
-          nb::arg("mode"))
-      .def(
-          "set_method",
-          [](PipelineConfig& c, const std::string& method) {
-            if (method == "projection") c.method = classify::Method::projection;
-            else if (method == "traversal") c.method = classify::Method::traversal;
-            else throw std::invalid_argument("method: must be projection or traversal (got " + method + ")");
-          },
-          nb::arg("method"))
-      .def_rw("threads", &PipelineConfig::threads)
-      .def_rw("reach_slack", &PipelineConfig::reach_slack)
-      .def(
-          "add_sensor",
-          [](PipelineConfig& c, const std::string& name, const sensor::SensorModel& model, const std::string& frame,
-             const Eigen::Matrix4d& T_frame_sensor, const std::string& invalid, std::array<double, 4> noise,
-             double timeout) {
-            c.sensors.push_back(sensor::Sensor{name, model, frame, to_isometry(T_frame_sensor, "T_frame_sensor"),
-                                               invalid_policy(invalid),
-                                               sensor::NoiseModel{noise[0], noise[1], noise[2], noise[3]}, timeout});
-          },
-          nb::arg("name"), nb::arg("model"), nb::arg("frame"), nb::arg("T_frame_sensor"), nb::arg("invalid"),
-          nb::arg("noise"), nb::arg("timeout"),
-          "Adds a mounted sensor: model (DepthCamera | LaserScanner | Lidar), pose (4, 4) in `frame`, noise (s0, s1, s2, k).");
+      .def_rw("robot", &PipelineConfig::robot, "RobotModelConfig: URDF, base frame, platform, velocity overrides")
+      .def_rw("padding", &PipelineConfig::padding, "[m] self-filter inflation")
+      .def_rw("sample_spacing", &PipelineConfig::sample_spacing, "[m] robot surface sample points")
+      .def_rw("horizon", &PipelineConfig::horizon, "[s] close-range time horizon T")
+      .def_rw("resolution", &PipelineConfig::resolution, "[m] leaf size r")
+      .def_rw("bounds", &PipelineConfig::bounds, "Box: the map box in B [m]")
+      .def_rw("sensors", &PipelineConfig::sensors, "list of Sensor (assigned whole)")
+      .def_rw("floor", &PipelineConfig::floor, "Floor or None")
+      .def_rw("free_space", &PipelineConfig::free_space, "FreeSpace")
+      .def_rw("method", &PipelineConfig::method, "Method")
+      .def_rw("separation", &PipelineConfig::separation, "SeparationConfig")
+      .def_rw("threads", &PipelineConfig::threads, "sensors processed in parallel when > 1")
+      .def_rw("reach_slack", &PipelineConfig::reach_slack, "[s] C(t) is swept for T + reach_slack and reused");
 
   nb::class_<FrameResult>(m, "FrameResult", "Everything one fused frame produced.")
       .def_ro("stamp", &FrameResult::stamp)
@@ -245,32 +176,17 @@ void bind_pipeline(nb::module_& m) {
           "obstacle_centres",
           [](const Pipeline& p, const FrameResult& r) {
             return std::make_pair(centres(p.lattice(), r.fusion.measured),
-                                  centres(p.lattice(), minus(r.fusion.obstacle, r.fusion.measured)));
+                                  centres(p.lattice(), difference(r.fusion.obstacle, r.fusion.measured)));
           },
           nb::arg("result"), "((M, 3) measured, (K, 3) occluded) obstacle voxel centres [m]")
-      .def(
-          "mask",
-          [](const Pipeline& p, const FrameResult& r, const std::string& which) {
-            const VoxelMask* mask = which == "obstacle"    ? &r.fusion.obstacle
-                                    : which == "measured"  ? &r.fusion.measured
-                                    : which == "free"      ? &r.fusion.free
-                                    : which == "reachable" ? &r.reach.reachable
-                                                           : nullptr;
-            if (!mask) throw std::invalid_argument("mask: one of obstacle, measured, free, reachable (got " + which + ")");
-            return to_numpy(*mask, p.lattice());
-          },
-          nb::arg("result"), nb::arg("which"), "a set as a (nz, ny, nx) bool array on the lattice")
+      .def("mask", &mask_array, nb::arg("result"), nb::arg("which"),
+           "a set (obstacle | measured | free | reachable) as a (nz, ny, nx) bool array on the lattice")
       .def(
           "min_time",
           [](const Pipeline& p, const FrameResult& r) {
             const Vec3i dims = p.lattice().dims();
-            const std::vector<float> min_time = r.min_time();
-            auto* data = new float[min_time.size()];
-            std::copy(min_time.begin(), min_time.end(), data);
-            nb::capsule owner(data, [](void* d) noexcept { delete[] static_cast<float*>(d); });
-            return nb::ndarray<nb::numpy, float, nb::ndim<3>>(
-                data, {static_cast<size_t>(dims.z()), static_cast<size_t>(dims.y()), static_cast<size_t>(dims.x())},
-                owner);
+            return to_numpy(r.min_time(), {static_cast<std::size_t>(dims.z()), static_cast<std::size_t>(dims.y()),
+                                           static_cast<std::size_t>(dims.x())});
           },
           nb::arg("result"), "min time to reach [s] per cell, (nz, ny, nx) float32, +inf = unreachable")
       .def(
@@ -306,16 +222,9 @@ void bind_pipeline(nb::module_& m) {
             const SensorView& view = r.sensors.at(sensor);
             if (!view.rays) return nb::none();
             const auto& rays = *view.rays;
-            const std::size_t h = rays.range.height, w = rays.range.width;
-            auto* range = new float[h * w];
-            auto* labels = new uint8_t[h * w];
-            std::copy(rays.range.value.begin(), rays.range.value.end(), range);
-            for (std::size_t i = 0; i < h * w; ++i) labels[i] = static_cast<uint8_t>(rays.label[i]);
-            nb::capsule range_owner(range, [](void* d) noexcept { delete[] static_cast<float*>(d); });
-            nb::capsule labels_owner(labels, [](void* d) noexcept { delete[] static_cast<uint8_t*>(d); });
-            return nb::make_tuple(nb::ndarray<nb::numpy, float, nb::ndim<2>>(range, {h, w}, range_owner),
-                                  nb::ndarray<nb::numpy, uint8_t, nb::ndim<2>>(labels, {h, w}, labels_owner),
-                                  to_matrix(view.T_base_sensor));
+            const auto h = static_cast<std::size_t>(rays.range.height), w = static_cast<std::size_t>(rays.range.width);
+            return nb::make_tuple(to_numpy(std::vector<float>(rays.range.value), {h, w}),
+                                  to_numpy(labels_u8(rays.label), {h, w}), to_matrix(view.T_base_sensor));
           },
           nb::arg("result"), nb::arg("sensor"),
           "((H, W) float32 range, (H, W) uint8 labels, (4, 4) T_base_sensor) of the self-filtered frame a sensor "
@@ -323,8 +232,13 @@ void bind_pipeline(nb::module_& m) {
       .def(
           "sensor_points",
           [](const Pipeline& p, const FrameResult& r, int sensor) {
-            const auto [points, labels] = sensor_points(p.config().sensors.at(sensor).model, r.sensors.at(sensor));
-            return std::make_tuple(points, labels, to_matrix(r.sensors.at(sensor).T_base_sensor));
+            const SensorView& view = r.sensors.at(static_cast<std::size_t>(sensor));
+            filter::LabelledPoints points;
+            if (view.rays) points = filter::labelled_points(p.config().sensors.at(static_cast<std::size_t>(sensor)).model,
+                                                            view.T_base_sensor, *view.rays);
+            const std::size_t n = points.label.size();
+            return std::make_tuple(std::move(points.points_base), to_numpy(labels_u8(points.label), {n}),
+                                   to_matrix(view.T_base_sensor));
           },
           nb::arg("result"), nb::arg("sensor"),
           "((N, 3) measured points in B, (N,) uint8 labels, (4, 4) T_base_sensor) of the frame a sensor contributed");

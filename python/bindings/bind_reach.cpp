@@ -11,12 +11,9 @@ namespace {
 
 //! A lattice-shaped (nz, ny, nx) numpy copy of a dense per-cell array (x fastest).
 template <typename T>
-nb::ndarray<nb::numpy, T, nb::ndim<3>> lattice_array(const std::vector<T>& values, const Vec3i& dims) {
-  auto* data = new std::vector<T>(values);
-  nb::capsule owner(data, [](void* p) noexcept { delete static_cast<std::vector<T>*>(p); });
-  const std::size_t shape[3] = {static_cast<std::size_t>(dims.z()), static_cast<std::size_t>(dims.y()),
-                                static_cast<std::size_t>(dims.x())};
-  return nb::ndarray<nb::numpy, T, nb::ndim<3>>(data->data(), 3, shape, owner);
+nb::ndarray<nb::numpy, T> lattice_array(std::vector<T> values, const Vec3i& dims) {
+  return to_numpy(std::move(values), {static_cast<std::size_t>(dims.z()), static_cast<std::size_t>(dims.y()),
+                                      static_cast<std::size_t>(dims.x())});
 }
 
 //! The robot stage binds RobotState / JointMotion; until it does, plain value bindings live here.

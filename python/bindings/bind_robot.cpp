@@ -79,6 +79,22 @@ int link_of(const RobotModel& model, const std::string& name) {
 }  // namespace
 
 void bind_robot(nb::module_& m) {
+  nb::class_<robot::PlatformConfig>(m, "PlatformConfig", "An omnidirectional base: its maximum velocities.")
+      .def(nb::init<double, double, double>(), nb::arg("max_velocity_x") = 1.0, nb::arg("max_velocity_y") = 1.0,
+           nb::arg("max_velocity_yaw") = 1.5)
+      .def_rw("max_velocity_x", &robot::PlatformConfig::max_velocity_x, "[m/s] along B's x axis")
+      .def_rw("max_velocity_y", &robot::PlatformConfig::max_velocity_y, "[m/s] along B's y axis")
+      .def_rw("max_velocity_yaw", &robot::PlatformConfig::max_velocity_yaw, "[rad/s] about B's z axis");
+
+  nb::class_<robot::RobotModelConfig>(m, "RobotModelConfig", "The robot of a setup (SPEC §3.1 `robot`).")
+      .def(nb::init<>())
+      .def_rw("urdf", &robot::RobotModelConfig::urdf)
+      .def_rw("package_paths", &robot::RobotModelConfig::package_paths, "package name -> folder (assigned whole)")
+      .def_rw("base_frame", &robot::RobotModelConfig::base_frame)
+      .def_rw("platform", &robot::RobotModelConfig::platform, "PlatformConfig or None")
+      .def_rw("joint_velocity", &robot::RobotModelConfig::joint_velocity,
+              "joint -> velocity limit override [rad/s or m/s] (assigned whole)");
+
   nb::enum_<JointType>(m, "JointType")
       .value("revolute", JointType::revolute)
       .value("continuous", JointType::continuous)

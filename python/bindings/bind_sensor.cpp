@@ -1,5 +1,7 @@
 #include <closerange/sensor/sensor.hpp>
 #include <nanobind/stl/optional.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/variant.h>
 
 #include <cmath>
 #include <limits>
@@ -112,6 +114,41 @@ void bind_sensor(nb::module_& m) {
       .def_rw("elevation_increment", &Lidar::elevation_increment)
       .def_rw("elevation_count", &Lidar::elevation_count);
   bind_common(lidar);
+
+  nb::enum_<InvalidPolicy>(m, "InvalidPolicy", "What a ray without a return proves (SPEC §3.1 `invalid`).")
+      .value("unknown", InvalidPolicy::unknown)
+      .value("free", InvalidPolicy::free)
+      .value("obstacle", InvalidPolicy::obstacle);
+
+  nb::class_<NoiseModel>(m, "NoiseModel", "σ = s0 + s1·z + s2·z² [m]; free space ends k·σ short of a return.")
+      .def(nb::init<double, double, double, double>(), nb::arg("s0") = 0.0, nb::arg("s1") = 0.0, nb::arg("s2") = 0.0,
+           nb::arg("k") = 3.0)
+      .def_rw("s0", &NoiseModel::s0)
+      .def_rw("s1", &NoiseModel::s1)
+      .def_rw("s2", &NoiseModel::s2)
+      .def_rw("k", &NoiseModel::k)
+      .def("sigma", &NoiseModel::sigma, nb::arg("range"));
+
+  nb::class_<Sensor>(m, "Sensor", "A mounted sensor: its model, the link it is on and its pose there.")
+      .def(
+          "__init__",
+          [](Sensor* self, const std::string& name, const SensorModel& model, const std::string& frame,
+             const Eigen::Matrix4d& T_frame_sensor, InvalidPolicy invalid, const NoiseModel& noise, double timeout) {
+            new (self) Sensor{name, model, frame, to_isometry(T_frame_sensor, "T_frame_sensor"), invalid, noise, timeout};
+          },
+          nb::arg("name"), nb::arg("model"), nb::arg("frame"), nb::arg("T_frame_sensor"),
+          nb::arg("invalid") = InvalidPolicy::unknown, nb::arg("noise") = NoiseModel{}, nb::arg("timeout") = 0.5,
+          "model: DepthCamera | LaserScanner | Lidar; T_frame_sensor (4, 4): the sensor frame in `frame`; timeout [s]")
+      .def_rw("name", &Sensor::name)
+      .def_rw("model", &Sensor::model)
+      .def_rw("frame", &Sensor::frame)
+      .def_prop_rw(
+          "T_frame_sensor", [](const Sensor& s) { return to_matrix(s.T_frame_sensor); },
+          [](Sensor& s, const Eigen::Matrix4d& T) { s.T_frame_sensor = to_isometry(T, "T_frame_sensor"); },
+          "(4, 4) float64")
+      .def_rw("invalid", &Sensor::invalid)
+      .def_rw("noise", &Sensor::noise)
+      .def_rw("timeout", &Sensor::timeout, "[s]");
 
   m.def(
       "depth_image_to_range",

@@ -25,12 +25,4 @@ inline std::vector<TriangleMesh> to_meshes(const std::vector<MeshArrays>& arrays
   return meshes;
 }
 
-//! A numpy array that owns `values` (moved), of the given shape.
-template <class T>
-nb::ndarray<nb::numpy, T> to_numpy(std::vector<T>&& values, std::initializer_list<std::size_t> shape) {
-  auto* owned = new std::vector<T>(std::move(values));
-  nb::capsule owner(owned, [](void* p) noexcept { delete static_cast<std::vector<T>*>(p); });
-  return nb::ndarray<nb::numpy, T>(owned->data(), shape.size(), shape.begin(), owner);
-}
-
 }  // namespace closerange::python

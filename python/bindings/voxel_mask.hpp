@@ -2,6 +2,8 @@
 //! numpy <-> VoxelMask conversions for the fuse, map and dist bindings (one place; may move into
 //! convert.hpp). A mask in Python is a C-contiguous bool or uint8 array with lattice.size()
 //! elements, any shape — naturally (nz, ny, nx), the lattice's dense order (index = (z·ny + y)·nx + x).
+#include "convert.hpp"
+
 #include <closerange/core/lattice.hpp>
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
@@ -14,7 +16,7 @@ namespace closerange::python {
 namespace nb = nanobind;
 
 using MaskArray = nb::ndarray<nb::c_contig, nb::device::cpu>;
-using MaskOut = nb::ndarray<nb::numpy, bool, nb::ndim<3>>;
+using MaskOut = nb::ndarray<nb::numpy, bool>;
 
 //! Copies a bool / uint8 array into a mask; throws std::invalid_argument naming `name`.
 inline VoxelMask to_mask(const MaskArray& array, const Lattice& lattice, const char* name) {
@@ -33,10 +35,9 @@ inline VoxelMask to_mask(const MaskArray& array, const Lattice& lattice, const c
 //! A mask as a (nz, ny, nx) bool array owning its data (values are 0 or 1).
 inline MaskOut to_numpy(VoxelMask mask, const Lattice& lattice) {
   for (uint8_t& v : mask) v = v != 0;
-  auto* owned = new VoxelMask(std::move(mask));
-  nb::capsule owner(owned, [](void* p) noexcept { delete static_cast<VoxelMask*>(p); });
   const Vec3i d = lattice.dims();
-  return MaskOut(owned->data(), {static_cast<size_t>(d.z()), static_cast<size_t>(d.y()), static_cast<size_t>(d.x())}, owner);
+  return to_numpy<uint8_t, bool>(std::move(mask), {static_cast<std::size_t>(d.z()), static_cast<std::size_t>(d.y()),
+                                                    static_cast<std::size_t>(d.x())});
 }
 
 }  // namespace closerange::python

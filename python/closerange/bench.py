@@ -270,7 +270,7 @@ def medians(timings: list[dict]) -> dict[str, float]:
 def sensor_containment(setup, monitor, result) -> dict[str, int]:
     """Per sensor: voxels of the traversal's O_i missing from the projection's O_i, both computed
     from the rays the pipeline used (same self filter output, same C(t) restriction)."""
-    from closerange import _core
+    import closerange as cr
     from closerange.monitor import sensor_model
 
     reachable = result.reachable_mask()
@@ -281,9 +281,10 @@ def sensor_containment(setup, monitor, result) -> dict[str, int]:
             continue
         range_image, labels, T_base_sensor = rays
         n = sensor.noise
-        sets = {method: _core.classify(monitor.lattice, sensor_model(sensor), T_base_sensor, range_image, labels,
-                                       invalid=sensor.invalid, noise=(n.s0, n.s1, n.s2, n.k),
-                                       free_space=setup.fusion.free_space, method=method, restrict_to=reachable)
+        sets = {method: cr.classify(monitor.lattice, sensor_model(sensor), T_base_sensor, range_image, labels,
+                                       invalid=cr.InvalidPolicy[sensor.invalid], noise=(n.s0, n.s1, n.s2, n.k),
+                                       free_space=cr.FreeSpace[setup.fusion.free_space],
+                                       method=cr.Method[method], restrict_to=reachable)
                 for method in ("projection", "traversal")}
         missing[sensor.name] = int(np.count_nonzero(sets["traversal"].O & ~sets["projection"].O))
     return missing

@@ -10,14 +10,6 @@ import argparse
 import os
 import sys
 
-NOT_BUILT = 2  # exit status of a subcommand that does not exist yet
-
-
-def _not_built(name: str) -> int:
-    print(f"closerange {name}: not built yet", file=sys.stderr)
-    return NOT_BUILT
-
-
 def _cmd_run(args: argparse.Namespace) -> int:
     from closerange.run import run
 

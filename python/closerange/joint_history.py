@@ -55,9 +55,9 @@ class JointHistory:
             raise LookupError("no joint state received yet")
         i = bisect.bisect_right(self._stamps, stamp)
         if i == 0:
-            return self._positions[0].copy()
+            return np.array(self._positions[0], dtype=float)
         if i == len(self._stamps):
-            return self._positions[-1].copy()
+            return np.array(self._positions[-1], dtype=float)
         t0, t1 = self._stamps[i - 1], self._stamps[i]
         w = (stamp - t0) / (t1 - t0)
         return (1.0 - w) * self._positions[i - 1] + w * self._positions[i]

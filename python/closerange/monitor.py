@@ -16,13 +16,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, TypeAlias
 
 import numpy as np
+import numpy.typing as npt
 
 from closerange import _core
 from closerange.errors import CloserangeError, MessageRejected
 from closerange.joint_history import JointHistory
-from closerange.setup import DepthCameraSetup, LaserScannerSetup, LidarSetup, Setup
+from closerange.setup import AnySensorSetup, DepthCameraSetup, LaserScannerSetup, LidarSetup, Setup
 
 #: Over how long a stretch of joint states the joint velocities are estimated [s].
 VELOCITY_WINDOW = 0.05
@@ -32,7 +34,10 @@ INTRINSICS_TOLERANCE = 1e-3
 ANGLE_TOLERANCE = 1e-5
 
 
-def sensor_model(sensor) -> object:
+SensorModel: TypeAlias = "_core.DepthCamera | _core.LaserScanner | _core.Lidar"
+
+
+def sensor_model(sensor: AnySensorSetup) -> SensorModel:
     """The C++ projection model of a sensor of the setup."""
     if isinstance(sensor, DepthCameraSetup):
         return _core.DepthCamera(sensor.width, sensor.height, sensor.fx, sensor.fy, sensor.cx, sensor.cy,
@@ -44,11 +49,11 @@ def sensor_model(sensor) -> object:
         return _core.Lidar(sensor.azimuth_min_rad, sensor.azimuth_increment_rad, sensor.azimuth_count,
                            sensor.elevation_min_rad, sensor.elevation_increment_rad, sensor.elevation_count,
                            sensor.range_min, sensor.range_max)
-    raise TypeError(f"unknown sensor setup {type(sensor).__name__}")
+    raise TypeError(f"unknown sensor setup {type(sensor).__name__}")  # pragma: no cover
 
 
 def pipeline_config(setup: Setup, *, threads: int = 1, method: str = "projection",
-                    reach_slack: float | None = None) -> "_core.PipelineConfig":
+                    reach_slack: float | None = None) -> _core.PipelineConfig:
     """The C++ pipeline configuration of a setup.
 
     reach_slack [s]: C(t) is swept with the horizon T + reach_slack and reused for the joint states
@@ -56,38 +61,39 @@ def pipeline_config(setup: Setup, *, threads: int = 1, method: str = "projection
     the pipeline's default, PipelineConfig.reach_slack)."""
     config = _core.PipelineConfig()
     robot = setup.robot
-    config.urdf = str(robot.urdf)
-    for name, folder in robot.package_paths.items():
-        config.add_package_path(name, str(folder))
-    config.base_frame = robot.base_frame
+    config.robot.urdf = str(robot.urdf)
+    config.robot.package_paths = {name: str(folder) for name, folder in robot.package_paths.items()}
+    config.robot.base_frame = robot.base_frame
     if robot.platform is not None:
         p = robot.platform
-        config.set_platform(p.max_velocity_x, p.max_velocity_y, p.max_velocity_yaw)
-    for joint, velocity in robot.joint_velocity.items():
-        config.set_joint_velocity(joint, velocity)
+        config.robot.platform = _core.PlatformConfig(p.max_velocity_x, p.max_velocity_y, p.max_velocity_yaw)
+    config.robot.joint_velocity = dict(robot.joint_velocity)
     config.padding = robot.padding
     config.sample_spacing = robot.sample_spacing
     config.horizon = setup.close_range.horizon
     config.resolution = setup.close_range.resolution
-    config.set_bounds(np.asarray(setup.close_range.bounds_min, float), np.asarray(setup.close_range.bounds_max, float))
+    config.bounds = _core.Box(np.asarray(setup.close_range.bounds_min, float),
+                              np.asarray(setup.close_range.bounds_max, float))
     if setup.floor is not None:
-        config.set_floor(setup.floor.z, setup.floor.margin)
-    config.set_free_space(setup.fusion.free_space)
-    config.set_method(method)
+        config.floor = _core.Floor(setup.floor.z, setup.floor.margin)
+    config.free_space = _core.FreeSpace[setup.fusion.free_space]
+    config.method = _core.Method[method]
     config.threads = threads
     if reach_slack is not None:
         config.reach_slack = reach_slack
-    for sensor in setup.sensors:
-        n = sensor.noise
-        config.add_sensor(sensor.name, sensor_model(sensor), sensor.frame, np.asarray(sensor.T_frame_sensor, float),
-                          sensor.invalid, (n.s0, n.s1, n.s2, n.k), sensor.timeout)
+    config.sensors = [
+        _core.Sensor(sensor.name, sensor_model(sensor), sensor.frame, np.asarray(sensor.T_frame_sensor, float),
+                     _core.InvalidPolicy[sensor.invalid], _core.NoiseModel(n.s0, n.s1, n.s2, n.k), sensor.timeout)
+        for sensor in setup.sensors
+        for n in (sensor.noise,)
+    ]
     return config
 
 
 class FrameResult:
     """One fused frame: what results.jsonl records, the octrees, and the sets as arrays."""
 
-    def __init__(self, pipeline: "_core.Pipeline", raw: "_core.FrameResult"):
+    def __init__(self, pipeline: _core.Pipeline, raw: _core.FrameResult):
         self._pipeline = pipeline
         self.raw = raw
 
@@ -103,7 +109,7 @@ class FrameResult:
     def timings_ms(self) -> dict[str, float]:
         return self.raw.timings_ms
 
-    def record(self) -> dict:
+    def record(self) -> dict[str, Any]:
         """The results.jsonl object of SPEC §3.2 (without `frame`), plain JSON types."""
         r = self.raw
         names = self._pipeline.link_names
@@ -169,7 +175,7 @@ class FrameResult:
     def robot_meshes(self) -> list[tuple[np.ndarray, np.ndarray]]:
         return self._pipeline.robot_meshes(self.raw)
 
-    def sensor_rays(self, sensor: int):
+    def sensor_rays(self, sensor: int) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """((H, W) float32 range [m], (H, W) uint8 labels, (4, 4) T_base_sensor) of the self-filtered
         frame sensor `sensor` contributed (what its sets were computed from), or None."""
         return self._pipeline.sensor_rays(self.raw, sensor)
@@ -183,7 +189,7 @@ class FrameResult:
 class _Pending:
     stamp: float
     kind: str
-    payload: tuple
+    payload: tuple[Any, ...]
 
 
 class Monitor:
@@ -202,20 +208,20 @@ class Monitor:
         self._history = JointHistory(self.joint_names)
         self._sensor = {s.name: (i, s) for i, s in enumerate(setup.sensors)}
         self._pending: dict[int, _Pending] = {}
-        self._camera_info: dict[int, tuple] = {}
+        self._camera_info: dict[int, tuple[float, float, float, float]] = {}
         self.warnings: list[str] = []
 
     def take_warnings(self) -> list[str]:
         out, self.warnings = self.warnings, []
         return out
 
-    def add_joint_state(self, stamp: float, names: list[str], positions: np.ndarray) -> None:
+    def add_joint_state(self, stamp: float, names: list[str], positions: npt.ArrayLike) -> None:
         try:
             self._history.add(stamp, list(names), np.asarray(positions, float))
         except ValueError as err:
             raise MessageRejected(f"joint state: {err}") from None
 
-    def add_sensor_data(self, sensor: str, stamp: float, data) -> None:
+    def add_sensor_data(self, sensor: str, stamp: float, data: object) -> None:
         """Takes one message of a configured sensor; raises MessageRejected for a bad one."""
         from closerange import bags
 
@@ -254,15 +260,16 @@ class Monitor:
         else:
             raise MessageRejected(f"{sensor}: unsupported message {type(data).__name__}")
 
-    def _check_conversion(self, index: int, kind: str, payload: tuple) -> None:
+    def _check_conversion(self, index: int, kind: str, payload: tuple[Any, ...]) -> None:
         """Converts once now so that a bad message is rejected when it arrives, not at update."""
         model = sensor_model(self.setup.sensors[index])
+        assert isinstance(model, _core.DepthCamera)
         try:
             _core.depth_image_to_range(model, *payload)
         except ValueError as err:
             raise MessageRejected(f"{self.setup.sensors[index].name}: {err}") from None
 
-    def _camera_info_message(self, index: int, setup, info) -> None:
+    def _camera_info_message(self, index: int, setup: AnySensorSetup, info: Any) -> None:
         if not isinstance(setup, DepthCameraSetup):
             raise MessageRejected(f"{setup.name}: a CameraInfo on a {setup.kind}")
         K = np.asarray(info.K, float).reshape(3, 3)
@@ -272,7 +279,7 @@ class Monitor:
         if (info.width, info.height) != (setup.width, setup.height):
             raise MessageRejected(f"{setup.name}: camera info is {info.width}x{info.height}, the setup says "
                                   f"{setup.width}x{setup.height}")
-        values = (fx, fy, cx, cy)
+        values = (float(fx), float(fy), float(cx), float(cy))
         if self._camera_info.get(index) == values:
             return
         self._camera_info[index] = values
@@ -318,5 +325,5 @@ def _num(value: float | None) -> float | None:
     return None if value is None else round(float(value), 6)
 
 
-def _vec(value) -> list[float] | None:
-    return None if value is None else [round(float(v), 6) for v in value]
+def _vec(value: npt.ArrayLike | None) -> list[float] | None:
+    return None if value is None else [round(float(v), 6) for v in np.asarray(value, float)]

@@ -29,11 +29,12 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, ClassVar, Literal, Union
+from typing import Any, ClassVar, Literal, NoReturn, cast
 
 import numpy as np
 import yaml
 
+from closerange import _core
 from closerange.errors import CloserangeError
 
 __all__ = [
@@ -56,7 +57,7 @@ __all__ = [
     "pose_matrix",
 ]
 
-KEY_OFFSET = 32768  #: OctoMap keys are 16 bit: cell indices lie in [-32768, 32767]
+KEY_OFFSET: int = _core.Lattice.KEY_OFFSET  #: OctoMap keys are 16 bit: cell indices lie in [-32768, 32767]
 SENSOR_TYPES = ("depth_camera", "laser_scanner", "lidar")
 INVALID_POLICIES = ("unknown", "free", "obstacle")
 FREE_SPACE_MODES = ("strict", "paper")
@@ -108,7 +109,7 @@ class CloseRange:
     def dims(self) -> tuple[int, int, int]:
         """Cells per axis of the widened box (as Lattice::dims)."""
         lo, hi = _cell_range(self.resolution, self.bounds_min, self.bounds_max)
-        return tuple(h - l + 1 for l, h in zip(lo, hi))  # type: ignore[return-value]
+        return (hi[0] - lo[0] + 1, hi[1] - lo[1] + 1, hi[2] - lo[2] + 1)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -199,7 +200,7 @@ class LidarSetup(SensorSetup):
     elevation_count: int
 
 
-AnySensorSetup = Union[DepthCameraSetup, LaserScannerSetup, LidarSetup]
+AnySensorSetup = DepthCameraSetup | LaserScannerSetup | LidarSetup
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -320,9 +321,9 @@ _StrictLoader.yaml_implicit_resolvers = {
 _StrictLoader.add_implicit_resolver("tag:yaml.org,2002:float", _YAML12_FLOAT, list("-+0123456789."))
 
 
-def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
+def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
     loader.flatten_mapping(node)
-    result: dict = {}
+    result: dict[Any, Any] = {}
     for key_node, value_node in node.value:
         key = loader.construct_object(key_node, deep=deep)
         try:
@@ -389,17 +390,10 @@ def _absolute(path: Path) -> Path:
     return Path(os.path.normpath(os.path.abspath(path)))
 
 
-def _cell_range(resolution: float, lo: tuple, hi: tuple) -> tuple[tuple[int, ...], tuple[int, ...]]:
-    """First and last cell per axis of [lo, hi] widened outward (Lattice's arithmetic)."""
-    inv = 1.0 / resolution
-    first = tuple(math.floor(inv * v) for v in lo)
-    last = []
-    for a in range(3):
-        h = math.floor(inv * hi[a])
-        if h * resolution >= hi[a] and h > first[a]:  # a max on a cell border ends the previous cell
-            h -= 1
-        last.append(h)
-    return first, tuple(last)
+def _cell_range(resolution: float, lo: tuple[float, ...], hi: tuple[float, ...]) -> tuple[tuple[int, int, int], tuple[int, int, int]]:
+    """First and last cell per axis of [lo, hi] widened outward (Lattice.cell_range, the core's arithmetic)."""
+    first, last = _core.Lattice.cell_range(resolution, lo, hi)
+    return (int(first[0]), int(first[1]), int(first[2])), (int(last[0]), int(last[1]), int(last[2]))
 
 
 _SENSOR_COMMON = ("name", "type", "frame", "pose", "range", "topic", "invalid", "noise", "timeout", "rate")
@@ -418,10 +412,10 @@ class _Parser:
 
     # -- primitives -----------------------------------------------------------------------
 
-    def fail(self, path: str, rule: str) -> None:
+    def fail(self, path: str, rule: str) -> NoReturn:
         raise CloserangeError(f"{self.source}: {path}: {rule}" if path else f"{self.source}: {rule}")
 
-    def mapping(self, value: Any, path: str, allowed: tuple[str, ...], required: tuple[str, ...] = ()) -> dict:
+    def mapping(self, value: Any, path: str, allowed: tuple[str, ...], required: tuple[str, ...] = ()) -> dict[str, Any]:
         """`value` as a dict with only `allowed` keys and every `required` one (None -> {})."""
         if value is None and not required:
             return {}
@@ -435,7 +429,7 @@ class _Parser:
                 self.fail(_join(path, key), "required key is missing")
             if value[key] is None:
                 self.fail(_join(path, key), "required key has no value")
-        return value
+        return cast(dict[str, Any], value)
 
     def number(self, value: Any, path: str) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -482,7 +476,7 @@ class _Parser:
         return _absolute(self.base_dir / Path(self.string(value, path)).expanduser())
 
     @staticmethod
-    def get(m: dict, key: str, default: Any) -> Any:
+    def get(m: dict[str, Any], key: str, default: Any) -> Any:
         """m[key], with an absent key or a null value meaning `default`."""
         value = m.get(key)
         return default if value is None else value
@@ -636,7 +630,7 @@ class _Parser:
         if not range_min < range_max:
             self.fail(f"{path}.range.min", f"must be less than range.max (got {_fmt(range_min)} >= {_fmt(range_max)})")
 
-        common = dict(
+        common: dict[str, Any] = dict(
             name=self.string(s["name"], f"{path}.name"),
             frame=self.string(self.get(s, "frame", base_frame), f"{path}.frame"),
             xyz=xyz,
@@ -665,6 +659,7 @@ class _Parser:
     def noise(self, value: Any, path: str) -> NoiseModel:
         n = self.mapping(value, path, ("sigma", "k"))
         sigma = self.get(n, "sigma", [0.0, 0.0, 0.0])
+        coefficients: tuple[float, ...]
         if isinstance(sigma, (int, float)) and not isinstance(sigma, bool):
             coefficients = (self.non_negative(sigma, f"{path}.sigma"), 0.0, 0.0)
         else:
@@ -674,7 +669,7 @@ class _Parser:
         return NoiseModel(s0=coefficients[0], s1=coefficients[1], s2=coefficients[2],
                           k=self.non_negative(self.get(n, "k", 3.0), f"{path}.k"))
 
-    def depth_camera(self, s: dict, path: str, common: dict) -> DepthCameraSetup:
+    def depth_camera(self, s: dict[str, Any], path: str, common: dict[str, Any]) -> DepthCameraSetup:
         width = self.integer(s["width"], f"{path}.width")
         height = self.integer(s["height"], f"{path}.height")
         for key, v in (("width", width), ("height", height)):

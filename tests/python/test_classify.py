@@ -33,7 +33,7 @@ def lattice():
 def test_sets_shapes_and_containment(lattice):
     cam, T, depth, labels = camera_frame()
     proj = classify(lattice, cam, T, depth, labels, noise=(0.0, 0.0, 0.003, 3.0))
-    trav = classify(lattice, cam, T, depth, labels, noise=(0.0, 0.0, 0.003, 3.0), method="traversal")
+    trav = classify(lattice, cam, T, depth, labels, noise=(0.0, 0.0, 0.003, 3.0), method=cr.Method.traversal)
     shape = tuple(int(d) for d in lattice.dims)[::-1]
     for name in "PORUFV":
         a = getattr(proj, name)
@@ -62,8 +62,8 @@ def test_laser_scanner(lattice):
     T[2, 3] = 0.5
     depth = np.full((1, 181), 1.2, dtype=np.float32)
     labels = np.full((1, 181), int(cr.RayLabel.obstacle), dtype=np.uint8)
-    s = classify(lattice, scanner, T, depth, labels, free_space="paper")
-    t = classify(lattice, scanner, T, depth, labels, free_space="paper", method="traversal")
+    s = classify(lattice, scanner, T, depth, labels, free_space=cr.FreeSpace.paper)
+    t = classify(lattice, scanner, T, depth, labels, free_space=cr.FreeSpace.paper, method=cr.Method.traversal)
     assert not (t.O & ~s.O).any() and not (s.F & ~t.F).any() and s.O.any()
     assert not classify(lattice, scanner, T, depth, labels).F.any()  # strict: a plane of rays frees nothing
 
@@ -75,9 +75,6 @@ def test_laser_scanner(lattice):
         (dict(range=np.zeros((48, 63), dtype=np.float32)), "range: shape must be"),
         (dict(labels=np.zeros((48, 64), dtype=np.int32)), "labels: dtype must be uint8"),
         (dict(labels=np.full((48, 64), 9, dtype=np.uint8)), "labels: value 9"),
-        (dict(invalid="maybe"), "invalid: must be"),
-        (dict(free_space="loose"), "free_space: must be"),
-        (dict(method="magic"), "method: must be"),
         (dict(restrict_to=np.zeros(5, dtype=bool)), "restrict_to"),
         (dict(T_base_sensor=np.full((4, 4), np.nan)), "T_base_sensor"),
     ],
@@ -88,3 +85,14 @@ def test_bad_arguments(lattice, change, message):
     args.update(change)
     with pytest.raises(ValueError, match=message):
         classify(**args)
+
+
+@pytest.mark.parametrize("change", [dict(invalid="unknown"), dict(free_space="strict"), dict(method="projection")])
+def test_options_are_enums_not_strings(lattice, change):
+    """invalid, free_space and method are the bound enums (InvalidPolicy, FreeSpace, Method): a string is refused."""
+    cam, T, depth, labels = camera_frame()
+    with pytest.raises(TypeError):
+        classify(lattice, cam, T, depth, labels, **change)
+    name, value = next(iter(change.items()))
+    enum = {"invalid": cr.InvalidPolicy, "free_space": cr.FreeSpace, "method": cr.Method}[name]
+    classify(lattice, cam, T, depth, labels, **{name: enum[value]})

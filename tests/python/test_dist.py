@@ -114,9 +114,9 @@ def test_separation_hand_computed_and_monotone():
     assert r.protective_distance == pytest.approx(0.64 + 0.1 + 0.3 + 0.2 + 0.05 + 0.01)
     assert r.speed_factor == pytest.approx(0.5)
     assert cr.separation(cfg, None, robot_speed=1.0).speed_factor == 1.0
-    centres = cr.separation(cfg, 1.1, robot_speed=1.0, resolution=0.1, kind="centres")
+    centres = cr.separation(cfg, 1.1, robot_speed=1.0, resolution=0.1, kind=cr.DistanceKind.centres)
     assert centres.human_uncertainty == pytest.approx(0.05 + np.sqrt(3) / 2 * 0.1)
     factors = [cr.separation(cfg, d, robot_speed=1.0).speed_factor for d in np.linspace(0, 2, 81)]
     assert factors[0] == 0.0 and factors[-1] == 1.0 and all(np.diff(factors) >= 0)
-    with pytest.raises(ValueError, match="kind"):
+    with pytest.raises(TypeError):  # kind is a DistanceKind, not a string
         cr.separation(cfg, 1.0, robot_speed=1.0, kind="nearest")

@@ -411,14 +411,10 @@ def test_missing_file_and_folder(tmp_path: Path) -> None:
 
 
 def test_bad_setup_through_cli(example_dir: Path, run_cli) -> None:
-    """`closerange run` on a bad setup: one line, no traceback, exit status ≠ 0 (once `run` exists)."""
+    """`closerange run` on a bad setup: one line, no traceback, exit status ≠ 0."""
     mapping = yaml.safe_load(SPEC_EXAMPLE)
     mapping["close_range"]["resolution"] = "fine"
     (example_dir / "setup.yaml").write_text(yaml.safe_dump(mapping))
-    from closerange import cli
-
-    if cli._cmd_run.__code__.co_names == ("_not_built",):
-        pytest.skip("closerange run is not built yet")
     result = run_cli("run", example_dir / "setup.yaml", example_dir / "bag", "--out", example_dir / "out")
     assert result.returncode != 0 and "Traceback" not in result.stderr
     assert "close_range.resolution: must be a number (got string 'fine')" in result.stderr

@@ -17,8 +17,8 @@ void mark_segment(const octomap::OcTree& tree, const Lattice& lattice, const Vec
   const Vec3 a = origin + t0 * dir, b = origin + t1 * dir;
   const octomap::point3d pa(float(a.x()), float(a.y()), float(a.z())), pb(float(b.x()), float(b.y()), float(b.z()));
   auto mark_key = [&](const octomap::OcTreeKey& key) {
-    const Vec3i cell(int(key[0]) - Lattice::kKeyOffset, int(key[1]) - Lattice::kKeyOffset,
-                     int(key[2]) - Lattice::kKeyOffset);
+    const Vec3i cell(static_cast<int>(key[0]) - Lattice::kKeyOffset, static_cast<int>(key[1]) - Lattice::kKeyOffset,
+                     static_cast<int>(key[2]) - Lattice::kKeyOffset);
     if (lattice.contains(cell)) mask[lattice.index(cell)] = 1;
   };
   if (tree.computeRayKeys(pa, pb, keys)) {

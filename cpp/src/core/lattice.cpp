@@ -22,20 +22,29 @@ Lattice::Lattice(double resolution, const Box& bounds) : resolution_(resolution)
       throw std::invalid_argument(msg.str());
     }
   }
-  const Vec3i lo = cell_of(bounds.min);
-  Vec3i hi = cell_of(bounds.max);
+  const auto [first, last] = cell_range(resolution, bounds);
   for (int a = 0; a < 3; ++a) {
-    // Widen outward to whole cells: a max exactly on a cell border ends the previous cell.
-    if (hi[a] * resolution_ >= bounds.max[a] && hi[a] > lo[a]) hi[a] -= 1;
-    if (lo[a] < -kKeyOffset || hi[a] > kKeyOffset - 1) {
+    if (first[a] < -kKeyOffset || last[a] > kKeyOffset - 1) {
       std::ostringstream msg;
       msg << "bounds: outside OctoMap's key range of +-" << kKeyOffset << " cells of " << resolution
           << " m on axis " << "xyz"[a];
       throw std::invalid_argument(msg.str());
     }
   }
-  min_cell_ = lo;
-  dims_ = hi - lo + Vec3i::Ones();
+  min_cell_ = first.cast<int>();
+  dims_ = last.cast<int>() - min_cell_ + Vec3i::Ones();
+}
+
+std::pair<Vec3, Vec3> Lattice::cell_range(double resolution, const Box& bounds) {
+  const double inv_resolution = 1.0 / resolution;  // OctoMap's arithmetic, as cell_of
+  Vec3 first, last;
+  for (int a = 0; a < 3; ++a) {
+    first[a] = std::floor(inv_resolution * bounds.min[a]);
+    last[a] = std::floor(inv_resolution * bounds.max[a]);
+    // Widen outward to whole cells: a max exactly on a cell border ends the previous cell.
+    if (last[a] * resolution >= bounds.max[a] && last[a] > first[a]) last[a] -= 1;
+  }
+  return {first, last};
 }
 
 Box Lattice::bounds() const {

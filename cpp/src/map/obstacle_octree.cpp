@@ -135,7 +135,7 @@ std::vector<Level> build_pyramid(const Lattice& lattice, const CellCodes& cells)
 //! An OcTree that can be assembled node by node (OctoMap keeps `root` protected).
 class AssembledOcTree : public octomap::OcTree {
  public:
-  explicit AssembledOcTree(double resolution) : octomap::OcTree(resolution) {}
+  explicit AssembledOcTree(double leaf_size) : octomap::OcTree(leaf_size) {}
 
   void assemble(const std::vector<Level>& levels, const CellCodes& cells) {
     cells_ = &cells;

@@ -42,9 +42,9 @@ TEST(SensorSets, WallBeforeCamera) {
     EXPECT_EQ(closerange::count(s.U), 0u);
     for (std::size_t i = 0; i < kLattice.size(); ++i) {
       const Vec3i c = kLattice.cell(i);
-      if (s.F[i]) EXPECT_LE(c.x(), 28);
-      if (s.P[i]) EXPECT_EQ(c.x(), 29);
-      if (s.O[i]) EXPECT_GE(c.x(), 29);
+      if (s.F[i]) { EXPECT_LE(c.x(), 28); }
+      if (s.P[i]) { EXPECT_EQ(c.x(), 29); }
+      if (s.O[i]) { EXPECT_GE(c.x(), 29); }
       EXPECT_FALSE(s.F[i] && (s.O[i] || s.R[i] || s.U[i]));
     }
   }

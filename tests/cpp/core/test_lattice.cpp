@@ -17,7 +17,7 @@ TEST(Lattice, CellsMatchOctomapKeys) {
   const double r = 0.05;
   const Lattice lattice(r, Box{Vec3(-1, -1, -1), Vec3(1, 1, 1)});
   octomap::OcTree tree(r);
-  for (const Vec3 p : {Vec3(0.0, 0.0, 0.0), Vec3(-0.05, 0.049999, 0.3), Vec3(-0.999, 0.731, -0.0001)}) {
+  for (const Vec3& p : {Vec3(0.0, 0.0, 0.0), Vec3(-0.05, 0.049999, 0.3), Vec3(-0.999, 0.731, -0.0001)}) {
     // OctoMap's double overload (its point3d is float, which moves points near a border).
     const auto ours = lattice.octomap_key(lattice.cell_of(p));
     for (int a = 0; a < 3; ++a) EXPECT_EQ(ours[a], tree.coordToKey(p[a])) << "axis " << a << " point " << p.transpose();

@@ -66,7 +66,9 @@ TEST(Separation, StationaryRobotAndMonotoneFactor) {
     EXPECT_TRUE(r.speed_factor == 0.0 || r.speed_factor >= 0.2);
     EXPECT_LE(r.speed_factor, 1.0);
     // Whenever the robot may move, the protective distance at that speed fits in d.
-    if (r.speed_factor > 0.0) EXPECT_LE(r.minimum_distance + r.speed_factor * (r.protective_distance - r.minimum_distance), d + 1e-12);
+    if (r.speed_factor > 0.0) {
+      EXPECT_LE(r.minimum_distance + r.speed_factor * (r.protective_distance - r.minimum_distance), d + 1e-12);
+    }
     last = r.speed_factor;
   }
   EXPECT_DOUBLE_EQ(last, 1.0);

@@ -222,7 +222,9 @@ TEST(SelfFilter, FloorLabelling) {
   // Floor next to the robot (within the padding of its base) is robot: robot wins.
   const std::size_t beside = 20 * 41 + 20 + static_cast<std::size_t>(std::lround(0.09 / 1.0 * camera.fx));
   const double x_beside = camera.ray(static_cast<int>(beside - 20 * 41), 20).x();
-  if (x_beside > 0.07 && x_beside < 0.1) EXPECT_EQ(out.label[beside], RayLabel::robot);
+  if (x_beside > 0.07 && x_beside < 0.1) {
+    EXPECT_EQ(out.label[beside], RayLabel::robot);
+  }
 }
 
 TEST(SelfFilter, BadInputThrows) {

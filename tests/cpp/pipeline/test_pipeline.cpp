@@ -106,9 +106,9 @@ TEST(Pipeline, WallBeyondTheRobotIsObstacleOnlyWhereReachable) {
   EXPECT_TRUE(result.fusion.stale_sensors.empty());
   // Every obstacle voxel is reachable (O(t) ⊆ C(t)), measured ⊆ obstacle, free ∩ obstacle = ∅.
   for (std::size_t i = 0; i < pipeline.lattice().size(); ++i) {
-    if (result.fusion.obstacle[i]) ASSERT_TRUE(result.reach.reachable[i]);
-    if (result.fusion.measured[i]) ASSERT_TRUE(result.fusion.obstacle[i]);
-    if (result.fusion.free[i]) ASSERT_FALSE(result.fusion.obstacle[i]);
+    if (result.fusion.obstacle[i]) { ASSERT_TRUE(result.reach.reachable[i]); }
+    if (result.fusion.measured[i]) { ASSERT_TRUE(result.fusion.obstacle[i]); }
+    if (result.fusion.free[i]) { ASSERT_FALSE(result.fusion.obstacle[i]); }
   }
   // The wall's cells near the robot are measured obstacles; the distance bound is below the
   // paper's centre distance plus the voxel error, and never negative.

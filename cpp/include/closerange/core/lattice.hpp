@@ -3,6 +3,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 namespace closerange {
@@ -21,6 +22,12 @@ class Lattice {
 
   //! Throws std::invalid_argument naming `resolution` or `bounds` when impossible.
   Lattice(double resolution, const Box& bounds);
+
+  //! The first and last cell index per axis of `bounds` widened outward to whole cells (a max on a
+  //! cell border ends the previous cell), with the constructor's arithmetic, before the key-range
+  //! check: as doubles, so a box far outside the 16-bit keys can be reported without overflow.
+  //! Requires resolution > 0 and finite bounds.
+  static std::pair<Vec3, Vec3> cell_range(double resolution, const Box& bounds);
 
   double resolution() const { return resolution_; }
   const Vec3i& min_cell() const { return min_cell_; }  //!< first cell index on each axis
