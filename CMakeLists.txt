@@ -37,8 +37,11 @@ find_package(Threads REQUIRED)
 # system headers: theirs are not ours). CLOSERANGE_WERROR makes them errors (make lint, CI).
 option(CLOSERANGE_WERROR "Treat warnings as errors" OFF)
 function(closerange_warnings target)
+  # The one exception, where warnings are errors: GCC 12 reports -Wrestrict falsely inside libstdc++'s
+  # string operator+ at -O2/-O3 (GCC bug 105329), in code that is not ours.
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
-    $<$<BOOL:${CLOSERANGE_WERROR}>:-Werror>)
+    $<$<BOOL:${CLOSERANGE_WERROR}>:-Werror>
+    $<$<AND:$<BOOL:${CLOSERANGE_WERROR}>,$<CXX_COMPILER_ID:GNU>>:-Wno-restrict>)
 endfunction()
 
 # The core: every stage of SPEC.md §1, one folder each under cpp/src and cpp/include.
@@ -91,6 +94,14 @@ if(CLOSERANGE_BUILD_TESTS)
     CLOSERANGE_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
   include(GoogleTest)
   gtest_discover_tests(closerange_tests DISCOVERY_TIMEOUT 60)
+  # The pipeline's tests alone (they run sensors on two threads): what `make test-tsan` builds.
+  file(GLOB CLOSERANGE_PIPELINE_TESTS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/cpp/pipeline/*.cpp)
+  add_executable(closerange_pipeline_tests EXCLUDE_FROM_ALL ${CLOSERANGE_PIPELINE_TESTS})
+  target_include_directories(closerange_pipeline_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/cpp ${PROJECT_SOURCE_DIR}/cpp/src)
+  target_link_libraries(closerange_pipeline_tests PRIVATE closerange::core GTest::gtest_main)
+  target_compile_definitions(closerange_pipeline_tests PRIVATE
+    CLOSERANGE_DATA_DIR="${PROJECT_SOURCE_DIR}/python/closerange/data"
+    CLOSERANGE_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
 endif()
 
 if(CLOSERANGE_BUILD_BENCH)
@@ -111,6 +122,8 @@ if(CLOSERANGE_BUILD_PYTHON)
   nanobind_add_module(_core NB_STATIC ${CLOSERANGE_BINDINGS})
   target_link_libraries(_core PRIVATE closerange::core)
   closerange_warnings(_core)
+  # nanobind's headers are third-party: system headers, as Eigen's (-isystem wins over -I).
+  target_include_directories(_core SYSTEM PRIVATE ${NB_DIR}/include ${NB_DIR}/ext/robin_map/include)
   if(SKBUILD)
     install(TARGETS _core LIBRARY DESTINATION closerange)
     set(CLOSERANGE_STUB_DIR ${PROJECT_BINARY_DIR}/stubs)

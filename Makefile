@@ -11,7 +11,7 @@ APT_PACKAGES := build-essential cmake ninja-build pkg-config ccache libeigen3-de
 VENV_STAMP := $(VENV)/.closerange-requirements
 
 .PHONY: demo test test-cpp test-python build develop wheel format lint bench bench-stages setup clean \
-  build-asan test-asan test-asan-cpp test-asan-python build-tsan test-tsan
+  test-asan test-asan-cpp test-asan-python test-tsan
 
 RUN_PY := PYTHONPATH=$(CURDIR)/python $(PY)
 
@@ -116,8 +116,8 @@ test-asan-python: $(ASAN_BUILD)/CMakeCache.txt
 test-asan: test-asan-cpp test-asan-python
 
 test-tsan: $(TSAN_BUILD)/CMakeCache.txt
-	cmake --build $(TSAN_BUILD) -j$(JOBS) --target closerange_tests
-	$(SANITIZER_ENV) $(TSAN_BUILD)/closerange_tests --gtest_filter='Pipeline*'
+	cmake --build $(TSAN_BUILD) -j$(JOBS) --target closerange_pipeline_tests
+	$(SANITIZER_ENV) $(TSAN_BUILD)/closerange_pipeline_tests
 
 # `make format` rewrites the tree in the house style (ruff format and ruff's safe fixes for Python,
 # clang-format for C++); `make lint` checks the same without writing, runs mypy --strict on the

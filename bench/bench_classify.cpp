@@ -58,7 +58,7 @@ filter::LabelledRays cast(const sensor::Sensor& s, const Isometry3& T, const std
 double thread_ms() {
   timespec ts{};
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
 }
 
 double median_ms(const std::function<void()>& f, int runs) {

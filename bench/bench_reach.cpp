@@ -63,7 +63,7 @@ void bench_reach() {
         set = grid.compute(lattice, state, points, links);
         wall.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
         clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c1);
-        cpu.push_back((c1.tv_sec - c0.tv_sec) * 1e3 + (c1.tv_nsec - c0.tv_nsec) * 1e-6);
+        cpu.push_back(static_cast<double>(c1.tv_sec - c0.tv_sec) * 1e3 + static_cast<double>(c1.tv_nsec - c0.tv_nsec) * 1e-6);
       }
       std::nth_element(wall.begin(), wall.begin() + reps / 2, wall.end());
       std::nth_element(cpu.begin(), cpu.begin() + reps / 2, cpu.end());

@@ -48,7 +48,7 @@ std::vector<TriangleMesh> arm_meshes_cam() {
 double thread_cpu_ms() {
   timespec t{};
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return 1e3 * t.tv_sec + 1e-6 * t.tv_nsec;
+  return 1e3 * static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_nsec);
 }
 
 //! Median wall time and median thread CPU time [ms] of `runs` calls (CPU time is the robust

@@ -152,10 +152,10 @@ void bind_sensor(nb::module_& m) {
 
   m.def(
       "depth_image_to_range",
-      [](const DepthCamera& camera, int width, int height, const std::string& encoding, bool is_bigendian, int step,
+      [](const DepthCamera& model, int width, int height, const std::string& encoding, bool is_bigendian, int step,
          nb::bytes data) {
         const std::span<const uint8_t> bytes(static_cast<const uint8_t*>(data.data()), data.size());
-        return range_array(from_depth_image(camera, width, height, encoding, is_bigendian, step, bytes));
+        return range_array(from_depth_image(model, width, height, encoding, is_bigendian, step, bytes));
       },
       nb::arg("camera"), nb::arg("width"), nb::arg("height"), nb::arg("encoding"), nb::arg("is_bigendian"),
       nb::arg("step"), nb::arg("data"),
@@ -163,13 +163,13 @@ void bind_sensor(nb::module_& m) {
       "ValueError for a wrong size, unknown encoding or data cut short.");
   m.def(
       "laser_scan_to_range",
-      [](const LaserScanner& scanner, nb::ndarray<const float, nb::ndim<1>, nb::c_contig, nb::device::cpu> ranges) {
-        return range_array(from_laser_scan(scanner, std::span<const float>(ranges.data(), ranges.shape(0))));
+      [](const LaserScanner& model, nb::ndarray<const float, nb::ndim<1>, nb::c_contig, nb::device::cpu> ranges) {
+        return range_array(from_laser_scan(model, std::span<const float>(ranges.data(), ranges.shape(0))));
       },
       nb::arg("scanner"), nb::arg("ranges"),
       "LaserScan ranges (N,) float32 [m] -> (1, N) float32; NaN, inf, above range_max -> NaN.");
   m.def(
-      "point_cloud_to_range", [](const Lidar& lidar, const Points3Ref& points) { return range_array(from_point_cloud(lidar, points)); },
+      "point_cloud_to_range", [](const Lidar& model, const Points3Ref& points) { return range_array(from_point_cloud(model, points)); },
       nb::arg("lidar"), nb::arg("points"),
       "Points (N, 3) [m] in the lidar frame -> (H, W) float32 distance, nearest point per beam, NaN = none.");
 }

@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypeAlias
+from typing import Any, TypeAlias, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -178,7 +178,8 @@ class FrameResult:
     def sensor_rays(self, sensor: int) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """((H, W) float32 range [m], (H, W) uint8 labels, (4, 4) T_base_sensor) of the self-filtered
         frame sensor `sensor` contributed (what its sets were computed from), or None."""
-        return self._pipeline.sensor_rays(self.raw, sensor)
+        rays = self._pipeline.sensor_rays(self.raw, sensor)
+        return None if rays is None else cast(tuple[np.ndarray, np.ndarray, np.ndarray], rays)
 
     def sensor_points(self, sensor: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """((N, 3) points in B, (N,) uint8 labels 0 none 1 obstacle 2 robot 3 floor, (4, 4) T_base_sensor)."""
@@ -305,11 +306,13 @@ class Monitor:
             q_capture = self._history.at(pending.stamp)
             try:
                 if pending.kind == "depth":
-                    self.pipeline.set_depth_image(index, pending.stamp, *pending.payload, q_capture)
+                    width, height, encoding, is_bigendian, step, data = pending.payload
+                    self.pipeline.set_depth_image(index, pending.stamp, width, height, encoding, is_bigendian, step,
+                                                  data, q_capture)
                 elif pending.kind == "scan":
-                    self.pipeline.set_laser_scan(index, pending.stamp, *pending.payload, q_capture)
+                    self.pipeline.set_laser_scan(index, pending.stamp, pending.payload[0], q_capture)
                 else:
-                    self.pipeline.set_point_cloud(index, pending.stamp, *pending.payload, q_capture)
+                    self.pipeline.set_point_cloud(index, pending.stamp, pending.payload[0], q_capture)
             except ValueError as err:
                 self.warnings.append(f"{self.setup.sensors[index].name}: frame at {pending.stamp:.6f} skipped: {err}")
         self._pending.clear()

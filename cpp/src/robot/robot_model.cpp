@@ -112,12 +112,29 @@ TriangleMesh geometry_mesh(const urdf::Geometry& geometry, const RobotModelConfi
   throw std::runtime_error(config.urdf.string() + ": unknown collision geometry type");
 }
 
+//! urdfdom's links hold their children by shared_ptr, so a URDF whose joints close a cycle
+//! (a -> b -> a) parses into a reference cycle that is never freed (LeakSanitizer found it).
+//! Clearing every link's child lists when the parsed model goes out of scope breaks it.
+struct ReleaseUrdfLinks {
+  urdf::ModelInterface& model;
+  explicit ReleaseUrdfLinks(urdf::ModelInterface& parsed) : model(parsed) {}
+  ReleaseUrdfLinks(const ReleaseUrdfLinks&) = delete;
+  ReleaseUrdfLinks& operator=(const ReleaseUrdfLinks&) = delete;
+  ~ReleaseUrdfLinks() {
+    for (auto& entry : model.links_) {
+      entry.second->child_links.clear();
+      entry.second->child_joints.clear();
+    }
+  }
+};
+
 }  // namespace
 
 RobotModel::RobotModel(const RobotModelConfig& config)
     : config_(config), sample_cache_(std::make_shared<SampleCache>()) {
   const std::string file = config.urdf.string();
   const urdf::ModelInterfaceSharedPtr model = parse_urdf(config.urdf);
+  const ReleaseUrdfLinks release{*model};
 
   // A link with two parents (urdfdom keeps only one of them) or links cut off from the root.
   std::map<std::string, std::string> parent_joint_of;

@@ -132,7 +132,7 @@ void expect_safe(const SafetyCase& c) {
   std::cout << "[reach] built-in robot r=" << c.resolution << " h=" << set.sweep_cell
             << (c.aligned == AlignedSweep::exact ? " exact" : " sampled")
             << (c.arm == RevoluteSweep::polar ? " polar arm" : " sampled arm") << ": |C| = " << set.count()
-            << ", sampled-motion set = " << n_sampled << ", ratio " << double(set.count()) / n_sampled << "\n";
+            << ", sampled-motion set = " << n_sampled << ", ratio " << static_cast<double>(set.count()) / static_cast<double>(n_sampled) << "\n";
   EXPECT_LT(set.count(), 10 * n_sampled);
 }
 

@@ -62,7 +62,7 @@ ReachabilityGrid exact_points_grid(double sweep_cell = 0.05) {
 TEST(ReachabilityGrid, RevoluteArcIsCoveredAndTight) {
   const double r = 0.1;
   const Lattice& lattice = box_lattice(r);
-  for (const Vec3 axis : {Vec3(0, 0, 1), Vec3(0.3, -0.5, 0.8).normalized()}) {
+  for (const Vec3& axis : {Vec3(0, 0, 1), Vec3(0.3, -0.5, 0.8).normalized()}) {
     ChainJoint j{false, axis, Vec3(0.1, -0.2, 0.3), -kInfinity, kInfinity, 1.2, "j"};
     const Vec3 p(1.1, 0.4, 0.73);
     Points3 points(1, 3);
@@ -96,7 +96,7 @@ TEST(ReachabilityGrid, RevoluteArcIsCoveredAndTight) {
 TEST(ReachabilityGrid, PolarRevoluteArcIsCoveredWithinTwoCells) {
   const double r = 0.1;
   const Lattice& lattice = box_lattice(r);
-  for (const Vec3 axis : {Vec3(0.3, -0.5, 0.8).normalized(), Vec3(1, 0, 0)}) {
+  for (const Vec3& axis : {Vec3(0.3, -0.5, 0.8).normalized(), Vec3(1, 0, 0)}) {
     for (double q0 : {0.0, 1.7}) {
       ChainJoint j{false, axis, Vec3(0.1, -0.2, 0.3), -2.0, 2.0, 1.2, "j"};  // limits clip at q0 = 1.7
       const Vec3 p(1.1, 0.4, 0.73);
@@ -163,7 +163,7 @@ TEST(ReachabilityGrid, RevoluteLimitsClipTheArc) {
   }
   // A rotation about a lattice-aligned axis keeps the point's z layer.
   for (std::size_t i = 0; i < lattice.size(); ++i) {
-    if (set.reachable[i]) EXPECT_EQ(lattice.cell(i).z(), lattice.cell_of(p).z());
+    if (set.reachable[i]) { EXPECT_EQ(lattice.cell(i).z(), lattice.cell_of(p).z()); }
   }
 }
 
@@ -288,7 +288,7 @@ void expect_safe_for_sampled_motions(double resolution, double sweep_cell, const
   const std::size_t n_sampled = count(sampled);
   std::cout << "[reach] r=" << resolution << " h=" << set.sweep_cell
             << (arm == RevoluteSweep::polar ? " polar" : " sampled") << ": |C| = " << set.count()
-            << ", sampled-motion set = " << n_sampled << ", ratio " << double(set.count()) / n_sampled << "\n";
+            << ", sampled-motion set = " << n_sampled << ", ratio " << static_cast<double>(set.count()) / static_cast<double>(n_sampled) << "\n";
   // Measured 3.4–8.6 (sampled arm), 5.2–11.1 (polar arm, the looser); a regression guard, not a target.
   EXPECT_LT(set.count(), (arm == RevoluteSweep::polar ? 14 : 10) * n_sampled);
 }

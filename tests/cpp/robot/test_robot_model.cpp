@@ -348,8 +348,8 @@ TEST(RobotModel, BaseFrameAndPlatform) {
   EXPECT_EQ(m[5].max_velocity, 0.4);
   EXPECT_EQ(m[6].max_velocity, 0.5);
   for (int i = 0; i < 4; ++i) {
-    if (m[i].name == "rev") EXPECT_EQ(m[i].parent_joint, 4);
-    if (m[i].name == "spin") EXPECT_EQ(m[i].max_velocity, 3.0);
+    if (m[i].name == "rev") { EXPECT_EQ(m[i].parent_joint, 4); }
+    if (m[i].name == "spin") { EXPECT_EQ(m[i].max_velocity, 3.0); }
   }
   EXPECT_EQ(state.link_motion[model.link_index("world")], 4);
 }
@@ -368,6 +368,23 @@ std::string replaced(std::string text, const std::string& from, const std::strin
   const auto at = text.find(from);
   EXPECT_NE(at, std::string::npos) << from;
   return text.replace(at, from.size(), to);
+}
+
+TEST(RobotModelErrors, UrdfsWithCyclesAreRefusedAndTheirParsedModelFreed) {
+  // Regression (LeakSanitizer, make test-asan-cpp): urdfdom links hold their children by
+  // shared_ptr, so these URDFs parse into reference cycles that leaked the whole parsed model.
+  testing::internal::CaptureStderr();
+  for (int round = 0; round < 3; ++round) {
+    const TinyRobot loop("loop_again", replaced(kTinyUrdf, "</robot>",
+        "<joint name=\"back\" type=\"fixed\"><parent link=\"finger_link\"/><child link=\"arm\"/></joint></robot>"));
+    expect_one_line_error(loop.config(), "arm");
+    const TinyRobot cycle("cycle_again", replaced(kTinyUrdf, "</robot>",
+        "<link name=\"a\"/><link name=\"b\"/>"
+        "<joint name=\"ab\" type=\"fixed\"><parent link=\"a\"/><child link=\"b\"/></joint>"
+        "<joint name=\"ba\" type=\"fixed\"><parent link=\"b\"/><child link=\"a\"/></joint></robot>"));
+    expect_one_line_error(cycle.config(), "");
+  }
+  testing::internal::GetCapturedStderr();
 }
 
 TEST(RobotModelErrors, BadFilesThrowOneLineErrorsNamingTheFile) {
