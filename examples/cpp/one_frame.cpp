@@ -45,7 +45,8 @@ closerange::PipelineConfig builtin_config(const std::string& urdf) {
   config.floor = closerange::filter::Floor{0.0, 0.05};
   closerange::sensor::Sensor camera;
   camera.name = "kinect_left";
-  camera.model = closerange::sensor::DepthCamera::from_fov(640, 480, 57.0, 43.0, 0.6, 7.0);
+  constexpr double kDeg = std::numbers::pi / 180.0;  // from_fov takes radians
+  camera.model = closerange::sensor::DepthCamera::from_fov(640, 480, 57.0 * kDeg, 43.0 * kDeg, 0.6, 7.0);
   camera.frame = "base_link";
   camera.T_frame_sensor = pose(Vec3(-0.55, 0.30, 1.90), -2.1255, 0.0, -1.4010);
   camera.invalid = closerange::sensor::InvalidPolicy::unknown;
