@@ -1,5 +1,7 @@
 #include <closerange/sensor/sensor.hpp>
 #include <nanobind/stl/optional.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/variant.h>
 
 #include <cmath>
 #include <limits>
@@ -113,12 +115,47 @@ void bind_sensor(nb::module_& m) {
       .def_rw("elevation_count", &Lidar::elevation_count);
   bind_common(lidar);
 
+  nb::enum_<InvalidPolicy>(m, "InvalidPolicy", "What a ray without a return proves (SPEC §3.1 `invalid`).")
+      .value("unknown", InvalidPolicy::unknown)
+      .value("free", InvalidPolicy::free)
+      .value("obstacle", InvalidPolicy::obstacle);
+
+  nb::class_<NoiseModel>(m, "NoiseModel", "σ = s0 + s1·z + s2·z² [m]; free space ends k·σ short of a return.")
+      .def(nb::init<double, double, double, double>(), nb::arg("s0") = 0.0, nb::arg("s1") = 0.0, nb::arg("s2") = 0.0,
+           nb::arg("k") = 3.0)
+      .def_rw("s0", &NoiseModel::s0)
+      .def_rw("s1", &NoiseModel::s1)
+      .def_rw("s2", &NoiseModel::s2)
+      .def_rw("k", &NoiseModel::k)
+      .def("sigma", &NoiseModel::sigma, nb::arg("range"));
+
+  nb::class_<Sensor>(m, "Sensor", "A mounted sensor: its model, the link it is on and its pose there.")
+      .def(
+          "__init__",
+          [](Sensor* self, const std::string& name, const SensorModel& model, const std::string& frame,
+             const Eigen::Matrix4d& T_frame_sensor, InvalidPolicy invalid, const NoiseModel& noise, double timeout) {
+            new (self) Sensor{name, model, frame, to_isometry(T_frame_sensor, "T_frame_sensor"), invalid, noise, timeout};
+          },
+          nb::arg("name"), nb::arg("model"), nb::arg("frame"), nb::arg("T_frame_sensor"),
+          nb::arg("invalid") = InvalidPolicy::unknown, nb::arg("noise") = NoiseModel{}, nb::arg("timeout") = 0.5,
+          "model: DepthCamera | LaserScanner | Lidar; T_frame_sensor (4, 4): the sensor frame in `frame`; timeout [s]")
+      .def_rw("name", &Sensor::name)
+      .def_rw("model", &Sensor::model)
+      .def_rw("frame", &Sensor::frame)
+      .def_prop_rw(
+          "T_frame_sensor", [](const Sensor& s) { return to_matrix(s.T_frame_sensor); },
+          [](Sensor& s, const Eigen::Matrix4d& T) { s.T_frame_sensor = to_isometry(T, "T_frame_sensor"); },
+          "(4, 4) float64")
+      .def_rw("invalid", &Sensor::invalid)
+      .def_rw("noise", &Sensor::noise)
+      .def_rw("timeout", &Sensor::timeout, "[s]");
+
   m.def(
       "depth_image_to_range",
-      [](const DepthCamera& camera, int width, int height, const std::string& encoding, bool is_bigendian, int step,
+      [](const DepthCamera& model, int width, int height, const std::string& encoding, bool is_bigendian, int step,
          nb::bytes data) {
         const std::span<const uint8_t> bytes(static_cast<const uint8_t*>(data.data()), data.size());
-        return range_array(from_depth_image(camera, width, height, encoding, is_bigendian, step, bytes));
+        return range_array(from_depth_image(model, width, height, encoding, is_bigendian, step, bytes));
       },
       nb::arg("camera"), nb::arg("width"), nb::arg("height"), nb::arg("encoding"), nb::arg("is_bigendian"),
       nb::arg("step"), nb::arg("data"),
@@ -126,13 +163,13 @@ void bind_sensor(nb::module_& m) {
       "ValueError for a wrong size, unknown encoding or data cut short.");
   m.def(
       "laser_scan_to_range",
-      [](const LaserScanner& scanner, nb::ndarray<const float, nb::ndim<1>, nb::c_contig, nb::device::cpu> ranges) {
-        return range_array(from_laser_scan(scanner, std::span<const float>(ranges.data(), ranges.shape(0))));
+      [](const LaserScanner& model, nb::ndarray<const float, nb::ndim<1>, nb::c_contig, nb::device::cpu> ranges) {
+        return range_array(from_laser_scan(model, std::span<const float>(ranges.data(), ranges.shape(0))));
       },
       nb::arg("scanner"), nb::arg("ranges"),
       "LaserScan ranges (N,) float32 [m] -> (1, N) float32; NaN, inf, above range_max -> NaN.");
   m.def(
-      "point_cloud_to_range", [](const Lidar& lidar, const Points3Ref& points) { return range_array(from_point_cloud(lidar, points)); },
+      "point_cloud_to_range", [](const Lidar& model, const Points3Ref& points) { return range_array(from_point_cloud(model, points)); },
       nb::arg("lidar"), nb::arg("points"),
       "Points (N, 3) [m] in the lidar frame -> (H, W) float32 distance, nearest point per beam, NaN = none.");
 }
