@@ -110,5 +110,27 @@ TEST(ReachLeafCollapse, WholeRobotCollapsedIsFixedBalls) {
   expect_safe(small_in, small_geo, q, 0.02, 0.1, 3000, 4);
 }
 
+TEST(ReachLeafCollapse, PrismaticJointInTheSubtree) {
+  // A wrist (revolute), a slide of ±4 cm (prismatic) and a finger (revolute) on the LWR: collapsed
+  // at 0.3 m (as one ball or grown points, whichever bound is smaller) and at 0.15 m (a part).
+  auto build = [](double spacing) {
+    Chain c = testing::mobile_lwr(spacing, false);
+    const Vec3 tip = c.link_points.back().back();
+    c.joints.push_back(ChainJoint{true, Vec3(1, 1, 0).normalized(), tip, -0.04, 0.04, 0.1, "slide"});
+    c.link_points.emplace_back();
+    testing::add_segment(c.link_points.back(), tip, tip + Vec3(0.0, 0.0, 0.05), spacing);
+    const Vec3 knuckle = tip + Vec3(0.0, 0.0, 0.05);
+    c.joints.push_back(ChainJoint{false, Vec3::UnitX(), knuckle, -1.5, 1.5, 4.0, "finger"});
+    c.link_points.emplace_back();
+    testing::add_segment(c.link_points.back(), knuckle, knuckle + Vec3(0.0, 0.06, 0.0), spacing);
+    return c;
+  };
+  const Chain input = build(0.02), geometry = build(0.004);
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(9);
+  q.head(7) << 0.3, 0.6, -0.2, -1.3, 0.4, 0.9, 0.1;
+  q.tail(2) << 0.01, 0.5;
+  for (double limit : {0.0, 0.15, 0.3}) expect_safe(input, geometry, q, 0.05, limit, 3000, 5);
+}
+
 }  // namespace
 }  // namespace closerange::reach
