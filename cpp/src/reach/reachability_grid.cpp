@@ -89,6 +89,87 @@ Sweep prepare(const robot::JointMotion& m, std::size_t j, double horizon) {
   return s;
 }
 
+//! Which motion moves each point (−1: none), checked against the state.
+std::vector<int> motions_of_points(const robot::RobotState& state, const std::vector<int>& link_of_point) {
+  const std::size_t n_points = link_of_point.size(), n_motions = state.motions.size();
+  std::vector<int> motion_of_point(n_points, -1);
+  for (std::size_t i = 0; i < n_points; ++i) {
+    const int link = link_of_point[i];
+    if (link < 0 || static_cast<std::size_t>(link) >= state.link_motion.size()) {
+      throw std::invalid_argument("link_of_point: link " + std::to_string(link) + " of point " + std::to_string(i) +
+                                  " outside state.link_motion (" + std::to_string(state.link_motion.size()) +
+                                  " links)");
+    }
+    const int motion = state.link_motion[link];
+    if (motion < -1 || motion >= static_cast<int>(n_motions)) {
+      throw std::invalid_argument("state.link_motion: link " + std::to_string(link) + " names motion " +
+                                  std::to_string(motion) + " of " + std::to_string(n_motions));
+    }
+    motion_of_point[i] = motion;
+  }
+  return motion_of_point;
+}
+
+//! Every motion prepared for sweeping, checked; parent_of_motion[j] its parent_joint.
+std::vector<Sweep> prepare_all(const robot::RobotState& state, double horizon, std::vector<int>& parent_of_motion) {
+  const std::size_t n_motions = state.motions.size();
+  std::vector<Sweep> sweeps;
+  parent_of_motion.assign(n_motions, -1);
+  sweeps.reserve(n_motions);
+  for (std::size_t j = 0; j < n_motions; ++j) {
+    const int parent = state.motions[j].parent_joint;
+    if (parent != -1 && (parent <= static_cast<int>(j) || parent >= static_cast<int>(n_motions))) {
+      throw std::invalid_argument("state.motions: " + joint_label(state.motions[j], j) + ": parent_joint " +
+                                  std::to_string(parent) + " must come later (leaves to root) or be -1");
+    }
+    parent_of_motion[j] = parent;
+    sweeps.push_back(prepare(state.motions[j], j, horizon));
+  }
+  return sweeps;
+}
+
+//! Collapse into the lattice: a lattice cell takes the least time of the internal cells (edge h,
+//! aligned with it) meeting it.
+void collapse_into_lattice(const std::vector<Entry>& roots, const Lattice& lattice, double h, ReachableSet& result) {
+  const double r = lattice.resolution();
+  const int sub = static_cast<int>(std::lround(r / h));    // internal cells per lattice cell (h <= r)
+  const int super = static_cast<int>(std::lround(h / r));  // lattice cells per internal cell (h >= r)
+  for (const Entry& e : roots) {
+    if (h <= r) {
+      Vec3i cell;
+      for (int a = 0; a < 3; ++a) {
+        cell[a] = e.cell[a] >= 0 ? e.cell[a] / sub : -((-e.cell[a] + sub - 1) / sub);
+      }
+      if (!lattice.contains(cell)) continue;
+      float& m = result.min_time[lattice.index(cell)];
+      m = std::min(m, e.time);
+    } else {
+      const Vec3i first = e.cell * super;
+      for (int z = 0; z < super; ++z) {
+        for (int y = 0; y < super; ++y) {
+          for (int x = 0; x < super; ++x) {
+            const Vec3i cell = first + Vec3i(x, y, z);
+            if (!lattice.contains(cell)) continue;
+            float& m = result.min_time[lattice.index(cell)];
+            m = std::min(m, e.time);
+          }
+        }
+      }
+    }
+  }
+  for (std::size_t i = 0; i < result.min_time.size(); ++i) result.reachable[i] = result.min_time[i] < kInf;
+}
+
+//! Which algorithm sweeps joint j's accumulated cells.
+enum class SweepKind { aligned_exact, polar, sampled };
+SweepKind kind_of(const Sweep& sw, const ReachabilityGrid::Config& config) {
+  if (config.aligned_sweep == AlignedSweep::exact && sw.aligned >= 0 && (sw.prismatic || sw.aligned == 2)) {
+    return SweepKind::aligned_exact;
+  }
+  if (!sw.prismatic && config.revolute_sweep == RevoluteSweep::polar) return SweepKind::polar;
+  return SweepKind::sampled;
+}
+
 }  // namespace
 
 std::size_t ReachableSet::count() const { return closerange::count(reachable); }
@@ -121,34 +202,9 @@ ReachableSet ReachabilityGrid::compute(const Lattice& lattice, const robot::Robo
   }
   if (!points_base.allFinite()) throw std::invalid_argument("points_base: must be finite");
   const std::size_t n_motions = state.motions.size();
-  // Which motion moves each point (-1: none).
-  std::vector<int> motion_of_point(n_points, -1);
-  for (std::size_t i = 0; i < n_points; ++i) {
-    const int link = link_of_point[i];
-    if (link < 0 || static_cast<std::size_t>(link) >= state.link_motion.size()) {
-      throw std::invalid_argument("link_of_point: link " + std::to_string(link) + " of point " + std::to_string(i) +
-                                  " outside state.link_motion (" + std::to_string(state.link_motion.size()) +
-                                  " links)");
-    }
-    const int motion = state.link_motion[link];
-    if (motion < -1 || motion >= static_cast<int>(n_motions)) {
-      throw std::invalid_argument("state.link_motion: link " + std::to_string(link) + " names motion " +
-                                  std::to_string(motion) + " of " + std::to_string(n_motions));
-    }
-    motion_of_point[i] = motion;
-  }
-  std::vector<Sweep> sweeps;
-  std::vector<int> parent_of_motion(n_motions, -1);
-  sweeps.reserve(n_motions);
-  for (std::size_t j = 0; j < n_motions; ++j) {
-    const int parent = state.motions[j].parent_joint;
-    if (parent != -1 && (parent <= static_cast<int>(j) || parent >= static_cast<int>(n_motions))) {
-      throw std::invalid_argument("state.motions: " + joint_label(state.motions[j], j) + ": parent_joint " +
-                                  std::to_string(parent) + " must come later (leaves to root) or be -1");
-    }
-    parent_of_motion[j] = parent;
-    sweeps.push_back(prepare(state.motions[j], j, config_.horizon));
-  }
+  const std::vector<int> motion_of_point = motions_of_points(state, link_of_point);
+  std::vector<int> parent_of_motion;
+  const std::vector<Sweep> sweeps = prepare_all(state, config_.horizon, parent_of_motion);
   // Small leaf subtrees (a hand's fingers) become grown balls on the joint above them.
   const SweptShapes shapes = collapse_leaf_subtrees(parent_of_motion, sweeps, points_base, motion_of_point,
                                                     config_.point_radius, config_.leaf_collapse);
@@ -229,52 +285,25 @@ ReachableSet ReachabilityGrid::compute(const Lattice& lattice, const robot::Robo
     WorkGrid grid = stage_grid(pending[j], points_of[j], &sw);
     for (const Entry& e : pending[j]) grid.add_input(e);
     std::vector<Entry>().swap(pending[j]);
-    const bool exact = config_.aligned_sweep == AlignedSweep::exact && sw.aligned >= 0 &&
-                       (sw.prismatic || sw.aligned == 2);
-    if (exact) {
-      // The accumulated cells are swept exactly; the stage's own points (balls) by sampling, which
-      // is tighter for a single point than sweeping the cell that holds it.
-      if (sw.prismatic) {
-        sweep_prismatic_exact(grid, sw);
-      } else {
-        sweep_revolute_z_exact(grid, sw);
-      }
-      grid.clear_input();
-      for (int i : points_of[j]) {
-        sweep_shape(grid, sw, Shape{points.row(i).transpose(), false, radius_of_point[i], Vec3i::Zero()}, 0.0f, step,
-                    config_.time_step);
-      }
-      if (grid.clipped()) throw std::runtime_error("reach: a sweep left its working grid (internal bounds error)");
-      const int parent = state.motions[j].parent_joint;
-      grid.take_output(parent >= 0 ? pending[parent] : roots);
-      continue;
-    }
-    if (!sw.prismatic && config_.revolute_sweep == RevoluteSweep::polar) {
-      for (uint32_t index : grid.input_list()) grid.mark_output(index, grid.input_time(index));  // δ = 0
-      sweep_revolute_polar(grid, sw, points, points_of[j], radius_of_point, config_.time_step);
-      grid.clear_input();
-      if (grid.clipped()) throw std::runtime_error("reach: a sweep left its working grid (internal bounds error)");
-      const int parent = state.motions[j].parent_joint;
-      grid.take_output(parent >= 0 ? pending[parent] : roots);
-      continue;
-    }
-    bool axes[3] = {true, true, true};
-    if (sw.aligned >= 0) {
-      for (int a = 0; a < 3; ++a) axes[a] = sw.prismatic ? (a == sw.aligned) : (a != sw.aligned);
-    }
-    for (uint32_t index : grid.input_list()) {
-      const float t = grid.input_time(index);
-      grid.mark_output(index, t);  // δ = 0: the cell itself
-      const Vec3i c = grid.cell(index);
-      if (!grid.on_boundary(c, t, axes)) continue;
-      sweep_shape(grid, sw, Shape{grid.centre(c), true, grid.half_diag(), c}, t, step,
-                  config_.time_step);
+    switch (kind_of(sw, config_)) {
+      case SweepKind::aligned_exact:  // the cells by grid operations; the own balls by sampling (tighter)
+        if (sw.prismatic) {
+          sweep_prismatic_exact(grid, sw);
+        } else {
+          sweep_revolute_z_exact(grid, sw);
+        }
+        sweep_balls(grid, sw, points, radius_of_point, points_of[j], step, config_.time_step);
+        break;
+      case SweepKind::polar:
+        for (uint32_t index : grid.input_list()) grid.mark_output(index, grid.input_time(index));  // δ = 0
+        sweep_revolute_polar(grid, sw, points, points_of[j], radius_of_point, config_.time_step);
+        break;
+      case SweepKind::sampled:
+        sweep_cells_sampled(grid, sw, step, config_.time_step);
+        sweep_balls(grid, sw, points, radius_of_point, points_of[j], step, config_.time_step);
+        break;
     }
     grid.clear_input();
-    for (int i : points_of[j]) {
-      sweep_shape(grid, sw, Shape{points.row(i).transpose(), false, radius_of_point[i], Vec3i::Zero()}, 0.0f, step,
-                  config_.time_step);
-    }
     if (grid.clipped()) throw std::runtime_error("reach: a sweep left its working grid (internal bounds error)");
     const int parent = state.motions[j].parent_joint;
     grid.take_output(parent >= 0 ? pending[parent] : roots);
@@ -289,33 +318,7 @@ ReachableSet ReachabilityGrid::compute(const Lattice& lattice, const robot::Robo
   }
   t_scratch.dirty = false;
 
-  // Collapse into the lattice: a lattice cell takes the least time of the internal cells meeting it.
-  const int sub = static_cast<int>(std::lround(r / h));    // internal cells per lattice cell (h <= r)
-  const int super = static_cast<int>(std::lround(h / r));  // lattice cells per internal cell (h >= r)
-  for (const Entry& e : roots) {
-    if (h <= r) {
-      Vec3i cell;
-      for (int a = 0; a < 3; ++a) {
-        cell[a] = e.cell[a] >= 0 ? e.cell[a] / sub : -((-e.cell[a] + sub - 1) / sub);
-      }
-      if (!lattice.contains(cell)) continue;
-      float& m = result.min_time[lattice.index(cell)];
-      m = std::min(m, e.time);
-    } else {
-      const Vec3i first = e.cell * super;
-      for (int z = 0; z < super; ++z) {
-        for (int y = 0; y < super; ++y) {
-          for (int x = 0; x < super; ++x) {
-            const Vec3i cell = first + Vec3i(x, y, z);
-            if (!lattice.contains(cell)) continue;
-            float& m = result.min_time[lattice.index(cell)];
-            m = std::min(m, e.time);
-          }
-        }
-      }
-    }
-  }
-  for (std::size_t i = 0; i < result.min_time.size(); ++i) result.reachable[i] = result.min_time[i] < kInf;
+  collapse_into_lattice(roots, lattice, h, result);
   return result;
 }
 

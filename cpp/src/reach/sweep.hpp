@@ -238,6 +238,13 @@ inline double piece_time(double lo, double hi, double inv_velocity) {
 //! Sweeps a shape through the joint's interval into the output grid (sampled; docs/reachability.md (b)).
 void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time, double step, double time_step);
 
+//! The input cells of `grid` swept by sampling (docs/reachability.md (b)–(d)): each cell at δ = 0,
+//! and the cells on the boundary of a sublevel set of time (c) as cubes through the interval.
+void sweep_cells_sampled(WorkGrid& grid, const Sweep& j, double step, double time_step);
+//! The balls (centres[i], radius[i]) for i in ids, at time 0, swept by sampling.
+void sweep_balls(WorkGrid& grid, const Sweep& j, const Points3& centres, const std::vector<double>& radius,
+                 const std::vector<int>& ids, double step, double time_step);
+
 //! Lower bounds of the time to move a cell k steps along a line: τ(k) = (k − 1)⁺ · step / v, k = 0..k_max.
 std::vector<float> shift_times(int k_max, double step, double inv_velocity);
 //! The largest shift (in cells of `step`) that a displacement in [0, d] can reach: (k − 1)·step < d.

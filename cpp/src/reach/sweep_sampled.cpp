@@ -83,4 +83,25 @@ void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time,
   }
 }
 
+void sweep_cells_sampled(WorkGrid& grid, const Sweep& j, double step, double time_step) {
+  bool axes[3] = {true, true, true};
+  if (j.aligned >= 0) {
+    for (int a = 0; a < 3; ++a) axes[a] = j.prismatic ? (a == j.aligned) : (a != j.aligned);
+  }
+  for (uint32_t index : grid.input_list()) {
+    const float t = grid.input_time(index);
+    grid.mark_output(index, t);  // δ = 0: the cell itself
+    const Vec3i c = grid.cell(index);
+    if (!grid.on_boundary(c, t, axes)) continue;  // docs/reachability.md (c)
+    sweep_shape(grid, j, Shape{grid.centre(c), true, grid.half_diag(), c}, t, step, time_step);
+  }
+}
+
+void sweep_balls(WorkGrid& grid, const Sweep& j, const Points3& centres, const std::vector<double>& radius,
+                 const std::vector<int>& ids, double step, double time_step) {
+  for (int i : ids) {
+    sweep_shape(grid, j, Shape{centres.row(i).transpose(), false, radius[i], Vec3i::Zero()}, 0.0f, step, time_step);
+  }
+}
+
 }  // namespace closerange::reach::detail
