@@ -78,7 +78,7 @@ fuzz: build
 	  mkdir -p $(FUZZ_DIR)/corpus/$$h $(FUZZ_DIR)/crashes/$$h; \
 	  echo "fuzz $$h: $(FUZZ_SECONDS) s"; \
 	  if [ -x $(FUZZ_BUILD)/fuzz_$$h ]; then \
-	    $(FUZZ_BUILD)/fuzz_$$h -max_total_time=$(FUZZ_SECONDS) -max_len=65536 -rss_limit_mb=2048 -print_final_stats=1 \
+	    LSAN_OPTIONS=suppressions=$(CURDIR)/tests/fuzz/lsan.supp $(FUZZ_BUILD)/fuzz_$$h -max_total_time=$(FUZZ_SECONDS) -max_len=65536 -rss_limit_mb=2048 -print_final_stats=1 \
 	      -artifact_prefix=$(FUZZ_DIR)/crashes/$$h/ $(FUZZ_DIR)/corpus/$$h $(CURDIR)/tests/fuzz/corpus/$$h || status=1; \
 	  else \
 	    PYTHONPATH=$(CURDIR)/python $(PY) $(CURDIR)/tests/fuzz/fuzz_python.py $$h -max_total_time=$(FUZZ_SECONDS) \

@@ -118,6 +118,63 @@ TriangleMesh sphere_mesh(double radius, int subdivisions) {
 
 namespace {
 
+//! The value of attribute `name` in the tag text `tag` ("" when absent).
+std::string attribute(const std::string& tag, const std::string& name) {
+  const std::string key = " " + name + "=";
+  const std::size_t at = tag.find(key);
+  if (at == std::string::npos || at + key.size() >= tag.size()) return "";
+  const char quote = tag[at + key.size()];
+  if (quote != '"' && quote != '\'') return "";
+  const std::size_t end = tag.find(quote, at + key.size() + 1);
+  return end == std::string::npos ? "" : tag.substr(at + key.size() + 1, end - at - key.size() - 1);
+}
+
+std::uintmax_t number_or(const std::string& text, std::uintmax_t fallback) {
+  if (text.empty() || text.size() > 18) return fallback;
+  std::uintmax_t value = 0;
+  for (char c : text) {
+    if (!std::isdigit(static_cast<unsigned char>(c))) return fallback;
+    value = value * 10 + static_cast<std::uintmax_t>(c - '0');
+  }
+  return value;
+}
+
+//! COLLADA accessors must read inside their arrays: assimp 5.2 does not check (a float_array of
+//! count="0" under an accessor of 3 × 3 values is a null dereference: fuzz_mesh, 2026-12-18).
+void check_collada_accessors(const std::filesystem::path& file, const std::string& text) {
+  std::map<std::string, std::uintmax_t> arrays;  // id -> values it holds (the fewer of count and its numbers)
+  for (std::size_t at = text.find("<float_array"); at != std::string::npos; at = text.find("<float_array", at + 1)) {
+    const std::size_t close = text.find('>', at);
+    if (close == std::string::npos) break;
+    const std::string tag = text.substr(at, close - at);
+    const std::size_t end = text.find("</float_array>", close);
+    std::uintmax_t numbers = 0;
+    bool in_number = false;
+    for (std::size_t p = close + 1; p < std::min(end, text.size()); ++p) {
+      const bool space = std::isspace(static_cast<unsigned char>(text[p])) != 0;
+      if (!space && !in_number) ++numbers;
+      in_number = !space;
+    }
+    arrays[attribute(tag, "id")] = std::min(number_or(attribute(tag, "count"), 0), numbers);
+  }
+  for (std::size_t at = text.find("<accessor"); at != std::string::npos; at = text.find("<accessor", at + 1)) {
+    const std::size_t close = text.find('>', at);
+    if (close == std::string::npos) break;
+    const std::string tag = text.substr(at, close - at);
+    std::string source = attribute(tag, "source");
+    if (!source.empty() && source[0] == '#') source.erase(0, 1);
+    const auto it = arrays.find(source);
+    if (it == arrays.end()) continue;  // a Name_array, int_array, …: not what assimp reads as positions
+    const std::uintmax_t count = number_or(attribute(tag, "count"), 0), stride = number_or(attribute(tag, "stride"), 1);
+    const std::uintmax_t offset = number_or(attribute(tag, "offset"), 0);
+    if (count > 0 && (stride > it->second || offset + (count - 1) * stride + stride > it->second)) {
+      throw std::runtime_error(file.string() + ": COLLADA accessor at byte " + std::to_string(at) + " reads " +
+                               std::to_string(count) + " x " + std::to_string(stride) + " values of '" + source +
+                               "', which holds " + std::to_string(it->second));
+    }
+  }
+}
+
 std::string lower_extension(const std::filesystem::path& file) {
   std::string ext = file.extension().string();
   for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
@@ -171,6 +228,7 @@ void check_mesh_claims(const std::filesystem::path& file) {
                                  " values, more than the file's bytes can hold");
       }
     }
+    check_collada_accessors(file, text);
   }
 }
 

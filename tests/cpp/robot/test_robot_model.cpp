@@ -492,6 +492,14 @@ TEST(MeshFiles, ClaimsBeyondTheFileAreRefusedBeforeReading) {
     EXPECT_NE(what.find("claims a count of more than"), std::string::npos) << what;
     EXPECT_EQ(what.find('\n'), std::string::npos) << what;
   }
+  // Regression (fuzz_mesh, 2026-12-18: a null dereference in assimp 5.2): an accessor reading past its array.
+  write(dir / "short.dae", replaced(triangle_dae("Z_UP"), R"(count="9">)", R"(count="0">)"));
+  what = message_of([&] { load_mesh_file(dir / "short.dae", Vec3(1, 1, 1)); });
+  EXPECT_NE(what.find("accessor"), std::string::npos) << what;
+  EXPECT_NE(what.find("holds 0"), std::string::npos) << what;
+  write(dir / "short.dae", replaced(triangle_dae("Z_UP"), "0 0 0 1 0 0 0 2 0<", "0 0 0 1 0 0<"));
+  what = message_of([&] { load_mesh_file(dir / "short.dae", Vec3(1, 1, 1)); });
+  EXPECT_NE(what.find("holds 6"), std::string::npos) << what;
   // An honest binary STL of one triangle still loads.
   std::string one(80, ' ');
   const uint32_t count = 1;
