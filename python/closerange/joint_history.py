@@ -24,6 +24,7 @@ class JointHistory:
         self._column = {name: i for i, name in enumerate(self.joint_names)}
         self._stamps: list[float] = []
         self._positions: list[np.ndarray] = []
+        self._given = np.full(len(self.joint_names), -math.inf)  #: per joint, the stamp of its newest value
         self._keep = keep
 
     def __len__(self) -> int:
@@ -41,6 +42,10 @@ class JointHistory:
             if not math.isfinite(float(value)):
                 raise ValueError(f"joint {name} position {float(value)} is not finite")
             row[column] = float(value)
+        for name in names:
+            column = self._column.get(name)
+            if column is not None:
+                self._given[column] = stamp
         if self._stamps and stamp == self._stamps[-1]:
             self._positions[-1] = row
         else:
@@ -52,6 +57,13 @@ class JointHistory:
 
     def latest_stamp(self) -> float | None:
         return self._stamps[-1] if self._stamps else None
+
+    def known_stamp(self) -> float | None:
+        """The stamp up to which every joint is known: the oldest of the joints' newest values (a
+        joint a message left out keeps its old value, and so its old stamp). A joint never given
+        does not count (it is NaN in `at`, which the robot model reports by name). None when empty."""
+        given = self._given[np.isfinite(self._given)]
+        return float(given.min()) if len(given) else None
 
     def at(self, stamp: float) -> np.ndarray:
         """Joint positions (n,) float64 at `stamp`; raises LookupError when empty."""

@@ -358,7 +358,8 @@ class Monitor:
             self._frame_stamp[index] = pending.stamp
         self._pending.clear()
         q = self._history.at(stamp)
-        joint_state_age = max(0.0, stamp - self._history.latest_stamp())
+        # the oldest joint's newest value counts: a joint left out of the messages ages (SPEC §3.1 timeout)
+        joint_state_age = max(0.0, stamp - self._history.known_stamp())
         transforms: list[np.ndarray] = []
         margins: list[float] = []
         if self.odometry is not None:

@@ -5,7 +5,7 @@
 - ``bag``: a file -> closerange.bags (first byte: 0 a ROS 1 .bag, 1 an MCAP folder), every
   message read with on_error. Contract: messages or CloserangeError (a MessageError per bad one).
 - ``messages``: CDR bytes -> one message type (first byte: Image, CameraInfo, LaserScan,
-  PointCloud2, JointState) deserialised and decoded as the bag reader does, then handed to a
+  PointCloud2, JointState, Odometry) deserialised and decoded as the bag reader does, then handed to a
   `Monitor` (a 6×4 camera `cam`, a 9-beam scanner `laser`, a lidar `lidar`) as `closerange run`
   does. Contract: any Exception from rosbags' deserialiser or the decoder (the reader turns it
   into a MessageError) except a MemoryError — a claimed size must never be allocated; a decoded
@@ -32,11 +32,12 @@ with atheris.instrument_imports(include=["closerange", "rosbags", "yaml"]):
     from closerange.errors import CloserangeError, MessageRejected
     from closerange.setup import _load_yaml, default_setup_path, parse_setup
 
-MESSAGE_TYPES = (bags.IMAGE, bags.CAMERA_INFO, bags.LASER_SCAN, bags.POINT_CLOUD, bags.JOINT_STATE)
+MESSAGE_TYPES = (bags.IMAGE, bags.CAMERA_INFO, bags.LASER_SCAN, bags.POINT_CLOUD, bags.JOINT_STATE, bags.ODOMETRY)
 _STORE = decoding._default_typestore(True)
 _WORK = Path(tempfile.mkdtemp(prefix="closerange-fuzz-"))
 SETUP = """\
-robot: {urdf: %s, base_frame: base_link}
+robot: {urdf: %s, base_frame: base_link, platform: {max_velocity: {x: 1.0, y: 1.0, yaw: 1.5}}}
+topics: {joint_states: /joint_states, odometry: /odom}
 close_range: {horizon: 0.1, resolution: 0.2, bounds: {min: [-1.0, -1.0, 0.0], max: [1.0, 1.0, 1.0]}}
 sensors:
   - {name: cam, type: depth_camera, frame: base_link, pose: {xyz: [0, 0, 1.5], rpy: [3.14, 0, 0]}, width: 6, height: 4,
@@ -124,6 +125,8 @@ def fuzz_messages(data: bytes) -> None:
             monitor().add_sensor_data(sensor, 1.0, decoded)
         elif isinstance(decoded, bags.JointStateMsg):
             monitor().add_joint_state(1.0, decoded.names, decoded.positions)
+        elif isinstance(decoded, bags.OdometryMsg):
+            monitor().add_odometry(1.0, decoded)
     except MessageRejected:
         pass
 

@@ -1,5 +1,7 @@
 """Writes the seed corpora of tests/fuzz/corpus/<harness>/ (run once; the files are committed):
 valid inputs of every kind each harness takes, so that the fuzzers start from real structure.
+Inputs named regression_* are the crashes the fuzzers found (copied from out/fuzz/crashes, or
+written here), kept so that every run replays them.
 
     PYTHONPATH=python python tests/fuzz/make_corpus.py
 """
@@ -7,7 +9,6 @@ valid inputs of every kind each harness takes, so that the fuzzers start from re
 from __future__ import annotations
 
 import math
-import shutil
 import struct
 import sys
 import tempfile
@@ -143,18 +144,21 @@ def message_bytes() -> None:
             samples[bags.JOINT_STATE] = JointState(header=header, name=["a", "b"], position=np.array([0.1, 0.2]),
                                                    velocity=np.zeros(0), effort=np.zeros(0))
             bag.write_camera_info("/info", 1.5, 6, 4, 5.0, 5.0, 2.5, 1.5, "cam")
-        order = (bags.IMAGE, bags.CAMERA_INFO, bags.LASER_SCAN, bags.POINT_CLOUD, bags.JOINT_STATE)
+            T = np.eye(4)
+            T[:3, 3] = (0.5, -0.2, 0.0)
+            bag.write_odometry("/odom", 1.5, T)
+        order = (bags.IMAGE, bags.CAMERA_INFO, bags.LASER_SCAN, bags.POINT_CLOUD, bags.JOINT_STATE, bags.ODOMETRY)
         for name, msg in samples.items():
             msgtype = bags.IMAGE if name.startswith("regression_image") else name
             write("messages", name.rsplit("/", 1)[-1],
                   bytes([order.index(msgtype)]) + bytes(store.serialize_cdr(msg, msgtype)))
         with bags.open_bag(path) as reader:
-            raw = next(iter(reader._any.messages()))[2]
-        write("messages", "CameraInfo", bytes([order.index(bags.CAMERA_INFO)]) + bytes(raw))
+            raw = {connection.msgtype: bytes(data) for connection, _, data in reader._any.messages()}
+        for msgtype in (bags.CAMERA_INFO, bags.ODOMETRY):
+            write("messages", msgtype.rsplit("/", 1)[-1], bytes([order.index(msgtype)]) + raw[msgtype])
 
 
-def main() -> None:
-    shutil.rmtree(HERE / "corpus", ignore_errors=True)
+def main() -> None:  # (re)writes the seeds; the regression inputs copied from fuzz crashes stay
     conversions()
     meshes()
     urdfs()

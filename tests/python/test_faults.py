@@ -649,3 +649,54 @@ def test_bag_that_ends_inside_a_message_keeps_the_frames_before_it(tmp_path, set
         assert records[-1]["stamp"] == reference.records[len(records) - 1]["stamp"]
         if result.returncode == 0:
             assert_frame_on_disk(out, len(records) - 1, records[-1], reference, len(records) - 1)
+
+
+# ---------------------------------------------------------------------------------------------
+# Joint states that stop (SPEC §3.1 robot.joint_state_timeout, default 0.1 s)
+
+JOINT_TIMEOUT = 0.1
+
+
+@pytest.mark.parametrize("stop", ["all", "some"])
+def far_camera(bag, k, t):
+    bag.write_depth_image(CAMERA, t, np.full((HEIGHT, WIDTH), 6.0, np.float32), "cam")
+
+
+def far_laser(bag, k, t):
+    bag.write(LASER, bags.LASER_SCAN, t, laser_message(bag, t, np.full(BEAMS, 7.5)))
+
+
+def far_lidar(bag, k, t):
+    bag.write_point_cloud(LIDAR, t, lidar_points(9.0), "lidar")
+
+
+@pytest.mark.parametrize("stop", ["all", "some"])
+def test_joint_states_that_stop_set_the_speed_factor_to_0(tmp_path, setup_file, stop):
+    """Joint states stop after frame 2 while the sensors go on (``some``: only joints 1-3 go on,
+    4-7 stop — a joint left out ages as if its messages stopped): from the frame where the oldest
+    joint's newest value is older than the timeout, joint_state_age says so and the speed factor
+    is 0; when they resume (frame 7) the robot may move again. Everything is far (camera 6 m, scans 7.5 m, lidar 9 m): without
+    the fault the speed factor is 1 throughout."""
+    far = dict(camera=far_camera, laser=far_laser, lidar=far_lidar)
+    clean = run_frames(tmp_path, setup_file, "far", 10, **far)
+
+    def joints(bag, k, t):
+        if k <= 2 or k >= 7:
+            normal_joints(bag, k, t)
+        elif stop == "some":
+            bag.write_joint_state(JOINT_TOPIC, t, JOINTS[:3], (POSE + 0.02 * 2)[:3])
+
+    faulty = run_frames(tmp_path, setup_file, f"joints_stop_{stop}", 10, joints=joints, **far)
+    assert faulty.warnings == []
+    for k in range(10):
+        age = stamp_of(k) - stamp_of(2) if 3 <= k <= 6 else 0.0
+        record = faulty.records[k]
+        assert record["joint_state_age"] == pytest.approx(age, abs=1e-6)
+        if age > JOINT_TIMEOUT + 1e-9:
+            assert record["speed_factor"] == 0.0, k
+        if k <= 2:
+            assert record["speed_factor"] == clean.records[k]["speed_factor"]
+            assert_same_frame(faulty, k, clean, k)
+        if k >= 7:  # resumed: moving again (C(t) may be another kept sweep than the clean run's: both
+            assert record["speed_factor"] > 0  # contain the exact one, neither need contain the other)
+    assert all(clean.records[k]["speed_factor"] > 0 for k in range(10))  # the stop is the fault's doing

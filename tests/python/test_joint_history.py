@@ -46,3 +46,12 @@ def test_refuses_a_message_with_a_non_finite_position_whole():
     history.add(2.0, ["a", "gripper"], np.array([0.7, np.nan]))  # a joint the robot does not have
     np.testing.assert_allclose(history.at(2.0), [0.7, 1.0])
     assert len(history) == 2
+
+
+def test_known_stamp_is_the_oldest_joints_newest_value():
+    history = JointHistory(["a", "b"])
+    history.add(1.0, ["a", "b"], np.array([0.0, 0.0]))
+    history.add(2.0, ["a"], np.array([1.0]))
+    assert history.latest_stamp() == 2.0 and history.known_stamp() == 1.0
+    history.add(3.0, ["b", "a"], np.array([1.0, 2.0]))
+    assert history.known_stamp() == 3.0

@@ -85,5 +85,14 @@ sensors:
 floor: {z: 0.0, margin: 0.05}
 fusion:
   free_space: strict
+separation:                  # ISO/TS 15066 / ISO 13855 defaults
+  human_speed: 1.6           # m/s; also the data-age margin: anything may have moved 1.6 m/s × a_i
+  reaction_time: 0.1         # s
+  stopping_time: 0.3         # s
+  unseen: ignore             # the paper's rule: only O(t) drives the speed factor
 topics:
   joint_states: /joint_states
+  # The platform's odometry places each aged sensor frame in the current B (SPEC §1.10). Without
+  # it, the platform's possible motion (1.41 m/s + 1.5 rad/s × 3.5 m) × data age is added to the
+  # margin: about 0.5 m for a 67 ms old Kinect frame, which stops the robot most of the time.
+  odometry: /odom
