@@ -205,9 +205,10 @@ def test_reaching_the_cap_mid_run_stops_with_one_line_and_keeps_the_frames_befor
     """Under the cap an allocation beyond it really fails (here one in the run's per-frame hook at
     frame 2): the run ends with CloserangeError "memory cap ... reached", frames 0 and 1 written
     whole, summary.json recording it; afterwards the limit is lifted again."""
+    from closerange.memory import address_space_in_use
     from closerange.run import run
 
-    cap = parse_size(CAP)
+    cap = (address_space_in_use() >> 20 << 20) + (1 << 30)  # this process (pytest's, grown by other tests) + 1 GB
     before = resource.getrlimit(resource.RLIMIT_AS)
 
     def on_frame(number, result):
@@ -215,7 +216,7 @@ def test_reaching_the_cap_mid_run_stops_with_one_line_and_keeps_the_frames_befor
             bytearray(cap)  # more than the whole cap: must fail under it
 
     bag = write_bag(bag_path(tmp_path, "mcap"), 4)
-    with pytest.raises(CloserangeError, match=r"memory cap --max-memory 1500 MB reached.*after 2 frames") as err:
+    with pytest.raises(CloserangeError, match=rf"memory cap --max-memory {cap >> 20} MB reached.*after 2 frames") as err:
         run(setup_file, bag, tmp_path / "out", progress=False, warn=lambda m: None, threads=1, on_frame=on_frame,
             max_memory=cap)
     assert "\n" not in str(err.value)

@@ -569,8 +569,9 @@ def test_close_range_agrees_with_lattice(example_dir: Path) -> None:
 
     rng = np.random.default_rng(7)
     cases = [(0.1, [-3276.8, 0.0, 0.0], [3276.8, 1.0, 1.0]), (0.1, [-3276.81, 0.0, 0.0], [1.0, 1.0, 1.0]),
-             (0.1, [0.0, 0.0, 0.0], [1.0, 1.0, 3276.81]), (0.01, [-327.68, -1.0, 0.0], [327.67, 1.0, 0.3]),
-             (0.05, [0.0, 0.0, 0.0], [0.05, 0.1, 0.15])]
+             (0.1, [0.0, 0.0, 0.0], [1.0, 1.0, 3276.81]), (0.01, [-327.68, -0.01, 0.0], [327.67, 0.01, 0.01]),
+             (0.05, [0.0, 0.0, 0.0], [0.05, 0.1, 0.15]),
+             (0.01, [-327.68, -1.0, 0.0], [327.67, 1.0, 0.3])]  # in the key range, 393 M cells: too many
     for _ in range(200):
         r = float(rng.choice([0.01, 0.02, 0.05, 0.1, 0.25]))
         lo = rng.uniform(-3.0, 3.0, 3).round(int(rng.integers(1, 4)))
@@ -584,11 +585,12 @@ def test_close_range_agrees_with_lattice(example_dir: Path) -> None:
         m["close_range"].update(resolution=r, bounds={"min": lo, "max": hi})
         try:
             lattice = Lattice(r, lo, hi)
-        except ValueError:
-            with pytest.raises(CloserangeError, match="outside OctoMap's key range"):
+        except ValueError as err:
+            rule = "outside OctoMap's key range" if "key range" in str(err) else "cells of .* a box may have"
+            with pytest.raises(CloserangeError, match=rule):
                 parse_setup(m, example_dir)
             rejected += 1
             continue
         c = parse_setup(m, example_dir).close_range
         assert c.min_cell == tuple(lattice.min_cell) and c.dims == tuple(lattice.dims), (r, lo, hi)
-    assert rejected == 2
+    assert rejected == 3
