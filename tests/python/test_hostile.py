@@ -15,7 +15,7 @@ import pytest
 from bagtools import bag_path, raw_point_cloud
 from closerange import _core, bags
 from closerange.errors import CloserangeError
-from closerange.memory import address_space_in_use, estimate, parse_size
+from closerange.memory import estimate, parse_size
 from closerange.setup import default_setup_path, load_setup
 from test_faults import CAMERA, LIDAR, normal_camera, normal_lidar, write_bag, write_setup
 from test_run import assert_one_line_error, closerange_run, read_results, warnings_of
@@ -205,11 +205,10 @@ def test_reaching_the_cap_mid_run_stops_with_one_line_and_keeps_the_frames_befor
     """Under the cap an allocation beyond it really fails (here one in the run's per-frame hook at
     frame 2): the run ends with CloserangeError "memory cap ... reached", frames 0 and 1 written
     whole, summary.json recording it; afterwards the limit is lifted again."""
+    from closerange.memory import address_space_in_use
     from closerange.run import run
 
-    # 1500 MB above what this process holds already (other tests in it — a Dask cluster, Rerun —
-    # may have mapped gigabytes of address space), in whole MB as the message prints it
-    cap = (address_space_in_use() + parse_size(CAP)) >> 20 << 20
+    cap = (address_space_in_use() >> 20 << 20) + (1 << 30)  # this process (pytest's, grown by other tests) + 1 GB
     before = resource.getrlimit(resource.RLIMIT_AS)
 
     def on_frame(number, result):
