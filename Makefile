@@ -81,8 +81,8 @@ wheel: $(VENV_STAMP)
 
 # Sanitizer builds, each in its own folder (gcc's ASan, UBSan and TSan; asserts on, -O2 -g1).
 # `make test-asan`: the C++ tests and the Python tests against an ASan+UBSan build;
-# `make test-asan-cpp` the C++ tests only (CI); `make test-tsan`: the pipeline's tests, which
-# run sensors on two threads, under ThreadSanitizer.
+# `make test-asan-cpp` the C++ tests only (CI); `make test-tsan`: the pipeline tests that
+# run sensors on two threads (threads: 2), under ThreadSanitizer.
 ASAN_BUILD ?= $(CURDIR)/build-asan
 TSAN_BUILD ?= $(CURDIR)/build-tsan
 SANITIZER_CMAKE := -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1" \
@@ -120,7 +120,7 @@ test-asan: test-asan-cpp test-asan-python
 
 test-tsan: $(TSAN_BUILD)/CMakeCache.txt
 	cmake --build $(TSAN_BUILD) -j$(JOBS) --target closerange_pipeline_tests
-	$(SANITIZER_ENV) $(TSAN_BUILD)/closerange_pipeline_tests
+	$(SANITIZER_ENV) $(TSAN_BUILD)/closerange_pipeline_tests --gtest_filter='Pipeline.Parallel*:PipelineThreads.*'
 
 # `make format` rewrites the tree in the house style (ruff format and ruff's safe fixes for Python,
 # clang-format for C++); `make lint` checks the same without writing, runs mypy --strict on the
