@@ -274,16 +274,16 @@ class Monitor:
         # per sensor: how many frames (or calibrations) it was given, and its current model
         self._generation = [0] * len(setup.sensors)
         self._models = [sensor_model(s) for s in setup.sensors]
-        self._sets_cache: dict[int, tuple[tuple, dict | None]] = {}
+        self._sets_cache: dict[int, tuple[tuple[int, bytes | None], dict[str, npt.NDArray[np.bool_]] | None]] = {}
 
-    def _sensor_sets(self, result: FrameResult, index: int) -> dict[str, np.ndarray] | None:
+    def _sensor_sets(self, result: FrameResult, index: int) -> dict[str, npt.NDArray[np.bool_]] | None:
         rays = result.sensor_rays(index)
         # the frame, and where odometry placed it in this frame's B (it moves with the platform)
         key = (result._generations[index], None if rays is None else rays[2].tobytes())
         cached = self._sets_cache.get(index)
         if cached is not None and cached[0] == key:
             return cached[1]
-        sets = None
+        sets: dict[str, npt.NDArray[np.bool_]] | None = None
         if rays is not None:
             range_image, labels, T_base_sensor = rays
             s = self.setup.sensors[index]
@@ -292,10 +292,10 @@ class Monitor:
                                       _core.InvalidPolicy[s.invalid], (n.s0, n.s1, n.s2, n.k),
                                       _core.FreeSpace[self.setup.fusion.free_space], _core.Method[self.method])
             sets = {}
-            for key in ("P", "O", "R", "U", "F", "V"):
-                mask = np.asarray(getattr(computed, key), bool)
+            for name in ("P", "O", "R", "U", "F", "V"):
+                mask = np.asarray(getattr(computed, name), dtype=np.bool_)
                 mask.flags.writeable = False
-                sets[key] = mask
+                sets[name] = mask
         self._sets_cache[index] = (key, sets)
         return sets
 
@@ -427,7 +427,9 @@ class Monitor:
         self._pending.clear()
         q = self._history.at(stamp)
         # the oldest joint's newest value counts: a joint left out of the messages ages (SPEC §3.1 timeout)
-        joint_state_age = max(0.0, stamp - self._history.known_stamp())
+        known = self._history.known_stamp()
+        assert known is not None  # at() refuses a stamp before the first joint state
+        joint_state_age = max(0.0, stamp - known)
         transforms: list[np.ndarray] = []
         margins: list[float] = []
         if self.odometry is not None:
@@ -449,6 +451,8 @@ class Monitor:
 
 
     def _check_odometry_gap(self, stamp: float) -> None:
+        if self.odometry is None:
+            return
         latest = self.odometry.latest_stamp()
         gap = math.inf if latest is None else stamp - latest
         if gap > self.setup.robot.joint_state_timeout and not self._odometry_missing:

@@ -22,8 +22,12 @@ from __future__ import annotations
 
 import bisect
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from closerange.setup import PlatformSetup
 
 JUMP_FACTOR = 1.5  #: a step above this times the platform's maximum motion (plus the slack) is a jump
 JUMP_SLACK_M = 0.05  #: [m] noise allowed on a step's translation
@@ -45,25 +49,27 @@ def _slerp_matrix(R0: np.ndarray, R1: np.ndarray, w: float) -> np.ndarray:
     delta = R0.T @ R1
     angle = _rotation_angle(delta)
     if angle < 1e-12:
-        return R0.copy()
+        return np.array(R0, dtype=np.float64)
     # axis from the skew part (angle < π; at π any axis of the symmetric part, via the quaternion)
     q = _quaternion(delta)
     axis = q[:3] / max(np.linalg.norm(q[:3]), 1e-300)
     theta = w * angle
     K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    return R0 @ (np.eye(3) + math.sin(theta) * K + (1 - math.cos(theta)) * K @ K)
+    return np.asarray(R0 @ (np.eye(3) + math.sin(theta) * K + (1 - math.cos(theta)) * K @ K), dtype=np.float64)
 
 
 class OdometryHistory:
     """Time-ordered poses T_odom←B of the platform (a `PlatformSetup` bounds its motion; None: a
     base whose motion nothing bounds)."""
 
-    def __init__(self, platform, box_radius_xy: float, *, max_gap: float = 0.1, keep: float = 5.0) -> None:
+    def __init__(self, platform: PlatformSetup | None, box_radius_xy: float, *, max_gap: float = 0.1, keep: float = 5.0) -> None:
         # Without a platform (None) nothing bounds the base's motion: unbounded velocities, so a
         # stamp that no two messages bracket gets an infinite margin and no step is a jump.
-        unbounded = platform is None
-        self.v_xy = math.inf if unbounded else math.hypot(platform.max_velocity_x, platform.max_velocity_y)  #: [m/s]
-        self.yaw_rate = math.inf if unbounded else platform.max_velocity_yaw  #: [rad/s]
+        self.v_xy = math.inf  #: [m/s]
+        self.yaw_rate = math.inf  #: [rad/s]
+        if platform is not None:
+            self.v_xy = math.hypot(platform.max_velocity_x, platform.max_velocity_y)
+            self.yaw_rate = platform.max_velocity_yaw
         self.rho = box_radius_xy  #: [m] the box's farthest point from B's z axis
         self.max_gap = max_gap  #: [s] messages farther apart than this are not interpolated between
         self.keep = keep
