@@ -11,6 +11,9 @@ a timer at the control rate:
     node.create_subscription(LaserScan, topic, lambda m: live.on_scan(name, stamp(m.header),
         LaserScanMsg(m.angle_min, m.angle_max, m.angle_increment, m.range_min, m.range_max,
                      np.asarray(m.ranges, np.float32), m.header.frame_id)), 10)
+    node.create_subscription(Odometry, "/odom", lambda m: live.on_odometry(stamp(m.header),
+        OdometryMsg(pose_matrix(m.pose.pose), (p.x, p.y, p.z), (q.x, q.y, q.z, q.w),
+                    m.header.frame_id, m.child_frame_id)), 10)   # p, q: m.pose.pose's position, orientation
     node.create_timer(0.05, lambda: publish(live.on_timer(node_clock_now())))
 
 with `stamp(h) = h.stamp.sec + 1e-9 * h.stamp.nanosec`. One Monitor is used from one thread
@@ -19,7 +22,8 @@ update inside the C++ pipeline.
 
 Run without ROS, this script plays synthetic data through the same callbacks: the built-in robot
 standing still, its two depth cameras and two laser scanners seeing a wall that walks towards the
-robot at 1 m/s; every timer tick prints the distance and the speed factor:
+robot at 1 m/s, the platform's odometry saying it stands still; every timer tick prints the
+distance and the speed factor:
 
     python examples/python/live_monitor.py [--duration S]
 """
@@ -32,7 +36,7 @@ import sys
 import numpy as np
 
 import closerange
-from closerange.bags import DepthImage, LaserScanMsg
+from closerange.bags import DepthImage, LaserScanMsg, OdometryMsg
 from closerange.monitor import sensor_model
 from closerange.setup import DepthCameraSetup, LaserScannerSetup, Setup
 
@@ -52,6 +56,11 @@ class LiveMonitor:
 
     def on_scan(self, sensor: str, stamp: float, scan: LaserScanMsg) -> None:
         self._take(lambda: self.monitor.add_sensor_data(sensor, stamp, scan))
+
+    def on_odometry(self, stamp: float, odometry: OdometryMsg) -> None:
+        """The platform's pose in the odometry frame (setup `topics.odometry`): older sensor frames
+        are placed where the platform is now (SPEC §1.10)."""
+        self._take(lambda: self.monitor.add_odometry(stamp, odometry))
 
     def on_timer(self, now: float) -> dict[str, object] | None:
         """One fused frame at `now`: the results.jsonl record (distance, speed factor, ...), or
@@ -99,6 +108,9 @@ def play(setup: Setup, duration: float, rate: float = 20.0) -> list[dict[str, ob
         t = k / rate
         wall_x = 3.0 - 1.0 * t  # the wall walks towards the robot at 1 m/s
         live.on_joint_state(t, joints, np.zeros(len(joints)))
+        if setup.topics.odometry is not None:  # standing still at the odometry frame's origin
+            live.on_odometry(t, OdometryMsg(np.eye(4), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), "odom",
+                                            setup.robot.base_frame))
         for sensor in setup.sensors:
             ranges = wall_ranges(sensor, wall_x)
             if isinstance(sensor, DepthCameraSetup):

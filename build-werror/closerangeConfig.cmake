@@ -1,0 +1,42 @@
+# find_package(closerange) → the imported target closerange::core (static library, C++20), and
+# closerange_DATA_DIR: the built-in robot (robots/omni_lwr.urdf) and default setup.
+
+####### Expanded from @PACKAGE_INIT@ by configure_package_config_file() #######
+####### Any changes to this file will be overwritten by the next CMake run ####
+####### The input file was closerangeConfig.cmake.in                            ########
+
+get_filename_component(PACKAGE_PREFIX_DIR "${CMAKE_CURRENT_LIST_DIR}/../../../" ABSOLUTE)
+
+macro(set_and_check _var _file)
+  set(${_var} "${_file}")
+  if(NOT EXISTS "${_file}")
+    message(FATAL_ERROR "File or directory ${_file} referenced by variable ${_var} does not exist !")
+  endif()
+endmacro()
+
+macro(check_required_components _NAME)
+  foreach(comp ${${_NAME}_FIND_COMPONENTS})
+    if(NOT ${_NAME}_${comp}_FOUND)
+      if(${_NAME}_FIND_REQUIRED_${comp})
+        set(${_NAME}_FOUND FALSE)
+      endif()
+    endif()
+  endforeach()
+endmacro()
+
+####################################################################################
+
+# Before find_dependency: the dependencies' own configs redefine PACKAGE_PREFIX_DIR.
+set_and_check(closerange_DATA_DIR "${PACKAGE_PREFIX_DIR}/share/closerange")
+
+include(CMakeFindDependencyMacro)
+# Public: Eigen and OctoMap types appear in the headers.
+find_dependency(Eigen3 3.3 NO_MODULE)
+find_dependency(octomap)
+# Linked into the static library's users: URDF parsing, mesh loading, threads.
+find_dependency(urdfdom)
+find_dependency(assimp)
+find_dependency(Threads)
+
+include("${CMAKE_CURRENT_LIST_DIR}/closerangeTargets.cmake")
+check_required_components(closerange)
