@@ -292,15 +292,16 @@ class _RobotDistance:
         self._tree_points: np.ndarray | None = None  # the moving samples the distances in _d were searched at
         self._d = np.full(size, np.nan)
         self._shift = 0.0
+        self._centres: np.ndarray | None = None
 
     def centres(self, flat: np.ndarray) -> np.ndarray:
         """(N, 3) centres [m] in B of flat (nz, ny, nx) indices."""
-        nx, ny = int(self.dims[0]), int(self.dims[1])
-        x = flat % nx
-        y = (flat // nx) % ny
-        z = flat // (nx * ny)
-        cells = np.stack([x, y, z], axis=1) + self.min_cell
-        return (cells + 0.5) * self.resolution
+        if self._centres is None:  # every cell's, once: the lattice is fixed for the run
+            nx, ny = int(self.dims[0]), int(self.dims[1])
+            every = np.arange(int(np.prod(self.dims)), dtype=np.int64)
+            cells = np.stack([every % nx, (every // nx) % ny, every // (nx * ny)], axis=1) + self.min_cell
+            self._centres = (cells + 0.5) * self.resolution
+        return self._centres[flat]
 
     def _points(self, poses: Sequence[np.ndarray], links: Sequence[int]) -> np.ndarray:
         parts = [self._link_points[i] @ poses[i][:3, :3].T + poses[i][:3, 3] for i in links]
@@ -374,7 +375,11 @@ class _RobotDistance:
             if len(todo):
                 self._ref_d[todo] = self._query(self._ref_tree, self.centres(todo))
             moving_d = self._ref_d[missing].copy()
-            near = moving_d - self._shift < self.NEAR
+            # the moving samples' exact distance is ≥ ref/(1 + FAR_EPS) − shift (each moved ≤ shift since the
+            # reference, and ref is exact or ≤ (1 + FAR_EPS)·exact): where that bound is ≥ the static links'
+            # distance the minimum is the static one whatever the exact value, so it is not searched
+            near = (moving_d - self._shift < self.NEAR) & \
+                (moving_d / (1 + self.FAR_EPS) - self._shift < self._static_d[missing])
             if near.any():
                 moving_d[near] = self._query(self._tree, self.centres(missing[near]), exact=True)
             self._d[missing] = np.minimum(self._static_d[missing], moving_d)
@@ -425,6 +430,8 @@ class _BlindSpots:
 class _Accumulator:
     """Counts one set's classes frame by frame (the `on_frame` of run.replay)."""
 
+    RESTRICT_MARGIN = 2  #: [cells] a sensor frame is classified within C(t) dilated by this many cells
+
     def __init__(self, monitor: Any, scene: int, detail: bool) -> None:
         self.monitor = monitor
         self.names = [s.name for s in monitor.setup.sensors]
@@ -443,16 +450,36 @@ class _Accumulator:
         self._full: dict[int, tuple] = {}
         self.timings: list[float] = []
 
-    def _sensor_masks(self, result: Any, i: int) -> tuple[np.ndarray, np.ndarray] | None:
-        generation = result._generations[i]
+    def _sensor_masks(self, result: Any, i: int, reachable: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """Sensor i's P ∪ O ∪ F and R as flat masks, valid on the cells of `reachable` (C(t)).
+
+        The sets of the sensor's frame as FrameResult.sensor_sets computes them (the same _core.classify
+        call), restricted to C(t) dilated by RESTRICT_MARGIN cells: a restricted classification is bit for bit
+        the whole box's on its cells (classify::Config::restrict_to), and the next fused frames' C(t) mostly
+        lie within the margin, so one classification serves them; one that leaves it classifies again."""
+        from closerange import _core
+
+        rays = result.sensor_rays(i)
+        if rays is None:
+            return None
+        key = (result._generations[i], rays[2].tobytes())
         cached = self._full.get(i)
-        if cached is not None and cached[0] == generation:
-            return cached[1]
-        sets = result.sensor_sets(i)
-        masks = None
-        if sets is not None:
-            masks = ((sets["P"] | sets["O"] | sets["F"]).ravel(), sets["R"].ravel())
-        self._full[i] = (generation, masks)
+        if cached is not None and cached[0] == key and not (reachable & ~cached[1]).any():
+            return cached[2]
+        from scipy import ndimage
+
+        nx, ny, nz = (int(v) for v in self.distance.dims)
+        region = ndimage.binary_dilation(reachable.reshape(nz, ny, nx), iterations=self.RESTRICT_MARGIN).ravel()
+        range_image, labels, T_base_sensor = rays
+        monitor = self.monitor
+        sensor = monitor.setup.sensors[i]
+        n = sensor.noise
+        sets = _core.classify(monitor.lattice, result._models[i], T_base_sensor, range_image, labels, sensor.invalid,
+                              (n.s0, n.s1, n.s2, n.k), monitor.setup.fusion.free_space, monitor.method,
+                              restrict_to=region)
+        seen = np.asarray(sets.P, bool) | np.asarray(sets.O, bool) | np.asarray(sets.F, bool)
+        masks = (seen.ravel(), np.asarray(sets.R, bool).ravel())
+        self._full[i] = (key, region, masks)
         return masks
 
     def __call__(self, frame: int, result: Any) -> None:
@@ -465,7 +492,7 @@ class _Accumulator:
         robot = np.zeros(n, bool)
         observed_by: list[np.ndarray | None] = []
         for i, name in enumerate(self.names):
-            masks = None if name in stale else self._sensor_masks(result, i)
+            masks = None if name in stale else self._sensor_masks(result, i, reachable)
             if masks is None:
                 observed_by.append(None)
                 continue
@@ -509,16 +536,20 @@ class _Accumulator:
         from scipy import ndimage
 
         nx, ny, nz = (int(v) for v in self.distance.dims)
-        grid = np.zeros(self.size, bool)
-        grid[unknown_flat] = True
-        labels, count = ndimage.label(grid.reshape(nz, ny, nx))
+        # labelled within the cells' bounding box: the same components, numbered in the same (raster) order
+        x, y, z = unknown_flat % nx, (unknown_flat // nx) % ny, unknown_flat // (nx * ny)
+        lo = (int(z.min()), int(y.min()), int(x.min()))
+        shape = (int(z.max()) - lo[0] + 1, int(y.max()) - lo[1] + 1, int(x.max()) - lo[2] + 1)
+        local = ((z - lo[0]) * shape[1] + (y - lo[1])) * shape[2] + (x - lo[2])
+        grid = np.zeros(shape[0] * shape[1] * shape[2], bool)
+        grid[local] = True
+        labels, count = ndimage.label(grid.reshape(shape))
         if count == 0:
             return
-        labels = labels.ravel()
-        sizes = np.bincount(labels[unknown_flat], minlength=count + 1)
+        members = labels.ravel()[local]
+        sizes = np.bincount(members, minlength=count + 1)
         sizes[0] = 0
         order = np.argsort(-sizes[1:], kind="stable")[:BLIND_SPOTS_PER_FRAME] + 1
-        members = labels[unknown_flat]
         for label in order:
             voxels = int(sizes[label])
             if voxels == 0:
