@@ -454,9 +454,10 @@ class _Accumulator:
         """Sensor i's P ∪ O ∪ F and R as flat masks, valid on the cells of `reachable` (C(t)).
 
         The sets of the sensor's frame as FrameResult.sensor_sets computes them (the same _core.classify
-        call), restricted to C(t) dilated by RESTRICT_MARGIN cells: a restricted classification is bit for bit
-        the whole box's on its cells (classify::Config::restrict_to), and the next fused frames' C(t) mostly
-        lie within the margin, so one classification serves them; one that leaves it classifies again."""
+        call), restricted to C(t) — dilated by RESTRICT_MARGIN cells when the sensor stood still in B since its last
+        classification: a restricted classification is bit for bit the whole box's on its cells
+        (classify::Config::restrict_to), and the next fused frames' C(t) mostly lie within the margin, so one
+        classification serves them; a frame, a placement or a C(t) beyond the region classifies again."""
         from closerange import _core
 
         rays = result.sensor_rays(i)
@@ -469,7 +470,10 @@ class _Accumulator:
         from scipy import ndimage
 
         nx, ny, nz = (int(v) for v in self.distance.dims)
-        region = ndimage.binary_dilation(reachable.reshape(nz, ny, nx), iterations=self.RESTRICT_MARGIN).ravel()
+        if cached is not None and cached[0][1] == key[1]:  # the sensor stands still in B: the margin pays
+            region = ndimage.binary_dilation(reachable.reshape(nz, ny, nx), iterations=self.RESTRICT_MARGIN).ravel()
+        else:  # it moves with the platform: its next fused frame needs a classification anyway
+            region = reachable
         range_image, labels, T_base_sensor = rays
         monitor = self.monitor
         sensor = monitor.setup.sensors[i]

@@ -401,3 +401,90 @@ def test_surface_points_cover_every_triangle_within_spacing():
     a, b, c = vertices[tri[:, 0]], vertices[tri[:, 1]], vertices[tri[:, 2]]
     samples = a + u[:, None] * (b - a) + v[:, None] * (c - a)
     assert tree.query(samples)[0].max() <= spacing / math.sqrt(3) + 1e-12
+
+
+DRIVING = """\
+duration: 0.25
+seed: 5
+people:
+  - name: visitor
+    waypoints: [[0.0, 1.3, 0.9, 3.14], [0.25, 1.1, 0.8, 3.0]]
+robot:
+  joints:
+    sinusoids: {lwr_joint_1: {amplitude: 0.2, period: 1.0}, lwr_joint_2: {amplitude: 0.2, period: 0.8}}
+  platform: [[0.0, 0.0, 0.0, 0.0], [0.25, 0.12, 0.03, 0.15]]
+"""
+
+
+def test_fast_paths_equal_the_whole_box_reference_with_the_platform_driving(tmp_path):
+    """The accumulator's restricted classification (and its cache over fused frames), its bounding-box
+    blind-spot labelling and its cached robot distances against the whole-box sets of
+    FrameResult.sensor_sets, a whole-box labelling and a brute-force nearest surface sample, frame by frame,
+    on a bag whose platform drives (sensor frames are placed anew in B every fused frame)."""
+    from scipy import ndimage
+    from scipy.spatial import cKDTree
+
+    from closerange import run as run_io
+    from closerange.sim import simulate
+
+    sensors = [camera("front", (0.65, 0.0, 0.5), FORWARD, invalid="unknown", rate=15.0),
+               laser("scan", (0.62, 0.3, 0.2), 0.7, rate=12.5)]
+    setup = load_setup(write_setup(tmp_path, sensors))
+    simulate(write_scene(tmp_path, DRIVING), tmp_path / "bag", progress=False, setup=setup)
+    monitor = Monitor(setup, keep_sensor_sets=True)
+    acc = cv._Accumulator(monitor, 0, False)
+    dist = acc.distance
+    checked = {"frames": 0, "observed": 0, "spots": 0}
+    labelled = []
+    original = acc._blind_spots
+
+    def blind_spots(frame, result, unknown_flat, tracker, detail):
+        labelled.append(unknown_flat.copy())
+        return original(frame, result, unknown_flat, tracker, detail)
+
+    acc._blind_spots = blind_spots
+
+    def on_frame(frame, result):
+        acc(frame, result)
+        reachable = result.reachable_mask().ravel()
+        flat = np.flatnonzero(reachable)
+        count = np.zeros(len(flat), int)
+        for i in range(len(sensors)):
+            sets = result.sensor_sets(i)
+            if sets is None:
+                continue
+            fast = acc._sensor_masks(result, i, reachable)
+            assert np.array_equal(fast[0][flat], (sets["P"] | sets["O"] | sets["F"]).ravel()[flat])
+            assert np.array_equal(fast[1][flat], sets["R"].ravel()[flat])
+            count += fast[0][flat]
+        assert acc.per_frame["observed"][-1] == int((count >= 1).sum()) \
+            == result.raw.obstacle_voxels + result.raw.free_voxels
+        checked["observed"] += int((count >= 1).sum())
+        # distances: within the documented bounds of the nearest of all surface samples at this pose
+        poses = [np.asarray(T) for T in result.raw.T_base_link]
+        samples = np.concatenate([p @ T[:3, :3].T + T[:3, 3] for p, T in zip(dist._link_points, poses) if len(p)])
+        brute = cKDTree(samples).query(dist.centres(flat))[0]
+        d = dist.distances(result, flat)
+        near = brute < dist.NEAR
+        assert np.all(np.abs(d[near] - brute[near]) <= dist.NEAR_TOLERANCE + 1e-9)
+        far_bound = dist.FAR_TOLERANCE + dist.NEAR_TOLERANCE + dist.FAR_EPS * brute[~near] + 1e-9
+        assert np.all(np.abs(d[~near] - brute[~near]) <= far_bound)
+        checked["frames"] += 1
+
+    run_io.replay(setup, tmp_path / "bag", monitor, on_frame, progress=False, warn=lambda w: None)
+    assert checked["frames"] > 20 and checked["observed"] > 0
+    # the blind spots' bounding-box labelling gives the whole box's components, in the same order
+    nx, ny, nz = (int(v) for v in dist.dims)
+    for unknown_flat in labelled[:40]:
+        grid = np.zeros(nx * ny * nz, bool)
+        grid[unknown_flat] = True
+        labels, count = ndimage.label(grid.reshape(nz, ny, nx))
+        whole = labels.ravel()[unknown_flat]
+        x, y, z = unknown_flat % nx, (unknown_flat // nx) % ny, unknown_flat // (nx * ny)
+        box = np.zeros((z.max() - z.min() + 1, y.max() - y.min() + 1, x.max() - x.min() + 1), bool)
+        box[z - z.min(), y - y.min(), x - x.min()] = True
+        local, local_count = ndimage.label(box)
+        assert local_count == count
+        assert np.array_equal(local[z - z.min(), y - y.min(), x - x.min()], whole)
+        checked["spots"] += 1
+    assert checked["spots"] > 0
