@@ -34,13 +34,15 @@ def laser(name, xyz, yaw, rate=20.0):
             "topic": f"/{name}/scan", "invalid": "free", "noise": {"sigma": [0.0, 0.0, 0.0], "k": 0.0}, "rate": rate}
 
 
-def write_setup(tmp_path, sensors, name="setup.yaml", bounds=((-1.6, -1.6, 0.0), (1.6, 1.6, 2.2))):
+def write_setup(tmp_path, sensors, name="setup.yaml", bounds=((-1.6, -1.6, 0.0), (1.6, 1.6, 2.2)), odometry=None):
     text = {
         "robot": {"urdf": str(DATA / "robots" / "omni_lwr.urdf"), "base_frame": "base_link",
                   "platform": {"max_velocity": {"x": 1.0, "y": 1.0, "yaw": 1.5}}},
         "close_range": {"resolution": 0.1, "bounds": {"min": list(bounds[0]), "max": list(bounds[1])}},
         "sensors": sensors,
     }
+    if odometry:
+        text["topics"] = {"odometry": odometry}
     path = tmp_path / name
     path.write_text(json.dumps(text))  # JSON is YAML
     return path
@@ -429,7 +431,7 @@ def test_fast_paths_equal_the_whole_box_reference_with_the_platform_driving(tmp_
 
     sensors = [camera("front", (0.65, 0.0, 0.5), FORWARD, invalid="unknown", rate=15.0),
                laser("scan", (0.62, 0.3, 0.2), 0.7, rate=12.5)]
-    setup = load_setup(write_setup(tmp_path, sensors))
+    setup = load_setup(write_setup(tmp_path, sensors, odometry="/odom"))
     simulate(write_scene(tmp_path, DRIVING), tmp_path / "bag", progress=False, setup=setup)
     monitor = Monitor(setup, keep_sensor_sets=True)
     acc = cv._Accumulator(monitor, 0, False)
@@ -471,8 +473,18 @@ def test_fast_paths_equal_the_whole_box_reference_with_the_platform_driving(tmp_
         assert np.all(np.abs(d[~near] - brute[~near]) <= far_bound)
         checked["frames"] += 1
 
-    run_io.replay(setup, tmp_path / "bag", monitor, on_frame, progress=False, warn=lambda w: None)
+    placements = {}
+
+    def placed(frame, result):
+        for i in range(len(sensors)):
+            rays = result.sensor_rays(i)
+            if rays is not None:
+                placements.setdefault((i, result._generations[i]), set()).add(rays[2].tobytes())
+        on_frame(frame, result)
+
+    run_io.replay(setup, tmp_path / "bag", monitor, placed, progress=False, warn=lambda w: None)
     assert checked["frames"] > 20 and checked["observed"] > 0
+    assert any(len(p) > 1 for p in placements.values())  # frames were placed anew as the platform drove
     # the blind spots' bounding-box labelling gives the whole box's components, in the same order
     nx, ny, nz = (int(v) for v in dist.dims)
     for unknown_flat in labelled[:40]:
