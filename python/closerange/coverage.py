@@ -539,7 +539,7 @@ class _Accumulator:
                      detail: bool) -> None:
         from scipy import ndimage
 
-        nx, ny, nz = (int(v) for v in self.distance.dims)
+        nx, ny = int(self.distance.dims[0]), int(self.distance.dims[1])
         # labelled within the cells' bounding box: the same components, numbered in the same (raster) order
         x, y, z = unknown_flat % nx, (unknown_flat // nx) % ny, unknown_flat // (nx * ny)
         lo = (int(z.min()), int(y.min()), int(x.min()))
