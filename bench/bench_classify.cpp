@@ -75,7 +75,7 @@ Stats time_ms(const std::function<void()>& f, int runs) {
     t.push_back(thread_ms() - a);
   }
   std::sort(t.begin(), t.end());
-  const std::size_t p95 = std::min(t.size() - 1, static_cast<std::size_t>(std::ceil(0.95 * t.size())) - 1);
+  const std::size_t p95 = std::min(t.size() - 1, static_cast<std::size_t>(std::ceil(0.95 * static_cast<double>(t.size()))) - 1);
   return {t[t.size() / 2], t[p95], t.back()};
 }
 

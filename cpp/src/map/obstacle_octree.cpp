@@ -209,7 +209,7 @@ class NodeWriter {
 //! updateInnerOccupancy sets it (the reader leaves the root at the occupied clamp).
 class ReadOcTree : public octomap::OcTree {
  public:
-  ReadOcTree(double resolution, const std::string& node_data, bool root_occupied) : octomap::OcTree(resolution) {
+  ReadOcTree(double leaf_size, const std::string& node_data, bool root_occupied) : octomap::OcTree(leaf_size) {
     if (node_data.empty()) return;
     std::istringstream in(node_data, std::ios::binary);
     readBinaryData(in);

@@ -180,7 +180,9 @@ TEST(Pipeline, KeptObstacleIndexGivesTheDistancesOfAFreshOne) {
     const FrameResult r = pipeline.update(0.01 * k, q, Eigen::VectorXd::Zero(n));
     ASSERT_GT(r.fusion.obstacle_voxels, 0u);
     (r.obstacles_reused ? reused : rebuilt) += 1;
-    if (k == 6) EXPECT_FALSE(r.obstacles_reused);  // the obstacle moved
+    if (k == 6) {
+      EXPECT_FALSE(r.obstacles_reused);  // the obstacle moved
+    }
     dist::RobotGeometry geometry;
     geometry.sample_points_base =
         pipeline.robot().sample_points_base(r.robot_state, pipeline.config().sample_spacing, &geometry.link_of_point);
@@ -405,8 +407,11 @@ TEST(Pipeline, UnseenBoundIsTheBoundToReachableMinusFree) {
     ASSERT_TRUE(want.has_value()) << "robot in box " << robot_in_box;
     ASSERT_TRUE(r.min_distance_unseen_bound.has_value());
     EXPECT_NEAR(*r.min_distance_unseen_bound, *want, 1e-12) << "robot in box " << robot_in_box;
-    if (robot_in_box) EXPECT_EQ(*r.min_distance_unseen_bound, 0.0);
-    if (!robot_in_box) EXPECT_GT(*r.min_distance_unseen_bound, 0.3);
+    if (robot_in_box) {
+      EXPECT_EQ(*r.min_distance_unseen_bound, 0.0);
+    } else {
+      EXPECT_GT(*r.min_distance_unseen_bound, 0.3);
+    }
     ASSERT_TRUE(r.distance.min_distance_bound.has_value());
     EXPECT_LE(*r.min_distance_unseen_bound, *r.distance.min_distance_bound);
   }

@@ -502,7 +502,7 @@ TEST(MeshFiles, ClaimsBeyondTheFileAreRefusedBeforeReading) {
   what = message_of([&] { load_mesh_file(dir / "solid.stl", Vec3(1, 1, 1)); });
   EXPECT_NE(what.find("solid.stl: cannot read mesh"), std::string::npos) << what;
   // COLLADA arrays and primitives claiming a billion values.
-  for (const std::string& claim : {R"(count="9">0 0 0)", R"(<triangles count="1">)"}) {
+  for (const std::string claim : {R"(count="9">0 0 0)", R"(<triangles count="1">)"}) {
     const std::string lie = claim[0] == 'c' ? R"(count="1000000000">0 0 0)" : R"(<triangles count="1000000000">)";
     write(dir / "lie.dae", replaced(triangle_dae("Z_UP"), claim, lie));
     what = message_of([&] { load_mesh_file(dir / "lie.dae", Vec3(1, 1, 1)); });
@@ -532,7 +532,7 @@ TEST(RobotModelErrors, UrisThatLeaveTheirFolderAreRefused) {
   testing::internal::CaptureStderr();
   const TinyRobot tiny("escape");
   write(tiny.dir / "outside.stl", cube_stl());  // a real file, outside both folders
-  for (const std::string& uri : {"package://tiny_pkg/../outside.stl", "package://tiny_pkg/meshes/../../outside.stl",
+  for (const std::string uri : {"package://tiny_pkg/../outside.stl", "package://tiny_pkg/meshes/../../outside.stl",
                                  "package://tiny_pkg//etc/passwd", "../outside.stl", "meshes/../../outside.stl"}) {
     const TinyRobot bad("escape", replaced(kTinyUrdf, "package://tiny_pkg/meshes/cube.stl", uri));
     write(bad.dir / "outside.stl", cube_stl());
