@@ -226,6 +226,14 @@ void bind_pipeline(nb::module_& m) {
                    })
       .def("write_octree", [](const FrameResult& r, const std::string& path) { r.octree->write_bt(path); },
            nb::arg("path"), "writes the obstacle octree (occupied = O(t), free = F(t)) as a standard .bt")
+      .def_prop_ro("sensor_poses",
+                   [](const FrameResult& r) {
+                     std::vector<Matrix4> out;
+                     for (const auto& s : r.sensors) out.push_back(to_matrix(s.T_base_sensor));
+                     return out;
+                   },
+                   "per sensor (config order): T_base_sensor (4, 4) its kept sets were classified at (changes "
+                   "exactly when its frame is new or was moved in B by more than the pipeline's tolerance)")
       .def("sensor_names", [](const FrameResult& r) {
         std::vector<std::string> out;
         for (const auto& s : r.sensors) out.push_back(s.name);

@@ -22,6 +22,18 @@ temporary .npz, read one frame at a time), so its peak RSS after the projection 
 frame is the peak memory of that pipeline (SPEC §4: under 300 MB at 0.02 m). Frames are fused
 while a wall-time budget per resolution lasts (at least one), so a slow stage shortens the run
 instead of stretching it; the table says how many frames each median is over.
+
+Then, in the same process, two streams, each through a fresh projection monitor, every distinct
+stamp a fused frame as `closerange run` fuses them (odometry, joint state, sensor data, update),
+odometry (/odom, the simulator's exact pose) included:
+- the stream: 2.5 s of the default scene as it is (the platform stands, the arm works) — SPEC §4's
+  median frame;
+- the moving stream: the same scene with every arm joint and the platform at their velocity
+  limits (`moving_simulator`), so that the robot moves at every joint-state stamp and every frame
+  has new sensor data or a moved robot — SPEC §4's right-hand column (the worst frame), with its
+  own budget (MOVING_BUDGET, at most --budget); the table says how many frames were measured.
+For both: p50, p95 and max per stage, reachability split into frames that swept C(t) anew and
+frames that advanced it, and every frame's row in the JSON.
 """
 
 from __future__ import annotations
@@ -82,6 +94,18 @@ STREAM_START = 4.0
 DEFAULT_STREAM_SECONDS, QUICK_STREAM_SECONDS = 2.5, 0.2
 #: Wall time per resolution after which no further frame is started [s] (at least one frame runs).
 DEFAULT_BUDGET = 40.0
+#: The moving stream (SPEC §4, right-hand column): the default scene from STREAM_START with every arm
+#: joint and the platform at their velocity limits, for this long [s]; its own wall-time budget per
+#: resolution [s] (at most `--budget`).
+DEFAULT_MOVING_SECONDS, QUICK_MOVING_SECONDS = 2.5, 0.2
+MOVING_BUDGET = 30.0
+#: SPEC §4: every frame with new sensor data or a moved robot, the worst case (max) [ms].
+MOVING_TARGET_MS = {0.10: 10.0, 0.05: 25.0, 0.02: 66.0}
+MOVING_MOTION = ("each arm joint from its pose in the default scene at its maximum velocity, reversing at its "
+                 "position limits (directions alternating joint by joint); the platform at its maximum x, y and yaw "
+                 "velocities at once (a circle); people, objects and sensors as in the default scene")
+#: Percentiles reported per stage.
+PERCENTILES = (50, 95)
 
 
 @dataclass
@@ -101,6 +125,7 @@ class StreamStep:
     stamp: float
     q: np.ndarray | None = None  #: (J,) float64, the simulator's joint order; None: no joint state at this stamp
     ranges: dict[str, np.ndarray] = field(default_factory=dict)  #: as Frame.ranges
+    odom: np.ndarray | None = None  #: (4, 4) T_odom←B of the platform (the simulator's /odom); None: no message
 
 
 @dataclass
@@ -110,6 +135,7 @@ class FrameSet:
     sample_points: int  #: robot surface sample points at the setup's spacing (first frame)
     simulate_seconds: float
     stream: list[StreamStep] = field(default_factory=list)
+    moving: list[StreamStep] = field(default_factory=list)  #: the moving stream (`simulate_moving_stream`)
 
 
 # ---------------------------------------------------------------- frames
@@ -159,17 +185,21 @@ def _stamps(rate: float, start: float, end: float) -> list[float]:
     return [round(k / rate, 9) for k in range(first, last)]
 
 
-def simulate_stream(seconds: float) -> list[StreamStep]:
-    """The default scene's messages from STREAM_START for `seconds` at the scene's rates (joint
-    states from JOINT_LEAD before), merged by stamp."""
+def simulate_stream(seconds: float, sim=None) -> list[StreamStep]:
+    """The default scene's messages (or `sim`'s scene's) from STREAM_START for `seconds` at the
+    scene's rates (joint states and, as the simulator writes them, odometry from JOINT_LEAD
+    before), merged by stamp."""
     from closerange.sim import Simulator, default_scene_path, load_scene
 
-    sim = Simulator(load_scene(default_scene_path()))
+    sim = Simulator(load_scene(default_scene_path())) if sim is None else sim
     names = sim.joint_names
     end = STREAM_START + seconds
     steps: dict[float, StreamStep] = {}
     for t in _stamps(sim.scene.joint_rate, STREAM_START - JOINT_LEAD, end):
-        steps.setdefault(t, StreamStep(t)).q = np.asarray(sim.scene.joints.positions(names, t), float)
+        step = steps.setdefault(t, StreamStep(t))
+        step.q = np.asarray(sim.scene.joints.positions(names, t), float)
+        if sim.setup.robot.platform is not None:  # the simulator's odometry, at the joint-state stamps
+            step.odom = np.asarray(sim.scene.platform.T_world_base(t), float)
     for sensor in sim.sensors:
         for t in _stamps(sensor.rate, STREAM_START, end):
             value = sim.render_sensor(sensor, t, sim.robot_state(t), sim.world_meshes(t))[0]
@@ -186,24 +216,149 @@ def save_frames(frame_set: FrameSet, path: Path) -> None:
         arrays[f"{k}/joint_positions"] = frame.joint_positions
         for name, value in frame.ranges.items():
             arrays[f"{k}/ranges/{name}"] = value
-    arrays["stream/count"] = np.array(len(frame_set.stream))
-    for k, step in enumerate(frame_set.stream):
-        arrays[f"stream/{k}/stamp"] = np.array(step.stamp)
-        if step.q is not None:
-            arrays[f"stream/{k}/q"] = step.q
-        for name, value in step.ranges.items():
-            arrays[f"stream/{k}/ranges/{name}"] = value
+    for name, stream in (("stream", frame_set.stream), ("moving", frame_set.moving)):
+        arrays[f"{name}/count"] = np.array(len(stream))
+        for k, step in enumerate(stream):
+            arrays[f"{name}/{k}/stamp"] = np.array(step.stamp)
+            if step.q is not None:
+                arrays[f"{name}/{k}/q"] = step.q
+            if step.odom is not None:
+                arrays[f"{name}/{k}/odom"] = step.odom
+            for sensor, value in step.ranges.items():
+                arrays[f"{name}/{k}/ranges/{sensor}"] = value
     np.savez(path, **arrays)
 
 
-def load_stream(npz) -> list[StreamStep]:
+def load_stream(npz, name: str = "stream") -> list[StreamStep]:
+    """The stream `name` ("stream" or "moving") of a file written by save_frames ([] when absent)."""
+    if f"{name}/count" not in npz.files:
+        return []
+    files = set(npz.files)
     steps = []
-    for k in range(int(npz["stream/count"])):
-        prefix = f"stream/{k}/ranges/"
-        q = npz[f"stream/{k}/q"] if f"stream/{k}/q" in npz.files else None
-        steps.append(StreamStep(float(npz[f"stream/{k}/stamp"]), q,
-                                {key[len(prefix):]: npz[key] for key in npz.files if key.startswith(prefix)}))
+    for k in range(int(npz[f"{name}/count"])):
+        prefix = f"{name}/{k}/ranges/"
+        q = npz[f"{name}/{k}/q"] if f"{name}/{k}/q" in files else None
+        odom = npz[f"{name}/{k}/odom"] if f"{name}/{k}/odom" in files else None
+        steps.append(StreamStep(float(npz[f"{name}/{k}/stamp"]), q,
+                                {key[len(prefix):]: npz[key] for key in npz.files if key.startswith(prefix)}, odom))
     return steps
+
+
+# ---------------------------------------------------------------- the moving stream
+
+class LimitSweep:
+    """One joint at its velocity limit: from `start` at time `t0`, moving at `speed` in `direction`
+    (±1) and reversing at `lower` and `upper` (a triangle wave between the position limits).
+    Accelerations are ignored, as SPEC §1.2 ignores them: an admissible motion of C(t)'s model.
+    Quacks like sim.motion.Sinusoid for the simulator's trajectory checks (peak_speed, offset ±
+    amplitude = the range it covers)."""
+
+    def __init__(self, lower: float, upper: float, speed: float, start: float, t0: float, direction: int = 1):
+        if not (lower < upper and speed > 0 and lower <= start <= upper):
+            raise CloserangeError(f"bench: a joint sweep needs lower < upper, speed > 0 and start within "
+                                  f"[{lower:g}, {upper:g}] (got {start:g})")
+        self.lower, self.upper, self.speed, self.t0 = float(lower), float(upper), float(speed), float(t0)
+        self._s0 = (start - lower) if direction > 0 else 2 * (upper - lower) - (start - lower)
+
+    def _phase(self, t: float) -> tuple[float, float]:
+        span = self.upper - self.lower
+        return (self._s0 + self.speed * (t - self.t0)) % (2 * span), span
+
+    def value(self, t: float) -> float:
+        u, span = self._phase(t)
+        return self.lower + (u if u <= span else 2 * span - u)
+
+    def velocity(self, t: float) -> float:
+        u, span = self._phase(t)
+        return self.speed if u < span else -self.speed
+
+    @property
+    def peak_speed(self) -> float:
+        return self.speed
+
+    @property
+    def offset(self) -> float:
+        return 0.5 * (self.lower + self.upper)
+
+    @property
+    def amplitude(self) -> float:
+        return 0.5 * (self.upper - self.lower)
+
+
+class MaxVelocityPlatform:
+    """The platform at its velocity limits: the constant twist (vx, vy, ω) in B from the pose
+    (x0, y0, yaw0) in W at time t0 — it drives a circle of radius |v|/ω while it turns. The
+    interface of sim.motion.PlatformTrajectory; `keyframes` are its poses sampled over
+    [t_begin, t_end] for the simulator's floor extent."""
+
+    def __init__(self, vx: float, vy: float, yaw_rate: float, pose0: tuple[float, float, float], t0: float,
+                 t_begin: float, t_end: float):
+        from closerange.sim.motion import Keyframes
+
+        self.v = (float(vx), float(vy), float(yaw_rate))
+        self.pose0, self.t0 = tuple(float(x) for x in pose0), float(t0)
+        times = np.linspace(t_begin, t_end, max(2, int(math.ceil((t_end - t_begin) / 0.05)) + 1))
+        self.keyframes = Keyframes(times, [self.pose(t) for t in times])
+
+    def pose(self, t: float) -> tuple[float, float, float]:
+        vx, vy, w = self.v
+        x0, y0, yaw0 = self.pose0
+        tau = t - self.t0
+        if abs(w) > 1e-12:
+            a, b = math.sin(w * tau) / w, (1.0 - math.cos(w * tau)) / w
+        else:
+            a, b = tau, 0.0
+        dx, dy = a * vx - b * vy, b * vx + a * vy  # ∫ R(ω s) v ds, in the frame of B at t0
+        c, s = math.cos(yaw0), math.sin(yaw0)
+        return x0 + c * dx - s * dy, y0 + s * dx + c * dy, yaw0 + w * tau
+
+    def T_world_base(self, t: float) -> np.ndarray:
+        from closerange.sim import geometry as geo
+
+        return geo.planar_pose(*self.pose(t))
+
+    def velocity_base(self, t: float) -> np.ndarray:
+        return np.array(self.v)
+
+
+def moving_simulator(seconds: float):
+    """The default scene with the arm and the platform at their velocity limits from
+    STREAM_START − JOINT_LEAD: each arm joint from its pose in the default scene at that time at
+    its maximum velocity (alternating directions joint by joint), reversing at its position
+    limits; the platform from its pose then at its maximum x, y and yaw velocities at once. People,
+    static objects, sensors and noise are the default scene's. Raises CloserangeError if a joint
+    lacks finite limits or the setup has no platform."""
+    from dataclasses import replace as dc_replace
+
+    from closerange.sim import Simulator, default_scene_path, load_scene
+    from closerange.sim.motion import JointTrajectory
+
+    base = Simulator(load_scene(default_scene_path()))
+    scene, setup = base.scene, base.setup
+    t0 = STREAM_START - JOINT_LEAD
+    joints = {j.name: j for j in base.robot.joints}
+    motions, keys = {}, {}
+    for k, name in enumerate(base.joint_names):
+        joint = joints[name]
+        speed = setup.robot.joint_velocity.get(name, joint.max_velocity)
+        if not all(math.isfinite(v) for v in (joint.lower, joint.upper, speed)):
+            raise CloserangeError(f"bench: moving stream: joint {name} has no finite limits or velocity")
+        start = float(np.clip(scene.joints.positions([name], t0)[0], joint.lower, joint.upper))
+        motions[name] = LimitSweep(joint.lower, joint.upper, speed, start, t0, 1 if k % 2 == 0 else -1)
+        keys[name] = f"bench moving stream: {name}"
+    p = setup.robot.platform
+    if p is None:
+        raise CloserangeError("bench: moving stream: the default setup has no platform")
+    platform = MaxVelocityPlatform(p.max_velocity_x, p.max_velocity_y, p.max_velocity_yaw, scene.platform.pose(t0), t0,
+                                   t0, STREAM_START + seconds)
+    moving = dc_replace(scene, joints=JointTrajectory(motions), joint_keys=keys, platform=platform,
+                        platform_key="bench moving stream: platform")
+    return Simulator(moving, setup)  # checks the joints against their position and velocity limits
+
+
+def simulate_moving_stream(seconds: float) -> list[StreamStep]:
+    """The moving stream's messages (`moving_simulator`), as `simulate_stream`."""
+    return simulate_stream(seconds, moving_simulator(seconds))
 
 
 def load_frame(npz, k: int) -> Frame:
@@ -364,23 +519,35 @@ def run_resolution(frames_file: Path, resolution: float, traversal: bool = True,
     return out
 
 
-def run_stream(npz, resolution: float, budget: float = math.inf) -> dict | None:
-    """The stream through a fresh projection monitor (one thread): every distinct stamp fused in
-    order, while `budget` [s] lasts; the frames from STREAM_START on are reported (the lead-in of
-    joint states warms the monitor up). None when the file holds no stream."""
+def odometry_message(T_odom_base: np.ndarray, base_frame: str):
+    """A StreamStep's odometry pose as the bag reader hands it over (bags.OdometryMsg)."""
+    from closerange import bags
+    from closerange.bags.messages import _matrix_to_quaternion
+
+    T = np.asarray(T_odom_base, np.float64)
+    return bags.OdometryMsg(T, (float(T[0, 3]), float(T[1, 3]), float(T[2, 3])), _matrix_to_quaternion(T[:3, :3]),
+                            "odom", base_frame)
+
+
+def fuse_stream(steps: list[StreamStep], joint_names: list[str], setup, budget: float = math.inf) -> tuple[list[dict], int]:
+    """Every distinct stamp of `steps` fused in order through a fresh projection monitor (one
+    thread), as `closerange run` fuses them: odometry, then the joint state, then the sensor data
+    of the stamp, then `update`; while `budget` [s] of wall time lasts (at least one reported
+    frame). Returns (one row per frame from STREAM_START on — the lead-in of joint states warms the
+    monitor up —, the number of such stamps in `steps`). A row: stamp, whether a joint state / odometry
+    came with it, the C++ stage times, C(t) swept anew or advanced, |C(t)|, and how many sensors
+    were self-filtered and classified anew (FrameResult.sensors_filtered / sensors_classified)."""
     from closerange.monitor import Monitor
 
-    steps = load_stream(npz)
-    if not steps:
-        return None
-    joint_names = [str(n) for n in npz["joint_names"]]
-    setup = setup_at(resolution)
     monitor = Monitor(setup, threads=1)
-    per_stage, swept = [], 0
+    base_frame = setup.robot.base_frame
+    rows: list[dict] = []
     started = time.perf_counter()
     for step in steps:
-        if per_stage and time.perf_counter() - started > budget:
+        if rows and time.perf_counter() - started > budget:
             break
+        if step.odom is not None and monitor.odometry is not None:
+            monitor.add_odometry(step.stamp, odometry_message(step.odom, base_frame))
         if step.q is not None:
             monitor.add_joint_state(step.stamp, joint_names, step.q)
         for name, message in messages(setup, step.ranges).items():
@@ -388,15 +555,76 @@ def run_stream(npz, resolution: float, budget: float = math.inf) -> dict | None:
         result = monitor.update(step.stamp)
         if step.stamp < STREAM_START - 1e-9:
             continue
-        per_stage.append(dict(result.timings_ms))
-        swept += bool(result.raw.reach_swept)
-    ordered = sorted(t["total"] for t in per_stage)
-    median = {stage: statistics.median(t[stage] for t in per_stage) for stage in STAGES}
-    return {"frames": len(per_stage), "of": sum(1 for s in steps if s.stamp >= STREAM_START - 1e-9),
-            "median_ms": median, "total_p95_ms": ordered[int(0.95 * (len(ordered) - 1))],
-            "total_max_ms": ordered[-1], "swept_frames": swept, "target_ms": TARGET_MS.get(resolution),
+        rows.append({"stamp": step.stamp, "joint_state": step.q is not None, "odometry": step.odom is not None,
+                     "new_sensors": len(step.ranges), "timings_ms": dict(result.timings_ms),
+                     "reach_swept": bool(result.raw.reach_swept), "reachable_voxels": int(result.raw.reachable_voxels),
+                     "sensors_filtered": result.sensors_filtered, "sensors_classified": result.sensors_classified,
+                     "stale_sensors": list(result.raw.stale_sensors)})
+    return rows, sum(1 for s in steps if s.stamp >= STREAM_START - 1e-9)
+
+
+def percentile(values, q: float) -> float:
+    """The q-th percentile by nearest rank, rounding up (so p95 is a value some frame took)."""
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, math.ceil(q / 100.0 * (len(ordered) - 1)))]
+
+
+def spread(values) -> dict | None:
+    """{"p50", "p95", "max", "frames"} of per-frame values [ms]; None when there are none."""
+    values = list(values)
+    if not values:
+        return None
+    return {**{f"p{q}": percentile(values, q) for q in PERCENTILES}, "max": max(values), "frames": len(values)}
+
+
+def stream_stats(rows: list[dict]) -> dict:
+    """Per stage p50 / p95 / max over all frames; reachability also over the frames that swept
+    C(t) anew and those that advanced it; the whole frame also over the frames with a new sensor
+    frame and those without."""
+    stats = {stage: spread(r["timings_ms"][stage] for r in rows) for stage in STAGES}
+    stats["reachability_swept"] = spread(r["timings_ms"]["reachability"] for r in rows if r["reach_swept"])
+    stats["reachability_advanced"] = spread(r["timings_ms"]["reachability"] for r in rows if not r["reach_swept"])
+    stats["total_new_sensor_data"] = spread(r["timings_ms"]["total"] for r in rows if r["new_sensors"])
+    return stats
+
+
+def run_stream(npz, resolution: float, budget: float = math.inf) -> dict | None:
+    """The stream (the default scene as it is, odometry included) through a fresh projection
+    monitor (`fuse_stream`); the median frame against SPEC §4's median target. None when the file
+    holds no stream."""
+    steps = load_stream(npz)
+    if not steps:
+        return None
+    rows, of = fuse_stream(steps, [str(n) for n in npz["joint_names"]], setup_at(resolution), budget)
+    median = {stage: statistics.median(r["timings_ms"][stage] for r in rows) for stage in STAGES}
+    stats = stream_stats(rows)
+    return {"frames": len(rows), "of": of, "median_ms": median, "stats_ms": stats,
+            "total_p95_ms": stats["total"]["p95"], "total_max_ms": stats["total"]["max"],
+            "swept_frames": sum(r["reach_swept"] for r in rows), "target_ms": TARGET_MS.get(resolution),
             "meets_target": (None if TARGET_MS.get(resolution) is None
-                             else median["total"] <= TARGET_MS[resolution])}
+                             else median["total"] <= TARGET_MS[resolution]),
+            "per_frame": rows}
+
+
+def run_moving(npz, resolution: float, budget: float = MOVING_BUDGET) -> dict | None:
+    """The moving stream (`simulate_moving_stream`) through a fresh projection monitor
+    (`fuse_stream`), while `budget` [s] lasts; every frame has new sensor data or a moved robot,
+    so its slowest frame is checked against SPEC §4's right-hand target. None when the file holds
+    no moving stream."""
+    steps = load_stream(npz, "moving")
+    if not steps:
+        return None
+    rows, of = fuse_stream(steps, [str(n) for n in npz["joint_names"]], setup_at(resolution), budget)
+    stats = stream_stats(rows)
+    target = MOVING_TARGET_MS.get(resolution)
+    return {"frames": len(rows), "of": of, "stats_ms": stats, "target_max_ms": target,
+            "meets_target": None if target is None else stats["total"]["max"] <= target,
+            "frames_over_target": None if target is None else sum(r["timings_ms"]["total"] > target for r in rows),
+            "swept_frames": sum(r["reach_swept"] for r in rows),
+            "joint_state_frames": sum(r["joint_state"] for r in rows),
+            "new_sensor_frames": sum(bool(r["new_sensors"]) for r in rows),
+            "reachable_voxels": spread(r["reachable_voxels"] for r in rows),
+            "per_frame": rows}
 
 
 def run_subprocess(frames_file: Path, resolution: float, traversal: bool, budget: float, progress=None) -> dict:
@@ -434,6 +662,7 @@ def internal_run(frames_file: Path, resolution: float, traversal: bool, budget: 
 
     out = run_resolution(frames_file, resolution, traversal, budget, tick)
     out["stream"] = run_stream(np.load(frames_file), resolution, budget)
+    out["moving"] = run_moving(np.load(frames_file), resolution, min(budget, MOVING_BUDGET))
     out["pinned_core"] = core
     return out
 
@@ -470,12 +699,12 @@ def machine() -> dict:
 
 def run_bench(resolutions=RESOLUTIONS, frames: int = DEFAULT_FRAMES, traversal: bool = True,
               budget: float = DEFAULT_BUDGET, progress: bool = True,
-              stream_seconds: float = DEFAULT_STREAM_SECONDS) -> dict:
+              stream_seconds: float = DEFAULT_STREAM_SECONDS, moving_seconds: float = DEFAULT_MOVING_SECONDS) -> dict:
     """Everything `closerange bench` reports, as plain JSON types."""
     if frames < 1:
         raise CloserangeError("bench: --frames must be at least 1")
-    if not stream_seconds > 0:
-        raise CloserangeError("bench: the stream must last > 0 s")
+    if not (stream_seconds > 0 and moving_seconds > 0):
+        raise CloserangeError("bench: the streams must last > 0 s")
     if not budget > 0:
         raise CloserangeError("bench: --budget must be > 0 s")
     info = machine()  # the load average before the bench adds its own
@@ -487,6 +716,8 @@ def run_bench(resolutions=RESOLUTIONS, frames: int = DEFAULT_FRAMES, traversal: 
         frame_set = simulate_frames(frames, bar)
         bar.set_description("simulate stream")
         frame_set.stream = simulate_stream(stream_seconds)
+        bar.set_description("simulate moving stream")
+        frame_set.moving = simulate_moving_stream(moving_seconds)
         with tempfile.TemporaryDirectory(prefix="closerange-bench-") as tmp:
             path = Path(tmp) / "frames.npz"
             save_frames(frame_set, path)
@@ -507,7 +738,9 @@ def run_bench(resolutions=RESOLUTIONS, frames: int = DEFAULT_FRAMES, traversal: 
         "scenario": {"scene": "default", "frames": frames, "stamps": [f.stamp for f in frame_set.frames],
                      "sensors": sorted(frame_set.frames[0].ranges), "sample_points": frame_set.sample_points,
                      "simulate_seconds": round(frame_set.simulate_seconds, 2),
-                     "stream": {"start": STREAM_START, "seconds": stream_seconds, "stamps": len(frame_set.stream)}},
+                     "stream": {"start": STREAM_START, "seconds": stream_seconds, "stamps": len(frame_set.stream)},
+                     "moving": {"start": STREAM_START, "seconds": moving_seconds, "stamps": len(frame_set.moving),
+                                "budget_s": min(budget, MOVING_BUDGET), "motion": MOVING_MOTION}},
         "threads": 1,
         "budget_s": budget,
         "stages": list(STAGES),
@@ -576,19 +809,35 @@ def format_report(report: dict) -> str:
     streams = [r for r in runs if r.get("stream")]
     if streams:
         st = s["stream"]
-        lines += ["", f"the stream: the default scene's messages at their own rates (joint states 100 Hz, cameras 15 Hz, "
-                      f"lasers 12.5 Hz) for {st['seconds']:g} s from t = {st['start']:.2f} s, every distinct stamp a "
-                      f"fused frame (SPEC §3.2), one thread; C(t) swept anew only when the arm has moved beyond the "
-                      f"reuse slack:"]
+        lines += ["", f"the stream: the default scene's messages at their own rates (joint states and odometry 100 Hz, "
+                      f"cameras 15 Hz, lasers 12.5 Hz) for {st['seconds']:g} s from t = {st['start']:.2f} s (the platform "
+                      f"stands, the arm works), every distinct stamp a fused frame as `closerange run` fuses them, one "
+                      f"thread; C(t) swept anew only when the arm has moved beyond the reuse slack:"]
+        lines += _stream_table(streams, "stream")
         for r in streams:
             x = r["stream"]
             verdict = "—" if x["meets_target"] is None else ("yes" if x["meets_target"] else "no")
-            target = "" if x["target_ms"] is None else f"; median target ≤ {x['target_ms']:g} ms: {verdict}"
-            m = x["median_ms"]
-            lines.append(f"  {r['resolution']:.2f} m: {x['frames']} of {x['of']} frames, whole frame median "
-                         f"{m['total']:.2f} ms, p95 {x['total_p95_ms']:.2f} ms, max {x['total_max_ms']:.2f} ms "
-                         f"(C(t) swept in {x['swept_frames']}){target}")
-            lines.append("          medians: " + ", ".join(f"{stage} {m[stage]:.2f}" for stage in STAGES[:-1]))
+            if x["target_ms"] is not None:
+                lines.append(f"  {r['resolution']:.2f} m: median frame {x['median_ms']['total']:.2f} ms against the median "
+                             f"target ≤ {x['target_ms']:g} ms (SPEC §4 left): {verdict}; p95 {x['total_p95_ms']:.2f} ms, "
+                             f"max {x['total_max_ms']:.2f} ms")
+    moving = [r for r in runs if r.get("moving")]
+    if moving:
+        mv = s["moving"]
+        lines += ["", f"the moving stream: the default scene for {mv['seconds']:g} s from t = {mv['start']:.2f} s with the "
+                      f"arm and the platform at their velocity limits ({mv['motion']}); messages, fusion and one thread as "
+                      f"in the stream; frames fused while a {mv['budget_s']:g} s budget per resolution lasts. Every frame "
+                      f"has new sensor data or a moved robot — SPEC §4's right-hand column, the worst case:"]
+        lines += _stream_table(moving, "moving")
+        for r in moving:
+            x = r["moving"]
+            total = x["stats_ms"]["total"]
+            if x["target_max_ms"] is None:
+                continue
+            verdict = "met" if x["meets_target"] else "NOT met"
+            lines.append(f"  {r['resolution']:.2f} m: every frame ≤ {x['target_max_ms']:g} ms (SPEC §4 right): {verdict} — "
+                         f"max {total['max']:.2f} ms, p95 {total['p95']:.2f} ms, median {total['p50']:.2f} ms; "
+                         f"{x['frames_over_target']} of {x['frames']} frames over")
     mem = report["memory"]
     verdict = "—" if mem["meets_target"] is None else ("yes" if mem["meets_target"] else "no")
     lines += ["", f"peak memory at {mem['resolution']:.2f} m: {mem['projection_peak_mb']:.0f} MB (peak RSS of a fresh "
@@ -597,6 +846,25 @@ def format_report(report: dict) -> str:
                   f"{mem['peak_mb']:.0f} MB by the end with the traversal monitor alongside); "
                   f"target < {mem['target_mb']:g} MB at {MEMORY_RESOLUTION:g} m: {verdict}"]
     return "\n".join(lines)
+
+
+def _stream_table(runs: list[dict], key: str) -> list[str]:
+    """Per stage p50 / p95 / max [ms] of a stream (`key` "stream" or "moving"), a column per resolution."""
+    def cell(x: dict | None) -> str:
+        return f"{'—':>24}" if x is None else f"{x['p50']:>8.2f}{x['p95']:>8.2f}{x['max']:>8.2f}"
+
+    head = f"{'  [ms]':<26}" + "".join(f"{str(format(r['resolution'], '.2f')) + ' m  p50 / p95 / max':>26}" for r in runs)
+    lines = [head]
+    rows = [("reachability", "reachability"), ("  C(t) swept", "reachability_swept"),
+            ("  C(t) advanced", "reachability_advanced")] + [(s, s) for s in STAGES[1:-1]]
+    rows += [("whole frame", "total"), ("  with new sensor data", "total_new_sensor_data")]
+    for label, stat in rows:
+        lines.append(f"{label:<26}" + "".join(f"  {cell(r[key]['stats_ms'].get(stat))}" for r in runs))
+    lines.append(f"{'frames measured':<26}" + "".join(
+        f"{str(r[key]['frames']) + ' of ' + str(r[key]['of']):>26}" for r in runs))
+    lines.append(f"{'  C(t) swept / advanced':<26}" + "".join(
+        f"{str(r[key]['swept_frames']) + ' / ' + str(r[key]['frames'] - r[key]['swept_frames']):>26}" for r in runs))
+    return lines
 
 
 class _NoBar:

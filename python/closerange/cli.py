@@ -105,8 +105,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         return 0
     frames = args.frames if args.frames is not None else (bench.QUICK_FRAMES if args.quick else bench.DEFAULT_FRAMES)
     stream_seconds = bench.QUICK_STREAM_SECONDS if args.quick else bench.DEFAULT_STREAM_SECONDS
+    moving_seconds = bench.QUICK_MOVING_SECONDS if args.quick else bench.DEFAULT_MOVING_SECONDS
     report = bench.run_bench(resolutions, frames=frames, traversal=not args.no_traversal, budget=budget,
-                             progress=sys.stderr.isatty() or args.progress, stream_seconds=stream_seconds)
+                             progress=sys.stderr.isatty() or args.progress, stream_seconds=stream_seconds,
+                             moving_seconds=moving_seconds)
     print(bench.format_report(report))
     if args.json:
         try:
@@ -164,7 +166,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="the performance table of SPEC §4 on this machine")
     bench.add_argument("--json", metavar="FILE", help="also write all figures as JSON")
     bench.add_argument("--frames", type=int, metavar="N", help="fused frames per resolution (default 10; --quick 2)")
-    bench.add_argument("--quick", action="store_true", help="2 frames and a 0.2 s stream at 0.10 m only (for tests)")
+    bench.add_argument("--quick", action="store_true", help="2 frames and 0.2 s streams at 0.10 m only (for tests)")
     bench.add_argument("--only", type=float, action="append", metavar="R", help="only resolution R [m] (repeatable)")
     bench.add_argument("--no-traversal", action="store_true", help="skip the per-ray traversal comparison")
     bench.add_argument("--budget", type=float, metavar="S",

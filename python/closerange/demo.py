@@ -95,19 +95,44 @@ def frame_view(result, setup, link_names: list[str], frame: int):
         data_age=record["data_age"], T_world_base=result.T_odom_base)
 
 
+#: The stage table's rows: (label, stage timed, which frames, paper key, what the frames are).
+STAGE_ROWS = (
+    ("reachability", "reachability", lambda r: r.get("reach_swept", False), "reachability", "C(t) swept anew"),
+    ("  advanced", "reachability", lambda r: not r.get("reach_swept", False), None, "C(t) advanced from the last sweep"),
+    ("self_filter", "self_filter", lambda r: r.get("sensors_filtered", 0) > 0, "self_filter",
+     "a sensor frame self-filtered anew"),
+    ("sensor_sets", "sensor_sets", lambda r: r.get("sensors_classified", 0) > 0, "sensor_sets",
+     "a sensor classified anew (new frame, new sweep or moved in B)"),
+    ("fusion", "fusion", lambda r: True, "fusion", "all"),
+    ("octree", "octree", lambda r: True, "octree", "all"),
+    ("distance", "distance", lambda r: True, "distance", "all"),
+    ("total", "total", lambda r: True, "total", "all frames"),
+    ("  new data", "total", lambda r: r.get("sensors_filtered", 0) > 0 or r.get("reach_swept", False), None,
+     "frames with new sensor data or a swept C(t)"),
+)
+
+
+def _percentile(ordered: list[float], q: float) -> float:
+    """Nearest rank, rounding up (a value some frame took)."""
+    return ordered[min(len(ordered) - 1, int(np.ceil(q / 100.0 * (len(ordered) - 1))))]
+
+
 def stage_table(records: list[dict], machine: str) -> str:
-    """Per-stage median times of the run beside the paper's. A stage's median is taken over the
-    frames in which it ran (the self filter runs only on frames with new sensor data)."""
-    lines = [f"per-stage times, median over fused frames [ms] — this machine: {machine}",
-             f"{'stage':<14}{'closerange':>12}{'frames':>8}   paper (2.8 GHz Core i7, 4 cores, 10 cm)"]
-    for stage, (_, paper) in PAPER_MS.items():
-        values = [r["timings_ms"][stage] for r in records if r["timings_ms"].get(stage, 0.0) > 0.0]
-        median = f"{statistics.median(values):.2f}" if values else "-"
-        lines.append(f"{stage:<14}{median:>12}{len(values):>8}   {paper}")
-    camera_frames = [r for r in records if r["timings_ms"]["self_filter"] > 0.0]
-    if camera_frames:
-        lines.append(f"{'new-data frame':<14}{statistics.median(r['timings_ms']['total'] for r in camera_frames):>12.2f}"
-                     f"{len(camera_frames):>8}   (frames with at least one new sensor frame: total)")
+    """Per-stage times of the run beside the paper's, each stage over the frames that did its work
+    with new data (results.jsonl's reach_swept, sensors_filtered, sensors_classified): median, p95
+    and max per frame, and how many frames. The paper's figures are per frame with all sensors new."""
+    lines = [f"per-stage times per fused frame [ms], each over the frames that did the stage's work — this machine: "
+             f"{machine}",
+             f"{'stage':<14}{'median':>9}{'p95':>9}{'max':>9}{'frames':>8}   {'paper (2.8 GHz i7, 4 cores, 10 cm)':<36}"
+             f"frames taken"]
+    for label, stage, chosen, paper_key, what in STAGE_ROWS:
+        values = sorted(r["timings_ms"][stage] for r in records if chosen(r))
+        paper = PAPER_MS[paper_key][1] if paper_key else ""
+        if values:
+            figures = (f"{statistics.median(values):>9.2f}{_percentile(values, 95):>9.2f}{values[-1]:>9.2f}")
+        else:
+            figures = f"{'-':>9}{'-':>9}{'-':>9}"
+        lines.append(f"{label:<14}{figures}{len(values):>8}   {paper:<36}{what}")
     return "\n".join(lines)
 
 

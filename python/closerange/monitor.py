@@ -114,6 +114,9 @@ class FrameResult:
         # which frame each sensor contributed, for sensor_sets' cache (see Monitor(keep_sensor_sets=))
         self._generations = tuple(monitor._generation) if monitor is not None else ()
         self._models = tuple(monitor._models) if monitor is not None else ()
+        #: sensors whose frame was self-filtered anew at this update (a new frame or new intrinsics),
+        #: and sensors whose sets were classified anew (that, or C(t) swept anew, or the frame moved in B)
+        self.sensors_filtered, self.sensors_classified = (monitor._work if monitor is not None else (0, 0))
 
     def sensor_sets(self, sensor: int) -> dict[str, np.ndarray] | None:
         """Sensor `sensor`'s sets of the frame it contributed — {"P", "O", "R", "U", "F", "V"}, each a
@@ -169,6 +172,10 @@ class FrameResult:
             "protective_distance": round(separation["protective_distance"], 6),
             "speed_factor": round(separation["speed_factor"], 6),
             "timings_ms": dict(r.timings_ms),
+            # which stages did work with new data (for per-stage statistics over those frames)
+            "reach_swept": bool(r.reach_swept),
+            "sensors_filtered": self.sensors_filtered,
+            "sensors_classified": self.sensors_classified,
         }
 
     def write_octree(self, path: str | Path) -> None:
@@ -265,6 +272,10 @@ class Monitor:
         self._generation = [0] * len(setup.sensors)
         self._models = [sensor_model(s) for s in setup.sensors]
         self._sets_cache: dict[int, tuple[tuple, dict | None]] = {}
+        # per sensor at the last update: its generation and T_base_sensor (see _count_work)
+        self._last_generation = [0] * len(setup.sensors)
+        self._last_pose: list[np.ndarray | None] = [None] * len(setup.sensors)
+        self._work = (0, 0)
 
     def _sensor_sets(self, result: FrameResult, index: int) -> dict[str, np.ndarray] | None:
         rays = result.sensor_rays(index)
@@ -427,11 +438,30 @@ class Monitor:
                                              transforms, margins)
         except ValueError as err:
             raise CloserangeError(f"frame at {stamp:.6f}: {err}") from None
+        self._work = self._count_work(raw)
         T_odom_base = None
         if self.odometry is not None and len(self.odometry):
             T_odom_base = self.odometry.pose(stamp)[0]
         return FrameResult(self.pipeline, raw, T_odom_base, self)
 
+    def _count_work(self, raw) -> tuple[int, int]:
+        """(sensors self-filtered anew, sensors classified anew) at this update. The pipeline filters
+        a frame once (new frame or new intrinsics: its generation changed) and classifies a sensor
+        that is not stale when its frame is new, when C(t) was swept anew, or when its frame was
+        moved in B (its T_base_sensor changed: the pipeline replaces it exactly then)."""
+        stale = set(raw.stale_sensors)
+        poses = raw.sensor_poses
+        filtered = classified = 0
+        for i, sensor in enumerate(self.setup.sensors):
+            if i not in self._frame_stamp:
+                continue
+            new = self._generation[i] != self._last_generation[i]
+            pose = np.asarray(poses[i], float)
+            moved = self._last_pose[i] is None or not np.array_equal(pose, self._last_pose[i])
+            filtered += new
+            classified += sensor.name not in stale and (new or moved or bool(raw.reach_swept))
+            self._last_generation[i], self._last_pose[i] = self._generation[i], pose
+        return filtered, classified
 
     def _check_odometry_gap(self, stamp: float) -> None:
         latest = self.odometry.latest_stamp()

@@ -40,6 +40,8 @@ def test_quick_bench_runs_and_prints_the_table(quick):
     assert "ratio" in text and "traversal's O ⊆ ours" in text
     assert "peak memory" in text
     assert "the stream" in text and "p95" in text
+    assert "the moving stream" in text and "velocity limits" in text and "SPEC §4 right" in text
+    assert "C(t) swept" in text and "frames measured" in text
     assert "Traceback" not in proc.stderr
 
 
@@ -75,6 +77,20 @@ def test_quick_bench_json_has_all_figures(quick):
     assert set(stream["median_ms"]) == set(bench.STAGES) and stream["median_ms"]["total"] > 0
     assert stream["median_ms"]["total"] <= stream["total_p95_ms"] <= stream["total_max_ms"]
     assert 1 <= stream["swept_frames"] <= stream["frames"] and stream["meets_target"] in (True, False)
+    # p50 / p95 / max per stage of the stream, and every frame's row
+    for stage in bench.STAGES:
+        x = stream["stats_ms"][stage]
+        assert x["p50"] <= x["p95"] <= x["max"] and x["frames"] == stream["frames"]
+    assert len(stream["per_frame"]) == stream["frames"]
+    # the moving stream: every frame measured here (0.2 s), p50 / p95 / max per stage, the right-hand target
+    moving = run["moving"]
+    assert report["scenario"]["moving"]["seconds"] == bench.QUICK_MOVING_SECONDS
+    assert moving["frames"] == moving["of"] == len(moving["per_frame"]) >= 20
+    for stage in bench.STAGES:
+        x = moving["stats_ms"][stage]
+        assert 0 <= x["p50"] <= x["p95"] <= x["max"] and x["frames"] == moving["frames"]
+    assert moving["target_max_ms"] == 10.0 and moving["meets_target"] == (moving["stats_ms"]["total"]["max"] <= 10.0)
+    assert moving["swept_frames"] >= moving["joint_state_frames"] // 6 >= 3
     mem = report["memory"]
     assert mem["resolution"] == 0.10 and mem["projection_peak_mb"] > 0 and mem["meets_target"] is None
     assert 0 < mem["before_pipeline_mb"] <= mem["after_build_mb"] <= mem["projection_peak_mb"] <= mem["peak_mb"]
@@ -169,3 +185,81 @@ def test_bad_arguments_are_one_line_errors():
     assert proc.returncode != 0 and "--frames" in proc.stderr and "Traceback" not in proc.stderr
     proc = run_cli("bench", "--only", "-0.1")
     assert proc.returncode != 0 and "--only" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_moving_stream_is_admissible_and_at_the_velocity_limits():
+    """Every arm joint within its position limits and at most at its velocity limit, one at it at
+    every step (the transfer time between joint states is the time between them); the platform at
+    its maximum x, y and yaw velocities in B at once."""
+    sim = bench.moving_simulator(0.5)
+    joints = {j.name: j for j in sim.robot.joints}
+    names = sim.joint_names
+    limits = np.array([[joints[n].lower, joints[n].upper, joints[n].max_velocity] for n in names])
+    dt = 0.01
+    ts = bench.STREAM_START - bench.JOINT_LEAD + dt * np.arange(300)  # 3 s: joints reverse at their limits
+    q = np.array([sim.scene.joints.positions(names, t) for t in ts])
+    assert np.all(q >= limits[:, 0] - 1e-9) and np.all(q <= limits[:, 1] + 1e-9)
+    speed = np.abs(np.diff(q, axis=0)) / dt
+    assert np.all(speed <= limits[:, 2] * (1 + 1e-9))
+    assert np.allclose((speed / limits[:, 2]).max(axis=1), 1.0)  # some joint at its limit in every step
+    assert np.any(np.isclose(q, limits[:, 0]) | np.isclose(q, limits[:, 1]), axis=0).sum() >= 1  # reversed at a limit
+    platform = sim.setup.robot.platform
+    for t in ts[:50]:
+        T0, T1 = sim.scene.platform.T_world_base(t), sim.scene.platform.T_world_base(t + 1e-4)
+        step = np.linalg.inv(T0) @ T1  # the motion in B
+        v = np.array([step[0, 3], step[1, 3], np.arctan2(step[1, 0], step[0, 0])]) / 1e-4
+        assert np.allclose(v, [platform.max_velocity_x, platform.max_velocity_y, platform.max_velocity_yaw], rtol=1e-3)
+
+
+def test_moving_stream_sweeps_c_t_and_moves_every_sensor_at_every_joint_state():
+    """Fused as the bench fuses it: C(t) is swept anew at least once per reach_slack of motion, and
+    at every frame with new odometry every sensor is classified anew (its frame moved in B)."""
+    steps = bench.simulate_moving_stream(0.15)
+    assert all(s.odom is not None for s in steps if s.q is not None)
+    rows, of = bench.fuse_stream(steps, list(bench.moving_simulator(0.15).joint_names), bench.setup_at(0.10))
+    assert len(rows) == of >= 15
+    joint_rows = [r for r in rows if r["joint_state"]]
+    swept = [r["reach_swept"] for r in joint_rows]
+    # τ = 10 ms per joint state at the limits, reach_slack 50 ms: a fresh sweep at least every 6th
+    assert all(any(swept[k:k + 6]) for k in range(len(swept) - 5)) and swept[0]
+    assert all(r["reachable_voxels"] > 0 for r in rows)
+    sensors = 4
+    for r in joint_rows:
+        if r["stale_sensors"]:
+            continue
+        assert r["sensors_classified"] == sensors, r
+    # a frame with a new sensor frame filters it; a frame without filters nothing
+    assert all(r["sensors_filtered"] == r["new_sensors"] for r in rows)
+
+
+def test_work_flags_of_the_standing_stream():
+    """The stream as it is (the platform stands): a frame that brings only a joint state and does
+    not sweep C(t) filters and classifies nothing; a sweep classifies every sensor that has a
+    frame; a new sensor frame is filtered and classified."""
+    steps = bench.simulate_stream(0.25)
+    from closerange.sim import Simulator, default_scene_path, load_scene
+
+    names = list(Simulator(load_scene(default_scene_path())).joint_names)
+    rows, _ = bench.fuse_stream(steps, names, bench.setup_at(0.10))
+    have = 0
+    seen: set = set()
+    for r, step in zip(rows, [s for s in steps if s.stamp >= bench.STREAM_START - 1e-9]):
+        seen |= set(step.ranges)
+        assert r["sensors_filtered"] == len(step.ranges)
+        if r["reach_swept"]:
+            assert r["sensors_classified"] == len(seen) - len(r["stale_sensors"])
+        else:
+            assert r["sensors_classified"] == len(step.ranges)
+        have += not r["reach_swept"] and not step.ranges
+    assert have > 5  # frames that did neither
+
+
+def test_stream_stats_take_percentiles_over_the_frames():
+    rows = [{"timings_ms": {s: float(v) for s in bench.STAGES}, "reach_swept": v % 10 == 0, "new_sensors": v % 5 == 0}
+            for v in range(1, 101)]
+    stats = bench.stream_stats(rows)
+    assert stats["total"] == {"p50": 51.0, "p95": 96.0, "max": 100.0, "frames": 100}
+    assert stats["reachability_swept"]["frames"] == 10 and stats["reachability_swept"]["max"] == 100.0
+    assert stats["reachability_advanced"]["max"] == 99.0
+    assert stats["total_new_sensor_data"]["p50"] == 55.0
+    assert bench.spread([]) is None
