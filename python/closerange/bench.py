@@ -104,8 +104,6 @@ MOVING_TARGET_MS = {0.10: 10.0, 0.05: 25.0, 0.02: 66.0}
 MOVING_MOTION = ("each arm joint from its pose in the default scene at its maximum velocity, reversing at its "
                  "position limits (directions alternating joint by joint); the platform at its maximum x, y and yaw "
                  "velocities at once (a circle); people, objects and sensors as in the default scene")
-#: Percentiles reported per stage.
-PERCENTILES = (50, 95)
 
 
 @dataclass
@@ -570,11 +568,12 @@ def percentile(values, q: float) -> float:
 
 
 def spread(values) -> dict | None:
-    """{"p50", "p95", "max", "frames"} of per-frame values [ms]; None when there are none."""
+    """{"p50" (the median), "p95" (nearest rank, rounding up), "max", "frames"} of per-frame values
+    [ms]; None when there are none."""
     values = list(values)
     if not values:
         return None
-    return {**{f"p{q}": percentile(values, q) for q in PERCENTILES}, "max": max(values), "frames": len(values)}
+    return {"p50": statistics.median(values), "p95": percentile(values, 95), "max": max(values), "frames": len(values)}
 
 
 def stream_stats(rows: list[dict]) -> dict:

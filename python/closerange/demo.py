@@ -2,7 +2,8 @@
 
 Simulates the paper's scenario (a person walks to the robot's left and reaches for it while
 the arm works; static obstacles behind the robot), runs the pipeline on it exactly as
-`closerange run` does, prints the per-stage median times beside the paper's, and writes
+`closerange run` does, prints the per-stage times (median, p95 and max, each stage over the frames
+that did its work with new data) beside the paper's, and writes
 Figure 7-like pictures, a distance plot and a Rerun recording:
 
     DIR/scene_bag/            the simulated ROS 2 bag (reused while the scene is unchanged)
@@ -102,7 +103,7 @@ STAGE_ROWS = (
     ("self_filter", "self_filter", lambda r: r.get("sensors_filtered", 0) > 0, "self_filter",
      "a sensor frame self-filtered anew"),
     ("sensor_sets", "sensor_sets", lambda r: r.get("sensors_classified", 0) > 0, "sensor_sets",
-     "a sensor classified anew (new frame, new sweep or moved in B)"),
+     "a sensor classified anew (new frame/sweep/pose)"),
     ("fusion", "fusion", lambda r: True, "fusion", "all"),
     ("octree", "octree", lambda r: True, "octree", "all"),
     ("distance", "distance", lambda r: True, "distance", "all"),
@@ -123,8 +124,8 @@ def stage_table(records: list[dict], machine: str) -> str:
     and max per frame, and how many frames. The paper's figures are per frame with all sensors new."""
     lines = [f"per-stage times per fused frame [ms], each over the frames that did the stage's work — this machine: "
              f"{machine}",
-             f"{'stage':<14}{'median':>9}{'p95':>9}{'max':>9}{'frames':>8}   {'paper (2.8 GHz i7, 4 cores, 10 cm)':<36}"
-             f"frames taken"]
+             f"{'stage':<14}{'median':>9}{'p95':>9}{'max':>9}{'frames':>8}   {'frames taken':<46}"
+             f"paper (2.8 GHz Core i7, 4 cores, 10 cm)"]
     for label, stage, chosen, paper_key, what in STAGE_ROWS:
         values = sorted(r["timings_ms"][stage] for r in records if chosen(r))
         paper = PAPER_MS[paper_key][1] if paper_key else ""
@@ -132,7 +133,7 @@ def stage_table(records: list[dict], machine: str) -> str:
             figures = (f"{statistics.median(values):>9.2f}{_percentile(values, 95):>9.2f}{values[-1]:>9.2f}")
         else:
             figures = f"{'-':>9}{'-':>9}{'-':>9}"
-        lines.append(f"{label:<14}{figures}{len(values):>8}   {paper:<36}{what}")
+        lines.append(f"{label:<14}{figures}{len(values):>8}   {what:<46}{paper}".rstrip())
     return "\n".join(lines)
 
 

@@ -258,8 +258,8 @@ def test_stream_stats_take_percentiles_over_the_frames():
     rows = [{"timings_ms": {s: float(v) for s in bench.STAGES}, "reach_swept": v % 10 == 0, "new_sensors": v % 5 == 0}
             for v in range(1, 101)]
     stats = bench.stream_stats(rows)
-    assert stats["total"] == {"p50": 51.0, "p95": 96.0, "max": 100.0, "frames": 100}
+    assert stats["total"] == {"p50": 50.5, "p95": 96.0, "max": 100.0, "frames": 100}
     assert stats["reachability_swept"]["frames"] == 10 and stats["reachability_swept"]["max"] == 100.0
     assert stats["reachability_advanced"]["max"] == 99.0
-    assert stats["total_new_sensor_data"]["p50"] == 55.0
+    assert stats["total_new_sensor_data"]["p50"] == 52.5 and stats["total_new_sensor_data"]["p95"] == 100.0
     assert bench.spread([]) is None

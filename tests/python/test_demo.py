@@ -94,4 +94,4 @@ def test_stage_table_takes_each_stage_over_the_frames_that_did_its_work():
     assert rows["self_filter"][1:5] == ["55.00", "99.00", "103.00", "25"]   # k = 4 … 100
     assert rows["sensor_sets"][4] == "30" and rows["sensor_sets"][3] == "120.00"
     assert rows["total"][1:5] == ["50.50", "96.00", "100.00", "100"]
-    assert rows["new+"][4] == "30" and rows["new+"][3] == "100.00"  # frames with new data or a sweep
+    assert rows["new+"][5] == "30" and rows["new+"][4] == "100.00"  # frames with new data or a sweep
