@@ -124,7 +124,7 @@ def stage_table(records: list[dict], machine: str) -> str:
     and max per frame, and how many frames. The paper's figures are per frame with all sensors new."""
     lines = [f"per-stage times per fused frame [ms], each over the frames that did the stage's work — this machine: "
              f"{machine}",
-             f"{'stage':<14}{'median':>9}{'p95':>9}{'max':>9}{'frames':>8}   {'frames taken':<46}"
+             f"{'stage':<14}{'median':>9}{'p95':>9}{'max':>9}{'frames':>8}   {'frames taken':<49}"
              f"paper (2.8 GHz Core i7, 4 cores, 10 cm)"]
     for label, stage, chosen, paper_key, what in STAGE_ROWS:
         values = sorted(r["timings_ms"][stage] for r in records if chosen(r))
@@ -133,7 +133,7 @@ def stage_table(records: list[dict], machine: str) -> str:
             figures = (f"{statistics.median(values):>9.2f}{_percentile(values, 95):>9.2f}{values[-1]:>9.2f}")
         else:
             figures = f"{'-':>9}{'-':>9}{'-':>9}"
-        lines.append(f"{label:<14}{figures}{len(values):>8}   {what:<46}{paper}".rstrip())
+        lines.append(f"{label:<14}{figures}{len(values):>8}   {what:<49}{paper}".rstrip())
     return "\n".join(lines)
 
 
