@@ -474,7 +474,8 @@ class Monitor:
                 continue
             new = self._generation[i] != self._last_generation[i]
             pose = np.asarray(poses[i], float)
-            moved = self._last_pose[i] is None or not np.array_equal(pose, self._last_pose[i])
+            last = self._last_pose[i]
+            moved = last is None or not np.array_equal(pose, last)
             filtered += new
             classified += sensor.name not in stale and (new or moved or bool(raw.reach_swept))
             self._last_generation[i], self._last_pose[i] = self._generation[i], pose
