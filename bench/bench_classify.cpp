@@ -9,11 +9,11 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <string>
 #include <ctime>
 #include <functional>
 #include <limits>
 #include <optional>
+#include <string>
 #include <vector>
 
 namespace {
@@ -41,7 +41,10 @@ filter::LabelledRays cast(const sensor::Sensor& s, const Isometry3& T, const std
         double t0 = 0, t1 = best;
         bool ok = true;
         for (int a = 0; a < 3 && ok; ++a) {
-          if (d[a] == 0) { ok = o[a] >= sh.box.min[a] && o[a] <= sh.box.max[a]; continue; }
+          if (d[a] == 0) {
+            ok = o[a] >= sh.box.min[a] && o[a] <= sh.box.max[a];
+            continue;
+          }
           double ta = (sh.box.min[a] - o[a]) / d[a], tb = (sh.box.max[a] - o[a]) / d[a];
           if (ta > tb) std::swap(ta, tb);
           t0 = std::max(t0, ta), t1 = std::min(t1, tb), ok = t0 <= t1;
@@ -75,7 +78,8 @@ Stats time_ms(const std::function<void()>& f, int runs) {
     t.push_back(thread_ms() - a);
   }
   std::sort(t.begin(), t.end());
-  const std::size_t p95 = std::min(t.size() - 1, static_cast<std::size_t>(std::ceil(0.95 * static_cast<double>(t.size()))) - 1);
+  const std::size_t p95 =
+      std::min(t.size() - 1, static_cast<std::size_t>(std::ceil(0.95 * static_cast<double>(t.size()))) - 1);
   return {t[t.size() / 2], t[p95], t.back()};
 }
 
@@ -84,11 +88,11 @@ double median_ms(const std::function<void()>& f, int runs) { return time_ms(f, r
 struct Scene {
   Box bounds{Vec3(-2.5, -2.5, 0.0), Vec3(2.5, 2.5, 2.2)};
   std::vector<Shape> shapes = {
-      {Box{Vec3(1.2, 0.4, 0.0), Vec3(1.6, 0.9, 1.8)}, filter::RayLabel::obstacle},     // a person
+      {Box{Vec3(1.2, 0.4, 0.0), Vec3(1.6, 0.9, 1.8)}, filter::RayLabel::obstacle},      // a person
       {Box{Vec3(-1.8, -1.5, 0.0), Vec3(-1.5, -1.2, 2.0)}, filter::RayLabel::obstacle},  // a pillar
-      {Box{Vec3(0.2, -0.3, 0.6), Vec3(0.6, 0.1, 1.2)}, filter::RayLabel::robot},       // the arm
-      {Box{Vec3(3.0, -10, -1), Vec3(3.5, 10, 5)}, filter::RayLabel::obstacle},         // a wall
-      {Box{Vec3(-10, -10, -1), Vec3(10, 10, 0.0)}, filter::RayLabel::floor},           // the floor
+      {Box{Vec3(0.2, -0.3, 0.6), Vec3(0.6, 0.1, 1.2)}, filter::RayLabel::robot},        // the arm
+      {Box{Vec3(3.0, -10, -1), Vec3(3.5, 10, 5)}, filter::RayLabel::obstacle},          // a wall
+      {Box{Vec3(-10, -10, -1), Vec3(10, 10, 0.0)}, filter::RayLabel::floor},            // the floor
   };
   std::vector<std::pair<sensor::Sensor, Isometry3>> sensors;
 };
@@ -104,8 +108,8 @@ Scene make_scene() {
   T_cam.translation() = Vec3(0.3, 0.3, 1.3);
   Eigen::Matrix3d optical;  // optical z forward = link x, optical x right = −link y, optical y down = −link z
   optical.col(0) = Vec3(0, -1, 0), optical.col(1) = Vec3(0, 0, -1), optical.col(2) = Vec3(1, 0, 0);
-  T_cam.linear() = (Eigen::AngleAxisd(0.5, Vec3::UnitZ()) * Eigen::AngleAxisd(0.6, Vec3::UnitY())).toRotationMatrix() *
-                   optical;
+  T_cam.linear() =
+      (Eigen::AngleAxisd(0.5, Vec3::UnitZ()) * Eigen::AngleAxisd(0.6, Vec3::UnitY())).toRotationMatrix() * optical;
   sensor::Sensor laser;
   laser.name = "laser";
   laser.model = sensor::LaserScanner{-135.0 * M_PI / 180, 0.5 * M_PI / 180, 541, 0.05, 8.0};
@@ -130,10 +134,11 @@ Scene make_scene() {
 void bench_classify() {
   using namespace closerange;
   const Scene scene = make_scene();
-  std::printf("classify: per-sensor sets (projection) vs OctoMap's insertPointCloud of the same frame's points in the "
-              "box (fresh tree) vs per-ray traversal (computeRayKeys); thread CPU time [ms], one core\n");
-  std::printf("%-7s %5s | %8s %8s %8s | %9s %9s | %9s %7s | %9s %7s %s\n", "sensor", "r [m]", "proj med", "p95",
-              "max", "prepare", "classify", "octomap", "ratio", "traversal", "ratio", "containment");
+  std::printf(
+      "classify: per-sensor sets (projection) vs OctoMap's insertPointCloud of the same frame's points in the "
+      "box (fresh tree) vs per-ray traversal (computeRayKeys); thread CPU time [ms], one core\n");
+  std::printf("%-7s %5s | %8s %8s %8s | %9s %9s | %9s %7s | %9s %7s %s\n", "sensor", "r [m]", "proj med", "p95", "max",
+              "prepare", "classify", "octomap", "ratio", "traversal", "ratio", "containment");
   for (const auto& [s, T] : scene.sensors) {
     const auto rays = cast(s, T, scene.shapes);
     const bool laser = std::holds_alternative<sensor::LaserScanner>(s.model);
@@ -147,21 +152,23 @@ void bench_classify() {
       classify::OctomapInsertion octo;
       const double to = median_ms([&] { octo = classify::octomap_insert_point_cloud(lattice, s, T, rays); },
                                   laser ? 15 : (r < 0.03 ? 3 : 5));
-      const double tt = median_ms([&] { trav = classify::classify_traversal(lattice, s, T, rays); },
-                                  laser ? 15 : (r < 0.03 ? 1 : 3));
+      const double tt =
+          median_ms([&] { trav = classify::classify_traversal(lattice, s, T, rays); }, laser ? 15 : (r < 0.03 ? 1 : 3));
       std::size_t missing = 0;
       for (std::size_t i = 0; i < proj.O.size(); ++i) missing += (trav.O[i] && !proj.O[i]) || (proj.F[i] && !trav.F[i]);
-      std::printf("%-7s %5.2f | %8.3f %8.3f %8.3f | %9.3f %9.3f | %9.3f %6.1fx | %9.3f %6.1fx %s (|O| %zu ours, %zu "
-                  "traversal; %zu points)\n",
-                  s.name.c_str(), r, tp.median, tp.p95, tp.max, t_prep, t_cls, to, to / tp.median, tt, tt / tp.median,
-                  missing ? "VIOLATED" : "ok", count(proj.O), count(trav.O), octo.points);
+      std::printf(
+          "%-7s %5.2f | %8.3f %8.3f %8.3f | %9.3f %9.3f | %9.3f %6.1fx | %9.3f %6.1fx %s (|O| %zu ours, %zu "
+          "traversal; %zu points)\n",
+          s.name.c_str(), r, tp.median, tp.p95, tp.max, t_prep, t_cls, to, to / tp.median, tt, tt / tp.median,
+          missing ? "VIOLATED" : "ok", count(proj.O), count(trav.O), octo.points);
     }
   }
 
   // Per fused frame without new sensor data only the classification within C(t) is redone (the pipeline caches
   // prepare_rays per sensor frame). C(t) stand-in: the ball of radius 1.2 m around (0, 0, 0.8).
-  std::printf("classify: split path, one-shot vs prepare_rays + compute_sensor_sets(prepared), within a 1.2 m ball, "
-              "medians of thread CPU time [ms]\n");
+  std::printf(
+      "classify: split path, one-shot vs prepare_rays + compute_sensor_sets(prepared), within a 1.2 m ball, "
+      "medians of thread CPU time [ms]\n");
   std::printf("%-8s %6s %12s %12s %12s %10s\n", "sensor", "r [m]", "one-shot", "prepare", "classify", "equal");
   for (const auto& [s, T] : scene.sensors) {
     const auto rays = cast(s, T, scene.shapes);

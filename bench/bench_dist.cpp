@@ -6,9 +6,9 @@
 #include <closerange/map/obstacle_octree.hpp>
 
 #include <algorithm>
-#include <ctime>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <functional>
 #include <random>
 #include <vector>
@@ -46,7 +46,8 @@ Frame make_frame(double r) {
   const std::size_t n = f.lattice.size();
   f.C.assign(n, 0);
   const Vec3 person(0.9, 0.6, 0.9);
-  const std::array<Vec3, 4> sensors = {Vec3(0.3, 0.3, 1.3), Vec3(0.3, -0.3, 1.3), Vec3(0.6, 0.35, 0.15), Vec3(-0.6, -0.35, 0.15)};
+  const std::array<Vec3, 4> sensors = {Vec3(0.3, 0.3, 1.3), Vec3(0.3, -0.3, 1.3), Vec3(0.6, 0.35, 0.15),
+                                       Vec3(-0.6, -0.35, 0.15)};
   for (int s = 0; s < 4; ++s) {
     f.P.emplace_back(n, 0);
     f.O.emplace_back(n, 0);
@@ -89,7 +90,8 @@ dist::RobotGeometry make_robot() {
       for (int j = 0; j < segments; ++j) {
         const double th = M_PI * i / rings, ph = 2 * M_PI * j / segments;
         mesh.vertices.row(i * segments + j) =
-            (centre + radius * Vec3(std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th))).transpose();
+            (centre + radius * Vec3(std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th)))
+                .transpose();
       }
     mesh.faces.resize(2 * rings * segments, 3);
     int f = 0;
@@ -107,7 +109,8 @@ dist::RobotGeometry make_robot() {
     robot.link_names.push_back("link" + std::to_string(l));
   }
   robot.sample_points_base.resize(static_cast<Eigen::Index>(samples.size()), 3);
-  for (std::size_t i = 0; i < samples.size(); ++i) robot.sample_points_base.row(static_cast<Eigen::Index>(i)) = samples[i].transpose();
+  for (std::size_t i = 0; i < samples.size(); ++i)
+    robot.sample_points_base.row(static_cast<Eigen::Index>(i)) = samples[i].transpose();
   return robot;
 }
 
@@ -123,11 +126,16 @@ void bench_dist() {
     fuse::FusionResult fused;
     const int reps = r < 0.03 ? 5 : 21;
     const double t_fuse = median_ms(reps, [&] { fuse::fuse_into(f.lattice, f.C, views, {}, fused); });
-    const double t_octree = median_ms(reps, [&] { map::ObstacleOctree tree(f.lattice, {&fused.obstacle, &fused.free}); });
+    const double t_octree = median_ms(reps, [&] {
+      map::ObstacleOctree tree(f.lattice, {&fused.obstacle, &fused.free});
+    });
     const map::ObstacleOctree tree(f.lattice, {&fused.obstacle, &fused.free});
-    const double t_octree_ref = median_ms(r < 0.03 ? 1 : 3, [&] { map::build_octree_reference(f.lattice, {&fused.obstacle, &fused.free}); });
+    const double t_octree_ref = median_ms(r < 0.03 ? 1 : 3, [&] {
+      map::build_octree_reference(f.lattice, {&fused.obstacle, &fused.free});
+    });
     std::unique_ptr<dist::ObstacleIndex> index;
-    const double t_index = median_ms(reps, [&] { index = std::make_unique<dist::ObstacleIndex>(f.lattice, fused.obstacle); });
+    const double t_index =
+        median_ms(reps, [&] { index = std::make_unique<dist::ObstacleIndex>(f.lattice, fused.obstacle); });
     dist::DistanceResult res;
     const double t_centres = median_ms(reps, [&] { res = dist::min_distance(robot, *index, {false}); });
     const double t_bound = median_ms(reps, [&] { res = dist::min_distance(robot, *index, {true}); });

@@ -10,6 +10,7 @@
 
 #include <closerange/reach/reachability_grid.hpp>
 
+#include <time.h>
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -17,7 +18,6 @@
 #include <filesystem>
 #include <random>
 #include <string>
-#include <time.h>
 #include <vector>
 
 namespace {
@@ -61,15 +61,16 @@ void bench_robot(const char* label, const robot::RobotModelConfig& model_config,
         set = grid.compute(lattice, state, points, links);
         wall.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
         clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c1);
-        cpu.push_back(static_cast<double>(c1.tv_sec - c0.tv_sec) * 1e3 + static_cast<double>(c1.tv_nsec - c0.tv_nsec) * 1e-6);
+        cpu.push_back(static_cast<double>(c1.tv_sec - c0.tv_sec) * 1e3 +
+                      static_cast<double>(c1.tv_nsec - c0.tv_nsec) * 1e-6);
       }
       std::sort(wall.begin(), wall.end());
       std::sort(cpu.begin(), cpu.end());
-      std::printf("reach %s: r = %.2f m, %lld points, leaf_collapse %.2f m: wall median %.1f max %.1f ms, thread CPU "
-                  "median %.1f max %.1f ms (%d runs), |C| = %zu, sampled motions %zu, ratio %.2f\n",
-                  label, r, static_cast<long long>(points.rows()), collapse, wall[reps / 2], wall.back(),
-                  cpu[reps / 2], cpu.back(), reps, set.count(), n_sampled,
-                  static_cast<double>(set.count()) / static_cast<double>(n_sampled));
+      std::printf(
+          "reach %s: r = %.2f m, %lld points, leaf_collapse %.2f m: wall median %.1f max %.1f ms, thread CPU "
+          "median %.1f max %.1f ms (%d runs), |C| = %zu, sampled motions %zu, ratio %.2f\n",
+          label, r, static_cast<long long>(points.rows()), collapse, wall[reps / 2], wall.back(), cpu[reps / 2],
+          cpu.back(), reps, set.count(), n_sampled, static_cast<double>(set.count()) / static_cast<double>(n_sampled));
     }
   }
 }
@@ -87,7 +88,8 @@ void bench_reach() {
   bench_robot("built-in", builtin, q, Box{Vec3(-2.5, -2.5, 0.0), Vec3(2.5, 2.5, 2.2)}, {0.10, 0.05, 0.02});
 
   const char* erd = std::getenv("EXAMPLE_ROBOT_DATA_DIR");
-  const std::filesystem::path tiago = erd ? std::filesystem::path(erd) / "robots" / "tiago_description" / "robots" / "tiago.urdf" : "";
+  const std::filesystem::path tiago =
+      erd ? std::filesystem::path(erd) / "robots" / "tiago_description" / "robots" / "tiago.urdf" : "";
   if (!erd || !std::filesystem::exists(tiago)) {
     std::printf("reach TIAGo: skipped (EXAMPLE_ROBOT_DATA_DIR does not name example-robot-data's share dir)\n");
     return;

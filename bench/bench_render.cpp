@@ -26,7 +26,7 @@ using namespace closerange;
 std::vector<TriangleMesh> arm_meshes_cam() {
   std::vector<TriangleMesh> meshes;
   Vec3 joint(0.0, 0.45, 1.6);
-  const Vec3 steps[7] = {{0.0, -0.2, 0.05}, {0.05, -0.15, 0.0},  {0.1, -0.1, -0.05}, {0.12, 0.0, -0.1},
+  const Vec3 steps[7] = {{0.0, -0.2, 0.05},  {0.05, -0.15, 0.0},  {0.1, -0.1, -0.05}, {0.12, 0.0, -0.1},
                          {0.08, 0.05, -0.1}, {0.05, 0.05, -0.05}, {0.03, 0.03, 0.0}};
   for (const Vec3& step : steps) {
     TriangleMesh link = test::sphere_mesh(Vec3::Zero(), 1.0, 24, 60);  // 2880 triangles
@@ -115,15 +115,21 @@ void bench_render() {
     render::Rendering reused;
     const Timing robot_ms = median_ms(100, [&] {
       render::render(camera, views[view++ % views.size()], reused);
-      robot_covered += std::count_if(reused.range.value.begin(), reused.range.value.end(), [](float z) { return !std::isnan(z); });
+      robot_covered +=
+          std::count_if(reused.range.value.begin(), reused.range.value.end(), [](float z) { return !std::isnan(z); });
     });
-    std::printf("render: built-in robot (omni_lwr, %zu triangles) 640x480 from 2.4 m in front, 20 arm configurations, "
-                "%zu pixels covered on average: median %.3f ms wall, %.3f ms CPU (100 runs, reused Rendering)\n",
-                robot_triangles, robot_covered / 100, robot_ms.wall_ms, robot_ms.cpu_ms);
+    std::printf(
+        "render: built-in robot (omni_lwr, %zu triangles) 640x480 from 2.4 m in front, 20 arm configurations, "
+        "%zu pixels covered on average: median %.3f ms wall, %.3f ms CPU (100 runs, reused Rendering)\n",
+        robot_triangles, robot_covered / 100, robot_ms.wall_ms, robot_ms.cpu_ms);
     view = 0;
-    const Timing robot_fresh_ms = median_ms(100, [&] { const auto r = render::render(camera, views[view++ % views.size()]); (void)r; });
-    std::printf("render: built-in robot as above, a fresh Rendering each time: median %.3f ms wall, %.3f ms CPU (100 runs)\n",
-                robot_fresh_ms.wall_ms, robot_fresh_ms.cpu_ms);
+    const Timing robot_fresh_ms = median_ms(100, [&] {
+      const auto r = render::render(camera, views[view++ % views.size()]);
+      (void)r;
+    });
+    std::printf(
+        "render: built-in robot as above, a fresh Rendering each time: median %.3f ms wall, %.3f ms CPU (100 runs)\n",
+        robot_fresh_ms.wall_ms, robot_fresh_ms.cpu_ms);
   }
   const auto meshes = arm_meshes_cam();
   std::size_t triangles = 0;
@@ -133,8 +139,9 @@ void bench_render() {
     const auto r = render::render(camera, meshes);
     covered = std::count_if(r.range.value.begin(), r.range.value.end(), [](float z) { return !std::isnan(z); });
   });
-  std::printf("render: depth camera 640x480, %zu triangles, %zu pixels covered: median %.3f ms wall, %.3f ms CPU (50 runs)\n",
-              triangles, covered, render_ms.wall_ms, render_ms.cpu_ms);
+  std::printf(
+      "render: depth camera 640x480, %zu triangles, %zu pixels covered: median %.3f ms wall, %.3f ms CPU (50 runs)\n",
+      triangles, covered, render_ms.wall_ms, render_ms.cpu_ms);
   {
     // Cross-check on the same meshes: ray casting every pixel (the slow reference).
     const auto r = render::render(camera, meshes);
@@ -144,22 +151,33 @@ void bench_render() {
       mismatched += !(r.mesh_id[i] == reference.mesh_id[i] &&
                       (std::isnan(r.range.value[i]) ? std::isnan(reference.range.value[i])
                                                     : std::abs(r.range.value[i] - reference.range.value[i]) <= 1e-4f));
-    std::printf("render: rasteriser vs ray casting every pixel: %zu of %zu pixels differ (coverage, mesh or > 1e-4 m)\n",
-                mismatched, r.range.value.size());
+    std::printf(
+        "render: rasteriser vs ray casting every pixel: %zu of %zu pixels differ (coverage, mesh or > 1e-4 m)\n",
+        mismatched, r.range.value.size());
   }
   render::Rendering reused;
   std::size_t reused_covered = 0;
   const Timing reused_ms = median_ms(50, [&] {
     render::render(camera, meshes, reused);
-    reused_covered = std::count_if(reused.range.value.begin(), reused.range.value.end(), [](float z) { return !std::isnan(z); });
+    reused_covered =
+        std::count_if(reused.range.value.begin(), reused.range.value.end(), [](float z) { return !std::isnan(z); });
   });
-  std::printf("render: depth camera 640x480 into a reused Rendering, %zu pixels covered: median %.3f ms wall, %.3f ms CPU (50 runs)\n",
-              reused_covered, reused_ms.wall_ms, reused_ms.cpu_ms);
-  const Timing empty_ms = median_ms(50, [&] { const auto r = render::render(camera, std::vector<TriangleMesh>{}); (void)r; });
-  std::printf("render: depth camera 640x480, no triangles (allocation + clear): median %.3f ms wall, %.3f ms CPU (50 runs)\n",
-              empty_ms.wall_ms, empty_ms.cpu_ms);
+  std::printf(
+      "render: depth camera 640x480 into a reused Rendering, %zu pixels covered: median %.3f ms wall, %.3f ms CPU (50 "
+      "runs)\n",
+      reused_covered, reused_ms.wall_ms, reused_ms.cpu_ms);
+  const Timing empty_ms = median_ms(50, [&] {
+    const auto r = render::render(camera, std::vector<TriangleMesh>{});
+    (void)r;
+  });
+  std::printf(
+      "render: depth camera 640x480, no triangles (allocation + clear): median %.3f ms wall, %.3f ms CPU (50 runs)\n",
+      empty_ms.wall_ms, empty_ms.cpu_ms);
 
-  const Timing bvh_ms = median_ms(50, [&] { const render::RayCaster caster(meshes); (void)caster; });
+  const Timing bvh_ms = median_ms(50, [&] {
+    const render::RayCaster caster(meshes);
+    (void)caster;
+  });
   std::printf("render: RayCaster build, %zu triangles: median %.3f ms wall, %.3f ms CPU (50 runs)\n", triangles,
               bvh_ms.wall_ms, bvh_ms.cpu_ms);
 
@@ -184,8 +202,9 @@ void bench_render() {
     const filter::SelfFilter f(filter::SelfFilter::Config{0.03}, meshes_link);
     (void)f;
   });
-  std::printf("render: self filter construction (per-link BVHs), %zu links: median %.3f ms wall, %.3f ms CPU (5 runs)\n",
-              meshes.size(), setup_ms.wall_ms, setup_ms.cpu_ms);
+  std::printf(
+      "render: self filter construction (per-link BVHs), %zu links: median %.3f ms wall, %.3f ms CPU (5 runs)\n",
+      meshes.size(), setup_ms.wall_ms, setup_ms.cpu_ms);
   const filter::SelfFilter self_filter(filter::SelfFilter::Config{0.03}, meshes_link);
   const Isometry3 T_base_cam = Isometry3::Identity();
   std::size_t robot_rays = 0;
@@ -193,11 +212,13 @@ void bench_render() {
     const auto labelled = self_filter.apply(T_base_link, camera, T_base_cam, frame);
     robot_rays = std::count(labelled.label.begin(), labelled.label.end(), filter::RayLabel::robot);
   });
-  std::printf("render: self filter 640x480, %zu triangles, %zu robot rays: median %.3f ms wall, %.3f ms CPU (50 runs)\n",
-              triangles, robot_rays, filter_ms.wall_ms, filter_ms.cpu_ms);
+  std::printf(
+      "render: self filter 640x480, %zu triangles, %zu robot rays: median %.3f ms wall, %.3f ms CPU (50 runs)\n",
+      triangles, robot_rays, filter_ms.wall_ms, filter_ms.cpu_ms);
 
   // A laser scanner (270°, 0.25°, 1081 beams) whose plane cuts the arm, 1 m to its side.
-  const sensor::LaserScanner scanner{-135.0 * std::numbers::pi / 180.0, 0.25 * std::numbers::pi / 180.0, 1081, 0.05, 10.0};
+  const sensor::LaserScanner scanner{-135.0 * std::numbers::pi / 180.0, 0.25 * std::numbers::pi / 180.0, 1081, 0.05,
+                                     10.0};
   Isometry3 T_base_laser = Isometry3::Identity();
   T_base_laser.linear().col(0) = Vec3::UnitX();
   T_base_laser.linear().col(1) = Vec3::UnitZ();

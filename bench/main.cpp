@@ -14,7 +14,11 @@ void bench_classify();
 void bench_sets();
 
 int main(int argc, char** argv) {
-  const std::vector<std::pair<std::string, void (*)()>> stages = {{"render", bench_render}, {"reach", bench_reach}, {"classify", bench_classify}, {"sets", bench_sets}, {"dist", bench_dist}};
+  const std::vector<std::pair<std::string, void (*)()>> stages = {{"render", bench_render},
+                                                                  {"reach", bench_reach},
+                                                                  {"classify", bench_classify},
+                                                                  {"sets", bench_sets},
+                                                                  {"dist", bench_dist}};
   for (const auto& [name, run] : stages) {
     bool wanted = argc < 2;
     for (int i = 1; i < argc; ++i) wanted = wanted || name == argv[i];

@@ -82,8 +82,16 @@ def capsule(z0: float, z1: float, radius: float, segments: int = 16, rings: int 
 def chamfered_box(length: float, width: float, z0: float, z1: float, chamfer: float):
     """An octagonal prism: a box with its vertical edges chamfered."""
     hx, hy, c = length / 2, width / 2, chamfer
-    outline = [(hx, -hy + c), (hx, hy - c), (hx - c, hy), (-hx + c, hy),
-               (-hx, hy - c), (-hx, -hy + c), (-hx + c, -hy), (hx - c, -hy)]
+    outline = [
+        (hx, -hy + c),
+        (hx, hy - c),
+        (hx - c, hy),
+        (-hx + c, hy),
+        (-hx, hy - c),
+        (-hx, -hy + c),
+        (-hx + c, -hy),
+        (hx - c, -hy),
+    ]
     n = len(outline)
     vertices = [(x, y, z0) for x, y in outline] + [(x, y, z1) for x, y in outline]
     vertices += [(0.0, 0.0, z0), (0.0, 0.0, z1)]
@@ -112,8 +120,9 @@ def origin(xyz=(0, 0, 0), rpy=(0, 0, 0)) -> str:
 def main() -> None:
     (OUT / MESHES).mkdir(parents=True, exist_ok=True)
     p = PLATFORM
-    write_stl(OUT / MESHES / "platform_body.stl",
-              *chamfered_box(p["length"], p["width"], p["bottom"], p["top"], p["chamfer"]))
+    write_stl(
+        OUT / MESHES / "platform_body.stl", *chamfered_box(p["length"], p["width"], p["bottom"], p["top"], p["chamfer"])
+    )
     for link, z0, z1, r in CAPSULES:
         write_stl(OUT / MESHES / f"{link}.stl", *capsule(z0, z1, r))
 
@@ -123,8 +132,10 @@ def main() -> None:
       {origin((x, y, 0.1), (math.pi / 2, 0, 0))}
       <geometry><cylinder radius="0.1" length="0.08"/></geometry>
     </collision>"""
-        for i, (x, y) in enumerate([(0.42, 0.29), (0.42, -0.29), (-0.42, 0.29), (-0.42, -0.29)]))
-    links = [f"""
+        for i, (x, y) in enumerate([(0.42, 0.29), (0.42, -0.29), (-0.42, 0.29), (-0.42, -0.29)])
+    )
+    links = [
+        f"""
   <link name="base_link">
     <collision name="body">
       {origin()}
@@ -141,7 +152,8 @@ def main() -> None:
       {origin((0, 0, 0.055))}
       <geometry><cylinder radius="0.07" length="0.11"/></geometry>
     </collision>
-  </link>"""]
+  </link>"""
+    ]
     capsule_links = {c[0] for c in CAPSULES}
     for i, (joint, axis, z, limit, velocity) in enumerate(JOINTS):
         child = f"lwr_link_{i + 1}"

@@ -2,10 +2,10 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstring>
 #include <cmath>
-#include <limits>
+#include <cstring>
 #include <future>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -40,7 +40,8 @@ reach::ReachabilityGrid::Config reach_config(const PipelineConfig& config) {
 
 std::vector<TriangleMesh> link_meshes_link(const robot::RobotModel& robot) {
   std::vector<TriangleMesh> meshes;
-  for (std::size_t link = 0; link < robot.link_names().size(); ++link) meshes.push_back(robot.collision_mesh(static_cast<int>(link)));
+  for (std::size_t link = 0; link < robot.link_names().size(); ++link)
+    meshes.push_back(robot.collision_mesh(static_cast<int>(link)));
   return meshes;
 }
 
@@ -67,7 +68,8 @@ Pipeline::Pipeline(PipelineConfig config)
     const auto [width, height] = model_size(s.model);
     if (width <= 0 || height <= 0 || static_cast<long>(width) * height > sensor::kMaxRays) {
       throw std::invalid_argument("sensors[" + s.name + "]: " + std::to_string(width) + " x " + std::to_string(height) +
-                                  " rays: each must be > 0 and at most " + std::to_string(sensor::kMaxRays) + " in all");
+                                  " rays: each must be > 0 and at most " + std::to_string(sensor::kMaxRays) +
+                                  " in all");
     }
     const int link = robot_.link_index(s.frame);
     if (link < 0) {
@@ -118,9 +120,10 @@ void Pipeline::set_camera_model(int sensor, const sensor::DepthCamera& camera) {
   if (camera.width != current->width || camera.height != current->height) {
     throw std::invalid_argument(config_.sensors[sensor].name + ": camera info size differs from the setup");
   }
-  if (!(camera.fx > 0) || !(camera.fy > 0)) throw std::invalid_argument(config_.sensors[sensor].name + ": camera info fx, fy must be positive");
-  const bool changed = camera.fx != current->fx || camera.fy != current->fy || camera.cx != current->cx ||
-                       camera.cy != current->cy;
+  if (!(camera.fx > 0) || !(camera.fy > 0))
+    throw std::invalid_argument(config_.sensors[sensor].name + ": camera info fx, fy must be positive");
+  const bool changed =
+      camera.fx != current->fx || camera.fy != current->fy || camera.cx != current->cx || camera.cy != current->cy;
   const double range_min = current->range_min, range_max = current->range_max;
   *current = camera;
   current->range_min = range_min;
@@ -258,8 +261,8 @@ const fuse::FusionResult& Pipeline::KeptFusion::fused(const Pipeline& pipeline, 
 }
 
 std::shared_ptr<const dist::ObstacleIndex> Pipeline::KeptObstacleIndex::index(const Lattice& lattice,
-                                                                             const fuse::FusionResult& fusion,
-                                                                             bool& reused) {
+                                                                              const fuse::FusionResult& fusion,
+                                                                              bool& reused) {
   const VoxelMask& obstacle = fusion.obstacle;
   // The same set: as many members, and every kept cell still one (O(t) holds 0 or 1 per cell).
   reused = index_ && cells_.size() == fusion.obstacle_voxels &&
@@ -383,7 +386,8 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   // Minimum distance and speed and separation monitoring.
   t = Clock::now();
   dist::RobotGeometry geometry;
-  geometry.sample_points_base = robot_.sample_points_base(result.robot_state, config_.sample_spacing, &geometry.link_of_point);
+  geometry.sample_points_base =
+      robot_.sample_points_base(result.robot_state, config_.sample_spacing, &geometry.link_of_point);
   geometry.link_meshes_base = robot_.collision_meshes_base(result.robot_state);
   geometry.link_names = robot_.link_names();
   const auto obstacles = obstacles_.index(lattice_, result.fusion, result.obstacles_reused);
@@ -427,10 +431,12 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   result.joint_state_age = motion.joint_state_age;
   result.joint_state_stale = !(motion.joint_state_age <= config_.joint_state_timeout);
   result.robot_speed = robot_speed(result.robot_state, q, q_dot);
-  const std::optional<double> monitored =
-      config_.unseen == PipelineConfig::Unseen::obstacle ? now(result.min_distance_unseen_bound) : result.min_distance_now;
+  const std::optional<double> monitored = config_.unseen == PipelineConfig::Unseen::obstacle
+                                              ? now(result.min_distance_unseen_bound)
+                                              : result.min_distance_now;
   result.separation = dist::separation(
-      config_.separation, dist::SeparationInput{monitored, dist::DistanceKind::bound, config_.resolution, result.robot_speed});
+      config_.separation,
+      dist::SeparationInput{monitored, dist::DistanceKind::bound, config_.resolution, result.robot_speed});
   if (result.joint_state_stale) {
     // The robot's pose is not known now: stop (SPEC §3.1 robot.joint_state_timeout).
     result.separation.speed_factor = 0.0;

@@ -67,8 +67,8 @@ int main(int argc, char** argv) {
     // A depth image as a camera driver sends it, converted as closerange does for sensor_msgs/Image:
     // 32FC1 z-depth in metres, every pixel 2.2 m.
     const auto& camera = std::get<closerange::sensor::DepthCamera>(pipeline.config().sensors[0].model);
-    closerange::sensor::RangeImage image{camera.width, camera.height,
-                                         std::vector<float>(static_cast<std::size_t>(camera.width * camera.height), 2.2f)};
+    closerange::sensor::RangeImage image{
+        camera.width, camera.height, std::vector<float>(static_cast<std::size_t>(camera.width * camera.height), 2.2f)};
     pipeline.set_sensor_frame(0, 0.0, std::move(image), q);
 
     const closerange::FrameResult frame = pipeline.update(0.0, q, Eigen::VectorXd::Zero(joints));

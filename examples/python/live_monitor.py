@@ -109,27 +109,37 @@ def play(setup: Setup, duration: float, rate: float = 20.0) -> list[dict[str, ob
         wall_x = 3.0 - 1.0 * t  # the wall walks towards the robot at 1 m/s
         live.on_joint_state(t, joints, np.zeros(len(joints)))
         if setup.topics.odometry is not None:  # standing still at the odometry frame's origin
-            live.on_odometry(t, OdometryMsg(np.eye(4), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), "odom",
-                                            setup.robot.base_frame))
+            live.on_odometry(
+                t, OdometryMsg(np.eye(4), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), "odom", setup.robot.base_frame)
+            )
         for sensor in setup.sensors:
             ranges = wall_ranges(sensor, wall_x)
             if isinstance(sensor, DepthCameraSetup):
                 data = np.nan_to_num(ranges, nan=0.0).astype("<f4")  # 0 = no return (REP 118)
-                image = DepthImage(sensor.width, sensor.height, "32FC1", False, 4 * sensor.width, data.tobytes(),
-                                   sensor.name)
+                image = DepthImage(
+                    sensor.width, sensor.height, "32FC1", False, 4 * sensor.width, data.tobytes(), sensor.name
+                )
                 live.on_depth_image(sensor.name, t, image)
             elif isinstance(sensor, LaserScannerSetup):
-                scan = LaserScanMsg(sensor.angle_min_rad, sensor.angle_min_rad + (sensor.count - 1)
-                                    * sensor.angle_increment_rad, sensor.angle_increment_rad, sensor.range_min,
-                                    sensor.range_max, np.where(np.isnan(ranges[0]), np.inf, ranges[0]), sensor.name)
+                scan = LaserScanMsg(
+                    sensor.angle_min_rad,
+                    sensor.angle_min_rad + (sensor.count - 1) * sensor.angle_increment_rad,
+                    sensor.angle_increment_rad,
+                    sensor.range_min,
+                    sensor.range_max,
+                    np.where(np.isnan(ranges[0]), np.inf, ranges[0]),
+                    sensor.name,
+                )
                 live.on_scan(sensor.name, t, scan)
         record = live.on_timer(t)
         if record is not None:
             records.append(record)
             distance = record["min_distance_bound"]
             shown = "none" if distance is None else f"{distance:.3f} m"
-            print(f"t = {t:5.2f} s  wall at x = {wall_x:4.2f} m  min_distance_bound {shown:>8}  "
-                  f"speed factor {record['speed_factor']:.2f}")
+            print(
+                f"t = {t:5.2f} s  wall at x = {wall_x:4.2f} m  min_distance_bound {shown:>8}  "
+                f"speed factor {record['speed_factor']:.2f}"
+            )
     for warning in live.warnings:
         print(f"warning: {warning}", file=sys.stderr)
     return records

@@ -2,11 +2,11 @@
 #include "convert.hpp"
 #include "voxel_mask.hpp"
 
-#include <closerange/classify/ray_traversal.hpp>
-#include <closerange/classify/sensor_sets.hpp>
 #include <nanobind/stl/array.h>
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/variant.h>
+#include <closerange/classify/ray_traversal.hpp>
+#include <closerange/classify/sensor_sets.hpp>
 
 #include <optional>
 #include <stdexcept>
@@ -27,7 +27,8 @@ using AnyArray = nb::ndarray<nb::c_contig, nb::device::cpu>;
 void check_grid(const AnyArray& array, nb::dlpack::dtype dtype, const char* dtype_name, int width, int height,
                 const char* name) {
   if (array.dtype() != dtype) throw std::invalid_argument(std::string(name) + ": dtype must be " + dtype_name);
-  if (array.ndim() != 2 || array.shape(0) != static_cast<size_t>(height) || array.shape(1) != static_cast<size_t>(width)) {
+  if (array.ndim() != 2 || array.shape(0) != static_cast<size_t>(height) ||
+      array.shape(1) != static_cast<size_t>(width)) {
     std::string shape = "(";
     for (size_t i = 0; i < array.ndim(); ++i) shape += (i ? ", " : "") + std::to_string(array.shape(i));
     throw std::invalid_argument(std::string(name) + ": shape must be (H, W) = (" + std::to_string(height) + ", " +
@@ -45,7 +46,8 @@ filter::LabelledRays to_rays(const AnyArray& range, const AnyArray& labels, int 
   const auto* l = static_cast<const uint8_t*>(labels.data());
   for (std::size_t i = 0; i < n; ++i) {
     if (l[i] > static_cast<uint8_t>(filter::RayLabel::floor)) {
-      throw std::invalid_argument("labels: value " + std::to_string(l[i]) + " is not a RayLabel (0 none, 1 obstacle, "
+      throw std::invalid_argument("labels: value " + std::to_string(l[i]) +
+                                  " is not a RayLabel (0 none, 1 obstacle, "
                                   "2 robot, 3 floor)");
     }
     rays.range.value[i] = r[i];
@@ -62,8 +64,8 @@ SetsResult classify_frame(const Lattice& lattice, const sensor::SensorModel& mod
   const int height = std::visit([](const auto& m) { return m.height_rays(); }, model);
   check_grid(range, nb::dtype<float>(), "float32", width, height, "range");
   check_grid(labels, nb::dtype<uint8_t>(), "uint8", width, height, "labels");
-  sensor::Sensor sensor{"sensor", model, "", Isometry3::Identity(), invalid,
-                        sensor::NoiseModel{noise[0], noise[1], noise[2], noise[3]}};
+  sensor::Sensor sensor{
+      "sensor", model, "", Isometry3::Identity(), invalid, sensor::NoiseModel{noise[0], noise[1], noise[2], noise[3]}};
   classify::Config config;
   config.free_space = free_space;
   config.method = method;
@@ -111,17 +113,23 @@ void bind_classify(nb::module_& m) {
   auto mask_prop = [](VoxelMask classify::SensorSets::*member) {
     return [member](const SetsResult& s) { return to_numpy(s.sets.*member, s.lattice); };
   };
-  nb::class_<SetsResult>(m, "SensorSets",
-                         "Per-sensor voxel sets of one frame (SPEC §1.5), each a (nz, ny, nx) bool array on the lattice.")
-      .def_prop_ro("P", mask_prop(&classify::SensorSets::P), nb::rv_policy::move, "voxels holding an obstacle point (exact)")
-      .def_prop_ro("O", mask_prop(&classify::SensorSets::O), nb::rv_policy::move, "occupied or occluded by obstacle rays (over-approximated)")
-      .def_prop_ro("R", mask_prop(&classify::SensorSets::R), nb::rv_policy::move, "occupied or occluded by robot rays (over-approximated)")
-      .def_prop_ro("U", mask_prop(&classify::SensorSets::U), nb::rv_policy::move, "unknown: invalid rays per policy, or hidden by floor points")
+  nb::class_<SetsResult>(
+      m, "SensorSets", "Per-sensor voxel sets of one frame (SPEC §1.5), each a (nz, ny, nx) bool array on the lattice.")
+      .def_prop_ro("P", mask_prop(&classify::SensorSets::P), nb::rv_policy::move,
+                   "voxels holding an obstacle point (exact)")
+      .def_prop_ro("O", mask_prop(&classify::SensorSets::O), nb::rv_policy::move,
+                   "occupied or occluded by obstacle rays (over-approximated)")
+      .def_prop_ro("R", mask_prop(&classify::SensorSets::R), nb::rv_policy::move,
+                   "occupied or occluded by robot rays (over-approximated)")
+      .def_prop_ro("U", mask_prop(&classify::SensorSets::U), nb::rv_policy::move,
+                   "unknown: invalid rays per policy, or hidden by floor points")
       .def_prop_ro("F", mask_prop(&classify::SensorSets::F), nb::rv_policy::move, "certified free (under-approximated)")
-      .def_prop_ro("V", mask_prop(&classify::SensorSets::V), nb::rv_policy::move, "in the field of view within [range_min, range_max]");
+      .def_prop_ro("V", mask_prop(&classify::SensorSets::V), nb::rv_policy::move,
+                   "in the field of view within [range_min, range_max]");
   m.def("classify", &classify_frame, nb::arg("lattice"), nb::arg("model"), nb::arg("T_base_sensor"), nb::arg("range"),
-        nb::arg("labels"), nb::arg("invalid") = sensor::InvalidPolicy::unknown, nb::arg("noise") = std::array<double, 4>{0, 0, 0, 0},
-        nb::arg("free_space") = classify::FreeSpace::strict, nb::arg("method") = classify::Method::projection, nb::arg("restrict_to") = nb::none(),
+        nb::arg("labels"), nb::arg("invalid") = sensor::InvalidPolicy::unknown,
+        nb::arg("noise") = std::array<double, 4>{0, 0, 0, 0}, nb::arg("free_space") = classify::FreeSpace::strict,
+        nb::arg("method") = classify::Method::projection, nb::arg("restrict_to") = nb::none(),
         "Per-sensor sets of one frame. model: DepthCamera | LaserScanner | Lidar; T_base_sensor (4, 4) float64 maps "
         "the sensor frame (optical frame for cameras) into B; range (H, W) float32 [m] (z-depth for cameras, distance "
         "for scanners; NaN = no return); labels (H, W) uint8 RayLabel values; invalid: InvalidPolicy; "

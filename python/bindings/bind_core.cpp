@@ -1,9 +1,9 @@
 #include "bindings.hpp"
 #include "convert.hpp"
 
-#include <closerange/core/lattice.hpp>
 #include <nanobind/stl/array.h>
 #include <nanobind/stl/pair.h>
+#include <closerange/core/lattice.hpp>
 
 #include <array>
 
@@ -23,7 +23,8 @@ void bind_core(nb::module_& m) {
           },
           nb::arg("resolution"), nb::arg("min"), nb::arg("max"),
           "Lattice over the box [min, max] (m), widened outward to whole cells.")
-      .def_ro_static("KEY_OFFSET", &Lattice::kKeyOffset, "OctoMap's key of cell 0: cell indices lie in [-KEY_OFFSET, KEY_OFFSET - 1]")
+      .def_ro_static("KEY_OFFSET", &Lattice::kKeyOffset,
+                     "OctoMap's key of cell 0: cell indices lie in [-KEY_OFFSET, KEY_OFFSET - 1]")
       .def_static(
           "cell_range",
           [](double resolution, const std::array<double, 3>& min, const std::array<double, 3>& max) {

@@ -2,12 +2,12 @@
 #include "convert.hpp"
 #include "voxel_mask.hpp"
 
-#include <closerange/dist/min_distance.hpp>
-#include <closerange/dist/separation.hpp>
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/pair.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
+#include <closerange/dist/min_distance.hpp>
+#include <closerange/dist/separation.hpp>
 
 #include <utility>
 
@@ -17,7 +17,8 @@ namespace {
 using Vertices = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;
 using FaceArray = Eigen::Matrix<int32_t, Eigen::Dynamic, 3, Eigen::RowMajor>;
 
-dist::RobotGeometry robot_geometry(const Eigen::Ref<const Points3>& sample_points, const std::vector<int>& link_of_point,
+dist::RobotGeometry robot_geometry(const Eigen::Ref<const Points3>& sample_points,
+                                   const std::vector<int>& link_of_point,
                                    const std::vector<std::pair<Vertices, FaceArray>>& link_meshes,
                                    const std::vector<std::string>& link_names) {
   dist::RobotGeometry robot{sample_points, link_of_point, {}, link_names};
@@ -41,7 +42,8 @@ void bind_dist(nb::module_& m) {
       .def_prop_ro("obstacle_voxels", &dist::ObstacleIndex::obstacle_voxels)
       .def_prop_ro("boundary_voxels", &dist::ObstacleIndex::boundary_voxels);
 
-  nb::class_<dist::LinkDistance>(m, "LinkDistance", "Minimum distances of one link [m] (None: no samples / no obstacle).")
+  nb::class_<dist::LinkDistance>(m, "LinkDistance",
+                                 "Minimum distances of one link [m] (None: no samples / no obstacle).")
       .def_ro("min_distance", &dist::LinkDistance::min_distance)
       .def_ro("min_distance_bound", &dist::LinkDistance::min_distance_bound);
 
@@ -88,7 +90,8 @@ void bind_dist(nb::module_& m) {
       .def_rw("robot_uncertainty", &dist::SeparationConfig::robot_uncertainty, "Z_r [m]")
       .def_rw("min_speed_factor", &dist::SeparationConfig::min_speed_factor, "factors below this become 0");
 
-  nb::class_<dist::SeparationResult>(m, "SeparationResult", "Protective separation distance, its terms [m] and the speed factor.")
+  nb::class_<dist::SeparationResult>(m, "SeparationResult",
+                                     "Protective separation distance, its terms [m] and the speed factor.")
       .def_ro("protective_distance", &dist::SeparationResult::protective_distance)
       .def_ro("human_term", &dist::SeparationResult::human_term)
       .def_ro("reaction_term", &dist::SeparationResult::reaction_term)
@@ -110,7 +113,8 @@ void bind_dist(nb::module_& m) {
       },
       nb::arg("config"), nb::arg("distance"), nb::arg("robot_speed"), nb::arg("resolution") = 0.10,
       nb::arg("kind") = dist::DistanceKind::bound,
-      "distance [m] (None: no obstacle); robot_speed v_r [m/s]; resolution r [m]; kind: DistanceKind.bound (min_distance_bound)\n"
+      "distance [m] (None: no obstacle); robot_speed v_r [m/s]; resolution r [m]; kind: DistanceKind.bound "
+      "(min_distance_bound)\n"
       "or DistanceKind.centres (min_distance: Z_d gains (√3/2)·r).");
 }
 

@@ -1,8 +1,8 @@
-#include <closerange/filter/self_filter.hpp>
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/pair.h>
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/variant.h>
+#include <closerange/filter/self_filter.hpp>
 
 #include <string>
 
@@ -16,8 +16,9 @@ namespace {
 using RangeArray = nb::ndarray<const float, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 
 std::tuple<nb::ndarray<nb::numpy, float>, nb::ndarray<nb::numpy, uint8_t>> apply_filter(
-    const filter::SelfFilter& self_filter, const std::vector<Eigen::Matrix4d>& T_base_link, const sensor::SensorModel& model,
-    const Eigen::Matrix4d& T_base_sensor, const RangeArray& range, const std::optional<std::pair<double, double>>& floor) {
+    const filter::SelfFilter& self_filter, const std::vector<Eigen::Matrix4d>& T_base_link,
+    const sensor::SensorModel& model, const Eigen::Matrix4d& T_base_sensor, const RangeArray& range,
+    const std::optional<std::pair<double, double>>& floor) {
   sensor::RangeImage image{static_cast<int>(range.shape(1)), static_cast<int>(range.shape(0)),
                            std::vector<float>(range.data(), range.data() + range.size())};
   std::optional<filter::Floor> floor_plane;
@@ -36,7 +37,9 @@ std::tuple<nb::ndarray<nb::numpy, float>, nb::ndarray<nb::numpy, uint8_t>> apply
 }  // namespace
 
 void bind_filter(nb::module_& m) {
-  nb::enum_<filter::RayLabel>(m, "RayLabel", "Self-filter label of a ray (an IntEnum: the uint8 values of SelfFilter.apply)", nb::is_arithmetic())
+  nb::enum_<filter::RayLabel>(m, "RayLabel",
+                              "Self-filter label of a ray (an IntEnum: the uint8 values of SelfFilter.apply)",
+                              nb::is_arithmetic())
       .value("none", filter::RayLabel::none)
       .value("obstacle", filter::RayLabel::obstacle)
       .value("robot", filter::RayLabel::robot)
@@ -45,9 +48,10 @@ void bind_filter(nb::module_& m) {
       .def(nb::init<double, double>(), nb::arg("z") = 0.0, nb::arg("margin") = 0.05)
       .def_rw("z", &filter::Floor::z, "[m]")
       .def_rw("margin", &filter::Floor::margin, "[m]");
-  nb::class_<filter::SelfFilter>(m, "SelfFilter",
-                                 "Labels measured points within `padding` of the robot's collision geometry (exact 3D test); "
-                                 "one BVH per link, built once, in the link's frame.")
+  nb::class_<filter::SelfFilter>(
+      m, "SelfFilter",
+      "Labels measured points within `padding` of the robot's collision geometry (exact 3D test); "
+      "one BVH per link, built once, in the link's frame.")
       .def(
           "__init__",
           [](filter::SelfFilter* self, const std::vector<MeshArrays>& link_meshes, double padding) {

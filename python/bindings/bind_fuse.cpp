@@ -2,9 +2,9 @@
 #include "convert.hpp"
 #include "voxel_mask.hpp"
 
-#include <closerange/fuse/fusion.hpp>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
+#include <closerange/fuse/fusion.hpp>
 
 namespace closerange::python {
 
@@ -16,14 +16,15 @@ struct SensorSets {
   bool stale = false;
 };
 
-fuse::FusionResult fuse_owned(const Lattice& lattice, const MaskArray& reachable, const std::vector<SensorSets>& sensors,
-                              const std::string& stale_policy) {
+fuse::FusionResult fuse_owned(const Lattice& lattice, const MaskArray& reachable,
+                              const std::vector<SensorSets>& sensors, const std::string& stale_policy) {
   if (stale_policy != "unknown" && stale_policy != "keep_obstacles") {
     throw std::invalid_argument("stale_policy: must be 'unknown' or 'keep_obstacles' (got '" + stale_policy + "')");
   }
   std::vector<fuse::SensorSetsView> views;
   for (const SensorSets& s : sensors) views.push_back({s.name, &s.P, &s.O, &s.F, s.stale});
-  const fuse::FusionConfig config{stale_policy == "unknown" ? fuse::StalePolicy::unknown : fuse::StalePolicy::keep_obstacles};
+  const fuse::FusionConfig config{stale_policy == "unknown" ? fuse::StalePolicy::unknown
+                                                            : fuse::StalePolicy::keep_obstacles};
   return fuse::fuse(lattice, to_mask(reachable, lattice, "reachable"), views, config);
 }
 }  // namespace
@@ -34,7 +35,8 @@ void bind_fuse(nb::module_& m) {
           "__init__",
           [](SensorSets* self, const std::string& name, const Lattice& lattice, const MaskArray& P, const MaskArray& O,
              const MaskArray& F, bool stale) {
-            new (self) SensorSets{name, to_mask(P, lattice, "P"), to_mask(O, lattice, "O"), to_mask(F, lattice, "F"), stale};
+            new (self)
+                SensorSets{name, to_mask(P, lattice, "P"), to_mask(O, lattice, "O"), to_mask(F, lattice, "F"), stale};
           },
           nb::arg("name"), nb::arg("lattice"), nb::arg("P"), nb::arg("O"), nb::arg("F"), nb::arg("stale") = false,
           "P, O, F: bool/uint8 arrays of lattice.size cells ((nz, ny, nx) order).")

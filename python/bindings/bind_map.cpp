@@ -2,10 +2,10 @@
 #include "convert.hpp"
 #include "voxel_mask.hpp"
 
-#include <closerange/map/obstacle_octree.hpp>
 #include <nanobind/stl/filesystem.h>
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
+#include <closerange/map/obstacle_octree.hpp>
 
 #include <optional>
 
@@ -17,7 +17,8 @@ struct PyObstacleOctree {
   VoxelMask occupied, free;
   map::ObstacleOctree tree;
   PyObstacleOctree(const Lattice& lattice, VoxelMask occ, std::optional<VoxelMask> fr)
-      : occupied(std::move(occ)), free(fr ? std::move(*fr) : VoxelMask{}),
+      : occupied(std::move(occ)),
+        free(fr ? std::move(*fr) : VoxelMask{}),
         tree(lattice, {&occupied, fr ? &free : nullptr}) {}
 };
 
@@ -28,28 +29,39 @@ std::optional<VoxelMask> optional_mask(const std::optional<MaskArray>& a, const 
 }  // namespace
 
 void bind_map(nb::module_& m) {
-  nb::class_<PyObstacleOctree>(m, "ObstacleOctree",
-                               "A pruned OctoMap OcTree at the lattice resolution (SPEC §1.7): occupied and free leaves, "
-                               "unknown absent.")
+  nb::class_<PyObstacleOctree>(
+      m, "ObstacleOctree",
+      "A pruned OctoMap OcTree at the lattice resolution (SPEC §1.7): occupied and free leaves, "
+      "unknown absent.")
       .def(
           "__init__",
-          [](PyObstacleOctree* self, const Lattice& lattice, const MaskArray& occupied, const std::optional<MaskArray>& free) {
-            new (self) PyObstacleOctree(lattice, to_mask(occupied, lattice, "occupied"), optional_mask(free, lattice, "free"));
+          [](PyObstacleOctree* self, const Lattice& lattice, const MaskArray& occupied,
+             const std::optional<MaskArray>& free) {
+            new (self)
+                PyObstacleOctree(lattice, to_mask(occupied, lattice, "occupied"), optional_mask(free, lattice, "free"));
           },
           nb::arg("lattice"), nb::arg("occupied"), nb::arg("free") = nb::none(),
           "occupied, free: bool/uint8 masks of lattice.size cells; a cell in both is occupied.")
-      .def("write_bt", [](const PyObstacleOctree& t, const std::filesystem::path& path) { t.tree.write_bt(path); },
-           nb::arg("path"), "Writes a standard OctoMap .bt file.")
-      .def("to_bt_bytes", [](const PyObstacleOctree& t) { const std::string b = t.tree.to_bt_bytes(); return nb::bytes(b.data(), b.size()); },
-           "The .bt file's bytes.")
+      .def(
+          "write_bt", [](const PyObstacleOctree& t, const std::filesystem::path& path) { t.tree.write_bt(path); },
+          nb::arg("path"), "Writes a standard OctoMap .bt file.")
+      .def(
+          "to_bt_bytes",
+          [](const PyObstacleOctree& t) {
+            const std::string b = t.tree.to_bt_bytes();
+            return nb::bytes(b.data(), b.size());
+          },
+          "The .bt file's bytes.")
       .def_prop_ro("num_nodes", [](const PyObstacleOctree& t) { return t.tree.num_nodes(); })
       .def_prop_ro("num_leaf_nodes", [](const PyObstacleOctree& t) { return t.tree.num_leaf_nodes(); })
       .def_prop_ro("resolution", [](const PyObstacleOctree& t) { return t.tree.resolution(); });
 
   m.def(
       "write_bt",
-      [](const std::filesystem::path& path, const Lattice& lattice, const MaskArray& occupied, const std::optional<MaskArray>& free) {
-        PyObstacleOctree(lattice, to_mask(occupied, lattice, "occupied"), optional_mask(free, lattice, "free")).tree.write_bt(path);
+      [](const std::filesystem::path& path, const Lattice& lattice, const MaskArray& occupied,
+         const std::optional<MaskArray>& free) {
+        PyObstacleOctree(lattice, to_mask(occupied, lattice, "occupied"), optional_mask(free, lattice, "free"))
+            .tree.write_bt(path);
       },
       nb::arg("path"), nb::arg("lattice"), nb::arg("occupied"), nb::arg("free") = nb::none(),
       "Writes masks on a lattice as a standard OctoMap .bt file (occupied, free; unknown absent; pruned).");

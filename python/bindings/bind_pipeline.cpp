@@ -2,15 +2,15 @@
 #include "convert.hpp"
 #include "voxel_mask.hpp"
 
-#include <closerange/core/voxel_sets.hpp>
-#include <closerange/filter/labelled_points.hpp>
-#include <closerange/pipeline.hpp>
+#include <nanobind/stl/array.h>
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/pair.h>
 #include <nanobind/stl/shared_ptr.h>
 #include <nanobind/stl/tuple.h>
-#include <nanobind/stl/array.h>
 #include <nanobind/stl/variant.h>
+#include <closerange/core/voxel_sets.hpp>
+#include <closerange/filter/labelled_points.hpp>
+#include <closerange/pipeline.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -43,9 +43,11 @@ MaskOut mask_array(const Pipeline& p, const FrameResult& r, const std::string& w
 }  // namespace
 
 void bind_pipeline(nb::module_& m) {
-  nb::enum_<PipelineConfig::Unseen>(m, "Unseen", "What the speed factor's distance counts (SPEC §3.1 separation.unseen).")
+  nb::enum_<PipelineConfig::Unseen>(m, "Unseen",
+                                    "What the speed factor's distance counts (SPEC §3.1 separation.unseen).")
       .value("ignore", PipelineConfig::Unseen::ignore, "only O(t) (the paper's): min_distance_now")
-      .value("obstacle", PipelineConfig::Unseen::obstacle, "O(t) and the unseen space: the unseen bound, age-corrected");
+      .value("obstacle", PipelineConfig::Unseen::obstacle,
+             "O(t) and the unseen space: the unseen bound, age-corrected");
   nb::class_<PipelineConfig>(m, "PipelineConfig",
                              "Configuration of the whole pipeline (SPEC §3.1, typed). Nested configs are edited in "
                              "place (config.robot.base_frame = ...); lists and dicts are assigned whole.")
@@ -80,16 +82,17 @@ void bind_pipeline(nb::module_& m) {
       .def_prop_ro("robot_point", [](const FrameResult& r) { return r.distance.robot_point; })
       .def_prop_ro("obstacle_point", [](const FrameResult& r) { return r.distance.obstacle_point; })
       .def_prop_ro("link", [](const FrameResult& r) { return r.distance.link_name; })
-      .def_prop_ro("link_distances",
-                   [](const FrameResult& r) {
-                     std::vector<std::tuple<int, std::optional<double>, std::optional<double>>> out;
-                     for (std::size_t i = 0; i < r.distance.links.size(); ++i) {
-                       out.emplace_back(static_cast<int>(i), r.distance.links[i].min_distance,
-                                        r.distance.links[i].min_distance_bound);
-                     }
-                     return out;
-                   },
-                   "per link index: (link, min_distance, min_distance_bound)")
+      .def_prop_ro(
+          "link_distances",
+          [](const FrameResult& r) {
+            std::vector<std::tuple<int, std::optional<double>, std::optional<double>>> out;
+            for (std::size_t i = 0; i < r.distance.links.size(); ++i) {
+              out.emplace_back(static_cast<int>(i), r.distance.links[i].min_distance,
+                               r.distance.links[i].min_distance_bound);
+            }
+            return out;
+          },
+          "per link index: (link, min_distance, min_distance_bound)")
       .def_ro("robot_speed", &FrameResult::robot_speed)
       .def_ro("reach_swept", &FrameResult::reach_swept)
       .def_ro("min_distance_now", &FrameResult::min_distance_now)
@@ -97,24 +100,26 @@ void bind_pipeline(nb::module_& m) {
       .def_ro("age_margin", &FrameResult::age_margin)
       .def_ro("joint_state_age", &FrameResult::joint_state_age)
       .def_ro("joint_state_stale", &FrameResult::joint_state_stale)
-      .def_prop_ro("data_age",
-                   [](const FrameResult& r) {
-                     nb::dict d;
-                     for (const auto& s : r.sensors) {
-                       if (s.age) d[nb::str(s.name.c_str())] = *s.age;
-                     }
-                     return d;
-                   },
-                   "{sensor: a_i [s]} for the sensors that have a frame")
-      .def_prop_ro("sensor_margins",
-                   [](const FrameResult& r) {
-                     nb::dict d;
-                     for (const auto& s : r.sensors) {
-                       if (s.age) d[nb::str(s.name.c_str())] = s.margin;
-                     }
-                     return d;
-                   },
-                   "{sensor: m_i [m]} for the sensors that have a frame")
+      .def_prop_ro(
+          "data_age",
+          [](const FrameResult& r) {
+            nb::dict d;
+            for (const auto& s : r.sensors) {
+              if (s.age) d[nb::str(s.name.c_str())] = *s.age;
+            }
+            return d;
+          },
+          "{sensor: a_i [s]} for the sensors that have a frame")
+      .def_prop_ro(
+          "sensor_margins",
+          [](const FrameResult& r) {
+            nb::dict d;
+            for (const auto& s : r.sensors) {
+              if (s.age) d[nb::str(s.name.c_str())] = s.margin;
+            }
+            return d;
+          },
+          "{sensor: m_i [m]} for the sensors that have a frame")
       .def_prop_ro("separation",
                    [](const FrameResult& r) {
                      const auto& s = r.separation;
@@ -151,16 +156,18 @@ void bind_pipeline(nb::module_& m) {
                      for (const auto& T : r.robot_state.T_base_link) out.push_back(to_matrix(T));
                      return out;
                    })
-      .def("write_octree", [](const FrameResult& r, const std::string& path) { r.octree->write_bt(path); },
-           nb::arg("path"), "writes the obstacle octree (occupied = O(t), free = F(t)) as a standard .bt")
-      .def_prop_ro("sensor_poses",
-                   [](const FrameResult& r) {
-                     std::vector<Matrix4> out;
-                     for (const auto& s : r.sensors) out.push_back(to_matrix(s.T_base_sensor));
-                     return out;
-                   },
-                   "per sensor (config order): T_base_sensor (4, 4) its kept sets were classified at (changes "
-                   "exactly when its frame is new or was moved in B by more than the pipeline's tolerance)")
+      .def(
+          "write_octree", [](const FrameResult& r, const std::string& path) { r.octree->write_bt(path); },
+          nb::arg("path"), "writes the obstacle octree (occupied = O(t), free = F(t)) as a standard .bt")
+      .def_prop_ro(
+          "sensor_poses",
+          [](const FrameResult& r) {
+            std::vector<Matrix4> out;
+            for (const auto& s : r.sensors) out.push_back(to_matrix(s.T_base_sensor));
+            return out;
+          },
+          "per sensor (config order): T_base_sensor (4, 4) its kept sets were classified at (changes "
+          "exactly when its frame is new or was moved in B by more than the pipeline's tolerance)")
       .def("sensor_names", [](const FrameResult& r) {
         std::vector<std::string> out;
         for (const auto& s : r.sensors) out.push_back(s.name);
@@ -181,7 +188,8 @@ void bind_pipeline(nb::module_& m) {
             if (!camera) throw std::invalid_argument(p.config().sensors.at(sensor).name + ": not a depth camera");
             const std::span<const uint8_t> bytes(static_cast<const uint8_t*>(data.data()), data.size());
             p.set_sensor_frame(sensor, stamp,
-                               sensor::from_depth_image(*camera, width, height, encoding, is_bigendian, step, bytes), q);
+                               sensor::from_depth_image(*camera, width, height, encoding, is_bigendian, step, bytes),
+                               q);
           },
           nb::arg("sensor"), nb::arg("stamp"), nb::arg("width"), nb::arg("height"), nb::arg("encoding"),
           nb::arg("is_bigendian"), nb::arg("step"), nb::arg("data"), nb::arg("q"),
@@ -191,9 +199,9 @@ void bind_pipeline(nb::module_& m) {
           [](Pipeline& p, int sensor, double stamp, Array1f ranges, const Eigen::VectorXd& q) {
             const auto* scanner = std::get_if<sensor::LaserScanner>(&p.config().sensors.at(sensor).model);
             if (!scanner) throw std::invalid_argument(p.config().sensors.at(sensor).name + ": not a laser scanner");
-            p.set_sensor_frame(sensor, stamp,
-                               sensor::from_laser_scan(*scanner, std::span<const float>(ranges.data(), ranges.shape(0))),
-                               q);
+            p.set_sensor_frame(
+                sensor, stamp,
+                sensor::from_laser_scan(*scanner, std::span<const float>(ranges.data(), ranges.shape(0))), q);
           },
           nb::arg("sensor"), nb::arg("stamp"), nb::arg("ranges"), nb::arg("q"),
           "Stores a LaserScan's ranges (N,) float32 [m].")
@@ -219,7 +227,8 @@ void bind_pipeline(nb::module_& m) {
             FrameMotion motion;
             motion.joint_state_age = joint_state_age;
             for (std::size_t i = 0; i < T_now_capture.size(); ++i) {
-              motion.sensors.push_back(SensorMotion{to_isometry(T_now_capture[i], "T_now_capture"), platform_margin[i]});
+              motion.sensors.push_back(
+                  SensorMotion{to_isometry(T_now_capture[i], "T_now_capture"), platform_margin[i]});
             }
             nb::gil_scoped_release release;
             return p.update(stamp, q, q_dot, motion);
@@ -268,7 +277,8 @@ void bind_pipeline(nb::module_& m) {
           "robot_meshes",
           [](const Pipeline& p, const FrameResult& r) {
             std::vector<std::pair<Points3, Faces>> out;
-            for (const auto& mesh : p.robot().collision_meshes_base(r.robot_state)) out.emplace_back(mesh.vertices, mesh.faces);
+            for (const auto& mesh : p.robot().collision_meshes_base(r.robot_state))
+              out.emplace_back(mesh.vertices, mesh.faces);
             return out;
           },
           nb::arg("result"), "the robot's collision meshes in B, one ((V, 3), (F, 3)) per link")
@@ -290,8 +300,9 @@ void bind_pipeline(nb::module_& m) {
           [](const Pipeline& p, const FrameResult& r, int sensor) {
             const SensorView& view = r.sensors.at(static_cast<std::size_t>(sensor));
             filter::LabelledPoints points;
-            if (view.rays) points = filter::labelled_points(p.config().sensors.at(static_cast<std::size_t>(sensor)).model,
-                                                            view.T_base_sensor, *view.rays);
+            if (view.rays)
+              points = filter::labelled_points(p.config().sensors.at(static_cast<std::size_t>(sensor)).model,
+                                               view.T_base_sensor, *view.rays);
             const std::size_t n = points.label.size();
             return std::make_tuple(std::move(points.points_base), to_numpy(labels_u8(points.label), {n}),
                                    to_matrix(view.T_base_sensor));

@@ -1,9 +1,9 @@
 #include "bindings.hpp"
 #include "convert.hpp"
 
-#include <closerange/reach/reachability_grid.hpp>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
+#include <closerange/reach/reachability_grid.hpp>
 
 namespace closerange::python {
 
@@ -48,7 +48,8 @@ void bind_reach(nb::module_& m) {
       .def_prop_ro("count", &reach::ReachableSet::count, "number of reachable cells")
       .def_prop_ro(
           "min_time", [](const reach::ReachableSet& s) { return lattice_array(s.min_time, s.dims); },
-          nb::rv_policy::move, "(nz, ny, nx) float32 min time to reach [s], +inf = unreachable; [z, y, x] from lattice.min_cell")
+          nb::rv_policy::move,
+          "(nz, ny, nx) float32 min time to reach [s], +inf = unreachable; [z, y, x] from lattice.min_cell")
       .def_prop_ro(
           "reachable", [](const reach::ReachableSet& s) { return lattice_array(s.reachable, s.dims); },
           nb::rv_policy::move, "(nz, ny, nx) uint8 mask of C(t), 1 = reachable")
@@ -67,7 +68,8 @@ void bind_reach(nb::module_& m) {
           nb::arg("horizon") = 0.5, nb::arg("point_radius") = 0.05, nb::arg("sweep_cell") = 0.0,
           nb::arg("step_fraction") = 1.0, nb::arg("time_step") = 0.05, nb::arg("leaf_collapse") = 0.3,
           "horizon [s]; point_radius [m]: every geometry point lies within it of an input point; "
-          "sweep_cell [m]: internal cell target (0 = the lattice resolution); step_fraction: sweep step in cells; time_step [s]: time flooring; "
+          "sweep_cell [m]: internal cell target (0 = the lattice resolution); step_fraction: sweep step in cells; "
+          "time_step [s]: time flooring; "
           "leaf_collapse [m]: leaf subtrees moving at most this far are swept as grown balls (0 = every joint)")
       .def(
           "compute",
@@ -77,7 +79,6 @@ void bind_reach(nb::module_& m) {
           },
           nb::arg("lattice"), nb::arg("state"), nb::arg("points_base"), nb::arg("link_of_point"),
           "points_base: (N, 3) float64 [m] in B; link_of_point: (N,) int link indices. Returns a ReachableSet.");
-
 }
 
 }  // namespace closerange::python

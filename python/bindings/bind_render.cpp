@@ -1,6 +1,6 @@
-#include <closerange/render/render.hpp>
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/variant.h>
+#include <closerange/render/render.hpp>
 
 #include <cmath>
 #include <limits>
@@ -15,8 +15,10 @@ namespace {
 using Points3Ref = Eigen::Ref<const Points3>;
 
 //! Casts N rays; directions are normalised here, distances are along the unit ray.
-std::tuple<nb::ndarray<nb::numpy, double>, nb::ndarray<nb::numpy, int32_t>> cast_rays(
-    const render::RayCaster& caster, const Points3Ref& origins, const Points3Ref& directions, double max_distance) {
+std::tuple<nb::ndarray<nb::numpy, double>, nb::ndarray<nb::numpy, int32_t>> cast_rays(const render::RayCaster& caster,
+                                                                                      const Points3Ref& origins,
+                                                                                      const Points3Ref& directions,
+                                                                                      double max_distance) {
   if (origins.rows() != directions.rows()) {
     throw std::invalid_argument("cast: origins has " + std::to_string(origins.rows()) + " rows but directions has " +
                                 std::to_string(directions.rows()));

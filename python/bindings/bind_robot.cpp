@@ -1,11 +1,11 @@
 #include "bindings.hpp"
 #include "convert.hpp"
 
-#include <closerange/robot/robot_model.hpp>
 #include <nanobind/stl/filesystem.h>
 #include <nanobind/stl/map.h>
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/pair.h>
+#include <closerange/robot/robot_model.hpp>
 
 namespace closerange::python {
 
@@ -42,10 +42,14 @@ robot::RobotModelConfig make_config(const std::filesystem::path& urdf,
   if (platform) {
     robot::PlatformConfig p;
     for (const auto& [key, value] : *platform) {
-      if (key == "x") p.max_velocity_x = value;
-      else if (key == "y") p.max_velocity_y = value;
-      else if (key == "yaw") p.max_velocity_yaw = value;
-      else throw std::invalid_argument("platform: unknown key '" + key + "' (expected x, y, yaw)");
+      if (key == "x")
+        p.max_velocity_x = value;
+      else if (key == "y")
+        p.max_velocity_y = value;
+      else if (key == "yaw")
+        p.max_velocity_yaw = value;
+      else
+        throw std::invalid_argument("platform: unknown key '" + key + "' (expected x, y, yaw)");
     }
     config.platform = p;
   }
@@ -67,7 +71,8 @@ std::vector<MeshArrays> mesh_arrays(std::vector<TriangleMesh> meshes) {
 std::pair<Points3, Indices> sample_points_base(const RobotModel& model, const RobotState& state, double spacing) {
   std::vector<int> link_of_point;
   Points3 points = model.sample_points_base(state, spacing, &link_of_point);
-  return {std::move(points), Eigen::Map<const Eigen::VectorXi>(link_of_point.data(), static_cast<Eigen::Index>(link_of_point.size()))};
+  return {std::move(points),
+          Eigen::Map<const Eigen::VectorXi>(link_of_point.data(), static_cast<Eigen::Index>(link_of_point.size()))};
 }
 
 int link_of(const RobotModel& model, const std::string& name) {
@@ -106,7 +111,8 @@ void bind_robot(nb::module_& m) {
       .def_ro("type", &Joint::type)
       .def_ro("parent_link", &Joint::parent_link, "index into RobotModel.link_names")
       .def_ro("child_link", &Joint::child_link)
-      .def_prop_ro("T_parent_joint", [](const Joint& j) { return to_matrix(j.T_parent_joint); }, "(4, 4) float64")
+      .def_prop_ro(
+          "T_parent_joint", [](const Joint& j) { return to_matrix(j.T_parent_joint); }, "(4, 4) float64")
       .def_ro("axis", &Joint::axis_joint, "(3,) unit axis in the joint frame")
       .def_ro("lower", &Joint::lower, "[rad or m]")
       .def_ro("upper", &Joint::upper, "[rad or m]")
@@ -125,11 +131,13 @@ void bind_robot(nb::module_& m) {
       .def_ro("upper_delta", &JointMotion::upper_delta, "≥ 0 [rad or m]")
       .def_ro("max_velocity", &JointMotion::max_velocity, "[rad/s or m/s]")
       .def_ro("child_link", &JointMotion::child_link)
-      .def_ro("parent_joint", &JointMotion::parent_joint, "index into motions of the next moving joint towards the root, -1 at the root")
+      .def_ro("parent_joint", &JointMotion::parent_joint,
+              "index into motions of the next moving joint towards the root, -1 at the root")
       .def("__repr__", [](const JointMotion& j) { return "<JointMotion " + j.name + ">"; });
 
   nb::class_<RobotState>(m, "RobotStateData", "The robot at one joint state, in B (poses, motions).")
-      .def_prop_ro("T_base_link", &poses_of, "list of (4, 4) float64: pose of every link in B (RobotModel.link_names order)")
+      .def_prop_ro("T_base_link", &poses_of,
+                   "list of (4, 4) float64: pose of every link in B (RobotModel.link_names order)")
       .def_ro("motions", &RobotState::motions, "moving joints, leaves to root; the platform's yaw, y, x last")
       .def_ro("link_motion", &RobotState::link_motion, "per link: index of the nearest moving joint above it, or -1");
   nb::class_<NamedRobotState, RobotState>(m, "RobotState", "The robot at one joint state, in B.")
@@ -138,35 +146,47 @@ void bind_robot(nb::module_& m) {
 
   nb::class_<RobotModel>(m, "RobotModel",
                          "A robot from a URDF file (SPEC §1.1): kinematic tree, limits, collision geometry. Immutable.")
-      .def("__init__",
-           [](RobotModel* self, const std::filesystem::path& urdf, const std::map<std::string, std::filesystem::path>& package_paths,
-              const std::string& base_frame, const std::optional<std::map<std::string, double>>& platform,
-              const std::map<std::string, double>& joint_velocity) {
-             new (self) RobotModel(make_config(urdf, package_paths, base_frame, platform, joint_velocity));
-           },
-           nb::arg("urdf"), nb::arg("package_paths") = std::map<std::string, std::filesystem::path>{},
-           nb::arg("base_frame") = "base_link", nb::arg("platform") = nb::none(),
-           nb::arg("joint_velocity") = std::map<std::string, double>{},
-           "Loads `urdf`; package_paths maps package names to folders for package:// URIs; platform: "
-           "{x, y, yaw} maximum velocities [m/s, m/s, rad/s] of an omnidirectional base, or None; "
-           "joint_velocity: per-joint overrides of the URDF velocity limits.")
+      .def(
+          "__init__",
+          [](RobotModel* self, const std::filesystem::path& urdf,
+             const std::map<std::string, std::filesystem::path>& package_paths, const std::string& base_frame,
+             const std::optional<std::map<std::string, double>>& platform,
+             const std::map<std::string, double>& joint_velocity) {
+            new (self) RobotModel(make_config(urdf, package_paths, base_frame, platform, joint_velocity));
+          },
+          nb::arg("urdf"), nb::arg("package_paths") = std::map<std::string, std::filesystem::path>{},
+          nb::arg("base_frame") = "base_link", nb::arg("platform") = nb::none(),
+          nb::arg("joint_velocity") = std::map<std::string, double>{},
+          "Loads `urdf`; package_paths maps package names to folders for package:// URIs; platform: "
+          "{x, y, yaw} maximum velocities [m/s, m/s, rad/s] of an omnidirectional base, or None; "
+          "joint_velocity: per-joint overrides of the URDF velocity limits.")
       .def_prop_ro("joint_names", &RobotModel::joint_names, "actuated joints: the order of a joint vector q")
       .def_prop_ro("link_names", &RobotModel::link_names)
       .def_prop_ro("joints", &RobotModel::joints, "every URDF joint (fixed ones too)")
       .def("link_index", &RobotModel::link_index, nb::arg("name"), "-1 when absent")
-      .def("state", [](const RobotModel& r, const std::map<std::string, double>& q) { return named(r, r.state(q)); },
-           nb::arg("q"), "forward kinematics from {joint name: position [rad or m]}")
-      .def("state", [](const RobotModel& r, const Eigen::VectorXd& q) { return named(r, r.state(q)); },
-           nb::arg("q"), "forward kinematics from q: (n,) float64 in joint_names order")
-      .def("collision_mesh", [](const RobotModel& r, const std::string& link) {
-             const auto& mesh = r.collision_mesh(link_of(r, link));
-             return MeshArrays{mesh.vertices, mesh.faces};
-           }, nb::arg("link"), "(V, 3) float64 [m] vertices in the link frame, (F, 3) int32 faces")
-      .def("collision_meshes_base", [](const RobotModel& r, const RobotState& state) { return mesh_arrays(r.collision_meshes_base(state)); },
-           nb::arg("state"), "per link (RobotModel.link_names order): (V, 3) float64 vertices in B, (F, 3) int32 faces")
-      .def("sample_points_link", [](const RobotModel& r, const std::string& link, double spacing) {
-             return r.sample_points_link(link_of(r, link), spacing);
-           }, nb::arg("link"), nb::arg("spacing") = 0.05, "(N, 3) float64 [m] surface points in the link frame")
+      .def(
+          "state", [](const RobotModel& r, const std::map<std::string, double>& q) { return named(r, r.state(q)); },
+          nb::arg("q"), "forward kinematics from {joint name: position [rad or m]}")
+      .def(
+          "state", [](const RobotModel& r, const Eigen::VectorXd& q) { return named(r, r.state(q)); }, nb::arg("q"),
+          "forward kinematics from q: (n,) float64 in joint_names order")
+      .def(
+          "collision_mesh",
+          [](const RobotModel& r, const std::string& link) {
+            const auto& mesh = r.collision_mesh(link_of(r, link));
+            return MeshArrays{mesh.vertices, mesh.faces};
+          },
+          nb::arg("link"), "(V, 3) float64 [m] vertices in the link frame, (F, 3) int32 faces")
+      .def(
+          "collision_meshes_base",
+          [](const RobotModel& r, const RobotState& state) { return mesh_arrays(r.collision_meshes_base(state)); },
+          nb::arg("state"), "per link (RobotModel.link_names order): (V, 3) float64 vertices in B, (F, 3) int32 faces")
+      .def(
+          "sample_points_link",
+          [](const RobotModel& r, const std::string& link, double spacing) {
+            return r.sample_points_link(link_of(r, link), spacing);
+          },
+          nb::arg("link"), nb::arg("spacing") = 0.05, "(N, 3) float64 [m] surface points in the link frame")
       .def("sample_points_base", &sample_points_base, nb::arg("state"), nb::arg("spacing") = 0.05,
            "surface points about `spacing` [m] apart: (N, 3) float64 in B, (N,) int32 link index");
 }

@@ -1,7 +1,7 @@
-#include <closerange/sensor/sensor.hpp>
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/variant.h>
+#include <closerange/sensor/sensor.hpp>
 
 #include <cmath>
 #include <limits>
@@ -54,7 +54,8 @@ void bind_common(Class& c) {
       .def_prop_ro("height_rays", &Model::height_rays, "rows of the ray grid")
       .def_rw("range_min", &Model::range_min, "[m] (cameras: z-depth; scanners: along the beam)")
       .def_rw("range_max", &Model::range_max, "[m]")
-      .def("rays", &rays_array<Model>, "(H, W, 3) float64 ray directions in the sensor frame (cameras: z = 1; scanners: unit)")
+      .def("rays", &rays_array<Model>,
+           "(H, W, 3) float64 ray directions in the sensor frame (cameras: z = 1; scanners: unit)")
       .def("project", &project_array<Model>, nb::arg("points"),
            "points (N, 3) [m] in the sensor frame -> (N, 3) float64 (u, v, value); NaN rows where not projectable");
 }
@@ -62,9 +63,9 @@ void bind_common(Class& c) {
 }  // namespace
 
 void bind_sensor(nb::module_& m) {
-  auto camera = nb::class_<DepthCamera>(m, "DepthCamera", "Pinhole depth camera, optical frame (z forward, x right, y down).");
-  camera
-      .def(nb::init<>())
+  auto camera =
+      nb::class_<DepthCamera>(m, "DepthCamera", "Pinhole depth camera, optical frame (z forward, x right, y down).");
+  camera.def(nb::init<>())
       .def(
           "__init__",
           [](DepthCamera* self, int width, int height, double fx, double fy, double cx, double cy, double range_min,
@@ -82,12 +83,15 @@ void bind_sensor(nb::module_& m) {
       .def_rw("cy", &DepthCamera::cy);
   bind_common(camera);
 
-  auto scanner = nb::class_<LaserScanner>(m, "LaserScanner", "Planar laser scanner (x forward, z up); beam k at angle_min + k·increment.");
+  auto scanner = nb::class_<LaserScanner>(m, "LaserScanner",
+                                          "Planar laser scanner (x forward, z up); beam k at angle_min + k·increment.");
   scanner
       .def(
           "__init__",
           [](LaserScanner* self, double angle_min, double angle_increment, int count, double range_min,
-             double range_max) { new (self) LaserScanner{angle_min, angle_increment, count, range_min, range_max}; },
+             double range_max) {
+            new (self) LaserScanner{angle_min, angle_increment, count, range_min, range_max};
+          },
           nb::arg("angle_min"), nb::arg("angle_increment"), nb::arg("count"), nb::arg("range_min"),
           nb::arg("range_max"), "Angles [rad], ranges along the beam [m].")
       .def_rw("angle_min", &LaserScanner::angle_min)
@@ -95,14 +99,15 @@ void bind_sensor(nb::module_& m) {
       .def_rw("count", &LaserScanner::count);
   bind_common(scanner);
 
-  auto lidar = nb::class_<Lidar>(m, "Lidar", "Multi-beam spherical lidar (x forward, z up): azimuth columns × elevation rows.");
+  auto lidar =
+      nb::class_<Lidar>(m, "Lidar", "Multi-beam spherical lidar (x forward, z up): azimuth columns × elevation rows.");
   lidar
       .def(
           "__init__",
           [](Lidar* self, double azimuth_min, double azimuth_increment, int azimuth_count, double elevation_min,
              double elevation_increment, int elevation_count, double range_min, double range_max) {
-            new (self) Lidar{azimuth_min, azimuth_increment, azimuth_count, elevation_min, elevation_increment,
-                             elevation_count, range_min, range_max};
+            new (self) Lidar{azimuth_min,         azimuth_increment, azimuth_count, elevation_min,
+                             elevation_increment, elevation_count,   range_min,     range_max};
           },
           nb::arg("azimuth_min"), nb::arg("azimuth_increment"), nb::arg("azimuth_count"), nb::arg("elevation_min"),
           nb::arg("elevation_increment"), nb::arg("elevation_count"), nb::arg("range_min"), nb::arg("range_max"),
@@ -134,7 +139,8 @@ void bind_sensor(nb::module_& m) {
           "__init__",
           [](Sensor* self, const std::string& name, const SensorModel& model, const std::string& frame,
              const Eigen::Matrix4d& T_frame_sensor, InvalidPolicy invalid, const NoiseModel& noise, double timeout) {
-            new (self) Sensor{name, model, frame, to_isometry(T_frame_sensor, "T_frame_sensor"), invalid, noise, timeout};
+            new (self)
+                Sensor{name, model, frame, to_isometry(T_frame_sensor, "T_frame_sensor"), invalid, noise, timeout};
           },
           nb::arg("name"), nb::arg("model"), nb::arg("frame"), nb::arg("T_frame_sensor"),
           nb::arg("invalid") = InvalidPolicy::unknown, nb::arg("noise") = NoiseModel{}, nb::arg("timeout") = 0.5,
@@ -169,7 +175,8 @@ void bind_sensor(nb::module_& m) {
       nb::arg("scanner"), nb::arg("ranges"),
       "LaserScan ranges (N,) float32 [m] -> (1, N) float32; NaN, inf, above range_max -> NaN.");
   m.def(
-      "point_cloud_to_range", [](const Lidar& model, const Points3Ref& points) { return range_array(from_point_cloud(model, points)); },
+      "point_cloud_to_range",
+      [](const Lidar& model, const Points3Ref& points) { return range_array(from_point_cloud(model, points)); },
       nb::arg("lidar"), nb::arg("points"),
       "Points (N, 3) [m] in the lidar frame -> (H, W) float32 distance, nearest point per beam, NaN = none.");
 }

@@ -1,11 +1,11 @@
 #pragma once
 //! Array conversions between numpy and the core's value types, in one place.
-#include <closerange/core/types.hpp>
 #include <nanobind/eigen/dense.h>
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
+#include <closerange/core/types.hpp>
 
 #include <cstddef>
 #include <initializer_list>

@@ -1,8 +1,8 @@
 #pragma once
 //! Array conversions of the render, sensor and filter bindings: meshes in, numpy arrays out.
-#include <closerange/core/types.hpp>
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
+#include <closerange/core/types.hpp>
 
 #include <cstddef>
 #include <stdexcept>

@@ -4,9 +4,9 @@
 //! elements, any shape — naturally (nz, ny, nx), the lattice's dense order (index = (z·ny + y)·nx + x).
 #include "convert.hpp"
 
-#include <closerange/core/lattice.hpp>
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
+#include <closerange/core/lattice.hpp>
 
 #include <cstring>
 #include <stdexcept>
@@ -37,7 +37,7 @@ inline MaskOut to_numpy(VoxelMask mask, const Lattice& lattice) {
   for (uint8_t& v : mask) v = v != 0;
   const Vec3i d = lattice.dims();
   return to_numpy<uint8_t, bool>(std::move(mask), {static_cast<std::size_t>(d.z()), static_cast<std::size_t>(d.y()),
-                                                    static_cast<std::size_t>(d.x())});
+                                                   static_cast<std::size_t>(d.x())});
 }
 
 }  // namespace closerange::python

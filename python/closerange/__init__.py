@@ -4,38 +4,95 @@ next fraction of a second, and the minimum distance between the robot and that s
 The public names, stage by stage (SPEC §1); `closerange._core` is private.
 """
 
-from closerange._core import Box, Lattice
-from closerange._core import RobotModel, RobotState
-from closerange._core import DepthCamera, InvalidPolicy, LaserScanner, Lidar, NoiseModel, Sensor
-from closerange._core import depth_image_to_range, laser_scan_to_range, point_cloud_to_range
-from closerange._core import RayCaster, render
-from closerange._core import ReachabilityGrid, ReachableSet
-from closerange._core import RayLabel, SelfFilter
-from closerange._core import FreeSpace, Method, SensorSets, classify
-from closerange._core import FusionInput, FusionResult, fuse
-from closerange._core import ObstacleOctree, read_bt, write_bt, write_frame_octrees
 from closerange._core import (
-    DistanceKind, DistanceResult, LinkDistance, ObstacleIndex, SeparationConfig, SeparationResult, min_distance, separation,
+    Box,
+    DepthCamera,
+    DistanceKind,
+    DistanceResult,
+    FreeSpace,
+    FusionInput,
+    FusionResult,
+    InvalidPolicy,
+    LaserScanner,
+    Lattice,
+    Lidar,
+    LinkDistance,
+    Method,
+    NoiseModel,
+    ObstacleIndex,
+    ObstacleOctree,
+    RayCaster,
+    RayLabel,
+    ReachabilityGrid,
+    ReachableSet,
+    RobotModel,
+    RobotState,
+    SelfFilter,
+    Sensor,
+    SensorSets,
+    SeparationConfig,
+    SeparationResult,
+    classify,
+    depth_image_to_range,
+    fuse,
+    laser_scan_to_range,
+    min_distance,
+    point_cloud_to_range,
+    read_bt,
+    render,
+    separation,
+    write_bt,
+    write_frame_octrees,
 )
-from closerange.setup import Setup, load_default_setup, load_setup, parse_setup
 from closerange.errors import CloserangeError, MessageRejected
 from closerange.monitor import Monitor
+from closerange.setup import Setup, load_default_setup, load_setup, parse_setup
 
 __all__ = [
-    "Box", "Lattice",
-    "RobotModel", "RobotState",
-    "DepthCamera", "InvalidPolicy", "LaserScanner", "Lidar", "NoiseModel", "Sensor",
-    "depth_image_to_range", "laser_scan_to_range", "point_cloud_to_range",
-    "RayCaster", "render",
-    "ReachabilityGrid", "ReachableSet",
-    "RayLabel", "SelfFilter",
-    "FreeSpace", "Method", "SensorSets", "classify",
-    "FusionInput", "FusionResult", "fuse",
-    "ObstacleOctree", "read_bt", "write_bt", "write_frame_octrees",
-    "DistanceKind", "DistanceResult", "LinkDistance", "ObstacleIndex", "SeparationConfig", "SeparationResult", "min_distance",
-    "separation",
-    "Setup", "load_default_setup", "load_setup", "parse_setup",
-    "CloserangeError", "MessageRejected",
+    "Box",
+    "CloserangeError",
+    "DepthCamera",
+    "DistanceKind",
+    "DistanceResult",
+    "FreeSpace",
+    "FusionInput",
+    "FusionResult",
+    "InvalidPolicy",
+    "LaserScanner",
+    "Lattice",
+    "Lidar",
+    "LinkDistance",
+    "MessageRejected",
+    "Method",
     "Monitor",
+    "NoiseModel",
+    "ObstacleIndex",
+    "ObstacleOctree",
+    "RayCaster",
+    "RayLabel",
+    "ReachabilityGrid",
+    "ReachableSet",
+    "RobotModel",
+    "RobotState",
+    "SelfFilter",
+    "Sensor",
+    "SensorSets",
+    "SeparationConfig",
+    "SeparationResult",
+    "Setup",
+    "classify",
+    "depth_image_to_range",
+    "fuse",
+    "laser_scan_to_range",
+    "load_default_setup",
+    "load_setup",
+    "min_distance",
+    "parse_setup",
+    "point_cloud_to_range",
+    "read_bt",
+    "render",
+    "separation",
+    "write_bt",
+    "write_frame_octrees",
 ]
 __version__ = "0.1.0"

@@ -108,9 +108,11 @@ DEFAULT_MOVING_SECONDS, QUICK_MOVING_SECONDS = 2.5, 0.2
 MOVING_BUDGET = 30.0
 #: SPEC §4: every frame with new sensor data or a moved robot, the worst case (max) [ms].
 MOVING_TARGET_MS = {0.10: 10.0, 0.05: 25.0, 0.02: 66.0}
-MOVING_MOTION = ("each arm joint from its pose in the default scene at its maximum velocity, reversing at its "
-                 "position limits (directions alternating joint by joint); the platform at its maximum x, y and yaw "
-                 "velocities at once (a circle); people, objects and sensors as in the default scene")
+MOVING_MOTION = (
+    "each arm joint from its pose in the default scene at its maximum velocity, reversing at its "
+    "position limits (directions alternating joint by joint); the platform at its maximum x, y and yaw "
+    "velocities at once (a circle); people, objects and sensors as in the default scene"
+)
 
 
 @dataclass
@@ -120,7 +122,9 @@ class Frame:
     stamp: float
     joint_stamps: np.ndarray  #: (K,) float64 [s], increasing, ≤ stamp
     joint_positions: np.ndarray  #: (K, J) float64 [rad or m], the simulator's joint order
-    ranges: dict[str, np.ndarray] = field(default_factory=dict)  #: sensor -> (H, W) float32 depth or (K,) float32 ranges [m]
+    ranges: dict[str, np.ndarray] = field(
+        default_factory=dict
+    )  #: sensor -> (H, W) float32 depth or (K,) float32 ranges [m]
 
 
 @dataclass
@@ -144,6 +148,7 @@ class FrameSet:
 
 
 # ---------------------------------------------------------------- frames
+
 
 def frame_stamps(count: int) -> list[float]:
     return [round(FRAME_START + k * FRAME_STEP, 9) for k in range(count)]
@@ -213,8 +218,11 @@ def simulate_stream(seconds: float, sim=None) -> list[StreamStep]:
 
 
 def save_frames(frame_set: FrameSet, path: Path) -> None:
-    arrays = {"joint_names": np.array(frame_set.joint_names), "count": np.array(len(frame_set.frames)),
-              "sample_points": np.array(frame_set.sample_points)}
+    arrays = {
+        "joint_names": np.array(frame_set.joint_names),
+        "count": np.array(len(frame_set.frames)),
+        "sample_points": np.array(frame_set.sample_points),
+    }
     for k, frame in enumerate(frame_set.frames):
         arrays[f"{k}/stamp"] = np.array(frame.stamp)
         arrays[f"{k}/joint_stamps"] = frame.joint_stamps
@@ -244,12 +252,19 @@ def load_stream(npz, name: str = "stream") -> list[StreamStep]:
         prefix = f"{name}/{k}/ranges/"
         q = npz[f"{name}/{k}/q"] if f"{name}/{k}/q" in files else None
         odom = npz[f"{name}/{k}/odom"] if f"{name}/{k}/odom" in files else None
-        steps.append(StreamStep(float(npz[f"{name}/{k}/stamp"]), q,
-                                {key[len(prefix):]: npz[key] for key in npz.files if key.startswith(prefix)}, odom))
+        steps.append(
+            StreamStep(
+                float(npz[f"{name}/{k}/stamp"]),
+                q,
+                {key[len(prefix) :]: npz[key] for key in npz.files if key.startswith(prefix)},
+                odom,
+            )
+        )
     return steps
 
 
 # ---------------------------------------------------------------- the moving stream
+
 
 class LimitSweep:
     """One joint at its velocity limit: from `start` at time `t0`, moving at `speed` in `direction`
@@ -260,8 +275,10 @@ class LimitSweep:
 
     def __init__(self, lower: float, upper: float, speed: float, start: float, t0: float, direction: int = 1):
         if not (lower < upper and speed > 0 and lower <= start <= upper):
-            raise CloserangeError(f"bench: a joint sweep needs lower < upper, speed > 0 and start within "
-                                  f"[{lower:g}, {upper:g}] (got {start:g})")
+            raise CloserangeError(
+                f"bench: a joint sweep needs lower < upper, speed > 0 and start within "
+                f"[{lower:g}, {upper:g}] (got {start:g})"
+            )
         self.lower, self.upper, self.speed, self.t0 = float(lower), float(upper), float(speed), float(t0)
         self._s0 = (start - lower) if direction > 0 else 2 * (upper - lower) - (start - lower)
 
@@ -296,8 +313,16 @@ class MaxVelocityPlatform:
     interface of sim.motion.PlatformTrajectory; `keyframes` are its poses sampled over
     [t_begin, t_end] for the simulator's floor extent."""
 
-    def __init__(self, vx: float, vy: float, yaw_rate: float, pose0: tuple[float, float, float], t0: float,
-                 t_begin: float, t_end: float):
+    def __init__(
+        self,
+        vx: float,
+        vy: float,
+        yaw_rate: float,
+        pose0: tuple[float, float, float],
+        t0: float,
+        t_begin: float,
+        t_end: float,
+    ):
         from closerange.sim.motion import Keyframes
 
         self.v = (float(vx), float(vy), float(yaw_rate))
@@ -354,10 +379,16 @@ def moving_simulator(seconds: float):
     p = setup.robot.platform
     if p is None:
         raise CloserangeError("bench: moving stream: the default setup has no platform")
-    platform = MaxVelocityPlatform(p.max_velocity_x, p.max_velocity_y, p.max_velocity_yaw, scene.platform.pose(t0), t0,
-                                   t0, STREAM_START + seconds)
-    moving = dc_replace(scene, joints=JointTrajectory(motions), joint_keys=keys, platform=platform,
-                        platform_key="bench moving stream: platform")
+    platform = MaxVelocityPlatform(
+        p.max_velocity_x, p.max_velocity_y, p.max_velocity_yaw, scene.platform.pose(t0), t0, t0, STREAM_START + seconds
+    )
+    moving = dc_replace(
+        scene,
+        joints=JointTrajectory(motions),
+        joint_keys=keys,
+        platform=platform,
+        platform_key="bench moving stream: platform",
+    )
     return Simulator(moving, setup)  # checks the joints against their position and velocity limits
 
 
@@ -368,7 +399,7 @@ def simulate_moving_stream(seconds: float) -> list[StreamStep]:
 
 def load_frame(npz, k: int) -> Frame:
     prefix = f"{k}/ranges/"
-    ranges = {key[len(prefix):]: npz[key] for key in npz.files if key.startswith(prefix)}
+    ranges = {key[len(prefix) :]: npz[key] for key in npz.files if key.startswith(prefix)}
     return Frame(float(npz[f"{k}/stamp"]), npz[f"{k}/joint_stamps"], npz[f"{k}/joint_positions"], ranges)
 
 
@@ -383,11 +414,19 @@ def messages(setup, ranges: dict[str, np.ndarray]) -> dict:
         value = ranges[sensor.name]
         if sensor.kind == "depth_camera":
             data = np.ascontiguousarray(value, dtype="<f4")
-            out[sensor.name] = DepthImage(sensor.width, sensor.height, "32FC1", False, 4 * sensor.width,
-                                          data.tobytes(), sensor.name)
+            out[sensor.name] = DepthImage(
+                sensor.width, sensor.height, "32FC1", False, 4 * sensor.width, data.tobytes(), sensor.name
+            )
         else:
-            out[sensor.name] = LaserScanMsg(sensor.angle_min_rad, sensor.angle_max_rad, sensor.angle_increment_rad,
-                                            sensor.range_min, sensor.range_max, value, sensor.name)
+            out[sensor.name] = LaserScanMsg(
+                sensor.angle_min_rad,
+                sensor.angle_max_rad,
+                sensor.angle_increment_rad,
+                sensor.range_min,
+                sensor.range_max,
+                value,
+                sensor.name,
+            )
     return out
 
 
@@ -405,6 +444,7 @@ def feed(monitor, joint_names: list[str], frame: Frame, data: dict):
 
 
 # ---------------------------------------------------------------- measuring
+
 
 def setup_at(resolution: float):
     from closerange.setup import load_default_setup
@@ -441,11 +481,21 @@ def sensor_containment(setup, monitor, result) -> dict[str, int]:
             continue
         range_image, labels, T_base_sensor = rays
         n = sensor.noise
-        sets = {method: cr.classify(monitor.lattice, sensor_model(sensor), T_base_sensor, range_image, labels,
-                                       invalid=cr.InvalidPolicy[sensor.invalid], noise=(n.s0, n.s1, n.s2, n.k),
-                                       free_space=cr.FreeSpace[setup.fusion.free_space],
-                                       method=cr.Method[method], restrict_to=reachable)
-                for method in ("projection", "traversal")}
+        sets = {
+            method: cr.classify(
+                monitor.lattice,
+                sensor_model(sensor),
+                T_base_sensor,
+                range_image,
+                labels,
+                invalid=cr.InvalidPolicy[sensor.invalid],
+                noise=(n.s0, n.s1, n.s2, n.k),
+                free_space=cr.FreeSpace[setup.fusion.free_space],
+                method=cr.Method[method],
+                restrict_to=reachable,
+            )
+            for method in ("projection", "traversal")
+        }
         missing[sensor.name] = int(np.count_nonzero(sets["traversal"].O & ~sets["projection"].O))
     return missing
 
@@ -471,8 +521,9 @@ def octomap_frame_ms(setup, monitor, result) -> tuple[float, int]:
     return total, points
 
 
-def run_resolution(frames_file: Path, resolution: float, traversal: bool = True, budget: float = math.inf,
-                   progress=None) -> dict:
+def run_resolution(
+    frames_file: Path, resolution: float, traversal: bool = True, budget: float = math.inf, progress=None
+) -> dict:
     """In this process (pinned to one core by the caller): the projection monitor, and the
     traversal monitor beside it, on the frames of `frames_file`, taking turns; medians, ratio,
     containment, peak memory.
@@ -495,8 +546,14 @@ def run_resolution(frames_file: Path, resolution: float, traversal: bool = True,
     cpu_ms: dict[str, list[float]] = {m: [] for m in methods}
     octomap_ms: list[float] = []
     octomap_points = 0
-    containment = {"frames": 0, "traversal_voxels": 0, "projection_voxels": 0, "missing_voxels": 0,
-                   "worst_frame_missing": 0, "per_sensor_missing": {}}
+    containment = {
+        "frames": 0,
+        "traversal_voxels": 0,
+        "projection_voxels": 0,
+        "missing_voxels": 0,
+        "worst_frame_missing": 0,
+        "per_sensor_missing": {},
+    }
     started = time.perf_counter()
     used = 0
     for k in range(count):
@@ -534,29 +591,42 @@ def run_resolution(frames_file: Path, resolution: float, traversal: bool = True,
             containment["worst_frame_missing"] = max(containment["worst_frame_missing"], missing)
         used += 1
     memory["peak_mb"] = _maxrss_mb()
-    out = {"resolution": resolution, "lattice_dims": list(setup.close_range.dims), "frames": used,
-           "medians_over": max(used - 1, 1), "projection_ms": medians(timings["projection"]),
-           "projection_cpu_ms": statistics.median(cpu_ms["projection"][1:] or cpu_ms["projection"]),
-           "frames_total_ms": {m: [t["total"] for t in timings[m]] for m in methods},
-           "target_ms": TARGET_MS.get(resolution), "memory": memory}
+    out = {
+        "resolution": resolution,
+        "lattice_dims": list(setup.close_range.dims),
+        "frames": used,
+        "medians_over": max(used - 1, 1),
+        "projection_ms": medians(timings["projection"]),
+        "projection_cpu_ms": statistics.median(cpu_ms["projection"][1:] or cpu_ms["projection"]),
+        "frames_total_ms": {m: [t["total"] for t in timings[m]] for m in methods},
+        "target_ms": TARGET_MS.get(resolution),
+        "memory": memory,
+    }
     out["meets_target"] = None if out["target_ms"] is None else out["projection_ms"]["total"] <= out["target_ms"]
     ours_sets = [t["sensor_sets"] for t in timings["projection"][1:] or timings["projection"]]
     ours_total = [t["total"] for t in timings["projection"][1:] or timings["projection"]]
     octomap_median = statistics.median(octomap_ms)
-    out["octomap"] = {"median_ms": octomap_median, "max_ms": max(octomap_ms), "frames": len(octomap_ms),
-                      "points_per_frame": octomap_points / len(octomap_ms),
-                      "sets_max_ms": max(ours_sets), "total_max_ms": max(ours_total),
-                      "sets_ratio": octomap_median / out["projection_ms"]["sensor_sets"]
-                      if out["projection_ms"]["sensor_sets"] > 0 else None,
-                      "frame_ratio": octomap_median / out["projection_ms"]["total"],
-                      "worst_frame_ratio": octomap_median / max(ours_total)}
+    out["octomap"] = {
+        "median_ms": octomap_median,
+        "max_ms": max(octomap_ms),
+        "frames": len(octomap_ms),
+        "points_per_frame": octomap_points / len(octomap_ms),
+        "sets_max_ms": max(ours_sets),
+        "total_max_ms": max(ours_total),
+        "sets_ratio": octomap_median / out["projection_ms"]["sensor_sets"]
+        if out["projection_ms"]["sensor_sets"] > 0
+        else None,
+        "frame_ratio": octomap_median / out["projection_ms"]["total"],
+        "worst_frame_ratio": octomap_median / max(ours_total),
+    }
     if traversal:
         out["traversal_ms"] = medians(timings["traversal"])
         ours, theirs = out["projection_ms"]["sensor_sets"], out["traversal_ms"]["sensor_sets"]
         out["ratio"] = theirs / ours if ours > 0 else None
         containment["check"] = "per sensor and fused"
-        containment["contained"] = (containment["missing_voxels"] == 0
-                                    and not any(containment["per_sensor_missing"].values()))
+        containment["contained"] = containment["missing_voxels"] == 0 and not any(
+            containment["per_sensor_missing"].values()
+        )
         out["containment"] = containment
     return out
 
@@ -567,11 +637,14 @@ def odometry_message(T_odom_base: np.ndarray, base_frame: str):
     from closerange.bags.messages import _matrix_to_quaternion
 
     T = np.asarray(T_odom_base, np.float64)
-    return bags.OdometryMsg(T, (float(T[0, 3]), float(T[1, 3]), float(T[2, 3])), _matrix_to_quaternion(T[:3, :3]),
-                            "odom", base_frame)
+    return bags.OdometryMsg(
+        T, (float(T[0, 3]), float(T[1, 3]), float(T[2, 3])), _matrix_to_quaternion(T[:3, :3]), "odom", base_frame
+    )
 
 
-def fuse_stream(steps: list[StreamStep], joint_names: list[str], setup, budget: float = math.inf) -> tuple[list[dict], int]:
+def fuse_stream(
+    steps: list[StreamStep], joint_names: list[str], setup, budget: float = math.inf
+) -> tuple[list[dict], int]:
     """Every distinct stamp of `steps` fused in order through a fresh projection monitor (one
     thread), as `closerange run` fuses them: odometry, then the joint state, then the sensor data
     of the stamp, then `update`; while `budget` [s] of wall time lasts (at least one reported
@@ -597,11 +670,20 @@ def fuse_stream(steps: list[StreamStep], joint_names: list[str], setup, budget: 
         result = monitor.update(step.stamp)
         if step.stamp < STREAM_START - 1e-9:
             continue
-        rows.append({"stamp": step.stamp, "joint_state": step.q is not None, "odometry": step.odom is not None,
-                     "new_sensors": len(step.ranges), "timings_ms": dict(result.timings_ms),
-                     "reach_swept": bool(result.raw.reach_swept), "reachable_voxels": int(result.raw.reachable_voxels),
-                     "sensors_filtered": result.sensors_filtered, "sensors_classified": result.sensors_classified,
-                     "stale_sensors": list(result.raw.stale_sensors)})
+        rows.append(
+            {
+                "stamp": step.stamp,
+                "joint_state": step.q is not None,
+                "odometry": step.odom is not None,
+                "new_sensors": len(step.ranges),
+                "timings_ms": dict(result.timings_ms),
+                "reach_swept": bool(result.raw.reach_swept),
+                "reachable_voxels": int(result.raw.reachable_voxels),
+                "sensors_filtered": result.sensors_filtered,
+                "sensors_classified": result.sensors_classified,
+                "stale_sensors": list(result.raw.stale_sensors),
+            }
+        )
     return rows, sum(1 for s in steps if s.stamp >= STREAM_START - 1e-9)
 
 
@@ -641,12 +723,18 @@ def run_stream(npz, resolution: float, budget: float = math.inf) -> dict | None:
     rows, of = fuse_stream(steps, [str(n) for n in npz["joint_names"]], setup_at(resolution), budget)
     median = {stage: statistics.median(r["timings_ms"][stage] for r in rows) for stage in STAGES}
     stats = stream_stats(rows)
-    return {"frames": len(rows), "of": of, "median_ms": median, "stats_ms": stats,
-            "total_p95_ms": stats["total"]["p95"], "total_max_ms": stats["total"]["max"],
-            "swept_frames": sum(r["reach_swept"] for r in rows), "target_ms": TARGET_MS.get(resolution),
-            "meets_target": (None if TARGET_MS.get(resolution) is None
-                             else median["total"] <= TARGET_MS[resolution]),
-            "per_frame": rows}
+    return {
+        "frames": len(rows),
+        "of": of,
+        "median_ms": median,
+        "stats_ms": stats,
+        "total_p95_ms": stats["total"]["p95"],
+        "total_max_ms": stats["total"]["max"],
+        "swept_frames": sum(r["reach_swept"] for r in rows),
+        "target_ms": TARGET_MS.get(resolution),
+        "meets_target": (None if TARGET_MS.get(resolution) is None else median["total"] <= TARGET_MS[resolution]),
+        "per_frame": rows,
+    }
 
 
 def run_moving(npz, resolution: float, budget: float = MOVING_BUDGET) -> dict | None:
@@ -660,14 +748,19 @@ def run_moving(npz, resolution: float, budget: float = MOVING_BUDGET) -> dict | 
     rows, of = fuse_stream(steps, [str(n) for n in npz["joint_names"]], setup_at(resolution), budget)
     stats = stream_stats(rows)
     target = MOVING_TARGET_MS.get(resolution)
-    return {"frames": len(rows), "of": of, "stats_ms": stats, "target_max_ms": target,
-            "meets_target": None if target is None else stats["total"]["max"] <= target,
-            "frames_over_target": None if target is None else sum(r["timings_ms"]["total"] > target for r in rows),
-            "swept_frames": sum(r["reach_swept"] for r in rows),
-            "joint_state_frames": sum(r["joint_state"] for r in rows),
-            "new_sensor_frames": sum(bool(r["new_sensors"]) for r in rows),
-            "reachable_voxels": spread(r["reachable_voxels"] for r in rows),
-            "per_frame": rows}
+    return {
+        "frames": len(rows),
+        "of": of,
+        "stats_ms": stats,
+        "target_max_ms": target,
+        "meets_target": None if target is None else stats["total"]["max"] <= target,
+        "frames_over_target": None if target is None else sum(r["timings_ms"]["total"] > target for r in rows),
+        "swept_frames": sum(r["reach_swept"] for r in rows),
+        "joint_state_frames": sum(r["joint_state"] for r in rows),
+        "new_sensor_frames": sum(bool(r["new_sensors"]) for r in rows),
+        "reachable_voxels": spread(r["reachable_voxels"] for r in rows),
+        "per_frame": rows,
+    }
 
 
 def run_subprocess(frames_file: Path, resolution: float, traversal: bool, budget: float, progress=None) -> dict:
@@ -676,8 +769,18 @@ def run_subprocess(frames_file: Path, resolution: float, traversal: bool, budget
     env = dict(os.environ)
     package_root = str(Path(__file__).resolve().parents[1])
     env["PYTHONPATH"] = package_root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
-    cmd = [sys.executable, "-m", "closerange", "bench", "--internal-run", str(frames_file),
-           "--only", repr(resolution), "--budget", repr(budget)] + ([] if traversal else ["--no-traversal"])
+    cmd = [
+        sys.executable,
+        "-m",
+        "closerange",
+        "bench",
+        "--internal-run",
+        str(frames_file),
+        "--only",
+        repr(resolution),
+        "--budget",
+        repr(budget),
+    ] + ([] if traversal else ["--no-traversal"])
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     errors = []
     for line in proc.stderr:
@@ -732,17 +835,29 @@ def machine() -> dict:
                 break
     except OSError:
         pass
-    return {"cpu": model, "cores": os.cpu_count(), "allowed_cores": len(os.sched_getaffinity(0)),
-            "load_average": [round(x, 2) for x in os.getloadavg()],
-            "date": time.strftime("%Y-%m-%d %H:%M:%S %z"), "python": platform.python_version(),
-            "platform": platform.platform()}
+    return {
+        "cpu": model,
+        "cores": os.cpu_count(),
+        "allowed_cores": len(os.sched_getaffinity(0)),
+        "load_average": [round(x, 2) for x in os.getloadavg()],
+        "date": time.strftime("%Y-%m-%d %H:%M:%S %z"),
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+    }
 
 
 # ---------------------------------------------------------------- the whole bench
 
-def run_bench(resolutions=RESOLUTIONS, frames: int = DEFAULT_FRAMES, traversal: bool = True,
-              budget: float = DEFAULT_BUDGET, progress: bool = True,
-              stream_seconds: float = DEFAULT_STREAM_SECONDS, moving_seconds: float = DEFAULT_MOVING_SECONDS) -> dict:
+
+def run_bench(
+    resolutions=RESOLUTIONS,
+    frames: int = DEFAULT_FRAMES,
+    traversal: bool = True,
+    budget: float = DEFAULT_BUDGET,
+    progress: bool = True,
+    stream_seconds: float = DEFAULT_STREAM_SECONDS,
+    moving_seconds: float = DEFAULT_MOVING_SECONDS,
+) -> dict:
     """Everything `closerange bench` reports, as plain JSON types."""
     if frames < 1:
         raise CloserangeError("bench: --frames must be at least 1")
@@ -773,17 +888,34 @@ def run_bench(resolutions=RESOLUTIONS, frames: int = DEFAULT_FRAMES, traversal: 
         bar.close()
     info["pinned_core"] = runs[0]["pinned_core"] if runs else None
     finest = min(runs, key=lambda r: r["resolution"])
-    memory = {"resolution": finest["resolution"], **finest["memory"], "target_mb": TARGET_MEMORY_MB,
-              "meets_target": (finest["memory"]["projection_peak_mb"] < TARGET_MEMORY_MB
-                               if abs(finest["resolution"] - MEMORY_RESOLUTION) < 1e-12 else None)}
+    memory = {
+        "resolution": finest["resolution"],
+        **finest["memory"],
+        "target_mb": TARGET_MEMORY_MB,
+        "meets_target": (
+            finest["memory"]["projection_peak_mb"] < TARGET_MEMORY_MB
+            if abs(finest["resolution"] - MEMORY_RESOLUTION) < 1e-12
+            else None
+        ),
+    }
     return {
         "machine": info,
-        "scenario": {"scene": "default", "frames": frames, "stamps": [f.stamp for f in frame_set.frames],
-                     "sensors": sorted(frame_set.frames[0].ranges), "sample_points": frame_set.sample_points,
-                     "simulate_seconds": round(frame_set.simulate_seconds, 2),
-                     "stream": {"start": STREAM_START, "seconds": stream_seconds, "stamps": len(frame_set.stream)},
-                     "moving": {"start": STREAM_START, "seconds": moving_seconds, "stamps": len(frame_set.moving),
-                                "budget_s": min(budget, MOVING_BUDGET), "motion": MOVING_MOTION}},
+        "scenario": {
+            "scene": "default",
+            "frames": frames,
+            "stamps": [f.stamp for f in frame_set.frames],
+            "sensors": sorted(frame_set.frames[0].ranges),
+            "sample_points": frame_set.sample_points,
+            "simulate_seconds": round(frame_set.simulate_seconds, 2),
+            "stream": {"start": STREAM_START, "seconds": stream_seconds, "stamps": len(frame_set.stream)},
+            "moving": {
+                "start": STREAM_START,
+                "seconds": moving_seconds,
+                "stamps": len(frame_set.moving),
+                "budget_s": min(budget, MOVING_BUDGET),
+                "motion": MOVING_MOTION,
+            },
+        },
         "threads": 1,
         "budget_s": budget,
         "stages": list(STAGES),
@@ -818,19 +950,35 @@ def format_report(report: dict) -> str:
         note = PAPER_NOTES.get(stage)
         row += f"   {'—' if paper is None else f'{paper:g}'}" + (f" ({note})" if note else "")
         lines.append(row)
-    lines.append(f"{'  process CPU':<16}" + "".join(f"{r['projection_cpu_ms']:>11.2f}" for r in runs)
-                 + "   (CPU time of the frame incl. Python; wall ≫ CPU: other load)")
-    lines.append(f"{'target':<16}" + "".join(
-        f"{'≤ ' + format(r['target_ms'], 'g'):>11}" if r["target_ms"] else f"{'—':>11}" for r in runs) + "   (SPEC §4)")
-    lines.append(f"{'meets target':<16}" + "".join(
-        f"{'—' if r['meets_target'] is None else ('yes' if r['meets_target'] else 'no'):>11}" for r in runs))
-    lines.append(f"{'frames (median)':<16}" + "".join(f"{str(r['frames']) + ' (' + str(r['medians_over']) + ')':>11}"
-                                                      for r in runs))
-    lines.append(f"{'peak RSS [MB]':<16}" + "".join(f"{r['memory']['projection_peak_mb']:>11.0f}" for r in runs)
-                 + "   (fresh process, projection monitor alone)")
+    lines.append(
+        f"{'  process CPU':<16}"
+        + "".join(f"{r['projection_cpu_ms']:>11.2f}" for r in runs)
+        + "   (CPU time of the frame incl. Python; wall ≫ CPU: other load)"
+    )
+    lines.append(
+        f"{'target':<16}"
+        + "".join(f"{'≤ ' + format(r['target_ms'], 'g'):>11}" if r["target_ms"] else f"{'—':>11}" for r in runs)
+        + "   (SPEC §4)"
+    )
+    lines.append(
+        f"{'meets target':<16}"
+        + "".join(f"{'—' if r['meets_target'] is None else ('yes' if r['meets_target'] else 'no'):>11}" for r in runs)
+    )
+    lines.append(
+        f"{'frames (median)':<16}"
+        + "".join(f"{str(r['frames']) + ' (' + str(r['medians_over']) + ')':>11}" for r in runs)
+    )
+    lines.append(
+        f"{'peak RSS [MB]':<16}"
+        + "".join(f"{r['memory']['projection_peak_mb']:>11.0f}" for r in runs)
+        + "   (fresh process, projection monitor alone)"
+    )
     if any("ratio" in r for r in runs):
-        lines += ["", f"per-sensor sets vs per-ray traversal (sensor_sets medians, same frames, the two monitors taking "
-                      f"turns; target ≥ {report['target_ratio']:g}×):"]
+        lines += [
+            "",
+            f"per-sensor sets vs per-ray traversal (sensor_sets medians, same frames, the two monitors taking "
+            f"turns; target ≥ {report['target_ratio']:g}×):",
+        ]
         for r in runs:
             if "ratio" not in r:
                 continue
@@ -838,22 +986,29 @@ def format_report(report: dict) -> str:
             ratio = "—" if r["ratio"] is None else f"{r['ratio']:.1f}×"
             meets = r["ratio"] is not None and r["ratio"] >= report["target_ratio"]
             missing_i = sum(c.get("per_sensor_missing", {}).values())
-            verdict = ("yes" if c["contained"] else
-                       f"NO, {c['missing_voxels']} fused / {missing_i} per-sensor voxels missing")
+            verdict = (
+                "yes" if c["contained"] else f"NO, {c['missing_voxels']} fused / {missing_i} per-sensor voxels missing"
+            )
             lines.append(
                 f"  {r['resolution']:.2f} m: projection {r['projection_ms']['sensor_sets']:.2f} ms, traversal "
                 f"{r['traversal_ms']['sensor_sets']:.2f} ms, ratio {ratio} ({'meets' if meets else 'below'} target); "
                 f"traversal's O ⊆ ours: {verdict} ({c['frames']} frame{'s' if c['frames'] != 1 else ''}, "
                 f"{c['traversal_voxels']} traversal / "
-                f"{c['projection_voxels']} projection obstacle voxels)")
+                f"{c['projection_voxels']} projection obstacle voxels)"
+            )
         if report["containment_check"]:
-            lines.append("  containment checked per sensor (each traversal O_i ⊆ our O_i, from the same self-filtered "
-                         "rays within C(t)) and on the fused O(t) of both monitors")
+            lines.append(
+                "  containment checked per sensor (each traversal O_i ⊆ our O_i, from the same self-filtered "
+                "rays within C(t)) and on the fused O(t) of both monitors"
+            )
     if any("octomap" in r for r in runs):
-        lines += ["", f"against OctoMap's own insertPointCloud (C++, same frames' self-filtered obstacle and floor points "
-                      f"in the box, a fresh tree per sensor, thread CPU time summed over the sensors; targets ≥ "
-                      f"{TARGET_OCTOMAP_SETS:g}× for the sets, ≥ {TARGET_OCTOMAP_FRAME:g}× for the whole frame incl. the "
-                      f"worst):"]
+        lines += [
+            "",
+            f"against OctoMap's own insertPointCloud (C++, same frames' self-filtered obstacle and floor points "
+            f"in the box, a fresh tree per sensor, thread CPU time summed over the sensors; targets ≥ "
+            f"{TARGET_OCTOMAP_SETS:g}× for the sets, ≥ {TARGET_OCTOMAP_FRAME:g}× for the whole frame incl. the "
+            f"worst):",
+        ]
         for r in runs:
             if "octomap" not in r:
                 continue
@@ -863,29 +1018,38 @@ def format_report(report: dict) -> str:
                 f"{o['points_per_frame']:.0f} points per frame); ours: sets median {r['projection_ms']['sensor_sets']:.2f} "
                 f"max {o['sets_max_ms']:.2f} ms, whole frame median {r['projection_ms']['total']:.2f} max "
                 f"{o['total_max_ms']:.2f} ms; ratios: sets {o['sets_ratio'] or 0:.1f}×, whole frame "
-                f"{o['frame_ratio']:.1f}×, worst frame {o['worst_frame_ratio']:.1f}×")
+                f"{o['frame_ratio']:.1f}×, worst frame {o['worst_frame_ratio']:.1f}×"
+            )
     streams = [r for r in runs if r.get("stream")]
     if streams:
         st = s["stream"]
-        lines += ["", f"the stream: the default scene's messages at their own rates (joint states and odometry 100 Hz, "
-                      f"cameras 15 Hz, lasers 12.5 Hz) for {st['seconds']:g} s from t = {st['start']:.2f} s (the platform "
-                      f"stands, the arm works), every distinct stamp a fused frame as `closerange run` fuses them, one "
-                      f"thread; C(t) swept anew only when the arm has moved beyond the reuse slack:"]
+        lines += [
+            "",
+            f"the stream: the default scene's messages at their own rates (joint states and odometry 100 Hz, "
+            f"cameras 15 Hz, lasers 12.5 Hz) for {st['seconds']:g} s from t = {st['start']:.2f} s (the platform "
+            f"stands, the arm works), every distinct stamp a fused frame as `closerange run` fuses them, one "
+            f"thread; C(t) swept anew only when the arm has moved beyond the reuse slack:",
+        ]
         lines += _stream_table(streams, "stream")
         for r in streams:
             x = r["stream"]
             verdict = "—" if x["meets_target"] is None else ("yes" if x["meets_target"] else "no")
             if x["target_ms"] is not None:
-                lines.append(f"  {r['resolution']:.2f} m: median frame {x['median_ms']['total']:.2f} ms against the median "
-                             f"target ≤ {x['target_ms']:g} ms (SPEC §4 left): {verdict}; p95 {x['total_p95_ms']:.2f} ms, "
-                             f"max {x['total_max_ms']:.2f} ms")
+                lines.append(
+                    f"  {r['resolution']:.2f} m: median frame {x['median_ms']['total']:.2f} ms against the median "
+                    f"target ≤ {x['target_ms']:g} ms (SPEC §4 left): {verdict}; p95 {x['total_p95_ms']:.2f} ms, "
+                    f"max {x['total_max_ms']:.2f} ms"
+                )
     moving = [r for r in runs if r.get("moving")]
     if moving:
         mv = s["moving"]
-        lines += ["", f"the moving stream: the default scene for {mv['seconds']:g} s from t = {mv['start']:.2f} s with the "
-                      f"arm and the platform at their velocity limits ({mv['motion']}); messages, fusion and one thread as "
-                      f"in the stream; frames fused while a {mv['budget_s']:g} s budget per resolution lasts. Every frame "
-                      f"has new sensor data or a moved robot — SPEC §4's right-hand column, the worst case:"]
+        lines += [
+            "",
+            f"the moving stream: the default scene for {mv['seconds']:g} s from t = {mv['start']:.2f} s with the "
+            f"arm and the platform at their velocity limits ({mv['motion']}); messages, fusion and one thread as "
+            f"in the stream; frames fused while a {mv['budget_s']:g} s budget per resolution lasts. Every frame "
+            f"has new sensor data or a moved robot — SPEC §4's right-hand column, the worst case:",
+        ]
         lines += _stream_table(moving, "moving")
         for r in moving:
             x = r["moving"]
@@ -893,35 +1057,51 @@ def format_report(report: dict) -> str:
             if x["target_max_ms"] is None:
                 continue
             verdict = "met" if x["meets_target"] else "NOT met"
-            lines.append(f"  {r['resolution']:.2f} m: every frame ≤ {x['target_max_ms']:g} ms (SPEC §4 right): {verdict} — "
-                         f"max {total['max']:.2f} ms, p95 {total['p95']:.2f} ms, median {total['p50']:.2f} ms; "
-                         f"{x['frames_over_target']} of {x['frames']} frames over")
+            lines.append(
+                f"  {r['resolution']:.2f} m: every frame ≤ {x['target_max_ms']:g} ms (SPEC §4 right): {verdict} — "
+                f"max {total['max']:.2f} ms, p95 {total['p95']:.2f} ms, median {total['p50']:.2f} ms; "
+                f"{x['frames_over_target']} of {x['frames']} frames over"
+            )
     mem = report["memory"]
     verdict = "—" if mem["meets_target"] is None else ("yes" if mem["meets_target"] else "no")
-    lines += ["", f"peak memory at {mem['resolution']:.2f} m: {mem['projection_peak_mb']:.0f} MB (peak RSS of a fresh "
-                  f"process after the projection monitor's first frame; {mem['before_pipeline_mb']:.0f} MB before the "
-                  f"pipeline was built (Python, numpy, the module), {mem['after_build_mb']:.0f} MB once built; "
-                  f"{mem['peak_mb']:.0f} MB by the end with the traversal monitor alongside); "
-                  f"target < {mem['target_mb']:g} MB at {MEMORY_RESOLUTION:g} m: {verdict}"]
+    lines += [
+        "",
+        f"peak memory at {mem['resolution']:.2f} m: {mem['projection_peak_mb']:.0f} MB (peak RSS of a fresh "
+        f"process after the projection monitor's first frame; {mem['before_pipeline_mb']:.0f} MB before the "
+        f"pipeline was built (Python, numpy, the module), {mem['after_build_mb']:.0f} MB once built; "
+        f"{mem['peak_mb']:.0f} MB by the end with the traversal monitor alongside); "
+        f"target < {mem['target_mb']:g} MB at {MEMORY_RESOLUTION:g} m: {verdict}",
+    ]
     return "\n".join(lines)
 
 
 def _stream_table(runs: list[dict], key: str) -> list[str]:
     """Per stage p50 / p95 / max [ms] of a stream (`key` "stream" or "moving"), a column per resolution."""
+
     def cell(x: dict | None) -> str:
         return f"{'—':>24}" if x is None else f"{x['p50']:>8.2f}{x['p95']:>8.2f}{x['max']:>8.2f}"
 
-    head = f"{'  [ms]':<26}" + "".join(f"{str(format(r['resolution'], '.2f')) + ' m  p50 / p95 / max':>26}" for r in runs)
+    head = f"{'  [ms]':<26}" + "".join(
+        f"{str(format(r['resolution'], '.2f')) + ' m  p50 / p95 / max':>26}" for r in runs
+    )
     lines = [head]
-    rows = [("reachability", "reachability"), ("  C(t) swept", "reachability_swept"),
-            ("  C(t) advanced", "reachability_advanced")] + [(s, s) for s in STAGES[1:-1]]
+    rows = [
+        ("reachability", "reachability"),
+        ("  C(t) swept", "reachability_swept"),
+        ("  C(t) advanced", "reachability_advanced"),
+    ] + [(s, s) for s in STAGES[1:-1]]
     rows += [("whole frame", "total"), ("  with new sensor data", "total_new_sensor_data")]
     for label, stat in rows:
         lines.append(f"{label:<26}" + "".join(f"  {cell(r[key]['stats_ms'].get(stat))}" for r in runs))
-    lines.append(f"{'frames measured':<26}" + "".join(
-        f"{str(r[key]['frames']) + ' of ' + str(r[key]['of']):>26}" for r in runs))
-    lines.append(f"{'  C(t) swept / advanced':<26}" + "".join(
-        f"{str(r[key]['swept_frames']) + ' / ' + str(r[key]['frames'] - r[key]['swept_frames']):>26}" for r in runs))
+    lines.append(
+        f"{'frames measured':<26}" + "".join(f"{str(r[key]['frames']) + ' of ' + str(r[key]['of']):>26}" for r in runs)
+    )
+    lines.append(
+        f"{'  C(t) swept / advanced':<26}"
+        + "".join(
+            f"{str(r[key]['swept_frames']) + ' / ' + str(r[key]['frames'] - r[key]['swept_frames']):>26}" for r in runs
+        )
+    )
     return lines
 
 
@@ -964,13 +1144,24 @@ def _rss_mb() -> float:
 
 def _soak_minute(minute: int, frames_ms: list[float], rss_mb: float, frames_total: int) -> dict:
     ordered = np.sort(np.asarray(frames_ms, float))
-    return {"minute": minute, "frames": len(ordered), "frames_total": frames_total, "rss_mb": round(rss_mb, 2),
-            "p50_ms": round(float(np.percentile(ordered, 50)), 3),
-            "p99_ms": round(float(np.percentile(ordered, 99)), 3), "max_ms": round(float(ordered[-1]), 3)}
+    return {
+        "minute": minute,
+        "frames": len(ordered),
+        "frames_total": frames_total,
+        "rss_mb": round(rss_mb, 2),
+        "p50_ms": round(float(np.percentile(ordered, 50)), 3),
+        "p99_ms": round(float(np.percentile(ordered, 99)), 3),
+        "max_ms": round(float(ordered[-1]), 3),
+    }
 
 
-def run_soak(minutes: float, resolution: float = RESOLUTIONS[0], stream_seconds: float = SOAK_STREAM_SECONDS,
-             print_line=print, minute_s: float = 60.0) -> dict:
+def run_soak(
+    minutes: float,
+    resolution: float = RESOLUTIONS[0],
+    stream_seconds: float = SOAK_STREAM_SECONDS,
+    print_line=print,
+    minute_s: float = 60.0,
+) -> dict:
     """`closerange bench --soak MINUTES`: the default scene's stream (`simulate_stream`, rendered
     once) fused over and over for `minutes` of wall time at the fastest rate — each pass shifted
     in time by the stream's length so stamps keep increasing — through one `Monitor` (one
@@ -989,8 +1180,10 @@ def run_soak(minutes: float, resolution: float = RESOLUTIONS[0], stream_seconds:
     data = [(step, messages(setup, step.ranges)) for step in steps]
     period = round(steps[-1].stamp - steps[0].stamp + 1.0 / JOINT_RATE, 9)
     monitor = Monitor(setup, threads=1)
-    print_line(f"soak: default scene, {len(steps)} stamps ({stream_seconds:g} s) looped, {resolution:g} m, "
-               f"one thread, {minutes:g} min; RSS at start {_rss_mb():.1f} MB")
+    print_line(
+        f"soak: default scene, {len(steps)} stamps ({stream_seconds:g} s) looped, {resolution:g} m, "
+        f"one thread, {minutes:g} min; RSS at start {_rss_mb():.1f} MB"
+    )
     rows: list[dict] = []
     frame_ms: list[float] = []
     frames = stale = 0
@@ -1016,9 +1209,11 @@ def run_soak(minutes: float, resolution: float = RESOLUTIONS[0], stream_seconds:
                 row = _soak_minute(len(rows) + 1, frame_ms, _rss_mb(), frames)
                 row["stale_frames"], stale = stale, 0
                 rows.append(row)
-                print_line(f"minute {row['minute']:3d}: {row['frames']:6d} frames ({frames} in all), RSS "
-                           f"{row['rss_mb']:.1f} MB, frame p50 {row['p50_ms']:.2f} / p99 {row['p99_ms']:.2f} / "
-                           f"max {row['max_ms']:.2f} ms, {row['stale_frames']} with a stale sensor")
+                print_line(
+                    f"minute {row['minute']:3d}: {row['frames']:6d} frames ({frames} in all), RSS "
+                    f"{row['rss_mb']:.1f} MB, frame p50 {row['p50_ms']:.2f} / p99 {row['p99_ms']:.2f} / "
+                    f"max {row['max_ms']:.2f} ms, {row['stale_frames']} with a stale sensor"
+                )
                 frame_ms = []
                 minute_end += minute_s
                 if now >= end - 1e-9:
@@ -1030,10 +1225,20 @@ def _soak_report(rows: list[dict], resolution: float, stamps: int, print_line) -
     """RSS growth per SOAK_GROWTH_FRAMES frames from the end of minute 1 to the end (None with one minute)."""
     growth = None
     if len(rows) > 1 and rows[-1]["frames_total"] > rows[0]["frames_total"]:
-        growth = ((rows[-1]["rss_mb"] - rows[0]["rss_mb"]) * SOAK_GROWTH_FRAMES
-                  / (rows[-1]["frames_total"] - rows[0]["frames_total"]))
-        print_line(f"soak: RSS {rows[0]['rss_mb']:.1f} MB after minute 1, {rows[-1]['rss_mb']:.1f} MB at the end: "
-                   f"{growth:+.3f} MB per {SOAK_GROWTH_FRAMES} frames; frame p50 {rows[1]['p50_ms']:.2f} ms in "
-                   f"minute 2, {rows[-1]['p50_ms']:.2f} ms in the last")
-    return {"machine": machine(), "resolution": resolution, "stream_stamps": stamps, "minutes": rows,
-            "rss_growth_mb_per_10k_frames": None if growth is None else round(growth, 4)}
+        growth = (
+            (rows[-1]["rss_mb"] - rows[0]["rss_mb"])
+            * SOAK_GROWTH_FRAMES
+            / (rows[-1]["frames_total"] - rows[0]["frames_total"])
+        )
+        print_line(
+            f"soak: RSS {rows[0]['rss_mb']:.1f} MB after minute 1, {rows[-1]['rss_mb']:.1f} MB at the end: "
+            f"{growth:+.3f} MB per {SOAK_GROWTH_FRAMES} frames; frame p50 {rows[1]['p50_ms']:.2f} ms in "
+            f"minute 2, {rows[-1]['p50_ms']:.2f} ms in the last"
+        )
+    return {
+        "machine": machine(),
+        "resolution": resolution,
+        "stream_stamps": stamps,
+        "minutes": rows,
+        "rss_growth_mb_per_10k_frames": None if growth is None else round(growth, 4),
+    }

@@ -47,16 +47,24 @@ import numpy as np
 
 from closerange.errors import CloserangeError
 
-__all__ = ["BLIND_SPOTS", "WEIGHT_LENGTH", "Candidates", "coverage", "evaluate_bag", "evaluate_scene",
-           "load_candidates", "surface_points"]
+__all__ = [
+    "BLIND_SPOTS",
+    "WEIGHT_LENGTH",
+    "Candidates",
+    "coverage",
+    "evaluate_bag",
+    "evaluate_scene",
+    "load_candidates",
+    "surface_points",
+]
 
-WEIGHT_LENGTH = 0.5        #: [m] w = 1 / (1 + d / WEIGHT_LENGTH) (SPEC §3.3)
-SURFACE_SPACING = 0.02     #: [m] robot surface samples for d (d is ≤ 0.58 · this above the exact distance)
-BLIND_SPOTS = 10           #: blind spots reported per set
+WEIGHT_LENGTH = 0.5  #: [m] w = 1 / (1 + d / WEIGHT_LENGTH) (SPEC §3.3)
+SURFACE_SPACING = 0.02  #: [m] robot surface samples for d (d is ≤ 0.58 · this above the exact distance)
+BLIND_SPOTS = 10  #: blind spots reported per set
 BLIND_SPOTS_PER_FRAME = 3  #: components of a frame considered
-BLIND_SPOT_MERGE = 0.5     #: [m] centroids this close are one place
-BLIND_SPOT_NEAR = 0.5      #: [m] near_blind_spots: unknown voxels at most this far from the robot
-SETUP_SET = "setup"        #: name of the set of the setup's own sensors
+BLIND_SPOT_MERGE = 0.5  #: [m] centroids this close are one place
+BLIND_SPOT_NEAR = 0.5  #: [m] near_blind_spots: unknown voxels at most this far from the robot
+SETUP_SET = "setup"  #: name of the set of the setup's own sensors
 CLASSES = ("observed", "observed_2plus", "robot_hidden")
 
 
@@ -70,11 +78,11 @@ class Candidates:
     of sensor names, and the greedy choice's options."""
 
     path: Path
-    sensors: tuple            #: candidate mounts, closerange.setup sensor setups
-    sets: tuple               #: ((name, (sensor names…)), …) in file order
-    k: int | None             #: sensors to choose greedily (None: no choice unless -k)
-    base: tuple               #: sensor names always present in the choice
-    pool: tuple               #: sensor names the choice picks from (default: every candidate sensor)
+    sensors: tuple  #: candidate mounts, closerange.setup sensor setups
+    sets: tuple  #: ((name, (sensor names…)), …) in file order
+    k: int | None  #: sensors to choose greedily (None: no choice unless -k)
+    base: tuple  #: sensor names always present in the choice
+    pool: tuple  #: sensor names the choice picks from (default: every candidate sensor)
 
 
 def load_candidates(path: str | os.PathLike[str], setup: Any, link_names: Sequence[str] | None = None) -> Candidates:
@@ -91,7 +99,9 @@ def load_candidates(path: str | os.PathLike[str], setup: Any, link_names: Sequen
     except FileNotFoundError:
         raise CloserangeError(f"{source}: candidate file not found") from None
     except (OSError, UnicodeDecodeError) as err:
-        raise CloserangeError(f"{source}: cannot read candidate file ({getattr(err, 'strerror', None) or err})") from None
+        raise CloserangeError(
+            f"{source}: cannot read candidate file ({getattr(err, 'strerror', None) or err})"
+        ) from None
     try:
         data = yaml.load(text, Loader=setup_io._StrictLoader)  # duplicate keys are errors, as in setups
     except yaml.YAMLError as err:
@@ -125,8 +135,10 @@ def load_candidates(path: str | os.PathLike[str], setup: Any, link_names: Sequen
             like = item.pop("like")
             base = known.get(like) if isinstance(like, str) else None
             if base is None:
-                fail(f"{key}.like", f"no sensor {like!r} in the setup or earlier in the file "
-                                    f"(sensors: {', '.join(known)})")
+                fail(
+                    f"{key}.like",
+                    f"no sensor {like!r} in the setup or earlier in the file (sensors: {', '.join(known)})",
+                )
             inherited = {k: v for k, v in _sensor_mapping(base).items() if k not in ("name", "topic")}
             item = {**inherited, **item}
         if "name" in item and isinstance(item["name"], str) and "topic" not in item:
@@ -173,7 +185,10 @@ def load_candidates(path: str | os.PathLike[str], setup: Any, link_names: Sequen
         if not isinstance(name, str) or not name:
             fail(f"{key}.name", "must be a non-empty string")
         if name in seen:
-            fail(f"{key}.name", f"set name {name!r} is used already" + (" (the setup's own set)" if name == SETUP_SET else ""))
+            fail(
+                f"{key}.name",
+                f"set name {name!r} is used already" + (" (the setup's own set)" if name == SETUP_SET else ""),
+            )
         seen.add(name)
         sets.append((name, names(item["sensors"], f"{key}.sensors")))
 
@@ -202,27 +217,43 @@ def load_candidates(path: str | os.PathLike[str], setup: Any, link_names: Sequen
 def _sensor_mapping(sensor: Any) -> dict:
     """A sensor setup back as the mapping of a setup file (for `like:`)."""
     out: dict[str, Any] = {
-        "name": sensor.name, "type": sensor.kind, "frame": sensor.frame,
+        "name": sensor.name,
+        "type": sensor.kind,
+        "frame": sensor.frame,
         "pose": {"xyz": list(sensor.xyz), "rpy": list(sensor.rpy_rad)},
-        "range": {"min": sensor.range_min, "max": sensor.range_max}, "topic": sensor.topic,
-        "invalid": sensor.invalid, "timeout": sensor.timeout,
+        "range": {"min": sensor.range_min, "max": sensor.range_max},
+        "topic": sensor.topic,
+        "invalid": sensor.invalid,
+        "timeout": sensor.timeout,
         "noise": {"sigma": [sensor.noise.s0, sensor.noise.s1, sensor.noise.s2], "k": sensor.noise.k},
     }
     if sensor.rate is not None:
         out["rate"] = sensor.rate
     if sensor.kind == "depth_camera":
-        out.update(width=sensor.width, height=sensor.height,
-                   intrinsics={"fx": sensor.fx, "fy": sensor.fy, "cx": sensor.cx, "cy": sensor.cy})
+        out.update(
+            width=sensor.width,
+            height=sensor.height,
+            intrinsics={"fx": sensor.fx, "fy": sensor.fy, "cx": sensor.cx, "cy": sensor.cy},
+        )
     else:
         deg = math.degrees
         if sensor.kind == "laser_scanner":
-            out["angle"] = {"min": deg(sensor.angle_min_rad), "max": deg(sensor.angle_max_rad),
-                            "increment": deg(sensor.angle_increment_rad)}
+            out["angle"] = {
+                "min": deg(sensor.angle_min_rad),
+                "max": deg(sensor.angle_max_rad),
+                "increment": deg(sensor.angle_increment_rad),
+            }
         else:
-            out["angle"] = {"min": deg(sensor.azimuth_min_rad), "max": deg(sensor.azimuth_max_rad),
-                            "increment": deg(sensor.azimuth_increment_rad)}
-            out["elevation"] = {"min": deg(sensor.elevation_min_rad), "max": deg(sensor.elevation_max_rad),
-                                "increment": deg(sensor.elevation_increment_rad)}
+            out["angle"] = {
+                "min": deg(sensor.azimuth_min_rad),
+                "max": deg(sensor.azimuth_max_rad),
+                "increment": deg(sensor.azimuth_increment_rad),
+            }
+            out["elevation"] = {
+                "min": deg(sensor.elevation_min_rad),
+                "max": deg(sensor.elevation_max_rad),
+                "increment": deg(sensor.elevation_increment_rad),
+            }
     return out
 
 
@@ -239,16 +270,17 @@ def surface_points(vertices: np.ndarray, faces: np.ndarray, spacing: float) -> n
     if not len(faces):
         return vertices.copy()
     a, b, c = vertices[faces[:, 0]], vertices[faces[:, 1]], vertices[faces[:, 2]]
-    longest = np.max(np.stack([np.linalg.norm(b - a, axis=1), np.linalg.norm(c - b, axis=1),
-                               np.linalg.norm(a - c, axis=1)]), axis=0)
+    longest = np.max(
+        np.stack([np.linalg.norm(b - a, axis=1), np.linalg.norm(c - b, axis=1), np.linalg.norm(a - c, axis=1)]), axis=0
+    )
     splits = np.maximum(1, np.ceil(longest / spacing).astype(np.int64))
     out = [vertices]
     for n in np.unique(splits):
         sel = splits == n
         i, j = np.meshgrid(np.arange(n + 1), np.arange(n + 1), indexing="ij")
         keep = (i + j) <= n
-        u, v = (i[keep] / n)[:, None], (j[keep] / n)[:, None]   # (P, 1)
-        A, B, C = a[sel], b[sel], c[sel]                          # (T, 3)
+        u, v = (i[keep] / n)[:, None], (j[keep] / n)[:, None]  # (P, 1)
+        A, B, C = a[sel], b[sel], c[sel]  # (T, 3)
         pts = A[:, None, :] + u[None] * (B - A)[:, None, :] + v[None] * (C - A)[:, None, :]
         out.append(pts.reshape(-1, 3))
     # shared vertices and edges give exact duplicates, which make KD-tree leaves that cannot split
@@ -270,9 +302,11 @@ class _RobotDistance:
     beyond NEAR: a weight w = 1 / (1 + d / 0.5 m) off by at most 2.2 % near and 3.5 % beyond NEAR
     (where dw/dd ≤ 0.5 /m)."""
 
-    NEAR = 0.5             #: [m]
-    NEAR_TOLERANCE = 0.005  #: [m] a pose whose moving samples all lie this close to the last searched one reuses its distances
-    FAR_TOLERANCE = 0.03   #: [m]
+    NEAR = 0.5  #: [m]
+    NEAR_TOLERANCE = (
+        0.005  #: [m] a pose whose moving samples all lie this close to the last searched one reuses its distances
+    )
+    FAR_TOLERANCE = 0.03  #: [m]
     FAR_EPS = 0.05
 
     def __init__(self, lattice: Any) -> None:
@@ -336,8 +370,11 @@ class _RobotDistance:
                 T_link_base = np.linalg.inv(T)
                 self._link_points.append(pts @ T_link_base[:3, :3].T + T_link_base[:3, 3])
             self._static_poses = list(poses)
-        moved = [i for i, T in enumerate(poses)
-                 if self._static_poses[i] is not None and not np.array_equal(self._static_poses[i], T)]
+        moved = [
+            i
+            for i, T in enumerate(poses)
+            if self._static_poses[i] is not None and not np.array_equal(self._static_poses[i], T)
+        ]
         if moved or self._static_tree is None:
             for i in moved:
                 self._static_poses[i] = None
@@ -350,8 +387,15 @@ class _RobotDistance:
         moving = [i for i, T in enumerate(self._static_poses) if T is None]
         key = np.stack([poses[i] for i in moving]).tobytes() if moving else b""
         current = self._points(poses, moving) if key != self._key else None
-        if current is not None and self._tree_points is not None and len(current) == len(self._tree_points) \
-                and (not len(current) or np.sqrt(((current - self._tree_points) ** 2).sum(axis=1).max()) <= self.NEAR_TOLERANCE):
+        if (
+            current is not None
+            and self._tree_points is not None
+            and len(current) == len(self._tree_points)
+            and (
+                not len(current)
+                or np.sqrt(((current - self._tree_points) ** 2).sum(axis=1).max()) <= self.NEAR_TOLERANCE
+            )
+        ):
             current = None  # every moving sample within NEAR_TOLERANCE of the searched pose: its distances stand
         if current is not None:
             self._key = key
@@ -378,8 +422,9 @@ class _RobotDistance:
             # the moving samples' exact distance is ≥ ref/(1 + FAR_EPS) − shift (each moved ≤ shift since the
             # reference, and ref is exact or ≤ (1 + FAR_EPS)·exact): where that bound is ≥ the static links'
             # distance the minimum is the static one whatever the exact value, so it is not searched
-            near = (moving_d - self._shift < self.NEAR) & \
-                (moving_d / (1 + self.FAR_EPS) - self._shift < self._static_d[missing])
+            near = (moving_d - self._shift < self.NEAR) & (
+                moving_d / (1 + self.FAR_EPS) - self._shift < self._static_d[missing]
+            )
             if near.any():
                 moving_d[near] = self._query(self._tree, self.centres(missing[near]), exact=True)
             self._d[missing] = np.minimum(self._static_d[missing], moving_d)
@@ -421,7 +466,7 @@ class _BlindSpots:
                 return
         self.spots.append(dict(spot, frames_seen=frames_seen))
         self._sort()
-        del self.spots[self.limit:]
+        del self.spots[self.limit :]
 
     def _sort(self) -> None:
         self.spots.sort(key=lambda s: (-s["voxels"], s["scene"], s["frame"]))
@@ -442,8 +487,10 @@ class _Accumulator:
         self.sums = dict.fromkeys(("reachable",) + CLASSES, 0)
         self.wsums = dict.fromkeys(("reachable",) + CLASSES, 0.0)
         self.per_sensor = {n: [0, 0, 0.0, 0.0] for n in self.names}  # observed, unique, weighted both
-        self.per_frame: dict[str, list] = {k: [] for k in ("stamp", "reachable_voxels", "observed", "observed_2plus",
-                                                           "robot_hidden", "weighted_observed")}
+        self.per_frame: dict[str, list] = {
+            k: []
+            for k in ("stamp", "reachable_voxels", "observed", "observed_2plus", "robot_hidden", "weighted_observed")
+        }
         self.blind_spots = _BlindSpots()
         self.near_spots = _BlindSpots()
         self.frames = 0
@@ -478,9 +525,18 @@ class _Accumulator:
         monitor = self.monitor
         sensor = monitor.setup.sensors[i]
         n = sensor.noise
-        sets = _core.classify(monitor.lattice, result._models[i], T_base_sensor, range_image, labels, sensor.invalid,
-                              (n.s0, n.s1, n.s2, n.k), monitor.setup.fusion.free_space, monitor.method,
-                              restrict_to=region)
+        sets = _core.classify(
+            monitor.lattice,
+            result._models[i],
+            T_base_sensor,
+            range_image,
+            labels,
+            sensor.invalid,
+            (n.s0, n.s1, n.s2, n.k),
+            monitor.setup.fusion.free_space,
+            monitor.method,
+            restrict_to=region,
+        )
         seen = np.asarray(sets.P, bool) | np.asarray(sets.O, bool) | np.asarray(sets.F, bool)
         masks = (seen.ravel(), np.asarray(sets.R, bool).ravel())
         self._full[i] = (key, region, masks)
@@ -535,8 +591,9 @@ class _Accumulator:
                 self._blind_spots(frame, result, flat[near], self.near_spots, self.detail)
         self.frames += 1
 
-    def _blind_spots(self, frame: int, result: Any, unknown_flat: np.ndarray, tracker: "_BlindSpots",
-                     detail: bool) -> None:
+    def _blind_spots(
+        self, frame: int, result: Any, unknown_flat: np.ndarray, tracker: _BlindSpots, detail: bool
+    ) -> None:
         from scipy import ndimage
 
         nx, ny = int(self.distance.dims[0]), int(self.distance.dims[1])
@@ -563,8 +620,14 @@ class _Accumulator:
             centroid = centres.mean(axis=0)
             if not tracker.would_keep(voxels, centroid):
                 continue
-            spot = {"scene": self.scene, "frame": frame, "stamp": float(result.stamp), "voxels": voxels,
-                    "centroid": centroid, "nearest_distance": float(self.distance.distances(result, flat).min())}
+            spot = {
+                "scene": self.scene,
+                "frame": frame,
+                "stamp": float(result.stamp),
+                "voxels": voxels,
+                "centroid": centroid,
+                "nearest_distance": float(self.distance.distances(result, flat).min()),
+            }
             if detail:
                 spot["centres"] = centres
                 spot["robot_meshes"] = [(np.asarray(v), np.asarray(f)) for v, f in result.robot_meshes()]
@@ -577,9 +640,16 @@ class _Accumulator:
             tracker.offer(spot)
 
     def summary(self) -> dict:
-        return {"frames": self.frames, "sums": self.sums, "wsums": self.wsums, "per_sensor": self.per_sensor,
-                "per_frame": self.per_frame, "blind_spots": self.blind_spots.spots,
-                "near_blind_spots": self.near_spots.spots, "frame_ms": self.timings}
+        return {
+            "frames": self.frames,
+            "sums": self.sums,
+            "wsums": self.wsums,
+            "per_sensor": self.per_sensor,
+            "per_frame": self.per_frame,
+            "blind_spots": self.blind_spots.spots,
+            "near_blind_spots": self.near_spots.spots,
+            "frame_ms": self.timings,
+        }
 
 
 def _ratio(a: float, b: float) -> float | None:
@@ -661,7 +731,7 @@ def _read_stream(files: dict[str, str], kind: str) -> list[np.ndarray] | None:
         offsets = np.load(files["offsets"])
     except (OSError, ValueError):
         return None
-    return [value[offsets[i]:offsets[i + 1]] for i in range(len(offsets) - 1)]
+    return [value[offsets[i] : offsets[i + 1]] for i in range(len(offsets) - 1)]
 
 
 def _simulated_messages(job: dict, setup: Any, joint_names: Sequence[str]) -> Iterator[Any]:
@@ -688,13 +758,17 @@ def _simulated_messages(job: dict, setup: Any, joint_names: Sequence[str]) -> It
             if sim is None:  # no shared render here (another machine): the same rendering, locally
                 sim = Simulator(scene, render_setup)
             simulated = next(s for s in sim.sensors if s.name == sensor.name)
-            frames = [_encode(sim, simulated, sim.render_sensor(simulated, float(t))[0])
-                      for t in sample_times(rate, scene.duration)]
+            frames = [
+                _encode(sim, simulated, sim.render_sensor(simulated, float(t))[0])
+                for t in sample_times(rate, scene.duration)
+            ]
         streams[sensor.name] = frames
     events = [(float(t), 0, -1, k) for k, t in enumerate(sample_times(scene.joint_rate, scene.duration))]
     for i, sensor in enumerate(sensors):
-        events += [(float(t), 1 + render_names.index(sensor.name), i, k)
-                   for k, t in enumerate(sample_times(rates[sensor.name], scene.duration))]
+        events += [
+            (float(t), 1 + render_names.index(sensor.name), i, k)
+            for k, t in enumerate(sample_times(rates[sensor.name], scene.duration))
+        ]
     events.sort()
     joint_topic = setup.topics.joint_states
     # odometry beside every joint state, as `closerange simulate` writes it, when the setup reads it
@@ -704,28 +778,46 @@ def _simulated_messages(job: dict, setup: Any, joint_names: Sequence[str]) -> It
         index += 1
         ns = bags._stamp_to_ns(t)
         if i < 0:
-            data = bags.JointStateMsg(joint_names, np.asarray(scene.joints.positions(joint_names, t), np.float64),
-                                      np.asarray(scene.joints.velocities(joint_names, t), np.float64))
+            data = bags.JointStateMsg(
+                joint_names,
+                np.asarray(scene.joints.positions(joint_names, t), np.float64),
+                np.asarray(scene.joints.velocities(joint_names, t), np.float64),
+            )
             yield bags.BagMessage(index, joint_topic, bags.JOINT_STATE, ns * 1e-9, ns, ns, data)
             if odometry_topic is not None:
                 index += 1
                 T = np.asarray(scene.platform.T_world_base(t), np.float64)
                 x, y, z, w = _matrix_to_quaternion(T[:3, :3])
-                odometry = bags.OdometryMsg(T, (float(T[0, 3]), float(T[1, 3]), float(T[2, 3])), (x, y, z, w),
-                                            "odom", setup.robot.base_frame)
+                odometry = bags.OdometryMsg(
+                    T, (float(T[0, 3]), float(T[1, 3]), float(T[2, 3])), (x, y, z, w), "odom", setup.robot.base_frame
+                )
                 yield bags.BagMessage(index, odometry_topic, bags.ODOMETRY, ns * 1e-9, ns, ns, odometry)
             continue
         sensor = sensors[i]
         value = np.asarray(streams[sensor.name][k])
         if sensor.kind == "depth_camera":
             encoding = "16UC1" if value.dtype == np.uint16 else "32FC1"
-            data = bags.DepthImage(sensor.width, sensor.height, encoding, False, sensor.width * value.itemsize,
-                                   value.tobytes(), sensor.name)
+            data = bags.DepthImage(
+                sensor.width,
+                sensor.height,
+                encoding,
+                False,
+                sensor.width * value.itemsize,
+                value.tobytes(),
+                sensor.name,
+            )
             msgtype = bags.IMAGE
         elif sensor.kind == "laser_scanner":
             a0, inc = sensor.angle_min_rad, sensor.angle_increment_rad
-            data = bags.LaserScanMsg(float(a0), float(a0 + (len(value) - 1) * inc), float(inc), float(sensor.range_min),
-                                     float(sensor.range_max), np.array(value, np.float32), sensor.name)
+            data = bags.LaserScanMsg(
+                float(a0),
+                float(a0 + (len(value) - 1) * inc),
+                float(inc),
+                float(sensor.range_min),
+                float(sensor.range_max),
+                np.array(value, np.float32),
+                sensor.name,
+            )
             msgtype = bags.LASER_SCAN
         else:
             data = bags.PointCloudMsg(np.asarray(value, np.float64).reshape(-1, 3), sensor.name, len(value), 1)
@@ -790,21 +882,36 @@ def _evaluate_job(job: dict) -> dict:
     return out
 
 
-def evaluate_scene(setup: Any, sensors: Sequence[str] | None = None, scene_path: str | None = None,
-                   duration: float | None = None) -> dict:
+def evaluate_scene(
+    setup: Any, sensors: Sequence[str] | None = None, scene_path: str | None = None, duration: float | None = None
+) -> dict:
     """One set on one simulated scene, in this process, no shared renders: the combined entry of
     coverage.json's `sets` (without pictures' data). `setup` is a Setup; sensors default to all."""
     names = tuple(sensors) if sensors is not None else tuple(s.name for s in setup.sensors)
-    job = {"render_setup": setup, "sensors": names, "scene": 0, "scene_path": scene_path, "duration": duration,
-           "cache": None, "label": str(scene_path or "default scene"), "detail": False}
+    job = {
+        "render_setup": setup,
+        "sensors": names,
+        "scene": 0,
+        "scene_path": scene_path,
+        "duration": duration,
+        "cache": None,
+        "label": str(scene_path or "default scene"),
+        "detail": False,
+    }
     return _combine("set", names, [_evaluate_job(job)], [job["label"]])
 
 
 def evaluate_bag(setup: Any, bag: str | os.PathLike[str]) -> dict:
     """The setup's sensors on a recorded bag, read as `closerange run` reads it."""
     names = tuple(s.name for s in setup.sensors)
-    job = {"render_setup": setup, "sensors": names, "scene": 0, "bag": os.fspath(bag), "label": os.fspath(bag),
-           "detail": False}
+    job = {
+        "render_setup": setup,
+        "sensors": names,
+        "scene": 0,
+        "bag": os.fspath(bag),
+        "label": os.fspath(bag),
+        "detail": False,
+    }
     return _combine(SETUP_SET, names, [_evaluate_job(job)], [job["label"]])
 
 
@@ -836,11 +943,21 @@ def _combine(name: str, sensors: Sequence[str], parts: Sequence[dict], labels: S
     weighted = {key: _ratio(wsums[key], wtotal) for key in CLASSES}
     weighted["unknown"] = None if weighted["observed"] is None else 1.0 - weighted["observed"]
     entry = {
-        "name": name, "sensors": list(sensors), "frames": frames, "reachable_voxels": total,
-        **fractions, "weighted": weighted,
-        "per_sensor": {n: {"observed": _ratio(a[0], total), "unique": _ratio(a[1], total),
-                           "weighted_observed": _ratio(a[2], wtotal), "weighted_unique": _ratio(a[3], wtotal)}
-                       for n, a in per_sensor.items()},
+        "name": name,
+        "sensors": list(sensors),
+        "frames": frames,
+        "reachable_voxels": total,
+        **fractions,
+        "weighted": weighted,
+        "per_sensor": {
+            n: {
+                "observed": _ratio(a[0], total),
+                "unique": _ratio(a[1], total),
+                "weighted_observed": _ratio(a[2], wtotal),
+                "weighted_unique": _ratio(a[3], wtotal),
+            }
+            for n, a in per_sensor.items()
+        },
         "blind_spots": [_spot_record(s, labels) for s in spots.spots],
         "near_blind_spots": [_spot_record(s, labels) for s in near.spots],
         "per_frame": [dict(scene=label, **part["per_frame"]) for label, part in zip(labels, parts)],
@@ -853,9 +970,15 @@ def _combine(name: str, sensors: Sequence[str], parts: Sequence[dict], labels: S
 
 
 def _spot_record(spot: dict, labels: Sequence[str]) -> dict:
-    return {"scene": labels[spot["scene"]], "frame": spot["frame"], "stamp": spot["stamp"], "voxels": spot["voxels"],
-            "centroid": [round(float(v), 6) for v in spot["centroid"]],
-            "nearest_distance": round(spot["nearest_distance"], 6), "frames_seen": spot["frames_seen"]}
+    return {
+        "scene": labels[spot["scene"]],
+        "frame": spot["frame"],
+        "stamp": spot["stamp"],
+        "voxels": spot["voxels"],
+        "centroid": [round(float(v), 6) for v in spot["centroid"]],
+        "nearest_distance": round(spot["nearest_distance"], 6),
+        "frames_seen": spot["frames_seen"],
+    }
 
 
 def _stats(values: Sequence[float]) -> dict | None:
@@ -885,11 +1008,14 @@ class _Engine:
             try:
                 from distributed import Client, LocalCluster
             except ImportError:
-                raise CloserangeError("--scheduler: Dask distributed is not installed (pip install distributed)") from None
+                raise CloserangeError(
+                    "--scheduler: Dask distributed is not installed (pip install distributed)"
+                ) from None
             try:
                 if scheduler == "local":
-                    self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                                 dashboard_address=None)
+                    self._cluster = LocalCluster(
+                        n_workers=self.workers, threads_per_worker=1, processes=True, dashboard_address=None
+                    )
                     self._client = Client(self._cluster)
                 else:
                     self._client = Client(scheduler, timeout=30)
@@ -901,7 +1027,8 @@ class _Engine:
             import multiprocessing
 
             self._pool = concurrent.futures.ProcessPoolExecutor(
-                max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"))
+                max_workers=self.workers, mp_context=multiprocessing.get_context("spawn")
+            )
 
     def describe(self) -> str:
         if self._client is not None:
@@ -950,11 +1077,20 @@ def _step(bar: Any) -> None:
 # The command
 
 
-def coverage(setup_path: str | os.PathLike[str], scenes: Sequence[str | None] = (None,), *,
-             bag: str | os.PathLike[str] | None = None, candidates: str | os.PathLike[str] | None = None,
-             k: int | None = None, out: str | os.PathLike[str] = "coverage", scheduler: str | None = None,
-             workers: int | None = None, duration: float | None = None, progress: bool = True,
-             pictures: bool = True) -> dict:
+def coverage(
+    setup_path: str | os.PathLike[str],
+    scenes: Sequence[str | None] = (None,),
+    *,
+    bag: str | os.PathLike[str] | None = None,
+    candidates: str | os.PathLike[str] | None = None,
+    k: int | None = None,
+    out: str | os.PathLike[str] = "coverage",
+    scheduler: str | None = None,
+    workers: int | None = None,
+    duration: float | None = None,
+    progress: bool = True,
+    pictures: bool = True,
+) -> dict:
     """Evaluates sensor sets (docs/coverage.md) and writes DIR/coverage.json, plots, blind-spot
     pictures and DIR/coverage.rrd; returns the coverage.json object. `scenes`: scene files (None =
     the built-in scene), each a variation the sets run on; `bag`: a recorded bag instead (the setup's
@@ -974,11 +1110,19 @@ def coverage(setup_path: str | os.PathLike[str], scenes: Sequence[str | None] = 
     cand = None
     if candidates is not None:
         r = setup.robot
-        platform = None if r.platform is None else {"x": r.platform.max_velocity_x, "y": r.platform.max_velocity_y,
-                                                    "yaw": r.platform.max_velocity_yaw}
+        platform = (
+            None
+            if r.platform is None
+            else {"x": r.platform.max_velocity_x, "y": r.platform.max_velocity_y, "yaw": r.platform.max_velocity_yaw}
+        )
         try:
-            robot = _core.RobotModel(str(r.urdf), package_paths={n: str(v) for n, v in r.package_paths.items()},
-                                     base_frame=r.base_frame, platform=platform, joint_velocity=dict(r.joint_velocity))
+            robot = _core.RobotModel(
+                str(r.urdf),
+                package_paths={n: str(v) for n, v in r.package_paths.items()},
+                base_frame=r.base_frame,
+                platform=platform,
+                joint_velocity=dict(r.joint_velocity),
+            )
         except (RuntimeError, ValueError) as err:
             raise CloserangeError(f"robot {r.urdf}: {err}") from None
         cand = load_candidates(candidates, setup, list(robot.link_names))
@@ -995,7 +1139,9 @@ def coverage(setup_path: str | os.PathLike[str], scenes: Sequence[str | None] = 
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise CloserangeError(f"--out {out_dir}: cannot create ({err.strerror})") from None
-    labels = [os.fspath(bag)] if bag is not None else [os.fspath(s) if s is not None else "default scene" for s in scenes]
+    labels = (
+        [os.fspath(bag)] if bag is not None else [os.fspath(s) if s is not None else "default scene" for s in scenes]
+    )
 
     sets: list[tuple[str, tuple[str, ...]]] = [(SETUP_SET, tuple(s.name for s in setup.sensors))]
     if cand is not None:
@@ -1013,11 +1159,23 @@ def coverage(setup_path: str | os.PathLike[str], scenes: Sequence[str | None] = 
     try:
         if bag is None:
             cache = tempfile.mkdtemp(prefix=".renders-", dir=out_dir)
-            needed = sorted({n for _, names in sets for n in names} | (set(cand.pool) | set(cand.base) if k else set()),
-                            key=order.index)
-            groups = [needed[i::engine.workers] for i in range(min(engine.workers, len(needed)))]
-            render_jobs = [{"scene": j, "scene_path": scene, "duration": duration, "render_setup": spec,
-                            "sensors": group, "cache": cache} for j, scene in enumerate(scenes) for group in groups]
+            needed = sorted(
+                {n for _, names in sets for n in names} | (set(cand.pool) | set(cand.base) if k else set()),
+                key=order.index,
+            )
+            groups = [needed[i :: engine.workers] for i in range(min(engine.workers, len(needed)))]
+            render_jobs = [
+                {
+                    "scene": j,
+                    "scene_path": scene,
+                    "duration": duration,
+                    "render_setup": spec,
+                    "sensors": group,
+                    "cache": cache,
+                }
+                for j, scene in enumerate(scenes)
+                for group in groups
+            ]
             bar.start("render", len(render_jobs))
             engine.map(_render_streams, render_jobs, bar)
 
@@ -1026,8 +1184,7 @@ def coverage(setup_path: str | os.PathLike[str], scenes: Sequence[str | None] = 
             jobs = []
             for names in todo:
                 for j, scene in enumerate(scenes):
-                    job = {"render_setup": spec, "sensors": names, "scene": j, "label": labels[j],
-                           "detail": True}
+                    job = {"render_setup": spec, "sensors": names, "scene": j, "label": labels[j], "detail": True}
                     if bag is not None:
                         job["bag"] = os.fspath(bag)
                     else:
@@ -1039,7 +1196,7 @@ def coverage(setup_path: str | os.PathLike[str], scenes: Sequence[str | None] = 
             parts = engine.map(_evaluate_job, jobs, bar)
             per = len(scenes)
             for i, names in enumerate(todo):
-                results[names] = _combine("", names, parts[i * per:(i + 1) * per], labels)
+                results[names] = _combine("", names, parts[i * per : (i + 1) * per], labels)
 
         evaluate([canonical(names) for _, names in sets], "sets")
         choice = None
@@ -1072,7 +1229,9 @@ def coverage(setup_path: str | os.PathLike[str], scenes: Sequence[str | None] = 
         "sets": entries,
     }
     if cand is not None:
-        ranked = sorted(entries, key=lambda e: (-(e["weighted"]["observed"] or 0.0), -(e["observed"] or 0.0), e["name"]))
+        ranked = sorted(
+            entries, key=lambda e: (-(e["weighted"]["observed"] or 0.0), -(e["observed"] or 0.0), e["name"])
+        )
         report["ranking"] = [e["name"] for e in ranked]
     if choice is not None:
         report["choice"] = choice["picks"]
@@ -1111,8 +1270,15 @@ def _greedy(cand: Candidates, k: int, canonical: Callable, evaluate: Callable, r
         chosen.append(remaining[best])
         current = trials[best]
         entry = results[current]
-        picks.append({"sensor": remaining[best], "marginal_gain": gain, "weighted_observed": scores[best],
-                      "observed": entry["observed"], "candidates": dict(zip(remaining, scores))})
+        picks.append(
+            {
+                "sensor": remaining[best],
+                "marginal_gain": gain,
+                "weighted_observed": scores[best],
+                "observed": entry["observed"],
+                "candidates": dict(zip(remaining, scores)),
+            }
+        )
     return {"picks": picks, "set": current}
 
 

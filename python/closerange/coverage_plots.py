@@ -16,17 +16,22 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
-MAX_SETS = 8       #: sets drawn in the multi-set figures (the ranking's first when there are more)
-SPOTS_DRAWN = 3    #: blind-spot pictures per set
+MAX_SETS = 8  #: sets drawn in the multi-set figures (the ranking's first when there are more)
+SPOTS_DRAWN = 3  #: blind-spot pictures per set
 FRUSTUM_LENGTH = 1.0  #: [m] frusta and fans drawn this far (or to range max)
 
-_CLASS_STYLE = (("observed", "observed", "#3fa34d"), ("observed_2plus", "observed by 2+", "#2b6cb0"),
-                ("robot_hidden", "hidden by the robot only", "#b7791f"), ("unknown", "unknown", "#c53030"))
+_CLASS_STYLE = (
+    ("observed", "observed", "#3fa34d"),
+    ("observed_2plus", "observed by 2+", "#2b6cb0"),
+    ("robot_hidden", "hidden by the robot only", "#b7791f"),
+    ("unknown", "unknown", "#c53030"),
+)
 
 
 def _safe(name: str) -> str:
@@ -60,8 +65,11 @@ def write_all(report: dict, spots: dict[str, list[dict]], setup: Any, out: Path)
                     continue
                 title = f"{label.replace('_', ' ')}blind spot {n + 1}"
                 path = out / "blind_spots" / f"{_safe(entry['name'])}_{label}{n + 1}.png"
-                written.append(blind_spot_picture(entry["name"], title, spot, [sensors[s] for s in entry["sensors"]],
-                                                  resolution, path))
+                written.append(
+                    blind_spot_picture(
+                        entry["name"], title, spot, [sensors[s] for s in entry["sensors"]], resolution, path
+                    )
+                )
                 drawn.append((entry["name"], title, spot))
     if drawn:
         written.append(blind_spot_recording(drawn, sensors, resolution, out / "coverage.rrd"))
@@ -97,8 +105,10 @@ def time_plot(report: dict, path: Path) -> Path:
             ax.axvline(offset, color="#999999", linewidth=0.5)
         ax.set_ylim(0, 1)
         ax.set_ylabel("fraction of C(t)")
-        ax.set_title(f"{entry['name']}: observed {_pct(entry['observed'])}, weighted {_pct(entry['weighted']['observed'])}",
-                     fontsize=9)
+        ax.set_title(
+            f"{entry['name']}: observed {_pct(entry['observed'])}, weighted {_pct(entry['weighted']['observed'])}",
+            fontsize=9,
+        )
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("time [s] (scenes one after another)")
     axes[0].legend(loc="upper right", fontsize=7, ncols=4)
@@ -180,14 +190,18 @@ def frustum_lines(sensor: Any, T_base_sensor: np.ndarray) -> list[np.ndarray]:
     strips = []
     for e in elevations:
         angles = np.linspace(a0, a1, max(2, int(math.degrees(a1 - a0) / 5) + 1))
-        arc = np.stack([np.cos(angles) * np.cos(e), np.sin(angles) * np.cos(e), np.full_like(angles, np.sin(e))], 1) * length
+        arc = (
+            np.stack([np.cos(angles) * np.cos(e), np.sin(angles) * np.cos(e), np.full_like(angles, np.sin(e))], 1)
+            * length
+        )
         arc = to_base(arc)
         strips.append(np.vstack([origin, arc, origin]))
     return strips
 
 
-def blind_spot_picture(set_name: str, title: str, spot: dict, sensors: Sequence[Any], resolution: float,
-                       path: Path) -> Path:
+def blind_spot_picture(
+    set_name: str, title: str, spot: dict, sensors: Sequence[Any], resolution: float, path: Path
+) -> Path:
     """The robot at the spot's frame, the set's frusta (grey lines) and the spot's voxels (red)."""
     from matplotlib.figure import Figure
     from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
@@ -195,8 +209,13 @@ def blind_spot_picture(set_name: str, title: str, spot: dict, sensors: Sequence[
     from closerange.viz import FrameView
     from closerange.viz.figures import _robot_polygons, voxel_faces
 
-    frame = FrameView(frame=spot["frame"], stamp=spot["stamp"], robot_meshes=spot["robot_meshes"],
-                      link_names=spot["link_names"], resolution=resolution)
+    frame = FrameView(
+        frame=spot["frame"],
+        stamp=spot["stamp"],
+        robot_meshes=spot["robot_meshes"],
+        link_names=spot["link_names"],
+        resolution=resolution,
+    )
     fig = Figure(figsize=(8, 6), dpi=110)
     ax = fig.add_axes((0, 0, 1, 0.9), projection="3d", computed_zorder=False)
     ax.set_proj_type("ortho")
@@ -211,7 +230,7 @@ def blind_spot_picture(set_name: str, title: str, spot: dict, sensors: Sequence[
         T = spot["sensor_poses"].get(sensor.name)
         if T is not None:
             for strip in frustum_lines(sensor, T):
-                lines += [strip[i:i + 2] for i in range(len(strip) - 1)]
+                lines += [strip[i : i + 2] for i in range(len(strip) - 1)]
     if lines:
         ax.add_collection3d(Line3DCollection(lines, colors=[(0.3, 0.3, 0.3, 0.8)], linewidths=0.7), autolim=False)
     pts = [spot["centres"]] + [v for v, _ in spot["robot_meshes"] if len(v)]
@@ -225,9 +244,11 @@ def blind_spot_picture(set_name: str, title: str, spot: dict, sensors: Sequence[
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
     c = spot["centroid"]
-    fig.suptitle(f"{set_name}: {title} — {spot['voxels']} voxels at ({c[0]:.2f}, {c[1]:.2f}, {c[2]:.2f}) m, "
-                 f"{spot['nearest_distance']:.2f} m from the robot\nframe {spot['frame']}, t = {spot['stamp']:.2f} s",
-                 fontsize=9)
+    fig.suptitle(
+        f"{set_name}: {title} — {spot['voxels']} voxels at ({c[0]:.2f}, {c[1]:.2f}, {c[2]:.2f}) m, "
+        f"{spot['nearest_distance']:.2f} m from the robot\nframe {spot['frame']}, t = {spot['stamp']:.2f} s",
+        fontsize=9,
+    )
     path.parent.mkdir(parents=True, exist_ok=True)
     with np.errstate(over="ignore", invalid="ignore"):
         fig.savefig(path)
@@ -250,18 +271,37 @@ def blind_spot_recording(drawn: Sequence[tuple[str, str, dict]], sensors: dict, 
             root = f"sets/{_safe(set_name)}"
             for name, (vertices, faces) in zip(spot["link_names"], spot["robot_meshes"]):
                 if len(faces):
-                    rec.log(f"{root}/robot/{_safe(name)}", rr.Mesh3D(
-                        vertex_positions=np.asarray(vertices, np.float32), triangle_indices=np.asarray(faces, np.uint32),
-                        albedo_factor=(150, 170, 210)))
+                    rec.log(
+                        f"{root}/robot/{_safe(name)}",
+                        rr.Mesh3D(
+                            vertex_positions=np.asarray(vertices, np.float32),
+                            triangle_indices=np.asarray(faces, np.uint32),
+                            albedo_factor=(150, 170, 210),
+                        ),
+                    )
             for name, T in spot["sensor_poses"].items():
                 if name in sensors:
-                    rec.log(f"{root}/frusta/{_safe(name)}", rr.LineStrips3D(
-                        [s.astype(np.float32) for s in frustum_lines(sensors[name], T)], colors=[(90, 90, 90)]))
-            rec.log(f"{root}/blind_spot", rr.Boxes3D(
-                centers=np.asarray(spot["centres"], np.float32), half_sizes=[(half, half, half)],
-                colors=[(220, 30, 30, 140)], fill_mode="solid"))
-            rec.log(f"{root}/label", rr.TextLog(f"{set_name}: {title}, {spot['voxels']} voxels, "
-                                                f"frame {spot['frame']} (t = {spot['stamp']:.2f} s)"))
+                    rec.log(
+                        f"{root}/frusta/{_safe(name)}",
+                        rr.LineStrips3D(
+                            [s.astype(np.float32) for s in frustum_lines(sensors[name], T)], colors=[(90, 90, 90)]
+                        ),
+                    )
+            rec.log(
+                f"{root}/blind_spot",
+                rr.Boxes3D(
+                    centers=np.asarray(spot["centres"], np.float32),
+                    half_sizes=[(half, half, half)],
+                    colors=[(220, 30, 30, 140)],
+                    fill_mode="solid",
+                ),
+            )
+            rec.log(
+                f"{root}/label",
+                rr.TextLog(
+                    f"{set_name}: {title}, {spot['voxels']} voxels, frame {spot['frame']} (t = {spot['stamp']:.2f} s)"
+                ),
+            )
         rec.flush()
     finally:
         rec.disconnect()

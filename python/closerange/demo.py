@@ -73,43 +73,105 @@ def frame_view(result, setup, link_names: list[str], frame: int):
     sensors = []
     for index, sensor in enumerate(setup.sensors):
         points, labels, T_base_sensor = result.sensor_points(index)
-        common = dict(name=sensor.name, kind=sensor.kind, T_base_sensor=T_base_sensor,
-                      points_base=points[::POINT_STRIDE], labels=labels[::POINT_STRIDE], range_max=sensor.range_max)
+        common = dict(
+            name=sensor.name,
+            kind=sensor.kind,
+            T_base_sensor=T_base_sensor,
+            points_base=points[::POINT_STRIDE],
+            labels=labels[::POINT_STRIDE],
+            range_max=sensor.range_max,
+        )
         if sensor.kind == "depth_camera":
-            sensors.append(SensorView(**common, width=sensor.width, height=sensor.height, fx=sensor.fx, fy=sensor.fy,
-                                      cx=sensor.cx, cy=sensor.cy))
+            sensors.append(
+                SensorView(
+                    **common,
+                    width=sensor.width,
+                    height=sensor.height,
+                    fx=sensor.fx,
+                    fy=sensor.fy,
+                    cx=sensor.cx,
+                    cy=sensor.cy,
+                )
+            )
         elif sensor.kind == "laser_scanner":
-            sensors.append(SensorView(**common, angle_min=sensor.angle_min_rad,
-                                      angle_increment=sensor.angle_increment_rad, count=sensor.count))
+            sensors.append(
+                SensorView(
+                    **common,
+                    angle_min=sensor.angle_min_rad,
+                    angle_increment=sensor.angle_increment_rad,
+                    count=sensor.count,
+                )
+            )
         else:
-            sensors.append(SensorView(**common, angle_min=sensor.azimuth_min_rad,
-                                      angle_increment=sensor.azimuth_increment_rad, count=sensor.azimuth_count,
-                                      elevation_min=sensor.elevation_min_rad, elevation_max=sensor.elevation_max_rad))
+            sensors.append(
+                SensorView(
+                    **common,
+                    angle_min=sensor.azimuth_min_rad,
+                    angle_increment=sensor.azimuth_increment_rad,
+                    count=sensor.azimuth_count,
+                    elevation_min=sensor.elevation_min_rad,
+                    elevation_max=sensor.elevation_max_rad,
+                )
+            )
     return FrameView(
-        frame=frame, stamp=result.stamp, robot_meshes=result.robot_meshes(), link_names=link_names,
-        resolution=setup.close_range.resolution, measured_centres=measured, occluded_centres=occluded,
-        free_centres=np.zeros((0, 3)), reachable_centres=result.reachable_centres(),
-        min_distance=record["min_distance"], min_distance_bound=record["min_distance_bound"],
-        robot_point=record["robot_point"], obstacle_point=record["obstacle_point"],
-        speed_factor=record["speed_factor"], protective_distance=record["protective_distance"], sensors=sensors,
-        min_distance_now=record["min_distance_now"], min_distance_unseen_bound=record["min_distance_unseen_bound"],
-        data_age=record["data_age"], T_world_base=result.T_odom_base)
+        frame=frame,
+        stamp=result.stamp,
+        robot_meshes=result.robot_meshes(),
+        link_names=link_names,
+        resolution=setup.close_range.resolution,
+        measured_centres=measured,
+        occluded_centres=occluded,
+        free_centres=np.zeros((0, 3)),
+        reachable_centres=result.reachable_centres(),
+        min_distance=record["min_distance"],
+        min_distance_bound=record["min_distance_bound"],
+        robot_point=record["robot_point"],
+        obstacle_point=record["obstacle_point"],
+        speed_factor=record["speed_factor"],
+        protective_distance=record["protective_distance"],
+        sensors=sensors,
+        min_distance_now=record["min_distance_now"],
+        min_distance_unseen_bound=record["min_distance_unseen_bound"],
+        data_age=record["data_age"],
+        T_world_base=result.T_odom_base,
+    )
 
 
 #: The stage table's rows: (label, stage timed, which frames, paper key, what the frames are).
 STAGE_ROWS = (
     ("reachability", "reachability", lambda r: r.get("reach_swept", False), "reachability", "C(t) swept anew"),
-    ("  advanced", "reachability", lambda r: not r.get("reach_swept", False), None, "C(t) advanced from the last sweep"),
-    ("self_filter", "self_filter", lambda r: r.get("sensors_filtered", 0) > 0, "self_filter",
-     "a sensor frame self-filtered anew"),
-    ("sensor_sets", "sensor_sets", lambda r: r.get("sensors_classified", 0) > 0, "sensor_sets",
-     "a sensor classified anew (new frame/sweep/pose)"),
+    (
+        "  advanced",
+        "reachability",
+        lambda r: not r.get("reach_swept", False),
+        None,
+        "C(t) advanced from the last sweep",
+    ),
+    (
+        "self_filter",
+        "self_filter",
+        lambda r: r.get("sensors_filtered", 0) > 0,
+        "self_filter",
+        "a sensor frame self-filtered anew",
+    ),
+    (
+        "sensor_sets",
+        "sensor_sets",
+        lambda r: r.get("sensors_classified", 0) > 0,
+        "sensor_sets",
+        "a sensor classified anew (new frame/sweep/pose)",
+    ),
     ("fusion", "fusion", lambda r: True, "fusion", "all"),
     ("octree", "octree", lambda r: True, "octree", "all"),
     ("distance", "distance", lambda r: True, "distance", "all"),
     ("total", "total", lambda r: True, "total", "all frames"),
-    ("  new data", "total", lambda r: r.get("sensors_filtered", 0) > 0 or r.get("reach_swept", False), None,
-     "frames with new sensor data or a swept C(t)"),
+    (
+        "  new data",
+        "total",
+        lambda r: r.get("sensors_filtered", 0) > 0 or r.get("reach_swept", False),
+        None,
+        "frames with new sensor data or a swept C(t)",
+    ),
 )
 
 
@@ -122,23 +184,30 @@ def stage_table(records: list[dict], machine: str) -> str:
     """Per-stage times of the run beside the paper's, each stage over the frames that did its work
     with new data (results.jsonl's reach_swept, sensors_filtered, sensors_classified): median, p95
     and max per frame, and how many frames. The paper's figures are per frame with all sensors new."""
-    lines = [f"per-stage times per fused frame [ms], each over the frames that did the stage's work — this machine: "
-             f"{machine}",
-             f"{'stage':<14}{'median':>9}{'p95':>9}{'max':>9}{'frames':>8}   {'frames taken':<49}"
-             f"paper (2.8 GHz Core i7, 4 cores, 10 cm)"]
+    lines = [
+        f"per-stage times per fused frame [ms], each over the frames that did the stage's work — this machine: "
+        f"{machine}",
+        f"{'stage':<14}{'median':>9}{'p95':>9}{'max':>9}{'frames':>8}   {'frames taken':<49}"
+        f"paper (2.8 GHz Core i7, 4 cores, 10 cm)",
+    ]
     for label, stage, chosen, paper_key, what in STAGE_ROWS:
         values = sorted(r["timings_ms"][stage] for r in records if chosen(r))
         paper = PAPER_MS[paper_key][1] if paper_key else ""
         if values:
-            figures = (f"{statistics.median(values):>9.2f}{_percentile(values, 95):>9.2f}{values[-1]:>9.2f}")
+            figures = f"{statistics.median(values):>9.2f}{_percentile(values, 95):>9.2f}{values[-1]:>9.2f}"
         else:
             figures = f"{'-':>9}{'-':>9}{'-':>9}"
         lines.append(f"{label:<14}{figures}{len(values):>8}   {what:<49}{paper}".rstrip())
     return "\n".join(lines)
 
 
-def demo(out_dir: str | os.PathLike[str] = "out/demo", *, progress: bool = True, duration: float | None = None,
-         figures: int = 6) -> dict:
+def demo(
+    out_dir: str | os.PathLike[str] = "out/demo",
+    *,
+    progress: bool = True,
+    duration: float | None = None,
+    figures: int = 6,
+) -> dict:
     """Runs the demo into `out_dir` and returns a summary dict (paths, table, counts).
     `duration` shortens the scene [s] (tests); None is the built-in scene's 10 s."""
     from closerange import run as run_module
@@ -178,8 +247,9 @@ def demo(out_dir: str | os.PathLike[str] = "out/demo", *, progress: bool = True,
             next_view[0] = result.stamp + RECORDING_PERIOD
 
     print("closerange demo: running the pipeline")
-    summary = run_module.run(setup_path, bag, out / "run", progress=progress, on_frame=on_frame,
-                             threads=min(4, os.cpu_count() or 1))
+    summary = run_module.run(
+        setup_path, bag, out / "run", progress=progress, on_frame=on_frame, threads=min(4, os.cpu_count() or 1)
+    )
     ran = time.perf_counter()
     records = [json.loads(line) for line in (out / "run" / "results.jsonl").read_text().splitlines()]
     if not records:
@@ -195,10 +265,21 @@ def demo(out_dir: str | os.PathLike[str] = "out/demo", *, progress: bool = True,
     table = stage_table(records, machine_description())
     print(table)
     distances = [r["min_distance_bound"] for r in records if r["min_distance_bound"] is not None]
-    print(f"closerange demo: {len(records)} fused frames; minimum distance bound over the run "
-          f"{min(distances):.3f} m" if distances else f"closerange demo: {len(records)} fused frames; no obstacle")
+    print(
+        f"closerange demo: {len(records)} fused frames; minimum distance bound over the run {min(distances):.3f} m"
+        if distances
+        else f"closerange demo: {len(records)} fused frames; no obstacle"
+    )
     print(f"closerange demo: pictures in {figure_dir}; recording: rerun {recording}")
-    print(f"closerange demo: simulate {simulated - started:.1f} s, pipeline {ran - simulated:.1f} s, "
-          f"pictures {time.perf_counter() - ran:.1f} s")
-    return {"frames": len(records), "pictures": [str(p) for p in pictures], "plot": str(plot),
-            "recording": str(recording), "table": table, "run_summary": summary}
+    print(
+        f"closerange demo: simulate {simulated - started:.1f} s, pipeline {ran - simulated:.1f} s, "
+        f"pictures {time.perf_counter() - ran:.1f} s"
+    )
+    return {
+        "frames": len(records),
+        "pictures": [str(p) for p in pictures],
+        "plot": str(plot),
+        "recording": str(recording),
+        "table": table,
+        "run_summary": summary,
+    }

@@ -77,8 +77,11 @@ def estimate(setup: Any, threads: int = 1) -> tuple[int, str]:
             rays += sensor.azimuth_count * sensor.elevation_count
     extra_threads = max(0, threads - 1)
     total = cells * BYTES_PER_CELL + rays * BYTES_PER_RAY + BASE_BYTES + extra_threads * THREAD_BYTES
-    parts = (f"{cells} cells of {c.resolution:g} m × {BYTES_PER_CELL} B, {rays} sensor rays × {BYTES_PER_RAY} B, "
-             f"{BASE_BYTES >> 20} MB fixed" + (f", {extra_threads} threads × {THREAD_BYTES >> 20} MB" if extra_threads else ""))
+    parts = (
+        f"{cells} cells of {c.resolution:g} m × {BYTES_PER_CELL} B, {rays} sensor rays × {BYTES_PER_RAY} B, "
+        f"{BASE_BYTES >> 20} MB fixed"
+        + (f", {extra_threads} threads × {THREAD_BYTES >> 20} MB" if extra_threads else "")
+    )
     return total, parts
 
 
@@ -103,9 +106,11 @@ def memory_cap(max_bytes: int | None, setup: Any, threads: int = 1) -> Iterator[
     in_use = address_space_in_use()
     need, parts = estimate(setup, threads)
     if in_use + need > max_bytes:
-        raise CloserangeError(f"--max-memory {_mb(max_bytes)}: the pipeline of {setup.path or 'the setup'} needs about "
-                              f"{_mb(need)} ({parts}) besides the {_mb(in_use)} in use; refused before building it "
-                              f"(raise the cap, or coarsen close_range.resolution or shrink its bounds)")
+        raise CloserangeError(
+            f"--max-memory {_mb(max_bytes)}: the pipeline of {setup.path or 'the setup'} needs about "
+            f"{_mb(need)} ({parts}) besides the {_mb(in_use)} in use; refused before building it "
+            f"(raise the cap, or coarsen close_range.resolution or shrink its bounds)"
+        )
     soft, hard = resource.getrlimit(resource.RLIMIT_AS)
     cap = max_bytes if hard == resource.RLIM_INFINITY else min(max_bytes, hard)
     resource.setrlimit(resource.RLIMIT_AS, (cap, hard))

@@ -52,20 +52,30 @@ SensorModel: TypeAlias = "_core.DepthCamera | _core.LaserScanner | _core.Lidar"
 def sensor_model(sensor: AnySensorSetup) -> SensorModel:
     """The C++ projection model of a sensor of the setup."""
     if isinstance(sensor, DepthCameraSetup):
-        return _core.DepthCamera(sensor.width, sensor.height, sensor.fx, sensor.fy, sensor.cx, sensor.cy,
-                                 sensor.range_min, sensor.range_max)
+        return _core.DepthCamera(
+            sensor.width, sensor.height, sensor.fx, sensor.fy, sensor.cx, sensor.cy, sensor.range_min, sensor.range_max
+        )
     if isinstance(sensor, LaserScannerSetup):
-        return _core.LaserScanner(sensor.angle_min_rad, sensor.angle_increment_rad, sensor.count,
-                                  sensor.range_min, sensor.range_max)
+        return _core.LaserScanner(
+            sensor.angle_min_rad, sensor.angle_increment_rad, sensor.count, sensor.range_min, sensor.range_max
+        )
     if isinstance(sensor, LidarSetup):
-        return _core.Lidar(sensor.azimuth_min_rad, sensor.azimuth_increment_rad, sensor.azimuth_count,
-                           sensor.elevation_min_rad, sensor.elevation_increment_rad, sensor.elevation_count,
-                           sensor.range_min, sensor.range_max)
+        return _core.Lidar(
+            sensor.azimuth_min_rad,
+            sensor.azimuth_increment_rad,
+            sensor.azimuth_count,
+            sensor.elevation_min_rad,
+            sensor.elevation_increment_rad,
+            sensor.elevation_count,
+            sensor.range_min,
+            sensor.range_max,
+        )
     raise TypeError(f"unknown sensor setup {type(sensor).__name__}")  # pragma: no cover
 
 
-def pipeline_config(setup: Setup, *, threads: int = 1, method: str = "projection",
-                    reach_slack: float | None = None) -> _core.PipelineConfig:
+def pipeline_config(
+    setup: Setup, *, threads: int = 1, method: str = "projection", reach_slack: float | None = None
+) -> _core.PipelineConfig:
     """The C++ pipeline configuration of a setup.
 
     reach_slack [s]: C(t) is swept with the horizon T + reach_slack and reused for the joint states
@@ -84,8 +94,9 @@ def pipeline_config(setup: Setup, *, threads: int = 1, method: str = "projection
     config.sample_spacing = robot.sample_spacing
     config.horizon = setup.close_range.horizon
     config.resolution = setup.close_range.resolution
-    config.bounds = _core.Box(np.asarray(setup.close_range.bounds_min, float),
-                              np.asarray(setup.close_range.bounds_max, float))
+    config.bounds = _core.Box(
+        np.asarray(setup.close_range.bounds_min, float), np.asarray(setup.close_range.bounds_max, float)
+    )
     if setup.floor is not None:
         config.floor = _core.Floor(setup.floor.z, setup.floor.margin)
     config.free_space = _core.FreeSpace[setup.fusion.free_space]
@@ -101,8 +112,15 @@ def pipeline_config(setup: Setup, *, threads: int = 1, method: str = "projection
     config.separation = separation
     config.unseen = _core.Unseen[setup.separation.unseen]
     config.sensors = [
-        _core.Sensor(sensor.name, sensor_model(sensor), sensor.frame, np.asarray(sensor.T_frame_sensor, float),
-                     _core.InvalidPolicy[sensor.invalid], _core.NoiseModel(n.s0, n.s1, n.s2, n.k), sensor.timeout)
+        _core.Sensor(
+            sensor.name,
+            sensor_model(sensor),
+            sensor.frame,
+            np.asarray(sensor.T_frame_sensor, float),
+            _core.InvalidPolicy[sensor.invalid],
+            _core.NoiseModel(n.s0, n.s1, n.s2, n.k),
+            sensor.timeout,
+        )
         for sensor in setup.sensors
         for n in (sensor.noise,)
     ]
@@ -112,8 +130,13 @@ def pipeline_config(setup: Setup, *, threads: int = 1, method: str = "projection
 class FrameResult:
     """One fused frame: what results.jsonl records, the octrees, and the sets as arrays."""
 
-    def __init__(self, pipeline: _core.Pipeline, raw: _core.FrameResult, T_odom_base: np.ndarray | None = None,
-                 monitor: Monitor | None = None):
+    def __init__(
+        self,
+        pipeline: _core.Pipeline,
+        raw: _core.FrameResult,
+        T_odom_base: np.ndarray | None = None,
+        monitor: Monitor | None = None,
+    ):
         self._pipeline = pipeline
         self.raw = raw
         #: (4, 4) the platform's pose in the odometry frame at the stamp (nearest message outside
@@ -125,7 +148,7 @@ class FrameResult:
         self._models = tuple(monitor._models) if monitor is not None else ()
         #: sensors whose frame was self-filtered anew at this update (a new frame or new intrinsics),
         #: and sensors whose sets were classified anew (that, or C(t) swept anew, or the frame moved in B)
-        self.sensors_filtered, self.sensors_classified = (monitor._work if monitor is not None else (0, 0))
+        self.sensors_filtered, self.sensors_classified = monitor._work if monitor is not None else (0, 0)
 
     def sensor_sets(self, sensor: int) -> dict[str, np.ndarray] | None:
         """Sensor `sensor`'s sets of the frame it contributed — {"P", "O", "R", "U", "F", "V"}, each a
@@ -248,16 +271,24 @@ class _Pending:
 class Monitor:
     """The pipeline of SPEC §1 over a stream of joint states and sensor messages."""
 
-    def __init__(self, setup: Setup, *, threads: int = 1, method: str = "projection",
-                 reach_slack: float | None = None, keep_sensor_sets: bool = False):
+    def __init__(
+        self,
+        setup: Setup,
+        *,
+        threads: int = 1,
+        method: str = "projection",
+        reach_slack: float | None = None,
+        keep_sensor_sets: bool = False,
+    ):
         """keep_sensor_sets: FrameResult.sensor_sets(i) gives each sensor's P, O, R, U, F, V (the
         pipeline itself keeps only P, O, F, within C(t)); off, a run costs nothing extra."""
         self.setup = setup
         self.method = method
         self.keep_sensor_sets = keep_sensor_sets
         try:
-            self.pipeline = _core.Pipeline(pipeline_config(setup, threads=threads, method=method,
-                                                           reach_slack=reach_slack))
+            self.pipeline = _core.Pipeline(
+                pipeline_config(setup, threads=threads, method=method, reach_slack=reach_slack)
+            )
         except (ValueError, RuntimeError) as err:
             raise CloserangeError(f"{setup.path or 'setup'}: {err}") from None
         self.lattice = self.pipeline.lattice
@@ -268,8 +299,9 @@ class Monitor:
         self._frame_stamp: dict[int, float] = {}  # sensor index -> capture stamp of its newest frame
         self.odometry: OdometryHistory | None = None
         if setup.topics.odometry is not None:
-            self.odometry = OdometryHistory(setup.robot.platform, box_radius_xy(setup),
-                                            max_gap=setup.robot.joint_state_timeout)
+            self.odometry = OdometryHistory(
+                setup.robot.platform, box_radius_xy(setup), max_gap=setup.robot.joint_state_timeout
+            )
         self._odometry_missing = False
         self._camera_info: dict[int, tuple[float, float, float, float]] = {}
         self.warnings: list[str] = []
@@ -277,7 +309,8 @@ class Monitor:
             self.warnings.append(
                 f"topics.odometry {setup.topics.odometry} without robot.platform: sensor frames are placed by "
                 "odometry, but C(t) holds no motion of the base, and nothing bounds it where no two odometry "
-                "messages bracket a stamp (min_distance_now is 0 there)")
+                "messages bracket a stamp (min_distance_now is 0 there)"
+            )
         # per sensor: how many frames (or calibrations) it was given, and its current model
         self._generation = [0] * len(setup.sensors)
         self._models = [sensor_model(s) for s in setup.sensors]
@@ -299,9 +332,17 @@ class Monitor:
             range_image, labels, T_base_sensor = rays
             s = self.setup.sensors[index]
             n = s.noise
-            computed = _core.classify(self.lattice, result._models[index], T_base_sensor, range_image, labels,
-                                      _core.InvalidPolicy[s.invalid], (n.s0, n.s1, n.s2, n.k),
-                                      _core.FreeSpace[self.setup.fusion.free_space], _core.Method[self.method])
+            computed = _core.classify(
+                self.lattice,
+                result._models[index],
+                T_base_sensor,
+                range_image,
+                labels,
+                _core.InvalidPolicy[s.invalid],
+                (n.s0, n.s1, n.s2, n.k),
+                _core.FreeSpace[self.setup.fusion.free_space],
+                _core.Method[self.method],
+            )
             sets = {}
             for name in ("P", "O", "R", "U", "F", "V"):
                 mask = np.asarray(getattr(computed, name), dtype=np.bool_)
@@ -349,11 +390,19 @@ class Monitor:
             if not isinstance(setup, DepthCameraSetup):
                 raise MessageRejected(f"{sensor}: an Image on a {setup.kind}")
             if data.width != setup.width or data.height != setup.height:
-                raise MessageRejected(f"{sensor}: image is {data.width}x{data.height}, the setup says "
-                                      f"{setup.width}x{setup.height}")
+                raise MessageRejected(
+                    f"{sensor}: image is {data.width}x{data.height}, the setup says {setup.width}x{setup.height}"
+                )
             if not 0 <= int(data.step) <= MAX_STEP:  # ROS's uint32 can say more than a row can hold here
                 raise MessageRejected(f"{sensor}: image step {int(data.step)} bytes is out of range (0 to {MAX_STEP})")
-            payload = (data.width, data.height, data.encoding, bool(data.is_bigendian), int(data.step), bytes(data.data))
+            payload = (
+                data.width,
+                data.height,
+                data.encoding,
+                bool(data.is_bigendian),
+                int(data.step),
+                bytes(data.data),
+            )
             self._check_conversion(index, "depth", payload)
             self._pending[index] = _Pending(stamp, "depth", payload)
         elif isinstance(data, bags.LaserScanMsg):
@@ -362,11 +411,15 @@ class Monitor:
             ranges = np.ascontiguousarray(data.ranges, dtype=np.float32)
             if len(ranges) != setup.count:
                 raise MessageRejected(f"{sensor}: scan has {len(ranges)} beams, the setup says {setup.count}")
-            if (abs(data.angle_min - setup.angle_min_rad) > ANGLE_TOLERANCE
-                    or abs(data.angle_increment - setup.angle_increment_rad) > ANGLE_TOLERANCE):
-                raise MessageRejected(f"{sensor}: scan angles (min {data.angle_min:.6f}, increment "
-                                      f"{data.angle_increment:.6f} rad) differ from the setup "
-                                      f"({setup.angle_min_rad:.6f}, {setup.angle_increment_rad:.6f})")
+            if (
+                abs(data.angle_min - setup.angle_min_rad) > ANGLE_TOLERANCE
+                or abs(data.angle_increment - setup.angle_increment_rad) > ANGLE_TOLERANCE
+            ):
+                raise MessageRejected(
+                    f"{sensor}: scan angles (min {data.angle_min:.6f}, increment "
+                    f"{data.angle_increment:.6f} rad) differ from the setup "
+                    f"({setup.angle_min_rad:.6f}, {setup.angle_increment_rad:.6f})"
+                )
             self._pending[index] = _Pending(stamp, "scan", (ranges,))
         elif isinstance(data, bags.PointCloudMsg):
             if not isinstance(setup, LidarSetup):
@@ -393,8 +446,9 @@ class Monitor:
         if not all(math.isfinite(v) for v in (fx, fy, cx, cy)) or fx <= 0 or fy <= 0:
             raise MessageRejected(f"{setup.name}: camera info has no usable intrinsics (K = {K.ravel().tolist()})")
         if (info.width, info.height) != (setup.width, setup.height):
-            raise MessageRejected(f"{setup.name}: camera info is {info.width}x{info.height}, the setup says "
-                                  f"{setup.width}x{setup.height}")
+            raise MessageRejected(
+                f"{setup.name}: camera info is {info.width}x{info.height}, the setup says {setup.width}x{setup.height}"
+            )
         values = (float(fx), float(fy), float(cx), float(cy))
         if self._camera_info.get(index) == values:
             return
@@ -403,7 +457,8 @@ class Monitor:
         if max(abs(a - b) for a, b in zip(values, ours)) > INTRINSICS_TOLERANCE:
             self.warnings.append(
                 f"{setup.name}: camera info (fx, fy, cx, cy) = ({fx:.3f}, {fy:.3f}, {cx:.3f}, {cy:.3f}) differs from the "
-                f"setup ({ours[0]:.3f}, {ours[1]:.3f}, {ours[2]:.3f}, {ours[3]:.3f}); using the camera info")
+                f"setup ({ours[0]:.3f}, {ours[1]:.3f}, {ours[2]:.3f}, {ours[3]:.3f}); using the camera info"
+            )
         camera = _core.DepthCamera(setup.width, setup.height, fx, fy, cx, cy, setup.range_min, setup.range_max)
         self.pipeline.set_camera_model(index, camera)
         self._models[index] = camera
@@ -424,8 +479,9 @@ class Monitor:
             try:
                 if pending.kind == "depth":
                     width, height, encoding, is_bigendian, step, data = pending.payload
-                    self.pipeline.set_depth_image(index, pending.stamp, width, height, encoding, is_bigendian, step,
-                                                  data, q_capture)
+                    self.pipeline.set_depth_image(
+                        index, pending.stamp, width, height, encoding, is_bigendian, step, data, q_capture
+                    )
                 elif pending.kind == "scan":
                     self.pipeline.set_laser_scan(index, pending.stamp, pending.payload[0], q_capture)
                 else:
@@ -451,8 +507,9 @@ class Monitor:
                 transforms.append(T)
                 margins.append(margin)
         try:
-            raw = self.pipeline.update_moved(stamp, q, self._joint_velocity(stamp), joint_state_age,
-                                             transforms, margins)
+            raw = self.pipeline.update_moved(
+                stamp, q, self._joint_velocity(stamp), joint_state_age, transforms, margins
+            )
         except ValueError as err:
             raise CloserangeError(f"frame at {stamp:.6f}: {err}") from None
         self._work = self._count_work(raw)
@@ -489,9 +546,11 @@ class Monitor:
         if gap > self.setup.robot.joint_state_timeout and not self._odometry_missing:
             self._odometry_missing = True
             since = "no odometry message yet" if latest is None else f"the newest odometry message is {gap:.3f} s old"
-            self.warnings.append(f"frame at {stamp:.6f}: {since} (more than robot.joint_state_timeout "
-                                 f"{self.setup.robot.joint_state_timeout:g} s); the platform's possible motion is "
-                                 f"added to the margin")
+            self.warnings.append(
+                f"frame at {stamp:.6f}: {since} (more than robot.joint_state_timeout "
+                f"{self.setup.robot.joint_state_timeout:g} s); the platform's possible motion is "
+                f"added to the margin"
+            )
 
 
 def box_radius_xy(setup: Setup) -> float:

@@ -62,7 +62,9 @@ class OdometryHistory:
     """Time-ordered poses T_odom←B of the platform (a `PlatformSetup` bounds its motion; None: a
     base whose motion nothing bounds)."""
 
-    def __init__(self, platform: PlatformSetup | None, box_radius_xy: float, *, max_gap: float = 0.1, keep: float = 5.0) -> None:
+    def __init__(
+        self, platform: PlatformSetup | None, box_radius_xy: float, *, max_gap: float = 0.1, keep: float = 5.0
+    ) -> None:
         # Without a platform (None) nothing bounds the base's motion: unbounded velocities, so a
         # stamp that no two messages bracket gets an infinite margin and no step is a jump.
         self.v_xy = math.inf  #: [m/s]
@@ -104,11 +106,15 @@ class OdometryHistory:
             dt = stamp - self._stamps[-1]
             step = np.linalg.inv(self._poses[-1]) @ T
             moved, turned = float(np.linalg.norm(step[:3, 3])), _rotation_angle(step[:3, :3])
-            if (moved > JUMP_FACTOR * self.v_xy * dt + JUMP_SLACK_M
-                    or turned > JUMP_FACTOR * self.yaw_rate * dt + JUMP_SLACK_RAD):
-                warning = (f"odometry jumps {moved:.3f} m and {math.degrees(turned):.1f} deg in {dt:.3f} s at "
-                           f"{stamp:.6f} (the platform moves at most {self.v_xy:.3g} m/s, {self.yaw_rate:.3g} rad/s): "
-                           f"odometry history restarted")
+            if (
+                moved > JUMP_FACTOR * self.v_xy * dt + JUMP_SLACK_M
+                or turned > JUMP_FACTOR * self.yaw_rate * dt + JUMP_SLACK_RAD
+            ):
+                warning = (
+                    f"odometry jumps {moved:.3f} m and {math.degrees(turned):.1f} deg in {dt:.3f} s at "
+                    f"{stamp:.6f} (the platform moves at most {self.v_xy:.3g} m/s, {self.yaw_rate:.3g} rad/s): "
+                    f"odometry history restarted"
+                )
                 self._stamps.clear()
                 self._poses.clear()
         if self._stamps and stamp == self._stamps[-1]:

@@ -97,10 +97,18 @@ def camera_info_topic(image_topic: str) -> str:
     return f"{namespace}/camera_info"
 
 
-def run(setup_path: str | os.PathLike[str], input_path: str | os.PathLike[str], out_dir: str | os.PathLike[str],
-        *, save: Sequence[str] = (), progress: bool = True, warn: Callable[[str], None] = _print_warning,
-        threads: int = 1, on_frame: Callable[[int, Any], None] | None = None,
-        max_memory: int | None = None) -> dict:
+def run(
+    setup_path: str | os.PathLike[str],
+    input_path: str | os.PathLike[str],
+    out_dir: str | os.PathLike[str],
+    *,
+    save: Sequence[str] = (),
+    progress: bool = True,
+    warn: Callable[[str], None] = _print_warning,
+    threads: int = 1,
+    on_frame: Callable[[int, Any], None] | None = None,
+    max_memory: int | None = None,
+) -> dict:
     """Runs the pipeline on a bag and writes DIR (see the module docstring); returns the
     summary (as written to summary.json). ``warn`` gets each warning as one line; ``progress``
     shows a bar over the messages on stderr when it is a terminal; ``on_frame(frame, result)``, when
@@ -146,8 +154,15 @@ def run(setup_path: str | os.PathLike[str], input_path: str | os.PathLike[str], 
     return summary
 
 
-def replay(setup: Any, input_path: str | os.PathLike[str], monitor: Any, on_frame: Callable[[int, Any], None],
-           *, progress: bool = True, warn: Callable[[str], None] = _print_warning) -> dict:
+def replay(
+    setup: Any,
+    input_path: str | os.PathLike[str],
+    monitor: Any,
+    on_frame: Callable[[int, Any], None],
+    *,
+    progress: bool = True,
+    warn: Callable[[str], None] = _print_warning,
+) -> dict:
     """Reads a bag exactly as `run` does — the same topic checks, grouping by stamp, three-pass
     application and skips — and fuses every frame on `monitor` (a `Monitor` of `setup`), handing each
     fused frame's `FrameResult` to ``on_frame(frame, result)``; writes nothing. Returns the summary
@@ -163,9 +178,15 @@ def replay(setup: Any, input_path: str | os.PathLike[str], monitor: Any, on_fram
     return state.summary(started)
 
 
-def replay_messages(setup: Any, messages: Iterable[bags.BagMessage], monitor: Any,
-                    on_frame: Callable[[int, Any], None], *, source: str = "<messages>",
-                    warn: Callable[[str], None] = _print_warning) -> int:
+def replay_messages(
+    setup: Any,
+    messages: Iterable[bags.BagMessage],
+    monitor: Any,
+    on_frame: Callable[[int, Any], None],
+    *,
+    source: str = "<messages>",
+    warn: Callable[[str], None] = _print_warning,
+) -> int:
     """The same as `replay` for decoded messages in a bag's order (e.g. a simulation's, never
     written to disk): grouped, applied and fused by the very code `run` uses. Returns the number of
     fused frames."""
@@ -204,8 +225,9 @@ def _topic_roles(setup: Any, bag: bags.BagReader) -> dict[str, _Role]:
     for topic, role in roles.items():
         have = bag.topics[topic]
         if have != role.msgtype:
-            raise CloserangeError(f"bag {bag.path}: topic {topic} ({role.describe()}) holds {have}, "
-                                  f"expected {role.msgtype}")
+            raise CloserangeError(
+                f"bag {bag.path}: topic {topic} ({role.describe()}) holds {have}, expected {role.msgtype}"
+            )
     for sensor in setup.sensors:
         info = camera_info_topic(sensor.topic)
         if sensor.kind == "depth_camera" and info not in roles and bag.topics.get(info) == bags.CAMERA_INFO:
@@ -329,8 +351,12 @@ def _write_summary(out: Path, summary: dict) -> None:
 
 def _statistics(values: list[float]) -> dict[str, float]:
     array = np.asarray(values, np.float64)
-    return {"median": float(np.median(array)), "mean": float(array.mean()),
-            "p95": float(np.percentile(array, 95)), "max": float(array.max())}
+    return {
+        "median": float(np.median(array)),
+        "mean": float(array.mean()),
+        "p95": float(np.percentile(array, 95)),
+        "max": float(array.max()),
+    }
 
 
 class _ProgressBar:
@@ -371,8 +397,15 @@ class _ProgressBar:
 
 
 class _RunState:
-    def __init__(self, setup_path: Any, input_path: Any, bag: bags.BagReader, roles: dict[str, _Role],
-                 save: Sequence[str], warn: Callable[[str], None]) -> None:
+    def __init__(
+        self,
+        setup_path: Any,
+        input_path: Any,
+        bag: bags.BagReader,
+        roles: dict[str, _Role],
+        save: Sequence[str],
+        warn: Callable[[str], None],
+    ) -> None:
         self.setup_path = Path(setup_path).resolve()
         self.bag_path = Path(input_path).resolve()
         self.bag = bag
@@ -386,8 +419,8 @@ class _RunState:
         self.skipped_frames = 0
         self.skipped: list[dict] = []
         self.skipped_count = 0
-        self.read = {topic: 0 for topic in roles}
-        self.skipped_by_topic = {topic: 0 for topic in roles}
+        self.read = dict.fromkeys(roles, 0)
+        self.skipped_by_topic = dict.fromkeys(roles, 0)
         self.timings: dict[str, list[float]] = {}
         self.stale: dict[str, int] = {}
         self.first_stamp: float | None = None
@@ -454,8 +487,13 @@ class _RunState:
             results.close()
             shutil.rmtree(out / "octrees" / ".partial", ignore_errors=True)
 
-    def feed(self, monitor: Any, messages: Iterable[bags.BagMessage], bar: _ProgressBar,
-             outputs: tuple[Path, _ResultsFile] | None) -> None:
+    def feed(
+        self,
+        monitor: Any,
+        messages: Iterable[bags.BagMessage],
+        bar: _ProgressBar,
+        outputs: tuple[Path, _ResultsFile] | None,
+    ) -> None:
         for frame in bags.group_frames(self.counted(messages, bar), on_warning=self.on_out_of_order):
             if self.apply(monitor, frame):
                 self.fuse(monitor, frame, outputs)
@@ -464,8 +502,12 @@ class _RunState:
 
     def apply(self, monitor: Any, frame: bags.Frame) -> bool:
         """Applies a frame's messages to the monitor; False when the frame is to be skipped."""
-        by_kind: dict[str, list[bags.BagMessage]] = {"joint_states": [], "odometry": [], "camera_info": [],
-                                                     "sensor": []}
+        by_kind: dict[str, list[bags.BagMessage]] = {
+            "joint_states": [],
+            "odometry": [],
+            "camera_info": [],
+            "sensor": [],
+        }
         for msg in frame.messages:
             by_kind[self.roles[msg.topic].kind].append(msg)
         for msg in by_kind["odometry"]:  # kept also before the first joint state: a later frame may use it
@@ -484,8 +526,10 @@ class _RunState:
             self.skipped_frames += 1
             for msg in by_kind["camera_info"] + by_kind["sensor"]:
                 self.skip(msg.topic, msg.index, "before the first joint state")
-            self.warn(f"frame at {frame.stamp:.9f} s: no joint state yet on {self.joint_topic()}; "
-                      f"frame skipped ({len(frame.messages)} messages)")
+            self.warn(
+                f"frame at {frame.stamp:.9f} s: no joint state yet on {self.joint_topic()}; "
+                f"frame skipped ({len(frame.messages)} messages)"
+            )
             return False
         for msg in by_kind["camera_info"] + by_kind["sensor"]:
             try:
@@ -522,8 +566,9 @@ class _RunState:
                 for entry in sorted(partial.iterdir()):
                     os.replace(entry, octrees / entry.name)
             except (OSError, RuntimeError) as err:
-                raise CloserangeError(f"cannot write the octrees of frame {number} in {octrees}: "
-                                      f"{getattr(err, 'strerror', None) or err}") from None
+                raise CloserangeError(
+                    f"cannot write the octrees of frame {number} in {octrees}: {getattr(err, 'strerror', None) or err}"
+                ) from None
             results.write_line(record)
             # counted before a held-back Ctrl-C is raised; the statistics are of the timings as written
             self.count_frame(frame.stamp, record, record.get("timings_ms") or result.timings_ms)
@@ -546,16 +591,26 @@ class _RunState:
 
     # -- summary ---------------------------------------------------------------------------------
     def summary(self, started: float) -> dict:
-        topics = {topic: {"use": role.describe(), "type": role.msgtype, "messages": self.read.get(topic, 0),
-                          "skipped": self.skipped_by_topic.get(topic, 0)}
-                  for topic, role in self.roles.items()}
+        topics = {
+            topic: {
+                "use": role.describe(),
+                "type": role.msgtype,
+                "messages": self.read.get(topic, 0),
+                "skipped": self.skipped_by_topic.get(topic, 0),
+            }
+            for topic, role in self.roles.items()
+        }
         return {
             "frames": self.frames,
             "complete": self.error is None,
             "error": self.error,
             "timings_ms": {key: _statistics(values) for key, values in self.timings.items()},
-            "inputs": {"setup": str(self.setup_path), "bag": str(self.bag_path),
-                       "storage": _storage(self.bag_path), "topics": topics},
+            "inputs": {
+                "setup": str(self.setup_path),
+                "bag": str(self.bag_path),
+                "storage": _storage(self.bag_path),
+                "topics": topics,
+            },
             "save": list(self.save),
             "first_stamp": self.first_stamp,
             "last_stamp": self.last_stamp,

@@ -64,7 +64,9 @@ __all__ = [
 ]
 
 KEY_OFFSET: int = _core.Lattice.KEY_OFFSET  #: OctoMap keys are 16 bit: cell indices lie in [-32768, 32767]
-MAX_CELLS = 1 << 27  #: most cells of the close-range box (C++ Lattice::kMaxCells): refused above, not left to the OOM killer
+MAX_CELLS = (
+    1 << 27
+)  #: most cells of the close-range box (C++ Lattice::kMaxCells): refused above, not left to the OOM killer
 MAX_RAYS = 1 << 24  #: most rays of one sensor, width × height (C++ sensor::kMaxRays)
 SENSOR_TYPES = ("depth_camera", "laser_scanner", "lidar")
 INVALID_POLICIES = ("unknown", "free", "obstacle")
@@ -356,9 +358,7 @@ def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool
                 None, None, f"a key must be a plain value (got {_describe(key)})", key_node.start_mark
             ) from None
         if duplicate:
-            raise yaml.constructor.ConstructorError(
-                None, None, f"duplicate key {key!r}", key_node.start_mark
-            )
+            raise yaml.constructor.ConstructorError(None, None, f"duplicate key {key!r}", key_node.start_mark)
         result[key] = loader.construct_object(value_node, deep=deep)
     return result
 
@@ -413,7 +413,9 @@ def _absolute(path: Path) -> Path:
     return Path(os.path.normpath(os.path.abspath(path)))
 
 
-def _cell_range(resolution: float, lo: tuple[float, ...], hi: tuple[float, ...]) -> tuple[tuple[int, int, int], tuple[int, int, int]]:
+def _cell_range(
+    resolution: float, lo: tuple[float, ...], hi: tuple[float, ...]
+) -> tuple[tuple[int, int, int], tuple[int, int, int]]:
     """First and last cell per axis of [lo, hi] widened outward (Lattice.cell_range, the core's arithmetic)."""
     first, last = _core.Lattice.cell_range(resolution, lo, hi)
     return (int(first[0]), int(first[1]), int(first[2])), (int(last[0]), int(last[1]), int(last[2]))
@@ -438,7 +440,9 @@ class _Parser:
     def fail(self, path: str, rule: str) -> NoReturn:
         raise CloserangeError(f"{self.source}: {path}: {rule}" if path else f"{self.source}: {rule}")
 
-    def mapping(self, value: Any, path: str, allowed: tuple[str, ...], required: tuple[str, ...] = ()) -> dict[str, Any]:
+    def mapping(
+        self, value: Any, path: str, allowed: tuple[str, ...], required: tuple[str, ...] = ()
+    ) -> dict[str, Any]:
         """`value` as a dict with only `allowed` keys and every `required` one (None -> {})."""
         if value is None and not required:
             return {}
@@ -510,7 +514,9 @@ class _Parser:
         if value is None:
             self.fail("", "empty setup: expected a mapping with robot, close_range and sensors")
         top = self.mapping(
-            value, "", ("robot", "close_range", "sensors", "floor", "fusion", "separation", "topics"),
+            value,
+            "",
+            ("robot", "close_range", "sensors", "floor", "fusion", "separation", "topics"),
             ("robot", "close_range", "sensors"),
         )
         robot = self.robot(top["robot"])
@@ -518,21 +524,32 @@ class _Parser:
         sensors = self.sensors(top["sensors"], robot.base_frame)
         floor = None if top.get("floor") is None else self.floor(top["floor"])
         f = self.mapping(top.get("fusion"), "fusion", ("free_space",))
-        fusion = Fusion(free_space=self.choice(self.get(f, "free_space", "strict"), "fusion.free_space", FREE_SPACE_MODES))  # type: ignore[arg-type]
+        fusion = Fusion(
+            free_space=self.choice(self.get(f, "free_space", "strict"), "fusion.free_space", FREE_SPACE_MODES)
+        )  # type: ignore[arg-type]
         separation = self.separation(top.get("separation"))
         t = self.mapping(top.get("topics"), "topics", ("joint_states", "odometry"))
-        topics = Topics(joint_states=self.string(self.get(t, "joint_states", "/joint_states"), "topics.joint_states"),
-                        odometry=None if t.get("odometry") is None else self.string(t["odometry"], "topics.odometry"))
-        if topics.odometry is not None:
-            if topics.odometry == topics.joint_states:
-                self.fail("topics.odometry", f"{topics.odometry!r} is also topics.joint_states")
+        topics = Topics(
+            joint_states=self.string(self.get(t, "joint_states", "/joint_states"), "topics.joint_states"),
+            odometry=None if t.get("odometry") is None else self.string(t["odometry"], "topics.odometry"),
+        )
+        if topics.odometry is not None and topics.odometry == topics.joint_states:
+            self.fail("topics.odometry", f"{topics.odometry!r} is also topics.joint_states")
         for i, sensor in enumerate(sensors):
             if sensor.topic == topics.joint_states:
                 self.fail(f"sensors[{i}].topic", f"{sensor.topic!r} is also topics.joint_states")
             if sensor.topic == topics.odometry:
                 self.fail(f"sensors[{i}].topic", f"{sensor.topic!r} is also topics.odometry")
-        return Setup(robot=robot, close_range=close_range, sensors=sensors, floor=floor, fusion=fusion,
-                     separation=separation, topics=topics, path=path)
+        return Setup(
+            robot=robot,
+            close_range=close_range,
+            sensors=sensors,
+            floor=floor,
+            fusion=fusion,
+            separation=separation,
+            topics=topics,
+            path=path,
+        )
 
     def separation(self, value: Any) -> Separation:
         s = self.mapping(value, "separation", ("human_speed", "reaction_time", "stopping_time", "unseen"))
@@ -545,9 +562,18 @@ class _Parser:
 
     def robot(self, value: Any) -> RobotSetup:
         r = self.mapping(
-            value, "robot",
-            ("urdf", "package_paths", "base_frame", "platform", "joint_velocity", "padding", "sample_spacing",
-             "joint_state_timeout"),
+            value,
+            "robot",
+            (
+                "urdf",
+                "package_paths",
+                "base_frame",
+                "platform",
+                "joint_velocity",
+                "padding",
+                "sample_spacing",
+                "joint_state_timeout",
+            ),
             ("urdf",),
         )
         urdf = self.file_path(r["urdf"], "robot.urdf")
@@ -569,8 +595,10 @@ class _Parser:
             p = self.mapping(r["platform"], "robot.platform", ("max_velocity",), ("max_velocity",))
             v = self.mapping(p["max_velocity"], "robot.platform.max_velocity", ("x", "y", "yaw"), ("x", "y", "yaw"))
             platform = PlatformSetup(
-                **{f"max_velocity_{k}": self.non_negative(v[k], f"robot.platform.max_velocity.{k}")
-                   for k in ("x", "y", "yaw")}
+                **{
+                    f"max_velocity_{k}": self.non_negative(v[k], f"robot.platform.max_velocity.{k}")
+                    for k in ("x", "y", "yaw")
+                }
             )
         jv = self.get(r, "joint_velocity", {})
         if not isinstance(jv, dict):
@@ -601,30 +629,41 @@ class _Parser:
         hi = self.vec3(b["max"], "close_range.bounds.max")
         for a, axis in enumerate("xyz"):
             if not lo[a] < hi[a]:
-                self.fail(f"close_range.bounds.min[{a}]",
-                          f"must be less than bounds.max[{a}] on axis {axis} (got {_fmt(lo[a])} >= {_fmt(hi[a])})")
+                self.fail(
+                    f"close_range.bounds.min[{a}]",
+                    f"must be less than bounds.max[{a}] on axis {axis} (got {_fmt(lo[a])} >= {_fmt(hi[a])})",
+                )
         first, last = _cell_range(resolution, lo, hi)
         limit = KEY_OFFSET * resolution
         for a, axis in enumerate("xyz"):
             if first[a] < -KEY_OFFSET:
-                self.fail(f"close_range.bounds.min[{a}]",
-                          f"outside OctoMap's key range of +-{KEY_OFFSET} cells of {_fmt(resolution)} m on axis {axis} "
-                          f"(got {_fmt(lo[a])} < {_fmt(-limit)})")
+                self.fail(
+                    f"close_range.bounds.min[{a}]",
+                    f"outside OctoMap's key range of +-{KEY_OFFSET} cells of {_fmt(resolution)} m on axis {axis} "
+                    f"(got {_fmt(lo[a])} < {_fmt(-limit)})",
+                )
             if last[a] > KEY_OFFSET - 1:
-                self.fail(f"close_range.bounds.max[{a}]",
-                          f"outside OctoMap's key range of +-{KEY_OFFSET} cells of {_fmt(resolution)} m on axis {axis} "
-                          f"(got {_fmt(hi[a])} > {_fmt(limit)})")
+                self.fail(
+                    f"close_range.bounds.max[{a}]",
+                    f"outside OctoMap's key range of +-{KEY_OFFSET} cells of {_fmt(resolution)} m on axis {axis} "
+                    f"(got {_fmt(hi[a])} > {_fmt(limit)})",
+                )
         dims = [last[a] - first[a] + 1 for a in range(3)]
         if math.prod(dims) > MAX_CELLS:
-            self.fail("close_range.bounds", f"{dims[0]} x {dims[1]} x {dims[2]} = {math.prod(dims)} cells of "
-                                            f"{_fmt(resolution)} m: more than the {MAX_CELLS} a box may have "
-                                            f"(a coarser close_range.resolution or a smaller box)")
+            self.fail(
+                "close_range.bounds",
+                f"{dims[0]} x {dims[1]} x {dims[2]} = {math.prod(dims)} cells of "
+                f"{_fmt(resolution)} m: more than the {MAX_CELLS} a box may have "
+                f"(a coarser close_range.resolution or a smaller box)",
+            )
         return CloseRange(horizon=horizon, resolution=resolution, bounds_min=lo, bounds_max=hi)
 
     def floor(self, value: Any) -> Floor:
         f = self.mapping(value, "floor", ("z", "margin"))
-        return Floor(z=self.number(self.get(f, "z", 0.0), "floor.z"),
-                     margin=self.non_negative(self.get(f, "margin", 0.05), "floor.margin"))
+        return Floor(
+            z=self.number(self.get(f, "z", 0.0), "floor.z"),
+            margin=self.non_negative(self.get(f, "margin", 0.05), "floor.margin"),
+        )
 
     def sensors(self, value: Any, base_frame: str) -> tuple[AnySensorSetup, ...]:
         if not isinstance(value, list):
@@ -637,11 +676,14 @@ class _Parser:
         for i, item in enumerate(value):
             sensor = self.sensor(item, f"sensors[{i}]", base_frame)
             if sensor.name in names:
-                self.fail(f"sensors[{i}].name", f"duplicate sensor name {sensor.name!r} (also sensors[{names[sensor.name]}])")
+                self.fail(
+                    f"sensors[{i}].name", f"duplicate sensor name {sensor.name!r} (also sensors[{names[sensor.name]}])"
+                )
             if sensor.topic in topics:
                 j = topics[sensor.topic]
-                self.fail(f"sensors[{i}].topic",
-                          f"duplicate topic {sensor.topic!r} (also sensors[{j}], {sensors[j].name})")
+                self.fail(
+                    f"sensors[{i}].topic", f"duplicate topic {sensor.topic!r} (also sensors[{j}], {sensors[j].name})"
+                )
             names[sensor.name] = i
             topics[sensor.topic] = i
             sensors.append(sensor)
@@ -694,16 +736,31 @@ class _Parser:
             return self.depth_camera(s, path, common)
         azimuth = self.angle_grid(s["angle"], f"{path}.angle")
         if kind == "laser_scanner":
-            return LaserScannerSetup(**common, angle_min_rad=azimuth[0], angle_max_rad=azimuth[1],
-                                     angle_increment_rad=azimuth[2], count=azimuth[3])
+            return LaserScannerSetup(
+                **common,
+                angle_min_rad=azimuth[0],
+                angle_max_rad=azimuth[1],
+                angle_increment_rad=azimuth[2],
+                count=azimuth[3],
+            )
         elevation = self.angle_grid(s["elevation"], f"{path}.elevation", elevation=True)
         if azimuth[3] * elevation[3] > MAX_RAYS:
-            self.fail(f"{path}.angle", f"{azimuth[3]} x {elevation[3]} = {azimuth[3] * elevation[3]} beams: more than "
-                                       f"the {MAX_RAYS} a sensor may have")
-        return LidarSetup(**common, azimuth_min_rad=azimuth[0], azimuth_max_rad=azimuth[1],
-                          azimuth_increment_rad=azimuth[2], azimuth_count=azimuth[3],
-                          elevation_min_rad=elevation[0], elevation_max_rad=elevation[1],
-                          elevation_increment_rad=elevation[2], elevation_count=elevation[3])
+            self.fail(
+                f"{path}.angle",
+                f"{azimuth[3]} x {elevation[3]} = {azimuth[3] * elevation[3]} beams: more than "
+                f"the {MAX_RAYS} a sensor may have",
+            )
+        return LidarSetup(
+            **common,
+            azimuth_min_rad=azimuth[0],
+            azimuth_max_rad=azimuth[1],
+            azimuth_increment_rad=azimuth[2],
+            azimuth_count=azimuth[3],
+            elevation_min_rad=elevation[0],
+            elevation_max_rad=elevation[1],
+            elevation_increment_rad=elevation[2],
+            elevation_count=elevation[3],
+        )
 
     def noise(self, value: Any, path: str) -> NoiseModel:
         n = self.mapping(value, path, ("sigma", "k"))
@@ -715,8 +772,12 @@ class _Parser:
             if not isinstance(sigma, list) or len(sigma) != 3:
                 self.fail(f"{path}.sigma", f"must be a list [s0, s1, s2] or one number (got {_describe(sigma)})")
             coefficients = tuple(self.non_negative(v, f"{path}.sigma[{i}]") for i, v in enumerate(sigma))
-        return NoiseModel(s0=coefficients[0], s1=coefficients[1], s2=coefficients[2],
-                          k=self.non_negative(self.get(n, "k", 3.0), f"{path}.k"))
+        return NoiseModel(
+            s0=coefficients[0],
+            s1=coefficients[1],
+            s2=coefficients[2],
+            k=self.non_negative(self.get(n, "k", 3.0), f"{path}.k"),
+        )
 
     def depth_camera(self, s: dict[str, Any], path: str, common: dict[str, Any]) -> DepthCameraSetup:
         width = self.integer(s["width"], f"{path}.width")
@@ -725,7 +786,10 @@ class _Parser:
             if v <= 0:
                 self.fail(f"{path}.{key}", f"must be positive (got {v})")
         if width * height > MAX_RAYS:
-            self.fail(f"{path}.width", f"{width} x {height} = {width * height} pixels: more than the {MAX_RAYS} a sensor may have")
+            self.fail(
+                f"{path}.width",
+                f"{width} x {height} = {width * height} pixels: more than the {MAX_RAYS} a sensor may have",
+            )
         has_fov, has_intrinsics = s.get("fov") is not None, s.get("intrinsics") is not None
         if has_fov == has_intrinsics:
             self.fail(f"{path}.fov", "give exactly one of fov and intrinsics" + (" (got both)" if has_fov else ""))
@@ -763,8 +827,11 @@ class _Parser:
                 self.fail(f"{path}.max", f"must be at most 90 degrees (got {_fmt(hi)})")
         count = math.floor((hi - lo) / step + 0.5) + 1
         if not elevation and (count - 1) * step >= 360.0 - 1e-9:
-            self.fail(path, f"beams must not wrap onto each other: {count} beams of {_fmt(step)} degrees span "
-                            f"{_fmt((count - 1) * step)} >= 360 (at most 360 - increment)")
+            self.fail(
+                path,
+                f"beams must not wrap onto each other: {count} beams of {_fmt(step)} degrees span "
+                f"{_fmt((count - 1) * step)} >= 360 (at most 360 - increment)",
+            )
         if count > 1_000_000:
             self.fail(f"{path}.increment", f"gives {count} beams (at most 1000000)")
         return math.radians(lo), math.radians(hi), math.radians(step), count

@@ -48,8 +48,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* bytes, std::size_t size) {
       camera.cy = camera.height / 2.0;
       camera.range_min = 0.1;
       camera.range_max = (flags & 32) ? 1e30 : 5.0;
-      const RangeImage image = from_depth_image(camera, width, height, kEncodings[flags % 5], (flags & 64) != 0,
-                                                step, std::span<const uint8_t>(in.data, in.size));
+      const RangeImage image = from_depth_image(camera, width, height, kEncodings[flags % 5], (flags & 64) != 0, step,
+                                                std::span<const uint8_t>(in.data, in.size));
       if (image.value.size() != static_cast<std::size_t>(width) * height) __builtin_trap();
     } else if (kind == 1) {  // laser scan: the scanner's beams, the data as floats
       LaserScanner scanner;

@@ -16,8 +16,8 @@ using namespace closerange;
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* bytes, std::size_t size) {
   if (size < 1) return 0;
   static const char* const kExtensions[] = {".stl", ".dae", ".obj"};
-  static const std::filesystem::path dir = std::filesystem::temp_directory_path() /
-                                           ("closerange_fuzz_mesh_" + std::to_string(::getpid()));
+  static const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("closerange_fuzz_mesh_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   const std::filesystem::path file = dir / (std::string("mesh") + kExtensions[bytes[0] % 3]);
   std::ofstream(file, std::ios::binary | std::ios::trunc).write(reinterpret_cast<const char*>(bytes + 1), size - 1);

@@ -23,7 +23,6 @@ import tempfile
 from pathlib import Path
 
 import atheris
-
 import numpy as np
 
 with atheris.instrument_imports(include=["closerange", "rosbags", "yaml"]):
@@ -118,8 +117,12 @@ def fuzz_messages(data: bytes) -> None:
             assert pixels.shape == (decoded.height, decoded.width)
         except ValueError:
             pass
-    sensor = {bags.DepthImage: "cam", bags.CameraInfoMsg: "cam", bags.LaserScanMsg: "laser",
-              bags.PointCloudMsg: "lidar"}.get(type(decoded))
+    sensor = {
+        bags.DepthImage: "cam",
+        bags.CameraInfoMsg: "cam",
+        bags.LaserScanMsg: "laser",
+        bags.PointCloudMsg: "lidar",
+    }.get(type(decoded))
     try:
         if sensor is not None:
             monitor().add_sensor_data(sensor, 1.0, decoded)

@@ -37,21 +37,34 @@ def conversions() -> None:
     write("conversions", "depth_32fc1", struct.pack("<BHHiB", 0, 6, 4, 24, 0) + depth.tobytes())
     mm = np.nan_to_num(depth * 1000, nan=0.0, posinf=0.0).astype("<u2")
     write("conversions", "depth_16uc1", struct.pack("<BHHiB", 0, 6, 4, 12, 1) + mm.tobytes())
-    write("conversions", "depth_padded_bigendian", struct.pack("<BHHiB", 0, 6, 4, 32, 64) +
-          b"".join(row.astype(">f4").tobytes() + bytes(8) for row in depth))
+    write(
+        "conversions",
+        "depth_padded_bigendian",
+        struct.pack("<BHHiB", 0, 6, 4, 32, 64) + b"".join(row.astype(">f4").tobytes() + bytes(8) for row in depth),
+    )
     ranges = np.array([0.01, 1.0, np.nan, np.inf, 9.0, 2.0, -1.0, 3.0, 4.0], "<f4")
     write("conversions", "scan", struct.pack("<BHfff", 1, 9, -1.0, 0.25, 8.0) + ranges.tobytes())
     points = np.array([[1.0, 0.0, 0.0], [0.0, 2.0, 0.1], [-3.0, 0.0, -0.2], [np.nan, 0, 0], [0.0, -1.0, 5.0]], "<f8")
-    write("conversions", "cloud", struct.pack("<BHBfffff", 2, 36, 3, -math.pi, math.radians(10), math.radians(-10),
-                                              math.radians(10), 10.0) + points.tobytes())
+    write(
+        "conversions",
+        "cloud",
+        struct.pack("<BHBfffff", 2, 36, 3, -math.pi, math.radians(10), math.radians(-10), math.radians(10), 10.0)
+        + points.tobytes(),
+    )
 
 
 def meshes() -> None:
     robots = default_setup_path().parent / "robots"
     write("mesh", "platform_binary.stl", b"\x00" + (robots / "omni_lwr_meshes" / "platform_body.stl").read_bytes())
-    write("mesh", "cube_ascii.stl", b"\x00" + (
-        "solid c\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\nendloop\nendfacet\n"
-        "endsolid c\n").encode())
+    write(
+        "mesh",
+        "cube_ascii.stl",
+        b"\x00"
+        + (
+            b"solid c\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\nendloop\nendfacet\n"
+            b"endsolid c\n"
+        ),
+    )
     write("mesh", "triangle.dae", b"\x01" + TRIANGLE_DAE.encode())
     write("mesh", "quad.obj", b"\x02" + b"v 0 0 0\nv 1 0 0\nv 0 2 0\nv 0 0 3\nf 1 2 3\nf 1 2 4 3\n")
 
@@ -100,11 +113,21 @@ def urdfs() -> None:
 def setups() -> None:
     write("setup", "default_setup.yaml", default_setup_path().read_bytes())
     sys.path.insert(0, str(HERE.parent / "python"))
-    from test_run import SETUP  # noqa: E402
+    from test_run import SETUP
 
-    write("setup", "three_sensors.yaml", SETUP.format(
-        urdf="robots/omni_lwr.urdf", width=64, height=48, camera="/cam/depth/image_raw", laser="/laser/scan",
-        lidar="/lidar/points", joints="/joint_states").encode())
+    write(
+        "setup",
+        "three_sensors.yaml",
+        SETUP.format(
+            urdf="robots/omni_lwr.urdf",
+            width=64,
+            height=48,
+            camera="/cam/depth/image_raw",
+            laser="/laser/scan",
+            lidar="/lidar/points",
+            joints="/joint_states",
+        ).encode(),
+    )
 
 
 def bag_files() -> None:
@@ -122,27 +145,55 @@ def message_bytes() -> None:
             header = bag.header(1.5, "cam")
             depth = np.linspace(0.5, 6.0, 24, dtype="<f4")
             samples = {
-                bags.IMAGE: bag.types[bags.IMAGE](header=header, height=4, width=6, encoding="32FC1", is_bigendian=0,
-                                                  step=24, data=depth.view(np.uint8).copy()),
+                bags.IMAGE: bag.types[bags.IMAGE](
+                    header=header,
+                    height=4,
+                    width=6,
+                    encoding="32FC1",
+                    is_bigendian=0,
+                    step=24,
+                    data=depth.view(np.uint8).copy(),
+                ),
                 bags.LASER_SCAN: bag.types[bags.LASER_SCAN](
-                    header=header, angle_min=-1.0, angle_max=1.0, angle_increment=0.25, time_increment=0.0,
-                    scan_time=0.0, range_min=0.05, range_max=8.0, ranges=np.linspace(0.1, 9.0, 9).astype(np.float32),
-                    intensities=np.zeros(0, np.float32)),
+                    header=header,
+                    angle_min=-1.0,
+                    angle_max=1.0,
+                    angle_increment=0.25,
+                    time_increment=0.0,
+                    scan_time=0.0,
+                    range_min=0.05,
+                    range_max=8.0,
+                    ranges=np.linspace(0.1, 9.0, 9).astype(np.float32),
+                    intensities=np.zeros(0, np.float32),
+                ),
             }
             PointField = bag.types["sensor_msgs/msg/PointField"]
             samples[bags.POINT_CLOUD] = bag.types[bags.POINT_CLOUD](
-                header=header, height=1, width=3,
+                header=header,
+                height=1,
+                width=3,
                 fields=[PointField(name=n, offset=o, datatype=7, count=1) for n, o in (("x", 0), ("y", 4), ("z", 8))],
-                is_bigendian=False, point_step=12, row_step=36,
-                data=np.arange(9, dtype="<f4").view(np.uint8).copy(), is_dense=False)
+                is_bigendian=False,
+                point_step=12,
+                row_step=36,
+                data=np.arange(9, dtype="<f4").view(np.uint8).copy(),
+                is_dense=False,
+            )
             # regression (found by the messages harness, 2026-12-18): a uint32 step beyond C++'s int
             # reached the conversion binding as a TypeError, not a rejected message
             samples["regression_image_step"] = bag.types[bags.IMAGE](
-                header=header, height=4, width=6, encoding="32FC1", is_bigendian=0, step=3_000_000_000,
-                data=depth.view(np.uint8).copy())
+                header=header,
+                height=4,
+                width=6,
+                encoding="32FC1",
+                is_bigendian=0,
+                step=3_000_000_000,
+                data=depth.view(np.uint8).copy(),
+            )
             JointState = bag.types[bags.JOINT_STATE]
-            samples[bags.JOINT_STATE] = JointState(header=header, name=["a", "b"], position=np.array([0.1, 0.2]),
-                                                   velocity=np.zeros(0), effort=np.zeros(0))
+            samples[bags.JOINT_STATE] = JointState(
+                header=header, name=["a", "b"], position=np.array([0.1, 0.2]), velocity=np.zeros(0), effort=np.zeros(0)
+            )
             bag.write_camera_info("/info", 1.5, 6, 4, 5.0, 5.0, 2.5, 1.5, "cam")
             T = np.eye(4)
             T[:3, 3] = (0.5, -0.2, 0.0)
@@ -150,8 +201,11 @@ def message_bytes() -> None:
         order = (bags.IMAGE, bags.CAMERA_INFO, bags.LASER_SCAN, bags.POINT_CLOUD, bags.JOINT_STATE, bags.ODOMETRY)
         for name, msg in samples.items():
             msgtype = bags.IMAGE if name.startswith("regression_image") else name
-            write("messages", name.rsplit("/", 1)[-1],
-                  bytes([order.index(msgtype)]) + bytes(store.serialize_cdr(msg, msgtype)))
+            write(
+                "messages",
+                name.rsplit("/", 1)[-1],
+                bytes([order.index(msgtype)]) + bytes(store.serialize_cdr(msg, msgtype)),
+            )
         with bags.open_bag(path) as reader:
             raw = {connection.msgtype: bytes(data) for connection, _, data in reader._any.messages()}
         for msgtype in (bags.CAMERA_INFO, bags.ODOMETRY):

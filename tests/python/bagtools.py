@@ -53,8 +53,9 @@ def rotation(rng: np.random.Generator) -> np.ndarray:
     return q
 
 
-def write_sensor_bag(path: Path, storage: str = "mcap", frames: int = 3, seed: int = 0,
-                     start: float = 1.0, period: float = 0.1) -> dict:
+def write_sensor_bag(
+    path: Path, storage: str = "mcap", frames: int = 3, seed: int = 0, start: float = 1.0, period: float = 0.1
+) -> dict:
     """A bag with, per frame (stamp start + k·period), one message on each of
     /cam/depth (32FC1, 6×4), /cam/info, /scan (9 beams), /lidar/points (5 points),
     /joint_states (2 joints); and one /tf_static (base_link → cam) at ``start`` − 0.5.
@@ -78,25 +79,49 @@ def write_sensor_bag(path: Path, storage: str = "mcap", frames: int = 3, seed: i
             bag.write_laser_scan("/scan", t, -1.0, 0.25, ranges, 0.05, 8.0, "laser")
             bag.write_point_cloud("/lidar/points", t, points, "lidar")
             bag.write_joint_state("/joint_states", t, ["j1", "j2"], positions)
-            for key, value in (("stamps", t), ("depth", depth), ("ranges", ranges), ("points", points),
-                               ("positions", positions)):
+            for key, value in (
+                ("stamps", t),
+                ("depth", depth),
+                ("ranges", ranges),
+                ("points", points),
+                ("positions", positions),
+            ):
                 written[key].append(value)
     written["topics"] = {
-        "/tf_static": "tf2_msgs/msg/TFMessage", "/cam/depth": "sensor_msgs/msg/Image",
-        "/cam/info": "sensor_msgs/msg/CameraInfo", "/scan": "sensor_msgs/msg/LaserScan",
-        "/lidar/points": "sensor_msgs/msg/PointCloud2", "/joint_states": "sensor_msgs/msg/JointState",
+        "/tf_static": "tf2_msgs/msg/TFMessage",
+        "/cam/depth": "sensor_msgs/msg/Image",
+        "/cam/info": "sensor_msgs/msg/CameraInfo",
+        "/scan": "sensor_msgs/msg/LaserScan",
+        "/lidar/points": "sensor_msgs/msg/PointCloud2",
+        "/joint_states": "sensor_msgs/msg/JointState",
     }
     return written
 
 
-def raw_point_cloud(bag: BagWriter, stamp: float, *, width: int, height: int, fields: list[tuple[str, int, int]],
-                    point_step: int, row_step: int, data: bytes, is_bigendian: bool = False,
-                    frame_id: str = "lidar"):
+def raw_point_cloud(
+    bag: BagWriter,
+    stamp: float,
+    *,
+    width: int,
+    height: int,
+    fields: list[tuple[str, int, int]],
+    point_step: int,
+    row_step: int,
+    data: bytes,
+    is_bigendian: bool = False,
+    frame_id: str = "lidar",
+):
     """A PointCloud2 message exactly as given (to write with ``bag.write``): ``fields`` are
     (name, offset, datatype) triples (7 = FLOAT32, 8 = FLOAT64), ``data`` the raw bytes."""
     PointField = bag.types["sensor_msgs/msg/PointField"]
     return bag.types["sensor_msgs/msg/PointCloud2"](
-        header=bag.header(stamp, frame_id), height=height, width=width,
+        header=bag.header(stamp, frame_id),
+        height=height,
+        width=width,
         fields=[PointField(name=n, offset=o, datatype=d, count=1) for n, o, d in fields],
-        is_bigendian=is_bigendian, point_step=point_step, row_step=row_step,
-        data=np.frombuffer(data, np.uint8).copy(), is_dense=False)
+        is_bigendian=is_bigendian,
+        point_step=point_step,
+        row_step=row_step,
+        data=np.frombuffer(data, np.uint8).copy(),
+        is_dense=False,
+    )

@@ -39,11 +39,11 @@ class Grid:
     """The voxel lattice: cells min_cell + [0, dims) per axis (x, y, z), edge `resolution` [m]."""
 
     min_cell: np.ndarray  # (3,) int, x y z
-    dims: np.ndarray      # (3,) int, nx ny nz
+    dims: np.ndarray  # (3,) int, nx ny nz
     resolution: float
 
     @staticmethod
-    def of(lattice) -> "Grid":
+    def of(lattice) -> Grid:
         return Grid(np.asarray(lattice.min_cell, int), np.asarray(lattice.dims, int), float(lattice.resolution))
 
     @property
@@ -91,8 +91,10 @@ class Grid:
     def range_of(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Relative cell index range [lo_cell, hi_cell] covering the box [lo, hi] [m]."""
         r = self.resolution
-        return (np.floor(np.asarray(lo) / r).astype(np.int64) - self.min_cell,
-                np.floor(np.asarray(hi) / r).astype(np.int64) - self.min_cell)
+        return (
+            np.floor(np.asarray(lo) / r).astype(np.int64) - self.min_cell,
+            np.floor(np.asarray(hi) / r).astype(np.int64) - self.min_cell,
+        )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -150,6 +152,7 @@ def shapes_from_ground_truth(people: dict | str | None, static: dict | str | Non
         s = _shape(obj, obj["name"], LABEL_STATIC, False)
         if s.kind == "mesh":
             from pathlib import Path
+
             v, f = geo.load_mesh_file(Path(obj["file"]))
             v = v * np.asarray(obj.get("scale", [1.0, 1.0, 1.0]))
             s.vertices, s.faces = geo.transform_points(s.pose, v), f
@@ -202,8 +205,9 @@ def _segment_box_distance(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.n
     return np.minimum.reduce([f(np.zeros(n)), f(np.ones(n)), f(t0), f(t1)])
 
 
-def _obb_overlaps_voxels(centre: np.ndarray, R: np.ndarray, half: np.ndarray, voxel_centres: np.ndarray,
-                         voxel_half: float) -> np.ndarray:
+def _obb_overlaps_voxels(
+    centre: np.ndarray, R: np.ndarray, half: np.ndarray, voxel_centres: np.ndarray, voxel_half: float
+) -> np.ndarray:
     """Separating-axis test of an oriented box (centre, rotation R (3, 3), half extents (3,))
     against axis-aligned cubes (centres (N, 3), half edge): True where they overlap (touching counts)."""
     axes = [np.eye(3)[i] for i in range(3)] + [R[:, j] for j in range(3)]
@@ -240,8 +244,14 @@ def _surface_samples(shape: Shape, spacing: float, erosion: float) -> np.ndarray
         n_ang = max(8, int(math.ceil(2 * math.pi * r / spacing)))
         ang = 2 * math.pi * np.arange(n_ang) / n_ang
         zs = np.linspace(-h, h, max(2, int(math.ceil(2 * h / spacing)) + 1))
-        side = np.stack([np.repeat(r * np.cos(ang)[None], len(zs), 0), np.repeat(r * np.sin(ang)[None], len(zs), 0),
-                         np.repeat(zs[:, None], n_ang, 1)], -1).reshape(-1, 3)
+        side = np.stack(
+            [
+                np.repeat(r * np.cos(ang)[None], len(zs), 0),
+                np.repeat(r * np.sin(ang)[None], len(zs), 0),
+                np.repeat(zs[:, None], n_ang, 1),
+            ],
+            -1,
+        ).reshape(-1, 3)
         g = np.arange(-r, r + spacing, spacing)
         gx, gy = np.meshgrid(g, g, indexing="ij")
         disc = np.stack([gx.ravel(), gy.ravel()], 1)
@@ -251,7 +261,7 @@ def _surface_samples(shape: Shape, spacing: float, erosion: float) -> np.ndarray
         return local @ shape.pose[:3, :3].T + shape.pose[:3, 3]
     if shape.kind == "sphere" or shape.kind == "capsule":
         r = shape.radius - erosion
-        n = max(16, int(math.ceil(4 * math.pi * r * r / spacing ** 2)))
+        n = max(16, int(math.ceil(4 * math.pi * r * r / spacing**2)))
         k = np.arange(n) + 0.5
         phi = np.arccos(1 - 2 * k / n)
         theta = math.pi * (1 + math.sqrt(5)) * k
@@ -323,13 +333,16 @@ def shape_voxels(shape: Shape, grid: Grid, erosion: float = 0.0) -> np.ndarray:
         return mask
     half = r / 2.0
     if shape.kind == "sphere":
-        hit = _point_box_distance(np.broadcast_to(shape.center, centres.shape), centres - half, centres + half) \
+        hit = (
+            _point_box_distance(np.broadcast_to(shape.center, centres.shape), centres - half, centres + half)
             <= shape.radius - erosion
+        )
     elif shape.kind == "capsule":
         hit = _segment_box_distance(shape.a, shape.b, centres - half, centres + half) <= shape.radius - erosion
     elif shape.kind == "box":
-        hit = _obb_overlaps_voxels(shape.pose[:3, 3], shape.pose[:3, :3], np.asarray(shape.size) / 2.0 - erosion,
-                                   centres, half)
+        hit = _obb_overlaps_voxels(
+            shape.pose[:3, 3], shape.pose[:3, :3], np.asarray(shape.size) / 2.0 - erosion, centres, half
+        )
     else:
         return grid.mask_of_points(sample_shape(shape, r / 10.0, erosion))
     idx = idx[hit]
@@ -363,8 +376,9 @@ def sensor_rays(sensor) -> np.ndarray:
     raise ValueError(f"sensor_rays: {sensor.kind} not supported")
 
 
-def visible_obstacle_points(sensor, values: np.ndarray, labels: np.ndarray, T_base_sensor: np.ndarray,
-                            rays: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def visible_obstacle_points(
+    sensor, values: np.ndarray, labels: np.ndarray, T_base_sensor: np.ndarray, rays: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """The obstacle surface points a sensor sees: every ray labelled person or static with a
     return (finite value), back-projected with its (true, noise-free) depth, in B.
     values (H, W) [m] (z-depth or range), labels (H, W) uint8. Returns ((N, 3) points, (N,) labels)."""
@@ -452,8 +466,14 @@ class RobotGeometry:
         return float(self.point_distances(shape.vertices).min())
 
 
-def lower_bound_distance_in(shapes: list[Shape], grid: Grid, region: np.ndarray, robot: RobotGeometry,
-                            erosion: float = 0.0, exclude_within: float = -1.0) -> tuple[float, np.ndarray | None]:
+def lower_bound_distance_in(
+    shapes: list[Shape],
+    grid: Grid,
+    region: np.ndarray,
+    robot: RobotGeometry,
+    erosion: float = 0.0,
+    exclude_within: float = -1.0,
+) -> tuple[float, np.ndarray | None]:
     """A lower bound [m] on the distance from the robot to the part of the obstacles that lies
     in the voxels of `region`: min over region voxels v holding shape s of
     max(distance(robot, s), distance(robot, box of v)) — each term bounds the distance to s ∩ v
@@ -492,8 +512,8 @@ class Capture:
 
     sensor: int
     stamp: float
-    values: np.ndarray | None = None   # (H, W) [m] z-depth or range, NaN = no return
-    labels: np.ndarray | None = None   # (H, W) uint8, the simulator's ray labels
+    values: np.ndarray | None = None  # (H, W) [m] z-depth or range, NaN = no return
+    labels: np.ndarray | None = None  # (H, W) uint8, the simulator's ray labels
 
 
 @dataclass
@@ -503,9 +523,9 @@ class FusedFrame:
     obstacle: np.ndarray
     free: np.ndarray
     reachable: np.ndarray
-    captures: list[Capture]            # each sensor's newest frame (None entries dropped)
-    exact: bool                        # the people are where they were at every capture time
-    shapes: list[Shape]             # ground truth at `stamp`
+    captures: list[Capture]  # each sensor's newest frame (None entries dropped)
+    exact: bool  # the people are where they were at every capture time
+    shapes: list[Shape]  # ground truth at `stamp`
     sensor_points: list[tuple] = field(default_factory=list)  # Monitor per-sensor (points, labels, T)
 
 
@@ -517,8 +537,15 @@ class Replay:
     frames: list[FusedFrame]
 
 
-def replay(scene_file: str | Path, out: Path, *, noise: bool = False, setup=None, keep_sensor_points: bool = False,
-           every: int = 1) -> Replay:
+def replay(
+    scene_file: str | Path,
+    out: Path,
+    *,
+    noise: bool = False,
+    setup=None,
+    keep_sensor_points: bool = False,
+    every: int = 1,
+) -> Replay:
     """Simulates `scene_file` (noise on or off) into the bag `out`, replays it through a Monitor
     (all joint states first, so that every capture time's joint state interpolates exactly) and
     fuses a frame at every `every`-th stamp that brings sensor data."""
@@ -549,8 +576,9 @@ def replay(scene_file: str | Path, out: Path, *, noise: bool = False, setup=None
     newest: dict[int, Capture] = {}
     frames: list[FusedFrame] = []
     skipped: list[str] = []
-    groups = bags.group_frames((m for m in messages if m.topic not in (setup.topics.joint_states, setup.topics.odometry)),
-                               skipped.append)
+    groups = bags.group_frames(
+        (m for m in messages if m.topic not in (setup.topics.joint_states, setup.topics.odometry)), skipped.append
+    )
     n_sensor_stamps = 0
     for group in groups:
         has_sensor = False
@@ -586,8 +614,16 @@ def replay(scene_file: str | Path, out: Path, *, noise: bool = False, setup=None
         captures = [newest[i] for i in sorted(newest)]
         people_now = people_gt[key]["people"]
         exact = all(_same_people(people_gt[round(c.stamp, 9)]["people"], people_now) for c in captures)
-        frame = FusedFrame(t, result.record(), result.obstacle_mask(), result.free_mask(), result.reachable_mask(),
-                           captures, exact, shapes_from_ground_truth(people_gt[key], static_gt[key]))
+        frame = FusedFrame(
+            t,
+            result.record(),
+            result.obstacle_mask(),
+            result.free_mask(),
+            result.reachable_mask(),
+            captures,
+            exact,
+            shapes_from_ground_truth(people_gt[key], static_gt[key]),
+        )
         if keep_sensor_points:
             frame.sensor_points = [result.sensor_points(i) for i in range(len(setup.sensors))]
         frames.append(frame)

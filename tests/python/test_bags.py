@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from bagtools import STORAGES, bag_path, cut_copy, raw_point_cloud, rotation, storage_file, write_sensor_bag
 
+from bagtools import STORAGES, bag_path, cut_copy, raw_point_cloud, rotation, storage_file, write_sensor_bag
 from closerange.bags import (
     BagMessage,
     BagWriter,
@@ -78,9 +78,13 @@ def test_round_trip_every_type(tmp_path, storage):
     np.testing.assert_allclose(T0, T, atol=1e-12)
     np.testing.assert_allclose(T1, np.eye(4), atol=1e-12)
 
-    for topic, want, encoding, big in (("/d32", depth_m, "32FC1", False), ("/d16", depth_mm, "16UC1", False),
-                                       ("/d32be", depth_m, "32FC1", True), ("/d16be", depth_mm, "16UC1", True),
-                                       ("/labels", labels, "mono8", False)):
+    for topic, want, encoding, big in (
+        ("/d32", depth_m, "32FC1", False),
+        ("/d16", depth_mm, "16UC1", False),
+        ("/d32be", depth_m, "32FC1", True),
+        ("/d16be", depth_mm, "16UC1", True),
+        ("/labels", labels, "mono8", False),
+    ):
         image = msgs[topic].data
         assert isinstance(image, DepthImage)
         assert (image.width, image.height, image.encoding, image.is_bigendian) == (5, 3, encoding, big)
@@ -99,7 +103,9 @@ def test_round_trip_every_type(tmp_path, storage):
     scan = msgs["/scan"].data
     assert isinstance(scan, LaserScanMsg) and scan.ranges.dtype == np.float32
     np.testing.assert_array_equal(scan.ranges, ranges)
-    assert (scan.angle_min, scan.angle_increment, scan.range_min, scan.range_max) == pytest.approx((-0.5, 0.25, 0.05, 8.0))
+    assert (scan.angle_min, scan.angle_increment, scan.range_min, scan.range_max) == pytest.approx(
+        (-0.5, 0.25, 0.05, 8.0)
+    )
     assert scan.angle_max == pytest.approx(-0.5 + 4 * 0.25) and scan.frame_id == "laser"
 
     for topic, want in (("/c32", cloud.astype(np.float32).astype(np.float64)), ("/c64", cloud), ("/cbe", cloud)):
@@ -136,7 +142,14 @@ def test_sensor_bag_and_reading_order(tmp_path, storage):
         msgs = list(bag.messages())
     assert [m.index for m in msgs] == list(range(1 + 5 * 4))
     # the bag's order: log time, ties in the order written
-    assert [m.topic for m in msgs[:6]] == ["/tf_static", "/cam/depth", "/cam/info", "/scan", "/lidar/points", "/joint_states"]
+    assert [m.topic for m in msgs[:6]] == [
+        "/tf_static",
+        "/cam/depth",
+        "/cam/info",
+        "/scan",
+        "/lidar/points",
+        "/joint_states",
+    ]
     stamps = [m.stamp for m in msgs[1:]]
     assert stamps == sorted(stamps)
     for k, m in enumerate(m for m in msgs if m.topic == "/joint_states"):
@@ -167,8 +180,15 @@ def fake(index: int, stamp_ns: int, topic: str = "/t") -> BagMessage:
 
 def test_group_frames_rule():
     s = 1_000_000_000
-    msgs = [fake(0, s, "/a"), fake(1, s + 1, "/b"), fake(2, 2 * s, "/a"), fake(3, s, "/late"),
-            fake(4, 2 * s, "/b"), fake(5, 3 * s, "/a"), fake(6, 2 * s + 5, "/late2")]
+    msgs = [
+        fake(0, s, "/a"),
+        fake(1, s + 1, "/b"),
+        fake(2, 2 * s, "/a"),
+        fake(3, s, "/late"),
+        fake(4, 2 * s, "/b"),
+        fake(5, 3 * s, "/a"),
+        fake(6, 2 * s + 5, "/late2"),
+    ]
     warnings: list[str] = []
     frames = list(group_frames(msgs, warnings.append))
     assert [[m.index for m in f.messages] for f in frames] == [[0, 1], [2, 4], [5]]
@@ -198,9 +218,13 @@ def test_group_frames_on_a_bag_with_stamps_going_back(tmp_path):
     path = bag_path(tmp_path, "mcap")
     with BagWriter(path) as bag:
         for log_time, stamp in ((1.0, 1.0), (1.1, 1.0), (1.2, 2.0), (1.3, 1.5), (1.4, 2.0), (1.5, 3.0)):
-            msg = bag.types["sensor_msgs/msg/JointState"](header=bag.header(stamp, ""), name=["a"],
-                                                         position=np.array([stamp]), velocity=np.zeros(0),
-                                                         effort=np.zeros(0))
+            msg = bag.types["sensor_msgs/msg/JointState"](
+                header=bag.header(stamp, ""),
+                name=["a"],
+                position=np.array([stamp]),
+                velocity=np.zeros(0),
+                effort=np.zeros(0),
+            )
             bag.write("/js", "sensor_msgs/msg/JointState", log_time, msg)
     warnings: list[str] = []
     with open_bag(path) as reader:
@@ -317,10 +341,9 @@ def test_truncated_compressed_bag(tmp_path, storage, compression):
     assert size < 3 * 480 * 640 * 4 / 2  # compressed
     damaged = cut_copy(path, bag_path(tmp_path, storage, "cut"), size - size // 6)
     got = []
-    with pytest.raises(CloserangeError, match="damaged at message 2"):
-        with open_bag(damaged) as reader:
-            for m in reader.messages():
-                got.append(m.data.array()[0, 0])
+    with pytest.raises(CloserangeError, match="damaged at message 2"), open_bag(damaged) as reader:
+        for m in reader.messages():
+            got.append(m.data.array()[0, 0])
     assert got == [0.0, 1.0]
 
 
@@ -330,9 +353,8 @@ def test_truncated_sqlite_bag_is_an_error(tmp_path):
     size = storage_file(path).stat().st_size
     for i, cut in enumerate((0, 100, size // 3, size // 2, size - 4096, size - 1)):
         damaged = cut_copy(path, bag_path(tmp_path, "sqlite3", f"cut{i}"), cut)
-        with pytest.raises(CloserangeError, match=str(damaged)):
-            with open_bag(damaged) as bag:
-                list(bag.messages())
+        with pytest.raises(CloserangeError, match=str(damaged)), open_bag(damaged) as bag:
+            list(bag.messages())
 
 
 def mcap_message_records(data: bytes) -> list[int]:
@@ -370,10 +392,9 @@ def test_damage_inside_an_indexed_mcap(tmp_path):
     struct.pack_into("<Q", data, records[2] + 1, 1 << 40)  # the third message's length: impossible
     file.write_bytes(bytes(data))
     got = []
-    with pytest.raises(CloserangeError, match=r"bag .* is damaged at message 2"):
-        with open_bag(path) as reader:
-            for m in reader.messages():
-                got.append(m)
+    with pytest.raises(CloserangeError, match=r"bag .* is damaged at message 2"), open_bag(path) as reader:
+        for m in reader.messages():
+            got.append(m)
     assert [m.data.array()[0, 0] for m in got] == [0.0, 1.0]
 
 
@@ -384,20 +405,38 @@ def test_bad_messages_are_message_errors(tmp_path, storage):
     points = np.arange(12, dtype=np.float32)
     with BagWriter(path, storage) as bag:
         bag.write_point_cloud("/pc", 1.0, np.ones((2, 3)), "lidar")
-        short = raw_point_cloud(bag, 2.0, width=4, height=1, fields=xyz, point_step=12, row_step=48,
-                                data=points.tobytes()[:40])
+        short = raw_point_cloud(
+            bag, 2.0, width=4, height=1, fields=xyz, point_step=12, row_step=48, data=points.tobytes()[:40]
+        )
         bag.write("/pc", "sensor_msgs/msg/PointCloud2", 2.0, short)
-        no_z = raw_point_cloud(bag, 3.0, width=1, height=1, fields=xyz[:2], point_step=12, row_step=12,
-                               data=points.tobytes()[:12])
+        no_z = raw_point_cloud(
+            bag, 3.0, width=1, height=1, fields=xyz[:2], point_step=12, row_step=12, data=points.tobytes()[:12]
+        )
         bag.write("/pc", "sensor_msgs/msg/PointCloud2", 3.0, no_z)
-        int_x = raw_point_cloud(bag, 3.5, width=1, height=1, fields=[("x", 0, 5), *xyz[1:]], point_step=12,
-                                row_step=12, data=points.tobytes()[:12])
+        int_x = raw_point_cloud(
+            bag,
+            3.5,
+            width=1,
+            height=1,
+            fields=[("x", 0, 5), *xyz[1:]],
+            point_step=12,
+            row_step=12,
+            data=points.tobytes()[:12],
+        )
         bag.write("/pc", "sensor_msgs/msg/PointCloud2", 3.5, int_x)
         # padded points: an intensity field first, x y z after it, rows padded
         padded = np.zeros((2, 40), np.uint8)
         padded[:, 4:16] = np.array([[1, 2, 3], [4, 5, 6]], np.float32).view(np.uint8)
-        odd = raw_point_cloud(bag, 4.0, width=1, height=2, fields=[("intensity", 0, 7), ("x", 4, 7), ("y", 8, 7),
-                              ("z", 12, 7)], point_step=20, row_step=40, data=padded.tobytes())
+        odd = raw_point_cloud(
+            bag,
+            4.0,
+            width=1,
+            height=2,
+            fields=[("intensity", 0, 7), ("x", 4, 7), ("y", 8, 7), ("z", 12, 7)],
+            point_step=20,
+            row_step=40,
+            data=padded.tobytes(),
+        )
         bag.write("/pc", "sensor_msgs/msg/PointCloud2", 4.0, odd)
         connection = bag._connections["/pc"][1]
         bag._writer.write(connection, 5_000_000_000, b"\x00\x01\x00\x00\x07")  # not a PointCloud2
@@ -411,9 +450,8 @@ def test_bad_messages_are_message_errors(tmp_path, storage):
     assert "data 40 bytes, expected row_step 48" in str(errors[0])
     assert "no field z" in str(errors[1]) and "datatype 5" in str(errors[2])
     assert all(str(e).startswith("topic /pc message ") and "\n" not in str(e) for e in errors)
-    with open_bag(path) as reader:
-        with pytest.raises(MessageError, match="topic /pc message 1"):
-            list(reader.messages())
+    with open_bag(path) as reader, pytest.raises(MessageError, match="topic /pc message 1"):
+        list(reader.messages())
 
 
 def test_writer_errors(tmp_path):

@@ -17,8 +17,9 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def run_cli(*args, timeout=300):
     env = dict(os.environ, PYTHONPATH=str(ROOT / "python"))
-    return subprocess.run([sys.executable, "-m", "closerange", *args], capture_output=True, text=True, env=env,
-                          timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "closerange", *args], capture_output=True, text=True, env=env, timeout=timeout
+    )
 
 
 @pytest.fixture(scope="module")
@@ -34,8 +35,8 @@ def test_quick_bench_runs_and_prints_the_table(quick):
     text = proc.stdout
     for stage in ("reachability", "self_filter", "sensor_sets", "fusion", "octree", "distance", "whole frame"):
         assert stage in text
-    assert "0.10 m" in text and "≤ 5" in text            # the resolution and its SPEC §4 target
-    assert "paper" in text and "283" in text              # the paper's figures beside ours
+    assert "0.10 m" in text and "≤ 5" in text  # the resolution and its SPEC §4 target
+    assert "paper" in text and "283" in text  # the paper's figures beside ours
     assert "load average" in text and "cores" in text
     assert "ratio" in text and "traversal's O ⊆ ours" in text
     assert "peak memory" in text
@@ -125,6 +126,7 @@ def test_stream_is_the_default_scene_at_its_own_rates():
         for name in s.ranges:
             seen.setdefault(name, []).append(s.stamp)
     assert sorted(seen) == ["kinect_left", "kinect_right", "laser_front_left", "laser_rear_right"]
+
     def expected(rate):  # stamps k / rate in [start, start + 0.2)
         return sum(1 for k in range(2000) if bench.STREAM_START - 1e-9 <= k / rate < bench.STREAM_START + 0.2 - 1e-9)
 
@@ -135,8 +137,11 @@ def test_stream_is_the_default_scene_at_its_own_rates():
 
 
 def test_stream_survives_the_file_handed_to_the_subprocess(tmp_path):
-    stream = [bench.StreamStep(4.4, np.zeros(2)), bench.StreamStep(4.5, None, {"a": np.ones(3, np.float32)}),
-              bench.StreamStep(4.51, np.ones(2), {"b": np.zeros((2, 2), np.float32)})]
+    stream = [
+        bench.StreamStep(4.4, np.zeros(2)),
+        bench.StreamStep(4.5, None, {"a": np.ones(3, np.float32)}),
+        bench.StreamStep(4.51, np.ones(2), {"b": np.zeros((2, 2), np.float32)}),
+    ]
     path = tmp_path / "frames.npz"
     bench.save_frames(bench.FrameSet([], ["j1", "j2"], 500, 0.0, stream), path)
     back = bench.load_stream(np.load(path))
@@ -146,9 +151,15 @@ def test_stream_survives_the_file_handed_to_the_subprocess(tmp_path):
 
 
 def test_frames_survive_the_file_handed_to_the_subprocess(tmp_path):
-    frames = [bench.Frame(4.5 + k, np.array([4.4 + k, 4.5 + k]), np.full((2, 3), float(k)),
-                          {"a": np.arange(6, dtype=np.float32).reshape(2, 3) + k, "b": np.array([np.inf, 1.0], np.float32)})
-              for k in range(2)]
+    frames = [
+        bench.Frame(
+            4.5 + k,
+            np.array([4.4 + k, 4.5 + k]),
+            np.full((2, 3), float(k)),
+            {"a": np.arange(6, dtype=np.float32).reshape(2, 3) + k, "b": np.array([np.inf, 1.0], np.float32)},
+        )
+        for k in range(2)
+    ]
     path = tmp_path / "frames.npz"
     bench.save_frames(bench.FrameSet(frames, ["j1", "j2", "j3"], 500, 0.0), path)
     npz = np.load(path)
@@ -158,22 +169,25 @@ def test_frames_survive_the_file_handed_to_the_subprocess(tmp_path):
         assert back.stamp == frame.stamp and np.array_equal(back.joint_stamps, frame.joint_stamps)
         assert np.array_equal(back.joint_positions, frame.joint_positions)
         assert sorted(back.ranges) == ["a", "b"]
-        assert np.array_equal(back.ranges["a"], frame.ranges["a"]) and np.array_equal(back.ranges["b"], frame.ranges["b"])
+        assert np.array_equal(back.ranges["a"], frame.ranges["a"]) and np.array_equal(
+            back.ranges["b"], frame.ranges["b"]
+        )
 
 
 def test_peak_memory_is_the_childs_own_not_the_parents():
     ballast = np.ones(200 * 2**20 // 8)  # 200 MB resident in this (parent) process
     code = "from closerange.bench import _maxrss_mb; print(_maxrss_mb())"
     env = dict(os.environ, PYTHONPATH=str(ROOT / "python"))
-    child = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
-                                 check=True).stdout)
+    child = float(
+        subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True).stdout
+    )
     assert ballast.sum() > 0 and 0 < child < 150
 
 
 def test_medians_discard_the_warm_up_frame():
-    timings = [{s: 100.0 for s in bench.STAGES}] + [{s: float(v) for s in bench.STAGES} for v in (1, 3, 2)]
-    assert bench.medians(timings) == {s: 2.0 for s in bench.STAGES}
-    assert bench.medians(timings[:1]) == {s: 100.0 for s in bench.STAGES}  # one frame: nothing to discard
+    timings = [dict.fromkeys(bench.STAGES, 100.0)] + [{s: float(v) for s in bench.STAGES} for v in (1, 3, 2)]
+    assert bench.medians(timings) == dict.fromkeys(bench.STAGES, 2.0)
+    assert bench.medians(timings[:1]) == dict.fromkeys(bench.STAGES, 100.0)  # one frame: nothing to discard
 
 
 def test_paper_figures_add_up_to_about_280_ms():
@@ -221,7 +235,7 @@ def test_moving_stream_sweeps_c_t_and_moves_every_sensor_at_every_joint_state():
     joint_rows = [r for r in rows if r["joint_state"]]
     swept = [r["reach_swept"] for r in joint_rows]
     # τ = 10 ms per joint state at the limits, reach_slack 50 ms: a fresh sweep at least every 6th
-    assert all(any(swept[k:k + 6]) for k in range(len(swept) - 5)) and swept[0]
+    assert all(any(swept[k : k + 6]) for k in range(len(swept) - 5)) and swept[0]
     assert all(r["reachable_voxels"] > 0 for r in rows)
     sensors = 4
     for r in joint_rows:
@@ -255,8 +269,10 @@ def test_work_flags_of_the_standing_stream():
 
 
 def test_stream_stats_take_percentiles_over_the_frames():
-    rows = [{"timings_ms": {s: float(v) for s in bench.STAGES}, "reach_swept": v % 10 == 0, "new_sensors": v % 5 == 0}
-            for v in range(1, 101)]
+    rows = [
+        {"timings_ms": {s: float(v) for s in bench.STAGES}, "reach_swept": v % 10 == 0, "new_sensors": v % 5 == 0}
+        for v in range(1, 101)
+    ]
     stats = bench.stream_stats(rows)
     assert stats["total"] == {"p50": 50.5, "p95": 96.0, "max": 100.0, "frames": 100}
     assert stats["reachability_swept"]["frames"] == 10 and stats["reachability_swept"]["max"] == 100.0

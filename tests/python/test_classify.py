@@ -1,4 +1,5 @@
 """The per-sensor sets binding: argument contract and containment of the traversal's sets on one frame."""
+
 import math
 
 import numpy as np

@@ -17,27 +17,48 @@ from closerange.setup import load_setup
 
 DATA = Path(__file__).resolve().parents[2] / "python" / "closerange" / "data"
 FORWARD = [-math.pi / 2, 0.0, -math.pi / 2]  # optical z along B's x
-DOWN = [math.pi, 0.0, 0.0]                    # optical z along −z
+DOWN = [math.pi, 0.0, 0.0]  # optical z along −z
 
 
 def camera(name, xyz, rpy, *, width=64, height=48, fov=(60.0, 45.0), invalid="free", rng=(0.1, 7.0), rate=20.0):
-    return {"name": name, "type": "depth_camera", "frame": "base_link", "pose": {"xyz": list(xyz), "rpy": list(rpy)},
-            "width": width, "height": height, "fov": {"horizontal": fov[0], "vertical": fov[1]},
-            "range": {"min": rng[0], "max": rng[1]}, "topic": f"/{name}/depth/image_raw", "invalid": invalid,
-            "noise": {"sigma": [0.0, 0.0, 0.0], "k": 0.0}, "rate": rate}
+    return {
+        "name": name,
+        "type": "depth_camera",
+        "frame": "base_link",
+        "pose": {"xyz": list(xyz), "rpy": list(rpy)},
+        "width": width,
+        "height": height,
+        "fov": {"horizontal": fov[0], "vertical": fov[1]},
+        "range": {"min": rng[0], "max": rng[1]},
+        "topic": f"/{name}/depth/image_raw",
+        "invalid": invalid,
+        "noise": {"sigma": [0.0, 0.0, 0.0], "k": 0.0},
+        "rate": rate,
+    }
 
 
 def laser(name, xyz, yaw, rate=20.0):
-    return {"name": name, "type": "laser_scanner", "frame": "base_link",
-            "pose": {"xyz": list(xyz), "rpy": [0.0, 0.0, yaw]},
-            "angle": {"min": -135.0, "max": 135.0, "increment": 2.0}, "range": {"min": 0.05, "max": 8.0},
-            "topic": f"/{name}/scan", "invalid": "free", "noise": {"sigma": [0.0, 0.0, 0.0], "k": 0.0}, "rate": rate}
+    return {
+        "name": name,
+        "type": "laser_scanner",
+        "frame": "base_link",
+        "pose": {"xyz": list(xyz), "rpy": [0.0, 0.0, yaw]},
+        "angle": {"min": -135.0, "max": 135.0, "increment": 2.0},
+        "range": {"min": 0.05, "max": 8.0},
+        "topic": f"/{name}/scan",
+        "invalid": "free",
+        "noise": {"sigma": [0.0, 0.0, 0.0], "k": 0.0},
+        "rate": rate,
+    }
 
 
 def write_setup(tmp_path, sensors, name="setup.yaml", bounds=((-1.6, -1.6, 0.0), (1.6, 1.6, 2.2)), odometry=None):
     text = {
-        "robot": {"urdf": str(DATA / "robots" / "omni_lwr.urdf"), "base_frame": "base_link",
-                  "platform": {"max_velocity": {"x": 1.0, "y": 1.0, "yaw": 1.5}}},
+        "robot": {
+            "urdf": str(DATA / "robots" / "omni_lwr.urdf"),
+            "base_frame": "base_link",
+            "platform": {"max_velocity": {"x": 1.0, "y": 1.0, "yaw": 1.5}},
+        },
         "close_range": {"resolution": 0.1, "bounds": {"min": list(bounds[0]), "max": list(bounds[1])}},
         "sensors": sensors,
     }
@@ -82,9 +103,17 @@ def _pyramid_counts(setup, reachable):
         q = p @ T[:3, :3].T + T[:3, 3]
         th, tv = tan_h - shrink_h, tan_v - shrink_v
         nh, nv = math.hypot(1, th), math.hypot(1, tv)
-        return np.stack([(q[:, 0] - th * q[:, 2]) / nh, (-q[:, 0] - th * q[:, 2]) / nh,
-                         (q[:, 1] - tv * q[:, 2]) / nv, (-q[:, 1] - tv * q[:, 2]) / nv,
-                         s.range_min - q[:, 2], q[:, 2] - s.range_max], 1)
+        return np.stack(
+            [
+                (q[:, 0] - th * q[:, 2]) / nh,
+                (-q[:, 0] - th * q[:, 2]) / nh,
+                (q[:, 1] - tv * q[:, 2]) / nv,
+                (-q[:, 1] - tv * q[:, 2]) / nv,
+                s.range_min - q[:, 2],
+                q[:, 2] - s.range_max,
+            ],
+            1,
+        )
 
     corners = np.array([[i, j, k] for i in (-0.5, 0.5) for j in (-0.5, 0.5) for k in (-0.5, 0.5)]) * r
     inside = np.ones(len(centres), bool)
@@ -104,8 +133,9 @@ def test_closed_form_one_camera_empty_room_fixed_arm(tmp_path):
     assert inner > 100 and outer < 0.8 * reachable.sum()  # a real part of C(t) in view, and a real part not
     frames = entry["per_frame"][0]
     assert entry["frames"] == len(frames["stamp"]) == 15
-    for n, observed, two, hidden in zip(frames["reachable_voxels"], frames["observed"], frames["observed_2plus"],
-                                        frames["robot_hidden"]):
+    for n, observed, two, hidden in zip(
+        frames["reachable_voxels"], frames["observed"], frames["observed_2plus"], frames["robot_hidden"]
+    ):
         assert n == int(reachable.sum())  # the arm is fixed: C(t) is the same in every frame
         assert inner <= observed <= outer
         assert two == 0 and hidden == 0  # one sensor; the robot is behind it
@@ -119,10 +149,15 @@ def test_closed_form_one_camera_empty_room_fixed_arm(tmp_path):
 
 
 def test_sensor_looking_away_contributes_nothing_and_removing_sensors_never_increases(tmp_path):
-    sensors = [camera("front", (0.65, 0.0, 0.3), FORWARD), laser("scan", (0.62, 0.0, 0.2), 0.0),
-               camera("away", (1.55, 0.0, 1.0), FORWARD)]  # at the box's edge, looking out of it
+    sensors = [
+        camera("front", (0.65, 0.0, 0.3), FORWARD),
+        laser("scan", (0.62, 0.0, 0.2), 0.0),
+        camera("away", (1.55, 0.0, 1.0), FORWARD),
+    ]  # at the box's edge, looking out of it
     setup = load_setup(write_setup(tmp_path, sensors))
-    scene = write_scene(tmp_path, """\
+    scene = write_scene(
+        tmp_path,
+        """\
     duration: 0.15
     floor: true
     noise: {enabled: false}
@@ -131,10 +166,15 @@ def test_sensor_looking_away_contributes_nothing_and_removing_sensors_never_incr
     robot:
       joints:
         sinusoids: {lwr_joint_1: {amplitude: 0.2, period: 1.0}}
-    """)
+    """,
+    )
     full = cv.evaluate_scene(setup, scene_path=str(scene))
-    assert full["per_sensor"]["away"] == {"observed": 0.0, "unique": 0.0, "weighted_observed": 0.0,
-                                          "weighted_unique": 0.0}
+    assert full["per_sensor"]["away"] == {
+        "observed": 0.0,
+        "unique": 0.0,
+        "weighted_observed": 0.0,
+        "weighted_unique": 0.0,
+    }
     without = cv.evaluate_scene(setup, ["front", "scan"], scene_path=str(scene))
     for key in ("observed", "observed_2plus", "robot_hidden"):
         assert without[key] == full[key]
@@ -152,7 +192,8 @@ def test_sensor_looking_away_contributes_nothing_and_removing_sensors_never_incr
         # unique: what the other one does not see; own + other's unique ≤ observed of both
         other = "scan" if subset == ["front"] else "front"
         assert without["per_sensor"][subset[0]]["unique"] == pytest.approx(
-            without["observed"] - without["per_sensor"][other]["observed"])
+            without["observed"] - without["per_sensor"][other]["observed"]
+        )
 
 
 def test_blind_spot_found_where_planted(tmp_path):
@@ -169,9 +210,19 @@ def test_blind_spot_found_where_planted(tmp_path):
       - {type: box, name: backdrop, size: [40.0, 40.0, 0.2], pose: {xyz: [0.0, 0.0, -0.2]}}
     """
     plain = cv.evaluate_scene(setup, scene_path=str(write_scene(tmp_path, backdrop, "plain.yaml")))
-    planted = cv.evaluate_scene(setup, scene_path=str(write_scene(tmp_path, backdrop + (
-        f"  - {{type: box, name: dark_crate, dark: true, size: [0.2, 0.2, 0.3], pose: {{xyz: {crate.tolist()}}}}}\n"),
-        "planted.yaml")))
+    planted = cv.evaluate_scene(
+        setup,
+        scene_path=str(
+            write_scene(
+                tmp_path,
+                backdrop
+                + (
+                    f"  - {{type: box, name: dark_crate, dark: true, size: [0.2, 0.2, 0.3], pose: {{xyz: {crate.tolist()}}}}}\n"
+                ),
+                "planted.yaml",
+            )
+        ),
+    )
 
     def near_crate(entry):
         """Spots whose centroid lies within 0.2 m of the crate's line of sight."""
@@ -212,8 +263,10 @@ def test_bag_fractions_equal_what_run_implies_and_equal_the_simulation(tmp_path,
     from closerange.run import run
     from closerange.sim import simulate
 
-    sensors = [camera("front", (0.65, 0.0, 0.5), FORWARD, invalid="unknown", rate=15.0),
-               laser("scan", (0.62, 0.3, 0.2), 0.7, rate=12.5)]
+    sensors = [
+        camera("front", (0.65, 0.0, 0.5), FORWARD, invalid="unknown", rate=15.0),
+        laser("scan", (0.62, 0.3, 0.2), 0.7, rate=12.5),
+    ]
     setup_path = write_setup(tmp_path, sensors)
     setup = load_setup(setup_path)
     scene = write_scene(tmp_path, MOVING)
@@ -263,28 +316,44 @@ def candidate_inputs(tmp_path_factory):
     d = tmp_path_factory.mktemp("candidates")
     setup = write_setup(d, [camera("front", (0.65, 0.0, 0.5), FORWARD), laser("scan", (0.62, 0.3, 0.2), 0.7)])
     scene_a = write_scene(d, "duration: 0.05\nfloor: true\nnoise: {enabled: false}\n", "a.yaml")
-    scene_b = write_scene(d, """\
+    scene_b = write_scene(
+        d,
+        """\
     duration: 0.05
     noise: {enabled: false}
     people:
       - {name: p, waypoints: [[0.0, 0.2, 1.2, 0.0], [0.1, 0.25, 1.2, 0.0]]}
-    """, "b.yaml")
+    """,
+        "b.yaml",
+    )
     cand = d / "candidates.yaml"
     cand.write_text(CANDIDATES)
     return setup, [str(scene_a), str(scene_b)], cand
 
 
 def _numbers(report):
-    keep = ("name", "sensors", "frames", "observed", "observed_2plus", "robot_hidden", "unknown", "weighted",
-            "per_sensor", "blind_spots", "per_frame")
+    keep = (
+        "name",
+        "sensors",
+        "frames",
+        "observed",
+        "observed_2plus",
+        "robot_hidden",
+        "unknown",
+        "weighted",
+        "per_sensor",
+        "blind_spots",
+        "per_frame",
+    )
     return [{k: s[k] for k in keep} for s in report["sets"]], report.get("ranking"), report.get("choice")
 
 
 @pytest.fixture(scope="module")
 def one_worker(candidate_inputs, tmp_path_factory):
     setup, scenes, cand = candidate_inputs
-    return cv.coverage(setup, scenes, candidates=cand, out=tmp_path_factory.mktemp("w1"), workers=1,
-                       progress=False, pictures=False)
+    return cv.coverage(
+        setup, scenes, candidates=cand, out=tmp_path_factory.mktemp("w1"), workers=1, progress=False, pictures=False
+    )
 
 
 def test_candidates_ranking_and_greedy_choice(one_worker):
@@ -310,12 +379,19 @@ def test_candidates_ranking_and_greedy_choice(one_worker):
 
 def test_results_do_not_depend_on_the_number_of_workers_or_the_engine(candidate_inputs, one_worker, tmp_path):
     setup, scenes, cand = candidate_inputs
-    pooled = cv.coverage(setup, scenes, candidates=cand, out=tmp_path / "w2", workers=2, progress=False,
-                         pictures=False)
+    pooled = cv.coverage(setup, scenes, candidates=cand, out=tmp_path / "w2", workers=2, progress=False, pictures=False)
     assert pooled["engine"] == "processes"
     assert _numbers(pooled) == _numbers(one_worker)
-    dask = cv.coverage(setup, scenes, candidates=cand, out=tmp_path / "dask", workers=2, scheduler="local",
-                       progress=False, pictures=False)
+    dask = cv.coverage(
+        setup,
+        scenes,
+        candidates=cand,
+        out=tmp_path / "dask",
+        workers=2,
+        scheduler="local",
+        progress=False,
+        pictures=False,
+    )
     assert dask["engine"] == "dask LocalCluster"
     assert _numbers(dask) == _numbers(one_worker)
 
@@ -337,17 +413,20 @@ def test_cli_writes_json_plots_pictures_and_recording(run_cli, tmp_path):
     assert not list(out.glob(".renders-*"))  # the shared renders are removed
 
 
-@pytest.mark.parametrize("text, key", [
-    ("sensors: [{like: nope, name: a}]\n", "sensors[0].like"),
-    ("sensors: [{like: front, name: a, frame: no_link}]\n", "sensors[0].frame"),
-    ("sensors: [{like: front, name: a, colour: red}]\n", "sensors[0].colour"),
-    ("sensors: [{like: front, name: front}]\n", "sensors[0].name"),
-    ("sets: [{name: s, sensors: [front, ghost]}]\n", "sets[0].sensors[1]"),
-    ("sets: [{name: setup, sensors: [front]}]\n", "sets[0].name"),
-    ("choose: {k: 0}\n", "choose.k"),
-    ("choose: {k: 1, from: [front], base: [front]}\n", "choose.from"),
-    ("pick: 2\n", "pick"),
-])
+@pytest.mark.parametrize(
+    "text, key",
+    [
+        ("sensors: [{like: nope, name: a}]\n", "sensors[0].like"),
+        ("sensors: [{like: front, name: a, frame: no_link}]\n", "sensors[0].frame"),
+        ("sensors: [{like: front, name: a, colour: red}]\n", "sensors[0].colour"),
+        ("sensors: [{like: front, name: front}]\n", "sensors[0].name"),
+        ("sets: [{name: s, sensors: [front, ghost]}]\n", "sets[0].sensors[1]"),
+        ("sets: [{name: setup, sensors: [front]}]\n", "sets[0].name"),
+        ("choose: {k: 0}\n", "choose.k"),
+        ("choose: {k: 1, from: [front], base: [front]}\n", "choose.from"),
+        ("pick: 2\n", "pick"),
+    ],
+)
 def test_bad_candidate_file_is_one_line_naming_the_key(run_cli, tmp_path, text, key):
     setup = write_setup(tmp_path, [camera("front", (0.65, 0.0, 0.5), FORWARD)])
     cand = tmp_path / "c.yaml"
@@ -358,18 +437,25 @@ def test_bad_candidate_file_is_one_line_naming_the_key(run_cli, tmp_path, text, 
     assert len(lines) == 1 and f"{cand}: {key}:" in lines[0], result.stderr
 
 
-@pytest.mark.parametrize("text, key", [
-    ("duration: 1\ncolour: red\n", "colour"),
-    ("duration: 1\nstatic: [{type: cone}]\n", "static[0].type"),
-    ("duration: 1\nstatic: [{type: box, size: [1, 1]}]\n", "static[0].size"),
-    ("duration: 1\npeople: [{waypoints: [[0, 1]]}]\n", "people[0].waypoints[0]"),
-    ("duration: 1\npeople: [{waypoints: [[0, 1, 1, 0]], reach: [{t_start: 1, t_end: 0, target: [0, 0, 1]}]}]\n",
-     "people[0].reach[0].t_end"),
-    ("duration: 1\nrobot: {joints: {sinusoids: {lwr_joint_1: {amplitude: 0.1}}}}\n",
-     "robot.joints.sinusoids.lwr_joint_1.period"),
-    ("duration: 1\nnoise: {laser: {sigma: -1}}\n", "noise.laser.sigma"),
-    ("duration: -1\n", "duration"),
-])
+@pytest.mark.parametrize(
+    "text, key",
+    [
+        ("duration: 1\ncolour: red\n", "colour"),
+        ("duration: 1\nstatic: [{type: cone}]\n", "static[0].type"),
+        ("duration: 1\nstatic: [{type: box, size: [1, 1]}]\n", "static[0].size"),
+        ("duration: 1\npeople: [{waypoints: [[0, 1]]}]\n", "people[0].waypoints[0]"),
+        (
+            "duration: 1\npeople: [{waypoints: [[0, 1, 1, 0]], reach: [{t_start: 1, t_end: 0, target: [0, 0, 1]}]}]\n",
+            "people[0].reach[0].t_end",
+        ),
+        (
+            "duration: 1\nrobot: {joints: {sinusoids: {lwr_joint_1: {amplitude: 0.1}}}}\n",
+            "robot.joints.sinusoids.lwr_joint_1.period",
+        ),
+        ("duration: 1\nnoise: {laser: {sigma: -1}}\n", "noise.laser.sigma"),
+        ("duration: -1\n", "duration"),
+    ],
+)
 def test_bad_scene_key_is_one_line_naming_the_key(run_cli, tmp_path, text, key):
     setup = write_setup(tmp_path, [camera("front", (0.65, 0.0, 0.5), FORWARD)])
     scene = tmp_path / "s.yaml"
@@ -429,8 +515,10 @@ def test_fast_paths_equal_the_whole_box_reference_with_the_platform_driving(tmp_
     from closerange import run as run_io
     from closerange.sim import simulate
 
-    sensors = [camera("front", (0.65, 0.0, 0.5), FORWARD, invalid="unknown", rate=15.0),
-               laser("scan", (0.62, 0.3, 0.2), 0.7, rate=12.5)]
+    sensors = [
+        camera("front", (0.65, 0.0, 0.5), FORWARD, invalid="unknown", rate=15.0),
+        laser("scan", (0.62, 0.3, 0.2), 0.7, rate=12.5),
+    ]
     setup = load_setup(write_setup(tmp_path, sensors, odometry="/odom"))
     simulate(write_scene(tmp_path, DRIVING), tmp_path / "bag", progress=False, setup=setup)
     monitor = Monitor(setup, keep_sensor_sets=True)
@@ -459,8 +547,11 @@ def test_fast_paths_equal_the_whole_box_reference_with_the_platform_driving(tmp_
             assert np.array_equal(fast[0][flat], (sets["P"] | sets["O"] | sets["F"]).ravel()[flat])
             assert np.array_equal(fast[1][flat], sets["R"].ravel()[flat])
             count += fast[0][flat]
-        assert acc.per_frame["observed"][-1] == int((count >= 1).sum()) \
+        assert (
+            acc.per_frame["observed"][-1]
+            == int((count >= 1).sum())
             == result.raw.obstacle_voxels + result.raw.free_voxels
+        )
         checked["observed"] += int((count >= 1).sum())
         # distances: within the documented bounds of the nearest of all surface samples at this pose
         poses = [np.asarray(T) for T in result.raw.T_base_link]

@@ -81,17 +81,29 @@ def test_stage_table_takes_each_stage_over_the_frames_that_did_its_work():
 
     def record(k):
         swept, filtered, classified = k % 10 == 0, int(k % 4 == 0), int(k % 4 == 0 or k % 10 == 0)
-        return {"timings_ms": {"reachability": 40.0 + k if swept else 0.01, "self_filter": 3.0 + k if filtered else 0.0,
-                               "sensor_sets": 20.0 + k if classified else 0.001, "fusion": 0.1, "octree": 0.3,
-                               "distance": 1.0, "total": float(k)},
-                "reach_swept": swept, "sensors_filtered": filtered, "sensors_classified": classified}
+        return {
+            "timings_ms": {
+                "reachability": 40.0 + k if swept else 0.01,
+                "self_filter": 3.0 + k if filtered else 0.0,
+                "sensor_sets": 20.0 + k if classified else 0.001,
+                "fusion": 0.1,
+                "octree": 0.3,
+                "distance": 1.0,
+                "total": float(k),
+            },
+            "reach_swept": swept,
+            "sensors_filtered": filtered,
+            "sensors_classified": classified,
+        }
 
     records = [record(k) for k in range(1, 101)]
-    rows = {line.split()[0] if not line.startswith("  ") else line.split()[0] + "+": line.split()
-            for line in stage_table(records, "test machine").splitlines()[2:]}
+    rows = {
+        line.split()[0] if not line.startswith("  ") else line.split()[0] + "+": line.split()
+        for line in stage_table(records, "test machine").splitlines()[2:]
+    }
     assert rows["reachability"][1:5] == ["95.00", "140.00", "140.00", "10"]  # swept: 40 + 10 … 40 + 100
     assert rows["advanced+"][1:5] == ["0.01", "0.01", "0.01", "90"]
-    assert rows["self_filter"][1:5] == ["55.00", "99.00", "103.00", "25"]   # k = 4 … 100
+    assert rows["self_filter"][1:5] == ["55.00", "99.00", "103.00", "25"]  # k = 4 … 100
     assert rows["sensor_sets"][4] == "30" and rows["sensor_sets"][3] == "120.00"
     assert rows["total"][1:5] == ["50.50", "96.00", "100.00", "100"]
     assert rows["new+"][5] == "30" and rows["new+"][4] == "100.00"  # frames with new data or a sweep

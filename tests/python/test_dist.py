@@ -6,8 +6,16 @@ import pytest
 
 import closerange as cr
 
-PANDA = (pathlib.Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
-         / "panda_description" / "meshes" / "collision")
+PANDA = (
+    pathlib.Path(sysconfig.get_paths()["purelib"])
+    / "cmeel.prefix"
+    / "share"
+    / "example-robot-data"
+    / "robots"
+    / "panda_description"
+    / "meshes"
+    / "collision"
+)
 
 
 def read_binary_stl(path):
@@ -23,9 +31,13 @@ def random_rotation(rng):
     q = rng.normal(size=4)
     q /= np.linalg.norm(q)
     w, x, y, z = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def panda_frame(seed):
@@ -85,8 +97,12 @@ def test_bound_matches_coal_mesh_to_boxes(seed):
         best = np.inf
         for c in candidates:
             result.clear()
-            d = coal.distance(coal.CollisionObject(model, coal.Transform3s()),
-                              coal.CollisionObject(box, coal.Transform3s(np.eye(3), c)), request, result)
+            d = coal.distance(
+                coal.CollisionObject(model, coal.Transform3s()),
+                coal.CollisionObject(box, coal.Transform3s(np.eye(3), c)),
+                request,
+                result,
+            )
             best = min(best, max(d, 0.0))
         bound = res.links[link].min_distance_bound
         assert bound <= best + 1e-9, (link, bound, best)

@@ -6,12 +6,19 @@ import sys
 from pathlib import Path
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
-LINE = re.compile(r"t = +([\d.]+) s  wall at x = ([\d.]+) m  min_distance_bound +(none|[\d.]+ m)  speed factor ([\d.]+)")
+LINE = re.compile(
+    r"t = +([\d.]+) s  wall at x = ([\d.]+) m  min_distance_bound +(none|[\d.]+ m)  speed factor ([\d.]+)"
+)
 
 
 def test_live_monitor_sees_the_wall_come_closer():
-    result = subprocess.run([sys.executable, str(EXAMPLES / "python" / "live_monitor.py"), "--duration", "1.6"],
-                            capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL)
+    result = subprocess.run(
+        [sys.executable, str(EXAMPLES / "python" / "live_monitor.py"), "--duration", "1.6"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        stdin=subprocess.DEVNULL,
+    )
     assert result.returncode == 0, result.stderr
     assert "Traceback" not in result.stderr and "warning" not in result.stderr
     rows = [LINE.fullmatch(line) for line in result.stdout.splitlines()]

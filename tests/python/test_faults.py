@@ -21,11 +21,25 @@ import pytest
 from bagtools import bag_path, cut_copy, raw_point_cloud, storage_file
 from closerange import _core, bags
 from closerange.bags import BagWriter
-from closerange.errors import CloserangeError
 from closerange.setup import default_setup_path, load_setup
-from test_run import (BEAMS, CAMERA, CAMERA_INFO, HEIGHT, JOINT_TOPIC, JOINTS, LASER, LIDAR, POSE, SETUP, WIDTH,
-                      assert_one_line_error, closerange_run, laser_message, lidar_points, raw_image, read_results,
-                      warnings_of)
+from test_run import (
+    BEAMS,
+    CAMERA,
+    CAMERA_INFO,
+    HEIGHT,
+    JOINT_TOPIC,
+    JOINTS,
+    LASER,
+    LIDAR,
+    POSE,
+    SETUP,
+    WIDTH,
+    assert_one_line_error,
+    closerange_run,
+    laser_message,
+    lidar_points,
+    read_results,
+)
 
 TIMEOUT = 0.25  # s, every sensor's in test_run's setup
 HOUR = 3600.0
@@ -34,6 +48,8 @@ START = 3 * HOUR  # s, the first frame's stamp (so that a stamp can go back by h
 
 def stamp_of(k: int) -> float:
     return START + 0.1 * k
+
+
 FX = (WIDTH / 2) / math.tan(math.radians(57.0) / 2)
 FY = (HEIGHT / 2) / math.tan(math.radians(43.0) / 2)
 
@@ -64,14 +80,25 @@ def normal_lidar(bag, k, t):
 
 def only_first(write):
     """The message of frame 0 only (the sensor is stale from TIMEOUT on)."""
+
     def plan(bag, k, t):
         if k == 0:
             write(bag, k, t)
+
     return plan
 
 
-def write_bag(path: Path, frames: int, *, joints=normal_joints, info=normal_info, camera=normal_camera,
-              laser=normal_laser, lidar=normal_lidar, storage: str = "mcap") -> Path:
+def write_bag(
+    path: Path,
+    frames: int,
+    *,
+    joints=normal_joints,
+    info=normal_info,
+    camera=normal_camera,
+    laser=normal_laser,
+    lidar=normal_lidar,
+    storage: str = "mcap",
+) -> Path:
     """Per frame k at stamp START + 0.1·k, in this order: joint state, camera info, depth image, scan,
     cloud — each written by its plan ``(bag, k, stamp)``, which may write nothing, something else or more."""
     with BagWriter(path, storage) as bag:
@@ -94,13 +121,18 @@ class Frames:
         def on_frame(number, result):
             self.lattice = result._pipeline.lattice
             self.records.append(result.record())
-            self.masks.append({"obstacle": result.obstacle_mask(), "free": result.free_mask(),
-                               "reachable": result.reachable_mask(), "measured": result.measured_mask()})
+            self.masks.append(
+                {
+                    "obstacle": result.obstacle_mask(),
+                    "free": result.free_mask(),
+                    "reachable": result.reachable_mask(),
+                    "measured": result.measured_mask(),
+                }
+            )
 
         from closerange.run import run
 
-        self.summary = run(setup, bag, out, progress=False, warn=self.warnings.append, threads=1,
-                           on_frame=on_frame)
+        self.summary = run(setup, bag, out, progress=False, warn=self.warnings.append, threads=1, on_frame=on_frame)
         self.out = out
 
     def stamps(self) -> list[float]:
@@ -139,8 +171,9 @@ def assert_on_disk(frames: Frames) -> None:
 def write_setup(path: Path, **replace: str) -> Path:
     """test_run's setup (every ``old=new`` of ``replace`` applied to its text) at ``path``."""
     urdf = default_setup_path().parent / "robots" / "omni_lwr.urdf"
-    text = SETUP.format(urdf=urdf, width=WIDTH, height=HEIGHT, camera=CAMERA, laser=LASER, lidar=LIDAR,
-                        joints=JOINT_TOPIC)
+    text = SETUP.format(
+        urdf=urdf, width=WIDTH, height=HEIGHT, camera=CAMERA, laser=LASER, lidar=LIDAR, joints=JOINT_TOPIC
+    )
     for old, new in replace.values():
         assert old in text, old
         text = text.replace(old, new)
@@ -192,13 +225,17 @@ def test_sensor_that_stops_loses_its_free_space_and_counts_again_when_it_resumes
             assert not (faulty.free(k) & ~clean.free(k)).any()
         elif k >= 10:  # it counts again, exactly as if it had never stopped
             assert_same_frame(faulty, k, clean, k)
-    assert faulty.summary["stale_frames"] == {"cam": sum(1 for k in range(4, 10) if stamp_of(k) - stamp_of(3) > TIMEOUT + 1e-9)}
+    assert faulty.summary["stale_frames"] == {
+        "cam": sum(1 for k in range(4, 10) if stamp_of(k) - stamp_of(3) > TIMEOUT + 1e-9)
+    }
     assert_on_disk(faulty)
 
 
 def test_laser_that_stops_loses_its_free_space(tmp_path, setup_file, reference):
     clean, _ = reference
-    faulty = run_frames(tmp_path, setup_file, "laser_gap", 8, laser=lambda bag, k, t: k <= 1 and normal_laser(bag, k, t))
+    faulty = run_frames(
+        tmp_path, setup_file, "laser_gap", 8, laser=lambda bag, k, t: k <= 1 and normal_laser(bag, k, t)
+    )
     no_laser = run_frames(tmp_path, setup_file, "no_laser", 8, laser=only_first(normal_laser))
     for k in range(5, 8):
         assert faulty.stale(k) == ["laser"]
@@ -321,9 +358,13 @@ def test_camera_info_that_changes_mid_run_is_used_from_then_on(tmp_path, setup_f
 
     faulty = run_frames(tmp_path, setup_file, "info", 6, info=info)
     assert len(faulty.warnings) == 1 and "cam" in faulty.warnings[0] and "40.000" in faulty.warnings[0]
-    other = write_setup(tmp_path / "intrinsics.yaml", fov=(
-        "fov: {horizontal: 57.0, vertical: 43.0}",
-        "intrinsics: {fx: %r, fy: %r, cx: %r, cy: %r}" % intrinsics))
+    other = write_setup(
+        tmp_path / "intrinsics.yaml",
+        fov=(
+            "fov: {horizontal: 57.0, vertical: 43.0}",
+            "intrinsics: {{fx: {!r}, fy: {!r}, cx: {!r}, cy: {!r}}}".format(*intrinsics),
+        ),
+    )
     calibrated = run_frames(tmp_path, other, "calibrated", 6, info=lambda bag, k, t: None)
     for k in range(3):
         assert_same_frame(faulty, k, clean, k)
@@ -343,7 +384,7 @@ def cloud_bytes(points: np.ndarray, layout: list[tuple[str, int, int]], point_st
         dtype = "<f4" if datatype == 7 else "<f8"
         column = points[:, "xyz".index(name)] if name in "xyz" else np.full(len(points), 7.0)
         size = np.dtype(dtype).itemsize
-        data[:, offset:offset + size] = np.ascontiguousarray(column.astype(dtype)).view(np.uint8).reshape(-1, size)
+        data[:, offset : offset + size] = np.ascontiguousarray(column.astype(dtype)).view(np.uint8).reshape(-1, size)
     return data.tobytes()
 
 
@@ -363,9 +404,21 @@ def test_cloud_fields_in_another_order_or_type_mean_the_same(tmp_path, setup_fil
             return normal_lidar(bag, k, t)
         layout, step, rows = layouts[k]
         width = len(points) // rows
-        bag.write(LIDAR, bags.POINT_CLOUD, t, raw_point_cloud(
-            bag, t, width=width, height=rows, fields=layout, point_step=step, row_step=step * width,
-            data=cloud_bytes(points, layout, step)))
+        bag.write(
+            LIDAR,
+            bags.POINT_CLOUD,
+            t,
+            raw_point_cloud(
+                bag,
+                t,
+                width=width,
+                height=rows,
+                fields=layout,
+                point_step=step,
+                row_step=step * width,
+                data=cloud_bytes(points, layout, step),
+            ),
+        )
 
     faulty = run_frames(tmp_path, setup_file, "fields", 5, lidar=lidar)
     assert faulty.warnings == []
@@ -373,9 +426,16 @@ def test_cloud_fields_in_another_order_or_type_mean_the_same(tmp_path, setup_fil
         assert_same_frame(faulty, k, clean, k)
 
 
-@pytest.mark.parametrize("fields", [[("x", 0, 7), ("y", 4, 7)], [("y", 0, 7), ("z", 4, 7)],
-                                    [("x", 0, 7), ("y", 4, 7), ("z", 8, 2)], [("x", 0, 7), ("y", 4, 7), ("z", 12, 7)]],
-                         ids=["no_z", "no_x", "z_uint8", "z_outside_the_point"])
+@pytest.mark.parametrize(
+    "fields",
+    [
+        [("x", 0, 7), ("y", 4, 7)],
+        [("y", 0, 7), ("z", 4, 7)],
+        [("x", 0, 7), ("y", 4, 7), ("z", 8, 2)],
+        [("x", 0, 7), ("y", 4, 7), ("z", 12, 7)],
+    ],
+    ids=["no_z", "no_x", "z_uint8", "z_outside_the_point"],
+)
 def test_cloud_with_missing_or_unusable_fields_is_skipped(tmp_path, setup_file, reference, fields):
     """From frame 2 on every cloud lacks a field or has one it cannot read: a warning each, the
     lidar goes stale after its timeout — never points made up from other bytes."""
@@ -384,9 +444,21 @@ def test_cloud_with_missing_or_unusable_fields_is_skipped(tmp_path, setup_file, 
     def lidar(bag, k, t):
         if k < 2:
             return normal_lidar(bag, k, t)
-        bag.write(LIDAR, bags.POINT_CLOUD, t, raw_point_cloud(
-            bag, t, width=len(lidar_points()), height=1, fields=fields, point_step=12, row_step=12 * len(lidar_points()),
-            data=bytes(12 * len(lidar_points()))))
+        bag.write(
+            LIDAR,
+            bags.POINT_CLOUD,
+            t,
+            raw_point_cloud(
+                bag,
+                t,
+                width=len(lidar_points()),
+                height=1,
+                fields=fields,
+                point_step=12,
+                row_step=12 * len(lidar_points()),
+                data=bytes(12 * len(lidar_points())),
+            ),
+        )
 
     faulty = run_frames(tmp_path, setup_file, "bad_fields", 6, lidar=lidar)
     assert len(faulty.warnings) == 4 and all(LIDAR in w and "skipped" in w for w in faulty.warnings)
@@ -420,7 +492,9 @@ def test_messages_stamped_hours_back_are_skipped(tmp_path, setup_file, reference
     def laser(bag, k, t):
         normal_laser(bag, k, t)
         if k == 2:  # a scan recorded now but stamped an hour ago
-            logged_at(bag, t, lambda b: b.write(LASER, bags.LASER_SCAN, t, laser_message(b, t - HOUR, np.full(BEAMS, 0.3))))
+            logged_at(
+                bag, t, lambda b: b.write(LASER, bags.LASER_SCAN, t, laser_message(b, t - HOUR, np.full(BEAMS, 0.3)))
+            )
 
     def joints(bag, k, t):
         normal_joints(bag, k, t)
@@ -443,7 +517,9 @@ def test_a_stamp_hours_ahead_fuses_one_frame_in_the_future_then_skips_what_is_ea
 
     def laser(bag, k, t):
         if k == 3:
-            logged_at(bag, t, lambda b: b.write(LASER, bags.LASER_SCAN, t, laser_message(b, t + HOUR, np.full(BEAMS, 2.0))))
+            logged_at(
+                bag, t, lambda b: b.write(LASER, bags.LASER_SCAN, t, laser_message(b, t + HOUR, np.full(BEAMS, 2.0)))
+            )
         else:
             normal_laser(bag, k, t)
 
@@ -510,6 +586,7 @@ def test_messages_out_of_order_in_the_bag_are_skipped_not_fused_backwards(tmp_pa
 def test_joint_state_with_a_non_finite_position_is_skipped(tmp_path, setup_file, value):
     """A joint state whose lwr_joint_3 is NaN / ±inf (frame 2) is a warning naming the joint, and
     skipped: the frames are those of the bag without that message (the joint state before it holds)."""
+
     def bad(bag, k, t):
         q = POSE + 0.02 * k
         if k == 2:
@@ -518,7 +595,9 @@ def test_joint_state_with_a_non_finite_position_is_skipped(tmp_path, setup_file,
         bag.write_joint_state(JOINT_TOPIC, t, JOINTS, q)
 
     faulty = run_frames(tmp_path, setup_file, "joint_nan", 4, joints=bad)
-    absent = run_frames(tmp_path, setup_file, "joint_absent", 4, joints=lambda bag, k, t: k != 2 and normal_joints(bag, k, t))
+    absent = run_frames(
+        tmp_path, setup_file, "joint_absent", 4, joints=lambda bag, k, t: k != 2 and normal_joints(bag, k, t)
+    )
     assert len(faulty.warnings) == 1 and JOINT_TOPIC in faulty.warnings[0] and "lwr_joint_3" in faulty.warnings[0]
     assert faulty.summary["skipped_messages"] == 1
     for k in range(4):
@@ -589,8 +668,16 @@ def test_joint_state_outside_the_limits_is_used_as_measured(tmp_path, setup_file
 
 
 def assert_frame_on_disk(out: Path, k: int, record: dict, expected: Frames, j: int) -> None:
-    for key in ("stamp", "obstacle_voxels", "free_voxels", "reachable_voxels", "measured_voxels",
-                "stale_sensors", "min_distance", "min_distance_bound"):
+    for key in (
+        "stamp",
+        "obstacle_voxels",
+        "free_voxels",
+        "reachable_voxels",
+        "measured_voxels",
+        "stale_sensors",
+        "min_distance",
+        "min_distance_bound",
+    ):
         assert record[key] == expected.records[j][key], (k, key)
     occupied, free = _core.read_bt(out / "octrees" / f"{k:06d}.bt", expected.lattice)
     np.testing.assert_array_equal(occupied, expected.masks[j]["obstacle"])
@@ -619,8 +706,14 @@ def test_bag_that_ends_inside_a_message_keeps_the_frames_before_it(tmp_path, set
     def until_4(plan):
         return lambda bag, k, t: k < 4 and plan(bag, k, t)
 
-    ends = write_bag(bag_path(tmp_path, storage, "ends"), 5, camera=until_4(camera), laser=until_4(normal_laser),
-                     lidar=until_4(normal_lidar), storage=storage)
+    ends = write_bag(
+        bag_path(tmp_path, storage, "ends"),
+        5,
+        camera=until_4(camera),
+        laser=until_4(normal_laser),
+        lidar=until_4(normal_lidar),
+        storage=storage,
+    )
     ends_in_4 = Frames(setup_file, ends, tmp_path / "out_ends")
     data = storage_file(whole).read_bytes()
     inside = data.find(marker.tobytes()[:1024])

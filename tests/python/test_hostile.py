@@ -33,9 +33,14 @@ def setup_file(tmp_path_factory) -> Path:
 
 
 def test_a_box_of_a_trillion_cells_is_an_error_not_an_oom_kill(tmp_path, setup_file):
-    huge = write_setup(tmp_path / "huge.yaml", resolution=("resolution: 0.1", "resolution: 0.001"),
-                       bounds=("bounds: {min: [-2.5, -2.5, 0.0], max: [2.5, 2.5, 2.2]}",
-                               "bounds: {min: [-5.0, -5.0, -5.0], max: [5.0, 5.0, 5.0]}"))
+    huge = write_setup(
+        tmp_path / "huge.yaml",
+        resolution=("resolution: 0.1", "resolution: 0.001"),
+        bounds=(
+            "bounds: {min: [-2.5, -2.5, 0.0], max: [2.5, 2.5, 2.2]}",
+            "bounds: {min: [-5.0, -5.0, -5.0], max: [5.0, 5.0, 5.0]}",
+        ),
+    )
     with pytest.raises(CloserangeError, match=r"close_range.bounds.*1000000000000 cells"):
         load_setup(huge)
     with pytest.raises(ValueError, match="1000000000000 cells"):  # the C++ lattice refuses it as well
@@ -44,12 +49,18 @@ def test_a_box_of_a_trillion_cells_is_an_error_not_an_oom_kill(tmp_path, setup_f
     assert_one_line_error(closerange_run(huge, bag, tmp_path / "out", "--max-memory", CAP), str(huge), "cells")
 
 
-@pytest.mark.parametrize(("old", "new", "key"), [
-    ("width: 64\n    height: 48", "width: 100000\n    height: 100000", "sensors[0].width"),
-    ("angle: {min: -180.0, max: 170.0, increment: 10.0}\n    elevation: {min: -10.0, max: 10.0, increment: 10.0}",
-     "angle: {min: -180.0, max: 179.0, increment: 0.001}\n    elevation: {min: -80.0, max: 80.0, increment: 0.001}",
-     "sensors[2].angle"),
-], ids=["camera", "lidar"])
+@pytest.mark.parametrize(
+    ("old", "new", "key"),
+    [
+        ("width: 64\n    height: 48", "width: 100000\n    height: 100000", "sensors[0].width"),
+        (
+            "angle: {min: -180.0, max: 170.0, increment: 10.0}\n    elevation: {min: -10.0, max: 10.0, increment: 10.0}",
+            "angle: {min: -180.0, max: 179.0, increment: 0.001}\n    elevation: {min: -80.0, max: 80.0, increment: 0.001}",
+            "sensors[2].angle",
+        ),
+    ],
+    ids=["camera", "lidar"],
+)
 def test_a_sensor_of_billions_of_rays_is_an_error(tmp_path, old, new, key):
     bad = write_setup(tmp_path / "bad.yaml", sensor=(old, new))
     with pytest.raises(CloserangeError, match=rf"{key.replace('[', '.').replace(']', '.')}.*a sensor may have"):
@@ -67,8 +78,15 @@ def test_an_image_claiming_100000_by_100000_pixels_is_refused_before_allocation(
 
     def camera(bag, k, t):
         if k == 1:
-            msg = bag.types[bags.IMAGE](header=bag.header(t, "cam"), height=100_000, width=100_000, encoding="32FC1",
-                                        is_bigendian=0, step=400_000, data=np.zeros(64, np.uint8))
+            msg = bag.types[bags.IMAGE](
+                header=bag.header(t, "cam"),
+                height=100_000,
+                width=100_000,
+                encoding="32FC1",
+                is_bigendian=0,
+                step=400_000,
+                data=np.zeros(64, np.uint8),
+            )
             bag.write(CAMERA, bags.IMAGE, t, msg)
         else:
             normal_camera(bag, k, t)
@@ -84,10 +102,18 @@ def test_an_image_claiming_100000_by_100000_pixels_is_refused_before_allocation(
 def test_an_image_whose_step_exceeds_what_a_row_can_be_is_refused(tmp_path, setup_file):
     """Regression (the messages fuzzer, 2026-12-18): a right-sized Image with a uint32 step beyond
     C++'s int reached the conversion as a TypeError and ended the run with a traceback."""
+
     def camera(bag, k, t):
         if k == 1:
-            msg = bag.types[bags.IMAGE](header=bag.header(t, "cam"), height=48, width=64, encoding="32FC1",
-                                        is_bigendian=0, step=3_000_000_000, data=np.zeros(64 * 48 * 4, np.uint8))
+            msg = bag.types[bags.IMAGE](
+                header=bag.header(t, "cam"),
+                height=48,
+                width=64,
+                encoding="32FC1",
+                is_bigendian=0,
+                step=3_000_000_000,
+                data=np.zeros(64 * 48 * 4, np.uint8),
+            )
             bag.write(CAMERA, bags.IMAGE, t, msg)
         else:
             normal_camera(bag, k, t)
@@ -100,11 +126,15 @@ def test_an_image_whose_step_exceeds_what_a_row_can_be_is_refused(tmp_path, setu
     assert len(read_results(tmp_path / "out")) == 3
 
 
-@pytest.mark.parametrize("claim", [
-    dict(width=1, height=1 << 20, point_step=12, row_step=(1 << 32) - 1),  # rows of 4 GB: 4.5 PB
-    dict(width=1 << 28, height=1 << 12, point_step=12, row_step=12 << 28),  # 10^12 points
-    dict(width=(1 << 32) - 1, height=1, point_step=0, row_step=0),  # points of no bytes
-], ids=["row_step", "width_height", "point_step_0"])
+@pytest.mark.parametrize(
+    "claim",
+    [
+        dict(width=1, height=1 << 20, point_step=12, row_step=(1 << 32) - 1),  # rows of 4 GB: 4.5 PB
+        dict(width=1 << 28, height=1 << 12, point_step=12, row_step=12 << 28),  # 10^12 points
+        dict(width=(1 << 32) - 1, height=1, point_step=0, row_step=0),  # points of no bytes
+    ],
+    ids=["row_step", "width_height", "point_step_0"],
+)
 def test_a_cloud_claiming_more_than_its_bytes_is_refused_before_allocation(tmp_path, setup_file, claim):
     fields = [("x", 0, 7), ("y", 4, 7), ("z", 8, 7)]
 
@@ -139,22 +169,35 @@ def robot_setup(tmp_path: Path, mesh_uri: str) -> Path:
         (folder / "omni_lwr_meshes").mkdir(exist_ok=True)
         (folder / "omni_lwr_meshes" / mesh.name).write_bytes(mesh.read_bytes())
     setup = write_setup(tmp_path / "setup.yaml", urdf=(str(robots / "omni_lwr.urdf"), str(folder / "omni_lwr.urdf")))
-    setup.write_text(setup.read_text().replace("  base_frame: base_link",
-                                               f"  package_paths: {{robot: {folder}}}\n  base_frame: base_link"))
+    setup.write_text(
+        setup.read_text().replace(
+            "  base_frame: base_link", f"  package_paths: {{robot: {folder}}}\n  base_frame: base_link"
+        )
+    )
     return setup
 
 
 def test_a_mesh_claiming_a_billion_faces_is_refused(tmp_path):
     setup = robot_setup(tmp_path, "omni_lwr_meshes/billion.stl")
     (tmp_path / "robot" / "omni_lwr_meshes" / "billion.stl").write_bytes(
-        b" " * 80 + np.uint32(1_000_000_000).tobytes() + bytes(50))
+        b" " * 80 + np.uint32(1_000_000_000).tobytes() + bytes(50)
+    )
     bag = write_bag(bag_path(tmp_path, "mcap"), 1)
-    assert_one_line_error(closerange_run(setup, bag, tmp_path / "out", "--max-memory", CAP),
-                          "billion.stl", "claims 1000000000 triangles")
+    assert_one_line_error(
+        closerange_run(setup, bag, tmp_path / "out", "--max-memory", CAP), "billion.stl", "claims 1000000000 triangles"
+    )
 
 
-@pytest.mark.parametrize("uri", ["package://robot/../secret.stl", "package://robot/omni_lwr_meshes/../../secret.stl",
-                                 "package://robot//tmp/secret.stl", "../secret.stl", "omni_lwr_meshes/../../secret.stl"])
+@pytest.mark.parametrize(
+    "uri",
+    [
+        "package://robot/../secret.stl",
+        "package://robot/omni_lwr_meshes/../../secret.stl",
+        "package://robot//tmp/secret.stl",
+        "../secret.stl",
+        "omni_lwr_meshes/../../secret.stl",
+    ],
+)
 def test_mesh_uris_stay_inside_their_folder(tmp_path, uri):
     setup = robot_setup(tmp_path, uri)
     (tmp_path / "secret.stl").write_bytes((tmp_path / "robot" / "omni_lwr_meshes" / "platform_body.stl").read_bytes())
@@ -216,9 +259,19 @@ def test_reaching_the_cap_mid_run_stops_with_one_line_and_keeps_the_frames_befor
             bytearray(cap)  # more than the whole cap: must fail under it
 
     bag = write_bag(bag_path(tmp_path, "mcap"), 4)
-    with pytest.raises(CloserangeError, match=rf"memory cap --max-memory {cap >> 20} MB reached.*after 2 frames") as err:
-        run(setup_file, bag, tmp_path / "out", progress=False, warn=lambda m: None, threads=1, on_frame=on_frame,
-            max_memory=cap)
+    with pytest.raises(
+        CloserangeError, match=rf"memory cap --max-memory {cap >> 20} MB reached.*after 2 frames"
+    ) as err:
+        run(
+            setup_file,
+            bag,
+            tmp_path / "out",
+            progress=False,
+            warn=lambda m: None,
+            threads=1,
+            on_frame=on_frame,
+            max_memory=cap,
+        )
     assert "\n" not in str(err.value)
     assert resource.getrlimit(resource.RLIMIT_AS) == before
     bytearray(cap)  # the cap is gone

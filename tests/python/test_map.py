@@ -62,7 +62,7 @@ def leaves_to_mask(leaves, lat):
         a = key_lo - 32768 - lo
         b = a + span
         a = np.maximum(a, 0)
-        mask[a[2]:b[2], a[1]:b[1], a[0]:b[0]] = True
+        mask[a[2] : b[2], a[1] : b[1], a[0] : b[0]] = True
     return mask
 
 
@@ -117,10 +117,14 @@ def test_octomap_tools_read_our_files(tmp_path, sets):
     cr.write_bt(bt, lat, occ, free)
     env = dict(os.environ, LD_LIBRARY_PATH=str(TOOLS / "lib"))
     ot = tmp_path / "a.ot"
-    run = subprocess.run([TOOLS / "bin" / "convert_octree", bt, ot], env=env, capture_output=True, text=True, timeout=60)
+    run = subprocess.run(
+        [TOOLS / "bin" / "convert_octree", bt, ot], env=env, capture_output=True, text=True, timeout=60
+    )
     assert run.returncode == 0, run.stderr
     assert ot.read_bytes().startswith(b"# Octomap OcTree file")
-    cmp = subprocess.run([TOOLS / "bin" / "compare_octrees", ot, ot], env=env, capture_output=True, text=True, timeout=60)
+    cmp = subprocess.run(
+        [TOOLS / "bin" / "compare_octrees", ot, ot], env=env, capture_output=True, text=True, timeout=60
+    )
     assert cmp.returncode == 0, cmp.stderr
 
 

@@ -76,8 +76,12 @@ CAMERA = """\
 """
 
 
-def write_setup(path: Path, sensors: str, extra: str = "topics: {joint_states: /joint_states, odometry: /odom}",
-                platform: bool = True) -> Path:
+def write_setup(
+    path: Path,
+    sensors: str,
+    extra: str = "topics: {joint_states: /joint_states, odometry: /odom}",
+    platform: bool = True,
+) -> Path:
     text = SETUP.format(urdf=URDF, sensors=sensors, extra=extra)
     if not platform:
         text = "\n".join(line for line in text.splitlines() if "platform:" not in line) + "\n"
@@ -120,8 +124,12 @@ def test_moved_frame_equals_the_sensor_mounted_where_it_is_now(tmp_path: Path) -
         q[JOINTS.index(name)] = value
     moving = _core.Pipeline(pipeline_config(setup))
     moving.set_laser_scan(0, 0.0, ranges, q)
-    transforms = [pose_matrix((0.0, 0.0, 0.0), (0.0, 0.0, 0.0)), pose_matrix((-0.23, 0.07, 0.0), (0.0, 0.0, 0.2)),
-                  pose_matrix((-0.23, 0.07, 0.0), (0.0, 0.0, 0.2)), pose_matrix((-0.41, -0.12, 0.0), (0.0, 0.0, -0.35))]
+    transforms = [
+        pose_matrix((0.0, 0.0, 0.0), (0.0, 0.0, 0.0)),
+        pose_matrix((-0.23, 0.07, 0.0), (0.0, 0.0, 0.2)),
+        pose_matrix((-0.23, 0.07, 0.0), (0.0, 0.0, 0.2)),
+        pose_matrix((-0.41, -0.12, 0.0), (0.0, 0.0, -0.35)),
+    ]
     for k, T in enumerate(transforms):
         stamp = 0.01 * (k + 1)
         got = moving.update_moved(stamp, q, np.zeros(7), 0.0, [T], [0.0])
@@ -228,8 +236,12 @@ def test_odometry_history_interpolates_and_bounds_gaps() -> None:
     np.testing.assert_allclose(pose, pose_matrix((0.02, 0.0, 0.0), (0.0, 0.0, 0.03)), atol=1e-12)
     assert gap == 0.0
     T, margin = h.motion(0.10, 0.05)  # T_B(t)←B(t_i) = T_odom←B(t)⁻¹ · T_odom←B(t_i)
-    np.testing.assert_allclose(T, np.linalg.inv(pose_matrix((0.08, 0.02, 0.0), (0.0, 0.0, 0.10)))
-                               @ pose_matrix((0.04, 0.0, 0.0), (0.0, 0.0, 0.06)), atol=1e-12)
+    np.testing.assert_allclose(
+        T,
+        np.linalg.inv(pose_matrix((0.08, 0.02, 0.0), (0.0, 0.0, 0.10)))
+        @ pose_matrix((0.04, 0.0, 0.0), (0.0, 0.0, 0.06)),
+        atol=1e-12,
+    )
     assert margin == 0.0
     _, margin = h.motion(0.30, 0.05)  # t beyond the newest message by 0.2 s
     assert margin == pytest.approx(0.2 * (math.sqrt(2.0) + 1.5 * 3.0))
@@ -296,16 +308,29 @@ def _odometry_bag(path: Path, defects: dict[int, str]) -> None:
             elif defect != "missing":
                 bag.write_odometry("/odom", t, T)
             ranges = np.full(271, 2.4, np.float32)
-            bag.write("/laser/scan", bags.LASER_SCAN, t, bag.types[bags.LASER_SCAN](
-                header=bag.header(t, "laser"), angle_min=math.radians(-135.0),
-                angle_max=math.radians(135.0), angle_increment=increment, time_increment=0.0, scan_time=0.0,
-                range_min=0.05, range_max=8.0, ranges=ranges, intensities=np.zeros(0, np.float32)))
+            bag.write(
+                "/laser/scan",
+                bags.LASER_SCAN,
+                t,
+                bag.types[bags.LASER_SCAN](
+                    header=bag.header(t, "laser"),
+                    angle_min=math.radians(-135.0),
+                    angle_max=math.radians(135.0),
+                    angle_increment=increment,
+                    time_increment=0.0,
+                    scan_time=0.0,
+                    range_min=0.05,
+                    range_max=8.0,
+                    ranges=ranges,
+                    intensities=np.zeros(0, np.float32),
+                ),
+            )
 
 
 def test_odometry_bad_input_is_a_warning(tmp_path: Path) -> None:
     setup = write_setup(tmp_path / "s.yaml", laser(rate=20.0))
     bag = tmp_path / "bag"
-    defects = {3: "nan", 6: "backwards", 9: "jump"} | {k: "missing" for k in range(12, 18)}
+    defects = {3: "nan", 6: "backwards", 9: "jump"} | dict.fromkeys(range(12, 18), "missing")
     _odometry_bag(bag, defects)
     warnings: list[str] = []
     summary = run(setup, bag, tmp_path / "out", progress=False, warn=warnings.append)
@@ -383,8 +408,14 @@ def _replay_drive(tmp_path: Path, name: str, odometry: bool) -> tuple[list[dict]
     sim = Simulator(load_scene(folder / "scene.yaml"))
     sim.run(folder / "bag", progress=False)
     frames: list = []
-    run(folder / "setup.yaml", folder / "bag", folder / "out", progress=False, warn=lambda m: None,
-        on_frame=lambda k, result: frames.append((result.stamp, result.measured_mask(), result.record())))
+    run(
+        folder / "setup.yaml",
+        folder / "bag",
+        folder / "out",
+        progress=False,
+        warn=lambda m: None,
+        on_frame=lambda k, result: frames.append((result.stamp, result.measured_mask(), result.record())),
+    )
     return frames, sim.scene, Monitor(sim.setup).lattice
 
 
@@ -412,12 +443,16 @@ def test_static_boxes_seen_by_aged_frames_land_where_they_are_now(tmp_path: Path
             measured_frames += 1
             centres = grid.centres(cells)
             T_base_world = np.linalg.inv(scene.platform.T_world_base(stamp))
-            d = np.min([_box_distance(centres, T_base_world @ obj.T_world_object, obj.size) for obj in scene.static], axis=0)
+            d = np.min(
+                [_box_distance(centres, T_base_world @ obj.T_world_object, obj.size) for obj in scene.static], axis=0
+            )
             worst[odometry] = max(worst[odometry], float(d.max()))
         assert measured_frames > 20
     half_diagonal = math.sqrt(3.0) / 2.0 * r
-    print(f"measured voxel centre farthest from the boxes now: {worst[True]:.3f} m with odometry, "
-          f"{worst[False]:.3f} m without")
+    print(
+        f"measured voxel centre farthest from the boxes now: {worst[True]:.3f} m with odometry, "
+        f"{worst[False]:.3f} m without"
+    )
     assert worst[True] <= half_diagonal + 1e-6, f"a measured voxel centre {worst[True]:.3f} m from the boxes"
     assert worst[False] > half_diagonal + 0.1, f"without odometry the worst is only {worst[False]:.3f} m"
 
@@ -445,15 +480,22 @@ def _walk(tmp_path: Path, dark: bool):
     sim = Simulator(load_scene(tmp_path / "scene.yaml"))
     sim.run(tmp_path / "bag", progress=False)
     records: list[dict] = []
-    run(tmp_path / "setup.yaml", tmp_path / "bag", tmp_path / "out", progress=False, warn=lambda m: None,
-        on_frame=lambda k, result: records.append(result.record()))
+    run(
+        tmp_path / "setup.yaml",
+        tmp_path / "bag",
+        tmp_path / "out",
+        progress=False,
+        warn=lambda m: None,
+        on_frame=lambda k, result: records.append(result.record()),
+    )
     robot = gt.robot_geometry(sim, 0.0)  # the robot stands still
     person = sim.scene.people[0]
 
     def true_distance(t: float) -> float:
         parts = [part.ground_truth(np.eye(4)) for part in person.parts(t)]
-        shapes = gt.shapes_from_ground_truth({"people": [{"name": "walker", "dark_clothing": dark, "parts": parts}]},
-                                             None)
+        shapes = gt.shapes_from_ground_truth(
+            {"people": [{"name": "walker", "dark_clothing": dark, "parts": parts}]}, None
+        )
         return min(robot.shape_distance(s) for s in shapes)
 
     return records, true_distance
@@ -485,7 +527,8 @@ def test_person_walking_at_human_speed_is_never_closer_than_min_distance_now(tmp
         true = true_distance(t)
         assert r["min_distance_unseen_bound"] <= true + 1e-6
         assert r["min_distance_now"] <= true + 1e-6, (
-            f"t={t:.2f}: min_distance_now {r['min_distance_now']:.3f} m > true {true:.3f} m (age {r['data_age']})")
+            f"t={t:.2f}: min_distance_now {r['min_distance_now']:.3f} m > true {true:.3f} m (age {r['data_age']})"
+        )
         assert r["min_distance_unseen_bound"] <= r["min_distance_bound"]
         compared += 1
         broken += r["min_distance_bound"] > true + 1e-6

@@ -18,15 +18,23 @@ def test_config_is_edited_through_attributes():
     config.free_space = cr.FreeSpace.paper
     config.method = cr.Method.traversal
     camera = cr.DepthCamera(64, 48, 50.0, 50.0, 31.5, 23.5, 0.3, 7.0)
-    config.sensors = [cr.Sensor("cam", camera, "base_link", np.eye(4), cr.InvalidPolicy.free,
-                                cr.NoiseModel(0.0, 0.0, 0.003, 3.0), 0.2)]
+    config.sensors = [
+        cr.Sensor(
+            "cam", camera, "base_link", np.eye(4), cr.InvalidPolicy.free, cr.NoiseModel(0.0, 0.0, 0.003, 3.0), 0.2
+        )
+    ]
     assert config.robot.base_frame == "odom_link"
     assert config.robot.platform.max_velocity_y == 0.4
     assert config.bounds.min.tolist() == [-1.0, -2.0, 0.0] and config.bounds.max.tolist() == [1.0, 2.0, 1.5]
     assert (config.floor.z, config.floor.margin) == (0.01, 0.04)
     assert config.free_space == cr.FreeSpace.paper and config.method == cr.Method.traversal
     (sensor,) = config.sensors
-    assert (sensor.name, sensor.frame, sensor.invalid, sensor.timeout) == ("cam", "base_link", cr.InvalidPolicy.free, 0.2)
+    assert (sensor.name, sensor.frame, sensor.invalid, sensor.timeout) == (
+        "cam",
+        "base_link",
+        cr.InvalidPolicy.free,
+        0.2,
+    )
     assert sensor.noise.s2 == 0.003 and isinstance(sensor.model, cr.DepthCamera)
     config.floor = None
     assert config.floor is None

@@ -132,7 +132,7 @@ def test_monitor_reuses_the_sweep_within_the_slack_and_not_beyond():
     reused, fresh = Monitor(setup), Monitor(setup, reach_slack=0.0)
     q0 = np.array([0.0, 0.4, 0.0, -1.2, 0.0, 0.8, 0.0])
     q1 = q0 + 0.003  # far below 0.05 s at the LWR's joint speeds
-    q2 = q0 + 0.5    # far beyond
+    q2 = q0 + 0.5  # far beyond
     swept = []
     for stamp, q in ((0.0, q0), (0.01, q1), (0.02, q2)):
         for monitor in (reused, fresh):
@@ -161,8 +161,9 @@ def test_tiago_with_hand_and_platform_sampled_motions_stay_in_the_reachable_set(
     C(t) at no greater time; with the hand collapsed into grown balls (the default) and swept joint
     by joint."""
     platform = {"x": 1.0, "y": 1.0, "yaw": 1.5}
-    model = closerange.RobotModel(str(TIAGO), package_paths={"example-robot-data": str(ERD)},
-                                  base_frame="base_link", platform=platform)
+    model = closerange.RobotModel(
+        str(TIAGO), package_paths={"example-robot-data": str(ERD)}, base_frame="base_link", platform=platform
+    )
     # A box wider than all the robot can reach (≈ 2.3 m about B), so C(t) is not clipped by it.
     horizon, resolution, spacing = 0.5, 0.05, 0.025
     lattice = closerange.Lattice(resolution, [-3.5, -3.5, -0.2], [3.5, 3.5, 2.4])
@@ -172,13 +173,21 @@ def test_tiago_with_hand_and_platform_sampled_motions_stay_in_the_reachable_set(
     upper = np.array([joints[n].upper for n in names])
     velocity = np.array([joints[n].max_velocity for n in names])
     q0 = np.zeros(len(names))
-    for name, value in {"torso_lift_joint": 0.15, "arm_1_joint": 0.2, "arm_2_joint": -0.3, "arm_4_joint": 1.5,
-                        "arm_6_joint": 0.3, "hand_index_flex_1_joint": 0.4, "head_1_joint": 0.5}.items():
+    for name, value in {
+        "torso_lift_joint": 0.15,
+        "arm_1_joint": 0.2,
+        "arm_2_joint": -0.3,
+        "arm_4_joint": 1.5,
+        "arm_6_joint": 0.3,
+        "hand_index_flex_1_joint": 0.4,
+        "head_1_joint": 0.5,
+    }.items():
         q0[names.index(name)] = value
     state = model.state(q0)
     points, links = model.sample_points_base(state, spacing)
-    grid = closerange.ReachabilityGrid(horizon=horizon, point_radius=1.25 * spacing, time_step=horizon / 5,
-                                       leaf_collapse=leaf_collapse)
+    grid = closerange.ReachabilityGrid(
+        horizon=horizon, point_radius=1.25 * spacing, time_step=horizon / 5, leaf_collapse=leaf_collapse
+    )
     result = grid.compute(lattice, state, points, links)
     rng = np.random.default_rng(9)
     dense = []
@@ -197,7 +206,9 @@ def test_tiago_with_hand_and_platform_sampled_motions_stay_in_the_reachable_set(
             u = np.where(u < 0.5, 0.0, 0.07)
         ends_lo = np.concatenate([lo, -v_platform * horizon])
         ends_hi = np.concatenate([hi, v_platform * horizon])
-        delta = np.where(u < 0.05, ends_lo, np.where(u < 0.1, ends_hi, ends_lo + rng.random(len(u)) * (ends_hi - ends_lo)))
+        delta = np.where(
+            u < 0.05, ends_lo, np.where(u < 0.1, ends_hi, ends_lo + rng.random(len(u)) * (ends_hi - ends_lo))
+        )
         time = float(np.max(np.abs(delta) / np.concatenate([velocity, v_platform])))
         dx, dy, psi = delta[-3:]
         rz = np.array([[math.cos(psi), -math.sin(psi), 0.0], [math.sin(psi), math.cos(psi), 0.0], [0.0, 0.0, 1.0]])
@@ -211,7 +222,9 @@ def test_tiago_with_hand_and_platform_sampled_motions_stay_in_the_reachable_set(
         assert (result.min_time[z, y, x] <= time + 1e-6).all(), f"motion {k}: min_time above the motion's {time} s"
         touched[z, y, x] = True
     ratio = result.count / touched.sum()
-    print(f"[reach] TIAGo r={resolution} leaf_collapse={leaf_collapse}: |C| = {result.count}, "
-          f"sampled-motion set = {touched.sum()}, ratio {ratio:.2f}")
+    print(
+        f"[reach] TIAGo r={resolution} leaf_collapse={leaf_collapse}: |C| = {result.count}, "
+        f"sampled-motion set = {touched.sum()}, ratio {ratio:.2f}"
+    )
     # Measured 5.3 collapsed, 10.1 joint by joint (the hand's chains grow a cell per joint): a guard.
     assert ratio < (8.0 if leaf_collapse > 0 else 12.0)

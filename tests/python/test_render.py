@@ -1,4 +1,5 @@
 """Binding contract of the renderer, the ray caster and the self filter."""
+
 import math
 
 import numpy as np
@@ -10,8 +11,23 @@ import closerange as cr
 def box(lo, hi):
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     v = np.array([[hi[0] if i & 1 else lo[0], hi[1] if i & 2 else lo[1], hi[2] if i & 4 else lo[2]] for i in range(8)])
-    f = np.array([[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4],
-                  [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5]], dtype=np.int32)
+    f = np.array(
+        [
+            [0, 2, 1],
+            [1, 2, 3],
+            [4, 5, 6],
+            [5, 7, 6],
+            [0, 1, 4],
+            [1, 5, 4],
+            [2, 6, 3],
+            [3, 6, 7],
+            [0, 4, 2],
+            [2, 4, 6],
+            [1, 3, 5],
+            [3, 7, 5],
+        ],
+        dtype=np.int32,
+    )
     return v, f
 
 
@@ -20,8 +36,10 @@ def camera():
 
 
 def test_render_plane_gives_exact_depth_and_mesh_ids():
-    plane = (np.array([[-9, -9, 2.5], [9, -9, 2.5], [9, 9, 2.5], [-9, 9, 2.5]], float),
-             np.array([[0, 1, 2], [0, 2, 3]], np.int32))
+    plane = (
+        np.array([[-9, -9, 2.5], [9, -9, 2.5], [9, 9, 2.5], [-9, 9, 2.5]], float),
+        np.array([[0, 1, 2], [0, 2, 3]], np.int32),
+    )
     rng, mesh_id = cr.render(camera(), [box([-0.2, -0.2, 1.0], [0.2, 0.2, 1.5]), plane])
     assert rng.shape == (48, 64) and rng.dtype == np.float32
     assert mesh_id.shape == (48, 64) and mesh_id.dtype == np.int32
@@ -54,7 +72,7 @@ def test_ray_caster_batched_equals_per_item_and_misses_are_nan():
     assert distance[0] == pytest.approx(4.0) and mesh[0] == 0
     assert math.isnan(distance[1]) and mesh[1] == -1
     for i in range(3):
-        d, m = caster.cast(origins[i:i + 1], directions[i:i + 1], 10.0)
+        d, m = caster.cast(origins[i : i + 1], directions[i : i + 1], 10.0)
         assert (math.isnan(d[0]) and math.isnan(distance[i])) or d[0] == distance[i]
         assert m[0] == mesh[i]
 
@@ -78,10 +96,10 @@ def test_self_filter_labels_and_contract():
     robot = [box([-0.2, -0.2, 1.8], [0.2, 0.2, 2.2])]
     cam = cr.DepthCamera.from_fov(65, 49, math.radians(60), math.radians(45), 0.5, 7.0)
     frame = np.full((49, 65), 4.0, np.float32)
-    frame[24, 32] = 1.78   # 2 cm in front of the robot
-    frame[24, 33] = 1.76   # 4 cm in front
+    frame[24, 32] = 1.78  # 2 cm in front of the robot
+    frame[24, 33] = 1.76  # 4 cm in front
     frame[0, 0] = np.nan
-    frame[0, 1] = 0.3      # too close: moved to range_min
+    frame[0, 1] = 0.3  # too close: moved to range_min
     sf = cr.SelfFilter(robot, 0.03)
     assert sf.link_count == 1
     poses = [np.eye(4)]

@@ -60,7 +60,7 @@ def test_forward_kinematics_matches_pinocchio(robot):
             info = joints[name]
             value = q[name] if info.mimic_of is None else info.mimic_multiplier * q[info.mimic_of] + info.mimic_offset
             if jm.nq == 2:  # continuous: (cos, sin)
-                pq[jm.idx_q:jm.idx_q + 2] = [math.cos(value), math.sin(value)]
+                pq[jm.idx_q : jm.idx_q + 2] = [math.cos(value), math.sin(value)]
             else:
                 pq[jm.idx_q] = value
         pin.forwardKinematics(pmodel, pdata, pq)
@@ -82,7 +82,9 @@ def read_stl(path: Path) -> np.ndarray:
         if len(data) == 84 + 50 * n:
             rows = np.frombuffer(data, dtype=np.dtype([("n", "<3f4"), ("v", "<9f4"), ("a", "<u2")]), count=n, offset=84)
             return rows["v"].reshape(n, 3, 3).astype(np.float64)
-    vertices = [list(map(float, line.split()[1:4])) for line in data.decode().splitlines() if line.strip().startswith("vertex")]
+    vertices = [
+        list(map(float, line.split()[1:4])) for line in data.decode().splitlines() if line.strip().startswith("vertex")
+    ]
     return np.array(vertices, dtype=np.float64).reshape(-1, 3, 3)
 
 
@@ -102,7 +104,7 @@ def pose_matrix(origin: ET.Element | None) -> np.ndarray:
 
 def resolve(uri: str, urdf: Path) -> Path:
     if uri.startswith("package://"):
-        package, rest = uri[len("package://"):].split("/", 1)
+        package, rest = uri[len("package://") :].split("/", 1)
         return Path(PACKAGES[package]) / rest
     return urdf.parent / uri
 
@@ -175,7 +177,9 @@ def test_built_in_robot_matches_the_lwr_class_data():
     assert model.joint_names == [f"lwr_joint_{i}" for i in range(1, 8)]
     assert {f"lwr_link_{i}" for i in range(8)} <= set(model.link_names)
     joints = {j.name: j for j in model.joints}
-    for i, (limit, velocity) in enumerate(zip([170, 120, 170, 120, 170, 120, 170], [110, 110, 128, 128, 204, 184, 184]), 1):
+    for i, (limit, velocity) in enumerate(
+        zip([170, 120, 170, 120, 170, 120, 170], [110, 110, 128, 128, 204, 184, 184]), 1
+    ):
         j = joints[f"lwr_joint_{i}"]
         assert j.type == closerange._core.JointType.revolute
         assert j.upper == pytest.approx(math.radians(limit)) and j.lower == pytest.approx(-math.radians(limit))
@@ -190,7 +194,9 @@ def test_built_in_robot_matches_the_lwr_class_data():
     vertices, _ = model.collision_mesh("base_link")
     size = vertices.max(axis=0) - vertices.min(axis=0)
     np.testing.assert_allclose(size[:2], [1.2, 0.7], atol=1e-6)
-    assert -1e-3 < vertices[:, 2].min() <= 0.0  # wheels tessellated outside their cylinders and vertices[:, 2].max() == pytest.approx(0.6, abs=1e-6)
+    assert (
+        -1e-3 < vertices[:, 2].min() <= 0.0
+    )  # wheels tessellated outside their cylinders and vertices[:, 2].max() == pytest.approx(0.6, abs=1e-6)
     assert [m.name for m in state.motions][-3:] == ["platform_yaw", "platform_y", "platform_x"]
     assert len(state.motions) == 10
     points, _ = model.sample_points_base(state, 0.05)

@@ -23,9 +23,21 @@ from closerange.bags import BagWriter
 from closerange.errors import CloserangeError
 from closerange.setup import default_setup_path, load_setup
 
-SPEC_KEYS = ("frame", "stamp", "min_distance", "min_distance_bound", "robot_point", "obstacle_point", "link",
-             "obstacle_voxels", "measured_voxels", "free_voxels", "reachable_voxels", "stale_sensors",
-             "timings_ms")
+SPEC_KEYS = (
+    "frame",
+    "stamp",
+    "min_distance",
+    "min_distance_bound",
+    "robot_point",
+    "obstacle_point",
+    "link",
+    "obstacle_voxels",
+    "measured_voxels",
+    "free_voxels",
+    "reachable_voxels",
+    "stale_sensors",
+    "timings_ms",
+)
 TIMING_KEYS = ("reachability", "self_filter", "sensor_sets", "fusion", "octree", "distance", "total")
 JOINTS = [f"lwr_joint_{i}" for i in range(1, 8)]
 POSE = np.array([0.3, 0.5, -0.2, -1.2, 0.1, 0.6, 0.0])  # rad: arm bent forward over the platform
@@ -93,8 +105,9 @@ topics:
 def setup_file(tmp_path) -> Path:
     path = tmp_path / "setup.yaml"
     urdf = default_setup_path().parent / "robots" / "omni_lwr.urdf"
-    path.write_text(SETUP.format(urdf=urdf, width=WIDTH, height=HEIGHT, camera=CAMERA, laser=LASER,
-                                 lidar=LIDAR, joints=JOINT_TOPIC))
+    path.write_text(
+        SETUP.format(urdf=urdf, width=WIDTH, height=HEIGHT, camera=CAMERA, laser=LASER, lidar=LIDAR, joints=JOINT_TOPIC)
+    )
     return path
 
 
@@ -102,34 +115,65 @@ def stamp_of(k: int) -> float:
     return 1.0 + k * PERIOD
 
 
-def raw_image(bag: BagWriter, stamp: float, *, width: int, height: int, encoding: str, step: int,
-              data: bytes, frame_id: str = "cam"):
+def raw_image(
+    bag: BagWriter,
+    stamp: float,
+    *,
+    width: int,
+    height: int,
+    encoding: str,
+    step: int,
+    data: bytes,
+    frame_id: str = "cam",
+):
     """A sensor_msgs/Image exactly as given (to write with ``bag.write``)."""
-    return bag.types[bags.IMAGE](header=bag.header(stamp, frame_id), height=height, width=width,
-                                 encoding=encoding, is_bigendian=0, step=step,
-                                 data=np.frombuffer(data, np.uint8).copy())
+    return bag.types[bags.IMAGE](
+        header=bag.header(stamp, frame_id),
+        height=height,
+        width=width,
+        encoding=encoding,
+        is_bigendian=0,
+        step=step,
+        data=np.frombuffer(data, np.uint8).copy(),
+    )
 
 
 def laser_message(bag: BagWriter, stamp: float, ranges: np.ndarray):
     ranges = np.asarray(ranges, np.float32)
     increment = math.radians(1.0)
     return bag.types[bags.LASER_SCAN](
-        header=bag.header(stamp, "laser"), angle_min=math.radians(-135.0),
-        angle_max=math.radians(-135.0) + (len(ranges) - 1) * increment, angle_increment=increment,
-        time_increment=0.0, scan_time=0.0, range_min=0.05, range_max=8.0, ranges=ranges,
-        intensities=np.zeros(0, np.float32))
+        header=bag.header(stamp, "laser"),
+        angle_min=math.radians(-135.0),
+        angle_max=math.radians(-135.0) + (len(ranges) - 1) * increment,
+        angle_increment=increment,
+        time_increment=0.0,
+        scan_time=0.0,
+        range_min=0.05,
+        range_max=8.0,
+        ranges=ranges,
+        intensities=np.zeros(0, np.float32),
+    )
 
 
 def lidar_points(range_m: float = 2.0) -> np.ndarray:
     """(36·3, 3) float64 [m]: one point at ``range_m`` on every beam of the setup's lidar."""
     azimuth, elevation = np.meshgrid(np.radians(np.arange(-180.0, 171.0, 10.0)), np.radians([-10.0, 0.0, 10.0]))
-    directions = np.stack([np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth),
-                           np.sin(elevation)], axis=-1)
+    directions = np.stack(
+        [np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth), np.sin(elevation)], axis=-1
+    )
     return range_m * directions.reshape(-1, 3)
 
 
-def write_run_bag(path: Path, storage: str = "mcap", frames: int = 4, *, first_joint_frame: int = 0,
-                  camera_info: bool = True, skip_topics: tuple[str, ...] = (), special=None) -> Path:
+def write_run_bag(
+    path: Path,
+    storage: str = "mcap",
+    frames: int = 4,
+    *,
+    first_joint_frame: int = 0,
+    camera_info: bool = True,
+    skip_topics: tuple[str, ...] = (),
+    special=None,
+) -> Path:
     """Per frame k (stamp 1 + 0.1·k): joint states (from ``first_joint_frame``), a CameraInfo,
     a flat 32FC1 depth image at 2 m, a laser scan of 2 m everywhere, a lidar cloud at 2 m. ``special(bag, k, stamp)``
     may write a message in place of frame k's depth image (returning True) or besides it."""
@@ -141,8 +185,9 @@ def write_run_bag(path: Path, storage: str = "mcap", frames: int = 4, *, first_j
             if k >= first_joint_frame and JOINT_TOPIC not in skip_topics:
                 bag.write_joint_state(JOINT_TOPIC, t, JOINTS, POSE + 0.02 * k)
             if camera_info:
-                bag.write_camera_info(CAMERA_INFO, t, WIDTH, HEIGHT, setup_fx, setup_fy,
-                                      (WIDTH - 1) / 2, (HEIGHT - 1) / 2, "cam")
+                bag.write_camera_info(
+                    CAMERA_INFO, t, WIDTH, HEIGHT, setup_fx, setup_fy, (WIDTH - 1) / 2, (HEIGHT - 1) / 2, "cam"
+                )
             replaced = special(bag, k, t) if special is not None else False
             if not replaced and CAMERA not in skip_topics:
                 bag.write_depth_image(CAMERA, t, np.full((HEIGHT, WIDTH), 2.0, np.float32), "cam")
@@ -158,9 +203,13 @@ def write_run_bag(path: Path, storage: str = "mcap", frames: int = 4, *, first_j
 
 
 def closerange_run(setup, bag, out, *extra, timeout: float = 600) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "closerange", "run", str(setup), str(bag), "--out", str(out),
-                           *map(str, extra)], capture_output=True, text=True, timeout=timeout,
-                          stdin=subprocess.DEVNULL)
+    return subprocess.run(
+        [sys.executable, "-m", "closerange", "run", str(setup), str(bag), "--out", str(out), *map(str, extra)],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        stdin=subprocess.DEVNULL,
+    )
 
 
 def assert_one_line_error(result: subprocess.CompletedProcess, *needles: str) -> str:
@@ -251,8 +300,13 @@ def test_run_writes_one_line_and_one_octree_per_frame(tmp_path, setup_file, stor
     assert inputs["setup"] == str(setup_file.resolve()) and inputs["bag"] == str(bag.resolve())
     assert inputs["storage"] == storage
     topics = inputs["topics"]
-    assert {t: v["messages"] for t, v in topics.items()} == {JOINT_TOPIC: 4, CAMERA: 4, LASER: 4, LIDAR: 4,
-                                                                 CAMERA_INFO: 4}
+    assert {t: v["messages"] for t, v in topics.items()} == {
+        JOINT_TOPIC: 4,
+        CAMERA: 4,
+        LASER: 4,
+        LIDAR: 4,
+        CAMERA_INFO: 4,
+    }
     assert topics[CAMERA_INFO]["use"] == "camera_info cam"
     assert "4 frames" in result.stdout
 
@@ -347,8 +401,12 @@ def wrong_size(bag, k, t):
 def unknown_encoding(bag, k, t):
     if k != 1:
         return False
-    bag.write(CAMERA, bags.IMAGE, t, raw_image(bag, t, width=WIDTH, height=HEIGHT, encoding="rgb8",
-                                               step=3 * WIDTH, data=bytes(3 * WIDTH * HEIGHT)))
+    bag.write(
+        CAMERA,
+        bags.IMAGE,
+        t,
+        raw_image(bag, t, width=WIDTH, height=HEIGHT, encoding="rgb8", step=3 * WIDTH, data=bytes(3 * WIDTH * HEIGHT)),
+    )
     return True
 
 
@@ -356,8 +414,12 @@ def cut_short(bag, k, t):
     if k != 1:
         return False
     data = np.full((HEIGHT, WIDTH), 2.0, np.float32).tobytes()[: 4 * WIDTH * (HEIGHT - 3)]
-    bag.write(CAMERA, bags.IMAGE, t, raw_image(bag, t, width=WIDTH, height=HEIGHT, encoding="32FC1",
-                                               step=4 * WIDTH, data=data))
+    bag.write(
+        CAMERA,
+        bags.IMAGE,
+        t,
+        raw_image(bag, t, width=WIDTH, height=HEIGHT, encoding="32FC1", step=4 * WIDTH, data=data),
+    )
     return True
 
 
@@ -369,9 +431,21 @@ def beam_count(bag, k, t):
 
 def cloud_without_z(bag, k, t):
     if k == 2:  # besides the good cloud of frame 2, one without a z field: it cannot be decoded
-        bag.write(LIDAR, bags.POINT_CLOUD, t, raw_point_cloud(
-            bag, t, width=2, height=1, fields=[("x", 0, 7), ("y", 4, 7)], point_step=8, row_step=16,
-            data=np.ones(4, np.float32).tobytes()))
+        bag.write(
+            LIDAR,
+            bags.POINT_CLOUD,
+            t,
+            raw_point_cloud(
+                bag,
+                t,
+                width=2,
+                height=1,
+                fields=[("x", 0, 7), ("y", 4, 7)],
+                point_step=8,
+                row_step=16,
+                data=np.ones(4, np.float32).tobytes(),
+            ),
+        )
     return False
 
 
@@ -381,14 +455,18 @@ def backwards(bag, k, t):
     return False
 
 
-@pytest.mark.parametrize(("special", "topic", "words"), [
-    (wrong_size, CAMERA, ("32",)),
-    (unknown_encoding, CAMERA, ("rgb8",)),
-    (cut_short, CAMERA, ()),
-    (beam_count, LASER, ()),
-    (cloud_without_z, LIDAR, ("no field z",)),
-    (backwards, LASER, ("earlier",)),
-], ids=["wrong_size", "unknown_encoding", "cut_short", "beam_count", "cloud_without_z", "backwards"])
+@pytest.mark.parametrize(
+    ("special", "topic", "words"),
+    [
+        (wrong_size, CAMERA, ("32",)),
+        (unknown_encoding, CAMERA, ("rgb8",)),
+        (cut_short, CAMERA, ()),
+        (beam_count, LASER, ()),
+        (cloud_without_z, LIDAR, ("no field z",)),
+        (backwards, LASER, ("earlier",)),
+    ],
+    ids=["wrong_size", "unknown_encoding", "cut_short", "beam_count", "cloud_without_z", "backwards"],
+)
 def test_bad_message_is_a_warning_and_skipped(tmp_path, setup_file, special, topic, words):
     frames = 4
     bag = write_run_bag(bag_path(tmp_path, "mcap"), frames=frames, special=special)
@@ -417,14 +495,16 @@ def bad_indices(bag: Path, topic: str) -> list[int]:
     errors: list[bags.MessageError] = []
     with bags.open_bag(bag) as reader:
         messages = list(reader.messages(on_error=errors.append))
-    return sorted([e.index for e in errors if e.topic == topic] +
-                  [m.index for m in messages if m.topic == topic and _is_bad(m)])
+    return sorted(
+        [e.index for e in errors if e.topic == topic] + [m.index for m in messages if m.topic == topic and _is_bad(m)]
+    )
 
 
 def _is_bad(m: bags.BagMessage) -> bool:
     if isinstance(m.data, bags.DepthImage):
-        return (m.data.width, m.data.height, m.data.encoding) != (WIDTH, HEIGHT, "32FC1") or \
-            len(m.data.data) < m.data.step * m.data.height
+        return (m.data.width, m.data.height, m.data.encoding) != (WIDTH, HEIGHT, "32FC1") or len(
+            m.data.data
+        ) < m.data.step * m.data.height
     if isinstance(m.data, bags.LaserScanMsg):
         return len(m.data.ranges) != BEAMS or abs(m.stamp_ns - m.log_time_ns) > 1000
     return False
@@ -457,6 +537,7 @@ def test_frames_before_the_first_joint_state_are_skipped(tmp_path, setup_file):
 def test_stale_sensor_is_reported(tmp_path, setup_file):
     """The camera stops after frame 0; once its newest image is older than its timeout (0.25 s)
     the frames report it stale (SPEC §1.9)."""
+
     def special(bag, k, t):
         return k > 0  # no depth image after frame 0
 
@@ -504,9 +585,13 @@ def test_interrupted_run_leaves_whole_lines(tmp_path, setup_file):
     frames = 200  # far more than the run can fuse between its first line and the signal
     bag = write_run_bag(bag_path(tmp_path, "mcap"), frames=frames)
     out = tmp_path / "out"
-    process = subprocess.Popen([sys.executable, "-m", "closerange", "run", str(setup_file), str(bag),
-                                "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                               stdin=subprocess.DEVNULL, text=True)
+    process = subprocess.Popen(
+        [sys.executable, "-m", "closerange", "run", str(setup_file), str(bag), "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        stdin=subprocess.DEVNULL,
+        text=True,
+    )
     results = out / "results.jsonl"
     deadline = time.monotonic() + 300
     while time.monotonic() < deadline and process.poll() is None:
@@ -533,8 +618,10 @@ def test_run_as_a_library_function(tmp_path, setup_file):
     seen: list[str] = []
     summary = run(setup_file, bag, tmp_path / "out", save=("reach",), progress=False, warn=seen.append)
     assert summary["frames"] == 3 and len(seen) == 1 and CAMERA in seen[0]
-    assert summary == {**json.loads((tmp_path / "out" / "summary.json").read_text()),
-                       "wall_time_s": summary["wall_time_s"]}
+    assert summary == {
+        **json.loads((tmp_path / "out" / "summary.json").read_text()),
+        "wall_time_s": summary["wall_time_s"],
+    }
     with pytest.raises(CloserangeError, match="save 'everything'"):
         run(setup_file, bag, tmp_path / "out2", save=("everything",))
     assert os.path.exists(tmp_path / "out" / "octrees" / "000002.reach.bt")
@@ -550,9 +637,13 @@ def test_progress_bar_only_on_a_terminal(tmp_path, setup_file):
     bag = write_run_bag(bag_path(tmp_path, "mcap"), frames=2)
     master, slave = pty.openpty()
     fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))  # a 100-column terminal
-    process = subprocess.Popen([sys.executable, "-m", "closerange", "run", str(setup_file), str(bag),
-                                "--out", str(tmp_path / "out")], stdout=subprocess.PIPE, stderr=slave,
-                               stdin=subprocess.DEVNULL, text=True)
+    process = subprocess.Popen(
+        [sys.executable, "-m", "closerange", "run", str(setup_file), str(bag), "--out", str(tmp_path / "out")],
+        stdout=subprocess.PIPE,
+        stderr=slave,
+        stdin=subprocess.DEVNULL,
+        text=True,
+    )
     os.close(slave)
     chunks = []
     while True:

@@ -46,7 +46,9 @@ def replays(tmp_path_factory):
     def get(name: str, noise: bool = False):
         if (name, noise) not in cache:
             out = tmp_path_factory.mktemp("bags") / f"{name.split('.')[0]}_{'noisy' if noise else 'exact'}"
-            cache[(name, noise)] = replay(SCENES / name, out, noise=noise, keep_sensor_points=not noise, every=FUSE_EVERY)
+            cache[(name, noise)] = replay(
+                SCENES / name, out, noise=noise, keep_sensor_points=not noise, every=FUSE_EVERY
+            )
         return cache[(name, noise)]
 
     return get
@@ -66,8 +68,10 @@ def test_no_obstacle_voxel_is_free(replays, scene):
     for f in _exact_frames(run):
         obstacle = gt.obstacle_voxels(f.shapes, run.grid, EROSION) & f.reachable
         bad = obstacle & f.free
-        assert not bad.any(), (f"{scene} t={f.stamp:.3f}: {int(bad.sum())} of {int(obstacle.sum())} obstacle voxels "
-                               f"free, e.g. centre {run.grid.centres(run.grid.indices(bad))[0].round(3).tolist()}")
+        assert not bad.any(), (
+            f"{scene} t={f.stamp:.3f}: {int(bad.sum())} of {int(obstacle.sum())} obstacle voxels "
+            f"free, e.g. centre {run.grid.centres(run.grid.indices(bad))[0].round(3).tolist()}"
+        )
         checked += int(obstacle.sum())
         assert f.free.any(), "no free space at all: the check would be empty"
     print(f"(i) {scene}: {checked} obstacle voxels of C(t) over the exact frames, none free")
@@ -85,8 +89,9 @@ def test_seen_obstacle_surfaces_are_obstacles(replays, scene):
     for f in _exact_frames(run):
         for cap in f.captures:
             sensor = run.setup.sensors[cap.sensor]
-            points, _ = gt.visible_obstacle_points(sensor, cap.values, cap.labels,
-                                                   T_base_sensor(run.simulator, cap.sensor, cap.stamp))
+            points, _ = gt.visible_obstacle_points(
+                sensor, cap.values, cap.labels, T_base_sensor(run.simulator, cap.sensor, cap.stamp)
+            )
             if floor is not None:
                 points = points[points[:, 2] >= floor.z + floor.margin]
             idx, inside = run.grid.cells_of(points)
@@ -104,9 +109,11 @@ def test_seen_obstacle_surfaces_are_obstacles(replays, scene):
                 d[near] = robot_geometry(run.simulator, cap.stamp).point_distances(points[missing][near])
             far = d > limit
             excused += int((~far).sum())
-            assert not far.any(), (f"{scene} t={f.stamp:.3f} {sensor.name}: {int(far.sum())} seen obstacle points "
-                                   f"in C(t) but not in O(t), e.g. {points[missing][far][0].round(3).tolist()}, farther "
-                                   f"than {limit:.3f} m from the robot")
+            assert not far.any(), (
+                f"{scene} t={f.stamp:.3f} {sensor.name}: {int(far.sum())} seen obstacle points "
+                f"in C(t) but not in O(t), e.g. {points[missing][far][0].round(3).tolist()}, farther "
+                f"than {limit:.3f} m from the robot"
+            )
     print(f"(ii) {scene}: {seen_total} seen obstacle points in C(t), {excused} outside O(t) all within the padding")
     assert seen_total > 0, f"{scene}: no sensor saw an obstacle inside C(t)"
 
@@ -129,7 +136,7 @@ def test_dark_clothing_is_never_free(replays):
         sensor = run.setup.sensors[cap.sensor]
         if sensor.kind != "depth_camera":
             continue
-        labels_person = (cap.labels == gt.LABEL_PERSON)
+        labels_person = cap.labels == gt.LABEL_PERSON
         T = T_base_sensor(run.simulator, cap.sensor, cap.stamp)
         points, _ = gt.visible_obstacle_points(sensor, cap.values, cap.labels, T)
         assert labels_person.any()
@@ -155,10 +162,13 @@ def test_distance_bound_never_exceeds_the_true_distance(replays, scene):
         if scene != "dark_clothing.yaml":
             regions.append(("C(t)", f.reachable & obstacle))
         for name, region in regions:
-            true_lb, where = gt.lower_bound_distance_in(f.shapes, run.grid, region, robot, EROSION,
-                                                        exclude_within=padding)
-            assert bound <= true_lb + 1e-6, (f"{scene} t={f.stamp:.3f}: bound {bound:.4f} m > true distance "
-                                             f"≥ {true_lb:.4f} m to obstacles in {name} (voxel {where})")
+            true_lb, where = gt.lower_bound_distance_in(
+                f.shapes, run.grid, region, robot, EROSION, exclude_within=padding
+            )
+            assert bound <= true_lb + 1e-6, (
+                f"{scene} t={f.stamp:.3f}: bound {bound:.4f} m > true distance "
+                f"≥ {true_lb:.4f} m to obstacles in {name} (voxel {where})"
+            )
             compared += math.isfinite(true_lb)
             if math.isfinite(true_lb):
                 slack = min(slack, true_lb - bound)
@@ -197,7 +207,7 @@ def test_self_filter_labels_match_the_simulator(replays, scene, record_property)
             sensor = run.setup.sensors[cap.sensor]
             rays = gt.sensor_rays(sensor)
             valid = np.isfinite(cap.values).reshape(-1)
-            ours = (cap.values.reshape(-1)[valid][:, None] * rays.reshape(-1, 3)[valid])
+            ours = cap.values.reshape(-1)[valid][:, None] * rays.reshape(-1, 3)[valid]
             T = T_base_sensor(run.simulator, cap.sensor, cap.stamp)
             ours = ours @ T[:3, :3].T + T[:3, 3]
             assert len(points) == len(ours), f"{sensor.name}: {len(points)} Monitor points, {len(ours)} returns"
@@ -225,8 +235,10 @@ def test_self_filter_labels_match_the_simulator(replays, scene, record_property)
     robot_rate, other_rate = robot_ok / robot_hits, other_ok / other_hits
     record_property("robot_rate", robot_rate)
     record_property("obstacle_rate", other_rate)
-    print(f"{scene}: robot rays labelled robot {robot_ok}/{robot_hits} ({100 * robot_rate:.3f} %), "
-          f"obstacle rays labelled obstacle {other_ok}/{other_hits} ({100 * other_rate:.3f} %)")
+    print(
+        f"{scene}: robot rays labelled robot {robot_ok}/{robot_hits} ({100 * robot_rate:.3f} %), "
+        f"obstacle rays labelled obstacle {other_ok}/{other_hits} ({100 * other_rate:.3f} %)"
+    )
     assert robot_rate >= 0.995 and other_rate >= 0.995
 
 

@@ -1,4 +1,5 @@
 """Binding contract of the sensor models and the ROS data conversions."""
+
 import math
 
 import numpy as np
@@ -27,7 +28,7 @@ def test_models_constructible_and_rays_project_back():
     batched = cam.project(points)
     assert np.isnan(batched[1]).all()
     for i in range(3):
-        np.testing.assert_array_equal(cam.project(points[i:i + 1])[0], batched[i])
+        np.testing.assert_array_equal(cam.project(points[i : i + 1])[0], batched[i])
     with pytest.raises(TypeError):
         cam.project(np.zeros((3, 2)))
 
@@ -42,8 +43,10 @@ def depth_bytes(depth, encoding, big):
 @pytest.mark.parametrize("big", [False, True])
 def test_depth_image_plane_in_both_encodings(encoding, big):
     cam = cr.DepthCamera.from_fov(32, 24, math.radians(57), math.radians(43), 0.6, 7.0)
-    plane = (np.array([[-9, -9, 1.234], [9, -9, 1.234], [9, 9, 1.234], [-9, 9, 1.234]], float),
-             np.array([[0, 1, 2], [0, 2, 3]], np.int32))
+    plane = (
+        np.array([[-9, -9, 1.234], [9, -9, 1.234], [9, 9, 1.234], [-9, 9, 1.234]], float),
+        np.array([[0, 1, 2], [0, 2, 3]], np.int32),
+    )
     rendered, _ = cr.render(cam, [plane])
     step = 32 * (4 if encoding == "32FC1" else 2)
     image = cr.depth_image_to_range(cam, 32, 24, encoding, big, step, depth_bytes(rendered, encoding, big))

@@ -136,7 +136,12 @@ def test_spec_example_values(example_dir: Path) -> None:
     cam = setup.sensors[0]
     assert isinstance(cam, DepthCameraSetup) and cam.kind == "depth_camera"
     assert (cam.width, cam.height, cam.frame, cam.topic, cam.invalid) == (
-        640, 480, "base_link", "/kinect_left/depth/image_raw", "unknown")
+        640,
+        480,
+        "base_link",
+        "/kinect_left/depth/image_raw",
+        "unknown",
+    )
     # fx = 320 / tan(28.5°) = 320 / 0.542956 ≈ 589.367; fy = 240 / tan(21.5°) = 240 / 0.393910 ≈ 609.275.
     assert cam.fx == pytest.approx(589.3667, abs=1e-3)
     assert cam.fy == pytest.approx(609.2755, abs=1e-3)
@@ -277,6 +282,7 @@ def set_(key_path: str, value):
     def change(m: dict) -> None:
         node, last = _walk(m, key_path)
         node[last] = value
+
     return change
 
 
@@ -284,6 +290,7 @@ def del_(key_path: str):
     def change(m: dict) -> None:
         node, last = _walk(m, key_path)
         del node[last]
+
     return change
 
 
@@ -300,26 +307,90 @@ def _bad(mapping: dict, tmp: Path) -> str:
 
 BAD_SETUPS = [
     # (id, change, key named, rule text)
-    ("unknown_top_key", set_("sensor", []), "sensor", "unknown key (allowed: robot, close_range, sensors, floor, fusion, separation, topics)"),
-    ("unknown_separation_key", set_("separation.walking_speed", 1.6), "separation.walking_speed",
-     "unknown key (allowed: human_speed, reaction_time, stopping_time, unseen)"),
-    ("unknown_topics_key", set_("topics.odom", "/odom"), "topics.odom", "unknown key (allowed: joint_states, odometry)"),
-    ("negative_human_speed", set_("separation.human_speed", -1.6), "separation.human_speed", "must not be negative (got -1.6)"),
+    (
+        "unknown_top_key",
+        set_("sensor", []),
+        "sensor",
+        "unknown key (allowed: robot, close_range, sensors, floor, fusion, separation, topics)",
+    ),
+    (
+        "unknown_separation_key",
+        set_("separation.walking_speed", 1.6),
+        "separation.walking_speed",
+        "unknown key (allowed: human_speed, reaction_time, stopping_time, unseen)",
+    ),
+    (
+        "unknown_topics_key",
+        set_("topics.odom", "/odom"),
+        "topics.odom",
+        "unknown key (allowed: joint_states, odometry)",
+    ),
+    (
+        "negative_human_speed",
+        set_("separation.human_speed", -1.6),
+        "separation.human_speed",
+        "must not be negative (got -1.6)",
+    ),
     ("string_reaction_time", set_("separation.reaction_time", "0.1 s"), "separation.reaction_time", "must be a number"),
-    ("nan_stopping_time", set_("separation.stopping_time", math.nan), "separation.stopping_time", "must be a finite number"),
-    ("bad_unseen", set_("separation.unseen", "unsafe"), "separation.unseen", "must be one of ignore | obstacle (got string 'unsafe')"),
+    (
+        "nan_stopping_time",
+        set_("separation.stopping_time", math.nan),
+        "separation.stopping_time",
+        "must be a finite number",
+    ),
+    (
+        "bad_unseen",
+        set_("separation.unseen", "unsafe"),
+        "separation.unseen",
+        "must be one of ignore | obstacle (got string 'unsafe')",
+    ),
     ("separation_not_mapping", set_("separation", [1.6]), "separation", "must be a mapping"),
-    ("zero_joint_state_timeout", set_("robot.joint_state_timeout", 0), "robot.joint_state_timeout", "must be positive (got 0.0)"),
-    ("bool_joint_state_timeout", set_("robot.joint_state_timeout", True), "robot.joint_state_timeout", "must be a number (got bool true)"),
+    (
+        "zero_joint_state_timeout",
+        set_("robot.joint_state_timeout", 0),
+        "robot.joint_state_timeout",
+        "must be positive (got 0.0)",
+    ),
+    (
+        "bool_joint_state_timeout",
+        set_("robot.joint_state_timeout", True),
+        "robot.joint_state_timeout",
+        "must be a number (got bool true)",
+    ),
     ("odometry_not_string", set_("topics.odometry", 5), "topics.odometry", "must be a string (got number 5)"),
-    ("odometry_is_joint_states", set_("topics.odometry", "/joint_states"), "topics.odometry", "is also topics.joint_states"),
+    (
+        "odometry_is_joint_states",
+        set_("topics.odometry", "/joint_states"),
+        "topics.odometry",
+        "is also topics.joint_states",
+    ),
     ("sensor_topic_is_odometry", set_("sensors[1].topic", "/odom"), "sensors[1].topic", "is also topics.odometry"),
     ("unknown_robot_key", set_("robot.paddin", 0.1), "robot.paddin", "unknown key (allowed: urdf, package_paths,"),
-    ("unknown_fov_key", set_("sensors[0].fov.horizonal", 50), "sensors[0].fov.horizonal", "unknown key (allowed: horizontal, vertical)"),
-    ("unknown_platform_key", set_("robot.platform.max_velocity.z", 1.0), "robot.platform.max_velocity.z", "allowed: x, y, yaw"),
-    ("laser_key_on_camera", set_("sensors[0].angle", {"min": 0, "max": 1, "increment": 1}), "sensors[0].angle", "unknown key"),
+    (
+        "unknown_fov_key",
+        set_("sensors[0].fov.horizonal", 50),
+        "sensors[0].fov.horizonal",
+        "unknown key (allowed: horizontal, vertical)",
+    ),
+    (
+        "unknown_platform_key",
+        set_("robot.platform.max_velocity.z", 1.0),
+        "robot.platform.max_velocity.z",
+        "allowed: x, y, yaw",
+    ),
+    (
+        "laser_key_on_camera",
+        set_("sensors[0].angle", {"min": 0, "max": 1, "increment": 1}),
+        "sensors[0].angle",
+        "unknown key",
+    ),
     ("unknown_floor_key", set_("floor.height", 0.0), "floor.height", "allowed: z, margin"),
-    ("string_for_number", set_("close_range.resolution", "0.1m"), "close_range.resolution", "must be a number (got string '0.1m')"),
+    (
+        "string_for_number",
+        set_("close_range.resolution", "0.1m"),
+        "close_range.resolution",
+        "must be a number (got string '0.1m')",
+    ),
     ("bool_for_number", set_("robot.padding", True), "robot.padding", "must be a number (got bool true)"),
     ("null_required", set_("close_range.bounds.max", None), "close_range.bounds.max", "required key has no value"),
     ("float_width", set_("sensors[0].width", 640.5), "sensors[0].width", "must be an integer (got number 640.5)"),
@@ -327,56 +398,222 @@ BAD_SETUPS = [
     ("missing_urdf_key", del_("robot.urdf"), "robot.urdf", "required key is missing"),
     ("missing_topic", del_("sensors[1].topic"), "sensors[1].topic", "required key is missing"),
     ("missing_bounds", del_("close_range.bounds"), "close_range.bounds", "required key is missing"),
-    ("missing_type", del_("sensors[2].type"), "sensors[2].type", "required key is missing (one of depth_camera | laser_scanner | lidar)"),
+    (
+        "missing_type",
+        del_("sensors[2].type"),
+        "sensors[2].type",
+        "required key is missing (one of depth_camera | laser_scanner | lidar)",
+    ),
     ("missing_elevation", del_("sensors[2].elevation"), "sensors[2].elevation", "required key is missing"),
     ("missing_sensors", del_("sensors"), "sensors", "required key is missing"),
-    ("duplicate_name", set_("sensors[2].name", "kinect_left"), "sensors[2].name", "duplicate sensor name 'kinect_left' (also sensors[0])"),
-    ("duplicate_topic", set_("sensors[1].topic", "/kinect_left/depth/image_raw"), "sensors[1].topic", "duplicate topic '/kinect_left/depth/image_raw' (also sensors[0], kinect_left)"),
-    ("topic_is_joint_states", set_("sensors[2].topic", "/joint_states"), "sensors[2].topic", "is also topics.joint_states"),
-    ("unknown_type", set_("sensors[1].type", "sonar"), "sensors[1].type", "must be one of depth_camera | laser_scanner | lidar (got string 'sonar')"),
+    (
+        "duplicate_name",
+        set_("sensors[2].name", "kinect_left"),
+        "sensors[2].name",
+        "duplicate sensor name 'kinect_left' (also sensors[0])",
+    ),
+    (
+        "duplicate_topic",
+        set_("sensors[1].topic", "/kinect_left/depth/image_raw"),
+        "sensors[1].topic",
+        "duplicate topic '/kinect_left/depth/image_raw' (also sensors[0], kinect_left)",
+    ),
+    (
+        "topic_is_joint_states",
+        set_("sensors[2].topic", "/joint_states"),
+        "sensors[2].topic",
+        "is also topics.joint_states",
+    ),
+    (
+        "unknown_type",
+        set_("sensors[1].type", "sonar"),
+        "sensors[1].type",
+        "must be one of depth_camera | laser_scanner | lidar (got string 'sonar')",
+    ),
     ("zero_resolution", set_("close_range.resolution", 0), "close_range.resolution", "must be positive (got 0.0)"),
     ("negative_horizon", set_("close_range.horizon", -0.5), "close_range.horizon", "must be positive (got -0.5)"),
     ("zero_width", set_("sensors[0].width", 0), "sensors[0].width", "must be positive (got 0)"),
-    ("zero_increment", set_("sensors[1].angle.increment", 0.0), "sensors[1].angle.increment", "must be positive (got 0.0)"),
+    (
+        "zero_increment",
+        set_("sensors[1].angle.increment", 0.0),
+        "sensors[1].angle.increment",
+        "must be positive (got 0.0)",
+    ),
     ("zero_sample_spacing", set_("robot.sample_spacing", 0), "robot.sample_spacing", "must be positive"),
     ("zero_timeout", set_("sensors[0].timeout", 0), "sensors[0].timeout", "must be positive"),
-    ("inverted_bounds", set_("close_range.bounds.min", [-2.5, 3.0, 0.0]), "close_range.bounds.min[1]", "must be less than bounds.max[1] on axis y (got 3.0 >= 2.5)"),
-    ("inverted_angle", set_("sensors[1].angle.min", 140.0), "sensors[1].angle.min", "must not exceed angle.max (got 140.0 > 135.0)"),
-    ("bounds_beyond_octomap", set_("close_range.bounds.max", [2.5, 2.5, 3300.0]), "close_range.bounds.max[2]", "outside OctoMap's key range of +-32768 cells of 0.1 m on axis z"),
-    ("bounds_beyond_octomap_min", set_("close_range.bounds.min", [-3276.9, -2.5, 0.0]), "close_range.bounds.min[0]", "outside OctoMap's key range"),
-    ("bad_invalid", set_("sensors[0].invalid", "ignore"), "sensors[0].invalid", "must be one of unknown | free | obstacle (got string 'ignore')"),
-    ("bad_free_space", set_("fusion.free_space", "loose"), "fusion.free_space", "must be one of strict | paper (got string 'loose')"),
+    (
+        "inverted_bounds",
+        set_("close_range.bounds.min", [-2.5, 3.0, 0.0]),
+        "close_range.bounds.min[1]",
+        "must be less than bounds.max[1] on axis y (got 3.0 >= 2.5)",
+    ),
+    (
+        "inverted_angle",
+        set_("sensors[1].angle.min", 140.0),
+        "sensors[1].angle.min",
+        "must not exceed angle.max (got 140.0 > 135.0)",
+    ),
+    (
+        "bounds_beyond_octomap",
+        set_("close_range.bounds.max", [2.5, 2.5, 3300.0]),
+        "close_range.bounds.max[2]",
+        "outside OctoMap's key range of +-32768 cells of 0.1 m on axis z",
+    ),
+    (
+        "bounds_beyond_octomap_min",
+        set_("close_range.bounds.min", [-3276.9, -2.5, 0.0]),
+        "close_range.bounds.min[0]",
+        "outside OctoMap's key range",
+    ),
+    (
+        "bad_invalid",
+        set_("sensors[0].invalid", "ignore"),
+        "sensors[0].invalid",
+        "must be one of unknown | free | obstacle (got string 'ignore')",
+    ),
+    (
+        "bad_free_space",
+        set_("fusion.free_space", "loose"),
+        "fusion.free_space",
+        "must be one of strict | paper (got string 'loose')",
+    ),
     ("negative_padding", set_("robot.padding", -0.01), "robot.padding", "must not be negative (got -0.01)"),
     ("negative_floor_margin", set_("floor.margin", -0.05), "floor.margin", "must not be negative"),
-    ("negative_velocity", set_("robot.platform.max_velocity.yaw", -1.5), "robot.platform.max_velocity.yaw", "must not be negative"),
-    ("negative_joint_velocity", set_("robot.joint_velocity", {"lwr_joint_1": -1}), "robot.joint_velocity.lwr_joint_1", "must not be negative"),
-    ("range_min_ge_max", set_("sensors[1].range.min", 9.0), "sensors[1].range.min", "must be less than range.max (got 9.0 >= 8.0)"),
-    ("camera_range_min_zero", set_("sensors[0].range.min", 0.0), "sensors[0].range.min", "must be positive: a depth camera's z-depth (got 0.0)"),
-    ("laser_range_min_negative", set_("sensors[1].range.min", -0.1), "sensors[1].range.min", "must not be negative (got -0.1)"),
-    ("fov_180", set_("sensors[0].fov.horizontal", 180.0), "sensors[0].fov.horizontal", "must lie in (0, 180) degrees (got 180.0)"),
-    ("fov_zero", set_("sensors[0].fov.vertical", 0), "sensors[0].fov.vertical", "must lie in (0, 180) degrees (got 0.0)"),
-    ("fov_and_intrinsics", set_("sensors[0].intrinsics", {"fx": 500, "fy": 500, "cx": 320, "cy": 240}), "sensors[0].fov", "give exactly one of fov and intrinsics (got both)"),
+    (
+        "negative_velocity",
+        set_("robot.platform.max_velocity.yaw", -1.5),
+        "robot.platform.max_velocity.yaw",
+        "must not be negative",
+    ),
+    (
+        "negative_joint_velocity",
+        set_("robot.joint_velocity", {"lwr_joint_1": -1}),
+        "robot.joint_velocity.lwr_joint_1",
+        "must not be negative",
+    ),
+    (
+        "range_min_ge_max",
+        set_("sensors[1].range.min", 9.0),
+        "sensors[1].range.min",
+        "must be less than range.max (got 9.0 >= 8.0)",
+    ),
+    (
+        "camera_range_min_zero",
+        set_("sensors[0].range.min", 0.0),
+        "sensors[0].range.min",
+        "must be positive: a depth camera's z-depth (got 0.0)",
+    ),
+    (
+        "laser_range_min_negative",
+        set_("sensors[1].range.min", -0.1),
+        "sensors[1].range.min",
+        "must not be negative (got -0.1)",
+    ),
+    (
+        "fov_180",
+        set_("sensors[0].fov.horizontal", 180.0),
+        "sensors[0].fov.horizontal",
+        "must lie in (0, 180) degrees (got 180.0)",
+    ),
+    (
+        "fov_zero",
+        set_("sensors[0].fov.vertical", 0),
+        "sensors[0].fov.vertical",
+        "must lie in (0, 180) degrees (got 0.0)",
+    ),
+    (
+        "fov_and_intrinsics",
+        set_("sensors[0].intrinsics", {"fx": 500, "fy": 500, "cx": 320, "cy": 240}),
+        "sensors[0].fov",
+        "give exactly one of fov and intrinsics (got both)",
+    ),
     ("neither_fov_nor_intrinsics", del_("sensors[0].fov"), "sensors[0].fov", "give exactly one of fov and intrinsics"),
-    ("intrinsics_negative_fx", lambda m: (m["sensors"][0].pop("fov"), m["sensors"][0].update(intrinsics={"fx": -5.0, "fy": 500, "cx": 320, "cy": 240})),
-     "sensors[0].intrinsics.fx", "must be positive (got -5.0)"),
-    ("intrinsics_missing_cy", lambda m: (m["sensors"][0].pop("fov"), m["sensors"][0].update(intrinsics={"fx": 5.0, "fy": 500, "cx": 320})),
-     "sensors[0].intrinsics.cy", "required key is missing"),
-    ("infinite_range", set_("sensors[2].range.max", math.inf), "sensors[2].range.max", "must be a finite number (got inf)"),
-    ("nan_pose", set_("sensors[0].pose.xyz", [0.3, math.nan, 1.3]), "sensors[0].pose.xyz[1]", "must be a finite number (got nan)"),
-    ("short_xyz", set_("sensors[0].pose.xyz", [0.3, 0.3]), "sensors[0].pose.xyz", "must be a list of 3 numbers (got list of 2)"),
-    ("long_rpy", set_("sensors[1].pose.rpy", [0, 0, 0, 1]), "sensors[1].pose.rpy", "must be a list of 3 numbers (got list of 4)"),
-    ("scalar_bounds", set_("close_range.bounds.min", 0.0), "close_range.bounds.min", "must be a list of 3 numbers (got number 0.0)"),
-    ("elevation_beyond_90", set_("sensors[2].elevation.max", 95.0), "sensors[2].elevation.max", "must be at most 90 degrees"),
-    ("azimuth_wraps", set_("sensors[2].angle.max", 180.0), "sensors[2].angle", "beams must not wrap onto each other: 361 beams"),
-    ("negative_sigma", set_("sensors[0].noise.sigma", [0.0, -0.1, 0.0029]), "sensors[0].noise.sigma[1]", "must not be negative"),
-    ("short_sigma", set_("sensors[0].noise.sigma", [0.0, 0.0029]), "sensors[0].noise.sigma", "must be a list [s0, s1, s2] or one number"),
+    (
+        "intrinsics_negative_fx",
+        lambda m: (
+            m["sensors"][0].pop("fov"),
+            m["sensors"][0].update(intrinsics={"fx": -5.0, "fy": 500, "cx": 320, "cy": 240}),
+        ),
+        "sensors[0].intrinsics.fx",
+        "must be positive (got -5.0)",
+    ),
+    (
+        "intrinsics_missing_cy",
+        lambda m: (m["sensors"][0].pop("fov"), m["sensors"][0].update(intrinsics={"fx": 5.0, "fy": 500, "cx": 320})),
+        "sensors[0].intrinsics.cy",
+        "required key is missing",
+    ),
+    (
+        "infinite_range",
+        set_("sensors[2].range.max", math.inf),
+        "sensors[2].range.max",
+        "must be a finite number (got inf)",
+    ),
+    (
+        "nan_pose",
+        set_("sensors[0].pose.xyz", [0.3, math.nan, 1.3]),
+        "sensors[0].pose.xyz[1]",
+        "must be a finite number (got nan)",
+    ),
+    (
+        "short_xyz",
+        set_("sensors[0].pose.xyz", [0.3, 0.3]),
+        "sensors[0].pose.xyz",
+        "must be a list of 3 numbers (got list of 2)",
+    ),
+    (
+        "long_rpy",
+        set_("sensors[1].pose.rpy", [0, 0, 0, 1]),
+        "sensors[1].pose.rpy",
+        "must be a list of 3 numbers (got list of 4)",
+    ),
+    (
+        "scalar_bounds",
+        set_("close_range.bounds.min", 0.0),
+        "close_range.bounds.min",
+        "must be a list of 3 numbers (got number 0.0)",
+    ),
+    (
+        "elevation_beyond_90",
+        set_("sensors[2].elevation.max", 95.0),
+        "sensors[2].elevation.max",
+        "must be at most 90 degrees",
+    ),
+    (
+        "azimuth_wraps",
+        set_("sensors[2].angle.max", 180.0),
+        "sensors[2].angle",
+        "beams must not wrap onto each other: 361 beams",
+    ),
+    (
+        "negative_sigma",
+        set_("sensors[0].noise.sigma", [0.0, -0.1, 0.0029]),
+        "sensors[0].noise.sigma[1]",
+        "must not be negative",
+    ),
+    (
+        "short_sigma",
+        set_("sensors[0].noise.sigma", [0.0, 0.0029]),
+        "sensors[0].noise.sigma",
+        "must be a list [s0, s1, s2] or one number",
+    ),
     ("sensors_not_list", set_("sensors", {"name": "x"}), "sensors", "must be a list of sensors (got mapping)"),
     ("sensors_empty", set_("sensors", []), "sensors", "must list at least one sensor"),
-    ("sensor_not_mapping", set_("sensors[1]", "laser_front"), "sensors[1]", "must be a mapping (got string 'laser_front')"),
+    (
+        "sensor_not_mapping",
+        set_("sensors[1]", "laser_front"),
+        "sensors[1]",
+        "must be a mapping (got string 'laser_front')",
+    ),
     ("robot_not_mapping", set_("robot", "omni_lwr.urdf"), "robot", "must be a mapping (got string 'omni_lwr.urdf')"),
     ("empty_name", set_("sensors[0].name", " "), "sensors[0].name", "must not be empty"),
     ("missing_urdf_file", set_("robot.urdf", "robots/nope.urdf"), "robot.urdf", "file not found: "),
-    ("missing_package_folder", set_("robot.package_paths", {"lwr": "meshes/lwr"}), "robot.package_paths.lwr", "folder not found: "),
+    (
+        "missing_package_folder",
+        set_("robot.package_paths", {"lwr": "meshes/lwr"}),
+        "robot.package_paths.lwr",
+        "folder not found: ",
+    ),
 ]
 
 
@@ -411,16 +648,21 @@ def test_yaml_syntax_error_names_file_and_line(tmp_path: Path) -> None:
 def test_duplicate_yaml_key_names_line(example_dir: Path) -> None:
     path = example_dir / "setup.yaml"
     path.write_text(SPEC_EXAMPLE.replace("  padding: 0.03", "  padding: 0.03\n  padding: 0.05"))
-    with pytest.raises(CloserangeError, match=rf"^{re.escape(str(path))}:9: YAML syntax error: duplicate key 'padding'$"):
+    with pytest.raises(
+        CloserangeError, match=rf"^{re.escape(str(path))}:9: YAML syntax error: duplicate key 'padding'$"
+    ):
         load_setup(path)
 
 
-@pytest.mark.parametrize("text, rule", [
-    ("- robot\n- sensors\n", "top level: must be a mapping (got list of 2)"),
-    ("just a string\n", "top level: must be a mapping (got string 'just a string')"),
-    ("", "empty setup: expected a mapping with robot, close_range and sensors"),
-    ("# only a comment\n", "empty setup"),
-])
+@pytest.mark.parametrize(
+    "text, rule",
+    [
+        ("- robot\n- sensors\n", "top level: must be a mapping (got list of 2)"),
+        ("just a string\n", "top level: must be a mapping (got string 'just a string')"),
+        ("", "empty setup: expected a mapping with robot, close_range and sensors"),
+        ("# only a comment\n", "empty setup"),
+    ],
+)
 def test_file_that_is_not_a_mapping(tmp_path: Path, text: str, rule: str) -> None:
     path = tmp_path / "s.yaml"
     path.write_text(text)
@@ -510,7 +752,14 @@ def _pixel(cam: DepthCameraSetup, p_base: np.ndarray) -> np.ndarray:
 
 def _seen(cam: DepthCameraSetup, p_base: np.ndarray) -> np.ndarray:
     u, v, z = _pixel(cam, p_base).T
-    return (z >= cam.range_min) & (z <= cam.range_max) & (u >= -0.5) & (u < cam.width - 0.5) & (v >= -0.5) & (v < cam.height - 0.5)
+    return (
+        (z >= cam.range_min)
+        & (z <= cam.range_max)
+        & (u >= -0.5)
+        & (u < cam.width - 0.5)
+        & (v >= -0.5)
+        & (v < cam.height - 0.5)
+    )
 
 
 def test_default_cameras_watch_the_arm_and_each_side(default_copy: Path) -> None:
@@ -548,7 +797,11 @@ def test_default_lasers_see_all_round(default_copy: Path) -> None:
             T = laser.T_frame_sensor
             d = np.linalg.solve(T[:3, :3], np.append(target, laser.xyz[2]) - T[:3, 3])
             bearing = math.atan2(d[1], d[0])
-            in_fan = laser.angle_min_rad - 1e-9 <= bearing <= laser.angle_min_rad + (laser.count - 1) * laser.angle_increment_rad + 1e-9
+            in_fan = (
+                laser.angle_min_rad - 1e-9
+                <= bearing
+                <= laser.angle_min_rad + (laser.count - 1) * laser.angle_increment_rad + 1e-9
+            )
             along = np.linspace(0.0, 1.0, 400)[1:, None]
             path = np.asarray(laser.xyz[:2]) + along * (target - np.asarray(laser.xyz[:2]))
             blocked = (np.abs(path) < half - 1e-6).all(axis=1).any()
@@ -563,10 +816,14 @@ def test_close_range_agrees_with_lattice(example_dir: Path) -> None:
     from closerange import Lattice
 
     rng = np.random.default_rng(7)
-    cases = [(0.1, [-3276.8, 0.0, 0.0], [3276.8, 1.0, 1.0]), (0.1, [-3276.81, 0.0, 0.0], [1.0, 1.0, 1.0]),
-             (0.1, [0.0, 0.0, 0.0], [1.0, 1.0, 3276.81]), (0.01, [-327.68, -0.01, 0.0], [327.67, 0.01, 0.01]),
-             (0.05, [0.0, 0.0, 0.0], [0.05, 0.1, 0.15]),
-             (0.01, [-327.68, -1.0, 0.0], [327.67, 1.0, 0.3])]  # in the key range, 393 M cells: too many
+    cases = [
+        (0.1, [-3276.8, 0.0, 0.0], [3276.8, 1.0, 1.0]),
+        (0.1, [-3276.81, 0.0, 0.0], [1.0, 1.0, 1.0]),
+        (0.1, [0.0, 0.0, 0.0], [1.0, 1.0, 3276.81]),
+        (0.01, [-327.68, -0.01, 0.0], [327.67, 0.01, 0.01]),
+        (0.05, [0.0, 0.0, 0.0], [0.05, 0.1, 0.15]),
+        (0.01, [-327.68, -1.0, 0.0], [327.67, 1.0, 0.3]),
+    ]  # in the key range, 393 M cells: too many
     for _ in range(200):
         r = float(rng.choice([0.01, 0.02, 0.05, 0.1, 0.25]))
         lo = rng.uniform(-3.0, 3.0, 3).round(int(rng.integers(1, 4)))

@@ -16,6 +16,7 @@ DATA = Path(__file__).resolve().parents[2] / "python" / "closerange" / "data"
 
 # ---- reading with rosbags only ----
 
+
 def read_bag(path):
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
@@ -34,9 +35,13 @@ def stamp(msg):
 
 def quat_matrix(q):
     x, y, z, w = q.x, q.y, q.z, q.w
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def tf_static(msgs):
@@ -67,6 +72,7 @@ def ground_truth(msgs, topic):
 
 
 # ---- exact distances (test-owned) ----
+
 
 def dist_box(p, T, size):
     Ti = np.linalg.inv(np.asarray(T))
@@ -114,7 +120,7 @@ def wall_setup(tmp_path, width=160, height=120):
     """One forward-looking camera at (0.9, 0, 1.0), a laser and a lidar beside it."""
     text = f"""\
     robot:
-      urdf: {DATA / 'robots' / 'omni_lwr.urdf'}
+      urdf: {DATA / "robots" / "omni_lwr.urdf"}
       base_frame: base_link
       platform: {{max_velocity: {{x: 1.0, y: 1.0, yaw: 1.5}}}}
     close_range:
@@ -182,9 +188,13 @@ def test_bag_topics_types_rates_sizes_stamps(label_bag):
     summary, (types, msgs) = label_bag
     cams = ["/kinect_left/depth/image_raw", "/kinect_right/depth/image_raw"]
     lasers = ["/laser_front_left/scan", "/laser_rear_right/scan"]
-    expected = {"/joint_states": "sensor_msgs/msg/JointState", "/tf_static": "tf2_msgs/msg/TFMessage",
-                "/ground_truth/people": "std_msgs/msg/String", "/ground_truth/static": "std_msgs/msg/String",
-                "/odom": "nav_msgs/msg/Odometry"}
+    expected = {
+        "/joint_states": "sensor_msgs/msg/JointState",
+        "/tf_static": "tf2_msgs/msg/TFMessage",
+        "/ground_truth/people": "std_msgs/msg/String",
+        "/ground_truth/static": "std_msgs/msg/String",
+        "/odom": "nav_msgs/msg/Odometry",
+    }
     for c in cams:
         expected[c] = expected[c + "/labels"] = "sensor_msgs/msg/Image"
         expected[c.rsplit("/", 1)[0] + "/camera_info"] = "sensor_msgs/msg/CameraInfo"
@@ -192,7 +202,7 @@ def test_bag_topics_types_rates_sizes_stamps(label_bag):
         expected[s] = "sensor_msgs/msg/LaserScan"
         expected[s + "/labels"] = "sensor_msgs/msg/Image"
     assert types == expected
-    rates = {**{c: 15.0 for c in cams}, **{s: 12.5 for s in lasers}, "/joint_states": 100.0, "/odom": 100.0}
+    rates = {**dict.fromkeys(cams, 15.0), **dict.fromkeys(lasers, 12.5), "/joint_states": 100.0, "/odom": 100.0}
     for topic, rate in rates.items():
         n = count_for(rate, 0.5)
         assert len(msgs[topic]) == n, topic
@@ -225,11 +235,13 @@ def test_labels_lie_on_ground_truth_geometry(label_bag):
         infos = msgs[f"/{cam}/depth/camera_info"]
         parent, T_base_cam = mounts[cam]
         assert parent == "base_link"
-        for (_, img), (_, lab), (_, info) in zip(msgs[f"/{cam}/depth/image_raw"], msgs[f"/{cam}/depth/image_raw/labels"], infos):
+        for (_, img), (_, lab), (_, info) in zip(
+            msgs[f"/{cam}/depth/image_raw"], msgs[f"/{cam}/depth/image_raw/labels"], infos
+        ):
             z = depth_array(img)
             labels = depth_array(lab)
             fx, fy, cx, cy = info.k[0], info.k[4], info.k[2], info.k[5]
-            v, u = np.mgrid[0:img.height, 0:img.width]
+            v, u = np.mgrid[0 : img.height, 0 : img.width]
             p_cam = np.stack([(u - cx) / fx * z, (v - cy) / fy * z, z], axis=-1)
             p_base = p_cam @ T_base_cam[:3, :3].T + T_base_cam[:3, 3]
             t = round(stamp(img), 9)
@@ -287,7 +299,7 @@ def test_wall_noise_matches_kinect_model(tmp_path):
         errors.append(z[wall] - 2.0)  # the wall's face is at x = 2.9, the camera at x = 0.9
     err = np.concatenate(errors)
     fb = 580.0 * 0.075
-    sigma = 2.0 ** 2 / fb * math.sqrt(0.06 ** 2 + 0.125 ** 2 / 12)
+    sigma = 2.0**2 / fb * math.sqrt(0.06**2 + 0.125**2 / 12)
     assert err.std() == pytest.approx(sigma, rel=0.3)
     assert abs(np.median(err)) < 2 * sigma
     # laser noise: σ 2 cm by default
@@ -364,7 +376,9 @@ def test_trajectory_over_the_velocity_limit_is_an_error(tmp_path):
     (tmp_path / "s.yaml").write_text("duration: 1\nrobot:\n  platform: [[0, 0, 0, 0], [1, 2.0, 0, 0]]\n")
     with pytest.raises(CloserangeError, match=r"robot.platform\[1\]: platform speed 3.14 along x exceeds"):
         simulate(tmp_path / "s.yaml", tmp_path / "bag", progress=False)
-    (tmp_path / "j.yaml").write_text("duration: 1\nrobot:\n  joints:\n    sinusoids: {lwr_joint_1: {amplitude: 1.0, period: 0.5}}\n")
+    (tmp_path / "j.yaml").write_text(
+        "duration: 1\nrobot:\n  joints:\n    sinusoids: {lwr_joint_1: {amplitude: 1.0, period: 0.5}}\n"
+    )
     with pytest.raises(CloserangeError, match=r"robot.joints.sinusoids.lwr_joint_1: joint lwr_joint_1 moves at up to"):
         simulate(tmp_path / "j.yaml", tmp_path / "bag", progress=False)
     (tmp_path / "u.yaml").write_text("duration: 1\nrobot:\n  joints:\n    keyframes: [[0, {elbow: 1.0}]]\n")

@@ -32,32 +32,56 @@ def test_default_scene_parses():
     assert set(scene.joints.motions) == {f"lwr_joint_{i}" for i in range(1, 8)}
 
 
-@pytest.mark.parametrize("body, message", [
-    ("duration: 1\nbogus: 3\n", "scene.yaml: bogus: unknown key"),
-    ("static: []\n", "scene.yaml: duration: missing required key"),
-    ("duration: -1\n", "scene.yaml: duration: must be > 0"),
-    ("duration: 1\npeople:\n  - waypoints: [[0, 0, 0, 0], [1, 1, 1, 0], [2, 1, 1]]\n",
-     "scene.yaml: people[0].waypoints[2]: expected [t, x, y, yaw]"),
-    ("duration: 1\npeople:\n  - waypoints: [[0, 0, 0, 0], [0, 1, 1, 0]]\n",
-     "scene.yaml: people[0].waypoints[1]: time 0 not after"),
-    ("duration: 1\nstatic:\n  - {type: box, size: [1, 1]}\n", "scene.yaml: static[0].size: expected [sx, sy, sz] > 0"),
-    ("duration: 1\nstatic:\n  - {type: cone, radius: 1}\n", "scene.yaml: static[0].type: expected one of box"),
-    ("duration: 1\nstatic:\n  - {type: sphere, radius: 1, size: [1, 1, 1]}\n", "scene.yaml: static[0].size: unknown key"),
-    ("duration: 1\nstatic:\n  - {type: box, size: [1, 1, 1], pose: {xyz: [0, 0, 0], rpy: [0, 0]}}\n",
-     "scene.yaml: static[0].pose.rpy: expected [roll, pitch, yaw]"),
-    ("duration: 1\nstatic:\n  - {type: mesh, file: missing.stl}\n", "scene.yaml: static[0].file: cannot read mesh"),
-    ("duration: 1\nrobot:\n  joints:\n    keyframes: [[0, {a: 1}], [1, 2]]\n",
-     "scene.yaml: robot.joints.keyframes[1][1]: expected a mapping {joint: value}"),
-    ("duration: 1\nrobot:\n  joints:\n    sinusoids: {a: {amplitude: 1}}\n",
-     "scene.yaml: robot.joints.sinusoids.a.period: missing required key"),
-    ("duration: 1\nrobot:\n  platform: [[0, 0, 0, 'x']]\n", "scene.yaml: robot.platform[0]: expected [t, x, y, yaw]"),
-    ("duration: 1\nnoise: {enabled: 1}\n", "scene.yaml: noise.enabled: expected true or false"),
-    ("duration: 1\npeople:\n  - waypoints: [[0, 0, 0, 0]]\n    reach: {t_start: 2, t_end: 1, target: [0, 0, 1]}\n",
-     "scene.yaml: people[0].reach.t_end: must be after t_start"),
-    ("duration: 1\nsetup: nowhere.yaml\n", "scene.yaml: setup: setup file not found"),
-    ("duration: 1\ndepth_encoding: 8UC1\n", "scene.yaml: depth_encoding: expected one of 32FC1, 16UC1"),
-    ("duration: [1\n", "scene.yaml: not valid YAML at line"),
-])
+@pytest.mark.parametrize(
+    "body, message",
+    [
+        ("duration: 1\nbogus: 3\n", "scene.yaml: bogus: unknown key"),
+        ("static: []\n", "scene.yaml: duration: missing required key"),
+        ("duration: -1\n", "scene.yaml: duration: must be > 0"),
+        (
+            "duration: 1\npeople:\n  - waypoints: [[0, 0, 0, 0], [1, 1, 1, 0], [2, 1, 1]]\n",
+            "scene.yaml: people[0].waypoints[2]: expected [t, x, y, yaw]",
+        ),
+        (
+            "duration: 1\npeople:\n  - waypoints: [[0, 0, 0, 0], [0, 1, 1, 0]]\n",
+            "scene.yaml: people[0].waypoints[1]: time 0 not after",
+        ),
+        (
+            "duration: 1\nstatic:\n  - {type: box, size: [1, 1]}\n",
+            "scene.yaml: static[0].size: expected [sx, sy, sz] > 0",
+        ),
+        ("duration: 1\nstatic:\n  - {type: cone, radius: 1}\n", "scene.yaml: static[0].type: expected one of box"),
+        (
+            "duration: 1\nstatic:\n  - {type: sphere, radius: 1, size: [1, 1, 1]}\n",
+            "scene.yaml: static[0].size: unknown key",
+        ),
+        (
+            "duration: 1\nstatic:\n  - {type: box, size: [1, 1, 1], pose: {xyz: [0, 0, 0], rpy: [0, 0]}}\n",
+            "scene.yaml: static[0].pose.rpy: expected [roll, pitch, yaw]",
+        ),
+        ("duration: 1\nstatic:\n  - {type: mesh, file: missing.stl}\n", "scene.yaml: static[0].file: cannot read mesh"),
+        (
+            "duration: 1\nrobot:\n  joints:\n    keyframes: [[0, {a: 1}], [1, 2]]\n",
+            "scene.yaml: robot.joints.keyframes[1][1]: expected a mapping {joint: value}",
+        ),
+        (
+            "duration: 1\nrobot:\n  joints:\n    sinusoids: {a: {amplitude: 1}}\n",
+            "scene.yaml: robot.joints.sinusoids.a.period: missing required key",
+        ),
+        (
+            "duration: 1\nrobot:\n  platform: [[0, 0, 0, 'x']]\n",
+            "scene.yaml: robot.platform[0]: expected [t, x, y, yaw]",
+        ),
+        ("duration: 1\nnoise: {enabled: 1}\n", "scene.yaml: noise.enabled: expected true or false"),
+        (
+            "duration: 1\npeople:\n  - waypoints: [[0, 0, 0, 0]]\n    reach: {t_start: 2, t_end: 1, target: [0, 0, 1]}\n",
+            "scene.yaml: people[0].reach.t_end: must be after t_start",
+        ),
+        ("duration: 1\nsetup: nowhere.yaml\n", "scene.yaml: setup: setup file not found"),
+        ("duration: 1\ndepth_encoding: 8UC1\n", "scene.yaml: depth_encoding: expected one of 32FC1, 16UC1"),
+        ("duration: [1\n", "scene.yaml: not valid YAML at line"),
+    ],
+)
 def test_bad_scene_gives_one_line_error_naming_the_key(tmp_path, monkeypatch, body, message):
     monkeypatch.chdir(tmp_path)
     write(tmp_path, body)

@@ -22,10 +22,36 @@ RESOLUTION = 0.1
 def box_mesh(low, high):
     """An axis-aligned box as 8 vertices (float64) and 12 triangles (int32)."""
     (x0, y0, z0), (x1, y1, z1) = low, high
-    vertices = np.array([[x0, y0, z0], [x1, y0, z0], [x1, y1, z0], [x0, y1, z0],
-                         [x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1]], dtype=np.float64)
-    faces = np.array([[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5], [0, 5, 4],
-                      [1, 2, 6], [1, 6, 5], [2, 3, 7], [2, 7, 6], [3, 0, 4], [3, 4, 7]], dtype=np.int32)
+    vertices = np.array(
+        [
+            [x0, y0, z0],
+            [x1, y0, z0],
+            [x1, y1, z0],
+            [x0, y1, z0],
+            [x0, y0, z1],
+            [x1, y0, z1],
+            [x1, y1, z1],
+            [x0, y1, z1],
+        ],
+        dtype=np.float64,
+    )
+    faces = np.array(
+        [
+            [0, 2, 1],
+            [0, 3, 2],
+            [4, 5, 6],
+            [4, 6, 7],
+            [0, 1, 5],
+            [0, 5, 4],
+            [1, 2, 6],
+            [1, 6, 5],
+            [2, 3, 7],
+            [2, 7, 6],
+            [3, 0, 4],
+            [3, 4, 7],
+        ],
+        dtype=np.int32,
+    )
     return vertices, faces
 
 
@@ -50,12 +76,31 @@ def make_sensors(rng, points_per_sensor=300):
     T_laser[:3, 3] = [0.6, 0.35, 0.15]
     points = rng.uniform([-1, -1, 0], [1, 1.5, 1.8], size=(points_per_sensor, 3))
     labels = rng.choice([LABEL_OBSTACLE, LABEL_ROBOT, LABEL_FLOOR], size=points_per_sensor).astype(np.uint8)
-    camera = SensorView(name="kinect_left", kind="depth_camera", T_base_sensor=T_cam,
-                        points_base=points, labels=labels, width=640, height=480, fx=589.4,
-                        fy=609.3, cx=319.5, cy=239.5, range_max=7.0)
-    laser = SensorView(name="laser_front", kind="laser_scanner", T_base_sensor=T_laser,
-                       points_base=points[:50], labels=labels[:50], angle_min=-math.radians(135),
-                       angle_increment=math.radians(0.5), count=541, range_max=8.0)
+    camera = SensorView(
+        name="kinect_left",
+        kind="depth_camera",
+        T_base_sensor=T_cam,
+        points_base=points,
+        labels=labels,
+        width=640,
+        height=480,
+        fx=589.4,
+        fy=609.3,
+        cx=319.5,
+        cy=239.5,
+        range_max=7.0,
+    )
+    laser = SensorView(
+        name="laser_front",
+        kind="laser_scanner",
+        T_base_sensor=T_laser,
+        points_base=points[:50],
+        labels=labels[:50],
+        angle_min=-math.radians(135),
+        angle_increment=math.radians(0.5),
+        count=541,
+        range_max=8.0,
+    )
     return [camera, laser]
 
 
@@ -73,21 +118,27 @@ def make_frame(index: int, count: int = 6, with_measured=True, with_line=True, s
     person = cells_centres((2, y_cell, 0), (6, y_cell + 3, 17))
     shelf = cells_centres((-14, -5, 0), (-12, 5, 10))
     measured = np.concatenate([person, shelf]) if with_measured else np.zeros((0, 3))
-    occluded = np.concatenate([cells_centres((2, y_cell + 3, 0), (6, y_cell + 7, 17)),
-                               cells_centres((-16, -5, 0), (-14, 5, 10))])
+    occluded = np.concatenate(
+        [cells_centres((2, y_cell + 3, 0), (6, y_cell + 7, 17)), cells_centres((-16, -5, 0), (-14, 5, 10))]
+    )
     robot_point = rotated_z(np.array([[0.55, 0.06, 1.15]]), 0.8 * t, np.zeros(3))[0]
     obstacle_point = person[np.argmin(np.linalg.norm(person - robot_point, axis=1))]
     distance = float(np.linalg.norm(obstacle_point - robot_point))
     line = with_line and with_measured
     return FrameView(
-        frame=index, stamp=100.0 + 0.1 * index, robot_meshes=meshes,
-        link_names=["platform", "column", "upper_arm"], resolution=RESOLUTION,
-        measured_centres=measured, occluded_centres=occluded,
+        frame=index,
+        stamp=100.0 + 0.1 * index,
+        robot_meshes=meshes,
+        link_names=["platform", "column", "upper_arm"],
+        resolution=RESOLUTION,
+        measured_centres=measured,
+        occluded_centres=occluded,
         free_centres=cells_centres((-3, -8, 0), (3, -5, 5)),
         reachable_centres=cells_centres((-10, -10, 0), (10, 10, 16)),
         min_distance=distance if line else None,
         min_distance_bound=distance - 0.087 if line else None,
-        robot_point=robot_point if line else None, obstacle_point=obstacle_point if line else None,
+        robot_point=robot_point if line else None,
+        obstacle_point=obstacle_point if line else None,
         speed_factor=min(1.0, max(0.0, (distance - 0.3) / 1.0)) if line else None,
         protective_distance=0.45 if line else None,
         sensors=make_sensors(rng) if sensors else [],
@@ -109,12 +160,21 @@ def test_frame_view_rejects_bad_arrays():
     with pytest.raises(CloserangeError, match="kind"):
         SensorView(name="x", kind="radar", T_base_sensor=np.eye(4))
     with pytest.raises(CloserangeError, match="labels"):
-        SensorView(name="l", kind="lidar", T_base_sensor=np.eye(4), points_base=np.zeros((3, 3)),
-                   labels=np.zeros(2, np.uint8), angle_min=-3.0, angle_increment=0.1, count=60,
-                   range_max=10.0)
+        SensorView(
+            name="l",
+            kind="lidar",
+            T_base_sensor=np.eye(4),
+            points_base=np.zeros((3, 3)),
+            labels=np.zeros(2, np.uint8),
+            angle_min=-3.0,
+            angle_increment=0.1,
+            count=60,
+            range_max=10.0,
+        )
 
 
 # --- snapshots ------------------------------------------------------------------------------
+
 
 def read_png(path):
     from matplotlib.image import imread
@@ -165,7 +225,7 @@ def test_figure7_sequence_writes_pngs_of_the_expected_size(tmp_path):
         image = read_png(path)
         assert image.shape[:2] == (config.height_px, config.width_px)
         assert image.reshape(-1, 3).std(axis=0).max() > 0.05  # not a single colour
-        assert red_mask(image).sum() > 2000   # the person and the shelf, 10 cm cubes
+        assert red_mask(image).sum() > 2000  # the person and the shelf, 10 cm cubes
         assert yellow_mask(image).sum() > 150  # the minimum-distance line
     grid = read_png(paths[-1])
     assert grid.shape[:2] == (config.height_px, 3 * config.width_px // 2)
@@ -179,8 +239,10 @@ def test_red_pixels_come_from_measured_voxels_and_yellow_from_the_line(tmp_path)
     box = view_box([full])
     no_line = make_frame(3, 6, with_line=False)
     no_measured = make_frame(3, 6, with_measured=False)
-    images = {name: read_png(render_snapshot(frame, tmp_path / f"{name}.png", box))
-              for name, frame in (("full", full), ("no_line", no_line), ("no_measured", no_measured))}
+    images = {
+        name: read_png(render_snapshot(frame, tmp_path / f"{name}.png", box))
+        for name, frame in (("full", full), ("no_line", no_line), ("no_measured", no_measured))
+    }
     # The legend keeps a small red patch and yellow line in every picture.
     assert red_mask(images["full"]).sum() > 10 * red_mask(images["no_measured"]).sum()
     assert yellow_mask(images["full"]).sum() > 3 * yellow_mask(images["no_line"]).sum()
@@ -193,8 +255,9 @@ def test_red_pixels_come_from_measured_voxels_and_yellow_from_the_line(tmp_path)
 def test_figure7_sequence_of_few_frames_and_of_an_empty_map(tmp_path):
     from closerange.viz.figures import figure7_sequence
 
-    empty = FrameView(frame=0, stamp=0.0, robot_meshes=[box_mesh((-0.5, -0.3, 0), (0.5, 0.3, 0.4))],
-                      link_names=["platform"])
+    empty = FrameView(
+        frame=0, stamp=0.0, robot_meshes=[box_mesh((-0.5, -0.3, 0), (0.5, 0.3, 0.4))], link_names=["platform"]
+    )
     paths = figure7_sequence([empty, make_frame(1, 2)], tmp_path, count=6)
     assert len(paths) == 3 and all(p.exists() for p in paths)
     assert red_mask(read_png(paths[0])).sum() < 300  # the legend only
@@ -205,9 +268,15 @@ def test_figure7_sequence_of_few_frames_and_of_an_empty_map(tmp_path):
 def test_distance_plot(tmp_path):
     from closerange.viz.figures import distance_plot
 
-    records = [{"stamp": 10.0 + 0.1 * i, "min_distance": 1.5 - 0.05 * i,
-                "min_distance_bound": 1.4 - 0.05 * i, "speed_factor": min(1.0, 0.1 * (20 - i))}
-               for i in range(20)]
+    records = [
+        {
+            "stamp": 10.0 + 0.1 * i,
+            "min_distance": 1.5 - 0.05 * i,
+            "min_distance_bound": 1.4 - 0.05 * i,
+            "speed_factor": min(1.0, 0.1 * (20 - i)),
+        }
+        for i in range(20)
+    ]
     records[7].update(min_distance=None, min_distance_bound=None, speed_factor=None)
     path = distance_plot(records, tmp_path / "plots" / "distance.png")
     image = read_png(path)
@@ -217,13 +286,15 @@ def test_distance_plot(tmp_path):
     blue = (image[..., 2] > 0.6) & (image[..., 0] < 0.3)
     assert orange.sum() > 300 and blue.sum() > 300
     with pytest.raises(CloserangeError, match="record 1 has no key 'speed_factor'"):
-        distance_plot([records[0], {"stamp": 1.0, "min_distance": 1.0, "min_distance_bound": 1.0}],
-                      tmp_path / "bad.png")
+        distance_plot(
+            [records[0], {"stamp": 1.0, "min_distance": 1.0, "min_distance_bound": 1.0}], tmp_path / "bad.png"
+        )
     with pytest.raises(CloserangeError, match="no records"):
         distance_plot([], tmp_path / "empty.png")
 
 
 # --- recording ------------------------------------------------------------------------------
+
 
 def test_rigid_motion_recovers_a_rotation_and_rejects_a_deformation():
     from closerange.viz.recording import rigid_motion
@@ -233,9 +304,13 @@ def test_rigid_motion_recovers_a_rotation_and_rejects_a_deformation():
     q = rng.normal(size=4)
     q /= np.linalg.norm(q)
     w, x, y, z = q
-    R = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    R = np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
     t = np.array([0.3, -1.2, 0.7])
     found = rigid_motion(reference, reference @ R.T + t, 1e-9)
     assert found is not None and np.allclose(found[0], R) and np.allclose(found[1], t)
@@ -277,13 +352,27 @@ def test_recording_loads_back_with_every_frame(tmp_path):
     assert [r.application_id for r in reader.recordings()] == ["closerange"]
     assert len(reader.blueprints()) == 1
     entities = chunks_by_entity(path)
-    expected = {"/world", "/world/points", "/world/robot/platform", "/world/robot/column",
-                "/world/robot/upper_arm", "/world/sensors/kinect_left", "/world/sensors/kinect_left/frustum",
-                "/world/sensors/laser_front", "/world/sensors/laser_front/frustum",
-                "/world/points/kinect_left", "/world/points/laser_front", "/world/voxels/measured",
-                "/world/voxels/occluded", "/world/voxels/free", "/world/voxels/reachable",
-                "/world/min_distance", "/scalars/distance/min_distance",
-                "/scalars/distance/min_distance_bound", "/scalars/speed_factor"}
+    expected = {
+        "/world",
+        "/world/points",
+        "/world/robot/platform",
+        "/world/robot/column",
+        "/world/robot/upper_arm",
+        "/world/sensors/kinect_left",
+        "/world/sensors/kinect_left/frustum",
+        "/world/sensors/laser_front",
+        "/world/sensors/laser_front/frustum",
+        "/world/points/kinect_left",
+        "/world/points/laser_front",
+        "/world/voxels/measured",
+        "/world/voxels/occluded",
+        "/world/voxels/free",
+        "/world/voxels/reachable",
+        "/world/min_distance",
+        "/scalars/distance/min_distance",
+        "/scalars/distance/min_distance_bound",
+        "/scalars/speed_factor",
+    }
     assert expected <= set(entities)
     every = list(range(count))
     assert frames_with(entities["/world/voxels/measured"], "Boxes3D:centers") == every
@@ -317,8 +406,12 @@ def test_recording_relogs_a_mesh_that_deforms_and_caps_points(tmp_path):
     path = write_recording(frames, tmp_path / "r.rrd", RecordingConfig(max_points_per_sensor=100))
     entities = chunks_by_entity(path)
     assert frames_with(entities["/world/robot/platform"], "Mesh3D:vertex_positions") == [0, 2]
-    sizes = [len(p) for b in entities["/world/points/kinect_left"] if "Points3D:positions" in b.schema.names
-             for p in b.column("Points3D:positions").to_pylist()]
+    sizes = [
+        len(p)
+        for b in entities["/world/points/kinect_left"]
+        if "Points3D:positions" in b.schema.names
+        for p in b.column("Points3D:positions").to_pylist()
+    ]
     assert sizes == [100, 100, 100]
     with pytest.raises(CloserangeError, match="no frames"):
         write_recording([], tmp_path / "none.rrd")
@@ -354,8 +447,15 @@ def test_recording_drives_the_platform_through_the_world(tmp_path):
     for i in range(count):
         T = np.eye(4)
         T[0, 3] = 0.2 * i
-        frames.append(replace(make_frame(i, count), T_world_base=T, min_distance_now=0.3, min_distance_unseen_bound=0.0,
-                              data_age={"kinect_left": 0.01 * i}))
+        frames.append(
+            replace(
+                make_frame(i, count),
+                T_world_base=T,
+                min_distance_now=0.3,
+                min_distance_unseen_bound=0.0,
+                data_age={"kinect_left": 0.01 * i},
+            )
+        )
     path = write_recording(frames, tmp_path / "drive.rrd")
     entities = chunks_by_entity(path)
     for entity in BASE_ENTITIES:

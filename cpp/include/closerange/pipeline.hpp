@@ -45,18 +45,18 @@
 namespace closerange {
 
 struct PipelineConfig {
-  robot::RobotModelConfig robot;                 //!< URDF, base frame, platform, velocity overrides
-  double padding = 0.03;                         //!< [m] self-filter inflation (robot.padding)
-  double sample_spacing = 0.05;                  //!< [m] robot surface sample points for the distance
-  double horizon = 0.5;                          //!< [s] close-range time horizon T
-  double resolution = 0.10;                      //!< [m] leaf size r
-  Box bounds;                                    //!< the map box in B; widened to whole cells
-  std::vector<sensor::Sensor> sensors;           //!< mounted sensors
-  std::optional<filter::Floor> floor;            //!< the floor plane, not an obstacle
+  robot::RobotModelConfig robot;                                 //!< URDF, base frame, platform, velocity overrides
+  double padding = 0.03;                                         //!< [m] self-filter inflation (robot.padding)
+  double sample_spacing = 0.05;                                  //!< [m] robot surface sample points for the distance
+  double horizon = 0.5;                                          //!< [s] close-range time horizon T
+  double resolution = 0.10;                                      //!< [m] leaf size r
+  Box bounds;                                                    //!< the map box in B; widened to whole cells
+  std::vector<sensor::Sensor> sensors;                           //!< mounted sensors
+  std::optional<filter::Floor> floor;                            //!< the floor plane, not an obstacle
   classify::FreeSpace free_space = classify::FreeSpace::strict;  //!< strict: rays must cover a voxel
   classify::Method method = classify::Method::projection;        //!< projection: the fast path
-  dist::SeparationConfig separation;             //!< ISO/TS 15066 speed and separation monitoring
-  int threads = 1;                               //!< sensors processed in parallel when > 1
+  dist::SeparationConfig separation;                             //!< ISO/TS 15066 speed and separation monitoring
+  int threads = 1;                                               //!< sensors processed in parallel when > 1
   //! [s] C(t) is swept with the horizon T + reach_slack and reused, advanced by the transfer time
   //! τ (reach::advanced), for every later joint state the robot can move to from the swept one
   //! within τ ≤ reach_slack; a state farther away is swept anew. Conservative by construction;
@@ -109,30 +109,30 @@ struct FrameResult {
   //! C(t): reachable, dims, sweep_cell. Its min_time is left empty (a float per cell, 27.6 MB at
   //! 0.02 m, that no later stage reads): min_time() builds it on request.
   reach::ReachableSet reach;
-  bool reach_swept = false;            //!< C(t) swept anew at this frame (else advanced from the last sweep)
+  bool reach_swept = false;  //!< C(t) swept anew at this frame (else advanced from the last sweep)
   //! The sweep C(t) was advanced from, by reach_tau [s], to the horizon reach_horizon [s].
   std::shared_ptr<const reach::CompactReachableSet> reach_source;
   double reach_tau = 0.0, reach_horizon = 0.0;
   //! Least time to reach per cell (Lattice::index order) [s], +inf outside C(t): reach::advanced.
   std::vector<float> min_time() const;
-  fuse::FusionResult fusion;           //!< O(t), M(t), F(t), counts, stale sensors
-  dist::DistanceResult distance;       //!< to O(t); empty when O(t) is
+  fuse::FusionResult fusion;      //!< O(t), M(t), F(t), counts, stale sensors
+  dist::DistanceResult distance;  //!< to O(t); empty when O(t) is
   //! max(0, min_distance_bound − max_i m_i) over the sensors that are not stale (SPEC §1.10) [m];
   //! none exactly when min_distance_bound is none, never above it
   std::optional<double> min_distance_now;
-  double age_margin = 0.0;             //!< max_i m_i over the sensors that are not stale [m]
+  double age_margin = 0.0;  //!< max_i m_i over the sensors that are not stale [m]
   //! The guaranteed lower bound from the robot's collision geometry to the boxes of O(t) ∪ unknown(t)
   //! = C(t) \ F(t) (SPEC §1.8) [m]; none when that set is empty
   std::optional<double> min_distance_unseen_bound;
-  double joint_state_age = 0.0;        //!< [s] as given in FrameMotion
-  bool joint_state_stale = false;      //!< joint_state_age > joint_state_timeout: speed factor 0
-  dist::SeparationResult separation;   //!< protective distance and speed factor (from min_distance_now,
-                                       //!< or with unseen = obstacle the corrected unseen bound)
-  double robot_speed = 0.0;            //!< [m/s] fastest robot surface point at the current joint velocities
+  double joint_state_age = 0.0;       //!< [s] as given in FrameMotion
+  bool joint_state_stale = false;     //!< joint_state_age > joint_state_timeout: speed factor 0
+  dist::SeparationResult separation;  //!< protective distance and speed factor (from min_distance_now,
+                                      //!< or with unseen = obstacle the corrected unseen bound)
+  double robot_speed = 0.0;           //!< [m/s] fastest robot surface point at the current joint velocities
   std::shared_ptr<const map::ObstacleOctree> octree;  //!< occupied = O(t), free = F(t)
-  bool obstacles_reused = false;       //!< O(t) equal to the last frame's: its distance index was reused
+  bool obstacles_reused = false;                      //!< O(t) equal to the last frame's: its distance index was reused
   std::vector<SensorView> sensors;
-  robot::RobotState robot_state;       //!< at the frame's joint state
+  robot::RobotState robot_state;  //!< at the frame's joint state
   FrameTimings timings;
 };
 

@@ -16,14 +16,14 @@ namespace {
 
 using detail::Hidden;
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
-constexpr uint16_t kNoRay = 65535;      //!< table value of a pixel without a ray of that kind (neutral for min)
-constexpr double kFarPad = 1e-4;        //!< [m] added to a voxel's far value: OctoMap traces rays in float
-constexpr double kCrossShrink = 1e-5;   //!< [m] a ray certifying a voxel must cross it shrunk by this much
-constexpr double kUvPad = 1e-6;         //!< [rays] before rounding a footprint outward
-constexpr double kPlanePad = 1e-9;      //!< [m] a planar scanner's plane counts as touching a cell this close
-constexpr int kMaxCrossingChecks = 256; //!< rays tried when looking for one that crosses a voxel
-constexpr int kMaxLevels = 7;           //!< table windows up to 64 rays wide
-constexpr int kLeafExtent = 2;          //!< nodes of at most this many cells per axis are classified voxel by voxel
+constexpr uint16_t kNoRay = 65535;       //!< table value of a pixel without a ray of that kind (neutral for min)
+constexpr double kFarPad = 1e-4;         //!< [m] added to a voxel's far value: OctoMap traces rays in float
+constexpr double kCrossShrink = 1e-5;    //!< [m] a ray certifying a voxel must cross it shrunk by this much
+constexpr double kUvPad = 1e-6;          //!< [rays] before rounding a footprint outward
+constexpr double kPlanePad = 1e-9;       //!< [m] a planar scanner's plane counts as touching a cell this close
+constexpr int kMaxCrossingChecks = 256;  //!< rays tried when looking for one that crosses a voxel
+constexpr int kMaxLevels = 7;            //!< table windows up to 64 rays wide
+constexpr int kLeafExtent = 2;           //!< nodes of at most this many cells per axis are classified voxel by voxel
 
 //! f in whole millimetres, rounded down (conservative for O, R, U and for F), clamped to [0, 65534].
 uint16_t quantize(double f) {
@@ -141,7 +141,8 @@ struct Restriction {
     for (int z = 0; z < d.z(); ++z)
       for (int y = 0; y < d.y(); ++y) {
         const uint8_t* row = mask.data() + (static_cast<std::size_t>(z) * d.y() + y) * d.x();
-        uint8_t* brow = block.data() + (static_cast<std::size_t>(z >> kShift) * block_dims.y() + (y >> kShift)) * block_dims.x();
+        uint8_t* brow =
+            block.data() + (static_cast<std::size_t>(z >> kShift) * block_dims.y() + (y >> kShift)) * block_dims.x();
         for (int x = 0; x < d.x(); x += 8) {
           const int len = std::min(8, d.x() - x);
           uint64_t word = 0;
@@ -160,13 +161,15 @@ struct Restriction {
     if (e.prod() <= 64) {
       for (int z = a.z(); z <= b.z(); ++z)
         for (int y = a.y(); y <= b.y(); ++y) {
-          const uint8_t* row = mask.data() + (static_cast<std::size_t>(z) * lattice.dims().y() + y) * lattice.dims().x();
+          const uint8_t* row =
+              mask.data() + (static_cast<std::size_t>(z) * lattice.dims().y() + y) * lattice.dims().x();
           for (int x = a.x(); x <= b.x(); ++x)
             if (row[x]) return true;
         }
       return false;
     }
-    const Vec3i ba(a.x() >> kShift, a.y() >> kShift, a.z() >> kShift), bb(b.x() >> kShift, b.y() >> kShift, b.z() >> kShift);
+    const Vec3i ba(a.x() >> kShift, a.y() >> kShift, a.z() >> kShift),
+        bb(b.x() >> kShift, b.y() >> kShift, b.z() >> kShift);
     for (int z = ba.z(); z <= bb.z(); ++z)
       for (int y = ba.y(); y <= bb.y(); ++y) {
         const uint8_t* brow = block.data() + (static_cast<std::size_t>(z) * block_dims.y() + y) * block_dims.x();
@@ -204,8 +207,8 @@ bool crossed_bit(const uint64_t* bits, std::size_t index) { return (bits[index >
 //! The rays that a box may meet, and its interval of ray parameter.
 struct Footprint {
   std::array<Rect, 2> rects{Rect{0, -1, 0, -1}, Rect{0, -1, 0, -1}};  //!< the second for azimuth wrap-around
-  bool unclamped = false;    //!< its footprint needed no clamping to the grid: every part of the box has rays
-  bool inside_grid = false;  //!< bracketed by rays of the grid on every side (strict free space)
+  bool unclamped = false;        //!< its footprint needed no clamping to the grid: every part of the box has rays
+  bool inside_grid = false;      //!< bracketed by rays of the grid on every side (strict free space)
   double near = 0.0, far = 0.0;  //!< the box's interval of ray parameter (z or distance) [m]
 };
 
@@ -255,8 +258,7 @@ Lanes query_footprint(const Frame& frame, const Footprint& fp) {
 }
 
 //! Classifies one voxel given its footprint; writes its sets.
-void classify_voxel(const Frame& frame, const Footprint& fp, const Box& cell_box, std::size_t index,
-                    const Out& out) {
+void classify_voxel(const Frame& frame, const Footprint& fp, const Box& cell_box, std::size_t index, const Out& out) {
   const Lanes q = query_footprint(frame, fp);
   if (!q.any_ray()) return;
   const double far_mm = (fp.far + kFarPad) * 1000.0;
@@ -283,7 +285,7 @@ std::pair<int, int> bracket(double lo, double hi, int n, bool& inside) {
 
 //! A corner in the sensor frame, with what the footprints need of it.
 struct Corner {
-  Vec3 p;              //!< position in the sensor frame [m]
+  Vec3 p;               //!< position in the sensor frame [m]
   double u = 0, v = 0;  //!< camera: pixel coordinates (NaN at z ≤ 0); scanners: u = azimuth atan2(y, x) [rad]
 };
 
@@ -332,8 +334,8 @@ double wrap_pi(double a) {  // into [-π, π)
 
 //! Azimuth columns of the footprint (with wrap-around), for grids of `count` columns from `a_min` by `inc`.
 //! Sets fp.unclamped when the columns needed no clamping.
-void azimuth_rects(const std::array<Corner, 8>& c, const Vec3& centre, double half_diagonal, double a_min,
-                   double inc, int count, int v0, int v1, Footprint& fp) {
+void azimuth_rects(const std::array<Corner, 8>& c, const Vec3& centre, double half_diagonal, double a_min, double inc,
+                   int count, int v0, int v1, Footprint& fp) {
   const double rho_c = std::hypot(centre.x(), centre.y());
   fp.unclamped = false;
   if (rho_c <= half_diagonal + 1e-9) {  // the z axis may pass through the box: all azimuths
@@ -368,13 +370,10 @@ void azimuth_rects(const std::array<Corner, 8>& c, const Vec3& centre, double ha
   fp.unclamped = columns_inside && (full_turn || fp.rects[1].empty());
 }
 
-double distance_to_box(const Vec3& p, const Box& box) {
-  return (p.cwiseMax(box.min).cwiseMin(box.max) - p).norm();
-}
+double distance_to_box(const Vec3& p, const Box& box) { return (p.cwiseMax(box.min).cwiseMin(box.max) - p).norm(); }
 
 //! `half_diagonal`: half the box's diagonal [m].
-Footprint scanner_footprint(const Frame& frame, const std::array<Corner, 8>& c, const Box& box,
-                            double half_diagonal) {
+Footprint scanner_footprint(const Frame& frame, const std::array<Corner, 8>& c, const Box& box, double half_diagonal) {
   Footprint fp;
   double zmin = c[0].p.z(), zmax = c[0].p.z();
   for (const Corner& k : c) zmin = std::min(zmin, k.p.z()), zmax = std::max(zmax, k.p.z());
@@ -402,13 +401,12 @@ Footprint scanner_footprint(const Frame& frame, const std::array<Corner, 8>& c, 
   const double e_hi = zmax >= 0.0 ? std::atan2(zmax, rho_lo) : std::atan2(zmax, rho_max);
   const double e_lo = zmin <= 0.0 ? std::atan2(zmin, rho_lo) : std::atan2(zmin, rho_max);
   bool rows_inside = true;
-  const auto [v0, v1] = bracket((e_lo - lidar.elevation_min) / lidar.elevation_increment,
-                                (e_hi - lidar.elevation_min) / lidar.elevation_increment, lidar.elevation_count,
-                                rows_inside);
+  const auto [v0, v1] =
+      bracket((e_lo - lidar.elevation_min) / lidar.elevation_increment,
+              (e_hi - lidar.elevation_min) / lidar.elevation_increment, lidar.elevation_count, rows_inside);
   if (v0 > v1) return fp;
   fp.inside_grid = rows_inside;
-  azimuth_rects(c, centre, half_diagonal, lidar.azimuth_min, lidar.azimuth_increment, lidar.azimuth_count, v0, v1,
-                fp);
+  azimuth_rects(c, centre, half_diagonal, lidar.azimuth_min, lidar.azimuth_increment, lidar.azimuth_count, v0, v1, fp);
   fp.unclamped = fp.unclamped && rows_inside;
   return fp;
 }
@@ -442,7 +440,8 @@ void classify_leaf(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out
              sz = frame.T_sensor_base.linear().col(2) * res;
   for (int k = 0; k <= e.z(); ++k)
     for (int j = 0; j <= e.y(); ++j)
-      for (int i = 0; i <= e.x(); ++i) vertex[(k * kV + j) * kV + i] = make_corner(frame, start + i * sx + j * sy + k * sz);
+      for (int i = 0; i <= e.x(); ++i)
+        vertex[(k * kV + j) * kV + i] = make_corner(frame, start + i * sx + j * sy + k * sz);
   const auto& restrict_to = frame.config.restrict_to;
   std::array<Corner, 8> corners;
   for (int k = 0; k < e.z(); ++k)
@@ -642,8 +641,9 @@ double cross_distance(const sensor::SensorModel& model, double resolution) {
 //! Bits (Lattice::index) of the cells in [lo, hi] that some ray crosses as ray_crosses tells, before its free end
 //! (from the table's level 0, rounded up to the next millimetre: a longer walk only adds cells that the ray's own
 //! hidden part keeps from being free). Each ray walks its cells (Amanatides–Woo), each cell then checked exactly.
-std::vector<uint64_t> crossed_cells(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
-                                    const PreparedRays& prepared, const Vec3i& lo, const Vec3i& hi) {
+std::vector<uint64_t> crossed_cells(const Lattice& lattice, const sensor::Sensor& sensor,
+                                    const Isometry3& T_base_sensor, const PreparedRays& prepared, const Vec3i& lo,
+                                    const Vec3i& hi) {
   std::vector<uint64_t> bits((lattice.size() + 63) / 64, 0);
   const double r = lattice.resolution(), rmin = sensor::range_min(sensor.model);
   const Box region{lo.cast<double>() * r, (hi + Vec3i::Ones()).cast<double>() * r};
@@ -690,8 +690,9 @@ std::vector<uint64_t> crossed_cells(const Lattice& lattice, const sensor::Sensor
           hit = c0 <= c1;
         }
         if (hit && c1 > c0 && c1 > rmin + kCrossShrink) {
-          const std::size_t k = (static_cast<std::size_t>(cell.z() - first.z()) * dims.y() + (cell.y() - first.y())) *
-                                    dims.x() + (cell.x() - first.x());
+          const std::size_t k =
+              (static_cast<std::size_t>(cell.z() - first.z()) * dims.y() + (cell.y() - first.y())) * dims.x() +
+              (cell.x() - first.x());
           bits[k >> 6] |= uint64_t{1} << (k & 63);
         }
         int a = 0;
@@ -772,9 +773,22 @@ SensorSets compute_sensor_sets(const PreparedRays& prepared, const Config& confi
   const RayTable table(prepared.width, prepared.height, prepared.table.data());
   Vec3i lo, hi;
   {
-    const Frame bounds_frame{lattice, sensor, T_base_sensor, config, prepared.width, prepared.height,
-                             sensor::range_min(sensor.model), sensor::range_max(sensor.model), table,
-                             T_base_sensor.translation(), T_sensor_base, camera, planar, 0.0, restriction, nullptr};
+    const Frame bounds_frame{lattice,
+                             sensor,
+                             T_base_sensor,
+                             config,
+                             prepared.width,
+                             prepared.height,
+                             sensor::range_min(sensor.model),
+                             sensor::range_max(sensor.model),
+                             table,
+                             T_base_sensor.translation(),
+                             T_sensor_base,
+                             camera,
+                             planar,
+                             0.0,
+                             restriction,
+                             nullptr};
     reachable_cells(bounds_frame, detail::max_corner_distance(T_base_sensor.translation(), lattice.bounds()), lo, hi);
   }
   if (!config.restrict_to.empty()) {  // only the restriction's bounding box
@@ -802,8 +816,12 @@ SensorSets compute_sensor_sets(const PreparedRays& prepared, const Config& confi
                     cross_distance(sensor.model, lattice.resolution()),
                     restriction,
                     crossed.empty() ? nullptr : crossed.data()};
-  const Out out{sets.P.data(), sets.O.data(),        all ? sets.R.data() : nullptr,
-                all ? sets.U.data() : nullptr,        sets.F.data(),     all ? sets.V.data() : nullptr};
+  const Out out{sets.P.data(),
+                sets.O.data(),
+                all ? sets.R.data() : nullptr,
+                all ? sets.U.data() : nullptr,
+                sets.F.data(),
+                all ? sets.V.data() : nullptr};
   classify_node(frame, lo, hi, out);
   return sets;
 }

@@ -30,9 +30,16 @@ inline RaySpan ray_span(filter::RayLabel label, float raw, double range_min, dou
     span.free_end = m - noise.margin(m);
     span.hidden_end = kInf;
     switch (label) {
-      case filter::RayLabel::obstacle: span.hidden = Hidden::obstacle; span.obstacle_point = true; break;
-      case filter::RayLabel::robot: span.hidden = Hidden::robot; break;
-      default: span.hidden = Hidden::unknown; break;  // floor: hides, proves nothing free behind
+      case filter::RayLabel::obstacle:
+        span.hidden = Hidden::obstacle;
+        span.obstacle_point = true;
+        break;
+      case filter::RayLabel::robot:
+        span.hidden = Hidden::robot;
+        break;
+      default:
+        span.hidden = Hidden::unknown;
+        break;  // floor: hides, proves nothing free behind
     }
     return span;
   }

@@ -12,8 +12,8 @@ namespace {
 
 //! Marks the keys of segment [t0, t1] of ray origin + t·dir: computeRayKeys (end excluded), plus the end key
 //! when `with_end`.
-void mark_segment(const octomap::OcTree& tree, const Lattice& lattice, const Vec3& origin, const Vec3& dir,
-                  double t0, double t1, bool with_end, octomap::KeyRay& keys, VoxelMask& mask) {
+void mark_segment(const octomap::OcTree& tree, const Lattice& lattice, const Vec3& origin, const Vec3& dir, double t0,
+                  double t1, bool with_end, octomap::KeyRay& keys, VoxelMask& mask) {
   if (!(t1 >= t0)) return;
   const Vec3 a = origin + t0 * dir, b = origin + t1 * dir;
   const octomap::point3d pa(float(a.x()), float(a.y()), float(a.z())), pb(float(b.x()), float(b.y()), float(b.z()));
@@ -37,8 +37,7 @@ SensorSets classify_traversal(const Lattice& lattice, const sensor::Sensor& sens
                               const filter::LabelledRays& rays, const Config& config) {
   detail::validate(lattice, sensor, T_base_sensor, rays, config);
   const std::size_t n = lattice.size();
-  SensorSets sets{VoxelMask(n, 0), VoxelMask(n, 0), VoxelMask(n, 0), VoxelMask(n, 0), VoxelMask(n, 0),
-                  VoxelMask(n, 0)};
+  SensorSets sets{VoxelMask(n, 0), VoxelMask(n, 0), VoxelMask(n, 0), VoxelMask(n, 0), VoxelMask(n, 0), VoxelMask(n, 0)};
   detail::bin_obstacle_points(lattice, sensor, T_base_sensor, rays, {}, sets.P);
 
   const octomap::OcTree tree(lattice.resolution());
@@ -104,7 +103,8 @@ OctomapInsertion octomap_insert_point_cloud(const Lattice& lattice, const sensor
   OctomapInsertion out;
   out.points = cloud.size();
   out.nodes = tree.size();
-  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) out.occupied_leaves += tree.isNodeOccupied(*it);
+  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it)
+    out.occupied_leaves += tree.isNodeOccupied(*it);
   return out;
 }
 

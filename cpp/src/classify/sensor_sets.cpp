@@ -15,9 +15,7 @@ void validate(const Lattice& lattice, const sensor::Sensor& sensor, const Isomet
               const filter::LabelledRays& rays, const Config& config) {
   const int width = std::visit([](const auto& m) { return m.width_rays(); }, sensor.model);
   const int height = std::visit([](const auto& m) { return m.height_rays(); }, sensor.model);
-  auto fail = [&](const std::string& what) {
-    throw std::invalid_argument("sensor '" + sensor.name + "': " + what);
-  };
+  auto fail = [&](const std::string& what) { throw std::invalid_argument("sensor '" + sensor.name + "': " + what); };
   if (width <= 0 || height <= 0) fail("model: ray grid is empty");
   const double rmin = sensor::range_min(sensor.model), rmax = sensor::range_max(sensor.model);
   if (!(rmin > 0.0) || !(rmax > rmin) || !std::isfinite(rmax)) fail("range: need 0 < min < max");

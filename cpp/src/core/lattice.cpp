@@ -17,8 +17,8 @@ Lattice::Lattice(double resolution, const Box& bounds) : resolution_(resolution)
   for (int a = 0; a < 3; ++a) {
     if (!std::isfinite(bounds.min[a]) || !std::isfinite(bounds.max[a]) || !(bounds.min[a] < bounds.max[a])) {
       std::ostringstream msg;
-      msg << "bounds: min must be less than max on every axis (axis " << "xyz"[a] << ": " << bounds.min[a]
-          << " >= " << bounds.max[a] << ")";
+      msg << "bounds: min must be less than max on every axis (axis "
+          << "xyz"[a] << ": " << bounds.min[a] << " >= " << bounds.max[a] << ")";
       throw std::invalid_argument(msg.str());
     }
   }
@@ -26,8 +26,8 @@ Lattice::Lattice(double resolution, const Box& bounds) : resolution_(resolution)
   for (int a = 0; a < 3; ++a) {
     if (first[a] < -kKeyOffset || last[a] > kKeyOffset - 1) {
       std::ostringstream msg;
-      msg << "bounds: outside OctoMap's key range of +-" << kKeyOffset << " cells of " << resolution
-          << " m on axis " << "xyz"[a];
+      msg << "bounds: outside OctoMap's key range of +-" << kKeyOffset << " cells of " << resolution << " m on axis "
+          << "xyz"[a];
       throw std::invalid_argument(msg.str());
     }
   }
@@ -59,7 +59,8 @@ Box Lattice::bounds() const {
 }
 
 Vec3i Lattice::cell_of(const Vec3& p) const {
-  return Vec3i(static_cast<int>(std::floor(inv_resolution_ * p.x())), static_cast<int>(std::floor(inv_resolution_ * p.y())),
+  return Vec3i(static_cast<int>(std::floor(inv_resolution_ * p.x())),
+               static_cast<int>(std::floor(inv_resolution_ * p.y())),
                static_cast<int>(std::floor(inv_resolution_ * p.z())));
 }
 

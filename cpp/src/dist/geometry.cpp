@@ -114,10 +114,10 @@ bool triangle_overlaps_box(const Vec3& a, const Vec3& b, const Vec3& c, const Ve
 double distance_triangle_box(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& lo, const Vec3& hi,
                              Vec3& on_triangle, Vec3& on_box) {
   const std::array<Vec3, 3> tri = {a, b, c};
-  const std::array<Vec3, 8> corner = {
-      Vec3(lo.x(), lo.y(), lo.z()), Vec3(hi.x(), lo.y(), lo.z()), Vec3(lo.x(), hi.y(), lo.z()),
-      Vec3(hi.x(), hi.y(), lo.z()), Vec3(lo.x(), lo.y(), hi.z()), Vec3(hi.x(), lo.y(), hi.z()),
-      Vec3(lo.x(), hi.y(), hi.z()), Vec3(hi.x(), hi.y(), hi.z())};
+  const std::array<Vec3, 8> corner = {Vec3(lo.x(), lo.y(), lo.z()), Vec3(hi.x(), lo.y(), lo.z()),
+                                      Vec3(lo.x(), hi.y(), lo.z()), Vec3(hi.x(), hi.y(), lo.z()),
+                                      Vec3(lo.x(), lo.y(), hi.z()), Vec3(hi.x(), lo.y(), hi.z()),
+                                      Vec3(lo.x(), hi.y(), hi.z()), Vec3(hi.x(), hi.y(), hi.z())};
   if (triangle_overlaps_box(a, b, c, lo, hi)) {
     // A point of the triangle inside the box: the one closest to the box centre, if inside.
     const Vec3 q = closest_point_triangle(0.5 * (lo + hi), a, b, c);

@@ -3,8 +3,8 @@
 #include "dist/geometry.hpp"
 
 #include <algorithm>
-#include <cstring>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <stdexcept>
 
@@ -63,7 +63,8 @@ ObstacleIndex::ObstacleIndex(const Lattice& lattice, const VoxelMask& obstacle) 
         const bool is_boundary = x == 0 || x == d.x() - 1 || y == 0 || y == d.y() - 1 || z == 0 || z == d.z() - 1 ||
                                  !m[k - 1] || !m[k + 1] || !m[k - sy] || !m[k + sy] || !m[k - sz] || !m[k + sz];
         if (!is_boundary) continue;
-        const uint32_t b = static_cast<uint32_t>(((z >> kBlockShift) * bd.y() + (y >> kBlockShift)) * bd.x() + (x >> kBlockShift));
+        const uint32_t b =
+            static_cast<uint32_t>(((z >> kBlockShift) * bd.y() + (y >> kBlockShift)) * bd.x() + (x >> kBlockShift));
         boundary.emplace_back(b, static_cast<uint32_t>(k));
         ++block_count[b + 1];
       }
@@ -100,7 +101,8 @@ namespace {
 
 //! Nearest boundary centre (or box, when `half` > 0: boxes centre ± half) to p, improving `best`
 //! only where nearer than best.d2. Blocks are visited nearest first.
-void search_point(const ObstacleIndex& index, const Vec3& p, double half, Nearest& best, std::vector<std::pair<double, uint32_t>>& order) {
+void search_point(const ObstacleIndex& index, const Vec3& p, double half, Nearest& best,
+                  std::vector<std::pair<double, uint32_t>>& order) {
   const auto& blocks = index.blocks();
   const auto& centres = index.centres();
   const Vec3 h = Vec3::Constant(half);
@@ -131,16 +133,19 @@ void check_robot(const RobotGeometry& robot) {
                                 " entries, sample_points_base " + std::to_string(n) + " rows");
   }
   for (std::size_t i = 0; i < n; ++i) {
-    if (robot.link_of_point[i] < 0) throw std::invalid_argument("min_distance: link_of_point[" + std::to_string(i) + "] is negative");
+    if (robot.link_of_point[i] < 0)
+      throw std::invalid_argument("min_distance: link_of_point[" + std::to_string(i) + "] is negative");
     if (!robot.sample_points_base.row(static_cast<Eigen::Index>(i)).allFinite()) {
       throw std::invalid_argument("min_distance: sample_points_base row " + std::to_string(i) + " is not finite");
     }
   }
   for (std::size_t l = 0; l < robot.link_meshes_base.size(); ++l) {
     const TriangleMesh& mesh = robot.link_meshes_base[l];
-    if (!mesh.vertices.allFinite()) throw std::invalid_argument("min_distance: link_meshes_base[" + std::to_string(l) + "] has a non-finite vertex");
+    if (!mesh.vertices.allFinite())
+      throw std::invalid_argument("min_distance: link_meshes_base[" + std::to_string(l) + "] has a non-finite vertex");
     if (mesh.faces.size() > 0 && (mesh.faces.minCoeff() < 0 || mesh.faces.maxCoeff() >= mesh.vertices.rows())) {
-      throw std::invalid_argument("min_distance: link_meshes_base[" + std::to_string(l) + "] has a face index out of range");
+      throw std::invalid_argument("min_distance: link_meshes_base[" + std::to_string(l) +
+                                  "] has a face index out of range");
     }
   }
 }
@@ -170,7 +175,8 @@ void search_mesh(const ObstacleIndex& index, const TriangleMesh& mesh, Nearest& 
   const auto& blocks = index.blocks();
   const auto& centres = index.centres();
   for (uint32_t b = 0; b < blocks.size(); ++b) {
-    if (geometry::squared_distance_box_box(mesh_lo, mesh_hi, blocks[b].centre_lo - h, blocks[b].centre_hi + h) < best.d2) {
+    if (geometry::squared_distance_box_box(mesh_lo, mesh_hi, blocks[b].centre_lo - h, blocks[b].centre_hi + h) <
+        best.d2) {
       candidates.push_back(b);
     }
   }
@@ -199,7 +205,8 @@ void search_mesh(const ObstacleIndex& index, const TriangleMesh& mesh, Nearest& 
 
 }  // namespace
 
-DistanceResult min_distance(const RobotGeometry& robot, const ObstacleIndex& obstacles, const DistanceRequest& request) {
+DistanceResult min_distance(const RobotGeometry& robot, const ObstacleIndex& obstacles,
+                            const DistanceRequest& request) {
   check_robot(robot);
   DistanceResult result;
   const std::size_t links = link_count(robot);
@@ -228,7 +235,8 @@ DistanceResult min_distance(const RobotGeometry& robot, const ObstacleIndex& obs
     search_point(obstacles, p, half, bound[l], order);
   }
   if (request.compute_bound) {
-    for (std::size_t l = 0; l < robot.link_meshes_base.size(); ++l) search_mesh(obstacles, robot.link_meshes_base[l], bound[l]);
+    for (std::size_t l = 0; l < robot.link_meshes_base.size(); ++l)
+      search_mesh(obstacles, robot.link_meshes_base[l], bound[l]);
   }
 
   Nearest best_centre, best_bound;
@@ -252,7 +260,8 @@ DistanceResult min_distance(const RobotGeometry& robot, const ObstacleIndex& obs
     result.min_distance = std::sqrt(best_centre.d2);
     result.robot_point = best_centre.robot_point;
     result.obstacle_point = best_centre.obstacle_point;
-    if (static_cast<std::size_t>(*result.link) < robot.link_names.size()) result.link_name = robot.link_names[*result.link];
+    if (static_cast<std::size_t>(*result.link) < robot.link_names.size())
+      result.link_name = robot.link_names[*result.link];
   }
   if (result.bound_link) {
     result.min_distance_bound = std::sqrt(best_bound.d2);

@@ -10,7 +10,8 @@ namespace {
 void check(double value, const char* name, bool positive = false) {
   if (!std::isfinite(value) || value < 0.0 || (positive && value == 0.0)) {
     throw std::invalid_argument(std::string("separation: ") + name + " must be a finite " +
-                                (positive ? "positive" : "non-negative") + " number (got " + std::to_string(value) + ")");
+                                (positive ? "positive" : "non-negative") + " number (got " + std::to_string(value) +
+                                ")");
   }
 }
 

@@ -17,9 +17,9 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
 constexpr double kGridTolerance = 1e-6;  // px or beams: slack when mapping a footprint to ray indices
-constexpr double kBoxSlack = 1e-9;        // m: added to the inflated boxes against rounding
-constexpr double kSplitExtent = 2.0;      // a BVH box is split for the candidate grid while wider than this × padding
-constexpr double kAnchorSlack = 1e-9;     // m: kept from the padding when a point is accepted by the anchor
+constexpr double kBoxSlack = 1e-9;       // m: added to the inflated boxes against rounding
+constexpr double kSplitExtent = 2.0;     // a BVH box is split for the candidate grid while wider than this × padding
+constexpr double kAnchorSlack = 1e-9;    // m: kept from the padding when a point is accepted by the anchor
 
 //! Where a box (sensor frame) may be seen: up to three ray rectangles (columns wrap around for
 //! scanners) and the interval of values there.
@@ -147,9 +147,9 @@ Footprint lidar_footprint(const sensor::Lidar& lidar, const Vec3& lo, const Vec3
   distance_interval(lo, hi, out.lo, out.hi);
   // Elevation atan2(z, ρ) is monotone in z and, for fixed z, in ρ: extremes at ρ_min or ρ_max.
   const double rho_min = Eigen::Vector2d(std::max({lo.x(), -hi.x(), 0.0}), std::max({lo.y(), -hi.y(), 0.0})).norm();
-  const double rho_max = Eigen::Vector2d(std::max(std::abs(lo.x()), std::abs(hi.x())),
-                                         std::max(std::abs(lo.y()), std::abs(hi.y())))
-                             .norm();
+  const double rho_max =
+      Eigen::Vector2d(std::max(std::abs(lo.x()), std::abs(hi.x())), std::max(std::abs(lo.y()), std::abs(hi.y())))
+          .norm();
   const double e_hi = std::atan2(hi.z(), hi.z() >= 0.0 ? rho_min : rho_max);
   const double e_lo = std::atan2(lo.z(), lo.z() >= 0.0 ? rho_max : rho_min);
   const int r0 = std::max(0, ceil_index((e_lo - lidar.elevation_min) / lidar.elevation_increment - kGridTolerance));
@@ -242,9 +242,11 @@ LabelledRays apply_model(const Model& model, double padding, const std::vector<S
   // The same tests in float: m <= value_max iff m <= the largest float <= value_max (which also
   // rejects +inf), m < range_min iff m < the smallest float >= range_min.
   float value_max_f = static_cast<float>(std::min(value_max, static_cast<double>(std::numeric_limits<float>::max())));
-  if (static_cast<double>(value_max_f) > value_max) value_max_f = std::nextafter(value_max_f, -std::numeric_limits<float>::infinity());
+  if (static_cast<double>(value_max_f) > value_max)
+    value_max_f = std::nextafter(value_max_f, -std::numeric_limits<float>::infinity());
   float range_min_up = static_cast<float>(range_min);
-  if (static_cast<double>(range_min_up) < range_min) range_min_up = std::nextafter(range_min_up, std::numeric_limits<float>::infinity());
+  if (static_cast<double>(range_min_up) < range_min)
+    range_min_up = std::nextafter(range_min_up, std::numeric_limits<float>::infinity());
   const float zero_f = 0.0f;
   const int32_t inf_bits = std::bit_cast<int32_t>(std::numeric_limits<float>::infinity());
   int32_t value_min_bits = inf_bits;
@@ -296,9 +298,12 @@ LabelledRays apply_model(const Model& model, double padding, const std::vector<S
       const Vec3 half = R_abs * (0.5 * (node.hi - node.lo)) + Vec3::Constant(inflate);
       const Vec3 lo = centre - half, hi = centre + half;
       Footprint f;
-      if constexpr (kCamera) f = camera_footprint(model, lo, hi, value_min);
-      else if constexpr (std::is_same_v<Model, sensor::LaserScanner>) f = laser_footprint(model, lo, hi);
-      else f = lidar_footprint(model, lo, hi);
+      if constexpr (kCamera)
+        f = camera_footprint(model, lo, hi, value_min);
+      else if constexpr (std::is_same_v<Model, sensor::LaserScanner>)
+        f = laser_footprint(model, lo, hi);
+      else
+        f = lidar_footprint(model, lo, hi);
       if (f.area == 0.0) continue;
       seen = true;
       // Children help only while the box is large against the padding it is inflated by.
@@ -311,7 +316,8 @@ LabelledRays apply_model(const Model& model, double padding, const std::vector<S
     }
     if (!seen) continue;  // no ray can hold a point within the padding of this link
     const double reach = link.radius + padding + kBoxSlack;
-    placed.push_back(PlacedLink{&link, T_sensor_link.inverse(), T_sensor_link, T_sensor_link * link.centre, reach * reach});
+    placed.push_back(
+        PlacedLink{&link, T_sensor_link.inverse(), T_sensor_link, T_sensor_link * link.centre, reach * reach});
   }
   if (placed.empty()) return out;
 

@@ -13,21 +13,23 @@ void check_sizes(const Lattice& lattice, const VoxelMask& reachable, const std::
     throw std::invalid_argument("fuse: reachable set C(t) has " + std::to_string(reachable.size()) +
                                 " cells, the lattice " + std::to_string(lattice.size()));
   }
-  if (sensors.size() > 255) throw std::invalid_argument("fuse: at most 255 sensors (got " + std::to_string(sensors.size()) + ")");
+  if (sensors.size() > 255)
+    throw std::invalid_argument("fuse: at most 255 sensors (got " + std::to_string(sensors.size()) + ")");
   for (const SensorSetsView& s : sensors) {
     const std::pair<const char*, const VoxelMask*> sets[] = {{"P", s.P}, {"O", s.O}, {"F", s.F}};
     for (const auto& [set_name, mask] : sets) {
       if (mask != nullptr && mask->size() != lattice.size()) {
         throw std::invalid_argument("fuse: sensor '" + s.name + "' set " + set_name + " has " +
-                                    std::to_string(mask->size()) + " cells, the lattice " + std::to_string(lattice.size()));
+                                    std::to_string(mask->size()) + " cells, the lattice " +
+                                    std::to_string(lattice.size()));
       }
     }
   }
 }
 
 struct Inputs {
-  std::vector<const uint8_t*> free;                            // F_j of every sensor that certifies free space
-  std::vector<std::array<const uint8_t*, 3>> obstacle;         // {P_i, O_i, F_i} of every sensor whose obstacles count
+  std::vector<const uint8_t*> free;                     // F_j of every sensor that certifies free space
+  std::vector<std::array<const uint8_t*, 3>> obstacle;  // {P_i, O_i, F_i} of every sensor whose obstacles count
 };
 
 Inputs select_inputs(const std::vector<SensorSetsView>& sensors, const FusionConfig& config, FusionResult& result) {
@@ -199,8 +201,8 @@ FusionResult restricted(const FusionResult& wide, const VoxelMask& reachable) {
   return result;
 }
 
-FusionResult fuse_reference(const Lattice& lattice, const VoxelMask& reachable, const std::vector<SensorSetsView>& sensors,
-                            const FusionConfig& config) {
+FusionResult fuse_reference(const Lattice& lattice, const VoxelMask& reachable,
+                            const std::vector<SensorSetsView>& sensors, const FusionConfig& config) {
   check_sizes(lattice, reachable, sensors);
   const std::size_t n = lattice.size();
   FusionResult result;

@@ -323,7 +323,8 @@ OctreeMasks read_bt(const std::filesystem::path& path, const Lattice& lattice) {
   std::string first_line;
   std::getline(in, first_line);
   if (first_line.rfind("# Octomap OcTree binary file", 0) != 0) {
-    throw std::runtime_error(path.string() + ": not an OctoMap .bt file (first line '" + first_line.substr(0, 40) + "')");
+    throw std::runtime_error(path.string() + ": not an OctoMap .bt file (first line '" + first_line.substr(0, 40) +
+                             "')");
   }
   in.seekg(0);
   octomap::OcTree tree(lattice.resolution());

@@ -28,7 +28,7 @@ CompactReachableSet compact(const ReachableSet& set, double horizon) {
     const double t = set.min_time[i];
     // Rounded down (a lower bound); a time above the horizon (none should be) keeps the last tick.
     out.ticks[i] = std::isfinite(t) ? static_cast<uint8_t>(std::min(std::floor(std::max(0.0, t) / out.tick),
-                                                                     CompactReachableSet::kUnreachable - 1.0))
+                                                                    CompactReachableSet::kUnreachable - 1.0))
                                     : CompactReachableSet::kUnreachable;
   }
   return out;
@@ -57,7 +57,7 @@ VoxelMask advanced_members(const CompactReachableSet& wider, double tau, double 
   const std::size_t size = wider.ticks.size();
   const uint8_t* __restrict ticks = wider.ticks.data();
   uint8_t* __restrict in = out.data();
-  const auto threshold = static_cast<uint8_t>(last + 1);  // last < kUnreachable: at most 255
+  const auto threshold = static_cast<uint8_t>(last + 1);                // last < kUnreachable: at most 255
   for (std::size_t i = 0; i < size; ++i) in[i] = ticks[i] < threshold;  // a loop the compiler vectorises
   return out;
 }

@@ -114,7 +114,8 @@ SweptShapes collapse_leaf_subtrees(const std::vector<int>& parent_of_motion, con
     if (collapsed(static_cast<int>(m))) ++out.collapsed_motions;
   }
   out.points.resize(static_cast<Eigen::Index>(centres.size()), 3);
-  for (std::size_t k = 0; k < centres.size(); ++k) out.points.row(static_cast<Eigen::Index>(k)) = centres[k].transpose();
+  for (std::size_t k = 0; k < centres.size(); ++k)
+    out.points.row(static_cast<Eigen::Index>(k)) = centres[k].transpose();
   return out;
 }
 

@@ -14,7 +14,7 @@ namespace closerange::reach {
 using namespace detail;
 namespace {
 
-constexpr double kAlignedTol = 1e-12;   // an axis whose other components are below this is lattice-aligned
+constexpr double kAlignedTol = 1e-12;  // an axis whose other components are below this is lattice-aligned
 thread_local Scratch t_scratch;
 
 //! Conservative bounds of the set `b` swept by joint j (a full turn for a revolute joint).
@@ -54,7 +54,8 @@ Sweep prepare(const robot::JointMotion& m, std::size_t j, double horizon) {
   if (!m.axis_base.allFinite() || m.axis_base.norm() < 1e-9) {
     throw std::invalid_argument("state.motions: " + label + ": axis_base must be a finite non-zero vector");
   }
-  if (!m.origin_base.allFinite()) throw std::invalid_argument("state.motions: " + label + ": origin_base must be finite");
+  if (!m.origin_base.allFinite())
+    throw std::invalid_argument("state.motions: " + label + ": origin_base must be finite");
   if (!(m.max_velocity > 0.0)) {
     throw std::invalid_argument("state.motions: " + label + ": max_velocity must be positive");
   }
@@ -311,7 +312,8 @@ ReachableSet ReachabilityGrid::compute(const Lattice& lattice, const robot::Robo
   if (!fixed_points.empty()) {
     WorkGrid grid = stage_grid({}, fixed_points, nullptr);
     for (int i : fixed_points) {
-      grid.mark(points.row(i).transpose(), Vec3::Constant(radius_of_point[i]), radius_of_point[i], Vec3i(-1, -1, -1), 0.0f);
+      grid.mark(points.row(i).transpose(), Vec3::Constant(radius_of_point[i]), radius_of_point[i], Vec3i(-1, -1, -1),
+                0.0f);
     }
     if (grid.clipped()) throw std::runtime_error("reach: a point left its working grid (internal bounds error)");
     grid.take_output(roots);

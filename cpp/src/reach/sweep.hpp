@@ -15,7 +15,7 @@ namespace closerange::reach::detail {
 
 constexpr float kInf = std::numeric_limits<float>::infinity();
 constexpr double kPi = 3.14159265358979323846;
-constexpr double kEps = 1e-9;           // [m] slack on every geometric test, for rounding in the sweep
+constexpr double kEps = 1e-9;  // [m] slack on every geometric test, for rounding in the sweep
 
 //! ⌊v⌋ for |v| < 2^31, without the libm call.
 inline int floor_int(double v) {
@@ -77,8 +77,14 @@ class WorkGrid {
  public:
   //! A grid over cells [lo, lo + dims) on the scratch buffers (which must be all +inf).
   WorkGrid(double h, const Vec3i& lo, const Vec3i& dims, Scratch& scratch)
-      : h_(h), inv_h_(1.0 / h), lo_(lo), dims_(dims), in_(scratch.in), out_(scratch.out),
-        in_list_(scratch.in_list), out_list_(scratch.out_list) {
+      : h_(h),
+        inv_h_(1.0 / h),
+        lo_(lo),
+        dims_(dims),
+        in_(scratch.in),
+        out_(scratch.out),
+        in_list_(scratch.in_list),
+        out_list_(scratch.out_list) {
     const std::size_t n = static_cast<std::size_t>(dims.x()) * dims.y() * dims.z();
     if (in_.size() < n) {
       in_.resize(n, kInf);
@@ -264,9 +270,9 @@ void sweep_revolute_polar(WorkGrid& grid, const Sweep& j, const Points3& points,
 //! What the sweeps take: balls (centre, radius) each moved by a motion (−1: none), after
 //! collapse_leaf_subtrees.
 struct SweptShapes {
-  Points3 points;               //!< (N, 3) ball centres in B [m]
-  std::vector<int> motion;      //!< (N,) the motion that sweeps each (its nearest uncollapsed joint), −1 none
-  std::vector<double> radius;   //!< (N,) [m]
+  Points3 points;              //!< (N, 3) ball centres in B [m]
+  std::vector<int> motion;     //!< (N,) the motion that sweeps each (its nearest uncollapsed joint), −1 none
+  std::vector<double> radius;  //!< (N,) [m]
   std::size_t collapsed_motions = 0;
 };
 

@@ -123,7 +123,8 @@ void sweep_revolute_polar(WorkGrid& grid, const Sweep& j, const Points3& points,
   // Cartesian -> polar.
   for (const PolarScratch::Foot& f : s.feet) {
     const int zb0 = static_cast<int>(std::floor(f.z_lo / h)) - z0, zb1 = static_cast<int>(std::floor(f.z_hi / h)) - z0;
-    const int r0 = static_cast<int>(std::floor(f.rho_lo / h)), r1 = std::min(n_rings - 1, static_cast<int>(std::floor(f.rho_hi / h)));
+    const int r0 = static_cast<int>(std::floor(f.rho_lo / h)),
+              r1 = std::min(n_rings - 1, static_cast<int>(std::floor(f.rho_hi / h)));
     for (int r = r0; r <= r1; ++r) {
       const int nb = s.ring_bins[r];
       int first = 0, count = nb;
@@ -174,13 +175,14 @@ void sweep_revolute_polar(WorkGrid& grid, const Sweep& j, const Points3& points,
       if (!s.row_used[zb * n_rings + r]) continue;
       const std::size_t off = zb * layer + s.ring_offset[r];
       float* out = s.swept.data() + off;
-      cyclic_sweep_sparse(s.polar.data() + off, nb, k_pos, k_neg, s.tau.data(), s.near_left.data(),
-                          s.near_right.data(), out);
+      cyclic_sweep_sparse(s.polar.data() + off, nb, k_pos, k_neg, s.tau.data(), s.near_left.data(), s.near_right.data(),
+                          out);
       // Polar -> cartesian.
       const Vec3 axis_point = j.origin + ((z0 + zb + 0.5) * h) * u;
       for (int b = 0; b < nb; ++b) {
         if (!(out[b] < kInf)) continue;
-        const Vec3 centre = axis_point + rho_mid * (s.dir_cos[s.ring_offset[r] + b] * e1 + s.dir_sin[s.ring_offset[r] + b] * e2);
+        const Vec3 centre =
+            axis_point + rho_mid * (s.dir_cos[s.ring_offset[r] + b] * e1 + s.dir_sin[s.ring_offset[r] + b] * e2);
         grid.mark(centre, extent, radius, Vec3i(-1, -1, -1), out[b]);
       }
     }

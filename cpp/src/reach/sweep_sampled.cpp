@@ -53,7 +53,8 @@ void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time,
   // A point of the shape is at most this far from the axis.
   const double rho_shape = rho + (shape.cube ? shape.radius : 0.0);
   // Chords of at most `step`, and pieces of at most a quarter turn (the sag bound needs Δ ≤ π).
-  const int n = std::max({1, static_cast<int>(std::ceil(len * rho / step)), static_cast<int>(std::ceil(len / (0.5 * kPi)))});
+  const int n =
+      std::max({1, static_cast<int>(std::ceil(len * rho / step)), static_cast<int>(std::ceil(len / (0.5 * kPi)))});
   const double piece = len / n;
   const double disp = piece * rho_shape;  // largest displacement of a shape point over one piece
   const Vec3 disp_axis = (Vec3::Ones() - j.axis.cwiseAbs2()).cwiseMax(0.0).cwiseSqrt() * disp;

@@ -100,10 +100,9 @@ struct Builder {
       std::nth_element(order.begin() + begin, order.begin() + mid, order.begin() + end,
                        [&](int32_t a, int32_t b) { return tris[a].centroid[axis] < tris[b].centroid[axis]; });
     } else {
-      mid = static_cast<int32_t>(
-          std::partition(order.begin() + begin, order.begin() + end,
-                         [&](int32_t i) { return bin_of(tris[i]) < best_split; }) -
-          order.begin());
+      mid = static_cast<int32_t>(std::partition(order.begin() + begin, order.begin() + end,
+                                                [&](int32_t i) { return bin_of(tris[i]) < best_split; }) -
+                                 order.begin());
     }
     const auto left = static_cast<int32_t>(nodes.size());
     nodes.emplace_back();

@@ -26,8 +26,8 @@ void check_faces(const std::vector<TriangleMesh>& meshes) {
     const auto& faces = meshes[m].faces;
     if (faces.size() == 0) continue;
     if (faces.minCoeff() < 0 || faces.maxCoeff() >= nv) {
-      throw std::invalid_argument("mesh " + std::to_string(m) + ": a face index is outside [0, " +
-                                  std::to_string(nv) + ")");
+      throw std::invalid_argument("mesh " + std::to_string(m) + ": a face index is outside [0, " + std::to_string(nv) +
+                                  ")");
     }
     if (!meshes[m].vertices.allFinite()) {
       throw std::invalid_argument("mesh " + std::to_string(m) + ": a vertex is not finite");
@@ -168,7 +168,7 @@ void render_camera(const sensor::DepthCamera& camera, const std::vector<Triangle
         const Vec3 normal = (p1 - p0).cross(p2 - p0);
         const double h = normal.dot(p0);
         if (!(h * h > 1e-28 * normal.squaredNorm())) return false;  // |h| <= 1e-14·|n|: seen edge-on (or degenerate)
-        const double inv_h = 1.0 / h;  // one division per triangle; the rest are products
+        const double inv_h = 1.0 / h;                               // one division per triangle; the rest are products
         wu = normal.x() * inv_fx * inv_h;
         wv = normal.y() * inv_fy * inv_h;
         w0 = (normal.z() - normal.x() * cx_fx - normal.y() * cy_fy) * inv_h;

@@ -1,9 +1,9 @@
 #include "robot/geometry.hpp"
 
-#include <assimp/Importer.hpp>
 #include <assimp/config.h>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
+#include <assimp/Importer.hpp>
 
 #include <algorithm>
 #include <array>
@@ -50,7 +50,8 @@ class VertexPool {
 TriangleMesh box_mesh(const Vec3& size) {
   const Vec3 h = 0.5 * size;
   std::vector<Vec3> v;
-  for (int i = 0; i < 8; ++i) v.emplace_back((i & 1 ? 1 : -1) * h.x(), (i & 2 ? 1 : -1) * h.y(), (i & 4 ? 1 : -1) * h.z());
+  for (int i = 0; i < 8; ++i)
+    v.emplace_back((i & 1 ? 1 : -1) * h.x(), (i & 2 ? 1 : -1) * h.y(), (i & 4 ? 1 : -1) * h.z());
   // Outward-facing (counter-clockwise seen from outside).
   const std::vector<std::array<int32_t, 3>> f{{0, 2, 3}, {0, 3, 1}, {4, 5, 7}, {4, 7, 6}, {0, 1, 5}, {0, 5, 4},
                                               {2, 6, 7}, {2, 7, 3}, {0, 4, 6}, {0, 6, 2}, {1, 3, 7}, {1, 7, 5}};
@@ -83,13 +84,13 @@ TriangleMesh cylinder_mesh(double radius, double length, int segments) {
 
 TriangleMesh sphere_mesh(double radius, int subdivisions) {
   const double t = (1.0 + std::sqrt(5.0)) / 2.0;
-  std::vector<Vec3> v{{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
-                      {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
+  std::vector<Vec3> v{{-1, t, 0},  {1, t, 0},  {-1, -t, 0}, {1, -t, 0}, {0, -1, t},  {0, 1, t},
+                      {0, -1, -t}, {0, 1, -t}, {t, 0, -1},  {t, 0, 1},  {-t, 0, -1}, {-t, 0, 1}};
   for (auto& p : v) p.normalize();
-  std::vector<std::array<int32_t, 3>> f{{0, 11, 5}, {0, 5, 1}, {0, 1, 7}, {0, 7, 10}, {0, 10, 11},
-                                        {1, 5, 9}, {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
-                                        {3, 9, 4}, {3, 4, 2}, {3, 2, 6}, {3, 6, 8}, {3, 8, 9},
-                                        {4, 9, 5}, {2, 4, 11}, {6, 2, 10}, {8, 6, 7}, {9, 8, 1}};
+  std::vector<std::array<int32_t, 3>> f{{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
+                                        {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
+                                        {3, 9, 4},  {3, 4, 2},  {3, 2, 6},   {3, 6, 8},  {3, 8, 9},
+                                        {4, 9, 5},  {2, 4, 11}, {6, 2, 10},  {8, 6, 7},  {9, 8, 1}};
   for (int s = 0; s < subdivisions; ++s) {
     std::map<std::pair<int32_t, int32_t>, int32_t> midpoint;
     auto mid = [&](int32_t a, int32_t b) {
@@ -206,8 +207,9 @@ void check_mesh_claims(const std::filesystem::path& file) {
                                std::to_string(size) + " bytes hold at most " + std::to_string((size - 84) / 50));
     }
     if (!ascii && count > kMaxMeshFaces) {
-      throw std::runtime_error(file.string() + ": binary STL has " + std::to_string(count) + " triangles, more than the " +
-                               std::to_string(kMaxMeshFaces) + " a collision mesh may have");
+      throw std::runtime_error(file.string() + ": binary STL has " + std::to_string(count) +
+                               " triangles, more than the " + std::to_string(kMaxMeshFaces) +
+                               " a collision mesh may have");
     }
   } else if (ext == ".dae") {
     // COLLADA arrays and primitives state their sizes (count="N"), and readers reserve that much
@@ -244,7 +246,8 @@ TriangleMesh load_mesh_file(const std::filesystem::path& file, const Vec3& scale
   const aiScene* scene = importer.ReadFile(file.string(), aiProcess_Triangulate | aiProcess_SortByPType);
   if (scene == nullptr || scene->mRootNode == nullptr) {
     std::string why = importer.GetErrorString();
-    for (char& c : why) if (c == '\n' || c == '\r') c = ' ';
+    for (char& c : why)
+      if (c == '\n' || c == '\r') c = ' ';
     throw std::runtime_error(file.string() + ": cannot read mesh: " + why);
   }
   VertexPool pool;
@@ -273,8 +276,9 @@ TriangleMesh load_mesh_file(const std::filesystem::path& file, const Vec3& scale
   };
   count_faces(count_faces, scene->mRootNode);
   if (claimed > kMaxMeshFaces) {
-    throw std::runtime_error(file.string() + ": mesh has " + std::to_string(claimed) + " faces (instanced), more than the " +
-                             std::to_string(kMaxMeshFaces) + " a collision mesh may have");
+    throw std::runtime_error(file.string() + ": mesh has " + std::to_string(claimed) +
+                             " faces (instanced), more than the " + std::to_string(kMaxMeshFaces) +
+                             " a collision mesh may have");
   }
   walk(walk, scene->mRootNode, aiMatrix4x4());
   if (faces.empty()) throw std::runtime_error(file.string() + ": mesh has no triangles");

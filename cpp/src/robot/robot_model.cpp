@@ -48,7 +48,8 @@ std::mutex console_bridge_mutex;  // console_bridge's output handler is process-
 
 urdf::ModelInterfaceSharedPtr parse_urdf(const std::filesystem::path& file) {
   std::ifstream in(file);
-  if (!in || !std::filesystem::is_regular_file(file)) throw std::runtime_error(file.string() + ": cannot read URDF file");
+  if (!in || !std::filesystem::is_regular_file(file))
+    throw std::runtime_error(file.string() + ": cannot read URDF file");
   std::stringstream buffer;
   buffer << in.rdbuf();
   CapturingHandler handler;
@@ -60,8 +61,8 @@ urdf::ModelInterfaceSharedPtr parse_urdf(const std::filesystem::path& file) {
     console_bridge::restorePreviousOutputHandler();
   }
   if (!model) {
-    throw std::runtime_error(file.string() + ": invalid URDF: " +
-                             (handler.errors_.empty() ? std::string("parse failed") : handler.errors_));
+    throw std::runtime_error(
+        file.string() + ": invalid URDF: " + (handler.errors_.empty() ? std::string("parse failed") : handler.errors_));
   }
   return model;
 }
@@ -100,7 +101,8 @@ std::filesystem::path resolve_uri(const std::string& uri, const RobotModelConfig
                                "' is not in package_paths");
     }
     if (slash == std::string::npos) return it->second;
-    return inside(it->second, std::filesystem::path(rest.substr(slash + 1)), uri, "package '" + package + "' at", config);
+    return inside(it->second, std::filesystem::path(rest.substr(slash + 1)), uri, "package '" + package + "' at",
+                  config);
   }
   if (uri.rfind(file_prefix, 0) == 0) return std::filesystem::path(uri.substr(file_prefix.size()));  // says where it is
   const std::filesystem::path path(uri);
@@ -157,8 +159,8 @@ RobotModel::RobotModel(const RobotModelConfig& config)
   for (const auto& [name, joint] : model->joints_) {
     const auto [it, inserted] = parent_joint_of.emplace(joint->child_link_name, name);
     if (!inserted) {
-      throw std::runtime_error(file + ": link '" + joint->child_link_name + "' has two parents (joints '" +
-                               it->second + "' and '" + name + "'): not a tree");
+      throw std::runtime_error(file + ": link '" + joint->child_link_name + "' has two parents (joints '" + it->second +
+                               "' and '" + name + "'): not a tree");
     }
   }
   const urdf::LinkConstSharedPtr root = model->getRoot();
@@ -171,7 +173,8 @@ RobotModel::RobotModel(const RobotModelConfig& config)
     std::sort(children.begin(), children.end(), [](const auto& a, const auto& b) { return a->name > b->name; });
     // Insert right after the current link to keep depth-first (pre-)order.
     std::vector<urdf::LinkConstSharedPtr> child_links;
-    for (auto it = children.rbegin(); it != children.rend(); ++it) child_links.push_back(model->getLink((*it)->child_link_name));
+    for (auto it = children.rbegin(); it != children.rend(); ++it)
+      child_links.push_back(model->getLink((*it)->child_link_name));
     order.insert(order.begin() + static_cast<std::ptrdiff_t>(i) + 1, child_links.begin(), child_links.end());
     if (order.size() > model->links_.size()) throw std::runtime_error(file + ": joint loop in the kinematic tree");
   }
@@ -192,12 +195,21 @@ RobotModel::RobotModel(const RobotModelConfig& config)
     Joint joint;
     joint.name = u.name;
     switch (u.type) {
-      case urdf::Joint::REVOLUTE: joint.type = JointType::revolute; break;
-      case urdf::Joint::CONTINUOUS: joint.type = JointType::continuous; break;
-      case urdf::Joint::PRISMATIC: joint.type = JointType::prismatic; break;
-      case urdf::Joint::FIXED: joint.type = JointType::fixed; break;
+      case urdf::Joint::REVOLUTE:
+        joint.type = JointType::revolute;
+        break;
+      case urdf::Joint::CONTINUOUS:
+        joint.type = JointType::continuous;
+        break;
+      case urdf::Joint::PRISMATIC:
+        joint.type = JointType::prismatic;
+        break;
+      case urdf::Joint::FIXED:
+        joint.type = JointType::fixed;
+        break;
       default:
-        throw std::runtime_error(file + ": joint '" + u.name + "': type not supported (floating and planar joints are not)");
+        throw std::runtime_error(file + ": joint '" + u.name +
+                                 "': type not supported (floating and planar joints are not)");
     }
     joint.parent_link = link_index(u.parent_link_name);
     joint.child_link = static_cast<int>(l);
@@ -213,7 +225,8 @@ RobotModel::RobotModel(const RobotModelConfig& config)
     } else if (joint.type != JointType::fixed && u.limits) {
       joint.lower = u.limits->lower;
       joint.upper = u.limits->upper;
-      if (joint.lower > joint.upper) throw std::runtime_error(file + ": joint '" + u.name + "': lower limit above upper");
+      if (joint.lower > joint.upper)
+        throw std::runtime_error(file + ": joint '" + u.name + "': lower limit above upper");
     }
     joint.max_velocity = (u.limits && u.limits->velocity > 0.0) ? u.limits->velocity : kInf;
     if (u.mimic) {
@@ -231,8 +244,10 @@ RobotModel::RobotModel(const RobotModelConfig& config)
   for (const auto& [name, velocity] : config.joint_velocity) {
     const auto it = joint_index.find(name);
     if (it == joint_index.end()) throw std::runtime_error(file + ": joint_velocity: unknown joint '" + name + "'");
-    if (joints_[it->second].type == JointType::fixed) throw std::runtime_error(file + ": joint_velocity: joint '" + name + "' is fixed");
-    if (!(velocity > 0.0)) throw std::runtime_error(file + ": joint_velocity: joint '" + name + "' needs a velocity > 0");
+    if (joints_[it->second].type == JointType::fixed)
+      throw std::runtime_error(file + ": joint_velocity: joint '" + name + "' is fixed");
+    if (!(velocity > 0.0))
+      throw std::runtime_error(file + ": joint_velocity: joint '" + name + "' needs a velocity > 0");
     joints_[it->second].max_velocity = velocity;
   }
   joint_q_index_.assign(joints_.size(), -1);
@@ -243,8 +258,8 @@ RobotModel::RobotModel(const RobotModelConfig& config)
     joint_names_.push_back(joint.name);
     if (std::isinf(joint.max_velocity) && !config.joint_velocity.contains(joint.name)) {
       std::cerr << "closerange: warning: " << file << ": joint '" << joint.name
-                << "' has no velocity limit: it sweeps its whole range" << (joint.type == JointType::continuous ? " (a full turn)" : "")
-                << '\n';
+                << "' has no velocity limit: it sweeps its whole range"
+                << (joint.type == JointType::continuous ? " (a full turn)" : "") << '\n';
     }
   }
   for (std::size_t j = 0; j < joints_.size(); ++j) {
@@ -278,7 +293,8 @@ RobotModel::RobotModel(const RobotModelConfig& config)
   T_base_root_ = T_root_base.inverse();
   if (config.platform) {
     const PlatformConfig& p = *config.platform;
-    for (const auto& [key, v] : {std::pair{"x", p.max_velocity_x}, {"y", p.max_velocity_y}, {"yaw", p.max_velocity_yaw}}) {
+    for (const auto& [key, v] :
+         {std::pair{"x", p.max_velocity_x}, {"y", p.max_velocity_y}, {"yaw", p.max_velocity_yaw}}) {
       if (!(v > 0.0)) throw std::runtime_error(file + ": platform max_velocity." + std::string(key) + " must be > 0");
     }
   }
@@ -440,7 +456,8 @@ std::vector<TriangleMesh> RobotModel::collision_meshes_base(const RobotState& st
   if (state.T_base_link.size() != link_names_.size()) throw std::invalid_argument("robot state: wrong number of links");
   std::vector<TriangleMesh> meshes;
   meshes.reserve(link_names_.size());
-  for (std::size_t l = 0; l < link_names_.size(); ++l) meshes.push_back(transformed(collision_mesh_link_[l], state.T_base_link[l]));
+  for (std::size_t l = 0; l < link_names_.size(); ++l)
+    meshes.push_back(transformed(collision_mesh_link_[l], state.T_base_link[l]));
   return meshes;
 }
 
@@ -457,7 +474,8 @@ Points3 RobotModel::sample_points_base(const RobotState& state, double spacing, 
   Eigen::Index row = 0;
   for (std::size_t l = 0; l < link_names_.size(); ++l) {
     const Isometry3& T = state.T_base_link[l];
-    out.middleRows(row, per_link[l].rows()) = (per_link[l] * T.linear().transpose()).rowwise() + T.translation().transpose();
+    out.middleRows(row, per_link[l].rows()) =
+        (per_link[l] * T.linear().transpose()).rowwise() + T.translation().transpose();
     row += per_link[l].rows();
     if (link_of_point) link_of_point->insert(link_of_point->end(), per_link[l].rows(), static_cast<int>(l));
   }

@@ -51,8 +51,8 @@ RangeImage from_depth_image(const DepthCamera& camera, int width, int height, co
   }
   const std::size_t needed = static_cast<std::size_t>(step) * static_cast<std::size_t>(height);
   if (data.size() < needed) {
-    throw std::invalid_argument("depth image: data cut short: " + std::to_string(data.size()) + " bytes, step x height = " +
-                                std::to_string(needed));
+    throw std::invalid_argument("depth image: data cut short: " + std::to_string(data.size()) +
+                                " bytes, step x height = " + std::to_string(needed));
   }
   const bool swap = is_bigendian != (std::endian::native == std::endian::big);
   RangeImage image;

@@ -42,9 +42,28 @@ of rosbags has it and any tool can read it.
 
 from __future__ import annotations
 
-from .messages import (CAMERA_INFO, IMAGE, JOINT_STATE, LASER_SCAN, ODOMETRY, POINT_CLOUD, STAMP_TOLERANCE_NS,
-                       STRING, TF_MESSAGE, BagMessage, CameraInfoMsg, DepthImage, Frame, JointStateMsg, LaserScanMsg,
-                       MessageError, OdometryMsg, PointCloudMsg, StringMsg, TransformsMsg)
+from .messages import (
+    CAMERA_INFO,
+    IMAGE,
+    JOINT_STATE,
+    LASER_SCAN,
+    ODOMETRY,
+    POINT_CLOUD,
+    STAMP_TOLERANCE_NS,
+    STRING,
+    TF_MESSAGE,
+    BagMessage,
+    CameraInfoMsg,
+    DepthImage,
+    Frame,
+    JointStateMsg,
+    LaserScanMsg,
+    MessageError,
+    OdometryMsg,
+    PointCloudMsg,
+    StringMsg,
+    TransformsMsg,
+)
 from .reading import BagReader, check_topics, group_frames, open_bag
 from .writing import BagWriter, _stamp_to_ns  # noqa: F401  (the stamp rule of every writer, also for simulated messages)
 

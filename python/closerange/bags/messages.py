@@ -58,8 +58,7 @@ class DepthImage:
     def array(self) -> np.ndarray:
         """The pixels as (height, width) array in native byte order: float32 for 32FC1, uint16
         for 16UC1, uint8 for mono8/8UC1. Raises ValueError on an unknown encoding or short data."""
-        dtypes = {"32FC1": "f4", "16UC1": "u2", "mono16": "u2", "mono8": "u1", "8UC1": "u1",
-                  "64FC1": "f8"}
+        dtypes = {"32FC1": "f4", "16UC1": "u2", "mono16": "u2", "mono8": "u1", "8UC1": "u1", "64FC1": "f8"}
         if self.encoding not in dtypes:
             raise ValueError(f"unknown image encoding {self.encoding!r}")
         dtype = np.dtype(dtypes[self.encoding]).newbyteorder(">" if self.is_bigendian else "<")
@@ -67,7 +66,8 @@ class DepthImage:
         if self.step < row_bytes or len(self.data) < self.step * self.height:
             raise ValueError(
                 f"image data {len(self.data)} bytes, step {self.step}: expected at least "
-                f"{self.height} rows of {row_bytes} bytes")
+                f"{self.height} rows of {row_bytes} bytes"
+            )
         rows = np.frombuffer(self.data, np.uint8, self.step * self.height).reshape(self.height, self.step)
         pixels = np.ascontiguousarray(rows[:, :row_bytes]).view(dtype).reshape(self.height, self.width)
         return pixels.astype(dtype.newbyteorder("="))
@@ -198,7 +198,9 @@ def _decode_point_cloud(msg: Any) -> PointCloudMsg:
     for name in "xyz":
         f = fields[name]
         if int(f.datatype) not in _POINT_FIELD_TYPES:
-            raise ValueError(f"point cloud field {name} has datatype {int(f.datatype)}, expected FLOAT32 (7) or FLOAT64 (8)")
+            raise ValueError(
+                f"point cloud field {name} has datatype {int(f.datatype)}, expected FLOAT32 (7) or FLOAT64 (8)"
+            )
         dtype = np.dtype(order + _POINT_FIELD_TYPES[int(f.datatype)])
         offset = int(f.offset)
         if offset < 0 or offset + dtype.itemsize > point_step:
@@ -217,7 +219,7 @@ def _decode_point_cloud(msg: Any) -> PointCloudMsg:
     rows = data[: row_step * height].reshape(height, row_step)[:, : point_step * width]
     cells = rows.reshape(height, width, point_step)
     for axis, (offset, dtype) in enumerate(layout):
-        raw = np.ascontiguousarray(cells[:, :, offset: offset + dtype.itemsize])
+        raw = np.ascontiguousarray(cells[:, :, offset : offset + dtype.itemsize])
         points[:, axis] = raw.view(dtype).reshape(n)
     return PointCloudMsg(points, msg.header.frame_id, width, height)
 
@@ -227,11 +229,13 @@ def _quaternion_to_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
     if not norm > 0.0:
         raise ValueError("transform rotation is a zero quaternion")
     x, y, z, w = x / norm, y / norm, z / norm, w / norm
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def _matrix_to_quaternion(R: np.ndarray) -> tuple[float, float, float, float]:
@@ -256,17 +260,30 @@ def _decode(msgtype: str, msg: Any) -> Any:
     """The plain dataclass of a rosbags message (ValueError/AttributeError when malformed)."""
     if msgtype == IMAGE:
         data = np.asarray(msg.data, np.uint8).tobytes()
-        return DepthImage(int(msg.width), int(msg.height), str(msg.encoding), bool(msg.is_bigendian),
-                          int(msg.step), data, str(msg.header.frame_id))
+        return DepthImage(
+            int(msg.width),
+            int(msg.height),
+            str(msg.encoding),
+            bool(msg.is_bigendian),
+            int(msg.step),
+            data,
+            str(msg.header.frame_id),
+        )
     if msgtype == CAMERA_INFO:
         K = np.asarray(_get(msg, "k", "K"), np.float64)
         if K.size != 9:
             raise ValueError(f"camera info K has {K.size} values, expected 9")
         return CameraInfoMsg(int(msg.width), int(msg.height), K.reshape(3, 3).copy(), str(msg.header.frame_id))
     if msgtype == LASER_SCAN:
-        return LaserScanMsg(float(msg.angle_min), float(msg.angle_max), float(msg.angle_increment),
-                            float(msg.range_min), float(msg.range_max),
-                            np.array(msg.ranges, np.float32).reshape(-1), str(msg.header.frame_id))
+        return LaserScanMsg(
+            float(msg.angle_min),
+            float(msg.angle_max),
+            float(msg.angle_increment),
+            float(msg.range_min),
+            float(msg.range_max),
+            np.array(msg.ranges, np.float32).reshape(-1),
+            str(msg.header.frame_id),
+        )
     if msgtype == POINT_CLOUD:
         return _decode_point_cloud(msg)
     if msgtype == JOINT_STATE:

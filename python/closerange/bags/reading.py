@@ -12,8 +12,16 @@ import numpy as np
 
 from closerange.errors import CloserangeError
 
-from .messages import (STAMP_TOLERANCE_NS, BagMessage, Frame, MessageError, _decode, _default_typestore,
-                       _stamp_ns, _typestore_from_definitions)
+from .messages import (
+    STAMP_TOLERANCE_NS,
+    BagMessage,
+    Frame,
+    MessageError,
+    _decode,
+    _default_typestore,
+    _stamp_ns,
+    _typestore_from_definitions,
+)
 from .salvage import MCAP_MAGIC, ROS1_MAGIC, _Damage, _mcap_scan, _RawConnection, _ros1_scan
 
 
@@ -116,8 +124,9 @@ class BagReader:
         self.close()
 
     # -- reading ------------------------------------------------------------------------------
-    def messages(self, topics: Iterable[str] | None = None,
-                 on_error: Callable[[MessageError], None] | None = None) -> Iterator[BagMessage]:
+    def messages(
+        self, topics: Iterable[str] | None = None, on_error: Callable[[MessageError], None] | None = None
+    ) -> Iterator[BagMessage]:
         """Decoded messages of ``topics`` (all when None) in the bag's order.
 
         A message that cannot be decoded: ``on_error(MessageError)`` and the message is skipped,
@@ -180,7 +189,8 @@ class BagReader:
                     index += 1
             except Exception as err:
                 raise CloserangeError(
-                    f"bag {self.path} is damaged at message {index} ({f.name}: {_one_line(err)})") from None
+                    f"bag {self.path} is damaged at message {index} ({f.name}: {_one_line(err)})"
+                ) from None
         raise CloserangeError(f"bag {self.path} is damaged at message {index}: {self.damage}")
 
     def tf_static(self, topic: str = "/tf_static") -> list[tuple[str, str, np.ndarray]]:
@@ -238,8 +248,7 @@ def check_topics(reader: BagReader, required: dict[str, str]) -> None:
         raise CloserangeError(f"bag {reader.path}{damaged} has no topic {', '.join(missing)}; its topics: {have}")
 
 
-def group_frames(messages: Iterable[BagMessage],
-                 on_warning: Callable[[str], None]) -> Iterator[Frame]:
+def group_frames(messages: Iterable[BagMessage], on_warning: Callable[[str], None]) -> Iterator[Frame]:
     """Groups messages (in the bag's order) into frames, the rule of SPEC §3.2:
 
     - The open frame has the stamp of its first message. A message whose stamp is within
@@ -269,8 +278,10 @@ def group_frames(messages: Iterable[BagMessage],
             current.messages.append(msg)
             continue
         if current is not None and msg.stamp_ns < current.stamp_ns:
-            on_warning(f"topic {msg.topic} message {msg.index}: stamp {msg.stamp:.9f} s is earlier than "
-                       f"frame {current.index} at {current.stamp:.9f} s; message skipped")
+            on_warning(
+                f"topic {msg.topic} message {msg.index}: stamp {msg.stamp:.9f} s is earlier than "
+                f"frame {current.index} at {current.stamp:.9f} s; message skipped"
+            )
             continue
         if current is not None:
             yield current

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+
 @dataclass
 class _RawConnection:
     topic: str
@@ -46,7 +47,7 @@ def _mcap_scan(path: Path, connections: dict[int, _RawConnection]) -> Iterator[t
         (n,) = struct.unpack_from("<I", buf, pos)
         if pos + 4 + n > len(buf):
             raise _Damage("string field outside its record")
-        return bytes(buf[pos + 4: pos + 4 + n]).decode(), pos + 4 + n
+        return bytes(buf[pos + 4 : pos + 4 + n]).decode(), pos + 4 + n
 
     def records(f: Any, end: int | None, where: str) -> Iterator[tuple[int, int, bytes]]:
         while end is None or f.tell() < end:
@@ -70,7 +71,7 @@ def _mcap_scan(path: Path, connections: dict[int, _RawConnection]) -> Iterator[t
         compression, pos = string(buf, 28)
         if compression != "":
             return
-        inner = io.BytesIO(bytes(buf[pos + 8:]))
+        inner = io.BytesIO(bytes(buf[pos + 8 :]))
         try:
             yield from records(inner, len(inner.getbuffer()), " in a chunk")
         except (_Damage, struct.error, UnicodeDecodeError):
@@ -82,7 +83,7 @@ def _mcap_scan(path: Path, connections: dict[int, _RawConnection]) -> Iterator[t
             name, pos = string(buf, 2)
             encoding, pos = string(buf, pos)
             (n,) = struct.unpack_from("<I", buf, pos)
-            schemas[sid] = (name, encoding, bytes(buf[pos + 4: pos + 4 + n]).decode())
+            schemas[sid] = (name, encoding, bytes(buf[pos + 4 : pos + 4 + n]).decode())
         elif op == 0x04:  # channel
             cid, sid = struct.unpack_from("<HH", buf, 0)
             topic, _ = string(buf, 4)
@@ -98,7 +99,7 @@ def _mcap_scan(path: Path, connections: dict[int, _RawConnection]) -> Iterator[t
             (csize,) = struct.unpack_from("<Q", buf, pos)
             if compression not in DECOMPRESSORS:
                 raise _Damage(f"chunk compression {compression!r} unsupported")
-            raw = DECOMPRESSORS[compression](bytes(buf[pos + 8: pos + 8 + csize]), size)
+            raw = DECOMPRESSORS[compression](bytes(buf[pos + 8 : pos + 8 + csize]), size)
             if len(raw) != size or (crc and zlib.crc32(raw) != crc):
                 raise _Damage("chunk checksum mismatch")
             yield from records(io.BytesIO(raw), size, " in a chunk")
@@ -113,7 +114,7 @@ def _ros1_header(buf: bytes) -> dict[str, bytes]:
     fields, pos = {}, 0
     while pos < len(buf):
         (n,) = struct.unpack_from("<I", buf, pos)
-        item = buf[pos + 4: pos + 4 + n]
+        item = buf[pos + 4 : pos + 4 + n]
         if len(item) != n or b"=" not in item:
             raise _Damage("record header damaged")
         name, value = item.split(b"=", 1)
@@ -151,8 +152,9 @@ def _ros1_scan(path: Path, connections: dict[int, _RawConnection]) -> Iterator[t
         (cid,) = struct.unpack("<I", h["conn"])
         info = _ros1_header(d)
         msgtype = normalize_msgtype(info["type"].decode())
-        connections.setdefault(cid, _RawConnection(h["topic"].decode(), msgtype, "msg",
-                                                   info.get("message_definition", b"").decode()))
+        connections.setdefault(
+            cid, _RawConnection(h["topic"].decode(), msgtype, "msg", info.get("message_definition", b"").decode())
+        )
 
     def chunk_messages(header: dict[str, bytes], data: bytes, complete: bool) -> Iterator[tuple[int, int, bytes]]:
         compression = header.get("compression", b"none").decode()

@@ -12,8 +12,18 @@ import numpy as np
 
 from closerange.errors import CloserangeError
 
-from .messages import (CAMERA_INFO, IMAGE, JOINT_STATE, LASER_SCAN, ODOMETRY, POINT_CLOUD, STRING, TF_MESSAGE,
-                       _default_typestore, _matrix_to_quaternion)
+from .messages import (
+    CAMERA_INFO,
+    IMAGE,
+    JOINT_STATE,
+    LASER_SCAN,
+    ODOMETRY,
+    POINT_CLOUD,
+    STRING,
+    TF_MESSAGE,
+    _default_typestore,
+    _matrix_to_quaternion,
+)
 from .reading import _one_line
 
 
@@ -31,7 +41,8 @@ class BagWriter:
 
     def __init__(self, path: str | Path, storage: str = "mcap", compression: str = "none") -> None:
         from rosbags.rosbag1 import Writer as Writer1
-        from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer as Writer2
+        from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin
+        from rosbags.rosbag2 import Writer as Writer2
 
         self.path = Path(path)
         if storage not in ("mcap", "sqlite3", "ros1"):
@@ -91,14 +102,19 @@ class BagWriter:
             if msgtype not in self.types:
                 raise CloserangeError(f"bag {self.path}: message type {msgtype} unknown to rosbags")
             kwargs: dict[str, Any] = {} if self.is_ros2 else {"latching": 1 if topic == "/tf_static" else None}
-            self._connections[topic] = (msgtype, self._writer.add_connection(
-                topic, msgtype, typestore=self.typestore, **kwargs))
+            self._connections[topic] = (
+                msgtype,
+                self._writer.add_connection(topic, msgtype, typestore=self.typestore, **kwargs),
+            )
         have, connection = self._connections[topic]
         if have != msgtype:
             raise CloserangeError(f"bag {self.path}: topic {topic} holds {have}, not {msgtype}")
         try:
-            raw = (self.typestore.serialize_cdr(msg, msgtype) if self.is_ros2
-                   else self.typestore.serialize_ros1(msg, msgtype))
+            raw = (
+                self.typestore.serialize_cdr(msg, msgtype)
+                if self.is_ros2
+                else self.typestore.serialize_ros1(msg, msgtype)
+            )
             self._writer.write(connection, _stamp_to_ns(stamp), raw)
         except CloserangeError:
             raise
@@ -110,20 +126,29 @@ class BagWriter:
         big = pixels.dtype.byteorder == ">" or (pixels.dtype.byteorder == "=" and np.little_endian is False)
         height, width = pixels.shape
         data = np.ascontiguousarray(pixels).view(np.uint8).reshape(-1)
-        msg = self.types[IMAGE](header=self.header(stamp, frame_id), height=height, width=width,
-                                encoding=encoding, is_bigendian=int(big),
-                                step=width * pixels.dtype.itemsize, data=data)
+        msg = self.types[IMAGE](
+            header=self.header(stamp, frame_id),
+            height=height,
+            width=width,
+            encoding=encoding,
+            is_bigendian=int(big),
+            step=width * pixels.dtype.itemsize,
+            data=data,
+        )
         self.write(topic, IMAGE, stamp, msg)
 
-    def write_depth_image(self, topic: str, stamp: float, depth: np.ndarray, frame_id: str,
-                          encoding: str | None = None) -> None:
+    def write_depth_image(
+        self, topic: str, stamp: float, depth: np.ndarray, frame_id: str, encoding: str | None = None
+    ) -> None:
         """``depth``: (H, W) float32 [m] → 32FC1, or uint16 [mm] → 16UC1 (REP 118); a big-endian
         dtype (``'>f4'``, ``'>u2'``) writes a big-endian image. ``encoding`` must agree."""
         depth = np.asarray(depth)
         kinds = {("f", 4): "32FC1", ("u", 2): "16UC1"}
         have = kinds.get((depth.dtype.kind, depth.dtype.itemsize))
         if depth.ndim != 2 or have is None:
-            raise CloserangeError(f"depth image for {topic}: expected (H, W) float32 or uint16, got {depth.shape} {depth.dtype}")
+            raise CloserangeError(
+                f"depth image for {topic}: expected (H, W) float32 or uint16, got {depth.shape} {depth.dtype}"
+            )
         if encoding is not None and encoding != have:
             raise CloserangeError(f"depth image for {topic}: encoding {encoding} does not fit dtype {depth.dtype}")
         self._image(topic, stamp, depth, have, frame_id)
@@ -135,32 +160,69 @@ class BagWriter:
             raise CloserangeError(f"labels for {topic}: expected (H, W) uint8, got {labels.shape} {labels.dtype}")
         self._image(topic, stamp, labels, "mono8", frame_id)
 
-    def write_camera_info(self, topic: str, stamp: float, width: int, height: int, fx: float, fy: float,
-                          cx: float, cy: float, frame_id: str) -> None:
+    def write_camera_info(
+        self,
+        topic: str,
+        stamp: float,
+        width: int,
+        height: int,
+        fx: float,
+        fy: float,
+        cx: float,
+        cy: float,
+        frame_id: str,
+    ) -> None:
         """A pinhole CameraInfo without distortion (plumb_bob, zeros), P = [K | 0]."""
         K = np.array([fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0])
         P = np.array([fx, 0.0, cx, 0.0, 0.0, fy, cy, 0.0, 0.0, 0.0, 1.0, 0.0])
-        roi = self.types["sensor_msgs/msg/RegionOfInterest"](x_offset=0, y_offset=0, height=0, width=0, do_rectify=False)
+        roi = self.types["sensor_msgs/msg/RegionOfInterest"](
+            x_offset=0, y_offset=0, height=0, width=0, do_rectify=False
+        )
         fields = {"d": np.zeros(5), "k": K, "r": np.eye(3).reshape(-1), "p": P}
         if not self.is_ros2:
             fields = {name.upper(): value for name, value in fields.items()}
-        msg = self.types[CAMERA_INFO](header=self.header(stamp, frame_id), height=int(height), width=int(width),
-                                      distortion_model="plumb_bob", binning_x=0, binning_y=0, roi=roi, **fields)
+        msg = self.types[CAMERA_INFO](
+            header=self.header(stamp, frame_id),
+            height=int(height),
+            width=int(width),
+            distortion_model="plumb_bob",
+            binning_x=0,
+            binning_y=0,
+            roi=roi,
+            **fields,
+        )
         self.write(topic, CAMERA_INFO, stamp, msg)
 
-    def write_laser_scan(self, topic: str, stamp: float, angle_min: float, angle_increment: float,
-                         ranges: np.ndarray, range_min: float, range_max: float, frame_id: str) -> None:
+    def write_laser_scan(
+        self,
+        topic: str,
+        stamp: float,
+        angle_min: float,
+        angle_increment: float,
+        ranges: np.ndarray,
+        range_min: float,
+        range_max: float,
+        frame_id: str,
+    ) -> None:
         """``ranges``: (K,) [m] (NaN/inf as given); angles [rad]; angle_max = angle_min + (K−1)·increment."""
         ranges = np.asarray(ranges, np.float32).reshape(-1)
         msg = self.types[LASER_SCAN](
-            header=self.header(stamp, frame_id), angle_min=float(angle_min),
-            angle_max=float(angle_min + (len(ranges) - 1) * angle_increment), angle_increment=float(angle_increment),
-            time_increment=0.0, scan_time=0.0, range_min=float(range_min), range_max=float(range_max),
-            ranges=ranges, intensities=np.zeros(0, np.float32))
+            header=self.header(stamp, frame_id),
+            angle_min=float(angle_min),
+            angle_max=float(angle_min + (len(ranges) - 1) * angle_increment),
+            angle_increment=float(angle_increment),
+            time_increment=0.0,
+            scan_time=0.0,
+            range_min=float(range_min),
+            range_max=float(range_max),
+            ranges=ranges,
+            intensities=np.zeros(0, np.float32),
+        )
         self.write(topic, LASER_SCAN, stamp, msg)
 
-    def point_cloud_message(self, stamp: float, points: np.ndarray, frame_id: str, dtype: Any = np.float32,
-                            point_step: int | None = None) -> Any:
+    def point_cloud_message(
+        self, stamp: float, points: np.ndarray, frame_id: str, dtype: Any = np.float32, point_step: int | None = None
+    ) -> Any:
         """The PointCloud2 of ``points`` (N, 3) (unorganised, height 1) or (H, W, 3) (organised),
         fields x, y, z at offsets 0, s, 2s of ``dtype`` float32/float64 (a big-endian dtype
         writes a big-endian cloud); ``point_step`` ≥ 3·s pads every point."""
@@ -181,33 +243,63 @@ class BagWriter:
         cells = np.zeros((height * width, step), np.uint8)
         cells[:, : 3 * size] = points.reshape(-1, 3).astype(dtype).view(np.uint8).reshape(-1, 3 * size)
         PointField = self.types["sensor_msgs/msg/PointField"]
-        fields = [PointField(name=name, offset=i * size, datatype=7 if size == 4 else 8, count=1)
-                  for i, name in enumerate("xyz")]
+        fields = [
+            PointField(name=name, offset=i * size, datatype=7 if size == 4 else 8, count=1)
+            for i, name in enumerate("xyz")
+        ]
         big = dtype.byteorder == ">" or (dtype.byteorder == "=" and not np.little_endian)
         return self.types[POINT_CLOUD](
-            header=self.header(stamp, frame_id), height=height, width=width, fields=fields,
-            is_bigendian=big, point_step=step, row_step=step * width, data=cells.reshape(-1),
-            is_dense=bool(np.isfinite(points).all()))
+            header=self.header(stamp, frame_id),
+            height=height,
+            width=width,
+            fields=fields,
+            is_bigendian=big,
+            point_step=step,
+            row_step=step * width,
+            data=cells.reshape(-1),
+            is_dense=bool(np.isfinite(points).all()),
+        )
 
-    def write_point_cloud(self, topic: str, stamp: float, points: np.ndarray, frame_id: str,
-                          dtype: Any = np.float32, point_step: int | None = None) -> None:
+    def write_point_cloud(
+        self,
+        topic: str,
+        stamp: float,
+        points: np.ndarray,
+        frame_id: str,
+        dtype: Any = np.float32,
+        point_step: int | None = None,
+    ) -> None:
         """See `point_cloud_message`."""
         self.write(topic, POINT_CLOUD, stamp, self.point_cloud_message(stamp, points, frame_id, dtype, point_step))
 
-    def write_joint_state(self, topic: str, stamp: float, names: Sequence[str], positions: np.ndarray,
-                          velocities: np.ndarray | None = None) -> None:
+    def write_joint_state(
+        self,
+        topic: str,
+        stamp: float,
+        names: Sequence[str],
+        positions: np.ndarray,
+        velocities: np.ndarray | None = None,
+    ) -> None:
         """``positions`` (J,) [rad or m], ``velocities`` (J,) or None (an empty field)."""
         positions = np.asarray(positions, np.float64).reshape(-1)
         if len(positions) != len(names):
             raise CloserangeError(f"joint state for {topic}: {len(names)} names but {len(positions)} positions")
         vel = np.zeros(0) if velocities is None else np.asarray(velocities, np.float64).reshape(-1)
-        msg = self.types[JOINT_STATE](header=self.header(stamp, ""), name=list(names), position=positions,
-                                      velocity=vel, effort=np.zeros(0))
+        msg = self.types[JOINT_STATE](
+            header=self.header(stamp, ""), name=list(names), position=positions, velocity=vel, effort=np.zeros(0)
+        )
         self.write(topic, JOINT_STATE, stamp, msg)
 
-    def write_odometry(self, topic: str, stamp: float, T_odom_base: np.ndarray, frame_id: str = "odom",
-                       child_frame_id: str = "base_link", velocity: Sequence[float] = (0.0, 0.0, 0.0),
-                       log_time: float | None = None) -> None:
+    def write_odometry(
+        self,
+        topic: str,
+        stamp: float,
+        T_odom_base: np.ndarray,
+        frame_id: str = "odom",
+        child_frame_id: str = "base_link",
+        velocity: Sequence[float] = (0.0, 0.0, 0.0),
+        log_time: float | None = None,
+    ) -> None:
         """A nav_msgs/Odometry: the pose T_odom_base (4, 4) of ``child_frame_id`` in ``frame_id``;
         ``velocity`` (vx, vy, yaw rate) in the child frame [m/s, rad/s]; covariances zero. The log
         time is ``stamp`` unless ``log_time`` is given (a late or out-of-order message)."""
@@ -218,17 +310,24 @@ class BagWriter:
         x, y, z, w = _matrix_to_quaternion(T[:3, :3])
         pose = t["geometry_msgs/msg/Pose"](
             position=t["geometry_msgs/msg/Point"](x=T[0, 3], y=T[1, 3], z=T[2, 3]),
-            orientation=t["geometry_msgs/msg/Quaternion"](x=x, y=y, z=z, w=w))
+            orientation=t["geometry_msgs/msg/Quaternion"](x=x, y=y, z=z, w=w),
+        )
         vx, vy, wz = (float(v) for v in velocity)
-        twist = t["geometry_msgs/msg/Twist"](linear=t["geometry_msgs/msg/Vector3"](x=vx, y=vy, z=0.0),
-                                            angular=t["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=wz))
-        msg = t[ODOMETRY](header=self.header(stamp, frame_id), child_frame_id=child_frame_id,
-                          pose=t["geometry_msgs/msg/PoseWithCovariance"](pose=pose, covariance=np.zeros(36)),
-                          twist=t["geometry_msgs/msg/TwistWithCovariance"](twist=twist, covariance=np.zeros(36)))
+        twist = t["geometry_msgs/msg/Twist"](
+            linear=t["geometry_msgs/msg/Vector3"](x=vx, y=vy, z=0.0),
+            angular=t["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=wz),
+        )
+        msg = t[ODOMETRY](
+            header=self.header(stamp, frame_id),
+            child_frame_id=child_frame_id,
+            pose=t["geometry_msgs/msg/PoseWithCovariance"](pose=pose, covariance=np.zeros(36)),
+            twist=t["geometry_msgs/msg/TwistWithCovariance"](twist=twist, covariance=np.zeros(36)),
+        )
         self.write(topic, ODOMETRY, stamp if log_time is None else log_time, msg)
 
-    def write_tf_static(self, transforms: Sequence[tuple[str, str, np.ndarray]], stamp: float = 0.0,
-                        topic: str = "/tf_static") -> None:
+    def write_tf_static(
+        self, transforms: Sequence[tuple[str, str, np.ndarray]], stamp: float = 0.0, topic: str = "/tf_static"
+    ) -> None:
         """``transforms``: (parent, child, T_parent_child (4, 4)) triples, in one TFMessage."""
         t = self.types
         items = []
@@ -239,9 +338,13 @@ class BagWriter:
             x, y, z, w = _matrix_to_quaternion(T[:3, :3])
             transform = t["geometry_msgs/msg/Transform"](
                 translation=t["geometry_msgs/msg/Vector3"](x=T[0, 3], y=T[1, 3], z=T[2, 3]),
-                rotation=t["geometry_msgs/msg/Quaternion"](x=x, y=y, z=z, w=w))
-            items.append(t["geometry_msgs/msg/TransformStamped"](
-                header=self.header(stamp, parent), child_frame_id=child, transform=transform))
+                rotation=t["geometry_msgs/msg/Quaternion"](x=x, y=y, z=z, w=w),
+            )
+            items.append(
+                t["geometry_msgs/msg/TransformStamped"](
+                    header=self.header(stamp, parent), child_frame_id=child, transform=transform
+                )
+            )
         self.write(topic, TF_MESSAGE, stamp, t[TF_MESSAGE](transforms=items))
 
     def write_string(self, topic: str, stamp: float, text: str) -> None:

@@ -3,8 +3,27 @@ walking and reaching people and robot trajectories, rendered for every sensor of
 and written as a ROS 2 bag with exact ground truth. It stands in for the paper's Gazebo set-up."""
 
 from closerange.sim.scene import Scene, default_scene_path, load_scene
-from closerange.sim.simulator import (LABEL_FLOOR, LABEL_NONE, LABEL_PERSON, LABEL_ROBOT, LABEL_STATIC,
-                                      SimulationSummary, Simulator, simulate)
+from closerange.sim.simulator import (
+    LABEL_FLOOR,
+    LABEL_NONE,
+    LABEL_PERSON,
+    LABEL_ROBOT,
+    LABEL_STATIC,
+    SimulationSummary,
+    Simulator,
+    simulate,
+)
 
-__all__ = ["Scene", "SimulationSummary", "Simulator", "default_scene_path", "load_scene", "simulate",
-           "LABEL_NONE", "LABEL_ROBOT", "LABEL_PERSON", "LABEL_STATIC", "LABEL_FLOOR"]
+__all__ = [
+    "LABEL_FLOOR",
+    "LABEL_NONE",
+    "LABEL_PERSON",
+    "LABEL_ROBOT",
+    "LABEL_STATIC",
+    "Scene",
+    "SimulationSummary",
+    "Simulator",
+    "default_scene_path",
+    "load_scene",
+    "simulate",
+]

@@ -22,11 +22,13 @@ def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
     cr, sr = math.cos(roll), math.sin(roll)
     cp, sp = math.cos(pitch), math.sin(pitch)
     cy, sy = math.cos(yaw), math.sin(yaw)
-    return np.array([
-        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-        [-sp, cp * sr, cp * cr],
-    ])
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
 
 
 def pose_matrix(xyz, rpy=(0.0, 0.0, 0.0)) -> np.ndarray:
@@ -80,9 +82,14 @@ def box_mesh(size) -> Mesh:
     signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
     vertices = signs * h
     # vertex index = 4·(x>0) + 2·(y>0) + (z>0)
-    quads = [(0, 1, 3, 2), (4, 6, 7, 5),  # −x, +x
-             (0, 4, 5, 1), (2, 3, 7, 6),  # −y, +y
-             (0, 2, 6, 4), (1, 5, 7, 3)]  # −z, +z
+    quads = [
+        (0, 1, 3, 2),
+        (4, 6, 7, 5),  # −x, +x
+        (0, 4, 5, 1),
+        (2, 3, 7, 6),  # −y, +y
+        (0, 2, 6, 4),
+        (1, 5, 7, 3),
+    ]  # −z, +z
     faces = []
     for a, b, c, d in quads:
         faces += [(a, b, c), (a, c, d)]
@@ -142,7 +149,9 @@ def capsule_mesh(radius: float, length: float, segments: int = 16, rings: int = 
 def sphere_mesh(radius: float, segments: int = 24) -> Mesh:
     """Sphere centred at the origin."""
     rings = max(4, segments // 2)
-    profile = [(radius * math.sin(math.pi * i / rings), -radius * math.cos(math.pi * i / rings)) for i in range(rings + 1)]
+    profile = [
+        (radius * math.sin(math.pi * i / rings), -radius * math.cos(math.pi * i / rings)) for i in range(rings + 1)
+    ]
     profile[0], profile[-1] = (0.0, -radius), (0.0, radius)
     return _revolve(profile, segments)
 
@@ -174,8 +183,9 @@ def _read_stl(data: bytes) -> Mesh:
     if len(data) >= 84:
         count = struct.unpack_from("<I", data, 80)[0]
         if len(data) == 84 + 50 * count:
-            records = np.frombuffer(data, dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")]),
-                                    count=count, offset=84)
+            records = np.frombuffer(
+                data, dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")]), count=count, offset=84
+            )
             vertices = records["v"].reshape(-1, 3).astype(np.float64)
             return vertices, np.arange(len(vertices), dtype=np.int32).reshape(-1, 3)
     text = data.decode("ascii", errors="replace")
@@ -208,6 +218,7 @@ def _read_obj(text: str) -> Mesh:
 
 
 # ---- exact distances to shapes (ground truth checks) ----
+
 
 def distance_to_box(points: np.ndarray, T_world_box: np.ndarray, size) -> np.ndarray:
     """Unsigned distance [m] of points (N, 3) to the surface of a box of `size` posed by T."""

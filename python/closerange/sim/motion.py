@@ -123,12 +123,13 @@ class PlatformTrajectory:
 # ---------------------------------------------------------------------------------------------
 # People
 
+
 @dataclass
 class Reach:
     t_start: float
     t_end: float
     target_world: np.ndarray  # (3,) [m]
-    arm: str | None = None    # "left" | "right" | None = the side of the target
+    arm: str | None = None  # "left" | "right" | None = the side of the target
 
 
 @dataclass
@@ -136,13 +137,13 @@ class BodyPart:
     """One rigid part of a person at one time, in the world frame."""
 
     name: str
-    shape: str                      # "box" | "capsule" | "sphere"
+    shape: str  # "box" | "capsule" | "sphere"
     dark: bool
-    size: tuple | None = None       # box
+    size: tuple | None = None  # box
     T_world_part: np.ndarray | None = None  # box: centre pose
-    a: np.ndarray | None = None     # capsule: segment end points
+    a: np.ndarray | None = None  # capsule: segment end points
     b: np.ndarray | None = None
-    radius: float = 0.0             # capsule, sphere
+    radius: float = 0.0  # capsule, sphere
     center: np.ndarray | None = None  # sphere
 
     def mesh(self, templates: dict) -> geo.Mesh:
@@ -179,12 +180,13 @@ class Person:
     distance walked, stride 1.4 m, swing growing with speed up to 1.2 m/s) and reaches with
     one arm (two-link inverse kinematics, the hand on the target when it is within reach)."""
 
-    STRIDE = 1.4          # m per gait cycle
-    MAX_SWING = 0.45      # rad, leg swing amplitude at full walking speed
-    FULL_SPEED = 1.2      # m/s
+    STRIDE = 1.4  # m per gait cycle
+    MAX_SWING = 0.45  # rad, leg swing amplitude at full walking speed
+    FULL_SPEED = 1.2  # m/s
 
-    def __init__(self, name: str, waypoints: np.ndarray, reaches: list[Reach], dark_clothing: bool,
-                 height: float = 1.75) -> None:
+    def __init__(
+        self, name: str, waypoints: np.ndarray, reaches: list[Reach], dark_clothing: bool, height: float = 1.75
+    ) -> None:
         self.name = name
         self.waypoints = np.asarray(waypoints, float).reshape(-1, 4)
         self.reaches = reaches
@@ -196,15 +198,17 @@ class Person:
         self.torso_size = (0.24 * k, 0.40 * k, 0.56 * k)
         self.torso_z = (0.92 + 0.28) * k
         self.shoulder = (0.0, 0.255 * k, 1.42 * k)
-        self.upper_arm = (0.05 * k, 0.28 * k)   # radius, length
+        self.upper_arm = (0.05 * k, 0.28 * k)  # radius, length
         self.lower_arm = (0.045 * k, 0.32 * k)
         self.head_radius = 0.11 * k
         self.head_z = 1.64 * k
         # cumulative distance at each waypoint, for the gait phase
         steps = np.linalg.norm(np.diff(self.waypoints[:, 1:3], axis=0), axis=1)
         self._distance = np.concatenate([[0.0], np.cumsum(steps)])
-        self.templates: dict = {("box", self.torso_size): geo.box_mesh(self.torso_size),
-                                ("sphere", self.head_radius): geo.sphere_mesh(self.head_radius)}
+        self.templates: dict = {
+            ("box", self.torso_size): geo.box_mesh(self.torso_size),
+            ("sphere", self.head_radius): geo.sphere_mesh(self.head_radius),
+        }
 
     # ---- motion ----
     def planar(self, t: float) -> tuple[float, float, float, float, float]:
@@ -244,7 +248,9 @@ class Person:
             return geo.transform_points(T, np.asarray(p, float)[None])[0]
 
         parts = [
-            BodyPart("torso", "box", dark, size=self.torso_size, T_world_part=T @ geo.pose_matrix((0, 0, self.torso_z))),
+            BodyPart(
+                "torso", "box", dark, size=self.torso_size, T_world_part=T @ geo.pose_matrix((0, 0, self.torso_z))
+            ),
             BodyPart("head", "sphere", False, radius=self.head_radius, center=world((0, 0, self.head_z))),
         ]
         leg_length = self.hip_z - self.leg_radius
@@ -269,10 +275,14 @@ class Person:
                 if arm == side:
                     hand = (1.0 - w) * hand + w * target
             elbow, hand = self._two_link(shoulder, hand)
-            parts.append(BodyPart(f"{side}_upper_arm", "capsule", dark, a=world(shoulder), b=world(elbow),
-                                  radius=self.upper_arm[0]))
-            parts.append(BodyPart(f"{side}_lower_arm", "capsule", dark, a=world(elbow), b=world(hand),
-                                  radius=self.lower_arm[0]))
+            parts.append(
+                BodyPart(
+                    f"{side}_upper_arm", "capsule", dark, a=world(shoulder), b=world(elbow), radius=self.upper_arm[0]
+                )
+            )
+            parts.append(
+                BodyPart(f"{side}_lower_arm", "capsule", dark, a=world(elbow), b=world(hand), radius=self.lower_arm[0])
+            )
         return parts
 
     def _target_side(self, reach: Reach) -> float:

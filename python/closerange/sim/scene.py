@@ -26,13 +26,13 @@ DEPTH_ENCODINGS = ("32FC1", "16UC1")
 @dataclass
 class StaticObject:
     name: str
-    shape: str                  # box | cylinder | sphere | mesh
+    shape: str  # box | cylinder | sphere | mesh
     T_world_object: np.ndarray  # (4, 4)
     dark: bool
-    size: tuple | None = None   # box [m]
-    radius: float = 0.0         # cylinder, sphere
-    length: float = 0.0         # cylinder (along the object's z)
-    file: str | None = None     # mesh
+    size: tuple | None = None  # box [m]
+    radius: float = 0.0  # cylinder, sphere
+    length: float = 0.0  # cylinder (along the object's z)
+    file: str | None = None  # mesh
     scale: tuple = (1.0, 1.0, 1.0)
     mesh_object: geo.Mesh | None = None  # in the object's frame
 
@@ -57,16 +57,16 @@ class DepthNoise:
     """Kinect-class structured-light depth: Gaussian disparity noise, disparity quantised in
     steps, z = focal·baseline/disparity; σ_z ≈ z²/(focal·baseline)·√(σ_d² + step²/12)."""
 
-    baseline: float = 0.075           #!< m, projector–camera baseline (Kinect v1)
-    focal: float = 580.0              #!< px, IR camera focal length (Kinect v1, 640×480)
-    disparity_sigma: float = 0.06     #!< px, Gaussian disparity noise (with the step: σ_z ≈ 1.6e-3·z²)
-    disparity_step: float = 0.125     #!< px, disparity quantisation (1/8 px)
-    grazing_angle: float = 75.0       #!< degrees; steeper incidence gives no return
+    baseline: float = 0.075  #!< m, projector–camera baseline (Kinect v1)
+    focal: float = 580.0  #!< px, IR camera focal length (Kinect v1, 640×480)
+    disparity_sigma: float = 0.06  #!< px, Gaussian disparity noise (with the step: σ_z ≈ 1.6e-3·z²)
+    disparity_step: float = 0.125  #!< px, disparity quantisation (1/8 px)
+    grazing_angle: float = 75.0  #!< degrees; steeper incidence gives no return
 
     def sigma(self, z):
         """Standard deviation of the depth error at z-depth z [m]."""
         fb = self.focal * self.baseline
-        return np.asarray(z, float) ** 2 / fb * math.sqrt(self.disparity_sigma ** 2 + self.disparity_step ** 2 / 12)
+        return np.asarray(z, float) ** 2 / fb * math.sqrt(self.disparity_sigma**2 + self.disparity_step**2 / 12)
 
 
 @dataclass
@@ -79,8 +79,8 @@ class Noise:
 
 @dataclass
 class Scene:
-    path: str                          # as given, for messages
-    setup_path: Path | None            # None: the built-in default setup
+    path: str  # as given, for messages
+    setup_path: Path | None  # None: the built-in default setup
     duration: float
     seed: int
     depth_encoding: str
@@ -89,7 +89,7 @@ class Scene:
     static: list[StaticObject]
     people: list[Person]
     joints: JointTrajectory
-    joint_keys: dict[str, str]         # joint -> key path of its trajectory, for messages
+    joint_keys: dict[str, str]  # joint -> key path of its trajectory, for messages
     platform: PlatformTrajectory
     platform_key: str
     noise: Noise
@@ -119,7 +119,8 @@ def default_scene_path() -> Path:
 def parse_scene(data, name: str, base_dir: Path) -> Scene:
     root = Node(name, data).mapping(
         {"setup", "duration", "seed", "depth_encoding", "floor", "joint_rate", "static", "people", "robot", "noise"},
-        {"duration"})
+        {"duration"},
+    )
     setup_path = None
     if (n := root.get("setup")) is not None:
         setup_path = (base_dir / n.string()).resolve()
@@ -150,8 +151,22 @@ def parse_scene(data, name: str, base_dir: Path) -> Scene:
             platform = PlatformTrajectory(_keyframes(pl, 3, "[t, x, y, yaw]"))
             platform_key = pl.path
     noise = _noise(root.get("noise"))
-    return Scene(name, setup_path, duration, seed, encoding, floor, joint_rate, static, people, joints, joint_keys,
-                 platform, platform_key, noise)
+    return Scene(
+        name,
+        setup_path,
+        duration,
+        seed,
+        encoding,
+        floor,
+        joint_rate,
+        static,
+        people,
+        joints,
+        joint_keys,
+        platform,
+        platform_key,
+        noise,
+    )
 
 
 def _pose(node: Node | None) -> np.ndarray:
@@ -171,8 +186,10 @@ def _static(node: Node, index: int, base_dir: Path) -> StaticObject:
     node.mapping(allowed, needed)
     obj = StaticObject(
         name=node.child("name").string() if node.has("name") else f"{shape}_{index}",
-        shape=shape, T_world_object=_pose(node.get("pose")),
-        dark=node.child("dark").boolean() if node.has("dark") else False)
+        shape=shape,
+        T_world_object=_pose(node.get("pose")),
+        dark=node.child("dark").boolean() if node.has("dark") else False,
+    )
     if shape == "box":
         obj.size = tuple(node.child("size").vector(3, "[sx, sy, sz] > 0", 0.0, strict_min=True))
         obj.mesh_object = geo.box_mesh(obj.size)
@@ -188,8 +205,11 @@ def _static(node: Node, index: int, base_dir: Path) -> StaticObject:
         file = (base_dir / f.string()).resolve()
         if node.has("scale"):
             s = node.child("scale")
-            obj.scale = (s.number(0.0, strict_min=True),) * 3 if not isinstance(s.value, list) else \
-                tuple(s.vector(3, "a number or [sx, sy, sz] > 0", 0.0, strict_min=True))
+            obj.scale = (
+                (s.number(0.0, strict_min=True),) * 3
+                if not isinstance(s.value, list)
+                else tuple(s.vector(3, "a number or [sx, sy, sz] > 0", 0.0, strict_min=True))
+            )
         try:
             v, faces = geo.load_mesh_file(file)
         except OSError as err:
@@ -214,7 +234,7 @@ def _person(node: Node, index: int) -> Person:
             raise items[i].error(f"time {waypoints[i][0]:g} not after the previous waypoint's {waypoints[i - 1][0]:g}")
     reaches = []
     if (r := node.get("reach")) is not None:
-        for item in (r.sequence() if isinstance(r.value, list) else [r]):
+        for item in r.sequence() if isinstance(r.value, list) else [r]:
             item.mapping({"t_start", "t_end", "target", "arm"}, {"t_start", "t_end", "target"})
             t0 = item.child("t_start").number()
             t1 = item.child("t_end").number()
@@ -273,7 +293,8 @@ def _joints(node: Node) -> tuple[JointTrajectory, dict[str, str]]:
                 amplitude=s.child("amplitude").number(),
                 period=s.child("period").number(0.0, strict_min=True),
                 phase=s.child("phase").number() if s.has("phase") else 0.0,
-                offset=s.child("offset").number() if s.has("offset") else 0.0)
+                offset=s.child("offset").number() if s.has("offset") else 0.0,
+            )
             keys[joint] = s.path
     return JointTrajectory(motions), keys
 

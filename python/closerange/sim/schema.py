@@ -35,7 +35,8 @@ class Node:
         for key in self.value:
             if not isinstance(key, str) or key not in allowed:
                 raise Node(self.file, None, self._child_path(str(key))).error(
-                    f"unknown key (allowed: {', '.join(sorted(allowed))})")
+                    f"unknown key (allowed: {', '.join(sorted(allowed))})"
+                )
         for key in sorted(required):
             if key not in self.value:
                 raise Node(self.file, None, self._child_path(key)).error("missing required key")
@@ -60,8 +61,14 @@ class Node:
         return [self.child(i) for i in range(len(self.value))]
 
     # ---- scalars ----
-    def number(self, minimum: float | None = None, maximum: float | None = None, *,
-               strict_min: bool = False, expected: str = "a number") -> float:
+    def number(
+        self,
+        minimum: float | None = None,
+        maximum: float | None = None,
+        *,
+        strict_min: bool = False,
+        expected: str = "a number",
+    ) -> float:
         v = self.value
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
             raise self.error(f"expected {expected}, got {_show(v)}")
@@ -92,8 +99,9 @@ class Node:
             raise self.error(f"expected one of {', '.join(choices)}, got {self.value!r}")
         return self.value
 
-    def vector(self, length: int, expected: str | None = None, minimum: float | None = None,
-               strict_min: bool = False) -> list[float]:
+    def vector(
+        self, length: int, expected: str | None = None, minimum: float | None = None, strict_min: bool = False
+    ) -> list[float]:
         what = expected or f"a list of {length} numbers"
         items = self.sequence(length, what)
         for item in items:

@@ -39,7 +39,7 @@ import numpy as np
 from closerange.errors import CloserangeError
 from closerange.sim import geometry as geo
 from closerange.sim.noise import depth_camera_noise, range_noise
-from closerange.sim.scene import Scene, load_scene, default_scene_path
+from closerange.sim.scene import Scene, default_scene_path, load_scene
 
 LABEL_NONE, LABEL_ROBOT, LABEL_PERSON, LABEL_STATIC, LABEL_FLOOR = 0, 1, 2, 3, 4
 DEFAULT_RATES = {"depth_camera": 15.0, "laser_scanner": 12.5, "lidar": 10.0}  # Hz (paper §5)
@@ -50,12 +50,12 @@ DEFAULT_ODOMETRY_TOPIC = "/odom"
 
 @dataclass
 class SimulatedSensor:
-    setup: object           # a closerange.setup sensor setup
-    model: object           # closerange DepthCamera / LaserScanner / Lidar
+    setup: object  # a closerange.setup sensor setup
+    model: object  # closerange DepthCamera / LaserScanner / Lidar
     kind: str
-    link: int               # index into the robot model's links
+    link: int  # index into the robot model's links
     rate: float
-    rays: np.ndarray        # (H, W, 3)
+    rays: np.ndarray  # (H, W, 3)
     rng: np.random.Generator
 
     @property
@@ -68,7 +68,7 @@ class SimulationSummary:
     out: Path
     duration: float
     messages: dict[str, int] = field(default_factory=dict)  # topic -> count
-    seconds: float = 0.0    # wall-clock time of the simulation
+    seconds: float = 0.0  # wall-clock time of the simulation
 
 
 def sample_times(rate: float, duration: float) -> np.ndarray:
@@ -97,11 +97,19 @@ class Simulator:
         r = setup.robot
         platform = None
         if r.platform is not None:
-            platform = {"x": r.platform.max_velocity_x, "y": r.platform.max_velocity_y, "yaw": r.platform.max_velocity_yaw}
+            platform = {
+                "x": r.platform.max_velocity_x,
+                "y": r.platform.max_velocity_y,
+                "yaw": r.platform.max_velocity_yaw,
+            }
         try:
-            self.robot = closerange.RobotModel(str(r.urdf), package_paths={k: str(v) for k, v in r.package_paths.items()},
-                                               base_frame=r.base_frame, platform=platform,
-                                               joint_velocity=dict(r.joint_velocity))
+            self.robot = closerange.RobotModel(
+                str(r.urdf),
+                package_paths={k: str(v) for k, v in r.package_paths.items()},
+                base_frame=r.base_frame,
+                platform=platform,
+                joint_velocity=dict(r.joint_velocity),
+            )
         except (RuntimeError, ValueError) as err:
             raise CloserangeError(f"robot {r.urdf}: {err}") from None
         self.joint_names = list(self.robot.joint_names)
@@ -130,12 +138,26 @@ class Simulator:
         elif s.kind == "laser_scanner":
             model = closerange.LaserScanner(s.angle_min_rad, s.angle_increment_rad, s.count, s.range_min, s.range_max)
         else:
-            model = closerange.Lidar(s.azimuth_min_rad, s.azimuth_increment_rad, s.azimuth_count,
-                                     s.elevation_min_rad, s.elevation_increment_rad, s.elevation_count,
-                                     s.range_min, s.range_max)
+            model = closerange.Lidar(
+                s.azimuth_min_rad,
+                s.azimuth_increment_rad,
+                s.azimuth_count,
+                s.elevation_min_rad,
+                s.elevation_increment_rad,
+                s.elevation_count,
+                s.range_min,
+                s.range_max,
+            )
         rate = s.rate if s.rate else DEFAULT_RATES[s.kind]
-        return SimulatedSensor(s, model, s.kind, self.link_names.index(s.frame), rate,
-                               np.asarray(model.rays(), np.float64), np.random.default_rng(seed))
+        return SimulatedSensor(
+            s,
+            model,
+            s.kind,
+            self.link_names.index(s.frame),
+            rate,
+            np.asarray(model.rays(), np.float64),
+            np.random.default_rng(seed),
+        )
 
     def _platform_extent(self) -> float:
         kf = self.scene.platform.keyframes
@@ -148,23 +170,31 @@ class Simulator:
         for name, motion in scene.joints.motions.items():
             key = scene.joint_keys[name]
             if name not in self.joint_names:
-                raise CloserangeError(f"{scene.path}: {key}: unknown joint {name} "
-                                      f"(the robot's joints: {', '.join(self.joint_names)})")
+                raise CloserangeError(
+                    f"{scene.path}: {key}: unknown joint {name} (the robot's joints: {', '.join(self.joint_names)})"
+                )
             joint = limits.get(name)
             if joint is None:
                 continue
             vmax = overrides.get(name, joint.max_velocity)
-            peak = float(np.max(motion.peak_speeds(), initial=0.0)) if hasattr(motion, "peak_speeds") else motion.peak_speed
+            peak = (
+                float(np.max(motion.peak_speeds(), initial=0.0))
+                if hasattr(motion, "peak_speeds")
+                else motion.peak_speed
+            )
             if math.isfinite(vmax) and peak > vmax * (1 + 1e-9):
-                raise CloserangeError(f"{scene.path}: {key}: joint {name} moves at up to {peak:.3g}, "
-                                      f"above its velocity limit {vmax:.3g}")
+                raise CloserangeError(
+                    f"{scene.path}: {key}: joint {name} moves at up to {peak:.3g}, above its velocity limit {vmax:.3g}"
+                )
             if hasattr(motion, "values"):
                 lo, hi = float(motion.values.min()), float(motion.values.max())
             else:
                 lo, hi = motion.offset - abs(motion.amplitude), motion.offset + abs(motion.amplitude)
             if lo < joint.lower - 1e-9 or hi > joint.upper + 1e-9:
-                raise CloserangeError(f"{scene.path}: {key}: joint {name} goes to [{lo:.3g}, {hi:.3g}], "
-                                      f"outside its limits [{joint.lower:.3g}, {joint.upper:.3g}]")
+                raise CloserangeError(
+                    f"{scene.path}: {key}: joint {name} goes to [{lo:.3g}, {hi:.3g}], "
+                    f"outside its limits [{joint.lower:.3g}, {joint.upper:.3g}]"
+                )
         kf = scene.platform.keyframes
         if kf is None or len(kf.times) < 2:
             return
@@ -180,7 +210,8 @@ class Simulator:
                 axis = ("x", "y", "yaw")[bad[0]]
                 raise CloserangeError(
                     f"{scene.path}: {scene.platform_key}[{k + 1}]: platform speed {v[bad[0]]:.3g} along {axis} "
-                    f"exceeds the setup's max_velocity.{axis} {vmax[bad[0]]:.3g}")
+                    f"exceeds the setup's max_velocity.{axis} {vmax[bad[0]]:.3g}"
+                )
 
     # ---- one time ----
     def robot_state(self, t: float):
@@ -219,8 +250,9 @@ class Simulator:
         T_base_sensor = self.T_base_sensor(sensor, state)
         T_sensor_base = geo.invert(T_base_sensor)
         T_sensor_world = T_sensor_base @ geo.invert(self.scene.platform.T_world_base(t))
-        robot_meshes = [(np.asarray(v, np.float64), np.asarray(f, np.int32))
-                        for v, f in self.robot.collision_meshes_base(state)]
+        robot_meshes = [
+            (np.asarray(v, np.float64), np.asarray(f, np.int32)) for v, f in self.robot.collision_meshes_base(state)
+        ]
         meshes = [geo.transform_mesh(T_sensor_base, m) for m in robot_meshes]
         meshes += [geo.transform_mesh(T_sensor_world, m) for m in world[0]]
         label_of_mesh = np.array([LABEL_ROBOT] * len(robot_meshes) + list(world[1]) + [LABEL_NONE], np.uint8)
@@ -278,8 +310,14 @@ class Simulator:
                     bag.write_joint_state(joint_topic, t, self.joint_names, q, v)
                     count(joint_topic)
                     if odometry_topic is not None:
-                        bag.write_odometry(odometry_topic, t, scene.platform.T_world_base(t), "odom",
-                                           self.setup.robot.base_frame, scene.platform.velocity_base(t))
+                        bag.write_odometry(
+                            odometry_topic,
+                            t,
+                            scene.platform.T_world_base(t),
+                            "odom",
+                            self.setup.robot.base_frame,
+                            scene.platform.velocity_base(t),
+                        )
                         count(odometry_topic)
                     bar.update(1)
                     continue
@@ -296,7 +334,9 @@ class Simulator:
         summary.seconds = time.perf_counter() - started
         return summary
 
-    def _write_sensor(self, bag, sensor: SimulatedSensor, t: float, value: np.ndarray, labels: np.ndarray, count) -> None:
+    def _write_sensor(
+        self, bag, sensor: SimulatedSensor, t: float, value: np.ndarray, labels: np.ndarray, count
+    ) -> None:
         s = sensor.setup
         topic = s.topic
         if sensor.kind == "depth_camera":
@@ -310,7 +350,9 @@ class Simulator:
             count(camera_info_topic(topic))
         elif sensor.kind == "laser_scanner":
             ranges = np.where(np.isfinite(value), value, np.inf).reshape(-1)
-            bag.write_laser_scan(topic, t, s.angle_min_rad, s.angle_increment_rad, ranges, s.range_min, s.range_max, s.name)
+            bag.write_laser_scan(
+                topic, t, s.angle_min_rad, s.angle_increment_rad, ranges, s.range_min, s.range_max, s.name
+            )
         else:
             points = (value[..., None] * sensor.rays).reshape(-1, 3)
             points = points[np.isfinite(value).reshape(-1)]
@@ -322,8 +364,14 @@ class Simulator:
     def _write_ground_truth(self, bag, t: float, count) -> None:
         T_world_base = self.scene.platform.T_world_base(t)
         T_base_world = geo.invert(T_world_base)
-        people = [{"name": p.name, "dark_clothing": p.dark_clothing,
-                   "parts": [part.ground_truth(T_base_world) for part in p.parts(t)]} for p in self.scene.people]
+        people = [
+            {
+                "name": p.name,
+                "dark_clothing": p.dark_clothing,
+                "parts": [part.ground_truth(T_base_world) for part in p.parts(t)],
+            }
+            for p in self.scene.people
+        ]
         bag.write_json(GT_PEOPLE_TOPIC, t, {"stamp": t, "T_world_base": T_world_base.tolist(), "people": people})
         objects = [obj.ground_truth(T_base_world) for obj in self.scene.static]
         bag.write_json(GT_STATIC_TOPIC, t, {"stamp": t, "T_world_base": T_world_base.tolist(), "objects": objects})
@@ -347,8 +395,14 @@ def _progress(total: int, enabled: bool):
     return tqdm(total=total, unit="msg", desc="simulate", file=sys.stderr)
 
 
-def simulate(scene_path: str | Path | None = None, out: str | Path = "sim.bag", progress: bool = True,
-             duration: float | None = None, noise: bool | None = None, setup=None) -> SimulationSummary:
+def simulate(
+    scene_path: str | Path | None = None,
+    out: str | Path = "sim.bag",
+    progress: bool = True,
+    duration: float | None = None,
+    noise: bool | None = None,
+    setup=None,
+) -> SimulationSummary:
     """Simulates a scene file (None: the built-in default scene) and writes a ROS 2 bag (MCAP)
     to `out` (a folder that must not exist). `duration` [s] and `noise` override the scene's;
     `setup` (a closerange.setup.Setup) overrides the scene's setup file."""

@@ -24,8 +24,15 @@ LABEL_FLOOR = 3
 SENSOR_KINDS = ("depth_camera", "laser_scanner", "lidar")
 
 __all__ = [
-    "FrameView", "SensorView", "LABEL_NONE", "LABEL_OBSTACLE", "LABEL_ROBOT", "LABEL_FLOOR",
-    "figure7_sequence", "distance_plot", "write_recording",
+    "LABEL_FLOOR",
+    "LABEL_NONE",
+    "LABEL_OBSTACLE",
+    "LABEL_ROBOT",
+    "FrameView",
+    "SensorView",
+    "distance_plot",
+    "figure7_sequence",
+    "write_recording",
 ]
 
 
@@ -122,8 +129,17 @@ class SensorView:
         for key in needed:
             if getattr(self, key) is None:
                 raise CloserangeError(f"{owner}.{key}: required for a {self.kind}")
-        for key in ("fx", "fy", "cx", "cy", "range_max", "angle_min", "angle_increment",
-                    "elevation_min", "elevation_max"):
+        for key in (
+            "fx",
+            "fy",
+            "cx",
+            "cy",
+            "range_max",
+            "angle_min",
+            "angle_increment",
+            "elevation_min",
+            "elevation_max",
+        ):
             object.__setattr__(self, key, _number(owner, key, getattr(self, key)))
         for key in ("width", "height", "count"):
             value = getattr(self, key)
@@ -187,8 +203,9 @@ class FrameView:
             raise CloserangeError(f"{owner}.resolution: must be > 0, got {self.resolution!r}")
         object.__setattr__(self, "resolution", resolution)
         if len(self.robot_meshes) != len(self.link_names):
-            raise CloserangeError(f"{owner}.link_names: {len(self.link_names)} names for "
-                                  f"{len(self.robot_meshes)} robot meshes")
+            raise CloserangeError(
+                f"{owner}.link_names: {len(self.link_names)} names for {len(self.robot_meshes)} robot meshes"
+            )
         meshes = []
         for name, mesh in zip(self.link_names, self.robot_meshes):
             if len(mesh) != 2:
@@ -198,11 +215,14 @@ class FrameView:
             if faces.size == 0:
                 faces = np.zeros((0, 3), np.int32)
             if faces.ndim != 2 or faces.shape[1] != 3 or not np.issubdtype(faces.dtype, np.integer):
-                raise CloserangeError(f"{owner}.robot_meshes[{name!r}] faces: expected an (F, 3) "
-                                      f"integer array, got shape {faces.shape} {faces.dtype}")
+                raise CloserangeError(
+                    f"{owner}.robot_meshes[{name!r}] faces: expected an (F, 3) "
+                    f"integer array, got shape {faces.shape} {faces.dtype}"
+                )
             if faces.size and (faces.min() < 0 or faces.max() >= len(vertices)):
-                raise CloserangeError(f"{owner}.robot_meshes[{name!r}] faces: index out of range "
-                                      f"0..{len(vertices) - 1}")
+                raise CloserangeError(
+                    f"{owner}.robot_meshes[{name!r}] faces: index out of range 0..{len(vertices) - 1}"
+                )
             meshes.append((vertices, faces.astype(np.int32)))
         object.__setattr__(self, "robot_meshes", meshes)
         object.__setattr__(self, "link_names", [str(n) for n in self.link_names])
@@ -210,11 +230,18 @@ class FrameView:
             object.__setattr__(self, key, _points(owner, key, getattr(self, key)))
         for key in ("robot_point", "obstacle_point"):
             object.__setattr__(self, key, _point(owner, key, getattr(self, key)))
-        for key in ("min_distance", "min_distance_bound", "speed_factor", "protective_distance", "min_distance_now",
-                    "min_distance_unseen_bound"):
+        for key in (
+            "min_distance",
+            "min_distance_bound",
+            "speed_factor",
+            "protective_distance",
+            "min_distance_now",
+            "min_distance_unseen_bound",
+        ):
             object.__setattr__(self, key, _number(owner, key, getattr(self, key)))
-        object.__setattr__(self, "data_age", {str(k): _number(owner, f"data_age[{k!r}]", v)
-                                              for k, v in dict(self.data_age).items()})
+        object.__setattr__(
+            self, "data_age", {str(k): _number(owner, f"data_age[{k!r}]", v) for k, v in dict(self.data_age).items()}
+        )
         if self.T_world_base is not None:
             T = np.asarray(self.T_world_base, np.float64)
             if T.shape != (4, 4) or not np.isfinite(T).all():
@@ -235,8 +262,10 @@ def __getattr__(name: str) -> Any:
     """Lazy access to the drawing functions, so that importing closerange.viz stays light."""
     if name in ("figure7_sequence", "distance_plot", "render_snapshot"):
         from closerange.viz import figures
+
         return getattr(figures, name)
     if name == "write_recording":
         from closerange.viz import recording
+
         return recording.write_recording
     raise AttributeError(f"module 'closerange.viz' has no attribute {name!r}")

@@ -12,9 +12,9 @@ measured cubes only the faces turned to the camera.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
@@ -26,14 +26,14 @@ from closerange.viz import FrameView
 class FigureConfig:
     """How snapshots look. Sizes in pixels at `dpi`; angles in degrees."""
 
-    width_px: int = 960          #!< snapshot width; 960 × 720 reads well on a slide
-    height_px: int = 720         #!< snapshot height
-    dpi: int = 120               #!< fonts scale with it
+    width_px: int = 960  #!< snapshot width; 960 × 720 reads well on a slide
+    height_px: int = 720  #!< snapshot height
+    dpi: int = 120  #!< fonts scale with it
     elevation_deg: float = 26.0  #!< camera above the floor plane
-    azimuth_deg: float = 40.0    #!< camera about z from B's x axis: 0 < az < 90 is the left front
-    floor_z: float = 0.0         #!< floor plane height in B [m]
-    grid_step: float = 0.5       #!< floor grid spacing [m]
-    margin: float = 0.15         #!< space kept around the drawn content [m]
+    azimuth_deg: float = 40.0  #!< camera about z from B's x axis: 0 < az < 90 is the left front
+    floor_z: float = 0.0  #!< floor plane height in B [m]
+    grid_step: float = 0.5  #!< floor grid spacing [m]
+    margin: float = 0.15  #!< space kept around the drawn content [m]
     background: str = "#2a2c30"  #!< dark, as in rviz: red and yellow stand out on it
 
 
@@ -52,14 +52,17 @@ _LIGHT = np.array([0.45, 0.55, 1.0]) / np.linalg.norm([0.45, 0.55, 1.0])
 # Voxel faces: outward normal and the four corners (unit cube offsets), counter-clockwise
 # seen from outside.
 _FACE_NORMALS = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]])
-_FACE_CORNERS = np.array([
-    [[1, 0, 0], [1, 1, 0], [1, 1, 1], [1, 0, 1]],
-    [[0, 0, 0], [0, 0, 1], [0, 1, 1], [0, 1, 0]],
-    [[0, 1, 0], [0, 1, 1], [1, 1, 1], [1, 1, 0]],
-    [[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1]],
-    [[0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]],
-    [[0, 0, 0], [0, 1, 0], [1, 1, 0], [1, 0, 0]],
-], dtype=np.float64)
+_FACE_CORNERS = np.array(
+    [
+        [[1, 0, 0], [1, 1, 0], [1, 1, 1], [1, 0, 1]],
+        [[0, 0, 0], [0, 0, 1], [0, 1, 1], [0, 1, 0]],
+        [[0, 1, 0], [0, 1, 1], [1, 1, 1], [1, 1, 0]],
+        [[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1]],
+        [[0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]],
+        [[0, 0, 0], [0, 1, 0], [1, 1, 0], [1, 0, 0]],
+    ],
+    dtype=np.float64,
+)
 
 
 def _eye_direction(config: FigureConfig) -> np.ndarray:
@@ -74,8 +77,9 @@ def _cell_keys(cells: np.ndarray) -> np.ndarray:
     return (shifted[:, 0] << 42) | (shifted[:, 1] << 21) | shifted[:, 2]
 
 
-def voxel_faces(centres: np.ndarray, resolution: float,
-                facing: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def voxel_faces(
+    centres: np.ndarray, resolution: float, facing: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """The outer faces of a set of voxels.
 
     centres : (N, 3) float64 [m], voxel centres on the lattice of edge `resolution` [m].
@@ -165,17 +169,18 @@ def _title(frame: FrameView) -> str:
     return f"{head}\n{tail}"
 
 
-def render_snapshot(frame: FrameView, path: str | Path, box: np.ndarray | None = None,
-                    config: FigureConfig = FigureConfig()) -> Path:
+def render_snapshot(
+    frame: FrameView, path: str | Path, box: np.ndarray | None = None, config: FigureConfig = FigureConfig()
+) -> Path:
     """Draws one Figure 7-like snapshot of `frame` into the PNG `path`.
 
     box : (2, 3) [min, max] in B [m] shown (the same for a whole sequence); default: the
     frame's own content (view_box).
     """
+    import matplotlib.patheffects as path_effects
     from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
-    import matplotlib.patheffects as path_effects
     from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 
     path = Path(path)
@@ -209,30 +214,53 @@ def render_snapshot(frame: FrameView, path: str | Path, box: np.ndarray | None =
     occluded_quads, occluded_dirs = voxel_faces(frame.occluded_centres, frame.resolution)
     polygons = list(robot_tris) + list(measured_quads) + list(occluded_quads)
     if polygons:
-        faces = np.concatenate([
-            robot_colours,
-            _shade(MEASURED_FACE, _FACE_NORMALS[measured_dirs].astype(float)),
-            np.tile(OCCLUDED_FACE, (len(occluded_quads), 1)),
-        ])
-        edges = np.concatenate([
-            robot_colours,
-            np.tile(MEASURED_EDGE, (len(measured_quads), 1)),
-            np.tile(OCCLUDED_EDGE, (len(occluded_quads), 1)),
-        ])
-        widths = np.concatenate([
-            np.full(len(robot_tris), 0.2), np.full(len(measured_quads), 0.5),
-            np.full(len(occluded_quads), 0.4),
-        ])
-        ax.add_collection3d(Poly3DCollection(polygons, facecolors=faces, edgecolors=edges,
-                                             linewidths=widths, zorder=2))
+        faces = np.concatenate(
+            [
+                robot_colours,
+                _shade(MEASURED_FACE, _FACE_NORMALS[measured_dirs].astype(float)),
+                np.tile(OCCLUDED_FACE, (len(occluded_quads), 1)),
+            ]
+        )
+        edges = np.concatenate(
+            [
+                robot_colours,
+                np.tile(MEASURED_EDGE, (len(measured_quads), 1)),
+                np.tile(OCCLUDED_EDGE, (len(occluded_quads), 1)),
+            ]
+        )
+        widths = np.concatenate(
+            [
+                np.full(len(robot_tris), 0.2),
+                np.full(len(measured_quads), 0.5),
+                np.full(len(occluded_quads), 0.4),
+            ]
+        )
+        ax.add_collection3d(Poly3DCollection(polygons, facecolors=faces, edgecolors=edges, linewidths=widths, zorder=2))
 
     if frame.has_distance_line:
         ends = np.stack([frame.robot_point, frame.obstacle_point])
         outline = [path_effects.Stroke(linewidth=6.5, foreground=(0, 0, 0, 0.7)), path_effects.Normal()]
-        ax.plot(ends[:, 0], ends[:, 1], ends[:, 2], color=LINE_COLOUR, linewidth=4.0,
-                solid_capstyle="round", zorder=3, path_effects=outline)
-        ax.scatter(ends[:, 0], ends[:, 1], ends[:, 2], color=LINE_COLOUR, s=28,
-                   edgecolors="black", linewidths=0.6, depthshade=False, zorder=4)
+        ax.plot(
+            ends[:, 0],
+            ends[:, 1],
+            ends[:, 2],
+            color=LINE_COLOUR,
+            linewidth=4.0,
+            solid_capstyle="round",
+            zorder=3,
+            path_effects=outline,
+        )
+        ax.scatter(
+            ends[:, 0],
+            ends[:, 1],
+            ends[:, 2],
+            color=LINE_COLOUR,
+            s=28,
+            edgecolors="black",
+            linewidths=0.6,
+            depthshade=False,
+            zorder=4,
+        )
 
     fig.suptitle(_title(frame), color="white", fontsize=11, y=0.975, linespacing=1.4)
     handles = [
@@ -241,11 +269,18 @@ def render_snapshot(frame: FrameView, path: str | Path, box: np.ndarray | None =
         Patch(facecolor=OCCLUDED_FACE[:3] + (0.3,), edgecolor=OCCLUDED_EDGE, label="occluded voxels"),
         Line2D([], [], color=LINE_COLOUR, linewidth=3, label="minimum distance"),
     ]
-    legend = fig.legend(handles=handles, loc="lower left", fontsize=8, frameon=False,
-                        labelcolor="white", bbox_to_anchor=(0.01, 0.01))
+    legend = fig.legend(
+        handles=handles, loc="lower left", fontsize=8, frameon=False, labelcolor="white", bbox_to_anchor=(0.01, 0.01)
+    )
     legend.set_zorder(10)
-    fig.text(0.99, 0.015, f"voxels {frame.resolution * 100:.0f} cm, grid {step:g} m",
-             color=(0.8, 0.8, 0.8), fontsize=8, ha="right")
+    fig.text(
+        0.99,
+        0.015,
+        f"voxels {frame.resolution * 100:.0f} cm, grid {step:g} m",
+        color=(0.8, 0.8, 0.8),
+        fontsize=8,
+        ha="right",
+    )
     path.parent.mkdir(parents=True, exist_ok=True)
     # mplot3d's projection of far-off clipped geometry can overflow float64 in a dot product
     # (a harmless RuntimeWarning inside matplotlib; the pixels are checked by the tests).
@@ -261,8 +296,9 @@ def _pick(count: int, total: int) -> list[int]:
     return sorted(set(np.linspace(0, total - 1, count).round().astype(int).tolist()))
 
 
-def figure7_sequence(frames: Sequence[FrameView], out_dir: str | Path, count: int = 6,
-                     config: FigureConfig = FigureConfig()) -> list[Path]:
+def figure7_sequence(
+    frames: Sequence[FrameView], out_dir: str | Path, count: int = 6, config: FigureConfig = FigureConfig()
+) -> list[Path]:
     """A Figure 7-like snapshot sequence (paper §5) as PNGs in `out_dir`.
 
     Picks `count` frames spread evenly over `frames` (all of them when fewer), draws each
@@ -277,8 +313,7 @@ def figure7_sequence(frames: Sequence[FrameView], out_dir: str | Path, count: in
     out_dir = Path(out_dir)
     chosen = [frames[i] for i in _pick(count, len(frames))]
     box = view_box(chosen, config)
-    paths = [render_snapshot(frame, out_dir / f"figure7_{frame.frame:06d}.png", box, config)
-             for frame in chosen]
+    paths = [render_snapshot(frame, out_dir / f"figure7_{frame.frame:06d}.png", box, config) for frame in chosen]
     paths.append(_grid(paths, out_dir / "figure7_grid.png", config))
     return paths
 
@@ -318,13 +353,13 @@ def _series(records: Sequence[Mapping], key: str, required: bool = True) -> np.n
         try:
             values.append(np.nan if value is None else float(value))
         except (TypeError, ValueError):
-            raise CloserangeError(f"distance_plot: record {index} key {key!r}: expected a number "
-                                  f"or null, got {value!r}") from None
+            raise CloserangeError(
+                f"distance_plot: record {index} key {key!r}: expected a number or null, got {value!r}"
+            ) from None
     return np.array(values, dtype=np.float64)
 
 
-def distance_plot(records: Sequence[Mapping], out_path: str | Path,
-                  config: FigureConfig = FigureConfig()) -> Path:
+def distance_plot(records: Sequence[Mapping], out_path: str | Path, config: FigureConfig = FigureConfig()) -> Path:
     """Minimum distance, its lower bound and the speed factor over time, as a PNG.
 
     records : dicts with keys stamp [s], min_distance [m], min_distance_bound [m],
@@ -355,27 +390,39 @@ def distance_plot(records: Sequence[Mapping], out_path: str | Path,
 
     fig = Figure(figsize=(config.width_px / config.dpi, config.width_px / 2 / config.dpi), dpi=config.dpi)
     ax = fig.add_axes((0.09, 0.40, 0.80, 0.52) if ages else (0.09, 0.14, 0.80, 0.76))
-    ax.plot(time, distance, color="#d98c00", linewidth=2.0, marker="o" if len(time) < 40 else None,
-            markersize=3, label="minimum distance")
+    ax.plot(
+        time,
+        distance,
+        color="#d98c00",
+        linewidth=2.0,
+        marker="o" if len(time) < 40 else None,
+        markersize=3,
+        label="minimum distance",
+    )
     ax.plot(time, bound, color="#7a4b00", linewidth=1.4, linestyle="--", label="lower bound")
-    handles = [Line2D([], [], color="#d98c00", linewidth=2.0, label="minimum distance"),
-               Line2D([], [], color="#7a4b00", linewidth=1.4, linestyle="--", label="lower bound (guaranteed)")]
+    handles = [
+        Line2D([], [], color="#d98c00", linewidth=2.0, label="minimum distance"),
+        Line2D([], [], color="#7a4b00", linewidth=1.4, linestyle="--", label="lower bound (guaranteed)"),
+    ]
     if not np.isnan(protective).all():
         ax.plot(time, protective, color="#b03030", linewidth=1.2, linestyle=":")
-        handles.append(Line2D([], [], color="#b03030", linewidth=1.2, linestyle=":",
-                              label="protective separation distance"))
+        handles.append(
+            Line2D([], [], color="#b03030", linewidth=1.2, linestyle=":", label="protective separation distance")
+        )
     if not np.isnan(now).all():
         ax.plot(time, now, color="#2e8b3e", linewidth=1.4)
         handles.append(Line2D([], [], color="#2e8b3e", linewidth=1.4, label="now: bound − data-age margin"))
     if not np.isnan(unseen).all():
         ax.plot(time, unseen, color="#8a4fbf", linewidth=1.2, linestyle="-.")
-        handles.append(Line2D([], [], color="#8a4fbf", linewidth=1.2, linestyle="-.",
-                              label="to unseen space (O ∪ unknown)"))
+        handles.append(
+            Line2D([], [], color="#8a4fbf", linewidth=1.2, linestyle="-.", label="to unseen space (O ∪ unknown)")
+        )
     if not ages:
         ax.set_xlabel("time since first frame [s]")
     ax.set_ylabel("distance [m]")
-    finite = np.concatenate([distance[np.isfinite(distance)], bound[np.isfinite(bound)],
-                             protective[np.isfinite(protective)]])
+    finite = np.concatenate(
+        [distance[np.isfinite(distance)], bound[np.isfinite(bound)], protective[np.isfinite(protective)]]
+    )
     ax.set_ylim(0.0, max(0.5, float(finite.max()) * 1.1) if finite.size else 1.0)
     ax.grid(True, alpha=0.3)
     speed_ax = ax.twinx()

@@ -25,9 +25,9 @@ beside the distance and speed time series.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -39,20 +39,24 @@ from closerange.viz import LABEL_FLOOR, LABEL_NONE, LABEL_OBSTACLE, LABEL_ROBOT,
 class RecordingConfig:
     """What goes into the recording and how big it gets."""
 
-    max_points_per_sensor: int = 2500   #!< points kept per sensor and frame (even stride): a 640×480
-                                        #!< camera would otherwise add 3.7 MB per frame
-    point_radius: float = 0.012         #!< [m]
-    fan_radius: float = 1.5             #!< scanner fans drawn up to min(range_max, this) [m]
-    image_plane_distance: float = 0.4   #!< depth of a camera's drawn frustum [m]
-    line_radius: float = 0.015          #!< minimum-distance line [m]
-    rigid_tolerance: float = 1e-6       #!< max vertex deviation [m] for a link to count as moved rigidly
-    absolute_stamp_after: float = 1e8   #!< stamps above this [s] are wall-clock times (1973 on)
+    max_points_per_sensor: int = 2500  #!< points kept per sensor and frame (even stride): a 640×480
+    #!< camera would otherwise add 3.7 MB per frame
+    point_radius: float = 0.012  #!< [m]
+    fan_radius: float = 1.5  #!< scanner fans drawn up to min(range_max, this) [m]
+    image_plane_distance: float = 0.4  #!< depth of a camera's drawn frustum [m]
+    line_radius: float = 0.015  #!< minimum-distance line [m]
+    rigid_tolerance: float = 1e-6  #!< max vertex deviation [m] for a link to count as moved rigidly
+    absolute_stamp_after: float = 1e8  #!< stamps above this [s] are wall-clock times (1973 on)
 
 
 #: RGBA 0..255.
 ROBOT_COLOURS = ((140, 145, 155, 255), (150, 175, 215, 255), (200, 204, 214, 255))
-LABEL_COLOURS = {LABEL_NONE: (170, 170, 170), LABEL_OBSTACLE: (230, 40, 30),
-                 LABEL_ROBOT: (80, 140, 240), LABEL_FLOOR: (120, 120, 100)}
+LABEL_COLOURS = {
+    LABEL_NONE: (170, 170, 170),
+    LABEL_OBSTACLE: (230, 40, 30),
+    LABEL_ROBOT: (80, 140, 240),
+    LABEL_FLOOR: (120, 120, 100),
+}
 VOXEL_STYLE = {  # entity: (colour, fill mode)
     "measured": ((220, 20, 15, 255), "solid"),
     "occluded": ((255, 140, 60, 70), "transparentfillmajorwireframe"),
@@ -60,9 +64,13 @@ VOXEL_STYLE = {  # entity: (colour, fill mode)
     "reachable": ((70, 120, 255, 30), "transparentfillmajorwireframe"),
 }
 HIDDEN_BY_DEFAULT = ("world/voxels/free", "world/voxels/reachable")
-DISTANCE_SERIES = (("min_distance", (230, 160, 0)), ("min_distance_bound", (120, 75, 0)),
-                   ("protective_distance", (190, 50, 50)), ("min_distance_now", (46, 139, 62)),
-                   ("min_distance_unseen_bound", (138, 79, 191)))
+DISTANCE_SERIES = (
+    ("min_distance", (230, 160, 0)),
+    ("min_distance_bound", (120, 75, 0)),
+    ("protective_distance", (190, 50, 50)),
+    ("min_distance_now", (46, 139, 62)),
+    ("min_distance_unseen_bound", (138, 79, 191)),
+)
 BASE_ENTITIES = ("world/robot", "world/sensors", "world/points", "world/voxels", "world/min_distance")
 
 
@@ -85,8 +93,7 @@ def _vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return normals.astype(np.float32)
 
 
-def rigid_motion(reference: np.ndarray, current: np.ndarray,
-                 tolerance: float) -> tuple[np.ndarray, np.ndarray] | None:
+def rigid_motion(reference: np.ndarray, current: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray] | None:
     """(R (3, 3), t (3,)) with current ≈ R·reference + t within `tolerance` [m] per vertex,
     or None when the (V, 3) vertex sets are not related by a rigid motion (Kabsch)."""
     if reference.shape != current.shape:
@@ -120,8 +127,9 @@ def _fan_strips(sensor: SensorView, config: RecordingConfig) -> list[np.ndarray]
     strips = []
     for elevation in elevations:
         c = np.cos(elevation)
-        arc = radius * np.stack([c * np.cos(arc_angles), c * np.sin(arc_angles),
-                                 np.full_like(arc_angles, np.sin(elevation))], axis=1)
+        arc = radius * np.stack(
+            [c * np.cos(arc_angles), c * np.sin(arc_angles), np.full_like(arc_angles, np.sin(elevation))], axis=1
+        )
         strips.append(np.concatenate([[np.zeros(3)], arc, [np.zeros(3)]]))
         spokes = np.arange(np.ceil(angles[0] / (np.pi / 4)), np.floor(angles[-1] / (np.pi / 4)) + 1) * np.pi / 4
         for a in spokes:
@@ -135,7 +143,8 @@ def _blueprint():
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Spatial3DView(
-                name="close range (B, in the odometry frame when known)", origin="world",
+                name="close range (B, in the odometry frame when known)",
+                origin="world",
                 overrides={path: rrb.EntityBehavior(visible=False) for path in HIDDEN_BY_DEFAULT},
             ),
             rrb.Vertical(
@@ -149,8 +158,7 @@ def _blueprint():
     )
 
 
-def write_recording(frames: Sequence[FrameView], path: str | Path,
-                    config: RecordingConfig = RecordingConfig()) -> Path:
+def write_recording(frames: Sequence[FrameView], path: str | Path, config: RecordingConfig = RecordingConfig()) -> Path:
     """Writes `frames` as a Rerun recording (application id "closerange") to `path` (.rrd).
 
     The file opens in the Rerun viewer (`rerun PATH`) with its default blueprint; the
@@ -171,14 +179,25 @@ def write_recording(frames: Sequence[FrameView], path: str | Path,
     rec.save(path, default_blueprint=_blueprint())
     try:
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        rec.log("world/points", rr.AnnotationContext([
-            rr.AnnotationInfo(id=label, label=name, color=LABEL_COLOURS[label])
-            for label, name in ((LABEL_NONE, "unlabelled"), (LABEL_OBSTACLE, "obstacle"),
-                                (LABEL_ROBOT, "robot"), (LABEL_FLOOR, "floor"))
-        ]), static=True)
+        rec.log(
+            "world/points",
+            rr.AnnotationContext(
+                [
+                    rr.AnnotationInfo(id=label, label=name, color=LABEL_COLOURS[label])
+                    for label, name in (
+                        (LABEL_NONE, "unlabelled"),
+                        (LABEL_OBSTACLE, "obstacle"),
+                        (LABEL_ROBOT, "robot"),
+                        (LABEL_FLOOR, "floor"),
+                    )
+                ]
+            ),
+            static=True,
+        )
         for name, colour in DISTANCE_SERIES:
-            rec.log(f"scalars/distance/{name}", rr.SeriesLines(colors=[colour], names=[name.replace("_", " ")]),
-                    static=True)
+            rec.log(
+                f"scalars/distance/{name}", rr.SeriesLines(colors=[colour], names=[name.replace("_", " ")]), static=True
+            )
         rec.log("scalars/speed_factor", rr.SeriesLines(colors=[(40, 120, 180)], names=["speed factor"]), static=True)
 
         references: dict[str, np.ndarray] = {}
@@ -199,21 +218,34 @@ def write_recording(frames: Sequence[FrameView], path: str | Path,
                 if not platform_path or np.linalg.norm(platform_path[-1] - T[:3, 3]) > 1e-4:
                     platform_path.append(T[:3, 3].copy())
                     if len(platform_path) > 1:
-                        rec.log("world/platform_path", rr.LineStrips3D([np.array(platform_path)],
-                                                                      colors=[(90, 90, 90)], radii=[0.01]))
+                        rec.log(
+                            "world/platform_path",
+                            rr.LineStrips3D([np.array(platform_path)], colors=[(90, 90, 90)], radii=[0.01]),
+                        )
             _log_robot(rec, frame, references, config)
             _log_sensors(rec, frame, sensor_poses, sensor_shapes, config)
             half = frame.resolution / 2
             for kind, (colour, fill) in VOXEL_STYLE.items():
                 centres = getattr(frame, f"{kind}_centres")
-                rec.log(f"world/voxels/{kind}", rr.Boxes3D(
-                    centers=centres.astype(np.float32), half_sizes=[(half, half, half)] if len(centres) else [],
-                    colors=[colour] if len(centres) else [], fill_mode=fill))
+                rec.log(
+                    f"world/voxels/{kind}",
+                    rr.Boxes3D(
+                        centers=centres.astype(np.float32),
+                        half_sizes=[(half, half, half)] if len(centres) else [],
+                        colors=[colour] if len(centres) else [],
+                        fill_mode=fill,
+                    ),
+                )
             if frame.has_distance_line:
-                rec.log("world/min_distance", rr.LineStrips3D(
-                    [np.stack([frame.robot_point, frame.obstacle_point])], colors=[(255, 220, 0)],
-                    radii=[config.line_radius], labels=[f"{frame.min_distance:.3f} m"
-                                                        if frame.min_distance is not None else ""]))
+                rec.log(
+                    "world/min_distance",
+                    rr.LineStrips3D(
+                        [np.stack([frame.robot_point, frame.obstacle_point])],
+                        colors=[(255, 220, 0)],
+                        radii=[config.line_radius],
+                        labels=[f"{frame.min_distance:.3f} m" if frame.min_distance is not None else ""],
+                    ),
+                )
                 line_shown = True
             elif line_shown:
                 rec.log("world/min_distance", rr.Clear(recursive=False))
@@ -243,10 +275,15 @@ def _log_robot(rec, frame: FrameView, references: dict, config: RecordingConfig)
         motion = None if reference is None else rigid_motion(reference, vertices, config.rigid_tolerance)
         if motion is None:
             colour = ROBOT_COLOURS[0] if index == 0 else ROBOT_COLOURS[1 + (index - 1) % 2]
-            rec.log(entity, rr.Mesh3D(vertex_positions=vertices.astype(np.float32),
-                                      triangle_indices=faces.astype(np.uint32),
-                                      vertex_normals=_vertex_normals(vertices, faces),
-                                      albedo_factor=colour))
+            rec.log(
+                entity,
+                rr.Mesh3D(
+                    vertex_positions=vertices.astype(np.float32),
+                    triangle_indices=faces.astype(np.uint32),
+                    vertex_normals=_vertex_normals(vertices, faces),
+                    albedo_factor=colour,
+                ),
+            )
             references[name] = vertices
             motion = (np.eye(3), np.zeros(3))
         rec.log(entity, rr.Transform3D(translation=motion[1], mat3x3=motion[0]))
@@ -261,20 +298,46 @@ def _log_sensors(rec, frame: FrameView, poses: dict, shapes: dict, config: Recor
         if sensor.name not in poses or not np.array_equal(poses[sensor.name], T):
             rec.log(entity, rr.Transform3D(translation=T[:3, 3], mat3x3=T[:3, :3]))
             poses[sensor.name] = T
-        shape = (sensor.kind, sensor.width, sensor.height, sensor.fx, sensor.fy, sensor.cx, sensor.cy,
-                 sensor.range_max, sensor.angle_min, sensor.angle_increment, sensor.count,
-                 sensor.elevation_min, sensor.elevation_max)
+        shape = (
+            sensor.kind,
+            sensor.width,
+            sensor.height,
+            sensor.fx,
+            sensor.fy,
+            sensor.cx,
+            sensor.cy,
+            sensor.range_max,
+            sensor.angle_min,
+            sensor.angle_increment,
+            sensor.count,
+            sensor.elevation_min,
+            sensor.elevation_max,
+        )
         if shapes.get(sensor.name) != shape:
             if sensor.kind == "depth_camera":
-                rec.log(f"{entity}/frustum", rr.Pinhole(
-                    focal_length=[sensor.fx, sensor.fy], principal_point=[sensor.cx, sensor.cy],
-                    width=sensor.width, height=sensor.height, camera_xyz=rr.ViewCoordinates.RDF,
-                    image_plane_distance=config.image_plane_distance))
+                rec.log(
+                    f"{entity}/frustum",
+                    rr.Pinhole(
+                        focal_length=[sensor.fx, sensor.fy],
+                        principal_point=[sensor.cx, sensor.cy],
+                        width=sensor.width,
+                        height=sensor.height,
+                        camera_xyz=rr.ViewCoordinates.RDF,
+                        image_plane_distance=config.image_plane_distance,
+                    ),
+                )
             else:
-                rec.log(f"{entity}/frustum", rr.LineStrips3D(_fan_strips(sensor, config),
-                                                             colors=[(90, 160, 255)], radii=[0.004]))
+                rec.log(
+                    f"{entity}/frustum",
+                    rr.LineStrips3D(_fan_strips(sensor, config), colors=[(90, 160, 255)], radii=[0.004]),
+                )
             shapes[sensor.name] = shape
         keep = _subsample(len(sensor.points_base), config.max_points_per_sensor)
-        rec.log(f"world/points/{_entity(sensor.name)}", rr.Points3D(
-            sensor.points_base[keep].astype(np.float32), class_ids=sensor.labels[keep].astype(np.uint16),
-            radii=[config.point_radius]))
+        rec.log(
+            f"world/points/{_entity(sensor.name)}",
+            rr.Points3D(
+                sensor.points_base[keep].astype(np.float32),
+                class_ids=sensor.labels[keep].astype(np.uint16),
+                radii=[config.point_radius],
+            ),
+        )

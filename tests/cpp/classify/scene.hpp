@@ -12,9 +12,9 @@ namespace closerange::classify::testing {
 
 struct Primitive {
   enum class Shape { box, sphere } shape = Shape::box;
-  Box box;                 //!< for boxes, in B
+  Box box;  //!< for boxes, in B
   Vec3 centre = Vec3::Zero();
-  double radius = 0.0;     //!< for spheres
+  double radius = 0.0;  //!< for spheres
   filter::RayLabel label = filter::RayLabel::obstacle;
 };
 
@@ -81,7 +81,8 @@ inline Isometry3 camera_looking_along_x(const Vec3& position) {
   return T;
 }
 
-inline sensor::Sensor make_camera(int width, int height, sensor::InvalidPolicy invalid = sensor::InvalidPolicy::unknown) {
+inline sensor::Sensor make_camera(int width, int height,
+                                  sensor::InvalidPolicy invalid = sensor::InvalidPolicy::unknown) {
   sensor::Sensor s;
   s.name = "camera";
   s.model = sensor::DepthCamera::from_fov(width, height, 57.0 * M_PI / 180.0, 43.0 * M_PI / 180.0, 0.6, 7.0);

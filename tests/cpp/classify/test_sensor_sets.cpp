@@ -1,15 +1,15 @@
+#include <gtest/gtest.h>
 #include <closerange/classify/projection.hpp>
 #include <closerange/classify/ray_traversal.hpp>
-#include <gtest/gtest.h>
 
 #include "classify/scene.hpp"
 
 namespace closerange::classify {
 namespace {
 
-using testing::Primitive;
 using filter::RayLabel;
 using sensor::InvalidPolicy;
+using testing::Primitive;
 
 const Lattice kLattice(0.1, Box{Vec3(-0.5, -1.5, -1.5), Vec3(4.5, 1.5, 1.5)});
 const Vec3 kEye(0.05, 0.05, 0.05);  // a cell centre, so that no ray runs along cell faces
@@ -31,25 +31,30 @@ TEST(SensorSets, WallBeforeCamera) {
     const SensorSets s = compute_sensor_sets(kLattice, camera, T, rays, Config{FreeSpace::strict, method});
     EXPECT_TRUE(at(s.P, 29, 0, 0));
     EXPECT_TRUE(at(s.O, 29, 0, 0));
-    EXPECT_TRUE(at(s.O, 35, 0, 0));   // behind the wall
+    EXPECT_TRUE(at(s.O, 35, 0, 0));  // behind the wall
     EXPECT_FALSE(at(s.F, 35, 0, 0));
     EXPECT_FALSE(at(s.O, 20, 0, 0));
-    EXPECT_TRUE(at(s.F, 20, 0, 0));   // in front of it
-    EXPECT_TRUE(at(s.F, 28, 0, 0));   // its far face 2.9 m < the wall's 2.95
-    EXPECT_FALSE(at(s.F, 2, 0, 0));   // before range min
+    EXPECT_TRUE(at(s.F, 20, 0, 0));  // in front of it
+    EXPECT_TRUE(at(s.F, 28, 0, 0));  // its far face 2.9 m < the wall's 2.95
+    EXPECT_FALSE(at(s.F, 2, 0, 0));  // before range min
     EXPECT_TRUE(at(s.V, 20, 0, 0));
     EXPECT_EQ(closerange::count(s.R), 0u);
     EXPECT_EQ(closerange::count(s.U), 0u);
     for (std::size_t i = 0; i < kLattice.size(); ++i) {
       const Vec3i c = kLattice.cell(i);
-      if (s.F[i]) { EXPECT_LE(c.x(), 28); }
-      if (s.P[i]) { EXPECT_EQ(c.x(), 29); }
-      if (s.O[i]) { EXPECT_GE(c.x(), 29); }
+      if (s.F[i]) {
+        EXPECT_LE(c.x(), 28);
+      }
+      if (s.P[i]) {
+        EXPECT_EQ(c.x(), 29);
+      }
+      if (s.O[i]) {
+        EXPECT_GE(c.x(), 29);
+      }
       EXPECT_FALSE(s.F[i] && (s.O[i] || s.R[i] || s.U[i]));
     }
   }
 }
-
 
 //! True when the segment from the eye to q passes through `box` before q (q in the box's shadow).
 bool shadowed(const Box& box, const Vec3& q) {
@@ -62,8 +67,8 @@ TEST(SensorSets, BoxCastsWedge) {
   const Isometry3 T = testing::camera_looking_along_x(kEye);
   const Box block{Vec3(1.5, -0.25, -0.25), Vec3(1.7, 0.35, 0.35)};
   for (RayLabel label : {RayLabel::obstacle, RayLabel::robot}) {
-    const auto rays = testing::render(camera, T, {Primitive{Primitive::Shape::box, block, Vec3::Zero(), 0.0, label},
-                                                  wall_at_x(3.95)});
+    const auto rays = testing::render(
+        camera, T, {Primitive{Primitive::Shape::box, block, Vec3::Zero(), 0.0, label}, wall_at_x(3.95)});
     const SensorSets s = compute_sensor_sets(kLattice, camera, T, rays, Config{});
     const VoxelMask& hidden = label == RayLabel::obstacle ? s.O : s.R;
     int in_wedge = 0, clear = 0;
@@ -87,7 +92,8 @@ TEST(SensorSets, BoxCastsWedge) {
                 const Vec3 q = c.min + Vec3(fx, fy, fz);
                 near_shadow = near_shadow || shadowed(block, q);
                 const auto pr = model.project(T.inverse() * q);
-                in_view = in_view && pr && pr->u > 1 && pr->u < model.width - 2 && pr->v > 1 && pr->v < model.height - 2;
+                in_view =
+                    in_view && pr && pr->u > 1 && pr->u < model.width - 2 && pr->v > 1 && pr->v < model.height - 2;
               }
           const int idx = static_cast<int>(kLattice.index(Vec3i(x, y, z)));
           if (all && x >= 17) {
@@ -108,7 +114,7 @@ TEST(SensorSets, BoxCastsWedge) {
       EXPECT_FALSE(s.O[kLattice.index(Vec3i(25, 0, 0))]);
       EXPECT_FALSE(s.P[kLattice.index(Vec3i(15, 0, 0))]);
       EXPECT_TRUE(s.O[kLattice.index(Vec3i(40, -10, 0))]);  // behind the wall, beside the shadow
-      EXPECT_FALSE(s.O[kLattice.index(Vec3i(40, 0, 0))]);  // behind the wall, in the robot's shadow
+      EXPECT_FALSE(s.O[kLattice.index(Vec3i(40, 0, 0))]);   // behind the wall, in the robot's shadow
     } else {
       EXPECT_TRUE(s.P[kLattice.index(Vec3i(15, 0, 0))]);
       EXPECT_EQ(closerange::count(s.R), 0u);
@@ -154,10 +160,10 @@ TEST(SensorSets, PartlyInvalidImage) {
   for (Method method : both_methods()) {
     const auto camera = testing::make_camera(64, 48, InvalidPolicy::unknown);
     const SensorSets s = compute_sensor_sets(kLattice, camera, T, testing::render(camera, T, {half_wall}),
-                                  Config{FreeSpace::strict, method});
-    EXPECT_TRUE(s.U[kLattice.index(Vec3i(20, 4, 0))]);    // left: no return, unknown
+                                             Config{FreeSpace::strict, method});
+    EXPECT_TRUE(s.U[kLattice.index(Vec3i(20, 4, 0))]);  // left: no return, unknown
     EXPECT_FALSE(s.F[kLattice.index(Vec3i(20, 4, 0))]);
-    EXPECT_TRUE(s.F[kLattice.index(Vec3i(20, -4, 0))]);   // right: before the wall, free
+    EXPECT_TRUE(s.F[kLattice.index(Vec3i(20, -4, 0))]);  // right: before the wall, free
     EXPECT_TRUE(s.O[kLattice.index(Vec3i(33, -4, 0))]);
     EXPECT_FALSE(s.U[kLattice.index(Vec3i(20, -4, 0))]);
   }
@@ -187,7 +193,7 @@ TEST(SensorSets, NoiseMarginMovesFreeBoundary) {
   camera.noise = sensor::NoiseModel{0.1, 0.0, 0.0, 3.0};  // free space ends 0.3 m before the wall, at 2.6 m
   for (Method method : both_methods()) {
     const SensorSets s = compute_sensor_sets(kLattice, camera, T, testing::render(camera, T, {wall_at_x(2.95)}),
-                                  Config{FreeSpace::strict, method});
+                                             Config{FreeSpace::strict, method});
     EXPECT_TRUE(s.F[kLattice.index(Vec3i(24, 0, 0))]);
     EXPECT_FALSE(s.F[kLattice.index(Vec3i(27, 0, 0))]);
     EXPECT_TRUE(s.O[kLattice.index(Vec3i(27, 0, 0))]);  // the margin is counted hidden
@@ -200,7 +206,7 @@ TEST(SensorSets, PointsBeyondTheBox) {
   const auto camera = testing::make_camera(64, 48);
   for (Method method : both_methods()) {
     const SensorSets s = compute_sensor_sets(kLattice, camera, T, testing::render(camera, T, {wall_at_x(6.5)}),
-                                  Config{FreeSpace::strict, method});
+                                             Config{FreeSpace::strict, method});
     EXPECT_EQ(closerange::count(s.P), 0u);
     EXPECT_EQ(closerange::count(s.O), 0u);
     EXPECT_TRUE(s.F[kLattice.index(Vec3i(44, 0, 0))]);  // their rays still cross the box
@@ -218,8 +224,10 @@ TEST(SensorSets, Degenerate) {
   EXPECT_GT(closerange::count(empty.F), 0u);
   // The scan plane on cell faces (z = 0): the projection certifies nothing there (no ray crosses a cell's
   // interior), the traversal calls cells free; containment holds.
-  const SensorSets face_p = compute_sensor_sets(kLattice, laser, Isometry3::Identity(), all_nan(laser), Config{FreeSpace::paper});
-  const SensorSets face_t = classify_traversal(kLattice, laser, Isometry3::Identity(), all_nan(laser), Config{FreeSpace::paper});
+  const SensorSets face_p =
+      compute_sensor_sets(kLattice, laser, Isometry3::Identity(), all_nan(laser), Config{FreeSpace::paper});
+  const SensorSets face_t =
+      classify_traversal(kLattice, laser, Isometry3::Identity(), all_nan(laser), Config{FreeSpace::paper});
   EXPECT_EQ(testing::count_not_in(face_p.F, face_t.F), 0u);
   EXPECT_EQ(testing::count_not_in(face_t.U, face_p.U), 0u);
   const Isometry3 on_edge = testing::camera_looking_along_x(Vec3::Zero());
@@ -240,8 +248,8 @@ TEST(SensorSets, Degenerate) {
   EXPECT_EQ(testing::count_not_in(to.O, po.O), 0u);
   EXPECT_EQ(testing::count_not_in(po.F, to.F), 0u);
   // Sensor facing away from the box: nothing.
-  const Isometry3 away = testing::camera_looking_along_x(Vec3(-1.0, 0.05, 0.05)) *
-                         Isometry3(Eigen::AngleAxisd(M_PI, Vec3::UnitY()));
+  const Isometry3 away =
+      testing::camera_looking_along_x(Vec3(-1.0, 0.05, 0.05)) * Isometry3(Eigen::AngleAxisd(M_PI, Vec3::UnitY()));
   const SensorSets none = classify_projection(kLattice, camera, away, testing::render(camera, away, {}));
   EXPECT_EQ(closerange::count(none.V), 0u);
   // Wrong sizes are errors naming the field.

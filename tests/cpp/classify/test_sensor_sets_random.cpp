@@ -1,7 +1,7 @@
 //! Projection vs traversal on seeded random scenes, and a brute-force oracle for strict free space.
+#include <gtest/gtest.h>
 #include <closerange/classify/projection.hpp>
 #include <closerange/classify/ray_traversal.hpp>
-#include <gtest/gtest.h>
 
 #include "classify/scene.hpp"
 

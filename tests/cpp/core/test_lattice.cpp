@@ -1,9 +1,9 @@
 #include <closerange/core/lattice.hpp>
 
-#include <cmath>
-#include <string>
 #include <gtest/gtest.h>
 #include <octomap/OcTree.h>
+#include <cmath>
+#include <string>
 
 namespace closerange {
 namespace {

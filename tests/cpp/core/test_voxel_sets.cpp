@@ -1,5 +1,5 @@
-#include <closerange/core/voxel_sets.hpp>
 #include <gtest/gtest.h>
+#include <closerange/core/voxel_sets.hpp>
 
 #include <stdexcept>
 

@@ -1,5 +1,5 @@
-#include <closerange/dist/min_distance.hpp>
 #include <gtest/gtest.h>
+#include <closerange/dist/min_distance.hpp>
 
 #include "dist/geometry.hpp"
 
@@ -67,10 +67,11 @@ TEST(DistanceGeometry, TriangleBoxDistanceAgainstDenseSampling) {
     const double exact = geometry::distance_triangle_box(a, b, c, lo, hi, on_tri, on_box);
     const int n = 80;
     double sampled = 1e300;
-    for (const Vec3& p : dense_samples(a, b, c, n)) sampled = std::min(sampled, std::sqrt(geometry::squared_distance_point_box(p, lo, hi)));
+    for (const Vec3& p : dense_samples(a, b, c, n))
+      sampled = std::min(sampled, std::sqrt(geometry::squared_distance_point_box(p, lo, hi)));
     const double longest = std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
-    EXPECT_LE(exact, sampled + 1e-12) << trial;                 // never above any real pair
-    EXPECT_GE(exact, sampled - longest / n - 1e-12) << trial;   // and within the sampling error
+    EXPECT_LE(exact, sampled + 1e-12) << trial;                // never above any real pair
+    EXPECT_GE(exact, sampled - longest / n - 1e-12) << trial;  // and within the sampling error
     EXPECT_NEAR((on_tri - on_box).norm(), exact, exact == 0.0 ? 10.0 : 1e-9);
     overlapping += exact == 0.0;
   }
@@ -190,7 +191,7 @@ TEST(MinDistance, SphereBeforeAWall) {
     const DistanceResult res = min_distance(robot, index, {});
     // The inscribed tessellation lies inside the sphere: its distance is at least D − R, and at most
     // D − R plus the sagitta of its largest face.
-    const double sagitta = R * (1.0 - std::cos(M_PI / 2 / 16) );
+    const double sagitta = R * (1.0 - std::cos(M_PI / 2 / 16));
     EXPECT_GE(*res.min_distance_bound, D - R - 1e-12);
     EXPECT_LE(*res.min_distance_bound, D - R + 2 * sagitta + 1e-12);
     // The paper's centre distance is within (√3/2)·r (+ the 2 cm sample spacing) of the true distance.

@@ -1,5 +1,5 @@
-#include <closerange/dist/separation.hpp>
 #include <gtest/gtest.h>
+#include <closerange/dist/separation.hpp>
 
 #include <cmath>
 
@@ -45,8 +45,8 @@ TEST(Separation, StoppingDistanceModels) {
   SeparationInput in{std::nullopt, DistanceKind::bound, 0.1, 1.0};
   EXPECT_NEAR(separation(config, in).stopping_term, 0.25, 1e-12);  // 1² / (2·2)
   config.stopping_distance = 0.4;
-  EXPECT_NEAR(separation(config, in).stopping_term, 0.4, 1e-12);   // measured value wins
-  EXPECT_DOUBLE_EQ(separation(config, in).speed_factor, 1.0);      // no obstacle
+  EXPECT_NEAR(separation(config, in).stopping_term, 0.4, 1e-12);  // measured value wins
+  EXPECT_DOUBLE_EQ(separation(config, in).speed_factor, 1.0);     // no obstacle
 }
 
 TEST(Separation, StationaryRobotAndMonotoneFactor) {

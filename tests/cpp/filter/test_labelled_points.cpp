@@ -1,5 +1,5 @@
-#include <closerange/filter/labelled_points.hpp>
 #include <gtest/gtest.h>
+#include <closerange/filter/labelled_points.hpp>
 
 #include <cmath>
 #include <limits>

@@ -1,6 +1,6 @@
+#include <gtest/gtest.h>
 #include <closerange/filter/self_filter.hpp>
 #include <closerange/render/render.hpp>
-#include <gtest/gtest.h>
 
 #include <cmath>
 #include <limits>
@@ -41,8 +41,8 @@ std::vector<Isometry3> identity_poses(std::size_t n) { return std::vector<Isomet
 //! Checks every valid ray against the brute-force oracle; returns how many rays are robot.
 //! The filter holds each mesh in a link frame at a random pose (seeded), T_base_link of the frame.
 template <class Model>
-int check_against_oracle(const Model& model, const std::vector<TriangleMesh>& meshes_base, const Isometry3& T_base_sensor,
-                         const RangeImage& frame, double padding) {
+int check_against_oracle(const Model& model, const std::vector<TriangleMesh>& meshes_base,
+                         const Isometry3& T_base_sensor, const RangeImage& frame, double padding) {
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
   std::vector<Isometry3> T_base_link;
@@ -85,8 +85,8 @@ TEST(SelfFilter, BoxRobotPointsAtKnownDistances) {
     frame.value[centre] = value;
     return filter.apply(identity_poses(robot.size()), camera, Isometry3::Identity(), frame).label[centre];
   };
-  EXPECT_EQ(label_at(1.8f), RayLabel::robot);    // on the surface
-  EXPECT_EQ(label_at(1.78f), RayLabel::robot);   // 2 cm in front: within the padding
+  EXPECT_EQ(label_at(1.8f), RayLabel::robot);      // on the surface
+  EXPECT_EQ(label_at(1.78f), RayLabel::robot);     // 2 cm in front: within the padding
   EXPECT_EQ(label_at(1.76f), RayLabel::obstacle);  // 4 cm in front: just outside
   // 0.2 m inside the solid: farther than the padding from its surface -> obstacle (the safe side;
   // a sensor cannot see into the robot).
@@ -108,13 +108,15 @@ TEST(SelfFilter, GrazingRayHittingAWallBehindIsObstacle) {
   RangeImage frame{321, 241, std::vector<float>(321 * 241, 4.0f)};
   const SelfFilter filter(SelfFilter::Config{0.03}, robot);
   const std::size_t i = static_cast<std::size_t>(v) * 321 + u;
-  EXPECT_EQ(filter.apply(identity_poses(robot.size()), camera, Isometry3::Identity(), frame).label[i], RayLabel::obstacle);
+  EXPECT_EQ(filter.apply(identity_poses(robot.size()), camera, Isometry3::Identity(), frame).label[i],
+            RayLabel::obstacle);
   frame.value[i] = 1.9f;  // a point beside the box's side, within the padding: robot
   ASSERT_LT(1.9 * ray.x() - 0.2, 0.03);
   EXPECT_EQ(filter.apply(identity_poses(robot.size()), camera, Isometry3::Identity(), frame).label[i], RayLabel::robot);
   frame.value[i] = 2.5f;  // behind the box, beside its back edge by more than the padding
   ASSERT_GT(std::hypot(2.5 * ray.x() - 0.2, 2.5 - 2.2), 0.03);
-  EXPECT_EQ(filter.apply(identity_poses(robot.size()), camera, Isometry3::Identity(), frame).label[i], RayLabel::obstacle);
+  EXPECT_EQ(filter.apply(identity_poses(robot.size()), camera, Isometry3::Identity(), frame).label[i],
+            RayLabel::obstacle);
 }
 
 TEST(SelfFilter, CandidatesNeverMissARobotPointVersusOracle) {
@@ -145,7 +147,8 @@ TEST(SelfFilter, CandidatesNeverMissARobotPointVersusOracle) {
   }
   // Also points in the air around the robot's silhouette.
   for (std::size_t i = 0; i < frame.value.size(); i += 3)
-    if (std::isnan(rendered.range.value[i]) && unit(rng) < 0.5) frame.value[i] = static_cast<float>(1.2 + 1.2 * unit(rng));
+    if (std::isnan(rendered.range.value[i]) && unit(rng) < 0.5)
+      frame.value[i] = static_cast<float>(1.2 + 1.2 * unit(rng));
   const int robot_rays = check_against_oracle(camera, robot, T_base_cam, frame, padding);
   EXPECT_GT(robot_rays, 1000);
 }
@@ -155,9 +158,9 @@ TEST(SelfFilter, LaserTooCloseReturns) {
   const LaserScanner scanner{-90.0 * kDeg, 1.0 * kDeg, 181, 0.05, 8.0};
   const std::vector<TriangleMesh> robot{test::box_mesh(Vec3(0.02, -0.05, -0.1), Vec3(0.3, 0.05, 0.1))};
   RangeImage frame{181, 1, std::vector<float>(181, 5.0f)};
-  frame.value[90] = 0.03f;   // too close, 1 cm inside the robot box: robot, moved to range min
-  frame.value[0] = 0.01f;    // too close at -90°: (0, -0.01, 0), 0.02 from the box, beyond the padding
-  frame.value[180] = 0.0f;   // a zero return: too close, at the origin
+  frame.value[90] = 0.03f;  // too close, 1 cm inside the robot box: robot, moved to range min
+  frame.value[0] = 0.01f;   // too close at -90°: (0, -0.01, 0), 0.02 from the box, beyond the padding
+  frame.value[180] = 0.0f;  // a zero return: too close, at the origin
   frame.value[10] = kNaNf;
   const SelfFilter filter(SelfFilter::Config{0.015}, robot);
   const auto out = filter.apply(identity_poses(robot.size()), scanner, Isometry3::Identity(), frame);
@@ -241,12 +244,15 @@ TEST(SelfFilter, BadInputThrows) {
   }
   const SelfFilter filter(SelfFilter::Config{0.03}, {TriangleMesh{}});
   const auto camera = DepthCamera::from_fov(8, 6, 1.0, 1.0, 0.5, 5.0);
-  EXPECT_THROW(filter.apply(identity_poses(1), camera, Isometry3::Identity(), RangeImage{8, 5, std::vector<float>(40, 1.0f)}),
-               std::invalid_argument);
-  EXPECT_THROW(filter.apply(identity_poses(2), camera, Isometry3::Identity(), RangeImage{8, 6, std::vector<float>(48, 1.0f)}),
-               std::invalid_argument);
+  EXPECT_THROW(
+      filter.apply(identity_poses(1), camera, Isometry3::Identity(), RangeImage{8, 5, std::vector<float>(40, 1.0f)}),
+      std::invalid_argument);
+  EXPECT_THROW(
+      filter.apply(identity_poses(2), camera, Isometry3::Identity(), RangeImage{8, 6, std::vector<float>(48, 1.0f)}),
+      std::invalid_argument);
   // No robot geometry: every valid ray is obstacle.
-  const auto out = filter.apply(identity_poses(1), camera, Isometry3::Identity(), RangeImage{8, 6, std::vector<float>(48, 1.0f)});
+  const auto out =
+      filter.apply(identity_poses(1), camera, Isometry3::Identity(), RangeImage{8, 6, std::vector<float>(48, 1.0f)});
   for (auto label : out.label) EXPECT_EQ(label, RayLabel::obstacle);
 }
 

@@ -1,5 +1,5 @@
-#include <closerange/fuse/fusion.hpp>
 #include <gtest/gtest.h>
+#include <closerange/fuse/fusion.hpp>
 
 #include <random>
 #include <string>
@@ -121,7 +121,8 @@ TEST(Fusion, MatchesCellByCellOracleOnRandomMasks) {
       return m;
     };
     VoxelMask C = random_mask(0.6);
-    for (std::size_t k = 0; k < n; ++k) if ((k / 4096) % 2 == 1) C[k] = 0;
+    for (std::size_t k = 0; k < n; ++k)
+      if ((k / 4096) % 2 == 1) C[k] = 0;
     const int sensors = 1 + trial;
     std::vector<VoxelMask> P, O, F;
     for (int i = 0; i < sensors; ++i) {

@@ -1,5 +1,5 @@
-#include <closerange/map/obstacle_octree.hpp>
 #include <gtest/gtest.h>
+#include <closerange/map/obstacle_octree.hpp>
 
 #include <filesystem>
 #include <fstream>
@@ -35,7 +35,7 @@ RandomSets random_sets(const Lattice& lattice, uint32_t seed) {
     for (int y = 0; y < d.y(); ++y)
       for (int x = 0; x < d.x(); ++x) {
         const std::size_t i = lattice.index(lattice.min_cell() + Vec3i(x, y, z));
-        if (x >= 2 && x < 10 && y >= 3 && y < 11 && z < 8) s.free[i] = 1;        // a free slab
+        if (x >= 2 && x < 10 && y >= 3 && y < 11 && z < 8) s.free[i] = 1;                // a free slab
         if (x >= 12 && x < 16 && y >= 4 && y < 8 && z >= 2 && z < 6) s.occupied[i] = 1;  // a solid box
       }
   return s;

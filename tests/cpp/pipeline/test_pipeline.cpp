@@ -1,8 +1,8 @@
 // End-to-end checks of Pipeline::update on the built-in robot with analytic sensor data.
 #include "reach/robot_motions.hpp"
 
-#include <closerange/pipeline.hpp>
 #include <gtest/gtest.h>
+#include <closerange/pipeline.hpp>
 
 #include <cmath>
 #include <iostream>
@@ -72,7 +72,8 @@ TEST(Pipeline, ReusedReachableSetMissesNoSampledMotionOnAFastArmMotion) {
     (r.reach_swept ? swept : advanced) += 1;
     const std::vector<float> min_time = r.min_time();
     ASSERT_EQ(min_time.size(), r.reach.reachable.size());
-    for (std::size_t i = 0; i < min_time.size(); ++i) ASSERT_EQ(std::isfinite(min_time[i]), r.reach.reachable[i] != 0) << i;
+    for (std::size_t i = 0; i < min_time.size(); ++i)
+      ASSERT_EQ(std::isfinite(min_time[i]), r.reach.reachable[i] != 0) << i;
     for (int s = 0; s < 200; ++s) {
       const auto motion = moving.sample(q, reused_config.horizon, rng);
       moving.for_each_point(motion, [&](const Vec3& p) {
@@ -85,7 +86,8 @@ TEST(Pipeline, ReusedReachableSetMissesNoSampledMotionOnAFastArmMotion) {
     }
     const FrameResult f = fresh.update(t, q, Eigen::VectorXd::Zero(n));
     ASSERT_TRUE(f.reach_swept);
-    largest_growth = std::max(largest_growth, static_cast<double>(r.reach.count()) / static_cast<double>(f.reach.count()));
+    largest_growth =
+        std::max(largest_growth, static_cast<double>(r.reach.count()) / static_cast<double>(f.reach.count()));
   }
   std::cout << "reused C(t): " << swept << " sweeps, " << advanced << " advanced; at most " << largest_growth
             << "x the cells of a fresh sweep\n";
@@ -106,9 +108,15 @@ TEST(Pipeline, WallBeyondTheRobotIsObstacleOnlyWhereReachable) {
   EXPECT_TRUE(result.fusion.stale_sensors.empty());
   // Every obstacle voxel is reachable (O(t) ⊆ C(t)), measured ⊆ obstacle, free ∩ obstacle = ∅.
   for (std::size_t i = 0; i < pipeline.lattice().size(); ++i) {
-    if (result.fusion.obstacle[i]) { ASSERT_TRUE(result.reach.reachable[i]); }
-    if (result.fusion.measured[i]) { ASSERT_TRUE(result.fusion.obstacle[i]); }
-    if (result.fusion.free[i]) { ASSERT_FALSE(result.fusion.obstacle[i]); }
+    if (result.fusion.obstacle[i]) {
+      ASSERT_TRUE(result.reach.reachable[i]);
+    }
+    if (result.fusion.measured[i]) {
+      ASSERT_TRUE(result.fusion.obstacle[i]);
+    }
+    if (result.fusion.free[i]) {
+      ASSERT_FALSE(result.fusion.obstacle[i]);
+    }
   }
   // The wall's cells near the robot are measured obstacles; the distance bound is below the
   // paper's centre distance plus the voxel error, and never negative.
@@ -139,8 +147,8 @@ TEST(Pipeline, SetsKeptAcrossFramesFuseAsSetsWithinEachFramesReachableSet) {
     classify::Config config;
     config.free_space = pipeline.config().free_space;
     config.restrict_to = r.reach.reachable;
-    const classify::SensorSets own =
-        classify::compute_sensor_sets(pipeline.lattice(), camera, r.sensors[0].T_base_sensor, *r.sensors[0].rays, config);
+    const classify::SensorSets own = classify::compute_sensor_sets(
+        pipeline.lattice(), camera, r.sensors[0].T_base_sensor, *r.sensors[0].rays, config);
     const fuse::FusionResult expected =
         fuse::fuse(pipeline.lattice(), r.reach.reachable, {fuse::SensorSetsView{"cam", &own.P, &own.O, &own.F, false}});
     EXPECT_EQ(r.fusion.obstacle, expected.obstacle) << "frame " << k;

@@ -2,8 +2,8 @@
 // gives, over a run where sensors of all three kinds arrive at their own rates while the robot
 // moves (new frames, kept frames, staleness, C(t) swept and advanced). `make test-tsan` runs
 // these under ThreadSanitizer.
-#include <closerange/pipeline.hpp>
 #include <gtest/gtest.h>
+#include <closerange/pipeline.hpp>
 
 #include <cmath>
 #include <numbers>

@@ -16,11 +16,11 @@ constexpr double kInfinity = std::numeric_limits<double>::infinity();
 
 struct ChainJoint {
   bool prismatic = false;
-  Vec3 axis = Vec3::UnitZ();    //!< unit axis in B at q = 0
-  Vec3 origin = Vec3::Zero();   //!< a point on the axis in B at q = 0 [m]
-  double lower = -kInfinity;    //!< position limits [rad or m]
+  Vec3 axis = Vec3::UnitZ();   //!< unit axis in B at q = 0
+  Vec3 origin = Vec3::Zero();  //!< a point on the axis in B at q = 0 [m]
+  double lower = -kInfinity;   //!< position limits [rad or m]
   double upper = kInfinity;
-  double velocity = 1.0;        //!< [rad/s or m/s]
+  double velocity = 1.0;  //!< [rad/s or m/s]
   std::string name;
 };
 
@@ -154,8 +154,8 @@ inline Chain mobile_lwr(double spacing, bool with_platform = true, double platfo
     Vec3 axis;
     double z, limit, velocity;
   };
-  const A arm[7] = {{Vec3::UnitZ(), 0.0, 170, 110}, {Vec3::UnitY(), z1, 120, 110},  {Vec3::UnitZ(), z1, 170, 128},
-                    {-Vec3::UnitY(), z2, 120, 128}, {Vec3::UnitZ(), z2, 170, 204},  {Vec3::UnitY(), z3, 120, 184},
+  const A arm[7] = {{Vec3::UnitZ(), 0.0, 170, 110}, {Vec3::UnitY(), z1, 120, 110}, {Vec3::UnitZ(), z1, 170, 128},
+                    {-Vec3::UnitY(), z2, 120, 128}, {Vec3::UnitZ(), z2, 170, 204}, {Vec3::UnitY(), z3, 120, 184},
                     {Vec3::UnitZ(), z3, 170, 184}};
   const double link_end[7] = {z1, z1, z2, z2, z3, z3, z4};
   const double link_start[7] = {0.0, z1, z1, z2, z2, z3, z3};

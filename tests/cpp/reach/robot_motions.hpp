@@ -35,7 +35,7 @@ inline std::vector<Vec3> dense_surface(const TriangleMesh& mesh, double spacing,
 struct MovingRobot {
   const robot::RobotModel& model;
   std::optional<robot::PlatformConfig> platform;
-  std::vector<double> lower, upper, velocity;  //!< per actuated joint (joint_names() order)
+  std::vector<double> lower, upper, velocity;   //!< per actuated joint (joint_names() order)
   std::vector<std::vector<Vec3>> link_samples;  //!< per link, in the link frame
 
   MovingRobot(const robot::RobotModel& m, std::optional<robot::PlatformConfig> p, double dense_spacing)

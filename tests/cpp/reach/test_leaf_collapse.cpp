@@ -3,8 +3,8 @@
 //! limits included, and a long finger is cheaper and no looser than swept joint by joint.
 #include "reach/reach_fixtures.hpp"
 
-#include <closerange/reach/reachability_grid.hpp>
 #include <gtest/gtest.h>
+#include <closerange/reach/reachability_grid.hpp>
 
 #include <iostream>
 #include <random>

@@ -3,8 +3,8 @@
 //! sampled admissible motions (RobotModel::state(q + δ), platform Trans(dx, dy, 0)·Rz(ψ)) stay in C(t).
 #include "reach/robot_motions.hpp"
 
-#include <closerange/reach/reachability_grid.hpp>
 #include <gtest/gtest.h>
+#include <closerange/reach/reachability_grid.hpp>
 
 #include <filesystem>
 #include <iostream>
@@ -42,7 +42,8 @@ double covering_radius(const std::vector<Vec3>& dense, const Points3& points, do
   };
   std::unordered_map<Vec3i, std::vector<Vec3>, Hash> grid;
   auto key = [cell](const Vec3& p) { return Vec3i((p / cell).array().floor().cast<int>()); };
-  for (Eigen::Index i = 0; i < points.rows(); ++i) grid[key(points.row(i).transpose())].push_back(points.row(i).transpose());
+  for (Eigen::Index i = 0; i < points.rows(); ++i)
+    grid[key(points.row(i).transpose())].push_back(points.row(i).transpose());
   double worst = 0.0;
   for (const Vec3& p : dense) {
     const Vec3i k = key(p);
@@ -133,13 +134,12 @@ void expect_safe(const SafetyCase& c) {
   std::cout << "[reach] built-in robot r=" << c.resolution << " h=" << set.sweep_cell
             << (c.aligned == AlignedSweep::exact ? " exact" : " sampled")
             << (c.arm == RevoluteSweep::polar ? " polar arm" : " sampled arm") << ": |C| = " << set.count()
-            << ", sampled-motion set = " << n_sampled << ", ratio " << static_cast<double>(set.count()) / static_cast<double>(n_sampled) << "\n";
+            << ", sampled-motion set = " << n_sampled << ", ratio "
+            << static_cast<double>(set.count()) / static_cast<double>(n_sampled) << "\n";
   EXPECT_LT(set.count(), 10 * n_sampled);
 }
 
-TEST(ReachRobotModel, BuiltInRobotSampledMotionsStayInside) {
-  expect_safe({0.10, AlignedSweep::exact, 10000, 1});
-}
+TEST(ReachRobotModel, BuiltInRobotSampledMotionsStayInside) { expect_safe({0.10, AlignedSweep::exact, 10000, 1}); }
 
 TEST(ReachRobotModel, BuiltInRobotSampledMotionsFinerLatticeAndSampledPlatform) {
   expect_safe({0.05, AlignedSweep::exact, 1500, 2});

@@ -1,7 +1,7 @@
 #include "reach/reach_fixtures.hpp"
 
-#include <closerange/reach/reachability_grid.hpp>
 #include <gtest/gtest.h>
+#include <closerange/reach/reachability_grid.hpp>
 
 #include <cmath>
 #include <limits>
@@ -32,8 +32,8 @@ const Lattice& box_lattice(double r) {
   const std::size_t i = lattice.index(cell);
   if (!set.reachable[i]) return ::testing::AssertionFailure() << "point " << p.transpose() << " not in C(t)";
   if (set.min_time[i] > time + kTimeSlack) {
-    return ::testing::AssertionFailure() << "point " << p.transpose() << " reached at " << time
-                                         << " s but min_time is " << set.min_time[i];
+    return ::testing::AssertionFailure() << "point " << p.transpose() << " reached at " << time << " s but min_time is "
+                                         << set.min_time[i];
   }
   return ::testing::AssertionSuccess();
 }
@@ -54,7 +54,7 @@ Vec3 rotate(const Vec3& p, const Vec3& axis, const Vec3& origin, double angle) {
 
 ReachabilityGrid exact_points_grid(double sweep_cell = 0.05) {
   ReachabilityGrid::Config config;
-  config.point_radius = 0.0;  // analytic tests: the geometry is the point itself
+  config.point_radius = 0.0;   // analytic tests: the geometry is the point itself
   config.leaf_collapse = 0.0;  // these test the joint sweeps (test_leaf_collapse.cpp the collapse)
   config.sweep_cell = sweep_cell;
   return ReachabilityGrid(config);
@@ -165,7 +165,9 @@ TEST(ReachabilityGrid, RevoluteLimitsClipTheArc) {
   }
   // A rotation about a lattice-aligned axis keeps the point's z layer.
   for (std::size_t i = 0; i < lattice.size(); ++i) {
-    if (set.reachable[i]) { EXPECT_EQ(lattice.cell(i).z(), lattice.cell_of(p).z()); }
+    if (set.reachable[i]) {
+      EXPECT_EQ(lattice.cell(i).z(), lattice.cell_of(p).z());
+    }
   }
 }
 
@@ -290,7 +292,8 @@ void expect_safe_for_sampled_motions(double resolution, double sweep_cell, const
   const std::size_t n_sampled = count(sampled);
   std::cout << "[reach] r=" << resolution << " h=" << set.sweep_cell
             << (arm == RevoluteSweep::polar ? " polar" : " sampled") << ": |C| = " << set.count()
-            << ", sampled-motion set = " << n_sampled << ", ratio " << static_cast<double>(set.count()) / static_cast<double>(n_sampled) << "\n";
+            << ", sampled-motion set = " << n_sampled << ", ratio "
+            << static_cast<double>(set.count()) / static_cast<double>(n_sampled) << "\n";
   // Measured 3.4–8.6 (sampled arm), 5.2–11.1 (polar arm, the looser); a regression guard, not a target.
   EXPECT_LT(set.count(), (arm == RevoluteSweep::polar ? 14 : 10) * n_sampled);
 }
@@ -303,7 +306,7 @@ TEST(ReachabilityGrid, SafeForSampledMotionsOtherStatesAndCells) {
   Eigen::VectorXd q = testing::mobile_lwr_q();
   q.tail(7) << -1.0, 1.9, 2.5, 1.8, -2.0, -1.5, 3.0;  // near limits: A2, A4, A6 clip
   expect_safe_for_sampled_motions(0.05, 0.05, q, 2000, 2);
-  q.tail(7).setZero();  // straight up: joint axes lattice-aligned
+  q.tail(7).setZero();                                      // straight up: joint axes lattice-aligned
   expect_safe_for_sampled_motions(0.02, 0.05, q, 1000, 3);  // sweep cell 0.04 coarser than the lattice
   expect_safe_for_sampled_motions(0.10, 0.10, testing::mobile_lwr_q(), 2000, 4);
 }
@@ -368,7 +371,8 @@ TEST(ReachabilityGrid, InfiniteRevoluteVelocitySweepsWholeTurn) {
   points.row(0) = Vec3(1.0, 0.0, 0.35).transpose();
   const ReachableSet set = exact_points_grid().compute(lattice, single_joint(j), points, {1});
   for (int k = 0; k < 1000; ++k) {
-    ASSERT_TRUE(covers(lattice, set, rotate(Vec3(1.0, 0.0, 0.35), Vec3::UnitZ(), Vec3::Zero(), 2 * kPi * k / 1000), 0.0));
+    ASSERT_TRUE(
+        covers(lattice, set, rotate(Vec3(1.0, 0.0, 0.35), Vec3::UnitZ(), Vec3::Zero(), 2 * kPi * k / 1000), 0.0));
   }
 }
 

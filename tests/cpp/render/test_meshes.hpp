@@ -15,8 +15,8 @@ inline TriangleMesh box_mesh(const Vec3& lo, const Vec3& hi) {
   for (int i = 0; i < 8; ++i)
     mesh.vertices.row(i) << (i & 1 ? hi.x() : lo.x()), (i & 2 ? hi.y() : lo.y()), (i & 4 ? hi.z() : lo.z());
   mesh.faces.resize(12, 3);
-  mesh.faces << 0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4, 2, 6, 3, 3, 6, 7, 0, 4, 2, 2, 4, 6, 1, 3, 5, 3,
-      7, 5;
+  mesh.faces << 0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4, 2, 6, 3, 3, 6, 7, 0, 4, 2, 2, 4, 6, 1, 3, 5, 3, 7,
+      5;
   return mesh;
 }
 
@@ -84,7 +84,8 @@ inline TriangleMesh random_triangles(int count, const Vec3& lo, const Vec3& hi, 
   for (int t = 0; t < count; ++t) {
     const Vec3 c(lo.x() + unit(rng) * (hi.x() - lo.x()), lo.y() + unit(rng) * (hi.y() - lo.y()),
                  lo.z() + unit(rng) * (hi.z() - lo.z()));
-    for (int k = 0; k < 3; ++k) mesh.vertices.row(3 * t + k) = (c + Vec3(offset(rng), offset(rng), offset(rng))).transpose();
+    for (int k = 0; k < 3; ++k)
+      mesh.vertices.row(3 * t + k) = (c + Vec3(offset(rng), offset(rng), offset(rng))).transpose();
     mesh.faces.row(t) << 3 * t, 3 * t + 1, 3 * t + 2;
   }
   return mesh;

@@ -1,5 +1,5 @@
-#include <closerange/render/render.hpp>
 #include <gtest/gtest.h>
+#include <closerange/render/render.hpp>
 
 #include <cmath>
 #include <numbers>
@@ -97,7 +97,8 @@ TEST(Render, TriangleCrossingTheNearPlaneIsClipped) {
 TEST(Render, RasteriserEqualsRayCasterOnRandomScene) {
   std::mt19937 rng(7);
   std::vector<TriangleMesh> meshes;
-  for (int m = 0; m < 5; ++m) meshes.push_back(test::random_triangles(200, Vec3(-2, -1.5, -0.5), Vec3(2, 1.5, 6), 0.4, rng));
+  for (int m = 0; m < 5; ++m)
+    meshes.push_back(test::random_triangles(200, Vec3(-2, -1.5, -0.5), Vec3(2, 1.5, 6), 0.4, rng));
   const auto camera = DepthCamera::from_fov(200, 150, 60.0 * kDeg, 45.0 * kDeg, 0.3, 8.0);
   const auto r = render(camera, meshes);
   const auto reference = render(camera, RayCaster(meshes));
@@ -144,7 +145,8 @@ TEST(Render, SharedEdgeThroughAPixelCentreLeavesNoHole) {
     mesh.faces.resize(2, 3);
     mesh.faces << 0, 1, 2, 1, 0, 3;
     const auto r = render(camera, {mesh});
-    holes += std::isnan(r.range.value[static_cast<std::size_t>(c.y()) * camera.width + static_cast<std::size_t>(c.x())]);
+    holes +=
+        std::isnan(r.range.value[static_cast<std::size_t>(c.y()) * camera.width + static_cast<std::size_t>(c.x())]);
   }
   EXPECT_EQ(holes, 0);
 }
@@ -185,11 +187,13 @@ TEST(Render, SliversEqualRayCasting) {
 TEST(Render, IntoAReusedRenderingEqualsAFreshOne) {
   std::mt19937 rng(11);
   std::vector<TriangleMesh> meshes;
-  for (int m = 0; m < 3; ++m) meshes.push_back(test::random_triangles(100, Vec3(-2, -1.5, 0.5), Vec3(2, 1.5, 6), 0.4, rng));
+  for (int m = 0; m < 3; ++m)
+    meshes.push_back(test::random_triangles(100, Vec3(-2, -1.5, 0.5), Vec3(2, 1.5, 6), 0.4, rng));
   const auto camera = DepthCamera::from_fov(160, 120, 60.0 * kDeg, 45.0 * kDeg, 0.3, 8.0);
   const auto fresh = render(camera, meshes);
   // A dirty buffer: another size, another scene drawn in it before.
-  Rendering reused = render(DepthCamera::from_fov(200, 150, 60.0 * kDeg, 45.0 * kDeg, 0.3, 8.0), {test::plane_mesh(1.0, 1.0)});
+  Rendering reused =
+      render(DepthCamera::from_fov(200, 150, 60.0 * kDeg, 45.0 * kDeg, 0.3, 8.0), {test::plane_mesh(1.0, 1.0)});
   render(camera, meshes, reused);
   ASSERT_EQ(reused.range.width, 160);
   ASSERT_EQ(reused.range.height, 120);
@@ -307,7 +311,7 @@ TEST(RayCaster, PointTriangleDistanceEqualsDenseSampling) {
     for (int i = 0; i <= n; ++i)
       for (int j = 0; i + j <= n; ++j)
         sampled = std::min(sampled, (p - (a + (b - a) * i / n + (c - a) * j / n)).norm());
-    EXPECT_LE(d, sampled + 1e-12);                                      // never above any triangle point
+    EXPECT_LE(d, sampled + 1e-12);                                        // never above any triangle point
     EXPECT_GE(d, sampled - 2.0 * ((b - a).norm() + (c - a).norm()) / n);  // within the sampling step
   }
 }
@@ -358,9 +362,10 @@ TEST(RayCaster, FindWithinAgreesWithBruteForce) {
     double best = std::numeric_limits<double>::infinity();
     for (int m = 0; m < 2; ++m)
       for (Eigen::Index f = 0; f < meshes[m].faces.rows(); ++f)
-        best = std::min(best, std::sqrt(point_triangle_distance_squared(p, meshes[m].vertices.row(meshes[m].faces(f, 0)),
-                                                                        meshes[m].vertices.row(meshes[m].faces(f, 1)),
-                                                                        meshes[m].vertices.row(meshes[m].faces(f, 2)))));
+        best =
+            std::min(best, std::sqrt(point_triangle_distance_squared(p, meshes[m].vertices.row(meshes[m].faces(f, 0)),
+                                                                     meshes[m].vertices.row(meshes[m].faces(f, 1)),
+                                                                     meshes[m].vertices.row(meshes[m].faces(f, 2)))));
     if (std::abs(best - r) < 1e-9) continue;
     Vec3 q = Vec3::Constant(1e9);
     const int32_t t = caster.find_within(p, r, hint, &q);
@@ -370,9 +375,9 @@ TEST(RayCaster, FindWithinAgreesWithBruteForce) {
     // The triangle returned is really within r, with its nearest point reported.
     const auto [m, f] = caster.triangle(t);
     const auto& mesh = meshes[m];
-    const double d2_check = point_triangle_distance_squared(p, mesh.vertices.row(mesh.faces(f, 0)),
-                                                            mesh.vertices.row(mesh.faces(f, 1)),
-                                                            mesh.vertices.row(mesh.faces(f, 2)));
+    const double d2_check =
+        point_triangle_distance_squared(p, mesh.vertices.row(mesh.faces(f, 0)), mesh.vertices.row(mesh.faces(f, 1)),
+                                        mesh.vertices.row(mesh.faces(f, 2)));
     EXPECT_NEAR((p - q).squaredNorm(), d2_check, 1e-12);  // q: the triangle's point nearest to p
     EXPECT_LE(d2_check, r * r + 1e-12);
     hint = t;

@@ -1,5 +1,5 @@
-#include <closerange/robot/robot_model.hpp>
 #include <gtest/gtest.h>
+#include <closerange/robot/robot_model.hpp>
 
 #include "robot/geometry.hpp"
 
@@ -115,7 +115,8 @@ TEST(SampleSurface, PointsAreOnTheSurfaceSpacedAndCoverIt) {
   // On the surface: some coordinate on a face.
   for (Eigen::Index i = 0; i < points.rows(); ++i) {
     const Vec3 p = points.row(i);
-    const double face = std::min({std::abs(std::abs(p.x()) - 0.2), std::abs(std::abs(p.y()) - 0.15), std::abs(std::abs(p.z()) - 0.1)});
+    const double face =
+        std::min({std::abs(std::abs(p.x()) - 0.2), std::abs(std::abs(p.y()) - 0.15), std::abs(std::abs(p.z()) - 0.1)});
     ASSERT_LE(face, 1e-12);
     ASSERT_LE(convex_outside_distance(mesh, p), 1e-12);
     for (Eigen::Index j = 0; j < i; ++j) ASSERT_GE((points.row(j) - points.row(i)).norm(), s - 1e-12);
@@ -214,13 +215,15 @@ TEST(RobotModel, TinyUrdfForwardKinematics) {
   // B = base_link: world sits 0.5 below B, rotated by −90° about z.
   EXPECT_TRUE(pose("base_link").isApprox(Isometry3::Identity(), 1e-12));
   EXPECT_TRUE(pose("world").translation().isApprox(Vec3(0, 0, -0.5), 1e-12));
-  EXPECT_TRUE(pose("world").linear().isApprox(Eigen::AngleAxisd(-std::numbers::pi / 2, Vec3::UnitZ()).toRotationMatrix(), 1e-12));
+  EXPECT_TRUE(pose("world").linear().isApprox(
+      Eigen::AngleAxisd(-std::numbers::pi / 2, Vec3::UnitZ()).toRotationMatrix(), 1e-12));
   const Eigen::Matrix3d R_arm = Eigen::AngleAxisd(a, Vec3::UnitZ()).toRotationMatrix();
   EXPECT_TRUE(pose("arm").linear().isApprox(R_arm, 1e-12));
   EXPECT_TRUE(pose("arm").translation().isApprox(Vec3(0, 0, 0.2), 1e-12));
   const Vec3 p_slider = Vec3(0, 0, 0.2) + R_arm * Vec3(1 + d, 0, 0);
   EXPECT_TRUE(pose("slider").translation().isApprox(p_slider, 1e-12));
-  const Eigen::Matrix3d R_wheel = R_arm * Eigen::AngleAxisd(std::numbers::pi / 2, Vec3::UnitX()) * Eigen::AngleAxisd(c, Vec3::UnitZ());
+  const Eigen::Matrix3d R_wheel =
+      R_arm * Eigen::AngleAxisd(std::numbers::pi / 2, Vec3::UnitX()) * Eigen::AngleAxisd(c, Vec3::UnitZ());
   EXPECT_TRUE(pose("wheel").linear().isApprox(R_wheel, 1e-12));
   EXPECT_TRUE(pose("wheel").translation().isApprox(p_slider + R_arm * Vec3(0, 1, 0), 1e-12));
   // Mimic: finger = −2·slide + 0.1 along z of arm.
@@ -348,8 +351,12 @@ TEST(RobotModel, BaseFrameAndPlatform) {
   EXPECT_EQ(m[5].max_velocity, 0.4);
   EXPECT_EQ(m[6].max_velocity, 0.5);
   for (int i = 0; i < 4; ++i) {
-    if (m[i].name == "rev") { EXPECT_EQ(m[i].parent_joint, 4); }
-    if (m[i].name == "spin") { EXPECT_EQ(m[i].max_velocity, 3.0); }
+    if (m[i].name == "rev") {
+      EXPECT_EQ(m[i].parent_joint, 4);
+    }
+    if (m[i].name == "spin") {
+      EXPECT_EQ(m[i].max_velocity, 3.0);
+    }
   }
   EXPECT_EQ(state.link_motion[model.link_index("world")], 4);
 }
@@ -375,13 +382,18 @@ TEST(RobotModelErrors, UrdfsWithCyclesAreRefusedAndTheirParsedModelFreed) {
   // shared_ptr, so these URDFs parse into reference cycles that leaked the whole parsed model.
   testing::internal::CaptureStderr();
   for (int round = 0; round < 3; ++round) {
-    const TinyRobot loop("loop_again", replaced(kTinyUrdf, "</robot>",
-        "<joint name=\"back\" type=\"fixed\"><parent link=\"finger_link\"/><child link=\"arm\"/></joint></robot>"));
+    const TinyRobot loop(
+        "loop_again",
+        replaced(
+            kTinyUrdf, "</robot>",
+            "<joint name=\"back\" type=\"fixed\"><parent link=\"finger_link\"/><child link=\"arm\"/></joint></robot>"));
     expect_one_line_error(loop.config(), "arm");
-    const TinyRobot cycle("cycle_again", replaced(kTinyUrdf, "</robot>",
-        "<link name=\"a\"/><link name=\"b\"/>"
-        "<joint name=\"ab\" type=\"fixed\"><parent link=\"a\"/><child link=\"b\"/></joint>"
-        "<joint name=\"ba\" type=\"fixed\"><parent link=\"b\"/><child link=\"a\"/></joint></robot>"));
+    const TinyRobot cycle(
+        "cycle_again",
+        replaced(kTinyUrdf, "</robot>",
+                 "<link name=\"a\"/><link name=\"b\"/>"
+                 "<joint name=\"ab\" type=\"fixed\"><parent link=\"a\"/><child link=\"b\"/></joint>"
+                 "<joint name=\"ba\" type=\"fixed\"><parent link=\"b\"/><child link=\"a\"/></joint></robot>"));
     expect_one_line_error(cycle.config(), "");
   }
   testing::internal::GetCapturedStderr();
@@ -409,15 +421,19 @@ TEST(RobotModelErrors, BadFilesThrowOneLineErrorsNamingTheFile) {
     expect_one_line_error(config, "tiny_pkg");
   }
   {  // arm gets a second parent: finger_link -> arm closes a loop
-    const TinyRobot tiny("loop", replaced(kTinyUrdf, "</robot>",
-        "<joint name=\"back\" type=\"fixed\"><parent link=\"finger_link\"/><child link=\"arm\"/></joint></robot>"));
+    const TinyRobot tiny(
+        "loop",
+        replaced(
+            kTinyUrdf, "</robot>",
+            "<joint name=\"back\" type=\"fixed\"><parent link=\"finger_link\"/><child link=\"arm\"/></joint></robot>"));
     expect_one_line_error(tiny.config(), "arm");
   }
   {  // a closed cycle with no way to the root
-    const TinyRobot tiny("cycle", replaced(kTinyUrdf, "</robot>",
-        "<link name=\"a\"/><link name=\"b\"/>"
-        "<joint name=\"ab\" type=\"fixed\"><parent link=\"a\"/><child link=\"b\"/></joint>"
-        "<joint name=\"ba\" type=\"fixed\"><parent link=\"b\"/><child link=\"a\"/></joint></robot>"));
+    const TinyRobot tiny(
+        "cycle", replaced(kTinyUrdf, "</robot>",
+                          "<link name=\"a\"/><link name=\"b\"/>"
+                          "<joint name=\"ab\" type=\"fixed\"><parent link=\"a\"/><child link=\"b\"/></joint>"
+                          "<joint name=\"ba\" type=\"fixed\"><parent link=\"b\"/><child link=\"a\"/></joint></robot>"));
     expect_one_line_error(tiny.config(), "");
   }
   {
@@ -443,7 +459,8 @@ TEST(RobotModelErrors, BadFilesThrowOneLineErrorsNamingTheFile) {
 std::string triangle_dae(const std::string& up_axis) {
   return R"(<?xml version="1.0" encoding="utf-8"?>
 <COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
-  <asset><unit name="meter" meter="1"/><up_axis>)" + up_axis + R"(</up_axis></asset>
+  <asset><unit name="meter" meter="1"/><up_axis>)" +
+         up_axis + R"(</up_axis></asset>
   <library_geometries>
     <geometry id="tri" name="tri"><mesh>
       <source id="tri-pos">
@@ -472,7 +489,8 @@ TEST(MeshFiles, ColladaUpAxisIsIgnored) {
     write(dir / (up + ".dae"), triangle_dae(up));
     const TriangleMesh mesh = load_mesh_file(dir / (up + ".dae"), Vec3(1, 1, 1));
     ASSERT_EQ(mesh.faces.rows(), 1) << up;
-    EXPECT_TRUE(mesh.vertices.colwise().maxCoeff().isApprox(Eigen::RowVector3d(1, 2, 0), 1e-6)) << up << "\n" << mesh.vertices;
+    EXPECT_TRUE(mesh.vertices.colwise().maxCoeff().isApprox(Eigen::RowVector3d(1, 2, 0), 1e-6)) << up << "\n"
+                                                                                                << mesh.vertices;
     EXPECT_TRUE(mesh.vertices.colwise().minCoeff().isZero(1e-6)) << up;
   }
   write(dir / "broken.dae", "<COLLADA>");
@@ -533,7 +551,7 @@ TEST(RobotModelErrors, UrisThatLeaveTheirFolderAreRefused) {
   const TinyRobot tiny("escape");
   write(tiny.dir / "outside.stl", cube_stl());  // a real file, outside both folders
   for (const std::string uri : {"package://tiny_pkg/../outside.stl", "package://tiny_pkg/meshes/../../outside.stl",
-                                 "package://tiny_pkg//etc/passwd", "../outside.stl", "meshes/../../outside.stl"}) {
+                                "package://tiny_pkg//etc/passwd", "../outside.stl", "meshes/../../outside.stl"}) {
     const TinyRobot bad("escape", replaced(kTinyUrdf, "package://tiny_pkg/meshes/cube.stl", uri));
     write(bad.dir / "outside.stl", cube_stl());
     RobotModelConfig config = bad.config();
@@ -580,7 +598,8 @@ TEST(RobotModel, ZeroVelocityLimitSweepsTheWholeRangeWithAWarning) {
   testing::internal::CaptureStderr();
   const RobotModel model(tiny.config());
   const std::string warnings = testing::internal::GetCapturedStderr();
-  EXPECT_NE(warnings.find("joint 'rev' has no velocity limit: it sweeps its whole range"), std::string::npos) << warnings;
+  EXPECT_NE(warnings.find("joint 'rev' has no velocity limit: it sweeps its whole range"), std::string::npos)
+      << warnings;
   const RobotState state = model.state(Eigen::Vector3d(0.5, 0, 0));
   for (const JointMotion& motion : state.motions) {
     if (motion.name != "rev") continue;

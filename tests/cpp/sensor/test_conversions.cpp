@@ -1,6 +1,6 @@
+#include <gtest/gtest.h>
 #include <closerange/render/render.hpp>
 #include <closerange/sensor/sensor.hpp>
-#include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstring>
@@ -57,7 +57,7 @@ TEST(FromDepthImage, InvalidValuesBecomeNaN) {
   const std::vector<float> depth{0.0f, kNaNf, kInff, -kInff, 0.3f, 7.5f};
   const auto image = from_depth_image(camera, 6, 1, "32FC1", false, 24, encode(depth, 6, 1, false, false, 0));
   for (int i = 0; i < 4; ++i) EXPECT_TRUE(std::isnan(image.value[i])) << i;
-  EXPECT_FLOAT_EQ(image.value[4], 0.3f);  // below range min: a too-close return, kept
+  EXPECT_FLOAT_EQ(image.value[4], 0.3f);    // below range min: a too-close return, kept
   EXPECT_TRUE(std::isnan(image.value[5]));  // above range max: no return
   const std::vector<float> mm{0.0f, 1.0f, 0.3f, 2.0f, 0.001f, 8.0f};
   const auto image16 = from_depth_image(camera, 6, 1, "16UC1", true, 12, encode(mm, 6, 1, true, true, 0));
@@ -127,7 +127,7 @@ TEST(FromPointCloud, BinsToNearestBeamWithWrapAndNearestWins) {
   points.row(4) = point(0.0, 17.0, 2.0).transpose();    // above the elevation grid: dropped
   points.row(5) << std::nan(""), 1.0, 1.0;              // NaN: ignored
   points.row(6) = point(-90.0, 0.0, 12.0).transpose();  // beyond range max: no return
-  points.row(7) = point(-90.0, 0.0, 6.0).transpose();   // column 90, row 7 (elevation -1°) or 8 (+1°): 0° is half-way
+  points.row(7) = point(-90.0, 0.0, 6.0).transpose();  // column 90, row 7 (elevation -1°) or 8 (+1°): 0° is half-way
   const auto image = from_point_cloud(lidar, points);
   auto at = [&](int u, int v) { return image.value[v * 360 + u]; };
   EXPECT_NEAR(at(0, 8), 4.0f, 1e-5);

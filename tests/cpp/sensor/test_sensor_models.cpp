@@ -1,5 +1,5 @@
-#include <closerange/sensor/sensor.hpp>
 #include <gtest/gtest.h>
+#include <closerange/sensor/sensor.hpp>
 
 #include <numbers>
 

@@ -19,9 +19,9 @@ SensorSets classify_traversal(const Lattice& lattice, const sensor::Sensor& sens
 
 //! What OctoMap's own insertPointCloud made of one frame (the benchmark's baseline).
 struct OctomapInsertion {
-  std::size_t points = 0;          //!< points inserted (the frame's obstacle and floor points inside the box)
-  std::size_t nodes = 0;           //!< nodes of the resulting tree
-  std::size_t occupied_leaves = 0; //!< leaves OctoMap calls occupied
+  std::size_t points = 0;           //!< points inserted (the frame's obstacle and floor points inside the box)
+  std::size_t nodes = 0;            //!< nodes of the resulting tree
+  std::size_t occupied_leaves = 0;  //!< leaves OctoMap calls occupied
 };
 
 //! What a user would run instead of this stage: a fresh octomap::OcTree at the lattice's resolution and

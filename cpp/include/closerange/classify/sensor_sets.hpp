@@ -81,13 +81,13 @@ SensorSets compute_sensor_sets(const Lattice& lattice, const sensor::Sensor& sen
 //! the rays' free ends. Built once per sensor frame by prepare_rays, then classified against any restriction
 //! (e.g. C(t) of every fused frame until the sensor's next frame). Immutable; shareable between threads.
 struct PreparedRays {
-  Lattice lattice;                         //!< the lattice the sets live on (a copy)
-  sensor::Sensor sensor;                   //!< the sensor (a copy)
-  Isometry3 T_base_sensor;                 //!< sensor (optical) frame → B
-  FreeSpace free_space;                    //!< as prepared; compute_sensor_sets uses the config's
-  int width = 0, height = 0;               //!< the ray grid
-  std::vector<std::size_t> obstacle_cells; //!< Lattice::index of every obstacle point inside the box (repeats allowed)
-  std::vector<int16_t> table;              //!< the min sparse table's levels, 4 interleaved lanes per ray (projection.cpp)
+  Lattice lattice;                          //!< the lattice the sets live on (a copy)
+  sensor::Sensor sensor;                    //!< the sensor (a copy)
+  Isometry3 T_base_sensor;                  //!< sensor (optical) frame → B
+  FreeSpace free_space;                     //!< as prepared; compute_sensor_sets uses the config's
+  int width = 0, height = 0;                //!< the ray grid
+  std::vector<std::size_t> obstacle_cells;  //!< Lattice::index of every obstacle point inside the box (repeats allowed)
+  std::vector<int16_t> table;  //!< the min sparse table's levels, 4 interleaved lanes per ray (projection.cpp)
 };
 
 //! Validates the frame as compute_sensor_sets does (all but restrict_to) and prepares it for the projection

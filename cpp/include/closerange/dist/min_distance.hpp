@@ -52,7 +52,7 @@ class ObstacleIndex {
   bool in_obstacle(const Vec3& p) const;
 
   struct Block {
-    Vec3 centre_lo, centre_hi;  //!< bounding box of its cells' centres [m]
+    Vec3 centre_lo, centre_hi;       //!< bounding box of its cells' centres [m]
     std::size_t begin = 0, end = 0;  //!< range in centres()
   };
   const std::vector<Block>& blocks() const { return blocks_; }

@@ -30,15 +30,15 @@
 namespace closerange::dist {
 
 struct SeparationConfig {
-  double human_speed = 1.6;      //!< v_h [m/s], ISO 13855 walking speed
-  double reaction_time = 0.1;    //!< T_r [s], sensing + processing + robot controller reaction
-  double stopping_time = 0.3;    //!< T_s [s], robot stopping time from full speed
+  double human_speed = 1.6;                  //!< v_h [m/s], ISO 13855 walking speed
+  double reaction_time = 0.1;                //!< T_r [s], sensing + processing + robot controller reaction
+  double stopping_time = 0.3;                //!< T_s [s], robot stopping time from full speed
   std::optional<double> stopping_distance;   //!< S_s(v_r) [m] at the current full speed, if measured
   std::optional<double> robot_deceleration;  //!< a [m/s²] for S_s = v_r² / (2a), if no stopping_distance
-  double intrusion_distance = 0.0;  //!< C [m], ISO 13855 intrusion distance (0: detection covers the body)
-  double sensor_uncertainty = 0.0;  //!< Z_d sensor part [m], e.g. k·σ of the range noise
-  double robot_uncertainty = 0.0;   //!< Z_r [m]
-  double min_speed_factor = 0.0;    //!< factors below this are 0 (stop); 0 disables
+  double intrusion_distance = 0.0;           //!< C [m], ISO 13855 intrusion distance (0: detection covers the body)
+  double sensor_uncertainty = 0.0;           //!< Z_d sensor part [m], e.g. k·σ of the range noise
+  double robot_uncertainty = 0.0;            //!< Z_r [m]
+  double min_speed_factor = 0.0;             //!< factors below this are 0 (stop); 0 disables
 };
 
 //! Which distance the monitoring is fed with.
@@ -50,8 +50,8 @@ enum class DistanceKind {
 struct SeparationInput {
   std::optional<double> distance;  //!< [m]; none when O(t) is empty
   DistanceKind kind = DistanceKind::bound;
-  double resolution = 0.10;        //!< r [m] of the lattice, for the voxel error
-  double robot_speed = 0.0;        //!< v_r [m/s], the robot's current maximum Cartesian speed
+  double resolution = 0.10;  //!< r [m] of the lattice, for the voxel error
+  double robot_speed = 0.0;  //!< v_r [m/s], the robot's current maximum Cartesian speed
 };
 
 //! Every term, for results.jsonl. Lengths [m], speeds [m/s].

@@ -12,8 +12,8 @@ namespace closerange::filter {
 
 //! The floor plane z = `z` in B; a point less than `margin` above it (or below it) is floor.
 struct Floor {
-  double z = 0.0;       //!< [m] in B
-  double margin = 0.05; //!< [m]
+  double z = 0.0;        //!< [m] in B
+  double margin = 0.05;  //!< [m]
 };
 
 //! Labels every ray of a sensor frame none / obstacle / robot / floor (see RayLabel).
@@ -64,9 +64,9 @@ class SelfFilter {
 
   //! One link's geometry in its frame: its BVH and bounding sphere.
   struct Link {
-    render::RayCaster bvh;     //!< over the link mesh, in the link frame
+    render::RayCaster bvh;       //!< over the link mesh, in the link frame
     Vec3 centre = Vec3::Zero();  //!< bounding sphere of the mesh, link frame [m]
-    double radius = -1.0;       //!< [m]; −1 for a link without triangles
+    double radius = -1.0;        //!< [m]; −1 for a link without triangles
   };
 
  private:

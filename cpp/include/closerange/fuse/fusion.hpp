@@ -31,24 +31,24 @@ struct FusionConfig {
 //! One sensor's sets on the lattice, by reference (the classify stage owns them).
 //! Every mask has lattice.size() bytes, nonzero = member. A null P/O/F is the empty set.
 struct SensorSetsView {
-  std::string name;                //!< the sensor's name, for `stale_sensors` and error messages
-  const VoxelMask* P = nullptr;    //!< voxels holding an obstacle point
-  const VoxelMask* O = nullptr;    //!< voxels occupied or occluded by obstacle points (P ⊆ O)
-  const VoxelMask* F = nullptr;    //!< voxels certified free: V_i \ (O_i ∪ R_i ∪ U_i)
-  bool stale = false;              //!< newest frame older than the sensor's timeout
+  std::string name;              //!< the sensor's name, for `stale_sensors` and error messages
+  const VoxelMask* P = nullptr;  //!< voxels holding an obstacle point
+  const VoxelMask* O = nullptr;  //!< voxels occupied or occluded by obstacle points (P ⊆ O)
+  const VoxelMask* F = nullptr;  //!< voxels certified free: V_i \ (O_i ∪ R_i ∪ U_i)
+  bool stale = false;            //!< newest frame older than the sensor's timeout
 };
 
 //! The fused sets of one frame. Masks hold 0 or 1 per cell, lattice.size() bytes.
 struct FusionResult {
-  VoxelMask obstacle;   //!< O(t)
-  VoxelMask measured;   //!< M(t) = C ∩ ∪ P_i (a subset of O(t))
-  VoxelMask free;       //!< F(t)
-  std::size_t reachable_voxels = 0;  //!< |C(t)|
-  std::size_t obstacle_voxels = 0;   //!< |O(t)|
-  std::size_t measured_voxels = 0;   //!< |M(t)|
-  std::size_t occluded_voxels = 0;   //!< |O(t) \ M(t)|
-  std::size_t free_voxels = 0;       //!< |F(t)|
-  std::size_t unknown_voxels = 0;    //!< |C(t)| − |O(t)| − |F(t)|
+  VoxelMask obstacle;                      //!< O(t)
+  VoxelMask measured;                      //!< M(t) = C ∩ ∪ P_i (a subset of O(t))
+  VoxelMask free;                          //!< F(t)
+  std::size_t reachable_voxels = 0;        //!< |C(t)|
+  std::size_t obstacle_voxels = 0;         //!< |O(t)|
+  std::size_t measured_voxels = 0;         //!< |M(t)|
+  std::size_t occluded_voxels = 0;         //!< |O(t) \ M(t)|
+  std::size_t free_voxels = 0;             //!< |F(t)|
+  std::size_t unknown_voxels = 0;          //!< |C(t)| − |O(t)| − |F(t)|
   std::vector<std::string> stale_sensors;  //!< names of the sensors treated as stale, input order
   //! Per block of 1024 cells: whether fuse_into wrote nonzero cells there (lets a reused result
   //! clear only those blocks next frame). Bookkeeping, not part of the sets.

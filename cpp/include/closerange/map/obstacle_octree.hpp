@@ -17,8 +17,8 @@
 //! p = 0.971), free leaves the clamping minimum (−2.0, p = 0.12), inner nodes the maximum of their
 //! children (OctoMap's updateInnerOccupancy); the tree is pruned (eight equal leaf children are
 //! one node) — exactly the tree OctoMap's toMaxLikelihood + prune would give.
-#include <closerange/core/lattice.hpp>
 #include <octomap/OcTree.h>
+#include <closerange/core/lattice.hpp>
 
 #include <cstddef>
 #include <filesystem>

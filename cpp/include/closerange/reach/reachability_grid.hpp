@@ -51,24 +51,25 @@ enum class RevoluteSweep { polar, sampled };
 class ReachabilityGrid {
  public:
   struct Config {
-    double horizon = 0.5;         //!< time horizon T [s]; the paper's 0.5 s
-    double point_radius = 0.05;   //!< [m] every point of the collision geometry is within this of an input
-                                  //!< point; 0.05 covers RobotModel's default sample spacing (0.05 m)
-    double sweep_cell = 0.0;      //!< [m] target edge h of the internal sweep grid, 0 = the lattice resolution (measured
-                                  //!< by bench_reach at 0.10 m: 4× faster than 0.05 for 1.8× the over-approximation);
-                                  //!< the actual h is the lattice resolution times or divided by the nearest whole
-                                  //!< number (aligned cells). Finer = less over-approximation, cost ~ h^-3
-    double step_fraction = 1.0;   //!< largest chord of a swept centre between sweep samples, in h (1.0: measured by
-                                  //!< bench_reach, 1.3× faster than 0.5 for 2–4 % more cells)
-    double time_step = 0.05;      //!< [s] times are floored to multiples of this (0 = exact); coarser steps
-                                  //!< leave more cells with equal-time neighbours, which need no sweep
+    double horizon = 0.5;        //!< time horizon T [s]; the paper's 0.5 s
+    double point_radius = 0.05;  //!< [m] every point of the collision geometry is within this of an input
+                                 //!< point; 0.05 covers RobotModel's default sample spacing (0.05 m)
+    double sweep_cell = 0.0;     //!< [m] target edge h of the internal sweep grid, 0 = the lattice resolution (measured
+                                 //!< by bench_reach at 0.10 m: 4× faster than 0.05 for 1.8× the over-approximation);
+                                 //!< the actual h is the lattice resolution times or divided by the nearest whole
+                                 //!< number (aligned cells). Finer = less over-approximation, cost ~ h^-3
+    double step_fraction = 1.0;  //!< largest chord of a swept centre between sweep samples, in h (1.0: measured by
+                                 //!< bench_reach, 1.3× faster than 0.5 for 2–4 % more cells)
+    double time_step = 0.05;     //!< [s] times are floored to multiples of this (0 = exact); coarser steps
+                                 //!< leave more cells with equal-time neighbours, which need no sweep
     AlignedSweep aligned_sweep = AlignedSweep::exact;  //!< lattice-aligned joints (the platform): exact grid operations
-    RevoluteSweep revolute_sweep = RevoluteSweep::sampled;  //!< the other revolute joints (the arm); polar: docs/reachability.md (f)
+    RevoluteSweep revolute_sweep =
+        RevoluteSweep::sampled;          //!< the other revolute joints (the arm); polar: docs/reachability.md (f)
     std::size_t max_cells = 40'000'000;  //!< cap on the internal working grid (4 bytes each, two copies)
-    double leaf_collapse = 0.3;   //!< [m] a leaf subtree whose every point (with point_radius) moves at most this far
-                                  //!< under the subtree's own joints is swept as grown balls by the joint above it
-                                  //!< (docs/reachability.md (g)); 0 = off. 0.3 takes the LWR's wrist and TIAGo's hand:
-                                  //!< measured (bench_reach) faster and tighter than sweeping them joint by joint
+    double leaf_collapse = 0.3;  //!< [m] a leaf subtree whose every point (with point_radius) moves at most this far
+                                 //!< under the subtree's own joints is swept as grown balls by the joint above it
+                                 //!< (docs/reachability.md (g)); 0 = off. 0.3 takes the LWR's wrist and TIAGo's hand:
+                                 //!< measured (bench_reach) faster and tighter than sweeping them joint by joint
   };
 
   //! Throws std::invalid_argument naming the field when a value is impossible.
@@ -97,7 +98,7 @@ struct CompactReachableSet {
   double tick = 0.0;           //!< [s] horizon / 254: every finite time up to the horizon has a tick
   Vec3i dims = Vec3i::Zero();
   double sweep_cell = 0.0;
-  VoxelMask members() const;   //!< nonzero where reachable
+  VoxelMask members() const;  //!< nonzero where reachable
 };
 
 //! The compact form of `set`, whose finite least times are at most `horizon` [s] (the horizon it

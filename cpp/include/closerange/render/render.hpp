@@ -19,7 +19,7 @@ struct Rendering {
 
 //! Nearest geometry to a point (RayCaster::closest).
 struct Closest {
-  double distance = 0.0;  //!< Euclidean distance from the query point [m]
+  double distance = 0.0;      //!< Euclidean distance from the query point [m]
   Vec3 point = Vec3::Zero();  //!< closest point on the triangle, in the meshes' frame [m]
   int32_t mesh = -1;
   int32_t face = -1;

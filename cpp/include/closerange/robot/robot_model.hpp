@@ -18,7 +18,7 @@ struct PlatformConfig {
 };
 
 struct RobotModelConfig {
-  std::filesystem::path urdf;                                   //!< URDF file
+  std::filesystem::path urdf;                                  //!< URDF file
   std::map<std::string, std::filesystem::path> package_paths;  //!< package name -> folder, for package:// URIs
   std::string base_frame = "base_link";                        //!< frame B of the map
   std::optional<PlatformConfig> platform;                      //!< omnidirectional base, if any
@@ -31,12 +31,12 @@ enum class JointType { revolute, continuous, prismatic, fixed };
 struct Joint {
   std::string name;
   JointType type = JointType::fixed;
-  int parent_link = -1;           //!< index into RobotModel::link_names()
+  int parent_link = -1;  //!< index into RobotModel::link_names()
   int child_link = -1;
-  Isometry3 T_parent_joint;       //!< joint origin in the parent link frame
-  Vec3 axis_joint = Vec3::UnitZ();  //!< unit axis in the joint frame
-  double lower = 0.0, upper = 0.0;  //!< position limits [rad or m]; ±inf for continuous
-  double max_velocity = 0.0;        //!< [rad/s or m/s]; +inf when the URDF gives none
+  Isometry3 T_parent_joint;             //!< joint origin in the parent link frame
+  Vec3 axis_joint = Vec3::UnitZ();      //!< unit axis in the joint frame
+  double lower = 0.0, upper = 0.0;      //!< position limits [rad or m]; ±inf for continuous
+  double max_velocity = 0.0;            //!< [rad/s or m/s]; +inf when the URDF gives none
   std::optional<std::string> mimic_of;  //!< master joint: q = multiplier · q_master + offset
   double mimic_multiplier = 1.0;
   double mimic_offset = 0.0;
@@ -46,13 +46,13 @@ struct Joint {
 struct JointMotion {
   std::string name;
   bool prismatic = false;
-  Vec3 axis_base = Vec3::UnitZ();     //!< unit axis in B
-  Vec3 origin_base = Vec3::Zero();    //!< a point on the axis in B [m]
-  double lower_delta = 0.0;           //!< lowest reachable displacement from the current position (≤ 0)
-  double upper_delta = 0.0;           //!< highest (≥ 0) [rad or m], limits only (not yet the horizon)
-  double max_velocity = 0.0;          //!< [rad/s or m/s], > 0; +inf = moves instantly
-  int child_link = -1;                //!< index of the link it moves
-  int parent_joint = -1;              //!< index into RobotState::motions of the next moving joint towards the root, -1 at the root
+  Vec3 axis_base = Vec3::UnitZ();   //!< unit axis in B
+  Vec3 origin_base = Vec3::Zero();  //!< a point on the axis in B [m]
+  double lower_delta = 0.0;         //!< lowest reachable displacement from the current position (≤ 0)
+  double upper_delta = 0.0;         //!< highest (≥ 0) [rad or m], limits only (not yet the horizon)
+  double max_velocity = 0.0;        //!< [rad/s or m/s], > 0; +inf = moves instantly
+  int child_link = -1;              //!< index of the link it moves
+  int parent_joint = -1;  //!< index into RobotState::motions of the next moving joint towards the root, -1 at the root
 };
 
 //! The robot at one joint state, in B. A plain value: every later stage reads only this.
@@ -61,7 +61,7 @@ struct RobotState {
   //! Moving joints from the leaves to the root (children before parents); the platform's
   //! three joints, when configured, come last: yaw, then y, then x.
   std::vector<JointMotion> motions;
-  std::vector<int> link_motion;        //!< per link: the index of the nearest moving joint above it, or -1
+  std::vector<int> link_motion;  //!< per link: the index of the nearest moving joint above it, or -1
 };
 
 //! A robot from a URDF file (SPEC §1.1): kinematic tree, limits, collision geometry.
@@ -115,7 +115,7 @@ class RobotModel {
   std::vector<int> joint_q_index_;      // per joint: index into q (the master's for a mimic), -1 if fixed
   double joint_position(std::size_t j, const Eigen::VectorXd& q) const;  // of moving joint j (mimics follow)
   Isometry3 T_base_root_ = Isometry3::Identity();
-  struct SampleCache;                   // sample points per spacing, shared by copies (the model is immutable)
+  struct SampleCache;  // sample points per spacing, shared by copies (the model is immutable)
   std::shared_ptr<SampleCache> sample_cache_;
 };
 

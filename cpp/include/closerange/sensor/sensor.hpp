@@ -26,8 +26,8 @@ struct DepthCamera {
   int width = 640;
   int height = 480;
   double fx = 0.0, fy = 0.0, cx = 0.0, cy = 0.0;  //!< [px]
-  double range_min = 0.6;  //!< z-depth [m]
-  double range_max = 7.0;  //!< z-depth [m]
+  double range_min = 0.6;                         //!< z-depth [m]
+  double range_max = 7.0;                         //!< z-depth [m]
 
   //! Intrinsics from opening angles [rad]: fx = (w/2)/tan(h/2), cx = (w − 1)/2, likewise y.
   static DepthCamera from_fov(int width, int height, double horizontal, double vertical, double range_min,
@@ -67,7 +67,7 @@ struct Lidar {
 
   int width_rays() const { return azimuth_count; }
   int height_rays() const { return elevation_count; }
-  Vec3 ray(int u, int v) const;  //!< unit direction
+  Vec3 ray(int u, int v) const;                                   //!< unit direction
   std::optional<Projection> project(const Vec3& p_sensor) const;  //!< azimuth wraps at ±180°
 };
 
@@ -100,11 +100,11 @@ enum class InvalidPolicy { unknown, free, obstacle };
 struct Sensor {
   std::string name;
   SensorModel model;
-  std::string frame;          //!< link it is mounted on
+  std::string frame;                                 //!< link it is mounted on
   Isometry3 T_frame_sensor = Isometry3::Identity();  //!< sensor frame in `frame`
   InvalidPolicy invalid = InvalidPolicy::unknown;
   NoiseModel noise;
-  double timeout = 0.5;       //!< s
+  double timeout = 0.5;  //!< s
 };
 
 double range_min(const SensorModel& model);
