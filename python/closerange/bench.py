@@ -52,6 +52,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -782,6 +783,11 @@ def run_subprocess(frames_file: Path, resolution: float, traversal: bool, budget
         repr(budget),
     ] + ([] if traversal else ["--no-traversal"])
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    # stdout (the report, larger than a pipe holds) is drained beside stderr (the progress lines):
+    # reading one to its end before the other would leave the child blocked writing.
+    chunks: list[str] = []
+    reader = threading.Thread(target=lambda: chunks.append(proc.stdout.read()), daemon=True)
+    reader.start()
     errors = []
     for line in proc.stderr:
         if line.startswith(PROGRESS_LINE):
@@ -789,7 +795,8 @@ def run_subprocess(frames_file: Path, resolution: float, traversal: bool, budget
                 progress(1)
         else:
             errors.append(line.rstrip())
-    stdout = proc.stdout.read()
+    reader.join()
+    stdout = "".join(chunks)
     if proc.wait() != 0:
         last = ([e for e in errors if e] or ["no output"])[-1]
         raise CloserangeError(f"bench: the run at {resolution:g} m failed: {last}")

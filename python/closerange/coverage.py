@@ -531,10 +531,10 @@ class _Accumulator:
             T_base_sensor,
             range_image,
             labels,
-            sensor.invalid,
+            _core.InvalidPolicy[sensor.invalid],
             (n.s0, n.s1, n.s2, n.k),
-            monitor.setup.fusion.free_space,
-            monitor.method,
+            _core.FreeSpace[monitor.setup.fusion.free_space],
+            _core.Method[monitor.method],
             restrict_to=region,
         )
         seen = np.asarray(sets.P, bool) | np.asarray(sets.O, bool) | np.asarray(sets.F, bool)
