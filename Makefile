@@ -103,8 +103,9 @@ test-asan-cpp: $(ASAN_BUILD)/CMakeCache.txt
 	cd $(ASAN_BUILD) && $(SANITIZER_ENV) ctest --output-on-failure -j$(JOBS) --timeout 1200
 
 # The Python package is mirrored (symbolic links) beside the sanitized extension. The interpreter
-# is not built with ASan: the runtime is preloaded, and its leak check is off (CPython keeps
-# objects alive until exit by design).
+# is not built with ASan: the runtime is preloaded — with libstdc++, so that ASan's exception
+# interceptor finds the real __cxa_throw (else the first C++ exception aborts) — and its leak check
+# is off (CPython keeps objects alive until exit by design).
 test-asan-python: $(ASAN_BUILD)/CMakeCache.txt
 	cmake --build $(ASAN_BUILD) -j$(JOBS) --target _core
 	@mkdir -p $(ASAN_BUILD)/python/closerange
@@ -112,8 +113,9 @@ test-asan-python: $(ASAN_BUILD)/CMakeCache.txt
 	  case $$(basename $$f) in _core*|__pycache__) ;; *) ln -sfn $$f $(ASAN_BUILD)/python/closerange/ ;; esac; \
 	done
 	@libasan=$$(ldd $(ASAN_BUILD)/python/closerange/_core*.so | awk '/libasan/ {print $$3}'); \
+	  libstdcxx=$$(ldd $(ASAN_BUILD)/python/closerange/_core*.so | awk '/libstdc\+\+/ {print $$3}'); \
 	  test -n "$$libasan" || { echo "test-asan: the extension does not link libasan"; exit 1; }; \
-	  cd $(CURDIR) && $(SANITIZER_ENV) ASAN_OPTIONS=detect_leaks=0:$(ASAN_CHECKS) LD_PRELOAD=$$libasan \
+	  cd $(CURDIR) && $(SANITIZER_ENV) ASAN_OPTIONS=detect_leaks=0:$(ASAN_CHECKS) LD_PRELOAD="$$libasan $$libstdcxx" \
 	  PYTHONPATH=$(ASAN_BUILD)/python $(PY) -m pytest -q -p no:cacheprovider tests/python
 
 test-asan: test-asan-cpp test-asan-python
