@@ -1,5 +1,0 @@
-if(EXISTS "/work/main/build-werror/closerange_tests[1]_tests.cmake")
-  include("/work/main/build-werror/closerange_tests[1]_tests.cmake")
-else()
-  add_test(closerange_tests_NOT_BUILT closerange_tests_NOT_BUILT)
-endif()
