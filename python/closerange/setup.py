@@ -524,9 +524,8 @@ class _Parser:
         sensors = self.sensors(top["sensors"], robot.base_frame)
         floor = None if top.get("floor") is None else self.floor(top["floor"])
         f = self.mapping(top.get("fusion"), "fusion", ("free_space",))
-        fusion = Fusion(
-            free_space=self.choice(self.get(f, "free_space", "strict"), "fusion.free_space", FREE_SPACE_MODES)
-        )  # type: ignore[arg-type]
+        free_space = self.choice(self.get(f, "free_space", "strict"), "fusion.free_space", FREE_SPACE_MODES)
+        fusion = Fusion(free_space=free_space)  # type: ignore[arg-type]
         separation = self.separation(top.get("separation"))
         t = self.mapping(top.get("topics"), "topics", ("joint_states", "odometry"))
         topics = Topics(
