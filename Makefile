@@ -115,7 +115,7 @@ test-asan-python: $(ASAN_BUILD)/CMakeCache.txt
 	@libasan=$$(ldd $(ASAN_BUILD)/python/closerange/_core*.so | awk '/libasan/ {print $$3}'); \
 	  libstdcxx=$$(ldd $(ASAN_BUILD)/python/closerange/_core*.so | awk '/libstdc\+\+/ {print $$3}'); \
 	  test -n "$$libasan" || { echo "test-asan: the extension does not link libasan"; exit 1; }; \
-	  cd $(CURDIR) && $(SANITIZER_ENV) ASAN_OPTIONS=detect_leaks=0:$(ASAN_CHECKS) LD_PRELOAD="$$libasan $$libstdcxx" \
+	  cd $(CURDIR) && $(SANITIZER_ENV) CLOSERANGE_ASAN=1 ASAN_OPTIONS=detect_leaks=0:$(ASAN_CHECKS) LD_PRELOAD="$$libasan $$libstdcxx" \
 	  PYTHONPATH=$(ASAN_BUILD)/python $(PY) -m pytest -q -p no:cacheprovider tests/python
 
 test-asan: test-asan-cpp test-asan-python

@@ -6,6 +6,7 @@ under a memory cap (RLIMIT_AS) far below the claimed size."""
 from __future__ import annotations
 
 import json
+import os
 import resource
 from pathlib import Path
 
@@ -21,6 +22,12 @@ from test_faults import CAMERA, LIDAR, normal_camera, normal_lidar, write_bag, w
 from test_run import assert_one_line_error, closerange_run, read_results, warnings_of
 
 CAP = "1500M"  # far below any claim below (40 GB of pixels, petabytes of cloud)
+# Under AddressSanitizer (make test-asan sets CLOSERANGE_ASAN) an address-space cap cannot be set:
+# ASan maps terabytes of shadow memory. There the claims are refused without the cap, and the
+# tests of the cap itself are skipped.
+ASAN = bool(os.environ.get("CLOSERANGE_ASAN"))
+CAP_ARGS: tuple[str, ...] = () if ASAN else ("--max-memory", CAP)
+no_cap_under_asan = pytest.mark.skipif(ASAN, reason="RLIMIT_AS caps cannot coexist with ASan's shadow memory")
 
 
 @pytest.fixture(scope="module")
@@ -46,7 +53,7 @@ def test_a_box_of_a_trillion_cells_is_an_error_not_an_oom_kill(tmp_path, setup_f
     with pytest.raises(ValueError, match="1000000000000 cells"):  # the C++ lattice refuses it as well
         _core.Lattice(0.001, [-5.0, -5.0, -5.0], [5.0, 5.0, 5.0])
     bag = write_bag(bag_path(tmp_path, "mcap"), 1)
-    assert_one_line_error(closerange_run(huge, bag, tmp_path / "out", "--max-memory", CAP), str(huge), "cells")
+    assert_one_line_error(closerange_run(huge, bag, tmp_path / "out", *CAP_ARGS), str(huge), "cells")
 
 
 @pytest.mark.parametrize(
@@ -92,7 +99,7 @@ def test_an_image_claiming_100000_by_100000_pixels_is_refused_before_allocation(
             normal_camera(bag, k, t)
 
     bag = write_bag(bag_path(tmp_path, "mcap"), 3, camera=camera)
-    result = closerange_run(setup_file, bag, tmp_path / "out", "--max-memory", CAP, "--threads", "1")
+    result = closerange_run(setup_file, bag, tmp_path / "out", *CAP_ARGS, "--threads", "1")
     assert result.returncode == 0, result.stderr
     warnings = warnings_of(result)
     assert len(warnings) == 1 and CAMERA in warnings[0] and "100000x100000" in warnings[0], result.stderr
@@ -145,7 +152,7 @@ def test_a_cloud_claiming_more_than_its_bytes_is_refused_before_allocation(tmp_p
             normal_lidar(bag, k, t)
 
     bag = write_bag(bag_path(tmp_path, "mcap"), 3, lidar=lidar)
-    result = closerange_run(setup_file, bag, tmp_path / "out", "--max-memory", CAP, "--threads", "1")
+    result = closerange_run(setup_file, bag, tmp_path / "out", *CAP_ARGS, "--threads", "1")
     assert result.returncode == 0, result.stderr
     warnings = warnings_of(result)
     assert len(warnings) == 1 and LIDAR in warnings[0] and "point cloud" in warnings[0], result.stderr
@@ -184,7 +191,7 @@ def test_a_mesh_claiming_a_billion_faces_is_refused(tmp_path):
     )
     bag = write_bag(bag_path(tmp_path, "mcap"), 1)
     assert_one_line_error(
-        closerange_run(setup, bag, tmp_path / "out", "--max-memory", CAP), "billion.stl", "claims 1000000000 triangles"
+        closerange_run(setup, bag, tmp_path / "out", *CAP_ARGS), "billion.stl", "claims 1000000000 triangles"
     )
 
 
@@ -224,6 +231,7 @@ def test_parse_size():
             parse_size(bad)
 
 
+@no_cap_under_asan
 def test_a_cap_below_the_estimate_is_refused_before_the_pipeline_is_built(tmp_path):
     fine = write_setup(tmp_path / "fine.yaml", resolution=("resolution: 0.1", "resolution: 0.02"))
     need, parts = estimate(load_setup(fine))
@@ -234,6 +242,7 @@ def test_a_cap_below_the_estimate_is_refused_before_the_pipeline_is_built(tmp_pa
     assert not (tmp_path / "out" / "results.jsonl").exists()
 
 
+@no_cap_under_asan
 def test_a_cap_above_the_need_changes_nothing(tmp_path, setup_file):
     bag = write_bag(bag_path(tmp_path, "mcap"), 3)
     result = closerange_run(setup_file, bag, tmp_path / "capped", "--max-memory", CAP, "--threads", "1")
@@ -244,6 +253,7 @@ def test_a_cap_above_the_need_changes_nothing(tmp_path, setup_file):
     assert plain.returncode == 0
 
 
+@no_cap_under_asan
 def test_reaching_the_cap_mid_run_stops_with_one_line_and_keeps_the_frames_before(tmp_path, setup_file):
     """Under the cap an allocation beyond it really fails (here one in the run's per-frame hook at
     frame 2): the run ends with CloserangeError "memory cap ... reached", frames 0 and 1 written
