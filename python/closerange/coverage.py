@@ -505,7 +505,6 @@ class _Accumulator:
         classification: a restricted classification is bit for bit the whole box's on its cells
         (classify::Config::restrict_to), and the next fused frames' C(t) mostly lie within the margin, so one
         classification serves them; a frame, a placement or a C(t) beyond the region classifies again."""
-        from closerange import _core
 
         rays = result.sensor_rays(i)
         if rays is None:
@@ -521,22 +520,7 @@ class _Accumulator:
             region = ndimage.binary_dilation(reachable.reshape(nz, ny, nx), iterations=self.RESTRICT_MARGIN).ravel()
         else:  # it moves with the platform: its next fused frame needs a classification anyway
             region = reachable
-        range_image, labels, T_base_sensor = rays
-        monitor = self.monitor
-        sensor = monitor.setup.sensors[i]
-        n = sensor.noise
-        sets = _core.classify(
-            monitor.lattice,
-            result._models[i],
-            T_base_sensor,
-            range_image,
-            labels,
-            _core.InvalidPolicy[sensor.invalid],
-            (n.s0, n.s1, n.s2, n.k),
-            _core.FreeSpace[monitor.setup.fusion.free_space],
-            _core.Method[monitor.method],
-            restrict_to=region,
-        )
+        sets = self.monitor.classify_rays(result, i, rays, restrict_to=region)
         seen = np.asarray(sets.P, bool) | np.asarray(sets.O, bool) | np.asarray(sets.F, bool)
         masks = (seen.ravel(), np.asarray(sets.R, bool).ravel())
         self._full[i] = (key, region, masks)

@@ -320,6 +320,31 @@ class Monitor:
         self._last_pose: list[np.ndarray | None] = [None] * len(setup.sensors)
         self._work = (0, 0)
 
+    def classify_rays(
+        self,
+        result: FrameResult,
+        index: int,
+        rays: tuple[npt.NDArray[np.float32], npt.NDArray[np.uint8], npt.NDArray[np.float64]],
+        restrict_to: npt.NDArray[np.bool_] | None = None,
+    ) -> _core.SensorSets:
+        """Sensor `index`'s sets of `result`'s frame from its self-filtered `rays` (`sensor_rays`),
+        with the pipeline's model, noise, policies and method, within `restrict_to` (None: the box)."""
+        range_image, labels, T_base_sensor = rays
+        s = self.setup.sensors[index]
+        n = s.noise
+        return _core.classify(
+            self.lattice,
+            result._models[index],
+            T_base_sensor,
+            range_image,
+            labels,
+            _core.InvalidPolicy[s.invalid],
+            (n.s0, n.s1, n.s2, n.k),
+            _core.FreeSpace[self.setup.fusion.free_space],
+            _core.Method[self.method],
+            restrict_to=restrict_to,
+        )
+
     def _sensor_sets(self, result: FrameResult, index: int) -> dict[str, npt.NDArray[np.bool_]] | None:
         rays = result.sensor_rays(index)
         # the frame, and where odometry placed it in this frame's B (it moves with the platform)
@@ -329,20 +354,7 @@ class Monitor:
             return cached[1]
         sets: dict[str, npt.NDArray[np.bool_]] | None = None
         if rays is not None:
-            range_image, labels, T_base_sensor = rays
-            s = self.setup.sensors[index]
-            n = s.noise
-            computed = _core.classify(
-                self.lattice,
-                result._models[index],
-                T_base_sensor,
-                range_image,
-                labels,
-                _core.InvalidPolicy[s.invalid],
-                (n.s0, n.s1, n.s2, n.k),
-                _core.FreeSpace[self.setup.fusion.free_space],
-                _core.Method[self.method],
-            )
+            computed = self.classify_rays(result, index, rays)
             sets = {}
             for name in ("P", "O", "R", "U", "F", "V"):
                 mask = np.asarray(getattr(computed, name), dtype=np.bool_)
