@@ -345,6 +345,7 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   classify_config.free_space = config_.free_space;
   classify_config.method = config_.method;
   classify_config.outputs = classify::Outputs::fusion_only;  // fusion reads P, O, F (eq. 2 took R, U out of F)
+  if (config_.all_sensor_sets) classify_config.outputs = classify::Outputs::all;
   // Each sensor's frame placed in B(t) (SPEC §1.10): a frame that moved is prepared and classified anew.
   std::vector<double> deviation(n, 0.0);
   for (std::size_t i = 0; i < n; ++i) {
@@ -448,7 +449,8 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
     std::optional<double> age;
     if (slots_[i].stamp) age = stamp - *slots_[i].stamp;
     result.sensors.push_back(SensorView{config_.sensors[i].name, slots_[i].T_base_sensor, slots_[i].stamp, age,
-                                        margins[i], steps[i].stale, slots_[i].rays});
+                                        margins[i], steps[i].stale, slots_[i].rays,
+                                        config_.all_sensor_sets && !steps[i].stale ? steps[i].sets : nullptr});
   }
   result.timings.total = ms_since(start);
   return result;

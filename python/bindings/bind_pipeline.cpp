@@ -67,7 +67,9 @@ void bind_pipeline(nb::module_& m) {
       .def_rw("reach_slack", &PipelineConfig::reach_slack, "[s] C(t) is swept for T + reach_slack and reused")
       .def_rw("joint_state_timeout", &PipelineConfig::joint_state_timeout,
               "[s] an older joint state makes the frame report it, speed factor 0")
-      .def_rw("unseen", &PipelineConfig::unseen, "Unseen: what the speed factor's distance counts");
+      .def_rw("unseen", &PipelineConfig::unseen, "Unseen: what the speed factor's distance counts")
+      .def_rw("all_sensor_sets", &PipelineConfig::all_sensor_sets,
+              "classify every per-sensor set (R, U, V too) and keep them on the frame: Pipeline.sensors_in_reach");
 
   nb::class_<FrameResult>(m, "FrameResult", "Everything one fused frame produced.")
       .def_ro("stamp", &FrameResult::stamp)
@@ -295,6 +297,24 @@ void bind_pipeline(nb::module_& m) {
           nb::arg("result"), nb::arg("sensor"),
           "((H, W) float32 range, (H, W) uint8 labels, (4, 4) T_base_sensor) of the self-filtered frame a sensor "
           "contributed, or None")
+      .def(
+          "sensors_in_reach",
+          [](const Pipeline&, const FrameResult& r) {
+            SensorsInReach in = sensors_in_reach(r);
+            std::size_t rows = 0;
+            std::vector<bool> present;
+            for (const uint8_t p : in.present) {
+              present.push_back(p != 0);
+              rows += p != 0 ? 1 : 0;
+            }
+            return std::make_tuple(std::move(present),
+                                   to_numpy<uint8_t, bool>(std::move(in.observed), {rows, in.cells}),
+                                   to_numpy<uint8_t, bool>(std::move(in.robot), {in.cells}));
+          },
+          nb::arg("result"),
+          "([S] bool: sensor has sets at this frame (not stale, a frame), (P, n) bool: P_i ∪ O_i ∪ F_i of each "
+          "present sensor on the n cells of C(t) in index order, (n,) bool: in R_i of some present sensor); the "
+          "pipeline's own sets, needs PipelineConfig.all_sensor_sets")
       .def(
           "sensor_points",
           [](const Pipeline& p, const FrameResult& r, int sensor) {

@@ -477,8 +477,11 @@ class _Accumulator:
 
     RESTRICT_MARGIN = 2  #: [cells] a sensor frame is classified within C(t) dilated by this many cells
 
-    def __init__(self, monitor: Any, scene: int, detail: bool) -> None:
+    def __init__(self, monitor: Any, scene: int, detail: bool, reference: bool = False) -> None:
         self.monitor = monitor
+        # reference: classify each sensor frame again (_sensor_masks) instead of reading the pipeline's own
+        # sets (FrameResult.sensors_in_reach, Monitor(coverage_sets=True)); the same counts, the test oracle
+        self.reference = reference
         self.names = [s.name for s in monitor.setup.sensors]
         self.scene = scene
         self.detail = detail  # blind spots with pictures' data
@@ -535,15 +538,24 @@ class _Accumulator:
         count = np.zeros(n, np.uint8)
         robot = np.zeros(n, bool)
         observed_by: list[np.ndarray | None] = []
-        for i, name in enumerate(self.names):
-            masks = None if name in stale else self._sensor_masks(result, i, reachable)
-            if masks is None:
-                observed_by.append(None)
-                continue
-            seen = masks[0][flat]
-            count += seen
-            robot |= masks[1][flat]
-            observed_by.append(seen)
+        if self.reference:
+            for i, name in enumerate(self.names):
+                masks = None if name in stale else self._sensor_masks(result, i, reachable)
+                if masks is None:
+                    observed_by.append(None)
+                    continue
+                seen = masks[0][flat]
+                count += seen
+                robot |= masks[1][flat]
+                observed_by.append(seen)
+        else:  # the pipeline's own sets on the cells of C(t), as the fusion read them
+            present, rows, robot = result.sensors_in_reach()
+            row = iter(rows)
+            for has_sets in present:
+                seen = next(row) if has_sets else None
+                if seen is not None:
+                    count += seen
+                observed_by.append(seen)
         d = self.distance.distances(result, flat) if n else np.zeros(0)
         w = 1.0 / (1.0 + d / WEIGHT_LENGTH)
         observed = count >= 1
@@ -853,8 +865,9 @@ def _evaluate_job(job: dict) -> dict:
     started = time.perf_counter()
     setup = _subset(_resolve(job["render_setup"]), job["sensors"])
     warnings: list[str] = []
-    monitor = Monitor(setup, keep_sensor_sets=True)
-    acc = _Accumulator(monitor, job["scene"], job.get("detail", True))
+    reference = bool(job.get("reference", False))  # the reclassification path (tests, tools/coverage_speed.py)
+    monitor = Monitor(setup, coverage_sets=not reference)
+    acc = _Accumulator(monitor, job["scene"], job.get("detail", True), reference=reference)
     if job.get("bag") is not None:
         run_io.replay(setup, job["bag"], monitor, acc, progress=False, warn=warnings.append)
     else:

@@ -256,6 +256,16 @@ class FrameResult:
         rays = self._pipeline.sensor_rays(self.raw, sensor)
         return None if rays is None else cast(tuple[np.ndarray, np.ndarray, np.ndarray], rays)
 
+    def sensors_in_reach(self) -> tuple[list[bool], np.ndarray, np.ndarray]:
+        """The pipeline's own per-sensor sets of this frame on the cells of C(t) (`np.flatnonzero` of
+        `reachable_mask()`, n of them): ([S] whether each sensor contributed sets — a frame, not stale;
+        (k, n) bool, P_i ∪ O_i ∪ F_i of each of the k contributing sensors in setup order; (n,) bool, in
+        R_i of some contributing sensor). Needs Monitor(coverage_sets=True)."""
+        if self._monitor is None or not self._monitor.coverage_sets:
+            raise CloserangeError("sensors_in_reach: the monitor was built without coverage_sets=True")
+        present, observed, robot = self._pipeline.sensors_in_reach(self.raw)
+        return list(present), np.asarray(observed), np.asarray(robot)
+
     def sensor_points(self, sensor: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """((N, 3) points in B, (N,) uint8 labels 0 none 1 obstacle 2 robot 3 floor, (4, 4) T_base_sensor)."""
         return self._pipeline.sensor_points(self.raw, sensor)
@@ -279,16 +289,20 @@ class Monitor:
         method: str = "projection",
         reach_slack: float | None = None,
         keep_sensor_sets: bool = False,
+        coverage_sets: bool = False,
     ):
         """keep_sensor_sets: FrameResult.sensor_sets(i) gives each sensor's P, O, R, U, F, V (the
-        pipeline itself keeps only P, O, F, within C(t)); off, a run costs nothing extra."""
+        pipeline itself keeps only P, O, F, within C(t)); off, a run costs nothing extra.
+        coverage_sets: the pipeline classifies every per-sensor set (R too) and FrameResult.sensors_in_reach
+        hands them out within C(t) (`closerange coverage`); the fused results are the same."""
         self.setup = setup
         self.method = method
         self.keep_sensor_sets = keep_sensor_sets
+        self.coverage_sets = coverage_sets
         try:
-            self.pipeline = _core.Pipeline(
-                pipeline_config(setup, threads=threads, method=method, reach_slack=reach_slack)
-            )
+            config = pipeline_config(setup, threads=threads, method=method, reach_slack=reach_slack)
+            config.all_sensor_sets = coverage_sets
+            self.pipeline = _core.Pipeline(config)
         except (ValueError, RuntimeError) as err:
             raise CloserangeError(f"{setup.path or 'setup'}: {err}") from None
         self.lattice = self.pipeline.lattice

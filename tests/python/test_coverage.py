@@ -521,7 +521,7 @@ def test_fast_paths_equal_the_whole_box_reference_with_the_platform_driving(tmp_
     ]
     setup = load_setup(write_setup(tmp_path, sensors, odometry="/odom"))
     simulate(write_scene(tmp_path, DRIVING), tmp_path / "bag", progress=False, setup=setup)
-    monitor = Monitor(setup, keep_sensor_sets=True)
+    monitor = Monitor(setup, keep_sensor_sets=True, coverage_sets=True)
     acc = cv._Accumulator(monitor, 0, False)
     dist = acc.distance
     checked = {"frames": 0, "observed": 0, "spots": 0}
@@ -591,3 +591,80 @@ def test_fast_paths_equal_the_whole_box_reference_with_the_platform_driving(tmp_
         assert np.array_equal(local[z - z.min(), y - y.min(), x - x.min()], whole)
         checked["spots"] += 1
     assert checked["spots"] > 0
+
+
+def _identical(a, b):
+    """Equal values of nested dicts, lists and arrays (arrays element for element, floats exactly)."""
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(_identical(a[k], b[k]) for k in a)
+    if isinstance(a, (list, tuple)):
+        return isinstance(b, (list, tuple)) and len(a) == len(b) and all(map(_identical, a, b))
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return np.array_equal(a, b)
+    return type(a) is type(b) and a == b
+
+
+def test_pipeline_sets_equal_the_reclassification_path(tmp_path):
+    """The accumulator reads the pipeline's own per-sensor sets within C(t) (FrameResult.sensors_in_reach);
+    frame by frame they equal the reference path's classification of each sensor frame again
+    (_Accumulator(reference=True)), and so do the whole run's counts and blind spots, on a bag whose
+    platform drives and with a sensor that is stale between its frames. Classifying every set for
+    coverage leaves the pipeline's fused sets as they are."""
+    from closerange import run as run_io
+    from closerange.sim import simulate
+
+    sensors = [
+        camera("front", (0.65, 0.0, 0.5), FORWARD, invalid="unknown", rate=15.0),
+        camera("top", (0.0, 0.0, 1.9), DOWN, rate=20.0),
+        {**laser("scan", (0.62, 0.3, 0.2), 0.7, rate=5.0), "timeout": 0.05},
+    ]
+    setup = load_setup(write_setup(tmp_path, sensors, odometry="/odom"))
+    simulate(write_scene(tmp_path, DRIVING), tmp_path / "bag", progress=False, setup=setup)
+    monitor = Monitor(setup, coverage_sets=True)
+    fast = cv._Accumulator(monitor, 0, True)
+    reference = cv._Accumulator(monitor, 0, True, reference=True)
+    fused = []
+    checked = {"frames": 0, "stale": 0, "robot": 0, "rows": 0}
+
+    def on_frame(frame, result):
+        fast(frame, result)
+        reference(frame, result)
+        fused.append([result.obstacle_mask().copy(), result.free_mask().copy(), result.reachable_mask().copy()])
+        reachable = result.reachable_mask().ravel()
+        flat = np.flatnonzero(reachable)
+        present, rows, robot = result.sensors_in_reach()
+        assert rows.shape == (sum(present), len(flat)) and robot.shape == (len(flat),)
+        stale = set(result.raw.stale_sensors)
+        row = iter(rows)
+        any_robot = np.zeros(len(flat), bool)
+        for i, s in enumerate(sensors):
+            masks = None if s["name"] in stale else reference._sensor_masks(result, i, reachable)
+            assert present[i] == (masks is not None)
+            if masks is None:
+                checked["stale"] += s["name"] in stale
+                continue
+            assert np.array_equal(next(row), masks[0][flat])
+            any_robot |= masks[1][flat]
+            checked["rows"] += 1
+        assert np.array_equal(robot, any_robot)
+        checked["robot"] += int(robot.sum())
+        checked["frames"] += 1
+
+    run_io.replay(setup, tmp_path / "bag", monitor, on_frame, progress=False, warn=lambda w: None)
+    assert checked["frames"] > 20 and checked["stale"] > 0 and checked["robot"] > 0 and checked["rows"] > 0
+    a, b = fast.summary(), reference.summary()
+    a.pop("frame_ms"), b.pop("frame_ms")
+    assert _identical(a, b)
+    assert a["sums"]["observed"] > 0 and a["blind_spots"]
+
+    plain = Monitor(setup)
+    frames = iter(fused)
+
+    def same_fusion(frame, result):
+        obstacle, free, reachable = next(frames)
+        assert np.array_equal(result.obstacle_mask(), obstacle)
+        assert np.array_equal(result.free_mask(), free)
+        assert np.array_equal(result.reachable_mask(), reachable)
+
+    run_io.replay(setup, tmp_path / "bag", plain, same_fusion, progress=False, warn=lambda w: None)
+    assert next(frames, None) is None

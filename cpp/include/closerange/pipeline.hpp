@@ -68,6 +68,11 @@ struct PipelineConfig {
   //! Which distance drives the speed factor (SPEC §1.8 separation.unseen): `ignore` (the paper's):
   //! min_distance_now, to O(t); `obstacle`: the unseen bound, to O(t) ∪ unknown, corrected the same way.
   enum class Unseen { ignore, obstacle } unseen = Unseen::ignore;
+  //! Classify every set of SPEC §1.5 (classify::Outputs::all) instead of P, O and F only, and hand each
+  //! sensor's sets to the frame (SensorView::sets): what `closerange coverage` reads (R_i for the space
+  //! hidden by the robot; sensors_in_reach). The fused sets are the same either way; off, R, U, V are
+  //! not computed (half the memory and writes of a sensor's sets).
+  bool all_sensor_sets = false;
 };
 
 //! Where one sensor's newest frame lies at an update (SPEC §1.10), from odometry.
@@ -101,6 +106,9 @@ struct SensorView {
   double margin = 0.0;          //!< m_i [m]: how far anything its frame saw may have moved relative to the robot
   bool stale = false;
   std::shared_ptr<const filter::LabelledRays> rays;  //!< null when the sensor has no frame
+  //! With PipelineConfig::all_sensor_sets: the sets the fusion read (P, O, R, U, F, V within the swept
+  //! set, a superset of C(t)); null when the sensor is stale or has no frame, and without that option.
+  std::shared_ptr<const classify::SensorSets> sets;
 };
 
 //! Everything one fused frame produced. Masks are on `Pipeline::lattice()`.
@@ -135,6 +143,21 @@ struct FrameResult {
   robot::RobotState robot_state;  //!< at the frame's joint state
   FrameTimings timings;
 };
+
+//! Each sensor's observed and robot-hidden cells within C(t), for sensor placement evaluation (SPEC §3.3).
+struct SensorsInReach {
+  std::size_t cells = 0;  //!< |C(t)|: the members of reach.reachable, in increasing Lattice::index order
+  //! One per sensor (config order): whether the frame holds its sets (not stale, a frame)
+  std::vector<uint8_t> present;
+  //! sensors × cells, row-major: 1 where the cell is in P_i ∪ O_i ∪ F_i (0 rows for absent sensors)
+  std::vector<uint8_t> observed;
+  std::vector<uint8_t> robot;  //!< cells: 1 where the cell is in R_i of some present sensor
+};
+
+//! The sensors' sets of `result` (SensorView::sets) restricted to C(t), without copying a mask. A frame of
+//! a pipeline built without PipelineConfig::all_sensor_sets holds no sets: every sensor is absent.
+//! Throws std::invalid_argument when a present sensor's P, O, R or F is not on the lattice.
+SensorsInReach sensors_in_reach(const FrameResult& result);
 
 class Pipeline {
  public:

@@ -1,0 +1,99 @@
+// PipelineConfig::all_sensor_sets and sensors_in_reach: the pipeline's own per-sensor sets within C(t),
+// for sensor placement evaluation (SPEC §3.3), against classifying each frame again.
+#include <gtest/gtest.h>
+#include <closerange/pipeline.hpp>
+#include <closerange/render/render.hpp>
+
+#include <cmath>
+#include <numbers>
+
+namespace closerange {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+//! The built-in robot with one depth camera 2 m behind the platform looking along +x (it sees the robot).
+PipelineConfig camera_config() {
+  PipelineConfig config;
+  config.robot.urdf = std::string(CLOSERANGE_DATA_DIR) + "/robots/omni_lwr.urdf";
+  config.robot.base_frame = "base_link";
+  config.robot.platform = robot::PlatformConfig{1.0, 1.0, 1.5};
+  config.resolution = 0.1;
+  config.bounds = Box{Vec3(-2.5, -2.5, 0.0), Vec3(2.5, 2.5, 2.2)};
+  sensor::Sensor camera;
+  camera.name = "cam";
+  camera.model = sensor::DepthCamera::from_fov(160, 120, 57 * kDeg, 43 * kDeg, 0.3, 7.0);
+  camera.frame = "base_link";
+  Isometry3 T = Isometry3::Identity();
+  T.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+  T.translation() = Vec3(-2.0, 0.0, 1.0);
+  camera.T_frame_sensor = T;
+  camera.invalid = sensor::InvalidPolicy::unknown;
+  camera.timeout = 0.2;
+  config.sensors.push_back(camera);
+  return config;
+}
+
+TEST(PipelineCoverage, SensorsInReachAreEachFramesOwnClassificationWithinReach) {
+  // The camera's frame (a wall at 3.5 m; the robot in front of it hides part of it), then the arm moving:
+  // every frame's per-sensor cells of C(t) equal classifying the frame again within that frame's C(t),
+  // and the fusion equals that of a pipeline without the option.
+  PipelineConfig config = camera_config();
+  Pipeline plain(config);
+  config.all_sensor_sets = true;
+  Pipeline pipeline(config);
+  const auto n = static_cast<Eigen::Index>(pipeline.robot().joint_names().size());
+  const sensor::Sensor& camera = pipeline.config().sensors[0];
+  // The robot at q = 0 as the camera sees it, the wall behind it.
+  const robot::RobotState state = pipeline.robot().state(Eigen::VectorXd::Zero(n));
+  const Isometry3 T_sensor_base = camera.T_frame_sensor.inverse();
+  std::vector<TriangleMesh> meshes;
+  for (const TriangleMesh& mesh : pipeline.robot().collision_meshes_base(state))
+    meshes.push_back(transformed(mesh, T_sensor_base));
+  sensor::RangeImage image = render::render(camera.model, meshes).range;
+  for (float& v : image.value)
+    if (!std::isfinite(v)) v = 3.5f;
+  pipeline.set_sensor_frame(0, 0.0, image, Eigen::VectorXd::Zero(n));
+  plain.set_sensor_frame(0, 0.0, image, Eigen::VectorXd::Zero(n));
+  std::size_t robot_cells = 0, observed_cells = 0;
+  for (int k = 0; k < 8; ++k) {
+    const Eigen::VectorXd q = Eigen::VectorXd::Constant(n, 0.1 * std::sin(0.3 * k));
+    const FrameResult r = pipeline.update(0.01 * k, q, Eigen::VectorXd::Zero(n));
+    const FrameResult p = plain.update(0.01 * k, q, Eigen::VectorXd::Zero(n));
+    EXPECT_EQ(r.fusion.obstacle, p.fusion.obstacle);
+    EXPECT_EQ(r.fusion.free, p.fusion.free);
+    EXPECT_EQ(r.fusion.measured, p.fusion.measured);
+    ASSERT_EQ(p.sensors[0].sets, nullptr);
+    EXPECT_EQ(sensors_in_reach(p).present, std::vector<uint8_t>{0});
+
+    classify::Config again;
+    again.free_space = pipeline.config().free_space;
+    again.restrict_to = r.reach.reachable;
+    const classify::SensorSets own = classify::compute_sensor_sets(
+        pipeline.lattice(), camera, r.sensors[0].T_base_sensor, *r.sensors[0].rays, again);
+    const SensorsInReach in = sensors_in_reach(r);
+    ASSERT_EQ(in.present, std::vector<uint8_t>{1});
+    ASSERT_EQ(in.cells, r.fusion.reachable_voxels);
+    ASSERT_EQ(in.observed.size(), in.cells);
+    ASSERT_EQ(in.robot.size(), in.cells);
+    std::size_t c = 0;
+    for (std::size_t cell = 0; cell < r.reach.reachable.size(); ++cell) {
+      if (!r.reach.reachable[cell]) continue;
+      ASSERT_EQ(in.observed[c], (own.P[cell] || own.O[cell] || own.F[cell]) ? 1 : 0) << "frame " << k;
+      ASSERT_EQ(in.robot[c], own.R[cell] ? 1 : 0) << "frame " << k;
+      observed_cells += in.observed[c];
+      robot_cells += in.robot[c];
+      ++c;
+    }
+    EXPECT_EQ(c, in.cells);
+  }
+  EXPECT_GT(observed_cells, 0u);
+  EXPECT_GT(robot_cells, 0u);
+  // Stale (timeout 0.2 s): the sensor is absent.
+  const FrameResult stale = pipeline.update(0.5, Eigen::VectorXd::Zero(n), Eigen::VectorXd::Zero(n));
+  EXPECT_EQ(sensors_in_reach(stale).present, std::vector<uint8_t>{0});
+  EXPECT_TRUE(sensors_in_reach(stale).observed.empty());
+}
+
+}  // namespace
+}  // namespace closerange
