@@ -2,7 +2,7 @@
 (README, "Sensor placement"): each set's job three ways in this process, alternating, on one shared
 render of the scene — the pipeline alone (Monitor + replay of the simulated messages, nothing per frame),
 coverage as it runs (the pipeline's own per-sensor sets), and coverage's reference path (each sensor
-frame classified again) — CPU time of this thread.
+frame classified again) — CPU time of this thread, after one untimed warm-up run.
 
     PYTHONPATH=python python tools/coverage_speed.py python/closerange/data/default_setup.yaml \\
         [--scene SCENE.yaml] [--duration S] [--candidates FILE] [--repeats N] [--json OUT]
@@ -63,6 +63,7 @@ def main() -> None:
             }
             cpu: dict[str, list[float]] = {k: [] for k in runs}
             frames = 0
+            _pipeline_alone(job)  # untimed warm-up: the renders read from disk once, lazy imports
             for r in range(args.repeats):
                 keys = list(runs)[r % 3 :] + list(runs)[: r % 3]  # alternate which runs first
                 for key in keys:
