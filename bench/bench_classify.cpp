@@ -216,3 +216,51 @@ void bench_sets() {
     }
   }
 }
+
+//! The preparation of a sensor frame and what a platform motion costs: prepare_rays (min tables and obstacle
+//! cells) per new frame; place_prepared (the obstacle cells binned anew, the table kept) plus the classification
+//! per moved frame, whole box and within the 1.2 m ball; the moved frame checked against a fresh preparation.
+void bench_prepare() {
+  using namespace closerange;
+  const Scene scene = make_scene();
+  const char* only = std::getenv("CLOSERANGE_BENCH_ONLY");  // name@r, as for `sets`
+  std::printf("prepare: thread CPU time [ms], median / p95 / max of 21 runs, one core\n");
+  std::printf("%-7s %5s | %22s | %22s | %9s %9s | %s\n", "sensor", "r [m]", "prepare_rays", "place_prepared", "+box",
+              "+ball", "moved == fresh");
+  for (const auto& [s, T] : scene.sensors) {
+    const auto rays = cast(s, T, scene.shapes);
+    // The platform moved 3 cm and turned 0.02 rad since the frame was prepared.
+    Isometry3 moved = Isometry3::Identity();
+    moved.translation() = Vec3(0.03, -0.01, 0.0);
+    moved.linear() = Eigen::AngleAxisd(0.02, Vec3::UnitZ()).toRotationMatrix();
+    const Isometry3 T2 = moved * T;
+    for (double r : {0.10, 0.05, 0.02}) {
+      char tag[64];
+      std::snprintf(tag, sizeof tag, "%s@%.2f", s.name.c_str(), r);
+      if (only != nullptr && std::string(only) != tag) continue;
+      const Lattice lattice(r, scene.bounds);
+      VoxelMask ball(lattice.size(), 0);
+      for (std::size_t i = 0; i < lattice.size(); ++i) {
+        ball[i] = (lattice.centre(lattice.cell(i)) - Vec3(0.0, 0.0, 0.8)).norm() < 1.2;
+      }
+      classify::Config in_ball;
+      in_ball.restrict_to = ball;
+      std::optional<classify::PreparedRays> prepared, placed;
+      const int runs = only != nullptr ? 201 : 21;
+      const Stats tp = time_ms([&] { prepared = classify::prepare_rays(lattice, s, T, rays); }, runs);
+      const Stats tm = time_ms([&] { placed = classify::place_prepared(*prepared, T2); }, runs);
+      classify::SensorSets box_sets, ball_sets;
+      const double t_box = median_ms([&] { box_sets = classify::compute_sensor_sets(*placed); }, 7);
+      const double t_ball = median_ms([&] { ball_sets = classify::compute_sensor_sets(*placed, in_ball); }, 7);
+      const classify::PreparedRays fresh = classify::prepare_rays(lattice, s, T2, rays);
+      const classify::SensorSets a = classify::compute_sensor_sets(fresh),
+                                 b = classify::compute_sensor_sets(fresh, in_ball);
+      const bool equal = a.P == box_sets.P && a.O == box_sets.O && a.R == box_sets.R && a.U == box_sets.U &&
+                         a.F == box_sets.F && a.V == box_sets.V && b.P == ball_sets.P && b.O == ball_sets.O &&
+                         b.F == ball_sets.F && fresh.obstacle_cells == placed->obstacle_cells;
+      std::printf("%-7s %5.2f | %6.3f %6.3f %8.3f | %6.3f %6.3f %8.3f | %9.3f %9.3f | %s (%zu obstacle points)\n",
+                  s.name.c_str(), r, tp.median, tp.p95, tp.max, tm.median, tm.p95, tm.max, t_box, t_ball,
+                  equal ? "yes" : "NO", prepared->rays->obstacle_values.size());
+    }
+  }
+}

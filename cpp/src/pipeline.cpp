@@ -147,13 +147,11 @@ double Pipeline::robot_speed(const robot::RobotState& state, const Eigen::Vector
 
 void Pipeline::SensorSlot::invalidate() {
   rays.reset();
-  moved();
-}
-
-void Pipeline::SensorSlot::moved() {
   prepared.reset();
   sets.reset();
 }
+
+void Pipeline::SensorSlot::moved() { sets.reset(); }
 
 void Pipeline::KeptSweep::reach_at(const Pipeline& pipeline, const robot::RobotState& state, const Eigen::VectorXd& q,
                                    FrameResult& out) {
@@ -221,6 +219,11 @@ Pipeline::SensorStep Pipeline::refresh_sensor(std::size_t i, double stamp, const
       if (!slot.prepared) {
         slot.prepared = std::make_shared<const classify::PreparedRays>(
             classify::prepare_rays(lattice_, s, slot.T_base_sensor, *slot.rays, classify_config));
+      } else if (slot.prepared->T_base_sensor.matrix() != slot.T_base_sensor.matrix()) {
+        // The platform moved the frame (place_sensor): its min tables do not depend on the pose and stay; only
+        // the obstacle points are binned anew (bit for bit what prepare_rays makes at the new pose).
+        slot.prepared = std::make_shared<const classify::PreparedRays>(
+            classify::place_prepared(*slot.prepared, slot.T_base_sensor));
       }
       computed = classify::compute_sensor_sets(*slot.prepared, classify_config);
     } else {

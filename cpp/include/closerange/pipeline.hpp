@@ -200,7 +200,8 @@ class Pipeline {
     Isometry3 T_now_capture = Isometry3::Identity();
     Isometry3 T_base_sensor = Isometry3::Identity();
     std::shared_ptr<const filter::LabelledRays> rays;  //!< self filter output, computed once per frame
-    //! projection method: the rays' min tables and obstacle cells, prepared once per frame (null until then)
+    //! projection method: the rays' min tables and obstacle cells, prepared once per frame (null until then);
+    //! when the frame moved, placed anew at T_base_sensor (the tables kept, the obstacle cells binned again)
     std::shared_ptr<const classify::PreparedRays> prepared;
     //! P, O and F of this frame within the swept set (a superset of every C(t) advanced from it;
     //! fusion intersects with C(t)): valid while the frame and the sweep `sets_sweep` are current.
@@ -208,7 +209,7 @@ class Pipeline {
     std::uint64_t sets_sweep = 0;
 
     void invalidate();  //!< drops the rays, their preparation and the sets
-    void moved();       //!< drops the preparation and the sets (the rays stay: they are in B(t_i))
+    void moved();       //!< drops the sets (the rays stay: they are in B(t_i); the preparation is placed anew)
     bool sets_current(std::uint64_t sweep) const { return sets && sets_sweep == sweep; }
   };
 

@@ -45,35 +45,46 @@ struct Lanes {
 };
 
 //! Table entries are stored as int16 = value − 32768 (order-preserving), so that the min vectorizes with SSE2.
-int16_t to_entry(uint16_t value) { return static_cast<int16_t>(static_cast<int>(value) - 32768); }
 constexpr int16_t kNoRayEntry = 32767;
+
+//! out[i] = min(a[i], b[i], c[i], d[i]) for i < n (one row of a table level).
+CLOSERANGE_SIMD_CLONES
+void min4(int16_t* __restrict out, const int16_t* __restrict a, const int16_t* __restrict b,
+          const int16_t* __restrict c, const int16_t* __restrict d, std::size_t n) {
+  for (std::size_t i = 0; i < n; ++i) out[i] = std::min(std::min(a[i], b[i]), std::min(c[i], d[i]));
+}
 
 //! Min sparse table of the four lanes per ray, interleaved (one cache line access yields all four).
 //! Level k holds the min over the window of 2^k × 2^min(k, kv) rays starting at each ray, kv = floor(log2 height),
 //! so a one-row laser scan gets wide windows too. Its levels live in `storage` (a per-thread scratch buffer).
 class RayTable {
  public:
-  //! Fills levels 1.. of `storage`, whose [0, 4·width·height) holds level 0 (filled by the caller).
-  static void build(int width, int height, std::vector<int16_t>& storage) {
+  //! The table's size in entries for a grid of width × height rays.
+  static std::size_t storage_size(int width, int height) {
     const RayTable shape(width, height, nullptr);
-    storage.resize(shape.level_size_ * shape.levels_);
+    return shape.level_size_ * static_cast<std::size_t>(shape.levels_);
+  }
+
+  //! Fills levels 1.. of `storage` (storage_size entries), whose [0, 4·width·height) holds level 0.
+  //! Entries of a level beyond its last full window (which no query reads) are kNoRayEntry.
+  static void build(int width, int height, int16_t* storage) {
+    const RayTable shape(width, height, nullptr);
     for (int k = 1; k < shape.levels_; ++k) {
       const int su = 1 << (k - 1), sv = k <= shape.kv_ ? 1 << (k - 1) : 0;
-      const int16_t* prev = storage.data() + (k - 1) * shape.level_size_;
-      int16_t* next = storage.data() + k * shape.level_size_;
+      const int16_t* prev = storage + (k - 1) * shape.level_size_;
+      int16_t* next = storage + k * shape.level_size_;
       const int valid_w = width - (1 << k) + 1, valid_h = height - shape.window_height(k) + 1;
+      const std::size_t row_len = std::size_t(width) * 4, valid_len = std::size_t(valid_w) * 4;
       for (int v = 0; v < height; ++v) {
-        int16_t* out = next + std::size_t(v) * width * 4;
+        int16_t* out = next + std::size_t(v) * row_len;
         if (v >= valid_h) {
-          std::fill(out, out + std::size_t(width) * 4, kNoRayEntry);
+          std::fill(out, out + row_len, kNoRayEntry);
           continue;
         }
-        const int16_t* a = prev + std::size_t(v) * width * 4;
-        const int16_t* b = prev + std::size_t(v + sv) * width * 4;
-        for (int i = 0; i < valid_w * 4; ++i) {
-          out[i] = std::min(std::min(a[i], b[i]), std::min(a[i + 4 * su], b[i + 4 * su]));
-        }
-        std::fill(out + std::size_t(valid_w) * 4, out + std::size_t(width) * 4, kNoRayEntry);
+        const int16_t* a = prev + std::size_t(v) * row_len;
+        const int16_t* b = prev + std::size_t(v + sv) * row_len;
+        min4(out, a, b, a + 4 * su, b + 4 * su, valid_len);
+        std::fill(out + valid_len, out + row_len, kNoRayEntry);
       }
     }
   }
@@ -111,6 +122,58 @@ class RayTable {
   std::size_t level_size_ = 0;
   const int16_t* data_ = nullptr;
 };
+
+//! Level 0 of the table: per ray its free end f floored to whole millimetres in the lane of its hidden kind, and
+//! 65535 − f in lane 3 (detail::ray_span's semantics, computed branch-free in two passes that vectorise).
+CLOSERANGE_SIMD_CLONES
+void fill_level0(const filter::LabelledRays& rays, double rmin, double rmax, sensor::InvalidPolicy policy,
+                 const sensor::NoiseModel& noise, int16_t* table) {
+  // A no return's span depends on the policy alone: made once.
+  const detail::RaySpan no_return =
+      detail::ray_span(filter::RayLabel::none, std::numeric_limits<float>::quiet_NaN(), rmin, rmax, policy, noise);
+  const int32_t no_return_f = quantize(no_return.free_end);
+  const auto no_return_kind = static_cast<int32_t>(no_return.hidden);
+  const std::size_t n = rays.label.size();
+  constexpr double kLowest = std::numeric_limits<double>::lowest();
+  const double nk = noise.k, s0 = noise.s0, s1 = noise.s1, s2 = noise.s2;
+  constexpr std::size_t kChunk = 512;
+  alignas(32) std::array<int32_t, kChunk> f, kind;
+  alignas(32) std::array<int16_t, kChunk> lane0, lane1, lane2, lane3;
+  for (std::size_t begin = 0; begin < n; begin += kChunk) {
+    const std::size_t len = std::min(kChunk, n - begin);
+    const float* __restrict raw = rays.range.value.data() + begin;
+    const auto* __restrict label = reinterpret_cast<const uint8_t*>(rays.label.data() + begin);
+    for (std::size_t i = 0; i < len; ++i) {
+      // As ray_span: a measured ray's value clamped to range_min, its free end the noise margin before it.
+      const double value = raw[i];
+      // finite and within range_max (NaN fails both comparisons, ±∞ one of them)
+      const bool measured = (label[i] != 0) & (value <= rmax) & (value >= kLowest);
+      // std::max(value, rmin) and NoiseModel::margin spelled out (calls would not inline into this clone)
+      const double m = value < rmin ? rmin : value;
+      const double fe = m - nk * (s0 + s1 * m + s2 * m * m);
+      // quantize(), branch-free: NaN and f ≤ 0 give 0, truncation = floor for f > 0.
+      double mm = fe * 1000.0;
+      mm = mm > 0.0 ? mm : 0.0;
+      mm = mm < 65534.0 ? mm : 65534.0;
+      f[i] = measured ? static_cast<int32_t>(mm) : no_return_f;
+      // The lane of the hidden kind: obstacle (1) → 0, robot (2) → 1, floor (3) and anything else → 2.
+      int32_t lab = label[i];
+      lab = lab < 3 ? lab : 3;
+      kind[i] = measured ? lab - 1 : no_return_kind;
+    }
+    for (std::size_t i = 0; i < len; ++i) {
+      const int32_t entry = f[i] - 32768, k = kind[i];
+      lane0[i] = static_cast<int16_t>(k == 0 ? entry : int32_t{kNoRayEntry});
+      lane1[i] = static_cast<int16_t>(k == 1 ? entry : int32_t{kNoRayEntry});
+      lane2[i] = static_cast<int16_t>(k == 2 ? entry : int32_t{kNoRayEntry});
+      lane3[i] = static_cast<int16_t>(32767 - f[i]);
+    }
+    int16_t* __restrict out = table + 4 * begin;
+    for (std::size_t i = 0; i < len; ++i) {
+      out[4 * i + 0] = lane0[i], out[4 * i + 1] = lane1[i], out[4 * i + 2] = lane2[i], out[4 * i + 3] = lane3[i];
+    }
+  }
+}
 
 //! A rectangle of rays, inclusive.
 struct Rect {
@@ -652,7 +715,7 @@ std::vector<uint64_t> crossed_cells(const Lattice& lattice, const sensor::Sensor
   const Vec3i& dims = lattice.dims();
   for (int v = 0; v < prepared.height; ++v)
     for (int u = 0; u < prepared.width; ++u) {
-      const int16_t* lanes = prepared.table.data() + 4 * (std::size_t(v) * prepared.width + u);
+      const int16_t* lanes = prepared.rays->table.get() + 4 * (std::size_t(v) * prepared.width + u);
       const double f = (65535 - static_cast<int>(static_cast<uint16_t>(lanes[3] + 32768)) + 1) * 1e-3;
       if (!(f > rmin)) continue;
       const Vec3 dir = T_base_sensor.linear() * detail::ray_direction(sensor.model, u, v);
@@ -716,33 +779,37 @@ PreparedRays prepare_rays(const Lattice& lattice, const sensor::Sensor& sensor, 
   detail::validate(lattice, sensor, T_base_sensor, rays, unrestricted);
   const int width = rays.range.width, height = rays.range.height;
   const double rmin = sensor::range_min(sensor.model), rmax = sensor::range_max(sensor.model);
-  std::vector<int16_t> table;
-  const std::size_t rays_count = rays.label.size();
-  table.resize(4 * rays_count);
-  // A no return's span depends on the policy alone: made once.
-  const detail::RaySpan no_return = detail::ray_span(filter::RayLabel::none, std::numeric_limits<float>::quiet_NaN(),
-                                                     rmin, rmax, sensor.invalid, sensor.noise);
-  for (std::size_t i = 0; i < rays_count; ++i) {
-    const filter::RayLabel label = rays.label[i];
-    const float raw = rays.range.value[i];
-    const detail::RaySpan span = label == filter::RayLabel::none || !(std::isfinite(raw) && raw <= rmax)
-                                     ? no_return
-                                     : detail::ray_span(label, raw, rmin, rmax, sensor.invalid, sensor.noise);
-    const uint16_t f = quantize(span.free_end);
-    int16_t* lanes = table.data() + 4 * i;
-    lanes[0] = lanes[1] = lanes[2] = kNoRayEntry;
-    lanes[static_cast<int>(span.hidden)] = to_entry(f);
-    lanes[3] = to_entry(static_cast<uint16_t>(65535 - f));
+  auto prepared_table = std::make_shared<PreparedTable>();
+  prepared_table->table_size = RayTable::storage_size(width, height);
+  prepared_table->table.reset(new int16_t[prepared_table->table_size]);  // uninitialised: no 17 MB memset
+  fill_level0(rays, rmin, rmax, sensor.invalid, sensor.noise, prepared_table->table.get());
+  RayTable::build(width, height, prepared_table->table.get());
+  detail::ObstaclePoints points = detail::obstacle_points(sensor, rays);
+  prepared_table->obstacle_rays = std::move(points.ray);
+  prepared_table->obstacle_values = std::move(points.value);
+  prepared_table->obstacle_row_begin = std::move(points.row_begin);
+  PreparedRays prepared{lattice, sensor, T_base_sensor, config.free_space, width, height, {}, nullptr};
+  prepared.obstacle_cells = detail::bin_points(lattice, sensor, T_base_sensor, width, prepared_table->obstacle_rays,
+                                               prepared_table->obstacle_values, prepared_table->obstacle_row_begin);
+  prepared.rays = std::move(prepared_table);
+  return prepared;
+}
+
+PreparedRays place_prepared(const PreparedRays& prepared, const Isometry3& T_base_sensor) {
+  if (!prepared.rays) throw std::invalid_argument("sensor '" + prepared.sensor.name + "': rays: not prepared");
+  if (!T_base_sensor.matrix().allFinite()) {
+    throw std::invalid_argument("sensor '" + prepared.sensor.name + "': T_base_sensor: not finite");
   }
-  RayTable::build(width, height, table);
-  return PreparedRays{lattice,
-                      sensor,
+  const PreparedTable& t = *prepared.rays;
+  return PreparedRays{prepared.lattice,
+                      prepared.sensor,
                       T_base_sensor,
-                      config.free_space,
-                      width,
-                      height,
-                      detail::obstacle_cells(lattice, sensor, T_base_sensor, rays),
-                      std::move(table)};
+                      prepared.free_space,
+                      prepared.width,
+                      prepared.height,
+                      detail::bin_points(prepared.lattice, prepared.sensor, T_base_sensor, prepared.width,
+                                         t.obstacle_rays, t.obstacle_values, t.obstacle_row_begin),
+                      prepared.rays};
 }
 
 SensorSets compute_sensor_sets(const PreparedRays& prepared, const Config& config) {
@@ -754,6 +821,7 @@ SensorSets compute_sensor_sets(const PreparedRays& prepared, const Config& confi
   if (!config.restrict_to.empty() && config.restrict_to.size() != lattice.size()) {
     throw std::invalid_argument("sensor '" + sensor.name + "': restrict_to: size differs from the lattice");
   }
+  if (!prepared.rays) throw std::invalid_argument("sensor '" + sensor.name + "': rays: not prepared");
   const std::size_t n = lattice.size();
   const bool all = config.outputs == Outputs::all;
   SensorSets sets;
@@ -770,7 +838,7 @@ SensorSets compute_sensor_sets(const PreparedRays& prepared, const Config& confi
   const Isometry3 T_sensor_base = T_base_sensor.inverse();
   const bool planar = std::holds_alternative<sensor::LaserScanner>(sensor.model);
   const auto* camera = std::get_if<sensor::DepthCamera>(&sensor.model);
-  const RayTable table(prepared.width, prepared.height, prepared.table.data());
+  const RayTable table(prepared.width, prepared.height, prepared.rays->table.get());
   Vec3i lo, hi;
   {
     const Frame bounds_frame{lattice,

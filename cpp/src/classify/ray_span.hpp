@@ -6,6 +6,16 @@
 #include <cmath>
 #include <limits>
 
+//! Compiles a hot loop twice, for AVX2 and the baseline, chosen at load time (GCC on x86-64). AVX2 without FMA:
+//! the same IEEE operations in the same order, so both clones give bit for bit the same results. No trapping
+//! math lets floor and the double → int conversions vectorise; it changes no value (only which FP exception
+//! flags may be raised, which nothing here reads).
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__SANITIZE_ADDRESS__)
+#define CLOSERANGE_SIMD_CLONES __attribute__((target_clones("avx2", "default"), optimize("no-trapping-math")))
+#else
+#define CLOSERANGE_SIMD_CLONES
+#endif
+
 namespace closerange::classify::detail {
 
 enum class Hidden : uint8_t { obstacle = 0, robot = 1, unknown = 2 };
@@ -71,6 +81,21 @@ bool clip_to_box(const Vec3& origin, const Vec3& dir, const Box& box, double& t0
 
 //! The largest distance from `p` to a corner of `box` (the early range cut of SPEC §1.5).
 double max_corner_distance(const Vec3& p, const Box& box);
+
+//! The obstacle points of a frame that may lie in the box, pose aside: finite returns within range_max.
+struct ObstaclePoints {
+  std::vector<uint32_t> ray;        //!< v·width + u, ascending
+  std::vector<double> value;        //!< the value used, clamped to range_min
+  std::vector<uint32_t> row_begin;  //!< the points of row v are [row_begin[v], row_begin[v + 1])
+};
+
+ObstaclePoints obstacle_points(const sensor::Sensor& sensor, const filter::LabelledRays& rays);
+
+//! The Lattice::index of every point of rays `ray` (grid of `width` columns, rows by `row_begin`) with values
+//! `value` inside the box, at the pose `T_base_sensor`; points beyond the box dropped by range first, then by cell.
+std::vector<std::size_t> bin_points(const Lattice& lattice, const sensor::Sensor& sensor,
+                                    const Isometry3& T_base_sensor, int width, std::span<const uint32_t> ray,
+                                    std::span<const double> value, std::span<const uint32_t> row_begin);
 
 //! The Lattice::index of every obstacle point of `rays` inside the box (exact; repeats allowed), dropping points
 //! beyond the box by range first, then by cell.

@@ -5,6 +5,7 @@
 #include "ray_span.hpp"
 
 #include <algorithm>
+#include <array>
 #include <sstream>
 #include <stdexcept>
 
@@ -66,37 +67,129 @@ double max_corner_distance(const Vec3& p, const Box& box) {
   return far.norm();
 }
 
-std::vector<std::size_t> obstacle_cells(const Lattice& lattice, const sensor::Sensor& sensor,
-                                        const Isometry3& T_base_sensor, const filter::LabelledRays& rays) {
+ObstaclePoints obstacle_points(const sensor::Sensor& sensor, const filter::LabelledRays& rays) {
   const double rmin = sensor::range_min(sensor.model), rmax = sensor::range_max(sensor.model);
+  const int width = rays.range.width, height = rays.range.height;
+  const auto* label = reinterpret_cast<const uint8_t*>(rays.label.data());
+  const float* value = rays.range.value.data();
+  constexpr auto kObstacle = static_cast<uint8_t>(filter::RayLabel::obstacle);
+  std::size_t candidates = 0;
+  for (std::size_t i = 0; i < rays.label.size(); ++i) candidates += label[i] == kObstacle;
+  ObstaclePoints points;
+  points.ray.resize(candidates);
+  points.value.resize(candidates);
+  points.row_begin.resize(static_cast<std::size_t>(height) + 1);
+  // Branch-free compaction: every candidate is written, kept when it is a point.
+  uint32_t kept = 0;
+  for (int v = 0; v < height; ++v) {
+    points.row_begin[static_cast<std::size_t>(v)] = kept;
+    const std::size_t row = static_cast<std::size_t>(v) * width;
+    for (int u = 0; u < width; ++u) {
+      const std::size_t i = row + static_cast<std::size_t>(u);
+      if (label[i] != kObstacle) continue;
+      // ray_span's obstacle point, inlined: a finite return within range_max, moved up to range_min.
+      const float raw = value[i];
+      points.ray[kept] = static_cast<uint32_t>(i);
+      points.value[kept] = std::max<double>(raw, rmin);
+      kept += std::isfinite(raw) && raw <= rmax ? 1 : 0;
+    }
+  }
+  points.row_begin[static_cast<std::size_t>(height)] = kept;
+  points.ray.resize(kept);
+  points.value.resize(kept);
+  return points;
+}
+
+namespace {
+
+//! A camera's points of row v, [begin, end) of `ray`/`value`, binned into `cells`: the arithmetic of
+//! `T_base_sensor * (m * Vec3(ray_x[u], ray_y, 1.0))` and Lattice::cell_of spelled out (the same operations in the
+//! same order, so bit for bit the same cells), in chunks whose arithmetic vectorises.
+CLOSERANGE_SIMD_CLONES
+void bin_camera_row(const Eigen::Matrix<double, 3, 4>& M, double inv_resolution, const Vec3i& first, const Vec3i& dims,
+                    double cut, const double* ray_x, double ray_y, uint32_t row, const uint32_t* ray,
+                    const double* value, uint32_t begin, uint32_t end, std::vector<std::size_t>& cells) {
+  constexpr uint32_t kChunk = 256;
+  alignas(32) std::array<double, kChunk> rx;
+  alignas(32) std::array<int32_t, kChunk> cx, cy, cz;
+  const double m00 = M(0, 0), m01 = M(0, 1), m02 = M(0, 2), m03 = M(0, 3), m10 = M(1, 0), m11 = M(1, 1), m12 = M(1, 2),
+               m13 = M(1, 3), m20 = M(2, 0), m21 = M(2, 1), m22 = M(2, 2), m23 = M(2, 3);
+  const int32_t fx = first.x(), fy = first.y(), fz = first.z();
+  for (uint32_t b = begin; b < end; b += kChunk) {
+    const std::size_t len = std::min(kChunk, end - b);
+    const uint32_t* __restrict rays = ray + b;  // this row's points: ray − row is the column
+    for (std::size_t j = 0; j < len; ++j) rx[j] = ray_x[rays[j] - row];
+    const double* __restrict m = value + b;
+    double* __restrict rxp = rx.data();
+    int32_t* __restrict cxp = cx.data();
+    int32_t* __restrict cyp = cy.data();
+    int32_t* __restrict czp = cz.data();
+    for (std::size_t j = 0; j < len; ++j) {
+      const double px = m[j] * rxp[j], py = m[j] * ray_y, pz = m[j] * 1.0;
+      const double x = m00 * px + m01 * py + m02 * pz + m03;
+      const double y = m10 * px + m11 * py + m12 * pz + m13;
+      const double z = m20 * px + m21 * py + m22 * pz + m23;
+      cxp[j] = static_cast<int32_t>(std::floor(x * inv_resolution)) - fx;
+      cyp[j] = static_cast<int32_t>(std::floor(y * inv_resolution)) - fy;
+      czp[j] = static_cast<int32_t>(std::floor(z * inv_resolution)) - fz;
+    }
+    for (std::size_t j = 0; j < len; ++j) {
+      // The cut: a value above it is surely outside the box; then Lattice::contains and Lattice::index.
+      if (m[j] > cut || cx[j] < 0 || cy[j] < 0 || cz[j] < 0 || cx[j] >= dims.x() || cy[j] >= dims.y() ||
+          cz[j] >= dims.z()) {
+        continue;
+      }
+      cells.push_back((static_cast<std::size_t>(cz[j]) * dims.y() + cy[j]) * dims.x() + cx[j]);
+    }
+  }
+}
+
+}  // namespace
+
+std::vector<std::size_t> bin_points(const Lattice& lattice, const sensor::Sensor& sensor,
+                                    const Isometry3& T_base_sensor, int width, std::span<const uint32_t> ray,
+                                    std::span<const double> value, std::span<const uint32_t> row_begin) {
   const Box box = lattice.bounds();
   const double cut = max_corner_distance(T_base_sensor.translation(), box);
-  const int width = rays.range.width;
   const double inv_resolution = 1.0 / lattice.resolution();
   const auto* camera = std::get_if<sensor::DepthCamera>(&sensor.model);
   std::vector<std::size_t> cells;
-  // A camera's ray components per column and row, as DepthCamera::ray computes them (same values).
-  std::vector<double> ray_x, ray_y;
+  cells.reserve(ray.size());
+  const Vec3i first = lattice.min_cell();
+  const Vec3i& dims = lattice.dims();
+  const int rows = static_cast<int>(row_begin.size()) - 1;
   if (camera) {
-    for (int u = 0; u < camera->width; ++u) ray_x.push_back((u - camera->cx) / camera->fx);
-    for (int v = 0; v < camera->height; ++v) ray_y.push_back((v - camera->cy) / camera->fy);
+    // A camera's ray components per column and row, as DepthCamera::ray computes them (same values).
+    std::vector<double> ray_x(static_cast<std::size_t>(camera->width));
+    for (int u = 0; u < camera->width; ++u) ray_x[static_cast<std::size_t>(u)] = (u - camera->cx) / camera->fx;
+    const Eigen::Matrix<double, 3, 4> M = T_base_sensor.matrix().topRows<3>();
+    for (int v = 0; v < rows; ++v) {
+      const auto r = static_cast<std::size_t>(v);
+      if (row_begin[r] == row_begin[r + 1]) continue;
+      bin_camera_row(M, inv_resolution, first, dims, cut, ray_x.data(), (v - camera->cy) / camera->fy,
+                     static_cast<uint32_t>(r * static_cast<std::size_t>(width)), ray.data(), value.data(), row_begin[r],
+                     row_begin[r + 1], cells);
+    }
+    return cells;
   }
-  const std::size_t count = rays.label.size();
-  for (std::size_t i = 0; i < count; ++i) {
-    if (rays.label[i] != filter::RayLabel::obstacle) continue;
-    // ray_span's obstacle point, inlined: a finite return within range_max, moved up to range_min.
-    const float raw = rays.range.value[i];
-    if (!(std::isfinite(raw) && raw <= rmax)) continue;
-    const double value = std::max<double>(raw, rmin);
-    if (value > cut) continue;  // a value above the cut is surely outside the box
-    const int u = static_cast<int>(i % width), v = static_cast<int>(i / width);
-    const Vec3 ray = camera ? Vec3(ray_x[u], ray_y[v], 1.0) : ray_direction(sensor.model, u, v);
-    const Vec3 p_base = T_base_sensor * (value * ray);
-    const Vec3i cell((p_base * inv_resolution).array().floor().cast<int>());  // Lattice::cell_of, inlined
-    if (!lattice.contains(cell)) continue;
-    cells.push_back(lattice.index(cell));
+  for (int v = 0; v < rows; ++v) {
+    const std::size_t row = static_cast<std::size_t>(v) * width;
+    for (uint32_t k = row_begin[static_cast<std::size_t>(v)]; k < row_begin[static_cast<std::size_t>(v) + 1]; ++k) {
+      const double m = value[k];
+      if (m > cut) continue;  // a value above the cut is surely outside the box
+      const Vec3 p_base = T_base_sensor * (m * ray_direction(sensor.model, static_cast<int>(ray[k] - row), v));
+      const Vec3i cell((p_base * inv_resolution).array().floor().cast<int>());  // Lattice::cell_of, inlined
+      if (!lattice.contains(cell)) continue;
+      cells.push_back(lattice.index(cell));
+    }
   }
   return cells;
+}
+
+std::vector<std::size_t> obstacle_cells(const Lattice& lattice, const sensor::Sensor& sensor,
+                                        const Isometry3& T_base_sensor, const filter::LabelledRays& rays) {
+  const ObstaclePoints points = obstacle_points(sensor, rays);
+  return bin_points(lattice, sensor, T_base_sensor, rays.range.width, points.ray, points.value, points.row_begin);
 }
 
 void bin_obstacle_points(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,

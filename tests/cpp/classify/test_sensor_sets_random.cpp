@@ -3,7 +3,10 @@
 #include <closerange/classify/projection.hpp>
 #include <closerange/classify/ray_traversal.hpp>
 
+#include "classify/ray_span.hpp"
 #include "classify/scene.hpp"
+
+#include <bit>
 
 namespace closerange::classify {
 namespace {
@@ -203,6 +206,113 @@ TEST(SensorSetsRandom, ScannersAtFiveCentimetresContainTraversal) {
     }
   }
   EXPECT_GT(total_f, 100u);
+}
+
+//! A prepared frame placed at another pose (the platform moved) classifies bit for bit as a fresh preparation at
+//! that pose, whole and restricted, in both free-space modes.
+TEST(SensorSetsRandom, PlacedEqualsFreshPreparation) {
+  std::mt19937 rng(20140604);
+  const Lattice lattice(0.1, Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)});
+  std::uniform_real_distribution<double> unit(0.0, 1.0), small(-0.05, 0.05);
+  std::size_t total = 0;
+  for (int trial = 0; trial < 9; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    sensor::Sensor s = trial % 3 == 0   ? testing::make_camera(80, 60)
+                       : trial % 3 == 1 ? testing::make_laser()
+                                        : testing::make_lidar();
+    if (trial % 2 == 1) s.invalid = sensor::InvalidPolicy::obstacle;
+    const Isometry3 T = random_pose(rng, false);
+    auto rays = testing::render(s, T, random_scene(rng));
+    drop_rays(rng, rays);
+    // A small motion (odometry between fused frames) and a large one.
+    Isometry3 motion = Isometry3::Identity();
+    motion.linear() = Eigen::AngleAxisd(small(rng), Vec3::UnitZ()).toRotationMatrix();
+    motion.translation() = Vec3(small(rng), small(rng), 0.0);
+    const Isometry3 moved = trial % 2 == 0 ? motion * T : random_pose(rng, false);
+    VoxelMask half(lattice.size(), 0);
+    for (std::size_t i = 0; i < lattice.size(); ++i) half[i] = unit(rng) < 0.5;
+    for (FreeSpace mode : {FreeSpace::strict, FreeSpace::paper}) {
+      const PreparedRays prepared = prepare_rays(lattice, s, T, rays, Config{mode});
+      const PreparedRays placed = place_prepared(prepared, moved);
+      const PreparedRays fresh = prepare_rays(lattice, s, moved, rays, Config{mode});
+      EXPECT_EQ(placed.rays, prepared.rays);  // the table is shared, not rebuilt
+      EXPECT_EQ(placed.obstacle_cells, fresh.obstacle_cells);
+      Config config{mode};
+      expect_equal(compute_sensor_sets(placed, config), compute_sensor_sets(fresh, config));
+      expect_equal(compute_sensor_sets(placed, config), compute_sensor_sets(lattice, s, moved, rays, config));
+      config.restrict_to = half;
+      const SensorSets split = compute_sensor_sets(placed, config);
+      expect_equal(split, compute_sensor_sets(lattice, s, moved, rays, config));
+      total += closerange::count(split.O) + closerange::count(split.F) + placed.obstacle_cells.size();
+      // Placed back where it was prepared: the original.
+      EXPECT_EQ(place_prepared(placed, T).obstacle_cells, prepared.obstacle_cells);
+    }
+  }
+  EXPECT_GT(total, 1000u);
+  const PreparedRays prepared = prepare_rays(lattice, testing::make_laser(), Isometry3::Identity(),
+                                             testing::render(testing::make_laser(), Isometry3::Identity(), {}));
+  Isometry3 bad = Isometry3::Identity();
+  bad.translation().x() = NAN;
+  EXPECT_THROW(place_prepared(prepared, bad), std::invalid_argument);
+}
+
+//! The min table against its definition (sensor_sets.hpp, PreparedTable::table): level 0 from each ray's span,
+//! every higher level's window min by brute force over level 0.
+TEST(SensorSetsRandom, RayTableMatchesDefinition) {
+  std::mt19937 rng(20140605);
+  const Lattice lattice(0.1, Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)});
+  for (int trial = 0; trial < 6; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    sensor::Sensor s = trial % 3 == 0   ? testing::make_camera(70 + trial, 45 + trial)
+                       : trial % 3 == 1 ? testing::make_laser()
+                                        : testing::make_lidar();
+    s.invalid = trial < 3    ? sensor::InvalidPolicy::free
+                : trial == 3 ? sensor::InvalidPolicy::obstacle
+                             : sensor::InvalidPolicy::unknown;
+    if (trial == 4) s.noise = sensor::NoiseModel{0.0, 0.0, 0.0, 3.0};
+    const Isometry3 T = random_pose(rng, false);
+    auto rays = testing::render(s, T, random_scene(rng));
+    drop_rays(rng, rays);
+    // Some too-close, beyond-range and infinite returns.
+    const double rmin = sensor::range_min(s.model), rmax = sensor::range_max(s.model);
+    for (std::size_t i = 0; i < rays.label.size(); i += 7) {
+      if (rays.label[i] == filter::RayLabel::none) continue;
+      const int pick = static_cast<int>(rng() % 3);
+      rays.range.value[i] = pick == 0   ? static_cast<float>(0.5 * rmin)
+                            : pick == 1 ? static_cast<float>(rmax + 0.5)
+                                        : std::numeric_limits<float>::infinity();
+    }
+    const PreparedRays prepared = prepare_rays(lattice, s, T, rays);
+    const int w = prepared.width, h = prepared.height;
+    const std::size_t n = std::size_t(w) * h;
+    int levels = 1;
+    while (levels < 7 && (1 << levels) <= w) ++levels;
+    ASSERT_EQ(prepared.rays->table_size, 4 * n * levels);
+    const int16_t* table = prepared.rays->table.get();
+    for (std::size_t i = 0; i < n; ++i) {
+      const detail::RaySpan span = detail::ray_span(rays.label[i], rays.range.value[i], rmin, rmax, s.invalid, s.noise);
+      const double mm = span.free_end * 1000.0;
+      const int f = !(span.free_end > 0.0) ? 0 : mm >= 65534.0 ? 65534 : static_cast<int>(mm);
+      for (int c = 0; c < 3; ++c) {
+        ASSERT_EQ(table[4 * i + c], c == static_cast<int>(span.hidden) ? f - 32768 : 32767) << "ray " << i;
+      }
+      ASSERT_EQ(table[4 * i + 3], 32767 - f) << "ray " << i;
+    }
+    const int kv = static_cast<int>(std::bit_width(static_cast<unsigned>(h))) - 1;
+    for (int k = 1; k < levels; ++k) {
+      const int ww = 1 << k, wh = 1 << std::min(k, kv);
+      for (int v = 0; v + wh <= h; ++v)
+        for (int u = 0; u + ww <= w; ++u)
+          for (int c = 0; c < 4; ++c) {
+            int16_t expected = 32767;
+            for (int dv = 0; dv < wh; ++dv)
+              for (int du = 0; du < ww; ++du)
+                expected = std::min(expected, table[4 * (std::size_t(v + dv) * w + u + du) + c]);
+            ASSERT_EQ(table[k * 4 * n + 4 * (std::size_t(v) * w + u) + c], expected)
+                << "level " << k << " ray (" << u << ", " << v << ") lane " << c;
+          }
+    }
+  }
 }
 
 TEST(SensorSetsRandom, PreparedRejectsBadConfig) {

@@ -24,6 +24,7 @@
 #include <closerange/sensor/sensor.hpp>
 
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <vector>
 
@@ -76,10 +77,28 @@ struct SensorSets {
 SensorSets compute_sensor_sets(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
                                const filter::LabelledRays& rays, const Config& config = {});
 
+//! The part of a prepared sensor frame that does not depend on its pose: the min sparse table of the rays' free
+//! ends and the frame's obstacle points in the sensor frame. Immutable; shared by every placement of the frame.
+struct PreparedTable {
+  //! The table's levels, 4 interleaved int16 lanes per ray, level k at offset k·4·width·height, ray (u, v) at
+  //! 4·(v·width + u) within it; allocated without initialisation (each entry is written once). With f a ray's
+  //! free end floored to whole millimetres (clamped to [0, 65534]), level 0 holds f − 32768 in the lane of its
+  //! hidden kind (0 obstacle, 1 robot, 2 unknown; 32767 in the others) and 32767 − f in lane 3. Level k, for
+  //! k < min(7, floor(log2 width) + 1), holds per lane the min of level 0 over the window of 2^k columns ×
+  //! 2^min(k, floor(log2 height)) rows starting at the ray, where that window lies inside the grid.
+  std::unique_ptr<int16_t[]> table;
+  std::size_t table_size = 0;  //!< entries of `table`
+  //! The obstacle points that may lie in the box: their rays (v·width + u) and values (clamped to range_min).
+  std::vector<uint32_t> obstacle_rays;
+  std::vector<double> obstacle_values;
+  std::vector<uint32_t> obstacle_row_begin;  //!< the points of row v: [obstacle_row_begin[v], [v + 1])
+};
+
 //! What the projection method needs of one sensor frame and that does not depend on `Config::restrict_to`:
 //! the lattice, sensor and pose, the cells of the obstacle points (P before restriction) and the min tables of
 //! the rays' free ends. Built once per sensor frame by prepare_rays, then classified against any restriction
-//! (e.g. C(t) of every fused frame until the sensor's next frame). Immutable; shareable between threads.
+//! (e.g. C(t) of every fused frame until the sensor's next frame); moved to another pose by place_prepared,
+//! which keeps the table. Immutable; shareable between threads.
 struct PreparedRays {
   Lattice lattice;                          //!< the lattice the sets live on (a copy)
   sensor::Sensor sensor;                    //!< the sensor (a copy)
@@ -87,7 +106,7 @@ struct PreparedRays {
   FreeSpace free_space;                     //!< as prepared; compute_sensor_sets uses the config's
   int width = 0, height = 0;                //!< the ray grid
   std::vector<std::size_t> obstacle_cells;  //!< Lattice::index of every obstacle point inside the box (repeats allowed)
-  std::vector<int16_t> table;  //!< the min sparse table's levels, 4 interleaved lanes per ray (projection.cpp)
+  std::shared_ptr<const PreparedTable> rays;  //!< the pose-independent part (never null after prepare_rays)
 };
 
 //! Validates the frame as compute_sensor_sets does (all but restrict_to) and prepares it for the projection
@@ -99,5 +118,10 @@ PreparedRays prepare_rays(const Lattice& lattice, const sensor::Sensor& sensor, 
 //! compute_sensor_sets(lattice, sensor, T_base_sensor, rays, config) with Method::projection.
 //! Throws std::invalid_argument when `config.method` is traversal (it needs the rays) or restrict_to's size is wrong.
 SensorSets compute_sensor_sets(const PreparedRays& prepared, const Config& config = {});
+
+//! The prepared frame placed at `T_base_sensor` instead (the platform moved, SPEC §1.10): shares the table, bins
+//! the obstacle points anew. Bit for bit equal to prepare_rays at that pose. Throws std::invalid_argument when
+//! the pose is not finite.
+PreparedRays place_prepared(const PreparedRays& prepared, const Isometry3& T_base_sensor);
 
 }  // namespace closerange::classify
