@@ -234,7 +234,7 @@ Pipeline::SensorStep Pipeline::refresh_sensor(std::size_t i, double stamp, const
   return step;
 }
 
-const fuse::FusionResult& Pipeline::KeptFusion::fused(const Pipeline& pipeline, std::uint64_t sweep_id,
+const fuse::PackedFusion& Pipeline::KeptFusion::fused(const Pipeline& pipeline, std::uint64_t sweep_id,
                                                       const std::function<const VoxelMask&()>& sweep_members,
                                                       const std::vector<SensorStep>& steps) {
   const std::size_t n = steps.size();
@@ -246,14 +246,15 @@ const fuse::FusionResult& Pipeline::KeptFusion::fused(const Pipeline& pipeline, 
   }
   if (fused_ && sweep_ == sweep_id && sets_ == used && stale_ == stale) return *fused_;
   std::vector<fuse::SensorSetsView> views;
-  const VoxelMask empty(pipeline.lattice_.size(), 0);
   for (std::size_t i = 0; i < n; ++i) {
-    const classify::SensorSets* s = used[i].get();
-    views.push_back(fuse::SensorSetsView{pipeline.config_.sensors[i].name, s ? &s->P : &empty, s ? &s->O : &empty,
-                                         s ? &s->F : &empty, stale[i] != 0});
+    const classify::SensorSets* s = used[i].get();  // none: the empty sets (null views)
+    views.push_back(fuse::SensorSetsView{pipeline.config_.sensors[i].name, s ? &s->P : nullptr, s ? &s->O : nullptr,
+                                         s ? &s->F : nullptr, stale[i] != 0});
   }
+  const VoxelMask& members = sweep_members();
+  if (!fused_ || sweep_ != sweep_id) window_ = fuse::bounding_window(pipeline.lattice_, members);
   fused_.reset();  // its memory back before the new one is built
-  fused_ = std::make_shared<const fuse::FusionResult>(fuse::fuse(pipeline.lattice_, sweep_members(), views));
+  fused_ = std::make_shared<const fuse::PackedFusion>(fuse::fuse_packed(pipeline.lattice_, members, views));
   sweep_ = sweep_id;
   sets_ = std::move(used);
   stale_ = std::move(stale);
@@ -262,29 +263,74 @@ const fuse::FusionResult& Pipeline::KeptFusion::fused(const Pipeline& pipeline, 
 
 std::shared_ptr<const dist::ObstacleIndex> Pipeline::KeptObstacleIndex::index(const Lattice& lattice,
                                                                               const fuse::FusionResult& fusion,
+                                                                              const fuse::CellWindow& within,
                                                                               bool& reused) {
-  const VoxelMask& obstacle = fusion.obstacle;
-  // The same set: as many members, and every kept cell still one (O(t) holds 0 or 1 per cell).
-  reused = index_ && cells_.size() == fusion.obstacle_voxels &&
-           std::all_of(cells_.begin(), cells_.end(), [&](uint32_t k) { return obstacle[k] != 0; });
+  // The same set: the same members (restricted() lists them in increasing order).
+  reused = index_ && cells_ == fusion.obstacle_cells;
   if (reused) return index_;
   index_.reset();  // its memory back first
-  index_ = std::make_shared<const dist::ObstacleIndex>(lattice, obstacle);
-  cells_.clear();
-  const std::size_t n = obstacle.size();
-  for (std::size_t k = 0; k < n; ++k) {
-    if (k + 64 <= n) {  // 64 empty cells at once: O(t) is a small part of the box
-      uint64_t words[8], any = 0;
-      std::memcpy(words, obstacle.data() + k, 64);
-      for (const uint64_t w : words) any |= w;
-      if (any == 0) {
-        k += 63;
-        continue;
+  index_ = std::make_shared<const dist::ObstacleIndex>(lattice, fusion.obstacle, within);
+  cells_ = fusion.obstacle_cells;
+  return index_;
+}
+
+std::optional<double> Pipeline::unseen_bound(const dist::RobotGeometry& geometry, const VoxelMask& reachable,
+                                             const VoxelMask& free, const fuse::CellWindow& within) const {
+  // O(t) ∪ unknown(t) = C(t) \ F(t), since O(t) ⊆ C(t) and F(t) ∩ O(t) = ∅; all of it inside `within`.
+  auto unseen_cell = [&](std::size_t c) { return reachable[c] && !free[c]; };
+  // A robot surface sample point inside such a cell makes the bound 0 exactly (the geometry touches
+  // the cell's box), and 0 is a lower bound in any case: then no index over the set is built.
+  for (Eigen::Index k = 0; k < geometry.sample_points_base.rows(); ++k) {
+    const Vec3i cell = lattice_.cell_of(geometry.sample_points_base.row(k).transpose());
+    if (lattice_.contains(cell) && unseen_cell(lattice_.index(cell))) return 0.0;
+  }
+  if (within.empty()) return std::nullopt;
+  // The set's cells near the robot first: the window of the robot's bounding box grown by `grow` cells
+  // (one more against the rounding of cell_of). Every cell outside it lies farther than grow·r from the
+  // robot's geometry, so a bound within grow·r found inside the window is the bound over the whole set.
+  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (Eigen::Index k = 0; k < geometry.sample_points_base.rows(); ++k) {
+    lo = lo.cwiseMin(geometry.sample_points_base.row(k).transpose());
+    hi = hi.cwiseMax(geometry.sample_points_base.row(k).transpose());
+  }
+  for (const TriangleMesh& mesh : geometry.link_meshes_base) {
+    if (mesh.vertices.rows() == 0) continue;
+    lo = lo.cwiseMin(mesh.vertices.colwise().minCoeff().transpose());
+    hi = hi.cwiseMax(mesh.vertices.colwise().maxCoeff().transpose());
+  }
+  const int grow = std::max(2, static_cast<int>(std::ceil(kUnseenNear / config_.resolution)));
+  auto bound_within = [&](const fuse::CellWindow& w) -> std::optional<double> {
+    if (w.empty()) return std::nullopt;
+    VoxelMask local(w.size());
+    const Vec3i d = lattice_.dims();
+    const auto wx = static_cast<std::size_t>(w.hi.x() - w.lo.x());
+    bool any = false;
+    uint8_t* out = local.data();
+    for (int z = w.lo.z(); z < w.hi.z(); ++z) {
+      for (int y = w.lo.y(); y < w.hi.y(); ++y, out += wx) {
+        const std::size_t begin = (static_cast<std::size_t>(z) * d.y() + y) * d.x() + w.lo.x();
+        const uint8_t* __restrict c = reachable.data() + begin;
+        const uint8_t* __restrict f = free.data() + begin;
+        uint8_t row_any = 0;
+        for (std::size_t x = 0; x < wx; ++x) {
+          out[x] = static_cast<uint8_t>((c[x] != 0) & (f[x] == 0));
+          row_any |= out[x];
+        }
+        any = any || row_any != 0;
       }
     }
-    if (obstacle[k]) cells_.push_back(static_cast<uint32_t>(k));
+    if (!any) return std::nullopt;
+    return dist::min_distance(geometry, dist::ObstacleIndex(lattice_, w, local)).min_distance_bound;
+  };
+  if (lo.allFinite() && hi.allFinite()) {
+    const fuse::CellWindow near =
+        fuse::CellWindow{lattice_.cell_of(lo) - lattice_.min_cell() - Vec3i::Constant(grow + 1),
+                         lattice_.cell_of(hi) - lattice_.min_cell() + Vec3i::Constant(grow + 2)}
+            .intersect(within);
+    const std::optional<double> near_bound = bound_within(near);
+    if (near_bound && *near_bound <= grow * config_.resolution) return near_bound;
   }
-  return index_;
+  return bound_within(within);
 }
 
 double Pipeline::age_margin(std::size_t i, double stamp, const FrameMotion& motion, double motion_deviation) const {
@@ -374,13 +420,15 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   // Fusion (eq. 3–4) within the swept set, again only when a sensor's sets or staleness changed or
   // C(t) was swept anew; per frame its intersection with C(t) (each formula is C ∩ something).
   t = Clock::now();
-  result.fusion = fuse::restricted(fusion_.fused(*this, sweep_.id(), sweep_members, steps), result.reach.reachable);
+  // Every set of the frame lies in the swept set's bounding window: only its rows are visited.
+  const fuse::PackedFusion& wide = fusion_.fused(*this, sweep_.id(), sweep_members, steps);
+  result.fusion = fuse::restricted(lattice_, wide, result.reach.reachable, fusion_.window());
   result.timings.fusion = ms_since(t);
 
   // Obstacle octree: occupied = O(t), free = F(t).
   t = Clock::now();
   result.octree = std::make_shared<const map::ObstacleOctree>(
-      lattice_, map::OctreeCells{&result.fusion.obstacle, &result.fusion.free});
+      lattice_, map::OctreeCells{&result.fusion.obstacle, &result.fusion.free, &fusion_.window()});
   result.timings.octree = ms_since(t);
 
   // Minimum distance and speed and separation monitoring.
@@ -390,33 +438,11 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
       robot_.sample_points_base(result.robot_state, config_.sample_spacing, &geometry.link_of_point);
   geometry.link_meshes_base = robot_.collision_meshes_base(result.robot_state);
   geometry.link_names = robot_.link_names();
-  const auto obstacles = obstacles_.index(lattice_, result.fusion, result.obstacles_reused);
+  const auto obstacles = obstacles_.index(lattice_, result.fusion, fusion_.window(), result.obstacles_reused);
   result.distance = dist::min_distance(geometry, *obstacles);
-  // Unseen space (SPEC §1.8): O(t) ∪ unknown(t) = C(t) \ F(t), since O(t) ⊆ C(t) and F(t) ∩ O(t) = ∅.
-  // A robot surface sample point inside such a cell makes the bound 0 exactly (the geometry touches
-  // the cell's box), and 0 is a lower bound in any case: then the index over the set is not built.
-  {
-    auto unseen_cell = [&](std::size_t c) { return result.reach.reachable[c] && !result.fusion.free[c]; };
-    bool touched = false;
-    for (Eigen::Index k = 0; k < geometry.sample_points_base.rows() && !touched; ++k) {
-      const Vec3i cell = lattice_.cell_of(geometry.sample_points_base.row(k).transpose());
-      touched = lattice_.contains(cell) && unseen_cell(lattice_.index(cell));
-    }
-    if (touched) {
-      result.min_distance_unseen_bound = 0.0;
-    } else {
-      VoxelMask unseen(result.reach.reachable.size(), 0);
-      bool any = false;
-      for (std::size_t c = 0; c < unseen.size(); ++c) {
-        unseen[c] = unseen_cell(c);
-        any = any || unseen[c];
-      }
-      if (any) {
-        result.min_distance_unseen_bound =
-            dist::min_distance(geometry, dist::ObstacleIndex(lattice_, unseen)).min_distance_bound;
-      }
-    }
-  }
+  // Unseen space (SPEC §1.8): the same bound to O(t) ∪ unknown(t), near the robot first.
+  result.min_distance_unseen_bound =
+      unseen_bound(geometry, result.reach.reachable, result.fusion.free, fusion_.window());
   // Data age (SPEC §1.10): what O(t) stands for may have moved m_i since sensor i saw it.
   std::vector<double> margins(n, 0.0);
   for (std::size_t i = 0; i < n; ++i) {

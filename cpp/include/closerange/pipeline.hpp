@@ -169,6 +169,9 @@ class Pipeline {
   //! Transforms closer than this to the one a sensor's sets were classified with keep the sets: a
   //! translation and a rotation angle times the box's farthest point from B's origin [m].
   static constexpr double kMotionTolerance = 1e-6;
+  //! [m] how far around the robot's bounding box min_distance_unseen_bound is searched first (then
+  //! everywhere): a bound within this distance there is the bound over the whole set.
+  static constexpr double kUnseenNear = 0.15;
 
  private:
   //! The last sweep of C(t), with the horizon T + reach_slack, and the joint state it was swept at.
@@ -225,12 +228,16 @@ class Pipeline {
    public:
     //! The fusion of `steps` within the sweep `sweep_id` (members: `sweep_members()`), fused again
     //! only when the sweep, a sensor's sets or a staleness changed since the last call.
-    const fuse::FusionResult& fused(const Pipeline& pipeline, std::uint64_t sweep_id,
+    const fuse::PackedFusion& fused(const Pipeline& pipeline, std::uint64_t sweep_id,
                                     const std::function<const VoxelMask&()>& sweep_members,
                                     const std::vector<SensorStep>& steps);
+    //! The bounding window of the sweep of the last fused(): holds every member of its sets and of
+    //! every C(t) advanced from that sweep.
+    const fuse::CellWindow& window() const { return window_; }
 
    private:
-    std::shared_ptr<const fuse::FusionResult> fused_;
+    std::shared_ptr<const fuse::PackedFusion> fused_;
+    fuse::CellWindow window_;
     std::uint64_t sweep_ = 0;
     std::vector<std::shared_ptr<const classify::SensorSets>> sets_;
     std::vector<uint8_t> stale_;
@@ -241,9 +248,10 @@ class Pipeline {
   //! when it changed. Same distances either way (the index is a function of O(t) alone).
   class KeptObstacleIndex {
    public:
-    //! The index of `fusion.obstacle`; `reused` tells whether it was the kept one.
+    //! The index of `fusion.obstacle` (from the windowed fuse::restricted, all members within `within`);
+    //! `reused` tells whether it was the kept one.
     std::shared_ptr<const dist::ObstacleIndex> index(const Lattice& lattice, const fuse::FusionResult& fusion,
-                                                     bool& reused);
+                                                     const fuse::CellWindow& within, bool& reused);
 
    private:
     std::shared_ptr<const dist::ObstacleIndex> index_;
@@ -258,6 +266,10 @@ class Pipeline {
   //! m_i of sensor `i` at `stamp` (SPEC §1.10) [m]; 0 without a frame.
   double age_margin(std::size_t i, double stamp, const FrameMotion& motion, double motion_deviation) const;
   double robot_speed(const robot::RobotState& state, const Eigen::VectorXd& q, const Eigen::VectorXd& q_dot) const;
+  //! min_distance_unseen_bound (SPEC §1.8): the bound from `geometry` to C(t) \ F(t), whose members
+  //! all lie in `within`; searched first within kUnseenNear of the robot's bounding box. None when empty.
+  std::optional<double> unseen_bound(const dist::RobotGeometry& geometry, const VoxelMask& reachable,
+                                     const VoxelMask& free, const fuse::CellWindow& within) const;
 
   PipelineConfig config_;
   robot::RobotModel robot_;

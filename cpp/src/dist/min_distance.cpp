@@ -21,50 +21,88 @@ struct Nearest {
 
 }  // namespace
 
-ObstacleIndex::ObstacleIndex(const Lattice& lattice, const VoxelMask& obstacle) : lattice_(lattice) {
+ObstacleIndex::ObstacleIndex(const Lattice& lattice, const VoxelMask& obstacle)
+    : ObstacleIndex(lattice, obstacle, fuse::CellWindow::all(lattice)) {}
+
+ObstacleIndex::ObstacleIndex(const Lattice& lattice, const VoxelMask& obstacle, const fuse::CellWindow& within)
+    : lattice_(lattice) {
   if (obstacle.size() != lattice.size()) {
     throw std::invalid_argument("min_distance: obstacle set has " + std::to_string(obstacle.size()) +
                                 " cells, the lattice " + std::to_string(lattice.size()));
   }
-  obstacle_bits_.assign((lattice.size() + 63) / 64, 0);
-
+  check_window(lattice, within);
   const Vec3i d = lattice.dims();
-  const std::size_t nx = d.x(), sy = nx, sz = nx * static_cast<std::size_t>(d.y());
+  const std::size_t sy = static_cast<std::size_t>(d.x()), sz = sy * static_cast<std::size_t>(d.y());
+  build(within, within.empty() ? nullptr : obstacle.data() + lattice.index(lattice.min_cell() + within.lo), sy, sz);
+}
+
+ObstacleIndex::ObstacleIndex(const Lattice& lattice, const fuse::CellWindow& window, const VoxelMask& local)
+    : lattice_(lattice) {
+  check_window(lattice, window);
+  if (local.size() != window.size()) {
+    throw std::invalid_argument("min_distance: the window's set has " + std::to_string(local.size()) +
+                                " cells, the window " + std::to_string(window.size()));
+  }
+  const Vec3i wd = window.hi - window.lo;
+  const std::size_t sy = window.empty() ? 0 : static_cast<std::size_t>(wd.x());
+  build(window, local.data(), sy, sy * (window.empty() ? 0 : static_cast<std::size_t>(wd.y())));
+}
+
+void ObstacleIndex::check_window(const Lattice& lattice, const fuse::CellWindow& window) {
+  if (window.empty()) return;
+  const fuse::CellWindow clipped = window.intersect(fuse::CellWindow::all(lattice));
+  if (clipped.lo != window.lo || clipped.hi != window.hi)
+    throw std::invalid_argument("min_distance: the window is not inside the lattice");
+}
+
+void ObstacleIndex::build(const fuse::CellWindow& w, const uint8_t* first, std::size_t sy, std::size_t sz) {
+  const Lattice& lattice = lattice_;
+  obstacle_bits_.assign((lattice.size() + 63) / 64, 0);
+  if (w.empty()) return;
+  const Vec3i d = lattice.dims();
+  const std::size_t nx = d.x(), ly = nx, lz = nx * static_cast<std::size_t>(d.y());
   const Vec3i bd((d.x() + 7) >> kBlockShift, (d.y() + 7) >> kBlockShift, (d.z() + 7) >> kBlockShift);
   std::vector<uint32_t> block_count(static_cast<std::size_t>(bd.prod()) + 1, 0);
   std::vector<std::pair<uint32_t, uint32_t>> boundary;  // (block, cell index)
-  const uint8_t* m = obstacle.data();
   std::size_t members = 0;
-  for (int z = 0; z < d.z(); ++z) {
-    for (int y = 0; y < d.y(); ++y) {
-      const std::size_t row = z * sz + y * sy;
-      for (int x = 0; x < d.x(); ++x) {
-        const std::size_t k = row + x;
-        if (x + 64 <= d.x()) {  // skip 64 empty cells at once (O(t) is a small part of the box)
+  const int wx = w.hi.x() - w.lo.x();
+  const auto dy = static_cast<std::ptrdiff_t>(sy), dz = static_cast<std::ptrdiff_t>(sz);
+  for (int z = w.lo.z(); z < w.hi.z(); ++z) {
+    for (int y = w.lo.y(); y < w.hi.y(); ++y) {
+      // m[x] for x in [0, wx): the window's row (y, z); k: the lattice index of its first cell.
+      const uint8_t* m =
+          first + static_cast<std::size_t>(z - w.lo.z()) * sz + static_cast<std::size_t>(y - w.lo.y()) * sy;
+      const std::size_t k0 = z * lz + y * ly + w.lo.x();
+      for (int x = 0; x < wx; ++x) {
+        if (x + 64 <= wx) {  // skip 64 empty cells at once (O(t) is a small part of the box)
           uint64_t words[8], any = 0;
-          std::memcpy(words, m + k, 64);
-          for (const uint64_t w : words) any |= w;
+          std::memcpy(words, m + x, 64);
+          for (const uint64_t word : words) any |= word;
           if (any == 0) {
             x += 63;
             continue;
           }
         }
-        if (x + 8 <= d.x()) {  // skip eight empty cells at once
+        if (x + 8 <= wx) {  // skip eight empty cells at once
           uint64_t word;
-          std::memcpy(&word, m + k, 8);
+          std::memcpy(&word, m + x, 8);
           if (word == 0) {
             x += 7;
             continue;
           }
         }
-        if (!m[k]) continue;
+        if (!m[x]) continue;
         ++members;
+        const std::size_t k = k0 + x;
         obstacle_bits_[k >> 6] |= uint64_t{1} << (k & 63);
-        const bool is_boundary = x == 0 || x == d.x() - 1 || y == 0 || y == d.y() - 1 || z == 0 || z == d.z() - 1 ||
-                                 !m[k - 1] || !m[k + 1] || !m[k - sy] || !m[k + sy] || !m[k - sz] || !m[k + sz];
+        // The window's faces count as the lattice's: outside them nothing is a member.
+        const bool is_boundary = x == 0 || x == wx - 1 || y == w.lo.y() || y == w.hi.y() - 1 || z == w.lo.z() ||
+                                 z == w.hi.z() - 1 || !m[x - 1] || !m[x + 1] || !m[x - dy] || !m[x + dy] ||
+                                 !m[x - dz] || !m[x + dz];
         if (!is_boundary) continue;
+        const int ax = w.lo.x() + x;
         const uint32_t b =
-            static_cast<uint32_t>(((z >> kBlockShift) * bd.y() + (y >> kBlockShift)) * bd.x() + (x >> kBlockShift));
+            static_cast<uint32_t>(((z >> kBlockShift) * bd.y() + (y >> kBlockShift)) * bd.x() + (ax >> kBlockShift));
         boundary.emplace_back(b, static_cast<uint32_t>(k));
         ++block_count[b + 1];
       }

@@ -52,6 +52,35 @@ __attribute__((noinline)) void count_members(uint8_t* __restrict acc, const uint
   for (std::size_t k = 0; k < len; ++k) acc[k] = static_cast<uint8_t>(acc[k] + (mask[k] != 0));
 }
 
+//! The sensors' part of eq. 3–4 on the cells [begin, begin + len): per cell the number of sensors
+//! certifying it free, whether some Õ_i holds it, whether some P_i does (before the intersection with C).
+void block_sets(const Inputs& in, std::size_t begin, std::size_t len, uint8_t* __restrict free_count,
+                uint8_t* __restrict obstacle, uint8_t* __restrict measured) {
+  std::fill_n(free_count, len, uint8_t{0});
+  std::fill_n(obstacle, len, uint8_t{0});
+  std::fill_n(measured, len, uint8_t{0});
+  for (const uint8_t* F : in.free) count_members(free_count, F + begin, len);
+  for (const auto& [P, O, F] : in.obstacle) {
+    if (O != nullptr) {
+      const uint8_t* o = O + begin;
+      if (F != nullptr) {
+        // Õ_i = O_i minus what some *other* sensor certifies free: count of F_j over j ≠ i is zero.
+        const uint8_t* f = F + begin;
+        for (std::size_t k = 0; k < len; ++k) {
+          const uint8_t others_free = static_cast<uint8_t>(free_count[k] - (f[k] != 0));
+          obstacle[k] |= static_cast<uint8_t>((o[k] != 0) & (others_free == 0));
+        }
+      } else {
+        for (std::size_t k = 0; k < len; ++k) obstacle[k] |= static_cast<uint8_t>((o[k] != 0) & (free_count[k] == 0));
+      }
+    }
+    if (P != nullptr) {
+      const uint8_t* p = P + begin;
+      for (std::size_t k = 0; k < len; ++k) measured[k] |= static_cast<uint8_t>(p[k] != 0);
+    }
+  }
+}
+
 //! The counts of a result from its set sizes (|C|, |O|, |M|, |F|).
 void set_counts(FusionResult& result, std::size_t reach, std::size_t obstacle, std::size_t measured, std::size_t free) {
   result.reachable_voxels = reach;
@@ -114,29 +143,7 @@ void fuse_into(const Lattice& lattice, const VoxelMask& reachable, const std::ve
     }
     written = 1;
 
-    std::fill_n(free_count.data(), len, uint8_t{0});
-    std::fill_n(obstacle.data(), len, uint8_t{0});
-    std::fill_n(measured.data(), len, uint8_t{0});
-    for (const uint8_t* F : in.free) count_members(free_count.data(), F + begin, len);
-    for (const auto& [P, O, F] : in.obstacle) {
-      if (O != nullptr) {
-        const uint8_t* o = O + begin;
-        if (F != nullptr) {
-          // Õ_i = O_i minus what some *other* sensor certifies free: count of F_j over j ≠ i is zero.
-          const uint8_t* f = F + begin;
-          for (std::size_t k = 0; k < len; ++k) {
-            const uint8_t others_free = static_cast<uint8_t>(free_count[k] - (f[k] != 0));
-            obstacle[k] |= static_cast<uint8_t>((o[k] != 0) & (others_free == 0));
-          }
-        } else {
-          for (std::size_t k = 0; k < len; ++k) obstacle[k] |= static_cast<uint8_t>((o[k] != 0) & (free_count[k] == 0));
-        }
-      }
-      if (P != nullptr) {
-        const uint8_t* p = P + begin;
-        for (std::size_t k = 0; k < len; ++k) measured[k] |= static_cast<uint8_t>(p[k] != 0);
-      }
-    }
+    block_sets(in, begin, len, free_count.data(), obstacle.data(), measured.data());
     uint32_t s_reach = 0, s_obstacle = 0, s_measured = 0, s_free = 0;
     for (std::size_t k = 0; k < len; ++k) {
       const uint8_t in_c = c[k] != 0;
@@ -198,6 +205,95 @@ FusionResult restricted(const FusionResult& wide, const VoxelMask& reachable) {
     n_free += narrow(wide.free.data() + begin, result.free.data() + begin, len);
   }
   set_counts(result, n_reach, n_obstacle, n_measured, n_free);
+  return result;
+}
+
+PackedFusion fuse_packed(const Lattice& lattice, const VoxelMask& reachable, const std::vector<SensorSetsView>& sensors,
+                         const FusionConfig& config) {
+  check_sizes(lattice, reachable, sensors);
+  const std::size_t n = lattice.size();
+  FusionResult names;  // select_inputs reports the stale sensors into a result
+  const Inputs in = select_inputs(sensors, config, names);
+  PackedFusion result;
+  result.stale_sensors = std::move(names.stale_sensors);
+  result.code.assign(n, 0);
+  constexpr std::size_t kBlock = 1024;
+  alignas(64) std::array<uint8_t, kBlock> free_count, obstacle, measured;
+  const uint8_t* C = reachable.data();
+  for (std::size_t begin = 0; begin < n; begin += kBlock) {
+    const std::size_t len = std::min(kBlock, n - begin);
+    const uint8_t* c = C + begin;
+    uint8_t any = 0;
+    for (std::size_t k = 0; k < len; ++k) any |= c[k];
+    if (any == 0) continue;  // nothing reachable here: the codes stay 0
+    block_sets(in, begin, len, free_count.data(), obstacle.data(), measured.data());
+    uint8_t* out = result.code.data() + begin;
+    for (std::size_t k = 0; k < len; ++k) {
+      const uint8_t in_c = c[k] != 0;
+      const uint8_t o = static_cast<uint8_t>(in_c & (obstacle[k] | measured[k]));
+      const uint8_t m = static_cast<uint8_t>(in_c & measured[k]);
+      const uint8_t f = static_cast<uint8_t>(in_c & (free_count[k] != 0) & (o ^ 1));
+      out[k] = static_cast<uint8_t>(o | (m << 1) | (f << 2));
+    }
+  }
+  return result;
+}
+
+FusionResult restricted(const Lattice& lattice, const PackedFusion& wide, const VoxelMask& reachable,
+                        const CellWindow& within) {
+  const std::size_t n = reachable.size();
+  if (n != lattice.size() || wide.code.size() != n) {
+    throw std::invalid_argument("fuse: restricted: the fused sets have " + std::to_string(wide.code.size()) +
+                                " cells, C(t) " + std::to_string(n) + ", the lattice " +
+                                std::to_string(lattice.size()));
+  }
+  const CellWindow w = within.intersect(CellWindow::all(lattice));
+  if (!within.empty() && (w.lo != within.lo || w.hi != within.hi))
+    throw std::invalid_argument("fuse: restricted: the window is not inside the lattice");
+  FusionResult result;
+  result.stale_sensors = wide.stale_sensors;
+  result.obstacle.resize(n);
+  result.measured.resize(n);
+  result.free.resize(n);
+  std::size_t n_reach = 0, n_measured = 0, n_free = 0;
+  const Vec3i d = lattice.dims();
+  const auto len = w.empty() ? std::size_t{0} : static_cast<std::size_t>(w.hi.x() - w.lo.x());
+  std::vector<uint8_t> code(len);
+  for (int z = w.lo.z(); z < w.hi.z() && len > 0; ++z) {
+    for (int y = w.lo.y(); y < w.hi.y(); ++y) {
+      const std::size_t begin = (static_cast<std::size_t>(z) * d.y() + y) * d.x() + w.lo.x();
+      const uint8_t* __restrict C = reachable.data() + begin;
+      const uint8_t* __restrict wide_code = wide.code.data() + begin;
+      uint32_t s_reach = 0;
+      uint8_t any = 0;
+      for (std::size_t k = 0; k < len; ++k) {
+        const uint8_t c = C[k] != 0;
+        s_reach += c;
+        code[k] = static_cast<uint8_t>(wide_code[k] & (0 - c));  // the codes within C
+        any |= code[k];
+      }
+      n_reach += s_reach;
+      if (any == 0) continue;  // nothing of O, M, F in C here: the outputs stay zero
+      uint8_t* __restrict o_out = result.obstacle.data() + begin;
+      uint8_t* __restrict m_out = result.measured.data() + begin;
+      uint8_t* __restrict f_out = result.free.data() + begin;
+      uint32_t s_obstacle = 0, s_measured = 0, s_free = 0;
+      for (std::size_t k = 0; k < len; ++k) {
+        o_out[k] = static_cast<uint8_t>(code[k] & PackedFusion::kObstacle);
+        m_out[k] = static_cast<uint8_t>((code[k] >> 1) & 1);
+        f_out[k] = static_cast<uint8_t>((code[k] >> 2) & 1);
+        s_obstacle += o_out[k];
+        s_measured += m_out[k];
+        s_free += f_out[k];
+      }
+      n_measured += s_measured;
+      n_free += s_free;
+      if (s_obstacle == 0) continue;
+      for (std::size_t k = 0; k < len; ++k)
+        if (o_out[k]) result.obstacle_cells.push_back(static_cast<uint32_t>(begin + k));
+    }
+  }
+  set_counts(result, n_reach, result.obstacle_cells.size(), n_measured, n_free);
   return result;
 }
 

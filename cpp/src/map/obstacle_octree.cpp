@@ -25,6 +25,11 @@ void check_cells(const Lattice& lattice, const OctreeCells& cells) {
     throw std::invalid_argument("octree: free set has " + std::to_string(cells.free->size()) + " cells, the lattice " +
                                 std::to_string(lattice.size()));
   }
+  if (cells.within != nullptr && !cells.within->empty()) {
+    const fuse::CellWindow clipped = cells.within->intersect(fuse::CellWindow::all(lattice));
+    if (clipped.lo != cells.within->lo || clipped.hi != cells.within->hi)
+      throw std::invalid_argument("octree: the window is not inside the lattice");
+  }
 }
 
 //! One level of the code pyramid: blocks of 2^level cells, indexed in key space (key >> level).
@@ -46,23 +51,26 @@ struct Level {
 struct CellCodes {
   const Lattice* lattice;
   const uint8_t* occupied;
-  const uint8_t* free;  // may be null
+  const uint8_t* free;      // may be null
+  fuse::CellWindow within;  // every member lies here (the whole lattice when not told otherwise)
   uint8_t at(std::size_t k) const {
     return occupied[k] != 0 ? kOccupied : ((free != nullptr && free[k] != 0) ? kFree : kUnknown);
   }
   //! True when the key rows y, y + 1 of layers z, z + 1 hold no occupied or free cell (rows outside the
-  //! lattice count as empty). An OR over the bytes: faster than the codes, and most rows are empty.
+  //! lattice, or outside `within`, count as empty). An OR over the bytes of the window's part of the
+  //! rows: faster than the codes, and most rows are empty.
   bool rows_empty(int key_y, int key_z) const {
-    const int nx = lattice->dims().x();
     for (int dz = 0; dz < 2; ++dz)
       for (int dy = 0; dy < 2; ++dy) {
         const Vec3i cell(lattice->min_cell().x(), key_y + dy - Lattice::kKeyOffset, key_z + dz - Lattice::kKeyOffset);
-        if (!lattice->contains(cell)) continue;
+        const Vec3i rel = cell - lattice->min_cell();
+        if (rel.y() < within.lo.y() || rel.y() >= within.hi.y() || rel.z() < within.lo.z() || rel.z() >= within.hi.z())
+          continue;
         const std::size_t begin = lattice->index(cell);
         for (const uint8_t* mask : {occupied, free}) {
           if (mask == nullptr) continue;
           uint8_t any = 0;
-          for (int x = 0; x < nx; ++x) any |= mask[begin + x];
+          for (int x = within.lo.x(); x < within.hi.x(); ++x) any |= mask[begin + x];
           if (any != 0) return false;
         }
       }
@@ -225,7 +233,8 @@ class ReadOcTree : public octomap::OcTree {
 
 ObstacleOctree::ObstacleOctree(const Lattice& lattice, const OctreeCells& cells) : resolution_(lattice.resolution()) {
   check_cells(lattice, cells);
-  const CellCodes codes{&lattice, cells.occupied->data(), cells.free != nullptr ? cells.free->data() : nullptr};
+  const CellCodes codes{&lattice, cells.occupied->data(), cells.free != nullptr ? cells.free->data() : nullptr,
+                        cells.within != nullptr ? *cells.within : fuse::CellWindow::all(lattice)};
   const std::vector<Level> levels = build_pyramid(lattice, codes);
   root_occupied_ = levels[kTreeDepth].code.at(0) == kOccupied;
   NodeWriter writer(levels, codes, node_data_);

@@ -131,6 +131,56 @@ TEST(MinDistance, CentreDistanceEqualsAllPairsBruteForce) {
   }
 }
 
+// Equal distances (bit for bit) and the same boundary cells, in the same order.
+void expect_same_index_and_distances(const ObstacleIndex& a, const ObstacleIndex& b, const RobotGeometry& robot,
+                                     uint32_t seed) {
+  EXPECT_EQ(a.obstacle_voxels(), b.obstacle_voxels()) << "seed " << seed;
+  ASSERT_EQ(a.centres().size(), b.centres().size()) << "seed " << seed;
+  for (std::size_t i = 0; i < a.centres().size(); ++i) ASSERT_EQ(a.centres()[i], b.centres()[i]) << "seed " << seed;
+  const DistanceResult da = min_distance(robot, a), db = min_distance(robot, b);
+  EXPECT_EQ(da.min_distance, db.min_distance) << "seed " << seed;
+  EXPECT_EQ(da.min_distance_bound, db.min_distance_bound) << "seed " << seed;
+  EXPECT_EQ(da.bound_obstacle_point, db.bound_obstacle_point) << "seed " << seed;
+}
+
+// The windowed constructors (the pipeline's fast paths) against the index of the whole mask.
+TEST(MinDistance, WindowedIndexEqualsTheWholeMasksIndex) {
+  for (uint32_t seed = 1; seed <= 8; ++seed) {
+    const RandomFrame f = random_frame(seed);
+    const ObstacleIndex whole(f.lattice, f.obstacle);
+    // (a) A window holding every member, reading the whole-lattice mask.
+    const fuse::CellWindow w = fuse::bounding_window(f.lattice, f.obstacle);
+    expect_same_index_and_distances(ObstacleIndex(f.lattice, f.obstacle, w), whole, f.robot, seed);
+    // (b) The same members as a window-local mask, in a window one cell larger where the lattice allows.
+    const fuse::CellWindow grown =
+        fuse::CellWindow{w.lo - Vec3i::Ones(), w.hi + Vec3i::Ones()}.intersect(fuse::CellWindow::all(f.lattice));
+    VoxelMask local(grown.size(), 0);
+    const Vec3i gd = grown.hi - grown.lo;
+    for (std::size_t k = 0; k < f.lattice.size(); ++k) {
+      if (!f.obstacle[k]) continue;
+      const Vec3i r = f.lattice.cell(k) - f.lattice.min_cell() - grown.lo;
+      local[(static_cast<std::size_t>(r.z()) * gd.y() + r.y()) * gd.x() + r.x()] = 1;
+    }
+    expect_same_index_and_distances(ObstacleIndex(f.lattice, grown, local), whole, f.robot, seed);
+  }
+  // A window's own faces bound its set: the members of a sub-window are indexed as that set alone.
+  const RandomFrame f = random_frame(3);
+  const fuse::CellWindow half{Vec3i::Zero(),
+                              Vec3i(f.lattice.dims().x() / 2, f.lattice.dims().y(), f.lattice.dims().z())};
+  VoxelMask clipped(f.lattice.size(), 0), local(half.size(), 0);
+  for (std::size_t k = 0; k < f.lattice.size(); ++k) {
+    const Vec3i r = f.lattice.cell(k) - f.lattice.min_cell();
+    if (!f.obstacle[k] || !half.contains(r)) continue;
+    clipped[k] = 1;
+    local[(static_cast<std::size_t>(r.z()) * half.hi.y() + r.y()) * half.hi.x() + r.x()] = 1;
+  }
+  expect_same_index_and_distances(ObstacleIndex(f.lattice, half, local), ObstacleIndex(f.lattice, clipped), f.robot, 0);
+  EXPECT_THROW(ObstacleIndex(f.lattice, half, VoxelMask(half.size() + 1)), std::invalid_argument);
+  EXPECT_THROW(ObstacleIndex(f.lattice, f.obstacle, fuse::CellWindow{-Vec3i::Ones(), f.lattice.dims()}),
+               std::invalid_argument);
+  EXPECT_TRUE(ObstacleIndex(f.lattice, fuse::CellWindow{}, VoxelMask{}).empty());
+}
+
 TEST(MinDistance, BoundNeverExceedsDenseOracleAndIsTight) {
   for (uint32_t seed = 1; seed <= 6; ++seed) {
     const RandomFrame f = random_frame(seed);

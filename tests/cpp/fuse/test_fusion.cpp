@@ -181,6 +181,77 @@ TEST(Fusion, RestrictedToASubsetEqualsFusingWithTheSubset) {
   EXPECT_THROW(restricted(wide, VoxelMask(n - 1)), std::invalid_argument);
 }
 
+// The windowed restricted() (what the pipeline runs per frame) against the whole-box one, with a
+// swept set in a ball: equal masks and counts, and the obstacle's members listed in order.
+TEST(Fusion, WindowedRestrictedEqualsRestrictedAndListsTheObstacle) {
+  const Lattice lattice(0.05, Box{Vec3(-1.5, -1.5, 0), Vec3(1.5, 1.5, 1.2)});
+  std::mt19937 rng(21);
+  const std::size_t n = lattice.size();
+  std::bernoulli_distribution d(0.5);
+  std::vector<VoxelMask> P(2, VoxelMask(n)), O(2, VoxelMask(n)), F(2, VoxelMask(n));
+  VoxelMask sweep(n), C(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const Vec3 c = lattice.centre(lattice.cell(k));
+    sweep[k] = (c - Vec3(0.3, -0.2, 0.5)).norm() < 0.6;
+    C[k] = sweep[k] && (c - Vec3(0.3, -0.2, 0.5)).norm() < 0.45 + 0.1 * d(rng);
+    for (int i = 0; i < 2; ++i) {
+      O[i][k] = d(rng) && d(rng);
+      P[i][k] = O[i][k] && d(rng);
+      F[i][k] = !O[i][k] && d(rng);
+    }
+  }
+  std::vector<SensorSetsView> views;
+  for (int i = 0; i < 2; ++i) views.push_back({"s" + std::to_string(i), &P[i], &O[i], &F[i], i == 1});
+  const FusionResult wide = fuse(lattice, sweep, views);
+  const CellWindow window = bounding_window(lattice, sweep);
+  EXPECT_LT(window.size(), n / 4);
+  for (std::size_t k = 0; k < n; ++k) {
+    if (sweep[k]) {
+      ASSERT_TRUE(window.contains(lattice.cell(k) - lattice.min_cell()));
+    }
+  }
+  const PackedFusion packed = fuse_packed(lattice, sweep, views);
+  for (std::size_t k = 0; k < n; ++k) {
+    ASSERT_EQ(packed.code[k], wide.obstacle[k] | wide.measured[k] << 1 | wide.free[k] << 2) << k;
+  }
+  const FusionResult whole = restricted(wide, C);
+  const FusionResult windowed = restricted(lattice, packed, C, window);
+  EXPECT_EQ(windowed.obstacle, whole.obstacle);
+  EXPECT_EQ(windowed.measured, whole.measured);
+  EXPECT_EQ(windowed.free, whole.free);
+  for (auto count_of : {&FusionResult::reachable_voxels, &FusionResult::obstacle_voxels, &FusionResult::measured_voxels,
+                        &FusionResult::occluded_voxels, &FusionResult::free_voxels, &FusionResult::unknown_voxels}) {
+    EXPECT_EQ(windowed.*count_of, whole.*count_of);
+  }
+  std::vector<uint32_t> members;
+  for (std::size_t k = 0; k < n; ++k)
+    if (whole.obstacle[k]) members.push_back(static_cast<uint32_t>(k));
+  EXPECT_EQ(windowed.obstacle_cells, members);
+  EXPECT_GT(members.size(), 0u);
+  // The whole lattice as the window: the same again; a window outside the lattice is refused.
+  EXPECT_EQ(restricted(lattice, packed, C, CellWindow::all(lattice)).obstacle, whole.obstacle);
+  EXPECT_EQ(windowed.stale_sensors, whole.stale_sensors);
+  EXPECT_THROW(restricted(lattice, packed, C, CellWindow{Vec3i(0, 0, 0), lattice.dims() + Vec3i(1, 0, 0)}),
+               std::invalid_argument);
+  EXPECT_THROW(restricted(lattice, packed, VoxelMask(n - 1), window), std::invalid_argument);
+}
+
+TEST(Fusion, BoundingWindowIsTheSmallestBoxOfTheMembers) {
+  const Lattice lattice(0.1, Box{Vec3(-1.5, -1.5, 0), Vec3(1.5, 1.5, 1.2)});
+  const std::size_t n = lattice.size();
+  VoxelMask m(n, 0);
+  EXPECT_TRUE(bounding_window(lattice, m).empty());
+  EXPECT_EQ(bounding_window(lattice, m).size(), 0u);
+  m[lattice.index(lattice.min_cell() + Vec3i(3, 7, 2))] = 1;
+  m[lattice.index(lattice.min_cell() + Vec3i(20, 4, 9))] = 5;
+  const CellWindow w = bounding_window(lattice, m);
+  EXPECT_EQ(w.lo, Vec3i(3, 4, 2));
+  EXPECT_EQ(w.hi, Vec3i(21, 8, 10));
+  m.back() = 1;
+  EXPECT_EQ(bounding_window(lattice, m).hi, lattice.dims());
+  EXPECT_THROW(bounding_window(lattice, VoxelMask(n + 1)), std::invalid_argument);
+}
+
 TEST(Fusion, ReusedResultEqualsFreshResult) {
   const Lattice lattice(0.1, Box{Vec3(-1.5, -1.5, 0), Vec3(1.5, 1.5, 1.2)});
   std::mt19937 rng(9);

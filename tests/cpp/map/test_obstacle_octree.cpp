@@ -56,6 +56,29 @@ TEST(ObstacleOctree, BottomUpTreeIsBitIdenticalToOctomapInsertPrune) {
   }
 }
 
+// The pipeline's fast path: a window holding every member gives the same tree byte for byte.
+TEST(ObstacleOctree, WindowOfTheMembersGivesTheSameTree) {
+  const Lattice lattice(0.1, Box{Vec3(-0.73, -1.21, -0.05), Vec3(1.12, 0.64, 0.97)});
+  for (uint32_t seed : {1u, 2u, 3u}) {
+    const RandomSets s = random_sets(lattice, seed);
+    VoxelMask either(lattice.size());
+    for (std::size_t k = 0; k < either.size(); ++k) either[k] = s.occupied[k] | s.free[k];
+    const fuse::CellWindow w = fuse::bounding_window(lattice, either);
+    const ObstacleOctree whole(lattice, {&s.occupied, &s.free});
+    const ObstacleOctree windowed(lattice, {&s.occupied, &s.free, &w});
+    EXPECT_EQ(windowed.to_bt_bytes(), whole.to_bt_bytes()) << "seed " << seed;
+    EXPECT_EQ(windowed.num_nodes(), whole.num_nodes());
+  }
+  // Only occupied cells in a small window, away from the lattice's faces.
+  VoxelMask occupied(lattice.size(), 0);
+  for (int x = 4; x < 9; ++x) occupied[lattice.index(lattice.min_cell() + Vec3i(x, 5, 3))] = 1;
+  const fuse::CellWindow w = fuse::bounding_window(lattice, occupied);
+  EXPECT_EQ(ObstacleOctree(lattice, {&occupied, nullptr, &w}).to_bt_bytes(),
+            ObstacleOctree(lattice, {&occupied, nullptr}).to_bt_bytes());
+  const fuse::CellWindow outside{Vec3i::Zero(), lattice.dims() + Vec3i::Ones()};
+  EXPECT_THROW(ObstacleOctree(lattice, {&occupied, nullptr, &outside}), std::invalid_argument);
+}
+
 TEST(ObstacleOctree, BtFileReadByOctomapHoldsTheSamePrunedSets) {
   const Lattice lattice(0.05, Box{Vec3(-0.4, -0.4, 0.0), Vec3(0.5, 0.3, 0.6)});
   const RandomSets s = random_sets(lattice, 11);

@@ -425,5 +425,37 @@ TEST(Pipeline, UnseenBoundIsTheBoundToReachableMinusFree) {
   }
 }
 
+//! The unseen bound is searched near the robot first (Pipeline::kUnseenNear around its bounding box),
+//! then everywhere: equal, bit for bit, to the bound over the whole C(t) \ F(t), with the box's front
+//! face moved from near the platform to far from it (near hits, the fallback, and 0).
+TEST(Pipeline, UnseenBoundNearTheRobotFirstEqualsTheWholeSetsBound) {
+  int near = 0, far = 0;
+  for (const double x0 : {0.55, 0.62, 0.7, 0.78, 0.9, 1.2}) {
+    PipelineConfig config = front_camera_config();
+    config.bounds = Box{Vec3(x0, -1.0, 0.0), Vec3(2.5, 1.0, 2.2)};
+    Pipeline pipeline(config);
+    const auto n = static_cast<Eigen::Index>(pipeline.robot().joint_names().size());
+    const Eigen::VectorXd q = Eigen::VectorXd::Zero(n);
+    pipeline.set_sensor_frame(0, 0.0, wall_with_bump(pipeline.config().sensors[0].model), q);
+    const FrameResult r = pipeline.update(0.0, q, Eigen::VectorXd::Zero(n));
+    VoxelMask unseen(r.reach.reachable.size(), 0);
+    for (std::size_t c = 0; c < unseen.size(); ++c) unseen[c] = r.reach.reachable[c] && !r.fusion.free[c];
+    dist::RobotGeometry geometry;
+    geometry.sample_points_base =
+        pipeline.robot().sample_points_base(r.robot_state, config.sample_spacing, &geometry.link_of_point);
+    geometry.link_meshes_base = pipeline.robot().collision_meshes_base(r.robot_state);
+    geometry.link_names = pipeline.robot().link_names();
+    const auto want = dist::min_distance(geometry, dist::ObstacleIndex(pipeline.lattice(), unseen)).min_distance_bound;
+    ASSERT_TRUE(want.has_value()) << x0;
+    ASSERT_TRUE(r.min_distance_unseen_bound.has_value()) << x0;
+    EXPECT_EQ(*r.min_distance_unseen_bound, *want) << x0;
+    if (*want > 0.0) {
+      (*want <= Pipeline::kUnseenNear ? near : far) += 1;
+    }
+  }
+  EXPECT_GE(near, 1);
+  EXPECT_GE(far, 1);
+}
+
 }  // namespace
 }  // namespace closerange

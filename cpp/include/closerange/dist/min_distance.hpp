@@ -20,6 +20,7 @@
 //! (and cell) whose box is no nearer than the best distance found so far for the same link.
 #include <closerange/core/lattice.hpp>
 #include <closerange/core/types.hpp>
+#include <closerange/fuse/window.hpp>
 
 #include <cstddef>
 #include <cstdint>
@@ -43,6 +44,14 @@ class ObstacleIndex {
  public:
   //! Throws std::invalid_argument when the mask's size differs from the lattice.
   ObstacleIndex(const Lattice& lattice, const VoxelMask& obstacle);
+  //! The same reading only the rows of `within`, when every member of `obstacle` lies there (the
+  //! caller guarantees it: members outside are not indexed). Equal to the index of the whole mask then.
+  //! Throws std::invalid_argument also when the window is not inside the lattice.
+  ObstacleIndex(const Lattice& lattice, const VoxelMask& obstacle, const fuse::CellWindow& within);
+  //! The index of the members of `local`, a set on the cells of `window` alone (window.size() bytes,
+  //! index ((z − lo.z)·wy + (y − lo.y))·wx + (x − lo.x), nonzero = member); nothing outside the window
+  //! is a member. Throws std::invalid_argument when the sizes differ or the window is not inside.
+  ObstacleIndex(const Lattice& lattice, const fuse::CellWindow& window, const VoxelMask& local);
 
   const Lattice& lattice() const { return lattice_; }
   bool empty() const { return obstacle_voxels_ == 0; }
@@ -59,6 +68,10 @@ class ObstacleIndex {
   const std::vector<Vec3>& centres() const { return centres_; }  //!< boundary cell centres, by block
 
  private:
+  static void check_window(const Lattice& lattice, const fuse::CellWindow& window);
+  //! Indexes the window `w`'s members: cell (x, y, z) of it is first[(z − lo.z)·sz + (y − lo.y)·sy + x − lo.x].
+  void build(const fuse::CellWindow& w, const uint8_t* first, std::size_t sy, std::size_t sz);
+
   Lattice lattice_;
   std::vector<uint64_t> obstacle_bits_;  // bit k of word k/64: cell k is an obstacle
   std::size_t obstacle_voxels_ = 0;

@@ -11,8 +11,10 @@
 //! by the robot (R_i) is not an obstacle (paper Fig. 5). Space occluded by the robot *and* by an
 //! obstacle lies in O_i, so it is an obstacle unless another sensor sees it free (paper Fig. 6).
 #include <closerange/core/lattice.hpp>
+#include <closerange/fuse/window.hpp>
 
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -50,6 +52,9 @@ struct FusionResult {
   std::size_t free_voxels = 0;             //!< |F(t)|
   std::size_t unknown_voxels = 0;          //!< |C(t)| − |O(t)| − |F(t)|
   std::vector<std::string> stale_sensors;  //!< names of the sensors treated as stale, input order
+  //! Lattice::index of every member of O(t), increasing: filled by the windowed restricted() (what the
+  //! distance index is built from without a pass over the box); empty from the other functions.
+  std::vector<uint32_t> obstacle_cells;
   //! Per block of 1024 cells: whether fuse_into wrote nonzero cells there (lets a reused result
   //! clear only those blocks next frame). Bookkeeping, not part of the sets.
   std::vector<uint8_t> written_blocks;
@@ -73,6 +78,27 @@ void fuse_into(const Lattice& lattice, const VoxelMask& reachable, const std::ve
 //! this equals fusing the sensors with `reachable` itself — at a third of the memory reads.
 //! Throws std::invalid_argument when the sizes differ.
 FusionResult restricted(const FusionResult& wide, const VoxelMask& reachable);
+
+//! The fused sets of fuse() in one byte per cell (a third of its memory): what a pipeline keeps
+//! between frames to restrict to each frame's C(t).
+struct PackedFusion {
+  static constexpr uint8_t kObstacle = 1, kMeasured = 2, kFree = 4;  //!< the bits of a cell's code
+  VoxelMask code;                                                    //!< lattice.size() bytes
+  std::vector<std::string> stale_sensors;                            //!< as FusionResult::stale_sensors
+};
+
+//! fuse() packed: code = O | M << 1 | F << 2 per cell. Same cost as fuse(), one output mask.
+//! Throws as fuse() does.
+PackedFusion fuse_packed(const Lattice& lattice, const VoxelMask& reachable, const std::vector<SensorSetsView>& sensors,
+                         const FusionConfig& config = {});
+
+//! restricted(fuse(lattice, wide_C, ...), reachable) from the packed fusion `wide` (fused with
+//! wide_C ⊇ reachable), visiting only the rows of `within`: a window that holds every member of
+//! `wide` and of `reachable` (the bounding window of wide_C; the caller guarantees it). The masks are
+//! zero outside it. Also fills `obstacle_cells`. Throws std::invalid_argument when the sizes differ
+//! or the window is not inside the lattice.
+FusionResult restricted(const Lattice& lattice, const PackedFusion& wide, const VoxelMask& reachable,
+                        const CellWindow& within);
 
 //! The same by direct evaluation of the set formulas, cell by cell: the test oracle.
 FusionResult fuse_reference(const Lattice& lattice, const VoxelMask& reachable,

@@ -19,6 +19,7 @@
 //! one node) — exactly the tree OctoMap's toMaxLikelihood + prune would give.
 #include <octomap/OcTree.h>
 #include <closerange/core/lattice.hpp>
+#include <closerange/fuse/window.hpp>
 
 #include <cstddef>
 #include <filesystem>
@@ -33,6 +34,9 @@ namespace closerange::map {
 struct OctreeCells {
   const VoxelMask* occupied = nullptr;  //!< required
   const VoxelMask* free = nullptr;      //!< optional
+  //! Optional: a window holding every member of both sets (the caller guarantees it); only its rows
+  //! are read. The same tree as without it under that condition.
+  const fuse::CellWindow* within = nullptr;
 };
 
 //! A pruned OctoMap tree built bottom-up from dense masks: a pyramid of per-node codes
