@@ -147,5 +147,22 @@ void bench_dist() {
         t_fuse, t_octree, tree.num_nodes(), t_octree_ref, t_index, index->boundary_voxels(),
         static_cast<std::size_t>(robot.sample_points_base.rows()), t_centres, t_bound, res.min_distance.value_or(-1),
         res.min_distance_bound.value_or(-1));
+    // The pipeline's per-frame path side by side with the whole-box one: the kept fusion restricted to
+    // C(t), the octree and the index, each visiting only C's bounding window (a joint-only frame).
+    const fuse::CellWindow window = fuse::bounding_window(f.lattice, f.C);
+    fuse::PackedFusion packed;
+    const double t_packed = median_ms(reps, [&] { packed = fuse::fuse_packed(f.lattice, f.C, views); });
+    fuse::FusionResult narrowed;
+    const double t_restricted_box = median_ms(reps, [&] { narrowed = fuse::restricted(fused, f.C); });
+    const double t_restricted = median_ms(reps, [&] { narrowed = fuse::restricted(f.lattice, packed, f.C, window); });
+    const double t_octree_window = median_ms(reps, [&] {
+      map::ObstacleOctree windowed(f.lattice, {&narrowed.obstacle, &narrowed.free, &window});
+    });
+    const double t_index_window =
+        median_ms(reps, [&] { index = std::make_unique<dist::ObstacleIndex>(f.lattice, narrowed.obstacle, window); });
+    std::printf(
+        "           C's window %zu cells: fuse packed %.3f ms | restricted %.3f ms (whole box %.3f ms) | octree "
+        "%.3f ms | index %.3f ms\n",
+        window.size(), t_packed, t_restricted, t_restricted_box, t_octree_window, t_index_window);
   }
 }

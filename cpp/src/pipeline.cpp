@@ -244,7 +244,7 @@ const fuse::PackedFusion& Pipeline::KeptFusion::fused(const Pipeline& pipeline, 
     stale[i] = steps[i].stale ? 1 : 0;
     if (!steps[i].stale && steps[i].sets && !steps[i].sets->P.empty()) used[i] = steps[i].sets;
   }
-  if (fused_ && sweep_ == sweep_id && sets_ == used && stale_ == stale) return *fused_;
+  if (valid_ && sweep_ == sweep_id && sets_ == used && stale_ == stale) return fused_;
   std::vector<fuse::SensorSetsView> views;
   for (std::size_t i = 0; i < n; ++i) {
     const classify::SensorSets* s = used[i].get();  // none: the empty sets (null views)
@@ -252,13 +252,14 @@ const fuse::PackedFusion& Pipeline::KeptFusion::fused(const Pipeline& pipeline, 
                                          s ? &s->F : nullptr, stale[i] != 0});
   }
   const VoxelMask& members = sweep_members();
-  if (!fused_ || sweep_ != sweep_id) window_ = fuse::bounding_window(pipeline.lattice_, members);
-  fused_.reset();  // its memory back before the new one is built
-  fused_ = std::make_shared<const fuse::PackedFusion>(fuse::fuse_packed(pipeline.lattice_, members, views));
+  if (!valid_ || sweep_ != sweep_id) window_ = fuse::bounding_window(pipeline.lattice_, members);
+  valid_ = false;  // until the fusion below is complete (it may throw)
+  fuse::fuse_packed_into(pipeline.lattice_, members, views, {}, fused_);  // in the kept buffer
+  valid_ = true;
   sweep_ = sweep_id;
   sets_ = std::move(used);
   stale_ = std::move(stale);
-  return *fused_;
+  return fused_;
 }
 
 std::shared_ptr<const dist::ObstacleIndex> Pipeline::KeptObstacleIndex::index(const Lattice& lattice,

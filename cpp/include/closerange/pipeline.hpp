@@ -236,7 +236,8 @@ class Pipeline {
     const fuse::CellWindow& window() const { return window_; }
 
    private:
-    std::shared_ptr<const fuse::PackedFusion> fused_;
+    fuse::PackedFusion fused_;  //!< its buffer reused by every fusion
+    bool valid_ = false;
     fuse::CellWindow window_;
     std::uint64_t sweep_ = 0;
     std::vector<std::shared_ptr<const classify::SensorSets>> sets_;

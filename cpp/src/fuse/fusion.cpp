@@ -210,13 +210,19 @@ FusionResult restricted(const FusionResult& wide, const VoxelMask& reachable) {
 
 PackedFusion fuse_packed(const Lattice& lattice, const VoxelMask& reachable, const std::vector<SensorSetsView>& sensors,
                          const FusionConfig& config) {
+  PackedFusion result;
+  fuse_packed_into(lattice, reachable, sensors, config, result);
+  return result;
+}
+
+void fuse_packed_into(const Lattice& lattice, const VoxelMask& reachable, const std::vector<SensorSetsView>& sensors,
+                      const FusionConfig& config, PackedFusion& result) {
   check_sizes(lattice, reachable, sensors);
   const std::size_t n = lattice.size();
   FusionResult names;  // select_inputs reports the stale sensors into a result
   const Inputs in = select_inputs(sensors, config, names);
-  PackedFusion result;
   result.stale_sensors = std::move(names.stale_sensors);
-  result.code.assign(n, 0);
+  result.code.assign(n, 0);  // a buffer of this size is kept: cleared in place, no new pages
   constexpr std::size_t kBlock = 1024;
   alignas(64) std::array<uint8_t, kBlock> free_count, obstacle, measured;
   const uint8_t* C = reachable.data();
@@ -236,7 +242,6 @@ PackedFusion fuse_packed(const Lattice& lattice, const VoxelMask& reachable, con
       out[k] = static_cast<uint8_t>(o | (m << 1) | (f << 2));
     }
   }
-  return result;
 }
 
 FusionResult restricted(const Lattice& lattice, const PackedFusion& wide, const VoxelMask& reachable,

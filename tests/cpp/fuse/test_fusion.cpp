@@ -211,6 +211,11 @@ TEST(Fusion, WindowedRestrictedEqualsRestrictedAndListsTheObstacle) {
     }
   }
   const PackedFusion packed = fuse_packed(lattice, sweep, views);
+  // Into a kept buffer that held another fusion (another C, a stale sensor): the same codes.
+  PackedFusion kept = fuse_packed(lattice, VoxelMask(n, 1), {{"s0", &P[0], &O[0], &F[0], true}});
+  fuse_packed_into(lattice, sweep, views, {}, kept);
+  EXPECT_EQ(kept.code, packed.code);
+  EXPECT_EQ(kept.stale_sensors, packed.stale_sensors);
   for (std::size_t k = 0; k < n; ++k) {
     ASSERT_EQ(packed.code[k], wide.obstacle[k] | wide.measured[k] << 1 | wide.free[k] << 2) << k;
   }

@@ -91,6 +91,10 @@ struct PackedFusion {
 //! Throws as fuse() does.
 PackedFusion fuse_packed(const Lattice& lattice, const VoxelMask& reachable, const std::vector<SensorSetsView>& sensors,
                          const FusionConfig& config = {});
+//! The same into `result`, reusing its buffer (a fresh 6.9 MB at 0.02 m costs more in page faults
+//! than the fusion's reads).
+void fuse_packed_into(const Lattice& lattice, const VoxelMask& reachable, const std::vector<SensorSetsView>& sensors,
+                      const FusionConfig& config, PackedFusion& result);
 
 //! restricted(fuse(lattice, wide_C, ...), reachable) from the packed fusion `wide` (fused with
 //! wide_C ⊇ reachable), visiting only the rows of `within`: a window that holds every member of
