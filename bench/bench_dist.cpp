@@ -151,7 +151,7 @@ void bench_dist() {
     // C(t), the octree and the index, each visiting only C's bounding window (a joint-only frame).
     const fuse::CellWindow window = fuse::bounding_window(f.lattice, f.C);
     fuse::PackedFusion packed;
-    const double t_packed = median_ms(reps, [&] { packed = fuse::fuse_packed(f.lattice, f.C, views); });
+    const double t_packed = median_ms(reps, [&] { fuse::fuse_packed_into(f.lattice, f.C, views, {}, packed); });
     fuse::FusionResult narrowed;
     const double t_restricted_box = median_ms(reps, [&] { narrowed = fuse::restricted(fused, f.C); });
     const double t_restricted = median_ms(reps, [&] { narrowed = fuse::restricted(f.lattice, packed, f.C, window); });
