@@ -302,7 +302,8 @@ std::optional<double> Pipeline::unseen_bound(const dist::RobotGeometry& geometry
   const int grow = std::max(2, static_cast<int>(std::ceil(kUnseenNear / config_.resolution)));
   auto bound_within = [&](const fuse::CellWindow& w) -> std::optional<double> {
     if (w.empty()) return std::nullopt;
-    VoxelMask local(w.size());
+    VoxelMask& local = unseen_scratch_;  // every cell written below; kept: no new pages per frame
+    local.resize(w.size());
     const Vec3i d = lattice_.dims();
     const auto wx = static_cast<std::size_t>(w.hi.x() - w.lo.x());
     bool any = false;

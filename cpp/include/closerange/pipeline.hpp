@@ -282,8 +282,9 @@ class Pipeline {
   filter::SelfFilter self_filter_;
   std::vector<int> sensor_link_;
   std::vector<SensorSlot> slots_;
-  double box_radius_xy_ = 0.0;  //!< ρ: the box's farthest point from B's z axis [m]
-  double box_radius_ = 0.0;     //!< the box's farthest point from B's origin [m]
+  double box_radius_xy_ = 0.0;        //!< ρ: the box's farthest point from B's z axis [m]
+  double box_radius_ = 0.0;           //!< the box's farthest point from B's origin [m]
+  mutable VoxelMask unseen_scratch_;  //!< unseen_bound's window-local mask, its buffer kept between frames
 };
 
 }  // namespace closerange
