@@ -192,6 +192,9 @@ class Pipeline {
   //! Transforms closer than this to the one a sensor's sets were classified with keep the sets: a
   //! translation and a rotation angle times the box's farthest point from B's origin [m].
   static constexpr double kMotionTolerance = 1e-6;
+  //! [m] how far around the robot's bounding box min_distance_unseen_bound is searched first (then
+  //! everywhere): a bound within this distance there is the bound over the whole set.
+  static constexpr double kUnseenNear = 0.15;
 
  private:
   //! The last sweep of C(t), with the horizon T + reach_slack, and the joint state it was swept at.
@@ -249,12 +252,17 @@ class Pipeline {
    public:
     //! The fusion of `steps` within the sweep `sweep_id` (members: `sweep_members()`), fused again
     //! only when the sweep, a sensor's sets or a staleness changed since the last call.
-    const fuse::FusionResult& fused(const Pipeline& pipeline, std::uint64_t sweep_id,
+    const fuse::PackedFusion& fused(const Pipeline& pipeline, std::uint64_t sweep_id,
                                     const std::function<const VoxelMask&()>& sweep_members,
                                     const std::vector<SensorStep>& steps);
+    //! The bounding window of the sweep of the last fused(): holds every member of its sets and of
+    //! every C(t) advanced from that sweep.
+    const fuse::CellWindow& window() const { return window_; }
 
    private:
-    std::shared_ptr<const fuse::FusionResult> fused_;
+    fuse::PackedFusion fused_;  //!< its buffer reused by every fusion
+    bool valid_ = false;
+    fuse::CellWindow window_;
     std::uint64_t sweep_ = 0;
     std::vector<std::shared_ptr<const classify::SensorSets>> sets_;
     std::vector<uint8_t> stale_;
@@ -265,9 +273,10 @@ class Pipeline {
   //! when it changed. Same distances either way (the index is a function of O(t) alone).
   class KeptObstacleIndex {
    public:
-    //! The index of `fusion.obstacle`; `reused` tells whether it was the kept one.
+    //! The index of `fusion.obstacle` (from the windowed fuse::restricted, all members within `within`);
+    //! `reused` tells whether it was the kept one.
     std::shared_ptr<const dist::ObstacleIndex> index(const Lattice& lattice, const fuse::FusionResult& fusion,
-                                                     bool& reused);
+                                                     const fuse::CellWindow& within, bool& reused);
 
    private:
     std::shared_ptr<const dist::ObstacleIndex> index_;
@@ -282,6 +291,10 @@ class Pipeline {
   //! m_i of sensor `i` at `stamp` (SPEC §1.10) [m]; 0 without a frame.
   double age_margin(std::size_t i, double stamp, const FrameMotion& motion, double motion_deviation) const;
   double robot_speed(const robot::RobotState& state, const Eigen::VectorXd& q, const Eigen::VectorXd& q_dot) const;
+  //! min_distance_unseen_bound (SPEC §1.8): the bound from `geometry` to C(t) \ F(t), whose members
+  //! all lie in `within`; searched first within kUnseenNear of the robot's bounding box. None when empty.
+  std::optional<double> unseen_bound(const dist::RobotGeometry& geometry, const VoxelMask& reachable,
+                                     const VoxelMask& free, const fuse::CellWindow& within) const;
 
   PipelineConfig config_;
   robot::RobotModel robot_;
@@ -293,8 +306,9 @@ class Pipeline {
   filter::SelfFilter self_filter_;
   std::vector<int> sensor_link_;
   std::vector<SensorSlot> slots_;
-  double box_radius_xy_ = 0.0;  //!< ρ: the box's farthest point from B's z axis [m]
-  double box_radius_ = 0.0;     //!< the box's farthest point from B's origin [m]
+  double box_radius_xy_ = 0.0;        //!< ρ: the box's farthest point from B's z axis [m]
+  double box_radius_ = 0.0;           //!< the box's farthest point from B's origin [m]
+  mutable VoxelMask unseen_scratch_;  //!< unseen_bound's window-local mask, its buffer kept between frames
 };
 
 }  // namespace closerange
