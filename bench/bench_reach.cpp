@@ -5,7 +5,9 @@
 //!  - the built-in robot (omni_lwr.urdf, platform 1.0 / 1.0 m/s, 1.5 rad/s; a mid-motion arm state),
 //!  - TIAGo from example-robot-data with its hand (25 finger joints) and the same platform, when
 //!    EXAMPLE_ROBOT_DATA_DIR names the package's share dir (`make bench-stages` sets it).
-//! Side by side: leaf_collapse 0 (every joint swept; the sweep before issue 9) and the default.
+//! Side by side: leaf_collapse 0 (every joint swept; the sweep before issue 9), the own points of the
+//! exact (platform, vertical-axis) stages swept by sampling (AlignedBalls::sampled, the sweep before
+//! the reach helper's change), and the default.
 #include "../tests/cpp/reach/robot_motions.hpp"
 
 #include <closerange/reach/reachability_grid.hpp>
@@ -44,8 +46,18 @@ void bench_robot(const char* label, const robot::RobotModelConfig& model_config,
       });
     }
     const std::size_t n_sampled = count(sampled);
-    for (double collapse : {0.0, reach::ReachabilityGrid::Config{}.leaf_collapse}) {
+    struct Variant {
+      double collapse;
+      reach::AlignedBalls balls;
+      const char* label;
+    };
+    const double collapse_default = reach::ReachabilityGrid::Config{}.leaf_collapse;
+    for (const Variant& v : {Variant{0.0, reach::AlignedBalls::sampled, "every joint swept, own balls sampled"},
+                             Variant{collapse_default, reach::AlignedBalls::sampled, "own balls sampled"},
+                             Variant{collapse_default, reach::AlignedBalls::cells, "default"}}) {
+      const double collapse = v.collapse;
       reach::ReachabilityGrid::Config config;
+      config.aligned_balls = v.balls;
       config.horizon = kHorizon;
       config.time_step = kHorizon / 5.0;
       config.point_radius = 1.25 * spacing;  // what the sample points cover (test_reach_robot_model)
@@ -67,10 +79,11 @@ void bench_robot(const char* label, const robot::RobotModelConfig& model_config,
       std::sort(wall.begin(), wall.end());
       std::sort(cpu.begin(), cpu.end());
       std::printf(
-          "reach %s: r = %.2f m, %lld points, leaf_collapse %.2f m: wall median %.1f max %.1f ms, thread CPU "
+          "reach %s: r = %.2f m, %lld points, leaf_collapse %.2f m, %s: wall median %.1f max %.1f ms, thread CPU "
           "median %.1f max %.1f ms (%d runs), |C| = %zu, sampled motions %zu, ratio %.2f\n",
-          label, r, static_cast<long long>(points.rows()), collapse, wall[reps / 2], wall.back(), cpu[reps / 2],
-          cpu.back(), reps, set.count(), n_sampled, static_cast<double>(set.count()) / static_cast<double>(n_sampled));
+          label, r, static_cast<long long>(points.rows()), collapse, v.label, wall[reps / 2], wall.back(),
+          cpu[reps / 2], cpu.back(), reps, set.count(), n_sampled,
+          static_cast<double>(set.count()) / static_cast<double>(n_sampled));
     }
   }
 }

@@ -287,13 +287,19 @@ ReachableSet ReachabilityGrid::compute(const Lattice& lattice, const robot::Robo
     for (const Entry& e : pending[j]) grid.add_input(e);
     std::vector<Entry>().swap(pending[j]);
     switch (kind_of(sw, config_)) {
-      case SweepKind::aligned_exact:  // the cells by grid operations; the own balls by sampling (tighter)
+      case SweepKind::aligned_exact:
+        if (config_.aligned_balls == AlignedBalls::cells) {
+          // The own balls as the cells they meet, at time 0, swept with the rest (docs (e)).
+          for (int i : points_of[j]) grid.add_ball_input(points.row(i).transpose(), radius_of_point[i], 0.0f);
+        }
         if (sw.prismatic) {
           sweep_prismatic_exact(grid, sw);
         } else {
           sweep_revolute_z_exact(grid, sw);
         }
-        sweep_balls(grid, sw, points, radius_of_point, points_of[j], step, config_.time_step);
+        if (config_.aligned_balls == AlignedBalls::sampled) {
+          sweep_balls(grid, sw, points, radius_of_point, points_of[j], step, config_.time_step);
+        }
         break;
       case SweepKind::polar:
         for (uint32_t index : grid.input_list()) grid.mark_output(index, grid.input_time(index));  // δ = 0

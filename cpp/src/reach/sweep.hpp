@@ -117,6 +117,44 @@ class WorkGrid {
       c = time;
     }
   }
+  //! Adds every cell whose closed box meets the ball (centre, radius) to the input set at `time`
+  //! (the ball lies in the union of those boxes); the cells must lie in the grid.
+  void add_ball_input(const Vec3& centre, double radius, float time) {
+    const double r = radius + kEps;
+    int first[3], last[3];
+    for (int a = 0; a < 3; ++a) {
+      first[a] = floor_int((centre[a] - r) * inv_h_) - lo_[a];
+      last[a] = floor_int((centre[a] + r) * inv_h_) - lo_[a];
+      if (first[a] < 0 || last[a] >= dims_[a]) {
+        clipped_ = true;
+        first[a] = std::max(first[a], 0);
+        last[a] = std::min(last[a], dims_[a] - 1);
+      }
+    }
+    auto gap2 = [&](int a, int k) {
+      const double box_lo = (lo_[a] + k) * h_;
+      const double g = std::max(std::max(0.0, box_lo - centre[a]), centre[a] - (box_lo + h_));
+      return g * g;
+    };
+    const double r2 = r * r;
+    for (int z = first[2]; z <= last[2]; ++z) {
+      const double dz2 = gap2(2, z);
+      if (dz2 > r2) continue;
+      for (int y = first[1]; y <= last[1]; ++y) {
+        const double dyz2 = dz2 + gap2(1, y);
+        if (dyz2 > r2) continue;
+        for (int x = first[0]; x <= last[0]; ++x) {
+          if (dyz2 + gap2(0, x) > r2) continue;
+          const uint32_t i = index(x, y, z);
+          float& c = in_[i];
+          if (time < c) {
+            if (c == kInf) in_list_.push_back(i);
+            c = time;
+          }
+        }
+      }
+    }
+  }
   const std::vector<uint32_t>& input_list() const { return in_list_; }
   float input_time(uint32_t index) const { return in_[index]; }
   std::size_t stride(int axis) const { return axis == 0 ? 1 : (axis == 1 ? sx_ : sxy_); }

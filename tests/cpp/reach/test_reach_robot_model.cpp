@@ -91,11 +91,13 @@ struct SafetyCase {
   unsigned seed;
   RevoluteSweep arm = RevoluteSweep::sampled;
   double sweep_cell = 0.0;  //!< 0: the lattice resolution (the default)
+  AlignedBalls balls = AlignedBalls::cells;
 };
 
 //! Every lattice cell a dense sample of the moved robot touches is in C(t) at no greater time; a
 //! third of the motions are corners (every joint and the platform at its velocity or position limit).
-void expect_safe(const SafetyCase& c) {
+//! Returns |C|.
+std::size_t expect_safe(const SafetyCase& c) {
   const robot::RobotModel& model = built_in();
   const testing::MovingRobot robot(model, robot::PlatformConfig{1.0, 1.0, 1.5}, 0.03);
   const Lattice lattice(c.resolution, Box{Vec3(-2.5, -2.5, 0.0), Vec3(2.5, 2.5, 2.2)});
@@ -107,6 +109,7 @@ void expect_safe(const SafetyCase& c) {
   config.sweep_cell = c.sweep_cell;
   config.aligned_sweep = c.aligned;
   config.revolute_sweep = c.arm;
+  config.aligned_balls = c.balls;
   const Eigen::VectorXd q = working_q();
   const robot::RobotState state = model.state(q);
   std::vector<int> links;
@@ -133,10 +136,12 @@ void expect_safe(const SafetyCase& c) {
   const std::size_t n_sampled = count(sampled);
   std::cout << "[reach] built-in robot r=" << c.resolution << " h=" << set.sweep_cell
             << (c.aligned == AlignedSweep::exact ? " exact" : " sampled")
-            << (c.arm == RevoluteSweep::polar ? " polar arm" : " sampled arm") << ": |C| = " << set.count()
-            << ", sampled-motion set = " << n_sampled << ", ratio "
+            << (c.arm == RevoluteSweep::polar ? " polar arm" : " sampled arm")
+            << (c.balls == AlignedBalls::cells ? ", own balls as cells" : ", own balls sampled")
+            << ": |C| = " << set.count() << ", sampled-motion set = " << n_sampled << ", ratio "
             << static_cast<double>(set.count()) / static_cast<double>(n_sampled) << "\n";
   EXPECT_LT(set.count(), 10 * n_sampled);
+  return set.count();
 }
 
 TEST(ReachRobotModel, BuiltInRobotSampledMotionsStayInside) { expect_safe({0.10, AlignedSweep::exact, 10000, 1}); }
@@ -145,6 +150,22 @@ TEST(ReachRobotModel, BuiltInRobotSampledMotionsFinerLatticeAndSampledPlatform) 
   expect_safe({0.05, AlignedSweep::exact, 1500, 2});
   expect_safe({0.10, AlignedSweep::sampled, 1500, 3});
   expect_safe({0.10, AlignedSweep::exact, 1500, 4, RevoluteSweep::sampled, 0.05});  // the earlier default cell
+}
+
+// The own points of the exact platform and vertical-axis stages entered as cells (the default) and
+// swept by sampling (the reference): both contain every sampled motion, corners included, and the
+// cells differ from the reference by a few percent at most.
+TEST(ReachRobotModel, BuiltInRobotOwnBallsAsCellsAgainstTheSampledReference) {
+  for (double r : {0.10, 0.05}) {
+    const int motions = r > 0.07 ? 6000 : 1500;
+    const std::size_t cells = expect_safe({r, AlignedSweep::exact, motions, 8, RevoluteSweep::sampled, 0.0});
+    const std::size_t reference =
+        expect_safe({r, AlignedSweep::exact, motions, 8, RevoluteSweep::sampled, 0.0, AlignedBalls::sampled});
+    const double ratio = static_cast<double>(cells) / static_cast<double>(reference);
+    std::cout << "[reach] r=" << r << ": own balls as cells / sampled = " << ratio << "\n";
+    EXPECT_GT(ratio, 0.95);
+    EXPECT_LT(ratio, 1.03);
+  }
 }
 
 TEST(ReachRobotModel, BuiltInRobotSampledMotionsPolarArm) {

@@ -1,7 +1,9 @@
 #include "reach/reach_fixtures.hpp"
 
 #include <gtest/gtest.h>
+
 #include <closerange/reach/reachability_grid.hpp>
+#include <iostream>
 
 #include <cmath>
 #include <limits>
@@ -52,11 +54,15 @@ Vec3 rotate(const Vec3& p, const Vec3& axis, const Vec3& origin, double angle) {
   return origin + Eigen::AngleAxisd(angle, axis.normalized()) * (p - origin);
 }
 
-ReachabilityGrid exact_points_grid(double sweep_cell = 0.05) {
+// The analytic tightness bounds below are those of the sampled ball sweep (b): an own point of a
+// lattice-aligned stage is swept as a ball here (AlignedBalls::sampled); RevoluteArcIsCoveredAndTight
+// also checks AlignedBalls::cells (the default), which is within two sweep cells of the arc.
+ReachabilityGrid exact_points_grid(double sweep_cell = 0.05, AlignedBalls balls = AlignedBalls::sampled) {
   ReachabilityGrid::Config config;
   config.point_radius = 0.0;   // analytic tests: the geometry is the point itself
   config.leaf_collapse = 0.0;  // these test the joint sweeps (test_leaf_collapse.cpp the collapse)
   config.sweep_cell = sweep_cell;
+  config.aligned_balls = balls;
   return ReachabilityGrid(config);
 }
 
@@ -92,6 +98,25 @@ TEST(ReachabilityGrid, RevoluteArcIsCoveredAndTight) {
     }
     EXPECT_GE(set.count(), arc.size());
     EXPECT_LE(set.count(), 2 * arc.size());
+    // The point entered as the sweep cells it meets (the default): covered, within two sweep cells.
+    const ReachableSet cells =
+        exact_points_grid(0.05, AlignedBalls::cells).compute(lattice, single_joint(j), points, {1});
+    for (int k = -20000; k <= 20000; ++k) {
+      const double delta = reach * k / 20000.0;
+      ASSERT_TRUE(covers(lattice, cells, rotate(p, axis, j.origin, delta), std::abs(delta) / 1.2));
+    }
+    for (std::size_t i = 0; i < lattice.size(); ++i) {
+      if (!cells.reachable[i]) continue;
+      const Box b = lattice.cell_box(lattice.cell(i));
+      double best = 1e9;
+      for (int k = -2000; k <= 2000; ++k) {
+        const Vec3 q = rotate(p, axis, j.origin, reach * k / 2000.0);
+        best = std::min(best, (q.cwiseMax(b.min).cwiseMin(b.max) - q).norm());
+      }
+      EXPECT_LE(best, 2 * 0.05 * std::sqrt(3.0) + 0.0006) << "spurious cell " << lattice.cell(i).transpose();
+    }
+    std::cout << "[reach] arc about " << axis.transpose() << ": |arc| = " << arc.size() << ", own balls sampled "
+              << set.count() << ", as cells " << cells.count() << "\n";
   }
 }
 

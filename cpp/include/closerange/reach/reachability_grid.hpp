@@ -48,6 +48,12 @@ enum class AlignedSweep { exact, sampled };
 //! sampled sweep (the slower, for single points tighter, reference).
 enum class RevoluteSweep { polar, sampled };
 
+//! How a stage swept by AlignedSweep::exact takes the balls of its own points (the platform's base,
+//! the points of a link turned about a vertical axis): `cells` enters the cells each ball meets
+//! into the exact grid sweep at time 0 (docs/reachability.md (e); faster), `sampled` sweeps each
+//! ball by the general sampled sweep (the reference).
+enum class AlignedBalls { cells, sampled };
+
 class ReachabilityGrid {
  public:
   struct Config {
@@ -64,8 +70,9 @@ class ReachabilityGrid {
                                  //!< leave more cells with equal-time neighbours, which need no sweep
     AlignedSweep aligned_sweep = AlignedSweep::exact;  //!< lattice-aligned joints (the platform): exact grid operations
     RevoluteSweep revolute_sweep =
-        RevoluteSweep::sampled;          //!< the other revolute joints (the arm); polar: docs/reachability.md (f)
-    std::size_t max_cells = 40'000'000;  //!< cap on the internal working grid (4 bytes each, two copies)
+        RevoluteSweep::sampled;  //!< the other revolute joints (the arm); polar: docs/reachability.md (f)
+    AlignedBalls aligned_balls = AlignedBalls::cells;  //!< own points of an AlignedSweep::exact stage
+    std::size_t max_cells = 40'000'000;                //!< cap on the internal working grid (4 bytes each, two copies)
     double leaf_collapse = 0.3;  //!< [m] a leaf subtree whose every point (with point_radius) moves at most this far
                                  //!< under the subtree's own joints is swept as grown balls by the joint above it
                                  //!< (docs/reachability.md (g)); 0 = off. 0.3 takes the LWR's wrist and TIAGo's hand:
