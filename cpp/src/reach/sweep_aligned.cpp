@@ -11,44 +11,61 @@ std::vector<float> shift_times(int k_max, double step, double inv_velocity) {
   return tau;
 }
 
+namespace {
+
+//! One direction of line_sweep on a contiguous sequence v[0, m): for every p ≥ start,
+//! best[p] = min(best[p], min over 1 ≤ d ≤ k of max(v[p − d], τ(d))). τ is nondecreasing, so a
+//! queue of candidate sources gives the exact minimum in O(m): a source after another with no
+//! greater value is never worse (nearer, so no later), and once τ from the front source reaches
+//! the next one's value the front never wins again; the front is then the best. An unreachable
+//! source (+inf) reaches nothing and is not queued.
+void forward_pass(const float* v, int m, int start, int k, const float* tau, int* queue, float* best) {
+  int head = 0, tail = 0;  // queue[head, tail): finite sources whose values strictly increase
+  for (int p = 0; p < m; ++p) {
+    if (head < tail && p >= start) {
+      while (head < tail && p - queue[head] > k) ++head;
+      while (tail - head >= 2 && tau[p - queue[head]] >= v[queue[head + 1]]) ++head;
+      if (head < tail) {
+        const int q = queue[head];
+        best[p] = std::min(best[p], std::max(v[q], tau[p - q]));
+      }
+    }
+    const float a = v[p];
+    if (!(a < kInf)) continue;
+    while (head < tail && v[queue[tail - 1]] >= a) --tail;
+    queue[tail++] = p;
+  }
+}
+
+}  // namespace
+
 //! out[i] = min over k in [−k_neg, k_pos] of max(in[i − k], τ(|k|)) on a line of n values (cyclic
-//! when `cyclic`; k_pos, k_neg ≤ n then); min-assigned into out. τ is nondecreasing, so one pass per
-//! direction with a queue of candidate sources gives the exact minimum in O(n): a source after
-//! another with no greater value is never worse (nearer, so no later), and once τ from the front
-//! source reaches the next one's value the front never wins again; the front is then the best.
+//! when `cyclic`; k_pos, k_neg ≤ n then); min-assigned into out. Each direction is a forward_pass
+//! over the line in its direction of travel (a cyclic line with its last k cells first).
 void line_sweep(const float* in, int n, int k_pos, int k_neg, const std::vector<float>& tau, bool cyclic, float* out) {
   thread_local std::vector<int> queue;
-  thread_local std::vector<float> best;
-  best.assign(in, in + n);
-  // Sources before the cell (dir = +1, up to k_pos away) or after it (dir = −1, up to k_neg), in
-  // steps t along the direction of travel; cell(t) is the cell of step t (wrapping on a cyclic line,
-  // whose steps start k before the line).
-  auto pass = [&](int k, int dir) {
+  thread_local std::vector<float> seq, best;
+  for (int i = 0; i < n; ++i) out[i] = std::min(out[i], in[i]);  // k = 0
+  queue.resize(static_cast<std::size_t>(2 * n) + 2);
+  auto run = [&](int k, bool backward) {
     if (k <= 0) return;
-    auto cell = [&](int t) {
-      const int c = dir > 0 ? t : n - 1 - t;
-      return c < 0 ? c + n : (c >= n ? c - n : c);  // |t| ≤ n + k ≤ 2n: one wrap at most
-    };
-    queue.resize(static_cast<std::size_t>(n) + k + 1);
-    int head = 0, tail = 0;  // queue[head, tail): steps whose values strictly increase
-    for (int t = cyclic ? -k : 0; t < n; ++t) {
-      if (t >= 0) {
-        while (head < tail && t - queue[head] > k) ++head;
-        while (tail - head >= 2 && tau[t - queue[head]] >= in[cell(queue[head + 1])]) ++head;
-        if (head < tail) {
-          const int j = queue[head];
-          float& b = best[cell(t)];
-          b = std::min(b, std::max(in[cell(j)], tau[t - j]));
-        }
-      }
-      const float a = in[cell(t)];
-      while (head < tail && in[cell(queue[tail - 1])] >= a) --tail;
-      queue[tail++] = t;
+    const int pre = cyclic ? k : 0, m = n + pre;  // step p is cell p − pre (reversed when backward)
+    seq.resize(static_cast<std::size_t>(m));
+    best.assign(static_cast<std::size_t>(m), kInf);
+    for (int p = 0; p < m; ++p) {
+      int c = p - pre;
+      if (c < 0) c += n;
+      seq[p] = in[backward ? n - 1 - c : c];
+    }
+    forward_pass(seq.data(), m, pre, k, tau.data(), queue.data(), best.data());
+    for (int p = pre; p < m; ++p) {
+      const int c = p - pre;
+      float& o = out[backward ? n - 1 - c : c];
+      o = std::min(o, best[p]);
     }
   };
-  pass(k_pos, +1);
-  pass(k_neg, -1);
-  for (int i = 0; i < n; ++i) out[i] = std::min(out[i], best[i]);
+  run(k_pos, false);
+  run(k_neg, true);
 }
 
 //! Exact sweep of the input set along a lattice-aligned prismatic joint (docs/reachability.md (e)).

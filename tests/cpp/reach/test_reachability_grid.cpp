@@ -1,4 +1,5 @@
 #include "reach/reach_fixtures.hpp"
+#include "reach/sweep.hpp"
 
 #include <gtest/gtest.h>
 
@@ -460,6 +461,47 @@ TEST(Advanced, LongRunsOfUnreachableCellsEqualCellByCell) {
       ASSERT_NEAR(out.min_time[i], t, 1e-6) << i;
     } else {
       ASSERT_EQ(out.min_time[i], std::numeric_limits<float>::infinity()) << i;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace closerange::reach
+
+namespace closerange::reach {
+namespace {
+
+// The 1D min–max pass of the exact sweeps (docs/reachability.md (e)) against its definition,
+// out[i] = min over k in [−k_neg, k_pos] of max(in[i − k], τ(|k|)), on random lines with runs of
+// unreachable cells, cyclic and not.
+TEST(ReachLineSweep, EqualsTheBruteForceMinimum) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (int trial = 0; trial < 3000; ++trial) {
+    const int n = 1 + static_cast<int>(unit(rng) * 40);
+    const bool cyclic = trial % 2 == 1;
+    const int k_max = cyclic ? n : 2 * n;
+    const int k_pos = static_cast<int>(unit(rng) * (k_max + 1)), k_neg = static_cast<int>(unit(rng) * (k_max + 1));
+    const std::vector<float> tau = detail::shift_times(std::max(k_pos, k_neg), 0.05, 1.0 / (0.2 + unit(rng)));
+    std::vector<float> in(static_cast<std::size_t>(n)), out(static_cast<std::size_t>(n)), seed(out);
+    const double p_inf = unit(rng);
+    for (int i = 0; i < n; ++i) {
+      in[i] = unit(rng) < p_inf ? detail::kInf : static_cast<float>(std::floor(unit(rng) * 6.0) * 0.1);
+      seed[i] = out[i] = unit(rng) < 0.1 ? static_cast<float>(unit(rng) * 0.3) : detail::kInf;
+    }
+    detail::line_sweep(in.data(), n, k_pos, k_neg, tau, cyclic, out.data());
+    for (int i = 0; i < n; ++i) {
+      float want = seed[i];
+      for (int k = -k_neg; k <= k_pos; ++k) {
+        int src = i - k;
+        if (cyclic) {
+          src = ((src % n) + n) % n;
+        } else if (src < 0 || src >= n) {
+          continue;
+        }
+        want = std::min(want, std::max(in[src], tau[std::abs(k)]));
+      }
+      ASSERT_EQ(out[i], want) << "trial " << trial << " n " << n << " cell " << i << (cyclic ? " cyclic" : "");
     }
   }
 }
