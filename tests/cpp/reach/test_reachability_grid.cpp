@@ -1,7 +1,10 @@
 #include "reach/reach_fixtures.hpp"
+#include "reach/sweep.hpp"
 
 #include <gtest/gtest.h>
+
 #include <closerange/reach/reachability_grid.hpp>
+#include <iostream>
 
 #include <cmath>
 #include <limits>
@@ -52,11 +55,15 @@ Vec3 rotate(const Vec3& p, const Vec3& axis, const Vec3& origin, double angle) {
   return origin + Eigen::AngleAxisd(angle, axis.normalized()) * (p - origin);
 }
 
-ReachabilityGrid exact_points_grid(double sweep_cell = 0.05) {
+// The analytic tightness bounds below are those of the sampled ball sweep (b): an own point of a
+// lattice-aligned stage is swept as a ball here (AlignedBalls::sampled); RevoluteArcIsCoveredAndTight
+// also checks AlignedBalls::cells (the default), which is within two sweep cells of the arc.
+ReachabilityGrid exact_points_grid(double sweep_cell = 0.05, AlignedBalls balls = AlignedBalls::sampled) {
   ReachabilityGrid::Config config;
   config.point_radius = 0.0;   // analytic tests: the geometry is the point itself
   config.leaf_collapse = 0.0;  // these test the joint sweeps (test_leaf_collapse.cpp the collapse)
   config.sweep_cell = sweep_cell;
+  config.aligned_balls = balls;
   return ReachabilityGrid(config);
 }
 
@@ -92,6 +99,25 @@ TEST(ReachabilityGrid, RevoluteArcIsCoveredAndTight) {
     }
     EXPECT_GE(set.count(), arc.size());
     EXPECT_LE(set.count(), 2 * arc.size());
+    // The point entered as the sweep cells it meets (the default): covered, within two sweep cells.
+    const ReachableSet cells =
+        exact_points_grid(0.05, AlignedBalls::cells).compute(lattice, single_joint(j), points, {1});
+    for (int k = -20000; k <= 20000; ++k) {
+      const double delta = reach * k / 20000.0;
+      ASSERT_TRUE(covers(lattice, cells, rotate(p, axis, j.origin, delta), std::abs(delta) / 1.2));
+    }
+    for (std::size_t i = 0; i < lattice.size(); ++i) {
+      if (!cells.reachable[i]) continue;
+      const Box b = lattice.cell_box(lattice.cell(i));
+      double best = 1e9;
+      for (int k = -2000; k <= 2000; ++k) {
+        const Vec3 q = rotate(p, axis, j.origin, reach * k / 2000.0);
+        best = std::min(best, (q.cwiseMax(b.min).cwiseMin(b.max) - q).norm());
+      }
+      EXPECT_LE(best, 2 * 0.05 * std::sqrt(3.0) + 0.0006) << "spurious cell " << lattice.cell(i).transpose();
+    }
+    std::cout << "[reach] arc about " << axis.transpose() << ": |arc| = " << arc.size() << ", own balls sampled "
+              << set.count() << ", as cells " << cells.count() << "\n";
   }
 }
 
@@ -435,6 +461,47 @@ TEST(Advanced, LongRunsOfUnreachableCellsEqualCellByCell) {
       ASSERT_NEAR(out.min_time[i], t, 1e-6) << i;
     } else {
       ASSERT_EQ(out.min_time[i], std::numeric_limits<float>::infinity()) << i;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace closerange::reach
+
+namespace closerange::reach {
+namespace {
+
+// The 1D min–max pass of the exact sweeps (docs/reachability.md (e)) against its definition,
+// out[i] = min over k in [−k_neg, k_pos] of max(in[i − k], τ(|k|)), on random lines with runs of
+// unreachable cells, cyclic and not.
+TEST(ReachLineSweep, EqualsTheBruteForceMinimum) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (int trial = 0; trial < 3000; ++trial) {
+    const int n = 1 + static_cast<int>(unit(rng) * 40);
+    const bool cyclic = trial % 2 == 1;
+    const int k_max = cyclic ? n : 2 * n;
+    const int k_pos = static_cast<int>(unit(rng) * (k_max + 1)), k_neg = static_cast<int>(unit(rng) * (k_max + 1));
+    const std::vector<float> tau = detail::shift_times(std::max(k_pos, k_neg), 0.05, 1.0 / (0.2 + unit(rng)));
+    std::vector<float> in(static_cast<std::size_t>(n)), out(static_cast<std::size_t>(n)), seed(out);
+    const double p_inf = unit(rng);
+    for (int i = 0; i < n; ++i) {
+      in[i] = unit(rng) < p_inf ? detail::kInf : static_cast<float>(std::floor(unit(rng) * 6.0) * 0.1);
+      seed[i] = out[i] = unit(rng) < 0.1 ? static_cast<float>(unit(rng) * 0.3) : detail::kInf;
+    }
+    detail::line_sweep(in.data(), n, k_pos, k_neg, tau, cyclic, out.data());
+    for (int i = 0; i < n; ++i) {
+      float want = seed[i];
+      for (int k = -k_neg; k <= k_pos; ++k) {
+        int src = i - k;
+        if (cyclic) {
+          src = ((src % n) + n) % n;
+        } else if (src < 0 || src >= n) {
+          continue;
+        }
+        want = std::min(want, std::max(in[src], tau[std::abs(k)]));
+      }
+      ASSERT_EQ(out[i], want) << "trial " << trial << " n " << n << " cell " << i << (cyclic ? " cyclic" : "");
     }
   }
 }
