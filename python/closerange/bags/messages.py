@@ -6,9 +6,14 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
+
+if TYPE_CHECKING:
+    from rosbags.interfaces.typing import Typesdict
+    from rosbags.typesys.store import Typestore
 
 from closerange.errors import CloserangeError
 
@@ -55,7 +60,7 @@ class DepthImage:
     data: bytes
     frame_id: str
 
-    def array(self) -> np.ndarray:
+    def array(self) -> npt.NDArray[np.float32 | np.uint16 | np.uint8 | np.float64]:
         """The pixels as (height, width) array in native byte order: float32 for 32FC1, uint16
         for 16UC1, uint8 for mono8/8UC1. Raises ValueError on an unknown encoding or short data."""
         dtypes = {"32FC1": "f4", "16UC1": "u2", "mono16": "u2", "mono8": "u1", "8UC1": "u1", "64FC1": "f8"}
@@ -70,7 +75,8 @@ class DepthImage:
             )
         rows = np.frombuffer(self.data, np.uint8, self.step * self.height).reshape(self.height, self.step)
         pixels = np.ascontiguousarray(rows[:, :row_bytes]).view(dtype).reshape(self.height, self.width)
-        return pixels.astype(dtype.newbyteorder("="))
+        native: npt.NDArray[np.float32 | np.uint16 | np.uint8 | np.float64] = pixels.astype(dtype.newbyteorder("="))
+        return native
 
 
 @dataclass
@@ -79,7 +85,7 @@ class CameraInfoMsg:
 
     width: int
     height: int
-    K: np.ndarray  #: (3, 3) float64 [px]
+    K: npt.NDArray[np.float64]  #: (3, 3) float64 [px]
     frame_id: str
 
 
@@ -92,7 +98,7 @@ class LaserScanMsg:
     angle_increment: float
     range_min: float
     range_max: float
-    ranges: np.ndarray  #: (K,) float32 [m]; NaN/inf kept
+    ranges: npt.NDArray[np.float32]  #: (K,) float32 [m]; NaN/inf kept
     frame_id: str = ""
 
 
@@ -100,7 +106,7 @@ class LaserScanMsg:
 class PointCloudMsg:
     """A ``sensor_msgs/PointCloud2`` reduced to its x, y, z fields, in its own frame."""
 
-    points: np.ndarray  #: (N, 3) float64 [m], N = width·height, row-major; NaN kept
+    points: npt.NDArray[np.float64]  #: (N, 3) float64 [m], N = width·height, row-major; NaN kept
     frame_id: str = ""
     width: int = 0
     height: int = 1
@@ -111,8 +117,8 @@ class JointStateMsg:
     """Joint positions (and velocities when the message has them) by name."""
 
     names: list[str]
-    positions: np.ndarray  #: (J,) float64 [rad or m]
-    velocities: np.ndarray  #: (J,) float64 [rad/s or m/s], or (0,) when absent
+    positions: npt.NDArray[np.float64]  #: (J,) float64 [rad or m]
+    velocities: npt.NDArray[np.float64]  #: (J,) float64 [rad/s or m/s], or (0,) when absent
 
 
 @dataclass
@@ -120,7 +126,7 @@ class OdometryMsg:
     """A ``nav_msgs/Odometry`` reduced to its pose: the pose of ``child_frame_id`` in ``frame_id``
     (the odometry frame). Twist and covariances are not used. Values as in the message (NaN kept)."""
 
-    T_odom_base: np.ndarray  #: (4, 4) float64, rotation from the normalised quaternion
+    T_odom_base: npt.NDArray[np.float64]  #: (4, 4) float64, rotation from the normalised quaternion
     position: tuple[float, float, float]  #: [m]
     orientation: tuple[float, float, float, float]  #: (x, y, z, w) as in the message
     frame_id: str = ""
@@ -131,7 +137,7 @@ class OdometryMsg:
 class TransformsMsg:
     """A ``tf2_msgs/TFMessage``: (parent, child, T_parent_child (4, 4) float64) triples."""
 
-    transforms: list[tuple[str, str, np.ndarray]]
+    transforms: list[tuple[str, str, npt.NDArray[np.float64]]]
 
 
 @dataclass
@@ -224,7 +230,7 @@ def _decode_point_cloud(msg: Any) -> PointCloudMsg:
     return PointCloudMsg(points, msg.header.frame_id, width, height)
 
 
-def _quaternion_to_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
+def _quaternion_to_matrix(x: float, y: float, z: float, w: float) -> npt.NDArray[np.float64]:
     norm = math.sqrt(x * x + y * y + z * z + w * w)
     if not norm > 0.0:
         raise ValueError("transform rotation is a zero quaternion")
@@ -238,7 +244,7 @@ def _quaternion_to_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
     )
 
 
-def _matrix_to_quaternion(R: np.ndarray) -> tuple[float, float, float, float]:
+def _matrix_to_quaternion(R: npt.NDArray[np.float64]) -> tuple[float, float, float, float]:
     """(x, y, z, w) of a rotation matrix (Shepperd's method, stable for every rotation)."""
     trace = R[0, 0] + R[1, 1] + R[2, 2]
     if trace > max(R[0, 0], R[1, 1], R[2, 2]):
@@ -330,7 +336,7 @@ def _stamp_ns(msgtype: str, msg: Any, log_time_ns: int) -> int:
 # Type stores
 
 
-def _default_typestore(is_ros2: bool) -> Any:
+def _default_typestore(is_ros2: bool) -> Typestore:
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     if is_ros2:
@@ -341,12 +347,12 @@ def _default_typestore(is_ros2: bool) -> Any:
     return store
 
 
-def _typestore_from_definitions(definitions: Sequence[tuple[str, str, str]], is_ros2: bool) -> Any:
+def _typestore_from_definitions(definitions: Sequence[tuple[str, str, str]], is_ros2: bool) -> Typestore:
     """A store from the bag's own definitions (msgtype, format "msg"|"idl", text), as rosbags'
     AnyReader builds it; the standard store of the ROS version when the bag has none."""
     from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
 
-    types: dict = {}
+    types: Typesdict = {}
     for msgtype, fmt, text in definitions:
         if fmt == "msg":
             types.update(get_types_from_msg(text, msgtype))

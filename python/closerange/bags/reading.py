@@ -6,9 +6,10 @@ from __future__ import annotations
 import struct
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, TypeAlias
 
 import numpy as np
+import numpy.typing as npt
 
 from closerange.errors import CloserangeError
 
@@ -24,20 +25,27 @@ from .messages import (
 )
 from .salvage import MCAP_MAGIC, ROS1_MAGIC, _Damage, _mcap_scan, _RawConnection, _ros1_scan
 
+if TYPE_CHECKING:
+    from rosbags.highlevel import AnyReader
+
+#: (index, topic, msgtype, log time [ns], raw bytes, deserialize(raw, msgtype)) of one stored message.
+_RawMessage: TypeAlias = "tuple[int, str, str, int, bytes | memoryview, Callable[[bytes | memoryview, str], object]]"
+
 
 class BagReader:
-    """An open bag. ``topics``: {topic: msgtype}; ``messages(topics)``: decoded messages in the
+    """An open bag. ``topics``: {topic: msgtype} (None where rosbags finds a topic's connections
+    disagree on the type); ``messages(topics)``: decoded messages in the
     bag's order; ``damage``: None, or why the file had to be scanned sequentially (it is cut
     short or its index is damaged: the iteration ends with a CloserangeError). Not thread-safe."""
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         self.damage: str | None = None
-        self._any: Any = None
+        self._any: AnyReader | None = None
         self._scan_files: list[Path] = []
         self._scan_ros2 = True
         self._scan_connections: dict[tuple[int, int], _RawConnection] = {}
-        self.topics: dict[str, str] = {}
+        self.topics: dict[str, str | None] = {}
 
     # -- opening ------------------------------------------------------------------------------
     def open(self) -> BagReader:
@@ -134,7 +142,7 @@ class BagReader:
         Raises CloserangeError naming the file and message index where the bag is damaged."""
         wanted = None if topics is None else set(topics)
         if self._any is not None:
-            raw = self._raw_any()
+            raw = self._raw_any(self._any)
         elif self._scan_files:
             raw = self._raw_scan()
         else:
@@ -154,8 +162,7 @@ class BagReader:
                 continue
             yield BagMessage(index, topic, msgtype, stamp_ns * 1e-9, stamp_ns, log_time, decoded)
 
-    def _raw_any(self) -> Iterator[tuple]:
-        reader = self._any
+    def _raw_any(self, reader: AnyReader) -> Iterator[_RawMessage]:
         store = reader.typestore
         deserialize = store.deserialize_cdr if reader.is2 else store.deserialize_ros1
         index = 0
@@ -168,7 +175,7 @@ class BagReader:
         except Exception as err:
             raise CloserangeError(f"bag {self.path} is damaged at message {index}: {_one_line(err)}") from None
 
-    def _raw_scan(self) -> Iterator[tuple]:
+    def _raw_scan(self) -> Iterator[_RawMessage]:
         index = 0
         for file_index, f in enumerate(self._scan_files):
             conns = {cid: c for (fi, cid), c in self._scan_connections.items() if fi == file_index}
@@ -193,12 +200,12 @@ class BagReader:
                 ) from None
         raise CloserangeError(f"bag {self.path} is damaged at message {index}: {self.damage}")
 
-    def tf_static(self, topic: str = "/tf_static") -> list[tuple[str, str, np.ndarray]]:
+    def tf_static(self, topic: str = "/tf_static") -> list[tuple[str, str, npt.NDArray[np.float64]]]:
         """Every transform on ``topic`` (later ones replace earlier ones of the same child):
         (parent, child, T_parent_child (4, 4) float64)."""
         if topic not in self.topics:
             return []
-        result: dict[str, tuple[str, str, np.ndarray]] = {}
+        result: dict[str, tuple[str, str, npt.NDArray[np.float64]]] = {}
         try:
             for msg in self.messages([topic], on_error=lambda e: None):
                 for parent, child, T in msg.data.transforms:

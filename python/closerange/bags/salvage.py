@@ -8,7 +8,7 @@ import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import IO
 
 
 @dataclass
@@ -23,7 +23,7 @@ class _Damage(Exception):
     """Where a sequential scan stopped."""
 
 
-def _read(f: Any, size: int, what: str) -> bytes:
+def _read(f: IO[bytes], size: int, what: str) -> bytes:
     data = f.read(size)
     if len(data) != size:
         raise _Damage(f"{what} cut short ({len(data)} of {size} bytes)")
@@ -49,7 +49,7 @@ def _mcap_scan(path: Path, connections: dict[int, _RawConnection]) -> Iterator[t
             raise _Damage("string field outside its record")
         return bytes(buf[pos + 4 : pos + 4 + n]).decode(), pos + 4 + n
 
-    def records(f: Any, end: int | None, where: str) -> Iterator[tuple[int, int, bytes]]:
+    def records(f: IO[bytes], end: int | None, where: str) -> Iterator[tuple[int, int, bytes]]:
         while end is None or f.tell() < end:
             op = f.read(1)
             if not op:
@@ -132,7 +132,7 @@ def _ros1_scan(path: Path, connections: dict[int, _RawConnection]) -> Iterator[t
 
     from rosbags.typesys.msg import normalize_msgtype
 
-    def records(f: Any, end: int | None, where: str) -> Iterator[tuple[dict[str, bytes], bytes, bool]]:
+    def records(f: IO[bytes], end: int | None, where: str) -> Iterator[tuple[dict[str, bytes], bytes, bool]]:
         while end is None or f.tell() < end:
             size = f.read(4)
             if not size and end is None:

@@ -6,9 +6,10 @@ import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 from closerange.errors import CloserangeError
 
@@ -25,6 +26,10 @@ from .messages import (
     _matrix_to_quaternion,
 )
 from .reading import _one_line
+
+if TYPE_CHECKING:
+    from rosbags.interfaces import Connection
+    from rosbags.typesys.store import MsgType
 
 
 def _stamp_to_ns(stamp: float) -> int:
@@ -44,6 +49,8 @@ class BagWriter:
         from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin
         from rosbags.rosbag2 import Writer as Writer2
 
+        self._writer: Writer1 | Writer2 | None
+
         self.path = Path(path)
         if storage not in ("mcap", "sqlite3", "ros1"):
             raise CloserangeError(f"bag storage {storage!r}: expected mcap, sqlite3 or ros1")
@@ -58,17 +65,17 @@ class BagWriter:
         try:
             if self.is_ros2:
                 plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
-                self._writer = Writer2(self.path, version=8, storage_plugin=plugin)
+                writer2 = self._writer = Writer2(self.path, version=8, storage_plugin=plugin)
                 if compression == "zstd":  # chunk compression inside the MCAP file
-                    self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+                    writer2.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
             else:
-                self._writer = Writer1(self.path)
+                writer1 = self._writer = Writer1(self.path)
                 if compression != "none":
-                    self._writer.set_compression(Writer1.CompressionFormat[compression.upper()])
+                    writer1.set_compression(Writer1.CompressionFormat[compression.upper()])
             self._writer.open()
         except Exception as err:
             raise CloserangeError(f"cannot write bag {self.path}: {_one_line(err)}") from None
-        self._connections: dict[str, tuple[str, Any]] = {}
+        self._connections: dict[str, tuple[str, Connection]] = {}
 
     def __enter__(self) -> BagWriter:
         return self
@@ -85,7 +92,7 @@ class BagWriter:
                 raise CloserangeError(f"cannot finish bag {self.path}: {_one_line(err)}") from None
 
     # -- generic --------------------------------------------------------------------------------
-    def header(self, stamp: float, frame_id: str) -> Any:
+    def header(self, stamp: float, frame_id: str) -> MsgType:
         """A std_msgs/Header for ``stamp`` [s] (ROS 1 headers get seq 0)."""
         ns = _stamp_to_ns(stamp)
         time = self.types["builtin_interfaces/msg/Time"](sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
@@ -93,7 +100,7 @@ class BagWriter:
             return self.types["std_msgs/msg/Header"](stamp=time, frame_id=frame_id)
         return self.types["std_msgs/msg/Header"](seq=0, stamp=time, frame_id=frame_id)
 
-    def write(self, topic: str, msgtype: str, stamp: float, msg: Any) -> None:
+    def write(self, topic: str, msgtype: str, stamp: float, msg: object) -> None:
         """Writes ``msg`` (an instance of ``self.types[msgtype]``) with log time ``stamp`` [s].
         A topic keeps the type of its first message."""
         if self._writer is None:
@@ -122,7 +129,14 @@ class BagWriter:
             raise CloserangeError(f"cannot write {msgtype} on {topic} to bag {self.path}: {_one_line(err)}") from None
 
     # -- sensor data ----------------------------------------------------------------------------
-    def _image(self, topic: str, stamp: float, pixels: np.ndarray, encoding: str, frame_id: str) -> None:
+    def _image(
+        self,
+        topic: str,
+        stamp: float,
+        pixels: npt.NDArray[np.float32 | np.uint16 | np.uint8],
+        encoding: str,
+        frame_id: str,
+    ) -> None:
         big = pixels.dtype.byteorder == ">" or (pixels.dtype.byteorder == "=" and np.little_endian is False)
         height, width = pixels.shape
         data = np.ascontiguousarray(pixels).view(np.uint8).reshape(-1)
@@ -138,7 +152,7 @@ class BagWriter:
         self.write(topic, IMAGE, stamp, msg)
 
     def write_depth_image(
-        self, topic: str, stamp: float, depth: np.ndarray, frame_id: str, encoding: str | None = None
+        self, topic: str, stamp: float, depth: npt.ArrayLike, frame_id: str, encoding: str | None = None
     ) -> None:
         """``depth``: (H, W) float32 [m] → 32FC1, or uint16 [mm] → 16UC1 (REP 118); a big-endian
         dtype (``'>f4'``, ``'>u2'``) writes a big-endian image. ``encoding`` must agree."""
@@ -153,7 +167,7 @@ class BagWriter:
             raise CloserangeError(f"depth image for {topic}: encoding {encoding} does not fit dtype {depth.dtype}")
         self._image(topic, stamp, depth, have, frame_id)
 
-    def write_labels(self, topic: str, stamp: float, labels: np.ndarray, frame_id: str = "") -> None:
+    def write_labels(self, topic: str, stamp: float, labels: npt.ArrayLike, frame_id: str = "") -> None:
         """Ground-truth labels ``(H, W) uint8`` as a mono8 sensor_msgs/Image."""
         labels = np.asarray(labels)
         if labels.ndim != 2 or labels.dtype != np.uint8:
@@ -199,7 +213,7 @@ class BagWriter:
         stamp: float,
         angle_min: float,
         angle_increment: float,
-        ranges: np.ndarray,
+        ranges: npt.ArrayLike,
         range_min: float,
         range_max: float,
         frame_id: str,
@@ -221,8 +235,13 @@ class BagWriter:
         self.write(topic, LASER_SCAN, stamp, msg)
 
     def point_cloud_message(
-        self, stamp: float, points: np.ndarray, frame_id: str, dtype: Any = np.float32, point_step: int | None = None
-    ) -> Any:
+        self,
+        stamp: float,
+        points: npt.ArrayLike,
+        frame_id: str,
+        dtype: npt.DTypeLike = np.float32,
+        point_step: int | None = None,
+    ) -> MsgType:
         """The PointCloud2 of ``points`` (N, 3) (unorganised, height 1) or (H, W, 3) (organised),
         fields x, y, z at offsets 0, s, 2s of ``dtype`` float32/float64 (a big-endian dtype
         writes a big-endian cloud); ``point_step`` ≥ 3·s pads every point."""
@@ -264,9 +283,9 @@ class BagWriter:
         self,
         topic: str,
         stamp: float,
-        points: np.ndarray,
+        points: npt.ArrayLike,
         frame_id: str,
-        dtype: Any = np.float32,
+        dtype: npt.DTypeLike = np.float32,
         point_step: int | None = None,
     ) -> None:
         """See `point_cloud_message`."""
@@ -277,8 +296,8 @@ class BagWriter:
         topic: str,
         stamp: float,
         names: Sequence[str],
-        positions: np.ndarray,
-        velocities: np.ndarray | None = None,
+        positions: npt.ArrayLike,
+        velocities: npt.ArrayLike | None = None,
     ) -> None:
         """``positions`` (J,) [rad or m], ``velocities`` (J,) or None (an empty field)."""
         positions = np.asarray(positions, np.float64).reshape(-1)
@@ -294,7 +313,7 @@ class BagWriter:
         self,
         topic: str,
         stamp: float,
-        T_odom_base: np.ndarray,
+        T_odom_base: npt.ArrayLike,
         frame_id: str = "odom",
         child_frame_id: str = "base_link",
         velocity: Sequence[float] = (0.0, 0.0, 0.0),
@@ -326,7 +345,7 @@ class BagWriter:
         self.write(topic, ODOMETRY, stamp if log_time is None else log_time, msg)
 
     def write_tf_static(
-        self, transforms: Sequence[tuple[str, str, np.ndarray]], stamp: float = 0.0, topic: str = "/tf_static"
+        self, transforms: Sequence[tuple[str, str, npt.ArrayLike]], stamp: float = 0.0, topic: str = "/tf_static"
     ) -> None:
         """``transforms``: (parent, child, T_parent_child (4, 4)) triples, in one TFMessage."""
         t = self.types
@@ -351,6 +370,6 @@ class BagWriter:
         """A std_msgs/String (no header: its stamp is its log time)."""
         self.write(topic, STRING, stamp, self.types[STRING](data=text))
 
-    def write_json(self, topic: str, stamp: float, value: Any) -> None:
+    def write_json(self, topic: str, stamp: float, value: object) -> None:
         """Ground truth (or anything JSON) as a std_msgs/String; read it with json.loads(data.text)."""
         self.write_string(topic, stamp, json.dumps(value, separators=(",", ":")))
