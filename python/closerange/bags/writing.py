@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -316,7 +316,7 @@ class BagWriter:
         T_odom_base: npt.ArrayLike,
         frame_id: str = "odom",
         child_frame_id: str = "base_link",
-        velocity: Sequence[float] = (0.0, 0.0, 0.0),
+        velocity: Iterable[float] = (0.0, 0.0, 0.0),
         log_time: float | None = None,
     ) -> None:
         """A nav_msgs/Odometry: the pose T_odom_base (4, 4) of ``child_frame_id`` in ``frame_id``;

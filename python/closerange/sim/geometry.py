@@ -10,14 +10,19 @@ from __future__ import annotations
 
 import math
 import struct
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TypeAlias
 
 import numpy as np
+import numpy.typing as npt
 
-Mesh = tuple[np.ndarray, np.ndarray]
+F64: TypeAlias = npt.NDArray[np.float64]
+#: (vertices (V, 3) float64 [m], faces (F, 3) int32)
+Mesh: TypeAlias = tuple[F64, npt.NDArray[np.int32]]
 
 
-def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
+def rpy_matrix(roll: float, pitch: float, yaw: float) -> F64:
     """URDF's rpy: R = Rz(yaw)·Ry(pitch)·Rx(roll), (3, 3)."""
     cr, sr = math.cos(roll), math.sin(roll)
     cp, sp = math.cos(pitch), math.sin(pitch)
@@ -31,7 +36,7 @@ def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
     )
 
 
-def pose_matrix(xyz, rpy=(0.0, 0.0, 0.0)) -> np.ndarray:
+def pose_matrix(xyz: npt.ArrayLike, rpy: Sequence[float] = (0.0, 0.0, 0.0)) -> F64:
     """(4, 4) homogeneous transform from a translation [m] and URDF rpy [rad]."""
     T = np.eye(4)
     T[:3, :3] = rpy_matrix(*rpy)
@@ -39,12 +44,12 @@ def pose_matrix(xyz, rpy=(0.0, 0.0, 0.0)) -> np.ndarray:
     return T
 
 
-def planar_pose(x: float, y: float, yaw: float, z: float = 0.0) -> np.ndarray:
+def planar_pose(x: float, y: float, yaw: float, z: float = 0.0) -> F64:
     """Trans(x, y, z)·Rz(yaw), (4, 4)."""
     return pose_matrix((x, y, z), (0.0, 0.0, yaw))
 
 
-def invert(T: np.ndarray) -> np.ndarray:
+def invert(T: F64) -> F64:
     """Inverse of a rigid (4, 4) transform."""
     Ti = np.eye(4)
     R = T[:3, :3]
@@ -53,16 +58,17 @@ def invert(T: np.ndarray) -> np.ndarray:
     return Ti
 
 
-def transform_points(T: np.ndarray, points: np.ndarray) -> np.ndarray:
+def transform_points(T: F64, points: F64) -> F64:
     """points (N, 3) [m] mapped by the (4, 4) transform T."""
-    return points @ T[:3, :3].T + T[:3, 3]
+    mapped: F64 = points @ T[:3, :3].T + T[:3, 3]
+    return mapped
 
 
-def transform_mesh(T: np.ndarray, mesh: Mesh) -> Mesh:
+def transform_mesh(T: F64, mesh: Mesh) -> Mesh:
     return np.ascontiguousarray(transform_points(T, mesh[0])), mesh[1]
 
 
-def frame_from_z(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def frame_from_z(a: npt.ArrayLike, b: npt.ArrayLike) -> F64:
     """(4, 4) transform with origin a and z axis along b − a (x, y chosen stably)."""
     z = np.asarray(b, float) - np.asarray(a, float)
     n = np.linalg.norm(z)
@@ -76,7 +82,7 @@ def frame_from_z(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return T
 
 
-def box_mesh(size) -> Mesh:
+def box_mesh(size: npt.ArrayLike) -> Mesh:
     """Axis-aligned box centred at the origin, size (3,) [m]: 8 vertices, 12 faces."""
     h = np.asarray(size, float) / 2.0
     signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
@@ -101,7 +107,7 @@ def _revolve(profile: list[tuple[float, float]], segments: int) -> Mesh:
     Profile points with radius 0 become single pole vertices."""
     angles = 2.0 * np.pi * np.arange(segments) / segments
     ring_dirs = np.stack([np.cos(angles), np.sin(angles), np.zeros(segments)], axis=1)
-    vertices: list[np.ndarray] = []
+    vertices: list[F64] = []
     rings: list[list[int]] = []
     for radius, z in profile:
         start = sum(len(v) for v in vertices)
@@ -220,21 +226,23 @@ def _read_obj(text: str) -> Mesh:
 # ---- exact distances to shapes (ground truth checks) ----
 
 
-def distance_to_box(points: np.ndarray, T_world_box: np.ndarray, size) -> np.ndarray:
+def distance_to_box(points: F64, T_world_box: F64, size: npt.ArrayLike) -> F64:
     """Unsigned distance [m] of points (N, 3) to the surface of a box of `size` posed by T."""
     p = transform_points(invert(T_world_box), points)
     h = np.asarray(size, float) / 2.0
     q = np.abs(p) - h
     outside = np.linalg.norm(np.maximum(q, 0.0), axis=1)
     inside = np.minimum(q.max(axis=1), 0.0)
-    return np.abs(outside + inside)
+    distance: F64 = np.abs(outside + inside)
+    return distance
 
 
-def distance_to_capsule(points: np.ndarray, a, b, radius: float) -> np.ndarray:
+def distance_to_capsule(points: F64, a: npt.ArrayLike, b: npt.ArrayLike, radius: float) -> F64:
     """Unsigned distance [m] of points (N, 3) to the surface of the capsule a–b of `radius`."""
     a = np.asarray(a, float)
     ab = np.asarray(b, float) - a
     denom = float(ab @ ab)
     t = np.zeros(len(points)) if denom == 0 else np.clip((points - a) @ ab / denom, 0.0, 1.0)
     closest = a + t[:, None] * ab
-    return np.abs(np.linalg.norm(points - closest, axis=1) - radius)
+    distance: F64 = np.abs(np.linalg.norm(points - closest, axis=1) - radius)
+    return distance

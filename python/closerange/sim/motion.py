@@ -10,44 +10,56 @@ the last the value is held.
 from __future__ import annotations
 
 import math
+from collections.abc import Hashable, Sequence
 from dataclasses import dataclass, field
+from typing import TypeAlias
 
 import numpy as np
+import numpy.typing as npt
 
 from closerange.sim import geometry as geo
+from closerange.sim.geometry import F64
+
+#: Meshes of body parts by shape and size, built once per person: ("box", size), ("sphere", radius),
+#: ("capsule", radius, length).
+MeshTemplates: TypeAlias = dict[tuple[Hashable, ...], geo.Mesh]
 
 
 class Keyframes:
     """Cosine-blended keyframes of a vector value: times (K,) strictly increasing, values (K, D)."""
 
-    def __init__(self, times, values) -> None:
+    def __init__(self, times: npt.ArrayLike, values: npt.ArrayLike) -> None:
         self.times = np.asarray(times, float)
         self.values = np.asarray(values, float).reshape(len(self.times), -1)
 
-    def _segment(self, t: float):
+    def _segment(self, t: float) -> tuple[int | None, float]:
         k = int(np.searchsorted(self.times, t, side="right")) - 1
         if k < 0 or k >= len(self.times) - 1:
             return None, 0.0
         dt = self.times[k + 1] - self.times[k]
         return k, (t - self.times[k]) / dt
 
-    def value(self, t: float) -> np.ndarray:
+    def value(self, t: float) -> F64:
         k, tau = self._segment(t)
         if k is None:
-            return self.values[0 if t < self.times[0] else -1].copy()
+            held: F64 = self.values[0 if t < self.times[0] else -1].copy()
+            return held
         s = 0.5 * (1.0 - math.cos(math.pi * tau))
-        return self.values[k] + (self.values[k + 1] - self.values[k]) * s
+        blend: F64 = self.values[k] + (self.values[k + 1] - self.values[k]) * s
+        return blend
 
-    def velocity(self, t: float) -> np.ndarray:
+    def velocity(self, t: float) -> F64:
         k, tau = self._segment(t)
         if k is None:
             return np.zeros(self.values.shape[1])
         dt = self.times[k + 1] - self.times[k]
-        return (self.values[k + 1] - self.values[k]) * (0.5 * math.pi * math.sin(math.pi * tau) / dt)
+        rate: F64 = (self.values[k + 1] - self.values[k]) * (0.5 * math.pi * math.sin(math.pi * tau) / dt)
+        return rate
 
-    def peak_speeds(self) -> np.ndarray:
+    def peak_speeds(self) -> F64:
         """Per segment and component: the largest |velocity|, (K − 1, D)."""
-        return 0.5 * math.pi * np.abs(np.diff(self.values, axis=0)) / np.diff(self.times)[:, None]
+        peaks: F64 = 0.5 * math.pi * np.abs(np.diff(self.values, axis=0)) / np.diff(self.times)[:, None]
+        return peaks
 
 
 @dataclass
@@ -77,7 +89,7 @@ class JointTrajectory:
 
     motions: dict[str, Keyframes | Sinusoid] = field(default_factory=dict)
 
-    def positions(self, names: list[str], t: float) -> np.ndarray:
+    def positions(self, names: Sequence[str], t: float) -> F64:
         q = np.zeros(len(names))
         for i, name in enumerate(names):
             m = self.motions.get(name)
@@ -85,7 +97,7 @@ class JointTrajectory:
                 q[i] = float(np.ravel(m.value(t))[0])
         return q
 
-    def velocities(self, names: list[str], t: float) -> np.ndarray:
+    def velocities(self, names: Sequence[str], t: float) -> F64:
         v = np.zeros(len(names))
         for i, name in enumerate(names):
             m = self.motions.get(name)
@@ -107,10 +119,10 @@ class PlatformTrajectory:
         x, y, yaw = self.keyframes.value(t)
         return float(x), float(y), float(yaw)
 
-    def T_world_base(self, t: float) -> np.ndarray:
+    def T_world_base(self, t: float) -> F64:
         return geo.planar_pose(*self.pose(t))
 
-    def velocity_base(self, t: float) -> np.ndarray:
+    def velocity_base(self, t: float) -> F64:
         """(vx, vy, ω) in frame B at time t [m/s, m/s, rad/s]."""
         if self.keyframes is None:
             return np.zeros(3)
@@ -128,7 +140,7 @@ class PlatformTrajectory:
 class Reach:
     t_start: float
     t_end: float
-    target_world: np.ndarray  # (3,) [m]
+    target_world: F64  # (3,) [m]
     arm: str | None = None  # "left" | "right" | None = the side of the target
 
 
@@ -139,35 +151,41 @@ class BodyPart:
     name: str
     shape: str  # "box" | "capsule" | "sphere"
     dark: bool
-    size: tuple | None = None  # box
-    T_world_part: np.ndarray | None = None  # box: centre pose
-    a: np.ndarray | None = None  # capsule: segment end points
-    b: np.ndarray | None = None
+    size: tuple[float, ...] | None = None  # box
+    T_world_part: F64 | None = None  # box: centre pose
+    a: F64 | None = None  # capsule: segment end points
+    b: F64 | None = None
     radius: float = 0.0  # capsule, sphere
-    center: np.ndarray | None = None  # sphere
+    center: F64 | None = None  # sphere
 
-    def mesh(self, templates: dict) -> geo.Mesh:
+    def mesh(self, templates: MeshTemplates) -> geo.Mesh:
         if self.shape == "box":
+            assert self.T_world_part is not None
             return geo.transform_mesh(self.T_world_part, templates[("box", self.size)])
         if self.shape == "sphere":
+            assert self.center is not None
             v, f = templates[("sphere", self.radius)]
             return v + self.center, f
+        assert self.a is not None and self.b is not None
         length = float(np.linalg.norm(self.b - self.a))
         key = ("capsule", self.radius, round(length, 4))
         if key not in templates:
             templates[key] = geo.capsule_mesh(self.radius, length)
         return geo.transform_mesh(geo.frame_from_z(self.a, self.b), templates[key])
 
-    def ground_truth(self, T_base_world: np.ndarray) -> dict:
+    def ground_truth(self, T_base_world: F64) -> dict[str, object]:
         """JSON-ready description in frame B."""
-        out = {"name": self.name, "shape": self.shape}
+        out: dict[str, object] = {"name": self.name, "shape": self.shape}
         if self.shape == "box":
+            assert self.size is not None and self.T_world_part is not None
             out["size"] = list(self.size)
             out["pose"] = (T_base_world @ self.T_world_part).tolist()
         elif self.shape == "sphere":
+            assert self.center is not None
             out["center"] = geo.transform_points(T_base_world, self.center[None])[0].tolist()
             out["radius"] = self.radius
         else:
+            assert self.a is not None and self.b is not None
             ab = geo.transform_points(T_base_world, np.stack([self.a, self.b]))
             out["a"], out["b"], out["radius"] = ab[0].tolist(), ab[1].tolist(), self.radius
         return out
@@ -185,7 +203,7 @@ class Person:
     FULL_SPEED = 1.2  # m/s
 
     def __init__(
-        self, name: str, waypoints: np.ndarray, reaches: list[Reach], dark_clothing: bool, height: float = 1.75
+        self, name: str, waypoints: npt.ArrayLike, reaches: list[Reach], dark_clothing: bool, height: float = 1.75
     ) -> None:
         self.name = name
         self.waypoints = np.asarray(waypoints, float).reshape(-1, 4)
@@ -205,7 +223,7 @@ class Person:
         # cumulative distance at each waypoint, for the gait phase
         steps = np.linalg.norm(np.diff(self.waypoints[:, 1:3], axis=0), axis=1)
         self._distance = np.concatenate([[0.0], np.cumsum(steps)])
-        self.templates: dict = {
+        self.templates: MeshTemplates = {
             ("box", self.torso_size): geo.box_mesh(self.torso_size),
             ("sphere", self.head_radius): geo.sphere_mesh(self.head_radius),
         }
@@ -226,7 +244,7 @@ class Person:
         step = self._distance[k + 1] - self._distance[k]
         return x, y, w[k, 3] + dyaw * tau, self._distance[k] + step * tau, step / dt
 
-    def T_world_person(self, t: float) -> np.ndarray:
+    def T_world_person(self, t: float) -> F64:
         x, y, yaw, _, _ = self.planar(t)
         return geo.planar_pose(x, y, yaw)
 
@@ -244,8 +262,9 @@ class Person:
         swing = self.MAX_SWING * min(1.0, speed / self.FULL_SPEED) * math.sin(2 * math.pi * walked / self.STRIDE)
         dark = self.dark_clothing
 
-        def world(p):
-            return geo.transform_points(T, np.asarray(p, float)[None])[0]
+        def world(p: npt.ArrayLike) -> F64:
+            point: F64 = geo.transform_points(T, np.asarray(p, float)[None])[0]
+            return point
 
         parts = [
             BodyPart(
@@ -290,7 +309,7 @@ class Person:
         T = geo.invert(self.T_world_person(reach.t_start))
         return float(geo.transform_points(T, reach.target_world[None])[0, 1])
 
-    def _two_link(self, shoulder: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _two_link(self, shoulder: F64, goal: F64) -> tuple[F64, F64]:
         """Elbow and hand for a hand goal (person frame); the elbow bends down and back."""
         l1, l2 = self.upper_arm[1], self.lower_arm[1]
         d_vec = goal - shoulder

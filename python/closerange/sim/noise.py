@@ -5,11 +5,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import numpy.typing as npt
 
 from closerange.sim.scene import DepthNoise
 
 
-def incidence_cosine(value: np.ndarray, rays: np.ndarray) -> np.ndarray:
+def incidence_cosine(value: npt.NDArray[np.floating], rays: npt.NDArray[np.floating]) -> npt.NDArray[np.float64]:
     """|cos| of the angle between each ray and the surface normal estimated from the range
     image by central differences, (H, W) float64; NaN where a neighbour is missing.
     value (H, W) [m] (z-depth for cameras with rays of z = 1, distance for unit rays),
@@ -25,16 +26,19 @@ def incidence_cosine(value: np.ndarray, rays: np.ndarray) -> np.ndarray:
     dot = n[0] * r[0] + n[1] * r[1] + n[2] * r[2]
     norm = np.sqrt((n[0] * n[0] + n[1] * n[1] + n[2] * n[2]) * (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]))
     with np.errstate(invalid="ignore", divide="ignore"):
-        return (np.abs(dot) / norm).astype(np.float64)
+        cosine: npt.NDArray[np.float64] = (np.abs(dot) / norm).astype(np.float64)
+    return cosine
 
 
-def depth_camera_noise(z: np.ndarray, rays: np.ndarray, model: DepthNoise, rng: np.random.Generator) -> np.ndarray:
+def depth_camera_noise(
+    z: npt.NDArray[np.floating], rays: npt.NDArray[np.floating], model: DepthNoise, rng: np.random.Generator
+) -> npt.NDArray[np.float64]:
     """Kinect-class noise on a z-depth image (H, W) float [m], NaN = nothing: drops pixels seen
     at incidence steeper than model.grazing_angle, perturbs the disparity f·b/z with Gaussian
     noise and quantises it in steps of model.disparity_step. Returns float64 with NaN = no return."""
-    z = np.asarray(z, np.float64)
-    out = z.copy()
-    cos = incidence_cosine(z, rays)
+    z64 = np.asarray(z, np.float64)
+    out: npt.NDArray[np.float64] = z64.copy()
+    cos = incidence_cosine(z64, rays)
     with np.errstate(invalid="ignore"):
         grazing = cos < math.cos(math.radians(model.grazing_angle))
     out[grazing] = np.nan
@@ -49,11 +53,12 @@ def depth_camera_noise(z: np.ndarray, rays: np.ndarray, model: DepthNoise, rng: 
     return out
 
 
-def range_noise(r: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:
+def range_noise(r: npt.NDArray[np.floating], sigma: float, rng: np.random.Generator) -> npt.NDArray[np.float64]:
     """Gaussian noise of std sigma [m] on ranges (any shape), NaN kept."""
-    r = np.asarray(r, np.float64)
+    r64 = np.asarray(r, np.float64)
     if sigma <= 0:
-        return r.copy()
-    out = r + rng.normal(0.0, sigma, r.shape)
-    out[~np.isfinite(r)] = np.nan
+        copy: npt.NDArray[np.float64] = r64.copy()
+        return copy
+    out: npt.NDArray[np.float64] = r64 + rng.normal(0.0, sigma, r64.shape)
+    out[~np.isfinite(r64)] = np.nan
     return np.maximum(out, 0.0, where=np.isfinite(out), out=out)

@@ -13,10 +13,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import numpy.typing as npt
 import yaml
 
 from closerange.errors import CloserangeError
 from closerange.sim import geometry as geo
+from closerange.sim.geometry import F64
 from closerange.sim.motion import JointTrajectory, Keyframes, Person, PlatformTrajectory, Reach, Sinusoid
 from closerange.sim.schema import Node
 
@@ -27,21 +29,27 @@ DEPTH_ENCODINGS = ("32FC1", "16UC1")
 class StaticObject:
     name: str
     shape: str  # box | cylinder | sphere | mesh
-    T_world_object: np.ndarray  # (4, 4)
+    T_world_object: F64  # (4, 4)
     dark: bool
-    size: tuple | None = None  # box [m]
+    size: tuple[float, ...] | None = None  # box (3,) [m]
     radius: float = 0.0  # cylinder, sphere
     length: float = 0.0  # cylinder (along the object's z)
     file: str | None = None  # mesh
-    scale: tuple = (1.0, 1.0, 1.0)
+    scale: tuple[float, ...] = (1.0, 1.0, 1.0)  # (3,)
     mesh_object: geo.Mesh | None = None  # in the object's frame
 
     def mesh_world(self) -> geo.Mesh:
+        assert self.mesh_object is not None  # load_scene sets it
         return geo.transform_mesh(self.T_world_object, self.mesh_object)
 
-    def ground_truth(self, T_base_world: np.ndarray) -> dict:
-        out = {"name": self.name, "shape": self.shape, "pose": (T_base_world @ self.T_world_object).tolist()}
+    def ground_truth(self, T_base_world: F64) -> dict[str, object]:
+        out: dict[str, object] = {
+            "name": self.name,
+            "shape": self.shape,
+            "pose": (T_base_world @ self.T_world_object).tolist(),
+        }
         if self.shape == "box":
+            assert self.size is not None
             out["size"] = list(self.size)
         elif self.shape == "cylinder":
             out["radius"], out["length"] = self.radius, self.length
@@ -63,10 +71,11 @@ class DepthNoise:
     disparity_step: float = 0.125  #!< px, disparity quantisation (1/8 px)
     grazing_angle: float = 75.0  #!< degrees; steeper incidence gives no return
 
-    def sigma(self, z):
+    def sigma(self, z: npt.ArrayLike) -> F64:
         """Standard deviation of the depth error at z-depth z [m]."""
         fb = self.focal * self.baseline
-        return np.asarray(z, float) ** 2 / fb * math.sqrt(self.disparity_sigma**2 + self.disparity_step**2 / 12)
+        sigma: F64 = np.asarray(z, float) ** 2 / fb * math.sqrt(self.disparity_sigma**2 + self.disparity_step**2 / 12)
+        return sigma
 
 
 @dataclass
@@ -116,7 +125,7 @@ def default_scene_path() -> Path:
     return Path(__file__).resolve().parent.parent / "data" / "default_scene.yaml"
 
 
-def parse_scene(data, name: str, base_dir: Path) -> Scene:
+def parse_scene(data: object, name: str, base_dir: Path) -> Scene:
     root = Node(name, data).mapping(
         {"setup", "duration", "seed", "depth_encoding", "floor", "joint_rate", "static", "people", "robot", "noise"},
         {"duration"},
@@ -127,10 +136,10 @@ def parse_scene(data, name: str, base_dir: Path) -> Scene:
         if not setup_path.is_file():
             raise n.error(f"setup file not found: {setup_path}")
     duration = root.child("duration").number(0.0, strict_min=True)
-    seed = root.get("seed").integer(0) if root.has("seed") else 0
-    encoding = root.get("depth_encoding").string(DEPTH_ENCODINGS) if root.has("depth_encoding") else "32FC1"
-    floor = root.get("floor").boolean() if root.has("floor") else True
-    joint_rate = root.get("joint_rate").number(0.0, strict_min=True) if root.has("joint_rate") else 100.0
+    seed = n.integer(0) if (n := root.get("seed")) is not None else 0
+    encoding = n.string(DEPTH_ENCODINGS) if (n := root.get("depth_encoding")) is not None else "32FC1"
+    floor = n.boolean() if (n := root.get("floor")) is not None else True
+    joint_rate = n.number(0.0, strict_min=True) if (n := root.get("joint_rate")) is not None else 100.0
 
     static = []
     if (n := root.get("static")) is not None:
@@ -141,7 +150,8 @@ def parse_scene(data, name: str, base_dir: Path) -> Scene:
         for i, item in enumerate(n.sequence(expected="a list of people")):
             people.append(_person(item, i))
 
-    joints, joint_keys = JointTrajectory(), {}
+    joints = JointTrajectory()
+    joint_keys: dict[str, str] = {}
     platform, platform_key = PlatformTrajectory(), "robot.platform"
     if (robot := root.get("robot")) is not None:
         robot.mapping({"joints", "platform"})
@@ -169,7 +179,7 @@ def parse_scene(data, name: str, base_dir: Path) -> Scene:
     )
 
 
-def _pose(node: Node | None) -> np.ndarray:
+def _pose(node: Node | None) -> F64:
     if node is None:
         return np.eye(4)
     node.mapping({"xyz", "rpy"})
@@ -256,13 +266,14 @@ def _keyframes(node: Node, width: int, expected: str) -> Keyframes:
     for i in range(1, len(rows)):
         if rows[i][0] <= rows[i - 1][0]:
             raise items[i].error(f"time {rows[i][0]:g} not after the previous keyframe's {rows[i - 1][0]:g}")
-    rows = np.array(rows)
-    return Keyframes(rows[:, 0], rows[:, 1:])
+    table = np.array(rows)
+    return Keyframes(table[:, 0], table[:, 1:])
 
 
 def _joints(node: Node) -> tuple[JointTrajectory, dict[str, str]]:
     node.mapping({"keyframes", "sinusoids"})
-    motions, keys = {}, {}
+    motions: dict[str, Keyframes | Sinusoid] = {}
+    keys: dict[str, str] = {}
     if (kf := node.get("keyframes")) is not None:
         per_joint: dict[str, list[tuple[float, float]]] = {}
         last_t = -math.inf

@@ -4,6 +4,7 @@ the key path (``scene.yaml: people[0].waypoints[2]: expected [t, x, y, yaw]``)."
 from __future__ import annotations
 
 import math
+from collections.abc import Set
 from typing import Any
 
 from closerange.errors import CloserangeError
@@ -28,7 +29,7 @@ class Node:
         return f"{self.path}.{key}" if self.path else key
 
     # ---- mappings ----
-    def mapping(self, allowed: set[str], required: set[str] = frozenset()) -> Node:
+    def mapping(self, allowed: Set[str], required: Set[str] = frozenset()) -> Node:
         """Checks the value is a mapping with only `allowed` keys and all `required` ones."""
         if not isinstance(self.value, dict):
             raise self.error(f"expected a mapping, got {_kind(self.value)}")

@@ -31,15 +31,28 @@ from __future__ import annotations
 import math
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Protocol, TypeAlias
 
 import numpy as np
+import numpy.typing as npt
 
 from closerange.errors import CloserangeError
+from closerange.setup import AnySensorSetup, DepthCameraSetup, LaserScannerSetup, Setup
 from closerange.sim import geometry as geo
+from closerange.sim.geometry import F64
 from closerange.sim.noise import depth_camera_noise, range_noise
 from closerange.sim.scene import Scene, default_scene_path, load_scene
+
+if TYPE_CHECKING:
+    from closerange import _core
+    from closerange.bags import BagWriter
+    from closerange.monitor import SensorModel
+
+#: The scene's meshes at one time in W, with their labels and darkness flags (`world_meshes`).
+World: TypeAlias = "tuple[list[geo.Mesh], list[int], list[bool]]"
 
 LABEL_NONE, LABEL_ROBOT, LABEL_PERSON, LABEL_STATIC, LABEL_FLOOR = 0, 1, 2, 3, 4
 DEFAULT_RATES = {"depth_camera": 15.0, "laser_scanner": 12.5, "lidar": 10.0}  # Hz (paper §5)
@@ -50,12 +63,12 @@ DEFAULT_ODOMETRY_TOPIC = "/odom"
 
 @dataclass
 class SimulatedSensor:
-    setup: object  # a closerange.setup sensor setup
-    model: object  # closerange DepthCamera / LaserScanner / Lidar
+    setup: AnySensorSetup
+    model: SensorModel  # closerange DepthCamera / LaserScanner / Lidar
     kind: str
     link: int  # index into the robot model's links
     rate: float
-    rays: np.ndarray  # (H, W, 3)
+    rays: F64  # (H, W, 3)
     rng: np.random.Generator
 
     @property
@@ -71,7 +84,7 @@ class SimulationSummary:
     seconds: float = 0.0  # wall-clock time of the simulation
 
 
-def sample_times(rate: float, duration: float) -> np.ndarray:
+def sample_times(rate: float, duration: float) -> F64:
     """Stamps k/rate for k = 0, 1, … while k/rate < duration [s]."""
     count = int(math.ceil(duration * rate - 1e-9))
     return np.arange(count) / rate
@@ -86,7 +99,7 @@ def camera_info_topic(image_topic: str) -> str:
 class Simulator:
     """One scene with one setup, ready to render any time; `run` writes the bag."""
 
-    def __init__(self, scene: Scene, setup=None) -> None:
+    def __init__(self, scene: Scene, setup: Setup | None = None) -> None:
         import closerange
         from closerange import setup as setup_io
 
@@ -123,19 +136,22 @@ class Simulator:
         if scene.floor:
             reach = max([s.setup.range_max for s in self.sensors] + [1.0]) + 1.0
             extent = reach + self._platform_extent()
-            self.floor_world = geo.plane_mesh(extent, tile=2.0, z=setup.floor.z if setup.floor else 0.0)
+            self.floor_world: geo.Mesh | None = geo.plane_mesh(
+                extent, tile=2.0, z=setup.floor.z if setup.floor else 0.0
+            )
         else:
             self.floor_world = None
 
     # ---- set-up checks ----
-    def _sensor(self, s, seed) -> SimulatedSensor:
+    def _sensor(self, s: AnySensorSetup, seed: np.random.SeedSequence) -> SimulatedSensor:
         import closerange
 
         if s.frame not in self.link_names:
             raise CloserangeError(f"setup: sensor {s.name}: frame {s.frame} is not a link of the robot")
-        if s.kind == "depth_camera":
+        model: SensorModel
+        if isinstance(s, DepthCameraSetup):
             model = closerange.DepthCamera(s.width, s.height, s.fx, s.fy, s.cx, s.cy, s.range_min, s.range_max)
-        elif s.kind == "laser_scanner":
+        elif isinstance(s, LaserScannerSetup):
             model = closerange.LaserScanner(s.angle_min_rad, s.angle_increment_rad, s.count, s.range_min, s.range_max)
         else:
             model = closerange.Lidar(
@@ -214,17 +230,20 @@ class Simulator:
                 )
 
     # ---- one time ----
-    def robot_state(self, t: float):
+    def robot_state(self, t: float) -> _core.RobotState:
         q = self.scene.joints.positions(self.joint_names, t)
         return self.robot.state(q)
 
-    def T_base_sensor(self, sensor: SimulatedSensor, state) -> np.ndarray:
-        return np.asarray(state.T_base_link[sensor.link]) @ np.asarray(sensor.setup.T_frame_sensor)
+    def T_base_sensor(self, sensor: SimulatedSensor, state: _core.RobotStateData) -> F64:
+        T: F64 = np.asarray(state.T_base_link[sensor.link]) @ np.asarray(sensor.setup.T_frame_sensor)
+        return T
 
-    def world_meshes(self, t: float):
+    def world_meshes(self, t: float) -> World:
         """People (label person) and static objects (static) and floor at t, in W, with labels
         and darkness flags (dark = no depth on cameras)."""
-        meshes, labels, dark = [], [], []
+        meshes: list[geo.Mesh] = []
+        labels: list[int] = []
+        dark: list[bool] = []
         for person in self.scene.people:
             for part in person.parts(t):
                 meshes.append(part.mesh(person.templates))
@@ -240,7 +259,14 @@ class Simulator:
             dark.append(False)
         return meshes, labels, dark
 
-    def render_sensor(self, sensor: SimulatedSensor, t: float, state=None, world=None, noise: bool | None = None):
+    def render_sensor(
+        self,
+        sensor: SimulatedSensor,
+        t: float,
+        state: _core.RobotStateData | None = None,
+        world: World | None = None,
+        noise: bool | None = None,
+    ) -> tuple[F64, npt.NDArray[np.uint8], F64]:
         """Renders one sensor at time t. Returns (value (H, W) float64 [m] with NaN = no return,
         after noise, darkness and range limits; labels (H, W) uint8; T_base_sensor (4, 4))."""
         import closerange
@@ -257,9 +283,8 @@ class Simulator:
         meshes += [geo.transform_mesh(T_sensor_world, m) for m in world[0]]
         label_of_mesh = np.array([LABEL_ROBOT] * len(robot_meshes) + list(world[1]) + [LABEL_NONE], np.uint8)
         dark_of_mesh = np.array([False] * len(robot_meshes) + list(world[2]) + [False])
-        value, mesh_id = closerange.render(sensor.model, meshes)
-        value = np.asarray(value, np.float64)
-        mesh_id = np.asarray(mesh_id)
+        rendered, mesh_id = closerange.render(sensor.model, meshes)
+        value = np.asarray(rendered, np.float64)
         labels = label_of_mesh[mesh_id]  # −1 (nothing) picks the last entry, LABEL_NONE
         noise = self.scene.noise.enabled if noise is None else noise
         s = sensor.setup
@@ -302,7 +327,10 @@ class Simulator:
         with BagWriter(out) as bag:
             bag.write_tf_static([(s.setup.frame, s.name, np.asarray(s.setup.T_frame_sensor)) for s in self.sensors])
             count("/tf_static")
-            cache_t, state, world, gt_t = None, None, None, None
+            cache_t: float | None = None
+            gt_t: float | None = None
+            state: _core.RobotState | None = None
+            world: World | None = None
             for t, _, kind, index in events:
                 if kind == "joints":
                     q = scene.joints.positions(self.joint_names, t)
@@ -335,11 +363,18 @@ class Simulator:
         return summary
 
     def _write_sensor(
-        self, bag, sensor: SimulatedSensor, t: float, value: np.ndarray, labels: np.ndarray, count
+        self,
+        bag: BagWriter,
+        sensor: SimulatedSensor,
+        t: float,
+        value: F64,
+        labels: npt.NDArray[np.uint8],
+        count: Callable[[str], None],
     ) -> None:
         s = sensor.setup
         topic = s.topic
-        if sensor.kind == "depth_camera":
+        if isinstance(s, DepthCameraSetup):  # sensor.kind == "depth_camera"
+            depth: npt.NDArray[np.uint16] | npt.NDArray[np.float32]
             if self.scene.depth_encoding == "16UC1":
                 mm = np.where(np.isfinite(value), np.round(value * 1000.0), 0.0)
                 depth = np.clip(mm, 0, 65535).astype(np.uint16)
@@ -348,7 +383,7 @@ class Simulator:
             bag.write_depth_image(topic, t, depth, s.name, self.scene.depth_encoding)
             bag.write_camera_info(camera_info_topic(topic), t, s.width, s.height, s.fx, s.fy, s.cx, s.cy, s.name)
             count(camera_info_topic(topic))
-        elif sensor.kind == "laser_scanner":
+        elif isinstance(s, LaserScannerSetup):
             ranges = np.where(np.isfinite(value), value, np.inf).reshape(-1)
             bag.write_laser_scan(
                 topic, t, s.angle_min_rad, s.angle_increment_rad, ranges, s.range_min, s.range_max, s.name
@@ -361,7 +396,7 @@ class Simulator:
         bag.write_labels(f"{topic}/labels", t, np.ascontiguousarray(labels.reshape(value.shape), np.uint8), s.name)
         count(f"{topic}/labels")
 
-    def _write_ground_truth(self, bag, t: float, count) -> None:
+    def _write_ground_truth(self, bag: BagWriter, t: float, count: Callable[[str], None]) -> None:
         T_world_base = self.scene.platform.T_world_base(t)
         T_base_world = geo.invert(T_world_base)
         people = [
@@ -379,6 +414,14 @@ class Simulator:
         count(GT_STATIC_TOPIC)
 
 
+class _Bar(Protocol):
+    """What `run` uses of a tqdm progress bar."""
+
+    def update(self, n: int) -> object: ...
+
+    def close(self) -> None: ...
+
+
 class _NoBar:
     def update(self, n: int) -> None:
         pass
@@ -387,12 +430,13 @@ class _NoBar:
         pass
 
 
-def _progress(total: int, enabled: bool):
+def _progress(total: int, enabled: bool) -> _Bar:
     if not enabled or not sys.stderr.isatty():
         return _NoBar()
     from tqdm import tqdm
 
-    return tqdm(total=total, unit="msg", desc="simulate", file=sys.stderr)
+    bar: _Bar = tqdm(total=total, unit="msg", desc="simulate", file=sys.stderr)  # tqdm is untyped
+    return bar
 
 
 def simulate(
@@ -401,7 +445,7 @@ def simulate(
     progress: bool = True,
     duration: float | None = None,
     noise: bool | None = None,
-    setup=None,
+    setup: Setup | None = None,
 ) -> SimulationSummary:
     """Simulates a scene file (None: the built-in default scene) and writes a ROS 2 bag (MCAP)
     to `out` (a folder that must not exist). `duration` [s] and `noise` override the scene's;
