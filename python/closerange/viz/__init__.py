@@ -9,9 +9,10 @@ Rerun recording. Both import their heavy libraries only when called.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeAlias
 
 import numpy as np
+import numpy.typing as npt
 
 from closerange.errors import CloserangeError
 
@@ -22,6 +23,9 @@ LABEL_ROBOT = 2
 LABEL_FLOOR = 3
 
 SENSOR_KINDS = ("depth_camera", "laser_scanner", "lidar")
+
+#: A triangle mesh: vertices (V, 3) float64 [m], faces (F, 3) int32.
+Mesh: TypeAlias = tuple[npt.NDArray[np.float64], npt.NDArray[np.int32]]
 
 __all__ = [
     "LABEL_FLOOR",
@@ -122,6 +126,7 @@ class SensorView:
         if labels.size and (labels.min() < 0 or labels.max() > LABEL_FLOOR):
             raise CloserangeError(f"{owner}.labels: values must be 0..{LABEL_FLOOR}")
         object.__setattr__(self, "labels", labels.astype(np.uint8))
+        needed: tuple[str, ...]
         if self.kind == "depth_camera":
             needed = ("width", "height", "fx", "fy", "cx", "cy", "range_max")
         else:
@@ -171,8 +176,8 @@ class FrameView:
 
     frame: int
     stamp: float
-    robot_meshes: list = field(default_factory=list)
-    link_names: list = field(default_factory=list)
+    robot_meshes: list[Mesh] = field(default_factory=list)
+    link_names: list[str] = field(default_factory=list)
     resolution: float = 0.1
     measured_centres: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     occluded_centres: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
@@ -184,10 +189,10 @@ class FrameView:
     obstacle_point: np.ndarray | None = None
     speed_factor: float | None = None
     protective_distance: float | None = None
-    sensors: list = field(default_factory=list)
+    sensors: list[SensorView] = field(default_factory=list)
     min_distance_now: float | None = None
     min_distance_unseen_bound: float | None = None
-    data_age: dict = field(default_factory=dict)
+    data_age: dict[str, float | None] = field(default_factory=dict)
     T_world_base: np.ndarray | None = None
 
     def __post_init__(self) -> None:

@@ -15,11 +15,19 @@ import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 from closerange.errors import CloserangeError
 from closerange.viz import FrameView
+
+if TYPE_CHECKING:
+    from mpl_toolkits.mplot3d import Axes3D
+
+F64 = npt.NDArray[np.float64]
+I64 = npt.NDArray[np.int64]
 
 
 @dataclass(frozen=True)
@@ -65,21 +73,20 @@ _FACE_CORNERS = np.array(
 )
 
 
-def _eye_direction(config: FigureConfig) -> np.ndarray:
+def _eye_direction(config: FigureConfig) -> F64:
     """Unit vector from the scene towards the (orthographic) camera."""
     el, az = math.radians(config.elevation_deg), math.radians(config.azimuth_deg)
     return np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
 
 
-def _cell_keys(cells: np.ndarray) -> np.ndarray:
+def _cell_keys(cells: I64) -> I64:
     """(N, 3) int64 cell indices → (N,) int64 keys, unique for |k| < 2^20."""
     shifted = cells + (1 << 20)
-    return (shifted[:, 0] << 42) | (shifted[:, 1] << 21) | shifted[:, 2]
+    keys: I64 = (shifted[:, 0] << 42) | (shifted[:, 1] << 21) | shifted[:, 2]
+    return keys
 
 
-def voxel_faces(
-    centres: np.ndarray, resolution: float, facing: np.ndarray | None = None
-) -> tuple[np.ndarray, np.ndarray]:
+def voxel_faces(centres: F64, resolution: float, facing: F64 | None = None) -> tuple[F64, I64]:
     """The outer faces of a set of voxels.
 
     centres : (N, 3) float64 [m], voxel centres on the lattice of edge `resolution` [m].
@@ -92,7 +99,8 @@ def voxel_faces(
     cells = np.floor(centres / resolution).astype(np.int64)
     cells = np.unique(cells, axis=0)
     keys = _cell_keys(cells)
-    quads, directions = [], []
+    quads: list[F64] = []
+    directions: list[I64] = []
     for d, normal in enumerate(_FACE_NORMALS):
         if facing is not None and normal @ facing <= 0:
             continue
@@ -103,7 +111,7 @@ def voxel_faces(
     return np.concatenate(quads), np.concatenate(directions)
 
 
-def _shade(rgb: Sequence[float], normals: np.ndarray, alpha: float = 1.0) -> np.ndarray:
+def _shade(rgb: Sequence[float], normals: F64, alpha: float = 1.0) -> F64:
     """Per-face RGBA (N, 4): `rgb` dimmed by a light Lambert term of the (N, 3) unit normals."""
     intensity = 0.55 + 0.45 * np.abs(normals @ _LIGHT)
     colours = np.empty((len(normals), 4))
@@ -112,9 +120,10 @@ def _shade(rgb: Sequence[float], normals: np.ndarray, alpha: float = 1.0) -> np.
     return colours
 
 
-def _robot_polygons(frame: FrameView) -> tuple[np.ndarray, np.ndarray]:
+def _robot_polygons(frame: FrameView) -> tuple[F64, F64]:
     """Robot triangles (T, 3, 3) and their colours (T, 4), one tone per link."""
-    triangles, colours = [], []
+    triangles: list[F64] = []
+    colours: list[F64] = []
     for index, (vertices, faces) in enumerate(frame.robot_meshes):
         if len(faces) == 0:
             continue
@@ -130,7 +139,7 @@ def _robot_polygons(frame: FrameView) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(triangles), np.concatenate(colours)
 
 
-def view_box(frames: Iterable[FrameView], config: FigureConfig = FigureConfig()) -> np.ndarray:
+def view_box(frames: Iterable[FrameView], config: FigureConfig = FigureConfig()) -> F64:
     """(2, 3) [min, max] in B [m] holding every drawn thing of `frames` and the floor."""
     lows, highs = [], []
     for frame in frames:
@@ -170,7 +179,7 @@ def _title(frame: FrameView) -> str:
 
 
 def render_snapshot(
-    frame: FrameView, path: str | Path, box: np.ndarray | None = None, config: FigureConfig = FigureConfig()
+    frame: FrameView, path: str | Path, box: npt.ArrayLike | None = None, config: FigureConfig = FigureConfig()
 ) -> Path:
     """Draws one Figure 7-like snapshot of `frame` into the PNG `path`.
 
@@ -188,7 +197,7 @@ def render_snapshot(
     eye = _eye_direction(config)
     fig = Figure(figsize=(config.width_px / config.dpi, config.height_px / config.dpi), dpi=config.dpi)
     fig.patch.set_facecolor(config.background)
-    ax = fig.add_axes((0.0, 0.0, 1.0, 0.9), projection="3d", computed_zorder=False)
+    ax: Axes3D = fig.add_axes((0.0, 0.0, 1.0, 0.9), projection="3d", computed_zorder=False)  # mplot3d is untyped
     ax.set_facecolor(config.background)
     ax.set_proj_type("ortho")
     ax.view_init(elev=config.elevation_deg, azim=config.azimuth_deg)
@@ -237,7 +246,7 @@ def render_snapshot(
         )
         ax.add_collection3d(Poly3DCollection(polygons, facecolors=faces, edgecolors=edges, linewidths=widths, zorder=2))
 
-    if frame.has_distance_line:
+    if frame.robot_point is not None and frame.obstacle_point is not None:  # frame.has_distance_line
         ends = np.stack([frame.robot_point, frame.obstacle_point])
         outline = [path_effects.Stroke(linewidth=6.5, foreground=(0, 0, 0, 0.7)), path_effects.Normal()]
         ax.plot(
@@ -341,7 +350,7 @@ def _grid(images: Sequence[Path], path: Path, config: FigureConfig) -> Path:
     return path
 
 
-def _series(records: Sequence[Mapping], key: str, required: bool = True) -> np.ndarray:
+def _series(records: Sequence[Mapping[str, Any]], key: str, required: bool = True) -> F64:
     values = []
     for index, record in enumerate(records):
         if key not in record:
@@ -359,7 +368,9 @@ def _series(records: Sequence[Mapping], key: str, required: bool = True) -> np.n
     return np.array(values, dtype=np.float64)
 
 
-def distance_plot(records: Sequence[Mapping], out_path: str | Path, config: FigureConfig = FigureConfig()) -> Path:
+def distance_plot(
+    records: Sequence[Mapping[str, Any]], out_path: str | Path, config: FigureConfig = FigureConfig()
+) -> Path:
     """Minimum distance, its lower bound and the speed factor over time, as a PNG.
 
     records : dicts with keys stamp [s], min_distance [m], min_distance_bound [m],
@@ -383,7 +394,7 @@ def distance_plot(records: Sequence[Mapping], out_path: str | Path, config: Figu
     protective = _series(records, "protective_distance", required=False)
     now = _series(records, "min_distance_now", required=False)
     unseen = _series(records, "min_distance_unseen_bound", required=False)
-    ages: dict[str, np.ndarray] = {}
+    ages: dict[str, F64] = {}
     for index, record in enumerate(records):
         for name, age in (record.get("data_age") or {}).items():
             ages.setdefault(name, np.full(len(records), np.nan))[index] = np.nan if age is None else float(age)

@@ -28,11 +28,20 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
+import numpy.typing as npt
 
 from closerange.errors import CloserangeError
 from closerange.viz import LABEL_FLOOR, LABEL_NONE, LABEL_OBSTACLE, LABEL_ROBOT, FrameView, SensorView
+
+if TYPE_CHECKING:
+    import rerun as rr
+    import rerun.blueprint as rrb
+
+F64 = npt.NDArray[np.float64]
+FillMode = Literal["solid", "transparentfillmajorwireframe"]
 
 
 @dataclass(frozen=True)
@@ -57,7 +66,7 @@ LABEL_COLOURS = {
     LABEL_ROBOT: (80, 140, 240),
     LABEL_FLOOR: (120, 120, 100),
 }
-VOXEL_STYLE = {  # entity: (colour, fill mode)
+VOXEL_STYLE: dict[str, tuple[tuple[int, int, int, int], FillMode]] = {  # entity: (colour, fill mode)
     "measured": ((220, 20, 15, 255), "solid"),
     "occluded": ((255, 140, 60, 70), "transparentfillmajorwireframe"),
     "free": ((60, 200, 90, 40), "transparentfillmajorwireframe"),
@@ -80,7 +89,7 @@ def _entity(name: str) -> str:
     return rr.escape_entity_path_part(name)
 
 
-def _vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+def _vertex_normals(vertices: F64, faces: npt.NDArray[np.int32]) -> npt.NDArray[np.float32]:
     """(V, 3) float32 area-weighted unit vertex normals of a triangle mesh."""
     normals = np.zeros_like(vertices)
     if len(faces):
@@ -90,10 +99,11 @@ def _vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
             np.add.at(normals, faces[:, corner], face_normals)
     length = np.linalg.norm(normals, axis=1, keepdims=True)
     normals = np.divide(normals, length, out=np.zeros_like(normals), where=length > 0)
-    return normals.astype(np.float32)
+    unit: npt.NDArray[np.float32] = normals.astype(np.float32)
+    return unit
 
 
-def rigid_motion(reference: np.ndarray, current: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray] | None:
+def rigid_motion(reference: F64, current: F64, tolerance: float) -> tuple[F64, F64] | None:
     """(R (3, 3), t (3,)) with current ≈ R·reference + t within `tolerance` [m] per vertex,
     or None when the (V, 3) vertex sets are not related by a rigid motion (Kabsch)."""
     if reference.shape != current.shape:
@@ -110,14 +120,18 @@ def rigid_motion(reference: np.ndarray, current: np.ndarray, tolerance: float) -
     return (R, t) if error <= tolerance else None
 
 
-def _subsample(count: int, limit: int) -> np.ndarray:
+def _subsample(count: int, limit: int) -> npt.NDArray[np.int64]:
     if count <= limit:
         return np.arange(count)
-    return np.linspace(0, count - 1, limit).round().astype(np.int64)
+    picked: npt.NDArray[np.int64] = np.linspace(0, count - 1, limit).round().astype(np.int64)
+    return picked
 
 
-def _fan_strips(sensor: SensorView, config: RecordingConfig) -> list[np.ndarray]:
+def _fan_strips(sensor: SensorView, config: RecordingConfig) -> list[F64]:
     """A scanner's field of view in its own frame: outline of the fan and a ray every 45°."""
+    # SensorView requires these of a scanner or lidar
+    assert sensor.range_max is not None and sensor.angle_min is not None
+    assert sensor.angle_increment is not None and sensor.count is not None
     radius = min(sensor.range_max, config.fan_radius)
     angles = sensor.angle_min + sensor.angle_increment * np.arange(sensor.count)
     elevations = [0.0]
@@ -137,7 +151,7 @@ def _fan_strips(sensor: SensorView, config: RecordingConfig) -> list[np.ndarray]
     return strips
 
 
-def _blueprint():
+def _blueprint() -> rrb.Blueprint:
     import rerun.blueprint as rrb
 
     return rrb.Blueprint(
@@ -200,11 +214,11 @@ def write_recording(frames: Sequence[FrameView], path: str | Path, config: Recor
             )
         rec.log("scalars/speed_factor", rr.SeriesLines(colors=[(40, 120, 180)], names=["speed factor"]), static=True)
 
-        references: dict[str, np.ndarray] = {}
-        sensor_poses: dict[str, np.ndarray] = {}
-        sensor_shapes: dict[str, tuple] = {}
+        references: dict[str, F64] = {}
+        sensor_poses: dict[str, F64] = {}
+        sensor_shapes: dict[str, _SensorShape] = {}
         line_shown = False
-        platform_path: list[np.ndarray] = []
+        platform_path: list[F64] = []
         for frame in frames:
             rec.set_time("frame", sequence=frame.frame)
             if absolute:
@@ -225,18 +239,18 @@ def write_recording(frames: Sequence[FrameView], path: str | Path, config: Recor
             _log_robot(rec, frame, references, config)
             _log_sensors(rec, frame, sensor_poses, sensor_shapes, config)
             half = frame.resolution / 2
-            for kind, (colour, fill) in VOXEL_STYLE.items():
+            for kind, (box_colour, fill) in VOXEL_STYLE.items():
                 centres = getattr(frame, f"{kind}_centres")
                 rec.log(
                     f"world/voxels/{kind}",
                     rr.Boxes3D(
                         centers=centres.astype(np.float32),
                         half_sizes=[(half, half, half)] if len(centres) else [],
-                        colors=[colour] if len(centres) else [],
+                        colors=[box_colour] if len(centres) else [],
                         fill_mode=fill,
                     ),
                 )
-            if frame.has_distance_line:
+            if frame.robot_point is not None and frame.obstacle_point is not None:  # frame.has_distance_line
                 rec.log(
                     "world/min_distance",
                     rr.LineStrips3D(
@@ -265,7 +279,7 @@ def write_recording(frames: Sequence[FrameView], path: str | Path, config: Recor
     return path
 
 
-def _log_robot(rec, frame: FrameView, references: dict, config: RecordingConfig) -> None:
+def _log_robot(rec: rr.RecordingStream, frame: FrameView, references: dict[str, F64], config: RecordingConfig) -> None:
     """Each link's mesh once, then only its rigid motion from that first pose."""
     import rerun as rr
 
@@ -289,7 +303,17 @@ def _log_robot(rec, frame: FrameView, references: dict, config: RecordingConfig)
         rec.log(entity, rr.Transform3D(translation=motion[1], mat3x3=motion[0]))
 
 
-def _log_sensors(rec, frame: FrameView, poses: dict, shapes: dict, config: RecordingConfig) -> None:
+#: What a sensor's drawn field of view depends on (redrawn when it changes).
+_SensorShape = tuple[str | int | float | None, ...]
+
+
+def _log_sensors(
+    rec: rr.RecordingStream,
+    frame: FrameView,
+    poses: dict[str, F64],
+    shapes: dict[str, _SensorShape],
+    config: RecordingConfig,
+) -> None:
     import rerun as rr
 
     for sensor in frame.sensors:
@@ -298,7 +322,7 @@ def _log_sensors(rec, frame: FrameView, poses: dict, shapes: dict, config: Recor
         if sensor.name not in poses or not np.array_equal(poses[sensor.name], T):
             rec.log(entity, rr.Transform3D(translation=T[:3, 3], mat3x3=T[:3, :3]))
             poses[sensor.name] = T
-        shape = (
+        shape: _SensorShape = (
             sensor.kind,
             sensor.width,
             sensor.height,
@@ -315,6 +339,9 @@ def _log_sensors(rec, frame: FrameView, poses: dict, shapes: dict, config: Recor
         )
         if shapes.get(sensor.name) != shape:
             if sensor.kind == "depth_camera":
+                # SensorView requires these of a camera
+                assert sensor.fx is not None and sensor.fy is not None
+                assert sensor.cx is not None and sensor.cy is not None
                 rec.log(
                     f"{entity}/frustum",
                     rr.Pinhole(
