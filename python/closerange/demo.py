@@ -14,6 +14,7 @@ Figure 7-like pictures, a distance plot and a Rerun recording:
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -21,10 +22,17 @@ import shutil
 import statistics
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, TypedDict
 
 import numpy as np
 
 from closerange.errors import CloserangeError
+
+if TYPE_CHECKING:
+    from closerange.monitor import FrameResult
+    from closerange.run import RunSummary
+    from closerange.setup import Setup
+    from closerange.viz import FrameView
 
 #: The paper's stage times on a 2.8 GHz Core i7 quad-core at 10 cm (SPEC §2), per fused frame
 #: with two Kinects and two laser scanners.
@@ -64,8 +72,9 @@ def machine_description() -> str:
     return f"{info['cpu']}, {info['cores']} cores, load {info['load_average'][0]:.1f}"
 
 
-def frame_view(result, setup, link_names: list[str], frame: int):
+def frame_view(result: FrameResult, setup: Setup, link_names: list[str], frame: int) -> FrameView:
     """The viz package's FrameView of one fused frame (plain arrays in B)."""
+    from closerange.setup import DepthCameraSetup, LaserScannerSetup
     from closerange.viz import FrameView, SensorView
 
     measured, occluded = result.obstacle_centres()
@@ -73,7 +82,8 @@ def frame_view(result, setup, link_names: list[str], frame: int):
     sensors = []
     for index, sensor in enumerate(setup.sensors):
         points, labels, T_base_sensor = result.sensor_points(index)
-        common = dict(
+        common = functools.partial(
+            SensorView,
             name=sensor.name,
             kind=sensor.kind,
             T_base_sensor=T_base_sensor,
@@ -81,10 +91,9 @@ def frame_view(result, setup, link_names: list[str], frame: int):
             labels=labels[::POINT_STRIDE],
             range_max=sensor.range_max,
         )
-        if sensor.kind == "depth_camera":
+        if isinstance(sensor, DepthCameraSetup):  # sensor.kind == "depth_camera"
             sensors.append(
-                SensorView(
-                    **common,
+                common(
                     width=sensor.width,
                     height=sensor.height,
                     fx=sensor.fx,
@@ -93,10 +102,9 @@ def frame_view(result, setup, link_names: list[str], frame: int):
                     cy=sensor.cy,
                 )
             )
-        elif sensor.kind == "laser_scanner":
+        elif isinstance(sensor, LaserScannerSetup):
             sensors.append(
-                SensorView(
-                    **common,
+                common(
                     angle_min=sensor.angle_min_rad,
                     angle_increment=sensor.angle_increment_rad,
                     count=sensor.count,
@@ -104,8 +112,7 @@ def frame_view(result, setup, link_names: list[str], frame: int):
             )
         else:
             sensors.append(
-                SensorView(
-                    **common,
+                common(
                     angle_min=sensor.azimuth_min_rad,
                     angle_increment=sensor.azimuth_increment_rad,
                     count=sensor.azimuth_count,
@@ -180,7 +187,7 @@ def _percentile(ordered: list[float], q: float) -> float:
     return ordered[min(len(ordered) - 1, int(np.ceil(q / 100.0 * (len(ordered) - 1))))]
 
 
-def stage_table(records: list[dict], machine: str) -> str:
+def stage_table(records: list[dict[str, Any]], machine: str) -> str:
     """Per-stage times of the run beside the paper's, each stage over the frames that did its work
     with new data (results.jsonl's reach_swept, sensors_filtered, sensors_classified): median, p95
     and max per frame, and how many frames. The paper's figures are per frame with all sensors new."""
@@ -201,13 +208,24 @@ def stage_table(records: list[dict], machine: str) -> str:
     return "\n".join(lines)
 
 
+class DemoSummary(TypedDict):
+    """What `demo` returns."""
+
+    frames: int  #: fused frames
+    pictures: list[str]  #: the Figure 7 snapshots
+    plot: str  #: the distance plot
+    recording: str  #: the Rerun recording
+    table: str  #: the stage table, as printed
+    run_summary: RunSummary  #: the run's summary.json
+
+
 def demo(
     out_dir: str | os.PathLike[str] = "out/demo",
     *,
     progress: bool = True,
     duration: float | None = None,
     figures: int = 6,
-) -> dict:
+) -> DemoSummary:
     """Runs the demo into `out_dir` and returns a summary dict (paths, table, counts).
     `duration` shortens the scene [s] (tests); None is the built-in scene's 10 s."""
     from closerange import run as run_module
@@ -236,10 +254,10 @@ def demo(
 
     # 2. The pipeline, exactly as `closerange run`; views of the frames the pictures need.
     link_names: list[str] = []
-    views = []
+    views: list[FrameView] = []
     next_view = [0.0]
 
-    def on_frame(frame: int, result) -> None:
+    def on_frame(frame: int, result: FrameResult) -> None:
         if not link_names:
             link_names.extend(result.link_names)
         if result.stamp + 1e-9 >= next_view[0]:

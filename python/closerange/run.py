@@ -67,20 +67,66 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypedDict
 
 import numpy as np
 
 from closerange import bags
 from closerange.errors import CloserangeError, MessageRejected
 
+if TYPE_CHECKING:
+    from closerange.monitor import FrameResult, Monitor
+    from closerange.setup import Setup
+
 __all__ = ["SAVE_CHOICES", "TIMING_STATISTICS", "camera_info_topic", "replay", "replay_messages", "run"]
 
 SAVE_CHOICES = ("reach",)  #: extra outputs `run(save=...)` can write
 TIMING_STATISTICS = ("median", "mean", "p95", "max")  #: per stage in summary.json
 SKIPPED_LISTED = 1000  #: skipped messages listed one by one in summary.json (all are counted)
+
+
+class TopicSummary(TypedDict):
+    """One topic the run read, in summary.json's ``inputs.topics``."""
+
+    use: str  #: its role: "joint_states", "odometry", "sensor NAME", "camera_info NAME"
+    type: str  #: the message type expected of it
+    messages: int  #: read
+    skipped: int
+
+
+class SummaryInputs(TypedDict):
+    setup: str  #: absolute path of the setup file
+    bag: str  #: absolute path of the bag (or the source of replayed messages)
+    storage: str  #: "mcap", "sqlite3", "ros1", ...
+    topics: dict[str, TopicSummary]
+
+
+class SkippedMessage(TypedDict):
+    topic: str
+    index: int  #: the message's index in the bag
+    reason: str
+
+
+class RunSummary(TypedDict):
+    """summary.json (see the module docstring)."""
+
+    frames: int
+    complete: bool
+    error: str | None
+    timings_ms: dict[str, dict[str, float]]  #: per stage, TIMING_STATISTICS [ms]
+    inputs: SummaryInputs
+    save: list[str]
+    first_stamp: float | None
+    last_stamp: float | None
+    warnings: int
+    skipped_messages: int
+    skipped: list[SkippedMessage]  #: the first SKIPPED_LISTED
+    skipped_frames: int
+    stale_frames: dict[str, int]  #: per sensor
+    wall_time_s: float
+
 
 _TOPIC_TYPES = {"depth_camera": bags.IMAGE, "laser_scanner": bags.LASER_SCAN, "lidar": bags.POINT_CLOUD}
 _OCTREE_NAME = re.compile(r"^\d{6}(\.[A-Za-z0-9_]+)*\.bt$")
@@ -106,9 +152,9 @@ def run(
     progress: bool = True,
     warn: Callable[[str], None] = _print_warning,
     threads: int = 1,
-    on_frame: Callable[[int, Any], None] | None = None,
+    on_frame: Callable[[int, FrameResult], None] | None = None,
     max_memory: int | None = None,
-) -> dict:
+) -> RunSummary:
     """Runs the pipeline on a bag and writes DIR (see the module docstring); returns the
     summary (as written to summary.json). ``warn`` gets each warning as one line; ``progress``
     shows a bar over the messages on stderr when it is a terminal; ``on_frame(frame, result)``, when
@@ -155,14 +201,14 @@ def run(
 
 
 def replay(
-    setup: Any,
+    setup: Setup,
     input_path: str | os.PathLike[str],
-    monitor: Any,
-    on_frame: Callable[[int, Any], None],
+    monitor: Monitor,
+    on_frame: Callable[[int, FrameResult], None],
     *,
     progress: bool = True,
     warn: Callable[[str], None] = _print_warning,
-) -> dict:
+) -> RunSummary:
     """Reads a bag exactly as `run` does — the same topic checks, grouping by stamp, three-pass
     application and skips — and fuses every frame on `monitor` (a `Monitor` of `setup`), handing each
     fused frame's `FrameResult` to ``on_frame(frame, result)``; writes nothing. Returns the summary
@@ -179,10 +225,10 @@ def replay(
 
 
 def replay_messages(
-    setup: Any,
+    setup: Setup,
     messages: Iterable[bags.BagMessage],
-    monitor: Any,
-    on_frame: Callable[[int, Any], None],
+    monitor: Monitor,
+    on_frame: Callable[[int, FrameResult], None],
     *,
     source: str = "<messages>",
     warn: Callable[[str], None] = _print_warning,
@@ -212,7 +258,7 @@ class _Role:
         return self.kind if self.sensor is None else f"{self.kind} {self.sensor}"
 
 
-def _topic_roles(setup: Any, bag: bags.BagReader) -> dict[str, _Role]:
+def _topic_roles(setup: Setup, bag: bags.BagReader) -> dict[str, _Role]:
     """{topic: role} of every topic the run reads; CloserangeError when a configured topic is
     absent (listing the bag's topics) or holds the wrong message type."""
     joint_topic = setup.topics.joint_states
@@ -235,7 +281,7 @@ def _topic_roles(setup: Any, bag: bags.BagReader) -> dict[str, _Role]:
     return roles
 
 
-def _roles_of(setup: Any) -> dict[str, _Role]:
+def _roles_of(setup: Setup) -> dict[str, _Role]:
     """{topic: role} of the joint-state, odometry and sensors' topics (no CameraInfo)."""
     roles = {setup.topics.joint_states: _Role("joint_states", None, bags.JOINT_STATE)}
     if setup.topics.odometry is not None:
@@ -307,7 +353,7 @@ class _ResultsFile:
             raise CloserangeError(f"cannot write {path}: {err.strerror}") from None
         self._size = 0
 
-    def write_line(self, record: dict) -> None:
+    def write_line(self, record: Mapping[str, object]) -> None:
         data = (json.dumps(_plain(record), allow_nan=False, separators=(", ", ": ")) + "\n").encode()
         try:
             written = 0
@@ -323,7 +369,7 @@ class _ResultsFile:
         os.close(self._fd)
 
 
-def _plain(value: Any) -> Any:
+def _plain(value: object) -> Any:
     """JSON-ready: numpy scalars and arrays as Python numbers and lists, non-finite floats as None."""
     if isinstance(value, dict):
         return {str(k): _plain(v) for k, v in value.items()}
@@ -340,7 +386,7 @@ def _plain(value: Any) -> Any:
     return value
 
 
-def _write_summary(out: Path, summary: dict) -> None:
+def _write_summary(out: Path, summary: RunSummary) -> None:
     path, partial = out / "summary.json", out / "summary.json.partial"
     try:
         partial.write_text(json.dumps(_plain(summary), indent=2, allow_nan=False) + "\n")
@@ -385,11 +431,14 @@ class _ProgressBar:
         if self._bar is not None:
             self._bar.set_postfix_str(f"{count} frames", refresh=False)
 
-    def writing(self) -> Any:
+    def writing(self) -> contextlib.AbstractContextManager[object]:
         """A context in which printing to stderr does not garble the bar."""
         if self._bar is None:
             return contextlib.nullcontext()
-        return self._bar.external_write_mode(file=sys.stderr)
+        mode: contextlib.AbstractContextManager[object] = self._bar.external_write_mode(
+            file=sys.stderr
+        )  # tqdm is untyped
+        return mode
 
 
 # ---------------------------------------------------------------------------------------------
@@ -399,9 +448,9 @@ class _ProgressBar:
 class _RunState:
     def __init__(
         self,
-        setup_path: Any,
-        input_path: Any,
-        bag: bags.BagReader,
+        setup_path: str | os.PathLike[str],
+        input_path: str | os.PathLike[str],
+        bag: bags.BagReader | None,
         roles: dict[str, _Role],
         save: Sequence[str],
         warn: Callable[[str], None],
@@ -413,11 +462,11 @@ class _RunState:
         self.roles = roles
         self.save = tuple(save)
         self._warn = warn
-        self.on_frame: Callable[[int, Any], None] | None = None
+        self.on_frame: Callable[[int, FrameResult], None] | None = None
         self.warnings = 0
         self.frames = 0
         self.skipped_frames = 0
-        self.skipped: list[dict] = []
+        self.skipped: list[SkippedMessage] = []
         self.skipped_count = 0
         self.read = dict.fromkeys(roles, 0)
         self.skipped_by_topic = dict.fromkeys(roles, 0)
@@ -474,8 +523,9 @@ class _RunState:
             bar.step()
             yield msg
 
-    def process(self, monitor: Any, out: Path | None, bar: _ProgressBar) -> None:
+    def process(self, monitor: Monitor, out: Path | None, bar: _ProgressBar) -> None:
         """Reads the bag and fuses its frames; out None: nothing is written."""
+        assert self.bag is not None  # run and replay read a bag; replay_messages feeds messages
         messages = self.bag.messages(list(self.roles), on_error=self.on_decode_error)
         if out is None:
             self.feed(monitor, messages, bar, None)
@@ -489,7 +539,7 @@ class _RunState:
 
     def feed(
         self,
-        monitor: Any,
+        monitor: Monitor,
         messages: Iterable[bags.BagMessage],
         bar: _ProgressBar,
         outputs: tuple[Path, _ResultsFile] | None,
@@ -500,7 +550,7 @@ class _RunState:
                 bar.frames(self.frames)
             self.drain(monitor)
 
-    def apply(self, monitor: Any, frame: bags.Frame) -> bool:
+    def apply(self, monitor: Monitor, frame: bags.Frame) -> bool:
         """Applies a frame's messages to the monitor; False when the frame is to be skipped."""
         by_kind: dict[str, list[bags.BagMessage]] = {
             "joint_states": [],
@@ -532,8 +582,10 @@ class _RunState:
             )
             return False
         for msg in by_kind["camera_info"] + by_kind["sensor"]:
+            sensor = self.roles[msg.topic].sensor
+            assert sensor is not None  # the roles of sensor and CameraInfo topics name their sensor
             try:
-                monitor.add_sensor_data(self.roles[msg.topic].sensor, msg.stamp, msg.data)
+                monitor.add_sensor_data(sensor, msg.stamp, msg.data)
             except MessageRejected as err:
                 self.rejected(msg, str(err))
         return True
@@ -541,7 +593,7 @@ class _RunState:
     def joint_topic(self) -> str:
         return next(t for t, r in self.roles.items() if r.kind == "joint_states")
 
-    def fuse(self, monitor: Any, frame: bags.Frame, outputs: tuple[Path, _ResultsFile] | None) -> None:
+    def fuse(self, monitor: Monitor, frame: bags.Frame, outputs: tuple[Path, _ResultsFile] | None) -> None:
         try:
             result = monitor.update(frame.stamp)
         except CloserangeError as err:  # the frame cannot be fused (e.g. a joint never given)
@@ -575,7 +627,7 @@ class _RunState:
         if self.on_frame is not None:
             self.on_frame(record["frame"], result)
 
-    def count_frame(self, stamp: float, record: dict, timings_ms: dict) -> None:
+    def count_frame(self, stamp: float, record: Mapping[str, Any], timings_ms: Mapping[str, float]) -> None:
         self.frames += 1
         for key, value in timings_ms.items():
             self.timings.setdefault(key, []).append(float(value))
@@ -585,13 +637,13 @@ class _RunState:
             self.first_stamp = stamp
         self.last_stamp = stamp
 
-    def drain(self, monitor: Any) -> None:
+    def drain(self, monitor: Monitor) -> None:
         for message in monitor.take_warnings():
             self.warn(message)
 
     # -- summary ---------------------------------------------------------------------------------
-    def summary(self, started: float) -> dict:
-        topics = {
+    def summary(self, started: float) -> RunSummary:
+        topics: dict[str, TopicSummary] = {
             topic: {
                 "use": role.describe(),
                 "type": role.msgtype,

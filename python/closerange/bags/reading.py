@@ -3,6 +3,7 @@ SPEC §3.2)."""
 
 from __future__ import annotations
 
+import os
 import struct
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
@@ -38,7 +39,7 @@ class BagReader:
     bag's order; ``damage``: None, or why the file had to be scanned sequentially (it is cut
     short or its index is damaged: the iteration ends with a CloserangeError). Not thread-safe."""
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | os.PathLike[str]) -> None:
         self.path = Path(path)
         self.damage: str | None = None
         self._any: AnyReader | None = None
@@ -239,7 +240,7 @@ def _one_line(err: BaseException) -> str:
     return text.rstrip(".")
 
 
-def open_bag(path: str | Path) -> BagReader:
+def open_bag(path: str | os.PathLike[str]) -> BagReader:
     """Opens a ROS 2 bag folder or a ROS 1 .bag file (use it as a context manager).
     Raises CloserangeError naming the file when it cannot be opened."""
     return BagReader(path).open()
