@@ -16,11 +16,26 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypeAlias
 
 import numpy as np
+import numpy.typing as npt
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+    from mpl_toolkits.mplot3d import Axes3D
+
+    from closerange.setup import AnySensorSetup, Setup
+
+#: coverage.json (`closerange.coverage.evaluate`'s report) and its entries: JSON objects.
+Report: TypeAlias = Mapping[str, Any]
+Entry: TypeAlias = dict[str, Any]
+#: One blind spot of a set (`closerange.coverage._BlindSpots`): voxels, centroid, centres, frame,
+#: stamp, robot_meshes, link_names, sensor_poses, nearest_distance, ...
+Spot: TypeAlias = dict[str, Any]
+F64: TypeAlias = npt.NDArray[np.float64]
 
 MAX_SETS = 8  #: sets drawn in the multi-set figures (the ranking's first when there are more)
 SPOTS_DRAWN = 3  #: blind-spot pictures per set
@@ -38,15 +53,15 @@ def _safe(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
 
 
-def _shown(report: dict) -> list[dict]:
-    sets = report["sets"]
+def _shown(report: Report) -> list[Entry]:
+    sets: list[Entry] = report["sets"]
     if len(sets) <= MAX_SETS:
         return sets
     order = {name: i for i, name in enumerate(report.get("ranking", [s["name"] for s in sets]))}
     return sorted(sets, key=lambda s: order.get(s["name"], len(order)))[:MAX_SETS]
 
 
-def write_all(report: dict, spots: dict[str, list[dict]], setup: Any, out: Path) -> list[Path]:
+def write_all(report: Report, spots: Mapping[str, Mapping[str, list[Spot]]], setup: Setup, out: Path) -> list[Path]:
     """Writes every picture and the recording; returns their paths."""
     import matplotlib
 
@@ -56,9 +71,9 @@ def write_all(report: dict, spots: dict[str, list[dict]], setup: Any, out: Path)
         written.append(choice_plot(report, out / "choice.png"))
     sensors = {s.name: s for s in setup.sensors}
     resolution = report["resolution"]
-    drawn: list[tuple[str, str, dict]] = []
+    drawn: list[tuple[str, str, Spot]] = []
     for entry in _shown(report):
-        kinds = spots.get(entry["name"], {})
+        kinds: Mapping[str, list[Spot]] = spots.get(entry["name"], {})
         for kind, label in (("", ""), ("near", "near_")):
             for n, spot in enumerate(kinds.get(kind, [])[:SPOTS_DRAWN]):
                 if "centres" not in spot:
@@ -76,7 +91,7 @@ def write_all(report: dict, spots: dict[str, list[dict]], setup: Any, out: Path)
     return written
 
 
-def _figure(rows: int, width: float = 9.0, height: float = 2.4):
+def _figure(rows: int, width: float = 9.0, height: float = 2.4) -> tuple[Figure, npt.NDArray[np.object_]]:
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(width, 0.6 + height * rows), dpi=110)
@@ -84,7 +99,7 @@ def _figure(rows: int, width: float = 9.0, height: float = 2.4):
     return fig, axes
 
 
-def time_plot(report: dict, path: Path) -> Path:
+def time_plot(report: Report, path: Path) -> Path:
     """Fractions of C(t) over time, one panel per set."""
     sets = _shown(report)
     fig, axes = _figure(len(sets))
@@ -122,7 +137,7 @@ def _pct(value: float | None) -> str:
     return "–" if value is None else f"{100 * value:.1f} %"
 
 
-def sensor_bars(report: dict, path: Path) -> Path:
+def sensor_bars(report: Report, path: Path) -> Path:
     """Per set: each sensor's observed and unique fraction of C(t)."""
     sets = _shown(report)
     fig, axes = _figure(len(sets), height=2.2)
@@ -144,7 +159,7 @@ def sensor_bars(report: dict, path: Path) -> Path:
     return path
 
 
-def choice_plot(report: dict, path: Path) -> Path:
+def choice_plot(report: Report, path: Path) -> Path:
     """The greedy choice: weighted observed fraction after each pick, gains written on the bars."""
     picks = report["choice"]
     fig, axes = _figure(1, width=7.0, height=3.0)
@@ -164,25 +179,29 @@ def choice_plot(report: dict, path: Path) -> Path:
     return path
 
 
-def frustum_lines(sensor: Any, T_base_sensor: np.ndarray) -> list[np.ndarray]:
+def frustum_lines(sensor: AnySensorSetup, T_base_sensor: npt.ArrayLike) -> list[F64]:
     """Line strips (each (N, 3) in B [m]) outlining a sensor's field of view up to FRUSTUM_LENGTH."""
     T = np.asarray(T_base_sensor, float)
     length = min(FRUSTUM_LENGTH, sensor.range_max)
     origin = T[:3, 3]
 
-    def to_base(p: np.ndarray) -> np.ndarray:
-        return p @ T[:3, :3].T + origin
+    def to_base(p: F64) -> F64:
+        mapped: F64 = p @ T[:3, :3].T + origin
+        return mapped
 
-    if sensor.kind == "depth_camera":
-        corners = []
+    from closerange.setup import DepthCameraSetup, LaserScannerSetup
+
+    if isinstance(sensor, DepthCameraSetup):  # sensor.kind == "depth_camera"
+        rays: list[F64] = []
         for u, v in ((0, 0), (sensor.width - 1, 0), (sensor.width - 1, sensor.height - 1), (0, sensor.height - 1)):
             ray = np.array([(u - sensor.cx) / sensor.fx, (v - sensor.cy) / sensor.fy, 1.0])
-            corners.append(ray / np.linalg.norm(ray) * length)
-        corners = to_base(np.array(corners))
+            rays.append(ray / np.linalg.norm(ray) * length)
+        corners = to_base(np.array(rays))
         strips = [np.stack([origin, c]) for c in corners]
         strips.append(np.vstack([corners, corners[:1]]))
         return strips
-    if sensor.kind == "laser_scanner":
+    elevations: tuple[float, ...]
+    if isinstance(sensor, LaserScannerSetup):
         a0, a1, elevations = sensor.angle_min_rad, sensor.angle_max_rad, (0.0,)
     else:
         a0, a1 = sensor.azimuth_min_rad, sensor.azimuth_max_rad
@@ -200,7 +219,7 @@ def frustum_lines(sensor: Any, T_base_sensor: np.ndarray) -> list[np.ndarray]:
 
 
 def blind_spot_picture(
-    set_name: str, title: str, spot: dict, sensors: Sequence[Any], resolution: float, path: Path
+    set_name: str, title: str, spot: Spot, sensors: Sequence[AnySensorSetup], resolution: float, path: Path
 ) -> Path:
     """The robot at the spot's frame, the set's frusta (grey lines) and the spot's voxels (red)."""
     from matplotlib.figure import Figure
@@ -217,7 +236,7 @@ def blind_spot_picture(
         resolution=resolution,
     )
     fig = Figure(figsize=(8, 6), dpi=110)
-    ax = fig.add_axes((0, 0, 1, 0.9), projection="3d", computed_zorder=False)
+    ax: Axes3D = fig.add_axes((0, 0, 1, 0.9), projection="3d", computed_zorder=False)  # mplot3d is untyped
     ax.set_proj_type("ortho")
     ax.view_init(elev=26, azim=40)
     tris, colours = _robot_polygons(frame)
@@ -255,7 +274,9 @@ def blind_spot_picture(
     return path
 
 
-def blind_spot_recording(drawn: Sequence[tuple[str, str, dict]], sensors: dict, resolution: float, path: Path) -> Path:
+def blind_spot_recording(
+    drawn: Sequence[tuple[str, str, Spot]], sensors: Mapping[str, AnySensorSetup], resolution: float, path: Path
+) -> Path:
     """The drawn blind spots in a Rerun recording: per spot a step of the `blind_spot` sequence with
     sets/<set>/robot/<link> meshes, sets/<set>/frusta/<sensor> lines, sets/<set>/blind_spot voxels."""
     import rerun as rr
