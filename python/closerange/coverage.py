@@ -41,11 +41,21 @@ import tempfile
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypeAlias
 
 import numpy as np
 
 from closerange.errors import CloserangeError
+
+if TYPE_CHECKING:
+    from closerange import _core, bags
+    from closerange.monitor import FrameResult, Monitor
+    from closerange.setup import AnySensorSetup, Setup
+    from closerange.sim.scene import Scene
+    from closerange.sim.simulator import SimulatedSensor, Simulator
+
+#: A job, its summary and coverage.json's objects: plain (picklable, JSON-ready) dicts.
+JSONDict: TypeAlias = dict[str, Any]
 
 __all__ = [
     "BLIND_SPOTS",
@@ -78,14 +88,14 @@ class Candidates:
     of sensor names, and the greedy choice's options."""
 
     path: Path
-    sensors: tuple  #: candidate mounts, closerange.setup sensor setups
-    sets: tuple  #: ((name, (sensor names…)), …) in file order
+    sensors: tuple[AnySensorSetup, ...]  #: candidate mounts, closerange.setup sensor setups
+    sets: tuple[tuple[str, tuple[str, ...]], ...]  #: ((name, (sensor names…)), …) in file order
     k: int | None  #: sensors to choose greedily (None: no choice unless -k)
-    base: tuple  #: sensor names always present in the choice
-    pool: tuple  #: sensor names the choice picks from (default: every candidate sensor)
+    base: tuple[str, ...]  #: sensor names always present in the choice
+    pool: tuple[str, ...]  #: sensor names the choice picks from (default: every candidate sensor)
 
 
-def load_candidates(path: str | os.PathLike[str], setup: Any, link_names: Sequence[str] | None = None) -> Candidates:
+def load_candidates(path: str | os.PathLike[str], setup: Setup, link_names: Sequence[str] | None = None) -> Candidates:
     """Reads and checks a candidate file against `setup`; CloserangeError (one line naming the file
     and key) on any problem. `link_names`: the robot's links, to check each mount's `frame`."""
     import yaml
@@ -133,13 +143,13 @@ def load_candidates(path: str | os.PathLike[str], setup: Any, link_names: Sequen
         item = dict(item)
         if "like" in item:
             like = item.pop("like")
-            base = known.get(like) if isinstance(like, str) else None
-            if base is None:
+            template = known.get(like) if isinstance(like, str) else None
+            if template is None:
                 fail(
                     f"{key}.like",
                     f"no sensor {like!r} in the setup or earlier in the file (sensors: {', '.join(known)})",
                 )
-            inherited = {k: v for k, v in _sensor_mapping(base).items() if k not in ("name", "topic")}
+            inherited = {k: v for k, v in _sensor_mapping(template).items() if k not in ("name", "topic")}
             item = {**inherited, **item}
         if "name" in item and isinstance(item["name"], str) and "topic" not in item:
             item["topic"] = f"/coverage/{item['name']}"
@@ -192,6 +202,7 @@ def load_candidates(path: str | os.PathLike[str], setup: Any, link_names: Sequen
         seen.add(name)
         sets.append((name, names(item["sensors"], f"{key}.sensors")))
 
+    base: tuple[str, ...]
     k, base, pool = None, (), tuple(s.name for s in sensors)
     choose = data.get("choose")
     if choose is not None:
@@ -214,7 +225,7 @@ def load_candidates(path: str | os.PathLike[str], setup: Any, link_names: Sequen
     return Candidates(file_path.resolve(), tuple(sensors), tuple(sets), k, base, pool)
 
 
-def _sensor_mapping(sensor: Any) -> dict:
+def _sensor_mapping(sensor: Any) -> JSONDict:
     """A sensor setup back as the mapping of a setup file (for `like:`)."""
     out: dict[str, Any] = {
         "name": sensor.name,
@@ -268,7 +279,7 @@ def surface_points(vertices: np.ndarray, faces: np.ndarray, spacing: float) -> n
     vertices = np.asarray(vertices, np.float64)
     faces = np.asarray(faces, np.int64).reshape(-1, 3)
     if not len(faces):
-        return vertices.copy()
+        return vertices.copy()  # type: ignore[no-any-return]  # numpy's stubs: copy() of NDArray[Any]
     a, b, c = vertices[faces[:, 0]], vertices[faces[:, 1]], vertices[faces[:, 2]]
     longest = np.max(
         np.stack([np.linalg.norm(b - a, axis=1), np.linalg.norm(c - b, axis=1), np.linalg.norm(a - c, axis=1)]), axis=0
@@ -309,13 +320,13 @@ class _RobotDistance:
     FAR_TOLERANCE = 0.03  #: [m]
     FAR_EPS = 0.05
 
-    def __init__(self, lattice: Any) -> None:
+    def __init__(self, lattice: _core.Lattice) -> None:
         self.resolution = float(lattice.resolution)
         self.min_cell = np.asarray(lattice.min_cell, np.int64)
         self.dims = np.asarray(lattice.dims, np.int64)  # (nx, ny, nz)
         size = int(np.prod(self.dims))
         self._link_points: list[np.ndarray] | None = None
-        self._static_poses: list[np.ndarray | None] | None = None  # None once a link has moved
+        self._static_poses: list[np.ndarray | None] = []  # per link, None once it has moved (set with _link_points)
         self._static_tree: Any = None
         self._static_d = np.full(size, np.nan)
         self._ref_poses: list[np.ndarray] | None = None  # moving links' poses of _ref_d
@@ -335,10 +346,10 @@ class _RobotDistance:
             every = np.arange(int(np.prod(self.dims)), dtype=np.int64)
             cells = np.stack([every % nx, (every // nx) % ny, every // (nx * ny)], axis=1) + self.min_cell
             self._centres = (cells + 0.5) * self.resolution
-        return self._centres[flat]
+        return self._centres[flat]  # type: ignore[no-any-return]  # numpy's stubs: fancy indexing is Any
 
     def _points(self, poses: Sequence[np.ndarray], links: Sequence[int]) -> np.ndarray:
-        parts = [self._link_points[i] @ poses[i][:3, :3].T + poses[i][:3, 3] for i in links]
+        parts = [self._link_points[i] @ poses[i][:3, :3].T + poses[i][:3, 3] for i in links]  # type: ignore[index]  # distances() sets them first
         return np.concatenate(parts) if parts else np.zeros((0, 3))
 
     @staticmethod
@@ -353,14 +364,14 @@ class _RobotDistance:
         if tree is None:
             return np.full(len(centres), np.inf)
         if exact:
-            return tree.query(centres, k=1)[0]
-        d = tree.query(centres, k=1, eps=self.FAR_EPS)[0]
+            return tree.query(centres, k=1)[0]  # type: ignore[no-any-return]  # scipy is untyped
+        d: np.ndarray = tree.query(centres, k=1, eps=self.FAR_EPS)[0]
         near = d < self.NEAR * (1 + self.FAR_EPS)
         if near.any():
             d[near] = tree.query(centres[near], k=1)[0]
         return d
 
-    def distances(self, result: Any, flat: np.ndarray) -> np.ndarray:
+    def distances(self, result: FrameResult, flat: np.ndarray) -> np.ndarray:
         """(N,) d [m] of the cells `flat` (flat lattice indices) at the frame of `result`."""
         poses = [np.asarray(T, np.float64) for T in result.raw.T_base_link]
         if self._link_points is None:
@@ -373,7 +384,7 @@ class _RobotDistance:
         moved = [
             i
             for i, T in enumerate(poses)
-            if self._static_poses[i] is not None and not np.array_equal(self._static_poses[i], T)
+            if self._static_poses[i] is not None and not np.array_equal(self._static_poses[i], T)  # type: ignore[arg-type]
         ]
         if moved or self._static_tree is None:
             for i in moved:
@@ -406,7 +417,7 @@ class _RobotDistance:
                 reference = self._points(self._ref_poses, moving)
                 self._shift = float(np.sqrt(((current - reference) ** 2).sum(axis=1).max())) if len(current) else 0.0
             if self._ref_poses is None or self._shift > self.FAR_TOLERANCE:
-                self._ref_poses = [poses[i] if i in moving else None for i in range(len(poses))]
+                self._ref_poses = [poses[i] if i in moving else None for i in range(len(poses))]  # type: ignore[misc]
                 self._ref_tree = self._tree
                 self._ref_d.fill(np.nan)
                 self._shift = 0.0
@@ -428,7 +439,7 @@ class _RobotDistance:
             if near.any():
                 moving_d[near] = self._query(self._tree, self.centres(missing[near]), exact=True)
             self._d[missing] = np.minimum(self._static_d[missing], moving_d)
-        return self._d[flat]
+        return self._d[flat]  # type: ignore[no-any-return]  # numpy: fancy indexing is Any
 
 
 # ---------------------------------------------------------------------------------------------
@@ -440,7 +451,7 @@ class _BlindSpots:
 
     def __init__(self, limit: int = BLIND_SPOTS) -> None:
         self.limit = limit
-        self.spots: list[dict] = []
+        self.spots: list[JSONDict] = []
 
     def would_keep(self, voxels: int, centroid: np.ndarray) -> bool:
         """Whether a spot would be listed; when not but its place is, that place counts one more frame."""
@@ -452,7 +463,7 @@ class _BlindSpots:
                 return False
         return len(self.spots) < self.limit or voxels > self.spots[-1]["voxels"]
 
-    def offer(self, spot: dict) -> None:
+    def offer(self, spot: JSONDict) -> None:
         """Adds a spot (a dict with voxels, centroid, …), replacing a smaller one at its place."""
         frames_seen = spot.get("frames_seen", 1)
         for i, kept in enumerate(self.spots):
@@ -477,7 +488,7 @@ class _Accumulator:
 
     RESTRICT_MARGIN = 2  #: [cells] a sensor frame is classified within C(t) dilated by this many cells
 
-    def __init__(self, monitor: Any, scene: int, detail: bool) -> None:
+    def __init__(self, monitor: Monitor, scene: int, detail: bool) -> None:
         self.monitor = monitor
         self.names = [s.name for s in monitor.setup.sensors]
         self.scene = scene
@@ -487,17 +498,17 @@ class _Accumulator:
         self.sums = dict.fromkeys(("reachable",) + CLASSES, 0)
         self.wsums = dict.fromkeys(("reachable",) + CLASSES, 0.0)
         self.per_sensor = {n: [0, 0, 0.0, 0.0] for n in self.names}  # observed, unique, weighted both
-        self.per_frame: dict[str, list] = {
+        self.per_frame: dict[str, list[float | None]] = {
             k: []
             for k in ("stamp", "reachable_voxels", "observed", "observed_2plus", "robot_hidden", "weighted_observed")
         }
         self.blind_spots = _BlindSpots()
         self.near_spots = _BlindSpots()
         self.frames = 0
-        self._full: dict[int, tuple] = {}
+        self._full: dict[int, tuple[tuple[int, bytes], np.ndarray, tuple[np.ndarray, np.ndarray]]] = {}
         self.timings: list[float] = []
 
-    def _sensor_masks(self, result: Any, i: int, reachable: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    def _sensor_masks(self, result: FrameResult, i: int, reachable: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """Sensor i's P ∪ O ∪ F and R as flat masks, valid on the cells of `reachable` (C(t)).
 
         The sets of the sensor's frame as FrameResult.sensor_sets computes them (the same _core.classify
@@ -526,7 +537,7 @@ class _Accumulator:
         self._full[i] = (key, region, masks)
         return masks
 
-    def __call__(self, frame: int, result: Any) -> None:
+    def __call__(self, frame: int, result: FrameResult) -> None:
         self.timings.append(float(result.timings_ms["total"]))
         reachable = result.reachable_mask().ravel()
         flat = np.flatnonzero(reachable)
@@ -540,10 +551,10 @@ class _Accumulator:
             if masks is None:
                 observed_by.append(None)
                 continue
-            seen = masks[0][flat]
-            count += seen
+            sensor_seen = masks[0][flat]
+            count += sensor_seen
             robot |= masks[1][flat]
-            observed_by.append(seen)
+            observed_by.append(sensor_seen)
         d = self.distance.distances(result, flat) if n else np.zeros(0)
         w = 1.0 / (1.0 + d / WEIGHT_LENGTH)
         observed = count >= 1
@@ -576,7 +587,7 @@ class _Accumulator:
         self.frames += 1
 
     def _blind_spots(
-        self, frame: int, result: Any, unknown_flat: np.ndarray, tracker: _BlindSpots, detail: bool
+        self, frame: int, result: FrameResult, unknown_flat: np.ndarray, tracker: _BlindSpots, detail: bool
     ) -> None:
         from scipy import ndimage
 
@@ -623,7 +634,7 @@ class _Accumulator:
                         spot["sensor_poses"][name] = np.asarray(rays[2])
             tracker.offer(spot)
 
-    def summary(self) -> dict:
+    def summary(self) -> JSONDict:
         return {
             "frames": self.frames,
             "sums": self.sums,
@@ -644,7 +655,7 @@ def _ratio(a: float, b: float) -> float | None:
 # Simulated scenes: renders shared through files, messages as `closerange simulate` writes them
 
 
-def _load_scene(scene_path: str | None, duration: float | None) -> Any:
+def _load_scene(scene_path: str | None, duration: float | None) -> Scene:
     from closerange.sim.scene import default_scene_path, load_scene
 
     scene = load_scene(scene_path if scene_path is not None else default_scene_path())
@@ -658,7 +669,7 @@ def _stream_files(cache: str, scene: int, name: str) -> dict[str, str]:
     return {"value": f"{stem}.value.npy", "offsets": f"{stem}.offsets.npy"}
 
 
-def _render_streams(job: dict) -> list[str]:
+def _render_streams(job: JSONDict) -> list[str]:
     """Renders sensors `job["sensors"]` of the render setup over a scene (the geometry once per
     stamp) into files in `job["cache"]`; returns the sensors written."""
     from closerange.sim.simulator import Simulator, sample_times
@@ -667,7 +678,7 @@ def _render_streams(job: dict) -> list[str]:
     sim = Simulator(scene, _resolve(job["render_setup"]))
     wanted = [s for s in sim.sensors if s.name in job["sensors"]]
     times = {s.name: sample_times(s.rate, scene.duration) for s in wanted}
-    frames: dict[str, list] = {s.name: [] for s in wanted}
+    frames: dict[str, list[np.ndarray]] = {s.name: [] for s in wanted}
     stamps = sorted({float(t) for ts in times.values() for t in ts})
     index = {name: {float(t) for t in ts} for name, ts in times.items()}
     for t in stamps:
@@ -682,7 +693,7 @@ def _render_streams(job: dict) -> list[str]:
     return [s.name for s in wanted]
 
 
-def _encode(sim: Any, sensor: Any, value: np.ndarray) -> np.ndarray:
+def _encode(sim: Simulator, sensor: SimulatedSensor, value: np.ndarray) -> np.ndarray:
     """The data of one message exactly as the simulator writes it (Simulator._write_sensor)."""
     if sensor.kind == "depth_camera":
         if sim.scene.depth_encoding == "16UC1":
@@ -692,7 +703,7 @@ def _encode(sim: Any, sensor: Any, value: np.ndarray) -> np.ndarray:
     if sensor.kind == "laser_scanner":
         return np.where(np.isfinite(value), value, np.inf).reshape(-1).astype(np.float32)
     points = (value[..., None] * sensor.rays).reshape(-1, 3)
-    return points[np.isfinite(value).reshape(-1)].astype(np.float32)
+    return points[np.isfinite(value).reshape(-1)].astype(np.float32)  # type: ignore[no-any-return]  # numpy's stubs: boolean indexing is Any
 
 
 def _write_stream(files: dict[str, str], kind: str, frames: list[np.ndarray]) -> None:
@@ -718,7 +729,7 @@ def _read_stream(files: dict[str, str], kind: str) -> list[np.ndarray] | None:
     return [value[offsets[i] : offsets[i + 1]] for i in range(len(offsets) - 1)]
 
 
-def _simulated_messages(job: dict, setup: Any, joint_names: Sequence[str]) -> Iterator[Any]:
+def _simulated_messages(job: JSONDict, setup: Any, joint_names: list[str]) -> Iterator[bags.BagMessage]:
     """The messages `closerange simulate` writes for `setup`'s sensors and the joint states, decoded
     as `closerange run` reads them, in the bag's order (ground truth and labels left out)."""
     from closerange import bags
@@ -762,7 +773,7 @@ def _simulated_messages(job: dict, setup: Any, joint_names: Sequence[str]) -> It
         index += 1
         ns = bags._stamp_to_ns(t)
         if i < 0:
-            data = bags.JointStateMsg(
+            data: object = bags.JointStateMsg(
                 joint_names,
                 np.asarray(scene.joints.positions(joint_names, t), np.float64),
                 np.asarray(scene.joints.velocities(joint_names, t), np.float64),
@@ -819,10 +830,10 @@ def _default_rate(kind: str) -> float:
 # Jobs
 
 
-_SETUPS: dict[tuple, Any] = {}
+_SETUPS: dict[tuple[str, str, str | None], Setup] = {}
 
 
-def _resolve(render_setup: Any) -> Any:
+def _resolve(render_setup: Setup | tuple[str, str, str | None]) -> Setup:
     """A job's render setup: a Setup (in this process) or, for other processes (a Setup does not
     pickle), ("files", setup path, candidate path or None), loaded once per process."""
     if not isinstance(render_setup, tuple):
@@ -839,13 +850,13 @@ def _resolve(render_setup: Any) -> Any:
     return _SETUPS[render_setup]
 
 
-def _subset(setup: Any, names: Sequence[str]) -> Any:
+def _subset(setup: Setup, names: Sequence[str]) -> Setup:
     """The setup with only sensors `names` (setup order first, then candidates, as in the render setup)."""
     by_name = {s.name: s for s in setup.sensors}
     return dataclasses.replace(setup, sensors=tuple(by_name[n] for n in names))
 
 
-def _evaluate_job(job: dict) -> dict:
+def _evaluate_job(job: JSONDict) -> JSONDict:
     """One (set × scene) or the bag: runs the pipeline and counts; returns the accumulator's summary."""
     from closerange import run as run_io
     from closerange.monitor import Monitor
@@ -867,12 +878,12 @@ def _evaluate_job(job: dict) -> dict:
 
 
 def evaluate_scene(
-    setup: Any, sensors: Sequence[str] | None = None, scene_path: str | None = None, duration: float | None = None
-) -> dict:
+    setup: Setup, sensors: Sequence[str] | None = None, scene_path: str | None = None, duration: float | None = None
+) -> JSONDict:
     """One set on one simulated scene, in this process, no shared renders: the combined entry of
     coverage.json's `sets` (without pictures' data). `setup` is a Setup; sensors default to all."""
     names = tuple(sensors) if sensors is not None else tuple(s.name for s in setup.sensors)
-    job = {
+    job: JSONDict = {
         "render_setup": setup,
         "sensors": names,
         "scene": 0,
@@ -885,10 +896,10 @@ def evaluate_scene(
     return _combine("set", names, [_evaluate_job(job)], [job["label"]])
 
 
-def evaluate_bag(setup: Any, bag: str | os.PathLike[str]) -> dict:
+def evaluate_bag(setup: Setup, bag: str | os.PathLike[str]) -> JSONDict:
     """The setup's sensors on a recorded bag, read as `closerange run` reads it."""
     names = tuple(s.name for s in setup.sensors)
-    job = {
+    job: JSONDict = {
         "render_setup": setup,
         "sensors": names,
         "scene": 0,
@@ -899,7 +910,7 @@ def evaluate_bag(setup: Any, bag: str | os.PathLike[str]) -> dict:
     return _combine(SETUP_SET, names, [_evaluate_job(job)], [job["label"]])
 
 
-def _combine(name: str, sensors: Sequence[str], parts: Sequence[dict], labels: Sequence[str]) -> dict:
+def _combine(name: str, sensors: Sequence[str], parts: Sequence[JSONDict], labels: Sequence[str]) -> JSONDict:
     """A set's entry of coverage.json from its jobs (one per scene, in scene order)."""
     sums = dict.fromkeys(("reachable",) + CLASSES, 0)
     wsums = dict.fromkeys(("reachable",) + CLASSES, 0.0)
@@ -926,7 +937,7 @@ def _combine(name: str, sensors: Sequence[str], parts: Sequence[dict], labels: S
     fractions["unknown"] = None if fractions["observed"] is None else 1.0 - fractions["observed"]
     weighted = {key: _ratio(wsums[key], wtotal) for key in CLASSES}
     weighted["unknown"] = None if weighted["observed"] is None else 1.0 - weighted["observed"]
-    entry = {
+    entry: JSONDict = {
         "name": name,
         "sensors": list(sensors),
         "frames": frames,
@@ -953,7 +964,7 @@ def _combine(name: str, sensors: Sequence[str], parts: Sequence[dict], labels: S
     return entry
 
 
-def _spot_record(spot: dict, labels: Sequence[str]) -> dict:
+def _spot_record(spot: JSONDict, labels: Sequence[str]) -> JSONDict:
     return {
         "scene": labels[spot["scene"]],
         "frame": spot["frame"],
@@ -965,7 +976,7 @@ def _spot_record(spot: dict, labels: Sequence[str]) -> dict:
     }
 
 
-def _stats(values: Sequence[float]) -> dict | None:
+def _stats(values: Sequence[float]) -> dict[str, float] | None:
     if not values:
         return None
     a = np.asarray(values, np.float64)
@@ -1019,7 +1030,7 @@ class _Engine:
             return f"dask {'LocalCluster' if self._cluster is not None else self.scheduler}"
         return "processes" if self._pool is not None else "this process"
 
-    def map(self, fn: Callable[[dict], Any], jobs: Sequence[dict], bar: Any = None) -> list[Any]:
+    def map(self, fn: Callable[[JSONDict], Any], jobs: Sequence[JSONDict], bar: Any = None) -> list[Any]:
         """fn over jobs; results in job order. A job's CloserangeError is raised here."""
         results: list[Any] = [None] * len(jobs)
         if self._client is not None:
@@ -1033,9 +1044,9 @@ class _Engine:
         elif self._pool is not None:
             import concurrent.futures
 
-            futures = {self._pool.submit(fn, job): i for i, job in enumerate(jobs)}
-            for future in concurrent.futures.as_completed(futures):
-                results[futures[future]] = future.result()
+            pending = {self._pool.submit(fn, job): i for i, job in enumerate(jobs)}
+            for done in concurrent.futures.as_completed(pending):
+                results[pending[done]] = done.result()
                 _step(bar)
         else:
             for i, job in enumerate(jobs):
@@ -1074,7 +1085,7 @@ def coverage(
     duration: float | None = None,
     progress: bool = True,
     pictures: bool = True,
-) -> dict:
+) -> JSONDict:
     """Evaluates sensor sets (docs/coverage.md) and writes DIR/coverage.json, plots, blind-spot
     pictures and DIR/coverage.rrd; returns the coverage.json object. `scenes`: scene files (None =
     the built-in scene), each a variation the sets run on; `bag`: a recorded bag instead (the setup's
@@ -1138,13 +1149,13 @@ def coverage(
 
     engine = _Engine(scheduler, workers)
     cache = None
-    results: dict[tuple[str, ...], dict] = {}
+    results: dict[tuple[str, ...], JSONDict] = {}
     bar = _Bar(progress)
     try:
         if bag is None:
             cache = tempfile.mkdtemp(prefix=".renders-", dir=out_dir)
             needed = sorted(
-                {n for _, names in sets for n in names} | (set(cand.pool) | set(cand.base) if k else set()),
+                {n for _, names in sets for n in names} | (set(cand.pool) | set(cand.base) if k and cand else set()),
                 key=order.index,
             )
             groups = [needed[i :: engine.workers] for i in range(min(engine.workers, len(needed)))]
@@ -1184,7 +1195,7 @@ def coverage(
 
         evaluate([canonical(names) for _, names in sets], "sets")
         choice = None
-        if k is not None:
+        if k is not None and cand is not None:  # -k without candidates is refused above
             choice = _greedy(cand, k, canonical, evaluate, results)
     finally:
         bar.close()
@@ -1217,7 +1228,7 @@ def coverage(
             entries, key=lambda e: (-(e["weighted"]["observed"] or 0.0), -(e["observed"] or 0.0), e["name"])
         )
         report["ranking"] = [e["name"] for e in ranked]
-    if choice is not None:
+    if choice is not None and cand is not None:  # a choice is made of candidates
         report["choice"] = choice["picks"]
         report["choice_options"] = {"k": k, "base": list(cand.base), "pool": list(cand.pool)}
     report["wall_time_s"] = time.perf_counter() - started
@@ -1230,7 +1241,13 @@ def coverage(
     return report
 
 
-def _greedy(cand: Candidates, k: int, canonical: Callable, evaluate: Callable, results: dict) -> dict:
+def _greedy(
+    cand: Candidates,
+    k: int,
+    canonical: Callable[[Iterable[str]], tuple[str, ...]],
+    evaluate: Callable[[list[tuple[str, ...]], str], None],
+    results: dict[tuple[str, ...], JSONDict],
+) -> JSONDict:
     """Greedy choice of k sensors from cand.pool added to cand.base, each round the one that raises the
     weighted observed fraction most (ties: the earlier in the pool)."""
     chosen: list[str] = []
@@ -1266,7 +1283,7 @@ def _greedy(cand: Candidates, k: int, canonical: Callable, evaluate: Callable, r
     return {"picks": picks, "set": current}
 
 
-def _write_json(path: Path, report: dict) -> None:
+def _write_json(path: Path, report: JSONDict) -> None:
     from closerange.run import _plain
 
     partial = path.with_name(path.name + ".partial")

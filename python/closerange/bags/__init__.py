@@ -65,7 +65,8 @@ from .messages import (
     TransformsMsg,
 )
 from .reading import BagReader, check_topics, group_frames, open_bag
-from .writing import BagWriter, _stamp_to_ns  # noqa: F401  (the stamp rule of every writer, also for simulated messages)
+from .writing import BagWriter
+from .writing import _stamp_to_ns as _stamp_to_ns  # the stamp rule of every writer, also for simulated messages
 
 __all__ = [
     "CAMERA_INFO",
