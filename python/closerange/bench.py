@@ -54,12 +54,37 @@ import sys
 import tempfile
 import threading
 import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
 from closerange.errors import CloserangeError
+
+if TYPE_CHECKING:
+    from closerange import bags
+    from closerange.monitor import FrameResult, Monitor
+    from closerange.setup import Setup
+    from closerange.sim import Simulator
+    from closerange.sim.simulator import SimulatedSensor
+
+#: The bench's reports and rows: plain JSON objects (`format_report` documents their keys).
+Report = dict[str, Any]
+
+
+class _Bar(Protocol):
+    """What the bench uses of a tqdm progress bar (or `_NoBar`)."""
+
+    n: int
+
+    def update(self, n: int = 1) -> object: ...
+
+    def set_description(self, text: str) -> None: ...
+
+    def close(self) -> None: ...
+
 
 STAGES = ("reachability", "self_filter", "sensor_sets", "fusion", "octree", "distance", "total")
 RESOLUTIONS = (0.10, 0.05, 0.02)
@@ -155,7 +180,7 @@ def frame_stamps(count: int) -> list[float]:
     return [round(FRAME_START + k * FRAME_STEP, 9) for k in range(count)]
 
 
-def simulate_frames(count: int, progress=None) -> FrameSet:
+def simulate_frames(count: int, progress: _Bar | None = None) -> FrameSet:
     """Renders `count` frames of the default scene with all sensors at each stamp."""
     from closerange.sim import Simulator, default_scene_path, load_scene
 
@@ -182,7 +207,7 @@ def simulate_frames(count: int, progress=None) -> FrameSet:
     return FrameSet(frames, list(names), int(len(points)), time.perf_counter() - started)
 
 
-def _range_value(sensor, value: np.ndarray) -> np.ndarray:
+def _range_value(sensor: SimulatedSensor, value: np.ndarray) -> np.ndarray:
     if sensor.kind == "depth_camera":
         return value.astype(np.float32)
     if sensor.kind == "laser_scanner":
@@ -196,7 +221,7 @@ def _stamps(rate: float, start: float, end: float) -> list[float]:
     return [round(k / rate, 9) for k in range(first, last)]
 
 
-def simulate_stream(seconds: float, sim=None) -> list[StreamStep]:
+def simulate_stream(seconds: float, sim: Simulator | None = None) -> list[StreamStep]:
     """The default scene's messages (or `sim`'s scene's) from STREAM_START for `seconds` at the
     scene's rates (joint states and, as the simulator writes them, odometry from JOINT_LEAD
     before), merged by stamp."""
@@ -240,10 +265,10 @@ def save_frames(frame_set: FrameSet, path: Path) -> None:
                 arrays[f"{name}/{k}/odom"] = step.odom
             for sensor, value in step.ranges.items():
                 arrays[f"{name}/{k}/ranges/{sensor}"] = value
-    np.savez(path, **arrays)
+    np.savez(path, **arrays)  # type: ignore[arg-type]  # numpy's stubs: **kwds collide with allow_pickle
 
 
-def load_stream(npz, name: str = "stream") -> list[StreamStep]:
+def load_stream(npz: np.lib.npyio.NpzFile, name: str = "stream") -> list[StreamStep]:
     """The stream `name` ("stream" or "moving") of a file written by save_frames ([] when absent)."""
     if f"{name}/count" not in npz.files:
         return []
@@ -274,7 +299,7 @@ class LimitSweep:
     Quacks like sim.motion.Sinusoid for the simulator's trajectory checks (peak_speed, offset ±
     amplitude = the range it covers)."""
 
-    def __init__(self, lower: float, upper: float, speed: float, start: float, t0: float, direction: int = 1):
+    def __init__(self, lower: float, upper: float, speed: float, start: float, t0: float, direction: int = 1) -> None:
         if not (lower < upper and speed > 0 and lower <= start <= upper):
             raise CloserangeError(
                 f"bench: a joint sweep needs lower < upper, speed > 0 and start within "
@@ -323,7 +348,7 @@ class MaxVelocityPlatform:
         t0: float,
         t_begin: float,
         t_end: float,
-    ):
+    ) -> None:
         from closerange.sim.motion import Keyframes
 
         self.v = (float(vx), float(vy), float(yaw_rate))
@@ -352,7 +377,7 @@ class MaxVelocityPlatform:
         return np.array(self.v)
 
 
-def moving_simulator(seconds: float):
+def moving_simulator(seconds: float) -> Simulator:
     """The default scene with the arm and the platform at their velocity limits from
     STREAM_START − JOINT_LEAD: each arm joint from its pose in the default scene at that time at
     its maximum velocity (alternating directions joint by joint), reversing at its position
@@ -362,13 +387,14 @@ def moving_simulator(seconds: float):
     from dataclasses import replace as dc_replace
 
     from closerange.sim import Simulator, default_scene_path, load_scene
-    from closerange.sim.motion import JointTrajectory
+    from closerange.sim.motion import JointTrajectory, Keyframes, PeriodicMotion
 
     base = Simulator(load_scene(default_scene_path()))
     scene, setup = base.scene, base.setup
     t0 = STREAM_START - JOINT_LEAD
     joints = {j.name: j for j in base.robot.joints}
-    motions, keys = {}, {}
+    motions: dict[str, Keyframes | PeriodicMotion] = {}
+    keys: dict[str, str] = {}
     for k, name in enumerate(base.joint_names):
         joint = joints[name]
         speed = setup.robot.joint_velocity.get(name, joint.max_velocity)
@@ -398,27 +424,29 @@ def simulate_moving_stream(seconds: float) -> list[StreamStep]:
     return simulate_stream(seconds, moving_simulator(seconds))
 
 
-def load_frame(npz, k: int) -> Frame:
+def load_frame(npz: np.lib.npyio.NpzFile, k: int) -> Frame:
     prefix = f"{k}/ranges/"
     ranges = {key[len(prefix) :]: npz[key] for key in npz.files if key.startswith(prefix)}
     return Frame(float(npz[f"{k}/stamp"]), npz[f"{k}/joint_stamps"], npz[f"{k}/joint_positions"], ranges)
 
 
-def messages(setup, ranges: dict[str, np.ndarray]) -> dict:
+def messages(setup: Setup, ranges: dict[str, np.ndarray]) -> dict[str, bags.DepthImage | bags.LaserScanMsg]:
     """Sensor data (Frame.ranges) as closerange.bags messages, by sensor name."""
     from closerange.bags import DepthImage, LaserScanMsg
+    from closerange.setup import DepthCameraSetup, LaserScannerSetup
 
-    out = {}
+    out: dict[str, DepthImage | LaserScanMsg] = {}
     for sensor in setup.sensors:
         if sensor.name not in ranges:
             continue
         value = ranges[sensor.name]
-        if sensor.kind == "depth_camera":
+        if isinstance(sensor, DepthCameraSetup):  # sensor.kind == "depth_camera"
             data = np.ascontiguousarray(value, dtype="<f4")
             out[sensor.name] = DepthImage(
                 sensor.width, sensor.height, "32FC1", False, 4 * sensor.width, data.tobytes(), sensor.name
             )
         else:
+            assert isinstance(sensor, LaserScannerSetup)  # _range_value refuses lidars
             out[sensor.name] = LaserScanMsg(
                 sensor.angle_min_rad,
                 sensor.angle_max_rad,
@@ -431,7 +459,7 @@ def messages(setup, ranges: dict[str, np.ndarray]) -> dict:
     return out
 
 
-def feed(monitor, joint_names: list[str], frame: Frame, data: dict):
+def feed(monitor: Monitor, joint_names: list[str], frame: Frame, data: Mapping[str, object]) -> FrameResult:
     """Hands one frame to a monitor and fuses it; returns the FrameResult."""
     for t, q in zip(frame.joint_stamps, frame.joint_positions):
         monitor.add_joint_state(float(t), joint_names, q)
@@ -447,7 +475,7 @@ def feed(monitor, joint_names: list[str], frame: Frame, data: dict):
 # ---------------------------------------------------------------- measuring
 
 
-def setup_at(resolution: float):
+def setup_at(resolution: float) -> Setup:
     from closerange.setup import load_default_setup
 
     setup = load_default_setup()
@@ -462,13 +490,13 @@ def pin_to_one_core() -> tuple[set[int], int]:
     return allowed, core
 
 
-def medians(timings: list[dict]) -> dict[str, float]:
+def medians(timings: list[dict[str, float]]) -> dict[str, float]:
     """Median per stage [ms], the first frame (warm-up) discarded when there are two or more."""
     used = timings[1:] if len(timings) > 1 else timings
     return {stage: statistics.median(t[stage] for t in used) for stage in STAGES}
 
 
-def sensor_containment(setup, monitor, result) -> dict[str, int]:
+def sensor_containment(setup: Setup, monitor: Monitor, result: FrameResult) -> dict[str, int]:
     """Per sensor: voxels of the traversal's O_i missing from the projection's O_i, both computed
     from the rays the pipeline used (same self filter output, same C(t) restriction)."""
     import closerange as cr
@@ -501,7 +529,7 @@ def sensor_containment(setup, monitor, result) -> dict[str, int]:
     return missing
 
 
-def octomap_frame_ms(setup, monitor, result) -> tuple[float, int]:
+def octomap_frame_ms(setup: Setup, monitor: Monitor, result: FrameResult) -> tuple[float, int]:
     """OctoMap's own insertPointCloud (C++, a fresh OcTree at the lattice's resolution) of every sensor's
     self-filtered obstacle and floor points in the box, as the pipeline used them: thread CPU time [ms]
     summed over the sensors, and the points inserted."""
@@ -523,8 +551,12 @@ def octomap_frame_ms(setup, monitor, result) -> tuple[float, int]:
 
 
 def run_resolution(
-    frames_file: Path, resolution: float, traversal: bool = True, budget: float = math.inf, progress=None
-) -> dict:
+    frames_file: Path,
+    resolution: float,
+    traversal: bool = True,
+    budget: float = math.inf,
+    progress: Callable[[int], object] | None = None,
+) -> Report:
     """In this process (pinned to one core by the caller): the projection monitor, and the
     traversal monitor beside it, on the frames of `frames_file`, taking turns; medians, ratio,
     containment, peak memory.
@@ -543,11 +575,11 @@ def run_resolution(
     methods = ["projection"] + (["traversal"] if traversal else [])
     monitors = {"projection": Monitor(setup, threads=1)}
     memory["after_build_mb"] = _maxrss_mb()
-    timings: dict[str, list[dict]] = {m: [] for m in methods}
+    timings: dict[str, list[dict[str, float]]] = {m: [] for m in methods}
     cpu_ms: dict[str, list[float]] = {m: [] for m in methods}
     octomap_ms: list[float] = []
     octomap_points = 0
-    containment = {
+    containment: Report = {
         "frames": 0,
         "traversal_voxels": 0,
         "projection_voxels": 0,
@@ -592,7 +624,7 @@ def run_resolution(
             containment["worst_frame_missing"] = max(containment["worst_frame_missing"], missing)
         used += 1
     memory["peak_mb"] = _maxrss_mb()
-    out = {
+    out: Report = {
         "resolution": resolution,
         "lattice_dims": list(setup.close_range.dims),
         "frames": used,
@@ -632,7 +664,7 @@ def run_resolution(
     return out
 
 
-def odometry_message(T_odom_base: np.ndarray, base_frame: str):
+def odometry_message(T_odom_base: np.ndarray, base_frame: str) -> bags.OdometryMsg:
     """A StreamStep's odometry pose as the bag reader hands it over (bags.OdometryMsg)."""
     from closerange import bags
     from closerange.bags.messages import _matrix_to_quaternion
@@ -644,8 +676,8 @@ def odometry_message(T_odom_base: np.ndarray, base_frame: str):
 
 
 def fuse_stream(
-    steps: list[StreamStep], joint_names: list[str], setup, budget: float = math.inf
-) -> tuple[list[dict], int]:
+    steps: list[StreamStep], joint_names: list[str], setup: Setup, budget: float = math.inf
+) -> tuple[list[Report], int]:
     """Every distinct stamp of `steps` fused in order through a fresh projection monitor (one
     thread), as `closerange run` fuses them: odometry, then the joint state, then the sensor data
     of the stamp, then `update`; while `budget` [s] of wall time lasts (at least one reported
@@ -657,7 +689,7 @@ def fuse_stream(
 
     monitor = Monitor(setup, threads=1)
     base_frame = setup.robot.base_frame
-    rows: list[dict] = []
+    rows: list[Report] = []
     started = time.perf_counter()
     for step in steps:
         if rows and time.perf_counter() - started > budget:
@@ -688,13 +720,13 @@ def fuse_stream(
     return rows, sum(1 for s in steps if s.stamp >= STREAM_START - 1e-9)
 
 
-def percentile(values, q: float) -> float:
+def percentile(values: Iterable[float], q: float) -> float:
     """The q-th percentile by nearest rank, rounding up (so p95 is a value some frame took)."""
     ordered = sorted(values)
     return ordered[min(len(ordered) - 1, math.ceil(q / 100.0 * (len(ordered) - 1)))]
 
 
-def spread(values) -> dict | None:
+def spread(values: Iterable[float]) -> Report | None:
     """{"p50" (the median), "p95" (nearest rank, rounding up), "max", "frames"} of per-frame values
     [ms]; None when there are none."""
     values = list(values)
@@ -703,7 +735,7 @@ def spread(values) -> dict | None:
     return {"p50": statistics.median(values), "p95": percentile(values, 95), "max": max(values), "frames": len(values)}
 
 
-def stream_stats(rows: list[dict]) -> dict:
+def stream_stats(rows: list[Report]) -> Report:
     """Per stage p50 / p95 / max over all frames; reachability also over the frames that swept
     C(t) anew and those that advanced it; the whole frame also over the frames with a new sensor
     frame and those without."""
@@ -714,7 +746,7 @@ def stream_stats(rows: list[dict]) -> dict:
     return stats
 
 
-def run_stream(npz, resolution: float, budget: float = math.inf) -> dict | None:
+def run_stream(npz: np.lib.npyio.NpzFile, resolution: float, budget: float = math.inf) -> Report | None:
     """The stream (the default scene as it is, odometry included) through a fresh projection
     monitor (`fuse_stream`); the median frame against SPEC §4's median target. None when the file
     holds no stream."""
@@ -738,7 +770,7 @@ def run_stream(npz, resolution: float, budget: float = math.inf) -> dict | None:
     }
 
 
-def run_moving(npz, resolution: float, budget: float = MOVING_BUDGET) -> dict | None:
+def run_moving(npz: np.lib.npyio.NpzFile, resolution: float, budget: float = MOVING_BUDGET) -> Report | None:
     """The moving stream (`simulate_moving_stream`) through a fresh projection monitor
     (`fuse_stream`), while `budget` [s] lasts; every frame has new sensor data or a moved robot,
     so its slowest frame is checked against SPEC §4's right-hand target. None when the file holds
@@ -764,7 +796,13 @@ def run_moving(npz, resolution: float, budget: float = MOVING_BUDGET) -> dict | 
     }
 
 
-def run_subprocess(frames_file: Path, resolution: float, traversal: bool, budget: float, progress=None) -> dict:
+def run_subprocess(
+    frames_file: Path,
+    resolution: float,
+    traversal: bool,
+    budget: float,
+    progress: Callable[[int], object] | None = None,
+) -> Report:
     """`run_resolution` in a fresh process (`python -m closerange bench --internal-run`), pinned
     to one core; its progress lines on stderr advance `progress`."""
     env = dict(os.environ)
@@ -783,10 +821,12 @@ def run_subprocess(frames_file: Path, resolution: float, traversal: bool, budget
         repr(budget),
     ] + ([] if traversal else ["--no-traversal"])
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    assert proc.stdout is not None and proc.stderr is not None  # both are PIPE
     # stdout (the report, larger than a pipe holds) is drained beside stderr (the progress lines):
     # reading one to its end before the other would leave the child blocked writing.
     chunks: list[str] = []
-    reader = threading.Thread(target=lambda: chunks.append(proc.stdout.read()), daemon=True)
+    stdout_pipe = proc.stdout
+    reader = threading.Thread(target=lambda: chunks.append(stdout_pipe.read()), daemon=True)
     reader.start()
     errors = []
     for line in proc.stderr:
@@ -800,13 +840,14 @@ def run_subprocess(frames_file: Path, resolution: float, traversal: bool, budget
     if proc.wait() != 0:
         last = ([e for e in errors if e] or ["no output"])[-1]
         raise CloserangeError(f"bench: the run at {resolution:g} m failed: {last}")
-    return json.loads(stdout.strip().splitlines()[-1])
+    report: Report = json.loads(stdout.strip().splitlines()[-1])
+    return report
 
 
 PROGRESS_LINE = "closerange-bench-progress"
 
 
-def internal_run(frames_file: Path, resolution: float, traversal: bool, budget: float) -> dict:
+def internal_run(frames_file: Path, resolution: float, traversal: bool, budget: float) -> Report:
     """The body of the subprocess: pin, run, report progress on stderr."""
     _, core = pin_to_one_core()
 
@@ -833,7 +874,7 @@ def _maxrss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: KiB
 
 
-def machine() -> dict:
+def machine() -> Report:
     model = platform.processor() or platform.machine()
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -857,14 +898,14 @@ def machine() -> dict:
 
 
 def run_bench(
-    resolutions=RESOLUTIONS,
+    resolutions: Sequence[float] = RESOLUTIONS,
     frames: int = DEFAULT_FRAMES,
     traversal: bool = True,
     budget: float = DEFAULT_BUDGET,
     progress: bool = True,
     stream_seconds: float = DEFAULT_STREAM_SECONDS,
     moving_seconds: float = DEFAULT_MOVING_SECONDS,
-) -> dict:
+) -> Report:
     """Everything `closerange bench` reports, as plain JSON types."""
     if frames < 1:
         raise CloserangeError("bench: --frames must be at least 1")
@@ -934,7 +975,7 @@ def run_bench(
     }
 
 
-def format_report(report: dict) -> str:
+def format_report(report: Report) -> str:
     m, s = report["machine"], report["scenario"]
     runs = list(report["resolutions"].values())
     lines = [
@@ -1082,10 +1123,10 @@ def format_report(report: dict) -> str:
     return "\n".join(lines)
 
 
-def _stream_table(runs: list[dict], key: str) -> list[str]:
+def _stream_table(runs: list[Report], key: str) -> list[str]:
     """Per stage p50 / p95 / max [ms] of a stream (`key` "stream" or "moving"), a column per resolution."""
 
-    def cell(x: dict | None) -> str:
+    def cell(x: Report | None) -> str:
         return f"{'—':>24}" if x is None else f"{x['p50']:>8.2f}{x['p95']:>8.2f}{x['max']:>8.2f}"
 
     head = f"{'  [ms]':<26}" + "".join(
@@ -1125,12 +1166,13 @@ class _NoBar:
         pass
 
 
-def _progress(total: int, enabled: bool):
+def _progress(total: int, enabled: bool) -> _Bar:
     if not enabled:
         return _NoBar()
     from tqdm import tqdm
 
-    return tqdm(total=total, unit="step", desc="bench", file=sys.stderr, leave=False)
+    bar: _Bar = tqdm(total=total, unit="step", desc="bench", file=sys.stderr, leave=False)  # tqdm is untyped
+    return bar
 
 
 # ---------------------------------------------------------------- soak
@@ -1149,7 +1191,7 @@ def _rss_mb() -> float:
     raise CloserangeError("bench --soak: /proc/self/status has no VmRSS")
 
 
-def _soak_minute(minute: int, frames_ms: list[float], rss_mb: float, frames_total: int) -> dict:
+def _soak_minute(minute: int, frames_ms: list[float], rss_mb: float, frames_total: int) -> Report:
     ordered = np.sort(np.asarray(frames_ms, float))
     return {
         "minute": minute,
@@ -1166,9 +1208,9 @@ def run_soak(
     minutes: float,
     resolution: float = RESOLUTIONS[0],
     stream_seconds: float = SOAK_STREAM_SECONDS,
-    print_line=print,
+    print_line: Callable[[str], object] = print,
     minute_s: float = 60.0,
-) -> dict:
+) -> Report:
     """`closerange bench --soak MINUTES`: the default scene's stream (`simulate_stream`, rendered
     once) fused over and over for `minutes` of wall time at the fastest rate — each pass shifted
     in time by the stream's length so stamps keep increasing — through one `Monitor` (one
@@ -1191,7 +1233,7 @@ def run_soak(
         f"soak: default scene, {len(steps)} stamps ({stream_seconds:g} s) looped, {resolution:g} m, "
         f"one thread, {minutes:g} min; RSS at start {_rss_mb():.1f} MB"
     )
-    rows: list[dict] = []
+    rows: list[Report] = []
     frame_ms: list[float] = []
     frames = stale = 0
     started = time.perf_counter()
@@ -1228,7 +1270,7 @@ def run_soak(
         loop += 1
 
 
-def _soak_report(rows: list[dict], resolution: float, stamps: int, print_line) -> dict:
+def _soak_report(rows: list[Report], resolution: float, stamps: int, print_line: Callable[[str], object]) -> Report:
     """RSS growth per SOAK_GROWTH_FRAMES frames from the end of minute 1 to the end (None with one minute)."""
     growth = None
     if len(rows) > 1 and rows[-1]["frames_total"] > rows[0]["frames_total"]:

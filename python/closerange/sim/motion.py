@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Hashable, Sequence
 from dataclasses import dataclass, field
-from typing import TypeAlias
+from typing import Protocol, TypeAlias
 
 import numpy as np
 import numpy.typing as npt
@@ -83,11 +83,29 @@ class Sinusoid:
         return abs(self.amplitude) * 2 * math.pi / self.period
 
 
+class PeriodicMotion(Protocol):
+    """A joint motion the simulator checks as it checks a Sinusoid: its peak speed and the range
+    offset ± amplitude it covers (Sinusoid, bench's LimitSweep)."""
+
+    def value(self, t: float) -> float: ...
+
+    def velocity(self, t: float) -> float: ...
+
+    @property
+    def peak_speed(self) -> float: ...
+
+    @property
+    def offset(self) -> float: ...
+
+    @property
+    def amplitude(self) -> float: ...
+
+
 @dataclass
 class JointTrajectory:
-    """Per joint a Keyframes (1-D) or a Sinusoid; joints not listed stay at 0."""
+    """Per joint a Keyframes (1-D) or a Sinusoid (or another PeriodicMotion); joints not listed stay at 0."""
 
-    motions: dict[str, Keyframes | Sinusoid] = field(default_factory=dict)
+    motions: dict[str, Keyframes | PeriodicMotion] = field(default_factory=dict)
 
     def positions(self, names: Sequence[str], t: float) -> F64:
         q = np.zeros(len(names))
@@ -104,6 +122,20 @@ class JointTrajectory:
             if m is not None:
                 v[i] = float(np.ravel(m.velocity(t))[0])
         return v
+
+
+class PlatformMotion(Protocol):
+    """What the simulator reads of the platform's motion (PlatformTrajectory, bench's
+    MaxVelocityPlatform); `keyframes` bound its extent, None when it stays at the origin."""
+
+    @property
+    def keyframes(self) -> Keyframes | None: ...
+
+    def pose(self, t: float) -> tuple[float, float, float]: ...
+
+    def T_world_base(self, t: float) -> F64: ...
+
+    def velocity_base(self, t: float) -> F64: ...
 
 
 class PlatformTrajectory:

@@ -19,7 +19,16 @@ import yaml
 from closerange.errors import CloserangeError
 from closerange.sim import geometry as geo
 from closerange.sim.geometry import F64
-from closerange.sim.motion import JointTrajectory, Keyframes, Person, PlatformTrajectory, Reach, Sinusoid
+from closerange.sim.motion import (
+    JointTrajectory,
+    Keyframes,
+    PeriodicMotion,
+    Person,
+    PlatformMotion,
+    PlatformTrajectory,
+    Reach,
+    Sinusoid,
+)
 from closerange.sim.schema import Node
 
 DEPTH_ENCODINGS = ("32FC1", "16UC1")
@@ -99,7 +108,7 @@ class Scene:
     people: list[Person]
     joints: JointTrajectory
     joint_keys: dict[str, str]  # joint -> key path of its trajectory, for messages
-    platform: PlatformTrajectory
+    platform: PlatformMotion
     platform_key: str
     noise: Noise
 
@@ -152,7 +161,8 @@ def parse_scene(data: object, name: str, base_dir: Path) -> Scene:
 
     joints = JointTrajectory()
     joint_keys: dict[str, str] = {}
-    platform, platform_key = PlatformTrajectory(), "robot.platform"
+    platform: PlatformMotion = PlatformTrajectory()
+    platform_key = "robot.platform"
     if (robot := root.get("robot")) is not None:
         robot.mapping({"joints", "platform"})
         if (j := robot.get("joints")) is not None:
@@ -272,7 +282,7 @@ def _keyframes(node: Node, width: int, expected: str) -> Keyframes:
 
 def _joints(node: Node) -> tuple[JointTrajectory, dict[str, str]]:
     node.mapping({"keyframes", "sinusoids"})
-    motions: dict[str, Keyframes | Sinusoid] = {}
+    motions: dict[str, Keyframes | PeriodicMotion] = {}
     keys: dict[str, str] = {}
     if (kf := node.get("keyframes")) is not None:
         per_joint: dict[str, list[tuple[float, float]]] = {}
