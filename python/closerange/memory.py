@@ -26,9 +26,12 @@ import re
 import resource
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 from closerange.errors import CloserangeError
+
+if TYPE_CHECKING:
+    from closerange.setup import Setup
 
 BYTES_PER_CELL = 64  #: per lattice cell (measured 47: masks, the kept sweep, per-sensor sets, fusion)
 BYTES_PER_RAY = 32  #: per sensor ray (range image, labels, the message, its conversion)
@@ -61,17 +64,19 @@ def address_space_in_use() -> int:
     return 0
 
 
-def estimate(setup: Any, threads: int = 1) -> tuple[int, str]:
+def estimate(setup: Setup, threads: int = 1) -> tuple[int, str]:
     """(bytes, what they are for) that a Monitor on `setup` will add to the address space."""
     c = setup.close_range
     cells = 1
     for lo, hi in zip(c.bounds_min, c.bounds_max):
         cells *= math.floor(hi / c.resolution) - math.floor(lo / c.resolution) + 1
     rays = 0
+    from closerange.setup import DepthCameraSetup, LaserScannerSetup
+
     for sensor in setup.sensors:
-        if sensor.kind == "depth_camera":
+        if isinstance(sensor, DepthCameraSetup):  # sensor.kind == "depth_camera"
             rays += sensor.width * sensor.height
-        elif sensor.kind == "laser_scanner":
+        elif isinstance(sensor, LaserScannerSetup):
             rays += sensor.count
         else:
             rays += sensor.azimuth_count * sensor.elevation_count
@@ -97,7 +102,7 @@ def cap_reached(max_bytes: int | None, frames: int | None = None) -> str:
 
 
 @contextlib.contextmanager
-def memory_cap(max_bytes: int | None, setup: Any, threads: int = 1) -> Iterator[None]:
+def memory_cap(max_bytes: int | None, setup: Setup, threads: int = 1) -> Iterator[None]:
     """Checks the estimate against `max_bytes`, then holds RLIMIT_AS at `max_bytes` while the block
     runs; a MemoryError inside becomes CloserangeError("memory cap ... reached"). None: no cap."""
     if max_bytes is None:
