@@ -25,7 +25,8 @@ LABEL_FLOOR = 3
 SENSOR_KINDS = ("depth_camera", "laser_scanner", "lidar")
 
 #: A triangle mesh: vertices (V, 3) float64 [m], faces (F, 3) int32.
-Mesh: TypeAlias = tuple[npt.NDArray[np.float64], npt.NDArray[np.int32]]
+F64: TypeAlias = npt.NDArray[np.float64]
+Mesh: TypeAlias = tuple[F64, npt.NDArray[np.int32]]
 
 __all__ = [
     "LABEL_FLOOR",
@@ -40,7 +41,7 @@ __all__ = [
 ]
 
 
-def _points(owner: str, name: str, value: Any) -> np.ndarray:
+def _points(owner: str, name: str, value: Any) -> F64:
     """`value` as an (N, 3) float64 array; None or an empty sequence gives (0, 3)."""
     if value is None:
         return np.zeros((0, 3))
@@ -54,7 +55,7 @@ def _points(owner: str, name: str, value: Any) -> np.ndarray:
     return array
 
 
-def _point(owner: str, name: str, value: Any) -> np.ndarray | None:
+def _point(owner: str, name: str, value: Any) -> F64 | None:
     if value is None:
         return None
     array = np.asarray(value, dtype=np.float64)
@@ -92,9 +93,9 @@ class SensorView:
 
     name: str
     kind: str
-    T_base_sensor: np.ndarray
-    points_base: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    labels: np.ndarray = field(default_factory=lambda: np.zeros(0, np.uint8))
+    T_base_sensor: F64
+    points_base: F64 = field(default_factory=lambda: np.zeros((0, 3)))
+    labels: npt.NDArray[np.uint8] = field(default_factory=lambda: np.zeros(0, np.uint8))
     width: int | None = None
     height: int | None = None
     fx: float | None = None
@@ -179,21 +180,21 @@ class FrameView:
     robot_meshes: list[Mesh] = field(default_factory=list)
     link_names: list[str] = field(default_factory=list)
     resolution: float = 0.1
-    measured_centres: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    occluded_centres: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    free_centres: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    reachable_centres: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    measured_centres: F64 = field(default_factory=lambda: np.zeros((0, 3)))
+    occluded_centres: F64 = field(default_factory=lambda: np.zeros((0, 3)))
+    free_centres: F64 = field(default_factory=lambda: np.zeros((0, 3)))
+    reachable_centres: F64 = field(default_factory=lambda: np.zeros((0, 3)))
     min_distance: float | None = None
     min_distance_bound: float | None = None
-    robot_point: np.ndarray | None = None
-    obstacle_point: np.ndarray | None = None
+    robot_point: F64 | None = None
+    obstacle_point: F64 | None = None
     speed_factor: float | None = None
     protective_distance: float | None = None
     sensors: list[SensorView] = field(default_factory=list)
     min_distance_now: float | None = None
     min_distance_unseen_bound: float | None = None
     data_age: dict[str, float | None] = field(default_factory=dict)
-    T_world_base: np.ndarray | None = None
+    T_world_base: F64 | None = None
 
     def __post_init__(self) -> None:
         owner = f"FrameView {self.frame}"
