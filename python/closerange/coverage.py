@@ -384,7 +384,7 @@ class _RobotDistance:
         moved = [
             i
             for i, T in enumerate(poses)
-            if self._static_poses[i] is not None and not np.array_equal(self._static_poses[i], T)  # type: ignore[arg-type]
+            if self._static_poses[i] is not None and not np.array_equal(self._static_poses[i], T)  # type: ignore[arg-type]  # not None: tested before
         ]
         if moved or self._static_tree is None:
             for i in moved:
@@ -417,7 +417,7 @@ class _RobotDistance:
                 reference = self._points(self._ref_poses, moving)
                 self._shift = float(np.sqrt(((current - reference) ** 2).sum(axis=1).max())) if len(current) else 0.0
             if self._ref_poses is None or self._shift > self.FAR_TOLERANCE:
-                self._ref_poses = [poses[i] if i in moving else None for i in range(len(poses))]  # type: ignore[misc]
+                self._ref_poses = [poses[i] if i in moving else None for i in range(len(poses))]  # type: ignore[misc]  # None at static links, never read
                 self._ref_tree = self._tree
                 self._ref_d.fill(np.nan)
                 self._shift = 0.0
