@@ -1,5 +1,7 @@
 #include <closerange/pipeline.hpp>
 
+#include "background_worker.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -155,20 +157,83 @@ void Pipeline::SensorSlot::moved() {
   sets.reset();
 }
 
-void Pipeline::KeptSweep::reach_at(const Pipeline& pipeline, const robot::RobotState& state, const Eigen::VectorXd& q,
-                                   FrameResult& out) {
+Pipeline::KeptSweep::KeptSweep() = default;
+
+// worker_, the last member, goes first: its thread is joined before next_ (the future it fills) goes.
+Pipeline::KeptSweep::~KeptSweep() = default;
+
+Pipeline::KeptSweep::Sweep Pipeline::KeptSweep::sweep_at(const Pipeline& pipeline, const Eigen::VectorXd& q) {
+  const robot::RobotState state = pipeline.robot_.state(q);
+  std::vector<int> link_of_reach_point;
+  const Points3 reach_points =
+      pipeline.robot_.sample_points_base(state, reach_spacing(pipeline.config_), &link_of_reach_point);
+  return std::make_shared<const reach::CompactReachableSet>(
+      reach::compact(pipeline.reach_.compute(pipeline.lattice_, state, reach_points, link_of_reach_point),
+                     pipeline.reach_.config().horizon));
+}
+
+Pipeline::KeptSweep::Sweep Pipeline::KeptSweep::sweep_now(const Pipeline& pipeline, const Eigen::VectorXd& q,
+                                                          double& waited_ms) {
+  if (!worker_) return sweep_at(pipeline, q);
+  const auto t0 = Clock::now();
+  const bool busy = worker_->busy();  // a discarded next sweep still running: submit waits for it
+  std::future<Sweep> swept = worker_->submit([&pipeline, q] { return sweep_at(pipeline, q); });
+  if (busy) waited_ms += ms_since(t0);
+  return swept.get();
+}
+
+void Pipeline::KeptSweep::reach_at(const Pipeline& pipeline, const Eigen::VectorXd& q, FrameResult& out) {
   const PipelineConfig& config = pipeline.config_;
-  double tau = swept_ ? pipeline.robot_.transfer_time(swept_q_, q) : std::numeric_limits<double>::infinity();
-  out.reach_swept = !(tau <= config.reach_slack);
+  const robot::RobotModel& robot = pipeline.robot_;
+  const double slack = config.reach_slack;
+  if (config.background_sweep && slack > 0.0 && !worker_) worker_ = std::make_unique<BackgroundWorker<Sweep>>();
+  double tau = swept_ ? robot.transfer_time(swept_q_, q) : std::numeric_limits<double>::infinity();
+  out.reach_swept = !(tau <= slack);
   if (out.reach_swept) {
-    std::vector<int> link_of_reach_point;
-    const Points3 reach_points = pipeline.robot_.sample_points_base(state, reach_spacing(config), &link_of_reach_point);
-    swept_ = std::make_shared<const reach::CompactReachableSet>(
-        reach::compact(pipeline.reach_.compute(pipeline.lattice_, state, reach_points, link_of_reach_point),
-                       pipeline.reach_.config().horizon));
+    // The kept sweep cannot serve: the next one takes over if it can, else a sweep at q. Either
+    // way the next one is done with (one in flight and not taken finishes on the worker unread).
+    std::optional<Eigen::VectorXd> next_q = std::move(next_q_);
+    std::future<Sweep> next = std::move(next_);
+    next_q_.reset();
+    Sweep fresh;
+    if (next_q) {
+      const double tau_next = robot.transfer_time(*next_q, q);
+      if (tau_next <= slack) {
+        if (next.valid()) {
+          const auto t0 = Clock::now();
+          out.reach_waited = next.wait_for(std::chrono::seconds(0)) != std::future_status::ready;
+          fresh = next.get();  // rethrows what the sweep threw on the worker
+          if (out.reach_waited) out.timings.reach_wait += ms_since(t0);
+        } else {
+          fresh = sweep_at(pipeline, *next_q);  // without the thread: the same sweep, here
+        }
+        out.reach_background = true;
+        swept_q_ = std::move(*next_q);
+        tau = tau_next;
+      }
+    }
+    if (!fresh) {
+      fresh = sweep_now(pipeline, q, out.timings.reach_wait);
+      out.reach_waited = out.reach_waited || out.timings.reach_wait > 0.0;
+      swept_q_ = q;
+      tau = 0.0;
+    }
+    swept_ = std::move(fresh);
     ++sweeps_;
-    swept_q_ = q;
-    tau = 0.0;
+  }
+  // The next sweep starts at the first frame the robot is kBackgroundTrigger of the slack away
+  // from the kept one: a function of the joint states alone, as is the frame it takes over at.
+  if (slack > 0.0 && !next_q_ && tau >= PipelineConfig::kBackgroundTrigger * slack) {
+    next_q_ = q;
+    if (worker_) {
+      const auto t0 = Clock::now();
+      const bool busy = worker_->busy();  // a discarded next sweep still running: submit waits for it
+      next_ = worker_->submit([&pipeline, q] { return sweep_at(pipeline, q); });
+      if (busy) {
+        out.reach_waited = true;
+        out.timings.reach_wait += ms_since(t0);
+      }
+    }
   }
   out.reach.reachable = reach::advanced_members(*swept_, tau, config.horizon);
   out.reach.dims = swept_->dims;
@@ -328,7 +393,7 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   // C(t): the robot's reachable space within the horizon at the current joint state.
   auto t = Clock::now();
   result.robot_state = robot_.state(q);
-  sweep_.reach_at(*this, result.robot_state, q, result);
+  sweep_.reach_at(*this, q, result);
   result.timings.reachability = ms_since(t);
   // The swept set as a mask, built only when a sensor classifies or the fusion runs anew.
   VoxelMask swept_members;

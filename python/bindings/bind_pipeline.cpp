@@ -65,6 +65,8 @@ void bind_pipeline(nb::module_& m) {
       .def_rw("separation", &PipelineConfig::separation, "SeparationConfig")
       .def_rw("threads", &PipelineConfig::threads, "sensors processed in parallel when > 1")
       .def_rw("reach_slack", &PipelineConfig::reach_slack, "[s] C(t) is swept for T + reach_slack and reused")
+      .def_rw("background_sweep", &PipelineConfig::background_sweep,
+              "the next sweep of C(t) on a thread of its own (same results either way)")
       .def_rw("joint_state_timeout", &PipelineConfig::joint_state_timeout,
               "[s] an older joint state makes the frame report it, speed factor 0")
       .def_rw("unseen", &PipelineConfig::unseen, "Unseen: what the speed factor's distance counts");
@@ -95,6 +97,8 @@ void bind_pipeline(nb::module_& m) {
           "per link index: (link, min_distance, min_distance_bound)")
       .def_ro("robot_speed", &FrameResult::robot_speed)
       .def_ro("reach_swept", &FrameResult::reach_swept)
+      .def_ro("reach_background", &FrameResult::reach_background)
+      .def_ro("reach_waited", &FrameResult::reach_waited)
       .def_ro("min_distance_now", &FrameResult::min_distance_now)
       .def_ro("min_distance_unseen_bound", &FrameResult::min_distance_unseen_bound)
       .def_ro("age_margin", &FrameResult::age_margin)
@@ -148,6 +152,7 @@ void bind_pipeline(nb::module_& m) {
                      d["octree"] = t.octree;
                      d["distance"] = t.distance;
                      d["total"] = t.total;
+                     d["reach_wait"] = t.reach_wait;
                      return d;
                    })
       .def_prop_ro("T_base_link",

@@ -37,12 +37,16 @@
 
 #include <cstdint>
 #include <functional>
+#include <future>
 #include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 namespace closerange {
+
+template <class T>
+class BackgroundWorker;  // cpp/src/background_worker.hpp
 
 struct PipelineConfig {
   robot::RobotModelConfig robot;                                 //!< URDF, base frame, platform, velocity overrides
@@ -62,6 +66,16 @@ struct PipelineConfig {
   //! within τ ≤ reach_slack; a state farther away is swept anew. Conservative by construction;
   //! C(t) grows by about reach_slack of motion. 0 = sweep at every frame with the horizon T.
   double reach_slack = 0.05;
+  //! The next sweep of C(t) runs on a thread of its own (true) or on the caller's (false); the
+  //! results are the same either way. Its joint state is fixed when τ first reaches
+  //! kBackgroundTrigger · reach_slack (the frame then starts it on the thread), and it becomes
+  //! current at the first frame where the kept sweep can no longer serve (τ > reach_slack), if it
+  //! can (its own τ ≤ reach_slack); that frame waits only for what is left of it (FrameResult::
+  //! reach_waited). Else, and at the first frame, the frame sweeps at its own joint state.
+  bool background_sweep = true;
+  //! The fraction of reach_slack of motion after which the next sweep is started (see background_sweep):
+  //! it has (1 − kBackgroundTrigger) · reach_slack of the robot's motion to finish in.
+  static constexpr double kBackgroundTrigger = 0.5;
   //! [s] a joint state older than this at a fused frame makes the frame report it and sets the
   //! speed factor to 0 (SPEC §3.1 robot.joint_state_timeout)
   double joint_state_timeout = 0.1;
@@ -90,6 +104,9 @@ struct FrameMotion {
 //! Wall-clock time per stage of one fused frame [ms] (SPEC §3.2 timings_ms).
 struct FrameTimings {
   double reachability = 0, self_filter = 0, sensor_sets = 0, fusion = 0, octree = 0, distance = 0, total = 0;
+  //! The part of `reachability` spent waiting for the background sweep that became current (or for
+  //! the worker thread to be free); 0 when the frame did not wait.
+  double reach_wait = 0;
 };
 
 //! One sensor's part of a fused frame, for pictures and recordings.
@@ -109,7 +126,11 @@ struct FrameResult {
   //! C(t): reachable, dims, sweep_cell. Its min_time is left empty (a float per cell, 27.6 MB at
   //! 0.02 m, that no later stage reads): min_time() builds it on request.
   reach::ReachableSet reach;
-  bool reach_swept = false;  //!< C(t) swept anew at this frame (else advanced from the last sweep)
+  //! A new sweep of C(t) became current at this frame: swept now at its joint state, or (reach_background)
+  //! the background sweep, made at an earlier one (else C(t) is advanced from the kept sweep)
+  bool reach_swept = false;
+  bool reach_background = false;  //!< the new sweep is the background one (swept at an earlier joint state)
+  bool reach_waited = false;      //!< the frame waited for a sweep still running (timings.reach_wait)
   //! The sweep C(t) was advanced from, by reach_tau [s], to the horizon reach_horizon [s].
   std::shared_ptr<const reach::CompactReachableSet> reach_source;
   double reach_tau = 0.0, reach_horizon = 0.0;
@@ -173,19 +194,41 @@ class Pipeline {
  private:
   //! The last sweep of C(t), with the horizon T + reach_slack, and the joint state it was swept at.
   //! C(t) at a later state is that sweep advanced by the transfer time τ while τ ≤ reach_slack
-  //! (conservative by construction, see PipelineConfig::reach_slack); farther away it is swept anew.
+  //! (conservative by construction, see PipelineConfig::reach_slack); then the next sweep, started
+  //! at the first frame with τ ≥ kBackgroundTrigger · reach_slack (PipelineConfig::background_sweep),
+  //! takes over when it can serve; else the frame sweeps anew. Every decision depends on the joint
+  //! states alone, never on how long a sweep took: the results are the same with and without the
+  //! thread. Destruction waits for a sweep in flight (one sweep's time at most).
   class KeptSweep {
    public:
-    //! C(t) at `state` (joint positions `q`) into `out` (reach, reach_source, reach_tau,
-    //! reach_horizon, reach_swept), sweeping anew only when the kept sweep cannot serve.
-    void reach_at(const Pipeline& pipeline, const robot::RobotState& state, const Eigen::VectorXd& q, FrameResult& out);
+    KeptSweep();
+    KeptSweep(const KeptSweep&) = delete;
+    KeptSweep& operator=(const KeptSweep&) = delete;
+    ~KeptSweep();  //!< waits for a sweep in flight
+    //! C(t) at the joint positions `q` into `out` (reach, reach_source, reach_tau,
+    //! reach_horizon, reach_swept, reach_background, reach_waited, timings.reach_wait), sweeping
+    //! anew only when neither the kept sweep nor the next one can serve.
+    void reach_at(const Pipeline& pipeline, const Eigen::VectorXd& q, FrameResult& out);
     const reach::CompactReachableSet& sweep() const { return *swept_; }
     std::uint64_t id() const { return sweeps_; }  //!< sweeps so far: names the current one
 
    private:
-    std::shared_ptr<const reach::CompactReachableSet> swept_;
+    using Sweep = std::shared_ptr<const reach::CompactReachableSet>;
+    //! The sweep at `q` (horizon T + reach_slack): reads only the pipeline's const robot_, reach_,
+    //! lattice_ and config_, so it may run on the worker.
+    static Sweep sweep_at(const Pipeline& pipeline, const Eigen::VectorXd& q);
+    //! The sweep at `q` now: on the worker when there is one (its scratch memory is then the only
+    //! one), else here; `waited_ms` gets the time spent waiting for the worker to be free.
+    Sweep sweep_now(const Pipeline& pipeline, const Eigen::VectorXd& q, double& waited_ms);
+
+    Sweep swept_;
     Eigen::VectorXd swept_q_;
     std::uint64_t sweeps_ = 0;
+    //! The next sweep's joint state once started, and with background_sweep its result to come.
+    std::optional<Eigen::VectorXd> next_q_;
+    std::future<Sweep> next_;
+    //! Last member: destroyed first, so its thread is joined before the sweep state it fills goes.
+    std::unique_ptr<BackgroundWorker<Sweep>> worker_;
   };
 
   //! One sensor's newest frame and what is derived from it, each made once: its self-filtered rays
