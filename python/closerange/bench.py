@@ -644,7 +644,7 @@ def odometry_message(T_odom_base: np.ndarray, base_frame: str):
 
 
 def fuse_stream(
-    steps: list[StreamStep], joint_names: list[str], setup, budget: float = math.inf
+    steps: list[StreamStep], joint_names: list[str], setup, budget: float = math.inf, background_sweep: bool = False
 ) -> tuple[list[dict], int]:
     """Every distinct stamp of `steps` fused in order through a fresh projection monitor (one
     thread), as `closerange run` fuses them: odometry, then the joint state, then the sensor data
@@ -652,10 +652,12 @@ def fuse_stream(
     frame). Returns (one row per frame from STREAM_START on — the lead-in of joint states warms the
     monitor up —, the number of such stamps in `steps`). A row: stamp, whether a joint state / odometry
     came with it, the C++ stage times, C(t) swept anew or advanced, |C(t)|, and how many sensors
-    were self-filtered and classified anew (FrameResult.sensors_filtered / sensors_classified)."""
+    were self-filtered and classified anew (FrameResult.sensors_filtered / sensors_classified).
+    background_sweep: as Monitor's; off by default, as the bench pins the process to one core, where a
+    sweep thread would only take turns with the frames (the rows' results are the same either way)."""
     from closerange.monitor import Monitor
 
-    monitor = Monitor(setup, threads=1)
+    monitor = Monitor(setup, threads=1, background_sweep=background_sweep)
     base_frame = setup.robot.base_frame
     rows: list[dict] = []
     started = time.perf_counter()
@@ -679,6 +681,8 @@ def fuse_stream(
                 "new_sensors": len(step.ranges),
                 "timings_ms": dict(result.timings_ms),
                 "reach_swept": bool(result.raw.reach_swept),
+                "reach_background": bool(result.raw.reach_background),
+                "reach_waited": bool(result.raw.reach_waited),
                 "reachable_voxels": int(result.raw.reachable_voxels),
                 "sensors_filtered": result.sensors_filtered,
                 "sensors_classified": result.sensors_classified,
@@ -705,10 +709,15 @@ def spread(values) -> dict | None:
 
 def stream_stats(rows: list[dict]) -> dict:
     """Per stage p50 / p95 / max over all frames; reachability also over the frames that swept
-    C(t) anew and those that advanced it; the whole frame also over the frames with a new sensor
-    frame and those without."""
+    C(t) anew at their joint state, those where the next sweep (started at an earlier frame, on the
+    sweep thread) took over, and those that advanced it; the whole frame also over the frames with a
+    new sensor frame."""
     stats = {stage: spread(r["timings_ms"][stage] for r in rows) for stage in STAGES}
-    stats["reachability_swept"] = spread(r["timings_ms"]["reachability"] for r in rows if r["reach_swept"])
+    background = [r.get("reach_background", False) for r in rows]
+    stats["reachability_swept"] = spread(
+        r["timings_ms"]["reachability"] for r, b in zip(rows, background) if r["reach_swept"] and not b
+    )
+    stats["reachability_taken_over"] = spread(r["timings_ms"]["reachability"] for r, b in zip(rows, background) if b)
     stats["reachability_advanced"] = spread(r["timings_ms"]["reachability"] for r in rows if not r["reach_swept"])
     stats["total_new_sensor_data"] = spread(r["timings_ms"]["total"] for r in rows if r["new_sensors"])
     return stats
@@ -738,15 +747,18 @@ def run_stream(npz, resolution: float, budget: float = math.inf) -> dict | None:
     }
 
 
-def run_moving(npz, resolution: float, budget: float = MOVING_BUDGET) -> dict | None:
+def run_moving(npz, resolution: float, budget: float = MOVING_BUDGET, background_sweep: bool = False) -> dict | None:
     """The moving stream (`simulate_moving_stream`) through a fresh projection monitor
     (`fuse_stream`), while `budget` [s] lasts; every frame has new sensor data or a moved robot,
     so its slowest frame is checked against SPEC §4's right-hand target. None when the file holds
-    no moving stream."""
+    no moving stream. background_sweep: the next sweep of C(t) on its own thread (give the process a
+    second core for it), else in the frame that needs it (the same frames either way)."""
     steps = load_stream(npz, "moving")
     if not steps:
         return None
-    rows, of = fuse_stream(steps, [str(n) for n in npz["joint_names"]], setup_at(resolution), budget)
+    rows, of = fuse_stream(
+        steps, [str(n) for n in npz["joint_names"]], setup_at(resolution), budget, background_sweep=background_sweep
+    )
     stats = stream_stats(rows)
     target = MOVING_TARGET_MS.get(resolution)
     return {
@@ -757,6 +769,9 @@ def run_moving(npz, resolution: float, budget: float = MOVING_BUDGET) -> dict | 
         "meets_target": None if target is None else stats["total"]["max"] <= target,
         "frames_over_target": None if target is None else sum(r["timings_ms"]["total"] > target for r in rows),
         "swept_frames": sum(r["reach_swept"] for r in rows),
+        "taken_over_frames": sum(r["reach_background"] for r in rows),
+        "waited_frames": sum(r["reach_waited"] for r in rows),
+        "background_sweep": background_sweep,
         "joint_state_frames": sum(r["joint_state"] for r in rows),
         "new_sensor_frames": sum(bool(r["new_sensors"]) for r in rows),
         "reachable_voxels": spread(r["reachable_voxels"] for r in rows),
@@ -808,7 +823,7 @@ PROGRESS_LINE = "closerange-bench-progress"
 
 def internal_run(frames_file: Path, resolution: float, traversal: bool, budget: float) -> dict:
     """The body of the subprocess: pin, run, report progress on stderr."""
-    _, core = pin_to_one_core()
+    allowed, core = pin_to_one_core()
 
     def tick(n: int) -> None:
         print(PROGRESS_LINE, file=sys.stderr, flush=True)
@@ -816,6 +831,17 @@ def internal_run(frames_file: Path, resolution: float, traversal: bool, budget: 
     out = run_resolution(frames_file, resolution, traversal, budget, tick)
     out["stream"] = run_stream(np.load(frames_file), resolution, budget)
     out["moving"] = run_moving(np.load(frames_file), resolution, min(budget, MOVING_BUDGET))
+    # The same frames with the next sweep on a thread of its own, the process given a second core
+    # for it (the frames' own work stays on one thread); none where only one core is allowed.
+    out["moving_sweep_thread"] = None
+    if len(allowed) >= 2:
+        os.sched_setaffinity(0, {core, min(allowed - {core})})
+        try:
+            out["moving_sweep_thread"] = run_moving(
+                np.load(frames_file), resolution, min(budget, MOVING_BUDGET), background_sweep=True
+            )
+        finally:
+            os.sched_setaffinity(0, {core})
     out["pinned_core"] = core
     return out
 
@@ -1069,6 +1095,24 @@ def format_report(report: dict) -> str:
                 f"max {total['max']:.2f} ms, p95 {total['p95']:.2f} ms, median {total['p50']:.2f} ms; "
                 f"{x['frames_over_target']} of {x['frames']} frames over"
             )
+    threaded = [r for r in runs if r.get("moving_sweep_thread")]
+    if threaded:
+        lines += [
+            "",
+            "the same moving stream with the next sweep of C(t) on a thread of its own (PipelineConfig."
+            "background_sweep), the process given a second core for it; the same frames as above "
+            "(the sweep's joint state and the frame it takes over at follow from the joint states alone):",
+        ]
+        lines += _stream_table(threaded, "moving_sweep_thread")
+        for r in threaded:
+            x = r["moving_sweep_thread"]
+            total = x["stats_ms"]["total"]
+            lines.append(
+                f"  {r['resolution']:.2f} m: max {total['max']:.2f} ms, p95 {total['p95']:.2f} ms, median "
+                f"{total['p50']:.2f} ms; the next sweep took over at {x['taken_over_frames']} frames, "
+                f"{x['waited_frames']} of them waited for it"
+                + ("" if x["target_max_ms"] is None else f"; {x['frames_over_target']} of {x['frames']} frames over")
+            )
     mem = report["memory"]
     verdict = "—" if mem["meets_target"] is None else ("yes" if mem["meets_target"] else "no")
     lines += [
@@ -1095,6 +1139,7 @@ def _stream_table(runs: list[dict], key: str) -> list[str]:
     rows = [
         ("reachability", "reachability"),
         ("  C(t) swept", "reachability_swept"),
+        ("  next sweep took over", "reachability_taken_over"),
         ("  C(t) advanced", "reachability_advanced"),
     ] + [(s, s) for s in STAGES[1:-1]]
     rows += [("whole frame", "total"), ("  with new sensor data", "total_new_sensor_data")]

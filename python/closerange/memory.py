@@ -34,6 +34,7 @@ BYTES_PER_CELL = 64  #: per lattice cell (measured 47: masks, the kept sweep, pe
 BYTES_PER_RAY = 32  #: per sensor ray (range image, labels, the message, its conversion)
 BASE_BYTES = 96 << 20  #: robot model, self-filter distance fields, octree writer (measured ~50 MB)
 THREAD_BYTES = 72 << 20  #: per worker thread beyond the first: an 8 MB stack and a 64 MB malloc arena
+SWEEP_THREADS = 1  #: the pipeline's thread for the next sweep of C(t) (PipelineConfig.background_sweep)
 
 _SIZE = re.compile(r"^\s*(\d+(?:\.\d+)?)\s*([kKmMgGtT]?)i?[bB]?\s*$")
 _UNITS = {"": 1, "k": 1 << 10, "m": 1 << 20, "g": 1 << 30, "t": 1 << 40}
@@ -75,12 +76,12 @@ def estimate(setup: Any, threads: int = 1) -> tuple[int, str]:
             rays += sensor.count
         else:
             rays += sensor.azimuth_count * sensor.elevation_count
-    extra_threads = max(0, threads - 1)
+    extra_threads = max(0, threads - 1) + SWEEP_THREADS
     total = cells * BYTES_PER_CELL + rays * BYTES_PER_RAY + BASE_BYTES + extra_threads * THREAD_BYTES
     parts = (
         f"{cells} cells of {c.resolution:g} m × {BYTES_PER_CELL} B, {rays} sensor rays × {BYTES_PER_RAY} B, "
         f"{BASE_BYTES >> 20} MB fixed"
-        + (f", {extra_threads} threads × {THREAD_BYTES >> 20} MB" if extra_threads else "")
+        + (f", {extra_threads} threads × {THREAD_BYTES >> 20} MB (one the sweep's)" if extra_threads else "")
     )
     return total, parts
 

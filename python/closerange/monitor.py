@@ -74,13 +74,20 @@ def sensor_model(sensor: AnySensorSetup) -> SensorModel:
 
 
 def pipeline_config(
-    setup: Setup, *, threads: int = 1, method: str = "projection", reach_slack: float | None = None
+    setup: Setup,
+    *,
+    threads: int = 1,
+    method: str = "projection",
+    reach_slack: float | None = None,
+    background_sweep: bool = True,
 ) -> _core.PipelineConfig:
     """The C++ pipeline configuration of a setup.
 
     reach_slack [s]: C(t) is swept with the horizon T + reach_slack and reused for the joint states
     the robot can move to within that time (conservative; 0 = a fresh sweep at every frame; None =
-    the pipeline's default, PipelineConfig.reach_slack)."""
+    the pipeline's default, PipelineConfig.reach_slack).
+    background_sweep: the next sweep of C(t) runs on a thread of its own, beside the frames (the
+    frames are the same either way; False: the frame that needs it sweeps)."""
     config = _core.PipelineConfig()
     robot = setup.robot
     config.robot.urdf = str(robot.urdf)
@@ -104,6 +111,7 @@ def pipeline_config(
     config.threads = threads
     if reach_slack is not None:
         config.reach_slack = reach_slack
+    config.background_sweep = background_sweep
     config.joint_state_timeout = robot.joint_state_timeout
     separation = config.separation
     separation.human_speed = setup.separation.human_speed
@@ -206,6 +214,7 @@ class FrameResult:
             "timings_ms": dict(r.timings_ms),
             # which stages did work with new data (for per-stage statistics over those frames)
             "reach_swept": bool(r.reach_swept),
+            "reach_background": bool(r.reach_background),
             "sensors_filtered": self.sensors_filtered,
             "sensors_classified": self.sensors_classified,
         }
@@ -279,15 +288,19 @@ class Monitor:
         method: str = "projection",
         reach_slack: float | None = None,
         keep_sensor_sets: bool = False,
+        background_sweep: bool = True,
     ):
         """keep_sensor_sets: FrameResult.sensor_sets(i) gives each sensor's P, O, R, U, F, V (the
-        pipeline itself keeps only P, O, F, within C(t)); off, a run costs nothing extra."""
+        pipeline itself keeps only P, O, F, within C(t)); off, a run costs nothing extra.
+        background_sweep: see `pipeline_config` (the same frames either way)."""
         self.setup = setup
         self.method = method
         self.keep_sensor_sets = keep_sensor_sets
         try:
             self.pipeline = _core.Pipeline(
-                pipeline_config(setup, threads=threads, method=method, reach_slack=reach_slack)
+                pipeline_config(
+                    setup, threads=threads, method=method, reach_slack=reach_slack, background_sweep=background_sweep
+                )
             )
         except (ValueError, RuntimeError) as err:
             raise CloserangeError(f"{setup.path or 'setup'}: {err}") from None

@@ -246,6 +246,21 @@ def test_moving_stream_sweeps_c_t_and_moves_every_sensor_at_every_joint_state():
     assert all(r["sensors_filtered"] == r["new_sensors"] for r in rows)
 
 
+def test_moving_stream_with_the_sweep_thread_gives_the_same_frames():
+    """The next sweep of C(t) on its own thread: the same rows as without it, timings aside (which
+    sweep serves a frame follows from the joint states alone), and the next sweep takes over."""
+    steps = bench.simulate_moving_stream(0.15)
+    names = list(bench.moving_simulator(0.15).joint_names)
+    rows = {bg: bench.fuse_stream(steps, names, bench.setup_at(0.10), background_sweep=bg)[0] for bg in (False, True)}
+    strip = {
+        bg: [{k: v for k, v in r.items() if k not in ("timings_ms", "reach_waited")} for r in rows[bg]] for bg in rows
+    }
+    assert strip[True] == strip[False]
+    assert sum(r["reach_background"] for r in rows[True]) >= 3
+    assert not any(r["reach_waited"] for r in rows[False])
+    assert all(0.0 <= r["timings_ms"]["reach_wait"] <= r["timings_ms"]["reachability"] for r in rows[True])
+
+
 def test_work_flags_of_the_standing_stream():
     """The stream as it is (the platform stands): a frame that brings only a joint state and does
     not sweep C(t) filters and classifies nothing; a sweep classifies every sensor that has a

@@ -38,7 +38,7 @@ SPEC_KEYS = (
     "stale_sensors",
     "timings_ms",
 )
-TIMING_KEYS = ("reachability", "self_filter", "sensor_sets", "fusion", "octree", "distance", "total")
+TIMING_KEYS = ("reachability", "self_filter", "sensor_sets", "fusion", "octree", "distance", "total", "reach_wait")
 JOINTS = [f"lwr_joint_{i}" for i in range(1, 8)]
 POSE = np.array([0.3, 0.5, -0.2, -1.2, 0.1, 0.6, 0.0])  # rad: arm bent forward over the platform
 CAMERA = "/cam/depth/image_raw"
