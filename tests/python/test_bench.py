@@ -234,8 +234,11 @@ def test_moving_stream_sweeps_c_t_and_moves_every_sensor_at_every_joint_state():
     assert len(rows) == of >= 15
     joint_rows = [r for r in rows if r["joint_state"]]
     swept = [r["reach_swept"] for r in joint_rows]
-    # τ = 10 ms per joint state at the limits, reach_slack 50 ms: a fresh sweep at least every 6th
-    assert all(any(swept[k : k + 6]) for k in range(len(swept) - 5)) and swept[0]
+    # τ = 10 ms per joint state at the limits, reach_slack 50 ms: a new sweep at least every 6th (the
+    # next one, started at half the slack, takes over every third; where the first falls depends on
+    # the lead-in's joint states)
+    assert all(any(swept[k : k + 6]) for k in range(len(swept) - 5))
+    assert sum(r["reach_background"] for r in joint_rows) >= len(joint_rows) // 4
     assert all(r["reachable_voxels"] > 0 for r in rows)
     sensors = 4
     for r in joint_rows:
