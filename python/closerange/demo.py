@@ -139,7 +139,20 @@ def frame_view(result, setup, link_names: list[str], frame: int):
 
 #: The stage table's rows: (label, stage timed, which frames, paper key, what the frames are).
 STAGE_ROWS = (
-    ("reachability", "reachability", lambda r: r.get("reach_swept", False), "reachability", "C(t) swept anew"),
+    (
+        "reachability",
+        "reachability",
+        lambda r: r.get("reach_swept", False) and not r.get("reach_background", False),
+        "reachability",
+        "C(t) swept anew in the frame",
+    ),
+    (
+        "  taken over",
+        "reachability",
+        lambda r: r.get("reach_background", False),
+        None,
+        "the sweep made beside the frames took over",
+    ),
     (
         "  advanced",
         "reachability",
