@@ -15,7 +15,9 @@
 //! can move from its joint state to the current one within the slack; per sensor its sets within
 //! that sweep, and their fusion, until a sensor's frame or staleness changes or C(t) is swept
 //! anew. Every frame's output equals classifying and fusing within that frame's own C(t). Not
-//! thread-safe: one caller at a time; `threads` > 1 processes the sensors of one update in parallel.
+//! thread-safe: one caller at a time; `threads` > 1 processes the sensors of one update in parallel;
+//! with `background_sweep` the next sweep of C(t) runs on a thread of its own between updates (it
+//! reads only the robot model, the lattice and the grid, never written after construction).
 //!
 //! Motion since capture (SPEC §1.10): with odometry (`FrameMotion::sensors`), sensor i's frame is
 //! self-filtered in B(t_i) and classified at T_B(t)←B(t_i) · T_B(t_i)←sensor; its sets are kept only
