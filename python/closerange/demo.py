@@ -21,6 +21,7 @@ import os
 import shutil
 import statistics
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypedDict
 
@@ -145,8 +146,22 @@ def frame_view(result: FrameResult, setup: Setup, link_names: list[str], frame: 
 
 
 #: The stage table's rows: (label, stage timed, which frames, paper key, what the frames are).
-STAGE_ROWS = (
-    ("reachability", "reachability", lambda r: r.get("reach_swept", False), "reachability", "C(t) swept anew"),
+StageRow = tuple[str, str, Callable[[dict[str, Any]], bool], str | None, str]
+STAGE_ROWS: tuple[StageRow, ...] = (
+    (
+        "reachability",
+        "reachability",
+        lambda r: r.get("reach_swept", False) and not r.get("reach_background", False),
+        "reachability",
+        "C(t) swept anew in the frame",
+    ),
+    (
+        "  taken over",
+        "reachability",
+        lambda r: r.get("reach_background", False),
+        None,
+        "the sweep made beside the frames took over",
+    ),
     (
         "  advanced",
         "reachability",

@@ -234,8 +234,11 @@ def test_moving_stream_sweeps_c_t_and_moves_every_sensor_at_every_joint_state():
     assert len(rows) == of >= 15
     joint_rows = [r for r in rows if r["joint_state"]]
     swept = [r["reach_swept"] for r in joint_rows]
-    # τ = 10 ms per joint state at the limits, reach_slack 50 ms: a fresh sweep at least every 6th
-    assert all(any(swept[k : k + 6]) for k in range(len(swept) - 5)) and swept[0]
+    # τ = 10 ms per joint state at the limits, reach_slack 50 ms: a new sweep at least every 6th (the
+    # next one, started at half the slack, takes over every third; where the first falls depends on
+    # the lead-in's joint states)
+    assert all(any(swept[k : k + 6]) for k in range(len(swept) - 5))
+    assert sum(r["reach_background"] for r in joint_rows) >= len(joint_rows) // 4
     assert all(r["reachable_voxels"] > 0 for r in rows)
     sensors = 4
     for r in joint_rows:
@@ -244,6 +247,21 @@ def test_moving_stream_sweeps_c_t_and_moves_every_sensor_at_every_joint_state():
         assert r["sensors_classified"] == sensors, r
     # a frame with a new sensor frame filters it; a frame without filters nothing
     assert all(r["sensors_filtered"] == r["new_sensors"] for r in rows)
+
+
+def test_moving_stream_with_the_sweep_thread_gives_the_same_frames():
+    """The next sweep of C(t) on its own thread: the same rows as without it, timings aside (which
+    sweep serves a frame follows from the joint states alone), and the next sweep takes over."""
+    steps = bench.simulate_moving_stream(0.15)
+    names = list(bench.moving_simulator(0.15).joint_names)
+    rows = {bg: bench.fuse_stream(steps, names, bench.setup_at(0.10), background_sweep=bg)[0] for bg in (False, True)}
+    strip = {
+        bg: [{k: v for k, v in r.items() if k not in ("timings_ms", "reach_waited")} for r in rows[bg]] for bg in rows
+    }
+    assert strip[True] == strip[False]
+    assert sum(r["reach_background"] for r in rows[True]) >= 3
+    assert not any(r["reach_waited"] for r in rows[False])
+    assert all(0.0 <= r["timings_ms"]["reach_wait"] <= r["timings_ms"]["reachability"] for r in rows[True])
 
 
 def test_work_flags_of_the_standing_stream():
