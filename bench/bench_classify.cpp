@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
@@ -211,8 +212,21 @@ void bench_sets() {
       const Lattice lattice(r, scene.bounds);
       classify::SensorSets proj;
       const Stats tp = time_ms([&] { proj = classify::classify_projection(lattice, s, T, rays); }, 5);
-      std::printf("sets: %-7s %5.2f m: projection median %.3f ms, max %.3f ms, |O| %zu, |F| %zu\n", s.name.c_str(), r,
-                  tp.median, tp.max, count(proj.O), count(proj.F));
+      // A digest of all six sets, whole box and within the 1.2 m ball, to compare builds bit for bit.
+      VoxelMask ball(lattice.size(), 0);
+      for (std::size_t i = 0; i < lattice.size(); ++i) {
+        ball[i] = (lattice.centre(lattice.cell(i)) - Vec3(0.0, 0.0, 0.8)).norm() < 1.2;
+      }
+      classify::Config in_ball;
+      in_ball.restrict_to = ball;
+      const classify::SensorSets restricted = classify::compute_sensor_sets(lattice, s, T, rays, in_ball);
+      uint64_t digest = 1469598103934665603ULL;
+      for (const classify::SensorSets* sets : {static_cast<const classify::SensorSets*>(&proj), &restricted})
+        for (const VoxelMask* m : {&sets->P, &sets->O, &sets->R, &sets->U, &sets->F, &sets->V})
+          for (const uint8_t b : *m) digest = (digest ^ (b != 0)) * 1099511628211ULL;
+      std::printf("sets: %-7s %5.2f m: projection median %.3f ms, max %.3f ms, |O| %zu, |F| %zu, digest %016llx\n",
+                  s.name.c_str(), r, tp.median, tp.max, count(proj.O), count(proj.F),
+                  static_cast<unsigned long long>(digest));
     }
   }
 }
@@ -225,8 +239,8 @@ void bench_prepare() {
   const Scene scene = make_scene();
   const char* only = std::getenv("CLOSERANGE_BENCH_ONLY");  // name@r, as for `sets`
   std::printf("prepare: thread CPU time [ms], median / p95 / max of 21 runs, one core\n");
-  std::printf("%-7s %5s | %22s | %22s | %9s %9s | %s\n", "sensor", "r [m]", "prepare_rays", "place_prepared", "+box",
-              "+ball", "moved == fresh");
+  std::printf("%-7s %5s | %22s | %22s | %9s %9s | %15s | %15s | %s\n", "sensor", "r [m]", "prepare_rays",
+              "place_prepared", "+box", "+ball", "ball fresh med/max", "ball into med/max", "moved == fresh");
   for (const auto& [s, T] : scene.sensors) {
     const auto rays = cast(s, T, scene.shapes);
     // The platform moved 3 cm and turned 0.02 rad since the frame was prepared.
@@ -251,16 +265,29 @@ void bench_prepare() {
       const Stats tm = time_ms([&] { placed = classify::place_prepared(*prepared, T2); }, runs);
       classify::SensorSets box_sets, ball_sets;
       const double t_box = median_ms([&] { box_sets = classify::compute_sensor_sets(*placed); }, 7);
+      // Into recycled storage (the pipeline reuses a retired frame's sets) against fresh sets, alternating.
+      std::vector<double> fresh_ms, into_ms;
+      classify::SensorSets recycled = classify::compute_sensor_sets(*placed, in_ball);
+      for (int k = 0; k < 11; ++k) {
+        const Stats a = time_ms([&] { classify::SensorSets f = classify::compute_sensor_sets(*placed, in_ball); }, 1);
+        const Stats b = time_ms([&] { classify::compute_sensor_sets_into(*placed, in_ball, recycled); }, 1);
+        fresh_ms.push_back(a.median), into_ms.push_back(b.median);
+      }
+      std::sort(fresh_ms.begin(), fresh_ms.end()), std::sort(into_ms.begin(), into_ms.end());
       const double t_ball = median_ms([&] { ball_sets = classify::compute_sensor_sets(*placed, in_ball); }, 7);
       const classify::PreparedRays fresh = classify::prepare_rays(lattice, s, T2, rays);
       const classify::SensorSets a = classify::compute_sensor_sets(fresh),
                                  b = classify::compute_sensor_sets(fresh, in_ball);
       const bool equal = a.P == box_sets.P && a.O == box_sets.O && a.R == box_sets.R && a.U == box_sets.U &&
                          a.F == box_sets.F && a.V == box_sets.V && b.P == ball_sets.P && b.O == ball_sets.O &&
-                         b.F == ball_sets.F && fresh.obstacle_cells == placed->obstacle_cells;
-      std::printf("%-7s %5.2f | %6.3f %6.3f %8.3f | %6.3f %6.3f %8.3f | %9.3f %9.3f | %s (%zu obstacle points)\n",
-                  s.name.c_str(), r, tp.median, tp.p95, tp.max, tm.median, tm.p95, tm.max, t_box, t_ball,
-                  equal ? "yes" : "NO", prepared->rays->obstacle_values.size());
+                         b.F == ball_sets.F && fresh.obstacle_cells == placed->obstacle_cells && b.P == recycled.P &&
+                         b.O == recycled.O && b.R == recycled.R && b.U == recycled.U && b.F == recycled.F &&
+                         b.V == recycled.V;
+      std::printf(
+          "%-7s %5.2f | %6.3f %6.3f %8.3f | %6.3f %6.3f %8.3f | %9.3f %9.3f | %7.3f %7.3f | %7.3f %7.3f | %s (%zu "
+          "obstacle points)\n",
+          s.name.c_str(), r, tp.median, tp.p95, tp.max, tm.median, tm.p95, tm.max, t_box, t_ball, fresh_ms[5],
+          fresh_ms.back(), into_ms[5], into_ms.back(), equal ? "yes" : "NO", prepared->rays->obstacle_values.size());
     }
   }
 }

@@ -148,10 +148,27 @@ double Pipeline::robot_speed(const robot::RobotState& state, const Eigen::Vector
 void Pipeline::SensorSlot::invalidate() {
   rays.reset();
   prepared.reset();
+  retire();
+}
+
+void Pipeline::SensorSlot::moved() { retire(); }
+
+void Pipeline::SensorSlot::retire() {
+  if (!sets) return;
+  // The slot made the sets (non-const, refresh_sensor); whoever still holds them sees them unchanged: they are
+  // reused only once the slot alone holds them.
+  retired[0] = std::move(retired[1]);
+  retired[1] = std::const_pointer_cast<classify::SensorSets>(std::move(sets));
   sets.reset();
 }
 
-void Pipeline::SensorSlot::moved() { sets.reset(); }
+std::shared_ptr<classify::SensorSets> Pipeline::SensorSlot::recycle() {
+  // use_count() == 1: the slot alone holds them, so no other thread can take a copy meanwhile.
+  for (auto& spare : retired) {
+    if (spare && spare.use_count() == 1) return std::move(spare);
+  }
+  return std::make_shared<classify::SensorSets>();
+}
 
 void Pipeline::KeptSweep::reach_at(const Pipeline& pipeline, const robot::RobotState& state, const Eigen::VectorXd& q,
                                    FrameResult& out) {
@@ -213,7 +230,9 @@ Pipeline::SensorStep Pipeline::refresh_sensor(std::size_t i, double stamp, const
   if (step.stale) return step;
   const auto t1 = Clock::now();
   if (!slot.sets_current(sweep_.id())) {
-    classify::SensorSets computed;
+    slot.retire();
+    std::shared_ptr<classify::SensorSets> target = slot.recycle();
+    classify::SensorSets& computed = *target;
     if (config_.method == classify::Method::projection) {
       // The rays' part (min tables, obstacle cells) once per sensor frame; the classification once per sweep.
       if (!slot.prepared) {
@@ -225,11 +244,11 @@ Pipeline::SensorStep Pipeline::refresh_sensor(std::size_t i, double stamp, const
         slot.prepared = std::make_shared<const classify::PreparedRays>(
             classify::place_prepared(*slot.prepared, slot.T_base_sensor));
       }
-      computed = classify::compute_sensor_sets(*slot.prepared, classify_config);
+      classify::compute_sensor_sets_into(*slot.prepared, classify_config, computed);
     } else {
       computed = classify::compute_sensor_sets(lattice_, s, slot.T_base_sensor, *slot.rays, classify_config);
     }
-    slot.sets = std::make_shared<const classify::SensorSets>(std::move(computed));
+    slot.sets = std::move(target);
     slot.sets_sweep = sweep_.id();
   }
   step.sets = slot.sets;

@@ -35,6 +35,7 @@
 #include <closerange/robot/robot_model.hpp>
 #include <closerange/sensor/sensor.hpp>
 
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -230,9 +231,16 @@ class Pipeline {
     //! fusion intersects with C(t)): valid while the frame and the sweep `sets_sweep` are current.
     std::shared_ptr<const classify::SensorSets> sets;
     std::uint64_t sets_sweep = 0;
+    //! The last two sets before `sets`, newest last: their storage is reused for the next sets once nobody else
+    //! holds them (fusion keeps the sets it fused until the next fusion), so that a frame does not fault in fresh
+    //! pages. At most two: as many as a frame holds anyway (the new sets and those fusion still has).
+    std::array<std::shared_ptr<classify::SensorSets>, 2> retired;
 
-    void invalidate();  //!< drops the rays, their preparation and the sets
-    void moved();       //!< drops the sets (the rays stay: they are in B(t_i); the preparation is placed anew)
+    void invalidate();  //!< drops the rays, their preparation and the sets (retired)
+    void moved();       //!< drops the sets, retired (the rays stay: they are in B(t_i); the preparation is placed anew)
+    void retire();      //!< moves `sets` to `retired` (the oldest retired let go)
+    //! Storage for the next sets: a retired one that nobody else holds, or new.
+    std::shared_ptr<classify::SensorSets> recycle();
     bool sets_current(std::uint64_t sweep) const { return sets && sets_sweep == sweep; }
   };
 

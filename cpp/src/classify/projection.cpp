@@ -389,17 +389,25 @@ Footprint camera_footprint(const Frame& frame, const std::array<Corner, 8>& c) {
   return fp;
 }
 
+//! std::fmod(x, 2π) bit for bit, cheaply for x in [−2π, 4π) (fmod is exact; so is x − 2π there, by Sterbenz).
+double fmod_two_pi(double x) {
+  if (x >= 0.0 && x < kTwoPi) return x;
+  if (x >= kTwoPi && x < 2.0 * kTwoPi) return x - kTwoPi;
+  if (x < 0.0 && x > -kTwoPi) return x;
+  return std::fmod(x, kTwoPi);
+}
+
 double wrap_pi(double a) {  // into [-π, π)
-  a = std::fmod(a + std::numbers::pi, kTwoPi);
+  a = fmod_two_pi(a + std::numbers::pi);
   if (a < 0) a += kTwoPi;
   return a - std::numbers::pi;
 }
 
 //! Azimuth columns of the footprint (with wrap-around), for grids of `count` columns from `a_min` by `inc`.
 //! Sets fp.unclamped when the columns needed no clamping.
-void azimuth_rects(const std::array<Corner, 8>& c, const Vec3& centre, double half_diagonal, double a_min, double inc,
+//! `rho_c`: the distance of the box's centre from the sensor's z axis, std::hypot of its x and y.
+void azimuth_rects(const std::array<Corner, 8>& c, double rho_c, double half_diagonal, double a_min, double inc,
                    int count, int v0, int v1, Footprint& fp) {
-  const double rho_c = std::hypot(centre.x(), centre.y());
   fp.unclamped = false;
   if (rho_c <= half_diagonal + 1e-9) {  // the z axis may pass through the box: all azimuths
     fp.inside_grid = false;
@@ -414,7 +422,7 @@ void azimuth_rects(const std::array<Corner, 8>& c, const Vec3& centre, double ha
     const double d = wrap_pi(k.u - a_ref);
     dlo = std::min(dlo, d), dhi = std::max(dhi, d);
   }
-  double start = std::fmod(a_ref + dlo - a_min, kTwoPi);
+  double start = fmod_two_pi(a_ref + dlo - a_min);
   if (start < 0) start += kTwoPi;
   const double u_lo = start / inc, u_hi = (start + dhi - dlo) / inc;
   const double period = kTwoPi / inc;
@@ -452,15 +460,16 @@ Footprint scanner_footprint(const Frame& frame, const std::array<Corner, 8>& c, 
   centre /= 8.0;
   fp.far = std::sqrt(dfar);
   fp.near = distance_to_box(frame.origin_base, box);
+  const double rho_c = std::hypot(centre.x(), centre.y());
   if (frame.planar) {
     const auto& laser = std::get<sensor::LaserScanner>(frame.sensor.model);
-    azimuth_rects(c, centre, half_diagonal, laser.angle_min, laser.angle_increment, laser.count, 0, 0, fp);
+    azimuth_rects(c, rho_c, half_diagonal, laser.angle_min, laser.angle_increment, laser.count, 0, 0, fp);
     fp.inside_grid = false;  // a plane of rays never covers a voxel
     return fp;
   }
   const auto& lidar = std::get<sensor::Lidar>(frame.sensor.model);
   // Elevation bounds: z is exact at the corners; the distance from the z axis is bounded below via the centre.
-  const double rho_lo = std::max(0.0, std::hypot(centre.x(), centre.y()) - half_diagonal);
+  const double rho_lo = std::max(0.0, rho_c - half_diagonal);
   const double e_hi = zmax >= 0.0 ? std::atan2(zmax, rho_lo) : std::atan2(zmax, rho_max);
   const double e_lo = zmin <= 0.0 ? std::atan2(zmin, rho_lo) : std::atan2(zmin, rho_max);
   bool rows_inside = true;
@@ -469,7 +478,7 @@ Footprint scanner_footprint(const Frame& frame, const std::array<Corner, 8>& c, 
               (e_hi - lidar.elevation_min) / lidar.elevation_increment, lidar.elevation_count, rows_inside);
   if (v0 > v1) return fp;
   fp.inside_grid = rows_inside;
-  azimuth_rects(c, centre, half_diagonal, lidar.azimuth_min, lidar.azimuth_increment, lidar.azimuth_count, v0, v1, fp);
+  azimuth_rects(c, rho_c, half_diagonal, lidar.azimuth_min, lidar.azimuth_increment, lidar.azimuth_count, v0, v1, fp);
   fp.unclamped = fp.unclamped && rows_inside;
   return fp;
 }
@@ -737,22 +746,28 @@ std::vector<uint64_t> crossed_cells(const Lattice& lattice, const sensor::Sensor
           step[a] = 0, t_max[a] = std::numeric_limits<double>::infinity(), t_delta[a] = t_max[a];
         }
       }
-      for (int guard = 0; guard < 4 * (dims.sum() + 3); ++guard) {
-        // The cell shrunk by kCrossShrink, as ray_crosses clips it.
-        double c0 = 0.0, c1 = std::numeric_limits<double>::infinity();
-        bool hit = true;
-        for (int a = 0; a < 3 && hit; ++a) {
-          const double lo_a = cell[a] * r + kCrossShrink, hi_a = (cell[a] + 1) * r - kCrossShrink;
-          if (dir[a] == 0.0) {
-            hit = origin[a] >= lo_a && origin[a] <= hi_a;
-            continue;
-          }
-          double ta = (lo_a - origin[a]) / dir[a], tb = (hi_a - origin[a]) / dir[a];
-          if (ta > tb) std::swap(ta, tb);
-          c0 = std::max(c0, ta), c1 = std::min(c1, tb);
-          hit = c0 <= c1;
+      // The cell shrunk by kCrossShrink, as ray_crosses clips it: per axis the interval [enter, leave] of ray
+      // parameter inside the slab (a ray parallel to it: everything or nothing), updated only on the axis stepped.
+      std::array<double, 3> enter, leave;
+      auto slab = [&](int a) {
+        const double lo_a = cell[a] * r + kCrossShrink, hi_a = (cell[a] + 1) * r - kCrossShrink;
+        if (dir[a] == 0.0) {
+          const bool inside = origin[a] >= lo_a && origin[a] <= hi_a;
+          enter[a] = inside ? 0.0 : std::numeric_limits<double>::infinity();
+          leave[a] = inside ? std::numeric_limits<double>::infinity() : 0.0;
+          return;
         }
-        if (hit && c1 > c0 && c1 > rmin + kCrossShrink) {
+        double ta = (lo_a - origin[a]) / dir[a], tb = (hi_a - origin[a]) / dir[a];
+        if (ta > tb) std::swap(ta, tb);
+        enter[a] = ta, leave[a] = tb;
+      };
+      for (int a = 0; a < 3; ++a) slab(a);
+      const double past_min = rmin + kCrossShrink;
+      for (int guard = 0; guard < 4 * (dims.sum() + 3); ++guard) {
+        // As clip_to_box: c0 = max(0, enters), c1 = min(leaves); crossed when c1 > c0 and c1 > range_min.
+        const double c0 = std::max(std::max(0.0, enter[0]), std::max(enter[1], enter[2]));
+        const double c1 = std::min(std::min(leave[0], leave[1]), leave[2]);
+        if (c1 > c0 && c1 > past_min) {
           const std::size_t k =
               (static_cast<std::size_t>(cell.z() - first.z()) * dims.y() + (cell.y() - first.y())) * dims.x() +
               (cell.x() - first.x());
@@ -765,6 +780,7 @@ std::vector<uint64_t> crossed_cells(const Lattice& lattice, const sensor::Sensor
         cell[a] += step[a];
         if (cell[a] < lo[a] || cell[a] > hi[a]) break;
         t_max[a] += t_delta[a];
+        slab(a);
       }
     }
   return bits;
@@ -813,6 +829,12 @@ PreparedRays place_prepared(const PreparedRays& prepared, const Isometry3& T_bas
 }
 
 SensorSets compute_sensor_sets(const PreparedRays& prepared, const Config& config) {
+  SensorSets sets;
+  compute_sensor_sets_into(prepared, config, sets);
+  return sets;
+}
+
+void compute_sensor_sets_into(const PreparedRays& prepared, const Config& config, SensorSets& sets) {
   const Lattice& lattice = prepared.lattice;
   const sensor::Sensor& sensor = prepared.sensor;
   if (config.method != Method::projection) {
@@ -824,16 +846,19 @@ SensorSets compute_sensor_sets(const PreparedRays& prepared, const Config& confi
   if (!prepared.rays) throw std::invalid_argument("sensor '" + sensor.name + "': rays: not prepared");
   const std::size_t n = lattice.size();
   const bool all = config.outputs == Outputs::all;
-  SensorSets sets;
-  for (VoxelMask* mask : {&sets.P, &sets.O, &sets.F}) mask->assign(n, 0);
-  if (all) {
-    for (VoxelMask* mask : {&sets.R, &sets.U, &sets.V}) mask->assign(n, 0);
+  for (VoxelMask* mask : {&sets.P, &sets.O, &sets.F}) mask->assign(n, 0);  // reuses the storage it has
+  for (VoxelMask* mask : {&sets.R, &sets.U, &sets.V}) {
+    if (all) {
+      mask->assign(n, 0);
+    } else {
+      VoxelMask().swap(*mask);
+    }
   }
   for (const std::size_t index : prepared.obstacle_cells) {
     if (config.restrict_to.empty() || config.restrict_to[index]) sets.P[index] = 1;
   }
   const Restriction restriction(lattice, config.restrict_to);
-  if (restriction.empty_region()) return sets;
+  if (restriction.empty_region()) return;
   const Isometry3& T_base_sensor = prepared.T_base_sensor;
   const Isometry3 T_sensor_base = T_base_sensor.inverse();
   const bool planar = std::holds_alternative<sensor::LaserScanner>(sensor.model);
@@ -862,7 +887,7 @@ SensorSets compute_sensor_sets(const PreparedRays& prepared, const Config& confi
   if (!config.restrict_to.empty()) {  // only the restriction's bounding box
     lo = lo.cwiseMax(restriction.lo + lattice.min_cell()), hi = hi.cwiseMin(restriction.hi + lattice.min_cell());
   }
-  if ((hi.array() < lo.array()).any()) return sets;
+  if ((hi.array() < lo.array()).any()) return;
   // Scanners that may free space: the cells their rays cross, once, instead of a search per voxel.
   std::vector<uint64_t> crossed;
   if (camera == nullptr && (!planar || config.free_space == FreeSpace::paper)) {
@@ -891,7 +916,6 @@ SensorSets compute_sensor_sets(const PreparedRays& prepared, const Config& confi
                 sets.F.data(),
                 all ? sets.V.data() : nullptr};
   classify_node(frame, lo, hi, out);
-  return sets;
 }
 
 SensorSets classify_projection(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,

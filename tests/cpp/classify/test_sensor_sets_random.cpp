@@ -187,6 +187,51 @@ TEST(SensorSetsRandom, FusionOnlyOutputsEqualAll) {
   EXPECT_GT(total, 1000u);
 }
 
+//! compute_sensor_sets_into with one SensorSets recycled through frames, restrictions and outputs in turn (each
+//! leaving its storage to the next) equals fresh sets bit for bit; fusion_only releases R, U, V.
+TEST(SensorSetsRandom, RecycledSetsEqualFresh) {
+  std::mt19937 rng(20140607);
+  const Lattice lattice(0.1, Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)});
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  SensorSets recycled;
+  std::size_t total = 0;
+  for (int trial = 0; trial < 6; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    const sensor::Sensor s = trial % 3 == 0   ? testing::make_camera(80, 60)
+                             : trial % 3 == 1 ? testing::make_laser()
+                                              : testing::make_lidar();
+    const Isometry3 T = random_pose(rng, false);
+    auto rays = testing::render(s, T, random_scene(rng));
+    drop_rays(rng, rays);
+    VoxelMask half(lattice.size(), 0);
+    for (std::size_t i = 0; i < lattice.size(); ++i) half[i] = unit(rng) < 0.5;
+    for (FreeSpace mode : {FreeSpace::strict, FreeSpace::paper}) {
+      const PreparedRays prepared = prepare_rays(lattice, s, T, rays, Config{mode});
+      for (Outputs outputs : {Outputs::all, Outputs::fusion_only, Outputs::all})
+        for (bool restricted : {true, false}) {
+          Config config{mode};
+          config.outputs = outputs;
+          if (restricted) config.restrict_to = half;
+          compute_sensor_sets_into(prepared, config, recycled);
+          expect_equal(recycled, compute_sensor_sets(prepared, config));
+          if (outputs == Outputs::fusion_only) {
+            EXPECT_TRUE(recycled.R.empty() && recycled.U.empty() && recycled.V.empty());
+          }
+          total += closerange::count(recycled.O) + closerange::count(recycled.F);
+        }
+    }
+  }
+  EXPECT_GT(total, 1000u);
+  // A recycled set from another lattice's size is resized.
+  const Lattice coarse(0.2, Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)});
+  const sensor::Sensor lidar = testing::make_lidar();
+  const PreparedRays prepared =
+      prepare_rays(coarse, lidar, Isometry3::Identity(), testing::render(lidar, Isometry3::Identity(), {}));
+  compute_sensor_sets_into(prepared, {}, recycled);
+  EXPECT_EQ(recycled.O.size(), coarse.size());
+  expect_equal(recycled, compute_sensor_sets(prepared));
+}
+
 //! Scanners at a finer lattice (their crossing cells are walked ray by ray): still contain the traversal's sets.
 TEST(SensorSetsRandom, ScannersAtFiveCentimetresContainTraversal) {
   std::mt19937 rng(20140603);

@@ -119,6 +119,11 @@ PreparedRays prepare_rays(const Lattice& lattice, const sensor::Sensor& sensor, 
 //! Throws std::invalid_argument when `config.method` is traversal (it needs the rays) or restrict_to's size is wrong.
 SensorSets compute_sensor_sets(const PreparedRays& prepared, const Config& config = {});
 
+//! As compute_sensor_sets(prepared, config), into `sets`, whose masks' storage is reused where it is large enough
+//! (a retired frame's sets: zeroing pages already mapped costs a fraction of faulting in fresh ones). Masks that
+//! `config.outputs` leaves empty are released. Bit for bit the same sets; throws as compute_sensor_sets.
+void compute_sensor_sets_into(const PreparedRays& prepared, const Config& config, SensorSets& sets);
+
 //! The prepared frame placed at `T_base_sensor` instead (the platform moved, SPEC §1.10): shares the table, bins
 //! the obstacle points anew. Bit for bit equal to prepare_rays at that pose. Throws std::invalid_argument when
 //! the pose is not finite.
