@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <vector>
 
 namespace closerange {
 namespace {
@@ -93,6 +94,58 @@ TEST(PipelineCoverage, SensorsInReachAreEachFramesOwnClassificationWithinReach) 
   const FrameResult stale = pipeline.update(0.5, Eigen::VectorXd::Zero(n), Eigen::VectorXd::Zero(n));
   EXPECT_EQ(sensors_in_reach(stale).present, std::vector<uint8_t>{0});
   EXPECT_TRUE(sensors_in_reach(stale).observed.empty());
+}
+
+//! The slots reuse a retired frame's sets only once nobody else holds them: sets a caller keeps (its FrameResults)
+//! stay as they were while new frames come, and every frame's sets are its own classification, whether the
+//! caller keeps the results or drops them (then the storage is recycled).
+TEST(PipelineCoverage, RecycledSetsLeaveKeptResultsAlone) {
+  for (bool keep : {true, false}) {
+    SCOPED_TRACE(keep ? "results kept" : "results dropped");
+    PipelineConfig config = camera_config();
+    config.all_sensor_sets = true;
+    Pipeline pipeline(config);
+    const auto n = static_cast<Eigen::Index>(pipeline.robot().joint_names().size());
+    const sensor::Sensor& camera = pipeline.config().sensors[0];
+    const robot::RobotState state = pipeline.robot().state(Eigen::VectorXd::Zero(n));
+    const Isometry3 T_sensor_base = camera.T_frame_sensor.inverse();
+    std::vector<TriangleMesh> meshes;
+    for (const TriangleMesh& mesh : pipeline.robot().collision_meshes_base(state))
+      meshes.push_back(transformed(mesh, T_sensor_base));
+    const sensor::RangeImage robot_image = render::render(camera.model, meshes).range;
+    std::vector<FrameResult> kept;
+    std::vector<classify::SensorSets> copies;
+    for (int k = 0; k < 8; ++k) {
+      // A new frame every update (the wall nearer each time), the arm moving.
+      sensor::RangeImage image = robot_image;
+      for (float& v : image.value)
+        if (!std::isfinite(v)) v = static_cast<float>(3.5 - 0.2 * k);
+      pipeline.set_sensor_frame(0, 0.01 * k, image, Eigen::VectorXd::Zero(n));
+      const Eigen::VectorXd q = Eigen::VectorXd::Constant(n, 0.1 * std::sin(0.3 * k));
+      FrameResult r = pipeline.update(0.01 * k, q, Eigen::VectorXd::Zero(n));
+      ASSERT_NE(r.sensors[0].sets, nullptr);
+      classify::Config again;
+      again.free_space = pipeline.config().free_space;
+      again.restrict_to = r.reach.reachable;
+      const classify::SensorSets own = classify::compute_sensor_sets(
+          pipeline.lattice(), camera, r.sensors[0].T_base_sensor, *r.sensors[0].rays, again);
+      const classify::SensorSets& sets = *r.sensors[0].sets;
+      for (std::size_t cell = 0; cell < r.reach.reachable.size(); ++cell) {
+        if (!r.reach.reachable[cell]) continue;
+        ASSERT_EQ(sets.O[cell] != 0, own.O[cell] != 0) << "frame " << k << " cell " << cell;
+        ASSERT_EQ(sets.F[cell] != 0, own.F[cell] != 0) << "frame " << k << " cell " << cell;
+        ASSERT_EQ(sets.P[cell] != 0, own.P[cell] != 0) << "frame " << k << " cell " << cell;
+      }
+      if (keep) {
+        copies.push_back(sets);
+        kept.push_back(std::move(r));
+      }
+    }
+    for (std::size_t k = 0; k < kept.size(); ++k) {
+      const classify::SensorSets& now = *kept[k].sensors[0].sets;
+      EXPECT_TRUE(now.P == copies[k].P && now.O == copies[k].O && now.F == copies[k].F) << "kept frame " << k;
+    }
+  }
 }
 
 }  // namespace
