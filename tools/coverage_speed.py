@@ -1,11 +1,13 @@
 """Time per candidate set of `closerange coverage` against the pipeline alone on the same frames
-(README, "Sensor placement"): each set's job three ways in this process, alternating, on one shared
+(README, "Sensor placement"): each set's job several ways in this process, alternating, on one shared
 render of the scene — the pipeline alone (Monitor + replay of the simulated messages, nothing per frame),
-coverage as it runs (the pipeline's own per-sensor sets), and coverage's reference path (each sensor
+coverage as the first set of a worker process runs it (no robot distances shared: `alone`), coverage as
+a later set of the same scene runs it (the distances another set found, `_SHARED_DISTANCES`, untimed
+run of that other set first: `shared`), and with --reference coverage's reference path (each sensor
 frame classified again) — CPU time of this thread, after one untimed warm-up run.
 
     PYTHONPATH=python python tools/coverage_speed.py python/closerange/data/default_setup.yaml \\
-        [--scene SCENE.yaml] [--duration S] [--candidates FILE] [--repeats N] [--json OUT]
+        [--scene SCENE.yaml] [--duration S] [--candidates FILE] [--repeats N] [--reference] [--json OUT]
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=None)
     parser.add_argument("--candidates", default=None)
     parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--reference", action="store_true", help="time the reclassification path too")
     parser.add_argument("--json", default=None)
     args = parser.parse_args()
 
@@ -53,42 +56,54 @@ def main() -> None:
         base = {"scene": 0, "scene_path": args.scene, "duration": args.duration, "render_setup": render_setup}
         needed = sorted({n for _, names in sets for n in names}, key=order.index)
         cv._render_streams({**base, "sensors": needed, "cache": cache})
-        for name, names in sets:
-            job = {**base, "sensors": tuple(n for n in order if n in names), "cache": cache, "label": "scene"}
-            job["detail"] = True
-            runs = {
-                "pipeline": lambda job=job: _pipeline_alone(job),
-                "coverage": lambda job=job: cv._evaluate_job(job),
-                "reference": lambda job=job: cv._evaluate_job({**job, "reference": True}),
-            }
+        jobs = [
+            {**base, "sensors": tuple(n for n in order if n in names), "cache": cache, "label": "scene", "detail": True}
+            for _, names in sets
+        ]
+        for index, (name, names) in enumerate(sets):
+            job = jobs[index]
+            other = jobs[(index + 1) % len(jobs)] if len(jobs) > 1 else None
+
+            def timed(fn, *arg):
+                t0 = time.thread_time()
+                result = fn(*arg)
+                return time.thread_time() - t0, result
+
+            def alone(job=job):
+                cv._SHARED_DISTANCES.clear()
+                return timed(cv._evaluate_job, job)
+
+            def shared(job=job, other=other):
+                cv._SHARED_DISTANCES.clear()
+                cv._evaluate_job(other)  # untimed: another set of this scene ran first on this worker
+                return timed(cv._evaluate_job, job)
+
+            runs = {"pipeline": lambda job=job: timed(_pipeline_alone, job), "alone": alone}
+            if other is not None:
+                runs["shared"] = shared
+            if args.reference:
+                runs["reference"] = lambda job=job: timed(cv._evaluate_job, {**job, "reference": True})
             cpu: dict[str, list[float]] = {k: [] for k in runs}
-            frames = 0
+            frames, searches = 0, {}
             _pipeline_alone(job)  # untimed warm-up: the renders read from disk once, lazy imports
             for r in range(args.repeats):
-                keys = list(runs)[r % 3 :] + list(runs)[: r % 3]  # alternate which runs first
+                keys = list(runs)[r % len(runs) :] + list(runs)[: r % len(runs)]  # alternate which runs first
                 for key in keys:
-                    t0 = time.thread_time()
-                    result = runs[key]()
-                    cpu[key].append(time.thread_time() - t0)
-                    if key == "coverage":
+                    seconds, result = runs[key]()
+                    cpu[key].append(seconds)
+                    if key != "pipeline":
                         frames = result["frames"]
-            row = {
-                "name": name,
-                "sensors": list(names),
-                "frames": frames,
-                "cpu_s": cpu,
-                "ratio_coverage": [c / p for c, p in zip(cpu["coverage"], cpu["pipeline"])],
-                "ratio_reference": [c / p for c, p in zip(cpu["reference"], cpu["pipeline"])],
-            }
+                        searches[key] = result["distance_searches"]
+            cv._SHARED_DISTANCES.clear()
+            ratios = {k: [c / p for c, p in zip(cpu[k], cpu["pipeline"])] for k in runs if k != "pipeline"}
+            row = {"name": name, "sensors": list(names), "frames": frames, "cpu_s": cpu, "ratio": ratios}
+            row["distance_searches"] = searches
             out["sets"].append(row)
-            med = {k: statistics.median(v) for k, v in cpu.items()}
+            parts = [f"{k} {statistics.median(v):.2f} (max {max(v):.2f})" for k, v in cpu.items()]
+            shares = [f"{k} {statistics.median(v):.2f}x (max {max(v):.2f}x)" for k, v in ratios.items()]
             print(
-                f"{name} ({len(names)} sensors, {frames} frames): CPU s median (max) pipeline "
-                f"{med['pipeline']:.2f} ({max(cpu['pipeline']):.2f}), coverage {med['coverage']:.2f} "
-                f"({max(cpu['coverage']):.2f}), reference {med['reference']:.2f} ({max(cpu['reference']):.2f}); "
-                f"per set / pipeline: coverage {statistics.median(row['ratio_coverage']):.2f}x "
-                f"(max {max(row['ratio_coverage']):.2f}x), reference {statistics.median(row['ratio_reference']):.2f}x "
-                f"(max {max(row['ratio_reference']):.2f}x)",
+                f"{name} ({len(names)} sensors, {frames} frames): CPU s median: {', '.join(parts)}; "
+                f"per set / pipeline: {', '.join(shares)}; distance searches {searches}",
                 flush=True,
             )
     if args.json:

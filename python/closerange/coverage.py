@@ -300,7 +300,12 @@ class _RobotDistance:
     nearest), below it exactly. d is thus too large by at most 0.58 · SURFACE_SPACING and off by at
     most NEAR_TOLERANCE near the robot, and off by at most FAR_TOLERANCE + NEAR_TOLERANCE + FAR_EPS · d
     beyond NEAR: a weight w = 1 / (1 + d / 0.5 m) off by at most 2.2 % near and 3.5 % beyond NEAR
-    (where dw/dd ≤ 0.5 /m)."""
+    (where dw/dd ≤ 0.5 /m).
+
+    What a cell's d is depends only on the state these rules reach (the static links' poses, the moving ones'
+    searched and reference poses), never on the sensors: with `shared`, the distances found are kept by state
+    in _SHARED_DISTANCES, and any job of this process that reaches the same state — the other sensor sets
+    of a scene, fused at the same stamps — reads them instead of searching: the same numbers, bit for bit."""
 
     NEAR = 0.5  #: [m]
     NEAR_TOLERANCE = (
@@ -309,7 +314,7 @@ class _RobotDistance:
     FAR_TOLERANCE = 0.03  #: [m]
     FAR_EPS = 0.05
 
-    def __init__(self, lattice: Any) -> None:
+    def __init__(self, lattice: Any, shared: bool = True) -> None:
         self.resolution = float(lattice.resolution)
         self.min_cell = np.asarray(lattice.min_cell, np.int64)
         self.dims = np.asarray(lattice.dims, np.int64)  # (nx, ny, nz)
@@ -327,6 +332,11 @@ class _RobotDistance:
         self._d = np.full(size, np.nan)
         self._shift = 0.0
         self._centres: np.ndarray | None = None
+        self.shared = shared
+        self._seed = b""  # the lattice, the tolerances and the robot's surface samples, once known
+        self._static_key: bytes | None = None  # the static links and their poses of _static_tree
+        self._ref_key: bytes | None = None  # the moving links' poses of _ref_tree
+        self.searches = 0  # calls that searched some cell's distance
 
     def centres(self, flat: np.ndarray) -> np.ndarray:
         """(N, 3) centres [m] in B of flat (nz, ny, nx) indices."""
@@ -343,10 +353,8 @@ class _RobotDistance:
 
     @staticmethod
     def _tree_of(points: np.ndarray) -> Any:
-        from scipy.spatial import cKDTree
-
-        # sliding-midpoint splits: the median splits of the default are 10–20× slower on surface samples
-        return cKDTree(points, balanced_tree=False, compact_nodes=False) if len(points) else None
+        # built on its first query (_LazyTree): a frame whose distances are all in _SHARED_DISTANCES builds none
+        return _LazyTree(points) if len(points) else None
 
     def _query(self, tree: Any, centres: np.ndarray, exact: bool = False) -> np.ndarray:
         """Nearest-sample distances: exact where below NEAR, within (1 + FAR_EPS) beyond."""
@@ -370,6 +378,8 @@ class _RobotDistance:
                 T_link_base = np.linalg.inv(T)
                 self._link_points.append(pts @ T_link_base[:3, :3].T + T_link_base[:3, 3])
             self._static_poses = list(poses)
+            if self.shared:
+                self._seed = _robot_seed(self, self._link_points)
         moved = [
             i
             for i, T in enumerate(poses)
@@ -380,6 +390,7 @@ class _RobotDistance:
                 self._static_poses[i] = None
             static = [i for i, T in enumerate(self._static_poses) if T is not None]
             self._static_tree = self._tree_of(self._points(poses, static)) or False
+            self._static_key = np.asarray(static, np.int64).tobytes() + b"|" + _poses_bytes(poses, static)
             self._static_d.fill(np.nan)
             self._ref_poses = None
             self._tree_points = None
@@ -408,10 +419,25 @@ class _RobotDistance:
             if self._ref_poses is None or self._shift > self.FAR_TOLERANCE:
                 self._ref_poses = [poses[i] if i in moving else None for i in range(len(poses))]
                 self._ref_tree = self._tree
+                self._ref_key = key
                 self._ref_d.fill(np.nan)
                 self._shift = 0.0
+        # the distances are a function of the state reached here (the static links' poses, the searched and the
+        # reference pose of the moving ones) and of the cell alone: any set of any scene reaching this state reads
+        # them from _SHARED_DISTANCES, bit for bit what searching gives
+        state = self._seed + self._static_key + b"|" + (self._key or b"") + b"|" + (self._ref_key or b"")
+        if self.shared:
+            shared = _SHARED_DISTANCES.get(state)
+            if shared is not None and len(shared[0]):
+                cells, values = shared
+                at = np.minimum(np.searchsorted(cells, flat), len(cells) - 1)
+                hit = cells[at] == flat
+                if hit.all():
+                    return values[at]
+                self._d[flat[hit]] = values[at[hit]]
         missing = flat[np.isnan(self._d[flat])]
         if len(missing):
+            self.searches += 1
             todo = missing[np.isnan(self._static_d[missing])]
             if len(todo):
                 self._static_d[todo] = self._query(self._static_tree or None, self.centres(todo))
@@ -428,7 +454,76 @@ class _RobotDistance:
             if near.any():
                 moving_d[near] = self._query(self._tree, self.centres(missing[near]), exact=True)
             self._d[missing] = np.minimum(self._static_d[missing], moving_d)
+            if self.shared:
+                _SHARED_DISTANCES.add(state, missing, self._d[missing])
         return self._d[flat]
+
+
+def _poses_bytes(poses: Sequence[np.ndarray], links: Sequence[int]) -> bytes:
+    return np.stack([poses[i] for i in links]).tobytes() if len(links) else b""
+
+
+def _robot_seed(distance: _RobotDistance, link_points: Sequence[np.ndarray]) -> bytes:
+    """What besides the poses decides a _RobotDistance's distances: the lattice, the tolerances, the samples."""
+    import hashlib
+
+    h = hashlib.blake2b(digest_size=20)
+    h.update(np.asarray([distance.resolution, distance.NEAR, distance.NEAR_TOLERANCE], np.float64).tobytes())
+    h.update(np.asarray([distance.FAR_TOLERANCE, distance.FAR_EPS, SURFACE_SPACING], np.float64).tobytes())
+    h.update(distance.min_cell.tobytes() + distance.dims.tobytes())
+    for points in link_points:
+        h.update(np.int64(len(points)).tobytes() + np.ascontiguousarray(points).tobytes())
+    return h.digest() + b"|"
+
+
+class _LazyTree:
+    """A cKDTree of `points`, built at its first query."""
+
+    def __init__(self, points: np.ndarray) -> None:
+        self.points = points
+        self._tree: Any = None
+
+    def query(self, x: np.ndarray, **kwargs: Any) -> Any:
+        if self._tree is None:
+            from scipy.spatial import cKDTree
+
+            # sliding-midpoint splits: the median splits of the default are 10–20× slower on surface samples
+            self._tree = cKDTree(self.points, balanced_tree=False, compact_nodes=False)
+        return self._tree.query(x, **kwargs)
+
+
+class _SharedDistances:
+    """Robot distances by _RobotDistance state (cells sorted, d), for every job of this process: the sets of a
+    scene reach the same states (the weights depend on the robot's poses and C(t), never on the sensors), so
+    the second set on a worker searches nothing. At most `limit` bytes, the oldest states dropped first."""
+
+    def __init__(self, limit: int = 512 << 20) -> None:
+        self.limit = limit
+        self.bytes = 0
+        self._states: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+
+    def get(self, state: bytes) -> tuple[np.ndarray, np.ndarray] | None:
+        return self._states.get(state)
+
+    def add(self, state: bytes, cells: np.ndarray, values: np.ndarray) -> None:
+        old = self._states.pop(state, None)
+        if old is not None:
+            self.bytes -= old[0].nbytes + old[1].nbytes
+            cells, values = np.concatenate([old[0], cells]), np.concatenate([old[1], values])
+        order = np.argsort(cells, kind="stable")
+        entry = (np.ascontiguousarray(cells[order]), np.ascontiguousarray(values[order]))
+        self._states[state] = entry
+        self.bytes += entry[0].nbytes + entry[1].nbytes
+        while self.bytes > self.limit and self._states:
+            dropped = self._states.pop(next(iter(self._states)))
+            self.bytes -= dropped[0].nbytes + dropped[1].nbytes
+
+    def clear(self) -> None:
+        self._states.clear()
+        self.bytes = 0
+
+
+_SHARED_DISTANCES = _SharedDistances()
 
 
 # ---------------------------------------------------------------------------------------------
@@ -868,6 +963,8 @@ def _evaluate_job(job: dict) -> dict:
     reference = bool(job.get("reference", False))  # the reclassification path (tests, tools/coverage_speed.py)
     monitor = Monitor(setup, coverage_sets=not reference)
     acc = _Accumulator(monitor, job["scene"], job.get("detail", True), reference=reference)
+    # robot distances shared with the earlier jobs of this process (_SHARED_DISTANCES): the same numbers
+    acc.distance.shared = bool(job.get("share_distances", True))
     if job.get("bag") is not None:
         run_io.replay(setup, job["bag"], monitor, acc, progress=False, warn=warnings.append)
     else:
@@ -876,6 +973,7 @@ def _evaluate_job(job: dict) -> dict:
     out = acc.summary()
     out["warnings"] = warnings
     out["seconds"] = time.perf_counter() - started
+    out["distance_searches"] = acc.distance.searches  # calls of _RobotDistance.distances that searched
     return out
 
 

@@ -668,3 +668,40 @@ def test_pipeline_sets_equal_the_reclassification_path(tmp_path):
 
     run_io.replay(setup, tmp_path / "bag", plain, same_fusion, progress=False, warn=lambda w: None)
     assert next(frames, None) is None
+
+
+def test_sets_of_a_scene_share_the_robot_distances_bit_for_bit(tmp_path):
+    """The robot distances for the weights depend on the robot's poses and C(t), never on the sensors:
+    the second set on a scene reads the first set's (_SHARED_DISTANCES) and searches none, and every
+    number of both sets (fractions, weights, per sensor, blind spots with their nearest distances) is
+    bit for bit what each set gives searching alone; with the platform driving and the arm moving."""
+    sensors = [
+        camera("front", (0.65, 0.0, 0.5), FORWARD, invalid="unknown", rate=20.0),
+        camera("top", (0.0, 0.0, 1.9), DOWN, rate=20.0),
+        laser("scan", (0.62, 0.3, 0.2), 0.7, rate=10.0),
+    ]
+    setup = load_setup(write_setup(tmp_path, sensors, odometry="/odom"))
+    scene = write_scene(tmp_path, DRIVING)
+    base = {"render_setup": setup, "scene": 0, "scene_path": str(scene), "duration": None, "cache": None}
+    jobs = [{**base, "sensors": names, "label": "s"} for names in (("front", "scan"), ("top",))]
+
+    def strip(out):
+        return {k: v for k, v in out.items() if k not in ("seconds", "frame_ms", "distance_searches")}
+
+    alone = [cv._evaluate_job({**job, "share_distances": False}) for job in jobs]
+    assert all(out["distance_searches"] > 0 for out in alone)
+    cv._SHARED_DISTANCES.clear()
+    try:
+        first = cv._evaluate_job(jobs[0])
+        assert cv._SHARED_DISTANCES.bytes > 0
+        second = cv._evaluate_job(jobs[1])
+    finally:
+        cv._SHARED_DISTANCES.clear()
+    assert first["distance_searches"] == alone[0]["distance_searches"]
+    assert second["distance_searches"] == 0  # the same fused stamps: every state was the first set's
+    assert _identical(strip(first), strip(alone[0])) and _identical(strip(second), strip(alone[1]))
+    assert second["frames"] > 10 and second["wsums"]["reachable"] > 0 and second["blind_spots"]
+    # bounded: a state beyond the limit is dropped, the oldest first
+    shared = cv._SharedDistances(limit=1)
+    shared.add(b"a", np.array([3, 1]), np.array([0.3, 0.1]))
+    assert shared.bytes == 0 and shared.get(b"a") is None  # beyond the limit: dropped
