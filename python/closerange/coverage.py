@@ -594,6 +594,7 @@ class _Accumulator:
         self.frames = 0
         self._full: dict[int, tuple] = {}
         self.timings: list[float] = []
+        self._frame_d = np.zeros(self.size)  # d of this frame's C(t) cells, by flat index (pages touched: C(t)'s)
 
     def _sensor_masks(self, result: Any, i: int, reachable: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """Sensor i's P ∪ O ∪ F and R as flat masks, valid on the cells of `reachable` (C(t)).
@@ -652,6 +653,7 @@ class _Accumulator:
                     count += seen
                 observed_by.append(seen)
         d = self.distance.distances(result, flat) if n else np.zeros(0)
+        self._frame_d[flat] = d  # the blind spots' nearest distances: these cells' d, not searched again
         w = 1.0 / (1.0 + d / WEIGHT_LENGTH)
         observed = count >= 1
         classes = {"observed": observed, "observed_2plus": count >= 2, "robot_hidden": robot & ~observed}
@@ -717,7 +719,7 @@ class _Accumulator:
                 "stamp": float(result.stamp),
                 "voxels": voxels,
                 "centroid": centroid,
-                "nearest_distance": float(self.distance.distances(result, flat).min()),
+                "nearest_distance": float(self._frame_d[flat].min()),
             }
             if detail:
                 spot["centres"] = centres
