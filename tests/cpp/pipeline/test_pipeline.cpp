@@ -1,4 +1,5 @@
 // End-to-end checks of Pipeline::update on the built-in robot with analytic sensor data.
+#include "pipeline/camera_config.hpp"
 #include "reach/robot_motions.hpp"
 
 #include <gtest/gtest.h>
@@ -12,30 +13,7 @@
 namespace closerange {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
-
-//! The built-in robot with one depth camera 2 m behind the platform looking along +x.
-PipelineConfig camera_config() {
-  PipelineConfig config;
-  config.robot.urdf = std::string(CLOSERANGE_DATA_DIR) + "/robots/omni_lwr.urdf";
-  config.robot.base_frame = "base_link";
-  config.robot.platform = robot::PlatformConfig{1.0, 1.0, 1.5};
-  config.resolution = 0.1;
-  config.bounds = Box{Vec3(-2.5, -2.5, 0.0), Vec3(2.5, 2.5, 2.2)};
-  sensor::Sensor camera;
-  camera.name = "cam";
-  camera.model = sensor::DepthCamera::from_fov(160, 120, 57 * kDeg, 43 * kDeg, 0.3, 7.0);
-  camera.frame = "base_link";
-  // Optical frame (z forward, x right, y down) looking along B's +x from (-2, 0, 1).
-  Isometry3 T = Isometry3::Identity();
-  T.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;
-  T.translation() = Vec3(-2.0, 0.0, 1.0);
-  camera.T_frame_sensor = T;
-  camera.invalid = sensor::InvalidPolicy::unknown;
-  camera.timeout = 0.2;
-  config.sensors.push_back(camera);
-  return config;
-}
+using test::camera_config;
 
 sensor::RangeImage flat_image(const sensor::SensorModel& model, float depth) {
   const auto& camera = std::get<sensor::DepthCamera>(model);
@@ -301,6 +279,18 @@ TEST(Pipeline, NewIntrinsicsBetweenFramesClassifyAsAFreshPipelineWithThem) {
 namespace closerange {
 namespace {
 
+//! The reference of min_distance_unseen_bound: dist::min_distance to the whole mask C(t) \ F(t) of frame `r`.
+std::optional<double> whole_set_unseen_bound(const Pipeline& pipeline, const FrameResult& r) {
+  VoxelMask unseen(r.reach.reachable.size(), 0);
+  for (std::size_t c = 0; c < unseen.size(); ++c) unseen[c] = r.reach.reachable[c] && !r.fusion.free[c];
+  dist::RobotGeometry geometry;
+  geometry.sample_points_base =
+      pipeline.robot().sample_points_base(r.robot_state, pipeline.config().sample_spacing, &geometry.link_of_point);
+  geometry.link_meshes_base = pipeline.robot().collision_meshes_base(r.robot_state);
+  geometry.link_names = pipeline.robot().link_names();
+  return dist::min_distance(geometry, dist::ObstacleIndex(pipeline.lattice(), unseen)).min_distance_bound;
+}
+
 //! The camera_config camera moved to the front of the platform, looking along +x away from the robot.
 PipelineConfig front_camera_config(const Isometry3& T_moved = Isometry3::Identity()) {
   PipelineConfig config = camera_config();
@@ -404,14 +394,7 @@ TEST(Pipeline, UnseenBoundIsTheBoundToReachableMinusFree) {
     const Eigen::VectorXd q = Eigen::VectorXd::Zero(n);
     pipeline.set_sensor_frame(0, 0.0, wall_with_bump(pipeline.config().sensors[0].model), q);
     const FrameResult r = pipeline.update(0.0, q, Eigen::VectorXd::Zero(n));
-    VoxelMask unseen(r.reach.reachable.size(), 0);
-    for (std::size_t c = 0; c < unseen.size(); ++c) unseen[c] = r.reach.reachable[c] && !r.fusion.free[c];
-    dist::RobotGeometry geometry;
-    geometry.sample_points_base =
-        pipeline.robot().sample_points_base(r.robot_state, config.sample_spacing, &geometry.link_of_point);
-    geometry.link_meshes_base = pipeline.robot().collision_meshes_base(r.robot_state);
-    geometry.link_names = pipeline.robot().link_names();
-    const auto want = dist::min_distance(geometry, dist::ObstacleIndex(pipeline.lattice(), unseen)).min_distance_bound;
+    const auto want = whole_set_unseen_bound(pipeline, r);
     ASSERT_TRUE(want.has_value()) << "robot in box " << robot_in_box;
     ASSERT_TRUE(r.min_distance_unseen_bound.has_value());
     EXPECT_NEAR(*r.min_distance_unseen_bound, *want, 1e-12) << "robot in box " << robot_in_box;
@@ -438,14 +421,7 @@ TEST(Pipeline, UnseenBoundNearTheRobotFirstEqualsTheWholeSetsBound) {
     const Eigen::VectorXd q = Eigen::VectorXd::Zero(n);
     pipeline.set_sensor_frame(0, 0.0, wall_with_bump(pipeline.config().sensors[0].model), q);
     const FrameResult r = pipeline.update(0.0, q, Eigen::VectorXd::Zero(n));
-    VoxelMask unseen(r.reach.reachable.size(), 0);
-    for (std::size_t c = 0; c < unseen.size(); ++c) unseen[c] = r.reach.reachable[c] && !r.fusion.free[c];
-    dist::RobotGeometry geometry;
-    geometry.sample_points_base =
-        pipeline.robot().sample_points_base(r.robot_state, config.sample_spacing, &geometry.link_of_point);
-    geometry.link_meshes_base = pipeline.robot().collision_meshes_base(r.robot_state);
-    geometry.link_names = pipeline.robot().link_names();
-    const auto want = dist::min_distance(geometry, dist::ObstacleIndex(pipeline.lattice(), unseen)).min_distance_bound;
+    const auto want = whole_set_unseen_bound(pipeline, r);
     ASSERT_TRUE(want.has_value()) << x0;
     ASSERT_TRUE(r.min_distance_unseen_bound.has_value()) << x0;
     EXPECT_EQ(*r.min_distance_unseen_bound, *want) << x0;

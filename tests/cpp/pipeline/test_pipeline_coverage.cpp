@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <closerange/pipeline.hpp>
 #include <closerange/render/render.hpp>
+#include "pipeline/camera_config.hpp"
 
 #include <cmath>
 #include <numbers>
@@ -11,29 +12,7 @@
 namespace closerange {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
-
-//! The built-in robot with one depth camera 2 m behind the platform looking along +x (it sees the robot).
-PipelineConfig camera_config() {
-  PipelineConfig config;
-  config.robot.urdf = std::string(CLOSERANGE_DATA_DIR) + "/robots/omni_lwr.urdf";
-  config.robot.base_frame = "base_link";
-  config.robot.platform = robot::PlatformConfig{1.0, 1.0, 1.5};
-  config.resolution = 0.1;
-  config.bounds = Box{Vec3(-2.5, -2.5, 0.0), Vec3(2.5, 2.5, 2.2)};
-  sensor::Sensor camera;
-  camera.name = "cam";
-  camera.model = sensor::DepthCamera::from_fov(160, 120, 57 * kDeg, 43 * kDeg, 0.3, 7.0);
-  camera.frame = "base_link";
-  Isometry3 T = Isometry3::Identity();
-  T.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;
-  T.translation() = Vec3(-2.0, 0.0, 1.0);
-  camera.T_frame_sensor = T;
-  camera.invalid = sensor::InvalidPolicy::unknown;
-  camera.timeout = 0.2;
-  config.sensors.push_back(camera);
-  return config;
-}
+using test::camera_config;
 
 TEST(PipelineCoverage, SensorsInReachAreEachFramesOwnClassificationWithinReach) {
   // The camera's frame (a wall at 3.5 m; the robot in front of it hides part of it), then the arm moving:

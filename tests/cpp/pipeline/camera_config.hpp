@@ -1,0 +1,34 @@
+#pragma once
+// The pipeline tests' shared setup: the built-in robot with one depth camera behind the platform.
+#include <closerange/pipeline.hpp>
+
+#include <numbers>
+#include <string>
+
+namespace closerange::test {
+
+//! The built-in robot with one depth camera 2 m behind the platform looking along +x (it sees the robot).
+inline PipelineConfig camera_config() {
+  constexpr double kDeg = std::numbers::pi / 180.0;
+  PipelineConfig config;
+  config.robot.urdf = std::string(CLOSERANGE_DATA_DIR) + "/robots/omni_lwr.urdf";
+  config.robot.base_frame = "base_link";
+  config.robot.platform = robot::PlatformConfig{1.0, 1.0, 1.5};
+  config.resolution = 0.1;
+  config.bounds = Box{Vec3(-2.5, -2.5, 0.0), Vec3(2.5, 2.5, 2.2)};
+  sensor::Sensor camera;
+  camera.name = "cam";
+  camera.model = sensor::DepthCamera::from_fov(160, 120, 57 * kDeg, 43 * kDeg, 0.3, 7.0);
+  camera.frame = "base_link";
+  // Optical frame (z forward, x right, y down) looking along B's +x from (-2, 0, 1).
+  Isometry3 T = Isometry3::Identity();
+  T.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+  T.translation() = Vec3(-2.0, 0.0, 1.0);
+  camera.T_frame_sensor = T;
+  camera.invalid = sensor::InvalidPolicy::unknown;
+  camera.timeout = 0.2;
+  config.sensors.push_back(camera);
+  return config;
+}
+
+}  // namespace closerange::test
