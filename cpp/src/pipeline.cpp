@@ -187,14 +187,16 @@ Pipeline::KeptSweep::Sweep Pipeline::KeptSweep::sweep_at(const Pipeline& pipelin
                      pipeline.reach_.config().horizon));
 }
 
-Pipeline::KeptSweep::Sweep Pipeline::KeptSweep::sweep_now(const Pipeline& pipeline, const Eigen::VectorXd& q,
-                                                          double& waited_ms) {
-  if (!worker_) return sweep_at(pipeline, q);
+std::future<Pipeline::KeptSweep::Sweep> Pipeline::KeptSweep::submit(const Pipeline& pipeline, const Eigen::VectorXd& q,
+                                                                    FrameResult& out) {
   const auto t0 = Clock::now();
   const bool busy = worker_->busy();  // a discarded next sweep still running: submit waits for it
   std::future<Sweep> swept = worker_->submit([&pipeline, q] { return sweep_at(pipeline, q); });
-  if (busy) waited_ms += ms_since(t0);
-  return swept.get();
+  if (busy) {
+    out.reach_waited = true;
+    out.timings.reach_wait += ms_since(t0);
+  }
+  return swept;
 }
 
 void Pipeline::KeptSweep::reach_at(const Pipeline& pipeline, const Eigen::VectorXd& q, FrameResult& out) {
@@ -228,8 +230,7 @@ void Pipeline::KeptSweep::reach_at(const Pipeline& pipeline, const Eigen::Vector
       }
     }
     if (!fresh) {
-      fresh = sweep_now(pipeline, q, out.timings.reach_wait);
-      out.reach_waited = out.reach_waited || out.timings.reach_wait > 0.0;
+      fresh = worker_ ? submit(pipeline, q, out).get() : sweep_at(pipeline, q);
       swept_q_ = q;
       tau = 0.0;
     }
@@ -240,15 +241,7 @@ void Pipeline::KeptSweep::reach_at(const Pipeline& pipeline, const Eigen::Vector
   // from the kept one: a function of the joint states alone, as is the frame it takes over at.
   if (slack > 0.0 && !next_q_ && tau >= PipelineConfig::kBackgroundTrigger * slack) {
     next_q_ = q;
-    if (worker_) {
-      const auto t0 = Clock::now();
-      const bool busy = worker_->busy();  // a discarded next sweep still running: submit waits for it
-      next_ = worker_->submit([&pipeline, q] { return sweep_at(pipeline, q); });
-      if (busy) {
-        out.reach_waited = true;
-        out.timings.reach_wait += ms_since(t0);
-      }
-    }
+    if (worker_) next_ = submit(pipeline, q, out);
   }
   out.reach.reachable = reach::advanced_members(*swept_, tau, config.horizon);
   out.reach.dims = swept_->dims;

@@ -246,9 +246,10 @@ class Pipeline {
     //! The sweep at `q` (horizon T + reach_slack): reads only the pipeline's const robot_, reach_,
     //! lattice_ and config_, so it may run on the worker.
     static Sweep sweep_at(const Pipeline& pipeline, const Eigen::VectorXd& q);
-    //! The sweep at `q` now: on the worker when there is one (its scratch memory is then the only
-    //! one), else here; `waited_ms` gets the time spent waiting for the worker to be free.
-    Sweep sweep_now(const Pipeline& pipeline, const Eigen::VectorXd& q, double& waited_ms);
+    //! The sweep at `q` handed to the worker (every sweep runs there when there is one: its scratch
+    //! memory is then the only one); a wait for the worker to be free is reported in `out`
+    //! (reach_waited, timings.reach_wait).
+    std::future<Sweep> submit(const Pipeline& pipeline, const Eigen::VectorXd& q, FrameResult& out);
 
     Sweep swept_;
     Eigen::VectorXd swept_q_;
