@@ -3,6 +3,9 @@
 #include "ray_span.hpp"
 
 #include <algorithm>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 #include <array>
 #include <bit>
 #include <cmath>
@@ -23,7 +26,9 @@ constexpr double kUvPad = 1e-6;          //!< [rays] before rounding a footprint
 constexpr double kPlanePad = 1e-9;       //!< [m] a planar scanner's plane counts as touching a cell this close
 constexpr int kMaxCrossingChecks = 256;  //!< rays tried when looking for one that crosses a voxel
 constexpr int kMaxLevels = 7;            //!< table windows up to 64 rays wide
-constexpr int kLeafExtent = 2;           //!< nodes of at most this many cells per axis are classified voxel by voxel
+constexpr int kLeafExtent = 2;
+constexpr int kMaxRowLevel = 5;  //!< row tables (lidars) up to 32 columns wide           //!< nodes of at most this
+                                 //!< many cells per axis are classified voxel by voxel
 
 //! f in whole millimetres, rounded down (conservative for O, R, U and for F), clamped to [0, 65534].
 uint16_t quantize(double f) {
@@ -284,6 +289,14 @@ bool ray_crosses(const Frame& frame, const Box& cell_box, int u, int v) {
   return t1 > t0 && t1 > frame.range_min + kCrossShrink;
 }
 
+//! ray_crosses for the ray of direction `dir` in B (of unit length).
+bool ray_crosses_dir(const Frame& frame, const Box& cell_box, const Vec3& dir) {
+  const Box shrunk{cell_box.min.array() + kCrossShrink, cell_box.max.array() - kCrossShrink};
+  double t0 = 0.0, t1 = 0.0;
+  if (!detail::clip_to_box(frame.origin_base, dir, shrunk, t0, t1)) return false;
+  return t1 > t0 && t1 > frame.range_min + kCrossShrink;
+}
+
 //! True when the cell, inside the grid and past range_min, is surely crossed (past range_min) by the ray nearest
 //! its projected centre.
 bool surely_crossed(const Frame& frame, const Footprint& fp, const Box& box) {
@@ -406,7 +419,8 @@ double wrap_pi(double a) {  // into [-π, π)
 //! Azimuth columns of the footprint (with wrap-around), for grids of `count` columns from `a_min` by `inc`.
 //! Sets fp.unclamped when the columns needed no clamping.
 //! `rho_c`: the distance of the box's centre from the sensor's z axis, std::hypot of its x and y.
-void azimuth_rects(const std::array<Corner, 8>& c, double rho_c, double half_diagonal, double a_min, double inc,
+template <std::size_t N>
+void azimuth_rects(const std::array<Corner, N>& c, double rho_c, double half_diagonal, double a_min, double inc,
                    int count, int v0, int v1, Footprint& fp) {
   fp.unclamped = false;
   if (rho_c <= half_diagonal + 1e-9) {  // the z axis may pass through the box: all azimuths
@@ -667,6 +681,315 @@ void classify_node(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out
   }
 }
 
+// ---- an upright lidar, column by column ----
+
+//! m[c] = min(m[c], p[c]) for the 4 lanes of a table entry.
+inline void min_lanes(int16_t* m, const int16_t* p) {
+#if defined(__SSE2__)
+  const __m128i a = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(m));
+  const __m128i b = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(p));
+  _mm_storel_epi64(reinterpret_cast<__m128i*>(m), _mm_min_epi16(a, b));
+#else
+  for (int c = 0; c < 4; ++c) m[c] = std::min(m[c], p[c]);
+#endif
+}
+
+//! Whether the lidar's z axis is B's z axis exactly (its pose rotates about z only, as a mast-mounted lidar's and
+//! odometry's do): a voxel's azimuths then depend on its (x, y) column alone, its elevations on that column's
+//! distances from the axis and on its z.
+bool upright(const Isometry3& T_base_sensor) {
+  const auto& L = T_base_sensor.linear();
+  return L(0, 2) == 0.0 && L(1, 2) == 0.0 && L(2, 0) == 0.0 && L(2, 1) == 0.0 && L(2, 2) == 1.0;
+}
+
+//! Conservative elevation rows of an upright lidar without atan2: row a's elevation θ_a = min + a·inc, and an
+//! elevation e = atan2(z, ρ) (ρ > 0) lies at or above θ_a + δ exactly when ρ·tan(θ_a + δ) ≤ z. With δ at least
+//! the footprint's pad (kUvPad rows) and far above the rounding of these products, the bracket [first, last] found
+//! holds the rows that floor / ceil of (e − min) / inc with that pad would give (today's bracket), and may be wider.
+class ElevationRows {
+ public:
+  explicit ElevationRows(const sensor::Lidar& lidar) : n_(lidar.elevation_count) {
+    const double delta = 1e-6 * std::max(1.0, lidar.elevation_increment);
+    constexpr double kInf = std::numeric_limits<double>::infinity();
+    constexpr double kHalfPi = 0.5 * std::numbers::pi;
+    up_.resize(static_cast<std::size_t>(n_) + 2), down_.resize(static_cast<std::size_t>(n_) + 2);
+    for (int a = -1; a <= n_; ++a) {
+      const double theta = lidar.elevation_min + a * lidar.elevation_increment;
+      const double t_up = theta + delta, t_down = theta - delta;
+      // Beyond ±π/2 (no elevation lies there): a test that never holds where holding would narrow the bracket.
+      up_[static_cast<std::size_t>(a + 1)] = t_up >= kHalfPi ? kInf : t_up <= -kHalfPi ? -kInf : std::tan(t_up);
+      down_[static_cast<std::size_t>(a + 1)] = t_down >= kHalfPi ? kInf : t_down <= -kHalfPi ? -kInf : std::tan(t_down);
+    }
+  }
+  //! The largest row a in [−1, n] with θ_a + δ ≤ atan2(z, ρ) (−2: none), for ρ > 0; `a` is a starting guess.
+  int floor_row(double z, double rho, int a) const {
+    while (a + 1 <= n_ && rho * up_[static_cast<std::size_t>(a + 2)] <= z) ++a;
+    while (a >= -1 && !(rho * up_[static_cast<std::size_t>(a + 1)] <= z)) --a;
+    return a;
+  }
+  //! The smallest row b in [−1, n] with θ_b − δ ≥ atan2(z, ρ) (n + 1: none), for ρ > 0; `b` is a starting guess.
+  int ceil_row(double z, double rho, int b) const {
+    while (b - 1 >= -1 && rho * down_[static_cast<std::size_t>(b)] >= z) --b;
+    while (b <= n_ && !(rho * down_[static_cast<std::size_t>(b + 1)] >= z)) ++b;
+    return b;
+  }
+
+ private:
+  int n_;
+  std::vector<double> up_, down_;  //!< tan(θ_a ± δ) at [a + 1]
+};
+
+//! An upright lidar's sets, column by column of the cells [lo, hi]: per (x, y) column its azimuth columns (as
+//! azimuth_rects makes them from the column's corners, which every voxel of it shares) and per ray row the min of
+//! the table's level 0 over them; per voxel its rows from ElevationRows (atan2 on the columns that may hold the
+//! axis), then what classify_voxel decides from the combined lanes. Conservative as classify_voxel: the bracket
+//! holds every ray that may cross the voxel. F: where the voxel is surely crossed (Frame::cross_distance) or its
+//! Frame::crossed bit is set (the caller walks the rays from cross_start on, see crossed_cells).
+void classify_lidar_columns(const Frame& frame, const PreparedTable& table, const Vec3i& lo, const Vec3i& hi,
+                            const Out& out) {
+  const int16_t* level0 = table.table.get();
+  const std::size_t level_size = 4 * static_cast<std::size_t>(frame.width) * frame.height;
+  const auto& lidar = std::get<sensor::Lidar>(frame.sensor.model);
+  const Lattice& lattice = frame.lattice;
+  const double res = lattice.resolution();
+  const int rows = lidar.elevation_count, width = frame.width;
+  const Vec3i ext = hi - lo + Vec3i::Ones();
+  const Isometry3& T = frame.T_sensor_base;
+  const std::size_t vx = static_cast<std::size_t>(ext.x()) + 1;
+  // The (x, y) vertices in the sensor frame, with their azimuths (shared by the columns around them).
+  std::vector<Corner> vertex(vx * (static_cast<std::size_t>(ext.y()) + 1));
+  for (int j = 0; j <= ext.y(); ++j)
+    for (int i = 0; i <= ext.x(); ++i) {
+      vertex[static_cast<std::size_t>(j) * vx + i] =
+          make_corner(frame, T * Vec3((lo.x() + i) * res, (lo.y() + j) * res, 0.0));
+    }
+  // The cells' z planes in the sensor frame.
+  std::vector<double> zs(static_cast<std::size_t>(ext.z()) + 1);
+  for (int k = 0; k <= ext.z(); ++k) zs[static_cast<std::size_t>(k)] = (lo.z() + k) * res + T.translation().z();
+  const ElevationRows elevation(lidar);
+  const double half_diagonal = 0.5 * std::sqrt(3.0) * res;  // as scanner_footprint's, of the voxel
+  const double e_min = lidar.elevation_min, e_inc = lidar.elevation_increment;
+  const Vec3 o = frame.origin_base;
+  const auto& restrict_to = frame.config.restrict_to;
+  const bool strict = frame.config.free_space == FreeSpace::strict;
+  const Vec3i first = lattice.min_cell();
+  const Vec3i& dims = lattice.dims();
+  const std::size_t plane = static_cast<std::size_t>(dims.x()) * dims.y();
+  std::vector<std::array<int16_t, 4>> row_lanes(static_cast<std::size_t>(rows));
+  std::vector<int> v_lo(static_cast<std::size_t>(ext.z())), v_hi(static_cast<std::size_t>(ext.z()));
+  std::vector<uint8_t> rows_inside(static_cast<std::size_t>(ext.z()));
+  // The rays' directions in B, as ray_crosses makes them (Lidar::ray from per-column and per-row sines and cosines).
+  std::vector<double> cos_a(static_cast<std::size_t>(width)), sin_a(cos_a.size()),
+      cos_e(static_cast<std::size_t>(rows)), sin_e(cos_e.size());
+  for (int u = 0; u < width; ++u) {
+    const double a = lidar.azimuth_min + u * lidar.azimuth_increment;
+    cos_a[static_cast<std::size_t>(u)] = std::cos(a), sin_a[static_cast<std::size_t>(u)] = std::sin(a);
+  }
+  for (int v = 0; v < rows; ++v) {
+    const double e = e_min + v * e_inc;
+    cos_e[static_cast<std::size_t>(v)] = std::cos(e), sin_e[static_cast<std::size_t>(v)] = std::sin(e);
+  }
+  const Eigen::Matrix3d R = frame.T_base_sensor.linear();
+  auto dir = [&](int u, int v) {
+    const auto su = static_cast<std::size_t>(u), sv = static_cast<std::size_t>(v);
+    return Vec3(R * Vec3(cos_e[sv] * cos_a[su], cos_e[sv] * sin_a[su], sin_e[sv]));
+  };
+  // Per azimuth column its rays' horizontal direction in B (unit), per row tan(elevation).
+  std::vector<Eigen::Vector2d> horizontal(static_cast<std::size_t>(width));
+  for (std::size_t u = 0; u < horizontal.size(); ++u) {
+    horizontal[u] = (R.topLeftCorner<2, 2>() * Eigen::Vector2d(cos_a[u], sin_a[u])).normalized();
+  }
+  std::vector<double> tan_e(static_cast<std::size_t>(rows));
+  for (std::size_t v = 0; v < tan_e.size(); ++v) tan_e[v] = sin_e[v] / cos_e[v];
+  std::vector<std::pair<double, double>> span(static_cast<std::size_t>(width));
+  std::array<Corner, 4> corners;  // a voxel's 8 corners have these 4 positions in x and y, the same azimuths
+  for (int j = 0; j < ext.y(); ++j)
+    for (int i = 0; i < ext.x(); ++i) {
+      const int x = lo.x() + i, y = lo.y() + j;
+      // The column's azimuth columns and distances from the axis, as scanner_footprint makes them.
+      for (int c = 0; c < 4; ++c) corners[c] = vertex[static_cast<std::size_t>(j + (c >> 1)) * vx + i + (c & 1)];
+      double cx = 0.0, cy = 0.0, rho_max2 = 0.0;
+      for (int c = 0; c < 4; ++c) {
+        const Vec3& p = corners[c].p;
+        cx += p.x(), cy += p.y(), rho_max2 = std::max(rho_max2, p.x() * p.x() + p.y() * p.y());
+      }
+      // (sqrt rather than hypot: within an ulp, far inside ElevationRows' δ and azimuth_rects' axis margin)
+      const double rho_c = std::sqrt(0.0625 * (cx * cx + cy * cy)), rho_max = std::sqrt(rho_max2);
+      const double rho_lo = std::max(0.0, rho_c - half_diagonal);
+      Footprint fp;
+      fp.inside_grid = true;
+      azimuth_rects(corners, rho_c, half_diagonal, lidar.azimuth_min, lidar.azimuth_increment, lidar.azimuth_count, 0,
+                    rows - 1, fp);
+      const bool columns_inside = fp.inside_grid;
+      bool spans_ready = false;  // span[u] for this column's azimuth columns, when a voxel needs them
+      // Per voxel its rows; the rows any voxel of the column needs.
+      int a = -1, b = rows;
+      int need_lo = rows, need_hi = -1;
+      // The voxels below the lowest row (their top's ceil_row is −1) and above the highest (their bottom's floor_row
+      // is n) are a prefix and a suffix of the column (both rows are monotone in z): found by bisection, skipped.
+      int k_begin = 0, k_end = ext.z();
+      if (rho_lo > 0.0) {
+        auto below = [&](int k) {
+          const double zt = zs[static_cast<std::size_t>(k) + 1];
+          return elevation.ceil_row(zt, zt >= 0.0 ? rho_lo : rho_max, -1) == -1;
+        };
+        auto above = [&](int k) {
+          const double zb = zs[static_cast<std::size_t>(k)];
+          return elevation.floor_row(zb, zb <= 0.0 ? rho_lo : rho_max, rows) == rows;
+        };
+        int lo_k = 0, hi_k = ext.z();  // first k not below
+        while (lo_k < hi_k) {
+          const int mid = (lo_k + hi_k) / 2;
+          if (below(mid))
+            lo_k = mid + 1;
+          else
+            hi_k = mid;
+        }
+        k_begin = lo_k;
+        lo_k = k_begin, hi_k = ext.z();  // first k above
+        while (lo_k < hi_k) {
+          const int mid = (lo_k + hi_k) / 2;
+          if (above(mid))
+            hi_k = mid;
+          else
+            lo_k = mid + 1;
+        }
+        k_end = lo_k;
+        for (int k = 0; k < k_begin; ++k) v_lo[static_cast<std::size_t>(k)] = 1, v_hi[static_cast<std::size_t>(k)] = 0;
+        for (int k = k_end; k < ext.z(); ++k)
+          v_lo[static_cast<std::size_t>(k)] = 1, v_hi[static_cast<std::size_t>(k)] = 0;
+      }
+      for (int k = k_begin; k < k_end; ++k) {
+        const double zmin = zs[static_cast<std::size_t>(k)], zmax = zs[static_cast<std::size_t>(k) + 1];
+        int first_row = 0, last_row = 0;
+        if (rho_lo > 0.0) {
+          a = elevation.floor_row(zmin, zmin <= 0.0 ? rho_lo : rho_max, a);
+          b = elevation.ceil_row(zmax, zmax >= 0.0 ? rho_lo : rho_max, std::max(a, b));
+          first_row = a, last_row = b;
+        } else {  // the column may hold the axis: today's bracket with atan2
+          const double e_hi = zmax >= 0.0 ? std::atan2(zmax, rho_lo) : std::atan2(zmax, rho_max);
+          const double e_lo = zmin <= 0.0 ? std::atan2(zmin, rho_lo) : std::atan2(zmin, rho_max);
+          first_row = static_cast<int>(std::floor((e_lo - e_min) / e_inc - kUvPad));
+          last_row = static_cast<int>(std::ceil((e_hi - e_min) / e_inc + kUvPad));
+        }
+        rows_inside[static_cast<std::size_t>(k)] = first_row >= 0 && last_row <= rows - 1;
+        const int v0 = std::max(first_row, 0), v1 = std::min(last_row, rows - 1);
+        v_lo[static_cast<std::size_t>(k)] = v0, v_hi[static_cast<std::size_t>(k)] = v1;
+        if (v0 <= v1) need_lo = std::min(need_lo, v0), need_hi = std::max(need_hi, v1);
+      }
+      if (need_lo > need_hi) continue;  // no voxel of the column meets a row
+      // Per needed row: the min of each lane over the column's azimuth columns.
+      for (int v = need_lo; v <= need_hi; ++v) {
+        std::array<int16_t, 4> m{kNoRayEntry, kNoRayEntry, kNoRayEntry, kNoRayEntry};
+        for (const Rect& r : fp.rects) {
+          if (r.u0 > r.u1) continue;
+          // As RayTable::query along one row, on the row table's windows of 2^k columns.
+          const int k =
+              std::min(static_cast<int>(std::bit_width(static_cast<unsigned>(r.u1 - r.u0 + 1))) - 1, table.row_levels);
+          const int step = 1 << k;
+          const int16_t* row = (k == 0 ? level0 : table.row_table.data() + (k - 1) * level_size) +
+                               4 * static_cast<std::size_t>(v) * width;
+          for (int u = r.u0;; u += step) {
+            min_lanes(m.data(), row + 4 * static_cast<std::size_t>(std::min(u, r.u1 - step + 1)));
+            if (u + step > r.u1) break;
+          }
+        }
+        row_lanes[static_cast<std::size_t>(v)] = m;
+      }
+      // Distances: per axis the gap from the origin to the cell (x, y fixed along the column).
+      const double gx = std::max({0.0, x * res - o.x(), o.x() - (x + 1) * res});
+      const double gy = std::max({0.0, y * res - o.y(), o.y() - (y + 1) * res});
+      const std::size_t column = static_cast<std::size_t>(y - first.y()) * dims.x() + (x - first.x());
+      for (int k = 0; k < ext.z(); ++k) {
+        const int v0 = v_lo[static_cast<std::size_t>(k)], v1 = v_hi[static_cast<std::size_t>(k)];
+        if (v0 > v1) continue;
+        const int z = lo.z() + k;
+        const std::size_t index = static_cast<std::size_t>(z - first.z()) * plane + column;
+        if (!restrict_to.empty() && !restrict_to[index]) continue;
+        std::array<int16_t, 4> m = row_lanes[static_cast<std::size_t>(v0)];
+        for (int v = v0 + 1; v <= v1; ++v)
+          for (int c = 0; c < 4; ++c) m[c] = std::min(m[c], row_lanes[static_cast<std::size_t>(v)][c]);
+        Lanes q;
+        for (int c = 0; c < 4; ++c) q.v[c] = static_cast<uint16_t>(m[c] + 32768);
+        if (!q.any_ray()) continue;
+        const double zmin = zs[static_cast<std::size_t>(k)], zmax = zs[static_cast<std::size_t>(k) + 1];
+        const double far = std::sqrt(std::max(rho_max2 + zmin * zmin, rho_max2 + zmax * zmax));
+        const double gz = std::max({0.0, z * res - o.z(), o.z() - (z + 1) * res});
+        const double near = std::sqrt(gx * gx + gy * gy + gz * gz);
+        // classify_voxel, on these lanes.
+        const double far_mm = (far + kFarPad) * 1000.0;
+        const bool hid_o = q.v[0] <= far_mm, hid_r = q.v[1] <= far_mm, hid_u = q.v[2] <= far_mm;
+        const bool in_view = far >= frame.range_min - kFarPad && near <= frame.range_max + kFarPad;
+        out.O[index] = hid_o;
+        if (out.R) out.R[index] = hid_r, out.U[index] = hid_u, out.V[index] = in_view;
+        if (hid_o || hid_r || hid_u || !in_view) continue;
+        const bool inside_grid = columns_inside && rows_inside[static_cast<std::size_t>(k)];
+        if (strict && (!inside_grid || near < frame.range_min || far > frame.range_max)) continue;
+        const bool surely =
+            inside_grid && frame.cross_distance > 0.0 && near >= frame.range_min && far < frame.cross_distance;
+        if (surely) {
+          out.F[index] = 1;
+          continue;
+        }
+        // Some ray of the bracket (each passes beyond the voxel) crosses it shrunk, past range_min, as ray_crosses
+        // tells, on the column's horizontal extents: per azimuth column u the interval [ρ0, ρ1] of horizontal
+        // distance where its rays cross the column's square (shrunk); a ray of row v rises tan(e_v) per metre of it.
+        if (!spans_ready) {
+          spans_ready = true;
+          const double sx0 = x * res + kCrossShrink, sx1 = (x + 1) * res - kCrossShrink;
+          const double sy0 = y * res + kCrossShrink, sy1 = (y + 1) * res - kCrossShrink;
+          for (const Rect& r : fp.rects)
+            for (int u = r.u0; u <= r.u1; ++u) {
+              const Eigen::Vector2d& d = horizontal[static_cast<std::size_t>(u)];
+              double c0 = 0.0, c1 = std::numeric_limits<double>::infinity();
+              const std::array<double, 4> bounds{sx0, sx1, sy0, sy1};
+              for (int axis = 0; axis < 2; ++axis) {
+                const double oa = axis == 0 ? o.x() : o.y(), da = d[axis];
+                const double lo_a = bounds[2 * static_cast<std::size_t>(axis)],
+                             hi_a = bounds[2 * static_cast<std::size_t>(axis) + 1];
+                if (da == 0.0) {
+                  if (oa < lo_a || oa > hi_a) c0 = 1.0, c1 = 0.0;
+                  continue;
+                }
+                double ta = (lo_a - oa) / da, tb = (hi_a - oa) / da;
+                if (ta > tb) std::swap(ta, tb);
+                c0 = std::max(c0, ta), c1 = std::min(c1, tb);
+              }
+              span[static_cast<std::size_t>(u)] = {c0, c1};
+            }
+        }
+        const double z0 = z * res + kCrossShrink - o.z(), z1 = (z + 1) * res - kCrossShrink - o.z();
+        bool crossed = false;
+        for (int v = v0; v <= v1 && !crossed; ++v) {
+          const auto sv = static_cast<std::size_t>(v);
+          const double ce = cos_e[sv], te = tan_e[sv];
+          if (!(ce > 1e-6)) {  // (near) vertical rays: the ray's own clip
+            const Box cell_box{Vec3(x * res, y * res, z * res), Vec3((x + 1) * res, (y + 1) * res, (z + 1) * res)};
+            for (const Rect& r : fp.rects)
+              for (int u = r.u0; u <= r.u1 && !crossed; ++u) crossed = ray_crosses_dir(frame, cell_box, dir(u, v));
+            continue;
+          }
+          // The z slab in horizontal distance.
+          double zlo = 0.0, zhi = std::numeric_limits<double>::infinity();
+          if (te == 0.0) {
+            if (z0 > 0.0 || z1 < 0.0) continue;
+          } else {
+            zlo = z0 / te, zhi = z1 / te;
+            if (zlo > zhi) std::swap(zlo, zhi);
+          }
+          const double past = (frame.range_min + kCrossShrink) * ce;  // t > range_min + shrink, as ρ = t·cos e
+          for (const Rect& r : fp.rects)
+            for (int u = r.u0; u <= r.u1 && !crossed; ++u) {
+              const auto [c0, c1] = span[static_cast<std::size_t>(u)];
+              const double enter = std::max(c0, zlo), leave = std::min(c1, zhi);
+              crossed = leave > enter && leave > past;
+            }
+        }
+        if (crossed) out.F[index] = 1;
+      }
+    }
+}
+
 //! Cells that the sensor's rays can reach inside the box: [lo, hi] per axis (empty when hi < lo).
 void reachable_cells(const Frame& frame, double reach, Vec3i& lo, Vec3i& hi) {
   const Lattice& lattice = frame.lattice;
@@ -722,12 +1045,28 @@ std::vector<uint64_t> crossed_cells(const Lattice& lattice, const sensor::Sensor
   const Vec3 origin = T_base_sensor.translation();
   const Vec3i first = lattice.min_cell();
   const Vec3i& dims = lattice.dims();
+  // A lidar's directions from per-column and per-row sines and cosines (Lidar::ray's values, w + h of them).
+  const auto* lidar = std::get_if<sensor::Lidar>(&sensor.model);
+  std::vector<double> cos_a, sin_a, cos_e, sin_e;
+  if (lidar) {
+    for (int u = 0; u < prepared.width; ++u) {
+      const double a = lidar->azimuth_min + u * lidar->azimuth_increment;
+      cos_a.push_back(std::cos(a)), sin_a.push_back(std::sin(a));
+    }
+    for (int v = 0; v < prepared.height; ++v) {
+      const double e = lidar->elevation_min + v * lidar->elevation_increment;
+      cos_e.push_back(std::cos(e)), sin_e.push_back(std::sin(e));
+    }
+  }
   for (int v = 0; v < prepared.height; ++v)
     for (int u = 0; u < prepared.width; ++u) {
       const int16_t* lanes = prepared.rays->table.get() + 4 * (std::size_t(v) * prepared.width + u);
       const double f = (65535 - static_cast<int>(static_cast<uint16_t>(lanes[3] + 32768)) + 1) * 1e-3;
       if (!(f > rmin)) continue;
-      const Vec3 dir = T_base_sensor.linear() * detail::ray_direction(sensor.model, u, v);
+      const Vec3 dir =
+          T_base_sensor.linear() * (lidar ? Vec3(cos_e[std::size_t(v)] * cos_a[std::size_t(u)],
+                                                 cos_e[std::size_t(v)] * sin_a[std::size_t(u)], sin_e[std::size_t(v)])
+                                          : detail::ray_direction(sensor.model, u, v));
       double t0 = 0.0, t1 = 0.0;
       if (!detail::clip_to_box(origin, dir, region, t0, t1)) continue;
       t0 = std::max(t0, rmin), t1 = std::min(t1, f);
@@ -748,7 +1087,9 @@ std::vector<uint64_t> crossed_cells(const Lattice& lattice, const sensor::Sensor
       }
       // The cell shrunk by kCrossShrink, as ray_crosses clips it: per axis the interval [enter, leave] of ray
       // parameter inside the slab (a ray parallel to it: everything or nothing), updated only on the axis stepped.
+      // (times the inverse: within an ulp or two of the quotient, far inside the shrink)
       std::array<double, 3> enter, leave;
+      const Vec3 inv_dir = dir.cwiseInverse();
       auto slab = [&](int a) {
         const double lo_a = cell[a] * r + kCrossShrink, hi_a = (cell[a] + 1) * r - kCrossShrink;
         if (dir[a] == 0.0) {
@@ -757,7 +1098,7 @@ std::vector<uint64_t> crossed_cells(const Lattice& lattice, const sensor::Sensor
           leave[a] = inside ? std::numeric_limits<double>::infinity() : 0.0;
           return;
         }
-        double ta = (lo_a - origin[a]) / dir[a], tb = (hi_a - origin[a]) / dir[a];
+        double ta = (lo_a - origin[a]) * inv_dir[a], tb = (hi_a - origin[a]) * inv_dir[a];
         if (ta > tb) std::swap(ta, tb);
         enter[a] = ta, leave[a] = tb;
       };
@@ -786,6 +1127,24 @@ std::vector<uint64_t> crossed_cells(const Lattice& lattice, const sensor::Sensor
   return bits;
 }
 
+//! PreparedTable::row_table of level 0 in `t.table`.
+void build_row_table(int width, int height, PreparedTable& t) {
+  t.row_levels = 0;
+  while (t.row_levels < kMaxRowLevel && (2 << t.row_levels) <= width) ++t.row_levels;
+  const std::size_t level = 4 * std::size_t(width) * height;
+  t.row_table.assign(level * static_cast<std::size_t>(t.row_levels), kNoRayEntry);
+  for (int k = 1; k <= t.row_levels; ++k) {
+    const int16_t* prev = k == 1 ? t.table.get() : t.row_table.data() + (k - 2) * level;
+    int16_t* next = t.row_table.data() + (k - 1) * level;
+    const int half = 1 << (k - 1);
+    const std::size_t valid = 4 * static_cast<std::size_t>(width - (1 << k) + 1);
+    for (int v = 0; v < height; ++v) {
+      const std::size_t row = 4 * std::size_t(v) * width;
+      min4(next + row, prev + row, prev + row, prev + row + 4 * half, prev + row + 4 * half, valid);
+    }
+  }
+}
+
 }  // namespace
 
 PreparedRays prepare_rays(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
@@ -800,6 +1159,7 @@ PreparedRays prepare_rays(const Lattice& lattice, const sensor::Sensor& sensor, 
   prepared_table->table.reset(new int16_t[prepared_table->table_size]);  // uninitialised: no 17 MB memset
   fill_level0(rays, rmin, rmax, sensor.invalid, sensor.noise, prepared_table->table.get());
   RayTable::build(width, height, prepared_table->table.get());
+  if (std::holds_alternative<sensor::Lidar>(sensor.model)) build_row_table(width, height, *prepared_table);
   detail::ObstaclePoints points = detail::obstacle_points(sensor, rays);
   prepared_table->obstacle_rays = std::move(points.ray);
   prepared_table->obstacle_values = std::move(points.value);
@@ -834,7 +1194,10 @@ SensorSets compute_sensor_sets(const PreparedRays& prepared, const Config& confi
   return sets;
 }
 
-void compute_sensor_sets_into(const PreparedRays& prepared, const Config& config, SensorSets& sets) {
+namespace {
+
+//! compute_sensor_sets_into; `columns_allowed` false: an upright lidar too by the node hierarchy (the reference).
+void compute_into(const PreparedRays& prepared, const Config& config, SensorSets& sets, bool columns_allowed) {
   const Lattice& lattice = prepared.lattice;
   const sensor::Sensor& sensor = prepared.sensor;
   if (config.method != Method::projection) {
@@ -889,8 +1252,12 @@ void compute_sensor_sets_into(const PreparedRays& prepared, const Config& config
   }
   if ((hi.array() < lo.array()).any()) return;
   // Scanners that may free space: the cells their rays cross, once, instead of a search per voxel.
+  // An upright lidar goes column by column (classify_lidar_columns), which frees the voxels nearer than the cross
+  // distance without their bits: its rays are walked from where a cell they cross may lie beyond it.
+  const bool columns = columns_allowed && std::holds_alternative<sensor::Lidar>(sensor.model) && upright(T_base_sensor);
+  const double cross = cross_distance(sensor.model, lattice.resolution());
   std::vector<uint64_t> crossed;
-  if (camera == nullptr && (!planar || config.free_space == FreeSpace::paper)) {
+  if (!columns && camera == nullptr && (!planar || config.free_space == FreeSpace::paper)) {
     crossed = crossed_cells(lattice, sensor, T_base_sensor, prepared, lo, hi);
   }
   const Frame frame{lattice,
@@ -906,7 +1273,7 @@ void compute_sensor_sets_into(const PreparedRays& prepared, const Config& config
                     T_sensor_base,
                     camera,
                     planar,
-                    cross_distance(sensor.model, lattice.resolution()),
+                    cross,
                     restriction,
                     crossed.empty() ? nullptr : crossed.data()};
   const Out out{sets.P.data(),
@@ -915,7 +1282,23 @@ void compute_sensor_sets_into(const PreparedRays& prepared, const Config& config
                 all ? sets.U.data() : nullptr,
                 sets.F.data(),
                 all ? sets.V.data() : nullptr};
-  classify_node(frame, lo, hi, out);
+  if (columns) {
+    classify_lidar_columns(frame, *prepared.rays, lo, hi, out);
+  } else {
+    classify_node(frame, lo, hi, out);
+  }
+}
+
+}  // namespace
+
+void compute_sensor_sets_into(const PreparedRays& prepared, const Config& config, SensorSets& sets) {
+  compute_into(prepared, config, sets, true);
+}
+
+SensorSets detail::compute_sensor_sets_by_nodes(const PreparedRays& prepared, const Config& config) {
+  SensorSets sets;
+  compute_into(prepared, config, sets, false);
+  return sets;
 }
 
 SensorSets classify_projection(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,

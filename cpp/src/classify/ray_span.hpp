@@ -93,6 +93,7 @@ ObstaclePoints obstacle_points(const sensor::Sensor& sensor, const filter::Label
 
 //! The Lattice::index of every point of rays `ray` (grid of `width` columns, rows by `row_begin`) with values
 //! `value` inside the box, at the pose `T_base_sensor`; points beyond the box dropped by range first, then by cell.
+//! Repeats allowed; a camera's point in the cell of the point kept before it is left out.
 std::vector<std::size_t> bin_points(const Lattice& lattice, const sensor::Sensor& sensor,
                                     const Isometry3& T_base_sensor, int width, std::span<const uint32_t> ray,
                                     std::span<const double> value, std::span<const uint32_t> row_begin);
@@ -106,6 +107,10 @@ std::vector<std::size_t> obstacle_cells(const Lattice& lattice, const sensor::Se
 //! and cells outside `restrict_to` when it is not empty.
 void bin_obstacle_points(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
                          const filter::LabelledRays& rays, std::span<const uint8_t> restrict_to, VoxelMask& P);
+
+//! compute_sensor_sets(prepared, config) by the node hierarchy whatever the sensor (an upright lidar otherwise goes
+//! column by column): the reference that the lidar's columns are tested against.
+SensorSets compute_sensor_sets_by_nodes(const PreparedRays& prepared, const Config& config);
 
 //! Intersects every set with config.restrict_to when it is given.
 void apply_restriction(const Config& config, SensorSets& sets);

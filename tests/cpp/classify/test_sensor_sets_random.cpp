@@ -360,6 +360,67 @@ TEST(SensorSetsRandom, RayTableMatchesDefinition) {
   }
 }
 
+//! A pose that turns about z only, as a mast-mounted lidar's: the projection takes its column-by-column path.
+Isometry3 upright_pose(std::mt19937& rng) {
+  std::uniform_real_distribution<double> pos(-1.0, 1.0), angle(-M_PI, M_PI);
+  Isometry3 T = Isometry3::Identity();
+  T.linear() = Eigen::AngleAxisd(angle(rng), Vec3::UnitZ()).toRotationMatrix();
+  T.translation() = Vec3(pos(rng), pos(rng), pos(rng));
+  if (rng() % 4 == 0) T.translation().z() = 0.3;  // the sensor's plane on a lattice plane (z = 0 in the sensor frame)
+  return T;
+}
+
+//! An upright lidar, column by column: its sets contain the per-ray traversal's (O, R, U, V ⊇; F ⊆; P equal) and
+//! the node hierarchy's, the path every other pose takes (O, R, U, V ⊇; F ⊆; P equal), nearly equal to the latter;
+//! restricted, the unrestricted sets intersected with the restriction.
+TEST(SensorSetsRandom, UprightLidarColumnsContainReferences) {
+  std::mt19937 rng(20140608);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const sensor::InvalidPolicy policies[] = {sensor::InvalidPolicy::unknown, sensor::InvalidPolicy::free,
+                                            sensor::InvalidPolicy::obstacle};
+  std::size_t o_columns = 0, o_nodes = 0, f_columns = 0, f_nodes = 0, f_trav = 0;
+  for (int trial = 0; trial < 12; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    const double r = trial < 8 ? 0.1 : 0.05;
+    const Lattice lattice(r, trial < 8 ? Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)}
+                                       : Box{Vec3(-1.5, -1.5, -1.0), Vec3(1.5, 1.5, 1.0)});
+    sensor::Sensor s = testing::make_lidar(policies[trial % 3]);
+    if (trial % 4 == 1) s.noise = sensor::NoiseModel{0.0, 0.0, 0.0, 3.0};
+    if (trial % 4 == 3) {  // a VLP-16 class grid: 1° azimuth
+      auto& lidar = std::get<sensor::Lidar>(s.model);
+      lidar.azimuth_increment = M_PI / 180.0, lidar.azimuth_count = 360;
+    }
+    const Isometry3 T = upright_pose(rng);
+    auto rays = testing::render(s, T, random_scene(rng));
+    drop_rays(rng, rays);
+    VoxelMask half(lattice.size(), 0);
+    for (std::size_t i = 0; i < lattice.size(); ++i) half[i] = unit(rng) < 0.5;
+    for (FreeSpace mode : {FreeSpace::strict, FreeSpace::paper}) {
+      const PreparedRays prepared = prepare_rays(lattice, s, T, rays, Config{mode});
+      const SensorSets columns = compute_sensor_sets(prepared, Config{mode});
+      const SensorSets nodes = detail::compute_sensor_sets_by_nodes(prepared, Config{mode});
+      const SensorSets trav = classify_traversal(lattice, s, T, rays, Config{mode});
+      expect_contained(columns, trav);
+      expect_contained(columns, nodes);
+      expect_equal(columns, classify_projection(lattice, s, T, rays, Config{mode}));
+      Config restricted{mode};
+      restricted.restrict_to = half;
+      expect_equal(compute_sensor_sets(prepared, restricted), intersected(columns, half));
+      o_columns += closerange::count(columns.O) + closerange::count(columns.U);
+      o_nodes += closerange::count(nodes.O) + closerange::count(nodes.U);
+      f_columns += closerange::count(columns.F), f_nodes += closerange::count(nodes.F);
+      f_trav += closerange::count(trav.F);
+    }
+  }
+  EXPECT_GT(o_nodes, 10000u);
+  EXPECT_GT(f_nodes, 10000u);
+  // Nearly the node hierarchy's sets: a few voxels more hidden, a few fewer free.
+  EXPECT_LE(static_cast<double>(o_columns), 1.01 * static_cast<double>(o_nodes));
+  EXPECT_GE(static_cast<double>(f_columns), 0.99 * static_cast<double>(f_nodes));
+  std::printf("upright lidar: O+U %zu columns, %zu nodes; F %zu columns, %zu nodes, %zu traversal\n", o_columns,
+              o_nodes, f_columns, f_nodes, f_trav);
+}
+
 TEST(SensorSetsRandom, PreparedRejectsBadConfig) {
   const Lattice lattice(0.1, Box{Vec3(-1.0, -1.0, -1.0), Vec3(1.0, 1.0, 1.0)});
   const sensor::Sensor s = testing::make_camera(16, 12);
@@ -384,9 +445,9 @@ TEST(SensorSetsRandom, StrictFreeOracle) {
   const Lattice lattice(0.1, Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)});
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   std::size_t checked = 0;
-  for (int trial = 0; trial < 4; ++trial) {
+  for (int trial = 0; trial < 6; ++trial) {
     const sensor::Sensor s = trial % 2 ? testing::make_camera(80, 60) : testing::make_lidar();
-    const Isometry3 T = random_pose(rng, false);
+    const Isometry3 T = trial < 4 ? random_pose(rng, false) : upright_pose(rng);  // upright: by columns
     const auto scene = random_scene(rng);
     const auto rays = testing::render(s, T, scene);
     const SensorSets proj = classify_projection(lattice, s, T, rays, Config{FreeSpace::strict});

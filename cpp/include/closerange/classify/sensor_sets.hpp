@@ -92,6 +92,11 @@ struct PreparedTable {
   std::vector<uint32_t> obstacle_rays;
   std::vector<double> obstacle_values;
   std::vector<uint32_t> obstacle_row_begin;  //!< the points of row v: [obstacle_row_begin[v], [v + 1])
+  //! Lidars only (empty otherwise): min tables along each row, for the columns of an upright lidar. Level k
+  //! (1 ≤ k ≤ row_levels) at offset (k − 1)·4·width·height holds per lane, at 4·(v·width + u), the min of the
+  //! table's level 0 over columns [u, u + 2^k) of row v, where they lie inside the grid (kNoRay lanes beyond).
+  std::vector<int16_t> row_table;
+  int row_levels = 0;
 };
 
 //! What the projection method needs of one sensor frame and that does not depend on `Config::restrict_to`:
@@ -100,12 +105,14 @@ struct PreparedTable {
 //! (e.g. C(t) of every fused frame until the sensor's next frame); moved to another pose by place_prepared,
 //! which keeps the table. Immutable; shareable between threads.
 struct PreparedRays {
-  Lattice lattice;                          //!< the lattice the sets live on (a copy)
-  sensor::Sensor sensor;                    //!< the sensor (a copy)
-  Isometry3 T_base_sensor;                  //!< sensor (optical) frame → B
-  FreeSpace free_space;                     //!< as prepared; compute_sensor_sets uses the config's
-  int width = 0, height = 0;                //!< the ray grid
-  std::vector<std::size_t> obstacle_cells;  //!< Lattice::index of every obstacle point inside the box (repeats allowed)
+  Lattice lattice;            //!< the lattice the sets live on (a copy)
+  sensor::Sensor sensor;      //!< the sensor (a copy)
+  Isometry3 T_base_sensor;    //!< sensor (optical) frame → B
+  FreeSpace free_space;       //!< as prepared; compute_sensor_sets uses the config's
+  int width = 0, height = 0;  //!< the ray grid
+  //! Lattice::index of the cell of every obstacle point inside the box (repeats allowed; a camera's point in the
+  //! cell of the point listed before it is left out)
+  std::vector<std::size_t> obstacle_cells;
   std::shared_ptr<const PreparedTable> rays;  //!< the pose-independent part (never null after prepare_rays)
 };
 
