@@ -93,7 +93,6 @@ ObstaclePoints obstacle_points(const sensor::Sensor& sensor, const filter::Label
 
 //! The Lattice::index of every point of rays `ray` (grid of `width` columns, rows by `row_begin`) with values
 //! `value` inside the box, at the pose `T_base_sensor`; points beyond the box dropped by range first, then by cell.
-//! Repeats allowed; a camera's point in the cell of the point kept before it is left out.
 std::vector<std::size_t> bin_points(const Lattice& lattice, const sensor::Sensor& sensor,
                                     const Isometry3& T_base_sensor, int width, std::span<const uint32_t> ray,
                                     std::span<const double> value, std::span<const uint32_t> row_begin);

@@ -76,23 +76,22 @@ ObstaclePoints obstacle_points(const sensor::Sensor& sensor, const filter::Label
   std::size_t candidates = 0;
   for (std::size_t i = 0; i < rays.label.size(); ++i) candidates += label[i] == kObstacle;
   ObstaclePoints points;
-  points.ray.resize(candidates + 1);  // + 1: the slot that the ray after the last point writes
-  points.value.resize(candidates + 1);
+  points.ray.resize(candidates);
+  points.value.resize(candidates);
   points.row_begin.resize(static_cast<std::size_t>(height) + 1);
-  // Branch-free compaction: every ray is written, kept when it is a point.
+  // Branch-free compaction: every candidate is written, kept when it is a point.
   uint32_t kept = 0;
-  uint32_t* __restrict out_ray = points.ray.data();
-  double* __restrict out_value = points.value.data();
   for (int v = 0; v < height; ++v) {
     points.row_begin[static_cast<std::size_t>(v)] = kept;
     const std::size_t row = static_cast<std::size_t>(v) * width;
     for (int u = 0; u < width; ++u) {
       const std::size_t i = row + static_cast<std::size_t>(u);
+      if (label[i] != kObstacle) continue;
       // ray_span's obstacle point, inlined: a finite return within range_max, moved up to range_min.
       const float raw = value[i];
-      out_ray[kept] = static_cast<uint32_t>(i);
-      out_value[kept] = std::max<double>(raw, rmin);
-      kept += (label[i] == kObstacle) & std::isfinite(raw) & (raw <= rmax) ? 1 : 0;
+      points.ray[kept] = static_cast<uint32_t>(i);
+      points.value[kept] = std::max<double>(raw, rmin);
+      kept += std::isfinite(raw) && raw <= rmax ? 1 : 0;
     }
   }
   points.row_begin[static_cast<std::size_t>(height)] = kept;
@@ -134,23 +133,14 @@ void bin_camera_row(const Eigen::Matrix<double, 3, 4>& M, double inv_resolution,
       cyp[j] = static_cast<int32_t>(std::floor(y * inv_resolution)) - fy;
       czp[j] = static_cast<int32_t>(std::floor(z * inv_resolution)) - fz;
     }
-    // The cut (a value above it is surely outside the box), Lattice::contains and Lattice::index; compacted
-    // branch-free into the room the caller reserved, a repeat of the cell kept just before dropped.
-    const std::size_t base = cells.size();
-    cells.resize(base + len);
-    std::size_t* __restrict kept_cells = cells.data() + base;
-    std::size_t kept = 0;
-    std::size_t last = base > 0 ? cells[base - 1] : ~std::size_t{0};
     for (std::size_t j = 0; j < len; ++j) {
-      const bool inside = !(m[j] > cut) & (cx[j] >= 0) & (cy[j] >= 0) & (cz[j] >= 0) & (cx[j] < dims.x()) &
-                          (cy[j] < dims.y()) & (cz[j] < dims.z());
-      const std::size_t index = (static_cast<std::size_t>(cz[j]) * dims.y() + cy[j]) * dims.x() + cx[j];
-      kept_cells[kept] = index;
-      const bool keep = inside & (index != last);
-      last = keep ? index : last;
-      kept += keep ? 1 : 0;
+      // The cut: a value above it is surely outside the box; then Lattice::contains and Lattice::index.
+      if (m[j] > cut || cx[j] < 0 || cy[j] < 0 || cz[j] < 0 || cx[j] >= dims.x() || cy[j] >= dims.y() ||
+          cz[j] >= dims.z()) {
+        continue;
+      }
+      cells.push_back((static_cast<std::size_t>(cz[j]) * dims.y() + cy[j]) * dims.x() + cx[j]);
     }
-    cells.resize(base + kept);
   }
 }
 

@@ -105,14 +105,12 @@ struct PreparedTable {
 //! (e.g. C(t) of every fused frame until the sensor's next frame); moved to another pose by place_prepared,
 //! which keeps the table. Immutable; shareable between threads.
 struct PreparedRays {
-  Lattice lattice;            //!< the lattice the sets live on (a copy)
-  sensor::Sensor sensor;      //!< the sensor (a copy)
-  Isometry3 T_base_sensor;    //!< sensor (optical) frame → B
-  FreeSpace free_space;       //!< as prepared; compute_sensor_sets uses the config's
-  int width = 0, height = 0;  //!< the ray grid
-  //! Lattice::index of the cell of every obstacle point inside the box (repeats allowed; a camera's point in the
-  //! cell of the point listed before it is left out)
-  std::vector<std::size_t> obstacle_cells;
+  Lattice lattice;                          //!< the lattice the sets live on (a copy)
+  sensor::Sensor sensor;                    //!< the sensor (a copy)
+  Isometry3 T_base_sensor;                  //!< sensor (optical) frame → B
+  FreeSpace free_space;                     //!< as prepared; compute_sensor_sets uses the config's
+  int width = 0, height = 0;                //!< the ray grid
+  std::vector<std::size_t> obstacle_cells;  //!< Lattice::index of every obstacle point inside the box (repeats allowed)
   std::shared_ptr<const PreparedTable> rays;  //!< the pose-independent part (never null after prepare_rays)
 };
 
