@@ -727,6 +727,10 @@ class ElevationRows {
     while (a >= -1 && !(rho * up_[static_cast<std::size_t>(a + 1)] <= z)) --a;
     return a;
   }
+  //! ceil_row(z, ρ, ·) == −1: the elevation lies below every row by δ.
+  bool below_all(double z, double rho) const { return rho * down_[0] >= z; }
+  //! floor_row(z, ρ, ·) == n: the elevation lies above every row by δ.
+  bool above_all(double z, double rho) const { return rho * up_[static_cast<std::size_t>(n_) + 1] <= z; }
   //! The smallest row b in [−1, n] with θ_b − δ ≥ atan2(z, ρ) (n + 1: none), for ρ > 0; `b` is a starting guess.
   int ceil_row(double z, double rho, int b) const {
     while (b - 1 >= -1 && rho * down_[static_cast<std::size_t>(b)] >= z) --b;
@@ -734,7 +738,36 @@ class ElevationRows {
     return b;
   }
 
+  //! The thresholds of floor_row and ceil_row at distance ρ > 0 along a column: up[a + 1] = ρ·tan(θ_a + δ) and
+  //! down[b + 1] = ρ·tan(θ_b − δ) for a, b in [−1, n], padded with +∞ (tests that do not hold) to n + 6 entries.
+  void thresholds(double rho, double* up, double* down) const {
+    for (std::size_t i = 0; i < up_.size(); ++i) up[i] = rho * up_[i], down[i] = rho * down_[i];
+    for (std::size_t i = up_.size(); i < up_.size() + 4; ++i) up[i] = down[i] = kPadInf;
+  }
+  //! floor_row(z, ρ, a) for a at most the answer, on thresholds(ρ)'s `up`: three steps branch-free, then in turn.
+  static int advance_floor(const double* up, double z, int a) {
+    const auto at = [&](int row) { return up[static_cast<std::size_t>(row + 1)]; };
+    const int c = int(at(a + 1) <= z) + int(at(a + 2) <= z) + int(at(a + 3) <= z);
+    a += c;
+    if (c == 3) {
+      while (at(a + 1) <= z) ++a;  // +∞ past row n stops it
+    }
+    return a;
+  }
+  //! ceil_row(z, ρ, b) for b at most the answer, on thresholds(ρ)'s `down`.
+  static int advance_ceil(const double* down, double z, int b) {
+    const auto at = [&](int row) { return down[static_cast<std::size_t>(row + 1)]; };
+    const int c = int(at(b) < z) + int(at(b + 1) < z) + int(at(b + 2) < z);
+    b += c;
+    if (c == 3) {
+      while (at(b) < z) ++b;  // +∞ past row n stops it at n + 1
+    }
+    return b;
+  }
+  std::size_t threshold_size() const { return up_.size() + 4; }
+
  private:
+  static constexpr double kPadInf = std::numeric_limits<double>::infinity();
   int n_;
   std::vector<double> up_, down_;  //!< tan(θ_a ± δ) at [a + 1]
 };
@@ -767,6 +800,8 @@ void classify_lidar_columns(const Frame& frame, const PreparedTable& table, cons
   std::vector<double> zs(static_cast<std::size_t>(ext.z()) + 1);
   for (int k = 0; k <= ext.z(); ++k) zs[static_cast<std::size_t>(k)] = (lo.z() + k) * res + T.translation().z();
   const ElevationRows elevation(lidar);
+  std::vector<double> up_lo(elevation.threshold_size()), down_lo(up_lo.size()), up_max(up_lo.size()),
+      down_max(up_lo.size());
   const double half_diagonal = 0.5 * std::sqrt(3.0) * res;  // as scanner_footprint's, of the voxel
   const double e_min = lidar.elevation_min, e_inc = lidar.elevation_increment;
   const Vec3 o = frame.origin_base;
@@ -799,8 +834,10 @@ void classify_lidar_columns(const Frame& frame, const PreparedTable& table, cons
   for (std::size_t u = 0; u < horizontal.size(); ++u) {
     horizontal[u] = (R.topLeftCorner<2, 2>() * Eigen::Vector2d(cos_a[u], sin_a[u])).normalized();
   }
-  std::vector<double> tan_e(static_cast<std::size_t>(rows));
-  for (std::size_t v = 0; v < tan_e.size(); ++v) tan_e[v] = sin_e[v] / cos_e[v];
+  std::vector<double> tan_e(static_cast<std::size_t>(rows)), inv_tan_e(tan_e.size());
+  for (std::size_t v = 0; v < tan_e.size(); ++v) tan_e[v] = sin_e[v] / cos_e[v], inv_tan_e[v] = 1.0 / tan_e[v];
+  std::vector<Eigen::Vector2d> inv_horizontal(horizontal.size());
+  for (std::size_t u = 0; u < horizontal.size(); ++u) inv_horizontal[u] = horizontal[u].cwiseInverse();
   std::vector<std::pair<double, double>> span(static_cast<std::size_t>(width));
   std::array<Corner, 4> corners;  // a voxel's 8 corners have these 4 positions in x and y, the same azimuths
   for (int j = 0; j < ext.y(); ++j)
@@ -831,11 +868,11 @@ void classify_lidar_columns(const Frame& frame, const PreparedTable& table, cons
       if (rho_lo > 0.0) {
         auto below = [&](int k) {
           const double zt = zs[static_cast<std::size_t>(k) + 1];
-          return elevation.ceil_row(zt, zt >= 0.0 ? rho_lo : rho_max, -1) == -1;
+          return elevation.below_all(zt, zt >= 0.0 ? rho_lo : rho_max);
         };
         auto above = [&](int k) {
           const double zb = zs[static_cast<std::size_t>(k)];
-          return elevation.floor_row(zb, zb <= 0.0 ? rho_lo : rho_max, rows) == rows;
+          return elevation.above_all(zb, zb <= 0.0 ? rho_lo : rho_max);
         };
         int lo_k = 0, hi_k = ext.z();  // first k not below
         while (lo_k < hi_k) {
@@ -859,12 +896,19 @@ void classify_lidar_columns(const Frame& frame, const PreparedTable& table, cons
         for (int k = k_end; k < ext.z(); ++k)
           v_lo[static_cast<std::size_t>(k)] = 1, v_hi[static_cast<std::size_t>(k)] = 0;
       }
+      if (rho_lo > 0.0) {
+        // Both rows are monotone in z across the sign change of ρ's choice too, so each search goes on from the
+        // last plane's answer (a below the first, b = −1 not below it: the voxel k_begin is not below every row).
+        elevation.thresholds(rho_lo, up_lo.data(), down_lo.data());
+        elevation.thresholds(rho_max, up_max.data(), down_max.data());
+        a = -2, b = -1;
+      }
       for (int k = k_begin; k < k_end; ++k) {
         const double zmin = zs[static_cast<std::size_t>(k)], zmax = zs[static_cast<std::size_t>(k) + 1];
         int first_row = 0, last_row = 0;
         if (rho_lo > 0.0) {
-          a = elevation.floor_row(zmin, zmin <= 0.0 ? rho_lo : rho_max, a);
-          b = elevation.ceil_row(zmax, zmax >= 0.0 ? rho_lo : rho_max, std::max(a, b));
+          a = ElevationRows::advance_floor(zmin <= 0.0 ? up_lo.data() : up_max.data(), zmin, a);
+          b = ElevationRows::advance_ceil(zmax >= 0.0 ? down_lo.data() : down_max.data(), zmax, b);
           first_row = a, last_row = b;
         } else {  // the column may hold the axis: today's bracket with atan2
           const double e_hi = zmax >= 0.0 ? std::atan2(zmax, rho_lo) : std::atan2(zmax, rho_max);
@@ -951,7 +995,9 @@ void classify_lidar_columns(const Frame& frame, const PreparedTable& table, cons
                   if (oa < lo_a || oa > hi_a) c0 = 1.0, c1 = 0.0;
                   continue;
                 }
-                double ta = (lo_a - oa) / da, tb = (hi_a - oa) / da;
+                // (times the inverse: within an ulp or two of the quotient, far inside the shrink)
+                const double inv = inv_horizontal[static_cast<std::size_t>(u)][axis];
+                double ta = (lo_a - oa) * inv, tb = (hi_a - oa) * inv;
                 if (ta > tb) std::swap(ta, tb);
                 c0 = std::max(c0, ta), c1 = std::min(c1, tb);
               }
@@ -974,7 +1020,7 @@ void classify_lidar_columns(const Frame& frame, const PreparedTable& table, cons
           if (te == 0.0) {
             if (z0 > 0.0 || z1 < 0.0) continue;
           } else {
-            zlo = z0 / te, zhi = z1 / te;
+            zlo = z0 * inv_tan_e[sv], zhi = z1 * inv_tan_e[sv];
             if (zlo > zhi) std::swap(zlo, zhi);
           }
           const double past = (frame.range_min + kCrossShrink) * ce;  // t > range_min + shrink, as ρ = t·cos e
