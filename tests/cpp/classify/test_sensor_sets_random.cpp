@@ -386,9 +386,12 @@ TEST(SensorSetsRandom, UprightLidarColumnsContainReferences) {
                                        : Box{Vec3(-1.5, -1.5, -1.0), Vec3(1.5, 1.5, 1.0)});
     sensor::Sensor s = testing::make_lidar(policies[trial % 3]);
     if (trial % 4 == 1) s.noise = sensor::NoiseModel{0.0, 0.0, 0.0, 3.0};
+    auto& lidar = std::get<sensor::Lidar>(s.model);
     if (trial % 4 == 3) {  // a VLP-16 class grid: 1° azimuth
-      auto& lidar = std::get<sensor::Lidar>(s.model);
       lidar.azimuth_increment = M_PI / 180.0, lidar.azimuth_count = 360;
+    } else if (trial % 4 == 2) {  // part of a turn (footprints clamped at both ends), rows to ±21°
+      lidar.azimuth_min = -2.0, lidar.azimuth_increment = M_PI / 180.0, lidar.azimuth_count = 200;
+      lidar.elevation_min = -21.0 * M_PI / 180.0, lidar.elevation_increment = 3.0 * M_PI / 180.0;
     }
     const Isometry3 T = upright_pose(rng);
     auto rays = testing::render(s, T, random_scene(rng));
