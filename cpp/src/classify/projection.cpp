@@ -774,10 +774,13 @@ class ElevationRows {
 
 //! An upright lidar's sets, column by column of the cells [lo, hi]: per (x, y) column its azimuth columns (as
 //! azimuth_rects makes them from the column's corners, which every voxel of it shares) and per ray row the min of
-//! the table's level 0 over them; per voxel its rows from ElevationRows (atan2 on the columns that may hold the
-//! axis), then what classify_voxel decides from the combined lanes. Conservative as classify_voxel: the bracket
-//! holds every ray that may cross the voxel. F: where the voxel is surely crossed (Frame::cross_distance) or its
-//! Frame::crossed bit is set (the caller walks the rays from cross_start on, see crossed_cells).
+//! the table's level 0 over them (PreparedTable::row_table); per voxel its rows from ElevationRows (atan2 on the
+//! columns that may hold the axis), then what classify_voxel decides from the combined lanes. Conservative as
+//! classify_voxel: the bracket holds every ray that may cross the voxel (its rows at least scanner_footprint's). F:
+//! where the voxel is surely crossed (Frame::cross_distance), or else where one of the bracket's rays (each passing
+//! beyond the voxel) crosses it shrunk past range_min, as ray_crosses tells — found from the column's horizontal
+//! spans per azimuth column, not by walking every ray (crossed_cells) as the node hierarchy does for scanners.
+//! Against the node hierarchy on the same frame: O, R, U, V contain its sets, F is contained in its F (tested).
 void classify_lidar_columns(const Frame& frame, const PreparedTable& table, const Vec3i& lo, const Vec3i& hi,
                             const Out& out) {
   const int16_t* level0 = table.table.get();

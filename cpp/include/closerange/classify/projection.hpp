@@ -13,6 +13,10 @@
 //!   F paper:  not O, R, U, and one ray of the rectangle crosses the voxel inside the range.
 //! A camera voxel with a corner at z ≤ 0 crosses the camera plane: its rectangle is the whole image and it is
 //! never free. A scanner voxel close to the z axis (within its half diagonal) spans all azimuths.
+//! An upright lidar (its z axis B's z axis exactly, as on a mast and under odometry) goes column by column instead:
+//! a voxel's azimuths depend on its (x, y) column only, its elevation rows on that column's distances from the axis
+//! and its z (found against tan thresholds, no atan2 per voxel); its sets contain the hierarchy's O, R, U, V and
+//! its F lies in the hierarchy's F (in the benchmark's scene they are equal).
 //! Cost: proportional to the voxels of the field of view's bounding box, plus O(W·H·log) for the tables.
 //! Thread safety: a pure function.
 #include <closerange/classify/sensor_sets.hpp>
