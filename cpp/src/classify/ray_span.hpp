@@ -107,6 +107,10 @@ std::vector<std::size_t> obstacle_cells(const Lattice& lattice, const sensor::Se
 void bin_obstacle_points(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
                          const filter::LabelledRays& rays, std::span<const uint8_t> restrict_to, VoxelMask& P);
 
+//! compute_sensor_sets(prepared, config) by the node hierarchy whatever the sensor (an upright lidar otherwise goes
+//! column by column): the reference that the lidar's columns are tested against.
+SensorSets compute_sensor_sets_by_nodes(const PreparedRays& prepared, const Config& config);
+
 //! Intersects every set with config.restrict_to when it is given.
 void apply_restriction(const Config& config, SensorSets& sets);
 
