@@ -15,4 +15,5 @@ void bind_fuse(nb::module_& m);
 void bind_map(nb::module_& m);
 void bind_dist(nb::module_& m);
 void bind_pipeline(nb::module_& m);
+void bind_coverage(nb::module_& m);
 }  // namespace closerange::python

@@ -14,4 +14,5 @@ NB_MODULE(_core, m) {
   bind_map(m);
   bind_dist(m);
   bind_pipeline(m);
+  bind_coverage(m);
 }

@@ -637,15 +637,17 @@ class _Accumulator:
         return masks
 
     def __call__(self, frame: int, result: FrameResult) -> None:
+        from closerange import _core
+
         self.timings.append(float(result.timings_ms["total"]))
-        reachable = result.reachable_mask().ravel()
-        flat = np.flatnonzero(reachable)
+        flat = _core.coverage_reach_cells(result.raw)  # np.flatnonzero of reachable_mask(), without the box's mask
         n = len(flat)
         stale = set(result.raw.stale_sensors)
         count = np.zeros(n, np.uint8)
         robot = np.zeros(n, bool)
         observed_by: list[np.ndarray | None] = []
         if self.reference:
+            reachable = result.reachable_mask().ravel()
             for i, name in enumerate(self.names):
                 masks = None if name in stale else self._sensor_masks(result, i, reachable)
                 if masks is None:
@@ -698,32 +700,18 @@ class _Accumulator:
     def _blind_spots(
         self, frame: int, result: FrameResult, unknown_flat: np.ndarray, tracker: _BlindSpots, detail: bool
     ) -> None:
-        from scipy import ndimage
+        from closerange import _core
 
-        nx, ny = int(self.distance.dims[0]), int(self.distance.dims[1])
-        # labelled within the cells' bounding box: the same components, numbered in the same (raster) order
-        x, y, z = unknown_flat % nx, (unknown_flat // nx) % ny, unknown_flat // (nx * ny)
-        lo = (int(z.min()), int(y.min()), int(x.min()))
-        shape = (int(z.max()) - lo[0] + 1, int(y.max()) - lo[1] + 1, int(x.max()) - lo[2] + 1)
-        local = ((z - lo[0]) * shape[1] + (y - lo[1])) * shape[2] + (x - lo[2])
-        grid = np.zeros(shape[0] * shape[1] * shape[2], bool)
-        grid[local] = True
-        labels, count = ndimage.label(grid.reshape(shape))
-        if count == 0:
-            return
-        members = labels.ravel()[local]
-        sizes = np.bincount(members, minlength=count + 1)
-        sizes[0] = 0
-        order = np.argsort(-sizes[1:], kind="stable")[:BLIND_SPOTS_PER_FRAME] + 1
-        for label in order:
-            voxels = int(sizes[label])
-            if voxels == 0:
-                break
-            flat = unknown_flat[members == label]
-            centres = self.distance.centres(flat)
-            centroid = centres.mean(axis=0)
+        # 6-connected components of the cells alone (union-find in C++), numbered by their first cell as
+        # scipy.ndimage.label numbers them, the largest first (ties: the first), with their centroids (the
+        # mean of the cells' centres, summed in index order as numpy sums them); a test compares them
+        members, labels, sizes, centroids = _core.coverage_blind_spots(
+            unknown_flat, self.monitor.lattice, BLIND_SPOTS_PER_FRAME
+        )
+        for label, voxels, centroid in zip(labels.tolist(), sizes.tolist(), centroids):
             if not tracker.would_keep(voxels, centroid):
                 continue
+            flat = unknown_flat[members == label]
             spot = {
                 "scene": self.scene,
                 "frame": frame,
@@ -733,14 +721,11 @@ class _Accumulator:
                 "nearest_distance": float(self._frame_d[flat].min()),
             }
             if detail:
-                spot["centres"] = centres
+                spot["centres"] = self.distance.centres(flat)
                 spot["robot_meshes"] = [(np.asarray(v), np.asarray(f)) for v, f in result.robot_meshes()]
                 spot["link_names"] = list(result.link_names)
-                spot["sensor_poses"] = {}
-                for i, name in enumerate(self.names):
-                    rays = result.sensor_rays(i)
-                    if rays is not None:
-                        spot["sensor_poses"][name] = np.asarray(rays[2])
+                poses = _core.coverage_sensor_poses(result.raw)  # sensor_rays' poses, without the images
+                spot["sensor_poses"] = {n: np.asarray(T) for n, T in zip(self.names, poses) if T is not None}
             tracker.offer(spot)
 
     def summary(self) -> JSONDict:

@@ -705,3 +705,34 @@ def test_sets_of_a_scene_share_the_robot_distances_bit_for_bit(tmp_path):
     shared = cv._SharedDistances(limit=1)
     shared.add(b"a", np.array([3, 1]), np.array([0.3, 0.1]))
     assert shared.bytes == 0 and shared.get(b"a") is None  # beyond the limit: dropped
+
+
+def test_blind_spot_components_equal_scipy_label_and_numpy_centroids():
+    """The blind spots' labelling (C++ union-find over the unknown cells alone, `_core.coverage_blind_spots`)
+    numbers the components as scipy.ndimage.label does on the whole box, picks the same largest ones (ties:
+    the first), and gives their centroids bit for bit as numpy's mean of the cells' centres."""
+    from scipy import ndimage
+
+    from closerange import _core
+
+    setup = load_setup(DATA / "default_setup.yaml")
+    lattice = Monitor(setup).lattice
+    nx, ny, nz = (int(v) for v in lattice.dims)
+    distance = cv._RobotDistance(lattice)
+    rng = np.random.default_rng(5)
+    for trial in range(12):
+        grid = rng.random((nz, ny, nx)) < (0.2 + 0.05 * trial)
+        cells = np.flatnonzero(grid)
+        expected, count = ndimage.label(grid)
+        members = expected.ravel()[cells]
+        labels, top, sizes, centroids = _core.coverage_blind_spots(cells, lattice, 3)
+        assert np.array_equal(labels + 1, members)
+        want_sizes = np.bincount(members, minlength=count + 1)[1:]
+        want = np.argsort(-want_sizes, kind="stable")[:3]
+        assert top.tolist() == want.tolist() and sizes.tolist() == want_sizes[want].tolist()
+        for label, centroid in zip(top, centroids):
+            mean = distance.centres(cells[labels == label]).mean(axis=0)
+            assert centroid.tobytes() == mean.tobytes()
+    assert len(_core.coverage_blind_spots(np.zeros(0, np.int64), lattice, 3)[1]) == 0
+    with pytest.raises(ValueError):
+        _core.coverage_blind_spots(np.array([5, 3], np.int64), lattice, 3)

@@ -1,0 +1,85 @@
+// Per-frame helpers of `closerange coverage` (closerange/coverage.hpp).
+#include "bindings.hpp"
+#include "convert.hpp"
+
+#include <nanobind/ndarray.h>
+#include <nanobind/stl/optional.h>
+#include <nanobind/stl/tuple.h>
+#include <nanobind/stl/vector.h>
+#include <closerange/coverage.hpp>
+#include <closerange/pipeline.hpp>
+
+#include <array>
+#include <optional>
+#include <span>
+
+namespace closerange::python {
+
+void bind_coverage(nb::module_& m) {
+  using Cells = nb::ndarray<nb::numpy, const int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+  m.def(
+      "coverage_reach_cells",
+      [](const FrameResult& r) {
+        std::vector<int64_t> cells = coverage::members(r.reach.reachable);
+        const std::size_t n = cells.size();
+        return to_numpy(std::move(cells), {n});
+      },
+      nb::arg("result"), "(n,) int64: the cells of C(t) of a frame, flat Lattice indices in increasing order");
+  m.def(
+      "coverage_components",
+      [](Cells cells, int64_t nx, int64_t ny, int64_t nz) {
+        coverage::Components c;
+        {
+          nb::gil_scoped_release release;
+          c = coverage::components(std::span<const int64_t>(cells.data(), cells.shape(0)), nx, ny, nz);
+        }
+        const std::size_t n = c.label.size(), k = c.size.size();
+        return std::make_tuple(to_numpy(std::move(c.label), {n}), to_numpy(std::move(c.size), {k}));
+      },
+      nb::arg("cells"), nb::arg("nx"), nb::arg("ny"), nb::arg("nz"),
+      "((n,) int32 component of each cell, (k,) int64 cells per component): the 6-connected components of "
+      "`cells` (flat lattice indices, strictly increasing, x fastest), numbered by their first cell (scipy."
+      "ndimage.label's order, its labels minus 1)");
+  m.def(
+      "coverage_blind_spots",
+      [](Cells cells, const Lattice& lattice, std::size_t count) {
+        const Vec3i dims = lattice.dims();
+        const Vec3i lo = lattice.min_cell();
+        const std::array<int64_t, 3> min_cell{lo.x(), lo.y(), lo.z()};
+        const std::span<const int64_t> span(cells.data(), cells.shape(0));
+        coverage::Components c;
+        std::vector<coverage::Spot> spots;
+        {
+          nb::gil_scoped_release release;
+          c = coverage::components(span, dims.x(), dims.y(), dims.z());
+          spots = coverage::largest(c, span, dims.x(), dims.y(), min_cell, lattice.resolution(), count);
+        }
+        std::vector<int32_t> labels;
+        std::vector<int64_t> sizes;
+        std::vector<double> centroids;
+        for (const coverage::Spot& s : spots) {
+          labels.push_back(s.label);
+          sizes.push_back(s.size);
+          centroids.insert(centroids.end(), s.centroid.begin(), s.centroid.end());
+        }
+        const std::size_t n = c.label.size(), k = spots.size();
+        return std::make_tuple(to_numpy(std::move(c.label), {n}), to_numpy(std::move(labels), {k}),
+                               to_numpy(std::move(sizes), {k}), to_numpy(std::move(centroids), {k, 3}));
+      },
+      nb::arg("cells"), nb::arg("lattice"), nb::arg("count"),
+      "((n,) int32 component of each cell, (k,) int32 components, (k,) int64 their sizes, (k, 3) float64 their "
+      "centroids [m] in B): the `count` largest 6-connected components of `cells` (flat lattice indices, strictly "
+      "increasing), largest first, ties by number (coverage_components)");
+  m.def(
+      "coverage_sensor_poses",
+      [](const FrameResult& r) {
+        std::vector<std::optional<Matrix4>> out;
+        for (const SensorView& s : r.sensors)
+          out.push_back(s.rays ? std::optional<Matrix4>(to_matrix(s.T_base_sensor)) : std::nullopt);
+        return out;
+      },
+      nb::arg("result"),
+      "per sensor (config order): T_base_sensor (4, 4) of the frame it contributed (sensor_rays' third), or None");
+}
+
+}  // namespace closerange::python
