@@ -1,9 +1,9 @@
 """Time per candidate set of `closerange coverage` against the pipeline alone on the same frames
 (README, "Sensor placement"): each set's job several ways in this process, alternating, on one shared
 render of the scene — the pipeline alone (Monitor + replay of the simulated messages, nothing per frame),
-coverage as the first set of a worker process runs it (no robot distances shared: `alone`), coverage as
-a later set of the same scene runs it (the distances another set found, `_SHARED_DISTANCES`, untimed
-run of that other set first: `shared`), and with --reference coverage's reference path (each sensor
+coverage as the first set of a worker process runs it (no robot distances or surface samples shared:
+`alone`), coverage as a later set of the same scene runs it (the distances and surface samples another set
+found, `_SHARED_DISTANCES` and `_SURFACE_POINTS`, untimed run of that other set first: `shared`), and with --reference coverage's reference path (each sensor
 frame classified again) — CPU time of this thread, after one untimed warm-up run.
 
     PYTHONPATH=python python tools/coverage_speed.py python/closerange/data/default_setup.yaml \\
@@ -30,6 +30,12 @@ def _pipeline_alone(job: dict) -> int:
     monitor = Monitor(setup)
     messages = cv._simulated_messages(job, setup, monitor.joint_names)
     return run_io.replay_messages(setup, messages, monitor, lambda frame, result: None, warn=lambda w: None)
+
+
+def _forget() -> None:
+    """What a worker process's earlier jobs leave for the later ones: the robot distances and surface samples."""
+    cv._SHARED_DISTANCES.clear()
+    cv._SURFACE_POINTS.clear()
 
 
 def main() -> None:
@@ -70,11 +76,11 @@ def main() -> None:
                 return time.thread_time() - t0, result
 
             def alone(job=job):
-                cv._SHARED_DISTANCES.clear()
+                _forget()
                 return timed(cv._evaluate_job, job)
 
             def shared(job=job, other=other):
-                cv._SHARED_DISTANCES.clear()
+                _forget()
                 cv._evaluate_job(other)  # untimed: another set of this scene ran first on this worker
                 return timed(cv._evaluate_job, job)
 
@@ -94,7 +100,7 @@ def main() -> None:
                     if key != "pipeline":
                         frames = result["frames"]
                         searches[key] = result["distance_searches"]
-            cv._SHARED_DISTANCES.clear()
+            _forget()
             ratios = {k: [c / p for c, p in zip(cpu[k], cpu["pipeline"])] for k in runs if k != "pipeline"}
             row = {"name": name, "sensors": list(names), "frames": frames, "cpu_s": cpu, "ratio": ratios}
             row["distance_searches"] = searches

@@ -385,7 +385,7 @@ class _RobotDistance:
         if self._link_points is None:
             self._link_points = []
             for T, (vertices, faces) in zip(poses, result.robot_meshes()):
-                pts = surface_points(vertices, faces, SURFACE_SPACING) if len(vertices) else np.zeros((0, 3))
+                pts = _cached_surface_points(vertices, faces) if len(vertices) else np.zeros((0, 3))
                 T_link_base = np.linalg.inv(T)
                 self._link_points.append(pts @ T_link_base[:3, :3].T + T_link_base[:3, 3])
             self._static_poses = list(poses)
@@ -436,16 +436,21 @@ class _RobotDistance:
         # the distances are a function of the state reached here (the static links' poses, the searched and the
         # reference pose of the moving ones) and of the cell alone: any set of any scene reaching this state reads
         # them from _SHARED_DISTANCES, bit for bit what searching gives
+        # _d holds this state's distances where known (it is reset whenever the state changes): a frame in the
+        # state of the last one mostly finds them all there
+        known = self._d[flat]
+        missing_here = np.isnan(known)
+        if not missing_here.any():
+            return known  # type: ignore[no-any-return]  # numpy: fancy indexing is Any
         state = self._seed + (self._static_key or b"") + b"|" + (self._key or b"") + b"|" + (self._ref_key or b"")
         if self.shared:
             shared = _SHARED_DISTANCES.get(state)
             if shared is not None and len(shared[0]):
                 cells, values = shared
-                at = np.minimum(np.searchsorted(cells, flat), len(cells) - 1)
-                hit = cells[at] == flat
-                if hit.all():
-                    return values[at]
-                self._d[flat[hit]] = values[at[hit]]
+                ask = flat[missing_here]
+                at = np.minimum(np.searchsorted(cells, ask), len(cells) - 1)
+                hit = cells[at] == ask
+                self._d[ask[hit]] = values[at[hit]]
         missing = flat[np.isnan(self._d[flat])]
         if len(missing):
             self.searches += 1
@@ -468,6 +473,29 @@ class _RobotDistance:
             if self.shared:
                 _SHARED_DISTANCES.add(state, missing, self._d[missing])
         return self._d[flat]  # type: ignore[no-any-return]  # numpy: fancy indexing is Any
+
+
+_SURFACE_POINTS: dict[bytes, np.ndarray] = {}  # surface_points by mesh, for the later jobs of this process
+
+
+def _cached_surface_points(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """surface_points(vertices, faces, SURFACE_SPACING), once per mesh (its bytes) in this process: the sets of
+    a scene start at the same poses, so a later set samples nothing (the same array, bit for bit)."""
+    import hashlib
+
+    vertices, faces = np.ascontiguousarray(vertices, np.float64), np.ascontiguousarray(faces, np.int64)
+    h = hashlib.blake2b(digest_size=20)
+    h.update(np.asarray([SURFACE_SPACING, len(vertices), len(faces)], np.float64).tobytes())
+    h.update(vertices.tobytes() + faces.tobytes())
+    key = h.digest()
+    points = _SURFACE_POINTS.get(key)
+    if points is None:
+        if len(_SURFACE_POINTS) >= 256:  # a bound for long-lived workers: many robots or start poses
+            _SURFACE_POINTS.clear()
+        points = surface_points(vertices, faces, SURFACE_SPACING)
+        points.flags.writeable = False
+        _SURFACE_POINTS[key] = points
+    return points
 
 
 def _poses_bytes(poses: Sequence[np.ndarray], links: Sequence[int]) -> bytes:
@@ -670,11 +698,14 @@ class _Accumulator:
         w = 1.0 / (1.0 + d / WEIGHT_LENGTH)
         observed = count >= 1
         classes = {"observed": observed, "observed_2plus": count >= 2, "robot_hidden": robot & ~observed}
+        wtotal = float(w.sum())
+        counts = {key: int(mask.sum()) for key, mask in classes.items()}
+        wcounts = {key: float(w[mask].sum()) for key, mask in classes.items()}
         self.sums["reachable"] += n
-        self.wsums["reachable"] += float(w.sum())
-        for key, mask in classes.items():
-            self.sums[key] += int(mask.sum())
-            self.wsums[key] += float(w[mask].sum())
+        self.wsums["reachable"] += wtotal
+        for key in classes:
+            self.sums[key] += counts[key]
+            self.wsums[key] += wcounts[key]
         single = count == 1
         for name, seen in zip(self.names, observed_by):
             if seen is None:
@@ -687,9 +718,9 @@ class _Accumulator:
         pf = self.per_frame
         pf["stamp"].append(float(result.stamp))
         pf["reachable_voxels"].append(n)
-        for key, mask in classes.items():
-            pf[key].append(int(mask.sum()))
-        pf["weighted_observed"].append(_ratio(float(w[observed].sum()), float(w.sum())))
+        for key in classes:
+            pf[key].append(counts[key])
+        pf["weighted_observed"].append(_ratio(wcounts["observed"], wtotal))
         if n and not observed.all():
             self._blind_spots(frame, result, flat[~observed], self.blind_spots, self.detail)
             near = ~observed & (d <= BLIND_SPOT_NEAR)
