@@ -10,19 +10,17 @@ namespace closerange::coverage {
 
 std::vector<int64_t> members(const VoxelMask& mask) {
   const std::size_t size = mask.size();
-  std::vector<int64_t> out;
-  for (std::size_t k = 0; k < size; ++k) {
-    if (k + 64 <= size) {
-      uint64_t words[8], any = 0;
-      std::memcpy(words, mask.data() + k, 64);
-      for (const uint64_t w : words) any |= w;
-      if (any == 0) {
-        k += 63;
-        continue;
-      }
-    }
-    if (mask[k]) out.push_back(static_cast<int64_t>(k));
+  const uint8_t* data = mask.data();
+  std::size_t count = 0;
+  for (std::size_t k = 0; k < size; ++k) count += data[k] != 0 ? 1 : 0;
+  // branch-free: every cell writes its index, only set ones advance (one spare slot for the last write)
+  std::vector<int64_t> out(count + 1);
+  std::size_t n = 0;
+  for (std::size_t k = 0; k < size && n < count; ++k) {
+    out[n] = static_cast<int64_t>(k);
+    n += data[k] != 0 ? 1 : 0;
   }
+  out.resize(count);
   return out;
 }
 

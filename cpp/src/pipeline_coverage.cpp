@@ -1,7 +1,7 @@
 // Each sensor's sets restricted to C(t), for sensor placement evaluation (SPEC §3.3 `closerange coverage`).
+#include <closerange/coverage.hpp>
 #include <closerange/pipeline.hpp>
 
-#include <cstring>
 #include <stdexcept>
 
 namespace closerange {
@@ -9,20 +9,7 @@ namespace closerange {
 SensorsInReach sensors_in_reach(const FrameResult& result) {
   const VoxelMask& reachable = result.reach.reachable;
   const std::size_t size = reachable.size();
-  // The members of C(t) in index order; 64 cells at once where none is (C(t) is a small part of the box).
-  std::vector<uint32_t> members;
-  for (std::size_t k = 0; k < size; ++k) {
-    if (k + 64 <= size) {
-      uint64_t words[8], any = 0;
-      std::memcpy(words, reachable.data() + k, 64);
-      for (const uint64_t w : words) any |= w;
-      if (any == 0) {
-        k += 63;
-        continue;
-      }
-    }
-    if (reachable[k]) members.push_back(static_cast<uint32_t>(k));
-  }
+  const std::vector<int64_t> members = coverage::members(reachable);  // C(t)'s cells in index order
   SensorsInReach out;
   out.cells = members.size();
   out.present.assign(result.sensors.size(), 0);
@@ -42,7 +29,7 @@ SensorsInReach sensors_in_reach(const FrameResult& result) {
     out.observed.resize(row + members.size());
     uint8_t* observed = out.observed.data() + row;
     for (std::size_t c = 0; c < members.size(); ++c) {
-      const uint32_t k = members[c];
+      const auto k = static_cast<std::size_t>(members[c]);
       observed[c] = (sets->P[k] | sets->O[k] | sets->F[k]) != 0 ? 1 : 0;
       out.robot[c] = static_cast<uint8_t>(out.robot[c] | (sets->R[k] != 0 ? 1 : 0));
     }

@@ -340,6 +340,9 @@ class _RobotDistance:
         self._key: bytes | None = None
         self._tree: Any = None
         self._tree_points: np.ndarray | None = None  # the moving samples the distances in _d were searched at
+        self._tree_poses: dict[int, np.ndarray] = {}  # their links' poses
+        self._ref_points: np.ndarray | None = None  # the moving samples at _ref_poses
+        self._link_radius: list[float] = []  # per link: its samples' largest distance from its origin [m]
         self._d = np.full(size, np.nan)
         self._shift = 0.0
         self._centres: np.ndarray | None = None
@@ -379,6 +382,20 @@ class _RobotDistance:
             d[near] = tree.query(centres[near], k=1)[0]
         return d
 
+    def _surely_within(self, poses: Sequence[np.ndarray], moving: Sequence[int]) -> bool:
+        """Whether every moving sample lies within NEAR_TOLERANCE of where it was at the searched pose, by a
+        bound alone: a sample p of link j moves by |ΔR_j p + Δt_j| ≤ ‖ΔR_j‖_F · max|p| + |Δt_j|. A bound 1e-9 m
+        below the tolerance decides as the samples' own displacements (rounding ≪ 1e-9 m) would; else False,
+        and the samples are compared."""
+        if self._tree_points is None or self._tree_poses.keys() != set(moving):
+            return False
+        bound = 0.0
+        for i in moving:
+            T, T0 = poses[i], self._tree_poses[i]
+            dR = float(np.sqrt(((T[:3, :3] - T0[:3, :3]) ** 2).sum())) * self._link_radius[i]
+            bound = max(bound, dR + float(np.sqrt(((T[:3, 3] - T0[:3, 3]) ** 2).sum())))
+        return bound <= self.NEAR_TOLERANCE - 1e-9
+
     def distances(self, result: FrameResult, flat: np.ndarray) -> np.ndarray:
         """(N,) d [m] of the cells `flat` (flat lattice indices) at the frame of `result`."""
         poses = [np.asarray(T, np.float64) for T in result.raw.T_base_link]
@@ -389,6 +406,7 @@ class _RobotDistance:
                 T_link_base = np.linalg.inv(T)
                 self._link_points.append(pts @ T_link_base[:3, :3].T + T_link_base[:3, 3])
             self._static_poses = list(poses)
+            self._link_radius = [float(np.sqrt((p**2).sum(axis=1).max())) if len(p) else 0.0 for p in self._link_points]
             if self.shared:
                 self._seed = _robot_seed(self, self._link_points)
         moved = [
@@ -408,7 +426,9 @@ class _RobotDistance:
             self._key = None
         moving = [i for i, T in enumerate(self._static_poses) if T is None]
         key = np.stack([poses[i] for i in moving]).tobytes() if moving else b""
-        current = self._points(poses, moving) if key != self._key else None
+        current = None
+        if key != self._key and not self._surely_within(poses, moving):
+            current = self._points(poses, moving)
         if (
             current is not None
             and self._tree_points is not None
@@ -424,10 +444,12 @@ class _RobotDistance:
             self._d.fill(np.nan)
             self._tree = self._tree_of(current)
             self._tree_points = current
+            self._tree_poses = {i: poses[i] for i in moving}
             if self._ref_poses is not None:
-                reference = self._points(self._ref_poses, moving)
+                reference = self._ref_points
                 self._shift = float(np.sqrt(((current - reference) ** 2).sum(axis=1).max())) if len(current) else 0.0
             if self._ref_poses is None or self._shift > self.FAR_TOLERANCE:
+                self._ref_points = current  # _points(_ref_poses, moving): the same computation, done once
                 self._ref_poses = [poses[i] if i in moving else None for i in range(len(poses))]  # type: ignore[misc]  # None at static links, never read
                 self._ref_tree = self._tree
                 self._ref_key = key
