@@ -707,6 +707,39 @@ def test_sets_of_a_scene_share_the_robot_distances_bit_for_bit(tmp_path):
     assert shared.bytes == 0 and shared.get(b"a") is None  # beyond the limit: dropped
 
 
+def test_distance_shortcuts_change_no_number(tmp_path, monkeypatch):
+    """The robot distances' shortcuts — a pose whose samples surely moved less than NEAR_TOLERANCE by a bound
+    (`_surely_within`) keeps the state without moving the samples, and the surface samples are taken once per
+    mesh in a process (`_SURFACE_POINTS`) — give every number of a job bit for bit as without them, on a scene
+    with the platform driving and the arm moving; the bound does decide some frames."""
+    sensors = [camera("front", (0.65, 0.0, 0.5), FORWARD, invalid="unknown"), laser("scan", (0.62, 0.3, 0.2), 0.7)]
+    setup = load_setup(write_setup(tmp_path, sensors, odometry="/odom"))
+    scene = write_scene(tmp_path, DRIVING)
+    job = {"render_setup": setup, "scene": 0, "scene_path": str(scene), "duration": None, "cache": None}
+    job.update(sensors=("front", "scan"), label="s", share_distances=False)
+
+    def strip(out):
+        return {k: v for k, v in out.items() if k not in ("seconds", "frame_ms", "distance_searches")}
+
+    decided = []
+    bound = cv._RobotDistance._surely_within
+
+    def counting(self, poses, moving):
+        decided.append(bound(self, poses, moving))
+        return decided[-1]
+
+    cv._SURFACE_POINTS.clear()
+    monkeypatch.setattr(cv._RobotDistance, "_surely_within", counting)
+    fast = cv._evaluate_job(job)
+    again = cv._evaluate_job(job)  # its surface samples from _SURFACE_POINTS
+    monkeypatch.setattr(cv._RobotDistance, "_surely_within", lambda self, poses, moving: False)
+    cv._SURFACE_POINTS.clear()
+    slow = cv._evaluate_job(job)
+    assert any(decided) and not all(decided)
+    assert _identical(strip(fast), strip(slow)) and _identical(strip(again), strip(slow))
+    assert slow["frames"] > 10 and slow["wsums"]["reachable"] > 0
+
+
 def test_blind_spot_components_equal_scipy_label_and_numpy_centroids():
     """The blind spots' labelling (C++ union-find over the unknown cells alone, `_core.coverage_blind_spots`)
     numbers the components as scipy.ndimage.label does on the whole box, picks the same largest ones (ties:
