@@ -340,6 +340,9 @@ class _RobotDistance:
         self._key: bytes | None = None
         self._tree: Any = None
         self._tree_points: np.ndarray | None = None  # the moving samples the distances in _d were searched at
+        self._tree_poses: dict[int, np.ndarray] = {}  # their links' poses
+        self._ref_points: np.ndarray | None = None  # the moving samples at _ref_poses
+        self._link_radius: list[float] = []  # per link: its samples' largest distance from its origin [m]
         self._d = np.full(size, np.nan)
         self._shift = 0.0
         self._centres: np.ndarray | None = None
@@ -379,16 +382,31 @@ class _RobotDistance:
             d[near] = tree.query(centres[near], k=1)[0]
         return d
 
+    def _surely_within(self, poses: Sequence[np.ndarray], moving: Sequence[int]) -> bool:
+        """Whether every moving sample lies within NEAR_TOLERANCE of where it was at the searched pose, by a
+        bound alone: a sample p of link j moves by |ΔR_j p + Δt_j| ≤ ‖ΔR_j‖_F · max|p| + |Δt_j|. A bound 1e-9 m
+        below the tolerance decides as the samples' own displacements (rounding ≪ 1e-9 m) would; else False,
+        and the samples are compared."""
+        if self._tree_points is None or self._tree_poses.keys() != set(moving):
+            return False
+        bound = 0.0
+        for i in moving:
+            T, T0 = poses[i], self._tree_poses[i]
+            dR = float(np.sqrt(((T[:3, :3] - T0[:3, :3]) ** 2).sum())) * self._link_radius[i]
+            bound = max(bound, dR + float(np.sqrt(((T[:3, 3] - T0[:3, 3]) ** 2).sum())))
+        return bound <= self.NEAR_TOLERANCE - 1e-9
+
     def distances(self, result: FrameResult, flat: np.ndarray) -> np.ndarray:
         """(N,) d [m] of the cells `flat` (flat lattice indices) at the frame of `result`."""
         poses = [np.asarray(T, np.float64) for T in result.raw.T_base_link]
         if self._link_points is None:
             self._link_points = []
             for T, (vertices, faces) in zip(poses, result.robot_meshes()):
-                pts = surface_points(vertices, faces, SURFACE_SPACING) if len(vertices) else np.zeros((0, 3))
+                pts = _cached_surface_points(vertices, faces) if len(vertices) else np.zeros((0, 3))
                 T_link_base = np.linalg.inv(T)
                 self._link_points.append(pts @ T_link_base[:3, :3].T + T_link_base[:3, 3])
             self._static_poses = list(poses)
+            self._link_radius = [float(np.sqrt((p**2).sum(axis=1).max())) if len(p) else 0.0 for p in self._link_points]
             if self.shared:
                 self._seed = _robot_seed(self, self._link_points)
         moved = [
@@ -408,7 +426,9 @@ class _RobotDistance:
             self._key = None
         moving = [i for i, T in enumerate(self._static_poses) if T is None]
         key = np.stack([poses[i] for i in moving]).tobytes() if moving else b""
-        current = self._points(poses, moving) if key != self._key else None
+        current = None
+        if key != self._key and not self._surely_within(poses, moving):
+            current = self._points(poses, moving)
         if (
             current is not None
             and self._tree_points is not None
@@ -424,10 +444,12 @@ class _RobotDistance:
             self._d.fill(np.nan)
             self._tree = self._tree_of(current)
             self._tree_points = current
+            self._tree_poses = {i: poses[i] for i in moving}
             if self._ref_poses is not None:
-                reference = self._points(self._ref_poses, moving)
+                reference = self._ref_points
                 self._shift = float(np.sqrt(((current - reference) ** 2).sum(axis=1).max())) if len(current) else 0.0
             if self._ref_poses is None or self._shift > self.FAR_TOLERANCE:
+                self._ref_points = current  # _points(_ref_poses, moving): the same computation, done once
                 self._ref_poses = [poses[i] if i in moving else None for i in range(len(poses))]  # type: ignore[misc]  # None at static links, never read
                 self._ref_tree = self._tree
                 self._ref_key = key
@@ -436,16 +458,21 @@ class _RobotDistance:
         # the distances are a function of the state reached here (the static links' poses, the searched and the
         # reference pose of the moving ones) and of the cell alone: any set of any scene reaching this state reads
         # them from _SHARED_DISTANCES, bit for bit what searching gives
+        # _d holds this state's distances where known (it is reset whenever the state changes): a frame in the
+        # state of the last one mostly finds them all there
+        known = self._d[flat]
+        missing_here = np.isnan(known)
+        if not missing_here.any():
+            return known  # type: ignore[no-any-return]  # numpy: fancy indexing is Any
         state = self._seed + (self._static_key or b"") + b"|" + (self._key or b"") + b"|" + (self._ref_key or b"")
         if self.shared:
             shared = _SHARED_DISTANCES.get(state)
             if shared is not None and len(shared[0]):
                 cells, values = shared
-                at = np.minimum(np.searchsorted(cells, flat), len(cells) - 1)
-                hit = cells[at] == flat
-                if hit.all():
-                    return values[at]
-                self._d[flat[hit]] = values[at[hit]]
+                ask = flat[missing_here]
+                at = np.minimum(np.searchsorted(cells, ask), len(cells) - 1)
+                hit = cells[at] == ask
+                self._d[ask[hit]] = values[at[hit]]
         missing = flat[np.isnan(self._d[flat])]
         if len(missing):
             self.searches += 1
@@ -468,6 +495,29 @@ class _RobotDistance:
             if self.shared:
                 _SHARED_DISTANCES.add(state, missing, self._d[missing])
         return self._d[flat]  # type: ignore[no-any-return]  # numpy: fancy indexing is Any
+
+
+_SURFACE_POINTS: dict[bytes, np.ndarray] = {}  # surface_points by mesh, for the later jobs of this process
+
+
+def _cached_surface_points(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """surface_points(vertices, faces, SURFACE_SPACING), once per mesh (its bytes) in this process: the sets of
+    a scene start at the same poses, so a later set samples nothing (the same array, bit for bit)."""
+    import hashlib
+
+    vertices, faces = np.ascontiguousarray(vertices, np.float64), np.ascontiguousarray(faces, np.int64)
+    h = hashlib.blake2b(digest_size=20)
+    h.update(np.asarray([SURFACE_SPACING, len(vertices), len(faces)], np.float64).tobytes())
+    h.update(vertices.tobytes() + faces.tobytes())
+    key = h.digest()
+    points = _SURFACE_POINTS.get(key)
+    if points is None:
+        if len(_SURFACE_POINTS) >= 256:  # a bound for long-lived workers: many robots or start poses
+            _SURFACE_POINTS.clear()
+        points = surface_points(vertices, faces, SURFACE_SPACING)
+        points.flags.writeable = False
+        _SURFACE_POINTS[key] = points
+    return points
 
 
 def _poses_bytes(poses: Sequence[np.ndarray], links: Sequence[int]) -> bytes:
@@ -637,15 +687,17 @@ class _Accumulator:
         return masks
 
     def __call__(self, frame: int, result: FrameResult) -> None:
+        from closerange import _core
+
         self.timings.append(float(result.timings_ms["total"]))
-        reachable = result.reachable_mask().ravel()
-        flat = np.flatnonzero(reachable)
+        flat = _core.coverage_reach_cells(result.raw)  # np.flatnonzero of reachable_mask(), without the box's mask
         n = len(flat)
         stale = set(result.raw.stale_sensors)
         count = np.zeros(n, np.uint8)
         robot = np.zeros(n, bool)
         observed_by: list[np.ndarray | None] = []
         if self.reference:
+            reachable = result.reachable_mask().ravel()
             for i, name in enumerate(self.names):
                 masks = None if name in stale else self._sensor_masks(result, i, reachable)
                 if masks is None:
@@ -668,11 +720,14 @@ class _Accumulator:
         w = 1.0 / (1.0 + d / WEIGHT_LENGTH)
         observed = count >= 1
         classes = {"observed": observed, "observed_2plus": count >= 2, "robot_hidden": robot & ~observed}
+        wtotal = float(w.sum())
+        counts = {key: int(mask.sum()) for key, mask in classes.items()}
+        wcounts = {key: float(w[mask].sum()) for key, mask in classes.items()}
         self.sums["reachable"] += n
-        self.wsums["reachable"] += float(w.sum())
-        for key, mask in classes.items():
-            self.sums[key] += int(mask.sum())
-            self.wsums[key] += float(w[mask].sum())
+        self.wsums["reachable"] += wtotal
+        for key in classes:
+            self.sums[key] += counts[key]
+            self.wsums[key] += wcounts[key]
         single = count == 1
         for name, seen in zip(self.names, observed_by):
             if seen is None:
@@ -685,9 +740,9 @@ class _Accumulator:
         pf = self.per_frame
         pf["stamp"].append(float(result.stamp))
         pf["reachable_voxels"].append(n)
-        for key, mask in classes.items():
-            pf[key].append(int(mask.sum()))
-        pf["weighted_observed"].append(_ratio(float(w[observed].sum()), float(w.sum())))
+        for key in classes:
+            pf[key].append(counts[key])
+        pf["weighted_observed"].append(_ratio(wcounts["observed"], wtotal))
         if n and not observed.all():
             self._blind_spots(frame, result, flat[~observed], self.blind_spots, self.detail)
             near = ~observed & (d <= BLIND_SPOT_NEAR)
@@ -698,32 +753,18 @@ class _Accumulator:
     def _blind_spots(
         self, frame: int, result: FrameResult, unknown_flat: np.ndarray, tracker: _BlindSpots, detail: bool
     ) -> None:
-        from scipy import ndimage
+        from closerange import _core
 
-        nx, ny = int(self.distance.dims[0]), int(self.distance.dims[1])
-        # labelled within the cells' bounding box: the same components, numbered in the same (raster) order
-        x, y, z = unknown_flat % nx, (unknown_flat // nx) % ny, unknown_flat // (nx * ny)
-        lo = (int(z.min()), int(y.min()), int(x.min()))
-        shape = (int(z.max()) - lo[0] + 1, int(y.max()) - lo[1] + 1, int(x.max()) - lo[2] + 1)
-        local = ((z - lo[0]) * shape[1] + (y - lo[1])) * shape[2] + (x - lo[2])
-        grid = np.zeros(shape[0] * shape[1] * shape[2], bool)
-        grid[local] = True
-        labels, count = ndimage.label(grid.reshape(shape))
-        if count == 0:
-            return
-        members = labels.ravel()[local]
-        sizes = np.bincount(members, minlength=count + 1)
-        sizes[0] = 0
-        order = np.argsort(-sizes[1:], kind="stable")[:BLIND_SPOTS_PER_FRAME] + 1
-        for label in order:
-            voxels = int(sizes[label])
-            if voxels == 0:
-                break
-            flat = unknown_flat[members == label]
-            centres = self.distance.centres(flat)
-            centroid = centres.mean(axis=0)
+        # 6-connected components of the cells alone (union-find in C++), numbered by their first cell as
+        # scipy.ndimage.label numbers them, the largest first (ties: the first), with their centroids (the
+        # mean of the cells' centres, summed in index order as numpy sums them); a test compares them
+        members, labels, sizes, centroids = _core.coverage_blind_spots(
+            unknown_flat, self.monitor.lattice, BLIND_SPOTS_PER_FRAME
+        )
+        for label, voxels, centroid in zip(labels.tolist(), sizes.tolist(), centroids):
             if not tracker.would_keep(voxels, centroid):
                 continue
+            flat = unknown_flat[members == label]
             spot = {
                 "scene": self.scene,
                 "frame": frame,
@@ -733,14 +774,11 @@ class _Accumulator:
                 "nearest_distance": float(self._frame_d[flat].min()),
             }
             if detail:
-                spot["centres"] = centres
+                spot["centres"] = self.distance.centres(flat)
                 spot["robot_meshes"] = [(np.asarray(v), np.asarray(f)) for v, f in result.robot_meshes()]
                 spot["link_names"] = list(result.link_names)
-                spot["sensor_poses"] = {}
-                for i, name in enumerate(self.names):
-                    rays = result.sensor_rays(i)
-                    if rays is not None:
-                        spot["sensor_poses"][name] = np.asarray(rays[2])
+                poses = _core.coverage_sensor_poses(result.raw)  # sensor_rays' poses, without the images
+                spot["sensor_poses"] = {n: np.asarray(T) for n, T in zip(self.names, poses) if T is not None}
             tracker.offer(spot)
 
     def summary(self) -> JSONDict:
