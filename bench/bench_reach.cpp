@@ -5,9 +5,13 @@
 //!  - the built-in robot (omni_lwr.urdf, platform 1.0 / 1.0 m/s, 1.5 rad/s; a mid-motion arm state),
 //!  - TIAGo from example-robot-data with its hand (25 finger joints) and the same platform, when
 //!    EXAMPLE_ROBOT_DATA_DIR names the package's share dir (`make bench-stages` sets it).
-//! Side by side: leaf_collapse 0 (every joint swept; the sweep before issue 9), the own points of the
-//! exact (platform, vertical-axis) stages swept by sampling (AlignedBalls::sampled, the sweep before
-//! the reach helper's change), and the default.
+//! Side by side (alternating run by run): leaf_collapse 0 (every joint swept; the sweep before issue 9),
+//! the own points of the exact (platform, vertical-axis) stages swept by sampling (AlignedBalls::sampled,
+//! the sweep before the reach helper's change), the platform chain stage by stage on float grids
+//! (AlignedChain::floats, before the reachplat helper's change), and the default.
+//! `closerange_bench reach-once` computes one C(t) (for callgrind): CLOSERANGE_REACH_R (m, default 0.05),
+//! CLOSERANGE_REACH_CHAIN (ticks | floats), CLOSERANGE_REACH_ROBOT (built-in | tiago), CLOSERANGE_REACH_REPS
+//! (computes, default 1).
 #include "../tests/cpp/reach/robot_motions.hpp"
 
 #include <closerange/reach/reachability_grid.hpp>
@@ -18,6 +22,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -49,78 +54,141 @@ void bench_robot(const char* label, const robot::RobotModelConfig& model_config,
     struct Variant {
       double collapse;
       reach::AlignedBalls balls;
+      reach::AlignedChain chain;
       const char* label;
     };
     const double collapse_default = reach::ReachabilityGrid::Config{}.leaf_collapse;
-    for (const Variant& v : {Variant{0.0, reach::AlignedBalls::sampled, "every joint swept, own balls sampled"},
-                             Variant{collapse_default, reach::AlignedBalls::sampled, "own balls sampled"},
-                             Variant{collapse_default, reach::AlignedBalls::cells, "default"}}) {
-      const double collapse = v.collapse;
+    const std::vector<Variant> variants = {
+        Variant{0.0, reach::AlignedBalls::sampled, reach::AlignedChain::floats, "every joint swept, own balls sampled"},
+        Variant{collapse_default, reach::AlignedBalls::sampled, reach::AlignedChain::floats, "own balls sampled"},
+        Variant{collapse_default, reach::AlignedBalls::cells, reach::AlignedChain::floats, "platform chain on floats"},
+        Variant{collapse_default, reach::AlignedBalls::cells, reach::AlignedChain::ticks, "default"}};
+    std::vector<reach::ReachabilityGrid> grids;
+    for (const Variant& v : variants) {
       reach::ReachabilityGrid::Config config;
       config.aligned_balls = v.balls;
+      config.aligned_chain = v.chain;
       config.horizon = kHorizon;
       config.time_step = kHorizon / 5.0;
       config.point_radius = 1.25 * spacing;  // what the sample points cover (test_reach_robot_model)
-      config.leaf_collapse = collapse;
-      const reach::ReachabilityGrid grid(config);
-      std::vector<double> wall, cpu;
-      reach::ReachableSet set;
-      const int reps = r < 0.03 ? 3 : 9;
-      for (int rep = 0; rep < reps; ++rep) {
+      config.leaf_collapse = v.collapse;
+      grids.emplace_back(config);
+    }
+    // The variants alternate run by run (the machine is shared: side by side, not one after another).
+    std::vector<std::vector<double>> wall(variants.size()), cpu(variants.size());
+    std::vector<std::size_t> cells(variants.size());
+    const int reps = r < 0.03 ? 3 : 9;
+    for (int rep = 0; rep < reps; ++rep) {
+      for (std::size_t k = 0; k < variants.size(); ++k) {
         timespec c0, c1;
         clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c0);
         const auto t0 = std::chrono::steady_clock::now();
-        set = grid.compute(lattice, state, points, links);
-        wall.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+        const reach::ReachableSet set = grids[k].compute(lattice, state, points, links);
+        wall[k].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
         clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c1);
-        cpu.push_back(static_cast<double>(c1.tv_sec - c0.tv_sec) * 1e3 +
-                      static_cast<double>(c1.tv_nsec - c0.tv_nsec) * 1e-6);
+        cpu[k].push_back(static_cast<double>(c1.tv_sec - c0.tv_sec) * 1e3 +
+                         static_cast<double>(c1.tv_nsec - c0.tv_nsec) * 1e-6);
+        cells[k] = set.count();
       }
-      std::sort(wall.begin(), wall.end());
-      std::sort(cpu.begin(), cpu.end());
+    }
+    for (std::size_t k = 0; k < variants.size(); ++k) {
+      std::sort(wall[k].begin(), wall[k].end());
+      std::sort(cpu[k].begin(), cpu[k].end());
       std::printf(
           "reach %s: r = %.2f m, %lld points, leaf_collapse %.2f m, %s: wall median %.1f max %.1f ms, thread CPU "
           "median %.1f max %.1f ms (%d runs), |C| = %zu, sampled motions %zu, ratio %.2f\n",
-          label, r, static_cast<long long>(points.rows()), collapse, v.label, wall[reps / 2], wall.back(),
-          cpu[reps / 2], cpu.back(), reps, set.count(), n_sampled,
-          static_cast<double>(set.count()) / static_cast<double>(n_sampled));
+          label, r, static_cast<long long>(points.rows()), variants[k].collapse, variants[k].label, wall[k][reps / 2],
+          wall[k].back(), cpu[k][reps / 2], cpu[k].back(), reps, cells[k], n_sampled,
+          static_cast<double>(cells[k]) / static_cast<double>(n_sampled));
     }
   }
+}
+
+//! A robot of the bench: its model, the state's joint positions and a box wider than its C(t).
+struct BenchRobot {
+  robot::RobotModelConfig config;
+  Eigen::VectorXd q;
+  Box box;
+};
+
+BenchRobot built_in_robot() {
+  BenchRobot b;
+  // (the path of this source file: CMake compiles it by its absolute path)
+  b.config.urdf = std::filesystem::path(__FILE__).parent_path().parent_path() / "python" / "closerange" / "data" /
+                  "robots" / "omni_lwr.urdf";
+  b.config.platform = robot::PlatformConfig{1.0, 1.0, 1.5};
+  b.q.resize(7);
+  b.q << 0.3, 0.5, 0.0, -1.0, 0.0, 0.8, 0.0;  // mid-motion
+  b.box = Box{Vec3(-2.5, -2.5, 0.0), Vec3(2.5, 2.5, 2.2)};
+  return b;
+}
+
+//! TIAGo from example-robot-data (EXAMPLE_ROBOT_DATA_DIR), or nothing when it is not there.
+std::optional<BenchRobot> tiago_robot() {
+  const char* erd = std::getenv("EXAMPLE_ROBOT_DATA_DIR");
+  const std::filesystem::path tiago =
+      erd ? std::filesystem::path(erd) / "robots" / "tiago_description" / "robots" / "tiago.urdf" : "";
+  if (!erd || !std::filesystem::exists(tiago)) return std::nullopt;
+  BenchRobot b;
+  b.config.urdf = tiago;
+  b.config.package_paths["example-robot-data"] = erd;
+  b.config.platform = robot::PlatformConfig{1.0, 1.0, 1.5};
+  const robot::RobotModel probe(b.config);
+  b.q = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(probe.joint_names().size()));
+  for (std::size_t i = 0; i < probe.joint_names().size(); ++i) {  // the arm bent in front of the robot
+    const std::string& n = probe.joint_names()[i];
+    if (n == "torso_lift_joint") b.q[i] = 0.15;
+    if (n == "arm_1_joint") b.q[i] = 0.2;
+    if (n == "arm_2_joint") b.q[i] = -0.3;
+    if (n == "arm_4_joint") b.q[i] = 1.5;
+    if (n == "arm_6_joint") b.q[i] = 0.3;
+  }
+  // A box wider than all TIAGo can reach in 0.5 s (≈ 2.3 m about B), so C(t) is not clipped.
+  b.box = Box{Vec3(-3.5, -3.5, -0.2), Vec3(3.5, 3.5, 2.4)};
+  return b;
 }
 
 }  // namespace
 
 void bench_reach() {
-  robot::RobotModelConfig builtin;
-  // (the path of this source file: CMake compiles it by its absolute path)
-  builtin.urdf = std::filesystem::path(__FILE__).parent_path().parent_path() / "python" / "closerange" / "data" /
-                 "robots" / "omni_lwr.urdf";
-  builtin.platform = robot::PlatformConfig{1.0, 1.0, 1.5};
-  Eigen::VectorXd q(7);
-  q << 0.3, 0.5, 0.0, -1.0, 0.0, 0.8, 0.0;  // mid-motion
-  bench_robot("built-in", builtin, q, Box{Vec3(-2.5, -2.5, 0.0), Vec3(2.5, 2.5, 2.2)}, {0.10, 0.05, 0.02});
-
-  const char* erd = std::getenv("EXAMPLE_ROBOT_DATA_DIR");
-  const std::filesystem::path tiago =
-      erd ? std::filesystem::path(erd) / "robots" / "tiago_description" / "robots" / "tiago.urdf" : "";
-  if (!erd || !std::filesystem::exists(tiago)) {
+  const BenchRobot builtin = built_in_robot();
+  bench_robot("built-in", builtin.config, builtin.q, builtin.box, {0.10, 0.05, 0.02});
+  const std::optional<BenchRobot> tiago = tiago_robot();
+  if (!tiago) {
     std::printf("reach TIAGo: skipped (EXAMPLE_ROBOT_DATA_DIR does not name example-robot-data's share dir)\n");
     return;
   }
-  robot::RobotModelConfig config;
-  config.urdf = tiago;
-  config.package_paths["example-robot-data"] = erd;
-  config.platform = robot::PlatformConfig{1.0, 1.0, 1.5};
-  const robot::RobotModel probe(config);
-  Eigen::VectorXd qt = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(probe.joint_names().size()));
-  for (std::size_t i = 0; i < probe.joint_names().size(); ++i) {  // the arm bent in front of the robot
-    const std::string& n = probe.joint_names()[i];
-    if (n == "torso_lift_joint") qt[i] = 0.15;
-    if (n == "arm_1_joint") qt[i] = 0.2;
-    if (n == "arm_2_joint") qt[i] = -0.3;
-    if (n == "arm_4_joint") qt[i] = 1.5;
-    if (n == "arm_6_joint") qt[i] = 0.3;
+  bench_robot("TIAGo", tiago->config, tiago->q, tiago->box, {0.10, 0.05});
+}
+
+//! One C(t) in the bench's configuration, for callgrind (--toggle-collect on ReachabilityGrid::compute).
+void bench_reach_once() {
+  const char* r_env = std::getenv("CLOSERANGE_REACH_R");
+  const char* chain_env = std::getenv("CLOSERANGE_REACH_CHAIN");
+  const char* robot_env = std::getenv("CLOSERANGE_REACH_ROBOT");
+  const double r = r_env ? std::atof(r_env) : 0.05;
+  const bool floats = chain_env && std::string(chain_env) == "floats";
+  const std::optional<BenchRobot> b =
+      robot_env && std::string(robot_env) == "tiago" ? tiago_robot() : std::optional<BenchRobot>(built_in_robot());
+  if (!b) {
+    std::printf("reach-once: TIAGo not found (EXAMPLE_ROBOT_DATA_DIR)\n");
+    return;
   }
-  // A box wider than all TIAGo can reach in 0.5 s (≈ 2.3 m about B), so C(t) is not clipped.
-  bench_robot("TIAGo", config, qt, Box{Vec3(-3.5, -3.5, -0.2), Vec3(3.5, 3.5, 2.4)}, {0.10, 0.05});
+  const robot::RobotModel model(b->config);
+  const robot::RobotState state = model.state(b->q);
+  const Lattice lattice(r, b->box);
+  const double spacing = std::min(0.05, r / 2.0);
+  std::vector<int> links;
+  const Points3 points = model.sample_points_base(state, spacing, &links);
+  reach::ReachabilityGrid::Config config;
+  config.horizon = 0.5;
+  config.time_step = 0.1;
+  config.point_radius = 1.25 * spacing;
+  config.aligned_chain = floats ? reach::AlignedChain::floats : reach::AlignedChain::ticks;
+  const char* reps_env = std::getenv("CLOSERANGE_REACH_REPS");  // more than one: for perf
+  const int reps = reps_env ? std::max(1, std::atoi(reps_env)) : 1;
+  const reach::ReachabilityGrid grid(config);
+  reach::ReachableSet set;
+  for (int rep = 0; rep < reps; ++rep) set = grid.compute(lattice, state, points, links);
+  std::printf("reach-once: r = %.2f m, chain %s, |C| = %zu\n", r, floats ? "floats" : "ticks", set.count());
 }

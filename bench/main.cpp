@@ -10,16 +10,18 @@
 void bench_render();
 void bench_dist();
 void bench_reach();
+void bench_reach_once();
 void bench_classify();
 void bench_sets();
 void bench_prepare();
 
 int main(int argc, char** argv) {
-  const std::vector<std::pair<std::string, void (*)()>> stages = {{"render", bench_render},     {"reach", bench_reach},
-                                                                  {"classify", bench_classify}, {"sets", bench_sets},
-                                                                  {"prepare", bench_prepare},   {"dist", bench_dist}};
+  const std::vector<std::pair<std::string, void (*)()>> stages = {
+      {"render", bench_render},     {"reach", bench_reach}, {"reach-once", bench_reach_once},
+      {"classify", bench_classify}, {"sets", bench_sets},   {"prepare", bench_prepare},
+      {"dist", bench_dist}};
   for (const auto& [name, run] : stages) {
-    bool wanted = argc < 2;
+    bool wanted = argc < 2 && name != "reach-once";  // (one C(t) for callgrind: only when named)
     for (int i = 1; i < argc; ++i) wanted = wanted || name == argv[i];
     if (!wanted) continue;
     std::cout << "== " << name << "\n";

@@ -158,7 +158,6 @@ void collapse_into_lattice(const std::vector<Entry>& roots, const Lattice& latti
       }
     }
   }
-  for (std::size_t i = 0; i < result.min_time.size(); ++i) result.reachable[i] = result.min_time[i] < kInf;
 }
 
 //! Which algorithm sweeps joint j's accumulated cells.
@@ -235,26 +234,9 @@ ReachableSet ReachabilityGrid::compute(const Lattice& lattice, const robot::Robo
   result.min_time.assign(lattice.size(), kInf);
   result.reachable.assign(lattice.size(), 0);
 
-  // Each stage gets its own working grid: conservative bounds of its input and of that input swept
-  // through a full turn (or the whole travel), plus a margin for the marking's dilation.
-  auto stage_grid = [&](const std::vector<Entry>& cells, const std::vector<int>& ids, const Sweep* sweep) {
-    // The polar sweep marks up to ~3 h beyond its footprint, the others ~h + step.
-    const bool polar = sweep && !sweep->prismatic && config_.revolute_sweep == RevoluteSweep::polar;
-    const double margin = (polar ? 4.0 : 2.0) * h + step + kEps;
-    Bounds input;
-    for (const Entry& e : cells) {
-      input.add(e.cell.cast<double>() * h);
-      input.add((e.cell + Vec3i::Ones()).cast<double>() * h);
-    }
-    for (int i : ids) {
-      Bounds b;
-      b.add(points.row(i).transpose());
-      b.grow(radius_of_point[i]);
-      input.add(b);
-    }
-    Bounds swept = sweep ? swept_bounds(input, *sweep) : input;
+  // The cells [lo, lo + dims) at edge h holding `swept`, grown by `margin`; throws beyond max_cells.
+  auto grid_box = [&](Bounds swept, double margin, Vec3i& lo, Vec3i& dims) {
     swept.grow(margin);
-    Vec3i lo, dims;
     double cells_total = 1.0;
     for (int a = 0; a < 3; ++a) {
       lo[a] = static_cast<int>(std::floor(swept.lo[a] / h)) - 1;
@@ -268,7 +250,72 @@ ReachableSet ReachabilityGrid::compute(const Lattice& lattice, const robot::Robo
           << config_.max_cells << " (a set and its sweep span " << (swept.hi - swept.lo).transpose() << " m)";
       throw std::runtime_error(msg.str());
     }
+  };
+  // Bounds of a stage's input: its cells and its own balls.
+  auto input_bounds = [&](const std::vector<Entry>& cells, const std::vector<int>& ids) {
+    Bounds input;
+    for (const Entry& e : cells) {
+      input.add(e.cell.cast<double>() * h);
+      input.add((e.cell + Vec3i::Ones()).cast<double>() * h);
+    }
+    for (int i : ids) {
+      Bounds b;
+      b.add(points.row(i).transpose());
+      b.grow(radius_of_point[i]);
+      input.add(b);
+    }
+    return input;
+  };
+  // Each stage gets its own working grid: conservative bounds of its input and of that input swept
+  // through a full turn (or the whole travel), plus a margin for the marking's dilation.
+  auto stage_grid = [&](const std::vector<Entry>& cells, const std::vector<int>& ids, const Sweep* sweep) {
+    // The polar sweep marks up to ~3 h beyond its footprint, the others ~h + step.
+    const bool polar = sweep && !sweep->prismatic && config_.revolute_sweep == RevoluteSweep::polar;
+    const double margin = (polar ? 4.0 : 2.0) * h + step + kEps;
+    const Bounds input = input_bounds(cells, ids);
+    Vec3i lo, dims;
+    grid_box(sweep ? swept_bounds(input, *sweep) : input, margin, lo, dims);
     return WorkGrid(h, lo, dims, t_scratch);
+  };
+
+  // The chain of exact stages at the root on one tick grid (docs (h)): the longest path from a
+  // motion to the root whose motions are all swept aligned_exact and, above its first, each have
+  // the previous one as their only child motion (so every input of the chain is known at its first).
+  std::vector<int> chain;
+  const double steps = config_.time_step > 0.0 ? config_.horizon / config_.time_step : 1e9;  // ticks up to 254
+  if (config_.aligned_chain == AlignedChain::ticks && config_.aligned_balls == AlignedBalls::cells && steps < 253.0) {
+    std::vector<int> children(n_motions, 0);
+    for (std::size_t j = 0; j < n_motions; ++j) {
+      if (parent_of_motion[j] >= 0) ++children[parent_of_motion[j]];
+    }
+    for (std::size_t j = 0; j < n_motions && chain.empty(); ++j) {
+      std::vector<int> path;
+      bool ok = true;
+      for (int k = static_cast<int>(j); k >= 0 && ok; k = parent_of_motion[k]) {
+        ok = kind_of(sweeps[k], config_) == SweepKind::aligned_exact && (path.empty() || children[k] == 1);
+        path.push_back(k);
+      }
+      if (ok) chain = std::move(path);
+    }
+  }
+  std::vector<uint8_t> in_chain(n_motions, 0);
+  for (int k : chain) in_chain[k] = 1;
+  // The chain's grid holds its input and every stage's own balls swept through the stages above.
+  auto run_chain = [&](const std::vector<Entry>& cells) {
+    const double margin = 2.0 * h + step + kEps;
+    Bounds b = input_bounds(cells, {});
+    std::vector<ChainStage> stages;
+    for (int k : chain) {
+      b.add(input_bounds({}, points_of[k]));
+      b = swept_bounds(b, sweeps[k]);
+      b.grow(margin);
+      stages.push_back(ChainStage{&sweeps[k], &points_of[k]});
+    }
+    if (b.empty()) return;
+    Vec3i lo, dims;
+    grid_box(b, 0.0, lo, dims);
+    sweep_chain_ticks(cells, stages, points, radius_of_point, h, lo, dims,
+                      tick_levels(config_.time_step, config_.horizon), lattice, result.min_time);
   };
 
   std::vector<std::vector<Entry>> pending(n_motions);
@@ -282,6 +329,11 @@ ReachableSet ReachabilityGrid::compute(const Lattice& lattice, const robot::Robo
   t_scratch.dirty = true;  // until the stages below leave every grid cell +inf again
   for (std::size_t j = 0; j < n_motions; ++j) {
     const Sweep& sw = sweeps[j];
+    if (in_chain[j]) {
+      if (static_cast<int>(j) == chain.front()) run_chain(pending[j]);
+      std::vector<Entry>().swap(pending[j]);
+      continue;
+    }
     if (pending[j].empty() && points_of[j].empty()) continue;
     WorkGrid grid = stage_grid(pending[j], points_of[j], &sw);
     for (const Entry& e : pending[j]) grid.add_input(e);
@@ -327,6 +379,11 @@ ReachableSet ReachabilityGrid::compute(const Lattice& lattice, const robot::Robo
   t_scratch.dirty = false;
 
   collapse_into_lattice(roots, lattice, h, result);
+  // (through restrict pointers: a loop the compiler vectorises; through the vectors it reloads their
+  // bounds at every byte)
+  const float* __restrict times = result.min_time.data();
+  uint8_t* __restrict members = result.reachable.data();
+  for (std::size_t i = 0, n = result.min_time.size(); i < n; ++i) members[i] = times[i] < kInf;
   return result;
 }
 

@@ -2,6 +2,7 @@
 //! Internals of the reachability sweep shared by its algorithms (one file per kind of sweep):
 //! the working grid, a joint prepared for sweeping, and the sweep entry points. Private to
 //! cpp/src/reach. The correctness argument of each sweep is in docs/reachability.md.
+#include <closerange/core/lattice.hpp>
 #include <closerange/core/types.hpp>
 
 #include <algorithm>
@@ -92,6 +93,8 @@ class WorkGrid {
     }
     sx_ = dims.x();
     sxy_ = static_cast<std::size_t>(dims.x()) * dims.y();
+    sx32_ = static_cast<uint32_t>(sx_);
+    sxy32_ = static_cast<uint32_t>(sxy_);
     half_ = 0.5 * h;
     half_diag_ = 0.5 * std::sqrt(3.0) * h;
   }
@@ -99,9 +102,9 @@ class WorkGrid {
   double h() const { return h_; }
   const Vec3i& lo() const { return lo_; }
   const Vec3i& dims() const { return dims_; }
-  Vec3i cell(uint32_t index) const {
-    return Vec3i(static_cast<int>(index % sx_), static_cast<int>((index / sx_) % dims_.y()),
-                 static_cast<int>(index / sxy_));
+  Vec3i cell(uint32_t index) const {  // (two 32-bit divisions: the grid holds at most 2^32 cells)
+    const uint32_t z = index / sxy32_, rest = index - z * sxy32_, y = rest / sx32_;
+    return Vec3i(static_cast<int>(rest - y * sx32_), static_cast<int>(y), static_cast<int>(z));
   }
   uint32_t index(int x, int y, int z) const { return static_cast<uint32_t>((z * sxy_) + y * sx_ + x); }
   Vec3 centre(const Vec3i& rel) const { return ((lo_ + rel).cast<double>().array() + 0.5).matrix() * h_; }
@@ -261,6 +264,7 @@ class WorkGrid {
   std::vector<uint32_t>& in_list_;
   std::vector<uint32_t>& out_list_;
   std::size_t sx_ = 0, sxy_ = 0;
+  uint32_t sx32_ = 1, sxy32_ = 1;
   double half_ = 0.0, half_diag_ = 0.0;
   bool clipped_ = false;
 };
@@ -296,6 +300,18 @@ inline int max_shift(double d, double step) { return d > 0.0 ? static_cast<int>(
 //! The exact 1D min–max sweep along a line (docs/reachability.md (e)); see sweep_aligned.cpp.
 void line_sweep(const float* in, int n, int k_pos, int k_neg, const std::vector<float>& tau, bool cyclic, float* out);
 
+//! The polar table of a vertical axis over the columns of a grid (sweep_aligned.cpp, docs (e)).
+struct PolarColumns {
+  struct Span {
+    int ring, first, count;  //!< a cyclic bin range of one ring
+  };
+  int n_rings = 0;
+  std::vector<int> ring_bins, ring_offset;  //!< bins per ring; first polar cell of each ring (n_rings + 1)
+  std::vector<uint32_t> span_begin;         //!< per column (y·nx + x) its spans [span_begin[c], span_begin[c + 1])
+  std::vector<Span> spans;
+};
+PolarColumns polar_columns(double h, const Vec3i& lo, int nx, int ny, double ox, double oy);
+
 //! Exact sweep of the input set along a lattice-aligned prismatic joint (docs/reachability.md (e)).
 void sweep_prismatic_exact(WorkGrid& grid, const Sweep& j);
 //! Exact sweep of the input set about a z-aligned revolute joint via a polar table (docs (e)).
@@ -304,6 +320,32 @@ void sweep_revolute_z_exact(WorkGrid& grid, const Sweep& j);
 //! own points `ids` are balls of radius `radius_of_point[i]`.
 void sweep_revolute_polar(WorkGrid& grid, const Sweep& j, const Points3& points, const std::vector<int>& ids,
                           const std::vector<double>& radius_of_point, double time_step);
+
+//! Time ticks of the chain on one tick grid (sweep_ticks.cpp, docs/reachability.md (h)): tick m
+//! stands for the float time value[m] = time_down(m·step), m = 0..count − 1 (count ≤ 255; 255 is
+//! "not reached").
+struct TickLevels {
+  double step = 0.0;
+  std::vector<float> value;
+  //! The largest tick m with value[m] ≤ t (0 for smaller t): a lower bound of t.
+  uint8_t of(float t) const;
+};
+//! Ticks for times floored to multiples of `step` up to `horizon` (floor(horizon / step) + 1 of them).
+TickLevels tick_levels(double step, double horizon);
+
+//! One stage of the chain: its joint and its own points (balls, entered as cells at time 0).
+struct ChainStage {
+  const Sweep* sweep;
+  const std::vector<int>* ids;
+};
+//! The chain of exact stages (leaf-most first; each AlignedSweep::exact, prismatic along an axis or
+//! revolute about z) swept on one tick grid over cells [lo, lo + dims) at edge h: `cells` enter it,
+//! each stage's own balls before its sweep; the result is min-assigned into `min_time` of `lattice`
+//! (h a whole fraction or multiple of its resolution). Throws std::runtime_error when a set would
+//! leave the grid. The same set as the stages on float grids, with times floored to ticks (docs (h)).
+void sweep_chain_ticks(const std::vector<Entry>& cells, const std::vector<ChainStage>& stages, const Points3& points,
+                       const std::vector<double>& radius, double h, const Vec3i& lo, const Vec3i& dims,
+                       const TickLevels& levels, const Lattice& lattice, std::vector<float>& min_time);
 
 //! What the sweeps take: balls (centre, radius) each moved by a motion (−1: none), after
 //! collapse_leaf_subtrees.

@@ -111,23 +111,19 @@ void sweep_prismatic_exact(WorkGrid& grid, const Sweep& j) {
   }
 }
 
-//! Exact sweep of the input set about a z-aligned revolute joint via a polar table (docs/reachability.md (e)).
-void sweep_revolute_z_exact(WorkGrid& grid, const Sweep& j) {
-  const double h = grid.h();
-  const Vec3i& dims = grid.dims();
-  const Vec3i& glo = grid.lo();
-  const double ox = j.origin.x(), oy = j.origin.y();
-  const double sign = j.axis.z();  // rotation by δ about the axis = by sign·δ about +z
-  const double a_pos = sign > 0 ? j.upper : -j.lower, a_neg = sign > 0 ? -j.lower : j.upper;
-  // Corner angles and distances of the column grid, relative to the axis.
-  const int nx = dims.x(), ny = dims.y();
+//! The polar cells a column of the grid (cells [lo, lo + (nx, ny)) at edge h) can overlap, about a
+//! vertical axis through (ox, oy): rings of width h, ring i with max(8, ⌈2π(i + 1)⌉) bins, and per
+//! column its spans of bins (docs/reachability.md (e)). The same for every use: a global column gets
+//! the same spans in any grid that holds it.
+PolarColumns polar_columns(double h, const Vec3i& glo, int nx, int ny, double ox, double oy) {
+  PolarColumns p;
   auto corner_x = [&](int x) { return (glo.x() + x) * h - ox; };
   auto corner_y = [&](int y) { return (glo.y() + y) * h - oy; };
   std::vector<double> corner_angle(static_cast<std::size_t>(nx + 1) * (ny + 1));
   for (int y = 0; y <= ny; ++y) {
     for (int x = 0; x <= nx; ++x) corner_angle[y * (nx + 1) + x] = std::atan2(corner_y(y), corner_x(x));
   }
-  // Radius interval of each column (closed square), and the rings in use (those of input cells).
+  // Radius interval of each column (closed square), and its angle interval.
   struct Column {
     double rho_min, rho_max, a_min, a_max;
     bool all_angles;
@@ -146,7 +142,9 @@ void sweep_revolute_z_exact(WorkGrid& grid, const Sweep& j) {
       c.all_angles = c.rho_min < 1e-9;
       c.a_min = c.a_max = 0.0;
       if (!c.all_angles) {
-        const double ref = std::atan2(0.5 * (y0 + y1), 0.5 * (x0 + x1));
+        // Angles relative to the first corner's: the square misses the axis, so its corners span
+        // less than a half turn.
+        const double ref = corner_angle[y * (nx + 1) + x];
         double lo = kPi, hi = -kPi;
         for (int k = 0; k < 4; ++k) {
           double d = corner_angle[(y + (k >> 1)) * (nx + 1) + x + (k & 1)] - ref;
@@ -160,35 +158,49 @@ void sweep_revolute_z_exact(WorkGrid& grid, const Sweep& j) {
     }
   }
   // Rings of width h; ring i has n_i ≥ 8 bins of about h at its outer radius.
-  const int n_rings = static_cast<int>(std::floor(rho_top / h + kEps)) + 1;
-  std::vector<int> ring_bins(n_rings), ring_offset(n_rings + 1, 0);
-  for (int i = 0; i < n_rings; ++i) {
-    ring_bins[i] = std::max(8, static_cast<int>(std::ceil(2.0 * kPi * (i + 1))));
-    ring_offset[i + 1] = ring_offset[i] + ring_bins[i];
+  p.n_rings = static_cast<int>(std::floor(rho_top / h + kEps)) + 1;
+  p.ring_bins.resize(p.n_rings);
+  p.ring_offset.assign(p.n_rings + 1, 0);
+  for (int i = 0; i < p.n_rings; ++i) {
+    p.ring_bins[i] = std::max(8, static_cast<int>(std::ceil(2.0 * kPi * (i + 1))));
+    p.ring_offset[i + 1] = p.ring_offset[i] + p.ring_bins[i];
   }
   // The polar cells a column can overlap: per ring a cyclic bin range (first, count).
-  struct Span {
-    int ring, first, count;
-  };
-  std::vector<uint32_t> span_begin(columns.size() + 1, 0);
-  std::vector<Span> spans;
+  p.span_begin.assign(columns.size() + 1, 0);
   for (std::size_t ci = 0; ci < columns.size(); ++ci) {
     const Column& c = columns[ci];
     const int r0 = static_cast<int>(std::floor(c.rho_min / h - kEps));
-    const int r1 = std::min(n_rings - 1, static_cast<int>(std::floor(c.rho_max / h + kEps)));
+    const int r1 = std::min(p.n_rings - 1, static_cast<int>(std::floor(c.rho_max / h + kEps)));
     for (int r = std::max(0, r0); r <= r1; ++r) {
-      const int nb = ring_bins[r];
+      const int nb = p.ring_bins[r];
       if (c.all_angles) {
-        spans.push_back(Span{r, 0, nb});
+        p.spans.push_back(PolarColumns::Span{r, 0, nb});
         continue;
       }
       const double da = 2.0 * kPi / nb;
       const int b0 = static_cast<int>(std::floor((c.a_min + kPi) / da - 1e-9));
       const int b1 = static_cast<int>(std::floor((c.a_max + kPi) / da + 1e-9));
-      spans.push_back(Span{r, ((b0 % nb) + nb) % nb, std::min(nb, b1 - b0 + 1)});
+      p.spans.push_back(PolarColumns::Span{r, ((b0 % nb) + nb) % nb, std::min(nb, b1 - b0 + 1)});
     }
-    span_begin[ci + 1] = static_cast<uint32_t>(spans.size());
+    p.span_begin[ci + 1] = static_cast<uint32_t>(p.spans.size());
   }
+  return p;
+}
+
+//! Exact sweep of the input set about a z-aligned revolute joint via a polar table (docs/reachability.md (e)).
+void sweep_revolute_z_exact(WorkGrid& grid, const Sweep& j) {
+  const Vec3i& dims = grid.dims();
+  const double sign = j.axis.z();  // rotation by δ about the axis = by sign·δ about +z
+  const double a_pos = sign > 0 ? j.upper : -j.lower, a_neg = sign > 0 ? -j.lower : j.upper;
+  const int nx = dims.x(), ny = dims.y();
+  const PolarColumns pc = polar_columns(grid.h(), grid.lo(), nx, ny, j.origin.x(), j.origin.y());
+  const int n_rings = pc.n_rings;
+  const std::vector<int>& ring_bins = pc.ring_bins;
+  const std::vector<int>& ring_offset = pc.ring_offset;
+  const std::vector<uint32_t>& span_begin = pc.span_begin;
+  const std::size_t n_columns = static_cast<std::size_t>(nx) * ny;
+  using Span = PolarColumns::Span;
+  const std::vector<Span>& spans = pc.spans;
   // z layers holding input cells.
   int z_lo = dims.z(), z_hi = -1;
   for (uint32_t index : grid.input_list()) {
@@ -227,7 +239,7 @@ void sweep_revolute_z_exact(WorkGrid& grid, const Sweep& j) {
     }
   }
   // Polar -> cartesian: a column takes the least time of the polar cells it can overlap.
-  for (std::size_t col = 0; col < columns.size(); ++col) {
+  for (std::size_t col = 0; col < n_columns; ++col) {
     for (int zl = 0; zl <= z_hi - z_lo; ++zl) {
       float best = kInf;
       const float* base = swept.data() + zl * layer;

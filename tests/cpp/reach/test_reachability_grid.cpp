@@ -346,6 +346,66 @@ TEST(ReachabilityGrid, SafeForSampledMotionsPolarArm) {
   expect_safe_for_sampled_motions(0.10, 0.05, q, 1500, 7, RevoluteSweep::polar);
 }
 
+//! The chain of exact stages at the root on one tick grid (AlignedChain::ticks, docs/reachability.md
+//! (h)) against the stages on float grids (the reference): the same cells, and each least time the
+//! reference's floored to its tick. Returns the number of cells.
+std::size_t expect_ticks_equal_floats(const Chain& c, const Eigen::VectorXd& q, double resolution, double sweep_cell,
+                                      double horizon, double time_step) {
+  const Lattice& lattice = box_lattice(resolution);
+  ReachabilityGrid::Config config;
+  config.point_radius = 0.05;
+  config.sweep_cell = sweep_cell;
+  config.horizon = horizon;
+  config.time_step = time_step;
+  std::vector<int> links;
+  const Points3 points = c.points(q, &links);
+  const robot::RobotState state = c.state(q);
+  const ReachableSet ticks = ReachabilityGrid(config).compute(lattice, state, points, links);
+  config.aligned_chain = AlignedChain::floats;
+  const ReachableSet floats = ReachabilityGrid(config).compute(lattice, state, points, links);
+  const detail::TickLevels levels = detail::tick_levels(time_step, horizon);
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < lattice.size(); ++i) {
+    const bool same = ticks.reachable[i] == floats.reachable[i] &&
+                      (!floats.reachable[i] || ticks.min_time[i] == levels.value[levels.of(floats.min_time[i])]);
+    if (!same && ++differ <= 5) {
+      ADD_FAILURE() << "cell " << lattice.cell(i).transpose() << ": ticks " << int(ticks.reachable[i]) << " "
+                    << ticks.min_time[i] << ", floats " << int(floats.reachable[i]) << " " << floats.min_time[i];
+    }
+  }
+  EXPECT_EQ(differ, 0u);
+  EXPECT_GT(floats.count(), 0u);
+  return floats.count();
+}
+
+TEST(ReachabilityGrid, TickChainEqualsTheFloatStagesFloored) {
+  const Chain lwr = testing::mobile_lwr(0.05);
+  Eigen::VectorXd q = testing::mobile_lwr_q();
+  // The pipeline's times (T/5) and the default's (T/10), a horizon that is no multiple of the step,
+  // finer and coarser sweep cells than the lattice.
+  expect_ticks_equal_floats(lwr, q, 0.10, 0.0, 0.5, 0.1);
+  expect_ticks_equal_floats(lwr, q, 0.10, 0.05, 0.5, 0.05);
+  expect_ticks_equal_floats(lwr, q, 0.05, 0.0, 0.55, 0.1);
+  expect_ticks_equal_floats(lwr, q, 0.05, 0.1, 0.5, 0.02);
+  q.segment(3, 7).setZero();  // straight up: the first arm joint vertical too
+  expect_ticks_equal_floats(lwr, q, 0.10, 0.0, 0.5, 0.1);
+  // A platform with negative axes off the origin, a lift along −z with limits and one arm joint: every
+  // kind of chain stage, a yaw about an axis off the grid's cells.
+  Chain c;
+  c.joints = {ChainJoint{true, -Vec3::UnitY(), Vec3::Zero(), -kInfinity, kInfinity, 0.8, "y"},
+              ChainJoint{true, Vec3::UnitX(), Vec3::Zero(), -0.1, kInfinity, 1.2, "x"},
+              ChainJoint{false, -Vec3::UnitZ(), Vec3(0.13, -0.27, 0.0), -0.4, kInfinity, 1.5, "yaw"},
+              ChainJoint{true, -Vec3::UnitZ(), Vec3::Zero(), -0.05, 0.2, 0.3, "lift"},
+              ChainJoint{false, Vec3::UnitY(), Vec3(0.4, 0.0, 1.0), -2.0, 2.0, 2.0, "arm"}};
+  c.link_points = {{}, {}, {}, {}, {}, {}};
+  testing::add_box_surface(c.link_points[3], Vec3(-0.4, -0.3, 0.0), Vec3(0.4, 0.3, 0.4), 0.05);
+  testing::add_segment(c.link_points[4], Vec3(0.4, 0.0, 0.4), Vec3(0.4, 0.0, 1.0), 0.05);
+  testing::add_segment(c.link_points[5], Vec3(0.4, 0.0, 1.0), Vec3(0.9, 0.0, 1.2), 0.05);
+  const Eigen::VectorXd qc = Eigen::VectorXd::Zero(5);
+  expect_ticks_equal_floats(c, qc, 0.10, 0.0, 0.5, 0.1);
+  expect_ticks_equal_floats(c, qc, 0.05, 0.0, 0.5, 0.05);
+}
+
 TEST(ReachabilityGrid, RejectsBadInput) {
   const Lattice& lattice = box_lattice(0.1);
   const Chain c = testing::mobile_lwr(0.1);
