@@ -300,20 +300,66 @@ ReachableSet ReachabilityGrid::compute(const Lattice& lattice, const robot::Robo
   }
   std::vector<uint8_t> in_chain(n_motions, 0);
   for (int k : chain) in_chain[k] = 1;
-  // The chain's grid holds its input and every stage's own balls swept through the stages above.
+  // The chain's grid holds its input and every stage's own balls swept through the stages above:
+  // a box, and after a turn about a vertical axis the disc about it (a turn keeps every distance to
+  // the axis; the polar table reaches at most (1 + √2)·h beyond the farthest input cell; a shift
+  // along an axis at most h beyond its travel; an own ball's cells at most h beyond the ball).
   auto run_chain = [&](const std::vector<Entry>& cells) {
-    const double margin = 2.0 * h + step + kEps;
-    Bounds b = input_bounds(cells, {});
+    Bounds box = input_bounds(cells, {});
+    bool disc = false;
+    double cx = 0.0, cy = 0.0, radius = 0.0;
+    const double cell_diag = std::sqrt(2.0) * h;
     std::vector<ChainStage> stages;
-    for (int k : chain) {
-      b.add(input_bounds({}, points_of[k]));
-      b = swept_bounds(b, sweeps[k]);
-      b.grow(margin);
-      stages.push_back(ChainStage{&sweeps[k], &points_of[k]});
+    for (std::size_t s = 0; s < chain.size(); ++s) {
+      const int k = chain[s];
+      const Sweep& sw = sweeps[k];
+      stages.push_back(ChainStage{&sw, &points_of[k]});
+      Bounds balls = input_bounds({}, points_of[k]);
+      balls.grow(h);
+      box.add(balls);
+      if (box.empty()) continue;
+      // The farthest distance in xy from (ox, oy) of the box's corners.
+      auto box_reach = [&](double ox, double oy) {
+        const double fx = std::max(std::abs(box.lo.x() - ox), std::abs(box.hi.x() - ox));
+        const double fy = std::max(std::abs(box.lo.y() - oy), std::abs(box.hi.y() - oy));
+        return std::sqrt(fx * fx + fy * fy);
+      };
+      if (disc) {
+        for (int i : points_of[k]) {
+          radius = std::max(radius, std::hypot(points(i, 0) - cx, points(i, 1) - cy) + radius_of_point[i] + cell_diag);
+        }
+      }
+      if (!sw.prismatic) {  // about z (aligned_exact)
+        const double ox = sw.origin.x(), oy = sw.origin.y();
+        double rho = box_reach(ox, oy);
+        if (disc) rho = std::min(rho, std::hypot(ox - cx, oy - cy) + radius);
+        if (s == 0) {  // the input itself: each cell's farthest corner, each ball's cells
+          double r2 = 0.0;
+          for (const Entry& e : cells) {
+            const double x0 = e.cell.x() * h - ox, y0 = e.cell.y() * h - oy;
+            const double fx = std::max(std::abs(x0), std::abs(x0 + h)), fy = std::max(std::abs(y0), std::abs(y0 + h));
+            r2 = std::max(r2, fx * fx + fy * fy);
+          }
+          double exact = std::sqrt(r2);
+          for (int i : points_of[k]) {
+            exact = std::max(exact, std::hypot(points(i, 0) - ox, points(i, 1) - oy) + radius_of_point[i] + cell_diag);
+          }
+          rho = std::min(rho, exact);
+        }
+        disc = true;
+        cx = ox, cy = oy, radius = rho + 3.0 * h + kEps;
+        box.lo.x() = cx - radius, box.hi.x() = cx + radius;
+        box.lo.y() = cy - radius, box.hi.y() = cy + radius;
+      } else {
+        box = swept_bounds(box, sw);
+        box.lo[sw.aligned] -= 2.0 * h;
+        box.hi[sw.aligned] += 2.0 * h;
+        if (sw.aligned != 2) disc = false;  // a shift along z keeps the disc
+      }
     }
-    if (b.empty()) return;
+    if (box.empty()) return;
     Vec3i lo, dims;
-    grid_box(b, 0.0, lo, dims);
+    grid_box(box, h, lo, dims);
     sweep_chain_ticks(cells, stages, points, radius_of_point, h, lo, dims,
                       tick_levels(config_.time_step, config_.horizon), lattice, result.min_time);
   };

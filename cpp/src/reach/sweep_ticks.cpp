@@ -40,7 +40,8 @@ CLOSERANGE_TICK_CLONES void level_into(uint8_t* __restrict d, const uint8_t* a, 
                                        std::size_t n) {
   for (std::size_t i = 0; i < n; ++i) d[i] = std::min(d[i], std::max(level, std::min(a[i], b[i])));
 }
-CLOSERANGE_TICK_CLONES bool any_reached(const uint8_t* a, std::size_t n) {
+//! Whether a z row holds a reached cell (inlined, baseline instructions).
+inline bool any_reached(const uint8_t* a, std::size_t n) {
   uint8_t m = kNone;
   for (std::size_t i = 0; i < n; ++i) m = std::min(m, a[i]);
   return m != kNone;
@@ -347,6 +348,8 @@ class TickGrid {
     const int sub = static_cast<int>(std::lround(res / h_));    // cells per lattice cell (h <= res)
     const int super = static_cast<int>(std::lround(h_ / res));  // lattice cells per cell (h >= res)
     auto floor_div = [](int v, int d) { return v >= 0 ? v / d : -((-v + d - 1) / d); };
+    float time_of[256];  // per tick its time, +inf for kNone
+    for (int t = 0; t < 256; ++t) time_of[t] = t < static_cast<int>(levels.value.size()) ? levels.value[t] : kInf;
     if (sub == 1 && super == 1) {  // the lattice's own cells: a z row is a run of lattice cells a layer apart
       const Vec3i rel0 = lo_ - lattice.min_cell();
       const Vec3i& ld = lattice.dims();
@@ -371,10 +374,7 @@ class TickGrid {
           float* row = min_time.data() + static_cast<std::size_t>(ly) * ld.x();
           for (int z = z0; z < z1; ++z) {
             float* out = row + static_cast<std::size_t>(rel0.z() + z) * layer;
-            for (int k = 0; k < n; ++k) {
-              const uint8_t t = cols[k][z];
-              if (t != kNone) out[xs[k]] = std::min(out[xs[k]], levels.value[t]);
-            }
+            for (int k = 0; k < n; ++k) out[xs[k]] = std::min(out[xs[k]], time_of[cols[k][z]]);  // no branch
           }
         }
       }
