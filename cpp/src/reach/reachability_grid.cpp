@@ -278,33 +278,42 @@ ReachableSet ReachabilityGrid::compute(const Lattice& lattice, const robot::Robo
     return WorkGrid(h, lo, dims, t_scratch);
   };
 
-  // The chain of exact stages at the root on one tick grid (docs (h)): the longest path from a
-  // motion to the root whose motions are all swept aligned_exact and, above its first, each have
-  // the previous one as their only child motion (so every input of the chain is known at its first).
-  std::vector<int> chain;
+  // Chains of exact stages on one tick grid each (docs (h)): from a motion swept aligned_exact, up
+  // through every parent that is swept aligned_exact too and has the previous one as its only child
+  // motion (so every input of the chain is there at its first stage); the chain's set goes to the
+  // parent above its last stage, or into the lattice at the root. Only motions from which every
+  // motion down to the root is swept aligned_exact: the times a chain floors then meet only the min
+  // and max of (e) (C(t) stays that of the float stages, times floored; a sampled stage would choose
+  // its boundary cells (c) by them).
+  std::vector<std::vector<int>> chains;
+  std::vector<int> chain_of(n_motions, -1);
   const double steps = config_.time_step > 0.0 ? config_.horizon / config_.time_step : 1e9;  // ticks up to 254
   if (config_.aligned_chain == AlignedChain::ticks && config_.aligned_balls == AlignedBalls::cells && steps < 253.0) {
     std::vector<int> children(n_motions, 0);
     for (std::size_t j = 0; j < n_motions; ++j) {
       if (parent_of_motion[j] >= 0) ++children[parent_of_motion[j]];
     }
-    for (std::size_t j = 0; j < n_motions && chain.empty(); ++j) {
-      std::vector<int> path;
-      bool ok = true;
-      for (int k = static_cast<int>(j); k >= 0 && ok; k = parent_of_motion[k]) {
-        ok = kind_of(sweeps[k], config_) == SweepKind::aligned_exact && (path.empty() || children[k] == 1);
+    std::vector<uint8_t> exact_to_root(n_motions, 0);  // this motion and every one above it aligned_exact
+    for (std::size_t j = n_motions; j-- > 0;) {
+      const int parent = parent_of_motion[j];
+      exact_to_root[j] =
+          kind_of(sweeps[j], config_) == SweepKind::aligned_exact && (parent < 0 || exact_to_root[parent]);
+    }
+    for (std::size_t j = 0; j < n_motions; ++j) {
+      if (chain_of[j] >= 0 || !exact_to_root[j]) continue;
+      std::vector<int> path{static_cast<int>(j)};
+      for (int k = parent_of_motion[j]; k >= 0 && children[k] == 1; k = parent_of_motion[k]) {
         path.push_back(k);
       }
-      if (ok) chain = std::move(path);
+      for (int k : path) chain_of[k] = static_cast<int>(chains.size());
+      chains.push_back(std::move(path));
     }
   }
-  std::vector<uint8_t> in_chain(n_motions, 0);
-  for (int k : chain) in_chain[k] = 1;
   // The chain's grid holds its input and every stage's own balls swept through the stages above:
   // a box, and after a turn about a vertical axis the disc about it (a turn keeps every distance to
   // the axis; the polar table reaches at most (1 + √2)·h beyond the farthest input cell; a shift
   // along an axis at most h beyond its travel; an own ball's cells at most h beyond the ball).
-  auto run_chain = [&](const std::vector<Entry>& cells) {
+  auto run_chain = [&](const std::vector<int>& chain, const std::vector<Entry>& cells, std::vector<Entry>* out) {
     Bounds box = input_bounds(cells, {});
     bool disc = false;
     double cx = 0.0, cy = 0.0, radius = 0.0;
@@ -361,7 +370,7 @@ ReachableSet ReachabilityGrid::compute(const Lattice& lattice, const robot::Robo
     Vec3i lo, dims;
     grid_box(box, h, lo, dims);
     sweep_chain_ticks(cells, stages, points, radius_of_point, h, lo, dims,
-                      tick_levels(config_.time_step, config_.horizon), lattice, result.min_time);
+                      tick_levels(config_.time_step, config_.horizon), lattice, result.min_time, out);
   };
 
   std::vector<std::vector<Entry>> pending(n_motions);
@@ -375,8 +384,12 @@ ReachableSet ReachabilityGrid::compute(const Lattice& lattice, const robot::Robo
   t_scratch.dirty = true;  // until the stages below leave every grid cell +inf again
   for (std::size_t j = 0; j < n_motions; ++j) {
     const Sweep& sw = sweeps[j];
-    if (in_chain[j]) {
-      if (static_cast<int>(j) == chain.front()) run_chain(pending[j]);
+    if (chain_of[j] >= 0) {
+      const std::vector<int>& chain = chains[chain_of[j]];
+      if (static_cast<int>(j) == chain.front()) {
+        const int above = parent_of_motion[chain.back()];
+        run_chain(chain, pending[j], above >= 0 ? &pending[above] : nullptr);
+      }
       std::vector<Entry>().swap(pending[j]);
       continue;
     }

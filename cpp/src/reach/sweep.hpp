@@ -340,12 +340,14 @@ struct ChainStage {
 };
 //! The chain of exact stages (leaf-most first; each AlignedSweep::exact, prismatic along an axis or
 //! revolute about z) swept on one tick grid over cells [lo, lo + dims) at edge h: `cells` enter it,
-//! each stage's own balls before its sweep; the result is min-assigned into `min_time` of `lattice`
-//! (h a whole fraction or multiple of its resolution). Throws std::runtime_error when a set would
-//! leave the grid. The same set as the stages on float grids, with times floored to ticks (docs (h)).
+//! each stage's own balls before its sweep; the result is appended to `out` (cells with their times
+//! value[tick]) or, when `out` is null, min-assigned into `min_time` of `lattice` (h a whole fraction
+//! or multiple of its resolution). Throws std::runtime_error when a set would leave the grid. The
+//! same set as the stages on float grids, with times floored to ticks (docs (h)).
 void sweep_chain_ticks(const std::vector<Entry>& cells, const std::vector<ChainStage>& stages, const Points3& points,
                        const std::vector<double>& radius, double h, const Vec3i& lo, const Vec3i& dims,
-                       const TickLevels& levels, const Lattice& lattice, std::vector<float>& min_time);
+                       const TickLevels& levels, const Lattice& lattice, std::vector<float>& min_time,
+                       std::vector<Entry>* out);
 
 //! What the sweeps take: balls (centre, radius) each moved by a motion (−1: none), after
 //! collapse_leaf_subtrees.

@@ -342,6 +342,20 @@ class TickGrid {
     }
   }
 
+  //! Appends every reached cell with its time (value[tick]) to `out`.
+  void append_to(const TickLevels& levels, std::vector<Entry>& out) {
+    for (int y = 0; y < ny_; ++y) {
+      for (int x = 0; x < nx_; ++x) {
+        const std::size_t c = static_cast<std::size_t>(y) * nx_ + x;
+        if (!occupied(c)) continue;
+        const uint8_t* col = column(c);
+        for (int z = 0; z < nz_; ++z) {
+          if (col[z] != kNone) out.push_back(Entry{lo_ + Vec3i(x, y, z), levels.value[col[z]]});
+        }
+      }
+    }
+  }
+
   //! Min-assigns every reached cell's time into min_time of `lattice` (cells of edge h meeting a lattice cell).
   void write_into(const Lattice& lattice, const TickLevels& levels, std::vector<float>& min_time) {
     const double res = lattice.resolution();
@@ -423,7 +437,8 @@ class TickGrid {
 
 void sweep_chain_ticks(const std::vector<Entry>& cells, const std::vector<ChainStage>& stages, const Points3& points,
                        const std::vector<double>& radius, double h, const Vec3i& lo, const Vec3i& dims,
-                       const TickLevels& levels, const Lattice& lattice, std::vector<float>& min_time) {
+                       const TickLevels& levels, const Lattice& lattice, std::vector<float>& min_time,
+                       std::vector<Entry>* out) {
   TickGrid grid(h, lo, dims, t_ticks);
   float last_time = -1.0f;  // the cells come in runs of equal times: one tick look-up per run
   uint8_t last_tick = 0;
@@ -451,7 +466,11 @@ void sweep_chain_ticks(const std::vector<Entry>& cells, const std::vector<ChainS
       grid.sweep_horizontal(a, windows);
     }
   }
-  grid.write_into(lattice, levels, min_time);
+  if (out) {
+    grid.append_to(levels, *out);
+  } else {
+    grid.write_into(lattice, levels, min_time);
+  }
 }
 
 }  // namespace closerange::reach::detail

@@ -406,6 +406,65 @@ TEST(ReachabilityGrid, TickChainEqualsTheFloatStagesFloored) {
   expect_ticks_equal_floats(c, qc, 0.05, 0.0, 0.5, 0.05);
 }
 
+// A lift with two vertical joints above it (TIAGo's arm_1 and head_1 on its torso): each is a chain
+// of its own, its cells handed to the lift's chain, an arm joint with a horizontal axis above one.
+TEST(ReachabilityGrid, TickChainsOfBranchesEqualTheFloatStagesFloored) {
+  // Motions leaves to root: wrist (about y), arm_1 (about z), head (about z), lift (z), yaw, y, x.
+  robot::RobotState state;
+  auto motion = [&](const char* name, bool prismatic, const Vec3& axis, const Vec3& origin, double lower, double upper,
+                    double velocity, int parent) {
+    robot::JointMotion m;
+    m.name = name;
+    m.prismatic = prismatic;
+    m.axis_base = axis;
+    m.origin_base = origin;
+    m.lower_delta = lower;
+    m.upper_delta = upper;
+    m.max_velocity = velocity;
+    m.parent_joint = parent;
+    state.motions.push_back(m);
+  };
+  motion("wrist", false, Vec3::UnitY(), Vec3(0.5, 0.1, 1.0), -1.0, 1.0, 2.0, 1);
+  motion("arm_1", false, Vec3::UnitZ(), Vec3(0.2, 0.1, 0.0), -2.0, 2.0, 1.5, 3);
+  motion("head", false, -Vec3::UnitZ(), Vec3(-0.05, 0.0, 0.0), -1.0, 0.5, 3.0, 3);
+  motion("lift", true, Vec3::UnitZ(), Vec3::Zero(), -0.1, 0.1, 0.1, 4);
+  motion("yaw", false, Vec3::UnitZ(), Vec3::Zero(), -kPi, kPi, 1.5, 5);
+  motion("y", true, Vec3::UnitY(), Vec3::Zero(), -kInfinity, kInfinity, 1.0, 6);
+  motion("x", true, Vec3::UnitX(), Vec3::Zero(), -kInfinity, kInfinity, 1.0, -1);
+  // Links: 0 base (yaw), 1 torso (lift), 2 head, 3 upper arm (arm_1), 4 hand (wrist).
+  state.link_motion = {4, 3, 2, 1, 0};
+  std::vector<Vec3> pts;
+  std::vector<int> links;
+  auto segment = [&](const Vec3& a, const Vec3& b, int link) {
+    for (int i = 0; i <= 10; ++i) pts.push_back(a + (b - a) * (i / 10.0)), links.push_back(link);
+  };
+  segment(Vec3(-0.3, -0.3, 0.2), Vec3(0.3, 0.3, 0.2), 0);
+  segment(Vec3(0.0, 0.0, 0.3), Vec3(0.0, 0.0, 1.0), 1);
+  segment(Vec3(-0.05, 0.1, 1.2), Vec3(0.1, 0.0, 1.3), 2);
+  segment(Vec3(0.2, 0.1, 0.9), Vec3(0.5, 0.1, 1.0), 3);
+  segment(Vec3(0.5, 0.1, 1.0), Vec3(0.8, 0.1, 0.9), 4);
+  Points3 points(static_cast<Eigen::Index>(pts.size()), 3);
+  for (std::size_t i = 0; i < pts.size(); ++i) points.row(static_cast<Eigen::Index>(i)) = pts[i].transpose();
+  for (double r : {0.10, 0.05}) {
+    const Lattice& lattice = box_lattice(r);
+    ReachabilityGrid::Config config;
+    config.point_radius = 0.05;
+    config.time_step = 0.1;
+    config.leaf_collapse = 0.0;
+    const ReachableSet ticks = ReachabilityGrid(config).compute(lattice, state, points, links);
+    config.aligned_chain = AlignedChain::floats;
+    const ReachableSet floats = ReachabilityGrid(config).compute(lattice, state, points, links);
+    const detail::TickLevels levels = detail::tick_levels(config.time_step, config.horizon);
+    std::size_t differ = 0;
+    for (std::size_t i = 0; i < lattice.size(); ++i) {
+      differ += ticks.reachable[i] != floats.reachable[i] ||
+                (floats.reachable[i] && ticks.min_time[i] != levels.value[levels.of(floats.min_time[i])]);
+    }
+    EXPECT_EQ(differ, 0u) << "r = " << r;
+    EXPECT_GT(floats.count(), 100u);
+  }
+}
+
 TEST(ReachabilityGrid, RejectsBadInput) {
   const Lattice& lattice = box_lattice(0.1);
   const Chain c = testing::mobile_lwr(0.1);
