@@ -1,5 +1,5 @@
-//! The chain of lattice-aligned exact stages at the root of the tree (the platform's x, y and yaw,
-//! a vertical first arm joint) on one grid of byte time ticks in z rows (docs/reachability.md (h)).
+//! Chains of lattice-aligned exact stages (the platform's yaw, y and x, a vertical first arm joint,
+//! a lift) on one grid of byte time ticks in z rows (docs/reachability.md (h)).
 #include <closerange/core/lattice.hpp>
 
 #include "sweep.hpp"

@@ -54,12 +54,13 @@ enum class RevoluteSweep { polar, sampled };
 //! ball by the general sampled sweep (the reference).
 enum class AlignedBalls { cells, sampled };
 
-//! How the chain of AlignedSweep::exact stages at the root of the tree (the platform's yaw, y and x,
-//! and a vertical first arm joint below them) is swept when times are floored (time_step > 0, at
-//! most 254 steps in the horizon) and aligned_balls is `cells`: `ticks` on one grid of byte time
-//! steps in z rows, stage to stage, written straight into the lattice (docs/reachability.md (h));
-//! `floats` stage by stage on float working grids and cell lists (the reference). Both give the same
-//! set; `ticks` floors min_time to whole time steps there (a lower bound still).
+//! How chains of AlignedSweep::exact stages with only such stages below them down to the root (the
+//! platform's yaw, y and x, a vertical first arm joint or a lift above it) are swept when times are
+//! floored (time_step > 0, at most 254 steps in the horizon) and aligned_balls is `cells`: `ticks`
+//! on one grid of byte time steps in z rows per chain, stage to stage, the root's chain written
+//! straight into the lattice (docs/reachability.md (h)); `floats` stage by stage on float working
+//! grids and cell lists (the reference). Both give the same set; `ticks` floors min_time to whole
+//! time steps there (a lower bound still).
 enum class AlignedChain { ticks, floats };
 
 class ReachabilityGrid {
@@ -80,7 +81,7 @@ class ReachabilityGrid {
     RevoluteSweep revolute_sweep =
         RevoluteSweep::sampled;  //!< the other revolute joints (the arm); polar: docs/reachability.md (f)
     AlignedBalls aligned_balls = AlignedBalls::cells;  //!< own points of an AlignedSweep::exact stage
-    AlignedChain aligned_chain = AlignedChain::ticks;  //!< the exact stages at the root (the platform)
+    AlignedChain aligned_chain = AlignedChain::ticks;  //!< the exact stages towards the root (the platform)
     std::size_t max_cells = 40'000'000;                //!< cap on the internal working grid (4 bytes each, two copies)
     double leaf_collapse = 0.3;  //!< [m] a leaf subtree whose every point (with point_radius) moves at most this far
                                  //!< under the subtree's own joints is swept as grown balls by the joint above it
