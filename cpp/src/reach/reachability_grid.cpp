@@ -158,7 +158,6 @@ void collapse_into_lattice(const std::vector<Entry>& roots, const Lattice& latti
       }
     }
   }
-  for (std::size_t i = 0; i < result.min_time.size(); ++i) result.reachable[i] = result.min_time[i] < kInf;
 }
 
 //! Which algorithm sweeps joint j's accumulated cells.
@@ -235,26 +234,9 @@ ReachableSet ReachabilityGrid::compute(const Lattice& lattice, const robot::Robo
   result.min_time.assign(lattice.size(), kInf);
   result.reachable.assign(lattice.size(), 0);
 
-  // Each stage gets its own working grid: conservative bounds of its input and of that input swept
-  // through a full turn (or the whole travel), plus a margin for the marking's dilation.
-  auto stage_grid = [&](const std::vector<Entry>& cells, const std::vector<int>& ids, const Sweep* sweep) {
-    // The polar sweep marks up to ~3 h beyond its footprint, the others ~h + step.
-    const bool polar = sweep && !sweep->prismatic && config_.revolute_sweep == RevoluteSweep::polar;
-    const double margin = (polar ? 4.0 : 2.0) * h + step + kEps;
-    Bounds input;
-    for (const Entry& e : cells) {
-      input.add(e.cell.cast<double>() * h);
-      input.add((e.cell + Vec3i::Ones()).cast<double>() * h);
-    }
-    for (int i : ids) {
-      Bounds b;
-      b.add(points.row(i).transpose());
-      b.grow(radius_of_point[i]);
-      input.add(b);
-    }
-    Bounds swept = sweep ? swept_bounds(input, *sweep) : input;
+  // The cells [lo, lo + dims) at edge h holding `swept`, grown by `margin`; throws beyond max_cells.
+  auto grid_box = [&](Bounds swept, double margin, Vec3i& lo, Vec3i& dims) {
     swept.grow(margin);
-    Vec3i lo, dims;
     double cells_total = 1.0;
     for (int a = 0; a < 3; ++a) {
       lo[a] = static_cast<int>(std::floor(swept.lo[a] / h)) - 1;
@@ -268,7 +250,127 @@ ReachableSet ReachabilityGrid::compute(const Lattice& lattice, const robot::Robo
           << config_.max_cells << " (a set and its sweep span " << (swept.hi - swept.lo).transpose() << " m)";
       throw std::runtime_error(msg.str());
     }
+  };
+  // Bounds of a stage's input: its cells and its own balls.
+  auto input_bounds = [&](const std::vector<Entry>& cells, const std::vector<int>& ids) {
+    Bounds input;
+    for (const Entry& e : cells) {
+      input.add(e.cell.cast<double>() * h);
+      input.add((e.cell + Vec3i::Ones()).cast<double>() * h);
+    }
+    for (int i : ids) {
+      Bounds b;
+      b.add(points.row(i).transpose());
+      b.grow(radius_of_point[i]);
+      input.add(b);
+    }
+    return input;
+  };
+  // Each stage gets its own working grid: conservative bounds of its input and of that input swept
+  // through a full turn (or the whole travel), plus a margin for the marking's dilation.
+  auto stage_grid = [&](const std::vector<Entry>& cells, const std::vector<int>& ids, const Sweep* sweep) {
+    // The polar sweep marks up to ~3 h beyond its footprint, the others ~h + step.
+    const bool polar = sweep && !sweep->prismatic && config_.revolute_sweep == RevoluteSweep::polar;
+    const double margin = (polar ? 4.0 : 2.0) * h + step + kEps;
+    const Bounds input = input_bounds(cells, ids);
+    Vec3i lo, dims;
+    grid_box(sweep ? swept_bounds(input, *sweep) : input, margin, lo, dims);
     return WorkGrid(h, lo, dims, t_scratch);
+  };
+
+  // Chains of exact stages on one tick grid each (docs (h)): from a motion swept aligned_exact, up
+  // through every parent that is swept aligned_exact too and has the previous one as its only child
+  // motion (so every input of the chain is there at its first stage); the chain's set goes to the
+  // parent above its last stage, or into the lattice at the root. Only motions from which every
+  // motion down to the root is swept aligned_exact: the times a chain floors then meet only the min
+  // and max of (e) (C(t) stays that of the float stages, times floored; a sampled stage would choose
+  // its boundary cells (c) by them).
+  std::vector<std::vector<int>> chains;
+  std::vector<int> chain_of(n_motions, -1);
+  const double steps = config_.time_step > 0.0 ? config_.horizon / config_.time_step : 1e9;  // ticks up to 254
+  if (config_.aligned_chain == AlignedChain::ticks && config_.aligned_balls == AlignedBalls::cells && steps < 253.0) {
+    std::vector<int> children(n_motions, 0);
+    for (std::size_t j = 0; j < n_motions; ++j) {
+      if (parent_of_motion[j] >= 0) ++children[parent_of_motion[j]];
+    }
+    std::vector<uint8_t> exact_to_root(n_motions, 0);  // this motion and every one above it aligned_exact
+    for (std::size_t j = n_motions; j-- > 0;) {
+      const int parent = parent_of_motion[j];
+      exact_to_root[j] =
+          kind_of(sweeps[j], config_) == SweepKind::aligned_exact && (parent < 0 || exact_to_root[parent]);
+    }
+    for (std::size_t j = 0; j < n_motions; ++j) {
+      if (chain_of[j] >= 0 || !exact_to_root[j]) continue;
+      std::vector<int> path{static_cast<int>(j)};
+      for (int k = parent_of_motion[j]; k >= 0 && children[k] == 1; k = parent_of_motion[k]) {
+        path.push_back(k);
+      }
+      for (int k : path) chain_of[k] = static_cast<int>(chains.size());
+      chains.push_back(std::move(path));
+    }
+  }
+  // The chain's grid holds its input and every stage's own balls swept through the stages above:
+  // a box, and after a turn about a vertical axis the disc about it (a turn keeps every distance to
+  // the axis; the polar table reaches at most (1 + √2)·h beyond the farthest input cell; a shift
+  // along an axis at most h beyond its travel; an own ball's cells at most h beyond the ball).
+  auto run_chain = [&](const std::vector<int>& chain, const std::vector<Entry>& cells, std::vector<Entry>* out) {
+    Bounds box = input_bounds(cells, {});
+    bool disc = false;
+    double cx = 0.0, cy = 0.0, radius = 0.0;
+    const double cell_diag = std::sqrt(2.0) * h;
+    std::vector<ChainStage> stages;
+    for (std::size_t s = 0; s < chain.size(); ++s) {
+      const int k = chain[s];
+      const Sweep& sw = sweeps[k];
+      stages.push_back(ChainStage{&sw, &points_of[k]});
+      Bounds balls = input_bounds({}, points_of[k]);
+      balls.grow(h);
+      box.add(balls);
+      if (box.empty()) continue;
+      // The farthest distance in xy from (ox, oy) of the box's corners.
+      auto box_reach = [&](double ox, double oy) {
+        const double fx = std::max(std::abs(box.lo.x() - ox), std::abs(box.hi.x() - ox));
+        const double fy = std::max(std::abs(box.lo.y() - oy), std::abs(box.hi.y() - oy));
+        return std::sqrt(fx * fx + fy * fy);
+      };
+      if (disc) {
+        for (int i : points_of[k]) {
+          radius = std::max(radius, std::hypot(points(i, 0) - cx, points(i, 1) - cy) + radius_of_point[i] + cell_diag);
+        }
+      }
+      if (!sw.prismatic) {  // about z (aligned_exact)
+        const double ox = sw.origin.x(), oy = sw.origin.y();
+        double rho = box_reach(ox, oy);
+        if (disc) rho = std::min(rho, std::hypot(ox - cx, oy - cy) + radius);
+        if (s == 0) {  // the input itself: each cell's farthest corner, each ball's cells
+          double r2 = 0.0;
+          for (const Entry& e : cells) {
+            const double x0 = e.cell.x() * h - ox, y0 = e.cell.y() * h - oy;
+            const double fx = std::max(std::abs(x0), std::abs(x0 + h)), fy = std::max(std::abs(y0), std::abs(y0 + h));
+            r2 = std::max(r2, fx * fx + fy * fy);
+          }
+          double exact = std::sqrt(r2);
+          for (int i : points_of[k]) {
+            exact = std::max(exact, std::hypot(points(i, 0) - ox, points(i, 1) - oy) + radius_of_point[i] + cell_diag);
+          }
+          rho = std::min(rho, exact);
+        }
+        disc = true;
+        cx = ox, cy = oy, radius = rho + 3.0 * h + kEps;
+        box.lo.x() = cx - radius, box.hi.x() = cx + radius;
+        box.lo.y() = cy - radius, box.hi.y() = cy + radius;
+      } else {
+        box = swept_bounds(box, sw);
+        box.lo[sw.aligned] -= 2.0 * h;
+        box.hi[sw.aligned] += 2.0 * h;
+        if (sw.aligned != 2) disc = false;  // a shift along z keeps the disc
+      }
+    }
+    if (box.empty()) return;
+    Vec3i lo, dims;
+    grid_box(box, h, lo, dims);
+    sweep_chain_ticks(cells, stages, points, radius_of_point, h, lo, dims,
+                      tick_levels(config_.time_step, config_.horizon), lattice, result.min_time, out);
   };
 
   std::vector<std::vector<Entry>> pending(n_motions);
@@ -282,6 +384,15 @@ ReachableSet ReachabilityGrid::compute(const Lattice& lattice, const robot::Robo
   t_scratch.dirty = true;  // until the stages below leave every grid cell +inf again
   for (std::size_t j = 0; j < n_motions; ++j) {
     const Sweep& sw = sweeps[j];
+    if (chain_of[j] >= 0) {
+      const std::vector<int>& chain = chains[chain_of[j]];
+      if (static_cast<int>(j) == chain.front()) {
+        const int above = parent_of_motion[chain.back()];
+        run_chain(chain, pending[j], above >= 0 ? &pending[above] : nullptr);
+      }
+      std::vector<Entry>().swap(pending[j]);
+      continue;
+    }
     if (pending[j].empty() && points_of[j].empty()) continue;
     WorkGrid grid = stage_grid(pending[j], points_of[j], &sw);
     for (const Entry& e : pending[j]) grid.add_input(e);
@@ -327,6 +438,11 @@ ReachableSet ReachabilityGrid::compute(const Lattice& lattice, const robot::Robo
   t_scratch.dirty = false;
 
   collapse_into_lattice(roots, lattice, h, result);
+  // (through restrict pointers: a loop the compiler vectorises; through the vectors it reloads their
+  // bounds at every byte)
+  const float* __restrict times = result.min_time.data();
+  uint8_t* __restrict members = result.reachable.data();
+  for (std::size_t i = 0, n = result.min_time.size(); i < n; ++i) members[i] = times[i] < kInf;
   return result;
 }
 
