@@ -13,8 +13,10 @@
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
+#include <functional>
 #include <numbers>
 #include <random>
+#include <string>
 #include <vector>
 
 namespace {
@@ -237,4 +239,185 @@ void bench_render() {
   });
   std::printf("render: self filter laser 1081 beams, %zu robot rays: median %.3f ms wall, %.3f ms CPU (50 runs)\n",
               laser_robot_rays, laser_ms.wall_ms, laser_ms.cpu_ms);
+}
+
+namespace {
+
+//! Median, 95th percentile and maximum of per-frame times [ms].
+struct Spread {
+  double p50 = 0.0, p95 = 0.0, max = 0.0;
+};
+Spread spread(std::vector<double> t) {
+  std::sort(t.begin(), t.end());
+  const auto at = [&](double q) {
+    return t[std::min(t.size() - 1, static_cast<std::size_t>(q * static_cast<double>(t.size() - 1) + 0.5))];
+  };
+  return {at(0.5), at(0.95), t.back()};
+}
+
+Isometry3 pose_xyz_rpy(const Vec3& xyz, double roll, double pitch, double yaw) {
+  Isometry3 T = Isometry3::Identity();
+  T.linear() = (Eigen::AngleAxisd(yaw, Vec3::UnitZ()) * Eigen::AngleAxisd(pitch, Vec3::UnitY()) *
+                Eigen::AngleAxisd(roll, Vec3::UnitX()))
+                   .toRotationMatrix();
+  T.translation() = xyz;
+  return T;
+}
+
+//! One self-filter case: a robot seen by a 640 × 480 Kinect-class camera over a sweep of arm
+//! configurations. Per configuration the frame is the robot, the floor and a person-sized
+//! cylinder rendered with the camera, with structured-light noise (σ = 0.0029 z²); the filter
+//! runs with the setup's padding and floor. Prints per-frame thread CPU time p50 / p95 / max.
+struct FilterCase {
+  std::string name;
+  const robot::RobotModel* model = nullptr;
+  std::vector<Eigen::VectorXd> q;
+  //! The camera's optical frame in B at a state (a camera on a moving link follows it).
+  std::function<Isometry3(const robot::RobotState&)> T_base_cam;
+  double padding = 0.05;
+};
+
+void run_filter_case(const FilterCase& c, const sensor::DepthCamera& camera) {
+  std::vector<TriangleMesh> meshes_link;
+  std::size_t triangles = 0;
+  for (std::size_t l = 0; l < c.model->link_names().size(); ++l) {
+    meshes_link.push_back(c.model->collision_mesh(static_cast<int>(l)));
+    triangles += static_cast<std::size_t>(meshes_link.back().faces.rows());
+  }
+  const filter::SelfFilter self_filter(filter::SelfFilter::Config{c.padding}, meshes_link);
+  const filter::Floor floor{0.0, 0.05};
+  std::mt19937 rng(3);
+  std::normal_distribution<double> unit_noise(0.0, 1.0);
+  struct Frame {
+    std::vector<Isometry3> T_base_link;
+    Isometry3 T_base_cam;
+    sensor::RangeImage range;
+  };
+  std::vector<Frame> frames;
+  std::size_t robot_pixels = 0;
+  for (const auto& q : c.q) {
+    const robot::RobotState state = c.model->state(q);
+    Frame f{state.T_base_link, c.T_base_cam(state), {}};
+    const Isometry3 T_cam_base = f.T_base_cam.inverse();
+    std::vector<TriangleMesh> scene;
+    for (const auto& m : c.model->collision_meshes_base(state)) {
+      // Not rendered: a link whose mesh encloses the camera (a head camera sees out of its head).
+      if (m.vertices.rows() > 0) {
+        const TriangleMesh mc = transformed(m, T_cam_base);
+        const Vec3 lo = mc.vertices.colwise().minCoeff().transpose(), hi = mc.vertices.colwise().maxCoeff().transpose();
+        if ((lo.array() <= 0.0).all() && (hi.array() >= 0.0).all()) continue;
+        scene.push_back(mc);
+      }
+    }
+    const std::size_t robot_meshes = scene.size();
+    scene.push_back(transformed(test::plane_mesh(0.0, 8.0), T_cam_base));
+    scene.push_back(transformed(test::cylinder_mesh(Vec3(1.3, 0.9, 0.0), 0.25, 0.0, 1.8, 24), T_cam_base));
+    const auto r = render::render(camera, scene);
+    f.range = r.range;
+    for (std::size_t i = 0; i < f.range.value.size(); ++i) {
+      float& z = f.range.value[i];
+      if (std::isnan(z)) continue;
+      z = static_cast<float>(z + 0.0029 * z * z * unit_noise(rng));
+      robot_pixels += r.mesh_id[i] >= 0 && static_cast<std::size_t>(r.mesh_id[i]) < robot_meshes;
+    }
+    frames.push_back(std::move(f));
+  }
+  std::vector<double> cpu;
+  std::size_t robot_rays = 0;
+  for (int round = 0; round < 5; ++round)
+    for (const auto& f : frames) {
+      const double c0 = thread_cpu_ms();
+      const auto labelled = self_filter.apply(f.T_base_link, camera, f.T_base_cam, f.range, floor);
+      cpu.push_back(thread_cpu_ms() - c0);
+      if (round == 0)
+        robot_rays +=
+            static_cast<std::size_t>(std::count(labelled.label.begin(), labelled.label.end(), filter::RayLabel::robot));
+    }
+  const Spread s = spread(cpu);
+  std::printf(
+      "self filter %s: %zu links, %zu triangles, padding %.2f m, 640x480, %zu configurations x 5: robot pixels %zu, "
+      "robot rays %zu per frame; CPU p50 %.3f ms, p95 %.3f ms, max %.3f ms\n",
+      c.name.c_str(), meshes_link.size(), triangles, c.padding, frames.size(), robot_pixels / frames.size(),
+      robot_rays / frames.size(), s.p50, s.p95, s.max);
+}
+
+}  // namespace
+
+//! The self filter on robots seen by their own 640 × 480 cameras: the built-in robot from its
+//! Kinect masts (default_setup.yaml), TIAGo (example-robot-data, when EXAMPLE_ROBOT_DATA_DIR names
+//! it) from its head camera and from a camera 2.4 m in front.
+void bench_self_filter() {
+  const auto camera = sensor::DepthCamera::from_fov(640, 480, 57.0 * std::numbers::pi / 180.0,
+                                                    43.0 * std::numbers::pi / 180.0, 0.6, 7.0);
+  const int configurations = 20;
+  {
+    robot::RobotModelConfig config;
+    config.urdf = std::filesystem::path(__FILE__).parent_path().parent_path() / "python" / "closerange" / "data" /
+                  "robots" / "omni_lwr.urdf";
+    const robot::RobotModel model(config);
+    FilterCase c;
+    c.model = &model;
+    const auto n = static_cast<Eigen::Index>(model.joint_names().size());
+    for (int k = 0; k < configurations; ++k) {
+      Eigen::VectorXd q(n);
+      for (Eigen::Index j = 0; j < n; ++j) q[j] = 0.8 * std::sin(0.3 * k + 0.7 * static_cast<double>(j));
+      c.q.push_back(q);
+    }
+    c.name = "built-in, kinect_left";
+    c.T_base_cam = [](const robot::RobotState&) {
+      return pose_xyz_rpy(Vec3(-0.55, 0.30, 1.90), -2.1255, 0.0, -1.4010);
+    };
+    run_filter_case(c, camera);
+    c.name = "built-in, kinect_right";
+    c.T_base_cam = [](const robot::RobotState&) {
+      return pose_xyz_rpy(Vec3(-0.55, -0.30, 1.90), -2.1255, 0.0, -1.7406);
+    };
+    run_filter_case(c, camera);
+  }
+  const char* erd = std::getenv("EXAMPLE_ROBOT_DATA_DIR");
+  const std::filesystem::path tiago =
+      erd ? std::filesystem::path(erd) / "robots" / "tiago_description" / "robots" / "tiago.urdf" : "";
+  if (!erd || !std::filesystem::exists(tiago)) {
+    std::printf("self filter TIAGo: skipped (EXAMPLE_ROBOT_DATA_DIR does not name example-robot-data's share dir)\n");
+    return;
+  }
+  robot::RobotModelConfig config;
+  config.urdf = tiago;
+  config.package_paths["example-robot-data"] = erd;
+  const robot::RobotModel model(config);
+  FilterCase c;
+  c.model = &model;
+  const auto& names = model.joint_names();
+  for (int k = 0; k < configurations; ++k) {
+    Eigen::VectorXd q = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(names.size()));
+    for (std::size_t i = 0; i < names.size(); ++i) {  // the arm at work in front of the robot, the head looking at it
+      const std::string& j = names[i];
+      const double s = std::sin(0.3 * k + 0.7 * static_cast<double>(i));
+      if (j == "torso_lift_joint") q[static_cast<Eigen::Index>(i)] = 0.15 + 0.1 * s;
+      if (j == "arm_1_joint") q[static_cast<Eigen::Index>(i)] = 0.4 + 0.4 * s;
+      if (j == "arm_2_joint") q[static_cast<Eigen::Index>(i)] = -0.3 + 0.3 * s;
+      if (j == "arm_3_joint") q[static_cast<Eigen::Index>(i)] = -1.5 + 0.5 * s;
+      if (j == "arm_4_joint") q[static_cast<Eigen::Index>(i)] = 1.6 + 0.4 * s;
+      if (j == "arm_5_joint" || j == "arm_6_joint" || j == "arm_7_joint") q[static_cast<Eigen::Index>(i)] = 0.8 * s;
+      if (j == "head_2_joint") q[static_cast<Eigen::Index>(i)] = -0.7;
+      if (j.rfind("hand_", 0) == 0) q[static_cast<Eigen::Index>(i)] = 0.5 + 0.5 * s;
+    }
+    c.q.push_back(q);
+  }
+  const int head = model.link_index("xtion_optical_frame");
+  if (head >= 0) {
+    c.name = "TIAGo, head camera (xtion_optical_frame)";
+    c.T_base_cam = [head](const robot::RobotState& s) { return s.T_base_link[static_cast<std::size_t>(head)]; };
+    run_filter_case(c, camera);
+  }
+  c.name = "TIAGo, camera 2.4 m in front at 0.9 m";
+  c.T_base_cam = [](const robot::RobotState&) {
+    Isometry3 T = Isometry3::Identity();
+    T.linear().col(0) = Vec3::UnitY();
+    T.linear().col(1) = -Vec3::UnitZ();
+    T.linear().col(2) = -Vec3::UnitX();
+    T.translation() = Vec3(2.4, 0.0, 0.9);
+    return T;
+  };
+  run_filter_case(c, camera);
 }

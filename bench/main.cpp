@@ -8,6 +8,7 @@
 #include <vector>
 
 void bench_render();
+void bench_self_filter();
 void bench_dist();
 void bench_reach();
 void bench_classify();
@@ -15,9 +16,9 @@ void bench_sets();
 void bench_prepare();
 
 int main(int argc, char** argv) {
-  const std::vector<std::pair<std::string, void (*)()>> stages = {{"render", bench_render},     {"reach", bench_reach},
-                                                                  {"classify", bench_classify}, {"sets", bench_sets},
-                                                                  {"prepare", bench_prepare},   {"dist", bench_dist}};
+  const std::vector<std::pair<std::string, void (*)()>> stages = {
+      {"render", bench_render}, {"selffilter", bench_self_filter}, {"reach", bench_reach}, {"classify", bench_classify},
+      {"sets", bench_sets},     {"prepare", bench_prepare},        {"dist", bench_dist}};
   for (const auto& [name, run] : stages) {
     bool wanted = argc < 2;
     for (int i = 1; i < argc; ++i) wanted = wanted || name == argv[i];
