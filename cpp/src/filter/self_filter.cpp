@@ -20,6 +20,9 @@ constexpr double kGridTolerance = 1e-6;  // px or beams: slack when mapping a fo
 constexpr double kBoxSlack = 1e-9;       // m: added to the inflated boxes against rounding
 constexpr double kSplitExtent = 2.0;     // a BVH box is split for the candidate grid while wider than this × padding
 constexpr double kAnchorSlack = 1e-9;    // m: kept from the padding when a point is accepted by the anchor
+// Pass 1 writes the labels as bits: valid (obstacle) | floor << 1.
+static_assert(static_cast<uint8_t>(RayLabel::none) == 0 && static_cast<uint8_t>(RayLabel::obstacle) == 1 &&
+              static_cast<uint8_t>(RayLabel::floor) == 3);
 
 //! Where a box (sensor frame) may be seen: up to three ray rectangles (columns wrap around for
 //! scanners) and the interval of values there.
@@ -38,28 +41,39 @@ struct Footprint {
 };
 
 //! Conservative virtual range image of the padded robot: per tile, [near, far] of every value a
-//! measurement within the padding can take there. Tiles are tile × tile rays.
+//! measurement within the padding can take there, and which links were stamped there (bit
+//! k % 64 for placed link k). Tiles are tile × tile rays.
 struct CandidateGrid {
   int width = 0, height = 0, tile = 1, tiles_u = 0, tiles_v = 0;
   std::vector<double> near, far;
+  std::vector<uint64_t> links;
 
   CandidateGrid(int w, int h, int t) : width(w), height(h), tile(t) {
     tiles_u = (w + t - 1) / t;
     tiles_v = (h + t - 1) / t;
     near.assign(static_cast<std::size_t>(tiles_u) * tiles_v, kInf);
     far.assign(near.size(), -kInf);
+    links.assign(near.size(), 0);
   }
-  //! Ray columns [u0, u1] × rows [v0, v1] (inclusive) may hold values in [lo, hi].
-  void stamp(int u0, int u1, int v0, int v1, double lo, double hi) {
-    for (int tv = v0 / tile; tv <= v1 / tile; ++tv)
-      for (int tu = u0 / tile; tu <= u1 / tile; ++tu) {
-        const std::size_t i = static_cast<std::size_t>(tv) * tiles_u + tu;
-        near[i] = std::min(near[i], lo);
-        far[i] = std::max(far[i], hi);
+  //! Ray columns [u0, u1] × rows [v0, v1] (inclusive) may hold values in [lo, hi] near placed link `link`.
+  void stamp(int u0, int u1, int v0, int v1, double lo, double hi, int link) {
+    const uint64_t bit = uint64_t{1} << (link % 64);
+    const int tu0 = u0 / tile, tu1 = u1 / tile;
+    for (int tv = v0 / tile; tv <= v1 / tile; ++tv) {
+      const std::size_t row = static_cast<std::size_t>(tv) * tiles_u;
+      double* near_row = near.data() + row;
+      double* far_row = far.data() + row;
+      uint64_t* links_row = links.data() + row;
+      for (int tu = tu0; tu <= tu1; ++tu) {  // vectorised
+        near_row[tu] = std::min(near_row[tu], lo);
+        far_row[tu] = std::max(far_row[tu], hi);
+        links_row[tu] |= bit;
       }
+    }
   }
-  void stamp(const Footprint& f) {
-    for (int k = 0; k < f.count; ++k) stamp(f.rects[k].u0, f.rects[k].u1, f.rects[k].v0, f.rects[k].v1, f.lo, f.hi);
+  void stamp(const Footprint& f, int link) {
+    for (int k = 0; k < f.count; ++k)
+      stamp(f.rects[k].u0, f.rects[k].u1, f.rects[k].v0, f.rects[k].v1, f.lo, f.hi, link);
   }
 };
 
@@ -161,6 +175,48 @@ Footprint lidar_footprint(const sensor::Lidar& lidar, const Vec3& lo, const Vec3
   return out;
 }
 
+//! Compiles a hot loop twice, for AVX2 and the baseline, chosen at load time (GCC on x86-64). AVX2
+//! without FMA: the same IEEE operations in the same order, so both clones give the same results.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__SANITIZE_ADDRESS__)
+#define CLOSERANGE_FILTER_SIMD_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define CLOSERANGE_FILTER_SIMD_CLONES
+#endif
+
+//! What pass 1 tests a measurement against (see first_pass_row).
+struct RowLimits {
+  bool camera;         //!< a camera's valid values are > 0, a scanner's >= 0
+  float value_max;     //!< the largest float <= range_max (m <= it iff m <= range_max; rejects +inf, NaN)
+  float range_min_up;  //!< the smallest float >= range_min (m < it iff m < range_min)
+  float range_min;     //!< what a too-close value becomes
+  double floor_below;  //!< a point with m · (b · ray) below this is floor; −inf without a floor
+};
+
+//! Pass 1 over one row of n rays, branch-free (vectorised): value[u] is the measurement, moved up
+//! to range_min when too close, NaN when not valid; label[u] is none / obstacle / floor (0 / 1 / 3);
+//! floor iff valid and m · (scale · col_term[u] + offset) < floor_below (m as measured). Returns the
+//! smallest valid measurement's bit pattern (valid values are >= 0: their bits order as integers),
+//! that of +inf when there is none.
+CLOSERANGE_FILTER_SIMD_CLONES
+int32_t first_pass_row(const float* __restrict in, float* __restrict value, uint8_t* __restrict label, int n,
+                       const double* __restrict col_term, double scale, double offset, const RowLimits& limits) {
+  const int32_t inf_bits = std::bit_cast<int32_t>(std::numeric_limits<float>::infinity());
+  const float nan_f = std::numeric_limits<float>::quiet_NaN();
+  const float value_max = limits.value_max, range_min_up = limits.range_min_up, range_min = limits.range_min;
+  const double below = limits.floor_below;
+  const bool zero_valid = !limits.camera;
+  int32_t min_bits = inf_bits;
+  for (int u = 0; u < n; ++u) {
+    const float m = in[u];
+    const bool ok = ((m > 0.0f) | (zero_valid & (m == 0.0f))) & (m <= value_max);
+    value[u] = ok ? (m < range_min_up ? range_min : m) : nan_f;
+    min_bits = std::min(min_bits, ok ? std::bit_cast<int32_t>(m) : inf_bits);
+    const bool on_floor = static_cast<double>(m) * (scale * col_term[u] + offset) < below;
+    label[u] = static_cast<uint8_t>(static_cast<uint8_t>(ok) | static_cast<uint8_t>((ok & on_floor) << 1));
+  }
+  return min_bits;
+}
+
 //! The rays of a model from per-column and per-row tables: the same values as model.ray(u, v).
 struct RayTable {
   std::vector<double> col_x, col_y, row_x, row_z;  // camera: col_x, row_x(=y); scanners: cos/sin
@@ -233,13 +289,13 @@ LabelledRays apply_model(const Model& model, double padding, const std::vector<S
   const RayTable rays(model);
 
   // Pass 1, every ray: valid measurements (finite, within range max; cameras > 0, scanners >= 0)
-  // are obstacle; too-close values move to range_min.
+  // are obstacle or floor; too-close values move to range_min.
   const double value_max = model.range_max, range_min = model.range_min;
-  const float range_min_f = static_cast<float>(range_min), nan_f = std::numeric_limits<float>::quiet_NaN();
+  const float range_min_f = static_cast<float>(range_min);
   const float* in = range.value.data();
   float* value_out = out.range.value.data();
   RayLabel* label_out = out.label.data();
-  // The same tests in float: m <= value_max iff m <= the largest float <= value_max (which also
+  // The tests in float: m <= value_max iff m <= the largest float <= value_max (which also
   // rejects +inf), m < range_min iff m < the smallest float >= range_min.
   float value_max_f = static_cast<float>(std::min(value_max, static_cast<double>(std::numeric_limits<float>::max())));
   if (static_cast<double>(value_max_f) > value_max)
@@ -247,36 +303,44 @@ LabelledRays apply_model(const Model& model, double padding, const std::vector<S
   float range_min_up = static_cast<float>(range_min);
   if (static_cast<double>(range_min_up) < range_min)
     range_min_up = std::nextafter(range_min_up, std::numeric_limits<float>::infinity());
-  const float zero_f = 0.0f;
   const int32_t inf_bits = std::bit_cast<int32_t>(std::numeric_limits<float>::infinity());
+  // Floor: a valid measured point m · ray less than `margin` above the plane, tested before the
+  // move to range_min: z_B = t_z + m · (b · ray) with b the third row of the rotation, so the test
+  // is m · (b · ray) < below. b · ray is a column term plus a row term (cameras, lasers) or their
+  // product (lidar), precomputed; without a floor, below = −inf and no point is floor.
+  const Eigen::RowVector3d b = T_base_sensor.linear().row(2);
+  const double below = floor ? floor->z + floor->margin - T_base_sensor.translation().z() : -kInf;
+  std::vector<double> col_term(static_cast<std::size_t>(width)), row_term(static_cast<std::size_t>(height), 0.0);
+  if constexpr (kCamera) {
+    for (int u = 0; u < width; ++u) col_term[u] = b.x() * rays.col_x[u];
+    for (int v = 0; v < height; ++v) row_term[v] = b.y() * rays.row_x[v] + b.z();
+  } else if constexpr (std::is_same_v<Model, sensor::LaserScanner>) {
+    for (int u = 0; u < width; ++u) col_term[u] = b.x() * rays.col_x[u] + b.y() * rays.col_y[u];
+  } else {  // lidar: b · ray = cos e · (b_x cos a + b_y sin a) + b_z sin e; the row term scales the column term
+    for (int u = 0; u < width; ++u) col_term[u] = b.x() * rays.col_x[u] + b.y() * rays.col_y[u];
+  }
+  const RowLimits limits{kCamera, value_max_f, range_min_up, range_min_f, below};
   int32_t value_min_bits = inf_bits;
-  for (std::size_t i = 0; i < n; ++i) {  // branch-free: vectorised
-    const float m = in[i];
-    const bool ok = (kCamera ? m > zero_f : m >= zero_f) & (m <= value_max_f);
-    value_out[i] = ok ? (m < range_min_up ? range_min_f : m) : nan_f;
-    // Valid values are >= 0: their bit patterns order as integers (an integer minimum vectorises).
-    value_min_bits = std::min(value_min_bits, ok ? std::bit_cast<int32_t>(m) : inf_bits);
+  for (int v = 0; v < height; ++v) {
+    const std::size_t row = static_cast<std::size_t>(v) * static_cast<std::size_t>(width);
+    double scale = 1.0, offset = 0.0;  // b · ray = scale · col_term[u] + offset (1 · x is exact)
+    if constexpr (std::is_same_v<Model, sensor::Lidar>) {
+      scale = rays.row_x[v];
+      offset = b.z() * rays.row_z[v];
+    } else {
+      offset = row_term[v];
+    }
+    value_min_bits =
+        std::min(value_min_bits, first_pass_row(in + row, value_out + row, reinterpret_cast<uint8_t*>(label_out + row),
+                                                width, col_term.data(), scale, offset, limits));
   }
   const float value_min_f = std::bit_cast<float>(value_min_bits);
-  for (std::size_t i = 0; i < n; ++i) {  // valid values are never NaN
-    label_out[i] = static_cast<RayLabel>(static_cast<uint8_t>(value_out[i] == value_out[i]));  // obstacle or none
-  }
   const double value_min = value_min_f == std::numeric_limits<float>::infinity() ? kInf : value_min_f;
-  // Floor: a valid measured point less than `margin` above the plane (tested before the move to range_min).
-  if (floor && value_min < kInf) {
-    const Eigen::RowVector3d base_z = T_base_sensor.linear().row(2);
-    const double below = floor->z + floor->margin - T_base_sensor.translation().z();
-    for (int v = 0; v < height; ++v)
-      for (int u = 0; u < width; ++u) {
-        const std::size_t i = static_cast<std::size_t>(v) * width + u;
-        if (label_out[i] == RayLabel::none) continue;
-        if (base_z.dot(static_cast<double>(in[i]) * rays.ray(u, v)) < below) label_out[i] = RayLabel::floor;
-      }
-  }
   if (value_min == kInf) return out;
 
   // Links in the sensor frame; the virtual range image of the padded robot: per link a cut through
-  // its BVH, boxes inflated by the padding, as sensor-frame boxes (exact bounds of the moved box).
+  // its BVH, boxes inflated by the padding, as sensor-frame boxes (exact bounds of the moved box),
+  // stamped into the tiles as per-link intervals.
   const Isometry3 T_sensor_base = T_base_sensor.inverse();
   const double inflate = padding + kBoxSlack;
   const double max_area = kCamera ? 1024.0 : 16.0;
@@ -289,6 +353,7 @@ LabelledRays apply_model(const Model& model, double padding, const std::vector<S
     const Isometry3 T_sensor_link = T_sensor_base * T_base_link[l];
     const Eigen::Matrix3d R = T_sensor_link.linear(), R_abs = R.cwiseAbs();
     const auto& nodes = link.bvh.nodes();
+    const auto index = static_cast<int>(placed.size());
     bool seen = false;
     stack.assign(1, 0);
     while (!stack.empty()) {
@@ -311,7 +376,7 @@ LabelledRays apply_model(const Model& model, double padding, const std::vector<S
         stack.push_back(node.first);
         stack.push_back(node.first + 1);
       } else {
-        grid.stamp(f);
+        grid.stamp(f, index);
       }
     }
     if (!seen) continue;  // no ray can hold a point within the padding of this link
@@ -324,29 +389,32 @@ LabelledRays apply_model(const Model& model, double padding, const std::vector<S
   // Pass 2, candidate rays only (tile by tile): robot iff some triangle lies within the padding.
   // Neighbouring rays are tested first against the anchor, the point of the robot's surface nearest
   // to the last robot point on the triangle found for it (a point within the padding of it is
-  // robot), then against that triangle, then by a search of the links' BVHs.
+  // robot), then against that triangle, then by a search of the BVHs of the links stamped in the
+  // tile (the link of the anchor first) whose bounding spheres, inflated by the padding, hold it.
   const int np = static_cast<int>(placed.size());
-  int hint_link = 0;
+  int hint_link = -1;
   int32_t hint_triangle = -1;
   Vec3 anchor = Vec3::Constant(kInf);
   const double anchor_reach = padding - kAnchorSlack;
   const double anchor_reach_squared = anchor_reach > 0.0 ? anchor_reach * anchor_reach : -1.0;
-  auto is_robot = [&](const Vec3& p_sensor) {
+  auto search = [&](const Vec3& p_sensor, int l) {
+    const PlacedLink& link = placed[static_cast<std::size_t>(l)];
+    if ((p_sensor - link.centre_sensor).squaredNorm() > link.reach_squared) return false;
+    Vec3 q_link;
+    const int32_t t = link.link->bvh.find_within(link.T_link_sensor * p_sensor, padding,
+                                                 l == hint_link ? hint_triangle : -1, &q_link);
+    if (t < 0) return false;
+    hint_link = l;
+    hint_triangle = t;
+    anchor = link.T_sensor_link * q_link;  // a point of the robot's surface
+    return true;
+  };
+  auto is_robot = [&](const Vec3& p_sensor, uint64_t mask) {
     if ((p_sensor - anchor).squaredNorm() <= anchor_reach_squared) return true;
-    for (int k = 0; k < np; ++k) {
-      const int l = (hint_link + k) % np;
-      const PlacedLink& link = placed[l];
-      if ((p_sensor - link.centre_sensor).squaredNorm() > link.reach_squared) continue;
-      Vec3 q_link;
-      const int32_t t = link.link->bvh.find_within(link.T_link_sensor * p_sensor, padding,
-                                                   l == hint_link ? hint_triangle : -1, &q_link);
-      if (t >= 0) {
-        hint_link = l;
-        hint_triangle = t;
-        anchor = link.T_sensor_link * q_link;  // a point of the robot's surface
-        return true;
-      }
-    }
+    if (hint_link >= 0 && (mask >> (hint_link % 64) & 1) && search(p_sensor, hint_link)) return true;
+    for (uint64_t m = mask; m != 0; m &= m - 1)
+      for (int l = std::countr_zero(m); l < np; l += 64)
+        if (l != hint_link && search(p_sensor, l)) return true;
     return false;
   };
   for (int tv = 0; tv < grid.tiles_v; ++tv)
@@ -354,6 +422,7 @@ LabelledRays apply_model(const Model& model, double padding, const std::vector<S
       const std::size_t tile = static_cast<std::size_t>(tv) * grid.tiles_u + tu;
       const double near = grid.near[tile], far = grid.far[tile];
       if (!(near <= far)) continue;
+      const uint64_t mask = grid.links[tile];
       const int v_end = std::min(height, (tv + 1) * grid.tile), u_end = std::min(width, (tu + 1) * grid.tile);
       for (int v = tv * grid.tile; v < v_end; ++v)
         for (int u = tu * grid.tile; u < u_end; ++u) {
@@ -361,7 +430,7 @@ LabelledRays apply_model(const Model& model, double padding, const std::vector<S
           if (label_out[i] == RayLabel::none) continue;
           const double m = in[i];
           if (m < near || m > far) continue;
-          if (is_robot(m * rays.ray(u, v))) label_out[i] = RayLabel::robot;
+          if (is_robot(m * rays.ray(u, v), mask)) label_out[i] = RayLabel::robot;
         }
     }
   return out;

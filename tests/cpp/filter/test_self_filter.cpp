@@ -2,6 +2,7 @@
 #include <closerange/filter/self_filter.hpp>
 #include <closerange/render/render.hpp>
 
+#include <array>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -199,6 +200,156 @@ TEST(SelfFilter, LaserAndLidarAgainstOracle) {
   EXPECT_GT(check_against_oracle(scanner, robot, T_base_sensor, frame_of(scanner), padding), 50);
   const Lidar lidar{-180.0 * kDeg, 1.0 * kDeg, 360, -15.0 * kDeg, 2.0 * kDeg, 16, 0.2, 10.0};
   EXPECT_GT(check_against_oracle(lidar, robot, T_base_sensor, frame_of(lidar), padding), 500);
+}
+
+//! The labels and values of a whole frame by their definition (SPEC §1.4, LabelledRays), ray by
+//! ray with brute-force distances: none for a value that is not finite, above range max, negative
+//! (or 0 for a camera), with NaN; otherwise the value moved up to range_min, and robot when the
+//! measured point is within `padding` of a triangle, else floor when it is less than the margin
+//! above the floor, else obstacle. Rays within 1e-6 m of either boundary are not checked.
+//! Returns how many rays of each label were checked (none, obstacle, robot, floor).
+template <class Model>
+std::array<int, 4> check_frame_by_definition(const Model& model, const std::vector<TriangleMesh>& meshes_base,
+                                             const Isometry3& T_base_sensor, const RangeImage& frame, double padding,
+                                             const Floor& floor) {
+  constexpr bool kCamera = std::is_same_v<Model, DepthCamera>;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  std::vector<Isometry3> T_base_link;
+  std::vector<TriangleMesh> meshes_link;
+  std::vector<std::pair<Vec3, double>> spheres;  // bounding spheres in B (the oracle skips links beyond reach)
+  for (const auto& mesh : meshes_base) {
+    Isometry3 T = Isometry3::Identity();
+    T.linear() = Eigen::Quaterniond(unit(rng), unit(rng), unit(rng), unit(rng)).normalized().toRotationMatrix();
+    T.translation() = Vec3(unit(rng), unit(rng), unit(rng));
+    T_base_link.push_back(T);
+    meshes_link.push_back(transformed(mesh, T.inverse()));
+    const Vec3 c = mesh.vertices.colwise().mean().transpose();
+    spheres.emplace_back(c, (mesh.vertices.rowwise() - c.transpose()).rowwise().norm().maxCoeff());
+  }
+  const SelfFilter filter(SelfFilter::Config{padding}, meshes_link);
+  const auto out = filter.apply(T_base_link, model, T_base_sensor, frame, floor);
+  EXPECT_EQ(out.range.width, frame.width);
+  EXPECT_EQ(out.range.height, frame.height);
+  std::array<int, 4> counts{};
+  for (int v = 0; v < frame.height; ++v)
+    for (int u = 0; u < frame.width; ++u) {
+      const std::size_t i = static_cast<std::size_t>(v) * frame.width + u;
+      const float m = frame.value[i];
+      const bool valid = std::isfinite(m) && m <= model.range_max && (kCamera ? m > 0.0f : m >= 0.0f);
+      if (!valid) {
+        EXPECT_EQ(out.label[i], RayLabel::none) << "ray " << u << "," << v << " value " << m;
+        EXPECT_TRUE(std::isnan(out.range.value[i]));
+        ++counts[0];
+        continue;
+      }
+      EXPECT_EQ(out.range.value[i], std::max(m, static_cast<float>(model.range_min))) << "ray " << u << "," << v;
+      const Vec3 p = T_base_sensor * ray_point(model, u, v, m);
+      double d = std::numeric_limits<double>::infinity();
+      for (std::size_t l = 0; l < meshes_base.size(); ++l)
+        if ((p - spheres[l].first).norm() <= spheres[l].second + padding + 1e-6)
+          d = std::min(d, distance_to_meshes(p, {meshes_base[l]}));
+      const double height = p.z() - (floor.z + floor.margin);
+      if (std::abs(d - padding) < 1e-6 || (d > padding && std::abs(height) < 1e-6)) continue;
+      const RayLabel expected = d <= padding ? RayLabel::robot : height < 0.0 ? RayLabel::floor : RayLabel::obstacle;
+      EXPECT_EQ(out.label[i], expected) << "ray " << u << "," << v << " value " << m << " distance " << d;
+      ++counts[static_cast<std::size_t>(expected)];
+    }
+  return counts;
+}
+
+//! A robot of `links` small solids (boxes, spheres, cylinders) scattered over [lo, hi] in B.
+std::vector<TriangleMesh> scattered_links(int links, const Vec3& lo, const Vec3& hi, std::mt19937& rng) {
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::vector<TriangleMesh> meshes;
+  for (int k = 0; k < links; ++k) {
+    const Vec3 c = lo + (hi - lo).cwiseProduct(Vec3(unit(rng), unit(rng), unit(rng)));
+    const double r = 0.03 + 0.07 * unit(rng);
+    if (k % 3 == 0)
+      meshes.push_back(test::box_mesh(c - Vec3(r, 0.5 * r, r), c + Vec3(r, 0.5 * r, 1.5 * r)));
+    else if (k % 3 == 1)
+      meshes.push_back(test::sphere_mesh(c, r, 6, 10));
+    else
+      meshes.push_back(test::cylinder_mesh(c, 0.5 * r, c.z() - 2.0 * r, c.z() + 2.0 * r, 10));
+  }
+  return meshes;
+}
+
+TEST(SelfFilter, WholeFrameByDefinitionManyLinksFloorAndBadValues) {
+  // 150 links (more than 64: the tiles' link sets alias; every link must still be searched where it
+  // can matter), a floor under them, measured values of every kind: the robot's surface with noise
+  // of ±2 padding, the floor, points in the air, NaN, ±inf, 0, negative, too close, beyond range.
+  std::mt19937 rng(5);
+  const double padding = 0.04;
+  const Floor floor{0.0, 0.05};
+  const auto robot = scattered_links(150, Vec3(-0.6, -0.6, 0.0), Vec3(0.6, 0.6, 1.2), rng);
+  std::uniform_real_distribution<double> unit(0.0, 1.0), offset(-2.0 * padding, 2.0 * padding);
+  auto frame_of = [&](const sensor::SensorModel& model, const Isometry3& T_base_sensor, double range_min,
+                      double range_max) {
+    std::vector<TriangleMesh> scene;
+    for (const auto& m : robot) scene.push_back(transformed(m, T_base_sensor.inverse()));
+    const std::size_t floor_mesh = scene.size();
+    scene.push_back(transformed(test::plane_mesh(0.0, 10.0), T_base_sensor.inverse()));
+    const auto rendered = render::render(model, scene);
+    RangeImage frame = rendered.range;
+    for (std::size_t i = 0; i < frame.value.size(); ++i) {
+      float& value = frame.value[i];
+      const double r = unit(rng);
+      if (std::isnan(value)) {
+        value = static_cast<float>(0.3 + 3.0 * unit(rng));
+      } else if (rendered.mesh_id[i] == static_cast<int32_t>(floor_mesh)) {
+        value = static_cast<float>(value * (1.0 + 0.05 * (unit(rng) - 0.5)));  // floor, some above the margin
+      } else {
+        value = static_cast<float>(value + offset(rng));
+      }
+      if (r < 0.01)
+        value = std::numeric_limits<float>::quiet_NaN();
+      else if (r < 0.015)
+        value = std::numeric_limits<float>::infinity();
+      else if (r < 0.02)
+        value = -std::numeric_limits<float>::infinity();
+      else if (r < 0.025)
+        value = 0.0f;
+      else if (r < 0.03)
+        value = -0.5f;
+      else if (r < 0.04)
+        value = static_cast<float>(range_min * unit(rng));
+      else if (r < 0.045)
+        value = static_cast<float>(range_max * (1.0 + unit(rng)));
+    }
+    return frame;
+  };
+  // A camera above and in front, looking down at the robot and the floor.
+  Isometry3 T_base_cam = Isometry3::Identity();
+  Eigen::Matrix3d R;
+  R.col(2) = Vec3(-1.0, -0.2, -0.8).normalized();
+  R.col(0) = Vec3(0, 0, 1).cross(R.col(2)).normalized() * -1.0;
+  R.col(1) = R.col(2).cross(R.col(0));
+  T_base_cam.linear() = R;
+  T_base_cam.translation() = Vec3(1.8, 0.3, 1.9);
+  const auto camera = DepthCamera::from_fov(160, 120, 57.0 * kDeg, 43.0 * kDeg, 0.6, 7.0);
+  const auto cam =
+      check_frame_by_definition(camera, robot, T_base_cam, frame_of(camera, T_base_cam, 0.6, 7.0), padding, floor);
+  EXPECT_GT(cam[0], 500);
+  EXPECT_GT(cam[1], 1000);
+  EXPECT_GT(cam[2], 2000);
+  EXPECT_GT(cam[3], 1000);
+  // A lidar among the links, 0.5 m above the floor; a laser scanner in its plane.
+  Isometry3 T_base_lidar = Isometry3::Identity();
+  T_base_lidar.translation() = Vec3(0.1, -0.05, 0.5);
+  const Lidar lidar{-180.0 * kDeg, 1.0 * kDeg, 360, -30.0 * kDeg, 2.0 * kDeg, 16, 0.2, 10.0};
+  const auto li =
+      check_frame_by_definition(lidar, robot, T_base_lidar, frame_of(lidar, T_base_lidar, 0.2, 10.0), padding, floor);
+  EXPECT_GT(li[2], 300);
+  EXPECT_GT(li[3], 100);
+  Isometry3 T_base_laser = Isometry3::Identity();
+  T_base_laser.linear() = Eigen::AngleAxisd(0.4, Vec3(0.3, 1.0, 0.0).normalized()).toRotationMatrix();
+  T_base_laser.translation() = Vec3(0.0, 0.1, 0.3);
+  const LaserScanner scanner{-135.0 * kDeg, 0.5 * kDeg, 541, 0.05, 8.0};
+  const auto la = check_frame_by_definition(scanner, robot, T_base_laser, frame_of(scanner, T_base_laser, 0.05, 8.0),
+                                            padding, floor);
+  EXPECT_GT(la[2], 30);
+  EXPECT_GT(la[3], 20);
 }
 
 TEST(SelfFilter, FloorLabelling) {

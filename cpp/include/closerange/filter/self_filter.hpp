@@ -26,12 +26,12 @@ struct Floor {
 //! boxes inflated by the padding, placed with the link's pose and projected with the sensor's own
 //! model into a tile grid of [near, far] ranges (8 × 8 pixel tiles for cameras, single beams for
 //! scanners) — a measurement outside its tile's interval cannot be within the padding. A candidate
-//! is tested against the links whose bounding spheres, inflated by the padding, contain it: moved
-//! into the link's frame, it asks the link's BVH for a triangle within the padding. Most robot rays
-//! skip that search: a point within the padding of the surface point found for an earlier robot
-//! ray (the anchor) is robot, and that ray's triangle is tried first. "Within padding" is measured to the surface:
-//! a point deeper than the padding inside a link's solid (which no sensor sees) counts as obstacle
-//! — the safe side. Too-close returns (finite, below range_min) are tested at their measured point
+//! is tested against the links stamped in its tile whose bounding spheres, inflated by the padding,
+//! contain it: moved into the link's frame, it asks the link's BVH for a triangle within the
+//! padding. Most robot rays skip that search: a point within the padding of the surface point
+//! found for an earlier robot ray (the anchor) is robot, and that ray's triangle is tried first.
+//! "Within padding" is measured to the surface: a point deeper than the padding inside a link's
+//! solid (which no sensor sees) counts as obstacle — the safe side. Too-close returns (finite, below range_min) are tested at their measured point
 //! and their value is moved to range_min. Robot wins over floor.
 //! Immutable after construction; apply() is const and thread-safe.
 class SelfFilter {
