@@ -186,34 +186,58 @@ Footprint lidar_footprint(const sensor::Lidar& lidar, const Vec3& lo, const Vec3
 //! What pass 1 tests a measurement against (see first_pass_row).
 struct RowLimits {
   bool camera;         //!< a camera's valid values are > 0, a scanner's >= 0
+  bool floor;          //!< whether there is a floor
   float value_max;     //!< the largest float <= range_max (m <= it iff m <= range_max; rejects +inf, NaN)
   float range_min_up;  //!< the smallest float >= range_min (m < it iff m < range_min)
   float range_min;     //!< what a too-close value becomes
-  double floor_below;  //!< a point with m · (b · ray) below this is floor; −inf without a floor
+};
+
+//! The floor test of one row: m · g < below with g = scale · col_term[u] + offset, in float for
+//! speed (pf = the same products in float, below_f = below in float). `tol` bounds |pf − below_f
+//! − (m · g − below)| for every valid m (see first_pass); a test within tol of the boundary is
+//! left to the exact one in double.
+struct RowFloor {
+  const float* col_term = nullptr;
+  float scale = 1.0f, offset = 0.0f, below = 0.0f, tol = 0.0f;
 };
 
 //! Pass 1 over one row of n rays, branch-free (vectorised): value[u] is the measurement, moved up
-//! to range_min when too close, NaN when not valid; label[u] is none / obstacle / floor (0 / 1 / 3);
-//! floor iff valid and m · (scale · col_term[u] + offset) < floor_below (m as measured). Returns the
-//! smallest valid measurement's bit pattern (valid values are >= 0: their bits order as integers),
-//! that of +inf when there is none.
+//! to range_min when too close, NaN when not valid; label[u] is none / obstacle / floor (0 / 1 / 3),
+//! floor when valid and the float floor test says so. Returns the smallest valid measurement's bit
+//! pattern (valid values are >= 0: their bits order as integers), that of +inf when there is none;
+//! `ambiguous` is set when some valid ray's float floor test lay within tol of the boundary.
 CLOSERANGE_FILTER_SIMD_CLONES
 int32_t first_pass_row(const float* __restrict in, float* __restrict value, uint8_t* __restrict label, int n,
-                       const double* __restrict col_term, double scale, double offset, const RowLimits& limits) {
+                       const RowLimits& limits, const RowFloor& floor, bool& ambiguous) {
   const int32_t inf_bits = std::bit_cast<int32_t>(std::numeric_limits<float>::infinity());
   const float nan_f = std::numeric_limits<float>::quiet_NaN();
   const float value_max = limits.value_max, range_min_up = limits.range_min_up, range_min = limits.range_min;
-  const double below = limits.floor_below;
   const bool zero_valid = !limits.camera;
   int32_t min_bits = inf_bits;
+  if (!limits.floor) {
+    for (int u = 0; u < n; ++u) {
+      const float m = in[u];
+      const bool ok = ((m > 0.0f) | (zero_valid & (m == 0.0f))) & (m <= value_max);
+      value[u] = ok ? (m < range_min_up ? range_min : m) : nan_f;
+      min_bits = std::min(min_bits, ok ? std::bit_cast<int32_t>(m) : inf_bits);
+      label[u] = static_cast<uint8_t>(ok);
+    }
+    return min_bits;
+  }
+  const float* __restrict col_term = floor.col_term;
+  const float scale = floor.scale, offset = floor.offset, below = floor.below, tol = floor.tol;
+  int any = 0;
   for (int u = 0; u < n; ++u) {
     const float m = in[u];
     const bool ok = ((m > 0.0f) | (zero_valid & (m == 0.0f))) & (m <= value_max);
     value[u] = ok ? (m < range_min_up ? range_min : m) : nan_f;
     min_bits = std::min(min_bits, ok ? std::bit_cast<int32_t>(m) : inf_bits);
-    const bool on_floor = static_cast<double>(m) * (scale * col_term[u] + offset) < below;
+    const float p = m * (scale * col_term[u] + offset);
+    const bool on_floor = p < below;
+    any |= static_cast<int>(ok & !(std::abs(p - below) > tol));
     label[u] = static_cast<uint8_t>(static_cast<uint8_t>(ok) | static_cast<uint8_t>((ok & on_floor) << 1));
   }
+  ambiguous = any != 0;
   return min_bits;
 }
 
@@ -306,33 +330,51 @@ LabelledRays apply_model(const Model& model, double padding, const std::vector<S
   const int32_t inf_bits = std::bit_cast<int32_t>(std::numeric_limits<float>::infinity());
   // Floor: a valid measured point m · ray less than `margin` above the plane, tested before the
   // move to range_min: z_B = t_z + m · (b · ray) with b the third row of the rotation, so the test
-  // is m · (b · ray) < below. b · ray is a column term plus a row term (cameras, lasers) or their
-  // product (lidar), precomputed; without a floor, below = −inf and no point is floor.
+  // is m · (b · ray) < below. b · ray = scale · col_term[u] + offset: for cameras and lasers a
+  // column term plus a row term (scale 1, exact), for the lidar cos e · (b_x cos a + b_y sin a) +
+  // b_z sin e. The definition is that product in double; pass 1 computes it in float and redoes,
+  // in double, the rays of a row whose float test lies within `tol` of the boundary.
   const Eigen::RowVector3d b = T_base_sensor.linear().row(2);
-  const double below = floor ? floor->z + floor->margin - T_base_sensor.translation().z() : -kInf;
-  std::vector<double> col_term(static_cast<std::size_t>(width)), row_term(static_cast<std::size_t>(height), 0.0);
+  const double below = floor ? floor->z + floor->margin - T_base_sensor.translation().z() : 0.0;
+  std::vector<double> col_term(static_cast<std::size_t>(width));
   if constexpr (kCamera) {
     for (int u = 0; u < width; ++u) col_term[u] = b.x() * rays.col_x[u];
-    for (int v = 0; v < height; ++v) row_term[v] = b.y() * rays.row_x[v] + b.z();
-  } else if constexpr (std::is_same_v<Model, sensor::LaserScanner>) {
-    for (int u = 0; u < width; ++u) col_term[u] = b.x() * rays.col_x[u] + b.y() * rays.col_y[u];
-  } else {  // lidar: b · ray = cos e · (b_x cos a + b_y sin a) + b_z sin e; the row term scales the column term
+  } else {
     for (int u = 0; u < width; ++u) col_term[u] = b.x() * rays.col_x[u] + b.y() * rays.col_y[u];
   }
-  const RowLimits limits{kCamera, value_max_f, range_min_up, range_min_f, below};
+  std::vector<float> col_term_f(col_term.begin(), col_term.end());
+  double col_term_max = 0.0;
+  for (const double c : col_term) col_term_max = std::max(col_term_max, std::abs(c));
+  const RowLimits limits{kCamera, floor.has_value(), value_max_f, range_min_up, range_min_f};
   int32_t value_min_bits = inf_bits;
   for (int v = 0; v < height; ++v) {
     const std::size_t row = static_cast<std::size_t>(v) * static_cast<std::size_t>(width);
-    double scale = 1.0, offset = 0.0;  // b · ray = scale · col_term[u] + offset (1 · x is exact)
-    if constexpr (std::is_same_v<Model, sensor::Lidar>) {
+    double scale = 1.0, offset = 0.0;
+    if constexpr (kCamera) {
+      offset = b.y() * rays.row_x[v] + b.z();
+    } else if constexpr (std::is_same_v<Model, sensor::Lidar>) {
       scale = rays.row_x[v];
       offset = b.z() * rays.row_z[v];
-    } else {
-      offset = row_term[v];
     }
-    value_min_bits =
-        std::min(value_min_bits, first_pass_row(in + row, value_out + row, reinterpret_cast<uint8_t*>(label_out + row),
-                                                width, col_term.data(), scale, offset, limits));
+    // With u = 2^-24: the float products err by at most 5.1 u · m · (|scale| max|col_term| + |offset|),
+    // below_f by u · |below|, the double ones by far less; 8 u of the sum, rounded up, bounds it all.
+    const double bound =
+        8.0 * 0x1p-24 * (value_max * (std::abs(scale) * col_term_max + std::abs(offset)) + std::abs(below));
+    const RowFloor row_floor{col_term_f.data(), static_cast<float>(scale), static_cast<float>(offset),
+                             static_cast<float>(below), static_cast<float>(1.001 * bound + 1e-30)};
+    uint8_t* label_row = reinterpret_cast<uint8_t*>(label_out + row);
+    bool ambiguous = false;
+    value_min_bits = std::min(
+        value_min_bits, first_pass_row(in + row, value_out + row, label_row, width, limits, row_floor, ambiguous));
+    if (!ambiguous) continue;
+    for (int u = 0; u < width; ++u) {  // the exact test where the float one could be wrong
+      const float m = in[row + static_cast<std::size_t>(u)];
+      if (label_row[u] == 0) continue;
+      const float p = m * (row_floor.scale * row_floor.col_term[u] + row_floor.offset);
+      if (std::abs(p - row_floor.below) > 2.0f * row_floor.tol) continue;
+      const bool on_floor = static_cast<double>(m) * (scale * col_term[u] + offset) < below;
+      label_row[u] = on_floor ? 3 : 1;
+    }
   }
   const float value_min_f = std::bit_cast<float>(value_min_bits);
   const double value_min = value_min_f == std::numeric_limits<float>::infinity() ? kInf : value_min_f;
@@ -409,12 +451,14 @@ LabelledRays apply_model(const Model& model, double padding, const std::vector<S
     anchor = link.T_sensor_link * q_link;  // a point of the robot's surface
     return true;
   };
-  auto is_robot = [&](const Vec3& p_sensor, uint64_t mask) {
-    if ((p_sensor - anchor).squaredNorm() <= anchor_reach_squared) return true;
-    if (hint_link >= 0 && (mask >> (hint_link % 64) & 1) && search(p_sensor, hint_link)) return true;
+  std::vector<Vec3> above(static_cast<std::size_t>(width), Vec3::Constant(kInf));
+  auto is_robot = [&](const Vec3& p_sensor, uint64_t mask, int u) {
+    if ((p_sensor - anchor).squaredNorm() <= anchor_reach_squared) return above[u] = anchor, true;
+    if ((p_sensor - above[u]).squaredNorm() <= anchor_reach_squared) return anchor = above[u], true;
+    if (hint_link >= 0 && (mask >> (hint_link % 64) & 1) && search(p_sensor, hint_link)) return above[u] = anchor, true;
     for (uint64_t m = mask; m != 0; m &= m - 1)
       for (int l = std::countr_zero(m); l < np; l += 64)
-        if (l != hint_link && search(p_sensor, l)) return true;
+        if (l != hint_link && search(p_sensor, l)) return above[u] = anchor, true;
     return false;
   };
   for (int tv = 0; tv < grid.tiles_v; ++tv)
@@ -430,7 +474,7 @@ LabelledRays apply_model(const Model& model, double padding, const std::vector<S
           if (label_out[i] == RayLabel::none) continue;
           const double m = in[i];
           if (m < near || m > far) continue;
-          if (is_robot(m * rays.ray(u, v), mask)) label_out[i] = RayLabel::robot;
+          if (is_robot(m * rays.ray(u, v), mask, u)) label_out[i] = RayLabel::robot;
         }
     }
   return out;

@@ -170,6 +170,17 @@ RayCaster::RayCaster(const std::vector<TriangleMesh>& meshes) {
   nodes_.reserve(2 * tris.size() / kLeafSize + 2);
   nodes_.emplace_back();
   Builder{tris, order, nodes_}.build(0, 0, static_cast<int32_t>(tris.size()), 0);
+  // Parents of the nodes and leaves of the triangles (find_within's hinted search goes upwards).
+  parent_.assign(nodes_.size(), -1);
+  leaf_of_.resize(order.size());
+  for (std::size_t i = 0; i < nodes_.size(); ++i) {
+    const Node& node = nodes_[i];
+    if (node.count > 0) {
+      for (int32_t t = node.first; t < node.first + node.count; ++t) leaf_of_[t] = static_cast<int32_t>(i);
+    } else {
+      parent_[node.first] = parent_[node.first + 1] = static_cast<int32_t>(i);
+    }
+  }
   v0_.resize(order.size());
   e1_.resize(order.size());
   e2_.resize(order.size());
@@ -282,28 +293,44 @@ int32_t RayCaster::find_within(const Vec3& point, double max_distance, int32_t h
   auto within = [&](int32_t i) {
     return point_triangle_distance_squared(point, v0_[i], v0_[i] + e1_[i], v0_[i] + e2_[i], closest) <= r2;
   };
-  if (hint >= 0 && hint < static_cast<int32_t>(v0_.size()) && within(hint)) return hint;
+  const bool hinted = hint >= 0 && hint < static_cast<int32_t>(v0_.size());
+  if (hinted && within(hint)) return hint;
   if (box_distance_squared(nodes_[0], point) > r2) return -1;
+  // Every triangle under `start` (but the hint), nearest boxes first; `start` is within r.
   std::array<int32_t, kStackSize> stack;
-  int top = 0;
-  stack[top++] = 0;
-  while (top > 0) {
-    const Node& node = nodes_[stack[--top]];
-    if (node.count > 0) {
-      for (int32_t i = node.first; i < node.first + node.count; ++i)
-        if (i != hint && within(i)) return i;
-      continue;
+  auto descend = [&](int32_t start) -> int32_t {
+    int top = 0;
+    stack[top++] = start;
+    while (top > 0) {
+      const Node& node = nodes_[stack[--top]];
+      if (node.count > 0) {
+        for (int32_t i = node.first; i < node.first + node.count; ++i)
+          if (i != hint && within(i)) return i;
+        continue;
+      }
+      const int32_t a = node.first, b = node.first + 1;
+      const double da = box_distance_squared(nodes_[a], point);
+      const double db = box_distance_squared(nodes_[b], point);
+      if (da <= db) {
+        if (db <= r2) stack[top++] = b;
+        if (da <= r2) stack[top++] = a;
+      } else {
+        if (da <= r2) stack[top++] = a;
+        if (db <= r2) stack[top++] = b;
+      }
     }
-    const int32_t a = node.first, b = node.first + 1;
-    const double da = box_distance_squared(nodes_[a], point);
-    const double db = box_distance_squared(nodes_[b], point);
-    if (da <= db) {
-      if (db <= r2) stack[top++] = b;
-      if (da <= r2) stack[top++] = a;
-    } else {
-      if (da <= r2) stack[top++] = a;
-      if (db <= r2) stack[top++] = b;
-    }
+    return -1;
+  };
+  if (!hinted) return descend(0);
+  // From the hint's leaf upwards: the leaf, then at each ancestor the subtree on the other side
+  // (the triangles near the hint first); every triangle is visited once, as from the root.
+  int32_t from = leaf_of_[hint];
+  if (const int32_t t = descend(from); t >= 0) return t;
+  for (int32_t node = parent_[from]; node >= 0; from = node, node = parent_[node]) {
+    const int32_t first = nodes_[node].first;
+    const int32_t other = first == from ? first + 1 : first;
+    if (box_distance_squared(nodes_[other], point) > r2) continue;
+    if (const int32_t t = descend(other); t >= 0) return t;
   }
   return -1;
 }

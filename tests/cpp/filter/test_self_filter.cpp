@@ -352,6 +352,56 @@ TEST(SelfFilter, WholeFrameByDefinitionManyLinksFloorAndBadValues) {
   EXPECT_GT(la[3], 20);
 }
 
+//! Measurements within a few float steps of the floor margin (pass 1 tests in float and must
+//! decide these in double): every label is the definition's, z_B = t_z + m · (b · ray) < z + margin.
+template <class Model>
+void check_floor_boundary(const Model& model, const Isometry3& T_base_sensor) {
+  const Floor floor{0.02, 0.05};
+  const SelfFilter filter(SelfFilter::Config{0.03}, {});
+  RangeImage frame{model.width_rays(), model.height_rays(),
+                   std::vector<float>(static_cast<std::size_t>(model.width_rays() * model.height_rays()), kNaNf)};
+  const Eigen::RowVector3d b = T_base_sensor.linear().row(2);
+  const double limit = floor.z + floor.margin;
+  for (int v = 0; v < frame.height; ++v)
+    for (int u = 0; u < frame.width; ++u) {
+      const double g = b.dot(ray_point(model, u, v, 1.0));
+      if (!(g < -1e-3)) continue;  // rays that do not reach the floor's margin plane
+      float m = static_cast<float>((limit - T_base_sensor.translation().z()) / g);
+      for (int k = (u + 3 * v) % 9 - 4; k != 0; k += k > 0 ? -1 : 1)
+        m = std::nextafter(m, k > 0 ? std::numeric_limits<float>::infinity() : 0.0f);
+      frame.value[static_cast<std::size_t>(v) * frame.width + u] = m;
+    }
+  const auto out = filter.apply({}, model, T_base_sensor, frame, floor);
+  int checked = 0, on_floor = 0;
+  for (int v = 0; v < frame.height; ++v)
+    for (int u = 0; u < frame.width; ++u) {
+      const std::size_t i = static_cast<std::size_t>(v) * frame.width + u;
+      const float m = frame.value[i];
+      if (std::isnan(m) || !(m >= model.range_min && m <= model.range_max)) continue;
+      const double z = T_base_sensor.translation().z() + static_cast<double>(m) * b.dot(ray_point(model, u, v, 1.0));
+      if (std::abs(z - limit) < 1e-12) continue;  // on the boundary in double: either label
+      ++checked;
+      on_floor += z < limit;
+      EXPECT_EQ(out.label[i], z < limit ? RayLabel::floor : RayLabel::obstacle)
+          << "ray " << u << "," << v << " value " << m << " height above the margin " << z - limit;
+    }
+  EXPECT_GT(checked, frame.width * frame.height / 4);
+  EXPECT_GT(on_floor, checked / 4);
+  EXPECT_LT(on_floor, 3 * checked / 4);
+}
+
+TEST(SelfFilter, FloorBoundaryDecidedInDouble) {
+  Isometry3 T = Isometry3::Identity();
+  T.linear() = Eigen::AngleAxisd(0.8 * std::numbers::pi, Vec3(1.0, 0.3, 0.0).normalized()).toRotationMatrix();
+  T.translation() = Vec3(0.3, -0.2, 1.3);
+  check_floor_boundary(DepthCamera::from_fov(160, 120, 57.0 * kDeg, 43.0 * kDeg, 0.3, 7.0), T);
+  Isometry3 T_lidar = Isometry3::Identity();
+  T_lidar.linear() = Eigen::AngleAxisd(0.5, Vec3(0.2, 1.0, 0.0).normalized()).toRotationMatrix();
+  T_lidar.translation() = Vec3(0.0, 0.1, 0.9);
+  check_floor_boundary(Lidar{-180.0 * kDeg, 1.0 * kDeg, 360, -15.0 * kDeg, 2.0 * kDeg, 16, 0.2, 10.0}, T_lidar);
+  check_floor_boundary(LaserScanner{-135.0 * kDeg, 0.25 * kDeg, 1081, 0.05, 8.0}, T_lidar);
+}
+
 TEST(SelfFilter, FloorLabelling) {
   // A camera 1 m above the floor looking straight down; a robot box standing on the floor.
   Isometry3 T_base_cam = Isometry3::Identity();

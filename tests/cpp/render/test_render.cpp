@@ -367,6 +367,11 @@ TEST(RayCaster, FindWithinAgreesWithBruteForce) {
                                                                      meshes[m].vertices.row(meshes[m].faces(f, 1)),
                                                                      meshes[m].vertices.row(meshes[m].faces(f, 2)))));
     if (std::abs(best - r) < 1e-9) continue;
+    // Found or not as brute force says, whatever the hint (the search starts from its leaf):
+    // none, the last one found, any triangle.
+    EXPECT_EQ(caster.find_within(p, r) >= 0, best <= r) << "trial " << trial;
+    const auto any = static_cast<int32_t>(rng() % caster.triangle_count());
+    EXPECT_EQ(caster.find_within(p, r, any) >= 0, best <= r) << "trial " << trial << " hint " << any;
     Vec3 q = Vec3::Constant(1e9);
     const int32_t t = caster.find_within(p, r, hint, &q);
     EXPECT_EQ(t >= 0, best <= r) << "trial " << trial;

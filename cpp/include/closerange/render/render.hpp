@@ -45,7 +45,8 @@ class RayCaster {
   std::optional<Closest> closest(const Vec3& point, double max_distance) const;
   //! Some triangle within max_distance [m] of `point` (distance <= max_distance), or −1: the
   //! search stops at the first one found (nearest boxes first). `hint`: a triangle index returned
-  //! before, tested first (neighbouring queries are often near the same triangle); −1 for none.
+  //! before, tested first, then the hierarchy from its leaf upwards (neighbouring queries are
+  //! often near the same triangle); −1 for none (the search starts at the root).
   //! Indices are in the internal order (see triangle()). `closest` receives the point of the found
   //! triangle nearest to `point` when given.
   int32_t find_within(const Vec3& point, double max_distance, int32_t hint = -1, Vec3* closest = nullptr) const;
@@ -67,6 +68,8 @@ class RayCaster {
   std::vector<Node> nodes_;
   std::vector<Vec3> v0_, e1_, e2_;  // triangles, Möller–Trumbore form, in BVH leaf order
   std::vector<int32_t> mesh_of_, face_of_;
+  std::vector<int32_t> parent_;   // per node, −1 for the root
+  std::vector<int32_t> leaf_of_;  // per triangle (internal order), its leaf node
 };
 
 //! Renders meshes given in the sensor frame with the sensor's own projection.
