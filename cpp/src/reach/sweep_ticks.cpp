@@ -130,6 +130,7 @@ class TickGrid {
   std::size_t columns() const { return static_cast<std::size_t>(nx_) * ny_; }
   std::size_t lanes() const { return nzp_; }
   uint8_t* column(std::size_t c) { return s_.grid.data() + c * nzp_; }
+  const uint8_t* column(std::size_t c) const { return s_.grid.data() + c * nzp_; }
   bool occupied(std::size_t c) const { return s_.occupied[c] != 0; }
   void update(std::size_t c) { s_.occupied[c] = any_reached(column(c), nzp_); }
 
@@ -344,13 +345,19 @@ class TickGrid {
 
   //! Appends every reached cell with its time (value[tick]) to `out`.
   void append_to(const TickLevels& levels, std::vector<Entry>& out) {
+    for_each_reached([&](const Vec3i& g, uint8_t tick) { out.push_back(Entry{g, levels.value[tick]}); });
+  }
+
+  //! f(cell, tick) for every reached cell (working-grid coordinates plus lo), column by column.
+  template <class F>
+  void for_each_reached(F&& f) const {
     for (int y = 0; y < ny_; ++y) {
       for (int x = 0; x < nx_; ++x) {
         const std::size_t c = static_cast<std::size_t>(y) * nx_ + x;
         if (!occupied(c)) continue;
         const uint8_t* col = column(c);
         for (int z = 0; z < nz_; ++z) {
-          if (col[z] != kNone) out.push_back(Entry{lo_ + Vec3i(x, y, z), levels.value[col[z]]});
+          if (col[z] != kNone) f(lo_ + Vec3i(x, y, z), col[z]);
         }
       }
     }
@@ -394,35 +401,26 @@ class TickGrid {
       }
       return;
     }
-    for (int y = 0; y < ny_; ++y) {
-      for (int x = 0; x < nx_; ++x) {
-        const std::size_t c = static_cast<std::size_t>(y) * nx_ + x;
-        if (!occupied(c)) continue;
-        const uint8_t* col = column(c);
-        for (int z = 0; z < nz_; ++z) {
-          if (col[z] == kNone) continue;
-          const float t = levels.value[col[z]];
-          const Vec3i g = lo_ + Vec3i(x, y, z);
-          if (h_ <= res) {
-            const Vec3i cell(floor_div(g.x(), sub), floor_div(g.y(), sub), floor_div(g.z(), sub));
+    for_each_reached([&](const Vec3i& g, uint8_t tick) {
+      const float t = levels.value[tick];
+      if (h_ <= res) {
+        const Vec3i cell(floor_div(g.x(), sub), floor_div(g.y(), sub), floor_div(g.z(), sub));
+        if (!lattice.contains(cell)) return;
+        float& m = min_time[lattice.index(cell)];
+        m = std::min(m, t);
+        return;
+      }
+      for (int dz = 0; dz < super; ++dz) {
+        for (int dy = 0; dy < super; ++dy) {
+          for (int dx = 0; dx < super; ++dx) {
+            const Vec3i cell = g * super + Vec3i(dx, dy, dz);
             if (!lattice.contains(cell)) continue;
             float& m = min_time[lattice.index(cell)];
             m = std::min(m, t);
-            continue;
-          }
-          for (int dz = 0; dz < super; ++dz) {
-            for (int dy = 0; dy < super; ++dy) {
-              for (int dx = 0; dx < super; ++dx) {
-                const Vec3i cell = g * super + Vec3i(dx, dy, dz);
-                if (!lattice.contains(cell)) continue;
-                float& m = min_time[lattice.index(cell)];
-                m = std::min(m, t);
-              }
-            }
           }
         }
       }
-    }
+    });
   }
 
  private:

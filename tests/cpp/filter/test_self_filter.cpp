@@ -13,6 +13,18 @@
 namespace closerange::filter {
 namespace {
 
+//! The optical frame (z forward, x to the right, y down) at `position` looking along `direction`.
+Isometry3 camera_looking(const Vec3& position, const Vec3& direction) {
+  Eigen::Matrix3d R;
+  R.col(2) = direction.normalized();
+  R.col(0) = Vec3(0, 0, 1).cross(R.col(2)).normalized() * -1.0;
+  R.col(1) = R.col(2).cross(R.col(0));
+  Isometry3 T = Isometry3::Identity();
+  T.linear() = R;
+  T.translation() = position;
+  return T;
+}
+
 using sensor::DepthCamera;
 using sensor::LaserScanner;
 using sensor::Lidar;
@@ -128,14 +140,8 @@ TEST(SelfFilter, CandidatesNeverMissARobotPointVersusOracle) {
   std::vector<TriangleMesh> robot{test::box_mesh(Vec3(-0.3, -0.2, 0.0), Vec3(0.3, 0.2, 0.6)),
                                   test::sphere_mesh(Vec3(0.0, 0.0, 0.9), 0.15, 10, 20),
                                   test::cylinder_mesh(Vec3(0.25, 0.1, 0.0), 0.05, 0.6, 1.2, 16)};
-  Isometry3 T_base_cam = Isometry3::Identity();
-  // Optical frame looking along -x of B from (2, 0.3, 0.8): z_cam = -x_B, x_cam = y_B... as a rotation.
-  Eigen::Matrix3d R;
-  R.col(2) = Vec3(-1, -0.1, -0.05).normalized();
-  R.col(0) = Vec3(0, 0, 1).cross(R.col(2)).normalized() * -1.0;
-  R.col(1) = R.col(2).cross(R.col(0));
-  T_base_cam.linear() = R;
-  T_base_cam.translation() = Vec3(2.0, 0.3, 0.8);
+  // Optical frame looking along about -x of B from (2, 0.3, 0.8).
+  const Isometry3 T_base_cam = camera_looking(Vec3(2.0, 0.3, 0.8), Vec3(-1, -0.1, -0.05));
   const auto camera = DepthCamera::from_fov(160, 120, 57.0 * kDeg, 43.0 * kDeg, 0.6, 7.0);
   std::vector<TriangleMesh> robot_cam;
   for (const auto& m : robot) robot_cam.push_back(transformed(m, T_base_cam.inverse()));
@@ -320,13 +326,7 @@ TEST(SelfFilter, WholeFrameByDefinitionManyLinksFloorAndBadValues) {
     return frame;
   };
   // A camera above and in front, looking down at the robot and the floor.
-  Isometry3 T_base_cam = Isometry3::Identity();
-  Eigen::Matrix3d R;
-  R.col(2) = Vec3(-1.0, -0.2, -0.8).normalized();
-  R.col(0) = Vec3(0, 0, 1).cross(R.col(2)).normalized() * -1.0;
-  R.col(1) = R.col(2).cross(R.col(0));
-  T_base_cam.linear() = R;
-  T_base_cam.translation() = Vec3(1.8, 0.3, 1.9);
+  const Isometry3 T_base_cam = camera_looking(Vec3(1.8, 0.3, 1.9), Vec3(-1.0, -0.2, -0.8));
   const auto camera = DepthCamera::from_fov(160, 120, 57.0 * kDeg, 43.0 * kDeg, 0.6, 7.0);
   const auto cam =
       check_frame_by_definition(camera, robot, T_base_cam, frame_of(camera, T_base_cam, 0.6, 7.0), padding, floor);
