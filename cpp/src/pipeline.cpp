@@ -150,26 +150,22 @@ double Pipeline::robot_speed(const robot::RobotState& state, const Eigen::Vector
 void Pipeline::SensorSlot::invalidate() {
   rays.reset();
   prepared.reset();
-  retire();
-}
-
-void Pipeline::SensorSlot::moved() { retire(); }
-
-void Pipeline::SensorSlot::retire() {
-  if (!sets) return;
-  // The slot made the sets (non-const, refresh_sensor); whoever still holds them sees them unchanged: they are
-  // reused only once the slot alone holds them.
-  retired[0] = std::move(retired[1]);
-  retired[1] = std::const_pointer_cast<classify::SensorSets>(std::move(sets));
   sets.reset();
 }
 
-std::shared_ptr<classify::SensorSets> Pipeline::SensorSlot::recycle() {
-  // use_count() == 1: the slot alone holds them, so no other thread can take a copy meanwhile.
-  for (auto& spare : retired) {
-    if (spare && spare.use_count() == 1) return std::move(spare);
-  }
-  return std::make_shared<classify::SensorSets>();
+void Pipeline::SensorSlot::moved() { sets.reset(); }
+
+std::unique_ptr<classify::SensorSets> Pipeline::ScratchSets::take() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (free_.empty()) return std::make_unique<classify::SensorSets>();
+  std::unique_ptr<classify::SensorSets> sets = std::move(free_.back());
+  free_.pop_back();
+  return sets;
+}
+
+void Pipeline::ScratchSets::give(std::unique_ptr<classify::SensorSets> sets) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  free_.push_back(std::move(sets));
 }
 
 Pipeline::KeptSweep::KeptSweep() = default;
@@ -199,7 +195,8 @@ std::future<Pipeline::KeptSweep::Sweep> Pipeline::KeptSweep::submit(const Pipeli
   return swept;
 }
 
-void Pipeline::KeptSweep::reach_at(const Pipeline& pipeline, const Eigen::VectorXd& q, FrameResult& out) {
+void Pipeline::KeptSweep::reach_at(const Pipeline& pipeline, const Eigen::VectorXd& q, VoxelMask& reachable,
+                                   FrameResult& out) {
   const PipelineConfig& config = pipeline.config_;
   const robot::RobotModel& robot = pipeline.robot_;
   const double slack = config.reach_slack;
@@ -243,9 +240,7 @@ void Pipeline::KeptSweep::reach_at(const Pipeline& pipeline, const Eigen::Vector
     next_q_ = q;
     if (worker_) next_ = submit(pipeline, q, out);
   }
-  out.reach.reachable = reach::advanced_members(*swept_, tau, config.horizon);
-  out.reach.dims = swept_->dims;
-  out.reach.sweep_cell = swept_->sweep_cell;
+  reachable = reach::advanced_members(*swept_, tau, config.horizon);
   out.reach_source = swept_;
   out.reach_tau = tau;
   out.reach_horizon = config.horizon;
@@ -269,7 +264,8 @@ double Pipeline::place_sensor(std::size_t i, const Isometry3& T_now_capture) {
   return 0.0;
 }
 
-Pipeline::SensorStep Pipeline::refresh_sensor(std::size_t i, double stamp, const classify::Config& classify_config) {
+Pipeline::SensorStep Pipeline::refresh_sensor(std::size_t i, double stamp, const classify::Config& classify_config,
+                                              const fuse::CellWindow& within) {
   SensorSlot& slot = slots_[i];
   const sensor::Sensor& s = config_.sensors[i];
   SensorStep step;
@@ -288,8 +284,11 @@ Pipeline::SensorStep Pipeline::refresh_sensor(std::size_t i, double stamp, const
   if (step.stale) return step;
   const auto t1 = Clock::now();
   if (!slot.sets_current(sweep_.id())) {
-    slot.retire();
-    std::shared_ptr<classify::SensorSets> target = slot.recycle();
+    slot.sets.reset();
+    // With all_sensor_sets every set is kept for the frame (SensorView::sets): classified into sets of its own.
+    // Else into scratch sets, given back once P, O and F are packed.
+    std::unique_ptr<classify::SensorSets> target =
+        config_.all_sensor_sets ? std::make_unique<classify::SensorSets>() : scratch_.take();
     classify::SensorSets& computed = *target;
     if (config_.method == classify::Method::projection) {
       // The rays' part (min tables, obstacle cells) once per sensor frame; the classification once per sweep.
@@ -306,7 +305,17 @@ Pipeline::SensorStep Pipeline::refresh_sensor(std::size_t i, double stamp, const
     } else {
       computed = classify::compute_sensor_sets(lattice_, s, slot.T_base_sensor, *slot.rays, classify_config);
     }
-    slot.sets = std::move(target);
+    // Every member lies in the swept set (restrict_to), so within its window.
+    auto kept = std::make_shared<KeptSets>();
+    for (const auto& [mask, bits] :
+         {std::pair{&computed.P, &kept->P}, {&computed.O, &kept->O}, {&computed.F, &kept->F}})
+      if (!mask->empty()) fuse::pack_into(lattice_, *mask, within, *bits);  // an empty mask: the empty set
+    if (config_.all_sensor_sets) {
+      kept->all = std::shared_ptr<const classify::SensorSets>(std::move(target));
+    } else {
+      scratch_.give(std::move(target));
+    }
+    slot.sets = std::move(kept);
     slot.sets_sweep = sweep_.id();
   }
   step.sets = slot.sets;
@@ -314,58 +323,63 @@ Pipeline::SensorStep Pipeline::refresh_sensor(std::size_t i, double stamp, const
   return step;
 }
 
-const fuse::PackedFusion& Pipeline::KeptFusion::fused(const Pipeline& pipeline, std::uint64_t sweep_id,
-                                                      const std::function<const VoxelMask&()>& sweep_members,
-                                                      const std::vector<SensorStep>& steps) {
+const fuse::FusedBits& Pipeline::KeptFusion::fused(const Pipeline& pipeline, const SweepCells& sweep,
+                                                   const std::vector<SensorStep>& steps) {
   const std::size_t n = steps.size();
-  std::vector<std::shared_ptr<const classify::SensorSets>> used(n);
+  std::vector<std::shared_ptr<const KeptSets>> used(n);
   std::vector<uint8_t> stale(n);
   for (std::size_t i = 0; i < n; ++i) {
     stale[i] = steps[i].stale ? 1 : 0;
-    if (!steps[i].stale && steps[i].sets && !steps[i].sets->P.empty()) used[i] = steps[i].sets;
+    if (!steps[i].stale && steps[i].sets) used[i] = steps[i].sets;
   }
-  if (valid_ && sweep_ == sweep_id && sets_ == used && stale_ == stale) return fused_;
-  std::vector<fuse::SensorSetsView> views;
+  if (valid_ && sweep_ == sweep.sweep && sets_ == used && stale_ == stale) return fused_;
+  std::vector<fuse::SensorBitsView> views;
   for (std::size_t i = 0; i < n; ++i) {
-    const classify::SensorSets* s = used[i].get();  // none: the empty sets (null views)
-    views.push_back(fuse::SensorSetsView{pipeline.config_.sensors[i].name, s ? &s->P : nullptr, s ? &s->O : nullptr,
-                                         s ? &s->F : nullptr, stale[i] != 0});
+    const KeptSets* s = used[i].get();  // none: the empty sets (null views)
+    auto set = [&](const fuse::CellBits KeptSets::*member) -> const fuse::CellBits* {
+      return s != nullptr && (s->*member).size() != 0 ? &(s->*member) : nullptr;
+    };
+    views.push_back(fuse::SensorBitsView{pipeline.config_.sensors[i].name, set(&KeptSets::P), set(&KeptSets::O),
+                                         set(&KeptSets::F), stale[i] != 0});
   }
-  const VoxelMask& members = sweep_members();
-  if (!valid_ || sweep_ != sweep_id) window_ = fuse::bounding_window(pipeline.lattice_, members);
-  valid_ = false;  // until the fusion below is complete (it may throw)
-  fuse::fuse_packed_into(pipeline.lattice_, members, views, {}, fused_);  // in the kept buffer
+  valid_ = false;                                          // until the fusion below is complete (it may throw)
+  fuse::fuse_bits_into(sweep.members, views, {}, fused_);  // in the kept buffers
   valid_ = true;
-  sweep_ = sweep_id;
+  sweep_ = sweep.sweep;
   sets_ = std::move(used);
   stale_ = std::move(stale);
   return fused_;
 }
 
 std::shared_ptr<const dist::ObstacleIndex> Pipeline::KeptObstacleIndex::index(const Lattice& lattice,
-                                                                              const fuse::FusionResult& fusion,
+                                                                              const fuse::CellBits& obstacle,
                                                                               const fuse::CellWindow& within,
                                                                               bool& reused) {
-  // The same set: the same members (restricted() lists them in increasing order).
-  reused = index_ && cells_ == fusion.obstacle_cells;
+  reused = index_ && cells_ == obstacle;
   if (reused) return index_;
   index_.reset();  // its memory back first
-  index_ = std::make_shared<const dist::ObstacleIndex>(lattice, fusion.obstacle, within);
-  cells_ = fusion.obstacle_cells;
+  index_ = std::make_shared<const dist::ObstacleIndex>(lattice, obstacle, within);
+  cells_ = obstacle;
   return index_;
 }
 
-std::optional<double> Pipeline::unseen_bound(const dist::RobotGeometry& geometry, const VoxelMask& reachable,
-                                             const VoxelMask& free, const fuse::CellWindow& within) const {
+std::optional<double> Pipeline::unseen_bound(const dist::RobotGeometry& geometry, const fuse::CellBits& reachable,
+                                             const fuse::CellBits& free, const fuse::CellWindow& within) const {
   // O(t) ∪ unknown(t) = C(t) \ F(t), since O(t) ⊆ C(t) and F(t) ∩ O(t) = ∅; all of it inside `within`.
-  auto unseen_cell = [&](std::size_t c) { return reachable[c] && !free[c]; };
+  fuse::CellBits& unseen = unseen_scratch_;  // every word written below; kept: no new pages per frame
+  unseen.assign(reachable.size());
+  bool any = false;
+  for (std::size_t w = 0; w < reachable.word_count(); ++w) {
+    unseen.words()[w] = reachable.words()[w] & ~free.words()[w];
+    any = any || unseen.words()[w] != 0;
+  }
   // A robot surface sample point inside such a cell makes the bound 0 exactly (the geometry touches
   // the cell's box), and 0 is a lower bound in any case: then no index over the set is built.
   for (Eigen::Index k = 0; k < geometry.sample_points_base.rows(); ++k) {
     const Vec3i cell = lattice_.cell_of(geometry.sample_points_base.row(k).transpose());
-    if (lattice_.contains(cell) && unseen_cell(lattice_.index(cell))) return 0.0;
+    if (lattice_.contains(cell) && unseen.test(lattice_.index(cell))) return 0.0;
   }
-  if (within.empty()) return std::nullopt;
+  if (within.empty() || !any) return std::nullopt;
   // The set's cells near the robot first: the window of the robot's bounding box grown by `grow` cells
   // (one more against the rounding of cell_of). Every cell outside it lies farther than grow·r from the
   // robot's geometry, so a bound within grow·r found inside the window is the bound over the whole set.
@@ -382,27 +396,9 @@ std::optional<double> Pipeline::unseen_bound(const dist::RobotGeometry& geometry
   const int grow = std::max(2, static_cast<int>(std::ceil(kUnseenNear / config_.resolution)));
   auto bound_within = [&](const fuse::CellWindow& w) -> std::optional<double> {
     if (w.empty()) return std::nullopt;
-    VoxelMask& local = unseen_scratch_;  // every cell written below; kept: no new pages per frame
-    local.resize(w.size());
-    const Vec3i d = lattice_.dims();
-    const auto wx = static_cast<std::size_t>(w.hi.x() - w.lo.x());
-    bool any = false;
-    uint8_t* out = local.data();
-    for (int z = w.lo.z(); z < w.hi.z(); ++z) {
-      for (int y = w.lo.y(); y < w.hi.y(); ++y, out += wx) {
-        const std::size_t begin = (static_cast<std::size_t>(z) * d.y() + y) * d.x() + w.lo.x();
-        const uint8_t* __restrict c = reachable.data() + begin;
-        const uint8_t* __restrict f = free.data() + begin;
-        uint8_t row_any = 0;
-        for (std::size_t x = 0; x < wx; ++x) {
-          out[x] = static_cast<uint8_t>((c[x] != 0) & (f[x] == 0));
-          row_any |= out[x];
-        }
-        any = any || row_any != 0;
-      }
-    }
-    if (!any) return std::nullopt;
-    return dist::min_distance(geometry, dist::ObstacleIndex(lattice_, w, local)).min_distance_bound;
+    const dist::ObstacleIndex index(lattice_, unseen, w);  // the members within w, its faces the lattice's
+    if (index.empty()) return std::nullopt;
+    return dist::min_distance(geometry, index).min_distance_bound;
   };
   if (lo.allFinite() && hi.allFinite()) {
     const fuse::CellWindow near =
@@ -456,14 +452,30 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   // C(t): the robot's reachable space within the horizon at the current joint state.
   auto t = Clock::now();
   result.robot_state = robot_.state(q);
-  sweep_.reach_at(*this, q, result);
+  VoxelMask reachable;  // C(t) as a mask: packed into result.reachable below, then let go
+  sweep_.reach_at(*this, q, reachable, result);
   result.timings.reachability = ms_since(t);
-  // The swept set as a mask, built only when a sensor classifies or the fusion runs anew.
+  // The swept set as a mask, built only when a sensor classifies or the sweep is new.
   VoxelMask swept_members;
   auto sweep_members = [&]() -> const VoxelMask& {
     if (swept_members.empty()) swept_members = sweep_.sweep().members();
     return swept_members;
   };
+  // The sweep's members as bits and their window, once per sweep (counted in the fusion's time, as
+  // packing C(t) is: both are the fusion's input).
+  t = Clock::now();
+  if (!sweep_cells_.valid || sweep_cells_.sweep != sweep_.id()) {
+    sweep_cells_.valid = false;  // until complete (it may throw)
+    sweep_cells_.window = fuse::bounding_window(lattice_, sweep_members());
+    fuse::pack_into(lattice_, sweep_members(), sweep_cells_.window, sweep_cells_.members);
+    sweep_cells_.sweep = sweep_.id();
+    sweep_cells_.valid = true;
+  }
+  const fuse::CellWindow& window = sweep_cells_.window;
+  // C(t) ⊆ the sweep: within its window.
+  fuse::pack_into(lattice_, reachable, window, result.reachable);
+  reachable = VoxelMask();
+  double fusion_ms = ms_since(t);
 
   // Per sensor: self filter (once per new frame, at its capture time), then its sets within the
   // swept set (once per frame and sweep: each cell is classified on its own, so restricting to a
@@ -489,12 +501,14 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   if (config_.threads > 1 && n > 1) {
     std::vector<std::future<SensorStep>> jobs;
     for (std::size_t i = 0; i < n; ++i) {
-      jobs.push_back(std::async(std::launch::async, [&, i] { return refresh_sensor(i, stamp, classify_config); }));
+      jobs.push_back(
+          std::async(std::launch::async, [&, i] { return refresh_sensor(i, stamp, classify_config, window); }));
     }
     for (std::size_t i = 0; i < n; ++i) steps[i] = jobs[i].get();
   } else {
-    for (std::size_t i = 0; i < n; ++i) steps[i] = refresh_sensor(i, stamp, classify_config);
+    for (std::size_t i = 0; i < n; ++i) steps[i] = refresh_sensor(i, stamp, classify_config, window);
   }
+  swept_members = VoxelMask();  // its memory back before the frame's later stages
   for (const SensorStep& step : steps) {
     result.timings.self_filter += step.filter_ms;
     result.timings.sensor_sets += step.sets_ms;
@@ -503,15 +517,15 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   // Fusion (eq. 3–4) within the swept set, again only when a sensor's sets or staleness changed or
   // C(t) was swept anew; per frame its intersection with C(t) (each formula is C ∩ something).
   t = Clock::now();
-  // Every set of the frame lies in the swept set's bounding window: only its rows are visited.
-  const fuse::PackedFusion& wide = fusion_.fused(*this, sweep_.id(), sweep_members, steps);
-  result.fusion = fuse::restricted(lattice_, wide, result.reach.reachable, fusion_.window());
-  result.timings.fusion = ms_since(t);
+  // On bit sets, 64 cells a word; words with no member of the sweep (of C(t)) skipped.
+  const fuse::FusedBits& wide = fusion_.fused(*this, sweep_cells_, steps);
+  result.fusion = fuse::restricted(wide, result.reachable);
+  result.timings.fusion = fusion_ms + ms_since(t);
 
-  // Obstacle octree: occupied = O(t), free = F(t).
+  // Obstacle octree: occupied = O(t), free = F(t); every member within the sweep's window.
   t = Clock::now();
   result.octree = std::make_shared<const map::ObstacleOctree>(
-      lattice_, map::OctreeCells{&result.fusion.obstacle, &result.fusion.free, &fusion_.window()});
+      lattice_, map::OctreeBits{&result.fusion.obstacle, &result.fusion.free, &window});
   result.timings.octree = ms_since(t);
 
   // Minimum distance and speed and separation monitoring.
@@ -521,11 +535,10 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
       robot_.sample_points_base(result.robot_state, config_.sample_spacing, &geometry.link_of_point);
   geometry.link_meshes_base = robot_.collision_meshes_base(result.robot_state);
   geometry.link_names = robot_.link_names();
-  const auto obstacles = obstacles_.index(lattice_, result.fusion, fusion_.window(), result.obstacles_reused);
+  const auto obstacles = obstacles_.index(lattice_, result.fusion.obstacle, window, result.obstacles_reused);
   result.distance = dist::min_distance(geometry, *obstacles);
   // Unseen space (SPEC §1.8): the same bound to O(t) ∪ unknown(t), near the robot first.
-  result.min_distance_unseen_bound =
-      unseen_bound(geometry, result.reach.reachable, result.fusion.free, fusion_.window());
+  result.min_distance_unseen_bound = unseen_bound(geometry, result.reachable, result.fusion.free, window);
   // Data age (SPEC §1.10): what O(t) stands for may have moved m_i since sensor i saw it.
   std::vector<double> margins(n, 0.0);
   for (std::size_t i = 0; i < n; ++i) {
@@ -558,7 +571,7 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
     if (slots_[i].stamp) age = stamp - *slots_[i].stamp;
     result.sensors.push_back(SensorView{config_.sensors[i].name, slots_[i].T_base_sensor, slots_[i].stamp, age,
                                         margins[i], steps[i].stale, slots_[i].rays,
-                                        config_.all_sensor_sets && !steps[i].stale ? steps[i].sets : nullptr});
+                                        !steps[i].stale && steps[i].sets ? steps[i].sets->all : nullptr});
   }
   result.timings.total = ms_since(start);
   return result;

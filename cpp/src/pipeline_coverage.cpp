@@ -1,28 +1,15 @@
 // Each sensor's sets restricted to C(t), for sensor placement evaluation (SPEC §3.3 `closerange coverage`).
 #include <closerange/pipeline.hpp>
 
-#include <cstring>
 #include <stdexcept>
 
 namespace closerange {
 
 SensorsInReach sensors_in_reach(const FrameResult& result) {
-  const VoxelMask& reachable = result.reach.reachable;
-  const std::size_t size = reachable.size();
-  // The members of C(t) in index order; 64 cells at once where none is (C(t) is a small part of the box).
+  const std::size_t size = result.reachable.size();
+  // The members of C(t) in index order.
   std::vector<uint32_t> members;
-  for (std::size_t k = 0; k < size; ++k) {
-    if (k + 64 <= size) {
-      uint64_t words[8], any = 0;
-      std::memcpy(words, reachable.data() + k, 64);
-      for (const uint64_t w : words) any |= w;
-      if (any == 0) {
-        k += 63;
-        continue;
-      }
-    }
-    if (reachable[k]) members.push_back(static_cast<uint32_t>(k));
-  }
+  result.reachable.for_each([&](std::size_t k) { members.push_back(static_cast<uint32_t>(k)); });
   SensorsInReach out;
   out.cells = members.size();
   out.present.assign(result.sensors.size(), 0);

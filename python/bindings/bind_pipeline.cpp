@@ -29,15 +29,15 @@ std::vector<uint8_t> labels_u8(const std::vector<filter::RayLabel>& labels) {
   return out;
 }
 
-//! A lattice-sized set as a (nz, ny, nx) bool array.
+//! A frame's set (bits) as a (nz, ny, nx) bool array, made on request.
 MaskOut mask_array(const Pipeline& p, const FrameResult& r, const std::string& which) {
-  const VoxelMask* mask = which == "obstacle"    ? &r.fusion.obstacle
-                          : which == "measured"  ? &r.fusion.measured
-                          : which == "free"      ? &r.fusion.free
-                          : which == "reachable" ? &r.reach.reachable
-                                                 : nullptr;
-  if (!mask) throw std::invalid_argument("mask: one of obstacle, measured, free, reachable (got " + which + ")");
-  return to_numpy(VoxelMask(*mask), p.lattice());
+  const fuse::CellBits* bits = which == "obstacle"    ? &r.fusion.obstacle
+                               : which == "measured"  ? &r.fusion.measured
+                               : which == "free"      ? &r.fusion.free
+                               : which == "reachable" ? &r.reachable
+                                                      : nullptr;
+  if (!bits) throw std::invalid_argument("mask: one of obstacle, measured, free, reachable (got " + which + ")");
+  return to_numpy(bits->bytes(), p.lattice());
 }
 
 }  // namespace
@@ -247,8 +247,9 @@ void bind_pipeline(nb::module_& m) {
       .def(
           "obstacle_centres",
           [](const Pipeline& p, const FrameResult& r) {
-            return std::make_pair(centres(p.lattice(), r.fusion.measured),
-                                  centres(p.lattice(), difference(r.fusion.obstacle, r.fusion.measured)));
+            const VoxelMask measured = r.fusion.measured.bytes();
+            return std::make_pair(centres(p.lattice(), measured),
+                                  centres(p.lattice(), difference(r.fusion.obstacle.bytes(), measured)));
           },
           nb::arg("result"), "((M, 3) measured, (K, 3) occluded) obstacle voxel centres [m]")
       .def("mask", &mask_array, nb::arg("result"), nb::arg("which"),
@@ -262,22 +263,23 @@ void bind_pipeline(nb::module_& m) {
           },
           nb::arg("result"), "min time to reach [s] per cell, (nz, ny, nx) float32, +inf = unreachable")
       .def(
-          "free_centres", [](const Pipeline& p, const FrameResult& r) { return centres(p.lattice(), r.fusion.free); },
+          "free_centres",
+          [](const Pipeline& p, const FrameResult& r) { return centres(p.lattice(), r.fusion.free.bytes()); },
           nb::arg("result"))
       .def(
           "reachable_centres",
-          [](const Pipeline& p, const FrameResult& r) { return centres(p.lattice(), r.reach.reachable); },
+          [](const Pipeline& p, const FrameResult& r) { return centres(p.lattice(), r.reachable.bytes()); },
           nb::arg("result"))
       .def(
           "write_measured",
           [](const Pipeline& p, const FrameResult& r, const std::string& path) {
-            map::ObstacleOctree(p.lattice(), map::OctreeCells{&r.fusion.measured, nullptr}).write_bt(path);
+            map::ObstacleOctree(p.lattice(), map::OctreeBits{&r.fusion.measured, nullptr}).write_bt(path);
           },
           nb::arg("result"), nb::arg("path"), "writes the measured part M(t) (occupied) as a .bt")
       .def(
           "write_reach",
           [](const Pipeline& p, const FrameResult& r, const std::string& path) {
-            map::ObstacleOctree(p.lattice(), map::OctreeCells{&r.reach.reachable, nullptr}).write_bt(path);
+            map::ObstacleOctree(p.lattice(), map::OctreeBits{&r.reachable, nullptr}).write_bt(path);
           },
           nb::arg("result"), nb::arg("path"), "writes C(t) (occupied) as a .bt")
       .def(

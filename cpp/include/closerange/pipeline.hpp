@@ -42,6 +42,7 @@
 #include <functional>
 #include <future>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -131,12 +132,13 @@ struct SensorView {
   std::shared_ptr<const classify::SensorSets> sets;
 };
 
-//! Everything one fused frame produced. Masks are on `Pipeline::lattice()`.
+//! Everything one fused frame produced. Sets are bit sets on `Pipeline::lattice()` (0.86 MB each at
+//! 0.02 m): a caller that keeps frames keeps a few MB per frame.
 struct FrameResult {
   double stamp = 0.0;
-  //! C(t): reachable, dims, sweep_cell. Its min_time is left empty (a float per cell, 27.6 MB at
-  //! 0.02 m, that no later stage reads): min_time() builds it on request.
-  reach::ReachableSet reach;
+  //! C(t). Its least times to reach are not kept (a float per cell, 27.6 MB at 0.02 m, that no later
+  //! stage reads): min_time() builds them on request.
+  fuse::CellBits reachable;
   //! A new sweep of C(t) became current at this frame: swept now at its joint state, or (reach_background)
   //! the background sweep, made at an earlier one (else C(t) is advanced from the kept sweep)
   bool reach_swept = false;
@@ -147,7 +149,7 @@ struct FrameResult {
   double reach_tau = 0.0, reach_horizon = 0.0;
   //! Least time to reach per cell (Lattice::index order) [s], +inf outside C(t): reach::advanced.
   std::vector<float> min_time() const;
-  fuse::FusionResult fusion;      //!< O(t), M(t), F(t), counts, stale sensors
+  fuse::FusedBits fusion;         //!< O(t), M(t), F(t), counts, stale sensors
   dist::DistanceResult distance;  //!< to O(t); empty when O(t) is
   //! max(0, min_distance_bound − max_i m_i) over the sensors that are not stale (SPEC §1.10) [m];
   //! none exactly when min_distance_bound is none, never above it
@@ -178,8 +180,8 @@ struct SensorsInReach {
   std::vector<uint8_t> robot;  //!< cells: 1 where the cell is in R_i of some present sensor
 };
 
-//! The sensors' sets of `result` (SensorView::sets) restricted to C(t), without copying a mask. A frame of
-//! a pipeline built without PipelineConfig::all_sensor_sets holds no sets: every sensor is absent.
+//! The sensors' sets of `result` (SensorView::sets) restricted to C(t) (FrameResult::reachable), without copying a
+//! mask. A frame of a pipeline built without PipelineConfig::all_sensor_sets holds no sets: every sensor is absent.
 //! Throws std::invalid_argument when a present sensor's P, O, R or F is not on the lattice.
 SensorsInReach sensors_in_reach(const FrameResult& result);
 
@@ -234,10 +236,10 @@ class Pipeline {
     KeptSweep(const KeptSweep&) = delete;
     KeptSweep& operator=(const KeptSweep&) = delete;
     ~KeptSweep();  //!< waits for a sweep in flight
-    //! C(t) at the joint positions `q` into `out` (reach, reach_source, reach_tau,
-    //! reach_horizon, reach_swept, reach_background, reach_waited, timings.reach_wait), sweeping
+    //! C(t) at the joint positions `q` into `reachable` (a mask on the lattice) and `out` (reach_source,
+    //! reach_tau, reach_horizon, reach_swept, reach_background, reach_waited, timings.reach_wait), sweeping
     //! anew only when neither the kept sweep nor the next one can serve.
-    void reach_at(const Pipeline& pipeline, const Eigen::VectorXd& q, FrameResult& out);
+    void reach_at(const Pipeline& pipeline, const Eigen::VectorXd& q, VoxelMask& reachable, FrameResult& out);
     const reach::CompactReachableSet& sweep() const { return *swept_; }
     std::uint64_t id() const { return sweeps_; }  //!< sweeps so far: names the current one
 
@@ -261,6 +263,35 @@ class Pipeline {
     std::unique_ptr<BackgroundWorker<Sweep>> worker_;
   };
 
+  //! One sensor's sets as fusion reads them: P, O and F as bit sets (2.6 MB at 0.02 m, against 20.6 MB
+  //! as byte masks), and with PipelineConfig::all_sensor_sets every set as classified (SensorView::sets).
+  struct KeptSets {
+    fuse::CellBits P, O, F;
+    std::shared_ptr<const classify::SensorSets> all;  //!< null without all_sensor_sets
+  };
+
+  //! Byte-mask sets that classification writes into before they are packed into KeptSets: taken for one
+  //! classification and given back, so that a pipeline keeps one per sensor classified at once (one with
+  //! threads = 1) and no classification faults in fresh pages. Thread-safe.
+  class ScratchSets {
+   public:
+    std::unique_ptr<classify::SensorSets> take();
+    void give(std::unique_ptr<classify::SensorSets> sets);
+
+   private:
+    std::mutex mutex_;
+    std::vector<std::unique_ptr<classify::SensorSets>> free_;
+  };
+
+  //! The current sweep's members as bits and their bounding window: what each frame's C(t) is packed
+  //! within and fusion runs on; made once per sweep.
+  struct SweepCells {
+    bool valid = false;
+    std::uint64_t sweep = 0;
+    fuse::CellWindow window;  //!< holds every member of the sweep and of every C(t) advanced from it
+    fuse::CellBits members;
+  };
+
   //! One sensor's newest frame and what is derived from it, each made once: its self-filtered rays
   //! (per frame), the projection's prepared rays (per frame) and its sets within a sweep (per frame
   //! and sweep). A new frame or new intrinsics invalidate all three.
@@ -278,24 +309,17 @@ class Pipeline {
     std::shared_ptr<const classify::PreparedRays> prepared;
     //! P, O and F of this frame within the swept set (a superset of every C(t) advanced from it;
     //! fusion intersects with C(t)): valid while the frame and the sweep `sets_sweep` are current.
-    std::shared_ptr<const classify::SensorSets> sets;
+    std::shared_ptr<const KeptSets> sets;
     std::uint64_t sets_sweep = 0;
-    //! The last two sets before `sets`, newest last: their storage is reused for the next sets once nobody else
-    //! holds them (fusion keeps the sets it fused until the next fusion), so that a frame does not fault in fresh
-    //! pages. At most two: as many as a frame holds anyway (the new sets and those fusion still has).
-    std::array<std::shared_ptr<classify::SensorSets>, 2> retired;
 
-    void invalidate();  //!< drops the rays, their preparation and the sets (retired)
-    void moved();       //!< drops the sets, retired (the rays stay: they are in B(t_i); the preparation is placed anew)
-    void retire();      //!< moves `sets` to `retired` (the oldest retired let go)
-    //! Storage for the next sets: a retired one that nobody else holds, or new.
-    std::shared_ptr<classify::SensorSets> recycle();
+    void invalidate();  //!< drops the rays, their preparation and the sets
+    void moved();       //!< drops the sets (the rays stay: they are in B(t_i); the preparation is placed anew)
     bool sets_current(std::uint64_t sweep) const { return sets && sets_sweep == sweep; }
   };
 
   //! What one sensor contributed to an update.
   struct SensorStep {
-    std::shared_ptr<const classify::SensorSets> sets;  //!< null when stale or without a frame
+    std::shared_ptr<const KeptSets> sets;  //!< null when stale or without a frame
     bool stale = true;
     double filter_ms = 0.0, sets_ms = 0.0;
   };
@@ -304,21 +328,16 @@ class Pipeline {
   //! each sensor's sets — held, so a new set is never mistaken for a freed one — and staleness).
   class KeptFusion {
    public:
-    //! The fusion of `steps` within the sweep `sweep_id` (members: `sweep_members()`), fused again
-    //! only when the sweep, a sensor's sets or a staleness changed since the last call.
-    const fuse::PackedFusion& fused(const Pipeline& pipeline, std::uint64_t sweep_id,
-                                    const std::function<const VoxelMask&()>& sweep_members,
-                                    const std::vector<SensorStep>& steps);
-    //! The bounding window of the sweep of the last fused(): holds every member of its sets and of
-    //! every C(t) advanced from that sweep.
-    const fuse::CellWindow& window() const { return window_; }
+    //! The fusion of `steps` within the sweep `sweep` (its members as bits), fused again only when the
+    //! sweep, a sensor's sets or a staleness changed since the last call.
+    const fuse::FusedBits& fused(const Pipeline& pipeline, const SweepCells& sweep,
+                                 const std::vector<SensorStep>& steps);
 
    private:
-    fuse::PackedFusion fused_;  //!< its buffer reused by every fusion
+    fuse::FusedBits fused_;  //!< its buffers reused by every fusion
     bool valid_ = false;
-    fuse::CellWindow window_;
     std::uint64_t sweep_ = 0;
-    std::vector<std::shared_ptr<const classify::SensorSets>> sets_;
+    std::vector<std::shared_ptr<const KeptSets>> sets_;
     std::vector<uint8_t> stale_;
   };
 
@@ -327,18 +346,18 @@ class Pipeline {
   //! when it changed. Same distances either way (the index is a function of O(t) alone).
   class KeptObstacleIndex {
    public:
-    //! The index of `fusion.obstacle` (from the windowed fuse::restricted, all members within `within`);
-    //! `reused` tells whether it was the kept one.
-    std::shared_ptr<const dist::ObstacleIndex> index(const Lattice& lattice, const fuse::FusionResult& fusion,
+    //! The index of `obstacle` (O(t), all members within `within`); `reused` tells whether it was the kept one.
+    std::shared_ptr<const dist::ObstacleIndex> index(const Lattice& lattice, const fuse::CellBits& obstacle,
                                                      const fuse::CellWindow& within, bool& reused);
 
    private:
     std::shared_ptr<const dist::ObstacleIndex> index_;
-    std::vector<uint32_t> cells_;  //!< Lattice::index of every member of the indexed O(t), increasing
+    fuse::CellBits cells_;  //!< the indexed O(t)
   };
 
   //! Sensor `i` at an update at `stamp`: staleness, self filter, sets within the kept sweep.
-  SensorStep refresh_sensor(std::size_t i, double stamp, const classify::Config& classify_config);
+  SensorStep refresh_sensor(std::size_t i, double stamp, const classify::Config& classify_config,
+                            const fuse::CellWindow& within);
   //! Places sensor `i`'s frame at T_B(t)←B(t_i): keeps its preparation and sets when the transform is
   //! within kMotionTolerance of theirs (returns the deviation [m], added to the margin), else drops them.
   double place_sensor(std::size_t i, const Isometry3& T_now_capture);
@@ -347,22 +366,24 @@ class Pipeline {
   double robot_speed(const robot::RobotState& state, const Eigen::VectorXd& q, const Eigen::VectorXd& q_dot) const;
   //! min_distance_unseen_bound (SPEC §1.8): the bound from `geometry` to C(t) \ F(t), whose members
   //! all lie in `within`; searched first within kUnseenNear of the robot's bounding box. None when empty.
-  std::optional<double> unseen_bound(const dist::RobotGeometry& geometry, const VoxelMask& reachable,
-                                     const VoxelMask& free, const fuse::CellWindow& within) const;
+  std::optional<double> unseen_bound(const dist::RobotGeometry& geometry, const fuse::CellBits& reachable,
+                                     const fuse::CellBits& free, const fuse::CellWindow& within) const;
 
   PipelineConfig config_;
   robot::RobotModel robot_;
   Lattice lattice_;
   reach::ReachabilityGrid reach_;  //!< horizon T + reach_slack
   KeptSweep sweep_;
+  SweepCells sweep_cells_;
   KeptFusion fusion_;
   KeptObstacleIndex obstacles_;
   filter::SelfFilter self_filter_;
   std::vector<int> sensor_link_;
   std::vector<SensorSlot> slots_;
-  double box_radius_xy_ = 0.0;        //!< ρ: the box's farthest point from B's z axis [m]
-  double box_radius_ = 0.0;           //!< the box's farthest point from B's origin [m]
-  mutable VoxelMask unseen_scratch_;  //!< unseen_bound's window-local mask, its buffer kept between frames
+  ScratchSets scratch_;
+  double box_radius_xy_ = 0.0;             //!< ρ: the box's farthest point from B's z axis [m]
+  double box_radius_ = 0.0;                //!< the box's farthest point from B's origin [m]
+  mutable fuse::CellBits unseen_scratch_;  //!< unseen_bound's C(t) \ F(t), its buffer kept between frames
 };
 
 }  // namespace closerange

@@ -3,6 +3,7 @@
 #include "dist/geometry.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -109,6 +110,12 @@ void ObstacleIndex::build(const fuse::CellWindow& w, const uint8_t* first, std::
     }
   }
   obstacle_voxels_ = members;
+  finish(boundary, block_count);
+}
+
+void ObstacleIndex::finish(const std::vector<std::pair<uint32_t, uint32_t>>& boundary,
+                           std::vector<uint32_t>& block_count) {
+  const Lattice& lattice = lattice_;
   for (std::size_t b = 1; b < block_count.size(); ++b) block_count[b] += block_count[b - 1];
   centres_.resize(boundary.size());
   std::vector<uint32_t> fill(block_count.begin(), block_count.end() - 1);
@@ -126,6 +133,56 @@ void ObstacleIndex::build(const fuse::CellWindow& w, const uint8_t* first, std::
     }
     blocks_.push_back(block);
   }
+}
+
+ObstacleIndex::ObstacleIndex(const Lattice& lattice, const fuse::CellBits& set, const fuse::CellWindow& within)
+    : lattice_(lattice) {
+  if (set.size() != lattice.size()) {
+    throw std::invalid_argument("min_distance: obstacle set has " + std::to_string(set.size()) +
+                                " cells, the lattice " + std::to_string(lattice.size()));
+  }
+  check_window(lattice, within);
+  obstacle_bits_.assign((lattice.size() + 63) / 64, 0);
+  if (within.empty()) return;
+  const fuse::CellWindow& w = within;
+  const Vec3i d = lattice.dims();
+  const std::size_t ly = static_cast<std::size_t>(d.x()), lz = ly * static_cast<std::size_t>(d.y());
+  const Vec3i bd((d.x() + 7) >> kBlockShift, (d.y() + 7) >> kBlockShift, (d.z() + 7) >> kBlockShift);
+  std::vector<uint32_t> block_count(static_cast<std::size_t>(bd.prod()) + 1, 0);
+  std::vector<std::pair<uint32_t, uint32_t>> boundary;  // (block, cell index)
+  std::size_t members = 0;
+  const uint64_t* words = set.words();
+  auto member = [&](std::size_t k) { return ((words[k >> 6] >> (k & 63)) & 1) != 0; };
+  for (int z = w.lo.z(); z < w.hi.z(); ++z) {
+    for (int y = w.lo.y(); y < w.hi.y(); ++y) {
+      const std::size_t row = z * lz + y * ly;
+      const std::size_t begin = row + static_cast<std::size_t>(w.lo.x()),
+                        end = row + static_cast<std::size_t>(w.hi.x());
+      for (std::size_t wi = begin >> 6; (wi << 6) < end; ++wi) {
+        uint64_t bits = words[wi];
+        const std::size_t first = wi << 6;
+        if (first < begin) bits &= ~uint64_t{0} << (begin - first);
+        if (end - first < 64) bits &= (uint64_t{1} << (end - first)) - 1;
+        for (; bits != 0; bits &= bits - 1) {
+          const std::size_t k = first + static_cast<std::size_t>(std::countr_zero(bits));
+          ++members;
+          obstacle_bits_[k >> 6] |= uint64_t{1} << (k & 63);
+          const int x = static_cast<int>(k - row);
+          // The window's faces count as the lattice's: outside them nothing is a member.
+          const bool is_boundary = x == w.lo.x() || x == w.hi.x() - 1 || y == w.lo.y() || y == w.hi.y() - 1 ||
+                                   z == w.lo.z() || z == w.hi.z() - 1 || !member(k - 1) || !member(k + 1) ||
+                                   !member(k - ly) || !member(k + ly) || !member(k - lz) || !member(k + lz);
+          if (!is_boundary) continue;
+          const uint32_t b =
+              static_cast<uint32_t>(((z >> kBlockShift) * bd.y() + (y >> kBlockShift)) * bd.x() + (x >> kBlockShift));
+          boundary.emplace_back(b, static_cast<uint32_t>(k));
+          ++block_count[b + 1];
+        }
+      }
+    }
+  }
+  obstacle_voxels_ = members;
+  finish(boundary, block_count);
 }
 
 bool ObstacleIndex::in_obstacle(const Vec3& p) const {

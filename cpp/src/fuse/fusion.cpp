@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cstdint>
 #include <stdexcept>
 
@@ -299,6 +300,124 @@ FusionResult restricted(const Lattice& lattice, const PackedFusion& wide, const 
     }
   }
   set_counts(result, n_reach, result.obstacle_cells.size(), n_measured, n_free);
+  return result;
+}
+
+namespace {
+
+std::size_t popcount(uint64_t w) { return static_cast<std::size_t>(std::popcount(w)); }
+
+}  // namespace
+
+void fuse_bits_into(const CellBits& reachable, const std::vector<SensorBitsView>& sensors, const FusionConfig& config,
+                    FusedBits& result) {
+  const std::size_t n = reachable.size();
+  if (sensors.size() > 255)
+    throw std::invalid_argument("fuse: at most 255 sensors (got " + std::to_string(sensors.size()) + ")");
+  for (const SensorBitsView& s : sensors) {
+    const std::pair<const char*, const CellBits*> sets[] = {{"P", s.P}, {"O", s.O}, {"F", s.F}};
+    for (const auto& [set_name, bits] : sets) {
+      if (bits != nullptr && bits->size() != n) {
+        throw std::invalid_argument("fuse: sensor '" + s.name + "' set " + set_name + " has " +
+                                    std::to_string(bits->size()) + " cells, C(t) " + std::to_string(n));
+      }
+    }
+  }
+  // The inputs as in select_inputs: F of every sensor that certifies free space, {P, O, F} of every sensor
+  // whose obstacles count (its own F, to tell "some other sensor certifies it free").
+  result.stale_sensors.clear();
+  std::vector<const uint64_t*> free_sets;
+  std::vector<std::array<const uint64_t*, 3>> obstacle_sets;
+  for (const SensorBitsView& s : sensors) {
+    if (s.stale) result.stale_sensors.push_back(s.name);
+    const bool keep_obstacles = !s.stale || config.stale == StalePolicy::keep_obstacles;
+    const uint64_t* F = (!s.stale && s.F != nullptr) ? s.F->words() : nullptr;
+    if (F != nullptr) free_sets.push_back(F);
+    if (keep_obstacles && (s.P != nullptr || s.O != nullptr))
+      obstacle_sets.push_back({s.P ? s.P->words() : nullptr, s.O ? s.O->words() : nullptr, F});
+  }
+  result.obstacle.assign(n);
+  result.measured.assign(n);
+  result.free.assign(n);
+  const uint64_t* C = reachable.words();
+  uint64_t* out_o = result.obstacle.words();
+  uint64_t* out_m = result.measured.words();
+  uint64_t* out_f = result.free.words();
+  std::size_t n_reach = 0, n_obstacle = 0, n_measured = 0, n_free = 0;
+  for (std::size_t w = 0; w < reachable.word_count(); ++w) {
+    const uint64_t c = C[w];
+    if (c == 0) continue;  // nothing reachable here: the outputs stay empty
+    // once: in some F_j; twice: in two or more. Some sensor other than i certifies a cell free exactly
+    // when it is in twice, or in once and not in F_i.
+    uint64_t once = 0, twice = 0;
+    for (const uint64_t* F : free_sets) {
+      twice |= once & F[w];
+      once |= F[w];
+    }
+    uint64_t obstacle = 0, measured = 0;
+    for (const auto& [P, O, F] : obstacle_sets) {
+      if (O != nullptr) {
+        const uint64_t others_free = F != nullptr ? (twice | (once & ~F[w])) : once;
+        obstacle |= O[w] & ~others_free;
+      }
+      if (P != nullptr) measured |= P[w];
+    }
+    const uint64_t o = c & (obstacle | measured);
+    const uint64_t m = c & measured;
+    const uint64_t f = c & once & ~o;
+    out_o[w] = o;
+    out_m[w] = m;
+    out_f[w] = f;
+    n_reach += popcount(c);
+    n_obstacle += popcount(o);
+    n_measured += popcount(m);
+    n_free += popcount(f);
+  }
+  result.reachable_voxels = n_reach;
+  result.obstacle_voxels = n_obstacle;
+  result.measured_voxels = n_measured;
+  result.occluded_voxels = n_obstacle - n_measured;
+  result.free_voxels = n_free;
+  result.unknown_voxels = n_reach - n_obstacle - n_free;
+}
+
+FusedBits fuse_bits(const CellBits& reachable, const std::vector<SensorBitsView>& sensors, const FusionConfig& config) {
+  FusedBits result;
+  fuse_bits_into(reachable, sensors, config, result);
+  return result;
+}
+
+FusedBits restricted(const FusedBits& wide, const CellBits& reachable) {
+  const std::size_t n = reachable.size();
+  if (wide.obstacle.size() != n || wide.measured.size() != n || wide.free.size() != n) {
+    throw std::invalid_argument("fuse: restricted: the fused sets have " + std::to_string(wide.obstacle.size()) +
+                                " cells, C(t) has " + std::to_string(n));
+  }
+  FusedBits result;
+  result.stale_sensors = wide.stale_sensors;
+  result.obstacle.assign(n);
+  result.measured.assign(n);
+  result.free.assign(n);
+  std::size_t n_reach = 0, n_obstacle = 0, n_measured = 0, n_free = 0;
+  const uint64_t* C = reachable.words();
+  for (std::size_t w = 0; w < reachable.word_count(); ++w) {
+    const uint64_t c = C[w];
+    if (c == 0) continue;
+    const uint64_t o = wide.obstacle.words()[w] & c, m = wide.measured.words()[w] & c, f = wide.free.words()[w] & c;
+    result.obstacle.words()[w] = o;
+    result.measured.words()[w] = m;
+    result.free.words()[w] = f;
+    n_reach += popcount(c);
+    n_obstacle += popcount(o);
+    n_measured += popcount(m);
+    n_free += popcount(f);
+  }
+  result.reachable_voxels = n_reach;
+  result.obstacle_voxels = n_obstacle;
+  result.measured_voxels = n_measured;
+  result.occluded_voxels = n_obstacle - n_measured;
+  result.free_voxels = n_free;
+  result.unknown_voxels = n_reach - n_obstacle - n_free;
   return result;
 }
 

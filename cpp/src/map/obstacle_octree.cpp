@@ -47,18 +47,37 @@ struct Level {
   }
 };
 
-//! Level-0 codes straight from the masks (never materialised as a whole level).
+//! Level-0 codes straight from the masks or bit sets (never materialised as a whole level).
 struct CellCodes {
-  const Lattice* lattice;
-  const uint8_t* occupied;
-  const uint8_t* free;      // may be null
-  fuse::CellWindow within;  // every member lies here (the whole lattice when not told otherwise)
+  const Lattice* lattice = nullptr;
+  const uint8_t* occupied = nullptr;        // byte masks, or
+  const uint8_t* free = nullptr;            // may be null
+  const uint64_t* occupied_bits = nullptr;  // bit sets (CellBits words)
+  const uint64_t* free_bits = nullptr;      // may be null
+  fuse::CellWindow within;                  // every member lies here (the whole lattice when not told otherwise)
+
+  static bool bit(const uint64_t* words, std::size_t k) { return (words[k >> 6] >> (k & 63)) & 1; }
   uint8_t at(std::size_t k) const {
+    if (occupied_bits != nullptr) {
+      return bit(occupied_bits, k) ? kOccupied : ((free_bits != nullptr && bit(free_bits, k)) ? kFree : kUnknown);
+    }
     return occupied[k] != 0 ? kOccupied : ((free != nullptr && free[k] != 0) ? kFree : kUnknown);
   }
+  //! Whether cells [begin, end) of a bit set hold no member.
+  static bool bits_empty(const uint64_t* words, std::size_t begin, std::size_t end) {
+    if (begin >= end) return true;
+    const std::size_t first = begin >> 6, last = (end - 1) >> 6;
+    for (std::size_t w = first; w <= last; ++w) {
+      uint64_t word = words[w];
+      if (w == first) word &= ~uint64_t{0} << (begin & 63);
+      if (w == last && (end & 63) != 0) word &= (uint64_t{1} << (end & 63)) - 1;
+      if (word != 0) return false;
+    }
+    return true;
+  }
   //! True when the key rows y, y + 1 of layers z, z + 1 hold no occupied or free cell (rows outside the
-  //! lattice, or outside `within`, count as empty). An OR over the bytes of the window's part of the
-  //! rows: faster than the codes, and most rows are empty.
+  //! lattice, or outside `within`, count as empty). An OR over the bytes (words) of the window's part of
+  //! the rows: faster than the codes, and most rows are empty.
   bool rows_empty(int key_y, int key_z) const {
     for (int dz = 0; dz < 2; ++dz)
       for (int dy = 0; dy < 2; ++dy) {
@@ -67,6 +86,12 @@ struct CellCodes {
         if (rel.y() < within.lo.y() || rel.y() >= within.hi.y() || rel.z() < within.lo.z() || rel.z() >= within.hi.z())
           continue;
         const std::size_t begin = lattice->index(cell);
+        if (occupied_bits != nullptr) {
+          for (const uint64_t* bits : {occupied_bits, free_bits}) {
+            if (bits != nullptr && !bits_empty(bits, begin + within.lo.x(), begin + within.hi.x())) return false;
+          }
+          continue;
+        }
         for (const uint8_t* mask : {occupied, free}) {
           if (mask == nullptr) continue;
           uint8_t any = 0;
@@ -80,6 +105,16 @@ struct CellCodes {
   void row(int y, int z, uint8_t* out) const {
     const std::size_t begin = lattice->index(Vec3i(lattice->min_cell().x(), y, z));
     const int nx = lattice->dims().x();
+    if (occupied_bits != nullptr) {
+      // Outside the window's columns nothing is a member: only its columns are decoded.
+      std::fill_n(out, nx, kUnknown);
+      for (int x = within.lo.x(); x < within.hi.x(); ++x) {
+        const std::size_t k = begin + static_cast<std::size_t>(x);
+        const uint8_t oc = bit(occupied_bits, k), fr = free_bits != nullptr ? bit(free_bits, k) : uint8_t{0};
+        out[x] = static_cast<uint8_t>(2 * oc + (fr & (oc ^ 1)));
+      }
+      return;
+    }
     const uint8_t* o = occupied + begin;
     if (free != nullptr) {
       const uint8_t* f = free + begin;
@@ -231,16 +266,49 @@ class ReadOcTree : public octomap::OcTree {
 
 }  // namespace
 
+namespace {
+
+void build_nodes(const Lattice& lattice, const CellCodes& codes, std::string& node_data, std::size_t& nodes,
+                 std::size_t& leaves, bool& root_occupied) {
+  const std::vector<Level> levels = build_pyramid(lattice, codes);
+  root_occupied = levels[kTreeDepth].code.at(0) == kOccupied;
+  NodeWriter writer(levels, codes, node_data);
+  writer.write_root();
+  nodes = writer.nodes;
+  leaves = writer.leaves;
+}
+
+}  // namespace
+
 ObstacleOctree::ObstacleOctree(const Lattice& lattice, const OctreeCells& cells) : resolution_(lattice.resolution()) {
   check_cells(lattice, cells);
-  const CellCodes codes{&lattice, cells.occupied->data(), cells.free != nullptr ? cells.free->data() : nullptr,
-                        cells.within != nullptr ? *cells.within : fuse::CellWindow::all(lattice)};
-  const std::vector<Level> levels = build_pyramid(lattice, codes);
-  root_occupied_ = levels[kTreeDepth].code.at(0) == kOccupied;
-  NodeWriter writer(levels, codes, node_data_);
-  writer.write_root();
-  num_nodes_ = writer.nodes;
-  num_leaf_nodes_ = writer.leaves;
+  CellCodes codes{};
+  codes.lattice = &lattice;
+  codes.occupied = cells.occupied->data();
+  codes.free = cells.free != nullptr ? cells.free->data() : nullptr;
+  codes.within = cells.within != nullptr ? *cells.within : fuse::CellWindow::all(lattice);
+  build_nodes(lattice, codes, node_data_, num_nodes_, num_leaf_nodes_, root_occupied_);
+}
+
+ObstacleOctree::ObstacleOctree(const Lattice& lattice, const OctreeBits& cells) : resolution_(lattice.resolution()) {
+  if (cells.occupied == nullptr) throw std::invalid_argument("octree: the occupied set is required");
+  for (const fuse::CellBits* bits : {cells.occupied, cells.free}) {
+    if (bits != nullptr && bits->size() != lattice.size()) {
+      throw std::invalid_argument("octree: a set has " + std::to_string(bits->size()) + " cells, the lattice " +
+                                  std::to_string(lattice.size()));
+    }
+  }
+  if (cells.within != nullptr && !cells.within->empty()) {
+    const fuse::CellWindow clipped = cells.within->intersect(fuse::CellWindow::all(lattice));
+    if (clipped.lo != cells.within->lo || clipped.hi != cells.within->hi)
+      throw std::invalid_argument("octree: the window is not inside the lattice");
+  }
+  CellCodes codes{};
+  codes.lattice = &lattice;
+  codes.occupied_bits = cells.occupied->words();
+  codes.free_bits = cells.free != nullptr ? cells.free->words() : nullptr;
+  codes.within = cells.within != nullptr ? *cells.within : fuse::CellWindow::all(lattice);
+  build_nodes(lattice, codes, node_data_, num_nodes_, num_leaf_nodes_, root_occupied_);
 }
 
 const octomap::OcTree& ObstacleOctree::tree() const {

@@ -181,6 +181,38 @@ TEST(MinDistance, WindowedIndexEqualsTheWholeMasksIndex) {
   EXPECT_TRUE(ObstacleIndex(f.lattice, fuse::CellWindow{}, VoxelMask{}).empty());
 }
 
+// The index of a bit set through a window (the pipeline's O(t) and unseen set) against the masks' indexes.
+TEST(MinDistance, BitSetIndexEqualsTheMasksIndex) {
+  for (uint32_t seed = 1; seed <= 8; ++seed) {
+    const RandomFrame f = random_frame(seed);
+    const fuse::CellBits bits = fuse::pack(f.obstacle);
+    const ObstacleIndex whole(f.lattice, f.obstacle);
+    const fuse::CellWindow w = fuse::bounding_window(f.lattice, f.obstacle);
+    expect_same_index_and_distances(ObstacleIndex(f.lattice, bits, fuse::CellWindow::all(f.lattice)), whole, f.robot,
+                                    seed);
+    expect_same_index_and_distances(ObstacleIndex(f.lattice, bits, w), whole, f.robot, seed);
+    // A sub-window: its members alone, its faces the lattice's (as the window-local mask's index).
+    const Vec3i d = f.lattice.dims();
+    const fuse::CellWindow part{Vec3i(1, 2, 0), Vec3i(d.x() - 3, d.y() / 2 + 1, d.z() - 2)};
+    VoxelMask local(part.size(), 0);
+    const Vec3i pd = part.hi - part.lo;
+    for (std::size_t k = 0; k < f.lattice.size(); ++k) {
+      const Vec3i r = f.lattice.cell(k) - f.lattice.min_cell();
+      if (!f.obstacle[k] || !part.contains(r)) continue;
+      const Vec3i l = r - part.lo;
+      local[(static_cast<std::size_t>(l.z()) * pd.y() + l.y()) * pd.x() + l.x()] = 1;
+    }
+    expect_same_index_and_distances(ObstacleIndex(f.lattice, bits, part), ObstacleIndex(f.lattice, part, local),
+                                    f.robot, seed);
+  }
+  const RandomFrame f = random_frame(1);
+  EXPECT_TRUE(ObstacleIndex(f.lattice, fuse::pack(f.obstacle), fuse::CellWindow{}).empty());
+  EXPECT_THROW(ObstacleIndex(f.lattice, fuse::CellBits(f.lattice.size() - 1), fuse::CellWindow::all(f.lattice)),
+               std::invalid_argument);
+  EXPECT_THROW(ObstacleIndex(f.lattice, fuse::pack(f.obstacle), fuse::CellWindow{-Vec3i::Ones(), f.lattice.dims()}),
+               std::invalid_argument);
+}
+
 TEST(MinDistance, BoundNeverExceedsDenseOracleAndIsTight) {
   for (uint32_t seed = 1; seed <= 6; ++seed) {
     const RandomFrame f = random_frame(seed);

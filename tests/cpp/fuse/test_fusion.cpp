@@ -282,5 +282,118 @@ TEST(Fusion, ReusedResultEqualsFreshResult) {
   }
 }
 
+// The bit-set fusion (what the pipeline runs) against the cell-by-cell oracle: sensors with and without
+// F, a stale one, both stale policies, null sets, sparse reachability; then restricted to a subset of C.
+TEST(FusionBits, MatchesCellByCellOracleOnRandomSets) {
+  const Lattice lattice(0.1, Box{Vec3(-1.5, -1.5, 0), Vec3(1.5, 1.5, 1.2)});
+  std::mt19937 rng(31);
+  const std::size_t n = lattice.size();
+  for (int trial = 0; trial < 5; ++trial) {
+    auto random_mask = [&](double p) {
+      std::bernoulli_distribution d(p);
+      VoxelMask m(n);
+      for (auto& v : m) v = d(rng) ? static_cast<uint8_t>(1 + rng() % 200) : 0;  // any nonzero is a member
+      return m;
+    };
+    VoxelMask C = random_mask(0.6);
+    for (std::size_t k = 0; k < n; ++k)
+      if ((k / 700) % 3 == 1) C[k] = 0;  // whole words with no member of C
+    const int sensors = 1 + trial;
+    std::vector<VoxelMask> P, O, F;
+    std::vector<CellBits> Pb, Ob, Fb;
+    for (int i = 0; i < sensors; ++i) {
+      P.push_back(random_mask(0.05));
+      O.push_back(random_mask(0.3));
+      F.push_back(random_mask(0.4));
+    }
+    for (int i = 0; i < sensors; ++i) {
+      Pb.push_back(pack(P[i]));
+      Ob.push_back(pack(O[i]));
+      Fb.push_back(pack(F[i]));
+    }
+    // Sensor 1 has no F (a planar laser), sensor 3 no P and O, sensor 2 is stale.
+    std::vector<SensorSetsView> views;
+    std::vector<SensorBitsView> bit_views;
+    for (int i = 0; i < sensors; ++i) {
+      const bool no_f = i == 1, no_po = i == 3, stale = i == 2;
+      const std::string name = std::string("s").append(std::to_string(i));
+      views.push_back({name, no_po ? nullptr : &P[i], no_po ? nullptr : &O[i], no_f ? nullptr : &F[i], stale});
+      bit_views.push_back({name, no_po ? nullptr : &Pb[i], no_po ? nullptr : &Ob[i], no_f ? nullptr : &Fb[i], stale});
+    }
+    const CellBits Cb = pack(C);
+    for (StalePolicy policy : {StalePolicy::unknown, StalePolicy::keep_obstacles}) {
+      const FusedBits fast = fuse_bits(Cb, bit_views, {policy});
+      const FusionResult slow = fuse_reference(lattice, C, views, {policy});
+      EXPECT_EQ(fast.obstacle.bytes(), slow.obstacle);
+      EXPECT_EQ(fast.measured.bytes(), slow.measured);
+      EXPECT_EQ(fast.free.bytes(), slow.free);
+      for (auto [got, want] : {std::pair{fast.reachable_voxels, slow.reachable_voxels},
+                               {fast.obstacle_voxels, slow.obstacle_voxels},
+                               {fast.measured_voxels, slow.measured_voxels},
+                               {fast.occluded_voxels, slow.occluded_voxels},
+                               {fast.free_voxels, slow.free_voxels},
+                               {fast.unknown_voxels, slow.unknown_voxels}})
+        EXPECT_EQ(got, want);
+      EXPECT_EQ(fast.stale_sensors, slow.stale_sensors);
+      // Reused buffers: the same sets.
+      FusedBits again = fast;
+      fuse_bits_into(Cb, bit_views, {policy}, again);
+      EXPECT_EQ(again.obstacle, fast.obstacle);
+      EXPECT_EQ(again.free, fast.free);
+      // Restricted to C' ⊆ C: as fusing with C' itself.
+      VoxelMask narrow = C;
+      for (std::size_t k = 0; k < n; ++k) narrow[k] = narrow[k] && (rng() % 3 != 0);
+      const FusedBits narrowed = restricted(fast, pack(narrow));
+      const FusionResult direct = fuse_reference(lattice, narrow, views, {policy});
+      EXPECT_EQ(narrowed.obstacle.bytes(), direct.obstacle);
+      EXPECT_EQ(narrowed.measured.bytes(), direct.measured);
+      EXPECT_EQ(narrowed.free.bytes(), direct.free);
+      EXPECT_EQ(narrowed.obstacle_voxels, direct.obstacle_voxels);
+      EXPECT_EQ(narrowed.free_voxels, direct.free_voxels);
+      EXPECT_EQ(narrowed.unknown_voxels, direct.unknown_voxels);
+      EXPECT_EQ(narrowed.reachable_voxels, direct.reachable_voxels);
+    }
+  }
+  const CellBits small(n - 1);
+  EXPECT_THROW(fuse_bits(CellBits(n), {{"cam", &small, nullptr, nullptr, false}}), std::invalid_argument);
+  EXPECT_THROW(restricted(FusedBits{}, CellBits(n)), std::invalid_argument);
+}
+
+// pack() through a window takes exactly the members inside it, on lattices whose rows are not whole
+// words; the whole-mask pack takes all of them.
+TEST(FusionBits, PackTakesTheWindowsMembers) {
+  std::mt19937 rng(5);
+  for (const Box& box : {Box{Vec3(0, 0, 0), Vec3(0.7, 0.5, 0.3)}, Box{Vec3(-1, -1, 0), Vec3(2.3, 1.1, 0.9)}}) {
+    const Lattice lattice(0.1, box);
+    const std::size_t n = lattice.size();
+    VoxelMask mask(n);
+    for (auto& v : mask) v = rng() % 3 == 0 ? static_cast<uint8_t>(1 + rng() % 255) : 0;
+    const CellBits all = pack(mask);
+    EXPECT_EQ(all.bytes(), [&] {
+      VoxelMask m(n);
+      for (std::size_t k = 0; k < n; ++k) m[k] = mask[k] != 0;
+      return m;
+    }());
+    EXPECT_EQ(all.count(), count(mask));
+    const Vec3i d = lattice.dims();
+    for (int trial = 0; trial < 20; ++trial) {
+      Vec3i lo, hi;
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = static_cast<int>(rng() % static_cast<unsigned>(d[a]));
+        hi[a] = lo[a] + 1 + static_cast<int>(rng() % static_cast<unsigned>(d[a] - lo[a]));
+      }
+      const CellWindow w{lo, hi};
+      const CellBits got = pack(lattice, mask, w);
+      for (std::size_t k = 0; k < n; ++k) {
+        const Vec3i rel = lattice.cell(k) - lattice.min_cell();
+        ASSERT_EQ(got.test(k), w.contains(rel) && mask[k] != 0) << "cell " << k;
+      }
+    }
+    EXPECT_TRUE(pack(lattice, mask, CellWindow{}).none());
+    EXPECT_THROW(pack(lattice, VoxelMask(n - 1), CellWindow::all(lattice)), std::invalid_argument);
+    EXPECT_THROW(pack(lattice, mask, CellWindow{Vec3i::Zero(), d + Vec3i::Ones()}), std::invalid_argument);
+  }
+}
+
 }  // namespace
 }  // namespace closerange::fuse

@@ -79,6 +79,34 @@ TEST(ObstacleOctree, WindowOfTheMembersGivesTheSameTree) {
   EXPECT_THROW(ObstacleOctree(lattice, {&occupied, nullptr, &outside}), std::invalid_argument);
 }
 
+// The pipeline's path: the tree from bit sets, with and without the members' window, is the tree of the
+// masks byte for byte (OctoMap's insert + prune, the test above).
+TEST(ObstacleOctree, BitSetsGiveTheTreeOfTheMasks) {
+  const Lattice lattice(0.1, Box{Vec3(-0.73, -1.21, -0.05), Vec3(1.12, 0.64, 0.97)});
+  for (uint32_t seed : {1u, 2u, 3u, 4u}) {
+    const RandomSets s = random_sets(lattice, seed);
+    const fuse::CellBits occupied = fuse::pack(s.occupied), free = fuse::pack(s.free);
+    VoxelMask either(lattice.size());
+    for (std::size_t k = 0; k < either.size(); ++k) either[k] = s.occupied[k] | s.free[k];
+    const fuse::CellWindow w = fuse::bounding_window(lattice, either);
+    const ObstacleOctree masks(lattice, OctreeCells{&s.occupied, &s.free});
+    for (const fuse::CellWindow* within : {static_cast<const fuse::CellWindow*>(nullptr), &w}) {
+      const ObstacleOctree bits(lattice, OctreeBits{&occupied, &free, within});
+      EXPECT_EQ(bits.to_bt_bytes(), masks.to_bt_bytes()) << "seed " << seed;
+      EXPECT_EQ(bits.num_nodes(), masks.num_nodes());
+      EXPECT_EQ(bits.num_leaf_nodes(), masks.num_leaf_nodes());
+    }
+    const ObstacleOctree occupied_only(lattice, OctreeBits{&occupied, nullptr});
+    EXPECT_EQ(occupied_only.to_bt_bytes(), ObstacleOctree(lattice, OctreeCells{&s.occupied, nullptr}).to_bt_bytes());
+  }
+  const fuse::CellBits empty(lattice.size()), wrong(lattice.size() + 1);
+  EXPECT_EQ(ObstacleOctree(lattice, OctreeBits{&empty, &empty}).num_nodes(), 0u);
+  EXPECT_THROW(ObstacleOctree(lattice, OctreeBits{&wrong, nullptr}), std::invalid_argument);
+  EXPECT_THROW(ObstacleOctree(lattice, OctreeBits{nullptr, &empty}), std::invalid_argument);
+  const fuse::CellWindow outside{Vec3i::Zero(), lattice.dims() + Vec3i::Ones()};
+  EXPECT_THROW(ObstacleOctree(lattice, OctreeBits{&empty, nullptr, &outside}), std::invalid_argument);
+}
+
 TEST(ObstacleOctree, BtFileReadByOctomapHoldsTheSamePrunedSets) {
   const Lattice lattice(0.05, Box{Vec3(-0.4, -0.4, 0.0), Vec3(0.5, 0.3, 0.6)});
   const RandomSets s = random_sets(lattice, 11);

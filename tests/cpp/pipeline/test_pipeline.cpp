@@ -49,23 +49,22 @@ TEST(Pipeline, ReusedReachableSetMissesNoSampledMotionOnAFastArmMotion) {
     const FrameResult r = reused.update(t, q, Eigen::VectorXd::Zero(n));
     (r.reach_swept ? swept : advanced) += 1;
     const std::vector<float> min_time = r.min_time();
-    ASSERT_EQ(min_time.size(), r.reach.reachable.size());
-    for (std::size_t i = 0; i < min_time.size(); ++i)
-      ASSERT_EQ(std::isfinite(min_time[i]), r.reach.reachable[i] != 0) << i;
+    ASSERT_EQ(min_time.size(), r.reachable.size());
+    for (std::size_t i = 0; i < min_time.size(); ++i) ASSERT_EQ(std::isfinite(min_time[i]), r.reachable.test(i)) << i;
     for (int s = 0; s < 200; ++s) {
       const auto motion = moving.sample(q, reused_config.horizon, rng);
       moving.for_each_point(motion, [&](const Vec3& p) {
         const Vec3i c = lattice.cell_of(p);
         if (!lattice.contains(c)) return;
         const std::size_t i = lattice.index(c);
-        ASSERT_TRUE(r.reach.reachable[i]) << "frame " << k << " " << p.transpose();
+        ASSERT_TRUE(r.reachable.test(i)) << "frame " << k << " " << p.transpose();
         ASSERT_LE(min_time[i], motion.time + 1e-9) << "frame " << k << " " << p.transpose();
       });
     }
     const FrameResult f = fresh.update(t, q, Eigen::VectorXd::Zero(n));
     ASSERT_TRUE(f.reach_swept);
     largest_growth =
-        std::max(largest_growth, static_cast<double>(r.reach.count()) / static_cast<double>(f.reach.count()));
+        std::max(largest_growth, static_cast<double>(r.reachable.count()) / static_cast<double>(f.reachable.count()));
   }
   std::cout << "reused C(t): " << swept << " sweeps, " << advanced << " advanced; at most " << largest_growth
             << "x the cells of a fresh sweep\n";
@@ -86,14 +85,14 @@ TEST(Pipeline, WallBeyondTheRobotIsObstacleOnlyWhereReachable) {
   EXPECT_TRUE(result.fusion.stale_sensors.empty());
   // Every obstacle voxel is reachable (O(t) ⊆ C(t)), measured ⊆ obstacle, free ∩ obstacle = ∅.
   for (std::size_t i = 0; i < pipeline.lattice().size(); ++i) {
-    if (result.fusion.obstacle[i]) {
-      ASSERT_TRUE(result.reach.reachable[i]);
+    if (result.fusion.obstacle.test(i)) {
+      ASSERT_TRUE(result.reachable.test(i));
     }
-    if (result.fusion.measured[i]) {
-      ASSERT_TRUE(result.fusion.obstacle[i]);
+    if (result.fusion.measured.test(i)) {
+      ASSERT_TRUE(result.fusion.obstacle.test(i));
     }
-    if (result.fusion.free[i]) {
-      ASSERT_FALSE(result.fusion.obstacle[i]);
+    if (result.fusion.free.test(i)) {
+      ASSERT_FALSE(result.fusion.obstacle.test(i));
     }
   }
   // The wall's cells near the robot are measured obstacles; the distance bound is below the
@@ -124,14 +123,15 @@ TEST(Pipeline, SetsKeptAcrossFramesFuseAsSetsWithinEachFramesReachableSet) {
     reused += !r.reach_swept;
     classify::Config config;
     config.free_space = pipeline.config().free_space;
-    config.restrict_to = r.reach.reachable;
+    const VoxelMask reachable = r.reachable.bytes();
+    config.restrict_to = reachable;
     const classify::SensorSets own = classify::compute_sensor_sets(
         pipeline.lattice(), camera, r.sensors[0].T_base_sensor, *r.sensors[0].rays, config);
     const fuse::FusionResult expected =
-        fuse::fuse(pipeline.lattice(), r.reach.reachable, {fuse::SensorSetsView{"cam", &own.P, &own.O, &own.F, false}});
-    EXPECT_EQ(r.fusion.obstacle, expected.obstacle) << "frame " << k;
-    EXPECT_EQ(r.fusion.measured, expected.measured) << "frame " << k;
-    EXPECT_EQ(r.fusion.free, expected.free) << "frame " << k;
+        fuse::fuse(pipeline.lattice(), reachable, {fuse::SensorSetsView{"cam", &own.P, &own.O, &own.F, false}});
+    EXPECT_EQ(r.fusion.obstacle.bytes(), expected.obstacle) << "frame " << k;
+    EXPECT_EQ(r.fusion.measured.bytes(), expected.measured) << "frame " << k;
+    EXPECT_EQ(r.fusion.free.bytes(), expected.free) << "frame " << k;
     EXPECT_GT(r.fusion.obstacle_voxels, 0u);
     EXPECT_GT(r.fusion.free_voxels, 0u);
   }
@@ -175,7 +175,7 @@ TEST(Pipeline, KeptObstacleIndexGivesTheDistancesOfAFreshOne) {
     geometry.link_meshes_base = pipeline.robot().collision_meshes_base(r.robot_state);
     geometry.link_names = pipeline.robot().link_names();
     const dist::DistanceResult fresh =
-        dist::min_distance(geometry, dist::ObstacleIndex(pipeline.lattice(), r.fusion.obstacle));
+        dist::min_distance(geometry, dist::ObstacleIndex(pipeline.lattice(), r.fusion.obstacle.bytes()));
     EXPECT_EQ(r.distance.min_distance, fresh.min_distance) << "frame " << k;
     EXPECT_EQ(r.distance.min_distance_bound, fresh.min_distance_bound) << "frame " << k;
     EXPECT_EQ(r.distance.boundary_voxels, fresh.boundary_voxels) << "frame " << k;
@@ -281,8 +281,8 @@ namespace {
 
 //! The reference of min_distance_unseen_bound: dist::min_distance to the whole mask C(t) \ F(t) of frame `r`.
 std::optional<double> whole_set_unseen_bound(const Pipeline& pipeline, const FrameResult& r) {
-  VoxelMask unseen(r.reach.reachable.size(), 0);
-  for (std::size_t c = 0; c < unseen.size(); ++c) unseen[c] = r.reach.reachable[c] && !r.fusion.free[c];
+  VoxelMask unseen(r.reachable.size(), 0);
+  for (std::size_t c = 0; c < unseen.size(); ++c) unseen[c] = r.reachable.test(c) && !r.fusion.free.test(c);
   dist::RobotGeometry geometry;
   geometry.sample_points_base =
       pipeline.robot().sample_points_base(r.robot_state, pipeline.config().sample_spacing, &geometry.link_of_point);

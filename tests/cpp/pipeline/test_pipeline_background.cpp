@@ -85,7 +85,7 @@ TEST(PipelineThreads, BackgroundSweepGivesTheFramesOfNone) {
     ASSERT_EQ(ra.reach_swept, rb.reach_swept) << "frame " << k;
     ASSERT_EQ(ra.reach_background, rb.reach_background) << "frame " << k;
     ASSERT_EQ(ra.reach_tau, rb.reach_tau) << "frame " << k;
-    ASSERT_EQ(ra.reach.reachable, rb.reach.reachable) << "frame " << k;
+    ASSERT_EQ(ra.reachable, rb.reachable) << "frame " << k;
     ASSERT_EQ(ra.fusion.obstacle, rb.fusion.obstacle) << "frame " << k;
     ASSERT_EQ(ra.fusion.free, rb.fusion.free) << "frame " << k;
     ASSERT_EQ(ra.distance.min_distance_bound, rb.distance.min_distance_bound) << "frame " << k;
@@ -129,7 +129,7 @@ TEST(Pipeline, NextSweepTakingOverMissesNoSampledMotion) {
         const Vec3i c = lattice.cell_of(p);
         if (!lattice.contains(c)) return;
         const std::size_t i = lattice.index(c);
-        ASSERT_TRUE(r.reach.reachable[i]) << "frame " << k << " " << p.transpose();
+        ASSERT_TRUE(r.reachable.test(i)) << "frame " << k << " " << p.transpose();
         ASSERT_LE(min_time[i], motion.time + 1e-9) << "frame " << k << " " << p.transpose();
       });
     }

@@ -48,7 +48,8 @@ TEST(PipelineCoverage, SensorsInReachAreEachFramesOwnClassificationWithinReach) 
 
     classify::Config again;
     again.free_space = pipeline.config().free_space;
-    again.restrict_to = r.reach.reachable;
+    const VoxelMask reachable = r.reachable.bytes();
+    again.restrict_to = reachable;
     const classify::SensorSets own = classify::compute_sensor_sets(
         pipeline.lattice(), camera, r.sensors[0].T_base_sensor, *r.sensors[0].rays, again);
     const SensorsInReach in = sensors_in_reach(r);
@@ -57,8 +58,8 @@ TEST(PipelineCoverage, SensorsInReachAreEachFramesOwnClassificationWithinReach) 
     ASSERT_EQ(in.observed.size(), in.cells);
     ASSERT_EQ(in.robot.size(), in.cells);
     std::size_t c = 0;
-    for (std::size_t cell = 0; cell < r.reach.reachable.size(); ++cell) {
-      if (!r.reach.reachable[cell]) continue;
+    for (std::size_t cell = 0; cell < r.reachable.size(); ++cell) {
+      if (!r.reachable.test(cell)) continue;
       ASSERT_EQ(in.observed[c], (own.P[cell] || own.O[cell] || own.F[cell]) ? 1 : 0) << "frame " << k;
       ASSERT_EQ(in.robot[c], own.R[cell] ? 1 : 0) << "frame " << k;
       observed_cells += in.observed[c];
@@ -105,12 +106,13 @@ TEST(PipelineCoverage, RecycledSetsLeaveKeptResultsAlone) {
       ASSERT_NE(r.sensors[0].sets, nullptr);
       classify::Config again;
       again.free_space = pipeline.config().free_space;
-      again.restrict_to = r.reach.reachable;
+      const VoxelMask reachable = r.reachable.bytes();
+      again.restrict_to = reachable;
       const classify::SensorSets own = classify::compute_sensor_sets(
           pipeline.lattice(), camera, r.sensors[0].T_base_sensor, *r.sensors[0].rays, again);
       const classify::SensorSets& sets = *r.sensors[0].sets;
-      for (std::size_t cell = 0; cell < r.reach.reachable.size(); ++cell) {
-        if (!r.reach.reachable[cell]) continue;
+      for (std::size_t cell = 0; cell < r.reachable.size(); ++cell) {
+        if (!r.reachable.test(cell)) continue;
         ASSERT_EQ(sets.O[cell] != 0, own.O[cell] != 0) << "frame " << k << " cell " << cell;
         ASSERT_EQ(sets.F[cell] != 0, own.F[cell] != 0) << "frame " << k << " cell " << cell;
         ASSERT_EQ(sets.P[cell] != 0, own.P[cell] != 0) << "frame " << k << " cell " << cell;

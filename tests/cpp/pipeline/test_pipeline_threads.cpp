@@ -88,7 +88,7 @@ TEST(PipelineThreads, TwoThreadsGiveTheSerialFramesOverARunOfAllSensorKinds) {
     }
     const FrameResult a = serial.update(t, q, q_dot);
     const FrameResult b = parallel.update(t, q, q_dot);
-    ASSERT_EQ(a.reach.reachable, b.reach.reachable) << "frame " << k;
+    ASSERT_EQ(a.reachable, b.reachable) << "frame " << k;
     EXPECT_EQ(a.fusion.obstacle, b.fusion.obstacle) << "frame " << k;
     EXPECT_EQ(a.fusion.measured, b.fusion.measured) << "frame " << k;
     EXPECT_EQ(a.fusion.free, b.fusion.free) << "frame " << k;

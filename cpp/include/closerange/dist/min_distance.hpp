@@ -20,6 +20,7 @@
 //! (and cell) whose box is no nearer than the best distance found so far for the same link.
 #include <closerange/core/lattice.hpp>
 #include <closerange/core/types.hpp>
+#include <closerange/fuse/cell_bits.hpp>
 #include <closerange/fuse/window.hpp>
 
 #include <cstddef>
@@ -53,6 +54,11 @@ class ObstacleIndex {
   //! is a member. Throws std::invalid_argument when the sizes differ or the window is not inside.
   ObstacleIndex(const Lattice& lattice, const fuse::CellWindow& window, const VoxelMask& local);
 
+  //! The index of the members of `set` (a bit set of lattice.size() cells) inside `within`: equal to the
+  //! index of those members as a mask read through the window (its faces count as the lattice's, members
+  //! outside are not indexed). Throws std::invalid_argument when the size differs or the window is not inside.
+  ObstacleIndex(const Lattice& lattice, const fuse::CellBits& set, const fuse::CellWindow& within);
+
   const Lattice& lattice() const { return lattice_; }
   bool empty() const { return obstacle_voxels_ == 0; }
   std::size_t obstacle_voxels() const { return obstacle_voxels_; }
@@ -71,6 +77,9 @@ class ObstacleIndex {
   static void check_window(const Lattice& lattice, const fuse::CellWindow& window);
   //! Indexes the window `w`'s members: cell (x, y, z) of it is first[(z − lo.z)·sz + (y − lo.y)·sy + x − lo.x].
   void build(const fuse::CellWindow& w, const uint8_t* first, std::size_t sy, std::size_t sz);
+  //! The blocks and centres from the boundary cells (block, Lattice::index) in increasing index order and
+  //! block_count[b + 1] = the boundary cells of block b.
+  void finish(const std::vector<std::pair<uint32_t, uint32_t>>& boundary, std::vector<uint32_t>& block_count);
 
   Lattice lattice_;
   std::vector<uint64_t> obstacle_bits_;  // bit k of word k/64: cell k is an obstacle

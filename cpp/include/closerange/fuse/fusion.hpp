@@ -11,6 +11,7 @@
 //! by the robot (R_i) is not an obstacle (paper Fig. 5). Space occluded by the robot *and* by an
 //! obstacle lies in O_i, so it is an obstacle unless another sensor sees it free (paper Fig. 6).
 #include <closerange/core/lattice.hpp>
+#include <closerange/fuse/cell_bits.hpp>
 #include <closerange/fuse/window.hpp>
 
 #include <cstddef>
@@ -103,6 +104,43 @@ void fuse_packed_into(const Lattice& lattice, const VoxelMask& reachable, const 
 //! or the window is not inside the lattice.
 FusionResult restricted(const Lattice& lattice, const PackedFusion& wide, const VoxelMask& reachable,
                         const CellWindow& within);
+
+//! One sensor's sets as bit sets on the lattice (CellBits of lattice.size() cells), by reference. A null
+//! P/O/F is the empty set.
+struct SensorBitsView {
+  std::string name;             //!< the sensor's name, for `stale_sensors` and error messages
+  const CellBits* P = nullptr;  //!< voxels holding an obstacle point
+  const CellBits* O = nullptr;  //!< voxels occupied or occluded by obstacle points (P ⊆ O)
+  const CellBits* F = nullptr;  //!< voxels certified free
+  bool stale = false;           //!< newest frame older than the sensor's timeout
+};
+
+//! The fused sets of one frame as bit sets (an eighth of FusionResult's memory): what a pipeline's frame holds.
+struct FusedBits {
+  CellBits obstacle;                       //!< O(t)
+  CellBits measured;                       //!< M(t) = C ∩ ∪ P_i (a subset of O(t))
+  CellBits free;                           //!< F(t)
+  std::size_t reachable_voxels = 0;        //!< |C(t)|
+  std::size_t obstacle_voxels = 0;         //!< |O(t)|
+  std::size_t measured_voxels = 0;         //!< |M(t)|
+  std::size_t occluded_voxels = 0;         //!< |O(t) \ M(t)|
+  std::size_t free_voxels = 0;             //!< |F(t)|
+  std::size_t unknown_voxels = 0;          //!< |C(t)| − |O(t)| − |F(t)|
+  std::vector<std::string> stale_sensors;  //!< names of the sensors treated as stale, input order
+};
+
+//! fuse() on bit sets: the same sets (eq. 3–4), 64 cells per word operation, words with no member of
+//! `reachable` skipped. Throws std::invalid_argument naming the sensor and set when a set's size differs
+//! from `reachable`'s.
+FusedBits fuse_bits(const CellBits& reachable, const std::vector<SensorBitsView>& sensors,
+                    const FusionConfig& config = {});
+//! The same into `result`, reusing its buffers.
+void fuse_bits_into(const CellBits& reachable, const std::vector<SensorBitsView>& sensors, const FusionConfig& config,
+                    FusedBits& result);
+//! `wide` (fused with a superset of `reachable`, the same sensor sets) intersected with `reachable`: equal to
+//! fusing with `reachable` itself (every formula of eq. 3–4 is C ∩ something without C). Throws
+//! std::invalid_argument when the sizes differ.
+FusedBits restricted(const FusedBits& wide, const CellBits& reachable);
 
 //! The same by direct evaluation of the set formulas, cell by cell: the test oracle.
 FusionResult fuse_reference(const Lattice& lattice, const VoxelMask& reachable,

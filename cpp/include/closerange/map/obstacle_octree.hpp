@@ -19,6 +19,7 @@
 //! one node) — exactly the tree OctoMap's toMaxLikelihood + prune would give.
 #include <octomap/OcTree.h>
 #include <closerange/core/lattice.hpp>
+#include <closerange/fuse/cell_bits.hpp>
 #include <closerange/fuse/window.hpp>
 
 #include <cstddef>
@@ -39,6 +40,15 @@ struct OctreeCells {
   const fuse::CellWindow* within = nullptr;
 };
 
+//! The same sets as bit sets (CellBits of lattice.size() cells). A cell in both is occupied; a null
+//! `free` means no free nodes.
+struct OctreeBits {
+  const fuse::CellBits* occupied = nullptr;  //!< required
+  const fuse::CellBits* free = nullptr;      //!< optional
+  //! Optional: a window holding every member of both sets (the caller guarantees it); only its rows are read.
+  const fuse::CellWindow* within = nullptr;
+};
+
 //! A pruned OctoMap tree built bottom-up from dense masks: a pyramid of per-node codes
 //! (unknown / free / occupied / mixed) over the lattice, then one top-down pass writing the
 //! nodes a pruned tree has in OctoMap's binary node format (the `.bt` data) — no tree node is
@@ -49,6 +59,8 @@ class ObstacleOctree {
  public:
   //! Throws std::invalid_argument when a mask's size differs from the lattice.
   ObstacleOctree(const Lattice& lattice, const OctreeCells& cells);
+  //! The same tree from bit sets. Throws std::invalid_argument when a set's size differs from the lattice.
+  ObstacleOctree(const Lattice& lattice, const OctreeBits& cells);
 
   //! The tree as an OctoMap OcTree, read from the node data with OctoMap's reader on first call
   //! (then kept): frames that only write `.bt` files allocate no tree node.

@@ -1,0 +1,60 @@
+#pragma once
+//! A set of lattice cells, one bit per cell (an eighth of a VoxelMask): what a pipeline keeps of each
+//! sensor's sets and hands out in every frame (C(t), O(t), M(t), F(t)). Cell k (Lattice::index) is
+//! bit k % 64 of word k / 64; bits past the last cell are 0.
+#include <closerange/core/lattice.hpp>
+#include <closerange/fuse/window.hpp>
+
+#include <bit>
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace closerange::fuse {
+
+class CellBits {
+ public:
+  CellBits() = default;
+  //! The empty set on `cells` cells.
+  explicit CellBits(std::size_t cells) : cells_(cells), words_((cells + 63) / 64, 0) {}
+
+  std::size_t size() const { return cells_; }  //!< cells (not members)
+  bool test(std::size_t k) const { return (words_[k >> 6] >> (k & 63)) & 1; }
+  void set(std::size_t k) { words_[k >> 6] |= uint64_t{1} << (k & 63); }
+  std::size_t count() const;  //!< members
+  bool none() const;          //!< no member
+  //! The set as a VoxelMask (0 / 1 per cell).
+  VoxelMask bytes() const;
+  //! The empty set on `cells` cells, reusing the buffer.
+  void assign(std::size_t cells);
+
+  std::size_t word_count() const { return words_.size(); }
+  const uint64_t* words() const { return words_.data(); }
+  uint64_t* words() { return words_.data(); }
+
+  //! Calls f(k) for every member k, in increasing order.
+  template <class F>
+  void for_each(F&& f) const {
+    for (std::size_t w = 0; w < words_.size(); ++w) {
+      for (uint64_t bits = words_[w]; bits != 0; bits &= bits - 1)
+        f((w << 6) + static_cast<std::size_t>(std::countr_zero(bits)));
+    }
+  }
+
+  bool operator==(const CellBits& other) const = default;
+
+ private:
+  std::size_t cells_ = 0;
+  std::vector<uint64_t> words_;
+};
+
+//! The members of `mask` (lattice.size() bytes, nonzero = member) as bits, reading only the rows of
+//! `within`: the caller guarantees every member lies there (members outside may or may not be taken).
+//! Throws std::invalid_argument when the size differs from the lattice or the window is not inside it.
+CellBits pack(const Lattice& lattice, const VoxelMask& mask, const CellWindow& within);
+//! The same into `out`, reusing its buffer.
+void pack_into(const Lattice& lattice, const VoxelMask& mask, const CellWindow& within, CellBits& out);
+//! The members of the whole mask as bits (no window).
+CellBits pack(const VoxelMask& mask);
+
+}  // namespace closerange::fuse
