@@ -37,7 +37,6 @@
 #include <closerange/robot/robot_model.hpp>
 #include <closerange/sensor/sensor.hpp>
 
-#include <array>
 #include <cstdint>
 #include <functional>
 #include <future>
@@ -127,8 +126,8 @@ struct SensorView {
   double margin = 0.0;          //!< m_i [m]: how far anything its frame saw may have moved relative to the robot
   bool stale = false;
   std::shared_ptr<const filter::LabelledRays> rays;  //!< null when the sensor has no frame
-  //! With PipelineConfig::all_sensor_sets: the sets the fusion read (P, O, R, U, F, V within the swept
-  //! set, a superset of C(t)); null when the sensor is stale or has no frame, and without that option.
+  //! With PipelineConfig::all_sensor_sets: the sets as classified, fusion having read their P, O, F (P, O, R, U, F, V
+  //! within the swept set, a superset of C(t)); null when the sensor is stale or has no frame, and without that option.
   std::shared_ptr<const classify::SensorSets> sets;
 };
 

@@ -49,7 +49,7 @@ void pack_range(const uint8_t* mask, std::size_t size, std::size_t begin, std::s
 
 std::size_t CellBits::count() const {
   std::size_t n = 0;
-  for (const uint64_t w : words_) n += static_cast<std::size_t>(std::popcount(w));
+  for (const uint64_t w : words_) n += popcount(w);
   return n;
 }
 

@@ -303,12 +303,6 @@ FusionResult restricted(const Lattice& lattice, const PackedFusion& wide, const 
   return result;
 }
 
-namespace {
-
-std::size_t popcount(uint64_t w) { return static_cast<std::size_t>(std::popcount(w)); }
-
-}  // namespace
-
 void fuse_bits_into(const CellBits& reachable, const std::vector<SensorBitsView>& sensors, const FusionConfig& config,
                     FusedBits& result) {
   const std::size_t n = reachable.size();

@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -47,6 +49,14 @@ struct Level {
   }
 };
 
+//! Byte i of kSpread[b] is bit i of b (0 or 1).
+constexpr std::array<uint64_t, 256> kSpread = [] {
+  std::array<uint64_t, 256> table{};
+  for (unsigned b = 0; b < 256; ++b)
+    for (unsigned i = 0; i < 8; ++i) table[b] |= static_cast<uint64_t>((b >> i) & 1) << (8 * i);
+  return table;
+}();
+
 //! Level-0 codes straight from the masks or bit sets (never materialised as a whole level).
 struct CellCodes {
   const Lattice* lattice = nullptr;
@@ -54,9 +64,17 @@ struct CellCodes {
   const uint8_t* free = nullptr;            // may be null
   const uint64_t* occupied_bits = nullptr;  // bit sets (CellBits words)
   const uint64_t* free_bits = nullptr;      // may be null
+  std::size_t words = 0;                    // words of each bit set
   fuse::CellWindow within;                  // every member lies here (the whole lattice when not told otherwise)
 
   static bool bit(const uint64_t* words, std::size_t k) { return (words[k >> 6] >> (k & 63)) & 1; }
+  //! The 64 cells from k on of a bit set (cell k in bit 0; cells past the last word 0).
+  uint64_t bits_at(const uint64_t* bits, std::size_t k) const {
+    const std::size_t w = k >> 6, shift = k & 63;
+    uint64_t out = bits[w] >> shift;
+    if (shift != 0 && w + 1 < words) out |= bits[w + 1] << (64 - shift);
+    return out;
+  }
   uint8_t at(std::size_t k) const {
     if (occupied_bits != nullptr) {
       return bit(occupied_bits, k) ? kOccupied : ((free_bits != nullptr && bit(free_bits, k)) ? kFree : kUnknown);
@@ -106,12 +124,23 @@ struct CellCodes {
     const std::size_t begin = lattice->index(Vec3i(lattice->min_cell().x(), y, z));
     const int nx = lattice->dims().x();
     if (occupied_bits != nullptr) {
-      // Outside the window's columns nothing is a member: only its columns are decoded.
-      std::fill_n(out, nx, kUnknown);
-      for (int x = within.lo.x(); x < within.hi.x(); ++x) {
+      // Outside the window's columns nothing is a member: only its columns are decoded, 8 cells at once
+      // (byte i of kSpread[b] is bit i of b: per byte 2 occupied, else 1 free, else 0 unknown).
+      std::fill_n(out, within.lo.x(), kUnknown);
+      std::fill_n(out + within.hi.x(), nx - within.hi.x(), kUnknown);
+      for (int x = within.lo.x(); x < within.hi.x(); x += 64) {
         const std::size_t k = begin + static_cast<std::size_t>(x);
-        const uint8_t oc = bit(occupied_bits, k), fr = free_bits != nullptr ? bit(free_bits, k) : uint8_t{0};
-        out[x] = static_cast<uint8_t>(2 * oc + (fr & (oc ^ 1)));
+        const int len = std::min(64, within.hi.x() - x);
+        const uint64_t o = bits_at(occupied_bits, k), f = free_bits != nullptr ? bits_at(free_bits, k) : 0;
+        for (int b = 0; b < len; b += 8) {
+          const uint64_t oc = kSpread[(o >> b) & 0xff], fr = kSpread[(f >> b) & 0xff];
+          const uint64_t code = (oc << 1) | (fr & ~oc);
+          if constexpr (std::endian::native == std::endian::little) {
+            std::memcpy(out + x + b, &code, static_cast<std::size_t>(std::min(8, len - b)));
+          } else {
+            for (int i = 0; i < std::min(8, len - b); ++i) out[x + b + i] = static_cast<uint8_t>(code >> (8 * i));
+          }
+        }
       }
       return;
     }
@@ -307,6 +336,7 @@ ObstacleOctree::ObstacleOctree(const Lattice& lattice, const OctreeBits& cells) 
   codes.lattice = &lattice;
   codes.occupied_bits = cells.occupied->words();
   codes.free_bits = cells.free != nullptr ? cells.free->words() : nullptr;
+  codes.words = cells.occupied->word_count();
   codes.within = cells.within != nullptr ? *cells.within : fuse::CellWindow::all(lattice);
   build_nodes(lattice, codes, node_data_, num_nodes_, num_leaf_nodes_, root_occupied_);
 }

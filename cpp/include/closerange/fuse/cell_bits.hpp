@@ -12,6 +12,15 @@
 
 namespace closerange::fuse {
 
+//! Members of a word: inline bit arithmetic (the baseline x86-64 target has no popcnt instruction, and
+//! std::popcount becomes a library call there: restricted() at 0.02 m took 3.0 ms with it, 1.5 ms with this).
+inline std::size_t popcount(uint64_t x) {
+  x -= (x >> 1) & 0x5555555555555555ULL;
+  x = (x & 0x3333333333333333ULL) + ((x >> 2) & 0x3333333333333333ULL);
+  x = (x + (x >> 4)) & 0x0F0F0F0F0F0F0F0FULL;
+  return static_cast<std::size_t>((x * 0x0101010101010101ULL) >> 56);
+}
+
 class CellBits {
  public:
   CellBits() = default;
