@@ -137,12 +137,10 @@ void Pipeline::set_camera_model(int sensor, const sensor::DepthCamera& camera) {
   }
 }
 
-double Pipeline::robot_speed(const robot::RobotState& state, const Eigen::VectorXd& q,
-                             const Eigen::VectorXd& q_dot) const {
+double Pipeline::robot_speed(const Points3& now, const Eigen::VectorXd& q, const Eigen::VectorXd& q_dot) const {
   if (q_dot.size() != q.size() || !q_dot.allFinite() || q_dot.isZero()) return 0.0;
   // The fastest sample point under a small step along q_dot (a finite-difference Jacobian).
   constexpr double kDt = 1e-3;
-  const Points3 now = robot_.sample_points_base(state, config_.sample_spacing);
   const Points3 next = robot_.sample_points_base(robot_.state(q + kDt * q_dot), config_.sample_spacing);
   return (next - now).rowwise().norm().maxCoeff() / kDt;
 }
@@ -552,7 +550,7 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   result.min_distance_now = now(result.distance.min_distance_bound);
   result.joint_state_age = motion.joint_state_age;
   result.joint_state_stale = !(motion.joint_state_age <= config_.joint_state_timeout);
-  result.robot_speed = robot_speed(result.robot_state, q, q_dot);
+  result.robot_speed = robot_speed(geometry.sample_points_base, q, q_dot);
   const std::optional<double> monitored = config_.unseen == PipelineConfig::Unseen::obstacle
                                               ? now(result.min_distance_unseen_bound)
                                               : result.min_distance_now;

@@ -362,7 +362,8 @@ class Pipeline {
   double place_sensor(std::size_t i, const Isometry3& T_now_capture);
   //! m_i of sensor `i` at `stamp` (SPEC §1.10) [m]; 0 without a frame.
   double age_margin(std::size_t i, double stamp, const FrameMotion& motion, double motion_deviation) const;
-  double robot_speed(const robot::RobotState& state, const Eigen::VectorXd& q, const Eigen::VectorXd& q_dot) const;
+  //! The fastest robot surface point at q_dot [m/s]; `now`: the sample points at q (the distance's).
+  double robot_speed(const Points3& now, const Eigen::VectorXd& q, const Eigen::VectorXd& q_dot) const;
   //! min_distance_unseen_bound (SPEC §1.8): the bound from `geometry` to C(t) \ F(t), whose members
   //! all lie in `within`; searched first within kUnseenNear of the robot's bounding box. None when empty.
   std::optional<double> unseen_bound(const dist::RobotGeometry& geometry, const fuse::CellBits& reachable,

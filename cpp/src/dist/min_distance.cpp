@@ -195,16 +195,22 @@ bool ObstacleIndex::in_obstacle(const Vec3& p) const {
 namespace {
 
 //! Nearest boundary centre (or box, when `half` > 0: boxes centre ± half) to p, improving `best`
-//! only where nearer than best.d2. Blocks are visited nearest first.
+//! only where nearer than best.d2. Blocks are visited nearest first; with `candidates`, only those
+//! blocks (in increasing order: the caller's guarantee that no other block is nearer than best.d2).
 void search_point(const ObstacleIndex& index, const Vec3& p, double half, Nearest& best,
-                  std::vector<std::pair<double, uint32_t>>& order) {
+                  std::vector<std::pair<double, uint32_t>>& order, const std::vector<uint32_t>* candidates) {
   const auto& blocks = index.blocks();
   const auto& centres = index.centres();
   const Vec3 h = Vec3::Constant(half);
   order.clear();
-  for (uint32_t b = 0; b < blocks.size(); ++b) {
+  auto consider = [&](uint32_t b) {
     const double lb = geometry::squared_distance_point_box(p, blocks[b].centre_lo - h, blocks[b].centre_hi + h);
     if (lb < best.d2) order.emplace_back(lb, b);
+  };
+  if (candidates != nullptr) {
+    for (const uint32_t b : *candidates) consider(b);
+  } else {
+    for (uint32_t b = 0; b < blocks.size(); ++b) consider(b);
   }
   std::sort(order.begin(), order.end());
   for (const auto& [lb, b] : order) {
@@ -315,6 +321,19 @@ DistanceResult min_distance(const RobotGeometry& robot, const ObstacleIndex& obs
   std::vector<Nearest> centre(links), bound(links);
   std::vector<bool> has_samples(links, false);
   std::vector<std::pair<double, uint32_t>> order;
+  // Per link, once its first point outside O(t) was searched over every block: the blocks nearer to the
+  // bounding box of the link's points than that point's distances (centre and box). No other block can
+  // improve any of its points (each is at least as far from it as from the box), so the later points
+  // visit only these, in the same order: the same result.
+  std::vector<Vec3> link_lo(links, Vec3::Constant(kInf)), link_hi(links, Vec3::Constant(-kInf));
+  for (Eigen::Index i = 0; i < robot.sample_points_base.rows(); ++i) {
+    const auto l = static_cast<std::size_t>(robot.link_of_point[static_cast<std::size_t>(i)]);
+    link_lo[l] = link_lo[l].cwiseMin(robot.sample_points_base.row(i).transpose());
+    link_hi[l] = link_hi[l].cwiseMax(robot.sample_points_base.row(i).transpose());
+  }
+  std::vector<std::vector<uint32_t>> candidates(links);
+  std::vector<bool> filtered(links, false);
+  const Vec3 hv = Vec3::Constant(half);
   for (Eigen::Index i = 0; i < robot.sample_points_base.rows(); ++i) {
     const int l = robot.link_of_point[static_cast<std::size_t>(i)];
     has_samples[l] = true;
@@ -326,8 +345,20 @@ DistanceResult min_distance(const RobotGeometry& robot, const ObstacleIndex& obs
       bound[l] = {0.0, p, p};
       continue;
     }
-    search_point(obstacles, p, 0.0, centre[l], order);
-    search_point(obstacles, p, half, bound[l], order);
+    const std::vector<uint32_t>* within = filtered[l] ? &candidates[l] : nullptr;
+    search_point(obstacles, p, 0.0, centre[l], order, within);
+    search_point(obstacles, p, half, bound[l], order, within);
+    if (!filtered[l]) {
+      const double upper = std::max(centre[l].d2, bound[l].d2);
+      const auto& blocks = obstacles.blocks();
+      for (uint32_t b = 0; b < blocks.size(); ++b) {
+        // The box of the centres grown by half a cell holds every box and centre of the block.
+        if (geometry::squared_distance_box_box(link_lo[l], link_hi[l], blocks[b].centre_lo - hv,
+                                               blocks[b].centre_hi + hv) < upper)
+          candidates[l].push_back(b);
+      }
+      filtered[l] = true;
+    }
   }
   if (request.compute_bound) {
     for (std::size_t l = 0; l < robot.link_meshes_base.size(); ++l)

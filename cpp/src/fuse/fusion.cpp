@@ -363,9 +363,9 @@ void fuse_bits_into(const CellBits& reachable, const std::vector<SensorBitsView>
     out_m[w] = m;
     out_f[w] = f;
     n_reach += popcount(c);
-    n_obstacle += popcount(o);
-    n_measured += popcount(m);
-    n_free += popcount(f);
+    if (o != 0) n_obstacle += popcount(o);  // most words hold no obstacle
+    if (m != 0) n_measured += popcount(m);
+    if (f != 0) n_free += popcount(f);
   }
   result.reachable_voxels = n_reach;
   result.obstacle_voxels = n_obstacle;
@@ -402,9 +402,9 @@ FusedBits restricted(const FusedBits& wide, const CellBits& reachable) {
     result.measured.words()[w] = m;
     result.free.words()[w] = f;
     n_reach += popcount(c);
-    n_obstacle += popcount(o);
-    n_measured += popcount(m);
-    n_free += popcount(f);
+    if (o != 0) n_obstacle += popcount(o);  // most words hold no obstacle
+    if (m != 0) n_measured += popcount(m);
+    if (f != 0) n_free += popcount(f);
   }
   result.reachable_voxels = n_reach;
   result.obstacle_voxels = n_obstacle;

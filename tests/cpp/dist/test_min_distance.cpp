@@ -213,6 +213,36 @@ TEST(MinDistance, BitSetIndexEqualsTheMasksIndex) {
                std::invalid_argument);
 }
 
+// Later points of a link search only the blocks near the link's points (after its first point): the same
+// distances as searching every block for every point, which a link of one point each does.
+TEST(MinDistance, LinkBlockFilterGivesTheDistancesOfTheFullSearch) {
+  for (uint32_t seed = 1; seed <= 12; ++seed) {
+    const RandomFrame f = random_frame(seed);
+    const ObstacleIndex index(f.lattice, f.obstacle);
+    RobotGeometry single = f.robot;
+    single.link_meshes_base.clear();
+    single.link_names.clear();
+    RobotGeometry each = single;
+    for (std::size_t i = 0; i < each.link_of_point.size(); ++i) each.link_of_point[i] = static_cast<int>(i);
+    const DistanceResult grouped = min_distance(single, index, {false});
+    const DistanceResult full = min_distance(each, index, {false});
+    ASSERT_TRUE(grouped.min_distance && full.min_distance);
+    EXPECT_EQ(*grouped.min_distance, *full.min_distance) << "seed " << seed;
+    EXPECT_EQ(*grouped.min_distance_bound, *full.min_distance_bound) << "seed " << seed;
+    for (int l = 0; l < 3; ++l) {  // each link's minimum: the minimum over its points' own searches
+      std::optional<double> centre, bound;
+      for (std::size_t i = 0; i < each.link_of_point.size(); ++i) {
+        if (single.link_of_point[i] != l) continue;
+        const LinkDistance& d = full.links[i];
+        if (!centre || *d.min_distance < *centre) centre = d.min_distance;
+        if (!bound || *d.min_distance_bound < *bound) bound = d.min_distance_bound;
+      }
+      EXPECT_EQ(grouped.links[l].min_distance, centre) << "seed " << seed << " link " << l;
+      EXPECT_EQ(grouped.links[l].min_distance_bound, bound) << "seed " << seed << " link " << l;
+    }
+  }
+}
+
 TEST(MinDistance, BoundNeverExceedsDenseOracleAndIsTight) {
   for (uint32_t seed = 1; seed <= 6; ++seed) {
     const RandomFrame f = random_frame(seed);
