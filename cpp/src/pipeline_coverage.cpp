@@ -7,9 +7,9 @@ namespace closerange {
 
 SensorsInReach sensors_in_reach(const FrameResult& result) {
   const std::size_t size = result.reachable.size();
-  // The members of C(t) in index order.
-  std::vector<uint32_t> members;
-  result.reachable.for_each([&](std::size_t k) { members.push_back(static_cast<uint32_t>(k)); });
+  std::vector<int64_t> members;  // C(t)'s cells in index order
+  members.reserve(result.reachable.count());
+  result.reachable.for_each([&](std::size_t k) { members.push_back(static_cast<int64_t>(k)); });
   SensorsInReach out;
   out.cells = members.size();
   out.present.assign(result.sensors.size(), 0);
@@ -29,7 +29,7 @@ SensorsInReach sensors_in_reach(const FrameResult& result) {
     out.observed.resize(row + members.size());
     uint8_t* observed = out.observed.data() + row;
     for (std::size_t c = 0; c < members.size(); ++c) {
-      const uint32_t k = members[c];
+      const auto k = static_cast<std::size_t>(members[c]);
       observed[c] = (sets->P[k] | sets->O[k] | sets->F[k]) != 0 ? 1 : 0;
       out.robot[c] = static_cast<uint8_t>(out.robot[c] | (sets->R[k] != 0 ? 1 : 0));
     }
