@@ -171,7 +171,7 @@ struct FrameResult {
 
 //! Each sensor's observed and robot-hidden cells within C(t), for sensor placement evaluation (SPEC §3.3).
 struct SensorsInReach {
-  std::size_t cells = 0;  //!< |C(t)|: the members of reach.reachable, in increasing Lattice::index order
+  std::size_t cells = 0;  //!< |C(t)|: the members of FrameResult::reachable, in increasing Lattice::index order
   //! One per sensor (config order): whether the frame holds its sets (not stale, a frame)
   std::vector<uint8_t> present;
   //! sensors × cells, row-major: 1 where the cell is in P_i ∪ O_i ∪ F_i (0 rows for absent sensors)
