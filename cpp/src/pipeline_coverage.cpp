@@ -1,5 +1,4 @@
 // Each sensor's sets restricted to C(t), for sensor placement evaluation (SPEC §3.3 `closerange coverage`).
-#include <closerange/coverage.hpp>
 #include <closerange/pipeline.hpp>
 
 #include <stdexcept>
@@ -7,9 +6,10 @@
 namespace closerange {
 
 SensorsInReach sensors_in_reach(const FrameResult& result) {
-  const VoxelMask& reachable = result.reach.reachable;
-  const std::size_t size = reachable.size();
-  const std::vector<int64_t> members = coverage::members(reachable);  // C(t)'s cells in index order
+  const std::size_t size = result.reachable.size();
+  std::vector<int64_t> members;  // C(t)'s cells in index order
+  members.reserve(result.reachable.count());
+  result.reachable.for_each([&](std::size_t k) { members.push_back(static_cast<int64_t>(k)); });
   SensorsInReach out;
   out.cells = members.size();
   out.present.assign(result.sensors.size(), 0);

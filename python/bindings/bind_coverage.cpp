@@ -20,7 +20,9 @@ void bind_coverage(nb::module_& m) {
   m.def(
       "coverage_reach_cells",
       [](const FrameResult& r) {
-        std::vector<int64_t> cells = coverage::members(r.reach.reachable);
+        std::vector<int64_t> cells;  // C(t)'s members (bits) in increasing order
+        cells.reserve(r.reachable.count());
+        r.reachable.for_each([&](std::size_t k) { cells.push_back(static_cast<int64_t>(k)); });
         const std::size_t n = cells.size();
         return to_numpy(std::move(cells), {n});
       },

@@ -3,6 +3,7 @@
 #include "dist/geometry.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -109,6 +110,12 @@ void ObstacleIndex::build(const fuse::CellWindow& w, const uint8_t* first, std::
     }
   }
   obstacle_voxels_ = members;
+  finish(boundary, block_count);
+}
+
+void ObstacleIndex::finish(const std::vector<std::pair<uint32_t, uint32_t>>& boundary,
+                           std::vector<uint32_t>& block_count) {
+  const Lattice& lattice = lattice_;
   for (std::size_t b = 1; b < block_count.size(); ++b) block_count[b] += block_count[b - 1];
   centres_.resize(boundary.size());
   std::vector<uint32_t> fill(block_count.begin(), block_count.end() - 1);
@@ -128,6 +135,56 @@ void ObstacleIndex::build(const fuse::CellWindow& w, const uint8_t* first, std::
   }
 }
 
+ObstacleIndex::ObstacleIndex(const Lattice& lattice, const fuse::CellBits& set, const fuse::CellWindow& within)
+    : lattice_(lattice) {
+  if (set.size() != lattice.size()) {
+    throw std::invalid_argument("min_distance: obstacle set has " + std::to_string(set.size()) +
+                                " cells, the lattice " + std::to_string(lattice.size()));
+  }
+  check_window(lattice, within);
+  obstacle_bits_.assign((lattice.size() + 63) / 64, 0);
+  if (within.empty()) return;
+  const fuse::CellWindow& w = within;
+  const Vec3i d = lattice.dims();
+  const std::size_t ly = static_cast<std::size_t>(d.x()), lz = ly * static_cast<std::size_t>(d.y());
+  const Vec3i bd((d.x() + 7) >> kBlockShift, (d.y() + 7) >> kBlockShift, (d.z() + 7) >> kBlockShift);
+  std::vector<uint32_t> block_count(static_cast<std::size_t>(bd.prod()) + 1, 0);
+  std::vector<std::pair<uint32_t, uint32_t>> boundary;  // (block, cell index)
+  std::size_t members = 0;
+  const uint64_t* words = set.words();
+  auto member = [&](std::size_t k) { return ((words[k >> 6] >> (k & 63)) & 1) != 0; };
+  for (int z = w.lo.z(); z < w.hi.z(); ++z) {
+    for (int y = w.lo.y(); y < w.hi.y(); ++y) {
+      const std::size_t row = z * lz + y * ly;
+      const std::size_t begin = row + static_cast<std::size_t>(w.lo.x()),
+                        end = row + static_cast<std::size_t>(w.hi.x());
+      for (std::size_t wi = begin >> 6; (wi << 6) < end; ++wi) {
+        uint64_t bits = words[wi];
+        const std::size_t first = wi << 6;
+        if (first < begin) bits &= ~uint64_t{0} << (begin - first);
+        if (end - first < 64) bits &= (uint64_t{1} << (end - first)) - 1;
+        for (; bits != 0; bits &= bits - 1) {
+          const std::size_t k = first + static_cast<std::size_t>(std::countr_zero(bits));
+          ++members;
+          obstacle_bits_[k >> 6] |= uint64_t{1} << (k & 63);
+          const int x = static_cast<int>(k - row);
+          // The window's faces count as the lattice's: outside them nothing is a member.
+          const bool is_boundary = x == w.lo.x() || x == w.hi.x() - 1 || y == w.lo.y() || y == w.hi.y() - 1 ||
+                                   z == w.lo.z() || z == w.hi.z() - 1 || !member(k - 1) || !member(k + 1) ||
+                                   !member(k - ly) || !member(k + ly) || !member(k - lz) || !member(k + lz);
+          if (!is_boundary) continue;
+          const uint32_t b =
+              static_cast<uint32_t>(((z >> kBlockShift) * bd.y() + (y >> kBlockShift)) * bd.x() + (x >> kBlockShift));
+          boundary.emplace_back(b, static_cast<uint32_t>(k));
+          ++block_count[b + 1];
+        }
+      }
+    }
+  }
+  obstacle_voxels_ = members;
+  finish(boundary, block_count);
+}
+
 bool ObstacleIndex::in_obstacle(const Vec3& p) const {
   const Vec3i cell = lattice_.cell_of(p);
   if (!lattice_.contains(cell)) return false;
@@ -138,16 +195,22 @@ bool ObstacleIndex::in_obstacle(const Vec3& p) const {
 namespace {
 
 //! Nearest boundary centre (or box, when `half` > 0: boxes centre ± half) to p, improving `best`
-//! only where nearer than best.d2. Blocks are visited nearest first.
+//! only where nearer than best.d2. Blocks are visited nearest first; with `candidates`, only those
+//! blocks (in increasing order: the caller's guarantee that no other block is nearer than best.d2).
 void search_point(const ObstacleIndex& index, const Vec3& p, double half, Nearest& best,
-                  std::vector<std::pair<double, uint32_t>>& order) {
+                  std::vector<std::pair<double, uint32_t>>& order, const std::vector<uint32_t>* candidates) {
   const auto& blocks = index.blocks();
   const auto& centres = index.centres();
   const Vec3 h = Vec3::Constant(half);
   order.clear();
-  for (uint32_t b = 0; b < blocks.size(); ++b) {
+  auto consider = [&](uint32_t b) {
     const double lb = geometry::squared_distance_point_box(p, blocks[b].centre_lo - h, blocks[b].centre_hi + h);
     if (lb < best.d2) order.emplace_back(lb, b);
+  };
+  if (candidates != nullptr) {
+    for (const uint32_t b : *candidates) consider(b);
+  } else {
+    for (uint32_t b = 0; b < blocks.size(); ++b) consider(b);
   }
   std::sort(order.begin(), order.end());
   for (const auto& [lb, b] : order) {
@@ -258,6 +321,19 @@ DistanceResult min_distance(const RobotGeometry& robot, const ObstacleIndex& obs
   std::vector<Nearest> centre(links), bound(links);
   std::vector<bool> has_samples(links, false);
   std::vector<std::pair<double, uint32_t>> order;
+  // Per link, once its first point outside O(t) was searched over every block: the blocks nearer to the
+  // bounding box of the link's points than that point's distances (centre and box). No other block can
+  // improve any of its points (each is at least as far from it as from the box), so the later points
+  // visit only these, in the same order: the same result.
+  std::vector<Vec3> link_lo(links, Vec3::Constant(kInf)), link_hi(links, Vec3::Constant(-kInf));
+  for (Eigen::Index i = 0; i < robot.sample_points_base.rows(); ++i) {
+    const auto l = static_cast<std::size_t>(robot.link_of_point[static_cast<std::size_t>(i)]);
+    link_lo[l] = link_lo[l].cwiseMin(robot.sample_points_base.row(i).transpose());
+    link_hi[l] = link_hi[l].cwiseMax(robot.sample_points_base.row(i).transpose());
+  }
+  std::vector<std::vector<uint32_t>> candidates(links);
+  std::vector<bool> filtered(links, false);
+  const Vec3 hv = Vec3::Constant(half);
   for (Eigen::Index i = 0; i < robot.sample_points_base.rows(); ++i) {
     const int l = robot.link_of_point[static_cast<std::size_t>(i)];
     has_samples[l] = true;
@@ -269,8 +345,20 @@ DistanceResult min_distance(const RobotGeometry& robot, const ObstacleIndex& obs
       bound[l] = {0.0, p, p};
       continue;
     }
-    search_point(obstacles, p, 0.0, centre[l], order);
-    search_point(obstacles, p, half, bound[l], order);
+    const std::vector<uint32_t>* within = filtered[l] ? &candidates[l] : nullptr;
+    search_point(obstacles, p, 0.0, centre[l], order, within);
+    search_point(obstacles, p, half, bound[l], order, within);
+    if (!filtered[l]) {
+      const double upper = std::max(centre[l].d2, bound[l].d2);
+      const auto& blocks = obstacles.blocks();
+      for (uint32_t b = 0; b < blocks.size(); ++b) {
+        // The box of the centres grown by half a cell holds every box and centre of the block.
+        if (geometry::squared_distance_box_box(link_lo[l], link_hi[l], blocks[b].centre_lo - hv,
+                                               blocks[b].centre_hi + hv) < upper)
+          candidates[l].push_back(b);
+      }
+      filtered[l] = true;
+    }
   }
   if (request.compute_bound) {
     for (std::size_t l = 0; l < robot.link_meshes_base.size(); ++l)

@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -47,18 +49,53 @@ struct Level {
   }
 };
 
-//! Level-0 codes straight from the masks (never materialised as a whole level).
+//! Byte i of kSpread[b] is bit i of b (0 or 1).
+constexpr std::array<uint64_t, 256> kSpread = [] {
+  std::array<uint64_t, 256> table{};
+  for (unsigned b = 0; b < 256; ++b)
+    for (unsigned i = 0; i < 8; ++i) table[b] |= static_cast<uint64_t>((b >> i) & 1) << (8 * i);
+  return table;
+}();
+
+//! Level-0 codes straight from the masks or bit sets (never materialised as a whole level).
 struct CellCodes {
-  const Lattice* lattice;
-  const uint8_t* occupied;
-  const uint8_t* free;      // may be null
-  fuse::CellWindow within;  // every member lies here (the whole lattice when not told otherwise)
+  const Lattice* lattice = nullptr;
+  const uint8_t* occupied = nullptr;        // byte masks, or
+  const uint8_t* free = nullptr;            // may be null
+  const uint64_t* occupied_bits = nullptr;  // bit sets (CellBits words)
+  const uint64_t* free_bits = nullptr;      // may be null
+  std::size_t words = 0;                    // words of each bit set
+  fuse::CellWindow within;                  // every member lies here (the whole lattice when not told otherwise)
+
+  static bool bit(const uint64_t* words, std::size_t k) { return (words[k >> 6] >> (k & 63)) & 1; }
+  //! The 64 cells from k on of a bit set (cell k in bit 0; cells past the last word 0).
+  uint64_t bits_at(const uint64_t* bits, std::size_t k) const {
+    const std::size_t w = k >> 6, shift = k & 63;
+    uint64_t out = bits[w] >> shift;
+    if (shift != 0 && w + 1 < words) out |= bits[w + 1] << (64 - shift);
+    return out;
+  }
   uint8_t at(std::size_t k) const {
+    if (occupied_bits != nullptr) {
+      return bit(occupied_bits, k) ? kOccupied : ((free_bits != nullptr && bit(free_bits, k)) ? kFree : kUnknown);
+    }
     return occupied[k] != 0 ? kOccupied : ((free != nullptr && free[k] != 0) ? kFree : kUnknown);
   }
+  //! Whether cells [begin, end) of a bit set hold no member.
+  static bool bits_empty(const uint64_t* words, std::size_t begin, std::size_t end) {
+    if (begin >= end) return true;
+    const std::size_t first = begin >> 6, last = (end - 1) >> 6;
+    for (std::size_t w = first; w <= last; ++w) {
+      uint64_t word = words[w];
+      if (w == first) word &= ~uint64_t{0} << (begin & 63);
+      if (w == last && (end & 63) != 0) word &= (uint64_t{1} << (end & 63)) - 1;
+      if (word != 0) return false;
+    }
+    return true;
+  }
   //! True when the key rows y, y + 1 of layers z, z + 1 hold no occupied or free cell (rows outside the
-  //! lattice, or outside `within`, count as empty). An OR over the bytes of the window's part of the
-  //! rows: faster than the codes, and most rows are empty.
+  //! lattice, or outside `within`, count as empty). An OR over the bytes (words) of the window's part of
+  //! the rows: faster than the codes, and most rows are empty.
   bool rows_empty(int key_y, int key_z) const {
     for (int dz = 0; dz < 2; ++dz)
       for (int dy = 0; dy < 2; ++dy) {
@@ -67,6 +104,12 @@ struct CellCodes {
         if (rel.y() < within.lo.y() || rel.y() >= within.hi.y() || rel.z() < within.lo.z() || rel.z() >= within.hi.z())
           continue;
         const std::size_t begin = lattice->index(cell);
+        if (occupied_bits != nullptr) {
+          for (const uint64_t* bits : {occupied_bits, free_bits}) {
+            if (bits != nullptr && !bits_empty(bits, begin + within.lo.x(), begin + within.hi.x())) return false;
+          }
+          continue;
+        }
         for (const uint8_t* mask : {occupied, free}) {
           if (mask == nullptr) continue;
           uint8_t any = 0;
@@ -80,6 +123,27 @@ struct CellCodes {
   void row(int y, int z, uint8_t* out) const {
     const std::size_t begin = lattice->index(Vec3i(lattice->min_cell().x(), y, z));
     const int nx = lattice->dims().x();
+    if (occupied_bits != nullptr) {
+      // Outside the window's columns nothing is a member: only its columns are decoded, 8 cells at once
+      // (byte i of kSpread[b] is bit i of b: per byte 2 occupied, else 1 free, else 0 unknown).
+      std::fill_n(out, within.lo.x(), kUnknown);
+      std::fill_n(out + within.hi.x(), nx - within.hi.x(), kUnknown);
+      for (int x = within.lo.x(); x < within.hi.x(); x += 64) {
+        const std::size_t k = begin + static_cast<std::size_t>(x);
+        const int len = std::min(64, within.hi.x() - x);
+        const uint64_t o = bits_at(occupied_bits, k), f = free_bits != nullptr ? bits_at(free_bits, k) : 0;
+        for (int b = 0; b < len; b += 8) {
+          const uint64_t oc = kSpread[(o >> b) & 0xff], fr = kSpread[(f >> b) & 0xff];
+          const uint64_t code = (oc << 1) | (fr & ~oc);
+          if constexpr (std::endian::native == std::endian::little) {
+            std::memcpy(out + x + b, &code, static_cast<std::size_t>(std::min(8, len - b)));
+          } else {
+            for (int i = 0; i < std::min(8, len - b); ++i) out[x + b + i] = static_cast<uint8_t>(code >> (8 * i));
+          }
+        }
+      }
+      return;
+    }
     const uint8_t* o = occupied + begin;
     if (free != nullptr) {
       const uint8_t* f = free + begin;
@@ -231,16 +295,50 @@ class ReadOcTree : public octomap::OcTree {
 
 }  // namespace
 
+namespace {
+
+void build_nodes(const Lattice& lattice, const CellCodes& codes, std::string& node_data, std::size_t& nodes,
+                 std::size_t& leaves, bool& root_occupied) {
+  const std::vector<Level> levels = build_pyramid(lattice, codes);
+  root_occupied = levels[kTreeDepth].code.at(0) == kOccupied;
+  NodeWriter writer(levels, codes, node_data);
+  writer.write_root();
+  nodes = writer.nodes;
+  leaves = writer.leaves;
+}
+
+}  // namespace
+
 ObstacleOctree::ObstacleOctree(const Lattice& lattice, const OctreeCells& cells) : resolution_(lattice.resolution()) {
   check_cells(lattice, cells);
-  const CellCodes codes{&lattice, cells.occupied->data(), cells.free != nullptr ? cells.free->data() : nullptr,
-                        cells.within != nullptr ? *cells.within : fuse::CellWindow::all(lattice)};
-  const std::vector<Level> levels = build_pyramid(lattice, codes);
-  root_occupied_ = levels[kTreeDepth].code.at(0) == kOccupied;
-  NodeWriter writer(levels, codes, node_data_);
-  writer.write_root();
-  num_nodes_ = writer.nodes;
-  num_leaf_nodes_ = writer.leaves;
+  CellCodes codes{};
+  codes.lattice = &lattice;
+  codes.occupied = cells.occupied->data();
+  codes.free = cells.free != nullptr ? cells.free->data() : nullptr;
+  codes.within = cells.within != nullptr ? *cells.within : fuse::CellWindow::all(lattice);
+  build_nodes(lattice, codes, node_data_, num_nodes_, num_leaf_nodes_, root_occupied_);
+}
+
+ObstacleOctree::ObstacleOctree(const Lattice& lattice, const OctreeBits& cells) : resolution_(lattice.resolution()) {
+  if (cells.occupied == nullptr) throw std::invalid_argument("octree: the occupied set is required");
+  for (const fuse::CellBits* bits : {cells.occupied, cells.free}) {
+    if (bits != nullptr && bits->size() != lattice.size()) {
+      throw std::invalid_argument("octree: a set has " + std::to_string(bits->size()) + " cells, the lattice " +
+                                  std::to_string(lattice.size()));
+    }
+  }
+  if (cells.within != nullptr && !cells.within->empty()) {
+    const fuse::CellWindow clipped = cells.within->intersect(fuse::CellWindow::all(lattice));
+    if (clipped.lo != cells.within->lo || clipped.hi != cells.within->hi)
+      throw std::invalid_argument("octree: the window is not inside the lattice");
+  }
+  CellCodes codes{};
+  codes.lattice = &lattice;
+  codes.occupied_bits = cells.occupied->words();
+  codes.free_bits = cells.free != nullptr ? cells.free->words() : nullptr;
+  codes.words = cells.occupied->word_count();
+  codes.within = cells.within != nullptr ? *cells.within : fuse::CellWindow::all(lattice);
+  build_nodes(lattice, codes, node_data_, num_nodes_, num_leaf_nodes_, root_occupied_);
 }
 
 const octomap::OcTree& ObstacleOctree::tree() const {
