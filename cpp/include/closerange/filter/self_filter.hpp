@@ -31,9 +31,9 @@ struct Floor {
 //! padding. Most robot rays skip that search: a point within the padding of the surface point
 //! found for an earlier robot ray (the anchor) is robot, and that ray's triangle is tried first.
 //! "Within padding" is measured to the surface: a point deeper than the padding inside a link's
-//! solid (which no sensor sees) counts as obstacle — the safe side. Too-close returns (finite, below range_min) are tested at their measured point
-//! and their value is moved to range_min. Robot wins over floor.
-//! Immutable after construction; apply() is const and thread-safe.
+//! solid (which no sensor sees) counts as obstacle — the safe side. Too-close returns (finite, below range_min) are
+//! tested at their measured point and their value is moved to range_min. Robot wins over floor. Immutable after
+//! construction; apply() is const and thread-safe.
 class SelfFilter {
  public:
   struct Config {
