@@ -83,7 +83,9 @@ void block_sets(const Inputs& in, std::size_t begin, std::size_t len, uint8_t* _
 }
 
 //! The counts of a result from its set sizes (|C|, |O|, |M|, |F|).
-void set_counts(FusionResult& result, std::size_t reach, std::size_t obstacle, std::size_t measured, std::size_t free) {
+//! The counts of a fused result (FusionResult or FusedBits) from |C|, |O|, |M| and |F|.
+template <class Fused>
+void set_counts(Fused& result, std::size_t reach, std::size_t obstacle, std::size_t measured, std::size_t free) {
   result.reachable_voxels = reach;
   result.obstacle_voxels = obstacle;
   result.measured_voxels = measured;
@@ -367,12 +369,7 @@ void fuse_bits_into(const CellBits& reachable, const std::vector<SensorBitsView>
     if (m != 0) n_measured += popcount(m);
     if (f != 0) n_free += popcount(f);
   }
-  result.reachable_voxels = n_reach;
-  result.obstacle_voxels = n_obstacle;
-  result.measured_voxels = n_measured;
-  result.occluded_voxels = n_obstacle - n_measured;
-  result.free_voxels = n_free;
-  result.unknown_voxels = n_reach - n_obstacle - n_free;
+  set_counts(result, n_reach, n_obstacle, n_measured, n_free);
 }
 
 FusedBits fuse_bits(const CellBits& reachable, const std::vector<SensorBitsView>& sensors, const FusionConfig& config) {
@@ -406,12 +403,7 @@ FusedBits restricted(const FusedBits& wide, const CellBits& reachable) {
     if (m != 0) n_measured += popcount(m);
     if (f != 0) n_free += popcount(f);
   }
-  result.reachable_voxels = n_reach;
-  result.obstacle_voxels = n_obstacle;
-  result.measured_voxels = n_measured;
-  result.occluded_voxels = n_obstacle - n_measured;
-  result.free_voxels = n_free;
-  result.unknown_voxels = n_reach - n_obstacle - n_free;
+  set_counts(result, n_reach, n_obstacle, n_measured, n_free);
   return result;
 }
 
