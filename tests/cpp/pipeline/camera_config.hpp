@@ -7,15 +7,21 @@
 
 namespace closerange::test {
 
-//! The built-in robot with one depth camera 2 m behind the platform looking along +x (it sees the robot).
-inline PipelineConfig camera_config() {
-  constexpr double kDeg = std::numbers::pi / 180.0;
+//! The built-in robot with its platform in a 5 × 5 × 2.2 m box at 0.10 m, no sensors.
+inline PipelineConfig built_in_robot() {
   PipelineConfig config;
   config.robot.urdf = std::string(CLOSERANGE_DATA_DIR) + "/robots/omni_lwr.urdf";
   config.robot.base_frame = "base_link";
   config.robot.platform = robot::PlatformConfig{1.0, 1.0, 1.5};
   config.resolution = 0.1;
   config.bounds = Box{Vec3(-2.5, -2.5, 0.0), Vec3(2.5, 2.5, 2.2)};
+  return config;
+}
+
+//! The built-in robot with one depth camera 2 m behind the platform looking along +x (it sees the robot).
+inline PipelineConfig camera_config() {
+  constexpr double kDeg = std::numbers::pi / 180.0;
+  PipelineConfig config = built_in_robot();
   sensor::Sensor camera;
   camera.name = "cam";
   camera.model = sensor::DepthCamera::from_fov(160, 120, 57 * kDeg, 43 * kDeg, 0.3, 7.0);

@@ -3,6 +3,7 @@
 // takes over, a Pipeline destroyed with a sweep in flight ends, and the worker hands exceptions on.
 // `make test-tsan` runs the PipelineThreads tests under ThreadSanitizer.
 #include "background_worker.hpp"
+#include "pipeline/camera_config.hpp"
 #include "reach/robot_motions.hpp"
 
 #include <gtest/gtest.h>
@@ -21,12 +22,8 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 
 //! The built-in robot with its platform, one depth camera 2 m behind it looking along +x.
 PipelineConfig moving_config(double resolution) {
-  PipelineConfig config;
-  config.robot.urdf = std::string(CLOSERANGE_DATA_DIR) + "/robots/omni_lwr.urdf";
-  config.robot.base_frame = "base_link";
-  config.robot.platform = robot::PlatformConfig{1.0, 1.0, 1.5};
+  PipelineConfig config = test::built_in_robot();
   config.resolution = resolution;
-  config.bounds = Box{Vec3(-2.5, -2.5, 0.0), Vec3(2.5, 2.5, 2.2)};
   sensor::Sensor camera;
   camera.name = "cam";
   camera.model = sensor::DepthCamera::from_fov(80, 60, 57 * kDeg, 43 * kDeg, 0.3, 7.0);

@@ -2,6 +2,8 @@
 // gives, over a run where sensors of all three kinds arrive at their own rates while the robot
 // moves (new frames, kept frames, staleness, C(t) swept and advanced). `make test-tsan` runs
 // these under ThreadSanitizer.
+#include "pipeline/camera_config.hpp"
+
 #include <gtest/gtest.h>
 #include <closerange/pipeline.hpp>
 
@@ -23,12 +25,7 @@ Isometry3 looking_along_x(const Vec3& origin, bool optical) {
 
 //! The built-in robot seen by two depth cameras, a laser scanner and a lidar.
 PipelineConfig four_sensors(int threads) {
-  PipelineConfig config;
-  config.robot.urdf = std::string(CLOSERANGE_DATA_DIR) + "/robots/omni_lwr.urdf";
-  config.robot.base_frame = "base_link";
-  config.robot.platform = robot::PlatformConfig{1.0, 1.0, 1.5};
-  config.resolution = 0.1;
-  config.bounds = Box{Vec3(-2.5, -2.5, 0.0), Vec3(2.5, 2.5, 2.2)};
+  PipelineConfig config = test::built_in_robot();
   config.threads = threads;
   for (int i = 0; i < 2; ++i) {
     sensor::Sensor camera;
