@@ -1,14 +1,15 @@
 #include <closerange/reach/reachability_grid.hpp>
 
+#include "stage_plan.hpp"
 #include "sweep.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <limits>
-#include <sstream>
+#include <optional>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 namespace closerange::reach {
 using namespace detail;
@@ -16,34 +17,6 @@ namespace {
 
 constexpr double kAlignedTol = 1e-12;  // an axis whose other components are below this is lattice-aligned
 thread_local Scratch t_scratch;
-
-//! Conservative bounds of the set `b` swept by joint j (a full turn for a revolute joint).
-Bounds swept_bounds(const Bounds& b, const Sweep& j) {
-  Bounds out = b;
-  if (b.empty()) return out;
-  if (j.prismatic) {
-    Bounds moved = b;
-    moved.lo += (j.lower * j.axis).cwiseMin(j.upper * j.axis);
-    moved.hi += (j.lower * j.axis).cwiseMax(j.upper * j.axis);
-    out.add(moved);
-    return out;
-  }
-  double rho_max = 0.0;
-  Bounds foot;
-  for (int corner = 0; corner < 8; ++corner) {
-    const Vec3 p((corner & 1) ? b.hi.x() : b.lo.x(), (corner & 2) ? b.hi.y() : b.lo.y(),
-                 (corner & 4) ? b.hi.z() : b.lo.z());
-    const Vec3 w = p - j.origin;
-    const double along = w.dot(j.axis);
-    rho_max = std::max(rho_max, (w - along * j.axis).norm());
-    foot.add(j.origin + along * j.axis);
-  }
-  const Vec3 ext = (Vec3::Ones() - j.axis.cwiseAbs2()).cwiseMax(0.0).cwiseSqrt() * rho_max;
-  foot.lo -= ext;
-  foot.hi += ext;
-  out.add(foot);
-  return out;
-}
 
 std::string joint_label(const robot::JointMotion& m, std::size_t j) {
   return "motion " + std::to_string(j) + (m.name.empty() ? std::string() : " (" + m.name + ")");
@@ -160,14 +133,115 @@ void collapse_into_lattice(const std::vector<Entry>& roots, const Lattice& latti
   }
 }
 
-//! Which algorithm sweeps joint j's accumulated cells.
-enum class SweepKind { aligned_exact, polar, sampled };
-SweepKind kind_of(const Sweep& sw, const ReachabilityGrid::Config& config) {
-  if (config.aligned_sweep == AlignedSweep::exact && sw.aligned >= 0 && (sw.prismatic || sw.aligned == 2)) {
-    return SweepKind::aligned_exact;
+//! Checks the points against their links.
+void check_points(const Points3& points_base, const std::vector<int>& link_of_point) {
+  const std::size_t n_points = static_cast<std::size_t>(points_base.rows());
+  if (link_of_point.size() != n_points) {
+    throw std::invalid_argument("link_of_point: length " + std::to_string(link_of_point.size()) +
+                                " differs from the number of points " + std::to_string(n_points));
   }
-  if (!sw.prismatic && config.revolute_sweep == RevoluteSweep::polar) return SweepKind::polar;
-  return SweepKind::sampled;
+  if (!points_base.allFinite()) throw std::invalid_argument("points_base: must be finite");
+}
+
+//! A working grid over `box` on this thread's scratch buffers.
+WorkGrid work_grid(const Stages& stages, const GridBox& box) { return WorkGrid(stages.h, box.lo, box.dims, t_scratch); }
+
+//! The stage of motion j (docs/reachability.md (b)–(f)): its subtree's `cells` (released here) and its
+//! own balls swept by the motion's algorithm, appended to `out`.
+void run_stage(const Stages& stages, const ReachabilityGrid::Config& config, std::size_t j, std::vector<Entry>& cells,
+               std::vector<Entry>& out) {
+  const Sweep& sw = stages.sweeps[j];
+  const std::vector<int>& own = stages.points_of[j];
+  const Points3& points = stages.shapes.points;
+  const std::vector<double>& radius_of_point = stages.shapes.radius;
+  WorkGrid grid = work_grid(stages, stage_box(stages, cells, own, &sw, config));
+  for (const Entry& e : cells) grid.add_input(e);
+  std::vector<Entry>().swap(cells);
+  switch (stages.kind[j]) {
+    case SweepKind::aligned_exact:
+      if (config.aligned_balls == AlignedBalls::cells) {
+        // The own balls as the cells they meet, at time 0, swept with the rest (docs (e)).
+        for (int i : own) grid.add_ball_input(points.row(i).transpose(), radius_of_point[i], 0.0f);
+      }
+      if (sw.prismatic) {
+        sweep_prismatic_exact(grid, sw);
+      } else {
+        sweep_revolute_z_exact(grid, sw);
+      }
+      if (config.aligned_balls == AlignedBalls::sampled) {
+        sweep_balls(grid, sw, points, radius_of_point, own, stages.step, config.time_step);
+      }
+      break;
+    case SweepKind::polar:
+      for (uint32_t index : grid.input_list()) grid.mark_output(index, grid.input_time(index));  // δ = 0
+      sweep_revolute_polar(grid, sw, points, own, radius_of_point, config.time_step);
+      break;
+    case SweepKind::sampled:
+      sweep_cells_sampled(grid, sw, stages.step, config.time_step);
+      sweep_balls(grid, sw, points, radius_of_point, own, stages.step, config.time_step);
+      break;
+  }
+  grid.clear_input();
+  if (grid.clipped()) throw std::runtime_error("reach: a sweep left its working grid (internal bounds error)");
+  grid.take_output(out);
+}
+
+//! A chain of (h) on its tick grid: `cells` in, its set appended to `out` or, when `out` is null (the
+//! chain at the root), min-assigned into `min_time` of `lattice`.
+void run_chain(const Stages& stages, const ReachabilityGrid::Config& config, const std::vector<int>& chain,
+               const std::vector<Entry>& cells, std::vector<Entry>* out, const Lattice& lattice,
+               std::vector<float>& min_time) {
+  const std::optional<GridBox> box = chain_box(stages, chain, cells, config.max_cells);
+  if (!box) return;
+  std::vector<ChainStage> chain_stages;
+  for (int k : chain) chain_stages.push_back(ChainStage{&stages.sweeps[k], &stages.points_of[k]});
+  sweep_chain_ticks(cells, chain_stages, stages.shapes.points, stages.shapes.radius, stages.h, box->lo, box->dims,
+                    tick_levels(config.time_step, config.horizon), lattice, min_time, out);
+}
+
+//! The balls that no motion moves, each as the cells it meets at time 0, appended to `out`.
+void run_fixed(const Stages& stages, const ReachabilityGrid::Config& config, std::vector<Entry>& out) {
+  WorkGrid grid = work_grid(stages, stage_box(stages, {}, stages.fixed_points, nullptr, config));
+  for (int i : stages.fixed_points) {
+    const double radius = stages.shapes.radius[i];
+    grid.mark(stages.shapes.points.row(i).transpose(), Vec3::Constant(radius), radius, Vec3i(-1, -1, -1), 0.0f);
+  }
+  if (grid.clipped()) throw std::runtime_error("reach: a point left its working grid (internal bounds error)");
+  grid.take_output(out);
+}
+
+//! Every stage from the leaves to the root, each handing its set to its parent's: the root's cells
+//! (a chain at the root min-assigns its set into `min_time` of `lattice` itself).
+std::vector<Entry> run_stages(const Stages& stages, const ReachabilityGrid::Config& config, const Lattice& lattice,
+                              std::vector<float>& min_time) {
+  const std::size_t n_motions = stages.sweeps.size();
+  std::vector<std::vector<Entry>> pending(n_motions);
+  std::vector<Entry> roots;
+  if (t_scratch.dirty) {  // an earlier call ended in an exception part-way
+    std::fill(t_scratch.in.begin(), t_scratch.in.end(), kInf);
+    std::fill(t_scratch.out.begin(), t_scratch.out.end(), kInf);
+    t_scratch.in_list.clear();
+    t_scratch.out_list.clear();
+  }
+  t_scratch.dirty = true;  // until the stages below leave every grid cell +inf again
+  for (std::size_t j = 0; j < n_motions; ++j) {
+    const int chain = stages.chains.chain_of[j];
+    if (chain >= 0) {
+      const std::vector<int>& motions = stages.chains.chains[chain];
+      if (static_cast<int>(j) == motions.front()) {
+        const int above = stages.parent[motions.back()];
+        run_chain(stages, config, motions, pending[j], above >= 0 ? &pending[above] : nullptr, lattice, min_time);
+      }
+      std::vector<Entry>().swap(pending[j]);
+      continue;
+    }
+    if (pending[j].empty() && stages.points_of[j].empty()) continue;
+    const int parent = stages.parent[j];
+    run_stage(stages, config, j, pending[j], parent >= 0 ? pending[parent] : roots);
+  }
+  if (!stages.fixed_points.empty()) run_fixed(stages, config, roots);
+  t_scratch.dirty = false;
+  return roots;
 }
 
 }  // namespace
@@ -195,249 +269,24 @@ ReachabilityGrid::ReachabilityGrid(const Config& config) : config_(config) {
 
 ReachableSet ReachabilityGrid::compute(const Lattice& lattice, const robot::RobotState& state,
                                        const Points3& points_base, const std::vector<int>& link_of_point) const {
-  const std::size_t n_points = static_cast<std::size_t>(points_base.rows());
-  if (link_of_point.size() != n_points) {
-    throw std::invalid_argument("link_of_point: length " + std::to_string(link_of_point.size()) +
-                                " differs from the number of points " + std::to_string(n_points));
-  }
-  if (!points_base.allFinite()) throw std::invalid_argument("points_base: must be finite");
-  const std::size_t n_motions = state.motions.size();
+  check_points(points_base, link_of_point);
   const std::vector<int> motion_of_point = motions_of_points(state, link_of_point);
   std::vector<int> parent_of_motion;
-  const std::vector<Sweep> sweeps = prepare_all(state, config_.horizon, parent_of_motion);
-  // Small leaf subtrees (a hand's fingers) become grown balls on the joint above them.
-  const SweptShapes shapes = collapse_leaf_subtrees(parent_of_motion, sweeps, points_base, motion_of_point,
-                                                    config_.point_radius, config_.leaf_collapse);
-  const Points3& points = shapes.points;
-  const std::vector<double>& radius_of_point = shapes.radius;
-  std::vector<std::vector<int>> points_of(n_motions);
-  std::vector<int> fixed_points;
-  for (std::size_t i = 0; i < shapes.motion.size(); ++i) {
-    (shapes.motion[i] < 0 ? fixed_points : points_of[shapes.motion[i]]).push_back(static_cast<int>(i));
-  }
-
-  // Internal cell edge h, aligned with the lattice.
-  const double r = lattice.resolution();
-  double h = r;
-  // The whole factor nearest to the target, ties towards the finer cell.
-  const double target = config_.sweep_cell > 0.0 ? config_.sweep_cell : r;  // 0: the lattice's own cell
-  if (target < r) {
-    h = r / std::max(1.0, std::ceil(r / target - 0.5));
-  } else {
-    h = r * std::max(1.0, std::floor(target / r + 0.5 - 1e-9));
-  }
-  const double step = config_.step_fraction * h;
+  std::vector<Sweep> sweeps = prepare_all(state, config_.horizon, parent_of_motion);
+  // Small leaf subtrees (a hand's fingers) become grown balls on the joint above them (docs (g)).
+  SweptShapes shapes = collapse_leaf_subtrees(parent_of_motion, sweeps, points_base, motion_of_point,
+                                              config_.point_radius, config_.leaf_collapse);
+  // Each motion's algorithm and own balls, the tick chains, the internal cell edge.
+  const Stages stages =
+      plan_stages(config_, lattice.resolution(), std::move(sweeps), std::move(parent_of_motion), std::move(shapes));
 
   ReachableSet result;
-  result.sweep_cell = h;
+  result.sweep_cell = stages.h;
   result.dims = lattice.dims();
   result.min_time.assign(lattice.size(), kInf);
   result.reachable.assign(lattice.size(), 0);
-
-  // The cells [lo, lo + dims) at edge h holding `swept`, grown by `margin`; throws beyond max_cells.
-  auto grid_box = [&](Bounds swept, double margin, Vec3i& lo, Vec3i& dims) {
-    swept.grow(margin);
-    double cells_total = 1.0;
-    for (int a = 0; a < 3; ++a) {
-      lo[a] = static_cast<int>(std::floor(swept.lo[a] / h)) - 1;
-      const int hi = static_cast<int>(std::floor(swept.hi[a] / h)) + 1;
-      dims[a] = hi - lo[a] + 1;
-      cells_total *= dims[a];
-    }
-    if (cells_total > static_cast<double>(config_.max_cells)) {
-      std::ostringstream msg;
-      msg << "reach: working grid of " << cells_total << " cells of " << h << " m exceeds max_cells "
-          << config_.max_cells << " (a set and its sweep span " << (swept.hi - swept.lo).transpose() << " m)";
-      throw std::runtime_error(msg.str());
-    }
-  };
-  // Bounds of a stage's input: its cells and its own balls.
-  auto input_bounds = [&](const std::vector<Entry>& cells, const std::vector<int>& ids) {
-    Bounds input;
-    for (const Entry& e : cells) {
-      input.add(e.cell.cast<double>() * h);
-      input.add((e.cell + Vec3i::Ones()).cast<double>() * h);
-    }
-    for (int i : ids) {
-      Bounds b;
-      b.add(points.row(i).transpose());
-      b.grow(radius_of_point[i]);
-      input.add(b);
-    }
-    return input;
-  };
-  // Each stage gets its own working grid: conservative bounds of its input and of that input swept
-  // through a full turn (or the whole travel), plus a margin for the marking's dilation.
-  auto stage_grid = [&](const std::vector<Entry>& cells, const std::vector<int>& ids, const Sweep* sweep) {
-    // The polar sweep marks up to ~3 h beyond its footprint, the others ~h + step.
-    const bool polar = sweep && !sweep->prismatic && config_.revolute_sweep == RevoluteSweep::polar;
-    const double margin = (polar ? 4.0 : 2.0) * h + step + kEps;
-    const Bounds input = input_bounds(cells, ids);
-    Vec3i lo, dims;
-    grid_box(sweep ? swept_bounds(input, *sweep) : input, margin, lo, dims);
-    return WorkGrid(h, lo, dims, t_scratch);
-  };
-
-  // Chains of exact stages on one tick grid each (docs (h)): from a motion swept aligned_exact, up
-  // through every parent that is swept aligned_exact too and has the previous one as its only child
-  // motion (so every input of the chain is there at its first stage); the chain's set goes to the
-  // parent above its last stage, or into the lattice at the root. Only motions from which every
-  // motion down to the root is swept aligned_exact: the times a chain floors then meet only the min
-  // and max of (e) (C(t) stays that of the float stages, times floored; a sampled stage would choose
-  // its boundary cells (c) by them).
-  std::vector<std::vector<int>> chains;
-  std::vector<int> chain_of(n_motions, -1);
-  const double steps = config_.time_step > 0.0 ? config_.horizon / config_.time_step : 1e9;  // ticks up to 254
-  if (config_.aligned_chain == AlignedChain::ticks && config_.aligned_balls == AlignedBalls::cells && steps < 253.0) {
-    std::vector<int> children(n_motions, 0);
-    for (std::size_t j = 0; j < n_motions; ++j) {
-      if (parent_of_motion[j] >= 0) ++children[parent_of_motion[j]];
-    }
-    std::vector<uint8_t> exact_to_root(n_motions, 0);  // this motion and every one above it aligned_exact
-    for (std::size_t j = n_motions; j-- > 0;) {
-      const int parent = parent_of_motion[j];
-      exact_to_root[j] =
-          kind_of(sweeps[j], config_) == SweepKind::aligned_exact && (parent < 0 || exact_to_root[parent]);
-    }
-    for (std::size_t j = 0; j < n_motions; ++j) {
-      if (chain_of[j] >= 0 || !exact_to_root[j]) continue;
-      std::vector<int> path{static_cast<int>(j)};
-      for (int k = parent_of_motion[j]; k >= 0 && children[k] == 1; k = parent_of_motion[k]) {
-        path.push_back(k);
-      }
-      for (int k : path) chain_of[k] = static_cast<int>(chains.size());
-      chains.push_back(std::move(path));
-    }
-  }
-  // The chain's grid holds its input and every stage's own balls swept through the stages above:
-  // a box, and after a turn about a vertical axis the disc about it (a turn keeps every distance to
-  // the axis; the polar table reaches at most (1 + √2)·h beyond the farthest input cell; a shift
-  // along an axis at most h beyond its travel; an own ball's cells at most h beyond the ball).
-  auto run_chain = [&](const std::vector<int>& chain, const std::vector<Entry>& cells, std::vector<Entry>* out) {
-    Bounds box = input_bounds(cells, {});
-    bool disc = false;
-    double cx = 0.0, cy = 0.0, radius = 0.0;
-    const double cell_diag = std::sqrt(2.0) * h;
-    std::vector<ChainStage> stages;
-    for (std::size_t s = 0; s < chain.size(); ++s) {
-      const int k = chain[s];
-      const Sweep& sw = sweeps[k];
-      stages.push_back(ChainStage{&sw, &points_of[k]});
-      Bounds balls = input_bounds({}, points_of[k]);
-      balls.grow(h);
-      box.add(balls);
-      if (box.empty()) continue;
-      // The farthest distance in xy from (ox, oy) of the box's corners.
-      auto box_reach = [&](double ox, double oy) {
-        const double fx = std::max(std::abs(box.lo.x() - ox), std::abs(box.hi.x() - ox));
-        const double fy = std::max(std::abs(box.lo.y() - oy), std::abs(box.hi.y() - oy));
-        return std::sqrt(fx * fx + fy * fy);
-      };
-      if (disc) {
-        for (int i : points_of[k]) {
-          radius = std::max(radius, std::hypot(points(i, 0) - cx, points(i, 1) - cy) + radius_of_point[i] + cell_diag);
-        }
-      }
-      if (!sw.prismatic) {  // about z (aligned_exact)
-        const double ox = sw.origin.x(), oy = sw.origin.y();
-        double rho = box_reach(ox, oy);
-        if (disc) rho = std::min(rho, std::hypot(ox - cx, oy - cy) + radius);
-        if (s == 0) {  // the input itself: each cell's farthest corner, each ball's cells
-          double r2 = 0.0;
-          for (const Entry& e : cells) {
-            const double x0 = e.cell.x() * h - ox, y0 = e.cell.y() * h - oy;
-            const double fx = std::max(std::abs(x0), std::abs(x0 + h)), fy = std::max(std::abs(y0), std::abs(y0 + h));
-            r2 = std::max(r2, fx * fx + fy * fy);
-          }
-          double exact = std::sqrt(r2);
-          for (int i : points_of[k]) {
-            exact = std::max(exact, std::hypot(points(i, 0) - ox, points(i, 1) - oy) + radius_of_point[i] + cell_diag);
-          }
-          rho = std::min(rho, exact);
-        }
-        disc = true;
-        cx = ox, cy = oy, radius = rho + 3.0 * h + kEps;
-        box.lo.x() = cx - radius, box.hi.x() = cx + radius;
-        box.lo.y() = cy - radius, box.hi.y() = cy + radius;
-      } else {
-        box = swept_bounds(box, sw);
-        box.lo[sw.aligned] -= 2.0 * h;
-        box.hi[sw.aligned] += 2.0 * h;
-        if (sw.aligned != 2) disc = false;  // a shift along z keeps the disc
-      }
-    }
-    if (box.empty()) return;
-    Vec3i lo, dims;
-    grid_box(box, h, lo, dims);
-    sweep_chain_ticks(cells, stages, points, radius_of_point, h, lo, dims,
-                      tick_levels(config_.time_step, config_.horizon), lattice, result.min_time, out);
-  };
-
-  std::vector<std::vector<Entry>> pending(n_motions);
-  std::vector<Entry> roots;
-  if (t_scratch.dirty) {  // an earlier call ended in an exception part-way
-    std::fill(t_scratch.in.begin(), t_scratch.in.end(), kInf);
-    std::fill(t_scratch.out.begin(), t_scratch.out.end(), kInf);
-    t_scratch.in_list.clear();
-    t_scratch.out_list.clear();
-  }
-  t_scratch.dirty = true;  // until the stages below leave every grid cell +inf again
-  for (std::size_t j = 0; j < n_motions; ++j) {
-    const Sweep& sw = sweeps[j];
-    if (chain_of[j] >= 0) {
-      const std::vector<int>& chain = chains[chain_of[j]];
-      if (static_cast<int>(j) == chain.front()) {
-        const int above = parent_of_motion[chain.back()];
-        run_chain(chain, pending[j], above >= 0 ? &pending[above] : nullptr);
-      }
-      std::vector<Entry>().swap(pending[j]);
-      continue;
-    }
-    if (pending[j].empty() && points_of[j].empty()) continue;
-    WorkGrid grid = stage_grid(pending[j], points_of[j], &sw);
-    for (const Entry& e : pending[j]) grid.add_input(e);
-    std::vector<Entry>().swap(pending[j]);
-    switch (kind_of(sw, config_)) {
-      case SweepKind::aligned_exact:
-        if (config_.aligned_balls == AlignedBalls::cells) {
-          // The own balls as the cells they meet, at time 0, swept with the rest (docs (e)).
-          for (int i : points_of[j]) grid.add_ball_input(points.row(i).transpose(), radius_of_point[i], 0.0f);
-        }
-        if (sw.prismatic) {
-          sweep_prismatic_exact(grid, sw);
-        } else {
-          sweep_revolute_z_exact(grid, sw);
-        }
-        if (config_.aligned_balls == AlignedBalls::sampled) {
-          sweep_balls(grid, sw, points, radius_of_point, points_of[j], step, config_.time_step);
-        }
-        break;
-      case SweepKind::polar:
-        for (uint32_t index : grid.input_list()) grid.mark_output(index, grid.input_time(index));  // δ = 0
-        sweep_revolute_polar(grid, sw, points, points_of[j], radius_of_point, config_.time_step);
-        break;
-      case SweepKind::sampled:
-        sweep_cells_sampled(grid, sw, step, config_.time_step);
-        sweep_balls(grid, sw, points, radius_of_point, points_of[j], step, config_.time_step);
-        break;
-    }
-    grid.clear_input();
-    if (grid.clipped()) throw std::runtime_error("reach: a sweep left its working grid (internal bounds error)");
-    const int parent = state.motions[j].parent_joint;
-    grid.take_output(parent >= 0 ? pending[parent] : roots);
-  }
-  if (!fixed_points.empty()) {
-    WorkGrid grid = stage_grid({}, fixed_points, nullptr);
-    for (int i : fixed_points) {
-      grid.mark(points.row(i).transpose(), Vec3::Constant(radius_of_point[i]), radius_of_point[i], Vec3i(-1, -1, -1),
-                0.0f);
-    }
-    if (grid.clipped()) throw std::runtime_error("reach: a point left its working grid (internal bounds error)");
-    grid.take_output(roots);
-  }
-  t_scratch.dirty = false;
-
-  collapse_into_lattice(roots, lattice, h, result);
+  const std::vector<Entry> roots = run_stages(stages, config_, lattice, result.min_time);
+  collapse_into_lattice(roots, lattice, stages.h, result);
   // (through restrict pointers: a loop the compiler vectorises; through the vectors it reloads their
   // bounds at every byte)
   const float* __restrict times = result.min_time.data();
