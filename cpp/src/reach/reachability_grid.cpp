@@ -103,7 +103,7 @@ std::vector<Sweep> prepare_all(const robot::RobotState& state, double horizon, s
 }
 
 //! Collapse into the lattice: a lattice cell takes the least time of the internal cells (edge h,
-//! aligned with it) meeting it.
+//! aligned with it) meeting it; the members are the cells of finite time.
 void collapse_into_lattice(const std::vector<Entry>& roots, const Lattice& lattice, double h, ReachableSet& result) {
   const double r = lattice.resolution();
   const int sub = static_cast<int>(std::lround(r / h));    // internal cells per lattice cell (h <= r)
@@ -131,6 +131,11 @@ void collapse_into_lattice(const std::vector<Entry>& roots, const Lattice& latti
       }
     }
   }
+  // (through restrict pointers: a loop the compiler vectorises; through the vectors it reloads their
+  // bounds at every byte)
+  const float* __restrict times = result.min_time.data();
+  uint8_t* __restrict members = result.reachable.data();
+  for (std::size_t i = 0, n = result.min_time.size(); i < n; ++i) members[i] = times[i] < kInf;
 }
 
 //! Checks the points against their links.
@@ -287,11 +292,6 @@ ReachableSet ReachabilityGrid::compute(const Lattice& lattice, const robot::Robo
   result.reachable.assign(lattice.size(), 0);
   const std::vector<Entry> roots = run_stages(stages, config_, lattice, result.min_time);
   collapse_into_lattice(roots, lattice, stages.h, result);
-  // (through restrict pointers: a loop the compiler vectorises; through the vectors it reloads their
-  // bounds at every byte)
-  const float* __restrict times = result.min_time.data();
-  uint8_t* __restrict members = result.reachable.data();
-  for (std::size_t i = 0, n = result.min_time.size(); i < n; ++i) members[i] = times[i] < kInf;
   return result;
 }
 

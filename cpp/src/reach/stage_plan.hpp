@@ -48,8 +48,8 @@ Stages plan_stages(const ReachabilityGrid::Config& config, double r, std::vector
 //! the whole number nearest to target / r, ties towards the finer cell.
 double sweep_cell_edge(double r, double target);
 
-//! The chains of (h) when `config` takes them (AlignedChain::ticks, AlignedBalls::cells, at most 252
-//! time steps in the horizon), else none.
+//! The chains of (h) when `config` takes them (AlignedChain::ticks, AlignedBalls::cells, horizon /
+//! time_step below 253), else none; kind[j] is motion j's algorithm.
 TickChains plan_tick_chains(const std::vector<int>& parent, const std::vector<SweepKind>& kind,
                             const ReachabilityGrid::Config& config);
 

@@ -18,27 +18,6 @@ struct ReachableSet {
   std::size_t count() const;    //!< members of `reachable`
 };
 
-//! Computes the reachability grid C(t) of SPEC §1.2 (paper §4.1, after Anderson-Sprecher &
-//! Simmons, ICRA 2012): from the leaves to the root, each joint sweeps the accumulated set of its
-//! subtree about (or along) its axis through its reachable interval
-//! [max(lower_delta, −v·T), min(upper_delta, v·T)], keeping per cell the least time to reach,
-//! time = max(time already needed, |δ|/v); the set is collapsed into cells after every joint; the
-//! platform's joints come last. Leaf subtrees whose points move at most `leaf_collapse` under
-//! their own joints (a hand's fingers) are not swept joint by joint: their points, as balls grown by
-//! that bound, are swept by the joint above them, so the cost does not grow with small leaf joints.
-//!
-//! Invariant (conservative by construction; the argument for every kind of sweep is in
-//! docs/reachability.md): every cell that a point of the collision geometry can touch under an
-//! admissible motion within the horizon is in C(t), and min_time never exceeds the true least time,
-//! provided the input points cover the geometry within `point_radius`. It over-approximates by
-//! about one sweep cell per swept joint at the boundary; bench_reach reports |C| over the cells of
-//! sampled motions per resolution and robot.
-//!
-//! Hard limits: the internal working grid covers a conservative bounding box of every
-//! intermediate set and holds at most `max_cells` cells (std::runtime_error otherwise); a prismatic
-//! joint with an unbounded reachable interval (no velocity and no limit) is rejected.
-//! Thread safety: compute() is const; its scratch buffers are thread_local (reused across calls on
-//! one thread), so concurrent calls from different threads are safe.
 //! How a joint whose axis is lattice-aligned is swept (prismatic along x, y or z; revolute about z):
 //! `exact` by grid operations (a 1D min–max sweep per grid line, or per ring of a polar table),
 //! `sampled` by the general sampled sweep (the slower reference).
@@ -56,13 +35,36 @@ enum class AlignedBalls { cells, sampled };
 
 //! How chains of AlignedSweep::exact stages with only such stages below them down to the root (the
 //! platform's yaw, y and x, a vertical first arm joint or a lift above it) are swept when times are
-//! floored (time_step > 0, at most 254 steps in the horizon) and aligned_balls is `cells`: `ticks`
+//! floored (time_step > 0, horizon / time_step below 253) and aligned_balls is `cells`: `ticks`
 //! on one grid of byte time steps in z rows per chain, stage to stage, the root's chain written
 //! straight into the lattice (docs/reachability.md (h)); `floats` stage by stage on float working
 //! grids and cell lists (the reference). Both give the same set; `ticks` floors min_time to whole
 //! time steps there (a lower bound still).
 enum class AlignedChain { ticks, floats };
 
+//! Computes the reachability grid C(t) of SPEC §1.2 (paper §4.1, after Anderson-Sprecher &
+//! Simmons, ICRA 2012): from the leaves to the root, each joint sweeps the accumulated set of its
+//! subtree about (or along) its axis through its reachable interval
+//! [max(lower_delta, −v·T), min(upper_delta, v·T)], keeping per cell the least time to reach; the
+//! platform's joints come last. Leaf subtrees whose points move at most `leaf_collapse` under their
+//! own joints (a hand's fingers) are swept as grown balls by the joint above them, so the cost does
+//! not grow with small leaf joints. How each kind of joint is swept, and why that is conservative:
+//! docs/reachability.md.
+//!
+//! Invariant (conservative by construction): every cell that a point of the collision geometry can
+//! touch under an admissible motion within the horizon is in C(t), and min_time never exceeds the
+//! true least time, provided the input points cover the geometry within `point_radius`. It
+//! over-approximates by about one sweep cell per swept joint at the boundary; bench_reach reports
+//! |C| over the cells of sampled motions per resolution and robot.
+//!
+//! Hard limits: each stage's working grid covers a conservative bounding box of its set and that
+//! set swept, and holds at most `max_cells` cells (default 40 M, 8 bytes each; at most 2^32;
+//! std::runtime_error beyond); a prismatic joint with an unbounded reachable interval (no velocity
+//! and no limit) is rejected; the exact chains on time ticks run only when horizon / time_step is
+//! below 253 (else the float stages).
+//!
+//! Thread safety: compute() is const; its scratch buffers are thread_local (reused across calls on
+//! one thread), so concurrent calls from different threads are safe.
 class ReachabilityGrid {
  public:
   struct Config {
