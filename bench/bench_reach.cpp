@@ -5,13 +5,13 @@
 //!  - the built-in robot (omni_lwr.urdf, platform 1.0 / 1.0 m/s, 1.5 rad/s; a mid-motion arm state),
 //!  - TIAGo from example-robot-data with its hand (25 finger joints) and the same platform, when
 //!    EXAMPLE_ROBOT_DATA_DIR names the package's share dir (`make bench-stages` sets it).
-//! Side by side (alternating run by run): leaf_collapse 0 (every joint swept; the sweep before issue 9),
-//! the own points of the exact (platform, vertical-axis) stages swept by sampling (AlignedBalls::sampled,
-//! the sweep before the reach helper's change), the platform chain stage by stage on float grids
-//! (AlignedChain::floats, before the reachplat helper's change), and the default.
+//! Side by side (alternating run by run): the arm's sampled sweep moving every boundary cube through the
+//! whole interval (SampledCubes::boundary, the reference and the sweep before the armsweep helper's
+//! change) and the default. (Earlier comparisons — leaf_collapse 0, AlignedBalls::sampled,
+//! AlignedChain::floats — are recorded in docs/reachability.md.)
 //! `closerange_bench reach-once` computes one C(t) (for callgrind): CLOSERANGE_REACH_R (m, default 0.05),
-//! CLOSERANGE_REACH_CHAIN (ticks | floats), CLOSERANGE_REACH_ROBOT (built-in | tiago), CLOSERANGE_REACH_REPS
-//! (computes, default 1).
+//! CLOSERANGE_REACH_CHAIN (ticks | floats), CLOSERANGE_REACH_CUBES (front | boundary), CLOSERANGE_REACH_ROBOT
+//! (built-in | tiago), CLOSERANGE_REACH_REPS (computes, default 1).
 #include "../tests/cpp/reach/robot_motions.hpp"
 
 #include <closerange/reach/reachability_grid.hpp>
@@ -52,26 +52,21 @@ void bench_robot(const char* label, const robot::RobotModelConfig& model_config,
     }
     const std::size_t n_sampled = count(sampled);
     struct Variant {
-      double collapse;
-      reach::AlignedBalls balls;
-      reach::AlignedChain chain;
+      reach::SampledCubes cubes;
       const char* label;
     };
-    const double collapse_default = reach::ReachabilityGrid::Config{}.leaf_collapse;
     const std::vector<Variant> variants = {
-        Variant{0.0, reach::AlignedBalls::sampled, reach::AlignedChain::floats, "every joint swept, own balls sampled"},
-        Variant{collapse_default, reach::AlignedBalls::sampled, reach::AlignedChain::floats, "own balls sampled"},
-        Variant{collapse_default, reach::AlignedBalls::cells, reach::AlignedChain::floats, "platform chain on floats"},
-        Variant{collapse_default, reach::AlignedBalls::cells, reach::AlignedChain::ticks, "default"}};
+        Variant{reach::SampledCubes::boundary, "arm: every boundary cube, whole interval"},
+        Variant{reach::SampledCubes::front, "default"}};
+    const double collapse_default = reach::ReachabilityGrid::Config{}.leaf_collapse;
     std::vector<reach::ReachabilityGrid> grids;
     for (const Variant& v : variants) {
       reach::ReachabilityGrid::Config config;
-      config.aligned_balls = v.balls;
-      config.aligned_chain = v.chain;
+      config.sampled_cubes = v.cubes;
       config.horizon = kHorizon;
       config.time_step = kHorizon / 5.0;
       config.point_radius = 1.25 * spacing;  // what the sample points cover (test_reach_robot_model)
-      config.leaf_collapse = v.collapse;
+      config.leaf_collapse = collapse_default;
       grids.emplace_back(config);
     }
     // The variants alternate run by run (the machine is shared: side by side, not one after another).
@@ -97,7 +92,7 @@ void bench_robot(const char* label, const robot::RobotModelConfig& model_config,
       std::printf(
           "reach %s: r = %.2f m, %lld points, leaf_collapse %.2f m, %s: wall median %.1f max %.1f ms, thread CPU "
           "median %.1f max %.1f ms (%d runs), |C| = %zu, sampled motions %zu, ratio %.2f\n",
-          label, r, static_cast<long long>(points.rows()), variants[k].collapse, variants[k].label, wall[k][reps / 2],
+          label, r, static_cast<long long>(points.rows()), collapse_default, variants[k].label, wall[k][reps / 2],
           wall[k].back(), cpu[k][reps / 2], cpu[k].back(), reps, cells[k], n_sampled,
           static_cast<double>(cells[k]) / static_cast<double>(n_sampled));
     }
@@ -185,10 +180,14 @@ void bench_reach_once() {
   config.time_step = 0.1;
   config.point_radius = 1.25 * spacing;
   config.aligned_chain = floats ? reach::AlignedChain::floats : reach::AlignedChain::ticks;
+  const char* cubes_env = std::getenv("CLOSERANGE_REACH_CUBES");
+  const bool boundary = cubes_env && std::string(cubes_env) == "boundary";
+  config.sampled_cubes = boundary ? reach::SampledCubes::boundary : reach::SampledCubes::front;
   const char* reps_env = std::getenv("CLOSERANGE_REACH_REPS");  // more than one: for perf
   const int reps = reps_env ? std::max(1, std::atoi(reps_env)) : 1;
   const reach::ReachabilityGrid grid(config);
   reach::ReachableSet set;
   for (int rep = 0; rep < reps; ++rep) set = grid.compute(lattice, state, points, links);
-  std::printf("reach-once: r = %.2f m, chain %s, |C| = %zu\n", r, floats ? "floats" : "ticks", set.count());
+  std::printf("reach-once: r = %.2f m, chain %s, arm cubes %s, |C| = %zu\n", r, floats ? "floats" : "ticks",
+              boundary ? "boundary" : "front", set.count());
 }

@@ -417,7 +417,7 @@ ReachableSet ReachabilityGrid::compute(const Lattice& lattice, const robot::Robo
         sweep_revolute_polar(grid, sw, points, points_of[j], radius_of_point, config_.time_step);
         break;
       case SweepKind::sampled:
-        sweep_cells_sampled(grid, sw, step, config_.time_step);
+        sweep_cells_sampled(grid, sw, step, config_.time_step, config_.sampled_cubes == SampledCubes::front);
         sweep_balls(grid, sw, points, radius_of_point, points_of[j], step, config_.time_step);
         break;
     }

@@ -175,6 +175,13 @@ class WorkGrid {
     return false;
   }
 
+  //! The input time of the cell next to c on axis a towards `side` (±1); +inf beyond the grid.
+  float neighbour_time(const Vec3i& c, int a, int side) const {
+    if (side < 0 ? c[a] == 0 : c[a] == dims_[a] - 1) return kInf;
+    const std::size_t i = index(c.x(), c.y(), c.z());
+    return in_[side < 0 ? i - stride(a) : i + stride(a)];
+  }
+
   void clear_input() {
     for (uint32_t i : in_list_) in_[i] = kInf;
     in_list_.clear();
@@ -283,12 +290,23 @@ inline double piece_time(double lo, double hi, double inv_velocity) {
   return d * inv_velocity;
 }
 
-//! Sweeps a shape through the joint's interval into the output grid (sampled; docs/reachability.md (b)).
-void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time, double step, double time_step);
+//! Sides of δ = 0 a sampled sweep covers: bit kPositive the pieces meeting δ ≥ 0, kNegative δ ≤ 0.
+constexpr int kPositive = 1, kNegative = 2, kBothSides = 3;
+
+//! Sweeps a shape through the joint's interval into the output grid (sampled; docs/reachability.md
+//! (b)): through the pieces on the `sides` of δ = 0 (every piece for kBothSides).
+void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time, double step, double time_step,
+                 int sides = kBothSides);
+
+//! The sides of δ = 0 (kPositive, kNegative) through which joint j can carry a point of the input
+//! cube c (time t) out through a face towards a neighbour of larger time, on the axes flagged in
+//! `axes` (docs/reachability.md (c')); 0 when it has no such neighbour.
+int front_sides(const WorkGrid& grid, const Sweep& j, const Vec3i& c, float t, const bool axes[3]);
 
 //! The input cells of `grid` swept by sampling (docs/reachability.md (b)–(d)): each cell at δ = 0,
-//! and the cells on the boundary of a sublevel set of time (c) as cubes through the interval.
-void sweep_cells_sampled(WorkGrid& grid, const Sweep& j, double step, double time_step);
+//! and the cells on the boundary of a sublevel set of time (c) as cubes through the interval —
+//! with `front`, each only through the sides of δ = 0 of front_sides (c').
+void sweep_cells_sampled(WorkGrid& grid, const Sweep& j, double step, double time_step, bool front = true);
 //! The balls (centres[i], radius[i]) for i in ids, at time 0, swept by sampling.
 void sweep_balls(WorkGrid& grid, const Sweep& j, const Points3& centres, const std::vector<double>& radius,
                  const std::vector<int>& ids, double step, double time_step);

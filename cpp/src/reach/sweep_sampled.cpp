@@ -11,6 +11,19 @@ double window_time(const Sweep& j, int k, int n, double piece, double time) {
   return std::max(time, piece_time(lo, hi, j.inv_velocity));
 }
 
+//! The samples k_first..k_last whose balls cover the pieces [δ_k, δ_{k+1}] (δ_k = lower + k·piece,
+//! k = 0..n) that meet δ ≥ 0 (kPositive) or δ ≤ 0 (kNegative): a piece is covered by the balls at
+//! both its ends (docs (b)). Rounding widens the range.
+void sample_range(const Sweep& j, int n, double piece, int sides, int& k_first, int& k_last) {
+  k_first = 0;
+  k_last = n;
+  if (sides == kBothSides || !(piece > 0.0)) return;
+  const double zero = -j.lower / piece;  // δ = 0 at sample coordinate `zero`
+  // Piece k meets δ ≥ 0 when (k + 1)·piece ≥ −lower; it meets δ ≤ 0 when k·piece ≤ −lower.
+  if (!(sides & kNegative)) k_first = std::clamp(static_cast<int>(std::ceil(zero - 1.0 - 1e-9)), 0, n);
+  if (!(sides & kPositive)) k_last = std::clamp(static_cast<int>(std::floor(zero + 1e-9)) + 1, 0, n);
+}
+
 }  // namespace
 
 //! Sweeps a shape through the joint's interval into the output grid (docs/reachability.md (b)): the
@@ -18,7 +31,8 @@ double window_time(const Sweep& j, int k, int n, double piece, double time) {
 //! √((radius + sag)² + (d/2)²) (d the chord between neighbouring samples, sag the arc's distance from
 //! it) within the shape's bounding box at δ_k grown by its motion over one piece, timed by the
 //! least |δ| over [δ_{k−1}, δ_{k+1}].
-void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time, double step, double time_step) {
+void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time, double step, double time_step,
+                 int sides) {
   // Times are floored to whole time steps (still lower bounds): equal neighbours need no sweep.
   auto level = [time_step](double t) { return time_step > 0.0 ? std::floor(t / time_step) * time_step : t; };
   const double len = j.upper - j.lower;
@@ -33,10 +47,12 @@ void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time,
     }
     const int n = std::max(1, static_cast<int>(std::ceil(len / step)));
     const double piece = len / n;
+    int k_first = 0, k_last = n;
+    sample_range(j, n, piece, sides, k_first, k_last);
     const Vec3 abs_axis = j.axis.cwiseAbs();
     const Vec3 e = (shape.cube ? Vec3::Constant(half) : Vec3::Constant(shape.radius)) + abs_axis * piece;
     const double radius = std::sqrt(shape.radius * shape.radius + 0.25 * piece * piece);
-    for (int k = 0; k <= n; ++k) {
+    for (int k = k_first; k <= k_last; ++k) {
       grid.mark(shape.centre + (j.lower + k * piece) * j.axis, e, radius, fixed,
                 time_down(level(window_time(j, k, n, piece, t0))));
     }
@@ -60,10 +76,12 @@ void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time,
   const Vec3 disp_axis = (Vec3::Ones() - j.axis.cwiseAbs2()).cwiseMax(0.0).cwiseSqrt() * disp;
   const double chord = 2.0 * rho * std::sin(0.5 * piece), sag = rho * (1.0 - std::cos(0.5 * piece));
   const double radius = std::sqrt((shape.radius + sag) * (shape.radius + sag) + 0.25 * chord * chord);
+  int k_first = 0, k_last = n;
+  sample_range(j, n, piece, sides, k_first, k_last);
   const double cp = std::cos(piece), sp = std::sin(piece);
-  double c = std::cos(j.lower), s = std::sin(j.lower);
+  double c = std::cos(j.lower + k_first * piece), s = std::sin(j.lower + k_first * piece);
   const Vec3& u = j.axis;
-  for (int k = 0; k <= n; ++k) {
+  for (int k = k_first; k <= k_last; ++k) {
     const Vec3 centre = foot + c * radial + s * perp;
     Vec3 e;
     if (shape.cube) {
@@ -84,7 +102,34 @@ void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time,
   }
 }
 
-void sweep_cells_sampled(WorkGrid& grid, const Sweep& j, double step, double time_step) {
+int front_sides(const WorkGrid& grid, const Sweep& j, const Vec3i& c, float t, const bool axes[3]) {
+  int sides = 0;
+  const double half = grid.half();
+  const Vec3 w0 = grid.centre(c) - j.origin;
+  const Vec3& u = j.axis;
+  for (int a = 0; a < 3; ++a) {
+    if (!axes[a]) continue;
+    const int b = (a + 1) % 3, e = (a + 2) % 3;
+    for (int side = -1; side <= 1; side += 2) {
+      if (!(grid.neighbour_time(c, a, side) > t)) continue;
+      // The velocity's component along the face's outward normal n = side·e_a, over the face:
+      // revolute (u × (q − o))·n, linear in q, so its extremes are g ± spread; prismatic u·n.
+      double g = side * u[a], spread = 0.0;
+      if (!j.prismatic) {
+        Vec3 w = w0;
+        w[a] += side * half;
+        g = side * (u[b] * w[e] - u[e] * w[b]);
+        spread = half * (std::abs(u[b]) + std::abs(u[e]));
+      }
+      if (g + spread >= -kEps) sides |= kPositive;
+      if (g - spread <= kEps) sides |= kNegative;
+      if (sides == kBothSides) return sides;
+    }
+  }
+  return sides;
+}
+
+void sweep_cells_sampled(WorkGrid& grid, const Sweep& j, double step, double time_step, bool front) {
   bool axes[3] = {true, true, true};
   if (j.aligned >= 0) {
     for (int a = 0; a < 3; ++a) axes[a] = j.prismatic ? (a == j.aligned) : (a != j.aligned);
@@ -93,8 +138,10 @@ void sweep_cells_sampled(WorkGrid& grid, const Sweep& j, double step, double tim
     const float t = grid.input_time(index);
     grid.mark_output(index, t);  // δ = 0: the cell itself
     const Vec3i c = grid.cell(index);
-    if (!grid.on_boundary(c, t, axes)) continue;  // docs/reachability.md (c)
-    sweep_shape(grid, j, Shape{grid.centre(c), true, grid.half_diag(), c}, t, step, time_step);
+    // docs/reachability.md (c) and (c')
+    const int sides = front ? front_sides(grid, j, c, t, axes) : (grid.on_boundary(c, t, axes) ? kBothSides : 0);
+    if (sides == 0) continue;
+    sweep_shape(grid, j, Shape{grid.centre(c), true, grid.half_diag(), c}, t, step, time_step, sides);
   }
 }
 

@@ -63,6 +63,13 @@ enum class AlignedBalls { cells, sampled };
 //! time steps there (a lower bound still).
 enum class AlignedChain { ticks, floats };
 
+//! Which input cubes the sampled sweep (the arm's joints) moves, and through which part of the
+//! reachable interval: `front` a cube only through the side of δ = 0 (δ ≥ 0, δ ≤ 0 or both) in
+//! which the motion can carry a point of it out through a face towards a neighbour of larger time
+//! (docs/reachability.md (c'); faster); `boundary` every cube with a face neighbour of larger time
+//! through the whole interval (the reference). `front` marks a subset of what `boundary` marks.
+enum class SampledCubes { front, boundary };
+
 class ReachabilityGrid {
  public:
   struct Config {
@@ -82,6 +89,7 @@ class ReachabilityGrid {
         RevoluteSweep::sampled;  //!< the other revolute joints (the arm); polar: docs/reachability.md (f)
     AlignedBalls aligned_balls = AlignedBalls::cells;  //!< own points of an AlignedSweep::exact stage
     AlignedChain aligned_chain = AlignedChain::ticks;  //!< the exact stages towards the root (the platform)
+    SampledCubes sampled_cubes = SampledCubes::front;  //!< which cubes the sampled sweep moves, and how far
     std::size_t max_cells = 40'000'000;                //!< cap on the internal working grid (4 bytes each, two copies)
     double leaf_collapse = 0.3;  //!< [m] a leaf subtree whose every point (with point_radius) moves at most this far
                                  //!< under the subtree's own joints is swept as grown balls by the joint above it

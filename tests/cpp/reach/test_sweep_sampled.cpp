@@ -1,0 +1,140 @@
+//! The sampled sweep of cubes (docs/reachability.md (b)–(d), (c')) on its own: random sets of cells
+//! with random time levels swept about oblique axes and along them, against dense samples of every
+//! point of every input cube at dense angles (cell by cell: reached, at no greater time), and the
+//! front cubes (SampledCubes::front, the default) against every boundary cube through the whole
+//! interval (the reference): a subset of its cells, each at no earlier time.
+#include "reach/sweep.hpp"
+
+#include <gtest/gtest.h>
+
+#include <closerange/reach/reachability_grid.hpp>
+
+#include <cmath>
+#include <map>
+#include <random>
+#include <tuple>
+#include <vector>
+
+namespace closerange::reach {
+namespace {
+
+using detail::Entry;
+using detail::kInf;
+using detail::Scratch;
+using detail::Sweep;
+using detail::WorkGrid;
+
+constexpr double kTimeSlack = 1e-6;  // s, float rounding of stored times
+
+struct Key {
+  int x, y, z;
+  bool operator<(const Key& o) const { return std::tie(x, y, z) < std::tie(o.x, o.y, o.z); }
+};
+Key key(const Vec3i& c) { return Key{c.x(), c.y(), c.z()}; }
+
+//! A blob of cells about the origin (an ellipsoid with bumps), times growing outwards in levels of 0.1 s.
+std::vector<Entry> random_blob(std::mt19937& rng, double h) {
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const Vec3 semi(0.05 + 0.15 * unit(rng), 0.05 + 0.15 * unit(rng), 0.05 + 0.15 * unit(rng));
+  const Vec3 centre(0.2 * unit(rng) - 0.1, 0.2 * unit(rng) - 0.1, 0.2 * unit(rng) - 0.1);
+  std::vector<Entry> cells;
+  const int n = static_cast<int>(std::ceil(0.4 / h)) + 1;
+  for (int z = -n; z <= n; ++z) {
+    for (int y = -n; y <= n; ++y) {
+      for (int x = -n; x <= n; ++x) {
+        const Vec3 p = (Vec3(x, y, z).array() + 0.5).matrix() * h;
+        const double d = ((p - centre).array() / semi.array()).matrix().norm();
+        if (d > 1.0 && !(d < 1.3 && unit(rng) < 0.3)) continue;  // ragged edge
+        const float time = static_cast<float>(0.1 * std::floor(std::min(d, 1.29) * 3.0 + (unit(rng) < 0.1 ? 1 : 0)));
+        cells.push_back(Entry{Vec3i(x, y, z), time});
+      }
+    }
+  }
+  return cells;
+}
+
+//! The sampled sweep of `cells` by joint j (SampledCubes front or not): cell -> least time.
+std::map<Key, float> sweep(const std::vector<Entry>& cells, const Sweep& j, double h, bool front, Scratch& scratch) {
+  const double step = h, time_step = 0.1;
+  // A grid holding a full turn of the blob (|p| < 0.65 m) about an axis through a point within 0.55 m.
+  const int n = static_cast<int>(std::ceil(1.9 / h)) + 4;
+  WorkGrid grid(h, Vec3i::Constant(-n), Vec3i::Constant(2 * n + 1), scratch);
+  for (const Entry& e : cells) grid.add_input(e);
+  detail::sweep_cells_sampled(grid, j, step, time_step, front);
+  grid.clear_input();
+  EXPECT_FALSE(grid.clipped());
+  std::vector<Entry> out;
+  grid.take_output(out);
+  std::map<Key, float> times;
+  for (const Entry& e : out) times[key(e.cell)] = e.time;
+  return times;
+}
+
+Sweep random_joint(std::mt19937& rng, int trial) {
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  Sweep j;
+  j.prismatic = trial % 4 == 3;
+  j.axis = Vec3(normal(rng), normal(rng), normal(rng)).normalized();
+  if (trial % 5 == 4) j.axis = Vec3::UnitX();  // lattice-aligned: the coordinate is kept
+  if (trial % 5 == 4) j.aligned = 0;
+  j.origin = Vec3(0.6 * unit(rng) - 0.3, 0.6 * unit(rng) - 0.3, 0.6 * unit(rng) - 0.3);
+  const double v = 0.5 + 2.0 * unit(rng);
+  j.inv_velocity = 1.0 / v;
+  const double reach = v * 0.5 * (j.prismatic ? 0.5 : 1.0);
+  // Intervals off-centre and at a limit (lower or upper 0) too.
+  j.lower = trial % 7 == 1 ? 0.0 : -reach * (0.2 + 0.8 * unit(rng));
+  j.upper = trial % 7 == 2 ? 0.0 : reach * (0.2 + 0.8 * unit(rng));
+  return j;
+}
+
+TEST(ReachSweepSampled, FrontCubesCoverDenseAnglesAndAreASubsetOfTheReference) {
+  std::mt19937 rng(3);
+  Scratch scratch;
+  std::size_t front_total = 0, reference_total = 0;
+  for (int trial = 0; trial < 14; ++trial) {
+    const double h = trial % 2 == 0 ? 0.05 : 0.08;
+    const std::vector<Entry> cells = random_blob(rng, h);
+    const Sweep j = random_joint(rng, trial);
+    const std::map<Key, float> front = sweep(cells, j, h, true, scratch);
+    const std::map<Key, float> reference = sweep(cells, j, h, false, scratch);
+    front_total += front.size();
+    reference_total += reference.size();
+    for (const auto& [k, t] : front) {
+      const auto it = reference.find(k);
+      ASSERT_NE(it, reference.end()) << "trial " << trial << ": a cell outside the reference";
+      ASSERT_GE(t, it->second) << "trial " << trial << ": earlier than the reference";
+    }
+    // Every point of every cube (a 4 × 4 × 4 lattice on it, faces and corners included) at 300 angles.
+    int failures = 0;
+    const int n_angles = 300;
+    for (const Entry& e : cells) {
+      for (int a = 0; a <= n_angles && failures < 5; ++a) {
+        const double delta = j.lower + (j.upper - j.lower) * a / n_angles;
+        const double truth = std::max(static_cast<double>(e.time), std::abs(delta) * j.inv_velocity);
+        const Isometry3 T = j.prismatic ? Isometry3(Eigen::Translation3d(delta * j.axis))
+                                        : Isometry3(Eigen::Translation3d(j.origin) * Eigen::AngleAxisd(delta, j.axis) *
+                                                    Eigen::Translation3d(-j.origin));
+        for (int i = 0; i < 64 && failures < 5; ++i) {
+          const Vec3 local(i % 4, (i / 4) % 4, i / 16);
+          // (inside the cube by 1e-3 h: a point on a face shared with the next cell is a tie of
+          // measure zero that a lattice-aligned axis keeps for ever, and both closed cells hold it)
+          const Vec3 p = T * ((e.cell.cast<double>() + local * (0.998 / 3.0) + Vec3::Constant(0.001)) * h);
+          const Vec3i c((p / h).array().floor().cast<int>());
+          const auto it = front.find(key(c));
+          if (it == front.end() || it->second > truth + kTimeSlack) {
+            ++failures;
+            ADD_FAILURE() << "trial " << trial << ": point " << p.transpose() << " at δ = " << delta << " (" << truth
+                          << " s) " << (it == front.end() ? "not reached" : "reached later");
+          }
+        }
+      }
+    }
+  }
+  std::cout << "[reach] sampled cubes: front " << front_total << " cells, every boundary cube " << reference_total
+            << "\n";
+  EXPECT_LE(front_total, reference_total);
+}
+
+}  // namespace
+}  // namespace closerange::reach
