@@ -214,30 +214,36 @@ class WorkGrid {
       }
     }
     const double r2 = (radius + kEps) * (radius + kEps);
-    // Squared distance from s to the slab of cell k on axis a (0 on a fixed axis).
-    auto axis_gap = [&](int a, int k) {
-      if (fixed[a] >= 0) return 0.0;
-      const double box_lo = (lo_[a] + k) * h_;
-      const double g = std::max(std::max(0.0, box_lo - s[a]), s[a] - (box_lo + h_));
-      return g * g;
-    };
-    // Per row the cells within the ball form one run: those whose x interval meets
-    // [s.x − d, s.x + d], d = √(r2 − gap²) (plus a slack, so the run holds every cell the
-    // per-cell test would take). When both ends of the box's run pass the test, no root is needed.
-    const bool fixed_x = fixed[0] >= 0;
-    const double gx_first = axis_gap(0, first[0]), gx_last = axis_gap(0, last[0]);
+    // Squared distance from s to the slab of each cell k on each axis (0 on a fixed axis), once per
+    // axis; a cell is marked when the three sum to at most r2 (the closed box meets the ball).
+    for (int a = 0; a < 3; ++a) {
+      const std::size_t n = static_cast<std::size_t>(last[a] - first[a] + 1);
+      if (gap_[a].size() < n) gap_[a].resize(n);
+      double* g = gap_[a].data();
+      if (fixed[a] >= 0) {
+        g[0] = 0.0;
+        continue;
+      }
+      for (int k = first[a]; k <= last[a]; ++k) {
+        const double box_lo = (lo_[a] + k) * h_;
+        const double d = std::max(std::max(0.0, box_lo - s[a]), s[a] - (box_lo + h_));
+        g[k - first[a]] = d * d;
+      }
+    }
+    const double* gx = gap_[0].data() - first[0];
+    const double* gy = gap_[1].data() - first[1];
+    const double* gz = gap_[2].data() - first[2];
     for (int z = first[2]; z <= last[2]; ++z) {
-      const double dz2 = axis_gap(2, z);
+      const double dz2 = gz[z];
       if (dz2 > r2) continue;
       for (int y = first[1]; y <= last[1]; ++y) {
-        const double dyz2 = dz2 + axis_gap(1, y);
+        const double dyz2 = dz2 + gy[y];
         if (dyz2 > r2) continue;
+        const double rest = r2 - dyz2;
+        // The cells within the ball form one run along the row (the gap is convex in x).
         int x0 = first[0], x1 = last[0];
-        if (!fixed_x && (dyz2 + gx_first > r2 || dyz2 + gx_last > r2)) {
-          const double d = std::sqrt(r2 - dyz2) + kEps;
-          x0 = std::max(x0, floor_int((s[0] - d) * inv_h_) - lo_[0]);
-          x1 = std::min(x1, floor_int((s[0] + d) * inv_h_) - lo_[0]);
-        }
+        while (x0 <= x1 && gx[x0] > rest) ++x0;
+        while (x1 >= x0 && gx[x1] > rest) --x1;
         const std::size_t row_index = z * sxy_ + y * sx_;
         float* row = out_.data() + row_index;
         for (int x = x0; x <= x1; ++x) {
@@ -274,6 +280,7 @@ class WorkGrid {
   uint32_t sx32_ = 1, sxy32_ = 1;
   double half_ = 0.0, half_diag_ = 0.0;
   bool clipped_ = false;
+  std::vector<double> gap_[3];  // mark's squared gaps per cell index on each axis
 };
 
 //! What is swept: a closed cube (edge h, centre) or a ball (radius) about a point.

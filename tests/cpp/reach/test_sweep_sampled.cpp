@@ -12,6 +12,7 @@
 #include <cmath>
 #include <map>
 #include <random>
+#include <set>
 #include <tuple>
 #include <vector>
 
@@ -29,6 +30,7 @@ constexpr double kTimeSlack = 1e-6;  // s, float rounding of stored times
 struct Key {
   int x, y, z;
   bool operator<(const Key& o) const { return std::tie(x, y, z) < std::tie(o.x, o.y, o.z); }
+  bool operator==(const Key& o) const { return x == o.x && y == o.y && z == o.z; }
 };
 Key key(const Vec3i& c) { return Key{c.x(), c.y(), c.z()}; }
 
@@ -134,6 +136,64 @@ TEST(ReachSweepSampled, FrontCubesCoverDenseAnglesAndAreASubsetOfTheReference) {
   std::cout << "[reach] sampled cubes: front " << front_total << " cells, every boundary cube " << reference_total
             << "\n";
   EXPECT_LE(front_total, reference_total);
+}
+
+}  // namespace
+}  // namespace closerange::reach
+
+namespace closerange::reach {
+namespace {
+
+// WorkGrid::mark against its definition, cell by cell: every cell whose closed box meets both the
+// box [s − e, s + e] and the ball (s, radius) (each widened by kEps), only the fixed index on a
+// fixed axis; random balls and boxes, small and large, fixed axes and not.
+TEST(ReachSweepSampled, MarkEqualsTheCellByCellDefinition) {
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  Scratch scratch;
+  const double h = 0.05;
+  const Vec3i lo(-20, -20, -20), dims(41, 41, 41);
+  for (int trial = 0; trial < 2000; ++trial) {
+    WorkGrid grid(h, lo, dims, scratch);
+    const Vec3 s(unit(rng) - 0.5, unit(rng) - 0.5, unit(rng) - 0.5);
+    const double radius = h * (trial % 10 == 0 ? 6.0 * unit(rng) : 0.5 + 1.5 * unit(rng));
+    const Vec3 e = h * Vec3(0.3 + 2.0 * unit(rng), 0.3 + 2.0 * unit(rng), 0.3 + 2.0 * unit(rng));
+    Vec3i fixed(-1, -1, -1);
+    const int fixed_axis = trial % 4 == 1 ? static_cast<int>(unit(rng) * 3) : -1;
+    if (fixed_axis >= 0) fixed[fixed_axis] = static_cast<int>(std::floor(s[fixed_axis] / h)) - lo[fixed_axis];
+    const float time = static_cast<float>(0.1 * (trial % 5));
+    grid.mark(s, e, radius, fixed, time);
+    std::vector<Entry> out;
+    grid.take_output(out);
+    std::set<Key> marked;
+    for (const Entry& c : out) {
+      ASSERT_EQ(c.time, time);
+      marked.insert(key(c.cell));
+    }
+    std::set<Key> want;
+    for (int z = 0; z < dims.z(); ++z) {
+      for (int y = 0; y < dims.y(); ++y) {
+        for (int x = 0; x < dims.x(); ++x) {
+          const Vec3i rel(x, y, z);
+          double gap2 = 0.0;
+          bool in_box = true;
+          for (int a = 0; a < 3; ++a) {
+            if (fixed[a] >= 0) {
+              in_box = in_box && rel[a] == fixed[a];
+              continue;
+            }
+            const double box_lo = (lo[a] + rel[a]) * h, box_hi = box_lo + h;
+            const double ext = std::min(e[a], radius) + detail::kEps;
+            in_box = in_box && box_hi >= s[a] - ext && box_lo <= s[a] + ext;
+            const double g = std::max({0.0, box_lo - s[a], s[a] - box_hi});
+            gap2 += g * g;
+          }
+          if (in_box && gap2 <= (radius + detail::kEps) * (radius + detail::kEps)) want.insert(key(lo + rel));
+        }
+      }
+    }
+    ASSERT_EQ(marked, want) << "trial " << trial << " s " << s.transpose() << " radius " << radius;
+  }
 }
 
 }  // namespace
