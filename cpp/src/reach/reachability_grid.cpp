@@ -182,7 +182,7 @@ void run_stage(const Stages& stages, const ReachabilityGrid::Config& config, std
       sweep_revolute_polar(grid, sw, points, own, radius_of_point, config.time_step);
       break;
     case SweepKind::sampled:
-      sweep_cells_sampled(grid, sw, stages.step, config.time_step);
+      sweep_cells_sampled(grid, sw, stages.step, config.time_step, config.sampled_cubes == SampledCubes::front);
       sweep_balls(grid, sw, points, radius_of_point, own, stages.step, config.time_step);
       break;
   }
