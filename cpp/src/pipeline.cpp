@@ -520,6 +520,21 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   result.fusion = fuse::restricted(wide, result.reachable);
   result.timings.fusion = fusion_ms + ms_since(t);
 
+  if (!config_.octree_and_distance) {  // the sets alone: no octree, distance or separation, speed factor 0
+    std::vector<double> margins(n, 0.0);
+    for (std::size_t i = 0; i < n; ++i) {
+      margins[i] = age_margin(i, stamp, motion, deviation[i]);
+      if (!steps[i].stale) result.age_margin = std::max(result.age_margin, margins[i]);
+    }
+    result.joint_state_age = motion.joint_state_age;
+    result.joint_state_stale = !(motion.joint_state_age <= config_.joint_state_timeout);
+    result.separation.speed_factor = 0.0;
+    result.separation.allowed_speed = 0.0;
+    add_sensor_views(result, steps, margins);
+    result.timings.total = ms_since(start);
+    return result;
+  }
+
   // Obstacle octree: occupied = O(t), free = F(t); every member within the sweep's window.
   t = Clock::now();
   result.octree = std::make_shared<const map::ObstacleOctree>(
@@ -564,15 +579,20 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   }
   result.timings.distance = ms_since(t);
 
-  for (std::size_t i = 0; i < n; ++i) {
+  add_sensor_views(result, steps, margins);
+  result.timings.total = ms_since(start);
+  return result;
+}
+
+void Pipeline::add_sensor_views(FrameResult& result, const std::vector<SensorStep>& steps,
+                                const std::vector<double>& margins) const {
+  for (std::size_t i = 0; i < config_.sensors.size(); ++i) {
     std::optional<double> age;
-    if (slots_[i].stamp) age = stamp - *slots_[i].stamp;
+    if (slots_[i].stamp) age = result.stamp - *slots_[i].stamp;
     result.sensors.push_back(SensorView{config_.sensors[i].name, slots_[i].T_base_sensor, slots_[i].stamp, age,
                                         margins[i], steps[i].stale, slots_[i].rays,
                                         !steps[i].stale && steps[i].sets ? steps[i].sets->all : nullptr});
   }
-  result.timings.total = ms_since(start);
-  return result;
 }
 
 }  // namespace closerange

@@ -71,7 +71,9 @@ void bind_pipeline(nb::module_& m) {
               "[s] an older joint state makes the frame report it, speed factor 0")
       .def_rw("unseen", &PipelineConfig::unseen, "Unseen: what the speed factor's distance counts")
       .def_rw("all_sensor_sets", &PipelineConfig::all_sensor_sets,
-              "classify every per-sensor set (R, U, V too) and keep them on the frame: Pipeline.sensors_in_reach");
+              "classify every per-sensor set (R, U, V too) and keep them on the frame: Pipeline.sensors_in_reach")
+      .def_rw("octree_and_distance", &PipelineConfig::octree_and_distance,
+              "False: no octree, minimum distance or separation (speed factor 0), the same sets: for coverage");
 
   nb::class_<FrameResult>(m, "FrameResult", "Everything one fused frame produced.")
       .def_ro("stamp", &FrameResult::stamp)
@@ -164,7 +166,12 @@ void bind_pipeline(nb::module_& m) {
                      return out;
                    })
       .def(
-          "write_octree", [](const FrameResult& r, const std::string& path) { r.octree->write_bt(path); },
+          "write_octree",
+          [](const FrameResult& r, const std::string& path) {
+            if (!r.octree)
+              throw std::invalid_argument("write_octree: the pipeline was built without octree_and_distance");
+            r.octree->write_bt(path);
+          },
           nb::arg("path"), "writes the obstacle octree (occupied = O(t), free = F(t)) as a standard .bt")
       .def_prop_ro(
           "sensor_poses",

@@ -721,7 +721,7 @@ class _Accumulator:
         observed = count >= 1
         classes = {"observed": observed, "observed_2plus": count >= 2, "robot_hidden": robot & ~observed}
         wtotal = float(w.sum())
-        counts = {key: int(mask.sum()) for key, mask in classes.items()}
+        counts = {key: int(np.count_nonzero(mask)) for key, mask in classes.items()}
         wcounts = {key: float(w[mask].sum()) for key, mask in classes.items()}
         self.sums["reachable"] += n
         self.wsums["reachable"] += wtotal
@@ -733,10 +733,11 @@ class _Accumulator:
             if seen is None:
                 continue
             acc = self.per_sensor[name]
-            acc[0] += int(seen.sum())
-            acc[1] += int((seen & single).sum())
+            alone = seen & single
+            acc[0] += int(np.count_nonzero(seen))
+            acc[1] += int(np.count_nonzero(alone))
             acc[2] += float(w[seen].sum())
-            acc[3] += float(w[seen & single].sum())
+            acc[3] += float(w[alone].sum())
         pf = self.per_frame
         pf["stamp"].append(float(result.stamp))
         pf["reachable_voxels"].append(n)
@@ -1012,7 +1013,9 @@ def _evaluate_job(job: JSONDict) -> JSONDict:
     setup = _subset(_resolve(job["render_setup"]), job["sensors"])
     warnings: list[str] = []
     reference = bool(job.get("reference", False))  # the reclassification path (tests, tools/coverage_speed.py)
-    monitor = Monitor(setup, coverage_sets=not reference)
+    # coverage reads the sets and C(t) alone: the pipeline skips the octree and the minimum distance
+    # (job["sets_only"] False: the whole pipeline, for the test that both give the same numbers)
+    monitor = Monitor(setup, coverage_sets=not reference, sets_only=bool(job.get("sets_only", True)))
     acc = _Accumulator(monitor, job["scene"], job.get("detail", True), reference=reference)
     # robot distances shared with the earlier jobs of this process (_SHARED_DISTANCES): the same numbers
     acc.distance.shared = bool(job.get("share_distances", True))

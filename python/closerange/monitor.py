@@ -299,12 +299,16 @@ class Monitor:
         reach_slack: float | None = None,
         keep_sensor_sets: bool = False,
         coverage_sets: bool = False,
+        sets_only: bool = False,
         background_sweep: bool = True,
     ):
         """keep_sensor_sets: FrameResult.sensor_sets(i) gives each sensor's P, O, R, U, F, V (the
         pipeline itself keeps only P, O, F, within C(t)); off, a run costs nothing extra.
         coverage_sets: the pipeline classifies every per-sensor set (R too) and FrameResult.sensors_in_reach
         hands them out within C(t) (`closerange coverage`); the fused results are the same.
+        sets_only: no obstacle octree, minimum distance or separation (PipelineConfig.octree_and_distance off:
+        write_octree raises, the distances are None, the speed factor 0), the same sets and C(t), for a caller
+        that reads only those (`closerange coverage`).
         background_sweep: see `pipeline_config` (the same frames either way)."""
         self.setup = setup
         self.method = method
@@ -315,6 +319,7 @@ class Monitor:
                 setup, threads=threads, method=method, reach_slack=reach_slack, background_sweep=background_sweep
             )
             config.all_sensor_sets = coverage_sets
+            config.octree_and_distance = not sets_only
             self.pipeline = _core.Pipeline(config)
         except (ValueError, RuntimeError) as err:
             raise CloserangeError(f"{setup.path or 'setup'}: {err}") from None

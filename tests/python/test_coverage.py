@@ -740,6 +740,54 @@ def test_distance_shortcuts_change_no_number(tmp_path, monkeypatch):
     assert slow["frames"] > 10 and slow["wsums"]["reachable"] > 0
 
 
+def test_sets_only_pipeline_changes_no_number(tmp_path):
+    """Coverage runs the pipeline without its octree and minimum distance (Monitor(sets_only=True),
+    PipelineConfig.octree_and_distance off), which it never reads: every number of a job is bit for bit the
+    whole pipeline's, with the platform driving and the arm moving; such a frame has the same C(t) and fused
+    sets, no distance, speed factor 0, and no octree to write."""
+    from closerange import run as run_io
+    from closerange.errors import CloserangeError
+    from closerange.sim import simulate
+
+    sensors = [camera("front", (0.65, 0.0, 0.5), FORWARD, invalid="unknown"), laser("scan", (0.62, 0.3, 0.2), 0.7)]
+    setup = load_setup(write_setup(tmp_path, sensors, odometry="/odom"))
+    scene = write_scene(tmp_path, DRIVING)
+    job = {"render_setup": setup, "scene": 0, "scene_path": str(scene), "duration": None, "cache": None}
+    job.update(sensors=("front", "scan"), label="s", share_distances=False)
+
+    def strip(out):
+        return {k: v for k, v in out.items() if k not in ("seconds", "frame_ms")}
+
+    fast, whole = cv._evaluate_job(job), cv._evaluate_job({**job, "sets_only": False})
+    assert _identical(strip(fast), strip(whole))
+    assert whole["frames"] > 10 and whole["sums"]["observed"] > 0 and whole["blind_spots"]
+
+    simulate(scene, tmp_path / "bag", progress=False, setup=setup)
+    frames: list[list[np.ndarray]] = []
+    run_io.replay(
+        setup,
+        tmp_path / "bag",
+        Monitor(setup),
+        lambda frame, r: frames.append([r.reachable_mask(), r.obstacle_mask(), r.free_mask()]),
+        progress=False,
+        warn=lambda w: None,
+    )
+    expected = iter(frames)
+
+    def same_sets(frame, result):
+        assert all(
+            np.array_equal(a, b)
+            for a, b in zip(next(expected), [result.reachable_mask(), result.obstacle_mask(), result.free_mask()])
+        )
+        assert result.raw.min_distance_bound is None and result.raw.separation["speed_factor"] == 0.0
+        with pytest.raises((CloserangeError, ValueError)):
+            result.write_octree(tmp_path / "none.bt")
+
+    monitor = Monitor(setup, coverage_sets=True, sets_only=True)
+    run_io.replay(setup, tmp_path / "bag", monitor, same_sets, progress=False, warn=lambda w: None)
+    assert next(expected, None) is None and len(frames) > 10
+
+
 def test_blind_spot_components_equal_scipy_label_and_numpy_centroids():
     """The blind spots' labelling (C++ union-find over the unknown cells alone, `_core.coverage_blind_spots`)
     numbers the components as scipy.ndimage.label does on the whole box, picks the same largest ones (ties:

@@ -90,6 +90,11 @@ struct PipelineConfig {
   //! hidden by the robot; sensors_in_reach). The fused sets are the same either way; off, R, U, V are
   //! not computed (half the memory and writes of a sensor's sets).
   bool all_sensor_sets = false;
+  //! false: no obstacle octree, minimum distance or separation — for a caller that reads only the sets
+  //! (`closerange coverage`). FrameResult::octree is then null, distance, min_distance_now and
+  //! min_distance_unseen_bound stay empty, the speed factor is 0 and those stages' timings 0; the sets, C(t),
+  //! the margins and the sensors' views are the same either way.
+  bool octree_and_distance = true;
 };
 
 //! Where one sensor's newest frame lies at an update (SPEC §1.10), from odometry.
@@ -360,6 +365,9 @@ class Pipeline {
   //! Places sensor `i`'s frame at T_B(t)←B(t_i): keeps its preparation and sets when the transform is
   //! within kMotionTolerance of theirs (returns the deviation [m], added to the margin), else drops them.
   double place_sensor(std::size_t i, const Isometry3& T_now_capture);
+  //! The frame's SensorViews (config order), sensor i with margin `margins[i]`.
+  void add_sensor_views(FrameResult& result, const std::vector<SensorStep>& steps,
+                        const std::vector<double>& margins) const;
   //! m_i of sensor `i` at `stamp` (SPEC §1.10) [m]; 0 without a frame.
   double age_margin(std::size_t i, double stamp, const FrameMotion& motion, double motion_deviation) const;
   //! The fastest robot surface point at q_dot [m/s]; `now`: the sample points at q (the distance's).
