@@ -8,6 +8,27 @@
 
 namespace closerange::coverage {
 
+namespace {
+
+//! The lattice position of increasing flat indices without a division per cell: the row (k / nx) and its
+//! y and z follow the cells with forward steps, at most one per row of the lattice over a whole pass.
+struct RowCursor {
+  int64_t nx, ny;
+  int64_t row_start = 0, y = 0, z = 0;  //!< of the row holding the last cell: its first index, y, z
+  //! Moves to the row of k (≥ the last cell's); then k − row_start is k's x.
+  void advance(int64_t k) {
+    while (k >= row_start + nx) {
+      row_start += nx;
+      if (++y == ny) {
+        y = 0;
+        ++z;
+      }
+    }
+  }
+};
+
+}  // namespace
+
 std::vector<int64_t> members(const VoxelMask& mask) {
   const std::size_t size = mask.size();
   const uint8_t* data = mask.data();
@@ -49,11 +70,13 @@ Components components(std::span<const int64_t> cells, int64_t nx, int64_t ny, in
   };
   // The −y and −z neighbours of increasing cells are increasing too: one forward cursor each.
   std::size_t below_y = 0, below_z = 0;
+  RowCursor at{nx, ny};
   for (std::size_t i = 0; i < n; ++i) {
     const int64_t k = cells[i];
     parent[i] = i;
-    if (k % nx > 0 && i > 0 && cells[i - 1] == k - 1) unite(i, i - 1);
-    if ((k / nx) % ny > 0) {
+    at.advance(k);
+    if (k > at.row_start && i > 0 && cells[i - 1] == k - 1) unite(i, i - 1);
+    if (at.y > 0) {
       const int64_t target = k - nx;
       while (cells[below_y] < target) ++below_y;
       if (cells[below_y] == target) unite(i, below_y);
@@ -97,11 +120,13 @@ std::vector<Spot> largest(const Components& c, std::span<const int64_t> cells, i
     out[s].size = c.size[static_cast<std::size_t>(order[s])];
     slot[static_cast<std::size_t>(order[s])] = static_cast<int32_t>(s);
   }
+  RowCursor at{nx, ny};
   for (std::size_t i = 0; i < cells.size(); ++i) {
     const int32_t s = slot[static_cast<std::size_t>(c.label[i])];
     if (s < 0) continue;
     const int64_t k = cells[i];
-    const int64_t xyz[3] = {k % nx + min_cell[0], (k / nx) % ny + min_cell[1], k / (nx * ny) + min_cell[2]};
+    at.advance(k);
+    const int64_t xyz[3] = {k - at.row_start + min_cell[0], at.y + min_cell[1], at.z + min_cell[2]};
     for (int a = 0; a < 3; ++a)
       out[static_cast<std::size_t>(s)].centroid[static_cast<std::size_t>(a)] +=
           (static_cast<double>(xyz[a]) + 0.5) * resolution;
