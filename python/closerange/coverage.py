@@ -389,11 +389,11 @@ class _RobotDistance:
         and the samples are compared."""
         if self._tree_points is None or self._tree_poses.keys() != set(moving):
             return False
-        bound = 0.0
-        for i in moving:
-            T, T0 = poses[i], self._tree_poses[i]
-            dR = float(np.sqrt(((T[:3, :3] - T0[:3, :3]) ** 2).sum())) * self._link_radius[i]
-            bound = max(bound, dR + float(np.sqrt(((T[:3, 3] - T0[:3, 3]) ** 2).sum())))
+        if not len(moving):
+            return True
+        D = np.stack([poses[i] for i in moving]) - np.stack([self._tree_poses[i] for i in moving])  # (M, 4, 4)
+        dR = np.sqrt((D[:, :3, :3] ** 2).sum(axis=(1, 2))) * np.asarray([self._link_radius[i] for i in moving])
+        bound = float((dR + np.sqrt((D[:, :3, 3] ** 2).sum(axis=1))).max())
         return bound <= self.NEAR_TOLERANCE - 1e-9
 
     def distances(self, result: FrameResult, flat: np.ndarray) -> np.ndarray:
@@ -409,11 +409,11 @@ class _RobotDistance:
             self._link_radius = [float(np.sqrt((p**2).sum(axis=1).max())) if len(p) else 0.0 for p in self._link_points]
             if self.shared:
                 self._seed = _robot_seed(self, self._link_points)
-        moved = [
-            i
-            for i, T in enumerate(poses)
-            if self._static_poses[i] is not None and not np.array_equal(self._static_poses[i], T)  # type: ignore[arg-type]  # not None: tested before
-        ]
+        kept = [(i, T) for i, T in enumerate(self._static_poses) if T is not None]
+        moved: list[int] = []
+        if kept:  # np.array_equal per link, at once
+            same = (np.stack([poses[i] for i, _ in kept]) == np.stack([T for _, T in kept])).all(axis=(1, 2))
+            moved = [i for (i, _), unchanged in zip(kept, same.tolist()) if not unchanged]
         if moved or self._static_tree is None:
             for i in moved:
                 self._static_poses[i] = None
