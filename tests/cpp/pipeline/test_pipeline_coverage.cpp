@@ -76,6 +76,50 @@ TEST(PipelineCoverage, SensorsInReachAreEachFramesOwnClassificationWithinReach) 
   EXPECT_TRUE(sensors_in_reach(stale).observed.empty());
 }
 
+TEST(PipelineCoverage, WithoutOctreeAndDistanceTheSetsAreTheSame) {
+  // octree_and_distance off (what `closerange coverage` runs): the frames' C(t), fused sets, per-sensor sets and
+  // margins equal the whole pipeline's, with the arm moving; no octree, no distance, speed factor 0.
+  PipelineConfig config = camera_config();
+  config.all_sensor_sets = true;
+  Pipeline whole(config);
+  config.octree_and_distance = false;
+  Pipeline sets_only(config);
+  const auto n = static_cast<Eigen::Index>(whole.robot().joint_names().size());
+  const sensor::Sensor& camera = whole.config().sensors[0];
+  const robot::RobotState state = whole.robot().state(Eigen::VectorXd::Zero(n));
+  std::vector<TriangleMesh> meshes;
+  for (const TriangleMesh& mesh : whole.robot().collision_meshes_base(state))
+    meshes.push_back(transformed(mesh, camera.T_frame_sensor.inverse()));
+  sensor::RangeImage image = render::render(camera.model, meshes).range;
+  for (float& v : image.value)
+    if (!std::isfinite(v)) v = 3.5f;
+  whole.set_sensor_frame(0, 0.0, image, Eigen::VectorXd::Zero(n));
+  sets_only.set_sensor_frame(0, 0.0, image, Eigen::VectorXd::Zero(n));
+  for (int k = 0; k < 6; ++k) {
+    const Eigen::VectorXd q = Eigen::VectorXd::Constant(n, 0.1 * std::sin(0.3 * k));
+    const FrameResult w = whole.update(0.01 * k, q, Eigen::VectorXd::Zero(n));
+    const FrameResult s = sets_only.update(0.01 * k, q, Eigen::VectorXd::Zero(n));
+    EXPECT_EQ(s.reachable, w.reachable);
+    EXPECT_EQ(s.fusion.obstacle, w.fusion.obstacle);
+    EXPECT_EQ(s.fusion.free, w.fusion.free);
+    EXPECT_EQ(s.fusion.measured, w.fusion.measured);
+    ASSERT_EQ(s.sensors.size(), w.sensors.size());
+    EXPECT_EQ(s.sensors[0].margin, w.sensors[0].margin);
+    EXPECT_EQ(s.age_margin, w.age_margin);
+    const SensorsInReach a = sensors_in_reach(s), b = sensors_in_reach(w);
+    EXPECT_EQ(a.present, b.present);
+    EXPECT_EQ(a.observed, b.observed);
+    EXPECT_EQ(a.robot, b.robot);
+    EXPECT_NE(w.octree, nullptr);
+    EXPECT_EQ(s.octree, nullptr);
+    EXPECT_FALSE(s.distance.min_distance_bound.has_value());
+    EXPECT_FALSE(s.min_distance_now.has_value());
+    EXPECT_EQ(s.separation.speed_factor, 0.0);
+    EXPECT_EQ(s.timings.octree, 0.0);
+    EXPECT_EQ(s.timings.distance, 0.0);
+  }
+}
+
 //! The slots reuse a retired frame's sets only once nobody else holds them: sets a caller keeps (its FrameResults)
 //! stay as they were while new frames come, and every frame's sets are its own classification, whether the
 //! caller keeps the results or drops them (then the storage is recycled).
