@@ -389,11 +389,11 @@ class _RobotDistance:
         and the samples are compared."""
         if self._tree_points is None or self._tree_poses.keys() != set(moving):
             return False
-        bound = 0.0
-        for i in moving:
-            T, T0 = poses[i], self._tree_poses[i]
-            dR = float(np.sqrt(((T[:3, :3] - T0[:3, :3]) ** 2).sum())) * self._link_radius[i]
-            bound = max(bound, dR + float(np.sqrt(((T[:3, 3] - T0[:3, 3]) ** 2).sum())))
+        if not len(moving):
+            return True
+        D = np.stack([poses[i] for i in moving]) - np.stack([self._tree_poses[i] for i in moving])  # (M, 4, 4)
+        dR = np.sqrt((D[:, :3, :3] ** 2).sum(axis=(1, 2))) * np.asarray([self._link_radius[i] for i in moving])
+        bound = float((dR + np.sqrt((D[:, :3, 3] ** 2).sum(axis=1))).max())
         return bound <= self.NEAR_TOLERANCE - 1e-9
 
     def distances(self, result: FrameResult, flat: np.ndarray) -> np.ndarray:
@@ -409,11 +409,11 @@ class _RobotDistance:
             self._link_radius = [float(np.sqrt((p**2).sum(axis=1).max())) if len(p) else 0.0 for p in self._link_points]
             if self.shared:
                 self._seed = _robot_seed(self, self._link_points)
-        moved = [
-            i
-            for i, T in enumerate(poses)
-            if self._static_poses[i] is not None and not np.array_equal(self._static_poses[i], T)  # type: ignore[arg-type]  # not None: tested before
-        ]
+        kept = [(i, T) for i, T in enumerate(self._static_poses) if T is not None]
+        moved: list[int] = []
+        if kept:  # np.array_equal per link, at once
+            same = (np.stack([poses[i] for i, _ in kept]) == np.stack([T for _, T in kept])).all(axis=(1, 2))
+            moved = [i for (i, _), unchanged in zip(kept, same.tolist()) if not unchanged]
         if moved or self._static_tree is None:
             for i in moved:
                 self._static_poses[i] = None
@@ -721,7 +721,7 @@ class _Accumulator:
         observed = count >= 1
         classes = {"observed": observed, "observed_2plus": count >= 2, "robot_hidden": robot & ~observed}
         wtotal = float(w.sum())
-        counts = {key: int(mask.sum()) for key, mask in classes.items()}
+        counts = {key: int(np.count_nonzero(mask)) for key, mask in classes.items()}
         wcounts = {key: float(w[mask].sum()) for key, mask in classes.items()}
         self.sums["reachable"] += n
         self.wsums["reachable"] += wtotal
@@ -733,10 +733,11 @@ class _Accumulator:
             if seen is None:
                 continue
             acc = self.per_sensor[name]
-            acc[0] += int(seen.sum())
-            acc[1] += int((seen & single).sum())
+            alone = seen & single
+            acc[0] += int(np.count_nonzero(seen))
+            acc[1] += int(np.count_nonzero(alone))
             acc[2] += float(w[seen].sum())
-            acc[3] += float(w[seen & single].sum())
+            acc[3] += float(w[alone].sum())
         pf = self.per_frame
         pf["stamp"].append(float(result.stamp))
         pf["reachable_voxels"].append(n)
@@ -1012,7 +1013,9 @@ def _evaluate_job(job: JSONDict) -> JSONDict:
     setup = _subset(_resolve(job["render_setup"]), job["sensors"])
     warnings: list[str] = []
     reference = bool(job.get("reference", False))  # the reclassification path (tests, tools/coverage_speed.py)
-    monitor = Monitor(setup, coverage_sets=not reference)
+    # coverage reads the sets and C(t) alone: the pipeline skips the octree and the minimum distance
+    # (job["sets_only"] False: the whole pipeline, for the test that both give the same numbers)
+    monitor = Monitor(setup, coverage_sets=not reference, sets_only=bool(job.get("sets_only", True)))
     acc = _Accumulator(monitor, job["scene"], job.get("detail", True), reference=reference)
     # robot distances shared with the earlier jobs of this process (_SHARED_DISTANCES): the same numbers
     acc.distance.shared = bool(job.get("share_distances", True))
