@@ -112,7 +112,7 @@ bool triangle_overlaps_box(const Vec3& a, const Vec3& b, const Vec3& c, const Ve
 }
 
 double distance_triangle_box(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& lo, const Vec3& hi,
-                             Vec3& on_triangle, Vec3& on_box) {
+                             Vec3& on_triangle, Vec3& on_box, double below2) {
   const std::array<Vec3, 3> tri = {a, b, c};
   const std::array<Vec3, 8> corner = {Vec3(lo.x(), lo.y(), lo.z()), Vec3(hi.x(), lo.y(), lo.z()),
                                       Vec3(lo.x(), hi.y(), lo.z()), Vec3(hi.x(), hi.y(), lo.z()),
@@ -135,14 +135,25 @@ double distance_triangle_box(const Vec3& a, const Vec3& b, const Vec3& c, const 
       on_box = pb;
     }
   };
+  // A pair whose bounding boxes lie farther apart than both the best pair so far and `below2` is skipped:
+  // it would not be taken (strict <), so the first pair at the minimum is taken as without skipping, whenever
+  // the minimum is below `below2`. The factor and the tiny term cover the rounding of either distance.
+  auto far = [&](double lower2) { return lower2 > std::min(best, below2) * (1.0 + 1e-9) + 1e-18; };
+  const Vec3 tri_lo = a.cwiseMin(b).cwiseMin(c), tri_hi = a.cwiseMax(b).cwiseMax(c);
   for (const Vec3& v : tri) consider(v, closest_point_box(v, lo, hi));
-  for (const Vec3& k : corner) consider(closest_point_triangle(k, a, b, c), k);
+  for (const Vec3& k : corner) {
+    if (far(squared_distance_point_box(k, tri_lo, tri_hi))) continue;
+    consider(closest_point_triangle(k, a, b, c), k);
+  }
   static constexpr std::array<std::array<int, 2>, 12> kBoxEdges = {
       {{0, 1}, {2, 3}, {4, 5}, {6, 7}, {0, 2}, {1, 3}, {4, 6}, {5, 7}, {0, 4}, {1, 5}, {2, 6}, {3, 7}}};
   for (int i = 0; i < 3; ++i) {
     const Vec3& p = tri[i];
     const Vec3& q = tri[(i + 1) % 3];
+    const Vec3 edge_lo = p.cwiseMin(q), edge_hi = p.cwiseMax(q);
     for (const auto& be : kBoxEdges) {
+      // A box edge's bounding box is the edge itself (axis-aligned: corner be[0] is its low end).
+      if (far(squared_distance_box_box(edge_lo, edge_hi, corner[be[0]], corner[be[1]]))) continue;
       Vec3 ct, cb;
       closest_points_segments(p, q, corner[be[0]], corner[be[1]], ct, cb);
       consider(ct, cb);

@@ -2,6 +2,8 @@
 //! Exact distance primitives for the distance stage (private header).
 #include <closerange/core/types.hpp>
 
+#include <limits>
+
 namespace closerange::dist::geometry {
 
 //! Closest point to p in the axis-aligned box [lo, hi].
@@ -32,7 +34,10 @@ bool triangle_overlaps_box(const Vec3& a, const Vec3& b, const Vec3& c, const Ve
 
 //! Exact distance between a triangle and a box, with a closest point on each (equal when they
 //! overlap: then both are a point of the triangle inside the box, or the best feature pair).
+//! `below2`: a squared distance only results below which matter. The result and its points are the same
+//! as without it when the squared distance is below `below2`; else the result is at least `below2`'s root
+//! (feature pairs no nearer than it are skipped).
 double distance_triangle_box(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& lo, const Vec3& hi,
-                             Vec3& on_triangle, Vec3& on_box);
+                             Vec3& on_triangle, Vec3& on_box, double below2 = std::numeric_limits<double>::infinity());
 
 }  // namespace closerange::dist::geometry

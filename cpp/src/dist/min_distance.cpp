@@ -14,6 +14,9 @@ namespace {
 
 constexpr int kBlockShift = 3;  // blocks of 8³ cells
 constexpr double kInf = std::numeric_limits<double>::infinity();
+//! [m] taken off a lower bound before it may skip an exact triangle–box distance: far above the rounding
+//! of either (about 1e-16 m at the box's size), far below any distance that matters.
+constexpr double kSlack = 1e-9;
 
 struct Nearest {
   double d2 = kInf;
@@ -149,40 +152,60 @@ ObstacleIndex::ObstacleIndex(const Lattice& lattice, const fuse::CellBits& set, 
   const std::size_t ly = static_cast<std::size_t>(d.x()), lz = ly * static_cast<std::size_t>(d.y());
   const Vec3i bd((d.x() + 7) >> kBlockShift, (d.y() + 7) >> kBlockShift, (d.z() + 7) >> kBlockShift);
   std::vector<uint32_t> block_count(static_cast<std::size_t>(bd.prod()) + 1, 0);
-  std::vector<std::pair<uint32_t, uint32_t>> boundary;  // (block, cell index)
+  std::vector<std::pair<uint32_t, uint32_t>> boundary_cells;  // (block, cell index)
   std::size_t members = 0;
   const uint64_t* words = set.words();
-  auto member = [&](std::size_t k) { return ((words[k >> 6] >> (k & 63)) & 1) != 0; };
+  const auto word_count = static_cast<std::ptrdiff_t>(set.word_count());
+  auto word = [&](std::ptrdiff_t wi) { return wi >= 0 && wi < word_count ? words[wi] : uint64_t{0}; };
+  // Bit i: whether cell k + i is a member (cells outside the lattice are not).
+  auto bits_from = [&](std::ptrdiff_t k) {
+    const std::ptrdiff_t wi = k >> 6;  // floor, also for k < 0
+    const unsigned shift = static_cast<unsigned>(k & 63);
+    uint64_t out = word(wi) >> shift;
+    if (shift != 0) out |= word(wi + 1) << (64 - shift);
+    return out;
+  };
+  const auto sly = static_cast<std::ptrdiff_t>(ly), slz = static_cast<std::ptrdiff_t>(lz);
   for (int z = w.lo.z(); z < w.hi.z(); ++z) {
     for (int y = w.lo.y(); y < w.hi.y(); ++y) {
       const std::size_t row = z * lz + y * ly;
       const std::size_t begin = row + static_cast<std::size_t>(w.lo.x()),
                         end = row + static_cast<std::size_t>(w.hi.x());
+      // The window's faces count as the lattice's: every member of a face row is a boundary cell.
+      const bool face_row = y == w.lo.y() || y == w.hi.y() - 1 || z == w.lo.z() || z == w.hi.z() - 1;
       for (std::size_t wi = begin >> 6; (wi << 6) < end; ++wi) {
         uint64_t bits = words[wi];
         const std::size_t first = wi << 6;
         if (first < begin) bits &= ~uint64_t{0} << (begin - first);
         if (end - first < 64) bits &= (uint64_t{1} << (end - first)) - 1;
-        for (; bits != 0; bits &= bits - 1) {
-          const std::size_t k = first + static_cast<std::size_t>(std::countr_zero(bits));
-          ++members;
-          obstacle_bits_[k >> 6] |= uint64_t{1} << (k & 63);
-          const int x = static_cast<int>(k - row);
-          // The window's faces count as the lattice's: outside them nothing is a member.
-          const bool is_boundary = x == w.lo.x() || x == w.hi.x() - 1 || y == w.lo.y() || y == w.hi.y() - 1 ||
-                                   z == w.lo.z() || z == w.hi.z() - 1 || !member(k - 1) || !member(k + 1) ||
-                                   !member(k - ly) || !member(k + ly) || !member(k - lz) || !member(k + lz);
-          if (!is_boundary) continue;
+        if (bits == 0) continue;
+        members += fuse::popcount(bits);
+        obstacle_bits_[wi] |= bits;
+        // 64 cells at once: a member is interior when its six face neighbours are members (read from the
+        // set's words: off the window's faces every neighbour lies in the window), else a boundary cell.
+        uint64_t boundary = bits;
+        if (!face_row) {
+          const auto k = static_cast<std::ptrdiff_t>(first);
+          const uint64_t interior = bits_from(k - 1) & bits_from(k + 1) & bits_from(k - sly) & bits_from(k + sly) &
+                                    bits_from(k - slz) & bits_from(k + slz);
+          boundary = bits & ~interior;
+          // The window's first and last column are boundary cells too.
+          if (begin >= first) boundary |= bits & (uint64_t{1} << (begin - first));
+          if (end - 1 - first < 64) boundary |= bits & (uint64_t{1} << (end - 1 - first));
+        }
+        for (; boundary != 0; boundary &= boundary - 1) {
+          const std::size_t kc = first + static_cast<std::size_t>(std::countr_zero(boundary));
+          const int x = static_cast<int>(kc - row);
           const uint32_t b =
               static_cast<uint32_t>(((z >> kBlockShift) * bd.y() + (y >> kBlockShift)) * bd.x() + (x >> kBlockShift));
-          boundary.emplace_back(b, static_cast<uint32_t>(k));
+          boundary_cells.emplace_back(b, static_cast<uint32_t>(kc));
           ++block_count[b + 1];
         }
       }
     }
   }
   obstacle_voxels_ = members;
-  finish(boundary, block_count);
+  finish(boundary_cells, block_count);
 }
 
 bool ObstacleIndex::in_obstacle(const Vec3& p) const {
@@ -286,14 +309,36 @@ void search_mesh(const ObstacleIndex& index, const TriangleMesh& mesh, Nearest& 
     const Vec3 b = mesh.vertices.row(mesh.faces(f, 1)).transpose();
     const Vec3 c = mesh.vertices.row(mesh.faces(f, 2)).transpose();
     const Vec3 lo = a.cwiseMin(b).cwiseMin(c), hi = a.cwiseMax(b).cwiseMax(c);
+    // A second lower bound beside the bounding boxes': the gap between a box and the slab of the triangle's
+    // extent along its (unit) normal u. It holds for any direction u; kSlack [m] covers the rounding of both
+    // it and the exact distance, so a pair it skips is one the exact test would not take either.
+    Vec3 u = (b - a).cross(c - a);
+    const double u_norm = u.norm();
+    const bool slab = u_norm > 0.0 && std::isfinite(u_norm);
+    double t_lo = 0.0, t_hi = 0.0;
+    if (slab) {
+      u /= u_norm;
+      t_lo = std::min({u.dot(a), u.dot(b), u.dot(c)});
+      t_hi = std::max({u.dot(a), u.dot(b), u.dot(c)});
+    }
+    const Vec3 u_abs = u.cwiseAbs();
+    // Whether the box centre ± extent lies at least sqrt(best.d2) from the slab.
+    auto slab_far = [&](const Vec3& centre, const Vec3& extent) {
+      if (!slab) return false;
+      const double t = u.dot(centre), r = u_abs.dot(extent);
+      const double gap = std::max(t_lo - (t + r), (t - r) - t_hi) - kSlack;
+      return gap > 0.0 && gap * gap >= best.d2;
+    };
     for (uint32_t bi : candidates) {
       const ObstacleIndex::Block& block = blocks[bi];
       if (geometry::squared_distance_box_box(lo, hi, block.centre_lo - h, block.centre_hi + h) >= best.d2) continue;
+      if (slab_far(0.5 * (block.centre_lo + block.centre_hi), 0.5 * (block.centre_hi - block.centre_lo) + h)) continue;
       for (std::size_t i = block.begin; i < block.end; ++i) {
         const Vec3 box_lo = centres[i] - h, box_hi = centres[i] + h;
         if (geometry::squared_distance_box_box(lo, hi, box_lo, box_hi) >= best.d2) continue;
+        if (slab_far(centres[i], h)) continue;
         Vec3 on_tri, on_box;
-        const double d = geometry::distance_triangle_box(a, b, c, box_lo, box_hi, on_tri, on_box);
+        const double d = geometry::distance_triangle_box(a, b, c, box_lo, box_hi, on_tri, on_box, best.d2);
         if (d * d < best.d2) {
           best.d2 = d * d;
           best.robot_point = on_tri;

@@ -4,6 +4,7 @@
 #include "dist/geometry.hpp"
 
 #include <cmath>
+#include <limits>
 #include <random>
 
 namespace closerange::dist {
@@ -78,6 +79,40 @@ TEST(DistanceGeometry, TriangleBoxDistanceAgainstDenseSampling) {
   EXPECT_GT(overlapping, 10);
 }
 
+// The search's bound (below2) skips feature pairs only: below it the same distance and points as the full
+// test, bit for bit; at or above it a result no nearer than the full one. Random pairs, and triangles parallel
+// to the box's faces and edges (ties between feature pairs), at bounds below, at and above the distance.
+TEST(DistanceGeometry, TriangleBoxDistanceBelowABoundIsTheFullOne) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int below = 0, above = 0;
+  for (int trial = 0; trial < 600; ++trial) {
+    const Vec3 lo = trial % 2 == 0 ? Vec3(u(rng), u(rng), u(rng)) : Vec3(0.02 * (trial % 7), 0.0, 0.02);
+    const Vec3 hi = lo + Vec3::Constant(trial % 2 == 0 ? 0.05 + 0.3 * std::abs(u(rng)) : 0.02);
+    Vec3 a(u(rng), u(rng), u(rng)), b(u(rng), u(rng), u(rng)), c(u(rng), u(rng), u(rng));
+    if (trial % 3 == 1) a.z() = b.z() = c.z() = 0.3;                // parallel to a face of the box
+    if (trial % 3 == 2) a.y() = b.y() = -0.2, a.z() = b.z() = 0.1;  // an edge parallel to the box's edges
+    Vec3 full_tri, full_box;
+    const double full = geometry::distance_triangle_box(a, b, c, lo, hi, full_tri, full_box);
+    for (const double f : {0.25, 0.999999, 1.0, 1.000001, 4.0}) {
+      const double below2 = full == 0.0 ? f : full * full * f;
+      Vec3 on_tri, on_box;
+      const double got = geometry::distance_triangle_box(a, b, c, lo, hi, on_tri, on_box, below2);
+      if (full * full < below2) {
+        ++below;
+        ASSERT_EQ(got, full) << trial << " " << f;
+        ASSERT_EQ(on_tri, full_tri) << trial << " " << f;
+        ASSERT_EQ(on_box, full_box) << trial << " " << f;
+      } else {
+        ++above;
+        ASSERT_GE(got, full) << trial << " " << f;
+      }
+    }
+  }
+  EXPECT_GT(below, 1000);
+  EXPECT_GT(above, 600);
+}
+
 struct RandomFrame {
   Lattice lattice;
   VoxelMask obstacle;
@@ -113,6 +148,63 @@ RandomFrame random_frame(uint32_t seed) {
   }
   f.robot.sample_points_base = to_points(samples);
   return f;
+}
+
+// The mesh search (blocks and cells skipped by bounding boxes, the triangle's slab and the best so far) against
+// every face and boundary cell in the index's order through the full triangle–box test: the same distance and
+// points, bit for bit. Without sample points (the mesh alone decides), with spheres and with flat quads
+// parallel to the lattice (ties between cells).
+TEST(MinDistance, MeshBoundEqualsTheFullPairSearch) {
+  int compared = 0;
+  for (uint32_t seed = 1; seed <= 10; ++seed) {
+    RandomFrame f = random_frame(seed);
+    const ObstacleIndex index(f.lattice, f.obstacle);
+    RobotGeometry robot;
+    robot.link_meshes_base = f.robot.link_meshes_base;
+    TriangleMesh quad;  // a square at z = 0.71 (between cell faces), over part of the box
+    quad.vertices.resize(4, 3);
+    quad.vertices << -0.6, -0.6, 0.71, 0.6, -0.6, 0.71, 0.6, 0.6, 0.71, -0.6, 0.6, 0.71;
+    quad.faces.resize(2, 3);
+    quad.faces << 0, 1, 2, 0, 2, 3;
+    robot.link_meshes_base.push_back(quad);
+    robot.sample_points_base.resize(0, 3);
+    const DistanceResult got = min_distance(robot, index, {});
+    const double h = 0.5 * f.lattice.resolution();
+    for (std::size_t l = 0; l < robot.link_meshes_base.size(); ++l) {
+      const TriangleMesh& mesh = robot.link_meshes_base[l];
+      bool touches = false;
+      for (Eigen::Index v = 0; v < mesh.vertices.rows(); ++v)
+        touches = touches || index.in_obstacle(mesh.vertices.row(v).transpose());
+      if (touches) continue;  // distance 0 from the vertex test: no pair search
+      double best = std::numeric_limits<double>::infinity();
+      Vec3 best_tri, best_box;
+      for (Eigen::Index fi = 0; fi < mesh.faces.rows(); ++fi) {
+        const Vec3 a = mesh.vertices.row(mesh.faces(fi, 0)).transpose();
+        const Vec3 b = mesh.vertices.row(mesh.faces(fi, 1)).transpose();
+        const Vec3 c = mesh.vertices.row(mesh.faces(fi, 2)).transpose();
+        for (const ObstacleIndex::Block& block : index.blocks()) {
+          for (std::size_t i = block.begin; i < block.end; ++i) {
+            const Vec3 lo = index.centres()[i] - Vec3::Constant(h), hi = index.centres()[i] + Vec3::Constant(h);
+            Vec3 on_tri, on_box;
+            const double d = geometry::distance_triangle_box(a, b, c, lo, hi, on_tri, on_box);
+            if (d * d < best) {
+              best = d * d;
+              best_tri = on_tri;
+              best_box = on_box;
+            }
+          }
+        }
+      }
+      ASSERT_TRUE(got.links[l].min_distance_bound) << seed << " " << l;
+      EXPECT_EQ(*got.links[l].min_distance_bound, std::sqrt(best)) << seed << " " << l;
+      if (got.bound_link && static_cast<std::size_t>(*got.bound_link) == l) {
+        EXPECT_EQ(*got.bound_robot_point, best_tri) << seed;
+        EXPECT_EQ(*got.bound_obstacle_point, best_box) << seed;
+      }
+      ++compared;
+    }
+  }
+  EXPECT_GT(compared, 30);
 }
 
 TEST(MinDistance, CentreDistanceEqualsAllPairsBruteForce) {
