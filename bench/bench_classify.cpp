@@ -224,9 +224,19 @@ void bench_sets() {
       for (const classify::SensorSets* sets : {static_cast<const classify::SensorSets*>(&proj), &restricted})
         for (const VoxelMask* m : {&sets->P, &sets->O, &sets->R, &sets->U, &sets->F, &sets->V})
           for (const uint8_t b : *m) digest = (digest ^ (b != 0)) * 1099511628211ULL;
-      std::printf("sets: %-7s %5.2f m: projection median %.3f ms, max %.3f ms, |O| %zu, |F| %zu, digest %016llx\n",
-                  s.name.c_str(), r, tp.median, tp.max, count(proj.O), count(proj.F),
-                  static_cast<unsigned long long>(digest));
+      // As the pipeline classifies a new frame: prepare_rays, then P, O, F straight into bits (recycled storage).
+      classify::Config few;
+      few.outputs = classify::Outputs::fusion_only;
+      classify::SensorBits bits;
+      const Stats tb = time_ms(
+          [&] { classify::compute_sensor_bits_into(classify::prepare_rays(lattice, s, T, rays), few, bits); }, 21);
+      const bool bits_equal =
+          bits.P == fuse::pack(proj.P) && bits.O == fuse::pack(proj.O) && bits.F == fuse::pack(proj.F);
+      std::printf(
+          "sets: %-7s %5.2f m: projection median %.3f ms, max %.3f ms | bits (prepare + P, O, F) median %.3f, p95 "
+          "%.3f, max %.3f ms, %s | |O| %zu, |F| %zu, digest %016llx\n",
+          s.name.c_str(), r, tp.median, tp.max, tb.median, tb.p95, tb.max, bits_equal ? "equal" : "DIFFER",
+          count(proj.O), count(proj.F), static_cast<unsigned long long>(digest));
     }
   }
 }

@@ -153,19 +153,6 @@ void Pipeline::SensorSlot::invalidate() {
 
 void Pipeline::SensorSlot::moved() { sets.reset(); }
 
-std::unique_ptr<classify::SensorSets> Pipeline::ScratchSets::take() {
-  std::lock_guard<std::mutex> lock(mutex_);
-  if (free_.empty()) return std::make_unique<classify::SensorSets>();
-  std::unique_ptr<classify::SensorSets> sets = std::move(free_.back());
-  free_.pop_back();
-  return sets;
-}
-
-void Pipeline::ScratchSets::give(std::unique_ptr<classify::SensorSets> sets) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  free_.push_back(std::move(sets));
-}
-
 Pipeline::KeptSweep::KeptSweep() = default;
 
 // worker_, the last member, goes first: its thread is joined before next_ (the future it fills) goes.
@@ -283,11 +270,16 @@ Pipeline::SensorStep Pipeline::refresh_sensor(std::size_t i, double stamp, const
   const auto t1 = Clock::now();
   if (!slot.sets_current(sweep_.id())) {
     slot.sets.reset();
-    // With all_sensor_sets every set is kept for the frame (SensorView::sets): classified into sets of its own.
-    // Else into scratch sets, given back once P, O and F are packed.
-    std::unique_ptr<classify::SensorSets> target =
-        config_.all_sensor_sets ? std::make_unique<classify::SensorSets>() : scratch_.take();
-    classify::SensorSets& computed = *target;
+    auto kept = std::make_shared<KeptSets>();
+    // The sets computed as byte masks (all_sensor_sets keeps every one for the frame, SensorView::sets; the
+    // traversal makes masks), P, O and F then packed: every member lies in the swept set (restrict_to), so within
+    // its window.
+    auto keep_packed = [&](std::shared_ptr<classify::SensorSets> computed) {
+      for (const auto& [mask, bits] :
+           {std::pair{&computed->P, &kept->P}, {&computed->O, &kept->O}, {&computed->F, &kept->F}})
+        if (!mask->empty()) fuse::pack_into(lattice_, *mask, within, *bits);  // an empty mask: the empty set
+      if (config_.all_sensor_sets) kept->all = std::move(computed);
+    };
     if (config_.method == classify::Method::projection) {
       // The rays' part (min tables, obstacle cells) once per sensor frame; the classification once per sweep.
       if (!slot.prepared) {
@@ -299,19 +291,19 @@ Pipeline::SensorStep Pipeline::refresh_sensor(std::size_t i, double stamp, const
         slot.prepared = std::make_shared<const classify::PreparedRays>(
             classify::place_prepared(*slot.prepared, slot.T_base_sensor));
       }
-      classify::compute_sensor_sets_into(*slot.prepared, classify_config, computed);
+      if (config_.all_sensor_sets) {
+        auto computed = std::make_shared<classify::SensorSets>();
+        classify::compute_sensor_sets_into(*slot.prepared, classify_config, *computed);
+        keep_packed(std::move(computed));
+      } else {
+        // Straight into bits (no byte masks): P, O and F as they are, restricted to the swept set.
+        classify::SensorBits bits;
+        classify::compute_sensor_bits_into(*slot.prepared, classify_config, bits);
+        kept->P = std::move(bits.P), kept->O = std::move(bits.O), kept->F = std::move(bits.F);
+      }
     } else {
-      computed = classify::compute_sensor_sets(lattice_, s, slot.T_base_sensor, *slot.rays, classify_config);
-    }
-    // Every member lies in the swept set (restrict_to), so within its window.
-    auto kept = std::make_shared<KeptSets>();
-    for (const auto& [mask, bits] :
-         {std::pair{&computed.P, &kept->P}, {&computed.O, &kept->O}, {&computed.F, &kept->F}})
-      if (!mask->empty()) fuse::pack_into(lattice_, *mask, within, *bits);  // an empty mask: the empty set
-    if (config_.all_sensor_sets) {
-      kept->all = std::shared_ptr<const classify::SensorSets>(std::move(target));
-    } else {
-      scratch_.give(std::move(target));
+      keep_packed(std::make_shared<classify::SensorSets>(
+          classify::compute_sensor_sets(lattice_, s, slot.T_base_sensor, *slot.rays, classify_config)));
     }
     slot.sets = std::move(kept);
     slot.sets_sweep = sweep_.id();

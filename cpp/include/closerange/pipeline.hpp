@@ -41,7 +41,6 @@
 #include <functional>
 #include <future>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -269,19 +268,6 @@ class Pipeline {
     std::shared_ptr<const classify::SensorSets> all;  //!< null without all_sensor_sets
   };
 
-  //! Byte-mask sets that classification writes into before they are packed into KeptSets: taken for one
-  //! classification and given back, so that a pipeline keeps one per sensor classified at once (one with
-  //! threads = 1) and no classification faults in fresh pages. Thread-safe.
-  class ScratchSets {
-   public:
-    std::unique_ptr<classify::SensorSets> take();
-    void give(std::unique_ptr<classify::SensorSets> sets);
-
-   private:
-    std::mutex mutex_;
-    std::vector<std::unique_ptr<classify::SensorSets>> free_;
-  };
-
   //! The current sweep's members as bits and their bounding window: what each frame's C(t) is packed
   //! within and fusion runs on; made once per sweep.
   struct SweepCells {
@@ -380,7 +366,6 @@ class Pipeline {
   filter::SelfFilter self_filter_;
   std::vector<int> sensor_link_;
   std::vector<SensorSlot> slots_;
-  ScratchSets scratch_;
   double box_radius_xy_ = 0.0;             //!< ρ: the box's farthest point from B's z axis [m]
   double box_radius_ = 0.0;                //!< the box's farthest point from B's origin [m]
   mutable fuse::CellBits unseen_scratch_;  //!< unseen_bound's C(t) \ F(t), its buffer kept between frames

@@ -186,13 +186,21 @@ struct Rect {
   bool empty() const { return u0 > u1 || v0 > v1; }
 };
 
-//! The output masks (null: not computed, Config::outputs).
+//! The output sets as bit words (fuse::CellBits: cell k is bit k % 64 of word k / 64), all zero at the start;
+//! the classifiers only set bits, each cell's verdict written once (null: not computed, Config::outputs).
 struct Out {
-  uint8_t *P, *O, *R, *U, *F, *V;
+  uint64_t *P, *O, *R, *U, *F, *V;
 };
 
-//! Where Config::restrict_to has members: per block of 8³ cells whether it holds one (conservative for nodes), and
-//! the cells' bounding box. Empty mask: everything.
+//! Sets bit i of `words` when `member`.
+inline void put_bit(uint64_t* words, std::size_t i, bool member) {
+  words[i >> 6] |= static_cast<uint64_t>(member) << (i & 63);
+}
+
+//! Where Config::restrict_to has members within a window of cells (the ones the sensor's rays can reach): per block
+//! of 8³ cells whether it holds one there (conservative for nodes inside the window), and the bounding box of those
+//! members (and maybe of a few more in the window's x range rounded out to 8). Only the window's rows are read.
+//! Empty mask: everything.
 struct Restriction {
   static constexpr int kShift = 3;
   std::span<const uint8_t> mask;
@@ -200,18 +208,20 @@ struct Restriction {
   std::vector<uint8_t> block;
   Vec3i lo = Vec3i::Zero(), hi = -Vec3i::Ones();  //!< bounding box of the members, relative cells (inclusive)
 
-  Restriction(const Lattice& lattice, std::span<const uint8_t> restrict_to) : mask(restrict_to) {
+  //! `from`, `to`: the window, relative cells (inclusive).
+  Restriction(const Lattice& lattice, std::span<const uint8_t> restrict_to, const Vec3i& from, const Vec3i& to)
+      : mask(restrict_to) {
     if (mask.empty()) return;
     const Vec3i d = lattice.dims();
     block_dims = (d.array() + 7).matrix() / 8;
     block.assign(static_cast<std::size_t>(block_dims.prod()), 0);
     lo = d;
-    for (int z = 0; z < d.z(); ++z)
-      for (int y = 0; y < d.y(); ++y) {
+    for (int z = std::max(from.z(), 0); z <= std::min(to.z(), d.z() - 1); ++z)
+      for (int y = std::max(from.y(), 0); y <= std::min(to.y(), d.y() - 1); ++y) {
         const uint8_t* row = mask.data() + (static_cast<std::size_t>(z) * d.y() + y) * d.x();
         uint8_t* brow =
             block.data() + (static_cast<std::size_t>(z >> kShift) * block_dims.y() + (y >> kShift)) * block_dims.x();
-        for (int x = 0; x < d.x(); x += 8) {
+        for (int x = std::max(from.x(), 0) & ~7; x <= std::min(to.x(), d.x() - 1); x += 8) {
           const int len = std::min(8, d.x() - x);
           uint64_t word = 0;
           std::memcpy(&word, row + x, static_cast<std::size_t>(len));
@@ -340,14 +350,15 @@ void classify_voxel(const Frame& frame, const Footprint& fp, const Box& cell_box
   const double far_mm = (fp.far + kFarPad) * 1000.0;
   const bool o = q.v[0] <= far_mm, r = q.v[1] <= far_mm, u = q.v[2] <= far_mm;
   const bool in_view = fp.far >= frame.range_min - kFarPad && fp.near <= frame.range_max + kFarPad;
-  out.O[index] = o;
-  if (out.R) out.R[index] = r, out.U[index] = u, out.V[index] = in_view;
+  put_bit(out.O, index, o);
+  if (out.R) put_bit(out.R, index, r), put_bit(out.U, index, u), put_bit(out.V, index, in_view);
   if (o || r || u || !in_view) return;
   if (frame.config.free_space == FreeSpace::strict) {
     if (!fp.inside_grid || fp.near < frame.range_min || fp.far > frame.range_max) return;
   }
   // Every ray of the rectangles passes beyond the voxel: it is free if one of them crosses it.
-  if (frame.crossed ? crossed_bit(frame.crossed, index) : some_ray_crosses(frame, fp, cell_box)) out.F[index] = 1;
+  if (frame.crossed ? crossed_bit(frame.crossed, index) : some_ray_crosses(frame, fp, cell_box))
+    put_bit(out.F, index, true);
 }
 
 //! Inclusive ray range [floor(lo), ceil(hi)] clamped to [0, n − 1]; `inside` tells whether it needed no clamping.
@@ -547,50 +558,46 @@ enum class SettleFree { none, all, crossed };
 
 //! Writes one verdict for every cell of [a, b] (members of restrict_to; for a planar scanner those its plane meets):
 //! `hidden` (may be null), V when `in_view`, F per `free` (crossed: where Frame::crossed has the cell's bit).
-void settle_all(const Frame& frame, const Vec3i& a, const Vec3i& b, uint8_t* hidden, bool in_view, SettleFree free,
+void settle_all(const Frame& frame, const Vec3i& a, const Vec3i& b, uint64_t* hidden, bool in_view, SettleFree free,
                 const Out& out) {
   const Lattice& lattice = frame.lattice;
   const auto& restrict_to = frame.config.restrict_to;
   const double res = lattice.resolution();
-  uint8_t* V = in_view ? out.V : nullptr;
-  uint8_t* F = free == SettleFree::all ? out.F : nullptr;
-  const int len = b.x() - a.x() + 1;
+  uint64_t* V = in_view ? out.V : nullptr;
+  uint64_t* F = free == SettleFree::all ? out.F : nullptr;
+  const std::size_t len = static_cast<std::size_t>(b.x() - a.x() + 1);
   // Planar scanner: the cell of centre c meets the plane z = 0 (sensor frame) when |z(c)| ≤ (r/2)·|n|₁.
   const Vec3 n = frame.T_sensor_base.linear().row(2).transpose();
   const double reach = 0.5 * res * n.cwiseAbs().sum() + kPlanePad;
   const double z0 = frame.T_sensor_base.translation().z();
-  // One branch-free loop per output (each vectorises): out[x] |= member[x].
-  auto mark = [len](uint8_t* __restrict target, const uint8_t* __restrict member) {
-    if (target == nullptr) return;
-    if (member == nullptr) {
-      std::memset(target, 1, static_cast<std::size_t>(len));
-    } else {
-      for (int x = 0; x < len; ++x) target[x] = static_cast<uint8_t>(target[x] | (member[x] != 0));
-    }
-  };
-  std::array<uint8_t, 1024> plane_member;
   for (int z = a.z(); z <= b.z(); ++z)
     for (int y = a.y(); y <= b.y(); ++y) {
       const std::size_t i0 = lattice.index(Vec3i(a.x(), y, z));
       const uint8_t* member = restrict_to.empty() ? nullptr : restrict_to.data() + i0;
-      if (frame.planar || free == SettleFree::crossed || len > static_cast<int>(plane_member.size())) {
-        for (int x = 0; x < len; ++x) {
-          const std::size_t i = i0 + x;
-          if (member && !member[x]) continue;
-          if (frame.planar) {
-            const Vec3 c = Vec3(a.x() + x + 0.5, y + 0.5, z + 0.5) * res;
-            if (std::abs(n.dot(c) + z0) > reach) continue;
-          }
-          if (hidden) hidden[i] = 1;
-          if (V) V[i] = 1;
-          if (F) F[i] = 1;
-          if (free == SettleFree::crossed && crossed_bit(frame.crossed, i)) out.F[i] = 1;
+      // The row's cells [i0, i0 + len) a word at a time: the bits of its cells that get the verdict.
+      for (std::size_t x = 0; x < len;) {
+        const std::size_t i = i0 + x, w = i >> 6, off = i & 63, count = std::min<std::size_t>(64 - off, len - x);
+        uint64_t bits = count == 64 ? ~uint64_t{0} : (uint64_t{1} << count) - 1;
+        if (member) {
+          uint64_t in = 0;
+          for (std::size_t k = 0; k < count; ++k) in |= static_cast<uint64_t>(member[x + k] != 0) << k;
+          bits &= in;
         }
-        continue;
+        if (frame.planar) {
+          uint64_t meets = 0;
+          for (std::size_t k = 0; k < count; ++k) {
+            const Vec3 c = Vec3(static_cast<double>(a.x() + static_cast<int>(x + k)) + 0.5, y + 0.5, z + 0.5) * res;
+            meets |= static_cast<uint64_t>(std::abs(n.dot(c) + z0) <= reach) << k;
+          }
+          bits &= meets;
+        }
+        bits <<= off;
+        if (hidden) hidden[w] |= bits;
+        if (V) V[w] |= bits;
+        if (F) F[w] |= bits;
+        if (free == SettleFree::crossed) out.F[w] |= bits & frame.crossed[w];
+        x += count;
       }
-      mark(hidden ? hidden + i0 : nullptr, member);
-      mark(V ? V + i0 : nullptr, member);
-      mark(F ? F + i0 : nullptr, member);
     }
 }
 
@@ -614,7 +621,7 @@ bool settle_node(const Frame& frame, const Footprint& fp, const Lanes& q, const 
   for (int h = 0; h < 3; ++h)
     if (q.v[h] != kNoRay) ++kinds, kind = h;
   if (kinds == 1 && q.max_all() <= fp.near * 1000.0) {
-    uint8_t* hidden = kind == 0 ? out.O : kind == 1 ? out.R : out.U;
+    uint64_t* hidden = kind == 0 ? out.O : kind == 1 ? out.R : out.U;
     settle_all(frame, a, b, hidden, in_view, SettleFree::none, out);
     return true;
   }
@@ -967,15 +974,15 @@ void classify_lidar_columns(const Frame& frame, const PreparedTable& table, cons
         const double far_mm = (far + kFarPad) * 1000.0;
         const bool hid_o = q.v[0] <= far_mm, hid_r = q.v[1] <= far_mm, hid_u = q.v[2] <= far_mm;
         const bool in_view = far >= frame.range_min - kFarPad && near <= frame.range_max + kFarPad;
-        out.O[index] = hid_o;
-        if (out.R) out.R[index] = hid_r, out.U[index] = hid_u, out.V[index] = in_view;
+        put_bit(out.O, index, hid_o);
+        if (out.R) put_bit(out.R, index, hid_r), put_bit(out.U, index, hid_u), put_bit(out.V, index, in_view);
         if (hid_o || hid_r || hid_u || !in_view) continue;
         const bool inside_grid = columns_inside && rows_inside[static_cast<std::size_t>(k)];
         if (strict && (!inside_grid || near < frame.range_min || far > frame.range_max)) continue;
         const bool surely =
             inside_grid && frame.cross_distance > 0.0 && near >= frame.range_min && far < frame.cross_distance;
         if (surely) {
-          out.F[index] = 1;
+          put_bit(out.F, index, true);
           continue;
         }
         // Some ray of the bracket (each passes beyond the voxel) crosses it shrunk, past range_min, as ray_crosses
@@ -1034,7 +1041,7 @@ void classify_lidar_columns(const Frame& frame, const PreparedTable& table, cons
               crossed = leave > enter && leave > past;
             }
         }
-        if (crossed) out.F[index] = 1;
+        if (crossed) put_bit(out.F, index, true);
       }
     }
 }
@@ -1245,8 +1252,8 @@ SensorSets compute_sensor_sets(const PreparedRays& prepared, const Config& confi
 
 namespace {
 
-//! compute_sensor_sets_into; `columns_allowed` false: an upright lidar too by the node hierarchy (the reference).
-void compute_into(const PreparedRays& prepared, const Config& config, SensorSets& sets, bool columns_allowed) {
+//! compute_sensor_bits_into; `columns_allowed` false: an upright lidar too by the node hierarchy (the reference).
+void compute_into(const PreparedRays& prepared, const Config& config, SensorBits& sets, bool columns_allowed) {
   const Lattice& lattice = prepared.lattice;
   const sensor::Sensor& sensor = prepared.sensor;
   if (config.method != Method::projection) {
@@ -1258,19 +1265,17 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorSets
   if (!prepared.rays) throw std::invalid_argument("sensor '" + sensor.name + "': rays: not prepared");
   const std::size_t n = lattice.size();
   const bool all = config.outputs == Outputs::all;
-  for (VoxelMask* mask : {&sets.P, &sets.O, &sets.F}) mask->assign(n, 0);  // reuses the storage it has
-  for (VoxelMask* mask : {&sets.R, &sets.U, &sets.V}) {
+  for (fuse::CellBits* bits : {&sets.P, &sets.O, &sets.F}) bits->assign(n);  // reuses the storage it has
+  for (fuse::CellBits* bits : {&sets.R, &sets.U, &sets.V}) {
     if (all) {
-      mask->assign(n, 0);
+      bits->assign(n);
     } else {
-      VoxelMask().swap(*mask);
+      *bits = fuse::CellBits();  // released
     }
   }
   for (const std::size_t index : prepared.obstacle_cells) {
-    if (config.restrict_to.empty() || config.restrict_to[index]) sets.P[index] = 1;
+    if (config.restrict_to.empty() || config.restrict_to[index]) sets.P.set(index);
   }
-  const Restriction restriction(lattice, config.restrict_to);
-  if (restriction.empty_region()) return;
   const Isometry3& T_base_sensor = prepared.T_base_sensor;
   const Isometry3 T_sensor_base = T_base_sensor.inverse();
   const bool planar = std::holds_alternative<sensor::LaserScanner>(sensor.model);
@@ -1278,6 +1283,7 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorSets
   const RayTable table(prepared.width, prepared.height, prepared.rays->table.get());
   Vec3i lo, hi;
   {
+    const Restriction everything(lattice, {}, Vec3i::Zero(), -Vec3i::Ones());  // not read by reachable_cells
     const Frame bounds_frame{lattice,
                              sensor,
                              T_base_sensor,
@@ -1292,10 +1298,14 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorSets
                              camera,
                              planar,
                              0.0,
-                             restriction,
+                             everything,
                              nullptr};
     reachable_cells(bounds_frame, detail::max_corner_distance(T_base_sensor.translation(), lattice.bounds()), lo, hi);
   }
+  if ((hi.array() < lo.array()).any()) return;
+  // The restriction's members within the reachable cells only (a scan plane's few layers, not the whole mask).
+  const Restriction restriction(lattice, config.restrict_to, lo - lattice.min_cell(), hi - lattice.min_cell());
+  if (restriction.empty_region()) return;
   if (!config.restrict_to.empty()) {  // only the restriction's bounding box
     lo = lo.cwiseMax(restriction.lo + lattice.min_cell()), hi = hi.cwiseMin(restriction.hi + lattice.min_cell());
   }
@@ -1325,12 +1335,12 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorSets
                     cross,
                     restriction,
                     crossed.empty() ? nullptr : crossed.data()};
-  const Out out{sets.P.data(),
-                sets.O.data(),
-                all ? sets.R.data() : nullptr,
-                all ? sets.U.data() : nullptr,
-                sets.F.data(),
-                all ? sets.V.data() : nullptr};
+  const Out out{sets.P.words(),
+                sets.O.words(),
+                all ? sets.R.words() : nullptr,
+                all ? sets.U.words() : nullptr,
+                sets.F.words(),
+                all ? sets.V.words() : nullptr};
   if (columns) {
     classify_lidar_columns(frame, *prepared.rays, lo, hi, out);
   } else {
@@ -1338,15 +1348,56 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorSets
   }
 }
 
+//! `bits` as a byte mask (0 / 1 per cell) in `mask`, reusing its storage.
+void expand(const fuse::CellBits& bits, VoxelMask& mask) {
+  const std::size_t n = bits.size();
+  mask.resize(n);
+  uint8_t* out = mask.data();
+  const uint64_t* words = bits.words();
+  for (std::size_t w = 0; w < bits.word_count(); ++w) {
+    const std::size_t first = w << 6, count = std::min<std::size_t>(64, n - first);
+    const uint64_t word = words[w];
+    if (word == 0) {
+      std::memset(out + first, 0, count);
+      continue;
+    }
+    for (std::size_t k = 0; k < count; ++k) out[first + k] = static_cast<uint8_t>((word >> k) & 1);
+  }
+}
+
+//! The bit sets as byte masks; sets left out (size 0) released.
+void expand_all(const SensorBits& bits, SensorSets& sets) {
+  for (const auto& [from, to] : {std::pair{&bits.P, &sets.P},
+                                 {&bits.O, &sets.O},
+                                 {&bits.R, &sets.R},
+                                 {&bits.U, &sets.U},
+                                 {&bits.F, &sets.F},
+                                 {&bits.V, &sets.V}}) {
+    if (from->size() == 0) {
+      VoxelMask().swap(*to);
+    } else {
+      expand(*from, *to);
+    }
+  }
+}
+
 }  // namespace
 
+void compute_sensor_bits_into(const PreparedRays& prepared, const Config& config, SensorBits& bits) {
+  compute_into(prepared, config, bits, true);
+}
+
 void compute_sensor_sets_into(const PreparedRays& prepared, const Config& config, SensorSets& sets) {
-  compute_into(prepared, config, sets, true);
+  SensorBits bits;
+  compute_into(prepared, config, bits, true);
+  expand_all(bits, sets);
 }
 
 SensorSets detail::compute_sensor_sets_by_nodes(const PreparedRays& prepared, const Config& config) {
+  SensorBits bits;
+  compute_into(prepared, config, bits, false);
   SensorSets sets;
-  compute_into(prepared, config, sets, false);
+  expand_all(bits, sets);
   return sets;
 }
 

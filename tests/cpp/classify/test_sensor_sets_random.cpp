@@ -424,6 +424,54 @@ TEST(SensorSetsRandom, UprightLidarColumnsContainReferences) {
               o_nodes, f_columns, f_nodes, f_trav);
 }
 
+//! compute_sensor_bits_into, one SensorBits recycled through sensors (an upright lidar by columns, a tilted one by
+//! nodes), restrictions and outputs: every set's bits are the byte masks' members, bit for bit; fusion_only leaves
+//! R, U, V of size 0.
+TEST(SensorSetsRandom, BitsEqualByteMasks) {
+  std::mt19937 rng(20140609);
+  const Lattice lattice(0.1, Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)});
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  SensorBits bits;
+  std::size_t total = 0;
+  for (int trial = 0; trial < 8; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    const sensor::Sensor s = trial % 4 == 0   ? testing::make_camera(80, 60)
+                             : trial % 4 == 1 ? testing::make_laser()
+                                              : testing::make_lidar();
+    const Isometry3 T = trial % 4 == 3 ? upright_pose(rng) : random_pose(rng, false);
+    auto rays = testing::render(s, T, random_scene(rng));
+    drop_rays(rng, rays);
+    VoxelMask half(lattice.size(), 0);
+    for (std::size_t i = 0; i < lattice.size(); ++i) half[i] = unit(rng) < 0.5;
+    for (FreeSpace mode : {FreeSpace::strict, FreeSpace::paper}) {
+      const PreparedRays prepared = prepare_rays(lattice, s, T, rays, Config{mode});
+      for (Outputs outputs : {Outputs::all, Outputs::fusion_only})
+        for (bool restricted : {true, false}) {
+          Config config{mode};
+          config.outputs = outputs;
+          if (restricted) config.restrict_to = half;
+          compute_sensor_bits_into(prepared, config, bits);
+          const SensorSets sets = compute_sensor_sets(prepared, config);
+          for (const auto& [b, m] : {std::pair{&bits.P, &sets.P},
+                                     {&bits.O, &sets.O},
+                                     {&bits.R, &sets.R},
+                                     {&bits.U, &sets.U},
+                                     {&bits.F, &sets.F},
+                                     {&bits.V, &sets.V}}) {
+            if (m->empty()) {
+              EXPECT_EQ(b->size(), 0u);
+            } else {
+              EXPECT_EQ(*b, fuse::pack(*m));
+            }
+          }
+          EXPECT_EQ(outputs == Outputs::fusion_only, sets.R.empty() && sets.U.empty() && sets.V.empty());
+          total += bits.O.count() + bits.F.count();
+        }
+    }
+  }
+  EXPECT_GT(total, 1000u);
+}
+
 TEST(SensorSetsRandom, PreparedRejectsBadConfig) {
   const Lattice lattice(0.1, Box{Vec3(-1.0, -1.0, -1.0), Vec3(1.0, 1.0, 1.0)});
   const sensor::Sensor s = testing::make_camera(16, 12);

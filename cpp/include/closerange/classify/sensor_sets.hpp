@@ -21,6 +21,7 @@
 //! Any method may compute these if it over-approximates O, R, U, keeps P exact and under-approximates F.
 #include <closerange/core/lattice.hpp>
 #include <closerange/filter/ray_labels.hpp>
+#include <closerange/fuse/cell_bits.hpp>
 #include <closerange/sensor/sensor.hpp>
 
 #include <cstdint>
@@ -68,6 +69,12 @@ struct SensorSets {
   VoxelMask U;  //!< crossed by invalid rays per the `invalid` policy, or hidden by floor points (over-approximated)
   VoxelMask F;  //!< certified free (under-approximated); F ⊆ V \ (O ∪ R ∪ U)
   VoxelMask V;  //!< in the field of view within [range_min, range_max] (the projection's is a superset)
+};
+
+//! The same sets as bits (fuse::CellBits, one bit per cell, Lattice::index): an eighth of the bytes, what a pipeline
+//! keeps. A set that `config.outputs` leaves out has size 0.
+struct SensorBits {
+  fuse::CellBits P, O, R, U, F, V;
 };
 
 //! Computes the sets of one sensor frame with `config.method`.
@@ -128,6 +135,11 @@ SensorSets compute_sensor_sets(const PreparedRays& prepared, const Config& confi
 //! (a retired frame's sets: zeroing pages already mapped costs a fraction of faulting in fresh ones). Masks that
 //! `config.outputs` leaves empty are released. Bit for bit the same sets; throws as compute_sensor_sets.
 void compute_sensor_sets_into(const PreparedRays& prepared, const Config& config, SensorSets& sets);
+
+//! As compute_sensor_sets_into(prepared, config, ·), as bits: the classification writes them directly (no byte
+//! masks), each bit set exactly where that call's mask is nonzero; sets that `config.outputs` leaves out get size 0.
+//! The storage of `bits` is reused. Throws as compute_sensor_sets.
+void compute_sensor_bits_into(const PreparedRays& prepared, const Config& config, SensorBits& bits);
 
 //! The prepared frame placed at `T_base_sensor` instead (the platform moved, SPEC §1.10): shares the table, bins
 //! the obstacle points anew. Bit for bit equal to prepare_rays at that pose. Throws std::invalid_argument when
