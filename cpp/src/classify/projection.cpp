@@ -275,6 +275,9 @@ struct Frame {
   //! nearest its centre's projection (the voxel's inscribed ball is wider than the ray spacing there); 0: never.
   double cross_distance;
   const Restriction& restriction;
+  //! A scanner whose z axis is B's z axis exactly (see upright()): points that differ in B's z only have the same
+  //! x and y in the sensor frame, bit for bit, so the same azimuth.
+  bool upright;
   //! Scanners that may certify free space: bit Lattice::index of every cell some ray crosses (ray_crosses) before
   //! its free end; null for cameras (their voxels are crossed surely, see cross_distance, or searched).
   const uint64_t* crossed;
@@ -535,10 +538,16 @@ void classify_leaf(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out
   const Vec3 start = frame.T_sensor_base * (a.cast<double>() * res);
   const Vec3 sx = frame.T_sensor_base.linear().col(0) * res, sy = frame.T_sensor_base.linear().col(1) * res,
              sz = frame.T_sensor_base.linear().col(2) * res;
+  // Scanners: a vertex's azimuth (an atan2) only once a cell needs it; a planar scanner's cells off its plane, which
+  // no ray meets (scanner_footprint's test on the corners' z), need none.
+  const bool lazy = frame.camera == nullptr;
+  std::array<bool, kV * kV * kV> ready{};
   for (int k = 0; k <= e.z(); ++k)
     for (int j = 0; j <= e.y(); ++j)
-      for (int i = 0; i <= e.x(); ++i)
-        vertex[(k * kV + j) * kV + i] = make_corner(frame, start + i * sx + j * sy + k * sz);
+      for (int i = 0; i <= e.x(); ++i) {
+        const Vec3 p = start + i * sx + j * sy + k * sz;
+        vertex[(k * kV + j) * kV + i] = lazy ? Corner{p} : make_corner(frame, p);
+      }
   const auto& restrict_to = frame.config.restrict_to;
   std::array<Corner, 8> corners;
   for (int k = 0; k < e.z(); ++k)
@@ -547,7 +556,28 @@ void classify_leaf(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out
         const Vec3i cell = a + Vec3i(i, j, k);
         const std::size_t index = lattice.index(cell);
         if (!restrict_to.empty() && !restrict_to[index]) continue;
-        for (int c = 0; c < 8; ++c) corners[c] = vertex[((k + (c >> 2)) * kV + j + ((c >> 1) & 1)) * kV + i + (c & 1)];
+        std::array<int, 8> at;
+        for (int c = 0; c < 8; ++c) at[c] = ((k + (c >> 2)) * kV + j + ((c >> 1) & 1)) * kV + i + (c & 1);
+        if (frame.planar) {
+          double zmin = vertex[at[0]].p.z(), zmax = zmin;
+          for (int c = 1; c < 8; ++c)
+            zmin = std::min(zmin, vertex[at[c]].p.z()), zmax = std::max(zmax, vertex[at[c]].p.z());
+          if (zmin > kPlanePad || zmax < -kPlanePad) continue;  // off the scan plane: no ray, no set
+        }
+        for (int c = 0; c < 8; ++c) {
+          if (lazy && !ready[at[c]]) {
+            // An upright scanner's vertex above or below one already made has its x, y bit for bit (the z step has
+            // zero x and y), so its azimuth.
+            const int other = at[c] + ((c >> 2) ? -kV * kV : kV * kV);
+            if (frame.upright && ready[other]) {
+              vertex[at[c]].u = vertex[other].u;
+            } else {
+              vertex[at[c]] = make_corner(frame, vertex[at[c]].p);
+            }
+            ready[at[c]] = true;
+          }
+          corners[c] = vertex[at[c]];
+        }
         const Box cell_box = lattice.cell_box(cell);
         classify_voxel(frame, footprint(frame, corners, cell_box), cell_box, index, out);
       }
@@ -659,11 +689,26 @@ void classify_node(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out
     return;
   }
   const Box box = cells_box(frame.lattice, a, b);
-  std::array<Corner, 8> corners;
+  std::array<Vec3, 8> p_sensor;
   for (int c = 0; c < 8; ++c) {
     const Vec3 p((c & 1 ? box.max : box.min).x(), ((c >> 1) & 1 ? box.max : box.min).y(),
                  (c >> 2 ? box.max : box.min).z());
-    corners[c] = make_corner(frame, frame.T_sensor_base * p);
+    p_sensor[c] = frame.T_sensor_base * p;
+  }
+  if (frame.planar) {  // off the scan plane (scanner_footprint's test): no ray meets the node, before any atan2
+    double zmin = p_sensor[0].z(), zmax = zmin;
+    for (const Vec3& p : p_sensor) zmin = std::min(zmin, p.z()), zmax = std::max(zmax, p.z());
+    if (zmin > kPlanePad || zmax < -kPlanePad) return;
+  }
+  std::array<Corner, 8> corners;
+  for (int c = 0; c < 8; ++c) {
+    // An upright scanner's upper corners have the lower ones' x, y bit for bit (the box's corners differ in B's z
+    // only, whose sensor frame image has zero x and y), so their azimuths.
+    if (frame.upright && c >= 4) {
+      corners[c] = Corner{p_sensor[c], corners[c - 4].u, corners[c - 4].v};
+    } else {
+      corners[c] = make_corner(frame, p_sensor[c]);
+    }
   }
   const Footprint fp = footprint(frame, corners, box);
   const Lanes q = query_footprint(frame, fp);
@@ -699,6 +744,11 @@ inline void min_lanes(int16_t* m, const int16_t* p) {
 #else
   for (int c = 0; c < 4; ++c) m[c] = std::min(m[c], p[c]);
 #endif
+}
+
+//! m[i] = min(m[i], p[i]) for i < n (vectorises; inlined, no clones: n is a few dozen).
+inline void min_into(int16_t* __restrict m, const int16_t* __restrict p, std::size_t n) {
+  for (std::size_t i = 0; i < n; ++i) m[i] = std::min(m[i], p[i]);
 }
 
 //! Whether the lidar's z axis is B's z axis exactly (its pose rotates about z only, as a mast-mounted lidar's and
@@ -790,8 +840,8 @@ class ElevationRows {
 //! Against the node hierarchy on the same frame: O, R, U, V contain its sets, F is contained in its F (tested).
 void classify_lidar_columns(const Frame& frame, const PreparedTable& table, const Vec3i& lo, const Vec3i& hi,
                             const Out& out) {
-  const int16_t* level0 = table.table.get();
   const std::size_t level_size = 4 * static_cast<std::size_t>(frame.width) * frame.height;
+  const std::size_t column_size = 4 * static_cast<std::size_t>(frame.height);
   const auto& lidar = std::get<sensor::Lidar>(frame.sensor.model);
   const Lattice& lattice = frame.lattice;
   const double res = lattice.resolution();
@@ -809,6 +859,15 @@ void classify_lidar_columns(const Frame& frame, const PreparedTable& table, cons
   // The cells' z planes in the sensor frame.
   std::vector<double> zs(static_cast<std::size_t>(ext.z()) + 1);
   for (int k = 0; k <= ext.z(); ++k) zs[static_cast<std::size_t>(k)] = (lo.z() + k) * res + T.translation().z();
+  // Per plane of cells: the square of its farthest z from the sensor (of its two faces) and of its gap to the origin.
+  std::vector<double> far_z2(static_cast<std::size_t>(ext.z())), near_z2(far_z2.size());
+  for (int k = 0; k < ext.z(); ++k) {
+    const auto sk = static_cast<std::size_t>(k);
+    const int z = lo.z() + k;
+    far_z2[sk] = std::max(zs[sk] * zs[sk], zs[sk + 1] * zs[sk + 1]);
+    const double gz = std::max({0.0, z * res - frame.origin_base.z(), frame.origin_base.z() - (z + 1) * res});
+    near_z2[sk] = gz * gz;
+  }
   const ElevationRows elevation(lidar);
   std::vector<double> up_lo(elevation.threshold_size()), down_lo(up_lo.size()), up_max(up_lo.size()),
       down_max(up_lo.size());
@@ -820,7 +879,7 @@ void classify_lidar_columns(const Frame& frame, const PreparedTable& table, cons
   const Vec3i first = lattice.min_cell();
   const Vec3i& dims = lattice.dims();
   const std::size_t plane = static_cast<std::size_t>(dims.x()) * dims.y();
-  std::vector<std::array<int16_t, 4>> row_lanes(static_cast<std::size_t>(rows));
+  std::vector<int16_t> row_lanes(4 * static_cast<std::size_t>(rows));  // per ray row its 4 lanes
   std::vector<int> v_lo(static_cast<std::size_t>(ext.z())), v_hi(static_cast<std::size_t>(ext.z()));
   std::vector<uint8_t> rows_inside(static_cast<std::size_t>(ext.z()));
   // The rays' directions in B, as ray_crosses makes them (Lidar::ray from per-column and per-row sines and cosines).
@@ -932,27 +991,29 @@ void classify_lidar_columns(const Frame& frame, const PreparedTable& table, cons
         if (v0 <= v1) need_lo = std::min(need_lo, v0), need_hi = std::max(need_hi, v1);
       }
       if (need_lo > need_hi) continue;  // no voxel of the column meets a row
-      // Per needed row: the min of each lane over the column's azimuth columns.
-      for (int v = need_lo; v <= need_hi; ++v) {
-        std::array<int16_t, 4> m{kNoRayEntry, kNoRayEntry, kNoRayEntry, kNoRayEntry};
-        for (const Rect& r : fp.rects) {
-          if (r.u0 > r.u1) continue;
-          // As RayTable::query along one row, on the row table's windows of 2^k columns.
-          const int k =
-              std::min(static_cast<int>(std::bit_width(static_cast<unsigned>(r.u1 - r.u0 + 1))) - 1, table.row_levels);
-          const int step = 1 << k;
-          const int16_t* row = (k == 0 ? level0 : table.row_table.data() + (k - 1) * level_size) +
-                               4 * static_cast<std::size_t>(v) * width;
-          for (int u = r.u0;; u += step) {
-            min_lanes(m.data(), row + 4 * static_cast<std::size_t>(std::min(u, r.u1 - step + 1)));
-            if (u + step > r.u1) break;
-          }
+      // Per needed row: the min of each lane over the column's azimuth columns, all rows at once (the row table holds
+      // each azimuth column's rows together).
+      const std::size_t need_begin = 4 * static_cast<std::size_t>(need_lo);
+      const std::size_t need_len = 4 * static_cast<std::size_t>(need_hi - need_lo + 1);
+      std::fill(row_lanes.begin() + static_cast<std::ptrdiff_t>(need_begin),
+                row_lanes.begin() + static_cast<std::ptrdiff_t>(need_begin + need_len), kNoRayEntry);
+      for (const Rect& r : fp.rects) {
+        if (r.u0 > r.u1) continue;
+        // As RayTable::query along one row, on the row table's windows of 2^k columns.
+        const int k =
+            std::min(static_cast<int>(std::bit_width(static_cast<unsigned>(r.u1 - r.u0 + 1))) - 1, table.row_levels);
+        const int step = 1 << k;
+        const int16_t* level = table.row_table.data() + static_cast<std::size_t>(k) * level_size + need_begin;
+        for (int u = r.u0;; u += step) {
+          min_into(row_lanes.data() + need_begin,
+                   level + column_size * static_cast<std::size_t>(std::min(u, r.u1 - step + 1)), need_len);
+          if (u + step > r.u1) break;
         }
-        row_lanes[static_cast<std::size_t>(v)] = m;
       }
       // Distances: per axis the gap from the origin to the cell (x, y fixed along the column).
       const double gx = std::max({0.0, x * res - o.x(), o.x() - (x + 1) * res});
       const double gy = std::max({0.0, y * res - o.y(), o.y() - (y + 1) * res});
+      const double gxy2 = gx * gx + gy * gy;
       const std::size_t column = static_cast<std::size_t>(y - first.y()) * dims.x() + (x - first.x());
       for (int k = 0; k < ext.z(); ++k) {
         const int v0 = v_lo[static_cast<std::size_t>(k)], v1 = v_hi[static_cast<std::size_t>(k)];
@@ -960,19 +1021,15 @@ void classify_lidar_columns(const Frame& frame, const PreparedTable& table, cons
         const int z = lo.z() + k;
         const std::size_t index = static_cast<std::size_t>(z - first.z()) * plane + column;
         if (!restrict_to.empty() && !restrict_to[index]) continue;
-        std::array<int16_t, 4> m = row_lanes[static_cast<std::size_t>(v0)];
-        for (int v = v0 + 1; v <= v1; ++v)
-          for (int c = 0; c < 4; ++c) m[c] = std::min(m[c], row_lanes[static_cast<std::size_t>(v)][c]);
-        Lanes q;
-        for (int c = 0; c < 4; ++c) q.v[c] = static_cast<uint16_t>(m[c] + 32768);
-        if (!q.any_ray()) continue;
-        const double zmin = zs[static_cast<std::size_t>(k)], zmax = zs[static_cast<std::size_t>(k) + 1];
-        const double far = std::sqrt(std::max(rho_max2 + zmin * zmin, rho_max2 + zmax * zmax));
-        const double gz = std::max({0.0, z * res - o.z(), o.z() - (z + 1) * res});
-        const double near = std::sqrt(gx * gx + gy * gy + gz * gz);
-        // classify_voxel, on these lanes.
-        const double far_mm = (far + kFarPad) * 1000.0;
-        const bool hid_o = q.v[0] <= far_mm, hid_r = q.v[1] <= far_mm, hid_u = q.v[2] <= far_mm;
+        alignas(8) std::array<int16_t, 4> m;
+        std::memcpy(m.data(), row_lanes.data() + 4 * static_cast<std::size_t>(v0), sizeof m);
+        for (int v = v0 + 1; v <= v1; ++v) min_lanes(m.data(), row_lanes.data() + 4 * static_cast<std::size_t>(v));
+        if (m[3] == kNoRayEntry) continue;  // no ray (Lanes::any_ray)
+        const double far = std::sqrt(rho_max2 + far_z2[static_cast<std::size_t>(k)]);
+        const double near = std::sqrt(gxy2 + near_z2[static_cast<std::size_t>(k)]);
+        // classify_voxel, on these lanes: a lane's value is its entry + 32768, exactly (integers in double).
+        const double far_entry = (far + kFarPad) * 1000.0 - 32768.0;
+        const bool hid_o = m[0] <= far_entry, hid_r = m[1] <= far_entry, hid_u = m[2] <= far_entry;
         const bool in_view = far >= frame.range_min - kFarPad && near <= frame.range_max + kFarPad;
         put_bit(out.O, index, hid_o);
         if (out.R) put_bit(out.R, index, hid_r), put_bit(out.U, index, hid_u), put_bit(out.V, index, in_view);
@@ -1183,21 +1240,24 @@ std::vector<uint64_t> crossed_cells(const Lattice& lattice, const sensor::Sensor
   return bits;
 }
 
-//! PreparedTable::row_table of level 0 in `t.table`.
+//! PreparedTable::row_table from level 0 in `t.table`: level 0 transposed (column by column), then per level the
+//! min of two windows of the level below, half a window apart.
 void build_row_table(int width, int height, PreparedTable& t) {
   t.row_levels = 0;
   while (t.row_levels < kMaxRowLevel && (2 << t.row_levels) <= width) ++t.row_levels;
-  const std::size_t level = 4 * std::size_t(width) * height;
-  t.row_table.assign(level * static_cast<std::size_t>(t.row_levels), kNoRayEntry);
-  for (int k = 1; k <= t.row_levels; ++k) {
-    const int16_t* prev = k == 1 ? t.table.get() : t.row_table.data() + (k - 2) * level;
-    int16_t* next = t.row_table.data() + (k - 1) * level;
-    const int half = 1 << (k - 1);
-    const std::size_t valid = 4 * static_cast<std::size_t>(width - (1 << k) + 1);
-    for (int v = 0; v < height; ++v) {
-      const std::size_t row = 4 * std::size_t(v) * width;
-      min4(next + row, prev + row, prev + row, prev + row + 4 * half, prev + row + 4 * half, valid);
+  const std::size_t level = 4 * std::size_t(width) * height, column = 4 * std::size_t(height);
+  t.row_table.assign(level * static_cast<std::size_t>(t.row_levels + 1), kNoRayEntry);
+  for (int v = 0; v < height; ++v)
+    for (int u = 0; u < width; ++u) {
+      std::memcpy(t.row_table.data() + column * u + 4 * std::size_t(v),
+                  t.table.get() + 4 * (std::size_t(v) * width + u), 4 * sizeof(int16_t));
     }
+  for (int k = 1; k <= t.row_levels; ++k) {
+    const int16_t* prev = t.row_table.data() + (k - 1) * level;
+    int16_t* next = t.row_table.data() + k * level;
+    const std::size_t shift = column * static_cast<std::size_t>(1 << (k - 1));
+    const std::size_t valid = column * static_cast<std::size_t>(width - (1 << k) + 1);
+    min4(next, prev, prev, prev + shift, prev + shift, valid);
   }
 }
 
@@ -1252,7 +1312,8 @@ SensorSets compute_sensor_sets(const PreparedRays& prepared, const Config& confi
 
 namespace {
 
-//! compute_sensor_bits_into; `columns_allowed` false: an upright lidar too by the node hierarchy (the reference).
+//! compute_sensor_bits_into; `columns_allowed` false: the reference, an upright lidar too by the node hierarchy and
+//! an upright scanner's azimuths computed at every corner (Frame::upright false).
 void compute_into(const PreparedRays& prepared, const Config& config, SensorBits& sets, bool columns_allowed) {
   const Lattice& lattice = prepared.lattice;
   const sensor::Sensor& sensor = prepared.sensor;
@@ -1299,6 +1360,7 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorBits
                              planar,
                              0.0,
                              everything,
+                             false,
                              nullptr};
     reachable_cells(bounds_frame, detail::max_corner_distance(T_base_sensor.translation(), lattice.bounds()), lo, hi);
   }
@@ -1334,6 +1396,7 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorBits
                     planar,
                     cross,
                     restriction,
+                    columns_allowed && camera == nullptr && upright(T_base_sensor),
                     crossed.empty() ? nullptr : crossed.data()};
   const Out out{sets.P.words(),
                 sets.O.words(),

@@ -108,7 +108,8 @@ void bin_obstacle_points(const Lattice& lattice, const sensor::Sensor& sensor, c
                          const filter::LabelledRays& rays, std::span<const uint8_t> restrict_to, VoxelMask& P);
 
 //! compute_sensor_sets(prepared, config) by the node hierarchy whatever the sensor (an upright lidar otherwise goes
-//! column by column): the reference that the lidar's columns are tested against.
+//! column by column), every corner's azimuth computed (an upright scanner's otherwise shared along z): the reference
+//! that the lidar's columns and the upright laser's shared azimuths are tested against.
 SensorSets compute_sensor_sets_by_nodes(const PreparedRays& prepared, const Config& config);
 
 //! Intersects every set with config.restrict_to when it is given.

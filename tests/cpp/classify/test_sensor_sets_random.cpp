@@ -472,6 +472,39 @@ TEST(SensorSetsRandom, BitsEqualByteMasks) {
   EXPECT_GT(total, 1000u);
 }
 
+//! An upright laser (scan plane horizontal, as on a mobile base) shares azimuths between corners that differ in z
+//! and skips corners off its plane: the same sets, bit for bit, as the reference that computes every corner, and
+//! they contain the traversal's.
+TEST(SensorSetsRandom, UprightLaserEqualsReference) {
+  std::mt19937 rng(20140610);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::size_t hidden = 0, seen = 0;
+  for (int trial = 0; trial < 8; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    const double r = trial < 5 ? 0.1 : 0.05;
+    const Lattice lattice(r, Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)});
+    sensor::Sensor s = testing::make_laser();
+    s.invalid = trial % 2 ? sensor::InvalidPolicy::free : sensor::InvalidPolicy::unknown;
+    const Isometry3 T = upright_pose(rng);
+    auto rays = testing::render(s, T, random_scene(rng));
+    drop_rays(rng, rays);
+    VoxelMask half(lattice.size(), 0);
+    for (std::size_t i = 0; i < lattice.size(); ++i) half[i] = unit(rng) < 0.5;
+    for (FreeSpace mode : {FreeSpace::strict, FreeSpace::paper})
+      for (bool restricted : {false, true}) {
+        Config config{mode};
+        if (restricted) config.restrict_to = half;
+        const PreparedRays prepared = prepare_rays(lattice, s, T, rays, config);
+        const SensorSets fast = compute_sensor_sets(prepared, config);
+        expect_equal(fast, detail::compute_sensor_sets_by_nodes(prepared, config));
+        if (!restricted) expect_contained(fast, classify_traversal(lattice, s, T, rays, config));
+        hidden += closerange::count(fast.O) + closerange::count(fast.U), seen += closerange::count(fast.V);
+      }
+  }
+  EXPECT_GT(hidden, 1000u);
+  EXPECT_GT(seen, 10000u);
+}
+
 TEST(SensorSetsRandom, PreparedRejectsBadConfig) {
   const Lattice lattice(0.1, Box{Vec3(-1.0, -1.0, -1.0), Vec3(1.0, 1.0, 1.0)});
   const sensor::Sensor s = testing::make_camera(16, 12);

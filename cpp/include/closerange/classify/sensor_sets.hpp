@@ -99,9 +99,10 @@ struct PreparedTable {
   std::vector<uint32_t> obstacle_rays;
   std::vector<double> obstacle_values;
   std::vector<uint32_t> obstacle_row_begin;  //!< the points of row v: [obstacle_row_begin[v], [v + 1])
-  //! Lidars only (empty otherwise): min tables along each row, for the columns of an upright lidar. Level k
-  //! (1 ≤ k ≤ row_levels) at offset (k − 1)·4·width·height holds per lane, at 4·(v·width + u), the min of the
-  //! table's level 0 over columns [u, u + 2^k) of row v, where they lie inside the grid (kNoRay lanes beyond).
+  //! Lidars only (empty otherwise): min tables along each row, for the columns of an upright lidar, stored column by
+  //! column (an azimuth column's rows together). Level k (0 ≤ k ≤ row_levels) at offset k·4·width·height holds per
+  //! lane, at 4·(u·height + v), the min of the table's level 0 over columns [u, u + 2^k) of row v, where they lie
+  //! inside the grid (kNoRay lanes beyond).
   std::vector<int16_t> row_table;
   int row_levels = 0;
 };
