@@ -483,7 +483,13 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   }
   for (const SensorSlot& slot : slots_) {
     if (slot.stamp && !slot.sets_current(sweep_.id())) {
-      classify_config.restrict_to = sweep_members();
+      // The projection reads the sweep's members as the bits made above (no mask of the lattice's size per
+      // frame); the traversal takes the mask.
+      if (config_.method == classify::Method::projection) {
+        classify_config.restrict_bits = &sweep_cells_.members;
+      } else {
+        classify_config.restrict_to = sweep_members();
+      }
       break;
     }
   }

@@ -197,52 +197,80 @@ inline void put_bit(uint64_t* words, std::size_t i, bool member) {
   words[i >> 6] |= static_cast<uint64_t>(member) << (i & 63);
 }
 
-//! Where Config::restrict_to has members within a window of cells (the ones the sensor's rays can reach): per block
-//! of 8³ cells whether it holds one there (conservative for nodes inside the window), and the bounding box of those
-//! members (and maybe of a few more in the window's x range rounded out to 8). Only the window's rows are read.
-//! Empty mask: everything.
+//! Config::restrict_to or Config::restrict_bits, whichever is given: whether a cell is a member (every cell when
+//! neither is).
+struct Members {
+  const uint8_t* bytes = nullptr;
+  const uint64_t* bits = nullptr;
+
+  explicit Members(const Config& config)
+      : bytes(config.restrict_to.empty() ? nullptr : config.restrict_to.data()),
+        bits(config.restrict_bits ? config.restrict_bits->words() : nullptr) {}
+  bool all() const { return bytes == nullptr && bits == nullptr; }
+  bool operator()(std::size_t i) const {
+    return bytes ? bytes[i] != 0 : bits ? ((bits[i >> 6] >> (i & 63)) & 1) != 0 : true;
+  }
+  //! Bit k set where cell i + k is a member, for k < count ≤ 64, when the cells lie in one word (i % 64 + count ≤ 64).
+  uint64_t run(std::size_t i, std::size_t count) const {
+    const uint64_t low = count == 64 ? ~uint64_t{0} : (uint64_t{1} << count) - 1;
+    if (bits) return (bits[i >> 6] >> (i & 63)) & low;
+    if (bytes == nullptr) return low;
+    uint64_t in = 0;
+    for (std::size_t k = 0; k < count; ++k) in |= static_cast<uint64_t>(bytes[i + k] != 0) << k;
+    return in;
+  }
+};
+
+//! Where the restriction (Members) has members within a window of cells (the ones the sensor's rays can reach): per
+//! block of 8³ cells whether it holds one there (conservative for nodes inside the window), and the bounding box of
+//! those members (and maybe of a few more in the window's x range rounded out to 8). Only the window's rows are read.
+//! No restriction: everything.
 struct Restriction {
   static constexpr int kShift = 3;
-  std::span<const uint8_t> mask;
+  Members members;
   Vec3i block_dims = Vec3i::Zero();
   std::vector<uint8_t> block;
   Vec3i lo = Vec3i::Zero(), hi = -Vec3i::Ones();  //!< bounding box of the members, relative cells (inclusive)
 
   //! `from`, `to`: the window, relative cells (inclusive).
-  Restriction(const Lattice& lattice, std::span<const uint8_t> restrict_to, const Vec3i& from, const Vec3i& to)
-      : mask(restrict_to) {
-    if (mask.empty()) return;
+  Restriction(const Lattice& lattice, const Members& restriction, const Vec3i& from, const Vec3i& to)
+      : members(restriction) {
+    if (members.all()) return;
     const Vec3i d = lattice.dims();
     block_dims = (d.array() + 7).matrix() / 8;
     block.assign(static_cast<std::size_t>(block_dims.prod()), 0);
     lo = d;
     for (int z = std::max(from.z(), 0); z <= std::min(to.z(), d.z() - 1); ++z)
       for (int y = std::max(from.y(), 0); y <= std::min(to.y(), d.y() - 1); ++y) {
-        const uint8_t* row = mask.data() + (static_cast<std::size_t>(z) * d.y() + y) * d.x();
+        const std::size_t row = (static_cast<std::size_t>(z) * d.y() + y) * d.x();
         uint8_t* brow =
             block.data() + (static_cast<std::size_t>(z >> kShift) * block_dims.y() + (y >> kShift)) * block_dims.x();
         for (int x = std::max(from.x(), 0) & ~7; x <= std::min(to.x(), d.x() - 1); x += 8) {
           const int len = std::min(8, d.x() - x);
-          uint64_t word = 0;
-          std::memcpy(&word, row + x, static_cast<std::size_t>(len));
-          if (word == 0) continue;
+          // The cells [row + x, row + x + len) as runs within words.
+          bool any = false;
+          for (std::size_t i = row + static_cast<std::size_t>(x), end = i + static_cast<std::size_t>(len); i < end;) {
+            const std::size_t count = std::min<std::size_t>(end - i, 64 - (i & 63));
+            any = any || members.run(i, count) != 0;
+            i += count;
+          }
+          if (!any) continue;
           brow[x >> kShift] = 1;
           lo = lo.cwiseMin(Vec3i(x, y, z)), hi = hi.cwiseMax(Vec3i(x + len - 1, y, z));
         }
       }
   }
-  bool empty_region() const { return !mask.empty() && (hi.array() < lo.array()).any(); }
+  bool empty_region() const { return !members.all() && (hi.array() < lo.array()).any(); }
   //! Whether relative cells [a, b] may hold a member: exactly for small nodes, by blocks for large ones.
   bool may_hold(const Lattice& lattice, const Vec3i& a, const Vec3i& b) const {
-    if (mask.empty()) return true;
+    if (members.all()) return true;
     const Vec3i e = b - a + Vec3i::Ones();
     if (e.prod() <= 64) {
       for (int z = a.z(); z <= b.z(); ++z)
         for (int y = a.y(); y <= b.y(); ++y) {
-          const uint8_t* row =
-              mask.data() + (static_cast<std::size_t>(z) * lattice.dims().y() + y) * lattice.dims().x();
+          const std::size_t row = (static_cast<std::size_t>(z) * lattice.dims().y() + y) * lattice.dims().x();
           for (int x = a.x(); x <= b.x(); ++x)
-            if (row[x]) return true;
+            if (members(row + static_cast<std::size_t>(x))) return true;
         }
       return false;
     }
@@ -548,14 +576,14 @@ void classify_leaf(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out
         const Vec3 p = start + i * sx + j * sy + k * sz;
         vertex[(k * kV + j) * kV + i] = lazy ? Corner{p} : make_corner(frame, p);
       }
-  const auto& restrict_to = frame.config.restrict_to;
+  const Members& members = frame.restriction.members;
   std::array<Corner, 8> corners;
   for (int k = 0; k < e.z(); ++k)
     for (int j = 0; j < e.y(); ++j)
       for (int i = 0; i < e.x(); ++i) {
         const Vec3i cell = a + Vec3i(i, j, k);
         const std::size_t index = lattice.index(cell);
-        if (!restrict_to.empty() && !restrict_to[index]) continue;
+        if (!members(index)) continue;
         std::array<int, 8> at;
         for (int c = 0; c < 8; ++c) at[c] = ((k + (c >> 2)) * kV + j + ((c >> 1) & 1)) * kV + i + (c & 1);
         if (frame.planar) {
@@ -591,7 +619,7 @@ enum class SettleFree { none, all, crossed };
 void settle_all(const Frame& frame, const Vec3i& a, const Vec3i& b, uint64_t* hidden, bool in_view, SettleFree free,
                 const Out& out) {
   const Lattice& lattice = frame.lattice;
-  const auto& restrict_to = frame.config.restrict_to;
+  const Members& members = frame.restriction.members;
   const double res = lattice.resolution();
   uint64_t* V = in_view ? out.V : nullptr;
   uint64_t* F = free == SettleFree::all ? out.F : nullptr;
@@ -603,16 +631,10 @@ void settle_all(const Frame& frame, const Vec3i& a, const Vec3i& b, uint64_t* hi
   for (int z = a.z(); z <= b.z(); ++z)
     for (int y = a.y(); y <= b.y(); ++y) {
       const std::size_t i0 = lattice.index(Vec3i(a.x(), y, z));
-      const uint8_t* member = restrict_to.empty() ? nullptr : restrict_to.data() + i0;
       // The row's cells [i0, i0 + len) a word at a time: the bits of its cells that get the verdict.
       for (std::size_t x = 0; x < len;) {
         const std::size_t i = i0 + x, w = i >> 6, off = i & 63, count = std::min<std::size_t>(64 - off, len - x);
-        uint64_t bits = count == 64 ? ~uint64_t{0} : (uint64_t{1} << count) - 1;
-        if (member) {
-          uint64_t in = 0;
-          for (std::size_t k = 0; k < count; ++k) in |= static_cast<uint64_t>(member[x + k] != 0) << k;
-          bits &= in;
-        }
+        uint64_t bits = members.run(i, count);
         if (frame.planar) {
           uint64_t meets = 0;
           for (std::size_t k = 0; k < count; ++k) {
@@ -874,7 +896,7 @@ void classify_lidar_columns(const Frame& frame, const PreparedTable& table, cons
   const double half_diagonal = 0.5 * std::sqrt(3.0) * res;  // as scanner_footprint's, of the voxel
   const double e_min = lidar.elevation_min, e_inc = lidar.elevation_increment;
   const Vec3 o = frame.origin_base;
-  const auto& restrict_to = frame.config.restrict_to;
+  const Members& members = frame.restriction.members;
   const bool strict = frame.config.free_space == FreeSpace::strict;
   const Vec3i first = lattice.min_cell();
   const Vec3i& dims = lattice.dims();
@@ -1020,7 +1042,7 @@ void classify_lidar_columns(const Frame& frame, const PreparedTable& table, cons
         if (v0 > v1) continue;
         const int z = lo.z() + k;
         const std::size_t index = static_cast<std::size_t>(z - first.z()) * plane + column;
-        if (!restrict_to.empty() && !restrict_to[index]) continue;
+        if (!members(index)) continue;
         alignas(8) std::array<int16_t, 4> m;
         std::memcpy(m.data(), row_lanes.data() + 4 * static_cast<std::size_t>(v0), sizeof m);
         for (int v = v0 + 1; v <= v1; ++v) min_lanes(m.data(), row_lanes.data() + 4 * static_cast<std::size_t>(v));
@@ -1266,7 +1288,7 @@ void build_row_table(int width, int height, PreparedTable& t) {
 PreparedRays prepare_rays(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
                           const filter::LabelledRays& rays, const Config& config) {
   Config unrestricted = config;
-  unrestricted.restrict_to = {};
+  unrestricted.restrict_to = {}, unrestricted.restrict_bits = nullptr;
   detail::validate(lattice, sensor, T_base_sensor, rays, unrestricted);
   const int width = rays.range.width, height = rays.range.height;
   const double rmin = sensor::range_min(sensor.model), rmax = sensor::range_max(sensor.model);
@@ -1320,9 +1342,7 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorBits
   if (config.method != Method::projection) {
     throw std::invalid_argument("sensor '" + sensor.name + "': method: prepared rays serve the projection only");
   }
-  if (!config.restrict_to.empty() && config.restrict_to.size() != lattice.size()) {
-    throw std::invalid_argument("sensor '" + sensor.name + "': restrict_to: size differs from the lattice");
-  }
+  detail::validate_restriction(lattice, sensor, config);
   if (!prepared.rays) throw std::invalid_argument("sensor '" + sensor.name + "': rays: not prepared");
   const std::size_t n = lattice.size();
   const bool all = config.outputs == Outputs::all;
@@ -1335,7 +1355,7 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorBits
     }
   }
   for (const std::size_t index : prepared.obstacle_cells) {
-    if (config.restrict_to.empty() || config.restrict_to[index]) sets.P.set(index);
+    if (Members(config)(index)) sets.P.set(index);
   }
   const Isometry3& T_base_sensor = prepared.T_base_sensor;
   const Isometry3 T_sensor_base = T_base_sensor.inverse();
@@ -1344,7 +1364,7 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorBits
   const RayTable table(prepared.width, prepared.height, prepared.rays->table.get());
   Vec3i lo, hi;
   {
-    const Restriction everything(lattice, {}, Vec3i::Zero(), -Vec3i::Ones());  // not read by reachable_cells
+    const Restriction everything(lattice, Members(Config{}), Vec3i::Zero(), -Vec3i::Ones());  // not read here
     const Frame bounds_frame{lattice,
                              sensor,
                              T_base_sensor,
@@ -1366,9 +1386,9 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorBits
   }
   if ((hi.array() < lo.array()).any()) return;
   // The restriction's members within the reachable cells only (a scan plane's few layers, not the whole mask).
-  const Restriction restriction(lattice, config.restrict_to, lo - lattice.min_cell(), hi - lattice.min_cell());
+  const Restriction restriction(lattice, Members(config), lo - lattice.min_cell(), hi - lattice.min_cell());
   if (restriction.empty_region()) return;
-  if (!config.restrict_to.empty()) {  // only the restriction's bounding box
+  if (!restriction.members.all()) {  // only the restriction's bounding box
     lo = lo.cwiseMax(restriction.lo + lattice.min_cell()), hi = hi.cwiseMin(restriction.hi + lattice.min_cell());
   }
   if ((hi.array() < lo.array()).any()) return;

@@ -112,7 +112,11 @@ void bin_obstacle_points(const Lattice& lattice, const sensor::Sensor& sensor, c
 //! that the lidar's columns and the upright laser's shared azimuths are tested against.
 SensorSets compute_sensor_sets_by_nodes(const PreparedRays& prepared, const Config& config);
 
-//! Intersects every set with config.restrict_to when it is given.
+//! Throws std::invalid_argument naming the field when config.restrict_to or config.restrict_bits has another size
+//! than the lattice, or both are given.
+void validate_restriction(const Lattice& lattice, const sensor::Sensor& sensor, const Config& config);
+
+//! Intersects every set with config.restrict_to or config.restrict_bits when one is given.
 void apply_restriction(const Config& config, SensorSets& sets);
 
 }  // namespace closerange::classify::detail

@@ -38,8 +38,17 @@ void validate(const Lattice& lattice, const sensor::Sensor& sensor, const Isomet
   if (rays.range.value.size() != n) fail("range.value: size differs from width x height");
   if (rays.label.size() != n) fail("label: size differs from the range image");
   if (!T_base_sensor.matrix().allFinite()) fail("T_base_sensor: not finite");
+  validate_restriction(lattice, sensor, config);
+}
+
+void validate_restriction(const Lattice& lattice, const sensor::Sensor& sensor, const Config& config) {
+  auto fail = [&](const std::string& what) { throw std::invalid_argument("sensor '" + sensor.name + "': " + what); };
   if (!config.restrict_to.empty() && config.restrict_to.size() != lattice.size()) {
     fail("restrict_to: size differs from the lattice");
+  }
+  if (config.restrict_bits != nullptr) {
+    if (config.restrict_bits->size() != lattice.size()) fail("restrict_bits: size differs from the lattice");
+    if (!config.restrict_to.empty()) fail("restrict_bits: restrict_to is given too");
   }
 }
 
@@ -200,6 +209,11 @@ void bin_obstacle_points(const Lattice& lattice, const sensor::Sensor& sensor, c
 }
 
 void apply_restriction(const Config& config, SensorSets& sets) {
+  if (config.restrict_bits != nullptr) {
+    for (VoxelMask* mask : {&sets.P, &sets.O, &sets.R, &sets.U, &sets.F, &sets.V}) {
+      for (std::size_t i = 0; i < mask->size(); ++i) (*mask)[i] = (*mask)[i] && config.restrict_bits->test(i);
+    }
+  }
   if (config.restrict_to.empty()) return;
   for (VoxelMask* mask : {&sets.P, &sets.O, &sets.R, &sets.U, &sets.F, &sets.V}) {
     for (std::size_t i = 0; i < mask->size(); ++i) (*mask)[i] = (*mask)[i] && config.restrict_to[i];

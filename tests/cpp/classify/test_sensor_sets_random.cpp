@@ -505,6 +505,58 @@ TEST(SensorSetsRandom, UprightLaserEqualsReference) {
   EXPECT_GT(seen, 10000u);
 }
 
+//! The restriction as bits (Config::restrict_bits) gives the sets of the same restriction as a mask, for every sensor
+//! kind and both methods; a wrong size or both given are rejected.
+TEST(SensorSetsRandom, RestrictBitsEqualRestrictMask) {
+  std::mt19937 rng(20140611);
+  const Lattice lattice(0.1, Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)});
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::size_t total = 0;
+  for (int trial = 0; trial < 8; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    const sensor::Sensor s = trial % 4 == 0   ? testing::make_camera(80, 60)
+                             : trial % 4 == 1 ? testing::make_laser()
+                                              : testing::make_lidar();
+    const Isometry3 T = trial % 4 == 3 ? upright_pose(rng) : random_pose(rng, false);
+    auto rays = testing::render(s, T, random_scene(rng));
+    drop_rays(rng, rays);
+    VoxelMask half(lattice.size(), 0);
+    const double p = trial < 4 ? 0.5 : 0.05;  // dense and sparse restrictions
+    for (std::size_t i = 0; i < lattice.size(); ++i) half[i] = unit(rng) < p;
+    const fuse::CellBits bits = fuse::pack(half);
+    for (Method method : {Method::projection, Method::traversal})
+      for (FreeSpace mode : {FreeSpace::strict, FreeSpace::paper}) {
+        Config by_mask{mode, method}, by_bits{mode, method};
+        by_mask.restrict_to = half;
+        by_bits.restrict_bits = &bits;
+        const SensorSets a = compute_sensor_sets(lattice, s, T, rays, by_mask);
+        expect_equal(compute_sensor_sets(lattice, s, T, rays, by_bits), a);
+        if (method == Method::projection) {
+          const PreparedRays prepared = prepare_rays(lattice, s, T, rays, by_bits);
+          expect_equal(compute_sensor_sets(prepared, by_bits), a);
+          SensorBits out;
+          by_bits.outputs = Outputs::fusion_only;
+          compute_sensor_bits_into(prepared, by_bits, out);
+          EXPECT_EQ(out.O, fuse::pack(a.O));
+          EXPECT_EQ(out.F, fuse::pack(a.F));
+          EXPECT_EQ(out.P, fuse::pack(a.P));
+        }
+        total += closerange::count(a.O) + closerange::count(a.F);
+      }
+  }
+  EXPECT_GT(total, 1000u);
+  const sensor::Sensor s = testing::make_lidar();
+  const auto rays = testing::render(s, Isometry3::Identity(), {});
+  const fuse::CellBits wrong(lattice.size() + 1), right(lattice.size());
+  const VoxelMask mask(lattice.size(), 1);
+  Config config;
+  config.restrict_bits = &wrong;
+  EXPECT_THROW(compute_sensor_sets(lattice, s, Isometry3::Identity(), rays, config), std::invalid_argument);
+  config.restrict_bits = &right;
+  config.restrict_to = mask;
+  EXPECT_THROW(compute_sensor_sets(lattice, s, Isometry3::Identity(), rays, config), std::invalid_argument);
+}
+
 TEST(SensorSetsRandom, PreparedRejectsBadConfig) {
   const Lattice lattice(0.1, Box{Vec3(-1.0, -1.0, -1.0), Vec3(1.0, 1.0, 1.0)});
   const sensor::Sensor s = testing::make_camera(16, 12);

@@ -58,6 +58,9 @@ struct Config {
   //! Optional (lattice.size(),) mask, e.g. the reachability grid C(t): when not empty, only its members are
   //! classified and every set is intersected with it (only C(t) matters downstream). Not owned.
   std::span<const uint8_t> restrict_to = {};
+  //! The same restriction as bits (lattice.size() cells), e.g. the pipeline's swept set, instead of a mask: at most
+  //! one of restrict_to and restrict_bits may be given. Not owned.
+  const fuse::CellBits* restrict_bits = nullptr;
   Outputs outputs = Outputs::all;  //!< all by default: every set of SPEC §1.5
 };
 
