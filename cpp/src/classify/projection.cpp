@@ -1431,20 +1431,39 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorBits
   }
 }
 
+//! Per byte value b: the 8 bytes whose byte k in memory is bit k of b (for either byte order).
+constexpr std::array<uint64_t, 256> kSpread = [] {
+  std::array<uint64_t, 256> t{};
+  constexpr bool little = std::endian::native == std::endian::little;
+  for (std::size_t b = 0; b < 256; ++b)
+    for (std::size_t k = 0; k < 8; ++k) t[b] |= static_cast<uint64_t>((b >> k) & 1) << (8 * (little ? k : 7 - k));
+  return t;
+}();
+
 //! `bits` as a byte mask (0 / 1 per cell) in `mask`, reusing its storage.
 void expand(const fuse::CellBits& bits, VoxelMask& mask) {
   const std::size_t n = bits.size();
-  mask.resize(n);
+  // Another size: zeroed once here, then only the words with members written; the same size: every word written.
+  const bool zeroed = mask.size() != n;
+  if (zeroed) mask.assign(n, 0);
   uint8_t* out = mask.data();
   const uint64_t* words = bits.words();
   for (std::size_t w = 0; w < bits.word_count(); ++w) {
     const std::size_t first = w << 6, count = std::min<std::size_t>(64, n - first);
     const uint64_t word = words[w];
     if (word == 0) {
-      std::memset(out + first, 0, count);
+      if (!zeroed) std::memset(out + first, 0, count);
       continue;
     }
-    for (std::size_t k = 0; k < count; ++k) out[first + k] = static_cast<uint8_t>((word >> k) & 1);
+    if (count < 64) {
+      for (std::size_t k = 0; k < count; ++k) out[first + k] = static_cast<uint8_t>((word >> k) & 1);
+      continue;
+    }
+    // Eight cells at a time: byte k of kSpread[b] is bit k of b.
+    for (std::size_t k = 0; k < 8; ++k) {
+      const uint64_t bytes = kSpread[(word >> (8 * k)) & 0xFF];
+      std::memcpy(out + first + 8 * k, &bytes, 8);
+    }
   }
 }
 
