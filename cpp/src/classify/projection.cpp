@@ -186,53 +186,91 @@ struct Rect {
   bool empty() const { return u0 > u1 || v0 > v1; }
 };
 
-//! The output masks (null: not computed, Config::outputs).
+//! The output sets as bit words (fuse::CellBits: cell k is bit k % 64 of word k / 64), all zero at the start;
+//! the classifiers only set bits, each cell's verdict written once (null: not computed, Config::outputs).
 struct Out {
-  uint8_t *P, *O, *R, *U, *F, *V;
+  uint64_t *P, *O, *R, *U, *F, *V;
 };
 
-//! Where Config::restrict_to has members: per block of 8³ cells whether it holds one (conservative for nodes), and
-//! the cells' bounding box. Empty mask: everything.
+//! Sets bit i of `words` when `member`.
+inline void put_bit(uint64_t* words, std::size_t i, bool member) {
+  words[i >> 6] |= static_cast<uint64_t>(member) << (i & 63);
+}
+
+//! Config::restrict_to or Config::restrict_bits, whichever is given: whether a cell is a member (every cell when
+//! neither is).
+struct Members {
+  const uint8_t* bytes = nullptr;
+  const uint64_t* bits = nullptr;
+
+  explicit Members(const Config& config)
+      : bytes(config.restrict_to.empty() ? nullptr : config.restrict_to.data()),
+        bits(config.restrict_bits ? config.restrict_bits->words() : nullptr) {}
+  bool all() const { return bytes == nullptr && bits == nullptr; }
+  bool operator()(std::size_t i) const {
+    return bytes ? bytes[i] != 0 : bits ? ((bits[i >> 6] >> (i & 63)) & 1) != 0 : true;
+  }
+  //! Bit k set where cell i + k is a member, for k < count ≤ 64, when the cells lie in one word (i % 64 + count ≤ 64).
+  uint64_t run(std::size_t i, std::size_t count) const {
+    const uint64_t low = count == 64 ? ~uint64_t{0} : (uint64_t{1} << count) - 1;
+    if (bits) return (bits[i >> 6] >> (i & 63)) & low;
+    if (bytes == nullptr) return low;
+    uint64_t in = 0;
+    for (std::size_t k = 0; k < count; ++k) in |= static_cast<uint64_t>(bytes[i + k] != 0) << k;
+    return in;
+  }
+};
+
+//! Where the restriction (Members) has members within a window of cells (the ones the sensor's rays can reach): per
+//! block of 8³ cells whether it holds one there (conservative for nodes inside the window), and the bounding box of
+//! those members (and maybe of a few more in the window's x range rounded out to 8). Only the window's rows are read.
+//! No restriction: everything.
 struct Restriction {
   static constexpr int kShift = 3;
-  std::span<const uint8_t> mask;
+  Members members;
   Vec3i block_dims = Vec3i::Zero();
   std::vector<uint8_t> block;
   Vec3i lo = Vec3i::Zero(), hi = -Vec3i::Ones();  //!< bounding box of the members, relative cells (inclusive)
 
-  Restriction(const Lattice& lattice, std::span<const uint8_t> restrict_to) : mask(restrict_to) {
-    if (mask.empty()) return;
+  //! `from`, `to`: the window, relative cells (inclusive).
+  Restriction(const Lattice& lattice, const Members& restriction, const Vec3i& from, const Vec3i& to)
+      : members(restriction) {
+    if (members.all()) return;
     const Vec3i d = lattice.dims();
     block_dims = (d.array() + 7).matrix() / 8;
     block.assign(static_cast<std::size_t>(block_dims.prod()), 0);
     lo = d;
-    for (int z = 0; z < d.z(); ++z)
-      for (int y = 0; y < d.y(); ++y) {
-        const uint8_t* row = mask.data() + (static_cast<std::size_t>(z) * d.y() + y) * d.x();
+    for (int z = std::max(from.z(), 0); z <= std::min(to.z(), d.z() - 1); ++z)
+      for (int y = std::max(from.y(), 0); y <= std::min(to.y(), d.y() - 1); ++y) {
+        const std::size_t row = (static_cast<std::size_t>(z) * d.y() + y) * d.x();
         uint8_t* brow =
             block.data() + (static_cast<std::size_t>(z >> kShift) * block_dims.y() + (y >> kShift)) * block_dims.x();
-        for (int x = 0; x < d.x(); x += 8) {
+        for (int x = std::max(from.x(), 0) & ~7; x <= std::min(to.x(), d.x() - 1); x += 8) {
           const int len = std::min(8, d.x() - x);
-          uint64_t word = 0;
-          std::memcpy(&word, row + x, static_cast<std::size_t>(len));
-          if (word == 0) continue;
+          // The cells [row + x, row + x + len) as runs within words.
+          bool any = false;
+          for (std::size_t i = row + static_cast<std::size_t>(x), end = i + static_cast<std::size_t>(len); i < end;) {
+            const std::size_t count = std::min<std::size_t>(end - i, 64 - (i & 63));
+            any = any || members.run(i, count) != 0;
+            i += count;
+          }
+          if (!any) continue;
           brow[x >> kShift] = 1;
           lo = lo.cwiseMin(Vec3i(x, y, z)), hi = hi.cwiseMax(Vec3i(x + len - 1, y, z));
         }
       }
   }
-  bool empty_region() const { return !mask.empty() && (hi.array() < lo.array()).any(); }
+  bool empty_region() const { return !members.all() && (hi.array() < lo.array()).any(); }
   //! Whether relative cells [a, b] may hold a member: exactly for small nodes, by blocks for large ones.
   bool may_hold(const Lattice& lattice, const Vec3i& a, const Vec3i& b) const {
-    if (mask.empty()) return true;
+    if (members.all()) return true;
     const Vec3i e = b - a + Vec3i::Ones();
     if (e.prod() <= 64) {
       for (int z = a.z(); z <= b.z(); ++z)
         for (int y = a.y(); y <= b.y(); ++y) {
-          const uint8_t* row =
-              mask.data() + (static_cast<std::size_t>(z) * lattice.dims().y() + y) * lattice.dims().x();
+          const std::size_t row = (static_cast<std::size_t>(z) * lattice.dims().y() + y) * lattice.dims().x();
           for (int x = a.x(); x <= b.x(); ++x)
-            if (row[x]) return true;
+            if (members(row + static_cast<std::size_t>(x))) return true;
         }
       return false;
     }
@@ -265,6 +303,9 @@ struct Frame {
   //! nearest its centre's projection (the voxel's inscribed ball is wider than the ray spacing there); 0: never.
   double cross_distance;
   const Restriction& restriction;
+  //! A scanner whose z axis is B's z axis exactly (see upright()): points that differ in B's z only have the same
+  //! x and y in the sensor frame, bit for bit, so the same azimuth.
+  bool upright;
   //! Scanners that may certify free space: bit Lattice::index of every cell some ray crosses (ray_crosses) before
   //! its free end; null for cameras (their voxels are crossed surely, see cross_distance, or searched).
   const uint64_t* crossed;
@@ -340,14 +381,15 @@ void classify_voxel(const Frame& frame, const Footprint& fp, const Box& cell_box
   const double far_mm = (fp.far + kFarPad) * 1000.0;
   const bool o = q.v[0] <= far_mm, r = q.v[1] <= far_mm, u = q.v[2] <= far_mm;
   const bool in_view = fp.far >= frame.range_min - kFarPad && fp.near <= frame.range_max + kFarPad;
-  out.O[index] = o;
-  if (out.R) out.R[index] = r, out.U[index] = u, out.V[index] = in_view;
+  put_bit(out.O, index, o);
+  if (out.R) put_bit(out.R, index, r), put_bit(out.U, index, u), put_bit(out.V, index, in_view);
   if (o || r || u || !in_view) return;
   if (frame.config.free_space == FreeSpace::strict) {
     if (!fp.inside_grid || fp.near < frame.range_min || fp.far > frame.range_max) return;
   }
   // Every ray of the rectangles passes beyond the voxel: it is free if one of them crosses it.
-  if (frame.crossed ? crossed_bit(frame.crossed, index) : some_ray_crosses(frame, fp, cell_box)) out.F[index] = 1;
+  if (frame.crossed ? crossed_bit(frame.crossed, index) : some_ray_crosses(frame, fp, cell_box))
+    put_bit(out.F, index, true);
 }
 
 //! Inclusive ray range [floor(lo), ceil(hi)] clamped to [0, n − 1]; `inside` tells whether it needed no clamping.
@@ -524,19 +566,46 @@ void classify_leaf(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out
   const Vec3 start = frame.T_sensor_base * (a.cast<double>() * res);
   const Vec3 sx = frame.T_sensor_base.linear().col(0) * res, sy = frame.T_sensor_base.linear().col(1) * res,
              sz = frame.T_sensor_base.linear().col(2) * res;
+  // Scanners: a vertex's azimuth (an atan2) only once a cell needs it; a planar scanner's cells off its plane, which
+  // no ray meets (scanner_footprint's test on the corners' z), need none.
+  const bool lazy = frame.camera == nullptr;
+  std::array<bool, kV * kV * kV> ready{};
   for (int k = 0; k <= e.z(); ++k)
     for (int j = 0; j <= e.y(); ++j)
-      for (int i = 0; i <= e.x(); ++i)
-        vertex[(k * kV + j) * kV + i] = make_corner(frame, start + i * sx + j * sy + k * sz);
-  const auto& restrict_to = frame.config.restrict_to;
+      for (int i = 0; i <= e.x(); ++i) {
+        const Vec3 p = start + i * sx + j * sy + k * sz;
+        vertex[(k * kV + j) * kV + i] = lazy ? Corner{p} : make_corner(frame, p);
+      }
+  const Members& members = frame.restriction.members;
   std::array<Corner, 8> corners;
   for (int k = 0; k < e.z(); ++k)
     for (int j = 0; j < e.y(); ++j)
       for (int i = 0; i < e.x(); ++i) {
         const Vec3i cell = a + Vec3i(i, j, k);
         const std::size_t index = lattice.index(cell);
-        if (!restrict_to.empty() && !restrict_to[index]) continue;
-        for (int c = 0; c < 8; ++c) corners[c] = vertex[((k + (c >> 2)) * kV + j + ((c >> 1) & 1)) * kV + i + (c & 1)];
+        if (!members(index)) continue;
+        std::array<int, 8> at;
+        for (int c = 0; c < 8; ++c) at[c] = ((k + (c >> 2)) * kV + j + ((c >> 1) & 1)) * kV + i + (c & 1);
+        if (frame.planar) {
+          double zmin = vertex[at[0]].p.z(), zmax = zmin;
+          for (int c = 1; c < 8; ++c)
+            zmin = std::min(zmin, vertex[at[c]].p.z()), zmax = std::max(zmax, vertex[at[c]].p.z());
+          if (zmin > kPlanePad || zmax < -kPlanePad) continue;  // off the scan plane: no ray, no set
+        }
+        for (int c = 0; c < 8; ++c) {
+          if (lazy && !ready[at[c]]) {
+            // An upright scanner's vertex above or below one already made has its x, y bit for bit (the z step has
+            // zero x and y), so its azimuth.
+            const int other = at[c] + ((c >> 2) ? -kV * kV : kV * kV);
+            if (frame.upright && ready[other]) {
+              vertex[at[c]].u = vertex[other].u;
+            } else {
+              vertex[at[c]] = make_corner(frame, vertex[at[c]].p);
+            }
+            ready[at[c]] = true;
+          }
+          corners[c] = vertex[at[c]];
+        }
         const Box cell_box = lattice.cell_box(cell);
         classify_voxel(frame, footprint(frame, corners, cell_box), cell_box, index, out);
       }
@@ -547,50 +616,40 @@ enum class SettleFree { none, all, crossed };
 
 //! Writes one verdict for every cell of [a, b] (members of restrict_to; for a planar scanner those its plane meets):
 //! `hidden` (may be null), V when `in_view`, F per `free` (crossed: where Frame::crossed has the cell's bit).
-void settle_all(const Frame& frame, const Vec3i& a, const Vec3i& b, uint8_t* hidden, bool in_view, SettleFree free,
+void settle_all(const Frame& frame, const Vec3i& a, const Vec3i& b, uint64_t* hidden, bool in_view, SettleFree free,
                 const Out& out) {
   const Lattice& lattice = frame.lattice;
-  const auto& restrict_to = frame.config.restrict_to;
+  const Members& members = frame.restriction.members;
   const double res = lattice.resolution();
-  uint8_t* V = in_view ? out.V : nullptr;
-  uint8_t* F = free == SettleFree::all ? out.F : nullptr;
-  const int len = b.x() - a.x() + 1;
+  uint64_t* V = in_view ? out.V : nullptr;
+  uint64_t* F = free == SettleFree::all ? out.F : nullptr;
+  const std::size_t len = static_cast<std::size_t>(b.x() - a.x() + 1);
   // Planar scanner: the cell of centre c meets the plane z = 0 (sensor frame) when |z(c)| ≤ (r/2)·|n|₁.
   const Vec3 n = frame.T_sensor_base.linear().row(2).transpose();
   const double reach = 0.5 * res * n.cwiseAbs().sum() + kPlanePad;
   const double z0 = frame.T_sensor_base.translation().z();
-  // One branch-free loop per output (each vectorises): out[x] |= member[x].
-  auto mark = [len](uint8_t* __restrict target, const uint8_t* __restrict member) {
-    if (target == nullptr) return;
-    if (member == nullptr) {
-      std::memset(target, 1, static_cast<std::size_t>(len));
-    } else {
-      for (int x = 0; x < len; ++x) target[x] = static_cast<uint8_t>(target[x] | (member[x] != 0));
-    }
-  };
-  std::array<uint8_t, 1024> plane_member;
   for (int z = a.z(); z <= b.z(); ++z)
     for (int y = a.y(); y <= b.y(); ++y) {
       const std::size_t i0 = lattice.index(Vec3i(a.x(), y, z));
-      const uint8_t* member = restrict_to.empty() ? nullptr : restrict_to.data() + i0;
-      if (frame.planar || free == SettleFree::crossed || len > static_cast<int>(plane_member.size())) {
-        for (int x = 0; x < len; ++x) {
-          const std::size_t i = i0 + x;
-          if (member && !member[x]) continue;
-          if (frame.planar) {
-            const Vec3 c = Vec3(a.x() + x + 0.5, y + 0.5, z + 0.5) * res;
-            if (std::abs(n.dot(c) + z0) > reach) continue;
+      // The row's cells [i0, i0 + len) a word at a time: the bits of its cells that get the verdict.
+      for (std::size_t x = 0; x < len;) {
+        const std::size_t i = i0 + x, w = i >> 6, off = i & 63, count = std::min<std::size_t>(64 - off, len - x);
+        uint64_t bits = members.run(i, count);
+        if (frame.planar) {
+          uint64_t meets = 0;
+          for (std::size_t k = 0; k < count; ++k) {
+            const Vec3 c = Vec3(static_cast<double>(a.x() + static_cast<int>(x + k)) + 0.5, y + 0.5, z + 0.5) * res;
+            meets |= static_cast<uint64_t>(std::abs(n.dot(c) + z0) <= reach) << k;
           }
-          if (hidden) hidden[i] = 1;
-          if (V) V[i] = 1;
-          if (F) F[i] = 1;
-          if (free == SettleFree::crossed && crossed_bit(frame.crossed, i)) out.F[i] = 1;
+          bits &= meets;
         }
-        continue;
+        bits <<= off;
+        if (hidden) hidden[w] |= bits;
+        if (V) V[w] |= bits;
+        if (F) F[w] |= bits;
+        if (free == SettleFree::crossed) out.F[w] |= bits & frame.crossed[w];
+        x += count;
       }
-      mark(hidden ? hidden + i0 : nullptr, member);
-      mark(V ? V + i0 : nullptr, member);
-      mark(F ? F + i0 : nullptr, member);
     }
 }
 
@@ -614,7 +673,7 @@ bool settle_node(const Frame& frame, const Footprint& fp, const Lanes& q, const 
   for (int h = 0; h < 3; ++h)
     if (q.v[h] != kNoRay) ++kinds, kind = h;
   if (kinds == 1 && q.max_all() <= fp.near * 1000.0) {
-    uint8_t* hidden = kind == 0 ? out.O : kind == 1 ? out.R : out.U;
+    uint64_t* hidden = kind == 0 ? out.O : kind == 1 ? out.R : out.U;
     settle_all(frame, a, b, hidden, in_view, SettleFree::none, out);
     return true;
   }
@@ -652,11 +711,26 @@ void classify_node(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out
     return;
   }
   const Box box = cells_box(frame.lattice, a, b);
-  std::array<Corner, 8> corners;
+  std::array<Vec3, 8> p_sensor;
   for (int c = 0; c < 8; ++c) {
     const Vec3 p((c & 1 ? box.max : box.min).x(), ((c >> 1) & 1 ? box.max : box.min).y(),
                  (c >> 2 ? box.max : box.min).z());
-    corners[c] = make_corner(frame, frame.T_sensor_base * p);
+    p_sensor[c] = frame.T_sensor_base * p;
+  }
+  if (frame.planar) {  // off the scan plane (scanner_footprint's test): no ray meets the node, before any atan2
+    double zmin = p_sensor[0].z(), zmax = zmin;
+    for (const Vec3& p : p_sensor) zmin = std::min(zmin, p.z()), zmax = std::max(zmax, p.z());
+    if (zmin > kPlanePad || zmax < -kPlanePad) return;
+  }
+  std::array<Corner, 8> corners;
+  for (int c = 0; c < 8; ++c) {
+    // An upright scanner's upper corners have the lower ones' x, y bit for bit (the box's corners differ in B's z
+    // only, whose sensor frame image has zero x and y), so their azimuths.
+    if (frame.upright && c >= 4) {
+      corners[c] = Corner{p_sensor[c], corners[c - 4].u, corners[c - 4].v};
+    } else {
+      corners[c] = make_corner(frame, p_sensor[c]);
+    }
   }
   const Footprint fp = footprint(frame, corners, box);
   const Lanes q = query_footprint(frame, fp);
@@ -692,6 +766,11 @@ inline void min_lanes(int16_t* m, const int16_t* p) {
 #else
   for (int c = 0; c < 4; ++c) m[c] = std::min(m[c], p[c]);
 #endif
+}
+
+//! m[i] = min(m[i], p[i]) for i < n (vectorises; inlined, no clones: n is a few dozen).
+inline void min_into(int16_t* __restrict m, const int16_t* __restrict p, std::size_t n) {
+  for (std::size_t i = 0; i < n; ++i) m[i] = std::min(m[i], p[i]);
 }
 
 //! Whether the lidar's z axis is B's z axis exactly (its pose rotates about z only, as a mast-mounted lidar's and
@@ -783,8 +862,8 @@ class ElevationRows {
 //! Against the node hierarchy on the same frame: O, R, U, V contain its sets, F is contained in its F (tested).
 void classify_lidar_columns(const Frame& frame, const PreparedTable& table, const Vec3i& lo, const Vec3i& hi,
                             const Out& out) {
-  const int16_t* level0 = table.table.get();
   const std::size_t level_size = 4 * static_cast<std::size_t>(frame.width) * frame.height;
+  const std::size_t column_size = 4 * static_cast<std::size_t>(frame.height);
   const auto& lidar = std::get<sensor::Lidar>(frame.sensor.model);
   const Lattice& lattice = frame.lattice;
   const double res = lattice.resolution();
@@ -802,18 +881,27 @@ void classify_lidar_columns(const Frame& frame, const PreparedTable& table, cons
   // The cells' z planes in the sensor frame.
   std::vector<double> zs(static_cast<std::size_t>(ext.z()) + 1);
   for (int k = 0; k <= ext.z(); ++k) zs[static_cast<std::size_t>(k)] = (lo.z() + k) * res + T.translation().z();
+  // Per plane of cells: the square of its farthest z from the sensor (of its two faces) and of its gap to the origin.
+  std::vector<double> far_z2(static_cast<std::size_t>(ext.z())), near_z2(far_z2.size());
+  for (int k = 0; k < ext.z(); ++k) {
+    const auto sk = static_cast<std::size_t>(k);
+    const int z = lo.z() + k;
+    far_z2[sk] = std::max(zs[sk] * zs[sk], zs[sk + 1] * zs[sk + 1]);
+    const double gz = std::max({0.0, z * res - frame.origin_base.z(), frame.origin_base.z() - (z + 1) * res});
+    near_z2[sk] = gz * gz;
+  }
   const ElevationRows elevation(lidar);
   std::vector<double> up_lo(elevation.threshold_size()), down_lo(up_lo.size()), up_max(up_lo.size()),
       down_max(up_lo.size());
   const double half_diagonal = 0.5 * std::sqrt(3.0) * res;  // as scanner_footprint's, of the voxel
   const double e_min = lidar.elevation_min, e_inc = lidar.elevation_increment;
   const Vec3 o = frame.origin_base;
-  const auto& restrict_to = frame.config.restrict_to;
+  const Members& members = frame.restriction.members;
   const bool strict = frame.config.free_space == FreeSpace::strict;
   const Vec3i first = lattice.min_cell();
   const Vec3i& dims = lattice.dims();
   const std::size_t plane = static_cast<std::size_t>(dims.x()) * dims.y();
-  std::vector<std::array<int16_t, 4>> row_lanes(static_cast<std::size_t>(rows));
+  std::vector<int16_t> row_lanes(4 * static_cast<std::size_t>(rows));  // per ray row its 4 lanes
   std::vector<int> v_lo(static_cast<std::size_t>(ext.z())), v_hi(static_cast<std::size_t>(ext.z()));
   std::vector<uint8_t> rows_inside(static_cast<std::size_t>(ext.z()));
   // The rays' directions in B, as ray_crosses makes them (Lidar::ray from per-column and per-row sines and cosines).
@@ -925,57 +1013,55 @@ void classify_lidar_columns(const Frame& frame, const PreparedTable& table, cons
         if (v0 <= v1) need_lo = std::min(need_lo, v0), need_hi = std::max(need_hi, v1);
       }
       if (need_lo > need_hi) continue;  // no voxel of the column meets a row
-      // Per needed row: the min of each lane over the column's azimuth columns.
-      for (int v = need_lo; v <= need_hi; ++v) {
-        std::array<int16_t, 4> m{kNoRayEntry, kNoRayEntry, kNoRayEntry, kNoRayEntry};
-        for (const Rect& r : fp.rects) {
-          if (r.u0 > r.u1) continue;
-          // As RayTable::query along one row, on the row table's windows of 2^k columns.
-          const int k =
-              std::min(static_cast<int>(std::bit_width(static_cast<unsigned>(r.u1 - r.u0 + 1))) - 1, table.row_levels);
-          const int step = 1 << k;
-          const int16_t* row = (k == 0 ? level0 : table.row_table.data() + (k - 1) * level_size) +
-                               4 * static_cast<std::size_t>(v) * width;
-          for (int u = r.u0;; u += step) {
-            min_lanes(m.data(), row + 4 * static_cast<std::size_t>(std::min(u, r.u1 - step + 1)));
-            if (u + step > r.u1) break;
-          }
+      // Per needed row: the min of each lane over the column's azimuth columns, all rows at once (the row table holds
+      // each azimuth column's rows together).
+      const std::size_t need_begin = 4 * static_cast<std::size_t>(need_lo);
+      const std::size_t need_len = 4 * static_cast<std::size_t>(need_hi - need_lo + 1);
+      std::fill(row_lanes.begin() + static_cast<std::ptrdiff_t>(need_begin),
+                row_lanes.begin() + static_cast<std::ptrdiff_t>(need_begin + need_len), kNoRayEntry);
+      for (const Rect& r : fp.rects) {
+        if (r.u0 > r.u1) continue;
+        // As RayTable::query along one row, on the row table's windows of 2^k columns.
+        const int k =
+            std::min(static_cast<int>(std::bit_width(static_cast<unsigned>(r.u1 - r.u0 + 1))) - 1, table.row_levels);
+        const int step = 1 << k;
+        const int16_t* level = table.row_table.data() + static_cast<std::size_t>(k) * level_size + need_begin;
+        for (int u = r.u0;; u += step) {
+          min_into(row_lanes.data() + need_begin,
+                   level + column_size * static_cast<std::size_t>(std::min(u, r.u1 - step + 1)), need_len);
+          if (u + step > r.u1) break;
         }
-        row_lanes[static_cast<std::size_t>(v)] = m;
       }
       // Distances: per axis the gap from the origin to the cell (x, y fixed along the column).
       const double gx = std::max({0.0, x * res - o.x(), o.x() - (x + 1) * res});
       const double gy = std::max({0.0, y * res - o.y(), o.y() - (y + 1) * res});
+      const double gxy2 = gx * gx + gy * gy;
       const std::size_t column = static_cast<std::size_t>(y - first.y()) * dims.x() + (x - first.x());
       for (int k = 0; k < ext.z(); ++k) {
         const int v0 = v_lo[static_cast<std::size_t>(k)], v1 = v_hi[static_cast<std::size_t>(k)];
         if (v0 > v1) continue;
         const int z = lo.z() + k;
         const std::size_t index = static_cast<std::size_t>(z - first.z()) * plane + column;
-        if (!restrict_to.empty() && !restrict_to[index]) continue;
-        std::array<int16_t, 4> m = row_lanes[static_cast<std::size_t>(v0)];
-        for (int v = v0 + 1; v <= v1; ++v)
-          for (int c = 0; c < 4; ++c) m[c] = std::min(m[c], row_lanes[static_cast<std::size_t>(v)][c]);
-        Lanes q;
-        for (int c = 0; c < 4; ++c) q.v[c] = static_cast<uint16_t>(m[c] + 32768);
-        if (!q.any_ray()) continue;
-        const double zmin = zs[static_cast<std::size_t>(k)], zmax = zs[static_cast<std::size_t>(k) + 1];
-        const double far = std::sqrt(std::max(rho_max2 + zmin * zmin, rho_max2 + zmax * zmax));
-        const double gz = std::max({0.0, z * res - o.z(), o.z() - (z + 1) * res});
-        const double near = std::sqrt(gx * gx + gy * gy + gz * gz);
-        // classify_voxel, on these lanes.
-        const double far_mm = (far + kFarPad) * 1000.0;
-        const bool hid_o = q.v[0] <= far_mm, hid_r = q.v[1] <= far_mm, hid_u = q.v[2] <= far_mm;
+        if (!members(index)) continue;
+        alignas(8) std::array<int16_t, 4> m;
+        std::memcpy(m.data(), row_lanes.data() + 4 * static_cast<std::size_t>(v0), sizeof m);
+        for (int v = v0 + 1; v <= v1; ++v) min_lanes(m.data(), row_lanes.data() + 4 * static_cast<std::size_t>(v));
+        if (m[3] == kNoRayEntry) continue;  // no ray (Lanes::any_ray)
+        const double far = std::sqrt(rho_max2 + far_z2[static_cast<std::size_t>(k)]);
+        const double near = std::sqrt(gxy2 + near_z2[static_cast<std::size_t>(k)]);
+        // classify_voxel, on these lanes: a lane's value is its entry + 32768, exactly (integers in double).
+        const double far_entry = (far + kFarPad) * 1000.0 - 32768.0;
+        const bool hid_o = m[0] <= far_entry, hid_r = m[1] <= far_entry, hid_u = m[2] <= far_entry;
         const bool in_view = far >= frame.range_min - kFarPad && near <= frame.range_max + kFarPad;
-        out.O[index] = hid_o;
-        if (out.R) out.R[index] = hid_r, out.U[index] = hid_u, out.V[index] = in_view;
+        put_bit(out.O, index, hid_o);
+        if (out.R) put_bit(out.R, index, hid_r), put_bit(out.U, index, hid_u), put_bit(out.V, index, in_view);
         if (hid_o || hid_r || hid_u || !in_view) continue;
         const bool inside_grid = columns_inside && rows_inside[static_cast<std::size_t>(k)];
         if (strict && (!inside_grid || near < frame.range_min || far > frame.range_max)) continue;
         const bool surely =
             inside_grid && frame.cross_distance > 0.0 && near >= frame.range_min && far < frame.cross_distance;
         if (surely) {
-          out.F[index] = 1;
+          put_bit(out.F, index, true);
           continue;
         }
         // Some ray of the bracket (each passes beyond the voxel) crosses it shrunk, past range_min, as ray_crosses
@@ -1034,7 +1120,7 @@ void classify_lidar_columns(const Frame& frame, const PreparedTable& table, cons
               crossed = leave > enter && leave > past;
             }
         }
-        if (crossed) out.F[index] = 1;
+        if (crossed) put_bit(out.F, index, true);
       }
     }
 }
@@ -1176,21 +1262,24 @@ std::vector<uint64_t> crossed_cells(const Lattice& lattice, const sensor::Sensor
   return bits;
 }
 
-//! PreparedTable::row_table of level 0 in `t.table`.
+//! PreparedTable::row_table from level 0 in `t.table`: level 0 transposed (column by column), then per level the
+//! min of two windows of the level below, half a window apart.
 void build_row_table(int width, int height, PreparedTable& t) {
   t.row_levels = 0;
   while (t.row_levels < kMaxRowLevel && (2 << t.row_levels) <= width) ++t.row_levels;
-  const std::size_t level = 4 * std::size_t(width) * height;
-  t.row_table.assign(level * static_cast<std::size_t>(t.row_levels), kNoRayEntry);
-  for (int k = 1; k <= t.row_levels; ++k) {
-    const int16_t* prev = k == 1 ? t.table.get() : t.row_table.data() + (k - 2) * level;
-    int16_t* next = t.row_table.data() + (k - 1) * level;
-    const int half = 1 << (k - 1);
-    const std::size_t valid = 4 * static_cast<std::size_t>(width - (1 << k) + 1);
-    for (int v = 0; v < height; ++v) {
-      const std::size_t row = 4 * std::size_t(v) * width;
-      min4(next + row, prev + row, prev + row, prev + row + 4 * half, prev + row + 4 * half, valid);
+  const std::size_t level = 4 * std::size_t(width) * height, column = 4 * std::size_t(height);
+  t.row_table.assign(level * static_cast<std::size_t>(t.row_levels + 1), kNoRayEntry);
+  for (int v = 0; v < height; ++v)
+    for (int u = 0; u < width; ++u) {
+      std::memcpy(t.row_table.data() + column * u + 4 * std::size_t(v),
+                  t.table.get() + 4 * (std::size_t(v) * width + u), 4 * sizeof(int16_t));
     }
+  for (int k = 1; k <= t.row_levels; ++k) {
+    const int16_t* prev = t.row_table.data() + (k - 1) * level;
+    int16_t* next = t.row_table.data() + k * level;
+    const std::size_t shift = column * static_cast<std::size_t>(1 << (k - 1));
+    const std::size_t valid = column * static_cast<std::size_t>(width - (1 << k) + 1);
+    min4(next, prev, prev, prev + shift, prev + shift, valid);
   }
 }
 
@@ -1199,7 +1288,7 @@ void build_row_table(int width, int height, PreparedTable& t) {
 PreparedRays prepare_rays(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
                           const filter::LabelledRays& rays, const Config& config) {
   Config unrestricted = config;
-  unrestricted.restrict_to = {};
+  unrestricted.restrict_to = {}, unrestricted.restrict_bits = nullptr;
   detail::validate(lattice, sensor, T_base_sensor, rays, unrestricted);
   const int width = rays.range.width, height = rays.range.height;
   const double rmin = sensor::range_min(sensor.model), rmax = sensor::range_max(sensor.model);
@@ -1245,32 +1334,29 @@ SensorSets compute_sensor_sets(const PreparedRays& prepared, const Config& confi
 
 namespace {
 
-//! compute_sensor_sets_into; `columns_allowed` false: an upright lidar too by the node hierarchy (the reference).
-void compute_into(const PreparedRays& prepared, const Config& config, SensorSets& sets, bool columns_allowed) {
+//! compute_sensor_bits_into; `columns_allowed` false: the reference, an upright lidar too by the node hierarchy and
+//! an upright scanner's azimuths computed at every corner (Frame::upright false).
+void compute_into(const PreparedRays& prepared, const Config& config, SensorBits& sets, bool columns_allowed) {
   const Lattice& lattice = prepared.lattice;
   const sensor::Sensor& sensor = prepared.sensor;
   if (config.method != Method::projection) {
     throw std::invalid_argument("sensor '" + sensor.name + "': method: prepared rays serve the projection only");
   }
-  if (!config.restrict_to.empty() && config.restrict_to.size() != lattice.size()) {
-    throw std::invalid_argument("sensor '" + sensor.name + "': restrict_to: size differs from the lattice");
-  }
+  detail::validate_restriction(lattice, sensor, config);
   if (!prepared.rays) throw std::invalid_argument("sensor '" + sensor.name + "': rays: not prepared");
   const std::size_t n = lattice.size();
   const bool all = config.outputs == Outputs::all;
-  for (VoxelMask* mask : {&sets.P, &sets.O, &sets.F}) mask->assign(n, 0);  // reuses the storage it has
-  for (VoxelMask* mask : {&sets.R, &sets.U, &sets.V}) {
+  for (fuse::CellBits* bits : {&sets.P, &sets.O, &sets.F}) bits->assign(n);  // reuses the storage it has
+  for (fuse::CellBits* bits : {&sets.R, &sets.U, &sets.V}) {
     if (all) {
-      mask->assign(n, 0);
+      bits->assign(n);
     } else {
-      VoxelMask().swap(*mask);
+      *bits = fuse::CellBits();  // released
     }
   }
   for (const std::size_t index : prepared.obstacle_cells) {
-    if (config.restrict_to.empty() || config.restrict_to[index]) sets.P[index] = 1;
+    if (Members(config)(index)) sets.P.set(index);
   }
-  const Restriction restriction(lattice, config.restrict_to);
-  if (restriction.empty_region()) return;
   const Isometry3& T_base_sensor = prepared.T_base_sensor;
   const Isometry3 T_sensor_base = T_base_sensor.inverse();
   const bool planar = std::holds_alternative<sensor::LaserScanner>(sensor.model);
@@ -1278,6 +1364,7 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorSets
   const RayTable table(prepared.width, prepared.height, prepared.rays->table.get());
   Vec3i lo, hi;
   {
+    const Restriction everything(lattice, Members(Config{}), Vec3i::Zero(), -Vec3i::Ones());  // not read here
     const Frame bounds_frame{lattice,
                              sensor,
                              T_base_sensor,
@@ -1292,11 +1379,16 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorSets
                              camera,
                              planar,
                              0.0,
-                             restriction,
+                             everything,
+                             false,
                              nullptr};
     reachable_cells(bounds_frame, detail::max_corner_distance(T_base_sensor.translation(), lattice.bounds()), lo, hi);
   }
-  if (!config.restrict_to.empty()) {  // only the restriction's bounding box
+  if ((hi.array() < lo.array()).any()) return;
+  // The restriction's members within the reachable cells only (a scan plane's few layers, not the whole mask).
+  const Restriction restriction(lattice, Members(config), lo - lattice.min_cell(), hi - lattice.min_cell());
+  if (restriction.empty_region()) return;
+  if (!restriction.members.all()) {  // only the restriction's bounding box
     lo = lo.cwiseMax(restriction.lo + lattice.min_cell()), hi = hi.cwiseMin(restriction.hi + lattice.min_cell());
   }
   if ((hi.array() < lo.array()).any()) return;
@@ -1324,13 +1416,14 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorSets
                     planar,
                     cross,
                     restriction,
+                    columns_allowed && camera == nullptr && upright(T_base_sensor),
                     crossed.empty() ? nullptr : crossed.data()};
-  const Out out{sets.P.data(),
-                sets.O.data(),
-                all ? sets.R.data() : nullptr,
-                all ? sets.U.data() : nullptr,
-                sets.F.data(),
-                all ? sets.V.data() : nullptr};
+  const Out out{sets.P.words(),
+                sets.O.words(),
+                all ? sets.R.words() : nullptr,
+                all ? sets.U.words() : nullptr,
+                sets.F.words(),
+                all ? sets.V.words() : nullptr};
   if (columns) {
     classify_lidar_columns(frame, *prepared.rays, lo, hi, out);
   } else {
@@ -1338,15 +1431,75 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorSets
   }
 }
 
+//! Per byte value b: the 8 bytes whose byte k in memory is bit k of b (for either byte order).
+constexpr std::array<uint64_t, 256> kSpread = [] {
+  std::array<uint64_t, 256> t{};
+  constexpr bool little = std::endian::native == std::endian::little;
+  for (std::size_t b = 0; b < 256; ++b)
+    for (std::size_t k = 0; k < 8; ++k) t[b] |= static_cast<uint64_t>((b >> k) & 1) << (8 * (little ? k : 7 - k));
+  return t;
+}();
+
+//! `bits` as a byte mask (0 / 1 per cell) in `mask`, reusing its storage.
+void expand(const fuse::CellBits& bits, VoxelMask& mask) {
+  const std::size_t n = bits.size();
+  // Another size: zeroed once here, then only the words with members written; the same size: every word written.
+  const bool zeroed = mask.size() != n;
+  if (zeroed) mask.assign(n, 0);
+  uint8_t* out = mask.data();
+  const uint64_t* words = bits.words();
+  for (std::size_t w = 0; w < bits.word_count(); ++w) {
+    const std::size_t first = w << 6, count = std::min<std::size_t>(64, n - first);
+    const uint64_t word = words[w];
+    if (word == 0) {
+      if (!zeroed) std::memset(out + first, 0, count);
+      continue;
+    }
+    if (count < 64) {
+      for (std::size_t k = 0; k < count; ++k) out[first + k] = static_cast<uint8_t>((word >> k) & 1);
+      continue;
+    }
+    // Eight cells at a time: byte k of kSpread[b] is bit k of b.
+    for (std::size_t k = 0; k < 8; ++k) {
+      const uint64_t bytes = kSpread[(word >> (8 * k)) & 0xFF];
+      std::memcpy(out + first + 8 * k, &bytes, 8);
+    }
+  }
+}
+
+//! The bit sets as byte masks; sets left out (size 0) released.
+void expand_all(const SensorBits& bits, SensorSets& sets) {
+  for (const auto& [from, to] : {std::pair{&bits.P, &sets.P},
+                                 {&bits.O, &sets.O},
+                                 {&bits.R, &sets.R},
+                                 {&bits.U, &sets.U},
+                                 {&bits.F, &sets.F},
+                                 {&bits.V, &sets.V}}) {
+    if (from->size() == 0) {
+      VoxelMask().swap(*to);
+    } else {
+      expand(*from, *to);
+    }
+  }
+}
+
 }  // namespace
 
+void compute_sensor_bits_into(const PreparedRays& prepared, const Config& config, SensorBits& bits) {
+  compute_into(prepared, config, bits, true);
+}
+
 void compute_sensor_sets_into(const PreparedRays& prepared, const Config& config, SensorSets& sets) {
-  compute_into(prepared, config, sets, true);
+  SensorBits bits;
+  compute_into(prepared, config, bits, true);
+  expand_all(bits, sets);
 }
 
 SensorSets detail::compute_sensor_sets_by_nodes(const PreparedRays& prepared, const Config& config) {
+  SensorBits bits;
+  compute_into(prepared, config, bits, false);
   SensorSets sets;
-  compute_into(prepared, config, sets, false);
+  expand_all(bits, sets);
   return sets;
 }
 

@@ -108,10 +108,15 @@ void bin_obstacle_points(const Lattice& lattice, const sensor::Sensor& sensor, c
                          const filter::LabelledRays& rays, std::span<const uint8_t> restrict_to, VoxelMask& P);
 
 //! compute_sensor_sets(prepared, config) by the node hierarchy whatever the sensor (an upright lidar otherwise goes
-//! column by column): the reference that the lidar's columns are tested against.
+//! column by column), every corner's azimuth computed (an upright scanner's otherwise shared along z): the reference
+//! that the lidar's columns and the upright laser's shared azimuths are tested against.
 SensorSets compute_sensor_sets_by_nodes(const PreparedRays& prepared, const Config& config);
 
-//! Intersects every set with config.restrict_to when it is given.
+//! Throws std::invalid_argument naming the field when config.restrict_to or config.restrict_bits has another size
+//! than the lattice, or both are given.
+void validate_restriction(const Lattice& lattice, const sensor::Sensor& sensor, const Config& config);
+
+//! Intersects every set with config.restrict_to or config.restrict_bits when one is given.
 void apply_restriction(const Config& config, SensorSets& sets);
 
 }  // namespace closerange::classify::detail

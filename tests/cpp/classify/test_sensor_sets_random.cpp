@@ -424,6 +424,139 @@ TEST(SensorSetsRandom, UprightLidarColumnsContainReferences) {
               o_nodes, f_columns, f_nodes, f_trav);
 }
 
+//! compute_sensor_bits_into, one SensorBits recycled through sensors (an upright lidar by columns, a tilted one by
+//! nodes), restrictions and outputs: every set's bits are the byte masks' members, bit for bit; fusion_only leaves
+//! R, U, V of size 0.
+TEST(SensorSetsRandom, BitsEqualByteMasks) {
+  std::mt19937 rng(20140609);
+  const Lattice lattice(0.1, Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)});
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  SensorBits bits;
+  std::size_t total = 0;
+  for (int trial = 0; trial < 8; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    const sensor::Sensor s = trial % 4 == 0   ? testing::make_camera(80, 60)
+                             : trial % 4 == 1 ? testing::make_laser()
+                                              : testing::make_lidar();
+    const Isometry3 T = trial % 4 == 3 ? upright_pose(rng) : random_pose(rng, false);
+    auto rays = testing::render(s, T, random_scene(rng));
+    drop_rays(rng, rays);
+    VoxelMask half(lattice.size(), 0);
+    for (std::size_t i = 0; i < lattice.size(); ++i) half[i] = unit(rng) < 0.5;
+    for (FreeSpace mode : {FreeSpace::strict, FreeSpace::paper}) {
+      const PreparedRays prepared = prepare_rays(lattice, s, T, rays, Config{mode});
+      for (Outputs outputs : {Outputs::all, Outputs::fusion_only})
+        for (bool restricted : {true, false}) {
+          Config config{mode};
+          config.outputs = outputs;
+          if (restricted) config.restrict_to = half;
+          compute_sensor_bits_into(prepared, config, bits);
+          const SensorSets sets = compute_sensor_sets(prepared, config);
+          for (const auto& [b, m] : {std::pair{&bits.P, &sets.P},
+                                     {&bits.O, &sets.O},
+                                     {&bits.R, &sets.R},
+                                     {&bits.U, &sets.U},
+                                     {&bits.F, &sets.F},
+                                     {&bits.V, &sets.V}}) {
+            if (m->empty()) {
+              EXPECT_EQ(b->size(), 0u);
+            } else {
+              EXPECT_EQ(*b, fuse::pack(*m));
+            }
+          }
+          EXPECT_EQ(outputs == Outputs::fusion_only, sets.R.empty() && sets.U.empty() && sets.V.empty());
+          total += bits.O.count() + bits.F.count();
+        }
+    }
+  }
+  EXPECT_GT(total, 1000u);
+}
+
+//! An upright laser (scan plane horizontal, as on a mobile base) shares azimuths between corners that differ in z
+//! and skips corners off its plane: the same sets, bit for bit, as the reference that computes every corner, and
+//! they contain the traversal's.
+TEST(SensorSetsRandom, UprightLaserEqualsReference) {
+  std::mt19937 rng(20140610);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::size_t hidden = 0, seen = 0;
+  for (int trial = 0; trial < 8; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    const double r = trial < 5 ? 0.1 : 0.05;
+    const Lattice lattice(r, Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)});
+    sensor::Sensor s = testing::make_laser();
+    s.invalid = trial % 2 ? sensor::InvalidPolicy::free : sensor::InvalidPolicy::unknown;
+    const Isometry3 T = upright_pose(rng);
+    auto rays = testing::render(s, T, random_scene(rng));
+    drop_rays(rng, rays);
+    VoxelMask half(lattice.size(), 0);
+    for (std::size_t i = 0; i < lattice.size(); ++i) half[i] = unit(rng) < 0.5;
+    for (FreeSpace mode : {FreeSpace::strict, FreeSpace::paper})
+      for (bool restricted : {false, true}) {
+        Config config{mode};
+        if (restricted) config.restrict_to = half;
+        const PreparedRays prepared = prepare_rays(lattice, s, T, rays, config);
+        const SensorSets fast = compute_sensor_sets(prepared, config);
+        expect_equal(fast, detail::compute_sensor_sets_by_nodes(prepared, config));
+        if (!restricted) expect_contained(fast, classify_traversal(lattice, s, T, rays, config));
+        hidden += closerange::count(fast.O) + closerange::count(fast.U), seen += closerange::count(fast.V);
+      }
+  }
+  EXPECT_GT(hidden, 1000u);
+  EXPECT_GT(seen, 10000u);
+}
+
+//! The restriction as bits (Config::restrict_bits) gives the sets of the same restriction as a mask, for every sensor
+//! kind and both methods; a wrong size or both given are rejected.
+TEST(SensorSetsRandom, RestrictBitsEqualRestrictMask) {
+  std::mt19937 rng(20140611);
+  const Lattice lattice(0.1, Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)});
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::size_t total = 0;
+  for (int trial = 0; trial < 8; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    const sensor::Sensor s = trial % 4 == 0   ? testing::make_camera(80, 60)
+                             : trial % 4 == 1 ? testing::make_laser()
+                                              : testing::make_lidar();
+    const Isometry3 T = trial % 4 == 3 ? upright_pose(rng) : random_pose(rng, false);
+    auto rays = testing::render(s, T, random_scene(rng));
+    drop_rays(rng, rays);
+    VoxelMask half(lattice.size(), 0);
+    const double p = trial < 4 ? 0.5 : 0.05;  // dense and sparse restrictions
+    for (std::size_t i = 0; i < lattice.size(); ++i) half[i] = unit(rng) < p;
+    const fuse::CellBits bits = fuse::pack(half);
+    for (Method method : {Method::projection, Method::traversal})
+      for (FreeSpace mode : {FreeSpace::strict, FreeSpace::paper}) {
+        Config by_mask{mode, method}, by_bits{mode, method};
+        by_mask.restrict_to = half;
+        by_bits.restrict_bits = &bits;
+        const SensorSets a = compute_sensor_sets(lattice, s, T, rays, by_mask);
+        expect_equal(compute_sensor_sets(lattice, s, T, rays, by_bits), a);
+        if (method == Method::projection) {
+          const PreparedRays prepared = prepare_rays(lattice, s, T, rays, by_bits);
+          expect_equal(compute_sensor_sets(prepared, by_bits), a);
+          SensorBits out;
+          by_bits.outputs = Outputs::fusion_only;
+          compute_sensor_bits_into(prepared, by_bits, out);
+          EXPECT_EQ(out.O, fuse::pack(a.O));
+          EXPECT_EQ(out.F, fuse::pack(a.F));
+          EXPECT_EQ(out.P, fuse::pack(a.P));
+        }
+        total += closerange::count(a.O) + closerange::count(a.F);
+      }
+  }
+  EXPECT_GT(total, 1000u);
+  const sensor::Sensor s = testing::make_lidar();
+  const auto rays = testing::render(s, Isometry3::Identity(), {});
+  const fuse::CellBits wrong(lattice.size() + 1), right(lattice.size());
+  const VoxelMask mask(lattice.size(), 1);
+  Config config;
+  config.restrict_bits = &wrong;
+  EXPECT_THROW(compute_sensor_sets(lattice, s, Isometry3::Identity(), rays, config), std::invalid_argument);
+  config.restrict_bits = &right;
+  config.restrict_to = mask;
+  EXPECT_THROW(compute_sensor_sets(lattice, s, Isometry3::Identity(), rays, config), std::invalid_argument);
+}
+
 TEST(SensorSetsRandom, PreparedRejectsBadConfig) {
   const Lattice lattice(0.1, Box{Vec3(-1.0, -1.0, -1.0), Vec3(1.0, 1.0, 1.0)});
   const sensor::Sensor s = testing::make_camera(16, 12);
