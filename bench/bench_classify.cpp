@@ -301,3 +301,45 @@ void bench_prepare() {
     }
   }
 }
+
+//! What the pipeline does per frame and sweep after prepare_rays: compute_sensor_bits_into with P, O, F
+//! (fusion_only) and with all six sets, whole box and within the 1.2 m ball; thread CPU time [ms], p50 / p95 / max
+//! of CLOSERANGE_BENCH_RUNS runs (21 unless given; callgrind: 1), and a digest of every set to compare builds bit
+//! for bit. CLOSERANGE_BENCH_ONLY as for `sets`.
+void bench_bits() {
+  using namespace closerange;
+  const Scene scene = make_scene();
+  const char* only = std::getenv("CLOSERANGE_BENCH_ONLY");
+  const char* runs_env = std::getenv("CLOSERANGE_BENCH_RUNS");
+  const int runs = runs_env != nullptr ? std::max(1, std::atoi(runs_env)) : 21;
+  std::printf("bits: compute_sensor_bits_into of a prepared frame, thread CPU time [ms], p50 / p95 / max\n");
+  std::printf("%-7s %5s %5s | %26s | %26s | %s\n", "sensor", "r [m]", "where", "P, O, F", "all six", "digest");
+  for (const auto& [s, T] : scene.sensors) {
+    const auto rays = cast(s, T, scene.shapes);
+    for (double r : {0.10, 0.05, 0.02}) {
+      char tag[64];
+      std::snprintf(tag, sizeof tag, "%s@%.2f", s.name.c_str(), r);
+      if (only != nullptr && std::string(only) != tag) continue;
+      const Lattice lattice(r, scene.bounds);
+      VoxelMask ball(lattice.size(), 0);
+      for (std::size_t i = 0; i < lattice.size(); ++i) {
+        ball[i] = (lattice.centre(lattice.cell(i)) - Vec3(0.0, 0.0, 0.8)).norm() < 1.2;
+      }
+      const classify::PreparedRays prepared = classify::prepare_rays(lattice, s, T, rays);
+      for (const bool in_ball : {false, true}) {
+        classify::Config few, all;
+        few.outputs = classify::Outputs::fusion_only;
+        if (in_ball) few.restrict_to = ball, all.restrict_to = ball;
+        classify::SensorBits a, b;
+        const Stats ta = time_ms([&] { classify::compute_sensor_bits_into(prepared, few, a); }, runs);
+        const Stats tb = time_ms([&] { classify::compute_sensor_bits_into(prepared, all, b); }, runs);
+        uint64_t digest = 1469598103934665603ULL;
+        for (const fuse::CellBits* set : {&a.P, &a.O, &a.F, &b.P, &b.O, &b.R, &b.U, &b.F, &b.V})
+          for (std::size_t w = 0; w < set->word_count(); ++w) digest = (digest ^ set->words()[w]) * 1099511628211ULL;
+        std::printf("%-7s %5.2f %5s | %8.3f %8.3f %8.3f | %8.3f %8.3f %8.3f | %016llx\n", s.name.c_str(), r,
+                    in_ball ? "ball" : "box", ta.median, ta.p95, ta.max, tb.median, tb.p95, tb.max,
+                    static_cast<unsigned long long>(digest));
+      }
+    }
+  }
+}

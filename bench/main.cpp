@@ -15,13 +15,15 @@ void bench_reach_once();
 void bench_classify();
 void bench_sets();
 void bench_prepare();
+void bench_bits();
 
 int main(int argc, char** argv) {
   const std::vector<std::pair<std::string, void (*)()>> stages = {
       {"render", bench_render},     {"selffilter", bench_self_filter},
       {"reach", bench_reach},       {"reach-once", bench_reach_once},
       {"classify", bench_classify}, {"sets", bench_sets},
-      {"prepare", bench_prepare},   {"dist", bench_dist}};
+      {"prepare", bench_prepare},   {"bits", bench_bits},
+      {"dist", bench_dist}};
   for (const auto& [name, run] : stages) {
     bool wanted = argc < 2 && name != "reach-once";  // (one C(t) for callgrind: only when named)
     for (int i = 1; i < argc; ++i) wanted = wanted || name == argv[i];
