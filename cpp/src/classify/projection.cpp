@@ -706,7 +706,7 @@ bool settle_node(const Frame& frame, const Footprint& fp, const Lanes& q, const 
 void classify_node(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out& out) {
   if (!has_member(frame, a, b)) return;
   const Vec3i e = b - a + Vec3i::Ones();
-  if (e.maxCoeff() <= kLeafExtent) {
+  if (e.prod() == 1 || (e.maxCoeff() <= kLeafExtent && frame.camera == nullptr)) {
     classify_leaf(frame, a, b, out);
     return;
   }
@@ -736,6 +736,10 @@ void classify_node(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out
   const Lanes q = query_footprint(frame, fp);
   if (!q.any_ray()) return;  // no ray meets the node (behind, outside the view, off the plane)
   if (settle_node(frame, fp, q, a, b, box, out)) return;
+  if (e.maxCoeff() <= kLeafExtent) {  // a camera's leaf, tried whole first: many settle, saving their voxels' queries
+    classify_leaf(frame, a, b, out);
+    return;
+  }
   // Split every axis longer than one cell in halves.
   const Vec3i half = (e.array() / 2).matrix();
   for (int c = 0; c < 8; ++c) {
