@@ -109,6 +109,22 @@ class RayTable {
     if (kev < kv_) k = std::min(k, kev);
     const int su = 1 << k, sv = window_height(k);
     const int16_t* level = data_ + k * level_size_;
+#if defined(__SSE2__)
+    // The four lanes of each window in one SSE2 min, combined into `lanes` at the end.
+    __m128i m = _mm_set1_epi16(kNoRayEntry);
+    for (int v = v0;; v += sv) {
+      const int16_t* row = level + std::size_t(std::min(v, v1 - sv + 1)) * width_ * 4;
+      for (int u = u0;; u += su) {
+        const int16_t* p = row + std::size_t(std::min(u, u1 - su + 1)) * 4;
+        m = _mm_min_epi16(m, _mm_loadl_epi64(reinterpret_cast<const __m128i*>(p)));
+        if (u + su > u1) break;
+      }
+      if (v + sv > v1) break;
+    }
+    alignas(16) std::array<int16_t, 8> out;
+    _mm_store_si128(reinterpret_cast<__m128i*>(out.data()), m);
+    lanes.take_min(out.data());
+#else
     for (int v = v0;; v += sv) {
       const int16_t* row = level + std::size_t(std::min(v, v1 - sv + 1)) * width_ * 4;
       for (int u = u0;; u += su) {
@@ -117,6 +133,7 @@ class RayTable {
       }
       if (v + sv > v1) break;
     }
+#endif
   }
 
  private:
