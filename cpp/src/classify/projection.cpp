@@ -262,19 +262,27 @@ struct Restriction {
         const std::size_t row = (static_cast<std::size_t>(z) * d.y() + y) * d.x();
         uint8_t* brow =
             block.data() + (static_cast<std::size_t>(z >> kShift) * block_dims.y() + (y >> kShift)) * block_dims.x();
+        int first_x = -1, last_x = -1;  // the row's first and last block with a member (the box widened once a row)
         for (int x = std::max(from.x(), 0) & ~7; x <= std::min(to.x(), d.x() - 1); x += 8) {
           const int len = std::min(8, d.x() - x);
-          // The cells [row + x, row + x + len) as runs within words.
           bool any = false;
-          for (std::size_t i = row + static_cast<std::size_t>(x), end = i + static_cast<std::size_t>(len); i < end;) {
-            const std::size_t count = std::min<std::size_t>(end - i, 64 - (i & 63));
-            any = any || members.run(i, count) != 0;
-            i += count;
+          if (members.bytes != nullptr && len == 8) {  // 8 mask bytes in one load
+            uint64_t word = 0;
+            std::memcpy(&word, members.bytes + row + static_cast<std::size_t>(x), 8);
+            any = word != 0;
+          } else {  // the cells [row + x, row + x + len) as runs within words
+            for (std::size_t i = row + static_cast<std::size_t>(x), end = i + static_cast<std::size_t>(len); i < end;) {
+              const std::size_t count = std::min<std::size_t>(end - i, 64 - (i & 63));
+              any = any || members.run(i, count) != 0;
+              i += count;
+            }
           }
           if (!any) continue;
           brow[x >> kShift] = 1;
-          lo = lo.cwiseMin(Vec3i(x, y, z)), hi = hi.cwiseMax(Vec3i(x + len - 1, y, z));
+          if (first_x < 0) first_x = x;
+          last_x = x + len - 1;
         }
+        if (first_x >= 0) lo = lo.cwiseMin(Vec3i(first_x, y, z)), hi = hi.cwiseMax(Vec3i(last_x, y, z));
       }
   }
   bool empty_region() const { return !members.all() && (hi.array() < lo.array()).any(); }
