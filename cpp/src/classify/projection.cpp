@@ -447,19 +447,16 @@ Corner make_corner(const Frame& frame, const Vec3& p_sensor) {
   return c;
 }
 
-Footprint camera_footprint(const Frame& frame, const std::array<Corner, 8>& c) {
+//! A camera's footprint of a box whose corners have depths in [zmin, zmax] and pixel coordinates in [umin, umax] ×
+//! [vmin, vmax] (those only read when zmin > 1e-9).
+Footprint camera_footprint_of(const Frame& frame, double zmin, double zmax, double umin, double umax, double vmin,
+                              double vmax) {
   Footprint fp;
-  double zmin = c[0].p.z(), zmax = c[0].p.z();
-  for (const Corner& k : c) zmin = std::min(zmin, k.p.z()), zmax = std::max(zmax, k.p.z());
   fp.near = std::max(zmin, 0.0), fp.far = zmax;
   if (zmax <= 0.0) return fp;  // behind the camera: no ray reaches it
   if (zmin <= 1e-9) {          // crosses the camera plane: any ray might cross it, never free
     fp.rects[0] = Rect{0, frame.width - 1, 0, frame.height - 1};
     return fp;
-  }
-  double umin = c[0].u, umax = c[0].u, vmin = c[0].v, vmax = c[0].v;
-  for (const Corner& k : c) {
-    umin = std::min(umin, k.u), umax = std::max(umax, k.u), vmin = std::min(vmin, k.v), vmax = std::max(vmax, k.v);
   }
   fp.inside_grid = true;
   const auto [u0, u1] = bracket(umin, umax, frame.width, fp.inside_grid);
@@ -467,6 +464,25 @@ Footprint camera_footprint(const Frame& frame, const std::array<Corner, 8>& c) {
   fp.rects[0] = Rect{u0, u1, v0, v1};
   fp.unclamped = fp.inside_grid;
   return fp;
+}
+
+//! camera_footprint_of the corners c[at[0..7]] (`at` null: c[0..7]), read in place.
+Footprint camera_footprint_at(const Frame& frame, const Corner* c, const int* at) {
+  const auto k = [&](int i) -> const Corner& { return at ? c[at[i]] : c[i]; };
+  double zmin = k(0).p.z(), zmax = zmin;
+  for (int i = 1; i < 8; ++i) zmin = std::min(zmin, k(i).p.z()), zmax = std::max(zmax, k(i).p.z());
+  double umin = k(0).u, umax = umin, vmin = k(0).v, vmax = vmin;
+  if (zmin > 1e-9) {
+    for (int i = 1; i < 8; ++i) {
+      umin = std::min(umin, k(i).u), umax = std::max(umax, k(i).u);
+      vmin = std::min(vmin, k(i).v), vmax = std::max(vmax, k(i).v);
+    }
+  }
+  return camera_footprint_of(frame, zmin, zmax, umin, umax, vmin, vmax);
+}
+
+Footprint camera_footprint(const Frame& frame, const std::array<Corner, 8>& c) {
+  return camera_footprint_at(frame, c.data(), nullptr);
 }
 
 //! std::fmod(x, 2π) bit for bit, cheaply for x in [−2π, 4π) (fmod is exact; so is x − 2π there, by Sterbenz).
@@ -611,6 +627,11 @@ void classify_leaf(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out
         if (!members(index)) continue;
         std::array<int, 8> at;
         for (int c = 0; c < 8; ++c) at[c] = ((k + (c >> 2)) * kV + j + ((c >> 1) & 1)) * kV + i + (c & 1);
+        if (frame.camera) {  // the footprint from the shared vertices in place, without copying corners
+          const Box cell_box = lattice.cell_box(cell);
+          classify_voxel(frame, camera_footprint_at(frame, vertex.data(), at.data()), cell_box, index, out);
+          continue;
+        }
         if (frame.planar) {
           double zmin = vertex[at[0]].p.z(), zmax = zmin;
           for (int c = 1; c < 8; ++c)
