@@ -121,6 +121,7 @@ void bin_camera_row(const Eigen::Matrix<double, 3, 4>& M, double inv_resolution,
   constexpr uint32_t kChunk = 256;
   alignas(32) std::array<double, kChunk> rx;
   alignas(32) std::array<int32_t, kChunk> cx, cy, cz;
+  std::array<std::size_t, kChunk> index;
   const double m00 = M(0, 0), m01 = M(0, 1), m02 = M(0, 2), m03 = M(0, 3), m10 = M(1, 0), m11 = M(1, 1), m12 = M(1, 2),
                m13 = M(1, 3), m20 = M(2, 0), m21 = M(2, 1), m22 = M(2, 2), m23 = M(2, 3);
   const int32_t fx = first.x(), fy = first.y(), fz = first.z();
@@ -142,14 +143,20 @@ void bin_camera_row(const Eigen::Matrix<double, 3, 4>& M, double inv_resolution,
       cyp[j] = static_cast<int32_t>(std::floor(y * inv_resolution)) - fy;
       czp[j] = static_cast<int32_t>(std::floor(z * inv_resolution)) - fz;
     }
+    // The cut: a value above it is surely outside the box; then Lattice::contains and Lattice::index. Written
+    // branch-free into the chunk's buffer (every point written, kept when inside), then appended.
+    const auto nx = static_cast<uint32_t>(dims.x()), ny = static_cast<uint32_t>(dims.y()),
+               nz = static_cast<uint32_t>(dims.z());
+    std::size_t kept = 0;
     for (std::size_t j = 0; j < len; ++j) {
-      // The cut: a value above it is surely outside the box; then Lattice::contains and Lattice::index.
-      if (m[j] > cut || cx[j] < 0 || cy[j] < 0 || cz[j] < 0 || cx[j] >= dims.x() || cy[j] >= dims.y() ||
-          cz[j] >= dims.z()) {
-        continue;
-      }
-      cells.push_back((static_cast<std::size_t>(cz[j]) * dims.y() + cy[j]) * dims.x() + cx[j]);
+      // (unsigned comparisons: a negative coordinate wraps above every dimension)
+      const auto ux = static_cast<uint32_t>(cx[j]), uy = static_cast<uint32_t>(cy[j]),
+                 uz = static_cast<uint32_t>(cz[j]);
+      const bool inside = !(m[j] > cut) & (ux < nx) & (uy < ny) & (uz < nz);
+      index[kept] = (static_cast<std::size_t>(uz) * ny + uy) * nx + ux;
+      kept += inside ? 1 : 0;
     }
+    cells.insert(cells.end(), index.begin(), index.begin() + static_cast<std::ptrdiff_t>(kept));
   }
 }
 
