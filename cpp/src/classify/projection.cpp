@@ -334,6 +334,8 @@ struct Frame {
   //! Scanners that may certify free space: bit Lattice::index of every cell some ray crosses (ray_crosses) before
   //! its free end; null for cameras (their voxels are crossed surely, see cross_distance, or searched).
   const uint64_t* crossed;
+  //! False: no node settled whole, every voxel classified on its own (the reference settle_node is tested against).
+  bool settle = true;
 };
 
 bool crossed_bit(const uint64_t* bits, std::size_t index) { return (bits[index >> 6] >> (index & 63)) & 1; }
@@ -752,7 +754,7 @@ bool settle_node(const Frame& frame, const Footprint& fp, const Lanes& q, const 
 void classify_node(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out& out) {
   if (!has_member(frame, a, b)) return;
   const Vec3i e = b - a + Vec3i::Ones();
-  if (e.prod() == 1 || (e.maxCoeff() <= kLeafExtent && frame.camera == nullptr)) {
+  if (e.prod() == 1 || (e.maxCoeff() <= kLeafExtent && (frame.camera == nullptr || !frame.settle))) {
     classify_leaf(frame, a, b, out);
     return;
   }
@@ -781,7 +783,7 @@ void classify_node(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out
   const Footprint fp = footprint(frame, corners, box);
   const Lanes q = query_footprint(frame, fp);
   if (!q.any_ray()) return;  // no ray meets the node (behind, outside the view, off the plane)
-  if (settle_node(frame, fp, q, a, b, box, out)) return;
+  if (frame.settle && settle_node(frame, fp, q, a, b, box, out)) return;
   if (e.maxCoeff() <= kLeafExtent) {  // a camera's leaf, tried whole first: many settle, saving their voxels' queries
     classify_leaf(frame, a, b, out);
     return;
@@ -1386,7 +1388,9 @@ namespace {
 
 //! compute_sensor_bits_into; `columns_allowed` false: the reference, an upright lidar too by the node hierarchy and
 //! an upright scanner's azimuths computed at every corner (Frame::upright false).
-void compute_into(const PreparedRays& prepared, const Config& config, SensorBits& sets, bool columns_allowed) {
+//! `settle` false: no node settled whole (Frame::settle).
+void compute_into(const PreparedRays& prepared, const Config& config, SensorBits& sets, bool columns_allowed,
+                  bool settle = true) {
   const Lattice& lattice = prepared.lattice;
   const sensor::Sensor& sensor = prepared.sensor;
   if (config.method != Method::projection) {
@@ -1431,7 +1435,8 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorBits
                              0.0,
                              everything,
                              false,
-                             nullptr};
+                             nullptr,
+                             true};
     reachable_cells(bounds_frame, detail::max_corner_distance(T_base_sensor.translation(), lattice.bounds()), lo, hi);
   }
   if ((hi.array() < lo.array()).any()) return;
@@ -1467,7 +1472,8 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorBits
                     cross,
                     restriction,
                     columns_allowed && camera == nullptr && upright(T_base_sensor),
-                    crossed.empty() ? nullptr : crossed.data()};
+                    crossed.empty() ? nullptr : crossed.data(),
+                    settle};
   const Out out{sets.P.words(),
                 sets.O.words(),
                 all ? sets.R.words() : nullptr,
@@ -1543,6 +1549,14 @@ void compute_sensor_sets_into(const PreparedRays& prepared, const Config& config
   SensorBits bits;
   compute_into(prepared, config, bits, true);
   expand_all(bits, sets);
+}
+
+SensorSets detail::compute_sensor_sets_by_voxels(const PreparedRays& prepared, const Config& config) {
+  SensorBits bits;
+  compute_into(prepared, config, bits, false, false);
+  SensorSets sets;
+  expand_all(bits, sets);
+  return sets;
 }
 
 SensorSets detail::compute_sensor_sets_by_nodes(const PreparedRays& prepared, const Config& config) {

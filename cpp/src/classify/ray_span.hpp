@@ -112,6 +112,10 @@ void bin_obstacle_points(const Lattice& lattice, const sensor::Sensor& sensor, c
 //! that the lidar's columns and the upright laser's shared azimuths are tested against.
 SensorSets compute_sensor_sets_by_nodes(const PreparedRays& prepared, const Config& config);
 
+//! compute_sensor_sets_by_nodes with no node settled whole: every voxel classified on its own footprint (the
+//! reference that settle_node's whole-node verdicts, a camera's leaves tried whole among them, are tested against).
+SensorSets compute_sensor_sets_by_voxels(const PreparedRays& prepared, const Config& config);
+
 //! Throws std::invalid_argument naming the field when config.restrict_to or config.restrict_bits has another size
 //! than the lattice, or both are given.
 void validate_restriction(const Lattice& lattice, const sensor::Sensor& sensor, const Config& config);

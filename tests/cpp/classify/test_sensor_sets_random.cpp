@@ -619,5 +619,46 @@ TEST(SensorSetsRandom, StrictFreeOracle) {
   EXPECT_GT(checked, 1000u);
 }
 
+//! The node hierarchy's whole-node verdicts (settle_node; a camera's 2x2x2 leaves tried whole first) equal every
+//! voxel classified on its own (detail::compute_sensor_sets_by_voxels), bit for bit: cameras (also with a narrow
+//! range and a wide noise margin, so that nodes lie beyond the range or are hidden by obstacle no-returns), the
+//! laser and the lidar; both free-space modes, with and without a restriction, all six sets and P, O, F alone.
+TEST(SensorSetsRandom, SettledNodesEqualVoxelByVoxel) {
+  std::mt19937 rng(20261218);
+  const Lattice lattice(0.1, Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)});
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::size_t total = 0;
+  for (int trial = 0; trial < 8; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    sensor::Sensor s = trial % 4 == 2   ? testing::make_laser()
+                       : trial % 4 == 3 ? testing::make_lidar()
+                                        : testing::make_camera(80, 60);
+    if (trial % 4 == 1) {
+      auto& camera = std::get<sensor::DepthCamera>(s.model);
+      camera.range_min = 0.9, camera.range_max = 2.2;
+      s.noise = sensor::NoiseModel{0.05, 0.0, 0.0, 3.0};  // a 0.15 m margin
+      s.invalid = trial == 1 ? sensor::InvalidPolicy::obstacle : sensor::InvalidPolicy::free;
+    }
+    const Isometry3 T = random_pose(rng, false);
+    auto rays = testing::render(s, T, random_scene(rng));
+    drop_rays(rng, rays);
+    VoxelMask half(lattice.size(), 0);
+    for (std::size_t i = 0; i < lattice.size(); ++i) half[i] = unit(rng) < 0.5;
+    for (FreeSpace mode : {FreeSpace::strict, FreeSpace::paper}) {
+      const PreparedRays prepared = prepare_rays(lattice, s, T, rays, Config{mode});
+      for (bool restricted : {false, true})
+        for (Outputs outputs : {Outputs::all, Outputs::fusion_only}) {
+          Config config{mode};
+          if (restricted) config.restrict_to = half;
+          config.outputs = outputs;
+          const SensorSets voxels = detail::compute_sensor_sets_by_voxels(prepared, config);
+          expect_equal(detail::compute_sensor_sets_by_nodes(prepared, config), voxels);
+          if (trial % 4 != 3) expect_equal(compute_sensor_sets(prepared, config), voxels);
+          total += closerange::count(voxels.O) + closerange::count(voxels.F);
+        }
+    }
+  }
+  EXPECT_GT(total, 1000u);
+}
 }  // namespace
 }  // namespace closerange::classify
