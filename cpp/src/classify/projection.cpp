@@ -109,6 +109,22 @@ class RayTable {
     if (kev < kv_) k = std::min(k, kev);
     const int su = 1 << k, sv = window_height(k);
     const int16_t* level = data_ + k * level_size_;
+#if defined(__SSE2__)
+    // The four lanes of each window in one SSE2 min, combined into `lanes` at the end.
+    __m128i m = _mm_set1_epi16(kNoRayEntry);
+    for (int v = v0;; v += sv) {
+      const int16_t* row = level + std::size_t(std::min(v, v1 - sv + 1)) * width_ * 4;
+      for (int u = u0;; u += su) {
+        const int16_t* p = row + std::size_t(std::min(u, u1 - su + 1)) * 4;
+        m = _mm_min_epi16(m, _mm_loadl_epi64(reinterpret_cast<const __m128i*>(p)));
+        if (u + su > u1) break;
+      }
+      if (v + sv > v1) break;
+    }
+    alignas(16) std::array<int16_t, 8> out;
+    _mm_store_si128(reinterpret_cast<__m128i*>(out.data()), m);
+    lanes.take_min(out.data());
+#else
     for (int v = v0;; v += sv) {
       const int16_t* row = level + std::size_t(std::min(v, v1 - sv + 1)) * width_ * 4;
       for (int u = u0;; u += su) {
@@ -117,6 +133,7 @@ class RayTable {
       }
       if (v + sv > v1) break;
     }
+#endif
   }
 
  private:
@@ -245,19 +262,27 @@ struct Restriction {
         const std::size_t row = (static_cast<std::size_t>(z) * d.y() + y) * d.x();
         uint8_t* brow =
             block.data() + (static_cast<std::size_t>(z >> kShift) * block_dims.y() + (y >> kShift)) * block_dims.x();
+        int first_x = -1, last_x = -1;  // the row's first and last block with a member (the box widened once a row)
         for (int x = std::max(from.x(), 0) & ~7; x <= std::min(to.x(), d.x() - 1); x += 8) {
           const int len = std::min(8, d.x() - x);
-          // The cells [row + x, row + x + len) as runs within words.
           bool any = false;
-          for (std::size_t i = row + static_cast<std::size_t>(x), end = i + static_cast<std::size_t>(len); i < end;) {
-            const std::size_t count = std::min<std::size_t>(end - i, 64 - (i & 63));
-            any = any || members.run(i, count) != 0;
-            i += count;
+          if (members.bytes != nullptr && len == 8) {  // 8 mask bytes in one load
+            uint64_t word = 0;
+            std::memcpy(&word, members.bytes + row + static_cast<std::size_t>(x), 8);
+            any = word != 0;
+          } else {  // the cells [row + x, row + x + len) as runs within words
+            for (std::size_t i = row + static_cast<std::size_t>(x), end = i + static_cast<std::size_t>(len); i < end;) {
+              const std::size_t count = std::min<std::size_t>(end - i, 64 - (i & 63));
+              any = any || members.run(i, count) != 0;
+              i += count;
+            }
           }
           if (!any) continue;
           brow[x >> kShift] = 1;
-          lo = lo.cwiseMin(Vec3i(x, y, z)), hi = hi.cwiseMax(Vec3i(x + len - 1, y, z));
+          if (first_x < 0) first_x = x;
+          last_x = x + len - 1;
         }
+        if (first_x >= 0) lo = lo.cwiseMin(Vec3i(first_x, y, z)), hi = hi.cwiseMax(Vec3i(last_x, y, z));
       }
   }
   bool empty_region() const { return !members.all() && (hi.array() < lo.array()).any(); }
@@ -309,6 +334,8 @@ struct Frame {
   //! Scanners that may certify free space: bit Lattice::index of every cell some ray crosses (ray_crosses) before
   //! its free end; null for cameras (their voxels are crossed surely, see cross_distance, or searched).
   const uint64_t* crossed;
+  //! False: no node settled whole, every voxel classified on its own (the reference settle_node is tested against).
+  bool settle = true;
 };
 
 bool crossed_bit(const uint64_t* bits, std::size_t index) { return (bits[index >> 6] >> (index & 63)) & 1; }
@@ -422,19 +449,16 @@ Corner make_corner(const Frame& frame, const Vec3& p_sensor) {
   return c;
 }
 
-Footprint camera_footprint(const Frame& frame, const std::array<Corner, 8>& c) {
+//! A camera's footprint of a box whose corners have depths in [zmin, zmax] and pixel coordinates in [umin, umax] ×
+//! [vmin, vmax] (those only read when zmin > 1e-9).
+Footprint camera_footprint_of(const Frame& frame, double zmin, double zmax, double umin, double umax, double vmin,
+                              double vmax) {
   Footprint fp;
-  double zmin = c[0].p.z(), zmax = c[0].p.z();
-  for (const Corner& k : c) zmin = std::min(zmin, k.p.z()), zmax = std::max(zmax, k.p.z());
   fp.near = std::max(zmin, 0.0), fp.far = zmax;
   if (zmax <= 0.0) return fp;  // behind the camera: no ray reaches it
   if (zmin <= 1e-9) {          // crosses the camera plane: any ray might cross it, never free
     fp.rects[0] = Rect{0, frame.width - 1, 0, frame.height - 1};
     return fp;
-  }
-  double umin = c[0].u, umax = c[0].u, vmin = c[0].v, vmax = c[0].v;
-  for (const Corner& k : c) {
-    umin = std::min(umin, k.u), umax = std::max(umax, k.u), vmin = std::min(vmin, k.v), vmax = std::max(vmax, k.v);
   }
   fp.inside_grid = true;
   const auto [u0, u1] = bracket(umin, umax, frame.width, fp.inside_grid);
@@ -442,6 +466,25 @@ Footprint camera_footprint(const Frame& frame, const std::array<Corner, 8>& c) {
   fp.rects[0] = Rect{u0, u1, v0, v1};
   fp.unclamped = fp.inside_grid;
   return fp;
+}
+
+//! camera_footprint_of the corners c[at[0..7]] (`at` null: c[0..7]), read in place.
+Footprint camera_footprint_at(const Frame& frame, const Corner* c, const int* at) {
+  const auto k = [&](int i) -> const Corner& { return at ? c[at[i]] : c[i]; };
+  double zmin = k(0).p.z(), zmax = zmin;
+  for (int i = 1; i < 8; ++i) zmin = std::min(zmin, k(i).p.z()), zmax = std::max(zmax, k(i).p.z());
+  double umin = k(0).u, umax = umin, vmin = k(0).v, vmax = vmin;
+  if (zmin > 1e-9) {
+    for (int i = 1; i < 8; ++i) {
+      umin = std::min(umin, k(i).u), umax = std::max(umax, k(i).u);
+      vmin = std::min(vmin, k(i).v), vmax = std::max(vmax, k(i).v);
+    }
+  }
+  return camera_footprint_of(frame, zmin, zmax, umin, umax, vmin, vmax);
+}
+
+Footprint camera_footprint(const Frame& frame, const std::array<Corner, 8>& c) {
+  return camera_footprint_at(frame, c.data(), nullptr);
 }
 
 //! std::fmod(x, 2π) bit for bit, cheaply for x in [−2π, 4π) (fmod is exact; so is x − 2π there, by Sterbenz).
@@ -586,6 +629,11 @@ void classify_leaf(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out
         if (!members(index)) continue;
         std::array<int, 8> at;
         for (int c = 0; c < 8; ++c) at[c] = ((k + (c >> 2)) * kV + j + ((c >> 1) & 1)) * kV + i + (c & 1);
+        if (frame.camera) {  // the footprint from the shared vertices in place, without copying corners
+          const Box cell_box = lattice.cell_box(cell);
+          classify_voxel(frame, camera_footprint_at(frame, vertex.data(), at.data()), cell_box, index, out);
+          continue;
+        }
         if (frame.planar) {
           double zmin = vertex[at[0]].p.z(), zmax = zmin;
           for (int c = 1; c < 8; ++c)
@@ -706,7 +754,7 @@ bool settle_node(const Frame& frame, const Footprint& fp, const Lanes& q, const 
 void classify_node(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out& out) {
   if (!has_member(frame, a, b)) return;
   const Vec3i e = b - a + Vec3i::Ones();
-  if (e.maxCoeff() <= kLeafExtent) {
+  if (e.prod() == 1 || (e.maxCoeff() <= kLeafExtent && (frame.camera == nullptr || !frame.settle))) {
     classify_leaf(frame, a, b, out);
     return;
   }
@@ -735,7 +783,11 @@ void classify_node(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out
   const Footprint fp = footprint(frame, corners, box);
   const Lanes q = query_footprint(frame, fp);
   if (!q.any_ray()) return;  // no ray meets the node (behind, outside the view, off the plane)
-  if (settle_node(frame, fp, q, a, b, box, out)) return;
+  if (frame.settle && settle_node(frame, fp, q, a, b, box, out)) return;
+  if (e.maxCoeff() <= kLeafExtent) {  // a camera's leaf, tried whole first: many settle, saving their voxels' queries
+    classify_leaf(frame, a, b, out);
+    return;
+  }
   // Split every axis longer than one cell in halves.
   const Vec3i half = (e.array() / 2).matrix();
   for (int c = 0; c < 8; ++c) {
@@ -1336,7 +1388,9 @@ namespace {
 
 //! compute_sensor_bits_into; `columns_allowed` false: the reference, an upright lidar too by the node hierarchy and
 //! an upright scanner's azimuths computed at every corner (Frame::upright false).
-void compute_into(const PreparedRays& prepared, const Config& config, SensorBits& sets, bool columns_allowed) {
+//! `settle` false: no node settled whole (Frame::settle).
+void compute_into(const PreparedRays& prepared, const Config& config, SensorBits& sets, bool columns_allowed,
+                  bool settle = true) {
   const Lattice& lattice = prepared.lattice;
   const sensor::Sensor& sensor = prepared.sensor;
   if (config.method != Method::projection) {
@@ -1381,7 +1435,8 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorBits
                              0.0,
                              everything,
                              false,
-                             nullptr};
+                             nullptr,
+                             true};
     reachable_cells(bounds_frame, detail::max_corner_distance(T_base_sensor.translation(), lattice.bounds()), lo, hi);
   }
   if ((hi.array() < lo.array()).any()) return;
@@ -1417,7 +1472,8 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorBits
                     cross,
                     restriction,
                     columns_allowed && camera == nullptr && upright(T_base_sensor),
-                    crossed.empty() ? nullptr : crossed.data()};
+                    crossed.empty() ? nullptr : crossed.data(),
+                    settle};
   const Out out{sets.P.words(),
                 sets.O.words(),
                 all ? sets.R.words() : nullptr,
@@ -1493,6 +1549,14 @@ void compute_sensor_sets_into(const PreparedRays& prepared, const Config& config
   SensorBits bits;
   compute_into(prepared, config, bits, true);
   expand_all(bits, sets);
+}
+
+SensorSets detail::compute_sensor_sets_by_voxels(const PreparedRays& prepared, const Config& config) {
+  SensorBits bits;
+  compute_into(prepared, config, bits, false, false);
+  SensorSets sets;
+  expand_all(bits, sets);
+  return sets;
 }
 
 SensorSets detail::compute_sensor_sets_by_nodes(const PreparedRays& prepared, const Config& config) {
