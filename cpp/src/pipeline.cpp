@@ -180,8 +180,7 @@ std::future<Pipeline::KeptSweep::Sweep> Pipeline::KeptSweep::submit(const Pipeli
   return swept;
 }
 
-void Pipeline::KeptSweep::reach_at(const Pipeline& pipeline, const Eigen::VectorXd& q, VoxelMask& reachable,
-                                   FrameResult& out) {
+void Pipeline::KeptSweep::reach_at(const Pipeline& pipeline, const Eigen::VectorXd& q, FrameResult& out) {
   const PipelineConfig& config = pipeline.config_;
   const robot::RobotModel& robot = pipeline.robot_;
   const double slack = config.reach_slack;
@@ -225,7 +224,6 @@ void Pipeline::KeptSweep::reach_at(const Pipeline& pipeline, const Eigen::Vector
     next_q_ = q;
     if (worker_) next_ = submit(pipeline, q, out);
   }
-  reachable = reach::advanced_members(*swept_, tau, config.horizon);
   out.reach_source = swept_;
   out.reach_tau = tau;
   out.reach_horizon = config.horizon;
@@ -442,8 +440,7 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   // C(t): the robot's reachable space within the horizon at the current joint state.
   auto t = Clock::now();
   result.robot_state = robot_.state(q);
-  VoxelMask reachable;  // C(t) as a mask: packed into result.reachable below, then let go
-  sweep_.reach_at(*this, q, reachable, result);
+  sweep_.reach_at(*this, q, result);  // C(t) is the kept sweep's cells of ticks below reach_threshold
   result.timings.reachability = ms_since(t);
   // The swept set as a mask, built only when a sensor classifies or the sweep is new.
   VoxelMask swept_members;
@@ -451,20 +448,25 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
     if (swept_members.empty()) swept_members = sweep_.sweep().members();
     return swept_members;
   };
-  // The sweep's members as bits and their window, once per sweep (counted in the fusion's time, as
-  // packing C(t) is: both are the fusion's input).
+  // The sweep's members as bits and their window, once per sweep, in one pass over its ticks
+  // (counted in the fusion's time, as packing C(t) is: both are the fusion's input).
   t = Clock::now();
+  const reach::CompactReachableSet& kept = sweep_.sweep();
   if (!sweep_cells_.valid || sweep_cells_.sweep != sweep_.id()) {
     sweep_cells_.valid = false;  // until complete (it may throw)
-    sweep_cells_.window = fuse::bounding_window(lattice_, sweep_members());
-    fuse::pack_into(lattice_, sweep_members(), sweep_cells_.window, sweep_cells_.members);
+    sweep_cells_.window =
+        fuse::pack_below_into(lattice_, kept.ticks, reach::CompactReachableSet::kUnreachable, sweep_cells_.members);
     sweep_cells_.sweep = sweep_.id();
     sweep_cells_.valid = true;
   }
   const fuse::CellWindow& window = sweep_cells_.window;
-  // C(t) ⊆ the sweep: within its window.
-  fuse::pack_into(lattice_, reachable, window, result.reachable);
-  reachable = VoxelMask();
+  // C(t) ⊆ the sweep: within its window, straight from the ticks (reach::advanced_members as bits).
+  const uint8_t reach_threshold = reach::advanced_threshold(kept, result.reach_tau, result.reach_horizon);
+  if (reach_threshold == reach::CompactReachableSet::kUnreachable) {
+    result.reachable = sweep_cells_.members;  // every tick in: C(t) is the sweep
+  } else {
+    fuse::pack_below_into(lattice_, kept.ticks, reach_threshold, window, result.reachable);
+  }
   double fusion_ms = ms_since(t);
 
   // Per sensor: self filter (once per new frame, at its capture time), then its sets within the

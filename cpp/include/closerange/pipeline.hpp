@@ -239,10 +239,10 @@ class Pipeline {
     KeptSweep(const KeptSweep&) = delete;
     KeptSweep& operator=(const KeptSweep&) = delete;
     ~KeptSweep();  //!< waits for a sweep in flight
-    //! C(t) at the joint positions `q` into `reachable` (a mask on the lattice) and `out` (reach_source,
+    //! C(t) at the joint positions `q` into `out` (reach_source,
     //! reach_tau, reach_horizon, reach_swept, reach_background, reach_waited, timings.reach_wait), sweeping
     //! anew only when neither the kept sweep nor the next one can serve.
-    void reach_at(const Pipeline& pipeline, const Eigen::VectorXd& q, VoxelMask& reachable, FrameResult& out);
+    void reach_at(const Pipeline& pipeline, const Eigen::VectorXd& q, FrameResult& out);
     const reach::CompactReachableSet& sweep() const { return *swept_; }
     std::uint64_t id() const { return sweeps_; }  //!< sweeps so far: names the current one
 

@@ -48,16 +48,20 @@ bool in_advanced(const CompactReachableSet& wider, int k, double tau, double hor
 
 }  // namespace
 
-VoxelMask advanced_members(const CompactReachableSet& wider, double tau, double horizon) {
+uint8_t advanced_threshold(const CompactReachableSet& wider, double tau, double horizon) {
   check_advance(tau, horizon);
   // The members are the cells whose tick is at most the last tick still in (ticks only grow with time).
   int last = -1;
   while (last + 1 < CompactReachableSet::kUnreachable && in_advanced(wider, last + 1, tau, horizon)) ++last;
+  return static_cast<uint8_t>(last + 1);  // last < kUnreachable: at most 255
+}
+
+VoxelMask advanced_members(const CompactReachableSet& wider, double tau, double horizon) {
+  const uint8_t threshold = advanced_threshold(wider, tau, horizon);
   VoxelMask out(wider.ticks.size());
   const std::size_t size = wider.ticks.size();
   const uint8_t* __restrict ticks = wider.ticks.data();
   uint8_t* __restrict in = out.data();
-  const auto threshold = static_cast<uint8_t>(last + 1);                // last < kUnreachable: at most 255
   for (std::size_t i = 0; i < size; ++i) in[i] = ticks[i] < threshold;  // a loop the compiler vectorises
   return out;
 }

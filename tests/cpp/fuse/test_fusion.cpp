@@ -395,5 +395,69 @@ TEST(FusionBits, PackTakesTheWindowsMembers) {
   }
 }
 
+// pack_below_into (the pipeline's path from the sweep's ticks) against the byte path: the mask
+// values < threshold packed through its bounding window, and that window; bits_window against
+// bounding_window of the union, inside random windows.
+TEST(FusionBits, PackBelowIsThePackOfTheMaskBelow) {
+  std::mt19937 rng(9);
+  for (const Box& box : {Box{Vec3(0, 0, 0), Vec3(0.7, 0.5, 0.3)}, Box{Vec3(-1, -1, 0), Vec3(2.3, 1.1, 0.9)},
+                         Box{Vec3(0, 0, 0), Vec3(6.5, 0.3, 0.2)}}) {
+    const Lattice lattice(0.1, box);
+    const std::size_t n = lattice.size();
+    const Vec3i d = lattice.dims();
+    for (int density : {0, 1, 3, 50}) {
+      std::vector<uint8_t> values(n, 255);
+      for (auto& v : values) {
+        if (density > 0 && static_cast<int>(rng() % 100) < density * 2) v = static_cast<uint8_t>(rng() % 256);
+      }
+      if (density == 1) values[n - 1] = 7;  // a member in the lattice's last (partial) word
+      for (int threshold : {0, 1, 7, 100, 254, 255}) {
+        const auto t = static_cast<uint8_t>(threshold);
+        VoxelMask mask(n);
+        for (std::size_t k = 0; k < n; ++k) mask[k] = values[k] < t;
+        const CellWindow want = bounding_window(lattice, mask);
+        CellBits got(3);  // reused: reassigned to the lattice
+        const CellWindow w = pack_below_into(lattice, values, t, got);
+        EXPECT_EQ(w.lo, want.lo) << threshold;
+        EXPECT_EQ(w.hi, want.hi) << threshold;
+        EXPECT_EQ(got, pack(mask)) << threshold;
+        CellBits within;
+        pack_below_into(lattice, values, t, want, within);
+        EXPECT_EQ(within, pack(lattice, mask, want)) << threshold;
+        EXPECT_EQ(bits_window(lattice, got, nullptr, CellWindow::all(lattice)).lo, want.lo);
+      }
+    }
+    // The union of two sets inside random windows.
+    VoxelMask a(n), b(n);
+    for (std::size_t k = 0; k < n; ++k) {
+      a[k] = rng() % 40 == 0;
+      b[k] = rng() % 90 == 0;
+    }
+    const CellBits ab = pack(a), bb = pack(b);
+    for (int trial = 0; trial < 30; ++trial) {
+      Vec3i lo, hi;
+      for (int ax = 0; ax < 3; ++ax) {
+        lo[ax] = static_cast<int>(rng() % static_cast<unsigned>(d[ax]));
+        hi[ax] = lo[ax] + 1 + static_cast<int>(rng() % static_cast<unsigned>(d[ax] - lo[ax]));
+      }
+      const CellWindow win{lo, hi};
+      VoxelMask inside(n, 0);
+      for (std::size_t k = 0; k < n; ++k)
+        inside[k] = win.contains(lattice.cell(k) - lattice.min_cell()) && (a[k] != 0 || (trial % 2 == 0 && b[k] != 0));
+      const CellWindow want = bounding_window(lattice, inside);
+      const CellWindow got = bits_window(lattice, ab, trial % 2 == 0 ? &bb : nullptr, win);
+      EXPECT_EQ(got.lo, want.lo) << trial;
+      EXPECT_EQ(got.hi, want.hi) << trial;
+    }
+    EXPECT_TRUE(bits_window(lattice, ab, &bb, CellWindow{}).empty());
+    CellBits out;
+    EXPECT_THROW(pack_below_into(lattice, std::vector<uint8_t>(n - 1), 3, out), std::invalid_argument);
+    EXPECT_THROW(
+        pack_below_into(lattice, std::vector<uint8_t>(n), 3, CellWindow{Vec3i::Zero(), d + Vec3i::Ones()}, out),
+        std::invalid_argument);
+    EXPECT_THROW(bits_window(lattice, CellBits(n + 1), nullptr, CellWindow::all(lattice)), std::invalid_argument);
+  }
+}
+
 }  // namespace
 }  // namespace closerange::fuse

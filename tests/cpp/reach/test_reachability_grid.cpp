@@ -572,6 +572,15 @@ TEST(Advanced, LongRunsOfUnreachableCellsEqualCellByCell) {
   const ReachableSet out = advanced(wider, 0.02, 0.5);
   EXPECT_EQ(advanced_members(wider, 0.02, 0.5), out.reachable);
   EXPECT_EQ(advanced_members(wider, 0.0, 0.2), advanced(wider, 0.0, 0.2).reachable);
+  // The threshold the pipeline packs C(t) by: the members are exactly the ticks below it.
+  for (const auto& [tau, horizon] :
+       {std::pair{0.02, 0.5}, std::pair{0.0, 0.2}, std::pair{0.05, 0.5}, std::pair{0.0, 0.55}, std::pair{0.0, 1e-9}}) {
+    const uint8_t threshold = advanced_threshold(wider, tau, horizon);
+    const VoxelMask members = advanced_members(wider, tau, horizon);
+    for (int i = 0; i < n; ++i) ASSERT_EQ(members[i] != 0, wider.ticks[i] < threshold) << i;
+  }
+  EXPECT_EQ(advanced_threshold(wider, 0.05, 0.55), CompactReachableSet::kUnreachable);
+  EXPECT_THROW(advanced_threshold(wider, -1.0, 0.5), std::invalid_argument);
   for (int i = 0; i < n; ++i) {
     const double t = std::max(0.0, wider.ticks[i] * wider.tick - 0.02);
     const bool in = swept.reachable[i] && t <= 0.5;

@@ -66,4 +66,20 @@ void pack_into(const Lattice& lattice, const VoxelMask& mask, const CellWindow& 
 //! The members of the whole mask as bits (no window).
 CellBits pack(const VoxelMask& mask);
 
+//! The bounding window of the members of `a` ∪ `b` (b may be null) that lie in `within` (a window
+//! inside the lattice; sets of lattice.size() cells): CellWindow{} when none. Reads only the words
+//! of the window's rows.
+CellWindow bits_window(const Lattice& lattice, const CellBits& a, const CellBits* b, const CellWindow& within);
+
+//! The cells k with values[k] < threshold (values: lattice.size() bytes, Lattice::index order) as
+//! bits into `out`, in one pass over the values; returns their bounding window (CellWindow{} when
+//! none), the same as bounding_window of the mask `values < threshold`. Throws std::invalid_argument
+//! when the size differs from the lattice.
+CellWindow pack_below_into(const Lattice& lattice, const std::vector<uint8_t>& values, uint8_t threshold,
+                           CellBits& out);
+//! The same, reading only the rows of `within`: the caller guarantees every such cell lies there
+//! (cells outside may or may not be taken). Throws as pack_into.
+void pack_below_into(const Lattice& lattice, const std::vector<uint8_t>& values, uint8_t threshold,
+                     const CellWindow& within, CellBits& out);
+
 }  // namespace closerange::fuse

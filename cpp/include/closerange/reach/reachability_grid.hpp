@@ -141,6 +141,10 @@ CompactReachableSet compact(const ReachableSet& set, double horizon);
 //! Throws std::invalid_argument for a negative or non-finite tau or a non-positive horizon.
 ReachableSet advanced(const CompactReachableSet& wider, double tau, double horizon);
 
+//! The members of advanced(wider, tau, horizon) are the cells whose tick is below this bound
+//! (kUnreachable at most: every member of `wider` when tau lets every tick in). Throws as advanced.
+uint8_t advanced_threshold(const CompactReachableSet& wider, double tau, double horizon);
+
 //! advanced(wider, tau, horizon).reachable alone (a quarter of the memory traffic).
 VoxelMask advanced_members(const CompactReachableSet& wider, double tau, double horizon);
 
