@@ -119,15 +119,15 @@ struct CellCodes {
       }
     return true;
   }
-  //! Codes of the lattice row (y, z) (cell indices) into out[0, nx).
+  //! Codes of the lattice row (y, z) (cell indices) into out[0, nx) from byte masks; from bit sets
+  //! the window's columns alone into out[0, within width) (the pyramid's extent is the window).
   void row(int y, int z, uint8_t* out) const {
     const std::size_t begin = lattice->index(Vec3i(lattice->min_cell().x(), y, z));
     const int nx = lattice->dims().x();
     if (occupied_bits != nullptr) {
       // Outside the window's columns nothing is a member: only its columns are decoded, 8 cells at once
       // (byte i of kSpread[b] is bit i of b: per byte 2 occupied, else 1 free, else 0 unknown).
-      std::fill_n(out, within.lo.x(), kUnknown);
-      std::fill_n(out + within.hi.x(), nx - within.hi.x(), kUnknown);
+      const int x0 = within.lo.x();  // out[0] is the window's first column
       for (int x = within.lo.x(); x < within.hi.x(); x += 64) {
         const std::size_t k = begin + static_cast<std::size_t>(x);
         const int len = std::min(64, within.hi.x() - x);
@@ -136,9 +136,9 @@ struct CellCodes {
           const uint64_t oc = kSpread[(o >> b) & 0xff], fr = kSpread[(f >> b) & 0xff];
           const uint64_t code = (oc << 1) | (fr & ~oc);
           if constexpr (std::endian::native == std::endian::little) {
-            std::memcpy(out + x + b, &code, static_cast<std::size_t>(std::min(8, len - b)));
+            std::memcpy(out + (x - x0) + b, &code, static_cast<std::size_t>(std::min(8, len - b)));
           } else {
-            for (int i = 0; i < std::min(8, len - b); ++i) out[x + b + i] = static_cast<uint8_t>(code >> (8 * i));
+            for (int i = 0; i < std::min(8, len - b); ++i) out[x - x0 + b + i] = static_cast<uint8_t>(code >> (8 * i));
           }
         }
       }
@@ -162,8 +162,15 @@ std::vector<Level> build_pyramid(const Lattice& lattice, const CellCodes& cells)
   std::vector<Level> levels(kTreeDepth + 1);
   const Vec3i key_lo = lattice.min_cell().array() + Lattice::kKeyOffset;
   Level& base = levels[0];  // extent only: its codes come from `cells`
-  base.lo = key_lo;
-  base.dims = lattice.dims();
+  if (cells.occupied_bits != nullptr) {
+    // Bit sets: the extent is the window (every member lies there; the caller made it non-empty), so
+    // no level is built or zeroed over the rest of the lattice. Blocks outside are unknown either way.
+    base.lo = key_lo + cells.within.lo;
+    base.dims = cells.within.hi - cells.within.lo;
+  } else {
+    base.lo = key_lo;
+    base.dims = lattice.dims();
+  }
   // Each level from the one below: a parent is its children's common code when all eight agree
   // (all unknown, all free, all occupied), else mixed. Children outside the level below are
   // unknown (a zero row stands in for a missing row). Branch-free over the interior of each row.
@@ -337,7 +344,10 @@ ObstacleOctree::ObstacleOctree(const Lattice& lattice, const OctreeBits& cells) 
   codes.occupied_bits = cells.occupied->words();
   codes.free_bits = cells.free != nullptr ? cells.free->words() : nullptr;
   codes.words = cells.occupied->word_count();
-  codes.within = cells.within != nullptr ? *cells.within : fuse::CellWindow::all(lattice);
+  const fuse::CellWindow within = cells.within != nullptr ? *cells.within : fuse::CellWindow::all(lattice);
+  // The pyramid over the bounding box of the members alone: no member, no node (all unknown).
+  codes.within = fuse::bits_window(lattice, *cells.occupied, cells.free, within);
+  if (codes.within.empty()) return;
   build_nodes(lattice, codes, node_data_, num_nodes_, num_leaf_nodes_, root_occupied_);
 }
 

@@ -99,8 +99,35 @@ TEST(ObstacleOctree, BitSetsGiveTheTreeOfTheMasks) {
     const ObstacleOctree occupied_only(lattice, OctreeBits{&occupied, nullptr});
     EXPECT_EQ(occupied_only.to_bt_bytes(), ObstacleOctree(lattice, OctreeCells{&s.occupied, nullptr}).to_bt_bytes());
   }
+  // Sparse sets (the pyramid is built over their bounding box alone): one cell at each corner of the
+  // lattice, a few cells in a corner, a loose window around them; against OctoMap's insert + prune.
+  const Vec3i d = lattice.dims();
+  std::vector<std::vector<Vec3i>> sparse;
+  for (int c = 0; c < 8; ++c)
+    sparse.push_back({Vec3i(c & 1 ? d.x() - 1 : 0, c & 2 ? d.y() - 1 : 0, c & 4 ? d.z() - 1 : 0)});
+  sparse.push_back({Vec3i(1, 2, 3), Vec3i(2, 2, 3), Vec3i(3, 3, 4), Vec3i(0, 0, 0)});
+  sparse.push_back({Vec3i(d.x() - 2, d.y() - 1, 2), Vec3i(d.x() - 1, d.y() - 3, 1), Vec3i(5, d.y() - 1, d.z() - 1)});
+  for (std::size_t s_i = 0; s_i < sparse.size(); ++s_i) {
+    VoxelMask occ(lattice.size(), 0), fr(lattice.size(), 0);
+    for (std::size_t j = 0; j < sparse[s_i].size(); ++j)
+      (j % 2 == 0 ? occ : fr)[lattice.index(lattice.min_cell() + sparse[s_i][j])] = 1;
+    const auto reference = build_octree_reference(lattice, {&occ, &fr});
+    std::ostringstream ref_bytes(std::ios::binary);
+    ASSERT_TRUE(reference->writeBinaryConst(ref_bytes));
+    const fuse::CellBits ob = fuse::pack(occ), fb = fuse::pack(fr);
+    const fuse::CellWindow loose = fuse::CellWindow::all(lattice);
+    for (const fuse::CellWindow* within : {static_cast<const fuse::CellWindow*>(nullptr), &loose}) {
+      const ObstacleOctree bits(lattice, OctreeBits{&ob, &fb, within});
+      EXPECT_EQ(bits.to_bt_bytes(), ref_bytes.str()) << "sparse " << s_i;
+      EXPECT_EQ(bits.num_nodes(), reference->size());
+      EXPECT_EQ(bits.num_leaf_nodes(), reference->getNumLeafNodes());
+    }
+  }
   const fuse::CellBits empty(lattice.size()), wrong(lattice.size() + 1);
   EXPECT_EQ(ObstacleOctree(lattice, OctreeBits{&empty, &empty}).num_nodes(), 0u);
+  const VoxelMask no_cells(lattice.size(), 0);
+  EXPECT_EQ(ObstacleOctree(lattice, OctreeBits{&empty, &empty}).to_bt_bytes(),
+            ObstacleOctree(lattice, OctreeCells{&no_cells, nullptr}).to_bt_bytes());
   EXPECT_THROW(ObstacleOctree(lattice, OctreeBits{&wrong, nullptr}), std::invalid_argument);
   EXPECT_THROW(ObstacleOctree(lattice, OctreeBits{nullptr, &empty}), std::invalid_argument);
   const fuse::CellWindow outside{Vec3i::Zero(), lattice.dims() + Vec3i::Ones()};
