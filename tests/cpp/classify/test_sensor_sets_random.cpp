@@ -49,6 +49,21 @@ void drop_rays(std::mt19937& rng, filter::LabelledRays& rays) {
     if (unit(rng) < 0.05) rays.label[i] = filter::RayLabel::none, rays.range.value[i] = NAN;
 }
 
+//! The rays of a random scene seen from `T`, some knocked out (drop_rays).
+filter::LabelledRays rendered(std::mt19937& rng, const sensor::Sensor& s, const Isometry3& T) {
+  auto rays = testing::render(s, T, random_scene(rng));
+  drop_rays(rng, rays);
+  return rays;
+}
+
+//! A restriction mask holding each cell with probability `p`.
+VoxelMask random_mask(std::mt19937& rng, std::size_t cells, double p) {
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  VoxelMask mask(cells, 0);
+  for (std::size_t i = 0; i < cells; ++i) mask[i] = unit(rng) < p;
+  return mask;
+}
+
 void expect_contained(const SensorSets& proj, const SensorSets& trav) {
   EXPECT_EQ(proj.P, trav.P);
   EXPECT_EQ(testing::count_not_in(trav.O, proj.O), 0u);
@@ -76,8 +91,7 @@ TEST(SensorSetsRandom, ProjectionContainsTraversal) {
     s.invalid = policies[trial % 3 == 0 ? (trial / 3) % 3 : (trial / 2) % 3];
     if (trial % 4 == 0) s.noise = sensor::NoiseModel{0.0, 0.0, 0.0, 3.0};
     const Isometry3 T = random_pose(rng, trial == 9);
-    auto rays = testing::render(s, T, random_scene(rng));
-    drop_rays(rng, rays);
+    auto rays = rendered(rng, s, T);
     for (FreeSpace mode : {FreeSpace::strict, FreeSpace::paper}) {
       const SensorSets proj = classify_projection(lattice, s, T, rays, Config{mode});
       const SensorSets trav = classify_traversal(lattice, s, T, rays, Config{mode});
@@ -122,8 +136,7 @@ TEST(SensorSetsRandom, PreparedEqualsOneShot) {
     s.invalid = policies[trial % 3 == 0 ? (trial / 3) % 3 : (trial / 2) % 3];
     if (trial % 4 == 0) s.noise = sensor::NoiseModel{0.0, 0.0, 0.0, 3.0};
     const Isometry3 T = random_pose(rng, trial == 9);
-    auto rays = testing::render(s, T, random_scene(rng));
-    drop_rays(rng, rays);
+    auto rays = rendered(rng, s, T);
     // Restrictions: a ball (like C(t)), scattered cells, and none.
     const Vec3 centre(unit(rng) - 0.5, unit(rng) - 0.5, unit(rng) - 0.5);
     VoxelMask ball(lattice.size(), 0), scattered(lattice.size(), 0);
@@ -157,7 +170,6 @@ TEST(SensorSetsRandom, PreparedEqualsOneShot) {
 TEST(SensorSetsRandom, FusionOnlyOutputsEqualAll) {
   std::mt19937 rng(20140602);
   const Lattice lattice(0.1, Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)});
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
   std::size_t total = 0;
   for (int trial = 0; trial < 6; ++trial) {
     SCOPED_TRACE("trial " + std::to_string(trial));
@@ -165,10 +177,8 @@ TEST(SensorSetsRandom, FusionOnlyOutputsEqualAll) {
                              : trial % 3 == 1 ? testing::make_laser()
                                               : testing::make_lidar();
     const Isometry3 T = random_pose(rng, false);
-    auto rays = testing::render(s, T, random_scene(rng));
-    drop_rays(rng, rays);
-    VoxelMask half(lattice.size(), 0);
-    for (std::size_t i = 0; i < lattice.size(); ++i) half[i] = unit(rng) < 0.5;
+    auto rays = rendered(rng, s, T);
+    const VoxelMask half = random_mask(rng, lattice.size(), 0.5);
     for (Method method : {Method::projection, Method::traversal})
       for (FreeSpace mode : {FreeSpace::strict, FreeSpace::paper})
         for (bool restricted : {false, true}) {
@@ -192,7 +202,6 @@ TEST(SensorSetsRandom, FusionOnlyOutputsEqualAll) {
 TEST(SensorSetsRandom, RecycledSetsEqualFresh) {
   std::mt19937 rng(20140607);
   const Lattice lattice(0.1, Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)});
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
   SensorSets recycled;
   std::size_t total = 0;
   for (int trial = 0; trial < 6; ++trial) {
@@ -201,10 +210,8 @@ TEST(SensorSetsRandom, RecycledSetsEqualFresh) {
                              : trial % 3 == 1 ? testing::make_laser()
                                               : testing::make_lidar();
     const Isometry3 T = random_pose(rng, false);
-    auto rays = testing::render(s, T, random_scene(rng));
-    drop_rays(rng, rays);
-    VoxelMask half(lattice.size(), 0);
-    for (std::size_t i = 0; i < lattice.size(); ++i) half[i] = unit(rng) < 0.5;
+    auto rays = rendered(rng, s, T);
+    const VoxelMask half = random_mask(rng, lattice.size(), 0.5);
     for (FreeSpace mode : {FreeSpace::strict, FreeSpace::paper}) {
       const PreparedRays prepared = prepare_rays(lattice, s, T, rays, Config{mode});
       for (Outputs outputs : {Outputs::all, Outputs::fusion_only, Outputs::all})
@@ -242,8 +249,7 @@ TEST(SensorSetsRandom, ScannersAtFiveCentimetresContainTraversal) {
     sensor::Sensor s = trial % 2 == 0 ? testing::make_lidar() : testing::make_laser();
     s.invalid = trial % 3 == 0 ? sensor::InvalidPolicy::free : sensor::InvalidPolicy::unknown;
     const Isometry3 T = random_pose(rng, false);
-    auto rays = testing::render(s, T, random_scene(rng));
-    drop_rays(rng, rays);
+    auto rays = rendered(rng, s, T);
     for (FreeSpace mode : {FreeSpace::strict, FreeSpace::paper}) {
       const SensorSets proj = classify_projection(lattice, s, T, rays, Config{mode});
       expect_contained(proj, classify_traversal(lattice, s, T, rays, Config{mode}));
@@ -267,15 +273,13 @@ TEST(SensorSetsRandom, PlacedEqualsFreshPreparation) {
                                         : testing::make_lidar();
     if (trial % 2 == 1) s.invalid = sensor::InvalidPolicy::obstacle;
     const Isometry3 T = random_pose(rng, false);
-    auto rays = testing::render(s, T, random_scene(rng));
-    drop_rays(rng, rays);
+    auto rays = rendered(rng, s, T);
     // A small motion (odometry between fused frames) and a large one.
     Isometry3 motion = Isometry3::Identity();
     motion.linear() = Eigen::AngleAxisd(small(rng), Vec3::UnitZ()).toRotationMatrix();
     motion.translation() = Vec3(small(rng), small(rng), 0.0);
     const Isometry3 moved = trial % 2 == 0 ? motion * T : random_pose(rng, false);
-    VoxelMask half(lattice.size(), 0);
-    for (std::size_t i = 0; i < lattice.size(); ++i) half[i] = unit(rng) < 0.5;
+    const VoxelMask half = random_mask(rng, lattice.size(), 0.5);
     for (FreeSpace mode : {FreeSpace::strict, FreeSpace::paper}) {
       const PreparedRays prepared = prepare_rays(lattice, s, T, rays, Config{mode});
       const PreparedRays placed = place_prepared(prepared, moved);
@@ -316,8 +320,7 @@ TEST(SensorSetsRandom, RayTableMatchesDefinition) {
                              : sensor::InvalidPolicy::unknown;
     if (trial == 4) s.noise = sensor::NoiseModel{0.0, 0.0, 0.0, 3.0};
     const Isometry3 T = random_pose(rng, false);
-    auto rays = testing::render(s, T, random_scene(rng));
-    drop_rays(rng, rays);
+    auto rays = rendered(rng, s, T);
     // Some too-close, beyond-range and infinite returns.
     const double rmin = sensor::range_min(s.model), rmax = sensor::range_max(s.model);
     for (std::size_t i = 0; i < rays.label.size(); i += 7) {
@@ -375,7 +378,6 @@ Isometry3 upright_pose(std::mt19937& rng) {
 //! restricted, the unrestricted sets intersected with the restriction.
 TEST(SensorSetsRandom, UprightLidarColumnsContainReferences) {
   std::mt19937 rng(20140608);
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
   const sensor::InvalidPolicy policies[] = {sensor::InvalidPolicy::unknown, sensor::InvalidPolicy::free,
                                             sensor::InvalidPolicy::obstacle};
   std::size_t o_columns = 0, o_nodes = 0, f_columns = 0, f_nodes = 0, f_trav = 0;
@@ -394,10 +396,8 @@ TEST(SensorSetsRandom, UprightLidarColumnsContainReferences) {
       lidar.elevation_min = -21.0 * M_PI / 180.0, lidar.elevation_increment = 3.0 * M_PI / 180.0;
     }
     const Isometry3 T = upright_pose(rng);
-    auto rays = testing::render(s, T, random_scene(rng));
-    drop_rays(rng, rays);
-    VoxelMask half(lattice.size(), 0);
-    for (std::size_t i = 0; i < lattice.size(); ++i) half[i] = unit(rng) < 0.5;
+    auto rays = rendered(rng, s, T);
+    const VoxelMask half = random_mask(rng, lattice.size(), 0.5);
     for (FreeSpace mode : {FreeSpace::strict, FreeSpace::paper}) {
       const PreparedRays prepared = prepare_rays(lattice, s, T, rays, Config{mode});
       const SensorSets columns = compute_sensor_sets(prepared, Config{mode});
@@ -430,7 +430,6 @@ TEST(SensorSetsRandom, UprightLidarColumnsContainReferences) {
 TEST(SensorSetsRandom, BitsEqualByteMasks) {
   std::mt19937 rng(20140609);
   const Lattice lattice(0.1, Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)});
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
   SensorBits bits;
   std::size_t total = 0;
   for (int trial = 0; trial < 8; ++trial) {
@@ -439,10 +438,8 @@ TEST(SensorSetsRandom, BitsEqualByteMasks) {
                              : trial % 4 == 1 ? testing::make_laser()
                                               : testing::make_lidar();
     const Isometry3 T = trial % 4 == 3 ? upright_pose(rng) : random_pose(rng, false);
-    auto rays = testing::render(s, T, random_scene(rng));
-    drop_rays(rng, rays);
-    VoxelMask half(lattice.size(), 0);
-    for (std::size_t i = 0; i < lattice.size(); ++i) half[i] = unit(rng) < 0.5;
+    auto rays = rendered(rng, s, T);
+    const VoxelMask half = random_mask(rng, lattice.size(), 0.5);
     for (FreeSpace mode : {FreeSpace::strict, FreeSpace::paper}) {
       const PreparedRays prepared = prepare_rays(lattice, s, T, rays, Config{mode});
       for (Outputs outputs : {Outputs::all, Outputs::fusion_only})
@@ -477,7 +474,6 @@ TEST(SensorSetsRandom, BitsEqualByteMasks) {
 //! they contain the traversal's.
 TEST(SensorSetsRandom, UprightLaserEqualsReference) {
   std::mt19937 rng(20140610);
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
   std::size_t hidden = 0, seen = 0;
   for (int trial = 0; trial < 8; ++trial) {
     SCOPED_TRACE("trial " + std::to_string(trial));
@@ -486,10 +482,8 @@ TEST(SensorSetsRandom, UprightLaserEqualsReference) {
     sensor::Sensor s = testing::make_laser();
     s.invalid = trial % 2 ? sensor::InvalidPolicy::free : sensor::InvalidPolicy::unknown;
     const Isometry3 T = upright_pose(rng);
-    auto rays = testing::render(s, T, random_scene(rng));
-    drop_rays(rng, rays);
-    VoxelMask half(lattice.size(), 0);
-    for (std::size_t i = 0; i < lattice.size(); ++i) half[i] = unit(rng) < 0.5;
+    auto rays = rendered(rng, s, T);
+    const VoxelMask half = random_mask(rng, lattice.size(), 0.5);
     for (FreeSpace mode : {FreeSpace::strict, FreeSpace::paper})
       for (bool restricted : {false, true}) {
         Config config{mode};
@@ -510,7 +504,6 @@ TEST(SensorSetsRandom, UprightLaserEqualsReference) {
 TEST(SensorSetsRandom, RestrictBitsEqualRestrictMask) {
   std::mt19937 rng(20140611);
   const Lattice lattice(0.1, Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)});
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
   std::size_t total = 0;
   for (int trial = 0; trial < 8; ++trial) {
     SCOPED_TRACE("trial " + std::to_string(trial));
@@ -518,11 +511,9 @@ TEST(SensorSetsRandom, RestrictBitsEqualRestrictMask) {
                              : trial % 4 == 1 ? testing::make_laser()
                                               : testing::make_lidar();
     const Isometry3 T = trial % 4 == 3 ? upright_pose(rng) : random_pose(rng, false);
-    auto rays = testing::render(s, T, random_scene(rng));
-    drop_rays(rng, rays);
-    VoxelMask half(lattice.size(), 0);
+    auto rays = rendered(rng, s, T);
     const double p = trial < 4 ? 0.5 : 0.05;  // dense and sparse restrictions
-    for (std::size_t i = 0; i < lattice.size(); ++i) half[i] = unit(rng) < p;
+    const VoxelMask half = random_mask(rng, lattice.size(), p);
     const fuse::CellBits bits = fuse::pack(half);
     for (Method method : {Method::projection, Method::traversal})
       for (FreeSpace mode : {FreeSpace::strict, FreeSpace::paper}) {
@@ -626,7 +617,6 @@ TEST(SensorSetsRandom, StrictFreeOracle) {
 TEST(SensorSetsRandom, SettledNodesEqualVoxelByVoxel) {
   std::mt19937 rng(20261218);
   const Lattice lattice(0.1, Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)});
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
   std::size_t total = 0;
   for (int trial = 0; trial < 8; ++trial) {
     SCOPED_TRACE("trial " + std::to_string(trial));
@@ -640,10 +630,8 @@ TEST(SensorSetsRandom, SettledNodesEqualVoxelByVoxel) {
       s.invalid = trial == 1 ? sensor::InvalidPolicy::obstacle : sensor::InvalidPolicy::free;
     }
     const Isometry3 T = random_pose(rng, false);
-    auto rays = testing::render(s, T, random_scene(rng));
-    drop_rays(rng, rays);
-    VoxelMask half(lattice.size(), 0);
-    for (std::size_t i = 0; i < lattice.size(); ++i) half[i] = unit(rng) < 0.5;
+    auto rays = rendered(rng, s, T);
+    const VoxelMask half = random_mask(rng, lattice.size(), 0.5);
     for (FreeSpace mode : {FreeSpace::strict, FreeSpace::paper}) {
       const PreparedRays prepared = prepare_rays(lattice, s, T, rays, Config{mode});
       for (bool restricted : {false, true})
