@@ -130,6 +130,22 @@ Scene make_scene() {
   return scene;
 }
 
+//! The 1.2 m ball about (0, 0, 0.8) m, a C(t)-like restriction.
+VoxelMask ball_mask(const Lattice& lattice) {
+  VoxelMask ball(lattice.size(), 0);
+  for (std::size_t i = 0; i < lattice.size(); ++i) {
+    ball[i] = (lattice.centre(lattice.cell(i)) - Vec3(0.0, 0.0, 0.8)).norm() < 1.2;
+  }
+  return ball;
+}
+
+//! Whether CLOSERANGE_BENCH_ONLY (`only`, "sensor@r") leaves out sensor `s` at resolution r.
+bool left_out(const char* only, const sensor::Sensor& s, double r) {
+  char tag[64];
+  std::snprintf(tag, sizeof tag, "%s@%.2f", s.name.c_str(), r);
+  return only != nullptr && std::string(only) != tag;
+}
+
 }  // namespace
 
 void bench_classify() {
@@ -175,13 +191,7 @@ void bench_classify() {
     const auto rays = cast(s, T, scene.shapes);
     for (double r : {0.10, 0.05, 0.02}) {
       const Lattice lattice(r, scene.bounds);
-      VoxelMask ball(lattice.size(), 0);
-      for (int z = 0; z < lattice.dims().z(); ++z)
-        for (int y = 0; y < lattice.dims().y(); ++y)
-          for (int x = 0; x < lattice.dims().x(); ++x) {
-            const Vec3i cell = lattice.min_cell() + Vec3i(x, y, z);
-            ball[lattice.index(cell)] = (lattice.centre(cell) - Vec3(0.0, 0.0, 0.8)).norm() < 1.2;
-          }
+      const VoxelMask ball = ball_mask(lattice);
       classify::Config config;
       config.restrict_to = ball;
       classify::SensorSets one, split;
@@ -206,17 +216,12 @@ void bench_sets() {
   for (const auto& [s, T] : scene.sensors) {
     const auto rays = cast(s, T, scene.shapes);
     for (double r : {0.10, 0.05, 0.02}) {
-      char tag[64];
-      std::snprintf(tag, sizeof tag, "%s@%.2f", s.name.c_str(), r);
-      if (only != nullptr && std::string(only) != tag) continue;
+      if (left_out(only, s, r)) continue;
       const Lattice lattice(r, scene.bounds);
       classify::SensorSets proj;
       const Stats tp = time_ms([&] { proj = classify::classify_projection(lattice, s, T, rays); }, 5);
       // A digest of all six sets, whole box and within the 1.2 m ball, to compare builds bit for bit.
-      VoxelMask ball(lattice.size(), 0);
-      for (std::size_t i = 0; i < lattice.size(); ++i) {
-        ball[i] = (lattice.centre(lattice.cell(i)) - Vec3(0.0, 0.0, 0.8)).norm() < 1.2;
-      }
+      const VoxelMask ball = ball_mask(lattice);
       classify::Config in_ball;
       in_ball.restrict_to = ball;
       const classify::SensorSets restricted = classify::compute_sensor_sets(lattice, s, T, rays, in_ball);
@@ -259,14 +264,9 @@ void bench_prepare() {
     moved.linear() = Eigen::AngleAxisd(0.02, Vec3::UnitZ()).toRotationMatrix();
     const Isometry3 T2 = moved * T;
     for (double r : {0.10, 0.05, 0.02}) {
-      char tag[64];
-      std::snprintf(tag, sizeof tag, "%s@%.2f", s.name.c_str(), r);
-      if (only != nullptr && std::string(only) != tag) continue;
+      if (left_out(only, s, r)) continue;
       const Lattice lattice(r, scene.bounds);
-      VoxelMask ball(lattice.size(), 0);
-      for (std::size_t i = 0; i < lattice.size(); ++i) {
-        ball[i] = (lattice.centre(lattice.cell(i)) - Vec3(0.0, 0.0, 0.8)).norm() < 1.2;
-      }
+      const VoxelMask ball = ball_mask(lattice);
       classify::Config in_ball;
       in_ball.restrict_to = ball;
       std::optional<classify::PreparedRays> prepared, placed;
@@ -317,14 +317,9 @@ void bench_bits() {
   for (const auto& [s, T] : scene.sensors) {
     const auto rays = cast(s, T, scene.shapes);
     for (double r : {0.10, 0.05, 0.02}) {
-      char tag[64];
-      std::snprintf(tag, sizeof tag, "%s@%.2f", s.name.c_str(), r);
-      if (only != nullptr && std::string(only) != tag) continue;
+      if (left_out(only, s, r)) continue;
       const Lattice lattice(r, scene.bounds);
-      VoxelMask ball(lattice.size(), 0);
-      for (std::size_t i = 0; i < lattice.size(); ++i) {
-        ball[i] = (lattice.centre(lattice.cell(i)) - Vec3(0.0, 0.0, 0.8)).norm() < 1.2;
-      }
+      const VoxelMask ball = ball_mask(lattice);
       const classify::PreparedRays prepared = classify::prepare_rays(lattice, s, T, rays);
       for (const bool in_ball : {false, true}) {
         classify::Config few, all;
