@@ -707,16 +707,23 @@ def test_sets_of_a_scene_share_the_robot_distances_bit_for_bit(tmp_path):
     assert shared.bytes == 0 and shared.get(b"a") is None  # beyond the limit: dropped
 
 
-def test_distance_shortcuts_change_no_number(tmp_path, monkeypatch):
-    """The robot distances' shortcuts — a pose whose samples surely moved less than NEAR_TOLERANCE by a bound
-    (`_surely_within`) keeps the state without moving the samples, and the surface samples are taken once per
-    mesh in a process (`_SURFACE_POINTS`) — give every number of a job bit for bit as without them, on a scene
-    with the platform driving and the arm moving; the bound does decide some frames."""
+def _driving_job(tmp_path):
+    """A camera and a laser on the DRIVING scene (platform driving, arm moving): its setup, scene file and one
+    coverage job of both sensors that searches its own distances."""
     sensors = [camera("front", (0.65, 0.0, 0.5), FORWARD, invalid="unknown"), laser("scan", (0.62, 0.3, 0.2), 0.7)]
     setup = load_setup(write_setup(tmp_path, sensors, odometry="/odom"))
     scene = write_scene(tmp_path, DRIVING)
     job = {"render_setup": setup, "scene": 0, "scene_path": str(scene), "duration": None, "cache": None}
     job.update(sensors=("front", "scan"), label="s", share_distances=False)
+    return setup, scene, job
+
+
+def test_distance_shortcuts_change_no_number(tmp_path, monkeypatch):
+    """The robot distances' shortcuts — a pose whose samples surely moved less than NEAR_TOLERANCE by a bound
+    (`_surely_within`) keeps the state without moving the samples, and the surface samples are taken once per
+    mesh in a process (`_SURFACE_POINTS`) — give every number of a job bit for bit as without them, on a scene
+    with the platform driving and the arm moving; the bound does decide some frames."""
+    job = _driving_job(tmp_path)[2]
 
     def strip(out):
         return {k: v for k, v in out.items() if k not in ("seconds", "frame_ms", "distance_searches")}
