@@ -520,14 +520,16 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   result.fusion = fuse::restricted(wide, result.reachable);
   result.timings.fusion = fusion_ms + ms_since(t);
 
+  // Data age (SPEC §1.10): what O(t) stands for may have moved m_i since sensor i saw it.
+  std::vector<double> margins(n, 0.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    margins[i] = age_margin(i, stamp, motion, deviation[i]);
+    if (!steps[i].stale) result.age_margin = std::max(result.age_margin, margins[i]);
+  }
+  result.joint_state_age = motion.joint_state_age;
+  result.joint_state_stale = !(motion.joint_state_age <= config_.joint_state_timeout);
+
   if (!config_.octree_and_distance) {  // the sets alone: no octree, distance or separation, speed factor 0
-    std::vector<double> margins(n, 0.0);
-    for (std::size_t i = 0; i < n; ++i) {
-      margins[i] = age_margin(i, stamp, motion, deviation[i]);
-      if (!steps[i].stale) result.age_margin = std::max(result.age_margin, margins[i]);
-    }
-    result.joint_state_age = motion.joint_state_age;
-    result.joint_state_stale = !(motion.joint_state_age <= config_.joint_state_timeout);
     result.separation.speed_factor = 0.0;
     result.separation.allowed_speed = 0.0;
     add_sensor_views(result, steps, margins);
@@ -552,19 +554,12 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   result.distance = dist::min_distance(geometry, *obstacles);
   // Unseen space (SPEC §1.8): the same bound to O(t) ∪ unknown(t), near the robot first.
   result.min_distance_unseen_bound = unseen_bound(geometry, result.reachable, result.fusion.free, window);
-  // Data age (SPEC §1.10): what O(t) stands for may have moved m_i since sensor i saw it.
-  std::vector<double> margins(n, 0.0);
-  for (std::size_t i = 0; i < n; ++i) {
-    margins[i] = age_margin(i, stamp, motion, deviation[i]);
-    if (!steps[i].stale) result.age_margin = std::max(result.age_margin, margins[i]);
-  }
+  // min_distance_now: the bound less the data-age margin (SPEC §1.10), computed above.
   auto now = [&](const std::optional<double>& bound) -> std::optional<double> {
     if (!bound) return std::nullopt;
     return std::min(*bound, std::max(0.0, *bound - result.age_margin));
   };
   result.min_distance_now = now(result.distance.min_distance_bound);
-  result.joint_state_age = motion.joint_state_age;
-  result.joint_state_stale = !(motion.joint_state_age <= config_.joint_state_timeout);
   result.robot_speed = robot_speed(geometry.sample_points_base, q, q_dot);
   const std::optional<double> monitored = config_.unseen == PipelineConfig::Unseen::obstacle
                                               ? now(result.min_distance_unseen_bound)
