@@ -47,6 +47,13 @@ inline uint64_t below_bits(const uint8_t* p, uint8_t threshold) {
 #endif
 }
 
+//! The cells of [begin, end) (begin < end) in word w.
+inline uint64_t range_keep(std::size_t w, std::size_t begin, std::size_t end) {
+  const std::size_t first = w << 6;
+  const std::size_t lo = std::max(begin, first) - first, hi = std::min(end, first + 64) - first;
+  return (hi == 64 ? ~uint64_t{0} : (uint64_t{1} << hi) - 1) & ~((uint64_t{1} << lo) - 1);
+}
+
 //! The members among cells [begin, end) ORed into `words`: bits64(p) gives the 64 cells at p,
 //! one(k) a single cell (the lattice's last partial word).
 template <class Bits64, class One>
@@ -59,10 +66,7 @@ void pack_range_by(std::size_t size, std::size_t begin, std::size_t end, uint64_
     } else {
       for (std::size_t k = first; k < size; ++k) bits |= static_cast<uint64_t>(one(k)) << (k - first);
     }
-    // Only the cells of [begin, end) in this word.
-    const std::size_t lo = std::max(begin, first) - first, hi = std::min(end, first + 64) - first;
-    const uint64_t keep = (hi == 64 ? ~uint64_t{0} : (uint64_t{1} << hi) - 1) & ~((uint64_t{1} << lo) - 1);
-    words[w] |= bits & keep;
+    words[w] |= bits & range_keep(w, begin, end);  // only the cells of [begin, end) in this word
   }
 }
 
@@ -79,13 +83,6 @@ void pack_below_range(const uint8_t* values, std::size_t size, std::size_t begin
   pack_range_by(
       size, begin, end, words, [&](std::size_t k) { return below_bits(values + k, threshold); },
       [&](std::size_t k) { return values[k] < threshold; });
-}
-
-//! The cells of [begin, end) (begin < end) in word w.
-inline uint64_t range_keep(std::size_t w, std::size_t begin, std::size_t end) {
-  const std::size_t first = w << 6;
-  const std::size_t lo = std::max(begin, first) - first, hi = std::min(end, first + 64) - first;
-  return (hi == 64 ? ~uint64_t{0} : (uint64_t{1} << hi) - 1) & ~((uint64_t{1} << lo) - 1);
 }
 
 void check_size(const Lattice& lattice, std::size_t size, const char* what) {
