@@ -136,4 +136,27 @@ std::vector<Spot> largest(const Components& c, std::span<const int64_t> cells, i
   return out;
 }
 
+double pairwise_sum(std::span<const double> a) {
+  // numpy's pairwise_sum (loops_utils.h), the order of its additions kept exactly
+  const std::size_t n = a.size();
+  if (n < 8) {
+    double res = 0.0;
+    for (const double v : a) res += v;
+    return res;
+  }
+  if (n <= 128) {
+    double r[8];
+    for (std::size_t j = 0; j < 8; ++j) r[j] = a[j];
+    std::size_t i = 8;
+    for (; i < n - (n % 8); i += 8)
+      for (std::size_t j = 0; j < 8; ++j) r[j] += a[i + j];
+    double res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]));
+    for (; i < n; ++i) res += a[i];
+    return res;
+  }
+  std::size_t half = n / 2;
+  half -= half % 8;
+  return pairwise_sum(a.first(half)) + pairwise_sum(a.subspan(half));
+}
+
 }  // namespace closerange::coverage

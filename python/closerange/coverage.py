@@ -692,64 +692,77 @@ class _Accumulator:
         self.timings.append(float(result.timings_ms["total"]))
         flat = _core.coverage_reach_cells(result.raw)  # np.flatnonzero of reachable_mask(), without the box's mask
         n = len(flat)
-        stale = set(result.raw.stale_sensors)
-        count = np.zeros(n, np.uint8)
-        robot = np.zeros(n, bool)
-        observed_by: list[np.ndarray | None] = []
-        if self.reference:
-            reachable = result.reachable_mask().ravel()
-            for i, name in enumerate(self.names):
-                masks = None if name in stale else self._sensor_masks(result, i, reachable)
-                if masks is None:
-                    observed_by.append(None)
-                    continue
-                sensor_seen = masks[0][flat]
-                count += sensor_seen
-                robot |= masks[1][flat]
-                observed_by.append(sensor_seen)
-        else:  # the pipeline's own sets on the cells of C(t), as the fusion read them
-            present, rows, robot = result.sensors_in_reach()
-            row = iter(rows)
-            for has_sets in present:
-                own: np.ndarray | None = next(row) if has_sets else None
-                if own is not None:
-                    count += own
-                observed_by.append(own)
         d = self.distance.distances(result, flat) if n else np.zeros(0)
         self._frame_d[flat] = d  # the blind spots' nearest distances: these cells' d, not searched again
-        w = 1.0 / (1.0 + d / WEIGHT_LENGTH)
-        observed = count >= 1
-        classes = {"observed": observed, "observed_2plus": count >= 2, "robot_hidden": robot & ~observed}
-        wtotal = float(w.sum())
-        counts = {key: int(np.count_nonzero(mask)) for key, mask in classes.items()}
-        wcounts = {key: float(w[mask].sum()) for key, mask in classes.items()}
+        if self.reference:
+            counts, wtotal, wcounts, per_sensor, unknown, near = self._count(result, flat, d)
+        else:  # the pipeline's own sets on the cells of C(t), as the fusion read them, counted in one C++ pass
+            ints, sums, present, by_sensor, by_sensor_w, unknown, near = _core.coverage_account(
+                result.raw, d, WEIGHT_LENGTH, BLIND_SPOT_NEAR
+            )
+            counts = dict(zip(CLASSES, ints[1:].tolist()))
+            wtotal, wcounts = float(sums[0]), dict(zip(CLASSES, sums[1:].tolist()))
+            per_sensor = [
+                (name, *map(int, by_sensor[i]), *map(float, by_sensor_w[i]))
+                for i, name in enumerate(self.names)
+                if present[i]
+            ]
         self.sums["reachable"] += n
         self.wsums["reachable"] += wtotal
-        for key in classes:
+        for key in CLASSES:
             self.sums[key] += counts[key]
             self.wsums[key] += wcounts[key]
-        single = count == 1
-        for name, seen in zip(self.names, observed_by):
-            if seen is None:
-                continue
+        for name, seen, alone, wseen, walone in per_sensor:
             acc = self.per_sensor[name]
-            alone = seen & single
-            acc[0] += int(np.count_nonzero(seen))
-            acc[1] += int(np.count_nonzero(alone))
-            acc[2] += float(w[seen].sum())
-            acc[3] += float(w[alone].sum())
+            acc[0] += seen
+            acc[1] += alone
+            acc[2] += wseen
+            acc[3] += walone
         pf = self.per_frame
         pf["stamp"].append(float(result.stamp))
         pf["reachable_voxels"].append(n)
-        for key in classes:
+        for key in CLASSES:
             pf[key].append(counts[key])
         pf["weighted_observed"].append(_ratio(wcounts["observed"], wtotal))
-        if n and not observed.all():
-            self._blind_spots(frame, result, flat[~observed], self.blind_spots, self.detail)
-            near = ~observed & (d <= BLIND_SPOT_NEAR)
-            if near.any():
-                self._blind_spots(frame, result, flat[near], self.near_spots, self.detail)
+        if len(unknown):
+            self._blind_spots(frame, result, unknown, self.blind_spots, self.detail)
+            if len(near):
+                self._blind_spots(frame, result, near, self.near_spots, self.detail)
         self.frames += 1
+
+    def _count(self, result: FrameResult, flat: np.ndarray, d: np.ndarray) -> tuple[Any, ...]:
+        """The reference path's counting, in numpy, of each sensor frame classified again (_sensor_masks): what
+        _core.coverage_account counts in one pass over the pipeline's own sets, bit for bit (its weighted sums
+        are numpy's pairwise sums). → (counts, Σw, weighted counts, [(sensor, observed, unique, weighted
+        both)], unknown cells, those within BLIND_SPOT_NEAR)."""
+        n = len(flat)
+        stale = set(result.raw.stale_sensors)
+        count = np.zeros(n, np.uint8)
+        robot = np.zeros(n, bool)
+        observed_by: list[tuple[str, np.ndarray]] = []
+        reachable = result.reachable_mask().ravel()
+        for i, name in enumerate(self.names):
+            masks = None if name in stale else self._sensor_masks(result, i, reachable)
+            if masks is None:
+                continue
+            sensor_seen = masks[0][flat]
+            count += sensor_seen
+            robot |= masks[1][flat]
+            observed_by.append((name, sensor_seen))
+        w = 1.0 / (1.0 + d / WEIGHT_LENGTH)
+        observed = count >= 1
+        classes = {"observed": observed, "observed_2plus": count >= 2, "robot_hidden": robot & ~observed}
+        counts = {key: int(np.count_nonzero(mask)) for key, mask in classes.items()}
+        wcounts = {key: float(w[mask].sum()) for key, mask in classes.items()}
+        single = count == 1
+        per_sensor = []
+        for name, seen in observed_by:
+            alone = seen & single
+            per_sensor.append(
+                (name, int(np.count_nonzero(seen)), int(np.count_nonzero(alone)), float(w[seen].sum()), float(w[alone].sum()))
+            )
+        unknown = flat[~observed]
+        return counts, float(w.sum()), wcounts, per_sensor, unknown, unknown[d[~observed] <= BLIND_SPOT_NEAR]
 
     def _blind_spots(
         self, frame: int, result: FrameResult, unknown_flat: np.ndarray, tracker: _BlindSpots, detail: bool

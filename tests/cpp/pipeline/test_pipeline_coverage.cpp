@@ -1,18 +1,85 @@
 // PipelineConfig::all_sensor_sets and sensors_in_reach: the pipeline's own per-sensor sets within C(t),
 // for sensor placement evaluation (SPEC §3.3), against classifying each frame again.
 #include <gtest/gtest.h>
+#include <closerange/coverage.hpp>
 #include <closerange/pipeline.hpp>
 #include <closerange/render/render.hpp>
 #include "pipeline/camera_config.hpp"
 
 #include <cmath>
 #include <numbers>
+#include <span>
+#include <stdexcept>
 #include <vector>
 
 namespace closerange {
 namespace {
 
 using test::camera_config;
+
+//! coverage::account's one pass against counting sensors_in_reach's rows cell by cell, with made-up distances
+//! (0 to 0.96 m): counts, weighted sums (pairwise_sum of each class's weights in cell order), per sensor, and
+//! the unknown cells with those within 0.3 m.
+void expect_account_counts_the_rows(const FrameResult& r, const SensorsInReach& in) {
+  std::vector<double> d(in.cells), all, observed, two_plus, hidden;
+  std::vector<std::vector<double>> seen_w(in.present.size()), alone_w(in.present.size());
+  std::vector<int64_t> cells, unknown, near;
+  r.reachable.for_each([&](std::size_t k) { cells.push_back(static_cast<int64_t>(k)); });
+  for (std::size_t c = 0; c < in.cells; ++c) d[c] = 0.01 * static_cast<double>((c * 37) % 97);
+  for (std::size_t c = 0; c < in.cells; ++c) {
+    const double w = 1.0 / (1.0 + d[c] / 0.5);
+    int by = 0;
+    for (std::size_t row = 0; row * in.cells < in.observed.size(); ++row) by += in.observed[row * in.cells + c];
+    all.push_back(w);
+    if (by > 0) observed.push_back(w);
+    if (by > 1) two_plus.push_back(w);
+    if (by == 0 && in.robot[c]) hidden.push_back(w);
+    if (by == 0) unknown.push_back(cells[c]);
+    if (by == 0 && d[c] <= 0.3) near.push_back(cells[c]);
+    std::size_t row = 0;
+    for (std::size_t i = 0; i < in.present.size(); ++i) {
+      if (!in.present[i]) continue;
+      if (in.observed[row * in.cells + c]) seen_w[i].push_back(w);
+      if (in.observed[row * in.cells + c] && by == 1) alone_w[i].push_back(w);
+      ++row;
+    }
+  }
+  const coverage::FrameAccount a = coverage::account(r, d, 0.5, 0.3);
+  EXPECT_EQ(a.reachable, static_cast<int64_t>(in.cells));
+  EXPECT_EQ(a.observed, static_cast<int64_t>(observed.size()));
+  EXPECT_EQ(a.observed_2plus, static_cast<int64_t>(two_plus.size()));
+  EXPECT_EQ(a.robot_hidden, static_cast<int64_t>(hidden.size()));
+  EXPECT_EQ(a.w_reachable, coverage::pairwise_sum(all));
+  EXPECT_EQ(a.w_observed, coverage::pairwise_sum(observed));
+  EXPECT_EQ(a.w_observed_2plus, coverage::pairwise_sum(two_plus));
+  EXPECT_EQ(a.w_robot_hidden, coverage::pairwise_sum(hidden));
+  EXPECT_EQ(a.present, in.present);
+  for (std::size_t i = 0; i < in.present.size(); ++i) {
+    EXPECT_EQ(a.sensor_observed[i], static_cast<int64_t>(seen_w[i].size()));
+    EXPECT_EQ(a.sensor_unique[i], static_cast<int64_t>(alone_w[i].size()));
+    EXPECT_EQ(a.sensor_w_observed[i], coverage::pairwise_sum(seen_w[i]));
+    EXPECT_EQ(a.sensor_w_unique[i], coverage::pairwise_sum(alone_w[i]));
+  }
+  EXPECT_EQ(a.unknown, unknown);
+  EXPECT_EQ(a.near_unknown, near);
+  EXPECT_THROW(coverage::account(r, std::vector<double>(in.cells + 1), 0.5, 0.3), std::invalid_argument);
+}
+
+TEST(PipelineCoverage, PairwiseSumIsNumpysOrder) {
+  // Below 8 values a running sum; up to 128 eight running sums; above, the halves (cut at a multiple of 8) apart.
+  // 1e16 + 1 + ... shows the order: each 1 added to 1e16 alone is lost, added to the other ones first it is not.
+  std::vector<double> a(16, 1.0);
+  a[0] = 1e16;
+  double eight[8] = {};
+  for (std::size_t i = 0; i < a.size(); ++i) eight[i % 8] += a[i];
+  EXPECT_EQ(coverage::pairwise_sum(a),
+            ((eight[0] + eight[1]) + (eight[2] + eight[3])) + ((eight[4] + eight[5]) + (eight[6] + eight[7])));
+  EXPECT_EQ(coverage::pairwise_sum(std::span<const double>(a).first(7)), 1e16);  // a running sum: each 1 is lost
+  std::vector<double> b(200, 1.0);
+  b[0] = 1e16;  // 200 values: halves of 96 and 104, the second (ones alone) summed exactly
+  EXPECT_EQ(coverage::pairwise_sum(b), coverage::pairwise_sum(std::span<const double>(b).first(96)) + 104.0);
+  EXPECT_EQ(coverage::pairwise_sum(std::vector<double>{}), 0.0);
+}
 
 TEST(PipelineCoverage, SensorsInReachAreEachFramesOwnClassificationWithinReach) {
   // The camera's frame (a wall at 3.5 m; the robot in front of it hides part of it), then the arm moving:
@@ -67,6 +134,7 @@ TEST(PipelineCoverage, SensorsInReachAreEachFramesOwnClassificationWithinReach) 
       ++c;
     }
     EXPECT_EQ(c, in.cells);
+    expect_account_counts_the_rows(r, in);
   }
   EXPECT_GT(observed_cells, 0u);
   EXPECT_GT(robot_cells, 0u);
