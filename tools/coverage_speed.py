@@ -1,9 +1,9 @@
 """Time per candidate set of `closerange coverage` against the pipeline alone on the same frames
 (README, "Sensor placement"): each set's job several ways in this process, alternating, on one shared
 render of the scene — the pipeline alone (Monitor + replay of the simulated messages, nothing per frame),
-coverage as the first set of a worker process runs it (no robot distances or surface samples shared:
-`alone`), coverage as a later set of the same scene runs it (the distances and surface samples another set
-found, `_SHARED_DISTANCES` and `_SURFACE_POINTS`, untimed run of that other set first: `shared`), and with --reference coverage's reference path (each sensor
+coverage as the first set of a worker process runs it (no robot distances shared: `alone`), coverage as a later
+set of the same scene runs it (the distances another set found, `_SHARED_DISTANCES`, untimed run of that other set
+first: `shared`), and with --reference coverage's reference path (each sensor
 frame classified again) — CPU time of this thread, after one untimed warm-up run.
 
     PYTHONPATH=python python tools/coverage_speed.py python/closerange/data/default_setup.yaml \\
@@ -33,9 +33,8 @@ def _pipeline_alone(job: dict) -> int:
 
 
 def _forget() -> None:
-    """What a worker process's earlier jobs leave for the later ones: the robot distances and surface samples."""
+    """What a worker process's earlier jobs leave for the later ones: the robot distances."""
     cv._SHARED_DISTANCES.clear()
-    cv._SURFACE_POINTS.clear()
 
 
 def main() -> None:

@@ -2,7 +2,9 @@
 #include <closerange/coverage.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
+#include <limits>
 #include <numeric>
 #include <stdexcept>
 
@@ -27,7 +29,326 @@ struct RowCursor {
   }
 };
 
+//! The squared distance from p to the segment [a, b].
+double segment_sq(const Vec3& p, const Vec3& a, const Vec3& b) {
+  const Vec3 ab = b - a;
+  const double len = ab.squaredNorm();
+  const double t = len > 0.0 ? std::clamp((p - a).dot(ab) / len, 0.0, 1.0) : 0.0;
+  return (p - a - t * ab).squaredNorm();
+}
+
+//! The squared distance from p to the triangle (a, b, c): the closest point by its Voronoi region (Ericson, Real-Time
+//! Collision Detection, 5.1.5); a degenerate triangle is its edges.
+double triangle_sq(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+  const Vec3 ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0.0 && d2 <= 0.0) return ap.squaredNorm();
+  const Vec3 bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0.0 && d4 <= d3) return bp.squaredNorm();
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) return segment_sq(p, a, b);
+  const Vec3 cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0.0 && d5 <= d6) return cp.squaredNorm();
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) return segment_sq(p, a, c);
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0) return segment_sq(p, b, c);
+  const double sum = va + vb + vc;
+  if (!(sum > 0.0)) return std::min({segment_sq(p, a, b), segment_sq(p, a, c), segment_sq(p, b, c)});
+  const double v = vb / sum, w = vc / sum;
+  return (ap - v * ab - w * ac).squaredNorm();
+}
+
+//! Triangles per leaf of MeshDistance's hierarchy
+constexpr int32_t kLeaf = 4;
+//! [m] the moving links are searched up to this far beyond the static ones' distance: a cell whose moving distance
+//! lies beyond stays exact (the static one) until the links have moved this far
+constexpr double kSearchMargin = 0.1;
+
 }  // namespace
+
+MeshDistance::MeshDistance(const TriangleMesh& mesh) {
+  const auto nv = static_cast<std::size_t>(mesh.vertices.rows());
+  for (std::size_t i = 0; i < nv; ++i) vertices_.push_back(mesh.vertices.row(static_cast<Eigen::Index>(i)).transpose());
+  Eigen::AlignedBox3d all;
+  for (const Vec3& v : vertices_) all.extend(v);
+  if (!vertices_.empty()) centre_ = all.center();
+  for (const Vec3& v : vertices_) radius_ = std::max(radius_, (v - centre_).norm());
+  const auto nf = static_cast<int32_t>(mesh.faces.rows());
+  if (nf == 0) return;
+  std::vector<int32_t> order(static_cast<std::size_t>(nf));
+  std::iota(order.begin(), order.end(), 0);
+  std::vector<Vec3> centroid;
+  for (int32_t f = 0; f < nf; ++f) {
+    Vec3 sum = Vec3::Zero();
+    for (int e = 0; e < 3; ++e) sum += vertices_.at(static_cast<std::size_t>(mesh.faces(f, e)));
+    centroid.push_back(sum / 3.0);
+  }
+  nodes_.emplace_back();
+  build(0, 0, nf, order, centroid);
+  for (const int32_t f : order) {
+    a_.push_back(vertices_[static_cast<std::size_t>(mesh.faces(f, 0))]);
+    b_.push_back(vertices_[static_cast<std::size_t>(mesh.faces(f, 1))]);
+    c_.push_back(vertices_[static_cast<std::size_t>(mesh.faces(f, 2))]);
+  }
+  // the boxes, from the leaves up (children come after their parent)
+  for (std::size_t n = nodes_.size(); n-- > 0;) {
+    Node& node = nodes_[n];
+    if (node.count > 0) {
+      for (int32_t t = node.first; t < node.first + node.count; ++t) {
+        const auto i = static_cast<std::size_t>(t);
+        node.box.extend(a_[i]).extend(b_[i]).extend(c_[i]);
+      }
+    } else {
+      node.box = nodes_[static_cast<std::size_t>(node.first)].box;
+      node.box.extend(nodes_[static_cast<std::size_t>(node.first) + 1].box);
+    }
+  }
+}
+
+void MeshDistance::build(int32_t at, int32_t begin, int32_t end, std::vector<int32_t>& order,
+                         const std::vector<Vec3>& centroid) {
+  if (end - begin <= kLeaf) {
+    nodes_[static_cast<std::size_t>(at)].first = begin;
+    nodes_[static_cast<std::size_t>(at)].count = end - begin;
+    return;
+  }
+  // split at the median centroid along the widest extent of the centroids
+  Eigen::AlignedBox3d box;
+  for (int32_t i = begin; i < end; ++i)
+    box.extend(centroid[static_cast<std::size_t>(order[static_cast<std::size_t>(i)])]);
+  Eigen::Index axis = 0;
+  box.sizes().maxCoeff(&axis);
+  const int32_t mid = begin + (end - begin) / 2;
+  std::nth_element(order.begin() + begin, order.begin() + mid, order.begin() + end, [&](int32_t x, int32_t y) {
+    return centroid[static_cast<std::size_t>(x)][axis] < centroid[static_cast<std::size_t>(y)][axis];
+  });
+  const auto children = static_cast<int32_t>(nodes_.size());  // next to each other, after their parent
+  nodes_.emplace_back();
+  nodes_.emplace_back();
+  nodes_[static_cast<std::size_t>(at)].first = children;
+  build(children, begin, mid, order, centroid);
+  build(children + 1, mid, end, order, centroid);
+}
+
+double MeshDistance::below(const Vec3& p, double bound, int32_t* nearest) const {
+  if (a_.empty()) return std::numeric_limits<double>::infinity();
+  double best = bound * bound;
+  int32_t found = -1;
+  std::pair<int32_t, double> stack[64];  // nodes with their boxes' squared distance
+  int depth = 0;
+  stack[depth++] = {0, nodes_[0].box.squaredExteriorDistance(p)};
+  while (depth > 0) {
+    const auto [at, box_sq] = stack[--depth];
+    if (box_sq >= best) continue;
+    const Node& node = nodes_[static_cast<std::size_t>(at)];
+    if (node.count > 0) {
+      for (int32_t t = node.first; t < node.first + node.count; ++t) {
+        const auto i = static_cast<std::size_t>(t);
+        const double sq = triangle_sq(p, a_[i], b_[i], c_[i]);
+        if (sq < best) {
+          best = sq;
+          found = t;
+        }
+      }
+      continue;
+    }
+    const auto l = static_cast<std::size_t>(node.first);
+    const double left = nodes_[l].box.squaredExteriorDistance(p), right = nodes_[l + 1].box.squaredExteriorDistance(p);
+    if (left <= right) {  // the nearer child on top
+      if (right < best) stack[depth++] = {node.first + 1, right};
+      if (left < best) stack[depth++] = {node.first, left};
+    } else {
+      if (left < best) stack[depth++] = {node.first, left};
+      if (right < best) stack[depth++] = {node.first + 1, right};
+    }
+  }
+  if (found < 0) return bound;
+  if (nearest) *nearest = found;
+  return std::sqrt(best);
+}
+
+double MeshDistance::to_triangle(const Vec3& p, int32_t t) const {
+  const auto i = static_cast<std::size_t>(t);
+  return std::sqrt(triangle_sq(p, a_[i], b_[i], c_[i]));
+}
+
+RobotDistance::RobotDistance(const std::vector<TriangleMesh>& links, const Lattice& lattice, double tolerance,
+                             double weight_length)
+    : lattice_(lattice), tolerance_(tolerance), weight_length_(weight_length) {
+  if (!(tolerance >= 0.0) || !(weight_length > 0.0))
+    throw std::invalid_argument("RobotDistance: tolerance must be ≥ 0 and weight_length > 0");
+  for (const TriangleMesh& mesh : links) links_.emplace_back(mesh);
+  const Box box = lattice.bounds();
+  // no cell lies farther than the box's diagonal from a robot within it: a larger δ never passes again
+  largest_tolerance_ = tolerance * (weight_length + (box.max - box.min).norm());
+}
+
+double RobotDistance::static_distance(const Vec3& p, double bound) const {
+  double best = bound;
+  for (std::size_t j = 0; j < links_.size(); ++j) {
+    if (moving_[j] || links_[j].empty()) continue;
+    const Isometry3& T = static_T_[j];
+    if ((p - T * links_[j].centre()).norm() - links_[j].radius() >= best) continue;
+    best = links_[j].below(T.linear().transpose() * (p - T.translation()), best);
+  }
+  return best;
+}
+
+double RobotDistance::moving_distance(const Vec3& p, double bound, const std::vector<Isometry3>& T,
+                                      std::pair<int32_t, int32_t>& nearest) const {
+  double best = bound;
+  for (std::size_t j = 0; j < links_.size(); ++j) {
+    if (!moving_[j] || links_[j].empty()) continue;
+    if ((p - T[j] * links_[j].centre()).norm() - links_[j].radius() >= best) continue;
+    int32_t t = -1;
+    best = links_[j].below(T[j].linear().transpose() * (p - T[j].translation()), best, &t);
+    if (t >= 0) nearest = {static_cast<int32_t>(j), t};
+  }
+  return best;
+}
+
+std::vector<double> RobotDistance::distances(const std::vector<Isometry3>& T, std::span<const int64_t> cells) {
+  if (T.size() != links_.size()) throw std::invalid_argument("RobotDistance: one pose per link");
+  const std::size_t size = lattice_.size();
+  if (first_.empty()) {
+    first_ = T;
+    static_T_ = T;
+    moving_.assign(links_.size(), 0);
+    static_d_.assign(size, std::numeric_limits<double>::quiet_NaN());
+    moving_d_.assign(size, 0.0);
+    generation_.assign(size, -1);
+    nearest_.assign(size, {-1, -1});
+  }
+  bool started = false;  // a link moved for the first time: the static links' distances no longer hold
+  for (std::size_t j = 0; j < links_.size(); ++j) {
+    if (!moving_[j] && T[j].matrix() != first_[j].matrix()) {
+      moving_[j] = 1;
+      started = true;
+    }
+  }
+  if (started) {
+    std::fill(static_d_.begin(), static_d_.end(), std::numeric_limits<double>::quiet_NaN());
+    std::fill(generation_.begin(), generation_.end(), -1);
+    std::fill(nearest_.begin(), nearest_.end(), std::pair<int32_t, int32_t>{-1, -1});
+    generations_.clear();
+  }
+  bool any_moving = false;
+  for (const uint8_t m : moving_) any_moving = any_moving || m != 0;
+  for (Generation& g : generations_) {
+    if (!g.live) continue;
+    g.moved = 0.0;  // the largest vertex displacement: it bounds every surface point's (displacement is affine)
+    g.link_moved.assign(links_.size(), 0.0);
+    for (std::size_t j = 0; j < links_.size(); ++j) {
+      if (!moving_[j]) continue;
+      const Eigen::Matrix3d dR = T[j].linear() - g.T[j].linear();
+      const Vec3 dt = T[j].translation() - g.T[j].translation();
+      for (const Vec3& v : links_[j].vertices()) g.link_moved[j] = std::max(g.link_moved[j], (dR * v + dt).norm());
+      g.moved = std::max(g.moved, g.link_moved[j]);
+    }
+    g.live = g.moved <= largest_tolerance_;
+  }
+  int32_t current = -1;
+  auto current_generation = [&]() {
+    if (current < 0) {
+      if (!generations_.empty() && generations_.back().live && generations_.back().moved == 0.0) {
+        current = static_cast<int32_t>(generations_.size()) - 1;
+      } else {
+        generations_.push_back(Generation{T, 0.0, std::vector<double>(links_.size(), 0.0), true});
+        current = static_cast<int32_t>(generations_.size()) - 1;
+      }
+    }
+    return current;
+  };
+  const Vec3i dims = lattice_.dims();
+  const int64_t nx = dims.x(), ny = dims.y();
+  std::vector<double> out(cells.size());
+  // d is 1-Lipschitz: the last cell searched exactly bounds this one's by its own plus the step between them, a tight
+  // bound that lets the searches skip most of the triangles
+  const double inf = std::numeric_limits<double>::infinity();
+  Vec3 last_static_p = Vec3::Zero(), last_moving_p = Vec3::Zero();
+  double last_static = inf, last_moving = inf;
+  for (std::size_t c = 0; c < cells.size(); ++c) {
+    const int64_t k = cells[c];
+    if (k < 0 || k >= static_cast<int64_t>(size))
+      throw std::invalid_argument("RobotDistance: a cell outside the lattice");
+    const auto at = static_cast<std::size_t>(k);
+    const Vec3 p = lattice_.centre(
+        Vec3i(static_cast<int>(k % nx), static_cast<int>((k / nx) % ny), static_cast<int>(k / (nx * ny))) +
+        lattice_.min_cell());
+    if (std::isnan(static_d_[at])) {
+      static_d_[at] = static_distance(p, last_static + (p - last_static_p).norm());
+      ++static_searches;
+    }
+    const double ds = static_d_[at];
+    last_static = ds;  // exact, searched now or before
+    last_static_p = p;
+    if (!any_moving) {
+      out[c] = ds;
+      continue;
+    }
+    double bound = std::min(ds + kSearchMargin, last_moving + (p - last_moving_p).norm());
+    const int32_t g = generation_[at];
+    if (g >= 0 && generations_[static_cast<std::size_t>(g)].live) {
+      const double moved = generations_[static_cast<std::size_t>(g)].moved, a = moving_d_[at];
+      if (a - moved >= ds) {  // the moving links are surely no nearer than the static ones: d is exact
+        out[c] = ds;
+        continue;
+      }
+      const double d = std::min(ds, a);
+      if (moved <= tolerance_ * (weight_length_ + d)) {
+        out[c] = d;
+        continue;
+      }
+      if (nearest_[at].first >= 0 && a < ds + kSearchMargin) {
+        // per link: the nearest one (a's) moved by its own δ, and another is no nearer now than a less its own δ nor
+        // than its bounding sphere: the moving distance lies in [low, a + δ_nearest]
+        const Generation& gen = generations_[static_cast<std::size_t>(g)];
+        double low = a;
+        for (std::size_t j = 0; j < links_.size(); ++j) {
+          if (!moving_[j] || links_[j].empty() || a - gen.link_moved[j] >= low) continue;
+          const double sphere = (p - T[j] * links_[j].centre()).norm() - links_[j].radius();
+          low = std::min(low, std::max(a - gen.link_moved[j], sphere));
+        }
+        const double error = std::max(a - low, gen.link_moved[static_cast<std::size_t>(nearest_[at].first)]);
+        if (error <= tolerance_ * (weight_length_ + d)) {
+          out[c] = d;
+          continue;
+        }
+      }
+      if (a < ds + kSearchMargin) bound = std::min(bound, a + moved);  // a exact then: now within `moved` of it
+    }
+    auto& nearest = nearest_[at];
+    if (nearest.first >= 0) {  // the triangle nearest at the last search: its distance now bounds d, mostly is d
+      const Isometry3& Tl = T[static_cast<std::size_t>(nearest.first)];
+      const double to = links_[static_cast<std::size_t>(nearest.first)].to_triangle(
+          Tl.linear().transpose() * (p - Tl.translation()), nearest.second);
+      if (g >= 0 && generations_[static_cast<std::size_t>(g)].live && moving_d_[at] < ds + kSearchMargin) {
+        // the moving links' distance now lies in [a − moved, to]: when that is narrow, `to` stands for it
+        const double low = moving_d_[at] - generations_[static_cast<std::size_t>(g)].moved;
+        const double d = std::min(ds, to);
+        if (to - low <= tolerance_ * (weight_length_ + d)) {
+          out[c] = d;
+          continue;
+        }
+      }
+      bound = std::min(bound, std::nextafter(to, inf));  // not below it: a search finds that triangle again
+    }
+    nearest = {-1, -1};  // found anew (a search bounded by that triangle finds it again), or none
+    const double a = moving_distance(p, bound, T, nearest);
+    ++moving_searches;
+    moving_d_[at] = a;
+    generation_[at] = current_generation();
+    out[c] = std::min(ds, a);
+    if (a < ds + kSearchMargin) {  // exact (else only a lower bound)
+      last_moving = a;
+      last_moving_p = p;
+    }
+  }
+  return out;
+}
 
 std::vector<int64_t> members(const VoxelMask& mask) {
   const std::size_t size = mask.size();

@@ -15,7 +15,7 @@ namespace {
 
 //! The frame's sensors that hold sets (config order); throws when a present one's sets are not on the lattice.
 std::vector<std::pair<std::size_t, const classify::SensorSets*>> present_sets(const FrameResult& result,
-                                                                               const char* what) {
+                                                                              const char* what) {
   const std::size_t size = result.reachable.size();
   std::vector<std::pair<std::size_t, const classify::SensorSets*>> out;
   for (std::size_t i = 0; i < result.sensors.size(); ++i) {

@@ -101,6 +101,56 @@ void bind_coverage(nb::module_& m) {
       "((n,) int32 component of each cell, (k,) int32 components, (k,) int64 their sizes, (k, 3) float64 their "
       "centroids [m] in B): the `count` largest 6-connected components of `cells` (flat lattice indices, strictly "
       "increasing), largest first, ties by number (coverage_components)");
+  nb::class_<coverage::RobotDistance>(m, "CoverageRobotDistance",
+                                      "Each lattice cell's distance to the robot's collision surface, frame after "
+                                      "frame (coverage::RobotDistance; docs/coverage.md)")
+      .def(
+          "__init__",
+          [](coverage::RobotDistance* self, const Pipeline& pipeline, double tolerance, double weight_length) {
+            std::vector<TriangleMesh> links;
+            for (std::size_t j = 0; j < pipeline.robot().link_names().size(); ++j)
+              links.push_back(pipeline.robot().collision_mesh(static_cast<int>(j)));
+            new (self) coverage::RobotDistance(links, pipeline.lattice(), tolerance, weight_length);
+          },
+          nb::arg("pipeline"), nb::arg("tolerance"), nb::arg("weight_length"),
+          "the pipeline's robot (its links' collision meshes) and lattice; a moving link's distance is reused while "
+          "it moved ≤ tolerance · (weight_length + d)")
+      .def(
+          "distances",
+          [](coverage::RobotDistance& self, const FrameResult& r, Cells cells) {
+            std::vector<double> d;
+            {
+              nb::gil_scoped_release release;
+              d = self.distances(r.robot_state.T_base_link, std::span<const int64_t>(cells.data(), cells.shape(0)));
+            }
+            const std::size_t n = d.size();
+            return to_numpy(std::move(d), {n});
+          },
+          nb::arg("result"), nb::arg("cells"),
+          "(n,) float64 d [m] of `cells` (flat lattice indices) at the frame's link poses; call it frame after frame")
+      .def(
+          "distances_at",
+          [](coverage::RobotDistance& self, nb::ndarray<const double, nb::shape<-1, 4, 4>, nb::c_contig> poses,
+             Cells cells) {
+            std::vector<Isometry3> T;
+            for (std::size_t j = 0; j < poses.shape(0); ++j) {
+              Eigen::Matrix4d M;
+              for (int r = 0; r < 4; ++r)
+                for (int c = 0; c < 4; ++c) M(r, c) = poses(j, r, c);
+              T.push_back(to_isometry(M, "poses"));
+            }
+            std::vector<double> d;
+            {
+              nb::gil_scoped_release release;
+              d = self.distances(T, std::span<const int64_t>(cells.data(), cells.shape(0)));
+            }
+            const std::size_t n = d.size();
+            return to_numpy(std::move(d), {n});
+          },
+          nb::arg("poses"), nb::arg("cells"),
+          "distances with the links at `poses` ((L, 4, 4) T_base_link, link order), as `distances` at such a frame")
+      .def_ro("static_searches", &coverage::RobotDistance::static_searches, "cells searched for the static links")
+      .def_ro("moving_searches", &coverage::RobotDistance::moving_searches, "cells searched for the moving links");
   m.def(
       "coverage_sensor_poses",
       [](const FrameResult& r) {

@@ -14,8 +14,8 @@ reachable voxels, and for each sensor i that has a frame and is not stale its se
   (observed = O(t) ∪ F(t) of the fusion, so |observed| = obstacle_voxels + free_voxels of results.jsonl.)
 - Fractions over the run: Σ_t |class ∩ C(t)| / Σ_t |C(t)|; `weighted` the same with each voxel
   weighted by w = 1 / (1 + d / 0.5 m), d the distance from its centre to the robot's collision
-  surface at that frame (from surface samples, `_RobotDistance`: w within 2.2 % of the exact value
-  near the robot, 3.5 % beyond 0.5 m).
+  surface at that frame (`_RobotDistance`: exact distances to the collision meshes, a moving link's reused while
+  it moves little: w within a factor 1 ± DISTANCE_TOLERANCE of the exact value).
 - per sensor: `observed` (by it) and `unique` (by it and no other), over Σ|C(t)|.
 - blind spots: 6-connected components of the unknown voxels of a frame, the largest first, one per
   place (a component whose centroid lies within `BLIND_SPOT_MERGE` of a larger one's is the same spot);
@@ -65,11 +65,10 @@ __all__ = [
     "evaluate_bag",
     "evaluate_scene",
     "load_candidates",
-    "surface_points",
 ]
 
 WEIGHT_LENGTH = 0.5  #: [m] w = 1 / (1 + d / WEIGHT_LENGTH) (SPEC §3.3)
-SURFACE_SPACING = 0.02  #: [m] robot surface samples for d (d is ≤ 0.58 · this above the exact distance)
+DISTANCE_TOLERANCE = 0.01  #: d within this · (WEIGHT_LENGTH + d) of the exact distance: weights within 1 ± this
 BLIND_SPOTS = 10  #: blind spots reported per set
 BLIND_SPOTS_PER_FRAME = 3  #: components of a frame considered
 BLIND_SPOT_MERGE = 0.5  #: [m] centroids this close are one place
@@ -272,315 +271,104 @@ def _sensor_mapping(sensor: Any) -> JSONDict:
 # Robot surface distance
 
 
-def surface_points(vertices: np.ndarray, faces: np.ndarray, spacing: float) -> np.ndarray:
-    """Points on a triangle mesh, every triangle split into n² similar ones (n = ceil(longest edge /
-    spacing)) and their vertices taken: every surface point lies within spacing / √3 of one.
-    vertices (V, 3) float64 [m], faces (F, 3) int → (N, 3) float64 [m]."""
-    vertices = np.asarray(vertices, np.float64)
-    faces = np.asarray(faces, np.int64).reshape(-1, 3)
-    if not len(faces):
-        return vertices.copy()  # type: ignore[no-any-return]  # numpy's stubs: copy() of NDArray[Any]
-    a, b, c = vertices[faces[:, 0]], vertices[faces[:, 1]], vertices[faces[:, 2]]
-    longest = np.max(
-        np.stack([np.linalg.norm(b - a, axis=1), np.linalg.norm(c - b, axis=1), np.linalg.norm(a - c, axis=1)]), axis=0
-    )
-    splits = np.maximum(1, np.ceil(longest / spacing).astype(np.int64))
-    out = [vertices]
-    for n in np.unique(splits):
-        sel = splits == n
-        i, j = np.meshgrid(np.arange(n + 1), np.arange(n + 1), indexing="ij")
-        keep = (i + j) <= n
-        u, v = (i[keep] / n)[:, None], (j[keep] / n)[:, None]  # (P, 1)
-        A, B, C = a[sel], b[sel], c[sel]  # (T, 3)
-        pts = A[:, None, :] + u[None] * (B - A)[:, None, :] + v[None] * (C - A)[:, None, :]
-        out.append(pts.reshape(-1, 3))
-    # shared vertices and edges give exact duplicates, which make KD-tree leaves that cannot split
-    return np.unique(np.concatenate(out), axis=0)
+def _cell_centres(lattice: _core.Lattice, flat: np.ndarray) -> np.ndarray:
+    """(N, 3) centres [m] in B of flat (nz, ny, nx) lattice indices."""
+    nx, ny = (int(v) for v in lattice.dims[:2])
+    flat = np.asarray(flat, np.int64)
+    cells = np.stack([flat % nx, (flat // nx) % ny, flat // (nx * ny)], axis=1) + np.asarray(lattice.min_cell, np.int64)
+    return (cells + 0.5) * float(lattice.resolution)
 
 
 class _RobotDistance:
-    """d(voxel centre, robot collision surface) per frame, from surface samples taken once in each
-    link's frame (`surface_points`, SURFACE_SPACING) and moved by the frame's link poses.
+    """d(voxel centre, robot collision surface) per frame (coverage::RobotDistance in C++): exact distances to the
+    links' collision meshes through a bounding-box hierarchy of each link's triangles in its own frame, built once —
+    for the links that never moved in B (the platform's) once per cell, for the moving ones (the arm) searched
+    again once they moved more than DISTANCE_TOLERANCE · (WEIGHT_LENGTH + d) since a cell's last search (by the
+    largest displacement of a vertex, which bounds every surface point's). d is thus within that of the exact
+    distance, and a weight w = 1 / (1 + d / WEIGHT_LENGTH) within a factor 1 ± DISTANCE_TOLERANCE of the exact one.
 
-    Links that have not moved in B since the start (the platform's: B is the platform frame) keep
-    their distances for the whole run. For the moving links (the arm) a cell's distance is searched
-    again, where it may be below NEAR, at every pose that moved some moving sample more than
-    NEAR_TOLERANCE from the last searched pose (exactly, among the samples); farther cells keep the
-    distance found at a reference pose, searched anew once any moving sample has moved more than
-    FAR_TOLERANCE from there. Beyond NEAR the KD-tree runs in approximate mode (≤ (1 + FAR_EPS) · the
-    nearest), below it exactly. d is thus too large by at most 0.58 · SURFACE_SPACING and off by at
-    most NEAR_TOLERANCE near the robot, and off by at most FAR_TOLERANCE + NEAR_TOLERANCE + FAR_EPS · d
-    beyond NEAR: a weight w = 1 / (1 + d / 0.5 m) off by at most 2.2 % near and 3.5 % beyond NEAR
-    (where dw/dd ≤ 0.5 /m).
+    What the engine gives at a frame depends on the frames before it (which cells it searched when) and on nothing
+    else: with `shared`, each frame's distances are kept in _SHARED_DISTANCES under a digest of the whole sequence of
+    link poses and C(t) so far, and a job of this process that reaches the same sequence — another sensor set of a
+    scene, fused at the same stamps — reads them instead of searching. Its engine starts only at its first frame
+    not found there, fed first the frames read (so that it reaches the very state an engine of its own would have):
+    the same numbers, bit for bit, however the jobs are spread over processes."""
 
-    What a cell's d is depends only on the state these rules reach (the static links' poses, the moving ones'
-    searched and reference poses), never on the sensors: with `shared`, the distances found are kept by state
-    in _SHARED_DISTANCES, and any job of this process that reaches the same state — the other sensor sets
-    of a scene, fused at the same stamps — reads them instead of searching: the same numbers, bit for bit."""
-
-    NEAR = 0.5  #: [m]
-    NEAR_TOLERANCE = (
-        0.005  #: [m] a pose whose moving samples all lie this close to the last searched one reuses its distances
-    )
-    FAR_TOLERANCE = 0.03  #: [m]
-    FAR_EPS = 0.05
-
-    def __init__(self, lattice: _core.Lattice, shared: bool = True) -> None:
-        self.resolution = float(lattice.resolution)
-        self.min_cell = np.asarray(lattice.min_cell, np.int64)
-        self.dims = np.asarray(lattice.dims, np.int64)  # (nx, ny, nz)
-        size = int(np.prod(self.dims))
-        self._link_points: list[np.ndarray] | None = None
-        self._static_poses: list[np.ndarray | None] = []  # per link, None once it has moved (set with _link_points)
-        self._static_tree: Any = None
-        self._static_d = np.full(size, np.nan)
-        self._ref_poses: list[np.ndarray] | None = None  # moving links' poses of _ref_d
-        self._ref_tree: Any = None
-        self._ref_d = np.full(size, np.nan)
-        self._key: bytes | None = None
-        self._tree: Any = None
-        self._tree_points: np.ndarray | None = None  # the moving samples the distances in _d were searched at
-        self._tree_poses: dict[int, np.ndarray] = {}  # their links' poses
-        self._ref_points: np.ndarray | None = None  # the moving samples at _ref_poses
-        self._link_radius: list[float] = []  # per link: its samples' largest distance from its origin [m]
-        self._d = np.full(size, np.nan)
-        self._shift = 0.0
-        self._centres: np.ndarray | None = None
+    def __init__(self, monitor: Monitor, tolerance: float | None = None, shared: bool = True) -> None:
+        self.tolerance = DISTANCE_TOLERANCE if tolerance is None else tolerance
         self.shared = shared
-        self._seed = b""  # the lattice, the tolerances and the robot's surface samples, once known
-        self._static_key: bytes | None = None  # the static links and their poses of _static_tree
-        self._ref_key: bytes | None = None  # the moving links' poses of _ref_tree
-        self.searches = 0  # calls that searched some cell's distance
-
-    def centres(self, flat: np.ndarray) -> np.ndarray:
-        """(N, 3) centres [m] in B of flat (nz, ny, nx) indices."""
-        if self._centres is None:  # every cell's, once: the lattice is fixed for the run
-            nx, ny = int(self.dims[0]), int(self.dims[1])
-            every = np.arange(int(np.prod(self.dims)), dtype=np.int64)
-            cells = np.stack([every % nx, (every // nx) % ny, every // (nx * ny)], axis=1) + self.min_cell
-            self._centres = (cells + 0.5) * self.resolution
-        return self._centres[flat]  # type: ignore[no-any-return]  # numpy's stubs: fancy indexing is Any
-
-    def _points(self, poses: Sequence[np.ndarray], links: Sequence[int]) -> np.ndarray:
-        parts = [self._link_points[i] @ poses[i][:3, :3].T + poses[i][:3, 3] for i in links]  # type: ignore[index]  # distances() sets them first
-        return np.concatenate(parts) if parts else np.zeros((0, 3))
-
-    @staticmethod
-    def _tree_of(points: np.ndarray) -> Any:
-        # built on its first query (_LazyTree): a frame whose distances are all in _SHARED_DISTANCES builds none
-        return _LazyTree(points) if len(points) else None
-
-    def _query(self, tree: Any, centres: np.ndarray, exact: bool = False) -> np.ndarray:
-        """Nearest-sample distances: exact where below NEAR, within (1 + FAR_EPS) beyond."""
-        if tree is None:
-            return np.full(len(centres), np.inf)
-        if exact:
-            return tree.query(centres, k=1)[0]  # type: ignore[no-any-return]  # scipy is untyped
-        d: np.ndarray = tree.query(centres, k=1, eps=self.FAR_EPS)[0]
-        near = d < self.NEAR * (1 + self.FAR_EPS)
-        if near.any():
-            d[near] = tree.query(centres[near], k=1)[0]
-        return d
-
-    def _surely_within(self, poses: Sequence[np.ndarray], moving: Sequence[int]) -> bool:
-        """Whether every moving sample lies within NEAR_TOLERANCE of where it was at the searched pose, by a
-        bound alone: a sample p of link j moves by |ΔR_j p + Δt_j| ≤ ‖ΔR_j‖_F · max|p| + |Δt_j|. A bound 1e-9 m
-        below the tolerance decides as the samples' own displacements (rounding ≪ 1e-9 m) would; else False,
-        and the samples are compared."""
-        if self._tree_points is None or self._tree_poses.keys() != set(moving):
-            return False
-        if not len(moving):
-            return True
-        D = np.stack([poses[i] for i in moving]) - np.stack([self._tree_poses[i] for i in moving])  # (M, 4, 4)
-        dR = np.sqrt((D[:, :3, :3] ** 2).sum(axis=(1, 2))) * np.asarray([self._link_radius[i] for i in moving])
-        bound = float((dR + np.sqrt((D[:, :3, 3] ** 2).sum(axis=1))).max())
-        return bound <= self.NEAR_TOLERANCE - 1e-9
+        self._monitor = monitor
+        self._engine: Any = None
+        self._digest: bytes | None = None  # of the sequence so far (None until the first frame)
+        self._read: list[tuple[np.ndarray, np.ndarray]] = []  # (poses, C(t) packed) of the frames read, not searched
+        self.searches = 0  # cells whose distance the engine searched (static and moving links)
 
     def distances(self, result: FrameResult, flat: np.ndarray) -> np.ndarray:
-        """(N,) d [m] of the cells `flat` (flat lattice indices) at the frame of `result`."""
-        poses = [np.asarray(T, np.float64) for T in result.raw.T_base_link]
-        if self._link_points is None:
-            self._link_points = []
-            for T, (vertices, faces) in zip(poses, result.robot_meshes()):
-                pts = _cached_surface_points(vertices, faces) if len(vertices) else np.zeros((0, 3))
-                T_link_base = np.linalg.inv(T)
-                self._link_points.append(pts @ T_link_base[:3, :3].T + T_link_base[:3, 3])
-            self._static_poses = list(poses)
-            self._link_radius = [float(np.sqrt((p**2).sum(axis=1).max())) if len(p) else 0.0 for p in self._link_points]
-            if self.shared:
-                self._seed = _robot_seed(self, self._link_points)
-        kept = [(i, T) for i, T in enumerate(self._static_poses) if T is not None]
-        moved: list[int] = []
-        if kept:  # np.array_equal per link, at once
-            same = (np.stack([poses[i] for i, _ in kept]) == np.stack([T for _, T in kept])).all(axis=(1, 2))
-            moved = [i for (i, _), unchanged in zip(kept, same.tolist()) if not unchanged]
-        if moved or self._static_tree is None:
-            for i in moved:
-                self._static_poses[i] = None
-            static = [i for i, T in enumerate(self._static_poses) if T is not None]
-            self._static_tree = self._tree_of(self._points(poses, static)) or False
-            self._static_key = np.asarray(static, np.int64).tobytes() + b"|" + _poses_bytes(poses, static)
-            self._static_d.fill(np.nan)
-            self._ref_poses = None
-            self._tree_points = None
-            self._key = None
-        moving = [i for i, T in enumerate(self._static_poses) if T is None]
-        key = np.stack([poses[i] for i in moving]).tobytes() if moving else b""
-        current = None
-        if key != self._key and not self._surely_within(poses, moving):
-            current = self._points(poses, moving)
-        if (
-            current is not None
-            and self._tree_points is not None
-            and len(current) == len(self._tree_points)
-            and (
-                not len(current)
-                or np.sqrt(((current - self._tree_points) ** 2).sum(axis=1).max()) <= self.NEAR_TOLERANCE
-            )
-        ):
-            current = None  # every moving sample within NEAR_TOLERANCE of the searched pose: its distances stand
-        if current is not None:
-            self._key = key
-            self._d.fill(np.nan)
-            self._tree = self._tree_of(current)
-            self._tree_points = current
-            self._tree_poses = {i: poses[i] for i in moving}
-            if self._ref_poses is not None:
-                reference = self._ref_points
-                self._shift = float(np.sqrt(((current - reference) ** 2).sum(axis=1).max())) if len(current) else 0.0
-            if self._ref_poses is None or self._shift > self.FAR_TOLERANCE:
-                self._ref_points = current  # _points(_ref_poses, moving): the same computation, done once
-                self._ref_poses = [poses[i] if i in moving else None for i in range(len(poses))]  # type: ignore[misc]  # None at static links, never read
-                self._ref_tree = self._tree
-                self._ref_key = key
-                self._ref_d.fill(np.nan)
-                self._shift = 0.0
-        # the distances are a function of the state reached here (the static links' poses, the searched and the
-        # reference pose of the moving ones) and of the cell alone: any set of any scene reaching this state reads
-        # them from _SHARED_DISTANCES, bit for bit what searching gives
-        # _d holds this state's distances where known (it is reset whenever the state changes): a frame in the
-        # state of the last one mostly finds them all there
-        known = self._d[flat]
-        missing_here = np.isnan(known)
-        if not missing_here.any():
-            return known  # type: ignore[no-any-return]  # numpy: fancy indexing is Any
-        state = self._seed + (self._static_key or b"") + b"|" + (self._key or b"") + b"|" + (self._ref_key or b"")
+        """(N,) d [m] of the cells `flat` (flat lattice indices, C(t)) at the frame of `result`; frame after frame."""
+        import hashlib
+
+        flat = np.ascontiguousarray(flat, np.int64)
+        poses = np.ascontiguousarray(np.stack([np.asarray(T, np.float64) for T in result.raw.T_base_link]))
         if self.shared:
-            shared = _SHARED_DISTANCES.get(state)
-            if shared is not None and len(shared[0]):
-                cells, values = shared
-                ask = flat[missing_here]
-                at = np.minimum(np.searchsorted(cells, ask), len(cells) - 1)
-                hit = cells[at] == ask
-                self._d[ask[hit]] = values[at[hit]]
-        missing = flat[np.isnan(self._d[flat])]
-        if len(missing):
-            self.searches += 1
-            todo = missing[np.isnan(self._static_d[missing])]
-            if len(todo):
-                self._static_d[todo] = self._query(self._static_tree or None, self.centres(todo))
-            todo = missing[np.isnan(self._ref_d[missing])]
-            if len(todo):
-                self._ref_d[todo] = self._query(self._ref_tree, self.centres(todo))
-            moving_d = self._ref_d[missing].copy()
-            # the moving samples' exact distance is ≥ ref/(1 + FAR_EPS) − shift (each moved ≤ shift since the
-            # reference, and ref is exact or ≤ (1 + FAR_EPS)·exact): where that bound is ≥ the static links'
-            # distance the minimum is the static one whatever the exact value, so it is not searched
-            near = (moving_d - self._shift < self.NEAR) & (
-                moving_d / (1 + self.FAR_EPS) - self._shift < self._static_d[missing]
-            )
-            if near.any():
-                moving_d[near] = self._query(self._tree, self.centres(missing[near]), exact=True)
-            self._d[missing] = np.minimum(self._static_d[missing], moving_d)
-            if self.shared:
-                _SHARED_DISTANCES.add(state, missing, self._d[missing])
-        return self._d[flat]  # type: ignore[no-any-return]  # numpy: fancy indexing is Any
+            h = hashlib.blake2b(digest_size=20)
+            if self._digest is None:  # what decides the numbers besides the frames: the lattice, the robot, tolerances
+                lattice = self._monitor.lattice
+                h.update(np.asarray([self.tolerance, WEIGHT_LENGTH, lattice.resolution], np.float64).tobytes())
+                h.update(np.asarray([*lattice.min_cell, *lattice.dims], np.int64).tobytes())
+                for vertices, faces in result.robot_meshes():
+                    h.update(np.ascontiguousarray(vertices, np.float64).tobytes())
+                    h.update(np.ascontiguousarray(faces, np.int64).tobytes() + b"|")
+            else:
+                h.update(self._digest)
+            h.update(poses.tobytes() + flat.tobytes())
+            self._digest = h.digest()
+            if self._engine is None:
+                known = _SHARED_DISTANCES.get(self._digest)
+                if known is not None:
+                    mask = np.zeros(int(self._monitor.lattice.size), bool)
+                    mask[flat] = True
+                    self._read.append((poses, np.packbits(mask)))
+                    return known
+        if self._engine is None:
+            from closerange import _core
 
-
-_SURFACE_POINTS: dict[bytes, np.ndarray] = {}  # surface_points by mesh, for the later jobs of this process
-
-
-def _cached_surface_points(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """surface_points(vertices, faces, SURFACE_SPACING), once per mesh (its bytes) in this process: the sets of
-    a scene start at the same poses, so a later set samples nothing (the same array, bit for bit)."""
-    import hashlib
-
-    vertices, faces = np.ascontiguousarray(vertices, np.float64), np.ascontiguousarray(faces, np.int64)
-    h = hashlib.blake2b(digest_size=20)
-    h.update(np.asarray([SURFACE_SPACING, len(vertices), len(faces)], np.float64).tobytes())
-    h.update(vertices.tobytes() + faces.tobytes())
-    key = h.digest()
-    points = _SURFACE_POINTS.get(key)
-    if points is None:
-        if len(_SURFACE_POINTS) >= 256:  # a bound for long-lived workers: many robots or start poses
-            _SURFACE_POINTS.clear()
-        points = surface_points(vertices, faces, SURFACE_SPACING)
-        points.flags.writeable = False
-        _SURFACE_POINTS[key] = points
-    return points
-
-
-def _poses_bytes(poses: Sequence[np.ndarray], links: Sequence[int]) -> bytes:
-    return np.stack([poses[i] for i in links]).tobytes() if len(links) else b""
-
-
-def _robot_seed(distance: _RobotDistance, link_points: Sequence[np.ndarray]) -> bytes:
-    """What besides the poses decides a _RobotDistance's distances: the lattice, the tolerances, the samples."""
-    import hashlib
-
-    h = hashlib.blake2b(digest_size=20)
-    h.update(np.asarray([distance.resolution, distance.NEAR, distance.NEAR_TOLERANCE], np.float64).tobytes())
-    h.update(np.asarray([distance.FAR_TOLERANCE, distance.FAR_EPS, SURFACE_SPACING], np.float64).tobytes())
-    h.update(distance.min_cell.tobytes() + distance.dims.tobytes())
-    for points in link_points:
-        h.update(np.int64(len(points)).tobytes() + np.ascontiguousarray(points).tobytes())
-    return h.digest() + b"|"
-
-
-class _LazyTree:
-    """A cKDTree of `points`, built at its first query."""
-
-    def __init__(self, points: np.ndarray) -> None:
-        self.points = points
-        self._tree: Any = None
-
-    def query(self, x: np.ndarray, **kwargs: Any) -> Any:
-        if self._tree is None:
-            from scipy.spatial import cKDTree
-
-            # sliding-midpoint splits: the median splits of the default are 10–20× slower on surface samples
-            self._tree = cKDTree(self.points, balanced_tree=False, compact_nodes=False)
-        return self._tree.query(x, **kwargs)
+            self._engine = _core.CoverageRobotDistance(self._monitor.pipeline, self.tolerance, WEIGHT_LENGTH)
+            size = int(self._monitor.lattice.size)
+            for read_poses, packed in self._read:  # the state an engine of this job's own would be in
+                self._engine.distances_at(read_poses, np.flatnonzero(np.unpackbits(packed, count=size)))
+            self._read.clear()
+        before = self._engine.static_searches + self._engine.moving_searches
+        d = np.asarray(self._engine.distances_at(poses, flat))
+        self.searches += int(self._engine.static_searches + self._engine.moving_searches - before)
+        if self._digest is not None:  # shared
+            d.flags.writeable = False
+            _SHARED_DISTANCES.add(self._digest, d)
+        return d
 
 
 class _SharedDistances:
-    """Robot distances by _RobotDistance state (cells sorted, d), for every job of this process: the sets of a
-    scene reach the same states (the weights depend on the robot's poses and C(t), never on the sensors), so
-    the second set on a worker searches nothing. At most `limit` bytes, the oldest states dropped first."""
+    """Robot distances by digest of the sequence of frames (_RobotDistance), for every job of this process: the sets
+    of a scene fused at the same stamps see the same poses and C(t) (the weights never depend on the sensors), so a
+    later set searches nothing. At most `limit` bytes, the oldest dropped first."""
 
     def __init__(self, limit: int = 512 << 20) -> None:
         self.limit = limit
         self.bytes = 0
-        self._states: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+        self._frames: dict[bytes, np.ndarray] = {}
 
-    def get(self, state: bytes) -> tuple[np.ndarray, np.ndarray] | None:
-        return self._states.get(state)
+    def get(self, digest: bytes) -> np.ndarray | None:
+        return self._frames.get(digest)
 
-    def add(self, state: bytes, cells: np.ndarray, values: np.ndarray) -> None:
-        old = self._states.pop(state, None)
-        if old is not None:
-            self.bytes -= old[0].nbytes + old[1].nbytes
-            cells, values = np.concatenate([old[0], cells]), np.concatenate([old[1], values])
-        order = np.argsort(cells, kind="stable")
-        entry = (np.ascontiguousarray(cells[order]), np.ascontiguousarray(values[order]))
-        self._states[state] = entry
-        self.bytes += entry[0].nbytes + entry[1].nbytes
-        while self.bytes > self.limit and self._states:
-            dropped = self._states.pop(next(iter(self._states)))
-            self.bytes -= dropped[0].nbytes + dropped[1].nbytes
+    def add(self, digest: bytes, d: np.ndarray) -> None:
+        if digest in self._frames:
+            return
+        self._frames[digest] = d
+        self.bytes += d.nbytes
+        while self.bytes > self.limit and self._frames:
+            self.bytes -= self._frames.pop(next(iter(self._frames))).nbytes
 
     def clear(self) -> None:
-        self._states.clear()
+        self._frames.clear()
         self.bytes = 0
 
 
@@ -641,7 +429,7 @@ class _Accumulator:
         self.names = [s.name for s in monitor.setup.sensors]
         self.scene = scene
         self.detail = detail  # blind spots with pictures' data
-        self.distance = _RobotDistance(monitor.lattice)
+        self.distance = _RobotDistance(monitor)
         self.size = int(monitor.lattice.size)
         self.sums = dict.fromkeys(("reachable",) + CLASSES, 0)
         self.wsums = dict.fromkeys(("reachable",) + CLASSES, 0.0)
@@ -675,7 +463,7 @@ class _Accumulator:
             return cached[2]
         from scipy import ndimage
 
-        nx, ny, nz = (int(v) for v in self.distance.dims)
+        nx, ny, nz = (int(v) for v in self.monitor.lattice.dims)
         if cached is not None and cached[0][1] == key[1]:  # the sensor stands still in B: the margin pays
             region = ndimage.binary_dilation(reachable.reshape(nz, ny, nx), iterations=self.RESTRICT_MARGIN).ravel()
         else:  # it moves with the platform: its next fused frame needs a classification anyway
@@ -759,7 +547,13 @@ class _Accumulator:
         for name, seen in observed_by:
             alone = seen & single
             per_sensor.append(
-                (name, int(np.count_nonzero(seen)), int(np.count_nonzero(alone)), float(w[seen].sum()), float(w[alone].sum()))
+                (
+                    name,
+                    int(np.count_nonzero(seen)),
+                    int(np.count_nonzero(alone)),
+                    float(w[seen].sum()),
+                    float(w[alone].sum()),
+                )
             )
         unknown = flat[~observed]
         return counts, float(w.sum()), wcounts, per_sensor, unknown, unknown[d[~observed] <= BLIND_SPOT_NEAR]
@@ -788,7 +582,7 @@ class _Accumulator:
                 "nearest_distance": float(self._frame_d[flat].min()),
             }
             if detail:
-                spot["centres"] = self.distance.centres(flat)
+                spot["centres"] = _cell_centres(self.monitor.lattice, flat)
                 spot["robot_meshes"] = [(np.asarray(v), np.asarray(f)) for v, f in result.robot_meshes()]
                 spot["link_names"] = list(result.link_names)
                 poses = _core.coverage_sensor_poses(result.raw)  # sensor_rays' poses, without the images
@@ -1040,7 +834,7 @@ def _evaluate_job(job: JSONDict) -> JSONDict:
     out = acc.summary()
     out["warnings"] = warnings
     out["seconds"] = time.perf_counter() - started
-    out["distance_searches"] = acc.distance.searches  # calls of _RobotDistance.distances that searched
+    out["distance_searches"] = acc.distance.searches  # cells whose robot distance was searched
     return out
 
 

@@ -472,23 +472,61 @@ def test_bag_and_candidates_are_exclusive(tmp_path):
         cv.coverage(setup, bag=tmp_path, candidates=tmp_path / "c.yaml", out=tmp_path / "o")
 
 
-def test_surface_points_cover_every_triangle_within_spacing():
-    rng = np.random.default_rng(0)
-    vertices = rng.uniform(-1, 1, (30, 3))
-    faces = rng.integers(0, 30, (40, 3))
-    faces = faces[(faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])]
-    spacing = 0.1
-    points = cv.surface_points(vertices, faces, spacing)
-    from scipy.spatial import cKDTree
+def _mesh_distances(points, meshes):
+    """Exact distances from points (N, 3) to triangle meshes [(vertices, faces)], by brute force: per triangle the
+    nearest of its plane's foot (when inside) and of its three edges."""
+    tris = np.concatenate([np.asarray(v, np.float64)[np.asarray(f)] for v, f in meshes if len(f)])  # (T, 3, 3)
+    a, b, c = tris[:, 0], tris[:, 1], tris[:, 2]
+    ab, ac = b - a, c - a
+    d00, d01, d11 = (ab * ab).sum(1), (ab * ac).sum(1), (ac * ac).sum(1)
+    den = d00 * d11 - d01 * d01
+    out = np.empty(len(points))
+    for i, q in enumerate(np.asarray(points, np.float64)):
+        ap = q - a
+        d20, d21 = (ap * ab).sum(1), (ap * ac).sum(1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            v, w = (d11 * d20 - d01 * d21) / den, (d00 * d21 - d01 * d20) / den
+        inside = (v >= 0) & (w >= 0) & (v + w <= 1)
+        foot = np.where(inside, np.linalg.norm(ap - v[:, None] * ab - w[:, None] * ac, axis=1), np.inf)
+        edges = [foot.min()]
+        for p0, p1 in ((a, b), (b, c), (a, c)):
+            e = p1 - p0
+            t = np.clip(((q - p0) * e).sum(1) / np.maximum((e * e).sum(1), 1e-300), 0, 1)
+            edges.append(np.linalg.norm(q - p0 - t[:, None] * e, axis=1).min())
+        out[i] = min(edges)
+    return out
 
-    tree = cKDTree(points)
-    u, v = rng.uniform(size=(2, 2000))
-    flip = u + v > 1
-    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
-    tri = faces[rng.integers(0, len(faces), 2000)]
-    a, b, c = vertices[tri[:, 0]], vertices[tri[:, 1]], vertices[tri[:, 2]]
-    samples = a + u[:, None] * (b - a) + v[:, None] * (c - a)
-    assert tree.query(samples)[0].max() <= spacing / math.sqrt(3) + 1e-12
+
+def test_robot_distances_are_exact_or_within_the_tolerance(tmp_path):
+    """The robot distances for the weights (coverage::RobotDistance) against brute-force exact distances to the
+    collision meshes at random cells of C(t), frame by frame with the arm moving and the platform driving: exact
+    (to rounding) with tolerance 0, and within DISTANCE_TOLERANCE · (WEIGHT_LENGTH + d) with the default — some of
+    them off, so the reuse is exercised — while a test of the bound at twice the tolerance would still hold."""
+    from closerange import run as run_io
+    from closerange.sim import simulate
+
+    setup, scene, _ = _driving_job(tmp_path)
+    simulate(scene, tmp_path / "bag", progress=False, setup=setup)
+    monitor = Monitor(setup)
+    exact, default = cv._RobotDistance(monitor, 0.0, shared=False), cv._RobotDistance(monitor, shared=False)
+    rng = np.random.default_rng(3)
+    checked = {"cells": 0, "off": 0}
+    tol = cv.DISTANCE_TOLERANCE
+
+    def on_frame(frame, result):
+        flat = np.flatnonzero(result.reachable_mask().ravel())
+        a, b = exact.distances(result, flat), default.distances(result, flat)
+        pick = rng.choice(len(flat), min(len(flat), 40), replace=False)
+        brute = _mesh_distances(cv._cell_centres(monitor.lattice, flat[pick]), result.robot_meshes())
+        assert np.all(np.abs(a[pick] - brute) <= 1e-9)
+        assert np.all(np.abs(b[pick] - brute) <= tol * (cv.WEIGHT_LENGTH + b[pick]) + 1e-9)
+        assert np.all(np.abs(b - a) <= tol * (cv.WEIGHT_LENGTH + b) + 1e-9)  # every cell, against the exact engine
+        checked["cells"] += len(pick)
+        checked["off"] += int(np.count_nonzero(np.abs(b - a) > 1e-9))
+
+    run_io.replay(setup, tmp_path / "bag", monitor, on_frame, progress=False, warn=lambda w: None)
+    assert checked["cells"] > 500 and checked["off"] > 0
+    assert default.searches < exact.searches / 2  # the reuse saves searches
 
 
 DRIVING = """\
@@ -506,11 +544,10 @@ robot:
 
 def test_fast_paths_equal_the_whole_box_reference_with_the_platform_driving(tmp_path):
     """The accumulator's restricted classification (and its cache over fused frames), its bounding-box
-    blind-spot labelling and its cached robot distances against the whole-box sets of
-    FrameResult.sensor_sets, a whole-box labelling and a brute-force nearest surface sample, frame by frame,
+    blind-spot labelling and its robot distances against the whole-box sets of
+    FrameResult.sensor_sets, a whole-box labelling and brute-force exact mesh distances, frame by frame,
     on a bag whose platform drives (sensor frames are placed anew in B every fused frame)."""
     from scipy import ndimage
-    from scipy.spatial import cKDTree
 
     from closerange import run as run_io
     from closerange.sim import simulate
@@ -523,7 +560,6 @@ def test_fast_paths_equal_the_whole_box_reference_with_the_platform_driving(tmp_
     simulate(write_scene(tmp_path, DRIVING), tmp_path / "bag", progress=False, setup=setup)
     monitor = Monitor(setup, keep_sensor_sets=True, coverage_sets=True)
     acc = cv._Accumulator(monitor, 0, False)
-    dist = acc.distance
     checked = {"frames": 0, "observed": 0, "spots": 0}
     labelled = []
     original = acc._blind_spots
@@ -553,15 +589,11 @@ def test_fast_paths_equal_the_whole_box_reference_with_the_platform_driving(tmp_
             == result.raw.obstacle_voxels + result.raw.free_voxels
         )
         checked["observed"] += int((count >= 1).sum())
-        # distances: within the documented bounds of the nearest of all surface samples at this pose
-        poses = [np.asarray(T) for T in result.raw.T_base_link]
-        samples = np.concatenate([p @ T[:3, :3].T + T[:3, 3] for p, T in zip(dist._link_points, poses) if len(p)])
-        brute = cKDTree(samples).query(dist.centres(flat))[0]
-        d = dist.distances(result, flat)
-        near = brute < dist.NEAR
-        assert np.all(np.abs(d[near] - brute[near]) <= dist.NEAR_TOLERANCE + 1e-9)
-        far_bound = dist.FAR_TOLERANCE + dist.NEAR_TOLERANCE + dist.FAR_EPS * brute[~near] + 1e-9
-        assert np.all(np.abs(d[~near] - brute[~near]) <= far_bound)
+        # distances: within the documented bound of the exact distance to the collision meshes
+        pick = flat[:: max(1, len(flat) // 30)]
+        brute = _mesh_distances(cv._cell_centres(monitor.lattice, pick), result.robot_meshes())
+        d = acc._frame_d[pick]
+        assert np.all(np.abs(d - brute) <= cv.DISTANCE_TOLERANCE * (cv.WEIGHT_LENGTH + d) + 1e-9)
         checked["frames"] += 1
 
     placements = {}
@@ -577,7 +609,7 @@ def test_fast_paths_equal_the_whole_box_reference_with_the_platform_driving(tmp_
     assert checked["frames"] > 20 and checked["observed"] > 0
     assert any(len(p) > 1 for p in placements.values())  # frames were placed anew as the platform drove
     # the blind spots' bounding-box labelling gives the whole box's components, in the same order
-    nx, ny, nz = (int(v) for v in dist.dims)
+    nx, ny, nz = (int(v) for v in monitor.lattice.dims)
     for unknown_flat in labelled[:40]:
         grid = np.zeros(nx * ny * nz, bool)
         grid[unknown_flat] = True
@@ -702,9 +734,10 @@ def test_sets_of_a_scene_share_the_robot_distances_bit_for_bit(tmp_path):
     assert _identical(strip(first), strip(alone[0])) and _identical(strip(second), strip(alone[1]))
     assert second["frames"] > 10 and second["wsums"]["reachable"] > 0 and second["blind_spots"]
     # bounded: a state beyond the limit is dropped, the oldest first
-    shared = cv._SharedDistances(limit=1)
-    shared.add(b"a", np.array([3, 1]), np.array([0.3, 0.1]))
-    assert shared.bytes == 0 and shared.get(b"a") is None  # beyond the limit: dropped
+    shared = cv._SharedDistances(limit=16)
+    shared.add(b"a", np.array([0.3, 0.1]))
+    shared.add(b"b", np.array([0.2, 0.4]))
+    assert shared.bytes == 16 and shared.get(b"a") is None and shared.get(b"b") is not None  # the oldest dropped
 
 
 def _driving_job(tmp_path):
@@ -718,33 +751,24 @@ def _driving_job(tmp_path):
     return setup, scene, job
 
 
-def test_distance_shortcuts_change_no_number(tmp_path, monkeypatch):
-    """The robot distances' shortcuts — a pose whose samples surely moved less than NEAR_TOLERANCE by a bound
-    (`_surely_within`) keeps the state without moving the samples, and the surface samples are taken once per
-    mesh in a process (`_SURFACE_POINTS`) — give every number of a job bit for bit as without them, on a scene
-    with the platform driving and the arm moving; the bound does decide some frames."""
+def test_shared_distances_then_a_frame_of_its_own_change_no_number(tmp_path):
+    """A job whose first frames are another job's (read from _SHARED_DISTANCES) and whose later ones are not feeds
+    its engine the frames read before searching the first of its own: every number is bit for bit what it gives
+    searching alone — here a shorter run of the same scene (a prefix of the frames) first, then the whole run."""
     job = _driving_job(tmp_path)[2]
 
     def strip(out):
         return {k: v for k, v in out.items() if k not in ("seconds", "frame_ms", "distance_searches")}
 
-    decided = []
-    bound = cv._RobotDistance._surely_within
-
-    def counting(self, poses, moving):
-        decided.append(bound(self, poses, moving))
-        return decided[-1]
-
-    cv._SURFACE_POINTS.clear()
-    monkeypatch.setattr(cv._RobotDistance, "_surely_within", counting)
-    fast = cv._evaluate_job(job)
-    again = cv._evaluate_job(job)  # its surface samples from _SURFACE_POINTS
-    monkeypatch.setattr(cv._RobotDistance, "_surely_within", lambda self, poses, moving: False)
-    cv._SURFACE_POINTS.clear()
-    slow = cv._evaluate_job(job)
-    assert any(decided) and not all(decided)
-    assert _identical(strip(fast), strip(slow)) and _identical(strip(again), strip(slow))
-    assert slow["frames"] > 10 and slow["wsums"]["reachable"] > 0
+    alone = cv._evaluate_job(job)
+    cv._SHARED_DISTANCES.clear()
+    try:
+        short = cv._evaluate_job({**job, "duration": 0.12, "share_distances": True})
+        after = cv._evaluate_job({**job, "share_distances": True})
+    finally:
+        cv._SHARED_DISTANCES.clear()
+    assert 0 < short["frames"] < after["frames"] and 0 < after["distance_searches"] < alone["distance_searches"]
+    assert _identical(strip(after), strip(alone))
 
 
 def test_sets_only_pipeline_changes_no_number(tmp_path):
@@ -806,7 +830,6 @@ def test_blind_spot_components_equal_scipy_label_and_numpy_centroids():
     setup = load_setup(DATA / "default_setup.yaml")
     lattice = Monitor(setup).lattice
     nx, ny, nz = (int(v) for v in lattice.dims)
-    distance = cv._RobotDistance(lattice)
     rng = np.random.default_rng(5)
     for trial in range(12):
         grid = rng.random((nz, ny, nx)) < (0.2 + 0.05 * trial)
@@ -819,7 +842,7 @@ def test_blind_spot_components_equal_scipy_label_and_numpy_centroids():
         want = np.argsort(-want_sizes, kind="stable")[:3]
         assert top.tolist() == want.tolist() and sizes.tolist() == want_sizes[want].tolist()
         for label, centroid in zip(top, centroids):
-            mean = distance.centres(cells[labels == label]).mean(axis=0)
+            mean = cv._cell_centres(lattice, cells[labels == label]).mean(axis=0)
             assert centroid.tobytes() == mean.tobytes()
     assert len(_core.coverage_blind_spots(np.zeros(0, np.int64), lattice, 3)[1]) == 0
     with pytest.raises(ValueError):
