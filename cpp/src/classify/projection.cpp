@@ -1398,18 +1398,35 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorBits
   }
   detail::validate_restriction(lattice, sensor, config);
   if (!prepared.rays) throw std::invalid_argument("sensor '" + sensor.name + "': rays: not prepared");
-  const std::size_t n = lattice.size();
+  const std::size_t n = lattice.size(), word_count = (n + 63) / 64;
   const bool all = config.outputs == Outputs::all;
-  for (fuse::CellBits* bits : {&sets.P, &sets.O, &sets.F}) bits->assign(n);  // reuses the storage it has
+  // A set of this size from the last call is zero outside the words that call wrote: only those are cleared (at
+  // 0.02 m a scan plane's few layers instead of 6.9 M cells per set). Any other storage is cleared whole.
+  const std::size_t clear_begin = std::min(sets.written_begin, word_count),
+                    clear_end = std::min(sets.written_end, word_count);
+  auto clear = [&](fuse::CellBits& bits) {
+    if (bits.size() == n && bits.word_count() == word_count) {
+      if (clear_begin < clear_end) std::fill(bits.words() + clear_begin, bits.words() + clear_end, uint64_t{0});
+    } else {
+      bits.assign(n);  // reuses the storage it has
+    }
+  };
+  for (fuse::CellBits* bits : {&sets.P, &sets.O, &sets.F}) clear(*bits);
   for (fuse::CellBits* bits : {&sets.R, &sets.U, &sets.V}) {
     if (all) {
-      bits->assign(n);
+      clear(*bits);
     } else {
       *bits = fuse::CellBits();  // released
     }
   }
+  // The words this call writes: the obstacle points' and (below) those of the cells it classifies.
+  sets.written_begin = word_count, sets.written_end = 0;
+  auto written = [&](std::size_t first_cell, std::size_t last_cell) {
+    sets.written_begin = std::min(sets.written_begin, first_cell >> 6);
+    sets.written_end = std::max(sets.written_end, (last_cell >> 6) + 1);
+  };
   for (const std::size_t index : prepared.obstacle_cells) {
-    if (Members(config)(index)) sets.P.set(index);
+    if (Members(config)(index)) sets.P.set(index), written(index, index);
   }
   const Isometry3& T_base_sensor = prepared.T_base_sensor;
   const Isometry3 T_sensor_base = T_base_sensor.inverse();
@@ -1447,6 +1464,7 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorBits
     lo = lo.cwiseMax(restriction.lo + lattice.min_cell()), hi = hi.cwiseMin(restriction.hi + lattice.min_cell());
   }
   if ((hi.array() < lo.array()).any()) return;
+  written(lattice.index(lo), lattice.index(hi));  // every cell classified lies in [lo, hi]
   // Scanners that may free space: the cells their rays cross, once, instead of a search per voxel.
   // An upright lidar goes column by column (classify_lidar_columns), which frees the voxels nearer than the cross
   // distance without their bits: its rays are walked from where a cell they cross may lie beyond it.

@@ -78,6 +78,10 @@ struct SensorSets {
 //! keeps. A set that `config.outputs` leaves out has size 0.
 struct SensorBits {
   fuse::CellBits P, O, R, U, F, V;
+  //! The words [written_begin, written_end) of every set: where the last compute_sensor_bits_into may have set bits
+  //! (all others are zero), so that the next call into these bits clears only those (sets of another size, e.g.
+  //! fresh ones, are cleared whole).
+  std::size_t written_begin = 0, written_end = 0;
 };
 
 //! Computes the sets of one sensor frame with `config.method`.
@@ -142,7 +146,9 @@ void compute_sensor_sets_into(const PreparedRays& prepared, const Config& config
 
 //! As compute_sensor_sets_into(prepared, config, ·), as bits: the classification writes them directly (no byte
 //! masks), each bit set exactly where that call's mask is nonzero; sets that `config.outputs` leaves out get size 0.
-//! The storage of `bits` is reused. Throws as compute_sensor_sets.
+//! The storage of `bits` is reused: a set of the lattice's size is taken to be zero outside the words of the last
+//! call's range (SensorBits::written_begin, written_end), so its words must be as that call left them (or zero).
+//! Throws as compute_sensor_sets.
 void compute_sensor_bits_into(const PreparedRays& prepared, const Config& config, SensorBits& bits);
 
 //! The prepared frame placed at `T_base_sensor` instead (the platform moved, SPEC §1.10): shares the table, bins
