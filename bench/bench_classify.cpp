@@ -303,9 +303,9 @@ void bench_prepare() {
 }
 
 //! What the pipeline does per frame and sweep after prepare_rays: compute_sensor_bits_into with P, O, F
-//! (fusion_only) and with all six sets, whole box and within the 1.2 m ball; thread CPU time [ms], p50 / p95 / max
-//! of CLOSERANGE_BENCH_RUNS runs (21 unless given; callgrind: 1), and a digest of every set to compare builds bit
-//! for bit. CLOSERANGE_BENCH_ONLY as for `sets`.
+//! (fusion_only) and with all six sets, whole box and within the 1.2 m ball (as a mask and as bits); thread CPU time
+//! [ms], p50 / p95 / max of CLOSERANGE_BENCH_RUNS runs (21 unless given; callgrind: 1), and a digest of every set to
+//! compare builds bit for bit. CLOSERANGE_BENCH_ONLY as for `sets`.
 void bench_bits() {
   using namespace closerange;
   const Scene scene = make_scene();
@@ -321,19 +321,20 @@ void bench_bits() {
       const Lattice lattice(r, scene.bounds);
       const VoxelMask ball = ball_mask(lattice);
       const classify::PreparedRays prepared = classify::prepare_rays(lattice, s, T, rays);
-      for (const bool in_ball : {false, true}) {
+      const fuse::CellBits ball_bits = fuse::pack(ball);
+      for (const char* where : {"box", "ball", "bits"}) {  // bits: the ball as Config::restrict_bits (the pipeline's)
         classify::Config few, all;
         few.outputs = classify::Outputs::fusion_only;
-        if (in_ball) few.restrict_to = ball, all.restrict_to = ball;
+        if (where[1] == 'a') few.restrict_to = ball, all.restrict_to = ball;
+        if (where[1] == 'i') few.restrict_bits = &ball_bits, all.restrict_bits = &ball_bits;
         classify::SensorBits a, b;
         const Stats ta = time_ms([&] { classify::compute_sensor_bits_into(prepared, few, a); }, runs);
         const Stats tb = time_ms([&] { classify::compute_sensor_bits_into(prepared, all, b); }, runs);
         uint64_t digest = 1469598103934665603ULL;
         for (const fuse::CellBits* set : {&a.P, &a.O, &a.F, &b.P, &b.O, &b.R, &b.U, &b.F, &b.V})
           for (std::size_t w = 0; w < set->word_count(); ++w) digest = (digest ^ set->words()[w]) * 1099511628211ULL;
-        std::printf("%-7s %5.2f %5s | %8.3f %8.3f %8.3f | %8.3f %8.3f %8.3f | %016llx\n", s.name.c_str(), r,
-                    in_ball ? "ball" : "box", ta.median, ta.p95, ta.max, tb.median, tb.p95, tb.max,
-                    static_cast<unsigned long long>(digest));
+        std::printf("%-7s %5.2f %5s | %8.3f %8.3f %8.3f | %8.3f %8.3f %8.3f | %016llx\n", s.name.c_str(), r, where,
+                    ta.median, ta.p95, ta.max, tb.median, tb.p95, tb.max, static_cast<unsigned long long>(digest));
       }
     }
   }

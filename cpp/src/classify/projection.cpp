@@ -263,19 +263,29 @@ struct Restriction {
         uint8_t* brow =
             block.data() + (static_cast<std::size_t>(z >> kShift) * block_dims.y() + (y >> kShift)) * block_dims.x();
         int first_x = -1, last_x = -1;  // the row's first and last block with a member (the box widened once a row)
-        for (int x = std::max(from.x(), 0) & ~7; x <= std::min(to.x(), d.x() - 1); x += 8) {
+        const int x_begin = std::max(from.x(), 0) & ~7, x_last = std::min(to.x(), d.x() - 1);
+        const int x_end = std::min(d.x(), x_begin + 8 * ((x_last - x_begin) / 8 + 1));  // past the last block read
+        for (int x = x_begin; x <= x_last; x += 8) {
           const int len = std::min(8, d.x() - x);
           bool any = false;
-          if (members.bytes != nullptr && len == 8) {  // 8 mask bytes in one load
+          if (members.bits != nullptr) {  // 64 cells' bits at a time: which of their 8 blocks hold a member
+            const uint64_t groups = block_groups(members.bits, row + static_cast<std::size_t>(x),
+                                                 static_cast<std::size_t>(std::min(64, x_end - x)));
+            for (uint64_t g = groups; g != 0; g &= g - 1) {
+              const int gx = x + (std::countr_zero(g) & ~7);
+              brow[gx >> kShift] = 1;
+              if (first_x < 0) first_x = gx;
+              last_x = std::min(gx + 8, x_end) - 1;
+            }
+            x += 56;  // with the loop's 8: the next 64 cells
+            continue;
+          }
+          if (len == 8) {  // 8 mask bytes in one load
             uint64_t word = 0;
             std::memcpy(&word, members.bytes + row + static_cast<std::size_t>(x), 8);
             any = word != 0;
-          } else {  // the cells [row + x, row + x + len) as runs within words
-            for (std::size_t i = row + static_cast<std::size_t>(x), end = i + static_cast<std::size_t>(len); i < end;) {
-              const std::size_t count = std::min<std::size_t>(end - i, 64 - (i & 63));
-              any = any || members.run(i, count) != 0;
-              i += count;
-            }
+          } else {
+            for (int k = 0; k < len; ++k) any = any || members.bytes[row + static_cast<std::size_t>(x + k)] != 0;
           }
           if (!any) continue;
           brow[x >> kShift] = 1;
@@ -284,6 +294,15 @@ struct Restriction {
         }
         if (first_x >= 0) lo = lo.cwiseMin(Vec3i(first_x, y, z)), hi = hi.cwiseMax(Vec3i(last_x, y, z));
       }
+  }
+  //! Bit 8g of the result set when cells [i + 8g, i + 8g + 8) ∩ [i, i + count) hold a member of `bits`, count ≤ 64.
+  static uint64_t block_groups(const uint64_t* bits, std::size_t i, std::size_t count) {
+    const std::size_t w = i >> 6, off = i & 63;
+    uint64_t cells = bits[w] >> off;
+    if (off != 0 && off + count > 64) cells |= bits[w + 1] << (64 - off);  // (only a word the cells reach)
+    if (count < 64) cells &= (uint64_t{1} << count) - 1;
+    cells |= cells >> 4, cells |= cells >> 2, cells |= cells >> 1;  // bit 8g: the OR of bits 8g .. 8g + 7
+    return cells & 0x0101010101010101ULL;
   }
   bool empty_region() const { return !members.all() && (hi.array() < lo.array()).any(); }
   //! Whether relative cells [a, b] may hold a member: exactly for small nodes, by blocks for large ones.

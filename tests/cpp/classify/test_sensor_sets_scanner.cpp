@@ -1,0 +1,124 @@
+//! The fast paths of compute_sensor_bits_into against their references: recycled bits (only the last call's words
+//! cleared) against fresh ones, the restriction read as bits against the same restriction as a mask.
+#include <gtest/gtest.h>
+#include <closerange/classify/projection.hpp>
+
+#include "classify/ray_span.hpp"
+#include "classify/scene.hpp"
+
+namespace closerange::classify {
+namespace {
+
+using testing::Primitive;
+
+std::vector<Primitive> random_scene(std::mt19937& rng) {
+  std::uniform_real_distribution<double> pos(-1.5, 1.5), size(0.1, 0.6), unit(0.0, 1.0);
+  std::vector<Primitive> scene;
+  const int n = 3 + static_cast<int>(rng() % 5);
+  for (int i = 0; i < n; ++i) {
+    Primitive p;
+    const double l = unit(rng);
+    p.label = l < 0.6 ? filter::RayLabel::obstacle : l < 0.85 ? filter::RayLabel::robot : filter::RayLabel::floor;
+    const Vec3 lo(pos(rng), pos(rng), pos(rng));
+    p.box = Box{lo, lo + Vec3(size(rng), size(rng), size(rng))};
+    scene.push_back(p);
+  }
+  return scene;
+}
+
+//! Some rays knocked out (no return), to exercise the invalid policies.
+filter::LabelledRays rendered(std::mt19937& rng, const sensor::Sensor& s, const Isometry3& T) {
+  auto rays = testing::render(s, T, random_scene(rng));
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (std::size_t i = 0; i < rays.label.size(); ++i)
+    if (unit(rng) < 0.05) rays.label[i] = filter::RayLabel::none, rays.range.value[i] = NAN;
+  return rays;
+}
+
+//! `upright`: rotated about B's z only (a base laser, a mast lidar); otherwise any rotation.
+Isometry3 random_pose(std::mt19937& rng, bool upright) {
+  std::uniform_real_distribution<double> pos(-1.0, 1.0), angle(-M_PI, M_PI);
+  Isometry3 T = Isometry3::Identity();
+  T.linear() = Eigen::AngleAxisd(angle(rng), Vec3::UnitZ()).toRotationMatrix();
+  if (!upright) {
+    T.linear() = T.linear() * Eigen::AngleAxisd(angle(rng), Vec3::UnitY()) * Eigen::AngleAxisd(angle(rng), Vec3::UnitX());
+  }
+  T.translation() = Vec3(pos(rng), pos(rng), pos(rng));
+  return T;
+}
+
+VoxelMask random_mask(std::mt19937& rng, std::size_t cells, double p) {
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  VoxelMask mask(cells, 0);
+  for (std::size_t i = 0; i < cells; ++i) mask[i] = unit(rng) < p;
+  return mask;
+}
+
+sensor::Sensor sensor_of(int kind) {
+  return kind == 0 ? testing::make_camera(64, 48) : kind == 1 ? testing::make_laser() : testing::make_lidar();
+}
+
+//! One SensorBits recycled through sensors, lattices, restrictions and outputs, each call clearing only the words its
+//! predecessor wrote: bit for bit what fresh bits get (a camera's wide sets followed by a laser's plane, and back).
+TEST(SensorSetsScanner, RecycledBitsEqualFresh) {
+  std::mt19937 rng(20261225);
+  const Lattice coarse(0.1, Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)});
+  const Lattice fine(0.05, Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)});
+  SensorBits recycled;
+  std::size_t members = 0;
+  for (int trial = 0; trial < 12; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    const Lattice& lattice = trial % 5 == 4 ? fine : coarse;
+    const sensor::Sensor s = sensor_of(trial % 3);
+    const Isometry3 T = random_pose(rng, trial % 2 == 1);
+    const auto rays = rendered(rng, s, T);
+    const PreparedRays prepared = prepare_rays(lattice, s, T, rays);
+    Config config;
+    config.outputs = trial % 4 == 3 ? Outputs::all : Outputs::fusion_only;
+    const VoxelMask mask = random_mask(rng, lattice.size(), 0.5);
+    if (trial % 3 == 2) config.restrict_to = mask;
+    compute_sensor_bits_into(prepared, config, recycled);
+    SensorBits fresh;
+    compute_sensor_bits_into(prepared, config, fresh);
+    EXPECT_EQ(recycled.P, fresh.P);
+    EXPECT_EQ(recycled.O, fresh.O);
+    EXPECT_EQ(recycled.R, fresh.R);
+    EXPECT_EQ(recycled.U, fresh.U);
+    EXPECT_EQ(recycled.F, fresh.F);
+    EXPECT_EQ(recycled.V, fresh.V);
+    members += fresh.O.count() + fresh.F.count();
+  }
+  EXPECT_GT(members, 1000u);
+}
+
+//! The restriction as bits, read 64 cells a word, on rows longer than a word (80 cells) and with sparse members (a
+//! block missed would leave its cells out): the sets of the same restriction as a mask, for every kind of sensor.
+TEST(SensorSetsScanner, RestrictBitsOnWideRowsEqualMask) {
+  std::mt19937 rng(20261226);
+  const Lattice lattice(0.05, Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)});
+  ASSERT_GT(lattice.dims().x(), 64);
+  std::size_t members = 0;
+  for (int trial = 0; trial < 8; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    const sensor::Sensor s = sensor_of(trial % 3);
+    const Isometry3 T = random_pose(rng, trial % 2 == 0);
+    const auto rays = rendered(rng, s, T);
+    const VoxelMask mask = random_mask(rng, lattice.size(), trial < 4 ? 0.002 : 0.3);
+    const fuse::CellBits bits = fuse::pack(mask);
+    const PreparedRays prepared = prepare_rays(lattice, s, T, rays);
+    Config by_mask, by_bits;
+    by_mask.restrict_to = mask;
+    by_bits.restrict_bits = &bits;
+    SensorBits a, b;
+    compute_sensor_bits_into(prepared, by_mask, a);
+    compute_sensor_bits_into(prepared, by_bits, b);
+    for (const auto& [x, y] :
+         {std::pair{&a.P, &b.P}, {&a.O, &b.O}, {&a.R, &b.R}, {&a.U, &b.U}, {&a.F, &b.F}, {&a.V, &b.V}})
+      EXPECT_EQ(*x, *y);
+    members += a.O.count() + a.F.count() + a.V.count();
+  }
+  EXPECT_GT(members, 1000u);
+}
+
+}  // namespace
+}  // namespace closerange::classify
