@@ -355,6 +355,8 @@ struct Frame {
   const uint64_t* crossed;
   //! False: no node settled whole, every voxel classified on its own (the reference settle_node is tested against).
   bool settle = true;
+  //! Only O is left to find (P is binned apart): P, O, F asked for of a planar scanner that may not free space.
+  bool only_obstacles = false;
 };
 
 bool crossed_bit(const uint64_t* bits, std::size_t index) { return (bits[index >> 6] >> (index & 63)) & 1; }
@@ -802,6 +804,9 @@ void classify_node(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out
   const Footprint fp = footprint(frame, corners, box);
   const Lanes q = query_footprint(frame, fp);
   if (!q.any_ray()) return;  // no ray meets the node (behind, outside the view, off the plane)
+  // Only O to find: a node whose obstacle rays all end their free part beyond it holds none (each voxel's rays are
+  // among the node's, its far value at most the node's; a millimetre spare for rounding).
+  if (frame.only_obstacles && frame.settle && q.v[0] > (fp.far + kFarPad) * 1000.0 + 1.0) return;
   if (frame.settle && settle_node(frame, fp, q, a, b, box, out)) return;
   if (e.maxCoeff() <= kLeafExtent) {  // a camera's leaf, tried whole first: many settle, saving their voxels' queries
     classify_leaf(frame, a, b, out);
@@ -1510,7 +1515,8 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorBits
                     restriction,
                     columns_allowed && camera == nullptr && upright(T_base_sensor),
                     crossed.empty() ? nullptr : crossed.data(),
-                    settle};
+                    settle,
+                    !all && planar && config.free_space == FreeSpace::strict};
   const Out out{sets.P.words(),
                 sets.O.words(),
                 all ? sets.R.words() : nullptr,

@@ -1,5 +1,6 @@
 //! The fast paths of compute_sensor_bits_into against their references: recycled bits (only the last call's words
-//! cleared) against fresh ones, the restriction read as bits against the same restriction as a mask.
+//! cleared) against fresh ones, the restriction read as bits against the same restriction as a mask, and a planar
+//! laser's P, O, F (nodes without obstacle rays before them skipped) against every voxel classified on its own.
 #include <gtest/gtest.h>
 #include <closerange/classify/projection.hpp>
 
@@ -41,7 +42,8 @@ Isometry3 random_pose(std::mt19937& rng, bool upright) {
   Isometry3 T = Isometry3::Identity();
   T.linear() = Eigen::AngleAxisd(angle(rng), Vec3::UnitZ()).toRotationMatrix();
   if (!upright) {
-    T.linear() = T.linear() * Eigen::AngleAxisd(angle(rng), Vec3::UnitY()) * Eigen::AngleAxisd(angle(rng), Vec3::UnitX());
+    T.linear() =
+        T.linear() * Eigen::AngleAxisd(angle(rng), Vec3::UnitY()) * Eigen::AngleAxisd(angle(rng), Vec3::UnitX());
   }
   T.translation() = Vec3(pos(rng), pos(rng), pos(rng));
   return T;
@@ -118,6 +120,40 @@ TEST(SensorSetsScanner, RestrictBitsOnWideRowsEqualMask) {
     members += a.O.count() + a.F.count() + a.V.count();
   }
   EXPECT_GT(members, 1000u);
+}
+
+//! A planar laser's P, O, F (what the pipeline asks for; strict: it never frees), whose nodes without an obstacle ray
+//! ending before them are skipped: bit for bit the sets of every voxel classified on its own, upright and tilted,
+//! whole and restricted, for both invalid policies.
+TEST(SensorSetsScanner, LaserObstaclesOnlyEqualVoxelByVoxel) {
+  std::mt19937 rng(20261227);
+  std::size_t hidden = 0;
+  for (int trial = 0; trial < 10; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    const Lattice lattice(trial < 6 ? 0.1 : 0.05, Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)});
+    const sensor::Sensor s =
+        testing::make_laser(trial % 2 ? sensor::InvalidPolicy::free : sensor::InvalidPolicy::obstacle);
+    const Isometry3 T = random_pose(rng, trial % 3 != 2);
+    const auto rays = rendered(rng, s, T);
+    const VoxelMask mask = random_mask(rng, lattice.size(), 0.5);
+    for (bool restricted : {false, true}) {
+      Config config;
+      config.outputs = Outputs::fusion_only;
+      if (restricted) config.restrict_to = mask;
+      const PreparedRays prepared = prepare_rays(lattice, s, T, rays);
+      SensorBits fast;
+      compute_sensor_bits_into(prepared, config, fast);
+      Config reference = config;
+      reference.outputs = Outputs::all;
+      const SensorSets voxels = detail::compute_sensor_sets_by_voxels(prepared, reference);
+      EXPECT_EQ(fast.P, fuse::pack(voxels.P));
+      EXPECT_EQ(fast.O, fuse::pack(voxels.O));
+      EXPECT_EQ(fast.F, fuse::pack(voxels.F));
+      EXPECT_TRUE(fast.F.none());
+      hidden += fast.O.count();
+    }
+  }
+  EXPECT_GT(hidden, 1000u);
 }
 
 }  // namespace
