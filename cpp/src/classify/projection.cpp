@@ -263,19 +263,29 @@ struct Restriction {
         uint8_t* brow =
             block.data() + (static_cast<std::size_t>(z >> kShift) * block_dims.y() + (y >> kShift)) * block_dims.x();
         int first_x = -1, last_x = -1;  // the row's first and last block with a member (the box widened once a row)
-        for (int x = std::max(from.x(), 0) & ~7; x <= std::min(to.x(), d.x() - 1); x += 8) {
+        const int x_begin = std::max(from.x(), 0) & ~7, x_last = std::min(to.x(), d.x() - 1);
+        const int x_end = std::min(d.x(), x_begin + 8 * ((x_last - x_begin) / 8 + 1));  // past the last block read
+        for (int x = x_begin; x <= x_last; x += 8) {
           const int len = std::min(8, d.x() - x);
           bool any = false;
-          if (members.bytes != nullptr && len == 8) {  // 8 mask bytes in one load
+          if (members.bits != nullptr) {  // 64 cells' bits at a time: which of their 8 blocks hold a member
+            const uint64_t groups = block_groups(members.bits, row + static_cast<std::size_t>(x),
+                                                 static_cast<std::size_t>(std::min(64, x_end - x)));
+            for (uint64_t g = groups; g != 0; g &= g - 1) {
+              const int gx = x + (std::countr_zero(g) & ~7);
+              brow[gx >> kShift] = 1;
+              if (first_x < 0) first_x = gx;
+              last_x = std::min(gx + 8, x_end) - 1;
+            }
+            x += 56;  // with the loop's 8: the next 64 cells
+            continue;
+          }
+          if (len == 8) {  // 8 mask bytes in one load
             uint64_t word = 0;
             std::memcpy(&word, members.bytes + row + static_cast<std::size_t>(x), 8);
             any = word != 0;
-          } else {  // the cells [row + x, row + x + len) as runs within words
-            for (std::size_t i = row + static_cast<std::size_t>(x), end = i + static_cast<std::size_t>(len); i < end;) {
-              const std::size_t count = std::min<std::size_t>(end - i, 64 - (i & 63));
-              any = any || members.run(i, count) != 0;
-              i += count;
-            }
+          } else {
+            for (int k = 0; k < len; ++k) any = any || members.bytes[row + static_cast<std::size_t>(x + k)] != 0;
           }
           if (!any) continue;
           brow[x >> kShift] = 1;
@@ -284,6 +294,15 @@ struct Restriction {
         }
         if (first_x >= 0) lo = lo.cwiseMin(Vec3i(first_x, y, z)), hi = hi.cwiseMax(Vec3i(last_x, y, z));
       }
+  }
+  //! Bit 8g of the result set when cells [i + 8g, i + 8g + 8) ∩ [i, i + count) hold a member of `bits`, count ≤ 64.
+  static uint64_t block_groups(const uint64_t* bits, std::size_t i, std::size_t count) {
+    const std::size_t w = i >> 6, off = i & 63;
+    uint64_t cells = bits[w] >> off;
+    if (off != 0 && off + count > 64) cells |= bits[w + 1] << (64 - off);  // (only a word the cells reach)
+    if (count < 64) cells &= (uint64_t{1} << count) - 1;
+    cells |= cells >> 4, cells |= cells >> 2, cells |= cells >> 1;  // bit 8g: the OR of bits 8g .. 8g + 7
+    return cells & 0x0101010101010101ULL;
   }
   bool empty_region() const { return !members.all() && (hi.array() < lo.array()).any(); }
   //! Whether relative cells [a, b] may hold a member: exactly for small nodes, by blocks for large ones.
@@ -336,6 +355,8 @@ struct Frame {
   const uint64_t* crossed;
   //! False: no node settled whole, every voxel classified on its own (the reference settle_node is tested against).
   bool settle = true;
+  //! Only O is left to find (P is binned apart): P, O, F asked for of a planar scanner that may not free space.
+  bool only_obstacles = false;
 };
 
 bool crossed_bit(const uint64_t* bits, std::size_t index) { return (bits[index >> 6] >> (index & 63)) & 1; }
@@ -783,6 +804,9 @@ void classify_node(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out
   const Footprint fp = footprint(frame, corners, box);
   const Lanes q = query_footprint(frame, fp);
   if (!q.any_ray()) return;  // no ray meets the node (behind, outside the view, off the plane)
+  // Only O to find: a node whose obstacle rays all end their free part beyond it holds none (each voxel's rays are
+  // among the node's, its far value at most the node's; a millimetre spare for rounding).
+  if (frame.only_obstacles && frame.settle && q.v[0] > (fp.far + kFarPad) * 1000.0 + 1.0) return;
   if (frame.settle && settle_node(frame, fp, q, a, b, box, out)) return;
   if (e.maxCoeff() <= kLeafExtent) {  // a camera's leaf, tried whole first: many settle, saving their voxels' queries
     classify_leaf(frame, a, b, out);
@@ -1398,18 +1422,35 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorBits
   }
   detail::validate_restriction(lattice, sensor, config);
   if (!prepared.rays) throw std::invalid_argument("sensor '" + sensor.name + "': rays: not prepared");
-  const std::size_t n = lattice.size();
+  const std::size_t n = lattice.size(), word_count = (n + 63) / 64;
   const bool all = config.outputs == Outputs::all;
-  for (fuse::CellBits* bits : {&sets.P, &sets.O, &sets.F}) bits->assign(n);  // reuses the storage it has
+  // A set of this size from the last call is zero outside the words that call wrote: only those are cleared (at
+  // 0.02 m a scan plane's few layers instead of 6.9 M cells per set). Any other storage is cleared whole.
+  const std::size_t clear_begin = std::min(sets.written_begin, word_count),
+                    clear_end = std::min(sets.written_end, word_count);
+  auto clear = [&](fuse::CellBits& bits) {
+    if (bits.size() == n && bits.word_count() == word_count) {
+      if (clear_begin < clear_end) std::fill(bits.words() + clear_begin, bits.words() + clear_end, uint64_t{0});
+    } else {
+      bits.assign(n);  // reuses the storage it has
+    }
+  };
+  for (fuse::CellBits* bits : {&sets.P, &sets.O, &sets.F}) clear(*bits);
   for (fuse::CellBits* bits : {&sets.R, &sets.U, &sets.V}) {
     if (all) {
-      bits->assign(n);
+      clear(*bits);
     } else {
       *bits = fuse::CellBits();  // released
     }
   }
+  // The words this call writes: the obstacle points' and (below) those of the cells it classifies.
+  sets.written_begin = word_count, sets.written_end = 0;
+  auto written = [&](std::size_t first_cell, std::size_t last_cell) {
+    sets.written_begin = std::min(sets.written_begin, first_cell >> 6);
+    sets.written_end = std::max(sets.written_end, (last_cell >> 6) + 1);
+  };
   for (const std::size_t index : prepared.obstacle_cells) {
-    if (Members(config)(index)) sets.P.set(index);
+    if (Members(config)(index)) sets.P.set(index), written(index, index);
   }
   const Isometry3& T_base_sensor = prepared.T_base_sensor;
   const Isometry3 T_sensor_base = T_base_sensor.inverse();
@@ -1447,6 +1488,7 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorBits
     lo = lo.cwiseMax(restriction.lo + lattice.min_cell()), hi = hi.cwiseMin(restriction.hi + lattice.min_cell());
   }
   if ((hi.array() < lo.array()).any()) return;
+  written(lattice.index(lo), lattice.index(hi));  // every cell classified lies in [lo, hi]
   // Scanners that may free space: the cells their rays cross, once, instead of a search per voxel.
   // An upright lidar goes column by column (classify_lidar_columns), which frees the voxels nearer than the cross
   // distance without their bits: its rays are walked from where a cell they cross may lie beyond it.
@@ -1473,7 +1515,8 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorBits
                     restriction,
                     columns_allowed && camera == nullptr && upright(T_base_sensor),
                     crossed.empty() ? nullptr : crossed.data(),
-                    settle};
+                    settle,
+                    !all && planar && config.free_space == FreeSpace::strict};
   const Out out{sets.P.words(),
                 sets.O.words(),
                 all ? sets.R.words() : nullptr,
