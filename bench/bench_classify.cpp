@@ -295,9 +295,10 @@ void bench_prepare() {
                          b.V == recycled.V;
       std::printf(
           "%-7s %5.2f | %6.3f %6.3f %8.3f | %6.3f %6.3f %8.3f | %9.3f %9.3f | %7.3f %7.3f | %7.3f %7.3f | %s (%zu "
-          "obstacle points)\n",
+          "obstacle points, table %.2f MB from level %d)\n",
           s.name.c_str(), r, tp.median, tp.p95, tp.max, tm.median, tm.p95, tm.max, t_box, t_ball, fresh_ms[5],
-          fresh_ms.back(), into_ms[5], into_ms.back(), equal ? "yes" : "NO", prepared->rays->obstacle_values.size());
+          fresh_ms.back(), into_ms[5], into_ms.back(), equal ? "yes" : "NO", prepared->rays->obstacle_values.size(),
+          static_cast<double>(prepared->rays->table_size * sizeof(int16_t)) * 1e-6, prepared->rays->min_level);
     }
   }
 }

@@ -59,63 +59,131 @@ void min4(int16_t* __restrict out, const int16_t* __restrict a, const int16_t* _
   for (std::size_t i = 0; i < n; ++i) out[i] = std::min(std::min(a[i], b[i]), std::min(c[i], d[i]));
 }
 
+//! One row of a table level from two rows of the level below (RayTable::build): out[i] for i in [0, n) is the min
+//! of the windows a, b (row a, `shift` entries on) and c, d (row c, the same), each where it exists. Entry i of
+//! the output is entry i − lead of rows a and c; b and d exist from i = lead − shift on, and until i = mid.
+void double_row(int16_t* out, const int16_t* a, const int16_t* c, std::size_t shift, std::size_t lead, std::size_t mid,
+                std::size_t n) {
+  const std::size_t from_b = lead > shift ? lead - shift : 0;
+  std::fill(out, out + from_b, kNoRayEntry);  // every window there lies before the grid
+  if (lead > from_b) {                        // only b and d
+    const std::size_t j = from_b + shift - lead;
+    min4(out + from_b, a + j, c + j, a + j, c + j, lead - from_b);
+  }
+  if (mid > lead) min4(out + lead, a, a + shift, c, c + shift, mid - lead);
+  if (n > mid) min4(out + mid, a + (mid - lead), c + (mid - lead), a + (mid - lead), c + (mid - lead), n - mid);
+}
+
 //! Min sparse table of the four lanes per ray, interleaved (one cache line access yields all four).
 //! Level k holds the min over the window of 2^k × 2^min(k, kv) rays starting at each ray, kv = floor(log2 height),
-//! so a one-row laser scan gets wide windows too. Its levels live in `storage` (a per-thread scratch buffer).
+//! so a one-row laser scan gets wide windows too. Level 0 (the rays themselves) is always stored; above it only
+//! the levels from `min_level` on (PreparedTable::min_level: a camera's footprints at the lattice's resolution
+//! never need narrower windows), each padded with pad = 2^min_level − 1 window starts before the grid's first
+//! column and row, and each window clipped to the grid: a footprint clamped at the grid's edge and narrower than
+//! 2^min_level is read as a window of that width reaching past the edge, over exactly its rays.
 class RayTable {
  public:
-  //! The table's size in entries for a grid of width × height rays.
-  static std::size_t storage_size(int width, int height) {
-    const RayTable shape(width, height, nullptr);
-    return shape.level_size_ * static_cast<std::size_t>(shape.levels_);
+  //! The shape of a table for a grid of width × height rays whose levels above 0 start at `min_level` (≥ 1,
+  //! clamped to the top level).
+  RayTable(int width, int height, int min_level, const int16_t* data) : width_(width), height_(height), data_(data) {
+    kv_ = static_cast<int>(std::bit_width(static_cast<unsigned>(height))) - 1;
+    levels_ = 1;
+    while (levels_ < kMaxLevels && (1 << levels_) <= width) ++levels_;
+    min_level_ = std::clamp(min_level, 1, std::max(1, levels_ - 1));
+    pad_ = (1 << min_level_) - 1;
+    stride_ = width + pad_;
+    level0_size_ = 4 * std::size_t(width) * height;
+    level_size_ = 4 * std::size_t(stride_) * (height + pad_);
   }
 
-  //! Fills levels 1.. of `storage` (storage_size entries), whose [0, 4·width·height) holds level 0.
-  //! Entries of a level beyond its last full window (which no query reads) are kNoRayEntry.
-  static void build(int width, int height, int16_t* storage) {
-    const RayTable shape(width, height, nullptr);
-    for (int k = 1; k < shape.levels_; ++k) {
-      const int su = 1 << (k - 1), sv = k <= shape.kv_ ? 1 << (k - 1) : 0;
-      const int16_t* prev = storage + (k - 1) * shape.level_size_;
-      int16_t* next = storage + k * shape.level_size_;
-      const int valid_w = width - (1 << k) + 1, valid_h = height - shape.window_height(k) + 1;
-      const std::size_t row_len = std::size_t(width) * 4, valid_len = std::size_t(valid_w) * 4;
-      for (int v = 0; v < height; ++v) {
-        int16_t* out = next + std::size_t(v) * row_len;
-        if (v >= valid_h) {
-          std::fill(out, out + row_len, kNoRayEntry);
-          continue;
-        }
-        const int16_t* a = prev + std::size_t(v) * row_len;
-        const int16_t* b = prev + std::size_t(v + sv) * row_len;
-        min4(out, a, b, a + 4 * su, b + 4 * su, valid_len);
-        std::fill(out + valid_len, out + row_len, kNoRayEntry);
+  //! The table's size in entries.
+  std::size_t storage_size() const {
+    return level0_size_ + (levels_ > min_level_ ? level_size_ * std::size_t(levels_ - min_level_) : 0);
+  }
+  int min_level() const { return min_level_; }
+
+  //! Fills the levels above 0 of `storage` (storage_size() entries), whose [0, 4·width·height) holds level 0. The
+  //! levels below min_level are made on the way, in the storage of levels min_level and min_level + 1 (or in
+  //! `scratch` when min_level is the top level).
+  void build(int16_t* storage, std::vector<int16_t>& scratch) const {
+    if (levels_ <= 1) return;
+    int16_t* slot_a = storage + level0_size_;  // level min_level
+    int16_t* slot_b = nullptr;                 // level min_level + 1, or scratch
+    if (levels_ > min_level_ + 1) {
+      slot_b = slot_a + level_size_;
+    } else if (min_level_ > 1) {
+      scratch.resize(level_size_);
+      slot_b = scratch.data();
+    }
+    // The level below k's slot: level j lives in slot_a when min_level − j is even, else in slot_b (so that
+    // min_level lands in slot_a); levels above min_level in their own slots.
+    auto slot = [&](int j) -> int16_t* {
+      if (j > min_level_) return slot_a + std::size_t(j - min_level_) * level_size_;
+      return (min_level_ - j) % 2 == 0 ? slot_a : slot_b;
+    };
+    const std::size_t row = 4 * std::size_t(stride_), n = row;
+    const std::vector<int16_t> neutral(row, kNoRayEntry);  // a row of the level below outside the grid
+    for (int k = 1; k < levels_; ++k) {
+      const int su = 1 << (k - 1), sv = k <= kv_ ? 1 << (k - 1) : 0;
+      int16_t* next = slot(k);
+      // The level below: level 0 unpadded (its rows 4·width entries, windows from column 0), else padded.
+      const int16_t* prev = k == 1 ? storage : slot(k - 1);
+      const int prev_pad = k == 1 ? 0 : pad_;
+      const std::size_t prev_row = k == 1 ? 4 * std::size_t(width_) : row;
+      // Output column u at entry 4·(u + pad); the level below's from u = −prev_pad (its entry 0). b and d (at
+      // u + su) lie inside the grid up to u = width − 1 − su.
+      const std::size_t lead = 4 * std::size_t(pad_ - prev_pad);
+      const std::size_t mid = std::max(lead, 4 * std::size_t(std::max(0, pad_ + width_ - su)));
+      auto prev_at = [&](int v) -> const int16_t* {
+        if (v < -prev_pad || v >= height_) return neutral.data();  // a window wholly outside the grid
+        return prev + std::size_t(v + prev_pad) * prev_row;
+      };
+      for (int v = -pad_; v < height_; ++v) {
+        double_row(next + std::size_t(v + pad_) * row, prev_at(v), prev_at(v + sv), 4 * std::size_t(su), lead, mid, n);
       }
     }
   }
 
-  //! A view of levels built by build(width, height, ·) at `data`.
-  RayTable(int width, int height, const int16_t* data) : width_(width), data_(data) {
-    kv_ = static_cast<int>(std::bit_width(static_cast<unsigned>(height))) - 1;
-    levels_ = 1;
-    while (levels_ < kMaxLevels && (1 << levels_) <= width) ++levels_;
-    level_size_ = 4 * std::size_t(width) * height;
-  }
-
   //! Combines rays [u0, u1] × [v0, v1] (inclusive, non-empty, inside the grid) into `lanes`.
   void query(int u0, int u1, int v0, int v1, Lanes& lanes) const {
+    const int narrow = 1 << min_level_, narrow_v = window_height(min_level_);
+    if (u1 - u0 + 1 < narrow || v1 - v0 + 1 < narrow_v) {
+      // Narrower than the stored windows: at the grid's edge the rect reaches past it (clipped windows), else (a
+      // footprint that the min level's bound did not foresee, e.g. a frame placed farther from the box) the rays.
+      int a0 = u0, a1 = u1, b0 = v0, b1 = v1;
+      if (a1 - a0 + 1 < narrow) {
+        if (a0 == 0)
+          a0 = a1 - narrow + 1;
+        else if (a1 == width_ - 1)
+          a1 = a0 + narrow - 1;
+      }
+      if (b1 - b0 + 1 < narrow_v) {
+        if (b0 == 0)
+          b0 = b1 - narrow_v + 1;
+        else if (b1 == height_ - 1)
+          b1 = b0 + narrow_v - 1;
+      }
+      if (a1 - a0 + 1 < narrow || b1 - b0 + 1 < narrow_v) {
+        query_rays(u0, u1, v0, v1, lanes);
+        return;
+      }
+      u0 = a0, u1 = a1, v0 = b0, v1 = b1;
+    }
     int k = std::min(static_cast<int>(std::bit_width(static_cast<unsigned>(u1 - u0 + 1))) - 1, levels_ - 1);
     const int kev = static_cast<int>(std::bit_width(static_cast<unsigned>(v1 - v0 + 1))) - 1;
     if (kev < kv_) k = std::min(k, kev);
     const int su = 1 << k, sv = window_height(k);
-    const int16_t* level = data_ + k * level_size_;
+    // Window (u, v) of level k at 4·((v + pad)·stride + u + pad) of its storage.
+    const int16_t* level =
+        data_ + level0_size_ + std::size_t(k - min_level_) * level_size_ + 4 * (std::size_t(pad_) * stride_ + pad_);
+    const std::ptrdiff_t row_len = 4 * std::ptrdiff_t(stride_);
 #if defined(__SSE2__)
     // The four lanes of each window in one SSE2 min, combined into `lanes` at the end.
     __m128i m = _mm_set1_epi16(kNoRayEntry);
     for (int v = v0;; v += sv) {
-      const int16_t* row = level + std::size_t(std::min(v, v1 - sv + 1)) * width_ * 4;
+      const int16_t* row = level + std::min(v, v1 - sv + 1) * row_len;
       for (int u = u0;; u += su) {
-        const int16_t* p = row + std::size_t(std::min(u, u1 - su + 1)) * 4;
+        const int16_t* p = row + 4 * std::ptrdiff_t(std::min(u, u1 - su + 1));
         m = _mm_min_epi16(m, _mm_loadl_epi64(reinterpret_cast<const __m128i*>(p)));
         if (u + su > u1) break;
       }
@@ -126,9 +194,9 @@ class RayTable {
     lanes.take_min(out.data());
 #else
     for (int v = v0;; v += sv) {
-      const int16_t* row = level + std::size_t(std::min(v, v1 - sv + 1)) * width_ * 4;
+      const int16_t* row = level + std::min(v, v1 - sv + 1) * row_len;
       for (int u = u0;; u += su) {
-        lanes.take_min(row + std::size_t(std::min(u, u1 - su + 1)) * 4);
+        lanes.take_min(row + 4 * std::ptrdiff_t(std::min(u, u1 - su + 1)));
         if (u + su > u1) break;
       }
       if (v + sv > v1) break;
@@ -137,11 +205,19 @@ class RayTable {
   }
 
  private:
+  //! The rays [u0, u1] × [v0, v1] one by one, from level 0.
+  void query_rays(int u0, int u1, int v0, int v1, Lanes& lanes) const {
+    for (int v = v0; v <= v1; ++v)
+      for (int u = u0; u <= u1; ++u) lanes.take_min(data_ + 4 * (std::size_t(v) * width_ + u));
+  }
   int window_height(int k) const { return 1 << std::min(k, kv_); }
-  int width_;
+  int width_, height_;
   int kv_ = 0;
   int levels_ = 1;
-  std::size_t level_size_ = 0;
+  int min_level_ = 1;
+  int pad_ = 1;
+  int stride_ = 0;
+  std::size_t level0_size_ = 0, level_size_ = 0;
   const int16_t* data_ = nullptr;
 };
 
@@ -1335,6 +1411,25 @@ void build_row_table(int width, int height, PreparedTable& t) {
   }
 }
 
+//! PreparedTable::min_level: the narrowest window level that a camera's footprint inside the grid can need.
+//! A voxel (side r) whose corners lie in front of the camera projects onto the convex hull of its corners'
+//! projections, which holds its inscribed ball's image; that ball (radius r/2, centre at distance ≤ D, the box's
+//! farthest corner) spans at least fx·(tan(φ + α) − tan(φ − α)) ≥ 2·fx·α ≥ fx·r/D pixels in u, α = asin(r/2 / d)
+//! and d ≤ D its centre's distance in the x-z plane (likewise fy·r/D in v). Its bracket (floor and ceil, padded by
+//! kUvPad) is then wider than that by more than one ray: at least floor(fx·r/D) + 2 rays, so it reads level
+//! floor(log2 of that) or above; nodes hold voxels and have wider footprints. Footprints clamped at the grid's
+//! edge read windows reaching past it (RayTable::query). Scanners: 1 (every level).
+int table_min_level(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor) {
+  const auto* camera = std::get_if<sensor::DepthCamera>(&sensor.model);
+  if (camera == nullptr) return 1;
+  const double D = detail::max_corner_distance(T_base_sensor.translation(), lattice.bounds());
+  if (!(D > 0.0)) return 1;
+  const double pixels = std::min(camera->fx, camera->fy) * lattice.resolution() / D * (1.0 - 1e-9);
+  if (!(pixels < 1e6)) return 1;
+  const auto rays = static_cast<unsigned>(std::floor(pixels)) + 2;
+  return std::max(1, static_cast<int>(std::bit_width(rays)) - 1);
+}
+
 }  // namespace
 
 PreparedRays prepare_rays(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
@@ -1345,10 +1440,13 @@ PreparedRays prepare_rays(const Lattice& lattice, const sensor::Sensor& sensor, 
   const int width = rays.range.width, height = rays.range.height;
   const double rmin = sensor::range_min(sensor.model), rmax = sensor::range_max(sensor.model);
   auto prepared_table = std::make_shared<PreparedTable>();
-  prepared_table->table_size = RayTable::storage_size(width, height);
-  prepared_table->table.reset(new int16_t[prepared_table->table_size]);  // uninitialised: no 17 MB memset
+  prepared_table->min_level = table_min_level(lattice, sensor, T_base_sensor);
+  const RayTable shape(width, height, prepared_table->min_level, nullptr);
+  prepared_table->table_size = shape.storage_size();
+  prepared_table->table.reset(new int16_t[prepared_table->table_size]);  // uninitialised: each entry written once
   fill_level0(rays, rmin, rmax, sensor.invalid, sensor.noise, prepared_table->table.get());
-  RayTable::build(width, height, prepared_table->table.get());
+  std::vector<int16_t> scratch;
+  shape.build(prepared_table->table.get(), scratch);
   if (std::holds_alternative<sensor::Lidar>(sensor.model)) build_row_table(width, height, *prepared_table);
   detail::ObstaclePoints points = detail::obstacle_points(sensor, rays);
   prepared_table->obstacle_rays = std::move(points.ray);
@@ -1415,7 +1513,7 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorBits
   const Isometry3 T_sensor_base = T_base_sensor.inverse();
   const bool planar = std::holds_alternative<sensor::LaserScanner>(sensor.model);
   const auto* camera = std::get_if<sensor::DepthCamera>(&sensor.model);
-  const RayTable table(prepared.width, prepared.height, prepared.rays->table.get());
+  const RayTable table(prepared.width, prepared.height, prepared.rays->min_level, prepared.rays->table.get());
   Vec3i lo, hi;
   {
     const Restriction everything(lattice, Members(Config{}), Vec3i::Zero(), -Vec3i::Ones());  // not read here

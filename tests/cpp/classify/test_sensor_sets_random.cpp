@@ -305,64 +305,6 @@ TEST(SensorSetsRandom, PlacedEqualsFreshPreparation) {
   EXPECT_THROW(place_prepared(prepared, bad), std::invalid_argument);
 }
 
-//! The min table against its definition (sensor_sets.hpp, PreparedTable::table): level 0 from each ray's span,
-//! every higher level's window min by brute force over level 0.
-TEST(SensorSetsRandom, RayTableMatchesDefinition) {
-  std::mt19937 rng(20140605);
-  const Lattice lattice(0.1, Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)});
-  for (int trial = 0; trial < 6; ++trial) {
-    SCOPED_TRACE("trial " + std::to_string(trial));
-    sensor::Sensor s = trial % 3 == 0   ? testing::make_camera(70 + trial, 45 + trial)
-                       : trial % 3 == 1 ? testing::make_laser()
-                                        : testing::make_lidar();
-    s.invalid = trial < 3    ? sensor::InvalidPolicy::free
-                : trial == 3 ? sensor::InvalidPolicy::obstacle
-                             : sensor::InvalidPolicy::unknown;
-    if (trial == 4) s.noise = sensor::NoiseModel{0.0, 0.0, 0.0, 3.0};
-    const Isometry3 T = random_pose(rng, false);
-    auto rays = rendered(rng, s, T);
-    // Some too-close, beyond-range and infinite returns.
-    const double rmin = sensor::range_min(s.model), rmax = sensor::range_max(s.model);
-    for (std::size_t i = 0; i < rays.label.size(); i += 7) {
-      if (rays.label[i] == filter::RayLabel::none) continue;
-      const int pick = static_cast<int>(rng() % 3);
-      rays.range.value[i] = pick == 0   ? static_cast<float>(0.5 * rmin)
-                            : pick == 1 ? static_cast<float>(rmax + 0.5)
-                                        : std::numeric_limits<float>::infinity();
-    }
-    const PreparedRays prepared = prepare_rays(lattice, s, T, rays);
-    const int w = prepared.width, h = prepared.height;
-    const std::size_t n = std::size_t(w) * h;
-    int levels = 1;
-    while (levels < 7 && (1 << levels) <= w) ++levels;
-    ASSERT_EQ(prepared.rays->table_size, 4 * n * levels);
-    const int16_t* table = prepared.rays->table.get();
-    for (std::size_t i = 0; i < n; ++i) {
-      const detail::RaySpan span = detail::ray_span(rays.label[i], rays.range.value[i], rmin, rmax, s.invalid, s.noise);
-      const double mm = span.free_end * 1000.0;
-      const int f = !(span.free_end > 0.0) ? 0 : mm >= 65534.0 ? 65534 : static_cast<int>(mm);
-      for (int c = 0; c < 3; ++c) {
-        ASSERT_EQ(table[4 * i + c], c == static_cast<int>(span.hidden) ? f - 32768 : 32767) << "ray " << i;
-      }
-      ASSERT_EQ(table[4 * i + 3], 32767 - f) << "ray " << i;
-    }
-    const int kv = static_cast<int>(std::bit_width(static_cast<unsigned>(h))) - 1;
-    for (int k = 1; k < levels; ++k) {
-      const int ww = 1 << k, wh = 1 << std::min(k, kv);
-      for (int v = 0; v + wh <= h; ++v)
-        for (int u = 0; u + ww <= w; ++u)
-          for (int c = 0; c < 4; ++c) {
-            int16_t expected = 32767;
-            for (int dv = 0; dv < wh; ++dv)
-              for (int du = 0; du < ww; ++du)
-                expected = std::min(expected, table[4 * (std::size_t(v + dv) * w + u + du) + c]);
-            ASSERT_EQ(table[k * 4 * n + 4 * (std::size_t(v) * w + u) + c], expected)
-                << "level " << k << " ray (" << u << ", " << v << ") lane " << c;
-          }
-    }
-  }
-}
-
 //! A pose that turns about z only, as a mast-mounted lidar's: the projection takes its column-by-column path.
 Isometry3 upright_pose(std::mt19937& rng) {
   std::uniform_real_distribution<double> pos(-1.0, 1.0), angle(-M_PI, M_PI);

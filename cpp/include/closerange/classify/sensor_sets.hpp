@@ -90,14 +90,20 @@ SensorSets compute_sensor_sets(const Lattice& lattice, const sensor::Sensor& sen
 //! The part of a prepared sensor frame that does not depend on its pose: the min sparse table of the rays' free
 //! ends and the frame's obstacle points in the sensor frame. Immutable; shared by every placement of the frame.
 struct PreparedTable {
-  //! The table's levels, 4 interleaved int16 lanes per ray, level k at offset k·4·width·height, ray (u, v) at
-  //! 4·(v·width + u) within it; allocated without initialisation (each entry is written once). With f a ray's
-  //! free end floored to whole millimetres (clamped to [0, 65534]), level 0 holds f − 32768 in the lane of its
-  //! hidden kind (0 obstacle, 1 robot, 2 unknown; 32767 in the others) and 32767 − f in lane 3. Level k, for
-  //! k < min(7, floor(log2 width) + 1), holds per lane the min of level 0 over the window of 2^k columns ×
-  //! 2^min(k, floor(log2 height)) rows starting at the ray, where that window lies inside the grid.
+  //! The table's levels, 4 interleaved int16 lanes per ray; allocated without initialisation (each entry is written
+  //! once). Level 0 at offset 0, ray (u, v) at 4·(v·width + u): with f a ray's free end floored to whole
+  //! millimetres (clamped to [0, 65534]), f − 32768 in the lane of its hidden kind (0 obstacle, 1 robot, 2 unknown;
+  //! 32767 in the others) and 32767 − f in lane 3. Then the levels k = min_level … L − 1, L = min(7, floor(log2
+  //! width) + 1), each of (width + pad) × (height + pad) entries with pad = 2^min_level − 1: level k's window
+  //! starting at (u, v), for u in [−pad, width), v in [−pad, height), at 4·((v + pad)·(width + pad) + u + pad)
+  //! within it, holds per lane the min of level 0 over the window of 2^k columns × 2^min(k, floor(log2 height))
+  //! rows starting there, clipped to the grid (32767 where that is empty).
   std::unique_ptr<int16_t[]> table;
   std::size_t table_size = 0;  //!< entries of `table`
+  //! The lowest level above 0 that is stored (≥ 1): a camera's footprints at the lattice's resolution never need
+  //! narrower windows (fewer levels, e.g. 4 instead of 7 at 0.10 m: 10 MB instead of 17 MB for 640×480); 1 for
+  //! scanners (their table is read at every level).
+  int min_level = 1;
   //! The obstacle points that may lie in the box: their rays (v·width + u) and values (clamped to range_min).
   std::vector<uint32_t> obstacle_rays;
   std::vector<double> obstacle_values;
