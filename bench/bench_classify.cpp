@@ -271,6 +271,17 @@ void bench_prepare() {
       in_ball.restrict_to = ball;
       std::optional<classify::PreparedRays> prepared, placed;
       const int runs = only != nullptr ? 201 : 21;
+      if (only != nullptr) {
+        // A sensor's first frame as a pipeline makes it: its table reserved at construction, then prepared into it
+        // (run alone, CLOSERANGE_BENCH_ONLY, this is the process's first table: fresh pages).
+        std::shared_ptr<const classify::PreparedTable> spare;
+        const Stats reserve = time_ms([&] { spare = classify::reserve_table(lattice, s, T); }, 1);
+        const Stats first =
+            time_ms([&] { prepared = classify::prepare_rays(lattice, s, T, rays, {}, std::move(spare)); }, 1);
+        std::printf("%-7s %5.2f | first frame: reserve_table %.3f ms (at construction), prepare_rays into it %.3f ms\n",
+                    s.name.c_str(), r, reserve.median, first.median);
+        prepared.reset();
+      }
       const Stats tp = time_ms([&] { prepared = classify::prepare_rays(lattice, s, T, rays); }, runs);
       const Stats tm = time_ms([&] { placed = classify::place_prepared(*prepared, T2); }, runs);
       classify::SensorSets box_sets, ball_sets;

@@ -81,6 +81,17 @@ Pipeline::Pipeline(PipelineConfig config)
   }
   if (!(config_.joint_state_timeout > 0.0)) throw std::invalid_argument("robot.joint_state_timeout: must be positive");
   slots_.resize(config_.sensors.size());
+  if (config_.method == classify::Method::projection) {
+    // Each camera's min tables allocated and touched once now, sized for its pose at q = 0, so that its first
+    // frame costs what the next ones do (the previous frame's table is reused from then on).
+    const robot::RobotState zero = robot_.state(Eigen::VectorXd::Zero(robot_.joint_names().size()));
+    for (std::size_t i = 0; i < slots_.size(); ++i) {
+      const sensor::Sensor& s = config_.sensors[i];
+      if (!std::holds_alternative<sensor::DepthCamera>(s.model)) continue;
+      slots_[i].spare_table =
+          classify::reserve_table(lattice_, s, zero.T_base_link[sensor_link_[i]] * s.T_frame_sensor);
+    }
+  }
   const Box box = lattice_.bounds();
   for (int corner = 0; corner < 8; ++corner) {
     const Vec3 p((corner & 1) ? box.max.x() : box.min.x(), (corner & 2) ? box.max.y() : box.min.y(),
@@ -147,6 +158,7 @@ double Pipeline::robot_speed(const Points3& now, const Eigen::VectorXd& q, const
 
 void Pipeline::SensorSlot::invalidate() {
   rays.reset();
+  if (prepared) spare_table = prepared->rays;  // its storage, for the next frame's table
   prepared.reset();
   sets.reset();
 }
@@ -281,8 +293,8 @@ Pipeline::SensorStep Pipeline::refresh_sensor(std::size_t i, double stamp, const
     if (config_.method == classify::Method::projection) {
       // The rays' part (min tables, obstacle cells) once per sensor frame; the classification once per sweep.
       if (!slot.prepared) {
-        slot.prepared = std::make_shared<const classify::PreparedRays>(
-            classify::prepare_rays(lattice_, s, slot.T_base_sensor, *slot.rays, classify_config));
+        slot.prepared = std::make_shared<const classify::PreparedRays>(classify::prepare_rays(
+            lattice_, s, slot.T_base_sensor, *slot.rays, classify_config, std::move(slot.spare_table)));
       } else if (slot.prepared->T_base_sensor.matrix() != slot.T_base_sensor.matrix()) {
         // The platform moved the frame (place_sensor): its min tables do not depend on the pose and stay; only
         // the obstacle points are binned anew (bit for bit what prepare_rays makes at the new pose).

@@ -297,6 +297,9 @@ class Pipeline {
     //! projection method: the rays' min tables and obstacle cells, prepared once per frame (null until then);
     //! when the frame moved, placed anew at T_base_sensor (the tables kept, the obstacle cells binned again)
     std::shared_ptr<const classify::PreparedRays> prepared;
+    //! a retired frame's (or, before the first frame, a reserved) min table whose storage the next preparation
+    //! reuses (classify::prepare_rays' `recycled`)
+    std::shared_ptr<const classify::PreparedTable> spare_table;
     //! P, O and F of this frame within the swept set (a superset of every C(t) advanced from it;
     //! fusion intersects with C(t)): valid while the frame and the sweep `sets_sweep` are current.
     std::shared_ptr<const KeptSets> sets;

@@ -1434,16 +1434,46 @@ int table_min_level(const Lattice& lattice, const sensor::Sensor& sensor, const 
 
 PreparedRays prepare_rays(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
                           const filter::LabelledRays& rays, const Config& config) {
+  return prepare_rays(lattice, sensor, T_base_sensor, rays, config, nullptr);
+}
+
+std::shared_ptr<const PreparedTable> reserve_table(const Lattice& lattice, const sensor::Sensor& sensor,
+                                                   const Isometry3& T_base_sensor) {
+  const auto [width, height] = std::visit(
+      [](const auto& m) {
+        return std::pair{m.width_rays(), m.height_rays()};
+      },
+      sensor.model);
+  auto table = std::make_shared<PreparedTable>();
+  table->min_level = table_min_level(lattice, sensor, T_base_sensor);
+  table->table_capacity = RayTable(width, height, table->min_level, nullptr).storage_size();
+  table->table.reset(new int16_t[table->table_capacity]);
+  // Touched now, so that the first frame finds its pages mapped.
+  std::memset(table->table.get(), 0, table->table_capacity * sizeof(int16_t));
+  return table;
+}
+
+PreparedRays prepare_rays(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
+                          const filter::LabelledRays& rays, const Config& config,
+                          std::shared_ptr<const PreparedTable> recycled) {
   Config unrestricted = config;
   unrestricted.restrict_to = {}, unrestricted.restrict_bits = nullptr;
   detail::validate(lattice, sensor, T_base_sensor, rays, unrestricted);
   const int width = rays.range.width, height = rays.range.height;
   const double rmin = sensor::range_min(sensor.model), rmax = sensor::range_max(sensor.model);
-  auto prepared_table = std::make_shared<PreparedTable>();
+  // A recycled table that nothing else holds is ours to rewrite (it was made mutable, by make_shared, here).
+  std::shared_ptr<PreparedTable> prepared_table = recycled && recycled.use_count() == 1
+                                                      ? std::const_pointer_cast<PreparedTable>(std::move(recycled))
+                                                      : std::make_shared<PreparedTable>();
+  recycled.reset();
   prepared_table->min_level = table_min_level(lattice, sensor, T_base_sensor);
   const RayTable shape(width, height, prepared_table->min_level, nullptr);
   prepared_table->table_size = shape.storage_size();
-  prepared_table->table.reset(new int16_t[prepared_table->table_size]);  // uninitialised: each entry written once
+  if (prepared_table->table_capacity < prepared_table->table_size) {
+    prepared_table->table.reset(new int16_t[prepared_table->table_size]);  // uninitialised: each entry written once
+    prepared_table->table_capacity = prepared_table->table_size;
+  }
+  prepared_table->row_table.clear(), prepared_table->row_levels = 0;
   fill_level0(rays, rmin, rmax, sensor.invalid, sensor.noise, prepared_table->table.get());
   std::vector<int16_t> scratch;
   shape.build(prepared_table->table.get(), scratch);

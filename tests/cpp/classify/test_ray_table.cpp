@@ -211,5 +211,41 @@ TEST(RayTable, SizedTableGivesTheSameSets) {
   EXPECT_GT(checked, 10000u);
 }
 
+//! A recycled table's storage is reused when nothing else holds it and it is large enough, never otherwise, and the
+//! preparation is bit for bit a fresh one's (table, obstacle points, sets); reserve_table's storage serves the first.
+TEST(RayTable, RecycledTableEqualsFresh) {
+  std::mt19937 rng(20141226);
+  const Lattice coarse(0.1, Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)});
+  const Lattice fine(0.05, coarse.bounds());
+  for (const sensor::Sensor& s : {testing::make_camera(320, 240), testing::make_laser(), testing::make_lidar()}) {
+    SCOPED_TRACE(s.name);
+    const Isometry3 T = random_pose(rng);
+    std::shared_ptr<const PreparedTable> spare = reserve_table(coarse, s, T);
+    for (int frame = 0; frame < 4; ++frame) {
+      SCOPED_TRACE("frame " + std::to_string(frame));
+      const Lattice& lattice = frame == 2 ? fine : coarse;  // frame 2 may need a larger table (min level lower)
+      const auto rays = rendered(rng, s, T);
+      const PreparedRays fresh = prepare_rays(lattice, s, T, rays);
+      const int16_t* storage = spare->table.get();
+      const bool reusable = spare->table_capacity >= fresh.rays->table_size;
+      const std::shared_ptr<const PreparedTable> held = frame == 3 ? spare : nullptr;  // shared: not reused
+      PreparedRays recycled = prepare_rays(lattice, s, T, rays, Config{}, std::move(spare));
+      EXPECT_EQ(recycled.rays->table.get() == storage, reusable && frame != 3);
+      ASSERT_EQ(recycled.rays->table_size, fresh.rays->table_size);
+      EXPECT_TRUE(std::equal(fresh.rays->table.get(), fresh.rays->table.get() + fresh.rays->table_size,
+                             recycled.rays->table.get()));
+      EXPECT_EQ(recycled.rays->row_table, fresh.rays->row_table);
+      EXPECT_EQ(recycled.obstacle_cells, fresh.obstacle_cells);
+      expect_equal(compute_sensor_sets(recycled), compute_sensor_sets(fresh));
+      if (held) {
+        EXPECT_EQ(held->table.get(), storage);  // untouched
+      }
+      spare = recycled.rays;
+      // The next frame's preparation is given the only reference (as the pipeline retires a frame).
+      recycled.rays.reset();
+    }
+  }
+}
+
 }  // namespace
 }  // namespace closerange::classify

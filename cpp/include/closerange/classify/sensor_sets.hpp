@@ -99,7 +99,8 @@ struct PreparedTable {
   //! within it, holds per lane the min of level 0 over the window of 2^k columns × 2^min(k, floor(log2 height))
   //! rows starting there, clipped to the grid (32767 where that is empty).
   std::unique_ptr<int16_t[]> table;
-  std::size_t table_size = 0;  //!< entries of `table`
+  std::size_t table_size = 0;      //!< entries of `table` in use
+  std::size_t table_capacity = 0;  //!< entries of `table` allocated (a recycled table's may be more than in use)
   //! The lowest level above 0 that is stored (≥ 1): a camera's footprints at the lattice's resolution never need
   //! narrower windows (fewer levels, e.g. 4 instead of 7 at 0.10 m: 10 MB instead of 17 MB for 640×480); 1 for
   //! scanners (their table is read at every level).
@@ -135,6 +136,19 @@ struct PreparedRays {
 //! method (`config.method` and `config.restrict_to` are not used). Throws std::invalid_argument naming the field.
 PreparedRays prepare_rays(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
                           const filter::LabelledRays& rays, const Config& config = {});
+
+//! As prepare_rays, writing the table into the storage of `recycled` (e.g. the sensor's previous frame's table, or
+//! reserve_table's) when nothing else holds it and it is large enough, else into fresh storage: a fresh table's
+//! pages are faulted in as it is written (some ms for 10–15 MB), a recycled one's are mapped already. The same
+//! preparation bit for bit.
+PreparedRays prepare_rays(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
+                          const filter::LabelledRays& rays, const Config& config,
+                          std::shared_ptr<const PreparedTable> recycled);
+
+//! Storage for the table of a frame of `sensor` at `T_base_sensor` (no frame yet: its contents mean nothing), its
+//! pages touched: given to prepare_rays as `recycled`, the first frame costs no more than the next ones.
+std::shared_ptr<const PreparedTable> reserve_table(const Lattice& lattice, const sensor::Sensor& sensor,
+                                                   const Isometry3& T_base_sensor);
 
 //! The sets of a prepared frame by projection, restricted to `config.restrict_to`; bit for bit equal to
 //! compute_sensor_sets(lattice, sensor, T_base_sensor, rays, config) with Method::projection.
