@@ -222,10 +222,13 @@ class RayTable {
 };
 
 //! Level 0 of the table: per ray its free end f floored to whole millimetres in the lane of its hidden kind, and
-//! 65535 − f in lane 3 (detail::ray_span's semantics, computed branch-free in two passes that vectorise).
+//! 65535 − f in lane 3 (detail::ray_span's semantics, computed branch-free in two passes that vectorise). On the
+//! way, the frame's obstacle points as detail::obstacle_points makes them (their rays ascending and values, from
+//! the same comparisons), written at `point_ray` and `point_value`, which have room for one more than the rays
+//! labelled obstacle; returns their count.
 CLOSERANGE_SIMD_CLONES
-void fill_level0(const filter::LabelledRays& rays, double rmin, double rmax, sensor::InvalidPolicy policy,
-                 const sensor::NoiseModel& noise, int16_t* table) {
+std::size_t fill_level0(const filter::LabelledRays& rays, double rmin, double rmax, sensor::InvalidPolicy policy,
+                        const sensor::NoiseModel& noise, int16_t* table, uint32_t* point_ray, double* point_value) {
   // A no return's span depends on the policy alone: made once.
   const detail::RaySpan no_return =
       detail::ray_span(filter::RayLabel::none, std::numeric_limits<float>::quiet_NaN(), rmin, rmax, policy, noise);
@@ -237,6 +240,10 @@ void fill_level0(const filter::LabelledRays& rays, double rmin, double rmax, sen
   constexpr std::size_t kChunk = 512;
   alignas(32) std::array<int32_t, kChunk> f, kind;
   alignas(32) std::array<int16_t, kChunk> lane0, lane1, lane2, lane3;
+  alignas(32) std::array<double, kChunk> value_used;
+  alignas(32) std::array<uint8_t, kChunk> point;
+  constexpr auto kObstacle = static_cast<uint8_t>(filter::RayLabel::obstacle);
+  std::size_t points = 0;
   for (std::size_t begin = 0; begin < n; begin += kChunk) {
     const std::size_t len = std::min(kChunk, n - begin);
     const float* __restrict raw = rays.range.value.data() + begin;
@@ -258,6 +265,17 @@ void fill_level0(const filter::LabelledRays& rays, double rmin, double rmax, sen
       int32_t lab = label[i];
       lab = lab < 3 ? lab : 3;
       kind[i] = measured ? lab - 1 : no_return_kind;
+      // An obstacle point (detail::obstacle_points): labelled obstacle, finite, within range_max; its value m.
+      value_used[i] = m;
+      point[i] = static_cast<uint8_t>(measured & (label[i] == kObstacle));
+    }
+    // Compacted: every ray labelled obstacle written at the next free place, kept when it is a point (at most one
+    // write past the points, into the spare place). Labels come in runs (surfaces): the test predicts well.
+    for (std::size_t i = 0; i < len; ++i) {
+      if (label[i] != kObstacle) continue;
+      point_ray[points] = static_cast<uint32_t>(begin + i);
+      point_value[points] = value_used[i];
+      points += point[i];
     }
     for (std::size_t i = 0; i < len; ++i) {
       const int32_t entry = f[i] - 32768, k = kind[i];
@@ -271,6 +289,7 @@ void fill_level0(const filter::LabelledRays& rays, double rmin, double rmax, sen
       out[4 * i + 0] = lane0[i], out[4 * i + 1] = lane1[i], out[4 * i + 2] = lane2[i], out[4 * i + 3] = lane3[i];
     }
   }
+  return points;
 }
 
 //! A rectangle of rays, inclusive.
@@ -1474,14 +1493,26 @@ PreparedRays prepare_rays(const Lattice& lattice, const sensor::Sensor& sensor, 
     prepared_table->table_capacity = prepared_table->table_size;
   }
   prepared_table->row_table.clear(), prepared_table->row_levels = 0;
-  fill_level0(rays, rmin, rmax, sensor.invalid, sensor.noise, prepared_table->table.get());
+  // Level 0 and the obstacle points in one pass over the rays (room for the rays labelled obstacle, and one more).
+  const auto* labels = reinterpret_cast<const uint8_t*>(rays.label.data());
+  const auto candidates = static_cast<std::size_t>(
+      std::count(labels, labels + rays.label.size(), static_cast<uint8_t>(filter::RayLabel::obstacle)));
+  std::vector<uint32_t>& point_ray = prepared_table->obstacle_rays;
+  std::vector<double>& point_value = prepared_table->obstacle_values;
+  point_ray.resize(candidates + 1), point_value.resize(candidates + 1);
+  const std::size_t points = fill_level0(rays, rmin, rmax, sensor.invalid, sensor.noise, prepared_table->table.get(),
+                                         point_ray.data(), point_value.data());
+  point_ray.resize(points), point_value.resize(points);
+  std::vector<uint32_t>& row_begin = prepared_table->obstacle_row_begin;
+  row_begin.resize(static_cast<std::size_t>(height) + 1);
+  for (int v = 0; v <= height; ++v) {  // the rays ascend: row v's points start at the first ray of row v or after
+    row_begin[static_cast<std::size_t>(v)] = static_cast<uint32_t>(
+        std::lower_bound(point_ray.begin(), point_ray.end(), static_cast<uint32_t>(std::size_t(v) * width)) -
+        point_ray.begin());
+  }
   std::vector<int16_t> scratch;
   shape.build(prepared_table->table.get(), scratch);
   if (std::holds_alternative<sensor::Lidar>(sensor.model)) build_row_table(width, height, *prepared_table);
-  detail::ObstaclePoints points = detail::obstacle_points(sensor, rays);
-  prepared_table->obstacle_rays = std::move(points.ray);
-  prepared_table->obstacle_values = std::move(points.value);
-  prepared_table->obstacle_row_begin = std::move(points.row_begin);
   PreparedRays prepared{lattice, sensor, T_base_sensor, config.free_space, width, height, {}, nullptr};
   prepared.obstacle_cells = detail::bin_points(lattice, sensor, T_base_sensor, width, prepared_table->obstacle_rays,
                                                prepared_table->obstacle_values, prepared_table->obstacle_row_begin);

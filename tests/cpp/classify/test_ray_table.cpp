@@ -152,6 +152,11 @@ TEST(RayTable, MatchesDefinition) {
       }
       ASSERT_EQ(table[4 * i + 3], 32767 - f) << "ray " << i;
     }
+    // The obstacle points, made on the way.
+    const detail::ObstaclePoints points = detail::obstacle_points(s, rays);
+    EXPECT_EQ(prepared.rays->obstacle_rays, points.ray);
+    EXPECT_EQ(prepared.rays->obstacle_values, points.value);
+    EXPECT_EQ(prepared.rays->obstacle_row_begin, points.row_begin);
     int min_level = prepared.rays->min_level;
     const std::vector<int16_t> expected = table_by_definition(table, w, h, min_level);
     EXPECT_EQ(min_level, prepared.rays->min_level);  // already within the levels there are
