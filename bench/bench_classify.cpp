@@ -271,6 +271,17 @@ void bench_prepare() {
       in_ball.restrict_to = ball;
       std::optional<classify::PreparedRays> prepared, placed;
       const int runs = only != nullptr ? 201 : 21;
+      if (only != nullptr) {
+        // A sensor's first frame as a pipeline makes it: its table reserved at construction, then prepared into it
+        // (run alone, CLOSERANGE_BENCH_ONLY, this is the process's first table: fresh pages).
+        std::shared_ptr<const classify::PreparedTable> spare;
+        const Stats reserve = time_ms([&] { spare = classify::reserve_table(lattice, s, T); }, 1);
+        const Stats first =
+            time_ms([&] { prepared = classify::prepare_rays(lattice, s, T, rays, {}, std::move(spare)); }, 1);
+        std::printf("%-7s %5.2f | first frame: reserve_table %.3f ms (at construction), prepare_rays into it %.3f ms\n",
+                    s.name.c_str(), r, reserve.median, first.median);
+        prepared.reset();
+      }
       const Stats tp = time_ms([&] { prepared = classify::prepare_rays(lattice, s, T, rays); }, runs);
       const Stats tm = time_ms([&] { placed = classify::place_prepared(*prepared, T2); }, runs);
       classify::SensorSets box_sets, ball_sets;
@@ -295,9 +306,10 @@ void bench_prepare() {
                          b.V == recycled.V;
       std::printf(
           "%-7s %5.2f | %6.3f %6.3f %8.3f | %6.3f %6.3f %8.3f | %9.3f %9.3f | %7.3f %7.3f | %7.3f %7.3f | %s (%zu "
-          "obstacle points)\n",
+          "obstacle points, table %.2f MB from level %d)\n",
           s.name.c_str(), r, tp.median, tp.p95, tp.max, tm.median, tm.p95, tm.max, t_box, t_ball, fresh_ms[5],
-          fresh_ms.back(), into_ms[5], into_ms.back(), equal ? "yes" : "NO", prepared->rays->obstacle_values.size());
+          fresh_ms.back(), into_ms[5], into_ms.back(), equal ? "yes" : "NO", prepared->rays->obstacle_values.size(),
+          static_cast<double>(prepared->rays->table_size * sizeof(int16_t)) * 1e-6, prepared->rays->min_level);
     }
   }
 }
