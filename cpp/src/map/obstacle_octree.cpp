@@ -75,6 +75,15 @@ struct CellCodes {
     if (shift != 0 && w + 1 < words) out |= bits[w + 1] << (64 - shift);
     return out;
   }
+  //! The 64 cells from cell k on (k may be negative or run past the end: those cells are 0).
+  uint64_t bits_from(const uint64_t* bits, std::ptrdiff_t k) const {
+    auto word = [&](std::ptrdiff_t w) { return w >= 0 && w < static_cast<std::ptrdiff_t>(words) ? bits[w] : 0; };
+    const std::ptrdiff_t w = k >> 6;  // floor, also for k < 0
+    const unsigned shift = static_cast<unsigned>(k & 63);
+    uint64_t out = word(w) >> shift;
+    if (shift != 0) out |= word(w + 1) << (64 - shift);
+    return out;
+  }
   uint8_t at(std::size_t k) const {
     if (occupied_bits != nullptr) {
       return bit(occupied_bits, k) ? kOccupied : ((free_bits != nullptr && bit(free_bits, k)) ? kFree : kUnknown);
@@ -158,6 +167,77 @@ struct CellCodes {
   }
 };
 
+//! Bit 2i of x to bit i (the odd bits dropped): 32 parents from the bits of their 64 children.
+constexpr uint64_t even_bits(uint64_t x) {
+  x &= 0x5555555555555555ULL;
+  x = (x | (x >> 1)) & 0x3333333333333333ULL;
+  x = (x | (x >> 2)) & 0x0F0F0F0F0F0F0F0FULL;
+  x = (x | (x >> 4)) & 0x00FF00FF00FF00FFULL;
+  x = (x | (x >> 8)) & 0x0000FFFF0000FFFFULL;
+  return (x | (x >> 16)) & 0x00000000FFFFFFFFULL;
+}
+
+//! Level 1 straight from bit sets, 32 parents per step: a parent is occupied when its eight children
+//! are, free when all are free (not occupied), unknown when none is a member, else mixed; children
+//! outside the window (its columns, rows and layers: `cells.within`) are unknown. The same codes as
+//! the fold of build_pyramid over the decoded rows (ObstacleOctree.BitSetsGiveTheTreeOfTheMasks).
+void level_one_from_bits(const Lattice& lattice, const CellCodes& cells, const Level& child, Level& level) {
+  const Vec3i child_hi = child.lo + child.dims - Vec3i::Ones();
+  const Vec3i hi = level.lo + level.dims - Vec3i::Ones();
+  const Vec3i min_key = lattice.min_cell().array() + Lattice::kKeyOffset;  // key of lattice cell (0, 0, 0)
+  const Vec3i d = lattice.dims();
+  for (int pz = level.lo.z(); pz <= hi.z(); ++pz) {
+    for (int py = level.lo.y(); py <= hi.y(); ++py) {
+      // The four child rows: their first cell's index, or none outside the window (unknown).
+      std::array<std::ptrdiff_t, 4> row{};
+      std::array<bool, 4> in{};
+      bool any_row = false;
+      for (int r = 0; r < 4; ++r) {
+        const int ky = 2 * py + (r & 1), kz = 2 * pz + (r >> 1);
+        in[r] = ky >= child.lo.y() && ky <= child_hi.y() && kz >= child.lo.z() && kz <= child_hi.z();
+        if (!in[r]) continue;
+        any_row = true;
+        row[r] = (static_cast<std::ptrdiff_t>(kz - min_key.z()) * d.y() + (ky - min_key.y())) * d.x() - min_key.x();
+      }
+      if (!any_row) continue;
+      uint8_t* prow = level.code.data() + level.index(Vec3i(level.lo.x(), py, pz));
+      for (int px = level.lo.x(); px <= hi.x(); px += 32) {
+        const int kx = 2 * px;  // the key of the first child column
+        // Children in the window's columns [child.lo.x, child_hi.x]: bit j is child column kx + j.
+        const int keep_lo = std::max(0, child.lo.x() - kx), keep_hi = std::min(63, child_hi.x() - kx);
+        const uint64_t keep = (~uint64_t{0} << keep_lo) & (~uint64_t{0} >> (63 - keep_hi));
+        uint64_t all_occupied = ~uint64_t{0}, all_free = ~uint64_t{0}, any = 0;
+        for (int r = 0; r < 4; ++r) {
+          uint64_t o = 0, f = 0;
+          if (in[r]) {
+            o = cells.bits_from(cells.occupied_bits, row[r] + kx) & keep;
+            if (cells.free_bits != nullptr) f = cells.bits_from(cells.free_bits, row[r] + kx) & keep & ~o;
+          }
+          all_occupied &= o;
+          all_free &= f;
+          any |= o | f;
+        }
+        if (any == 0) continue;  // unknown parents: the level's codes start at 0
+        const uint64_t occupied = even_bits(all_occupied & (all_occupied >> 1));
+        const uint64_t free = even_bits(all_free & (all_free >> 1));
+        const uint64_t mixed = even_bits(any | (any >> 1)) & ~occupied & ~free;
+        const int n = std::min(32, hi.x() - px + 1);
+        for (int b = 0; b < n; b += 8) {
+          const uint64_t code = (kSpread[(occupied >> b) & 0xff] << 1) | kSpread[(free >> b) & 0xff] |
+                                (kSpread[(mixed >> b) & 0xff] * kMixed);
+          const int len = std::min(8, n - b);
+          uint8_t* out = prow + (px - level.lo.x()) + b;
+          if constexpr (std::endian::native == std::endian::little) {
+            std::memcpy(out, &code, static_cast<std::size_t>(len));
+          } else {
+            for (int i = 0; i < len; ++i) out[i] = static_cast<uint8_t>(code >> (8 * i));
+          }
+        }
+      }
+    }
+  }
+}
+
 std::vector<Level> build_pyramid(const Lattice& lattice, const CellCodes& cells) {
   std::vector<Level> levels(kTreeDepth + 1);
   const Vec3i key_lo = lattice.min_cell().array() + Lattice::kKeyOffset;
@@ -182,6 +262,10 @@ std::vector<Level> build_pyramid(const Lattice& lattice, const CellCodes& cells)
     const Vec3i hi(child_hi.x() >> 1, child_hi.y() >> 1, child_hi.z() >> 1);
     level.dims = hi - level.lo + Vec3i::Ones();
     level.code.resize(static_cast<std::size_t>(level.dims.prod()));
+    if (l == 1 && cells.occupied_bits != nullptr) {
+      level_one_from_bits(lattice, cells, child, level);
+      continue;
+    }
     const int cnx = child.dims.x();
     const std::vector<uint8_t> zero_row(static_cast<std::size_t>(cnx), kUnknown);
     std::vector<uint8_t> scratch(l == 1 ? 4 * static_cast<std::size_t>(cnx) : 0);

@@ -134,6 +134,62 @@ TEST(ObstacleOctree, BitSetsGiveTheTreeOfTheMasks) {
   EXPECT_THROW(ObstacleOctree(lattice, OctreeBits{&empty, nullptr, &outside}), std::invalid_argument);
 }
 
+// The bit sets' level 1 is folded 32 parents at a time from the words: rows wider than 64 cells, odd and
+// negative first keys, uniform 2³ blocks of each kind beside mixed ones, windows cutting through blocks;
+// byte for byte the tree of the masks (whose level 1 is folded cell by cell).
+TEST(ObstacleOctree, BitSetsLevelOneFoldMatchesTheMasksOnWideRandomSets) {
+  std::mt19937 rng(7);
+  for (const Box& box : {Box{Vec3(-1.63, -0.41, -0.25), Vec3(1.38, 0.52, 0.33)},
+                         Box{Vec3(-0.05, -0.72, 0.0), Vec3(2.81, 0.2, 0.29)}}) {
+    const Lattice lattice(0.02, box);
+    const Vec3i d = lattice.dims();
+    ASSERT_GT(d.x(), 130);
+    for (int trial = 0; trial < 6; ++trial) {
+      VoxelMask occupied(lattice.size(), 0), free(lattice.size(), 0);
+      // Uniform 2×2×2 blocks (aligned to even keys, so some are whole children) and scattered cells.
+      std::uniform_int_distribution<int> kind(0, 5);
+      for (int z = 0; z < d.z(); z += 2)
+        for (int y = 0; y < d.y(); y += 2)
+          for (int x = 0; x < d.x(); x += 2) {
+            const int k = kind(rng);
+            if (k > 2) continue;
+            for (int c = 0; c < 8; ++c) {
+              const Vec3i cell(x + (c & 1), y + ((c >> 1) & 1), z + (c >> 2));
+              if ((cell.array() >= d.array()).any()) continue;
+              const std::size_t i = lattice.index(lattice.min_cell() + cell);
+              if (k == 0) occupied[i] = 1;
+              if (k == 1) free[i] = 1;
+              if (k == 2 && rng() % 3 == 0) (rng() % 2 ? occupied : free)[i] = 1;
+            }
+          }
+      for (int k = 0; k < 500; ++k) free[rng() % lattice.size()] = 1;  // some on occupied cells: occupied wins
+      const fuse::CellBits ob = fuse::pack(occupied), fb = fuse::pack(free);
+      // A window cutting through the sets (members outside it dropped from the masks, as the window says).
+      std::uniform_int_distribution<int> cut(0, 9);
+      const fuse::CellWindow w{Vec3i(cut(rng), cut(rng) % 3, cut(rng) % 3),
+                               d - Vec3i(cut(rng), cut(rng) % 3, cut(rng) % 3)};
+      VoxelMask occ_w(lattice.size(), 0), free_w(lattice.size(), 0);
+      for (int z = w.lo.z(); z < w.hi.z(); ++z)
+        for (int y = w.lo.y(); y < w.hi.y(); ++y)
+          for (int x = w.lo.x(); x < w.hi.x(); ++x) {
+            const std::size_t i = lattice.index(lattice.min_cell() + Vec3i(x, y, z));
+            occ_w[i] = occupied[i];
+            free_w[i] = free[i];
+          }
+      const fuse::CellBits ob_w = fuse::pack(occ_w), fb_w = fuse::pack(free_w);
+      const ObstacleOctree masks(lattice, OctreeCells{&occupied, &free});
+      const ObstacleOctree bits(lattice, OctreeBits{&ob, &fb});
+      EXPECT_EQ(bits.to_bt_bytes(), masks.to_bt_bytes()) << "trial " << trial;
+      EXPECT_EQ(bits.num_leaf_nodes(), masks.num_leaf_nodes());
+      const ObstacleOctree masks_w(lattice, OctreeCells{&occ_w, &free_w});
+      EXPECT_EQ(ObstacleOctree(lattice, OctreeBits{&ob_w, &fb_w, &w}).to_bt_bytes(), masks_w.to_bt_bytes());
+      EXPECT_EQ(ObstacleOctree(lattice, OctreeBits{&ob, nullptr}).to_bt_bytes(),
+                ObstacleOctree(lattice, OctreeCells{&occupied, nullptr}).to_bt_bytes());
+      EXPECT_GT(masks.num_nodes(), 1000u);  // the sets are not trivial
+    }
+  }
+}
+
 TEST(ObstacleOctree, BtFileReadByOctomapHoldsTheSamePrunedSets) {
   const Lattice lattice(0.05, Box{Vec3(-0.4, -0.4, 0.0), Vec3(0.5, 0.3, 0.6)});
   const RandomSets s = random_sets(lattice, 11);
