@@ -305,9 +305,30 @@ FusionResult restricted(const Lattice& lattice, const PackedFusion& wide, const 
   return result;
 }
 
+namespace {
+
+//! Throws std::invalid_argument unless the spans are increasing, disjoint and within `word_count` words.
+void check_spans(const WordSpans& words, std::size_t word_count) {
+  std::size_t end = 0;
+  for (const auto& [first, last] : words) {
+    if (first < end || last < first || last > word_count)
+      throw std::invalid_argument("fuse: word spans must be increasing, disjoint and within the set's " +
+                                  std::to_string(word_count) + " words");
+    end = last;
+  }
+}
+
+}  // namespace
+
 void fuse_bits_into(const CellBits& reachable, const std::vector<SensorBitsView>& sensors, const FusionConfig& config,
                     FusedBits& result) {
+  fuse_bits_into(reachable, sensors, config, WordSpans{{0, reachable.word_count()}}, result);
+}
+
+void fuse_bits_into(const CellBits& reachable, const std::vector<SensorBitsView>& sensors, const FusionConfig& config,
+                    const WordSpans& words, FusedBits& result) {
   const std::size_t n = reachable.size();
+  check_spans(words, reachable.word_count());
   if (sensors.size() > 255)
     throw std::invalid_argument("fuse: at most 255 sensors (got " + std::to_string(sensors.size()) + ")");
   for (const SensorBitsView& s : sensors) {
@@ -340,7 +361,8 @@ void fuse_bits_into(const CellBits& reachable, const std::vector<SensorBitsView>
   uint64_t* out_m = result.measured.words();
   uint64_t* out_f = result.free.words();
   std::size_t n_reach = 0, n_obstacle = 0, n_measured = 0, n_free = 0;
-  for (std::size_t w = 0; w < reachable.word_count(); ++w) {
+  for (const auto& [first, last] : words)
+  for (std::size_t w = first; w < last; ++w) {
     const uint64_t c = C[w];
     if (c == 0) continue;  // nothing reachable here: the outputs stay empty
     // once: in some F_j; twice: in two or more. Some sensor other than i certifies a cell free exactly
@@ -379,7 +401,12 @@ FusedBits fuse_bits(const CellBits& reachable, const std::vector<SensorBitsView>
 }
 
 FusedBits restricted(const FusedBits& wide, const CellBits& reachable) {
+  return restricted(wide, reachable, WordSpans{{0, reachable.word_count()}});
+}
+
+FusedBits restricted(const FusedBits& wide, const CellBits& reachable, const WordSpans& words) {
   const std::size_t n = reachable.size();
+  check_spans(words, reachable.word_count());
   if (wide.obstacle.size() != n || wide.measured.size() != n || wide.free.size() != n) {
     throw std::invalid_argument("fuse: restricted: the fused sets have " + std::to_string(wide.obstacle.size()) +
                                 " cells, C(t) has " + std::to_string(n));
@@ -391,7 +418,8 @@ FusedBits restricted(const FusedBits& wide, const CellBits& reachable) {
   result.free.assign(n);
   std::size_t n_reach = 0, n_obstacle = 0, n_measured = 0, n_free = 0;
   const uint64_t* C = reachable.words();
-  for (std::size_t w = 0; w < reachable.word_count(); ++w) {
+  for (const auto& [first, last] : words)
+  for (std::size_t w = first; w < last; ++w) {
     const uint64_t c = C[w];
     if (c == 0) continue;
     const uint64_t o = wide.obstacle.words()[w] & c, m = wide.measured.words()[w] & c, f = wide.free.words()[w] & c;

@@ -359,6 +359,76 @@ TEST(FusionBits, MatchesCellByCellOracleOnRandomSets) {
   EXPECT_THROW(restricted(FusedBits{}, CellBits(n)), std::invalid_argument);
 }
 
+// The pipeline's path: fusion and restriction visiting only the words of a window that holds C (and
+// window_words: each word of the window's rows exactly once). Equal, counts included, to the whole-set
+// passes, on a lattice whose rows are not whole words, with sensor members outside the window.
+TEST(FusionBits, WindowWordsGiveTheWholeSetsFusion) {
+  const Lattice lattice(0.1, Box{Vec3(-1.53, -1.1, 0), Vec3(1.5, 1.5, 1.2)});
+  const Vec3i d = lattice.dims();
+  const std::size_t n = lattice.size();
+  std::mt19937 rng(5);
+  for (int trial = 0; trial < 6; ++trial) {
+    std::uniform_int_distribution<int> cut(0, 6);
+    const CellWindow window{Vec3i(cut(rng), cut(rng), cut(rng)), d - Vec3i(cut(rng), cut(rng), cut(rng))};
+    const WordSpans words = window_words(lattice, window);
+    // Each word of the window's rows once, no other word.
+    std::vector<int> visits(CellBits(n).word_count(), 0);
+    for (const auto& [first, last] : words)
+      for (std::size_t w = first; w < last; ++w) ++visits[w];
+    for (std::size_t k = 0; k < n; ++k) {
+      if (window.contains(lattice.cell(k) - lattice.min_cell())) EXPECT_EQ(visits[k >> 6], 1) << "cell " << k;
+    }
+    for (const int v : visits) EXPECT_LE(v, 1);
+    auto random_bits = [&](double p, bool in_window) {
+      std::bernoulli_distribution b(p);
+      CellBits out(n);
+      for (std::size_t k = 0; k < n; ++k)
+        if (b(rng) && (!in_window || window.contains(lattice.cell(k) - lattice.min_cell()))) out.set(k);
+      return out;
+    };
+    const CellBits C = random_bits(0.6, true);
+    std::vector<CellBits> P, O, F;
+    std::vector<SensorBitsView> views;
+    for (int i = 0; i < 3; ++i) {
+      P.push_back(random_bits(0.05, false));
+      O.push_back(random_bits(0.3, false));
+      F.push_back(random_bits(0.4, false));
+    }
+    for (int i = 0; i < 3; ++i) views.push_back({"s" + std::to_string(i), &P[i], &O[i], &F[i], i == 2 && trial % 2});
+    const FusedBits whole = fuse_bits(C, views);
+    FusedBits windowed = whole;  // reused buffers, as the pipeline's
+    fuse_bits_into(C, views, {}, words, windowed);
+    const CellBits narrow = [&] {
+      CellBits out(n);
+      C.for_each([&](std::size_t k) {
+        if (rng() % 3 != 0) out.set(k);
+      });
+      return out;
+    }();
+    const FusedBits narrowed_whole = restricted(whole, narrow), narrowed = restricted(windowed, narrow, words);
+    for (const auto& [got, want] : {std::pair<const FusedBits*, const FusedBits*>{&windowed, &whole}, {&narrowed, &narrowed_whole}}) {
+      EXPECT_EQ(got->obstacle, want->obstacle);
+      EXPECT_EQ(got->measured, want->measured);
+      EXPECT_EQ(got->free, want->free);
+      for (auto [a, b] : {std::pair{got->reachable_voxels, want->reachable_voxels},
+                          {got->obstacle_voxels, want->obstacle_voxels},
+                          {got->measured_voxels, want->measured_voxels},
+                          {got->free_voxels, want->free_voxels},
+                          {got->unknown_voxels, want->unknown_voxels}})
+        EXPECT_EQ(a, b);
+      EXPECT_EQ(got->stale_sensors, want->stale_sensors);
+    }
+    EXPECT_GT(whole.obstacle_voxels, 100u);
+  }
+  EXPECT_TRUE(window_words(lattice, CellWindow{}).empty());
+  EXPECT_THROW(window_words(lattice, CellWindow{Vec3i::Zero(), d + Vec3i(1, 0, 0)}), std::invalid_argument);
+  const CellBits C(n);
+  FusedBits out = fuse_bits(C, {});
+  EXPECT_THROW(fuse_bits_into(C, {}, {}, WordSpans{{3, 2}}, out), std::invalid_argument);
+  EXPECT_THROW(fuse_bits_into(C, {}, {}, WordSpans{{0, 4}, {2, 6}}, out), std::invalid_argument);
+  EXPECT_THROW(restricted(out, C, WordSpans{{0, C.word_count() + 1}}), std::invalid_argument);
+}
+
 // pack() through a window takes exactly the members inside it, on lattices whose rows are not whole
 // words; the whole-mask pack takes all of them.
 TEST(FusionBits, PackTakesTheWindowsMembers) {
