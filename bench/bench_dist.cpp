@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <ctime>
 #include <functional>
+#include <memory>
 #include <random>
 #include <vector>
 
@@ -160,9 +161,18 @@ void bench_dist() {
     });
     const double t_index_window =
         median_ms(reps, [&] { index = std::make_unique<dist::ObstacleIndex>(f.lattice, narrowed.obstacle, window); });
+    // The pipeline's own path: bit sets (FusedBits) into the tree and the index, within C's window.
+    const fuse::CellBits obstacle_bits = fuse::pack(narrowed.obstacle), free_bits = fuse::pack(narrowed.free);
+    const double t_octree_bits = median_ms(reps, [&] {
+      map::ObstacleOctree from_bits(f.lattice, map::OctreeBits{&obstacle_bits, &free_bits, &window});
+    });
+    std::shared_ptr<const dist::ObstacleIndex> bits_index;
+    const double t_index_bits = median_ms(
+        reps, [&] { bits_index = std::make_shared<dist::ObstacleIndex>(f.lattice, obstacle_bits, window); });
     std::printf(
         "           C's window %zu cells: fuse packed %.3f ms | restricted %.3f ms (whole box %.3f ms) | octree "
-        "%.3f ms | index %.3f ms\n",
-        window.size(), t_packed, t_restricted, t_restricted_box, t_octree_window, t_index_window);
+        "%.3f ms | index %.3f ms | from bits: octree %.3f ms, index %.3f ms\n",
+        window.size(), t_packed, t_restricted, t_restricted_box, t_octree_window, t_index_window, t_octree_bits,
+        t_index_bits);
   }
 }
