@@ -167,8 +167,8 @@ void bench_dist() {
       map::ObstacleOctree from_bits(f.lattice, map::OctreeBits{&obstacle_bits, &free_bits, &window});
     });
     std::shared_ptr<const dist::ObstacleIndex> bits_index;
-    const double t_index_bits = median_ms(
-        reps, [&] { bits_index = std::make_shared<dist::ObstacleIndex>(f.lattice, obstacle_bits, window); });
+    const double t_index_bits =
+        median_ms(reps, [&] { bits_index = std::make_shared<dist::ObstacleIndex>(f.lattice, obstacle_bits, window); });
     std::printf(
         "           C's window %zu cells: fuse packed %.3f ms | restricted %.3f ms (whole box %.3f ms) | octree "
         "%.3f ms | index %.3f ms | from bits: octree %.3f ms, index %.3f ms\n",

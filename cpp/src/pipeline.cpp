@@ -330,7 +330,7 @@ const fuse::FusedBits& Pipeline::KeptFusion::fused(const Pipeline& pipeline, con
     views.push_back(fuse::SensorBitsView{pipeline.config_.sensors[i].name, set(&KeptSets::P), set(&KeptSets::O),
                                          set(&KeptSets::F), stale[i] != 0});
   }
-  valid_ = false;                                          // until the fusion below is complete (it may throw)
+  valid_ = false;  // until the fusion below is complete (it may throw)
   fuse::fuse_bits_into(sweep.members, views, {}, sweep.words, fused_);  // in the kept buffers, the window's words
   valid_ = true;
   sweep_ = sweep.sweep;

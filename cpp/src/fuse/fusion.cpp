@@ -362,35 +362,35 @@ void fuse_bits_into(const CellBits& reachable, const std::vector<SensorBitsView>
   uint64_t* out_f = result.free.words();
   std::size_t n_reach = 0, n_obstacle = 0, n_measured = 0, n_free = 0;
   for (const auto& [first, last] : words)
-  for (std::size_t w = first; w < last; ++w) {
-    const uint64_t c = C[w];
-    if (c == 0) continue;  // nothing reachable here: the outputs stay empty
-    // once: in some F_j; twice: in two or more. Some sensor other than i certifies a cell free exactly
-    // when it is in twice, or in once and not in F_i.
-    uint64_t once = 0, twice = 0;
-    for (const uint64_t* F : free_sets) {
-      twice |= once & F[w];
-      once |= F[w];
-    }
-    uint64_t obstacle = 0, measured = 0;
-    for (const auto& [P, O, F] : obstacle_sets) {
-      if (O != nullptr) {
-        const uint64_t others_free = F != nullptr ? (twice | (once & ~F[w])) : once;
-        obstacle |= O[w] & ~others_free;
+    for (std::size_t w = first; w < last; ++w) {
+      const uint64_t c = C[w];
+      if (c == 0) continue;  // nothing reachable here: the outputs stay empty
+      // once: in some F_j; twice: in two or more. Some sensor other than i certifies a cell free exactly
+      // when it is in twice, or in once and not in F_i.
+      uint64_t once = 0, twice = 0;
+      for (const uint64_t* F : free_sets) {
+        twice |= once & F[w];
+        once |= F[w];
       }
-      if (P != nullptr) measured |= P[w];
+      uint64_t obstacle = 0, measured = 0;
+      for (const auto& [P, O, F] : obstacle_sets) {
+        if (O != nullptr) {
+          const uint64_t others_free = F != nullptr ? (twice | (once & ~F[w])) : once;
+          obstacle |= O[w] & ~others_free;
+        }
+        if (P != nullptr) measured |= P[w];
+      }
+      const uint64_t o = c & (obstacle | measured);
+      const uint64_t m = c & measured;
+      const uint64_t f = c & once & ~o;
+      out_o[w] = o;
+      out_m[w] = m;
+      out_f[w] = f;
+      n_reach += popcount(c);
+      if (o != 0) n_obstacle += popcount(o);  // most words hold no obstacle
+      if (m != 0) n_measured += popcount(m);
+      if (f != 0) n_free += popcount(f);
     }
-    const uint64_t o = c & (obstacle | measured);
-    const uint64_t m = c & measured;
-    const uint64_t f = c & once & ~o;
-    out_o[w] = o;
-    out_m[w] = m;
-    out_f[w] = f;
-    n_reach += popcount(c);
-    if (o != 0) n_obstacle += popcount(o);  // most words hold no obstacle
-    if (m != 0) n_measured += popcount(m);
-    if (f != 0) n_free += popcount(f);
-  }
   set_counts(result, n_reach, n_obstacle, n_measured, n_free);
 }
 
@@ -419,18 +419,18 @@ FusedBits restricted(const FusedBits& wide, const CellBits& reachable, const Wor
   std::size_t n_reach = 0, n_obstacle = 0, n_measured = 0, n_free = 0;
   const uint64_t* C = reachable.words();
   for (const auto& [first, last] : words)
-  for (std::size_t w = first; w < last; ++w) {
-    const uint64_t c = C[w];
-    if (c == 0) continue;
-    const uint64_t o = wide.obstacle.words()[w] & c, m = wide.measured.words()[w] & c, f = wide.free.words()[w] & c;
-    result.obstacle.words()[w] = o;
-    result.measured.words()[w] = m;
-    result.free.words()[w] = f;
-    n_reach += popcount(c);
-    if (o != 0) n_obstacle += popcount(o);  // most words hold no obstacle
-    if (m != 0) n_measured += popcount(m);
-    if (f != 0) n_free += popcount(f);
-  }
+    for (std::size_t w = first; w < last; ++w) {
+      const uint64_t c = C[w];
+      if (c == 0) continue;
+      const uint64_t o = wide.obstacle.words()[w] & c, m = wide.measured.words()[w] & c, f = wide.free.words()[w] & c;
+      result.obstacle.words()[w] = o;
+      result.measured.words()[w] = m;
+      result.free.words()[w] = f;
+      n_reach += popcount(c);
+      if (o != 0) n_obstacle += popcount(o);  // most words hold no obstacle
+      if (m != 0) n_measured += popcount(m);
+      if (f != 0) n_free += popcount(f);
+    }
   set_counts(result, n_reach, n_obstacle, n_measured, n_free);
   return result;
 }

@@ -406,7 +406,8 @@ TEST(FusionBits, WindowWordsGiveTheWholeSetsFusion) {
       return out;
     }();
     const FusedBits narrowed_whole = restricted(whole, narrow), narrowed = restricted(windowed, narrow, words);
-    for (const auto& [got, want] : {std::pair<const FusedBits*, const FusedBits*>{&windowed, &whole}, {&narrowed, &narrowed_whole}}) {
+    for (const auto& [got, want] :
+         {std::pair<const FusedBits*, const FusedBits*>{&windowed, &whole}, {&narrowed, &narrowed_whole}}) {
       EXPECT_EQ(got->obstacle, want->obstacle);
       EXPECT_EQ(got->measured, want->measured);
       EXPECT_EQ(got->free, want->free);

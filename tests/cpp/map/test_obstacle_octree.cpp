@@ -139,8 +139,8 @@ TEST(ObstacleOctree, BitSetsGiveTheTreeOfTheMasks) {
 // byte for byte the tree of the masks (whose level 1 is folded cell by cell).
 TEST(ObstacleOctree, BitSetsLevelOneFoldMatchesTheMasksOnWideRandomSets) {
   std::mt19937 rng(7);
-  for (const Box& box : {Box{Vec3(-1.63, -0.41, -0.25), Vec3(1.38, 0.52, 0.33)},
-                         Box{Vec3(-0.05, -0.72, 0.0), Vec3(2.81, 0.2, 0.29)}}) {
+  for (const Box& box :
+       {Box{Vec3(-1.63, -0.41, -0.25), Vec3(1.38, 0.52, 0.33)}, Box{Vec3(-0.05, -0.72, 0.0), Vec3(2.81, 0.2, 0.29)}}) {
     const Lattice lattice(0.02, box);
     const Vec3i d = lattice.dims();
     ASSERT_GT(d.x(), 130);
