@@ -67,12 +67,12 @@ OracleRay oracle_ray(const sensor::Sensor& s, const Isometry3& T, int u, int v, 
   return ray;
 }
 
-//! [t0, t1], t0 ≥ 0, where origin + t·dir lies in the box; false when it misses.
+//! [t0, t1], t0 ≥ 0, where origin + t·dir lies in the box; false when it misses (or runs in one of its faces).
 bool clip(const Vec3& origin, const Vec3& dir, const Box& box, double& t0, double& t1) {
   t0 = 0.0, t1 = kInf;
   for (int a = 0; a < 3; ++a) {
-    if (dir[a] == 0.0) {
-      if (origin[a] < box.min[a] || origin[a] > box.max[a]) return false;
+    if (dir[a] == 0.0) {  // parallel to a face: inside only off the faces (a ray in a face crosses no cell)
+      if (!(origin[a] > box.min[a] + kLength && origin[a] < box.max[a] - kLength)) return false;
       continue;
     }
     double ta = (box.min[a] - origin[a]) / dir[a], tb = (box.max[a] - origin[a]) / dir[a];
@@ -302,16 +302,18 @@ TEST(SensorSetsOracle, WallsJustBehindCellFaces) {
 
 //! A coarse camera (16 × 12 pixels): beyond a few decimetres its rays are farther apart than a fine voxel, so many
 //! voxels lie between rays, every bracketing ray passing beyond them. Such a voxel is crossed by no ray: never free.
-//! Thin plates (2 mm), a pole and a sphere; straight and tilted; 0.02 m to 0.1 m.
+//! Thin plates (2 mm), a pole and a sphere; straight and tilted; 0.02 m to 0.2 m.
 TEST(SensorSetsOracle, CoarseCameraVoxelsBetweenRays) {
   std::size_t free = 0;
-  for (double r : {0.1, 0.05, 0.02}) {
+  for (double r : {0.2, 0.1, 0.05, 0.02}) {
     const Lattice lattice(r, r < 0.03 ? Box{Vec3(0.4, -0.7, -0.5), Vec3(2.0, 0.7, 0.5)}
                                       : Box{Vec3(-0.4, -1.6, -1.2), Vec3(3.6, 1.6, 1.2)});
     for (int pose = 0; pose < 3; ++pose) {
       auto camera = testing::make_camera(16, 12);
       auto& model = std::get<sensor::DepthCamera>(camera.model);
-      model.range_min = 0.3;
+      // At 0.2 m a range min of 5 cm: cells beside the camera that straddle its image plane are in range, and no
+      // ray reaches them (their footprint is the whole image).
+      model.range_min = r > 0.15 ? 0.05 : 0.3;
       if (pose == 2) camera.noise = sensor::NoiseModel{0.004, 0.0, 0.0, 3.0};
       Isometry3 T = testing::camera_looking_along_x(Vec3(0.013, 0.021, 0.017));
       if (pose >= 1) T = tilted(T, 0.21, 0.11, -0.3);
@@ -387,13 +389,14 @@ TEST(SensorSetsOracle, RaysAlongCellEdgesAndThroughCorners) {
   EXPECT_GT(free, 50u);
 }
 
-//! The lidar, tilted (node hierarchy, its rays walked cell by cell) and upright (column by column), with thin
-//! obstacles and missing beams, 4° and 1° azimuth steps, at 0.2, 0.1 and 0.05 m.
+//! The lidar, tilted (node hierarchy, its rays walked cell by cell) and upright (column by column; once with a
+//! horizontal row in a lattice plane), with thin obstacles and missing beams, 4° and 1° azimuth steps, at 0.2, 0.1
+//! and 0.05 m.
 TEST(SensorSetsOracle, Lidar) {
   std::size_t free = 0;
   int trial = 0;
   for (double r : {0.2, 0.1, 0.05})
-    for (int pose = 0; pose < 2; ++pose) {
+    for (int pose = 0; pose < 3; ++pose) {
       ++trial;
       const Lattice lattice(r, r < 0.07 ? Box{Vec3(-1.2, -1.2, -0.4), Vec3(1.2, 1.2, 0.6)}
                                         : Box{Vec3(-3.0, -3.0, -0.6), Vec3(3.0, 3.0, 1.0)});
@@ -407,12 +410,17 @@ TEST(SensorSetsOracle, Lidar) {
       Isometry3 T = Isometry3::Identity();
       T.translation() = Vec3(0.03, -0.02, 0.21);
       if (pose == 1) T.linear() = tilted(T, 0.3, 0.12, -0.08).linear();
-      auto rays =
-          testing::render(s, T,
-                          {box_primitive(Vec3(1.0, -0.4, -1.0), Vec3(1.003, 0.3, 1.0)),   // a thin plate
-                           box_primitive(Vec3(-0.7, 0.5, -1.0), Vec3(-0.66, 0.54, 1.0)),  // a pole
-                           Primitive{Primitive::Shape::sphere, Box{}, Vec3(0.2, -0.9, 0.3), 0.15, RayLabel::robot},
-                           box_primitive(Vec3(2.43, -50, -50), Vec3(2.5, 50, 50))});
+      if (pose == 2) {  // a horizontal row of rays in a lattice plane: they run in cell faces, crossing no cell
+        lidar.elevation_min = -16.0 * M_PI / 180.0;
+        T.translation().z() = 0.2;
+      }
+      auto rays = testing::render(
+          s, T,
+          {box_primitive(Vec3(1.0, -0.4, -1.0), Vec3(1.003, 0.3, 1.0)),   // a thin plate
+           box_primitive(Vec3(-0.7, 0.5, -1.0), Vec3(-0.66, 0.54, 1.0)),  // a pole
+           Primitive{Primitive::Shape::sphere, Box{}, Vec3(0.2, -0.9, 0.3), 0.15, RayLabel::robot},
+           box_primitive(Vec3(-1.9, -1.0, -0.36), Vec3(-0.9, 1.0, -0.35)),  // a table top, seen by steep rows
+           box_primitive(Vec3(2.43, -50, -50), Vec3(2.5, 50, 50))});
       for (std::size_t k = 0; k < rays.label.size(); k += 37) {
         rays.range.value[k] = std::numeric_limits<float>::quiet_NaN(), rays.label[k] = RayLabel::none;
       }
