@@ -300,19 +300,19 @@ TEST(SensorSetsOracle, WallsJustBehindCellFaces) {
   EXPECT_GT(free, 10000u);
 }
 
-//! A coarse camera (16 × 12 pixels): beyond a few decimetres its rays are farther apart than a fine voxel, so many
-//! voxels lie between rays, every bracketing ray passing beyond them. Such a voxel is crossed by no ray: never free.
-//! Thin plates (2 mm), a pole and a sphere; straight and tilted; 0.02 m to 0.2 m.
+//! A coarse camera (16 × 12 pixels; 24 × 18 at 0.2 m): beyond a few decimetres its rays are farther apart than a fine
+//! voxel, so many voxels lie between rays, every bracketing ray passing beyond them. Such a voxel is crossed by no ray:
+//! never free. Thin plates (2 mm), a pole and a sphere; straight and tilted; 0.02 m to 0.2 m.
 TEST(SensorSetsOracle, CoarseCameraVoxelsBetweenRays) {
   std::size_t free = 0;
   for (double r : {0.2, 0.1, 0.05, 0.02}) {
     const Lattice lattice(r, r < 0.03 ? Box{Vec3(0.4, -0.7, -0.5), Vec3(2.0, 0.7, 0.5)}
                                       : Box{Vec3(-0.4, -1.6, -1.2), Vec3(3.6, 1.6, 1.2)});
     for (int pose = 0; pose < 3; ++pose) {
-      auto camera = testing::make_camera(16, 12);
+      // At 0.2 m 24 × 18 pixels and a range min of 5 cm: cells beside the camera that straddle its image plane are in
+      // range, and no ray reaches them (their footprint is the whole image, more rays than a search tries).
+      auto camera = r > 0.15 ? testing::make_camera(24, 18) : testing::make_camera(16, 12);
       auto& model = std::get<sensor::DepthCamera>(camera.model);
-      // At 0.2 m a range min of 5 cm: cells beside the camera that straddle its image plane are in range, and no
-      // ray reaches them (their footprint is the whole image).
       model.range_min = r > 0.15 ? 0.05 : 0.3;
       if (pose == 2) camera.noise = sensor::NoiseModel{0.004, 0.0, 0.0, 3.0};
       Isometry3 T = testing::camera_looking_along_x(Vec3(0.013, 0.021, 0.017));
