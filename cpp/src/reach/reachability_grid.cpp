@@ -182,8 +182,10 @@ void run_stage(const Stages& stages, const ReachabilityGrid::Config& config, std
       sweep_revolute_polar(grid, sw, points, own, radius_of_point, config.time_step);
       break;
     case SweepKind::sampled:
-      sweep_cells_sampled(grid, sw, stages.step, config.time_step, config.sampled_cubes == SampledCubes::front);
+      // (own balls first: at time 0 they let more of the cubes' balls be skipped as already marked)
+      grid.use_blocks();
       sweep_balls(grid, sw, points, radius_of_point, own, stages.step, config.time_step);
+      sweep_cells_sampled(grid, sw, stages.step, config.time_step, config.sampled_cubes == SampledCubes::front);
       break;
   }
   grid.clear_input();
@@ -225,6 +227,8 @@ std::vector<Entry> run_stages(const Stages& stages, const ReachabilityGrid::Conf
   if (t_scratch.dirty) {  // an earlier call ended in an exception part-way
     std::fill(t_scratch.in.begin(), t_scratch.in.end(), kInf);
     std::fill(t_scratch.out.begin(), t_scratch.out.end(), kInf);
+    std::fill(t_scratch.blocks.begin(), t_scratch.blocks.end(), kInf);
+    std::fill(t_scratch.stale.begin(), t_scratch.stale.end(), uint8_t{1});
     t_scratch.in_list.clear();
     t_scratch.out_list.clear();
   }

@@ -70,6 +70,8 @@ struct Entry {
 //! Scratch grids and lists, reused per thread; every grid cell is +inf between stages.
 struct Scratch {
   std::vector<float> in, out;
+  std::vector<float> blocks;   // WorkGrid's bounds of the block times (2×2×2 cells of out each)
+  std::vector<uint8_t> stale;  // per block: its cells may have been lowered since its bound was made exact
   std::vector<uint32_t> in_list, out_list;
   bool dirty = false;
 };
@@ -85,11 +87,21 @@ class WorkGrid {
         in_(scratch.in),
         out_(scratch.out),
         in_list_(scratch.in_list),
-        out_list_(scratch.out_list) {
+        out_list_(scratch.out_list),
+        blocks_(scratch.blocks),
+        stale_(scratch.stale) {
     const std::size_t n = static_cast<std::size_t>(dims.x()) * dims.y() * dims.z();
     if (in_.size() < n) {
       in_.resize(n, kInf);
       out_.resize(n, kInf);
+    }
+    bdims_ = (dims.array() + 1) / 2;
+    bsx_ = static_cast<std::size_t>(bdims_.x());
+    bsxy_ = bsx_ * static_cast<std::size_t>(bdims_.y());
+    const std::size_t n_blocks = bsxy_ * static_cast<std::size_t>(bdims_.z());
+    if (blocks_.size() < n_blocks) {
+      blocks_.resize(n_blocks, kInf);
+      stale_.resize(n_blocks, 1);
     }
     sx_ = dims.x();
     sxy_ = static_cast<std::size_t>(dims.x()) * dims.y();
@@ -192,8 +204,16 @@ class WorkGrid {
     if (time < c) {
       if (c == kInf) out_list_.push_back(index);
       c = time;
+      if (blocks_on_) stale_[block_index(cell(index))] = 1;
     }
   }
+
+  //! From now on mark() skips a ball whose cells all hold a time no later than its own already (it
+  //! would change nothing, docs/reachability.md (b′)): each block of 2×2×2 output cells keeps an
+  //! upper bound of their times, +inf at first and made exact when a test finds it too late and the
+  //! block's cells were lowered since it was last made exact. Marking only lowers cells, so every
+  //! bound stays an upper bound; take_output, which raises the cells to +inf, resets the blocks.
+  void use_blocks() { blocks_on_ = blocks_used_ = true; }
 
   //! Marks every cell whose closed box meets both the box [s − e, s + e] and the ball (s, radius);
   //! on an axis a with fixed[a] ≥ 0 only that cell index (the motion keeps the coordinate).
@@ -213,6 +233,9 @@ class WorkGrid {
         last[a] = std::min(last[a], dims_[a] - 1);
       }
     }
+    // (clipped_ is already set; a ball right after one that lowered cells, the next sample of the same
+    // shape usually, is marked without the test: it seldom passes there)
+    if (blocks_on_ && !last_lowered_ && all_marked_by(first, last, time)) return;
     const double r2 = (radius + kEps) * (radius + kEps);
     // Squared distance from s to the slab of each cell k on each axis (0 on a fixed axis), once per
     // axis; a cell is marked when the three sum to at most r2 (the closed box meets the ball).
@@ -233,6 +256,7 @@ class WorkGrid {
     const double* gx = gap_[0].data() - first[0];
     const double* gy = gap_[1].data() - first[1];
     const double* gz = gap_[2].data() - first[2];
+    bool lowered = false;
     for (int z = first[2]; z <= last[2]; ++z) {
       const double dz2 = gz[z];
       if (dz2 > r2) continue;
@@ -251,19 +275,28 @@ class WorkGrid {
           if (time < c) {
             if (c == kInf) out_list_.push_back(static_cast<uint32_t>(row_index + x));
             c = time;
+            if (blocks_on_) stale_[block_index(Vec3i(x, y, z))] = 1;
+            lowered = true;
           }
         }
       }
     }
+    last_lowered_ = lowered;
   }
 
   //! Moves the output set out (entries), leaving the output grid all +inf.
   void take_output(std::vector<Entry>& into) {
     for (uint32_t i : out_list_) {
-      into.push_back(Entry{lo_ + cell(i), out_[i]});
+      const Vec3i c = cell(i);
+      into.push_back(Entry{lo_ + c, out_[i]});
       out_[i] = kInf;
+      if (blocks_used_) {
+        blocks_[block_index(c)] = kInf;
+        stale_[block_index(c)] = 1;
+      }
     }
     out_list_.clear();
+    blocks_on_ = blocks_used_ = false;
   }
   bool clipped() const { return clipped_; }
   double half() const { return half_; }
@@ -280,6 +313,54 @@ class WorkGrid {
   uint32_t sx32_ = 1, sxy32_ = 1;
   double half_ = 0.0, half_diag_ = 0.0;
   bool clipped_ = false;
+  std::vector<float>& blocks_;
+  std::vector<uint8_t>& stale_;
+  Vec3i bdims_;
+  std::size_t bsx_ = 0, bsxy_ = 0;
+  bool blocks_on_ = false, blocks_used_ = false, last_lowered_ = false;
+
+  std::size_t block_index(const Vec3i& c) const {
+    return static_cast<std::size_t>(c.z() >> 1) * bsxy_ + static_cast<std::size_t>(c.y() >> 1) * bsx_ +
+           static_cast<std::size_t>(c.x() >> 1);
+  }
+  //! The largest output time of the cells of block (bx, by, bz).
+  float block_time(int bx, int by, int bz) const {
+    const int x0 = 2 * bx, y0 = 2 * by, z0 = 2 * bz;
+    if (x0 + 1 < dims_.x() && y0 + 1 < dims_.y() && z0 + 1 < dims_.z()) {  // (a whole block: the common case)
+      const float* c = out_.data() + index(x0, y0, z0);
+      const float* d = c + sxy_;
+      return std::max(std::max(std::max(c[0], c[1]), std::max(c[sx_], c[sx_ + 1])),
+                      std::max(std::max(d[0], d[1]), std::max(d[sx_], d[sx_ + 1])));
+    }
+    const int x1 = std::min(2 * bx + 1, dims_.x() - 1), y1 = std::min(2 * by + 1, dims_.y() - 1),
+              z1 = std::min(2 * bz + 1, dims_.z() - 1);
+    float m = -kInf;
+    for (int z = 2 * bz; z <= z1; ++z) {
+      for (int y = 2 * by; y <= y1; ++y) {
+        const float* row = out_.data() + index(0, y, z);
+        for (int x = 2 * bx; x <= x1; ++x) m = std::max(m, row[x]);
+      }
+    }
+    return m;
+  }
+  //! True when every output cell of the blocks meeting cells [first, last] holds a time ≤ `time`;
+  //! a block whose bound is later is made exact first.
+  [[gnu::noinline]] bool all_marked_by(const int first[3], const int last[3], float time) {
+    for (int bz = first[2] >> 1; bz <= last[2] >> 1; ++bz) {
+      for (int by = first[1] >> 1; by <= last[1] >> 1; ++by) {
+        float* b = blocks_.data() + static_cast<std::size_t>(bz) * bsxy_ + static_cast<std::size_t>(by) * bsx_;
+        for (int bx = first[0] >> 1; bx <= last[0] >> 1; ++bx) {
+          if (b[bx] <= time) continue;
+          uint8_t& st = stale_[static_cast<std::size_t>(b + bx - blocks_.data())];
+          if (!st) return false;
+          b[bx] = block_time(bx, by, bz);
+          st = 0;
+          if (!(b[bx] <= time)) return false;
+        }
+      }
+    }
+    return true;
+  }
   std::vector<double> gap_[3];  // mark's squared gaps per cell index on each axis
 };
 

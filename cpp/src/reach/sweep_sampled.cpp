@@ -1,6 +1,8 @@
 //! The general sampled sweep of a shape about or along any joint (docs/reachability.md (b)–(d)).
 #include "sweep.hpp"
 
+#include <algorithm>
+
 namespace closerange::reach::detail {
 
 namespace {
@@ -129,14 +131,46 @@ int front_sides(const WorkGrid& grid, const Sweep& j, const Vec3i& c, float t, c
   return sides;
 }
 
+namespace {
+
+//! The input cells in order of their time, when they have at most 64 distinct times (times floored to
+//! time steps); else in the list's order.
+std::vector<uint32_t> by_time(const WorkGrid& grid) {
+  const std::vector<uint32_t>& list = grid.input_list();
+  std::vector<float> times;
+  for (uint32_t index : list) {
+    const float t = grid.input_time(index);
+    if (std::find(times.begin(), times.end(), t) != times.end()) continue;
+    if (times.size() == 64) return list;
+    times.push_back(t);
+  }
+  std::sort(times.begin(), times.end());
+  std::vector<std::size_t> start(times.size() + 1, 0);
+  std::vector<uint8_t> level(list.size());
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    const float t = grid.input_time(list[i]);
+    level[i] = static_cast<uint8_t>(std::lower_bound(times.begin(), times.end(), t) - times.begin());
+    ++start[level[i] + 1];
+  }
+  for (std::size_t l = 1; l < start.size(); ++l) start[l] += start[l - 1];
+  std::vector<uint32_t> order(list.size());
+  for (std::size_t i = 0; i < list.size(); ++i) order[start[level[i]]++] = list[i];
+  return order;
+}
+
+}  // namespace
+
 void sweep_cells_sampled(WorkGrid& grid, const Sweep& j, double step, double time_step, bool front) {
   bool axes[3] = {true, true, true};
   if (j.aligned >= 0) {
     for (int a = 0; a < 3; ++a) axes[a] = j.prismatic ? (a == j.aligned) : (a != j.aligned);
   }
-  for (uint32_t index : grid.input_list()) {
+  // Every cell at δ = 0 first, then the cubes from the earliest time: the more output cells already
+  // hold their least time, the more balls WorkGrid::use_blocks skips (the result does not depend on
+  // the order: each cell keeps the least time marked).
+  for (uint32_t index : grid.input_list()) grid.mark_output(index, grid.input_time(index));
+  for (uint32_t index : by_time(grid)) {
     const float t = grid.input_time(index);
-    grid.mark_output(index, t);  // δ = 0: the cell itself
     const Vec3i c = grid.cell(index);
     // docs/reachability.md (c) and (c')
     const int sides = front ? front_sides(grid, j, c, t, axes) : (grid.on_boundary(c, t, axes) ? kBothSides : 0);

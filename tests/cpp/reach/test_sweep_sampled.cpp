@@ -10,6 +10,7 @@
 #include <closerange/reach/reachability_grid.hpp>
 
 #include <cmath>
+#include <iostream>
 #include <map>
 #include <random>
 #include <set>
@@ -194,6 +195,69 @@ TEST(ReachSweepSampled, MarkEqualsTheCellByCellDefinition) {
     }
     ASSERT_EQ(marked, want) << "trial " << trial << " s " << s.transpose() << " radius " << radius;
   }
+}
+
+}  // namespace
+}  // namespace closerange::reach
+
+namespace closerange::reach {
+namespace {
+
+//! The sampled stage as run_stage runs it: own balls (time 0) and then the cells of `cells`, with or
+//! without WorkGrid::use_blocks: cell -> least time.
+std::map<Key, float> stage(const std::vector<Entry>& cells, const Points3& balls, const Sweep& j, double h,
+                           double time_step, bool blocks, Scratch& scratch) {
+  const int n = static_cast<int>(std::ceil(1.9 / h)) + 4;
+  WorkGrid grid(h, Vec3i::Constant(-n), Vec3i::Constant(2 * n + 1), scratch);
+  for (const Entry& e : cells) grid.add_input(e);
+  if (blocks) grid.use_blocks();
+  std::vector<int> ids(static_cast<std::size_t>(balls.rows()));
+  for (std::size_t i = 0; i < ids.size(); ++i) ids[i] = static_cast<int>(i);
+  detail::sweep_balls(grid, j, balls, std::vector<double>(ids.size(), 0.6 * h), ids, h, time_step);
+  detail::sweep_cells_sampled(grid, j, h, time_step, true);
+  grid.clear_input();
+  EXPECT_FALSE(grid.clipped());
+  std::vector<Entry> out;
+  grid.take_output(out);
+  std::map<Key, float> times;
+  for (const Entry& e : out) {
+    EXPECT_TRUE(times.emplace(key(e.cell), e.time).second) << "a cell twice in the output";
+  }
+  return times;
+}
+
+// Skipping the balls whose cells all hold a time no later than theirs already (WorkGrid::use_blocks,
+// docs/reachability.md (b′)) changes nothing: the same cells at the same times, bit for bit, as
+// marking every ball — on the random blobs and joints above with own balls, times floored to 0.1 s
+// and exact (more than 64 distinct times: the cubes in list order), one scratch reused throughout
+// (take_output must leave the blocks reset for the next grid).
+TEST(ReachSweepSampled, SkippingMarkedBallsEqualsMarkingEveryBall) {
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  Scratch scratch;
+  std::size_t cells_total = 0;
+  for (int trial = 0; trial < 20; ++trial) {
+    const double h = trial % 2 == 0 ? 0.05 : 0.08;
+    std::vector<Entry> cells = random_blob(rng, h);
+    const double time_step = trial % 3 == 2 ? 0.0 : 0.1;
+    if (time_step == 0.0) {
+      for (Entry& e : cells) e.time += static_cast<float>(0.01 * unit(rng));  // distinct, unfloored times
+    }
+    Points3 balls(8, 3);
+    for (int i = 0; i < 8; ++i)
+      balls.row(i) = Vec3(0.4 * unit(rng) - 0.2, 0.4 * unit(rng) - 0.2, 0.4 * unit(rng) - 0.2);
+    const Sweep j = random_joint(rng, trial);
+    const std::map<Key, float> reference = stage(cells, balls, j, h, time_step, false, scratch);
+    const std::map<Key, float> skipping = stage(cells, balls, j, h, time_step, true, scratch);
+    ASSERT_EQ(skipping.size(), reference.size()) << "trial " << trial;
+    for (const auto& [k, t] : reference) {
+      const auto it = skipping.find(k);
+      ASSERT_NE(it, skipping.end()) << "trial " << trial << ": a cell missing";
+      ASSERT_EQ(it->second, t) << "trial " << trial << ": another time";
+    }
+    cells_total += reference.size();
+  }
+  std::cout << "[reach] skipping marked balls: " << cells_total << " cells, identical\n";
 }
 
 }  // namespace
