@@ -37,6 +37,17 @@ void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time,
                  int sides) {
   // Times are floored to whole time steps (still lower bounds): equal neighbours need no sweep.
   auto level = [time_step](double t) { return time_step > 0.0 ? std::floor(t / time_step) * time_step : t; };
+  // The float time of each sample, rounded down once per distinct level (consecutive samples share it).
+  double last_level = -1.0;
+  float last_time = 0.0f;
+  auto sample_time = [&](double t) {
+    const double l = level(t);
+    if (l != last_level) {
+      last_level = l;
+      last_time = time_down(l);
+    }
+    return last_time;
+  };
   const double len = j.upper - j.lower;
   const double half = grid.half();
   const double t0 = static_cast<double>(time);
@@ -56,7 +67,7 @@ void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time,
     const double radius = std::sqrt(shape.radius * shape.radius + 0.25 * piece * piece);
     for (int k = k_first; k <= k_last; ++k) {
       grid.mark(shape.centre + (j.lower + k * piece) * j.axis, e, radius, fixed,
-                time_down(level(window_time(j, k, n, piece, t0))));
+                sample_time(window_time(j, k, n, piece, t0)));
     }
     return;
   }
@@ -97,7 +108,7 @@ void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time,
     } else {
       e = Vec3::Constant(shape.radius) + disp_axis;
     }
-    grid.mark(centre, e, radius, fixed, time_down(level(window_time(j, k, n, piece, t0))));
+    grid.mark(centre, e, radius, fixed, sample_time(window_time(j, k, n, piece, t0)));
     const double c2 = c * cp - s * sp;
     s = s * cp + c * sp;
     c = c2;
