@@ -81,6 +81,17 @@ Pipeline::Pipeline(PipelineConfig config)
   }
   if (!(config_.joint_state_timeout > 0.0)) throw std::invalid_argument("robot.joint_state_timeout: must be positive");
   slots_.resize(config_.sensors.size());
+  if (config_.method == classify::Method::projection) {
+    // Each camera's min tables allocated and touched once now, sized for its pose at q = 0, so that its first
+    // frame costs what the next ones do (the previous frame's table is reused from then on).
+    const robot::RobotState zero = robot_.state(Eigen::VectorXd::Zero(robot_.joint_names().size()));
+    for (std::size_t i = 0; i < slots_.size(); ++i) {
+      const sensor::Sensor& s = config_.sensors[i];
+      if (!std::holds_alternative<sensor::DepthCamera>(s.model)) continue;
+      slots_[i].spare_table =
+          classify::reserve_table(lattice_, s, zero.T_base_link[sensor_link_[i]] * s.T_frame_sensor);
+    }
+  }
   const Box box = lattice_.bounds();
   for (int corner = 0; corner < 8; ++corner) {
     const Vec3 p((corner & 1) ? box.max.x() : box.min.x(), (corner & 2) ? box.max.y() : box.min.y(),
@@ -147,6 +158,7 @@ double Pipeline::robot_speed(const Points3& now, const Eigen::VectorXd& q, const
 
 void Pipeline::SensorSlot::invalidate() {
   rays.reset();
+  if (prepared) spare_table = prepared->rays;  // its storage, for the next frame's table
   prepared.reset();
   sets.reset();
 }
@@ -281,8 +293,8 @@ Pipeline::SensorStep Pipeline::refresh_sensor(std::size_t i, double stamp, const
     if (config_.method == classify::Method::projection) {
       // The rays' part (min tables, obstacle cells) once per sensor frame; the classification once per sweep.
       if (!slot.prepared) {
-        slot.prepared = std::make_shared<const classify::PreparedRays>(
-            classify::prepare_rays(lattice_, s, slot.T_base_sensor, *slot.rays, classify_config));
+        slot.prepared = std::make_shared<const classify::PreparedRays>(classify::prepare_rays(
+            lattice_, s, slot.T_base_sensor, *slot.rays, classify_config, std::move(slot.spare_table)));
       } else if (slot.prepared->T_base_sensor.matrix() != slot.T_base_sensor.matrix()) {
         // The platform moved the frame (place_sensor): its min tables do not depend on the pose and stay; only
         // the obstacle points are binned anew (bit for bit what prepare_rays makes at the new pose).
@@ -330,8 +342,8 @@ const fuse::FusedBits& Pipeline::KeptFusion::fused(const Pipeline& pipeline, con
     views.push_back(fuse::SensorBitsView{pipeline.config_.sensors[i].name, set(&KeptSets::P), set(&KeptSets::O),
                                          set(&KeptSets::F), stale[i] != 0});
   }
-  valid_ = false;                                          // until the fusion below is complete (it may throw)
-  fuse::fuse_bits_into(sweep.members, views, {}, fused_);  // in the kept buffers
+  valid_ = false;  // until the fusion below is complete (it may throw)
+  fuse::fuse_bits_into(sweep.members, views, {}, sweep.words, fused_);  // in the kept buffers, the window's words
   valid_ = true;
   sweep_ = sweep.sweep;
   sets_ = std::move(used);
@@ -354,12 +366,14 @@ std::shared_ptr<const dist::ObstacleIndex> Pipeline::KeptObstacleIndex::index(co
 std::optional<double> Pipeline::unseen_bound(const dist::RobotGeometry& geometry, const fuse::CellBits& reachable,
                                              const fuse::CellBits& free, const fuse::CellWindow& within) const {
   // O(t) ∪ unknown(t) = C(t) \ F(t), since O(t) ⊆ C(t) and F(t) ∩ O(t) = ∅; all of it inside `within`.
-  fuse::CellBits& unseen = unseen_scratch_;  // every word written below; kept: no new pages per frame
+  fuse::CellBits& unseen = unseen_scratch_;  // kept: no new pages per frame
   unseen.assign(reachable.size());
   bool any = false;
-  for (std::size_t w = 0; w < reachable.word_count(); ++w) {
-    unseen.words()[w] = reachable.words()[w] & ~free.words()[w];
-    any = any || unseen.words()[w] != 0;
+  for (const auto& [first, last] : sweep_cells_.words) {  // C(t) lies in the sweep's window: nothing outside
+    for (std::size_t w = first; w < last; ++w) {
+      unseen.words()[w] = reachable.words()[w] & ~free.words()[w];
+      any = any || unseen.words()[w] != 0;
+    }
   }
   // A robot surface sample point inside such a cell makes the bound 0 exactly (the geometry touches
   // the cell's box), and 0 is a lower bound in any case: then no index over the set is built.
@@ -456,6 +470,7 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
     sweep_cells_.valid = false;  // until complete (it may throw)
     sweep_cells_.window =
         fuse::pack_below_into(lattice_, kept.ticks, reach::CompactReachableSet::kUnreachable, sweep_cells_.members);
+    sweep_cells_.words = fuse::window_words(lattice_, sweep_cells_.window);
     sweep_cells_.sweep = sweep_.id();
     sweep_cells_.valid = true;
   }
@@ -517,7 +532,7 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   t = Clock::now();
   // On bit sets, 64 cells a word; words with no member of the sweep (of C(t)) skipped.
   const fuse::FusedBits& wide = fusion_.fused(*this, sweep_cells_, steps);
-  result.fusion = fuse::restricted(wide, result.reachable);
+  result.fusion = fuse::restricted(wide, result.reachable, sweep_cells_.words);  // C(t) within the sweep's window
   result.timings.fusion = fusion_ms + ms_since(t);
 
   // Data age (SPEC §1.10): what O(t) stands for may have moved m_i since sensor i saw it.

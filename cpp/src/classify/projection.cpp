@@ -59,63 +59,131 @@ void min4(int16_t* __restrict out, const int16_t* __restrict a, const int16_t* _
   for (std::size_t i = 0; i < n; ++i) out[i] = std::min(std::min(a[i], b[i]), std::min(c[i], d[i]));
 }
 
+//! One row of a table level from two rows of the level below (RayTable::build): out[i] for i in [0, n) is the min
+//! of the windows a, b (row a, `shift` entries on) and c, d (row c, the same), each where it exists. Entry i of
+//! the output is entry i − lead of rows a and c; b and d exist from i = lead − shift on, and until i = mid.
+void double_row(int16_t* out, const int16_t* a, const int16_t* c, std::size_t shift, std::size_t lead, std::size_t mid,
+                std::size_t n) {
+  const std::size_t from_b = lead > shift ? lead - shift : 0;
+  std::fill(out, out + from_b, kNoRayEntry);  // every window there lies before the grid
+  if (lead > from_b) {                        // only b and d
+    const std::size_t j = from_b + shift - lead;
+    min4(out + from_b, a + j, c + j, a + j, c + j, lead - from_b);
+  }
+  if (mid > lead) min4(out + lead, a, a + shift, c, c + shift, mid - lead);
+  if (n > mid) min4(out + mid, a + (mid - lead), c + (mid - lead), a + (mid - lead), c + (mid - lead), n - mid);
+}
+
 //! Min sparse table of the four lanes per ray, interleaved (one cache line access yields all four).
 //! Level k holds the min over the window of 2^k × 2^min(k, kv) rays starting at each ray, kv = floor(log2 height),
-//! so a one-row laser scan gets wide windows too. Its levels live in `storage` (a per-thread scratch buffer).
+//! so a one-row laser scan gets wide windows too. Level 0 (the rays themselves) is always stored; above it only
+//! the levels from `min_level` on (PreparedTable::min_level: a camera's footprints at the lattice's resolution
+//! never need narrower windows), each padded with pad = 2^min_level − 1 window starts before the grid's first
+//! column and row, and each window clipped to the grid: a footprint clamped at the grid's edge and narrower than
+//! 2^min_level is read as a window of that width reaching past the edge, over exactly its rays.
 class RayTable {
  public:
-  //! The table's size in entries for a grid of width × height rays.
-  static std::size_t storage_size(int width, int height) {
-    const RayTable shape(width, height, nullptr);
-    return shape.level_size_ * static_cast<std::size_t>(shape.levels_);
+  //! The shape of a table for a grid of width × height rays whose levels above 0 start at `min_level` (≥ 1,
+  //! clamped to the top level).
+  RayTable(int width, int height, int min_level, const int16_t* data) : width_(width), height_(height), data_(data) {
+    kv_ = static_cast<int>(std::bit_width(static_cast<unsigned>(height))) - 1;
+    levels_ = 1;
+    while (levels_ < kMaxLevels && (1 << levels_) <= width) ++levels_;
+    min_level_ = std::clamp(min_level, 1, std::max(1, levels_ - 1));
+    pad_ = (1 << min_level_) - 1;
+    stride_ = width + pad_;
+    level0_size_ = 4 * std::size_t(width) * height;
+    level_size_ = 4 * std::size_t(stride_) * (height + pad_);
   }
 
-  //! Fills levels 1.. of `storage` (storage_size entries), whose [0, 4·width·height) holds level 0.
-  //! Entries of a level beyond its last full window (which no query reads) are kNoRayEntry.
-  static void build(int width, int height, int16_t* storage) {
-    const RayTable shape(width, height, nullptr);
-    for (int k = 1; k < shape.levels_; ++k) {
-      const int su = 1 << (k - 1), sv = k <= shape.kv_ ? 1 << (k - 1) : 0;
-      const int16_t* prev = storage + (k - 1) * shape.level_size_;
-      int16_t* next = storage + k * shape.level_size_;
-      const int valid_w = width - (1 << k) + 1, valid_h = height - shape.window_height(k) + 1;
-      const std::size_t row_len = std::size_t(width) * 4, valid_len = std::size_t(valid_w) * 4;
-      for (int v = 0; v < height; ++v) {
-        int16_t* out = next + std::size_t(v) * row_len;
-        if (v >= valid_h) {
-          std::fill(out, out + row_len, kNoRayEntry);
-          continue;
-        }
-        const int16_t* a = prev + std::size_t(v) * row_len;
-        const int16_t* b = prev + std::size_t(v + sv) * row_len;
-        min4(out, a, b, a + 4 * su, b + 4 * su, valid_len);
-        std::fill(out + valid_len, out + row_len, kNoRayEntry);
+  //! The table's size in entries.
+  std::size_t storage_size() const {
+    return level0_size_ + (levels_ > min_level_ ? level_size_ * std::size_t(levels_ - min_level_) : 0);
+  }
+  int min_level() const { return min_level_; }
+
+  //! Fills the levels above 0 of `storage` (storage_size() entries), whose [0, 4·width·height) holds level 0. The
+  //! levels below min_level are made on the way, in the storage of levels min_level and min_level + 1 (or in
+  //! `scratch` when min_level is the top level).
+  void build(int16_t* storage, std::vector<int16_t>& scratch) const {
+    if (levels_ <= 1) return;
+    int16_t* slot_a = storage + level0_size_;  // level min_level
+    int16_t* slot_b = nullptr;                 // level min_level + 1, or scratch
+    if (levels_ > min_level_ + 1) {
+      slot_b = slot_a + level_size_;
+    } else if (min_level_ > 1) {
+      scratch.resize(level_size_);
+      slot_b = scratch.data();
+    }
+    // The level below k's slot: level j lives in slot_a when min_level − j is even, else in slot_b (so that
+    // min_level lands in slot_a); levels above min_level in their own slots.
+    auto slot = [&](int j) -> int16_t* {
+      if (j > min_level_) return slot_a + std::size_t(j - min_level_) * level_size_;
+      return (min_level_ - j) % 2 == 0 ? slot_a : slot_b;
+    };
+    const std::size_t row = 4 * std::size_t(stride_), n = row;
+    const std::vector<int16_t> neutral(row, kNoRayEntry);  // a row of the level below outside the grid
+    for (int k = 1; k < levels_; ++k) {
+      const int su = 1 << (k - 1), sv = k <= kv_ ? 1 << (k - 1) : 0;
+      int16_t* next = slot(k);
+      // The level below: level 0 unpadded (its rows 4·width entries, windows from column 0), else padded.
+      const int16_t* prev = k == 1 ? storage : slot(k - 1);
+      const int prev_pad = k == 1 ? 0 : pad_;
+      const std::size_t prev_row = k == 1 ? 4 * std::size_t(width_) : row;
+      // Output column u at entry 4·(u + pad); the level below's from u = −prev_pad (its entry 0). b and d (at
+      // u + su) lie inside the grid up to u = width − 1 − su.
+      const std::size_t lead = 4 * std::size_t(pad_ - prev_pad);
+      const std::size_t mid = std::max(lead, 4 * std::size_t(std::max(0, pad_ + width_ - su)));
+      auto prev_at = [&](int v) -> const int16_t* {
+        if (v < -prev_pad || v >= height_) return neutral.data();  // a window wholly outside the grid
+        return prev + std::size_t(v + prev_pad) * prev_row;
+      };
+      for (int v = -pad_; v < height_; ++v) {
+        double_row(next + std::size_t(v + pad_) * row, prev_at(v), prev_at(v + sv), 4 * std::size_t(su), lead, mid, n);
       }
     }
   }
 
-  //! A view of levels built by build(width, height, ·) at `data`.
-  RayTable(int width, int height, const int16_t* data) : width_(width), data_(data) {
-    kv_ = static_cast<int>(std::bit_width(static_cast<unsigned>(height))) - 1;
-    levels_ = 1;
-    while (levels_ < kMaxLevels && (1 << levels_) <= width) ++levels_;
-    level_size_ = 4 * std::size_t(width) * height;
-  }
-
   //! Combines rays [u0, u1] × [v0, v1] (inclusive, non-empty, inside the grid) into `lanes`.
   void query(int u0, int u1, int v0, int v1, Lanes& lanes) const {
+    const int narrow = 1 << min_level_, narrow_v = window_height(min_level_);
+    if (u1 - u0 + 1 < narrow || v1 - v0 + 1 < narrow_v) {
+      // Narrower than the stored windows: at the grid's edge the rect reaches past it (clipped windows), else (a
+      // footprint that the min level's bound did not foresee, e.g. a frame placed farther from the box) the rays.
+      int a0 = u0, a1 = u1, b0 = v0, b1 = v1;
+      if (a1 - a0 + 1 < narrow) {
+        if (a0 == 0)
+          a0 = a1 - narrow + 1;
+        else if (a1 == width_ - 1)
+          a1 = a0 + narrow - 1;
+      }
+      if (b1 - b0 + 1 < narrow_v) {
+        if (b0 == 0)
+          b0 = b1 - narrow_v + 1;
+        else if (b1 == height_ - 1)
+          b1 = b0 + narrow_v - 1;
+      }
+      if (a1 - a0 + 1 < narrow || b1 - b0 + 1 < narrow_v) {
+        query_rays(u0, u1, v0, v1, lanes);
+        return;
+      }
+      u0 = a0, u1 = a1, v0 = b0, v1 = b1;
+    }
     int k = std::min(static_cast<int>(std::bit_width(static_cast<unsigned>(u1 - u0 + 1))) - 1, levels_ - 1);
     const int kev = static_cast<int>(std::bit_width(static_cast<unsigned>(v1 - v0 + 1))) - 1;
     if (kev < kv_) k = std::min(k, kev);
     const int su = 1 << k, sv = window_height(k);
-    const int16_t* level = data_ + k * level_size_;
+    // Window (u, v) of level k at 4·((v + pad)·stride + u + pad) of its storage.
+    const int16_t* level =
+        data_ + level0_size_ + std::size_t(k - min_level_) * level_size_ + 4 * (std::size_t(pad_) * stride_ + pad_);
+    const std::ptrdiff_t row_len = 4 * std::ptrdiff_t(stride_);
 #if defined(__SSE2__)
     // The four lanes of each window in one SSE2 min, combined into `lanes` at the end.
     __m128i m = _mm_set1_epi16(kNoRayEntry);
     for (int v = v0;; v += sv) {
-      const int16_t* row = level + std::size_t(std::min(v, v1 - sv + 1)) * width_ * 4;
+      const int16_t* row = level + std::min(v, v1 - sv + 1) * row_len;
       for (int u = u0;; u += su) {
-        const int16_t* p = row + std::size_t(std::min(u, u1 - su + 1)) * 4;
+        const int16_t* p = row + 4 * std::ptrdiff_t(std::min(u, u1 - su + 1));
         m = _mm_min_epi16(m, _mm_loadl_epi64(reinterpret_cast<const __m128i*>(p)));
         if (u + su > u1) break;
       }
@@ -126,9 +194,9 @@ class RayTable {
     lanes.take_min(out.data());
 #else
     for (int v = v0;; v += sv) {
-      const int16_t* row = level + std::size_t(std::min(v, v1 - sv + 1)) * width_ * 4;
+      const int16_t* row = level + std::min(v, v1 - sv + 1) * row_len;
       for (int u = u0;; u += su) {
-        lanes.take_min(row + std::size_t(std::min(u, u1 - su + 1)) * 4);
+        lanes.take_min(row + 4 * std::ptrdiff_t(std::min(u, u1 - su + 1)));
         if (u + su > u1) break;
       }
       if (v + sv > v1) break;
@@ -137,19 +205,30 @@ class RayTable {
   }
 
  private:
+  //! The rays [u0, u1] × [v0, v1] one by one, from level 0.
+  void query_rays(int u0, int u1, int v0, int v1, Lanes& lanes) const {
+    for (int v = v0; v <= v1; ++v)
+      for (int u = u0; u <= u1; ++u) lanes.take_min(data_ + 4 * (std::size_t(v) * width_ + u));
+  }
   int window_height(int k) const { return 1 << std::min(k, kv_); }
-  int width_;
+  int width_, height_;
   int kv_ = 0;
   int levels_ = 1;
-  std::size_t level_size_ = 0;
+  int min_level_ = 1;
+  int pad_ = 1;
+  int stride_ = 0;
+  std::size_t level0_size_ = 0, level_size_ = 0;
   const int16_t* data_ = nullptr;
 };
 
 //! Level 0 of the table: per ray its free end f floored to whole millimetres in the lane of its hidden kind, and
-//! 65535 − f in lane 3 (detail::ray_span's semantics, computed branch-free in two passes that vectorise).
+//! 65535 − f in lane 3 (detail::ray_span's semantics, computed branch-free in two passes that vectorise). On the
+//! way, the frame's obstacle points as detail::obstacle_points makes them (their rays ascending and values, from
+//! the same comparisons), written at `point_ray` and `point_value`, which have room for one more than the rays
+//! labelled obstacle; returns their count.
 CLOSERANGE_SIMD_CLONES
-void fill_level0(const filter::LabelledRays& rays, double rmin, double rmax, sensor::InvalidPolicy policy,
-                 const sensor::NoiseModel& noise, int16_t* table) {
+std::size_t fill_level0(const filter::LabelledRays& rays, double rmin, double rmax, sensor::InvalidPolicy policy,
+                        const sensor::NoiseModel& noise, int16_t* table, uint32_t* point_ray, double* point_value) {
   // A no return's span depends on the policy alone: made once.
   const detail::RaySpan no_return =
       detail::ray_span(filter::RayLabel::none, std::numeric_limits<float>::quiet_NaN(), rmin, rmax, policy, noise);
@@ -161,6 +240,10 @@ void fill_level0(const filter::LabelledRays& rays, double rmin, double rmax, sen
   constexpr std::size_t kChunk = 512;
   alignas(32) std::array<int32_t, kChunk> f, kind;
   alignas(32) std::array<int16_t, kChunk> lane0, lane1, lane2, lane3;
+  alignas(32) std::array<double, kChunk> value_used;
+  alignas(32) std::array<uint8_t, kChunk> point;
+  constexpr auto kObstacle = static_cast<uint8_t>(filter::RayLabel::obstacle);
+  std::size_t points = 0;
   for (std::size_t begin = 0; begin < n; begin += kChunk) {
     const std::size_t len = std::min(kChunk, n - begin);
     const float* __restrict raw = rays.range.value.data() + begin;
@@ -182,6 +265,17 @@ void fill_level0(const filter::LabelledRays& rays, double rmin, double rmax, sen
       int32_t lab = label[i];
       lab = lab < 3 ? lab : 3;
       kind[i] = measured ? lab - 1 : no_return_kind;
+      // An obstacle point (detail::obstacle_points): labelled obstacle, finite, within range_max; its value m.
+      value_used[i] = m;
+      point[i] = static_cast<uint8_t>(measured & (label[i] == kObstacle));
+    }
+    // Compacted: every ray labelled obstacle written at the next free place, kept when it is a point (at most one
+    // write past the points, into the spare place). Labels come in runs (surfaces): the test predicts well.
+    for (std::size_t i = 0; i < len; ++i) {
+      if (label[i] != kObstacle) continue;
+      point_ray[points] = static_cast<uint32_t>(begin + i);
+      point_value[points] = value_used[i];
+      points += point[i];
     }
     for (std::size_t i = 0; i < len; ++i) {
       const int32_t entry = f[i] - 32768, k = kind[i];
@@ -195,6 +289,7 @@ void fill_level0(const filter::LabelledRays& rays, double rmin, double rmax, sen
       out[4 * i + 0] = lane0[i], out[4 * i + 1] = lane1[i], out[4 * i + 2] = lane2[i], out[4 * i + 3] = lane3[i];
     }
   }
+  return points;
 }
 
 //! A rectangle of rays, inclusive.
@@ -263,19 +358,29 @@ struct Restriction {
         uint8_t* brow =
             block.data() + (static_cast<std::size_t>(z >> kShift) * block_dims.y() + (y >> kShift)) * block_dims.x();
         int first_x = -1, last_x = -1;  // the row's first and last block with a member (the box widened once a row)
-        for (int x = std::max(from.x(), 0) & ~7; x <= std::min(to.x(), d.x() - 1); x += 8) {
+        const int x_begin = std::max(from.x(), 0) & ~7, x_last = std::min(to.x(), d.x() - 1);
+        const int x_end = std::min(d.x(), x_begin + 8 * ((x_last - x_begin) / 8 + 1));  // past the last block read
+        for (int x = x_begin; x <= x_last; x += 8) {
           const int len = std::min(8, d.x() - x);
           bool any = false;
-          if (members.bytes != nullptr && len == 8) {  // 8 mask bytes in one load
+          if (members.bits != nullptr) {  // 64 cells' bits at a time: which of their 8 blocks hold a member
+            const uint64_t groups = block_groups(members.bits, row + static_cast<std::size_t>(x),
+                                                 static_cast<std::size_t>(std::min(64, x_end - x)));
+            for (uint64_t g = groups; g != 0; g &= g - 1) {
+              const int gx = x + (std::countr_zero(g) & ~7);
+              brow[gx >> kShift] = 1;
+              if (first_x < 0) first_x = gx;
+              last_x = std::min(gx + 8, x_end) - 1;
+            }
+            x += 56;  // with the loop's 8: the next 64 cells
+            continue;
+          }
+          if (len == 8) {  // 8 mask bytes in one load
             uint64_t word = 0;
             std::memcpy(&word, members.bytes + row + static_cast<std::size_t>(x), 8);
             any = word != 0;
-          } else {  // the cells [row + x, row + x + len) as runs within words
-            for (std::size_t i = row + static_cast<std::size_t>(x), end = i + static_cast<std::size_t>(len); i < end;) {
-              const std::size_t count = std::min<std::size_t>(end - i, 64 - (i & 63));
-              any = any || members.run(i, count) != 0;
-              i += count;
-            }
+          } else {
+            for (int k = 0; k < len; ++k) any = any || members.bytes[row + static_cast<std::size_t>(x + k)] != 0;
           }
           if (!any) continue;
           brow[x >> kShift] = 1;
@@ -284,6 +389,15 @@ struct Restriction {
         }
         if (first_x >= 0) lo = lo.cwiseMin(Vec3i(first_x, y, z)), hi = hi.cwiseMax(Vec3i(last_x, y, z));
       }
+  }
+  //! Bit 8g of the result set when cells [i + 8g, i + 8g + 8) ∩ [i, i + count) hold a member of `bits`, count ≤ 64.
+  static uint64_t block_groups(const uint64_t* bits, std::size_t i, std::size_t count) {
+    const std::size_t w = i >> 6, off = i & 63;
+    uint64_t cells = bits[w] >> off;
+    if (off != 0 && off + count > 64) cells |= bits[w + 1] << (64 - off);  // (only a word the cells reach)
+    if (count < 64) cells &= (uint64_t{1} << count) - 1;
+    cells |= cells >> 4, cells |= cells >> 2, cells |= cells >> 1;  // bit 8g: the OR of bits 8g .. 8g + 7
+    return cells & 0x0101010101010101ULL;
   }
   bool empty_region() const { return !members.all() && (hi.array() < lo.array()).any(); }
   //! Whether relative cells [a, b] may hold a member: exactly for small nodes, by blocks for large ones.
@@ -336,6 +450,8 @@ struct Frame {
   const uint64_t* crossed;
   //! False: no node settled whole, every voxel classified on its own (the reference settle_node is tested against).
   bool settle = true;
+  //! Only O is left to find (P is binned apart): P, O, F asked for of a planar scanner that may not free space.
+  bool only_obstacles = false;
 };
 
 bool crossed_bit(const uint64_t* bits, std::size_t index) { return (bits[index >> 6] >> (index & 63)) & 1; }
@@ -783,6 +899,9 @@ void classify_node(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out
   const Footprint fp = footprint(frame, corners, box);
   const Lanes q = query_footprint(frame, fp);
   if (!q.any_ray()) return;  // no ray meets the node (behind, outside the view, off the plane)
+  // Only O to find: a node whose obstacle rays all end their free part beyond it holds none (each voxel's rays are
+  // among the node's, its far value at most the node's; a millimetre spare for rounding).
+  if (frame.only_obstacles && frame.settle && q.v[0] > (fp.far + kFarPad) * 1000.0 + 1.0) return;
   if (frame.settle && settle_node(frame, fp, q, a, b, box, out)) return;
   if (e.maxCoeff() <= kLeafExtent) {  // a camera's leaf, tried whole first: many settle, saving their voxels' queries
     classify_leaf(frame, a, b, out);
@@ -1335,25 +1454,89 @@ void build_row_table(int width, int height, PreparedTable& t) {
   }
 }
 
+//! PreparedTable::min_level: the narrowest window level that a camera's footprint inside the grid can need.
+//! A voxel (side r) whose corners lie in front of the camera projects onto the convex hull of its corners'
+//! projections, which holds its inscribed ball's image; that ball (radius r/2, centre at distance ≤ D, the box's
+//! farthest corner) spans at least fx·(tan(φ + α) − tan(φ − α)) ≥ 2·fx·α ≥ fx·r/D pixels in u, α = asin(r/2 / d)
+//! and d ≤ D its centre's distance in the x-z plane (likewise fy·r/D in v). Its bracket (floor and ceil, padded by
+//! kUvPad) is then wider than that by more than one ray: at least floor(fx·r/D) + 2 rays, so it reads level
+//! floor(log2 of that) or above; nodes hold voxels and have wider footprints. Footprints clamped at the grid's
+//! edge read windows reaching past it (RayTable::query). Scanners: 1 (every level).
+int table_min_level(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor) {
+  const auto* camera = std::get_if<sensor::DepthCamera>(&sensor.model);
+  if (camera == nullptr) return 1;
+  const double D = detail::max_corner_distance(T_base_sensor.translation(), lattice.bounds());
+  if (!(D > 0.0)) return 1;
+  const double pixels = std::min(camera->fx, camera->fy) * lattice.resolution() / D * (1.0 - 1e-9);
+  if (!(pixels < 1e6)) return 1;
+  const auto rays = static_cast<unsigned>(std::floor(pixels)) + 2;
+  return std::max(1, static_cast<int>(std::bit_width(rays)) - 1);
+}
+
 }  // namespace
 
 PreparedRays prepare_rays(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
                           const filter::LabelledRays& rays, const Config& config) {
+  return prepare_rays(lattice, sensor, T_base_sensor, rays, config, nullptr);
+}
+
+std::shared_ptr<const PreparedTable> reserve_table(const Lattice& lattice, const sensor::Sensor& sensor,
+                                                   const Isometry3& T_base_sensor) {
+  const auto [width, height] = std::visit(
+      [](const auto& m) {
+        return std::pair{m.width_rays(), m.height_rays()};
+      },
+      sensor.model);
+  auto table = std::make_shared<PreparedTable>();
+  table->min_level = table_min_level(lattice, sensor, T_base_sensor);
+  table->table_capacity = RayTable(width, height, table->min_level, nullptr).storage_size();
+  table->table.reset(new int16_t[table->table_capacity]);
+  // Touched now, so that the first frame finds its pages mapped.
+  std::memset(table->table.get(), 0, table->table_capacity * sizeof(int16_t));
+  return table;
+}
+
+PreparedRays prepare_rays(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
+                          const filter::LabelledRays& rays, const Config& config,
+                          std::shared_ptr<const PreparedTable> recycled) {
   Config unrestricted = config;
   unrestricted.restrict_to = {}, unrestricted.restrict_bits = nullptr;
   detail::validate(lattice, sensor, T_base_sensor, rays, unrestricted);
   const int width = rays.range.width, height = rays.range.height;
   const double rmin = sensor::range_min(sensor.model), rmax = sensor::range_max(sensor.model);
-  auto prepared_table = std::make_shared<PreparedTable>();
-  prepared_table->table_size = RayTable::storage_size(width, height);
-  prepared_table->table.reset(new int16_t[prepared_table->table_size]);  // uninitialised: no 17 MB memset
-  fill_level0(rays, rmin, rmax, sensor.invalid, sensor.noise, prepared_table->table.get());
-  RayTable::build(width, height, prepared_table->table.get());
+  // A recycled table that nothing else holds is ours to rewrite (it was made mutable, by make_shared, here).
+  std::shared_ptr<PreparedTable> prepared_table = recycled && recycled.use_count() == 1
+                                                      ? std::const_pointer_cast<PreparedTable>(std::move(recycled))
+                                                      : std::make_shared<PreparedTable>();
+  recycled.reset();
+  prepared_table->min_level = table_min_level(lattice, sensor, T_base_sensor);
+  const RayTable shape(width, height, prepared_table->min_level, nullptr);
+  prepared_table->table_size = shape.storage_size();
+  if (prepared_table->table_capacity < prepared_table->table_size) {
+    prepared_table->table.reset(new int16_t[prepared_table->table_size]);  // uninitialised: each entry written once
+    prepared_table->table_capacity = prepared_table->table_size;
+  }
+  prepared_table->row_table.clear(), prepared_table->row_levels = 0;
+  // Level 0 and the obstacle points in one pass over the rays (room for the rays labelled obstacle, and one more).
+  const auto* labels = reinterpret_cast<const uint8_t*>(rays.label.data());
+  const auto candidates = static_cast<std::size_t>(
+      std::count(labels, labels + rays.label.size(), static_cast<uint8_t>(filter::RayLabel::obstacle)));
+  std::vector<uint32_t>& point_ray = prepared_table->obstacle_rays;
+  std::vector<double>& point_value = prepared_table->obstacle_values;
+  point_ray.resize(candidates + 1), point_value.resize(candidates + 1);
+  const std::size_t points = fill_level0(rays, rmin, rmax, sensor.invalid, sensor.noise, prepared_table->table.get(),
+                                         point_ray.data(), point_value.data());
+  point_ray.resize(points), point_value.resize(points);
+  std::vector<uint32_t>& row_begin = prepared_table->obstacle_row_begin;
+  row_begin.resize(static_cast<std::size_t>(height) + 1);
+  for (int v = 0; v <= height; ++v) {  // the rays ascend: row v's points start at the first ray of row v or after
+    row_begin[static_cast<std::size_t>(v)] = static_cast<uint32_t>(
+        std::lower_bound(point_ray.begin(), point_ray.end(), static_cast<uint32_t>(std::size_t(v) * width)) -
+        point_ray.begin());
+  }
+  std::vector<int16_t> scratch;
+  shape.build(prepared_table->table.get(), scratch);
   if (std::holds_alternative<sensor::Lidar>(sensor.model)) build_row_table(width, height, *prepared_table);
-  detail::ObstaclePoints points = detail::obstacle_points(sensor, rays);
-  prepared_table->obstacle_rays = std::move(points.ray);
-  prepared_table->obstacle_values = std::move(points.value);
-  prepared_table->obstacle_row_begin = std::move(points.row_begin);
   PreparedRays prepared{lattice, sensor, T_base_sensor, config.free_space, width, height, {}, nullptr};
   prepared.obstacle_cells = detail::bin_points(lattice, sensor, T_base_sensor, width, prepared_table->obstacle_rays,
                                                prepared_table->obstacle_values, prepared_table->obstacle_row_begin);
@@ -1398,24 +1581,41 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorBits
   }
   detail::validate_restriction(lattice, sensor, config);
   if (!prepared.rays) throw std::invalid_argument("sensor '" + sensor.name + "': rays: not prepared");
-  const std::size_t n = lattice.size();
+  const std::size_t n = lattice.size(), word_count = (n + 63) / 64;
   const bool all = config.outputs == Outputs::all;
-  for (fuse::CellBits* bits : {&sets.P, &sets.O, &sets.F}) bits->assign(n);  // reuses the storage it has
+  // A set of this size from the last call is zero outside the words that call wrote: only those are cleared (at
+  // 0.02 m a scan plane's few layers instead of 6.9 M cells per set). Any other storage is cleared whole.
+  const std::size_t clear_begin = std::min(sets.written_begin, word_count),
+                    clear_end = std::min(sets.written_end, word_count);
+  auto clear = [&](fuse::CellBits& bits) {
+    if (bits.size() == n && bits.word_count() == word_count) {
+      if (clear_begin < clear_end) std::fill(bits.words() + clear_begin, bits.words() + clear_end, uint64_t{0});
+    } else {
+      bits.assign(n);  // reuses the storage it has
+    }
+  };
+  for (fuse::CellBits* bits : {&sets.P, &sets.O, &sets.F}) clear(*bits);
   for (fuse::CellBits* bits : {&sets.R, &sets.U, &sets.V}) {
     if (all) {
-      bits->assign(n);
+      clear(*bits);
     } else {
       *bits = fuse::CellBits();  // released
     }
   }
+  // The words this call writes: the obstacle points' and (below) those of the cells it classifies.
+  sets.written_begin = word_count, sets.written_end = 0;
+  auto written = [&](std::size_t first_cell, std::size_t last_cell) {
+    sets.written_begin = std::min(sets.written_begin, first_cell >> 6);
+    sets.written_end = std::max(sets.written_end, (last_cell >> 6) + 1);
+  };
   for (const std::size_t index : prepared.obstacle_cells) {
-    if (Members(config)(index)) sets.P.set(index);
+    if (Members(config)(index)) sets.P.set(index), written(index, index);
   }
   const Isometry3& T_base_sensor = prepared.T_base_sensor;
   const Isometry3 T_sensor_base = T_base_sensor.inverse();
   const bool planar = std::holds_alternative<sensor::LaserScanner>(sensor.model);
   const auto* camera = std::get_if<sensor::DepthCamera>(&sensor.model);
-  const RayTable table(prepared.width, prepared.height, prepared.rays->table.get());
+  const RayTable table(prepared.width, prepared.height, prepared.rays->min_level, prepared.rays->table.get());
   Vec3i lo, hi;
   {
     const Restriction everything(lattice, Members(Config{}), Vec3i::Zero(), -Vec3i::Ones());  // not read here
@@ -1447,6 +1647,7 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorBits
     lo = lo.cwiseMax(restriction.lo + lattice.min_cell()), hi = hi.cwiseMin(restriction.hi + lattice.min_cell());
   }
   if ((hi.array() < lo.array()).any()) return;
+  written(lattice.index(lo), lattice.index(hi));  // every cell classified lies in [lo, hi]
   // Scanners that may free space: the cells their rays cross, once, instead of a search per voxel.
   // An upright lidar goes column by column (classify_lidar_columns), which frees the voxels nearer than the cross
   // distance without their bits: its rays are walked from where a cell they cross may lie beyond it.
@@ -1473,7 +1674,8 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorBits
                     restriction,
                     columns_allowed && camera == nullptr && upright(T_base_sensor),
                     crossed.empty() ? nullptr : crossed.data(),
-                    settle};
+                    settle,
+                    !all && planar && config.free_space == FreeSpace::strict};
   const Out out{sets.P.words(),
                 sets.O.words(),
                 all ? sets.R.words() : nullptr,
