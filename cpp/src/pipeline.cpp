@@ -160,10 +160,31 @@ void Pipeline::SensorSlot::invalidate() {
   rays.reset();
   if (prepared) spare_table = prepared->rays;  // its storage, for the next frame's table
   prepared.reset();
+  retire_sets();
+}
+
+void Pipeline::SensorSlot::moved() { retire_sets(); }
+
+void Pipeline::SensorSlot::retire_sets() {
+  if (!sets) return;
+  // Only sets of the bits path are worth their storage (the others are packed from masks, `all` goes to frames).
+  if (!sets->all) {
+    spare_sets.push_back(std::move(sets));
+    if (spare_sets.size() > kSpareSets) spare_sets.erase(spare_sets.begin());
+  }
   sets.reset();
 }
 
-void Pipeline::SensorSlot::moved() { sets.reset(); }
+std::shared_ptr<Pipeline::KeptSets> Pipeline::SensorSlot::recycled_sets() {
+  // use_count 1: only this slot holds the spare (the fusion let go of it), so no one reads it while it is rewritten.
+  for (auto it = spare_sets.begin(); it != spare_sets.end(); ++it) {
+    if (it->use_count() != 1) continue;
+    std::shared_ptr<KeptSets> spare = std::move(*it);
+    spare_sets.erase(it);
+    return spare;
+  }
+  return std::make_shared<KeptSets>();
+}
 
 Pipeline::KeptSweep::KeptSweep() = default;
 
@@ -279,12 +300,13 @@ Pipeline::SensorStep Pipeline::refresh_sensor(std::size_t i, double stamp, const
   if (step.stale) return step;
   const auto t1 = Clock::now();
   if (!slot.sets_current(sweep_.id())) {
-    slot.sets.reset();
-    auto kept = std::make_shared<KeptSets>();
+    slot.retire_sets();
+    std::shared_ptr<KeptSets> kept;
     // The sets computed as byte masks (all_sensor_sets keeps every one for the frame, SensorView::sets; the
     // traversal makes masks), P, O and F then packed: every member lies in the swept set (restrict_to), so within
     // its window.
     auto keep_packed = [&](std::shared_ptr<classify::SensorSets> computed) {
+      kept = std::make_shared<KeptSets>();
       for (const auto& [mask, bits] :
            {std::pair{&computed->P, &kept->P}, {&computed->O, &kept->O}, {&computed->F, &kept->F}})
         if (!mask->empty()) fuse::pack_into(lattice_, *mask, within, *bits);  // an empty mask: the empty set
@@ -306,10 +328,15 @@ Pipeline::SensorStep Pipeline::refresh_sensor(std::size_t i, double stamp, const
         classify::compute_sensor_sets_into(*slot.prepared, classify_config, *computed);
         keep_packed(std::move(computed));
       } else {
-        // Straight into bits (no byte masks): P, O and F as they are, restricted to the swept set.
+        // Straight into bits (no byte masks): P, O and F as they are, restricted to the swept set, computed into a
+        // retired frame's bits when there is one free, so that only the words that frame wrote are cleared.
+        kept = slot.recycled_sets();
         classify::SensorBits bits;
+        bits.P = std::move(kept->P), bits.O = std::move(kept->O), bits.F = std::move(kept->F);
+        bits.written_begin = kept->written_begin, bits.written_end = kept->written_end;
         classify::compute_sensor_bits_into(*slot.prepared, classify_config, bits);
         kept->P = std::move(bits.P), kept->O = std::move(bits.O), kept->F = std::move(bits.F);
+        kept->written_begin = bits.written_begin, kept->written_end = bits.written_end;
       }
     } else {
       keep_packed(std::make_shared<classify::SensorSets>(

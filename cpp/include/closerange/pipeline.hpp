@@ -271,6 +271,9 @@ class Pipeline {
   struct KeptSets {
     fuse::CellBits P, O, F;
     std::shared_ptr<const classify::SensorSets> all;  //!< null without all_sensor_sets
+    //! The words compute_sensor_bits_into wrote into P, O, F (classify::SensorBits::written_begin, written_end):
+    //! what it clears when these bits are recycled for a later frame.
+    std::size_t written_begin = 0, written_end = 0;
   };
 
   //! The current sweep's members as bits and their bounding window: what each frame's C(t) is packed
@@ -303,11 +306,18 @@ class Pipeline {
     std::shared_ptr<const classify::PreparedTable> spare_table;
     //! P, O and F of this frame within the swept set (a superset of every C(t) advanced from it;
     //! fusion intersects with C(t)): valid while the frame and the sweep `sets_sweep` are current.
-    std::shared_ptr<const KeptSets> sets;
+    std::shared_ptr<KeptSets> sets;
     std::uint64_t sets_sweep = 0;
+    //! Retired sets (at most kSpareSets, newest last) whose bits a later frame's sets are computed into once
+    //! nothing else holds them (use_count 1: the fusion keeps the last frame's sets until the next fusion).
+    std::vector<std::shared_ptr<KeptSets>> spare_sets;
+    static constexpr std::size_t kSpareSets = 2;
 
-    void invalidate();  //!< drops the rays, their preparation and the sets
-    void moved();       //!< drops the sets (the rays stay: they are in B(t_i); the preparation is placed anew)
+    void invalidate();   //!< drops the rays, their preparation and the sets
+    void moved();        //!< drops the sets (the rays stay: they are in B(t_i); the preparation is placed anew)
+    void retire_sets();  //!< drops the sets, keeping them as a spare
+    //! A spare that nothing else holds (its bits as its last computation left them), else fresh sets.
+    std::shared_ptr<KeptSets> recycled_sets();
     bool sets_current(std::uint64_t sweep) const { return sets && sets_sweep == sweep; }
   };
 
