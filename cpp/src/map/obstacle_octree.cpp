@@ -341,15 +341,32 @@ class NodeWriter {
   void write_node(int level, const Vec3i& block) {
     const Level& below = levels_[level - 1];
     std::array<uint8_t, 8> codes{};
-    std::array<Vec3i, 8> child_blocks;
+    const Vec3i first = 2 * block;
+    const Vec3i rel = first - below.lo;
+    if ((rel.array() >= 0).all() && (rel.array() + 1 < below.dims.array()).all()) {
+      // All eight children inside the level below (most nodes): read at strides from the first child.
+      if (level == 1) {
+        const Vec3i d = cells_.lattice->dims();
+        const std::size_t k = cells_.lattice->index(first.array() - Lattice::kKeyOffset);
+        const std::size_t sy = static_cast<std::size_t>(d.x()), sz = sy * static_cast<std::size_t>(d.y());
+        for (unsigned c = 0; c < 8; ++c) codes[c] = cells_.at(k + (c & 1) + ((c >> 1) & 1) * sy + (c >> 2) * sz);
+      } else {
+        const std::size_t i = below.index(first);
+        const std::size_t sy = static_cast<std::size_t>(below.dims.x()),
+                          sz = sy * static_cast<std::size_t>(below.dims.y());
+        for (unsigned c = 0; c < 8; ++c) codes[c] = below.code[i + (c & 1) + ((c >> 1) & 1) * sy + (c >> 2) * sz];
+      }
+    } else {
+      for (unsigned c = 0; c < 8; ++c) {
+        const Vec3i cb = first + Vec3i(c & 1, (c >> 1) & 1, (c >> 2) & 1);
+        if (!below.contains(cb)) continue;  // outside the level below: unknown
+        codes[c] = level == 1 ? cells_.at(cells_.lattice->index(cb.array() - Lattice::kKeyOffset))
+                              : below.code[below.index(cb)];
+      }
+    }
     uint8_t bytes[2] = {0, 0};
     for (unsigned c = 0; c < 8; ++c) {
-      const Vec3i cb(2 * block.x() + (c & 1), 2 * block.y() + ((c >> 1) & 1), 2 * block.z() + ((c >> 2) & 1));
-      child_blocks[c] = cb;
-      if (!below.contains(cb)) continue;
-      const uint8_t code =
-          level == 1 ? cells_.at(cells_.lattice->index(cb.array() - Lattice::kKeyOffset)) : below.code[below.index(cb)];
-      codes[c] = code;
+      const uint8_t code = codes[c];
       if (code == kUnknown) continue;
       ++nodes;
       leaves += code != kMixed;
@@ -359,7 +376,7 @@ class NodeWriter {
     out_.push_back(static_cast<char>(bytes[0]));
     out_.push_back(static_cast<char>(bytes[1]));
     for (unsigned c = 0; c < 8; ++c) {
-      if (codes[c] == kMixed) write_node(level - 1, child_blocks[c]);
+      if (codes[c] == kMixed) write_node(level - 1, first + Vec3i(c & 1, (c >> 1) & 1, (c >> 2) & 1));
     }
   }
 
