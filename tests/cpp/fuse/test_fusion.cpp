@@ -376,7 +376,9 @@ TEST(FusionBits, WindowWordsGiveTheWholeSetsFusion) {
     for (const auto& [first, last] : words)
       for (std::size_t w = first; w < last; ++w) ++visits[w];
     for (std::size_t k = 0; k < n; ++k) {
-      if (window.contains(lattice.cell(k) - lattice.min_cell())) EXPECT_EQ(visits[k >> 6], 1) << "cell " << k;
+      if (window.contains(lattice.cell(k) - lattice.min_cell())) {
+        EXPECT_EQ(visits[k >> 6], 1) << "cell " << k;
+      }
     }
     for (const int v : visits) EXPECT_LE(v, 1);
     auto random_bits = [&](double p, bool in_window) {
