@@ -330,8 +330,8 @@ const fuse::FusedBits& Pipeline::KeptFusion::fused(const Pipeline& pipeline, con
     views.push_back(fuse::SensorBitsView{pipeline.config_.sensors[i].name, set(&KeptSets::P), set(&KeptSets::O),
                                          set(&KeptSets::F), stale[i] != 0});
   }
-  valid_ = false;  // until the fusion below is complete (it may throw)
-  fuse::fuse_bits_into(sweep.members, views, {}, sweep.words, fused_);  // in the kept buffers, the window's words
+  valid_ = false;                                          // until the fusion below is complete (it may throw)
+  fuse::fuse_bits_into(sweep.members, views, {}, fused_);  // in the kept buffers
   valid_ = true;
   sweep_ = sweep.sweep;
   sets_ = std::move(used);
@@ -354,14 +354,12 @@ std::shared_ptr<const dist::ObstacleIndex> Pipeline::KeptObstacleIndex::index(co
 std::optional<double> Pipeline::unseen_bound(const dist::RobotGeometry& geometry, const fuse::CellBits& reachable,
                                              const fuse::CellBits& free, const fuse::CellWindow& within) const {
   // O(t) ∪ unknown(t) = C(t) \ F(t), since O(t) ⊆ C(t) and F(t) ∩ O(t) = ∅; all of it inside `within`.
-  fuse::CellBits& unseen = unseen_scratch_;  // kept: no new pages per frame
+  fuse::CellBits& unseen = unseen_scratch_;  // every word written below; kept: no new pages per frame
   unseen.assign(reachable.size());
   bool any = false;
-  for (const auto& [first, last] : sweep_cells_.words) {  // C(t) lies in the sweep's window: nothing outside
-    for (std::size_t w = first; w < last; ++w) {
-      unseen.words()[w] = reachable.words()[w] & ~free.words()[w];
-      any = any || unseen.words()[w] != 0;
-    }
+  for (std::size_t w = 0; w < reachable.word_count(); ++w) {
+    unseen.words()[w] = reachable.words()[w] & ~free.words()[w];
+    any = any || unseen.words()[w] != 0;
   }
   // A robot surface sample point inside such a cell makes the bound 0 exactly (the geometry touches
   // the cell's box), and 0 is a lower bound in any case: then no index over the set is built.
@@ -458,7 +456,6 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
     sweep_cells_.valid = false;  // until complete (it may throw)
     sweep_cells_.window =
         fuse::pack_below_into(lattice_, kept.ticks, reach::CompactReachableSet::kUnreachable, sweep_cells_.members);
-    sweep_cells_.words = fuse::window_words(lattice_, sweep_cells_.window);
     sweep_cells_.sweep = sweep_.id();
     sweep_cells_.valid = true;
   }
@@ -520,7 +517,7 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   t = Clock::now();
   // On bit sets, 64 cells a word; words with no member of the sweep (of C(t)) skipped.
   const fuse::FusedBits& wide = fusion_.fused(*this, sweep_cells_, steps);
-  result.fusion = fuse::restricted(wide, result.reachable, sweep_cells_.words);  // C(t) within the sweep's window
+  result.fusion = fuse::restricted(wide, result.reachable);
   result.timings.fusion = fusion_ms + ms_since(t);
 
   // Data age (SPEC §1.10): what O(t) stands for may have moved m_i since sensor i saw it.

@@ -279,7 +279,6 @@ class Pipeline {
     bool valid = false;
     std::uint64_t sweep = 0;
     fuse::CellWindow window;  //!< holds every member of the sweep and of every C(t) advanced from it
-    fuse::WordSpans words;    //!< the words of the window's rows (fuse::window_words): what fusion visits
     fuse::CellBits members;
   };
 

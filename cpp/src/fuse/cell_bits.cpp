@@ -178,25 +178,6 @@ CellWindow bits_window(const Lattice& lattice, const CellBits& a, const CellBits
   return box;
 }
 
-WordSpans window_words(const Lattice& lattice, const CellWindow& within) {
-  const CellWindow w = checked_window(lattice, within);
-  WordSpans spans;
-  if (w.empty()) return spans;
-  const Vec3i d = lattice.dims();
-  for (int z = w.lo.z(); z < w.hi.z(); ++z) {
-    for (int y = w.lo.y(); y < w.hi.y(); ++y) {
-      const std::size_t row = (static_cast<std::size_t>(z) * d.y() + y) * d.x();
-      const std::size_t begin = (row + w.lo.x()) >> 6, end = ((row + w.hi.x() - 1) >> 6) + 1;
-      if (!spans.empty() && begin <= spans.back().second) {
-        spans.back().second = std::max(spans.back().second, end);  // rows sharing or touching a word: one range
-      } else {
-        spans.emplace_back(begin, end);
-      }
-    }
-  }
-  return spans;
-}
-
 CellWindow pack_below_into(const Lattice& lattice, const std::vector<uint8_t>& values, uint8_t threshold,
                            CellBits& out) {
   check_size(lattice, values.size(), "pack_below");

@@ -305,30 +305,9 @@ FusionResult restricted(const Lattice& lattice, const PackedFusion& wide, const 
   return result;
 }
 
-namespace {
-
-//! Throws std::invalid_argument unless the spans are increasing, disjoint and within `word_count` words.
-void check_spans(const WordSpans& words, std::size_t word_count) {
-  std::size_t end = 0;
-  for (const auto& [first, last] : words) {
-    if (first < end || last < first || last > word_count)
-      throw std::invalid_argument("fuse: word spans must be increasing, disjoint and within the set's " +
-                                  std::to_string(word_count) + " words");
-    end = last;
-  }
-}
-
-}  // namespace
-
 void fuse_bits_into(const CellBits& reachable, const std::vector<SensorBitsView>& sensors, const FusionConfig& config,
                     FusedBits& result) {
-  fuse_bits_into(reachable, sensors, config, WordSpans{{0, reachable.word_count()}}, result);
-}
-
-void fuse_bits_into(const CellBits& reachable, const std::vector<SensorBitsView>& sensors, const FusionConfig& config,
-                    const WordSpans& words, FusedBits& result) {
   const std::size_t n = reachable.size();
-  check_spans(words, reachable.word_count());
   if (sensors.size() > 255)
     throw std::invalid_argument("fuse: at most 255 sensors (got " + std::to_string(sensors.size()) + ")");
   for (const SensorBitsView& s : sensors) {
@@ -361,36 +340,35 @@ void fuse_bits_into(const CellBits& reachable, const std::vector<SensorBitsView>
   uint64_t* out_m = result.measured.words();
   uint64_t* out_f = result.free.words();
   std::size_t n_reach = 0, n_obstacle = 0, n_measured = 0, n_free = 0;
-  for (const auto& [first, last] : words)
-    for (std::size_t w = first; w < last; ++w) {
-      const uint64_t c = C[w];
-      if (c == 0) continue;  // nothing reachable here: the outputs stay empty
-      // once: in some F_j; twice: in two or more. Some sensor other than i certifies a cell free exactly
-      // when it is in twice, or in once and not in F_i.
-      uint64_t once = 0, twice = 0;
-      for (const uint64_t* F : free_sets) {
-        twice |= once & F[w];
-        once |= F[w];
-      }
-      uint64_t obstacle = 0, measured = 0;
-      for (const auto& [P, O, F] : obstacle_sets) {
-        if (O != nullptr) {
-          const uint64_t others_free = F != nullptr ? (twice | (once & ~F[w])) : once;
-          obstacle |= O[w] & ~others_free;
-        }
-        if (P != nullptr) measured |= P[w];
-      }
-      const uint64_t o = c & (obstacle | measured);
-      const uint64_t m = c & measured;
-      const uint64_t f = c & once & ~o;
-      out_o[w] = o;
-      out_m[w] = m;
-      out_f[w] = f;
-      n_reach += popcount(c);
-      if (o != 0) n_obstacle += popcount(o);  // most words hold no obstacle
-      if (m != 0) n_measured += popcount(m);
-      if (f != 0) n_free += popcount(f);
+  for (std::size_t w = 0; w < reachable.word_count(); ++w) {
+    const uint64_t c = C[w];
+    if (c == 0) continue;  // nothing reachable here: the outputs stay empty
+    // once: in some F_j; twice: in two or more. Some sensor other than i certifies a cell free exactly
+    // when it is in twice, or in once and not in F_i.
+    uint64_t once = 0, twice = 0;
+    for (const uint64_t* F : free_sets) {
+      twice |= once & F[w];
+      once |= F[w];
     }
+    uint64_t obstacle = 0, measured = 0;
+    for (const auto& [P, O, F] : obstacle_sets) {
+      if (O != nullptr) {
+        const uint64_t others_free = F != nullptr ? (twice | (once & ~F[w])) : once;
+        obstacle |= O[w] & ~others_free;
+      }
+      if (P != nullptr) measured |= P[w];
+    }
+    const uint64_t o = c & (obstacle | measured);
+    const uint64_t m = c & measured;
+    const uint64_t f = c & once & ~o;
+    out_o[w] = o;
+    out_m[w] = m;
+    out_f[w] = f;
+    n_reach += popcount(c);
+    if (o != 0) n_obstacle += popcount(o);  // most words hold no obstacle
+    if (m != 0) n_measured += popcount(m);
+    if (f != 0) n_free += popcount(f);
+  }
   set_counts(result, n_reach, n_obstacle, n_measured, n_free);
 }
 
@@ -401,12 +379,7 @@ FusedBits fuse_bits(const CellBits& reachable, const std::vector<SensorBitsView>
 }
 
 FusedBits restricted(const FusedBits& wide, const CellBits& reachable) {
-  return restricted(wide, reachable, WordSpans{{0, reachable.word_count()}});
-}
-
-FusedBits restricted(const FusedBits& wide, const CellBits& reachable, const WordSpans& words) {
   const std::size_t n = reachable.size();
-  check_spans(words, reachable.word_count());
   if (wide.obstacle.size() != n || wide.measured.size() != n || wide.free.size() != n) {
     throw std::invalid_argument("fuse: restricted: the fused sets have " + std::to_string(wide.obstacle.size()) +
                                 " cells, C(t) has " + std::to_string(n));
@@ -418,19 +391,18 @@ FusedBits restricted(const FusedBits& wide, const CellBits& reachable, const Wor
   result.free.assign(n);
   std::size_t n_reach = 0, n_obstacle = 0, n_measured = 0, n_free = 0;
   const uint64_t* C = reachable.words();
-  for (const auto& [first, last] : words)
-    for (std::size_t w = first; w < last; ++w) {
-      const uint64_t c = C[w];
-      if (c == 0) continue;
-      const uint64_t o = wide.obstacle.words()[w] & c, m = wide.measured.words()[w] & c, f = wide.free.words()[w] & c;
-      result.obstacle.words()[w] = o;
-      result.measured.words()[w] = m;
-      result.free.words()[w] = f;
-      n_reach += popcount(c);
-      if (o != 0) n_obstacle += popcount(o);  // most words hold no obstacle
-      if (m != 0) n_measured += popcount(m);
-      if (f != 0) n_free += popcount(f);
-    }
+  for (std::size_t w = 0; w < reachable.word_count(); ++w) {
+    const uint64_t c = C[w];
+    if (c == 0) continue;
+    const uint64_t o = wide.obstacle.words()[w] & c, m = wide.measured.words()[w] & c, f = wide.free.words()[w] & c;
+    result.obstacle.words()[w] = o;
+    result.measured.words()[w] = m;
+    result.free.words()[w] = f;
+    n_reach += popcount(c);
+    if (o != 0) n_obstacle += popcount(o);  // most words hold no obstacle
+    if (m != 0) n_measured += popcount(m);
+    if (f != 0) n_free += popcount(f);
+  }
   set_counts(result, n_reach, n_obstacle, n_measured, n_free);
   return result;
 }

@@ -8,7 +8,6 @@
 #include <bit>
 #include <cstddef>
 #include <cstdint>
-#include <utility>
 #include <vector>
 
 namespace closerange::fuse {
@@ -71,12 +70,6 @@ CellBits pack(const VoxelMask& mask);
 //! inside the lattice; sets of lattice.size() cells): CellWindow{} when none. Reads only the words
 //! of the window's rows.
 CellWindow bits_window(const Lattice& lattice, const CellBits& a, const CellBits* b, const CellWindow& within);
-
-//! Words of a CellBits (lattice.size() cells) as increasing, disjoint, non-adjacent [begin, end) ranges.
-using WordSpans = std::vector<std::pair<std::size_t, std::size_t>>;
-//! The words that hold a cell of the window's rows (each word once): what a pass over a set whose members
-//! all lie in the window needs to visit. Throws std::invalid_argument when the window is not inside the lattice.
-WordSpans window_words(const Lattice& lattice, const CellWindow& within);
 
 //! The cells k with values[k] < threshold (values: lattice.size() bytes, Lattice::index order) as
 //! bits into `out`, in one pass over the values; returns their bounding window (CellWindow{} when

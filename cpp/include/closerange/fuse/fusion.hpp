@@ -137,17 +137,10 @@ FusedBits fuse_bits(const CellBits& reachable, const std::vector<SensorBitsView>
 //! The same into `result`, reusing its buffers.
 void fuse_bits_into(const CellBits& reachable, const std::vector<SensorBitsView>& sensors, const FusionConfig& config,
                     FusedBits& result);
-//! The same visiting only the words `words` (window_words of a window holding every member of `reachable`,
-//! the caller's guarantee): the other words of the outputs stay empty, as they do when `reachable` has no member
-//! there. Throws also when the spans are not increasing, disjoint and within the set.
-void fuse_bits_into(const CellBits& reachable, const std::vector<SensorBitsView>& sensors, const FusionConfig& config,
-                    const WordSpans& words, FusedBits& result);
 //! `wide` (fused with a superset of `reachable`, the same sensor sets) intersected with `reachable`: equal to
 //! fusing with `reachable` itself (every formula of eq. 3–4 is C ∩ something without C). Throws
 //! std::invalid_argument when the sizes differ.
 FusedBits restricted(const FusedBits& wide, const CellBits& reachable);
-//! The same visiting only the words `words`, holding every member of `reachable` (as fuse_bits_into's).
-FusedBits restricted(const FusedBits& wide, const CellBits& reachable, const WordSpans& words);
 
 //! The same by direct evaluation of the set formulas, cell by cell: the test oracle.
 FusionResult fuse_reference(const Lattice& lattice, const VoxelMask& reachable,
