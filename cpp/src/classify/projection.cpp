@@ -44,7 +44,9 @@ struct Lanes {
   void take_min(const int16_t* p) {
     for (int c = 0; c < 4; ++c) v[c] = std::min<uint16_t>(v[c], static_cast<uint16_t>(p[c] + 32768));
   }
-  bool any_ray() const { return v[3] != kNoRay; }
+  //! From the kind lanes: every ray has its f ≤ 65534 in one of them. (Not lane 3: a ray whose free end floors to
+  //! 0 mm, a return within the noise margin of the sensor, stores 65535 − 0 = kNoRay there.)
+  bool any_ray() const { return min_all() != kNoRay; }
   uint16_t min_all() const { return std::min({v[0], v[1], v[2]}); }
   uint16_t max_all() const { return static_cast<uint16_t>(65535 - v[3]); }
 };
@@ -1217,7 +1219,7 @@ void classify_lidar_columns(const Frame& frame, const PreparedTable& table, cons
         alignas(8) std::array<int16_t, 4> m;
         std::memcpy(m.data(), row_lanes.data() + 4 * static_cast<std::size_t>(v0), sizeof m);
         for (int v = v0 + 1; v <= v1; ++v) min_lanes(m.data(), row_lanes.data() + 4 * static_cast<std::size_t>(v));
-        if (m[3] == kNoRayEntry) continue;  // no ray (Lanes::any_ray)
+        if (std::min({m[0], m[1], m[2]}) == kNoRayEntry) continue;  // no ray (Lanes::any_ray: not from lane 3)
         const double far = std::sqrt(rho_max2 + far_z2[static_cast<std::size_t>(k)]);
         const double near = std::sqrt(gxy2 + near_z2[static_cast<std::size_t>(k)]);
         // classify_voxel, on these lanes: a lane's value is its entry + 32768, exactly (integers in double).
