@@ -9,6 +9,7 @@
 #include <array>
 #include <bit>
 #include <cmath>
+#include <cstddef>
 #include <cstring>
 #include <limits>
 #include <numbers>
@@ -593,10 +594,24 @@ Footprint camera_footprint_at(const Frame& frame, const Corner* c, const int* at
   for (int i = 1; i < 8; ++i) zmin = std::min(zmin, k(i).p.z()), zmax = std::max(zmax, k(i).p.z());
   double umin = k(0).u, umax = umin, vmin = k(0).v, vmax = vmin;
   if (zmin > 1e-9) {
+#if defined(__SSE2__)
+    // u and v side by side in one min and one max per corner (Corner keeps them adjacent). No NaN here (z > 0), so
+    // minpd / maxpd pick the same values as std::min / std::max, up to the sign of a zero, which the bracket's floor
+    // and ceil (of ±0 ∓ kUvPad) do not see.
+    static_assert(offsetof(Corner, v) == offsetof(Corner, u) + sizeof(double));
+    __m128d lo = _mm_loadu_pd(&k(0).u), hi = lo;
+    for (int i = 1; i < 8; ++i) {
+      const __m128d x = _mm_loadu_pd(&k(i).u);
+      lo = _mm_min_pd(lo, x), hi = _mm_max_pd(hi, x);
+    }
+    umin = _mm_cvtsd_f64(lo), vmin = _mm_cvtsd_f64(_mm_unpackhi_pd(lo, lo));
+    umax = _mm_cvtsd_f64(hi), vmax = _mm_cvtsd_f64(_mm_unpackhi_pd(hi, hi));
+#else
     for (int i = 1; i < 8; ++i) {
       umin = std::min(umin, k(i).u), umax = std::max(umax, k(i).u);
       vmin = std::min(vmin, k(i).v), vmax = std::max(vmax, k(i).v);
     }
+#endif
   }
   return camera_footprint_of(frame, zmin, zmax, umin, umax, vmin, vmax);
 }
