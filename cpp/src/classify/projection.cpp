@@ -520,8 +520,8 @@ Lanes query_footprint(const Frame& frame, const Footprint& fp) {
   return lanes;
 }
 
-//! Classifies one voxel given its footprint; writes its sets.
-void classify_voxel(const Frame& frame, const Footprint& fp, const Box& cell_box, std::size_t index, const Out& out) {
+//! Classifies one voxel, `cell`, given its footprint; writes its sets. (Its box only made when F needs it.)
+void classify_voxel(const Frame& frame, const Footprint& fp, const Vec3i& cell, std::size_t index, const Out& out) {
   const Lanes q = query_footprint(frame, fp);
   if (!q.any_ray()) return;
   const double far_mm = (fp.far + kFarPad) * 1000.0;
@@ -534,7 +534,7 @@ void classify_voxel(const Frame& frame, const Footprint& fp, const Box& cell_box
     if (!fp.inside_grid || fp.near < frame.range_min || fp.far > frame.range_max) return;
   }
   // Every ray of the rectangles passes beyond the voxel: it is free if one of them crosses it.
-  if (frame.crossed ? crossed_bit(frame.crossed, index) : some_ray_crosses(frame, fp, cell_box))
+  if (frame.crossed ? crossed_bit(frame.crossed, index) : some_ray_crosses(frame, fp, frame.lattice.cell_box(cell)))
     put_bit(out.F, index, true);
 }
 
@@ -763,8 +763,7 @@ void classify_leaf(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out
         std::array<int, 8> at;
         for (int c = 0; c < 8; ++c) at[c] = ((k + (c >> 2)) * kV + j + ((c >> 1) & 1)) * kV + i + (c & 1);
         if (frame.camera) {  // the footprint from the shared vertices in place, without copying corners
-          const Box cell_box = lattice.cell_box(cell);
-          classify_voxel(frame, camera_footprint_at(frame, vertex.data(), at.data()), cell_box, index, out);
+          classify_voxel(frame, camera_footprint_at(frame, vertex.data(), at.data()), cell, index, out);
           continue;
         }
         if (frame.planar) {
@@ -788,7 +787,7 @@ void classify_leaf(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out
           corners[c] = vertex[at[c]];
         }
         const Box cell_box = lattice.cell_box(cell);
-        classify_voxel(frame, footprint(frame, corners, cell_box), cell_box, index, out);
+        classify_voxel(frame, footprint(frame, corners, cell_box), cell, index, out);
       }
 }
 
