@@ -9,6 +9,7 @@
 #include <array>
 #include <bit>
 #include <cmath>
+#include <cstddef>
 #include <cstring>
 #include <limits>
 #include <numbers>
@@ -44,7 +45,9 @@ struct Lanes {
   void take_min(const int16_t* p) {
     for (int c = 0; c < 4; ++c) v[c] = std::min<uint16_t>(v[c], static_cast<uint16_t>(p[c] + 32768));
   }
-  bool any_ray() const { return v[3] != kNoRay; }
+  //! From the kind lanes: every ray has its f ≤ 65534 in one of them. (Not lane 3: a ray whose free end floors to
+  //! 0 mm, a return within the noise margin of the sensor, stores 65535 − 0 = kNoRay there.)
+  bool any_ray() const { return min_all() != kNoRay; }
   uint16_t min_all() const { return std::min({v[0], v[1], v[2]}); }
   uint16_t max_all() const { return static_cast<uint16_t>(65535 - v[3]); }
 };
@@ -517,8 +520,8 @@ Lanes query_footprint(const Frame& frame, const Footprint& fp) {
   return lanes;
 }
 
-//! Classifies one voxel given its footprint; writes its sets.
-void classify_voxel(const Frame& frame, const Footprint& fp, const Box& cell_box, std::size_t index, const Out& out) {
+//! Classifies one voxel, `cell`, given its footprint; writes its sets. (Its box only made when F needs it.)
+void classify_voxel(const Frame& frame, const Footprint& fp, const Vec3i& cell, std::size_t index, const Out& out) {
   const Lanes q = query_footprint(frame, fp);
   if (!q.any_ray()) return;
   const double far_mm = (fp.far + kFarPad) * 1000.0;
@@ -531,7 +534,7 @@ void classify_voxel(const Frame& frame, const Footprint& fp, const Box& cell_box
     if (!fp.inside_grid || fp.near < frame.range_min || fp.far > frame.range_max) return;
   }
   // Every ray of the rectangles passes beyond the voxel: it is free if one of them crosses it.
-  if (frame.crossed ? crossed_bit(frame.crossed, index) : some_ray_crosses(frame, fp, cell_box))
+  if (frame.crossed ? crossed_bit(frame.crossed, index) : some_ray_crosses(frame, fp, frame.lattice.cell_box(cell)))
     put_bit(out.F, index, true);
 }
 
@@ -591,10 +594,24 @@ Footprint camera_footprint_at(const Frame& frame, const Corner* c, const int* at
   for (int i = 1; i < 8; ++i) zmin = std::min(zmin, k(i).p.z()), zmax = std::max(zmax, k(i).p.z());
   double umin = k(0).u, umax = umin, vmin = k(0).v, vmax = vmin;
   if (zmin > 1e-9) {
+#if defined(__SSE2__)
+    // u and v side by side in one min and one max per corner (Corner keeps them adjacent). No NaN here (z > 0), so
+    // minpd / maxpd pick the same values as std::min / std::max, up to the sign of a zero, which the bracket's floor
+    // and ceil (of ±0 ∓ kUvPad) do not see.
+    static_assert(offsetof(Corner, v) == offsetof(Corner, u) + sizeof(double));
+    __m128d lo = _mm_loadu_pd(&k(0).u), hi = lo;
+    for (int i = 1; i < 8; ++i) {
+      const __m128d x = _mm_loadu_pd(&k(i).u);
+      lo = _mm_min_pd(lo, x), hi = _mm_max_pd(hi, x);
+    }
+    umin = _mm_cvtsd_f64(lo), vmin = _mm_cvtsd_f64(_mm_unpackhi_pd(lo, lo));
+    umax = _mm_cvtsd_f64(hi), vmax = _mm_cvtsd_f64(_mm_unpackhi_pd(hi, hi));
+#else
     for (int i = 1; i < 8; ++i) {
       umin = std::min(umin, k(i).u), umax = std::max(umax, k(i).u);
       vmin = std::min(vmin, k(i).v), vmax = std::max(vmax, k(i).v);
     }
+#endif
   }
   return camera_footprint_of(frame, zmin, zmax, umin, umax, vmin, vmax);
 }
@@ -746,8 +763,7 @@ void classify_leaf(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out
         std::array<int, 8> at;
         for (int c = 0; c < 8; ++c) at[c] = ((k + (c >> 2)) * kV + j + ((c >> 1) & 1)) * kV + i + (c & 1);
         if (frame.camera) {  // the footprint from the shared vertices in place, without copying corners
-          const Box cell_box = lattice.cell_box(cell);
-          classify_voxel(frame, camera_footprint_at(frame, vertex.data(), at.data()), cell_box, index, out);
+          classify_voxel(frame, camera_footprint_at(frame, vertex.data(), at.data()), cell, index, out);
           continue;
         }
         if (frame.planar) {
@@ -771,7 +787,7 @@ void classify_leaf(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out
           corners[c] = vertex[at[c]];
         }
         const Box cell_box = lattice.cell_box(cell);
-        classify_voxel(frame, footprint(frame, corners, cell_box), cell_box, index, out);
+        classify_voxel(frame, footprint(frame, corners, cell_box), cell, index, out);
       }
 }
 
@@ -1217,7 +1233,7 @@ void classify_lidar_columns(const Frame& frame, const PreparedTable& table, cons
         alignas(8) std::array<int16_t, 4> m;
         std::memcpy(m.data(), row_lanes.data() + 4 * static_cast<std::size_t>(v0), sizeof m);
         for (int v = v0 + 1; v <= v1; ++v) min_lanes(m.data(), row_lanes.data() + 4 * static_cast<std::size_t>(v));
-        if (m[3] == kNoRayEntry) continue;  // no ray (Lanes::any_ray)
+        if (std::min({m[0], m[1], m[2]}) == kNoRayEntry) continue;  // no ray (Lanes::any_ray: not from lane 3)
         const double far = std::sqrt(rho_max2 + far_z2[static_cast<std::size_t>(k)]);
         const double near = std::sqrt(gxy2 + near_z2[static_cast<std::size_t>(k)]);
         // classify_voxel, on these lanes: a lane's value is its entry + 32768, exactly (integers in double).
