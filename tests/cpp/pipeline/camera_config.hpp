@@ -1,5 +1,6 @@
 #pragma once
-// The pipeline tests' shared setup: the built-in robot with one depth camera behind the platform.
+// The pipeline tests' shared setup: the built-in robot with one depth camera behind the platform, and the laser
+// scanner and lidar of the multi-sensor tests.
 #include <closerange/pipeline.hpp>
 
 #include <numbers>
@@ -35,6 +36,32 @@ inline PipelineConfig camera_config() {
   camera.timeout = 0.2;
   config.sensors.push_back(camera);
   return config;
+}
+
+//! A sensor pose at `origin` looking along B's +x; `optical`: z forward, x right, y down (a camera).
+inline Isometry3 looking_along_x(const Vec3& origin, bool optical) {
+  Isometry3 T = Isometry3::Identity();
+  if (optical) T.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+  T.translation() = origin;
+  return T;
+}
+
+//! Adds a laser scanner at the platform's front (no return: free) and an upright lidar 1 m above the base.
+inline void add_laser_and_lidar(PipelineConfig& config) {
+  constexpr double kDeg = std::numbers::pi / 180.0;
+  sensor::Sensor laser;
+  laser.name = "laser";
+  laser.model = sensor::LaserScanner{-2.0, 0.5 * kDeg, 461, 0.05, 8.0};
+  laser.frame = "base_link";
+  laser.T_frame_sensor = looking_along_x(Vec3(0.6, 0.0, 0.15), false);
+  laser.invalid = sensor::InvalidPolicy::free;
+  config.sensors.push_back(laser);
+  sensor::Sensor lidar;
+  lidar.name = "lidar";
+  lidar.model = sensor::Lidar{-std::numbers::pi, 4 * kDeg, 90, -15 * kDeg, 5 * kDeg, 7, 0.2, 10.0};
+  lidar.frame = "base_link";
+  lidar.T_frame_sensor = looking_along_x(Vec3(0.0, 0.0, 1.0), false);
+  config.sensors.push_back(lidar);
 }
 
 }  // namespace closerange::test

@@ -16,13 +16,6 @@ namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
-Isometry3 looking_along_x(const Vec3& origin, bool optical) {
-  Isometry3 T = Isometry3::Identity();
-  if (optical) T.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;  // z forward, x right, y down
-  T.translation() = origin;
-  return T;
-}
-
 //! The built-in robot seen by two depth cameras, a laser scanner and a lidar.
 PipelineConfig four_sensors(int threads) {
   PipelineConfig config = test::built_in_robot();
@@ -32,23 +25,11 @@ PipelineConfig four_sensors(int threads) {
     camera.name = i == 0 ? "cam_left" : "cam_right";
     camera.model = sensor::DepthCamera::from_fov(80, 60, 57 * kDeg, 43 * kDeg, 0.3, 7.0);
     camera.frame = "base_link";
-    camera.T_frame_sensor = looking_along_x(Vec3(-2.0, i == 0 ? 0.6 : -0.6, 1.2), true);
+    camera.T_frame_sensor = test::looking_along_x(Vec3(-2.0, i == 0 ? 0.6 : -0.6, 1.2), true);
     camera.timeout = 0.15;
     config.sensors.push_back(camera);
   }
-  sensor::Sensor laser;
-  laser.name = "laser";
-  laser.model = sensor::LaserScanner{-2.0, 0.5 * kDeg, 461, 0.05, 8.0};
-  laser.frame = "base_link";
-  laser.T_frame_sensor = looking_along_x(Vec3(0.6, 0.0, 0.15), false);
-  laser.invalid = sensor::InvalidPolicy::free;
-  config.sensors.push_back(laser);
-  sensor::Sensor lidar;
-  lidar.name = "lidar";
-  lidar.model = sensor::Lidar{-std::numbers::pi, 4 * kDeg, 90, -15 * kDeg, 5 * kDeg, 7, 0.2, 10.0};
-  lidar.frame = "base_link";
-  lidar.T_frame_sensor = looking_along_x(Vec3(0.0, 0.0, 1.0), false);
-  config.sensors.push_back(lidar);
+  test::add_laser_and_lidar(config);
   return config;
 }
 
