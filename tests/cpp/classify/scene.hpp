@@ -126,4 +126,20 @@ inline std::size_t count_not_in(const VoxelMask& a, const VoxelMask& b) {
   return n;
 }
 
+//! 3 to 7 random boxes in the middle of a test box: obstacles (60 %), robot (25 %) and floor (15 %).
+inline std::vector<Primitive> random_box_scene(std::mt19937& rng) {
+  std::uniform_real_distribution<double> pos(-1.5, 1.5), size(0.1, 0.6), unit(0.0, 1.0);
+  std::vector<Primitive> scene;
+  const int n = 3 + static_cast<int>(rng() % 5);
+  for (int i = 0; i < n; ++i) {
+    Primitive p;
+    const double l = unit(rng);
+    p.label = l < 0.6 ? filter::RayLabel::obstacle : l < 0.85 ? filter::RayLabel::robot : filter::RayLabel::floor;
+    const Vec3 lo(pos(rng), pos(rng), pos(rng));
+    p.box = Box{lo, lo + Vec3(size(rng), size(rng), size(rng))};
+    scene.push_back(p);
+  }
+  return scene;
+}
+
 }  // namespace closerange::classify::testing

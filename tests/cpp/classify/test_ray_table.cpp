@@ -14,6 +14,7 @@ namespace closerange::classify {
 namespace {
 
 using testing::Primitive;
+using testing::random_box_scene;
 
 //! The table of PreparedTable's definition for a grid of w × h rays whose level 0 is `level0` and whose levels above
 //! 0 start at `min_level` (clamped as RayTable clamps it, returned in `min_level`): every window min by brute force
@@ -70,21 +71,6 @@ PreparedRays with_levels_from(const PreparedRays& prepared, int min_level) {
   return copy;
 }
 
-std::vector<Primitive> random_scene(std::mt19937& rng) {
-  std::uniform_real_distribution<double> pos(-1.5, 1.5), size(0.1, 0.6), unit(0.0, 1.0);
-  std::vector<Primitive> scene;
-  const int n = 3 + static_cast<int>(rng() % 5);
-  for (int i = 0; i < n; ++i) {
-    Primitive p;
-    const double l = unit(rng);
-    p.label = l < 0.6 ? filter::RayLabel::obstacle : l < 0.85 ? filter::RayLabel::robot : filter::RayLabel::floor;
-    const Vec3 lo(pos(rng), pos(rng), pos(rng));
-    p.box = Box{lo, lo + Vec3(size(rng), size(rng), size(rng))};
-    scene.push_back(p);
-  }
-  return scene;
-}
-
 //! A camera pose near the box's centre, looking anywhere.
 Isometry3 random_pose(std::mt19937& rng) {
   std::uniform_real_distribution<double> pos(-0.8, 0.8), angle(-M_PI, M_PI);
@@ -98,7 +84,7 @@ Isometry3 random_pose(std::mt19937& rng) {
 
 //! Random rays: every 5th a no return, every 7th a too-close, beyond-range or infinite value.
 filter::LabelledRays rendered(std::mt19937& rng, const sensor::Sensor& s, const Isometry3& T) {
-  auto rays = testing::render(s, T, random_scene(rng));
+  auto rays = testing::render(s, T, random_box_scene(rng));
   const double rmin = sensor::range_min(s.model), rmax = sensor::range_max(s.model);
   for (std::size_t i = 0; i < rays.label.size(); i += 5) rays.label[i] = filter::RayLabel::none;
   for (std::size_t i = 3; i < rays.label.size(); i += 7) {

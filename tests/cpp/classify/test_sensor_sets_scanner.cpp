@@ -11,25 +11,11 @@ namespace closerange::classify {
 namespace {
 
 using testing::Primitive;
-
-std::vector<Primitive> random_scene(std::mt19937& rng) {
-  std::uniform_real_distribution<double> pos(-1.5, 1.5), size(0.1, 0.6), unit(0.0, 1.0);
-  std::vector<Primitive> scene;
-  const int n = 3 + static_cast<int>(rng() % 5);
-  for (int i = 0; i < n; ++i) {
-    Primitive p;
-    const double l = unit(rng);
-    p.label = l < 0.6 ? filter::RayLabel::obstacle : l < 0.85 ? filter::RayLabel::robot : filter::RayLabel::floor;
-    const Vec3 lo(pos(rng), pos(rng), pos(rng));
-    p.box = Box{lo, lo + Vec3(size(rng), size(rng), size(rng))};
-    scene.push_back(p);
-  }
-  return scene;
-}
+using testing::random_box_scene;
 
 //! Some rays knocked out (no return), to exercise the invalid policies.
 filter::LabelledRays rendered(std::mt19937& rng, const sensor::Sensor& s, const Isometry3& T) {
-  auto rays = testing::render(s, T, random_scene(rng));
+  auto rays = testing::render(s, T, random_box_scene(rng));
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   for (std::size_t i = 0; i < rays.label.size(); ++i)
     if (unit(rng) < 0.05) rays.label[i] = filter::RayLabel::none, rays.range.value[i] = NAN;
