@@ -351,3 +351,55 @@ void bench_bits() {
     }
   }
 }
+
+//! One camera frame as the pipeline classifies it (issue 10's per-sensor sets): prepare_rays into the frame's
+//! recycled table, then P, O, F straight into recycled bits (fusion_only), whole box and within the 1.2 m ball
+//! (as Config::restrict_bits); thread CPU time [ms], p50 / max of CLOSERANGE_BENCH_RUNS runs (21 unless given;
+//! callgrind: 1), the two parts apart, the table's size and a digest of the bits to compare builds bit for bit.
+//! CLOSERANGE_BENCH_ONLY as for `sets` (kinect@r).
+void bench_camera() {
+  using namespace closerange;
+  const Scene scene = make_scene();
+  const char* only = std::getenv("CLOSERANGE_BENCH_ONLY");
+  const char* runs_env = std::getenv("CLOSERANGE_BENCH_RUNS");
+  const int runs = runs_env != nullptr ? std::max(1, std::atoi(runs_env)) : 21;
+  std::printf("camera: prepare_rays (recycled table) + compute_sensor_bits_into (P, O, F), thread CPU time [ms]\n");
+  std::printf("%-7s %5s %5s | %17s | %17s | %17s | %8s | %s\n", "sensor", "r [m]", "where", "frame p50 / max",
+              "prepare p50 / max", "bits p50 / max", "table MB", "digest");
+  for (const auto& [s, T] : scene.sensors) {
+    if (!std::holds_alternative<sensor::DepthCamera>(s.model)) continue;
+    const auto rays = cast(s, T, scene.shapes);
+    for (double r : {0.10, 0.05, 0.02}) {
+      if (left_out(only, s, r)) continue;
+      const Lattice lattice(r, scene.bounds);
+      const fuse::CellBits ball = fuse::pack(ball_mask(lattice));
+      for (const char* where : {"box", "ball"}) {
+        classify::Config few;
+        few.outputs = classify::Outputs::fusion_only;
+        if (where[1] == 'a') few.restrict_bits = &ball;
+        std::shared_ptr<const classify::PreparedTable> spare = classify::reserve_table(lattice, s, T);
+        classify::SensorBits bits;
+        std::vector<double> frame_ms, prepare_ms, bits_ms;
+        std::size_t table_bytes = 0;
+        for (int k = 0; k < runs; ++k) {
+          const double t0 = thread_ms();
+          classify::PreparedRays prepared = classify::prepare_rays(lattice, s, T, rays, {}, std::move(spare));
+          const double t1 = thread_ms();
+          classify::compute_sensor_bits_into(prepared, few, bits);
+          const double t2 = thread_ms();
+          frame_ms.push_back(t2 - t0), prepare_ms.push_back(t1 - t0), bits_ms.push_back(t2 - t1);
+          table_bytes = prepared.rays->table_capacity * sizeof(int16_t);
+          spare = std::move(prepared.rays);
+        }
+        for (auto* t : {&frame_ms, &prepare_ms, &bits_ms}) std::sort(t->begin(), t->end());
+        uint64_t digest = 1469598103934665603ULL;
+        for (const fuse::CellBits* set : {&bits.P, &bits.O, &bits.F})
+          for (std::size_t w = 0; w < set->word_count(); ++w) digest = (digest ^ set->words()[w]) * 1099511628211ULL;
+        const auto mid = static_cast<std::size_t>(runs / 2);
+        std::printf("%-7s %5.2f %5s | %8.3f %8.3f | %8.3f %8.3f | %8.3f %8.3f | %8.2f | %016llx\n", s.name.c_str(), r,
+                    where, frame_ms[mid], frame_ms.back(), prepare_ms[mid], prepare_ms.back(), bits_ms[mid],
+                    bits_ms.back(), static_cast<double>(table_bytes) * 1e-6, static_cast<unsigned long long>(digest));
+      }
+    }
+  }
+}

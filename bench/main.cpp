@@ -16,6 +16,7 @@ void bench_classify();
 void bench_sets();
 void bench_prepare();
 void bench_bits();
+void bench_camera();
 
 int main(int argc, char** argv) {
   const std::vector<std::pair<std::string, void (*)()>> stages = {
@@ -23,7 +24,7 @@ int main(int argc, char** argv) {
       {"reach", bench_reach},       {"reach-once", bench_reach_once},
       {"classify", bench_classify}, {"sets", bench_sets},
       {"prepare", bench_prepare},   {"bits", bench_bits},
-      {"dist", bench_dist}};
+      {"camera", bench_camera},     {"dist", bench_dist}};
   for (const auto& [name, run] : stages) {
     bool wanted = argc < 2 && name != "reach-once";  // (one C(t) for callgrind: only when named)
     for (int i = 1; i < argc; ++i) wanted = wanted || name == argv[i];
