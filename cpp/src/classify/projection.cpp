@@ -520,11 +520,27 @@ Lanes query_footprint(const Frame& frame, const Footprint& fp) {
   return lanes;
 }
 
+//! Whether `bound`, the lanes of a camera footprint that holds fp's (an enclosing node's: its rays a superset, each
+//! kind's min a lower bound, the max an upper bound), tells what fp's own lanes would: then fp's query is saved.
+//! With fp's rectangle non-empty (it has rays, of the bound's kinds only), classify_voxel's tests `v[c] ≤ far` are
+//! decided when the bound's v[c] exceeds far (false), or when the bound holds one kind only whose max is at most
+//! far (true; the other lanes hold no ray).
+bool bound_decides(const Lanes& bound, const Footprint& fp, double far_mm) {
+  if (fp.rects[0].empty()) return false;
+  if (bound.min_all() > far_mm) return true;  // every ray passes beyond: o, r, u false
+  int kinds = 0;
+  for (int h = 0; h < 3; ++h) kinds += bound.v[h] != kNoRay;
+  return kinds == 1 && bound.max_all() <= far_mm && far_mm < kNoRay;  // one kind, all of it ends before the far
+}
+
 //! Classifies one voxel, `cell`, given its footprint; writes its sets. (Its box only made when F needs it.)
-void classify_voxel(const Frame& frame, const Footprint& fp, const Vec3i& cell, std::size_t index, const Out& out) {
-  const Lanes q = query_footprint(frame, fp);
-  if (!q.any_ray()) return;
+//! `bound`: an enclosing node's lanes (null: none), used instead of the voxel's own when they decide alike
+//! (bound_decides).
+void classify_voxel(const Frame& frame, const Footprint& fp, const Vec3i& cell, std::size_t index, const Out& out,
+                    const Lanes* bound = nullptr) {
   const double far_mm = (fp.far + kFarPad) * 1000.0;
+  const Lanes q = bound != nullptr && bound_decides(*bound, fp, far_mm) ? *bound : query_footprint(frame, fp);
+  if (!q.any_ray()) return;
   const bool o = q.v[0] <= far_mm, r = q.v[1] <= far_mm, u = q.v[2] <= far_mm;
   const bool in_view = fp.far >= frame.range_min - kFarPad && fp.near <= frame.range_max + kFarPad;
   put_bit(out.O, index, o);
@@ -732,8 +748,9 @@ bool has_member(const Frame& frame, const Vec3i& a, const Vec3i& b) {
   return frame.restriction.may_hold(frame.lattice, a - frame.lattice.min_cell(), b - frame.lattice.min_cell());
 }
 
-//! Classifies the cells [a, b] (at most kLeafExtent per axis) one by one, sharing their corners.
-void classify_leaf(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out& out) {
+//! Classifies the cells [a, b] (at most kLeafExtent per axis) one by one, sharing their corners. `bound`: the lanes
+//! of a node holding them, or null (classify_voxel).
+void classify_leaf(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out& out, const Lanes* bound = nullptr) {
   const Lattice& lattice = frame.lattice;
   const double res = lattice.resolution();
   const Vec3i e = b - a + Vec3i::Ones();
@@ -763,7 +780,7 @@ void classify_leaf(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out
         std::array<int, 8> at;
         for (int c = 0; c < 8; ++c) at[c] = ((k + (c >> 2)) * kV + j + ((c >> 1) & 1)) * kV + i + (c & 1);
         if (frame.camera) {  // the footprint from the shared vertices in place, without copying corners
-          classify_voxel(frame, camera_footprint_at(frame, vertex.data(), at.data()), cell, index, out);
+          classify_voxel(frame, camera_footprint_at(frame, vertex.data(), at.data()), cell, index, out, bound);
           continue;
         }
         if (frame.planar) {
@@ -883,11 +900,13 @@ bool settle_node(const Frame& frame, const Footprint& fp, const Lanes& q, const 
   return false;
 }
 
-void classify_node(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out& out) {
+//! Classifies the cells [a, b]: settled whole when the node's lanes decide them alike, else split. `bound`: the lanes
+//! of the enclosing node (cameras only; null: none), which may decide without the node's own query (bound_decides).
+void classify_node(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out& out, const Lanes* bound = nullptr) {
   if (!has_member(frame, a, b)) return;
   const Vec3i e = b - a + Vec3i::Ones();
   if (e.prod() == 1 || (e.maxCoeff() <= kLeafExtent && (frame.camera == nullptr || !frame.settle))) {
-    classify_leaf(frame, a, b, out);
+    classify_leaf(frame, a, b, out, bound);
     return;
   }
   const Box box = cells_box(frame.lattice, a, b);
@@ -913,14 +932,26 @@ void classify_node(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out
     }
   }
   const Footprint fp = footprint(frame, corners, box);
-  const Lanes q = query_footprint(frame, fp);
-  if (!q.any_ray()) return;  // no ray meets the node (behind, outside the view, off the plane)
-  // Only O to find: a node whose obstacle rays all end their free part beyond it holds none (each voxel's rays are
-  // among the node's, its far value at most the node's; a millimetre spare for rounding).
-  if (frame.only_obstacles && frame.settle && q.v[0] > (fp.far + kFarPad) * 1000.0 + 1.0) return;
-  if (frame.settle && settle_node(frame, fp, q, a, b, box, out)) return;
+  // The enclosing node's lanes first (a camera's node with rays): when they settle the node, or put every ray
+  // beyond it (then its own lanes would not settle it either, and they serve its cells as well), no query.
+  Lanes q;
+  bool bounded = false;
+  if (bound != nullptr && !fp.rects[0].empty()) {
+    if (fp.unclamped && settle_node(frame, fp, *bound, a, b, box, out)) return;
+    bounded = bound->min_all() > (fp.far + kFarPad) * 1000.0;
+    if (bounded) q = *bound;
+  }
+  if (!bounded) {
+    q = query_footprint(frame, fp);
+    if (!q.any_ray()) return;  // no ray meets the node (behind, outside the view, off the plane)
+    // Only O to find: a node whose obstacle rays all end their free part beyond it holds none (each voxel's rays
+    // are among the node's, its far value at most the node's; a millimetre spare for rounding).
+    if (frame.only_obstacles && frame.settle && q.v[0] > (fp.far + kFarPad) * 1000.0 + 1.0) return;
+    if (frame.settle && settle_node(frame, fp, q, a, b, box, out)) return;
+  }
+  const Lanes* inner = frame.camera != nullptr && frame.settle ? &q : nullptr;  // the bound of its cells
   if (e.maxCoeff() <= kLeafExtent) {  // a camera's leaf, tried whole first: many settle, saving their voxels' queries
-    classify_leaf(frame, a, b, out);
+    classify_leaf(frame, a, b, out, inner);
     return;
   }
   // Split every axis longer than one cell in halves.
@@ -938,7 +969,7 @@ void classify_node(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out
         hi[axis] = a[axis] + half[axis] - 1;
       }
     }
-    if (!skip) classify_node(frame, lo, hi, out);
+    if (!skip) classify_node(frame, lo, hi, out, inner);
   }
 }
 
