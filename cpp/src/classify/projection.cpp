@@ -748,13 +748,22 @@ bool has_member(const Frame& frame, const Vec3i& a, const Vec3i& b) {
   return frame.restriction.may_hold(frame.lattice, a - frame.lattice.min_cell(), b - frame.lattice.min_cell());
 }
 
-//! Classifies the cells [a, b] (at most kLeafExtent per axis) one by one, sharing their corners. `bound`: the lanes
-//! of a node holding them, or null (classify_voxel).
-void classify_leaf(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out& out, const Lanes* bound = nullptr) {
+//! A camera's nodes of at most this many cells per axis are classified voxel by voxel (after the node's own try),
+//! sharing their vertices: wider than a scanner's kLeafExtent, since a camera voxel's footprint is cheap and most
+//! voxels of a leaf are decided by the leaf's lanes (classify_voxel's bound). Measured, callgrind of the bench's
+//! camera frame (box and ball) at 0.10 / 0.05 / 0.02 m: 2 → 4 cells: 11.2 / 30.9 / 201.5 → 10.0 / 25.6 / 174.7 M
+//! instructions (6 cells: 10.2 / 26.3 / 167.8, 8: 11.0 / 31.1 / 177.2), the same sets.
+constexpr int kCameraLeafExtent = 4;
+
+int leaf_extent(const Frame& frame) { return frame.camera != nullptr ? kCameraLeafExtent : kLeafExtent; }
+
+//! Classifies the cells [a, b] (at most kV − 1 per axis) one by one, sharing their corners. `bound`: the lanes of a
+//! node holding them, or null (classify_voxel).
+template <int kV>
+void classify_cells(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out& out, const Lanes* bound) {
   const Lattice& lattice = frame.lattice;
   const double res = lattice.resolution();
   const Vec3i e = b - a + Vec3i::Ones();
-  constexpr int kV = kLeafExtent + 1;
   std::array<Corner, kV * kV * kV> vertex;
   const Vec3 start = frame.T_sensor_base * (a.cast<double>() * res);
   const Vec3 sx = frame.T_sensor_base.linear().col(0) * res, sy = frame.T_sensor_base.linear().col(1) * res,
@@ -806,6 +815,15 @@ void classify_leaf(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out
         const Box cell_box = lattice.cell_box(cell);
         classify_voxel(frame, footprint(frame, corners, cell_box), cell, index, out);
       }
+}
+
+//! classify_cells of the cells [a, b], at most leaf_extent per axis (the vertex arrays sized to it).
+void classify_leaf(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out& out, const Lanes* bound = nullptr) {
+  if (frame.camera != nullptr) {
+    classify_cells<kCameraLeafExtent + 1>(frame, a, b, out, bound);
+  } else {
+    classify_cells<kLeafExtent + 1>(frame, a, b, out, bound);
+  }
 }
 
 //! How settle_all writes F.
@@ -905,7 +923,7 @@ bool settle_node(const Frame& frame, const Footprint& fp, const Lanes& q, const 
 void classify_node(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out& out, const Lanes* bound = nullptr) {
   if (!has_member(frame, a, b)) return;
   const Vec3i e = b - a + Vec3i::Ones();
-  if (e.prod() == 1 || (e.maxCoeff() <= kLeafExtent && (frame.camera == nullptr || !frame.settle))) {
+  if (e.prod() == 1 || (e.maxCoeff() <= leaf_extent(frame) && (frame.camera == nullptr || !frame.settle))) {
     classify_leaf(frame, a, b, out, bound);
     return;
   }
@@ -950,7 +968,7 @@ void classify_node(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out
     if (frame.settle && settle_node(frame, fp, q, a, b, box, out)) return;
   }
   const Lanes* inner = frame.camera != nullptr && frame.settle ? &q : nullptr;  // the bound of its cells
-  if (e.maxCoeff() <= kLeafExtent) {  // a camera's leaf, tried whole first: many settle, saving their voxels' queries
+  if (e.maxCoeff() <= leaf_extent(frame)) {  // a camera's leaf, tried whole first: many settle, saving their voxels' queries
     classify_leaf(frame, a, b, out, inner);
     return;
   }
