@@ -121,6 +121,7 @@ void bin_camera_row(const Eigen::Matrix<double, 3, 4>& M, double inv_resolution,
   constexpr uint32_t kChunk = 256;
   alignas(32) std::array<double, kChunk> rx;
   alignas(32) std::array<int32_t, kChunk> cx, cy, cz;
+  alignas(32) std::array<uint32_t, kChunk> in_box_at, linear_at;
   std::array<std::size_t, kChunk> index;
   const double m00 = M(0, 0), m01 = M(0, 1), m02 = M(0, 2), m03 = M(0, 3), m10 = M(1, 0), m11 = M(1, 1), m12 = M(1, 2),
                m13 = M(1, 3), m20 = M(2, 0), m21 = M(2, 1), m22 = M(2, 2), m23 = M(2, 3);
@@ -134,6 +135,8 @@ void bin_camera_row(const Eigen::Matrix<double, 3, 4>& M, double inv_resolution,
     int32_t* __restrict cxp = cx.data();
     int32_t* __restrict cyp = cy.data();
     int32_t* __restrict czp = cz.data();
+    uint32_t* __restrict in_box = in_box_at.data();
+    uint32_t* __restrict linear = linear_at.data();
     for (std::size_t j = 0; j < len; ++j) {
       const double px = m[j] * rxp[j], py = m[j] * ray_y, pz = m[j] * 1.0;
       const double x = m00 * px + m01 * py + m02 * pz + m03;
@@ -148,6 +151,22 @@ void bin_camera_row(const Eigen::Matrix<double, 3, 4>& M, double inv_resolution,
     const auto nx = static_cast<uint32_t>(dims.x()), ny = static_cast<uint32_t>(dims.y()),
                nz = static_cast<uint32_t>(dims.z());
     std::size_t kept = 0;
+    if (std::size_t(nx) * ny * nz <= std::size_t{0xFFFFFFFF}) {
+      // Lattices of up to 2^32 cells (all in practice): the tests and the index in 32 bits, in a pass that
+      // vectorises (an outside point's wrapped index is not kept), then the compaction alone.
+      for (std::size_t j = 0; j < len; ++j) {
+        const auto ux = static_cast<uint32_t>(cxp[j]), uy = static_cast<uint32_t>(cyp[j]),
+                   uz = static_cast<uint32_t>(czp[j]);
+        in_box[j] = static_cast<uint32_t>(!(m[j] > cut) & (ux < nx) & (uy < ny) & (uz < nz));
+        linear[j] = (uz * ny + uy) * nx + ux;
+      }
+      for (std::size_t j = 0; j < len; ++j) {
+        index[kept] = linear[j];
+        kept += in_box[j];
+      }
+      cells.insert(cells.end(), index.begin(), index.begin() + static_cast<std::ptrdiff_t>(kept));
+      continue;
+    }
     for (std::size_t j = 0; j < len; ++j) {
       // (unsigned comparisons: a negative coordinate wraps above every dimension)
       const auto ux = static_cast<uint32_t>(cx[j]), uy = static_cast<uint32_t>(cy[j]),
