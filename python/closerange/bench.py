@@ -681,9 +681,10 @@ def fuse_stream(
     setup: Setup,
     budget: float = math.inf,
     background_sweep: bool = False,
+    threads: int = 1,
 ) -> tuple[list[Report], int]:
-    """Every distinct stamp of `steps` fused in order through a fresh projection monitor (one
-    thread), as `closerange run` fuses them: odometry, then the joint state, then the sensor data
+    """Every distinct stamp of `steps` fused in order through a fresh projection monitor (`threads`
+    sensor threads, one by default), as `closerange run` fuses them: odometry, then the joint state, then the sensor data
     of the stamp, then `update`; while `budget` [s] of wall time lasts (at least one reported
     frame). Returns (one row per frame from STREAM_START on — the lead-in of joint states warms the
     monitor up —, the number of such stamps in `steps`). A row: stamp, whether a joint state / odometry
@@ -693,7 +694,7 @@ def fuse_stream(
     sweep thread would only take turns with the frames (the rows' results are the same either way)."""
     from closerange.monitor import Monitor
 
-    monitor = Monitor(setup, threads=1, background_sweep=background_sweep)
+    monitor = Monitor(setup, threads=threads, background_sweep=background_sweep)
     base_frame = setup.robot.base_frame
     rows: list[Report] = []
     started = time.perf_counter()
@@ -784,18 +785,28 @@ def run_stream(npz: np.lib.npyio.NpzFile, resolution: float, budget: float = mat
 
 
 def run_moving(
-    npz: np.lib.npyio.NpzFile, resolution: float, budget: float = MOVING_BUDGET, background_sweep: bool = False
+    npz: np.lib.npyio.NpzFile,
+    resolution: float,
+    budget: float = MOVING_BUDGET,
+    background_sweep: bool = False,
+    threads: int = 1,
 ) -> Report | None:
     """The moving stream (`simulate_moving_stream`) through a fresh projection monitor
     (`fuse_stream`), while `budget` [s] lasts; every frame has new sensor data or a moved robot,
     so its slowest frame is checked against SPEC §4's right-hand target. None when the file holds
     no moving stream. background_sweep: the next sweep of C(t) on its own thread (give the process a
-    second core for it), else in the frame that needs it (the same frames either way)."""
+    second core for it), else in the frame that needs it (the same frames either way). threads: the
+    monitor's sensor threads (sensors in parallel)."""
     steps = load_stream(npz, "moving")
     if not steps:
         return None
     rows, of = fuse_stream(
-        steps, [str(n) for n in npz["joint_names"]], setup_at(resolution), budget, background_sweep=background_sweep
+        steps,
+        [str(n) for n in npz["joint_names"]],
+        setup_at(resolution),
+        budget,
+        background_sweep=background_sweep,
+        threads=threads,
     )
     stats = stream_stats(rows)
     target = MOVING_TARGET_MS.get(resolution)
@@ -810,6 +821,7 @@ def run_moving(
         "taken_over_frames": sum(r["reach_background"] for r in rows),
         "waited_frames": sum(r["reach_waited"] for r in rows),
         "background_sweep": background_sweep,
+        "threads": threads,
         "joint_state_frames": sum(r["joint_state"] for r in rows),
         "new_sensor_frames": sum(bool(r["new_sensors"]) for r in rows),
         "reachable_voxels": spread(r["reachable_voxels"] for r in rows),
@@ -880,13 +892,15 @@ def internal_run(frames_file: Path, resolution: float, traversal: bool, budget: 
     out["moving"] = run_moving(np.load(frames_file), resolution, min(budget, MOVING_BUDGET))
     # The same frames with the next sweep on a thread of its own, the process given a second core
     # for it (the frames' own work stays on one thread); none where only one core is allowed.
-    out["moving_sweep_thread"] = None
+    # And with two sensor threads beside it (1- and 2-thread figures; SPEC §4's targets are for one core).
+    out["moving_sweep_thread"] = out["moving_two_threads"] = None
     if len(allowed) >= 2:
         os.sched_setaffinity(0, {core, min(allowed - {core})})
         try:
-            out["moving_sweep_thread"] = run_moving(
-                np.load(frames_file), resolution, min(budget, MOVING_BUDGET), background_sweep=True
-            )
+            for key, threads in (("moving_sweep_thread", 1), ("moving_two_threads", 2)):
+                out[key] = run_moving(
+                    np.load(frames_file), resolution, min(budget, MOVING_BUDGET), background_sweep=True, threads=threads
+                )
         finally:
             os.sched_setaffinity(0, {core})
     out["pinned_core"] = core
@@ -1158,6 +1172,22 @@ def format_report(report: Report) -> str:
                 f"  {r['resolution']:.2f} m: max {total['max']:.2f} ms, p95 {total['p95']:.2f} ms, median "
                 f"{total['p50']:.2f} ms; the next sweep took over at {x['taken_over_frames']} frames, "
                 f"{x['waited_frames']} of them waited for it"
+                + ("" if x["target_max_ms"] is None else f"; {x['frames_over_target']} of {x['frames']} frames over")
+            )
+    two = [r for r in runs if r.get("moving_two_threads")]
+    if two:
+        lines += [
+            "",
+            "the same moving stream on the same two cores with the sweep thread and two sensor threads "
+            "(threads: 2, sensors in parallel; SPEC §4's targets are for one core):",
+        ]
+        lines += _stream_table(two, "moving_two_threads")
+        for r in two:
+            x = r["moving_two_threads"]
+            total = x["stats_ms"]["total"]
+            lines.append(
+                f"  {r['resolution']:.2f} m: max {total['max']:.2f} ms, p95 {total['p95']:.2f} ms, median "
+                f"{total['p50']:.2f} ms"
                 + ("" if x["target_max_ms"] is None else f"; {x['frames_over_target']} of {x['frames']} frames over")
             )
     mem = report["memory"]

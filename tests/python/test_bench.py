@@ -92,6 +92,13 @@ def test_quick_bench_json_has_all_figures(quick):
         assert 0 <= x["p50"] <= x["p95"] <= x["max"] and x["frames"] == moving["frames"]
     assert moving["target_max_ms"] == 10.0 and moving["meets_target"] == (moving["stats_ms"]["total"]["max"] <= 10.0)
     assert moving["swept_frames"] >= moving["joint_state_frames"] // 6 >= 3
+    # with two cores: the sweep thread, then two sensor threads beside it, over the same frames
+    if report["machine"]["allowed_cores"] >= 2:
+        for key, threads in (("moving_sweep_thread", 1), ("moving_two_threads", 2)):
+            x = run[key]
+            assert x["threads"] == threads and x["background_sweep"] is True
+            assert x["frames"] == moving["frames"] and x["swept_frames"] == moving["swept_frames"]
+        assert "two sensor threads" in proc.stdout
     mem = report["memory"]
     assert mem["resolution"] == 0.10 and mem["projection_peak_mb"] > 0 and mem["meets_target"] is None
     assert 0 < mem["before_pipeline_mb"] <= mem["after_build_mb"] <= mem["projection_peak_mb"] <= mem["peak_mb"]
@@ -250,15 +257,18 @@ def test_moving_stream_sweeps_c_t_and_moves_every_sensor_at_every_joint_state():
 
 
 def test_moving_stream_with_the_sweep_thread_gives_the_same_frames():
-    """The next sweep of C(t) on its own thread: the same rows as without it, timings aside (which
-    sweep serves a frame follows from the joint states alone), and the next sweep takes over."""
+    """The next sweep of C(t) on its own thread, and that with two sensor threads: the same rows as
+    one thread without it, timings aside (which sweep serves a frame follows from the joint states
+    alone), and the next sweep takes over."""
     steps = bench.simulate_moving_stream(0.15)
     names = list(bench.moving_simulator(0.15).joint_names)
     rows = {bg: bench.fuse_stream(steps, names, bench.setup_at(0.10), background_sweep=bg)[0] for bg in (False, True)}
+    two = bench.fuse_stream(steps, names, bench.setup_at(0.10), background_sweep=True, threads=2)[0]
     strip = {
         bg: [{k: v for k, v in r.items() if k not in ("timings_ms", "reach_waited")} for r in rows[bg]] for bg in rows
     }
     assert strip[True] == strip[False]
+    assert [{k: v for k, v in r.items() if k not in ("timings_ms", "reach_waited")} for r in two] == strip[False]
     assert sum(r["reach_background"] for r in rows[True]) >= 3
     assert not any(r["reach_waited"] for r in rows[False])
     assert all(0.0 <= r["timings_ms"]["reach_wait"] <= r["timings_ms"]["reachability"] for r in rows[True])
