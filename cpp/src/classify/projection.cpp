@@ -968,7 +968,8 @@ void classify_node(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out
     if (frame.settle && settle_node(frame, fp, q, a, b, box, out)) return;
   }
   const Lanes* inner = frame.camera != nullptr && frame.settle ? &q : nullptr;  // the bound of its cells
-  if (e.maxCoeff() <= leaf_extent(frame)) {  // a camera's leaf, tried whole first: many settle, saving their voxels' queries
+  // A camera's leaf, tried whole first: many settle, saving their voxels' queries.
+  if (e.maxCoeff() <= leaf_extent(frame)) {
     classify_leaf(frame, a, b, out, inner);
     return;
   }
