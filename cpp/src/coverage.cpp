@@ -270,13 +270,18 @@ std::vector<double> RobotDistance::distances(const std::vector<Isometry3>& T, st
   const double inf = std::numeric_limits<double>::infinity();
   Vec3 last_static_p = Vec3::Zero(), last_moving_p = Vec3::Zero();
   double last_static = inf, last_moving = inf;
+  RowCursor row{nx, ny};  // increasing cells (C(t)'s members) find their row without a division
+  int64_t previous = -1;
   for (std::size_t c = 0; c < cells.size(); ++c) {
     const int64_t k = cells[c];
     if (k < 0 || k >= static_cast<int64_t>(size))
       throw std::invalid_argument("RobotDistance: a cell outside the lattice");
     const auto at = static_cast<std::size_t>(k);
+    if (k < previous) row = RowCursor{nx, ny};  // back to the lattice's start: any order is allowed
+    previous = k;
+    row.advance(k);
     const Vec3 p = lattice_.centre(
-        Vec3i(static_cast<int>(k % nx), static_cast<int>((k / nx) % ny), static_cast<int>(k / (nx * ny))) +
+        Vec3i(static_cast<int>(k - row.row_start), static_cast<int>(row.y), static_cast<int>(row.z)) +
         lattice_.min_cell());
     if (std::isnan(static_d_[at])) {
       static_d_[at] = static_distance(p, last_static + (p - last_static_p).norm());
@@ -289,7 +294,8 @@ std::vector<double> RobotDistance::distances(const std::vector<Isometry3>& T, st
       out[c] = ds;
       continue;
     }
-    double bound = std::min(ds + kSearchMargin, last_moving + (p - last_moving_p).norm());
+    // the search's bound, tightened below; the Lipschitz term only once a search is sure (a square root per cell)
+    double bound = ds + kSearchMargin;
     const int32_t g = generation_[at];
     if (g >= 0 && generations_[static_cast<std::size_t>(g)].live) {
       const double moved = generations_[static_cast<std::size_t>(g)].moved, a = moving_d_[at];
@@ -336,6 +342,7 @@ std::vector<double> RobotDistance::distances(const std::vector<Isometry3>& T, st
       }
       bound = std::min(bound, std::nextafter(to, inf));  // not below it: a search finds that triangle again
     }
+    bound = std::min(bound, last_moving + (p - last_moving_p).norm());
     nearest = {-1, -1};  // found anew (a search bounded by that triangle finds it again), or none
     const double a = moving_distance(p, bound, T, nearest);
     ++moving_searches;

@@ -27,6 +27,16 @@ void bind_coverage(nb::module_& m) {
         return to_numpy(std::move(cells), {n});
       },
       nb::arg("result"), "(n,) int64: the cells of C(t) of a frame, flat Lattice indices in increasing order");
+  m.def(
+      "coverage_reach_words",
+      [](const FrameResult& r) {
+        std::vector<uint64_t> words(r.reachable.words(), r.reachable.words() + r.reachable.word_count());
+        const std::size_t n = words.size();
+        return to_numpy(std::move(words), {n});
+      },
+      nb::arg("result"),
+      "(ceil(cells / 64),) uint64: C(t) of a frame as bits, cell k at bit k % 64 of word k / 64 (the cells beyond "
+      "the lattice 0): a 64 times shorter key of C(t) than its cells");
   using Values = nb::ndarray<nb::numpy, const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
   m.def(
       "coverage_account",

@@ -300,12 +300,15 @@ class _RobotDistance:
         self._monitor = monitor
         self._engine: Any = None
         self._digest: bytes | None = None  # of the sequence so far (None until the first frame)
-        self._read: list[tuple[np.ndarray, np.ndarray]] = []  # (poses, C(t) packed) of the frames read, not searched
+        self._read: list[tuple[np.ndarray, np.ndarray]] = []  # (poses, C(t)'s bits) of the frames read, not searched
         self.searches = 0  # cells whose distance the engine searched (static and moving links)
 
     def distances(self, result: FrameResult, flat: np.ndarray) -> np.ndarray:
-        """(N,) d [m] of the cells `flat` (flat lattice indices, C(t)) at the frame of `result`; frame after frame."""
+        """(N,) d [m] of the cells `flat` (C(t)'s, `_core.coverage_reach_cells`) at the frame of `result`; frame after
+        frame."""
         import hashlib
+
+        from closerange import _core
 
         flat = np.ascontiguousarray(flat, np.int64)
         poses = np.ascontiguousarray(np.stack([np.asarray(T, np.float64) for T in result.raw.T_base_link]))
@@ -320,22 +323,20 @@ class _RobotDistance:
                     h.update(np.ascontiguousarray(faces, np.int64).tobytes() + b"|")
             else:
                 h.update(self._digest)
-            h.update(poses.tobytes() + flat.tobytes())
+            words = _core.coverage_reach_words(result.raw)  # C(t) as bits: flat's cells, 64 times fewer bytes
+            h.update(poses.tobytes() + words.tobytes())
             self._digest = h.digest()
             if self._engine is None:
                 known = _SHARED_DISTANCES.get(self._digest)
                 if known is not None:
-                    mask = np.zeros(int(self._monitor.lattice.size), bool)
-                    mask[flat] = True
-                    self._read.append((poses, np.packbits(mask)))
+                    self._read.append((poses, words))
                     return known
         if self._engine is None:
-            from closerange import _core
-
             self._engine = _core.CoverageRobotDistance(self._monitor.pipeline, self.tolerance, WEIGHT_LENGTH)
             size = int(self._monitor.lattice.size)
-            for read_poses, packed in self._read:  # the state an engine of this job's own would be in
-                self._engine.distances_at(read_poses, np.flatnonzero(np.unpackbits(packed, count=size)))
+            for read_poses, words in self._read:  # the state an engine of this job's own would be in
+                bits = np.unpackbits(words.astype("<u8", copy=False).view(np.uint8), count=size, bitorder="little")
+                self._engine.distances_at(read_poses, np.flatnonzero(bits))
             self._read.clear()
         before = self._engine.static_searches + self._engine.moving_searches
         d = np.asarray(self._engine.distances_at(poses, flat))
@@ -443,7 +444,7 @@ class _Accumulator:
         self.frames = 0
         self._full: dict[int, tuple[tuple[int, bytes], np.ndarray, tuple[np.ndarray, np.ndarray]]] = {}
         self.timings: list[float] = []
-        self._frame_d = np.zeros(self.size)  # d of this frame's C(t) cells, by flat index (pages touched: C(t)'s)
+        self._frame = (np.zeros(0, np.int64), np.zeros(0))  # this frame's C(t) cells (increasing) and their d
 
     def _sensor_masks(self, result: FrameResult, i: int, reachable: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """Sensor i's P ∪ O ∪ F and R as flat masks, valid on the cells of `reachable` (C(t)).
@@ -481,7 +482,7 @@ class _Accumulator:
         flat = _core.coverage_reach_cells(result.raw)  # np.flatnonzero of reachable_mask(), without the box's mask
         n = len(flat)
         d = self.distance.distances(result, flat) if n else np.zeros(0)
-        self._frame_d[flat] = d  # the blind spots' nearest distances: these cells' d, not searched again
+        self._frame = (flat, d)  # the blind spots' nearest distances: these cells' d, not searched again
         if self.reference:
             counts, wtotal, wcounts, per_sensor, unknown, near = self._count(result, flat, d)
         else:  # the pipeline's own sets on the cells of C(t), as the fusion read them, counted in one C++ pass
@@ -579,7 +580,7 @@ class _Accumulator:
                 "stamp": float(result.stamp),
                 "voxels": voxels,
                 "centroid": centroid,
-                "nearest_distance": float(self._frame_d[flat].min()),
+                "nearest_distance": float(self._frame_d(flat).min()),
             }
             if detail:
                 spot["centres"] = _cell_centres(self.monitor.lattice, flat)
@@ -588,6 +589,11 @@ class _Accumulator:
                 poses = _core.coverage_sensor_poses(result.raw)  # sensor_rays' poses, without the images
                 spot["sensor_poses"] = {n: np.asarray(T) for n, T in zip(self.names, poses) if T is not None}
             tracker.offer(spot)
+
+    def _frame_d(self, cells: np.ndarray) -> np.ndarray:
+        """d of some of this frame's C(t) cells (flat indices), as found for the frame."""
+        flat, d = self._frame
+        return d[np.searchsorted(flat, cells)]
 
     def summary(self) -> JSONDict:
         return {

@@ -592,7 +592,7 @@ def test_fast_paths_equal_the_whole_box_reference_with_the_platform_driving(tmp_
         # distances: within the documented bound of the exact distance to the collision meshes
         pick = flat[:: max(1, len(flat) // 30)]
         brute = _mesh_distances(cv._cell_centres(monitor.lattice, pick), result.robot_meshes())
-        d = acc._frame_d[pick]
+        d = acc._frame_d(pick)
         assert np.all(np.abs(d - brute) <= cv.DISTANCE_TOLERANCE * (cv.WEIGHT_LENGTH + d) + 1e-9)
         checked["frames"] += 1
 
