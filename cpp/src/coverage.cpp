@@ -61,6 +61,13 @@ double triangle_sq(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
   return (ap - v * ab - w * ac).squaredNorm();
 }
 
+//! Eigen's AlignedBox::squaredExteriorDistance without its branches, the same double (the gaps added in x, y, z
+//! order; a zero gap adds +0)
+double exterior_sq(const Eigen::AlignedBox3d& box, const Vec3& p) {
+  const Vec3 gap = (box.min() - p).cwiseMax(p - box.max()).cwiseMax(0.0);
+  return ((0.0 + gap.x() * gap.x()) + gap.y() * gap.y()) + gap.z() * gap.z();
+}
+
 //! Triangles per leaf of MeshDistance's hierarchy
 constexpr int32_t kLeaf = 4;
 //! [m] the moving links are searched up to this far beyond the static ones' distance: a cell whose moving distance
@@ -139,7 +146,7 @@ double MeshDistance::below(const Vec3& p, double bound, int32_t* nearest) const 
   int32_t found = -1;
   std::pair<int32_t, double> stack[64];  // nodes with their boxes' squared distance
   int depth = 0;
-  stack[depth++] = {0, nodes_[0].box.squaredExteriorDistance(p)};
+  stack[depth++] = {0, exterior_sq(nodes_[0].box, p)};
   while (depth > 0) {
     const auto [at, box_sq] = stack[--depth];
     if (box_sq >= best) continue;
@@ -156,7 +163,7 @@ double MeshDistance::below(const Vec3& p, double bound, int32_t* nearest) const 
       continue;
     }
     const auto l = static_cast<std::size_t>(node.first);
-    const double left = nodes_[l].box.squaredExteriorDistance(p), right = nodes_[l + 1].box.squaredExteriorDistance(p);
+    const double left = exterior_sq(nodes_[l].box, p), right = exterior_sq(nodes_[l + 1].box, p);
     if (left <= right) {  // the nearer child on top
       if (right < best) stack[depth++] = {node.first + 1, right};
       if (left < best) stack[depth++] = {node.first, left};
@@ -381,8 +388,27 @@ Components components(std::span<const int64_t> cells, int64_t nx, int64_t ny, in
     if (cells[i] < 0 || cells[i] >= layer * nz || (i > 0 && cells[i] <= cells[i - 1]))
       throw std::invalid_argument("components: cells must be strictly increasing lattice indices");
   }
-  // Union-find over the cells' positions; every root is the first (smallest) cell of its set.
-  std::vector<std::size_t> parent(n);
+  // Union-find over runs of cells along x (consecutive indices within one row of the lattice), far fewer than the
+  // cells; every root is the first (smallest) run of its set, so the first cell of its component.
+  struct Run {
+    int64_t row_start, x0, x1;  //!< its row's first index, its first and last x
+    std::size_t begin, end;     //!< its cells, [begin, end) of `cells`
+  };
+  std::vector<Run> runs;
+  RowCursor at{nx, ny};
+  for (std::size_t i = 0; i < n; ++i) {
+    const int64_t k = cells[i];
+    at.advance(k);
+    const int64_t x = k - at.row_start;
+    if (!runs.empty() && runs.back().row_start == at.row_start && runs.back().x1 + 1 == x) {
+      runs.back().x1 = x;
+      runs.back().end = i + 1;
+    } else {
+      runs.push_back({at.row_start, x, x, i, i + 1});
+    }
+  }
+  const std::size_t m = runs.size();
+  std::vector<std::size_t> parent(m);
   auto find = [&parent](std::size_t a) {
     while (parent[a] != a) {
       parent[a] = parent[parent[a]];
@@ -396,36 +422,35 @@ Components components(std::span<const int64_t> cells, int64_t nx, int64_t ny, in
     if (a < b) parent[b] = a;
     if (b < a) parent[a] = b;
   };
-  // The −y and −z neighbours of increasing cells are increasing too: one forward cursor each.
+  // The runs of the −y and −z neighbour rows come in increasing order too: one forward cursor each, joined with
+  // every run there whose x range overlaps (face neighbours: the same x).
   std::size_t below_y = 0, below_z = 0;
-  RowCursor at{nx, ny};
-  for (std::size_t i = 0; i < n; ++i) {
-    const int64_t k = cells[i];
-    parent[i] = i;
-    at.advance(k);
-    if (k > at.row_start && i > 0 && cells[i - 1] == k - 1) unite(i, i - 1);
-    if (at.y > 0) {
-      const int64_t target = k - nx;
-      while (cells[below_y] < target) ++below_y;
-      if (cells[below_y] == target) unite(i, below_y);
-    }
-    if (k >= layer) {
-      const int64_t target = k - layer;
-      while (cells[below_z] < target) ++below_z;
-      if (cells[below_z] == target) unite(i, below_z);
-    }
+  auto join = [&](std::size_t r, std::size_t& cursor, int64_t row) {
+    const Run& run = runs[r];
+    while (cursor < r && (runs[cursor].row_start < row || (runs[cursor].row_start == row && runs[cursor].x1 < run.x0)))
+      ++cursor;
+    for (std::size_t q = cursor; q < r && runs[q].row_start == row && runs[q].x0 <= run.x1; ++q) unite(r, q);
+  };
+  for (std::size_t r = 0; r < m; ++r) {
+    parent[r] = r;
+    const int64_t row_start = runs[r].row_start;
+    if ((row_start / nx) % ny > 0) join(r, below_y, row_start - nx);
+    if (row_start >= layer) join(r, below_z, row_start - layer);
   }
   Components out;
   out.label.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::size_t root = find(i);
-    if (root == i) {
-      out.label[i] = static_cast<int32_t>(out.size.size());
+  std::vector<int32_t> run_label(m);
+  for (std::size_t r = 0; r < m; ++r) {
+    const std::size_t root = find(r);
+    if (root == r) {
+      run_label[r] = static_cast<int32_t>(out.size.size());
       out.size.push_back(0);
     } else {
-      out.label[i] = out.label[root];  // root < i: numbered already
+      run_label[r] = run_label[root];  // root < r: numbered already
     }
-    ++out.size[static_cast<std::size_t>(out.label[i])];
+    out.size[static_cast<std::size_t>(run_label[r])] += static_cast<int64_t>(runs[r].end - runs[r].begin);
+    std::fill(out.label.begin() + static_cast<std::ptrdiff_t>(runs[r].begin),
+              out.label.begin() + static_cast<std::ptrdiff_t>(runs[r].end), run_label[r]);
   }
   return out;
 }
