@@ -50,19 +50,24 @@ coverage::FrameAccount coverage::account(const FrameResult& result, std::span<co
   // each class's weights in cell order, summed as numpy sums w[mask] once the pass is done; the buffers keep their
   // capacity from frame to frame (no allocation and no fresh pages per frame)
   thread_local std::vector<double> all, observed, two_plus, robot_hidden;
+  // the weights first, in a loop of their own: the two divisions per cell pipeline (and vectorise) there, the same
+  // doubles as one by one (the numpy path's operations, in its order)
+  all.resize(n);
+  for (std::size_t c = 0; c < n; ++c) all[c] = 1.0 / (1.0 + d[c] / weight_length);
   thread_local std::vector<std::vector<double>> seen_w, alone_w;
   seen_w.resize(std::max(seen_w.size(), m));
   alone_w.resize(std::max(alone_w.size(), m));
-  for (std::vector<double>* v : {&all, &observed, &two_plus, &robot_hidden}) v->clear();
+  for (std::vector<double>* v : {&observed, &two_plus, &robot_hidden}) v->clear();
   for (std::size_t j = 0; j < m; ++j) {
     seen_w[j].clear();
     alone_w[j].clear();
   }
   out.unknown.reserve(n);
+  out.unknown_d.reserve(n);
   std::vector<uint8_t> seen(m);
   std::size_t c = 0;
   result.reachable.for_each([&](std::size_t k) {
-    const double w = 1.0 / (1.0 + d[c] / weight_length);  // the numpy path's operations, in its order
+    const double w = all[c];
     int by = 0;
     bool robot = false;
     for (std::size_t j = 0; j < m; ++j) {
@@ -71,7 +76,6 @@ coverage::FrameAccount coverage::account(const FrameResult& result, std::span<co
       by += seen[j];
       robot = robot || s.R[k] != 0;
     }
-    all.push_back(w);
     if (by > 0) {
       observed.push_back(w);
       if (by >= 2) two_plus.push_back(w);
@@ -82,7 +86,11 @@ coverage::FrameAccount coverage::account(const FrameResult& result, std::span<co
       }
     } else {
       out.unknown.push_back(static_cast<int64_t>(k));
-      if (d[c] <= near) out.near_unknown.push_back(static_cast<int64_t>(k));
+      out.unknown_d.push_back(d[c]);
+      if (d[c] <= near) {
+        out.near_unknown.push_back(static_cast<int64_t>(k));
+        out.near_unknown_d.push_back(d[c]);
+      }
       if (robot) robot_hidden.push_back(w);
     }
     ++c;

@@ -484,9 +484,9 @@ class _Accumulator:
         d = self.distance.distances(result, flat) if n else np.zeros(0)
         self._frame = (flat, d)  # the blind spots' nearest distances: these cells' d, not searched again
         if self.reference:
-            counts, wtotal, wcounts, per_sensor, unknown, near = self._count(result, flat, d)
+            counts, wtotal, wcounts, per_sensor, unknown, near, unknown_d, near_d = self._count(result, flat, d)
         else:  # the pipeline's own sets on the cells of C(t), as the fusion read them, counted in one C++ pass
-            ints, sums, present, by_sensor, by_sensor_w, unknown, near = _core.coverage_account(
+            ints, sums, present, by_sensor, by_sensor_w, unknown, near, unknown_d, near_d = _core.coverage_account(
                 result.raw, d, WEIGHT_LENGTH, BLIND_SPOT_NEAR
             )
             counts = dict(zip(CLASSES, ints[1:].tolist()))
@@ -514,16 +514,16 @@ class _Accumulator:
             pf[key].append(counts[key])
         pf["weighted_observed"].append(_ratio(wcounts["observed"], wtotal))
         if len(unknown):
-            self._blind_spots(frame, result, unknown, self.blind_spots, self.detail)
+            self._blind_spots(frame, result, unknown, unknown_d, self.blind_spots, self.detail)
             if len(near):
-                self._blind_spots(frame, result, near, self.near_spots, self.detail)
+                self._blind_spots(frame, result, near, near_d, self.near_spots, self.detail)
         self.frames += 1
 
     def _count(self, result: FrameResult, flat: np.ndarray, d: np.ndarray) -> tuple[Any, ...]:
         """The reference path's counting, in numpy, of each sensor frame classified again (_sensor_masks): what
         _core.coverage_account counts in one pass over the pipeline's own sets, bit for bit (its weighted sums
         are numpy's pairwise sums). → (counts, Σw, weighted counts, [(sensor, observed, unique, weighted
-        both)], unknown cells, those within BLIND_SPOT_NEAR)."""
+        both)], unknown cells, those within BLIND_SPOT_NEAR, the d of both)."""
         n = len(flat)
         stale = set(result.raw.stale_sensors)
         count = np.zeros(n, np.uint8)
@@ -556,11 +556,18 @@ class _Accumulator:
                     float(w[alone].sum()),
                 )
             )
-        unknown = flat[~observed]
-        return counts, float(w.sum()), wcounts, per_sensor, unknown, unknown[d[~observed] <= BLIND_SPOT_NEAR]
+        unknown, unknown_d = flat[~observed], d[~observed]
+        near = unknown_d <= BLIND_SPOT_NEAR
+        return counts, float(w.sum()), wcounts, per_sensor, unknown, unknown[near], unknown_d, unknown_d[near]
 
     def _blind_spots(
-        self, frame: int, result: FrameResult, unknown_flat: np.ndarray, tracker: _BlindSpots, detail: bool
+        self,
+        frame: int,
+        result: FrameResult,
+        unknown_flat: np.ndarray,
+        unknown_d: np.ndarray,
+        tracker: _BlindSpots,
+        detail: bool,
     ) -> None:
         from closerange import _core
 
@@ -573,17 +580,18 @@ class _Accumulator:
         for label, voxels, centroid in zip(labels.tolist(), sizes.tolist(), centroids):
             if not tracker.would_keep(voxels, centroid):
                 continue
-            flat = unknown_flat[members == label]
+            inside = members == label
+            flat = unknown_flat[inside]
             spot = {
                 "scene": self.scene,
                 "frame": frame,
                 "stamp": float(result.stamp),
                 "voxels": voxels,
                 "centroid": centroid,
-                "nearest_distance": float(self._frame_d(flat).min()),
+                "nearest_distance": float(unknown_d[inside].min()),
             }
             if detail:
-                spot["centres"] = _cell_centres(self.monitor.lattice, flat)
+                spot["cells"] = flat  # their centres once the run is over, for the spots still listed
                 spot["robot_meshes"] = [(np.asarray(v), np.asarray(f)) for v, f in result.robot_meshes()]
                 spot["link_names"] = list(result.link_names)
                 poses = _core.coverage_sensor_poses(result.raw)  # sensor_rays' poses, without the images
@@ -596,6 +604,9 @@ class _Accumulator:
         return d[np.searchsorted(flat, cells)]
 
     def summary(self) -> JSONDict:
+        for spot in self.blind_spots.spots + self.near_spots.spots:
+            if "cells" in spot:
+                spot["centres"] = _cell_centres(self.monitor.lattice, spot.pop("cells"))
         return {
             "frames": self.frames,
             "sums": self.sums,

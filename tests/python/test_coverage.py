@@ -564,9 +564,10 @@ def test_fast_paths_equal_the_whole_box_reference_with_the_platform_driving(tmp_
     labelled = []
     original = acc._blind_spots
 
-    def blind_spots(frame, result, unknown_flat, tracker, detail):
+    def blind_spots(frame, result, unknown_flat, unknown_d, tracker, detail):
         labelled.append(unknown_flat.copy())
-        return original(frame, result, unknown_flat, tracker, detail)
+        assert np.array_equal(unknown_d, acc._frame_d(unknown_flat))  # the cells' own d
+        return original(frame, result, unknown_flat, unknown_d, tracker, detail)
 
     acc._blind_spots = blind_spots
 

@@ -134,6 +134,7 @@ struct FrameAccount {
   std::vector<double> sensor_w_observed, sensor_w_unique;
   //! the unknown cells (flat Lattice indices, increasing), and those of them with d ≤ near
   std::vector<int64_t> unknown, near_unknown;
+  std::vector<double> unknown_d, near_unknown_d;  //!< their d (the blind spots' nearest distances)
 };
 
 //! Counts a frame of a pipeline with PipelineConfig::all_sensor_sets: `d` holds each C(t) cell's distance to

@@ -19,11 +19,12 @@ using test::camera_config;
 
 //! coverage::account's one pass against counting sensors_in_reach's rows cell by cell, with made-up distances
 //! (0 to 0.96 m): counts, weighted sums (pairwise_sum of each class's weights in cell order), per sensor, and
-//! the unknown cells with those within 0.3 m.
+//! the unknown cells with those within 0.3 m, and their distances.
 void expect_account_counts_the_rows(const FrameResult& r, const SensorsInReach& in) {
   std::vector<double> d(in.cells), all, observed, two_plus, hidden;
   std::vector<std::vector<double>> seen_w(in.present.size()), alone_w(in.present.size());
   std::vector<int64_t> cells, unknown, near;
+  std::vector<double> unknown_d, near_d;
   r.reachable.for_each([&](std::size_t k) { cells.push_back(static_cast<int64_t>(k)); });
   for (std::size_t c = 0; c < in.cells; ++c) d[c] = 0.01 * static_cast<double>((c * 37) % 97);
   for (std::size_t c = 0; c < in.cells; ++c) {
@@ -34,8 +35,14 @@ void expect_account_counts_the_rows(const FrameResult& r, const SensorsInReach& 
     if (by > 0) observed.push_back(w);
     if (by > 1) two_plus.push_back(w);
     if (by == 0 && in.robot[c]) hidden.push_back(w);
-    if (by == 0) unknown.push_back(cells[c]);
-    if (by == 0 && d[c] <= 0.3) near.push_back(cells[c]);
+    if (by == 0) {
+      unknown.push_back(cells[c]);
+      unknown_d.push_back(d[c]);
+    }
+    if (by == 0 && d[c] <= 0.3) {
+      near.push_back(cells[c]);
+      near_d.push_back(d[c]);
+    }
     std::size_t row = 0;
     for (std::size_t i = 0; i < in.present.size(); ++i) {
       if (!in.present[i]) continue;
@@ -62,6 +69,8 @@ void expect_account_counts_the_rows(const FrameResult& r, const SensorsInReach& 
   }
   EXPECT_EQ(a.unknown, unknown);
   EXPECT_EQ(a.near_unknown, near);
+  EXPECT_EQ(a.unknown_d, unknown_d);
+  EXPECT_EQ(a.near_unknown_d, near_d);
   EXPECT_THROW(coverage::account(r, std::vector<double>(in.cells + 1), 0.5, 0.3), std::invalid_argument);
 }
 
