@@ -627,26 +627,13 @@ def _ratio(a: float, b: float) -> float | None:
 # Simulated scenes: renders shared through files, messages as `closerange simulate` writes them
 
 
-_SCENES: dict[tuple[str, int, int, float | None], Scene] = {}
-
-
 def _load_scene(scene_path: str | None, duration: float | None) -> Scene:
-    """The scene, read once per process and file version (its YAML takes ≈ 0.1 s, a tenth of a short set's job);
-    nothing changes a loaded Scene."""
     from closerange.sim.scene import default_scene_path, load_scene
 
-    path = scene_path if scene_path is not None else default_scene_path()
-    try:
-        stat = os.stat(path)
-    except OSError:
-        return load_scene(path)  # its one-line error
-    key = (os.fspath(path), stat.st_mtime_ns, stat.st_size, duration)
-    if key not in _SCENES:
-        scene = load_scene(path)
-        if duration is not None:
-            scene.duration = float(duration)
-        _SCENES[key] = scene
-    return _SCENES[key]
+    scene = load_scene(scene_path if scene_path is not None else default_scene_path())
+    if duration is not None:
+        scene.duration = float(duration)
+    return scene
 
 
 def _stream_files(cache: str, scene: int, name: str) -> dict[str, str]:
