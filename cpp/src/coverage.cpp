@@ -61,13 +61,6 @@ double triangle_sq(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
   return (ap - v * ab - w * ac).squaredNorm();
 }
 
-//! Eigen's AlignedBox::squaredExteriorDistance without its branches, the same double (the gaps added in x, y, z
-//! order; a zero gap adds +0)
-double exterior_sq(const Eigen::AlignedBox3d& box, const Vec3& p) {
-  const Vec3 gap = (box.min() - p).cwiseMax(p - box.max()).cwiseMax(0.0);
-  return ((0.0 + gap.x() * gap.x()) + gap.y() * gap.y()) + gap.z() * gap.z();
-}
-
 //! Triangles per leaf of MeshDistance's hierarchy
 constexpr int32_t kLeaf = 4;
 //! [m] the moving links are searched up to this far beyond the static ones' distance: a cell whose moving distance
@@ -146,7 +139,7 @@ double MeshDistance::below(const Vec3& p, double bound, int32_t* nearest) const 
   int32_t found = -1;
   std::pair<int32_t, double> stack[64];  // nodes with their boxes' squared distance
   int depth = 0;
-  stack[depth++] = {0, exterior_sq(nodes_[0].box, p)};
+  stack[depth++] = {0, nodes_[0].box.squaredExteriorDistance(p)};
   while (depth > 0) {
     const auto [at, box_sq] = stack[--depth];
     if (box_sq >= best) continue;
@@ -163,7 +156,7 @@ double MeshDistance::below(const Vec3& p, double bound, int32_t* nearest) const 
       continue;
     }
     const auto l = static_cast<std::size_t>(node.first);
-    const double left = exterior_sq(nodes_[l].box, p), right = exterior_sq(nodes_[l + 1].box, p);
+    const double left = nodes_[l].box.squaredExteriorDistance(p), right = nodes_[l + 1].box.squaredExteriorDistance(p);
     if (left <= right) {  // the nearer child on top
       if (right < best) stack[depth++] = {node.first + 1, right};
       if (left < best) stack[depth++] = {node.first, left};
@@ -287,9 +280,9 @@ std::vector<double> RobotDistance::distances(const std::vector<Isometry3>& T, st
     if (k < previous) row = RowCursor{nx, ny};  // back to the lattice's start: any order is allowed
     previous = k;
     row.advance(k);
-    const Vec3 p = lattice_.centre(
-        Vec3i(static_cast<int>(k - row.row_start), static_cast<int>(row.y), static_cast<int>(row.z)) +
-        lattice_.min_cell());
+    const Vec3 p =
+        lattice_.centre(Vec3i(static_cast<int>(k - row.row_start), static_cast<int>(row.y), static_cast<int>(row.z)) +
+                        lattice_.min_cell());
     if (std::isnan(static_d_[at])) {
       static_d_[at] = static_distance(p, last_static + (p - last_static_p).norm());
       ++static_searches;

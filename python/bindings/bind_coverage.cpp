@@ -60,15 +60,16 @@ void bind_coverage(nb::module_& m) {
         std::vector<bool> present(a.present.begin(), a.present.end());
         return std::make_tuple(to_numpy(std::move(counts), {4}), to_numpy(std::move(sums), {4}), std::move(present),
                                to_numpy(std::move(per_sensor), {s, 2}), to_numpy(std::move(per_sensor_w), {s, 2}),
-                               to_numpy(std::move(a.unknown), {u}), to_numpy(std::move(a.near_unknown), {v}),
-                               unknown_d, near_d);
+                               to_numpy(std::move(a.unknown), {u}), to_numpy(std::move(a.near_unknown), {v}), unknown_d,
+                               near_d);
       },
       nb::arg("result"), nb::arg("d"), nb::arg("weight_length"), nb::arg("near"),
       "One frame's classes on C(t) in one pass (coverage::account; needs a Monitor(coverage_sets=True) frame): "
       "((4,) int64 |C(t)|, observed, observed_2plus, robot_hidden; (4,) float64 the same weighted by "
       "1 / (1 + d / weight_length), summed as numpy sums them; [S] bool sensor has sets; (S, 2) int64 per sensor "
       "observed, unique; (S, 2) float64 the same weighted; (u,) int64 the unknown cells; (v,) int64 those with "
-      "d <= near; (u,) and (v,) float64 their d). `d`: (|C(t)|,) float64 the cells' distances to the robot [m], in increasing cell order");
+      "d <= near; (u,) and (v,) float64 their d). `d`: (|C(t)|,) float64 the cells' distances to the robot [m], in "
+      "increasing cell order");
   m.def(
       "coverage_components",
       [](Cells cells, int64_t nx, int64_t ny, int64_t nz) {
