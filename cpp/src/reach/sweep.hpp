@@ -12,6 +12,10 @@
 #include <limits>
 #include <vector>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace closerange::reach::detail {
 
 constexpr float kInf = std::numeric_limits<float>::infinity();
@@ -78,6 +82,7 @@ struct Scratch {
 //! The internal working grid at edge h, aligned with the lattice (cell K covers [K·h, (K+1)·h)).
 class WorkGrid {
  public:
+  static constexpr int kLanes = 4;  //!< cells of a row that mark() tests at once
   //! A grid over cells [lo, lo + dims) on the scratch buffers (which must be all +inf).
   WorkGrid(double h, const Vec3i& lo, const Vec3i& dims, Scratch& scratch)
       : h_(h),
@@ -93,7 +98,7 @@ class WorkGrid {
     const std::size_t n = static_cast<std::size_t>(dims.x()) * dims.y() * dims.z();
     if (in_.size() < n) {
       in_.resize(n, kInf);
-      out_.resize(n, kInf);
+      out_.resize(n + kLanes, kInf);  // (mark reads whole groups of kLanes cells; the tail stays +inf)
     }
     bdims_ = (dims.array() + 1) / 2;
     bsx_ = static_cast<std::size_t>(bdims_.x());
@@ -218,15 +223,37 @@ class WorkGrid {
   //! Marks every cell whose closed box meets both the box [s − e, s + e] and the ball (s, radius);
   //! on an axis a with fixed[a] ≥ 0 only that cell index (the motion keeps the coordinate).
   void mark(const Vec3& s, const Vec3& e, double radius, const Vec3i& fixed, float time) {
+    double lo[3], hi[3];
+    for (int a = 0; a < 3; ++a) {
+      const double ext = std::min(e[a], radius) + kEps;
+      lo[a] = s[a] - ext;
+      hi[a] = s[a] + ext;
+    }
+    mark_range(s, lo, hi, radius, fixed, time);
+  }
+  //! Marks every cell whose closed box meets both the box [lo, hi] and the ball (s, radius); fixed
+  //! axes as mark().
+  void mark_in_box(const Vec3& s, const Vec3& lo, const Vec3& hi, double radius, const Vec3i& fixed, float time) {
+    double l[3], u[3];
+    for (int a = 0; a < 3; ++a) {
+      l[a] = std::max(lo[a], s[a] - radius) - kEps;
+      u[a] = std::min(hi[a], s[a] + radius) + kEps;
+    }
+    mark_range(s, l, u, radius, fixed, time);
+  }
+
+ private:
+  //! mark() on the cells meeting [lo, hi] (kEps included).
+  void mark_range(const Vec3& s, const double lo[3], const double hi[3], double radius, const Vec3i& fixed,
+                  float time) {
     int first[3], last[3];
     for (int a = 0; a < 3; ++a) {
       if (fixed[a] >= 0) {
         first[a] = last[a] = fixed[a];
         continue;
       }
-      const double ext = std::min(e[a], radius) + kEps;
-      first[a] = floor_int((s[a] - ext) * inv_h_) - lo_[a];
-      last[a] = floor_int((s[a] + ext) * inv_h_) - lo_[a];
+      first[a] = floor_int(lo[a] * inv_h_) - lo_[a];
+      last[a] = floor_int(hi[a] * inv_h_) - lo_[a];
       if (first[a] < 0 || last[a] >= dims_[a]) {
         clipped_ = true;
         first[a] = std::max(first[a], 0);
@@ -237,12 +264,21 @@ class WorkGrid {
     // shape usually, is marked without the test: it seldom passes there)
     if (blocks_on_ && !last_lowered_ && all_marked_by(first, last, time)) return;
     const double r2 = (radius + kEps) * (radius + kEps);
+#if defined(__SSE2__)
+    if (!scalar_rows_ && last[0] - first[0] < kLanes && last[1] - first[1] < kLanes && last[2] - first[2] < kLanes) {
+      last_lowered_ = mark_small(s, first, last, r2, fixed, time);  // (the common case: a ball of about a cell)
+      return;
+    }
+#endif
     // Squared distance from s to the slab of each cell k on each axis (0 on a fixed axis), once per
     // axis; a cell is marked when the three sum to at most r2 (the closed box meets the ball).
     for (int a = 0; a < 3; ++a) {
+      // (on x whole groups of kLanes cells: the cells past last[0] get +inf, never within the ball)
       const std::size_t n = static_cast<std::size_t>(last[a] - first[a] + 1);
-      if (gap_[a].size() < n) gap_[a].resize(n);
+      const std::size_t n_padded = a == 0 ? (n + kLanes - 1) / kLanes * kLanes : n;
+      if (gap_[a].size() < n_padded) gap_[a].resize(n_padded);
       double* g = gap_[a].data();
+      std::fill(g + n, g + n_padded, std::numeric_limits<double>::infinity());
       if (fixed[a] >= 0) {
         g[0] = 0.0;
         continue;
@@ -264,18 +300,35 @@ class WorkGrid {
         const double dyz2 = dz2 + gy[y];
         if (dyz2 > r2) continue;
         const double rest = r2 - dyz2;
+        const std::size_t row_index = z * sxy_ + y * sx_;
+        float* row = out_.data() + row_index;
+#if defined(__SSE2__)
+        if (!scalar_rows_) {
+          // kLanes cells at a time: those within the ball (gap ≤ rest) and later than `time`; mostly
+          // none (most balls change nothing), so one compare of the group and no branch per cell.
+          const __m128d vrest = _mm_set1_pd(rest);
+          const __m128 vtime = _mm_set1_ps(time);
+          for (int x = first[0]; x <= last[0]; x += kLanes) {
+            const int in = _mm_movemask_pd(_mm_cmple_pd(_mm_loadu_pd(gx + x), vrest)) |
+                           (_mm_movemask_pd(_mm_cmple_pd(_mm_loadu_pd(gx + x + 2), vrest)) << 2);
+            int hit = in & _mm_movemask_ps(_mm_cmplt_ps(vtime, _mm_loadu_ps(row + x)));
+            if (hit == 0) continue;
+            lowered = true;
+            do {
+              lower_cell(row, row_index, x + __builtin_ctz(static_cast<unsigned>(hit)), y, z, time);
+              hit &= hit - 1;
+            } while (hit != 0);
+          }
+          continue;
+        }
+#endif
         // The cells within the ball form one run along the row (the gap is convex in x).
         int x0 = first[0], x1 = last[0];
         while (x0 <= x1 && gx[x0] > rest) ++x0;
         while (x1 >= x0 && gx[x1] > rest) --x1;
-        const std::size_t row_index = z * sxy_ + y * sx_;
-        float* row = out_.data() + row_index;
         for (int x = x0; x <= x1; ++x) {
-          float& c = row[x];
-          if (time < c) {
-            if (c == kInf) out_list_.push_back(static_cast<uint32_t>(row_index + x));
-            c = time;
-            if (blocks_on_) stale_[block_index(Vec3i(x, y, z))] = 1;
+          if (time < row[x]) {
+            lower_cell(row, row_index, x, y, z, time);
             lowered = true;
           }
         }
@@ -283,6 +336,10 @@ class WorkGrid {
     }
     last_lowered_ = lowered;
   }
+
+ public:
+  //! mark() one cell at a time along each row (the reference of its grouped row test; test only).
+  void use_scalar_rows() { scalar_rows_ = true; }
 
   //! Moves the output set out (entries), leaving the output grid all +inf.
   void take_output(std::vector<Entry>& into) {
@@ -318,6 +375,14 @@ class WorkGrid {
   Vec3i bdims_;
   std::size_t bsx_ = 0, bsxy_ = 0;
   bool blocks_on_ = false, blocks_used_ = false, last_lowered_ = false;
+  bool scalar_rows_ = false;
+
+  //! Lowers output cell x of the row (row_index its first cell's index) to `time`.
+  void lower_cell(float* row, std::size_t row_index, int x, int y, int z, float time) {
+    if (row[x] == kInf) out_list_.push_back(static_cast<uint32_t>(row_index + x));
+    row[x] = time;
+    if (blocks_on_) stale_[block_index(Vec3i(x, y, z))] = 1;
+  }
 
   std::size_t block_index(const Vec3i& c) const {
     return static_cast<std::size_t>(c.z() >> 1) * bsxy_ + static_cast<std::size_t>(c.y() >> 1) * bsx_ +
@@ -362,6 +427,56 @@ class WorkGrid {
     return true;
   }
   std::vector<double> gap_[3];  // mark's squared gaps per cell index on each axis
+
+#if defined(__SSE2__)
+  //! mark_range() when every axis spans at most kLanes cells, with the same arithmetic: the squared
+  //! gaps in fixed arrays (+inf past the span), each row's cells tested as one group; true when a
+  //! cell was lowered.
+  bool mark_small(const Vec3& s, const int first[3], const int last[3], double r2, const Vec3i& fixed, float time) {
+    alignas(16) double g[3][kLanes];
+    const __m128d zero = _mm_setzero_pd(), inf = _mm_set1_pd(std::numeric_limits<double>::infinity());
+    const __m128d h = _mm_set1_pd(h_);
+    for (int a = 0; a < 3; ++a) {
+      if (fixed[a] >= 0) {
+        _mm_store_pd(g[a], _mm_set_pd(std::numeric_limits<double>::infinity(), 0.0));
+        _mm_store_pd(g[a] + 2, inf);
+        continue;
+      }
+      const int base = lo_[a] + first[a], n = last[a] - first[a] + 1;
+      const __m128d sa = _mm_set1_pd(s[a]);
+      for (int k = 0; k < kLanes; k += 2) {
+        // box_lo = (lo + k)·h; d = max(max(0, box_lo − s), s − (box_lo + h)); g = d² (or +inf past n)
+        const __m128d box_lo = _mm_mul_pd(_mm_set_pd(base + k + 1, base + k), h);
+        const __m128d d = _mm_max_pd(_mm_max_pd(zero, _mm_sub_pd(box_lo, sa)), _mm_sub_pd(sa, _mm_add_pd(box_lo, h)));
+        const __m128d valid = _mm_castsi128_pd(_mm_cmplt_epi32(_mm_set_epi32(k + 1, k + 1, k, k), _mm_set1_epi32(n)));
+        _mm_store_pd(g[a] + k, _mm_or_pd(_mm_and_pd(valid, _mm_mul_pd(d, d)), _mm_andnot_pd(valid, inf)));
+      }
+    }
+    const __m128 vtime = _mm_set1_ps(time);
+    const __m128d gx01 = _mm_load_pd(g[0]), gx23 = _mm_load_pd(g[0] + 2);
+    bool lowered = false;
+    for (int z = first[2]; z <= last[2]; ++z) {
+      const double dz2 = g[2][z - first[2]];
+      if (dz2 > r2) continue;
+      for (int y = first[1]; y <= last[1]; ++y) {
+        const double dyz2 = dz2 + g[1][y - first[1]];
+        if (dyz2 > r2) continue;
+        const __m128d rest = _mm_set1_pd(r2 - dyz2);
+        const std::size_t row_index = z * sxy_ + y * sx_;
+        float* row = out_.data() + row_index;
+        int hit = (_mm_movemask_pd(_mm_cmple_pd(gx01, rest)) | (_mm_movemask_pd(_mm_cmple_pd(gx23, rest)) << 2)) &
+                  _mm_movemask_ps(_mm_cmplt_ps(vtime, _mm_loadu_ps(row + first[0])));
+        if (hit == 0) continue;
+        lowered = true;
+        do {
+          lower_cell(row, row_index, first[0] + __builtin_ctz(static_cast<unsigned>(hit)), y, z, time);
+          hit &= hit - 1;
+        } while (hit != 0);
+      }
+    }
+    return lowered;
+  }
+#endif
 };
 
 //! What is swept: a closed cube (edge h, centre) or a ball (radius) about a point.

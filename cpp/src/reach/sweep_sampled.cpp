@@ -2,6 +2,7 @@
 #include "sweep.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 namespace closerange::reach::detail {
 
@@ -91,27 +92,56 @@ void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time,
   const double radius = std::sqrt((shape.radius + sag) * (shape.radius + sag) + 0.25 * chord * chord);
   int k_first = 0, k_last = n;
   sample_range(j, n, piece, sides, k_first, k_last);
+  // The shape's bounding box at every sample from k_first − 1 to k_last + 1 (within 0..n): a point
+  // swept during a piece lies, on each axis a, between its coordinates at the piece's two ends or
+  // beyond them by at most its arc's sag along a, ρ_p·(1 − cos(Δ/2))·√(1 − u_a²) (docs (b)).
+  const int k0 = std::max(0, k_first - 1), k1 = std::min(n, k_last + 1);
   const double cp = std::cos(piece), sp = std::sin(piece);
-  double c = std::cos(j.lower + k_first * piece), s = std::sin(j.lower + k_first * piece);
+  double c = std::cos(j.lower + k0 * piece), s = std::sin(j.lower + k0 * piece);
   const Vec3& u = j.axis;
-  for (int k = k_first; k <= k_last; ++k) {
-    const Vec3 centre = foot + c * radial + s * perp;
-    Vec3 e;
+  const double ux = u.x(), uy = u.y(), uz = u.z();
+  // The centre and the half extents of the shape's bounding box at the next sample; advances.
+  auto next_box = [&](Vec3& centre, Vec3& e) {
+    centre = foot + c * radial + s * perp;
     if (shape.cube) {
-      // Bounding box of the cube turned by δ_k: R = c·I + s·[u]× + (1 − c)·u·uᵀ, row sums of |R|.
+      // The cube turned by δ_k: R = c·I + s·[u]× + (1 − c)·u·uᵀ, row sums of |R| times h/2.
       const double oc = 1.0 - c;
-      const double ux = u.x(), uy = u.y(), uz = u.z();
       e.x() = (std::abs(c + oc * ux * ux) + std::abs(oc * ux * uy - s * uz) + std::abs(oc * ux * uz + s * uy)) * half;
       e.y() = (std::abs(oc * uy * ux + s * uz) + std::abs(c + oc * uy * uy) + std::abs(oc * uy * uz - s * ux)) * half;
       e.z() = (std::abs(oc * uz * ux - s * uy) + std::abs(oc * uz * uy + s * ux) + std::abs(c + oc * uz * uz)) * half;
-      e += disp_axis;
     } else {
-      e = Vec3::Constant(shape.radius) + disp_axis;
+      e = Vec3::Constant(shape.radius);
     }
-    grid.mark(centre, e, radius, fixed, sample_time(window_time(j, k, n, piece, t0)));
     const double c2 = c * cp - s * sp;
     s = s * cp + c * sp;
     c = c2;
+  };
+  // (a ball's points stay within its radius of the centre: the centre's sag)
+  const Vec3 sag_axis = (Vec3::Ones() - j.axis.cwiseAbs2()).cwiseMax(0.0).cwiseSqrt() *
+                        ((shape.cube ? rho_shape : rho) * (1.0 - std::cos(0.5 * piece)));
+  Vec3 centre, e, next_centre = Vec3::Zero(), next_e = Vec3::Zero();
+  next_box(centre, e);
+  Vec3 prev_lo = centre - e, prev_hi = centre + e;  // (the box at k − 1 when k > k0)
+  if (k0 < k_first) {
+    next_box(centre, e);
+  }
+  for (int k = k_first; k <= k_last; ++k) {
+    const Vec3 lo_k = centre - e, hi_k = centre + e;
+    // Within the box at δ_k grown by one piece's motion (disp_axis), and within the hull of the boxes
+    // at δ_{k−1}, δ_k, δ_{k+1} grown by the sag: both hold what is swept over the two pieces.
+    Vec3 lo = k > k0 ? lo_k.cwiseMin(prev_lo) : lo_k, hi = k > k0 ? hi_k.cwiseMax(prev_hi) : hi_k;
+    if (k < k1) {
+      next_box(next_centre, next_e);
+      lo = lo.cwiseMin(next_centre - next_e);
+      hi = hi.cwiseMax(next_centre + next_e);
+    }
+    lo = (lo - sag_axis).cwiseMax(lo_k - disp_axis);
+    hi = (hi + sag_axis).cwiseMin(hi_k + disp_axis);
+    grid.mark_in_box(centre, lo, hi, radius, fixed, sample_time(window_time(j, k, n, piece, t0)));
+    prev_lo = lo_k;
+    prev_hi = hi_k;
+    centre = next_centre;
+    e = next_e;
   }
 }
 

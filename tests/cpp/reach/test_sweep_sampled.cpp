@@ -145,9 +145,10 @@ TEST(ReachSweepSampled, FrontCubesCoverDenseAnglesAndAreASubsetOfTheReference) {
 namespace closerange::reach {
 namespace {
 
-// WorkGrid::mark against its definition, cell by cell: every cell whose closed box meets both the
-// box [s − e, s + e] and the ball (s, radius) (each widened by kEps), only the fixed index on a
-// fixed axis; random balls and boxes, small and large, fixed axes and not.
+// WorkGrid::mark (and mark_in_box) against its definition, cell by cell: every cell whose closed box
+// meets both the box [s − e, s + e] (or [s − e, s + e2]) and the ball (s, radius) (each widened by
+// kEps), only the fixed index on a fixed axis; random balls and boxes, small (mark's grouped path)
+// and large, fixed axes and not.
 TEST(ReachSweepSampled, MarkEqualsTheCellByCellDefinition) {
   std::mt19937 rng(9);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
@@ -163,7 +164,14 @@ TEST(ReachSweepSampled, MarkEqualsTheCellByCellDefinition) {
     const int fixed_axis = trial % 4 == 1 ? static_cast<int>(unit(rng) * 3) : -1;
     if (fixed_axis >= 0) fixed[fixed_axis] = static_cast<int>(std::floor(s[fixed_axis] / h)) - lo[fixed_axis];
     const float time = static_cast<float>(0.1 * (trial % 5));
-    grid.mark(s, e, radius, fixed, time);
+    // Odd trials: mark_in_box with a box off the centre, [s − e, s + e2].
+    const Vec3 e2 = trial % 2 == 1 ? Vec3(h * Vec3(0.3 + 2.0 * unit(rng), 0.3 + 2.0 * unit(rng), 0.3 + 2.0 * unit(rng)))
+                                   : e;
+    if (trial % 2 == 1) {
+      grid.mark_in_box(s, s - e, s + e2, radius, fixed, time);
+    } else {
+      grid.mark(s, e, radius, fixed, time);
+    }
     std::vector<Entry> out;
     grid.take_output(out);
     std::set<Key> marked;
@@ -184,8 +192,8 @@ TEST(ReachSweepSampled, MarkEqualsTheCellByCellDefinition) {
               continue;
             }
             const double box_lo = (lo[a] + rel[a]) * h, box_hi = box_lo + h;
-            const double ext = std::min(e[a], radius) + detail::kEps;
-            in_box = in_box && box_hi >= s[a] - ext && box_lo <= s[a] + ext;
+            const double ext = std::min(e[a], radius) + detail::kEps, ext2 = std::min(e2[a], radius) + detail::kEps;
+            in_box = in_box && box_hi >= s[a] - ext && box_lo <= s[a] + ext2;
             const double g = std::max({0.0, box_lo - s[a], s[a] - box_hi});
             gap2 += g * g;
           }
@@ -206,11 +214,12 @@ namespace {
 //! The sampled stage as run_stage runs it: own balls (time 0) and then the cells of `cells`, with or
 //! without WorkGrid::use_blocks: cell -> least time.
 std::map<Key, float> stage(const std::vector<Entry>& cells, const Points3& balls, const Sweep& j, double h,
-                           double time_step, bool blocks, Scratch& scratch) {
+                           double time_step, bool blocks, Scratch& scratch, bool scalar_rows = false) {
   const int n = static_cast<int>(std::ceil(1.9 / h)) + 4;
   WorkGrid grid(h, Vec3i::Constant(-n), Vec3i::Constant(2 * n + 1), scratch);
   for (const Entry& e : cells) grid.add_input(e);
   if (blocks) grid.use_blocks();
+  if (scalar_rows) grid.use_scalar_rows();
   std::vector<int> ids(static_cast<std::size_t>(balls.rows()));
   for (std::size_t i = 0; i < ids.size(); ++i) ids[i] = static_cast<int>(i);
   detail::sweep_balls(grid, j, balls, std::vector<double>(ids.size(), 0.6 * h), ids, h, time_step);
@@ -227,8 +236,8 @@ std::map<Key, float> stage(const std::vector<Entry>& cells, const Points3& balls
 }
 
 // Skipping the balls whose cells all hold a time no later than theirs already (WorkGrid::use_blocks,
-// docs/reachability.md (b′)) changes nothing: the same cells at the same times, bit for bit, as
-// marking every ball — on the random blobs and joints above with own balls, times floored to 0.1 s
+// docs/reachability.md (b′)), and testing a row's cells in groups (mark's default), change nothing:
+// the same cells at the same times, bit for bit, as marking every ball cell by cell — on the random blobs and joints above with own balls, times floored to 0.1 s
 // and exact (more than 64 distinct times: the cubes in list order), one scratch reused throughout
 // (take_output must leave the blocks reset for the next grid).
 TEST(ReachSweepSampled, SkippingMarkedBallsEqualsMarkingEveryBall) {
@@ -247,17 +256,20 @@ TEST(ReachSweepSampled, SkippingMarkedBallsEqualsMarkingEveryBall) {
     for (int i = 0; i < 8; ++i)
       balls.row(i) = Vec3(0.4 * unit(rng) - 0.2, 0.4 * unit(rng) - 0.2, 0.4 * unit(rng) - 0.2);
     const Sweep j = random_joint(rng, trial);
-    const std::map<Key, float> reference = stage(cells, balls, j, h, time_step, false, scratch);
-    const std::map<Key, float> skipping = stage(cells, balls, j, h, time_step, true, scratch);
-    ASSERT_EQ(skipping.size(), reference.size()) << "trial " << trial;
-    for (const auto& [k, t] : reference) {
-      const auto it = skipping.find(k);
-      ASSERT_NE(it, skipping.end()) << "trial " << trial << ": a cell missing";
-      ASSERT_EQ(it->second, t) << "trial " << trial << ": another time";
+    // (the reference marks each row cell by cell, WorkGrid::use_scalar_rows)
+    const std::map<Key, float> reference = stage(cells, balls, j, h, time_step, false, scratch, true);
+    for (const bool blocks : {false, true}) {
+      const std::map<Key, float> skipping = stage(cells, balls, j, h, time_step, blocks, scratch);
+      ASSERT_EQ(skipping.size(), reference.size()) << "trial " << trial;
+      for (const auto& [k, t] : reference) {
+        const auto it = skipping.find(k);
+        ASSERT_NE(it, skipping.end()) << "trial " << trial << ": a cell missing";
+        ASSERT_EQ(it->second, t) << "trial " << trial << ": another time";
+      }
     }
     cells_total += reference.size();
   }
-  std::cout << "[reach] skipping marked balls: " << cells_total << " cells, identical\n";
+  std::cout << "[reach] skipping marked balls, rows in groups: " << cells_total << " cells, identical\n";
 }
 
 }  // namespace
