@@ -454,6 +454,9 @@ class WorkGrid {
     }
     const __m128 vtime = _mm_set1_ps(time);
     const __m128d gx01 = _mm_load_pd(g[0]), gx23 = _mm_load_pd(g[0] + 2);
+    // (locals: the stores below could alias the members, which the compiler would reload every row)
+    const std::size_t sx = sx_, sxy = sxy_;
+    float* const out = out_.data();
     bool lowered = false;
     for (int z = first[2]; z <= last[2]; ++z) {
       const double dz2 = g[2][z - first[2]];
@@ -462,8 +465,8 @@ class WorkGrid {
         const double dyz2 = dz2 + g[1][y - first[1]];
         if (dyz2 > r2) continue;
         const __m128d rest = _mm_set1_pd(r2 - dyz2);
-        const std::size_t row_index = z * sxy_ + y * sx_;
-        float* row = out_.data() + row_index;
+        const std::size_t row_index = z * sxy + y * sx;
+        float* row = out + row_index;
         int hit = (_mm_movemask_pd(_mm_cmple_pd(gx01, rest)) | (_mm_movemask_pd(_mm_cmple_pd(gx23, rest)) << 2)) &
                   _mm_movemask_ps(_mm_cmplt_ps(vtime, _mm_loadu_ps(row + first[0])));
         if (hit == 0) continue;
