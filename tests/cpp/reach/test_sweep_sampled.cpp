@@ -165,8 +165,8 @@ TEST(ReachSweepSampled, MarkEqualsTheCellByCellDefinition) {
     if (fixed_axis >= 0) fixed[fixed_axis] = static_cast<int>(std::floor(s[fixed_axis] / h)) - lo[fixed_axis];
     const float time = static_cast<float>(0.1 * (trial % 5));
     // Odd trials: mark_in_box with a box off the centre, [s − e, s + e2].
-    const Vec3 e2 = trial % 2 == 1 ? Vec3(h * Vec3(0.3 + 2.0 * unit(rng), 0.3 + 2.0 * unit(rng), 0.3 + 2.0 * unit(rng)))
-                                   : e;
+    const Vec3 e2 =
+        trial % 2 == 1 ? Vec3(h * Vec3(0.3 + 2.0 * unit(rng), 0.3 + 2.0 * unit(rng), 0.3 + 2.0 * unit(rng))) : e;
     if (trial % 2 == 1) {
       grid.mark_in_box(s, s - e, s + e2, radius, fixed, time);
     } else {
@@ -237,9 +237,10 @@ std::map<Key, float> stage(const std::vector<Entry>& cells, const Points3& balls
 
 // Skipping the balls whose cells all hold a time no later than theirs already (WorkGrid::use_blocks,
 // docs/reachability.md (b′)), and testing a row's cells in groups (mark's default), change nothing:
-// the same cells at the same times, bit for bit, as marking every ball cell by cell — on the random blobs and joints above with own balls, times floored to 0.1 s
-// and exact (more than 64 distinct times: the cubes in list order), one scratch reused throughout
-// (take_output must leave the blocks reset for the next grid).
+// the same cells at the same times, bit for bit, as marking every ball cell by cell — on the random
+// blobs and joints above with own balls, times floored to 0.1 s and exact (more than 64 distinct
+// times: the cubes in list order), one scratch reused throughout (take_output must leave the blocks
+// reset for the next grid).
 TEST(ReachSweepSampled, SkippingMarkedBallsEqualsMarkingEveryBall) {
   std::mt19937 rng(17);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
