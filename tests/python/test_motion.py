@@ -275,8 +275,8 @@ def test_odometry_without_a_platform_places_frames_and_stops_where_unbounded(tmp
     assert setup.robot.platform is None and setup.topics.odometry == "/odom"
     monitor = Monitor(setup)
     assert any("without robot.platform" in w for w in monitor.take_warnings())
-    # (a wall 1.0 m from the laser lies well inside the arm's C(t); at 1.5 m only the sweep's
-    # over-approximation at 0.10 m reached it, and a tighter sweep leaves no obstacle in C(t))
+    # (a wall 1.0 m from the laser lies well inside the arm's C(t); at 1.5 m it is at C(t)'s edge:
+    # the sweep before the reach branch's tighter boxes held some of its cells, the tighter none)
     ranges = np.full(setup.sensors[0].count, 1.0, np.float32)
     monitor.add_joint_state(0.0, JOINTS, np.zeros(7))
     monitor.add_odometry(0.0, bags.OdometryMsg(np.eye(4), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)))
