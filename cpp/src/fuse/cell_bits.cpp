@@ -202,6 +202,30 @@ void pack_below_into(const Lattice& lattice, const std::vector<uint8_t>& values,
   }
 }
 
+void pack_below_into(const std::vector<uint8_t>& values, uint8_t threshold, const CellBits& candidates,
+                     CellBits& out) {
+  const std::size_t n = values.size();
+  if (candidates.size() != n) {
+    throw std::invalid_argument("pack_below: the candidates have " + std::to_string(candidates.size()) +
+                                " cells, the values " + std::to_string(n));
+  }
+  out.assign(n);
+  const uint64_t* cand = candidates.words();
+  uint64_t* words = out.words();
+  for (std::size_t w = 0; w < candidates.word_count(); ++w) {
+    const uint64_t c = cand[w];
+    if (c == 0) continue;  // no candidate: the values there are not read
+    const std::size_t first = w << 6;
+    if (first + 64 <= n) {
+      words[w] = below_bits(values.data() + first, threshold) & c;
+    } else {
+      uint64_t bits = 0;  // the lattice's last, partial word
+      for (std::size_t k = first; k < n; ++k) bits |= static_cast<uint64_t>(values[k] < threshold) << (k - first);
+      words[w] = bits & c;
+    }
+  }
+}
+
 CellBits pack(const VoxelMask& mask) {
   CellBits out(mask.size());
   pack_range(mask.data(), mask.size(), 0, mask.size(), out.words());

@@ -94,6 +94,109 @@ void set_counts(Fused& result, std::size_t reach, std::size_t obstacle, std::siz
   result.unknown_voxels = reach - obstacle - free;
 }
 
+//! Members of a word: the popcnt instruction where the CPU has it (the x86-64 baseline has none, and fuse::popcount
+//! takes about 12 instructions), so that the per-word loops below are compiled both ways and picked once at run time.
+template <bool kHardware>
+[[gnu::always_inline]] inline std::size_t members(uint64_t x) {
+  if constexpr (kHardware) {
+    return static_cast<std::size_t>(__builtin_popcountll(x));
+  } else {
+    return popcount(x);
+  }
+}
+
+#if defined(__GNUC__) && defined(__x86_64__)
+bool has_popcnt() {
+  static const bool yes = __builtin_cpu_supports("popcnt");
+  return yes;
+}
+#define CLOSERANGE_POPCNT_TARGET [[gnu::target("popcnt")]]
+#else
+bool has_popcnt() { return false; }
+#define CLOSERANGE_POPCNT_TARGET
+#endif
+
+struct Counts {
+  std::size_t reach = 0, obstacle = 0, measured = 0, free = 0;
+  Counts& operator+=(const Counts& o) {
+    reach += o.reach, obstacle += o.obstacle, measured += o.measured, free += o.free;
+    return *this;
+  }
+};
+
+//! Eq. 3–4 on the words [begin, end) of `C` from the sensors' words (fuse_bits_into's segment loop).
+template <bool kHardware>
+[[gnu::always_inline]] inline Counts fuse_words(const uint64_t* C, std::size_t begin, std::size_t end,
+                                               const std::vector<const uint64_t*>& free_sets,
+                                               const std::vector<std::array<const uint64_t*, 3>>& obstacle_sets,
+                                               uint64_t* out_o, uint64_t* out_m, uint64_t* out_f) {
+  Counts n;
+  for (std::size_t w = begin; w < end; ++w) {
+    const uint64_t c_w = C[w];
+    if (c_w == 0) continue;  // nothing reachable here: the outputs stay empty
+    // once: in some F_j; twice: in two or more. Some sensor other than i certifies a cell free exactly
+    // when it is in twice, or in once and not in F_i.
+    uint64_t once = 0, twice = 0;
+    for (const uint64_t* F : free_sets) {
+      twice |= once & F[w];
+      once |= F[w];
+    }
+    uint64_t obstacle = 0, measured = 0;
+    for (const auto& [P, O, F] : obstacle_sets) {
+      if (O != nullptr) {
+        const uint64_t others_free = F != nullptr ? (twice | (once & ~F[w])) : once;
+        obstacle |= O[w] & ~others_free;
+      }
+      if (P != nullptr) measured |= P[w];
+    }
+    const uint64_t o = c_w & (obstacle | measured);
+    const uint64_t m = c_w & measured;
+    const uint64_t f = c_w & once & ~o;
+    out_o[w] = o;
+    out_m[w] = m;
+    out_f[w] = f;
+    n.reach += members<kHardware>(c_w);
+    if (o != 0) n.obstacle += members<kHardware>(o);  // most words hold no obstacle
+    if (m != 0) n.measured += members<kHardware>(m);
+    if (f != 0) n.free += members<kHardware>(f);
+  }
+  return n;
+}
+
+CLOSERANGE_POPCNT_TARGET Counts fuse_words_popcnt(const uint64_t* C, std::size_t begin, std::size_t end,
+                                                  const std::vector<const uint64_t*>& free_sets,
+                                                  const std::vector<std::array<const uint64_t*, 3>>& obstacle_sets,
+                                                  uint64_t* out_o, uint64_t* out_m, uint64_t* out_f) {
+  return fuse_words<true>(C, begin, end, free_sets, obstacle_sets, out_o, out_m, out_f);
+}
+
+//! wide ∩ C word by word (restricted's loop).
+template <bool kHardware>
+[[gnu::always_inline]] inline Counts restrict_words(const uint64_t* C, const FusedBits& wide, FusedBits& out,
+                                                   std::size_t words) {
+  Counts n;
+  const uint64_t *wo = wide.obstacle.words(), *wm = wide.measured.words(), *wf = wide.free.words();
+  uint64_t *o_out = out.obstacle.words(), *m_out = out.measured.words(), *f_out = out.free.words();
+  for (std::size_t w = 0; w < words; ++w) {
+    const uint64_t c = C[w];
+    if (c == 0) continue;
+    const uint64_t o = wo[w] & c, m = wm[w] & c, f = wf[w] & c;
+    o_out[w] = o;
+    m_out[w] = m;
+    f_out[w] = f;
+    n.reach += members<kHardware>(c);
+    if (o != 0) n.obstacle += members<kHardware>(o);  // most words hold no obstacle
+    if (m != 0) n.measured += members<kHardware>(m);
+    if (f != 0) n.free += members<kHardware>(f);
+  }
+  return n;
+}
+
+CLOSERANGE_POPCNT_TARGET Counts restrict_words_popcnt(const uint64_t* C, const FusedBits& wide, FusedBits& out,
+                                                      std::size_t words) {
+  return restrict_words<true>(C, wide, out, words);
+}
+
 }  // namespace
 
 FusionResult fuse(const Lattice& lattice, const VoxelMask& reachable, const std::vector<SensorSetsView>& sensors,
@@ -320,18 +423,31 @@ void fuse_bits_into(const CellBits& reachable, const std::vector<SensorBitsView>
     }
   }
   // The inputs as in select_inputs: F of every sensor that certifies free space, {P, O, F} of every sensor
-  // whose obstacles count (its own F, to tell "some other sensor certifies it free").
+  // whose obstacles count (its own F, to tell "some other sensor certifies it free"); each with its words.
   result.stale_sensors.clear();
-  std::vector<const uint64_t*> free_sets;
-  std::vector<std::array<const uint64_t*, 3>> obstacle_sets;
+  struct Input {
+    const uint64_t *P, *O, *F;
+    bool frees, obstacles;
+    std::size_t begin, end;  // its members' words
+  };
+  const std::size_t words = reachable.word_count();
+  std::vector<Input> inputs;
+  std::vector<std::size_t> cuts = {0, words};
   for (const SensorBitsView& s : sensors) {
     if (s.stale) result.stale_sensors.push_back(s.name);
     const bool keep_obstacles = !s.stale || config.stale == StalePolicy::keep_obstacles;
     const uint64_t* F = (!s.stale && s.F != nullptr) ? s.F->words() : nullptr;
-    if (F != nullptr) free_sets.push_back(F);
-    if (keep_obstacles && (s.P != nullptr || s.O != nullptr))
-      obstacle_sets.push_back({s.P ? s.P->words() : nullptr, s.O ? s.O->words() : nullptr, F});
+    Input in{s.P ? s.P->words() : nullptr, s.O ? s.O->words() : nullptr, F, F != nullptr,
+             keep_obstacles && (s.P != nullptr || s.O != nullptr), std::min(s.words_begin, words),
+             std::min(s.words_end, words)};
+    if (!in.frees && !in.obstacles) continue;
+    if (in.begin >= in.end) continue;  // no member anywhere
+    inputs.push_back(in);
+    cuts.push_back(in.begin);
+    cuts.push_back(in.end);
   }
+  std::sort(cuts.begin(), cuts.end());
+  cuts.erase(std::unique(cuts.begin(), cuts.end()), cuts.end());
   result.obstacle.assign(n);
   result.measured.assign(n);
   result.free.assign(n);
@@ -339,37 +455,24 @@ void fuse_bits_into(const CellBits& reachable, const std::vector<SensorBitsView>
   uint64_t* out_o = result.obstacle.words();
   uint64_t* out_m = result.measured.words();
   uint64_t* out_f = result.free.words();
-  std::size_t n_reach = 0, n_obstacle = 0, n_measured = 0, n_free = 0;
-  for (std::size_t w = 0; w < reachable.word_count(); ++w) {
-    const uint64_t c = C[w];
-    if (c == 0) continue;  // nothing reachable here: the outputs stay empty
-    // once: in some F_j; twice: in two or more. Some sensor other than i certifies a cell free exactly
-    // when it is in twice, or in once and not in F_i.
-    uint64_t once = 0, twice = 0;
-    for (const uint64_t* F : free_sets) {
-      twice |= once & F[w];
-      once |= F[w];
+  std::vector<const uint64_t*> free_sets;
+  std::vector<std::array<const uint64_t*, 3>> obstacle_sets;
+  const bool hardware = has_popcnt();
+  Counts n_all;
+  // Between two consecutive cuts the same sensors may have members: only their words are read there.
+  for (std::size_t c = 0; c + 1 < cuts.size(); ++c) {
+    const std::size_t seg_begin = cuts[c], seg_end = cuts[c + 1];
+    free_sets.clear();
+    obstacle_sets.clear();
+    for (const Input& in : inputs) {
+      if (in.begin > seg_begin || in.end < seg_end) continue;  // no member of it here
+      if (in.frees) free_sets.push_back(in.F);
+      if (in.obstacles) obstacle_sets.push_back({in.P, in.O, in.F});
     }
-    uint64_t obstacle = 0, measured = 0;
-    for (const auto& [P, O, F] : obstacle_sets) {
-      if (O != nullptr) {
-        const uint64_t others_free = F != nullptr ? (twice | (once & ~F[w])) : once;
-        obstacle |= O[w] & ~others_free;
-      }
-      if (P != nullptr) measured |= P[w];
-    }
-    const uint64_t o = c & (obstacle | measured);
-    const uint64_t m = c & measured;
-    const uint64_t f = c & once & ~o;
-    out_o[w] = o;
-    out_m[w] = m;
-    out_f[w] = f;
-    n_reach += popcount(c);
-    if (o != 0) n_obstacle += popcount(o);  // most words hold no obstacle
-    if (m != 0) n_measured += popcount(m);
-    if (f != 0) n_free += popcount(f);
+    n_all += hardware ? fuse_words_popcnt(C, seg_begin, seg_end, free_sets, obstacle_sets, out_o, out_m, out_f)
+                      : fuse_words<false>(C, seg_begin, seg_end, free_sets, obstacle_sets, out_o, out_m, out_f);
   }
-  set_counts(result, n_reach, n_obstacle, n_measured, n_free);
+  set_counts(result, n_all.reach, n_all.obstacle, n_all.measured, n_all.free);
 }
 
 FusedBits fuse_bits(const CellBits& reachable, const std::vector<SensorBitsView>& sensors, const FusionConfig& config) {
@@ -389,21 +492,9 @@ FusedBits restricted(const FusedBits& wide, const CellBits& reachable) {
   result.obstacle.assign(n);
   result.measured.assign(n);
   result.free.assign(n);
-  std::size_t n_reach = 0, n_obstacle = 0, n_measured = 0, n_free = 0;
-  const uint64_t* C = reachable.words();
-  for (std::size_t w = 0; w < reachable.word_count(); ++w) {
-    const uint64_t c = C[w];
-    if (c == 0) continue;
-    const uint64_t o = wide.obstacle.words()[w] & c, m = wide.measured.words()[w] & c, f = wide.free.words()[w] & c;
-    result.obstacle.words()[w] = o;
-    result.measured.words()[w] = m;
-    result.free.words()[w] = f;
-    n_reach += popcount(c);
-    if (o != 0) n_obstacle += popcount(o);  // most words hold no obstacle
-    if (m != 0) n_measured += popcount(m);
-    if (f != 0) n_free += popcount(f);
-  }
-  set_counts(result, n_reach, n_obstacle, n_measured, n_free);
+  const Counts counts = has_popcnt() ? restrict_words_popcnt(reachable.words(), wide, result, reachable.word_count())
+                                     : restrict_words<false>(reachable.words(), wide, result, reachable.word_count());
+  set_counts(result, counts.reach, counts.obstacle, counts.measured, counts.free);
   return result;
 }
 

@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 #include <closerange/fuse/fusion.hpp>
 
+#include <algorithm>
+#include <bit>
 #include <random>
 #include <string>
 
@@ -359,6 +361,87 @@ TEST(FusionBits, MatchesCellByCellOracleOnRandomSets) {
   EXPECT_THROW(restricted(FusedBits{}, CellBits(n)), std::invalid_argument);
 }
 
+// Each sensor's members confined to a range of words (a laser's few rows, a camera's frustum), the range given in
+// the view: the same sets as the oracle, with ranges that overlap, nest, touch, are empty or cover everything; and
+// members outside a sensor's range are not read (the caller's guarantee is what the fusion relies on).
+TEST(FusionBits, WordRangesGiveTheSetsOfTheOracle) {
+  const Lattice lattice(0.1, Box{Vec3(-1.5, -1.5, 0), Vec3(1.5, 1.5, 1.2)});
+  std::mt19937 rng(47);
+  const std::size_t n = lattice.size(), words = (n + 63) / 64;
+  for (int trial = 0; trial < 6; ++trial) {
+    auto random_mask = [&](double p, std::size_t begin, std::size_t end) {
+      std::bernoulli_distribution d(p);
+      VoxelMask m(n);
+      for (std::size_t k = 64 * begin; k < std::min(n, 64 * end); ++k) m[k] = d(rng);
+      return m;
+    };
+    std::bernoulli_distribution dc(0.7);
+    VoxelMask C(n);
+    for (auto& v : C) v = dc(rng);
+    const int sensors = 2 + trial % 3;
+    std::vector<std::pair<std::size_t, std::size_t>> ranges;
+    for (int i = 0; i < sensors; ++i) {
+      std::size_t a = rng() % (words + 1), b = rng() % (words + 1);
+      if (a > b) std::swap(a, b);
+      if (i == 0 && trial % 2 == 0) a = 0, b = words;  // everything
+      if (i == 1 && trial == 3) b = a;                  // empty
+      if (i == 1 && trial == 5) a = ranges[0].second, b = std::min(words, a + 5);  // touching sensor 0's
+      ranges.emplace_back(a, b);
+    }
+    std::vector<VoxelMask> P, O, F;
+    for (int i = 0; i < sensors; ++i) {
+      const auto [a, b] = ranges[static_cast<std::size_t>(i)];
+      P.push_back(random_mask(0.05, a, b));
+      O.push_back(random_mask(0.3, a, b));
+      F.push_back(random_mask(0.5, a, b));
+      for (std::size_t k = 0; k < n; ++k) O[i][k] = O[i][k] || P[i][k];
+    }
+    std::vector<CellBits> Pb, Ob, Fb;
+    for (int i = 0; i < sensors; ++i) Pb.push_back(pack(P[i])), Ob.push_back(pack(O[i])), Fb.push_back(pack(F[i]));
+    std::vector<SensorSetsView> views;
+    std::vector<SensorBitsView> bit_views;
+    for (int i = 0; i < sensors; ++i) {
+      const std::string name = std::string("s").append(std::to_string(i));
+      const bool stale = trial == 4 && i == 1;
+      views.push_back({name, &P[i], &O[i], &F[i], stale});
+      SensorBitsView v{name, &Pb[i], &Ob[i], &Fb[i], stale};
+      v.words_begin = ranges[static_cast<std::size_t>(i)].first;
+      v.words_end = ranges[static_cast<std::size_t>(i)].second;
+      bit_views.push_back(v);
+    }
+    for (StalePolicy policy : {StalePolicy::unknown, StalePolicy::keep_obstacles}) {
+      const FusedBits fast = fuse_bits(pack(C), bit_views, {policy});
+      const FusionResult slow = fuse_reference(lattice, C, views, {policy});
+      EXPECT_EQ(fast.obstacle.bytes(), slow.obstacle) << "trial " << trial;
+      EXPECT_EQ(fast.measured.bytes(), slow.measured) << "trial " << trial;
+      EXPECT_EQ(fast.free.bytes(), slow.free) << "trial " << trial;
+      EXPECT_EQ(fast.obstacle_voxels, slow.obstacle_voxels);
+      EXPECT_EQ(fast.measured_voxels, slow.measured_voxels);
+      EXPECT_EQ(fast.free_voxels, slow.free_voxels);
+      EXPECT_EQ(fast.reachable_voxels, slow.reachable_voxels);
+    }
+  }
+  // A member outside its sensor's range is not read: a laser's P given words [0, 1) misses a member in word 2.
+  CellBits C(n), P(n);
+  for (std::size_t k = 0; k < 192; ++k) C.set(k);
+  P.set(130);
+  SensorBitsView view{"laser", &P, &P, nullptr, false};
+  EXPECT_EQ(fuse_bits(C, {view}).obstacle_voxels, 1u);
+  view.words_end = 1;
+  EXPECT_EQ(fuse_bits(C, {view}).obstacle_voxels, 0u);
+}
+
+// The bit trick that counts members where the CPU has no popcnt instruction (fusion picks one at run time: both
+// count the same).
+TEST(FusionBits, PopcountCountsTheMembers) {
+  std::mt19937_64 rng(3);
+  for (int k = 0; k < 2000; ++k) {
+    const uint64_t x = k < 64 ? (uint64_t{1} << k) - 1 : k < 128 ? ~uint64_t{0} << (k - 64) : rng() & rng();
+    EXPECT_EQ(popcount(x), static_cast<std::size_t>(std::popcount(x))) << x;
+  }
+  EXPECT_EQ(popcount(~uint64_t{0}), 64u);
+}
+
 // pack() through a window takes exactly the members inside it, on lattices whose rows are not whole
 // words; the whole-mask pack takes all of them.
 TEST(FusionBits, PackTakesTheWindowsMembers) {
@@ -425,6 +508,17 @@ TEST(FusionBits, PackBelowIsThePackOfTheMaskBelow) {
         pack_below_into(lattice, values, t, want, within);
         EXPECT_EQ(within, pack(lattice, mask, want)) << threshold;
         EXPECT_EQ(bits_window(lattice, got, nullptr, CellWindow::all(lattice)).lo, want.lo);
+        // Within candidates (C(t) within its sweep): exactly the candidates below the threshold, the last
+        // partial word included; values outside the candidates are never taken.
+        VoxelMask candidate_mask(n), both(n);
+        for (std::size_t k = 0; k < n; ++k) {
+          candidate_mask[k] = values[k] < 255 || rng() % 3 == 0;
+          both[k] = candidate_mask[k] && mask[k];
+        }
+        if (density == 1) candidate_mask[n - 2] = 0, both[n - 2] = 0;  // a word with cells below but no candidate
+        CellBits among(5);  // reused: reassigned
+        pack_below_into(values, t, pack(candidate_mask), among);
+        EXPECT_EQ(among, pack(both)) << threshold;
       }
     }
     // The union of two sets inside random windows.
@@ -452,6 +546,7 @@ TEST(FusionBits, PackBelowIsThePackOfTheMaskBelow) {
     EXPECT_TRUE(bits_window(lattice, ab, &bb, CellWindow{}).empty());
     CellBits out;
     EXPECT_THROW(pack_below_into(lattice, std::vector<uint8_t>(n - 1), 3, out), std::invalid_argument);
+    EXPECT_THROW(pack_below_into(std::vector<uint8_t>(n - 1), 3, CellBits(n), out), std::invalid_argument);
     EXPECT_THROW(
         pack_below_into(lattice, std::vector<uint8_t>(n), 3, CellWindow{Vec3i::Zero(), d + Vec3i::Ones()}, out),
         std::invalid_argument);

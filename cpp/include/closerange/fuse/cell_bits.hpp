@@ -82,4 +82,9 @@ CellWindow pack_below_into(const Lattice& lattice, const std::vector<uint8_t>& v
 void pack_below_into(const Lattice& lattice, const std::vector<uint8_t>& values, uint8_t threshold,
                      const CellWindow& within, CellBits& out);
 
+//! The members k of `candidates` with values[k] < threshold into `out`, reading the values only in the words that
+//! hold a candidate: C(t) from its sweep's ticks, within the sweep's members (the cells below any threshold are
+//! members of the sweep), at a fraction of a pass over the window. Throws std::invalid_argument when the sizes differ.
+void pack_below_into(const std::vector<uint8_t>& values, uint8_t threshold, const CellBits& candidates, CellBits& out);
+
 }  // namespace closerange::fuse

@@ -113,6 +113,10 @@ struct SensorBitsView {
   const CellBits* O = nullptr;  //!< voxels occupied or occluded by obstacle points (P ⊆ O)
   const CellBits* F = nullptr;  //!< voxels certified free
   bool stale = false;           //!< newest frame older than the sensor's timeout
+  //! Every member of P, O and F lies in the words [words_begin, words_end) (classify::SensorBits::written_begin,
+  //! written_end; the caller guarantees it): fusion reads the sensor's words there only (a laser's sets span a few
+  //! rows of the box; recycled bits outside their last range are not even in cache). Clipped to the sets' words.
+  std::size_t words_begin = 0, words_end = static_cast<std::size_t>(-1);
 };
 
 //! The fused sets of one frame as bit sets (an eighth of FusionResult's memory): what a pipeline's frame holds.
