@@ -176,7 +176,8 @@ void Pipeline::SensorSlot::retire_sets() {
 }
 
 std::shared_ptr<Pipeline::KeptSets> Pipeline::SensorSlot::recycled_sets() {
-  // use_count 1: only this slot holds the spare (the fusion let go of it), so no one reads it while it is rewritten.
+  // use_count 1: only this slot holds the spare (the fusion names sets by id and holds none), so no one reads it while
+  // it is rewritten.
   for (auto it = spare_sets.begin(); it != spare_sets.end(); ++it) {
     if (it->use_count() != 1) continue;
     std::shared_ptr<KeptSets> spare = std::move(*it);
@@ -310,6 +311,8 @@ Pipeline::SensorStep Pipeline::refresh_sensor(std::size_t i, double stamp, const
       for (const auto& [mask, bits] :
            {std::pair{&computed->P, &kept->P}, {&computed->O, &kept->O}, {&computed->F, &kept->F}})
         if (!mask->empty()) fuse::pack_into(lattice_, *mask, within, *bits);  // an empty mask: the empty set
+      kept->written_begin = 0;  // members anywhere in the words
+      kept->written_end = std::max({kept->P.word_count(), kept->O.word_count(), kept->F.word_count()});
       if (config_.all_sensor_sets) kept->all = std::move(computed);
     };
     if (config_.method == classify::Method::projection) {
@@ -343,6 +346,7 @@ Pipeline::SensorStep Pipeline::refresh_sensor(std::size_t i, double stamp, const
       keep_packed(std::make_shared<classify::SensorSets>(
           classify::compute_sensor_sets(lattice_, s, slot.T_base_sensor, *slot.rays, classify_config)));
     }
+    kept->id = ++slot.sets_made;
     slot.sets = std::move(kept);
     slot.sets_sweep = sweep_.id();
   }
@@ -354,27 +358,30 @@ Pipeline::SensorStep Pipeline::refresh_sensor(std::size_t i, double stamp, const
 const fuse::FusedBits& Pipeline::KeptFusion::fused(const Pipeline& pipeline, const SweepCells& sweep,
                                                    const std::vector<SensorStep>& steps) {
   const std::size_t n = steps.size();
-  std::vector<std::shared_ptr<const KeptSets>> used(n);
+  std::vector<const KeptSets*> used(n, nullptr);
+  std::vector<std::uint64_t> ids(n, 0);
   std::vector<uint8_t> stale(n);
   for (std::size_t i = 0; i < n; ++i) {
     stale[i] = steps[i].stale ? 1 : 0;
-    if (!steps[i].stale && steps[i].sets) used[i] = steps[i].sets;
+    if (!steps[i].stale && steps[i].sets) used[i] = steps[i].sets.get(), ids[i] = steps[i].sets->id;
   }
-  if (valid_ && sweep_ == sweep.sweep && sets_ == used && stale_ == stale) return fused_;
+  if (valid_ && sweep_ == sweep.sweep && sets_ == ids && stale_ == stale) return fused_;
   std::vector<fuse::SensorBitsView> views;
   for (std::size_t i = 0; i < n; ++i) {
-    const KeptSets* s = used[i].get();  // none: the empty sets (null views)
+    const KeptSets* s = used[i];  // none: the empty sets (null views)
     auto set = [&](const fuse::CellBits KeptSets::*member) -> const fuse::CellBits* {
       return s != nullptr && (s->*member).size() != 0 ? &(s->*member) : nullptr;
     };
-    views.push_back(fuse::SensorBitsView{pipeline.config_.sensors[i].name, set(&KeptSets::P), set(&KeptSets::O),
-                                         set(&KeptSets::F), stale[i] != 0});
+    fuse::SensorBitsView view{pipeline.config_.sensors[i].name, set(&KeptSets::P), set(&KeptSets::O),
+                              set(&KeptSets::F), stale[i] != 0};
+    if (s != nullptr) view.words_begin = s->written_begin, view.words_end = s->written_end;  // its members' words
+    views.push_back(view);
   }
   valid_ = false;                                          // until the fusion below is complete (it may throw)
   fuse::fuse_bits_into(sweep.members, views, {}, fused_);  // in the kept buffers
   valid_ = true;
   sweep_ = sweep.sweep;
-  sets_ = std::move(used);
+  sets_ = std::move(ids);
   stale_ = std::move(stale);
   return fused_;
 }
@@ -505,7 +512,8 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   if (reach_threshold == reach::CompactReachableSet::kUnreachable) {
     result.reachable = sweep_cells_.members;  // every tick in: C(t) is the sweep
   } else {
-    fuse::pack_below_into(lattice_, kept.ticks, reach_threshold, window, result.reachable);
+    // Only the words holding a member of the sweep (C(t) ⊆ the sweep): about a third of the window's.
+    fuse::pack_below_into(kept.ticks, reach_threshold, sweep_cells_.members, result.reachable);
   }
   double fusion_ms = ms_since(t);
 

@@ -271,9 +271,13 @@ class Pipeline {
   struct KeptSets {
     fuse::CellBits P, O, F;
     std::shared_ptr<const classify::SensorSets> all;  //!< null without all_sensor_sets
-    //! The words compute_sensor_bits_into wrote into P, O, F (classify::SensorBits::written_begin, written_end):
-    //! what it clears when these bits are recycled for a later frame.
+    //! The words compute_sensor_bits_into wrote into P, O, F (classify::SensorBits::written_begin, written_end), every
+    //! word of sets packed from masks: what it clears when these bits are recycled for a later frame, and the only
+    //! words of them that the fusion reads (SensorBitsView::words_begin, words_end).
     std::size_t written_begin = 0, written_end = 0;
+    //! Names this computation of the sets (SensorSlot::sets_made at it; 0: none): what the fusion compares, so
+    //! that recycled storage holding a later computation is never mistaken for the sets it fused.
+    std::uint64_t id = 0;
   };
 
   //! The current sweep's members as bits and their bounding window: what each frame's C(t) is packed
@@ -307,10 +311,14 @@ class Pipeline {
     //! fusion intersects with C(t)): valid while the frame and the sweep `sets_sweep` are current.
     std::shared_ptr<KeptSets> sets;
     std::uint64_t sets_sweep = 0;
+    //! Sets computed into this slot so far: names its current sets (KeptSets::id) for the fusion.
+    std::uint64_t sets_made = 0;
     //! Retired sets (at most kSpareSets, newest last) whose bits a later frame's sets are computed into once
-    //! nothing else holds them (use_count 1: the fusion keeps the last frame's sets until the next fusion).
+    //! nothing else holds them (use_count 1). The fusion names sets by id and holds none, so the sets just retired
+    //! are free at once: one spare per slot (three were resident with the fusion holding them: 5.2 MB more per
+    //! sensor at 0.02 m).
     std::vector<std::shared_ptr<KeptSets>> spare_sets;
-    static constexpr std::size_t kSpareSets = 2;
+    static constexpr std::size_t kSpareSets = 1;
 
     void invalidate();   //!< drops the rays, their preparation and the sets
     void moved();        //!< drops the sets (the rays stay: they are in B(t_i); the preparation is placed anew)
@@ -328,7 +336,8 @@ class Pipeline {
   };
 
   //! The sensors' sets fused within the last swept set, and what they were fused from (the sweep,
-  //! each sensor's sets — held, so a new set is never mistaken for a freed one — and staleness).
+  //! each sensor's sets by id — not held, so that their storage is free for the next frame's sets —
+  //! and staleness).
   class KeptFusion {
    public:
     //! The fusion of `steps` within the sweep `sweep` (its members as bits), fused again only when the
@@ -340,7 +349,7 @@ class Pipeline {
     fuse::FusedBits fused_;  //!< its buffers reused by every fusion
     bool valid_ = false;
     std::uint64_t sweep_ = 0;
-    std::vector<std::shared_ptr<const KeptSets>> sets_;
+    std::vector<std::uint64_t> sets_;  //!< per sensor the KeptSets::id fused (0: none)
     std::vector<uint8_t> stale_;
   };
 
