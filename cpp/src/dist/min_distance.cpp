@@ -220,7 +220,8 @@ namespace {
 //! Nearest boundary centre (or box, when `half` > 0: boxes centre ± half) to p, improving `best`
 //! only where nearer than best.d2. Blocks are visited nearest first; with `candidates`, only those
 //! blocks (in increasing order: the caller's guarantee that no other block is nearer than best.d2).
-void search_point(const ObstacleIndex& index, const Vec3& p, double half, Nearest& best,
+// (not inlined, here and in search_mesh: each shows apart in a profile, for the cost of a call per point or link)
+[[gnu::noinline]] void search_point(const ObstacleIndex& index, const Vec3& p, double half, Nearest& best,
                   std::vector<std::pair<double, uint32_t>>& order, const std::vector<uint32_t>* candidates) {
   const auto& blocks = index.blocks();
   const auto& centres = index.centres();
@@ -281,7 +282,7 @@ std::size_t link_count(const RobotGeometry& robot) {
 }
 
 //! Exact mesh-to-boxes distance of one link, improving `best` (initialised by the caller).
-void search_mesh(const ObstacleIndex& index, const TriangleMesh& mesh, Nearest& best) {
+[[gnu::noinline]] void search_mesh(const ObstacleIndex& index, const TriangleMesh& mesh, Nearest& best) {
   if (mesh.faces.rows() == 0) return;
   const double half = 0.5 * index.lattice().resolution();
   const Vec3 h = Vec3::Constant(half);
