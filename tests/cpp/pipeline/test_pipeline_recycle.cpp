@@ -106,6 +106,33 @@ void run_against_fresh(int threads) {
 
 TEST(PipelineRecycle, RecycledSetsGiveTheFramesOfFreshStorage) { run_against_fresh(1); }
 
+// The robot stands (the sweep of C(t) is kept) while every sensor sends a new frame at each update: each sensor's
+// new sets are computed into the storage its previous sets just left (one spare per slot), so the fusion must tell
+// them apart by more than their address. Every frame equals a fresh pipeline's fed the same newest frames.
+TEST(PipelineRecycle, SetsRecycledInPlaceUnderAKeptSweepAreFusedAnew) {
+  PipelineConfig config = three_sensors(1);
+  config.reach_slack = 0.05;  // the sweep is kept: the robot does not move
+  Pipeline running(config);
+  const auto n = static_cast<Eigen::Index>(running.robot().joint_names().size());
+  const Eigen::VectorXd q = Eigen::VectorXd::Constant(n, 0.2), q_dot = Eigen::VectorXd::Zero(n);
+  const int sensors = static_cast<int>(running.config().sensors.size());
+  for (int k = 0; k < 8; ++k) {
+    const double t = 0.05 * k;
+    std::vector<sensor::RangeImage> ranges;
+    for (int s = 0; s < sensors; ++s) {
+      ranges.push_back(frame_of(running.config().sensors[static_cast<std::size_t>(s)].model, s, k));
+      running.set_sensor_frame(s, t, ranges.back(), q);
+    }
+    const FrameResult got = running.update(t, q, q_dot);
+    if (k > 0) {
+      EXPECT_FALSE(got.reach_swept) << "frame " << k;  // the kept sweep served
+    }
+    Pipeline fresh(config);
+    for (int s = 0; s < sensors; ++s) fresh.set_sensor_frame(s, t, ranges[static_cast<std::size_t>(s)], q);
+    expect_same(got, fresh.update(t, q, q_dot), k);
+  }
+}
+
 TEST(PipelineRecycle, RecycledSetsGiveTheFramesOfFreshStorageWithTwoThreads) { run_against_fresh(2); }
 
 }  // namespace
