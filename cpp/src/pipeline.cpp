@@ -311,7 +311,7 @@ Pipeline::SensorStep Pipeline::refresh_sensor(std::size_t i, double stamp, const
       for (const auto& [mask, bits] :
            {std::pair{&computed->P, &kept->P}, {&computed->O, &kept->O}, {&computed->F, &kept->F}})
         if (!mask->empty()) fuse::pack_into(lattice_, *mask, within, *bits);  // an empty mask: the empty set
-      kept->written_begin = 0;  // members anywhere in the words
+      kept->written_begin = 0;                                                // members anywhere in the words
       kept->written_end = std::max({kept->P.word_count(), kept->O.word_count(), kept->F.word_count()});
       if (config_.all_sensor_sets) kept->all = std::move(computed);
     };
@@ -372,8 +372,8 @@ const fuse::FusedBits& Pipeline::KeptFusion::fused(const Pipeline& pipeline, con
     auto set = [&](const fuse::CellBits KeptSets::*member) -> const fuse::CellBits* {
       return s != nullptr && (s->*member).size() != 0 ? &(s->*member) : nullptr;
     };
-    fuse::SensorBitsView view{pipeline.config_.sensors[i].name, set(&KeptSets::P), set(&KeptSets::O),
-                              set(&KeptSets::F), stale[i] != 0};
+    fuse::SensorBitsView view{pipeline.config_.sensors[i].name, set(&KeptSets::P), set(&KeptSets::O), set(&KeptSets::F),
+                              stale[i] != 0};
     if (s != nullptr) view.words_begin = s->written_begin, view.words_end = s->written_end;  // its members' words
     views.push_back(view);
   }

@@ -222,7 +222,8 @@ namespace {
 //! blocks (in increasing order: the caller's guarantee that no other block is nearer than best.d2).
 // (not inlined, here and in search_mesh: each shows apart in a profile, for the cost of a call per point or link)
 [[gnu::noinline]] void search_point(const ObstacleIndex& index, const Vec3& p, double half, Nearest& best,
-                  std::vector<std::pair<double, uint32_t>>& order, const std::vector<uint32_t>* candidates) {
+                                    std::vector<std::pair<double, uint32_t>>& order,
+                                    const std::vector<uint32_t>* candidates) {
   const auto& blocks = index.blocks();
   const auto& centres = index.centres();
   const Vec3 h = Vec3::Constant(half);
@@ -319,12 +320,12 @@ int build_face_tree(FaceTree& tree, const std::vector<Face>& faces, std::size_t 
   int axis = 0;
   (c_hi - c_lo).maxCoeff(&axis);
   const std::size_t mid = begin + (end - begin) / 2;
-  std::nth_element(tree.order.begin() + static_cast<std::ptrdiff_t>(begin),
-                   tree.order.begin() + static_cast<std::ptrdiff_t>(mid),
-                   tree.order.begin() + static_cast<std::ptrdiff_t>(end), [&](uint32_t x, uint32_t y) {
-                     const double cx = faces[x].lo[axis] + faces[x].hi[axis], cy = faces[y].lo[axis] + faces[y].hi[axis];
-                     return cx < cy || (cx == cy && x < y);
-                   });
+  std::nth_element(
+      tree.order.begin() + static_cast<std::ptrdiff_t>(begin), tree.order.begin() + static_cast<std::ptrdiff_t>(mid),
+      tree.order.begin() + static_cast<std::ptrdiff_t>(end), [&](uint32_t x, uint32_t y) {
+        const double cx = faces[x].lo[axis] + faces[x].hi[axis], cy = faces[y].lo[axis] + faces[y].hi[axis];
+        return cx < cy || (cx == cy && x < y);
+      });
   const int left = build_face_tree(tree, faces, begin, mid);
   const int right = build_face_tree(tree, faces, mid, end);
   tree.nodes[index].left = left, tree.nodes[index].right = right;

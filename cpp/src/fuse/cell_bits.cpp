@@ -202,8 +202,7 @@ void pack_below_into(const Lattice& lattice, const std::vector<uint8_t>& values,
   }
 }
 
-void pack_below_into(const std::vector<uint8_t>& values, uint8_t threshold, const CellBits& candidates,
-                     CellBits& out) {
+void pack_below_into(const std::vector<uint8_t>& values, uint8_t threshold, const CellBits& candidates, CellBits& out) {
   const std::size_t n = values.size();
   if (candidates.size() != n) {
     throw std::invalid_argument("pack_below: the candidates have " + std::to_string(candidates.size()) +

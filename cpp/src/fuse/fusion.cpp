@@ -127,9 +127,9 @@ struct Counts {
 //! Eq. 3–4 on the words [begin, end) of `C` from the sensors' words (fuse_bits_into's segment loop).
 template <bool kHardware>
 [[gnu::always_inline]] inline Counts fuse_words(const uint64_t* C, std::size_t begin, std::size_t end,
-                                               const std::vector<const uint64_t*>& free_sets,
-                                               const std::vector<std::array<const uint64_t*, 3>>& obstacle_sets,
-                                               uint64_t* out_o, uint64_t* out_m, uint64_t* out_f) {
+                                                const std::vector<const uint64_t*>& free_sets,
+                                                const std::vector<std::array<const uint64_t*, 3>>& obstacle_sets,
+                                                uint64_t* out_o, uint64_t* out_m, uint64_t* out_f) {
   Counts n;
   for (std::size_t w = begin; w < end; ++w) {
     const uint64_t c_w = C[w];
@@ -173,7 +173,7 @@ CLOSERANGE_POPCNT_TARGET Counts fuse_words_popcnt(const uint64_t* C, std::size_t
 //! wide ∩ C word by word (restricted's loop).
 template <bool kHardware>
 [[gnu::always_inline]] inline Counts restrict_words(const uint64_t* C, const FusedBits& wide, FusedBits& out,
-                                                   std::size_t words) {
+                                                    std::size_t words) {
   Counts n;
   const uint64_t *wo = wide.obstacle.words(), *wm = wide.measured.words(), *wf = wide.free.words();
   uint64_t *o_out = out.obstacle.words(), *m_out = out.measured.words(), *f_out = out.free.words();
@@ -437,8 +437,12 @@ void fuse_bits_into(const CellBits& reachable, const std::vector<SensorBitsView>
     if (s.stale) result.stale_sensors.push_back(s.name);
     const bool keep_obstacles = !s.stale || config.stale == StalePolicy::keep_obstacles;
     const uint64_t* F = (!s.stale && s.F != nullptr) ? s.F->words() : nullptr;
-    Input in{s.P ? s.P->words() : nullptr, s.O ? s.O->words() : nullptr, F, F != nullptr,
-             keep_obstacles && (s.P != nullptr || s.O != nullptr), std::min(s.words_begin, words),
+    Input in{s.P ? s.P->words() : nullptr,
+             s.O ? s.O->words() : nullptr,
+             F,
+             F != nullptr,
+             keep_obstacles && (s.P != nullptr || s.O != nullptr),
+             std::min(s.words_begin, words),
              std::min(s.words_end, words)};
     if (!in.frees && !in.obstacles) continue;
     if (in.begin >= in.end) continue;  // no member anywhere

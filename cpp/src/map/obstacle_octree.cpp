@@ -181,7 +181,8 @@ constexpr uint64_t even_bits(uint64_t x) {
 //! are, free when all are free (not occupied), unknown when none is a member, else mixed; children
 //! outside the window (its columns, rows and layers: `cells.within`) are unknown. The same codes as
 //! the fold of build_pyramid over the decoded rows (ObstacleOctree.BitSetsGiveTheTreeOfTheMasks).
-[[gnu::noinline]] void level_one_from_bits(const Lattice& lattice, const CellCodes& cells, const Level& child, Level& level) {
+[[gnu::noinline]] void level_one_from_bits(const Lattice& lattice, const CellCodes& cells, const Level& child,
+                                           Level& level) {
   const Vec3i child_hi = child.lo + child.dims - Vec3i::Ones();
   const Vec3i hi = level.lo + level.dims - Vec3i::Ones();
   const Vec3i min_key = lattice.min_cell().array() + Lattice::kKeyOffset;  // key of lattice cell (0, 0, 0)

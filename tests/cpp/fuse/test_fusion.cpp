@@ -383,8 +383,8 @@ TEST(FusionBits, WordRangesGiveTheSetsOfTheOracle) {
     for (int i = 0; i < sensors; ++i) {
       std::size_t a = rng() % (words + 1), b = rng() % (words + 1);
       if (a > b) std::swap(a, b);
-      if (i == 0 && trial % 2 == 0) a = 0, b = words;  // everything
-      if (i == 1 && trial == 3) b = a;                  // empty
+      if (i == 0 && trial % 2 == 0) a = 0, b = words;                              // everything
+      if (i == 1 && trial == 3) b = a;                                             // empty
       if (i == 1 && trial == 5) a = ranges[0].second, b = std::min(words, a + 5);  // touching sensor 0's
       ranges.emplace_back(a, b);
     }
@@ -516,7 +516,7 @@ TEST(FusionBits, PackBelowIsThePackOfTheMaskBelow) {
           both[k] = candidate_mask[k] && mask[k];
         }
         if (density == 1) candidate_mask[n - 2] = 0, both[n - 2] = 0;  // a word with cells below but no candidate
-        CellBits among(5);  // reused: reassigned
+        CellBits among(5);                                             // reused: reassigned
         pack_below_into(values, t, pack(candidate_mask), among);
         EXPECT_EQ(among, pack(both)) << threshold;
       }
