@@ -282,60 +282,7 @@ std::size_t link_count(const RobotGeometry& robot) {
   return links;
 }
 
-//! A link's faces with what the search reads of each: corners, bounding box, the slab of its extent along its unit
-//! normal (slab false when degenerate).
-struct Face {
-  Vec3 a, b, c, lo, hi, u, u_abs;
-  double t_lo = 0.0, t_hi = 0.0;
-  bool slab = false;
-};
-
-//! A bounding-box tree over a link's faces: node n holds faces [begin, end) of the order when it is a leaf (left < 0),
-//! else children left and left + 1... (right). Built by median splits along the longest axis of the centroids.
-struct FaceTree {
-  struct Node {
-    Vec3 lo, hi;
-    int left = -1, right = -1;
-    std::size_t begin = 0, end = 0;
-  };
-  std::vector<Node> nodes;
-  std::vector<uint32_t> order;  // face indices, leaves' ranges
-};
-
-constexpr std::size_t kLeafFaces = 4;
-
-int build_face_tree(FaceTree& tree, const std::vector<Face>& faces, std::size_t begin, std::size_t end) {
-  const int index = static_cast<int>(tree.nodes.size());
-  tree.nodes.emplace_back();
-  Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf), c_lo = lo, c_hi = hi;
-  for (std::size_t k = begin; k < end; ++k) {
-    const Face& f = faces[tree.order[k]];
-    lo = lo.cwiseMin(f.lo), hi = hi.cwiseMax(f.hi);
-    const Vec3 centre = 0.5 * (f.lo + f.hi);
-    c_lo = c_lo.cwiseMin(centre), c_hi = c_hi.cwiseMax(centre);
-  }
-  tree.nodes[index].lo = lo, tree.nodes[index].hi = hi;
-  tree.nodes[index].begin = begin, tree.nodes[index].end = end;
-  if (end - begin <= kLeafFaces) return index;
-  int axis = 0;
-  (c_hi - c_lo).maxCoeff(&axis);
-  const std::size_t mid = begin + (end - begin) / 2;
-  std::nth_element(
-      tree.order.begin() + static_cast<std::ptrdiff_t>(begin), tree.order.begin() + static_cast<std::ptrdiff_t>(mid),
-      tree.order.begin() + static_cast<std::ptrdiff_t>(end), [&](uint32_t x, uint32_t y) {
-        const double cx = faces[x].lo[axis] + faces[x].hi[axis], cy = faces[y].lo[axis] + faces[y].hi[axis];
-        return cx < cy || (cx == cy && x < y);
-      });
-  const int left = build_face_tree(tree, faces, begin, mid);
-  const int right = build_face_tree(tree, faces, mid, end);
-  tree.nodes[index].left = left, tree.nodes[index].right = right;
-  return index;
-}
-
-//! Exact mesh-to-boxes distance of one link, improving `best` (initialised by the caller). Per candidate block
-//! (nearest first), the link's faces through a bounding-box tree, pruned by the best so far: the pairs that the full
-//! search over every face and cell could take. Ties keep the full search's winner: the pair first in the order
-//! (face, cell) of that search, after what `best` held on entry.
+//! Exact mesh-to-boxes distance of one link, improving `best` (initialised by the caller).
 [[gnu::noinline]] void search_mesh(const ObstacleIndex& index, const TriangleMesh& mesh, Nearest& best) {
   if (mesh.faces.rows() == 0) return;
   const double half = 0.5 * index.lattice().resolution();
@@ -348,91 +295,56 @@ int build_face_tree(FaceTree& tree, const std::vector<Face>& faces, std::size_t 
       return;
     }
   }
-  if (best.d2 == 0.0) return;  // nothing can be nearer, and ties keep what best holds
   const Vec3 mesh_lo = mesh.vertices.colwise().minCoeff().transpose();
   const Vec3 mesh_hi = mesh.vertices.colwise().maxCoeff().transpose();
+  std::vector<uint32_t> candidates;
   const auto& blocks = index.blocks();
   const auto& centres = index.centres();
-  std::vector<std::pair<double, uint32_t>> candidates;  // (lower bound, block), nearest first
   for (uint32_t b = 0; b < blocks.size(); ++b) {
-    const double lb =
-        geometry::squared_distance_box_box(mesh_lo, mesh_hi, blocks[b].centre_lo - h, blocks[b].centre_hi + h);
-    if (lb <= best.d2) candidates.emplace_back(lb, b);
+    if (geometry::squared_distance_box_box(mesh_lo, mesh_hi, blocks[b].centre_lo - h, blocks[b].centre_hi + h) <
+        best.d2) {
+      candidates.push_back(b);
+    }
   }
-  if (candidates.empty()) return;
-  std::sort(candidates.begin(), candidates.end());
-  std::vector<Face> faces(static_cast<std::size_t>(mesh.faces.rows()));
-  FaceTree tree;
-  tree.order.resize(faces.size());
-  for (std::size_t f = 0; f < faces.size(); ++f) {
-    Face& face = faces[f];
-    const auto fi = static_cast<Eigen::Index>(f);
-    face.a = mesh.vertices.row(mesh.faces(fi, 0)).transpose();
-    face.b = mesh.vertices.row(mesh.faces(fi, 1)).transpose();
-    face.c = mesh.vertices.row(mesh.faces(fi, 2)).transpose();
-    face.lo = face.a.cwiseMin(face.b).cwiseMin(face.c), face.hi = face.a.cwiseMax(face.b).cwiseMax(face.c);
+  for (Eigen::Index f = 0; f < mesh.faces.rows() && best.d2 > 0.0; ++f) {
+    const Vec3 a = mesh.vertices.row(mesh.faces(f, 0)).transpose();
+    const Vec3 b = mesh.vertices.row(mesh.faces(f, 1)).transpose();
+    const Vec3 c = mesh.vertices.row(mesh.faces(f, 2)).transpose();
+    const Vec3 lo = a.cwiseMin(b).cwiseMin(c), hi = a.cwiseMax(b).cwiseMax(c);
     // A second lower bound beside the bounding boxes': the gap between a box and the slab of the triangle's
     // extent along its (unit) normal u. It holds for any direction u; kSlack [m] covers the rounding of both
-    // it and the exact distance, so a pair it skips is one the exact test would not take, nor tie.
-    Vec3 u = (face.b - face.a).cross(face.c - face.a);
+    // it and the exact distance, so a pair it skips is one the exact test would not take either.
+    Vec3 u = (b - a).cross(c - a);
     const double u_norm = u.norm();
-    face.slab = u_norm > 0.0 && std::isfinite(u_norm);
-    if (face.slab) {
+    const bool slab = u_norm > 0.0 && std::isfinite(u_norm);
+    double t_lo = 0.0, t_hi = 0.0;
+    if (slab) {
       u /= u_norm;
-      face.t_lo = std::min({u.dot(face.a), u.dot(face.b), u.dot(face.c)});
-      face.t_hi = std::max({u.dot(face.a), u.dot(face.b), u.dot(face.c)});
+      t_lo = std::min({u.dot(a), u.dot(b), u.dot(c)});
+      t_hi = std::max({u.dot(a), u.dot(b), u.dot(c)});
     }
-    face.u = u, face.u_abs = u.cwiseAbs();
-    tree.order[f] = static_cast<uint32_t>(f);
-  }
-  build_face_tree(tree, faces, 0, faces.size());
-  // Whether the box centre ± extent lies farther than sqrt(best.d2) from the face's slab.
-  auto slab_far = [&](const Face& face, const Vec3& centre, const Vec3& extent) {
-    if (!face.slab) return false;
-    const double t = face.u.dot(centre), r = face.u_abs.dot(extent);
-    const double gap = std::max(face.t_lo - (t + r), (t - r) - face.t_hi) - kSlack;
-    return gap > 0.0 && gap * gap >= best.d2;
-  };
-  // The full search's order of a pair: face-major, then the cell's place in the index (blocks in order).
-  const auto cells = static_cast<int64_t>(centres.size());
-  int64_t best_key = -1;  // what best held on entry comes first
-  std::vector<int> stack;
-  for (const auto& [block_lb, bi] : candidates) {
-    if (block_lb > best.d2) break;  // this and every later block: all pairs farther than the best
-    const ObstacleIndex::Block& block = blocks[bi];
-    const Vec3 block_lo = block.centre_lo - h, block_hi = block.centre_hi + h;
-    const Vec3 block_centre = 0.5 * (block.centre_lo + block.centre_hi), block_extent = 0.5 * (block_hi - block_lo);
-    stack.assign(1, 0);
-    while (!stack.empty()) {
-      const FaceTree::Node& node = tree.nodes[static_cast<std::size_t>(stack.back())];
-      stack.pop_back();
-      if (geometry::squared_distance_box_box(node.lo, node.hi, block_lo, block_hi) > best.d2) continue;
-      if (node.left >= 0) {
-        stack.push_back(node.right);
-        stack.push_back(node.left);
-        continue;
-      }
-      for (std::size_t k = node.begin; k < node.end; ++k) {
-        const uint32_t f = tree.order[k];
-        const Face& face = faces[f];
-        if (best.d2 == 0.0 && static_cast<int64_t>(f) * cells > best_key) continue;  // can only tie, and later
-        if (geometry::squared_distance_box_box(face.lo, face.hi, block_lo, block_hi) > best.d2) continue;
-        if (slab_far(face, block_centre, block_extent)) continue;
-        for (std::size_t i = block.begin; i < block.end; ++i) {
-          const Vec3 box_lo = centres[i] - h, box_hi = centres[i] + h;
-          if (geometry::squared_distance_box_box(face.lo, face.hi, box_lo, box_hi) > best.d2) continue;
-          if (slab_far(face, centres[i], h)) continue;
-          Vec3 on_tri, on_box;
-          // Exact up to and including best.d2 itself (a tie must be told from a farther pair).
-          const double d = geometry::distance_triangle_box(face.a, face.b, face.c, box_lo, box_hi, on_tri, on_box,
-                                                           std::nextafter(best.d2, kInf));
-          const int64_t key = static_cast<int64_t>(f) * cells + static_cast<int64_t>(i);
-          if (d * d < best.d2 || (d * d == best.d2 && key < best_key)) {
-            best.d2 = d * d;
-            best.robot_point = on_tri;
-            best.obstacle_point = on_box;
-            best_key = key;
-          }
+    const Vec3 u_abs = u.cwiseAbs();
+    // Whether the box centre ± extent lies at least sqrt(best.d2) from the slab.
+    auto slab_far = [&](const Vec3& centre, const Vec3& extent) {
+      if (!slab) return false;
+      const double t = u.dot(centre), r = u_abs.dot(extent);
+      const double gap = std::max(t_lo - (t + r), (t - r) - t_hi) - kSlack;
+      return gap > 0.0 && gap * gap >= best.d2;
+    };
+    for (uint32_t bi : candidates) {
+      const ObstacleIndex::Block& block = blocks[bi];
+      if (geometry::squared_distance_box_box(lo, hi, block.centre_lo - h, block.centre_hi + h) >= best.d2) continue;
+      if (slab_far(0.5 * (block.centre_lo + block.centre_hi), 0.5 * (block.centre_hi - block.centre_lo) + h)) continue;
+      for (std::size_t i = block.begin; i < block.end; ++i) {
+        const Vec3 box_lo = centres[i] - h, box_hi = centres[i] + h;
+        if (geometry::squared_distance_box_box(lo, hi, box_lo, box_hi) >= best.d2) continue;
+        if (slab_far(centres[i], h)) continue;
+        Vec3 on_tri, on_box;
+        const double d = geometry::distance_triangle_box(a, b, c, box_lo, box_hi, on_tri, on_box, best.d2);
+        if (d * d < best.d2) {
+          best.d2 = d * d;
+          best.robot_point = on_tri;
+          best.obstacle_point = on_box;
         }
       }
     }
