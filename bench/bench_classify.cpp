@@ -126,7 +126,12 @@ Scene make_scene() {
   lidar.noise = {0.03, 0.0, 0.0, 3.0};
   Isometry3 T_lidar = Isometry3::Identity();
   T_lidar.translation() = Vec3(0.0, 0.0, 1.6);
-  scene.sensors = {{camera, T_cam}, {laser, T_laser}, {lidar, T_lidar}};
+  // The same lidar pitched 20° forward (a tilted mount: not upright, so no column shares its azimuths in B's z).
+  sensor::Sensor tilted = lidar;
+  tilted.name = "lidar20";
+  Isometry3 T_tilted = T_lidar;
+  T_tilted.linear() = Eigen::AngleAxisd(20.0 * M_PI / 180, Vec3::UnitY()).toRotationMatrix();
+  scene.sensors = {{camera, T_cam}, {laser, T_laser}, {lidar, T_lidar}, {tilted, T_tilted}};
   return scene;
 }
 
@@ -317,13 +322,14 @@ void bench_prepare() {
 //! What the pipeline does per frame and sweep after prepare_rays: compute_sensor_bits_into with P, O, F
 //! (fusion_only) and with all six sets, whole box and within the 1.2 m ball (as a mask and as bits); thread CPU time
 //! [ms], p50 / p95 / max of CLOSERANGE_BENCH_RUNS runs (21 unless given; callgrind: 1), and a digest of every set to
-//! compare builds bit for bit. CLOSERANGE_BENCH_ONLY as for `sets`.
+//! compare builds bit for bit. CLOSERANGE_BENCH_ONLY as for `sets`; CLOSERANGE_BENCH_WHERE=box (ball, bits): one only.
 void bench_bits() {
   using namespace closerange;
   const Scene scene = make_scene();
   const char* only = std::getenv("CLOSERANGE_BENCH_ONLY");
   const char* runs_env = std::getenv("CLOSERANGE_BENCH_RUNS");
   const int runs = runs_env != nullptr ? std::max(1, std::atoi(runs_env)) : 21;
+  const char* where_only = std::getenv("CLOSERANGE_BENCH_WHERE");  // box, ball or bits: that one only
   std::printf("bits: compute_sensor_bits_into of a prepared frame, thread CPU time [ms], p50 / p95 / max\n");
   std::printf("%-7s %5s %5s | %26s | %26s | %s\n", "sensor", "r [m]", "where", "P, O, F", "all six", "digest");
   for (const auto& [s, T] : scene.sensors) {
@@ -335,6 +341,7 @@ void bench_bits() {
       const classify::PreparedRays prepared = classify::prepare_rays(lattice, s, T, rays);
       const fuse::CellBits ball_bits = fuse::pack(ball);
       for (const char* where : {"box", "ball", "bits"}) {  // bits: the ball as Config::restrict_bits (the pipeline's)
+        if (where_only != nullptr && std::string(where_only) != where) continue;
         classify::Config few, all;
         few.outputs = classify::Outputs::fusion_only;
         if (where[1] == 'a') few.restrict_to = ball, all.restrict_to = ball;

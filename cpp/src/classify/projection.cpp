@@ -1312,6 +1312,282 @@ void classify_lidar_columns(const Frame& frame, const PreparedTable& table, cons
     }
 }
 
+// ---- a lidar in any other pose, voxel by voxel ----
+
+//! The diamond angle of (x, y) ≠ 0: in [0, 4) (0 on +x, 1 on +y, 2 on −x, 3 on −y), increasing with the angle
+//! atan2(y, x) taken in [0, 2π), for one division instead of an atan2. Half a turn adds exactly 2: two directions
+//! less than π apart in angle are less than 2 apart in it. Its slope is 1/(|cos| + |sin|)² ∈ [1/2, 1] per radian.
+inline double diamond(double x, double y) {
+  if (y >= 0.0) return x >= 0.0 ? y / (x + y) : 1.0 - x / (y - x);
+  return x < 0.0 ? 2.0 - y / (-x - y) : 3.0 + x / (x - y);
+}
+
+//! A lidar's azimuth columns of a box from its corners' diamond angles, measured from azimuth_min (so that the
+//! grid's seam lies at 0), without atan2: column u's angle α_u = u·inc, and the box's angles reach α_u + δ exactly
+//! when their diamond angle reaches that of α_u + δ (the diamond angle is monotone). With δ twice the footprint's
+//! pad (kUvPad columns), far above the rounding of these diamond angles (≈ 1e-16 against a margin of 1e-6·inc/2),
+//! the columns found hold those that azimuth_rects' floor and ceil give, rects included, and may be wider.
+class AzimuthColumns {
+ public:
+  explicit AzimuthColumns(const sensor::Lidar& lidar)
+      : count_(lidar.azimuth_count), full_turn_(lidar.azimuth_count * lidar.azimuth_increment >= kTwoPi - 1e-9) {
+    const double inc = lidar.azimuth_increment, delta = 2.0 * kUvPad * inc;
+    // Unwrapped diamond angles of α_u ± δ for u in [−1, count] at [u + 1] (4 per turn; a whole turn from the
+    // diamond angle's own turn, within 0.3 of 2α/π), then +∞.
+    auto unwrapped = [](double alpha) {
+      const double d = diamond(std::cos(alpha), std::sin(alpha));
+      return d + 4.0 * std::round((alpha * (2.0 / std::numbers::pi) - d) / 4.0);
+    };
+    for (int u = -1; u <= count_; ++u) {
+      up_.push_back(unwrapped(u * inc + delta)), down_.push_back(unwrapped(u * inc - delta));
+    }
+    up_.push_back(std::numeric_limits<double>::infinity()), down_.push_back(up_.back());
+    // Buckets of diamond angle [0, 4) narrower than a column (a column spans at least inc/2 of it): per bucket
+    // the last u whose threshold lies below the bucket's start, so that a search steps over a column or two.
+    buckets_ = static_cast<int>(std::min(65536.0, std::ceil(8.0 / inc)));
+    scale_ = buckets_ / 4.0;
+    up_at_.resize(static_cast<std::size_t>(buckets_)), down_at_.resize(up_at_.size());
+    for (int b = 0, a = -1, c = -1; b < buckets_; ++b) {
+      const double start = b / scale_;
+      while (up_[static_cast<std::size_t>(a + 2)] <= start) ++a;
+      while (down_[static_cast<std::size_t>(c + 2)] < start) ++c;
+      up_at_[static_cast<std::size_t>(b)] = a, down_at_[static_cast<std::size_t>(b)] = c;
+    }
+  }
+
+  //! The columns of a box whose corners' diamond angles span [dmin, dmax] (dmin in [0, 4), dmax − dmin < 2: the
+  //! box does not meet the axis) into fp.rects with rows [v0, v1]; fp.inside_grid is kept only when the columns
+  //! needed no clamping, as azimuth_rects tells.
+  void rects(double dmin, double dmax, int v0, int v1, Footprint& fp) const {
+    const int a = floor_column(dmin), b = ceil_column(dmax);
+    fp.inside_grid = fp.inside_grid && (full_turn_ || (a >= 0 && b <= count_ - 1));
+    fp.rects[0] = Rect{std::max(a, 0), std::min(b, count_ - 1), v0, v1};
+    fp.rects[1] = Rect{0, -1, v0, v1};
+    if (dmax - 4.0 > down_[0]) {  // reaches past a full turn: the first columns, one turn on
+      const int b2 = ceil_column(dmax - 4.0);
+      if (a < 0) {
+        fp.rects[0] = Rect{0, count_ - 1, v0, v1};
+      } else if (b2 >= 0) {
+        fp.rects[1] = Rect{0, std::min(b2, count_ - 1), v0, v1};
+      }
+    } else if (a < 0) {  // starts before the first column: the last columns, one turn on
+      fp.rects[1] = Rect{std::max(floor_column(dmin + 4.0), 0), count_ - 1, v0, v1};
+    }
+  }
+  //! The nearest column below `d` (the ray of the box's centre's diamond angle may be it or the next).
+  int nearest_below(double d) const { return std::clamp(floor_column(d), 0, count_ - 1); }
+
+ private:
+  int bucket(double d) const { return std::clamp(static_cast<int>(d * scale_), 0, buckets_ - 1); }
+  //! The largest u in [−1, count] with diamond(α_u + δ) ≤ d (for d ≥ the first threshold, which is negative).
+  int floor_column(double d) const {
+    int u = up_at_[static_cast<std::size_t>(bucket(d))];
+    while (up_[static_cast<std::size_t>(u + 2)] <= d) ++u;
+    while (u >= 0 && !(up_[static_cast<std::size_t>(u + 1)] <= d)) --u;
+    return u;
+  }
+  //! The smallest u in [−1, count + 1] with diamond(α_u − δ) ≥ d (count + 1: none).
+  int ceil_column(double d) const {
+    int u = down_at_[static_cast<std::size_t>(bucket(d))];  // the last below: the answer is u + 1 or near it
+    while (down_[static_cast<std::size_t>(u + 2)] < d) ++u;
+    while (u >= 0 && !(down_[static_cast<std::size_t>(u + 1)] < d)) --u;
+    return u + 1;
+  }
+  int count_;
+  bool full_turn_;
+  int buckets_ = 1;
+  double scale_ = 1.0;
+  std::vector<double> up_, down_;     //!< diamond(α_u ± δ) at [u + 1], u in [−1, count], then +∞
+  std::vector<int> up_at_, down_at_;  //!< per bucket: the last u below its start
+};
+
+//! A lidar that is not upright, voxel by voxel over the cells [lo, hi], with what its neighbours share: per lattice
+//! vertex its diamond angle about the lidar's spin axis and its squared distance from it (one division and no atan2
+//! per vertex), per voxel its rows from ElevationRows (the corners' z in the sensor frame, the distance from the axis
+//! bounded via the centre as scanner_footprint bounds it), its columns from AzimuthColumns, the table's lanes over
+//! both, then what classify_voxel decides from them. The bracket holds every ray that may cross the voxel (rows and
+//! columns at least scanner_footprint's), so the sets contain the node hierarchy's (O, R, U, V ⊇; F ⊆; tested). F:
+//! where the voxel is surely crossed (Frame::cross_distance), or else where a ray of the bracket, first the one
+//! nearest the centre, crosses it shrunk past range_min, as ray_crosses tells (no walk along every ray).
+void classify_lidar_voxels(const Frame& frame, const Vec3i& lo, const Vec3i& hi, const Out& out) {
+  const auto& lidar = std::get<sensor::Lidar>(frame.sensor.model);
+  const Lattice& lattice = frame.lattice;
+  const double res = lattice.resolution();
+  const int rows = lidar.elevation_count, width = frame.width;
+  const Vec3i ext = hi - lo + Vec3i::Ones();
+  // The sensor frame turned about its z axis by −azimuth_min: azimuths measured from the grid's first column.
+  const Isometry3 T = Eigen::AngleAxisd(-lidar.azimuth_min, Vec3::UnitZ()) * frame.T_sensor_base;
+  const Vec3 step_x = T.linear().col(0) * res, step_y = T.linear().col(1) * res, step_z = T.linear().col(2) * res;
+  const double hz = 0.5 * (std::abs(step_x.z()) + std::abs(step_y.z()) + std::abs(step_z.z()));  // z half-extent
+  const double half_diagonal = 0.5 * std::sqrt(3.0) * res;  // as scanner_footprint's, of the voxel
+  // Per vertex plane k: per (x, y) vertex its diamond angle and squared distance from the axis (planes k, k + 1).
+  const std::size_t vx = static_cast<std::size_t>(ext.x()) + 1, plane_vertices = vx * (ext.y() + 1);
+  std::vector<double> angle(2 * plane_vertices), rho2(2 * plane_vertices);
+  auto fill_plane = [&](int k, std::size_t slot) {
+    double* d = angle.data() + slot * plane_vertices;
+    double* r = rho2.data() + slot * plane_vertices;
+    for (int j = 0; j <= ext.y(); ++j) {
+      const Vec3 row = T * (Vec3(lo.x(), lo.y() + j, lo.z() + k) * res);
+      for (int i = 0; i <= ext.x(); ++i) {
+        const Vec3 p = row + i * step_x;
+        const std::size_t at = static_cast<std::size_t>(j) * vx + i;
+        d[at] = diamond(p.x(), p.y()), r[at] = p.x() * p.x() + p.y() * p.y();
+      }
+    }
+  };
+  // Per axis: the squared gap from the origin to the cell and its farthest face (B; distances as scanner_footprint's).
+  const Vec3 o = frame.origin_base;
+  std::array<std::vector<double>, 3> near2, far2;
+  for (int axis = 0; axis < 3; ++axis) {
+    for (int c = lo[axis]; c <= hi[axis]; ++c) {
+      const double a = c * res - o[axis], b = (c + 1) * res - o[axis];
+      const double gap = std::max({0.0, a, -b});
+      near2[static_cast<std::size_t>(axis)].push_back(gap * gap);
+      far2[static_cast<std::size_t>(axis)].push_back(std::max(a * a, b * b));
+    }
+  }
+  const ElevationRows elevation(lidar);
+  const AzimuthColumns columns(lidar);
+  const double e_min = lidar.elevation_min, e_inc = lidar.elevation_increment;
+  // The rays' directions in B and their inverses, as ray_crosses makes them (Lidar::ray from per-column and per-row
+  // sines and cosines), made when a voxel first needs them.
+  std::vector<Vec3> dirs, inv_dirs;
+  auto make_dirs = [&] {
+    std::vector<double> cos_a(static_cast<std::size_t>(width)), sin_a(cos_a.size());
+    for (int u = 0; u < width; ++u) {
+      const double a = lidar.azimuth_min + u * lidar.azimuth_increment;
+      cos_a[static_cast<std::size_t>(u)] = std::cos(a), sin_a[static_cast<std::size_t>(u)] = std::sin(a);
+    }
+    const Eigen::Matrix3d& R = frame.T_base_sensor.linear();
+    dirs.resize(static_cast<std::size_t>(width) * rows), inv_dirs.resize(dirs.size());
+    for (int v = 0; v < rows; ++v) {
+      const double e = e_min + v * e_inc, ce = std::cos(e), se = std::sin(e);
+      for (int u = 0; u < width; ++u) {
+        const std::size_t at = static_cast<std::size_t>(v) * width + u;
+        dirs[at] = R * Vec3(ce * cos_a[static_cast<std::size_t>(u)], ce * sin_a[static_cast<std::size_t>(u)], se);
+        inv_dirs[at] = dirs[at].cwiseInverse();
+      }
+    }
+  };
+  // ray_crosses for ray (u, v) and the cell [c0, c1] (B, shrunk), via the inverse direction (within an ulp or two
+  // of the quotient, far inside the shrink).
+  const double past = frame.range_min + kCrossShrink;
+  auto crosses = [&](int u, int v, const Vec3& c0, const Vec3& c1) {
+    const std::size_t at = static_cast<std::size_t>(v) * width + u;
+    const Vec3& d = dirs[at];
+    double t0 = 0.0, t1 = std::numeric_limits<double>::infinity();
+    for (int axis = 0; axis < 3; ++axis) {
+      if (d[axis] == 0.0) {
+        if (o[axis] < c0[axis] || o[axis] > c1[axis]) return false;
+        continue;
+      }
+      double ta = (c0[axis] - o[axis]) * inv_dirs[at][axis], tb = (c1[axis] - o[axis]) * inv_dirs[at][axis];
+      if (ta > tb) std::swap(ta, tb);
+      t0 = std::max(t0, ta), t1 = std::min(t1, tb);
+    }
+    return t1 > t0 && t1 > past;
+  };
+  const Members& members = frame.restriction.members;
+  const bool strict = frame.config.free_space == FreeSpace::strict;
+  fill_plane(0, 0);
+  for (int k = 0; k < ext.z(); ++k) {
+    const std::size_t bottom = static_cast<std::size_t>(k & 1), top = bottom ^ 1;
+    fill_plane(k + 1, top);
+    const double* d_lo = angle.data() + bottom * plane_vertices;
+    const double* d_hi = angle.data() + top * plane_vertices;
+    const double* r_lo = rho2.data() + bottom * plane_vertices;
+    const double* r_hi = rho2.data() + top * plane_vertices;
+    const int z = lo.z() + k;
+    for (int j = 0; j < ext.y(); ++j) {
+      const int y = lo.y() + j;
+      const Vec3 centre_row = T * (Vec3(lo.x() + 0.5, y + 0.5, z + 0.5) * res);
+      const std::size_t row_index = lattice.index(Vec3i(lo.x(), y, z));
+      const double nf_yz = near2[1][static_cast<std::size_t>(j)] + near2[2][static_cast<std::size_t>(k)];
+      const double ff_yz = far2[1][static_cast<std::size_t>(j)] + far2[2][static_cast<std::size_t>(k)];
+      int a = -2, b = rows + 1;  // the last voxel's rows: where the searches start
+      for (int i = 0; i < ext.x(); ++i) {
+        const std::size_t index = row_index + static_cast<std::size_t>(i);
+        if (!members(index)) continue;
+        const Vec3 c = centre_row + i * step_x;
+        const double zmin = c.z() - hz, zmax = c.z() + hz;
+        // The corners' squared distances from the axis (at most at a corner: it is convex).
+        const std::size_t v00 = static_cast<std::size_t>(j) * vx + i, v01 = v00 + 1, v10 = v00 + vx, v11 = v10 + 1;
+        const double rho_max =
+            std::sqrt(std::max(std::max(std::max(r_lo[v00], r_lo[v01]), std::max(r_lo[v10], r_lo[v11])),
+                               std::max(std::max(r_hi[v00], r_hi[v01]), std::max(r_hi[v10], r_hi[v11]))));
+        // (sqrt rather than hypot: within an ulp, far inside ElevationRows' δ and the axis margin below)
+        const double rho_c = std::sqrt(c.x() * c.x() + c.y() * c.y());
+        const double rho_lo = std::max(0.0, rho_c - half_diagonal);
+        int first_row = 0, last_row = 0;
+        if (rho_lo > 0.0) {
+          a = elevation.floor_row(zmin, zmin <= 0.0 ? rho_lo : rho_max, std::clamp(a, -2, rows));
+          b = elevation.ceil_row(zmax, zmax >= 0.0 ? rho_lo : rho_max, std::clamp(b, -1, rows + 1));
+          first_row = a, last_row = b;
+        } else {  // the voxel may hold the axis: scanner_footprint's bracket with atan2
+          const double e_hi = zmax >= 0.0 ? std::atan2(zmax, rho_lo) : std::atan2(zmax, rho_max);
+          const double e_lo = zmin <= 0.0 ? std::atan2(zmin, rho_lo) : std::atan2(zmin, rho_max);
+          first_row = static_cast<int>(std::floor((e_lo - e_min) / e_inc - kUvPad));
+          last_row = static_cast<int>(std::ceil((e_hi - e_min) / e_inc + kUvPad));
+        }
+        const int v0 = std::max(first_row, 0), v1 = std::min(last_row, rows - 1);
+        if (v0 > v1) continue;  // above or below every row
+        Footprint fp;
+        fp.inside_grid = first_row >= 0 && last_row <= rows - 1;
+        if (rho_c <= half_diagonal + 2e-9) {  // the axis may pass through the voxel (azimuth_rects' test): all columns
+          fp.inside_grid = false;
+          fp.rects[0] = Rect{0, width - 1, v0, v1};
+        } else {
+          const std::array<double, 8> corner{d_lo[v00], d_lo[v01], d_lo[v10], d_lo[v11],
+                                             d_hi[v00], d_hi[v01], d_hi[v10], d_hi[v11]};
+          double dmin = corner[0], dmax = corner[0];
+          for (int n = 1; n < 8; ++n) dmin = std::min(dmin, corner[n]), dmax = std::max(dmax, corner[n]);
+          if (dmax - dmin >= 2.0) {  // across the seam (less than half a turn wide): the corners past it, a turn on
+            dmin = std::numeric_limits<double>::infinity(), dmax = -dmin;
+            for (const double d : corner) {
+              const double unwrapped = d < 2.0 ? d + 4.0 : d;
+              dmin = std::min(dmin, unwrapped), dmax = std::max(dmax, unwrapped);
+            }
+          }
+          columns.rects(dmin, dmax, v0, v1, fp);
+        }
+        const Lanes q = query_footprint(frame, fp);
+        if (!q.any_ray()) continue;
+        const double far = std::sqrt(far2[0][static_cast<std::size_t>(i)] + ff_yz);
+        const double near = std::sqrt(near2[0][static_cast<std::size_t>(i)] + nf_yz);
+        // classify_voxel on these lanes and distances.
+        const double far_mm = (far + kFarPad) * 1000.0;
+        const bool hid_o = q.v[0] <= far_mm, hid_r = q.v[1] <= far_mm, hid_u = q.v[2] <= far_mm;
+        const bool in_view = far >= frame.range_min - kFarPad && near <= frame.range_max + kFarPad;
+        put_bit(out.O, index, hid_o);
+        if (out.R) put_bit(out.R, index, hid_r), put_bit(out.U, index, hid_u), put_bit(out.V, index, in_view);
+        if (hid_o || hid_r || hid_u || !in_view) continue;
+        if (strict && (!fp.inside_grid || near < frame.range_min || far > frame.range_max)) continue;
+        if (fp.inside_grid && frame.cross_distance > 0.0 && near >= frame.range_min && far < frame.cross_distance) {
+          put_bit(out.F, index, true);  // surely crossed (surely_crossed)
+          continue;
+        }
+        if (dirs.empty()) make_dirs();
+        const Vec3 c0 = Vec3(lo.x() + i, y, z) * res + Vec3::Constant(kCrossShrink);
+        const Vec3 c1 = Vec3(lo.x() + i + 1, y + 1, z + 1) * res - Vec3::Constant(kCrossShrink);
+        // First the ray nearest the centre's diamond angle and elevation row (a guess: any ray may do), then all.
+        bool crossed = false;
+        if (rho_c > half_diagonal + 2e-9) {
+          const double dc = diamond(c.x(), c.y());
+          const int uc = columns.nearest_below(dc);
+          const int vc = std::clamp((v0 + v1) / 2, 0, rows - 1);
+          crossed = crosses(uc, vc, c0, c1) || crosses(std::min(uc + 1, width - 1), vc, c0, c1);
+        }
+        int checks = 0;
+        for (const Rect& r : fp.rects)
+          for (int v = r.v0; v <= r.v1 && !crossed && checks < kMaxCrossingChecks; ++v)
+            for (int u = r.u0; u <= r.u1 && !crossed && checks < kMaxCrossingChecks; ++u, ++checks)
+              crossed = crosses(u, v, c0, c1);
+        if (crossed) put_bit(out.F, index, true);
+      }
+    }
+  }
+}
+
 //! Cells that the sensor's rays can reach inside the box: [lo, hi] per axis (empty when hi < lo).
 void reachable_cells(const Frame& frame, double reach, Vec3i& lo, Vec3i& hi) {
   const Lattice& lattice = frame.lattice;
@@ -1585,8 +1861,8 @@ SensorSets compute_sensor_sets(const PreparedRays& prepared, const Config& confi
 
 namespace {
 
-//! compute_sensor_bits_into; `columns_allowed` false: the reference, an upright lidar too by the node hierarchy and
-//! an upright scanner's azimuths computed at every corner (Frame::upright false).
+//! compute_sensor_bits_into; `columns_allowed` false: the reference, a lidar in any pose too by the node hierarchy
+//! and an upright scanner's azimuths computed at every corner (Frame::upright false).
 //! `settle` false: no node settled whole (Frame::settle).
 void compute_into(const PreparedRays& prepared, const Config& config, SensorBits& sets, bool columns_allowed,
                   bool settle = true) {
@@ -1664,13 +1940,15 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorBits
   }
   if ((hi.array() < lo.array()).any()) return;
   written(lattice.index(lo), lattice.index(hi));  // every cell classified lies in [lo, hi]
-  // Scanners that may free space: the cells their rays cross, once, instead of a search per voxel.
-  // An upright lidar goes column by column (classify_lidar_columns), which frees the voxels nearer than the cross
-  // distance without their bits: its rays are walked from where a cell they cross may lie beyond it.
-  const bool columns = columns_allowed && std::holds_alternative<sensor::Lidar>(sensor.model) && upright(T_base_sensor);
+  // Scanners that may free space: the cells their rays cross, once, instead of a search per voxel. A lidar goes
+  // column by column when upright (classify_lidar_columns), else voxel by voxel (classify_lidar_voxels); both find
+  // a crossing ray per voxel among its bracket's, without these bits.
+  const bool is_lidar = std::holds_alternative<sensor::Lidar>(sensor.model);
+  const bool columns = columns_allowed && is_lidar && upright(T_base_sensor);
+  const bool lidar_voxels = columns_allowed && is_lidar && !columns;
   const double cross = cross_distance(sensor.model, lattice.resolution());
   std::vector<uint64_t> crossed;
-  if (!columns && camera == nullptr && (!planar || config.free_space == FreeSpace::paper)) {
+  if (!columns && !lidar_voxels && camera == nullptr && (!planar || config.free_space == FreeSpace::paper)) {
     crossed = crossed_cells(lattice, sensor, T_base_sensor, prepared, lo, hi);
   }
   const Frame frame{lattice,
@@ -1700,6 +1978,8 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorBits
                 all ? sets.V.words() : nullptr};
   if (columns) {
     classify_lidar_columns(frame, *prepared.rays, lo, hi, out);
+  } else if (lidar_voxels) {
+    classify_lidar_voxels(frame, lo, hi, out);
   } else {
     classify_node(frame, lo, hi, out);
   }

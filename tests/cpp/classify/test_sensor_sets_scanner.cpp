@@ -1,8 +1,10 @@
 //! The fast paths of compute_sensor_bits_into against their references: recycled bits (only the last call's words
 //! cleared) against fresh ones, the restriction read as bits against the same restriction as a mask, and a planar
-//! laser's P, O, F (nodes without obstacle rays before them skipped) against every voxel classified on its own.
+//! laser's P, O, F (nodes without obstacle rays before them skipped) against every voxel classified on its own, and
+//! a tilted lidar voxel by voxel against the node hierarchy and the per-ray traversal.
 #include <gtest/gtest.h>
 #include <closerange/classify/projection.hpp>
+#include <closerange/classify/ray_traversal.hpp>
 
 #include "classify/ray_span.hpp"
 #include "classify/scene.hpp"
@@ -140,6 +142,95 @@ TEST(SensorSetsScanner, LaserObstaclesOnlyEqualVoxelByVoxel) {
     }
   }
   EXPECT_GT(hidden, 1000u);
+}
+
+//! `sets` contain `reference` (O, R, U, V ⊇; F ⊆; P equal), and F holds no hidden or unseen voxel.
+void expect_contained(const SensorSets& sets, const SensorSets& reference) {
+  EXPECT_EQ(sets.P, reference.P);
+  EXPECT_EQ(testing::count_not_in(reference.O, sets.O), 0u);
+  EXPECT_EQ(testing::count_not_in(reference.R, sets.R), 0u);
+  EXPECT_EQ(testing::count_not_in(reference.U, sets.U), 0u);
+  EXPECT_EQ(testing::count_not_in(reference.V, sets.V), 0u);
+  EXPECT_EQ(testing::count_not_in(sets.F, reference.F), 0u);
+  for (std::size_t i = 0; i < sets.F.size(); ++i)
+    ASSERT_FALSE(sets.F[i] && (sets.O[i] || sets.R[i] || sets.U[i] || !sets.V[i]));
+}
+
+//! A lidar that is not upright, voxel by voxel (diamond angles instead of atan2): its sets contain the per-ray
+//! traversal's and the node hierarchy's (the reference path), nearly equal to the latter; restricted, the
+//! unrestricted sets intersected with the restriction; as bits, the byte masks' members. Poses: any rotation, a
+//! 20° pitch (a tilted mast), a lidar lying on its side (its axis along B's x or y: columns cross the seam's
+//! plane), and a pose a hair off upright (not upright(), so not by columns); grids: 2° columns, 1° columns, part of
+//! a turn (clamped at both ends) with rows to ±21°; both free-space modes, all invalid policies.
+TEST(SensorSetsScanner, TiltedLidarVoxelsContainReferences) {
+  std::mt19937 rng(20261228);
+  const sensor::InvalidPolicy policies[] = {sensor::InvalidPolicy::unknown, sensor::InvalidPolicy::free,
+                                            sensor::InvalidPolicy::obstacle};
+  std::size_t o_voxels = 0, o_nodes = 0, f_voxels = 0, f_nodes = 0, f_trav = 0;
+  for (int trial = 0; trial < 12; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    const double r = trial < 8 ? 0.1 : 0.05;
+    const Lattice lattice(r, trial < 8 ? Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)}
+                                       : Box{Vec3(-1.5, -1.5, -1.0), Vec3(1.5, 1.5, 1.0)});
+    sensor::Sensor s = testing::make_lidar(policies[trial % 3]);
+    if (trial % 4 == 1) s.noise = sensor::NoiseModel{0.0, 0.0, 0.0, 3.0};
+    auto& lidar = std::get<sensor::Lidar>(s.model);
+    if (trial % 4 == 3) {  // a VLP-16 class grid: 1° azimuth
+      lidar.azimuth_increment = M_PI / 180.0, lidar.azimuth_count = 360;
+    } else if (trial % 4 == 2) {  // part of a turn (footprints clamped at both ends), rows to ±21°
+      lidar.azimuth_min = -2.0, lidar.azimuth_increment = M_PI / 180.0, lidar.azimuth_count = 200;
+      lidar.elevation_min = -21.0 * M_PI / 180.0, lidar.elevation_increment = 3.0 * M_PI / 180.0;
+    }
+    Isometry3 T = random_pose(rng, false);
+    if (trial % 6 == 1) {
+      T.linear() = Eigen::AngleAxisd(20.0 * M_PI / 180.0, Vec3::UnitY()).toRotationMatrix();
+    } else if (trial % 6 == 3) {
+      T.linear() = Eigen::AngleAxisd(M_PI / 2, trial < 6 ? Vec3::UnitY() : Vec3::UnitX()).toRotationMatrix();
+    } else if (trial % 6 == 5) {
+      T.linear() = Eigen::AngleAxisd(1e-12, Vec3::UnitX()).toRotationMatrix();
+    }
+    const auto rays = rendered(rng, s, T);
+    const VoxelMask half = random_mask(rng, lattice.size(), 0.5);
+    for (FreeSpace mode : {FreeSpace::strict, FreeSpace::paper}) {
+      const PreparedRays prepared = prepare_rays(lattice, s, T, rays, Config{mode});
+      const SensorSets voxels = compute_sensor_sets(prepared, Config{mode});
+      const SensorSets nodes = detail::compute_sensor_sets_by_nodes(prepared, Config{mode});
+      const SensorSets trav = classify_traversal(lattice, s, T, rays, Config{mode});
+      expect_contained(voxels, trav);
+      expect_contained(voxels, nodes);
+      Config restricted{mode};
+      restricted.restrict_to = half;
+      const SensorSets part = compute_sensor_sets(prepared, restricted);
+      for (const auto& [whole, in_half] : {std::pair{&voxels.P, &part.P},
+                                           {&voxels.O, &part.O},
+                                           {&voxels.R, &part.R},
+                                           {&voxels.U, &part.U},
+                                           {&voxels.F, &part.F},
+                                           {&voxels.V, &part.V}}) {
+        VoxelMask expected = *whole;
+        for (std::size_t i = 0; i < expected.size(); ++i) expected[i] = expected[i] && half[i];
+        EXPECT_EQ(*in_half, expected);
+      }
+      Config few{mode};
+      few.outputs = Outputs::fusion_only;
+      SensorBits bits;
+      compute_sensor_bits_into(prepared, few, bits);
+      EXPECT_EQ(bits.P, fuse::pack(voxels.P));
+      EXPECT_EQ(bits.O, fuse::pack(voxels.O));
+      EXPECT_EQ(bits.F, fuse::pack(voxels.F));
+      o_voxels += closerange::count(voxels.O) + closerange::count(voxels.U);
+      o_nodes += closerange::count(nodes.O) + closerange::count(nodes.U);
+      f_voxels += closerange::count(voxels.F), f_nodes += closerange::count(nodes.F);
+      f_trav += closerange::count(trav.F);
+    }
+  }
+  EXPECT_GT(o_nodes, 10000u);
+  EXPECT_GT(f_nodes, 10000u);
+  // Nearly the node hierarchy's sets: a few voxels more hidden, a few fewer free.
+  EXPECT_LE(static_cast<double>(o_voxels), 1.01 * static_cast<double>(o_nodes));
+  EXPECT_GE(static_cast<double>(f_voxels), 0.99 * static_cast<double>(f_nodes));
+  std::printf("tilted lidar: O+U %zu voxels, %zu nodes; F %zu voxels, %zu nodes, %zu traversal\n", o_voxels, o_nodes,
+              f_voxels, f_nodes, f_trav);
 }
 
 }  // namespace
