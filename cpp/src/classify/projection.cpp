@@ -1357,10 +1357,12 @@ class AzimuthColumns {
 
   //! The columns of a box whose corners' diamond angles span [dmin, dmax] (dmin in [0, 4), dmax − dmin < 2: the
   //! box does not meet the axis) into fp.rects with rows [v0, v1]; fp.inside_grid is kept only when the columns
-  //! needed no clamping, as azimuth_rects tells.
+  //! needed no clamping, and fp.unclamped set when they need none and lie in one piece or go all round, as
+  //! azimuth_rects tells.
   void rects(double dmin, double dmax, int v0, int v1, Footprint& fp) const {
     const int a = floor_column(dmin), b = ceil_column(dmax);
-    fp.inside_grid = fp.inside_grid && (full_turn_ || (a >= 0 && b <= count_ - 1));
+    const bool columns_inside = full_turn_ || (a >= 0 && b <= count_ - 1);
+    fp.inside_grid = fp.inside_grid && columns_inside;
     fp.rects[0] = Rect{std::max(a, 0), std::min(b, count_ - 1), v0, v1};
     fp.rects[1] = Rect{0, -1, v0, v1};
     if (dmax - 4.0 > down_[0]) {  // reaches past a full turn: the first columns, one turn on
@@ -1373,6 +1375,7 @@ class AzimuthColumns {
     } else if (a < 0) {  // starts before the first column: the last columns, one turn on
       fp.rects[1] = Rect{std::max(floor_column(dmin + 4.0), 0), count_ - 1, v0, v1};
     }
+    fp.unclamped = columns_inside && (full_turn_ || fp.rects[1].empty());
   }
   //! The nearest column below `d` (the ray of the box's centre's diamond angle may be it or the next).
   int nearest_below(double d) const { return std::clamp(floor_column(d), 0, count_ - 1); }
@@ -1401,41 +1404,26 @@ class AzimuthColumns {
   std::vector<int> up_at_, down_at_;  //!< per bucket: the last u below its start
 };
 
-//! A lidar that is not upright, voxel by voxel over the cells [lo, hi], with what its neighbours share: per lattice
-//! vertex its diamond angle about the lidar's spin axis and its squared distance from it (one division and no atan2
-//! per vertex), per voxel its rows from ElevationRows (the corners' z in the sensor frame, the distance from the axis
-//! bounded via the centre as scanner_footprint bounds it), its columns from AzimuthColumns, the table's lanes over
-//! both, then what classify_voxel decides from them. The bracket holds every ray that may cross the voxel (rows and
-//! columns at least scanner_footprint's), so the sets contain the node hierarchy's (O, R, U, V ⊇; F ⊆; tested). F:
-//! where the voxel is surely crossed (Frame::cross_distance), or else where a ray of the bracket, first the one
-//! nearest the centre, crosses it shrunk past range_min, as ray_crosses tells (no walk along every ray).
-void classify_lidar_voxels(const Frame& frame, const Vec3i& lo, const Vec3i& hi, const Out& out) {
+//! A lidar that is not upright, by blocks of 4³ cells over [lo, hi], then voxel by voxel, without atan2: per box its
+//! rows from ElevationRows (its corners' z in the sensor frame, its distance from the spin axis bounded via its centre
+//! as scanner_footprint bounds it) and its columns from AzimuthColumns (its corners' diamond angles), so at least
+//! scanner_footprint's. A block that no row meets or whose rays settle it whole (settle_node) costs one footprint;
+//! the others go voxel by voxel, sharing the block's vertices, deciding as classify_voxel on the table's lanes. The
+//! bracket holds every ray that may cross the box, so the sets contain the node hierarchy's (O, R, U, V ⊇; F ⊆;
+//! tested). F: where the voxel is surely crossed (Frame::cross_distance), or else where a ray of the bracket, first
+//! the one nearest the centre, crosses it shrunk past range_min, as ray_crosses tells (no walk along every ray).
+void classify_lidar_voxels(const Frame& frame, const PreparedTable& table, const Vec3i& lo, const Vec3i& hi,
+                           const Out& out) {
+  constexpr int kBlock = 4, kV = kBlock + 1;  // cells and vertices per block axis
   const auto& lidar = std::get<sensor::Lidar>(frame.sensor.model);
   const Lattice& lattice = frame.lattice;
   const double res = lattice.resolution();
   const int rows = lidar.elevation_count, width = frame.width;
-  const Vec3i ext = hi - lo + Vec3i::Ones();
   // The sensor frame turned about its z axis by −azimuth_min: azimuths measured from the grid's first column.
   const Isometry3 T = Eigen::AngleAxisd(-lidar.azimuth_min, Vec3::UnitZ()) * frame.T_sensor_base;
   const Vec3 step_x = T.linear().col(0) * res, step_y = T.linear().col(1) * res, step_z = T.linear().col(2) * res;
-  const double hz = 0.5 * (std::abs(step_x.z()) + std::abs(step_y.z()) + std::abs(step_z.z()));  // z half-extent
-  const double half_diagonal = 0.5 * std::sqrt(3.0) * res;  // as scanner_footprint's, of the voxel
-  // Per vertex plane k: per (x, y) vertex its diamond angle and squared distance from the axis (planes k, k + 1).
-  const std::size_t vx = static_cast<std::size_t>(ext.x()) + 1, plane_vertices = vx * (ext.y() + 1);
-  std::vector<double> angle(2 * plane_vertices), rho2(2 * plane_vertices);
-  auto fill_plane = [&](int k, std::size_t slot) {
-    double* d = angle.data() + slot * plane_vertices;
-    double* r = rho2.data() + slot * plane_vertices;
-    for (int j = 0; j <= ext.y(); ++j) {
-      const Vec3 row = T * (Vec3(lo.x(), lo.y() + j, lo.z() + k) * res);
-      for (int i = 0; i <= ext.x(); ++i) {
-        const Vec3 p = row + i * step_x;
-        const std::size_t at = static_cast<std::size_t>(j) * vx + i;
-        d[at] = diamond(p.x(), p.y()), r[at] = p.x() * p.x() + p.y() * p.y();
-      }
-    }
-  };
-  // Per axis: the squared gap from the origin to the cell and its farthest face (B; distances as scanner_footprint's).
+  const Vec3 abs_z(std::abs(step_x.z()), std::abs(step_y.z()), std::abs(step_z.z()));  // z extent per cell and axis
+  // Per axis and cell (relative to lo): the squared gap from the origin to the cell and to its farthest face (B).
   const Vec3 o = frame.origin_base;
   std::array<std::vector<double>, 3> near2, far2;
   for (int axis = 0; axis < 3; ++axis) {
@@ -1449,6 +1437,84 @@ void classify_lidar_voxels(const Frame& frame, const Vec3i& lo, const Vec3i& hi,
   const ElevationRows elevation(lidar);
   const AzimuthColumns columns(lidar);
   const double e_min = lidar.elevation_min, e_inc = lidar.elevation_increment;
+  // The footprint of a box of centre c (turned sensor frame) whose corners lie within `half_z` of c in z and within
+  // `half_diagonal` of it, at most √rho2_max from the axis, with diamond angles `corner`; false: no row meets it.
+  // `a`, `b`: where the row searches start, and their answers.
+  auto footprint_of = [&](const Vec3& c, double half_z, double half_diagonal, double rho2_max,
+                          const std::array<double, 8>& corner, int& a, int& b, Footprint& fp) {
+    const double zmin = c.z() - half_z, zmax = c.z() + half_z, rho_max = std::sqrt(rho2_max);
+    // (sqrt rather than hypot: within an ulp, far inside ElevationRows' δ and the axis margin below)
+    const double rho_c = std::sqrt(c.x() * c.x() + c.y() * c.y());
+    const double rho_lo = std::max(0.0, rho_c - half_diagonal);
+    int first_row = 0, last_row = 0;
+    if (rho_lo > 0.0) {
+      a = elevation.floor_row(zmin, zmin <= 0.0 ? rho_lo : rho_max, std::clamp(a, -2, rows));
+      b = elevation.ceil_row(zmax, zmax >= 0.0 ? rho_lo : rho_max, std::clamp(b, -1, rows + 1));
+      first_row = a, last_row = b;
+    } else {  // the box may hold the axis: scanner_footprint's bracket with atan2
+      const double e_hi = zmax >= 0.0 ? std::atan2(zmax, rho_lo) : std::atan2(zmax, rho_max);
+      const double e_lo = zmin <= 0.0 ? std::atan2(zmin, rho_lo) : std::atan2(zmin, rho_max);
+      first_row = static_cast<int>(std::floor((e_lo - e_min) / e_inc - kUvPad));
+      last_row = static_cast<int>(std::ceil((e_hi - e_min) / e_inc + kUvPad));
+    }
+    const int v0 = std::max(first_row, 0), v1 = std::min(last_row, rows - 1);
+    if (v0 > v1) return false;  // above or below every row
+    const bool rows_inside = first_row >= 0 && last_row <= rows - 1;
+    fp.inside_grid = rows_inside;
+    if (rho_c <= half_diagonal + 2e-9) {  // the axis may pass through the box (azimuth_rects' test): all columns
+      fp.inside_grid = fp.unclamped = false;
+      fp.rects[0] = Rect{0, width - 1, v0, v1};
+      return true;
+    }
+    double dmin = corner[0], dmax = corner[0];
+    for (int n = 1; n < 8; ++n) dmin = std::min(dmin, corner[n]), dmax = std::max(dmax, corner[n]);
+    if (dmax - dmin >= 2.0) {  // across the seam (less than half a turn wide): the corners past it, a turn on
+      dmin = std::numeric_limits<double>::infinity(), dmax = -dmin;
+      for (const double d : corner) {
+        const double unwrapped = d < 2.0 ? d + 4.0 : d;
+        dmin = std::min(dmin, unwrapped), dmax = std::max(dmax, unwrapped);
+      }
+    }
+    columns.rects(dmin, dmax, v0, v1, fp);
+    fp.unclamped = fp.unclamped && rows_inside;
+    return true;
+  };
+  // The lanes of a footprint (query_footprint) from the row table (PreparedTable::row_table): per rect the windows of
+  // 2^k columns that tile it, each window's rows [v0, v1] read in place, two rows per SSE2 min.
+  const std::size_t level_size = 4 * static_cast<std::size_t>(width) * rows, column_size = 4 * std::size_t(rows);
+  auto lanes_of = [&](const Footprint& fp) {
+    alignas(16) std::array<int16_t, 8> m;
+    m.fill(kNoRayEntry);
+#if defined(__SSE2__)
+    __m128i acc = _mm_set1_epi16(kNoRayEntry);
+#endif
+    for (const Rect& r : fp.rects) {
+      if (r.u0 > r.u1) continue;
+      const int k =
+          std::min(static_cast<int>(std::bit_width(static_cast<unsigned>(r.u1 - r.u0 + 1))) - 1, table.row_levels);
+      const int step = 1 << k, pairs = (r.v1 - r.v0 + 1) / 2;
+      const int16_t* level = table.row_table.data() + static_cast<std::size_t>(k) * level_size + 4 * std::size_t(r.v0);
+      for (int u = r.u0;; u += step) {
+        const int16_t* column = level + column_size * static_cast<std::size_t>(std::min(u, r.u1 - step + 1));
+#if defined(__SSE2__)
+        for (int n = 0; n < pairs; ++n)
+          acc = _mm_min_epi16(acc, _mm_loadu_si128(reinterpret_cast<const __m128i*>(column + 8 * n)));
+        if ((r.v1 - r.v0 + 1) % 2)
+          acc = _mm_min_epi16(acc, _mm_loadl_epi64(reinterpret_cast<const __m128i*>(column + 8 * pairs)));
+#else
+        for (int n = 0; n < 4 * (r.v1 - r.v0 + 1); ++n) m[n % 4] = std::min(m[n % 4], column[n]);
+#endif
+        if (u + step > r.u1) break;
+      }
+    }
+#if defined(__SSE2__)
+    acc = _mm_min_epi16(acc, _mm_unpackhi_epi64(acc, acc));  // the two rows' halves together
+    _mm_store_si128(reinterpret_cast<__m128i*>(m.data()), acc);
+#endif
+    Lanes lanes;
+    lanes.take_min(m.data());
+    return lanes;
+  };
   // The rays' directions in B and their inverses, as ray_crosses makes them (Lidar::ray from per-column and per-row
   // sines and cosines), made when a voxel first needs them.
   std::vector<Vec3> dirs, inv_dirs;
@@ -1489,103 +1555,110 @@ void classify_lidar_voxels(const Frame& frame, const Vec3i& lo, const Vec3i& hi,
   };
   const Members& members = frame.restriction.members;
   const bool strict = frame.config.free_space == FreeSpace::strict;
-  fill_plane(0, 0);
-  for (int k = 0; k < ext.z(); ++k) {
-    const std::size_t bottom = static_cast<std::size_t>(k & 1), top = bottom ^ 1;
-    fill_plane(k + 1, top);
-    const double* d_lo = angle.data() + bottom * plane_vertices;
-    const double* d_hi = angle.data() + top * plane_vertices;
-    const double* r_lo = rho2.data() + bottom * plane_vertices;
-    const double* r_hi = rho2.data() + top * plane_vertices;
-    const int z = lo.z() + k;
-    for (int j = 0; j < ext.y(); ++j) {
-      const int y = lo.y() + j;
-      const Vec3 centre_row = T * (Vec3(lo.x() + 0.5, y + 0.5, z + 0.5) * res);
-      const std::size_t row_index = lattice.index(Vec3i(lo.x(), y, z));
-      const double nf_yz = near2[1][static_cast<std::size_t>(j)] + near2[2][static_cast<std::size_t>(k)];
-      const double ff_yz = far2[1][static_cast<std::size_t>(j)] + far2[2][static_cast<std::size_t>(k)];
-      int a = -2, b = rows + 1;  // the last voxel's rows: where the searches start
-      for (int i = 0; i < ext.x(); ++i) {
-        const std::size_t index = row_index + static_cast<std::size_t>(i);
-        if (!members(index)) continue;
-        const Vec3 c = centre_row + i * step_x;
-        const double zmin = c.z() - hz, zmax = c.z() + hz;
-        // The corners' squared distances from the axis (at most at a corner: it is convex).
-        const std::size_t v00 = static_cast<std::size_t>(j) * vx + i, v01 = v00 + 1, v10 = v00 + vx, v11 = v10 + 1;
-        const double rho_max =
-            std::sqrt(std::max(std::max(std::max(r_lo[v00], r_lo[v01]), std::max(r_lo[v10], r_lo[v11])),
-                               std::max(std::max(r_hi[v00], r_hi[v01]), std::max(r_hi[v10], r_hi[v11]))));
-        // (sqrt rather than hypot: within an ulp, far inside ElevationRows' δ and the axis margin below)
-        const double rho_c = std::sqrt(c.x() * c.x() + c.y() * c.y());
-        const double rho_lo = std::max(0.0, rho_c - half_diagonal);
-        int first_row = 0, last_row = 0;
-        if (rho_lo > 0.0) {
-          a = elevation.floor_row(zmin, zmin <= 0.0 ? rho_lo : rho_max, std::clamp(a, -2, rows));
-          b = elevation.ceil_row(zmax, zmax >= 0.0 ? rho_lo : rho_max, std::clamp(b, -1, rows + 1));
-          first_row = a, last_row = b;
-        } else {  // the voxel may hold the axis: scanner_footprint's bracket with atan2
-          const double e_hi = zmax >= 0.0 ? std::atan2(zmax, rho_lo) : std::atan2(zmax, rho_max);
-          const double e_lo = zmin <= 0.0 ? std::atan2(zmin, rho_lo) : std::atan2(zmin, rho_max);
-          first_row = static_cast<int>(std::floor((e_lo - e_min) / e_inc - kUvPad));
-          last_row = static_cast<int>(std::ceil((e_hi - e_min) / e_inc + kUvPad));
+  const Vec3i first = lattice.min_cell();
+  const double voxel_half_z = 0.5 * abs_z.sum(), voxel_half_diagonal = 0.5 * std::sqrt(3.0) * res;
+  std::array<double, kV * kV * kV> vertex_angle, vertex_rho2;  // a block's vertices
+  for (int bz = lo.z(); bz <= hi.z(); bz += kBlock)
+    for (int by = lo.y(); by <= hi.y(); by += kBlock)
+      for (int bx = lo.x(); bx <= hi.x(); bx += kBlock) {
+        const Vec3i a(bx, by, bz), b = (a + Vec3i::Constant(kBlock - 1)).cwiseMin(hi);
+        if (!frame.restriction.may_hold(lattice, a - first, b - first)) continue;
+        const Vec3i e = b - a + Vec3i::Ones(), r = a - lo;  // cells per axis; relative to lo
+        // The block's footprint from its 8 corners.
+        std::array<double, 8> corner;
+        double rho2_max = 0.0;
+        for (int c = 0; c < 8; ++c) {
+          const Vec3 p =
+              T * (Vec3(c & 1 ? b.x() + 1 : a.x(), (c >> 1) & 1 ? b.y() + 1 : a.y(), c >> 2 ? b.z() + 1 : a.z()) * res);
+          corner[static_cast<std::size_t>(c)] = diamond(p.x(), p.y());
+          rho2_max = std::max(rho2_max, p.x() * p.x() + p.y() * p.y());
         }
-        const int v0 = std::max(first_row, 0), v1 = std::min(last_row, rows - 1);
-        if (v0 > v1) continue;  // above or below every row
+        const Vec3 centre = T * (0.5 * (a + b + Vec3i::Ones()).cast<double>() * res);
         Footprint fp;
-        fp.inside_grid = first_row >= 0 && last_row <= rows - 1;
-        if (rho_c <= half_diagonal + 2e-9) {  // the axis may pass through the voxel (azimuth_rects' test): all columns
-          fp.inside_grid = false;
-          fp.rects[0] = Rect{0, width - 1, v0, v1};
-        } else {
-          const std::array<double, 8> corner{d_lo[v00], d_lo[v01], d_lo[v10], d_lo[v11],
-                                             d_hi[v00], d_hi[v01], d_hi[v10], d_hi[v11]};
-          double dmin = corner[0], dmax = corner[0];
-          for (int n = 1; n < 8; ++n) dmin = std::min(dmin, corner[n]), dmax = std::max(dmax, corner[n]);
-          if (dmax - dmin >= 2.0) {  // across the seam (less than half a turn wide): the corners past it, a turn on
-            dmin = std::numeric_limits<double>::infinity(), dmax = -dmin;
-            for (const double d : corner) {
-              const double unwrapped = d < 2.0 ? d + 4.0 : d;
-              dmin = std::min(dmin, unwrapped), dmax = std::max(dmax, unwrapped);
+        int row_a = -2, row_b = rows + 1;
+        if (!footprint_of(centre, 0.5 * abs_z.dot(e.cast<double>()), 0.5 * res * e.cast<double>().norm(), rho2_max,
+                          corner, row_a, row_b, fp))
+          continue;
+        const Lanes block_lanes = lanes_of(fp);
+        if (!block_lanes.any_ray()) continue;
+        double block_near2 = 0.0, block_far2 = 0.0;
+        for (int axis = 0; axis < 3; ++axis) {
+          const auto& n2 = near2[static_cast<std::size_t>(axis)];
+          const auto& f2 = far2[static_cast<std::size_t>(axis)];
+          const auto from = static_cast<std::size_t>(r[axis]), to = static_cast<std::size_t>(r[axis] + e[axis] - 1);
+          block_near2 += std::min(n2[from], n2[to]);  // the gap is monotone along the axis: least at an end
+          block_far2 += std::max(f2[from], f2[to]);
+        }
+        fp.near = std::sqrt(block_near2), fp.far = std::sqrt(block_far2);
+        if (frame.settle && settle_node(frame, fp, block_lanes, a, b, cells_box(lattice, a, b), out)) continue;
+        // Voxel by voxel: the block's vertices' diamond angles and squared distances from the axis.
+        const Vec3 p0 = T * (a.cast<double>() * res);
+        for (int k = 0; k <= e.z(); ++k)
+          for (int j = 0; j <= e.y(); ++j)
+            for (int i = 0; i <= e.x(); ++i) {
+              const Vec3 p = p0 + i * step_x + j * step_y + k * step_z;
+              const std::size_t at = static_cast<std::size_t>((k * kV + j) * kV + i);
+              vertex_angle[at] = diamond(p.x(), p.y()), vertex_rho2[at] = p.x() * p.x() + p.y() * p.y();
+            }
+        const Vec3 c0_block = T * ((a.cast<double>() + Vec3::Constant(0.5)) * res);
+        for (int k = 0; k < e.z(); ++k)
+          for (int j = 0; j < e.y(); ++j) {
+            const int y = a.y() + j, z = a.z() + k;
+            const std::size_t row_index = lattice.index(Vec3i(a.x(), y, z));
+            const double n2_yz =
+                near2[1][static_cast<std::size_t>(r.y() + j)] + near2[2][static_cast<std::size_t>(r.z() + k)];
+            const double f2_yz =
+                far2[1][static_cast<std::size_t>(r.y() + j)] + far2[2][static_cast<std::size_t>(r.z() + k)];
+            int va = row_a, vb = row_b;  // the block's rows, then the last voxel's: where the searches start
+            for (int i = 0; i < e.x(); ++i) {
+              const std::size_t index = row_index + static_cast<std::size_t>(i);
+              if (!members(index)) continue;
+              const Vec3 c = c0_block + i * step_x + j * step_y + k * step_z;
+              std::array<double, 8> vc;
+              double r2 = 0.0;
+              for (int n = 0; n < 8; ++n) {
+                const std::size_t at =
+                    static_cast<std::size_t>(((k + (n >> 2)) * kV + j + ((n >> 1) & 1)) * kV + i + (n & 1));
+                vc[static_cast<std::size_t>(n)] = vertex_angle[at], r2 = std::max(r2, vertex_rho2[at]);
+              }
+              Footprint vf;
+              if (!footprint_of(c, voxel_half_z, voxel_half_diagonal, r2, vc, va, vb, vf)) continue;
+              const Lanes q = lanes_of(vf);
+              if (!q.any_ray()) continue;
+              const auto sx = static_cast<std::size_t>(r.x() + i);
+              const double far = std::sqrt(far2[0][sx] + f2_yz), near = std::sqrt(near2[0][sx] + n2_yz);
+              // classify_voxel on these lanes and distances.
+              const double far_mm = (far + kFarPad) * 1000.0;
+              const bool hid_o = q.v[0] <= far_mm, hid_r = q.v[1] <= far_mm, hid_u = q.v[2] <= far_mm;
+              const bool in_view = far >= frame.range_min - kFarPad && near <= frame.range_max + kFarPad;
+              put_bit(out.O, index, hid_o);
+              if (out.R) put_bit(out.R, index, hid_r), put_bit(out.U, index, hid_u), put_bit(out.V, index, in_view);
+              if (hid_o || hid_r || hid_u || !in_view) continue;
+              if (strict && (!vf.inside_grid || near < frame.range_min || far > frame.range_max)) continue;
+              if (vf.inside_grid && frame.cross_distance > 0.0 && near >= frame.range_min &&
+                  far < frame.cross_distance) {
+                put_bit(out.F, index, true);  // surely crossed (surely_crossed)
+                continue;
+              }
+              if (dirs.empty()) make_dirs();
+              const int x = a.x() + i;
+              const Vec3 c0 = Vec3(x, y, z) * res + Vec3::Constant(kCrossShrink);
+              const Vec3 c1 = Vec3(x + 1, y + 1, z + 1) * res - Vec3::Constant(kCrossShrink);
+              // First the ray nearest the centre's diamond angle and the middle row (a guess: any ray may do).
+              bool crossed = false;
+              if (vf.rects[0].u1 - vf.rects[0].u0 + 1 < width) {
+                const int uc = columns.nearest_below(diamond(c.x(), c.y())), vm = (vf.rects[0].v0 + vf.rects[0].v1) / 2;
+                crossed = crosses(uc, vm, c0, c1) || crosses(std::min(uc + 1, width - 1), vm, c0, c1);
+              }
+              int checks = 0;
+              for (const Rect& rect : vf.rects)
+                for (int v = rect.v0; v <= rect.v1 && !crossed && checks < kMaxCrossingChecks; ++v)
+                  for (int u = rect.u0; u <= rect.u1 && !crossed && checks < kMaxCrossingChecks; ++u, ++checks)
+                    crossed = crosses(u, v, c0, c1);
+              if (crossed) put_bit(out.F, index, true);
             }
           }
-          columns.rects(dmin, dmax, v0, v1, fp);
-        }
-        const Lanes q = query_footprint(frame, fp);
-        if (!q.any_ray()) continue;
-        const double far = std::sqrt(far2[0][static_cast<std::size_t>(i)] + ff_yz);
-        const double near = std::sqrt(near2[0][static_cast<std::size_t>(i)] + nf_yz);
-        // classify_voxel on these lanes and distances.
-        const double far_mm = (far + kFarPad) * 1000.0;
-        const bool hid_o = q.v[0] <= far_mm, hid_r = q.v[1] <= far_mm, hid_u = q.v[2] <= far_mm;
-        const bool in_view = far >= frame.range_min - kFarPad && near <= frame.range_max + kFarPad;
-        put_bit(out.O, index, hid_o);
-        if (out.R) put_bit(out.R, index, hid_r), put_bit(out.U, index, hid_u), put_bit(out.V, index, in_view);
-        if (hid_o || hid_r || hid_u || !in_view) continue;
-        if (strict && (!fp.inside_grid || near < frame.range_min || far > frame.range_max)) continue;
-        if (fp.inside_grid && frame.cross_distance > 0.0 && near >= frame.range_min && far < frame.cross_distance) {
-          put_bit(out.F, index, true);  // surely crossed (surely_crossed)
-          continue;
-        }
-        if (dirs.empty()) make_dirs();
-        const Vec3 c0 = Vec3(lo.x() + i, y, z) * res + Vec3::Constant(kCrossShrink);
-        const Vec3 c1 = Vec3(lo.x() + i + 1, y + 1, z + 1) * res - Vec3::Constant(kCrossShrink);
-        // First the ray nearest the centre's diamond angle and elevation row (a guess: any ray may do), then all.
-        bool crossed = false;
-        if (rho_c > half_diagonal + 2e-9) {
-          const double dc = diamond(c.x(), c.y());
-          const int uc = columns.nearest_below(dc);
-          const int vc = std::clamp((v0 + v1) / 2, 0, rows - 1);
-          crossed = crosses(uc, vc, c0, c1) || crosses(std::min(uc + 1, width - 1), vc, c0, c1);
-        }
-        int checks = 0;
-        for (const Rect& r : fp.rects)
-          for (int v = r.v0; v <= r.v1 && !crossed && checks < kMaxCrossingChecks; ++v)
-            for (int u = r.u0; u <= r.u1 && !crossed && checks < kMaxCrossingChecks; ++u, ++checks)
-              crossed = crosses(u, v, c0, c1);
-        if (crossed) put_bit(out.F, index, true);
       }
-    }
-  }
 }
 
 //! Cells that the sensor's rays can reach inside the box: [lo, hi] per axis (empty when hi < lo).
@@ -1979,7 +2052,7 @@ void compute_into(const PreparedRays& prepared, const Config& config, SensorBits
   if (columns) {
     classify_lidar_columns(frame, *prepared.rays, lo, hi, out);
   } else if (lidar_voxels) {
-    classify_lidar_voxels(frame, lo, hi, out);
+    classify_lidar_voxels(frame, *prepared.rays, lo, hi, out);
   } else {
     classify_node(frame, lo, hi, out);
   }
