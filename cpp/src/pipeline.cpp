@@ -8,8 +8,12 @@
 #include <cstring>
 #include <future>
 #include <limits>
+#include <numbers>
 #include <sstream>
 #include <stdexcept>
+#include <type_traits>
+#include <utility>
+#include <variant>
 
 namespace closerange {
 namespace {
@@ -72,6 +76,20 @@ Pipeline::Pipeline(PipelineConfig config)
       throw std::invalid_argument("sensors[" + s.name + "]: " + std::to_string(width) + " x " + std::to_string(height) +
                                   " rays: each must be > 0 and at most " + std::to_string(sensor::kMaxRays) +
                                   " in all");
+    }
+    // Beams that wrap onto each other (a turn of columns and more) would be bracketed over one turn only by the
+    // classifiers' azimuth ranges (the setup file rejects them too, SetupReader.angle_grid).
+    const auto [increment, count] = std::visit(
+        [](const auto& m) -> std::pair<double, int> {
+          using M = std::decay_t<decltype(m)>;
+          if constexpr (std::is_same_v<M, sensor::LaserScanner>) return {m.angle_increment, m.count};
+          if constexpr (std::is_same_v<M, sensor::Lidar>) return {m.azimuth_increment, m.azimuth_count};
+          return {0.0, 0};
+        },
+        s.model);
+    if (count > 1 && !((count - 1) * increment < 2.0 * std::numbers::pi)) {
+      throw std::invalid_argument("sensors[" + s.name + "].angle: " + std::to_string(count) +
+                                  " beams wrap onto each other (they must span less than a full turn)");
     }
     const int link = robot_.link_index(s.frame);
     if (link < 0) {

@@ -9,6 +9,8 @@
 #include <iostream>
 #include <limits>
 #include <numbers>
+#include <string>
+#include <variant>
 
 namespace closerange {
 namespace {
@@ -431,6 +433,35 @@ TEST(Pipeline, UnseenBoundNearTheRobotFirstEqualsTheWholeSetsBound) {
   }
   EXPECT_GE(near, 1);
   EXPECT_GE(far, 1);
+}
+
+TEST(Pipeline, RejectsBeamsThatWrapOntoEachOther) {
+  // A full turn of columns is fine (360 of 1°: they span 359°); one more wraps onto the first and is rejected,
+  // for a lidar and a laser scanner alike, with the sensor's name.
+  constexpr double kDeg = std::numbers::pi / 180.0;
+  for (const bool lidar : {true, false}) {
+    for (const int count : {360, 361}) {
+      PipelineConfig config = camera_config();
+      test::add_laser_and_lidar(config);
+      sensor::Sensor& s = config.sensors[lidar ? 2 : 1];
+      if (lidar)
+        std::get<sensor::Lidar>(s.model).azimuth_increment = kDeg,
+        std::get<sensor::Lidar>(s.model).azimuth_count = count;
+      else
+        std::get<sensor::LaserScanner>(s.model).angle_increment = kDeg,
+        std::get<sensor::LaserScanner>(s.model).count = count;
+      if (count == 360) {
+        EXPECT_NO_THROW({ Pipeline p(config); });
+        continue;
+      }
+      try {
+        Pipeline p(config);
+        FAIL() << "beams over a full turn must throw";
+      } catch (const std::invalid_argument& e) {
+        EXPECT_NE(std::string(e.what()).find("sensors[" + s.name + "].angle"), std::string::npos) << e.what();
+      }
+    }
+  }
 }
 
 }  // namespace
