@@ -40,6 +40,11 @@ CLOSERANGE_TICK_CLONES void level_into(uint8_t* __restrict d, const uint8_t* a, 
                                        std::size_t n) {
   for (std::size_t i = 0; i < n; ++i) d[i] = std::min(d[i], std::max(level, std::min(a[i], b[i])));
 }
+//! level_into on a d that holds nothing yet (all kNone): the same bytes without reading d.
+CLOSERANGE_TICK_CLONES void level_set(uint8_t* __restrict d, const uint8_t* a, const uint8_t* b, uint8_t level,
+                                      std::size_t n) {
+  for (std::size_t i = 0; i < n; ++i) d[i] = std::max(level, std::min(a[i], b[i]));
+}
 //! Whether a z row holds a reached cell (inlined, baseline instructions).
 inline bool any_reached(const uint8_t* a, std::size_t n) {
   uint8_t m = kNone;
@@ -88,8 +93,9 @@ std::vector<uint8_t> tau_ticks(int k_max, double step, double inv_velocity, cons
 //! max(w.level, min of e[pre + i − w.a .. pre + i + w.b])), per byte. e holds pre + n + post elements
 //! (pre ≥ every a, post ≥ every b) and is overwritten, tmp as large. The window minima come from
 //! tables of minima over 2^m elements, doubled in turn (each window is two overlapping such runs).
+//! `fresh`: out is not read, as if it held kNone (min(kNone, v) = v), so it need not be filled first.
 void sweep_windows(uint8_t* e, uint8_t* tmp, std::size_t width, int n, int pre, int post,
-                   const std::vector<Window>& windows, uint8_t* out) {
+                   const std::vector<Window>& windows, uint8_t* out, bool fresh) {
   const int len = pre + n + post;
   uint8_t* t = e;
   uint8_t* other = tmp;
@@ -101,9 +107,14 @@ void sweep_windows(uint8_t* e, uint8_t* tmp, std::size_t width, int n, int pre, 
       std::swap(t, other);
       span *= 2;
     }
-    level_into(out, t + static_cast<std::size_t>(pre - w.a) * width,
-               t + static_cast<std::size_t>(pre + w.b - span + 1) * width, w.level,
-               static_cast<std::size_t>(n) * width);
+    const uint8_t* lo = t + static_cast<std::size_t>(pre - w.a) * width;
+    const uint8_t* hi = t + static_cast<std::size_t>(pre + w.b - span + 1) * width;
+    if (fresh) {
+      level_set(out, lo, hi, w.level, static_cast<std::size_t>(n) * width);
+      fresh = false;
+    } else {
+      level_into(out, lo, hi, w.level, static_cast<std::size_t>(n) * width);
+    }
   }
 }
 
@@ -203,14 +214,18 @@ class TickGrid {
       const int n = t_hi - t_lo + 1;
       const std::size_t width = static_cast<std::size_t>(bx) * nzp_;
       const std::size_t len = static_cast<std::size_t>(pre + n + post);
-      s_.ext.assign(len * width, kNone);
+      s_.ext.resize(len * width);
       s_.tmp.resize(len * width);
-      s_.swept.assign(static_cast<std::size_t>(n) * width, kNone);
-      // ext element k is element t_lo − pre + k of the line.
+      s_.swept.resize(static_cast<std::size_t>(n) * width);  // (sweep_windows fresh: not filled)
+      // ext element k is element t_lo − pre + k of the line: the pre + post elements on each side of
+      // [s_lo, s_hi] none, the rest copies (each byte written once).
+      const std::size_t pad = static_cast<std::size_t>(pre + post) * width;
+      std::memset(s_.ext.data(), kNone, pad);
+      std::memset(s_.ext.data() + len * width - pad, kNone, pad);
       for (int i = s_lo; i <= s_hi; ++i) {
         std::memcpy(s_.ext.data() + static_cast<std::size_t>(i - t_lo + pre) * width, column(first_column(i)), width);
       }
-      sweep_windows(s_.ext.data(), s_.tmp.data(), width, n, pre, post, windows, s_.swept.data());
+      sweep_windows(s_.ext.data(), s_.tmp.data(), width, n, pre, post, windows, s_.swept.data(), true);
       for (int i = t_lo; i <= t_hi; ++i) {
         std::memcpy(column(first_column(i)), s_.swept.data() + static_cast<std::size_t>(i - t_lo) * width, width);
         for (int k = 0; k < bx; ++k) update(first_column(i) + k);
@@ -234,7 +249,7 @@ class TickGrid {
       s_.ext.assign(len, kNone);
       s_.tmp.resize(len);
       std::memcpy(s_.ext.data() + (s_lo - t_lo + pre), col + s_lo, static_cast<std::size_t>(s_hi - s_lo + 1));
-      sweep_windows(s_.ext.data(), s_.tmp.data(), 1, n, pre, post, windows, col + t_lo);
+      sweep_windows(s_.ext.data(), s_.tmp.data(), 1, n, pre, post, windows, col + t_lo, false);
     }
   }
 
@@ -280,8 +295,7 @@ class TickGrid {
       if (!s_.ring_used[r]) continue;
       const std::size_t begin = static_cast<std::size_t>(pc.ring_offset[r]) * nzp_;
       const std::size_t size = static_cast<std::size_t>(pc.ring_bins[r]) * nzp_;
-      std::memset(s_.polar.data() + begin, kNone, size);
-      std::memset(s_.swept.data() + begin, kNone, size);
+      std::memset(s_.polar.data() + begin, kNone, size);  // (swept: sweep_windows fresh below)
     }
     // Cartesian -> polar: every polar cell a column can overlap takes its z row.
     for (std::size_t sc = 0; sc < n_sub; ++sc) {
@@ -319,7 +333,7 @@ class TickGrid {
         k += run;
       }
       sweep_windows(s_.ext.data(), s_.tmp.data(), nzp_, nb, pre, post, windows,
-                    s_.swept.data() + static_cast<std::size_t>(pc.ring_offset[r]) * nzp_);
+                    s_.swept.data() + static_cast<std::size_t>(pc.ring_offset[r]) * nzp_, true);
     }
     // Polar -> cartesian: a column takes the least tick of the polar cells it can overlap.
     for (std::size_t sc = 0; sc < n_sub; ++sc) {
