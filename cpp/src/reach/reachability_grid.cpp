@@ -102,6 +102,14 @@ std::vector<Sweep> prepare_all(const robot::RobotState& state, double horizon, s
   return sweeps;
 }
 
+//! members[i] = whether times[i] is finite, over the whole lattice (through restrict pointers: a loop
+//! the compiler vectorises; through the vectors it reloads their bounds at every byte), for AVX2 and
+//! the baseline (chosen at load time: 8 cells a compare instead of 4).
+__attribute__((target_clones("avx2", "default"))) void mark_members(const float* __restrict times,
+                                                                     uint8_t* __restrict members, std::size_t n) {
+  for (std::size_t i = 0; i < n; ++i) members[i] = times[i] < kInf;
+}
+
 //! Collapse into the lattice: a lattice cell takes the least time of the internal cells (edge h,
 //! aligned with it) meeting it; the members are the cells of finite time.
 void collapse_into_lattice(const std::vector<Entry>& roots, const Lattice& lattice, double h, ReachableSet& result) {
@@ -131,11 +139,7 @@ void collapse_into_lattice(const std::vector<Entry>& roots, const Lattice& latti
       }
     }
   }
-  // (through restrict pointers: a loop the compiler vectorises; through the vectors it reloads their
-  // bounds at every byte)
-  const float* __restrict times = result.min_time.data();
-  uint8_t* __restrict members = result.reachable.data();
-  for (std::size_t i = 0, n = result.min_time.size(); i < n; ++i) members[i] = times[i] < kInf;
+  mark_members(result.min_time.data(), result.reachable.data(), result.min_time.size());
 }
 
 //! Checks the points against their links.
