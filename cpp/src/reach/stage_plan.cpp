@@ -75,9 +75,16 @@ Bounds swept_bounds(const Bounds& b, const Sweep& j) {
 
 Bounds input_bounds(const std::vector<Entry>& cells, const SweptShapes& shapes, const std::vector<int>& ids, double h) {
   Bounds input;
-  for (const Entry& e : cells) {
-    input.add(e.cell.cast<double>() * h);
-    input.add((e.cell + Vec3i::Ones()).cast<double>() * h);
+  if (!cells.empty()) {
+    // The least and greatest cell in whole numbers, scaled once: c ↦ c·h rounds monotonically, so
+    // the same bounds as every cell's corners scaled (the largest part of this at fine lattices).
+    Vec3i lo = cells.front().cell, hi = lo;
+    for (const Entry& e : cells) {
+      lo = lo.cwiseMin(e.cell);
+      hi = hi.cwiseMax(e.cell);
+    }
+    input.add(lo.cast<double>() * h);
+    input.add((hi + Vec3i::Ones()).cast<double>() * h);
   }
   for (int i : ids) {
     Bounds b;
