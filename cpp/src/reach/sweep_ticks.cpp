@@ -409,7 +409,10 @@ class TickGrid {
           float* row = min_time.data() + static_cast<std::size_t>(ly) * ld.x();
           for (int z = z0; z < z1; ++z) {
             float* out = row + static_cast<std::size_t>(rel0.z() + z) * layer;
-            for (int k = 0; k < n; ++k) out[xs[k]] = std::min(out[xs[k]], time_of[cols[k][z]]);  // no branch
+            for (int k = 0; k < n; ++k) {
+              const float t = time_of[cols[k][z]], o = out[xs[k]];
+              out[xs[k]] = t < o ? t : o;  // std::min(o, t), stored always: no branch
+            }
           }
         }
       }
