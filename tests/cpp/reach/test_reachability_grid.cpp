@@ -1,4 +1,5 @@
 #include "reach/reach_fixtures.hpp"
+#include "reach/stage_plan.hpp"
 #include "reach/sweep.hpp"
 
 #include <gtest/gtest.h>
@@ -632,6 +633,29 @@ TEST(ReachLineSweep, EqualsTheBruteForceMinimum) {
       ASSERT_EQ(out[i], want) << "trial " << trial << " n " << n << " cell " << i << (cyclic ? " cyclic" : "");
     }
   }
+}
+
+// input_bounds scales only the least and greatest cell: the same bounds, bit for bit, as every cell's
+// two corners scaled (the definition), cells on both sides of 0 at edges that do not divide 1.
+TEST(ReachInputBounds, EqualsEveryCellsCornersScaled) {
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int> coord(-400, 400);
+  const detail::SweptShapes no_shapes;
+  for (double h : {0.02, 0.05, 0.1, 0.0333, 0.07}) {
+    std::vector<detail::Entry> cells;
+    for (int k = 0; k < 200; ++k) cells.push_back(detail::Entry{Vec3i(coord(rng), coord(rng), coord(rng)), 0.0f});
+    detail::Bounds expected;
+    for (const detail::Entry& e : cells) {
+      expected.add(e.cell.cast<double>() * h);
+      expected.add((e.cell + Vec3i::Ones()).cast<double>() * h);
+    }
+    const detail::Bounds got = detail::input_bounds(cells, no_shapes, {}, h);
+    for (int a = 0; a < 3; ++a) {
+      EXPECT_EQ(got.lo[a], expected.lo[a]) << "h " << h << " axis " << a;
+      EXPECT_EQ(got.hi[a], expected.hi[a]) << "h " << h << " axis " << a;
+    }
+  }
+  EXPECT_TRUE(detail::input_bounds({}, no_shapes, {}, 0.05).empty());
 }
 
 }  // namespace
