@@ -106,7 +106,7 @@ std::vector<Sweep> prepare_all(const robot::RobotState& state, double horizon, s
 //! the compiler vectorises; through the vectors it reloads their bounds at every byte), for AVX2 and
 //! the baseline (chosen at load time: 8 cells a compare instead of 4).
 __attribute__((target_clones("avx2", "default"))) void mark_members(const float* __restrict times,
-                                                                     uint8_t* __restrict members, std::size_t n) {
+                                                                    uint8_t* __restrict members, std::size_t n) {
   for (std::size_t i = 0; i < n; ++i) members[i] = times[i] < kInf;
 }
 
