@@ -270,14 +270,19 @@ std::vector<double> RobotDistance::distances(const std::vector<Isometry3>& T, st
   const double inf = std::numeric_limits<double>::infinity();
   Vec3 last_static_p = Vec3::Zero(), last_moving_p = Vec3::Zero();
   double last_static = inf, last_moving = inf;
+  RowCursor row{nx, ny};  // increasing cells (C(t)'s members) find their row without a division
+  int64_t previous = -1;
   for (std::size_t c = 0; c < cells.size(); ++c) {
     const int64_t k = cells[c];
     if (k < 0 || k >= static_cast<int64_t>(size))
       throw std::invalid_argument("RobotDistance: a cell outside the lattice");
     const auto at = static_cast<std::size_t>(k);
-    const Vec3 p = lattice_.centre(
-        Vec3i(static_cast<int>(k % nx), static_cast<int>((k / nx) % ny), static_cast<int>(k / (nx * ny))) +
-        lattice_.min_cell());
+    if (k < previous) row = RowCursor{nx, ny};  // back to the lattice's start: any order is allowed
+    previous = k;
+    row.advance(k);
+    const Vec3 p =
+        lattice_.centre(Vec3i(static_cast<int>(k - row.row_start), static_cast<int>(row.y), static_cast<int>(row.z)) +
+                        lattice_.min_cell());
     if (std::isnan(static_d_[at])) {
       static_d_[at] = static_distance(p, last_static + (p - last_static_p).norm());
       ++static_searches;
@@ -289,7 +294,8 @@ std::vector<double> RobotDistance::distances(const std::vector<Isometry3>& T, st
       out[c] = ds;
       continue;
     }
-    double bound = std::min(ds + kSearchMargin, last_moving + (p - last_moving_p).norm());
+    // the search's bound, tightened below; the Lipschitz term only once a search is sure (a square root per cell)
+    double bound = ds + kSearchMargin;
     const int32_t g = generation_[at];
     if (g >= 0 && generations_[static_cast<std::size_t>(g)].live) {
       const double moved = generations_[static_cast<std::size_t>(g)].moved, a = moving_d_[at];
@@ -336,6 +342,7 @@ std::vector<double> RobotDistance::distances(const std::vector<Isometry3>& T, st
       }
       bound = std::min(bound, std::nextafter(to, inf));  // not below it: a search finds that triangle again
     }
+    bound = std::min(bound, last_moving + (p - last_moving_p).norm());
     nearest = {-1, -1};  // found anew (a search bounded by that triangle finds it again), or none
     const double a = moving_distance(p, bound, T, nearest);
     ++moving_searches;
@@ -374,8 +381,27 @@ Components components(std::span<const int64_t> cells, int64_t nx, int64_t ny, in
     if (cells[i] < 0 || cells[i] >= layer * nz || (i > 0 && cells[i] <= cells[i - 1]))
       throw std::invalid_argument("components: cells must be strictly increasing lattice indices");
   }
-  // Union-find over the cells' positions; every root is the first (smallest) cell of its set.
-  std::vector<std::size_t> parent(n);
+  // Union-find over runs of cells along x (consecutive indices within one row of the lattice), far fewer than the
+  // cells; every root is the first (smallest) run of its set, so the first cell of its component.
+  struct Run {
+    int64_t row_start, x0, x1;  //!< its row's first index, its first and last x
+    std::size_t begin, end;     //!< its cells, [begin, end) of `cells`
+  };
+  std::vector<Run> runs;
+  RowCursor at{nx, ny};
+  for (std::size_t i = 0; i < n; ++i) {
+    const int64_t k = cells[i];
+    at.advance(k);
+    const int64_t x = k - at.row_start;
+    if (!runs.empty() && runs.back().row_start == at.row_start && runs.back().x1 + 1 == x) {
+      runs.back().x1 = x;
+      runs.back().end = i + 1;
+    } else {
+      runs.push_back({at.row_start, x, x, i, i + 1});
+    }
+  }
+  const std::size_t m = runs.size();
+  std::vector<std::size_t> parent(m);
   auto find = [&parent](std::size_t a) {
     while (parent[a] != a) {
       parent[a] = parent[parent[a]];
@@ -389,36 +415,35 @@ Components components(std::span<const int64_t> cells, int64_t nx, int64_t ny, in
     if (a < b) parent[b] = a;
     if (b < a) parent[a] = b;
   };
-  // The −y and −z neighbours of increasing cells are increasing too: one forward cursor each.
+  // The runs of the −y and −z neighbour rows come in increasing order too: one forward cursor each, joined with
+  // every run there whose x range overlaps (face neighbours: the same x).
   std::size_t below_y = 0, below_z = 0;
-  RowCursor at{nx, ny};
-  for (std::size_t i = 0; i < n; ++i) {
-    const int64_t k = cells[i];
-    parent[i] = i;
-    at.advance(k);
-    if (k > at.row_start && i > 0 && cells[i - 1] == k - 1) unite(i, i - 1);
-    if (at.y > 0) {
-      const int64_t target = k - nx;
-      while (cells[below_y] < target) ++below_y;
-      if (cells[below_y] == target) unite(i, below_y);
-    }
-    if (k >= layer) {
-      const int64_t target = k - layer;
-      while (cells[below_z] < target) ++below_z;
-      if (cells[below_z] == target) unite(i, below_z);
-    }
+  auto join = [&](std::size_t r, std::size_t& cursor, int64_t row) {
+    const Run& run = runs[r];
+    while (cursor < r && (runs[cursor].row_start < row || (runs[cursor].row_start == row && runs[cursor].x1 < run.x0)))
+      ++cursor;
+    for (std::size_t q = cursor; q < r && runs[q].row_start == row && runs[q].x0 <= run.x1; ++q) unite(r, q);
+  };
+  for (std::size_t r = 0; r < m; ++r) {
+    parent[r] = r;
+    const int64_t row_start = runs[r].row_start;
+    if ((row_start / nx) % ny > 0) join(r, below_y, row_start - nx);
+    if (row_start >= layer) join(r, below_z, row_start - layer);
   }
   Components out;
   out.label.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::size_t root = find(i);
-    if (root == i) {
-      out.label[i] = static_cast<int32_t>(out.size.size());
+  std::vector<int32_t> run_label(m);
+  for (std::size_t r = 0; r < m; ++r) {
+    const std::size_t root = find(r);
+    if (root == r) {
+      run_label[r] = static_cast<int32_t>(out.size.size());
       out.size.push_back(0);
     } else {
-      out.label[i] = out.label[root];  // root < i: numbered already
+      run_label[r] = run_label[root];  // root < r: numbered already
     }
-    ++out.size[static_cast<std::size_t>(out.label[i])];
+    out.size[static_cast<std::size_t>(run_label[r])] += static_cast<int64_t>(runs[r].end - runs[r].begin);
+    std::fill(out.label.begin() + static_cast<std::ptrdiff_t>(runs[r].begin),
+              out.label.begin() + static_cast<std::ptrdiff_t>(runs[r].end), run_label[r]);
   }
   return out;
 }
