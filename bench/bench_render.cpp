@@ -8,6 +8,7 @@
 #include <closerange/robot/robot_model.hpp>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -16,6 +17,7 @@
 #include <functional>
 #include <numbers>
 #include <random>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -341,12 +343,122 @@ void run_filter_case(const FilterCase& c, const sensor::DepthCamera& camera) {
       robot_rays / frames.size(), s.p50, s.p95, s.max);
 }
 
+//! Replays camera frames of the product's simulator written by bench/self_filter_frames.py (the
+//! bench's moving stream: the built-in robot at its velocity limits, the default scene's person):
+//! the built-in robot, its padding 0.05 m and floor, every frame's joint state and camera pose as
+//! captured. Prints per-frame thread CPU p50 / p95 / max over `rounds` passes and the slowest
+//! frames. Environment: CLOSERANGE_SELF_FILTER_FRAMES (the file), _ROUNDS (5), _PICK ("44,7": only
+//! those frames), _ALL (every frame's times), _ONLY (skip the synthetic cases). File format (little
+//! endian): int32 frames, links; per frame int32 w, h, 6 double fx fy cx cy range_min range_max, 16
+//! double T_base_sensor (row-major), links × 16 double T_base_link, w·h float32 range, w·h uint8
+//! simulator label (unused here).
+void replay_filter_frames(const std::filesystem::path& file, int rounds) {
+  std::FILE* in = std::fopen(file.c_str(), "rb");
+  if (!in) {
+    std::printf("self filter replay: cannot open %s\n", file.c_str());
+    return;
+  }
+  auto read = [&](void* p, std::size_t bytes) {
+    if (std::fread(p, 1, bytes, in) != bytes) throw std::runtime_error("self filter replay: short file");
+  };
+  auto read_pose = [&] {
+    std::array<double, 16> m{};
+    read(m.data(), sizeof m);
+    Isometry3 T = Isometry3::Identity();
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c) T.matrix()(r, c) = m[static_cast<std::size_t>(4 * r + c)];
+    return T;
+  };
+  int32_t count = 0, links = 0;
+  read(&count, 4);
+  read(&links, 4);
+  struct Frame {
+    sensor::DepthCamera camera;
+    Isometry3 T_base_cam;
+    std::vector<Isometry3> T_base_link;
+    sensor::RangeImage range;
+  };
+  std::vector<Frame> frames;
+  for (int k = 0; k < count; ++k) {
+    int32_t size[2];
+    double p[6];
+    read(size, sizeof size);
+    read(p, sizeof p);
+    Frame f{sensor::DepthCamera{size[0], size[1], p[0], p[1], p[2], p[3], p[4], p[5]}, read_pose(), {}, {}};
+    for (int l = 0; l < links; ++l) f.T_base_link.push_back(read_pose());
+    const auto n = static_cast<std::size_t>(size[0]) * static_cast<std::size_t>(size[1]);
+    f.range = sensor::RangeImage{size[0], size[1], std::vector<float>(n)};
+    read(f.range.value.data(), 4 * n);
+    std::vector<uint8_t> label(n);
+    read(label.data(), n);
+    frames.push_back(std::move(f));
+  }
+  if (const char* pick = std::getenv("CLOSERANGE_SELF_FILTER_PICK")) {  // "44,7": only these frames (profiling)
+    std::vector<Frame> picked;
+    for (const char* c = pick; *c;) {
+      char* end = nullptr;
+      picked.push_back(frames[static_cast<std::size_t>(std::strtol(c, &end, 10))]);
+      c = *end ? end + 1 : end;
+    }
+    frames = picked;
+  }
+  std::fclose(in);
+  robot::RobotModelConfig config;
+  config.urdf = std::filesystem::path(__FILE__).parent_path().parent_path() / "python" / "closerange" / "data" /
+                "robots" / "omni_lwr.urdf";
+  const robot::RobotModel model(config);
+  std::vector<TriangleMesh> meshes_link;
+  for (std::size_t l = 0; l < model.link_names().size(); ++l)
+    meshes_link.push_back(model.collision_mesh(static_cast<int>(l)));
+  const filter::SelfFilter self_filter(filter::SelfFilter::Config{0.05}, meshes_link);
+  const filter::Floor floor{0.0, 0.05};
+  std::vector<double> cpu, slowest(frames.size(), 0.0);
+  std::size_t robot_rays = 0;
+  for (int round = 0; round < rounds; ++round)
+    for (std::size_t k = 0; k < frames.size(); ++k) {
+      const Frame& f = frames[k];
+      const double c0 = thread_cpu_ms();
+      const auto labelled = self_filter.apply(f.T_base_link, f.camera, f.T_base_cam, f.range, floor);
+      const double ms = thread_cpu_ms() - c0;
+      cpu.push_back(ms);
+      slowest[k] = std::max(slowest[k], ms);
+      if (round == 0)
+        robot_rays +=
+            static_cast<std::size_t>(std::count(labelled.label.begin(), labelled.label.end(), filter::RayLabel::robot));
+    }
+  const Spread s = spread(cpu);
+  std::printf(
+      "self filter replay %s: %zu camera frames x %d: robot rays %zu per frame; CPU p50 %.3f ms, p95 %.3f ms, max "
+      "%.3f ms\n",
+      file.filename().c_str(), frames.size(), rounds, robot_rays / std::max<std::size_t>(1, frames.size()), s.p50,
+      s.p95, s.max);
+  std::vector<std::size_t> order(frames.size());
+  for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return slowest[a] > slowest[b]; });
+  std::printf("self filter replay: slowest frames (index: max ms):");
+  for (std::size_t k = 0; k < std::min<std::size_t>(5, order.size()); ++k)
+    std::printf(" %zu: %.3f", order[k], slowest[order[k]]);
+  std::printf("\n");
+  if (std::getenv("CLOSERANGE_SELF_FILTER_ALL")) {
+    for (std::size_t k = 0; k < frames.size(); ++k) {
+      std::printf("frame %zu:", k);
+      for (int round = 0; round < rounds; ++round)
+        std::printf(" %.3f", cpu[static_cast<std::size_t>(round) * frames.size() + k]);
+      std::printf("\n");
+    }
+  }
+}
 }  // namespace
 
 //! The self filter on robots seen by their own 640 × 480 cameras: the built-in robot from its
 //! Kinect masts (default_setup.yaml), TIAGo (example-robot-data, when EXAMPLE_ROBOT_DATA_DIR names
 //! it) from its head camera and from a camera 2.4 m in front.
 void bench_self_filter() {
+  if (const char* file = std::getenv("CLOSERANGE_SELF_FILTER_FRAMES")) {
+    const char* rounds = std::getenv("CLOSERANGE_SELF_FILTER_ROUNDS");
+    replay_filter_frames(file, rounds ? std::max(1, std::atoi(rounds)) : 5);
+    if (std::getenv("CLOSERANGE_SELF_FILTER_ONLY")) return;
+  }
   const auto camera = sensor::DepthCamera::from_fov(640, 480, 57.0 * std::numbers::pi / 180.0,
                                                     43.0 * std::numbers::pi / 180.0, 0.6, 7.0);
   const int configurations = 20;

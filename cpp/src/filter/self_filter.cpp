@@ -20,6 +20,9 @@ constexpr double kGridTolerance = 1e-6;  // px or beams: slack when mapping a fo
 constexpr double kBoxSlack = 1e-9;       // m: added to the inflated boxes against rounding
 constexpr double kSplitExtent = 2.0;     // a BVH box is split for the candidate grid while wider than this × padding
 constexpr double kAnchorSlack = 1e-9;    // m: kept from the padding when a point is accepted by the anchor
+// A point found farther than the padding from every link of its tile clears a ball around it (see
+// pass 2); its search looks this far beyond the padding [m] for the bound (farther costs more boxes).
+constexpr double kClearBeyond = 0.03;
 // Pass 1 writes the labels as bits: valid (obstacle) | floor << 1.
 static_assert(static_cast<uint8_t>(RayLabel::none) == 0 && static_cast<uint8_t>(RayLabel::obstacle) == 1 &&
               static_cast<uint8_t>(RayLabel::floor) == 3);
@@ -288,7 +291,20 @@ struct PlacedLink {
   const SelfFilter::Link* link;
   Isometry3 T_link_sensor, T_sensor_link;
   Vec3 centre_sensor;
+  double radius;         // of the bounding sphere [m]
   double reach_squared;  // (radius + padding)²
+};
+
+//! A ball of points of which none lies within the padding of the links in `links` (tile link bits):
+//! a point whose distance to each of them is known to be at least d clears the ball around it of
+//! radius d − padding (the triangle inequality), less a slack against rounding.
+struct ClearBall {
+  Vec3 centre = Vec3::Constant(kInf);
+  double radius_squared = -1.0;
+  uint64_t links = 0;
+  bool holds(const Vec3& p, uint64_t mask) const {
+    return (mask & ~links) == 0 && (p - centre).squaredNorm() < radius_squared;
+  }
 };
 
 template <class Model>
@@ -423,8 +439,8 @@ LabelledRays apply_model(const Model& model, double padding, const std::vector<S
     }
     if (!seen) continue;  // no ray can hold a point within the padding of this link
     const double reach = link.radius + padding + kBoxSlack;
-    placed.push_back(
-        PlacedLink{&link, T_sensor_link.inverse(), T_sensor_link, T_sensor_link * link.centre, reach * reach});
+    placed.push_back(PlacedLink{&link, T_sensor_link.inverse(), T_sensor_link, T_sensor_link * link.centre, link.radius,
+                                reach * reach});
   }
   if (placed.empty()) return out;
 
@@ -433,32 +449,57 @@ LabelledRays apply_model(const Model& model, double padding, const std::vector<S
   // to the last robot point on the triangle found for it (a point within the padding of it is
   // robot), then against that triangle, then by a search of the BVHs of the links stamped in the
   // tile (the link of the anchor first) whose bounding spheres, inflated by the padding, hold it.
+  // A candidate that is no robot point (a person reaching close to the arm) clears a ball around
+  // it, the same way: its search also bounds its distance to every link stamped in its tile, and
+  // a later candidate inside the ball, in a tile stamped with no other link, is no robot point
+  // either — without a search. Both kinds of anchor are kept per row and per column.
   const int np = static_cast<int>(placed.size());
   int hint_link = -1;
   int32_t hint_triangle = -1;
   Vec3 anchor = Vec3::Constant(kInf);
   const double anchor_reach = padding - kAnchorSlack;
   const double anchor_reach_squared = anchor_reach > 0.0 ? anchor_reach * anchor_reach : -1.0;
-  auto search = [&](const Vec3& p_sensor, int l) {
+  const double bound_up_to = padding + kClearBeyond;
+  // Whether p_sensor is within the padding of link l; if not, `bound` becomes at most a lower bound
+  // of its distance to the link.
+  auto search = [&](const Vec3& p_sensor, int l, double& bound) {
     const PlacedLink& link = placed[static_cast<std::size_t>(l)];
-    if ((p_sensor - link.centre_sensor).squaredNorm() > link.reach_squared) return false;
+    const double centre_squared = (p_sensor - link.centre_sensor).squaredNorm();
+    if (centre_squared > link.reach_squared) {
+      bound = std::min(bound, std::sqrt(centre_squared) - link.radius);  // every vertex is in the sphere
+      return false;
+    }
     Vec3 q_link;
-    const int32_t t = link.link->bvh.find_within(link.T_link_sensor * p_sensor, padding,
-                                                 l == hint_link ? hint_triangle : -1, &q_link);
-    if (t < 0) return false;
+    double link_bound = 0.0;
+    const int32_t t = link.link->bvh.find_within_or_bound(link.T_link_sensor * p_sensor, padding, bound_up_to,
+                                                          l == hint_link ? hint_triangle : -1, &q_link, link_bound);
+    if (t < 0) {
+      bound = std::min(bound, link_bound);
+      return false;
+    }
     hint_link = l;
     hint_triangle = t;
     anchor = link.T_sensor_link * q_link;  // a point of the robot's surface
     return true;
   };
   std::vector<Vec3> above(static_cast<std::size_t>(width), Vec3::Constant(kInf));
+  ClearBall clear;
+  std::vector<ClearBall> clear_above(static_cast<std::size_t>(width));
   auto is_robot = [&](const Vec3& p_sensor, uint64_t mask, int u) {
     if ((p_sensor - anchor).squaredNorm() <= anchor_reach_squared) return above[u] = anchor, true;
     if ((p_sensor - above[u]).squaredNorm() <= anchor_reach_squared) return anchor = above[u], true;
-    if (hint_link >= 0 && (mask >> (hint_link % 64) & 1) && search(p_sensor, hint_link)) return above[u] = anchor, true;
+    if (clear.holds(p_sensor, mask)) return clear_above[u] = clear, false;
+    if (clear_above[u].holds(p_sensor, mask)) return clear = clear_above[u], false;
+    double bound = kInf;  // of the distance to the links of the tile searched so far
+    if (hint_link >= 0 && (mask >> (hint_link % 64) & 1) && search(p_sensor, hint_link, bound))
+      return above[u] = anchor, true;
     for (uint64_t m = mask; m != 0; m &= m - 1)
       for (int l = std::countr_zero(m); l < np; l += 64)
-        if (l != hint_link && search(p_sensor, l)) return above[u] = anchor, true;
+        if (l != hint_link && search(p_sensor, l, bound)) return above[u] = anchor, true;
+    // No link of the tile within the padding, each at least `bound` away.
+    const double radius = bound - padding - kAnchorSlack;
+    clear = ClearBall{p_sensor, radius > 0.0 ? radius * radius : -1.0, mask};
+    clear_above[u] = clear;
     return false;
   };
   for (int tv = 0; tv < grid.tiles_v; ++tv)

@@ -397,4 +397,52 @@ double point_triangle_distance_squared(const Vec3& p, const Vec3& a, const Vec3&
   return (p - q).squaredNorm();
 }
 
+int32_t RayCaster::find_within_or_bound(const Vec3& point, double max_distance, double bound_up_to, int32_t hint,
+                                        Vec3* closest, double& distance_bound) const {
+  distance_bound = std::numeric_limits<double>::infinity();
+  if (nodes_.empty() || !(max_distance >= 0.0)) return -1;
+  const double r2 = max_distance * max_distance;
+  // The nearest-first search of closest() with the bound shrinking from bound_up_to, stopped at
+  // the first triangle within max_distance: it never prunes a box within max_distance, so it finds
+  // one exactly when find_within does.
+  double best = std::max(r2, bound_up_to * bound_up_to);
+  const bool hinted = hint >= 0 && hint < static_cast<int32_t>(v0_.size());
+  auto distance_squared = [&](int32_t i) {
+    return point_triangle_distance_squared(point, v0_[i], v0_[i] + e1_[i], v0_[i] + e2_[i], closest);
+  };
+  if (hinted) {
+    const double d2 = distance_squared(hint);
+    if (d2 <= r2) return hint;
+    best = std::min(best, d2);
+  }
+  std::array<int32_t, kStackSize> stack;
+  int top = 0;
+  stack[top++] = 0;
+  while (top > 0) {
+    const Node& node = nodes_[stack[--top]];
+    if (box_distance_squared(node, point) > best) continue;
+    if (node.count > 0) {
+      for (int32_t i = node.first; i < node.first + node.count; ++i) {
+        if (i == hint) continue;
+        const double d2 = distance_squared(i);
+        if (d2 <= r2) return i;
+        best = std::min(best, d2);
+      }
+      continue;
+    }
+    const int32_t a = node.first, b = node.first + 1;
+    const double da = box_distance_squared(nodes_[a], point);
+    const double db = box_distance_squared(nodes_[b], point);
+    if (da <= db) {
+      if (db <= best) stack[top++] = b;
+      if (da <= best) stack[top++] = a;
+    } else {
+      if (da <= best) stack[top++] = a;
+      if (db <= best) stack[top++] = b;
+    }
+  }
+  distance_bound = std::sqrt(best);
+  return -1;
+}
+
 }  // namespace closerange::render

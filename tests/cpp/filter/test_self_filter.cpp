@@ -1,9 +1,14 @@
 #include <gtest/gtest.h>
 #include <closerange/filter/self_filter.hpp>
 #include <closerange/render/render.hpp>
+#include <closerange/robot/robot_model.hpp>
 
 #include <array>
+#include <bit>
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <functional>
 #include <limits>
 #include <numbers>
 #include <random>
@@ -429,6 +434,153 @@ TEST(SelfFilter, FloorLabelling) {
   if (x_beside > 0.07 && x_beside < 0.1) {
     EXPECT_EQ(out.label[beside], RayLabel::robot);
   }
+}
+
+//! The reference path, ray by ray: every valid ray searched in every link's BVH (the same
+//! RayCaster, the same arithmetic as the filter: the point m · ray in the sensor frame moved into
+//! the link frame), robot iff some link has a triangle within the padding; the other labels and
+//! the values from the filter without links (pass 1 alone). The filter's fast paths (candidate
+//! tiles, anchors, cleared balls) must give these labels bit for bit. Returns (robot rays, non-robot
+//! rays within 3 cm beyond the padding: those the cleared balls decide).
+std::pair<int, int> check_against_reference(const std::vector<TriangleMesh>& meshes_link,
+                                            const std::vector<Isometry3>& T_base_link, const DepthCamera& camera,
+                                            const Isometry3& T_base_cam, const RangeImage& frame, double padding,
+                                            const Floor& floor) {
+  const SelfFilter filter(SelfFilter::Config{padding}, meshes_link);
+  const auto out = filter.apply(T_base_link, camera, T_base_cam, frame, floor);
+  const auto pass1 = SelfFilter(SelfFilter::Config{padding}, std::vector<TriangleMesh>(meshes_link.size()))
+                         .apply(T_base_link, camera, T_base_cam, frame, floor);
+  std::vector<render::RayCaster> bvh;
+  std::vector<Isometry3> T_link_cam;
+  for (std::size_t l = 0; l < meshes_link.size(); ++l) {
+    bvh.emplace_back(std::vector<TriangleMesh>{meshes_link[l]});
+    T_link_cam.push_back((T_base_cam.inverse() * T_base_link[l]).inverse());
+  }
+  int robot = 0, near = 0, mismatched = 0;
+  for (int v = 0; v < frame.height; ++v)
+    for (int u = 0; u < frame.width; ++u) {
+      const std::size_t i = static_cast<std::size_t>(v) * frame.width + u;
+      mismatched += std::bit_cast<uint32_t>(out.range.value[i]) != std::bit_cast<uint32_t>(pass1.range.value[i]);
+      RayLabel expected = pass1.label[i];
+      if (expected != RayLabel::none) {
+        const Vec3 p_cam =
+            static_cast<double>(frame.value[i]) * Vec3((u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy, 1.0);
+        bool within = false, beyond = false;
+        for (std::size_t l = 0; l < bvh.size() && !within; ++l) {
+          within = bvh[l].find_within(T_link_cam[l] * p_cam, padding) >= 0;
+          beyond = beyond || bvh[l].find_within(T_link_cam[l] * p_cam, padding + 0.03) >= 0;
+        }
+        if (within) expected = RayLabel::robot;
+        robot += within;
+        near += beyond && !within;
+      }
+      if (out.label[i] != expected && ++mismatched <= 10)
+        ADD_FAILURE() << "ray " << u << "," << v << " value " << frame.value[i] << ": label "
+                      << static_cast<int>(out.label[i]) << ", the reference's " << static_cast<int>(expected);
+    }
+  EXPECT_EQ(mismatched, 0);
+  return {robot, near};
+}
+
+//! Frames of a robot seen by a 640 × 480 camera, with people-sized obstacles (spheres) close to its
+//! links, a floor and structured-light noise, at configurations q; each against the reference.
+void check_robot_frames(const robot::RobotModel& model, const std::vector<Eigen::VectorXd>& qs,
+                        const std::function<Isometry3(const robot::RobotState&)>& T_base_cam_of) {
+  const auto camera = DepthCamera::from_fov(640, 480, 57.0 * kDeg, 43.0 * kDeg, 0.6, 7.0);
+  const double padding = 0.05;
+  const Floor floor{0.0, 0.05};
+  std::vector<TriangleMesh> meshes_link;
+  for (std::size_t l = 0; l < model.link_names().size(); ++l)
+    meshes_link.push_back(model.collision_mesh(static_cast<int>(l)));
+  std::mt19937 rng(13);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  int robot = 0, near = 0;
+  for (const auto& q : qs) {
+    const robot::RobotState state = model.state(q);
+    const Isometry3 T_base_cam = T_base_cam_of(state), T_cam_base = T_base_cam.inverse();
+    std::vector<TriangleMesh> scene;
+    for (std::size_t l = 0; l < meshes_link.size(); ++l) {
+      if (meshes_link[l].vertices.rows() == 0) continue;
+      const TriangleMesh m = transformed(meshes_link[l], T_cam_base * state.T_base_link[l]);
+      const Vec3 lo = m.vertices.colwise().minCoeff().transpose(), hi = m.vertices.colwise().maxCoeff().transpose();
+      if ((lo.array() <= 0.0).all() && (hi.array() >= 0.0).all()) continue;  // a mesh around the camera
+      scene.push_back(m);
+      // Hand-sized balls 0–10 cm in front of vertices of the link, on the camera's side.
+      for (int k = 0; k < 3; ++k) {
+        const Vec3 vertex =
+            m.vertices.row(static_cast<Eigen::Index>(unit(rng) * static_cast<double>(m.vertices.rows() - 1)))
+                .transpose();
+        const double r = 0.03 + 0.04 * unit(rng);
+        const Vec3 towards = (-vertex.normalized() + 0.5 * Vec3(unit(rng) - 0.5, unit(rng) - 0.5, 0.0)).normalized();
+        scene.push_back(test::sphere_mesh(vertex + towards * (r + 0.1 * unit(rng)), r, 12, 24));
+      }
+    }
+    scene.push_back(transformed(test::plane_mesh(0.0, 8.0), T_cam_base));
+    RangeImage frame = render::render(camera, scene).range;
+    for (auto& z : frame.value)
+      if (!std::isnan(z)) z = static_cast<float>(z + 0.0029 * z * z * noise(rng));
+    const auto [r, n] =
+        check_against_reference(meshes_link, state.T_base_link, camera, T_base_cam, frame, padding, floor);
+    robot += r;
+    near += n;
+  }
+  EXPECT_GT(robot, 5000 * static_cast<int>(qs.size()));
+  EXPECT_GT(near, 500 * static_cast<int>(qs.size()));  // the cleared balls have rays to decide
+}
+
+TEST(SelfFilter, BuiltInRobotFramesMatchTheReferenceBitForBit) {
+  robot::RobotModelConfig config;
+  config.urdf = std::filesystem::path(CLOSERANGE_DATA_DIR) / "robots" / "omni_lwr.urdf";
+  const robot::RobotModel model(config);
+  std::vector<Eigen::VectorXd> qs;
+  const auto n = static_cast<Eigen::Index>(model.joint_names().size());
+  for (int k = 0; k < 4; ++k) {
+    Eigen::VectorXd q(n);
+    for (Eigen::Index j = 0; j < n; ++j) q[j] = 0.8 * std::sin(0.9 * k + 0.7 * static_cast<double>(j));
+    qs.push_back(q);
+  }
+  // The default setup's kinect_left (on its mast, looking at the arm).
+  const Isometry3 T = Eigen::Translation3d(-0.55, 0.30, 1.90) * Eigen::AngleAxisd(-1.4010, Vec3::UnitZ()) *
+                      Eigen::AngleAxisd(-2.1255, Vec3::UnitX());
+  check_robot_frames(model, qs, [&](const robot::RobotState&) { return T; });
+}
+
+TEST(SelfFilter, TiagoFramesMatchTheReferenceBitForBit) {
+  const char* erd = std::getenv("EXAMPLE_ROBOT_DATA_DIR");
+  const std::filesystem::path urdf =
+      erd ? std::filesystem::path(erd) / "robots" / "tiago_description" / "robots" / "tiago.urdf" : "";
+  if (!erd || !std::filesystem::exists(urdf)) GTEST_SKIP() << "EXAMPLE_ROBOT_DATA_DIR does not name example-robot-data";
+  robot::RobotModelConfig config;
+  config.urdf = urdf;
+  config.package_paths["example-robot-data"] = erd;
+  const robot::RobotModel model(config);
+  const auto& names = model.joint_names();
+  std::vector<Eigen::VectorXd> qs;
+  for (int k = 0; k < 2; ++k) {
+    Eigen::VectorXd q = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(names.size()));
+    for (std::size_t i = 0; i < names.size(); ++i) {  // the arm in front, the head looking at it
+      const double s = std::sin(1.1 * k + 0.7 * static_cast<double>(i));
+      const auto j = static_cast<Eigen::Index>(i);
+      if (names[i] == "arm_1_joint") q[j] = 0.4 + 0.4 * s;
+      if (names[i] == "arm_3_joint") q[j] = -1.5 + 0.5 * s;
+      if (names[i] == "arm_4_joint") q[j] = 1.6 + 0.4 * s;
+      if (names[i] == "head_2_joint") q[j] = -0.7;
+      if (names[i].rfind("hand_", 0) == 0) q[j] = 0.5 + 0.5 * s;
+    }
+    qs.push_back(q);
+  }
+  const int head = model.link_index("xtion_optical_frame");
+  ASSERT_GE(head, 0);
+  check_robot_frames(model, qs,
+                     [&](const robot::RobotState& s) { return s.T_base_link[static_cast<std::size_t>(head)]; });
+  // And from 2.4 m in front at 0.9 m, looking back at it.
+  Isometry3 T = Isometry3::Identity();
+  T.linear().col(0) = Vec3::UnitY();
+  T.linear().col(1) = -Vec3::UnitZ();
+  T.linear().col(2) = -Vec3::UnitX();
+  T.translation() = Vec3(2.4, 0.0, 0.9);
+  check_robot_frames(model, qs, [&](const robot::RobotState&) { return T; });
 }
 
 TEST(SelfFilter, BadInputThrows) {

@@ -375,6 +375,29 @@ TEST(RayCaster, FindWithinAgreesWithBruteForce) {
     Vec3 q = Vec3::Constant(1e9);
     const int32_t t = caster.find_within(p, r, hint, &q);
     EXPECT_EQ(t >= 0, best <= r) << "trial " << trial;
+    // The bounded search: the same answer; without a triangle within r, a lower bound of the
+    // distance, the true one where it is below bound_up_to (else bound_up_to).
+    const double up_to = r + radius(rng);
+    double bound = -1.0;
+    Vec3 q_bound = Vec3::Constant(1e9);
+    const int32_t tb = caster.find_within_or_bound(p, r, up_to, any, &q_bound, bound);
+    EXPECT_EQ(tb >= 0, best <= r) << "trial " << trial;
+    if (tb >= 0) {
+      const auto [mb, fb] = caster.triangle(tb);
+      const auto& mesh = meshes[mb];
+      EXPECT_LE(
+          point_triangle_distance_squared(p, mesh.vertices.row(mesh.faces(fb, 0)), mesh.vertices.row(mesh.faces(fb, 1)),
+                                          mesh.vertices.row(mesh.faces(fb, 2))),
+          r * r + 1e-12);
+      EXPECT_NEAR((p - q_bound).norm(),
+                  std::sqrt(point_triangle_distance_squared(p, mesh.vertices.row(mesh.faces(fb, 0)),
+                                                            mesh.vertices.row(mesh.faces(fb, 1)),
+                                                            mesh.vertices.row(mesh.faces(fb, 2)))),
+                  1e-9);
+    } else {
+      EXPECT_NEAR(bound, std::min(best, up_to), 1e-12) << "trial " << trial;
+      EXPECT_LE(bound, best + 1e-12) << "trial " << trial;
+    }
     if (t < 0) continue;
     ++found;
     // The triangle returned is really within r, with its nearest point reported.
@@ -396,6 +419,11 @@ TEST(RayCaster, FindWithinAgreesWithBruteForce) {
   EXPECT_GE(caster.find_within(on, 0.5, 1 << 30), 0);
   EXPECT_EQ(caster.find_within(Vec3(10, 10, 10), 0.5), -1);
   EXPECT_EQ(RayCaster({}).find_within(on, 1.0), -1);
+  double bound = 0.0;
+  EXPECT_EQ(caster.find_within_or_bound(Vec3(10, 10, 10), 0.5, 1.0, -1, nullptr, bound), -1);
+  EXPECT_EQ(bound, 1.0);  // nothing within bound_up_to
+  EXPECT_EQ(RayCaster({}).find_within_or_bound(on, 1.0, 2.0, -1, nullptr, bound), -1);
+  EXPECT_EQ(bound, std::numeric_limits<double>::infinity());
 }
 
 }  // namespace

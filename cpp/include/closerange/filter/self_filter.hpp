@@ -30,6 +30,9 @@ struct Floor {
 //! contain it: moved into the link's frame, it asks the link's BVH for a triangle within the
 //! padding. Most robot rays skip that search: a point within the padding of the surface point
 //! found for an earlier robot ray (the anchor) is robot, and that ray's triangle is tried first.
+//! Likewise a candidate that is no robot point (a person's hand near the arm) bounds its distance
+//! to every link of its tile; a later candidate within that distance less the padding of it, in a
+//! tile of no other links, is no robot point either (the triangle inequality), without a search.
 //! "Within padding" is measured to the surface: a point deeper than the padding inside a link's
 //! solid (which no sensor sees) counts as obstacle — the safe side. Too-close returns (finite, below range_min) are
 //! tested at their measured point and their value is moved to range_min. Robot wins over floor. Immutable after

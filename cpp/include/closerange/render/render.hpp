@@ -50,6 +50,13 @@ class RayCaster {
   //! Indices are in the internal order (see triangle()). `closest` receives the point of the found
   //! triangle nearest to `point` when given.
   int32_t find_within(const Vec3& point, double max_distance, int32_t hint = -1, Vec3* closest = nullptr) const;
+  //! The same answer as find_within (a triangle within max_distance, or −1) and, when there is
+  //! none, `distance_bound` receives a lower bound of the distance from `point` to every triangle:
+  //! the nearest one's distance if it is below `bound_up_to` [m] (>= max_distance), else
+  //! bound_up_to. The search visits the boxes within that bound, not only those within
+  //! max_distance: a wider search, whose bound lets a caller decide the points near `point` too.
+  int32_t find_within_or_bound(const Vec3& point, double max_distance, double bound_up_to, int32_t hint, Vec3* closest,
+                               double& distance_bound) const;
   //! Mesh and face of a triangle in the internal order (an index of find_within()).
   std::pair<int32_t, int32_t> triangle(int32_t index) const { return {mesh_of_[index], face_of_[index]}; }
 
