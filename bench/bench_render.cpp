@@ -280,6 +280,10 @@ struct FilterCase {
 };
 
 void run_filter_case(const FilterCase& c, const sensor::DepthCamera& camera) {
+  if (const char* only = std::getenv("CLOSERANGE_SELF_FILTER_CASE"); only && c.name.find(only) == std::string::npos)
+    return;  // (profiling one case)
+  const char* rounds_env = std::getenv("CLOSERANGE_SELF_FILTER_ROUNDS");
+  const int rounds = rounds_env ? std::max(1, std::atoi(rounds_env)) : 5;
   std::vector<TriangleMesh> meshes_link;
   std::size_t triangles = 0;
   for (std::size_t l = 0; l < c.model->link_names().size(); ++l) {
@@ -326,7 +330,7 @@ void run_filter_case(const FilterCase& c, const sensor::DepthCamera& camera) {
   }
   std::vector<double> cpu;
   std::size_t robot_rays = 0;
-  for (int round = 0; round < 5; ++round)
+  for (int round = 0; round < rounds; ++round)
     for (const auto& f : frames) {
       const double c0 = thread_cpu_ms();
       const auto labelled = self_filter.apply(f.T_base_link, camera, f.T_base_cam, f.range, floor);
@@ -337,9 +341,9 @@ void run_filter_case(const FilterCase& c, const sensor::DepthCamera& camera) {
     }
   const Spread s = spread(cpu);
   std::printf(
-      "self filter %s: %zu links, %zu triangles, padding %.2f m, 640x480, %zu configurations x 5: robot pixels %zu, "
+      "self filter %s: %zu links, %zu triangles, padding %.2f m, 640x480, %zu configurations x %d: robot pixels %zu, "
       "robot rays %zu per frame; CPU p50 %.3f ms, p95 %.3f ms, max %.3f ms\n",
-      c.name.c_str(), meshes_link.size(), triangles, c.padding, frames.size(), robot_pixels / frames.size(),
+      c.name.c_str(), meshes_link.size(), triangles, c.padding, frames.size(), rounds, robot_pixels / frames.size(),
       robot_rays / frames.size(), s.p50, s.p95, s.max);
 }
 

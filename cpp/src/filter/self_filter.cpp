@@ -459,7 +459,9 @@ LabelledRays apply_model(const Model& model, double padding, const std::vector<S
   Vec3 anchor = Vec3::Constant(kInf);
   const double anchor_reach = padding - kAnchorSlack;
   const double anchor_reach_squared = anchor_reach > 0.0 ? anchor_reach * anchor_reach : -1.0;
-  const double bound_up_to = padding + kClearBeyond;
+  // The wider search that bounds the distance only after a candidate that was no robot point
+  // (the next is likely none either): robot points are most rays, and for them it would cost boxes.
+  bool wide = false;
   // Whether p_sensor is within the padding of link l; if not, `bound` becomes at most a lower bound
   // of its distance to the link.
   auto search = [&](const Vec3& p_sensor, int l, double& bound) {
@@ -471,7 +473,8 @@ LabelledRays apply_model(const Model& model, double padding, const std::vector<S
     }
     Vec3 q_link;
     double link_bound = 0.0;
-    const int32_t t = link.link->bvh.find_within_or_bound(link.T_link_sensor * p_sensor, padding, bound_up_to,
+    const int32_t t = link.link->bvh.find_within_or_bound(link.T_link_sensor * p_sensor, padding,
+                                                          wide ? padding + kClearBeyond : padding,
                                                           l == hint_link ? hint_triangle : -1, &q_link, link_bound);
     if (t < 0) {
       bound = std::min(bound, link_bound);
@@ -485,7 +488,7 @@ LabelledRays apply_model(const Model& model, double padding, const std::vector<S
   std::vector<Vec3> above(static_cast<std::size_t>(width), Vec3::Constant(kInf));
   ClearBall clear;
   std::vector<ClearBall> clear_above(static_cast<std::size_t>(width));
-  auto is_robot = [&](const Vec3& p_sensor, uint64_t mask, int u) {
+  auto is_robot_point = [&](const Vec3& p_sensor, uint64_t mask, int u) {
     if ((p_sensor - anchor).squaredNorm() <= anchor_reach_squared) return above[u] = anchor, true;
     if ((p_sensor - above[u]).squaredNorm() <= anchor_reach_squared) return anchor = above[u], true;
     if (clear.holds(p_sensor, mask)) return clear_above[u] = clear, false;
@@ -501,6 +504,10 @@ LabelledRays apply_model(const Model& model, double padding, const std::vector<S
     clear = ClearBall{p_sensor, radius > 0.0 ? radius * radius : -1.0, mask};
     clear_above[u] = clear;
     return false;
+  };
+  auto is_robot = [&](const Vec3& p_sensor, uint64_t mask, int u) {
+    wide = !is_robot_point(p_sensor, mask, u);
+    return !wide;
   };
   for (int tv = 0; tv < grid.tiles_v; ++tv)
     for (int tu = 0; tu < grid.tiles_u; ++tu) {

@@ -402,9 +402,10 @@ int32_t RayCaster::find_within_or_bound(const Vec3& point, double max_distance, 
   distance_bound = std::numeric_limits<double>::infinity();
   if (nodes_.empty() || !(max_distance >= 0.0)) return -1;
   const double r2 = max_distance * max_distance;
-  // The nearest-first search of closest() with the bound shrinking from bound_up_to, stopped at
-  // the first triangle within max_distance: it never prunes a box within max_distance, so it finds
-  // one exactly when find_within does.
+  // find_within's search (from the hint's leaf upwards, nearest boxes first) with the nearest
+  // triangle's squared distance as the bound, shrinking from bound_up_to², stopped at the first
+  // triangle within max_distance: it never prunes a box within max_distance, so it finds one
+  // exactly when find_within does.
   double best = std::max(r2, bound_up_to * bound_up_to);
   const bool hinted = hint >= 0 && hint < static_cast<int32_t>(v0_.size());
   auto distance_squared = [&](int32_t i) {
@@ -416,29 +417,42 @@ int32_t RayCaster::find_within_or_bound(const Vec3& point, double max_distance, 
     best = std::min(best, d2);
   }
   std::array<int32_t, kStackSize> stack;
-  int top = 0;
-  stack[top++] = 0;
-  while (top > 0) {
-    const Node& node = nodes_[stack[--top]];
-    if (box_distance_squared(node, point) > best) continue;
-    if (node.count > 0) {
-      for (int32_t i = node.first; i < node.first + node.count; ++i) {
-        if (i == hint) continue;
-        const double d2 = distance_squared(i);
-        if (d2 <= r2) return i;
-        best = std::min(best, d2);
+  auto descend = [&](int32_t start) -> int32_t {
+    int top = 0;
+    stack[top++] = start;
+    while (top > 0) {
+      const Node& node = nodes_[stack[--top]];
+      if (box_distance_squared(node, point) > best) continue;
+      if (node.count > 0) {
+        for (int32_t i = node.first; i < node.first + node.count; ++i) {
+          if (i == hint) continue;
+          const double d2 = distance_squared(i);
+          if (d2 <= r2) return i;
+          best = std::min(best, d2);
+        }
+        continue;
       }
-      continue;
+      const int32_t a = node.first, b = node.first + 1;
+      const double da = box_distance_squared(nodes_[a], point);
+      const double db = box_distance_squared(nodes_[b], point);
+      if (da <= db) {
+        if (db <= best) stack[top++] = b;
+        if (da <= best) stack[top++] = a;
+      } else {
+        if (da <= best) stack[top++] = a;
+        if (db <= best) stack[top++] = b;
+      }
     }
-    const int32_t a = node.first, b = node.first + 1;
-    const double da = box_distance_squared(nodes_[a], point);
-    const double db = box_distance_squared(nodes_[b], point);
-    if (da <= db) {
-      if (db <= best) stack[top++] = b;
-      if (da <= best) stack[top++] = a;
-    } else {
-      if (da <= best) stack[top++] = a;
-      if (db <= best) stack[top++] = b;
+    return -1;
+  };
+  if (!hinted) {
+    if (const int32_t t = descend(0); t >= 0) return t;
+  } else {
+    int32_t from = leaf_of_[hint];
+    if (const int32_t t = descend(from); t >= 0) return t;
+    for (int32_t node = parent_[from]; node >= 0; from = node, node = parent_[node]) {
+      const int32_t first = nodes_[node].first;
+      if (const int32_t t = descend(first == from ? first + 1 : first); t >= 0) return t;
     }
   }
   distance_bound = std::sqrt(best);
