@@ -18,12 +18,15 @@ RUN_PY := PYTHONPATH=$(CURDIR)/python $(PY)
 demo: build
 	$(RUN_PY) -m closerange demo --out $(CURDIR)/out/demo
 
+# EXAMPLE_ROBOT_DATA_DIR: the C++ tests on TIAGo (example-robot-data, a Python requirement) skip without it
+ERD_DIR = $$($(PY) -c "import sysconfig; print(sysconfig.get_paths()['purelib'] + '/cmeel.prefix/share/example-robot-data')")
+
 test: build
-	cd $(BUILD) && ctest --output-on-failure -j$(JOBS) --timeout 600
+	cd $(BUILD) && EXAMPLE_ROBOT_DATA_DIR=$(ERD_DIR) ctest --output-on-failure -j$(JOBS) --timeout 600
 	cd $(CURDIR) && $(RUN_PY) -m pytest -q -p no:cacheprovider tests/python
 
 test-cpp: build
-	cd $(BUILD) && ctest --output-on-failure -j$(JOBS) --timeout 600
+	cd $(BUILD) && EXAMPLE_ROBOT_DATA_DIR=$(ERD_DIR) ctest --output-on-failure -j$(JOBS) --timeout 600
 
 test-python: build
 	cd $(CURDIR) && $(RUN_PY) -m pytest -q -p no:cacheprovider tests/python
@@ -36,7 +39,7 @@ bench: build
 # (run in the build dir: Ninja compiles by relative path, which the benches' data paths follow;
 # the reach bench finds TIAGo through EXAMPLE_ROBOT_DATA_DIR)
 bench-stages: build
-	cd $(BUILD) && EXAMPLE_ROBOT_DATA_DIR=$$($(PY) -c "import sysconfig; print(sysconfig.get_paths()['purelib'] + '/cmeel.prefix/share/example-robot-data')") \
+	cd $(BUILD) && EXAMPLE_ROBOT_DATA_DIR=$(ERD_DIR) \
 	  $$(command -v taskset >/dev/null && echo taskset -c 0) $(BUILD)/closerange_bench $(STAGES)
 
 setup: $(VENV_STAMP)
@@ -100,7 +103,7 @@ $(TSAN_BUILD)/CMakeCache.txt: | $(VENV_STAMP)
 
 test-asan-cpp: $(ASAN_BUILD)/CMakeCache.txt
 	cmake --build $(ASAN_BUILD) -j$(JOBS) --target closerange_tests
-	cd $(ASAN_BUILD) && $(SANITIZER_ENV) ctest --output-on-failure -j$(JOBS) --timeout 1200
+	cd $(ASAN_BUILD) && EXAMPLE_ROBOT_DATA_DIR=$(ERD_DIR) $(SANITIZER_ENV) ctest --output-on-failure -j$(JOBS) --timeout 1200
 
 # The Python package is mirrored (symbolic links) beside the sanitized extension. The interpreter
 # is not built with ASan: the runtime is preloaded — with libstdc++, so that ASan's exception
