@@ -227,11 +227,12 @@ class RayTable {
 //! Level 0 of the table: per ray its free end f floored to whole millimetres in the lane of its hidden kind, and
 //! 65535 − f in lane 3 (detail::ray_span's semantics, computed branch-free in two passes that vectorise). On the
 //! way, the frame's obstacle points as detail::obstacle_points makes them (their rays ascending and values, from
-//! the same comparisons), written at `point_ray` and `point_value`, which have room for one more than the rays
-//! labelled obstacle; returns their count.
+//! the same comparisons), appended to `point_ray` and `point_value` chunk by chunk (no zero-filled room for them, no
+//! count of the obstacle rays beforehand: a recycled table's vectors keep their capacity).
 CLOSERANGE_SIMD_CLONES
-std::size_t fill_level0(const filter::LabelledRays& rays, double rmin, double rmax, sensor::InvalidPolicy policy,
-                        const sensor::NoiseModel& noise, int16_t* table, uint32_t* point_ray, double* point_value) {
+void fill_level0(const filter::LabelledRays& rays, double rmin, double rmax, sensor::InvalidPolicy policy,
+                 const sensor::NoiseModel& noise, int16_t* table, std::vector<uint32_t>& point_ray,
+                 std::vector<double>& point_value) {
   // A no return's span depends on the policy alone: made once.
   const detail::RaySpan no_return =
       detail::ray_span(filter::RayLabel::none, std::numeric_limits<float>::quiet_NaN(), rmin, rmax, policy, noise);
@@ -245,8 +246,9 @@ std::size_t fill_level0(const filter::LabelledRays& rays, double rmin, double rm
   alignas(32) std::array<int16_t, kChunk> lane0, lane1, lane2, lane3;
   alignas(32) std::array<double, kChunk> value_used;
   alignas(32) std::array<uint8_t, kChunk> point;
+  std::array<uint32_t, kChunk + 1> chunk_ray;  // the chunk's points, and the spare place
+  std::array<double, kChunk + 1> chunk_value;
   constexpr auto kObstacle = static_cast<uint8_t>(filter::RayLabel::obstacle);
-  std::size_t points = 0;
   for (std::size_t begin = 0; begin < n; begin += kChunk) {
     const std::size_t len = std::min(kChunk, n - begin);
     const float* __restrict raw = rays.range.value.data() + begin;
@@ -274,12 +276,15 @@ std::size_t fill_level0(const filter::LabelledRays& rays, double rmin, double rm
     }
     // Compacted: every ray labelled obstacle written at the next free place, kept when it is a point (at most one
     // write past the points, into the spare place). Labels come in runs (surfaces): the test predicts well.
+    std::size_t points = 0;
     for (std::size_t i = 0; i < len; ++i) {
       if (label[i] != kObstacle) continue;
-      point_ray[points] = static_cast<uint32_t>(begin + i);
-      point_value[points] = value_used[i];
+      chunk_ray[points] = static_cast<uint32_t>(begin + i);
+      chunk_value[points] = value_used[i];
       points += point[i];
     }
+    point_ray.insert(point_ray.end(), chunk_ray.data(), chunk_ray.data() + points);
+    point_value.insert(point_value.end(), chunk_value.data(), chunk_value.data() + points);
     for (std::size_t i = 0; i < len; ++i) {
       const int32_t entry = f[i] - 32768, k = kind[i];
       lane0[i] = static_cast<int16_t>(k == 0 ? entry : int32_t{kNoRayEntry});
@@ -292,7 +297,6 @@ std::size_t fill_level0(const filter::LabelledRays& rays, double rmin, double rm
       out[4 * i + 0] = lane0[i], out[4 * i + 1] = lane1[i], out[4 * i + 2] = lane2[i], out[4 * i + 3] = lane3[i];
     }
   }
-  return points;
 }
 
 //! A rectangle of rays, inclusive.
@@ -1583,16 +1587,13 @@ PreparedRays prepare_rays(const Lattice& lattice, const sensor::Sensor& sensor, 
     prepared_table->table_capacity = prepared_table->table_size;
   }
   prepared_table->row_table.clear(), prepared_table->row_levels = 0;
-  // Level 0 and the obstacle points in one pass over the rays (room for the rays labelled obstacle, and one more).
-  const auto* labels = reinterpret_cast<const uint8_t*>(rays.label.data());
-  const auto candidates = static_cast<std::size_t>(
-      std::count(labels, labels + rays.label.size(), static_cast<uint8_t>(filter::RayLabel::obstacle)));
+  // Level 0 and the obstacle points in one pass over the rays (room for every ray reserved: a recycled table's
+  // vectors have it already, a fresh one's pages are faulted in only where points are written).
   std::vector<uint32_t>& point_ray = prepared_table->obstacle_rays;
   std::vector<double>& point_value = prepared_table->obstacle_values;
-  point_ray.resize(candidates + 1), point_value.resize(candidates + 1);
-  const std::size_t points = fill_level0(rays, rmin, rmax, sensor.invalid, sensor.noise, prepared_table->table.get(),
-                                         point_ray.data(), point_value.data());
-  point_ray.resize(points), point_value.resize(points);
+  point_ray.clear(), point_value.clear();
+  point_ray.reserve(rays.label.size()), point_value.reserve(rays.label.size());
+  fill_level0(rays, rmin, rmax, sensor.invalid, sensor.noise, prepared_table->table.get(), point_ray, point_value);
   std::vector<uint32_t>& row_begin = prepared_table->obstacle_row_begin;
   row_begin.resize(static_cast<std::size_t>(height) + 1);
   for (int v = 0; v <= height; ++v) {  // the rays ascend: row v's points start at the first ray of row v or after
