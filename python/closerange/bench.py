@@ -1156,38 +1156,36 @@ def format_report(report: Report) -> str:
                 f"max {total['max']:.2f} ms, p95 {total['p95']:.2f} ms, median {total['p50']:.2f} ms; "
                 f"{x['frames_over_target']} of {x['frames']} frames over"
             )
-    threaded = [r for r in runs if r.get("moving_sweep_thread")]
-    if threaded:
-        lines += [
-            "",
+    two_cores = (
+        (
+            "moving_sweep_thread",
             "the same moving stream with the next sweep of C(t) on a thread of its own (PipelineConfig."
             "background_sweep), the process given a second core for it; the same frames as above "
             "(the sweep's joint state and the frame it takes over at follow from the joint states alone):",
-        ]
-        lines += _stream_table(threaded, "moving_sweep_thread")
-        for r in threaded:
-            x = r["moving_sweep_thread"]
-            total = x["stats_ms"]["total"]
-            lines.append(
-                f"  {r['resolution']:.2f} m: max {total['max']:.2f} ms, p95 {total['p95']:.2f} ms, median "
-                f"{total['p50']:.2f} ms; the next sweep took over at {x['taken_over_frames']} frames, "
-                f"{x['waited_frames']} of them waited for it"
-                + ("" if x["target_max_ms"] is None else f"; {x['frames_over_target']} of {x['frames']} frames over")
-            )
-    two = [r for r in runs if r.get("moving_two_threads")]
-    if two:
-        lines += [
-            "",
+        ),
+        (
+            "moving_two_threads",
             "the same moving stream on the same two cores with the sweep thread and two sensor threads "
             "(threads: 2, sensors in parallel; SPEC §4's targets are for one core):",
-        ]
-        lines += _stream_table(two, "moving_two_threads")
-        for r in two:
-            x = r["moving_two_threads"]
+        ),
+    )
+    for key, title in two_cores:
+        these = [r for r in runs if r.get(key)]
+        if not these:
+            continue
+        lines += ["", title]
+        lines += _stream_table(these, key)
+        for r in these:
+            x = r[key]
             total = x["stats_ms"]["total"]
+            waits = (
+                f"; the next sweep took over at {x['taken_over_frames']} frames, {x['waited_frames']} of them waited for it"
+                if key == "moving_sweep_thread"
+                else ""
+            )
             lines.append(
                 f"  {r['resolution']:.2f} m: max {total['max']:.2f} ms, p95 {total['p95']:.2f} ms, median "
-                f"{total['p50']:.2f} ms"
+                f"{total['p50']:.2f} ms{waits}"
                 + ("" if x["target_max_ms"] is None else f"; {x['frames_over_target']} of {x['frames']} frames over")
             )
     mem = report["memory"]
