@@ -8,10 +8,8 @@
 #include <cstring>
 #include <future>
 #include <limits>
-#include <numbers>
 #include <sstream>
 #include <stdexcept>
-#include <type_traits>
 #include <utility>
 #include <variant>
 
@@ -77,18 +75,9 @@ Pipeline::Pipeline(PipelineConfig config)
                                   " rays: each must be > 0 and at most " + std::to_string(sensor::kMaxRays) +
                                   " in all");
     }
-    // Beams that wrap onto each other (a turn of columns and more) would be bracketed over one turn only by the
-    // classifiers' azimuth ranges (the setup file rejects them too, SetupReader.angle_grid).
-    const auto [increment, count] = std::visit(
-        [](const auto& m) -> std::pair<double, int> {
-          using M = std::decay_t<decltype(m)>;
-          if constexpr (std::is_same_v<M, sensor::LaserScanner>) return {m.angle_increment, m.count};
-          if constexpr (std::is_same_v<M, sensor::Lidar>) return {m.azimuth_increment, m.azimuth_count};
-          return {0.0, 0};
-        },
-        s.model);
-    if (count > 1 && !((count - 1) * increment < 2.0 * std::numbers::pi)) {
-      throw std::invalid_argument("sensors[" + s.name + "].angle: " + std::to_string(count) +
+    // The classifiers bracket azimuths over one turn only (the setup file rejects such beams too).
+    if (sensor::beams_wrap(s.model)) {
+      throw std::invalid_argument("sensors[" + s.name + "].angle: " + std::to_string(width) +
                                   " beams wrap onto each other (they must span less than a full turn)");
     }
     const int link = robot_.link_index(s.frame);

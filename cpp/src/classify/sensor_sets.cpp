@@ -28,6 +28,8 @@ void validate(const Lattice& lattice, const sensor::Sensor& sensor, const Isomet
     if (!(lidar->azimuth_increment > 0.0)) fail("angle.increment: must be positive");
     if (!(lidar->elevation_increment > 0.0)) fail("elevation.increment: must be positive");
   }
+  if (sensor::beams_wrap(sensor.model))
+    fail("angle: beams wrap onto each other (they must span less than a full turn)");
   if (rays.range.width != width || rays.range.height != height) {
     std::ostringstream msg;
     msg << "range image is " << rays.range.width << "x" << rays.range.height << ", the model has " << width << "x"

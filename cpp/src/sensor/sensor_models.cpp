@@ -76,4 +76,13 @@ double range_max(const SensorModel& model) {
   return std::visit([](const auto& m) { return m.range_max; }, model);
 }
 
+bool beams_wrap(const SensorModel& model) {
+  auto wraps = [](double increment, int count) {
+    return count > 1 && !((count - 1) * increment < 2.0 * std::numbers::pi);
+  };
+  if (const auto* laser = std::get_if<LaserScanner>(&model)) return wraps(laser->angle_increment, laser->count);
+  if (const auto* lidar = std::get_if<Lidar>(&model)) return wraps(lidar->azimuth_increment, lidar->azimuth_count);
+  return false;
+}
+
 }  // namespace closerange::sensor

@@ -7,6 +7,9 @@
 #include "classify/scene.hpp"
 
 #include <bit>
+#include <numbers>
+#include <string>
+#include <variant>
 
 namespace closerange::classify {
 namespace {
@@ -505,6 +508,32 @@ TEST(SensorSetsRandom, PreparedRejectsBadConfig) {
   filter::LabelledRays wrong = rays;
   wrong.label.pop_back();
   EXPECT_THROW(prepare_rays(lattice, s, Isometry3::Identity(), wrong), std::invalid_argument);
+}
+
+TEST(SensorSetsRandom, RejectsBeamsThatWrapOntoEachOther) {
+  // Azimuths are bracketed over one turn: a lidar of 361 columns of 1° (spanning 360°) is rejected by every
+  // method, naming the angle; 360 columns (359°) are classified.
+  const Lattice lattice(0.1, Box{Vec3(-1.0, -1.0, -1.0), Vec3(1.0, 1.0, 1.0)});
+  for (const int count : {360, 361}) {
+    sensor::Sensor s = testing::make_lidar();
+    auto& lidar = std::get<sensor::Lidar>(s.model);
+    lidar.azimuth_increment = std::numbers::pi / 180.0, lidar.azimuth_count = count;
+    const auto rays = testing::render(s, Isometry3::Identity(), {});
+    for (const Method method : {Method::projection, Method::traversal}) {
+      Config config;
+      config.method = method;
+      if (count == 360) {
+        EXPECT_NO_THROW(compute_sensor_sets(lattice, s, Isometry3::Identity(), rays, config));
+        continue;
+      }
+      try {
+        compute_sensor_sets(lattice, s, Isometry3::Identity(), rays, config);
+        FAIL() << "beams over a full turn must throw";
+      } catch (const std::invalid_argument& e) {
+        EXPECT_NE(std::string(e.what()).find("angle"), std::string::npos) << e.what();
+      }
+    }
+  }
 }
 
 //! Strict free space, checked by brute force: rays sampled densely through each free voxel, each with its

@@ -109,6 +109,9 @@ struct Sensor {
 
 double range_min(const SensorModel& model);
 double range_max(const SensorModel& model);
+//! Whether a scanner's or lidar's beams wrap onto each other: (count − 1)·increment ≥ a full turn (the
+//! classifiers bracket azimuths over one turn only; such a model is rejected). Never for a camera.
+bool beams_wrap(const SensorModel& model);
 
 // ---- ROS data -> RangeImage (one-line std::invalid_argument naming what is wrong) ----
 
