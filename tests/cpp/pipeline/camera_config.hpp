@@ -19,31 +19,33 @@ inline PipelineConfig built_in_robot() {
   return config;
 }
 
-//! The built-in robot with one depth camera 2 m behind the platform looking along +x (it sees the robot).
-inline PipelineConfig camera_config() {
-  constexpr double kDeg = std::numbers::pi / 180.0;
-  PipelineConfig config = built_in_robot();
-  sensor::Sensor camera;
-  camera.name = "cam";
-  camera.model = sensor::DepthCamera::from_fov(160, 120, 57 * kDeg, 43 * kDeg, 0.3, 7.0);
-  camera.frame = "base_link";
-  // Optical frame (z forward, x right, y down) looking along B's +x from (-2, 0, 1).
-  Isometry3 T = Isometry3::Identity();
-  T.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;
-  T.translation() = Vec3(-2.0, 0.0, 1.0);
-  camera.T_frame_sensor = T;
-  camera.invalid = sensor::InvalidPolicy::unknown;
-  camera.timeout = 0.2;
-  config.sensors.push_back(camera);
-  return config;
-}
-
 //! A sensor pose at `origin` looking along B's +x; `optical`: z forward, x right, y down (a camera).
 inline Isometry3 looking_along_x(const Vec3& origin, bool optical) {
   Isometry3 T = Isometry3::Identity();
   if (optical) T.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;
   T.translation() = origin;
   return T;
+}
+
+//! A width × height depth camera (57° × 43°, 0.3–7 m) on the base at `origin`, looking along B's +x.
+inline sensor::Sensor camera_along_x(const std::string& name, int width, int height, const Vec3& origin,
+                                     double timeout) {
+  constexpr double kDeg = std::numbers::pi / 180.0;
+  sensor::Sensor camera;
+  camera.name = name;
+  camera.model = sensor::DepthCamera::from_fov(width, height, 57 * kDeg, 43 * kDeg, 0.3, 7.0);
+  camera.frame = "base_link";
+  camera.T_frame_sensor = looking_along_x(origin, true);
+  camera.invalid = sensor::InvalidPolicy::unknown;
+  camera.timeout = timeout;
+  return camera;
+}
+
+//! The built-in robot with one depth camera 2 m behind the platform looking along +x (it sees the robot).
+inline PipelineConfig camera_config() {
+  PipelineConfig config = built_in_robot();
+  config.sensors.push_back(camera_along_x("cam", 160, 120, Vec3(-2.0, 0.0, 1.0), 0.2));
+  return config;
 }
 
 //! Adds a laser scanner at the platform's front (no return: free) and an upright lidar 1 m above the base.

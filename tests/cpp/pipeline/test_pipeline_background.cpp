@@ -18,22 +18,11 @@
 namespace closerange {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
-
 //! The built-in robot with its platform, one depth camera 2 m behind it looking along +x.
 PipelineConfig moving_config(double resolution) {
   PipelineConfig config = test::built_in_robot();
   config.resolution = resolution;
-  sensor::Sensor camera;
-  camera.name = "cam";
-  camera.model = sensor::DepthCamera::from_fov(80, 60, 57 * kDeg, 43 * kDeg, 0.3, 7.0);
-  camera.frame = "base_link";
-  Isometry3 T = Isometry3::Identity();
-  T.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;  // optical: z forward, x right, y down
-  T.translation() = Vec3(-2.0, 0.0, 1.0);
-  camera.T_frame_sensor = T;
-  camera.timeout = 0.2;
-  config.sensors.push_back(camera);
+  config.sensors.push_back(test::camera_along_x("cam", 80, 60, Vec3(-2.0, 0.0, 1.0), 0.2));
   return config;
 }
 

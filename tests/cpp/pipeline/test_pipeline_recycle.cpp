@@ -15,8 +15,6 @@
 namespace closerange {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
-
 //! A depth camera, a laser scanner and a lidar; C(t) swept at every frame (no slack), so that a fresh pipeline
 //! has the C(t) of a running one.
 PipelineConfig three_sensors(int threads) {
@@ -24,13 +22,7 @@ PipelineConfig three_sensors(int threads) {
   config.threads = threads;
   config.reach_slack = 0.0;
   config.background_sweep = false;
-  sensor::Sensor camera;
-  camera.name = "cam";
-  camera.model = sensor::DepthCamera::from_fov(80, 60, 57 * kDeg, 43 * kDeg, 0.3, 7.0);
-  camera.frame = "base_link";
-  camera.T_frame_sensor = test::looking_along_x(Vec3(-2.0, 0.4, 1.2), true);
-  camera.timeout = 0.15;
-  config.sensors.push_back(camera);
+  config.sensors.push_back(test::camera_along_x("cam", 80, 60, Vec3(-2.0, 0.4, 1.2), 0.15));
   test::add_laser_and_lidar(config);
   return config;
 }

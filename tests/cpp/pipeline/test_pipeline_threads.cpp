@@ -14,21 +14,13 @@
 namespace closerange {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
-
 //! The built-in robot seen by two depth cameras, a laser scanner and a lidar.
 PipelineConfig four_sensors(int threads) {
   PipelineConfig config = test::built_in_robot();
   config.threads = threads;
-  for (int i = 0; i < 2; ++i) {
-    sensor::Sensor camera;
-    camera.name = i == 0 ? "cam_left" : "cam_right";
-    camera.model = sensor::DepthCamera::from_fov(80, 60, 57 * kDeg, 43 * kDeg, 0.3, 7.0);
-    camera.frame = "base_link";
-    camera.T_frame_sensor = test::looking_along_x(Vec3(-2.0, i == 0 ? 0.6 : -0.6, 1.2), true);
-    camera.timeout = 0.15;
-    config.sensors.push_back(camera);
-  }
+  for (int i = 0; i < 2; ++i)
+    config.sensors.push_back(
+        test::camera_along_x(i == 0 ? "cam_left" : "cam_right", 80, 60, Vec3(-2.0, i == 0 ? 0.6 : -0.6, 1.2), 0.15));
   test::add_laser_and_lidar(config);
   return config;
 }
