@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <variant>
 #include <vector>
 
 namespace closerange::classify::testing {
@@ -116,6 +117,31 @@ inline sensor::Sensor make_lidar(sensor::InvalidPolicy invalid = sensor::Invalid
   s.model = lidar;
   s.invalid = invalid;
   s.noise = sensor::NoiseModel{0.01, 0.0, 0.0, 3.0};
+  return s;
+}
+
+//! The lattice of the lidar tests' trial `trial` (0–11): 0.1 m over 4 × 4 × 3 m for the first 8, then 0.05 m
+//! over 3 × 3 × 2 m.
+inline Lattice lidar_trial_lattice(int trial) {
+  return trial < 8 ? Lattice(0.1, Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)})
+                   : Lattice(0.05, Box{Vec3(-1.5, -1.5, -1.0), Vec3(1.5, 1.5, 1.0)});
+}
+
+//! The lidar of the lidar tests' trial `trial`: make_lidar's with the invalid policies in turn, every fourth
+//! without noise margin, a 1° grid (VLP-16 class) or part of a turn (footprints clamped at both ends) with rows
+//! to ±21°.
+inline sensor::Sensor lidar_trial_sensor(int trial) {
+  const sensor::InvalidPolicy policies[] = {sensor::InvalidPolicy::unknown, sensor::InvalidPolicy::free,
+                                            sensor::InvalidPolicy::obstacle};
+  sensor::Sensor s = make_lidar(policies[trial % 3]);
+  if (trial % 4 == 1) s.noise = sensor::NoiseModel{0.0, 0.0, 0.0, 3.0};
+  auto& lidar = std::get<sensor::Lidar>(s.model);
+  if (trial % 4 == 3) {
+    lidar.azimuth_increment = M_PI / 180.0, lidar.azimuth_count = 360;
+  } else if (trial % 4 == 2) {
+    lidar.azimuth_min = -2.0, lidar.azimuth_increment = M_PI / 180.0, lidar.azimuth_count = 200;
+    lidar.elevation_min = -21.0 * M_PI / 180.0, lidar.elevation_increment = 3.0 * M_PI / 180.0;
+  }
   return s;
 }
 

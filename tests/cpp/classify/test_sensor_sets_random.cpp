@@ -323,23 +323,11 @@ Isometry3 upright_pose(std::mt19937& rng) {
 //! restricted, the unrestricted sets intersected with the restriction.
 TEST(SensorSetsRandom, UprightLidarColumnsContainReferences) {
   std::mt19937 rng(20140608);
-  const sensor::InvalidPolicy policies[] = {sensor::InvalidPolicy::unknown, sensor::InvalidPolicy::free,
-                                            sensor::InvalidPolicy::obstacle};
   std::size_t o_columns = 0, o_nodes = 0, f_columns = 0, f_nodes = 0, f_trav = 0;
   for (int trial = 0; trial < 12; ++trial) {
     SCOPED_TRACE("trial " + std::to_string(trial));
-    const double r = trial < 8 ? 0.1 : 0.05;
-    const Lattice lattice(r, trial < 8 ? Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)}
-                                       : Box{Vec3(-1.5, -1.5, -1.0), Vec3(1.5, 1.5, 1.0)});
-    sensor::Sensor s = testing::make_lidar(policies[trial % 3]);
-    if (trial % 4 == 1) s.noise = sensor::NoiseModel{0.0, 0.0, 0.0, 3.0};
-    auto& lidar = std::get<sensor::Lidar>(s.model);
-    if (trial % 4 == 3) {  // a VLP-16 class grid: 1° azimuth
-      lidar.azimuth_increment = M_PI / 180.0, lidar.azimuth_count = 360;
-    } else if (trial % 4 == 2) {  // part of a turn (footprints clamped at both ends), rows to ±21°
-      lidar.azimuth_min = -2.0, lidar.azimuth_increment = M_PI / 180.0, lidar.azimuth_count = 200;
-      lidar.elevation_min = -21.0 * M_PI / 180.0, lidar.elevation_increment = 3.0 * M_PI / 180.0;
-    }
+    const Lattice lattice = testing::lidar_trial_lattice(trial);
+    const sensor::Sensor s = testing::lidar_trial_sensor(trial);
     const Isometry3 T = upright_pose(rng);
     auto rays = rendered(rng, s, T);
     const VoxelMask half = random_mask(rng, lattice.size(), 0.5);
