@@ -695,6 +695,23 @@ void azimuth_rects(const std::array<Corner, N>& c, double rho_c, double half_dia
 
 double distance_to_box(const Vec3& p, const Box& box) { return (p.cwiseMax(box.min).cwiseMin(box.max) - p).norm(); }
 
+//! The elevations (least, greatest) of a box of heights [zmin, zmax] whose horizontal distance from a lidar's
+//! axis lies in [rho_lo, rho_max]: atan2 at its extreme corners.
+std::pair<double, double> elevation_range(double zmin, double zmax, double rho_lo, double rho_max) {
+  return {zmin <= 0.0 ? std::atan2(zmin, rho_lo) : std::atan2(zmin, rho_max),
+          zmax >= 0.0 ? std::atan2(zmax, rho_lo) : std::atan2(zmax, rho_max)};
+}
+
+//! The rows (first, last; unclamped) that a box of heights [zmin, zmax] and horizontal distances [rho_lo,
+//! rho_max] from a lidar's axis can meet, padded by kUvPad: the bracket for a box that may hold the axis
+//! (rho_lo = 0), where ElevationRows' thresholds do not apply.
+void atan2_rows(double zmin, double zmax, double rho_lo, double rho_max, double e_min, double e_inc, int& first,
+                int& last) {
+  const auto [e_lo, e_hi] = elevation_range(zmin, zmax, rho_lo, rho_max);
+  first = static_cast<int>(std::floor((e_lo - e_min) / e_inc - kUvPad));
+  last = static_cast<int>(std::ceil((e_hi - e_min) / e_inc + kUvPad));
+}
+
 //! `half_diagonal`: half the box's diagonal [m].
 Footprint scanner_footprint(const Frame& frame, const std::array<Corner, 8>& c, const Box& box, double half_diagonal) {
   Footprint fp;
@@ -722,8 +739,7 @@ Footprint scanner_footprint(const Frame& frame, const std::array<Corner, 8>& c, 
   const auto& lidar = std::get<sensor::Lidar>(frame.sensor.model);
   // Elevation bounds: z is exact at the corners; the distance from the z axis is bounded below via the centre.
   const double rho_lo = std::max(0.0, rho_c - half_diagonal);
-  const double e_hi = zmax >= 0.0 ? std::atan2(zmax, rho_lo) : std::atan2(zmax, rho_max);
-  const double e_lo = zmin <= 0.0 ? std::atan2(zmin, rho_lo) : std::atan2(zmin, rho_max);
+  const auto [e_lo, e_hi] = elevation_range(zmin, zmax, rho_lo, rho_max);
   bool rows_inside = true;
   const auto [v0, v1] =
       bracket((e_lo - lidar.elevation_min) / lidar.elevation_increment,
@@ -1243,10 +1259,7 @@ void classify_lidar_columns(const Frame& frame, const PreparedTable& table, cons
           b = ElevationRows::advance_ceil(zmax >= 0.0 ? down_lo.data() : down_max.data(), zmax, b);
           first_row = a, last_row = b;
         } else {  // the column may hold the axis: today's bracket with atan2
-          const double e_hi = zmax >= 0.0 ? std::atan2(zmax, rho_lo) : std::atan2(zmax, rho_max);
-          const double e_lo = zmin <= 0.0 ? std::atan2(zmin, rho_lo) : std::atan2(zmin, rho_max);
-          first_row = static_cast<int>(std::floor((e_lo - e_min) / e_inc - kUvPad));
-          last_row = static_cast<int>(std::ceil((e_hi - e_min) / e_inc + kUvPad));
+          atan2_rows(zmin, zmax, rho_lo, rho_max, e_min, e_inc, first_row, last_row);
         }
         rows_inside[static_cast<std::size_t>(k)] = first_row >= 0 && last_row <= rows - 1;
         const int v0 = std::max(first_row, 0), v1 = std::min(last_row, rows - 1);
@@ -1506,10 +1519,7 @@ void classify_lidar_voxels(const Frame& frame, const PreparedTable& table, const
       b = elevation.ceil_row(zmax, zmax >= 0.0 ? rho_lo : rho_max, std::clamp(b, -1, rows + 1));
       first_row = a, last_row = b;
     } else {  // the box may hold the axis: scanner_footprint's bracket with atan2
-      const double e_hi = zmax >= 0.0 ? std::atan2(zmax, rho_lo) : std::atan2(zmax, rho_max);
-      const double e_lo = zmin <= 0.0 ? std::atan2(zmin, rho_lo) : std::atan2(zmin, rho_max);
-      first_row = static_cast<int>(std::floor((e_lo - e_min) / e_inc - kUvPad));
-      last_row = static_cast<int>(std::ceil((e_hi - e_min) / e_inc + kUvPad));
+      atan2_rows(zmin, zmax, rho_lo, rho_max, e_min, e_inc, first_row, last_row);
     }
     const int v0 = std::max(first_row, 0), v1 = std::min(last_row, rows - 1);
     if (v0 > v1) return false;  // above or below every row
