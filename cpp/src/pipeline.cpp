@@ -204,9 +204,9 @@ Pipeline::KeptSweep::Sweep Pipeline::KeptSweep::sweep_at(const Pipeline& pipelin
   std::vector<int> link_of_reach_point;
   const Points3 reach_points =
       pipeline.robot_.sample_points_base(state, reach_spacing(pipeline.config_), &link_of_reach_point);
+  // (the byte ticks straight from the sweep: compact(compute(...)) without its float times)
   return std::make_shared<const reach::CompactReachableSet>(
-      reach::compact(pipeline.reach_.compute(pipeline.lattice_, state, reach_points, link_of_reach_point),
-                     pipeline.reach_.config().horizon));
+      pipeline.reach_.compute_compact(pipeline.lattice_, state, reach_points, link_of_reach_point));
 }
 
 std::future<Pipeline::KeptSweep::Sweep> Pipeline::KeptSweep::submit(const Pipeline& pipeline, const Eigen::VectorXd& q,

@@ -1,6 +1,8 @@
 //! CompactReachableSet and reach::advanced: a wider sweep kept and advanced in time.
 #include <closerange/reach/reachability_grid.hpp>
 
+#include "sweep.hpp"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -20,17 +22,12 @@ VoxelMask CompactReachableSet::members() const {
 CompactReachableSet compact(const ReachableSet& set, double horizon) {
   if (!(horizon > 0.0)) throw std::invalid_argument("compact: horizon must be positive");
   CompactReachableSet out;
-  out.tick = horizon / (CompactReachableSet::kUnreachable - 1);
+  out.tick = detail::compact_tick_edge(horizon);
   out.dims = set.dims;
   out.sweep_cell = set.sweep_cell;
   out.ticks.resize(set.min_time.size());
-  for (std::size_t i = 0; i < set.min_time.size(); ++i) {
-    const double t = set.min_time[i];
-    // Rounded down (a lower bound); a time above the horizon (none should be) keeps the last tick.
-    out.ticks[i] = std::isfinite(t) ? static_cast<uint8_t>(std::min(std::floor(std::max(0.0, t) / out.tick),
-                                                                    CompactReachableSet::kUnreachable - 1.0))
-                                    : CompactReachableSet::kUnreachable;
-  }
+  // Rounded down (a lower bound); a time above the horizon (none should be) keeps the last tick.
+  for (std::size_t i = 0; i < set.min_time.size(); ++i) out.ticks[i] = detail::compact_tick(set.min_time[i], out.tick);
   return out;
 }
 

@@ -111,8 +111,9 @@ __attribute__((target_clones("avx2", "default"))) void mark_members(const float*
 }
 
 //! Collapse into the lattice: a lattice cell takes the least time of the internal cells (edge h,
-//! aligned with it) meeting it; the members are the cells of finite time.
-void collapse_into_lattice(const std::vector<Entry>& roots, const Lattice& lattice, double h, ReachableSet& result) {
+//! aligned with it) meeting it.
+void collapse_into_lattice(const std::vector<Entry>& roots, const Lattice& lattice, double h,
+                           const LatticeTimes& into) {
   const double r = lattice.resolution();
   const int sub = static_cast<int>(std::lround(r / h));    // internal cells per lattice cell (h <= r)
   const int super = static_cast<int>(std::lround(h / r));  // lattice cells per internal cell (h >= r)
@@ -122,24 +123,19 @@ void collapse_into_lattice(const std::vector<Entry>& roots, const Lattice& latti
       for (int a = 0; a < 3; ++a) {
         cell[a] = e.cell[a] >= 0 ? e.cell[a] / sub : -((-e.cell[a] + sub - 1) / sub);
       }
-      if (!lattice.contains(cell)) continue;
-      float& m = result.min_time[lattice.index(cell)];
-      m = std::min(m, e.time);
+      if (lattice.contains(cell)) into.lower(lattice.index(cell), e.time);
     } else {
       const Vec3i first = e.cell * super;
       for (int z = 0; z < super; ++z) {
         for (int y = 0; y < super; ++y) {
           for (int x = 0; x < super; ++x) {
             const Vec3i cell = first + Vec3i(x, y, z);
-            if (!lattice.contains(cell)) continue;
-            float& m = result.min_time[lattice.index(cell)];
-            m = std::min(m, e.time);
+            if (lattice.contains(cell)) into.lower(lattice.index(cell), e.time);
           }
         }
       }
     }
   }
-  mark_members(result.min_time.data(), result.reachable.data(), result.min_time.size());
 }
 
 //! Checks the points against their links.
@@ -198,16 +194,16 @@ void run_stage(const Stages& stages, const ReachabilityGrid::Config& config, std
 }
 
 //! A chain of (h) on its tick grid: `cells` in, its set appended to `out` or, when `out` is null (the
-//! chain at the root), min-assigned into `min_time` of `lattice`.
+//! chain at the root), min-assigned into `into` on `lattice`.
 void run_chain(const Stages& stages, const ReachabilityGrid::Config& config, const std::vector<int>& chain,
                const std::vector<Entry>& cells, std::vector<Entry>* out, const Lattice& lattice,
-               std::vector<float>& min_time) {
+               const LatticeTimes& into) {
   const std::optional<GridBox> box = chain_box(stages, chain, cells, config.max_cells);
   if (!box) return;
   std::vector<ChainStage> chain_stages;
   for (int k : chain) chain_stages.push_back(ChainStage{&stages.sweeps[k], &stages.points_of[k]});
   sweep_chain_ticks(cells, chain_stages, stages.shapes.points, stages.shapes.radius, stages.h, box->lo, box->dims,
-                    tick_levels(config.time_step, config.horizon), lattice, min_time, out);
+                    tick_levels(config.time_step, config.horizon), lattice, into, out);
 }
 
 //! The balls that no motion moves, each as the cells it meets at time 0, appended to `out`.
@@ -222,9 +218,9 @@ void run_fixed(const Stages& stages, const ReachabilityGrid::Config& config, std
 }
 
 //! Every stage from the leaves to the root, each handing its set to its parent's: the root's cells
-//! (a chain at the root min-assigns its set into `min_time` of `lattice` itself).
+//! (a chain at the root min-assigns its set into `into` on `lattice` itself).
 std::vector<Entry> run_stages(const Stages& stages, const ReachabilityGrid::Config& config, const Lattice& lattice,
-                              std::vector<float>& min_time) {
+                              const LatticeTimes& into) {
   const std::size_t n_motions = stages.sweeps.size();
   std::vector<std::vector<Entry>> pending(n_motions);
   std::vector<Entry> roots;
@@ -243,7 +239,7 @@ std::vector<Entry> run_stages(const Stages& stages, const ReachabilityGrid::Conf
       const std::vector<int>& motions = stages.chains.chains[chain];
       if (static_cast<int>(j) == motions.front()) {
         const int above = stages.parent[motions.back()];
-        run_chain(stages, config, motions, pending[j], above >= 0 ? &pending[above] : nullptr, lattice, min_time);
+        run_chain(stages, config, motions, pending[j], above >= 0 ? &pending[above] : nullptr, lattice, into);
       }
       std::vector<Entry>().swap(pending[j]);
       continue;
@@ -280,26 +276,50 @@ ReachabilityGrid::ReachabilityGrid(const Config& config) : config_(config) {
   if (config.max_cells == 0 || config.max_cells > (std::size_t{1} << 32)) bad("max_cells", "must be in [1, 2^32]");
 }
 
-ReachableSet ReachabilityGrid::compute(const Lattice& lattice, const robot::RobotState& state,
-                                       const Points3& points_base, const std::vector<int>& link_of_point) const {
+namespace {
+
+//! C(t) of compute() min-assigned into `into` on `lattice` (every cell of it the unreached value at
+//! first); returns the internal cell edge.
+double sweep_into(const ReachabilityGrid::Config& config, const Lattice& lattice, const robot::RobotState& state,
+                  const Points3& points_base, const std::vector<int>& link_of_point, const LatticeTimes& into) {
   check_points(points_base, link_of_point);
   const std::vector<int> motion_of_point = motions_of_points(state, link_of_point);
   std::vector<int> parent_of_motion;
-  std::vector<Sweep> sweeps = prepare_all(state, config_.horizon, parent_of_motion);
+  std::vector<Sweep> sweeps = prepare_all(state, config.horizon, parent_of_motion);
   // Small leaf subtrees (a hand's fingers) become grown balls on the joint above them (docs (g)).
   SweptShapes shapes = collapse_leaf_subtrees(parent_of_motion, sweeps, points_base, motion_of_point,
-                                              config_.point_radius, config_.leaf_collapse);
+                                              config.point_radius, config.leaf_collapse);
   // Each motion's algorithm and own balls, the tick chains, the internal cell edge.
   const Stages stages =
-      plan_stages(config_, lattice.resolution(), std::move(sweeps), std::move(parent_of_motion), std::move(shapes));
+      plan_stages(config, lattice.resolution(), std::move(sweeps), std::move(parent_of_motion), std::move(shapes));
+  const std::vector<Entry> roots = run_stages(stages, config, lattice, into);
+  collapse_into_lattice(roots, lattice, stages.h, into);
+  return stages.h;
+}
 
+}  // namespace
+
+ReachableSet ReachabilityGrid::compute(const Lattice& lattice, const robot::RobotState& state,
+                                       const Points3& points_base, const std::vector<int>& link_of_point) const {
   ReachableSet result;
-  result.sweep_cell = stages.h;
   result.dims = lattice.dims();
   result.min_time.assign(lattice.size(), kInf);
-  result.reachable.assign(lattice.size(), 0);
-  const std::vector<Entry> roots = run_stages(stages, config_, lattice, result.min_time);
-  collapse_into_lattice(roots, lattice, stages.h, result);
+  result.sweep_cell =
+      sweep_into(config_, lattice, state, points_base, link_of_point, LatticeTimes{result.min_time.data()});
+  result.reachable.resize(lattice.size());
+  mark_members(result.min_time.data(), result.reachable.data(), result.min_time.size());
+  return result;
+}
+
+CompactReachableSet ReachabilityGrid::compute_compact(const Lattice& lattice, const robot::RobotState& state,
+                                                      const Points3& points_base,
+                                                      const std::vector<int>& link_of_point) const {
+  CompactReachableSet result;
+  result.dims = lattice.dims();
+  result.tick = compact_tick_edge(config_.horizon);
+  result.ticks.assign(lattice.size(), CompactReachableSet::kUnreachable);
+  result.sweep_cell = sweep_into(config_, lattice, state, points_base, link_of_point,
+                                 LatticeTimes{nullptr, result.ticks.data(), result.tick});
   return result;
 }
 

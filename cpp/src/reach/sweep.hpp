@@ -557,6 +557,32 @@ struct TickLevels {
 //! Ticks for times floored to multiples of `step` up to `horizon` (floor(horizon / step) + 1 of them).
 TickLevels tick_levels(double step, double horizon);
 
+//! The tick of CompactReachableSet (edge `tick` [s]) for a least time t [s]: floor(t / tick) (rounded
+//! down: a lower bound), 254 at most, CompactReachableSet::kUnreachable for +inf. Monotone in t, so the
+//! least of the ticks of some times is the tick of their least.
+//! CompactReachableSet::tick for a horizon [s]: every finite time up to the horizon has a tick below 255.
+inline double compact_tick_edge(double horizon) { return horizon / 254.0; }
+inline uint8_t compact_tick(double t, double tick) {
+  if (!std::isfinite(t)) return 255;
+  return static_cast<uint8_t>(std::min(std::floor(std::max(0.0, t) / tick), 254.0));
+}
+
+//! The lattice the root's cells are min-assigned into: per cell its least time as a float (`times`,
+//! ReachableSet::min_time), or, when `ticks` is set, as CompactReachableSet's tick of it (compact_tick
+//! where it is stored: the same bytes as compact() of the floats, without them).
+struct LatticeTimes {
+  float* times = nullptr;    //!< Lattice::index order, or null
+  uint8_t* ticks = nullptr;  //!< Lattice::index order, or null
+  double tick = 0.0;         //!< [s] the edge of a tick of `ticks`
+  void lower(std::size_t i, float t) const {
+    if (ticks) {
+      ticks[i] = std::min(ticks[i], compact_tick(t, tick));
+    } else {
+      times[i] = std::min(times[i], t);
+    }
+  }
+};
+
 //! One stage of the chain: its joint and its own points (balls, entered as cells at time 0).
 struct ChainStage {
   const Sweep* sweep;
@@ -565,12 +591,12 @@ struct ChainStage {
 //! The chain of exact stages (leaf-most first; each AlignedSweep::exact, prismatic along an axis or
 //! revolute about z) swept on one tick grid over cells [lo, lo + dims) at edge h: `cells` enter it,
 //! each stage's own balls before its sweep; the result is appended to `out` (cells with their times
-//! value[tick]) or, when `out` is null, min-assigned into `min_time` of `lattice` (h a whole fraction
+//! value[tick]) or, when `out` is null, min-assigned into `into` on `lattice` (h a whole fraction
 //! or multiple of its resolution). Throws std::runtime_error when a set would leave the grid. The
 //! same set as the stages on float grids, with times floored to ticks (docs (h)).
 void sweep_chain_ticks(const std::vector<Entry>& cells, const std::vector<ChainStage>& stages, const Points3& points,
                        const std::vector<double>& radius, double h, const Vec3i& lo, const Vec3i& dims,
-                       const TickLevels& levels, const Lattice& lattice, std::vector<float>& min_time,
+                       const TickLevels& levels, const Lattice& lattice, const LatticeTimes& into,
                        std::vector<Entry>* out);
 
 //! What the sweeps take: balls (centre, radius) each moved by a motion (−1: none), after

@@ -377,44 +377,23 @@ class TickGrid {
     }
   }
 
-  //! Min-assigns every reached cell's time into min_time of `lattice` (cells of edge h meeting a lattice cell).
-  void write_into(const Lattice& lattice, const TickLevels& levels, std::vector<float>& min_time) {
+  //! Min-assigns every reached cell's time into `into` on `lattice` (cells of edge h meeting a lattice cell).
+  void write_into(const Lattice& lattice, const TickLevels& levels, const LatticeTimes& into) {
     const double res = lattice.resolution();
     const int sub = static_cast<int>(std::lround(res / h_));    // cells per lattice cell (h <= res)
     const int super = static_cast<int>(std::lround(h_ / res));  // lattice cells per cell (h >= res)
     auto floor_div = [](int v, int d) { return v >= 0 ? v / d : -((-v + d - 1) / d); };
-    float time_of[256];  // per tick its time, +inf for kNone
-    for (int t = 0; t < 256; ++t) time_of[t] = t < static_cast<int>(levels.value.size()) ? levels.value[t] : kInf;
-    if (sub == 1 && super == 1) {  // the lattice's own cells: a z row is a run of lattice cells a layer apart
-      const Vec3i rel0 = lo_ - lattice.min_cell();
-      const Vec3i& ld = lattice.dims();
-      const std::size_t layer = static_cast<std::size_t>(ld.x()) * ld.y();
-      const int z0 = std::max(0, -rel0.z()), z1 = std::min(nz_, ld.z() - rel0.z());
-      // Blocks of 16 columns along x, z outside: each z writes one run of 16 lattice cells (a
-      // cache line), and the block's 16 z rows stay in the cache.
-      constexpr int kBlock = 16;
-      const int x_first = std::max(0, -rel0.x()), x_end = std::min(nx_, ld.x() - rel0.x());
-      for (int y = 0; y < ny_; ++y) {
-        const int ly = rel0.y() + y;
-        if (ly < 0 || ly >= ld.y()) continue;
-        for (int xb = x_first; xb < x_end; xb += kBlock) {
-          const int xe = std::min(x_end, xb + kBlock);
-          const uint8_t* cols[kBlock];
-          int n = 0, xs[kBlock];
-          for (int x = xb; x < xe; ++x) {
-            const std::size_t c = static_cast<std::size_t>(y) * nx_ + x;
-            if (occupied(c)) cols[n] = column(c), xs[n++] = rel0.x() + x;
-          }
-          if (n == 0) continue;
-          float* row = min_time.data() + static_cast<std::size_t>(ly) * ld.x();
-          for (int z = z0; z < z1; ++z) {
-            float* out = row + static_cast<std::size_t>(rel0.z() + z) * layer;
-            for (int k = 0; k < n; ++k) {
-              const float t = time_of[cols[k][z]], o = out[xs[k]];
-              out[xs[k]] = t < o ? t : o;  // std::min(o, t), stored always: no branch
-            }
-          }
+    if (sub == 1 && super == 1) {
+      if (into.ticks) {
+        uint8_t tick_of[256];  // per tick the lattice's tick of its time, kUnreachable for kNone
+        for (int t = 0; t < 256; ++t) {
+          tick_of[t] = compact_tick(t < static_cast<int>(levels.value.size()) ? levels.value[t] : kInf, into.tick);
         }
+        write_cells(lattice, tick_of, into.ticks);
+      } else {
+        float time_of[256];  // per tick its time, +inf for kNone
+        for (int t = 0; t < 256; ++t) time_of[t] = t < static_cast<int>(levels.value.size()) ? levels.value[t] : kInf;
+        write_cells(lattice, time_of, into.times);
       }
       return;
     }
@@ -422,18 +401,14 @@ class TickGrid {
       const float t = levels.value[tick];
       if (h_ <= res) {
         const Vec3i cell(floor_div(g.x(), sub), floor_div(g.y(), sub), floor_div(g.z(), sub));
-        if (!lattice.contains(cell)) return;
-        float& m = min_time[lattice.index(cell)];
-        m = std::min(m, t);
+        if (lattice.contains(cell)) into.lower(lattice.index(cell), t);
         return;
       }
       for (int dz = 0; dz < super; ++dz) {
         for (int dy = 0; dy < super; ++dy) {
           for (int dx = 0; dx < super; ++dx) {
             const Vec3i cell = g * super + Vec3i(dx, dy, dz);
-            if (!lattice.contains(cell)) continue;
-            float& m = min_time[lattice.index(cell)];
-            m = std::min(m, t);
+            if (lattice.contains(cell)) into.lower(lattice.index(cell), t);
           }
         }
       }
@@ -441,6 +416,43 @@ class TickGrid {
   }
 
  private:
+  //! write_into on the lattice's own cells (h its resolution): out[cell] = min(out[cell], value_of[tick]),
+  //! value_of monotone in the tick (a float time or a lattice tick per tick). A z row is a run of lattice
+  //! cells a layer apart.
+  template <class T>
+  void write_cells(const Lattice& lattice, const T value_of[256], T* lattice_out) const {
+    const Vec3i rel0 = lo_ - lattice.min_cell();
+    const Vec3i& ld = lattice.dims();
+    const std::size_t layer = static_cast<std::size_t>(ld.x()) * ld.y();
+    const int z0 = std::max(0, -rel0.z()), z1 = std::min(nz_, ld.z() - rel0.z());
+    // Blocks of 16 columns along x, z outside: each z writes one run of 16 lattice cells (a
+    // cache line of floats), and the block's 16 z rows stay in the cache.
+    constexpr int kBlock = 16;
+    const int x_first = std::max(0, -rel0.x()), x_end = std::min(nx_, ld.x() - rel0.x());
+    for (int y = 0; y < ny_; ++y) {
+      const int ly = rel0.y() + y;
+      if (ly < 0 || ly >= ld.y()) continue;
+      for (int xb = x_first; xb < x_end; xb += kBlock) {
+        const int xe = std::min(x_end, xb + kBlock);
+        const uint8_t* cols[kBlock];
+        int n = 0, xs[kBlock];
+        for (int x = xb; x < xe; ++x) {
+          const std::size_t c = static_cast<std::size_t>(y) * nx_ + x;
+          if (occupied(c)) cols[n] = column(c), xs[n++] = rel0.x() + x;
+        }
+        if (n == 0) continue;
+        T* row = lattice_out + static_cast<std::size_t>(ly) * ld.x();
+        for (int z = z0; z < z1; ++z) {
+          T* out = row + static_cast<std::size_t>(rel0.z() + z) * layer;
+          for (int k = 0; k < n; ++k) {
+            const T t = value_of[cols[k][z]], o = out[xs[k]];
+            out[xs[k]] = t < o ? t : o;  // std::min(o, t), stored always: no branch
+          }
+        }
+      }
+    }
+  }
+
   double h_, inv_h_;
   Vec3i lo_;
   int nx_, ny_, nz_;
@@ -452,7 +464,7 @@ class TickGrid {
 
 void sweep_chain_ticks(const std::vector<Entry>& cells, const std::vector<ChainStage>& stages, const Points3& points,
                        const std::vector<double>& radius, double h, const Vec3i& lo, const Vec3i& dims,
-                       const TickLevels& levels, const Lattice& lattice, std::vector<float>& min_time,
+                       const TickLevels& levels, const Lattice& lattice, const LatticeTimes& into,
                        std::vector<Entry>* out) {
   TickGrid grid(h, lo, dims, t_ticks);
   float last_time = -1.0f;  // the cells come in runs of equal times: one tick look-up per run
@@ -484,7 +496,7 @@ void sweep_chain_ticks(const std::vector<Entry>& cells, const std::vector<ChainS
   if (out) {
     grid.append_to(levels, *out);
   } else {
-    grid.write_into(lattice, levels, min_time);
+    grid.write_into(lattice, levels, into);
   }
 }
 

@@ -18,6 +18,8 @@ struct ReachableSet {
   std::size_t count() const;    //!< members of `reachable`
 };
 
+struct CompactReachableSet;  // below: C(t) with byte least times (reach::compact)
+
 //! How a joint whose axis is lattice-aligned is swept (prismatic along x, y or z; revolute about z):
 //! `exact` by grid operations (a 1D min–max sweep per grid line, or per ring of a polar table),
 //! `sampled` by the general sampled sweep (the slower reference).
@@ -112,6 +114,12 @@ class ReachabilityGrid {
   //! Throws std::invalid_argument naming the argument or the joint for bad input.
   ReachableSet compute(const Lattice& lattice, const robot::RobotState& state, const Points3& points_base,
                        const std::vector<int>& link_of_point) const;
+
+  //! compact(compute(...), config().horizon) without the float least times (4 bytes a lattice cell,
+  //! 27.5 MB at 0.02 m on the default box): each time is rounded down to its tick where it is stored.
+  //! The rounding is monotone, so the least of the ticks is the tick of the least time: the same bytes.
+  CompactReachableSet compute_compact(const Lattice& lattice, const robot::RobotState& state,
+                                      const Points3& points_base, const std::vector<int>& link_of_point) const;
 
  private:
   Config config_;
