@@ -73,6 +73,36 @@ Bounds swept_bounds(const Bounds& b, const Sweep& j) {
   return out;
 }
 
+Bounds arc_bounds(const Bounds& b, const Sweep& j) {
+  if (b.empty() || j.prismatic) return swept_bounds(b, j);
+  // A turn by δ maps the box onto the hull of its turned corners, so the box turned through the interval
+  // lies in the bounds of its corners' arcs. Corner p at δ: foot + cos δ·a + sin δ·(u × a), on each axis
+  // k a sinusoid c_k + A_k·cos(δ − φ_k), at its ends or at an extremum δ = φ_k (+ π) inside the interval.
+  auto inside = [&](double angle) {  // some angle + 2πm within [lower, upper]
+    const double m = std::ceil((j.lower - angle) / (2.0 * kPi));
+    return angle + 2.0 * kPi * m <= j.upper;
+  };
+  Bounds out = b;
+  for (int corner = 0; corner < 8; ++corner) {
+    const Vec3 p((corner & 1) ? b.hi.x() : b.lo.x(), (corner & 2) ? b.hi.y() : b.lo.y(),
+                 (corner & 4) ? b.hi.z() : b.lo.z());
+    const Vec3 w = p - j.origin;
+    const Vec3 foot = j.origin + w.dot(j.axis) * j.axis;
+    const Vec3 a = p - foot, perp = j.axis.cross(a);
+    out.add(foot + std::cos(j.lower) * a + std::sin(j.lower) * perp);
+    out.add(foot + std::cos(j.upper) * a + std::sin(j.upper) * perp);
+    for (int k = 0; k < 3; ++k) {
+      const double amplitude = std::hypot(a[k], perp[k]);
+      if (!(amplitude > 0.0)) continue;
+      const double peak = std::atan2(perp[k], a[k]);  // the largest coordinate at peak, the least at peak + π
+      if (inside(peak)) out.hi[k] = std::max(out.hi[k], foot[k] + amplitude);
+      if (inside(peak + kPi)) out.lo[k] = std::min(out.lo[k], foot[k] - amplitude);
+    }
+  }
+  out.grow(kEps);  // (rounding of the turned corners)
+  return out;
+}
+
 Bounds input_bounds(const std::vector<Entry>& cells, const SweptShapes& shapes, const std::vector<int>& ids, double h) {
   Bounds input;
   if (!cells.empty()) {
@@ -119,10 +149,15 @@ GridBox stage_box(const Stages& stages, const std::vector<Entry>& cells, const s
   // Conservative bounds of the input and of that input swept through a full turn (or the whole
   // travel), plus a margin for the marking's dilation: the polar sweep marks up to ~3 h beyond its
   // footprint, the others ~h + step.
+  // A sampled stage marks balls about its samples' centres, all within its interval: the input's
+  // bounds turned through the interval alone hold them (arc_bounds; a full turn for the others).
   const bool polar = sweep && !sweep->prismatic && config.revolute_sweep == RevoluteSweep::polar;
   const double margin = (polar ? 4.0 : 2.0) * stages.h + stages.step + kEps;
   const Bounds input = input_bounds(cells, stages.shapes, ids, stages.h);
-  return grid_box(sweep ? swept_bounds(input, *sweep) : input, margin, stages.h, config.max_cells);
+  if (!sweep) return grid_box(input, margin, stages.h, config.max_cells);
+  const bool sampled = kind_of(*sweep, config) == SweepKind::sampled;
+  return grid_box(sampled ? arc_bounds(input, *sweep) : swept_bounds(input, *sweep), margin, stages.h,
+                  config.max_cells);
 }
 
 }  // namespace closerange::reach::detail

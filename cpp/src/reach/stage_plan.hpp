@@ -55,6 +55,9 @@ TickChains plan_tick_chains(const std::vector<int>& parent, const std::vector<Sw
 
 //! Conservative bounds of the set `b` swept by joint j (a full turn for a revolute joint).
 Bounds swept_bounds(const Bounds& b, const Sweep& j);
+//! Conservative bounds of the set `b` swept by joint j through its interval [lower, upper] only (a
+//! revolute joint: the arcs of the box's corners, less than a full turn's bounds; prismatic: swept_bounds).
+Bounds arc_bounds(const Bounds& b, const Sweep& j);
 //! Bounds of `cells` (edge h) and of the balls `ids` of `shapes`.
 Bounds input_bounds(const std::vector<Entry>& cells, const SweptShapes& shapes, const std::vector<int>& ids, double h);
 //! The cells at edge h holding `swept` grown by `margin` [m]; std::runtime_error beyond max_cells.
