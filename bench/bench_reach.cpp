@@ -7,7 +7,8 @@
 //!    EXAMPLE_ROBOT_DATA_DIR names the package's share dir (`make bench-stages` sets it).
 //! Side by side (alternating run by run): the arm's sampled sweep moving every boundary cube through the
 //! whole interval (SampledCubes::boundary, the reference and the sweep before the armsweep helper's
-//! change) and the default. (Earlier comparisons — leaf_collapse 0, AlignedBalls::sampled,
+//! change) and the default; and the default kept as the pipeline keeps it, compact(compute()) beside
+//! compute_compact (the byte ticks straight from the sweep). (Earlier comparisons — leaf_collapse 0, AlignedBalls::sampled,
 //! AlignedChain::floats — are recorded in docs/reachability.md.)
 //! `closerange_bench reach-once` computes one C(t) (for callgrind): CLOSERANGE_REACH_R (m, default 0.05),
 //! CLOSERANGE_REACH_CHAIN (ticks | floats), CLOSERANGE_REACH_CUBES (front | boundary), CLOSERANGE_REACH_ROBOT
@@ -72,7 +73,15 @@ void bench_robot(const char* label, const robot::RobotModelConfig& model_config,
     // The variants alternate run by run (the machine is shared: side by side, not one after another).
     std::vector<std::vector<double>> wall(variants.size()), cpu(variants.size());
     std::vector<std::size_t> cells(variants.size());
+    // Beside them, the default as the pipeline keeps it (a CompactReachableSet): compact(compute()), the
+    // pipeline's call before compute_compact, and compute_compact.
+    std::vector<double> cpu_then_compact, cpu_compact;
     const int reps = r < 0.03 ? 3 : 9;
+    auto thread_ms = [] {
+      timespec c;
+      clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c);
+      return static_cast<double>(c.tv_sec) * 1e3 + static_cast<double>(c.tv_nsec) * 1e-6;
+    };
     for (int rep = 0; rep < reps; ++rep) {
       for (std::size_t k = 0; k < variants.size(); ++k) {
         timespec c0, c1;
@@ -85,7 +94,22 @@ void bench_robot(const char* label, const robot::RobotModelConfig& model_config,
                          static_cast<double>(c1.tv_nsec - c0.tv_nsec) * 1e-6);
         cells[k] = set.count();
       }
+      const reach::ReachabilityGrid& grid = grids.back();
+      double t0 = thread_ms();
+      const reach::CompactReachableSet a =
+          reach::compact(grid.compute(lattice, state, points, links), grid.config().horizon);
+      cpu_then_compact.push_back(thread_ms() - t0);
+      t0 = thread_ms();
+      const reach::CompactReachableSet b = grid.compute_compact(lattice, state, points, links);
+      cpu_compact.push_back(thread_ms() - t0);
+      if (a.ticks != b.ticks) std::printf("reach %s: compute_compact differs from compact(compute())\n", label);
     }
+    std::sort(cpu_then_compact.begin(), cpu_then_compact.end());
+    std::sort(cpu_compact.begin(), cpu_compact.end());
+    std::printf(
+        "reach %s: r = %.2f m, default kept compact: compact(compute()) thread CPU median %.1f max %.1f ms, "
+        "compute_compact median %.1f max %.1f ms (%d runs)\n",
+        label, r, cpu_then_compact[reps / 2], cpu_then_compact.back(), cpu_compact[reps / 2], cpu_compact.back(), reps);
     for (std::size_t k = 0; k < variants.size(); ++k) {
       std::sort(wall[k].begin(), wall[k].end());
       std::sort(cpu[k].begin(), cpu[k].end());
