@@ -8,8 +8,8 @@
 //! Side by side (alternating run by run): the arm's sampled sweep moving every boundary cube through the
 //! whole interval (SampledCubes::boundary, the reference and the sweep before the armsweep helper's
 //! change) and the default; and the default kept as the pipeline keeps it, compact(compute()) beside
-//! compute_compact (the byte ticks straight from the sweep). (Earlier comparisons — leaf_collapse 0, AlignedBalls::sampled,
-//! AlignedChain::floats — are recorded in docs/reachability.md.)
+//! compute_compact (the byte ticks straight from the sweep). (Earlier comparisons — leaf_collapse 0,
+//! AlignedBalls::sampled, AlignedChain::floats — are recorded in docs/reachability.md.)
 //! `closerange_bench reach-once` computes one C(t) (for callgrind): CLOSERANGE_REACH_R (m, default 0.05),
 //! CLOSERANGE_REACH_CHAIN (ticks | floats), CLOSERANGE_REACH_CUBES (front | boundary), CLOSERANGE_REACH_ROBOT
 //! (built-in | tiago), CLOSERANGE_REACH_REPS (computes, default 1).

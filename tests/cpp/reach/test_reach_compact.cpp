@@ -49,10 +49,11 @@ TEST(ReachCompact, EqualsCompactOfTheFloatTimesOnEveryPathIntoTheLattice) {
   // The tick chain on the lattice's own cells (written per column), on cells finer and coarser than
   // the lattice, exact times (no chain: the root's cells as a list), the float stages, a horizon that
   // is no multiple of the step (the pipeline's 0.55 s).
-  for (const Case& c : {Case{0.10, 0.0, 0.5, 0.1, AlignedChain::ticks}, Case{0.05, 0.0, 0.55, 0.1, AlignedChain::ticks},
-                        Case{0.10, 0.05, 0.5, 0.05, AlignedChain::ticks}, Case{0.05, 0.1, 0.5, 0.1, AlignedChain::ticks},
-                        Case{0.10, 0.0, 0.5, 0.0, AlignedChain::ticks}, Case{0.10, 0.0, 0.55, 0.1, AlignedChain::floats},
-                        Case{0.05, 0.1, 0.5, 0.0, AlignedChain::floats}}) {
+  for (const Case& c :
+       {Case{0.10, 0.0, 0.5, 0.1, AlignedChain::ticks}, Case{0.05, 0.0, 0.55, 0.1, AlignedChain::ticks},
+        Case{0.10, 0.05, 0.5, 0.05, AlignedChain::ticks}, Case{0.05, 0.1, 0.5, 0.1, AlignedChain::ticks},
+        Case{0.10, 0.0, 0.5, 0.0, AlignedChain::ticks}, Case{0.10, 0.0, 0.55, 0.1, AlignedChain::floats},
+        Case{0.05, 0.1, 0.5, 0.0, AlignedChain::floats}}) {
     const Lattice lattice(c.resolution, Box{Vec3(-2.5, -2.5, -0.5), Vec3(2.5, 2.5, 2.2)});
     ReachabilityGrid::Config config;
     config.sweep_cell = c.sweep_cell;

@@ -38,10 +38,10 @@ TEST(ReachArcBounds, HoldTheBoxTurnedAtEveryAngleOfTheInterval) {
       const double delta = j.lower + (j.upper - j.lower) * k / 2000.0;
       const Eigen::AngleAxisd turn(delta, j.axis);
       for (int p = 0; p < 12; ++p) {  // the corners and random points of the box
-        const Vec3 q = p < 8 ? Vec3((p & 1) ? box.hi.x() : box.lo.x(), (p & 2) ? box.hi.y() : box.lo.y(),
-                                    (p & 4) ? box.hi.z() : box.lo.z())
-                             : box.lo + (box.hi - box.lo).cwiseProduct(
-                                            Vec3(fraction(rng), fraction(rng), fraction(rng)));
+        const Vec3 q = p < 8
+                           ? Vec3((p & 1) ? box.hi.x() : box.lo.x(), (p & 2) ? box.hi.y() : box.lo.y(),
+                                  (p & 4) ? box.hi.z() : box.lo.z())
+                           : box.lo + (box.hi - box.lo).cwiseProduct(Vec3(fraction(rng), fraction(rng), fraction(rng)));
         const Vec3 turned = j.origin + turn * (q - j.origin);
         sampled.add(turned);
         for (int a = 0; a < 3; ++a) {
