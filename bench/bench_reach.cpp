@@ -21,7 +21,9 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
+#include <limits>
 #include <optional>
 #include <random>
 #include <string>
@@ -190,4 +192,15 @@ void bench_reach_once() {
   for (int rep = 0; rep < reps; ++rep) set = grid.compute(lattice, state, points, links);
   std::printf("reach-once: r = %.2f m, chain %s, arm cubes %s, |C| = %zu\n", r, floats ? "floats" : "ticks",
               boundary ? "boundary" : "front", set.count());
+  // The least times too (to compare builds): their sum over C and an FNV-1a hash of min_time's bits.
+  double time_sum = 0.0;
+  uint64_t hash = 1469598103934665603ull;
+  for (const float t : set.min_time) {
+    if (t < std::numeric_limits<float>::infinity()) time_sum += t;
+    uint32_t bits = 0;
+    std::memcpy(&bits, &t, sizeof bits);
+    hash = (hash ^ bits) * 1099511628211ull;
+  }
+  std::printf("reach-once: sum of least times over C %.3f s, hash of min_time %016llx\n", time_sum,
+              static_cast<unsigned long long>(hash));
 }

@@ -38,14 +38,16 @@ void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time,
                  int sides) {
   // Times are floored to whole time steps (still lower bounds): equal neighbours need no sweep.
   auto level = [time_step](double t) { return time_step > 0.0 ? std::floor(t / time_step) * time_step : t; };
-  // The float time of each sample, rounded down once per distinct level (consecutive samples share it).
+  // The float time of each sample, rounded down once per distinct level (consecutive samples share it),
+  // and never below the shape's own time (a lower bound too): an inherited time stored just below its
+  // level (time_down) would otherwise floor a whole step down (docs (d)).
   double last_level = -1.0;
   float last_time = 0.0f;
   auto sample_time = [&](double t) {
     const double l = level(t);
     if (l != last_level) {
       last_level = l;
-      last_time = time_down(l);
+      last_time = std::max(time, time_down(l));
     }
     return last_time;
   };
