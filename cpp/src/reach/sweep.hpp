@@ -104,9 +104,9 @@ class WorkGrid {
     bsx_ = static_cast<std::size_t>(bdims_.x());
     bsxy_ = bsx_ * static_cast<std::size_t>(bdims_.y());
     const std::size_t n_blocks = bsxy_ * static_cast<std::size_t>(bdims_.z());
-    if (blocks_.size() < n_blocks) {
-      blocks_.resize(n_blocks, kInf);
-      stale_.resize(n_blocks, 1);
+    if (blocks_.size() < n_blocks + kLanes) {
+      blocks_.resize(n_blocks + kLanes, kInf);  // (all_marked_by reads whole groups of kLanes blocks)
+      stale_.resize(n_blocks + kLanes, 1);
     }
     sx_ = dims.x();
     sxy_ = static_cast<std::size_t>(dims.x()) * dims.y();
@@ -411,10 +411,21 @@ class WorkGrid {
   //! True when every output cell of the blocks meeting cells [first, last] holds a time ≤ `time`;
   //! a block whose bound is later is made exact first.
   [[gnu::noinline]] bool all_marked_by(const int first[3], const int last[3], float time) {
+    const int bx0 = first[0] >> 1, bx1 = last[0] >> 1;
+#if defined(__SSE2__)
+    // A row of at most kLanes blocks whose bounds are all ≤ time in one compare (the common case).
+    const __m128 vtime = _mm_set1_ps(time);
+    const int row_mask = bx1 - bx0 < kLanes ? (1 << (bx1 - bx0 + 1)) - 1 : 0;
+#endif
     for (int bz = first[2] >> 1; bz <= last[2] >> 1; ++bz) {
       for (int by = first[1] >> 1; by <= last[1] >> 1; ++by) {
         float* b = blocks_.data() + static_cast<std::size_t>(bz) * bsxy_ + static_cast<std::size_t>(by) * bsx_;
-        for (int bx = first[0] >> 1; bx <= last[0] >> 1; ++bx) {
+#if defined(__SSE2__)
+        if (row_mask != 0 && (_mm_movemask_ps(_mm_cmple_ps(_mm_loadu_ps(b + bx0), vtime)) & row_mask) == row_mask) {
+          continue;
+        }
+#endif
+        for (int bx = bx0; bx <= bx1; ++bx) {
           if (b[bx] <= time) continue;
           uint8_t& st = stale_[static_cast<std::size_t>(b + bx - blocks_.data())];
           if (!st) return false;
