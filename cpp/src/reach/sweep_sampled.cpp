@@ -9,10 +9,13 @@ namespace closerange::reach::detail {
 namespace {
 
 //! The lower bound of |δ| / v over the samples' window [δ_{k−1}, δ_{k+1}] within [lower, upper].
-double window_time(const Sweep& j, int k, int n, double piece, double time) {
+double window_time(const Sweep& j, int k, int n, double piece) {
   const double lo = j.lower + std::max(0, k - 1) * piece, hi = j.lower + std::min(n, k + 1) * piece;
-  return std::max(time, piece_time(lo, hi, j.inv_velocity));
+  return piece_time(lo, hi, j.inv_velocity);
 }
+
+//! Times floored to whole multiples of time_step (> 0; else unchanged): still lower bounds.
+double level_of(double t, double time_step) { return time_step > 0.0 ? std::floor(t / time_step) * time_step : t; }
 
 //! The samples k_first..k_last whose balls cover the pieces [δ_k, δ_{k+1}] (δ_k = lower + k·piece,
 //! k = 0..n) that meet δ ≥ 0 (kPositive) or δ ≤ 0 (kNegative): a piece is covered by the balls at
@@ -27,6 +30,52 @@ void sample_range(const Sweep& j, int n, double piece, int sides, int& k_first, 
   if (!(sides & kPositive)) k_last = std::clamp(static_cast<int>(std::floor(zero + 1e-9)) + 1, 0, n);
 }
 
+//! What every shape swept by a joint whose interval is cut into n pieces shares, per sample
+//! δ_k = lower + k·Δ (k = 0..n): the floored lower bound of |δ| / v over its window (window_time), and
+//! about a revolute axis cos δ_k, sin δ_k and the half extents of the bounding box of a cube (half
+//! edge `half`) turned by δ_k.
+struct SampleTable {
+  std::vector<double> window_level, cos, sin;
+  std::vector<Vec3> cube_extent;
+};
+//! The tables of the joint swept last on this thread, by n.
+struct SampleTables {
+  Sweep joint;
+  double half = 0.0, time_step = 0.0;
+  std::vector<SampleTable> by_n;
+};
+thread_local SampleTables t_samples;
+
+const SampleTable& sample_table(const Sweep& j, int n, double piece, double half, double time_step) {
+  SampleTables& tables = t_samples;
+  const Sweep& t = tables.joint;
+  if (t.prismatic != j.prismatic || t.lower != j.lower || t.upper != j.upper || t.inv_velocity != j.inv_velocity ||
+      t.axis != j.axis || tables.half != half || tables.time_step != time_step) {
+    tables.joint = j;
+    tables.half = half;
+    tables.time_step = time_step;
+    tables.by_n.clear();
+  }
+  if (tables.by_n.size() <= static_cast<std::size_t>(n)) tables.by_n.resize(static_cast<std::size_t>(n) + 1);
+  SampleTable& a = tables.by_n[static_cast<std::size_t>(n)];
+  if (!a.window_level.empty()) return a;
+  const double ux = j.axis.x(), uy = j.axis.y(), uz = j.axis.z();
+  for (int k = 0; k <= n; ++k) {
+    a.window_level.push_back(level_of(window_time(j, k, n, piece), time_step));
+    if (j.prismatic) continue;
+    const double delta = j.lower + k * piece, c = std::cos(delta), s = std::sin(delta);
+    a.cos.push_back(c);
+    a.sin.push_back(s);
+    // The cube turned by δ_k: R = c·I + s·[u]× + (1 − c)·u·uᵀ, row sums of |R| times h/2.
+    const double oc = 1.0 - c;
+    a.cube_extent.emplace_back(
+        (std::abs(c + oc * ux * ux) + std::abs(oc * ux * uy - s * uz) + std::abs(oc * ux * uz + s * uy)) * half,
+        (std::abs(oc * uy * ux + s * uz) + std::abs(c + oc * uy * uy) + std::abs(oc * uy * uz - s * ux)) * half,
+        (std::abs(oc * uz * ux - s * uy) + std::abs(oc * uz * uy + s * ux) + std::abs(c + oc * uz * uz)) * half);
+  }
+  return a;
+}
+
 }  // namespace
 
 //! Sweeps a shape through the joint's interval into the output grid (docs/reachability.md (b)): the
@@ -36,15 +85,17 @@ void sample_range(const Sweep& j, int n, double piece, int sides, int& k_first, 
 //! least |δ| over [δ_{k−1}, δ_{k+1}].
 void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time, double step, double time_step,
                  int sides) {
-  // Times are floored to whole time steps (still lower bounds): equal neighbours need no sweep.
-  auto level = [time_step](double t) { return time_step > 0.0 ? std::floor(t / time_step) * time_step : t; };
-  // The float time of each sample, rounded down once per distinct level (consecutive samples share it),
-  // and never below the shape's own time (a lower bound too): an inherited time stored just below its
+  // Times are floored to whole time steps (still lower bounds): equal neighbours need no sweep. The
+  // float time of sample k: the floor of max(time, window_time) — the larger of the two floors (the
+  // floor is monotone) — rounded down once per distinct level (consecutive samples share it), and
+  // never below the shape's own time (a lower bound too): an inherited time stored just below its
   // level (time_down) would otherwise floor a whole step down (docs (d)).
+  const double time_level = level_of(static_cast<double>(time), time_step);
+  const SampleTable* table = nullptr;  // (set below, once n is known)
   double last_level = -1.0;
   float last_time = 0.0f;
-  auto sample_time = [&](double t) {
-    const double l = level(t);
+  auto sample_time = [&](int k) {
+    const double l = std::max(time_level, table->window_level[static_cast<std::size_t>(k)]);
     if (l != last_level) {
       last_level = l;
       last_time = std::max(time, time_down(l));
@@ -53,7 +104,6 @@ void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time,
   };
   const double len = j.upper - j.lower;
   const double half = grid.half();
-  const double t0 = static_cast<double>(time);
   Vec3i fixed(-1, -1, -1);
   if (j.prismatic) {
     if (shape.cube && j.aligned >= 0) {
@@ -68,9 +118,10 @@ void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time,
     const Vec3 abs_axis = j.axis.cwiseAbs();
     const Vec3 e = (shape.cube ? Vec3::Constant(half) : Vec3::Constant(shape.radius)) + abs_axis * piece;
     const double radius = std::sqrt(shape.radius * shape.radius + 0.25 * piece * piece);
+    table = &sample_table(j, n, piece, half, time_step);
     for (int k = k_first; k <= k_last; ++k) {
       grid.mark(shape.centre + (j.lower + k * piece) * j.axis, e, radius, fixed,
-                sample_time(window_time(j, k, n, piece, t0)));
+                sample_time(k));
     }
     return;
   }
@@ -98,25 +149,14 @@ void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time,
   // swept during a piece lies, on each axis a, between its coordinates at the piece's two ends or
   // beyond them by at most its arc's sag along a, ρ_p·(1 − cos(Δ/2))·√(1 − u_a²) (docs (b)).
   const int k0 = std::max(0, k_first - 1), k1 = std::min(n, k_last + 1);
-  const double cp = std::cos(piece), sp = std::sin(piece);
-  double c = std::cos(j.lower + k0 * piece), s = std::sin(j.lower + k0 * piece);
-  const Vec3& u = j.axis;
-  const double ux = u.x(), uy = u.y(), uz = u.z();
+  table = &sample_table(j, n, piece, half, time_step);
+  const SampleTable& angles = *table;
   // The centre and the half extents of the shape's bounding box at the next sample; advances.
+  int next_k = k0;
   auto next_box = [&](Vec3& centre, Vec3& e) {
-    centre = foot + c * radial + s * perp;
-    if (shape.cube) {
-      // The cube turned by δ_k: R = c·I + s·[u]× + (1 − c)·u·uᵀ, row sums of |R| times h/2.
-      const double oc = 1.0 - c;
-      e.x() = (std::abs(c + oc * ux * ux) + std::abs(oc * ux * uy - s * uz) + std::abs(oc * ux * uz + s * uy)) * half;
-      e.y() = (std::abs(oc * uy * ux + s * uz) + std::abs(c + oc * uy * uy) + std::abs(oc * uy * uz - s * ux)) * half;
-      e.z() = (std::abs(oc * uz * ux - s * uy) + std::abs(oc * uz * uy + s * ux) + std::abs(c + oc * uz * uz)) * half;
-    } else {
-      e = Vec3::Constant(shape.radius);
-    }
-    const double c2 = c * cp - s * sp;
-    s = s * cp + c * sp;
-    c = c2;
+    centre = foot + angles.cos[next_k] * radial + angles.sin[next_k] * perp;
+    e = shape.cube ? angles.cube_extent[next_k] : Vec3::Constant(shape.radius);
+    ++next_k;
   };
   // (a ball's points stay within its radius of the centre: the centre's sag)
   const Vec3 sag_axis = (Vec3::Ones() - j.axis.cwiseAbs2()).cwiseMax(0.0).cwiseSqrt() *
@@ -139,7 +179,7 @@ void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time,
     }
     lo = (lo - sag_axis).cwiseMax(lo_k - disp_axis);
     hi = (hi + sag_axis).cwiseMin(hi_k + disp_axis);
-    grid.mark_in_box(centre, lo, hi, radius, fixed, sample_time(window_time(j, k, n, piece, t0)));
+    grid.mark_in_box(centre, lo, hi, radius, fixed, sample_time(k));
     prev_lo = lo_k;
     prev_hi = hi_k;
     centre = next_centre;
