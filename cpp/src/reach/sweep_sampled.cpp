@@ -120,8 +120,7 @@ void sweep_shape(WorkGrid& grid, const Sweep& j, const Shape& shape, float time,
     const double radius = std::sqrt(shape.radius * shape.radius + 0.25 * piece * piece);
     table = &sample_table(j, n, piece, half, time_step);
     for (int k = k_first; k <= k_last; ++k) {
-      grid.mark(shape.centre + (j.lower + k * piece) * j.axis, e, radius, fixed,
-                sample_time(k));
+      grid.mark(shape.centre + (j.lower + k * piece) * j.axis, e, radius, fixed, sample_time(k));
     }
     return;
   }
