@@ -279,9 +279,16 @@ def blind_spot_recording(
 ) -> Path:
     """The drawn blind spots in a Rerun recording: per spot a step of the `blind_spot` sequence with
     sets/<set>/robot/<link> meshes, sets/<set>/frusta/<sensor> lines, sets/<set>/blind_spot voxels."""
+    import hashlib
+    import uuid
+
     import rerun as rr
 
-    rec = rr.RecordingStream("closerange_coverage", send_properties=False)
+    # The recording's id from what it shows (sets, spots, frames), not a random one: the same run writes the same
+    # store id. What still differs between runs is what Rerun stamps itself (its chunk and row ids hold the time).
+    shown = "\n".join(f"{s}|{t}|{spot['voxels']}|{spot['frame']}|{spot['scene']}" for s, t, spot in drawn)
+    recording_id = uuid.UUID(bytes=hashlib.blake2b(shown.encode(), digest_size=16).digest())
+    rec = rr.RecordingStream("closerange_coverage", recording_id=recording_id, send_properties=False)
     rec.set_log_time_enabled(False)
     rec.save(path)
     try:

@@ -3,6 +3,7 @@ against `closerange run`, candidates, greedy choice, engines (processes, a real 
 and one-line errors. Small sensors, short scenes, 0.1 m voxels in a small box: seconds per test."""
 
 import json
+import re
 import math
 import textwrap
 from pathlib import Path
@@ -848,3 +849,34 @@ def test_blind_spot_components_equal_scipy_label_and_numpy_centroids():
     assert len(_core.coverage_blind_spots(np.zeros(0, np.int64), lattice, 3)[1]) == 0
     with pytest.raises(ValueError):
         _core.coverage_blind_spots(np.array([5, 3], np.int64), lattice, 3)
+
+
+def test_recording_id_follows_what_the_recording_shows(tmp_path):
+    """coverage.rrd's store id is made of the spots it shows, not drawn at random: two runs that show the same
+    spots write the same id (the bytes still differ where Rerun stamps its own chunk and row ids), other spots
+    another one."""
+    from closerange import coverage_plots
+
+    def spot(voxels):
+        vertices = np.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.0, 0.1, 0.0]])
+        return {
+            "scene": 0,
+            "frame": 3,
+            "stamp": 0.3,
+            "voxels": voxels,
+            "centres": np.array([[0.05, 0.05, 0.05]] * voxels),
+            "link_names": ["base_link"],
+            "robot_meshes": [(vertices, np.array([[0, 1, 2]]))],
+            "sensor_poses": {},
+        }
+
+    def store_ids(path):
+        text = path.read_bytes()
+        return {m.decode() for m in re.findall(rb"[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}", text)}
+
+    paths = [tmp_path / f"{i}.rrd" for i in range(3)]
+    for path, voxels in zip(paths, (2, 2, 3)):
+        coverage_plots.blind_spot_recording([("setup", "blind spot 1", spot(voxels))], {}, 0.1, path)
+    first, again, other = (store_ids(p) for p in paths)
+    assert len(first) == 1 and first == again
+    assert other and other != first
