@@ -389,16 +389,15 @@ Components components(std::span<const int64_t> cells, int64_t nx, int64_t ny, in
   };
   std::vector<Run> runs;
   RowCursor at{nx, ny};
-  for (std::size_t i = 0; i < n; ++i) {
+  for (std::size_t i = 0; i < n;) {
     const int64_t k = cells[i];
     at.advance(k);
-    const int64_t x = k - at.row_start;
-    if (!runs.empty() && runs.back().row_start == at.row_start && runs.back().x1 + 1 == x) {
-      runs.back().x1 = x;
-      runs.back().end = i + 1;
-    } else {
-      runs.push_back({at.row_start, x, x, i, i + 1});
-    }
+    // the run: the cells that follow k one by one within its row (a test of each against the last and the row's end)
+    const int64_t row_end = at.row_start + nx;
+    std::size_t j = i + 1;
+    while (j < n && cells[j] == cells[j - 1] + 1 && cells[j] < row_end) ++j;
+    runs.push_back({at.row_start, k - at.row_start, cells[j - 1] - at.row_start, i, j});
+    i = j;
   }
   const std::size_t m = runs.size();
   std::vector<std::size_t> parent(m);
@@ -471,11 +470,20 @@ std::vector<Spot> largest(const Components& c, std::span<const int64_t> cells, i
     const int32_t s = slot[static_cast<std::size_t>(c.label[i])];
     if (s < 0) continue;
     const int64_t k = cells[i];
-    at.advance(k);
-    const int64_t xyz[3] = {k - at.row_start + min_cell[0], at.y + min_cell[1], at.z + min_cell[2]};
-    for (int a = 0; a < 3; ++a)
-      out[static_cast<std::size_t>(s)].centroid[static_cast<std::size_t>(a)] +=
-          (static_cast<double>(xyz[a]) + 0.5) * resolution;
+    at.advance(k);  // only for the cells summed: a forward jump costs a step per row passed, at most the lattice's rows
+    // the cells that follow k one by one within its row and its component: y and z the same, x one more each
+    const int64_t row_end = at.row_start + nx;
+    std::size_t j = i + 1;
+    while (j < cells.size() && cells[j] == cells[j - 1] + 1 && cells[j] < row_end && c.label[j] == c.label[i]) ++j;
+    const double y = (static_cast<double>(at.y + min_cell[1]) + 0.5) * resolution;
+    const double z = (static_cast<double>(at.z + min_cell[2]) + 0.5) * resolution;
+    std::array<double, 3>& sum = out[static_cast<std::size_t>(s)].centroid;
+    for (int64_t x = k - at.row_start + min_cell[0], end = x + static_cast<int64_t>(j - i); x < end; ++x) {
+      sum[0] += (static_cast<double>(x) + 0.5) * resolution;  // added one by one in index order, as before
+      sum[1] += y;
+      sum[2] += z;
+    }
+    i = j - 1;
   }
   for (Spot& spot : out)
     for (double& v : spot.centroid) v /= static_cast<double>(spot.size);
