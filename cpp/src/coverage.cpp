@@ -191,7 +191,7 @@ double RobotDistance::static_distance(const Vec3& p, double bound) const {
   for (std::size_t j = 0; j < links_.size(); ++j) {
     if (moving_[j] || links_[j].empty()) continue;
     const Isometry3& T = static_T_[j];
-    if ((p - T * links_[j].centre()).norm() - links_[j].radius() >= best) continue;
+    if ((p - centre_[j]).norm() - links_[j].radius() >= best) continue;
     best = links_[j].below(T.linear().transpose() * (p - T.translation()), best);
   }
   return best;
@@ -202,7 +202,7 @@ double RobotDistance::moving_distance(const Vec3& p, double bound, const std::ve
   double best = bound;
   for (std::size_t j = 0; j < links_.size(); ++j) {
     if (!moving_[j] || links_[j].empty()) continue;
-    if ((p - T[j] * links_[j].centre()).norm() - links_[j].radius() >= best) continue;
+    if ((p - centre_[j]).norm() - links_[j].radius() >= best) continue;
     int32_t t = -1;
     best = links_[j].below(T[j].linear().transpose() * (p - T[j].translation()), best, &t);
     if (t >= 0) nearest = {static_cast<int32_t>(j), t};
@@ -237,6 +237,10 @@ std::vector<double> RobotDistance::distances(const std::vector<Isometry3>& T, st
   }
   bool any_moving = false;
   for (const uint8_t m : moving_) any_moving = any_moving || m != 0;
+  // each link's bounding sphere centre in B at this frame, once per frame instead of once per cell and link (the same
+  // product: the same doubles)
+  centre_.resize(links_.size());
+  for (std::size_t j = 0; j < links_.size(); ++j) centre_[j] = (moving_[j] ? T[j] : static_T_[j]) * links_[j].centre();
   for (Generation& g : generations_) {
     if (!g.live) continue;
     g.moved = 0.0;  // the largest vertex displacement: it bounds every surface point's (displacement is affine)
@@ -245,7 +249,11 @@ std::vector<double> RobotDistance::distances(const std::vector<Isometry3>& T, st
       if (!moving_[j]) continue;
       const Eigen::Matrix3d dR = T[j].linear() - g.T[j].linear();
       const Vec3 dt = T[j].translation() - g.T[j].translation();
-      for (const Vec3& v : links_[j].vertices()) g.link_moved[j] = std::max(g.link_moved[j], (dR * v + dt).norm());
+      // the largest squared displacement, then one square root: sqrt is correctly rounded and monotonic, so this is
+      // the largest of the vertices' norms to the bit
+      double largest_sq = 0.0;
+      for (const Vec3& v : links_[j].vertices()) largest_sq = std::max(largest_sq, (dR * v + dt).squaredNorm());
+      g.link_moved[j] = std::sqrt(largest_sq);
       g.moved = std::max(g.moved, g.link_moved[j]);
     }
     g.live = g.moved <= largest_tolerance_;
@@ -315,7 +323,7 @@ std::vector<double> RobotDistance::distances(const std::vector<Isometry3>& T, st
         double low = a;
         for (std::size_t j = 0; j < links_.size(); ++j) {
           if (!moving_[j] || links_[j].empty() || a - gen.link_moved[j] >= low) continue;
-          const double sphere = (p - T[j] * links_[j].centre()).norm() - links_[j].radius();
+          const double sphere = (p - centre_[j]).norm() - links_[j].radius();
           low = std::min(low, std::max(a - gen.link_moved[j], sphere));
         }
         const double error = std::max(a - low, gen.link_moved[static_cast<std::size_t>(nearest_[at].first)]);
