@@ -880,3 +880,55 @@ def test_recording_id_follows_what_the_recording_shows(tmp_path):
     first, again, other = (store_ids(p) for p in paths)
     assert len(first) == 1 and first == again
     assert other and other != first
+
+
+def test_scene_doc_names_every_key_the_scene_loader_accepts(tmp_path, monkeypatch):
+    """docs/scene.md documents the scene format: every key any mapping of a scene file allows (as the loader
+    itself lists them, recorded while it reads a scene using every section) appears there in backquotes."""
+    from closerange.sim import schema
+    from closerange.sim.scene import load_scene
+
+    allowed: set[str] = set()
+    mapping = schema.Node.mapping
+
+    def recording(self, keys, required=frozenset()):
+        allowed.update(keys)
+        return mapping(self, keys, required)
+
+    monkeypatch.setattr(schema.Node, "mapping", recording)
+    scene = tmp_path / "every.yaml"
+    scene.write_text(
+        textwrap.dedent(
+            """\
+            duration: 1.0
+            seed: 2
+            depth_encoding: 16UC1
+            floor: true
+            joint_rate: 50
+            static:
+              - {type: box, name: b, size: [0.2, 0.2, 0.2], pose: {xyz: [1, 0, 0.1], rpy: [0, 0, 0]}, dark: true}
+              - {type: cylinder, radius: 0.1, length: 1.0, pose: {xyz: [-1, 1, 0.5]}}
+              - {type: sphere, radius: 0.2, pose: {xyz: [0, -1.5, 0.2]}}
+            people:
+              - name: p
+                waypoints: [[0.0, 2.0, 2.0, 0.0], [1.0, 2.0, 1.5, 0.0]]
+                reach: {t_start: 0.2, t_end: 0.8, target: [1.5, 1.2, 1.0], arm: left}
+                dark_clothing: false
+                height: 1.7
+            robot:
+              joints:
+                keyframes: [[0.0, {lwr_joint_1: 0.0}], [1.0, {lwr_joint_1: 0.1}]]
+                sinusoids: {lwr_joint_2: {amplitude: 0.1, period: 2.0, phase: 0.0, offset: 0.3}}
+            noise:
+              enabled: true
+              depth_camera: {baseline: 0.075, focal: 580, disparity_sigma: 0.06, disparity_step: 0.125, grazing_angle: 75}
+              laser: {sigma: 0.01}
+              lidar: {sigma: 0.02}
+            """
+        )
+    )
+    load_scene(scene)
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "scene.md").read_text()
+    quoted = " ".join(re.findall(r"`([^`]*)`", doc))
+    missing = sorted(k for k in allowed if not re.search(rf"(?<![\w]){re.escape(k)}(?![\w])", quoted))
+    assert len(allowed) > 30 and not missing, missing
