@@ -123,7 +123,8 @@ coverage::FrameAccount coverage::account(const FrameResult& result, std::span<co
     const uint64_t single = any & ~two, unseen = r & ~any;
     uint64_t robot = 0;
     if (unseen != 0) {
-      for (std::size_t j = 0; j < m; ++j) robot |= nonzero_bits(sensors[j].second->R.data(), nullptr, nullptr, k0, span);
+      for (std::size_t j = 0; j < m; ++j)
+        robot |= nonzero_bits(sensors[j].second->R.data(), nullptr, nullptr, k0, span);
       robot &= unseen;
     }
     for (uint64_t bits = r; bits != 0; bits &= bits - 1, ++c) {

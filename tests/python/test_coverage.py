@@ -3,8 +3,8 @@ against `closerange run`, candidates, greedy choice, engines (processes, a real 
 and one-line errors. Small sensors, short scenes, 0.1 m voxels in a small box: seconds per test."""
 
 import json
-import re
 import math
+import re
 import textwrap
 from pathlib import Path
 

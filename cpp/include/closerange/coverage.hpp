@@ -101,7 +101,7 @@ class RobotDistance {
   std::vector<Isometry3> first_;  //!< the links' poses at the first frame
   std::vector<uint8_t> moving_;   //!< per link: it has moved since the first frame
   std::vector<Isometry3> static_T_;
-  std::vector<Vec3> centre_;  //!< per link: its bounding sphere's centre in B at the current frame
+  std::vector<Vec3> centre_;      //!< per link: its bounding sphere's centre in B at the current frame
   std::vector<double> static_d_;  //!< per cell, NaN until searched
   std::vector<double> moving_d_;  //!< per cell: the moving links' distance at its pose's generation (or a lower bound
                                   //!< above static_d_)

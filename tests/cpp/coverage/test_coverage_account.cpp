@@ -78,7 +78,8 @@ TEST(CoverageAccount, EqualsTheCellByCellCountOnRandomSets) {
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   // lattice sizes that end within a word and on one; sensors absent, sparse and dense
-  for (const std::size_t size : {std::size_t{1}, std::size_t{63}, std::size_t{64}, std::size_t{1000}, std::size_t{4103}}) {
+  for (const std::size_t size :
+       {std::size_t{1}, std::size_t{63}, std::size_t{64}, std::size_t{1000}, std::size_t{4103}}) {
     for (int trial = 0; trial < 6; ++trial) {
       FrameResult r;
       r.reachable = fuse::CellBits(size);
