@@ -4,6 +4,7 @@ and one-line errors. Small sensors, short scenes, 0.1 m voxels in a small box: s
 
 import json
 import math
+import re
 import textwrap
 from pathlib import Path
 
@@ -848,3 +849,86 @@ def test_blind_spot_components_equal_scipy_label_and_numpy_centroids():
     assert len(_core.coverage_blind_spots(np.zeros(0, np.int64), lattice, 3)[1]) == 0
     with pytest.raises(ValueError):
         _core.coverage_blind_spots(np.array([5, 3], np.int64), lattice, 3)
+
+
+def test_recording_id_follows_what_the_recording_shows(tmp_path):
+    """coverage.rrd's store id is made of the spots it shows, not drawn at random: two runs that show the same
+    spots write the same id (the bytes still differ where Rerun stamps its own chunk and row ids), other spots
+    another one."""
+    from closerange import coverage_plots
+
+    def spot(voxels):
+        vertices = np.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.0, 0.1, 0.0]])
+        return {
+            "scene": 0,
+            "frame": 3,
+            "stamp": 0.3,
+            "voxels": voxels,
+            "centres": np.array([[0.05, 0.05, 0.05]] * voxels),
+            "link_names": ["base_link"],
+            "robot_meshes": [(vertices, np.array([[0, 1, 2]]))],
+            "sensor_poses": {},
+        }
+
+    def store_ids(path):
+        text = path.read_bytes()
+        return {m.decode() for m in re.findall(rb"[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}", text)}
+
+    paths = [tmp_path / f"{i}.rrd" for i in range(3)]
+    for path, voxels in zip(paths, (2, 2, 3)):
+        coverage_plots.blind_spot_recording([("setup", "blind spot 1", spot(voxels))], {}, 0.1, path)
+    first, again, other = (store_ids(p) for p in paths)
+    assert len(first) == 1 and first == again
+    assert other and other != first
+
+
+def test_scene_doc_names_every_key_the_scene_loader_accepts(tmp_path, monkeypatch):
+    """docs/scene.md documents the scene format: every key any mapping of a scene file allows (as the loader
+    itself lists them, recorded while it reads a scene using every section) appears there in backquotes."""
+    from closerange.sim import schema
+    from closerange.sim.scene import load_scene
+
+    allowed: set[str] = set()
+    mapping = schema.Node.mapping
+
+    def recording(self, keys, required=frozenset()):
+        allowed.update(keys)
+        return mapping(self, keys, required)
+
+    monkeypatch.setattr(schema.Node, "mapping", recording)
+    scene = tmp_path / "every.yaml"
+    scene.write_text(
+        textwrap.dedent(
+            """\
+            duration: 1.0
+            seed: 2
+            depth_encoding: 16UC1
+            floor: true
+            joint_rate: 50
+            static:
+              - {type: box, name: b, size: [0.2, 0.2, 0.2], pose: {xyz: [1, 0, 0.1], rpy: [0, 0, 0]}, dark: true}
+              - {type: cylinder, radius: 0.1, length: 1.0, pose: {xyz: [-1, 1, 0.5]}}
+              - {type: sphere, radius: 0.2, pose: {xyz: [0, -1.5, 0.2]}}
+            people:
+              - name: p
+                waypoints: [[0.0, 2.0, 2.0, 0.0], [1.0, 2.0, 1.5, 0.0]]
+                reach: {t_start: 0.2, t_end: 0.8, target: [1.5, 1.2, 1.0], arm: left}
+                dark_clothing: false
+                height: 1.7
+            robot:
+              joints:
+                keyframes: [[0.0, {lwr_joint_1: 0.0}], [1.0, {lwr_joint_1: 0.1}]]
+                sinusoids: {lwr_joint_2: {amplitude: 0.1, period: 2.0, phase: 0.0, offset: 0.3}}
+            noise:
+              enabled: true
+              depth_camera: {baseline: 0.075, focal: 580, disparity_sigma: 0.06, disparity_step: 0.125, grazing_angle: 75}
+              laser: {sigma: 0.01}
+              lidar: {sigma: 0.02}
+            """
+        )
+    )
+    load_scene(scene)
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "scene.md").read_text()
+    quoted = " ".join(re.findall(r"`([^`]*)`", doc))
+    missing = sorted(k for k in allowed if not re.search(rf"(?<![\w]){re.escape(k)}(?![\w])", quoted))
+    assert len(allowed) > 30 and not missing, missing
