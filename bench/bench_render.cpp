@@ -352,7 +352,8 @@ void run_filter_case(const FilterCase& c, const sensor::DepthCamera& camera) {
 //! the built-in robot, its padding 0.05 m and floor, every frame's joint state and camera pose as
 //! captured. Prints per-frame thread CPU p50 / p95 / max over `rounds` passes and the slowest
 //! frames. Environment: CLOSERANGE_SELF_FILTER_FRAMES (the file), _ROUNDS (5), _PICK ("44,7": only
-//! those frames), _ALL (every frame's times), _ONLY (skip the synthetic cases). File format (little
+//! those frames), _ALL (every frame's times), _ONLY (skip the synthetic cases), _REUSE (one output
+//! for every frame, sized before the first). File format (little
 //! endian): int32 frames, links; per frame int32 w, h, 6 double fx fy cx cy range_min range_max, 16
 //! double T_base_sensor (row-major), links × 16 double T_base_link, w·h float32 range, w·h uint8
 //! simulator label (unused here).
@@ -418,11 +419,22 @@ void replay_filter_frames(const std::filesystem::path& file, int rounds) {
   const filter::Floor floor{0.0, 0.05};
   std::vector<double> cpu, slowest(frames.size(), 0.0);
   std::size_t robot_rays = 0;
+  // _REUSE: into one output sized (its pages touched) before the first frame, as a caller keeping
+  // one per sensor from its set-up would; else a fresh output per frame (apply's return value).
+  const bool reuse = std::getenv("CLOSERANGE_SELF_FILTER_REUSE") != nullptr;
+  filter::LabelledRays kept;
+  if (reuse && !frames.empty()) {
+    const auto n = frames[0].range.value.size();
+    kept.range.value.assign(n, 0.0f);
+    kept.label.assign(n, filter::RayLabel::none);
+  }
   for (int round = 0; round < rounds; ++round)
     for (std::size_t k = 0; k < frames.size(); ++k) {
       const Frame& f = frames[k];
       const double c0 = thread_cpu_ms();
-      const auto labelled = self_filter.apply(f.T_base_link, f.camera, f.T_base_cam, f.range, floor);
+      filter::LabelledRays fresh;
+      filter::LabelledRays& labelled = reuse ? kept : fresh;
+      self_filter.apply(f.T_base_link, f.camera, f.T_base_cam, f.range, floor, labelled);
       const double ms = thread_cpu_ms() - c0;
       cpu.push_back(ms);
       slowest[k] = std::max(slowest[k], ms);

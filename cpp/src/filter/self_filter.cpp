@@ -308,9 +308,9 @@ struct ClearBall {
 };
 
 template <class Model>
-LabelledRays apply_model(const Model& model, double padding, const std::vector<SelfFilter::Link>& links,
-                         const std::vector<Isometry3>& T_base_link, const Isometry3& T_base_sensor,
-                         const sensor::RangeImage& range, const std::optional<Floor>& floor) {
+void apply_model(const Model& model, double padding, const std::vector<SelfFilter::Link>& links,
+                 const std::vector<Isometry3>& T_base_link, const Isometry3& T_base_sensor,
+                 const sensor::RangeImage& range, const std::optional<Floor>& floor, LabelledRays& out) {
   constexpr bool kCamera = std::is_same_v<Model, sensor::DepthCamera>;
   const int width = model.width_rays(), height = model.height_rays();
   if (range.width != width || range.height != height ||
@@ -321,10 +321,9 @@ LabelledRays apply_model(const Model& model, double padding, const std::vector<S
                                 std::to_string(height));
   }
   const std::size_t n = range.value.size();
-  LabelledRays out;
   out.range.width = width;
   out.range.height = height;
-  out.range.value.resize(n);  // every element is written by pass 1
+  out.range.value.resize(n);  // every element is written by pass 1 (of the same size: no allocation)
   out.label.resize(n);
   const RayTable rays(model);
 
@@ -394,7 +393,7 @@ LabelledRays apply_model(const Model& model, double padding, const std::vector<S
   }
   const float value_min_f = std::bit_cast<float>(value_min_bits);
   const double value_min = value_min_f == std::numeric_limits<float>::infinity() ? kInf : value_min_f;
-  if (value_min == kInf) return out;
+  if (value_min == kInf) return;
 
   // Links in the sensor frame; the virtual range image of the padded robot: per link a cut through
   // its BVH, boxes inflated by the padding, as sensor-frame boxes (exact bounds of the moved box),
@@ -442,7 +441,7 @@ LabelledRays apply_model(const Model& model, double padding, const std::vector<S
     placed.push_back(PlacedLink{&link, T_sensor_link.inverse(), T_sensor_link, T_sensor_link * link.centre, link.radius,
                                 reach * reach});
   }
-  if (placed.empty()) return out;
+  if (placed.empty()) return;
 
   // Pass 2, candidate rays only (tile by tile): robot iff some triangle lies within the padding.
   // Neighbouring rays are tested first against the anchor, the point of the robot's surface nearest
@@ -525,7 +524,6 @@ LabelledRays apply_model(const Model& model, double padding, const std::vector<S
           if (is_robot(m * rays.ray(u, v), mask, u)) label_out[i] = RayLabel::robot;
         }
     }
-  return out;
 }
 
 }  // namespace
@@ -557,16 +555,24 @@ SelfFilter::SelfFilter(const Config& config, std::vector<TriangleMesh> link_mesh
   }
 }
 
-LabelledRays SelfFilter::apply(const std::vector<Isometry3>& T_base_link, const sensor::SensorModel& model,
-                               const Isometry3& T_base_sensor, const sensor::RangeImage& range,
-                               const std::optional<Floor>& floor) const {
+void SelfFilter::apply(const std::vector<Isometry3>& T_base_link, const sensor::SensorModel& model,
+                       const Isometry3& T_base_sensor, const sensor::RangeImage& range,
+                       const std::optional<Floor>& floor, LabelledRays& out) const {
   if (T_base_link.size() != links_.size()) {
     throw std::invalid_argument("self filter: T_base_link has " + std::to_string(T_base_link.size()) +
                                 " poses, the filter has " + std::to_string(links_.size()) + " links");
   }
-  return std::visit(
-      [&](const auto& m) { return apply_model(m, config_.padding, links_, T_base_link, T_base_sensor, range, floor); },
+  std::visit(
+      [&](const auto& m) { apply_model(m, config_.padding, links_, T_base_link, T_base_sensor, range, floor, out); },
       model);
+}
+
+LabelledRays SelfFilter::apply(const std::vector<Isometry3>& T_base_link, const sensor::SensorModel& model,
+                               const Isometry3& T_base_sensor, const sensor::RangeImage& range,
+                               const std::optional<Floor>& floor) const {
+  LabelledRays out;
+  apply(T_base_link, model, T_base_sensor, range, floor, out);
+  return out;
 }
 
 }  // namespace closerange::filter

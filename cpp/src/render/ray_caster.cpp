@@ -290,33 +290,67 @@ std::optional<Closest> RayCaster::closest(const Vec3& point, double max_distance
 int32_t RayCaster::find_within(const Vec3& point, double max_distance, int32_t hint, Vec3* closest) const {
   if (nodes_.empty() || !(max_distance >= 0.0)) return -1;
   const double r2 = max_distance * max_distance;
-  auto within = [&](int32_t i) {
-    return point_triangle_distance_squared(point, v0_[i], v0_[i] + e1_[i], v0_[i] + e2_[i], closest) <= r2;
+  double best = r2;
+  return search(point, r2, best, hint, closest);
+}
+
+int32_t RayCaster::find_within_or_bound(const Vec3& point, double max_distance, double bound_up_to, int32_t hint,
+                                        Vec3* closest, double& distance_bound) const {
+  distance_bound = std::numeric_limits<double>::infinity();
+  if (nodes_.empty() || !(max_distance >= 0.0)) return -1;
+  const double r2 = max_distance * max_distance;
+  double best = std::max(r2, bound_up_to * bound_up_to);
+  const int32_t t = search(point, r2, best, hint, closest);
+  if (t < 0) distance_bound = std::sqrt(best);
+  return t;
+}
+
+int32_t RayCaster::search(const Vec3& point, double r2, double& best, int32_t hint, Vec3* closest) const {
+  // Boxes farther than `best` (>= r2) are pruned, and `best` shrinks to the nearest triangle's
+  // squared distance seen, never below r2: the search stops at the first triangle within r2 and
+  // never prunes a box within r2, so it finds one exactly when one exists. With best == r2 it is
+  // the plain search; a larger `best` visits more boxes to bound the distance.
+  auto distance_squared = [&](int32_t i) {
+    return point_triangle_distance_squared(point, v0_[i], v0_[i] + e1_[i], v0_[i] + e2_[i], closest);
   };
   const bool hinted = hint >= 0 && hint < static_cast<int32_t>(v0_.size());
-  if (hinted && within(hint)) return hint;
-  if (box_distance_squared(nodes_[0], point) > r2) return -1;
-  // Every triangle under `start` (but the hint), nearest boxes first; `start` is within r.
-  std::array<int32_t, kStackSize> stack;
+  if (hinted) {
+    const double d2 = distance_squared(hint);
+    if (d2 <= r2) return hint;
+    best = std::min(best, d2);
+  }
+  // Every triangle under `start` (but the hint), nearest boxes first. A node is pushed with its
+  // box's squared distance, compared again when popped (best may have shrunk meanwhile).
+  struct Entry {
+    int32_t node;
+    double d2;
+  };
+  std::array<Entry, kStackSize> stack;
   auto descend = [&](int32_t start) -> int32_t {
     int top = 0;
-    stack[top++] = start;
+    stack[top++] = Entry{start, box_distance_squared(nodes_[start], point)};
     while (top > 0) {
-      const Node& node = nodes_[stack[--top]];
+      const Entry e = stack[--top];
+      if (e.d2 > best) continue;
+      const Node& node = nodes_[e.node];
       if (node.count > 0) {
-        for (int32_t i = node.first; i < node.first + node.count; ++i)
-          if (i != hint && within(i)) return i;
+        for (int32_t i = node.first; i < node.first + node.count; ++i) {
+          if (i == hint) continue;
+          const double d2 = distance_squared(i);
+          if (d2 <= r2) return i;
+          best = std::min(best, d2);
+        }
         continue;
       }
       const int32_t a = node.first, b = node.first + 1;
       const double da = box_distance_squared(nodes_[a], point);
       const double db = box_distance_squared(nodes_[b], point);
       if (da <= db) {
-        if (db <= r2) stack[top++] = b;
-        if (da <= r2) stack[top++] = a;
+        if (db <= best) stack[top++] = Entry{b, db};
+        if (da <= best) stack[top++] = Entry{a, da};
       } else {
-        if (da <= r2) stack[top++] = a;
-        if (db <= r2) stack[top++] = b;
+        if (da <= best) stack[top++] = Entry{a, da};
+        if (db <= best) stack[top++] = Entry{b, db};
       }
     }
     return -1;
@@ -328,9 +362,7 @@ int32_t RayCaster::find_within(const Vec3& point, double max_distance, int32_t h
   if (const int32_t t = descend(from); t >= 0) return t;
   for (int32_t node = parent_[from]; node >= 0; from = node, node = parent_[node]) {
     const int32_t first = nodes_[node].first;
-    const int32_t other = first == from ? first + 1 : first;
-    if (box_distance_squared(nodes_[other], point) > r2) continue;
-    if (const int32_t t = descend(other); t >= 0) return t;
+    if (const int32_t t = descend(first == from ? first + 1 : first); t >= 0) return t;
   }
   return -1;
 }
@@ -395,68 +427,6 @@ double point_triangle_distance_squared(const Vec3& p, const Vec3& a, const Vec3&
   }
   if (closest) *closest = q;
   return (p - q).squaredNorm();
-}
-
-int32_t RayCaster::find_within_or_bound(const Vec3& point, double max_distance, double bound_up_to, int32_t hint,
-                                        Vec3* closest, double& distance_bound) const {
-  distance_bound = std::numeric_limits<double>::infinity();
-  if (nodes_.empty() || !(max_distance >= 0.0)) return -1;
-  const double r2 = max_distance * max_distance;
-  // find_within's search (from the hint's leaf upwards, nearest boxes first) with the nearest
-  // triangle's squared distance as the bound, shrinking from bound_up_to², stopped at the first
-  // triangle within max_distance: it never prunes a box within max_distance, so it finds one
-  // exactly when find_within does.
-  double best = std::max(r2, bound_up_to * bound_up_to);
-  const bool hinted = hint >= 0 && hint < static_cast<int32_t>(v0_.size());
-  auto distance_squared = [&](int32_t i) {
-    return point_triangle_distance_squared(point, v0_[i], v0_[i] + e1_[i], v0_[i] + e2_[i], closest);
-  };
-  if (hinted) {
-    const double d2 = distance_squared(hint);
-    if (d2 <= r2) return hint;
-    best = std::min(best, d2);
-  }
-  std::array<int32_t, kStackSize> stack;
-  auto descend = [&](int32_t start) -> int32_t {
-    int top = 0;
-    stack[top++] = start;
-    while (top > 0) {
-      const Node& node = nodes_[stack[--top]];
-      if (box_distance_squared(node, point) > best) continue;
-      if (node.count > 0) {
-        for (int32_t i = node.first; i < node.first + node.count; ++i) {
-          if (i == hint) continue;
-          const double d2 = distance_squared(i);
-          if (d2 <= r2) return i;
-          best = std::min(best, d2);
-        }
-        continue;
-      }
-      const int32_t a = node.first, b = node.first + 1;
-      const double da = box_distance_squared(nodes_[a], point);
-      const double db = box_distance_squared(nodes_[b], point);
-      if (da <= db) {
-        if (db <= best) stack[top++] = b;
-        if (da <= best) stack[top++] = a;
-      } else {
-        if (da <= best) stack[top++] = a;
-        if (db <= best) stack[top++] = b;
-      }
-    }
-    return -1;
-  };
-  if (!hinted) {
-    if (const int32_t t = descend(0); t >= 0) return t;
-  } else {
-    int32_t from = leaf_of_[hint];
-    if (const int32_t t = descend(from); t >= 0) return t;
-    for (int32_t node = parent_[from]; node >= 0; from = node, node = parent_[node]) {
-      const int32_t first = nodes_[node].first;
-      if (const int32_t t = descend(first == from ? first + 1 : first); t >= 0) return t;
-    }
-  }
-  distance_bound = std::sqrt(best);
-  return -1;
 }
 
 }  // namespace closerange::render

@@ -7,6 +7,7 @@
 #include <bit>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <functional>
 #include <limits>
@@ -437,17 +438,29 @@ TEST(SelfFilter, FloorLabelling) {
 }
 
 //! The reference path, ray by ray: every valid ray searched in every link's BVH (the same
-//! RayCaster, the same arithmetic as the filter: the point m · ray in the sensor frame moved into
-//! the link frame), robot iff some link has a triangle within the padding; the other labels and
-//! the values from the filter without links (pass 1 alone). The filter's fast paths (candidate
-//! tiles, anchors, cleared balls) must give these labels bit for bit. Returns (robot rays, non-robot
-//! rays within 3 cm beyond the padding: those the cleared balls decide).
+//! triangles, the same arithmetic as the filter: the point m · ray in the sensor frame moved into
+//! the link frame), robot iff some link has a triangle within the padding — by RayCaster::closest,
+//! a search of its own (the filter's find_within_or_bound is not used); the other labels and the
+//! values from the filter without links (pass 1 alone). The filter's fast paths (candidate tiles,
+//! anchors, cleared balls) must give these labels bit for bit, and so must apply into a reused
+//! output (of another frame, of another size). Returns (robot rays, non-robot rays within 3 cm
+//! beyond the padding: those the cleared balls decide).
 std::pair<int, int> check_against_reference(const std::vector<TriangleMesh>& meshes_link,
                                             const std::vector<Isometry3>& T_base_link, const DepthCamera& camera,
                                             const Isometry3& T_base_cam, const RangeImage& frame, double padding,
                                             const Floor& floor) {
   const SelfFilter filter(SelfFilter::Config{padding}, meshes_link);
   const auto out = filter.apply(T_base_link, camera, T_base_cam, frame, floor);
+  // Into a reused output: first filled from a smaller frame of other values, then this frame.
+  LabelledRays reused;
+  const DepthCamera small = DepthCamera::from_fov(64, 48, 57.0 * kDeg, 43.0 * kDeg, 0.6, 7.0);
+  filter.apply(T_base_link, small, T_base_cam, RangeImage{64, 48, std::vector<float>(64 * 48, 1.0f)}, floor, reused);
+  filter.apply(T_base_link, camera, T_base_cam, frame, floor, reused);
+  EXPECT_EQ(reused.range.width, out.range.width);
+  EXPECT_EQ(reused.range.height, out.range.height);
+  EXPECT_EQ(reused.label, out.label);
+  EXPECT_TRUE(reused.range.value.size() == out.range.value.size() &&
+              std::memcmp(reused.range.value.data(), out.range.value.data(), 4 * out.range.value.size()) == 0);
   const auto pass1 = SelfFilter(SelfFilter::Config{padding}, std::vector<TriangleMesh>(meshes_link.size()))
                          .apply(T_base_link, camera, T_base_cam, frame, floor);
   std::vector<render::RayCaster> bvh;
@@ -467,8 +480,8 @@ std::pair<int, int> check_against_reference(const std::vector<TriangleMesh>& mes
             static_cast<double>(frame.value[i]) * Vec3((u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy, 1.0);
         bool within = false, beyond = false;
         for (std::size_t l = 0; l < bvh.size() && !within; ++l) {
-          within = bvh[l].find_within(T_link_cam[l] * p_cam, padding) >= 0;
-          beyond = beyond || bvh[l].find_within(T_link_cam[l] * p_cam, padding + 0.03) >= 0;
+          within = bvh[l].closest(T_link_cam[l] * p_cam, padding).has_value();
+          beyond = beyond || bvh[l].closest(T_link_cam[l] * p_cam, padding + 0.03).has_value();
         }
         if (within) expected = RayLabel::robot;
         robot += within;

@@ -61,6 +61,13 @@ class SelfFilter {
                      const std::optional<Floor>& floor = std::nullopt) const {
     return apply(T_base_link, sensor.model, T_base_sensor, range, floor);
   }
+  //! The same, into `out`, whose buffers are reused: a caller filtering every frame keeps one
+  //! LabelledRays (sized at set-up) and avoids a fresh 5 × (width · height) byte allocation, its
+  //! zero fill and, on a first frame, its page faults (≈ 0.7 ms for 640 × 480 on the bench
+  //! machine). All of `out` is overwritten; on std::invalid_argument it is left unchanged.
+  void apply(const std::vector<Isometry3>& T_base_link, const sensor::SensorModel& model,
+             const Isometry3& T_base_sensor, const sensor::RangeImage& range, const std::optional<Floor>& floor,
+             LabelledRays& out) const;
 
   const Config& config() const { return config_; }
   std::size_t link_count() const { return links_.size(); }

@@ -72,6 +72,11 @@ class RayCaster {
   std::size_t triangle_count() const { return v0_.size(); }
 
  private:
+  //! find_within's and find_within_or_bound's one descent: a triangle within sqrt(r2), or −1 with
+  //! `best` (>= r2 on entry: the squared distance up to which boxes are visited) shrunk to a lower
+  //! bound of the squared distance to every triangle.
+  int32_t search(const Vec3& point, double r2, double& best, int32_t hint, Vec3* closest) const;
+
   std::vector<Node> nodes_;
   std::vector<Vec3> v0_, e1_, e2_;  // triangles, Möller–Trumbore form, in BVH leaf order
   std::vector<int32_t> mesh_of_, face_of_;
