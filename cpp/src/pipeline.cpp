@@ -88,6 +88,14 @@ Pipeline::Pipeline(PipelineConfig config)
   }
   if (!(config_.joint_state_timeout > 0.0)) throw std::invalid_argument("robot.joint_state_timeout: must be positive");
   slots_.resize(config_.sensors.size());
+  for (std::size_t i = 0; i < slots_.size();
+       ++i) {  // each sensor's rays allocated and touched once now (as the tables)
+    const auto [width, height] = model_size(config_.sensors[i].model);
+    const auto n = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
+    slots_[i].spare_rays = std::make_shared<filter::LabelledRays>();
+    slots_[i].spare_rays->range.value.assign(n, 0.0f);
+    slots_[i].spare_rays->label.assign(n, filter::RayLabel::none);
+  }
   if (config_.method == classify::Method::projection) {
     // Each camera's min tables allocated and touched once now, sized for its pose at q = 0, so that its first
     // frame costs what the next ones do (the previous frame's table is reused from then on).
@@ -164,6 +172,9 @@ double Pipeline::robot_speed(const Points3& now, const Eigen::VectorXd& q, const
 }
 
 void Pipeline::SensorSlot::invalidate() {
+  // use_count 1: no one else reads the rays (results hand them out), so the next frame may rewrite them; they were
+  // made non-const (refresh_sensor).
+  if (rays.use_count() == 1) spare_rays = std::const_pointer_cast<filter::LabelledRays>(rays);
   rays.reset();
   if (prepared) spare_table = prepared->rays;  // its storage, for the next frame's table
   prepared.reset();
@@ -300,8 +311,10 @@ Pipeline::SensorStep Pipeline::refresh_sensor(std::size_t i, double stamp, const
     const auto t0 = Clock::now();
     const robot::RobotState capture_state = robot_.state(slot.q_capture);
     slot.T_capture_sensor = capture_state.T_base_link[sensor_link_[i]] * s.T_frame_sensor;
-    slot.rays = std::make_shared<const filter::LabelledRays>(
-        self_filter_.apply(capture_state.T_base_link, s.model, slot.T_capture_sensor, slot.range, config_.floor));
+    std::shared_ptr<filter::LabelledRays> rays =
+        slot.spare_rays ? std::move(slot.spare_rays) : std::make_shared<filter::LabelledRays>();
+    self_filter_.apply(capture_state.T_base_link, s.model, slot.T_capture_sensor, slot.range, config_.floor, *rays);
+    slot.rays = std::move(rays);
     slot.T_base_sensor = slot.T_now_capture * slot.T_capture_sensor;
     step.filter_ms = ms_since(t0);
   }

@@ -301,6 +301,10 @@ class Pipeline {
     Isometry3 T_now_capture = Isometry3::Identity();
     Isometry3 T_base_sensor = Isometry3::Identity();
     std::shared_ptr<const filter::LabelledRays> rays;  //!< self filter output, computed once per frame
+    //! a retired frame's rays that nothing else held (or, before the first frame, rays reserved at the sensor's
+    //! size) whose storage the next frame's self filter writes into: no allocation, no page faults (≈ 0.7 ms on a
+    //! 640 × 480 camera's first frame)
+    std::shared_ptr<filter::LabelledRays> spare_rays;
     //! projection method: the rays' min tables and obstacle cells, prepared once per frame (null until then);
     //! when the frame moved, placed anew at T_base_sensor (the tables kept, the obstacle cells binned again)
     std::shared_ptr<const classify::PreparedRays> prepared;
