@@ -27,6 +27,13 @@ constexpr double kUvPad = 1e-6;          //!< [rays] before rounding a footprint
 constexpr double kPlanePad = 1e-9;       //!< [m] a planar scanner's plane counts as touching a cell this close
 constexpr int kMaxCrossingChecks = 256;  //!< rays tried when looking for one that crosses a voxel
 constexpr int kMaxLevels = 7;            //!< table windows up to 64 rays wide
+//! A table whose levels start at min_level ≥ 2 (a camera's, sized to the resolution) stops below level
+//! max(min_level + 2, kSizedLevels): wider windows save reads only for footprints wider than 16–32 rays (the top
+//! nodes, few), while each level costs a pass of the build and (640×480) 2.5 MB. Measured, callgrind of the bench's
+//! camera frame (prepare + P, O, F, box and ball) at 0.10 / 0.05 / 0.02 m (min levels 4 / 3 / 2), levels up to 6:
+//! 43.08 / 58.36 / 207.36 M instructions, 10.2 / 12.5 / 14.9 MB; up to 5: 41.59 / 56.93 / 205.96 M; up to 4:
+//! 45.85 / 56.14 / 205.32 M; up to 3 (0.02 m): 208.80 M. The same sets.
+constexpr int kSizedLevels = 5;
 constexpr int kLeafExtent = 2;
 constexpr int kMaxRowLevel = 5;  //!< row tables (lidars) up to 32 columns wide           //!< nodes of at most this
                                  //!< many cells per axis are classified voxel by voxel
@@ -81,9 +88,11 @@ void double_row(int16_t* out, const int16_t* a, const int16_t* c, std::size_t sh
 //! Level k holds the min over the window of 2^k × 2^min(k, kv) rays starting at each ray, kv = floor(log2 height),
 //! so a one-row laser scan gets wide windows too. Level 0 (the rays themselves) is always stored; above it only
 //! the levels from `min_level` on (PreparedTable::min_level: a camera's footprints at the lattice's resolution
-//! never need narrower windows), each padded with pad = 2^min_level − 1 window starts before the grid's first
-//! column and row, and each window clipped to the grid: a footprint clamped at the grid's edge and narrower than
-//! 2^min_level is read as a window of that width reaching past the edge, over exactly its rays.
+//! never need narrower windows), up to kMaxLevels − 1 or, from a min_level ≥ 2, below max(min_level + 2,
+//! kSizedLevels) (wider footprints read more windows of the top level), each padded with pad = 2^min_level − 1 window
+//! starts before the grid's first column and row, and each window clipped to the grid: a footprint clamped at the
+//! grid's edge and narrower than 2^min_level is read as a window of that width reaching past the edge, over exactly its
+//! rays.
 class RayTable {
  public:
   //! The shape of a table for a grid of width × height rays whose levels above 0 start at `min_level` (≥ 1,
@@ -92,6 +101,7 @@ class RayTable {
     kv_ = static_cast<int>(std::bit_width(static_cast<unsigned>(height))) - 1;
     levels_ = 1;
     while (levels_ < kMaxLevels && (1 << levels_) <= width) ++levels_;
+    if (min_level >= 2) levels_ = std::min(levels_, std::max(min_level + 2, kSizedLevels));
     min_level_ = std::clamp(min_level, 1, std::max(1, levels_ - 1));
     pad_ = (1 << min_level_) - 1;
     stride_ = width + pad_;

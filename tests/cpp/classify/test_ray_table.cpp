@@ -22,6 +22,7 @@ using testing::random_box_scene;
 std::vector<int16_t> table_by_definition(const int16_t* level0, int w, int h, int& min_level) {
   int levels = 1;
   while (levels < 7 && (1 << levels) <= w) ++levels;
+  if (min_level >= 2) levels = std::min(levels, std::max(min_level + 2, 5));  // sized tables stop there
   min_level = std::clamp(min_level, 1, std::max(1, levels - 1));
   const int pad = (1 << min_level) - 1, kv = static_cast<int>(std::bit_width(static_cast<unsigned>(h))) - 1;
   const std::size_t n0 = 4 * std::size_t(w) * h, level = 4 * std::size_t(w + pad) * (h + pad);

@@ -101,7 +101,8 @@ struct PreparedTable {
   //! width) + 1), each of (width + pad) × (height + pad) entries with pad = 2^min_level − 1: level k's window
   //! starting at (u, v), for u in [−pad, width), v in [−pad, height), at 4·((v + pad)·(width + pad) + u + pad)
   //! within it, holds per lane the min of level 0 over the window of 2^k columns × 2^min(k, floor(log2 height))
-  //! rows starting there, clipped to the grid (32767 where that is empty).
+  //! rows starting there, clipped to the grid (32767 where that is empty). From a min_level ≥ 2 (a camera's table,
+  //! sized to the resolution) L is at most max(min_level + 2, 5): wider footprints read more windows of the top level.
   std::unique_ptr<int16_t[]> table;
   std::size_t table_size = 0;      //!< entries of `table` in use
   std::size_t table_capacity = 0;  //!< entries of `table` allocated (a recycled table's may be more than in use)
