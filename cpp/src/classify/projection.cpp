@@ -1003,14 +1003,19 @@ void classify_node(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out
     classify_leaf(frame, a, b, out, inner);
     return;
   }
-  // Split every axis longer than one cell in halves.
+  // Split every axis longer than one cell in halves; a camera's only those longer than half the longest, so
+  // that its nodes stay near cubes down to the leaves (a box 2.2 m high and 5 m wide split on every axis gave leaves
+  // of 4 × 4 × 1–2 cells, 12.5 voxels on average at 0.02 m: more vertices and footprints per voxel). Measured,
+  // callgrind of the bench's camera frame (box and ball): 41.59 / 56.14 / 205.32 → 41.75 / 56.49 / 191.58 M
+  // instructions at 0.10 / 0.05 / 0.02 m, the same sets (the verdicts do not depend on the nodes' shape).
   const Vec3i half = (e.array() / 2).matrix();
+  const int longest = e.maxCoeff();
   for (int c = 0; c < 8; ++c) {
     Vec3i lo = a, hi = b;
     bool skip = false;
     for (int axis = 0; axis < 3; ++axis) {
       const bool upper = (c >> axis) & 1;
-      if (e[axis] == 1) {
+      if (e[axis] == 1 || (frame.camera != nullptr && 2 * e[axis] <= longest)) {
         skip = skip || upper;
       } else if (upper) {
         lo[axis] = a[axis] + half[axis];
