@@ -847,10 +847,66 @@ void classify_cells(const Frame& frame, const Vec3i& a, const Vec3i& b, const Ou
       }
 }
 
+//! classify_cells for a camera: each cell's footprint from the min and max of its corners' u, v and z grouped by
+//! rows, each vertex's four along a row of cells (its (j, k) square) taken once and two neighbours' combined per
+//! cell, instead of eight corners per cell (min and max are exact: the same footprints). Frame::settle false (the
+//! reference): camera_footprint_at of each cell's corners.
+template <int kV>
+void classify_camera_cells(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out& out, const Lanes* bound) {
+  if (!frame.settle) {
+    classify_cells<kV>(frame, a, b, out, bound);
+    return;
+  }
+  const Lattice& lattice = frame.lattice;
+  const double res = lattice.resolution();
+  const Vec3i e = b - a + Vec3i::Ones();
+  std::array<Corner, kV * kV * kV> vertex;
+  const Vec3 start = frame.T_sensor_base * (a.cast<double>() * res);
+  const Vec3 sx = frame.T_sensor_base.linear().col(0) * res, sy = frame.T_sensor_base.linear().col(1) * res,
+             sz = frame.T_sensor_base.linear().col(2) * res;
+  for (int k = 0; k <= e.z(); ++k)
+    for (int j = 0; j <= e.y(); ++j)
+      for (int i = 0; i <= e.x(); ++i)
+        vertex[(k * kV + j) * kV + i] = make_corner(frame, start + i * sx + j * sy + k * sz);
+  const Members& members = frame.restriction.members;
+  //! Per vertex i of a row: the min and max over its square's 4 vertices. (u, v NaN where z ≤ 1e-9: read only for
+  //! cells whose corners all lie in front, whose squares hold no such vertex.)
+  struct Square {
+    double zlo, zhi, ulo, uhi, vlo, vhi;
+  };
+  std::array<Square, kV> square;
+  for (int k = 0; k < e.z(); ++k)
+    for (int j = 0; j < e.y(); ++j) {
+      for (int i = 0; i <= e.x(); ++i) {
+        const Corner& c0 = vertex[(k * kV + j) * kV + i];
+        const Corner& c1 = vertex[(k * kV + j + 1) * kV + i];
+        const Corner& c2 = vertex[((k + 1) * kV + j) * kV + i];
+        const Corner& c3 = vertex[((k + 1) * kV + j + 1) * kV + i];
+        Square& q = square[static_cast<std::size_t>(i)];
+        q.zlo = std::min(std::min(c0.p.z(), c1.p.z()), std::min(c2.p.z(), c3.p.z()));
+        q.zhi = std::max(std::max(c0.p.z(), c1.p.z()), std::max(c2.p.z(), c3.p.z()));
+        q.ulo = std::min(std::min(c0.u, c1.u), std::min(c2.u, c3.u));
+        q.uhi = std::max(std::max(c0.u, c1.u), std::max(c2.u, c3.u));
+        q.vlo = std::min(std::min(c0.v, c1.v), std::min(c2.v, c3.v));
+        q.vhi = std::max(std::max(c0.v, c1.v), std::max(c2.v, c3.v));
+      }
+      for (int i = 0; i < e.x(); ++i) {
+        const Vec3i cell = a + Vec3i(i, j, k);
+        const std::size_t index = lattice.index(cell);
+        if (!members(index)) continue;
+        const Square &l = square[static_cast<std::size_t>(i)], &r = square[static_cast<std::size_t>(i) + 1];
+        const Footprint fp =
+            camera_footprint_of(frame, std::min(l.zlo, r.zlo), std::max(l.zhi, r.zhi), std::min(l.ulo, r.ulo),
+                                std::max(l.uhi, r.uhi), std::min(l.vlo, r.vlo), std::max(l.vhi, r.vhi));
+        classify_voxel(frame, fp, cell, index, out, bound);
+      }
+    }
+}
+
 //! classify_cells of the cells [a, b], at most leaf_extent per axis (the vertex arrays sized to it).
 void classify_leaf(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out& out, const Lanes* bound = nullptr) {
   if (frame.camera != nullptr) {
-    classify_cells<kCameraLeafExtent + 1>(frame, a, b, out, bound);
+    classify_camera_cells<kCameraLeafExtent + 1>(frame, a, b, out, bound);
   } else {
     classify_cells<kLeafExtent + 1>(frame, a, b, out, bound);
   }

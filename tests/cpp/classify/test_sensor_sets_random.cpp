@@ -573,6 +573,8 @@ TEST(SensorSetsRandom, StrictFreeOracle) {
 //! voxel classified on its own (detail::compute_sensor_sets_by_voxels), bit for bit: cameras (also with a narrow
 //! range and a wide noise margin, so that nodes lie beyond the range or are hidden by obstacle no-returns), the
 //! laser and the lidar; both free-space modes, with and without a restriction, all six sets and P, O, F alone.
+//! (The reference also makes each camera voxel's footprint from its own 8 corners, the fast path from rows of
+//! vertex squares: classify_camera_cells.)
 TEST(SensorSetsRandom, SettledNodesEqualVoxelByVoxel) {
   std::mt19937 rng(20261218);
   const Lattice lattice(0.1, Box{Vec3(-2.0, -2.0, -1.5), Vec3(2.0, 2.0, 1.5)});
