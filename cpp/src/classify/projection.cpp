@@ -27,6 +27,13 @@ constexpr double kUvPad = 1e-6;          //!< [rays] before rounding a footprint
 constexpr double kPlanePad = 1e-9;       //!< [m] a planar scanner's plane counts as touching a cell this close
 constexpr int kMaxCrossingChecks = 256;  //!< rays tried when looking for one that crosses a voxel
 constexpr int kMaxLevels = 7;            //!< table windows up to 64 rays wide
+//! A table whose levels start at min_level ≥ 2 (a camera's, sized to the resolution) stops below level
+//! max(min_level + 2, kSizedLevels): wider windows save reads only for footprints wider than 16–32 rays (the top
+//! nodes, few), while each level costs a pass of the build and (640×480) 2.5 MB. Measured, callgrind of the bench's
+//! camera frame (prepare + P, O, F, box and ball) at 0.10 / 0.05 / 0.02 m (min levels 4 / 3 / 2), levels up to 6:
+//! 43.08 / 58.36 / 207.36 M instructions, 10.2 / 12.5 / 14.9 MB; up to 5: 41.59 / 56.93 / 205.96 M; up to 4:
+//! 45.85 / 56.14 / 205.32 M; up to 3 (0.02 m): 208.80 M. The same sets.
+constexpr int kSizedLevels = 5;
 constexpr int kLeafExtent = 2;
 constexpr int kMaxRowLevel = 5;  //!< row tables (lidars) up to 32 columns wide           //!< nodes of at most this
                                  //!< many cells per axis are classified voxel by voxel
@@ -81,9 +88,11 @@ void double_row(int16_t* out, const int16_t* a, const int16_t* c, std::size_t sh
 //! Level k holds the min over the window of 2^k × 2^min(k, kv) rays starting at each ray, kv = floor(log2 height),
 //! so a one-row laser scan gets wide windows too. Level 0 (the rays themselves) is always stored; above it only
 //! the levels from `min_level` on (PreparedTable::min_level: a camera's footprints at the lattice's resolution
-//! never need narrower windows), each padded with pad = 2^min_level − 1 window starts before the grid's first
-//! column and row, and each window clipped to the grid: a footprint clamped at the grid's edge and narrower than
-//! 2^min_level is read as a window of that width reaching past the edge, over exactly its rays.
+//! never need narrower windows), up to kMaxLevels − 1 or, from a min_level ≥ 2, below max(min_level + 2,
+//! kSizedLevels) (wider footprints read more windows of the top level), each padded with pad = 2^min_level − 1 window
+//! starts before the grid's first column and row, and each window clipped to the grid: a footprint clamped at the
+//! grid's edge and narrower than 2^min_level is read as a window of that width reaching past the edge, over exactly its
+//! rays.
 class RayTable {
  public:
   //! The shape of a table for a grid of width × height rays whose levels above 0 start at `min_level` (≥ 1,
@@ -92,6 +101,7 @@ class RayTable {
     kv_ = static_cast<int>(std::bit_width(static_cast<unsigned>(height))) - 1;
     levels_ = 1;
     while (levels_ < kMaxLevels && (1 << levels_) <= width) ++levels_;
+    if (min_level >= 2) levels_ = std::min(levels_, std::max(min_level + 2, kSizedLevels));
     min_level_ = std::clamp(min_level, 1, std::max(1, levels_ - 1));
     pad_ = (1 << min_level_) - 1;
     stride_ = width + pad_;
@@ -837,10 +847,66 @@ void classify_cells(const Frame& frame, const Vec3i& a, const Vec3i& b, const Ou
       }
 }
 
+//! classify_cells for a camera: each cell's footprint from the min and max of its corners' u, v and z grouped by
+//! rows, each vertex's four along a row of cells (its (j, k) square) taken once and two neighbours' combined per
+//! cell, instead of eight corners per cell (min and max are exact: the same footprints). Frame::settle false (the
+//! reference): camera_footprint_at of each cell's corners.
+template <int kV>
+void classify_camera_cells(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out& out, const Lanes* bound) {
+  if (!frame.settle) {
+    classify_cells<kV>(frame, a, b, out, bound);
+    return;
+  }
+  const Lattice& lattice = frame.lattice;
+  const double res = lattice.resolution();
+  const Vec3i e = b - a + Vec3i::Ones();
+  std::array<Corner, kV * kV * kV> vertex;
+  const Vec3 start = frame.T_sensor_base * (a.cast<double>() * res);
+  const Vec3 sx = frame.T_sensor_base.linear().col(0) * res, sy = frame.T_sensor_base.linear().col(1) * res,
+             sz = frame.T_sensor_base.linear().col(2) * res;
+  for (int k = 0; k <= e.z(); ++k)
+    for (int j = 0; j <= e.y(); ++j)
+      for (int i = 0; i <= e.x(); ++i)
+        vertex[(k * kV + j) * kV + i] = make_corner(frame, start + i * sx + j * sy + k * sz);
+  const Members& members = frame.restriction.members;
+  //! Per vertex i of a row: the min and max over its square's 4 vertices. (u, v NaN where z ≤ 1e-9: read only for
+  //! cells whose corners all lie in front, whose squares hold no such vertex.)
+  struct Square {
+    double zlo, zhi, ulo, uhi, vlo, vhi;
+  };
+  std::array<Square, kV> square;
+  for (int k = 0; k < e.z(); ++k)
+    for (int j = 0; j < e.y(); ++j) {
+      for (int i = 0; i <= e.x(); ++i) {
+        const Corner& c0 = vertex[(k * kV + j) * kV + i];
+        const Corner& c1 = vertex[(k * kV + j + 1) * kV + i];
+        const Corner& c2 = vertex[((k + 1) * kV + j) * kV + i];
+        const Corner& c3 = vertex[((k + 1) * kV + j + 1) * kV + i];
+        Square& q = square[static_cast<std::size_t>(i)];
+        q.zlo = std::min(std::min(c0.p.z(), c1.p.z()), std::min(c2.p.z(), c3.p.z()));
+        q.zhi = std::max(std::max(c0.p.z(), c1.p.z()), std::max(c2.p.z(), c3.p.z()));
+        q.ulo = std::min(std::min(c0.u, c1.u), std::min(c2.u, c3.u));
+        q.uhi = std::max(std::max(c0.u, c1.u), std::max(c2.u, c3.u));
+        q.vlo = std::min(std::min(c0.v, c1.v), std::min(c2.v, c3.v));
+        q.vhi = std::max(std::max(c0.v, c1.v), std::max(c2.v, c3.v));
+      }
+      for (int i = 0; i < e.x(); ++i) {
+        const Vec3i cell = a + Vec3i(i, j, k);
+        const std::size_t index = lattice.index(cell);
+        if (!members(index)) continue;
+        const Square &l = square[static_cast<std::size_t>(i)], &r = square[static_cast<std::size_t>(i) + 1];
+        const Footprint fp =
+            camera_footprint_of(frame, std::min(l.zlo, r.zlo), std::max(l.zhi, r.zhi), std::min(l.ulo, r.ulo),
+                                std::max(l.uhi, r.uhi), std::min(l.vlo, r.vlo), std::max(l.vhi, r.vhi));
+        classify_voxel(frame, fp, cell, index, out, bound);
+      }
+    }
+}
+
 //! classify_cells of the cells [a, b], at most leaf_extent per axis (the vertex arrays sized to it).
 void classify_leaf(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out& out, const Lanes* bound = nullptr) {
   if (frame.camera != nullptr) {
-    classify_cells<kCameraLeafExtent + 1>(frame, a, b, out, bound);
+    classify_camera_cells<kCameraLeafExtent + 1>(frame, a, b, out, bound);
   } else {
     classify_cells<kLeafExtent + 1>(frame, a, b, out, bound);
   }
@@ -993,14 +1059,19 @@ void classify_node(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out
     classify_leaf(frame, a, b, out, inner);
     return;
   }
-  // Split every axis longer than one cell in halves.
+  // Split every axis longer than one cell in halves; a camera's only those longer than half the longest, so
+  // that its nodes stay near cubes down to the leaves (a box 2.2 m high and 5 m wide split on every axis gave leaves
+  // of 4 × 4 × 1–2 cells, 12.5 voxels on average at 0.02 m: more vertices and footprints per voxel). Measured,
+  // callgrind of the bench's camera frame (box and ball): 41.59 / 56.14 / 205.32 → 41.75 / 56.49 / 191.58 M
+  // instructions at 0.10 / 0.05 / 0.02 m, the same sets (the verdicts do not depend on the nodes' shape).
   const Vec3i half = (e.array() / 2).matrix();
+  const int longest = e.maxCoeff();
   for (int c = 0; c < 8; ++c) {
     Vec3i lo = a, hi = b;
     bool skip = false;
     for (int axis = 0; axis < 3; ++axis) {
       const bool upper = (c >> axis) & 1;
-      if (e[axis] == 1) {
+      if (e[axis] == 1 || (frame.camera != nullptr && 2 * e[axis] <= longest)) {
         skip = skip || upper;
       } else if (upper) {
         lo[axis] = a[axis] + half[axis];
