@@ -1444,6 +1444,8 @@ class AzimuthColumns {
     }
     fp.unclamped = columns_inside && (full_turn_ || fp.rects[1].empty());
   }
+  //! Whether the columns go all round: every box's columns then need no clamping, and are never empty.
+  bool full_turn() const { return full_turn_; }
   //! The nearest column below `d` (the ray of the box's centre's diamond angle may be it or the next).
   int nearest_below(double d) const { return std::clamp(floor_column(d), 0, count_ - 1); }
 
@@ -1507,8 +1509,14 @@ void classify_lidar_voxels(const Frame& frame, const PreparedTable& table, const
   // The footprint of a box of centre c (turned sensor frame) whose corners lie within `half_z` of c in z and within
   // `half_diagonal` of it, at most √rho2_max from the axis, with diamond angles `corner`; false: no row meets it.
   // `a`, `b`: where the row searches start, and their answers.
-  auto footprint_of = [&](const Vec3& c, double half_z, double half_diagonal, double rho2_max,
-                          const std::array<double, 8>& corner, int& a, int& b, Footprint& fp) {
+  // In two parts: rows_of the box's rows (v0 > v1: none; `inside`: unclamped) and its centre's distance from the axis,
+  // columns_of its columns into fp (which a voxel decided by its block's lanes may not need).
+  struct BoxRows {
+    int v0, v1;
+    bool inside;
+    double rho_c;
+  };
+  auto rows_of = [&](const Vec3& c, double half_z, double half_diagonal, double rho2_max, int& a, int& b) {
     const double zmin = c.z() - half_z, zmax = c.z() + half_z, rho_max = std::sqrt(rho2_max);
     // (sqrt rather than hypot: within an ulp, far inside ElevationRows' δ and the axis margin below)
     const double rho_c = std::sqrt(c.x() * c.x() + c.y() * c.y());
@@ -1521,14 +1529,16 @@ void classify_lidar_voxels(const Frame& frame, const PreparedTable& table, const
     } else {  // the box may hold the axis: scanner_footprint's bracket with atan2
       atan2_rows(zmin, zmax, rho_lo, rho_max, e_min, e_inc, first_row, last_row);
     }
-    const int v0 = std::max(first_row, 0), v1 = std::min(last_row, rows - 1);
-    if (v0 > v1) return false;  // above or below every row
-    const bool rows_inside = first_row >= 0 && last_row <= rows - 1;
-    fp.inside_grid = rows_inside;
-    if (rho_c <= half_diagonal + 2e-9) {  // the axis may pass through the box (azimuth_rects' test): all columns
-      fp.inside_grid = fp.unclamped = false;
+    return BoxRows{std::max(first_row, 0), std::min(last_row, rows - 1), first_row >= 0 && last_row <= rows - 1, rho_c};
+  };
+  auto columns_of = [&](const BoxRows& box_rows, double half_diagonal, const std::array<double, 8>& corner,
+                        Footprint& fp) {
+    const int v0 = box_rows.v0, v1 = box_rows.v1;
+    fp.inside_grid = box_rows.inside;
+    if (box_rows.rho_c <= half_diagonal + 2e-9) {  // the axis may pass through the box (azimuth_rects' test): all
+      fp.inside_grid = fp.unclamped = false;        // columns
       fp.rects[0] = Rect{0, width - 1, v0, v1};
-      return true;
+      return;
     }
     double dmin = corner[0], dmax = corner[0];
     for (int n = 1; n < 8; ++n) dmin = std::min(dmin, corner[n]), dmax = std::max(dmax, corner[n]);
@@ -1540,7 +1550,13 @@ void classify_lidar_voxels(const Frame& frame, const PreparedTable& table, const
       }
     }
     columns.rects(dmin, dmax, v0, v1, fp);
-    fp.unclamped = fp.unclamped && rows_inside;
+    fp.unclamped = fp.unclamped && box_rows.inside;
+  };
+  auto footprint_of = [&](const Vec3& c, double half_z, double half_diagonal, double rho2_max,
+                          const std::array<double, 8>& corner, int& a, int& b, Footprint& fp) {
+    const BoxRows box_rows = rows_of(c, half_z, half_diagonal, rho2_max, a, b);
+    if (box_rows.v0 > box_rows.v1) return false;  // above or below every row
+    columns_of(box_rows, half_diagonal, corner, fp);
     return true;
   };
   // The lanes of a footprint (query_footprint) from the row table (PreparedTable::row_table): per rect the windows of
@@ -1621,6 +1637,7 @@ void classify_lidar_voxels(const Frame& frame, const PreparedTable& table, const
   const bool strict = frame.config.free_space == FreeSpace::strict;
   const Vec3i first = lattice.min_cell();
   const double voxel_half_z = 0.5 * abs_z.sum(), voxel_half_diagonal = 0.5 * std::sqrt(3.0) * res;
+  const bool full_turn = columns.full_turn();
   std::array<double, kV * kV * kV> vertex_angle, vertex_rho2;  // a block's vertices
   for (int bz = lo.z(); bz <= hi.z(); bz += kBlock)
     for (int by = lo.y(); by <= hi.y(); by += kBlock)
@@ -1655,6 +1672,8 @@ void classify_lidar_voxels(const Frame& frame, const PreparedTable& table, const
         }
         fp.near = std::sqrt(block_near2), fp.far = std::sqrt(block_far2);
         if (frame.settle && settle_node(frame, fp, block_lanes, a, b, cells_box(lattice, a, b), out)) continue;
+        const int block_kinds = int(block_lanes.v[0] != kNoRay) + int(block_lanes.v[1] != kNoRay) +
+                                int(block_lanes.v[2] != kNoRay);
         // Voxel by voxel: the block's vertices' diamond angles and squared distances from the axis.
         const Vec3 p0 = T * (a.cast<double>() * res);
         for (int k = 0; k <= e.z(); ++k)
@@ -1685,25 +1704,42 @@ void classify_lidar_voxels(const Frame& frame, const PreparedTable& table, const
                     static_cast<std::size_t>(((k + (n >> 2)) * kV + j + ((n >> 1) & 1)) * kV + i + (n & 1));
                 vc[static_cast<std::size_t>(n)] = vertex_angle[at], r2 = std::max(r2, vertex_rho2[at]);
               }
-              Footprint vf;
-              if (!footprint_of(c, voxel_half_z, voxel_half_diagonal, r2, vc, va, vb, vf)) continue;
-              const Lanes q = lanes_of(vf);
-              if (!q.any_ray()) continue;
+              const BoxRows vr = rows_of(c, voxel_half_z, voxel_half_diagonal, r2, va, vb);
+              if (vr.v0 > vr.v1) continue;  // above or below every row
               const auto sx = static_cast<std::size_t>(r.x() + i);
               const double far = std::sqrt(far2[0][sx] + f2_yz), near = std::sqrt(near2[0][sx] + n2_yz);
-              // classify_voxel on these lanes and distances.
               const double far_mm = (far + kFarPad) * 1000.0;
+              // The block's lanes decide as the voxel's own would when every ray of the block passes beyond the voxel,
+              // or they are of one kind and all end before the voxel's far side (bound_decides: the voxel's rays are
+              // among the block's, and in a full turn a voxel with rows has rays); its columns then only if F needs
+              // them.
+              Footprint vf;
+              bool have_columns = false;
+              Lanes q = block_lanes;
+              if (!(frame.settle && full_turn &&
+                    (block_lanes.min_all() > far_mm ||
+                     (block_kinds == 1 && block_lanes.max_all() <= far_mm && far_mm < kNoRay)))) {
+                columns_of(vr, voxel_half_diagonal, vc, vf);
+                have_columns = true;
+                q = lanes_of(vf);
+                if (!q.any_ray()) continue;
+              }
+              // classify_voxel on these lanes and distances.
               const bool hid_o = q.v[0] <= far_mm, hid_r = q.v[1] <= far_mm, hid_u = q.v[2] <= far_mm;
               const bool in_view = far >= frame.range_min - kFarPad && near <= frame.range_max + kFarPad;
               put_bit(out.O, index, hid_o);
               if (out.R) put_bit(out.R, index, hid_r), put_bit(out.U, index, hid_u), put_bit(out.V, index, in_view);
               if (hid_o || hid_r || hid_u || !in_view) continue;
-              if (strict && (!vf.inside_grid || near < frame.range_min || far > frame.range_max)) continue;
-              if (vf.inside_grid && frame.cross_distance > 0.0 && near >= frame.range_min &&
+              // (columns_of's inside_grid without the columns: a full turn's need no clamping)
+              const bool inside_grid =
+                  have_columns ? vf.inside_grid : vr.inside && vr.rho_c > voxel_half_diagonal + 2e-9;
+              if (strict && (!inside_grid || near < frame.range_min || far > frame.range_max)) continue;
+              if (inside_grid && frame.cross_distance > 0.0 && near >= frame.range_min &&
                   far < frame.cross_distance) {
                 put_bit(out.F, index, true);  // surely crossed (surely_crossed)
                 continue;
               }
+              if (!have_columns) columns_of(vr, voxel_half_diagonal, vc, vf);
               if (dirs.empty()) make_dirs();
               const int x = a.x() + i;
               const Vec3 c0 = Vec3(x, y, z) * res + Vec3::Constant(kCrossShrink);
@@ -2205,6 +2241,14 @@ SensorSets classify_projection(const Lattice& lattice, const sensor::Sensor& sen
   Config projection = config;
   projection.method = Method::projection;
   return compute_sensor_sets(prepare_rays(lattice, sensor, T_base_sensor, rays, config), projection);
+}
+
+SensorSets detail::compute_sensor_sets_unsettled(const PreparedRays& prepared, const Config& config) {
+  SensorBits bits;
+  compute_into(prepared, config, bits, true, false);
+  SensorSets sets;
+  expand_all(bits, sets);
+  return sets;
 }
 
 }  // namespace closerange::classify

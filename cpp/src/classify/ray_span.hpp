@@ -116,6 +116,11 @@ SensorSets compute_sensor_sets_by_nodes(const PreparedRays& prepared, const Conf
 //! reference that settle_node's whole-node verdicts, a camera's leaves tried whole among them, are tested against).
 SensorSets compute_sensor_sets_by_voxels(const PreparedRays& prepared, const Config& config);
 
+//! compute_sensor_sets(prepared, config) with no node or block settled whole and no voxel decided by its block's
+//! lanes: a lidar in any pose but upright classifies every voxel on its own in classify_lidar_voxels (the reference
+//! that the blocks' whole verdicts and bounds are tested against, bit for bit).
+SensorSets compute_sensor_sets_unsettled(const PreparedRays& prepared, const Config& config);
+
 //! Throws std::invalid_argument naming the field when config.restrict_to or config.restrict_bits has another size
 //! than the lattice, or both are given.
 void validate_restriction(const Lattice& lattice, const sensor::Sensor& sensor, const Config& config);
