@@ -1535,8 +1535,9 @@ void classify_lidar_voxels(const Frame& frame, const PreparedTable& table, const
                         Footprint& fp) {
     const int v0 = box_rows.v0, v1 = box_rows.v1;
     fp.inside_grid = box_rows.inside;
-    if (box_rows.rho_c <= half_diagonal + 2e-9) {  // the axis may pass through the box (azimuth_rects' test): all
-      fp.inside_grid = fp.unclamped = false;        // columns
+    // The axis may pass through the box (azimuth_rects' test): all columns.
+    if (box_rows.rho_c <= half_diagonal + 2e-9) {
+      fp.inside_grid = fp.unclamped = false;
       fp.rects[0] = Rect{0, width - 1, v0, v1};
       return;
     }
@@ -1672,8 +1673,8 @@ void classify_lidar_voxels(const Frame& frame, const PreparedTable& table, const
         }
         fp.near = std::sqrt(block_near2), fp.far = std::sqrt(block_far2);
         if (frame.settle && settle_node(frame, fp, block_lanes, a, b, cells_box(lattice, a, b), out)) continue;
-        const int block_kinds = int(block_lanes.v[0] != kNoRay) + int(block_lanes.v[1] != kNoRay) +
-                                int(block_lanes.v[2] != kNoRay);
+        const int block_kinds =
+            int(block_lanes.v[0] != kNoRay) + int(block_lanes.v[1] != kNoRay) + int(block_lanes.v[2] != kNoRay);
         // Voxel by voxel: the block's vertices' diamond angles and squared distances from the axis.
         const Vec3 p0 = T * (a.cast<double>() * res);
         for (int k = 0; k <= e.z(); ++k)
@@ -1734,8 +1735,7 @@ void classify_lidar_voxels(const Frame& frame, const PreparedTable& table, const
               const bool inside_grid =
                   have_columns ? vf.inside_grid : vr.inside && vr.rho_c > voxel_half_diagonal + 2e-9;
               if (strict && (!inside_grid || near < frame.range_min || far > frame.range_max)) continue;
-              if (inside_grid && frame.cross_distance > 0.0 && near >= frame.range_min &&
-                  far < frame.cross_distance) {
+              if (inside_grid && frame.cross_distance > 0.0 && near >= frame.range_min && far < frame.cross_distance) {
                 put_bit(out.F, index, true);  // surely crossed (surely_crossed)
                 continue;
               }
