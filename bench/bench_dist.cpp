@@ -5,13 +5,28 @@
 #include <closerange/fuse/fusion.hpp>
 #include <closerange/map/obstacle_octree.hpp>
 
+#include <closerange/pipeline.hpp>
+
+#if __has_include(<valgrind/callgrind.h>)
+#include <valgrind/callgrind.h>  // a dump per replayed frame under callgrind (a no-op otherwise)
+#define CLOSERANGE_DUMP_FRAME() CALLGRIND_DUMP_STATS
+#else
+#define CLOSERANGE_DUMP_FRAME()
+#endif
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <ctime>
+#include <fstream>
 #include <functional>
+#include <limits>
 #include <memory>
+#include <optional>
 #include <random>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 namespace {
@@ -115,9 +130,196 @@ dist::RobotGeometry make_robot() {
   return robot;
 }
 
+// ---------------------------------------------------------------- recorded frames (bench/dist_frames.py)
+// The file: int32 frames, float64 resolution, box min[3], max[3]; per frame float64 stamp, then O(t), F(t),
+// C(t) each as int64 bytes + bytes (bit k of byte k/8 = cell k, Lattice::index order), int32 N sample
+// points, float64 (N, 3), int32 (N,) link of each, int32 L meshes, per mesh int32 V, F, float64 (V, 3),
+// int32 (F, 3) — little-endian.
+struct RecordedFrame {
+  double stamp = 0.0;
+  fuse::CellBits obstacle, free, reachable;
+  dist::RobotGeometry robot;
+};
+
+template <class T>
+T read_value(std::ifstream& in) {
+  T value;
+  in.read(reinterpret_cast<char*>(&value), sizeof(T));
+  if (!in) throw std::runtime_error("dist frames: the file ends early");
+  return value;
+}
+
+fuse::CellBits read_bits(std::ifstream& in, std::size_t cells) {
+  fuse::CellBits bits(cells);
+  const auto bytes = read_value<int64_t>(in);
+  if (static_cast<std::size_t>(bytes) != (cells + 7) / 8) throw std::runtime_error("dist frames: wrong set size");
+  in.read(reinterpret_cast<char*>(bits.words()), bytes);  // little-endian words: byte order = cell order
+  return bits;
+}
+
+std::vector<RecordedFrame> read_frames(const char* path, std::optional<Lattice>& lattice) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(std::string("dist frames: cannot open ") + path);
+  const auto count = read_value<int32_t>(in);
+  const auto r = read_value<double>(in);
+  Vec3 lo, hi;
+  for (int a = 0; a < 3; ++a) lo[a] = read_value<double>(in);
+  for (int a = 0; a < 3; ++a) hi[a] = read_value<double>(in);
+  lattice.emplace(r, Box{lo, hi});
+  std::vector<RecordedFrame> frames(static_cast<std::size_t>(count));
+  for (RecordedFrame& f : frames) {
+    f.stamp = read_value<double>(in);
+    f.obstacle = read_bits(in, lattice->size());
+    f.free = read_bits(in, lattice->size());
+    f.reachable = read_bits(in, lattice->size());
+    const auto n = read_value<int32_t>(in);
+    f.robot.sample_points_base.resize(n, 3);
+    in.read(reinterpret_cast<char*>(f.robot.sample_points_base.data()), static_cast<std::streamsize>(n) * 24);
+    f.robot.link_of_point.resize(static_cast<std::size_t>(n));
+    in.read(reinterpret_cast<char*>(f.robot.link_of_point.data()), static_cast<std::streamsize>(n) * 4);
+    const auto links = read_value<int32_t>(in);
+    for (int l = 0; l < links; ++l) {
+      TriangleMesh mesh;
+      const auto v = read_value<int32_t>(in), nf = read_value<int32_t>(in);
+      mesh.vertices.resize(v, 3);
+      mesh.faces.resize(nf, 3);
+      in.read(reinterpret_cast<char*>(mesh.vertices.data()), static_cast<std::streamsize>(v) * 24);
+      in.read(reinterpret_cast<char*>(mesh.faces.data()), static_cast<std::streamsize>(nf) * 12);
+      f.robot.link_meshes_base.push_back(std::move(mesh));
+    }
+    if (!in) throw std::runtime_error("dist frames: the file ends early");
+  }
+  return frames;
+}
+
+// The pipeline's unseen bound (Pipeline::unseen_bound, private there), for the same per-frame work.
+[[gnu::noinline]] std::optional<double> unseen_bound(const Lattice& lattice, const dist::RobotGeometry& geometry,
+                                   const fuse::CellBits& reachable, const fuse::CellBits& free,
+                                   const fuse::CellWindow& within, fuse::CellBits& unseen) {
+  unseen.assign(reachable.size());
+  bool any = false;
+  for (std::size_t w = 0; w < reachable.word_count(); ++w) {
+    unseen.words()[w] = reachable.words()[w] & ~free.words()[w];
+    any = any || unseen.words()[w] != 0;
+  }
+  for (Eigen::Index k = 0; k < geometry.sample_points_base.rows(); ++k) {
+    const Vec3i cell = lattice.cell_of(geometry.sample_points_base.row(k).transpose());
+    if (lattice.contains(cell) && unseen.test(lattice.index(cell))) return 0.0;
+  }
+  if (within.empty() || !any) return std::nullopt;
+  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (Eigen::Index k = 0; k < geometry.sample_points_base.rows(); ++k) {
+    lo = lo.cwiseMin(geometry.sample_points_base.row(k).transpose());
+    hi = hi.cwiseMax(geometry.sample_points_base.row(k).transpose());
+  }
+  for (const TriangleMesh& mesh : geometry.link_meshes_base) {
+    if (mesh.vertices.rows() == 0) continue;
+    lo = lo.cwiseMin(mesh.vertices.colwise().minCoeff().transpose());
+    hi = hi.cwiseMax(mesh.vertices.colwise().maxCoeff().transpose());
+  }
+  const int grow = std::max(2, static_cast<int>(std::ceil(Pipeline::kUnseenNear / lattice.resolution())));
+  auto bound_within = [&](const fuse::CellWindow& w) -> std::optional<double> {
+    if (w.empty()) return std::nullopt;
+    const dist::ObstacleIndex index(lattice, unseen, w);
+    if (index.empty()) return std::nullopt;
+    return dist::min_distance(geometry, index).min_distance_bound;
+  };
+  const fuse::CellWindow near = fuse::CellWindow{lattice.cell_of(lo) - lattice.min_cell() - Vec3i::Constant(grow + 1),
+                                                 lattice.cell_of(hi) - lattice.min_cell() + Vec3i::Constant(grow + 2)}
+                                    .intersect(within);
+  const std::optional<double> near_bound = bound_within(near);
+  if (near_bound && *near_bound <= grow * lattice.resolution()) return near_bound;
+  return bound_within(within);
+}
+
+struct ReplayOut {
+  dist::DistanceResult distance;
+  std::optional<double> unseen;
+  std::size_t octree_nodes = 0;
+};
+
+// Each stage not inlined, so that callgrind shows it apart (one dump per frame: --dump-after=replay_frame).
+[[gnu::noinline]] std::size_t replay_octree(const Lattice& lattice, const RecordedFrame& f,
+                                            const fuse::CellWindow& window) {
+  const map::ObstacleOctree tree(lattice, map::OctreeBits{&f.obstacle, &f.free, &window});
+  return tree.num_nodes();
+}
+
+[[gnu::noinline]] void replay_distance(const Lattice& lattice, const RecordedFrame& f, const fuse::CellWindow& window,
+                                       fuse::CellBits& scratch, ReplayOut& out) {
+  const dist::ObstacleIndex index(lattice, f.obstacle, window);
+  out.distance = dist::min_distance(f.robot, index);
+  out.unseen = unseen_bound(lattice, f.robot, f.reachable, f.free, window, scratch);
+}
+
+[[gnu::noinline]] void replay_frame(const Lattice& lattice, const RecordedFrame& f, fuse::CellBits& scratch,
+                                    ReplayOut& out, double& octree_ms, double& distance_ms) {
+  const fuse::CellWindow window = fuse::bits_window(lattice, f.reachable, nullptr, fuse::CellWindow::all(lattice));
+  double t = cpu_ms();
+  out.octree_nodes = replay_octree(lattice, f, window);
+  octree_ms = cpu_ms() - t;
+  t = cpu_ms();
+  replay_distance(lattice, f, window, scratch, out);
+  distance_ms = cpu_ms() - t;
+}
+
+std::string opt(const std::optional<double>& v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.17g", v.value_or(-1.0));
+  return buf;
+}
+std::string opt(const std::optional<Vec3>& v) {
+  if (!v) return "-";
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g", v->x(), v->y(), v->z());
+  return buf;
+}
+
+// Replays the recorded frames: per frame the octree's and the distance stage's thread CPU time, and every
+// result in full precision (to compare two builds line by line); then medians and maxima.
+void replay_dist_frames(const char* path) {
+  std::optional<Lattice> lattice;
+  const std::vector<RecordedFrame> frames = read_frames(path, lattice);
+  const char* rounds_env = std::getenv("CLOSERANGE_DIST_ROUNDS");
+  const int rounds = rounds_env ? std::max(1, std::atoi(rounds_env)) : 1;
+  std::printf("recorded frames %s: %zu frames at r = %.3f m, %d round(s)\n", path, frames.size(), lattice->resolution(),
+              rounds);
+  fuse::CellBits scratch;
+  std::vector<double> octree_ms, distance_ms;
+  for (int round = 0; round < rounds; ++round) {
+    for (std::size_t k = 0; k < frames.size(); ++k) {
+      ReplayOut out;
+      double o = 0.0, d = 0.0;
+      replay_frame(*lattice, frames[k], scratch, out, o, d);
+      CLOSERANGE_DUMP_FRAME();
+      octree_ms.push_back(o);
+      distance_ms.push_back(d);
+      if (round > 0) continue;
+      const dist::DistanceResult& r = out.distance;
+      std::printf("  frame %zu t=%.3f octree %.3f ms (%zu nodes) distance %.3f ms | d %s %s %s link %d | bound %s %s %s "
+                  "link %d | unseen %s\n",
+                  k, frames[k].stamp, o, out.octree_nodes, d, opt(r.min_distance).c_str(), opt(r.robot_point).c_str(),
+                  opt(r.obstacle_point).c_str(), r.link.value_or(-1), opt(r.min_distance_bound).c_str(),
+                  opt(r.bound_robot_point).c_str(), opt(r.bound_obstacle_point).c_str(), r.bound_link.value_or(-1),
+                  opt(out.unseen).c_str());
+    }
+  }
+  auto stats = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return std::make_pair(v[v.size() / 2], v.back());
+  };
+  const auto [o50, omax] = stats(octree_ms);
+  const auto [d50, dmax] = stats(distance_ms);
+  std::printf("  octree p50 %.3f max %.3f ms | distance p50 %.3f max %.3f ms (thread CPU)\n", o50, omax, d50, dmax);
+}
+
 }  // namespace
 
 void bench_dist() {
+  if (const char* frames = std::getenv("CLOSERANGE_DIST_FRAMES")) {  // recorded frames instead of the synthetic one
+    replay_dist_frames(frames);
+    return;
+  }
   std::printf("fuse / map / dist (medians of thread CPU time)\n");
   const dist::RobotGeometry robot = make_robot();
   for (double r : {0.10, 0.05, 0.02}) {
