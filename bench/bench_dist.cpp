@@ -194,8 +194,8 @@ std::vector<RecordedFrame> read_frames(const char* path, std::optional<Lattice>&
 
 // The pipeline's unseen bound (Pipeline::unseen_bound, private there), for the same per-frame work.
 [[gnu::noinline]] std::optional<double> unseen_bound(const Lattice& lattice, const dist::RobotGeometry& geometry,
-                                   const fuse::CellBits& reachable, const fuse::CellBits& free,
-                                   const fuse::CellWindow& within, fuse::CellBits& unseen) {
+                                                     const fuse::CellBits& reachable, const fuse::CellBits& free,
+                                                     const fuse::CellWindow& within, fuse::CellBits& unseen) {
   unseen.assign(reachable.size());
   bool any = false;
   for (std::size_t w = 0; w < reachable.word_count(); ++w) {
@@ -296,12 +296,13 @@ void replay_dist_frames(const char* path) {
       distance_ms.push_back(d);
       if (round > 0) continue;
       const dist::DistanceResult& r = out.distance;
-      std::printf("  frame %zu t=%.3f octree %.3f ms (%zu nodes) distance %.3f ms | d %s %s %s link %d | bound %s %s %s "
-                  "link %d | unseen %s\n",
-                  k, frames[k].stamp, o, out.octree_nodes, d, opt(r.min_distance).c_str(), opt(r.robot_point).c_str(),
-                  opt(r.obstacle_point).c_str(), r.link.value_or(-1), opt(r.min_distance_bound).c_str(),
-                  opt(r.bound_robot_point).c_str(), opt(r.bound_obstacle_point).c_str(), r.bound_link.value_or(-1),
-                  opt(out.unseen).c_str());
+      std::printf(
+          "  frame %zu t=%.3f octree %.3f ms (%zu nodes) distance %.3f ms | d %s %s %s link %d | bound %s %s %s "
+          "link %d | unseen %s\n",
+          k, frames[k].stamp, o, out.octree_nodes, d, opt(r.min_distance).c_str(), opt(r.robot_point).c_str(),
+          opt(r.obstacle_point).c_str(), r.link.value_or(-1), opt(r.min_distance_bound).c_str(),
+          opt(r.bound_robot_point).c_str(), opt(r.bound_obstacle_point).c_str(), r.bound_link.value_or(-1),
+          opt(out.unseen).c_str());
     }
   }
   auto stats = [](std::vector<double> v) {

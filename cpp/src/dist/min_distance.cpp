@@ -3,6 +3,7 @@
 #include "dist/geometry.hpp"
 
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <cmath>
 #include <cstring>
@@ -17,6 +18,11 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 //! [m] taken off a lower bound before it may skip an exact triangle–box distance: far above the rounding
 //! of either (about 1e-16 m at the box's size), far below any distance that matters.
 constexpr double kSlack = 1e-9;
+
+//! The 4³ part (quad) of a block holding its 2³ part `pair` (ids as ObstacleIndex::SubBlock's).
+constexpr unsigned quad_of_pair(unsigned pair) {
+  return ((pair >> 5) & 1) * 4 + ((pair >> 3) & 1) * 2 + ((pair >> 1) & 1);
+}
 
 struct Nearest {
   double d2 = kInf;
@@ -121,19 +127,62 @@ void ObstacleIndex::finish(const std::vector<std::pair<uint32_t, uint32_t>>& bou
   const Lattice& lattice = lattice_;
   for (std::size_t b = 1; b < block_count.size(); ++b) block_count[b] += block_count[b - 1];
   centres_.resize(boundary.size());
+  pair_of_centre_.resize(boundary.size());
   std::vector<uint32_t> fill(block_count.begin(), block_count.end() - 1);
-  for (const auto& [b, k] : boundary) centres_[fill[b]++] = lattice.centre(lattice.cell(k));
+  for (const auto& [b, k] : boundary) {
+    const std::size_t i = fill[b]++;
+    const Vec3i cell = lattice.cell(k), rel = cell - lattice.min_cell();  // rel & 7: its place in its block
+    centres_[i] = lattice.centre(cell);
+    pair_of_centre_[i] =
+        static_cast<uint8_t>((((rel.z() & 7) >> 1) * 4 + ((rel.y() & 7) >> 1)) * 4 + ((rel.x() & 7) >> 1));
+  }
+  std::array<Vec3, 64> lo2, hi2;  // per 2³ part: the box of its cells' centres (valid where its bit is set)
   for (std::size_t b = 0; b + 1 < block_count.size(); ++b) {
     if (block_count[b] == block_count[b + 1]) continue;
     Block block;
     block.begin = block_count[b];
     block.end = block_count[b + 1];
+    uint64_t pairs = 0;
+    for (std::size_t i = block.begin; i < block.end; ++i) {
+      const unsigned p = pair_of_centre_[i];
+      const Vec3& c = centres_[i];
+      if ((pairs >> p) & 1) {
+        lo2[p] = lo2[p].cwiseMin(c);
+        hi2[p] = hi2[p].cwiseMax(c);
+      } else {
+        lo2[p] = hi2[p] = c;
+        pairs |= uint64_t{1} << p;
+      }
+    }
+    // The quads' and the block's boxes from the pairs' (min and max are exact: the same boxes as cell by cell).
+    std::array<Vec3, 8> lo4, hi4;
+    unsigned quads = 0;
+    for (uint64_t rest = pairs; rest != 0; rest &= rest - 1) {
+      const unsigned p = static_cast<unsigned>(std::countr_zero(rest)), q = quad_of_pair(p);
+      if ((quads >> q) & 1) {
+        lo4[q] = lo4[q].cwiseMin(lo2[p]);
+        hi4[q] = hi4[q].cwiseMax(hi2[p]);
+      } else {
+        lo4[q] = lo2[p];
+        hi4[q] = hi2[p];
+        quads |= 1u << q;
+      }
+    }
     block.centre_lo = Vec3::Constant(kInf);
     block.centre_hi = Vec3::Constant(-kInf);
-    for (std::size_t i = block.begin; i < block.end; ++i) {
-      block.centre_lo = block.centre_lo.cwiseMin(centres_[i]);
-      block.centre_hi = block.centre_hi.cwiseMax(centres_[i]);
+    block.quads_begin = sub_blocks_.size();
+    for (unsigned q = 0; q < 8; ++q) {
+      if (((quads >> q) & 1) == 0) continue;
+      sub_blocks_.push_back({lo4[q], hi4[q], static_cast<uint8_t>(q)});
+      block.centre_lo = block.centre_lo.cwiseMin(lo4[q]);
+      block.centre_hi = block.centre_hi.cwiseMax(hi4[q]);
     }
+    block.quads_end = block.pairs_begin = sub_blocks_.size();
+    for (uint64_t rest = pairs; rest != 0; rest &= rest - 1) {
+      const unsigned p = static_cast<unsigned>(std::countr_zero(rest));
+      sub_blocks_.push_back({lo2[p], hi2[p], static_cast<uint8_t>(p)});
+    }
+    block.pairs_end = sub_blocks_.size();
     blocks_.push_back(block);
   }
 }
@@ -306,10 +355,31 @@ std::size_t link_count(const RobotGeometry& robot) {
       candidates.push_back(b);
     }
   }
+  const auto& subs = index.sub_blocks();
+  const auto& pair_of = index.pair_of_centre();
+  const auto vertex = [&](Eigen::Index f, int k) -> Vec3 { return mesh.vertices.row(mesh.faces(f, k)).transpose(); };
+  // Every skip below is one the cell-by-cell tests would make too (a box holding the cell's box is no nearer to
+  // the face, and the slab's kSlack covers the rounding), so the same pairs reach the exact test in the same
+  // order as when every cell of every candidate block is tested: the same distance and points, bit for bit.
+  std::vector<uint32_t> group_candidates;  // the candidate blocks near a group of kFaceGroup faces
+  constexpr Eigen::Index kFaceGroup = 8;
   for (Eigen::Index f = 0; f < mesh.faces.rows() && best.d2 > 0.0; ++f) {
-    const Vec3 a = mesh.vertices.row(mesh.faces(f, 0)).transpose();
-    const Vec3 b = mesh.vertices.row(mesh.faces(f, 1)).transpose();
-    const Vec3 c = mesh.vertices.row(mesh.faces(f, 2)).transpose();
+    if (f % kFaceGroup == 0) {
+      Vec3 group_lo = Vec3::Constant(kInf), group_hi = Vec3::Constant(-kInf);
+      for (Eigen::Index g = f; g < std::min(f + kFaceGroup, mesh.faces.rows()); ++g) {
+        for (int k = 0; k < 3; ++k) {
+          group_lo = group_lo.cwiseMin(vertex(g, k));
+          group_hi = group_hi.cwiseMax(vertex(g, k));
+        }
+      }
+      group_candidates.clear();
+      for (const uint32_t bi : candidates) {
+        if (geometry::squared_distance_box_box(group_lo, group_hi, blocks[bi].centre_lo - h, blocks[bi].centre_hi + h) <
+            best.d2)
+          group_candidates.push_back(bi);
+      }
+    }
+    const Vec3 a = vertex(f, 0), b = vertex(f, 1), c = vertex(f, 2);
     const Vec3 lo = a.cwiseMin(b).cwiseMin(c), hi = a.cwiseMax(b).cwiseMax(c);
     // A second lower bound beside the bounding boxes': the gap between a box and the slab of the triangle's
     // extent along its (unit) normal u. It holds for any direction u; kSlack [m] covers the rounding of both
@@ -331,14 +401,37 @@ std::size_t link_count(const RobotGeometry& robot) {
       const double gap = std::max(t_lo - (t + r), (t - r) - t_hi) - kSlack;
       return gap > 0.0 && gap * gap >= best.d2;
     };
-    for (uint32_t bi : candidates) {
+    // Whether the box of centres [centre_lo, centre_hi] grown by half a cell is no nearer than best.d2.
+    auto far = [&](const Vec3& centre_lo, const Vec3& centre_hi) {
+      return geometry::squared_distance_box_box(lo, hi, centre_lo - h, centre_hi + h) >= best.d2 ||
+             slab_far(0.5 * (centre_lo + centre_hi), 0.5 * (centre_hi - centre_lo) + h);
+    };
+    for (const uint32_t bi : group_candidates) {
       const ObstacleIndex::Block& block = blocks[bi];
-      if (geometry::squared_distance_box_box(lo, hi, block.centre_lo - h, block.centre_hi + h) >= best.d2) continue;
-      if (slab_far(0.5 * (block.centre_lo + block.centre_hi), 0.5 * (block.centre_hi - block.centre_lo) + h)) continue;
-      for (std::size_t i = block.begin; i < block.end; ++i) {
+      if (far(block.centre_lo, block.centre_hi)) continue;
+      // The block's parts of 4³ cells, then of 2³ cells within the near ones: the cells worth a test.
+      unsigned near_quads = 0;
+      for (std::size_t q = block.quads_begin; q < block.quads_end; ++q)
+        if (!far(subs[q].centre_lo, subs[q].centre_hi)) near_quads |= 1u << subs[q].id;
+      if (near_quads == 0) continue;
+      uint64_t near_pairs = 0;
+      for (std::size_t p = block.pairs_begin; p < block.pairs_end; ++p) {
+        if (((near_quads >> quad_of_pair(subs[p].id)) & 1) && !far(subs[p].centre_lo, subs[p].centre_hi))
+          near_pairs |= uint64_t{1} << subs[p].id;
+      }
+      for (std::size_t i = block.begin; i < block.end && near_pairs != 0; ++i) {
+        if (((near_pairs >> pair_of[i]) & 1) == 0) continue;
         const Vec3 box_lo = centres[i] - h, box_hi = centres[i] + h;
         if (geometry::squared_distance_box_box(lo, hi, box_lo, box_hi) >= best.d2) continue;
         if (slab_far(centres[i], h)) continue;
+        // A third bound before the exact test, from the triangle's closest point q to the box centre: the
+        // triangle lies behind the plane through q normal to n = centre − q (q is a convex set's nearest
+        // point), the box in front of centre − r·n, r = h·|n|₁ its extent along n; so the pair is at least
+        // |centre − q| − r apart.
+        const Vec3 n = centres[i] - geometry::closest_point_triangle(centres[i], a, b, c);
+        const double dn = n.norm();
+        const double gap = dn - half * n.cwiseAbs().sum() / dn - kSlack;
+        if (gap > 0.0 && gap * gap >= best.d2) continue;
         Vec3 on_tri, on_box;
         const double d = geometry::distance_triangle_box(a, b, c, box_lo, box_hi, on_tri, on_box, best.d2);
         if (d * d < best.d2) {
@@ -381,7 +474,12 @@ DistanceResult min_distance(const RobotGeometry& robot, const ObstacleIndex& obs
   std::vector<std::vector<uint32_t>> candidates(links);
   std::vector<bool> filtered(links, false);
   const Vec3 hv = Vec3::Constant(half);
-  for (Eigen::Index i = 0; i < robot.sample_points_base.rows(); ++i) {
+  // The candidate blocks near the current group of the link's points: for the centres, for the boxes.
+  constexpr Eigen::Index kPointGroup = 8;
+  std::vector<uint32_t> near_centres, near_boxes;
+  const Eigen::Index points = robot.sample_points_base.rows();
+  Eigen::Index group_end = 0;
+  for (Eigen::Index i = 0; i < points; ++i) {
     const int l = robot.link_of_point[static_cast<std::size_t>(i)];
     has_samples[l] = true;
     const Vec3 p = robot.sample_points_base.row(i).transpose();
@@ -392,10 +490,36 @@ DistanceResult min_distance(const RobotGeometry& robot, const ObstacleIndex& obs
       bound[l] = {0.0, p, p};
       continue;
     }
-    const std::vector<uint32_t>* within = filtered[l] ? &candidates[l] : nullptr;
-    search_point(obstacles, p, 0.0, centre[l], order, within);
-    search_point(obstacles, p, half, bound[l], order, within);
-    if (!filtered[l]) {
+    if (filtered[l]) {
+      if (i >= group_end) {
+        // A new group: this point and the link's next ones, up to kPointGroup. A block whose box lies no nearer
+        // to the group's box than a best distance lies no nearer to any of its points: search_point would not
+        // consider it for them either, so the group's lists give the same blocks in the same order.
+        Vec3 group_lo = p, group_hi = p;
+        for (group_end = i + 1; group_end < points && group_end < i + kPointGroup &&
+                                robot.link_of_point[static_cast<std::size_t>(group_end)] == l;
+             ++group_end) {
+          group_lo = group_lo.cwiseMin(robot.sample_points_base.row(group_end).transpose());
+          group_hi = group_hi.cwiseMax(robot.sample_points_base.row(group_end).transpose());
+        }
+        near_centres.clear();
+        near_boxes.clear();
+        for (const uint32_t b : candidates[l]) {
+          const ObstacleIndex::Block& block = obstacles.blocks()[b];
+          if (geometry::squared_distance_box_box(group_lo, group_hi, block.centre_lo, block.centre_hi) < centre[l].d2)
+            near_centres.push_back(b);
+          if (geometry::squared_distance_box_box(group_lo, group_hi, block.centre_lo - hv, block.centre_hi + hv) <
+              bound[l].d2)
+            near_boxes.push_back(b);
+        }
+      }
+      search_point(obstacles, p, 0.0, centre[l], order, &near_centres);
+      search_point(obstacles, p, half, bound[l], order, &near_boxes);
+      continue;
+    }
+    search_point(obstacles, p, 0.0, centre[l], order, nullptr);
+    search_point(obstacles, p, half, bound[l], order, nullptr);
+    {
       const double upper = std::max(centre[l].d2, bound[l].d2);
       const auto& blocks = obstacles.blocks();
       for (uint32_t b = 0; b < blocks.size(); ++b) {

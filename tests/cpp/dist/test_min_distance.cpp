@@ -3,9 +3,11 @@
 
 #include "dist/geometry.hpp"
 
+#include <array>
 #include <cmath>
 #include <limits>
 #include <random>
+#include <tuple>
 
 namespace closerange::dist {
 namespace {
@@ -150,6 +152,33 @@ RandomFrame random_frame(uint32_t seed) {
   return f;
 }
 
+// Every face against every boundary cell in the index's order through the full triangle–box test, the first
+// pair strictly nearer than the best so far taken: (squared distance, point on the mesh, point on the box).
+// `best`: the squared distance to beat (the link's sample points' to the boxes, or none).
+std::tuple<double, Vec3, Vec3> full_pair_search(const ObstacleIndex& index, const TriangleMesh& mesh,
+                                                double best = std::numeric_limits<double>::infinity()) {
+  const double h = 0.5 * index.lattice().resolution();
+  Vec3 best_tri = Vec3::Zero(), best_box = Vec3::Zero();
+  for (Eigen::Index fi = 0; fi < mesh.faces.rows(); ++fi) {
+    const Vec3 a = mesh.vertices.row(mesh.faces(fi, 0)).transpose();
+    const Vec3 b = mesh.vertices.row(mesh.faces(fi, 1)).transpose();
+    const Vec3 c = mesh.vertices.row(mesh.faces(fi, 2)).transpose();
+    for (const ObstacleIndex::Block& block : index.blocks()) {
+      for (std::size_t i = block.begin; i < block.end; ++i) {
+        const Vec3 lo = index.centres()[i] - Vec3::Constant(h), hi = index.centres()[i] + Vec3::Constant(h);
+        Vec3 on_tri, on_box;
+        const double d = geometry::distance_triangle_box(a, b, c, lo, hi, on_tri, on_box);
+        if (d * d < best) {
+          best = d * d;
+          best_tri = on_tri;
+          best_box = on_box;
+        }
+      }
+    }
+  }
+  return {best, best_tri, best_box};
+}
+
 // The mesh search (blocks and cells skipped by bounding boxes, the triangle's slab and the best so far) against
 // every face and boundary cell in the index's order through the full triangle–box test: the same distance and
 // points, bit for bit. Without sample points (the mesh alone decides), with spheres and with flat quads
@@ -169,32 +198,13 @@ TEST(MinDistance, MeshBoundEqualsTheFullPairSearch) {
     robot.link_meshes_base.push_back(quad);
     robot.sample_points_base.resize(0, 3);
     const DistanceResult got = min_distance(robot, index, {});
-    const double h = 0.5 * f.lattice.resolution();
     for (std::size_t l = 0; l < robot.link_meshes_base.size(); ++l) {
       const TriangleMesh& mesh = robot.link_meshes_base[l];
       bool touches = false;
       for (Eigen::Index v = 0; v < mesh.vertices.rows(); ++v)
         touches = touches || index.in_obstacle(mesh.vertices.row(v).transpose());
       if (touches) continue;  // distance 0 from the vertex test: no pair search
-      double best = std::numeric_limits<double>::infinity();
-      Vec3 best_tri, best_box;
-      for (Eigen::Index fi = 0; fi < mesh.faces.rows(); ++fi) {
-        const Vec3 a = mesh.vertices.row(mesh.faces(fi, 0)).transpose();
-        const Vec3 b = mesh.vertices.row(mesh.faces(fi, 1)).transpose();
-        const Vec3 c = mesh.vertices.row(mesh.faces(fi, 2)).transpose();
-        for (const ObstacleIndex::Block& block : index.blocks()) {
-          for (std::size_t i = block.begin; i < block.end; ++i) {
-            const Vec3 lo = index.centres()[i] - Vec3::Constant(h), hi = index.centres()[i] + Vec3::Constant(h);
-            Vec3 on_tri, on_box;
-            const double d = geometry::distance_triangle_box(a, b, c, lo, hi, on_tri, on_box);
-            if (d * d < best) {
-              best = d * d;
-              best_tri = on_tri;
-              best_box = on_box;
-            }
-          }
-        }
-      }
+      const auto [best, best_tri, best_box] = full_pair_search(index, mesh);
       ASSERT_TRUE(got.links[l].min_distance_bound) << seed << " " << l;
       EXPECT_EQ(*got.links[l].min_distance_bound, std::sqrt(best)) << seed << " " << l;
       if (got.bound_link && static_cast<std::size_t>(*got.bound_link) == l) {
@@ -205,6 +215,123 @@ TEST(MinDistance, MeshBoundEqualsTheFullPairSearch) {
     }
   }
   EXPECT_GT(compared, 30);
+}
+
+// The same on a finer lattice, with finer spheres and tilted squares placed a few cells from the blobs and
+// their vertices as sample points (so that the search starts from a near bound, where each skip decides): many
+// blocks, their 4³ and 2³ parts and cells near the best pair. The same distance and points as the full search
+// from the samples' bound, bit for bit.
+TEST(MinDistance, MeshBoundEqualsTheFullPairSearchNearObstacles) {
+  int compared = 0, near = 0;
+  for (uint32_t seed = 1; seed <= 6; ++seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    const Lattice lattice(0.04, Box{Vec3(-0.6, -0.6, 0.0), Vec3(0.6, 0.6, 0.8)});
+    VoxelMask obstacle(lattice.size(), 0);
+    std::vector<std::pair<Vec3, double>> blobs;
+    for (int blob = 0; blob < 3; ++blob) {
+      blobs.emplace_back(Vec3(-0.4 + 0.8 * u(rng), -0.4 + 0.8 * u(rng), 0.1 + 0.6 * u(rng)), 0.06 + 0.12 * u(rng));
+      for (std::size_t k = 0; k < lattice.size(); ++k)
+        if ((lattice.centre(lattice.cell(k)) - blobs.back().first).norm() < blobs.back().second) obstacle[k] = 1;
+    }
+    for (int k = 0; k < 20; ++k) obstacle[rng() % lattice.size()] = 1;
+    const ObstacleIndex index(lattice, fuse::pack(obstacle), fuse::CellWindow::all(lattice));
+    RobotGeometry robot;
+    robot.sample_points_base.resize(0, 3);
+    for (const auto& [centre, radius] : blobs) {
+      // A sphere and a tilted square, each 0.5–3 cells from the blob's surface in a random direction.
+      const Vec3 dir = Vec3(u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5).normalized();
+      const double sphere = 0.03 + 0.05 * u(rng), gap = 0.04 * (0.5 + 2.5 * u(rng));
+      robot.link_meshes_base.push_back(sphere_mesh(centre + (radius + gap + sphere) * dir, sphere, 2));
+      const Vec3 e1 = dir.cross(Vec3(u(rng), u(rng), u(rng)).normalized()).normalized(), e2 = dir.cross(e1);
+      const Vec3 q = centre + (radius + 0.04 * (0.5 + 2.5 * u(rng))) * dir;
+      TriangleMesh square;
+      square.vertices.resize(4, 3);
+      square.vertices << (q - 0.1 * e1 - 0.1 * e2).transpose(), (q + 0.1 * e1 - 0.1 * e2).transpose(),
+          (q + 0.1 * e1 + 0.1 * e2).transpose(), (q - 0.1 * e1 + 0.1 * e2).transpose();
+      square.faces.resize(2, 3);
+      square.faces << 0, 1, 2, 0, 2, 3;
+      robot.link_meshes_base.push_back(square);
+    }
+    std::vector<Vec3> samples;
+    for (std::size_t l = 0; l < robot.link_meshes_base.size(); ++l) {
+      for (Eigen::Index v = 0; v < robot.link_meshes_base[l].vertices.rows(); ++v) {
+        samples.push_back(robot.link_meshes_base[l].vertices.row(v).transpose());
+        robot.link_of_point.push_back(static_cast<int>(l));
+      }
+    }
+    robot.sample_points_base = to_points(samples);
+    const DistanceResult got = min_distance(robot, index, {});
+    const Vec3 h = Vec3::Constant(0.5 * lattice.resolution());
+    for (std::size_t l = 0; l < robot.link_meshes_base.size(); ++l) {
+      const TriangleMesh& mesh = robot.link_meshes_base[l];
+      bool touches = false;
+      for (Eigen::Index v = 0; v < mesh.vertices.rows(); ++v)
+        touches = touches || index.in_obstacle(mesh.vertices.row(v).transpose());
+      if (touches) continue;
+      double from_samples = std::numeric_limits<double>::infinity();
+      for (Eigen::Index v = 0; v < mesh.vertices.rows(); ++v)
+        for (const Vec3& c : index.centres())
+          from_samples = std::min(from_samples,
+                                  geometry::squared_distance_point_box(mesh.vertices.row(v).transpose(), c - h, c + h));
+      const auto [best, best_tri, best_box] = full_pair_search(index, mesh, from_samples);
+      ASSERT_TRUE(got.links[l].min_distance_bound) << seed << " " << l;
+      EXPECT_EQ(*got.links[l].min_distance_bound, std::sqrt(best)) << seed << " " << l;
+      if (got.bound_link && static_cast<std::size_t>(*got.bound_link) == l && best < from_samples) {
+        EXPECT_EQ(*got.bound_robot_point, best_tri) << seed;
+        EXPECT_EQ(*got.bound_obstacle_point, best_box) << seed;
+      }
+      ++compared;
+      near += best < from_samples;  // the mesh beat its samples: found by the pair search
+    }
+  }
+  EXPECT_GT(compared, 20);
+  EXPECT_GT(near, 15);  // the pair search decided most links, from a near bound
+}
+
+// Each block's parts of 4³ and 2³ cells: the tight boxes of their cells' centres, each centre in the part its
+// coordinates give, and the block's box their union (what the mesh search's skips rely on).
+TEST(MinDistance, IndexPartsAreTheBoxesOfTheirCells) {
+  for (uint32_t seed = 1; seed <= 6; ++seed) {
+    const RandomFrame f = random_frame(seed);
+    const fuse::CellWindow window{Vec3i(1, 2, 0), f.lattice.dims() - Vec3i(2, 1, 3)};
+    for (const ObstacleIndex& index :
+         {ObstacleIndex(f.lattice, f.obstacle), ObstacleIndex(f.lattice, fuse::pack(f.obstacle), window)}) {
+      const auto& subs = index.sub_blocks();
+      for (const ObstacleIndex::Block& block : index.blocks()) {
+        std::array<Vec3, 64> lo2, hi2;
+        std::array<Vec3, 8> lo4, hi4;
+        lo2.fill(Vec3::Constant(1e9)), hi2.fill(Vec3::Constant(-1e9)), lo4.fill(Vec3::Constant(1e9));
+        hi4.fill(Vec3::Constant(-1e9));
+        for (std::size_t i = block.begin; i < block.end; ++i) {
+          const Vec3& c = index.centres()[i];
+          const Vec3i rel = (f.lattice.cell_of(c) - f.lattice.min_cell()).unaryExpr([](int v) { return v & 7; });
+          const int pair = ((rel.z() / 2) * 4 + rel.y() / 2) * 4 + rel.x() / 2;
+          const int quad = ((rel.z() / 4) * 2 + rel.y() / 4) * 2 + rel.x() / 4;
+          ASSERT_EQ(index.pair_of_centre()[i], pair) << seed;
+          lo2[pair] = lo2[pair].cwiseMin(c), hi2[pair] = hi2[pair].cwiseMax(c);
+          lo4[quad] = lo4[quad].cwiseMin(c), hi4[quad] = hi4[quad].cwiseMax(c);
+        }
+        std::size_t quads = 0, pairs = 0;
+        Vec3 lo = Vec3::Constant(1e9), hi = Vec3::Constant(-1e9);
+        for (std::size_t q = block.quads_begin; q < block.quads_end; ++q) {
+          ASSERT_EQ(subs[q].centre_lo, lo4[subs[q].id]) << seed;
+          ASSERT_EQ(subs[q].centre_hi, hi4[subs[q].id]) << seed;
+          lo = lo.cwiseMin(subs[q].centre_lo), hi = hi.cwiseMax(subs[q].centre_hi);
+        }
+        for (std::size_t p = block.pairs_begin; p < block.pairs_end; ++p) {
+          ASSERT_EQ(subs[p].centre_lo, lo2[subs[p].id]) << seed;
+          ASSERT_EQ(subs[p].centre_hi, hi2[subs[p].id]) << seed;
+        }
+        for (int q = 0; q < 8; ++q) quads += lo4[q].x() < 1e9;
+        for (int p = 0; p < 64; ++p) pairs += lo2[p].x() < 1e9;
+        EXPECT_EQ(block.quads_end - block.quads_begin, quads) << seed;  // every nonempty part, no other
+        EXPECT_EQ(block.pairs_end - block.pairs_begin, pairs) << seed;
+        EXPECT_EQ(block.centre_lo, lo) << seed;
+        EXPECT_EQ(block.centre_hi, hi) << seed;
+      }
+    }
+  }
 }
 
 TEST(MinDistance, CentreDistanceEqualsAllPairsBruteForce) {
