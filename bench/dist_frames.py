@@ -33,7 +33,8 @@ local = [np.asarray(model.sample_points_link(name, r.sample_spacing)) for name i
 box = setup.close_range
 frames = 0
 with open(sys.argv[1], "wb") as f:
-    f.write(struct.pack("<i7d", 0, resolution, *box.bounds_min, *box.bounds_max))  # the frame count is written at the end
+    # the frame count (0 here) is written at the end
+    f.write(struct.pack("<i7d", 0, resolution, *box.bounds_min, *box.bounds_max))
     for step in steps:
         if frames >= limit:
             break

@@ -3,7 +3,6 @@
 #include "dist/geometry.hpp"
 
 #include <algorithm>
-#include <array>
 #include <bit>
 #include <cmath>
 #include <cstring>
@@ -18,11 +17,6 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 //! [m] taken off a lower bound before it may skip an exact triangle–box distance: far above the rounding
 //! of either (about 1e-16 m at the box's size), far below any distance that matters.
 constexpr double kSlack = 1e-9;
-
-//! The 4³ part (quad) of a block holding its 2³ part `pair` (ids as ObstacleIndex::SubBlock's).
-constexpr unsigned quad_of_pair(unsigned pair) {
-  return ((pair >> 5) & 1) * 4 + ((pair >> 3) & 1) * 2 + ((pair >> 1) & 1);
-}
 
 struct Nearest {
   double d2 = kInf;
@@ -127,62 +121,19 @@ void ObstacleIndex::finish(const std::vector<std::pair<uint32_t, uint32_t>>& bou
   const Lattice& lattice = lattice_;
   for (std::size_t b = 1; b < block_count.size(); ++b) block_count[b] += block_count[b - 1];
   centres_.resize(boundary.size());
-  pair_of_centre_.resize(boundary.size());
   std::vector<uint32_t> fill(block_count.begin(), block_count.end() - 1);
-  for (const auto& [b, k] : boundary) {
-    const std::size_t i = fill[b]++;
-    const Vec3i cell = lattice.cell(k), rel = cell - lattice.min_cell();  // rel & 7: its place in its block
-    centres_[i] = lattice.centre(cell);
-    pair_of_centre_[i] =
-        static_cast<uint8_t>((((rel.z() & 7) >> 1) * 4 + ((rel.y() & 7) >> 1)) * 4 + ((rel.x() & 7) >> 1));
-  }
-  std::array<Vec3, 64> lo2, hi2;  // per 2³ part: the box of its cells' centres (valid where its bit is set)
+  for (const auto& [b, k] : boundary) centres_[fill[b]++] = lattice.centre(lattice.cell(k));
   for (std::size_t b = 0; b + 1 < block_count.size(); ++b) {
     if (block_count[b] == block_count[b + 1]) continue;
     Block block;
     block.begin = block_count[b];
     block.end = block_count[b + 1];
-    uint64_t pairs = 0;
-    for (std::size_t i = block.begin; i < block.end; ++i) {
-      const unsigned p = pair_of_centre_[i];
-      const Vec3& c = centres_[i];
-      if ((pairs >> p) & 1) {
-        lo2[p] = lo2[p].cwiseMin(c);
-        hi2[p] = hi2[p].cwiseMax(c);
-      } else {
-        lo2[p] = hi2[p] = c;
-        pairs |= uint64_t{1} << p;
-      }
-    }
-    // The quads' and the block's boxes from the pairs' (min and max are exact: the same boxes as cell by cell).
-    std::array<Vec3, 8> lo4, hi4;
-    unsigned quads = 0;
-    for (uint64_t rest = pairs; rest != 0; rest &= rest - 1) {
-      const unsigned p = static_cast<unsigned>(std::countr_zero(rest)), q = quad_of_pair(p);
-      if ((quads >> q) & 1) {
-        lo4[q] = lo4[q].cwiseMin(lo2[p]);
-        hi4[q] = hi4[q].cwiseMax(hi2[p]);
-      } else {
-        lo4[q] = lo2[p];
-        hi4[q] = hi2[p];
-        quads |= 1u << q;
-      }
-    }
     block.centre_lo = Vec3::Constant(kInf);
     block.centre_hi = Vec3::Constant(-kInf);
-    block.quads_begin = sub_blocks_.size();
-    for (unsigned q = 0; q < 8; ++q) {
-      if (((quads >> q) & 1) == 0) continue;
-      sub_blocks_.push_back({lo4[q], hi4[q], static_cast<uint8_t>(q)});
-      block.centre_lo = block.centre_lo.cwiseMin(lo4[q]);
-      block.centre_hi = block.centre_hi.cwiseMax(hi4[q]);
+    for (std::size_t i = block.begin; i < block.end; ++i) {
+      block.centre_lo = block.centre_lo.cwiseMin(centres_[i]);
+      block.centre_hi = block.centre_hi.cwiseMax(centres_[i]);
     }
-    block.quads_end = block.pairs_begin = sub_blocks_.size();
-    for (uint64_t rest = pairs; rest != 0; rest &= rest - 1) {
-      const unsigned p = static_cast<unsigned>(std::countr_zero(rest));
-      sub_blocks_.push_back({lo2[p], hi2[p], static_cast<uint8_t>(p)});
-    }
-    block.pairs_end = sub_blocks_.size();
     blocks_.push_back(block);
   }
 }
@@ -355,8 +306,6 @@ std::size_t link_count(const RobotGeometry& robot) {
       candidates.push_back(b);
     }
   }
-  const auto& subs = index.sub_blocks();
-  const auto& pair_of = index.pair_of_centre();
   const auto vertex = [&](Eigen::Index f, int k) -> Vec3 { return mesh.vertices.row(mesh.faces(f, k)).transpose(); };
   // Every skip below is one the cell-by-cell tests would make too (a box holding the cell's box is no nearer to
   // the face, and the slab's kSlack covers the rounding), so the same pairs reach the exact test in the same
@@ -409,18 +358,7 @@ std::size_t link_count(const RobotGeometry& robot) {
     for (const uint32_t bi : group_candidates) {
       const ObstacleIndex::Block& block = blocks[bi];
       if (far(block.centre_lo, block.centre_hi)) continue;
-      // The block's parts of 4³ cells, then of 2³ cells within the near ones: the cells worth a test.
-      unsigned near_quads = 0;
-      for (std::size_t q = block.quads_begin; q < block.quads_end; ++q)
-        if (!far(subs[q].centre_lo, subs[q].centre_hi)) near_quads |= 1u << subs[q].id;
-      if (near_quads == 0) continue;
-      uint64_t near_pairs = 0;
-      for (std::size_t p = block.pairs_begin; p < block.pairs_end; ++p) {
-        if (((near_quads >> quad_of_pair(subs[p].id)) & 1) && !far(subs[p].centre_lo, subs[p].centre_hi))
-          near_pairs |= uint64_t{1} << subs[p].id;
-      }
-      for (std::size_t i = block.begin; i < block.end && near_pairs != 0; ++i) {
-        if (((near_pairs >> pair_of[i]) & 1) == 0) continue;
+      for (std::size_t i = block.begin; i < block.end; ++i) {
         const Vec3 box_lo = centres[i] - h, box_hi = centres[i] + h;
         if (geometry::squared_distance_box_box(lo, hi, box_lo, box_hi) >= best.d2) continue;
         if (slab_far(centres[i], h)) continue;

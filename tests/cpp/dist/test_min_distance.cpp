@@ -219,7 +219,7 @@ TEST(MinDistance, MeshBoundEqualsTheFullPairSearch) {
 
 // The same on a finer lattice, with finer spheres and tilted squares placed a few cells from the blobs and
 // their vertices as sample points (so that the search starts from a near bound, where each skip decides): many
-// blocks, their 4³ and 2³ parts and cells near the best pair. The same distance and points as the full search
+// blocks and cells near the best pair. The same distance and points as the full search
 // from the samples' bound, bit for bit.
 TEST(MinDistance, MeshBoundEqualsTheFullPairSearchNearObstacles) {
   int compared = 0, near = 0;
@@ -287,51 +287,6 @@ TEST(MinDistance, MeshBoundEqualsTheFullPairSearchNearObstacles) {
   }
   EXPECT_GT(compared, 20);
   EXPECT_GT(near, 15);  // the pair search decided most links, from a near bound
-}
-
-// Each block's parts of 4³ and 2³ cells: the tight boxes of their cells' centres, each centre in the part its
-// coordinates give, and the block's box their union (what the mesh search's skips rely on).
-TEST(MinDistance, IndexPartsAreTheBoxesOfTheirCells) {
-  for (uint32_t seed = 1; seed <= 6; ++seed) {
-    const RandomFrame f = random_frame(seed);
-    const fuse::CellWindow window{Vec3i(1, 2, 0), f.lattice.dims() - Vec3i(2, 1, 3)};
-    for (const ObstacleIndex& index :
-         {ObstacleIndex(f.lattice, f.obstacle), ObstacleIndex(f.lattice, fuse::pack(f.obstacle), window)}) {
-      const auto& subs = index.sub_blocks();
-      for (const ObstacleIndex::Block& block : index.blocks()) {
-        std::array<Vec3, 64> lo2, hi2;
-        std::array<Vec3, 8> lo4, hi4;
-        lo2.fill(Vec3::Constant(1e9)), hi2.fill(Vec3::Constant(-1e9)), lo4.fill(Vec3::Constant(1e9));
-        hi4.fill(Vec3::Constant(-1e9));
-        for (std::size_t i = block.begin; i < block.end; ++i) {
-          const Vec3& c = index.centres()[i];
-          const Vec3i rel = (f.lattice.cell_of(c) - f.lattice.min_cell()).unaryExpr([](int v) { return v & 7; });
-          const int pair = ((rel.z() / 2) * 4 + rel.y() / 2) * 4 + rel.x() / 2;
-          const int quad = ((rel.z() / 4) * 2 + rel.y() / 4) * 2 + rel.x() / 4;
-          ASSERT_EQ(index.pair_of_centre()[i], pair) << seed;
-          lo2[pair] = lo2[pair].cwiseMin(c), hi2[pair] = hi2[pair].cwiseMax(c);
-          lo4[quad] = lo4[quad].cwiseMin(c), hi4[quad] = hi4[quad].cwiseMax(c);
-        }
-        std::size_t quads = 0, pairs = 0;
-        Vec3 lo = Vec3::Constant(1e9), hi = Vec3::Constant(-1e9);
-        for (std::size_t q = block.quads_begin; q < block.quads_end; ++q) {
-          ASSERT_EQ(subs[q].centre_lo, lo4[subs[q].id]) << seed;
-          ASSERT_EQ(subs[q].centre_hi, hi4[subs[q].id]) << seed;
-          lo = lo.cwiseMin(subs[q].centre_lo), hi = hi.cwiseMax(subs[q].centre_hi);
-        }
-        for (std::size_t p = block.pairs_begin; p < block.pairs_end; ++p) {
-          ASSERT_EQ(subs[p].centre_lo, lo2[subs[p].id]) << seed;
-          ASSERT_EQ(subs[p].centre_hi, hi2[subs[p].id]) << seed;
-        }
-        for (int q = 0; q < 8; ++q) quads += lo4[q].x() < 1e9;
-        for (int p = 0; p < 64; ++p) pairs += lo2[p].x() < 1e9;
-        EXPECT_EQ(block.quads_end - block.quads_begin, quads) << seed;  // every nonempty part, no other
-        EXPECT_EQ(block.pairs_end - block.pairs_begin, pairs) << seed;
-        EXPECT_EQ(block.centre_lo, lo) << seed;
-        EXPECT_EQ(block.centre_hi, hi) << seed;
-      }
-    }
-  }
 }
 
 TEST(MinDistance, CentreDistanceEqualsAllPairsBruteForce) {

@@ -16,11 +16,11 @@
 //! an obstacle cell) can be nearest to a point outside O(t), or nearest to a mesh with no vertex
 //! inside an obstacle cell; a point inside an obstacle cell has that cell's centre as its nearest
 //! centre, a mesh with a vertex there has distance 0. Boundary cells are grouped into blocks of
-//! 8³ cells with tight bounding boxes (and those of their nonempty parts of 4³ and 2³ cells); a query
-//! visits blocks nearest first and skips every block (part, cell) whose box is no nearer than the best
-//! distance found so far for the same link — tested once for a group of 8 faces or sample points, then
-//! per face or point; a face also skips a cell whose centre's distance to it, less the box's extent
-//! towards it, is no nearer. Every skip is one the cell-by-cell search would make: the same results.
+//! 8³ cells with tight bounding boxes; a query visits blocks nearest first and skips every block
+//! (and cell) whose box is no nearer than the best distance found so far for the same link — tested
+//! once for a group of 8 faces or sample points, then per face or point; a face also skips a cell whose
+//! centre's distance to it, less the box's extent towards it, is no nearer. Every skip is one the
+//! cell-by-cell search would make: the same results.
 #include <closerange/core/lattice.hpp>
 #include <closerange/core/types.hpp>
 #include <closerange/fuse/cell_bits.hpp>
@@ -72,20 +72,9 @@ class ObstacleIndex {
   struct Block {
     Vec3 centre_lo, centre_hi;       //!< bounding box of its cells' centres [m]
     std::size_t begin = 0, end = 0;  //!< range in centres()
-    //! Ranges in sub_blocks() of its nonempty sub-blocks of 4³ cells, then of 2³ cells.
-    std::size_t quads_begin = 0, quads_end = 0, pairs_begin = 0, pairs_end = 0;
-  };
-  //! A nonempty part of a block: its cells at (x, y, z) & 7 in [4a, 4a + 4) (a quad: id = (az·2 + ay)·2 + ax,
-  //! 0…7) or in [2a, 2a + 2) (a pair: id = (az·4 + ay)·4 + ax, 0…63), a = the part's coordinates in the block.
-  struct SubBlock {
-    Vec3 centre_lo, centre_hi;  //!< bounding box of its cells' centres [m]
-    uint8_t id = 0;
   };
   const std::vector<Block>& blocks() const { return blocks_; }
   const std::vector<Vec3>& centres() const { return centres_; }  //!< boundary cell centres, by block
-  const std::vector<SubBlock>& sub_blocks() const { return sub_blocks_; }
-  //! Per entry of centres(): the id of the 2³ part of its block that holds it (0…63).
-  const std::vector<uint8_t>& pair_of_centre() const { return pair_of_centre_; }
 
  private:
   static void check_window(const Lattice& lattice, const fuse::CellWindow& window);
@@ -100,8 +89,6 @@ class ObstacleIndex {
   std::size_t obstacle_voxels_ = 0;
   std::vector<Block> blocks_;
   std::vector<Vec3> centres_;
-  std::vector<SubBlock> sub_blocks_;
-  std::vector<uint8_t> pair_of_centre_;
 };
 
 //! Options of one query.
