@@ -306,10 +306,29 @@ std::size_t link_count(const RobotGeometry& robot) {
       candidates.push_back(b);
     }
   }
+  const auto vertex = [&](Eigen::Index f, int k) -> Vec3 { return mesh.vertices.row(mesh.faces(f, k)).transpose(); };
+  // Every skip below is one the cell-by-cell tests would make too (a box holding the cell's box is no nearer to
+  // the face, and the slab's kSlack covers the rounding), so the same pairs reach the exact test in the same
+  // order as when every cell of every candidate block is tested: the same distance and points, bit for bit.
+  std::vector<uint32_t> group_candidates;  // the candidate blocks near a group of kFaceGroup faces
+  constexpr Eigen::Index kFaceGroup = 8;
   for (Eigen::Index f = 0; f < mesh.faces.rows() && best.d2 > 0.0; ++f) {
-    const Vec3 a = mesh.vertices.row(mesh.faces(f, 0)).transpose();
-    const Vec3 b = mesh.vertices.row(mesh.faces(f, 1)).transpose();
-    const Vec3 c = mesh.vertices.row(mesh.faces(f, 2)).transpose();
+    if (f % kFaceGroup == 0) {
+      Vec3 group_lo = Vec3::Constant(kInf), group_hi = Vec3::Constant(-kInf);
+      for (Eigen::Index g = f; g < std::min(f + kFaceGroup, mesh.faces.rows()); ++g) {
+        for (int k = 0; k < 3; ++k) {
+          group_lo = group_lo.cwiseMin(vertex(g, k));
+          group_hi = group_hi.cwiseMax(vertex(g, k));
+        }
+      }
+      group_candidates.clear();
+      for (const uint32_t bi : candidates) {
+        if (geometry::squared_distance_box_box(group_lo, group_hi, blocks[bi].centre_lo - h, blocks[bi].centre_hi + h) <
+            best.d2)
+          group_candidates.push_back(bi);
+      }
+    }
+    const Vec3 a = vertex(f, 0), b = vertex(f, 1), c = vertex(f, 2);
     const Vec3 lo = a.cwiseMin(b).cwiseMin(c), hi = a.cwiseMax(b).cwiseMax(c);
     // A second lower bound beside the bounding boxes': the gap between a box and the slab of the triangle's
     // extent along its (unit) normal u. It holds for any direction u; kSlack [m] covers the rounding of both
@@ -331,14 +350,26 @@ std::size_t link_count(const RobotGeometry& robot) {
       const double gap = std::max(t_lo - (t + r), (t - r) - t_hi) - kSlack;
       return gap > 0.0 && gap * gap >= best.d2;
     };
-    for (uint32_t bi : candidates) {
+    // Whether the box of centres [centre_lo, centre_hi] grown by half a cell is no nearer than best.d2.
+    auto far = [&](const Vec3& centre_lo, const Vec3& centre_hi) {
+      return geometry::squared_distance_box_box(lo, hi, centre_lo - h, centre_hi + h) >= best.d2 ||
+             slab_far(0.5 * (centre_lo + centre_hi), 0.5 * (centre_hi - centre_lo) + h);
+    };
+    for (const uint32_t bi : group_candidates) {
       const ObstacleIndex::Block& block = blocks[bi];
-      if (geometry::squared_distance_box_box(lo, hi, block.centre_lo - h, block.centre_hi + h) >= best.d2) continue;
-      if (slab_far(0.5 * (block.centre_lo + block.centre_hi), 0.5 * (block.centre_hi - block.centre_lo) + h)) continue;
+      if (far(block.centre_lo, block.centre_hi)) continue;
       for (std::size_t i = block.begin; i < block.end; ++i) {
         const Vec3 box_lo = centres[i] - h, box_hi = centres[i] + h;
         if (geometry::squared_distance_box_box(lo, hi, box_lo, box_hi) >= best.d2) continue;
         if (slab_far(centres[i], h)) continue;
+        // A third bound before the exact test, from the triangle's closest point q to the box centre: the
+        // triangle lies behind the plane through q normal to n = centre − q (q is a convex set's nearest
+        // point), the box in front of centre − r·n, r = h·|n|₁ its extent along n; so the pair is at least
+        // |centre − q| − r apart.
+        const Vec3 n = centres[i] - geometry::closest_point_triangle(centres[i], a, b, c);
+        const double dn = n.norm();
+        const double gap = dn - half * n.cwiseAbs().sum() / dn - kSlack;
+        if (gap > 0.0 && gap * gap >= best.d2) continue;
         Vec3 on_tri, on_box;
         const double d = geometry::distance_triangle_box(a, b, c, box_lo, box_hi, on_tri, on_box, best.d2);
         if (d * d < best.d2) {
@@ -381,7 +412,12 @@ DistanceResult min_distance(const RobotGeometry& robot, const ObstacleIndex& obs
   std::vector<std::vector<uint32_t>> candidates(links);
   std::vector<bool> filtered(links, false);
   const Vec3 hv = Vec3::Constant(half);
-  for (Eigen::Index i = 0; i < robot.sample_points_base.rows(); ++i) {
+  // The candidate blocks near the current group of the link's points: for the centres, for the boxes.
+  constexpr Eigen::Index kPointGroup = 8;
+  std::vector<uint32_t> near_centres, near_boxes;
+  const Eigen::Index points = robot.sample_points_base.rows();
+  Eigen::Index group_end = 0;
+  for (Eigen::Index i = 0; i < points; ++i) {
     const int l = robot.link_of_point[static_cast<std::size_t>(i)];
     has_samples[l] = true;
     const Vec3 p = robot.sample_points_base.row(i).transpose();
@@ -392,10 +428,36 @@ DistanceResult min_distance(const RobotGeometry& robot, const ObstacleIndex& obs
       bound[l] = {0.0, p, p};
       continue;
     }
-    const std::vector<uint32_t>* within = filtered[l] ? &candidates[l] : nullptr;
-    search_point(obstacles, p, 0.0, centre[l], order, within);
-    search_point(obstacles, p, half, bound[l], order, within);
-    if (!filtered[l]) {
+    if (filtered[l]) {
+      if (i >= group_end) {
+        // A new group: this point and the link's next ones, up to kPointGroup. A block whose box lies no nearer
+        // to the group's box than a best distance lies no nearer to any of its points: search_point would not
+        // consider it for them either, so the group's lists give the same blocks in the same order.
+        Vec3 group_lo = p, group_hi = p;
+        for (group_end = i + 1; group_end < points && group_end < i + kPointGroup &&
+                                robot.link_of_point[static_cast<std::size_t>(group_end)] == l;
+             ++group_end) {
+          group_lo = group_lo.cwiseMin(robot.sample_points_base.row(group_end).transpose());
+          group_hi = group_hi.cwiseMax(robot.sample_points_base.row(group_end).transpose());
+        }
+        near_centres.clear();
+        near_boxes.clear();
+        for (const uint32_t b : candidates[l]) {
+          const ObstacleIndex::Block& block = obstacles.blocks()[b];
+          if (geometry::squared_distance_box_box(group_lo, group_hi, block.centre_lo, block.centre_hi) < centre[l].d2)
+            near_centres.push_back(b);
+          if (geometry::squared_distance_box_box(group_lo, group_hi, block.centre_lo - hv, block.centre_hi + hv) <
+              bound[l].d2)
+            near_boxes.push_back(b);
+        }
+      }
+      search_point(obstacles, p, 0.0, centre[l], order, &near_centres);
+      search_point(obstacles, p, half, bound[l], order, &near_boxes);
+      continue;
+    }
+    search_point(obstacles, p, 0.0, centre[l], order, nullptr);
+    search_point(obstacles, p, half, bound[l], order, nullptr);
+    {
       const double upper = std::max(centre[l].d2, bound[l].d2);
       const auto& blocks = obstacles.blocks();
       for (uint32_t b = 0; b < blocks.size(); ++b) {

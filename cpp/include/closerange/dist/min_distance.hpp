@@ -17,7 +17,10 @@
 //! inside an obstacle cell; a point inside an obstacle cell has that cell's centre as its nearest
 //! centre, a mesh with a vertex there has distance 0. Boundary cells are grouped into blocks of
 //! 8³ cells with tight bounding boxes; a query visits blocks nearest first and skips every block
-//! (and cell) whose box is no nearer than the best distance found so far for the same link.
+//! (and cell) whose box is no nearer than the best distance found so far for the same link — tested
+//! once for a group of 8 faces or sample points, then per face or point; a face also skips a cell whose
+//! centre's distance to it, less the box's extent towards it, is no nearer. Every skip is one the
+//! cell-by-cell search would make: the same results.
 #include <closerange/core/lattice.hpp>
 #include <closerange/core/types.hpp>
 #include <closerange/fuse/cell_bits.hpp>
