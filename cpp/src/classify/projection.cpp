@@ -569,8 +569,13 @@ void classify_voxel(const Frame& frame, const Footprint& fp, const Vec3i& cell, 
 }
 
 //! Inclusive ray range [floor(lo), ceil(hi)] clamped to [0, n − 1]; `inside` tells whether it needed no clamping.
+//! The bounds are clamped to [−1, n] before the conversion to int: a camera corner just above its image plane
+//! projects to a huge (or infinite) u, whose conversion would be undefined and could give an empty range (no sets,
+//! not even O); NaN widens to the whole range.
 std::pair<int, int> bracket(double lo, double hi, int n, bool& inside) {
-  const int a = static_cast<int>(std::floor(lo - kUvPad)), b = static_cast<int>(std::ceil(hi + kUvPad));
+  const double lo_c = lo - kUvPad > -1.0 ? std::min(lo - kUvPad, double(n)) : -1.0;       // NaN: −1
+  const double hi_c = hi + kUvPad < double(n) ? std::max(hi + kUvPad, -1.0) : double(n);  // NaN: n
+  const int a = static_cast<int>(std::floor(lo_c)), b = static_cast<int>(std::ceil(hi_c));
   inside = inside && a >= 0 && b <= n - 1;
   return {std::max(a, 0), std::min(b, n - 1)};
 }
