@@ -192,46 +192,6 @@ std::vector<RecordedFrame> read_frames(const char* path, std::optional<Lattice>&
   return frames;
 }
 
-// The pipeline's unseen bound (Pipeline::unseen_bound, private there), for the same per-frame work.
-[[gnu::noinline]] std::optional<double> unseen_bound(const Lattice& lattice, const dist::RobotGeometry& geometry,
-                                                     const fuse::CellBits& reachable, const fuse::CellBits& free,
-                                                     const fuse::CellWindow& within, fuse::CellBits& unseen) {
-  unseen.assign(reachable.size());
-  bool any = false;
-  for (std::size_t w = 0; w < reachable.word_count(); ++w) {
-    unseen.words()[w] = reachable.words()[w] & ~free.words()[w];
-    any = any || unseen.words()[w] != 0;
-  }
-  for (Eigen::Index k = 0; k < geometry.sample_points_base.rows(); ++k) {
-    const Vec3i cell = lattice.cell_of(geometry.sample_points_base.row(k).transpose());
-    if (lattice.contains(cell) && unseen.test(lattice.index(cell))) return 0.0;
-  }
-  if (within.empty() || !any) return std::nullopt;
-  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
-  for (Eigen::Index k = 0; k < geometry.sample_points_base.rows(); ++k) {
-    lo = lo.cwiseMin(geometry.sample_points_base.row(k).transpose());
-    hi = hi.cwiseMax(geometry.sample_points_base.row(k).transpose());
-  }
-  for (const TriangleMesh& mesh : geometry.link_meshes_base) {
-    if (mesh.vertices.rows() == 0) continue;
-    lo = lo.cwiseMin(mesh.vertices.colwise().minCoeff().transpose());
-    hi = hi.cwiseMax(mesh.vertices.colwise().maxCoeff().transpose());
-  }
-  const int grow = std::max(2, static_cast<int>(std::ceil(Pipeline::kUnseenNear / lattice.resolution())));
-  auto bound_within = [&](const fuse::CellWindow& w) -> std::optional<double> {
-    if (w.empty()) return std::nullopt;
-    const dist::ObstacleIndex index(lattice, unseen, w);
-    if (index.empty()) return std::nullopt;
-    return dist::min_distance(geometry, index).min_distance_bound;
-  };
-  const fuse::CellWindow near = fuse::CellWindow{lattice.cell_of(lo) - lattice.min_cell() - Vec3i::Constant(grow + 1),
-                                                 lattice.cell_of(hi) - lattice.min_cell() + Vec3i::Constant(grow + 2)}
-                                    .intersect(within);
-  const std::optional<double> near_bound = bound_within(near);
-  if (near_bound && *near_bound <= grow * lattice.resolution()) return near_bound;
-  return bound_within(within);
-}
-
 struct ReplayOut {
   dist::DistanceResult distance;
   std::optional<double> unseen;
@@ -249,7 +209,7 @@ struct ReplayOut {
                                        fuse::CellBits& scratch, ReplayOut& out) {
   const dist::ObstacleIndex index(lattice, f.obstacle, window);
   out.distance = dist::min_distance(f.robot, index);
-  out.unseen = unseen_bound(lattice, f.robot, f.reachable, f.free, window, scratch);
+  out.unseen = Pipeline::unseen_bound(lattice, f.robot, f.reachable, f.free, window, scratch);
 }
 
 [[gnu::noinline]] void replay_frame(const Lattice& lattice, const RecordedFrame& f, fuse::CellBits& scratch,

@@ -418,10 +418,11 @@ std::shared_ptr<const dist::ObstacleIndex> Pipeline::KeptObstacleIndex::index(co
   return index_;
 }
 
-std::optional<double> Pipeline::unseen_bound(const dist::RobotGeometry& geometry, const fuse::CellBits& reachable,
-                                             const fuse::CellBits& free, const fuse::CellWindow& within) const {
+std::optional<double> Pipeline::unseen_bound(const Lattice& lattice, const dist::RobotGeometry& geometry,
+                                             const fuse::CellBits& reachable, const fuse::CellBits& free,
+                                             const fuse::CellWindow& within, fuse::CellBits& scratch) {
   // O(t) ∪ unknown(t) = C(t) \ F(t), since O(t) ⊆ C(t) and F(t) ∩ O(t) = ∅; all of it inside `within`.
-  fuse::CellBits& unseen = unseen_scratch_;  // every word written below; kept: no new pages per frame
+  fuse::CellBits& unseen = scratch;
   unseen.assign(reachable.size());
   bool any = false;
   for (std::size_t w = 0; w < reachable.word_count(); ++w) {
@@ -431,8 +432,8 @@ std::optional<double> Pipeline::unseen_bound(const dist::RobotGeometry& geometry
   // A robot surface sample point inside such a cell makes the bound 0 exactly (the geometry touches
   // the cell's box), and 0 is a lower bound in any case: then no index over the set is built.
   for (Eigen::Index k = 0; k < geometry.sample_points_base.rows(); ++k) {
-    const Vec3i cell = lattice_.cell_of(geometry.sample_points_base.row(k).transpose());
-    if (lattice_.contains(cell) && unseen.test(lattice_.index(cell))) return 0.0;
+    const Vec3i cell = lattice.cell_of(geometry.sample_points_base.row(k).transpose());
+    if (lattice.contains(cell) && unseen.test(lattice.index(cell))) return 0.0;
   }
   if (within.empty() || !any) return std::nullopt;
   // The set's cells near the robot first: the window of the robot's bounding box grown by `grow` cells
@@ -448,20 +449,19 @@ std::optional<double> Pipeline::unseen_bound(const dist::RobotGeometry& geometry
     lo = lo.cwiseMin(mesh.vertices.colwise().minCoeff().transpose());
     hi = hi.cwiseMax(mesh.vertices.colwise().maxCoeff().transpose());
   }
-  const int grow = std::max(2, static_cast<int>(std::ceil(kUnseenNear / config_.resolution)));
+  const int grow = std::max(2, static_cast<int>(std::ceil(kUnseenNear / lattice.resolution())));
   auto bound_within = [&](const fuse::CellWindow& w) -> std::optional<double> {
     if (w.empty()) return std::nullopt;
-    const dist::ObstacleIndex index(lattice_, unseen, w);  // the members within w, its faces the lattice's
+    const dist::ObstacleIndex index(lattice, unseen, w);  // the members within w, its faces the lattice's
     if (index.empty()) return std::nullopt;
     return dist::min_distance(geometry, index).min_distance_bound;
   };
   if (lo.allFinite() && hi.allFinite()) {
-    const fuse::CellWindow near =
-        fuse::CellWindow{lattice_.cell_of(lo) - lattice_.min_cell() - Vec3i::Constant(grow + 1),
-                         lattice_.cell_of(hi) - lattice_.min_cell() + Vec3i::Constant(grow + 2)}
-            .intersect(within);
+    const fuse::CellWindow near = fuse::CellWindow{lattice.cell_of(lo) - lattice.min_cell() - Vec3i::Constant(grow + 1),
+                                                   lattice.cell_of(hi) - lattice.min_cell() + Vec3i::Constant(grow + 2)}
+                                      .intersect(within);
     const std::optional<double> near_bound = bound_within(near);
-    if (near_bound && *near_bound <= grow * config_.resolution) return near_bound;
+    if (near_bound && *near_bound <= grow * lattice.resolution()) return near_bound;
   }
   return bound_within(within);
 }
@@ -621,7 +621,8 @@ FrameResult Pipeline::update(double stamp, const Eigen::VectorXd& q, const Eigen
   const auto obstacles = obstacles_.index(lattice_, result.fusion.obstacle, window, result.obstacles_reused);
   result.distance = dist::min_distance(geometry, *obstacles);
   // Unseen space (SPEC §1.8): the same bound to O(t) ∪ unknown(t), near the robot first.
-  result.min_distance_unseen_bound = unseen_bound(geometry, result.reachable, result.fusion.free, window);
+  result.min_distance_unseen_bound =
+      unseen_bound(lattice_, geometry, result.reachable, result.fusion.free, window, unseen_scratch_);
   // min_distance_now: the bound less the data-age margin (SPEC §1.10), computed above.
   auto now = [&](const std::optional<double>& bound) -> std::optional<double> {
     if (!bound) return std::nullopt;

@@ -224,6 +224,12 @@ class Pipeline {
   //! [m] how far around the robot's bounding box min_distance_unseen_bound is searched first (then
   //! everywhere): a bound within this distance there is the bound over the whole set.
   static constexpr double kUnseenNear = 0.15;
+  //! min_distance_unseen_bound (SPEC §1.8): the bound from `geometry` to C(t) \ F(t) on `lattice`, whose
+  //! members all lie in `within`; searched first within kUnseenNear of the robot's bounding box. None when
+  //! empty. `scratch` holds C(t) \ F(t) (every word written; kept by the caller: no new pages per frame).
+  static std::optional<double> unseen_bound(const Lattice& lattice, const dist::RobotGeometry& geometry,
+                                            const fuse::CellBits& reachable, const fuse::CellBits& free,
+                                            const fuse::CellWindow& within, fuse::CellBits& scratch);
 
  private:
   //! The last sweep of C(t), with the horizon T + reach_slack, and the joint state it was swept at.
@@ -384,10 +390,6 @@ class Pipeline {
   double age_margin(std::size_t i, double stamp, const FrameMotion& motion, double motion_deviation) const;
   //! The fastest robot surface point at q_dot [m/s]; `now`: the sample points at q (the distance's).
   double robot_speed(const Points3& now, const Eigen::VectorXd& q, const Eigen::VectorXd& q_dot) const;
-  //! min_distance_unseen_bound (SPEC §1.8): the bound from `geometry` to C(t) \ F(t), whose members
-  //! all lie in `within`; searched first within kUnseenNear of the robot's bounding box. None when empty.
-  std::optional<double> unseen_bound(const dist::RobotGeometry& geometry, const fuse::CellBits& reachable,
-                                     const fuse::CellBits& free, const fuse::CellWindow& within) const;
 
   PipelineConfig config_;
   robot::RobotModel robot_;
