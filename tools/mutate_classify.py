@@ -1,6 +1,7 @@
 """Mutation check of the per-sensor classifier: does the C++ suite catch plausible bugs?
 
-Each mutant replaces one snippet of cpp/src/classify/projection.cpp (its first occurrence), rebuilds the C++
+Each mutant replaces one snippet of the projection classifier (cpp/src/classify/projection*.cpp and
+projection_parts.hpp: the first file holding it, its first occurrence there), rebuilds the C++
 test binary, runs the suite (the reachability suites aside: they never call the classifier), records the tests
 that failed and restores the file, also when interrupted. A mutant that no test catches is a test gap (or, like
 M3b, a defence-in-depth check no result depends on). Nothing is committed; run it on a clean tree:
@@ -22,7 +23,11 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-SOURCE = ROOT / "cpp" / "src" / "classify" / "projection.cpp"
+CLASSIFY = ROOT / "cpp" / "src" / "classify"
+SOURCES = [
+    CLASSIFY / name
+    for name in ("projection.cpp", "projection_parts.hpp", "projection_nodes.cpp", "projection_lidar.cpp")
+]
 
 # name -> (snippet, replacement). W1: the "surely crossed" check before settling free space weakened;
 # W2: the hidden/free threshold 5 cm looser; M3: range limits off; M4: min for max; M5: invalid pixels.
@@ -100,8 +105,8 @@ MUTANTS: dict[str, tuple[str, str]] = {
         "inside = inside && a >= -1 && b <= n;",
     ),
     "M3d_bracket_round": (
-        "const int a = static_cast<int>(std::floor(lo - kUvPad)), b = static_cast<int>(std::ceil(hi + kUvPad));",
-        "const int a = static_cast<int>(std::floor(lo + 0.5)), b = static_cast<int>(std::ceil(hi - 0.5));",
+        "const int a = static_cast<int>(std::floor(lo_c)), b = static_cast<int>(std::ceil(hi_c));",
+        "const int a = static_cast<int>(std::floor(lo_c + 0.5 + kUvPad)), b = static_cast<int>(std::ceil(hi_c - 0.5 - kUvPad));",
     ),
     "M4a_camera_far_min": (
         "zmin = std::min(zmin, k(i).p.z()), zmax = std::max(zmax, k(i).p.z());",
@@ -126,18 +131,26 @@ MUTANTS: dict[str, tuple[str, str]] = {
 }
 
 
+def source_of(snippet: str, texts: dict[Path, str]) -> Path | None:
+    """The first of SOURCES that holds `snippet`."""
+    return next((path for path in SOURCES if snippet in texts[path]), None)
+
+
 def run(names: list[str], build: Path) -> dict[str, dict[str, object]]:
-    original = SOURCE.read_text()
-    missing = [n for n in names if MUTANTS[n][0] not in original]
+    originals = {path: path.read_text() for path in SOURCES}
+    missing = [n for n in names if source_of(MUTANTS[n][0], originals) is None]
     if missing:
-        sys.exit(f"mutate_classify: {SOURCE}: snippet of {', '.join(missing)} not found (the code changed)")
+        sys.exit(f"mutate_classify: {CLASSIFY}: snippet of {', '.join(missing)} not found (the code changed)")
     results: dict[str, dict[str, object]] = {}
     try:
         for name in names:
             old, new = MUTANTS[name]
-            SOURCE.write_text(original.replace(old, new, 1))
+            source = source_of(old, originals)
+            assert source is not None
+            source.write_text(originals[source].replace(old, new, 1))
             start = time.monotonic()
             made = subprocess.run(["ninja", "-C", str(build), "closerange_tests"], capture_output=True, text=True)
+            source.write_text(originals[source])  # restored at once: the next mutant starts from the original
             if made.returncode != 0:
                 results[name] = {"build": "failed"}
                 print(f"{name}: build failed", flush=True)
@@ -152,7 +165,8 @@ def run(names: list[str], build: Path) -> dict[str, dict[str, object]]:
             results[name] = {"failed": failed, "seconds": round(time.monotonic() - start)}
             print(f"{name}: {len(failed)} failing {failed if failed else '(NOT CAUGHT)'}", flush=True)
     finally:
-        SOURCE.write_text(original)
+        for path, text in originals.items():
+            path.write_text(text)
         subprocess.run(["ninja", "-C", str(build), "closerange_tests"], capture_output=True)
     return results
 
