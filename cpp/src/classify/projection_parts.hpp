@@ -420,8 +420,8 @@ inline bool bound_decides(const Lanes& bound, const Footprint& fp, double far_mm
 //! Classifies one voxel, `cell`, given its footprint; writes its sets. (Its box only made when F needs it.)
 //! `bound`: an enclosing node's lanes (null: none), used instead of the voxel's own when they decide alike
 //! (bound_decides).
-inline void classify_voxel(const Frame& frame, const Footprint& fp, const Vec3i& cell, std::size_t index, const Out& out,
-                    const Lanes* bound = nullptr) {
+inline void classify_voxel(const Frame& frame, const Footprint& fp, const Vec3i& cell, std::size_t index,
+                           const Out& out, const Lanes* bound = nullptr) {
   const double far_mm = (fp.far + kFarPad) * 1000.0;
   const Lanes q = bound != nullptr && bound_decides(*bound, fp, far_mm) ? *bound : query_footprint(frame, fp);
   if (!q.any_ray()) return;
@@ -475,8 +475,8 @@ inline Corner make_corner(const Frame& frame, const Vec3& p_sensor) {
 
 //! A camera's footprint of a box whose corners have depths in [zmin, zmax] and pixel coordinates in [umin, umax] ×
 //! [vmin, vmax] (those only read when zmin > 1e-9).
-inline Footprint camera_footprint_of(const Frame& frame, double zmin, double zmax, double umin, double umax, double vmin,
-                              double vmax) {
+inline Footprint camera_footprint_of(const Frame& frame, double zmin, double zmax, double umin, double umax,
+                                     double vmin, double vmax) {
   Footprint fp;
   fp.near = std::max(zmin, 0.0), fp.far = zmax;
   if (zmax <= 0.0) return fp;  // behind the camera: no ray reaches it
@@ -578,7 +578,9 @@ void azimuth_rects(const std::array<Corner, N>& c, double rho_c, double half_dia
   fp.unclamped = columns_inside && (full_turn || fp.rects[1].empty());
 }
 
-inline double distance_to_box(const Vec3& p, const Box& box) { return (p.cwiseMax(box.min).cwiseMin(box.max) - p).norm(); }
+inline double distance_to_box(const Vec3& p, const Box& box) {
+  return (p.cwiseMax(box.min).cwiseMin(box.max) - p).norm();
+}
 
 //! The elevations (least, greatest) of a box of heights [zmin, zmax] whose horizontal distance from a lidar's
 //! axis lies in [rho_lo, rho_max]: atan2 at its extreme corners.
@@ -591,14 +593,15 @@ inline std::pair<double, double> elevation_range(double zmin, double zmax, doubl
 //! rho_max] from a lidar's axis can meet, padded by kUvPad: the bracket for a box that may hold the axis
 //! (rho_lo = 0), where ElevationRows' thresholds do not apply.
 inline void atan2_rows(double zmin, double zmax, double rho_lo, double rho_max, double e_min, double e_inc, int& first,
-                int& last) {
+                       int& last) {
   const auto [e_lo, e_hi] = elevation_range(zmin, zmax, rho_lo, rho_max);
   first = static_cast<int>(std::floor((e_lo - e_min) / e_inc - kUvPad));
   last = static_cast<int>(std::ceil((e_hi - e_min) / e_inc + kUvPad));
 }
 
 //! `half_diagonal`: half the box's diagonal [m].
-inline Footprint scanner_footprint(const Frame& frame, const std::array<Corner, 8>& c, const Box& box, double half_diagonal) {
+inline Footprint scanner_footprint(const Frame& frame, const std::array<Corner, 8>& c, const Box& box,
+                                   double half_diagonal) {
   Footprint fp;
   double zmin = c[0].p.z(), zmax = c[0].p.z();
   for (const Corner& k : c) zmin = std::min(zmin, k.p.z()), zmax = std::max(zmax, k.p.z());
