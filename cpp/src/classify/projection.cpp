@@ -609,6 +609,15 @@ void expand_all(const SensorBits& bits, SensorSets& sets) {
   }
 }
 
+//! compute_into's sets as masks, for the reference paths (detail::compute_sensor_sets_*).
+SensorSets reference_sets(const PreparedRays& prepared, const Config& config, bool columns_allowed, bool settle) {
+  SensorBits bits;
+  compute_into(prepared, config, bits, columns_allowed, settle);
+  SensorSets sets;
+  expand_all(bits, sets);
+  return sets;
+}
+
 }  // namespace
 
 void compute_sensor_bits_into(const PreparedRays& prepared, const Config& config, SensorBits& bits) {
@@ -622,19 +631,11 @@ void compute_sensor_sets_into(const PreparedRays& prepared, const Config& config
 }
 
 SensorSets detail::compute_sensor_sets_by_voxels(const PreparedRays& prepared, const Config& config) {
-  SensorBits bits;
-  compute_into(prepared, config, bits, false, false);
-  SensorSets sets;
-  expand_all(bits, sets);
-  return sets;
+  return reference_sets(prepared, config, false, false);
 }
 
 SensorSets detail::compute_sensor_sets_by_nodes(const PreparedRays& prepared, const Config& config) {
-  SensorBits bits;
-  compute_into(prepared, config, bits, false);
-  SensorSets sets;
-  expand_all(bits, sets);
-  return sets;
+  return reference_sets(prepared, config, false, true);
 }
 
 SensorSets classify_projection(const Lattice& lattice, const sensor::Sensor& sensor, const Isometry3& T_base_sensor,
@@ -646,11 +647,7 @@ SensorSets classify_projection(const Lattice& lattice, const sensor::Sensor& sen
 }
 
 SensorSets detail::compute_sensor_sets_unsettled(const PreparedRays& prepared, const Config& config) {
-  SensorBits bits;
-  compute_into(prepared, config, bits, true, false);
-  SensorSets sets;
-  expand_all(bits, sets);
-  return sets;
+  return reference_sets(prepared, config, true, false);
 }
 
 }  // namespace closerange::classify
