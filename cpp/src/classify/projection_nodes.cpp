@@ -26,17 +26,26 @@ constexpr int kCameraLeafExtent = 4;
 
 int leaf_extent(const Frame& frame) { return frame.camera != nullptr ? kCameraLeafExtent : kLeafExtent; }
 
+//! The lattice vertices of a leaf in the sensor frame: at(i, j, k) is vertex a + (i, j, k).
+struct LeafVertices {
+  Vec3 start, sx, sy, sz;
+  LeafVertices(const Frame& frame, const Vec3i& a) {
+    const double res = frame.lattice.resolution();
+    start = frame.T_sensor_base * (a.cast<double>() * res);
+    sx = frame.T_sensor_base.linear().col(0) * res, sy = frame.T_sensor_base.linear().col(1) * res;
+    sz = frame.T_sensor_base.linear().col(2) * res;
+  }
+  Vec3 at(int i, int j, int k) const { return start + i * sx + j * sy + k * sz; }
+};
+
 //! Classifies the cells [a, b] (at most kV − 1 per axis) one by one, sharing their corners. `bound`: the lanes of a
 //! node holding them, or null (classify_voxel).
 template <int kV>
 void classify_cells(const Frame& frame, const Vec3i& a, const Vec3i& b, const Out& out, const Lanes* bound) {
   const Lattice& lattice = frame.lattice;
-  const double res = lattice.resolution();
   const Vec3i e = b - a + Vec3i::Ones();
   std::array<Corner, kV * kV * kV> vertex;
-  const Vec3 start = frame.T_sensor_base * (a.cast<double>() * res);
-  const Vec3 sx = frame.T_sensor_base.linear().col(0) * res, sy = frame.T_sensor_base.linear().col(1) * res,
-             sz = frame.T_sensor_base.linear().col(2) * res;
+  const LeafVertices vertices(frame, a);
   // Scanners: a vertex's azimuth (an atan2) only once a cell needs it; a planar scanner's cells off its plane, which
   // no ray meets (scanner_footprint's test on the corners' z), need none.
   const bool lazy = frame.camera == nullptr;
@@ -44,7 +53,7 @@ void classify_cells(const Frame& frame, const Vec3i& a, const Vec3i& b, const Ou
   for (int k = 0; k <= e.z(); ++k)
     for (int j = 0; j <= e.y(); ++j)
       for (int i = 0; i <= e.x(); ++i) {
-        const Vec3 p = start + i * sx + j * sy + k * sz;
+        const Vec3 p = vertices.at(i, j, k);
         vertex[(k * kV + j) * kV + i] = lazy ? Corner{p} : make_corner(frame, p);
       }
   const Members& members = frame.restriction.members;
@@ -97,16 +106,12 @@ void classify_camera_cells(const Frame& frame, const Vec3i& a, const Vec3i& b, c
     return;
   }
   const Lattice& lattice = frame.lattice;
-  const double res = lattice.resolution();
   const Vec3i e = b - a + Vec3i::Ones();
   std::array<Corner, kV * kV * kV> vertex;
-  const Vec3 start = frame.T_sensor_base * (a.cast<double>() * res);
-  const Vec3 sx = frame.T_sensor_base.linear().col(0) * res, sy = frame.T_sensor_base.linear().col(1) * res,
-             sz = frame.T_sensor_base.linear().col(2) * res;
+  const LeafVertices vertices(frame, a);
   for (int k = 0; k <= e.z(); ++k)
     for (int j = 0; j <= e.y(); ++j)
-      for (int i = 0; i <= e.x(); ++i)
-        vertex[(k * kV + j) * kV + i] = make_corner(frame, start + i * sx + j * sy + k * sz);
+      for (int i = 0; i <= e.x(); ++i) vertex[(k * kV + j) * kV + i] = make_corner(frame, vertices.at(i, j, k));
   const Members& members = frame.restriction.members;
   //! Per vertex i of a row: the min and max over its square's 4 vertices. (u, v NaN where z ≤ 1e-9: read only for
   //! cells whose corners all lie in front, whose squares hold no such vertex.)
