@@ -88,8 +88,8 @@ Pipeline::Pipeline(PipelineConfig config)
   }
   if (!(config_.joint_state_timeout > 0.0)) throw std::invalid_argument("robot.joint_state_timeout: must be positive");
   slots_.resize(config_.sensors.size());
-  for (std::size_t i = 0; i < slots_.size();
-       ++i) {  // each sensor's rays allocated and touched once now (as the tables)
+  // Each sensor's rays allocated and touched once now (as the tables), for its first frame to rewrite.
+  for (std::size_t i = 0; i < slots_.size(); ++i) {
     const auto [width, height] = model_size(config_.sensors[i].model);
     const auto n = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
     slots_[i].spare_rays = std::make_shared<filter::LabelledRays>();
